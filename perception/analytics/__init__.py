@@ -1,0 +1,1 @@
+"""Player analytics: the stats engine and heatmaps."""

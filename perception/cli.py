@@ -1,0 +1,94 @@
+"""The `courtside` command line.
+
+Each command lives in its own module exposing ``add_arguments(parser)`` and ``run(args) -> int``;
+this file only lists them. ``bench``, ``eval`` and ``train`` are groups whose targets are listed the
+same way. A module is imported only when its command is asked for (or for ``--help``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from perception.errors import CourtsideError
+
+__all__ = ["main", "COMMANDS", "GROUPS"]
+
+# command -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("perception.sim.cli", "simulate a game on a rig and write a sequence directory"),
+    "dataset": ("perception.io.cli", "inspect a dataset directory (ours or the paper's BasketBall layout)"),
+    "view": ("perception.viewer", "draw a frame: camera images with boxes/skeletons and a bird's-eye plot"),
+}
+
+# group -> target -> (module, one-line help)
+GROUPS: dict[str, dict[str, tuple[str, str]]] = {
+    "bench": {
+        "simulate": ("perception.sim.bench", "simulator frames per second"),
+    },
+    "eval": {},
+    "train": {},
+}
+
+GROUP_HELP = {
+    "bench": "measure speed (JSON results for BENCHMARKS.md)",
+    "eval": "measure accuracy against ground truth",
+    "train": "train a learned model",
+}
+
+
+def _load(module: str):
+    return importlib.import_module(module)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="courtside", description="Courtside: live 3D players from "
+                                     "LiDAR + camera nodes around a court.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    argv = sys.argv[1:] if argv is None else argv
+    wanted = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if wanted == name:
+            mod = _load(module)
+            mod.add_arguments(p)
+            p.set_defaults(_run=mod.run)
+    for group, targets in GROUPS.items():
+        gp = sub.add_parser(group, help=GROUP_HELP[group], description=GROUP_HELP[group])
+        gsub = gp.add_subparsers(dest="target", metavar="TARGET")
+        rest = argv[argv.index(group) + 1:] if wanted == group else []
+        wanted_target = next((a for a in rest if not a.startswith("-")), None)
+        for tname, (module, help_text) in targets.items():
+            tp = gsub.add_parser(tname, help=help_text, description=help_text)
+            if wanted == group and wanted_target == tname:
+                mod = _load(module)
+                mod.add_arguments(tp)
+                tp.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    run = getattr(args, "_run", None)
+    if run is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(run(args) or 0)
+    except CourtsideError as exc:
+        print(f"courtside: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("courtside: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

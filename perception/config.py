@@ -1,0 +1,122 @@
+"""One typed configuration for Courtside, loaded from YAML, refusing unknown keys.
+
+Each stage owns its section's dataclass (``perception/<stage>/config.py``); this module composes them
+and gives the strict loader. Presets live in ``perception/presets/*.yaml``.
+
+    cfg = load_config("my.yaml")            # or load_config(None) for the defaults
+    cfg.tracking.alpha                      # typed access
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from perception.analytics.config import AnalyticsConfig
+from perception.detection.config import DetectionConfig
+from perception.errors import ConfigError
+from perception.pose.config import PoseConfig
+from perception.tracking.config import TrackingConfig
+
+__all__ = ["CourtsideConfig", "load_config", "from_dict", "to_dict", "PRESET_DIR"]
+
+PRESET_DIR = Path(__file__).parent / "presets"
+
+
+@dataclass
+class CourtsideConfig:
+    """Everything a perception run needs besides the rig."""
+
+    detection: DetectionConfig = field(default_factory=DetectionConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    pose: PoseConfig = field(default_factory=PoseConfig)
+    analytics: AnalyticsConfig = field(default_factory=AnalyticsConfig)
+
+
+def _coerce(tp: Any, value: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(where, f"expected a mapping, got {type(value).__name__}")
+        return from_dict(tp, value, where)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(args[0], value, where)
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(where, f"expected a list, got {type(value).__name__}")
+        args = typing.get_args(tp)
+        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+        if origin is tuple and args:
+            if len(args) != len(value):
+                raise ConfigError(where, f"expected {len(args)} values, got {len(value)}")
+            return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+        inner = args[0] if args else Any
+        return [_coerce(inner, v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(where, f"expected a mapping, got {type(value).__name__}")
+        return dict(value)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(where, f"expected a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(where, f"expected an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(where, f"expected true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(where, f"expected a string, got {value!r}")
+        return value
+    return value
+
+
+def from_dict(cls: type, data: dict, where: str = "") -> Any:
+    """Build dataclass ``cls`` from ``data``; unknown keys and wrong types raise ConfigError."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(prefix + unknown[0], f"unknown key; known keys are: {', '.join(sorted(names))}")
+    kwargs = {}
+    for key, value in data.items():
+        kwargs[key] = _coerce(hints[key], value, f"{where}.{key}" if where else key)
+    return cls(**kwargs)
+
+
+def to_dict(obj: Any) -> dict:
+    """A dataclass config as plain YAML-able data."""
+    return dataclasses.asdict(obj)
+
+
+def load_config(path: str | Path | None = None) -> CourtsideConfig:
+    """Load a YAML config (None -> defaults). A name without a suffix is looked up in the presets."""
+    if path is None:
+        return CourtsideConfig()
+    p = Path(path)
+    if not p.suffix and not p.exists():
+        p = PRESET_DIR / f"{path}.yaml"
+    try:
+        data = yaml.safe_load(p.read_text()) or {}
+    except FileNotFoundError:
+        raise ConfigError(str(path), "no such config file or preset") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), f"not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(str(path), "the top level must be a mapping of sections")
+    return from_dict(CourtsideConfig, data)

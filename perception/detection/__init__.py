@@ -1,0 +1,1 @@
+"""Player detection: geometric detector and the multimodal BEV network."""

@@ -1,0 +1,1 @@
+"""Evaluation: TrackEval adapters, pose metrics, benchmark runner."""

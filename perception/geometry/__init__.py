@@ -1,0 +1,1 @@
+"""Camera model, 3D boxes, court definitions."""

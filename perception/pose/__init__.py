@@ -1,0 +1,1 @@
+"""3D pose per player: PointVoxel, triangulation, training."""

@@ -1,0 +1,1 @@
+"""Multi-player tracking: Kalman model, affinities, appearance memory bank, association, regain."""

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Install Courtside into .venv (idempotent). With "test", also the system tools the tests use.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+stamp=.venv/.courtside-installed
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+  echo "courtside: setting up .venv (first run takes a few minutes) ..." >&2
+  python3 -m venv .venv
+  # shellcheck disable=SC1091
+  source .venv/bin/activate
+  python -m pip install -q --upgrade pip
+  # The CPU build of torch; for a GPU build install torch yourself first (see README).
+  python -m pip install -q "torch==2.13.0"
+  python -m pip install -q -e ".[test]"
+  # trackeval's PyPI metadata pulls opencv-python, which clashes with opencv-python-headless:
+  # install it without dependencies (it needs only numpy and scipy, installed above).
+  python -m pip install -q --no-deps "trackeval==1.3.0"
+  touch "$stamp"
+fi
+if [ "${1:-}" = "test" ] && [ -f scripts/system-deps.sh ]; then
+  bash scripts/system-deps.sh
+fi

@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# The default test suite: lint, then pytest (slow cases are excluded by pytest's config).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ruff check perception server dashboard tests
+python -m pytest "$@"
