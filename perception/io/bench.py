@@ -1,0 +1,130 @@
+"""``courtside bench io``: how fast the sequence format and the point-cloud readers are.
+
+Simulates a few frames in memory first (untimed), then times ``SequenceWriter.write`` and
+``SequenceDataset.frame`` / ``ground_truth`` on them, and the single-file readers on clouds of the
+simulator's size (binary / ascii / binary_compressed PCD, binary PLY, .lvx).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["add_arguments", "run", "bench_io"]
+
+
+def _timeit(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_basketball(root: str | Path, repeat: int = 3) -> dict:
+    """Time opening the paper's layout (calibration, timecodes, floor / court fit) and reading frame 0."""
+    from perception.io.basketball import BasketballDataset
+
+    open_s = _timeit(lambda: BasketballDataset(root), repeat)
+    ds = BasketballDataset(root)
+    frame_s = _timeit(lambda: ds.frame(0), repeat)
+    return {"basketball_open_ms": round(1e3 * open_s, 1), "basketball_frame_ms": round(1e3 * frame_s, 1),
+            "basketball_points": int(sum(len(c) for c in ds.frame(0).clouds.values()))}
+
+
+def bench_io(frames: int = 10, players: int = 10, image_scale: float = 0.5, seed: int = 1,
+             progress: bool = True) -> dict:
+    """Run the benchmark and return its JSON-able result (seconds are best-of / per frame)."""
+    import torch
+
+    torch.set_num_threads(1)
+    from perception.io.lvx import LvxDevice, LvxFrame, read_lvx, write_lvx
+    from perception.io.pcd import read_pcd, write_pcd
+    from perception.io.ply import read_ply, write_ply
+    from perception.io.sequence import SequenceDataset, SequenceWriter
+    from perception.sim import SimConfig, Simulator
+
+    sim = Simulator(SimConfig(rig="basketball-4", players=players, seconds=frames / 10.0, seed=seed,
+                              image_scale=image_scale, render_images=True, pose2d=True))
+    data = []
+    for frame, gt in sim.frames():
+        data.append((frame, gt))
+        if progress:
+            print(f"\rsimulating {len(data)}/{frames}", end="", file=sys.stderr)
+    if progress:
+        print(file=sys.stderr)
+    result: dict = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+                    "frames": len(data), "players": players, "image_scale": image_scale,
+                    "points_per_frame": int(np.mean([sum(len(c) for c in f.clouds.values()) for f, _ in data]))}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "seq"
+        t0 = time.perf_counter()
+        with SequenceWriter(out, sim.rig, meta={"seed": seed}) as writer:
+            for frame, gt in data:
+                writer.write(frame, gt)
+        write_s = time.perf_counter() - t0
+        size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
+        ds = SequenceDataset(out)
+        t0 = time.perf_counter()
+        for i in range(len(ds)):
+            ds.frame(i)
+            ds.ground_truth(i)
+        read_s = time.perf_counter() - t0
+        result.update({"sequence_write_fps": round(len(data) / write_s, 2),
+                       "sequence_read_fps": round(len(ds) / read_s, 2),
+                       "sequence_mb_per_frame": round(size / len(data) / 1e6, 3)})
+        pts = data[0][0].clouds[sim.rig.nodes[0].node_id]
+        files = {}
+        for kind in ("binary", "ascii", "binary_compressed"):
+            files[kind] = Path(tmp) / f"c_{kind}.pcd"
+            write_pcd(files[kind], pts, data=kind)
+        ply = Path(tmp) / "c.ply"
+        write_ply(ply, pts)
+        lvx = Path(tmp) / "c.lvx"
+        write_lvx(lvx, [LvxDevice(0)], [LvxFrame(0, {0: np.c_[pts[:, :3], pts[:, 3] * 255]})])
+        n = len(pts)
+        result["cloud_points"] = n
+        result["read_ms"] = {
+            "pcd_binary": round(1e3 * _timeit(lambda: read_pcd(files["binary"]), 5), 2),
+            "pcd_ascii": round(1e3 * _timeit(lambda: read_pcd(files["ascii"]), 3), 2),
+            "pcd_binary_compressed": round(1e3 * _timeit(lambda: read_pcd(files["binary_compressed"]), 3), 2),
+            "ply_binary": round(1e3 * _timeit(lambda: read_ply(ply), 5), 2),
+            "lvx": round(1e3 * _timeit(lambda: read_lvx(lvx), 5), 2),
+        }
+        result["write_ms"] = {
+            "pcd_binary": round(1e3 * _timeit(lambda: write_pcd(files["binary"], pts), 5), 2),
+            "pcd_ascii": round(1e3 * _timeit(lambda: write_pcd(files["ascii"], pts, data="ascii"), 2), 2),
+            "pcd_binary_compressed": round(1e3 * _timeit(
+                lambda: write_pcd(files["binary_compressed"], pts, data="binary_compressed"), 1), 2),
+        }
+    return result
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--frames", type=int, default=10, help="frames to simulate and write (default 10)")
+    parser.add_argument("--players", type=int, default=10, help="players (default 10)")
+    parser.add_argument("--image-scale", type=float, default=0.5, help="camera image scale (default 0.5)")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--basketball", default=None, metavar="DIR",
+                        help="also time the paper's BasketBall layout in DIR (open + frame 0)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    res = bench_io(args.frames, args.players, args.image_scale, args.seed, progress=True)
+    if args.basketball:
+        res.update(bench_basketball(args.basketball))
+    if args.json:
+        print(json.dumps(res))
+    print(f"sequence write {res['sequence_write_fps']} frames/s, read {res['sequence_read_fps']} frames/s, "
+          f"{res['sequence_mb_per_frame']} MB/frame; binary PCD read {res['read_ms']['pcd_binary']} ms for "
+          f"{res['cloud_points']} points", file=sys.stderr)
+    return 0

@@ -1,0 +1,52 @@
+"""Stage timers: the numbers `/metrics` and `courtside bench` read (no ad-hoc prints)."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["StageTimers"]
+
+
+@dataclass
+class StageTimers:
+    """Wall-clock milliseconds per stage, kept for the last ``window`` frames."""
+
+    window: int = 1000
+    samples: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
+    totals: dict[str, float] = field(default_factory=lambda: defaultdict(float))
+    counts: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+
+    @contextmanager
+    def time(self, stage: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.add(stage, (time.perf_counter() - t0) * 1000.0)
+
+    def add(self, stage: str, ms: float) -> None:
+        s = self.samples[stage]
+        s.append(ms)
+        if len(s) > self.window:
+            del s[: len(s) - self.window]
+        self.totals[stage] += ms
+        self.counts[stage] += 1
+
+    def last(self, stage: str) -> float:
+        s = self.samples.get(stage)
+        return s[-1] if s else 0.0
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        """Per stage: mean, p50, p99 and max ms over the window, and the frame count."""
+        out = {}
+        for stage, s in self.samples.items():
+            a = np.asarray(s)
+            out[stage] = {"mean_ms": float(a.mean()), "p50_ms": float(np.percentile(a, 50)),
+                          "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max()),
+                          "frames": int(self.counts[stage])}
+        return out
