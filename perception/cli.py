@@ -21,15 +21,38 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("perception.sim.cli", "simulate a game on a rig and write a sequence directory"),
     "dataset": ("perception.io.cli", "inspect a dataset directory (ours or the paper's BasketBall layout)"),
     "view": ("perception.viewer", "draw a frame: camera images with boxes/skeletons and a bird's-eye plot"),
+    "serve": ("server.commands.serve", "stream a game (simulated, a sequence directory or a recording) over WebSocket"),
+    "replay": ("server.commands.replay", "serve a recording with seek and --speed"),
+    "edge": ("server.commands.edge", "an edge server: fan a game out from NATS to its own viewers"),
+    "demo": ("server.commands.demo", "simulated game -> server -> dashboard in one command, printing the URLs"),
+    "stats": ("perception.analytics.cli", "player statistics (distance, speeds, sprints, zones, heatmaps) of a "
+              "recording, sequence or provider file"),
 }
 
 # group -> target -> (module, one-line help)
 GROUPS: dict[str, dict[str, tuple[str, str]]] = {
     "bench": {
         "simulate": ("perception.sim.bench", "simulator frames per second"),
+        "pipeline": ("perception.bench_pipeline", "the whole perception loop: per-stage ms and frames/s"),
+        "motion": ("perception.sim.bench_motion", "motion source + body animator + capsules, ms per frame"),
+        "io": ("perception.io.bench", "sequence write/read frames per second and point-cloud file readers"),
+        "tracking": ("perception.tracking.cli_bench", "tracker step time vs pure-ab-3d-mot"),
+        "stream": ("server.bench", "stream fan-out: added latency, CPU and bytes per frame for N viewers"),
+        "stats": ("perception.analytics.bench", "live stats engine: microseconds per player per frame"),
+        "detection": ("perception.detection.bench", "detector milliseconds per frame (geometric, BEV network)"),
+        "pose": ("perception.pose.bench", "3D pose milliseconds per player (fast, full, paper-size, triangulation)"),
     },
-    "eval": {},
-    "train": {},
+    "eval": {
+        "tracking": ("perception.tracking.cli_eval", "tracking HOTA/MOTA/IDF1 per ablation and peer"),
+        "stats": ("perception.analytics.validation", "player statistics vs Hawk-Eye's own speed and distance"),
+        "detection": ("perception.evaluation.detection", "detection precision/recall/AP, close pairs, speed"),
+        "pose": ("perception.evaluation.pose", "3D pose MPJPE / PA-MPJPE / PCP per input mode, triangulation, ablation"),
+    },
+    "train": {
+        "reid": ("perception.tracking.cli_train", "train the appearance CNN on simulator crops"),
+        "detector": ("perception.detection.bev.train", "train the multimodal BEV detection network"),
+        "pose": ("perception.pose.train", "train PointVoxel 3D pose (supervised, or unsupervised adaptation)"),
+    },
 }
 
 GROUP_HELP = {

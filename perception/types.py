@@ -184,6 +184,11 @@ class Tracks:
     frame_id: int
     t_capture_us: int
     tracks: list[Track]
+    # Filled by a regain: track_id -> (G, 8) float64 rows frame_id, cx, cy, cz, l, w, h, yaw for earlier
+    # frames of the gap it closed (linear interpolation), so recorders / evaluation can back-fill them.
+    gap_fills: dict[int, np.ndarray] = field(default_factory=dict)
+    # Filled by a regain that absorbed a young track: young track_id -> the regained (old) track_id.
+    merged: dict[int, int] = field(default_factory=dict)
 
     def confirmed(self) -> list[Track]:
         return [t for t in self.tracks if t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED)]

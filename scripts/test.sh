@@ -2,5 +2,5 @@
 # The default test suite: lint, then pytest (slow cases are excluded by pytest's config).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ruff check perception server dashboard tests
+ruff check .
 python -m pytest "$@"

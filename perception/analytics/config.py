@@ -1,12 +1,83 @@
-"""Configuration of the analytics stage (a section of `perception.config.CourtsideConfig`)."""
+"""Configuration of the analytics stage (a section of `perception.config.CourtsideConfig`).
+
+Defaults follow the paper (sprint > 6 m/s, "jogging" < 1 m/s as its text says) and common practice
+(gaps up to 0.5 s filled, speeds capped at 12 m/s, accelerations >= 3 m/s^2 held >= 0.5 s).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["AnalyticsConfig"]
+from perception.errors import ConfigError
+
+__all__ = ["AnalyticsConfig", "SMOOTHERS", "PRESMOOTHED_PROVIDERS"]
+
+SMOOTHERS = ("auto", "savgol", "butterworth", "kalman", "none")
+
+# Providers whose positions are already smoothed (their speed is the difference of their positions).
+PRESMOOTHED_PROVIDERS = ("hawkeye",)
 
 
 @dataclass
 class AnalyticsConfig:
     """Settings of the analytics stage; every field has a default."""
+
+    # --- smoothing (before differentiation) ---------------------------------------------------
+    smoothing: str = "auto"  # "auto" (none for presmoothed providers, else savgol) | savgol | butterworth |
+    #                          kalman | none
+    window_s: float = 1.3  # sliding window of savgol / kalman; the live engine lags by half of it
+    savgol_order: int = 3  # polynomial order of the Savitzky-Golay fit
+    butter_cutoff_hz: float = 1.0  # Butterworth low-pass cut-off (zero-phase, i.e. filtfilt); floodlight's
+    butter_order: int = 3  # default order and cut-off
+    butter_window_s: float = 3.0  # the Butterworth window (its impulse response is long: lag 1.5 s)
+    kalman_accel_std: float = 3.0  # constant-velocity model: white acceleration noise, m/s^2
+    kalman_meas_std_m: float = 0.05  # position measurement noise, m
+    # --- gaps and limits ----------------------------------------------------------------------
+    rate_hz: float = 10.0  # nominal sample rate of live input (batch input: measured from the data)
+    max_gap_s: float = 0.5  # gaps up to this long are filled linearly; longer ones end a segment
+    speed_cap_mps: float = 12.0  # interval speeds above this are clipped (tracking glitches)
+    # --- efforts ------------------------------------------------------------------------------
+    sprint_mps: float = 6.0  # paper: sprint > 6 m/s
+    sprint_min_s: float = 1.0  # minimum dwell above the threshold for a sprint to count
+    jog_band_mps: tuple[float, float] = (0.0, 1.0)  # paper's text: jogging < 1 m/s (lo <= v < hi)
+    top_speed_hold_s: float = 1.0  # top speed is measured over windows of this length
+    top_speed_rule: str = "mean"  # "mean": best mean speed over the window | "min": best speed held throughout
+    accel_mps2: float = 3.0  # acceleration / deceleration threshold
+    accel_min_s: float = 0.5  # minimum dwell of an acceleration / deceleration
+    zone_edges_mps: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 5.5, 7.0)  # lower edges; last zone open
+    # --- heatmap ------------------------------------------------------------------------------
+    heatmap_bin_m: float = 1.0  # square bins on the court / pitch grid
+
+    def __post_init__(self) -> None:
+        if self.smoothing not in SMOOTHERS:
+            raise ConfigError("analytics.smoothing", f"unknown smoother {self.smoothing!r}; one of {SMOOTHERS}")
+        positive = ("window_s", "butter_window_s", "rate_hz", "max_gap_s", "speed_cap_mps", "sprint_mps", "heatmap_bin_m",
+                    "butter_cutoff_hz", "kalman_accel_std", "kalman_meas_std_m", "accel_mps2")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"analytics.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        for name in ("sprint_min_s", "top_speed_hold_s", "accel_min_s"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"analytics.{name}", f"must be >= 0, got {getattr(self, name)!r}")
+        if self.top_speed_rule not in ("mean", "min"):
+            raise ConfigError("analytics.top_speed_rule", f"'mean' or 'min', got {self.top_speed_rule!r}")
+        if self.savgol_order < 0 or self.butter_order < 1:
+            raise ConfigError("analytics.savgol_order", "savgol_order >= 0 and butter_order >= 1 required")
+        lo, hi = self.jog_band_mps
+        if not lo < hi:
+            raise ConfigError("analytics.jog_band_mps", f"needs lo < hi, got {self.jog_band_mps!r}")
+        edges = tuple(self.zone_edges_mps)
+        if not edges or edges[0] != 0.0 or any(b <= a for a, b in zip(edges, edges[1:], strict=False)):
+            raise ConfigError("analytics.zone_edges_mps", f"must start at 0 and increase, got {edges!r}")
+
+    def resolved_smoothing(self, provider: str | None) -> str:
+        """The smoother to use for data from ``provider`` ("auto" resolved)."""
+        if self.smoothing != "auto":
+            return self.smoothing
+        return "none" if (provider or "").lower() in PRESMOOTHED_PROVIDERS else "savgol"
+
+    def zone_names(self) -> list[str]:
+        """Names of the speed zones, e.g. "0-1", ..., "7+" (m/s)."""
+        e = list(self.zone_edges_mps)
+        fmt = [f"{v:g}" for v in e]
+        return [f"{fmt[i]}-{fmt[i + 1]}" for i in range(len(e) - 1)] + [f"{fmt[-1]}+"]

@@ -1,12 +1,108 @@
-"""Configuration of the detection stage (a section of `perception.config.CourtsideConfig`)."""
+"""Configuration of the detection stage (a section of `perception.config.CourtsideConfig`).
+
+Two detectors share this section: the geometric one (``detector: geometric``, no weights) and the
+multimodal BEV network (``detector: bev``, needs a checkpoint). Every field has a default; the YAML loader
+refuses unknown keys.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-__all__ = ["DetectionConfig"]
+__all__ = ["DetectionConfig", "GeometricConfig", "BevConfig", "BevTrainConfig"]
+
+
+@dataclass
+class GeometricConfig:
+    """Settings of the geometric detector (`perception.detection.geometric`)."""
+
+    # region of interest: the court grown by this margin (m); clusters whose centre is outside never
+    # become players. "auto" uses the court only when the fitted floor is at z ~ 0 (a court-frame cloud);
+    # "court" always; "none" keeps the whole cloud (e.g. an already cropped recording in its own frame).
+    margin_m: float = 1.0
+    roi: str = "auto"
+    roi_pad_m: float = 0.6  # extra band clustered beyond the margin, so a body on the edge is judged whole
+    z_max_m: float = 2.85  # points higher than this above the floor are dropped (backboards, rims)
+    # floor: robust plane fit z = a x + b y + c
+    floor_band_m: float = 0.25  # initial band around the floor mode used for the fit
+    floor_iterations: int = 4
+    floor_sample: int = 8000  # points used for the fit (random subset of the low points)
+    floor_clear_m: float = 0.12  # points lower than this above the plane are floor
+    max_tilt_deg: float = 5.0  # a fit steeper than this is refused (flat floor assumed)
+    # bird's-eye grid and clustering
+    cell_m: float = 0.1
+    close_cells: int = 1  # binary closing radius (cells) before connected components
+    min_points: int = 25  # fewer points in a cluster: noise, not a person
+    # splitting touching players: peaks of the smoothed upper-body density
+    upper_min_m: float = 0.9  # points above this height form the upper-body density map
+    peak_sigma_m: float = 0.12  # Gaussian smoothing of the density map
+    peak_min_sep_m: float = 0.32  # two peaks closer than this are one person
+    peak_rel: float = 0.3  # a peak weaker than this fraction of its cluster's strongest is dropped
+    peak_min_points: int = 12  # a person needs at least this many upper-body points
+    refine_iterations: int = 2  # k-means steps refining the peak -> point assignment
+    split_extent_m: float = 0.9  # upper body (3-97 %) longer than this along its major axis: two people
+    split_three_m: float = 1.5  # ... longer than this: three people
+    split_min_sep_m: float = 0.3  # ... unless the two halves' centres are closer than this
+    merge_sep_m: float = 0.45  # parts of two different splits closer than this may be one person
+    # rejection of non-human clusters
+    min_top_m: float = 0.95  # the highest point of a person is at least this high (crouching)
+    max_top_m: float = 3.2
+    min_body_m: float = 1.0  # a person's points span at least this height (crouching; jumping people too)
+    min_extent_m: float = 0.22  # BEV major extent below this: a post or pole
+    max_extent_m: float = 1.6  # BEV major extent above this after splitting: not one person
+    post_clear_m: float = 0.25  # points within this radius of a known court post are dropped
+    # output
+    min_box_m: float = 0.4  # boxes are at least this long and wide
+    occlusion_iou: float = 0.3  # 2D overlap with a nearer box above this -> the view is invalid
+    occlusion_measure: str = "iou"  # "iou" (2D IoU) | "cover" (fraction of the farther box covered)
+    keep_points: bool = False  # attach each detection's points to Detections.points
+
+
+@dataclass
+class BevConfig:
+    """Shape of the multimodal BEV network (`perception.detection.bev`); stored in its checkpoint."""
+
+    voxel_m: float = 0.2  # pillar size on the ground grid
+    x_range: tuple[float, float] = (-15.2, 15.2)  # court frame, metres (court + margin)
+    y_range: tuple[float, float] = (-8.8, 8.8)
+    z_range: tuple[float, float] = (-0.3, 3.0)
+    max_points_per_pillar: int = 24
+    pillar_channels: int = 16
+    backbone_channels: tuple[int, ...] = (16, 32, 64)  # per scale (strides 1, 2, 4); the small CPU config
+    up_channels: int = 16  # each deconvolved scale
+    image_branch: bool = True
+    image_channels: int = 8  # channels of each view's feature map projected to BEV
+    image_width: tuple[int, ...] = (16, 24, 32, 48)  # ResNet-18-style stage widths (small config)
+    image_size: tuple[int, int] = (96, 72)  # (W, H) the views are resized to before the CNN
+    max_views: int = 4
+    head: str = "center"  # centre-based head (see docs/detection.md)
+    score_threshold: float = 0.3  # tuned on the training split's validation frames (best F1)
+    nms_radius_m: float = 0.35
+
+
+@dataclass
+class BevTrainConfig:
+    """Training settings of `courtside train detector`."""
+
+    epochs: int = 6
+    batch_size: int = 4
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    val_fraction: float = 0.15
+    threads: int = 1  # 2 threads on a shared, loaded 2-core machine ran 8x slower (OpenMP contention)
+    seed: int = 0
+    focal_alpha: float = 0.25
+    focal_gamma: float = 2.0
+    box_weight: float = 1.0
+    dir_weight: float = 0.2
 
 
 @dataclass
 class DetectionConfig:
     """Settings of the detection stage; every field has a default."""
+
+    detector: str = "geometric"  # "geometric" | "bev"
+    checkpoint: str = ""  # BEV network checkpoint ("" = the shipped one)
+    geometric: GeometricConfig = field(default_factory=GeometricConfig)
+    bev: BevConfig = field(default_factory=BevConfig)
+    train: BevTrainConfig = field(default_factory=BevTrainConfig)

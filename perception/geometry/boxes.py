@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["box_corners", "bev_polygon", "polygon_area", "convex_intersection_area", "iou3d",
-           "diou3d", "iou3d_matrix", "diou3d_matrix"]
+           "diou3d", "iou3d_matrix", "diou3d_matrix", "iou3d_pairs", "diou3d_pairs"]
 
 
 def bev_polygon(box: np.ndarray) -> np.ndarray:
@@ -104,14 +104,96 @@ def diou3d(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def iou3d_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pairwise 3D IoU, (N, M)."""
+    """Pairwise 3D IoU, (N, M) (vectorised; equal to ``iou3d`` per pair up to float rounding)."""
     a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
-    out = np.zeros((len(a), len(b)))
-    for i in range(len(a)):
-        for j in range(len(b)):
-            out[i, j] = iou3d(a[i], b[j])
+    ii, jj = np.meshgrid(np.arange(len(a)), np.arange(len(b)), indexing="ij")
+    return iou3d_pairs(a[ii.ravel()], b[jj.ravel()]).reshape(len(a), len(b))
+
+
+_NEXT4 = np.array([1, 2, 3, 0])  # the next corner of a quad
+
+
+def _bev_corners_batch(b: np.ndarray) -> np.ndarray:
+    """Footprints of many boxes, (K, 4, 2) counter-clockwise (the same order as ``bev_polygon``)."""
+    c, s = np.cos(b[:, 6]), np.sin(b[:, 6])
+    sx = np.array([-1, 1, 1, -1]) * 0.5
+    sy = np.array([-1, -1, 1, 1]) * 0.5
+    lx = sx[None] * b[:, 3:4]
+    ly = sy[None] * b[:, 4:5]
+    return np.stack([b[:, 0:1] + c[:, None] * lx - s[:, None] * ly,
+                     b[:, 1:2] + s[:, None] * lx + c[:, None] * ly], axis=2)
+
+
+def _inside_batch(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Which points p (K, P, 2) lie inside (or on) the convex ccw quads poly (K, 4, 2), (K, P)."""
+    e0 = poly
+    ex = (poly[:, _NEXT4] - e0)[:, None, :, :]
+    rel = p[:, :, None, :] - e0[:, None, :, :]
+    cross = ex[..., 0] * rel[..., 1] - ex[..., 1] * rel[..., 0]
+    return np.all(cross >= 0, axis=2)
+
+
+def _bev_intersection_pairs(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """Intersection areas of paired convex quads (K, 4, 2): the polygon of the corners of each inside the
+    other and the edge crossings, ordered by angle about their mean (shoelace), (K,)."""
+    k = len(pa)
+    a0, b0 = pa, pb
+    da = (pa[:, _NEXT4] - a0)[:, :, None, :]
+    db = (pb[:, _NEXT4] - b0)[:, None, :, :]
+    den = da[..., 0] * db[..., 1] - da[..., 1] * db[..., 0]
+    w = b0[:, None, :, :] - a0[:, :, None, :]
+    ok_den = np.abs(den) > 1e-15
+    sden = np.where(ok_den, den, 1.0)
+    t = (w[..., 0] * db[..., 1] - w[..., 1] * db[..., 0]) / sden
+    u = (w[..., 0] * da[..., 1] - w[..., 1] * da[..., 0]) / sden
+    ok_e = ok_den & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    pts_e = a0[:, :, None, :] + t[..., None] * da
+    pts = np.concatenate([pa, pb, pts_e.reshape(k, 16, 2)], axis=1)
+    ok = np.concatenate([_inside_batch(pa, pb), _inside_batch(pb, pa), ok_e.reshape(k, 16)], axis=1)
+    pts = np.where(ok[..., None], pts, 0.0)
+    n = ok.sum(axis=1)
+    cen = pts.sum(axis=1) / np.maximum(n, 1)[:, None]
+    ang = np.where(ok, np.arctan2(pts[..., 1] - cen[:, None, 1], pts[..., 0] - cen[:, None, 0]), np.inf)
+    order = np.argsort(ang, axis=1)
+    sp = np.take_along_axis(pts, order[..., None], axis=1)
+    sok = np.take_along_axis(ok, order, axis=1)
+    sp = np.where(sok[..., None], sp, sp[:, 0:1, :])  # unused slots repeat the first point: zero area
+    nx = np.roll(sp, -1, axis=1)
+    area = 0.5 * np.abs(np.sum(sp[..., 0] * nx[..., 1] - sp[..., 1] * nx[..., 0], axis=1))
+    return np.where(n >= 3, area, 0.0)
+
+
+def iou3d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """3D IoU of paired boxes a[k], b[k] (K, 7), (K,) (vectorised ``iou3d``)."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
+    out = np.zeros(len(a))
+    zo = np.minimum(a[:, 2] + a[:, 5] / 2, b[:, 2] + b[:, 5] / 2) - np.maximum(a[:, 2] - a[:, 5] / 2,
+                                                                             b[:, 2] - b[:, 5] / 2)
+    ra = 0.5 * np.hypot(a[:, 3], a[:, 4])
+    rb = 0.5 * np.hypot(b[:, 3], b[:, 4])
+    cand = np.nonzero((zo > 0) & (np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1]) < ra + rb))[0]
+    if len(cand) == 0:
+        return out
+    a, b = a[cand], b[cand]
+    inter = _bev_intersection_pairs(_bev_corners_batch(a), _bev_corners_batch(b)) * zo[cand]
+    union = a[:, 3] * a[:, 4] * a[:, 5] + b[:, 3] * b[:, 4] * b[:, 5] - inter
+    out[cand] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
     return out
+
+
+def diou3d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The DIoU affinity G of paired boxes a[k], b[k] (K, 7), (K,) in [0, 1]."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
+    if len(a) == 0:
+        return np.zeros(0)
+    d = _corners_batch(a)[:, :, None, :] - _corners_batch(b)[:, None, :, :]  # K, 8, 8, 3
+    rho_d = np.max(np.einsum("kijx,kijx->kij", d, d), axis=(1, 2))
+    rho_c = np.sum((a[:, :3] - b[:, :3]) ** 2, axis=-1)
+    pen = np.where(rho_d > 0, rho_c / np.where(rho_d > 0, rho_d, 1.0), 0.0)
+    return np.clip(0.5 * (iou3d_pairs(a, b) - pen + 1.0), 0.0, 1.0)
 
 
 def _corners_batch(boxes: np.ndarray) -> np.ndarray:
@@ -135,11 +217,5 @@ def diou3d_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
     if len(a) == 0 or len(b) == 0:
         return np.zeros((len(a), len(b)))
-    ca, cb = _corners_batch(a), _corners_batch(b)
-    d = ca[:, None, :, None, :] - cb[None, :, None, :, :]  # N, M, 8, 8, 3
-    rho_d = np.max(np.sum(d * d, axis=-1), axis=(2, 3))
-    rho_c = np.sum((a[:, None, :3] - b[None, :, :3]) ** 2, axis=-1)
-    iou = iou3d_matrix(a, b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pen = np.where(rho_d > 0, rho_c / rho_d, 0.0)
-    return np.clip(0.5 * (iou - pen + 1.0), 0.0, 1.0)
+    ii, jj = np.meshgrid(np.arange(len(a)), np.arange(len(b)), indexing="ij")
+    return diou3d_pairs(a[ii.ravel()], b[jj.ravel()]).reshape(len(a), len(b))

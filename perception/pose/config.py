@@ -1,12 +1,107 @@
-"""Configuration of the pose stage (a section of `perception.config.CourtsideConfig`)."""
+"""Configuration of the pose stage (a section of `perception.config.CourtsideConfig`).
+
+Three estimators share it: ``triangulation`` (no weights), and the PointVoxel network in its ``full``
+(3D V2V-style convolutions) and ``fast`` (Faster-VoxelPose-style plane projections + 2D convolutions)
+variants. The network shape (``NetConfig``) is stored inside every checkpoint; a checkpoint's own shape
+wins over the YAML one. Every field has a default; the YAML loader refuses unknown keys.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-__all__ = ["PoseConfig"]
+from perception.errors import ConfigError
+
+__all__ = ["PoseConfig", "NetConfig", "PriorConfig", "UnsupConfig", "TriangulationConfig", "PRIOR_PRESETS"]
+
+
+@dataclass
+class NetConfig:
+    """Shape of a PointVoxel network (stored in its checkpoint)."""
+
+    variant: str = "full"  # "full" (3D convs) | "fast" (three plane projections, 2D convs)
+    mode: str = "both"  # "points" | "heatmaps" | "both" (the paper's Table-4 rows)
+    resolution: int = 32  # R: voxels per cube edge (the paper: 64)
+    cube_m: float = 2.0  # cube edge (m), centred on the middle of the player's point bounding box
+    channels: tuple[int, ...] = (8, 16, 32, 48)  # widths of the encoder levels (full res, /2, /4, /8)
+    front_kernel: int = 3  # the front convolution (V2V: 7; 3 on this CPU)
+    stem_stride: int = 2  # the front convolution's stride: 2 works at R/2 inside, 1 = V2V's full resolution
+    fusion_channels: int = 32  # width of the fusion net
+    beta: float = 100.0  # soft-argmax sharpness: softmax(beta * V)
+    sigma_m: float = 0.06  # 2D Gaussian heatmap sigma, metres at the player's depth
+    crop_px: int = 48  # per-view heatmap crop (pixels a side) that back-projection samples
+    heat_skip: bool = True  # add the back-projected heatmaps to the output logits (the net learns a residual)
+
+    def validate(self, where: str = "pose.net") -> None:
+        """Raises ConfigError naming the first bad field."""
+        if self.variant not in ("full", "fast"):
+            raise ConfigError(f"{where}.variant", f"must be 'full' or 'fast', got '{self.variant}'")
+        if self.mode not in ("points", "heatmaps", "both"):
+            raise ConfigError(f"{where}.mode", f"must be points, heatmaps or both, got '{self.mode}'")
+        if self.resolution < 8 or self.resolution % 8:
+            raise ConfigError(f"{where}.resolution", f"must be a multiple of 8, >= 8, got {self.resolution}")
+        if len(self.channels) != 4 or min(self.channels) < 1:
+            raise ConfigError(f"{where}.channels", f"needs 4 positive widths, got {self.channels}")
+        if self.stem_stride not in (1, 2):
+            raise ConfigError(f"{where}.stem_stride", f"must be 1 or 2, got {self.stem_stride}")
+        if not self.cube_m > 0:
+            raise ConfigError(f"{where}.cube_m", f"must be > 0, got {self.cube_m}")
+
+
+@dataclass
+class PriorConfig:
+    """The skeleton prior: bone length range, left/right symmetry, angle (nose in front, knees forward)."""
+
+    l_min_m: float = 0.05  # paper text (released code: 0.1)
+    l_max_m: float = 0.7
+    w_length: float = 1.0
+    w_symmetry: float = 1.0
+    w_angle: float = 1.0
+    knee_margin_m: float = 0.02  # a knee may sit this far behind the hip-ankle line (straight legs)
+
+
+# the two published value sets: paper text (default) and the released LiCamPose code
+PRIOR_PRESETS = {"text": {"w2d": 0.02, "l_min_m": 0.05}, "code": {"w2d": 0.1, "l_min_m": 0.1}}
+
+
+@dataclass
+class UnsupConfig:
+    """Unsupervised adaptation: L = w2d L2D + w3d 1[H < lambda] L3D + wprior Lprior."""
+
+    w2d: float = 0.02  # paper text (released code: 0.1)
+    w3d: float = 1.0
+    wprior: float = 10.0
+    entropy_lambda: float = 6.0  # H < lambda -> the prediction becomes the sample's pseudo 3D label
+    use_entropy: bool = True  # ablation switch: the gated pseudo-3D term
+    use_prior: bool = True  # ablation switch: the prior term
+    preset: str = "text"  # "text" | "code": the w2d / l_min values of PRIOR_PRESETS
+
+
+@dataclass
+class TriangulationConfig:
+    """Confidence-weighted DLT with RANSAC over view subsets."""
+
+    min_confidence: float = 0.2  # 2D joints below this are not used
+    inlier_px: float = 0.06  # reprojection inlier threshold, fraction of the person's image height
+    min_views: int = 2
 
 
 @dataclass
 class PoseConfig:
     """Settings of the pose stage; every field has a default."""
+
+    estimator: str = "auto"  # "auto" (network when a checkpoint is given, else triangulation) | "triangulation"
+    checkpoint: str = ""  # a PointVoxel checkpoint; empty -> the shipped one for the variant, else triangulation
+    net: NetConfig = field(default_factory=NetConfig)
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    unsup: UnsupConfig = field(default_factory=UnsupConfig)
+    triangulation: TriangulationConfig = field(default_factory=TriangulationConfig)
+    # per-player point crop around the track box (when the detector attached no points)
+    crop_margin_m: float = 0.2  # grown around the box footprint
+    floor_clear_m: float = 0.08  # points lower than this are floor
+    max_points: int = 1024  # random subsample above this
+    # 2D pose -> track association (perception.pose.association): centre distance and height ratio
+    assoc_min_affinity: float = 0.3  # weakest accepted affinity of a 2D pose to a projected track box
+    batch_size: int = 16  # players per network forward
+    threads: int = 2  # torch threads at run time
+    profile_min_frames: int = 5  # frames of history before a body profile is published

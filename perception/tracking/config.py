@@ -1,12 +1,108 @@
-"""Configuration of the tracking stage (a section of `perception.config.CourtsideConfig`)."""
+"""Configuration of the tracking stage (a section of `perception.config.CourtsideConfig`).
+
+The paper's Table-1 switches are plain fields (``affinity``, ``regain``, ``regain_geometry``); the named
+ablations in ``ABLATIONS`` set them.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
-__all__ = ["TrackingConfig"]
+from perception.errors import ConfigError
+
+__all__ = ["TrackingConfig", "ABLATIONS", "ablation_config"]
 
 
 @dataclass
 class TrackingConfig:
     """Settings of the tracking stage; every field has a default."""
+
+    # --- Table-1 switches ---------------------------------------------------------------------
+    affinity: str = "2d+3d"  # "3d" (DIoU only) | "2d" (appearance only) | "2d+3d" (alpha-fused)
+    regain: bool = True  # keep lost tracks and regain them from unmatched detections
+    regain_geometry: bool = True  # the regain module's edge / local-radius / player-count constraints
+    # --- association --------------------------------------------------------------------------
+    alpha: float = 0.5  # S = alpha * S_ge + (1 - alpha) * S_ap
+    match_threshold: float = 0.35  # minimum DIoU of a match (appearance-only: minimum S_ap)
+    gate_m: float = 1.6  # maximum BEV distance predicted track -> detection for a match
+    gate_growth_mps: float = 1.0  # the gate grows by this per second without a match (lost tracks)
+    min_score: float = 0.0  # detections below this score are ignored
+    # --- motion model -------------------------------------------------------------------------
+    motion: str = "cv"  # "cv" constant velocity | "ca" constant acceleration
+    process_noise: float = 6.0  # white-noise acceleration (cv) / jerk (ca) spectral density, m^2/s^3
+    measurement_noise_m: float = 0.08  # std of a detection centre
+    # --- lifecycle ----------------------------------------------------------------------------
+    birth_hits: int = 2  # matched frames before a track is confirmed
+    tentative_max_misses: int = 1  # a tentative track dies after this many misses
+    lost_max_s: float = 60.0  # a lost (in-field) track is dropped after this long
+    left_max_s: float = 120.0  # a track seen leaving is kept this long for regain across its edge
+    predict_lost_s: float = 1.0  # a lost track's filter extrapolates at most this long, then it stays put
+    # --- appearance ---------------------------------------------------------------------------
+    encoder: str = "histogram"  # "histogram" | "cnn" | "none" (features may also come in Detections)
+    cnn_weights: str = ""  # checkpoint path; "" = the shipped perception/tracking/weights/reid.pt
+    bank_size: int = 16  # K: features kept per track
+    bank_frames: int = 60  # l: features older than this many frames are forgotten
+    top_k: int = 3  # top-k cosine similarities per view, averaged
+    appearance_floor: float = 0.6  # the cosine mapped to S_ap = 0 (S_ap is linear from here to cosine 1)
+    appearance_center_rate: float = 0.0  # > 0: subtract a running mean feature (this update rate per frame)
+    # --- regain -------------------------------------------------------------------------------
+    regain_threshold: float = 0.55  # score above which a detection takes a lost track's id
+    regain_radius_m: float = 1.0  # local radius right after a loss inside the field
+    regain_radius_growth_mps: float = 2.5  # radius growth per second lost
+    regain_radius_max_m: float = 15.0
+    edge_margin_m: float = 1.5  # lost within this of an edge (or outside) while moving out -> "left"
+    entry_margin_m: float = 2.0  # a detection within this of an edge (or outside) may enter across it
+    exit_radius_m: float = 0.0  # > 0: a left track may also come back across another edge this near its exit
+    count_radius_m: float = 2.5  # area for the player-count consistency check
+    interpolate_gaps: bool = True  # fill the frames of a regained in-field gap by linear interpolation
+    interpolate_max_s: float = 1.5  # ... when the gap is at most this long
+
+    def validate(self) -> TrackingConfig:
+        """Check ranges and choices.
+
+        Returns:
+            self.
+
+        Raises:
+            ConfigError: naming the field and the reason.
+        """
+        if self.affinity not in ("3d", "2d", "2d+3d"):
+            raise ConfigError("tracking.affinity", f"'{self.affinity}' is not one of 3d, 2d, 2d+3d")
+        if self.motion not in ("cv", "ca"):
+            raise ConfigError("tracking.motion", f"'{self.motion}' is not one of cv, ca")
+        if self.encoder not in ("histogram", "cnn", "none"):
+            raise ConfigError("tracking.encoder", f"'{self.encoder}' is not one of histogram, cnn, none")
+        if not -1.0 <= self.appearance_floor < 1.0:
+            raise ConfigError("tracking.appearance_floor", f"{self.appearance_floor} is outside [-1, 1)")
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ConfigError("tracking.alpha", f"{self.alpha} is outside [0, 1]")
+        for name in ("bank_size", "bank_frames", "top_k", "birth_hits"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
+        for name in ("gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"tracking.{name}", f"must be > 0, got {getattr(self, name)}")
+        return self
+
+
+# The paper's Table 1 rows, in order.
+ABLATIONS: dict[str, dict] = {
+    "3d": {"affinity": "3d", "regain": False, "regain_geometry": False, "encoder": "none"},
+    "2d": {"affinity": "2d", "regain": False, "regain_geometry": False},
+    "2d+3d": {"affinity": "2d+3d", "regain": False, "regain_geometry": False},
+    "2d+3d+regain": {"affinity": "2d+3d", "regain": True, "regain_geometry": False},
+    "full": {"affinity": "2d+3d", "regain": True, "regain_geometry": True},
+}
+
+
+def ablation_config(name: str, base: TrackingConfig | None = None) -> TrackingConfig:
+    """The config of a named ablation (a row of Table 1) on top of ``base``.
+
+    Raises:
+        ConfigError: for an unknown ablation name.
+    """
+    if name not in ABLATIONS:
+        raise ConfigError("ablation", f"unknown ablation '{name}'; known: {', '.join(ABLATIONS)}")
+    base = base or TrackingConfig()
+    return dataclasses.replace(base, **ABLATIONS[name]).validate()

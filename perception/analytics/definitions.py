@@ -1,0 +1,69 @@
+"""What each statistic means, shared by the live engine and the batch path.
+
+A player's samples are cut into *segments* (a gap longer than ``max_gap_s`` or a new period ends one;
+shorter gaps are filled by linear interpolation on the frame clock). Positions are smoothed per segment
+(`perception.analytics.smoothing`). Between consecutive smoothed samples ``i - 1, i`` of a segment is an
+*interval* with::
+
+    dt_i = t_i - t_{i-1}    ds_i = |s_i - s_{i-1}|    v_i = ds_i / dt_i   (v capped at speed_cap, ds = v dt)
+    a_i  = (v_i - v_{i-1}) / dt_i                       (defined from the second interval of a segment)
+
+An interval *counts* when its end sample is on the field. Over counted intervals:
+
+- playing time = sum dt; distance = sum ds; mean speed = distance / playing time; m/min = 60 x that.
+- speed zone z (edges e_z <= v < e_{z+1}): time and distance; jog time: jog_lo <= v < jog_hi.
+- sprint: a run of consecutive counted intervals with v > sprint_mps lasting >= sprint_min_s; its time
+  and distance count in full and it counts once.
+- acceleration / deceleration: a run with a >= accel_mps2 (a <= -accel_mps2) lasting >= accel_min_s.
+- top speed: over every K consecutive counted intervals (K = round(top_speed_hold_s x rate), at least 1)
+  take the mean of v (rule "mean", the default: the best 1-s average speed) or the min of v (rule
+  "min": the highest speed held throughout); the top speed is the highest such value, 0 when no
+  window exists. (On Hawk-Eye data "mean" over 1 s tracked the provider's own top speed within
+  0.12 m/s after 10 Hz + 5 cm noise; "min" over 0.5 s was off by up to 0.35 m/s.)
+- heatmap: dt added to the grid bin of s_i (bins of heatmap_bin_m from -L/2, -W/2; points outside
+  the field go to the edge bin), so its mass equals the playing time; mean position: dt-weighted mean of s_i.
+- current speed: v of the last counted interval.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["EPS_S", "hold_intervals", "Grid"]
+
+EPS_S = 1e-6  # tolerance on dwell comparisons (10 x 0.1 s sums to 0.9999999...)
+
+
+def hold_intervals(hold_s: float, rate_hz: float) -> int:
+    """K, the number of consecutive intervals a top speed must be held."""
+    return max(1, int(round(hold_s * rate_hz)))
+
+
+class Grid:
+    """The heatmap grid over a field of ``length`` x ``width`` metres centred on the origin."""
+
+    def __init__(self, length: float, width: float, bin_m: float):
+        self.length = float(length)
+        self.width = float(width)
+        self.bin_m = float(bin_m)
+        self.nx = max(1, int(math.ceil(self.length / self.bin_m - 1e-9)))
+        self.ny = max(1, int(math.ceil(self.width / self.bin_m - 1e-9)))
+        self.hl = self.length / 2.0
+        self.hw = self.width / 2.0
+
+    def index(self, x: float, y: float) -> tuple[int, int]:
+        """The bin of one point (clipped into the grid)."""
+        ix = min(max(math.floor((x + self.hl) / self.bin_m), 0), self.nx - 1)
+        iy = min(max(math.floor((y + self.hw) / self.bin_m), 0), self.ny - 1)
+        return ix, iy
+
+    def indices(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bins of (N, 2) points (clipped into the grid)."""
+        ix = np.clip(np.floor((xy[:, 0] + self.hl) / self.bin_m), 0, self.nx - 1).astype(np.int64)
+        iy = np.clip(np.floor((xy[:, 1] + self.hw) / self.bin_m), 0, self.ny - 1).astype(np.int64)
+        return ix, iy
+
+    def empty(self) -> np.ndarray:
+        return np.zeros((self.nx, self.ny))

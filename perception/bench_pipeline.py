@@ -1,0 +1,71 @@
+"""`courtside bench pipeline`: the whole perception loop's speed on simulated frames.
+
+The frames are simulated first (not timed), then detection + tracking + pose + stats run on them one by one;
+the result is per-stage milliseconds (mean, p50, p99) and end-to-end frames per second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rig", default="basketball-4", help="rig preset or YAML file (default basketball-4)")
+    p.add_argument("--players", type=int, default=10, help="players on the court (default 10)")
+    p.add_argument("--frames", type=int, default=50, help="frames to time (default 50)")
+    p.add_argument("--warmup", type=int, default=5, help="untimed frames first (default 5)")
+    p.add_argument("--seed", type=int, default=11, help="simulator seed (default 11)")
+    p.add_argument("--image-scale", type=float, default=0.5, help="camera image scale (default 0.5)")
+    p.add_argument("--detector", default="geometric", help="geometric | bev (default geometric)")
+    p.add_argument("--pose", default="fast", help="none | triangulation | fast | full (default fast)")
+    p.add_argument("--no-appearance", action="store_true", help="track on geometry only")
+    p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from perception.pipeline import Pipeline, PipelineOptions
+    from perception.sim import SimConfig, Simulator
+
+    torch.set_num_threads(args.threads)
+    n = args.frames + args.warmup
+    sim = Simulator(SimConfig(rig=args.rig, players=args.players, seconds=n / 10.0 + 0.05, seed=args.seed,
+                              image_scale=args.image_scale, render_images=True, pose2d=True))
+    frames = []
+    for i, (frame, _gt) in enumerate(sim.frames()):
+        frames.append(frame)
+        print(f"\rsimulating frames {i + 1}/{n}", end="", file=sys.stderr)
+        if len(frames) >= n:
+            break
+    print(file=sys.stderr)
+    pose = None if args.pose == "none" else args.pose
+    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
+                                                                appearance=not args.no_appearance))
+    for f in frames[: args.warmup]:
+        pipe.step(f)
+    pipe.timers = type(pipe.timers)()
+    t0 = time.perf_counter()
+    for i, f in enumerate(frames[args.warmup:]):
+        pipe.step(f)
+        print(f"\rperception frames {i + 1}/{args.frames}", end="", file=sys.stderr)
+    wall = time.perf_counter() - t0
+    print(file=sys.stderr)
+    result = {
+        "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
+        "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
+        "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
+        "stages_ms": pipe.timers.summary(),
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        st = " ".join(f"{k}={v['mean_ms']:.1f}ms" for k, v in result["stages_ms"].items())
+        print(f"pipeline: {result['frames_per_s']:.1f} frames/s ({st})")
+    return 0

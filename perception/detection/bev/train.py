@@ -1,0 +1,225 @@
+"""`courtside train detector`: train the multimodal BEV network on simulator sequences.
+
+    courtside simulate --rig basketball-4 --players 10 --seconds 30 --seed 101 --image-scale 0.1 \
+        --no-pose2d --out /tmp/bev/s101
+    courtside train detector --data /tmp/bev/s101 /tmp/bev/s102 --out bev.pt --epochs 8
+
+Frames are read once into memory (points above the floor, views resized). The last ``val_fraction`` of
+each sequence is the validation split (the end of a sequence, so neighbouring frames do not leak). After
+every epoch the validation loss, recall and precision at 0.5 m are printed; the best weights by
+validation F1 go to ``--out`` (small: weights + config, what the detector loads) and the full training
+state (weights, optimiser, schedule, epoch, history, RNG) to ``--out`` + ``.state``: ``--resume``
+continues from it. ``--max-minutes`` stops cleanly (state saved) when the time is up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["add_arguments", "run", "validate"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """`courtside train detector` arguments."""
+    parser.add_argument("--data", nargs="+", required=True, metavar="DIR", help="simulator sequence directories")
+    parser.add_argument("--out", required=True, help="checkpoint to write (best weights); its .state file "
+                        "holds the resumable training state")
+    parser.add_argument("--resume", action="store_true", help="continue from OUT.state")
+    parser.add_argument("--config", default=None, help="a Courtside YAML config (detection.bev / detection.train)")
+    parser.add_argument("--epochs", type=int, default=None)
+    parser.add_argument("--batch-size", type=int, default=None)
+    parser.add_argument("--lr", type=float, default=None)
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default 1: see docs/detection.md)")
+    parser.add_argument("--device", default="cpu", help="cpu or cuda")
+    parser.add_argument("--limit", type=int, default=None, help="at most this many frames per directory")
+    parser.add_argument("--no-images", action="store_true", help="train the point branch only")
+    parser.add_argument("--max-minutes", type=float, default=None, help="stop (saving) after this long")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def validate(net, samples, cfg, device, batch_size: int = 4, court=None, margin: float = 1.0) -> dict:
+    """Validation loss, recall / precision / close-pair recall at 0.5 m of ``net`` on ``samples``; with a
+    ``court``, ground truth outside court + ``margin`` is ignored (as `courtside eval detection` does)."""
+    import torch
+
+    from perception.detection.bev.data import collate
+    from perception.detection.bev.head import decode
+    from perception.detection.bev.losses import detection_loss
+    from perception.evaluation.detection import match_frame
+
+    net.eval()
+    g = net.grid
+    losses, tp, n_det, n_gt, close_hit, close_n = [], 0, 0, 0, 0, 0
+    with torch.no_grad():
+        for i in range(0, len(samples), batch_size):
+            chunk = samples[i:i + batch_size]
+            b = collate(chunk, device)
+            cls, reg, dirs = net(b["points"], b["batch"], b["batch_size"], b.get("images"), b.get("view_ok"))
+            loss, _ = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"])
+            losses.append(float(loss.detach()))
+            for s, (boxes, scores) in zip(chunk, decode(cls, reg, dirs, g.x0, g.y0, g.voxel, cfg.score_threshold,
+                                                        cfg.nms_radius_m), strict=True):
+                gxy = s.gt_boxes[:, :2]
+                ign = ~court.contains(gxy, margin=margin) if court is not None else np.zeros(len(gxy), bool)
+                dm, gm, _ = match_frame(boxes[:, :2], scores, gxy, 0.5, ign)
+                tp += int((dm >= 0).sum())
+                n_det += int((dm != -2).sum())
+                n_gt += int((~ign).sum())
+                if len(gxy) > 1:
+                    gd = np.linalg.norm(gxy[:, None] - gxy[None], axis=2) + np.eye(len(gxy)) * 1e9
+                    close = (gd.min(axis=1) < 0.8) & ~ign
+                    close_n += int(close.sum())
+                    close_hit += int((gm[close] >= 0).sum())
+    net.train()
+    rec = tp / n_gt if n_gt else float("nan")
+    prec = tp / n_det if n_det else float("nan")
+    f1 = 2 * rec * prec / (rec + prec) if n_det and n_gt and rec + prec > 0 else 0.0
+    return {"loss": float(np.mean(losses)) if losses else float("nan"), "recall": rec, "precision": prec,
+            "f1": f1, "close_pair_recall": close_hit / close_n if close_n else float("nan"), "frames": len(samples)}
+
+
+def _split(origin: list[str], fraction: float) -> tuple[list[int], list[int]]:
+    """The last ``fraction`` of each directory's frames -> validation."""
+    train, val = [], []
+    for d in dict.fromkeys(origin):
+        idx = [i for i, o in enumerate(origin) if o == d]
+        n_val = max(1, int(round(len(idx) * fraction))) if len(idx) > 1 and fraction > 0 else 0
+        train += idx[: len(idx) - n_val]
+        val += idx[len(idx) - n_val:]
+    return train, val
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train; prints progress on stderr and a one-line summary (``--json``: the result on stdout)."""
+    import torch
+
+    from perception.config import load_config
+    from perception.detection.bev.data import collate, load_samples
+    from perception.detection.bev.losses import detection_loss
+    from perception.detection.bev.network import BevNet
+    from perception.errors import ConfigError
+    from perception.geometry.courts import get_court
+
+    dcfg = load_config(args.config).detection
+    cfg, tcfg = dcfg.bev, dcfg.train
+    for name in ("epochs", "batch_size", "lr", "threads"):
+        if getattr(args, name) is not None:
+            setattr(tcfg, name, getattr(args, name))
+    if args.no_images:
+        cfg.image_branch = False
+    if tcfg.epochs < 1 or tcfg.batch_size < 1:
+        raise ConfigError("detection.train", "epochs and batch_size must be >= 1")
+    torch.set_num_threads(max(1, tcfg.threads))
+    torch.manual_seed(tcfg.seed)
+    rng = np.random.default_rng(tcfg.seed)
+    out = Path(args.out)
+    state_path = out.with_name(out.name + ".state")
+    state = None
+    if args.resume:
+        if not state_path.is_file():
+            raise ConfigError("--resume", f"no training state at {state_path}")
+        state = torch.load(state_path, map_location="cpu", weights_only=False)
+        from perception.detection.bev.detector import bev_config_from_dict
+
+        cfg = bev_config_from_dict(state["config"])
+    t_start = time.perf_counter()
+    samples, origin, rig = load_samples(list(args.data), cfg, args.limit)
+    tr_idx, va_idx = _split(origin, tcfg.val_fraction)
+    print(f"train detector: {len(samples)} frames ({len(tr_idx)} train, {len(va_idx)} validation) read in "
+          f"{time.perf_counter() - t_start:.0f} s", file=sys.stderr)
+    court = get_court(rig.court)
+    device = torch.device(args.device)
+    net = BevNet(cfg, tuple(rig.cameras)).to(device)
+    n_params = sum(p.numel() for p in net.parameters())
+    opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=tcfg.weight_decay)
+    steps_per_epoch = max(1, math.ceil(len(tr_idx) / tcfg.batch_size))
+    total = steps_per_epoch * tcfg.epochs
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=tcfg.lr, total_steps=total, pct_start=0.15)
+    epoch0, history, best_f1 = 0, [], -1.0
+    if state is not None:
+        net.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        if state.get("total_steps") == total:
+            sched.load_state_dict(state["scheduler"])
+        else:  # a different epoch count: a fresh one-cycle schedule over the remaining steps
+            remaining = max(1, steps_per_epoch * (tcfg.epochs - state["epoch"]))
+            for grp in opt.param_groups:
+                grp["lr"] = tcfg.lr
+            sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=tcfg.lr, total_steps=remaining, pct_start=0.15)
+            total = remaining
+            print(f"train detector: epochs changed; a new schedule over {remaining} steps", file=sys.stderr)
+        epoch0, history, best_f1 = state["epoch"], state["history"], state["best_f1"]
+        rng = np.random.default_rng()
+        rng.bit_generator.state = state["rng"]
+        print(f"train detector: resumed at epoch {epoch0} from {state_path}", file=sys.stderr)
+    print(f"train detector: {n_params / 1e6:.2f} M parameters, image branch {cfg.image_branch}, "
+          f"{tcfg.epochs} epochs x {steps_per_epoch} steps, {tcfg.threads} threads, {device}", file=sys.stderr)
+    stopped = False
+    net.train()
+    for epoch in range(epoch0, tcfg.epochs):
+        t_ep = time.perf_counter()
+        order = rng.permutation(tr_idx)
+        parts = []
+        for step in range(steps_per_epoch):
+            chunk = [samples[i] for i in order[step * tcfg.batch_size:(step + 1) * tcfg.batch_size]]
+            if not chunk:
+                continue
+            b = collate(chunk, device)
+            cls, reg, dirs = net(b["points"], b["batch"], b["batch_size"], b.get("images"), b.get("view_ok"))
+            loss, part = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"], tcfg.focal_alpha,
+                                        tcfg.focal_gamma, tcfg.box_weight, tcfg.dir_weight)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
+            opt.step()
+            if sched.last_epoch < total - 1:
+                sched.step()
+            parts.append([float(loss.detach()), part["cls"], part["box"], part["dir"]])
+            if (step + 1) % 10 == 0 or step + 1 == steps_per_epoch:
+                m = np.mean(parts[-10:], axis=0)
+                print(f"train detector: epoch {epoch + 1}/{tcfg.epochs} step {step + 1}/{steps_per_epoch} "
+                      f"loss {m[0]:.3f} (cls {m[1]:.3f} box {m[2]:.3f} dir {m[3]:.3f}) "
+                      f"{(time.perf_counter() - t_ep) / (step + 1):.2f} s/step", file=sys.stderr, flush=True)
+            if args.max_minutes is not None and time.perf_counter() - t_start > 60 * args.max_minutes:
+                stopped = True
+                break
+        val = validate(net, [samples[i] for i in va_idx], cfg, device, court=court) if va_idx else {}
+        rec = {"epoch": epoch + 1, "train_loss": float(np.mean([p[0] for p in parts])) if parts else float("nan"),
+               "seconds": time.perf_counter() - t_ep, **{f"val_{k}": v for k, v in val.items()}}
+        history.append(rec)
+        print(f"train detector: epoch {epoch + 1} done in {rec['seconds']:.0f} s: train loss {rec['train_loss']:.3f}"
+              + (f", val loss {val['loss']:.3f} recall {val['recall']:.3f} precision {val['precision']:.3f} "
+                 f"close-pair recall {val['close_pair_recall']:.3f}" if val else ""), file=sys.stderr)
+        f1 = val.get("f1", 0.0) if val else -float(rec["train_loss"])
+        cfg_dict = asdict(cfg)
+        if f1 > best_f1 or not out.exists():
+            best_f1 = max(f1, best_f1)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            torch.save({"format": "courtside-bev", "version": 1, "config": cfg_dict,
+                        "model": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+                        "epoch": epoch + 1, "val": val, "data": [str(d) for d in args.data],
+                        "command": "courtside " + " ".join(sys.argv[1:])}, out)
+        torch.save({"config": cfg_dict, "model": net.state_dict(), "optimizer": opt.state_dict(),
+                    "scheduler": sched.state_dict(), "total_steps": total, "epoch": epoch + 1, "history": history, "best_f1": best_f1,
+                    "rng": rng.bit_generator.state}, state_path)
+        if stopped:
+            print(f"train detector: stopped after {args.max_minutes} min (resume with --resume)", file=sys.stderr)
+            break
+    result = {"out": str(out), "state": str(state_path), "parameters": n_params, "frames": len(samples),
+              "train_frames": len(tr_idx), "val_frames": len(va_idx), "epochs_done": len(history),
+              "best_val_f1": best_f1, "history": history, "minutes": (time.perf_counter() - t_start) / 60,
+              "threads": tcfg.threads, "device": str(device), "stopped_early": stopped}
+    if args.json:
+        print(json.dumps(result, indent=1, default=float))
+    last = history[-1] if history else {}
+    print(f"train detector: {len(history)} epochs in {result['minutes']:.1f} min, best val F1 {best_f1:.3f}, "
+          f"last val recall {last.get('val_recall', float('nan')):.3f} -> {out}", file=sys.stderr)
+    return 0

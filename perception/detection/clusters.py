@@ -1,0 +1,142 @@
+"""Bird's-eye clustering of what stands on the floor, and splitting of touching players.
+
+Points (already above the floor) are binned into a BEV grid of ``cell_m`` cells. Occupied cells, closed
+by ``close_cells``, form connected components (``scipy.ndimage.label``): everything that touches is one
+component. Each component is then split into people at the peaks of the smoothed density of its
+upper-body points (heights above ``upper_min_m``): heads and torsos of players in contact are separate
+peaks even when their arms, shoulders or legs touch. A peak must be the maximum within
+``peak_min_sep_m``, at least ``peak_rel`` of its component's strongest peak and carry at least
+``peak_min_points`` upper-body points nearby; every point of the component goes to its nearest peak
+(a Voronoi split in BEV), refined by a few k-means steps. No Python loop runs over points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from perception.detection.config import GeometricConfig
+
+__all__ = ["BevGrid", "Segmentation", "segment_people"]
+
+
+@dataclass(frozen=True)
+class BevGrid:
+    """An axis-aligned ground grid: cell (i, j) covers x0 + i*cell .. x0 + (i+1)*cell (same for y)."""
+
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
+
+    @staticmethod
+    def around(xmin: float, xmax: float, ymin: float, ymax: float, cell: float) -> BevGrid:
+        nx = max(1, int(np.ceil((xmax - xmin) / cell)))
+        ny = max(1, int(np.ceil((ymax - ymin) / cell)))
+        return BevGrid(float(xmin), float(ymin), float(cell), nx, ny)
+
+    def flat_index(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) points -> (N,) int64 flat cell index (points are clipped into the grid)."""
+        ix = np.clip(((xy[:, 0] - self.x0) / self.cell).astype(np.int64), 0, self.nx - 1)
+        iy = np.clip(((xy[:, 1] - self.y0) / self.cell).astype(np.int64), 0, self.ny - 1)
+        return ix * self.ny + iy
+
+    def cell_centers(self, flat: np.ndarray) -> np.ndarray:
+        """(K,) flat indices -> (K, 2) cell centres."""
+        ix, iy = np.divmod(np.asarray(flat, dtype=np.int64), self.ny)
+        return np.stack([self.x0 + (ix + 0.5) * self.cell, self.y0 + (iy + 0.5) * self.cell], axis=1)
+
+
+@dataclass
+class Segmentation:
+    """The result of `segment_people`."""
+
+    person: np.ndarray  # (N,) int64 person index per point, -1 = in no person
+    peaks: np.ndarray  # (P, 2) float64 BEV centre per person (refined peak)
+    component: np.ndarray  # (P,) int64 connected component each person came from
+    n_components: int  # components found (before splitting)
+
+
+def _disk(radius: int) -> np.ndarray:
+    r = np.arange(-radius, radius + 1)
+    return (r[:, None] ** 2 + r[None, :] ** 2) <= radius * radius + radius  # a "round" square
+
+
+def segment_people(xy: np.ndarray, height: np.ndarray, grid: BevGrid, cfg: GeometricConfig) -> Segmentation:
+    """Cluster above-floor points into people.
+
+    Args:
+        xy: (N, 2) BEV positions (court frame) of points above the floor.
+        height: (N,) height of each point above the floor (m).
+        grid: the BEV grid covering the points.
+        cfg: thresholds (cell, closing, peaks).
+
+    Returns:
+        A `Segmentation` (person index per point, peak positions).
+    """
+    n = xy.shape[0]
+    if n == 0:
+        return Segmentation(np.full(0, -1, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), 0)
+    flat = grid.flat_index(xy)
+    size = grid.nx * grid.ny
+    count = np.bincount(flat, minlength=size).reshape(grid.nx, grid.ny)
+    occ = count > 0
+    if cfg.close_cells > 0:
+        occ = ndimage.binary_dilation(occ, structure=_disk(cfg.close_cells))
+    comp, n_comp = ndimage.label(occ)
+    point_comp = comp.ravel()[flat]  # 1..n_comp
+
+    up = height >= cfg.upper_min_m
+    dens = np.bincount(flat[up], minlength=size).reshape(grid.nx, grid.ny).astype(np.float32)
+    smooth = ndimage.gaussian_filter(dens, sigma=cfg.peak_sigma_m / grid.cell, mode="constant")
+    win = 2 * int(round(cfg.peak_min_sep_m / grid.cell)) + 1
+    local_max = smooth == ndimage.maximum_filter(smooth, size=win, mode="constant")
+    near_win = 2 * int(round(0.25 / grid.cell)) + 1
+    near = ndimage.uniform_filter(dens, size=near_win, mode="constant") * float(near_win * near_win)
+    cand = local_max & (smooth > 0) & (near >= cfg.peak_min_points - 0.5) & (comp > 0)
+    pk = np.flatnonzero(cand.ravel())
+    if pk.size == 0:
+        return Segmentation(np.full(n, -1, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), n_comp)
+    val = smooth.ravel()[pk]
+    pcomp = comp.ravel()[pk]
+    # relative strength within each component
+    best = np.zeros(n_comp + 1, np.float32)
+    np.maximum.at(best, pcomp, val)
+    keep = val >= cfg.peak_rel * best[pcomp]
+    pk, val, pcomp = pk[keep], val[keep], pcomp[keep]
+    # non-maximum suppression over plateaus / near duplicates (few peaks: a small dense matrix)
+    order = np.argsort(-val, kind="stable")
+    pk, val, pcomp = pk[order], val[order], pcomp[order]
+    pxy = grid.cell_centers(pk)
+    d = np.linalg.norm(pxy[:, None, :] - pxy[None, :, :], axis=2)
+    alive = np.ones(pk.size, bool)
+    for i in range(pk.size):
+        if alive[i]:
+            alive[(d[i] < cfg.peak_min_sep_m) & (np.arange(pk.size) > i)] = False
+    pxy, pcomp = pxy[alive], pcomp[alive]
+    # assignment: nearest centre of the same component, refined k-means style (the peaks sit on the
+    # densest side of a body; the means of the assigned points move to the bodies' middles)
+    n_pk = len(pxy)
+    per_comp = np.bincount(pcomp, minlength=n_comp + 1)
+    first = np.full(n_comp + 1, -1, np.int64)
+    first[pcomp[::-1]] = np.arange(n_pk - 1, -1, -1)  # a peak of each component
+    person = np.where(per_comp[point_comp] == 1, first[point_comp], -1)
+    multi = np.flatnonzero(per_comp[point_comp] > 1)  # only these need a nearest-centre search
+    centres = pxy.copy()
+    if multi.size:
+        mxy = xy[multi]
+        same = point_comp[multi][:, None] == pcomp[None, :]
+        for _ in range(1 + max(0, cfg.refine_iterations)):
+            dist = np.linalg.norm(mxy[:, None, :] - centres[None, :, :], axis=2)
+            dist[~same] = np.inf
+            person[multi] = np.argmin(dist, axis=1)
+            cnt = np.bincount(person[multi], minlength=n_pk).astype(np.float64)
+            has = cnt > 0
+            for k in (0, 1):
+                sums = np.bincount(person[multi], weights=mxy[:, k], minlength=n_pk)
+                centres[has, k] = sums[has] / cnt[has]
+    pxy = centres
+    return Segmentation(person, pxy, pcomp.astype(np.int64), n_comp)

@@ -1,0 +1,323 @@
+"""The geometric player detector: no weights, numpy + scipy.ndimage only.
+
+Steps per frame (``GeometricDetector.step``):
+
+1. merge every node's cloud into the court frame and check it (finite, (N, >=3));
+2. fit the floor plane (`perception.detection.floor`), keep points between ``floor_clear_m`` and
+   ``z_max_m`` above it, inside the court grown by ``margin_m + roi_pad_m``, away from known posts;
+3. cluster them in a bird's-eye grid and split touching players at upper-body density peaks
+   (`perception.detection.clusters`);
+4. per person: yaw from the PCA of its BEV points, length/width from the extents along those axes, the
+   centre at the middle of the extents, height from its lowest point (the floor when it stands) to its
+   highest; reject what is not a person (too few points, too low, too thin and tall = a pole, too wide)
+   and everything whose centre is outside the court + margin (spectators, other courts);
+5. per camera, the projected 2D box and a validity flag (`perception.detection.views`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.detection.clusters import BevGrid, segment_people
+from perception.detection.config import GeometricConfig
+from perception.detection.floor import FloorPlane, fit_floor
+from perception.detection.views import project_boxes
+from perception.errors import PipelineError
+from perception.geometry.courts import Court
+from perception.types import Detections, Rig, SensorFrame
+
+__all__ = ["GeometricDetector", "check_cloud"]
+
+
+def check_cloud(frame: SensorFrame) -> np.ndarray:
+    """The frame's merged court-frame cloud, checked.
+
+    Returns:
+        (N, 4) float32 points.
+
+    Raises:
+        PipelineError: a node's cloud is not an (N, >=3) numeric array or holds NaN / inf
+            (stage 'detection', the reason names the node).
+    """
+    for node_id, pts in frame.clouds.items():
+        arr = np.asarray(pts)
+        if arr.ndim != 2 or arr.shape[1] < 3:
+            raise PipelineError("detection", f"frame {frame.frame_id}: cloud of node '{node_id}' has shape "
+                                f"{arr.shape}, expected (N, 4)")
+        if not np.issubdtype(arr.dtype, np.number):
+            raise PipelineError("detection", f"frame {frame.frame_id}: cloud of node '{node_id}' has dtype "
+                                f"{arr.dtype}, expected float32")
+        if not np.isfinite(arr[:, :3]).all():
+            bad = int((~np.isfinite(arr[:, :3])).any(axis=1).sum())
+            raise PipelineError("detection", f"frame {frame.frame_id}: cloud of node '{node_id}' has {bad} "
+                                "points with NaN or infinite coordinates")
+    # the same as frame.merged_cloud(), with one (N, 4) x (4, 4) product per node (no strided copies)
+    parts = []
+    for node_id, pts in frame.clouds.items():
+        arr = np.ascontiguousarray(pts, dtype=np.float32)
+        if arr.shape[1] < 4:
+            arr = np.c_[arr, np.zeros(len(arr), np.float32)]
+        arr = arr[:, :4]
+        if frame.clouds_in_court_frame:
+            parts.append(arr)
+            continue
+        try:
+            node = frame.rig.node(node_id)
+        except KeyError as exc:
+            raise PipelineError("detection", f"frame {frame.frame_id}: {exc.args[0]}") from None
+        m = np.eye(4, dtype=np.float32)
+        m[:3, :3] = node.rotation.T.astype(np.float32)
+        out = arr @ m
+        out[:, :3] += node.translation.astype(np.float32)
+        parts.append(out)
+    cloud = np.concatenate(parts, axis=0) if parts else np.zeros((0, 4), np.float32)
+    return cloud
+
+
+class GeometricDetector:
+    """Clusters of points standing on the floor -> 3D player boxes (see the module docstring).
+
+    Args:
+        rig: the rig (its cameras get 2D boxes).
+        court: the court (ROI and known posts).
+        config: thresholds; defaults when None.
+    """
+
+    name = "geometric"
+
+    def __init__(self, rig: Rig, court: Court, config: GeometricConfig | None = None):
+        self.rig = rig
+        self.court = court
+        self.cfg = config or GeometricConfig()
+        if self.cfg.roi not in ("auto", "court", "none"):
+            raise PipelineError("detection", f"geometric.roi must be auto, court or none, got '{self.cfg.roi}'")
+        if self.cfg.occlusion_measure not in ("iou", "cover"):
+            raise PipelineError("detection", "geometric.occlusion_measure must be iou or cover, got "
+                                f"'{self.cfg.occlusion_measure}'")
+        self.last_floor: FloorPlane | None = None  # the floor of the last frame (diagnostics)
+        self.last_n_components = 0
+
+    # ---------------------------------------------------------------------------------------------
+    def _use_court(self, floor: FloorPlane) -> bool:
+        if self.cfg.roi == "court":
+            return True
+        if self.cfg.roi == "none":
+            return False
+        return abs(floor.c) < 0.5  # a court-frame cloud has its floor at z ~ 0
+
+    def step(self, frame: SensorFrame) -> Detections:
+        """Detect the players of one frame.
+
+        Args:
+            frame: a synchronised capture (clouds in node frames, or merged with
+                ``clouds_in_court_frame``).
+
+        Returns:
+            `Detections` in the court frame with per-camera 2D boxes and validity.
+
+        Raises:
+            PipelineError: a corrupt cloud (NaN / inf, wrong shape) or no floor to be found.
+        """
+        cfg = self.cfg
+        cloud = check_cloud(frame)
+        cameras = tuple(self.rig.cameras)
+        if cloud.shape[0] < 50:
+            return self._empty(frame, cameras)
+        xyz = cloud[:, :3]
+        floor = fit_floor(xyz, band_m=cfg.floor_band_m, iterations=cfg.floor_iterations,
+                          sample=cfg.floor_sample, max_tilt_deg=cfg.max_tilt_deg, seed=frame.frame_id)
+        self.last_floor = floor
+        h = floor.height(xyz)
+        keep = (h > cfg.floor_clear_m) & (h < cfg.z_max_m)
+        use_court = self._use_court(floor)
+        if use_court:
+            lim_x = self.court.half_length + cfg.margin_m + cfg.roi_pad_m
+            lim_y = self.court.half_width + cfg.margin_m + cfg.roi_pad_m
+            keep &= (np.abs(xyz[:, 0]) <= lim_x) & (np.abs(xyz[:, 1]) <= lim_y)
+            for px, py, _z0, _z1, pr in self.court.posts:
+                keep &= (xyz[:, 0] - px) ** 2 + (xyz[:, 1] - py) ** 2 > (pr + cfg.post_clear_m) ** 2
+        idx = np.flatnonzero(keep)
+        if idx.size < cfg.min_points:
+            return self._empty(frame, cameras)
+        pts = cloud[idx]
+        ph = h[idx]
+        xy = pts[:, :2].astype(np.float64)
+        if use_court:
+            grid = BevGrid.around(-lim_x, lim_x, -lim_y, lim_y, cfg.cell_m)
+        else:
+            lo, hi = xy.min(axis=0) - 0.5, xy.max(axis=0) + 0.5
+            grid = BevGrid.around(lo[0], hi[0], lo[1], hi[1], cfg.cell_m)
+        seg = segment_people(xy, ph, grid, cfg)
+        self.last_n_components = seg.n_components
+        boxes, scores, members = self._boxes(xy, ph, floor, seg.person, len(seg.peaks))
+        if use_court and len(boxes):
+            inside = self.court.contains(boxes[:, :2], margin=cfg.margin_m)
+            boxes, scores = boxes[inside], scores[inside]
+            members = [m for m, ok in zip(members, inside, strict=True) if ok]
+        order = np.argsort(-scores, kind="stable")
+        boxes, scores = boxes[order], scores[order]
+        members = [members[i] for i in order]
+        boxes2d, valid = project_boxes(boxes, cameras, cfg.occlusion_iou, cfg.occlusion_measure)
+        det = Detections(frame.frame_id, frame.t_capture_us, boxes, scores,
+                         camera_ids=tuple(c.camera_id for c in cameras), boxes2d=boxes2d, valid2d=valid)
+        if cfg.keep_points:
+            det.points = [pts[m] for m in members]
+        return det
+
+    # ---------------------------------------------------------------------------------------------
+    def _empty(self, frame: SensorFrame, cameras: tuple) -> Detections:
+        det = Detections.empty(frame.frame_id, frame.t_capture_us)
+        det.camera_ids = tuple(c.camera_id for c in cameras)
+        det.boxes2d = np.zeros((0, len(cameras), 4))
+        det.valid2d = np.zeros((0, len(cameras)), bool)
+        if self.cfg.keep_points:
+            det.points = []
+        return det
+
+    def _boxes(self, xy: np.ndarray, h: np.ndarray, floor: FloorPlane, person: np.ndarray,
+               n_people: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """One box per accepted person: (K, 7) boxes, (K,) scores, member point indices.
+
+        A person wider than ``split_extent_m`` along its major axis is two (three when wider than
+        ``split_three_m``) players side by side or front to back whose upper bodies gave one density
+        peak: it is split by k-means along that axis, as long as every part stays a plausible person and
+        the parts' centres are ``split_min_sep_m`` apart.
+        """
+        cfg = self.cfg
+        sel = np.flatnonzero(person >= 0)
+        order = sel[np.argsort(person[sel], kind="stable")]
+        counts = np.bincount(person[sel], minlength=n_people)
+        starts = np.r_[0, np.cumsum(counts)]
+        queue = [(order[starts[p]:starts[p + 1]], 0, -1) for p in range(n_people)]
+        parent_id = 0
+        kept: list[tuple[np.ndarray, np.ndarray, int]] = []  # (box, members, parent split or -1)
+        while queue:  # a loop over people (tens), not points
+            m, depth, parent = queue.pop()
+            fit = self._fit(xy, h, m)
+            if fit is None:
+                continue
+            box, t, upper_extent, up = fit
+            if upper_extent >= cfg.split_extent_m and depth < 2:
+                k = 2 if upper_extent < cfg.split_three_m else 3
+                centres = _kmeans_1d(t[up], k)
+                if centres is not None:
+                    parts = np.argmin(np.abs(t[:, None] - centres[None, :]), axis=1)
+                    groups = [m[parts == i] for i in range(k)]
+                    fits = [self._fit(xy, h, g) for g in groups]
+                    if all(f is not None for f in fits):
+                        cen = np.array([f[0][:2] for f in fits])
+                        gap = np.linalg.norm(cen[:, None] - cen[None], axis=2) + np.eye(k) * 1e9
+                        if gap.min() >= cfg.split_min_sep_m:
+                            parent_id += 1
+                            queue += [(g, depth + 1, parent_id) for g in groups]
+                            continue
+            if box[3] > cfg.max_extent_m:
+                continue
+            kept.append((box, m, parent))
+        kept = self._merge_fragments(xy, h, kept)
+        boxes, scores, members = [], [], []
+        for box, m, _ in kept:
+            hp = h[m]
+            top, bottom = float(hp.max()), float(hp.min())
+            if bottom < 0.3:  # standing: the box starts on the floor
+                bottom = 0.0
+            z_floor = float(floor.z_at(box[0], box[1]))
+            box[2] = z_floor + 0.5 * (bottom + top)
+            box[5] = top - bottom
+            box[3] = max(box[3], cfg.min_box_m)
+            box[4] = max(box[4], cfg.min_box_m)
+            upper = int((hp >= cfg.upper_min_m).sum())
+            score = (1.0 - np.exp(-m.size / 60.0)) * min(1.0, upper / 25.0) * min(1.0, top / 1.4)
+            boxes.append(box)
+            scores.append(float(np.clip(score, 0.01, 1.0)))
+            members.append(m)
+        if not boxes:
+            return np.zeros((0, 7)), np.zeros(0), []
+        return np.asarray(boxes, dtype=np.float64), np.asarray(scores), members
+
+    def _merge_fragments(self, xy: np.ndarray, h: np.ndarray,
+                         kept: list[tuple[np.ndarray, np.ndarray, int]]) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """Re-join two split parts of *different* splits that are one person: three players in a row with
+        two density peaks split into four parts; the two middle parts are closer than ``merge_sep_m`` and
+        together narrower than ``split_extent_m``."""
+        cfg = self.cfg
+        frag = [i for i, (_, _, p) in enumerate(kept) if p >= 0]
+        if len(frag) < 2:
+            return kept
+        dead: set[int] = set()
+        out = []
+        for ii, i in enumerate(frag):
+            for j in frag[ii + 1:]:
+                if i in dead or j in dead or kept[i][2] == kept[j][2]:
+                    continue
+                if np.hypot(*(kept[i][0][:2] - kept[j][0][:2])) >= cfg.merge_sep_m:
+                    continue
+                m = np.concatenate([kept[i][1], kept[j][1]])
+                fit = self._fit(xy, h, m)
+                if fit is not None and fit[2] < cfg.split_extent_m:
+                    dead |= {i, j}
+                    out.append((fit[0], m, -1))
+        return [k for i, k in enumerate(kept) if i not in dead] + out
+
+    def _fit(self, xy: np.ndarray, h: np.ndarray, m: np.ndarray) -> tuple | None:
+        """Fit points ``m``: None when they are not a person (too few, too low or high, a pole), else
+        (box (7,) as cx, cy, 0, length, width, 0, yaw; each point's coordinate along the upper body's
+        major axis; the upper body's robust extent along it; the upper-body mask)."""
+        cfg = self.cfg
+        if m.size < cfg.min_points:
+            return None
+        hp = h[m]
+        top = float(hp.max())
+        if top < cfg.min_top_m or top > cfg.max_top_m or top - float(hp.min()) < cfg.min_body_m:
+            return None
+        if int((hp >= cfg.upper_min_m).sum()) < cfg.peak_min_points:
+            return None
+        pxy = xy[m]
+        mean = pxy.mean(axis=0)
+        cov = np.cov((pxy - mean).T) if m.size > 2 else np.eye(2)
+        _, evecs = np.linalg.eigh(cov)
+        major = evecs[:, 1]
+        yaw = float(np.arctan2(major[1], major[0]))
+        if yaw > np.pi / 2:  # a box is symmetric under a half turn: keep yaw in (-pi/2, pi/2]
+            yaw -= np.pi
+        elif yaw <= -np.pi / 2:
+            yaw += np.pi
+        c, s = np.cos(yaw), np.sin(yaw)
+        u = (pxy - mean) @ np.array([c, s])
+        v = (pxy - mean) @ np.array([-s, c])
+        u0, u1 = float(u.min()), float(u.max())
+        v0, v1 = float(v.min()), float(v.max())
+        length, width = u1 - u0, v1 - v0
+        if length < cfg.min_extent_m:
+            return None
+        # a pole: as thin as this, standing on the floor and reaching the top of the ROI
+        if length < 0.36 and top > 0.95 * cfg.z_max_m and float(hp.min()) < 0.5:
+            return None
+        cu, cv = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+        cxy = mean + cu * np.array([c, s]) + cv * np.array([-s, c])
+        # the split axis: the major axis of the upper body (legs in a running stride spread along the
+        # heading, arms across it); its robust (3-97 %) extent decides whether this is more than one person
+        up = hp >= cfg.upper_min_m
+        q = pxy[up]
+        qm = q.mean(axis=0)
+        _, qv = np.linalg.eigh(np.cov((q - qm).T))
+        t = (pxy - qm) @ qv[:, 1]
+        lo, hi = np.percentile(t[up], [3.0, 97.0])
+        return np.array([cxy[0], cxy[1], 0.0, length, width, 0.0, yaw]), t, float(hi - lo), up
+
+
+def _kmeans_1d(u: np.ndarray, k: int, iterations: int = 10) -> np.ndarray | None:
+    """k-means along one axis: the (k,) sorted centres, or None when a group comes out empty."""
+    lo, hi = float(u.min()), float(u.max())
+    centres = lo + (np.arange(k) + 0.5) / k * (hi - lo)
+    group = np.full(u.size, -1, np.int64)
+    for _ in range(iterations):
+        new = np.argmin(np.abs(u[:, None] - centres[None, :]), axis=1)
+        cnt = np.bincount(new, minlength=k)
+        if (cnt == 0).any():
+            return None
+        centres = np.bincount(new, weights=u, minlength=k) / cnt
+        if np.array_equal(new, group):
+            break
+        group = new
+    return np.sort(centres)

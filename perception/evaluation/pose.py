@@ -1,0 +1,130 @@
+"""3D pose accuracy: MPJPE, PA-MPJPE and PCP — and the ``courtside eval pose`` command.
+
+Per player sample (a ground-truth player on the court in one frame, cropped with its ground-truth box;
+its 2D poses picked by the simulated detector's id, see `perception.pose.samples`):
+
+- MPJPE: mean over joints of the Euclidean error (mm), world (court) frame, no alignment.
+- PA-MPJPE: the same after a similarity Procrustes alignment (rotation, translation, isotropic scale)
+  of the prediction onto the ground truth (Umeyama's closed form).
+- PCP: a bone (`perception.skeleton.BONES`, 14) is correct when the mean of its two end-point errors is
+  at most ``alpha`` (0.5) times its true length; PCP is the share of correct bones.
+
+Rows: each ``--model NAME=CKPT`` and triangulation (the weights-free baseline).
+
+    courtside eval pose /tmp/pose/src_test14 --model fused=perception/pose/weights/full.pt --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from perception.skeleton import BONES
+
+__all__ = ["mpjpe", "pa_mpjpe", "pcp", "similarity_procrustes", "pose_metrics", "add_arguments", "run"]
+
+
+def mpjpe(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per-sample MPJPE (S,) in the input's units, for (S, J, 3) arrays."""
+    return np.linalg.norm(np.asarray(pred) - np.asarray(gt), axis=-1).mean(axis=-1)
+
+
+def similarity_procrustes(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """``pred`` (J, 3) aligned onto ``gt`` (J, 3) by the best rotation, translation and isotropic scale."""
+    mp, mg = pred.mean(0), gt.mean(0)
+    x, y = pred - mp, gt - mg
+    var = (x**2).sum()
+    if var < 1e-12:
+        return np.broadcast_to(mg, pred.shape).copy()
+    u, s, vt = np.linalg.svd(x.T @ y)
+    d = np.sign(np.linalg.det(u @ vt))
+    D = np.diag([1.0, 1.0, d])
+    R = u @ D @ vt  # x @ R ~ y
+    scale = (s * np.diag(D)).sum() / var
+    return scale * x @ R + mg
+
+
+def pa_mpjpe(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per-sample PA-MPJPE (S,) for (S, J, 3) arrays."""
+    pred, gt = np.asarray(pred, np.float64), np.asarray(gt, np.float64)
+    aligned = np.stack([similarity_procrustes(p, g) for p, g in zip(pred, gt, strict=True)]) if len(pred) else pred
+    return mpjpe(aligned, gt)
+
+
+def pcp(pred: np.ndarray, gt: np.ndarray, alpha: float = 0.5) -> float:
+    """Share of correct bones over all samples (see the module docstring)."""
+    pred, gt = np.asarray(pred), np.asarray(gt)
+    p = np.array([b[0] for b in BONES])
+    c = np.array([b[1] for b in BONES])
+    err = 0.5 * (np.linalg.norm(pred[:, p] - gt[:, p], axis=-1) + np.linalg.norm(pred[:, c] - gt[:, c], axis=-1))
+    length = np.linalg.norm(gt[:, c] - gt[:, p], axis=-1)
+    return float(np.mean(err <= alpha * length)) if err.size else float("nan")
+
+
+def pose_metrics(pred: np.ndarray, gt: np.ndarray) -> dict:
+    """MPJPE / PA-MPJPE (mm, mean and median) and PCP of predictions in metres."""
+    e = mpjpe(pred, gt) * 1000.0
+    pa = pa_mpjpe(pred, gt) * 1000.0
+    return {"mpjpe_mm": float(np.mean(e)), "mpjpe_median_mm": float(np.median(e)), "pa_mpjpe_mm": float(np.mean(pa)),
+            "pcp": pcp(pred, gt), "samples": int(len(e))}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("data", nargs="+", help="sequence directories with ground truth (courtside simulate --out)")
+    parser.add_argument("--model", action="append", default=[],
+                        help="NAME=CKPT (repeatable): a PointVoxel checkpoint row; a bare path is named by its file")
+    parser.add_argument("--no-triangulation", action="store_true", help="leave out the triangulation row")
+    parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from perception.errors import ConfigError
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+    from perception.pose.model import PoseModel
+    from perception.pose.samples import concat_samples, load_samples
+
+    if not 1 <= args.threads <= 2:
+        raise ConfigError("--threads", f"must be 1 or 2, got {args.threads}")
+    torch.set_num_threads(args.threads)
+    cfg = PoseConfig()
+    data = concat_samples([load_samples(d, cfg) for d in args.data])
+    if args.max_samples and len(data) > args.max_samples:
+        data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))
+    points = [data.player_points(i) for i in range(len(data))]
+    rows = []
+    specs = []
+    for m in args.model:
+        name, _, path = m.rpartition("=")
+        specs.append((name or m.rsplit("/", 1)[-1], path))
+    if not args.no_triangulation:
+        specs.append(("triangulation", None))
+    for name, path in specs:
+        model = PoseModel.load(path) if path else None
+        est = PoseEstimator(cfg, data.rig, model)
+        t = time.perf_counter()
+        pred, _ = est.estimate(points, data.centres, data.pose2d, data.boxes)
+        dt = time.perf_counter() - t
+        row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
+               "ms_per_player": round(1000 * dt / max(1, len(data)), 2)}
+        if model is not None:
+            row.update({"variant": model.cfg.variant, "input": model.cfg.mode, "resolution": model.cfg.resolution,
+                        "train_mode": model.meta.get("mode"), "no_entropy": model.meta.get("no_entropy"),
+                        "no_prior": model.meta.get("no_prior")})
+        rows.append(row)
+        print(f"eval pose: {name}: MPJPE {row['mpjpe_mm']:.1f} mm, PA-MPJPE {row['pa_mpjpe_mm']:.1f} mm, "
+              f"PCP {row['pcp']:.3f} ({row['samples']} players)", file=sys.stderr)
+    best = min(rows, key=lambda r: r["mpjpe_mm"]) if rows else None
+    print(f"eval pose: {len(rows)} rows on {len(data)} players of {', '.join(args.data)}"
+          + (f"; best {best['row']} {best['mpjpe_mm']:.1f} mm" if best else ""), file=sys.stderr)
+    if args.json:
+        print(json.dumps({"data": args.data, "rows": rows}))
+    return 0

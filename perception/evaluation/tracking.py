@@ -1,0 +1,167 @@
+"""Tracking evaluation: our GroundTruth / Tracks frames -> TrackEval metrics, plus regain statistics.
+
+Which players count: ground-truth players on the court are evaluated; players in the scene but off the
+court (benches, run-off, an exit in progress) are *distractors*: a tracker box matched to one of them
+(similarity >= 0.5, Hungarian) is removed from the frame instead of counting as a false positive, as
+TrackEval's MOT17 preprocessing does for distractor classes. Tracker boxes are the confirmed / regained
+tracks; gap fills and merges from regains are applied first (``apply_regain_fills``).
+
+Similarities: ``"distance"`` = ``max(0, 1 - d / 1 m)`` of the BEV centre distance d (the default),
+``"iou3d"`` = 3D IoU of the boxes (paper-compatible).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from perception.errors import PipelineError
+from perception.evaluation.hota import SequenceData
+from perception.geometry.boxes import iou3d_matrix
+from perception.types import GroundTruth, Tracks, TrackStatus
+
+__all__ = ["similarity_matrix", "OutputFrame", "outputs_from_tracks", "tracking_sequence", "RegainStats",
+           "regain_statistics", "SIMILARITIES"]
+
+SIMILARITIES = ("distance", "iou3d")
+
+
+def similarity_matrix(gt_boxes: np.ndarray, trk_boxes: np.ndarray, kind: str = "distance") -> np.ndarray:
+    """(G, T) similarity in [0, 1] of ground-truth and tracker boxes (N, 7).
+
+    Raises:
+        PipelineError: for an unknown similarity kind.
+    """
+    g = np.asarray(gt_boxes, dtype=np.float64).reshape(-1, 7)
+    t = np.asarray(trk_boxes, dtype=np.float64).reshape(-1, 7)
+    if kind == "distance":
+        d = np.hypot(g[:, None, 0] - t[None, :, 0], g[:, None, 1] - t[None, :, 1])
+        return np.maximum(0.0, 1.0 - d / 1.0)
+    if kind == "iou3d":
+        return iou3d_matrix(g, t)
+    raise PipelineError("evaluation", f"unknown similarity '{kind}'; known: {', '.join(SIMILARITIES)}")
+
+
+@dataclass
+class OutputFrame:
+    """A tracker's reported boxes in one frame."""
+
+    frame_id: int
+    ids: np.ndarray  # (T,) int64
+    boxes: np.ndarray  # (T, 7)
+
+
+def outputs_from_tracks(tracks: Sequence[Tracks]) -> list[OutputFrame]:
+    """Reported (confirmed / regained) boxes per frame, with regain merges and gap fills applied to the
+    earlier frames (a merged young id is renamed to the old id; interpolated boxes fill missing frames)."""
+    frames: dict[int, dict[int, np.ndarray]] = {}
+    order = []
+    for tr in tracks:
+        cur = {t.track_id: np.asarray(t.box, dtype=np.float64) for t in tr.tracks
+               if t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED)}
+        frames[tr.frame_id] = cur
+        order.append(tr.frame_id)
+        for young, old in tr.merged.items():
+            for f in frames.values():
+                if young in f:
+                    box = f.pop(young)
+                    f.setdefault(old, box)
+        for tid, rows in tr.gap_fills.items():
+            for row in np.asarray(rows).reshape(-1, 8):
+                f = frames.get(int(row[0]))
+                if f is not None and tid not in f:
+                    f[tid] = row[1:8].copy()
+    out = []
+    for fid in order:
+        f = frames[fid]
+        ids = np.array(sorted(f), dtype=np.int64)
+        out.append(OutputFrame(fid, ids, np.array([f[i] for i in ids]).reshape(-1, 7)))
+    return out
+
+
+def _match(sim: np.ndarray, threshold: float = 0.5) -> list[tuple[int, int]]:
+    if sim.size == 0:
+        return []
+    r, c = linear_sum_assignment(-sim)
+    return [(i, j) for i, j in zip(r, c, strict=True) if sim[i, j] >= threshold]
+
+
+def tracking_sequence(name: str, gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame],
+                      similarity: str = "distance") -> SequenceData:
+    """A SequenceData for the metric classes (on-court players; off-court players are distractors).
+
+    Raises:
+        PipelineError: when the two lists have different lengths or frame ids.
+    """
+    if len(gts) != len(outputs):
+        raise PipelineError("evaluation", f"sequence '{name}': {len(gts)} ground-truth frames but "
+                            f"{len(outputs)} tracker frames")
+    seq = SequenceData(name)
+    for gt, out in zip(gts, outputs, strict=True):
+        if gt.frame_id != out.frame_id:
+            raise PipelineError("evaluation", f"sequence '{name}': frame ids differ ({gt.frame_id} vs {out.frame_id})")
+        on = np.asarray(gt.on_court, dtype=bool)
+        boxes = np.asarray(gt.boxes, dtype=np.float64).reshape(-1, 7)
+        keep_t = np.ones(len(out.ids), dtype=bool)
+        off = np.nonzero(~on)[0]
+        if len(off) and len(out.ids):
+            sim_all = similarity_matrix(boxes, out.boxes, similarity)
+            # a tracker box belongs to a distractor when the joint assignment gives it to an off-court player
+            for i, j in _match(sim_all):
+                if not on[i]:
+                    keep_t[j] = False
+        g_boxes = boxes[on]
+        t_boxes = out.boxes[keep_t]
+        seq.append(np.asarray(gt.player_ids)[on], out.ids[keep_t], similarity_matrix(g_boxes, t_boxes, similarity))
+    return seq
+
+
+@dataclass
+class RegainStats:
+    """Court exits and re-entries of ground-truth players and how many kept their tracker id."""
+
+    exits: int = 0  # a player left the court and came back (complete exit/re-entry pairs)
+    kept: int = 0  # ... and the tracker id before the exit equals the id after the re-entry
+    unmatched: int = 0  # pairs where the player was not tracked just before or after
+
+    @property
+    def kept_fraction(self) -> float:
+        return self.kept / self.exits if self.exits else float("nan")
+
+
+def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> RegainStats:
+    """Exit / re-entry statistics: for each player who leaves the court and returns, the tracker id
+    matched (distance similarity >= 0.5) in the last on-court frames before the exit vs the first
+    ``window`` on-court frames after the re-entry (the most frequent id in each)."""
+    assigned: list[dict[int, int]] = []
+    on_court: list[dict[int, bool]] = []
+    for gt, out in zip(gts, outputs, strict=True):
+        sim = similarity_matrix(gt.boxes, out.boxes, "distance")
+        ids = np.asarray(gt.player_ids)
+        assigned.append({int(ids[i]): int(out.ids[j]) for i, j in _match(sim)})
+        on_court.append({int(p): bool(o) for p, o in zip(ids, gt.on_court, strict=True)})
+    stats = RegainStats()
+    players = sorted({p for f in on_court for p in f})
+    for p in players:
+        flags = [f.get(p, False) for f in on_court]
+        t = 0
+        while t < len(flags):
+            if t > 0 and flags[t - 1] and not flags[t]:
+                back = next((u for u in range(t, len(flags)) if flags[u]), None)
+                if back is None:
+                    break
+                before = [assigned[u].get(p) for u in range(max(0, t - window), t)]
+                after = [assigned[u].get(p) for u in range(back, min(len(flags), back + window)) if flags[u]]
+                before = [b for b in before if b is not None]
+                after = [a for a in after if a is not None]
+                stats.exits += 1
+                if not before or not after:
+                    stats.unmatched += 1
+                elif max(set(before[-5:]), key=before[-5:].count) == max(set(after), key=after.count):
+                    stats.kept += 1
+                t = back
+            t += 1
+    return stats

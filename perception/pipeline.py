@@ -1,0 +1,110 @@
+"""The perception loop: the only place that wires the stages together.
+
+    SensorFrame -> detector.step -> Detections -> tracker.step -> Tracks -> pose.step -> Poses
+                -> stats.step -> {track_id: PlayerStats}
+
+Each stage is chosen by configuration (geometric vs BEV detector, triangulation vs PointVoxel pose) and timed
+with ``StageTimers`` (read by ``/metrics`` and ``courtside bench pipeline``). A frame that a stage cannot
+process raises a typed error; ``Pipeline.run`` logs it, counts it and goes on with the next frame.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+
+from perception.config import CourtsideConfig
+from perception.errors import CourtsideError
+from perception.geometry.courts import Court
+from perception.timing import StageTimers
+from perception.types import Detections, PlayerStats, Poses, Rig, SensorFrame, Tracks
+
+__all__ = ["PipelineOutput", "Pipeline", "PipelineOptions"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PipelineOptions:
+    """Which implementation runs each stage."""
+
+    detector: str = "geometric"  # "geometric" | "bev"
+    detector_checkpoint: str | None = None
+    pose: str | None = "fast"  # None (no pose) | "triangulation" | "fast" | "full"
+    pose_checkpoint: str | None = None
+    appearance: bool = True  # use camera images for the tracker's appearance term
+    stats: bool = True
+
+
+@dataclass
+class PipelineOutput:
+    """Everything the loop produced for one frame."""
+
+    frame_id: int
+    t_capture_us: int
+    detections: Detections
+    tracks: Tracks
+    poses: Poses | None
+    stats: dict[int, PlayerStats] = field(default_factory=dict)
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+class Pipeline:
+    """Detection -> tracking -> pose -> stats, one ``step`` per sensor frame."""
+
+    def __init__(self, rig: Rig, court: Court, config: CourtsideConfig | None = None,
+                 options: PipelineOptions | None = None):
+        from perception.detection import make_detector
+        from perception.tracking.tracker import Tracker
+
+        self.rig = rig
+        self.court = court
+        self.config = config or CourtsideConfig()
+        self.options = options or PipelineOptions()
+        self.timers = StageTimers()
+        self.errors: dict[str, int] = {}
+        self.detector = make_detector(self.options.detector, rig, court, self.config.detection,
+                                      self.options.detector_checkpoint)
+        self.tracker = Tracker(self.config.tracking, rig, court)
+        self.pose = None
+        if self.options.pose is not None:
+            from perception.pose import make_pose_estimator
+
+            self.pose = make_pose_estimator(self.config.pose, rig, checkpoint=self.options.pose_checkpoint,
+                                            variant=self.options.pose)
+        self.stats = None
+        if self.options.stats:
+            from perception.analytics import StatsEngine
+
+            self.stats = StatsEngine(self.config.analytics, court=court, rate_hz=rig.rate_hz)
+
+    def step(self, frame: SensorFrame) -> PipelineOutput:
+        """Run every stage on one frame (raises the stage's typed error on bad input)."""
+        with self.timers.time("detection"):
+            dets = self.detector.step(frame)
+        with self.timers.time("tracking"):
+            tracks = self.tracker.step(dets, frame if self.options.appearance else None)
+        poses = None
+        if self.pose is not None:
+            with self.timers.time("pose"):
+                poses = self.pose.step(frame, tracks, dets)
+        stats: dict[int, PlayerStats] = {}
+        if self.stats is not None:
+            with self.timers.time("stats"):
+                stats = self.stats.step(tracks)
+        timings = {k: self.timers.last(k) for k in ("detection", "tracking", "pose", "stats")
+                   if k in self.timers.samples}
+        timings["total"] = sum(timings.values())
+        self.timers.add("total", timings["total"])
+        return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, poses, stats, timings)
+
+    def run(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:
+        """Step through frames; a frame that fails with a Courtside error is logged, counted and skipped."""
+        for frame in frames:
+            try:
+                yield self.step(frame)
+            except CourtsideError as exc:
+                kind = type(exc).__name__
+                self.errors[kind] = self.errors.get(kind, 0) + 1
+                log.warning("frame %s skipped: %s", getattr(frame, "frame_id", "?"), exc)

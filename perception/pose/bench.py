@@ -1,0 +1,113 @@
+"""``courtside bench pose``: milliseconds per player of each pose estimator on a simulated frame.
+
+A simulated ``basketball-4`` frame with 10 players (seed 99, never trained on) gives the inputs; every
+estimator runs the whole per-player work of the pose stage (occupancy + heatmap back-projection +
+network + soft-argmax, batched over the frame's players; or triangulation) ``--repeats`` times after a
+warm-up, and the median frame time divided by the player count is reported. Weights do not change the
+speed: a missing checkpoint is replaced by random weights of the same shape (said in the row).
+
+``--paper`` adds the paper-size network (R = 64, 7^3 front conv at full resolution, V2V widths 32/64/128
+per encoder and a full V2V fusion net; forward of one player only, it takes seconds on this CPU).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["add_arguments", "run", "paper_net_config"]
+
+
+def paper_net_config(resolution: int = 64):
+    """The paper-size PointVoxel shape (≈ 10 M parameters)."""
+    from perception.pose.config import NetConfig
+
+    return NetConfig(variant="full", mode="both", resolution=resolution, channels=(16, 32, 64, 128), front_kernel=7,
+                     stem_stride=1, fusion_channels=0)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--repeats", type=int, default=5, help="timed frames per estimator (default 5)")
+    parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2: the whole CPU)")
+    parser.add_argument("--players", type=int, default=10, help="players in the frame (default 10)")
+    parser.add_argument("--paper", action="store_true", help="also time the paper-size network (slow)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
+def _frame(players: int):
+    from perception.pose.config import PoseConfig
+    from perception.pose.samples import _stack, frame_samples
+    from perception.sim import SimConfig, Simulator
+
+    sim = Simulator(SimConfig(players=players, seconds=0.1, seed=99, image_scale=0.25, render_images=False,
+                              pose2d=True))
+    rows = []
+    for frame, gt in sim.frames():
+        rows = frame_samples(frame, gt, PoseConfig(), on_court_only=False)
+    return _stack(sim.rig, rows, PoseConfig().max_points, "bench")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator, shipped_checkpoint
+    from perception.pose.model import PoseModel
+    from perception.pose.nets import count_parameters
+
+    torch.set_num_threads(max(1, min(2, args.threads)))
+    cfg = PoseConfig()
+    print("bench pose: simulating a frame ...", file=sys.stderr)
+    s = _frame(args.players)
+    pts = [s.player_points(i) for i in range(len(s))]
+    rows = []
+    targets: list[tuple[str, object]] = [("triangulation", None)]
+    for variant in ("fast", "full"):
+        path = shipped_checkpoint(variant)
+        if path is not None:
+            targets.append((variant, PoseModel.load(path)))
+        else:
+            from perception.pose.config import NetConfig
+
+            nc = NetConfig(variant=variant, resolution=24,
+                           channels=(8, 8, 16, 24) if variant == "fast" else (8, 16, 32, 48))
+            targets.append((f"{variant} (random weights)", PoseModel(nc)))
+    for name, model in targets:
+        est = PoseEstimator(cfg, s.rig, model)
+        est.estimate(pts, s.centres, s.pose2d, s.boxes)  # warm-up
+        times = []
+        for _ in range(args.repeats):
+            t = time.perf_counter()
+            est.estimate(pts, s.centres, s.pose2d, s.boxes)
+            times.append(time.perf_counter() - t)
+        ms = 1000 * float(np.median(times)) / len(s)
+        row = {"estimator": name, "ms_per_player": round(ms, 2), "players": len(s), "repeats": args.repeats}
+        if model is not None:
+            row.update({"resolution": model.cfg.resolution, "parameters": count_parameters(model.net),
+                        "variant": model.cfg.variant})
+        rows.append(row)
+        print(f"bench pose: {name}: {ms:.2f} ms per player", file=sys.stderr)
+    if args.paper:
+        for res in (32, 64):
+            model = PoseModel(paper_net_config(res))
+            est = PoseEstimator(cfg, s.rig, model)
+            t = time.perf_counter()
+            est.estimate(pts[:1], s.centres[:1], s.pose2d[:1], s.boxes[:1])
+            ms = 1000 * (time.perf_counter() - t)
+            rows.append({"estimator": f"paper-size R={res} (random weights, 1 forward)", "ms_per_player": round(ms, 1),
+                         "players": 1, "repeats": 1, "resolution": res, "parameters": count_parameters(model.net)})
+            print(f"bench pose: paper-size R={res}: {ms:.0f} ms per player", file=sys.stderr)
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    summary = {"threads": torch.get_num_threads(), "cpu_count": os.cpu_count(), "load_avg_1min": round(load, 2),
+               "rows": rows}
+    print("bench pose: " + ", ".join(f"{r['estimator']} {r['ms_per_player']} ms" for r in rows)
+          + f" per player (load {load:.1f})", file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary))
+    return 0

@@ -1,0 +1,140 @@
+"""A PointVoxel model: network + its shape, input building (occupancy, back-projected heatmaps),
+prediction (soft-argmax), and checkpoints.
+
+    model = PoseModel.load("perception/pose/weights/full.pt")
+    joints, entropy = model.predict(points, centres, pose2d, cams)   # batched over players
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from perception.errors import SensorFileError
+from perception.pose.backprojection import CameraTensors, backproject_heatmaps
+from perception.pose.config import NetConfig
+from perception.pose.nets import build_net, count_parameters, soft_argmax
+from perception.pose.volume import occupancy
+from perception.skeleton import NUM_JOINTS
+
+__all__ = ["PoseModel", "build_inputs", "WEIGHTS_DIR"]
+
+WEIGHTS_DIR = Path(__file__).parent / "weights"
+
+
+def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
+                 cfg: NetConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Network inputs of B players.
+
+    Args:
+        points: B arrays (Ni, >=3) of court-frame points.
+        centres: (B, 3) cube centres.
+        pose2d: (B, V, 15, 3) per-view 2D poses.
+        cams: the V cameras.
+        cfg: the network shape (mode, R, cube, sigma, crop).
+
+    Returns:
+        occupancy (B, 1, R, R, R) and heatmaps (B, 15, R, R, R); an unused modality is an empty (B, 0, ...) tensor.
+    """
+    B, R = len(points), cfg.resolution
+    if cfg.mode in ("points", "both"):
+        occ = torch.from_numpy(np.stack([occupancy(p, c, cfg.cube_m, R) for p, c in zip(points, centres, strict=True)])
+                               if B else np.zeros((0, R, R, R), np.float32))[:, None]
+    else:
+        occ = torch.zeros((B, 0, R, R, R))
+    if cfg.mode in ("heatmaps", "both"):
+        heat = backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px)
+    else:
+        heat = torch.zeros((B, 0, R, R, R))
+    return occ, heat
+
+
+class PoseModel:
+    """A PointVoxel network with its ``NetConfig`` (state: the network weights)."""
+
+    def __init__(self, cfg: NetConfig, net: torch.nn.Module | None = None, meta: dict | None = None):
+        cfg.validate()
+        self.cfg = cfg
+        self.net = net if net is not None else build_net(cfg)
+        self.meta = dict(meta or {})
+
+    @property
+    def parameters(self) -> int:
+        return count_parameters(self.net)
+
+    def forward(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Joints (B, 15, 3) in the court frame and their entropies (B, 15)."""
+        logits = self.net(occ, heat)
+        rel, ent = soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
+        return rel + centres[:, None, :].to(rel.dtype), ent
+
+    @torch.no_grad()
+    def predict(self, points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
+                batch_size: int = 16) -> tuple[np.ndarray, np.ndarray]:
+        """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched)."""
+        self.net.eval()
+        B = len(points)
+        joints = np.zeros((B, NUM_JOINTS, 3))
+        ent = np.zeros((B, NUM_JOINTS))
+        for s in range(0, B, batch_size):
+            e = min(B, s + batch_size)
+            occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg)
+            j, h = self.forward(occ, heat, torch.as_tensor(centres[s:e], dtype=torch.float32))
+            joints[s:e] = j.numpy()
+            ent[s:e] = h.numpy()
+        return joints, ent
+
+    # -- checkpoints ----------------------------------------------------------------------------
+    def state(self, **extra) -> dict:
+        return {"net_config": dataclasses.asdict(self.cfg), "state_dict": self.net.state_dict(),
+                "meta": self.meta, **extra}
+
+    def save(self, path: str | Path, **extra) -> None:
+        """Write a checkpoint (weights in float32; ``extra`` keys such as optimiser state for resuming)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        torch.save(self.state(**extra), tmp)
+        tmp.replace(path)
+
+    @staticmethod
+    def read(path: str | Path) -> dict:
+        """The raw checkpoint dict.
+
+        Raises:
+            SensorFileError: missing or not a PointVoxel checkpoint.
+        """
+        path = Path(path)
+        if not path.exists():
+            raise SensorFileError(path, "no such checkpoint")
+        try:
+            ck = torch.load(path, map_location="cpu", weights_only=False)
+        except Exception as exc:  # torch raises many kinds for a bad file
+            raise SensorFileError(path, f"not a readable torch checkpoint: {exc}") from None
+        if not isinstance(ck, dict) or "net_config" not in ck or "state_dict" not in ck:
+            raise SensorFileError(path, "not a PointVoxel checkpoint (needs net_config and state_dict)")
+        return ck
+
+    @classmethod
+    def load(cls, path: str | Path) -> PoseModel:
+        """Load a checkpoint written by ``save``.
+
+        Raises:
+            SensorFileError: missing, unreadable, or weights that do not fit its own config.
+        """
+        ck = cls.read(path)
+        nc = dict(ck["net_config"])
+        nc["channels"] = tuple(nc["channels"])
+        cfg = NetConfig(**nc)
+        model = cls(cfg, meta=ck.get("meta"))
+        try:
+            model.net.load_state_dict(ck["state_dict"])
+        except RuntimeError as exc:
+            raise SensorFileError(path, f"weights do not match the stored net_config: {exc}") from None
+        model.net.eval()
+        return model

@@ -1,0 +1,222 @@
+"""PointVoxel networks: V2V-style 3D encoder-decoders (``full``) and a plane-projection variant (``fast``).
+
+``full`` (VoxelPose's V2V layout, sized for a 2-core CPU by ``NetConfig``): per input modality an
+encoder — front conv (``front_kernel``^3, stride ``stem_stride``) -> residual block -> encoder-decoder
+(skip, max-pool -> residual, skip, max-pool -> two residual blocks, transposed conv up + skip -> residual,
+transposed conv up + skip) — then the features of both modalities are concatenated and a fusion V2V net
+gives 15 joint heatmaps at R^3 (a transposed conv back to R when the stem strides by 2).
+
+``fast`` (Faster-VoxelPose style): the input volume (occupancy and/or the back-projected heatmaps as
+channels) is max-projected onto the xy, xz and yz planes; one small 2D U-Net per plane gives 15 maps;
+the 3D heatmap is their broadcast sum ``V_j(x, y, z) = A_j(x, y) + B_j(x, z) + C_j(y, z)``.
+
+With ``heat_skip`` (default) the back-projected heatmaps are added to the output logits with a learnable
+gain and the last layers start at zero, so an untrained net already gives the heatmaps' own soft-argmax
+(close to triangulation) and training learns a residual; this is what makes a few hundred CPU steps
+enough. Points-only nets have no skip.
+
+Both end in ``soft_argmax``: ``p = softmax(beta * V_j)`` over the voxels, joint = sum_x p(x) * centre(x);
+its entropy ``H_j = -sum p log p`` is the uncertainty used by the unsupervised entropy gate.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from perception.pose.config import NetConfig
+from perception.skeleton import NUM_JOINTS
+
+__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet"]
+
+
+def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tuple[torch.Tensor, torch.Tensor]:
+    """Expected voxel centre of ``softmax(beta * V)`` per joint.
+
+    Args:
+        logits: (B, J, R, R, R) heatmaps (axis order x, y, z).
+        cube_m: cube edge; voxel centres are ``linspace(-L/2, L/2, R)`` per axis (relative to the centre).
+        beta: softmax sharpness.
+
+    Returns:
+        joints (B, J, 3) relative to the cube centre, and the entropy (B, J) of each joint's distribution.
+    """
+    B, J, R = logits.shape[:3]
+    flat = logits.reshape(B, J, -1) * beta
+    logp = torch.log_softmax(flat, dim=-1)
+    p = logp.exp()
+    axis = torch.linspace(-cube_m / 2, cube_m / 2, R, dtype=logits.dtype, device=logits.device)
+    p3 = p.reshape(B, J, R, R, R)
+    x = (p3.sum(dim=(3, 4)) * axis).sum(-1)
+    y = (p3.sum(dim=(2, 4)) * axis).sum(-1)
+    z = (p3.sum(dim=(2, 3)) * axis).sum(-1)
+    entropy = -(p * logp).sum(-1)
+    return torch.stack([x, y, z], dim=-1), entropy
+
+
+def _use_skip(cfg: NetConfig) -> bool:
+    return cfg.heat_skip and cfg.mode in ("heatmaps", "both")
+
+
+def _init_skip(net: nn.Module, last: list[nn.Module]) -> None:
+    """With the heatmap skip, start as ``logits = heatmaps``: zero the last layers, a learnable skip gain."""
+    if _use_skip(net.cfg):
+        net.skip_gain = nn.Parameter(torch.ones(1))
+        for layer in last:
+            nn.init.zeros_(layer.weight)
+            nn.init.zeros_(layer.bias)
+
+
+def _heat_skip(net: nn.Module, out: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
+    return out + net.skip_gain * heatmaps if _use_skip(net.cfg) else out
+
+
+class Res3d(nn.Module):
+    """Residual block: conv3-BN-ReLU-conv3-BN plus a (1^3 conv) skip, ReLU."""
+
+    def __init__(self, cin: int, cout: int):
+        super().__init__()
+        self.body = nn.Sequential(nn.Conv3d(cin, cout, 3, padding=1, bias=False), nn.BatchNorm3d(cout),
+                                  nn.ReLU(inplace=True), nn.Conv3d(cout, cout, 3, padding=1, bias=False),
+                                  nn.BatchNorm3d(cout))
+        self.skip = nn.Identity() if cin == cout else nn.Sequential(nn.Conv3d(cin, cout, 1, bias=False),
+                                                                    nn.BatchNorm3d(cout))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(self.body(x) + self.skip(x))
+
+
+class V2VNet(nn.Module):
+    """V2V encoder-decoder: res, skip / pool, res, skip / pool, 2 res / up + skip, res / up + skip."""
+
+    def __init__(self, cin: int, widths: tuple[int, int, int], cout: int):
+        super().__init__()
+        a, b, c = widths
+        self.inp = Res3d(cin, a)
+        self.down1 = nn.Sequential(nn.MaxPool3d(2), Res3d(a, b))
+        self.down2 = nn.Sequential(nn.MaxPool3d(2), Res3d(b, c), Res3d(c, c))
+        self.up2 = nn.Sequential(nn.ConvTranspose3d(c, b, 2, stride=2), nn.BatchNorm3d(b), nn.ReLU(inplace=True))
+        self.res2 = Res3d(b, b)
+        self.up1 = nn.Sequential(nn.ConvTranspose3d(b, a, 2, stride=2), nn.BatchNorm3d(a), nn.ReLU(inplace=True))
+        self.out = nn.Conv3d(a, cout, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        s0 = self.inp(x)
+        s1 = self.down1(s0)
+        y = self.down2(s1)
+        y = self.res2(self.up2(y) + s1)
+        y = self.up1(y) + s0
+        return self.out(y)
+
+
+class Encoder3d(nn.Module):
+    """Front conv (stride 1 or 2) + V2V encoder-decoder -> features at R / stride."""
+
+    def __init__(self, cin: int, cfg: NetConfig):
+        super().__init__()
+        c0, c1, c2, c3 = cfg.channels
+        k = cfg.front_kernel
+        self.front = nn.Sequential(nn.Conv3d(cin, c0, k, stride=cfg.stem_stride, padding=k // 2, bias=False),
+                                   nn.BatchNorm3d(c0), nn.ReLU(inplace=True))
+        self.v2v = V2VNet(c0, (c1, c2, c3), c1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(self.v2v(self.front(x)))
+
+
+class PointVoxelNet(nn.Module):
+    """The ``full`` PointVoxel network: per-modality V2V encoders, concatenation, fusion V2V -> 15 heatmaps."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        c0, c1 = cfg.channels[:2]
+        self.point_enc = Encoder3d(1, cfg) if cfg.mode in ("points", "both") else None
+        self.heat_enc = Encoder3d(NUM_JOINTS, cfg) if cfg.mode in ("heatmaps", "both") else None
+        n_in = c1 * (2 if cfg.mode == "both" else 1)
+        f = cfg.fusion_channels
+        widths = (f, f, f) if f > 0 else tuple(cfg.channels[1:4])  # 0: a full V2V (the paper's Fusion-Net)
+        f = widths[0]
+        if cfg.stem_stride == 2:
+            self.fusion = V2VNet(n_in, widths, f)
+            self.head = nn.Sequential(nn.ConvTranspose3d(f, c0, 2, stride=2), nn.BatchNorm3d(c0),
+                                      nn.ReLU(inplace=True), nn.Conv3d(c0, NUM_JOINTS, 1))
+        else:
+            self.fusion = V2VNet(n_in, widths, NUM_JOINTS)
+            self.head = nn.Identity()
+        _init_skip(self, [self.head[-1] if cfg.stem_stride == 2 else self.fusion.out])
+
+    def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
+        """occupancy (B, 1, R, R, R), heatmaps (B, 15, R, R, R) -> logits (B, 15, R, R, R)."""
+        feats = []
+        if self.point_enc is not None:
+            feats.append(self.point_enc(occupancy))
+        if self.heat_enc is not None:
+            feats.append(self.heat_enc(heatmaps))
+        out = self.head(self.fusion(torch.cat(feats, dim=1)))
+        return _heat_skip(self, out, heatmaps)
+
+
+class UNet2d(nn.Module):
+    """A small 2D U-Net (two poolings) for one projection plane."""
+
+    def __init__(self, cin: int, widths: tuple[int, int, int], cout: int):
+        super().__init__()
+        a, b, c = widths
+
+        def block(i: int, o: int) -> nn.Sequential:
+            return nn.Sequential(nn.Conv2d(i, o, 3, padding=1, bias=False), nn.BatchNorm2d(o), nn.ReLU(inplace=True),
+                                 nn.Conv2d(o, o, 3, padding=1, bias=False), nn.BatchNorm2d(o), nn.ReLU(inplace=True))
+
+        self.e0, self.e1, self.e2 = block(cin, a), block(a, b), block(b, c)
+        self.pool = nn.MaxPool2d(2)
+        self.u2 = nn.ConvTranspose2d(c, b, 2, stride=2)
+        self.d1 = block(2 * b, b)
+        self.u1 = nn.ConvTranspose2d(b, a, 2, stride=2)
+        self.d0 = block(2 * a, a)
+        self.out = nn.Conv2d(a, cout, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        s0 = self.e0(x)
+        s1 = self.e1(self.pool(s0))
+        y = self.e2(self.pool(s1))
+        y = self.d1(torch.cat([self.u2(y), s1], 1))
+        y = self.d0(torch.cat([self.u1(y), s0], 1))
+        return self.out(y)
+
+
+class PlaneNet(nn.Module):
+    """The ``fast`` variant: max-projections on the xy, xz, yz planes, one 2D U-Net each, broadcast sum."""
+
+    def __init__(self, cfg: NetConfig):
+        super().__init__()
+        self.cfg = cfg
+        cin = (1 if cfg.mode in ("points", "both") else 0) + (NUM_JOINTS if cfg.mode in ("heatmaps", "both") else 0)
+        widths = tuple(cfg.channels[1:4])
+        self.planes = nn.ModuleList([UNet2d(cin, widths, NUM_JOINTS) for _ in range(3)])
+        _init_skip(self, [p.out for p in self.planes])
+
+    def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
+        """occupancy (B, 1, R, R, R), heatmaps (B, 15, R, R, R) -> logits (B, 15, R, R, R)."""
+        parts = []
+        if self.cfg.mode in ("points", "both"):
+            parts.append(occupancy)
+        if self.cfg.mode in ("heatmaps", "both"):
+            parts.append(heatmaps)
+        x = torch.cat(parts, dim=1)
+        a = self.planes[0](x.amax(dim=4))  # (B, 15, X, Y)
+        b = self.planes[1](x.amax(dim=3))  # (B, 15, X, Z)
+        c = self.planes[2](x.amax(dim=2))  # (B, 15, Y, Z)
+        out = a[..., :, :, None] + b[..., :, None, :] + c[..., None, :, :]
+        return _heat_skip(self, out, heatmaps)
+
+
+def build_net(cfg: NetConfig) -> nn.Module:
+    """The network of a ``NetConfig`` (``full`` -> PointVoxelNet, ``fast`` -> PlaneNet)."""
+    cfg.validate()
+    return PointVoxelNet(cfg) if cfg.variant == "full" else PlaneNet(cfg)
+
+
+def count_parameters(net: nn.Module) -> int:
+    """Number of trainable parameters."""
+    return sum(p.numel() for p in net.parameters() if p.requires_grad)

@@ -1,0 +1,88 @@
+"""Per-player body profile: height and median bone lengths over a track's history, with a confidence.
+
+Each frame's pose adds its bone lengths (bones whose two joints both have confidence >= 0.3) and a
+height estimate (joint span in z plus 0.25 m for the head top and soles, taken only while the player
+stands: ankles within 0.15 m of the floor). The published values are medians over the history (the last
+``history`` frames); the confidence is ``min(1, n / (2 * min_frames)) * (1 - 10 * spread)``, where ``n`` is the
+number of height samples and ``spread`` the relative median absolute deviation of the height (clipped to
+[0, 1]). Profiles with fewer than ``min_frames`` samples are not published. Viewers scale each avatar by it.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.skeleton import BONES, NUM_JOINTS, J
+from perception.types import Pose
+
+__all__ = ["BodyProfileEstimate", "BodyProfileTracker"]
+
+
+@dataclass
+class BodyProfileEstimate:
+    """What the roster publishes about one player's body."""
+
+    track_id: int
+    height_m: float
+    bone_lengths_m: np.ndarray  # (14,) float64 medians in `perception.skeleton.BONES` order (NaN: unknown)
+    confidence: float  # in [0, 1]
+    frames: int  # height samples behind the estimate
+
+
+class BodyProfileTracker:
+    """Accumulates poses per track (state: a bounded history per track)."""
+
+    def __init__(self, min_frames: int = 5, history: int = 300, min_confidence: float = 0.3):
+        self.min_frames = min_frames
+        self.history = history
+        self.min_confidence = min_confidence
+        self._bones: dict[int, deque] = {}
+        self._heights: dict[int, deque] = {}
+
+    def update(self, pose: Pose) -> None:
+        """Add one frame's pose of a track."""
+        jt = np.asarray(pose.joints, np.float64).reshape(NUM_JOINTS, 3)
+        cf = np.asarray(pose.confidence, np.float64).reshape(NUM_JOINTS)
+        ok = (cf >= self.min_confidence) & np.all(np.isfinite(jt), axis=1)
+        lengths = np.full(len(BONES), np.nan)
+        for b, (p, c) in enumerate(BONES):
+            if ok[p] and ok[c]:
+                lengths[b] = float(np.linalg.norm(jt[c] - jt[p]))
+        tid = int(pose.track_id)
+        self._bones.setdefault(tid, deque(maxlen=self.history)).append(lengths)
+        ankles = [J["l_ankle"], J["r_ankle"]]
+        if ok.all() and max(jt[a, 2] for a in ankles) < 0.15:
+            self._heights.setdefault(tid, deque(maxlen=self.history)).append(
+                float(jt[:, 2].max() - jt[:, 2].min() + 0.25))
+
+    def forget(self, track_id: int) -> None:
+        """Drop a track's history (e.g. it left for good)."""
+        self._bones.pop(track_id, None)
+        self._heights.pop(track_id, None)
+
+    def estimate(self, track_id: int) -> BodyProfileEstimate | None:
+        """The profile of one track, or None before ``min_frames`` height samples."""
+        h = self._heights.get(track_id)
+        if not h or len(h) < self.min_frames:
+            return None
+        hs = np.array(h)
+        med = float(np.median(hs))
+        spread = float(np.median(np.abs(hs - med)) / max(med, 1e-6))
+        bones = np.array(self._bones[track_id])
+        with np.errstate(all="ignore"):
+            lengths = np.array([np.nanmedian(bones[:, b]) if np.isfinite(bones[:, b]).any() else np.nan
+                                for b in range(len(BONES))])
+        conf = min(1.0, len(hs) / (2.0 * self.min_frames)) * float(np.clip(1.0 - 10.0 * spread, 0.0, 1.0))
+        return BodyProfileEstimate(track_id, med, lengths, conf, len(hs))
+
+    def estimates(self) -> dict[int, BodyProfileEstimate]:
+        """Every published profile, track_id -> estimate."""
+        out = {}
+        for tid in self._heights:
+            e = self.estimate(tid)
+            if e is not None:
+                out[tid] = e
+        return out

@@ -1,0 +1,214 @@
+"""``courtside train pose``: supervised training and unsupervised adaptation of PointVoxel.
+
+    courtside train pose --data DIR [DIR ...] --val DIR --out CKPT [--variant full|fast] [--input both]
+    courtside train pose --mode unsup --init SOURCE.pt --data TARGET_DIR --out ADAPTED.pt
+
+``sup``: L1 (mm) to the ground-truth joints. ``unsup`` (no 3D labels are read):
+``L = w2d * L2D + w3d * 1[H < lambda] * L3D + wprior * Lprior`` (`perception.pose.losses`), where a
+sample's prediction with max-joint entropy H < lambda becomes its pseudo 3D label the next time it is
+drawn. Training stops after ``--epochs`` or ``--minutes``, whichever comes first; the learning rate drops
+to 30 % for the last 30 % of the run. Every ``--save-every`` steps (and at the end) it writes CKPT
+(weights + config, small) and ``CKPT.resume`` (optimiser state, pseudo labels); running the same command
+again resumes from ``CKPT.resume`` (``--fresh`` starts over). Validation (``--val``, with ground truth) is
+reported per epoch, never used to pick weights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from perception.errors import ConfigError
+from perception.pose.backprojection import CameraTensors
+from perception.pose.config import PRIOR_PRESETS, NetConfig, PoseConfig, PriorConfig, UnsupConfig
+from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
+from perception.pose.model import PoseModel, build_inputs
+from perception.pose.samples import SampleSet, concat_samples, load_samples
+
+__all__ = ["add_arguments", "run", "train", "evaluate_mpjpe"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", nargs="+", required=True, help="training sequence directories (courtside simulate --out)")
+    parser.add_argument("--val", nargs="*", default=[], help="validation directories (reported only)")
+    parser.add_argument("--out", required=True, help="checkpoint to write (CKPT.resume holds the resume state)")
+    parser.add_argument("--mode", default="sup", choices=["sup", "unsup"], help="supervised or unsupervised (default sup)")
+    parser.add_argument("--init", default=None, help="start from this checkpoint (its network shape wins)")
+    parser.add_argument("--variant", default="full", choices=["full", "fast"], help="network variant (default full)")
+    parser.add_argument("--input", default="both", choices=["points", "heatmaps", "both"], help="input mode")
+    parser.add_argument("--resolution", type=int, default=None, help="voxels per cube edge R")
+    parser.add_argument("--channels", type=int, nargs=4, default=None, help="4 encoder widths")
+    parser.add_argument("--fusion-channels", type=int, default=None, help="fusion net width (full)")
+    parser.add_argument("--epochs", type=float, default=10.0, help="epochs (default 10)")
+    parser.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget (default 30)")
+    parser.add_argument("--batch-size", type=int, default=8)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads, at most 2 (default 1)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--save-every", type=int, default=100, help="steps between checkpoints")
+    parser.add_argument("--no-entropy", action="store_true", help="unsup ablation: drop the gated L3D term")
+    parser.add_argument("--no-prior", action="store_true", help="unsup ablation: drop the prior term")
+    parser.add_argument("--prior-preset", default="text", choices=sorted(PRIOR_PRESETS),
+                        help="w2d / l_min: the paper's text (default) or its released code")
+    parser.add_argument("--max-samples", type=int, default=0, help="use at most this many training samples (0: all)")
+    parser.add_argument("--fresh", action="store_true", help="ignore CKPT.resume")
+    parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
+def _net_config(args: argparse.Namespace) -> NetConfig:
+    base = NetConfig(variant=args.variant, mode=args.input)
+    if args.variant == "fast":
+        base.channels = (8, 8, 16, 24)
+    base.resolution = 24
+    if args.resolution is not None:
+        base.resolution = args.resolution
+    if args.channels is not None:
+        base.channels = tuple(args.channels)
+    if args.fusion_channels is not None:
+        base.fusion_channels = args.fusion_channels
+    base.validate("--")
+    return base
+
+
+def evaluate_mpjpe(model: PoseModel, samples: SampleSet, batch_size: int = 16) -> float:
+    """Mean per-joint position error (mm) of a model on samples with ground truth."""
+    cams = CameraTensors(samples.rig.cameras)
+    pts = [samples.player_points(i) for i in range(len(samples))]
+    pred, _ = model.predict(pts, samples.centres, samples.pose2d, cams, batch_size)
+    return float(np.mean(np.linalg.norm(pred - samples.joints, axis=-1)) * 1000.0)
+
+
+def train(args: argparse.Namespace) -> dict:
+    """Run one training job (see the module docstring); returns the summary."""
+    if not 1 <= args.threads <= 2:
+        raise ConfigError("--threads", f"must be 1 or 2 on this shared machine, got {args.threads}")
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    rng = np.random.default_rng(args.seed)
+    pcfg = PoseConfig()
+    data = concat_samples([load_samples(d, pcfg) for d in args.data])
+    if args.max_samples and len(data) > args.max_samples:
+        data = data.subset(np.sort(rng.choice(len(data), args.max_samples, replace=False)))
+    val = concat_samples([load_samples(d, pcfg) for d in args.val]) if args.val else None
+    if args.init:
+        model = PoseModel.load(args.init)
+        model.net.train()
+    else:
+        model = PoseModel(_net_config(args))
+    ucfg = UnsupConfig(use_entropy=not args.no_entropy, use_prior=not args.no_prior, preset=args.prior_preset)
+    prior = PriorConfig()
+    ucfg.w2d = PRIOR_PRESETS[ucfg.preset]["w2d"]
+    prior.l_min_m = PRIOR_PRESETS[ucfg.preset]["l_min_m"]
+    opt = torch.optim.Adam(model.net.parameters(), lr=args.lr)
+    cams = CameraTensors(data.rig.cameras)
+    S = len(data)
+    pseudo = np.zeros((S, 15, 3), np.float32)
+    pseudo_ok = np.zeros(S, bool)
+    step, epoch_f, elapsed0 = 0, 0.0, 0.0
+    out = Path(args.out)
+    resume = out.with_name(out.name + ".resume")
+    if resume.exists() and not args.fresh:
+        st = torch.load(resume, map_location="cpu", weights_only=False)
+        model.net.load_state_dict(st["state_dict"])
+        opt.load_state_dict(st["optimizer"])
+        step, epoch_f, elapsed0 = st["step"], st["epoch"], st["elapsed_s"]
+        if st.get("pseudo") is not None and len(st["pseudo"]) == S:
+            pseudo, pseudo_ok = st["pseudo"], st["pseudo_ok"]
+        print(f"train pose: resumed at step {step} (epoch {epoch_f:.2f})", file=sys.stderr)
+    model.meta.update({"mode": args.mode, "data": [str(d) for d in args.data], "init": args.init,
+                       "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
+                       "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
+                       if "pose" in sys.argv else ""})
+    budget = args.minutes * 60.0
+    t0 = time.perf_counter() - elapsed0
+    history: list[dict] = []
+    bs = args.batch_size
+    steps_per_epoch = max(1, S // bs)
+    order = rng.permutation(S)
+    pos = int((epoch_f % 1.0) * steps_per_epoch) * bs
+    last_loss = float("nan")
+    gated = 0.0
+
+    def save() -> None:
+        model.meta.update({"steps": step, "epochs": epoch_f, "train_s": time.perf_counter() - t0})
+        model.save(out)
+        torch.save({"state_dict": model.net.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                    "epoch": epoch_f, "elapsed_s": time.perf_counter() - t0, "pseudo": pseudo,
+                    "pseudo_ok": pseudo_ok}, resume)
+
+    def validate() -> float | None:
+        if val is None:
+            return None
+        m = evaluate_mpjpe(model, val)
+        model.net.train()
+        return m
+
+    model.net.train()
+    while epoch_f < args.epochs and time.perf_counter() - t0 < budget:
+        if pos + bs > S:
+            order, pos = rng.permutation(S), 0
+        idx = order[pos: pos + bs]
+        pos += bs
+        frac = (time.perf_counter() - t0) / budget
+        for g in opt.param_groups:
+            g["lr"] = args.lr * (0.3 if max(frac, epoch_f / args.epochs) > 0.7 else 1.0)
+        centres = data.centres[idx] + (rng.uniform(-0.05, 0.05, (len(idx), 3)) if args.mode == "sup" else 0.0)
+        pts = [data.player_points(i) for i in idx]
+        occ, heat = build_inputs(pts, centres, data.pose2d[idx], cams, model.cfg)
+        joints, ent = model.forward(occ, heat, torch.as_tensor(centres, dtype=torch.float32))
+        if args.mode == "sup":
+            loss = l1_loss(joints, torch.as_tensor(data.joints[idx], dtype=torch.float32))
+        else:
+            loss = ucfg.w2d * reprojection_loss(joints, torch.as_tensor(data.pose2d[idx]), cams)
+            if ucfg.use_entropy:
+                w = torch.as_tensor(pseudo_ok[idx], dtype=torch.float32)
+                if w.sum() > 0:
+                    loss = loss + ucfg.w3d * l1_loss(joints, torch.as_tensor(pseudo[idx]), w)
+                h = ent.detach().max(dim=1).values.numpy()
+                ok = h < ucfg.entropy_lambda
+                pseudo[idx[ok]] = joints.detach().numpy()[ok]
+                pseudo_ok[idx[ok]] = True
+                gated = float(pseudo_ok.mean())
+            if ucfg.use_prior:
+                loss = loss + ucfg.wprior * prior_loss(joints, prior)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        step += 1
+        prev_epoch = int(epoch_f)
+        epoch_f += 1.0 / steps_per_epoch
+        last_loss = 0.9 * last_loss + 0.1 * loss.item() if np.isfinite(last_loss) else loss.item()
+        if step % 10 == 0:
+            print(f"\rtrain pose: step {step} epoch {epoch_f:.2f} loss {last_loss:.2f} "
+                  f"{time.perf_counter() - t0:.0f}s" + (f" pseudo {gated:.2f}" if args.mode == "unsup" else ""),
+                  end="", file=sys.stderr)
+        if step % args.save_every == 0:
+            save()
+        if int(epoch_f) > prev_epoch:
+            v = validate()
+            history.append({"epoch": round(epoch_f, 2), "loss": last_loss, "val_mpjpe_mm": v})
+            print(f"\ntrain pose: epoch {epoch_f:.2f} loss {last_loss:.2f} val MPJPE {v}", file=sys.stderr)
+    save()
+    v = validate()
+    size = out.stat().st_size
+    summary = {"out": str(out), "variant": model.cfg.variant, "input": model.cfg.mode, "mode": args.mode,
+               "resolution": model.cfg.resolution, "parameters": model.parameters, "samples": S, "steps": step,
+               "epochs": round(epoch_f, 3), "train_s": round(time.perf_counter() - t0, 1), "loss": last_loss,
+               "val_mpjpe_mm": v, "checkpoint_mb": round(size / 1e6, 2), "pseudo_fraction": gated,
+               "history": history}
+    return summary
+
+
+def run(args: argparse.Namespace) -> int:
+    summary = train(args)
+    print(f"\ntrain pose: {summary['steps']} steps, {summary['epochs']} epochs in {summary['train_s']} s, "
+          f"val MPJPE {summary['val_mpjpe_mm']} mm -> {summary['out']} ({summary['checkpoint_mb']} MB)", file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary))
+    return 0

@@ -1,0 +1,337 @@
+"""Simulated Livox Mid-100 scan: three Mid-40 units, each a non-repetitive rosette.
+
+Scan model (the paper's scan function): the n-th point of a unit, counted from the start of the
+recording, leaves at polar angle ``theta_n = theta0 + 0.0017 n`` around the unit's boresight with an
+off-axis angle ``r_n = a cos(3.825 theta_n)``, ``a`` = half the 38.4 deg field of view, and a random
+``theta0`` per unit. At 100,000 points/s a unit fires 10,000 points per 0.1 s frame.
+
+Each ray is cast against the floor (z = 0), the court furniture, the venue walls and the player
+capsules. Capsules are culled per unit by angle first: a player's bounding sphere (centre ``c``,
+radius ``rho``) can only be hit by rays with ``d · (c - o)/|c - o| > cos(asin(rho / |c - o|))``; only those
+ray–capsule pairs are intersected exactly. The range gets Gaussian noise (``noise_m``, ~2 cm, truncated
+at 2.5 sigma), points
+drop out at random (``dropout``), at grazing incidence and beyond the range the surface's reflectivity
+allows (Livox: 90 m at 10 %, 260 m at 80 %: ``R_max = 90 sqrt(rho / 0.1)``). Intensity is Livox's
+reflectivity byte (0..150 for diffuse surfaces: 150 x reflectivity) divided by 255, the scale of the
+paper's published PCDs (its court floor: median 0.063, other surfaces 0.14).
+
+Output per node: ``(N, 4)`` float32 ``x, y, z, intensity`` in the node's sensor frame and ``(N,)`` int32
+labels: player id, ``POINT_LABEL_FLOOR``, ``POINT_LABEL_FURNITURE`` or ``POINT_LABEL_NONE`` (walls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.geometry.courts import Court
+from perception.sim import kernels
+from perception.sim.rig import MID40_FOV_DEG, unit_rotations
+from perception.sim.scene import (
+    SURFACE_BOARD,
+    SURFACE_FLOOR,
+    SURFACE_FURNITURE,
+    FloorTexture,
+    Furniture,
+    Venue,
+    build_furniture,
+    cast_static,
+    ray_capsule,
+    venue_for,
+)
+from perception.types import POINT_LABEL_FLOOR, POINT_LABEL_FURNITURE, POINT_LABEL_NONE, LidarNode
+
+__all__ = ["ScanConfig", "BodyVolumes", "MidScanner", "rosette_directions"]
+
+_K_ROSE = 3.825
+_DTHETA = 0.0017
+
+
+@dataclass(frozen=True)
+class ScanConfig:
+    """LiDAR simulation parameters."""
+
+    points_per_second: int = 100_000  # per Mid-40 unit
+    rate_hz: float = 10.0
+    noise_m: float = 0.02  # range noise, standard deviation
+    dropout: float = 0.01  # random loss of a return
+    grazing_cos: float = 0.04  # returns at incidence cos below this are lost
+
+
+@dataclass
+class BodyVolumes:
+    """Capsules of every body in a frame (the fields of ``perception.sim.bodies.Capsules`` that the
+    sensors need) plus a per-capsule reflectivity."""
+
+    a: np.ndarray  # (K, 3)
+    b: np.ndarray  # (K, 3)
+    radius: np.ndarray  # (K,)
+    owner: np.ndarray  # (K,) int64
+    color_bgr: np.ndarray  # (K, 3) uint8
+    part: np.ndarray | None = None  # (K,) int
+
+    @staticmethod
+    def from_capsules(caps) -> BodyVolumes:
+        """From any object with ``a, b, radius, owner, color_bgr`` (and optionally ``part``)."""
+        return BodyVolumes(
+            np.asarray(caps.a, float).reshape(-1, 3),
+            np.asarray(caps.b, float).reshape(-1, 3),
+            np.asarray(caps.radius, float).ravel(),
+            np.asarray(caps.owner, np.int64).ravel(),
+            np.asarray(caps.color_bgr, np.uint8).reshape(-1, 3),
+            None if getattr(caps, "part", None) is None else np.asarray(caps.part).ravel(),
+        )
+
+    @property
+    def reflectivity(self) -> np.ndarray:
+        """Diffuse reflectivity from the surface colour (cloth and skin: ~0.04..0.5)."""
+        return 0.04 + 0.45 * self.color_bgr.astype(np.float64).mean(axis=1) / 255.0
+
+    def spheres(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Per owner a bounding sphere: (ids (P,), centres (P, 3), radii (P,), capsule indices per owner)."""
+        ids = np.unique(self.owner)
+        centres, radii, members = [], [], []
+        for pid in ids:
+            idx = np.nonzero(self.owner == pid)[0]
+            pts = np.concatenate([self.a[idx], self.b[idx]])
+            lo = pts.min(0) - self.radius[idx].max()
+            hi = pts.max(0) + self.radius[idx].max()
+            c = 0.5 * (lo + hi)
+            rad = max(
+                float(np.max(np.linalg.norm(self.a[idx] - c, axis=1) + self.radius[idx])),
+                float(np.max(np.linalg.norm(self.b[idx] - c, axis=1) + self.radius[idx])),
+            )
+            centres.append(c)
+            radii.append(rad)
+            members.append(idx)
+        return ids, np.array(centres).reshape(-1, 3), np.array(radii), members
+
+
+def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """``v @ R.T`` for (N, 3) rows without BLAS (whose threads only slow such thin products)."""
+    return v[:, 0:1] * R[:, 0] + v[:, 1:2] * R[:, 1] + v[:, 2:3] * R[:, 2]
+
+
+def rosette_directions(n0: int, count: int, theta0: float, fov_deg: float = MID40_FOV_DEG) -> np.ndarray:
+    """Unit ray directions (count, 3) of one Mid-40 in its boresight frame (x forward, y left, z up)
+    for points ``n0 .. n0 + count - 1``."""
+    n = n0 + np.arange(count, dtype=np.float64)
+    theta = theta0 + _DTHETA * n
+    r = np.radians(fov_deg / 2) * np.cos(_K_ROSE * theta)
+    sr = np.sin(r)
+    return np.stack([np.cos(r), sr * np.cos(theta), sr * np.sin(theta)], axis=1)
+
+
+class MidScanner:
+    """Scans one frame of every node of a rig (state: the rosette phase of each unit).
+
+    Args:
+        nodes: the rig's LiDAR nodes.
+        court: the court (floor lines and furniture).
+        config: scan parameters.
+        seed: seeds theta0 per unit and the noise.
+        venue, floor: share these with the renderer (built from the court when None).
+    """
+
+    def __init__(
+        self,
+        nodes: tuple[LidarNode, ...],
+        court: Court,
+        config: ScanConfig | None = None,
+        seed: int = 0,
+        venue: Venue | None = None,
+        floor: FloorTexture | None = None,
+        furniture: Furniture | None = None,
+    ):
+        self.nodes = nodes
+        self.config = config or ScanConfig()
+        self.venue = venue or venue_for(court)
+        self.floor = floor or FloorTexture(court, self.venue)
+        self.furniture = furniture or build_furniture(court)
+        rng = np.random.default_rng([seed, 0x11DA2])
+        self.theta0 = {nd.node_id: rng.uniform(0, 2 * np.pi, nd.units) for nd in nodes}
+        self._unit_rot = {
+            nd.node_id: np.einsum("ij,ujk->uik", nd.rotation, unit_rotations(nd.units)) for nd in nodes
+        }
+        self.seed = seed
+        self.per_frame = int(round(self.config.points_per_second / self.config.rate_hz))
+        self.unit_counts: dict[str, list[int]] = {}  # points kept per Mid-40 unit in the last scan
+
+    def scan(
+        self, frame_index: int, bodies: BodyVolumes | None
+    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """One frame of every node.
+
+        Args:
+            frame_index: frame number from the start (sets the rosette phase and the noise stream).
+            bodies: the player capsules of this frame (None = empty court).
+
+        Returns:
+            (clouds, labels): node_id -> (N, 4) float32 sensor-frame x, y, z, intensity and node_id ->
+            (N,) int32 labels.
+        """
+        rng = np.random.default_rng([self.seed, 0x5CA7, frame_index])
+        clouds, labels = {}, {}
+        for node in self.nodes:
+            dirs = []
+            for u in range(node.units):
+                d = rosette_directions(
+                    frame_index * self.per_frame, self.per_frame, self.theta0[node.node_id][u]
+                )
+                dirs.append(_rotate(d, self._unit_rot[node.node_id][u]))
+            d = np.concatenate(dirs)
+            pts, lab, kept = self._cast(node.translation, d, bodies, rng)
+            self.unit_counts[node.node_id] = [int(k.sum()) for k in np.split(kept, node.units)]
+            p_sensor = _rotate(pts[:, :3] - node.translation, node.rotation.T)
+            out = np.empty((len(pts), 4), np.float32)
+            out[:, :3] = p_sensor
+            out[:, 3] = pts[:, 3]
+            clouds[node.node_id] = out
+            labels[node.node_id] = lab
+        return clouds, labels
+
+    # -- ray casting ----------------------------------------------------------------------------
+    @staticmethod
+    def _bodies_compiled(o, d, bodies: BodyVolumes, t, label, refl, cosi) -> None:
+        """Bodies through the compiled kernel (same culling and maths as the numpy path below)."""
+        _, centres, radii, members = bodies.spheres()
+        v = centres - o
+        dist = np.linalg.norm(v, axis=1)
+        p_u = v / np.maximum(dist, 1e-9)[:, None]
+        p_cos = np.where(
+            dist <= radii, -2.0, np.cos(np.arcsin(np.clip(radii / np.maximum(dist, 1e-9), 0, 1)))
+        )
+        p_start = np.cumsum([0] + [len(m) for m in members]).astype(np.int64)
+        p_order = np.concatenate(members).astype(np.int64)
+        hit = np.full(len(d), -1, np.int64)
+        kernels.body_cast(
+            np.ascontiguousarray(o, dtype=np.float64),
+            np.ascontiguousarray(d),
+            t,
+            hit,
+            cosi,
+            p_u,
+            p_cos,
+            p_start,
+            p_order,
+            bodies.a,
+            bodies.b,
+            bodies.radius,
+        )
+        m = hit >= 0
+        label[m] = bodies.owner[hit[m]].astype(np.int32)
+        refl[m] = bodies.reflectivity[hit[m]]
+
+    def _cast(self, o: np.ndarray, d: np.ndarray, bodies: BodyVolumes | None, rng: np.random.Generator):
+        n = len(d)
+        st = cast_static(o, d, self.venue, self.furniture)
+        t = st.t.copy()
+        cosi = st.cos_incidence.copy()
+        label = np.full(n, POINT_LABEL_NONE, np.int32)
+        refl = np.full(n, self.venue.reflectivity)
+        floor = st.surface == SURFACE_FLOOR
+        label[floor] = POINT_LABEL_FLOOR
+        if np.any(floor):
+            refl[floor] = self.floor.reflectivity(o[:2] + t[floor, None] * d[floor, :2])
+        board = st.surface == SURFACE_BOARD
+        label[board] = POINT_LABEL_FURNITURE
+        refl[board] = self.furniture.board_reflectivity
+        furn = st.surface == SURFACE_FURNITURE
+        label[furn] = POINT_LABEL_FURNITURE
+        refl[furn] = self.furniture.reflectivity[st.index[furn]]
+        # bodies, culled by their bounding spheres
+        if bodies is not None and len(bodies.radius) and kernels.HAVE_NUMBA:
+            self._bodies_compiled(o, d, bodies, t, label, refl, cosi)
+            bodies = None  # done
+        groups = []  # per candidate set: spheres, members, capsule arrays, labels
+        if bodies is not None and len(bodies.radius):
+            _, centres, radii, members = bodies.spheres()
+            groups.append(
+                (
+                    centres,
+                    radii,
+                    members,
+                    bodies.a,
+                    bodies.b,
+                    bodies.radius,
+                    bodies.reflectivity,
+                    bodies.owner.astype(np.int32),
+                )
+            )
+        ray_idx, cap_a, cap_b, cap_r, cap_refl, cap_lab = [], [], [], [], [], []
+        for centres, radii, members, ca, cb, cr, crefl, clab in groups:
+            v = centres - o
+            dist = np.linalg.norm(v, axis=1)
+            cos_lim = np.cos(np.arcsin(np.clip(radii / np.maximum(dist, 1e-9), 0.0, 1.0)))
+            cosang = np.einsum("ij,kj->ik", d, v / dist[:, None])  # (n, G)
+            cand = cosang > cos_lim[None, :]
+            # capsule bounding spheres: centre, radius, unit direction and cone cosine from the origin
+            cc = 0.5 * (ca + cb)
+            vc = cc - o
+            dc = np.linalg.norm(vc, axis=1)
+            rc = 0.5 * np.linalg.norm(cb - ca, axis=1) + cr
+            uc = vc / np.maximum(dc, 1e-9)[:, None]
+            cosc = np.cos(np.arcsin(np.clip(rc / np.maximum(dc, 1e-9), 0.0, 1.0)))
+            for g in np.nonzero(cand.any(axis=0))[0]:
+                rays = np.nonzero(cand[:, g])[0]
+                caps = members[g]
+                inside = (
+                    np.einsum("ij,kj->ik", d[rays], uc[caps]) > cosc[caps][None, :]
+                )  # (rays, capsules of g)
+                rr, kk = np.nonzero(inside)
+                if len(rr) == 0:
+                    continue
+                ray_idx.append(rays[rr])
+                ci = caps[kk]
+                cap_a.append(ca[ci])
+                cap_b.append(cb[ci])
+                cap_r.append(cr[ci])
+                cap_refl.append(crefl[ci])
+                cap_lab.append(clab[ci])
+        if ray_idx:
+            ri = np.concatenate(ray_idx)
+            ca, cb, cr = np.concatenate(cap_a), np.concatenate(cap_b), np.concatenate(cap_r)
+            tc = ray_capsule(o, d[ri], ca, cb, cr)
+            hit = np.isfinite(tc)
+            ri, tc = ri[hit], tc[hit]
+            ca, cb, cr = ca[hit], cb[hit], cr[hit]
+            crefl, clab = np.concatenate(cap_refl)[hit], np.concatenate(cap_lab)[hit]
+            order = np.lexsort((tc, ri))  # per ray, nearest first
+            ri, tc = ri[order], tc[order]
+            first = np.ones(len(ri), bool)
+            first[1:] = ri[1:] != ri[:-1]
+            sel = order[first]
+            ri, tc = ri[first], tc[first]
+            closer = tc < t[ri]
+            ri, tc, sel = ri[closer], tc[closer], sel[closer]
+            t[ri] = tc
+            label[ri] = clab[sel]
+            refl[ri] = crefl[sel]
+            # incidence from the capsule normal
+            p = o + tc[:, None] * d[ri]
+            ab = cb[sel] - ca[sel]
+            s = np.clip(
+                np.einsum("ij,ij->i", p - ca[sel], ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+                0.0,
+                1.0,
+            )
+            nrm = p - (ca[sel] + s[:, None] * ab)
+            nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+            cosi[ri] = np.abs(np.einsum("ij,ij->i", nrm, d[ri]))
+        # returns that are lost
+        cfg = self.config
+        keep = np.isfinite(t)
+        keep &= t <= 90.0 * np.sqrt(np.maximum(refl, 1e-6) / 0.1)
+        keep &= cosi >= cfg.grazing_cos
+        keep &= rng.random(n) >= cfg.dropout
+        t_noisy = t[keep] + np.clip(
+            rng.normal(0.0, cfg.noise_m, int(keep.sum())), -2.5 * cfg.noise_m, 2.5 * cfg.noise_m
+        )
+        pts = np.empty((int(keep.sum()), 4))
+        pts[:, :3] = o + t_noisy[:, None] * d[keep]
+        inten = 150.0 * refl[keep] * (0.85 + 0.15 * cosi[keep]) * rng.uniform(0.9, 1.1, int(keep.sum()))
+        pts[:, 3] = (
+            np.clip(np.round(inten), 0, 255) / 255.0
+        )  # Livox reflectivity / 255, as in the paper's PCDs
+        return pts, label[keep], keep

@@ -1,0 +1,218 @@
+"""Simulated rigs: nodes of a Livox Mid-100 (three Mid-40 units side by side) beside a camera.
+
+A node is mounted at ``position`` (court frame, metres) and aimed at ``target``. Its LiDAR sensor frame
+follows Livox's convention (x forward, y left, z up); ``LidarNode.rotation`` / ``translation`` map sensor ->
+court. The camera sits ``camera_offset_m`` above the LiDAR with the same aim, OpenCV axes (x right, y down,
+z forward), world -> camera ``R``, ``T``, and the paper's lens: 2048 x 1536 px, focal ~1200 px and the
+radial distortion measured in the paper's calibration (k1 -0.10, k2 0.093, k3 -0.017).
+
+Presets:
+
+- ``basketball-4``: the paper's layout — four nodes near the corners of a 34 x 17.6 m rectangle around
+  the 28 x 15 m court (the paper's calibration puts its cameras there), 2 m up, each aimed so its
+  98.4 deg field covers the court;
+- ``soccer-8``: eight nodes around a 105 x 68 m pitch (four corners, four beside the half-way zones),
+  6 m up on masts.
+
+A custom rig is a rig file (YAML or JSON) read by ``perception.io.rigfile.read_rig``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from perception.errors import ConfigError
+from perception.geometry.camera import Camera
+from perception.types import LidarNode, Rig
+
+__all__ = [
+    "NodeMount",
+    "MID40_FOV_DEG",
+    "MID100_UNIT_YAW_DEG",
+    "CAMERA_SIZE",
+    "CAMERA_FOCAL_PX",
+    "CAMERA_DIST",
+    "PRESETS",
+    "make_rig",
+    "preset_rig",
+    "load_rig",
+    "preset_for_court",
+    "unit_rotations",
+]
+
+MID40_FOV_DEG = 38.4  # circular field of view of one Mid-40 unit
+MID100_UNIT_YAW_DEG = (30.0, 0.0, -30.0)  # left, centre, right unit boresights: 38.4 + 2 * 30 = 98.4 deg
+CAMERA_SIZE = (2048, 1536)  # width, height (px), as in the paper's calibration
+CAMERA_FOCAL_PX = 1200.0
+CAMERA_DIST = np.array([-0.10, 0.093, 0.0, 0.0, -0.017])  # k1, k2, p1, p2, k3 (paper's lenses)
+
+
+@dataclass(frozen=True)
+class NodeMount:
+    """Where one node stands and what it looks at (court frame, metres)."""
+
+    node_id: str
+    position: tuple[float, float, float]
+    target: tuple[float, float, float]
+    camera_offset_m: float = 0.15  # camera centre above the LiDAR centre
+
+
+def _sensor_rotation(position: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Sensor -> court rotation whose columns are the sensor's forward, left and up axes."""
+    fwd = target - position
+    fwd = fwd / np.linalg.norm(fwd)
+    left = np.cross(np.array([0.0, 0.0, 1.0]), fwd)
+    if np.linalg.norm(left) < 1e-9:
+        raise ConfigError("rig.target", "a node may not look straight up or down")
+    left /= np.linalg.norm(left)
+    up = np.cross(fwd, left)
+    return np.stack([fwd, left, up], axis=1)
+
+
+def unit_rotations(units: int = 3) -> np.ndarray:
+    """Rotations (units, 3, 3) of each Mid-40 unit's boresight frame inside the node's sensor frame."""
+    yaws = MID100_UNIT_YAW_DEG if units == 3 else (0.0,) * units
+    out = []
+    for yaw in np.radians(yaws):
+        c, s = np.cos(yaw), np.sin(yaw)
+        out.append(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+    return np.stack(out)
+
+
+def make_rig(name: str, court: str, mounts: list[NodeMount], rate_hz: float = 10.0) -> Rig:
+    """Build a rig of Mid-100 + camera nodes.
+
+    Args:
+        name: rig name.
+        court: court name known to ``perception.geometry.courts``.
+        mounts: one ``NodeMount`` per node.
+        rate_hz: frame rate.
+
+    Returns:
+        The ``Rig`` (cameras at full 2048 x 1536 resolution).
+
+    Raises:
+        ConfigError: a mount is degenerate.
+    """
+    nodes, cams = [], []
+    w, h = CAMERA_SIZE
+    K = np.array([[CAMERA_FOCAL_PX, 0.0, (w - 1) / 2], [0.0, CAMERA_FOCAL_PX, (h - 1) / 2], [0.0, 0.0, 1.0]])
+    for m in mounts:
+        pos = np.asarray(m.position, dtype=np.float64)
+        tgt = np.asarray(m.target, dtype=np.float64)
+        rot = _sensor_rotation(pos, tgt)
+        nodes.append(LidarNode(m.node_id, rot, pos, "mid100", 3))
+        cam_pos = pos + np.array([0.0, 0.0, m.camera_offset_m])
+        # OpenCV camera axes in court coordinates: right = -left, down = -up, forward
+        r_wc = np.stack([-rot[:, 1], -rot[:, 2], rot[:, 0]], axis=0)
+        cams.append(
+            Camera(
+                f"cam{m.node_id[4:] if m.node_id.startswith('node') else m.node_id}",
+                K.copy(),
+                r_wc,
+                -r_wc @ cam_pos,
+                w,
+                h,
+                CAMERA_DIST.copy(),
+            )
+        )
+    return Rig(name, court, tuple(nodes), tuple(cams), rate_hz)
+
+
+def _aim_over(position: np.ndarray, hl: float, hw: float, z: float = 0.0) -> tuple[float, float, float]:
+    """A target on the floor at the bisector of the court's angular extent seen from ``position``."""
+    corners = np.array([[-hl, -hw], [hl, -hw], [hl, hw], [-hl, hw]])
+    ang = np.arctan2(corners[:, 1] - position[1], corners[:, 0] - position[0])
+    centre = np.arctan2(-position[1], -position[0])
+    rel = np.angle(np.exp(1j * (ang - centre)))
+    mid = centre + 0.5 * (rel.max() + rel.min())
+    dist = 0.6 * float(np.hypot(position[0], position[1]))
+    return (float(position[0] + dist * np.cos(mid)), float(position[1] + dist * np.sin(mid)), z)
+
+
+def _basketball_4() -> Rig:
+    mounts = []
+    for i, (sx, sy) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)]):
+        pos = np.array([sx * 17.0, sy * 8.8, 2.0])
+        mounts.append(NodeMount(f"node{i}", tuple(pos), _aim_over(pos, 14.0, 7.5, z=1.0)))
+    return make_rig("basketball-4", "basketball", mounts)
+
+
+def _soccer_8() -> Rig:
+    spots = [
+        (-56.0, -38.0),
+        (56.0, -38.0),
+        (56.0, 38.0),
+        (-56.0, 38.0),
+        (-20.0, -40.0),
+        (20.0, -40.0),
+        (20.0, 40.0),
+        (-20.0, 40.0),
+    ]
+    targets = [
+        (-30.0, -12.0),
+        (30.0, -12.0),
+        (30.0, 12.0),
+        (-30.0, 12.0),
+        (-14.0, -4.0),
+        (14.0, -4.0),
+        (14.0, 4.0),
+        (-14.0, 4.0),
+    ]
+    mounts = [
+        NodeMount(f"node{i}", (x, y, 6.0), (tx, ty, 0.0))
+        for i, ((x, y), (tx, ty)) in enumerate(zip(spots, targets, strict=True))
+    ]
+    return make_rig("soccer-8", "football", mounts)
+
+
+PRESETS = {"basketball-4": _basketball_4, "soccer-8": _soccer_8}
+_COURT_PRESET = {"basketball": "basketball-4", "football": "soccer-8"}
+
+
+def preset_rig(name: str) -> Rig:
+    """A preset rig by name.
+
+    Raises:
+        ConfigError: unknown preset.
+    """
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise ConfigError(
+            "rig",
+            f"unknown preset '{name}'; known: {', '.join(sorted(PRESETS))}, or a rig file (.yaml/.json)",
+        ) from None
+
+
+def preset_for_court(court: str) -> str:
+    """The preset that covers a court ('basketball' -> basketball-4, 'football' -> soccer-8).
+
+    Raises:
+        ConfigError: no preset covers that court.
+    """
+    try:
+        return _COURT_PRESET[court]
+    except KeyError:
+        raise ConfigError("rig", f"no preset rig covers court '{court}'; give a rig file") from None
+
+
+def load_rig(spec: str) -> Rig:
+    """A preset name or a rig file path (YAML/JSON, via ``perception.io.rigfile``).
+
+    Raises:
+        ConfigError: unknown preset; CalibrationError / SensorFileError: a bad rig file.
+    """
+    if spec in PRESETS:
+        return preset_rig(spec)
+    path = Path(spec)
+    if path.suffix.lower() in (".yaml", ".yml", ".json") or path.exists():
+        if not path.exists():
+            raise ConfigError("rig", f"rig file '{spec}' does not exist")
+        from perception.io.rigfile import read_rig
+
+        return read_rig(path)
+    return preset_rig(spec)

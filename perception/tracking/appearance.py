@@ -1,0 +1,161 @@
+"""Appearance features of detections from their 2D box crops in the valid camera views.
+
+``project_views`` gives per-view 2D boxes and validity when the detector did not (the 3D box's corners
+projected; a view is valid when the box is inside the image and no nearer detection covers more than
+``max_overlap`` of it). ``HistogramEncoder`` needs no weights: HSV colour histograms of the upper and lower
+half of the crop, square-rooted and L2-normalised (so a cosine is a Bhattacharyya coefficient). The CNN
+encoder is in ``perception.tracking.reid``.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import cv2
+import numpy as np
+
+from perception.geometry.boxes import _corners_batch
+from perception.types import Detections, Rig, SensorFrame
+
+__all__ = ["Encoder", "HistogramEncoder", "project_views", "crops_of", "detection_crops", "encode_crops",
+           "detection_features"]
+
+
+class Encoder(Protocol):
+    dim: int
+
+    def encode(self, crops: list[np.ndarray]) -> np.ndarray:
+        """(n, D) unit-length float32 features of BGR crops."""
+        ...
+
+
+def project_views(boxes: np.ndarray, rig: Rig, max_overlap: float = 0.3,
+                  min_height_px: float = 12.0) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """Per-view 2D boxes and validity of 3D boxes.
+
+    Args:
+        boxes: (N, 7) court-frame boxes.
+        rig: the cameras.
+        max_overlap: a view is invalid when nearer boxes cover more than this fraction of the box.
+        min_height_px: a view is invalid when the box is smaller than this.
+
+    Returns:
+        camera ids, boxes2d (N, C, 4) x0, y0, x1, y1 and valid (N, C) bool.
+    """
+    n, cams = len(boxes), rig.cameras
+    b2 = np.zeros((n, len(cams), 4))
+    valid = np.zeros((n, len(cams)), dtype=bool)
+    if n == 0:
+        return tuple(c.camera_id for c in cams), b2, valid
+    corners = _corners_batch(np.asarray(boxes, dtype=np.float64)).reshape(-1, 3)
+    for ci, cam in enumerate(cams):
+        uv, depth = cam.project(corners, return_depth=True)
+        uv, depth = uv.reshape(n, 8, 2), depth.reshape(n, 8)
+        bx = np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1)
+        b2[:, ci] = bx
+        front = np.all(depth > 0.1, axis=1)
+        clipped = np.clip(bx, [0, 0, 0, 0], [cam.width, cam.height, cam.width, cam.height])
+        area = np.prod(np.maximum(bx[:, 2:] - bx[:, :2], 1e-9), axis=1)
+        in_img = np.prod(np.maximum(clipped[:, 2:] - clipped[:, :2], 0), axis=1) / area > 0.8
+        ok = front & in_img & ((bx[:, 3] - bx[:, 1]) >= min_height_px)
+        dmean = depth.mean(axis=1)
+        for i in np.nonzero(ok)[0]:
+            nearer = np.nonzero(front & (dmean < dmean[i]))[0]
+            if len(nearer):
+                wh = np.clip(np.minimum(bx[nearer, 2:], bx[i, 2:]) - np.maximum(bx[nearer, :2], bx[i, :2]), 0, None)
+                if np.sum(wh[:, 0] * wh[:, 1]) / area[i] > max_overlap:
+                    ok[i] = False
+        valid[:, ci] = ok
+    return tuple(c.camera_id for c in cams), b2, valid
+
+
+def crops_of(image: np.ndarray, boxes2d: np.ndarray) -> list[np.ndarray]:
+    """Crops (views into ``image``) of (n, 4) x0, y0, x1, y1 boxes, clipped to the image."""
+    h, w = image.shape[:2]
+    out = []
+    for x0, y0, x1, y1 in np.asarray(boxes2d, dtype=np.float64):
+        xa, ya = int(np.clip(np.floor(x0), 0, w - 1)), int(np.clip(np.floor(y0), 0, h - 1))
+        xb, yb = int(np.clip(np.ceil(x1), xa + 1, w)), int(np.clip(np.ceil(y1), ya + 1, h))
+        out.append(image[ya:yb, xa:xb])
+    return out
+
+
+class HistogramEncoder:
+    """Colour-histogram appearance (no weights): for five horizontal bands of the crop (head, shoulders,
+    torso, shorts, legs) an HSV hue x saturation histogram and a value histogram, square-rooted and
+    L2-normalised (so a cosine is a Bhattacharyya coefficient).
+
+    Args:
+        hue_bins, sat_bins, val_bins: histogram sizes.
+        bands: band edges as fractions of the crop height.
+    """
+
+    def __init__(self, hue_bins: int = 16, sat_bins: int = 4, val_bins: int = 8,
+                 bands: tuple[float, ...] = (0.0, 0.15, 0.3, 0.55, 0.8, 1.0)):
+        self.bins = (hue_bins, sat_bins, val_bins)
+        self.bands = bands
+        self.dim = (len(bands) - 1) * (hue_bins * sat_bins + val_bins)
+
+    def encode(self, crops: list[np.ndarray]) -> np.ndarray:
+        hb, sb, vb = self.bins
+        out = np.zeros((len(crops), self.dim), dtype=np.float32)
+        for i, crop in enumerate(crops):
+            if crop.size == 0:
+                continue
+            hsv = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_BGR2HSV)
+            h = hsv.shape[0]
+            parts = []
+            for a, b in zip(self.bands[:-1], self.bands[1:], strict=True):
+                y0 = min(int(a * h), h - 1)
+                band = hsv[y0:max(int(b * h), y0 + 1)]
+                hs = cv2.calcHist([band], [0, 1], None, [hb, sb], [0, 180, 0, 256]).ravel()
+                v = cv2.calcHist([band], [2], None, [vb], [0, 256]).ravel()
+                parts += [hs / max(hs.sum(), 1.0), v / max(v.sum(), 1.0)]
+            f = np.sqrt(np.concatenate(parts))
+            out[i] = f / max(float(np.linalg.norm(f)), 1e-9)
+        return out
+
+
+def detection_crops(detections: Detections, frame: SensorFrame
+                    ) -> tuple[tuple[str, ...], np.ndarray, list[tuple[int, int, np.ndarray]]]:
+    """Crops of every detection in every valid view of ``frame``.
+
+    Uses ``detections.boxes2d`` / ``valid2d`` when given (columns in ``detections.camera_ids`` order),
+    else projects the 3D boxes. Views without an image are invalid.
+
+    Returns:
+        camera ids, validity (N, C) bool, and (detection, view, crop) triples of the valid views.
+    """
+    if detections.boxes2d is not None and detections.valid2d is not None and detections.camera_ids:
+        cam_ids, b2, valid = detections.camera_ids, detections.boxes2d, np.array(detections.valid2d, dtype=bool)
+    else:
+        cam_ids, b2, valid = project_views(detections.boxes, frame.rig)
+    crops: list[tuple[int, int, np.ndarray]] = []
+    for ci, cid in enumerate(cam_ids):
+        img = frame.images.get(cid)
+        if img is None:
+            valid[:, ci] = False
+            continue
+        rows = np.nonzero(valid[:, ci])[0]
+        for r, crop in zip(rows, crops_of(img, b2[rows, ci]), strict=True):
+            crops.append((int(r), ci, crop))
+    return tuple(cam_ids), valid, crops
+
+
+def encode_crops(n: int, views: int, crops: list[tuple[int, int, np.ndarray]], encoder: Encoder) -> np.ndarray:
+    """Features (n, views, D) from (detection, view, crop) triples (zeros where there is no crop)."""
+    feats = np.zeros((n, views, encoder.dim), dtype=np.float32)
+    if crops:
+        enc = encoder.encode([c for _, _, c in crops])
+        rows = np.array([r for r, _, _ in crops])
+        cols = np.array([c for _, c, _ in crops])
+        feats[rows, cols] = enc
+    return feats
+
+
+def detection_features(detections: Detections, frame: SensorFrame, encoder: Encoder
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Features (N, C, D) and validity (N, C) of every detection in every camera of ``frame``
+    (``detection_crops`` then ``encode_crops``)."""
+    cam_ids, valid, crops = detection_crops(detections, frame)
+    return encode_crops(len(detections), len(cam_ids), crops, encoder), valid

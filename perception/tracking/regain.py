@@ -1,0 +1,117 @@
+"""Trajectory regain: scoring unmatched detections against lost tracks under geometry constraints.
+
+A lost track is either
+
+* **left** — last seen leaving the field across edge e (0 = -x end, 1 = +x end, 2 = -y side, 3 = +y side):
+  only a detection entering across the same edge (within ``entry_margin_m`` of it, or outside beyond it)
+  may take its id; score = appearance A;
+* **lost inside the field** at position p, t seconds ago: only a detection within the local radius
+  ``r(t) = min(r0 + growth * t, r_max)`` of p, and only while the number of players in that circle is
+  consistent (the players tracked there now plus the detection are no more than the players there when it
+  was lost, itself included); score = ``alpha * G + (1 - alpha) * A`` (G = DIoU with its last box).
+
+A failed constraint scores -1. Without the geometry switch every pair scores ``alpha * G + (1 - alpha) * A``.
+A falls back to G where appearance is undefined (no valid view or too few bank features).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.geometry.boxes import diou3d_pairs
+from perception.geometry.courts import Court
+
+__all__ = ["LostInfo", "edge_distance", "regain_scores", "interpolate_gap"]
+
+
+@dataclass
+class LostInfo:
+    """What the regain module needs of one lost track."""
+
+    box: np.ndarray  # (7,) last matched box
+    lost_s: float  # seconds since the last match
+    exit_edge: int  # -1 = lost inside the field, else the edge it left across
+    neighbours: np.ndarray  # (Q, 2) BEV positions of the other confirmed tracks when it was lost
+
+
+def edge_distance(court: Court, xy: np.ndarray, edge: int | np.ndarray) -> np.ndarray:
+    """Signed distance (N,) from points (N, 2) to a court edge, positive inside the court."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    d = np.stack([xy[:, 0] + court.half_length, court.half_length - xy[:, 0],
+                  xy[:, 1] + court.half_width, court.half_width - xy[:, 1]], axis=1)
+    edge = np.broadcast_to(np.asarray(edge), (len(xy),))
+    return d[np.arange(len(xy)), edge]
+
+
+def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[LostInfo], active_xy: np.ndarray,
+                  court: Court, *, alpha: float, geometry: bool, radius_m: float, growth_mps: float,
+                  radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0) -> np.ndarray:
+    """Regain score (U, L) of unmatched detections vs lost tracks; -1 where a constraint fails.
+
+    Args:
+        det_boxes: (U, 7) unmatched detection boxes.
+        appearance: (U, L) appearance affinity A (with the fallback already applied, NaN = undefined).
+        lost: the L lost tracks.
+        active_xy: (Q, 2) BEV positions of the currently confirmed (matched) tracks.
+        court: the playing area.
+        alpha: weight of the geometry term.
+        geometry: apply the edge / radius / count constraints.
+        radius_m, growth_mps, radius_max_m: the local radius r(t).
+        entry_margin_m: how far inside an edge an entering detection may be.
+        exit_radius_m: > 0 also lets a left track be regained by an entering detection within this distance
+            of its exit point across another edge (off by default: the issue's same-edge rule).
+
+    Returns:
+        (U, L) float64.
+    """
+    u, n_lost = len(det_boxes), len(lost)
+    out = np.full((u, n_lost), -1.0)
+    if u == 0 or n_lost == 0:
+        return out
+    lost_boxes = np.stack([lt.box for lt in lost])
+    allowed = np.ones((u, n_lost), dtype=bool)
+    edge_only = np.zeros(n_lost, dtype=bool)
+    if geometry:
+        det_xy = det_boxes[:, :2]
+        edge_d = np.stack([det_xy[:, 0] + court.half_length, court.half_length - det_xy[:, 0],
+                           det_xy[:, 1] + court.half_width, court.half_width - det_xy[:, 1]], axis=1)  # (U, 4)
+        near_edge = np.argmin(edge_d, axis=1)
+        active_xy = np.asarray(active_xy, dtype=np.float64).reshape(-1, 2)
+        for j, lt in enumerate(lost):
+            if lt.exit_edge >= 0:
+                allowed[:, j] = (edge_d[:, lt.exit_edge] <= entry_margin_m) & (near_edge == lt.exit_edge)
+                if exit_radius_m > 0:  # optional: also a re-entry near the exit point across another edge
+                    near_exit = np.hypot(det_xy[:, 0] - lt.box[0], det_xy[:, 1] - lt.box[1]) <= exit_radius_m
+                    allowed[:, j] |= near_exit & (edge_d.min(axis=1) <= entry_margin_m)
+                edge_only[j] = True
+                continue
+            r = min(radius_m + growth_mps * lt.lost_s, radius_max_m)
+            p = lt.box[:2]
+            d = np.hypot(det_xy[:, 0] - p[0], det_xy[:, 1] - p[1])
+            before = 1 + int(np.sum(np.hypot(*(lt.neighbours - p).T) <= r)) if len(lt.neighbours) else 1
+            now = 1 + int(np.sum(np.hypot(*(active_xy - p).T) <= r)) if len(active_xy) else 1
+            allowed[:, j] = (d <= r) & (now <= before)
+    ii, jj = np.nonzero(allowed)
+    if len(ii) == 0:
+        return out
+    g = diou3d_pairs(det_boxes[ii], lost_boxes[jj])
+    a = appearance[ii, jj]
+    a = np.where(np.isfinite(a), a, g)
+    out[ii, jj] = np.where(edge_only[jj], a, alpha * g + (1.0 - alpha) * a)
+    return out
+
+
+def interpolate_gap(box0: np.ndarray, frame0: int, box1: np.ndarray, frame1: int) -> np.ndarray:
+    """Linearly interpolated boxes for the frames strictly between frame0 and frame1, (G, 8):
+    frame_id then the 7 box values (yaw interpolated the short way round)."""
+    frames = np.arange(frame0 + 1, frame1)
+    if len(frames) == 0:
+        return np.zeros((0, 8))
+    w = ((frames - frame0) / (frame1 - frame0))[:, None]
+    b0, b1 = np.asarray(box0, dtype=np.float64), np.asarray(box1, dtype=np.float64)
+    boxes = b0[None] * (1 - w) + b1[None] * w
+    dyaw = (b1[6] - b0[6] + np.pi) % (2 * np.pi) - np.pi
+    boxes[:, 6] = b0[6] + w[:, 0] * dyaw
+    return np.concatenate([frames[:, None].astype(np.float64), boxes], axis=1)

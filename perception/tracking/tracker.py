@@ -1,0 +1,412 @@
+"""The multi-player tracker: predict, associate, update, regain, birth, prune.
+
+    tracker = Tracker(TrackingConfig(), rig, court)
+    tracks = tracker.step(detections, frame)     # frame gives the images for appearance; None -> geometry only
+
+Per frame:
+
+1. **predict** every live track with its Kalman filter (``perception.tracking.kalman``); a lost track is
+   extrapolated for at most ``predict_lost_s`` and then stays where it was;
+2. **appearance**: detection features per valid view (given in ``Detections.features`` or computed from the
+   frame's images by the encoder);
+3. **associate** detections with tentative / confirmed / recently lost tracks: ``S = alpha S_ge +
+   (1 - alpha) S_ap`` inside the BEV gate, Hungarian assignment (``scipy.optimize.linear_sum_assignment``),
+   matches below ``match_threshold`` rejected;
+4. **update** matched tracks (filter, box size, memory bank); unmatched confirmed tracks become LOST, or
+   LEFT when last seen leaving the field;
+5. **regain** (``perception.tracking.regain``): unmatched detections and young tracks are scored against the
+   lost / left tracks; above ``regain_threshold`` they take the old id and the in-field gap is interpolated;
+6. **birth** new tentative tracks (confirmed after ``birth_hits`` matches), **prune** dead ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from perception.errors import PipelineError
+from perception.geometry.courts import Court, get_court
+from perception.tracking.affinity import appearance_affinity, fuse, geometry_affinity
+from perception.tracking.config import TrackingConfig
+from perception.tracking.kalman import KalmanModel
+from perception.tracking.memory import FeatureBank
+from perception.tracking.regain import LostInfo, edge_distance, interpolate_gap, regain_scores
+from perception.types import Detections, Rig, SensorFrame, Track, Tracks, TrackStatus
+
+__all__ = ["Tracker", "RegainEvent"]
+
+_ALIVE = (TrackStatus.TENTATIVE, TrackStatus.CONFIRMED, TrackStatus.REGAINED)
+_RECENT_MISSES = 3  # frames a lost track still takes part in the ordinary association
+
+
+@dataclass
+class RegainEvent:
+    """One regain: which id came back, after how long, and how (for statistics and the wire)."""
+
+    frame_id: int
+    track_id: int
+    lost_frames: int
+    across_edge: int  # -1 = inside the field
+    absorbed: int = -1  # id of the young track merged into it, -1 when an unmatched detection
+
+
+@dataclass
+class _Trk:
+    track_id: int
+    x: np.ndarray  # (n,) Kalman state
+    P: np.ndarray  # (n, n)
+    size: np.ndarray  # (4,) l, w, h, yaw (exponentially smoothed)
+    bank: FeatureBank
+    status: TrackStatus = TrackStatus.TENTATIVE
+    hits: int = 1
+    age: int = 0
+    misses: int = 0  # frames since the last match
+    score: float = 1.0
+    last_box: np.ndarray = field(default_factory=lambda: np.zeros(7))  # last matched box
+    last_frame: int = 0  # frame of the last match
+    born_frame: int = 0
+    exit_edge: int = -1
+    neighbours: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    regained: bool = False  # ever regained or absorbed (not eligible as a "young" track)
+    det_index: int = -1
+
+    def box(self) -> np.ndarray:
+        return np.array([self.x[0], self.x[1], self.x[2], *self.size])
+
+
+class Tracker:
+    """Multi-player 3D tracker with appearance and trajectory regain (see the module docstring).
+
+    Args:
+        config: the tracking section of the config.
+        rig: the sensors (cameras for appearance; ``rate_hz`` for the default time step).
+        court: the playing area (a Court or a court name).
+
+    Raises:
+        ConfigError: when ``config`` is invalid.
+    """
+
+    def __init__(self, config: TrackingConfig, rig: Rig | None, court: Court | str):
+        self.config = config.validate()
+        self.rig = rig
+        self.court = get_court(court) if isinstance(court, str) else court
+        self._rate = float(rig.rate_hz) if rig is not None else 10.0
+        self._models: dict[int, KalmanModel] = {}
+        self._tracks: list[_Trk] = []
+        self._next_id = 1
+        self._last_t_us: int | None = None
+        self._encoder = None
+        self._feat_mean: np.ndarray | None = None  # running mean feature (appearance_center_rate)
+        self.events: list[RegainEvent] = []  # all regains so far
+        self.frames = 0
+
+    # -- helpers ----------------------------------------------------------------------------------
+    def _model(self, dt: float) -> KalmanModel:
+        key = int(round(dt * 1e4))
+        if key not in self._models:
+            c = self.config
+            self._models[key] = KalmanModel.build(c.motion, max(key, 1) / 1e4, c.process_noise,
+                                                  c.measurement_noise_m)
+        return self._models[key]
+
+    def _get_encoder(self):
+        if self._encoder is None:
+            if self.config.encoder == "histogram":
+                from perception.tracking.appearance import HistogramEncoder
+                self._encoder = HistogramEncoder()
+            elif self.config.encoder == "cnn":
+                from perception.tracking.reid import CnnEncoder
+                self._encoder = CnnEncoder.load(self.config.cnn_weights or None)
+        return self._encoder
+
+    def _features(self, det: Detections, frame: SensorFrame | None) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if self.config.affinity == "3d":
+            return None, None
+        if det.features is not None:
+            f = np.asarray(det.features, dtype=np.float32)
+            valid = (np.ones(f.shape[:2], dtype=bool) if det.valid2d is None
+                     else np.asarray(det.valid2d, dtype=bool))
+        elif frame is None or not frame.images or self.config.encoder == "none":
+            return None, None
+        else:
+            from perception.tracking.appearance import detection_features
+            f, valid = detection_features(det, frame, self._get_encoder())
+        norm = np.linalg.norm(f, axis=2, keepdims=True)
+        valid = valid & (norm[..., 0] > 1e-9)
+        f = f / np.maximum(norm, 1e-9)
+        rate = self.config.appearance_center_rate
+        if rate > 0 and valid.any():
+            # remove what everybody in view shares (court, light, the common parts of the kits): a running
+            # mean of all valid features, then unit length again
+            seen = f[valid].mean(axis=0)
+            self._feat_mean = seen if self._feat_mean is None or self._feat_mean.shape != seen.shape \
+                else (1 - rate) * self._feat_mean + rate * seen
+            f = f - self._feat_mean
+            norm = np.linalg.norm(f, axis=2, keepdims=True)
+            f = f / np.maximum(norm, 1e-9)
+        return f, valid
+
+    def _new_track(self, box: np.ndarray, score: float, frame_id: int, model: KalmanModel,
+                   feats: np.ndarray | None) -> _Trk:
+        x, P = model.initiate(box[None, :3])
+        dim = feats.shape[-1] if feats is not None else 1
+        trk = _Trk(self._next_id, x[0], P[0], np.array(box[3:7], dtype=np.float64),
+                   FeatureBank(self.config.bank_size, dim, self.config.bank_frames), score=score,
+                   last_box=np.array(box, dtype=np.float64), last_frame=frame_id, born_frame=frame_id)
+        if self.config.birth_hits <= 1:
+            trk.status = TrackStatus.CONFIRMED
+        self._next_id += 1
+        if feats is not None and len(feats):
+            trk.bank.add(feats, frame_id)
+        return trk
+
+    def _leaving(self, trk: _Trk) -> int:
+        """The edge a just-lost track was seen leaving across, or -1."""
+        c = self.config
+        xy = trk.last_box[:2]
+        edge = int(self.court.nearest_edge(xy[None])[0])
+        inside = float(edge_distance(self.court, xy[None], edge)[0])
+        if inside < 0:
+            return edge
+        outward = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]], dtype=np.float64)[edge]
+        if inside <= c.edge_margin_m and float(outward @ trk.x[3:5]) > 0.2:
+            return edge
+        return -1
+
+    # -- the step -----------------------------------------------------------------------------------
+    def step(self, detections: Detections, frame: SensorFrame | None = None) -> Tracks:
+        """Track one frame.
+
+        Args:
+            detections: this frame's 3D boxes (optionally with per-view 2D boxes / features).
+            frame: the sensor frame (images for appearance); None -> geometry only.
+
+        Returns:
+            Tracks: every live track (tentative, confirmed, regained, lost, left) after this frame, with
+            ``gap_fills`` / ``merged`` set when a regain closed a gap.
+
+        Raises:
+            PipelineError: when the boxes are malformed or time runs backwards.
+        """
+        c = self.config
+        boxes = np.asarray(detections.boxes, dtype=np.float64)
+        if boxes.ndim != 2 or (len(boxes) and boxes.shape[1] != 7) or not np.all(np.isfinite(boxes)):
+            raise PipelineError("tracking", f"frame {detections.frame_id}: detection boxes must be finite (N, 7), "
+                                f"got shape {boxes.shape}")
+        t_us = int(detections.t_capture_us)
+        if self._last_t_us is None:
+            dt = 1.0 / self._rate
+        else:
+            dt = (t_us - self._last_t_us) * 1e-6
+            if dt <= 0:
+                raise PipelineError("tracking", f"frame {detections.frame_id}: capture time {t_us} µs is not after "
+                                    f"the previous frame's {self._last_t_us} µs")
+        self._last_t_us = t_us
+        self.frames += 1
+        fid = int(detections.frame_id)
+        model = self._model(dt)
+        keep = np.asarray(detections.scores, dtype=np.float64) >= c.min_score if len(boxes) else np.zeros(0, bool)
+        det_idx = np.nonzero(keep)[0]
+        boxes = boxes[det_idx]
+        scores = np.asarray(detections.scores, dtype=np.float64)[det_idx] if len(det_idx) else np.zeros(0)
+        feats, fvalid = self._features(detections, frame)
+        if feats is not None:
+            feats, fvalid = feats[det_idx], fvalid[det_idx]
+
+        # 1. predict
+        trks = self._tracks
+        if trks:
+            X = np.stack([t.x for t in trks])
+            P = np.stack([t.P for t in trks])
+            Xp, Pp = model.predict(X, P)
+            for k, t in enumerate(trks):
+                t.age += 1
+                if t.status == TrackStatus.LEFT or t.misses * dt >= c.predict_lost_s:
+                    t.x[3:] = 0.0  # stays where it was
+                    t.P = Pp[k]
+                else:
+                    t.x, t.P = Xp[k], Pp[k]
+                t.det_index = -1
+
+        # 2.-3. associate with live and recently lost tracks
+        pool = [k for k, t in enumerate(trks) if t.status in _ALIVE or
+                (t.status == TrackStatus.LOST and t.misses <= _RECENT_MISSES)]
+        n = len(boxes)
+        matched_det = np.zeros(n, dtype=bool)
+        matches: list[tuple[int, int]] = []
+        if pool and n:
+            pboxes = np.stack([trks[k].box() for k in pool])
+            gate = np.array([c.gate_m + c.gate_growth_mps * trks[k].misses * dt for k in pool])
+            s_ge = geometry_affinity(boxes, pboxes, gate)
+            s_ap = s_ge
+            if feats is not None and c.affinity != "3d":
+                banks, bvalid = self._banks([trks[k] for k in pool], fid, feats.shape[-1])
+                s_ap = appearance_affinity(feats, fvalid, banks, bvalid, c.top_k, np.clip(s_ge, 0, 1),
+                                           pairs=s_ge >= 0, floor=c.appearance_floor)
+            s = fuse(s_ge, s_ap, c.alpha, c.affinity)
+            # geometry (or, appearance-only, the appearance score) decides which pairs may match; the fused
+            # score ranks them, so an uninformative appearance never vetoes a plausible match
+            ok = (s >= c.match_threshold) if c.affinity == "2d" else (s_ge >= c.match_threshold)
+            cost = np.where(ok & (s_ge >= 0), 1.0 - s, 1e6)
+            rows, cols = linear_sum_assignment(cost)
+            for r, q in zip(rows, cols, strict=True):
+                if cost[r, q] < 1e5:
+                    matches.append((r, pool[q]))
+                    matched_det[r] = True
+
+        # 4. update matched
+        if matches:
+            mi = [k for _, k in matches]
+            X = np.stack([trks[k].x for k in mi])
+            P = np.stack([trks[k].P for k in mi])
+            Xu, Pu = model.update(X, P, boxes[[r for r, _ in matches], :3])
+            for (r, k), xu, pu in zip(matches, Xu, Pu, strict=True):
+                t = trks[k]
+                self._absorb_detection(t, xu, pu, boxes[r], scores[r], fid, int(det_idx[r]),
+                                       None if feats is None else feats[r][fvalid[r]])
+        matched_trk = {k for _, k in matches}
+        confirmed_xy = np.array([trks[k].x[:2] for k in matched_trk
+                                 if trks[k].status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED)]).reshape(-1, 2)
+        for k, t in enumerate(trks):
+            if k in matched_trk:
+                continue
+            t.misses += 1
+            if t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED):
+                t.status = TrackStatus.LOST
+                t.exit_edge = self._leaving(t)
+                if t.exit_edge >= 0:
+                    t.status = TrackStatus.LEFT
+                t.neighbours = confirmed_xy.copy()
+            elif t.status == TrackStatus.LOST and c.regain and c.regain_geometry and t.exit_edge < 0:
+                # a lost track whose prediction carried it off the field has left across that edge
+                if not self.court.contains(t.x[None, :2])[0] and t.misses * dt < c.predict_lost_s + dt:
+                    t.exit_edge = int(self.court.nearest_edge(t.x[None, :2])[0])
+                    t.status = TrackStatus.LEFT
+
+        # 5. regain, 6. birth
+        gap_fills: dict[int, np.ndarray] = {}
+        merged: dict[int, int] = {}
+        unmatched = np.nonzero(~matched_det)[0]
+        new_tracks: list[_Trk] = []
+        for r in unmatched:
+            new_tracks.append(self._new_track(boxes[r], float(scores[r]), fid, model,
+                                              None if feats is None else feats[r][fvalid[r]]))
+            new_tracks[-1].det_index = int(det_idx[r])
+        self._tracks = trks = trks + new_tracks
+        if c.regain:
+            self._regain(fid, dt, feats is not None, gap_fills, merged)
+
+        # prune
+        alive = []
+        for t in self._tracks:
+            if t.status == TrackStatus.TENTATIVE and t.misses > c.tentative_max_misses:
+                continue
+            if t.status in (TrackStatus.LOST, TrackStatus.LEFT):
+                limit = (c.left_max_s if t.status == TrackStatus.LEFT else c.lost_max_s) if c.regain \
+                    else _RECENT_MISSES * dt
+                if t.misses * dt > limit:
+                    continue
+            alive.append(t)
+        self._tracks = alive
+        out = [Track(t.track_id, t.box(), np.array([t.x[3], t.x[4], t.x[5]]), t.status, t.score, t.hits, t.age,
+                     t.misses, t.det_index) for t in alive]
+        return Tracks(fid, t_us, out, gap_fills, merged)
+
+    def _absorb_detection(self, t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, score: float, fid: int,
+                          det_index: int, feats: np.ndarray | None) -> None:
+        t.x, t.P = x, P
+        yaw_prev = t.size[3]
+        dyaw = (box[6] - yaw_prev + np.pi / 2) % np.pi - np.pi / 2  # boxes are symmetric under a half turn
+        t.size = np.array([0.7 * t.size[0] + 0.3 * box[3], 0.7 * t.size[1] + 0.3 * box[4],
+                           0.7 * t.size[2] + 0.3 * box[5], yaw_prev + 0.3 * dyaw])
+        t.hits += 1
+        t.misses = 0
+        t.score = score
+        t.last_box = np.array(box, dtype=np.float64)
+        t.last_frame = fid
+        t.det_index = det_index
+        if t.status == TrackStatus.TENTATIVE and t.hits >= self.config.birth_hits:
+            t.status = TrackStatus.CONFIRMED
+        elif t.status in (TrackStatus.LOST, TrackStatus.LEFT, TrackStatus.REGAINED):
+            t.status = TrackStatus.CONFIRMED
+        t.exit_edge = -1
+        if feats is not None and len(feats):
+            if t.bank.features.shape[1] != feats.shape[1]:
+                t.bank = FeatureBank(self.config.bank_size, feats.shape[1], self.config.bank_frames)
+            t.bank.add(feats, fid)
+
+    def _banks(self, tracks: list[_Trk], fid: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
+        k = self.config.bank_size
+        if all(t.bank.features.shape[1] == dim for t in tracks):
+            return (np.stack([t.bank.features for t in tracks]),
+                    np.stack([t.bank.frames for t in tracks]) > fid - self.config.bank_frames)
+        banks = np.zeros((len(tracks), k, dim), dtype=np.float32)
+        valid = np.zeros((len(tracks), k), dtype=bool)
+        for i, t in enumerate(tracks):
+            if t.bank.features.shape[1] == dim:
+                banks[i] = t.bank.features
+                valid[i] = t.bank.valid(fid)
+        return banks, valid
+
+    def _regain(self, fid: int, dt: float, have_feats: bool, gap_fills: dict, merged: dict) -> None:
+        """Score young tracks (seen this frame, born within the last second) against lost / left ones."""
+        c = self.config
+        trks = self._tracks
+        lost, young = [], []
+        young_frames = 1.0 / dt
+        for t in trks:
+            if t.misses > 0:
+                if t.status == TrackStatus.LOST or t.status == TrackStatus.LEFT:
+                    lost.append(t)
+            elif not t.regained and fid - t.born_frame <= young_frames and t.status in _ALIVE:
+                young.append(t)
+        if not lost or not young:
+            return
+        ybox = np.stack([t.last_box for t in young])
+        app = np.full((len(young), len(lost)), np.nan)
+        if have_feats and c.affinity != "3d":
+            dim = max(t.bank.features.shape[1] for t in young)
+            yb, yv = self._banks(young, fid, dim)
+            lb, _ = self._banks(lost, fid, dim)
+            # a lost track's bank has no age limit for regain: every filled slot counts
+            lv = np.stack([(t.bank.frames > np.iinfo(np.int64).min // 2) & (t.bank.features.shape[1] == dim)
+                           for t in lost])
+            # the young track's recent features play the role of the detection's views
+            app = appearance_affinity(yb, yv, lb, lv, c.top_k, np.full((len(young), len(lost)), np.nan),
+                                      floor=c.appearance_floor)
+        infos = [LostInfo(t.last_box, (fid - t.last_frame) * dt, t.exit_edge if c.regain_geometry else -1,
+                          t.neighbours) for t in lost]
+        active_xy = np.array([t.x[:2] for t in trks if t.misses == 0 and t.status in
+                              (TrackStatus.CONFIRMED, TrackStatus.REGAINED) and t not in young]).reshape(-1, 2)
+        s = regain_scores(ybox, app, infos, active_xy, self.court, alpha=c.alpha if c.affinity != "2d" else 0.0,
+                          geometry=c.regain_geometry, radius_m=c.regain_radius_m,
+                          growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
+                          entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m)
+        cost = np.where(s >= c.regain_threshold, 1.0 - s, 1e6)
+        rows, cols = linear_sum_assignment(cost)
+        drop: set[int] = set()
+        for r, q in zip(rows, cols, strict=True):
+            if cost[r, q] >= 1e5:
+                continue
+            y, old = young[r], lost[q]
+            lost_frames = fid - old.last_frame
+            if old.exit_edge < 0 and c.interpolate_gaps and 1 < lost_frames and lost_frames * dt <= c.interpolate_max_s:
+                gap_fills[old.track_id] = interpolate_gap(old.last_box, old.last_frame, y.last_box, fid)
+            if y.hits > 1 or y.status != TrackStatus.TENTATIVE:
+                merged[y.track_id] = old.track_id
+            self.events.append(RegainEvent(fid, old.track_id, lost_frames, old.exit_edge,
+                                           y.track_id if y.track_id in merged else -1))
+            old.x, old.P, old.size = y.x.copy(), y.P.copy(), y.size.copy()
+            old.bank.merge(y.bank)
+            old.hits += y.hits
+            old.misses = 0
+            old.score = y.score
+            old.last_box, old.last_frame, old.det_index = y.last_box, fid, y.det_index
+            old.status = TrackStatus.REGAINED
+            old.exit_edge = -1
+            old.regained = True
+            drop.add(id(y))
+        if drop:
+            self._tracks = [t for t in self._tracks if id(t) not in drop]

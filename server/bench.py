@@ -1,0 +1,232 @@
+"""``courtside bench stream``: fan-out cost and latency for N viewers on loopback.
+
+For each viewer count and each writer mode the bench runs a real server in this process (a simulated
+game, source -> runner -> hub -> WebSocket server, so capture time is stamped where a sensor would
+stamp it) and opens the viewers in ``--procs`` separate load-generator processes (``server.loadgen``).
+It reports, over the measured window:
+
+- ``added_ms`` p50 / p99: viewer receive time - the envelope's send time (the fan-out and the network),
+- ``sensor_to_client_ms`` p50 / p99: viewer receive time - capture time (also encode and hand-off),
+- ``server_cpu``: the server process's CPU time / wall time (1.0 = one core),
+- ``bytes_per_frame`` and ``bytes_per_player``, delivered / expected messages and skipped sends.
+
+Modes: ``shared`` (the server's default: one pre-built frame written to every transport),
+``broadcast`` (``websockets.broadcast``) and ``naive`` (``await ws.send`` per viewer in turn).
+The load generators share the machine's cores with the server: on a 2-core machine their own
+scheduling delay is part of every latency figure. Keepalive pings are off during the bench (the sink
+viewers do not parse frames, so they could not answer them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+import time
+
+import numpy as np
+
+from server import codec
+from server.app import StreamServer
+from server.hub import Hub
+from server.metrics import Metrics
+from server.runner import SourceRunner
+from server.source import SimulatedSource
+
+__all__ = ["add_arguments", "run", "bench_once"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--clients", default="1000,3000", help="comma-separated viewer counts (default 1000,3000)")
+    parser.add_argument("--rate", type=float, default=10.0, help="frames per second (default 10)")
+    parser.add_argument("--players", type=int, default=10, help="players per frame (default 10)")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="measured seconds per run (default 10; 600 with --soak)")
+    parser.add_argument("--modes", default="shared,naive",
+                        help="comma-separated writer modes: shared, broadcast, naive (default shared,naive)")
+    parser.add_argument("--procs", type=int, default=2, help="load-generator processes (default 2)")
+    parser.add_argument("--probes", type=int, default=200, help="viewers that measure latency (default 200)")
+    parser.add_argument("--stalled", type=int, default=0, metavar="K",
+                        help="fault run: each count twice, without and with K extra viewers that stop reading, "
+                             "and the p99 ratio of the others")
+    parser.add_argument("--soak", action="store_true",
+                        help="soak run: the first --clients count, shared mode, --seconds (default 600) with the "
+                             "server's memory (RSS) sampled every 10 s")
+    parser.add_argument("--fuzz", type=int, default=0, metavar="N",
+                        help="instead: send N random / mutated client messages to a streaming server while a "
+                             "well-behaved viewer watches (the fault test at full size: --fuzz 100000)")
+    parser.add_argument("--out", default=None, metavar="FILE", help="also append each run's JSON to FILE as it ends")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+
+
+def _pct(values: list[int], q: float) -> float | None:
+    return round(float(np.percentile(np.asarray(values) / 1000.0, q)), 3) if values else None
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+async def _sample_rss(out: list, period: float) -> None:
+    t0 = time.monotonic()
+    while True:
+        out.append((round(time.monotonic() - t0, 1), round(_rss_mb(), 1)))
+        await asyncio.sleep(period)
+
+
+async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: float, procs: int,
+                     probes: int, rss_period: float | None = None, stalled: int = 0) -> dict:
+    """One run: ``n`` viewers, writer ``mode``; returns the figures (see the module docstring).
+
+    With ``rss_period`` the server's RSS is sampled that often during the window (soak).
+    """
+    src = SimulatedSource(players=players, seconds=1e6, backend="walkers", rate_hz=rate)
+    metrics = Metrics()
+    hub = Hub(src.info, metrics, naive=(mode == "naive"), write="shared" if mode == "naive" else mode)
+    loop = asyncio.get_running_loop()
+    runner = SourceRunner(src, hub, loop, stats_period_s=1e9)  # Stats once, before the window: count frames only
+    server = StreamServer(hub, "127.0.0.1", 0, max_per_address=n + stalled + 10, ping_interval=None,
+                          ping_timeout=None)
+    await server.start()
+    runner.start()
+    gens = []
+    try:
+        for k in range(procs):
+            count = n // procs + (1 if k < n % procs else 0)
+            gens.append(await asyncio.create_subprocess_exec(
+                sys.executable, "-m", "server.loadgen", server.url, str(count + (stalled if k == 0 else 0)),
+                str(probes // procs), str(seconds), str(stalled if k == 0 else 0), stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, limit=1 << 28))
+        for g in gens:
+            line = await asyncio.wait_for(g.stdout.readline(), 300)
+            if line.strip() != b"ready":
+                raise RuntimeError(f"load generator failed: {line!r}")
+        print(f"bench stream: {mode}: {len(hub.clients)} viewers connected, measuring {seconds:.0f} s ...",
+              file=sys.stderr)
+        for g in gens:
+            g.stdin.write(b"go\n")
+            await g.stdin.drain()
+        await asyncio.sleep(1.0)  # the load generators' warm-up
+        cpu0, wall0 = time.process_time(), time.monotonic()
+        drops0, frames0 = metrics.counter("frames_dropped_total"), hub.frames_published
+        rss: list = []
+        sampler = asyncio.get_running_loop().create_task(_sample_rss(rss, rss_period)) if rss_period else None
+        outs = [json.loads((await g.stdout.readline()).decode()) for g in gens]
+        cpu1, wall1 = time.process_time(), time.monotonic()
+        if sampler is not None:
+            sampler.cancel()
+        drops1, frames1 = metrics.counter("frames_dropped_total"), hub.frames_published
+        for g in gens:
+            await g.wait()
+    finally:
+        for g in gens:
+            if g.returncode is None:
+                g.kill()
+        await asyncio.to_thread(runner.stop)
+        await server.stop()
+    lat = [x for o in outs for x in o["latencies_us"]]
+    added = [x for o in outs for x in o["added_us"]]
+    viewers = sum(o["viewers"] - o.get("stalled", 0) for o in outs)
+    frame_bytes = len(hub.latest.frame_bytes) if hub.latest else 0
+    players_now = len(hub.latest.frame.players) if hub.latest else 0
+    expected = viewers * rate * seconds
+    wire_bytes = 4 + len(codec.pack_bytes("frame", hub.latest.frame_bytes if hub.latest else b"",
+                                          sequence=hub.sequence, capture_time_us=codec.now_us()))
+    fan = metrics.histograms.get("fanout")
+    return {
+        "mode": mode, "clients": n, "connected": viewers, "stalled": stalled, "failed": sum(o["failed"] for o in outs),
+        "rate_hz": rate, "players": players_now, "seconds": seconds,
+        "added_ms_p50": _pct(added, 50), "added_ms_p99": _pct(added, 99),
+        "sensor_to_client_ms_p50": _pct(lat, 50), "sensor_to_client_ms_p99": _pct(lat, 99),
+        "latency_samples": len(lat),
+        "server_cpu": round((cpu1 - cpu0) / max(wall1 - wall0, 1e-9), 3),
+        "fanout_ms_mean": round(fan.total / fan.n * 1000, 3) if fan and fan.n else None,
+        "bytes_per_frame": wire_bytes,  # the whole WebSocket message: frame, envelope and WebSocket headers
+        "bytes_per_player": round(frame_bytes / max(players_now, 1), 1),
+        # probes count messages exactly; every viewer's bytes give the delivered share of the rest
+        "delivered_ratio": round(sum(o["messages"] for o in outs)
+                                 / max(sum(o["probes"] for o in outs) * rate * seconds, 1), 3),
+        "delivered_bytes_ratio": round(sum(o["window_bytes"] for o in outs)
+                                       / max(expected * wire_bytes, 1), 3),
+        "frames_published": frames1 - frames0, "skipped_sends": int(drops1 - drops0),
+        "open_at_end": sum(o["open_at_end"] for o in outs),
+        **({"rss_mb": rss, "rss_first_mb": rss[0][1], "rss_last_mb": rss[-1][1],
+            "rss_max_mb": max(r[1] for r in rss)} if rss else {}),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    counts = [int(c) for c in str(args.clients).split(",") if c.strip()]
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    for m in modes:
+        if m not in ("shared", "broadcast", "naive"):
+            print(f"courtside: error: unknown mode '{m}' (shared, broadcast, naive)", file=sys.stderr)
+            return 2
+    if args.fuzz:
+        from server.fuzz import fuzz_server
+
+        print(f"bench stream: fuzzing with {args.fuzz} client messages ...", file=sys.stderr)
+        r = asyncio.run(fuzz_server(args.fuzz, connections=8))
+        print(f"bench stream: fuzz {r['sent']} messages in {r['seconds']} s: server parsed {r['server_received']}, "
+              f"closed {r['server_bad']} bad connections {r['close_codes']}; the good viewer got "
+              f"{r['viewer_frames']} frames, longest gap {r['viewer_max_gap_s']} s; source alive "
+              f"{r['source_alive']}", file=sys.stderr)
+        if args.json:
+            print(json.dumps({"bench": "stream-fuzz", "results": [r]}, indent=1))
+        return 0
+    if args.soak:
+        seconds = args.seconds or 600.0
+        print(f"bench stream: soak, {counts[0]} viewers for {seconds:.0f} s ...", file=sys.stderr)
+        r = asyncio.run(bench_once(counts[0], "shared", rate=args.rate, players=args.players, seconds=seconds,
+                                   procs=args.procs, probes=min(args.probes, counts[0]), rss_period=10.0))
+        print(f"bench stream: soak {counts[0]} viewers {seconds:.0f} s: RSS {r['rss_first_mb']} -> "
+              f"{r['rss_last_mb']} MB (max {r['rss_max_mb']}), added p99 {r['added_ms_p99']} ms, "
+              f"delivered {r['delivered_ratio']:.3f}", file=sys.stderr)
+        if args.json:
+            print(json.dumps({"bench": "stream-soak", "results": [r]}, indent=1))
+        return 0
+    args.seconds = args.seconds or 10.0
+    if args.stalled:
+        out = []
+        for n in counts:
+            pair = [asyncio.run(bench_once(n, "shared", rate=args.rate, players=args.players, seconds=args.seconds,
+                                           procs=args.procs, probes=min(args.probes, n), stalled=k))
+                    for k in (0, args.stalled)]
+            ratio = round(pair[1]["added_ms_p99"] / max(pair[0]["added_ms_p99"], 1e-9), 3)
+            out.append({"clients": n, "stalled": args.stalled, "p99_ms_without": pair[0]["added_ms_p99"],
+                        "p99_ms_with": pair[1]["added_ms_p99"], "p99_ratio": ratio,
+                        "skipped_sends_with": pair[1]["skipped_sends"], "runs": pair})
+            print(f"bench stream: {n} viewers, {args.stalled} stalled: others' p99 {pair[0]['added_ms_p99']} -> "
+                  f"{pair[1]['added_ms_p99']} ms (x{ratio}), {pair[1]['skipped_sends']} skipped sends",
+                  file=sys.stderr)
+        if args.json:
+            print(json.dumps({"bench": "stream-stalled", "results": out}, indent=1))
+        return 0
+    results = []
+    for n in counts:
+        for m in modes:
+            r = asyncio.run(bench_once(n, m, rate=args.rate, players=args.players, seconds=args.seconds,
+                                       procs=args.procs, probes=min(args.probes, n)))
+            results.append(r)
+            if args.out:
+                with open(args.out, "a") as f:
+                    f.write(json.dumps(r) + "\n")
+            print(f"bench stream: {n} viewers, {m}: added p50 {r['added_ms_p50']} ms, p99 {r['added_ms_p99']} ms; "
+                  f"sensor->client p99 {r['sensor_to_client_ms_p99']} ms; server CPU {r['server_cpu']:.2f} core; "
+                  f"delivered {r['delivered_ratio']:.3f}", file=sys.stderr)
+    for n in counts:  # naive / default ratios
+        base = next((r for r in results if r["clients"] == n and r["mode"] == "shared"), None)
+        naive = next((r for r in results if r["clients"] == n and r["mode"] == "naive"), None)
+        if base and naive and base["added_ms_p99"] and naive["added_ms_p99"]:
+            naive["p99_ratio_vs_shared"] = round(naive["added_ms_p99"] / base["added_ms_p99"], 2)
+            naive["cpu_ratio_vs_shared"] = round(naive["server_cpu"] / max(base["server_cpu"], 1e-9), 2)
+    best = [r for r in results if r["mode"] == "shared"]
+    print("bench stream: " + "; ".join(f"{r['clients']} viewers p99 {r['added_ms_p99']} ms" for r in best),
+          file=sys.stderr)
+    if args.json:
+        print(json.dumps({"bench": "stream", "results": results}, indent=1))
+    return 0

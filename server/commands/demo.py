@@ -1,0 +1,80 @@
+"""``courtside demo``: a simulated game -> server -> dashboard in one command, printing the URLs.
+
+Runs on embedded defaults with no arguments: a simulated 10-player basketball game (``perception.sim``
+when available, else the built-in simulated walkers; ground truth until the perception loop is wired
+in), streamed on ws://127.0.0.1:8765/, and the Streamlit dashboard (``dashboard/app.py``, when it
+exists) on http://127.0.0.1:8501/ reading that stream (env ``COURTSIDE_STREAM_URL``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from server.commands.common import add_server_arguments, print_result, run_server
+from server.source import SIM_BACKENDS, SimulatedSource
+
+__all__ = ["add_arguments", "run", "DASHBOARD_APP"]
+
+DASHBOARD_APP = Path(__file__).resolve().parents[2] / "dashboard" / "app.py"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
+    parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
+    parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto", help="simulated game backend")
+    parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
+    parser.add_argument("--dashboard-port", type=int, default=8501, help="dashboard port (default 8501)")
+    parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
+    add_server_arguments(parser)
+
+
+def _start_dashboard(url: str, port: int) -> subprocess.Popen | None:
+    if not DASHBOARD_APP.exists():
+        print(f"courtside: no dashboard yet ({DASHBOARD_APP} is missing); streaming only", file=sys.stderr)
+        return None
+    streamlit = shutil.which("streamlit")
+    cmd = [streamlit] if streamlit else [sys.executable, "-m", "streamlit"]
+    cmd += ["run", str(DASHBOARD_APP), "--server.port", str(port), "--server.headless", "true",
+            "--browser.gatherUsageStats", "false", "--", "--stream", url]
+    env = dict(os.environ, COURTSIDE_STREAM_URL=url)
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def run(args: argparse.Namespace) -> int:
+    source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
+                             loop=True)
+    dash: list[subprocess.Popen] = []
+
+    def ready(server) -> None:
+        http = f"http://{server.host}:{server.port}"
+        lines = [f"  stream     {server.url}", f"  health     {http}/healthz", f"  metrics    {http}/metrics"]
+        if not args.no_dashboard:
+            proc = _start_dashboard(server.url, args.dashboard_port)
+            if proc is not None:
+                dash.append(proc)
+                lines.append(f"  dashboard  http://{server.host}:{args.dashboard_port}/")
+        print("courtside demo is running (Ctrl-C to stop):\n" + "\n".join(lines), file=sys.stderr, flush=True)
+
+    recorder = None
+    if args.record:
+        from server.hub import Hub
+        from server.recorder import Recorder
+
+        recorder = Recorder(args.record, Hub(source.info).hello, {"source": source.info.description})
+    try:
+        result = asyncio.run(run_server(source, args, recorder=recorder, on_ready=ready))
+    finally:
+        for proc in dash:
+            proc.terminate()
+            try:
+                proc.wait(5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    print_result(result, args.json)
+    return 0

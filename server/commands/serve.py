@@ -1,0 +1,67 @@
+"""``courtside serve``: stream a game (simulated, a sequence directory or a recording) over WebSocket."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+
+from server.commands.common import add_server_arguments, print_result, run_server
+from server.source import SIM_BACKENDS, make_source
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--source", default="sim",
+                        help="'sim' (a simulated game), a sequence directory, or a recording file (default sim)")
+    parser.add_argument("--game", default=None, help="game id announced to viewers (default: from the source)")
+    parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
+    parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
+    parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto",
+                        help="simulated game: perception.sim Simulator, its motion+bodies, or the built-in "
+                             "walkers (default auto = first available)")
+    parser.add_argument("--perception", action="store_true",
+                        help="with --source sim: run the simulated sensor frames through the perception loop "
+                             "(detection, tracking, pose, stats) instead of streaming ground truth (slow on a CPU)")
+    parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
+    parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
+    parser.add_argument("--bus", default=None, metavar="URL",
+                        help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well")
+    add_server_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    source = make_source(args.source, players=args.players, seed=args.seed, backend=args.sim_backend,
+                         game_id=args.game, loop=not args.no_loop, perception=args.perception)
+    if args.game:
+        source.info.game_id = args.game
+    return asyncio.run(_serve(source, args))
+
+
+async def _serve(source, args) -> int:
+    from server.hub import Hub
+    from server.metrics import Metrics
+
+    hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
+    recorder = None
+    if args.record:
+        from server.recorder import Recorder
+
+        recorder = Recorder(args.record, hub.hello, {"source": source.info.description})
+    publish = None
+    bus = None
+    if args.bus:
+        from server.bus import BusPublisher
+
+        bus = BusPublisher(args.bus, hub)
+        await bus.connect()
+        publish = bus.publish_threadsafe
+    try:
+        result = await run_server(source, args, recorder=recorder, hub=hub, publish=publish)
+    finally:
+        if bus is not None:
+            await bus.close()
+    if recorder is not None:
+        result.extra["recorded_frames"] = recorder.frames
+    print_result(result, args.json)
+    return 0

@@ -1,0 +1,313 @@
+"""The fan-out hub: latest state, viewers, subscriptions and latest-frame-wins sending.
+
+Runs on the asyncio loop's thread only (the source worker hands it ``Published`` items through
+``loop.call_soon_threadsafe``). Sending never awaits: each frame is serialised once per subscription
+variant and written with ``websockets.broadcast`` to the viewers whose transport write buffer is below
+``max_buffer`` bytes; a viewer above it skips this frame (latest-frame-wins: frames are full state, so
+the next one makes it whole) and the drop is counted. ``naive=True`` instead awaits ``send`` per viewer
+in turn (the baseline of ``courtside bench stream``).
+
+Sequence numbers: one counter for the whole stream, +1 per broadcast message; a viewer sees gaps where
+it skipped or decimated frames. Hello, Snapshot, Pong and Error carry the current value.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import websockets
+from websockets.frames import Frame, Opcode
+from websockets.protocol import State
+
+from proto import courtside_pb2 as pb
+from server import codec
+from server.metrics import Metrics
+from server.source import GameInfo
+
+__all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Subscription:
+    """What one viewer wants (Subscribe message); the default is everything at the full rate."""
+
+    frames: bool = True
+    stats: bool = True
+    events: bool = True
+    players: frozenset[int] | None = None  # None = all
+    max_rate_hz: float = 0.0  # 0 = sensor rate
+    joints: bool = True
+
+    @property
+    def variant(self) -> tuple[frozenset[int] | None, bool]:
+        """Viewers with the same variant share one serialised frame."""
+        return self.players, self.joints
+
+    @classmethod
+    def from_message(cls, msg: pb.Subscribe) -> Subscription:
+        """Build from a Subscribe message.
+
+        Raises:
+            ValueError: a value is out of range (the message names the field).
+        """
+        rate = float(msg.max_rate_hz)
+        if not math.isfinite(rate) or rate < 0 or rate > 1000:
+            raise ValueError("subscribe.max_rate_hz: must be a number in [0, 1000]")
+        if len(msg.player_ids) > 1000:
+            raise ValueError("subscribe.player_ids: more than 1000 ids")
+        chans = set(msg.channels)
+        if any(c not in (pb.CHANNEL_FRAMES, pb.CHANNEL_STATS, pb.CHANNEL_EVENTS) for c in chans):
+            raise ValueError("subscribe.channels: unknown channel value")
+        every = not chans
+        return cls(frames=every or pb.CHANNEL_FRAMES in chans, stats=every or pb.CHANNEL_STATS in chans,
+                   events=every or pb.CHANNEL_EVENTS in chans,
+                   players=frozenset(msg.player_ids) if len(msg.player_ids) else None,
+                   max_rate_hz=rate, joints=not msg.joints_off)
+
+
+@dataclass(eq=False)
+class Client:
+    """One viewer connection as the hub sees it."""
+
+    conn: object  # websockets ServerConnection (or anything with .transport and .protocol.state)
+    address: str
+    sub: Subscription = field(default_factory=Subscription)
+    control: bool = False  # may send Seek
+    last_frame_us: int = -(1 << 62)  # capture time of the last frame sent (for decimation)
+    sent: int = 0
+    dropped: int = 0
+
+    def buffered(self) -> int:
+        """Bytes waiting in this connection's transport write buffer."""
+        transport = getattr(self.conn, "transport", None)
+        return transport.get_write_buffer_size() if transport is not None else 0
+
+    def is_open(self) -> bool:
+        protocol = getattr(self.conn, "protocol", None)
+        return protocol is None or protocol.state is State.OPEN
+
+
+@dataclass
+class Published:
+    """One frame's worth of stream data, prepared by the source worker."""
+
+    frame_id: int
+    t_capture_us: int
+    frame: pb.Frame
+    frame_bytes: bytes  # frame.SerializeToString(), done in the worker
+    stats: pb.Stats | None = None
+    events: list[pb.Event] = field(default_factory=list)
+    t_ready_us: int = 0  # when the worker finished preparing it (for the added-latency metric)
+    jump: bool = False  # first frame after a Seek: viewers get a Snapshot holding it instead of a Frame
+
+
+def write_broadcast(conns: list, data: bytes) -> None:
+    """Send ``data`` to ``conns`` with ``websockets.broadcast`` (one frame serialisation per viewer)."""
+    websockets.broadcast(conns, data)
+
+
+def write_shared(conns: list, data: bytes) -> None:
+    """Send ``data`` to ``conns`` as one pre-built WebSocket frame written to every transport.
+
+    Server frames are unmasked, so the bytes on the wire are the same for every viewer: the frame is
+    serialised once and each open connection (no extensions; compression is off) gets a plain
+    ``transport.write``, about a third of ``websockets.broadcast``'s per-viewer cost (see
+    docs/bench/stream.md). The protocol object sees no difference: it keeps no state about sent
+    data frames besides continuation, which we check. Connections with extensions fall back to
+    ``websockets.broadcast``.
+    """
+    raw = None
+    rest = []
+    for conn in conns:
+        p = conn.protocol
+        if p.state is not State.OPEN or p.expect_continuation_frame or conn.transport.is_closing():
+            continue
+        if p.extensions:
+            rest.append(conn)
+            continue
+        if raw is None:
+            raw = Frame(Opcode.BINARY, data).serialize(mask=False, extensions=[])
+        conn.transport.write(raw)
+    if rest:
+        websockets.broadcast(rest, data)
+
+
+WRITERS = {"shared": write_shared, "broadcast": write_broadcast}
+
+
+class Hub:
+    """Latest state and every viewer of one game.
+
+    Args:
+        info: the game (for Hello).
+        metrics: where counters go.
+        max_buffer: write-buffer bytes above which a viewer skips a frame.
+        recent_events: how many events a Snapshot carries.
+        naive: await each viewer's send in turn instead (benchmark baseline only).
+        write: the non-blocking writer: "shared" (default, one frame for all), "broadcast"
+            (websockets.broadcast) or a callable ``(connections, data)``.
+    """
+
+    def __init__(self, info: GameInfo, metrics: Metrics | None = None, *, max_buffer: int = 64 * 1024,
+                 recent_events: int = 32, naive: bool = False,
+                 write: str | Callable[[list, bytes], None] = "shared"):
+        self.metrics = metrics or Metrics()
+        for name in ("frames_total", "frames_dropped_total", "messages_sent_total", "bytes_sent_total",
+                     "bad_inputs_total", "bad_client_messages_total", "rejected_connections_total",
+                     "connections_total", "client_messages_total"):
+            self.metrics.inc(name, 0)  # present in /metrics from the start
+        self.metrics.set("clients", 0)
+        self.max_buffer = max_buffer
+        self.naive = naive
+        self._write = WRITERS[write] if isinstance(write, str) else write
+        self.clients: set[Client] = set()
+        self.sequence = 0
+        self.latest: Published | None = None
+        self.latest_stats: pb.Stats | None = None
+        self.recent = collections.deque(maxlen=recent_events)
+        self.frames_published = 0
+        self._naive_task: asyncio.Task | None = None
+        self._naive_queue: asyncio.Queue | None = None
+        self.set_info(info)
+
+    # -- game description ----------------------------------------------------------------------
+    def set_info(self, info: GameInfo) -> None:
+        """(Re)build the Hello message (a replay changes it when it opens another file)."""
+        self.info = info
+        if info.hello is not None:
+            self.hello = info.hello
+            self.hello_bytes = self.hello.SerializeToString()
+            return
+        self.hello = codec.make_hello(game_id=info.game_id, court=info.court, rig=info.rig,
+                                      profiles=info.profiles, rate_hz=info.rate_hz, is_replay=info.is_replay,
+                                      start_time_us=info.start_time_us, end_time_us=info.end_time_us)
+        self.hello_bytes = self.hello.SerializeToString()
+
+    def hello_message(self) -> bytes:
+        return codec.pack_bytes("hello", self.hello_bytes, sequence=self.sequence)
+
+    def snapshot_message(self, sub: Subscription | None = None) -> bytes:
+        """Everything a late joiner needs after Hello: latest frame (filtered), stats and recent events."""
+        snap = pb.Snapshot()
+        t = 0
+        if self.latest is not None:
+            t = self.latest.t_capture_us
+            if sub is None or sub.variant == (None, True):
+                snap.frame.ParseFromString(self.latest.frame_bytes)
+            else:
+                snap.frame.CopyFrom(codec.filter_frame(self.latest.frame, sub.players, joints=sub.joints))
+        if self.latest_stats is not None:
+            snap.stats.CopyFrom(self.latest_stats)
+        snap.recent_events.extend(self.recent)
+        return codec.pack(snap, sequence=self.sequence, capture_time_us=t)
+
+    # -- viewers -------------------------------------------------------------------------------
+    def add(self, client: Client) -> None:
+        self.clients.add(client)
+        self.metrics.set("clients", len(self.clients))
+        self.metrics.inc("connections_total")
+
+    def remove(self, client: Client) -> None:
+        self.clients.discard(client)
+        self.metrics.set("clients", len(self.clients))
+
+    # -- publishing ----------------------------------------------------------------------------
+    def publish(self, item: Published) -> None:
+        """Send one frame (and its stats / events) to every subscribed viewer, never blocking."""
+        t0 = codec.now_us()
+        self.latest = item
+        self.frames_published += 1
+        self.metrics.inc("frames_total")
+        if item.t_ready_us:
+            self.metrics.observe("handoff", max(0, t0 - item.t_ready_us) * 1e-6)
+        if self.naive:
+            self._publish_naive(item)
+            return
+        if item.jump:
+            if item.stats is not None:
+                self.latest_stats = item.stats
+            self.recent.clear()
+            self.sequence += 1
+            self.broadcast_snapshot()
+            return
+        self.sequence += 1
+        variants: dict[tuple, list] = {}
+        period = {}
+        dropped = 0
+        for c in self.clients:
+            s = c.sub
+            if not s.frames:
+                continue
+            if s.max_rate_hz > 0:
+                p = period.get(s.max_rate_hz)
+                if p is None:
+                    p = period[s.max_rate_hz] = int(1e6 / s.max_rate_hz) - int(0.5e6 / max(self.info.rate_hz, 1))
+                if item.t_capture_us - c.last_frame_us < p:
+                    continue
+            if c.buffered() > self.max_buffer:
+                c.dropped += 1
+                dropped += 1
+                continue
+            c.last_frame_us = item.t_capture_us
+            c.sent += 1
+            variants.setdefault(s.variant, []).append(c.conn)
+        for (players, joints), conns in variants.items():
+            if players is None and joints:
+                payload = item.frame_bytes
+            else:
+                payload = codec.filter_frame(item.frame, players, joints=joints).SerializeToString()
+            data = codec.pack_bytes("frame", payload, sequence=self.sequence, capture_time_us=item.t_capture_us)
+            self._write(conns, data)
+            self.metrics.inc("messages_sent_total", len(conns))
+            self.metrics.inc("bytes_sent_total", len(data) * len(conns))
+        if dropped:
+            self.metrics.inc("frames_dropped_total", dropped)
+        if item.stats is not None:
+            self.latest_stats = item.stats
+            self._send_channel("stats", item.stats.SerializeToString(), item.t_capture_us, lambda s: s.stats,
+                               latest_wins=True)  # the next Stats replaces it; events always go
+        for ev in item.events:
+            self.recent.append(ev)
+            self._send_channel("event", ev.SerializeToString(), item.t_capture_us, lambda s: s.events)
+        self.metrics.observe("fanout", (codec.now_us() - t0) * 1e-6)
+
+    def _send_channel(self, name: str, payload: bytes, t_us: int, wants, latest_wins: bool = False) -> None:
+        conns = [c.conn for c in self.clients if wants(c.sub) and not (latest_wins and c.buffered() > self.max_buffer)]
+        if not conns:
+            return
+        self.sequence += 1
+        data = codec.pack_bytes(name, payload, sequence=self.sequence, capture_time_us=t_us)
+        self._write(conns, data)
+        self.metrics.inc("messages_sent_total", len(conns))
+
+    def broadcast_snapshot(self) -> None:
+        """Send a fresh Snapshot to every viewer (after a Seek jumped the replay)."""
+        for c in list(self.clients):
+            self._write([c.conn], self.snapshot_message(c.sub))
+
+    def _publish_naive(self, item: Published) -> None:
+        self.sequence += 1
+        data = codec.pack_bytes("frame", item.frame_bytes, sequence=self.sequence, capture_time_us=item.t_capture_us)
+        if self._naive_queue is None:
+            self._naive_queue = asyncio.Queue()
+            self._naive_task = asyncio.get_running_loop().create_task(self._naive_send())
+        self._naive_queue.put_nowait(data)  # unbounded, as a naive server is: a slow round delays the rest
+
+    async def _naive_send(self) -> None:
+        while True:
+            data = await self._naive_queue.get()
+            clients = list(self.clients)
+            for c in clients:
+                try:
+                    await c.conn.send(data)
+                    c.sent += 1
+                except websockets.ConnectionClosed:
+                    pass
+            self.metrics.inc("messages_sent_total", len(clients))

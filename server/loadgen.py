@@ -1,0 +1,194 @@
+"""Load generator for ``courtside bench stream``: many cheap WebSocket viewers in one process.
+
+Each viewer is a minimal RFC 6455 client on a raw asyncio Protocol (handshake, then reading) so
+thousands fit in one process. "Probe" viewers parse every frame and Envelope (answering Pings and
+Close) and record ``receive time - send time`` and ``receive time - capture time`` (same machine, same
+clock); the other viewers ("sinks") only count bytes, so the load generator spends its CPU on reading
+sockets, like real viewers, rather than on Python parsing. The bench turns keepalive pings off. Run as ``python -m server.loadgen URL N PROBES SECONDS`` (prints one JSON line
+after "ready"); ``courtside bench stream`` starts these processes itself.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import os
+import struct
+import sys
+import time
+from urllib.parse import urlsplit
+
+from proto import courtside_pb2 as pb
+
+__all__ = ["Viewer", "run_viewers", "main"]
+
+
+class Viewer(asyncio.Protocol):
+    """One raw WebSocket viewer."""
+
+    def __init__(self, host: str, port: int, path: str, probe: bool, t_start_us: list[int], stall: bool = False):
+        self.host, self.port, self.path, self.probe = host, port, path, probe
+        self.stall = stall  # stops reading right after the handshake (a frozen viewer)
+        self.t_start_us = t_start_us  # shared: latencies before t_start_us[0] are warm-up
+        self.buf = bytearray()
+        self.open = False
+        self.ready = asyncio.get_running_loop().create_future()
+        self.closed = asyncio.get_running_loop().create_future()
+        self.messages = 0
+        self.bytes = 0
+        self.latencies_us: list[int] = []  # receive - capture time (sensor to client)
+        self.added_us: list[int] = []  # receive - server send time (fan-out + network + client)
+        self.transport = None
+        self.last_seq = 0
+        self.gaps = 0
+
+    def connection_made(self, transport) -> None:
+        self.transport = transport
+        key = base64.b64encode(os.urandom(16)).decode()
+        req = (f"GET {self.path} HTTP/1.1\r\nHost: {self.host}:{self.port}\r\nUpgrade: websocket\r\n"
+               f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n")
+        transport.write(req.encode())
+
+    def data_received(self, data: bytes) -> None:
+        self.bytes += len(data)
+        if self.open and not self.probe:
+            return  # a sink only counts bytes (the bench turns keepalive pings off)
+        now = time.time_ns() // 1000
+        self.buf += data
+        if not self.open:
+            end = self.buf.find(b"\r\n\r\n")
+            if end < 0:
+                return
+            status = bytes(self.buf[:12])
+            del self.buf[:end + 4]
+            if b" 101" not in status:
+                if not self.ready.done():
+                    self.ready.set_exception(ConnectionError(f"handshake refused: {status!r}"))
+                self.transport.close()
+                return
+            self.open = True
+            if not self.ready.done():
+                self.ready.set_result(True)
+            if self.stall:
+                self.transport.pause_reading()
+                return
+            if not self.probe:
+                self.buf.clear()
+                return
+        buf = self.buf
+        while len(buf) >= 2:
+            op = buf[0] & 0x0F
+            n = buf[1] & 0x7F
+            head = 2
+            if n == 126:
+                if len(buf) < 4:
+                    return
+                n = struct.unpack_from(">H", buf, 2)[0]
+                head = 4
+            elif n == 127:
+                if len(buf) < 10:
+                    return
+                n = struct.unpack_from(">Q", buf, 2)[0]
+                head = 10
+            if len(buf) < head + n:
+                return
+            payload = bytes(buf[head:head + n])
+            del buf[:head + n]
+            if op == 0x2:
+                self.messages += 1
+                if self.probe:
+                    env = pb.Envelope()
+                    env.ParseFromString(payload)
+                    if env.WhichOneof("payload") == "frame" and env.capture_time_us >= self.t_start_us[0] > 0:
+                        self.latencies_us.append(now - env.capture_time_us)
+                        self.added_us.append(now - env.send_time_us)
+                        if self.last_seq and env.sequence > self.last_seq + 1:
+                            self.gaps += 1
+                        self.last_seq = env.sequence
+            elif op == 0x9:  # ping -> pong (masked)
+                self._send(0xA, payload)
+            elif op == 0x8:
+                self._send(0x8, payload[:2])
+                self.transport.close()
+
+    def _send(self, op: int, payload: bytes) -> None:
+        mask = os.urandom(4)
+        masked = bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+        self.transport.write(bytes([0x80 | op, 0x80 | len(payload)]) + mask + masked)
+
+    def connection_lost(self, exc) -> None:
+        self.open = False
+        if not self.ready.done():
+            self.ready.set_exception(ConnectionError("closed during the handshake"))
+        if not self.closed.done():
+            self.closed.set_result(True)
+
+    def close(self) -> None:
+        if self.transport is not None and not self.transport.is_closing():
+            self._send(0x8, struct.pack(">H", 1000))
+            self.transport.close()
+
+
+async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: float = 1.0,
+                      ready_line: bool = True, wait_go: bool = False, stalled: int = 0) -> dict:
+    """Open ``n`` viewers (``probes`` of them measuring), read for ``seconds``, return the counts.
+
+    With ``wait_go``, after printing "ready" wait for a line on stdin before the warm-up starts (the
+    bench aligns its processes' windows this way).
+    """
+    parts = urlsplit(url)
+    loop = asyncio.get_running_loop()
+    t_start = [0]
+    viewers: list[Viewer] = []
+    failed = 0
+    gate = asyncio.Semaphore(32)  # handshakes in flight
+
+    async def open_one(i: int) -> None:
+        nonlocal failed
+        v = Viewer(parts.hostname, parts.port, parts.path or "/", i < probes, t_start, stall=i >= n - stalled)
+        async with gate:
+            try:
+                await asyncio.wait_for(loop.create_connection(lambda: v, parts.hostname, parts.port), 30)
+                await asyncio.wait_for(v.ready, 30)
+                viewers.append(v)
+            except (OSError, ConnectionError, asyncio.TimeoutError):
+                failed += 1
+
+    await asyncio.gather(*(open_one(i) for i in range(n)))
+    if ready_line:
+        print("ready", flush=True)
+    if wait_go:
+        await loop.run_in_executor(None, sys.stdin.readline)
+    await asyncio.sleep(warmup)
+    t_start[0] = time.time_ns() // 1000
+    base = sum(v.messages for v in viewers if not v.stall)
+    bytes0 = sum(v.bytes for v in viewers if not v.stall)
+    await asyncio.sleep(seconds)
+    msgs = sum(v.messages for v in viewers if not v.stall) - base  # probes only
+    sink_bytes = sum(v.bytes for v in viewers if not v.stall) - bytes0
+    lat = [x for v in viewers for x in v.latencies_us]
+    added = [x for v in viewers for x in v.added_us]
+    still_open = sum(1 for v in viewers if v.open and not v.stall)
+    for v in viewers:
+        v.close()
+    return {"viewers": len(viewers), "stalled": sum(1 for v in viewers if v.stall), "failed": failed, "open_at_end": still_open, "messages": msgs,
+            "latencies_us": lat, "added_us": added, "window_bytes": sink_bytes,
+            "probes": sum(1 for v in viewers if v.probe), "bytes": sum(v.bytes for v in viewers),
+            "gaps": sum(v.gaps for v in viewers)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) not in (4, 5):
+        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED]", file=sys.stderr)
+        return 2
+    url, n, probes, seconds = argv[0], int(argv[1]), int(argv[2]), float(argv[3])
+    stalled = int(argv[4]) if len(argv) == 5 else 0
+    result = asyncio.run(run_viewers(url, n, probes, seconds, wait_go=True, stalled=stalled))
+    print(json.dumps(result), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

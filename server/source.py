@@ -1,0 +1,368 @@
+"""Live sources: where the server's per-frame state (Tracks + Poses + capture time) comes from.
+
+A ``LiveSource`` describes its game once (``info``: court, rig, roster, rate) and yields ``LiveState``
+objects from ``states()``. Sources do no pacing and no network I/O; ``server.runner`` runs one in a
+worker thread at the sensor rate. Implementations:
+
+- ``SimulatedSource``: a simulated game. Backends, tried in this order by ``backend="auto"``:
+  ``motion`` (``perception.sim.motion`` + ``perception.sim.bodies``: the simulator's own motion and
+  bodies, without rendering sensors), ``simulator`` (``perception.sim.Simulator``, the ground truth of its
+  full sensor frames; it renders LiDAR and cameras, well below 10 Hz on a small CPU, so "auto" picks it
+  only when the motion backend is missing), ``walkers`` (``server.walkers``, built in). Until the
+  perception loop is wired in, the stream carries the simulated ground truth.
+- ``DatasetSource``: a sequence directory (``perception.io.dataset.open_dataset``) with ground truth;
+  a bad sensor file is logged, counted in ``errors`` (and ``/metrics``) and skipped.
+- ``server.replay.RecordingSource``: a recording written by ``server.recorder``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from perception.errors import CourtsideError, DataSourceError
+from perception.geometry.courts import Court, get_court
+from perception.types import GroundTruth, PlayerStats, Pose, Poses, Rig, Track, Tracks, TrackStatus
+
+__all__ = ["GameInfo", "LiveState", "LiveSource", "GroundTruthConverter", "SimulatedSource", "DatasetSource",
+           "PerceptionSource", "make_source", "SIM_BACKENDS"]
+
+log = logging.getLogger(__name__)
+SIM_BACKENDS = ("auto", "simulator", "motion", "walkers")
+
+
+@dataclass
+class GameInfo:
+    """What does not change during a game (goes into Hello)."""
+
+    game_id: str
+    court: Court
+    rig: Rig | None = None
+    profiles: list = field(default_factory=list)  # BodyProfile-like objects (see codec.encode_profiles)
+    rate_hz: float = 10.0
+    is_replay: bool = False
+    start_time_us: int = 0
+    end_time_us: int = 0
+    description: str = ""  # e.g. "simulated (walkers backend), ground truth"
+    hello: object | None = None  # a ready pb.Hello to announce instead of building one (replays)
+
+
+@dataclass
+class LiveState:
+    """Everything the stream carries for one frame."""
+
+    frame_id: int
+    t_capture_us: int  # int64 µs; the source's own clock (the runner may rebase it to the wall clock)
+    tracks: Tracks
+    poses: Poses
+    stats: dict[int, PlayerStats] | None = None  # when the source computes analytics
+
+
+class LiveSource(ABC):
+    """A source of per-frame state. Attributes: ``info`` (GameInfo), ``errors`` (bad inputs skipped)."""
+
+    info: GameInfo
+    errors: int = 0
+    realtime: bool = True  # True: the runner paces it at info.rate_hz and stamps wall-clock capture times
+
+    @abstractmethod
+    def states(self) -> Iterator[LiveState]:
+        """Yield states in capture order (may be endless)."""
+
+    def close(self) -> None:
+        """Release files / workers (default: nothing)."""
+        return None
+
+
+class GroundTruthConverter:
+    """Ground truth -> Tracks + Poses (what perception will produce), velocities by finite differences.
+
+    A player inside the court is CONFIRMED, outside it LEFT; joints get confidence 1.
+    """
+
+    def __init__(self) -> None:
+        self._prev: dict[int, tuple[int, np.ndarray]] = {}
+
+    def convert(self, gt: GroundTruth) -> tuple[Tracks, Poses]:
+        """Args: one frame's ground truth. Returns: (Tracks, Poses) with the same frame id and time."""
+        tracks, poses, seen = [], {}, {}
+        ids = np.asarray(gt.player_ids, dtype=np.int64)
+        for i, pid in enumerate(ids.tolist()):
+            box = np.asarray(gt.boxes[i], dtype=np.float64)
+            vel = np.zeros(3)
+            prev = self._prev.get(pid)
+            if prev is not None and gt.t_capture_us > prev[0]:
+                vel = (box[:3] - prev[1]) / ((gt.t_capture_us - prev[0]) * 1e-6)
+            seen[pid] = (gt.t_capture_us, box[:3].copy())
+            on = bool(gt.on_court[i]) if gt.on_court is not None and len(gt.on_court) > i else True
+            tracks.append(Track(pid, box, vel, TrackStatus.CONFIRMED if on else TrackStatus.LEFT, 1.0))
+            poses[pid] = Pose(pid, np.asarray(gt.joints[i], dtype=np.float64), np.ones(gt.joints.shape[1]))
+        self._prev = seen
+        return Tracks(gt.frame_id, gt.t_capture_us, tracks), Poses(gt.frame_id, gt.t_capture_us, poses)
+
+
+def _boxes_from_joints(xy: np.ndarray, joints: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(P, 7) boxes around each skeleton: centre at the player's xy, l/w from the joints' spread."""
+    p = len(xy)
+    out = np.zeros((p, 7))
+    if p == 0:
+        return out
+    top = joints[:, :, 2].max(axis=1) + 0.12
+    spread = joints[:, :, :2].max(axis=1) - joints[:, :, :2].min(axis=1)
+    out[:, 0:2] = xy
+    out[:, 2] = top / 2
+    out[:, 3] = np.maximum(spread.max(axis=1), 0.35) + 0.1
+    out[:, 4] = np.maximum(spread.min(axis=1), 0.25) + 0.1
+    out[:, 5] = top
+    out[:, 6] = heading
+    return out
+
+
+def _preset_rig(name: str) -> Rig | None:
+    """The simulator's rig preset (for Hello's rig summary), or None when unavailable."""
+    try:
+        from perception.sim.rig import load_rig
+
+        return load_rig(name)
+    except Exception as exc:  # noqa: BLE001 - the rig summary is optional
+        log.info("no rig summary for %s: %s", name, exc)
+        return None
+
+
+class SimulatedSource(LiveSource):
+    """A simulated game (ground truth until perception is wired in).
+
+    Args:
+        players: people on court.
+        seconds: length of one simulated game; with ``loop`` the game restarts (new seed) when it ends.
+        seed: random seed.
+        backend: one of SIM_BACKENDS ("auto" picks the first importable).
+        rig: rig preset name for the simulator backend.
+        game_id: id announced in Hello.
+        loop: restart forever (a live server) instead of ending after ``seconds``.
+    Raises:
+        DataSourceError: unknown backend, or the asked backend is not importable.
+    """
+
+    def __init__(self, players: int = 10, seconds: float = 600.0, seed: int = 1, backend: str = "auto",
+                 rig: str = "basketball-4", game_id: str = "sim", loop: bool = False, rate_hz: float = 10.0):
+        if backend not in SIM_BACKENDS:
+            raise DataSourceError(f"sim:{backend}", f"unknown backend; known: {', '.join(SIM_BACKENDS)}")
+        self.players, self.seconds, self.seed, self.loop = players, seconds, seed, loop
+        self.rig_name, self.rate_hz = rig, rate_hz
+        order = ("motion", "simulator", "walkers") if backend == "auto" else (backend,)
+        last: Exception | None = None
+        for name in order:
+            try:
+                self._open = getattr(self, f"_open_{name}")
+                gen = self._open(seed)
+                first = next(gen)  # probe: a backend that cannot make one frame is not usable
+                self._gen = itertools.chain([first], gen)
+                self.backend = name
+                break
+            except ImportError as exc:  # the other engineers' modules may not exist yet
+                last = exc
+                log.info("sim backend %s unavailable: %s", name, exc)
+            except Exception as exc:  # noqa: BLE001 - in "auto", a failing backend falls through to the next
+                if backend != "auto":
+                    raise DataSourceError(f"sim:{name}", f"cannot simulate: {exc}") from exc
+                last = exc
+                log.warning("sim backend %s failed (%s: %s); trying the next", name, type(exc).__name__, exc)
+        else:
+            raise DataSourceError(f"sim:{backend}", f"backend not available: {last}")
+        court, rig_obj, profiles = self._meta
+        self.info = GameInfo(game_id=game_id, court=court, rig=rig_obj, profiles=profiles, rate_hz=rate_hz,
+                             description=f"simulated ({self.backend} backend), ground truth")
+
+    # each _open_* returns an iterator of (frame_id, t_us, Tracks, Poses) and sets self._meta
+    def _open_simulator(self, seed: int) -> Iterator[tuple[Tracks, Poses]]:
+        from perception.sim import SimConfig, Simulator
+
+        sim = Simulator(SimConfig(rig=self.rig_name, players=self.players, seconds=self.seconds, seed=seed,
+                                  render_images=False, pose2d=False, rate_hz=self.rate_hz))
+        self._meta = (sim.court, sim.rig, list(sim.profiles.values()))
+        conv = GroundTruthConverter()
+        return (conv.convert(gt) for _frame, gt in sim.frames())
+
+    def _open_motion(self, seed: int) -> Iterator[tuple[Tracks, Poses]]:
+        from perception.sim.bodies import BodyAnimator, make_profiles
+        from perception.sim.motion import load_motion
+
+        motion = load_motion("procedural", court="basketball", players=self.players, seconds=self.seconds,
+                             seed=seed)
+        profiles = make_profiles(motion.players, seed)
+        self._meta = (motion.court, _preset_rig(self.rig_name), list(profiles.values()))
+        animator = BodyAnimator(profiles, seed)
+        return self._motion_frames(motion, animator)
+
+    def _motion_frames(self, motion, animator) -> Iterator[tuple[Tracks, Poses]]:
+        dt = 1.0 / self.rate_hz
+        conv = GroundTruthConverter()
+        n = int(round(min(self.seconds, motion.duration_s or self.seconds) * self.rate_hz))
+        for k in range(n):
+            st = motion.state(k * dt)
+            joints = animator.step(st, dt)
+            keep = [i for i, pid in enumerate(st.ids.tolist()) if st.present[i] and int(pid) in joints]
+            ids = st.ids[keep]
+            jj = np.stack([joints[int(p)] for p in ids]) if keep else np.zeros((0, 15, 3))
+            boxes = _boxes_from_joints(st.xy[keep], jj, st.heading[keep])
+            gt = GroundTruth(k, int(round(k * dt * 1e6)), ids, boxes, jj, motion.court.contains(st.xy[keep]))
+            yield conv.convert(gt)
+
+    def _open_walkers(self, seed: int) -> Iterator[tuple[Tracks, Poses]]:
+        from server.walkers import SimulatedWalkers
+
+        walk = SimulatedWalkers(self.players, seed=seed, rate_hz=self.rate_hz)
+        self._meta = (walk.court, None, list(walk.profiles.values()))
+        return self._walker_frames(walk)
+
+    def _walker_frames(self, walk) -> Iterator[tuple[Tracks, Poses]]:
+        dt = 1.0 / self.rate_hz
+        conv = GroundTruthConverter()
+        for k in range(int(round(self.seconds * self.rate_hz))):
+            ids, xy, v, joints = walk.step(dt)
+            boxes = _boxes_from_joints(xy, joints, walk.heading)
+            gt = GroundTruth(k, int(round(k * dt * 1e6)), ids, boxes, joints, walk.court.contains(xy))
+            tracks, poses = conv.convert(gt)
+            for t, vel in zip(tracks.tracks, v, strict=True):  # the walkers know their true velocity
+                t.velocity = np.array([vel[0], vel[1], 0.0])
+            yield tracks, poses
+
+    def states(self) -> Iterator[LiveState]:
+        frame_id, t_offset = 0, 0
+        for game in itertools.count():
+            gen = self._gen if game == 0 else self._open(self.seed + game)
+            last_t = 0
+            for tracks, poses in gen:
+                last_t = tracks.t_capture_us
+                t = t_offset + tracks.t_capture_us
+                tracks.frame_id = poses.frame_id = frame_id
+                tracks.t_capture_us = poses.t_capture_us = t
+                yield LiveState(frame_id, t, tracks, poses)
+                frame_id += 1
+            if not self.loop:
+                return
+            t_offset += last_t + int(1e6 / self.rate_hz)
+
+
+class DatasetSource(LiveSource):
+    """A sequence directory (ours or the paper's BasketBall layout) with ground truth.
+
+    Args:
+        path: the dataset directory.
+        game_id: id announced in Hello (default: the directory name).
+        loop: start again after the last frame.
+    Raises:
+        DataSourceError: the directory cannot be opened as a dataset.
+    """
+
+    def __init__(self, path: str | Path, game_id: str | None = None, loop: bool = False):
+        from perception.io.dataset import open_dataset
+
+        try:
+            self.dataset = open_dataset(path)
+        except CourtsideError as exc:
+            raise DataSourceError(str(path), f"cannot open as a dataset: {exc}") from None
+        self.loop = loop
+        self.errors = 0
+        rig = self.dataset.rig
+        self.info = GameInfo(game_id=game_id or Path(path).name, court=get_court(rig.court), rig=rig,
+                             rate_hz=float(rig.rate_hz), description=f"dataset {path} ({self.dataset.format}), "
+                             "ground truth")
+
+    def states(self) -> Iterator[LiveState]:
+        conv = GroundTruthConverter()
+        frame_id, period_us = 0, int(1e6 / self.info.rate_hz)
+        while True:
+            for i in range(len(self.dataset)):
+                try:
+                    self.dataset.frame(i)  # reads (and so validates) the sensor files of the frame
+                    gt = self.dataset.ground_truth(i)
+                except CourtsideError as exc:
+                    self.errors += 1
+                    log.warning("skipping frame %d: %s", i, exc)
+                    continue
+                t = frame_id * period_us
+                if gt is None:
+                    tracks, poses = Tracks(frame_id, t, []), Poses(frame_id, t, {})
+                else:
+                    tracks, poses = conv.convert(gt)
+                    tracks.frame_id = poses.frame_id = frame_id
+                    tracks.t_capture_us = poses.t_capture_us = t
+                yield LiveState(frame_id, t, tracks, poses)
+                frame_id += 1
+            if not self.loop:
+                return
+
+
+class PerceptionSource(LiveSource):
+    """The simulator's sensor frames through the perception loop (``perception.pipeline.Pipeline``).
+
+    Detection -> tracking -> pose -> stats run in the source worker; a frame a stage cannot process is
+    logged, counted in ``errors`` and skipped. Much slower than the ground-truth sources on a small CPU
+    (it renders LiDAR and cameras, then runs every stage): frames are published as fast as they come.
+
+    Args:
+        players, seconds, seed, rig, game_id: the simulated game (``perception.sim.SimConfig``).
+        image_scale: camera image scale of the simulator.
+        pipeline_options: ``perception.pipeline.PipelineOptions`` (None = its defaults).
+    Raises:
+        DataSourceError: the simulator or the pipeline cannot be built.
+    """
+
+    def __init__(self, players: int = 10, seconds: float = 600.0, seed: int = 1, rig: str = "basketball-4",
+                 game_id: str = "sim", image_scale: float = 0.25, pipeline_options=None):
+        try:
+            from perception.pipeline import Pipeline
+            from perception.sim import SimConfig, Simulator
+
+            self.sim = Simulator(SimConfig(rig=rig, players=players, seconds=seconds, seed=seed,
+                                           image_scale=image_scale, render_images=True, pose2d=True))
+            self.pipeline = Pipeline(self.sim.rig, self.sim.court, options=pipeline_options)
+        except (ImportError, CourtsideError) as exc:
+            raise DataSourceError("sim+perception", f"cannot build the simulator and pipeline: {exc}") from exc
+        self.errors = 0
+        self.info = GameInfo(game_id=game_id, court=self.sim.court, rig=self.sim.rig,
+                             profiles=list(self.sim.profiles.values()), rate_hz=float(self.sim.rig.rate_hz),
+                             description="simulated sensors -> perception (detection, tracking, pose, stats)")
+
+    def states(self) -> Iterator[LiveState]:
+        for frame, _gt in self.sim.frames():
+            try:
+                out = self.pipeline.step(frame)
+            except CourtsideError as exc:
+                self.errors += 1
+                log.warning("perception skipped frame %s: %s", frame.frame_id, exc)
+                continue
+            poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
+            yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None)
+
+
+def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: int = 1, backend: str = "auto",
+                game_id: str | None = None, loop: bool = True, perception: bool = False) -> LiveSource:
+    """A source from a command-line spec: ``sim``, a sequence directory, or a recording file.
+
+    Args:
+        perception: with ``sim``, run the simulated sensor frames through the perception loop.
+    Raises:
+        DataSourceError: the spec is neither ``sim`` nor an existing directory / recording.
+    """
+    if spec == "sim" and perception:
+        return PerceptionSource(players=players, seconds=seconds, seed=seed, game_id=game_id or "sim")
+    if spec == "sim":
+        return SimulatedSource(players=players, seconds=seconds, seed=seed, backend=backend,
+                               game_id=game_id or "sim", loop=loop)
+    path = Path(spec)
+    if path.is_dir():
+        return DatasetSource(path, game_id=game_id, loop=loop)
+    if path.is_file():
+        from server.replay import RecordingSource
+
+        return RecordingSource(path, loop=loop)
+    raise DataSourceError(spec, "not 'sim', a sequence directory or a recording file")

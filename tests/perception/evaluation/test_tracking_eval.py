@@ -1,0 +1,113 @@
+"""The TrackEval adapter: TrackEval's published TUD references, and our frame adapter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perception.errors import PipelineError, SensorFileError
+from perception.evaluation.hota import SequenceData, evaluate
+from perception.evaluation.motfile import mot_sequence, read_mot
+from perception.evaluation.tracking import (
+    outputs_from_tracks,
+    regain_statistics,
+    similarity_matrix,
+    tracking_sequence,
+)
+from perception.types import GroundTruth, Track, Tracks, TrackStatus
+
+motmetrics = pytest.importorskip("motmetrics")
+TUD = Path(motmetrics.__file__).parent / "data"
+
+
+def test_tud_reference_values():
+    seqs = [mot_sequence(n, TUD / n / "gt.txt", TUD / n / "test.txt") for n in ("TUD-Campus", "TUD-Stadtmitte")]
+    res = evaluate(seqs)
+    campus, stadt = res.per_sequence["TUD-Campus"], res.per_sequence["TUD-Stadtmitte"]
+    # TrackEval's reference (MOT15 mode) on these files
+    assert campus["HOTA"] == pytest.approx(39.140, abs=5e-3)
+    assert stadt["HOTA"] == pytest.approx(39.785, abs=5e-3)
+    assert campus["MOTA"] == pytest.approx(52.646, abs=5e-3)
+    assert stadt["MOTA"] == pytest.approx(56.401, abs=5e-3)
+    assert campus["IDF1"] == pytest.approx(55.766, abs=5e-3)
+    assert stadt["IDF1"] == pytest.approx(64.462, abs=5e-3)
+    assert res.combined["HOTA"] == pytest.approx(39.996, abs=5e-3)
+
+
+def test_perfect_and_swapped_tracks():
+    gt_ids = np.array([7, 42])
+    perfect, swapped = SequenceData("p"), SequenceData("s")
+    for t in range(20):
+        sim = np.array([[0.93, 0.0], [0.0, 0.93]])
+        perfect.append(gt_ids, np.array([100, 200]), sim)
+        swapped.append(gt_ids, np.array([100, 200]) if t < 10 else np.array([200, 100]), sim)
+    p = evaluate([perfect]).combined
+    s = evaluate([swapped]).combined
+    # every alpha of the grid 0.05..0.95 but the last is met: HOTA = DetA = AssA = 18/19 of 100
+    assert p["HOTA"] == pytest.approx(100 * 18 / 19)
+    # LocA is 0.93 where matched and 1 (TrackEval's empty value) at alpha 0.95
+    assert p["LocA"] == pytest.approx(100 * (18 * 0.93 + 1) / 19)
+    assert p["IDSW"] == 0 and p["MOTA"] == pytest.approx(100.0)
+    assert s["IDSW"] == 2
+    assert s["AssA"] < p["AssA"] - 30
+
+
+def test_bad_similarity_raises():
+    seq = SequenceData("bad")
+    seq.append(np.array([1]), np.array([1]), np.array([[1.5]]))
+    with pytest.raises(PipelineError, match="outside"):
+        evaluate([seq])
+
+
+def test_read_mot_bad_file(tmp_path):
+    p = tmp_path / "x.txt"
+    p.write_text("1,2,3\n")
+    with pytest.raises(SensorFileError, match="x.txt"):
+        read_mot(p)
+
+
+def test_distance_similarity_values():
+    g = np.array([[0.0, 0.0, 0.9, 0.5, 0.5, 1.8, 0.0]])
+    t = np.array([[0.3, 0.4, 0.9, 0.5, 0.5, 1.8, 0.0], [2.0, 0.0, 0.9, 0.5, 0.5, 1.8, 0.0]])
+    assert similarity_matrix(g, t, "distance") == pytest.approx(np.array([[0.5, 0.0]]))
+    assert similarity_matrix(g, g, "iou3d")[0, 0] == pytest.approx(1.0)
+
+
+def _gt(frame, ids, xs, on):
+    boxes = np.array([[x, 0.0, 0.9, 0.5, 0.5, 1.8, 0.0] for x in xs]).reshape(-1, 7)
+    return GroundTruth(frame, frame * 100_000, np.array(ids), boxes, np.zeros((len(ids), 15, 3)), np.array(on))
+
+
+def _tracks(frame, ids, xs, merged=None, fills=None):
+    tr = [Track(i, np.array([x, 0.0, 0.9, 0.5, 0.5, 1.8, 0.0]), np.zeros(3), TrackStatus.CONFIRMED)
+          for i, x in zip(ids, xs, strict=True)]
+    return Tracks(frame, frame * 100_000, tr, fills or {}, merged or {})
+
+
+def test_off_court_players_are_distractors_and_regain_stats():
+    # player 1 leaves the court (frames 3-5), the tracker follows it outside: no FP, no FN there
+    on = [True, True, True, False, False, False, True, True]
+    gts = [_gt(f, [1], [13.0 + f * 0.3], [on[f]]) for f in range(8)]
+    trk = [_tracks(f, [5], [13.0 + f * 0.3]) for f in range(8)]
+    outs = outputs_from_tracks(trk)
+    res = evaluate([tracking_sequence("d", gts, outs)]).combined
+    assert res["CLR_FP"] == 0 and res["CLR_FN"] == 0
+    st = regain_statistics(gts, outs)
+    assert (st.exits, st.kept) == (1, 1)
+    # a different id after the re-entry is not kept
+    trk2 = [_tracks(f, [5 if f < 6 else 9], [13.0 + f * 0.3]) for f in range(8)]
+    st2 = regain_statistics(gts, outputs_from_tracks(trk2))
+    assert (st2.exits, st2.kept) == (1, 0)
+
+
+def test_merge_and_gap_fill_are_applied():
+    gts = [_gt(f, [1], [float(f)], [True]) for f in range(6)]
+    trk = [_tracks(0, [3], [0.0]), _tracks(1, [3], [1.0]), _tracks(2, [], []), _tracks(3, [8], [3.0]),
+           _tracks(4, [3], [4.0], merged={8: 3}, fills={3: np.array([[2, 2.0, 0, 0.9, 0.5, 0.5, 1.8, 0.0]])}),
+           _tracks(5, [3], [5.0])]
+    outs = outputs_from_tracks(trk)
+    assert [list(o.ids) for o in outs] == [[3]] * 6
+    res = evaluate([tracking_sequence("m", gts, outs)]).combined
+    assert res["IDSW"] == 0 and res["CLR_FN"] == 0

@@ -1,0 +1,46 @@
+import numpy as np
+import torch
+
+from perception.pose.backprojection import CameraTensors, backproject_heatmaps, project_points
+from perception.pose.volume import voxel_centres
+
+
+def test_torch_projection_matches_the_camera_model(rig):
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-10, -6, 0], [10, 6, 2.5], (100, 3))
+    uv, depth = project_points(CameraTensors(rig.cameras), torch.tensor(pts[None], dtype=torch.float32))
+    for v, cam in enumerate(rig.cameras):
+        ref, z = cam.project(pts, return_depth=True)
+        np.testing.assert_allclose(uv[0, v].numpy(), ref, atol=2e-2)
+        np.testing.assert_allclose(depth[0, v].numpy(), z, atol=1e-4)
+
+
+def test_backprojected_heatmap_peaks_at_the_right_voxel(rig):
+    R, L = 16, 2.0
+    centre = np.array([1.0, -2.0, 1.0])
+    grid = voxel_centres(centre, L, R)
+    target = (4, 11, 7)
+    X = grid[target]
+    pose2d = np.zeros((1, len(rig.cameras), 15, 3), np.float32)
+    for v, cam in enumerate(rig.cameras):
+        pose2d[0, v, 3, :2] = cam.project(X[None])[0]
+        pose2d[0, v, 3, 2] = 0.8
+    vol = backproject_heatmaps(pose2d, centre[None], CameraTensors(rig.cameras), L, R, sigma_m=0.05, crop_px=64)
+    assert vol.shape == (1, 15, R, R, R)
+    assert np.unravel_index(int(vol[0, 3].argmax()), (R, R, R)) == target
+    assert abs(float(vol[0, 3].max()) - 0.8) < 0.1  # peak = the joint's confidence
+    assert float(vol[0, 0].max()) == 0.0  # a joint without detections stays empty
+    assert float(vol.min()) >= 0.0 and float(vol.max()) <= 1.0
+
+
+def test_views_that_do_not_see_a_player_do_not_dilute_the_average(rig):
+    R, L = 8, 2.0
+    centre = np.array([0.0, 0.0, 1.0])
+    X = voxel_centres(centre, L, R)[3, 3, 3]
+    pose2d = np.zeros((1, len(rig.cameras), 15, 3), np.float32)
+    cam = rig.cameras[0]
+    pose2d[0, 0, 0, :2] = cam.project(X[None])[0]
+    pose2d[0, 0, 0, 2] = 1.0
+    vol = backproject_heatmaps(pose2d, centre[None], CameraTensors(rig.cameras), L, R)
+    # the other views are inside the image but report nothing there: the mean is over views inside
+    assert 0.1 < float(vol[0, 0, 3, 3, 3]) <= 1.0 / len(rig.cameras) + 1e-6

@@ -1,0 +1,24 @@
+import numpy as np
+
+from perception.pose.volume import crop_points, cube_centre, occupancy, voxel_centres
+
+
+def test_occupancy_marks_the_nearest_voxel_centre():
+    centre = np.array([1.0, 2.0, 1.0])
+    grid = voxel_centres(centre, 2.0, 8)
+    pts = np.stack([grid[1, 2, 3] + 0.01, grid[7, 7, 7], centre + 5.0])  # the last is outside the cube
+    occ = occupancy(pts, centre, 2.0, 8)
+    assert occ.sum() == 2 and occ[1, 2, 3] == 1 and occ[7, 7, 7] == 1
+
+
+def test_crop_keeps_the_player_and_drops_floor_and_neighbours():
+    rng = np.random.default_rng(0)
+    body = rng.uniform([-0.2, -0.2, 0.1], [0.2, 0.2, 1.8], (300, 3))
+    floor = np.c_[rng.uniform(-3, 3, (500, 2)), np.zeros(500)]
+    other = body + np.array([2.0, 0.0, 0.0])
+    cloud = np.concatenate([body, floor, other])
+    box = np.array([0.0, 0.0, 0.95, 0.5, 0.5, 1.9, 0.3])
+    pts = crop_points(cloud, box, margin_m=0.1)
+    assert len(pts) == 300
+    np.testing.assert_allclose(cube_centre(pts), 0.5 * (body.min(0) + body.max(0)), atol=1e-6)
+    assert np.allclose(cube_centre(np.zeros((0, 3)), box), box[:3])

@@ -1,0 +1,69 @@
+"""Rig presets and rig files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception.errors import ConfigError
+from perception.geometry.courts import get_court
+from perception.sim.rig import CAMERA_FOCAL_PX, load_rig, preset_for_court, preset_rig, unit_rotations
+
+
+@pytest.mark.parametrize("name,court,nodes", [("basketball-4", "basketball", 4), ("soccer-8", "football", 8)])
+def test_presets_see_their_court(name, court, nodes):
+    rig = preset_rig(name)
+    assert rig.court == court and len(rig.nodes) == nodes and len(rig.cameras) == nodes
+    c = get_court(court)
+    for node, cam in zip(rig.nodes, rig.cameras, strict=True):
+        R = node.rotation
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
+        assert np.linalg.det(R) > 0
+        assert 1.5 <= node.translation[2] <= 10.0  # a few metres up
+        assert not c.contains(node.translation[None, :2])[0]  # outside the playing area
+        assert (cam.width, cam.height) == (2048, 1536) and abs(cam.fx - CAMERA_FOCAL_PX) < 1e-9
+        # the camera sits beside the LiDAR and looks the same way
+        assert np.linalg.norm(cam.center - node.translation) < 0.5
+        np.testing.assert_allclose(cam.R[2], R[:, 0], atol=1e-9)
+        # the court centre (1 m up) is in the camera image and inside the Mid-100's 98.4 x 38.4 deg field
+        uv, z = cam.project(np.array([[0.0, 0.0, 1.0]]), return_depth=True)
+        assert cam.in_image(uv, z)[0]
+        v = R.T @ (np.array([0.0, 0.0, 1.0]) - node.translation)
+        assert (
+            abs(np.degrees(np.arctan2(v[1], v[0]))) < 49.2
+            and abs(np.degrees(np.arcsin(v[2] / np.linalg.norm(v)))) < 19.2
+        )
+
+
+def test_basketball_nodes_cover_every_court_point_with_two_lidars():
+    rig = preset_rig("basketball-4")
+    xs, ys = np.meshgrid(np.linspace(-14, 14, 15), np.linspace(-7.5, 7.5, 9))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 1.0)], axis=1)
+    seen = np.zeros(len(pts), int)
+    units = unit_rotations(3)
+    for node in rig.nodes:
+        v = (pts - node.translation) @ node.rotation  # sensor frame
+        for U in units:
+            w = v @ U  # unit boresight frame
+            ang = np.degrees(np.arccos(w[:, 0] / np.linalg.norm(w, axis=1)))
+            seen += ang < 19.2
+    assert seen.min() >= 2
+
+
+def test_rig_file_round_trip_and_errors(tmp_path):
+    from perception.io.rigfile import write_rig
+
+    rig = preset_rig("basketball-4")
+    path = tmp_path / "rig.yaml"
+    write_rig(path, rig)
+    back = load_rig(str(path))
+    assert [n.node_id for n in back.nodes] == [n.node_id for n in rig.nodes]
+    for a, b in zip(rig.cameras, back.cameras, strict=True):
+        np.testing.assert_allclose(a.K, b.K)
+        np.testing.assert_allclose(a.R, b.R)
+        np.testing.assert_allclose(a.dist, b.dist)
+    with pytest.raises(ConfigError):
+        load_rig("hockey-6")
+    with pytest.raises(ConfigError):
+        load_rig(str(tmp_path / "missing.yaml"))
+    assert preset_for_court("football") == "soccer-8"

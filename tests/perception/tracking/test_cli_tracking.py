@@ -1,0 +1,38 @@
+import json
+
+import pytest
+
+from perception.cli import main
+
+
+@pytest.mark.parametrize("argv", [["eval", "tracking", "--help"], ["bench", "tracking", "--help"],
+                                  ["train", "reid", "--help"]])
+def test_help(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 0
+    assert "usage" in capsys.readouterr().out
+
+
+def test_eval_tracking_json_on_a_simulated_scene(capsys):
+    assert main(["eval", "tracking", "scene:6:8:3", "--ablation", "3d,full", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    rows = {r["method"]: r for r in out["rows"]}
+    assert set(rows) == {"3d", "full"}
+    for r in rows.values():
+        assert 0 <= r["HOTA"] <= 100 and r["num_gt_dets"] > 0
+    assert rows["full"]["AssA"] >= rows["3d"]["AssA"] - 1e-9
+
+
+def test_eval_tracking_bad_source_and_ablation(capsys):
+    assert main(["eval", "tracking", "scene:x"]) == 1
+    assert "scene:PLAYERS" in capsys.readouterr().err
+    assert main(["eval", "tracking", "scene:4:2:1", "--ablation", "nope"]) == 1
+    assert "unknown ablation" in capsys.readouterr().err
+
+
+def test_bench_tracking_json_without_peer(capsys):
+    assert main(["bench", "tracking", "--players", "4", "--seconds", "3", "--no-peer", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    row = out["rows"][0]
+    assert row["players"] == 4 and row["full_without_cnn"]["median_ms"] > 0

@@ -1,0 +1,158 @@
+"""The tracker on hand-made scenes: crossings, exits and re-entries, newcomers."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from perception.errors import ConfigError, PipelineError
+from perception.tracking.config import TrackingConfig, ablation_config
+from perception.tracking.simulated_scene import player_box
+from perception.tracking.tracker import Tracker
+from perception.types import Detections, TrackStatus
+
+RATE = 10.0
+DIM = 16
+
+
+def _identities(n, seed=0):
+    """Teammates: one shared kit vector plus a smaller individual part."""
+    rng = np.random.default_rng(seed)
+    kit = rng.normal(size=DIM)
+    kit /= np.linalg.norm(kit)
+    ind = rng.normal(size=(n, DIM))
+    ind /= np.linalg.norm(ind, axis=1, keepdims=True)
+    return kit[None] + 0.6 * ind
+
+
+def _detections(frame, positions, ident, rng, views=3, noise=0.03):
+    """positions: dict player -> xy (players absent from the dict are not detected)."""
+    ps = sorted(positions)
+    boxes = np.stack([player_box(np.asarray(positions[p]) + rng.normal(0, noise, 2)) for p in ps]).reshape(-1, 7)
+    feats = np.stack([ident[p][None] + 0.1 * rng.normal(size=(views, DIM)) for p in ps]).reshape(-1, views, DIM)
+    valid = np.ones((len(ps), views), dtype=bool)
+    det = Detections(frame, 1_700_000_000_000_000 + int(frame * 1e6 / RATE), boxes, np.full(len(ps), 0.9),
+                     tuple(f"c{i}" for i in range(views)), None, valid, feats.astype(np.float32))
+    return det, ps
+
+
+def _run(cfg, frames, ident, seed=0):
+    """Run the tracker; returns per frame {player: track_id} of the confirmed tracks matched to players."""
+    rng = np.random.default_rng(seed)
+    tracker = Tracker(cfg, None, "basketball")
+    out = []
+    for f, pos in enumerate(frames):
+        det, ps = _detections(f, pos, ident, rng)
+        tracks = tracker.step(det)
+        m = {}
+        for t in tracks.tracks:
+            if t.detection_index >= 0 and t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED):
+                m[ps[t.detection_index]] = t.track_id
+        out.append(m)
+    return out, tracker
+
+
+def _bounce_frames():
+    """Two players run at each other at the same speed, meet and turn back the way they came."""
+    frames = []
+    for f in range(40):
+        s = 3.0 * (f / RATE)  # 3 m/s
+        x = -abs(4.0 - s)  # player 0: from x = -4 to the meeting point x = 0 and back
+        frames.append({0: (x, 0.0), 1: (-x, 0.15)})
+    return frames
+
+
+def _first_last(out, player):
+    ids = [m[player] for m in out if player in m]
+    return ids[0], ids[-1]
+
+
+def test_crossing_equal_speed_keeps_ids_by_appearance():
+    ident = _identities(2)
+    frames = _bounce_frames()
+    out, _ = _run(ablation_config("full"), frames, ident)
+    a0, a1 = _first_last(out, 0)
+    b0, b1 = _first_last(out, 1)
+    assert a0 == a1 and b0 == b1 and a0 != b0
+    # geometry alone cannot tell a bounce from a pass: the constant-velocity prediction swaps them
+    geo, _ = _run(ablation_config("3d"), frames, ident)
+    assert _first_last(geo, 0)[1] != _first_last(geo, 0)[0]
+
+
+def test_crossing_straight_through_keeps_ids():
+    ident = _identities(2, seed=3)
+    frames = [{0: (-4.0 + 0.3 * f, 0.0), 1: (4.0 - 0.3 * f, 0.2)} for f in range(30)]
+    out, _ = _run(ablation_config("full"), frames, ident)
+    assert len({m[0] for m in out if 0 in m}) == 1 and len({m[1] for m in out if 1 in m}) == 1
+
+
+def _exit_frames(newcomer: bool):
+    """Player 0 runs out across the +x baseline, is away 5 s, and comes back across it; player 1 moves
+    about in the middle; with ``newcomer`` player 2 (same kit) enters across the -y side while 0 is away."""
+    frames = []
+    for f in range(130):
+        t = f / RATE
+        pos = {1: (-3.0 + np.sin(t), 1.0 + np.cos(0.7 * t))}
+        if t < 3.0:
+            pos[0] = (9.0 + 2.0 * t, 2.0)  # reaches x = 15 (1 m beyond the baseline) at 3 s
+        elif t >= 8.0:
+            pos[0] = (15.0 - 2.0 * (t - 8.0), -1.5)  # back 5 s later, across the same baseline elsewhere
+        if newcomer and t >= 4.5:
+            pos[2] = (2.0, -8.5 + 2.0 * (t - 4.5))
+        frames.append({p: xy for p, xy in pos.items() if abs(xy[0]) < 14.6})  # detections stop 0.6 m out
+    return frames
+
+
+def test_exit_and_return_across_the_baseline_keeps_the_id():
+    ident = _identities(3, seed=5)
+    out, tracker = _run(ablation_config("full"), _exit_frames(False), ident)
+    before, after = _first_last(out, 0)
+    assert before == after
+    assert any(e.track_id == before and e.across_edge == 1 for e in tracker.events)
+    assert len({m[1] for m in out if 1 in m}) == 1
+
+
+def test_newcomer_elsewhere_does_not_take_the_id():
+    ident = _identities(3, seed=5)
+    frames = _exit_frames(True)
+    out, _ = _run(ablation_config("full"), frames, ident)
+    a0, a1 = _first_last(out, 0)
+    c0, c1 = _first_last(out, 2)
+    assert a0 == a1
+    assert c0 == c1 and c0 != a0
+
+
+def test_lost_inside_and_regained_is_interpolated():
+    ident = _identities(2, seed=2)
+    frames = []
+    for f in range(50):
+        pos = {0: (-5.0 + 0.15 * f, 0.0), 1: (3.0, 3.0 - 0.1 * f)}
+        if 20 <= f < 30:
+            del pos[0]  # hidden for a second
+        frames.append(pos)
+    rng = np.random.default_rng(0)
+    tracker = Tracker(ablation_config("full"), None, "basketball")
+    fills = {}
+    ids = []
+    for f, pos in enumerate(frames):
+        det, ps = _detections(f, pos, ident, rng)
+        tr = tracker.step(det)
+        fills.update(tr.gap_fills)
+        ids += [t.track_id for t in tr.tracks if t.detection_index >= 0 and ps[t.detection_index] == 0]
+    assert len(set(ids)) == 1
+    rows = fills[ids[0]]
+    assert list(rows[:, 0].astype(int)) == list(range(20, 30))
+    assert rows[5, 1] == pytest.approx(-5.0 + 0.15 * 25, abs=0.2)
+
+
+def test_bad_input_and_config():
+    with pytest.raises(ConfigError, match="tracking.affinity"):
+        Tracker(dataclasses.replace(TrackingConfig(), affinity="4d"), None, "basketball")
+    tracker = Tracker(TrackingConfig(), None, "basketball")
+    with pytest.raises(PipelineError, match="finite"):
+        tracker.step(Detections(0, 0, np.full((1, 7), np.nan), np.ones(1)))
+    tracker.step(Detections(1, 100, np.zeros((0, 7)), np.zeros(0)))
+    with pytest.raises(PipelineError, match="not after"):
+        tracker.step(Detections(2, 50, np.zeros((0, 7)), np.zeros(0)))

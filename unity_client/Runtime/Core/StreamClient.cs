@@ -1,0 +1,234 @@
+// Courtside.Core: pure C# (7.x), no UnityEngine reference.
+using System;
+using System.Collections.Generic;
+using System.Diagnostics;
+using System.Net.WebSockets;
+using System.Threading;
+using System.Threading.Tasks;
+using Courtside.Core.Wire;
+
+namespace Courtside.Core
+{
+    /// <summary>Connection states of a <see cref="StreamClient"/>.</summary>
+    public enum ConnectionState { Idle = 0, Connecting = 1, Open = 2, Waiting = 3, Stopped = 4 }
+
+    /// <summary>Settings of a <see cref="StreamClient"/>.</summary>
+    public sealed class StreamClientOptions
+    {
+        /// <summary>Messages held for the main thread; past it the oldest Frame is dropped (frames are full state,
+        /// so the next one makes a viewer whole; Hello, Snapshot, Stats, Events and Pongs are never dropped).</summary>
+        public int QueueCapacity = 64;
+        /// <summary>First reconnect wait (ms), doubled after every failed attempt up to <see cref="MaxBackoffMs"/>,
+        /// with ±20 % random jitter; reset after a connection that stayed open for 5 s.</summary>
+        public int InitialBackoffMs = 500;
+        public int MaxBackoffMs = 10000;
+        /// <summary>Ping period (ms) for the clock offset; 0 = no pings.</summary>
+        public int PingIntervalMs = 1000;
+        /// <summary>Largest accepted message (bytes).</summary>
+        public int MaxMessageBytes = 4 << 20;
+        /// <summary>Connect timeout (ms).</summary>
+        public int ConnectTimeoutMs = 5000;
+        /// <summary>Sent after every (re)connect, or null for the server's default (everything).</summary>
+        public Subscribe Subscribe;
+    }
+
+    /// <summary>
+    /// The live stream over a WebSocket (System.Net.WebSockets.ClientWebSocket): a background task connects,
+    /// reconnects with exponential back-off, decodes each binary message (malformed ones are counted and skipped)
+    /// and queues it in a bounded queue; the owner calls <see cref="Drain"/> on its own (main) thread each frame.
+    /// Pings go out every <see cref="StreamClientOptions.PingIntervalMs"/>; Pongs are queued like any message.
+    /// </summary>
+    public sealed class StreamClient : IDisposable
+    {
+        public readonly Uri Url;
+        public readonly StreamClientOptions Options;
+        private readonly Func<long> _clockUs;
+        private readonly object _lock = new object();
+        private readonly MessageQueue _queue;
+        private readonly Queue<byte[]> _outbox = new Queue<byte[]>();
+        private CancellationTokenSource _cts;
+        private Task _task;
+        private long _sequence;
+        private readonly Random _rng = new Random();
+
+        /// <summary>Current state (written by the background task).</summary>
+        public volatile ConnectionState State = ConnectionState.Idle;
+        /// <summary>Counters: messages received, malformed messages, connection attempts, connections made.</summary>
+        public long Received, Malformed, Attempts, Connections;
+
+        /// <summary>Frames dropped because the main thread did not drain the queue in time.</summary>
+        public long Dropped { get { return _queue.Dropped; } }
+        /// <summary>The last connection error, or null.</summary>
+        public volatile string LastError;
+
+        /// <param name="url">ws:// or wss:// address of the server</param>
+        /// <param name="options">settings (null = defaults)</param>
+        /// <param name="clockUs">the client clock in µs (null = <see cref="MonotonicClock.NowUs"/>)</param>
+        public StreamClient(Uri url, StreamClientOptions options = null, Func<long> clockUs = null)
+        {
+            if (url == null) throw new ArgumentNullException("url");
+            if (url.Scheme != "ws" && url.Scheme != "wss") throw new ArgumentException("url: expected ws:// or wss://, got " + url, "url");
+            Url = url;
+            Options = options ?? new StreamClientOptions();
+            if (Options.QueueCapacity < 4) throw new ArgumentException("QueueCapacity must be at least 4", "options");
+            _clockUs = clockUs ?? MonotonicClock.NowUs;
+            _queue = new MessageQueue(Options.QueueCapacity);
+        }
+
+        /// <summary>Start the background connection (no-op when running).</summary>
+        public void Start()
+        {
+            if (_task != null && !_task.IsCompleted) return;
+            _cts = new CancellationTokenSource();
+            CancellationToken token = _cts.Token;
+            _task = Task.Run(() => RunAsync(token));
+        }
+
+        /// <summary>Stop and wait up to <paramref name="waitMs"/> for the task to end.</summary>
+        public void Stop(int waitMs = 2000)
+        {
+            if (_cts == null) return;
+            _cts.Cancel();
+            try { if (_task != null) _task.Wait(waitMs); } catch (AggregateException) { }
+            State = ConnectionState.Stopped;
+        }
+
+        public void Dispose() { Stop(); }
+
+        /// <summary>Messages waiting for <see cref="Drain"/>.</summary>
+        public int Pending { get { return _queue.Count; } }
+
+        /// <summary>Hand up to <paramref name="max"/> queued messages to <paramref name="handler"/>, oldest first, on
+        /// the caller's thread. Returns how many were handed over.</summary>
+        public int Drain(Action<Received> handler, int max = int.MaxValue)
+        {
+            int n = 0;
+            while (n < max)
+            {
+                Received r;
+                if (!_queue.TryTake(out r)) break;
+                handler(r);
+                n++;
+            }
+            return n;
+        }
+
+        /// <summary>Queue a client message (already encoded, for example <see cref="Codec.EncodeSeek"/>).</summary>
+        public void Send(byte[] message)
+        {
+            if (message == null) throw new ArgumentNullException("message");
+            lock (_lock) { if (_outbox.Count < 64) _outbox.Enqueue(message); }
+        }
+
+        /// <summary>The next client sequence number.</summary>
+        public ulong NextSequence() { return (ulong)Interlocked.Increment(ref _sequence); }
+
+        private async Task RunAsync(CancellationToken token)
+        {
+            int backoff = Options.InitialBackoffMs;
+            while (!token.IsCancellationRequested)
+            {
+                long openedAt = 0;
+                State = ConnectionState.Connecting;
+                Interlocked.Increment(ref Attempts);
+                using (var ws = new ClientWebSocket())
+                {
+                    try
+                    {
+                        using (var timeout = CancellationTokenSource.CreateLinkedTokenSource(token))
+                        {
+                            timeout.CancelAfter(Options.ConnectTimeoutMs);
+                            await ws.ConnectAsync(Url, timeout.Token).ConfigureAwait(false);
+                        }
+                        State = ConnectionState.Open;
+                        Interlocked.Increment(ref Connections);
+                        openedAt = _clockUs();
+                        LastError = null;
+                        if (Options.Subscribe != null) Send(Codec.EncodeSubscribe(Options.Subscribe, NextSequence(), _clockUs()));
+                        Task sender = SendLoopAsync(ws, token);
+                        await ReceiveLoopAsync(ws, token).ConfigureAwait(false);
+                        await sender.ConfigureAwait(false);
+                    }
+                    catch (OperationCanceledException) when (token.IsCancellationRequested) { break; }
+                    catch (Exception e) { LastError = e.GetType().Name + ": " + e.Message; }
+                }
+                if (token.IsCancellationRequested) break;
+                if (openedAt > 0 && _clockUs() - openedAt > 5000000) backoff = Options.InitialBackoffMs;
+                State = ConnectionState.Waiting;
+                int wait = (int)(backoff * (0.8 + 0.4 * _rng.NextDouble()));
+                try { await Task.Delay(wait, token).ConfigureAwait(false); } catch (OperationCanceledException) { break; }
+                backoff = Math.Min(Options.MaxBackoffMs, backoff * 2);
+            }
+            State = ConnectionState.Stopped;
+        }
+
+        private async Task ReceiveLoopAsync(ClientWebSocket ws, CancellationToken token)
+        {
+            var buf = new byte[64 * 1024];
+            var msg = new byte[64 * 1024];
+            while (ws.State == WebSocketState.Open && !token.IsCancellationRequested)
+            {
+                int len = 0;
+                WebSocketReceiveResult res;
+                bool tooBig = false;
+                do
+                {
+                    res = await ws.ReceiveAsync(new ArraySegment<byte>(buf), token).ConfigureAwait(false);
+                    if (res.MessageType == WebSocketMessageType.Close) return;
+                    if (len + res.Count > Options.MaxMessageBytes) tooBig = true;
+                    if (!tooBig)
+                    {
+                        if (len + res.Count > msg.Length) Array.Resize(ref msg, Math.Max(msg.Length * 2, len + res.Count));
+                        Buffer.BlockCopy(buf, 0, msg, len, res.Count);
+                        len += res.Count;
+                    }
+                } while (!res.EndOfMessage);
+                long now = _clockUs();
+                if (tooBig || res.MessageType != WebSocketMessageType.Binary) { Interlocked.Increment(ref Malformed); continue; }
+                try
+                {
+                    Envelope e = Codec.DecodeEnvelope(msg, 0, len);
+                    Interlocked.Increment(ref Received);
+                    _queue.Add(new Received { Envelope = e, ClientRecvUs = now });
+                }
+                catch (WireFormatException ex)
+                {
+                    Interlocked.Increment(ref Malformed);
+                    LastError = "malformed message: " + ex.Message;
+                }
+            }
+        }
+
+        private async Task SendLoopAsync(ClientWebSocket ws, CancellationToken token)
+        {
+            long nextPing = _clockUs();
+            ulong nonce = 0;
+            while (ws.State == WebSocketState.Open && !token.IsCancellationRequested)
+            {
+                long now = _clockUs();
+                if (Options.PingIntervalMs > 0 && now >= nextPing)
+                {
+                    Send(Codec.EncodePing(now, ++nonce, NextSequence()));
+                    nextPing = now + Options.PingIntervalMs * 1000L;
+                }
+                byte[] next = null;
+                lock (_lock) { if (_outbox.Count > 0) next = _outbox.Dequeue(); }
+                if (next != null)
+                {
+                    await ws.SendAsync(new ArraySegment<byte>(next), WebSocketMessageType.Binary, true, token).ConfigureAwait(false);
+                    continue;
+                }
+                try { await Task.Delay(20, token).ConfigureAwait(false); } catch (OperationCanceledException) { return; }
+            }
+        }
+    }
+
+    /// <summary>A monotonic clock in microseconds, anchored to the Unix epoch at start-up (offsets absorb the rest).</summary>
+    public static class MonotonicClock
+    {
+        private static readonly long Epoch0 = (DateTime.UtcNow.Ticks - 621355968000000000L) / 10;
+        private static readonly Stopwatch Watch = Stopwatch.StartNew();
+
+        public static long NowUs() { return Epoch0 + (long)(Watch.ElapsedTicks * (1e6 / Stopwatch.Frequency)); }
+    }
+}

@@ -1,0 +1,208 @@
+// Courtside.Core: pure C# (7.x), no UnityEngine reference.
+// Decoded forms of proto/courtside.proto (package courtside.v1), field numbers as in the .proto.
+// Values stay in the wire's units (mm, mm/s, mrad, µs); StreamConvert turns frames into Unity metres.
+using System.Collections.Generic;
+
+namespace Courtside.Core.Wire
+{
+    /// <summary>Which payload an Envelope carries (the .proto's oneof field numbers).</summary>
+    public enum PayloadCase
+    {
+        None = 0, Hello = 10, Snapshot = 11, Frame = 12, Stats = 13, Event = 14, Error = 15, Pong = 16,
+        Subscribe = 20, Ping = 21, Seek = 22,
+    }
+
+    public enum TrackStatus { Tentative = 0, Confirmed = 1, Lost = 2, Regained = 3, Left = 4 }
+    public enum EventType { Unspecified = 0, Lost = 1, Regained = 2, Entered = 3, Left = 4 }
+    public enum Channel { Unspecified = 0, Frames = 1, Stats = 2, Events = 3 }
+    public enum ErrorCode { Unspecified = 0, Malformed = 1, Unsupported = 2, Unauthorized = 3, BadRequest = 4, NotReplay = 5, Internal = 6 }
+
+    public sealed class Envelope
+    {
+        public uint SchemaVersion;
+        public ulong Sequence;
+        public long CaptureTimeUs;
+        public long SendTimeUs;
+        public PayloadCase Payload;
+        public Hello Hello;
+        public Snapshot Snapshot;
+        public Frame Frame;
+        public Stats Stats;
+        public Event Event;
+        public Error Error;
+        public Pong Pong;
+        public Subscribe Subscribe;
+        public Ping Ping;
+        public Seek Seek;
+    }
+
+    public sealed class Hello
+    {
+        public string ServerVersion = "";
+        public uint SchemaVersion;
+        public string GameId = "";
+        public Court Court;
+        public RigSummary Rig;
+        public Skeleton Skeleton;
+        public readonly List<PlayerProfile> Roster = new List<PlayerProfile>();
+        public float RateHz;
+        public bool IsReplay;
+        public long StartTimeUs;
+        public long EndTimeUs;
+        public uint PositionUnitUm;
+        public readonly List<int> Channels = new List<int>();
+    }
+
+    public sealed class Court
+    {
+        public string Name = "";
+        public float LengthM;
+        public float WidthM;
+        public readonly List<Polyline> Lines = new List<Polyline>();
+        /// <summary>Per hoop x, y, z, radius (mm, court frame).</summary>
+        public readonly List<int> HoopsMm = new List<int>();
+    }
+
+    public sealed class Polyline
+    {
+        /// <summary>x0, y0, x1, y1, ... (mm, court frame)</summary>
+        public readonly List<int> XyMm = new List<int>();
+    }
+
+    public sealed class RigSummary
+    {
+        public string Name = "";
+        public readonly List<SensorPose> Lidars = new List<SensorPose>();
+        public readonly List<SensorPose> Cameras = new List<SensorPose>();
+    }
+
+    public sealed class SensorPose
+    {
+        public string Id = "";
+        public string Model = "";
+        public readonly List<int> PositionMm = new List<int>();
+        public uint ImageWidth;
+        public uint ImageHeight;
+        /// <summary>9 values, row-major, sensor to court.</summary>
+        public readonly List<float> Rotation = new List<float>();
+    }
+
+    public sealed class Skeleton
+    {
+        public readonly List<string> JointNames = new List<string>();
+        public readonly List<uint> Bones = new List<uint>();
+        public string Name = "";
+    }
+
+    public sealed class PlayerProfile
+    {
+        public uint PlayerId;
+        public uint Team;
+        public uint Number;
+        public string Name = "";
+        public float HeightM;
+        public float Build;
+        public uint SkinRgb, HairRgb, ShoeRgb, KitRgb, ShortsRgb;
+    }
+
+    public sealed class Snapshot
+    {
+        public Frame Frame;
+        public Stats Stats;
+        public readonly List<Event> RecentEvents = new List<Event>();
+        public readonly List<PlayerProfile> Roster = new List<PlayerProfile>();
+    }
+
+    public sealed class Frame
+    {
+        public ulong FrameId;
+        public readonly List<WirePlayer> Players = new List<WirePlayer>();
+    }
+
+    /// <summary>The .proto's PlayerState (renamed: Core's own PlayerState holds Unity-frame metres).</summary>
+    public sealed class WirePlayer
+    {
+        public uint PlayerId;
+        public TrackStatus Status;
+        public readonly List<int> PositionMm = new List<int>();
+        public readonly List<int> VelocityMmS = new List<int>();
+        public int YawMrad;
+        public readonly List<int> SizeMm = new List<int>();
+        /// <summary>15 x (x, y, z) mm relative to <see cref="PositionMm"/>; empty without a pose.</summary>
+        public readonly List<int> JointsMm = new List<int>();
+        /// <summary>15 bytes (confidence x 255) or null / empty (all 1.0).</summary>
+        public byte[] JointConfidence;
+        public float Score;
+    }
+
+    public sealed class Stats
+    {
+        public ulong FrameId;
+        public readonly List<PlayerStatsMsg> Players = new List<PlayerStatsMsg>();
+    }
+
+    public sealed class PlayerStatsMsg
+    {
+        public uint PlayerId;
+        public float PlayingTimeS, DistanceM, SpeedMps, MeanSpeedMps, TopSpeedMps, SprintDistanceM, SprintTimeS;
+        public uint SprintCount;
+        public float JogTimeS;
+        public uint Accelerations, Decelerations;
+        public float MetresPerMinute;
+        public readonly List<float> MeanPosition = new List<float>();
+        public readonly Dictionary<string, float> ZoneTimeS = new Dictionary<string, float>();
+        public readonly Dictionary<string, float> ZoneDistanceM = new Dictionary<string, float>();
+        public uint HeatmapNx, HeatmapNy;
+        public readonly List<float> Heatmap = new List<float>();
+    }
+
+    public sealed class Event
+    {
+        public EventType Type;
+        public uint PlayerId;
+        public ulong FrameId;
+        public long TimeUs;
+        public readonly List<int> PositionMm = new List<int>();
+        public string Detail = "";
+    }
+
+    public sealed class Error
+    {
+        public ErrorCode Code;
+        public string Message = "";
+        public string Field = "";
+        public bool Fatal;
+    }
+
+    public sealed class Pong
+    {
+        public long ClientTimeUs;
+        public long ServerReceiveTimeUs;
+        public ulong Nonce;
+    }
+
+    public sealed class Subscribe
+    {
+        public readonly List<int> Channels = new List<int>();
+        public readonly List<uint> PlayerIds = new List<uint>();
+        public float MaxRateHz;
+        public string Token = "";
+        public bool JointsOff;
+    }
+
+    public sealed class Ping
+    {
+        public long ClientTimeUs;
+        public ulong Nonce;
+    }
+
+    public sealed class Seek
+    {
+        public long TimeUs;
+        public long RelativeUs;
+        public float Speed;
+        public bool Pause;
+        public bool Resume;
+        public string Token = "";
+    }
+}
