@@ -41,6 +41,7 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "stats": ("perception.analytics.bench", "live stats engine: microseconds per player per frame"),
         "detection": ("perception.detection.bench", "detector milliseconds per frame (geometric, BEV network)"),
         "pose": ("perception.pose.bench", "3D pose milliseconds per player (fast, full, paper-size, triangulation)"),
+        "dashboard": ("dashboard.bench", "dashboard refresh milliseconds with N players at 10 Hz, per view"),
     },
     "eval": {
         "tracking": ("perception.tracking.cli_eval", "tracking HOTA/MOTA/IDF1 per ablation and peer"),

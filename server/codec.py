@@ -310,8 +310,13 @@ _STAT_FLOATS = ("playing_time_s", "distance_m", "speed_mps", "mean_speed_mps", "
 _STAT_INTS = ("sprint_count", "accelerations", "decelerations")
 
 
-def encode_stats(stats: Mapping[int, PlayerStats] | Iterable[PlayerStats], frame_id: int = 0) -> pb.Stats:
-    """Build the Stats message of every player's PlayerStats (a dict keyed by id or an iterable)."""
+def encode_stats(stats: Mapping[int, PlayerStats] | Iterable[PlayerStats], frame_id: int = 0, *,
+                 heatmaps: bool = True) -> pb.Stats:
+    """Build the Stats message of every player's PlayerStats (a dict keyed by id or an iterable).
+
+    Args:
+        heatmaps: include each player's heatmap grid (the bulk of the message: 28 x 15 floats per player).
+    """
     items = stats.values() if isinstance(stats, Mapping) else stats
     msg = pb.Stats(frame_id=int(frame_id))
     for s in items:
@@ -325,7 +330,7 @@ def encode_stats(stats: Mapping[int, PlayerStats] | Iterable[PlayerStats], frame
             m.zone_time_s[str(k)] = float(v)
         for k, v in s.zone_distance_m.items():
             m.zone_distance_m[str(k)] = float(v)
-        if s.heatmap is not None:
+        if heatmaps and s.heatmap is not None:
             h = np.asarray(s.heatmap, dtype=np.float64)
             if h.ndim != 2:
                 raise ProtocolError("stats.heatmap", f"player {s.player_id}: expected 2-D, got shape {h.shape}")

@@ -137,7 +137,8 @@ async def fuzz_server(n: int, *, connections: int = 4, seed: int = 7, rate_hz: f
             t0 = time.monotonic()
             result = await fuzz(s.url, n, seed=seed, connections=connections)
             result["seconds"] = round(time.monotonic() - t0, 1)
-            await asyncio.sleep(0.3)
+            # watch for at least 1.5 s in all, so a short storm still shows whether frames kept coming
+            await asyncio.sleep(max(0.3, 1.5 - (time.monotonic() - t0)))
             stop.set()
             await watcher
             rtt, _ = await good.ping()

@@ -40,17 +40,20 @@ class SourceRunner:
         speed: playback speed (1 = sensor rate; replays accept others).
         recorder: optional ``server.recorder.Recorder``; every published envelope is appended.
         stats_period_s: capture-time period of Stats messages.
+        heatmap_period_s: period of the Stats messages that carry the heatmap grids (the others leave them
+            out: with them a 10-player Stats message is ~17 kB instead of ~1 kB).
         on_end: called (in the worker thread) when a finite source ends.
         publish: where items go (default ``hub.publish`` on ``loop``); the NATS publisher passes its own.
     """
 
     def __init__(self, source: LiveSource, hub: Hub, loop: asyncio.AbstractEventLoop, *, speed: float = 1.0,
-                 recorder=None, stats_period_s: float = 1.0, on_end: Callable[[], None] | None = None,
+                 recorder=None, stats_period_s: float = 1.0, heatmap_period_s: float = 10.0, on_end: Callable[[], None] | None = None,
                  publish: Callable[[Published], None] | None = None):
         self.source, self.hub, self.loop = source, hub, loop
         self.speed = speed
         self.recorder = recorder
         self.stats_period_us = int(stats_period_s * 1e6)
+        self.heatmap_period_us = int(heatmap_period_s * 1e6)
         self.on_end = on_end
         self._publish = publish
         self.metrics = hub.metrics
@@ -100,7 +103,7 @@ class SourceRunner:
         replay = self.source.info.is_replay
         states = self.source.states()
         t0_src = t0_wall = None
-        last_stats_us = None
+        last_stats_us = last_heat_us = None
         paused = jump = False
         while not self._stop.is_set():
             while not self._commands.empty():
@@ -153,8 +156,12 @@ class SourceRunner:
                     stats = stats_engine.step(st.tracks)
             if last_stats_us is None or st.t_capture_us - last_stats_us >= self.stats_period_us \
                     or st.t_capture_us < last_stats_us:
-                stats_msg = codec.encode_stats(stats, st.frame_id)
+                heat = last_heat_us is None or st.t_capture_us - last_heat_us >= self.heatmap_period_us \
+                    or st.t_capture_us < last_heat_us
+                stats_msg = codec.encode_stats(stats, st.frame_id, heatmaps=heat)
                 last_stats_us = st.t_capture_us
+                if heat:
+                    last_heat_us = st.t_capture_us
             self.metrics.observe("encode", time.perf_counter() - t_enc)
             item = Published(st.frame_id, st.t_capture_us, frame, frame_bytes, stats_msg, evs, codec.now_us(), jump)
             jump = False

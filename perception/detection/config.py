@@ -26,12 +26,12 @@ class GeometricConfig:
     # floor: robust plane fit z = a x + b y + c
     floor_band_m: float = 0.25  # initial band around the floor mode used for the fit
     floor_iterations: int = 4
-    floor_sample: int = 8000  # points used for the fit (random subset of the low points)
+    floor_sample: int = 8000  # about this many points (a strided subset) are used for the fit
     floor_clear_m: float = 0.12  # points lower than this above the plane are floor
     max_tilt_deg: float = 5.0  # a fit steeper than this is refused (flat floor assumed)
     # bird's-eye grid and clustering
     cell_m: float = 0.1
-    close_cells: int = 1  # binary closing radius (cells) before connected components
+    close_cells: int = 1  # occupied cells are dilated by this many cells before connected components
     min_points: int = 25  # fewer points in a cluster: noise, not a person
     # splitting touching players: peaks of the smoothed upper-body density
     upper_min_m: float = 0.9  # points above this height form the upper-body density map
@@ -65,8 +65,7 @@ class BevConfig:
     voxel_m: float = 0.2  # pillar size on the ground grid
     x_range: tuple[float, float] = (-15.2, 15.2)  # court frame, metres (court + margin)
     y_range: tuple[float, float] = (-8.8, 8.8)
-    z_range: tuple[float, float] = (-0.3, 3.0)
-    max_points_per_pillar: int = 24
+    z_range: tuple[float, float] = (-0.3, 3.0)  # heights; the top is used (points from 5 cm above the floor)
     pillar_channels: int = 16
     backbone_channels: tuple[int, ...] = (16, 32, 64)  # per scale (strides 1, 2, 4); the small CPU config
     up_channels: int = 16  # each deconvolved scale
@@ -75,7 +74,6 @@ class BevConfig:
     image_width: tuple[int, ...] = (16, 24, 32, 48)  # ResNet-18-style stage widths (small config)
     image_size: tuple[int, int] = (96, 72)  # (W, H) the views are resized to before the CNN
     max_views: int = 4
-    head: str = "center"  # centre-based head (see docs/detection.md)
     score_threshold: float = 0.3  # tuned on the training split's validation frames (best F1)
     nms_radius_m: float = 0.35
 

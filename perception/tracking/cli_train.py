@@ -24,6 +24,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--epochs", type=int, default=8, help="training epochs (default 8)")
     parser.add_argument("--threads", type=int, default=2, help="torch threads, at most 2 (default 2)")
     parser.add_argument("--out", default=None, help="checkpoint path (default: the shipped weights)")
+    parser.add_argument("--from-source", action="append", default=None, metavar="SOURCE",
+                        help="train on the detector crops of prepared sources (as for 'eval tracking', e.g. "
+                             "sim:basketball-4:10:procedural:30:1) instead of simulating new sequences")
+    parser.add_argument("--detector", default="geometric", help="detector of --from-source (default geometric)")
+    parser.add_argument("--cache", default=None, metavar="DIR", help="the 'eval tracking --cache' directory")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -34,13 +39,23 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.threads <= 2:
         raise ConfigError("threads", f"must be 1 or 2 (the CPU is shared), got {args.threads}")
     t0 = time.perf_counter()
-    specs = []
-    for i in range(args.sequences):
-        soccer = i % 3 == 2
-        specs.append({"rig": "soccer-8" if soccer else "basketball-4", "players": 22 if soccer else 10,
-                      "seconds": args.seconds, "seed": args.seed + i, "image_scale": args.image_scale})
-    _progress(f"train reid: simulating {len(specs)} sequences ...")
-    data = collect_crops(specs, progress=_progress)
+    specs: list = []
+    if args.from_source:
+        from perception.tracking.benchmark import cached_source
+        from perception.tracking.reid import crops_from_runs
+
+        runs = [cached_source(args.cache, src, args.detector, "none", progress=_progress,
+                              image_scale=args.image_scale) for src in args.from_source]
+        specs = list(args.from_source)
+        data = crops_from_runs(runs)
+        _progress(f"train reid: {len(data.labels)} crops from {len(runs)} prepared source(s)")
+    else:
+        for i in range(args.sequences):
+            soccer = i % 3 == 2
+            specs.append({"rig": "soccer-8" if soccer else "basketball-4", "players": 22 if soccer else 10,
+                          "seconds": args.seconds, "seed": args.seed + i, "image_scale": args.image_scale})
+        _progress(f"train reid: simulating {len(specs)} sequences ...")
+        data = collect_crops(specs, progress=_progress)
     net, stats = train_reid(data, epochs=args.epochs, threads=args.threads, progress=_progress)
     out = args.out or str(WEIGHTS)
     size = save_checkpoint(net, out, 64, {"specs": specs, **stats})

@@ -24,7 +24,8 @@ import numpy as np
 
 from perception.errors import SensorFileError
 
-__all__ = ["CROP_H", "CROP_W", "WEIGHTS", "CnnEncoder", "CropSet", "collect_crops", "train_reid", "build_net"]
+__all__ = ["CROP_H", "CROP_W", "WEIGHTS", "CnnEncoder", "CropSet", "collect_crops", "crops_from_runs", "train_reid",
+           "build_net"]
 
 CROP_H, CROP_W = 64, 32
 WEIGHTS = Path(__file__).parent / "weights" / "reid.pt"
@@ -164,6 +165,38 @@ def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: fl
                    np.array(frames, dtype=np.int64), np.array(cams, dtype=np.int64))
 
 
+def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSet:
+    """Crops of prepared sequences (``perception.tracking.benchmark.SequenceRun``: detector boxes, their
+    kept crops and ground truth), labelled with the ground-truth player each detection is matched to
+    (BEV distance < 0.5 m, Hungarian); one sequence index per run."""
+    from scipy.optimize import linear_sum_assignment
+
+    imgs, labels, seqs, frames, cams = [], [], [], [], []
+    next_label = 0
+    for si, run in enumerate(runs):
+        ids: dict[int, int] = {}
+        for fi, (det, gt, crops) in enumerate(zip(run.detections, run.gts, run.crops, strict=True)):
+            if fi % every or not crops or len(gt.player_ids) == 0 or len(det) == 0:
+                continue
+            d = np.hypot(det.boxes[:, None, 0] - gt.boxes[None, :, 0], det.boxes[:, None, 1] - gt.boxes[None, :, 1])
+            r, c = linear_sum_assignment(d)
+            owner = {int(i): int(gt.player_ids[j]) for i, j in zip(r, c, strict=True) if d[i, j] < 0.5}
+            for di, ci, crop in crops:
+                if di not in owner or crop.shape[0] < min_height_px:
+                    continue
+                pid = owner[di]
+                if pid not in ids:
+                    ids[pid] = next_label
+                    next_label += 1
+                imgs.append(crop)
+                labels.append(ids[pid])
+                seqs.append(si)
+                frames.append(fi)
+                cams.append(ci)
+    return CropSet(_prepare(imgs), np.array(labels, dtype=np.int64), np.array(seqs, dtype=np.int64),
+                   np.array(frames, dtype=np.int64), np.array(cams, dtype=np.int64))
+
+
 def _batch_hard_triplet(emb, labels, margin: float):
     import torch
 
@@ -213,7 +246,10 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
     rng = np.random.default_rng(seed)
     n = len(data.labels)
     last = int(data.sequence.max())
-    train_mask = data.sequence != last if last > 0 else rng.random(n) >= 0.1  # hold out the last sequence
+    if last > 0:
+        train_mask = data.sequence != last  # hold out the last sequence
+    else:  # one sequence: hold out its last fifth (in time)
+        train_mask = data.frame < np.quantile(data.frame, 0.8)
     val = np.nonzero(~train_mask)[0]
     net = build_net(dim)
     opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=1e-4)

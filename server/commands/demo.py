@@ -1,8 +1,9 @@
 """``courtside demo``: a simulated game -> server -> dashboard in one command, printing the URLs.
 
 Runs on embedded defaults with no arguments: a simulated 10-player basketball game (``perception.sim``
-when available, else the built-in simulated walkers; ground truth until the perception loop is wired
-in), streamed on ws://127.0.0.1:8765/, and the Streamlit dashboard (``dashboard/app.py``, when it
+when available, else the built-in simulated walkers) streamed as ground truth at the full 10 Hz, or with
+``--perception`` through the perception loop (``perception.pipeline``, about 1 frame/s on a 2-core CPU),
+on ws://127.0.0.1:8765/, and the Streamlit dashboard (``dashboard/app.py``, when it
 exists) on http://127.0.0.1:8501/ reading that stream (env ``COURTSIDE_STREAM_URL``).
 """
 
@@ -28,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
     parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto", help="simulated game backend")
+    parser.add_argument("--perception", action="store_true",
+                        help="run the simulated sensor frames through the perception loop (detection, tracking, "
+                             "pose, stats) instead of streaming ground truth; about 1 frame/s on a small CPU")
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
     parser.add_argument("--dashboard-port", type=int, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
@@ -47,13 +51,21 @@ def _start_dashboard(url: str, port: int) -> subprocess.Popen | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
-                             loop=True)
+    if args.perception:
+        from server.source import PerceptionSource
+
+        source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo")
+    else:
+        source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
+                                 loop=True)
     dash: list[subprocess.Popen] = []
 
     def ready(server) -> None:
         http = f"http://{server.host}:{server.port}"
-        lines = [f"  stream     {server.url}", f"  health     {http}/healthz", f"  metrics    {http}/metrics"]
+        lines = [f"  stream     {server.url}", f"  viewer     {http}/", f"  health     {http}/healthz",
+                 f"  metrics    {http}/metrics"]
+        lines += [f"  {path[1:]:<10} {http}{path}" for path in sorted(server.routes)
+                  if path not in ("/", "/viewer", "/healthz", "/metrics")]
         if not args.no_dashboard:
             proc = _start_dashboard(server.url, args.dashboard_port)
             if proc is not None:

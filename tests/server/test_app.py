@@ -76,7 +76,8 @@ def test_subscription_filters_players_joints_and_rate():
                 assert sorted(p.player_id for p in env.frame.players) == [2, 5]
                 assert all(len(p.joints_mm) == 0 for p in env.frame.players)
             gaps = np.diff([e.frame.frame_id for e in frames])
-            assert gaps.min() >= 4 and np.median(gaps) == 5  # 50 Hz decimated to 10 Hz
+            spacing = np.diff([e.capture_time_us for e in frames])
+            assert gaps.min() >= 2 and spacing.min() >= 89_000  # 50 Hz decimated to 10 Hz (less half a frame)
             assert "stats" not in c.state.counts or c.state.counts["stats"] <= 1
     asyncio.run(main())
 

@@ -124,6 +124,8 @@ def test_stats_round_trip():
     assert back.zone_time_s == {"jog": 10.0}
     assert back.heatmap.shape == (2, 3) and back.heatmap[1, 2] == 5.0
     assert back.mean_position.tolist() == [1.0, -2.0]
+    light = codec.encode_stats({4: s}, heatmaps=False)
+    assert codec.decode_stats(light)[4].heatmap is None and light.ByteSize() < 100
 
 
 def test_hello_carries_court_skeleton_and_roster():

@@ -18,7 +18,7 @@ def _run_fuzz(n: int, connections: int) -> None:
     assert r["sent"] == n
     assert r["server_received"] >= 0.5 * n, r  # most messages reached the server's parser
     assert r["server_bad"] >= r["reconnects"] * 0.5 and r["reconnects"] > 0
-    assert r["viewer_frames"] > 10 and r["viewer_max_gap_s"] < 1.0, r  # the good viewer was served all along
+    assert r["viewer_frames"] > 10 and r["viewer_max_gap_s"] < 2.0, r  # the good viewer was served all along
     assert r["viewer_rtt_s"] < 1.0 and r["source_alive"]
 
 

@@ -6,6 +6,7 @@ import asyncio
 
 from proto import courtside_pb2 as pb
 from server.client import StreamClient
+from server.hub import Hub
 from server.local import LocalStream
 from server.recorder import Recorder
 from server.replay import RecordingSource
@@ -16,12 +17,11 @@ def _record(path, seconds: float = 3.0) -> None:
     src = SimulatedSource(players=6, seconds=seconds, backend="walkers", rate_hz=50.0)
 
     async def main():
-        async with LocalStream(src) as s:
-            rec = Recorder(path, s.hub.hello)
-            s.runner.recorder = rec
+        rec = Recorder(path, Hub(src.info).hello)
+        async with LocalStream(src, recorder=rec) as s:
             while s.runner.alive:
                 await asyncio.sleep(0.05)
-            rec.close()
+        rec.close()
 
     asyncio.run(main())
 
@@ -32,7 +32,7 @@ def test_replay_with_seek(tmp_path):
 
     async def main():
         src = RecordingSource(path)
-        assert len(src.reader) >= 140
+        assert len(src.reader) == 150  # every frame of the 3 s game at 50 Hz
         t0, t1 = src.reader.start_time_us, src.reader.end_time_us
         async with LocalStream(src, speed=1.0, server_options={"control_token": "ctl"}) as s:
             async with StreamClient(s.url) as viewer, StreamClient(s.url) as ctl:

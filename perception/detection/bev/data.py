@@ -1,8 +1,8 @@
 """Frames -> network inputs and training targets (numpy; torch tensors only in `collate`).
 
 Inputs: the merged cloud (checked, `perception.detection.geometric.check_cloud`), its floor fitted
-(`perception.detection.floor`) and points kept inside the grid between 5 cm above the floor and the
-config's ``z_range`` top, as (x, y, height, intensity / 150); the views resized to ``image_size``.
+(`perception.detection.floor`) and points kept inside the grid from ``MIN_HEIGHT_M`` (5 cm) above
+the floor up to the top of the config's ``z_range``, as (x, y, height, intensity / 150); the views resized to ``image_size``.
 
 Targets: every cell whose centre is within ``POS_RADIUS_M`` of a ground-truth centre is positive (the
 nearest player's), with box targets dx, dy (centre offset from the cell centre, in cells), cz,
@@ -27,11 +27,12 @@ from perception.errors import PipelineError, SensorFileError
 from perception.types import Rig, SensorFrame
 
 __all__ = ["Sample", "prepare_points", "prepare_images", "make_targets", "load_samples", "collate",
-           "POS_RADIUS_M"]
+           "POS_RADIUS_M", "MIN_HEIGHT_M"]
 
 log = logging.getLogger(__name__)
 
 POS_RADIUS_M = 0.2
+MIN_HEIGHT_M = 0.05  # points lower than this above the fitted floor are floor
 
 
 @dataclass
@@ -59,7 +60,7 @@ def prepare_points(frame: SensorFrame, cfg: BevConfig) -> np.ndarray:
         return np.zeros((0, 4), np.float32)
     floor = fit_floor(cloud[:, :3], seed=frame.frame_id)
     h = floor.height(cloud)
-    keep = ((h > 0.05) & (h < cfg.z_range[1]) & (cloud[:, 0] > g.x0) & (cloud[:, 0] < g.x1)
+    keep = ((h > MIN_HEIGHT_M) & (h < cfg.z_range[1]) & (cloud[:, 0] > g.x0) & (cloud[:, 0] < g.x1)
             & (cloud[:, 1] > g.y0) & (cloud[:, 1] < g.y1))
     out = np.empty((int(keep.sum()), 4), np.float32)
     out[:, :2] = cloud[keep, :2]

@@ -146,3 +146,15 @@ def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monke
     assert train.run(argparse.Namespace(resume=True, **ns)) == 0
     state = torch.load(str(out) + ".state", weights_only=False)
     assert state["epoch"] == 2 and len(state["history"]) == 2
+
+
+def test_the_shipped_checkpoint_loads_and_detects(rig, court, scene):
+    from perception.detection import make_detector
+    from perception.detection.bev.detector import SHIPPED_CHECKPOINT
+
+    assert SHIPPED_CHECKPOINT.stat().st_size < 20 * 2 ** 20
+    ck = load_checkpoint(SHIPPED_CHECKPOINT)
+    assert ck["config"]["image_branch"] is True and "train detector" in ck["command"]
+    frame = scene(8).floor(n=6000).person(-3.0, 1.0).person(4.0, -2.0).frame(rig)
+    det = make_detector("bev", rig, court).step(frame)  # no images: the views are masked out
+    assert det.boxes.shape[1] == 7 and det.valid2d.shape == (len(det), 2)

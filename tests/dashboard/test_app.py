@@ -1,0 +1,127 @@
+"""The Streamlit app under `streamlit.testing.v1.AppTest` against a real in-process stream server."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import streamlit as st
+from streamlit.testing.v1 import AppTest
+
+from dashboard.analysis import Settings
+from dashboard.history import ON_COURT_STATUSES, PositionHistory
+from dashboard.stream_client import StreamReader
+from perception.analytics.engine import StatsEngine
+from server import codec
+
+APP = str(Path(__file__).resolve().parents[2] / "dashboard" / "app.py")
+FIELDS = ("speed_mps", "top_speed_mps", "distance_m", "sprint_distance_m", "sprint_time_s", "sprint_count",
+          "jog_time_s", "playing_time_s", "metres_per_minute")
+
+
+@pytest.fixture(autouse=True)
+def _fresh_caches():
+    st.cache_resource.clear()
+    st.cache_data.clear()
+    yield
+    for reader in list(StreamReader.registry.values()):
+        reader.stop()
+    StreamReader.registry.clear()
+    st.cache_resource.clear()
+
+
+def _wait_until_source_ends(reader: StreamReader, stream, timeout: float = 20.0) -> None:
+    """Until the finite source has published everything and the reader has stopped receiving."""
+    deadline = time.monotonic() + timeout
+    last, still = None, 0
+    while time.monotonic() < deadline:
+        n = (reader.status().frames, stream.local.hub.frames_published)
+        still = still + 1 if (n == last and n[0] > 0) else 0
+        if still >= 4:  # neither the server nor the reader moved for 0.8 s: the finite game is over
+            return
+        last = n
+        time.sleep(0.2)
+    raise TimeoutError(f"the stream did not end ({reader.status()})")
+
+
+def _expected(stream, reader: StreamReader, settings: Settings) -> dict:
+    """StatsEngine over the server's own published frames (decoded from what the server sent) for the
+    frames the reader received (a slow viewer may skip frames: latest-frame-wins)."""
+    hist = PositionHistory(reader.history.court_size)
+    got = {r.frame_id for r in reader.history.frames()}
+    later = [fid for fid in stream.local.published if fid >= min(got)]
+    assert len(got) >= 0.9 * len(later), (len(got), len(later))
+    for fid in sorted(stream.local.published):
+        if fid not in got:
+            continue
+        item = stream.local.published[fid]
+        a = codec.decode_frame(item.frame)
+        keep = np.isin(a.status, ON_COURT_STATUSES)
+        hist.append(item.t_capture_us, fid, a.ids[keep], a.position[keep, :2])
+    eng = StatsEngine(settings.config(), field_size=hist.court_size, rate_hz=reader.rate_hz)
+    for tf in hist.track_frames():
+        eng.step(tf)
+    return eng.stats()
+
+
+def _table(at: AppTest):
+    tables = [d for d in at.dataframe if "sprint_time_s" in d.value.columns]
+    assert tables, "no player table on the page"
+    return tables[0].value
+
+
+def _check_equal(df, expected: dict) -> None:
+    assert sorted(df["player"].tolist()) == sorted(expected)
+    for _, row in df.iterrows():
+        st_ = expected[int(row["player"])]
+        for f in FIELDS:
+            assert row[f] == pytest.approx(getattr(st_, f), abs=1e-9), (int(row["player"]), f)
+
+
+def test_waiting_state_without_a_server(monkeypatch):
+    monkeypatch.setenv("COURTSIDE_STREAM_URL", "ws://127.0.0.1:9/")  # discard port: nothing listens
+    at = AppTest.from_file(APP, default_timeout=30).run()
+    assert not at.exception
+    assert any("Waiting for a stream" in i.value for i in at.info)
+
+
+def test_table_equals_engine_and_sprint_threshold_recomputes(stream, monkeypatch):
+    monkeypatch.setenv("COURTSIDE_STREAM_URL", stream.url)
+    at = AppTest.from_file(APP, default_timeout=30).run()
+    assert not at.exception
+    reader = StreamReader.registry[stream.url]
+    _wait_until_source_ends(reader, stream)
+    at.run()  # run_every never fires under AppTest: rerun by hand
+    assert not at.exception
+    roster = {p.player_id for p in reader.hello.roster}
+    df = _table(at)
+    assert set(df["player"]) <= roster and len(df) > 0
+    _check_equal(df, _expected(stream, reader, Settings()))
+    assert df["distance_m"].min() > 0
+
+    at.number_input(key="sprint_mps").set_value(1.0)
+    at.number_input(key="dwell_s").set_value(0.3)
+    at.run()
+    assert not at.exception
+    low = _table(at)
+    expected = _expected(stream, reader, Settings(sprint_mps=1.0, dwell_s=0.3))
+    _check_equal(low, expected)
+    assert low["sprint_time_s"].sum() > df["sprint_time_s"].sum()  # a lower threshold: more sprint time
+
+
+def test_stream_lost_shows_reconnecting(stream, monkeypatch):
+    monkeypatch.setenv("COURTSIDE_STREAM_URL", stream.url)
+    at = AppTest.from_file(APP, default_timeout=30).run()
+    reader = StreamReader.registry[stream.url]
+    deadline = time.monotonic() + 10
+    while reader.status().frames < 3 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    stream.close()
+    deadline = time.monotonic() + 10
+    while reader.status().state != "lost" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    at.run()
+    assert not at.exception
+    assert any("Stream lost" in w.value for w in at.warning)
