@@ -20,3 +20,9 @@ fi
 if [ "${1:-}" = "test" ] && [ -f scripts/system-deps.sh ]; then
   bash scripts/system-deps.sh
 fi
+# The AB3DMOT peer of the tracking evaluation pins numpy <= 2.3.4: it lives in its own virtualenv.
+if [ "${1:-}" = "test" ] && [ ! -x .venv-ab3d/bin/python ]; then
+  echo "courtside: setting up .venv-ab3d (pure-ab-3d-mot, the tracking peer) ..." >&2
+  (python3 -m venv .venv-ab3d && .venv-ab3d/bin/python -m pip install -q "pure-ab-3d-mot==2.2.0") \
+    || { echo "courtside: could not set up .venv-ab3d; the AB3DMOT peer test will be skipped" >&2; rm -rf .venv-ab3d; }
+fi

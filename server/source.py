@@ -344,12 +344,83 @@ class PerceptionSource(LiveSource):
             yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None)
 
 
+class DatasetPerceptionSource(LiveSource):
+    """A dataset's sensor frames (ours or the paper's BasketBall layout) through the perception loop.
+
+    A frame whose sensor files are bad, or that a stage cannot process, is logged, counted in ``errors``
+    and skipped; the stream goes on.
+
+    Args:
+        path: the dataset directory.
+        game_id: id announced in Hello (default: the directory name).
+        loop: start again after the last frame (the tracker carries on, so a still frame looped keeps its ids).
+        pipeline_options: ``perception.pipeline.PipelineOptions`` (None = its defaults).
+    Raises:
+        DataSourceError: the directory cannot be opened as a dataset, or the pipeline cannot be built.
+    """
+
+    def __init__(self, path: str | Path, game_id: str | None = None, loop: bool = False, pipeline_options=None):
+        from perception.io.dataset import open_dataset
+
+        try:
+            self.dataset = open_dataset(path)
+        except CourtsideError as exc:
+            raise DataSourceError(str(path), f"cannot open as a dataset: {exc}") from None
+        self.loop = loop
+        self.errors = 0
+        self.pipeline_options = pipeline_options
+        rig = self.dataset.rig
+        self.court = get_court(rig.court)
+        self._make_pipeline()
+        self.info = GameInfo(game_id=game_id or Path(path).name, court=self.court, rig=rig,
+                             rate_hz=float(rig.rate_hz), description=f"dataset {path} ({self.dataset.format}) "
+                             "-> perception (detection, tracking, pose, stats)")
+
+    def _make_pipeline(self) -> None:
+        try:
+            from perception.pipeline import Pipeline
+
+            self.pipeline = Pipeline(self.dataset.rig, self.court, options=self.pipeline_options)
+        except (ImportError, CourtsideError) as exc:
+            raise DataSourceError("perception", f"cannot build the pipeline: {exc}") from exc
+
+    def states(self) -> Iterator[LiveState]:
+        frame_id, period_us = 0, int(1e6 / self.info.rate_hz)
+        offset_us, last_us = 0, None  # a looped pass is shifted in time so capture times keep increasing
+        while True:
+            first_us = None
+            for i in range(len(self.dataset)):
+                try:
+                    frame = self.dataset.frame(i)
+                    if first_us is None:
+                        first_us = frame.t_capture_us
+                        if last_us is not None:
+                            offset_us = last_us + period_us - first_us
+                    frame.t_capture_us += offset_us
+                    last_us = frame.t_capture_us
+                    frame.frame_id = frame_id
+                    out = self.pipeline.step(frame)
+                except CourtsideError as exc:
+                    self.errors += 1
+                    log.warning("skipping frame %d: %s", i, exc)
+                    continue
+                t = frame_id * period_us
+                poses = out.poses if out.poses is not None else Poses(frame_id, t, {})
+                out.tracks.frame_id = poses.frame_id = frame_id
+                out.tracks.t_capture_us = poses.t_capture_us = t
+                yield LiveState(frame_id, t, out.tracks, poses, out.stats or None)
+                frame_id += 1
+            if not self.loop:
+                return
+
+
 def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: int = 1, backend: str = "auto",
                 game_id: str | None = None, loop: bool = True, perception: bool = False) -> LiveSource:
     """A source from a command-line spec: ``sim``, a sequence directory, or a recording file.
 
     Args:
-        perception: with ``sim``, run the simulated sensor frames through the perception loop.
+        perception: run the sensor frames (simulated, or a dataset's) through the perception loop instead of
+            streaming ground truth; a dataset without ground truth always goes through perception.
     Raises:
         DataSourceError: the spec is neither ``sim`` nor an existing directory / recording.
     """
@@ -360,7 +431,12 @@ def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: i
                                game_id=game_id or "sim", loop=loop)
     path = Path(spec)
     if path.is_dir():
-        return DatasetSource(path, game_id=game_id, loop=loop)
+        if perception:
+            return DatasetPerceptionSource(path, game_id=game_id, loop=loop)
+        src = DatasetSource(path, game_id=game_id, loop=loop)
+        if len(src.dataset) and src.dataset.ground_truth(0) is None:  # no ground truth: run perception on it
+            return DatasetPerceptionSource(path, game_id=game_id, loop=loop)
+        return src
     if path.is_file():
         from server.replay import RecordingSource
 

@@ -21,8 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated game: perception.sim Simulator, its motion+bodies, or the built-in "
                              "walkers (default auto = first available)")
     parser.add_argument("--perception", action="store_true",
-                        help="with --source sim: run the simulated sensor frames through the perception loop "
-                             "(detection, tracking, pose, stats) instead of streaming ground truth (slow on a CPU)")
+                        help="run the sensor frames (--source sim or a dataset directory) through the perception loop "
+                             "(detection, tracking, pose, stats) instead of streaming ground truth (slow on a CPU); "
+                             "a dataset without ground truth (the paper's layout) always goes through perception")
     parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
     parser.add_argument("--bus", default=None, metavar="URL",
