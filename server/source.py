@@ -328,8 +328,10 @@ class PerceptionSource(LiveSource):
         except (ImportError, CourtsideError) as exc:
             raise DataSourceError("sim+perception", f"cannot build the simulator and pipeline: {exc}") from exc
         self.errors = 0
+        # no roster: track ids come from the tracker, not from the simulator's player ids, so announcing the
+        # simulated players' profiles would put their numbers and teams on the wrong tracks
         self.info = GameInfo(game_id=game_id, court=self.sim.court, rig=self.sim.rig,
-                             profiles=list(self.sim.profiles.values()), rate_hz=float(self.sim.rig.rate_hz),
+                             profiles=[], rate_hz=float(self.sim.rig.rate_hz),
                              description="simulated sensors -> perception (detection, tracking, pose, stats)")
 
     def states(self) -> Iterator[LiveState]:

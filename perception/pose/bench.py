@@ -32,7 +32,7 @@ def paper_net_config(resolution: int = 64):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed frames per estimator (default 5)")
-    parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2: the whole CPU)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1; 2 was slower on the shared CPU)")
     parser.add_argument("--players", type=int, default=10, help="players in the frame (default 10)")
     parser.add_argument("--paper", action="store_true", help="also time the paper-size network (slow)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")

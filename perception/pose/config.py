@@ -21,7 +21,7 @@ class NetConfig:
 
     variant: str = "full"  # "full" (3D convs) | "fast" (three plane projections, 2D convs)
     mode: str = "both"  # "points" | "heatmaps" | "both" (the paper's Table-4 rows)
-    resolution: int = 32  # R: voxels per cube edge (the paper: 64)
+    resolution: int = 24  # R: voxels per cube edge (the paper: 64; 24 is what trains on a 2-core CPU)
     cube_m: float = 2.0  # cube edge (m), centred on the middle of the player's point bounding box
     channels: tuple[int, ...] = (8, 16, 32, 48)  # widths of the encoder levels (full res, /2, /4, /8)
     front_kernel: int = 3  # the front convolution (V2V: 7; 3 on this CPU)
@@ -75,6 +75,7 @@ class UnsupConfig:
     use_entropy: bool = True  # ablation switch: the gated pseudo-3D term
     use_prior: bool = True  # ablation switch: the prior term
     preset: str = "text"  # "text" | "code": the w2d / l_min values of PRIOR_PRESETS
+    prior_units: str = "m"  # "m" | "mm": units of Lprior before its weight (mm: 1000 x stronger; worse, measured)
 
 
 @dataclass
@@ -103,5 +104,5 @@ class PoseConfig:
     # 2D pose -> track association (perception.pose.association): centre distance and height ratio
     assoc_min_affinity: float = 0.3  # weakest accepted affinity of a 2D pose to a projected track box
     batch_size: int = 16  # players per network forward
-    threads: int = 2  # torch threads at run time
+    threads: int = 1  # torch threads at run time (2 threads oversubscribe a shared 2-core CPU: 2.7x slower, measured)
     profile_min_frames: int = 5  # frames of history before a body profile is published

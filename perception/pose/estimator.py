@@ -73,8 +73,9 @@ class PoseEstimator:
         if detections is not None and detections.points is not None and 0 <= track.detection_index < len(
                 detections.points):
             return np.asarray(detections.points[track.detection_index])[:, :3], cloud
-        if cloud is None:
+        if cloud is None:  # once per frame; the floor (most of the cloud) goes first, crops get cheaper
             cloud = frame.merged_cloud()
+            cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
         return crop_points(cloud, track.box, self.config.crop_margin_m, self.config.floor_clear_m,
                            self.config.max_points), cloud
 

@@ -2,7 +2,8 @@
 
 Units: 3D terms in millimetres, 2D terms in pixels of the full 2048-px-wide camera (the paper's image
 size; a camera rendered at scale s has its pixel errors divided by s), so that the paper's weights
-``w = (0.02, 1, 10)`` keep their meaning (L2D in px, L3D and Lprior in mm).
+``w = (0.02, 1, 10)`` keep their meaning (L2D in px, L3D in mm). ``prior_loss`` returns millimetres;
+the trainer multiplies it by 1e-3 (metres) unless ``--prior-units mm`` (measured: mm made it dominate).
 
 - ``l1_loss``: mean |pred - gt| over joints and axes (mm).
 - ``reprojection_loss`` (L2D): confidence-weighted mean L1 distance between the projected 3D joints and the

@@ -56,6 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-prior", action="store_true", help="unsup ablation: drop the prior term")
     parser.add_argument("--prior-preset", default="text", choices=sorted(PRIOR_PRESETS),
                         help="w2d / l_min: the paper's text (default) or its released code")
+    parser.add_argument("--prior-units", default="m", choices=["m", "mm"],
+                        help="units of the prior term before its weight (default m; mm is 1000 x stronger)")
     parser.add_argument("--max-samples", type=int, default=0, help="use at most this many training samples (0: all)")
     parser.add_argument("--fresh", action="store_true", help="ignore CKPT.resume")
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
@@ -101,7 +103,8 @@ def train(args: argparse.Namespace) -> dict:
         model.net.train()
     else:
         model = PoseModel(_net_config(args))
-    ucfg = UnsupConfig(use_entropy=not args.no_entropy, use_prior=not args.no_prior, preset=args.prior_preset)
+    ucfg = UnsupConfig(use_entropy=not args.no_entropy, use_prior=not args.no_prior, preset=args.prior_preset,
+                       prior_units=args.prior_units)
     prior = PriorConfig()
     ucfg.w2d = PRIOR_PRESETS[ucfg.preset]["w2d"]
     prior.l_min_m = PRIOR_PRESETS[ucfg.preset]["l_min_m"]
@@ -123,6 +126,7 @@ def train(args: argparse.Namespace) -> dict:
         print(f"train pose: resumed at step {step} (epoch {epoch_f:.2f})", file=sys.stderr)
     model.meta.update({"mode": args.mode, "data": [str(d) for d in args.data], "init": args.init,
                        "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
+                       "prior_units": args.prior_units,
                        "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
                        if "pose" in sys.argv else ""})
     budget = args.minutes * 60.0
@@ -176,7 +180,8 @@ def train(args: argparse.Namespace) -> dict:
                 pseudo_ok[idx[ok]] = True
                 gated = float(pseudo_ok.mean())
             if ucfg.use_prior:
-                loss = loss + ucfg.wprior * prior_loss(joints, prior)
+                scale = 1.0 if ucfg.prior_units == "mm" else 1e-3
+                loss = loss + ucfg.wprior * scale * prior_loss(joints, prior)
         opt.zero_grad()
         loss.backward()
         opt.step()

@@ -17,9 +17,48 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.geometry.boxes import diou3d_pairs
+from perception.geometry.boxes import iou3d_pairs
 
-__all__ = ["geometry_affinity", "appearance_affinity", "fuse", "bev_distance"]
+__all__ = ["geometry_affinity", "appearance_affinity", "fuse", "bev_distance", "diou_pairs"]
+
+_CORNER_SIGNS = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])  # footprint corners / (l, w)
+
+
+def _footprints(b: np.ndarray) -> np.ndarray:
+    """Footprint corners (K, 4, 2) of boxes (K, 7)."""
+    c, s = np.cos(b[:, 6:7]), np.sin(b[:, 6:7])
+    lx = _CORNER_SIGNS[None, :, 0] * b[:, 3:4]
+    ly = _CORNER_SIGNS[None, :, 1] * b[:, 4:5]
+    return np.stack([b[:, 0:1] + c * lx - s * ly, b[:, 1:2] + s * lx + c * ly], axis=2)
+
+
+def diou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The paper's 3D DIoU affinity G of paired boxes a[k], b[k] (K, 7), (K,) in [0, 1].
+
+    Equal to ``perception.geometry.boxes.diou3d_pairs`` (the tests check it to 1e-12), about twice as fast:
+    the squared farthest-corner distance of the two boxes is the farthest footprint-corner distance (4 x 4
+    pairs) plus the farthest height difference, because a box's 8 corners are its footprint at two heights.
+
+    Args:
+        a, b: (K, 7) boxes (cx, cy, cz, l, w, h, yaw).
+
+    Returns:
+        (K,) float64.
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
+    if len(a) == 0:
+        return np.zeros(0)
+    d = _footprints(a)[:, :, None, :] - _footprints(b)[:, None, :, :]  # (K, 4, 4, 2)
+    rho_bev = np.max((d * d).sum(axis=3).reshape(len(a), 16), axis=1)
+    za0, za1 = a[:, 2] - a[:, 5] / 2, a[:, 2] + a[:, 5] / 2
+    zb0, zb1 = b[:, 2] - b[:, 5] / 2, b[:, 2] + b[:, 5] / 2
+    rho_d = rho_bev + np.maximum(np.maximum((za0 - zb1) ** 2, (za1 - zb0) ** 2),
+                                 np.maximum((za0 - zb0) ** 2, (za1 - zb1) ** 2))
+    dc = a[:, :3] - b[:, :3]
+    rho_c = (dc * dc).sum(axis=1)
+    pen = np.where(rho_d > 0, rho_c / np.where(rho_d > 0, rho_d, 1.0), 0.0)
+    return np.clip(0.5 * (iou3d_pairs(a, b) - pen + 1.0), 0.0, 1.0)
 
 
 def bev_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -48,7 +87,7 @@ def geometry_affinity(det_boxes: np.ndarray, trk_boxes: np.ndarray, gate_m: np.n
     dist = bev_distance(det_boxes, trk_boxes)
     ii, jj = np.nonzero(dist <= np.broadcast_to(np.asarray(gate_m, dtype=np.float64), (m,))[None, :])
     if len(ii):
-        out[ii, jj] = diou3d_pairs(det_boxes[ii], trk_boxes[jj])
+        out[ii, jj] = diou_pairs(det_boxes[ii], trk_boxes[jj])
     return out
 
 

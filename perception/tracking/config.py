@@ -53,7 +53,8 @@ class TrackingConfig:
     regain_radius_max_m: float = 15.0
     edge_margin_m: float = 1.5  # lost within this of an edge (or outside) while moving out -> "left"
     entry_margin_m: float = 2.0  # a detection within this of an edge (or outside) may enter across it
-    exit_radius_m: float = 0.0  # > 0: a left track may also come back across another edge this near its exit
+    exit_radius_m: float = 6.0  # > 0: a left track may also come back across another edge this near its exit
+    exit_radius_growth_mps: float = 1.0  # ... that radius grows by this per second out (capped at regain_radius_max_m)
     count_radius_m: float = 2.5  # area for the player-count consistency check
     interpolate_gaps: bool = True  # fill the frames of a regained in-field gap by linear interpolation
     interpolate_max_s: float = 1.5  # ... when the gap is at most this long
@@ -80,6 +81,9 @@ class TrackingConfig:
         for name in ("bank_size", "bank_frames", "top_k", "birth_hits"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
+        for name in ("exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"tracking.{name}", f"must be > 0, got {getattr(self, name)}")

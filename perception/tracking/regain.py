@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.geometry.boxes import diou3d_pairs
 from perception.geometry.courts import Court
+from perception.tracking.affinity import diou_pairs
 
 __all__ = ["LostInfo", "edge_distance", "regain_scores", "interpolate_gap"]
 
@@ -47,7 +47,8 @@ def edge_distance(court: Court, xy: np.ndarray, edge: int | np.ndarray) -> np.nd
 
 def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[LostInfo], active_xy: np.ndarray,
                   court: Court, *, alpha: float, geometry: bool, radius_m: float, growth_mps: float,
-                  radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0) -> np.ndarray:
+                  radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0,
+                  exit_growth_mps: float = 0.0) -> np.ndarray:
     """Regain score (U, L) of unmatched detections vs lost tracks; -1 where a constraint fails.
 
     Args:
@@ -60,8 +61,10 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[Lost
         geometry: apply the edge / radius / count constraints.
         radius_m, growth_mps, radius_max_m: the local radius r(t).
         entry_margin_m: how far inside an edge an entering detection may be.
-        exit_radius_m: > 0 also lets a left track be regained by an entering detection within this distance
-            of its exit point across another edge (off by default: the issue's same-edge rule).
+        exit_radius_m: > 0 also lets a left track be regained by an entering detection across another edge
+            within ``min(exit_radius_m + exit_growth_mps * t, max(radius_max_m, exit_radius_m))`` of its exit
+            point, t = seconds since it left (0 = only the issue's same-edge rule).
+        exit_growth_mps: growth of that radius per second out.
 
     Returns:
         (U, L) float64.
@@ -82,8 +85,9 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[Lost
         for j, lt in enumerate(lost):
             if lt.exit_edge >= 0:
                 allowed[:, j] = (edge_d[:, lt.exit_edge] <= entry_margin_m) & (near_edge == lt.exit_edge)
-                if exit_radius_m > 0:  # optional: also a re-entry near the exit point across another edge
-                    near_exit = np.hypot(det_xy[:, 0] - lt.box[0], det_xy[:, 1] - lt.box[1]) <= exit_radius_m
+                if exit_radius_m > 0:  # also a re-entry near the exit point across another edge
+                    r_exit = min(exit_radius_m + exit_growth_mps * lt.lost_s, max(radius_max_m, exit_radius_m))
+                    near_exit = np.hypot(det_xy[:, 0] - lt.box[0], det_xy[:, 1] - lt.box[1]) <= r_exit
                     allowed[:, j] |= near_exit & (edge_d.min(axis=1) <= entry_margin_m)
                 edge_only[j] = True
                 continue
@@ -96,7 +100,7 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[Lost
     ii, jj = np.nonzero(allowed)
     if len(ii) == 0:
         return out
-    g = diou3d_pairs(det_boxes[ii], lost_boxes[jj])
+    g = diou_pairs(det_boxes[ii], lost_boxes[jj])
     a = appearance[ii, jj]
     a = np.where(np.isfinite(a), a, g)
     out[ii, jj] = np.where(edge_only[jj], a, alpha * g + (1.0 - alpha) * a)

@@ -383,7 +383,8 @@ class Tracker:
         s = regain_scores(ybox, app, infos, active_xy, self.court, alpha=c.alpha if c.affinity != "2d" else 0.0,
                           geometry=c.regain_geometry, radius_m=c.regain_radius_m,
                           growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
-                          entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m)
+                          entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m,
+                          exit_growth_mps=c.exit_radius_growth_mps)
         cost = np.where(s >= c.regain_threshold, 1.0 - s, 1e6)
         rows, cols = linear_sum_assignment(cost)
         drop: set[int] = set()

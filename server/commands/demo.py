@@ -1,10 +1,11 @@
 """``courtside demo``: a simulated game -> server -> dashboard in one command, printing the URLs.
 
-Runs on embedded defaults with no arguments: a simulated 10-player basketball game (``perception.sim``
-when available, else the built-in simulated walkers) streamed as ground truth at the full 10 Hz, or with
-``--perception`` through the perception loop (``perception.pipeline``, about 1 frame/s on a 2-core CPU),
-on ws://127.0.0.1:8765/, and the Streamlit dashboard (``dashboard/app.py``, when it
-exists) on http://127.0.0.1:8501/ reading that stream (env ``COURTSIDE_STREAM_URL``).
+Runs on embedded defaults with no arguments: a simulated 10-player basketball game (``perception.sim``:
+LiDAR point clouds, camera images, simulated 2D poses) through the perception loop (``perception.pipeline``:
+geometric detection, tracking, pose, stats) -- published as fast as the CPU manages, a few frames per second
+on a 2-core machine -- on ws://127.0.0.1:8765/, and the Streamlit dashboard (``dashboard/app.py``) on
+http://127.0.0.1:8501/ reading that stream (env ``COURTSIDE_STREAM_URL``). ``--ground-truth`` streams the
+simulated ground truth at the full 10 Hz instead (no perception).
 """
 
 from __future__ import annotations
@@ -29,9 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
     parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto", help="simulated game backend")
-    parser.add_argument("--perception", action="store_true",
-                        help="run the simulated sensor frames through the perception loop (detection, tracking, "
-                             "pose, stats) instead of streaming ground truth; about 1 frame/s on a small CPU")
+    parser.add_argument("--ground-truth", action="store_true",
+                        help="stream the simulated ground truth at the full 10 Hz instead of running the perception "
+                             "loop (detection, tracking, pose, stats), which runs at a few frames/s on a 2-core CPU")
+    parser.add_argument("--pose", default="triangulation", choices=["none", "triangulation", "fast", "full"],
+                        help="pose stage of the perception loop (default triangulation)")
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
     parser.add_argument("--dashboard-port", type=int, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
@@ -51,10 +54,12 @@ def _start_dashboard(url: str, port: int) -> subprocess.Popen | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.perception:
+    if not args.ground_truth:
+        from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
 
-        source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo")
+        options = PipelineOptions(pose=None if args.pose == "none" else args.pose)
+        source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options)
     else:
         source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
                                  loop=True)

@@ -54,7 +54,7 @@ def demo(tmp_path_factory):
     log = tmp_path_factory.mktemp("demo") / "demo.log"
     with open(log, "wb") as out:
         proc = subprocess.Popen([sys.executable, "-m", "perception.cli", "demo", "--port", str(port),
-                                 "--dashboard-port", str(dash), "--sim-backend", "walkers"],
+                                 "--dashboard-port", str(dash), "--ground-truth", "--sim-backend", "walkers"],
                                 stdout=out, stderr=subprocess.STDOUT)
     try:
         _wait_http(f"http://127.0.0.1:{port}/healthz", 60)

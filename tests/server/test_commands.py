@@ -23,10 +23,10 @@ def test_help(cmd):
     assert res.returncode == 0 and "usage:" in res.stdout and "--json" in res.stdout
 
 
-def _demo(tmp_path, seconds: str) -> tuple[dict, str]:
+def _demo(tmp_path, seconds: str, *extra: str) -> tuple[dict, str]:
     rec = tmp_path / "demo.csrec"
     res = subprocess.run(CLI + ["demo", "--seconds", seconds, "--no-dashboard", "--port", "0", "--json",
-                                "--record", str(rec)], capture_output=True, text=True, timeout=180)
+                                "--record", str(rec), *extra], capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert "stream     ws://127.0.0.1:" in res.stderr
@@ -34,13 +34,19 @@ def _demo(tmp_path, seconds: str) -> tuple[dict, str]:
 
 
 def test_demo_runs_on_defaults(tmp_path):
-    out, _rec = _demo(tmp_path, "1.5")
+    # the defaults run the simulated sensors through the perception loop
+    out, _rec = _demo(tmp_path, "8")
+    assert out["frames"] >= 3 and out["game_id"] == "demo" and "perception" in out["source"]
+
+
+def test_demo_ground_truth(tmp_path):
+    out, _rec = _demo(tmp_path, "1.5", "--ground-truth")
     assert out["frames"] >= 5 and out["game_id"] == "demo" and "simulated" in out["source"]
 
 
 @pytest.mark.slow
 def test_demo_recording_replays(tmp_path):
-    out, rec = _demo(tmp_path, "3")
+    out, rec = _demo(tmp_path, "3", "--ground-truth")
     res = subprocess.run(CLI + ["replay", rec, "--port", "0", "--speed", "4", "--json"], capture_output=True,
                          text=True, timeout=180)
     assert res.returncode == 0, res.stderr

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from perception.geometry.boxes import diou3d, diou3d_pairs, iou3d, iou3d_pairs
-from perception.tracking.affinity import appearance_affinity, fuse, geometry_affinity
+from perception.tracking.affinity import appearance_affinity, diou_pairs, fuse, geometry_affinity
 from perception.tracking.memory import FeatureBank
 
 
@@ -21,6 +21,13 @@ def test_vectorised_iou_matches_scalar():
     ref_g = np.array([diou3d(x, y) for x, y in zip(a, b, strict=True)])
     assert np.allclose(iou3d_pairs(a, b), ref_iou, atol=1e-12, rtol=0)
     assert np.allclose(diou3d_pairs(a, b), ref_g, atol=1e-12, rtol=0)
+    # the tracker's faster DIoU: the same values, including tall / short and vertically offset pairs
+    b[20:30, 5] = a[20:30, 5] * 0.6
+    b[30:40, 2] = a[30:40, 2] + 0.7
+    ref_g = np.array([diou3d(x, y) for x, y in zip(a, b, strict=True)])
+    assert np.allclose(diou_pairs(a, b), ref_g, atol=1e-12, rtol=0)
+    assert np.allclose(diou_pairs(b, a), ref_g, atol=1e-12, rtol=0)
+    assert diou_pairs(a[:0], b[:0]).shape == (0,)
 
 
 def test_gate_and_fusion():

@@ -22,6 +22,28 @@ def test_edge_constraint():
     assert s[1, 0] == -1.0  # the -y side: not allowed
 
 
+def test_exit_radius_lets_a_left_track_back_across_another_edge_nearby():
+    # left across the +x baseline near the (+x, -y) corner; the detection enters across the -y side
+    left = LostInfo(player_box(np.array([14.5, -6.0])), 2.0, 1, np.zeros((0, 2)))
+    near = np.stack([player_box(np.array([11.0, -7.2]))])  # 3.7 m from the exit point
+    far = np.stack([player_box(np.array([6.5, -7.2]))])  # 8.1 m from it
+    app = np.full((1, 1), 0.8)
+    assert regain_scores(near, app, [left], np.zeros((0, 2)), COURT, **KW)[0, 0] == -1.0  # same edge only
+    kw = dict(KW, exit_radius_m=4.0)
+    assert regain_scores(near, app, [left], np.zeros((0, 2)), COURT, **kw)[0, 0] == pytest.approx(0.8)
+    assert regain_scores(far, app, [left], np.zeros((0, 2)), COURT, **kw)[0, 0] == -1.0
+    # the radius grows by exit_growth_mps per second out: 4 + 1 * 5 = 9 m after 5 s
+    left.lost_s = 5.0
+    assert regain_scores(far, app, [left], np.zeros((0, 2)), COURT, exit_growth_mps=1.0, **kw)[0, 0] > 0
+    # ... capped at radius_max_m
+    left.lost_s = 30.0
+    capped = dict(kw, radius_max_m=6.0)
+    assert regain_scores(far, app, [left], np.zeros((0, 2)), COURT, exit_growth_mps=1.0, **capped)[0, 0] == -1.0
+    # a detection deep inside the court never enters across an edge
+    inside = np.stack([player_box(np.array([11.0, -3.0]))])
+    assert regain_scores(inside, app, [left], np.zeros((0, 2)), COURT, exit_growth_mps=1.0, **kw)[0, 0] == -1.0
+
+
 def test_local_radius_grows_and_count_consistency():
     lost = LostInfo(player_box(np.array([0.0, 0.0])), 0.5, -1, np.zeros((0, 2)))
     far = np.stack([player_box(np.array([3.0, 0.0]))])

@@ -124,6 +124,34 @@ def test_newcomer_elsewhere_does_not_take_the_id():
     assert c0 == c1 and c0 != a0
 
 
+def _corner_frames():
+    """Player 0 leaves across the +x baseline near the (+x, -y) corner and, 5 s later, comes back across
+    the -y sideline near that corner (as the simulator's players do); player 1 moves about in the middle."""
+    frames = []
+    for f in range(130):
+        t = f / RATE
+        pos = {1: (-3.0 + np.sin(t), 1.0 + np.cos(0.7 * t))}
+        if t < 2.0:
+            pos[0] = (11.0 + 2.0 * t, -5.5)  # out over x = 14 at 1.5 s
+        elif t >= 7.0:
+            pos[0] = (11.5 - 0.5 * (t - 7.0), -8.3 + 2.0 * (t - 7.0))  # in over y = -7.5 at 7.4 s
+        frames.append({p: xy for p, xy in pos.items() if abs(xy[0]) < 14.6 and abs(xy[1]) < 8.1})
+    return frames
+
+
+def test_return_across_the_other_edge_near_the_corner_keeps_the_id():
+    ident = _identities(2, seed=5)
+    out, tracker = _run(ablation_config("full"), _corner_frames(), ident)
+    before, after = _first_last(out, 0)
+    assert before == after
+    assert any(e.track_id == before and e.across_edge == 1 for e in tracker.events)
+    # the issue's strict same-edge rule (exit_radius_m: 0) gives the returning player a new id
+    strict = ablation_config("full", TrackingConfig(exit_radius_m=0.0))
+    out, _ = _run(strict, _corner_frames(), ident)
+    before, after = _first_last(out, 0)
+    assert before != after
+
+
 def test_lost_inside_and_regained_is_interpolated():
     ident = _identities(2, seed=2)
     frames = []
