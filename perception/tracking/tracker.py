@@ -218,8 +218,8 @@ class Tracker:
         # 1. predict
         trks = self._tracks
         if trks:
-            X = np.stack([t.x for t in trks])
-            P = np.stack([t.P for t in trks])
+            X = np.array([t.x for t in trks])
+            P = np.array([t.P for t in trks])
             Xp, Pp = model.predict(X, P)
             for k, t in enumerate(trks):
                 t.age += 1
@@ -237,7 +237,8 @@ class Tracker:
         matched_det = np.zeros(n, dtype=bool)
         matches: list[tuple[int, int]] = []
         if pool and n:
-            pboxes = np.stack([trks[k].box() for k in pool])
+            pboxes = np.concatenate([np.array([trks[k].x[:3] for k in pool]), np.array([trks[k].size for k in pool])],
+                                    axis=1)
             gate = np.array([c.gate_m + c.gate_growth_mps * trks[k].misses * dt for k in pool])
             s_ge = geometry_affinity(boxes, pboxes, gate)
             s_ap = s_ge
@@ -259,8 +260,8 @@ class Tracker:
         # 4. update matched
         if matches:
             mi = [k for _, k in matches]
-            X = np.stack([trks[k].x for k in mi])
-            P = np.stack([trks[k].P for k in mi])
+            X = np.array([trks[k].x for k in mi])
+            P = np.array([trks[k].P for k in mi])
             Xu, Pu = model.update(X, P, boxes[[r for r, _ in matches], :3])
             for (r, k), xu, pu in zip(matches, Xu, Pu, strict=True):
                 t = trks[k]
@@ -310,8 +311,12 @@ class Tracker:
                     continue
             alive.append(t)
         self._tracks = alive
-        out = [Track(t.track_id, t.box(), np.array([t.x[3], t.x[4], t.x[5]]), t.status, t.score, t.hits, t.age,
-                     t.misses, t.det_index) for t in alive]
+        out = []
+        if alive:
+            xs = np.array([t.x[:6] for t in alive])
+            bx = np.concatenate([xs[:, :3], np.array([t.size for t in alive])], axis=1)
+            out = [Track(t.track_id, bx[i], xs[i, 3:6], t.status, t.score, t.hits, t.age, t.misses, t.det_index)
+                   for i, t in enumerate(alive)]
         return Tracks(fid, t_us, out, gap_fills, merged)
 
     def _absorb_detection(self, t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, score: float, fid: int,
@@ -340,8 +345,8 @@ class Tracker:
     def _banks(self, tracks: list[_Trk], fid: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
         k = self.config.bank_size
         if all(t.bank.features.shape[1] == dim for t in tracks):
-            return (np.stack([t.bank.features for t in tracks]),
-                    np.stack([t.bank.frames for t in tracks]) > fid - self.config.bank_frames)
+            return (np.array([t.bank.features for t in tracks]),
+                    np.array([t.bank.frames for t in tracks]) > fid - self.config.bank_frames)
         banks = np.zeros((len(tracks), k, dim), dtype=np.float32)
         valid = np.zeros((len(tracks), k), dtype=bool)
         for i, t in enumerate(tracks):
@@ -364,14 +369,14 @@ class Tracker:
                 young.append(t)
         if not lost or not young:
             return
-        ybox = np.stack([t.last_box for t in young])
+        ybox = np.array([t.last_box for t in young])
         app = np.full((len(young), len(lost)), np.nan)
         if have_feats and c.affinity != "3d":
             dim = max(t.bank.features.shape[1] for t in young)
             yb, yv = self._banks(young, fid, dim)
             lb, _ = self._banks(lost, fid, dim)
             # a lost track's bank has no age limit for regain: every filled slot counts
-            lv = np.stack([(t.bank.frames > np.iinfo(np.int64).min // 2) & (t.bank.features.shape[1] == dim)
+            lv = np.array([(t.bank.frames > np.iinfo(np.int64).min // 2) & (t.bank.features.shape[1] == dim)
                            for t in lost])
             # the young track's recent features play the role of the detection's views
             app = appearance_affinity(yb, yv, lb, lv, c.top_k, np.full((len(young), len(lost)), np.nan),
