@@ -26,10 +26,13 @@ class FeatureBank:
         """Store (C', D) valid features seen in ``frame_id`` (oldest slots are overwritten)."""
         f = np.asarray(features, dtype=np.float32).reshape(-1, self.features.shape[1])
         size = len(self.frames)
-        for row in f[-size:]:
-            self.features[self._next] = row
-            self.frames[self._next] = frame_id
-            self._next = (self._next + 1) % size
+        f = f[-size:]
+        if len(f) == 0:
+            return
+        slots = (self._next + np.arange(len(f))) % size  # the same slots a row-by-row ring write would use
+        self.features[slots] = f
+        self.frames[slots] = frame_id
+        self._next = int((self._next + len(f)) % size)
 
     def valid(self, frame_id: int) -> np.ndarray:
         """(K,) bool: slots holding a feature from the last ``max_frames`` frames."""

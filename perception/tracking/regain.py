@@ -16,6 +16,7 @@ A falls back to G where appearance is undefined (no valid view or too few bank f
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,7 +46,7 @@ def edge_distance(court: Court, xy: np.ndarray, edge: int | np.ndarray) -> np.nd
     return d[np.arange(len(xy)), edge]
 
 
-def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[LostInfo], active_xy: np.ndarray,
+def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.ndarray], np.ndarray], lost: list[LostInfo], active_xy: np.ndarray,
                   court: Court, *, alpha: float, geometry: bool, radius_m: float, growth_mps: float,
                   radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0,
                   exit_growth_mps: float = 0.0) -> np.ndarray:
@@ -53,7 +54,9 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[Lost
 
     Args:
         det_boxes: (U, 7) unmatched detection boxes.
-        appearance: (U, L) appearance affinity A (with the fallback already applied, NaN = undefined).
+        appearance: (U, L) appearance affinity A (NaN = undefined: G is used), or a function of the (U, L)
+            bool mask of the pairs the constraints allow returning that matrix (so a frame where no pair is
+            allowed costs no appearance matching).
         lost: the L lost tracks.
         active_xy: (Q, 2) BEV positions of the currently confirmed (matched) tracks.
         court: the playing area.
@@ -73,33 +76,45 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray, lost: list[Lost
     out = np.full((u, n_lost), -1.0)
     if u == 0 or n_lost == 0:
         return out
-    lost_boxes = np.stack([lt.box for lt in lost])
+    lost_boxes = np.array([lt.box for lt in lost], dtype=np.float64).reshape(n_lost, 7)
     allowed = np.ones((u, n_lost), dtype=bool)
     edge_only = np.zeros(n_lost, dtype=bool)
-    if geometry:
+    if geometry:  # vectorised over detections x lost tracks (one frame may hold dozens of lost tracks)
         det_xy = det_boxes[:, :2]
         edge_d = np.stack([det_xy[:, 0] + court.half_length, court.half_length - det_xy[:, 0],
                            det_xy[:, 1] + court.half_width, court.half_width - det_xy[:, 1]], axis=1)  # (U, 4)
         near_edge = np.argmin(edge_d, axis=1)
-        active_xy = np.asarray(active_xy, dtype=np.float64).reshape(-1, 2)
+        exit_edge = np.array([lt.exit_edge for lt in lost], dtype=np.int64)
+        lost_s = np.array([lt.lost_s for lt in lost], dtype=np.float64)
+        p = lost_boxes[:, :2]
+        dist = np.hypot(det_xy[:, None, 0] - p[None, :, 0], det_xy[:, None, 1] - p[None, :, 1])  # (U, L)
+        edge_only = exit_edge >= 0
+        # left across edge e: only a detection entering across e (or, with exit_radius_m, across another
+        # edge near the exit point)
+        e = np.where(edge_only, exit_edge, 0)
+        left_ok = (edge_d[:, e] <= entry_margin_m) & (near_edge[:, None] == e[None, :])
+        if exit_radius_m > 0:
+            r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
+            left_ok |= (dist <= r_exit[None, :]) & (edge_d.min(axis=1) <= entry_margin_m)[:, None]
+        # lost inside: within the local radius r(t), and the player count there consistent
+        r = np.minimum(radius_m + growth_mps * lost_s, radius_max_m)
+        q_max = max((len(lt.neighbours) for lt in lost), default=0)
+        neigh = np.full((n_lost, max(q_max, 1), 2), np.inf)
         for j, lt in enumerate(lost):
-            if lt.exit_edge >= 0:
-                allowed[:, j] = (edge_d[:, lt.exit_edge] <= entry_margin_m) & (near_edge == lt.exit_edge)
-                if exit_radius_m > 0:  # also a re-entry near the exit point across another edge
-                    r_exit = min(exit_radius_m + exit_growth_mps * lt.lost_s, max(radius_max_m, exit_radius_m))
-                    near_exit = np.hypot(det_xy[:, 0] - lt.box[0], det_xy[:, 1] - lt.box[1]) <= r_exit
-                    allowed[:, j] |= near_exit & (edge_d.min(axis=1) <= entry_margin_m)
-                edge_only[j] = True
-                continue
-            r = min(radius_m + growth_mps * lt.lost_s, radius_max_m)
-            p = lt.box[:2]
-            d = np.hypot(det_xy[:, 0] - p[0], det_xy[:, 1] - p[1])
-            before = 1 + int(np.sum(np.hypot(*(lt.neighbours - p).T) <= r)) if len(lt.neighbours) else 1
-            now = 1 + int(np.sum(np.hypot(*(active_xy - p).T) <= r)) if len(active_xy) else 1
-            allowed[:, j] = (d <= r) & (now <= before)
+            if len(lt.neighbours):
+                neigh[j, :len(lt.neighbours)] = lt.neighbours
+        before = 1 + np.sum(np.hypot(neigh[..., 0] - p[:, None, 0], neigh[..., 1] - p[:, None, 1]) <= r[:, None],
+                            axis=1)
+        active_xy = np.asarray(active_xy, dtype=np.float64).reshape(-1, 2)
+        now = 1 + np.sum(np.hypot(active_xy[:, None, 0] - p[None, :, 0], active_xy[:, None, 1] - p[None, :, 1])
+                         <= r[None, :], axis=0)
+        in_ok = (dist <= r[None, :]) & (now <= before)[None, :]
+        allowed = np.where(edge_only[None, :], left_ok, in_ok)
     ii, jj = np.nonzero(allowed)
     if len(ii) == 0:
         return out
+    if callable(appearance):  # computed only now, for the pairs the constraints allow
+        appearance = appearance(allowed)
     g = diou_pairs(det_boxes[ii], lost_boxes[jj])
     a = appearance[ii, jj]
     a = np.where(np.isfinite(a), a, g)

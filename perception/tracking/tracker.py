@@ -21,6 +21,7 @@ Per frame:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -370,21 +371,25 @@ class Tracker:
         if not lost or not young:
             return
         ybox = np.array([t.last_box for t in young])
-        app = np.full((len(young), len(lost)), np.nan)
+        app: np.ndarray | Callable[[np.ndarray], np.ndarray] = np.full((len(young), len(lost)), np.nan)
         if have_feats and c.affinity != "3d":
-            dim = max(t.bank.features.shape[1] for t in young)
-            yb, yv = self._banks(young, fid, dim)
-            lb, _ = self._banks(lost, fid, dim)
-            # a lost track's bank has no age limit for regain: every filled slot counts
-            lv = np.array([(t.bank.frames > np.iinfo(np.int64).min // 2) & (t.bank.features.shape[1] == dim)
-                           for t in lost])
-            # the young track's recent features play the role of the detection's views
-            app = appearance_affinity(yb, yv, lb, lv, c.top_k, np.full((len(young), len(lost)), np.nan),
-                                      floor=c.appearance_floor)
+            def _app(allowed: np.ndarray) -> np.ndarray:
+                dim = max(t.bank.features.shape[1] for t in young)
+                yb, yv = self._banks(young, fid, dim)
+                lb, _ = self._banks(lost, fid, dim)
+                # a lost track's bank has no age limit for regain: every filled slot counts
+                lv = np.array([(t.bank.frames > np.iinfo(np.int64).min // 2) & (t.bank.features.shape[1] == dim)
+                               for t in lost])
+                # the young track's recent features play the role of the detection's views
+                return appearance_affinity(yb, yv, lb, lv, c.top_k, np.full(allowed.shape, np.nan),
+                                           pairs=allowed, floor=c.appearance_floor)
+
+            app = _app
         infos = [LostInfo(t.last_box, (fid - t.last_frame) * dt, t.exit_edge if c.regain_geometry else -1,
                           t.neighbours) for t in lost]
+        young_ids = {id(t) for t in young}
         active_xy = np.array([t.x[:2] for t in trks if t.misses == 0 and t.status in
-                              (TrackStatus.CONFIRMED, TrackStatus.REGAINED) and t not in young]).reshape(-1, 2)
+                              (TrackStatus.CONFIRMED, TrackStatus.REGAINED) and id(t) not in young_ids]).reshape(-1, 2)
         s = regain_scores(ybox, app, infos, active_xy, self.court, alpha=c.alpha if c.affinity != "2d" else 0.0,
                           geometry=c.regain_geometry, radius_m=c.regain_radius_m,
                           growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
