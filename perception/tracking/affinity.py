@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.geometry.boxes import iou3d_pairs
+from perception.geometry.boxes import _bev_intersection_pairs  # the shared exact quad intersection
 
 __all__ = ["geometry_affinity", "appearance_affinity", "fuse", "bev_distance", "diou_pairs"]
 
@@ -49,7 +49,8 @@ def diou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
     if len(a) == 0:
         return np.zeros(0)
-    d = _footprints(a)[:, :, None, :] - _footprints(b)[:, None, :, :]  # (K, 4, 4, 2)
+    fa, fb = _footprints(a), _footprints(b)
+    d = fa[:, :, None, :] - fb[:, None, :, :]  # (K, 4, 4, 2)
     rho_bev = np.max((d * d).sum(axis=3).reshape(len(a), 16), axis=1)
     za0, za1 = a[:, 2] - a[:, 5] / 2, a[:, 2] + a[:, 5] / 2
     zb0, zb1 = b[:, 2] - b[:, 5] / 2, b[:, 2] + b[:, 5] / 2
@@ -58,7 +59,18 @@ def diou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     dc = a[:, :3] - b[:, :3]
     rho_c = (dc * dc).sum(axis=1)
     pen = np.where(rho_d > 0, rho_c / np.where(rho_d > 0, rho_d, 1.0), 0.0)
-    return np.clip(0.5 * (iou3d_pairs(a, b) - pen + 1.0), 0.0, 1.0)
+    # 3D IoU as perception.geometry.boxes.iou3d_pairs, reusing the footprints: height overlap x footprint
+    # intersection, only where the heights overlap and the circumscribed circles touch
+    zo = np.minimum(za1, zb1) - np.maximum(za0, zb0)
+    reach = 0.5 * (np.hypot(a[:, 3], a[:, 4]) + np.hypot(b[:, 3], b[:, 4]))
+    cand = np.nonzero((zo > 0) & (np.hypot(dc[:, 0], dc[:, 1]) < reach))[0]
+    iou = np.zeros(len(a))
+    if len(cand):
+        inter = _bev_intersection_pairs(fa[cand], fb[cand]) * zo[cand]
+        ac, bc = a[cand], b[cand]
+        union = ac[:, 3] * ac[:, 4] * ac[:, 5] + bc[:, 3] * bc[:, 4] * bc[:, 5] - inter
+        iou[cand] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+    return np.clip(0.5 * (iou - pen + 1.0), 0.0, 1.0)
 
 
 def bev_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -77,15 +77,18 @@ class KalmanModel:
         return x @ self.F.T, self.F @ P @ self.F.T + self.Q
 
     def update(self, x: np.ndarray, P: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Correct tracks (M, n), (M, n, n) with measured centres (M, 3) (Joseph form, as filterpy)."""
+        """Correct tracks (M, n), (M, n, n) with measured centres (M, 3) (Joseph form, as filterpy; the
+        measurement matrix is the ``H = [I 0]`` that ``build`` makes)."""
         if len(x) == 0:
             return x, P
-        H, R = self.H, self.R
-        y = z - x @ H.T
-        PHt = P @ H.T  # (M, n, 3)
-        S = H @ PHt + R  # (M, 3, 3)
+        R = self.R
+        # H = [I 0] picks the centre: the products with H are column / row selections (bit-identical)
+        y = z - x[:, :3]
+        PHt = P[:, :, :3]  # (M, n, 3)
+        S = PHt[:, :3, :] + R  # (M, 3, 3)
         K = PHt @ np.linalg.inv(S)  # (M, n, 3)
         x = x + np.einsum("mij,mj->mi", K, y)
-        IKH = np.eye(self.dim) - K @ H
+        IKH = np.broadcast_to(np.eye(self.dim), P.shape).copy()
+        IKH[:, :, :3] -= K
         P = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
         return x, P

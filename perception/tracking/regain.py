@@ -91,35 +91,48 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
         edge_only = exit_edge >= 0
         # left across edge e: only a detection entering across e (or, with exit_radius_m, across another
         # edge near the exit point)
-        e = np.where(edge_only, exit_edge, 0)
-        left_ok = (edge_d[:, e] <= entry_margin_m) & (near_edge[:, None] == e[None, :])
-        if exit_radius_m > 0:
-            r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
-            left_ok |= (dist <= r_exit[None, :]) & (edge_d.min(axis=1) <= entry_margin_m)[:, None]
-        # lost inside: within the local radius r(t), and the player count there consistent
-        r = np.minimum(radius_m + growth_mps * lost_s, radius_max_m)
-        q_max = max((len(lt.neighbours) for lt in lost), default=0)
-        neigh = np.full((n_lost, max(q_max, 1), 2), np.inf)
-        for j, lt in enumerate(lost):
-            if len(lt.neighbours):
-                neigh[j, :len(lt.neighbours)] = lt.neighbours
-        before = 1 + np.sum(np.hypot(neigh[..., 0] - p[:, None, 0], neigh[..., 1] - p[:, None, 1]) <= r[:, None],
-                            axis=1)
-        active_xy = np.asarray(active_xy, dtype=np.float64).reshape(-1, 2)
-        now = 1 + np.sum(np.hypot(active_xy[:, None, 0] - p[None, :, 0], active_xy[:, None, 1] - p[None, :, 1])
-                         <= r[None, :], axis=0)
-        in_ok = (dist <= r[None, :]) & (now <= before)[None, :]
+        left_ok = in_ok = np.zeros((u, n_lost), dtype=bool)
+        if edge_only.any():
+            e = np.where(edge_only, exit_edge, 0)
+            left_ok = (edge_d[:, e] <= entry_margin_m) & (near_edge[:, None] == e[None, :])
+            if exit_radius_m > 0:
+                r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
+                left_ok |= (dist <= r_exit[None, :]) & (edge_d.min(axis=1) <= entry_margin_m)[:, None]
+        if not edge_only.all():
+            in_ok = _inside_ok(lost, p, dist, lost_s, active_xy, radius_m, growth_mps, radius_max_m)
         allowed = np.where(edge_only[None, :], left_ok, in_ok)
     ii, jj = np.nonzero(allowed)
     if len(ii) == 0:
         return out
     if callable(appearance):  # computed only now, for the pairs the constraints allow
         appearance = appearance(allowed)
-    g = diou_pairs(det_boxes[ii], lost_boxes[jj])
     a = appearance[ii, jj]
+    need_g = ~edge_only[jj] | ~np.isfinite(a)  # an edge pair with an appearance score needs no G
+    g = np.zeros(len(ii))
+    if need_g.any():
+        g[need_g] = diou_pairs(det_boxes[ii[need_g]], lost_boxes[jj[need_g]])
     a = np.where(np.isfinite(a), a, g)
     out[ii, jj] = np.where(edge_only[jj], a, alpha * g + (1.0 - alpha) * a)
     return out
+
+
+def _inside_ok(lost: list[LostInfo], p: np.ndarray, dist: np.ndarray, lost_s: np.ndarray, active_xy: np.ndarray,
+               radius_m: float, growth_mps: float, radius_max_m: float) -> np.ndarray:
+    """(U, L) bool: the detection is within the local radius r(t) of where the track was lost, and the
+    player count in that circle is consistent (now, with the detection, no more than at the loss)."""
+    r = np.minimum(radius_m + growth_mps * lost_s, radius_max_m)
+    n_lost = len(lost)
+    q_max = max((len(lt.neighbours) for lt in lost), default=0)
+    neigh = np.full((n_lost, max(q_max, 1), 2), np.inf)
+    for j, lt in enumerate(lost):
+        if len(lt.neighbours):
+            neigh[j, :len(lt.neighbours)] = lt.neighbours
+    before = 1 + np.sum(np.hypot(neigh[..., 0] - p[:, None, 0], neigh[..., 1] - p[:, None, 1]) <= r[:, None],
+                        axis=1)
+    active_xy = np.asarray(active_xy, dtype=np.float64).reshape(-1, 2)
+    now = 1 + np.sum(np.hypot(active_xy[:, None, 0] - p[None, :, 0], active_xy[:, None, 1] - p[None, :, 1])
+                     <= r[None, :], axis=0)
+    return (dist <= r[None, :]) & (now <= before)[None, :]
 
 
 def interpolate_gap(box0: np.ndarray, frame0: int, box1: np.ndarray, frame1: int) -> np.ndarray:
