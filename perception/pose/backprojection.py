@@ -9,7 +9,9 @@ averaged over the views in which the voxel lands inside the image, then clamped 
 
     V_j(x) = clamp( sum_v [x inside v] * H_vj(pi_v(x)) / max(1, sum_v [x inside v]), 0, 1 )
 
-Batched over players (``B``) and views (``V``) in torch.
+Batched over players (``B``) and views (``V``) in torch, float32: one projection of the cached rotated
+voxel grid plus a per-player offset, one ``grid_sample`` over the (player, view) pairs that detected any
+joint. Heatmap values below 1e-30 are 0 (float32 denormals are ~10x slower on the CPU).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import torch.nn.functional as F
 from perception.geometry.camera import Camera
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["CameraTensors", "project_points", "backproject_heatmaps", "render_heatmaps"]
+__all__ = ["CameraTensors", "project_points", "camera_to_pixels", "backproject_heatmaps", "render_heatmaps"]
 
 
 class CameraTensors:
@@ -36,6 +38,26 @@ class CameraTensors:
         self.T = torch.tensor(np.stack([c.T for c in cameras]), dtype=torch.float32)  # (V, 3)
         self.dist = torch.tensor(np.stack([c.dist for c in cameras]), dtype=torch.float32)  # (V, 5)
         self.size = torch.tensor([[c.width, c.height] for c in cameras], dtype=torch.float32)  # (V, 2)
+        self.tangential = bool(self.dist[:, 2:4].any())  # p1, p2 terms (skipped when all zero: exact)
+        self.skew = bool(self.K[:, 0, 1].any())
+        self._grids: dict[tuple[float, int], torch.Tensor] = {}
+
+    def rotated_grid(self, cube_m: float, resolution: int) -> torch.Tensor:
+        """``R_v @ g`` for the R^3 voxel offsets ``g`` of a cube (3, V, R^3), cached per (cube, R).
+
+        A voxel centre ``c + g`` lands at ``R_v g + (R_v c + T_v)`` in camera v: the rotated grid is
+        constant, only the offset changes per player.
+        """
+        key = (float(cube_m), int(resolution))
+        if key not in self._grids:
+            with torch.inference_mode(False):  # a normal tensor even when first built inside predict()
+                self._grids[key] = self._rotate_grid(cube_m, resolution)
+        return self._grids[key]
+
+    def _rotate_grid(self, cube_m: float, resolution: int) -> torch.Tensor:
+        axis = torch.linspace(-cube_m / 2, cube_m / 2, resolution)
+        grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), dim=-1).reshape(-1, 3)
+        return torch.einsum("vij,nj->ivn", self.R, grid).contiguous()
 
     def __len__(self) -> int:
         return len(self.cameras)
@@ -52,19 +74,44 @@ def project_points(cams: CameraTensors, points: torch.Tensor) -> tuple[torch.Ten
         uv (B, V, N, 2) pixels and depth (B, V, N) (<= 0: behind the camera).
     """
     pc = torch.einsum("vij,bnj->bvni", cams.R, points) + cams.T[None, :, None, :]
-    z = pc[..., 2]
-    zs = torch.where(z.abs() < 1e-9, torch.full_like(z, 1e-9), z)
-    x, y = pc[..., 0] / zs, pc[..., 1] / zs
+    return camera_to_pixels(cams, pc)
+
+
+def camera_to_pixels(cams: CameraTensors, pc: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Camera-frame points to pixels (pinhole + k1, k2, p1, p2, k3).
+
+    Args:
+        cams: V cameras.
+        pc: (B, V, N, 3) points in each view's camera frame.
+
+    Returns:
+        uv (B, V, N, 2) pixels and depth (B, V, N).
+    """
+    u, v, z = _pixels(cams, pc[..., 0], pc[..., 1], pc[..., 2])
+    return torch.stack([u, v], dim=-1), z
+
+
+def _pixels(cams: CameraTensors, X: torch.Tensor, Y: torch.Tensor, z: torch.Tensor
+            ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """u, v, depth (B, V, N) of camera-frame coordinates X, Y, z (B, V, N)."""
+    inv = torch.where(z.abs() < 1e-9, torch.full_like(z, 1e-9), z).reciprocal_()
+    x, y = X * inv, Y * inv
     d = cams.dist[None, :, None, :]
     k1, k2, p1, p2, k3 = d[..., 0], d[..., 1], d[..., 2], d[..., 3], d[..., 4]
-    r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    x2, y2 = x * x, y * y
+    r2 = x2 + y2
+    radial = (r2 * k3).add_(k2).mul_(r2).add_(k1).mul_(r2).add_(1.0)  # 1 + r2 (k1 + r2 (k2 + r2 k3))
+    xd, yd = x * radial, y * radial
+    if cams.tangential:  # zero p1, p2 add exact zeros: skipped
+        xy2 = 2 * x * y
+        xd = xd + p1 * xy2 + p2 * (r2 + 2 * x2)
+        yd = yd + p1 * (r2 + 2 * y2) + p2 * xy2
     K = cams.K[None, :, None]
-    u = K[..., 0, 0] * xd + K[..., 0, 1] * yd + K[..., 0, 2]
-    v = K[..., 1, 1] * yd + K[..., 1, 2]
-    return torch.stack([u, v], dim=-1), z
+    u = (xd * K[..., 0, 0]).add_(K[..., 0, 2])
+    if cams.skew:
+        u = u + K[..., 0, 1] * yd
+    v = (yd * K[..., 1, 1]).add_(K[..., 1, 2])
+    return u, v, z
 
 
 def render_heatmaps(pose2d: torch.Tensor, window: torch.Tensor, sigma_px: torch.Tensor, size: int) -> torch.Tensor:
@@ -84,9 +131,11 @@ def render_heatmaps(pose2d: torch.Tensor, window: torch.Tensor, sigma_px: torch.
     xs = window[:, 0:1] + t[None] * (window[:, 2:3] - window[:, 0:1])  # (M, S)
     ys = window[:, 1:2] + t[None] * (window[:, 3:4] - window[:, 1:2])
     s2 = (2.0 * sigma_px**2)[:, None, None]
-    gx = torch.exp(-((xs[:, None, :] - pose2d[:, :, 0:1]) ** 2) / s2)  # (M, 15, S)
-    gy = torch.exp(-((ys[:, None, :] - pose2d[:, :, 1:2]) ** 2) / s2)
-    return gy[..., :, None] * gx[..., None, :] * pose2d[:, :, 2, None, None]
+    gx = torch.exp((-((xs[:, None, :] - pose2d[:, :, 0:1]) ** 2) / s2).clamp_(min=-87.0))  # (M, 15, S)
+    gy = torch.exp((-((ys[:, None, :] - pose2d[:, :, 1:2]) ** 2) / s2).clamp_(min=-87.0))
+    heat = gy[..., :, None] * (gx * pose2d[:, :, 2, None])[..., None, :]
+    # values below 1e-30 (float rounding next to the peak) become 0: denormal floats slow every later op ~10x
+    return heat.masked_fill_(heat < 1e-30, 0.0)
 
 
 def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray | torch.Tensor, cams: CameraTensors,
@@ -112,30 +161,39 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
     R = resolution
     if B == 0:
         return torch.zeros((0, NUM_JOINTS, R, R, R))
-    axis = torch.linspace(-cube_m / 2, cube_m / 2, R)
-    grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), dim=-1).reshape(1, -1, 3)
-    vox = grid + centres[:, None, :]  # (B, R^3, 3)
-    uv, depth = project_points(cams, vox)  # (B, V, N, 2), (B, V, N)
+    # voxel centres in every camera: the cached rotated grid plus one offset per player and view
+    offset = torch.einsum("vij,bj->bvi", cams.R, centres) + cams.T[None]  # (B, V, 3): the centre in camera v
+    rg = cams.rotated_grid(cube_m, R)  # (3, V, N): x, y, z rows
+    u, v, depth = _pixels(cams, rg[0][None] + offset[:, :, 0, None], rg[1][None] + offset[:, :, 1, None],
+                          rg[2][None] + offset[:, :, 2, None])  # (B, V, N) each
     size = cams.size[None, :, None, :]
-    inside = (depth > 1e-3) & (uv >= 0).all(-1) & (uv < size).all(-1)
+    inside = (depth > 1e-3) & (u >= 0) & (v >= 0) & (u < size[..., 0]) & (v < size[..., 1])  # (B, V, N)
     # crop windows: the projection of the cube's 8 corners, squared
     corners = torch.tensor([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
                            dtype=torch.float32) * (cube_m / 2)
-    cuv, cdepth = project_points(cams, corners[None] + centres[:, None, :])  # (B, V, 8, 2)
+    cuv, _ = camera_to_pixels(cams, torch.einsum("vij,nj->vni", cams.R, corners)[None] + offset[:, :, None, :])
     lo, hi = cuv.min(dim=2).values, cuv.max(dim=2).values
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo).max(dim=-1).values.clamp(min=1.0)
     window = torch.cat([mid - half[..., None], mid + half[..., None]], dim=-1)  # (B, V, 4)
-    _, cdepth_c = project_points(cams, centres[:, None, :])
     fx = cams.K[:, 0, 0][None, :]
-    sigma_px = sigma_m * fx / cdepth_c[..., 0].clamp(min=0.1)  # (B, V)
-    heat = render_heatmaps(pose2d.reshape(B * V, NUM_JOINTS, 3), window.reshape(B * V, 4),
-                           sigma_px.reshape(B * V), crop_px)  # (BV, 15, S, S)
-    w = window.reshape(B, V, 1, 4)
-    g = torch.stack([2 * (uv[..., 0] - w[..., 0]) / (w[..., 2] - w[..., 0]) - 1,
-                     2 * (uv[..., 1] - w[..., 1]) / (w[..., 3] - w[..., 1]) - 1], dim=-1)  # (B, V, N, 2)
-    sampled = F.grid_sample(heat, g.reshape(B * V, 1, -1, 2), mode="bilinear", padding_mode="zeros",
-                            align_corners=True)  # (BV, 15, 1, N)
-    sampled = sampled.reshape(B, V, NUM_JOINTS, -1)
-    ins = inside.to(torch.float32)[:, :, None, :]
-    vol = (sampled * ins).sum(dim=1) / ins.sum(dim=1).clamp(min=1.0)
-    return vol.clamp(0.0, 1.0).reshape(B, NUM_JOINTS, R, R, R)
+    sigma_px = sigma_m * fx / offset[..., 2].clamp(min=0.1)  # (B, V)
+    # only (player, view) pairs with a detected joint are sampled: the others contribute exact zeros (but
+    # still count in the average where the voxel is inside the image)
+    seen = (pose2d[..., 2] != 0).any(dim=-1).reshape(-1)  # (BV,)
+    count = inside.sum(dim=1, dtype=torch.float32).clamp(min=1.0)  # (B, N)
+    vol = torch.zeros((B, NUM_JOINTS, u.shape[2]))
+    if bool(seen.any()):
+        idx = torch.nonzero(seen).squeeze(1)
+        heat = render_heatmaps(pose2d.reshape(B * V, NUM_JOINTS, 3)[idx], window.reshape(B * V, 4)[idx],
+                               sigma_px.reshape(B * V)[idx], crop_px)  # (M, 15, S, S)
+        w = window.reshape(B * V, 1, 4)[idx]
+        gu = (u.reshape(B * V, -1)[idx] - w[..., 0]) * (2.0 / (w[..., 2] - w[..., 0])) - 1.0
+        gv = (v.reshape(B * V, -1)[idx] - w[..., 1]) * (2.0 / (w[..., 3] - w[..., 1])) - 1.0
+        # a voxel outside the image samples far outside the crop: exactly 0 with zero padding
+        gu.masked_fill_(~inside.reshape(B * V, -1)[idx], -8.0)
+        g = torch.stack([gu, gv], dim=-1)  # (M, N, 2)
+        sampled = F.grid_sample(heat, g[:, None], mode="bilinear", padding_mode="zeros",
+                                align_corners=True)[:, :, 0]  # (M, 15, N)
+        vol.index_add_(0, torch.div(idx, V, rounding_mode="floor"), sampled)
+    vol /= count[:, None, :]
+    return vol.clamp_(0.0, 1.0).reshape(B, NUM_JOINTS, R, R, R)

@@ -73,7 +73,7 @@ class PoseModel:
         rel, ent = soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :].to(rel.dtype), ent
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def predict(self, points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
                 batch_size: int = 16) -> tuple[np.ndarray, np.ndarray]:
         """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched)."""

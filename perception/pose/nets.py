@@ -42,15 +42,20 @@ def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tup
         joints (B, J, 3) relative to the cube centre, and the entropy (B, J) of each joint's distribution.
     """
     B, J, R = logits.shape[:3]
-    flat = logits.reshape(B, J, -1) * beta
-    logp = torch.log_softmax(flat, dim=-1)
-    p = logp.exp()
+    flat = (logits * beta).reshape(B, J, -1)
+    top = flat.detach().amax(dim=-1, keepdim=True)
+    # unnormalised softmax, one exp per voxel (p = e / s); exponents below -87 are clamped so that e stays a
+    # normal float32 (>= 1.6e-38, a relative change below float rounding): denormals make the CPU ~10x slower
+    e = torch.exp((flat - top).clamp_(min=-87.0))
+    s = e.sum(dim=-1)
+    # H = -sum p log p = log s + top - sum p * flat
+    entropy = torch.log(s) + top[..., 0] - torch.linalg.vecdot(e, flat) / s
     axis = torch.linspace(-cube_m / 2, cube_m / 2, R, dtype=logits.dtype, device=logits.device)
-    p3 = p.reshape(B, J, R, R, R)
-    x = (p3.sum(dim=(3, 4)) * axis).sum(-1)
-    y = (p3.sum(dim=(2, 4)) * axis).sum(-1)
-    z = (p3.sum(dim=(2, 3)) * axis).sum(-1)
-    entropy = -(p * logp).sum(-1)
+    ex = e.reshape(B, J, R, R * R).sum(-1)  # marginals: one pass over the volume for x, one for (y, z)
+    eyz = e.reshape(B, J, R, R, R).sum(2)
+    x = (ex * axis).sum(-1) / s
+    y = (eyz.sum(-1) * axis).sum(-1) / s
+    z = (eyz.sum(-2) * axis).sum(-1) / s
     return torch.stack([x, y, z], dim=-1), entropy
 
 
@@ -68,7 +73,7 @@ def _init_skip(net: nn.Module, last: list[nn.Module]) -> None:
 
 
 def _heat_skip(net: nn.Module, out: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
-    return out + net.skip_gain * heatmaps if _use_skip(net.cfg) else out
+    return torch.addcmul(out, net.skip_gain, heatmaps) if _use_skip(net.cfg) else out
 
 
 class Res3d(nn.Module):
@@ -198,16 +203,15 @@ class PlaneNet(nn.Module):
 
     def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
         """occupancy (B, 1, R, R, R), heatmaps (B, 15, R, R, R) -> logits (B, 15, R, R, R)."""
-        parts = []
+        parts = []  # max-projected per modality, then concatenated (the same as projecting the concatenation)
         if self.cfg.mode in ("points", "both"):
             parts.append(occupancy)
         if self.cfg.mode in ("heatmaps", "both"):
             parts.append(heatmaps)
-        x = torch.cat(parts, dim=1)
-        a = self.planes[0](x.amax(dim=4))  # (B, 15, X, Y)
-        b = self.planes[1](x.amax(dim=3))  # (B, 15, X, Z)
-        c = self.planes[2](x.amax(dim=2))  # (B, 15, Y, Z)
-        out = a[..., :, :, None] + b[..., :, None, :] + c[..., None, :, :]
+        a = self.planes[0](torch.cat([t.amax(dim=4) for t in parts], dim=1))  # (B, 15, X, Y)
+        b = self.planes[1](torch.cat([t.amax(dim=3) for t in parts], dim=1))  # (B, 15, X, Z)
+        c = self.planes[2](torch.cat([t.amax(dim=2) for t in parts], dim=1))  # (B, 15, Y, Z)
+        out = (a[..., :, :, None] + b[..., :, None, :]).add_(c[..., None, :, :])
         return _heat_skip(self, out, heatmaps)
 
 
