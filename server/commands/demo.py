@@ -33,8 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ground-truth", action="store_true",
                         help="stream the simulated ground truth at the full 10 Hz instead of running the perception "
                              "loop (detection, tracking, pose, stats), which runs at a few frames/s on a 2-core CPU")
-    parser.add_argument("--pose", default="triangulation", choices=["none", "triangulation", "fast", "full"],
-                        help="pose stage of the perception loop (default triangulation)")
+    parser.add_argument("--pose", default="fast", choices=["none", "triangulation", "fast", "full"],
+                        help="pose stage of the perception loop (default fast: the PointVoxel fast variant)")
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
     parser.add_argument("--dashboard-port", type=int, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
