@@ -241,14 +241,28 @@ class SimulatedSource(LiveSource):
             last_t = 0
             for tracks, poses in gen:
                 last_t = tracks.t_capture_us
-                t = t_offset + tracks.t_capture_us
-                tracks.frame_id = poses.frame_id = frame_id
-                tracks.t_capture_us = poses.t_capture_us = t
-                yield LiveState(frame_id, t, tracks, poses)
+                yield _stamped(frame_id, t_offset + tracks.t_capture_us, tracks, poses)
                 frame_id += 1
             if not self.loop:
                 return
             t_offset += last_t + int(1e6 / self.rate_hz)
+
+
+def _stamped(frame_id: int, t_us: int, tracks: Tracks, poses: Poses, stats=None) -> LiveState:
+    """The live state of one frame, with the stream's frame id and capture time written into both parts."""
+    tracks.frame_id = poses.frame_id = frame_id
+    tracks.t_capture_us = poses.t_capture_us = t_us
+    return LiveState(frame_id, t_us, tracks, poses, stats)
+
+
+def _open_dataset(path: str | Path):
+    """``open_dataset`` with its error turned into the sources' DataSourceError."""
+    from perception.io.dataset import open_dataset
+
+    try:
+        return open_dataset(path)
+    except CourtsideError as exc:
+        raise DataSourceError(str(path), f"cannot open as a dataset: {exc}") from None
 
 
 class DatasetSource(LiveSource):
@@ -263,12 +277,7 @@ class DatasetSource(LiveSource):
     """
 
     def __init__(self, path: str | Path, game_id: str | None = None, loop: bool = False):
-        from perception.io.dataset import open_dataset
-
-        try:
-            self.dataset = open_dataset(path)
-        except CourtsideError as exc:
-            raise DataSourceError(str(path), f"cannot open as a dataset: {exc}") from None
+        self.dataset = _open_dataset(path)
         self.loop = loop
         self.errors = 0
         rig = self.dataset.rig
@@ -289,13 +298,8 @@ class DatasetSource(LiveSource):
                     log.warning("skipping frame %d: %s", i, exc)
                     continue
                 t = frame_id * period_us
-                if gt is None:
-                    tracks, poses = Tracks(frame_id, t, []), Poses(frame_id, t, {})
-                else:
-                    tracks, poses = conv.convert(gt)
-                    tracks.frame_id = poses.frame_id = frame_id
-                    tracks.t_capture_us = poses.t_capture_us = t
-                yield LiveState(frame_id, t, tracks, poses)
+                tracks, poses = (Tracks(frame_id, t, []), Poses(frame_id, t, {})) if gt is None else conv.convert(gt)
+                yield _stamped(frame_id, t, tracks, poses)
                 frame_id += 1
             if not self.loop:
                 return
@@ -362,12 +366,7 @@ class DatasetPerceptionSource(LiveSource):
     """
 
     def __init__(self, path: str | Path, game_id: str | None = None, loop: bool = False, pipeline_options=None):
-        from perception.io.dataset import open_dataset
-
-        try:
-            self.dataset = open_dataset(path)
-        except CourtsideError as exc:
-            raise DataSourceError(str(path), f"cannot open as a dataset: {exc}") from None
+        self.dataset = _open_dataset(path)
         self.loop = loop
         self.errors = 0
         self.pipeline_options = pipeline_options
@@ -408,9 +407,7 @@ class DatasetPerceptionSource(LiveSource):
                     continue
                 t = frame_id * period_us
                 poses = out.poses if out.poses is not None else Poses(frame_id, t, {})
-                out.tracks.frame_id = poses.frame_id = frame_id
-                out.tracks.t_capture_us = poses.t_capture_us = t
-                yield LiveState(frame_id, t, out.tracks, poses, out.stats or None)
+                yield _stamped(frame_id, t, out.tracks, poses, out.stats or None)
                 frame_id += 1
             if not self.loop:
                 return

@@ -118,6 +118,25 @@ class CropSet:
     camera: np.ndarray  # (n,) camera index
 
 
+class _CropCollector:
+    """Gathers crops with a label per (sequence, player) and builds the CropSet."""
+
+    def __init__(self) -> None:
+        self.imgs: list[np.ndarray] = []
+        self.rows: list[tuple[int, int, int, int]] = []  # label, sequence, frame, camera
+        self.labels: dict[tuple[int, int], int] = {}
+
+    def add(self, crop: np.ndarray, seq: int, player_id: int, frame: int, cam: int) -> None:
+        label = self.labels.setdefault((seq, player_id), len(self.labels))
+        self.imgs.append(crop)
+        self.rows.append((label, seq, frame, cam))
+
+    def build(self) -> CropSet:
+        cols = np.array(self.rows, dtype=np.int64).reshape(-1, 4)
+        return CropSet(_prepare(self.imgs), cols[:, 0].copy(), cols[:, 1].copy(), cols[:, 2].copy(),
+                       cols[:, 3].copy())
+
+
 def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: float = 16.0,
                   every: int = 2, progress=None) -> CropSet:
     """Crops of every player in simulator sequences.
@@ -134,11 +153,9 @@ def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: fl
     from perception.sim import SimConfig, Simulator
     from perception.tracking.appearance import crops_of
 
-    imgs, labels, seqs, frames, cams = [], [], [], [], []
-    next_label = 0
+    out = _CropCollector()
     for si, spec in enumerate(specs):
         sim = Simulator(SimConfig(**{"pose2d": False, "render_images": True, **spec}))
-        ids: dict[int, int] = {}
         for fi, (frame, gt) in enumerate(sim.frames()):
             if fi % every:
                 continue
@@ -150,19 +167,10 @@ def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: fl
                 ok = (np.asarray(vis) >= min_visible) & ((b2[:, 3] - b2[:, 1]) >= min_height_px)
                 rows = np.nonzero(ok)[0]
                 for r, crop in zip(rows, crops_of(img, b2[rows]), strict=True):
-                    pid = int(gt.player_ids[r])
-                    if pid not in ids:
-                        ids[pid] = next_label
-                        next_label += 1
-                    imgs.append(crop)
-                    labels.append(ids[pid])
-                    seqs.append(si)
-                    frames.append(fi)
-                    cams.append(ci)
+                    out.add(crop, si, int(gt.player_ids[r]), fi, ci)
         if progress:
-            progress(f"sequence {si + 1}/{len(specs)}: {len(imgs)} crops, {next_label} identities")
-    return CropSet(_prepare(imgs), np.array(labels, dtype=np.int64), np.array(seqs, dtype=np.int64),
-                   np.array(frames, dtype=np.int64), np.array(cams, dtype=np.int64))
+            progress(f"sequence {si + 1}/{len(specs)}: {len(out.imgs)} crops, {len(out.labels)} identities")
+    return out.build()
 
 
 def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSet:
@@ -171,10 +179,8 @@ def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSe
     (BEV distance < 0.5 m, Hungarian); one sequence index per run."""
     from scipy.optimize import linear_sum_assignment
 
-    imgs, labels, seqs, frames, cams = [], [], [], [], []
-    next_label = 0
+    out = _CropCollector()
     for si, run in enumerate(runs):
-        ids: dict[int, int] = {}
         for fi, (det, gt, crops) in enumerate(zip(run.detections, run.gts, run.crops, strict=True)):
             if fi % every or not crops or len(gt.player_ids) == 0 or len(det) == 0:
                 continue
@@ -184,17 +190,8 @@ def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSe
             for di, ci, crop in crops:
                 if di not in owner or crop.shape[0] < min_height_px:
                     continue
-                pid = owner[di]
-                if pid not in ids:
-                    ids[pid] = next_label
-                    next_label += 1
-                imgs.append(crop)
-                labels.append(ids[pid])
-                seqs.append(si)
-                frames.append(fi)
-                cams.append(ci)
-    return CropSet(_prepare(imgs), np.array(labels, dtype=np.int64), np.array(seqs, dtype=np.int64),
-                   np.array(frames, dtype=np.int64), np.array(cams, dtype=np.int64))
+                out.add(crop, si, owner[di], fi, ci)
+    return out.build()
 
 
 def _batch_hard_triplet(emb, labels, margin: float):
