@@ -56,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fuzz", type=int, default=0, metavar="N",
                         help="instead: send N random / mutated client messages to a streaming server while a "
                              "well-behaved viewer watches (the fault test at full size: --fuzz 100000)")
+    parser.add_argument("--floor", action="store_true",
+                        help="instead: time a bare socket.send of one frame to each of N loopback sockets (no "
+                             "asyncio, no WebSocket): this machine's lower bound for a one-thread fan-out")
     parser.add_argument("--out", default=None, metavar="FILE", help="also append each run's JSON to FILE as it ends")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
 
@@ -177,6 +180,19 @@ def run(args: argparse.Namespace) -> int:
               f"{r['source_alive']}", file=sys.stderr)
         if args.json:
             print(json.dumps({"bench": "stream-fuzz", "results": [r]}, indent=1))
+        return 0
+    if args.floor:
+        from server.sendfloor import send_floor
+
+        out = []
+        for n in counts:
+            print(f"bench stream: send floor, {n} sockets ...", file=sys.stderr)
+            r = send_floor(n, rate_hz=args.rate)
+            out.append(r)
+            print(f"bench stream: send floor {n} sockets: one send loop p50 {r['loop_ms_p50']} ms "
+                  f"({r['us_per_send_p50']} us per send), p99 {r['loop_ms_p99']} ms", file=sys.stderr)
+        if args.json:
+            print(json.dumps({"bench": "stream-floor", "results": out}, indent=1))
         return 0
     if args.soak:
         seconds = args.seconds or 600.0
