@@ -2,6 +2,7 @@
 
     SensorFrame -> detector.step -> Detections -> tracker.step -> Tracks -> pose.step -> Poses
                 -> stats.step -> {track_id: PlayerStats}
+                -> body profiles (height, bone lengths per track; refreshed once a second)
 
 Each stage is chosen by configuration (geometric vs BEV detector, triangulation vs PointVoxel pose) and timed
 with ``StageTimers`` (read by ``/metrics`` and ``courtside bench pipeline``). A frame that a stage cannot
@@ -35,6 +36,8 @@ class PipelineOptions:
     pose_checkpoint: str | None = None
     appearance: bool = True  # use camera images for the tracker's appearance term
     stats: bool = True
+    profiles: bool = True  # measure each track's body profile from its poses (needs a pose stage)
+    profile_forget_s: float = 60.0  # drop a track's profile history after this long unseen
 
 
 @dataclass
@@ -48,6 +51,8 @@ class PipelineOutput:
     poses: Poses | None
     stats: dict[int, PlayerStats] = field(default_factory=dict)
     timings_ms: dict[str, float] = field(default_factory=dict)
+    # track id -> perception.pose.profile.BodyProfileEstimate; filled once a second (empty otherwise)
+    profiles: dict = field(default_factory=dict)
 
 
 class Pipeline:
@@ -78,6 +83,13 @@ class Pipeline:
             from perception.analytics import StatsEngine
 
             self.stats = StatsEngine(self.config.analytics, court=court, rate_hz=rig.rate_hz)
+        self.profiles = None
+        if self.options.profiles and self.pose is not None:
+            from perception.pose.profile import BodyProfileTracker
+
+            self.profiles = BodyProfileTracker()
+        self._profile_seen: dict[int, int] = {}  # track id -> last capture time (µs) with a pose
+        self._profile_next_us: int | None = None
 
     def step(self, frame: SensorFrame) -> PipelineOutput:
         """Run every stage on one frame (raises the stage's typed error on bad input)."""
@@ -93,11 +105,29 @@ class Pipeline:
         if self.stats is not None:
             with self.timers.time("stats"):
                 stats = self.stats.step(tracks)
-        timings = {k: self.timers.last(k) for k in ("detection", "tracking", "pose", "stats")
+        profiles = {}
+        if self.profiles is not None and poses is not None:
+            with self.timers.time("profiles"):
+                profiles = self._update_profiles(poses, frame.t_capture_us)
+        timings = {k: self.timers.last(k) for k in ("detection", "tracking", "pose", "stats", "profiles")
                    if k in self.timers.samples}
         timings["total"] = sum(timings.values())
         self.timers.add("total", timings["total"])
-        return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, poses, stats, timings)
+        return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, poses, stats, timings, profiles)
+
+    def _update_profiles(self, poses: Poses, t_us: int) -> dict:
+        """Feed this frame's poses to the body profiles; once a second return every current estimate."""
+        for tid, pose in poses.poses.items():
+            self.profiles.update(pose)
+            self._profile_seen[tid] = t_us
+        if self._profile_next_us is not None and t_us < self._profile_next_us:
+            return {}
+        self._profile_next_us = t_us + 1_000_000
+        horizon = t_us - int(self.options.profile_forget_s * 1e6)
+        for tid in [k for k, seen in self._profile_seen.items() if seen < horizon]:
+            self.profiles.forget(tid)
+            del self._profile_seen[tid]
+        return self.profiles.estimates()
 
     def run(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:
         """Step through frames; a frame that fails with a Courtside error is logged, counted and skipped."""

@@ -11,6 +11,7 @@ class SchemaVersion(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
     SCHEMA_VERSION_UNSPECIFIED: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_CURRENT: _ClassVar[SchemaVersion]
+    SCHEMA_VERSION_2: _ClassVar[SchemaVersion]
 
 class TrackStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -46,6 +47,7 @@ class Channel(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     CHANNEL_EVENTS: _ClassVar[Channel]
 SCHEMA_VERSION_UNSPECIFIED: SchemaVersion
 SCHEMA_VERSION_CURRENT: SchemaVersion
+SCHEMA_VERSION_2: SchemaVersion
 TRACK_STATUS_TENTATIVE: TrackStatus
 TRACK_STATUS_CONFIRMED: TrackStatus
 TRACK_STATUS_LOST: TrackStatus
@@ -69,7 +71,7 @@ CHANNEL_STATS: Channel
 CHANNEL_EVENTS: Channel
 
 class Envelope(_message.Message):
-    __slots__ = ("schema_version", "sequence", "capture_time_us", "send_time_us", "hello", "snapshot", "frame", "stats", "event", "error", "pong", "subscribe", "ping", "seek")
+    __slots__ = ("schema_version", "sequence", "capture_time_us", "send_time_us", "hello", "snapshot", "frame", "stats", "event", "error", "pong", "roster", "subscribe", "ping", "seek")
     SCHEMA_VERSION_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
     CAPTURE_TIME_US_FIELD_NUMBER: _ClassVar[int]
@@ -81,6 +83,7 @@ class Envelope(_message.Message):
     EVENT_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
     PONG_FIELD_NUMBER: _ClassVar[int]
+    ROSTER_FIELD_NUMBER: _ClassVar[int]
     SUBSCRIBE_FIELD_NUMBER: _ClassVar[int]
     PING_FIELD_NUMBER: _ClassVar[int]
     SEEK_FIELD_NUMBER: _ClassVar[int]
@@ -95,10 +98,11 @@ class Envelope(_message.Message):
     event: Event
     error: Error
     pong: Pong
+    roster: Roster
     subscribe: Subscribe
     ping: Ping
     seek: Seek
-    def __init__(self, schema_version: _Optional[int] = ..., sequence: _Optional[int] = ..., capture_time_us: _Optional[int] = ..., send_time_us: _Optional[int] = ..., hello: _Optional[_Union[Hello, _Mapping]] = ..., snapshot: _Optional[_Union[Snapshot, _Mapping]] = ..., frame: _Optional[_Union[Frame, _Mapping]] = ..., stats: _Optional[_Union[Stats, _Mapping]] = ..., event: _Optional[_Union[Event, _Mapping]] = ..., error: _Optional[_Union[Error, _Mapping]] = ..., pong: _Optional[_Union[Pong, _Mapping]] = ..., subscribe: _Optional[_Union[Subscribe, _Mapping]] = ..., ping: _Optional[_Union[Ping, _Mapping]] = ..., seek: _Optional[_Union[Seek, _Mapping]] = ...) -> None: ...
+    def __init__(self, schema_version: _Optional[int] = ..., sequence: _Optional[int] = ..., capture_time_us: _Optional[int] = ..., send_time_us: _Optional[int] = ..., hello: _Optional[_Union[Hello, _Mapping]] = ..., snapshot: _Optional[_Union[Snapshot, _Mapping]] = ..., frame: _Optional[_Union[Frame, _Mapping]] = ..., stats: _Optional[_Union[Stats, _Mapping]] = ..., event: _Optional[_Union[Event, _Mapping]] = ..., error: _Optional[_Union[Error, _Mapping]] = ..., pong: _Optional[_Union[Pong, _Mapping]] = ..., roster: _Optional[_Union[Roster, _Mapping]] = ..., subscribe: _Optional[_Union[Subscribe, _Mapping]] = ..., ping: _Optional[_Union[Ping, _Mapping]] = ..., seek: _Optional[_Union[Seek, _Mapping]] = ...) -> None: ...
 
 class Hello(_message.Message):
     __slots__ = ("server_version", "schema_version", "game_id", "court", "rig", "skeleton", "roster", "rate_hz", "is_replay", "start_time_us", "end_time_us", "position_unit_um", "channels")
@@ -187,7 +191,7 @@ class Skeleton(_message.Message):
     def __init__(self, joint_names: _Optional[_Iterable[str]] = ..., bones: _Optional[_Iterable[int]] = ..., name: _Optional[str] = ...) -> None: ...
 
 class PlayerProfile(_message.Message):
-    __slots__ = ("player_id", "team", "number", "name", "height_m", "build", "skin_rgb", "hair_rgb", "shoe_rgb", "kit_rgb", "shorts_rgb")
+    __slots__ = ("player_id", "team", "number", "name", "height_m", "build", "skin_rgb", "hair_rgb", "shoe_rgb", "kit_rgb", "shorts_rgb", "bone_length_m", "profile_confidence", "profile_frames")
     PLAYER_ID_FIELD_NUMBER: _ClassVar[int]
     TEAM_FIELD_NUMBER: _ClassVar[int]
     NUMBER_FIELD_NUMBER: _ClassVar[int]
@@ -199,6 +203,9 @@ class PlayerProfile(_message.Message):
     SHOE_RGB_FIELD_NUMBER: _ClassVar[int]
     KIT_RGB_FIELD_NUMBER: _ClassVar[int]
     SHORTS_RGB_FIELD_NUMBER: _ClassVar[int]
+    BONE_LENGTH_M_FIELD_NUMBER: _ClassVar[int]
+    PROFILE_CONFIDENCE_FIELD_NUMBER: _ClassVar[int]
+    PROFILE_FRAMES_FIELD_NUMBER: _ClassVar[int]
     player_id: int
     team: int
     number: int
@@ -210,7 +217,16 @@ class PlayerProfile(_message.Message):
     shoe_rgb: int
     kit_rgb: int
     shorts_rgb: int
-    def __init__(self, player_id: _Optional[int] = ..., team: _Optional[int] = ..., number: _Optional[int] = ..., name: _Optional[str] = ..., height_m: _Optional[float] = ..., build: _Optional[float] = ..., skin_rgb: _Optional[int] = ..., hair_rgb: _Optional[int] = ..., shoe_rgb: _Optional[int] = ..., kit_rgb: _Optional[int] = ..., shorts_rgb: _Optional[int] = ...) -> None: ...
+    bone_length_m: _containers.RepeatedScalarFieldContainer[float]
+    profile_confidence: float
+    profile_frames: int
+    def __init__(self, player_id: _Optional[int] = ..., team: _Optional[int] = ..., number: _Optional[int] = ..., name: _Optional[str] = ..., height_m: _Optional[float] = ..., build: _Optional[float] = ..., skin_rgb: _Optional[int] = ..., hair_rgb: _Optional[int] = ..., shoe_rgb: _Optional[int] = ..., kit_rgb: _Optional[int] = ..., shorts_rgb: _Optional[int] = ..., bone_length_m: _Optional[_Iterable[float]] = ..., profile_confidence: _Optional[float] = ..., profile_frames: _Optional[int] = ...) -> None: ...
+
+class Roster(_message.Message):
+    __slots__ = ("players",)
+    PLAYERS_FIELD_NUMBER: _ClassVar[int]
+    players: _containers.RepeatedCompositeFieldContainer[PlayerProfile]
+    def __init__(self, players: _Optional[_Iterable[_Union[PlayerProfile, _Mapping]]] = ...) -> None: ...
 
 class Snapshot(_message.Message):
     __slots__ = ("frame", "stats", "recent_events", "roster")

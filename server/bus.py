@@ -108,6 +108,8 @@ class BusPublisher:
             item = await self._queue.get()
             t = item.t_capture_us
             msgs = []
+            if item.roster:
+                msgs.append(codec.pack(pb.Roster(players=item.roster), capture_time_us=t))
             if item.stats is not None:
                 msgs.append(codec.pack(item.stats, capture_time_us=t))
             msgs.extend(codec.pack(ev, capture_time_us=t) for ev in item.events)
@@ -153,6 +155,7 @@ class BusEdge:
         self.received = 0
         self._pending_stats: pb.Stats | None = None
         self._pending_events: list[pb.Event] = []
+        self._pending_roster: list[pb.PlayerProfile] = []
 
     async def start(self, metrics=None) -> Hub:
         import nats
@@ -187,6 +190,7 @@ class BusEdge:
         if snap.HasField("stats"):
             self.hub.latest_stats = snap.stats
         self.hub.recent.extend(snap.recent_events)
+        self.hub.roster.update({int(p.player_id): p for p in snap.roster})
         await self.nc.subscribe(subject_for(self.game_id, "stream"), cb=self._on_msg)
         return self.hub
 
@@ -202,11 +206,14 @@ class BusEdge:
             self._pending_stats = env.stats
         elif kind == "event":
             self._pending_events.append(env.event)
+        elif kind == "roster":
+            self._pending_roster.extend(env.roster.players)
         elif kind == "frame":
             self.received += 1
             item = Published(int(env.frame.frame_id), env.capture_time_us, env.frame, env.frame.SerializeToString(),
-                             self._pending_stats, self._pending_events, codec.now_us())
-            self._pending_stats, self._pending_events = None, []
+                             self._pending_stats, self._pending_events, codec.now_us(),
+                             roster=self._pending_roster)
+            self._pending_stats, self._pending_events, self._pending_roster = None, [], []
             self.hub.publish(item)
 
     async def close(self) -> None:

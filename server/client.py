@@ -34,6 +34,7 @@ class ClientState:
     errors: list[pb.Error] = field(default_factory=list)
     counts: dict[str, int] = field(default_factory=dict)
     last_sequence: int = 0
+    roster: dict[int, pb.PlayerProfile] = field(default_factory=dict)  # Hello's, then Snapshot / Roster updates
 
 
 class StreamClient:
@@ -88,8 +89,10 @@ class StreamClient:
         st.last_sequence = env.sequence
         if kind == "hello":
             st.hello = env.hello
+            st.roster = {int(p.player_id): p for p in env.hello.roster}
         elif kind == "snapshot":
             st.snapshot = env.snapshot
+            st.roster.update({int(p.player_id): p for p in env.snapshot.roster})
             if env.snapshot.HasField("stats"):
                 st.stats = env.snapshot.stats
         elif kind == "frame":
@@ -100,6 +103,8 @@ class StreamClient:
             st.events.append(env.event)
         elif kind == "error":
             st.errors.append(env.error)
+        elif kind == "roster":
+            st.roster.update({int(p.player_id): p for p in env.roster.players})
         return env
 
     async def next_frame(self, timeout: float | None = 5.0) -> pb.Envelope:

@@ -53,13 +53,15 @@ __all__ = [
     "make_event",
     "make_error",
     "rgb_from_bgr",
+    "encode_measured_profiles",
+    "TEAM_UNKNOWN",
 ]
 
-SCHEMA_VERSION = pb.SCHEMA_VERSION_CURRENT
+SCHEMA_VERSION = pb.SCHEMA_VERSION_2  # the highest SchemaVersion value (see courtside.proto)
 SERVER_VERSION = "courtside 0.1.0"
 # the names of the Envelope's oneof payload fields
 PAYLOADS = tuple(f.name for f in pb.Envelope.DESCRIPTOR.oneofs_by_name["payload"].fields)
-SERVER_PAYLOADS = ("hello", "snapshot", "frame", "stats", "event", "error", "pong")
+SERVER_PAYLOADS = ("hello", "snapshot", "frame", "stats", "event", "error", "pong", "roster")
 CLIENT_PAYLOADS = ("subscribe", "ping", "seek")
 _MM = 1000.0
 _CONF = 255.0
@@ -424,6 +426,26 @@ def encode_profiles(profiles: Mapping[int, object] | Iterable[object]) -> list[p
             if bgr is not None:
                 setattr(m, f"{colour}_rgb", rgb_from_bgr(bgr))
         out.append(m)
+    return out
+
+
+TEAM_UNKNOWN = 3  # PlayerProfile.team of a tracked player whose team is not known
+
+
+def encode_measured_profiles(estimates: Mapping[int, object] | Iterable[object]) -> list[pb.PlayerProfile]:
+    """Roster entries from measured body profiles (``perception.pose.profile.BodyProfileEstimate``).
+
+    Each entry is keyed by the track id (``player_id``), team ``TEAM_UNKNOWN``, with the median height,
+    the bone lengths (``perception.skeleton.BONES`` order = Hello's skeleton bones), the confidence
+    and the number of samples.
+    """
+    items = estimates.values() if isinstance(estimates, Mapping) else estimates
+    out = []
+    for e in items:
+        out.append(pb.PlayerProfile(
+            player_id=int(e.track_id), team=TEAM_UNKNOWN, height_m=float(e.height_m),
+            bone_length_m=[float(x) for x in np.asarray(e.bone_lengths_m, np.float64).ravel()],
+            profile_confidence=float(e.confidence), profile_frames=int(e.frames)))
     return out
 
 

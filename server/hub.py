@@ -106,6 +106,7 @@ class Published:
     events: list[pb.Event] = field(default_factory=list)
     t_ready_us: int = 0  # when the worker finished preparing it (for the added-latency metric)
     jump: bool = False  # first frame after a Seek: viewers get a Snapshot holding it instead of a Frame
+    roster: list[pb.PlayerProfile] = field(default_factory=list)  # changed roster entries (sent before the frame)
 
 
 def write_broadcast(conns: list, data: bytes) -> None:
@@ -172,6 +173,7 @@ class Hub:
         self.latest: Published | None = None
         self.latest_stats: pb.Stats | None = None
         self.recent = collections.deque(maxlen=recent_events)
+        self.roster: dict[int, pb.PlayerProfile] = {}  # entries changed since Hello (Snapshot.roster)
         self.frames_published = 0
         self._naive_task: asyncio.Task | None = None
         self._naive_queue: asyncio.Queue | None = None
@@ -206,6 +208,7 @@ class Hub:
         if self.latest_stats is not None:
             snap.stats.CopyFrom(self.latest_stats)
         snap.recent_events.extend(self.recent)
+        snap.roster.extend(self.roster.values())
         return codec.pack(snap, sequence=self.sequence, capture_time_us=t)
 
     # -- viewers -------------------------------------------------------------------------------
@@ -227,6 +230,8 @@ class Hub:
         self.metrics.inc("frames_total")
         if item.t_ready_us:
             self.metrics.observe("handoff", max(0, t0 - item.t_ready_us) * 1e-6)
+        if item.roster:
+            self._send_roster(item.roster, item.t_capture_us)
         if self.naive:
             self._publish_naive(item)
             return
@@ -284,6 +289,18 @@ class Hub:
             return
         self.sequence += 1
         data = codec.pack_bytes(name, payload, sequence=self.sequence, capture_time_us=t_us)
+        self._write(conns, data)
+        self.metrics.inc("messages_sent_total", len(conns))
+
+    def _send_roster(self, entries: list[pb.PlayerProfile], t_us: int) -> None:
+        """Remember changed roster entries (for Snapshots) and send them to every viewer, unfiltered."""
+        for p in entries:
+            self.roster[int(p.player_id)] = p
+        conns = [c.conn for c in self.clients]
+        if self.naive or not conns:
+            return
+        self.sequence += 1
+        data = codec.pack(pb.Roster(players=entries), sequence=self.sequence, capture_time_us=t_us)
         self._write(conns, data)
         self.metrics.inc("messages_sent_total", len(conns))
 

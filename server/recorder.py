@@ -79,8 +79,12 @@ class Recorder:
                 os.fsync(self._f.fileno())
 
     def write_published(self, item) -> None:
-        """Append a ``server.hub.Published`` item: its stats and events, then its Frame."""
+        """Append a ``server.hub.Published`` item: its roster changes, stats and events, then its Frame."""
         t = item.t_capture_us
+        if getattr(item, "roster", None):
+            self._seq += 1
+            self.write_envelope(codec.pack(pb.Roster(players=item.roster), sequence=self._seq, capture_time_us=t),
+                                t, False)
         if item.stats is not None:
             self._seq += 1
             self.write_envelope(codec.pack(item.stats, sequence=self._seq, capture_time_us=t), t, False)

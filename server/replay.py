@@ -63,13 +63,17 @@ class RecordingSource(LiveSource):
     def _from(self, start: int) -> Iterator[LiveState]:
         while True:
             stats = None
+            roster: list = []
             for env in self.reader.envelopes(start):
                 kind = env.WhichOneof("payload")
                 if kind == "stats":
                     stats = codec.decode_stats(env.stats)
+                elif kind == "roster":
+                    roster.extend(env.roster.players)
                 elif kind == "frame":
                     tracks, poses = codec.frame_to_tracks_poses(env.frame, env.capture_time_us)
-                    yield LiveState(tracks.frame_id, env.capture_time_us, tracks, poses, stats)
+                    yield LiveState(tracks.frame_id, env.capture_time_us, tracks, poses, stats, roster or None)
+                    roster = []
             if not self.loop:
                 return
             start = 0

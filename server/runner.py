@@ -163,7 +163,8 @@ class SourceRunner:
                 if heat:
                     last_heat_us = st.t_capture_us
             self.metrics.observe("encode", time.perf_counter() - t_enc)
-            item = Published(st.frame_id, st.t_capture_us, frame, frame_bytes, stats_msg, evs, codec.now_us(), jump)
+            item = Published(st.frame_id, st.t_capture_us, frame, frame_bytes, stats_msg, evs, codec.now_us(), jump,
+                             list(st.roster or ()))
             jump = False
             if self.recorder is not None:
                 with self.metrics.stage("record"):

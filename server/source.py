@@ -29,8 +29,9 @@ import numpy as np
 from perception.errors import CourtsideError, DataSourceError
 from perception.geometry.courts import Court, get_court
 from perception.types import GroundTruth, PlayerStats, Pose, Poses, Rig, Track, Tracks, TrackStatus
+from server import codec
 
-__all__ = ["GameInfo", "LiveState", "LiveSource", "GroundTruthConverter", "SimulatedSource", "DatasetSource",
+__all__ = ["GameInfo", "LiveState", "LiveSource", "ProfileChanges", "GroundTruthConverter", "SimulatedSource", "DatasetSource",
            "PerceptionSource", "make_source", "SIM_BACKENDS"]
 
 log = logging.getLogger(__name__)
@@ -62,6 +63,7 @@ class LiveState:
     tracks: Tracks
     poses: Poses
     stats: dict[int, PlayerStats] | None = None  # when the source computes analytics
+    roster: list | None = None  # changed roster entries (pb.PlayerProfile), e.g. measured body profiles
 
 
 class LiveSource(ABC):
@@ -248,11 +250,31 @@ class SimulatedSource(LiveSource):
             t_offset += last_t + int(1e6 / self.rate_hz)
 
 
-def _stamped(frame_id: int, t_us: int, tracks: Tracks, poses: Poses, stats=None) -> LiveState:
+def _stamped(frame_id: int, t_us: int, tracks: Tracks, poses: Poses, stats=None, roster=None) -> LiveState:
     """The live state of one frame, with the stream's frame id and capture time written into both parts."""
     tracks.frame_id = poses.frame_id = frame_id
     tracks.t_capture_us = poses.t_capture_us = t_us
-    return LiveState(frame_id, t_us, tracks, poses, stats)
+    return LiveState(frame_id, t_us, tracks, poses, stats, roster)
+
+
+class ProfileChanges:
+    """Which measured body profiles are worth re-announcing (new, or changed by >= 1 cm / 0.05 confidence)."""
+
+    def __init__(self, height_step_m: float = 0.01, confidence_step: float = 0.05):
+        self.height_step_m = height_step_m
+        self.confidence_step = confidence_step
+        self._sent: dict[int, tuple[float, float]] = {}
+
+    def __call__(self, estimates: dict) -> list | None:
+        """Roster entries (pb.PlayerProfile) for the estimates that changed; None when none did."""
+        changed = []
+        for tid, e in estimates.items():
+            last = self._sent.get(tid)
+            if last is None or abs(e.height_m - last[0]) >= self.height_step_m \
+                    or abs(e.confidence - last[1]) >= self.confidence_step:
+                changed.append(e)
+                self._sent[tid] = (e.height_m, e.confidence)
+        return codec.encode_measured_profiles(changed) if changed else None
 
 
 def _open_dataset(path: str | Path):
@@ -332,7 +354,8 @@ class PerceptionSource(LiveSource):
         except (ImportError, CourtsideError) as exc:
             raise DataSourceError("sim+perception", f"cannot build the simulator and pipeline: {exc}") from exc
         self.errors = 0
-        # no roster: track ids come from the tracker, not from the simulator's player ids, so announcing the
+        self._profiles = ProfileChanges()
+        # no declared roster: track ids come from the tracker, not from the simulator's player ids, so announcing the
         # simulated players' profiles would put their numbers and teams on the wrong tracks
         self.info = GameInfo(game_id=game_id, court=self.sim.court, rig=self.sim.rig,
                              profiles=[], rate_hz=float(self.sim.rig.rate_hz),
@@ -347,7 +370,8 @@ class PerceptionSource(LiveSource):
                 log.warning("perception skipped frame %s: %s", frame.frame_id, exc)
                 continue
             poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
-            yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None)
+            yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
+                            self._profiles(out.profiles) if out.profiles else None)
 
 
 class DatasetPerceptionSource(LiveSource):
@@ -369,6 +393,7 @@ class DatasetPerceptionSource(LiveSource):
         self.dataset = _open_dataset(path)
         self.loop = loop
         self.errors = 0
+        self._profiles = ProfileChanges()
         self.pipeline_options = pipeline_options
         rig = self.dataset.rig
         self.court = get_court(rig.court)
@@ -407,7 +432,8 @@ class DatasetPerceptionSource(LiveSource):
                     continue
                 t = frame_id * period_us
                 poses = out.poses if out.poses is not None else Poses(frame_id, t, {})
-                yield _stamped(frame_id, t, out.tracks, poses, out.stats or None)
+                yield _stamped(frame_id, t, out.tracks, poses, out.stats or None,
+                               self._profiles(out.profiles) if out.profiles else None)
                 frame_id += 1
             if not self.loop:
                 return

@@ -24,7 +24,7 @@ namespace Courtside.Wire {
     static CourtsideReflection() {
       byte[] descriptorData = global::System.Convert.FromBase64String(
           string.Concat(
-            "Cg9jb3VydHNpZGUucHJvdG8SDGNvdXJ0c2lkZS52MSLyAwoIRW52ZWxvcGUS",
+            "Cg9jb3VydHNpZGUucHJvdG8SDGNvdXJ0c2lkZS52MSKaBAoIRW52ZWxvcGUS",
             "FgoOc2NoZW1hX3ZlcnNpb24YASABKA0SEAoIc2VxdWVuY2UYAiABKAQSFwoP",
             "Y2FwdHVyZV90aW1lX3VzGAMgASgDEhQKDHNlbmRfdGltZV91cxgEIAEoAxIk",
             "CgVoZWxsbxgKIAEoCzITLmNvdXJ0c2lkZS52MS5IZWxsb0gAEioKCHNuYXBz",
@@ -32,100 +32,105 @@ namespace Courtside.Wire {
             "DCABKAsyEy5jb3VydHNpZGUudjEuRnJhbWVIABIkCgVzdGF0cxgNIAEoCzIT",
             "LmNvdXJ0c2lkZS52MS5TdGF0c0gAEiQKBWV2ZW50GA4gASgLMhMuY291cnRz",
             "aWRlLnYxLkV2ZW50SAASJAoFZXJyb3IYDyABKAsyEy5jb3VydHNpZGUudjEu",
-            "RXJyb3JIABIiCgRwb25nGBAgASgLMhIuY291cnRzaWRlLnYxLlBvbmdIABIs",
-            "CglzdWJzY3JpYmUYFCABKAsyFy5jb3VydHNpZGUudjEuU3Vic2NyaWJlSAAS",
-            "IgoEcGluZxgVIAEoCzISLmNvdXJ0c2lkZS52MS5QaW5nSAASIgoEc2VlaxgW",
-            "IAEoCzISLmNvdXJ0c2lkZS52MS5TZWVrSABCCQoHcGF5bG9hZCL9AgoFSGVs",
-            "bG8SFgoOc2VydmVyX3ZlcnNpb24YASABKAkSFgoOc2NoZW1hX3ZlcnNpb24Y",
-            "AiABKA0SDwoHZ2FtZV9pZBgDIAEoCRIiCgVjb3VydBgEIAEoCzITLmNvdXJ0",
-            "c2lkZS52MS5Db3VydBIlCgNyaWcYBSABKAsyGC5jb3VydHNpZGUudjEuUmln",
-            "U3VtbWFyeRIoCghza2VsZXRvbhgGIAEoCzIWLmNvdXJ0c2lkZS52MS5Ta2Vs",
-            "ZXRvbhIrCgZyb3N0ZXIYByADKAsyGy5jb3VydHNpZGUudjEuUGxheWVyUHJv",
-            "ZmlsZRIPCgdyYXRlX2h6GAggASgCEhEKCWlzX3JlcGxheRgJIAEoCBIVCg1z",
-            "dGFydF90aW1lX3VzGAogASgDEhMKC2VuZF90aW1lX3VzGAsgASgDEhgKEHBv",
-            "c2l0aW9uX3VuaXRfdW0YDCABKA0SJwoIY2hhbm5lbHMYDSADKA4yFS5jb3Vy",
-            "dHNpZGUudjEuQ2hhbm5lbCJ1CgVDb3VydBIMCgRuYW1lGAEgASgJEhAKCGxl",
-            "bmd0aF9tGAIgASgCEg8KB3dpZHRoX20YAyABKAISJQoFbGluZXMYBCADKAsy",
-            "Fi5jb3VydHNpZGUudjEuUG9seWxpbmUSFAoIaG9vcHNfbW0YBSADKBFCAhAB",
-            "Ih0KCFBvbHlsaW5lEhEKBXh5X21tGAEgAygRQgIQASJvCgpSaWdTdW1tYXJ5",
-            "EgwKBG5hbWUYASABKAkSKAoGbGlkYXJzGAIgAygLMhguY291cnRzaWRlLnYx",
-            "LlNlbnNvclBvc2USKQoHY2FtZXJhcxgDIAMoCzIYLmNvdXJ0c2lkZS52MS5T",
-            "ZW5zb3JQb3NlIoEBCgpTZW5zb3JQb3NlEgoKAmlkGAEgASgJEg0KBW1vZGVs",
-            "GAIgASgJEhcKC3Bvc2l0aW9uX21tGAMgAygRQgIQARITCgtpbWFnZV93aWR0",
-            "aBgEIAEoDRIUCgxpbWFnZV9oZWlnaHQYBSABKA0SFAoIcm90YXRpb24YBiAD",
-            "KAJCAhABIkAKCFNrZWxldG9uEhMKC2pvaW50X25hbWVzGAEgAygJEhEKBWJv",
-            "bmVzGAIgAygNQgIQARIMCgRuYW1lGAMgASgJIsoBCg1QbGF5ZXJQcm9maWxl",
-            "EhEKCXBsYXllcl9pZBgBIAEoDRIMCgR0ZWFtGAIgASgNEg4KBm51bWJlchgD",
-            "IAEoDRIMCgRuYW1lGAQgASgJEhAKCGhlaWdodF9tGAUgASgCEg0KBWJ1aWxk",
-            "GAYgASgCEhAKCHNraW5fcmdiGAcgASgNEhAKCGhhaXJfcmdiGAggASgNEhAK",
-            "CHNob2VfcmdiGAkgASgNEg8KB2tpdF9yZ2IYCiABKA0SEgoKc2hvcnRzX3Jn",
-            "YhgLIAEoDSKrAQoIU25hcHNob3QSIgoFZnJhbWUYASABKAsyEy5jb3VydHNp",
-            "ZGUudjEuRnJhbWUSIgoFc3RhdHMYAiABKAsyEy5jb3VydHNpZGUudjEuU3Rh",
-            "dHMSKgoNcmVjZW50X2V2ZW50cxgDIAMoCzITLmNvdXJ0c2lkZS52MS5FdmVu",
-            "dBIrCgZyb3N0ZXIYBCADKAsyGy5jb3VydHNpZGUudjEuUGxheWVyUHJvZmls",
-            "ZSJFCgVGcmFtZRIQCghmcmFtZV9pZBgBIAEoBBIqCgdwbGF5ZXJzGAIgAygL",
-            "MhkuY291cnRzaWRlLnYxLlBsYXllclN0YXRlIuYBCgtQbGF5ZXJTdGF0ZRIR",
-            "CglwbGF5ZXJfaWQYASABKA0SKQoGc3RhdHVzGAIgASgOMhkuY291cnRzaWRl",
-            "LnYxLlRyYWNrU3RhdHVzEhcKC3Bvc2l0aW9uX21tGAMgAygRQgIQARIZCg12",
-            "ZWxvY2l0eV9tbV9zGAQgAygRQgIQARIQCgh5YXdfbXJhZBgFIAEoERITCgdz",
-            "aXplX21tGAYgAygRQgIQARIVCglqb2ludHNfbW0YByADKBFCAhABEhgKEGpv",
-            "aW50X2NvbmZpZGVuY2UYCCABKAwSDQoFc2NvcmUYCSABKAIiSAoFU3RhdHMS",
-            "EAoIZnJhbWVfaWQYASABKAQSLQoHcGxheWVycxgCIAMoCzIcLmNvdXJ0c2lk",
-            "ZS52MS5QbGF5ZXJTdGF0c01zZyKCBQoOUGxheWVyU3RhdHNNc2cSEQoJcGxh",
-            "eWVyX2lkGAEgASgNEhYKDnBsYXlpbmdfdGltZV9zGAIgASgCEhIKCmRpc3Rh",
-            "bmNlX20YAyABKAISEQoJc3BlZWRfbXBzGAQgASgCEhYKDm1lYW5fc3BlZWRf",
-            "bXBzGAUgASgCEhUKDXRvcF9zcGVlZF9tcHMYBiABKAISGQoRc3ByaW50X2Rp",
-            "c3RhbmNlX20YByABKAISFQoNc3ByaW50X3RpbWVfcxgIIAEoAhIUCgxzcHJp",
-            "bnRfY291bnQYCSABKA0SEgoKam9nX3RpbWVfcxgKIAEoAhIVCg1hY2NlbGVy",
-            "YXRpb25zGAsgASgNEhUKDWRlY2VsZXJhdGlvbnMYDCABKA0SGQoRbWV0cmVz",
-            "X3Blcl9taW51dGUYDSABKAISGQoNbWVhbl9wb3NpdGlvbhgOIAMoAkICEAES",
-            "QAoLem9uZV90aW1lX3MYDyADKAsyKy5jb3VydHNpZGUudjEuUGxheWVyU3Rh",
-            "dHNNc2cuWm9uZVRpbWVTRW50cnkSSAoPem9uZV9kaXN0YW5jZV9tGBAgAygL",
-            "Mi8uY291cnRzaWRlLnYxLlBsYXllclN0YXRzTXNnLlpvbmVEaXN0YW5jZU1F",
-            "bnRyeRISCgpoZWF0bWFwX254GBEgASgNEhIKCmhlYXRtYXBfbnkYEiABKA0S",
-            "EwoHaGVhdG1hcBgTIAMoAkICEAEaMAoOWm9uZVRpbWVTRW50cnkSCwoDa2V5",
-            "GAEgASgJEg0KBXZhbHVlGAIgASgCOgI4ARo0ChJab25lRGlzdGFuY2VNRW50",
-            "cnkSCwoDa2V5GAEgASgJEg0KBXZhbHVlGAIgASgCOgI4ASKNAQoFRXZlbnQS",
-            "JQoEdHlwZRgBIAEoDjIXLmNvdXJ0c2lkZS52MS5FdmVudFR5cGUSEQoJcGxh",
-            "eWVyX2lkGAIgASgNEhAKCGZyYW1lX2lkGAMgASgEEg8KB3RpbWVfdXMYBCAB",
-            "KAMSFwoLcG9zaXRpb25fbW0YBSADKBFCAhABEg4KBmRldGFpbBgGIAEoCSJd",
-            "CgVFcnJvchIlCgRjb2RlGAEgASgOMhcuY291cnRzaWRlLnYxLkVycm9yQ29k",
-            "ZRIPCgdtZXNzYWdlGAIgASgJEg0KBWZpZWxkGAMgASgJEg0KBWZhdGFsGAQg",
-            "ASgIIk0KBFBvbmcSFgoOY2xpZW50X3RpbWVfdXMYASABKAMSHgoWc2VydmVy",
-            "X3JlY2VpdmVfdGltZV91cxgCIAEoAxINCgVub25jZRgDIAEoBCKEAQoJU3Vi",
-            "c2NyaWJlEicKCGNoYW5uZWxzGAEgAygOMhUuY291cnRzaWRlLnYxLkNoYW5u",
-            "ZWwSFgoKcGxheWVyX2lkcxgCIAMoDUICEAESEwoLbWF4X3JhdGVfaHoYAyAB",
-            "KAISDQoFdG9rZW4YBCABKAkSEgoKam9pbnRzX29mZhgFIAEoCCItCgRQaW5n",
-            "EhYKDmNsaWVudF90aW1lX3VzGAEgASgDEg0KBW5vbmNlGAIgASgEImkKBFNl",
-            "ZWsSDwoHdGltZV91cxgBIAEoAxITCgtyZWxhdGl2ZV91cxgCIAEoAxINCgVz",
-            "cGVlZBgDIAEoAhINCgVwYXVzZRgEIAEoCBIOCgZyZXN1bWUYBSABKAgSDQoF",
-            "dG9rZW4YBiABKAkqSwoNU2NoZW1hVmVyc2lvbhIeChpTQ0hFTUFfVkVSU0lP",
-            "Tl9VTlNQRUNJRklFRBAAEhoKFlNDSEVNQV9WRVJTSU9OX0NVUlJFTlQQASqO",
-            "AQoLVHJhY2tTdGF0dXMSGgoWVFJBQ0tfU1RBVFVTX1RFTlRBVElWRRAAEhoK",
-            "FlRSQUNLX1NUQVRVU19DT05GSVJNRUQQARIVChFUUkFDS19TVEFUVVNfTE9T",
-            "VBACEhkKFVRSQUNLX1NUQVRVU19SRUdBSU5FRBADEhUKEVRSQUNLX1NUQVRV",
-            "U19MRUZUEAQqggEKCUV2ZW50VHlwZRIaChZFVkVOVF9UWVBFX1VOU1BFQ0lG",
-            "SUVEEAASEwoPRVZFTlRfVFlQRV9MT1NUEAESFwoTRVZFTlRfVFlQRV9SRUdB",
-            "SU5FRBACEhYKEkVWRU5UX1RZUEVfRU5URVJFRBADEhMKD0VWRU5UX1RZUEVf",
-            "TEVGVBAEKsoBCglFcnJvckNvZGUSGgoWRVJST1JfQ09ERV9VTlNQRUNJRklF",
-            "RBAAEhgKFEVSUk9SX0NPREVfTUFMRk9STUVEEAESGgoWRVJST1JfQ09ERV9V",
-            "TlNVUFBPUlRFRBACEhsKF0VSUk9SX0NPREVfVU5BVVRIT1JJWkVEEAMSGgoW",
-            "RVJST1JfQ09ERV9CQURfUkVRVUVTVBAEEhkKFUVSUk9SX0NPREVfTk9UX1JF",
-            "UExBWRAFEhcKE0VSUk9SX0NPREVfSU5URVJOQUwQBipdCgdDaGFubmVsEhcK",
-            "E0NIQU5ORUxfVU5TUEVDSUZJRUQQABISCg5DSEFOTkVMX0ZSQU1FUxABEhEK",
-            "DUNIQU5ORUxfU1RBVFMQAhISCg5DSEFOTkVMX0VWRU5UUxADQhGqAg5Db3Vy",
-            "dHNpZGUuV2lyZWIGcHJvdG8z"));
+            "RXJyb3JIABIiCgRwb25nGBAgASgLMhIuY291cnRzaWRlLnYxLlBvbmdIABIm",
+            "CgZyb3N0ZXIYESABKAsyFC5jb3VydHNpZGUudjEuUm9zdGVySAASLAoJc3Vi",
+            "c2NyaWJlGBQgASgLMhcuY291cnRzaWRlLnYxLlN1YnNjcmliZUgAEiIKBHBp",
+            "bmcYFSABKAsyEi5jb3VydHNpZGUudjEuUGluZ0gAEiIKBHNlZWsYFiABKAsy",
+            "Ei5jb3VydHNpZGUudjEuU2Vla0gAQgkKB3BheWxvYWQi/QIKBUhlbGxvEhYK",
+            "DnNlcnZlcl92ZXJzaW9uGAEgASgJEhYKDnNjaGVtYV92ZXJzaW9uGAIgASgN",
+            "Eg8KB2dhbWVfaWQYAyABKAkSIgoFY291cnQYBCABKAsyEy5jb3VydHNpZGUu",
+            "djEuQ291cnQSJQoDcmlnGAUgASgLMhguY291cnRzaWRlLnYxLlJpZ1N1bW1h",
+            "cnkSKAoIc2tlbGV0b24YBiABKAsyFi5jb3VydHNpZGUudjEuU2tlbGV0b24S",
+            "KwoGcm9zdGVyGAcgAygLMhsuY291cnRzaWRlLnYxLlBsYXllclByb2ZpbGUS",
+            "DwoHcmF0ZV9oehgIIAEoAhIRCglpc19yZXBsYXkYCSABKAgSFQoNc3RhcnRf",
+            "dGltZV91cxgKIAEoAxITCgtlbmRfdGltZV91cxgLIAEoAxIYChBwb3NpdGlv",
+            "bl91bml0X3VtGAwgASgNEicKCGNoYW5uZWxzGA0gAygOMhUuY291cnRzaWRl",
+            "LnYxLkNoYW5uZWwidQoFQ291cnQSDAoEbmFtZRgBIAEoCRIQCghsZW5ndGhf",
+            "bRgCIAEoAhIPCgd3aWR0aF9tGAMgASgCEiUKBWxpbmVzGAQgAygLMhYuY291",
+            "cnRzaWRlLnYxLlBvbHlsaW5lEhQKCGhvb3BzX21tGAUgAygRQgIQASIdCghQ",
+            "b2x5bGluZRIRCgV4eV9tbRgBIAMoEUICEAEibwoKUmlnU3VtbWFyeRIMCgRu",
+            "YW1lGAEgASgJEigKBmxpZGFycxgCIAMoCzIYLmNvdXJ0c2lkZS52MS5TZW5z",
+            "b3JQb3NlEikKB2NhbWVyYXMYAyADKAsyGC5jb3VydHNpZGUudjEuU2Vuc29y",
+            "UG9zZSKBAQoKU2Vuc29yUG9zZRIKCgJpZBgBIAEoCRINCgVtb2RlbBgCIAEo",
+            "CRIXCgtwb3NpdGlvbl9tbRgDIAMoEUICEAESEwoLaW1hZ2Vfd2lkdGgYBCAB",
+            "KA0SFAoMaW1hZ2VfaGVpZ2h0GAUgASgNEhQKCHJvdGF0aW9uGAYgAygCQgIQ",
+            "ASJACghTa2VsZXRvbhITCgtqb2ludF9uYW1lcxgBIAMoCRIRCgVib25lcxgC",
+            "IAMoDUICEAESDAoEbmFtZRgDIAEoCSKZAgoNUGxheWVyUHJvZmlsZRIRCglw",
+            "bGF5ZXJfaWQYASABKA0SDAoEdGVhbRgCIAEoDRIOCgZudW1iZXIYAyABKA0S",
+            "DAoEbmFtZRgEIAEoCRIQCghoZWlnaHRfbRgFIAEoAhINCgVidWlsZBgGIAEo",
+            "AhIQCghza2luX3JnYhgHIAEoDRIQCghoYWlyX3JnYhgIIAEoDRIQCghzaG9l",
+            "X3JnYhgJIAEoDRIPCgdraXRfcmdiGAogASgNEhIKCnNob3J0c19yZ2IYCyAB",
+            "KA0SGQoNYm9uZV9sZW5ndGhfbRgMIAMoAkICEAESGgoScHJvZmlsZV9jb25m",
+            "aWRlbmNlGA0gASgCEhYKDnByb2ZpbGVfZnJhbWVzGA4gASgNIjYKBlJvc3Rl",
+            "chIsCgdwbGF5ZXJzGAEgAygLMhsuY291cnRzaWRlLnYxLlBsYXllclByb2Zp",
+            "bGUiqwEKCFNuYXBzaG90EiIKBWZyYW1lGAEgASgLMhMuY291cnRzaWRlLnYx",
+            "LkZyYW1lEiIKBXN0YXRzGAIgASgLMhMuY291cnRzaWRlLnYxLlN0YXRzEioK",
+            "DXJlY2VudF9ldmVudHMYAyADKAsyEy5jb3VydHNpZGUudjEuRXZlbnQSKwoG",
+            "cm9zdGVyGAQgAygLMhsuY291cnRzaWRlLnYxLlBsYXllclByb2ZpbGUiRQoF",
+            "RnJhbWUSEAoIZnJhbWVfaWQYASABKAQSKgoHcGxheWVycxgCIAMoCzIZLmNv",
+            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0ZSLmAQoLUGxheWVyU3RhdGUSEQoJcGxh",
+            "eWVyX2lkGAEgASgNEikKBnN0YXR1cxgCIAEoDjIZLmNvdXJ0c2lkZS52MS5U",
+            "cmFja1N0YXR1cxIXCgtwb3NpdGlvbl9tbRgDIAMoEUICEAESGQoNdmVsb2Np",
+            "dHlfbW1fcxgEIAMoEUICEAESEAoIeWF3X21yYWQYBSABKBESEwoHc2l6ZV9t",
+            "bRgGIAMoEUICEAESFQoJam9pbnRzX21tGAcgAygRQgIQARIYChBqb2ludF9j",
+            "b25maWRlbmNlGAggASgMEg0KBXNjb3JlGAkgASgCIkgKBVN0YXRzEhAKCGZy",
+            "YW1lX2lkGAEgASgEEi0KB3BsYXllcnMYAiADKAsyHC5jb3VydHNpZGUudjEu",
+            "UGxheWVyU3RhdHNNc2ciggUKDlBsYXllclN0YXRzTXNnEhEKCXBsYXllcl9p",
+            "ZBgBIAEoDRIWCg5wbGF5aW5nX3RpbWVfcxgCIAEoAhISCgpkaXN0YW5jZV9t",
+            "GAMgASgCEhEKCXNwZWVkX21wcxgEIAEoAhIWCg5tZWFuX3NwZWVkX21wcxgF",
+            "IAEoAhIVCg10b3Bfc3BlZWRfbXBzGAYgASgCEhkKEXNwcmludF9kaXN0YW5j",
+            "ZV9tGAcgASgCEhUKDXNwcmludF90aW1lX3MYCCABKAISFAoMc3ByaW50X2Nv",
+            "dW50GAkgASgNEhIKCmpvZ190aW1lX3MYCiABKAISFQoNYWNjZWxlcmF0aW9u",
+            "cxgLIAEoDRIVCg1kZWNlbGVyYXRpb25zGAwgASgNEhkKEW1ldHJlc19wZXJf",
+            "bWludXRlGA0gASgCEhkKDW1lYW5fcG9zaXRpb24YDiADKAJCAhABEkAKC3pv",
+            "bmVfdGltZV9zGA8gAygLMisuY291cnRzaWRlLnYxLlBsYXllclN0YXRzTXNn",
+            "LlpvbmVUaW1lU0VudHJ5EkgKD3pvbmVfZGlzdGFuY2VfbRgQIAMoCzIvLmNv",
+            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0c01zZy5ab25lRGlzdGFuY2VNRW50cnkS",
+            "EgoKaGVhdG1hcF9ueBgRIAEoDRISCgpoZWF0bWFwX255GBIgASgNEhMKB2hl",
+            "YXRtYXAYEyADKAJCAhABGjAKDlpvbmVUaW1lU0VudHJ5EgsKA2tleRgBIAEo",
+            "CRINCgV2YWx1ZRgCIAEoAjoCOAEaNAoSWm9uZURpc3RhbmNlTUVudHJ5EgsK",
+            "A2tleRgBIAEoCRINCgV2YWx1ZRgCIAEoAjoCOAEijQEKBUV2ZW50EiUKBHR5",
+            "cGUYASABKA4yFy5jb3VydHNpZGUudjEuRXZlbnRUeXBlEhEKCXBsYXllcl9p",
+            "ZBgCIAEoDRIQCghmcmFtZV9pZBgDIAEoBBIPCgd0aW1lX3VzGAQgASgDEhcK",
+            "C3Bvc2l0aW9uX21tGAUgAygRQgIQARIOCgZkZXRhaWwYBiABKAkiXQoFRXJy",
+            "b3ISJQoEY29kZRgBIAEoDjIXLmNvdXJ0c2lkZS52MS5FcnJvckNvZGUSDwoH",
+            "bWVzc2FnZRgCIAEoCRINCgVmaWVsZBgDIAEoCRINCgVmYXRhbBgEIAEoCCJN",
+            "CgRQb25nEhYKDmNsaWVudF90aW1lX3VzGAEgASgDEh4KFnNlcnZlcl9yZWNl",
+            "aXZlX3RpbWVfdXMYAiABKAMSDQoFbm9uY2UYAyABKAQihAEKCVN1YnNjcmli",
+            "ZRInCghjaGFubmVscxgBIAMoDjIVLmNvdXJ0c2lkZS52MS5DaGFubmVsEhYK",
+            "CnBsYXllcl9pZHMYAiADKA1CAhABEhMKC21heF9yYXRlX2h6GAMgASgCEg0K",
+            "BXRva2VuGAQgASgJEhIKCmpvaW50c19vZmYYBSABKAgiLQoEUGluZxIWCg5j",
+            "bGllbnRfdGltZV91cxgBIAEoAxINCgVub25jZRgCIAEoBCJpCgRTZWVrEg8K",
+            "B3RpbWVfdXMYASABKAMSEwoLcmVsYXRpdmVfdXMYAiABKAMSDQoFc3BlZWQY",
+            "AyABKAISDQoFcGF1c2UYBCABKAgSDgoGcmVzdW1lGAUgASgIEg0KBXRva2Vu",
+            "GAYgASgJKmEKDVNjaGVtYVZlcnNpb24SHgoaU0NIRU1BX1ZFUlNJT05fVU5T",
+            "UEVDSUZJRUQQABIaChZTQ0hFTUFfVkVSU0lPTl9DVVJSRU5UEAESFAoQU0NI",
+            "RU1BX1ZFUlNJT05fMhACKo4BCgtUcmFja1N0YXR1cxIaChZUUkFDS19TVEFU",
+            "VVNfVEVOVEFUSVZFEAASGgoWVFJBQ0tfU1RBVFVTX0NPTkZJUk1FRBABEhUK",
+            "EVRSQUNLX1NUQVRVU19MT1NUEAISGQoVVFJBQ0tfU1RBVFVTX1JFR0FJTkVE",
+            "EAMSFQoRVFJBQ0tfU1RBVFVTX0xFRlQQBCqCAQoJRXZlbnRUeXBlEhoKFkVW",
+            "RU5UX1RZUEVfVU5TUEVDSUZJRUQQABITCg9FVkVOVF9UWVBFX0xPU1QQARIX",
+            "ChNFVkVOVF9UWVBFX1JFR0FJTkVEEAISFgoSRVZFTlRfVFlQRV9FTlRFUkVE",
+            "EAMSEwoPRVZFTlRfVFlQRV9MRUZUEAQqygEKCUVycm9yQ29kZRIaChZFUlJP",
+            "Ul9DT0RFX1VOU1BFQ0lGSUVEEAASGAoURVJST1JfQ09ERV9NQUxGT1JNRUQQ",
+            "ARIaChZFUlJPUl9DT0RFX1VOU1VQUE9SVEVEEAISGwoXRVJST1JfQ09ERV9V",
+            "TkFVVEhPUklaRUQQAxIaChZFUlJPUl9DT0RFX0JBRF9SRVFVRVNUEAQSGQoV",
+            "RVJST1JfQ09ERV9OT1RfUkVQTEFZEAUSFwoTRVJST1JfQ09ERV9JTlRFUk5B",
+            "TBAGKl0KB0NoYW5uZWwSFwoTQ0hBTk5FTF9VTlNQRUNJRklFRBAAEhIKDkNI",
+            "QU5ORUxfRlJBTUVTEAESEQoNQ0hBTk5FTF9TVEFUUxACEhIKDkNIQU5ORUxf",
+            "RVZFTlRTEANCEaoCDkNvdXJ0c2lkZS5XaXJlYgZwcm90bzM="));
       descriptor = pbr::FileDescriptor.FromGeneratedCode(descriptorData,
           new pbr::FileDescriptor[] { },
           new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Courtside.Wire.SchemaVersion), typeof(global::Courtside.Wire.TrackStatus), typeof(global::Courtside.Wire.EventType), typeof(global::Courtside.Wire.ErrorCode), typeof(global::Courtside.Wire.Channel), }, null, new pbr::GeneratedClrTypeInfo[] {
-            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Envelope), global::Courtside.Wire.Envelope.Parser, new[]{ "SchemaVersion", "Sequence", "CaptureTimeUs", "SendTimeUs", "Hello", "Snapshot", "Frame", "Stats", "Event", "Error", "Pong", "Subscribe", "Ping", "Seek" }, new[]{ "Payload" }, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Envelope), global::Courtside.Wire.Envelope.Parser, new[]{ "SchemaVersion", "Sequence", "CaptureTimeUs", "SendTimeUs", "Hello", "Snapshot", "Frame", "Stats", "Event", "Error", "Pong", "Roster", "Subscribe", "Ping", "Seek" }, new[]{ "Payload" }, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Hello), global::Courtside.Wire.Hello.Parser, new[]{ "ServerVersion", "SchemaVersion", "GameId", "Court", "Rig", "Skeleton", "Roster", "RateHz", "IsReplay", "StartTimeUs", "EndTimeUs", "PositionUnitUm", "Channels" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Court), global::Courtside.Wire.Court.Parser, new[]{ "Name", "LengthM", "WidthM", "Lines", "HoopsMm" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Polyline), global::Courtside.Wire.Polyline.Parser, new[]{ "XyMm" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.RigSummary), global::Courtside.Wire.RigSummary.Parser, new[]{ "Name", "Lidars", "Cameras" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.SensorPose), global::Courtside.Wire.SensorPose.Parser, new[]{ "Id", "Model", "PositionMm", "ImageWidth", "ImageHeight", "Rotation" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Skeleton), global::Courtside.Wire.Skeleton.Parser, new[]{ "JointNames", "Bones", "Name" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerProfile), global::Courtside.Wire.PlayerProfile.Parser, new[]{ "PlayerId", "Team", "Number", "Name", "HeightM", "Build", "SkinRgb", "HairRgb", "ShoeRgb", "KitRgb", "ShortsRgb" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerProfile), global::Courtside.Wire.PlayerProfile.Parser, new[]{ "PlayerId", "Team", "Number", "Name", "HeightM", "Build", "SkinRgb", "HairRgb", "ShoeRgb", "KitRgb", "ShortsRgb", "BoneLengthM", "ProfileConfidence", "ProfileFrames" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Roster), global::Courtside.Wire.Roster.Parser, new[]{ "Players" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Snapshot), global::Courtside.Wire.Snapshot.Parser, new[]{ "Frame", "Stats", "RecentEvents", "Roster" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Frame), global::Courtside.Wire.Frame.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerState), global::Courtside.Wire.PlayerState.Parser, new[]{ "PlayerId", "Status", "PositionMm", "VelocityMmS", "YawMrad", "SizeMm", "JointsMm", "JointConfidence", "Score" }, null, null, null, null),
@@ -148,7 +153,14 @@ namespace Courtside.Wire {
   /// </summary>
   public enum SchemaVersion {
     [pbr::OriginalName("SCHEMA_VERSION_UNSPECIFIED")] Unspecified = 0,
+    /// <summary>
+    /// the first version (the name stays: enum names and numbers are never changed)
+    /// </summary>
     [pbr::OriginalName("SCHEMA_VERSION_CURRENT")] Current = 1,
+    /// <summary>
+    /// adds Roster updates and the measured body profile fields of PlayerProfile
+    /// </summary>
+    [pbr::OriginalName("SCHEMA_VERSION_2")] _2 = 2,
   }
 
   /// <summary>
@@ -283,6 +295,9 @@ namespace Courtside.Wire {
         case PayloadOneofCase.Pong:
           Pong = other.Pong.Clone();
           break;
+        case PayloadOneofCase.Roster:
+          Roster = other.Roster.Clone();
+          break;
         case PayloadOneofCase.Subscribe:
           Subscribe = other.Subscribe.Clone();
           break;
@@ -307,7 +322,7 @@ namespace Courtside.Wire {
     public const int SchemaVersionFieldNumber = 1;
     private uint schemaVersion_;
     /// <summary>
-    /// SCHEMA_VERSION_CURRENT of the writer
+    /// the writer's SchemaVersion (the highest value it knows)
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -450,6 +465,21 @@ namespace Courtside.Wire {
       }
     }
 
+    /// <summary>Field number for the "roster" field.</summary>
+    public const int RosterFieldNumber = 17;
+    /// <summary>
+    /// changed roster entries (e.g. a track's measured body profile), about 1 Hz
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public global::Courtside.Wire.Roster Roster {
+      get { return payloadCase_ == PayloadOneofCase.Roster ? (global::Courtside.Wire.Roster) payload_ : null; }
+      set {
+        payload_ = value;
+        payloadCase_ = value == null ? PayloadOneofCase.None : PayloadOneofCase.Roster;
+      }
+    }
+
     /// <summary>Field number for the "subscribe" field.</summary>
     public const int SubscribeFieldNumber = 20;
     /// <summary>
@@ -500,6 +530,7 @@ namespace Courtside.Wire {
       Event = 14,
       Error = 15,
       Pong = 16,
+      Roster = 17,
       Subscribe = 20,
       Ping = 21,
       Seek = 22,
@@ -544,6 +575,7 @@ namespace Courtside.Wire {
       if (!object.Equals(Event, other.Event)) return false;
       if (!object.Equals(Error, other.Error)) return false;
       if (!object.Equals(Pong, other.Pong)) return false;
+      if (!object.Equals(Roster, other.Roster)) return false;
       if (!object.Equals(Subscribe, other.Subscribe)) return false;
       if (!object.Equals(Ping, other.Ping)) return false;
       if (!object.Equals(Seek, other.Seek)) return false;
@@ -566,6 +598,7 @@ namespace Courtside.Wire {
       if (payloadCase_ == PayloadOneofCase.Event) hash ^= Event.GetHashCode();
       if (payloadCase_ == PayloadOneofCase.Error) hash ^= Error.GetHashCode();
       if (payloadCase_ == PayloadOneofCase.Pong) hash ^= Pong.GetHashCode();
+      if (payloadCase_ == PayloadOneofCase.Roster) hash ^= Roster.GetHashCode();
       if (payloadCase_ == PayloadOneofCase.Subscribe) hash ^= Subscribe.GetHashCode();
       if (payloadCase_ == PayloadOneofCase.Ping) hash ^= Ping.GetHashCode();
       if (payloadCase_ == PayloadOneofCase.Seek) hash ^= Seek.GetHashCode();
@@ -631,6 +664,10 @@ namespace Courtside.Wire {
       if (payloadCase_ == PayloadOneofCase.Pong) {
         output.WriteRawTag(130, 1);
         output.WriteMessage(Pong);
+      }
+      if (payloadCase_ == PayloadOneofCase.Roster) {
+        output.WriteRawTag(138, 1);
+        output.WriteMessage(Roster);
       }
       if (payloadCase_ == PayloadOneofCase.Subscribe) {
         output.WriteRawTag(162, 1);
@@ -698,6 +735,10 @@ namespace Courtside.Wire {
         output.WriteRawTag(130, 1);
         output.WriteMessage(Pong);
       }
+      if (payloadCase_ == PayloadOneofCase.Roster) {
+        output.WriteRawTag(138, 1);
+        output.WriteMessage(Roster);
+      }
       if (payloadCase_ == PayloadOneofCase.Subscribe) {
         output.WriteRawTag(162, 1);
         output.WriteMessage(Subscribe);
@@ -752,6 +793,9 @@ namespace Courtside.Wire {
       }
       if (payloadCase_ == PayloadOneofCase.Pong) {
         size += 2 + pb::CodedOutputStream.ComputeMessageSize(Pong);
+      }
+      if (payloadCase_ == PayloadOneofCase.Roster) {
+        size += 2 + pb::CodedOutputStream.ComputeMessageSize(Roster);
       }
       if (payloadCase_ == PayloadOneofCase.Subscribe) {
         size += 2 + pb::CodedOutputStream.ComputeMessageSize(Subscribe);
@@ -828,6 +872,12 @@ namespace Courtside.Wire {
             Pong = new global::Courtside.Wire.Pong();
           }
           Pong.MergeFrom(other.Pong);
+          break;
+        case PayloadOneofCase.Roster:
+          if (Roster == null) {
+            Roster = new global::Courtside.Wire.Roster();
+          }
+          Roster.MergeFrom(other.Roster);
           break;
         case PayloadOneofCase.Subscribe:
           if (Subscribe == null) {
@@ -945,6 +995,15 @@ namespace Courtside.Wire {
             }
             input.ReadMessage(subBuilder);
             Pong = subBuilder;
+            break;
+          }
+          case 138: {
+            global::Courtside.Wire.Roster subBuilder = new global::Courtside.Wire.Roster();
+            if (payloadCase_ == PayloadOneofCase.Roster) {
+              subBuilder.MergeFrom(Roster);
+            }
+            input.ReadMessage(subBuilder);
+            Roster = subBuilder;
             break;
           }
           case 162: {
@@ -1072,6 +1131,15 @@ namespace Courtside.Wire {
             Pong = subBuilder;
             break;
           }
+          case 138: {
+            global::Courtside.Wire.Roster subBuilder = new global::Courtside.Wire.Roster();
+            if (payloadCase_ == PayloadOneofCase.Roster) {
+              subBuilder.MergeFrom(Roster);
+            }
+            input.ReadMessage(subBuilder);
+            Roster = subBuilder;
+            break;
+          }
           case 162: {
             global::Courtside.Wire.Subscribe subBuilder = new global::Courtside.Wire.Subscribe();
             if (payloadCase_ == PayloadOneofCase.Subscribe) {
@@ -1185,7 +1253,7 @@ namespace Courtside.Wire {
     public const int SchemaVersionFieldNumber = 2;
     private uint schemaVersion_;
     /// <summary>
-    /// SCHEMA_VERSION_CURRENT
+    /// as Envelope.schema_version
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -3249,6 +3317,9 @@ namespace Courtside.Wire {
       shoeRgb_ = other.shoeRgb_;
       kitRgb_ = other.kitRgb_;
       shortsRgb_ = other.shortsRgb_;
+      boneLengthM_ = other.boneLengthM_.Clone();
+      profileConfidence_ = other.profileConfidence_;
+      profileFrames_ = other.profileFrames_;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -3274,7 +3345,7 @@ namespace Courtside.Wire {
     public const int TeamFieldNumber = 2;
     private uint team_;
     /// <summary>
-    /// 0, 1; 2 = referee / official
+    /// 0, 1; 2 = referee / official; 3 = not known (a tracked player's measured profile)
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -3399,6 +3470,51 @@ namespace Courtside.Wire {
       }
     }
 
+    /// <summary>Field number for the "bone_length_m" field.</summary>
+    public const int BoneLengthMFieldNumber = 12;
+    private static readonly pb::FieldCodec<float> _repeated_boneLengthM_codec
+        = pb::FieldCodec.ForFloat(98);
+    private readonly pbc::RepeatedField<float> boneLengthM_ = new pbc::RepeatedField<float>();
+    /// <summary>
+    /// Measured from the player's 3D poses (perception.pose.profile): medians over the track's history.
+    /// Empty / 0 for a declared roster entry (simulator, file).
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public pbc::RepeatedField<float> BoneLengthM {
+      get { return boneLengthM_; }
+    }
+
+    /// <summary>Field number for the "profile_confidence" field.</summary>
+    public const int ProfileConfidenceFieldNumber = 13;
+    private float profileConfidence_;
+    /// <summary>
+    /// in [0, 1]; 0 = not measured
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public float ProfileConfidence {
+      get { return profileConfidence_; }
+      set {
+        profileConfidence_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "profile_frames" field.</summary>
+    public const int ProfileFramesFieldNumber = 14;
+    private uint profileFrames_;
+    /// <summary>
+    /// pose samples behind height_m
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint ProfileFrames {
+      get { return profileFrames_; }
+      set {
+        profileFrames_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -3425,6 +3541,9 @@ namespace Courtside.Wire {
       if (ShoeRgb != other.ShoeRgb) return false;
       if (KitRgb != other.KitRgb) return false;
       if (ShortsRgb != other.ShortsRgb) return false;
+      if(!boneLengthM_.Equals(other.boneLengthM_)) return false;
+      if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(ProfileConfidence, other.ProfileConfidence)) return false;
+      if (ProfileFrames != other.ProfileFrames) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -3443,6 +3562,9 @@ namespace Courtside.Wire {
       if (ShoeRgb != 0) hash ^= ShoeRgb.GetHashCode();
       if (KitRgb != 0) hash ^= KitRgb.GetHashCode();
       if (ShortsRgb != 0) hash ^= ShortsRgb.GetHashCode();
+      hash ^= boneLengthM_.GetHashCode();
+      if (ProfileConfidence != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(ProfileConfidence);
+      if (ProfileFrames != 0) hash ^= ProfileFrames.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -3505,6 +3627,15 @@ namespace Courtside.Wire {
         output.WriteRawTag(88);
         output.WriteUInt32(ShortsRgb);
       }
+      boneLengthM_.WriteTo(output, _repeated_boneLengthM_codec);
+      if (ProfileConfidence != 0F) {
+        output.WriteRawTag(109);
+        output.WriteFloat(ProfileConfidence);
+      }
+      if (ProfileFrames != 0) {
+        output.WriteRawTag(112);
+        output.WriteUInt32(ProfileFrames);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -3559,6 +3690,15 @@ namespace Courtside.Wire {
         output.WriteRawTag(88);
         output.WriteUInt32(ShortsRgb);
       }
+      boneLengthM_.WriteTo(ref output, _repeated_boneLengthM_codec);
+      if (ProfileConfidence != 0F) {
+        output.WriteRawTag(109);
+        output.WriteFloat(ProfileConfidence);
+      }
+      if (ProfileFrames != 0) {
+        output.WriteRawTag(112);
+        output.WriteUInt32(ProfileFrames);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -3601,6 +3741,13 @@ namespace Courtside.Wire {
       }
       if (ShortsRgb != 0) {
         size += 1 + pb::CodedOutputStream.ComputeUInt32Size(ShortsRgb);
+      }
+      size += boneLengthM_.CalculateSize(_repeated_boneLengthM_codec);
+      if (ProfileConfidence != 0F) {
+        size += 1 + 4;
+      }
+      if (ProfileFrames != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeUInt32Size(ProfileFrames);
       }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
@@ -3646,6 +3793,13 @@ namespace Courtside.Wire {
       }
       if (other.ShortsRgb != 0) {
         ShortsRgb = other.ShortsRgb;
+      }
+      boneLengthM_.Add(other.boneLengthM_);
+      if (other.ProfileConfidence != 0F) {
+        ProfileConfidence = other.ProfileConfidence;
+      }
+      if (other.ProfileFrames != 0) {
+        ProfileFrames = other.ProfileFrames;
       }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
@@ -3708,6 +3862,19 @@ namespace Courtside.Wire {
           }
           case 88: {
             ShortsRgb = input.ReadUInt32();
+            break;
+          }
+          case 98:
+          case 101: {
+            boneLengthM_.AddEntriesFrom(input, _repeated_boneLengthM_codec);
+            break;
+          }
+          case 109: {
+            ProfileConfidence = input.ReadFloat();
+            break;
+          }
+          case 112: {
+            ProfileFrames = input.ReadUInt32();
             break;
           }
         }
@@ -3773,6 +3940,209 @@ namespace Courtside.Wire {
             ShortsRgb = input.ReadUInt32();
             break;
           }
+          case 98:
+          case 101: {
+            boneLengthM_.AddEntriesFrom(ref input, _repeated_boneLengthM_codec);
+            break;
+          }
+          case 109: {
+            ProfileConfidence = input.ReadFloat();
+            break;
+          }
+          case 112: {
+            ProfileFrames = input.ReadUInt32();
+            break;
+          }
+        }
+      }
+    }
+    #endif
+
+  }
+
+  /// <summary>
+  /// Roster entries that changed since Hello (added or re-measured); a viewer replaces its entry by player_id.
+  /// </summary>
+  [global::System.Diagnostics.DebuggerDisplayAttribute("{ToString(),nq}")]
+  public sealed partial class Roster : pb::IMessage<Roster>
+  #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      , pb::IBufferMessage
+  #endif
+  {
+    private static readonly pb::MessageParser<Roster> _parser = new pb::MessageParser<Roster>(() => new Roster());
+    private pb::UnknownFieldSet _unknownFields;
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public static pb::MessageParser<Roster> Parser { get { return _parser; } }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public static pbr::MessageDescriptor Descriptor {
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[8]; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    pbr::MessageDescriptor pb::IMessage.Descriptor {
+      get { return Descriptor; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public Roster() {
+      OnConstruction();
+    }
+
+    partial void OnConstruction();
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public Roster(Roster other) : this() {
+      players_ = other.players_.Clone();
+      _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public Roster Clone() {
+      return new Roster(this);
+    }
+
+    /// <summary>Field number for the "players" field.</summary>
+    public const int PlayersFieldNumber = 1;
+    private static readonly pb::FieldCodec<global::Courtside.Wire.PlayerProfile> _repeated_players_codec
+        = pb::FieldCodec.ForMessage(10, global::Courtside.Wire.PlayerProfile.Parser);
+    private readonly pbc::RepeatedField<global::Courtside.Wire.PlayerProfile> players_ = new pbc::RepeatedField<global::Courtside.Wire.PlayerProfile>();
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public pbc::RepeatedField<global::Courtside.Wire.PlayerProfile> Players {
+      get { return players_; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override bool Equals(object other) {
+      return Equals(other as Roster);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool Equals(Roster other) {
+      if (ReferenceEquals(other, null)) {
+        return false;
+      }
+      if (ReferenceEquals(other, this)) {
+        return true;
+      }
+      if(!players_.Equals(other.players_)) return false;
+      return Equals(_unknownFields, other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override int GetHashCode() {
+      int hash = 1;
+      hash ^= players_.GetHashCode();
+      if (_unknownFields != null) {
+        hash ^= _unknownFields.GetHashCode();
+      }
+      return hash;
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override string ToString() {
+      return pb::JsonFormatter.ToDiagnosticString(this);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void WriteTo(pb::CodedOutputStream output) {
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      output.WriteRawMessage(this);
+    #else
+      players_.WriteTo(output, _repeated_players_codec);
+      if (_unknownFields != null) {
+        _unknownFields.WriteTo(output);
+      }
+    #endif
+    }
+
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    void pb::IBufferMessage.InternalWriteTo(ref pb::WriteContext output) {
+      players_.WriteTo(ref output, _repeated_players_codec);
+      if (_unknownFields != null) {
+        _unknownFields.WriteTo(ref output);
+      }
+    }
+    #endif
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public int CalculateSize() {
+      int size = 0;
+      size += players_.CalculateSize(_repeated_players_codec);
+      if (_unknownFields != null) {
+        size += _unknownFields.CalculateSize();
+      }
+      return size;
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void MergeFrom(Roster other) {
+      if (other == null) {
+        return;
+      }
+      players_.Add(other.players_);
+      _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void MergeFrom(pb::CodedInputStream input) {
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      input.ReadRawMessage(this);
+    #else
+      uint tag;
+      while ((tag = input.ReadTag()) != 0) {
+      if ((tag & 7) == 4) {
+        // Abort on any end group tag.
+        return;
+      }
+      switch(tag) {
+          default:
+            _unknownFields = pb::UnknownFieldSet.MergeFieldFrom(_unknownFields, input);
+            break;
+          case 10: {
+            players_.AddEntriesFrom(input, _repeated_players_codec);
+            break;
+          }
+        }
+      }
+    #endif
+    }
+
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    void pb::IBufferMessage.InternalMergeFrom(ref pb::ParseContext input) {
+      uint tag;
+      while ((tag = input.ReadTag()) != 0) {
+      if ((tag & 7) == 4) {
+        // Abort on any end group tag.
+        return;
+      }
+      switch(tag) {
+          default:
+            _unknownFields = pb::UnknownFieldSet.MergeFieldFrom(_unknownFields, ref input);
+            break;
+          case 10: {
+            players_.AddEntriesFrom(ref input, _repeated_players_codec);
+            break;
+          }
         }
       }
     }
@@ -3798,7 +4168,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[8]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[9]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -4118,7 +4488,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[9]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[10]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -4345,7 +4715,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[10]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[11]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -4831,7 +5201,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[11]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[12]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -5058,7 +5428,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[12]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[13]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -5888,7 +6258,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[13]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[14]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -6268,7 +6638,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[14]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[15]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -6583,7 +6953,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[15]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[16]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -6865,7 +7235,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[16]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[17]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -7208,7 +7578,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[17]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[18]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -7446,7 +7816,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[18]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[19]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]

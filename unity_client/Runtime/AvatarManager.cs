@@ -41,6 +41,9 @@ namespace Courtside.Unity
                     a = Create(kv.Key);
                     Avatars[kv.Key] = a;
                 }
+                PlayerProfile latest;
+                if (connection.Roster.TryGetValue(kv.Key, out latest) && !ReferenceEquals(latest, a.Profile))
+                    a.SetProfile(latest);  // a Roster update (e.g. the measured height) after the avatar was made
                 a.Apply(kv.Value, Time.deltaTime);
                 a.LastSeen = now;
             }

@@ -48,6 +48,8 @@ namespace Courtside.Unity
         public event Action<Stats> StatsReceived;
         public event Action<Courtside.Core.Wire.Event> EventReceived;
         public event Action<Courtside.Core.Wire.Error> ErrorReceived;
+        /// <summary>Roster entries changed after Hello (e.g. a track's measured body profile).</summary>
+        public event Action<Roster> RosterReceived;
 
         public ConnectionState State { get { return _client != null ? _client.State : ConnectionState.Idle; } }
         public string LastError { get { return _client != null ? _client.LastError : null; } }
@@ -143,6 +145,10 @@ namespace Courtside.Unity
                 case PayloadCase.Error:
                     Debug.LogWarning("Courtside server error " + e.Error.Code + " (" + e.Error.Field + "): " + e.Error.Message, this);
                     if (ErrorReceived != null) ErrorReceived(e.Error);
+                    break;
+                case PayloadCase.Roster:
+                    foreach (PlayerProfile p in e.Roster.Players) Roster[(int)p.PlayerId] = p;
+                    if (RosterReceived != null) RosterReceived(e.Roster);
                     break;
                 case PayloadCase.Pong:
                     _buffer.Clock.AddRoundTrip(e.Pong.ClientTimeUs, e.Pong.ServerReceiveTimeUs, e.SendTimeUs, r.ClientRecvUs);

@@ -33,6 +33,16 @@ namespace Courtside.Unity
         private Transform _centre;
         private TextMesh _number;
         private AvatarConfig _config;
+        private Transform _body;
+
+        /// <summary>A newer roster entry: re-scale a humanoid to its height (team, colour and number stay).</summary>
+        public void SetProfile(PlayerProfile profile)
+        {
+            Profile = profile;
+            if (_retargeter == null || _body == null || profile == null || !_config.scaleToProfileHeight) return;
+            _scale = _retargeter.ScaleFor(profile.HeightM);
+            _body.localScale = Vector3.one * _scale;
+        }
 
         public void Init(int id, PlayerProfile profile, GameObject prefab, Material material, Color colour, AvatarConfig config)
         {
@@ -54,6 +64,7 @@ namespace Courtside.Unity
         private void TryHumanoid(GameObject prefab, Color colour)
         {
             GameObject body = Instantiate(prefab, transform);
+            _body = body.transform;
             body.transform.localPosition = Vector3.zero;
             body.transform.localRotation = Quaternion.identity;
             body.transform.localScale = Vector3.one;

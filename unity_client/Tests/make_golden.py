@@ -91,6 +91,12 @@ class _Profile:
         self.shoe_bgr, self.shorts_bgr = (240, 240, 240), kit
 
 
+class _Measured:  # a perception.pose.profile.BodyProfileEstimate-like measured profile
+    def __init__(self, track_id, height, bones, confidence, frames):
+        self.track_id, self.height_m, self.bone_lengths_m = track_id, height, bones
+        self.confidence, self.frames = confidence, frames
+
+
 def _poses_and_tracks():
     rng = np.random.default_rng(8)
     # a standing body-15 pose (court frame, facing +x), metres, relative to the ground point
@@ -143,6 +149,8 @@ def messages() -> dict[str, tuple[object, int]]:
         "event": (event, T0),
         "error": (codec.make_error(pb.ERROR_CODE_NOT_REPLAY, "seek on a live stream", field="seek", fatal=False), 0),
         "pong": (pb.Pong(client_time_us=987_654_321, server_receive_time_us=SEND - 1000, nonce=17), 0),
+        "roster": (pb.Roster(players=codec.encode_measured_profiles([_Measured(
+            12, 1.915, [0.52, 0.21, 0.19, 0.18, 0.3, 0.27, 0.3, 0.27, 0.45, 0.43, 0.45, 0.43, 0.1, 0.1], 0.85, 57)])), T0),
         "subscribe": (pb.Subscribe(channels=[pb.CHANNEL_FRAMES, pb.CHANNEL_EVENTS], player_ids=[3, 7], max_rate_hz=5.0,
                                    token="secret", joints_off=True), 0),
         "ping": (pb.Ping(client_time_us=987_654_321, nonce=17), 0),

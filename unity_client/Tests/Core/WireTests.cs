@@ -108,6 +108,7 @@ namespace Courtside.Core.Tests
         [Test] public static void Event() { CheckGolden("event", PayloadCase.Event); }
         [Test] public static void Error() { CheckGolden("error", PayloadCase.Error); }
         [Test] public static void Pong() { CheckGolden("pong", PayloadCase.Pong); }
+        [Test] public static void Roster() { CheckGolden("roster", PayloadCase.Roster); }
         [Test] public static void Subscribe() { CheckGolden("subscribe", PayloadCase.Subscribe); }
         [Test] public static void Ping() { CheckGolden("ping", PayloadCase.Ping); }
         [Test] public static void Seek() { CheckGolden("seek", PayloadCase.Seek); }
@@ -116,7 +117,7 @@ namespace Courtside.Core.Tests
         public static void EveryGoldenFileIsCovered()
         {
             var names = Directory.GetFiles(TestRunner.GoldenDir, "*.bin").Select(Path.GetFileNameWithoutExtension).ToList();
-            var covered = new[] { "hello", "snapshot", "frame", "frame_empty", "stats", "event", "error", "pong", "subscribe", "ping", "seek" };
+            var covered = new[] { "hello", "snapshot", "frame", "frame_empty", "stats", "event", "error", "pong", "roster", "subscribe", "ping", "seek" };
             var uncovered = names.Except(covered).ToList();
             Assert.True(uncovered.Count == 0, "golden files without a test: " + string.Join(", ", uncovered));
             // every Envelope payload case has a golden file

@@ -12,7 +12,7 @@ namespace Courtside.Core.Wire
     public static class Codec
     {
         /// <summary>The schema version this reader was written for (SCHEMA_VERSION_CURRENT).</summary>
-        public const uint SchemaVersion = 1;
+        public const uint SchemaVersion = 2;
 
         /// <summary>Decode one WebSocket binary message.</summary>
         /// <exception cref="WireFormatException">malformed bytes or no payload</exception>
@@ -38,6 +38,7 @@ namespace Courtside.Core.Wire
                     case 14: SetPayload(e, PayloadCase.Event); e.Event = ReadEvent(r.ReadMessage("envelope.event")); break;
                     case 15: SetPayload(e, PayloadCase.Error); e.Error = ReadError(r.ReadMessage("envelope.error")); break;
                     case 16: SetPayload(e, PayloadCase.Pong); e.Pong = ReadPong(r.ReadMessage("envelope.pong")); break;
+                    case 17: SetPayload(e, PayloadCase.Roster); e.Roster = ReadRoster(r.ReadMessage("envelope.roster")); break;
                     case 20: SetPayload(e, PayloadCase.Subscribe); e.Subscribe = ReadSubscribe(r.ReadMessage("envelope.subscribe")); break;
                     case 21: SetPayload(e, PayloadCase.Ping); e.Ping = ReadPing(r.ReadMessage("envelope.ping")); break;
                     case 22: SetPayload(e, PayloadCase.Seek); e.Seek = ReadSeek(r.ReadMessage("envelope.seek")); break;
@@ -53,7 +54,7 @@ namespace Courtside.Core.Wire
         {
             e.Payload = c;
             e.Hello = null; e.Snapshot = null; e.Frame = null; e.Stats = null; e.Event = null;
-            e.Error = null; e.Pong = null; e.Subscribe = null; e.Ping = null; e.Seek = null;
+            e.Error = null; e.Pong = null; e.Roster = null; e.Subscribe = null; e.Ping = null; e.Seek = null;
         }
 
         public static Hello ReadHello(WireReader r)
@@ -176,6 +177,23 @@ namespace Courtside.Core.Wire
                     case 9: m.ShoeRgb = r.ReadUInt32(); break;
                     case 10: m.KitRgb = r.ReadUInt32(); break;
                     case 11: m.ShortsRgb = r.ReadUInt32(); break;
+                    case 12: r.ReadFloats(m.BoneLengthM); break;
+                    case 13: m.ProfileConfidence = r.ReadFloat(); break;
+                    case 14: m.ProfileFrames = r.ReadUInt32(); break;
+                    default: r.Skip(); break;
+                }
+            }
+            return m;
+        }
+
+        public static Roster ReadRoster(WireReader r)
+        {
+            var m = new Roster();
+            while (r.Next())
+            {
+                switch (r.FieldNumber)
+                {
+                    case 1: m.Players.Add(ReadProfile(r.ReadMessage(r.Path + ".players[" + m.Players.Count + "]"))); break;
                     default: r.Skip(); break;
                 }
             }

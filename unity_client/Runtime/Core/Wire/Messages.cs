@@ -8,7 +8,7 @@ namespace Courtside.Core.Wire
     /// <summary>Which payload an Envelope carries (the .proto's oneof field numbers).</summary>
     public enum PayloadCase
     {
-        None = 0, Hello = 10, Snapshot = 11, Frame = 12, Stats = 13, Event = 14, Error = 15, Pong = 16,
+        None = 0, Hello = 10, Snapshot = 11, Frame = 12, Stats = 13, Event = 14, Error = 15, Pong = 16, Roster = 17,
         Subscribe = 20, Ping = 21, Seek = 22,
     }
 
@@ -31,6 +31,7 @@ namespace Courtside.Core.Wire
         public Event Event;
         public Error Error;
         public Pong Pong;
+        public Roster Roster;
         public Subscribe Subscribe;
         public Ping Ping;
         public Seek Seek;
@@ -103,6 +104,17 @@ namespace Courtside.Core.Wire
         public float HeightM;
         public float Build;
         public uint SkinRgb, HairRgb, ShoeRgb, KitRgb, ShortsRgb;
+        /// <summary>Measured bone lengths (m), one per Hello skeleton bone; empty for a declared entry.</summary>
+        public readonly List<float> BoneLengthM = new List<float>();
+        /// <summary>0 = declared (not measured); else how sure the measured height / bones are, in [0, 1].</summary>
+        public float ProfileConfidence;
+        public uint ProfileFrames;
+    }
+
+    /// <summary>Roster entries that changed since Hello (e.g. a track's measured body profile).</summary>
+    public sealed class Roster
+    {
+        public readonly List<PlayerProfile> Players = new List<PlayerProfile>();
     }
 
     public sealed class Snapshot
