@@ -135,6 +135,9 @@ class Detections:
     valid2d: np.ndarray | None = None  # (N, C) bool: the view sees this player unhidden
     features: np.ndarray | None = None  # (N, C, D) float32 appearance features per view (optional)
     points: list[np.ndarray] | None = None  # per detection (Ni, 4) court-frame points (optional)
+    # (M, 7) boxes of people just off the court (the geometric detector's outer band): never players; the
+    # tracker only uses them to keep following a confirmed player who walks off. None = not reported.
+    outside_boxes: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.boxes.shape[0])
@@ -155,7 +158,7 @@ class TrackStatus(enum.IntEnum):
     CONFIRMED = 1
     LOST = 2
     REGAINED = 3
-    LEFT = 4  # seen leaving the field; kept for regain across the same edge
+    LEFT = 4  # off the field: followed there (time_since_update 0) or kept for regain across its edge
 
 
 @dataclass

@@ -22,6 +22,10 @@ class GeometricConfig:
     margin_m: float = 1.0
     roi: str = "auto"
     roi_pad_m: float = 0.6  # extra band clustered beyond the margin, so a body on the edge is judged whole
+    # outer band: people whose centre is beyond the margin but within this of the court are reported
+    # separately in Detections.outside_boxes (never as players; the tracker only follows a player who
+    # leaves with them). 0 or <= margin_m: no outer band.
+    outer_margin_m: float = 4.0
     z_max_m: float = 2.85  # points higher than this above the floor are dropped (backboards, rims)
     # floor: robust plane fit z = a x + b y + c
     floor_band_m: float = 0.25  # initial band around the floor mode used for the fit

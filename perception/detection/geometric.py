@@ -10,7 +10,9 @@ Steps per frame (``GeometricDetector.step``):
 4. per person: yaw from the PCA of its BEV points, length/width from the extents along those axes, the
    centre at the middle of the extents, height from its lowest point (the floor when it stands) to its
    highest; reject what is not a person (too few points, too low, too thin and tall = a pole, too wide)
-   and everything whose centre is outside the court + margin (spectators, other courts);
+   and everything whose centre is outside the court + margin (spectators, other courts); people in the
+   outer band (court + margin .. court + ``outer_margin_m``) go to ``Detections.outside_boxes`` instead
+   (never players: the tracker uses them only to follow a player who walks off the court);
 5. per camera, the projected 2D box and a validity flag (`perception.detection.views`).
 """
 
@@ -131,8 +133,9 @@ class GeometricDetector:
         keep = (h > cfg.floor_clear_m) & (h < cfg.z_max_m)
         use_court = self._use_court(floor)
         if use_court:
-            lim_x = self.court.half_length + cfg.margin_m + cfg.roi_pad_m
-            lim_y = self.court.half_width + cfg.margin_m + cfg.roi_pad_m
+            reach = max(cfg.margin_m, cfg.outer_margin_m)
+            lim_x = self.court.half_length + reach + cfg.roi_pad_m
+            lim_y = self.court.half_width + reach + cfg.roi_pad_m
             keep &= (np.abs(xyz[:, 0]) <= lim_x) & (np.abs(xyz[:, 1]) <= lim_y)
             for px, py, _z0, _z1, pr in self.court.posts:
                 keep &= (xyz[:, 0] - px) ** 2 + (xyz[:, 1] - py) ** 2 > (pr + cfg.post_clear_m) ** 2
@@ -150,8 +153,12 @@ class GeometricDetector:
         seg = segment_people(xy, ph, grid, cfg)
         self.last_n_components = seg.n_components
         boxes, scores, members = self._boxes(xy, ph, floor, seg.person, len(seg.peaks))
+        outside = np.zeros((0, 7))
         if use_court and len(boxes):
             inside = self.court.contains(boxes[:, :2], margin=cfg.margin_m)
+            if cfg.outer_margin_m > cfg.margin_m:
+                band = ~inside & self.court.contains(boxes[:, :2], margin=cfg.outer_margin_m)
+                outside = boxes[band][np.argsort(-scores[band], kind="stable")]
             boxes, scores = boxes[inside], scores[inside]
             members = [m for m, ok in zip(members, inside, strict=True) if ok]
         order = np.argsort(-scores, kind="stable")
@@ -159,7 +166,8 @@ class GeometricDetector:
         members = [members[i] for i in order]
         boxes2d, valid = project_boxes(boxes, cameras, cfg.occlusion_iou, cfg.occlusion_measure)
         det = Detections(frame.frame_id, frame.t_capture_us, boxes, scores,
-                         camera_ids=tuple(c.camera_id for c in cameras), boxes2d=boxes2d, valid2d=valid)
+                         camera_ids=tuple(c.camera_id for c in cameras), boxes2d=boxes2d, valid2d=valid,
+                         outside_boxes=outside)
         if cfg.keep_points:
             det.points = [pts[m] for m in members]
         return det
@@ -170,6 +178,7 @@ class GeometricDetector:
         det.camera_ids = tuple(c.camera_id for c in cameras)
         det.boxes2d = np.zeros((0, len(cameras), 4))
         det.valid2d = np.zeros((0, len(cameras)), bool)
+        det.outside_boxes = np.zeros((0, 7))
         if self.cfg.keep_points:
             det.points = []
         return det

@@ -39,7 +39,8 @@ from perception.tracking.config import TrackingConfig
 from perception.tracking.tracker import Tracker
 from perception.types import Detections, GroundTruth, Rig
 
-__all__ = ["SequenceRun", "load_source", "cached_source", "reencode", "make_encoder", "track_sequence", "score_rows", "gt_detections"]
+__all__ = ["SequenceRun", "load_source", "cached_source", "reencode", "make_encoder", "track_sequence", "score_rows", "gt_detections",
+           "spectator_track_ids"]
 
 
 @dataclass
@@ -56,6 +57,7 @@ class SequenceRun:
     crop_ms: float = 0.0  # mean cropping time per frame
     encoder: str = "none"  # the encoder of the features in ``detections``
     crops: list[list[tuple[int, int, np.ndarray]]] = field(default_factory=list)  # per frame (det, view, crop)
+    spectator_xy: np.ndarray | None = None  # (S, 2) where the simulator's spectators stand (they stand still)
 
 
 def gt_detections(gt: GroundTruth, rng: np.random.Generator, noise_m: float, miss: float,
@@ -106,8 +108,9 @@ def reencode(run: SequenceRun, encoder_name: str) -> SequenceRun:
 
 def load_source(source: str, detector: str = "gt", encoder: str = "histogram", gt_noise_m: float = 0.05,
                 gt_miss: float = 0.02, seed: int = 0, progress: Callable[[str], None] | None = None,
-                limit: int | None = None, image_scale: float = 0.25) -> SequenceRun:
-    """Read / simulate one sequence, detect and encode appearance (``image_scale``: simulator images).
+                limit: int | None = None, image_scale: float = 0.25, spectators: int = 0) -> SequenceRun:
+    """Read / simulate one sequence, detect and encode appearance (``image_scale``: simulator images;
+    ``spectators``: people the simulator stands outside the court margin, never players).
 
     Raises:
         DataSourceError: for an unknown or unreadable source or a sequence without ground truth.
@@ -140,16 +143,19 @@ def load_source(source: str, detector: str = "gt", encoder: str = "histogram", g
         except (IndexError, ValueError):
             raise DataSourceError(source, "expected sim:RIG:PLAYERS:MOTION:SECONDS:SEED") from None
         sim = Simulator(SimConfig(rig=rig_name, players=players, seconds=seconds, seed=sim_seed, motion=motion,
-                                  image_scale=image_scale, render_images=encoder != "none", pose2d=False))
+                                  image_scale=image_scale, render_images=encoder != "none", pose2d=False,
+                                  spectators=spectators))
         frames = sim.frames()
         rig, court_name = sim.rig, sim.court.name
+        spectator_xy = np.asarray(sim.spectator_xy, dtype=np.float64).reshape(-1, 2)
     else:
         from perception.io.dataset import open_dataset
 
         ds = open_dataset(source)
         frames = ds.iter_frames()
         rig, court_name = ds.rig, ds.rig.court
-    run = SequenceRun(source, court_name, rig)
+        spectator_xy = None
+    run = SequenceRun(source, court_name, rig, spectator_xy=spectator_xy)
     det_obj = None
     if detector != "gt":
         from perception.detection import detector as detmod
@@ -191,12 +197,13 @@ def load_source(source: str, detector: str = "gt", encoder: str = "histogram", g
 def cached_source(cache_dir: str | None, source: str, detector: str = "gt", encoder: str = "histogram",
                   gt_noise_m: float = 0.05, gt_miss: float = 0.02, seed: int = 0,
                   progress: Callable[[str], None] | None = None, limit: int | None = None,
-                  image_scale: float = 0.25) -> SequenceRun:
+                  image_scale: float = 0.25, spectators: int = 0) -> SequenceRun:
     """``load_source`` through an on-disk cache (a pickle per source and settings) when ``cache_dir`` is set."""
     if not cache_dir:
-        return load_source(source, detector, encoder, gt_noise_m, gt_miss, seed, progress, limit, image_scale)
-    key = hashlib.sha1(repr((source, detector, gt_noise_m, gt_miss, seed, limit, image_scale)).encode()
-                       ).hexdigest()[:16]
+        return load_source(source, detector, encoder, gt_noise_m, gt_miss, seed, progress, limit, image_scale,
+                           spectators)
+    settings = (source, detector, gt_noise_m, gt_miss, seed, limit, image_scale) + ((spectators,) if spectators else ())
+    key = hashlib.sha1(repr(settings).encode()).hexdigest()[:16]
     path = Path(cache_dir) / f"{key}.pkl"
     if path.exists():
         with open(path, "rb") as fh:
@@ -206,7 +213,8 @@ def cached_source(cache_dir: str | None, source: str, detector: str = "gt", enco
         if run.encoder == encoder or not any(run.crops):
             return run
         return reencode(run, encoder)
-    run = load_source(source, detector, encoder, gt_noise_m, gt_miss, seed, progress, limit, image_scale)
+    run = load_source(source, detector, encoder, gt_noise_m, gt_miss, seed, progress, limit, image_scale,
+                      spectators)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     with open(tmp, "wb") as fh:
@@ -232,12 +240,15 @@ def score_rows(runs: Sequence[SequenceRun], methods: dict[str, Callable[[Sequenc
     player-frames, regain statistics and ms per frame."""
     rows = []
     for name, fn in methods.items():
-        seq_d, seq_i, exits, kept, ms, frames = [], [], 0, 0, 0.0, 0
+        seq_d, seq_i, exits, kept, ms, frames, spectator_ids = [], [], 0, 0, 0.0, 0, 0
         for run in runs:
             outs, step_ms = fn(run)
             seq_d.append(tracking_sequence(run.name, run.gts, outs, "distance"))
             seq_i.append(tracking_sequence(run.name, run.gts, outs, "iou3d"))
             st = regain_statistics(run.gts, outs)
+            spec = getattr(run, "spectator_xy", None)
+            if spec is not None and len(spec):
+                spectator_ids += spectator_track_ids(outs, spec)
             exits += st.exits
             kept += st.kept
             ms += step_ms * len(run.gts)
@@ -253,10 +264,26 @@ def score_rows(runs: Sequence[SequenceRun], methods: dict[str, Callable[[Sequenc
         row["exits_kept"] = kept
         row["exits_kept_pct"] = round(100.0 * kept / exits, 1) if exits else None
         row["ms_per_frame"] = round(ms / max(frames, 1), 4)
+        row["spectator_ids"] = spectator_ids
         rows.append(row)
         if progress:
             progress(f"{name}: HOTA {d['HOTA']:.1f} AssA {d['AssA']:.1f} IDSW {d['IDSW']}")
     return rows
+
+
+def spectator_track_ids(outputs: Sequence[OutputFrame], spectator_xy: np.ndarray, radius_m: float = 0.5,
+                        min_frames: int = 5) -> int:
+    """How many reported track ids stood on a spectator (within ``radius_m`` of one) for at least
+    ``min_frames`` frames: spectators must never get an id."""
+    spec = np.asarray(spectator_xy, dtype=np.float64).reshape(-1, 2)
+    counts: dict[int, int] = {}
+    for out in outputs:
+        if not len(out.ids) or not len(spec):
+            continue
+        d = np.hypot(out.boxes[:, None, 0] - spec[None, :, 0], out.boxes[:, None, 1] - spec[None, :, 1])
+        for tid in out.ids[d.min(axis=1) <= radius_m]:
+            counts[int(tid)] = counts.get(int(tid), 0) + 1
+    return sum(1 for n in counts.values() if n >= min_frames)
 
 
 def stderr_progress(msg: str) -> None:

@@ -19,7 +19,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 from perception.tracking.benchmark import cached_source, score_rows, stderr_progress, track_sequence  # noqa: E402
-from perception.tracking.config import ABLATIONS, TrackingConfig, ablation_config  # noqa: E402
+from perception.tracking.config import ABLATIONS, EXTRA_ABLATIONS, TrackingConfig, ablation_config  # noqa: E402
 
 __all__ = ["add_arguments", "run"]
 
@@ -30,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--detector", default="gt", choices=("gt", "geometric", "bev"),
                         help="where the boxes come from (gt = ground truth + noise/misses; default gt)")
     parser.add_argument("--ablation", default="full",
-                        help=f"'all' or a comma list of {', '.join(ABLATIONS)} (default full)")
+                        help=f"a comma list of {', '.join(ABLATIONS)} ('all': these, the paper's Table 1) and of the "
+                        f"extra rows {', '.join(EXTRA_ABLATIONS)} (default full)")
     parser.add_argument("--encoder", default="histogram", choices=("histogram", "cnn", "none"),
                         help="appearance encoder on the camera crops (default histogram)")
     parser.add_argument("--motion", default=None, choices=("cv", "ca"), help="override the Kalman motion model")
@@ -40,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--limit", type=int, default=None, help="at most this many frames per source")
     parser.add_argument("--seed", type=int, default=0, help="seed of the gt detector's noise")
     parser.add_argument("--image-scale", type=float, default=0.25, help="simulator image scale (default 0.25)")
+    parser.add_argument("--spectators", type=int, default=0,
+                        help="sim: sources: people standing outside the court margin (never players; default 0)")
     parser.add_argument("--cache", default=None, metavar="DIR",
                         help="keep each prepared source (detections, features, ground truth) here and reuse it")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -53,7 +56,11 @@ def _ours(run, config):
 def run(args: argparse.Namespace) -> int:
     from perception.errors import ConfigError
 
-    names = list(ABLATIONS) if args.ablation == "all" else [a.strip() for a in args.ablation.split(",") if a.strip()]
+    names: list[str] = []
+    for a in (a.strip() for a in args.ablation.split(",")):
+        for n in (list(ABLATIONS) if a == "all" else [a] if a else []):
+            if n not in names:
+                names.append(n)
     base = TrackingConfig()
     if args.motion:
         base.motion = args.motion
@@ -67,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     for src in args.sources:
         stderr_progress(f"loading {src} (detector {args.detector}) ...")
         runs.append(cached_source(args.cache, src, args.detector, args.encoder, args.gt_noise_m, args.gt_miss,
-                                  args.seed, stderr_progress, args.limit, args.image_scale))
+                                  args.seed, stderr_progress, args.limit, args.image_scale, args.spectators))
     methods = {n: functools.partial(_ours, config=cfg) for n, cfg in configs.items()}
     if "ab3dmot" in peers:
         from perception.tracking.peers.ab3dmot import run_ab3dmot

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from perception.errors import ConfigError
 
-__all__ = ["TrackingConfig", "ABLATIONS", "ablation_config"]
+__all__ = ["TrackingConfig", "ABLATIONS", "EXTRA_ABLATIONS", "ablation_config"]
 
 
 @dataclass
@@ -22,6 +22,7 @@ class TrackingConfig:
     affinity: str = "2d+3d"  # "3d" (DIoU only) | "2d" (appearance only) | "2d+3d" (alpha-fused)
     regain: bool = True  # keep lost tracks and regain them from unmatched detections
     regain_geometry: bool = True  # the regain module's edge / local-radius / player-count constraints
+    follow_outside: bool = True  # follow a confirmed player off the court with Detections.outside_boxes
     # --- association --------------------------------------------------------------------------
     alpha: float = 0.5  # S = alpha * S_ge + (1 - alpha) * S_ap
     match_threshold: float = 0.35  # minimum DIoU of a match (appearance-only: minimum S_ap)
@@ -55,6 +56,8 @@ class TrackingConfig:
     entry_margin_m: float = 2.0  # a detection within this of an edge (or outside) may enter across it
     exit_radius_m: float = 6.0  # > 0: a left track may also come back across another edge this near its exit
     exit_radius_growth_mps: float = 1.0  # ... that radius grows by this per second out (capped at regain_radius_max_m)
+    follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
+    follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
     count_radius_m: float = 2.5  # area for the player-count consistency check
     interpolate_gaps: bool = True  # fill the frames of a regained in-field gap by linear interpolation
     interpolate_max_s: float = 1.5  # ... when the gap is at most this long
@@ -81,10 +84,10 @@ class TrackingConfig:
         for name in ("bank_size", "bank_frames", "top_k", "birth_hits"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
-        for name in ("exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m"):
+        for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
-        for name in ("gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):
+        for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"tracking.{name}", f"must be > 0, got {getattr(self, name)}")
         return self
@@ -92,11 +95,17 @@ class TrackingConfig:
 
 # The paper's Table 1 rows, in order.
 ABLATIONS: dict[str, dict] = {
-    "3d": {"affinity": "3d", "regain": False, "regain_geometry": False, "encoder": "none"},
-    "2d": {"affinity": "2d", "regain": False, "regain_geometry": False},
-    "2d+3d": {"affinity": "2d+3d", "regain": False, "regain_geometry": False},
-    "2d+3d+regain": {"affinity": "2d+3d", "regain": True, "regain_geometry": False},
-    "full": {"affinity": "2d+3d", "regain": True, "regain_geometry": True},
+    "3d": {"affinity": "3d", "regain": False, "regain_geometry": False, "encoder": "none", "follow_outside": False},
+    "2d": {"affinity": "2d", "regain": False, "regain_geometry": False, "follow_outside": False},
+    "2d+3d": {"affinity": "2d+3d", "regain": False, "regain_geometry": False, "follow_outside": False},
+    "2d+3d+regain": {"affinity": "2d+3d", "regain": True, "regain_geometry": False, "follow_outside": False},
+    "full": {"affinity": "2d+3d", "regain": True, "regain_geometry": True, "follow_outside": True},
+}
+# Extra rows (not in Table 1; run with --ablation NAME): what following players off the court with the
+# detector's outer band adds on its own, and the full method without it (session-1 behaviour).
+EXTRA_ABLATIONS: dict[str, dict] = {
+    "3d+follow": {**ABLATIONS["3d"], "follow_outside": True},
+    "full-nofollow": {**ABLATIONS["full"], "follow_outside": False},
 }
 
 
@@ -106,7 +115,8 @@ def ablation_config(name: str, base: TrackingConfig | None = None) -> TrackingCo
     Raises:
         ConfigError: for an unknown ablation name.
     """
-    if name not in ABLATIONS:
-        raise ConfigError("ablation", f"unknown ablation '{name}'; known: {', '.join(ABLATIONS)}")
+    rows = {**ABLATIONS, **EXTRA_ABLATIONS}
+    if name not in rows:
+        raise ConfigError("ablation", f"unknown ablation '{name}'; known: {', '.join(rows)}")
     base = base or TrackingConfig()
-    return dataclasses.replace(base, **ABLATIONS[name]).validate()
+    return dataclasses.replace(base, **rows[name]).validate()

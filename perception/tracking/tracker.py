@@ -12,8 +12,12 @@ Per frame:
 3. **associate** detections with tentative / confirmed / recently lost tracks: ``S = alpha S_ge +
    (1 - alpha) S_ap`` inside the BEV gate, Hungarian assignment (``scipy.optimize.linear_sum_assignment``),
    matches below ``match_threshold`` rejected;
-4. **update** matched tracks (filter, box size, memory bank); unmatched confirmed tracks become LOST, or
-   LEFT when last seen leaving the field;
+4. **update** matched tracks (filter, box size, memory bank); **follow off the court**: a confirmed track
+   left unmatched that is near one of the detector's outer-band boxes (``Detections.outside_boxes``,
+   people just beyond the court margin) within ``follow_gate_m`` of its prediction is updated with it and
+   becomes LEFT with ``time_since_update`` 0 (off the court, still followed; band boxes never start a
+   track, so spectators never get an id); the other unmatched confirmed tracks become LOST, or LEFT when
+   last seen leaving the field;
 5. **regain** (``perception.tracking.regain``): unmatched detections and young tracks are scored against the
    lost / left tracks; above ``regain_threshold`` they take the old id and the in-field gap is interpolated;
 6. **birth** new tentative tracks (confirmed after ``birth_hits`` matches), **prune** dead ones.
@@ -72,6 +76,7 @@ class _Trk:
     neighbours: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     regained: bool = False  # ever regained or absorbed (not eligible as a "young" track)
     det_index: int = -1
+    outside: bool = False  # followed off the court with the outer-band boxes (status LEFT)
 
     def box(self) -> np.ndarray:
         return np.array([self.x[0], self.x[1], self.x[2], *self.size])
@@ -224,7 +229,7 @@ class Tracker:
             Xp, Pp = model.predict(X, P)
             for k, t in enumerate(trks):
                 t.age += 1
-                if t.status == TrackStatus.LEFT or t.misses * dt >= c.predict_lost_s:
+                if (t.status == TrackStatus.LEFT and not t.outside) or t.misses * dt >= c.predict_lost_s:
                     t.x[3:] = 0.0  # stays where it was
                     t.P = Pp[k]
                 else:
@@ -233,7 +238,8 @@ class Tracker:
 
         # 2.-3. associate with live and recently lost tracks
         pool = [k for k, t in enumerate(trks) if t.status in _ALIVE or
-                (t.status == TrackStatus.LOST and t.misses <= _RECENT_MISSES)]
+                (t.status == TrackStatus.LOST and t.misses <= _RECENT_MISSES) or
+                (t.outside and t.misses * dt <= c.follow_lost_s)]
         n = len(boxes)
         matched_det = np.zeros(n, dtype=bool)
         matches: list[tuple[int, int]] = []
@@ -269,12 +275,21 @@ class Tracker:
                 self._absorb_detection(t, xu, pu, boxes[r], scores[r], fid, int(det_idx[r]),
                                        None if feats is None else feats[r][fvalid[r]])
         matched_trk = {k for _, k in matches}
+        band = detections.outside_boxes
+        if c.follow_outside and band is not None and len(band):
+            band = np.asarray(band, dtype=np.float64)
+            if band.ndim != 2 or band.shape[1] != 7 or not np.all(np.isfinite(band)):
+                raise PipelineError("tracking", f"frame {fid}: outside boxes must be finite (M, 7), "
+                                    f"got shape {band.shape}")
+            matched_trk |= self._follow_outside(band, matched_trk, model, fid, dt)
         confirmed_xy = np.array([trks[k].x[:2] for k in matched_trk
                                  if trks[k].status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED)]).reshape(-1, 2)
         for k, t in enumerate(trks):
             if k in matched_trk:
                 continue
             t.misses += 1
+            if t.outside and t.misses * dt > c.follow_lost_s:
+                t.outside = False  # no longer followed: an ordinary left track, waiting where it was last seen
             if t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED):
                 t.status = TrackStatus.LOST
                 t.exit_edge = self._leaving(t)
@@ -338,10 +353,55 @@ class Tracker:
         elif t.status in (TrackStatus.LOST, TrackStatus.LEFT, TrackStatus.REGAINED):
             t.status = TrackStatus.CONFIRMED
         t.exit_edge = -1
+        t.outside = False
         if feats is not None and len(feats):
             if t.bank.features.shape[1] != feats.shape[1]:
                 t.bank = FeatureBank(self.config.bank_size, feats.shape[1], self.config.bank_frames)
             t.bank.add(feats, fid)
+
+    def _follow_outside(self, band: np.ndarray, matched: set[int], model: KalmanModel, fid: int,
+                        dt: float) -> set[int]:
+        """Match unmatched confirmed (or just followed) tracks to the outer-band boxes (BEV distance to the
+        prediction within ``follow_gate_m``, Hungarian) and update them as followed off the court.
+
+        Returns:
+            the indices (into the track list) of the tracks that followed a band box this frame.
+        """
+        c = self.config
+        trks = self._tracks
+        cand = [k for k, t in enumerate(trks) if k not in matched and (
+                (t.outside and t.misses * dt <= c.follow_lost_s) or (t.misses <= _RECENT_MISSES and (
+                    t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED) or
+                    (t.status in (TrackStatus.LOST, TrackStatus.LEFT) and t.hits >= c.birth_hits))))]
+        if not cand:
+            return set()
+        xy = np.array([trks[k].x[:2] for k in cand])
+        d = np.hypot(xy[:, None, 0] - band[None, :, 0], xy[:, None, 1] - band[None, :, 1])
+        gate = np.array([c.follow_gate_m + c.gate_growth_mps * (trks[k].misses + 1) * dt for k in cand])
+        cost = np.where(d <= gate[:, None], d, 1e6)
+        rows, cols = linear_sum_assignment(cost)
+        pairs = [(cand[r], q) for r, q in zip(rows, cols, strict=True) if cost[r, q] < 1e5]
+        if not pairs:
+            return set()
+        X = np.array([trks[k].x for k, _ in pairs])
+        P = np.array([trks[k].P for k, _ in pairs])
+        Xu, Pu = model.update(X, P, band[[q for _, q in pairs], :3])
+        done = set()
+        for (k, q), xu, pu in zip(pairs, Xu, Pu, strict=True):
+            t = trks[k]
+            box = band[q]
+            t.x, t.P = xu, pu
+            t.size = np.array([0.7 * t.size[0] + 0.3 * box[3], 0.7 * t.size[1] + 0.3 * box[4],
+                               0.7 * t.size[2] + 0.3 * box[5], t.size[3]])
+            t.misses = 0
+            t.last_box = np.array(box, dtype=np.float64)
+            t.last_frame = fid
+            t.det_index = -1
+            t.status = TrackStatus.LEFT
+            t.outside = True
+            t.exit_edge = int(self.court.nearest_edge(box[None, :2])[0])
+            done.add(k)
+        return done
 
     def _banks(self, tracks: list[_Trk], fid: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
         k = self.config.bank_size

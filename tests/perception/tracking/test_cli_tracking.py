@@ -24,6 +24,12 @@ def test_eval_tracking_json_on_a_simulated_scene(capsys):
     assert rows["full"]["AssA"] >= rows["3d"]["AssA"] - 1e-9
 
 
+def test_eval_tracking_all_plus_extra_rows(capsys):
+    assert main(["eval", "tracking", "scene:4:3:2", "--ablation", "all,full-nofollow,full", "--json"]) == 0
+    rows = [r["method"] for r in json.loads(capsys.readouterr().out)["rows"]]
+    assert rows == ["3d", "2d", "2d+3d", "2d+3d+regain", "full", "full-nofollow"]
+
+
 def test_eval_tracking_bad_source_and_ablation(capsys):
     assert main(["eval", "tracking", "scene:x"]) == 1
     assert "scene:PLAYERS" in capsys.readouterr().err
