@@ -78,8 +78,12 @@ class BevConfig:
     image_width: tuple[int, ...] = (16, 24, 32, 48)  # ResNet-18-style stage widths (small config)
     image_size: tuple[int, int] = (96, 72)  # (W, H) the views are resized to before the CNN
     max_views: int = 4
-    score_threshold: float = 0.3  # tuned on the training split's validation frames (best F1)
-    nms_radius_m: float = 0.35
+    # score targets: 0 = binary discs (session 1's checkpoint); > 0 = a CenterNet Gaussian heat map of this
+    # width (m) with the penalty-reduced focal loss (only training reads it; decoding is the same)
+    heatmap_sigma_m: float = 0.1
+    # both tuned on the training runs' validation frames (best F1; docs/bench/detection.md)
+    score_threshold: float = 0.35
+    nms_radius_m: float = 0.25
 
 
 @dataclass
@@ -97,6 +101,8 @@ class BevTrainConfig:
     focal_gamma: float = 2.0
     box_weight: float = 1.0
     dir_weight: float = 0.2
+    # frames are drawn with probability ~ 1 + close_pair_weight x (players < 0.8 m from another); 0: shuffle
+    close_pair_weight: float = 0.0
 
 
 @dataclass

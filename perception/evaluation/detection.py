@@ -8,7 +8,9 @@ stepping far out) is *ignored*: a detection on it is neither a true nor a false 
 under the all-point interpolated precision/recall curve (VOC 2010+) over every frame's detections pooled.
 
 Close pairs: ground-truth players whose centre is less than ``close_m`` (0.8 m) from another's; their
-recall at 0.5 m is reported apart, since merged neighbours are the detector's hardest case.
+recall at 0.5 m is reported apart, since merged neighbours are the detector's hardest case. Each missed
+close-pair player is counted as ``merged`` when a detection within 0.5 m of it was matched to another
+player (one box for two), else ``none_near``.
 
 On a dataset without ground truth (the paper's BasketBall layout) only boxes per frame and speed are
 reported.
@@ -110,6 +112,7 @@ class DetectionReport:
     mean_center_error_m: float = float("nan")  # over the matches at 0.5 m
     close_pairs: int = 0
     close_pair_recall: float = float("nan")  # at 0.5 m
+    close_pair_misses: dict[str, int] = field(default_factory=dict)  # "merged" / "none_near" (see the module doc)
     fp_outside_court: int = 0  # unmatched (at 1.0 m) detections whose centre is outside the court lines
     boxes_on_spectators: int | None = None  # detections within 1 m of a known spectator (simulator runs)
     ms_per_frame: float = float("nan")  # mean detector time
@@ -141,6 +144,7 @@ class DetectionEvaluator:
         self.errors: list[float] = []
         self.close_total = 0
         self.close_hit = 0
+        self.close_merged = 0
         self.fp_outside = 0
         self.on_spectators: int | None = None
         self.ms: list[float] = []
@@ -178,6 +182,11 @@ class DetectionEvaluator:
                     close = (gd.min(axis=1) < self.close_m) & ~ignore
                     self.close_total += int(close.sum())
                     self.close_hit += int((gm[close] >= 0).sum())
+                    missed = np.flatnonzero(close & (gm < 0))
+                    if len(missed) and len(dxy):
+                        near = np.linalg.norm(dxy[:, None] - gxy[None, missed], axis=2) <= 0.5  # (N, missed)
+                        other = (dm >= 0)[:, None] & (dm[:, None] != missed[None, :])
+                        self.close_merged += int((near & other).any(axis=0).sum())
             if t == 1.0 and len(dxy):
                 outside = ~self.court.contains(dxy)
                 self.fp_outside += int(((dm == -1) & outside).sum())
@@ -210,6 +219,8 @@ class DetectionEvaluator:
         rep.mean_center_error_m = float(np.mean(self.errors)) if self.errors else float("nan")
         rep.close_pairs = self.close_total
         rep.close_pair_recall = self.close_hit / self.close_total if self.close_total else float("nan")
+        n_miss = self.close_total - self.close_hit
+        rep.close_pair_misses = {"merged": self.close_merged, "none_near": n_miss - self.close_merged}
         rep.fp_outside_court = self.fp_outside
         return rep
 
@@ -261,9 +272,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--margin", type=float, default=1.0, help="ground truth outside court + margin is "
                         "ignored (default 1.0 m)")
     parser.add_argument("--limit", type=int, default=None, help="at most this many frames per sequence")
+    parser.add_argument("--val-split", type=float, default=None, metavar="F", help="only the last fraction F of "
+                        "each directory's frames (0.15: the validation split of `courtside train detector`)")
     parser.add_argument("--sim-seeds", default="", help="evaluate in-memory simulator runs instead: "
                         "comma-separated seeds")
-    parser.add_argument("--sim-motion", default="procedural", help="motion spec of the simulator runs")
+    parser.add_argument("--sim-motion", default="procedural", help="motion spec of the simulator runs "
+                        "(e.g. hawkeye:FILE:fit: real motion fitted onto the rig's court)")
     parser.add_argument("--sim-seconds", type=float, default=10.0)
     parser.add_argument("--sim-players", type=int, default=10)
     parser.add_argument("--sim-spectators", type=int, default=4)
@@ -291,7 +305,22 @@ def _dir_runs(args):
 
     for d in args.dirs:
         ds = open_dataset(d)
-        yield d, ds.rig, get_court(ds.rig.court), ds.iter_frames(), None, ds
+        frames = ds.iter_frames() if not getattr(args, "val_split", None) else _tail_frames(ds, args.val_split)
+        yield d, ds.rig, get_court(ds.rig.court), frames, None, ds
+
+
+def _tail_frames(ds, fraction: float):
+    """The last ``fraction`` of a dataset's frames, split as `courtside train detector` splits them."""
+    if not 0 < fraction <= 1:
+        raise SensorFileError("--val-split", f"must be in (0, 1], got {fraction}")
+    n = len(ds)
+    n_val = max(1, int(round(n * fraction))) if n > 1 else n
+    for i in range(n - n_val, n):
+        try:
+            yield ds.frame(i), ds.ground_truth(i)
+        except SensorFileError as exc:  # counted as skipped by `run` (ds.errors)
+            log.warning("skipping frame %d of %s: %s", i, ds.root, exc)
+            ds.errors.append(exc)
 
 
 def run(args: argparse.Namespace) -> int:

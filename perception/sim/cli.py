@@ -49,7 +49,8 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
         "--motion",
         default="procedural",
         help="motion source: procedural | hawkeye:FILE | skillcorner:FILE | tracab:FILE | "
-        "metrica:FILE | csv:FILE (default procedural)",
+        "metrica:FILE | csv:FILE (default procedural); add :fit[=speed|froude|clock] to a recorded "
+        "football source to fit it onto the rig's court (e.g. hawkeye:FILE:fit with --rig basketball-4)",
     )
     parser.add_argument(
         "--image-scale",

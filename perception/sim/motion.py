@@ -5,7 +5,10 @@ A motion source knows its court, its roster (``PlayerInfo``) and answers ``state
 
 - ``procedural`` (default): a simulated game on the court (``perception.sim.procedural``);
 - ``hawkeye:<centroids>``, ``skillcorner:<file>``, ``tracab:<file>``, ``metrica:<file>``: real
-  recorded trajectories read through kloppy (``perception.sim.kloppy_source``);
+  recorded trajectories read through kloppy (``perception.sim.kloppy_source``), on their football pitch;
+- the same with a ``:fit`` or ``:fit=speed|froude|clock`` suffix (``hawkeye:<centroids>:fit``): fitted
+  onto the rig's court (default basketball) by a uniform scale, ``players`` of them kept apart
+  (``perception.sim.court_fit``);
 - ``csv:<file>``: columns ``t`` (s), ``player_id``, ``x``, ``y`` (court frame, metres), optional ``team``.
 
     src = load_motion("procedural", court="basketball", players=10, seconds=60, seed=7)
@@ -92,10 +95,11 @@ def load_motion(spec: str, *, court: str | None, players: int, seconds: float, s
     """Open a motion source from its spec string.
 
     Args:
-        spec: ``"procedural"``, ``"<provider>:<file>"`` with provider in ``PROVIDERS``, or ``"csv:<file>"``.
-        court: court name for the procedural and csv sources (None: basketball); a kloppy source always
-            uses its own pitch (``football``).
-        players: number of players of the procedural source (ignored by recorded sources).
+        spec: ``"procedural"``, ``"<provider>:<file>"`` with provider in ``PROVIDERS`` (optionally
+            ``":fit"`` / ``":fit=MODE"`` after the file), or ``"csv:<file>"``.
+        court: court name for the procedural and csv sources and the target of a fit (None: basketball);
+            a kloppy source without ``:fit`` always uses its own pitch (``football``).
+        players: number of players of the procedural source and of a fit (ignored by other recorded sources).
         seconds: how long the simulation will run; recorded sources load at least this much
             (<= 0: all of it).
         seed: random seed of the procedural source (and of the simulated actions of recorded ones).
@@ -121,9 +125,22 @@ def load_motion(spec: str, *, court: str | None, players: int, seconds: float, s
 
         return load_csv_motion(arg, court=court, seed=seed)
     if kind in PROVIDERS:
+        from perception.sim.court_fit import fit_to_court, parse_fit_suffix, time_scale
         from perception.sim.kloppy_source import load_kloppy_motion
 
-        return load_kloppy_motion(kind, arg, seconds=seconds, seed=seed)
+        path, mode = parse_fit_suffix(arg)
+        if mode is None:
+            return load_kloppy_motion(kind, arg, seconds=seconds, seed=seed)
+        from perception.geometry.courts import get_court
+
+        try:
+            target = get_court(court or "basketball")
+        except KeyError as exc:
+            raise DataSourceError(spec, str(exc)) from None
+        pitch = get_court("football")
+        k = time_scale(min(target.length / pitch.length, target.width / pitch.width), mode)
+        src = load_kloppy_motion(kind, path, seconds=seconds / k if seconds and seconds > 0 else 0.0, seed=seed)
+        return fit_to_court(src, target, players=players or 10, seed=seed, mode=mode)[0]
     raise DataSourceError(spec, f"unknown motion source '{kind}'; known: procedural, csv, {', '.join(PROVIDERS)}")
 
 

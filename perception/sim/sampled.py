@@ -103,6 +103,11 @@ class SampledMotion:
         return self._t
 
     @property
+    def positions(self) -> np.ndarray:
+        """(T, P, 2) the sampled positions, NaN where a person is not in the data."""
+        return self._xy
+
+    @property
     def focus(self) -> np.ndarray | None:
         """(T, 2) what slow people face (the ball), NaN where unknown; None when there is none."""
         return self._focus

@@ -4,9 +4,13 @@ Inputs: the merged cloud (checked, `perception.detection.geometric.check_cloud`)
 (`perception.detection.floor`) and points kept inside the grid from ``MIN_HEIGHT_M`` (5 cm) above
 the floor up to the top of the config's ``z_range``, as (x, y, height, intensity / 150); the views resized to ``image_size``.
 
-Targets: every cell whose centre is within ``POS_RADIUS_M`` of a ground-truth centre is positive (the
-nearest player's), with box targets dx, dy (centre offset from the cell centre, in cells), cz,
-log l, log w, log h, sin yaw, cos yaw and the direction bin (yaw in [0, pi) -> 0, else 1).
+Targets: every cell whose centre is within ``POS_RADIUS_M`` of a ground-truth centre is a regression
+cell (the nearest player's), with box targets dx, dy (centre offset from the cell centre, in cells), cz,
+log l, log w, log h, sin yaw, cos yaw and the direction bin (yaw in [0, pi) -> 0, else 1; -1 elsewhere).
+The score target is either those same cells set to 1 (``sigma_m = 0``: session 1's binary discs) or a
+CenterNet heat map (``sigma_m > 0``): ``max_p exp(-d_p^2 / (2 sigma^2))`` over players p, with exactly 1
+on each player's nearest cell — one sharp peak per player, so two players 0.5 m apart give two peaks
+instead of one merged plateau.
 """
 
 from __future__ import annotations
@@ -85,8 +89,19 @@ def prepare_images(frame: SensorFrame, rig: Rig, cfg: BevConfig) -> tuple[np.nda
     return out, ok
 
 
-def make_targets(boxes: np.ndarray, grid: BevGridSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ground-truth boxes (P, 7) -> (t_cls (1, NX, NY), t_reg (8, NX, NY), t_dir (NX, NY))."""
+def make_targets(boxes: np.ndarray, grid: BevGridSpec,
+                 sigma_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ground-truth boxes (P, 7) -> (t_cls (1, NX, NY), t_reg (8, NX, NY), t_dir (NX, NY)).
+
+    Args:
+        boxes: (P, 7) cx, cy, cz, l, w, h, yaw.
+        grid: the network's ground grid.
+        sigma_m: 0: binary score targets on the regression cells; > 0: a Gaussian heat map of this
+            width (m) with 1 on each player's nearest cell (see the module docstring).
+
+    Returns:
+        Score targets in [0, 1], box targets, direction bins (-1 off the regression cells).
+    """
     t_cls = np.zeros((1, grid.nx, grid.ny), np.float32)
     t_reg = np.zeros((8, grid.nx, grid.ny), np.float32)
     t_dir = np.full((grid.nx, grid.ny), -1, np.int64)
@@ -114,7 +129,29 @@ def make_targets(boxes: np.ndarray, grid: BevGridSpec) -> tuple[np.ndarray, np.n
         t_reg[0, ci, cj] = fi - ci
         t_reg[1, ci, cj] = fj - cj
         t_dir[ci, cj] = int(np.mod(yaw, 2 * np.pi) >= np.pi)
+    if sigma_m > 0:
+        t_cls = _heatmap(boxes, grid, sigma_m)
     return t_cls, t_reg, t_dir
+
+
+def _heatmap(boxes: np.ndarray, grid: BevGridSpec, sigma_m: float) -> np.ndarray:
+    """(1, NX, NY) CenterNet heat: the max over players of a Gaussian, exactly 1 on each nearest cell."""
+    heat = np.zeros((grid.nx, grid.ny), np.float32)
+    r = int(np.ceil(3 * sigma_m / grid.voxel))
+    for b in np.asarray(boxes, dtype=np.float64).reshape(-1, 7):
+        fi = (b[0] - grid.x0) / grid.voxel - 0.5
+        fj = (b[1] - grid.y0) / grid.voxel - 0.5
+        i0, j0 = int(round(fi)), int(round(fj))
+        ii = np.arange(max(0, i0 - r), min(grid.nx, i0 + r + 1))
+        jj = np.arange(max(0, j0 - r), min(grid.ny, j0 + r + 1))
+        if ii.size == 0 or jj.size == 0:
+            continue
+        ci, cj = np.meshgrid(ii, jj, indexing="ij")
+        d2 = ((ci - fi) ** 2 + (cj - fj) ** 2) * grid.voxel ** 2
+        g = np.exp(-d2 / (2 * sigma_m ** 2)).astype(np.float32)
+        g[np.unravel_index(np.argmin(d2), d2.shape)] = 1.0
+        heat[ci, cj] = np.maximum(heat[ci, cj], g)
+    return heat[None]
 
 
 def load_samples(dirs: list[str], cfg: BevConfig, limit: int | None = None,
@@ -147,7 +184,7 @@ def load_samples(dirs: list[str], cfg: BevConfig, limit: int | None = None,
                 continue
             imgs, ok = prepare_images(frame, ds.rig, cfg) if cfg.image_branch else (None, np.zeros(cfg.max_views))
             boxes = np.asarray(gt.boxes, dtype=np.float64).reshape(-1, 7)
-            t_cls, t_reg, t_dir = make_targets(boxes, grid)
+            t_cls, t_reg, t_dir = make_targets(boxes, grid, cfg.heatmap_sigma_m)
             samples.append(Sample(pts, imgs, ok.astype(np.float32), boxes, t_cls, t_reg, t_dir))
             origin.append(str(d))
             n += 1

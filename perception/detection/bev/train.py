@@ -9,7 +9,8 @@ each sequence is the validation split (the end of a sequence, so neighbouring fr
 every epoch the validation loss, recall and precision at 0.5 m are printed; the best weights by
 validation F1 go to ``--out`` (small: weights + config, what the detector loads) and the full training
 state (weights, optimiser, schedule, epoch, history, RNG) to ``--out`` + ``.state``: ``--resume``
-continues from it. ``--max-minutes`` stops cleanly (state saved) when the time is up.
+continues from it. ``--max-minutes`` stops cleanly (state saved) when the time is up. ``--init CKPT`` starts from a
+trained network's weights (and its shape) instead of a random one, e.g. to fine-tune with other targets.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["add_arguments", "run", "validate"]
+__all__ = ["add_arguments", "run", "validate", "close_count"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,10 +34,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="checkpoint to write (best weights); its .state file "
                         "holds the resumable training state")
     parser.add_argument("--resume", action="store_true", help="continue from OUT.state")
+    parser.add_argument("--init", default=None, metavar="CKPT", help="start from these weights (a checkpoint "
+                        "of `courtside train detector`; its network shape is used, a fresh schedule)")
     parser.add_argument("--config", default=None, help="a Courtside YAML config (detection.bev / detection.train)")
     parser.add_argument("--epochs", type=int, default=None)
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--lr", type=float, default=None)
+    parser.add_argument("--close-pair-weight", type=float, default=None, help="draw frames with probability "
+                        "proportional to 1 + W x (players in close pairs); 0: a plain shuffle")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default 1: see docs/detection.md)")
     parser.add_argument("--device", default="cpu", help="cpu or cuda")
     parser.add_argument("--limit", type=int, default=None, help="at most this many frames per directory")
@@ -63,7 +68,8 @@ def validate(net, samples, cfg, device, batch_size: int = 4, court=None, margin:
             chunk = samples[i:i + batch_size]
             b = collate(chunk, device)
             cls, reg, dirs = net(b["points"], b["batch"], b["batch_size"], b.get("images"), b.get("view_ok"))
-            loss, _ = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"])
+            loss, _ = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"],
+                                     heatmap=cfg.heatmap_sigma_m > 0)
             losses.append(float(loss.detach()))
             for s, (boxes, scores) in zip(chunk, decode(cls, reg, dirs, g.x0, g.y0, g.voxel, cfg.score_threshold,
                                                         cfg.nms_radius_m), strict=True):
@@ -84,6 +90,15 @@ def validate(net, samples, cfg, device, batch_size: int = 4, court=None, margin:
     f1 = 2 * rec * prec / (rec + prec) if n_det and n_gt and rec + prec > 0 else 0.0
     return {"loss": float(np.mean(losses)) if losses else float("nan"), "recall": rec, "precision": prec,
             "f1": f1, "close_pair_recall": close_hit / close_n if close_n else float("nan"), "frames": len(samples)}
+
+
+def close_count(boxes: np.ndarray, close_m: float = 0.8) -> int:
+    """How many players of a frame stand less than ``close_m`` from another (BEV centres)."""
+    xy = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)[:, :2]
+    if len(xy) < 2:
+        return 0
+    d = np.linalg.norm(xy[:, None] - xy[None], axis=2) + np.eye(len(xy)) * 1e9
+    return int((d.min(axis=1) < close_m).sum())
 
 
 def _split(origin: list[str], fraction: float) -> tuple[list[int], list[int]]:
@@ -110,8 +125,8 @@ def run(args: argparse.Namespace) -> int:
 
     dcfg = load_config(args.config).detection
     cfg, tcfg = dcfg.bev, dcfg.train
-    for name in ("epochs", "batch_size", "lr", "threads"):
-        if getattr(args, name) is not None:
+    for name in ("epochs", "batch_size", "lr", "threads", "close_pair_weight"):
+        if getattr(args, name, None) is not None:
             setattr(tcfg, name, getattr(args, name))
     if args.no_images:
         cfg.image_branch = False
@@ -130,6 +145,14 @@ def run(args: argparse.Namespace) -> int:
         from perception.detection.bev.detector import bev_config_from_dict
 
         cfg = bev_config_from_dict(state["config"])
+    init = None
+    if getattr(args, "init", None) and state is None:
+        from perception.detection.bev.detector import bev_config_from_dict, load_checkpoint
+
+        init = load_checkpoint(args.init)
+        sigma = cfg.heatmap_sigma_m
+        cfg = bev_config_from_dict(init["config"])
+        cfg.heatmap_sigma_m = sigma  # a training-only field: this run's
     t_start = time.perf_counter()
     samples, origin, rig = load_samples(list(args.data), cfg, args.limit)
     tr_idx, va_idx = _split(origin, tcfg.val_fraction)
@@ -138,6 +161,12 @@ def run(args: argparse.Namespace) -> int:
     court = get_court(rig.court)
     device = torch.device(args.device)
     net = BevNet(cfg, tuple(rig.cameras)).to(device)
+    if init is not None:
+        try:
+            net.load_state_dict(init["model"])
+        except RuntimeError as exc:
+            raise ConfigError("--init", f"{args.init} does not fit the network: {exc}") from None
+        print(f"train detector: weights from {args.init}", file=sys.stderr)
     n_params = sum(p.numel() for p in net.parameters())
     opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=tcfg.weight_decay)
     steps_per_epoch = max(1, math.ceil(len(tr_idx) / tcfg.batch_size))
@@ -166,7 +195,11 @@ def run(args: argparse.Namespace) -> int:
     net.train()
     for epoch in range(epoch0, tcfg.epochs):
         t_ep = time.perf_counter()
-        order = rng.permutation(tr_idx)
+        if tcfg.close_pair_weight > 0:  # oversample frames with close pairs (drawn with replacement)
+            w = 1.0 + tcfg.close_pair_weight * np.array([close_count(samples[i].gt_boxes) for i in tr_idx], float)
+            order = rng.choice(np.asarray(tr_idx), size=len(tr_idx), replace=True, p=w / w.sum())
+        else:
+            order = rng.permutation(tr_idx)
         parts = []
         for step in range(steps_per_epoch):
             chunk = [samples[i] for i in order[step * tcfg.batch_size:(step + 1) * tcfg.batch_size]]
@@ -175,7 +208,8 @@ def run(args: argparse.Namespace) -> int:
             b = collate(chunk, device)
             cls, reg, dirs = net(b["points"], b["batch"], b["batch_size"], b.get("images"), b.get("view_ok"))
             loss, part = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"], tcfg.focal_alpha,
-                                        tcfg.focal_gamma, tcfg.box_weight, tcfg.dir_weight)
+                                        tcfg.focal_gamma, tcfg.box_weight, tcfg.dir_weight,
+                                        heatmap=cfg.heatmap_sigma_m > 0)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
@@ -206,6 +240,7 @@ def run(args: argparse.Namespace) -> int:
             torch.save({"format": "courtside-bev", "version": 1, "config": cfg_dict,
                         "model": {k: v.detach().cpu() for k, v in net.state_dict().items()},
                         "epoch": epoch + 1, "val": val, "data": [str(d) for d in args.data],
+                        "init": getattr(args, "init", None),
                         "command": "courtside " + " ".join(sys.argv[1:])}, out)
         torch.save({"config": cfg_dict, "model": net.state_dict(), "optimizer": opt.state_dict(),
                     "scheduler": sched.state_dict(), "total_steps": total, "epoch": epoch + 1, "history": history, "best_f1": best_f1,

@@ -11,10 +11,10 @@ import torch
 from perception.detection.bev.data import Sample, collate, make_targets, prepare_points
 from perception.detection.bev.detector import BevDetector, load_checkpoint
 from perception.detection.bev.head import decode
-from perception.detection.bev.losses import detection_loss, focal_loss
+from perception.detection.bev.losses import detection_loss, focal_loss, heatmap_focal_loss
 from perception.detection.bev.network import BevNet
 from perception.detection.config import BevConfig
-from perception.errors import SensorFileError
+from perception.errors import ConfigError, SensorFileError
 from perception.types import GroundTruth
 
 torch.set_num_threads(1)
@@ -58,6 +58,43 @@ def test_targets_decode_back_to_the_centres():
     order = np.argsort(out[:, 0])
     np.testing.assert_allclose(out[order][:, :6], boxes[:, :6], atol=1e-4)
     np.testing.assert_allclose(np.cos(out[order][:, 6] - boxes[:, 6]), 1.0, atol=1e-4)
+
+
+def test_heatmap_targets_keep_two_close_players_apart():
+    cfg = BevConfig(**SMALL)
+    grid = BevNet(cfg).grid
+    boxes = np.array([[0.13, -0.71, 0.9, 0.5, 0.4, 1.8, 2.5], [0.13, -0.21, 0.9, 0.5, 0.4, 1.8, -0.4]])  # 0.5 m
+    disc, t_reg, t_dir = make_targets(boxes, grid)
+    heat, t_reg2, t_dir2 = make_targets(boxes, grid, sigma_m=0.1)
+    np.testing.assert_array_equal(t_reg, t_reg2)
+    np.testing.assert_array_equal(t_dir, t_dir2)
+    assert int((heat == 1.0).sum()) == 2 and heat.max() == 1.0 and heat.min() >= 0.0
+    i = int((0.13 - grid.x0) / grid.voxel)
+    j_mid = int((-0.46 - grid.y0) / grid.voxel)
+    assert heat[0, i, j_mid] < 0.2  # half way between them the heat is low: two peaks, not one plateau
+    logits = torch.logit(torch.from_numpy(heat[None]).clamp(1e-4, 1 - 1e-4))
+    dirs = torch.from_numpy(np.stack([t_dir == 0, t_dir == 1]).astype(np.float32)[None] * 10)
+    out, _ = decode(logits, torch.from_numpy(t_reg[None]), dirs, grid.x0, grid.y0, grid.voxel, 0.5, 0.3)[0]
+    assert len(out) == 2
+    np.testing.assert_allclose(np.sort(out[:, 1]), [-0.71, -0.21], atol=1e-4)
+
+
+def test_heatmap_focal_loss_hand_value():
+    logits = torch.tensor([0.0, 1.0, -1.0])
+    target = torch.tensor([1.0, 0.5, 0.0])
+    p = torch.sigmoid(logits).numpy().astype(np.float64)
+    want = (0.5 ** 2 * np.log(2)  # the peak: -(1 - p)^2 log p
+            + 0.5 ** 4 * p[1] ** 2 * -np.log(1 - p[1]) + p[2] ** 2 * -np.log(1 - p[2]))
+    loss, n = heatmap_focal_loss(logits, target)
+    assert float(loss) == pytest.approx(want, rel=1e-5) and int(n) == 1
+    cls = torch.zeros(1, 1, 4, 4)
+    t = torch.zeros(1, 1, 4, 4)
+    t[0, 0, 1, 1] = 1.0
+    t_dir = torch.full((1, 4, 4), -1, dtype=torch.int64)
+    t_dir[0, 1, 1] = 0
+    total, parts = detection_loss(cls, torch.zeros(1, 8, 4, 4), torch.zeros(1, 2, 4, 4), t, torch.zeros(1, 8, 4, 4),
+                                  t_dir, heatmap=True)
+    assert parts["cls"] == pytest.approx(float(heatmap_focal_loss(cls, t)[0]))
 
 
 def test_focal_loss_hand_value_and_zero_positive_frames():
@@ -138,6 +175,7 @@ def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monke
                         "  train:\n    threads: 1\n    batch_size: 2\n    val_fraction: 0.34\n")
     out = tmp_path / "bev.pt"
     ns = dict(data=[str(seq)], out=str(out), config=str(cfg_yaml), epochs=1, batch_size=None, lr=None,
+              close_pair_weight=1.0,
               threads=None, device="cpu", limit=None, no_images=True, max_minutes=None, json=False)
     assert train.run(argparse.Namespace(resume=False, **ns)) == 0
     ck = load_checkpoint(out)
@@ -146,6 +184,21 @@ def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monke
     assert train.run(argparse.Namespace(resume=True, **ns)) == 0
     state = torch.load(str(out) + ".state", weights_only=False)
     assert state["epoch"] == 2 and len(state["history"]) == 2
+    # --init: a new run starting from those weights
+    ns.update(epochs=1, out=str(tmp_path / "ft.pt"), lr=1e-5)
+    assert train.run(argparse.Namespace(resume=False, init=str(out), **ns)) == 0
+    ft = load_checkpoint(tmp_path / "ft.pt")
+    assert ft["init"] == str(out) and ft["config"]["heatmap_sigma_m"] > 0
+    first = {k: v for k, v in ck["model"].items() if v.dtype.is_floating_point and "running_" not in k}
+    moved = max(float((ft["model"][k] - v).abs().max()) for k, v in first.items())
+    assert 0 < moved < 0.05  # it started from the trained weights (lr 1e-5, a few steps)
+    narrow = BevConfig(**{**SMALL, "pillar_channels": 4}, image_branch=False)
+    _write_checkpoint(tmp_path / "w.pt", narrow, BevNet(narrow))
+    ck_w = torch.load(tmp_path / "w.pt", weights_only=True)
+    ck_w["config"]["pillar_channels"] = 8  # the stored shape lies: the weights do not fit it
+    torch.save(ck_w, tmp_path / "w.pt")
+    with pytest.raises(ConfigError, match="does not fit"):
+        train.run(argparse.Namespace(resume=False, init=str(tmp_path / "w.pt"), **ns))
 
 
 def test_the_shipped_checkpoint_loads_and_detects(rig, court, scene):
@@ -158,3 +211,11 @@ def test_the_shipped_checkpoint_loads_and_detects(rig, court, scene):
     frame = scene(8).floor(n=6000).person(-3.0, 1.0).person(4.0, -2.0).frame(rig)
     det = make_detector("bev", rig, court).step(frame)  # no images: the views are masked out
     assert det.boxes.shape[1] == 7 and det.valid2d.shape == (len(det), 2)
+
+
+def test_close_count_for_oversampling():
+    from perception.detection.bev.train import close_count
+
+    assert close_count(_boxes([(0.0, 0.0), (0.0, 0.6), (3.0, 0.0)])) == 2
+    assert close_count(_boxes([(0.0, 0.0), (0.0, 0.9)])) == 0
+    assert close_count(_boxes([(0.0, 0.0)])) == 0

@@ -65,6 +65,15 @@ def test_evaluator_counts_close_pairs_and_false_positives_outside_the_court():
     assert rep.fp_outside_court == 1  # (0, 9) is outside the court and matches nobody
     assert rep.mean_center_error_m == pytest.approx(0.075)
     assert rep.ms_per_frame == pytest.approx(2.0)
+    assert rep.close_pair_misses == {"merged": 0, "none_near": 1}  # the box at 0.05 is 0.55 m from (0.6, 0)
+
+
+def test_a_missed_close_pair_player_under_its_partners_box_counts_as_merged():
+    ev = DetectionEvaluator(COURT, margin=1.0)
+    ev.add(_det([[0.25, 0.0]], [0.9]), _gt([[0.0, 0.0], [0.5, 0.0], [5.0, 0.0], [5.6, 0.0]]))
+    rep = ev.report()
+    assert rep.close_pairs == 4 and rep.close_pair_recall == pytest.approx(0.25)
+    assert rep.close_pair_misses == {"merged": 1, "none_near": 2}
 
 
 def _rig():
@@ -111,3 +120,7 @@ def test_eval_command_on_a_sequence_directory(tmp_path, capsys):
     assert out["frames"] == 4 and out["players"] == 12
     assert out["recall"]["0.5"] == pytest.approx(1.0) and out["ap"]["0.5"] == pytest.approx(1.0)
     assert out["ms_per_frame"] > 0
+    # --val-split: the last 25 % of the 4 frames, split as `courtside train detector` splits
+    assert main(["eval", "detection", str(tmp_path / "seq"), "--val-split", "0.25", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frames"] == 1 and out["players"] == 3
