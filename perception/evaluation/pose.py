@@ -11,6 +11,11 @@ its 2D poses picked by the simulated detector's id, see `perception.pose.samples
 
 Rows: each ``--model NAME=CKPT`` and triangulation (the weights-free baseline).
 
+Body profiles (``--profiles``): every row's poses are fed, in frame order, to
+`perception.pose.profile.BodyProfileTracker` per player; its height and median bone lengths are compared
+with the same tracker fed the ground-truth joints (so the figure is the error the poses add, not the
+estimator's own bias). Use all samples of a sequence (no ``--max-samples``): profiles need history.
+
     courtside eval pose /tmp/pose/src_test14 --model fused=perception/pose/weights/full.pt --json
 """
 
@@ -25,7 +30,7 @@ import numpy as np
 
 from perception.skeleton import BONES
 
-__all__ = ["mpjpe", "pa_mpjpe", "pcp", "similarity_procrustes", "pose_metrics", "add_arguments", "run"]
+__all__ = ["mpjpe", "pa_mpjpe", "pcp", "similarity_procrustes", "pose_metrics", "profile_metrics", "add_arguments", "run"]
 
 
 def mpjpe(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
@@ -73,6 +78,42 @@ def pose_metrics(pred: np.ndarray, gt: np.ndarray) -> dict:
             "pcp": pcp(pred, gt), "samples": int(len(e))}
 
 
+def profile_metrics(pred: np.ndarray, conf: np.ndarray, gt: np.ndarray, player_ids: np.ndarray,
+                    frame_ids: np.ndarray, min_frames: int = 5) -> dict:
+    """Body-profile error of predicted poses against the profiles of the ground-truth poses.
+
+    Args:
+        pred: (S, 15, 3) predicted joints (m).
+        conf: (S, 15) their confidences.
+        gt: (S, 15, 3) ground-truth joints (m).
+        player_ids: (S,) player of each sample.
+        frame_ids: (S,) frame of each sample (samples are fed in frame order).
+        min_frames: the tracker's publishing threshold.
+
+    Returns:
+        ``players`` (published from the ground truth), ``published`` (of those, published from the
+        predictions), ``height_mae_mm``, ``height_max_mm``, ``bone_mae_mm`` (over players and bones) and
+        ``confidence_mean``; errors are NaN when no profile was published.
+    """
+    from perception.pose.profile import BodyProfileTracker
+    from perception.types import Pose
+
+    est, ref = BodyProfileTracker(min_frames=min_frames), BodyProfileTracker(min_frames=min_frames)
+    for i in np.lexsort((np.asarray(player_ids), np.asarray(frame_ids))):
+        pid = int(player_ids[i])
+        est.update(Pose(pid, np.asarray(pred[i], np.float64), np.asarray(conf[i], np.float64)))
+        ref.update(Pose(pid, np.asarray(gt[i], np.float64), np.ones(gt.shape[1])))
+    truth, got = ref.estimates(), est.estimates()
+    common = sorted(set(truth) & set(got))
+    dh = np.array([abs(got[k].height_m - truth[k].height_m) for k in common]) * 1000.0
+    db = np.array([np.nanmean(np.abs(got[k].bone_lengths_m - truth[k].bone_lengths_m)) for k in common]) * 1000.0
+    nan = float("nan")
+    return {"players": len(truth), "published": len(common),
+            "height_mae_mm": float(dh.mean()) if len(dh) else nan, "height_max_mm": float(dh.max()) if len(dh) else nan,
+            "bone_mae_mm": float(np.nanmean(db)) if len(db) else nan,
+            "confidence_mean": float(np.mean([got[k].confidence for k in common])) if common else nan}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", nargs="+", help="sequence directories with ground truth (courtside simulate --out)")
     parser.add_argument("--model", action="append", default=[],
@@ -80,6 +121,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-triangulation", action="store_true", help="leave out the triangulation row")
     parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
+    parser.add_argument("--profiles", action="store_true",
+                        help="also score per-player body profiles (height, bone lengths) against ground truth")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
 
 
@@ -111,17 +154,23 @@ def run(args: argparse.Namespace) -> int:
         model = PoseModel.load(path) if path else None
         est = PoseEstimator(cfg, data.rig, model)
         t = time.perf_counter()
-        pred, _ = est.estimate(points, data.centres, data.pose2d, data.boxes)
+        pred, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         dt = time.perf_counter() - t
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
                "ms_per_player": round(1000 * dt / max(1, len(data)), 2)}
+        if args.profiles:
+            row["profile"] = profile_metrics(pred, conf, data.joints, data.player_ids, data.frame_ids,
+                                             cfg.profile_min_frames)
         if model is not None:
             row.update({"variant": model.cfg.variant, "input": model.cfg.mode, "resolution": model.cfg.resolution,
                         "train_mode": model.meta.get("mode"), "no_entropy": model.meta.get("no_entropy"),
-                        "no_prior": model.meta.get("no_prior")})
+                        "no_prior": model.meta.get("no_prior"), "beta": model.cfg.beta, "sigma_m": model.cfg.sigma_m,
+                        "entropy_lambda": model.meta.get("entropy_lambda")})
         rows.append(row)
         print(f"eval pose: {name}: MPJPE {row['mpjpe_mm']:.1f} mm, PA-MPJPE {row['pa_mpjpe_mm']:.1f} mm, "
-              f"PCP {row['pcp']:.3f} ({row['samples']} players)", file=sys.stderr)
+              f"PCP {row['pcp']:.3f} ({row['samples']} players)"
+              + (f"; profile height error {row['profile']['height_mae_mm']:.1f} mm, bones "
+                 f"{row['profile']['bone_mae_mm']:.1f} mm" if args.profiles else ""), file=sys.stderr)
     best = min(rows, key=lambda r: r["mpjpe_mm"]) if rows else None
     print(f"eval pose: {len(rows)} rows on {len(data)} players of {', '.join(args.data)}"
           + (f"; best {best['row']} {best['mpjpe_mm']:.1f} mm" if best else ""), file=sys.stderr)

@@ -6,8 +6,9 @@
 ``sup``: L1 (mm) to the ground-truth joints. ``unsup`` (no 3D labels are read):
 ``L = w2d * L2D + w3d * 1[H < lambda] * L3D + wprior * Lprior`` (`perception.pose.losses`), where a
 sample's prediction with max-joint entropy H < lambda becomes its pseudo 3D label the next time it is
-drawn. Training stops after ``--epochs`` or ``--minutes``, whichever comes first; the learning rate drops
-to 30 % for the last 30 % of the run. Every ``--save-every`` steps (and at the end) it writes CKPT
+drawn. Training stops after ``--epochs`` or ``--minutes``, whichever comes first. Learning rate
+(``--schedule``): ``step`` drops it to 30 % for the last 30 % of the run; ``cosine`` decays it from ``--lr``
+to 2 % of it along a half cosine; the run's progress is the larger of its time and epoch fractions. Every ``--save-every`` steps (and at the end) it writes CKPT
 (weights + config, small) and ``CKPT.resume`` (optimiser state, pseudo labels); running the same command
 again resumes from ``CKPT.resume`` (``--fresh`` starts over). Validation (``--val``, with ground truth) is
 reported per epoch, never used to pick weights.
@@ -31,7 +32,7 @@ from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
 from perception.pose.samples import SampleSet, concat_samples, load_samples
 
-__all__ = ["add_arguments", "run", "train", "evaluate_mpjpe"]
+__all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resolution", type=int, default=None, help="voxels per cube edge R")
     parser.add_argument("--channels", type=int, nargs=4, default=None, help="4 encoder widths")
     parser.add_argument("--fusion-channels", type=int, default=None, help="fusion net width (full)")
+    parser.add_argument("--beta", type=float, default=None,
+                        help="soft-argmax sharpness of a new net (default 100, the paper's; see docs/pose.md)")
+    parser.add_argument("--sigma", type=float, default=None,
+                        help="2D heatmap sigma of a new net, metres at the player (default 0.06)")
+    parser.add_argument("--schedule", default="step", choices=["step", "cosine"],
+                        help="learning-rate schedule (default step: 30 %% for the last 30 %%)")
     parser.add_argument("--epochs", type=float, default=10.0, help="epochs (default 10)")
     parser.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget (default 30)")
     parser.add_argument("--batch-size", type=int, default=8)
@@ -54,6 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--save-every", type=int, default=100, help="steps between checkpoints")
     parser.add_argument("--no-entropy", action="store_true", help="unsup ablation: drop the gated L3D term")
     parser.add_argument("--no-prior", action="store_true", help="unsup ablation: drop the prior term")
+    parser.add_argument("--entropy-lambda", type=float, default=None,
+                        help="unsup: entropy gate lambda (default 6, the paper's, for R = 64)")
     parser.add_argument("--prior-preset", default="text", choices=sorted(PRIOR_PRESETS),
                         help="w2d / l_min: the paper's text (default) or its released code")
     parser.add_argument("--prior-units", default="m", choices=["m", "mm"],
@@ -74,8 +83,31 @@ def _net_config(args: argparse.Namespace) -> NetConfig:
         base.channels = tuple(args.channels)
     if args.fusion_channels is not None:
         base.fusion_channels = args.fusion_channels
+    if args.beta is not None:
+        base.beta = args.beta
+    if args.sigma is not None:
+        base.sigma_m = args.sigma
     base.validate("--")
     return base
+
+
+def learning_rate(lr: float, progress: float, schedule: str) -> float:
+    """The learning rate at ``progress`` in [0, 1] of a run.
+
+    Args:
+        lr: the peak rate.
+        progress: fraction of the run done (time or epochs, the larger).
+        schedule: ``step`` (30 % after 70 % of the run) or ``cosine`` (half cosine down to 2 %).
+
+    Raises:
+        ConfigError: unknown schedule.
+    """
+    p = min(max(progress, 0.0), 1.0)
+    if schedule == "step":
+        return lr * (0.3 if p > 0.7 else 1.0)
+    if schedule == "cosine":
+        return lr * (0.02 + 0.98 * 0.5 * (1.0 + float(np.cos(np.pi * p))))
+    raise ConfigError("--schedule", f"must be step or cosine, got '{schedule}'")
 
 
 def evaluate_mpjpe(model: PoseModel, samples: SampleSet, batch_size: int = 16) -> float:
@@ -90,6 +122,8 @@ def train(args: argparse.Namespace) -> dict:
     """Run one training job (see the module docstring); returns the summary."""
     if not 1 <= args.threads <= 2:
         raise ConfigError("--threads", f"must be 1 or 2 on this shared machine, got {args.threads}")
+    if args.entropy_lambda is not None and not args.entropy_lambda > 0:
+        raise ConfigError("--entropy-lambda", f"must be > 0, got {args.entropy_lambda}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
@@ -108,6 +142,8 @@ def train(args: argparse.Namespace) -> dict:
     prior = PriorConfig()
     ucfg.w2d = PRIOR_PRESETS[ucfg.preset]["w2d"]
     prior.l_min_m = PRIOR_PRESETS[ucfg.preset]["l_min_m"]
+    if args.entropy_lambda is not None:
+        ucfg.entropy_lambda = args.entropy_lambda
     opt = torch.optim.Adam(model.net.parameters(), lr=args.lr)
     cams = CameraTensors(data.rig.cameras)
     S = len(data)
@@ -126,7 +162,8 @@ def train(args: argparse.Namespace) -> dict:
         print(f"train pose: resumed at step {step} (epoch {epoch_f:.2f})", file=sys.stderr)
     model.meta.update({"mode": args.mode, "data": [str(d) for d in args.data], "init": args.init,
                        "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
-                       "prior_units": args.prior_units,
+                       "prior_units": args.prior_units, "schedule": args.schedule,
+                       "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
                        "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
                        if "pose" in sys.argv else ""})
     budget = args.minutes * 60.0
@@ -161,7 +198,7 @@ def train(args: argparse.Namespace) -> dict:
         pos += bs
         frac = (time.perf_counter() - t0) / budget
         for g in opt.param_groups:
-            g["lr"] = args.lr * (0.3 if max(frac, epoch_f / args.epochs) > 0.7 else 1.0)
+            g["lr"] = learning_rate(args.lr, max(frac, epoch_f / args.epochs), args.schedule)
         centres = data.centres[idx] + (rng.uniform(-0.05, 0.05, (len(idx), 3)) if args.mode == "sup" else 0.0)
         pts = [data.player_points(i) for i in idx]
         occ, heat = build_inputs(pts, centres, data.pose2d[idx], cams, model.cfg)
