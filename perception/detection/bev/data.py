@@ -108,14 +108,10 @@ def make_targets(boxes: np.ndarray, grid: BevGridSpec,
     best = np.full((grid.nx, grid.ny), np.inf)
     r = int(np.ceil(POS_RADIUS_M / grid.voxel)) + 1
     for b in np.asarray(boxes, dtype=np.float64).reshape(-1, 7):
-        fi = (b[0] - grid.x0) / grid.voxel - 0.5
-        fj = (b[1] - grid.y0) / grid.voxel - 0.5
-        i0, j0 = int(round(fi)), int(round(fj))
-        ii = np.arange(max(0, i0 - r), min(grid.nx, i0 + r + 1))
-        jj = np.arange(max(0, j0 - r), min(grid.ny, j0 + r + 1))
-        if ii.size == 0 or jj.size == 0:
+        win = _window(b, grid, r)
+        if win is None:
             continue
-        ci, cj = np.meshgrid(ii, jj, indexing="ij")
+        fi, fj, ci, cj = win
         d = np.hypot((ci - fi) * grid.voxel, (cj - fj) * grid.voxel)
         sel = (d <= POS_RADIUS_M) & (d < best[ci, cj])
         if not sel.any():  # a centre between cells: its nearest cell
@@ -134,19 +130,28 @@ def make_targets(boxes: np.ndarray, grid: BevGridSpec,
     return t_cls, t_reg, t_dir
 
 
+def _window(b: np.ndarray, grid: BevGridSpec, r: int):
+    """A box centre in fractional cell units and the cell indices within ``r`` cells of it (None: off grid)."""
+    fi = (b[0] - grid.x0) / grid.voxel - 0.5
+    fj = (b[1] - grid.y0) / grid.voxel - 0.5
+    i0, j0 = int(round(fi)), int(round(fj))
+    ii = np.arange(max(0, i0 - r), min(grid.nx, i0 + r + 1))
+    jj = np.arange(max(0, j0 - r), min(grid.ny, j0 + r + 1))
+    if ii.size == 0 or jj.size == 0:
+        return None
+    ci, cj = np.meshgrid(ii, jj, indexing="ij")
+    return fi, fj, ci, cj
+
+
 def _heatmap(boxes: np.ndarray, grid: BevGridSpec, sigma_m: float) -> np.ndarray:
     """(1, NX, NY) CenterNet heat: the max over players of a Gaussian, exactly 1 on each nearest cell."""
     heat = np.zeros((grid.nx, grid.ny), np.float32)
     r = int(np.ceil(3 * sigma_m / grid.voxel))
     for b in np.asarray(boxes, dtype=np.float64).reshape(-1, 7):
-        fi = (b[0] - grid.x0) / grid.voxel - 0.5
-        fj = (b[1] - grid.y0) / grid.voxel - 0.5
-        i0, j0 = int(round(fi)), int(round(fj))
-        ii = np.arange(max(0, i0 - r), min(grid.nx, i0 + r + 1))
-        jj = np.arange(max(0, j0 - r), min(grid.ny, j0 + r + 1))
-        if ii.size == 0 or jj.size == 0:
+        win = _window(b, grid, r)
+        if win is None:
             continue
-        ci, cj = np.meshgrid(ii, jj, indexing="ij")
+        fi, fj, ci, cj = win
         d2 = ((ci - fi) ** 2 + (cj - fj) ** 2) * grid.voxel ** 2
         g = np.exp(-d2 / (2 * sigma_m ** 2)).astype(np.float32)
         g[np.unravel_index(np.argmin(d2), d2.shape)] = 1.0
