@@ -337,7 +337,7 @@ namespace Courtside.Wire {
     public const int SequenceFieldNumber = 2;
     private ulong sequence_;
     /// <summary>
-    /// per connection (server) or per client, starts at 1, +1 per message
+    /// server: one counter per stream, +1 per broadcast message (a viewer sees gaps
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
@@ -352,7 +352,7 @@ namespace Courtside.Wire {
     public const int CaptureTimeUsFieldNumber = 3;
     private long captureTimeUs_;
     /// <summary>
-    /// sensor capture time of the data inside (0 when none)
+    /// where it skipped or decimated frames); client: its own counter, +1 per message
     /// </summary>
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
