@@ -88,7 +88,6 @@ class Pipeline:
             from perception.pose.profile import BodyProfileTracker
 
             self.profiles = BodyProfileTracker()
-        self._profile_seen: dict[int, int] = {}  # track id -> last capture time (µs) with a pose
         self._profile_next_us: int | None = None
 
     def step(self, frame: SensorFrame) -> PipelineOutput:
@@ -117,16 +116,12 @@ class Pipeline:
 
     def _update_profiles(self, poses: Poses, t_us: int) -> dict:
         """Feed this frame's poses to the body profiles; once a second return every current estimate."""
-        for tid, pose in poses.poses.items():
-            self.profiles.update(pose)
-            self._profile_seen[tid] = t_us
+        for pose in poses.poses.values():
+            self.profiles.update(pose, t_us)
         if self._profile_next_us is not None and t_us < self._profile_next_us:
             return {}
         self._profile_next_us = t_us + 1_000_000
-        horizon = t_us - int(self.options.profile_forget_s * 1e6)
-        for tid in [k for k, seen in self._profile_seen.items() if seen < horizon]:
-            self.profiles.forget(tid)
-            del self._profile_seen[tid]
+        self.profiles.forget_unseen(t_us - int(self.options.profile_forget_s * 1e6))
         return self.profiles.estimates()
 
     def run(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:

@@ -81,7 +81,7 @@ class Recorder:
     def write_published(self, item) -> None:
         """Append a ``server.hub.Published`` item: its roster changes, stats and events, then its Frame."""
         t = item.t_capture_us
-        if getattr(item, "roster", None):
+        if item.roster:
             self._seq += 1
             self.write_envelope(codec.pack(pb.Roster(players=item.roster), sequence=self._seq, capture_time_us=t),
                                 t, False)

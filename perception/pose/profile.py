@@ -41,9 +41,10 @@ class BodyProfileTracker:
         self.min_confidence = min_confidence
         self._bones: dict[int, deque] = {}
         self._heights: dict[int, deque] = {}
+        self._seen_us: dict[int, int] = {}  # track id -> capture time of its last pose (when given)
 
-    def update(self, pose: Pose) -> None:
-        """Add one frame's pose of a track."""
+    def update(self, pose: Pose, t_us: int | None = None) -> None:
+        """Add one frame's pose of a track (``t_us``: its capture time, for ``forget_unseen``)."""
         jt = np.asarray(pose.joints, np.float64).reshape(NUM_JOINTS, 3)
         cf = np.asarray(pose.confidence, np.float64).reshape(NUM_JOINTS)
         ok = (cf >= self.min_confidence) & np.all(np.isfinite(jt), axis=1)
@@ -52,6 +53,8 @@ class BodyProfileTracker:
             if ok[p] and ok[c]:
                 lengths[b] = float(np.linalg.norm(jt[c] - jt[p]))
         tid = int(pose.track_id)
+        if t_us is not None:
+            self._seen_us[tid] = int(t_us)
         self._bones.setdefault(tid, deque(maxlen=self.history)).append(lengths)
         ankles = [J["l_ankle"], J["r_ankle"]]
         if ok.all() and max(jt[a, 2] for a in ankles) < 0.15:
@@ -62,6 +65,12 @@ class BodyProfileTracker:
         """Drop a track's history (e.g. it left for good)."""
         self._bones.pop(track_id, None)
         self._heights.pop(track_id, None)
+        self._seen_us.pop(track_id, None)
+
+    def forget_unseen(self, before_us: int) -> None:
+        """Drop every track whose last timed pose is older than ``before_us``."""
+        for tid in [k for k, seen in self._seen_us.items() if seen < before_us]:
+            self.forget(tid)
 
     def estimate(self, track_id: int) -> BodyProfileEstimate | None:
         """The profile of one track, or None before ``min_frames`` height samples."""

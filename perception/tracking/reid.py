@@ -211,12 +211,7 @@ def _retrieval_accuracy(net, data: CropSet, idx: np.ndarray, min_gap: int = 20) 
 
     with torch.inference_mode():
         emb = net.eval()(torch.from_numpy(data.images[idx])).numpy()
-    lab, seq, fr, cam = data.labels[idx], data.sequence[idx], data.frame[idx], data.camera[idx]
-    sim = emb @ emb.T
-    near = (cam[:, None] == cam[None, :]) & (np.abs(fr[:, None] - fr[None, :]) < min_gap)
-    sim[near | (seq[:, None] != seq[None, :])] = -np.inf
-    ok = np.isfinite(sim).any(axis=1)
-    return float(np.mean(lab[np.argmax(sim[ok], axis=1)] == lab[ok])) if ok.any() else float("nan")
+    return _rank1(emb, data, idx, min_gap)
 
 
 def _histogram_rank1(data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float:
@@ -224,7 +219,11 @@ def _histogram_rank1(data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float
     from perception.tracking.appearance import HistogramEncoder
 
     crops = [((data.images[i].transpose(1, 2, 0) + 0.5) * 255).clip(0, 255).astype(np.uint8) for i in idx]
-    emb = HistogramEncoder().encode(crops)
+    return _rank1(HistogramEncoder().encode(crops), data, idx, min_gap)
+
+
+def _rank1(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: int) -> float:
+    """Rank-1 (as in ``_retrieval_accuracy``) of the embeddings ``emb`` of the crops ``idx``."""
     lab, seq, fr, cam = data.labels[idx], data.sequence[idx], data.frame[idx], data.camera[idx]
     sim = emb @ emb.T
     near = (cam[:, None] == cam[None, :]) & (np.abs(fr[:, None] - fr[None, :]) < min_gap)

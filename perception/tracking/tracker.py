@@ -335,18 +335,24 @@ class Tracker:
                    for i, t in enumerate(alive)]
         return Tracks(fid, t_us, out, gap_fills, merged)
 
-    def _absorb_detection(self, t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, score: float, fid: int,
-                          det_index: int, feats: np.ndarray | None) -> None:
+    @staticmethod
+    def _take_box(t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, fid: int, with_yaw: bool) -> None:
+        """One measurement's update of a track: filter state, smoothed size (and yaw), last box."""
         t.x, t.P = x, P
-        yaw_prev = t.size[3]
-        dyaw = (box[6] - yaw_prev + np.pi / 2) % np.pi - np.pi / 2  # boxes are symmetric under a half turn
+        yaw = t.size[3]
+        if with_yaw:
+            yaw += 0.3 * ((box[6] - yaw + np.pi / 2) % np.pi - np.pi / 2)  # boxes are symmetric under a half turn
         t.size = np.array([0.7 * t.size[0] + 0.3 * box[3], 0.7 * t.size[1] + 0.3 * box[4],
-                           0.7 * t.size[2] + 0.3 * box[5], yaw_prev + 0.3 * dyaw])
-        t.hits += 1
+                           0.7 * t.size[2] + 0.3 * box[5], yaw])
         t.misses = 0
-        t.score = score
         t.last_box = np.array(box, dtype=np.float64)
         t.last_frame = fid
+
+    def _absorb_detection(self, t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, score: float, fid: int,
+                          det_index: int, feats: np.ndarray | None) -> None:
+        self._take_box(t, x, P, box, fid, with_yaw=True)
+        t.hits += 1
+        t.score = score
         t.det_index = det_index
         if t.status == TrackStatus.TENTATIVE and t.hits >= self.config.birth_hits:
             t.status = TrackStatus.CONFIRMED
@@ -390,12 +396,7 @@ class Tracker:
         for (k, q), xu, pu in zip(pairs, Xu, Pu, strict=True):
             t = trks[k]
             box = band[q]
-            t.x, t.P = xu, pu
-            t.size = np.array([0.7 * t.size[0] + 0.3 * box[3], 0.7 * t.size[1] + 0.3 * box[4],
-                               0.7 * t.size[2] + 0.3 * box[5], t.size[3]])
-            t.misses = 0
-            t.last_box = np.array(box, dtype=np.float64)
-            t.last_frame = fid
+            self._take_box(t, xu, pu, box, fid, with_yaw=False)
             t.det_index = -1
             t.status = TrackStatus.LEFT
             t.outside = True
