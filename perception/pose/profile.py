@@ -20,6 +20,9 @@ from perception.types import Pose
 
 __all__ = ["BodyProfileEstimate", "BodyProfileTracker"]
 
+_PARENT = np.array([p for p, _ in BONES])
+_CHILD = np.array([c for _, c in BONES])
+
 
 @dataclass
 class BodyProfileEstimate:
@@ -48,10 +51,8 @@ class BodyProfileTracker:
         jt = np.asarray(pose.joints, np.float64).reshape(NUM_JOINTS, 3)
         cf = np.asarray(pose.confidence, np.float64).reshape(NUM_JOINTS)
         ok = (cf >= self.min_confidence) & np.all(np.isfinite(jt), axis=1)
-        lengths = np.full(len(BONES), np.nan)
-        for b, (p, c) in enumerate(BONES):
-            if ok[p] and ok[c]:
-                lengths[b] = float(np.linalg.norm(jt[c] - jt[p]))
+        lengths = np.linalg.norm(jt[_CHILD] - jt[_PARENT], axis=1)
+        lengths[~(ok[_PARENT] & ok[_CHILD])] = np.nan
         tid = int(pose.track_id)
         if t_us is not None:
             self._seen_us[tid] = int(t_us)
