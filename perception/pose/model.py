@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from perception.errors import SensorFileError
+from perception.io.checkpoint import load_torch_file
 from perception.pose.backprojection import CameraTensors, backproject_heatmaps
 from perception.pose.config import NetConfig
 from perception.pose.nets import build_net, count_parameters, soft_argmax
@@ -110,12 +111,7 @@ class PoseModel:
             SensorFileError: missing or not a PointVoxel checkpoint.
         """
         path = Path(path)
-        if not path.exists():
-            raise SensorFileError(path, "no such checkpoint")
-        try:
-            ck = torch.load(path, map_location="cpu", weights_only=False)
-        except Exception as exc:  # torch raises many kinds for a bad file
-            raise SensorFileError(path, f"not a readable torch checkpoint: {exc}") from None
+        ck = load_torch_file(path, missing="no such checkpoint", weights_only=False)
         if not isinstance(ck, dict) or "net_config" not in ck or "state_dict" not in ck:
             raise SensorFileError(path, "not a PointVoxel checkpoint (needs net_config and state_dict)")
         return ck

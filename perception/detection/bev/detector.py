@@ -15,6 +15,7 @@ from perception.detection.config import BevConfig, DetectionConfig
 from perception.detection.views import project_boxes
 from perception.errors import SensorFileError
 from perception.geometry.courts import Court
+from perception.io.checkpoint import load_torch_file
 from perception.types import Detections, Rig, SensorFrame
 
 __all__ = ["BevDetector", "load_checkpoint", "bev_config_from_dict", "SHIPPED_CHECKPOINT"]
@@ -36,12 +37,7 @@ def load_checkpoint(path: str | Path) -> dict:
         SensorFileError: missing or not a Courtside BEV checkpoint (naming the file).
     """
     p = Path(path)
-    if not p.is_file():
-        raise SensorFileError(p, "no such checkpoint (train one with `courtside train detector`)")
-    try:
-        ck = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many kinds for a bad file
-        raise SensorFileError(p, f"not a readable torch checkpoint: {exc}") from None
+    ck = load_torch_file(p, missing="no such checkpoint (train one with `courtside train detector`)")
     if not isinstance(ck, dict) or ck.get("format") != "courtside-bev" or "model" not in ck:
         raise SensorFileError(p, "not a Courtside BEV checkpoint (no 'format: courtside-bev')")
     return ck
