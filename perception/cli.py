@@ -27,6 +27,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("server.commands.demo", "simulated game -> server -> dashboard in one command, printing the URLs"),
     "stats": ("perception.analytics.cli", "player statistics (distance, speeds, sprints, zones, heatmaps) of a "
               "recording, sequence or provider file"),
+    "pose2d": ("perception.pose.cli_pose2d", "run a real 2D-pose estimator (MediaPipe) on a dataset's player "
+               "crops; write pose_2d_ped JSON and its agreement with the dataset's own 2D poses"),
 }
 
 # group -> target -> (module, one-line help)

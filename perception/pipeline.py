@@ -11,9 +11,12 @@ process raises a typed error; ``Pipeline.run`` logs it, counts it and goes on wi
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from perception.config import CourtsideConfig
 from perception.errors import CourtsideError
@@ -78,6 +81,11 @@ class Pipeline:
 
             self.pose = make_pose_estimator(self.config.pose, rig, checkpoint=self.options.pose_checkpoint,
                                             variant=self.options.pose)
+        self.pose2d_source = None  # a real 2D-pose estimator run on the track boxes (None: the frame's own)
+        if self.pose is not None and self.config.pose.pose2d_source != "frame":
+            from perception.pose.pose2d_source import make_pose2d_source
+
+            self.pose2d_source = make_pose2d_source(self.config.pose.pose2d_source)
         self.stats = None
         if self.options.stats:
             from perception.analytics import StatsEngine
@@ -97,6 +105,9 @@ class Pipeline:
         with self.timers.time("tracking"):
             tracks = self.tracker.step(dets, frame if self.options.appearance else None)
         poses = None
+        if self.pose is not None and self.pose2d_source is not None:
+            with self.timers.time("pose2d"):
+                frame = self._detect_pose2d(frame, tracks)
         if self.pose is not None:
             with self.timers.time("pose"):
                 poses = self.pose.step(frame, tracks, dets)
@@ -108,11 +119,32 @@ class Pipeline:
         if self.profiles is not None and poses is not None:
             with self.timers.time("profiles"):
                 profiles = self._update_profiles(poses, frame.t_capture_us)
-        timings = {k: self.timers.last(k) for k in ("detection", "tracking", "pose", "stats", "profiles")
-                   if k in self.timers.samples}
+        timings = {k: self.timers.last(k) for k in ("detection", "tracking", "pose2d", "pose", "stats",
+                                                    "profiles") if k in self.timers.samples}
         timings["total"] = sum(timings.values())
         self.timers.add("total", timings["total"])
         return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, poses, stats, timings, profiles)
+
+    def _detect_pose2d(self, frame: SensorFrame, tracks: Tracks) -> SensorFrame:
+        """The frame with its 2D poses replaced by the configured source's (run on the updated tracks)."""
+        from perception.pose.estimator import PoseEstimator
+        from perception.pose.pose2d_source import resolve_left_right_by_id, track_rects
+
+        active = PoseEstimator._active(tracks)
+        boxes = np.stack([t.box for t in active]) if active else np.zeros((0, 7))
+        projected = track_rects(self.rig.cameras, boxes)
+        rects = {cid: rect[ok] for cid, (rect, ok) in projected.items()}
+        pose2d = self.pose2d_source.detect(frame, rects)
+        rows = {cid: np.flatnonzero(ok) for cid, (_, ok) in projected.items()}  # each row's track
+        if all(len(pose2d.get(cid, ())) == len(r) for cid, r in rows.items()):  # a row per box: L/R fix
+            pose2d, _ = resolve_left_right_by_id(pose2d, rows, self.rig.cameras)
+        ids = {cid: np.full(len(p), -1, np.int64) for cid, p in pose2d.items()}
+        return dataclasses.replace(frame, pose2d=pose2d, pose2d_ids=ids)
+
+    def close(self) -> None:
+        """Release what the stages hold (the 2D-pose worker process)."""
+        if self.pose2d_source is not None:
+            self.pose2d_source.close()
 
     def _update_profiles(self, poses: Poses, t_us: int) -> dict:
         """Feed this frame's poses to the body profiles; once a second return every current estimate."""

@@ -26,3 +26,10 @@ if [ "${1:-}" = "test" ] && [ ! -x .venv-ab3d/bin/python ]; then
   (python3 -m venv .venv-ab3d && .venv-ab3d/bin/python -m pip install -q "pure-ab-3d-mot==2.2.0") \
     || { echo "courtside: could not set up .venv-ab3d; the AB3DMOT peer test will be skipped" >&2; rm -rf .venv-ab3d; }
 fi
+# The real 2D-pose estimator (MediaPipe Pose, its models inside the wheel) pins protobuf < 5 and numpy < 2:
+# it lives in its own virtualenv and runs as a worker process (perception/pose/pose2d_source.py).
+if [ "${1:-}" = "test" ] && [ ! -x .venv-mediapipe/bin/python ]; then
+  echo "courtside: setting up .venv-mediapipe (mediapipe, the real 2D-pose estimator) ..." >&2
+  (python3 -m venv .venv-mediapipe && .venv-mediapipe/bin/python -m pip install -q "mediapipe==0.10.21") \
+    || { echo "courtside: could not set up .venv-mediapipe; the MediaPipe test will be skipped" >&2; rm -rf .venv-mediapipe; }
+fi

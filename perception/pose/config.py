@@ -106,3 +106,6 @@ class PoseConfig:
     batch_size: int = 16  # players per network forward
     threads: int = 1  # torch threads at run time (2 threads oversubscribe a shared 2-core CPU: 2.7x slower, measured)
     profile_min_frames: int = 5  # frames of history before a body profile is published
+    # where 2D poses come from: "frame" (the frame's own: simulated detector or files) | "mediapipe" (a real
+    # estimator on player crops, perception.pose.pose2d_source; needs .venv-mediapipe, see docs/pose2d.md)
+    pose2d_source: str = "frame"
