@@ -4,7 +4,8 @@
 projected; a view is valid when the box is inside the image and no nearer detection covers more than
 ``max_overlap`` of it). ``HistogramEncoder`` needs no weights: HSV colour histograms of the upper and lower
 half of the crop, square-rooted and L2-normalised (so a cosine is a Bhattacharyya coefficient). The CNN
-encoder is in ``perception.tracking.reid``.
+encoder is in ``perception.tracking.reid``; ``CombinedEncoder`` concatenates encoders (e.g. histogram ++
+CNN) so that a cosine is the weighted mean of their cosines.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ import numpy as np
 from perception.geometry.boxes import _corners_batch
 from perception.types import Detections, Rig, SensorFrame
 
-__all__ = ["Encoder", "HistogramEncoder", "project_views", "crops_of", "detection_crops", "encode_crops",
-           "detection_features"]
+__all__ = ["Encoder", "HistogramEncoder", "CombinedEncoder", "project_views", "crops_of", "detection_crops",
+           "encode_crops", "detection_features"]
 
 
 class Encoder(Protocol):
@@ -114,6 +115,35 @@ class HistogramEncoder:
             f = np.sqrt(np.concatenate(parts))
             out[i] = f / max(float(np.linalg.norm(f)), 1e-9)
         return out
+
+
+class CombinedEncoder:
+    """Several encoders' unit features side by side, the i-th scaled by sqrt(w_i) (weights summing to 1),
+    so the result has unit length and its cosine is the weighted mean of the encoders' cosines.
+
+    Args:
+        encoders: the encoders (each giving unit-length features).
+        weights: one per encoder (default equal); normalised to sum 1.
+
+    Raises:
+        ValueError: for no encoders, a weight count that does not match or a weight that is not positive.
+    """
+
+    def __init__(self, encoders: list[Encoder], weights: list[float] | None = None):
+        if not encoders:
+            raise ValueError("CombinedEncoder needs at least one encoder")
+        w = np.ones(len(encoders)) if weights is None else np.asarray(weights, dtype=np.float64)
+        if len(w) != len(encoders) or np.any(w <= 0):
+            raise ValueError(f"CombinedEncoder: {len(encoders)} encoders need as many positive weights, got {weights}")
+        self.encoders = list(encoders)
+        self.scales = np.sqrt(w / w.sum()).astype(np.float32)
+        self.dim = int(sum(e.dim for e in encoders))
+
+    def encode(self, crops: list[np.ndarray]) -> np.ndarray:
+        if not crops:
+            return np.zeros((0, self.dim), dtype=np.float32)
+        return np.concatenate([e.encode(crops) * s for e, s in zip(self.encoders, self.scales, strict=True)],
+                              axis=1).astype(np.float32)
 
 
 def detection_crops(detections: Detections, frame: SensorFrame

@@ -1,50 +1,75 @@
 """The appearance CNN: a small re-identification network trained by metric learning on simulator crops.
 
-Network (``ReidNet``, ~0.1 M parameters): input 64 x 32 BGR crop (scaled to [0, 1], mean-centred), four
-conv-BN-ReLU stages (32, 48, 64, 96 channels, max-pool between), global average + max pooling, a linear
-layer to D = 64, L2-normalised. Trained with the batch-hard triplet loss (margin 0.3) on batches of P
-identities x K crops drawn from *one* sequence at a time, so most negatives are teammates in the same kit.
+Network (``ReidNet``): input 64 x 32 BGR crop (scaled to [0, 1], mean-centred), four conv-BN-ReLU stages
+(``widths`` channels, default 32, 48, 64, 96; max-pool between), global average + max pooling, a linear
+layer to D = 64, L2-normalised. The widths are stored in the checkpoint.
+
+Training (``train_reid``): batches of P identities x K crops drawn from *one* sequence at a time, so most
+negatives are team-mates in the same kit; batch-hard triplet loss (margin 0.3) plus a cosine-softmax
+identity loss (scale 16, label smoothing 0.1) over the training identities; augmentation (``augment``):
+mirror, crop jitter (scale / shift), down-scaling blur, brightness / contrast and small per-channel gains
+(no hue change, so skin, hair and shoes stay distinguishable), and partial occlusion by a patch of another
+crop of the batch. Validation on held-out *sequences* (other people): rank-1 and mAP against crops of the
+same sequence from another camera or at least 20 frames away (``retrieval_scores``).
 
     enc = CnnEncoder.load(None)          # the shipped perception/tracking/weights/reid.pt
     feats = enc.encode(crops)            # (n, 64) float32, unit length
 
-Training data (``collect_crops``): simulator sequences (``perception.sim``), ground-truth 2D boxes of
-players whose view is at least 60 % visible and at least 16 px tall.
+Training data: ``crops_from_runs`` (detector crops of prepared sequences labelled by the ground-truth
+player they are matched to; what the tracker sees) or ``collect_crops`` (ground-truth 2D boxes).
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from perception.errors import SensorFileError
+from perception.errors import ConfigError, SensorFileError
 
-__all__ = ["CROP_H", "CROP_W", "WEIGHTS", "CnnEncoder", "CropSet", "collect_crops", "crops_from_runs", "train_reid",
-           "build_net"]
+__all__ = ["CROP_H", "CROP_W", "WEIGHTS", "DEFAULT_WIDTHS", "EVALUATION_SEEDS", "CnnEncoder", "CropSet",
+           "collect_crops", "crops_from_runs", "concat_cropsets", "train_reid", "build_net", "save_checkpoint",
+           "retrieval_scores", "augment", "check_training_seed"]
 
 CROP_H, CROP_W = 64, 32
 WEIGHTS = Path(__file__).parent / "weights" / "reid.pt"
+DEFAULT_WIDTHS = (32, 48, 64, 96)
+# seeds of the tracking benchmark's held-out sequences: never train on them
+EVALUATION_SEEDS = {"basketball-4": range(11, 31), "soccer-8": range(31, 41)}
 
 
-def build_net(dim: int = 64):
+def check_training_seed(rig: str, seed: int, where: str = "seed") -> None:
+    """Raise ConfigError when ``seed`` of ``rig`` is one of the tracking benchmark's evaluation seeds."""
+    if seed in EVALUATION_SEEDS.get(rig, ()):
+        r = EVALUATION_SEEDS[rig]
+        raise ConfigError(where, f"{rig} seed {seed} is an evaluation seed of the tracking benchmark "
+                                 f"({r.start}-{r.stop - 1}); never train on it")
+
+
+def build_net(dim: int = 64, widths: tuple[int, ...] = DEFAULT_WIDTHS):
     """The ReidNet (see the module docstring) as a torch module."""
     import torch
     from torch import nn
 
+    if len(widths) != 4:
+        raise ConfigError("widths", f"ReidNet has 4 stages, got {len(widths)} widths")
+
     def stage(cin: int, cout: int) -> nn.Sequential:
         return nn.Sequential(nn.Conv2d(cin, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+    w = [int(v) for v in widths]
 
     class ReidNet(nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            self.body = nn.Sequential(stage(3, 32), nn.MaxPool2d(2), stage(32, 48), nn.MaxPool2d(2),
-                                      stage(48, 64), nn.MaxPool2d(2), stage(64, 96))
-            self.head = nn.Linear(192, dim)
+            self.body = nn.Sequential(stage(3, w[0]), nn.MaxPool2d(2), stage(w[0], w[1]), nn.MaxPool2d(2),
+                                      stage(w[1], w[2]), nn.MaxPool2d(2), stage(w[2], w[3]))
+            self.head = nn.Linear(2 * w[3], dim)
 
         def forward(self, x: torch.Tensor) -> torch.Tensor:
             f = self.body(x)
@@ -56,13 +81,25 @@ def build_net(dim: int = 64):
 
 def _prepare(crops: list[np.ndarray]) -> np.ndarray:
     """(n, 3, H, W) float32 network input of BGR crops."""
-    out = np.zeros((len(crops), 3, CROP_H, CROP_W), dtype=np.float32)
+    return _as_input(_prepare_u8(crops))
+
+
+def _prepare_u8(crops: list[np.ndarray]) -> np.ndarray:
+    """(n, 3, H, W) uint8 resized BGR crops (the compact storage of a CropSet)."""
+    out = np.zeros((len(crops), 3, CROP_H, CROP_W), dtype=np.uint8)
     for i, c in enumerate(crops):
         if c.size == 0:
             continue
         r = cv2.resize(np.ascontiguousarray(c), (CROP_W, CROP_H), interpolation=cv2.INTER_LINEAR)
-        out[i] = r.transpose(2, 0, 1).astype(np.float32) / 255.0 - 0.5
+        out[i] = r.transpose(2, 0, 1)
     return out
+
+
+def _as_input(images: np.ndarray) -> np.ndarray:
+    """Network input (float32, [0, 1] - 0.5) of stored images (uint8 or already float)."""
+    if images.dtype == np.uint8:
+        return images.astype(np.float32) / 255.0 - 0.5
+    return images.astype(np.float32, copy=False)
 
 
 class CnnEncoder:
@@ -87,13 +124,15 @@ class CnnEncoder:
             raise SensorFileError(p, "no ReidNet checkpoint here; train one with 'courtside train reid'")
         try:
             ckpt = torch.load(p, map_location="cpu", weights_only=True)
-            net = build_net(int(ckpt["dim"]))
+            widths = tuple(int(v) for v in ckpt.get("widths", DEFAULT_WIDTHS))
+            net = build_net(int(ckpt["dim"]), widths)
             net.load_state_dict(ckpt["state_dict"])
-        except (KeyError, RuntimeError, ValueError) as exc:
+        except (KeyError, RuntimeError, ValueError, TypeError, AttributeError) as exc:
             raise SensorFileError(p, f"not a ReidNet checkpoint: {exc}") from None
         return CnnEncoder(net, int(ckpt["dim"]), threads)
 
     def encode(self, crops: list[np.ndarray]) -> np.ndarray:
+        """(n, D) unit-length float32 features of BGR crops."""
         import torch
 
         if not crops:
@@ -109,13 +148,29 @@ class CnnEncoder:
 
 @dataclass
 class CropSet:
-    """Training crops: images (n, 3, H, W) float32, identity labels (n,), sequence, frame and camera index."""
+    """Training crops: images (n, 3, H, W) uint8 (or float32 network input), identity labels (n,),
+    sequence, frame and camera index."""
 
     images: np.ndarray
     labels: np.ndarray
     sequence: np.ndarray
     frame: np.ndarray  # (n,) frame index within its sequence
     camera: np.ndarray  # (n,) camera index
+
+
+def concat_cropsets(sets: list[CropSet]) -> CropSet:
+    """One CropSet of several; labels and sequence indices are renumbered so they stay distinct."""
+    if not sets:
+        z = np.zeros(0, np.int64)
+        return CropSet(np.zeros((0, 3, CROP_H, CROP_W), np.uint8), z, z.copy(), z.copy(), z.copy())
+    labels, seqs, lab0, seq0 = [], [], 0, 0
+    for s in sets:
+        labels.append(s.labels + lab0)
+        seqs.append(s.sequence + seq0)
+        lab0 += int(s.labels.max()) + 1 if len(s.labels) else 0
+        seq0 += int(s.sequence.max()) + 1 if len(s.sequence) else 0
+    return CropSet(np.concatenate([s.images for s in sets]), np.concatenate(labels), np.concatenate(seqs),
+                   np.concatenate([s.frame for s in sets]), np.concatenate([s.camera for s in sets]))
 
 
 class _CropCollector:
@@ -133,13 +188,13 @@ class _CropCollector:
 
     def build(self) -> CropSet:
         cols = np.array(self.rows, dtype=np.int64).reshape(-1, 4)
-        return CropSet(_prepare(self.imgs), cols[:, 0].copy(), cols[:, 1].copy(), cols[:, 2].copy(),
+        return CropSet(_prepare_u8(self.imgs), cols[:, 0].copy(), cols[:, 1].copy(), cols[:, 2].copy(),
                        cols[:, 3].copy())
 
 
 def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: float = 16.0,
                   every: int = 2, progress=None) -> CropSet:
-    """Crops of every player in simulator sequences.
+    """Crops of every player in simulator sequences (ground-truth 2D boxes).
 
     Args:
         specs: SimConfig keyword dicts, one per sequence (e.g. ``{"rig": "basketball-4", "seed": 100}``).
@@ -176,7 +231,7 @@ def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: fl
 def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSet:
     """Crops of prepared sequences (``perception.tracking.benchmark.SequenceRun``: detector boxes, their
     kept crops and ground truth), labelled with the ground-truth player each detection is matched to
-    (BEV distance < 0.5 m, Hungarian); one sequence index per run."""
+    (BEV distance < 0.5 m, Hungarian); one sequence index per run; every ``every``-th frame."""
     from scipy.optimize import linear_sum_assignment
 
     out = _CropCollector()
@@ -204,51 +259,188 @@ def _batch_hard_triplet(emb, labels, margin: float):
     return torch.relu(hardest_pos - hardest_neg + margin).mean()
 
 
-def _retrieval_accuracy(net, data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float:
-    """Rank-1 re-identification: share of crops whose most similar crop of the same sequence, from another
-    camera or at least ``min_gap`` frames away, shows the same player (teammates are the distractors)."""
+def augment(x, gen):
+    """Augment a batch of network inputs (B, 3, H, W) in [-0.5, 0.5] (torch; ``gen`` a torch Generator).
+
+    Mirror (p 0.5), crop jitter (scale 0.85-1.1, shift up to 10 % / 8 % of width / height), down-scaling
+    blur (p 0.3, to 30-70 % of the size), brightness x 0.75-1.25, contrast x 0.8-1.2, per-channel gain
+    x 0.95-1.05 (no hue rotation: skin / hair / shoe colours keep their differences), pixel noise
+    (sigma 0.02) and partial occlusion (p 0.5: a patch, 25-55 % of the width and 20-50 % of the height, of
+    another crop of the batch pasted at a random place).
+    """
+    import torch
+    from torch.nn import functional as F
+
+    b, _, h, w = x.shape
+
+    def u(lo: float, hi: float, *shape: int):
+        return torch.rand(*shape, generator=gen) * (hi - lo) + lo
+
+    flip = torch.rand(b, generator=gen) < 0.5
+    x = torch.where(flip[:, None, None, None], torch.flip(x, dims=[3]), x)
+    s = u(0.85, 1.1, b)
+    theta = torch.zeros(b, 2, 3)
+    theta[:, 0, 0] = s
+    theta[:, 1, 1] = s * u(0.95, 1.05, b)
+    theta[:, 0, 2] = u(-0.2, 0.2, b)  # normalised coordinates: 0.2 = 10 % of the width
+    theta[:, 1, 2] = u(-0.16, 0.16, b)
+    grid = F.affine_grid(theta, list(x.shape), align_corners=False)
+    x = F.grid_sample(x, grid, mode="bilinear", padding_mode="border", align_corners=False)
+    blur = torch.nonzero(torch.rand(b, generator=gen) < 0.3).flatten().tolist()
+    for i in blur:
+        f = float(u(0.3, 0.7, 1))
+        small = F.interpolate(x[i:i + 1], size=(max(4, int(h * f)), max(2, int(w * f))), mode="bilinear",
+                              align_corners=False)
+        x[i:i + 1] = F.interpolate(small, size=(h, w), mode="bilinear", align_corners=False)
+    y = x + 0.5
+    mean = y.mean(dim=(1, 2, 3), keepdim=True)
+    y = (y - mean) * u(0.8, 1.2, b, 1, 1, 1) + mean
+    y = y * u(0.75, 1.25, b, 1, 1, 1) * u(0.95, 1.05, b, 3, 1, 1)
+    y = y + torch.randn(y.shape, generator=gen) * 0.02
+    x = y.clamp(0, 1) - 0.5
+    occ = torch.nonzero(torch.rand(b, generator=gen) < 0.5).flatten().tolist()
+    for i in occ:
+        pw, ph = max(1, int(w * float(u(0.25, 0.55, 1)))), max(1, int(h * float(u(0.2, 0.5, 1))))
+        x0, y0 = int(torch.randint(0, w - pw + 1, (1,), generator=gen)), int(torch.randint(0, h - ph + 1, (1,), generator=gen))
+        j = (i + 1 + int(torch.randint(0, b - 1, (1,), generator=gen))) % b if b > 1 else i
+        sx, sy = int(torch.randint(0, w - pw + 1, (1,), generator=gen)), int(torch.randint(0, h - ph + 1, (1,), generator=gen))
+        x[i, :, y0:y0 + ph, x0:x0 + pw] = x[j, :, sy:sy + ph, sx:sx + pw]
+    return x
+
+
+def _embed(net, data: CropSet, idx: np.ndarray, chunk: int = 512) -> np.ndarray:
     import torch
 
+    out = []
     with torch.inference_mode():
-        emb = net.eval()(torch.from_numpy(data.images[idx])).numpy()
-    return _rank1(emb, data, idx, min_gap)
+        net.eval()
+        for a in range(0, len(idx), chunk):
+            out.append(net(torch.from_numpy(_as_input(data.images[idx[a:a + chunk]]))).numpy())
+    return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
+
+
+def _histogram_features(data: CropSet, idx: np.ndarray) -> np.ndarray:
+    from perception.tracking.appearance import HistogramEncoder
+
+    imgs = data.images[idx]
+    if imgs.dtype != np.uint8:
+        imgs = ((imgs + 0.5) * 255).clip(0, 255).astype(np.uint8)
+    return HistogramEncoder().encode([np.ascontiguousarray(im.transpose(1, 2, 0)) for im in imgs])
+
+
+def retrieval_scores(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: int = 20) -> dict[str, float]:
+    """Re-identification of the crops ``idx`` by their features ``emb``: every crop is a query against the
+    crops of the same sequence from another camera or at least ``min_gap`` frames away (team-mates are the
+    distractors).
+
+    Returns:
+        ``rank1_pct`` (the most similar crop shows the same player) and ``map_pct`` (mean average precision).
+    """
+    lab, seq, fr, cam = data.labels[idx], data.sequence[idx], data.frame[idx], data.camera[idx]
+    hits, aps = [], []
+    for s in np.unique(seq):
+        sel = np.nonzero(seq == s)[0]
+        e, la, f, c = emb[sel], lab[sel], fr[sel], cam[sel]
+        for a in range(0, len(sel), 256):
+            q = slice(a, a + 256)
+            sim = e[q] @ e.T
+            near = (c[q, None] == c[None, :]) & (np.abs(f[q, None] - f[None, :]) < min_gap)
+            sim[near] = -np.inf
+            order = np.argsort(-sim, axis=1)
+            valid = np.take_along_axis(np.isfinite(sim), order, axis=1)
+            match = (la[order] == la[q, None]) & valid
+            ok = valid.any(axis=1)
+            hits.append(match[ok, 0])
+            npos = match.sum(axis=1)
+            prec = np.cumsum(match, axis=1) / np.arange(1, match.shape[1] + 1)
+            has = npos > 0
+            aps.append((prec * match).sum(axis=1)[has] / npos[has])
+    h = np.concatenate(hits) if hits else np.zeros(0)
+    ap = np.concatenate(aps) if aps else np.zeros(0)
+    return {"rank1_pct": round(100 * float(h.mean()), 2) if len(h) else float("nan"),
+            "map_pct": round(100 * float(ap.mean()), 2) if len(ap) else float("nan")}
+
+
+def _rank1(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: int) -> float:
+    """Rank-1 (fraction) of the embeddings ``emb`` of the crops ``idx`` (``retrieval_scores``)."""
+    return retrieval_scores(emb, data, idx, min_gap)["rank1_pct"] / 100.0
+
+
+def _retrieval_accuracy(net, data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float:
+    """Rank-1 re-identification (fraction) of the network on the crops ``idx``."""
+    return _rank1(_embed(net, data, idx), data, idx, min_gap)
 
 
 def _histogram_rank1(data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float:
     """The same rank-1 measure for the colour-histogram encoder (the no-weights baseline)."""
-    from perception.tracking.appearance import HistogramEncoder
-
-    crops = [((data.images[i].transpose(1, 2, 0) + 0.5) * 255).clip(0, 255).astype(np.uint8) for i in idx]
-    return _rank1(HistogramEncoder().encode(crops), data, idx, min_gap)
+    return _rank1(_histogram_features(data, idx), data, idx, min_gap)
 
 
-def _rank1(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: int) -> float:
-    """Rank-1 (as in ``_retrieval_accuracy``) of the embeddings ``emb`` of the crops ``idx``."""
-    lab, seq, fr, cam = data.labels[idx], data.sequence[idx], data.frame[idx], data.camera[idx]
-    sim = emb @ emb.T
-    near = (cam[:, None] == cam[None, :]) & (np.abs(fr[:, None] - fr[None, :]) < min_gap)
-    sim[near | (seq[:, None] != seq[None, :])] = -np.inf
-    ok = np.isfinite(sim).any(axis=1)
-    return float(np.mean(lab[np.argmax(sim[ok], axis=1)] == lab[ok])) if ok.any() else float("nan")
+def _val_report(net, data: CropSet, val: np.ndarray, hist: np.ndarray | None) -> dict[str, float]:
+    """CNN, and CNN ++ histogram (each unit length, equal weight), retrieval scores on ``val``."""
+    emb = _embed(net, data, val)
+    out = {f"cnn_{k}": v for k, v in retrieval_scores(emb, data, val).items()}
+    if hist is not None:
+        comb = np.concatenate([emb, hist], axis=1) / np.sqrt(2.0)
+        out.update({f"combined_{k}": v for k, v in retrieval_scores(comb, data, val).items()})
+    return out
+
+
+def _subsample(idx: np.ndarray, cap: int, rng: np.random.Generator) -> np.ndarray:
+    return np.sort(rng.choice(idx, size=cap, replace=False)) if len(idx) > cap else idx
 
 
 def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4, lr: float = 2e-3,
-               margin: float = 0.3, dim: int = 64, seed: int = 0, threads: int = 2, progress=None):
-    """Train a ReidNet with the batch-hard triplet loss; returns (net, stats dict)."""
+               margin: float = 0.3, dim: int = 64, seed: int = 0, threads: int = 2, progress=None,
+               val_mask: np.ndarray | None = None, widths: tuple[int, ...] = DEFAULT_WIDTHS,
+               steps_per_epoch: int | None = None, id_loss: float = 1.0, use_augment: bool = False,
+               val_cap: int = 3000, state_path: str | Path | None = None,
+               on_epoch: Callable | None = None):
+    """Train a ReidNet; returns (net, stats dict).
+
+    Args:
+        data: the crops.
+        epochs, steps_per_epoch: training length (default steps: training crops / (P x K)).
+        p_ids, k_crops: P identities x K crops per batch, all from one sequence.
+        val_mask: (n,) bool crops to validate on (None: the last sequence; with one sequence its last
+            fifth in time).
+        widths: the four stage widths.
+        id_loss: weight of the cosine-softmax identity loss (0: triplet only).
+        use_augment: apply ``augment`` to every batch (else mirror + lighting only).
+        val_cap: at most this many validation crops per sequence (random, fixed).
+        state_path: write the training state here after every epoch and resume from it when it exists
+            (same data and settings).
+        on_epoch: called as ``on_epoch(net, epoch, report)`` after every epoch.
+
+    Raises:
+        ConfigError: when there is nothing to train on or the resume state does not fit.
+    """
     import torch
+    from torch.nn import functional as F
 
     torch.manual_seed(seed)
     torch.set_num_threads(threads)
     rng = np.random.default_rng(seed)
+    gen = torch.Generator().manual_seed(seed)
     n = len(data.labels)
-    last = int(data.sequence.max())
-    if last > 0:
-        train_mask = data.sequence != last  # hold out the last sequence
-    else:  # one sequence: hold out its last fifth (in time)
-        train_mask = data.frame < np.quantile(data.frame, 0.8)
-    val = np.nonzero(~train_mask)[0]
-    net = build_net(dim)
-    opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=1e-4)
+    if val_mask is None:
+        last = int(data.sequence.max())
+        if last > 0:
+            val_mask = data.sequence == last  # hold out the last sequence
+        else:  # one sequence: hold out its last fifth (in time)
+            val_mask = data.frame >= np.quantile(data.frame, 0.8)
+    train_mask = ~np.asarray(val_mask, dtype=bool)
+    val_all = np.nonzero(~train_mask)[0]
+    vrng = np.random.default_rng(1234)
+    val = np.concatenate([_subsample(val_all[data.sequence[val_all] == s], val_cap, vrng)
+                          for s in np.unique(data.sequence[val_all])]) if len(val_all) else val_all
+    net = build_net(dim, widths)
+    train_labels = np.unique(data.labels[train_mask])
+    label_index = np.full(int(data.labels.max()) + 1 if n else 1, -1, dtype=np.int64)
+    label_index[train_labels] = np.arange(len(train_labels))
+    classifier = torch.nn.Linear(dim, max(len(train_labels), 1), bias=False)
+    params = list(net.parameters()) + (list(classifier.parameters()) if id_loss > 0 else [])
+    opt = torch.optim.Adam(params, lr=lr, weight_decay=1e-4)
     by_seq: dict[int, dict[int, np.ndarray]] = {}
     for s in np.unique(data.sequence):
         sel = np.nonzero(train_mask & (data.sequence == s))[0]
@@ -256,46 +448,106 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
         groups = {lab: ix for lab, ix in groups.items() if len(ix) >= 2}
         if len(groups) >= 2:
             by_seq[int(s)] = groups
-    steps = max(1, int(train_mask.sum()) // (p_ids * k_crops))
+    if not by_seq:
+        raise ConfigError("train reid", "no training sequence with two or more identities")
+    seq_keys = sorted(by_seq)
+    steps = steps_per_epoch or max(1, int(train_mask.sum()) // (p_ids * k_crops))
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=epochs * steps)
-    stats = {"crops": int(n), "identities": int(len(np.unique(data.labels))), "epochs": epochs,
-             "val_crops": int(len(val)), "val_rank1_histogram_pct": round(100 * _histogram_rank1(data, val), 2)}
-    t0 = time.perf_counter()
-    for ep in range(epochs):
+    hist = _histogram_features(data, val) if len(val) else None
+    stats: dict = {"crops": int(n), "identities": int(len(np.unique(data.labels))),
+                   "train_identities": int(len(train_labels)), "epochs": epochs, "steps_per_epoch": steps,
+                   "val_crops": int(len(val)), "widths": list(widths)}
+    if hist is not None:
+        stats.update({f"val_histogram_{k}": v for k, v in retrieval_scores(hist, data, val).items()})
+        stats["val_rank1_histogram_pct"] = stats["val_histogram_rank1_pct"]
+    start, history, elapsed = 0, [], 0.0
+    settings = [n, epochs, steps, p_ids, k_crops, lr, dim, list(widths), seed, id_loss, use_augment]
+    sp = Path(state_path) if state_path else None
+    if sp is not None and sp.exists():
+        st = torch.load(sp, map_location="cpu", weights_only=False)
+        if st.get("settings") != settings:
+            raise ConfigError("resume", f"{sp} was written for other data or settings; delete it to start over")
+        net.load_state_dict(st["net"])
+        classifier.load_state_dict(st["classifier"])
+        opt.load_state_dict(st["opt"])
+        sched.load_state_dict(st["sched"])
+        rng.bit_generator.state = st["rng"]
+        gen.set_state(st["gen"])
+        start, history, elapsed = int(st["epoch"]), list(st["history"]), float(st["elapsed"])
+        if progress:
+            progress(f"resumed from {sp} after epoch {start}/{epochs}")
+    t0 = time.perf_counter() - elapsed
+    for ep in range(start, epochs):
         net.train()
         total = 0.0
-        for _ in range(steps):
-            s = int(rng.choice(list(by_seq)))
+        for it in range(steps):
+            s = seq_keys[int(rng.integers(len(seq_keys)))]
             labs = list(by_seq[s])
             chosen = rng.choice(labs, size=min(p_ids, len(labs)), replace=False)
             idx = np.concatenate([rng.choice(by_seq[s][int(lab)], size=k_crops, replace=len(by_seq[s][int(lab)]) < k_crops)
                                   for lab in chosen])
-            x = torch.from_numpy(data.images[idx])
-            if rng.random() < 0.5:
-                x = torch.flip(x, dims=[3])  # mirror: the same player seen from the other side
-            x = x * float(rng.uniform(0.8, 1.2)) + float(rng.uniform(-0.1, 0.1))  # lighting
-            loss = _batch_hard_triplet(net(x), torch.from_numpy(data.labels[idx]), margin)
+            x = torch.from_numpy(_as_input(data.images[idx]))
+            if use_augment:
+                x = augment(x, gen)
+            else:
+                if rng.random() < 0.5:
+                    x = torch.flip(x, dims=[3])  # mirror: the same player seen from the other side
+                x = x * float(rng.uniform(0.8, 1.2)) + float(rng.uniform(-0.1, 0.1))  # lighting
+            emb = net(x)
+            lab_t = torch.from_numpy(data.labels[idx])
+            loss = _batch_hard_triplet(emb, lab_t, margin)
+            if id_loss > 0:
+                logits = 16.0 * emb @ F.normalize(classifier.weight, dim=1).T
+                loss = loss + id_loss * F.cross_entropy(logits, torch.from_numpy(label_index[data.labels[idx]]),
+                                                        label_smoothing=0.1)
             opt.zero_grad()
             loss.backward()
             opt.step()
             sched.step()
             total += float(loss.detach())
-        acc = _retrieval_accuracy(net, data, val)
+            if progress and (it + 1) % max(1, steps // 5) == 0 and it + 1 < steps:
+                progress(f"  epoch {ep + 1} step {it + 1}/{steps}: loss {total / (it + 1):.3f} "
+                         f"({time.perf_counter() - t0:.0f} s)")
+        rep = _val_report(net, data, val, hist) if len(val) else {}
+        history.append({"epoch": ep + 1, "loss": round(total / steps, 4), **rep,
+                        "s": round(time.perf_counter() - t0, 1)})
         if progress:
-            progress(f"epoch {ep + 1}/{epochs}: loss {total / steps:.3f}, val rank-1 {100 * acc:.1f} % "
-                     f"({time.perf_counter() - t0:.0f} s)")
-    stats["val_rank1_pct"] = round(100 * _retrieval_accuracy(net, data, val), 2)
+            progress(f"epoch {ep + 1}/{epochs}: loss {total / steps:.3f}, val " +
+                     ", ".join(f"{k} {v}" for k, v in rep.items()) + f" ({time.perf_counter() - t0:.0f} s)")
+        if on_epoch is not None:
+            on_epoch(net, ep + 1, history[-1])
+        if sp is not None:
+            sp.parent.mkdir(parents=True, exist_ok=True)
+            tmp = sp.with_suffix(".tmp")
+            torch.save({"settings": settings, "net": net.state_dict(), "classifier": classifier.state_dict(),
+                        "opt": opt.state_dict(), "sched": sched.state_dict(), "rng": rng.bit_generator.state,
+                        "gen": gen.get_state(), "epoch": ep + 1, "history": history,
+                        "elapsed": time.perf_counter() - t0}, tmp)
+            tmp.replace(sp)
+    final = _val_report(net, data, val, hist) if len(val) else {}
+    stats.update({f"val_{k}": v for k, v in final.items()})
+    per_seq = {}
+    for s in np.unique(data.sequence[val]) if len(val) else []:
+        sub = val[data.sequence[val] == s]
+        h = _histogram_features(data, sub)
+        per_seq[int(s)] = {**_val_report(net, data, sub, h),
+                           **{f"histogram_{k}": v for k, v in retrieval_scores(h, data, sub).items()}}
+    stats["val_per_sequence"] = per_seq
+    stats["val_rank1_pct"] = final.get("cnn_rank1_pct", float("nan"))
+    stats["history"] = history
     stats["train_s"] = round(time.perf_counter() - t0, 1)
     return net.eval(), stats
 
 
-def save_checkpoint(net, path: str | Path, dim: int, meta: dict) -> int:
-    """Write a checkpoint; returns its size in bytes."""
+def save_checkpoint(net, path: str | Path, dim: int, meta: dict, widths: tuple[int, ...] = DEFAULT_WIDTHS) -> int:
+    """Write a checkpoint (weights, D, stage widths, ``meta``); returns its size in bytes."""
     import torch
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"state_dict": net.state_dict(), "dim": dim, "meta": meta}, p)
+    tmp = p.with_suffix(".tmp")
+    torch.save({"state_dict": net.state_dict(), "dim": dim, "widths": list(widths), "meta": meta}, tmp)
+    tmp.replace(p)
     return p.stat().st_size
 
 

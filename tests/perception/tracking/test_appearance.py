@@ -33,3 +33,31 @@ def test_project_views_occlusion():
     assert valid[:, 0].tolist() == [True, False, True]  # the second stands right behind the first
     crops = crops_of(np.zeros((480, 640, 3), np.uint8), b2[:, 0])
     assert all(c.shape[0] > 10 for c in crops)
+
+
+def test_combined_encoder_cosine_is_weighted_mean():
+    import pytest
+
+    from perception.tracking.appearance import CombinedEncoder
+
+    class Fixed:
+        def __init__(self, table):
+            self.table, self.dim = table, table.shape[1]
+
+        def encode(self, crops):
+            return self.table[: len(crops)]
+
+    a = np.array([[1.0, 0.0], [0.6, 0.8]], np.float32)
+    b = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], np.float32)
+    enc = CombinedEncoder([Fixed(a), Fixed(b)], [3.0, 1.0])
+    f = enc.encode([_person(), _person()])
+    assert enc.dim == 5 and f.shape == (2, 5)
+    assert np.allclose(np.linalg.norm(f, axis=1), 1.0, atol=1e-6)
+    assert f[0] @ f[1] == pytest.approx(0.75 * 0.6 + 0.25 * 0.0, abs=1e-6)
+    assert enc.encode([]).shape == (0, 5)
+    with pytest.raises(ValueError, match="positive weights"):
+        CombinedEncoder([Fixed(a)], [1.0, 2.0])
+    hist = CombinedEncoder([HistogramEncoder(), HistogramEncoder()])
+    g = hist.encode([_person(seed=1), _person(seed=2)])
+    h = HistogramEncoder().encode([_person(seed=1), _person(seed=2)])
+    assert g[0] @ g[1] == pytest.approx(h[0] @ h[1], abs=1e-5)
