@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ["simulate", "simulator-motion", "io", "detection", "tracking", "pose", "pose2d", "pipeline", "analytics", "stream",
+ORDER = ["simulate", "simulator-motion", "io", "detection", "tracking", "reid", "pose", "pose2d", "pipeline", "analytics", "stream",
          "unity", "dashboard"]
 HEADER = """# Benchmarks
 
