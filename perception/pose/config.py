@@ -76,6 +76,27 @@ class UnsupConfig:
     use_prior: bool = True  # ablation switch: the prior term
     preset: str = "text"  # "text" | "code": the w2d / l_min values of PRIOR_PRESETS
     prior_units: str = "m"  # "m" | "mm": units of Lprior before its weight (mm: 1000 x stronger; worse, measured)
+    # how the terms are computed (the paper's form by default; see perception.pose.losses / train)
+    l2d_robust: str = "none"  # "none" (paper: confidence-weighted L1 px) | "huber" | "truncated"
+    l2d_delta: float = 0.1  # Huber knee / truncation threshold, in person image heights
+    l2d_view_delta: float = 0.0  # > 0: drop a view from L2D when its median residual exceeds this (person heights)
+    teacher: str = "last"  # pseudo 3D labels: "last" (paper: the sample's own previous prediction) | "ema"
+    ema_decay: float = 0.99  # "ema": teacher = decay * teacher + (1 - decay) * student, every step
+
+    def validate(self, where: str = "pose.unsup") -> None:
+        """Raises ConfigError naming the first bad field."""
+        if self.l2d_robust not in ("none", "huber", "truncated"):
+            raise ConfigError(f"{where}.l2d_robust", f"must be none, huber or truncated, got '{self.l2d_robust}'")
+        if not self.l2d_delta > 0:
+            raise ConfigError(f"{where}.l2d_delta", f"must be > 0, got {self.l2d_delta}")
+        if self.l2d_view_delta < 0:
+            raise ConfigError(f"{where}.l2d_view_delta", f"must be >= 0, got {self.l2d_view_delta}")
+        if self.teacher not in ("last", "ema"):
+            raise ConfigError(f"{where}.teacher", f"must be last or ema, got '{self.teacher}'")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise ConfigError(f"{where}.ema_decay", f"must be in [0, 1), got {self.ema_decay}")
+        if self.prior_units not in ("m", "mm"):
+            raise ConfigError(f"{where}.prior_units", f"must be m or mm, got '{self.prior_units}'")
 
 
 @dataclass

@@ -7,7 +7,12 @@ the trainer multiplies it by 1e-3 (metres) unless ``--prior-units mm`` (measured
 
 - ``l1_loss``: mean |pred - gt| over joints and axes (mm).
 - ``reprojection_loss`` (L2D): confidence-weighted mean L1 distance between the projected 3D joints and the
-  pseudo 2D labels of every view (missing joints have confidence 0).
+  pseudo 2D labels of every view (missing joints have confidence 0) — the paper's form (``robust="none"``).
+  Robust forms (``UnsupConfig.l2d_robust``), residuals measured against a ``reference`` pose (the teacher's
+  or the student's own detached prediction) in units of the person's image height in that view (the span
+  of the projected reference joints): ``"huber"`` (quadratic below ``delta``), ``"truncated"`` (a 2D joint
+  whose reference residual exceeds ``delta`` gets weight 0: gross errors, flips, borrowed joints); with
+  ``view_delta`` > 0 also a whole view whose median joint residual exceeds it gets weight 0.
 - gated L3D: ``1[H < lambda] * L1(pred, pseudo)`` with H the maximum joint entropy of the sample's previous
   prediction (the pseudo label), see ``perception.pose.train``.
 - ``prior_loss``: length (every bone in [l_min, l_max]) + symmetry (|left - right| per bone pair) + angle
@@ -24,7 +29,9 @@ from perception.pose.backprojection import CameraTensors, project_points
 from perception.pose.config import PriorConfig
 from perception.skeleton import BONES, JOINT_NAMES, SYMMETRIC_BONES
 
-__all__ = ["l1_loss", "reprojection_loss", "prior_loss", "forward_direction"]
+__all__ = ["l1_loss", "reprojection_loss", "prior_loss", "forward_direction", "relative_residuals", "L2D_FORMS"]
+
+L2D_FORMS = ("none", "huber", "truncated")
 
 _J = {n: i for i, n in enumerate(JOINT_NAMES)}
 _PAPER_WIDTH = 2048.0
@@ -38,18 +45,58 @@ def l1_loss(pred_m: torch.Tensor, target_m: torch.Tensor, weight: torch.Tensor |
     return (err * weight).sum() / weight.sum().clamp(min=1.0)
 
 
-def reprojection_loss(joints_m: torch.Tensor, pose2d: torch.Tensor, cams: CameraTensors) -> torch.Tensor:
+def relative_residuals(joints_m: torch.Tensor, pose2d: torch.Tensor, cams: CameraTensors) -> torch.Tensor:
+    """2D residuals (B, V, 15) of projected joints to 2D labels, in person image heights of that view.
+
+    The person height of a view is the vertical span of the projected joints (at least 1 px).
+    """
+    uv, _ = project_points(cams, joints_m)  # (B, V, 15, 2)
+    height = (uv[..., 1].amax(-1) - uv[..., 1].amin(-1)).clamp(min=1.0)  # (B, V)
+    return (uv - pose2d[..., :2]).norm(dim=-1) / height[..., None]
+
+
+def reprojection_loss(joints_m: torch.Tensor, pose2d: torch.Tensor, cams: CameraTensors, robust: str = "none",
+                      delta: float = 0.1, reference: torch.Tensor | None = None,
+                      view_delta: float = 0.0) -> torch.Tensor:
     """L2D: confidence-weighted mean pixel distance (paper-size pixels) of projected joints to 2D labels.
 
     Args:
         joints_m: (B, 15, 3) court-frame joints.
         pose2d: (B, V, 15, 3) pseudo 2D labels x, y, confidence.
         cams: the V cameras.
+        robust: ``none`` (the paper's form), ``huber`` or ``truncated`` (see the module docstring).
+        delta: the Huber knee / truncation threshold, in person image heights.
+        reference: (B, 15, 3) the pose residuals are judged against for ``truncated`` and ``view_delta``
+            (default: ``joints_m`` detached).
+        view_delta: > 0: views whose median reference residual (in person heights) exceeds it get weight 0.
+
+    Returns:
+        The scalar loss (paper-size pixels).
+
+    Raises:
+        ValueError: unknown ``robust``.
     """
+    if robust not in L2D_FORMS:
+        raise ValueError(f"robust must be one of {L2D_FORMS}, got '{robust}'")
     uv, _ = project_points(cams, joints_m)  # (B, V, 15, 2)
     scale = (_PAPER_WIDTH / cams.size[:, 0])[None, :, None]
     d = (uv - pose2d[..., :2]).norm(dim=-1) * scale
     w = pose2d[..., 2]
+    if robust == "none" and view_delta <= 0:
+        return (d * w).sum() / w.sum().clamp(min=1e-6)
+    ref = (joints_m if reference is None else reference).detach()
+    with torch.no_grad():
+        rel = relative_residuals(ref, pose2d, cams)  # (B, V, 15)
+        uvr, _ = project_points(cams, ref)
+        height_px = ((uvr[..., 1].amax(-1) - uvr[..., 1].amin(-1)).clamp(min=1.0)[..., None] * scale)  # (B, V, 1)
+        if robust == "truncated":
+            w = w * (rel <= delta)
+        if view_delta > 0:
+            big = torch.where(w > 0, rel, torch.full_like(rel, float("nan"))).nanmedian(dim=-1).values  # (B, V)
+            w = w * ~(big > view_delta)[..., None]
+    if robust == "huber":
+        k = delta * height_px  # the knee in paper pixels
+        d = torch.where(d <= k, 0.5 * d * d / k, d - 0.5 * k)
     return (d * w).sum() / w.sum().clamp(min=1e-6)
 
 

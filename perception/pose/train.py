@@ -6,7 +6,10 @@
 ``sup``: L1 (mm) to the ground-truth joints. ``unsup`` (no 3D labels are read):
 ``L = w2d * L2D + w3d * 1[H < lambda] * L3D + wprior * Lprior`` (`perception.pose.losses`), where a
 sample's prediction with max-joint entropy H < lambda becomes its pseudo 3D label the next time it is
-drawn. Training stops after ``--epochs`` or ``--minutes``, whichever comes first. Learning rate
+drawn (the paper's form; flags change how the terms are computed: ``--l2d-robust``, ``--w2d``, ``--teacher
+ema``, ``--adabn``, see ``perception.pose.config.UnsupConfig`` and docs/pose.md). ``--view-dropout`` /
+``--joint-dropout`` augment the (student's) 2D input in both modes (`perception.pose.augmentation`).
+Training stops after ``--epochs`` or ``--minutes``, whichever comes first. Learning rate
 (``--schedule``): ``step`` drops it to 30 % for the last 30 % of the run; ``cosine`` decays it from ``--lr``
 to 2 % of it along a half cosine; the run's progress is the larger of its time and epoch fractions. Every ``--save-every`` steps (and at the end) it writes CKPT
 (weights + config, small) and ``CKPT.resume`` (optimiser state, pseudo labels); running the same command
@@ -17,6 +20,7 @@ reported per epoch, never used to pick weights.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import sys
 import time
@@ -26,13 +30,15 @@ import numpy as np
 import torch
 
 from perception.errors import ConfigError
+from perception.pose.augmentation import PoseAugmentation
 from perception.pose.backprojection import CameraTensors
 from perception.pose.config import PRIOR_PRESETS, NetConfig, PoseConfig, PriorConfig, UnsupConfig
 from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
+from perception.pose.nets import soft_argmax
 from perception.pose.samples import SampleSet, concat_samples, load_samples
 
-__all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate"]
+__all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate", "adapt_batchnorm", "resume_path"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,6 +73,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="w2d / l_min: the paper's text (default) or its released code")
     parser.add_argument("--prior-units", default="m", choices=["m", "mm"],
                         help="units of the prior term before its weight (default m; mm is 1000 x stronger)")
+    parser.add_argument("--view-dropout", type=float, default=0.0,
+                        help="augmentation: probability that a sample keeps only 2..n-1 of its n views (default 0)")
+    parser.add_argument("--joint-dropout", type=float, default=0.0,
+                        help="augmentation: probability per 2D joint of going missing (default 0)")
+    parser.add_argument("--l2d-robust", default="none", choices=["none", "huber", "truncated"],
+                        help="unsup: form of L2D (default none: the paper's confidence-weighted L1)")
+    parser.add_argument("--l2d-delta", type=float, default=0.1,
+                        help="unsup: Huber knee / truncation threshold, in person image heights (default 0.1)")
+    parser.add_argument("--l2d-view-delta", type=float, default=0.0,
+                        help="unsup: drop a view from L2D when its median residual exceeds this (person heights; 0: off)")
+    parser.add_argument("--w2d", type=float, default=None,
+                        help="unsup: weight of L2D (default: the preset's, 0.02 in the paper's text)")
+    parser.add_argument("--teacher", default="last", choices=["last", "ema"],
+                        help="unsup: pseudo 3D labels from the sample's previous prediction (last, the paper's) "
+                             "or from an EMA (mean) teacher")
+    parser.add_argument("--ema-decay", type=float, default=0.99, help="unsup: EMA teacher decay per step")
+    parser.add_argument("--adabn", action="store_true",
+                        help="unsup: first re-estimate the BatchNorm statistics on the target data (AdaBN; no labels)")
     parser.add_argument("--max-samples", type=int, default=0, help="use at most this many training samples (0: all)")
     parser.add_argument("--fresh", action="store_true", help="ignore CKPT.resume")
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
@@ -89,6 +113,12 @@ def _net_config(args: argparse.Namespace) -> NetConfig:
         base.sigma_m = args.sigma
     base.validate("--")
     return base
+
+
+def resume_path(out: str | Path) -> Path:
+    """``CKPT.resume`` next to a checkpoint path."""
+    out = Path(out)
+    return out.with_name(out.name + ".resume")
 
 
 def learning_rate(lr: float, progress: float, schedule: str) -> float:
@@ -118,12 +148,91 @@ def evaluate_mpjpe(model: PoseModel, samples: SampleSet, batch_size: int = 16) -
     return float(np.mean(np.linalg.norm(pred - samples.joints, axis=-1)) * 1000.0)
 
 
+def _ema_update(teacher: torch.nn.Module, student: torch.nn.Module, decay: float) -> None:
+    """``teacher = decay * teacher + (1 - decay) * student`` for parameters; buffers (BN statistics) copied."""
+    with torch.no_grad():
+        for t, s in zip(teacher.parameters(), student.parameters(), strict=True):
+            t.mul_(decay).add_(s.detach(), alpha=1.0 - decay)
+        for t, s in zip(teacher.buffers(), student.buffers(), strict=True):
+            t.copy_(s)
+
+
+def adapt_batchnorm(model: PoseModel, samples: SampleSet, batch_size: int = 16) -> int:
+    """AdaBN: replace every BatchNorm layer's running statistics by those of ``samples`` (no labels used).
+
+    Returns:
+        The number of BatchNorm layers re-estimated.
+    """
+    bns = [m for m in model.net.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    saved = [m.momentum for m in bns]
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average over the batches
+    cams = CameraTensors(samples.rig.cameras)
+    model.net.train()
+    with torch.no_grad():
+        for s in range(0, len(samples), batch_size):
+            ii = np.arange(s, min(len(samples), s + batch_size))
+            occ, heat = build_inputs([samples.player_points(i) for i in ii], samples.centres[ii], samples.pose2d[ii],
+                                     cams, model.cfg)
+            model.net(occ, heat)
+    for m, mom in zip(bns, saved, strict=True):
+        m.momentum = mom
+    return len(bns)
+
+
+def _unsup_loss(joints: torch.Tensor, ent: torch.Tensor, idx: np.ndarray, data: SampleSet, cams: CameraTensors,
+                ucfg: UnsupConfig, prior: PriorConfig, pseudo: np.ndarray, pseudo_ok: np.ndarray,
+                teacher: torch.nn.Module | None, pts: list, centres: np.ndarray, model: PoseModel,
+                inputs: tuple[torch.Tensor, torch.Tensor], augmented: bool, gated: float) -> tuple[torch.Tensor, float]:
+    """``w2d L2D + w3d 1[H < lambda] L3D + wprior Lprior`` of one batch (updates the pseudo labels in place).
+
+    ``teacher`` None: the paper's pseudo labels (a sample's own prediction with H < lambda, used the next
+    time it is drawn). An EMA teacher: its prediction on the un-augmented input, gated by its own entropy,
+    is the label of this very step. The robust L2D forms judge residuals against the teacher's prediction
+    (or the student's own, detached).
+    """
+    pose2d = torch.as_tensor(data.pose2d[idx])
+    ref = joints.detach()
+    if teacher is not None:
+        with torch.no_grad():
+            # the teacher sees every view (the student's input may have dropped some)
+            occ, heat = build_inputs(pts, centres, data.pose2d[idx], cams, model.cfg) if augmented else inputs
+            rel, t_ent = soft_argmax(teacher(occ, heat), model.cfg.cube_m, model.cfg.beta)
+            ref = rel + torch.as_tensor(centres, dtype=torch.float32)[:, None, :]
+    loss = ucfg.w2d * reprojection_loss(joints, pose2d, cams, ucfg.l2d_robust, ucfg.l2d_delta, ref,
+                                        ucfg.l2d_view_delta)
+    if ucfg.use_entropy:
+        if teacher is not None:
+            ok = t_ent.max(dim=1).values.numpy() < ucfg.entropy_lambda
+            pseudo[idx[ok]] = ref.numpy()[ok]
+            pseudo_ok[idx[ok]] = True
+            w = torch.as_tensor(ok, dtype=torch.float32)
+            if w.sum() > 0:
+                loss = loss + ucfg.w3d * l1_loss(joints, ref, w)
+        else:
+            w = torch.as_tensor(pseudo_ok[idx], dtype=torch.float32)
+            if w.sum() > 0:
+                loss = loss + ucfg.w3d * l1_loss(joints, torch.as_tensor(pseudo[idx]), w)
+            h = ent.detach().max(dim=1).values.numpy()
+            ok = h < ucfg.entropy_lambda
+            pseudo[idx[ok]] = joints.detach().numpy()[ok]
+            pseudo_ok[idx[ok]] = True
+        gated = float(pseudo_ok.mean())
+    if ucfg.use_prior:
+        scale = 1.0 if ucfg.prior_units == "mm" else 1e-3
+        loss = loss + ucfg.wprior * scale * prior_loss(joints, prior)
+    return loss, gated
+
+
 def train(args: argparse.Namespace) -> dict:
     """Run one training job (see the module docstring); returns the summary."""
     if not 1 <= args.threads <= 2:
         raise ConfigError("--threads", f"must be 1 or 2 on this shared machine, got {args.threads}")
     if args.entropy_lambda is not None and not args.entropy_lambda > 0:
         raise ConfigError("--entropy-lambda", f"must be > 0, got {args.entropy_lambda}")
+    aug = PoseAugmentation(args.view_dropout, args.joint_dropout)
+    aug.validate()
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
@@ -138,24 +247,39 @@ def train(args: argparse.Namespace) -> dict:
     else:
         model = PoseModel(_net_config(args))
     ucfg = UnsupConfig(use_entropy=not args.no_entropy, use_prior=not args.no_prior, preset=args.prior_preset,
-                       prior_units=args.prior_units)
+                       prior_units=args.prior_units, l2d_robust=args.l2d_robust, l2d_delta=args.l2d_delta,
+                       l2d_view_delta=args.l2d_view_delta, teacher=args.teacher, ema_decay=args.ema_decay)
+    ucfg.validate("--")
     prior = PriorConfig()
     ucfg.w2d = PRIOR_PRESETS[ucfg.preset]["w2d"]
     prior.l_min_m = PRIOR_PRESETS[ucfg.preset]["l_min_m"]
     if args.entropy_lambda is not None:
         ucfg.entropy_lambda = args.entropy_lambda
+    if args.w2d is not None:
+        if args.w2d < 0:
+            raise ConfigError("--w2d", f"must be >= 0, got {args.w2d}")
+        ucfg.w2d = args.w2d
+    if args.adabn and args.mode == "unsup" and not (resume_path(args.out).exists() and not args.fresh):
+        n = adapt_batchnorm(model, data)
+        print(f"train pose: AdaBN re-estimated {n} BatchNorm layers on {len(data)} target samples", file=sys.stderr)
     opt = torch.optim.Adam(model.net.parameters(), lr=args.lr)
+    teacher = copy.deepcopy(model.net).eval() if args.mode == "unsup" and ucfg.teacher == "ema" else None
+    if teacher is not None:
+        for q in teacher.parameters():
+            q.requires_grad_(False)
     cams = CameraTensors(data.rig.cameras)
     S = len(data)
     pseudo = np.zeros((S, 15, 3), np.float32)
     pseudo_ok = np.zeros(S, bool)
     step, epoch_f, elapsed0 = 0, 0.0, 0.0
     out = Path(args.out)
-    resume = out.with_name(out.name + ".resume")
+    resume = resume_path(out)
     if resume.exists() and not args.fresh:
         st = torch.load(resume, map_location="cpu", weights_only=False)
         model.net.load_state_dict(st["state_dict"])
         opt.load_state_dict(st["optimizer"])
+        if teacher is not None and st.get("teacher") is not None:
+            teacher.load_state_dict(st["teacher"])
         step, epoch_f, elapsed0 = st["step"], st["epoch"], st["elapsed_s"]
         if st.get("pseudo") is not None and len(st["pseudo"]) == S:
             pseudo, pseudo_ok = st["pseudo"], st["pseudo_ok"]
@@ -163,6 +287,10 @@ def train(args: argparse.Namespace) -> dict:
     model.meta.update({"mode": args.mode, "data": [str(d) for d in args.data], "init": args.init,
                        "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
                        "prior_units": args.prior_units, "schedule": args.schedule,
+                       "view_dropout": args.view_dropout, "joint_dropout": args.joint_dropout,
+                       "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust, "l2d_delta": args.l2d_delta,
+                       "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
+                       "ema_decay": args.ema_decay if args.teacher == "ema" else None,
                        "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
                        "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
                        if "pose" in sys.argv else ""})
@@ -181,7 +309,7 @@ def train(args: argparse.Namespace) -> dict:
         model.save(out)
         torch.save({"state_dict": model.net.state_dict(), "optimizer": opt.state_dict(), "step": step,
                     "epoch": epoch_f, "elapsed_s": time.perf_counter() - t0, "pseudo": pseudo,
-                    "pseudo_ok": pseudo_ok}, resume)
+                    "pseudo_ok": pseudo_ok, "teacher": teacher.state_dict() if teacher is not None else None}, resume)
 
     def validate() -> float | None:
         if val is None:
@@ -201,27 +329,19 @@ def train(args: argparse.Namespace) -> dict:
             g["lr"] = learning_rate(args.lr, max(frac, epoch_f / args.epochs), args.schedule)
         centres = data.centres[idx] + (rng.uniform(-0.05, 0.05, (len(idx), 3)) if args.mode == "sup" else 0.0)
         pts = [data.player_points(i) for i in idx]
-        occ, heat = build_inputs(pts, centres, data.pose2d[idx], cams, model.cfg)
+        p2d = aug.apply(data.pose2d[idx], rng) if aug.active else data.pose2d[idx]
+        occ, heat = build_inputs(pts, centres, p2d, cams, model.cfg)
         joints, ent = model.forward(occ, heat, torch.as_tensor(centres, dtype=torch.float32))
         if args.mode == "sup":
             loss = l1_loss(joints, torch.as_tensor(data.joints[idx], dtype=torch.float32))
         else:
-            loss = ucfg.w2d * reprojection_loss(joints, torch.as_tensor(data.pose2d[idx]), cams)
-            if ucfg.use_entropy:
-                w = torch.as_tensor(pseudo_ok[idx], dtype=torch.float32)
-                if w.sum() > 0:
-                    loss = loss + ucfg.w3d * l1_loss(joints, torch.as_tensor(pseudo[idx]), w)
-                h = ent.detach().max(dim=1).values.numpy()
-                ok = h < ucfg.entropy_lambda
-                pseudo[idx[ok]] = joints.detach().numpy()[ok]
-                pseudo_ok[idx[ok]] = True
-                gated = float(pseudo_ok.mean())
-            if ucfg.use_prior:
-                scale = 1.0 if ucfg.prior_units == "mm" else 1e-3
-                loss = loss + ucfg.wprior * scale * prior_loss(joints, prior)
+            loss, gated = _unsup_loss(joints, ent, idx, data, cams, ucfg, prior, pseudo, pseudo_ok, teacher,
+                                      pts, centres, model, (occ, heat), aug.active, gated)
         opt.zero_grad()
         loss.backward()
         opt.step()
+        if teacher is not None:
+            _ema_update(teacher, model.net, ucfg.ema_decay)
         step += 1
         prev_epoch = int(epoch_f)
         epoch_f += 1.0 / steps_per_epoch
@@ -241,7 +361,8 @@ def train(args: argparse.Namespace) -> dict:
     size = out.stat().st_size
     summary = {"out": str(out), "variant": model.cfg.variant, "input": model.cfg.mode, "mode": args.mode,
                "resolution": model.cfg.resolution, "parameters": model.parameters, "samples": S, "steps": step,
-               "epochs": round(epoch_f, 3), "train_s": round(time.perf_counter() - t0, 1), "loss": last_loss,
+               "epochs": round(epoch_f, 3), "train_s": round(time.perf_counter() - t0, 1),
+               "loss": last_loss if np.isfinite(last_loss) else None,
                "val_mpjpe_mm": v, "checkpoint_mb": round(size / 1e6, 2), "pseudo_fraction": gated,
                "history": history}
     return summary

@@ -41,3 +41,27 @@ def test_l1_loss_is_in_mm_and_weighted():
     assert abs(float(l1_loss(a, b)) - 5.0) < 1e-4
     assert abs(float(l1_loss(a, b, torch.tensor([0.0, 1.0]))) - 10.0) < 1e-4
     np.testing.assert_allclose(float(l1_loss(a, b, torch.tensor([1.0, 0.0]))), 0.0)
+
+
+def test_robust_l2d_ignores_a_gross_outlier(rig, skeletons, project_all):
+    cams = CameraTensors(rig.cameras)
+    gt = torch.tensor(skeletons, dtype=torch.float32)
+    pose2d = torch.tensor(project_all(rig, skeletons))
+    bad = pose2d.clone()
+    bad[:, 0, J["l_wrist"], :2] += 60.0  # one gross 2D error per player (60 px at 0.25 scale)
+    plain = float(reprojection_loss(gt, bad, cams))
+    assert plain > 1.0
+    # truncated: the outlier joint gets weight 0 against the (here exact) reference
+    assert float(reprojection_loss(gt, bad, cams, "truncated", 0.1, reference=gt)) < 0.1
+    # huber: below the plain form, above zero
+    hub = float(reprojection_loss(gt, bad, cams, "huber", 0.1))
+    assert 0.0 < hub < plain
+    # a whole view far off is dropped by view_delta
+    off = pose2d.clone()
+    off[:, 1, :, :2] += 80.0
+    assert float(reprojection_loss(gt, off, cams, view_delta=0.2, reference=gt)) < 0.1
+    assert float(reprojection_loss(gt, off, cams)) > 10.0
+    # gradients flow through the robust forms
+    x = (gt + 0.02).requires_grad_(True)
+    reprojection_loss(x, bad, cams, "truncated", 0.1).backward()
+    assert torch.isfinite(x.grad).all() and float(x.grad.abs().sum()) > 0

@@ -48,3 +48,42 @@ def test_train_resume_and_eval(seq_dir, tmp_path, capsys):
 
 def test_train_refuses_more_than_two_threads(seq_dir, tmp_path):
     assert main(["train", "pose", "--data", str(seq_dir), "--out", str(tmp_path / "x.pt"), "--threads", "4"]) == 1
+
+
+def test_unsup_ema_teacher_robust_l2d_and_view_dropout(seq_dir, tmp_path, capsys):
+    ck = tmp_path / "tiny.pt"
+    assert main(["train", "pose", "--data", str(seq_dir), "--out", str(ck), "--variant", "fast", "--resolution", "8",
+                 "--channels", "4", "4", "8", "8", "--epochs", "1", "--batch-size", "2", "--view-dropout", "0.5",
+                 "--joint-dropout", "0.05", "--json"]) == 0
+    capsys.readouterr()
+    ad = tmp_path / "ema.pt"
+    assert main(["train", "pose", "--mode", "unsup", "--init", str(ck), "--data", str(seq_dir), "--out", str(ad),
+                 "--epochs", "2", "--batch-size", "2", "--teacher", "ema", "--ema-decay", "0.9", "--l2d-robust",
+                 "truncated", "--l2d-view-delta", "0.3", "--view-dropout", "0.5", "--entropy-lambda", "20",
+                 "--json"]) == 0
+    un = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert un["steps"] >= 2 and un["pseudo_fraction"] == 1.0  # lambda 20 > ln(8^3): every sample gated
+    import torch
+    st = torch.load(str(ad) + ".resume", weights_only=False)
+    assert st["teacher"] is not None
+    # AdaBN alone (no steps): the BatchNorm statistics change, the weights do not
+    bn = tmp_path / "adabn.pt"
+    assert main(["train", "pose", "--mode", "unsup", "--init", str(ck), "--data", str(seq_dir), "--out", str(bn),
+                 "--epochs", "0", "--adabn", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["steps"] == 0
+    # the teacher moved towards the student: not equal to the init weights any more, not equal to the student
+    init = torch.load(ck, weights_only=False)["state_dict"]
+    key = next(k for k, v in st["teacher"].items() if v.dtype.is_floating_point and v.numel() > 1)
+    assert not torch.equal(st["teacher"][key], init[key]) and not torch.equal(st["teacher"][key], st["state_dict"][key])
+    sd = torch.load(bn, weights_only=False)["state_dict"]
+    means = [k for k in sd if k.endswith("running_mean")]
+    assert means and any(not torch.equal(sd[k], init[k]) for k in means)
+    weights = [k for k in sd if k.endswith("weight")]
+    assert all(torch.equal(sd[k], init[k]) for k in weights)
+
+
+def test_unsup_refuses_bad_flags(seq_dir, tmp_path):
+    assert main(["train", "pose", "--mode", "unsup", "--data", str(seq_dir), "--out", str(tmp_path / "x.pt"),
+                 "--l2d-delta", "0"]) == 1
+    assert main(["train", "pose", "--data", str(seq_dir), "--out", str(tmp_path / "y.pt"),
+                 "--view-dropout", "2"]) == 1
