@@ -48,6 +48,17 @@ class GeometricConfig:
     split_three_m: float = 1.5  # ... longer than this: three people
     split_min_sep_m: float = 0.3  # ... unless the two halves' centres are closer than this
     merge_sep_m: float = 0.45  # parts of two different splits closer than this may be one person
+    # splitting players in a crowd at their heads (heads stay apart when bodies touch): tried on a person
+    # whose upper body's spread along its major axis (std) is at least head_split_sd_m. Off by default: it
+    # raises recall in crowds but also splits some single players, which cost the tracker more than the
+    # recall gave on the tuning sequences (docs/bench/tracking.md, session 3)
+    head_split: bool = False
+    head_split_sd_m: float = 0.25
+    head_min_m: float = 1.2  # a head is at least this high
+    head_top_radius_m: float = 0.2  # ... and the highest point within this (BEV)
+    head_band_m: float = 0.25  # its support: points within 0.12 m (BEV) and this far below it
+    head_min_points: int = 5  # ... at least this many
+    head_min_sep_m: float = 0.25  # two heads closer than this are one
     # rejection of non-human clusters
     min_top_m: float = 0.95  # the highest point of a person is at least this high (crouching)
     max_top_m: float = 3.2

@@ -6,7 +6,8 @@ Steps per frame (``GeometricDetector.step``):
 2. fit the floor plane (`perception.detection.floor`), keep points between ``floor_clear_m`` and
    ``z_max_m`` above it, inside the court grown by ``margin_m + roi_pad_m``, away from known posts;
 3. cluster them in a bird's-eye grid and split touching players at upper-body density peaks
-   (`perception.detection.clusters`);
+   (`perception.detection.clusters`); with ``head_split`` (off by default) a part too spread for one
+   body is split at its heads first (crowds: bodies touch, heads stay apart);
 4. per person: yaw from the PCA of its BEV points, length/width from the extents along those axes, the
    centre at the middle of the extents, height from its lowest point (the floor when it stands) to its
    highest; reject what is not a person (too few points, too low, too thin and tall = a pole, too wide)
@@ -206,6 +207,12 @@ class GeometricDetector:
             if fit is None:
                 continue
             box, t, upper_extent, up = fit
+            if depth < 2 and cfg.head_split:
+                groups = self._head_split(xy, h, m, t, up)
+                if groups is not None:
+                    parent_id += 1
+                    queue += [(g, depth + 1, parent_id) for g in groups]
+                    continue
             if upper_extent >= cfg.split_extent_m and depth < 2:
                 k = 2 if upper_extent < cfg.split_three_m else 3
                 centres = _kmeans_1d(t[up], k)
@@ -243,6 +250,62 @@ class GeometricDetector:
         if not boxes:
             return np.zeros((0, 7)), np.zeros(0), []
         return np.asarray(boxes, dtype=np.float64), np.asarray(scores), members
+
+    def _head_split(self, xy: np.ndarray, h: np.ndarray, m: np.ndarray, t: np.ndarray,
+                    up: np.ndarray) -> list[np.ndarray] | None:
+        """Split a person whose upper body is too spread for one body at its heads, or None.
+
+        Players in a crowd touch at the arms and torsos, but their heads stay apart. Only a person whose
+        upper body's spread along its major axis (standard deviation of ``t``) is at least
+        ``head_split_sd_m`` is tried. Its heads are the points higher than every other point within
+        ``head_top_radius_m`` (BEV) and at least ``head_min_m`` high, carrying ``head_min_points`` points
+        within 0.12 m (BEV) and ``head_band_m`` below them, and ``head_min_sep_m`` apart (the higher head
+        wins). With 2 or 3 heads every point goes to the nearest head (BEV), refined by k-means steps on
+        all points; the split stands when every part is a plausible person (`_fit`) and the parts'
+        centres are ``split_min_sep_m`` apart.
+        """
+        cfg = self.cfg
+        if float(np.std(t[up])) < cfg.head_split_sd_m:
+            return None
+        hp = h[m]
+        cand = np.flatnonzero(hp >= cfg.head_min_m - cfg.head_band_m)
+        if cand.size < 2 * cfg.head_min_points:
+            return None
+        q, qh = xy[m[cand]], hp[cand]
+        d = np.linalg.norm(q[:, None, :] - q[None, :, :], axis=2)  # (n, n); n is a few hundred at most
+        higher = (qh[None, :] > qh[:, None]) & (d < cfg.head_top_radius_m)
+        top = ~higher.any(axis=1) & (qh >= cfg.head_min_m)
+        if top.sum() < 2:
+            return None
+        ti = np.flatnonzero(top)
+        support = ((d[ti] < 0.12) & (qh[None, :] >= qh[ti, None] - cfg.head_band_m)).sum(axis=1)
+        ti = ti[support >= cfg.head_min_points]
+        ti = ti[np.argsort(-qh[ti], kind="stable")]
+        heads: list[int] = []
+        for i in ti:
+            if all(d[i, j] >= cfg.head_min_sep_m for j in heads):
+                heads.append(int(i))
+        if len(heads) < 2:
+            return None
+        heads = heads[:3]
+        centres = q[heads].astype(np.float64)
+        pxy = xy[m]
+        for _ in range(1 + max(0, cfg.refine_iterations)):
+            part = np.argmin(np.linalg.norm(pxy[:, None, :] - centres[None, :, :], axis=2), axis=1)
+            cnt = np.bincount(part, minlength=len(heads))
+            if (cnt == 0).any():
+                return None
+            centres = np.stack([np.bincount(part, weights=pxy[:, k], minlength=len(heads)) / cnt
+                                for k in (0, 1)], axis=1)
+        groups = [m[part == i] for i in range(len(heads))]
+        fits = [self._fit(xy, h, g) for g in groups]
+        if any(f is None for f in fits):
+            return None
+        cen = np.array([f[0][:2] for f in fits])
+        gap = np.linalg.norm(cen[:, None] - cen[None], axis=2) + np.eye(len(heads)) * 1e9
+        if gap.min() < cfg.split_min_sep_m:
+            return None
+        return groups
 
     def _merge_fragments(self, xy: np.ndarray, h: np.ndarray,
                          kept: list[tuple[np.ndarray, np.ndarray, int]]) -> list[tuple[np.ndarray, np.ndarray, int]]:

@@ -47,6 +47,9 @@ class TrackingConfig:
     top_k: int = 3  # top-k cosine similarities per view, averaged
     appearance_floor: float = 0.6  # the cosine mapped to S_ap = 0 (S_ap is linear from here to cosine 1)
     appearance_center_rate: float = 0.0  # > 0: subtract a running mean feature (this update rate per frame)
+    # > 0: a matched detection within this (BEV, m) of another detection or of another track's prediction
+    # adds nothing to its track's memory bank (its crops show two players; a merged box is not one player)
+    bank_hold_m: float = 0.5
     # --- regain -------------------------------------------------------------------------------
     regain_threshold: float = 0.55  # score above which a detection takes a lost track's id
     regain_radius_m: float = 1.0  # local radius right after a loss inside the field
@@ -84,7 +87,8 @@ class TrackingConfig:
         for name in ("bank_size", "bank_frames", "top_k", "birth_hits"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
-        for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m"):
+        for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
+                     "bank_hold_m"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

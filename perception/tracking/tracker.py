@@ -270,10 +270,11 @@ class Tracker:
             X = np.array([trks[k].x for k in mi])
             P = np.array([trks[k].P for k in mi])
             Xu, Pu = model.update(X, P, boxes[[r for r, _ in matches], :3])
+            crowded = self._crowded(boxes, matches, pool) if feats is not None and c.bank_hold_m > 0 else set()
             for (r, k), xu, pu in zip(matches, Xu, Pu, strict=True):
                 t = trks[k]
                 self._absorb_detection(t, xu, pu, boxes[r], scores[r], fid, int(det_idx[r]),
-                                       None if feats is None else feats[r][fvalid[r]])
+                                       None if feats is None or r in crowded else feats[r][fvalid[r]])
         matched_trk = {k for _, k in matches}
         band = detections.outside_boxes
         if c.follow_outside and band is not None and len(band):
@@ -334,6 +335,24 @@ class Tracker:
             out = [Track(t.track_id, bx[i], xs[i, 3:6], t.status, t.score, t.hits, t.age, t.misses, t.det_index)
                    for i, t in enumerate(alive)]
         return Tracks(fid, t_us, out, gap_fills, merged)
+
+    def _crowded(self, boxes: np.ndarray, matches: list[tuple[int, int]], pool: list[int]) -> set[int]:
+        """Matched detections too near another player to vouch for their track's appearance: within
+        ``bank_hold_m`` (BEV) of another detection or of another associated track's prediction (a player
+        hidden in, or merged into, this box). Their features are not added to the memory bank."""
+        h = self.config.bank_hold_m
+        rows = np.array([r for r, _ in matches])
+        own = np.array([k for _, k in matches])
+        xy = boxes[:, :2]
+        d = np.hypot(xy[rows, None, 0] - xy[None, :, 0], xy[rows, None, 1] - xy[None, :, 1])  # (M, N)
+        d[np.arange(len(rows)), rows] = np.inf
+        near = (d < h).any(axis=1)
+        others = np.array([k for k in pool if self._tracks[k].status != TrackStatus.TENTATIVE])
+        if len(others):
+            txy = np.array([self._tracks[k].x[:2] for k in others])
+            dt = np.hypot(xy[rows, None, 0] - txy[None, :, 0], xy[rows, None, 1] - txy[None, :, 1])  # (M, T)
+            near |= ((dt < h) & (others[None, :] != own[:, None])).any(axis=1)
+        return set(rows[near].tolist())
 
     @staticmethod
     def _take_box(t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, fid: int, with_yaw: bool) -> None:

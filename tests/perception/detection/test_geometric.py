@@ -133,3 +133,21 @@ def test_check_cloud_equals_the_frames_own_merge(rig, scene):
 
     frame = scene(7).floor(n=3000).person(2.0, -1.0).frame(rig)
     np.testing.assert_allclose(check_cloud(frame), frame.merged_cloud(), atol=1e-4)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_crowded_pair_is_split_at_the_heads(rig, court, scene, seed):
+    # 0.46 m apart, diagonal to the rig: their upper bodies give one density peak; the heads stay apart
+    def frame():
+        sc = scene(seed).floor()
+        sc.person(2.0, 1.0, heading=0.3, height=1.95)
+        sc.person(2.0 + 0.46 * np.cos(1.0), 1.0 + 0.46 * np.sin(1.0), heading=0.3, height=1.8)
+        return sc, sc.frame(rig)
+
+    sc, fr = frame()
+    without = make_detector("geometric", rig, court).step(fr)  # the default: no head split
+    assert len(without) == 1  # the case the head split is for
+    sc, fr = frame()
+    det = make_detector("geometric", rig, court, GeometricConfig(head_split=True)).step(fr)
+    assert len(det) == 2
+    assert _match(det.centers[:, :2], sc.people, tol=0.2) == 2

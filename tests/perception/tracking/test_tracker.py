@@ -184,3 +184,20 @@ def test_bad_input_and_config():
     tracker.step(Detections(1, 100, np.zeros((0, 7)), np.zeros(0)))
     with pytest.raises(PipelineError, match="not after"):
         tracker.step(Detections(2, 50, np.zeros((0, 7)), np.zeros(0)))
+
+
+@pytest.mark.parametrize("hold", [0.5, 0.0])
+def test_crowded_detections_add_nothing_to_the_memory_bank(hold):
+    """Two players 0.3 m apart (their crops show both) and one alone: with ``bank_hold_m`` the pair's banks
+    keep only their birth frame's 3 view features while the lone player's fills; without it all fill."""
+    ident = _identities(3)
+    frames = [{0: (0.0 + 0.1 * f, 0.0), 1: (0.0 + 0.1 * f, 0.3), 2: (5.0, 2.0)} for f in range(6)]
+    cfg = dataclasses.replace(TrackingConfig(), bank_hold_m=hold)
+    out, tracker = _run(cfg, frames, ident)
+    assert len(out[-1]) == 3
+    counts = {p: next(t for t in tracker._tracks if t.track_id == tid).bank.count(5) for p, tid in out[-1].items()}
+    assert counts[2] == 16  # bank_size: 6 frames x 3 views, the newest 16
+    if hold > 0:
+        assert counts[0] == 3 and counts[1] == 3
+    else:
+        assert counts[0] == 16 and counts[1] == 16
