@@ -33,7 +33,7 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
     parser.add_argument(
         "--rig",
         default="basketball-4",
-        help="preset (basketball-4, soccer-8), rig file (.yaml/.json) or 'auto' (the preset "
+        help="preset (basketball-4, soccer-8, soccer-16), rig file (.yaml/.json) or 'auto' (the preset "
         "covering the motion source's court); default basketball-4",
     )
     parser.add_argument(

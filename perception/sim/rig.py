@@ -12,7 +12,17 @@ Presets:
   the 28 x 15 m court (the paper's calibration puts its cameras there), 2 m up, each aimed so its
   98.4 deg field covers the court;
 - ``soccer-8``: eight nodes around a 105 x 68 m pitch (four corners, four beside the half-way zones),
-  6 m up on masts.
+  6 m up on masts. It covers the middle of the pitch but not its edges: its nodes stand within 2-6 m of
+  the lines, so the band in front of them lies below their field of view, and the rest of each line is
+  seen only at the edge of a corner node's field or from 60-110 m across the pitch (a standing player
+  at the touchline gets a median of ~22 points, the detector needs 25);
+- ``soccer-16``: a stadium rig that also covers the edges and the run-off: per quadrant (mirrored into
+  the other three) two 6 m masts 4 m behind the goal line (one aimed along the goal line to the corner,
+  one across the penalty area), one node on the stand's corner 10 m up and 10 m back, and a 6 m mast
+  4 m behind the touchline aimed along it past the half-way line. Every point of the pitch and of a 4 m
+  band around it lies in the cones of Mid-40 units worth at least 1.5 units at 30 m. The layout was
+  chosen by a coverage search over candidate mounts (rays through each 0.5 m cell at player heights,
+  ``docs/bench/simulate.md``), not on any sequence.
 
 A custom rig is a rig file (YAML or JSON) read by ``perception.io.rigfile.read_rig``.
 """
@@ -169,7 +179,26 @@ def _soccer_8() -> Rig:
     return make_rig("soccer-8", "football", mounts)
 
 
-PRESETS = {"basketball-4": _basketball_4, "soccer-8": _soccer_8}
+# soccer-16: per quadrant (mirrored into the other three) position (x, y, z) and floor target (x, y)
+_SOCCER_16_QUADRANT = (
+    ((56.5, 12.0, 6.0), (39.0, 42.0)),  # mast 4 m behind the goal line, aimed along it to the corner
+    ((56.5, 24.0, 6.0), (39.0, -6.0)),  # mast 4 m behind the goal line, aimed across the penalty area
+    ((62.5, 44.0, 10.0), (34.0, 24.0)),  # stand corner, 10 m up, aimed at the quarter of the pitch
+    ((12.0, 38.0, 6.0), (-18.0, 20.5)),  # mast 4 m behind the touchline, aimed along it past half-way
+)
+
+
+def _soccer_16() -> Rig:
+    mounts = []
+    for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+        for (x, y, z), (tx, ty) in _SOCCER_16_QUADRANT:
+            mounts.append(
+                NodeMount(f"node{len(mounts)}", (sx * x, sy * y, z), (sx * tx, sy * ty, 0.0))
+            )
+    return make_rig("soccer-16", "football", mounts)
+
+
+PRESETS = {"basketball-4": _basketball_4, "soccer-8": _soccer_8, "soccer-16": _soccer_16}
 _COURT_PRESET = {"basketball": "basketball-4", "football": "soccer-8"}
 
 
@@ -189,7 +218,8 @@ def preset_rig(name: str) -> Rig:
 
 
 def preset_for_court(court: str) -> str:
-    """The preset that covers a court ('basketball' -> basketball-4, 'football' -> soccer-8).
+    """The preset that covers a court ('basketball' -> basketball-4, 'football' -> soccer-8; the edge-covering
+    ``soccer-16`` is chosen by name).
 
     Raises:
         ConfigError: no preset covers that court.

@@ -40,7 +40,7 @@ CROP_H, CROP_W = 64, 32
 WEIGHTS = Path(__file__).parent / "weights" / "reid.pt"
 DEFAULT_WIDTHS = (32, 48, 64, 96)
 # seeds of the tracking benchmark's held-out sequences: never train on them
-EVALUATION_SEEDS = {"basketball-4": range(11, 31), "soccer-8": range(31, 41)}
+EVALUATION_SEEDS = {"basketball-4": range(11, 31), "soccer-8": range(31, 41), "soccer-16": range(31, 41)}
 
 
 def check_training_seed(rig: str, seed: int, where: str = "seed") -> None:

@@ -10,6 +10,27 @@ from perception.geometry.courts import get_court
 from perception.sim.rig import CAMERA_FOCAL_PX, load_rig, preset_for_court, preset_rig, unit_rotations
 
 
+@pytest.mark.parametrize(
+    "name,court,nodes",
+    [("basketball-4", "basketball", 4), ("soccer-8", "football", 8), ("soccer-16", "football", 16)],
+)
+def test_presets_are_valid_mounts(name, court, nodes):
+    rig = preset_rig(name)
+    assert rig.name == name and rig.court == court
+    assert len(rig.nodes) == nodes and len(rig.cameras) == nodes
+    assert len({n.node_id for n in rig.nodes}) == nodes
+    c = get_court(court)
+    for node, cam in zip(rig.nodes, rig.cameras, strict=True):
+        R = node.rotation
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
+        assert np.linalg.det(R) > 0
+        assert 1.5 <= node.translation[2] <= 12.0  # masts and stand roofs
+        assert not c.contains(node.translation[None, :2], margin=1.0)[0]  # beside the playing area
+        assert (cam.width, cam.height) == (2048, 1536) and abs(cam.fx - CAMERA_FOCAL_PX) < 1e-9
+        assert np.linalg.norm(cam.center - node.translation) < 0.5
+        np.testing.assert_allclose(cam.R[2], R[:, 0], atol=1e-9)
+
+
 @pytest.mark.parametrize("name,court,nodes", [("basketball-4", "basketball", 4), ("soccer-8", "football", 8)])
 def test_presets_see_their_court(name, court, nodes):
     rig = preset_rig(name)
@@ -67,3 +88,50 @@ def test_rig_file_round_trip_and_errors(tmp_path):
     with pytest.raises(ConfigError):
         load_rig(str(tmp_path / "missing.yaml"))
     assert preset_for_court("football") == "soccer-8"
+
+
+def _mid40_equivalents(rig, pts: np.ndarray) -> np.ndarray:
+    """Per point: the sum over the Mid-40 units whose 38.4 deg cone holds it of (30 m / range)^2, i.e. how many
+    units at 30 m would give the same number of returns on a player standing there."""
+    cov = np.zeros(len(pts))
+    for node in rig.nodes:
+        v = (pts - node.translation) @ node.rotation
+        rng = np.linalg.norm(v, axis=1)
+        for U in unit_rotations(node.units):
+            w = v @ U
+            inside = np.degrees(np.arccos(np.clip(w[:, 0] / rng, -1, 1))) < 19.2
+            cov += np.where(inside, (30.0 / rng) ** 2, 0.0)
+    return cov
+
+
+def test_soccer_16_covers_the_pitch_edges_and_the_run_off():
+    rig = preset_rig("soccer-16")
+    # the pitch and a 4 m band around it, at chest height
+    xs, ys = np.meshgrid(np.linspace(-56.5, 56.5, 114), np.linspace(-38.0, 38.0, 77))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 1.0)], axis=1)
+    cov = _mid40_equivalents(rig, pts)
+    assert cov.min() >= 1.5
+    # soccer-8 leaves the edges to far, grazing units: its worst edge point gets under a unit at 30 m
+    edge = ~((np.abs(pts[:, 0]) <= 50.5) & (np.abs(pts[:, 1]) <= 32.0))
+    assert _mid40_equivalents(preset_rig("soccer-8"), pts[edge]).min() < cov[edge].min() / 2
+
+
+def test_soccer_16_scan_puts_enough_points_on_a_player_at_the_edges():
+    from perception.sim.bodies import BodyAnimator, body_capsules, make_profiles
+    from perception.sim.lidar import BodyVolumes, MidScanner
+    from perception.sim.motion import ACTION_STAND, MotionState, PlayerInfo
+
+    rig = preset_rig("soccer-16")
+    scanner = MidScanner(rig.nodes, get_court("football"), seed=3)
+    profiles = make_profiles([PlayerInfo(1, 0, 7)], 3, court="football")
+    animator = BodyAnimator(profiles, 3)
+    # corners, touchlines (half-way, in front of a mast), goal lines, and 1-3.5 m outside them
+    spots = [(52.5, 34.0), (-52.0, -33.5), (0.0, 34.5), (-20.0, -33.0), (12.0, 36.0), (53.5, 0.0),
+             (-55.0, 20.0), (40.0, -37.5)]
+    for k, (x, y) in enumerate(spots):
+        state = MotionState(0.0, np.array([1]), np.array([[x, y]]), np.zeros((1, 2)),
+                            np.array([np.arctan2(-y, -x)]), np.ones(1, bool), np.array([ACTION_STAND]))
+        bodies = BodyVolumes.from_capsules(body_capsules(profiles, animator.step(state, 0.0)))
+        _, labels = scanner.scan(k, bodies)
+        points = sum(int((lab == 1).sum()) for lab in labels.values())
+        assert points >= 20, f"player at ({x}, {y}): {points} points"  # the detector needs 25 in a cluster
