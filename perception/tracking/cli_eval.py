@@ -45,7 +45,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sim: sources: people standing outside the court margin (never players; default 0)")
     parser.add_argument("--cache", default=None, metavar="DIR",
                         help="keep each prepared source (detections, features, ground truth) here and reuse it")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", dest="overrides",
+                        help="override a tracking config field for every row before the ablation switches, e.g. "
+                        "--set bank_hold_m=0 (repeatable; values parsed as YAML)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _base_config(overrides: list[str]) -> TrackingConfig:
+    """TrackingConfig with ``FIELD=VALUE`` overrides applied (typed and validated like a config file).
+
+    Raises:
+        ConfigError: naming the override when it is not FIELD=VALUE, names no field, or has the wrong type.
+    """
+    import yaml
+
+    from perception.config import from_dict, to_dict
+    from perception.errors import ConfigError
+
+    data = to_dict(TrackingConfig())
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError("--set", f"'{item}' is not FIELD=VALUE")
+        if key.strip() not in data:
+            raise ConfigError(f"tracking.{key.strip()}", f"unknown field; known: {', '.join(sorted(data))}")
+        data[key.strip()] = yaml.safe_load(text)
+    base = from_dict(TrackingConfig, data, "tracking")
+    base.validate()
+    return base
 
 
 def _ours(run, config):
@@ -61,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         for n in (list(ABLATIONS) if a == "all" else [a] if a else []):
             if n not in names:
                 names.append(n)
-    base = TrackingConfig()
+    base = _base_config(args.overrides)
     if args.motion:
         base.motion = args.motion
     configs = {n: ablation_config(n, base) for n in names}
@@ -86,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         methods["ab3dmot"] = _ab3d
     rows = score_rows(runs, methods, stderr_progress)
     result = {
-        "sources": args.sources, "detector": args.detector, "encoder": args.encoder,
+        "sources": args.sources, "detector": args.detector, "encoder": args.encoder, "overrides": args.overrides,
         "frames": sum(len(r.gts) for r in runs), "player_frames": rows[0]["num_gt_dets"] if rows else 0,
         "detect_ms_per_frame": round(sum(r.detect_ms for r in runs) / len(runs), 3),
         "encode_ms_per_frame": round(sum(r.encode_ms for r in runs) / len(runs), 3),

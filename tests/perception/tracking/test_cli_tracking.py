@@ -42,3 +42,16 @@ def test_bench_tracking_json_without_peer(capsys):
     out = json.loads(capsys.readouterr().out)
     row = out["rows"][0]
     assert row["players"] == 4 and row["full_without_cnn"]["median_ms"] > 0
+
+
+def test_set_overrides_a_tracking_field_and_rejects_bad_ones():
+    from perception.errors import ConfigError
+    from perception.tracking.cli_eval import _base_config
+
+    assert _base_config(["bank_hold_m=0", "top_k=5"]).bank_hold_m == 0.0
+    assert _base_config(["top_k=5"]).top_k == 5
+    for bad, field in ((["no_such=1"], "tracking.no_such"), (["top_k=many"], "tracking.top_k"),
+                       (["top_k"], "--set"), (["gate_m=-1"], "gate_m")):
+        with pytest.raises(ConfigError) as e:
+            _base_config(bad)
+        assert field in str(e.value)
