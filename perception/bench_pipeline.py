@@ -24,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="geometric", help="geometric | bev (default geometric)")
     p.add_argument("--pose", default="fast", help="none | triangulation | fast | full (default fast)")
     p.add_argument("--no-appearance", action="store_true", help="track on geometry only")
-    p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: on a 2-core CPU two threads "
+                   "contend with the other stages and are slower, measured)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
