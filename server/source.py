@@ -343,14 +343,14 @@ class PerceptionSource(LiveSource):
     """
 
     def __init__(self, players: int = 10, seconds: float = 600.0, seed: int = 1, rig: str = "basketball-4",
-                 game_id: str = "sim", image_scale: float = 0.25, pipeline_options=None):
+                 game_id: str = "sim", image_scale: float = 0.25, pipeline_options=None, config=None):
         try:
             from perception.pipeline import Pipeline
             from perception.sim import SimConfig, Simulator
 
             self.sim = Simulator(SimConfig(rig=rig, players=players, seconds=seconds, seed=seed,
                                            image_scale=image_scale, render_images=True, pose2d=True))
-            self.pipeline = Pipeline(self.sim.rig, self.sim.court, options=pipeline_options)
+            self.pipeline = Pipeline(self.sim.rig, self.sim.court, config=config, options=pipeline_options)
         except (ImportError, CourtsideError) as exc:
             raise DataSourceError("sim+perception", f"cannot build the simulator and pipeline: {exc}") from exc
         self.errors = 0
@@ -389,8 +389,10 @@ class DatasetPerceptionSource(LiveSource):
         DataSourceError: the directory cannot be opened as a dataset, or the pipeline cannot be built.
     """
 
-    def __init__(self, path: str | Path, game_id: str | None = None, loop: bool = False, pipeline_options=None):
+    def __init__(self, path: str | Path, game_id: str | None = None, loop: bool = False, pipeline_options=None,
+                 config=None):
         self.dataset = _open_dataset(path)
+        self.config = config
         self.loop = loop
         self.errors = 0
         self._profiles = ProfileChanges()
@@ -406,7 +408,7 @@ class DatasetPerceptionSource(LiveSource):
         try:
             from perception.pipeline import Pipeline
 
-            self.pipeline = Pipeline(self.dataset.rig, self.court, options=self.pipeline_options)
+            self.pipeline = Pipeline(self.dataset.rig, self.court, config=self.config, options=self.pipeline_options)
         except (ImportError, CourtsideError) as exc:
             raise DataSourceError("perception", f"cannot build the pipeline: {exc}") from exc
 
@@ -440,27 +442,28 @@ class DatasetPerceptionSource(LiveSource):
 
 
 def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: int = 1, backend: str = "auto",
-                game_id: str | None = None, loop: bool = True, perception: bool = False) -> LiveSource:
+                game_id: str | None = None, loop: bool = True, perception: bool = False, config=None) -> LiveSource:
     """A source from a command-line spec: ``sim``, a sequence directory, or a recording file.
 
     Args:
         perception: run the sensor frames (simulated, or a dataset's) through the perception loop instead of
             streaming ground truth; a dataset without ground truth always goes through perception.
+        config: the perception loop's ``CourtsideConfig`` (None = the defaults), e.g. from ``--config FILE``.
     Raises:
         DataSourceError: the spec is neither ``sim`` nor an existing directory / recording.
     """
     if spec == "sim" and perception:
-        return PerceptionSource(players=players, seconds=seconds, seed=seed, game_id=game_id or "sim")
+        return PerceptionSource(players=players, seconds=seconds, seed=seed, game_id=game_id or "sim", config=config)
     if spec == "sim":
         return SimulatedSource(players=players, seconds=seconds, seed=seed, backend=backend,
                                game_id=game_id or "sim", loop=loop)
     path = Path(spec)
     if path.is_dir():
         if perception:
-            return DatasetPerceptionSource(path, game_id=game_id, loop=loop)
+            return DatasetPerceptionSource(path, game_id=game_id, loop=loop, config=config)
         src = DatasetSource(path, game_id=game_id, loop=loop)
         if len(src.dataset) and src.dataset.ground_truth(0) is None:  # no ground truth: run perception on it
-            return DatasetPerceptionSource(path, game_id=game_id, loop=loop)
+            return DatasetPerceptionSource(path, game_id=game_id, loop=loop, config=config)
         return src
     if path.is_file():
         from server.replay import RecordingSource

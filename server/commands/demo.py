@@ -35,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "loop (detection, tracking, pose, stats), which runs at a few frames/s on a 2-core CPU")
     parser.add_argument("--pose", default="fast", choices=["none", "triangulation", "fast", "full"],
                         help="pose stage of the perception loop (default fast: the PointVoxel fast variant)")
+    parser.add_argument("--config", default=None, metavar="FILE",
+                        help="YAML config of the perception loop (sections detection, tracking, pose, analytics); "
+                             "default: the built-in defaults")
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
     parser.add_argument("--dashboard-port", type=int, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
@@ -55,11 +58,14 @@ def _start_dashboard(url: str, port: int) -> subprocess.Popen | None:
 
 def run(args: argparse.Namespace) -> int:
     if not args.ground_truth:
+        from perception.config import load_config
         from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
 
         options = PipelineOptions(pose=None if args.pose == "none" else args.pose)
-        source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options)
+        config = load_config(args.config) if args.config else None
+        source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options,
+                                  config=config)
     else:
         source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
                                  loop=True)

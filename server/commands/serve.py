@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run the sensor frames (--source sim or a dataset directory) through the perception loop "
                              "(detection, tracking, pose, stats) instead of streaming ground truth (slow on a CPU); "
                              "a dataset without ground truth (the paper's layout) always goes through perception")
+    parser.add_argument("--config", default=None, metavar="FILE",
+                        help="YAML config of the perception loop (sections detection, tracking, pose, analytics), "
+                             "or a preset name; default: the built-in defaults")
     parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
     parser.add_argument("--bus", default=None, metavar="URL",
@@ -32,8 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from perception.config import load_config
+
+    config = load_config(args.config) if args.config else None
     source = make_source(args.source, players=args.players, seed=args.seed, backend=args.sim_backend,
-                         game_id=args.game, loop=not args.no_loop, perception=args.perception)
+                         game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config)
     if args.game:
         source.info.game_id = args.game
     return asyncio.run(_serve(source, args))

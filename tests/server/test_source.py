@@ -124,3 +124,13 @@ def test_perception_source_streams_pipeline_output():
     states = list(src.states())
     assert len(states) + src.errors == 10 and states
     assert all(st.tracks.frame_id == st.frame_id for st in states)
+
+
+def test_a_config_file_reaches_the_perception_loop():
+    from perception.config import load_config
+    from server.source import make_source
+
+    src = make_source("sim", perception=True, seconds=1.0, config=load_config("tracking-cnn"))
+    assert src.pipeline.config.tracking.encoder == "cnn"
+    assert src.pipeline.config.tracking.bank_hold_m == 0.3
+    assert make_source("sim", perception=True, seconds=1.0).pipeline.config.tracking.encoder == "histogram"
