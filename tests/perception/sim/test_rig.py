@@ -31,21 +31,12 @@ def test_presets_are_valid_mounts(name, court, nodes):
         np.testing.assert_allclose(cam.R[2], R[:, 0], atol=1e-9)
 
 
-@pytest.mark.parametrize("name,court,nodes", [("basketball-4", "basketball", 4), ("soccer-8", "football", 8)])
-def test_presets_see_their_court(name, court, nodes):
+@pytest.mark.parametrize("name", ["basketball-4", "soccer-8"])
+def test_presets_see_their_court(name):
+    """The mounts themselves are checked above; here every node of the two first presets sees the centre."""
     rig = preset_rig(name)
-    assert rig.court == court and len(rig.nodes) == nodes and len(rig.cameras) == nodes
-    c = get_court(court)
     for node, cam in zip(rig.nodes, rig.cameras, strict=True):
         R = node.rotation
-        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
-        assert np.linalg.det(R) > 0
-        assert 1.5 <= node.translation[2] <= 10.0  # a few metres up
-        assert not c.contains(node.translation[None, :2])[0]  # outside the playing area
-        assert (cam.width, cam.height) == (2048, 1536) and abs(cam.fx - CAMERA_FOCAL_PX) < 1e-9
-        # the camera sits beside the LiDAR and looks the same way
-        assert np.linalg.norm(cam.center - node.translation) < 0.5
-        np.testing.assert_allclose(cam.R[2], R[:, 0], atol=1e-9)
         # the court centre (1 m up) is in the camera image and inside the Mid-100's 98.4 x 38.4 deg field
         uv, z = cam.project(np.array([[0.0, 0.0, 1.0]]), return_depth=True)
         assert cam.in_image(uv, z)[0]
