@@ -139,9 +139,13 @@ class Camera:
         s = np.where(s > 0, s, np.nan)
         return o + s[:, None] * d
 
+    def extrinsic_matrix(self) -> np.ndarray:
+        """[R | T], (3, 4): world -> camera (for undistorted normalised image coordinates)."""
+        return np.concatenate([self.R, self.T[:, None]], axis=1)
+
     def projection_matrix(self) -> np.ndarray:
         """P = K [R | T], (3, 4) (distortion not included)."""
-        return self.K @ np.concatenate([self.R, self.T[:, None]], axis=1)
+        return self.K @ self.extrinsic_matrix()
 
 
 def look_at_rotation(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:

@@ -29,7 +29,7 @@ from perception.pose.backprojection import CameraTensors, project_points
 from perception.pose.config import PriorConfig
 from perception.skeleton import BONES, JOINT_NAMES, SYMMETRIC_BONES
 
-__all__ = ["l1_loss", "reprojection_loss", "prior_loss", "forward_direction", "relative_residuals", "L2D_FORMS"]
+__all__ = ["l1_loss", "reprojection_loss", "prior_loss", "forward_direction", "L2D_FORMS"]
 
 L2D_FORMS = ("none", "huber", "truncated")
 
@@ -45,14 +45,14 @@ def l1_loss(pred_m: torch.Tensor, target_m: torch.Tensor, weight: torch.Tensor |
     return (err * weight).sum() / weight.sum().clamp(min=1.0)
 
 
-def relative_residuals(joints_m: torch.Tensor, pose2d: torch.Tensor, cams: CameraTensors) -> torch.Tensor:
-    """2D residuals (B, V, 15) of projected joints to 2D labels, in person image heights of that view.
-
-    The person height of a view is the vertical span of the projected joints (at least 1 px).
-    """
-    uv, _ = project_points(cams, joints_m)  # (B, V, 15, 2)
+def _reference_residuals(ref_m: torch.Tensor, pose2d: torch.Tensor, cams: CameraTensors
+                         ) -> tuple[torch.Tensor, torch.Tensor]:
+    """2D residuals (B, V, 15) of a reference pose's projected joints to the 2D labels, in person image
+    heights of that view, and those heights (B, V) in pixels: the vertical span of the projected joints
+    (at least 1 px)."""
+    uv, _ = project_points(cams, ref_m)  # (B, V, 15, 2)
     height = (uv[..., 1].amax(-1) - uv[..., 1].amin(-1)).clamp(min=1.0)  # (B, V)
-    return (uv - pose2d[..., :2]).norm(dim=-1) / height[..., None]
+    return (uv - pose2d[..., :2]).norm(dim=-1) / height[..., None], height
 
 
 def reprojection_loss(joints_m: torch.Tensor, pose2d: torch.Tensor, cams: CameraTensors, robust: str = "none",
@@ -86,9 +86,8 @@ def reprojection_loss(joints_m: torch.Tensor, pose2d: torch.Tensor, cams: Camera
         return (d * w).sum() / w.sum().clamp(min=1e-6)
     ref = (joints_m if reference is None else reference).detach()
     with torch.no_grad():
-        rel = relative_residuals(ref, pose2d, cams)  # (B, V, 15)
-        uvr, _ = project_points(cams, ref)
-        height_px = ((uvr[..., 1].amax(-1) - uvr[..., 1].amin(-1)).clamp(min=1.0)[..., None] * scale)  # (B, V, 1)
+        rel, height = _reference_residuals(ref, pose2d, cams)  # (B, V, 15), (B, V)
+        height_px = height[..., None] * scale  # (B, V, 1), paper-size pixels
         if robust == "truncated":
             w = w * (rel <= delta)
         if view_delta > 0:

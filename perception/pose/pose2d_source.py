@@ -243,7 +243,7 @@ def resolve_left_right(pose2d: np.ndarray, cameras: Sequence[Camera], min_joints
         yv = pose2d[v, pose2d[v, :, 2] > 0, 1]
         scale[v] = cameras[v].fy / max(float(yv.max() - yv.min()), 1.0)
     while True:
-        P = np.stack([np.concatenate([cameras[v].R, cameras[v].T[:, None]], axis=1) for v in views])
+        P = np.stack([cameras[v].extrinsic_matrix() for v in views])
         xyv = np.stack([xy[v] for v in views], axis=1)  # (2, n, 15, 2)
         wv = np.stack([np.stack([pose2d[v, :, 2], mirrored[v][:, 2]]) for v in views], axis=1)  # (2, n, 15)
         flip, joints, per_view = _best_flips(xyv, wv, P, np.array([scale[v] for v in views]), cap)

@@ -73,7 +73,7 @@ def triangulate_pose(pose2d: np.ndarray, cameras: Sequence[Camera], cfg: Triangu
     pose2d = np.asarray(pose2d, np.float64)
     V = len(cameras)
     xy = np.stack([cameras[v].undistort_normalized(pose2d[v, :, :2]) for v in range(V)])  # (V, 15, 2)
-    Pv = np.stack([np.concatenate([c.R, c.T[:, None]], axis=1) for c in cameras])  # (V, 3, 4)
+    Pv = np.stack([c.extrinsic_matrix() for c in cameras])  # (V, 3, 4)
     conf = np.where(pose2d[..., 2] >= cfg.min_confidence, pose2d[..., 2], 0.0)  # (V, 15)
     joints = np.full((NUM_JOINTS, 3), np.nan)
     out_conf = np.zeros(NUM_JOINTS)

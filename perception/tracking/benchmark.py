@@ -39,7 +39,7 @@ from perception.tracking.config import TrackingConfig
 from perception.tracking.tracker import Tracker
 from perception.types import Detections, GroundTruth, Rig
 
-__all__ = ["SequenceRun", "load_source", "cached_source", "reencode", "make_encoder", "track_sequence", "score_rows", "gt_detections",
+__all__ = ["SequenceRun", "parse_sim_source", "load_source", "cached_source", "reencode", "make_encoder", "track_sequence", "score_rows", "gt_detections",
            "spectator_track_ids"]
 
 
@@ -106,6 +106,24 @@ def reencode(run: SequenceRun, encoder_name: str) -> SequenceRun:
     return out
 
 
+def parse_sim_source(source: str) -> tuple[str, int, str, float, int]:
+    """``sim:RIG:PLAYERS:MOTION:SECONDS:SEED`` -> (rig, players, motion, seconds, seed); the motion spec may
+    hold colons itself (``hawkeye:<file>[:fit]``).
+
+    Raises:
+        DataSourceError: the spec is not of that form.
+    """
+    parts = source.split(":")[1:]
+    try:
+        rig_name, players, motion = parts[0], int(parts[1]), ":".join(parts[2:-2])
+        seconds, sim_seed = float(parts[-2]), int(parts[-1])
+        if not source.startswith("sim:") or not motion:
+            raise ValueError(source)
+    except (IndexError, ValueError):
+        raise DataSourceError(source, "expected sim:RIG:PLAYERS:MOTION:SECONDS:SEED") from None
+    return rig_name, players, motion, seconds, sim_seed
+
+
 def load_source(source: str, detector: str = "gt", encoder: str = "histogram", gt_noise_m: float = 0.05,
                 gt_miss: float = 0.02, seed: int = 0, progress: Callable[[str], None] | None = None,
                 limit: int | None = None, image_scale: float = 0.25, spectators: int = 0) -> SequenceRun:
@@ -129,19 +147,11 @@ def load_source(source: str, detector: str = "gt", encoder: str = "histogram", g
         return SequenceRun(source, spec.court, None, [d for d, _ in pairs], [g for _, g in pairs],
                            encoder="simulated")
     if source.startswith("sim:"):
-        parts = source.split(":")[1:]
         try:
             from perception.sim import SimConfig, Simulator
         except ImportError as exc:
             raise DataSourceError(source, f"the simulator is not available: {exc}") from None
-        try:
-            # the motion spec may hold a colon itself (hawkeye:<file>)
-            rig_name, players, motion = parts[0], int(parts[1]), ":".join(parts[2:-2])
-            seconds, sim_seed = float(parts[-2]), int(parts[-1])
-            if not motion:
-                raise ValueError(source)
-        except (IndexError, ValueError):
-            raise DataSourceError(source, "expected sim:RIG:PLAYERS:MOTION:SECONDS:SEED") from None
+        rig_name, players, motion, seconds, sim_seed = parse_sim_source(source)
         sim = Simulator(SimConfig(rig=rig_name, players=players, seconds=seconds, seed=sim_seed, motion=motion,
                                   image_scale=image_scale, render_images=encoder != "none", pose2d=False,
                                   spectators=spectators))

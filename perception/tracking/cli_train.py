@@ -142,12 +142,13 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.from_source:
         sources, n_val = list(args.from_source), 1
+        from perception.tracking.benchmark import parse_sim_source
         from perception.tracking.reid import check_training_seed
 
         for src in sources:
-            parts = src.split(":")
-            if src.startswith("sim:") and len(parts) >= 6 and parts[-1].lstrip("-").isdigit():
-                check_training_seed(parts[1], int(parts[-1]), "--from-source")
+            if src.startswith("sim:"):
+                rig, _, _, _, seed = parse_sim_source(src)
+                check_training_seed(rig, seed, "--from-source")
     else:
         train = parse_seeds(args.seeds, "--seeds")
         val = parse_seeds(args.val_seeds, "--val-seeds")

@@ -361,24 +361,9 @@ def retrieval_scores(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: i
             "map_pct": round(100 * float(ap.mean()), 2) if len(ap) else float("nan")}
 
 
-def _rank1(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: int) -> float:
-    """Rank-1 (fraction) of the embeddings ``emb`` of the crops ``idx`` (``retrieval_scores``)."""
-    return retrieval_scores(emb, data, idx, min_gap)["rank1_pct"] / 100.0
-
-
-def _retrieval_accuracy(net, data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float:
-    """Rank-1 re-identification (fraction) of the network on the crops ``idx``."""
-    return _rank1(_embed(net, data, idx), data, idx, min_gap)
-
-
-def _histogram_rank1(data: CropSet, idx: np.ndarray, min_gap: int = 20) -> float:
-    """The same rank-1 measure for the colour-histogram encoder (the no-weights baseline)."""
-    return _rank1(_histogram_features(data, idx), data, idx, min_gap)
-
-
-def _val_report(net, data: CropSet, val: np.ndarray, hist: np.ndarray | None) -> dict[str, float]:
-    """CNN, and CNN ++ histogram (each unit length, equal weight), retrieval scores on ``val``."""
-    emb = _embed(net, data, val)
+def _val_report(emb: np.ndarray, data: CropSet, val: np.ndarray, hist: np.ndarray | None) -> dict[str, float]:
+    """CNN (embeddings ``emb`` of the crops ``val``), and CNN ++ histogram (each unit length, equal weight),
+    retrieval scores on ``val``."""
     out = {f"cnn_{k}": v for k, v in retrieval_scores(emb, data, val).items()}
     if hist is not None:
         comb = np.concatenate([emb, hist], axis=1) / np.sqrt(2.0)
@@ -508,7 +493,7 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
             if progress and (it + 1) % max(1, steps // 5) == 0 and it + 1 < steps:
                 progress(f"  epoch {ep + 1} step {it + 1}/{steps}: loss {total / (it + 1):.3f} "
                          f"({time.perf_counter() - t0:.0f} s)")
-        rep = _val_report(net, data, val, hist) if len(val) else {}
+        rep = _val_report(_embed(net, data, val), data, val, hist) if len(val) else {}
         history.append({"epoch": ep + 1, "loss": round(total / steps, 4), **rep,
                         "s": round(time.perf_counter() - t0, 1)})
         if progress:
@@ -524,13 +509,14 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
                         "gen": gen.get_state(), "epoch": ep + 1, "history": history,
                         "elapsed": time.perf_counter() - t0}, tmp)
             tmp.replace(sp)
-    final = _val_report(net, data, val, hist) if len(val) else {}
+    emb = _embed(net, data, val) if len(val) else None
+    final = _val_report(emb, data, val, hist) if len(val) else {}
     stats.update({f"val_{k}": v for k, v in final.items()})
     per_seq = {}
     for s in np.unique(data.sequence[val]) if len(val) else []:
-        sub = val[data.sequence[val] == s]
-        h = _histogram_features(data, sub)
-        per_seq[int(s)] = {**_val_report(net, data, sub, h),
+        sel = data.sequence[val] == s  # the retrieval is within a sequence: slices of the whole are exact
+        sub, h = val[sel], hist[sel]
+        per_seq[int(s)] = {**_val_report(emb[sel], data, sub, h),
                            **{f"histogram_{k}": v for k, v in retrieval_scores(h, data, sub).items()}}
     stats["val_per_sequence"] = per_seq
     stats["val_rank1_pct"] = final.get("cnn_rank1_pct", float("nan"))
