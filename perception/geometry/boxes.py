@@ -125,43 +125,36 @@ def _bev_corners_batch(b: np.ndarray) -> np.ndarray:
                      b[:, 1:2] + s[:, None] * lx + c[:, None] * ly], axis=2)
 
 
-def _inside_batch(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Which points p (K, P, 2) lie inside (or on) the convex ccw quads poly (K, 4, 2), (K, P)."""
-    e0 = poly
-    ex = (poly[:, _NEXT4] - e0)[:, None, :, :]
-    rel = p[:, :, None, :] - e0[:, None, :, :]
-    cross = ex[..., 0] * rel[..., 1] - ex[..., 1] * rel[..., 0]
-    return np.all(cross >= 0, axis=2)
-
-
 def _bev_intersection_pairs(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
-    """Intersection areas of paired convex quads (K, 4, 2): the polygon of the corners of each inside the
-    other and the edge crossings, ordered by angle about their mean (shoelace), (K,)."""
+    """Intersection areas of paired convex ccw quads (K, 4, 2), (K,).
+
+    Green's theorem: the boundary of A ∩ B is the part of each edge of A inside B plus the part of each
+    edge of B inside A; each part is one segment, found by clipping the edge against the other quad's four
+    half-planes (Cyrus-Beck), and the area is half the sum of its endpoints' cross products. Both directions
+    run as one batch of 2K quads. A collinear edge pair counts once (from A, when both run the same way), so
+    identical and touching boxes come out exact. No sorting: about 1.5x faster than clipping polygons.
+    """
     k = len(pa)
-    a0, b0 = pa, pb
-    da = (pa[:, _NEXT4] - a0)[:, :, None, :]
-    db = (pb[:, _NEXT4] - b0)[:, None, :, :]
-    den = da[..., 0] * db[..., 1] - da[..., 1] * db[..., 0]
-    w = b0[:, None, :, :] - a0[:, :, None, :]
-    ok_den = np.abs(den) > 1e-15
-    sden = np.where(ok_den, den, 1.0)
-    t = (w[..., 0] * db[..., 1] - w[..., 1] * db[..., 0]) / sden
-    u = (w[..., 0] * da[..., 1] - w[..., 1] * da[..., 0]) / sden
-    ok_e = ok_den & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-    pts_e = a0[:, :, None, :] + t[..., None] * da
-    pts = np.concatenate([pa, pb, pts_e.reshape(k, 16, 2)], axis=1)
-    ok = np.concatenate([_inside_batch(pa, pb), _inside_batch(pb, pa), ok_e.reshape(k, 16)], axis=1)
-    pts = np.where(ok[..., None], pts, 0.0)
-    n = ok.sum(axis=1)
-    cen = pts.sum(axis=1) / np.maximum(n, 1)[:, None]
-    ang = np.where(ok, np.arctan2(pts[..., 1] - cen[:, None, 1], pts[..., 0] - cen[:, None, 0]), np.inf)
-    order = np.argsort(ang, axis=1)
-    sp = np.take_along_axis(pts, order[..., None], axis=1)
-    sok = np.take_along_axis(ok, order, axis=1)
-    sp = np.where(sok[..., None], sp, sp[:, 0:1, :])  # unused slots repeat the first point: zero area
-    nx = np.roll(sp, -1, axis=1)
-    area = 0.5 * np.abs(np.sum(sp[..., 0] * nx[..., 1] - sp[..., 1] * nx[..., 0], axis=1))
-    return np.where(n >= 3, area, 0.0)
+    # relative to the pair's middle (the mean of the two diagonals' midpoints): less cancellation
+    c = (0.25 * (pa[:, 0] + pa[:, 2] + pb[:, 0] + pb[:, 2]))[:, None, :]
+    p = np.concatenate([pa - c, pb - c])  # (2K, 4, 2): the edges of p are clipped to q
+    q = np.concatenate([pb - c, pa - c])
+    d = p[:, _NEXT4] - p
+    e = q[:, _NEXT4] - q
+    ex, ey = e[:, None, :, 0], e[:, None, :, 1]
+    dx, dy = d[:, :, None, 0], d[:, :, None, 1]
+    n = ex * (p[:, :, None, 1] - q[:, None, :, 1]) - ey * (p[:, :, None, 0] - q[:, None, :, 0])  # (2K, 4, 4)
+    m = ex * dy - ey * dx  # inside half-plane j of q: n + t * m >= 0
+    t = -n / np.where(m != 0, m, 1.0)
+    t0 = np.maximum(np.where(m > 0, t, 0.0).max(axis=2), 0.0)
+    t1 = np.minimum(np.where(m < 0, t, 1.0).min(axis=2), 1.0)
+    first = (np.arange(2 * k) < k)[:, None, None]
+    parallel_ok = (n > 0) | ((n == 0) & first & (dx * ex + dy * ey > 0))
+    ok = ((m != 0) | parallel_ok).all(axis=2) & (t1 > t0)
+    x0, y0 = p[..., 0] + t0 * d[..., 0], p[..., 1] + t0 * d[..., 1]
+    x1, y1 = p[..., 0] + t1 * d[..., 0], p[..., 1] + t1 * d[..., 1]
+    s = np.where(ok, x0 * y1 - x1 * y0, 0.0).sum(axis=1)
+    return np.maximum(0.5 * (s[:k] + s[k:]), 0.0)
 
 
 def iou3d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -47,30 +47,32 @@ def diou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     a = np.asarray(a, dtype=np.float64).reshape(-1, 7)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 7)
-    if len(a) == 0:
+    k = len(a)
+    if k == 0:
         return np.zeros(0)
-    fa, fb = _footprints(a), _footprints(b)
+    f = _footprints(np.concatenate([a, b]))
+    fa, fb = f[:k], f[k:]
     d = fa[:, :, None, :] - fb[:, None, :, :]  # (K, 4, 4, 2)
-    rho_bev = np.max((d * d).sum(axis=3).reshape(len(a), 16), axis=1)
+    rho_bev = np.max((d * d).sum(axis=3).reshape(k, 16), axis=1)
     za0, za1 = a[:, 2] - a[:, 5] / 2, a[:, 2] + a[:, 5] / 2
     zb0, zb1 = b[:, 2] - b[:, 5] / 2, b[:, 2] + b[:, 5] / 2
-    rho_d = rho_bev + np.maximum(np.maximum((za0 - zb1) ** 2, (za1 - zb0) ** 2),
-                                 np.maximum((za0 - zb0) ** 2, (za1 - zb1) ** 2))
+    # the farthest pair of heights is top of one against bottom of the other
+    rho_d = rho_bev + np.maximum(za1 - zb0, zb1 - za0) ** 2
     dc = a[:, :3] - b[:, :3]
     rho_c = (dc * dc).sum(axis=1)
-    pen = np.where(rho_d > 0, rho_c / np.where(rho_d > 0, rho_d, 1.0), 0.0)
+    pen = rho_c / np.where(rho_d > 0, rho_d, np.inf)  # rho_d = 0 only for two empty boxes at one point: 0
     # 3D IoU as perception.geometry.boxes.iou3d_pairs, reusing the footprints: height overlap x footprint
     # intersection, only where the heights overlap and the circumscribed circles touch
     zo = np.minimum(za1, zb1) - np.maximum(za0, zb0)
     reach = 0.5 * (np.hypot(a[:, 3], a[:, 4]) + np.hypot(b[:, 3], b[:, 4]))
     cand = np.nonzero((zo > 0) & (np.hypot(dc[:, 0], dc[:, 1]) < reach))[0]
-    iou = np.zeros(len(a))
+    iou = np.zeros(k)
     if len(cand):
         inter = _bev_intersection_pairs(fa[cand], fb[cand]) * zo[cand]
         ac, bc = a[cand], b[cand]
         union = ac[:, 3] * ac[:, 4] * ac[:, 5] + bc[:, 3] * bc[:, 4] * bc[:, 5] - inter
-        iou[cand] = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
-    return np.clip(0.5 * (iou - pen + 1.0), 0.0, 1.0)
+        iou[cand] = inter / np.where(union > 0, union, np.inf)
+    return np.minimum(np.maximum(0.5 * (iou - pen + 1.0), 0.0), 1.0)  # (np.clip's overhead is 5x this)
 
 
 def bev_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -136,14 +138,14 @@ def appearance_affinity(features: np.ndarray, valid: np.ndarray, banks: np.ndarr
     ii, jj = np.nonzero(ok)
     if len(ii) == 0:
         return out
-    # per pair the C x K cosine matrix (einsum's own loops: no BLAS threads for these tiny products)
-    cos = np.einsum("pcd,pkd->pck", features[ii].astype(np.float32), banks[jj].astype(np.float32))
+    # per pair the C x K cosine matrix (a batched matmul: 5x faster than einsum's own loops here)
+    cos = features[ii].astype(np.float32, copy=False) @ banks[jj].astype(np.float32, copy=False).transpose(0, 2, 1)
     cos = np.where(bank_valid[jj][:, None, :], cos, -np.inf)
     top = -np.partition(-cos, kk - 1, axis=2)[..., :kk] if kk < k else cos
-    per_view = np.mean(top, axis=2, dtype=np.float64)  # (P, C)
+    per_view = top.sum(axis=2, dtype=np.float64) / kk  # (P, C), the mean (as np.mean computes it)
     per_view = np.where(valid[ii], per_view, 0.0)
     s_ap = (per_view.sum(axis=1) / nv[ii] - floor) / (1.0 - floor)
-    out[ii, jj] = np.clip(s_ap, 0.0, 1.0)
+    out[ii, jj] = np.minimum(np.maximum(s_ap, 0.0), 1.0)
     return out
 
 

@@ -87,8 +87,8 @@ class KalmanModel:
         PHt = P[:, :, :3]  # (M, n, 3)
         S = PHt[:, :3, :] + R  # (M, 3, 3)
         K = PHt @ np.linalg.inv(S)  # (M, n, 3)
-        x = x + np.einsum("mij,mj->mi", K, y)
-        IKH = np.broadcast_to(np.eye(self.dim), P.shape).copy()
+        x = x + (K @ y[:, :, None])[:, :, 0]
+        IKH = np.tile(np.eye(self.dim), (len(x), 1, 1))
         IKH[:, :, :3] -= K
-        P = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
+        P = IKH @ P @ IKH.transpose(0, 2, 1) + K @ R @ K.transpose(0, 2, 1)
         return x, P

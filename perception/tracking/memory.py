@@ -6,6 +6,8 @@ import numpy as np
 
 __all__ = ["FeatureBank"]
 
+_EMPTY = np.iinfo(np.int64).min  # a slot never written holds frame _EMPTY // 2
+
 
 class FeatureBank:
     """Ring buffer of unit-length features with the frame each was seen in.
@@ -18,7 +20,7 @@ class FeatureBank:
 
     def __init__(self, size: int, dim: int, max_frames: int):
         self.features = np.zeros((size, dim), dtype=np.float32)  # (K, D)
-        self.frames = np.full(size, np.iinfo(np.int64).min // 2, dtype=np.int64)  # (K,) frame of each slot
+        self.frames = np.full(size, _EMPTY // 2, dtype=np.int64)  # (K,) frame of each slot
         self.max_frames = max_frames
         self._next = 0  # slot written next
 
@@ -38,12 +40,16 @@ class FeatureBank:
         """(K,) bool: slots holding a feature from the last ``max_frames`` frames."""
         return self.frames > frame_id - self.max_frames
 
+    def filled(self) -> np.ndarray:
+        """(K,) bool: slots holding a feature, however old."""
+        return self.frames > _EMPTY // 2
+
     def count(self, frame_id: int) -> int:
         return int(self.valid(frame_id).sum())
 
     def merge(self, other: FeatureBank) -> None:
         """Take over the features of ``other`` (a track absorbed by a regain), oldest first."""
         order = np.argsort(other.frames)
-        keep = other.frames[order] > np.iinfo(np.int64).min // 2
+        keep = other.filled()[order]
         for idx in order[keep]:
             self.add(other.features[idx:idx + 1], int(other.frames[idx]))

@@ -82,6 +82,13 @@ class _Trk:
         return np.array([self.x[0], self.x[1], self.x[2], *self.size])
 
 
+def _smoothed_sizes(sizes: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Tracks' sizes (M, 4: l, w, h, yaw) moved 30 % toward their matched boxes (M, 7); the yaw the short way
+    round modulo a half turn (a box is symmetric under it)."""
+    yaw = sizes[:, 3] + 0.3 * ((boxes[:, 6] - sizes[:, 3] + np.pi / 2) % np.pi - np.pi / 2)
+    return np.concatenate([0.7 * sizes[:, :3] + 0.3 * boxes[:, 3:6], yaw[:, None]], axis=1)
+
+
 class Tracker:
     """Multi-player 3D tracker with appearance and trajectory regain (see the module docstring).
 
@@ -251,7 +258,7 @@ class Tracker:
             s_ap = s_ge
             if feats is not None and c.affinity != "3d":
                 banks, bvalid = self._banks([trks[k] for k in pool], fid, feats.shape[-1])
-                s_ap = appearance_affinity(feats, fvalid, banks, bvalid, c.top_k, np.clip(s_ge, 0, 1),
+                s_ap = appearance_affinity(feats, fvalid, banks, bvalid, c.top_k, np.maximum(s_ge, 0.0),
                                            pairs=s_ge >= 0, floor=c.appearance_floor)
             s = fuse(s_ge, s_ap, c.alpha, c.affinity)
             # geometry (or, appearance-only, the appearance score) decides which pairs may match; the fused
@@ -271,10 +278,12 @@ class Tracker:
             P = np.array([trks[k].P for k in mi])
             Xu, Pu = model.update(X, P, boxes[[r for r, _ in matches], :3])
             crowded = self._crowded(boxes, matches, pool) if feats is not None and c.bank_hold_m > 0 else set()
-            for (r, k), xu, pu in zip(matches, Xu, Pu, strict=True):
-                t = trks[k]
-                self._absorb_detection(t, xu, pu, boxes[r], scores[r], fid, int(det_idx[r]),
-                                       None if feats is None or r in crowded else feats[r][fvalid[r]])
+            mrows = [r for r, _ in matches]
+            mboxes = boxes[mrows]
+            sizes = _smoothed_sizes(np.array([trks[k].size for k in mi]), mboxes)
+            for i, (r, k) in enumerate(matches):
+                self._absorb_detection(trks[k], Xu[i], Pu[i], sizes[i], mboxes[i], float(scores[r]), fid,
+                                       int(det_idx[r]), None if feats is None or r in crowded else feats[r][fvalid[r]])
         matched_trk = {k for _, k in matches}
         band = detections.outside_boxes
         if c.follow_outside and band is not None and len(band):
@@ -355,21 +364,22 @@ class Tracker:
         return set(rows[near].tolist())
 
     @staticmethod
-    def _take_box(t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, fid: int, with_yaw: bool) -> None:
-        """One measurement's update of a track: filter state, smoothed size (and yaw), last box."""
+    def _take_box(t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, fid: int) -> None:
+        """An outer-band box's update of a followed track: filter state, smoothed size (yaw kept), last box."""
         t.x, t.P = x, P
-        yaw = t.size[3]
-        if with_yaw:
-            yaw += 0.3 * ((box[6] - yaw + np.pi / 2) % np.pi - np.pi / 2)  # boxes are symmetric under a half turn
         t.size = np.array([0.7 * t.size[0] + 0.3 * box[3], 0.7 * t.size[1] + 0.3 * box[4],
-                           0.7 * t.size[2] + 0.3 * box[5], yaw])
+                           0.7 * t.size[2] + 0.3 * box[5], t.size[3]])
         t.misses = 0
         t.last_box = np.array(box, dtype=np.float64)
         t.last_frame = fid
 
-    def _absorb_detection(self, t: _Trk, x: np.ndarray, P: np.ndarray, box: np.ndarray, score: float, fid: int,
-                          det_index: int, feats: np.ndarray | None) -> None:
-        self._take_box(t, x, P, box, fid, with_yaw=True)
+    def _absorb_detection(self, t: _Trk, x: np.ndarray, P: np.ndarray, size: np.ndarray, box: np.ndarray,
+                          score: float, fid: int, det_index: int, feats: np.ndarray | None) -> None:
+        """A matched detection's update of its track (``size``: the new smoothed size, ``_smoothed_sizes``)."""
+        t.x, t.P, t.size = x, P, size
+        t.misses = 0
+        t.last_box = box
+        t.last_frame = fid
         t.hits += 1
         t.score = score
         t.det_index = det_index
@@ -415,7 +425,7 @@ class Tracker:
         for (k, q), xu, pu in zip(pairs, Xu, Pu, strict=True):
             t = trks[k]
             box = band[q]
-            self._take_box(t, xu, pu, box, fid, with_yaw=False)
+            self._take_box(t, xu, pu, box, fid)
             t.det_index = -1
             t.status = TrackStatus.LEFT
             t.outside = True
@@ -436,6 +446,27 @@ class Tracker:
                 valid[i] = t.bank.valid(fid)
         return banks, valid
 
+    def _regain_appearance(self, young: list[_Trk], lost: list[_Trk], fid: int, allowed: np.ndarray) -> np.ndarray:
+        """Appearance affinity (Y, L) of young vs lost tracks for the ``allowed`` pairs (NaN elsewhere): the
+        young track's recent features play the role of the detection's views; a lost track's bank has no age
+        limit for regain (every filled slot counts)."""
+        c = self.config
+        out = np.full(allowed.shape, np.nan)
+        rows, cols = np.nonzero(allowed.any(axis=1))[0], np.nonzero(allowed.any(axis=0))[0]
+        if len(rows) == 0:
+            return out
+        yt, lt = [young[i] for i in rows], [lost[j] for j in cols]
+        dim = max(t.bank.features.shape[1] for t in yt)
+        yb, yv = self._banks(yt, fid, dim)
+        lb = np.array([t.bank.features if t.bank.features.shape[1] == dim else np.zeros((c.bank_size, dim), np.float32)
+                       for t in lt])
+        lv = np.array([t.bank.filled() if t.bank.features.shape[1] == dim else np.zeros(c.bank_size, bool)
+                       for t in lt])
+        sub = allowed[rows][:, cols]
+        out[rows[:, None], cols[None, :]] = appearance_affinity(yb, yv, lb, lv, c.top_k, np.full(sub.shape, np.nan),
+                                                                pairs=sub, floor=c.appearance_floor)
+        return out
+
     def _regain(self, fid: int, dt: float, have_feats: bool, gap_fills: dict, merged: dict) -> None:
         """Score young tracks (seen this frame, born within the last second) against lost / left ones."""
         c = self.config
@@ -454,15 +485,7 @@ class Tracker:
         app: np.ndarray | Callable[[np.ndarray], np.ndarray] = np.full((len(young), len(lost)), np.nan)
         if have_feats and c.affinity != "3d":
             def _app(allowed: np.ndarray) -> np.ndarray:
-                dim = max(t.bank.features.shape[1] for t in young)
-                yb, yv = self._banks(young, fid, dim)
-                lb, _ = self._banks(lost, fid, dim)
-                # a lost track's bank has no age limit for regain: every filled slot counts
-                lv = np.array([(t.bank.frames > np.iinfo(np.int64).min // 2) & (t.bank.features.shape[1] == dim)
-                               for t in lost])
-                # the young track's recent features play the role of the detection's views
-                return appearance_affinity(yb, yv, lb, lv, c.top_k, np.full(allowed.shape, np.nan),
-                                           pairs=allowed, floor=c.appearance_floor)
+                return self._regain_appearance(young, lost, fid, allowed)
 
             app = _app
         infos = [LostInfo(t.last_box, (fid - t.last_frame) * dt, t.exit_edge if c.regain_geometry else -1,

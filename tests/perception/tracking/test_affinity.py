@@ -17,6 +17,10 @@ def test_vectorised_iou_matches_scalar():
     b = a + np.c_[rng.normal(0, 0.3, (60, 2)), rng.normal(0, 0.05, 60), np.zeros((60, 3)), rng.normal(0, 0.5, 60)]
     b[:10] = a[:10]  # identical boxes
     b[10:20, 6] = a[10:20, 6] + np.pi / 2  # crossed boxes
+    b[40:45] = a[40:45]  # touching side by side, and one inside the other
+    b[40:45, :2] = a[40:45, :2] + a[40:45, 3:4] * np.c_[np.cos(a[40:45, 6]), np.sin(a[40:45, 6])]
+    b[45:50] = a[45:50]
+    b[45:50, 3:5] = a[45:50, 3:5] * 0.5
     ref_iou = np.array([iou3d(x, y) for x, y in zip(a, b, strict=True)])
     ref_g = np.array([diou3d(x, y) for x, y in zip(a, b, strict=True)])
     assert np.allclose(iou3d_pairs(a, b), ref_iou, atol=1e-12, rtol=0)
