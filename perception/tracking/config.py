@@ -59,6 +59,16 @@ class TrackingConfig:
     entry_margin_m: float = 2.0  # a detection within this of an edge (or outside) may enter across it
     exit_radius_m: float = 6.0  # > 0: a left track may also come back across another edge this near its exit
     exit_radius_growth_mps: float = 1.0  # ... that radius grows by this per second out (capped at regain_radius_max_m)
+    # --- edge rules: a rig that does not see the court's edges (regain.py; a pitch edge seen in ~30 % of frames)
+    edge_rules: str = "auto"  # "always" | "never" | "auto" (= for the courts in regain.WIDE_COURTS: football)
+    entry_far_m: float = 6.0  # ... a young track this far inside an edge, moving inward, may enter across it
+    entry_inward_mps: float = 0.5  # ... "moving inward": velocity component into the field of at least this
+    exit_horizon_s: float = 2.0  # ... a lost track that its velocity carries across an edge within this has left
+    edge_regain_threshold: float = 0.40  # ... the regain threshold of a track that left across an edge
+    wide_regain_threshold: float = 0.35  # ... the regain threshold of a track lost inside (few close encounters)
+    edge_rank_per_m: float = 0.005  # ... cost per metre from the exit point, ranking left tracks of equal score
+    regain_at_prediction: bool = True  # ... an in-field lost track is regained around its filter prediction
+    regain_seed_velocity: bool = True  # ... a track regained after a short gap takes the gap's mean velocity
     follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
     follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
     count_radius_m: float = 2.5  # area for the player-count consistency check
@@ -78,6 +88,8 @@ class TrackingConfig:
             raise ConfigError("tracking.affinity", f"'{self.affinity}' is not one of 3d, 2d, 2d+3d")
         if self.motion not in ("cv", "ca"):
             raise ConfigError("tracking.motion", f"'{self.motion}' is not one of cv, ca")
+        if self.edge_rules not in ("always", "never", "auto"):
+            raise ConfigError("tracking.edge_rules", f"'{self.edge_rules}' is not one of always, never, auto")
         if self.encoder not in ("histogram", "cnn", "none"):
             raise ConfigError("tracking.encoder", f"'{self.encoder}' is not one of histogram, cnn, none")
         if not -1.0 <= self.appearance_floor < 1.0:
@@ -88,7 +100,8 @@ class TrackingConfig:
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
         for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
-                     "bank_hold_m"):
+                     "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
+                     "wide_regain_threshold", "exit_horizon_s"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

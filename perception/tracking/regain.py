@@ -12,6 +12,22 @@ A lost track is either
 
 A failed constraint scores -1. Without the geometry switch every pair scores ``alpha * G + (1 - alpha) * A``.
 A falls back to G where appearance is undefined (no valid view or too few bank features).
+
+**Edge rules for a rig that does not see its edges** (``TrackingConfig.edge_rules``: "auto" = on for the
+courts in ``WIDE_COURTS``, the football pitch, off on basketball; "always" / "never" force it;
+``edge_rules_active``). A player near the touchline of the 105 m pitch is detected in a fraction of his
+frames, so the track is lost metres before the edge and the re-entry is first seen metres inside it. With
+the rules on:
+
+* a young track up to ``entry_far_m`` inside an edge whose velocity has a component of at least
+  ``entry_inward_mps`` into the field from that edge also enters across it (same-edge and exit-radius rule);
+* a track lost inside whose velocity would carry it across an edge within ``exit_horizon_s``
+  (``exit_time``) counts as left across it once that time is up and it has not been seen again (tracker);
+* a left track needs ``edge_regain_threshold``, an in-field one ``wide_regain_threshold``
+  (``regain_thresholds``), and among left tracks a detection prefers the nearer exit point
+  (``regain_costs``, ``edge_rank_per_m``);
+* the tracker scores an in-field lost track at its filter prediction (``regain_at_prediction``) and gives a
+  track regained from a young track with too few hits the gap's mean velocity (``regain_seed_velocity``).
 """
 
 from __future__ import annotations
@@ -24,7 +40,13 @@ import numpy as np
 from perception.geometry.courts import Court
 from perception.tracking.affinity import diou_pairs
 
-__all__ = ["LostInfo", "edge_distance", "regain_scores", "interpolate_gap"]
+__all__ = ["LostInfo", "edge_distance", "regain_scores", "regain_thresholds", "regain_costs", "edge_rules_active",
+           "exit_time",
+           "interpolate_gap", "WIDE_COURTS"]
+
+# courts whose rigs see the edges poorly by default: the edge rules are on for them with edge_rules "auto"
+WIDE_COURTS = ("football",)
+_INWARD = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # into the field from edge e
 
 
 @dataclass
@@ -46,10 +68,54 @@ def edge_distance(court: Court, xy: np.ndarray, edge: int | np.ndarray) -> np.nd
     return d[np.arange(len(xy)), edge]
 
 
+def edge_rules_active(mode: str, court: Court) -> bool:
+    """Whether the edge rules apply: ``mode`` "always", or "auto" on a court in ``WIDE_COURTS``."""
+    return mode == "always" or (mode == "auto" and court.name in WIDE_COURTS)
+
+
+def exit_time(court: Court, xy: np.ndarray, velocity: np.ndarray, min_speed_mps: float = 0.5) -> tuple[int, float]:
+    """The edge a player at ``xy`` (inside) moving with ``velocity`` crosses first, and in how many seconds;
+    (-1, inf) when he moves out across no edge at ``min_speed_mps`` or more."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(2)
+    d = np.array([xy[0] + court.half_length, court.half_length - xy[0], xy[1] + court.half_width,
+                  court.half_width - xy[1]])
+    out = -(_INWARD @ np.asarray(velocity, dtype=np.float64).reshape(2))  # outward speed per edge
+    t = np.where(out >= min_speed_mps, np.maximum(d, 0.0) / np.maximum(out, 1e-9), np.inf)
+    e = int(np.argmin(t))
+    return (e, float(t[e])) if np.isfinite(t[e]) else (-1, float("inf"))
+
+
+def regain_thresholds(lost: list[LostInfo], threshold: float, edge_threshold: float | None) -> np.ndarray:
+    """(L,) score a detection must reach to take each lost track's id: ``edge_threshold`` for a track that
+    left across an edge (when given), else ``threshold``."""
+    edge = np.array([lt.exit_edge >= 0 for lt in lost], dtype=bool)
+    if edge_threshold is None:
+        return np.full(len(lost), float(threshold))
+    return np.where(edge, float(edge_threshold), float(threshold))
+
+
+def regain_costs(scores: np.ndarray, thresholds: np.ndarray, det_boxes: np.ndarray, lost: list[LostInfo],
+                 edge_rank_per_m: float = 0.0) -> np.ndarray:
+    """Assignment cost (U, L) of the regain scores: ``1 - score`` where the score reaches the lost track's
+    threshold, 1e6 elsewhere. With ``edge_rank_per_m`` > 0 (edge rules) an across-edge pair costs this much
+    more per metre (up to 20 m) between the detection and the track's exit point: the score decides whether
+    a detection may take the id, the distance only which of several left tracks of about the same
+    appearance it takes (a player comes back near where he left)."""
+    cost = np.where(scores >= np.asarray(thresholds)[None, :], 1.0 - scores, 1e6)
+    if edge_rank_per_m > 0 and cost.size:
+        edge = np.array([lt.exit_edge >= 0 for lt in lost], dtype=bool)
+        p = np.array([lt.box[:2] for lt in lost], dtype=np.float64).reshape(-1, 2)
+        xy = np.asarray(det_boxes, dtype=np.float64)[:, :2]
+        d = np.minimum(np.hypot(xy[:, None, 0] - p[None, :, 0], xy[:, None, 1] - p[None, :, 1]), 20.0)
+        cost = np.where((cost < 1e5) & edge[None, :], cost + edge_rank_per_m * d, cost)
+    return cost
+
+
 def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.ndarray], np.ndarray], lost: list[LostInfo], active_xy: np.ndarray,
                   court: Court, *, alpha: float, geometry: bool, radius_m: float, growth_mps: float,
                   radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0,
-                  exit_growth_mps: float = 0.0) -> np.ndarray:
+                  exit_growth_mps: float = 0.0, entry_far_m: float = 0.0, entry_inward_mps: float = 0.5,
+                  det_velocity: np.ndarray | None = None) -> np.ndarray:
     """Regain score (U, L) of unmatched detections vs lost tracks; -1 where a constraint fails.
 
     Args:
@@ -68,6 +134,10 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
             within ``min(exit_radius_m + exit_growth_mps * t, max(radius_max_m, exit_radius_m))`` of its exit
             point, t = seconds since it left (0 = only the issue's same-edge rule).
         exit_growth_mps: growth of that radius per second out.
+        entry_far_m: > entry_margin_m (edge rules): a detection up to this far inside edge e whose velocity
+            has a component of at least ``entry_inward_mps`` into the field from e also enters across e.
+        entry_inward_mps: see ``entry_far_m``.
+        det_velocity: (U, 2) BEV velocities of the detections (their young tracks); needed for ``entry_far_m``.
 
     Returns:
         (U, L) float64.
@@ -95,9 +165,16 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
         if edge_only.any():
             e = np.where(edge_only, exit_edge, 0)
             left_ok = (edge_d[:, e] <= entry_margin_m) & (near_edge[:, None] == e[None, :])
+            entering = (edge_d <= entry_margin_m).any(axis=1)  # (U,) enters across some edge
+            if entry_far_m > entry_margin_m and det_velocity is not None:
+                # edge rules: further inside but moving into the field from that edge
+                inward = np.asarray(det_velocity, dtype=np.float64).reshape(u, 2) @ _INWARD.T  # (U, 4)
+                far = (edge_d <= entry_far_m) & (inward >= entry_inward_mps)
+                left_ok |= far[:, e]
+                entering |= far.any(axis=1)
             if exit_radius_m > 0:
                 r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
-                left_ok |= (dist <= r_exit[None, :]) & (edge_d.min(axis=1) <= entry_margin_m)[:, None]
+                left_ok |= (dist <= r_exit[None, :]) & entering[:, None]
         if not edge_only.all():
             in_ok = _inside_ok(lost, p, dist, lost_s, active_xy, radius_m, growth_mps, radius_max_m)
         allowed = np.where(edge_only[None, :], left_ok, in_ok)

@@ -37,7 +37,16 @@ from perception.tracking.affinity import appearance_affinity, fuse, geometry_aff
 from perception.tracking.config import TrackingConfig
 from perception.tracking.kalman import KalmanModel
 from perception.tracking.memory import FeatureBank
-from perception.tracking.regain import LostInfo, edge_distance, interpolate_gap, regain_scores
+from perception.tracking.regain import (
+    LostInfo,
+    edge_distance,
+    edge_rules_active,
+    exit_time,
+    interpolate_gap,
+    regain_costs,
+    regain_scores,
+    regain_thresholds,
+)
 from perception.types import Detections, Rig, SensorFrame, Track, Tracks, TrackStatus
 
 __all__ = ["Tracker", "RegainEvent"]
@@ -77,6 +86,8 @@ class _Trk:
     regained: bool = False  # ever regained or absorbed (not eligible as a "young" track)
     det_index: int = -1
     outside: bool = False  # followed off the court with the outer-band boxes (status LEFT)
+    exit_due: int = -1  # edge rules: frame from which a lost track counts as left across ``due_edge``
+    due_edge: int = -1
 
     def box(self) -> np.ndarray:
         return np.array([self.x[0], self.x[1], self.x[2], *self.size])
@@ -105,6 +116,7 @@ class Tracker:
         self.config = config.validate()
         self.rig = rig
         self.court = get_court(court) if isinstance(court, str) else court
+        self._edges = config.regain and config.regain_geometry and edge_rules_active(config.edge_rules, self.court)
         self._rate = float(rig.rate_hz) if rig is not None else 10.0
         self._models: dict[int, KalmanModel] = {}
         self._tracks: list[_Trk] = []
@@ -306,11 +318,18 @@ class Tracker:
                 if t.exit_edge >= 0:
                     t.status = TrackStatus.LEFT
                 t.neighbours = confirmed_xy.copy()
+                t.exit_due = -1
+                if self._edges and c.exit_horizon_s > 0 and t.exit_edge < 0:  # regain.py, "edge rules"
+                    t.due_edge, eta = exit_time(self.court, t.last_box[:2], t.x[3:5], c.entry_inward_mps)
+                    if eta <= c.exit_horizon_s:
+                        t.exit_due = fid + int(np.ceil(eta / dt))
             elif t.status == TrackStatus.LOST and c.regain and c.regain_geometry and t.exit_edge < 0:
                 # a lost track whose prediction carried it off the field has left across that edge
                 if not self.court.contains(t.x[None, :2])[0] and t.misses * dt < c.predict_lost_s + dt:
                     t.exit_edge = int(self.court.nearest_edge(t.x[None, :2])[0])
                     t.status = TrackStatus.LEFT
+                elif 0 <= t.exit_due <= fid:  # ... or whose velocity at the loss carried it across one by now
+                    t.exit_edge, t.status = t.due_edge, TrackStatus.LEFT
 
         # 5. regain, 6. birth
         gap_fills: dict[int, np.ndarray] = {}
@@ -482,14 +501,16 @@ class Tracker:
         if not lost or not young:
             return
         ybox = np.array([t.last_box for t in young])
+        edges = self._edges  # regain.py, "edge rules"
         app: np.ndarray | Callable[[np.ndarray], np.ndarray] = np.full((len(young), len(lost)), np.nan)
         if have_feats and c.affinity != "3d":
             def _app(allowed: np.ndarray) -> np.ndarray:
                 return self._regain_appearance(young, lost, fid, allowed)
 
             app = _app
-        infos = [LostInfo(t.last_box, (fid - t.last_frame) * dt, t.exit_edge if c.regain_geometry else -1,
-                          t.neighbours) for t in lost]
+        at_pred = edges and c.regain_at_prediction
+        infos = [LostInfo(t.box() if at_pred and t.exit_edge < 0 else t.last_box, (fid - t.last_frame) * dt,
+                          t.exit_edge if c.regain_geometry else -1, t.neighbours) for t in lost]
         young_ids = {id(t) for t in young}
         active_xy = np.array([t.x[:2] for t in trks if t.misses == 0 and t.status in
                               (TrackStatus.CONFIRMED, TrackStatus.REGAINED) and id(t) not in young_ids]).reshape(-1, 2)
@@ -497,8 +518,12 @@ class Tracker:
                           geometry=c.regain_geometry, radius_m=c.regain_radius_m,
                           growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
                           entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m,
-                          exit_growth_mps=c.exit_radius_growth_mps)
-        cost = np.where(s >= c.regain_threshold, 1.0 - s, 1e6)
+                          exit_growth_mps=c.exit_radius_growth_mps,
+                          **(dict(entry_far_m=c.entry_far_m, entry_inward_mps=c.entry_inward_mps,
+                                  det_velocity=np.array([t.x[3:5] for t in young])) if edges else {}))
+        thr = regain_thresholds(infos, c.wide_regain_threshold if edges else c.regain_threshold,
+                                c.edge_regain_threshold if edges else None)
+        cost = regain_costs(s, thr, ybox, infos, c.edge_rank_per_m if edges else 0.0)
         rows, cols = linear_sum_assignment(cost)
         drop: set[int] = set()
         for r, q in zip(rows, cols, strict=True):
@@ -513,6 +538,8 @@ class Tracker:
             self.events.append(RegainEvent(fid, old.track_id, lost_frames, old.exit_edge,
                                            y.track_id if y.track_id in merged else -1))
             old.x, old.P, old.size = y.x.copy(), y.P.copy(), y.size.copy()
+            if edges and c.regain_seed_velocity and y.hits < 3 and lost_frames * dt <= c.interpolate_max_s:
+                old.x[3:5] = (y.last_box[:2] - old.last_box[:2]) / (lost_frames * dt)  # young: no velocity yet
             old.bank.merge(y.bank)
             old.hits += y.hits
             old.misses = 0

@@ -1,0 +1,155 @@
+"""The tracker on a football pitch whose rig does not see the edges (the soccer-8 case): a player is not
+detected in the 2.5 m strip inside the touchline, so the track is lost metres before the edge and the
+re-entry is first seen metres inside it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from perception.tracking.config import TrackingConfig, ablation_config
+from perception.tracking.simulated_scene import player_box
+from perception.tracking.tracker import Tracker
+from perception.types import Detections, TrackStatus
+
+RATE = 10.0
+DIM = 16
+SEEN_Y = 31.5  # |y| beyond this (2.5 m inside the touchlines at +-34 m) is never detected
+
+
+def _identities(n, seed=0):
+    """Teammates: one shared kit vector plus a smaller individual part."""
+    rng = np.random.default_rng(seed)
+    kit = rng.normal(size=DIM)
+    kit /= np.linalg.norm(kit)
+    ind = rng.normal(size=(n, DIM))
+    ind /= np.linalg.norm(ind, axis=1, keepdims=True)
+    return kit[None] + 0.6 * ind
+
+
+def _run(cfg, frames, ident, seed=0, seen_y=SEEN_Y):
+    """Track the frames ({player: xy}, players outside the seen area are not detected) on the pitch;
+    returns per frame {player: track_id} of the confirmed tracks matched to players, and the tracker."""
+    rng = np.random.default_rng(seed)
+    tracker = Tracker(cfg, None, "football")
+    out = []
+    for f, pos in enumerate(frames):
+        ps = sorted(p for p, xy in pos.items() if abs(xy[1]) < seen_y)
+        boxes = np.stack([player_box(np.asarray(pos[p]) + rng.normal(0, 0.03, 2)) for p in ps]).reshape(-1, 7)
+        feats = np.stack([ident[p][None] + 0.1 * rng.normal(size=(3, DIM)) for p in ps]).reshape(-1, 3, DIM)
+        det = Detections(f, 1_700_000_000_000_000 + int(f * 1e6 / RATE), boxes, np.full(len(ps), 0.9),
+                         ("c0", "c1", "c2"), None, np.ones((len(ps), 3), bool), feats.astype(np.float32))
+        tracks = tracker.step(det)
+        m = {}
+        for t in tracks.tracks:
+            if t.detection_index >= 0 and t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED):
+                m[ps[t.detection_index]] = t.track_id
+        out.append(m)
+    return out, tracker
+
+
+def _first_last(out, player):
+    ids = [m[player] for m in out if player in m]
+    return ids[0], ids[-1]
+
+
+def _touchline_frames(newcomers: bool):
+    """Player 0 runs out across the +y touchline at x = 10 (last seen 2.5 m inside it, moving out at 3 m/s),
+    is away about 5 s and comes back across it at x = 14 (first seen 2.5 m inside); player 1 moves about
+    mid-pitch. With ``newcomers``, while 0 is away, player 2 enters across the other touchline and player 3
+    (same kit) across the same touchline 30 m along it."""
+    frames = []
+    for f in range(150):
+        t = f / RATE
+        pos = {1: (-3.0 + np.sin(t), 1.0 + np.cos(0.7 * t))}
+        if t < 4.7:
+            pos[0] = (10.0, 22.0 + 3.0 * t)  # out over y = 34 at 4 s
+        elif t >= 9.0:
+            pos[0] = (14.0, 36.0 - 3.0 * (t - 9.0))  # back in over y = 34 at 9.7 s
+        if newcomers and t >= 5.0:
+            pos[2] = (-30.0, -36.0 + 3.0 * (t - 5.0))
+            pos[3] = (-20.0, 36.0 - 3.0 * (t - 5.0))
+        frames.append(pos)
+    return frames
+
+
+def test_lost_inside_the_touchline_and_back_inside_it_keeps_the_id():
+    ident = _identities(2, seed=5)
+    out, tracker = _run(ablation_config("full"), _touchline_frames(False), ident)
+    before, after = _first_last(out, 0)
+    assert before == after
+    assert any(e.track_id == before and e.across_edge == 3 for e in tracker.events)
+    assert len({m[1] for m in out if 1 in m}) == 1
+    # without the edge rules (the basketball behaviour) the re-entry, first seen 2.5 m inside, is a new player
+    never = ablation_config("full", TrackingConfig(edge_rules="never"))
+    out, _ = _run(never, _touchline_frames(False), ident)
+    before, after = _first_last(out, 0)
+    assert before != after
+
+
+def test_a_different_player_entering_elsewhere_does_not_take_the_id():
+    ident = _identities(4, seed=5)
+    out, _ = _run(ablation_config("full"), _touchline_frames(True), ident)
+    a0, a1 = _first_last(out, 0)
+    assert a0 == a1  # the player who left gets his id back
+    for p in (2, 3):  # ... and neither newcomer (the same touchline 30 m along, or the other one) took it
+        c0, c1 = _first_last(out, p)
+        assert c0 == c1 and c0 != a0
+
+
+def _hidden_sprint_frames():
+    """Player 0 sprints along the pitch at 6 m/s and is hidden for 0.8 s mid-pitch (4.8 m on); player 1
+    stands 8 m away."""
+    frames = []
+    for f in range(50):
+        pos = {0: (-20.0 + 0.6 * f, 5.0), 1: (-5.0, -3.0)}
+        if 20 <= f < 28:
+            del pos[0]
+        frames.append(pos)
+    return frames
+
+
+def test_a_sprinter_hidden_mid_pitch_is_regained_around_his_prediction():
+    ident = _identities(2, seed=2)
+    out, tracker = _run(ablation_config("full"), _hidden_sprint_frames(), ident)
+    before, after = _first_last(out, 0)
+    assert before == after
+    assert any(e.track_id == before and e.across_edge == -1 for e in tracker.events)
+    # around where it was last seen (the issue's local radius, r = 1 + 2.5 * 0.8 = 3 m) it is out of reach
+    last_box = ablation_config("full", dataclasses.replace(TrackingConfig(), regain_at_prediction=False))
+    out, _ = _run(last_box, _hidden_sprint_frames(), ident)
+    before, after = _first_last(out, 0)
+    assert before != after
+
+
+def _halfway_frames():
+    """Near the half-way line the soccer-8 rig misses a 5 m strip: player 0 jogs out across the -y touchline
+    at 2.5 m/s (last seen 4.6 m inside it, so 1.8 s from the line), is away 4 s and comes back 20 m along
+    it at 3 m/s (first seen 4.6 m inside); player 1 moves about mid-pitch."""
+    frames = []
+    for f in range(140):
+        t = f / RATE
+        pos = {1: (-20.0 + np.sin(t), 1.0 + np.cos(0.7 * t))}
+        if t < 4.0:
+            pos[0] = (-3.0, -20.0 - 2.5 * t)  # out over y = -34 at 5.6 s
+        elif 5.0 <= t < 6.0:
+            pos[0] = (-3.0, -34.5)
+        elif t >= 9.5:
+            pos[0] = (17.0, -35.0 + 3.0 * (t - 9.5))  # 20 m along the line
+        frames.append(pos)
+    return frames
+
+
+def test_a_track_lost_5_m_inside_while_jogging_out_has_left_across_that_edge():
+    ident = _identities(2, seed=7)
+    out, tracker = _run(ablation_config("full"), _halfway_frames(), ident, seen_y=29.4)
+    before, after = _first_last(out, 0)
+    assert before == after
+    assert any(e.track_id == before and e.across_edge == 2 for e in tracker.events)
+    # without the exit horizon the track stays "lost inside" 2.5 m further on, and the re-entry seen 5 m
+    # inside and 20 m along, 5.5 s later, is beyond the local radius (at most 15 m)
+    short = ablation_config("full", TrackingConfig(exit_horizon_s=0.0))
+    out, _ = _run(short, _halfway_frames(), ident, seen_y=29.4)
+    before, after = _first_last(out, 0)
+    assert before != after
