@@ -26,7 +26,7 @@ from perception.pose.volume import crop_points, cube_centre
 from perception.skeleton import NUM_JOINTS
 from perception.types import GroundTruth, Rig, SensorFrame
 
-__all__ = ["SampleSet", "frame_samples", "load_samples", "concat_samples"]
+__all__ = ["SampleSet", "frame_samples", "load_samples", "concat_samples", "group_by_rig", "rig_key"]
 
 log = logging.getLogger(__name__)
 CACHE = "pose_samples.npz"
@@ -161,3 +161,21 @@ def concat_samples(sets: list[SampleSet]) -> SampleSet:
                      np.concatenate([s.joints for s in sets]), np.concatenate([s.boxes for s in sets]),
                      np.concatenate([s.player_ids for s in sets]), np.concatenate([s.frame_ids for s in sets]),
                      ",".join(s.source for s in sets))
+
+
+def rig_key(rig: Rig) -> bytes:
+    """A fingerprint of a rig's camera layout (count, intrinsics, extrinsics, distortion, image sizes)."""
+    parts = [np.array([len(rig.cameras)], np.float64)]
+    for c in rig.cameras:
+        parts += [np.round(np.asarray(a, np.float64).ravel(), 6) for a in (c.K, c.R, c.T, c.dist)]
+        parts.append(np.array([c.width, c.height], np.float64))
+    return np.concatenate(parts).tobytes()
+
+
+def group_by_rig(sets: list[SampleSet]) -> list[SampleSet]:
+    """Concatenate the sample sets that share a camera layout (``rig_key``); one set per layout, in the
+    order each layout first appears. A batch of the network may only mix samples of one layout."""
+    groups: dict[bytes, list[SampleSet]] = {}
+    for s in sets:
+        groups.setdefault(rig_key(s.rig), []).append(s)
+    return [concat_samples(g) for g in groups.values()]

@@ -15,6 +15,11 @@ to 2 % of it along a half cosine; the run's progress is the larger of its time a
 (weights + config, small) and ``CKPT.resume`` (optimiser state, pseudo labels); running the same command
 again resumes from ``CKPT.resume`` (``--fresh`` starts over). Validation (``--val``, with ground truth) is
 reported per epoch, never used to pick weights.
+
+Supervised training may mix sequences of different rig layouts (e.g. ``courtside simulate --rig random:SEED``
+next to ``basketball-4``): the samples are grouped by camera layout and every batch is drawn from one layout
+(an epoch = every layout's batches in a shuffled order). Unsupervised adaptation takes one layout.
+Validation on several directories reports each directory and the sample-weighted mean.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from perception.pose.config import PRIOR_PRESETS, NetConfig, PoseConfig, PriorCo
 from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
 from perception.pose.nets import soft_argmax
-from perception.pose.samples import SampleSet, concat_samples, load_samples
+from perception.pose.samples import SampleSet, group_by_rig, load_samples
 
 __all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate", "adapt_batchnorm", "resume_path"]
 
@@ -140,6 +145,16 @@ def learning_rate(lr: float, progress: float, schedule: str) -> float:
     raise ConfigError("--schedule", f"must be step or cosine, got '{schedule}'")
 
 
+def _batch_plan(sizes: list[int], bs: int, rng: np.random.Generator) -> list[tuple[int, np.ndarray]]:
+    """One epoch of batches over several sample groups: (group, indices) pairs, each batch within one group,
+    the groups' batches shuffled together (a group's remainder smaller than ``bs`` is left out)."""
+    plan = []
+    for g, n in enumerate(sizes):
+        order = rng.permutation(n)
+        plan += [(g, order[i: i + bs]) for i in range(0, n - bs + 1, bs)]
+    return [plan[i] for i in rng.permutation(len(plan))]
+
+
 def evaluate_mpjpe(model: PoseModel, samples: SampleSet, batch_size: int = 16) -> float:
     """Mean per-joint position error (mm) of a model on samples with ground truth."""
     cams = CameraTensors(samples.rig.cameras)
@@ -237,10 +252,19 @@ def train(args: argparse.Namespace) -> dict:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     pcfg = PoseConfig()
-    data = concat_samples([load_samples(d, pcfg) for d in args.data])
-    if args.max_samples and len(data) > args.max_samples:
-        data = data.subset(np.sort(rng.choice(len(data), args.max_samples, replace=False)))
-    val = concat_samples([load_samples(d, pcfg) for d in args.val]) if args.val else None
+    groups = group_by_rig([load_samples(d, pcfg) for d in args.data])
+    if len(groups) > 1 and args.mode == "unsup":
+        raise ConfigError("--data", f"unsupervised adaptation takes sequences of one rig layout, got {len(groups)}")
+    total = sum(len(g) for g in groups)
+    if args.max_samples and total > args.max_samples:
+        keep = np.sort(rng.choice(total, args.max_samples, replace=False))
+        offsets = np.cumsum([0] + [len(g) for g in groups])
+        groups = [g.subset(keep[(keep >= a) & (keep < b)] - a) for g, a, b in zip(groups, offsets[:-1], offsets[1:],
+                                                                                  strict=True)]
+        groups = [g for g in groups if len(g)]
+    data = groups[0]
+    multi = len(groups) > 1
+    val_sets = [load_samples(d, pcfg) for d in args.val]
     if args.init:
         model = PoseModel.load(args.init)
         model.net.train()
@@ -268,7 +292,8 @@ def train(args: argparse.Namespace) -> dict:
         for q in teacher.parameters():
             q.requires_grad_(False)
     cams = CameraTensors(data.rig.cameras)
-    S = len(data)
+    group_cams = [cams] + [CameraTensors(g.rig.cameras) for g in groups[1:]]
+    S = sum(len(g) for g in groups)
     pseudo = np.zeros((S, 15, 3), np.float32)
     pseudo_ok = np.zeros(S, bool)
     step, epoch_f, elapsed0 = 0, 0.0, 0.0
@@ -298,9 +323,14 @@ def train(args: argparse.Namespace) -> dict:
     t0 = time.perf_counter() - elapsed0
     history: list[dict] = []
     bs = args.batch_size
-    steps_per_epoch = max(1, S // bs)
-    order = rng.permutation(S)
-    pos = int((epoch_f % 1.0) * steps_per_epoch) * bs
+    if multi:
+        plan = _batch_plan([len(g) for g in groups], bs, rng)
+        steps_per_epoch = max(1, len(plan))
+        pos = int((epoch_f % 1.0) * steps_per_epoch)
+    else:
+        steps_per_epoch = max(1, S // bs)
+        order = rng.permutation(S)
+        pos = int((epoch_f % 1.0) * steps_per_epoch) * bs
     last_loss = float("nan")
     gated = 0.0
 
@@ -311,19 +341,31 @@ def train(args: argparse.Namespace) -> dict:
                     "epoch": epoch_f, "elapsed_s": time.perf_counter() - t0, "pseudo": pseudo,
                     "pseudo_ok": pseudo_ok, "teacher": teacher.state_dict() if teacher is not None else None}, resume)
 
+    val_by_dir: dict[str, float] = {}
+
     def validate() -> float | None:
-        if val is None:
+        if not val_sets:
             return None
-        m = evaluate_mpjpe(model, val)
+        errs = [evaluate_mpjpe(model, v) for v in val_sets]
+        val_by_dir.clear()
+        val_by_dir.update({str(d): round(e, 3) for d, e in zip(args.val, errs, strict=True)})
         model.net.train()
-        return m
+        n = np.array([len(v) for v in val_sets], np.float64)
+        return float(np.dot(errs, n) / n.sum())
 
     model.net.train()
     while epoch_f < args.epochs and time.perf_counter() - t0 < budget:
-        if pos + bs > S:
-            order, pos = rng.permutation(S), 0
-        idx = order[pos: pos + bs]
-        pos += bs
+        if multi:
+            if pos >= len(plan):
+                plan, pos = _batch_plan([len(g) for g in groups], bs, rng), 0
+            gi, idx = plan[pos]
+            pos += 1
+            data, cams = groups[gi], group_cams[gi]
+        else:
+            if pos + bs > S:
+                order, pos = rng.permutation(S), 0
+            idx = order[pos: pos + bs]
+            pos += bs
         frac = (time.perf_counter() - t0) / budget
         for g in opt.param_groups:
             g["lr"] = learning_rate(args.lr, max(frac, epoch_f / args.epochs), args.schedule)
@@ -354,16 +396,19 @@ def train(args: argparse.Namespace) -> dict:
             save()
         if int(epoch_f) > prev_epoch:
             v = validate()
-            history.append({"epoch": round(epoch_f, 2), "loss": last_loss, "val_mpjpe_mm": v})
-            print(f"\ntrain pose: epoch {epoch_f:.2f} loss {last_loss:.2f} val MPJPE {v}", file=sys.stderr)
+            history.append({"epoch": round(epoch_f, 2), "loss": last_loss, "val_mpjpe_mm": v,
+                            "val_by_dir": dict(val_by_dir)})
+            print(f"\ntrain pose: epoch {epoch_f:.2f} loss {last_loss:.2f} val MPJPE {v}"
+                  + (f" {val_by_dir}" if len(val_by_dir) > 1 else ""), file=sys.stderr)
     save()
     v = validate()
     size = out.stat().st_size
     summary = {"out": str(out), "variant": model.cfg.variant, "input": model.cfg.mode, "mode": args.mode,
-               "resolution": model.cfg.resolution, "parameters": model.parameters, "samples": S, "steps": step,
+               "resolution": model.cfg.resolution, "parameters": model.parameters, "samples": S,
+               "rig_layouts": len(groups), "steps": step,
                "epochs": round(epoch_f, 3), "train_s": round(time.perf_counter() - t0, 1),
                "loss": last_loss if np.isfinite(last_loss) else None,
-               "val_mpjpe_mm": v, "checkpoint_mb": round(size / 1e6, 2), "pseudo_fraction": gated,
+               "val_mpjpe_mm": v, "val_by_dir": dict(val_by_dir), "checkpoint_mb": round(size / 1e6, 2), "pseudo_fraction": gated,
                "history": history}
     return summary
 

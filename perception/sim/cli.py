@@ -33,8 +33,9 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
     parser.add_argument(
         "--rig",
         default="basketball-4",
-        help="preset (basketball-4, soccer-8, soccer-16), rig file (.yaml/.json) or 'auto' (the preset "
-        "covering the motion source's court); default basketball-4",
+        help="preset (basketball-4, soccer-8, soccer-16), rig file (.yaml/.json), random:SEED[:N] (a seeded "
+        "random basketball rig of N nodes, 3-6 by default, simulated) or 'auto' (the preset covering the "
+        "motion source's court); default basketball-4",
     )
     parser.add_argument(
         "--players", type=int, default=10, help="players of the procedural source (default 10)"

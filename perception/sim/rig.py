@@ -24,6 +24,18 @@ Presets:
   chosen by a coverage search over candidate mounts (rays through each 0.5 m cell at player heights,
   ``docs/bench/simulate.md``), not on any sequence.
 
+Random rigs (``random:SEED`` or ``random:SEED:N``, ``random_rig``): a seeded generator of generic
+basketball rigs, for training data that has seen many layouts (players seen by 2, 3, 4 ... cameras from many
+angles and heights). Its distribution (fixed in session 4 before any result on the shifted target domain):
+
+- N nodes, uniform in 3..6 unless given (2..12 allowed);
+- azimuths around the court centre uniform on the circle, redrawn while two nodes are closer than 25 deg;
+- each node on the ray from the centre at its azimuth, a stand-off uniform in 1.5..8 m beyond the court's
+  boundary rectangle, and a height uniform in 1.8..8 m (tripods to balconies);
+- aimed at a point uniform in the middle half of the court (|x| <= 7 m, |y| <= 3.75 m), 0..1.2 m up;
+- a whole rig is drawn again (up to 500 times) until every point of a 15 x 9 grid over the court, 1 m up,
+  is inside at least two camera images.
+
 A custom rig is a rig file (YAML or JSON) read by ``perception.io.rigfile.read_rig``.
 """
 
@@ -48,6 +60,8 @@ __all__ = [
     "PRESETS",
     "make_rig",
     "preset_rig",
+    "random_rig",
+    "parse_random_spec",
     "load_rig",
     "preset_for_court",
     "unit_rotations",
@@ -198,6 +212,109 @@ def _soccer_16() -> Rig:
     return make_rig("soccer-16", "football", mounts)
 
 
+RANDOM_NODES = (3, 6)  # inclusive range of the node count when not given
+RANDOM_STANDOFF_M = (1.5, 8.0)  # beyond the court's boundary rectangle
+RANDOM_HEIGHT_M = (1.8, 8.0)
+RANDOM_MIN_SEPARATION_DEG = 25.0
+RANDOM_AIM_FRACTION = 0.5  # aim points within this fraction of the court's half length / half width
+RANDOM_AIM_Z_M = (0.0, 1.2)
+RANDOM_MIN_VIEWS = 2  # every court grid point (1 m up) inside at least this many camera images
+
+
+def _ray_to_rectangle(theta: float, hl: float, hw: float) -> float:
+    """Distance from the centre along azimuth ``theta`` to the rectangle of half sizes ``hl`` x ``hw``."""
+    c, s = abs(np.cos(theta)), abs(np.sin(theta))
+    return float(min(hl / c if c > 1e-12 else np.inf, hw / s if s > 1e-12 else np.inf))
+
+
+def _court_views(rig: Rig, hl: float, hw: float) -> np.ndarray:
+    """How many camera images hold each point of a 15 x 9 grid over the court, 1 m up."""
+    xs, ys = np.meshgrid(np.linspace(-hl, hl, 15), np.linspace(-hw, hw, 9))
+    pts = np.stack([xs.ravel(), ys.ravel(), np.ones(xs.size)], axis=1)
+    seen = np.zeros(len(pts), int)
+    for cam in rig.cameras:
+        uv, z = cam.project(pts, return_depth=True)
+        pc = cam.to_camera(pts)
+        # guard against the radial polynomial folding far off-axis points back into the image
+        near_axis = (np.abs(pc[:, 0]) < 1.2 * pc[:, 2]) & (np.abs(pc[:, 1]) < 1.0 * pc[:, 2])
+        seen += cam.in_image(uv, z) & near_axis
+    return seen
+
+
+def random_rig(seed: int, nodes: int | None = None, court: str = "basketball") -> Rig:
+    """A seeded random rig of Mid-100 + camera nodes around a basketball court (simulated layouts).
+
+    The distribution is the module docstring's; the same ``(seed, nodes)`` always gives the same rig.
+
+    Args:
+        seed: non-negative random seed.
+        nodes: number of nodes (2..12), or None for a random 3..6.
+        court: court name (only ``basketball`` is supported).
+
+    Returns:
+        The ``Rig`` named ``random-SEED`` (``random-SEED-N`` when ``nodes`` is given).
+
+    Raises:
+        ConfigError: a bad seed, node count or court, or no rig that covers the court within 500 draws.
+    """
+    from perception.geometry.courts import get_court
+
+    if court != "basketball":
+        raise ConfigError("rig", f"random rigs cover the basketball court only, not '{court}'")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError("rig", f"random rig seed must be a non-negative integer, got {seed!r}")
+    if nodes is not None and (
+        isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or not 2 <= nodes <= 12
+    ):
+        raise ConfigError("rig", f"random rig node count must be an integer in 2..12, got {nodes!r}")
+    c = get_court(court)
+    hl, hw = c.half_length, c.half_width
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0 if nodes is None else int(nodes)]))
+    name = f"random-{seed}" if nodes is None else f"random-{seed}-{nodes}"
+    min_sep = np.radians(RANDOM_MIN_SEPARATION_DEG)
+    for _ in range(500):
+        n = int(nodes) if nodes is not None else int(rng.integers(RANDOM_NODES[0], RANDOM_NODES[1] + 1))
+        while True:
+            az = np.sort(rng.uniform(0.0, 2 * np.pi, n))
+            gaps = np.diff(np.concatenate([az, az[:1] + 2 * np.pi]))
+            if gaps.min() >= min_sep:
+                break
+        mounts = []
+        for i, theta in enumerate(az):
+            standoff = rng.uniform(*RANDOM_STANDOFF_M)
+            r = _ray_to_rectangle(theta, hl + standoff, hw + standoff)
+            pos = (float(r * np.cos(theta)), float(r * np.sin(theta)), float(rng.uniform(*RANDOM_HEIGHT_M)))
+            tgt = (
+                float(rng.uniform(-1, 1) * RANDOM_AIM_FRACTION * hl),
+                float(rng.uniform(-1, 1) * RANDOM_AIM_FRACTION * hw),
+                float(rng.uniform(*RANDOM_AIM_Z_M)),
+            )
+            mounts.append(NodeMount(f"node{i}", pos, tgt))
+        rig = make_rig(name, court, mounts)
+        if _court_views(rig, hl, hw).min() >= RANDOM_MIN_VIEWS:
+            return rig
+    raise ConfigError("rig", f"random rig {name}: no layout covering the court in 500 draws")
+
+
+def parse_random_spec(spec: str) -> tuple[int, int | None]:
+    """``random:SEED`` or ``random:SEED:N`` -> ``(seed, N or None)``.
+
+    Raises:
+        ConfigError: the spec is malformed.
+    """
+    parts = spec.split(":")
+    if parts[0] != "random" or len(parts) not in (2, 3):
+        raise ConfigError("rig", f"bad random rig spec '{spec}'; expected random:SEED or random:SEED:N")
+    try:
+        seed = int(parts[1])
+        n = int(parts[2]) if len(parts) == 3 else None
+    except ValueError:
+        raise ConfigError(
+            "rig", f"bad random rig spec '{spec}': SEED and N must be integers (random:SEED[:N])"
+        ) from None
+    return seed, n
+
+
 PRESETS = {"basketball-4": _basketball_4, "soccer-8": _soccer_8, "soccer-16": _soccer_16}
 _COURT_PRESET = {"basketball": "basketball-4", "football": "soccer-8"}
 
@@ -231,11 +348,14 @@ def preset_for_court(court: str) -> str:
 
 
 def load_rig(spec: str) -> Rig:
-    """A preset name or a rig file path (YAML/JSON, via ``perception.io.rigfile``).
+    """A preset name, ``random:SEED[:N]`` (``random_rig``) or a rig file path (YAML/JSON, via
+    ``perception.io.rigfile``).
 
     Raises:
-        ConfigError: unknown preset; CalibrationError / SensorFileError: a bad rig file.
+        ConfigError: unknown preset or bad random spec; CalibrationError / SensorFileError: a bad rig file.
     """
+    if spec.startswith("random:") or spec == "random":
+        return random_rig(*parse_random_spec(spec))
     if spec in PRESETS:
         return preset_rig(spec)
     path = Path(spec)

@@ -7,7 +7,14 @@ import pytest
 
 from perception.errors import ConfigError
 from perception.geometry.courts import get_court
-from perception.sim.rig import CAMERA_FOCAL_PX, load_rig, preset_for_court, preset_rig, unit_rotations
+from perception.sim.rig import (
+    CAMERA_FOCAL_PX,
+    load_rig,
+    preset_for_court,
+    preset_rig,
+    random_rig,
+    unit_rotations,
+)
 
 
 @pytest.mark.parametrize(
@@ -126,3 +133,72 @@ def test_soccer_16_scan_puts_enough_points_on_a_player_at_the_edges():
         _, labels = scanner.scan(k, bodies)
         points = sum(int((lab == 1).sum()) for lab in labels.values())
         assert points >= 20, f"player at ({x}, {y}): {points} points"  # the detector needs 25 in a cluster
+
+
+# --- random rigs (random:SEED[:N]) -------------------------------------------------------------------------
+
+
+def _assert_valid_mount(rig, court):
+    c = get_court(court)
+    for node, cam in zip(rig.nodes, rig.cameras, strict=True):
+        R = node.rotation
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
+        assert np.linalg.det(R) > 0
+        assert 1.5 <= node.translation[2] <= 12.0
+        assert not c.contains(node.translation[None, :2], margin=1.0)[0]
+        assert (cam.width, cam.height) == (2048, 1536) and abs(cam.fx - CAMERA_FOCAL_PX) < 1e-9
+        assert np.linalg.norm(cam.center - node.translation) < 0.5
+        np.testing.assert_allclose(cam.R[2], R[:, 0], atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7, 301, 305, 12345])
+def test_random_rigs_are_valid_mounts_that_cover_the_court(seed):
+    from perception.sim.rig import RANDOM_MIN_VIEWS, _court_views
+
+    rig = random_rig(seed)
+    assert rig.name == f"random-{seed}" and rig.court == "basketball"
+    assert 3 <= len(rig.nodes) <= 6 and len(rig.cameras) == len(rig.nodes)
+    assert len({n.node_id for n in rig.nodes}) == len(rig.nodes)
+    _assert_valid_mount(rig, "basketball")
+    assert _court_views(rig, 14.0, 7.5).min() >= RANDOM_MIN_VIEWS
+    # nodes spread around the court: no two within the minimum azimuth separation
+    az = np.sort(np.arctan2([n.translation[1] for n in rig.nodes], [n.translation[0] for n in rig.nodes]))
+    gaps = np.diff(np.concatenate([az, az[:1] + 2 * np.pi]))
+    assert np.degrees(gaps.min()) >= 25.0 - 1e-6
+
+
+def test_random_rig_is_reproducible_and_seeds_differ():
+    a, b = load_rig("random:42"), load_rig("random:42")
+    assert a.name == b.name == "random-42"
+    for ca, cb in zip(a.cameras, b.cameras, strict=True):
+        np.testing.assert_array_equal(ca.R, cb.R)
+        np.testing.assert_array_equal(ca.T, cb.T)
+    rigs = [random_rig(s) for s in range(20)]
+    firsts = {tuple(np.round(r.nodes[0].translation, 6)) for r in rigs}
+    assert len(firsts) == 20
+    assert len({len(r.nodes) for r in rigs}) >= 3  # the node count varies too
+
+
+def test_random_rig_with_a_node_count_and_its_spread():
+    rig = load_rig("random:9:5")
+    assert rig.name == "random-9-5" and len(rig.nodes) == 5
+    _assert_valid_mount(rig, "basketball")
+    heights = np.concatenate([[n.translation[2] for n in random_rig(s, 4).nodes] for s in range(30)])
+    assert heights.min() >= 1.8 and heights.max() <= 8.0 and heights.std() > 1.0  # many heights, not one
+    assert all(len(random_rig(s, 2).nodes) == 2 for s in range(3))
+
+
+@pytest.mark.parametrize(
+    "spec,needle",
+    [("random", "random:SEED"), ("random:x", "integers"), ("random:1:2:3", "random:SEED"),
+     ("random:-1", "non-negative"), ("random:3:1", "2..12"), ("random:3:13", "2..12"), ("random:3:four", "integers")],
+)
+def test_bad_random_rig_spec_names_the_field(spec, needle):
+    with pytest.raises(ConfigError) as exc:
+        load_rig(spec)
+    assert "rig" in str(exc.value) and needle in str(exc.value)
+
+
+def test_random_rig_other_court_is_refused():
+    with pytest.raises(ConfigError, match="basketball"):
+        random_rig(1, court="football")
