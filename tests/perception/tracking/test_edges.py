@@ -9,9 +9,7 @@ import dataclasses
 import numpy as np
 
 from perception.tracking.config import TrackingConfig, ablation_config
-from perception.tracking.simulated_scene import player_box
-from perception.tracking.tracker import Tracker
-from perception.types import Detections, TrackStatus
+from perception.tracking.scripted_scene import first_last_ids, run_scripted, teammate_features
 
 RATE = 10.0
 DIM = 16
@@ -19,39 +17,16 @@ SEEN_Y = 31.5  # |y| beyond this (2.5 m inside the touchlines at +-34 m) is neve
 
 
 def _identities(n, seed=0):
-    """Teammates: one shared kit vector plus a smaller individual part."""
-    rng = np.random.default_rng(seed)
-    kit = rng.normal(size=DIM)
-    kit /= np.linalg.norm(kit)
-    ind = rng.normal(size=(n, DIM))
-    ind /= np.linalg.norm(ind, axis=1, keepdims=True)
-    return kit[None] + 0.6 * ind
+    return teammate_features(n, DIM, seed)
 
 
 def _run(cfg, frames, ident, seed=0, seen_y=SEEN_Y):
-    """Track the frames ({player: xy}, players outside the seen area are not detected) on the pitch;
-    returns per frame {player: track_id} of the confirmed tracks matched to players, and the tracker."""
-    rng = np.random.default_rng(seed)
-    tracker = Tracker(cfg, None, "football")
-    out = []
-    for f, pos in enumerate(frames):
-        ps = sorted(p for p, xy in pos.items() if abs(xy[1]) < seen_y)
-        boxes = np.stack([player_box(np.asarray(pos[p]) + rng.normal(0, 0.03, 2)) for p in ps]).reshape(-1, 7)
-        feats = np.stack([ident[p][None] + 0.1 * rng.normal(size=(3, DIM)) for p in ps]).reshape(-1, 3, DIM)
-        det = Detections(f, 1_700_000_000_000_000 + int(f * 1e6 / RATE), boxes, np.full(len(ps), 0.9),
-                         ("c0", "c1", "c2"), None, np.ones((len(ps), 3), bool), feats.astype(np.float32))
-        tracks = tracker.step(det)
-        m = {}
-        for t in tracks.tracks:
-            if t.detection_index >= 0 and t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED):
-                m[ps[t.detection_index]] = t.track_id
-        out.append(m)
-    return out, tracker
+    """Track the frames on the pitch; players beyond ``|y| = seen_y`` are not detected."""
+    seen = [{p: xy for p, xy in pos.items() if abs(xy[1]) < seen_y} for pos in frames]
+    return run_scripted(cfg, seen, ident, "football", seed, RATE)
 
 
-def _first_last(out, player):
-    ids = [m[player] for m in out if player in m]
-    return ids[0], ids[-1]
+_first_last = first_last_ids
 
 
 def _touchline_frames(newcomers: bool):

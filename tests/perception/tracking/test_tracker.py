@@ -9,49 +9,29 @@ import pytest
 
 from perception.errors import ConfigError, PipelineError
 from perception.tracking.config import TrackingConfig, ablation_config
-from perception.tracking.simulated_scene import player_box
+from perception.tracking.scripted_scene import (
+    first_last_ids,
+    run_scripted,
+    scripted_detections,
+    teammate_features,
+)
 from perception.tracking.tracker import Tracker
-from perception.types import Detections, TrackStatus
+from perception.types import Detections
 
 RATE = 10.0
 DIM = 16
 
 
 def _identities(n, seed=0):
-    """Teammates: one shared kit vector plus a smaller individual part."""
-    rng = np.random.default_rng(seed)
-    kit = rng.normal(size=DIM)
-    kit /= np.linalg.norm(kit)
-    ind = rng.normal(size=(n, DIM))
-    ind /= np.linalg.norm(ind, axis=1, keepdims=True)
-    return kit[None] + 0.6 * ind
+    return teammate_features(n, DIM, seed)
 
 
 def _detections(frame, positions, ident, rng, views=3, noise=0.03):
-    """positions: dict player -> xy (players absent from the dict are not detected)."""
-    ps = sorted(positions)
-    boxes = np.stack([player_box(np.asarray(positions[p]) + rng.normal(0, noise, 2)) for p in ps]).reshape(-1, 7)
-    feats = np.stack([ident[p][None] + 0.1 * rng.normal(size=(views, DIM)) for p in ps]).reshape(-1, views, DIM)
-    valid = np.ones((len(ps), views), dtype=bool)
-    det = Detections(frame, 1_700_000_000_000_000 + int(frame * 1e6 / RATE), boxes, np.full(len(ps), 0.9),
-                     tuple(f"c{i}" for i in range(views)), None, valid, feats.astype(np.float32))
-    return det, ps
+    return scripted_detections(frame, positions, ident, rng, views, noise, RATE)
 
 
 def _run(cfg, frames, ident, seed=0):
-    """Run the tracker; returns per frame {player: track_id} of the confirmed tracks matched to players."""
-    rng = np.random.default_rng(seed)
-    tracker = Tracker(cfg, None, "basketball")
-    out = []
-    for f, pos in enumerate(frames):
-        det, ps = _detections(f, pos, ident, rng)
-        tracks = tracker.step(det)
-        m = {}
-        for t in tracks.tracks:
-            if t.detection_index >= 0 and t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED):
-                m[ps[t.detection_index]] = t.track_id
-        out.append(m)
-    return out, tracker
+    return run_scripted(cfg, frames, ident, "basketball", seed, RATE)
 
 
 def _bounce_frames():
@@ -64,9 +44,7 @@ def _bounce_frames():
     return frames
 
 
-def _first_last(out, player):
-    ids = [m[player] for m in out if player in m]
-    return ids[0], ids[-1]
+_first_last = first_last_ids
 
 
 def test_crossing_equal_speed_keeps_ids_by_appearance():
