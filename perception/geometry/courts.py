@@ -6,7 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Court", "COURTS", "get_court", "basketball_court", "football_pitch"]
+__all__ = ["Court", "COURTS", "EDGE_INWARD", "get_court", "basketball_court", "football_pitch"]
+
+# unit normals into the field from each boundary edge: 0 = -x end, 1 = +x end, 2 = -y side, 3 = +y side
+EDGE_INWARD = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 
 
 @dataclass(frozen=True)
@@ -35,13 +38,16 @@ class Court:
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         return (np.abs(xy[:, 0]) <= self.half_length + margin) & (np.abs(xy[:, 1]) <= self.half_width + margin)
 
-    def nearest_edge(self, xy: np.ndarray) -> np.ndarray:
-        """Index of the nearest boundary edge for (N, 2) points: 0 = -x end, 1 = +x end, 2 = -y side,
-        3 = +y side."""
+    def edge_distances(self, xy: np.ndarray) -> np.ndarray:
+        """Signed distances (N, 4) of (N, 2) points to the four boundary edges (0 = -x end, 1 = +x end,
+        2 = -y side, 3 = +y side), positive inside."""
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        d = np.stack([xy[:, 0] + self.half_length, self.half_length - xy[:, 0],
-                      xy[:, 1] + self.half_width, self.half_width - xy[:, 1]], axis=1)
-        return np.argmin(d, axis=1)
+        return np.stack([xy[:, 0] + self.half_length, self.half_length - xy[:, 0],
+                         xy[:, 1] + self.half_width, self.half_width - xy[:, 1]], axis=1)
+
+    def nearest_edge(self, xy: np.ndarray) -> np.ndarray:
+        """Index of the nearest boundary edge for (N, 2) points (``edge_distances`` numbering)."""
+        return np.argmin(self.edge_distances(xy), axis=1)
 
 
 def _rect(hl: float, hw: float) -> np.ndarray:

@@ -37,16 +37,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.geometry.courts import Court
+from perception.geometry.courts import EDGE_INWARD, Court
 from perception.tracking.affinity import diou_pairs
 
 __all__ = ["LostInfo", "edge_distance", "regain_scores", "regain_thresholds", "regain_costs", "edge_rules_active",
-           "exit_time",
-           "interpolate_gap", "WIDE_COURTS"]
+           "exit_time", "interpolate_gap", "WIDE_COURTS"]
 
 # courts whose rigs see the edges poorly by default: the edge rules are on for them with edge_rules "auto"
 WIDE_COURTS = ("football",)
-_INWARD = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # into the field from edge e
 
 
 @dataclass
@@ -61,10 +59,8 @@ class LostInfo:
 
 def edge_distance(court: Court, xy: np.ndarray, edge: int | np.ndarray) -> np.ndarray:
     """Signed distance (N,) from points (N, 2) to a court edge, positive inside the court."""
-    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    d = np.stack([xy[:, 0] + court.half_length, court.half_length - xy[:, 0],
-                  xy[:, 1] + court.half_width, court.half_width - xy[:, 1]], axis=1)
-    edge = np.broadcast_to(np.asarray(edge), (len(xy),))
+    d = court.edge_distances(xy)
+    edge = np.broadcast_to(np.asarray(edge), (len(d),))
     return d[np.arange(len(xy)), edge]
 
 
@@ -76,10 +72,8 @@ def edge_rules_active(mode: str, court: Court) -> bool:
 def exit_time(court: Court, xy: np.ndarray, velocity: np.ndarray, min_speed_mps: float = 0.5) -> tuple[int, float]:
     """The edge a player at ``xy`` (inside) moving with ``velocity`` crosses first, and in how many seconds;
     (-1, inf) when he moves out across no edge at ``min_speed_mps`` or more."""
-    xy = np.asarray(xy, dtype=np.float64).reshape(2)
-    d = np.array([xy[0] + court.half_length, court.half_length - xy[0], xy[1] + court.half_width,
-                  court.half_width - xy[1]])
-    out = -(_INWARD @ np.asarray(velocity, dtype=np.float64).reshape(2))  # outward speed per edge
+    d = court.edge_distances(xy)[0]
+    out = -(EDGE_INWARD @ np.asarray(velocity, dtype=np.float64).reshape(2))  # outward speed per edge
     t = np.where(out >= min_speed_mps, np.maximum(d, 0.0) / np.maximum(out, 1e-9), np.inf)
     e = int(np.argmin(t))
     return (e, float(t[e])) if np.isfinite(t[e]) else (-1, float("inf"))
@@ -151,8 +145,7 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
     edge_only = np.zeros(n_lost, dtype=bool)
     if geometry:  # vectorised over detections x lost tracks (one frame may hold dozens of lost tracks)
         det_xy = det_boxes[:, :2]
-        edge_d = np.stack([det_xy[:, 0] + court.half_length, court.half_length - det_xy[:, 0],
-                           det_xy[:, 1] + court.half_width, court.half_width - det_xy[:, 1]], axis=1)  # (U, 4)
+        edge_d = court.edge_distances(det_xy)  # (U, 4)
         near_edge = np.argmin(edge_d, axis=1)
         exit_edge = np.array([lt.exit_edge for lt in lost], dtype=np.int64)
         lost_s = np.array([lt.lost_s for lt in lost], dtype=np.float64)
@@ -168,7 +161,7 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
             entering = (edge_d <= entry_margin_m).any(axis=1)  # (U,) enters across some edge
             if entry_far_m > entry_margin_m and det_velocity is not None:
                 # edge rules: further inside but moving into the field from that edge
-                inward = np.asarray(det_velocity, dtype=np.float64).reshape(u, 2) @ _INWARD.T  # (U, 4)
+                inward = np.asarray(det_velocity, dtype=np.float64).reshape(u, 2) @ EDGE_INWARD.T  # (U, 4)
                 far = (edge_d <= entry_far_m) & (inward >= entry_inward_mps)
                 left_ok |= far[:, e]
                 entering |= far.any(axis=1)

@@ -32,14 +32,13 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from perception.errors import PipelineError
-from perception.geometry.courts import Court, get_court
+from perception.geometry.courts import EDGE_INWARD, Court, get_court
 from perception.tracking.affinity import appearance_affinity, fuse, geometry_affinity
 from perception.tracking.config import TrackingConfig
 from perception.tracking.kalman import KalmanModel
 from perception.tracking.memory import FeatureBank
 from perception.tracking.regain import (
     LostInfo,
-    edge_distance,
     edge_rules_active,
     exit_time,
     interpolate_gap,
@@ -190,13 +189,12 @@ class Tracker:
     def _leaving(self, trk: _Trk) -> int:
         """The edge a just-lost track was seen leaving across, or -1."""
         c = self.config
-        xy = trk.last_box[:2]
-        edge = int(self.court.nearest_edge(xy[None])[0])
-        inside = float(edge_distance(self.court, xy[None], edge)[0])
+        d = self.court.edge_distances(trk.last_box[:2])[0]
+        edge = int(np.argmin(d))
+        inside = float(d[edge])
         if inside < 0:
             return edge
-        outward = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]], dtype=np.float64)[edge]
-        if inside <= c.edge_margin_m and float(outward @ trk.x[3:5]) > 0.2:
+        if inside <= c.edge_margin_m and float(-EDGE_INWARD[edge] @ trk.x[3:5]) > 0.2:  # moving out
             return edge
         return -1
 
