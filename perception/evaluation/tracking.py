@@ -135,7 +135,9 @@ class RegainStats:
 def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> RegainStats:
     """Exit / re-entry statistics: for each player who leaves the court and returns, the tracker id
     matched (distance similarity >= 0.5) in the last on-court frames before the exit vs the first
-    ``window`` on-court frames after the re-entry (the most frequent id in each)."""
+    ``window`` frames after the re-entry in which the player is matched, on court, before the next exit
+    (the most frequent id in each). A player back on court but not yet detected is judged by the id the
+    tracker gives once he is; one never matched again before his next exit is ``unmatched`` (not kept)."""
     assigned: list[dict[int, int]] = []
     on_court: list[dict[int, bool]] = []
     for gt, out in zip(gts, outputs, strict=True):
@@ -154,9 +156,13 @@ def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame]
                 if back is None:
                     break
                 before = [assigned[u].get(p) for u in range(max(0, t - window), t)]
-                after = [assigned[u].get(p) for u in range(back, min(len(flags), back + window)) if flags[u]]
+                after = []
+                for u in range(back, len(flags)):
+                    if not flags[u] or len(after) >= window:
+                        break
+                    if assigned[u].get(p) is not None:
+                        after.append(assigned[u][p])
                 before = [b for b in before if b is not None]
-                after = [a for a in after if a is not None]
                 stats.exits += 1
                 if not before or not after:
                     stats.unmatched += 1

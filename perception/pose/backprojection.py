@@ -11,7 +11,7 @@ averaged over the views in which the voxel lands inside the image, then clamped 
 
 Batched over players (``B``) and views (``V``) in torch, float32: one projection of the cached rotated
 voxel grid plus a per-player offset, one ``grid_sample`` over the (player, view) pairs that detected any
-joint. Heatmap values below 1e-30 are 0 (float32 denormals are ~10x slower on the CPU).
+joint. Heatmap factors below 1e-15 are 0 (no heatmap value is a float32 denormal: ~10x slower on the CPU).
 """
 
 from __future__ import annotations
@@ -131,11 +131,14 @@ def render_heatmaps(pose2d: torch.Tensor, window: torch.Tensor, sigma_px: torch.
     xs = window[:, 0:1] + t[None] * (window[:, 2:3] - window[:, 0:1])  # (M, S)
     ys = window[:, 1:2] + t[None] * (window[:, 3:4] - window[:, 1:2])
     s2 = (2.0 * sigma_px**2)[:, None, None]
-    gx = torch.exp((-((xs[:, None, :] - pose2d[:, :, 0:1]) ** 2) / s2).clamp_(min=-87.0))  # (M, 15, S)
-    gy = torch.exp((-((ys[:, None, :] - pose2d[:, :, 1:2]) ** 2) / s2).clamp_(min=-87.0))
-    heat = gy[..., :, None] * (gx * pose2d[:, :, 2, None])[..., None, :]
-    # values below 1e-30 (float rounding next to the peak) become 0: denormal floats slow every later op ~10x
-    return heat.masked_fill_(heat < 1e-30, 0.0)
+    gx = torch.exp(-((xs[:, None, :] - pose2d[:, :, 0:1]) ** 2) / s2)  # (M, 15, S)
+    gy = torch.exp(-((ys[:, None, :] - pose2d[:, :, 1:2]) ** 2) / s2)
+    # factors below 1e-15 become 0, so that every nonzero product is >= 1e-30, no denormal float: those
+    # slow every later op ~10x on the CPU (masking the 1D factors costs 1/S of masking the heatmaps)
+    gx = gx * pose2d[:, :, 2, None]
+    gx = gx.masked_fill_(gx < 1e-15, 0.0)
+    gy = gy.masked_fill_(gy < 1e-15, 0.0)
+    return gy[..., :, None] * gx[..., None, :]
 
 
 def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray | torch.Tensor, cams: CameraTensors,

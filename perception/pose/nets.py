@@ -27,7 +27,7 @@ from torch import nn
 from perception.pose.config import NetConfig
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet"]
+__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet", "max_over"]
 
 
 def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tuple[torch.Tensor, torch.Tensor]:
@@ -190,6 +190,23 @@ class UNet2d(nn.Module):
         return self.out(y)
 
 
+def max_over(x: torch.Tensor, dim: int) -> torch.Tensor:
+    """``x.amax(dim)``, exactly, faster on the CPU for the inner axes of a volume.
+
+    torch's CPU ``amax`` over a short inner axis (the last or second-last of (B, C, X, Y, Z)) is several
+    times slower than an element-wise maximum of the two halves, repeated; the outermost volume axis
+    (``dim == 2``) keeps ``amax``.
+    """
+    if dim == 2 or x.shape[dim] < 2:
+        return x.amax(dim=dim)
+    while x.shape[dim] > 1:
+        n = x.shape[dim]
+        h = n // 2
+        m = torch.maximum(x.narrow(dim, 0, h), x.narrow(dim, n - h, h))  # an odd n keeps its middle element
+        x = m if n % 2 == 0 else torch.cat([m, x.narrow(dim, h, 1)], dim)
+    return x.squeeze(dim)
+
+
 class PlaneNet(nn.Module):
     """The ``fast`` variant: max-projections on the xy, xz, yz planes, one 2D U-Net each, broadcast sum."""
 
@@ -208,9 +225,9 @@ class PlaneNet(nn.Module):
             parts.append(occupancy)
         if self.cfg.mode in ("heatmaps", "both"):
             parts.append(heatmaps)
-        a = self.planes[0](torch.cat([t.amax(dim=4) for t in parts], dim=1))  # (B, 15, X, Y)
-        b = self.planes[1](torch.cat([t.amax(dim=3) for t in parts], dim=1))  # (B, 15, X, Z)
-        c = self.planes[2](torch.cat([t.amax(dim=2) for t in parts], dim=1))  # (B, 15, Y, Z)
+        a = self.planes[0](torch.cat([max_over(t, 4) for t in parts], dim=1))  # (B, 15, X, Y)
+        b = self.planes[1](torch.cat([max_over(t, 3) for t in parts], dim=1))  # (B, 15, X, Z)
+        c = self.planes[2](torch.cat([max_over(t, 2) for t in parts], dim=1))  # (B, 15, Y, Z)
         out = (a[..., :, :, None] + b[..., :, None, :]).add_(c[..., None, :, :])
         return _heat_skip(self, out, heatmaps)
 

@@ -8,7 +8,8 @@
 sample's prediction with max-joint entropy H < lambda becomes its pseudo 3D label the next time it is
 drawn (the paper's form; flags change how the terms are computed: ``--l2d-robust``, ``--w2d``, ``--teacher
 ema``, ``--adabn``, see ``perception.pose.config.UnsupConfig`` and docs/pose.md). ``--view-dropout`` /
-``--joint-dropout`` augment the (student's) 2D input in both modes (`perception.pose.augmentation`).
+``--joint-dropout`` / ``--min-views`` / ``--keypoint-noise`` / ``--keypoint-outliers`` augment the (student's) 2D input and
+``--point-noise`` its LiDAR points, in both modes (`perception.pose.augmentation`).
 Training stops after ``--epochs`` or ``--minutes``, whichever comes first. Learning rate
 (``--schedule``): ``step`` drops it to 30 % for the last 30 % of the run; ``cosine`` decays it from ``--lr``
 to 2 % of it along a half cosine; the run's progress is the larger of its time and epoch fractions. Every ``--save-every`` steps (and at the end) it writes CKPT
@@ -79,7 +80,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--prior-units", default="m", choices=["m", "mm"],
                         help="units of the prior term before its weight (default m; mm is 1000 x stronger)")
     parser.add_argument("--view-dropout", type=float, default=0.0,
-                        help="augmentation: probability that a sample keeps only 2..n-1 of its n views (default 0)")
+                        help="augmentation: probability that a sample keeps only min..n-1 of its n views (default 0)")
+    parser.add_argument("--min-views", type=int, default=2,
+                        help="augmentation: fewest views view dropout keeps, 1 or 2 (default 2)")
+    parser.add_argument("--keypoint-noise", type=float, default=0.0,
+                        help="augmentation: largest per-sample 2D jitter sigma, in 2D pose heights (default 0)")
+    parser.add_argument("--keypoint-outliers", type=float, default=0.0,
+                        help="augmentation: largest per-sample rate of 2D joints moved 0.1-0.3 pose heights (default 0)")
+    parser.add_argument("--point-noise", type=float, default=0.0,
+                        help="augmentation: largest per-sample LiDAR point jitter sigma, m (default 0)")
     parser.add_argument("--joint-dropout", type=float, default=0.0,
                         help="augmentation: probability per 2D joint of going missing (default 0)")
     parser.add_argument("--l2d-robust", default="none", choices=["none", "huber", "truncated"],
@@ -246,7 +255,8 @@ def train(args: argparse.Namespace) -> dict:
         raise ConfigError("--threads", f"must be 1 or 2 on this shared machine, got {args.threads}")
     if args.entropy_lambda is not None and not args.entropy_lambda > 0:
         raise ConfigError("--entropy-lambda", f"must be > 0, got {args.entropy_lambda}")
-    aug = PoseAugmentation(args.view_dropout, args.joint_dropout)
+    aug = PoseAugmentation(args.view_dropout, args.joint_dropout, args.min_views, args.keypoint_noise,
+                           args.keypoint_outliers, args.point_noise)
     aug.validate()
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -313,6 +323,9 @@ def train(args: argparse.Namespace) -> dict:
                        "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
                        "prior_units": args.prior_units, "schedule": args.schedule,
                        "view_dropout": args.view_dropout, "joint_dropout": args.joint_dropout,
+                       "min_views": args.min_views, "keypoint_noise": args.keypoint_noise,
+                       "keypoint_outliers": args.keypoint_outliers,
+                       "point_noise_m": args.point_noise,
                        "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust, "l2d_delta": args.l2d_delta,
                        "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
                        "ema_decay": args.ema_decay if args.teacher == "ema" else None,
@@ -372,13 +385,14 @@ def train(args: argparse.Namespace) -> dict:
         centres = data.centres[idx] + (rng.uniform(-0.05, 0.05, (len(idx), 3)) if args.mode == "sup" else 0.0)
         pts = [data.player_points(i) for i in idx]
         p2d = aug.apply(data.pose2d[idx], rng) if aug.active else data.pose2d[idx]
-        occ, heat = build_inputs(pts, centres, p2d, cams, model.cfg)
+        occ, heat = build_inputs(aug.apply_points(pts, rng), centres, p2d, cams, model.cfg)
         joints, ent = model.forward(occ, heat, torch.as_tensor(centres, dtype=torch.float32))
         if args.mode == "sup":
             loss = l1_loss(joints, torch.as_tensor(data.joints[idx], dtype=torch.float32))
         else:
             loss, gated = _unsup_loss(joints, ent, idx, data, cams, ucfg, prior, pseudo, pseudo_ok, teacher,
-                                      pts, centres, model, (occ, heat), aug.active, gated)
+                                      pts, centres, model, (occ, heat),
+                                      aug.active or aug.point_noise_m > 0, gated)
         opt.zero_grad()
         loss.backward()
         opt.step()

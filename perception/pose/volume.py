@@ -37,6 +37,10 @@ def crop_points(cloud: np.ndarray, box: np.ndarray, margin_m: float = 0.2, floor
     if cloud.shape[0] == 0:
         return np.zeros((0, 3), np.float32)
     cx, cy, cz, ln, wd, h, yaw = (float(v) for v in box[:7])
+    # the axis-aligned square around the grown footprint first (a few cheap passes over the whole cloud),
+    # then the exact rotated test on what is inside it; the order of the points is kept
+    r = 0.5 * float(np.hypot(ln + 2 * margin_m, wd + 2 * margin_m)) + 1e-6  # half the grown diagonal
+    cloud = cloud[np.flatnonzero((np.abs(cloud[:, 0] - cx) <= r) & (np.abs(cloud[:, 1] - cy) <= r))]
     dx, dy = cloud[:, 0] - cx, cloud[:, 1] - cy
     c, s = np.cos(yaw), np.sin(yaw)
     u, v = dx * c + dy * s, -dx * s + dy * c

@@ -69,6 +69,7 @@ class TrackingConfig:
     edge_rank_per_m: float = 0.005  # ... cost per metre from the exit point, ranking left tracks of equal score
     regain_at_prediction: bool = True  # ... an in-field lost track is regained around its filter prediction
     regain_seed_velocity: bool = True  # ... a track regained after a short gap takes the gap's mean velocity
+    recent_exit_s: float = 1.0  # ... a track that left at most this long ago is also regained like one lost inside
     follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
     follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
     count_radius_m: float = 2.5  # area for the player-count consistency check
@@ -101,7 +102,7 @@ class TrackingConfig:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
         for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
-                     "wide_regain_threshold", "exit_horizon_s"):
+                     "wide_regain_threshold", "exit_horizon_s", "recent_exit_s"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

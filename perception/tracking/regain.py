@@ -27,7 +27,12 @@ the rules on:
   (``regain_thresholds``), and among left tracks a detection prefers the nearer exit point
   (``regain_costs``, ``edge_rank_per_m``);
 * the tracker scores an in-field lost track at its filter prediction (``regain_at_prediction``) and gives a
-  track regained from a young track with too few hits the gap's mean velocity (``regain_seed_velocity``).
+  track regained from a young track with too few hits the gap's mean velocity (``regain_seed_velocity``);
+* for ``recent_exit_s`` after its last match a track that left is scored like one lost inside (local
+  radius, count check, ``alpha * G + (1 - alpha) * A``, the in-field threshold), the better of its exit point
+  and where its velocity at the loss carried it (at most ``edge_margin_m`` off the field; tracker): a
+  goalkeeper stepping over his goal line and straight back is the same player, even when his appearance
+  score is low.
 """
 
 from __future__ import annotations

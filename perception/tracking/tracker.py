@@ -87,9 +87,17 @@ class _Trk:
     outside: bool = False  # followed off the court with the outer-band boxes (status LEFT)
     exit_due: int = -1  # edge rules: frame from which a lost track counts as left across ``due_edge``
     due_edge: int = -1
+    loss_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # BEV velocity when it was lost
 
     def box(self) -> np.ndarray:
         return np.array([self.x[0], self.x[1], self.x[2], *self.size])
+
+
+def _widen(allowed: np.ndarray, cols: list[int], n: int) -> np.ndarray:
+    """A (U, n) mask holding ``allowed`` (U, len(cols)) in the columns ``cols``, False elsewhere."""
+    out = np.zeros((allowed.shape[0], n), dtype=bool)
+    out[:, cols] = allowed
+    return out
 
 
 def _smoothed_sizes(sizes: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -316,6 +324,7 @@ class Tracker:
                 if t.exit_edge >= 0:
                     t.status = TrackStatus.LEFT
                 t.neighbours = confirmed_xy.copy()
+                t.loss_velocity = t.x[3:5].copy()
                 t.exit_due = -1
                 if self._edges and c.exit_horizon_s > 0 and t.exit_edge < 0:  # regain.py, "edge rules"
                     t.due_edge, eta = exit_time(self.court, t.last_box[:2], t.x[3:5], c.entry_inward_mps)
@@ -507,18 +516,40 @@ class Tracker:
 
             app = _app
         at_pred = edges and c.regain_at_prediction
-        infos = [LostInfo(t.box() if at_pred and t.exit_edge < 0 else t.last_box, (fid - t.last_frame) * dt,
-                          t.exit_edge if c.regain_geometry else -1, t.neighbours) for t in lost]
+        recent = c.recent_exit_s if edges else -1.0  # edge rules: just left, still scored like lost inside
+        infos, moved = [], []  # moved: the recently left ones at where they went on moving instead
+        for t in lost:
+            lost_s = (fid - t.last_frame) * dt
+            box, edge = t.box() if at_pred and t.exit_edge < 0 else t.last_box, t.exit_edge
+            if not c.regain_geometry:
+                edge = -1
+            elif edge >= 0 and lost_s <= recent:
+                edge = -1
+                lim = np.array([self.court.half_length, self.court.half_width]) + c.edge_margin_m
+                ahead = t.last_box.copy()
+                ahead[:2] = np.clip(ahead[:2] + t.loss_velocity * lost_s, -lim, lim)  # at most edge_margin_m out
+                moved.append((len(infos), LostInfo(ahead, lost_s, edge, t.neighbours)))
+            infos.append(LostInfo(box, lost_s, edge, t.neighbours))
         young_ids = {id(t) for t in young}
         active_xy = np.array([t.x[:2] for t in trks if t.misses == 0 and t.status in
                               (TrackStatus.CONFIRMED, TrackStatus.REGAINED) and id(t) not in young_ids]).reshape(-1, 2)
-        s = regain_scores(ybox, app, infos, active_xy, self.court, alpha=c.alpha if c.affinity != "2d" else 0.0,
-                          geometry=c.regain_geometry, radius_m=c.regain_radius_m,
-                          growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
-                          entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m,
-                          exit_growth_mps=c.exit_radius_growth_mps,
-                          **(dict(entry_far_m=c.entry_far_m, entry_inward_mps=c.entry_inward_mps,
-                                  det_velocity=np.array([t.x[3:5] for t in young])) if edges else {}))
+        kw = dict(alpha=c.alpha if c.affinity != "2d" else 0.0,
+                  geometry=c.regain_geometry, radius_m=c.regain_radius_m,
+                  growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
+                  entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m,
+                  exit_growth_mps=c.exit_radius_growth_mps,
+                  **(dict(entry_far_m=c.entry_far_m, entry_inward_mps=c.entry_inward_mps,
+                          det_velocity=np.array([t.x[3:5] for t in young])) if edges else {}))
+        s = regain_scores(ybox, app, infos, active_xy, self.court, **kw)
+        if moved:  # a recently left track: the better of its exit point and where it went on moving
+            cols = [j for j, _ in moved]
+            if callable(app):
+                def sub(allowed: np.ndarray, full=app) -> np.ndarray:
+                    return full(_widen(allowed, cols, len(lost)))[:, cols]
+            else:
+                sub = app[:, cols]
+            s[:, cols] = np.maximum(s[:, cols], regain_scores(ybox, sub, [lt for _, lt in moved], active_xy,
+                                                              self.court, **kw))
         thr = regain_thresholds(infos, c.wide_regain_threshold if edges else c.regain_threshold,
                                 c.edge_regain_threshold if edges else None)
         cost = regain_costs(s, thr, ybox, infos, c.edge_rank_per_m if edges else 0.0)

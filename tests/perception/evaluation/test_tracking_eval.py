@@ -102,6 +102,21 @@ def test_off_court_players_are_distractors_and_regain_stats():
     assert (st2.exits, st2.kept) == (1, 0)
 
 
+def test_regain_stats_judge_a_late_detected_reentry_by_its_first_matched_ids():
+    # player 1 is back on court at frame 6 but only tracked again from frame 30 on
+    on = [True] * 3 + [False] * 3 + [True] * 40
+    gts = [_gt(f, [1], [13.0], [on[f]]) for f in range(len(on))]
+    for late_id, kept in ((5, 1), (9, 0)):
+        trk = [_tracks(f, [5] if f < 3 else ([late_id] if f >= 30 else []), [13.0] if f < 3 or f >= 30 else [])
+               for f in range(len(on))]
+        st = regain_statistics(gts, outputs_from_tracks(trk))
+        assert (st.exits, st.kept, st.unmatched) == (1, kept, 0)
+    # never tracked again before the sequence ends: unmatched, not kept
+    trk = [_tracks(f, [5] if f < 3 else [], [13.0] if f < 3 else []) for f in range(len(on))]
+    st = regain_statistics(gts, outputs_from_tracks(trk))
+    assert (st.exits, st.kept, st.unmatched) == (1, 0, 1)
+
+
 def test_merge_and_gap_fill_are_applied():
     gts = [_gt(f, [1], [float(f)], [True]) for f in range(6)]
     trk = [_tracks(0, [3], [0.0]), _tracks(1, [3], [1.0]), _tracks(2, [], []), _tracks(3, [8], [3.0]),

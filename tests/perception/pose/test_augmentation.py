@@ -42,3 +42,49 @@ def test_drop_views_and_validation():
     assert not out[0, 1].any() and np.array_equal(out[0, 0], p[0, 0]) and not out[1, :2].any()
     with pytest.raises(ConfigError, match="view-dropout"):
         PoseAugmentation(view_dropout=1.5).validate()
+
+
+def test_min_views_one_lets_view_dropout_keep_a_single_view():
+    p = _pose2d(200)
+    out = PoseAugmentation(view_dropout=1.0, min_views=1).apply(p, np.random.default_rng(2))
+    kept = (out[..., 2] > 0).any(-1).sum(1)
+    assert kept.min() == 1 and kept.max() == 3
+    with pytest.raises(ConfigError, match="min-views"):
+        PoseAugmentation(min_views=0).validate()
+
+
+def test_keypoint_noise_moves_detected_joints_by_a_fraction_of_the_pose_height():
+    p = _pose2d(400)
+    p[0, 1] = 0.0  # an unseen view stays all zeros
+    p[1, 0, 3, :] = 0.0  # a missing joint stays missing
+    out = PoseAugmentation(keypoint_noise=0.1).apply(p, np.random.default_rng(0))
+    assert not out[0, 1].any() and not out[1, 0, 3].any()
+    assert np.array_equal(out[..., 2], p[..., 2])  # confidences unchanged
+    d = out[..., :2] - p[..., :2]
+    # pose heights ~ 99 px, per-sample sigma ~ U(0, 0.1) * height: overall std ~ 99 * 0.1 / sqrt(3)
+    assert 4.0 < d[p[..., 2] > 0].std() < 7.5
+    assert (np.abs(d).reshape(400, -1).max(1) > 0).mean() > 0.95
+
+
+def test_point_noise_jitters_copies_and_is_off_by_default():
+    pts = [np.zeros((500, 3), np.float32), np.ones((0, 3), np.float32)]
+    assert PoseAugmentation().apply_points(pts, np.random.default_rng(0)) is pts
+    out = PoseAugmentation(point_noise_m=0.05).apply_points(pts, np.random.default_rng(0))
+    assert not pts[0].any() and out[0].shape == (500, 3) and 0.0 < out[0].std() < 0.05 and len(out[1]) == 0
+    with pytest.raises(ConfigError, match="point-noise"):
+        PoseAugmentation(point_noise_m=-0.1).validate()
+
+
+def test_keypoint_outliers_move_a_fraction_of_joints_far():
+    p = _pose2d(400)
+    out = PoseAugmentation(keypoint_outliers=0.2).apply(p, np.random.default_rng(0))
+    d = np.hypot(*(out[..., :2] - p[..., :2]).transpose(3, 0, 1, 2))
+    moved = d > 0
+    assert 0.07 < moved.mean() < 0.13  # per-sample rate U(0, 0.2): 0.1 on average
+    # each moved joint goes 0.1-0.3 of its view's pose height (the larger extent of its joints, <= 99 px)
+    xy = p[..., :2]
+    height = (xy.max(axis=2) - xy.min(axis=2)).max(-1)[..., None]  # (B, V, 1)
+    frac = (d / height)[moved]
+    assert frac.min() >= 0.1 - 1e-4 and frac.max() <= 0.3 + 1e-4
+    with pytest.raises(ConfigError, match="keypoint-outliers"):
+        PoseAugmentation(keypoint_outliers=1.5).validate()

@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from perception.pose.config import NetConfig
-from perception.pose.nets import build_net, count_parameters, soft_argmax
+from perception.pose.nets import build_net, count_parameters, max_over, soft_argmax
 
 
 def test_soft_argmax_of_one_hot_gives_that_voxel_centre():
@@ -49,3 +49,10 @@ def test_bad_net_config_names_the_field():
         NetConfig(resolution=12).validate()
     with pytest.raises(ConfigError, match="mode"):
         NetConfig(mode="lidar").validate()
+
+
+@pytest.mark.parametrize("shape", [(2, 3, 24, 24, 24), (1, 2, 7, 5, 9), (1, 1, 1, 3, 1)])
+def test_max_over_is_amax_exactly(shape):
+    x = torch.randn(shape)
+    for dim in (2, 3, 4):
+        assert torch.equal(max_over(x, dim), x.amax(dim=dim))

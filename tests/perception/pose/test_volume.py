@@ -22,3 +22,18 @@ def test_crop_keeps_the_player_and_drops_floor_and_neighbours():
     assert len(pts) == 300
     np.testing.assert_allclose(cube_centre(pts), 0.5 * (body.min(0) + body.max(0)), atol=1e-6)
     assert np.allclose(cube_centre(np.zeros((0, 3)), box), box[:3])
+
+
+def test_crop_prefilter_keeps_exactly_the_rotated_footprint_in_order():
+    """The square prefilter changes nothing: the same points, in the cloud's order, as the rotated test alone."""
+    rng = np.random.default_rng(3)
+    cloud = np.c_[rng.uniform(-3, 3, (20000, 2)), rng.uniform(0, 2.5, 20000)].astype(np.float32)
+    for yaw in (0.0, 0.7, 2.4):
+        box = np.array([0.3, -0.4, 0.95, 0.9, 0.5, 1.9, yaw])
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx, dy = cloud[:, 0] - 0.3, cloud[:, 1] - (-0.4)
+        u, v = dx * c + dy * s, -dx * s + dy * c
+        ref = cloud[(np.abs(u) <= 0.45 + 0.2) & (np.abs(v) <= 0.25 + 0.2) & (cloud[:, 2] > 0.08)
+                    & (cloud[:, 2] < 0.95 + 0.95 + 0.4)]
+        got = crop_points(cloud, box, margin_m=0.2, floor_clear_m=0.08, max_points=100000)
+        assert len(ref) > 100 and np.array_equal(got, ref)

@@ -128,3 +128,33 @@ def test_a_track_lost_5_m_inside_while_jogging_out_has_left_across_that_edge():
     out, _ = _run(short, _halfway_frames(), ident, seen_y=29.4)
     before, after = _first_last(out, 0)
     assert before != after
+
+
+def _goal_line_step_frames():
+    """A goalkeeper (player 0) walks out over the +x goal line at 0.8 m/s, is away 0.6 s and walks straight
+    back in; after it he is player 4, whose appearance is only weakly like his own before (a turned body,
+    the goal's shadow); player 1 stands mid-pitch."""
+    frames = []
+    for f in range(60):
+        pos = {1: (0.0, 5.0)}
+        if f < 30:
+            pos[0] = (50.0 + 0.08 * f, 0.5)
+        elif f >= 36:
+            pos[4] = (52.2 - 0.08 * (f - 36), 0.6)
+        frames.append(pos)
+    return frames
+
+
+def test_a_goalkeeper_stepping_over_his_line_and_straight_back_keeps_the_id():
+    ident = _identities(5, seed=3)
+    rng = np.random.default_rng(1)
+    other = rng.normal(size=DIM)
+    other -= (other @ ident[0]) / (ident[0] @ ident[0]) * ident[0]  # orthogonal to him before
+    weak = 0.3 * ident[0] / np.linalg.norm(ident[0]) + 0.95 * other / np.linalg.norm(other)
+    ident[4] = weak * np.linalg.norm(ident[0])  # cosine 0.3 to his appearance before
+    out, _ = _run(ablation_config("full"), _goal_line_step_frames(), ident)
+    assert _first_last(out, 0)[1] == _first_last(out, 4)[0] == _first_last(out, 4)[1]
+    # scored on appearance alone as a left track (0.3 < edge_regain_threshold), he would be a new player
+    cfg = ablation_config("full", TrackingConfig(recent_exit_s=0.0))
+    out, _ = _run(cfg, _goal_line_step_frames(), ident)
+    assert _first_last(out, 0)[1] != _first_last(out, 4)[0]
