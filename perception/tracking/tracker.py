@@ -518,6 +518,7 @@ class Tracker:
         at_pred = edges and c.regain_at_prediction
         recent = c.recent_exit_s if edges else -1.0  # edge rules: just left, still scored like lost inside
         infos, moved = [], []  # moved: the recently left ones at where they went on moving instead
+        lim = np.array([self.court.half_length, self.court.half_width]) + c.edge_margin_m
         for t in lost:
             lost_s = (fid - t.last_frame) * dt
             box, edge = t.box() if at_pred and t.exit_edge < 0 else t.last_box, t.exit_edge
@@ -525,7 +526,6 @@ class Tracker:
                 edge = -1
             elif edge >= 0 and lost_s <= recent:
                 edge = -1
-                lim = np.array([self.court.half_length, self.court.half_width]) + c.edge_margin_m
                 ahead = t.last_box.copy()
                 ahead[:2] = np.clip(ahead[:2] + t.loss_velocity * lost_s, -lim, lim)  # at most edge_margin_m out
                 moved.append((len(infos), LostInfo(ahead, lost_s, edge, t.neighbours)))
