@@ -327,6 +327,19 @@ class DatasetSource(LiveSource):
                 return
 
 
+def _with_team_sheet(config, people: int):
+    """``config`` (None: the defaults) with ``tracking.roster_size`` set to the simulated game's team sheet
+    (players and officials) when the config leaves it unknown (0)."""
+    import dataclasses
+
+    from perception.config import CourtsideConfig
+
+    config = config or CourtsideConfig()
+    if config.tracking.roster_size:
+        return config
+    return dataclasses.replace(config, tracking=dataclasses.replace(config.tracking, roster_size=people))
+
+
 class PerceptionSource(LiveSource):
     """The simulator's sensor frames through the perception loop (``perception.pipeline.Pipeline``).
 
@@ -350,6 +363,7 @@ class PerceptionSource(LiveSource):
 
             self.sim = Simulator(SimConfig(rig=rig, players=players, seconds=seconds, seed=seed,
                                            image_scale=image_scale, render_images=True, pose2d=True))
+            config = _with_team_sheet(config, len(self.sim.source.players))
             self.pipeline = Pipeline(self.sim.rig, self.sim.court, config=config, options=pipeline_options)
         except (ImportError, CourtsideError) as exc:
             raise DataSourceError("sim+perception", f"cannot build the simulator and pipeline: {exc}") from exc

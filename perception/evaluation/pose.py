@@ -121,6 +121,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-triangulation", action="store_true", help="leave out the triangulation row")
     parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
+    parser.add_argument("--tta", choices=["none", "flip", "d4"], default="none",
+                        help="test-time augmentation of the network rows: flip (x2 cost) or d4 (x8); see pose.tta")
     parser.add_argument("--profiles", action="store_true",
                         help="also score per-player body profiles (height, bone lengths) against ground truth")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
@@ -138,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.threads <= 2:
         raise ConfigError("--threads", f"must be 1 or 2, got {args.threads}")
     torch.set_num_threads(args.threads)
-    cfg = PoseConfig()
+    cfg = PoseConfig(tta=args.tta)
     data = concat_samples([load_samples(d, cfg) for d in args.data])
     if args.max_samples and len(data) > args.max_samples:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))
@@ -157,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
         pred, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         dt = time.perf_counter() - t
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
-               "ms_per_player": round(1000 * dt / max(1, len(data)), 2)}
+               "ms_per_player": round(1000 * dt / max(1, len(data)), 2),
+               "tta": args.tta if model is not None else None}
         if args.profiles:
             row["profile"] = profile_metrics(pred, conf, data.joints, data.player_ids, data.frame_ids,
                                              cfg.profile_min_frames)

@@ -81,6 +81,7 @@ class UnsupConfig:
     l2d_delta: float = 0.1  # Huber knee / truncation threshold, in person image heights
     l2d_view_delta: float = 0.0  # > 0: drop a view from L2D when its median residual exceeds this (person heights)
     teacher: str = "last"  # pseudo 3D labels: "last" (paper: the sample's own previous prediction) | "ema"
+    # | "tta": once before training, the source model's prediction averaged over 8 mirrored / turned inputs
     ema_decay: float = 0.99  # "ema": teacher = decay * teacher + (1 - decay) * student, every step
 
     def validate(self, where: str = "pose.unsup") -> None:
@@ -91,8 +92,8 @@ class UnsupConfig:
             raise ConfigError(f"{where}.l2d_delta", f"must be > 0, got {self.l2d_delta}")
         if self.l2d_view_delta < 0:
             raise ConfigError(f"{where}.l2d_view_delta", f"must be >= 0, got {self.l2d_view_delta}")
-        if self.teacher not in ("last", "ema"):
-            raise ConfigError(f"{where}.teacher", f"must be last or ema, got '{self.teacher}'")
+        if self.teacher not in ("last", "ema", "tta"):
+            raise ConfigError(f"{where}.teacher", f"must be last, ema or tta, got '{self.teacher}'")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ConfigError(f"{where}.ema_decay", f"must be in [0, 1), got {self.ema_decay}")
         if self.prior_units not in ("m", "mm"):
@@ -125,6 +126,9 @@ class PoseConfig:
     # 2D pose -> track association (perception.pose.association): centre distance and height ratio
     assoc_min_affinity: float = 0.3  # weakest accepted affinity of a 2D pose to a projected track box
     batch_size: int = 16  # players per network forward
+    # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
+    # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
+    tta: str = "none"
     threads: int = 1  # torch threads at run time (2 threads oversubscribe a shared 2-core CPU: 2.7x slower, measured)
     profile_min_frames: int = 5  # frames of history before a body profile is published
     # where 2D poses come from: "frame" (the frame's own: simulated detector or files) | "mediapipe" (a real

@@ -30,7 +30,7 @@ from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
 from perception.pose.config import PoseConfig
-from perception.pose.model import WEIGHTS_DIR, PoseModel
+from perception.pose.model import TTA_CHOICES, WEIGHTS_DIR, PoseModel
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.triangulation import triangulate_pose
 from perception.pose.volume import crop_points, cube_centre
@@ -56,6 +56,8 @@ class PoseEstimator:
     """
 
     def __init__(self, config: PoseConfig, rig: Rig, model: PoseModel | None = None):
+        if config.tta not in TTA_CHOICES:
+            raise ConfigError("pose.tta", f"must be one of {', '.join(TTA_CHOICES)}, got '{config.tta}'")
         self.config = config
         self.rig = rig
         self.model = model
@@ -86,7 +88,8 @@ class PoseEstimator:
         if P == 0:
             return np.zeros((0, NUM_JOINTS, 3)), np.zeros((0, NUM_JOINTS))
         if self.model is not None:
-            joints, ent = self.model.predict(points, centres, pose2d, self.cams, self.config.batch_size)
+            joints, ent = self.model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
+                                             self.config.tta)
             ceiling = math.log(self.model.cfg.resolution ** 3)
             return joints, np.clip(1.0 - ent / ceiling, 0.0, 1.0)
         joints = np.zeros((P, NUM_JOINTS, 3))

@@ -20,9 +20,40 @@ from perception.pose.backprojection import CameraTensors, backproject_heatmaps
 from perception.pose.config import NetConfig
 from perception.pose.nets import build_net, count_parameters, soft_argmax
 from perception.pose.volume import occupancy
-from perception.skeleton import NUM_JOINTS
+from perception.skeleton import FLIP_PAIRS, NUM_JOINTS
 
-__all__ = ["PoseModel", "build_inputs", "WEIGHTS_DIR"]
+__all__ = ["PoseModel", "build_inputs", "WEIGHTS_DIR", "TTA_CHOICES", "tta_transforms"]
+
+TTA_CHOICES = ("none", "flip", "d4")
+# joint channel order after a left/right mirror
+_FLIP_PERM = list(range(NUM_JOINTS))
+for _a, _b in FLIP_PAIRS:
+    _FLIP_PERM[_a], _FLIP_PERM[_b] = _b, _a
+
+
+def tta_transforms(tta: str) -> list[tuple[int, bool]]:
+    """The (quarter turns about z, mirror of x) pairs of a test-time augmentation; identity first."""
+    if tta not in TTA_CHOICES:
+        raise ValueError(f"tta must be one of {', '.join(TTA_CHOICES)}, got '{tta}'")
+    if tta == "none":
+        return [(0, False)]
+    if tta == "flip":
+        return [(0, False), (0, True)]
+    return [(k, m) for m in (False, True) for k in range(4)]
+
+
+def _to_view(v: torch.Tensor, k: int, mirror: bool) -> torch.Tensor:
+    """A (B, C, X, Y, Z) volume seen mirrored in x, then turned k quarter turns in the xy plane (exact on the
+    symmetric voxel grid); joint channels are swapped left/right by the caller."""
+    if mirror:
+        v = torch.flip(v, dims=(2,))
+    return torch.rot90(v, k, dims=(2, 3)) if k else v
+
+
+def _from_view(v: torch.Tensor, k: int, mirror: bool) -> torch.Tensor:
+    if k:
+        v = torch.rot90(v, -k, dims=(2, 3))
+    return torch.flip(v, dims=(2,)) if mirror else v
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 
@@ -74,10 +105,42 @@ class PoseModel:
         rel, ent = soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :].to(rel.dtype), ent
 
+    def forward_tta(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, tta: str = "none"
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``forward`` averaged over mirrored / turned copies of the input volumes (test-time augmentation).
+
+        Each copy's output heatmaps are turned back to the court frame (joint channels swapped back after a
+        mirror) before the soft-argmax; the copies' joints are averaged with weights ``exp(-H)`` per joint
+        (a sharper heatmap counts more), and the entropies are averaged. ``tta="none"`` is ``forward``.
+        """
+        views = tta_transforms(tta)
+        if len(views) == 1:
+            return self.forward(occ, heat, centres)
+        js, hs = [], []
+        for k, mirror in views:
+            rel, ent = self.forward_view(occ, heat, k, mirror)
+            js.append(rel)
+            hs.append(ent)
+        j, h = torch.stack(js), torch.stack(hs)  # (T, B, 15, 3), (T, B, 15)
+        w = torch.exp(-(h - h.min(dim=0).values))  # relative weights, no underflow
+        rel = (j * w[..., None]).sum(0) / w.sum(0)[..., None]
+        return rel + centres[:, None, :].to(rel.dtype), h.mean(0)
+
+    def forward_view(self, occ: torch.Tensor, heat: torch.Tensor, k: int, mirror: bool
+                     ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Joints relative to the cube centre (B, 15, 3) and entropies of one mirrored / turned copy of the
+        input, its heatmaps turned back to the court frame first (see ``forward_tta``)."""
+        h = heat[:, _FLIP_PERM] if mirror and heat.shape[1] else heat
+        logits = _from_view(self.net(_to_view(occ, k, mirror), _to_view(h, k, mirror)), k, mirror)
+        if mirror:
+            logits = logits[:, _FLIP_PERM]
+        return soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
+
     @torch.inference_mode()
     def predict(self, points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                batch_size: int = 16) -> tuple[np.ndarray, np.ndarray]:
-        """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched)."""
+                batch_size: int = 16, tta: str = "none") -> tuple[np.ndarray, np.ndarray]:
+        """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched; ``tta``: see
+        ``forward_tta``)."""
         self.net.eval()
         B = len(points)
         joints = np.zeros((B, NUM_JOINTS, 3))
@@ -85,7 +148,7 @@ class PoseModel:
         for s in range(0, B, batch_size):
             e = min(B, s + batch_size)
             occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg)
-            j, h = self.forward(occ, heat, torch.as_tensor(centres[s:e], dtype=torch.float32))
+            j, h = self.forward_tta(occ, heat, torch.as_tensor(centres[s:e], dtype=torch.float32), tta)
             joints[s:e] = j.numpy()
             ent[s:e] = h.numpy()
         return joints, ent

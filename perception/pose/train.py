@@ -99,9 +99,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="unsup: drop a view from L2D when its median residual exceeds this (person heights; 0: off)")
     parser.add_argument("--w2d", type=float, default=None,
                         help="unsup: weight of L2D (default: the preset's, 0.02 in the paper's text)")
-    parser.add_argument("--teacher", default="last", choices=["last", "ema"],
-                        help="unsup: pseudo 3D labels from the sample's previous prediction (last, the paper's) "
-                             "or from an EMA (mean) teacher")
+    parser.add_argument("--teacher", default="last", choices=["last", "ema", "tta"],
+                        help="unsup: pseudo 3D labels from the sample's previous prediction (last, the paper's), "
+                             "from an EMA (mean) teacher, or (tta) labelled once before training by the source "
+                             "model's prediction averaged over 8 mirrored / turned copies of the input")
     parser.add_argument("--ema-decay", type=float, default=0.99, help="unsup: EMA teacher decay per step")
     parser.add_argument("--adabn", action="store_true",
                         help="unsup: first re-estimate the BatchNorm statistics on the target data (AdaBN; no labels)")
@@ -205,6 +206,19 @@ def adapt_batchnorm(model: PoseModel, samples: SampleSet, batch_size: int = 16) 
     return len(bns)
 
 
+def tta_labels(model: PoseModel, data: SampleSet, cams: CameraTensors, entropy_lambda: float,
+               pseudo: np.ndarray, pseudo_ok: np.ndarray, tta: str = "d4", batch_size: int = 16) -> float:
+    """Pseudo 3D labels of every sample from the model's test-time-augmented prediction (eval mode), kept
+    where the averaged max-joint entropy is below ``entropy_lambda``; returns the labelled fraction."""
+    pts = [data.player_points(i) for i in range(len(data))]
+    joints, ent = model.predict(pts, data.centres, data.pose2d, cams, batch_size, tta)
+    ok = ent.max(axis=1) < entropy_lambda
+    pseudo[:] = joints.astype(np.float32)
+    pseudo_ok[:] = ok
+    model.net.train()
+    return float(ok.mean())
+
+
 def _unsup_loss(joints: torch.Tensor, ent: torch.Tensor, idx: np.ndarray, data: SampleSet, cams: CameraTensors,
                 ucfg: UnsupConfig, prior: PriorConfig, pseudo: np.ndarray, pseudo_ok: np.ndarray,
                 teacher: torch.nn.Module | None, pts: list, centres: np.ndarray, model: PoseModel,
@@ -238,10 +252,11 @@ def _unsup_loss(joints: torch.Tensor, ent: torch.Tensor, idx: np.ndarray, data: 
             w = torch.as_tensor(pseudo_ok[idx], dtype=torch.float32)
             if w.sum() > 0:
                 loss = loss + ucfg.w3d * l1_loss(joints, torch.as_tensor(pseudo[idx]), w)
-            h = ent.detach().max(dim=1).values.numpy()
-            ok = h < ucfg.entropy_lambda
-            pseudo[idx[ok]] = joints.detach().numpy()[ok]
-            pseudo_ok[idx[ok]] = True
+            if ucfg.teacher == "last":  # "tta": the labels were made once before training (tta_labels)
+                h = ent.detach().max(dim=1).values.numpy()
+                ok = h < ucfg.entropy_lambda
+                pseudo[idx[ok]] = joints.detach().numpy()[ok]
+                pseudo_ok[idx[ok]] = True
         gated = float(pseudo_ok.mean())
     if ucfg.use_prior:
         scale = 1.0 if ucfg.prior_units == "mm" else 1e-3
@@ -366,7 +381,15 @@ def train(args: argparse.Namespace) -> dict:
         n = np.array([len(v) for v in val_sets], np.float64)
         return float(np.dot(errs, n) / n.sum())
 
+    def relabel() -> None:
+        if args.mode == "unsup" and ucfg.teacher == "tta" and ucfg.use_entropy:
+            frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok)
+            print(f"\ntrain pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples",
+                  file=sys.stderr)
+
     model.net.train()
+    if step == 0:  # "tta": one labelling, by the (AdaBN'd) source model; relabelling every epoch drifts (measured)
+        relabel()
     while epoch_f < args.epochs and time.perf_counter() - t0 < budget:
         if multi:
             if pos >= len(plan):

@@ -59,6 +59,14 @@ class SequenceRun:
     crops: list[list[tuple[int, int, np.ndarray]]] = field(default_factory=list)  # per frame (det, view, crop)
     spectator_xy: np.ndarray | None = None  # (S, 2) where the simulator's spectators stand (they stand still)
 
+    def roster_size(self) -> int:
+        """People on the sequence's team sheet: every person of its ground truth (players and officials; the
+        simulator's spectators are not in it)."""
+        ids: set[int] = set()
+        for gt in self.gts:
+            ids.update(int(i) for i in np.asarray(gt.player_ids))
+        return len(ids)
+
 
 def gt_detections(gt: GroundTruth, rng: np.random.Generator, noise_m: float, miss: float,
                   min_visible: float = 0.5) -> Detections:

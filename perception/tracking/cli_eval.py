@@ -13,6 +13,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: tiny product
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import functools  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
@@ -45,6 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sim: sources: people standing outside the court margin (never players; default 0)")
     parser.add_argument("--cache", default=None, metavar="DIR",
                         help="keep each prepared source (detections, features, ground truth) here and reuse it")
+    parser.add_argument("--roster", default="auto", metavar="auto|none|N",
+                        help="people on the team sheet (players + officials), for the tracker's roster rule "
+                             "(tracking.roster_size): auto = every person of the sequence's ground truth (the "
+                             "simulated match's team sheet), none = not known (0), or a number (default auto)")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", dest="overrides",
                         help="override a tracking config field for every row before the ablation switches, e.g. "
                         "--set bank_hold_m=0 (repeatable; values parsed as YAML)")
@@ -75,9 +80,21 @@ def _base_config(overrides: list[str]) -> TrackingConfig:
     return base
 
 
-def _ours(run, config):
+def _ours(run, config, roster: str = "none"):
+    if roster == "auto":
+        config = dataclasses.replace(config, roster_size=run.roster_size())
+    elif roster != "none":
+        config = dataclasses.replace(config, roster_size=int(roster))
     outs, ms, _ = track_sequence(run, config)
     return outs, ms
+
+
+def _check_roster(text: str) -> str:
+    from perception.errors import ConfigError
+
+    if text in ("auto", "none") or (text.isdigit() and int(text) > 0):
+        return text
+    raise ConfigError("--roster", f"'{text}' is not auto, none or a positive number of people")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
         stderr_progress(f"loading {src} (detector {args.detector}) ...")
         runs.append(cached_source(args.cache, src, args.detector, args.encoder, args.gt_noise_m, args.gt_miss,
                                   args.seed, stderr_progress, args.limit, args.image_scale, args.spectators))
-    methods = {n: functools.partial(_ours, config=cfg) for n, cfg in configs.items()}
+    roster = _check_roster(args.roster)
+    methods = {n: functools.partial(_ours, config=cfg, roster=roster) for n, cfg in configs.items()}
     if "ab3dmot" in peers:
         from perception.tracking.peers.ab3dmot import run_ab3dmot
 
@@ -114,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
     rows = score_rows(runs, methods, stderr_progress)
     result = {
         "sources": args.sources, "detector": args.detector, "encoder": args.encoder, "overrides": args.overrides,
+        "roster": roster, "roster_sizes": [r.roster_size() for r in runs],
         "frames": sum(len(r.gts) for r in runs), "player_frames": rows[0]["num_gt_dets"] if rows else 0,
         "detect_ms_per_frame": round(sum(r.detect_ms for r in runs) / len(runs), 3),
         "encode_ms_per_frame": round(sum(r.encode_ms for r in runs) / len(runs), 3),

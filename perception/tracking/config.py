@@ -63,6 +63,7 @@ class TrackingConfig:
     edge_rules: str = "auto"  # "always" | "never" | "auto" (= for the courts in regain.WIDE_COURTS: football)
     entry_far_m: float = 6.0  # ... a young track this far inside an edge, moving inward, may enter across it
     entry_inward_mps: float = 0.5  # ... "moving inward": velocity component into the field of at least this
+    entry_back_s: float = 2.0  # ... or up to this many seconds of its inward speed inside (a runner first seen late)
     exit_horizon_s: float = 2.0  # ... a lost track that its velocity carries across an edge within this has left
     edge_regain_threshold: float = 0.40  # ... the regain threshold of a track that left across an edge
     wide_regain_threshold: float = 0.35  # ... the regain threshold of a track lost inside (few close encounters)
@@ -70,6 +71,13 @@ class TrackingConfig:
     regain_at_prediction: bool = True  # ... an in-field lost track is regained around its filter prediction
     regain_seed_velocity: bool = True  # ... a track regained after a short gap takes the gap's mean velocity
     recent_exit_s: float = 1.0  # ... a track that left at most this long ago is also regained like one lost inside
+    # the team sheet: how many people (players + officials) are on the field; 0 = not known. Once the tracker
+    # holds this many ids (confirmed, regained, lost or left), a young track is somebody it already has: its
+    # regain threshold drops to roster_regain_threshold for lost tracks last seen within roster_near_m of it
+    # (the geometry constraints still apply)
+    roster_size: int = 0
+    roster_regain_threshold: float = 0.3
+    roster_near_m: float = 10.0
     follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
     follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
     count_radius_m: float = 2.5  # area for the player-count consistency check
@@ -102,7 +110,8 @@ class TrackingConfig:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
         for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
-                     "wide_regain_threshold", "exit_horizon_s", "recent_exit_s"):
+                     "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "roster_size", "entry_back_s", "roster_near_m",
+                     "roster_regain_threshold"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

@@ -96,11 +96,12 @@ def regain_thresholds(lost: list[LostInfo], threshold: float, edge_threshold: fl
 def regain_costs(scores: np.ndarray, thresholds: np.ndarray, det_boxes: np.ndarray, lost: list[LostInfo],
                  edge_rank_per_m: float = 0.0) -> np.ndarray:
     """Assignment cost (U, L) of the regain scores: ``1 - score`` where the score reaches the lost track's
-    threshold, 1e6 elsewhere. With ``edge_rank_per_m`` > 0 (edge rules) an across-edge pair costs this much
+    threshold ((L,), or (U, L) per pair), 1e6 elsewhere. With ``edge_rank_per_m`` > 0 (edge rules) an across-edge pair costs this much
     more per metre (up to 20 m) between the detection and the track's exit point: the score decides whether
     a detection may take the id, the distance only which of several left tracks of about the same
     appearance it takes (a player comes back near where he left)."""
-    cost = np.where(scores >= np.asarray(thresholds)[None, :], 1.0 - scores, 1e6)
+    thr = np.asarray(thresholds, dtype=np.float64)
+    cost = np.where(scores >= (thr if thr.ndim == 2 else thr[None, :]), 1.0 - scores, 1e6)
     if edge_rank_per_m > 0 and cost.size:
         edge = np.array([lt.exit_edge >= 0 for lt in lost], dtype=bool)
         p = np.array([lt.box[:2] for lt in lost], dtype=np.float64).reshape(-1, 2)
@@ -114,7 +115,7 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
                   court: Court, *, alpha: float, geometry: bool, radius_m: float, growth_mps: float,
                   radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0,
                   exit_growth_mps: float = 0.0, entry_far_m: float = 0.0, entry_inward_mps: float = 0.5,
-                  det_velocity: np.ndarray | None = None) -> np.ndarray:
+                  entry_back_s: float = 0.0, det_velocity: np.ndarray | None = None) -> np.ndarray:
     """Regain score (U, L) of unmatched detections vs lost tracks; -1 where a constraint fails.
 
     Args:
@@ -136,6 +137,8 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
         entry_far_m: > entry_margin_m (edge rules): a detection up to this far inside edge e whose velocity
             has a component of at least ``entry_inward_mps`` into the field from e also enters across e.
         entry_inward_mps: see ``entry_far_m``.
+        entry_back_s: > 0 (edge rules): the ``entry_far_m`` test also passes up to ``entry_back_s`` times the
+            inward speed inside the edge (a fast runner first seen far inside crossed it that long ago).
         det_velocity: (U, 2) BEV velocities of the detections (their young tracks); needed for ``entry_far_m``.
 
     Returns:
@@ -167,7 +170,8 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
             if entry_far_m > entry_margin_m and det_velocity is not None:
                 # edge rules: further inside but moving into the field from that edge
                 inward = np.asarray(det_velocity, dtype=np.float64).reshape(u, 2) @ EDGE_INWARD.T  # (U, 4)
-                far = (edge_d <= entry_far_m) & (inward >= entry_inward_mps)
+                reach = np.maximum(entry_far_m, inward * entry_back_s)  # (U, 4)
+                far = (edge_d <= reach) & (inward >= entry_inward_mps)
                 left_ok |= far[:, e]
                 entering |= far.any(axis=1)
             if exit_radius_m > 0:

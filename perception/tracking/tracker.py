@@ -51,6 +51,7 @@ from perception.types import Detections, Rig, SensorFrame, Track, Tracks, TrackS
 __all__ = ["Tracker", "RegainEvent"]
 
 _ALIVE = (TrackStatus.TENTATIVE, TrackStatus.CONFIRMED, TrackStatus.REGAINED)
+_HELD = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LOST, TrackStatus.LEFT)  # ids of people
 _RECENT_MISSES = 3  # frames a lost track still takes part in the ordinary association
 
 
@@ -538,7 +539,7 @@ class Tracker:
                   growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
                   entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m,
                   exit_growth_mps=c.exit_radius_growth_mps,
-                  **(dict(entry_far_m=c.entry_far_m, entry_inward_mps=c.entry_inward_mps,
+                  **(dict(entry_far_m=c.entry_far_m, entry_inward_mps=c.entry_inward_mps, entry_back_s=c.entry_back_s,
                           det_velocity=np.array([t.x[3:5] for t in young])) if edges else {}))
         s = regain_scores(ybox, app, infos, active_xy, self.court, **kw)
         if moved:  # a recently left track: the better of its exit point and where it went on moving
@@ -552,6 +553,12 @@ class Tracker:
                                                               self.court, **kw))
         thr = regain_thresholds(infos, c.wide_regain_threshold if edges else c.regain_threshold,
                                 c.edge_regain_threshold if edges else None)
+        if c.roster_size > 0 and sum(t.status in _HELD for t in trks) - sum(t.status in _HELD for t in young) \
+                >= c.roster_size:  # every person on the team sheet has an id: a young track is one of them,
+            # most likely one lost or gone out near it
+            p = np.array([lt.box[:2] for lt in infos]).reshape(-1, 2)
+            near = np.hypot(ybox[:, None, 0] - p[None, :, 0], ybox[:, None, 1] - p[None, :, 1]) <= c.roster_near_m
+            thr = np.where(near, np.minimum(thr, c.roster_regain_threshold)[None, :], thr[None, :])
         cost = regain_costs(s, thr, ybox, infos, c.edge_rank_per_m if edges else 0.0)
         rows, cols = linear_sum_assignment(cost)
         drop: set[int] = set()

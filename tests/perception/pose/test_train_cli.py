@@ -87,3 +87,33 @@ def test_unsup_refuses_bad_flags(seq_dir, tmp_path):
                  "--l2d-delta", "0"]) == 1
     assert main(["train", "pose", "--data", str(seq_dir), "--out", str(tmp_path / "y.pt"),
                  "--view-dropout", "2"]) == 1
+
+
+def test_unsup_tta_teacher_labels_every_sample_once_from_the_source(seq_dir, tmp_path, capsys):
+    import numpy as np
+    import torch
+
+    from perception.pose.backprojection import CameraTensors
+    from perception.pose.model import PoseModel
+    from perception.pose.samples import load_samples
+    from perception.pose.train import tta_labels
+
+    ck = tmp_path / "tiny.pt"
+    assert main(["train", "pose", "--data", str(seq_dir), "--out", str(ck), "--variant", "fast", "--resolution", "8",
+                 "--channels", "4", "4", "8", "8", "--epochs", "1", "--batch-size", "2", "--json"]) == 0
+    capsys.readouterr()
+    ad = tmp_path / "tta.pt"
+    assert main(["train", "pose", "--mode", "unsup", "--init", str(ck), "--data", str(seq_dir), "--out", str(ad),
+                 "--epochs", "2", "--batch-size", "2", "--teacher", "tta", "--entropy-lambda", "20", "--json"]) == 0
+    un = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert un["steps"] >= 2 and un["pseudo_fraction"] == 1.0
+    # the labels kept for resuming are the source model's 8-copy prediction, unchanged by the steps
+    st = torch.load(str(ad) + ".resume", weights_only=False)
+    data = load_samples(seq_dir)
+    src = PoseModel.load(ck)
+    pseudo, ok = np.zeros((len(data), 15, 3), np.float32), np.zeros(len(data), bool)
+    assert tta_labels(src, data, CameraTensors(data.rig.cameras), 20.0, pseudo, ok) == 1.0
+    assert np.allclose(st["pseudo"], pseudo, atol=1e-5)
+    plain, _ = src.predict([data.player_points(i) for i in range(len(data))], data.centres, data.pose2d,
+                           CameraTensors(data.rig.cameras))
+    assert not np.allclose(plain, pseudo, atol=1e-4)  # ... not the single-copy prediction

@@ -29,6 +29,15 @@ def _run(cfg, frames, ident, seed=0, seen_y=SEEN_Y):
 _first_last = first_last_ids
 
 
+def _weak_copy(ident: np.ndarray, src: int, dst: int, cosine: float, seed: int = 1) -> None:
+    """Make ``ident[dst]`` a vector of ``ident[src]``'s length at ``cosine`` to it (the same person looking
+    different: turned, in a shadow)."""
+    other = np.random.default_rng(seed).normal(size=ident.shape[1])
+    other -= (other @ ident[src]) / (ident[src] @ ident[src]) * ident[src]  # orthogonal to him before
+    n = np.linalg.norm(ident[src])
+    ident[dst] = (cosine * ident[src] / n + np.sqrt(1 - cosine**2) * other / np.linalg.norm(other)) * n
+
+
 def _touchline_frames(newcomers: bool):
     """Player 0 runs out across the +y touchline at x = 10 (last seen 2.5 m inside it, moving out at 3 m/s),
     is away about 5 s and comes back across it at x = 14 (first seen 2.5 m inside); player 1 moves about
@@ -147,14 +156,60 @@ def _goal_line_step_frames():
 
 def test_a_goalkeeper_stepping_over_his_line_and_straight_back_keeps_the_id():
     ident = _identities(5, seed=3)
-    rng = np.random.default_rng(1)
-    other = rng.normal(size=DIM)
-    other -= (other @ ident[0]) / (ident[0] @ ident[0]) * ident[0]  # orthogonal to him before
-    weak = 0.3 * ident[0] / np.linalg.norm(ident[0]) + 0.95 * other / np.linalg.norm(other)
-    ident[4] = weak * np.linalg.norm(ident[0])  # cosine 0.3 to his appearance before
+    _weak_copy(ident, 0, 4, 0.3)  # cosine 0.3 to his appearance before
     out, _ = _run(ablation_config("full"), _goal_line_step_frames(), ident)
     assert _first_last(out, 0)[1] == _first_last(out, 4)[0] == _first_last(out, 4)[1]
     # scored on appearance alone as a left track (0.3 < edge_regain_threshold), he would be a new player
     cfg = ablation_config("full", TrackingConfig(recent_exit_s=0.0))
     out, _ = _run(cfg, _goal_line_step_frames(), ident)
     assert _first_last(out, 0)[1] != _first_last(out, 4)[0]
+
+
+def _touchline_return_as(player: int):
+    """Player 0 runs out across the +y touchline (as in ``_touchline_frames``) and comes back 5 s later as
+    ``player`` (another appearance vector for the same person); player 1 moves about mid-pitch."""
+    frames = []
+    for f, pos in enumerate(_touchline_frames(False)):
+        if f / RATE >= 9.0:
+            pos[player] = pos.pop(0)
+        frames.append(pos)
+    return frames
+
+
+def test_with_everyone_on_the_team_sheet_tracked_a_weak_reentry_keeps_the_id():
+    ident = _identities(5, seed=5)
+    _weak_copy(ident, 0, 4, 0.7)  # cosine 0.7 to his appearance before: a regain score of about 0.35 < 0.40
+    frames = _touchline_return_as(4)
+    kept = []
+    for roster in (0, 2, 3):  # not known; the two people of the scene; one more on the sheet, not yet seen
+        out, _ = _run(ablation_config("full", TrackingConfig(roster_size=roster)), frames, ident)
+        kept.append(_first_last(out, 0)[0] == _first_last(out, 4)[0] == _first_last(out, 4)[1])
+    # only when every person on the sheet already has an id must the re-entry be one of them
+    assert kept == [False, True, False]
+
+
+def _late_seen_runner_frames():
+    """Player 0 leaves across the +y touchline at x = 10 as in ``_touchline_frames`` (last seen 2.5 m inside
+    it), is away 5 s and sprints back in at x = 14 at 6 m/s, not detected until 9 m inside the touchline (a
+    wider blind strip there); player 1 moves about mid-pitch."""
+    frames = [{p: xy for p, xy in pos.items() if abs(xy[1]) < SEEN_Y} for pos in _touchline_frames(False)[:100]]
+    for f in range(100, 160):
+        t = f / RATE
+        pos = {1: (-3.0 + np.sin(t), 1.0 + np.cos(0.7 * t))}
+        y = 36.0 - 6.0 * (t - 10.0)
+        if y < 25.0:
+            pos[0] = (14.0, y)
+        frames.append(pos)
+    return frames
+
+
+def test_a_sprinter_first_seen_9_m_inside_entered_across_the_touchline():
+    ident = _identities(2, seed=5)
+    frames = _late_seen_runner_frames()
+    out, _ = _run(ablation_config("full"), frames, ident, seen_y=99.0)
+    before, after = _first_last(out, 0)
+    assert before == after
+    # with only the distance test (entry_far_m = 6 m) he would be somebody new
+    out, _ = _run(ablation_config("full", TrackingConfig(entry_back_s=0.0)), frames, ident, seen_y=99.0)
+    before, after = _first_last(out, 0)
+    assert before != after
