@@ -134,3 +134,17 @@ def test_a_config_file_reaches_the_perception_loop():
     assert src.pipeline.config.tracking.encoder == "cnn"
     assert src.pipeline.config.tracking.bank_hold_m == 0.3
     assert make_source("sim", perception=True, seconds=1.0).pipeline.config.tracking.encoder == "histogram"
+
+
+def test_the_simulated_team_sheet_reaches_the_tracker_unless_the_config_gives_one():
+    import dataclasses
+
+    from perception.config import CourtsideConfig
+    from server.source import make_source
+
+    src = make_source("sim", perception=True, seconds=1.0, players=6)
+    assert src.pipeline.config.tracking.roster_size == 6 == len(src.sim.source.players)
+    cfg = CourtsideConfig()
+    cfg = dataclasses.replace(cfg, tracking=dataclasses.replace(cfg.tracking, roster_size=9))
+    assert make_source("sim", perception=True, seconds=1.0, config=cfg).pipeline.config.tracking.roster_size == 9
+    assert cfg.tracking.roster_size == 9 and CourtsideConfig().tracking.roster_size == 0  # nothing mutated

@@ -35,6 +35,16 @@ def test_eval_tracking_bad_source_and_ablation(capsys):
     assert "scene:PLAYERS" in capsys.readouterr().err
     assert main(["eval", "tracking", "scene:4:2:1", "--ablation", "nope"]) == 1
     assert "unknown ablation" in capsys.readouterr().err
+    assert main(["eval", "tracking", "scene:4:2:1", "--roster", "many"]) == 1
+    assert "--roster" in capsys.readouterr().err
+
+
+def test_eval_tracking_takes_the_team_sheet_from_the_ground_truth(capsys):
+    assert main(["eval", "tracking", "scene:4:3:2", "--ablation", "full", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["roster"] == "auto" and out["roster_sizes"] == [4]
+    assert main(["eval", "tracking", "scene:4:3:2", "--ablation", "full", "--roster", "none", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["roster"] == "none"
 
 
 def test_bench_tracking_json_without_peer(capsys):
