@@ -19,8 +19,9 @@ courts in ``WIDE_COURTS``, the football pitch, off on basketball; "always" / "ne
 frames, so the track is lost metres before the edge and the re-entry is first seen metres inside it. With
 the rules on:
 
-* a young track up to ``entry_far_m`` inside an edge whose velocity has a component of at least
-  ``entry_inward_mps`` into the field from that edge also enters across it (same-edge and exit-radius rule);
+* a young track up to ``entry_far_m`` inside an edge (or ``entry_back_s`` times its inward speed, if more)
+  whose velocity has a component of at least ``entry_inward_mps`` into the field from that edge also enters
+  across it (same-edge and exit-radius rule);
 * a track lost inside whose velocity would carry it across an edge within ``exit_horizon_s``
   (``exit_time``) counts as left across it once that time is up and it has not been seen again (tracker);
 * a left track needs ``edge_regain_threshold``, an in-field one ``wide_regain_threshold``
@@ -33,6 +34,10 @@ the rules on:
   and where its velocity at the loss carried it (at most ``edge_margin_m`` off the field; tracker): a
   goalkeeper stepping over his goal line and straight back is the same player, even when his appearance
   score is low.
+
+**The team sheet** (any court; ``TrackingConfig.roster_size`` > 0, tracker): once the tracker holds as many
+ids as there are people on the sheet, a young track's threshold to a lost / left track last seen within
+``roster_near_m`` of it is at most ``roster_regain_threshold`` (``regain_costs`` takes per-pair thresholds).
 """
 
 from __future__ import annotations
