@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from perception.pose.config import TTA_CHOICES
 from perception.skeleton import BONES
 
 __all__ = ["mpjpe", "pa_mpjpe", "pcp", "similarity_procrustes", "pose_metrics", "profile_metrics", "add_arguments", "run"]
@@ -121,7 +122,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-triangulation", action="store_true", help="leave out the triangulation row")
     parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
-    parser.add_argument("--tta", choices=["none", "flip", "d4"], default="none",
+    parser.add_argument("--tta", choices=TTA_CHOICES, default="none",
                         help="test-time augmentation of the network rows: flip (x2 cost) or d4 (x8); see pose.tta")
     parser.add_argument("--profiles", action="store_true",
                         help="also score per-player body profiles (height, bone lengths) against ground truth")

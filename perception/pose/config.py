@@ -109,6 +109,9 @@ class TriangulationConfig:
     min_views: int = 2
 
 
+TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
+
+
 @dataclass
 class PoseConfig:
     """Settings of the pose stage; every field has a default."""

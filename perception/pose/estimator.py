@@ -29,8 +29,8 @@ import torch
 from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
-from perception.pose.config import PoseConfig
-from perception.pose.model import TTA_CHOICES, WEIGHTS_DIR, PoseModel
+from perception.pose.config import TTA_CHOICES, PoseConfig
+from perception.pose.model import WEIGHTS_DIR, PoseModel
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.triangulation import triangulate_pose
 from perception.pose.volume import crop_points, cube_centre

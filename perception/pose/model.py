@@ -17,14 +17,13 @@ import torch
 from perception.errors import SensorFileError
 from perception.io.checkpoint import load_torch_file
 from perception.pose.backprojection import CameraTensors, backproject_heatmaps
-from perception.pose.config import NetConfig
+from perception.pose.config import TTA_CHOICES, NetConfig
 from perception.pose.nets import build_net, count_parameters, soft_argmax
 from perception.pose.volume import occupancy
 from perception.skeleton import FLIP_PAIRS, NUM_JOINTS
 
-__all__ = ["PoseModel", "build_inputs", "WEIGHTS_DIR", "TTA_CHOICES", "tta_transforms"]
+__all__ = ["PoseModel", "build_inputs", "WEIGHTS_DIR", "tta_transforms"]
 
-TTA_CHOICES = ("none", "flip", "d4")
 # joint channel order after a left/right mirror
 _FLIP_PERM = list(range(NUM_JOINTS))
 for _a, _b in FLIP_PAIRS:

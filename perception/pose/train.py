@@ -381,15 +381,11 @@ def train(args: argparse.Namespace) -> dict:
         n = np.array([len(v) for v in val_sets], np.float64)
         return float(np.dot(errs, n) / n.sum())
 
-    def relabel() -> None:
-        if args.mode == "unsup" and ucfg.teacher == "tta" and ucfg.use_entropy:
-            frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok)
-            print(f"\ntrain pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples",
-                  file=sys.stderr)
-
+    if args.mode == "unsup" and ucfg.teacher == "tta" and ucfg.use_entropy and step == 0:
+        # one labelling, by the (AdaBN'd) source model; relabelling every epoch drifts (measured)
+        frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok)
+        print(f"train pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples", file=sys.stderr)
     model.net.train()
-    if step == 0:  # "tta": one labelling, by the (AdaBN'd) source model; relabelling every epoch drifts (measured)
-        relabel()
     while epoch_f < args.epochs and time.perf_counter() - t0 < budget:
         if multi:
             if pos >= len(plan):

@@ -110,8 +110,8 @@ class TrackingConfig:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
         for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
-                     "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "roster_size", "entry_back_s", "roster_near_m",
-                     "roster_regain_threshold"):
+                     "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "entry_back_s", "roster_size",
+                     "roster_near_m", "roster_regain_threshold"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

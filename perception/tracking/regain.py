@@ -101,8 +101,8 @@ def regain_thresholds(lost: list[LostInfo], threshold: float, edge_threshold: fl
 def regain_costs(scores: np.ndarray, thresholds: np.ndarray, det_boxes: np.ndarray, lost: list[LostInfo],
                  edge_rank_per_m: float = 0.0) -> np.ndarray:
     """Assignment cost (U, L) of the regain scores: ``1 - score`` where the score reaches the lost track's
-    threshold ((L,), or (U, L) per pair), 1e6 elsewhere. With ``edge_rank_per_m`` > 0 (edge rules) an across-edge pair costs this much
-    more per metre (up to 20 m) between the detection and the track's exit point: the score decides whether
+    threshold ((L,), or (U, L) per pair), 1e6 elsewhere. With ``edge_rank_per_m`` > 0 (edge rules) an
+    across-edge pair costs this much more per metre (up to 20 m) between the detection and the track's exit point: the score decides whether
     a detection may take the id, the distance only which of several left tracks of about the same
     appearance it takes (a player comes back near where he left)."""
     thr = np.asarray(thresholds, dtype=np.float64)

@@ -553,9 +553,9 @@ class Tracker:
                                                               self.court, **kw))
         thr = regain_thresholds(infos, c.wide_regain_threshold if edges else c.regain_threshold,
                                 c.edge_regain_threshold if edges else None)
-        if c.roster_size > 0 and sum(t.status in _HELD for t in trks) - sum(t.status in _HELD for t in young) \
-                >= c.roster_size:  # every person on the team sheet has an id: a young track is one of them,
-            # most likely one lost or gone out near it
+        if c.roster_size > 0 and sum(t.status in _HELD and id(t) not in young_ids for t in trks) >= c.roster_size:
+            # every person on the team sheet has an id: a young track is one of them, most likely one lost or
+            # gone out near it
             p = np.array([lt.box[:2] for lt in infos]).reshape(-1, 2)
             near = np.hypot(ybox[:, None, 0] - p[None, :, 0], ybox[:, None, 1] - p[None, :, 1]) <= c.roster_near_m
             thr = np.where(near, np.minimum(thr, c.roster_regain_threshold)[None, :], thr[None, :])
