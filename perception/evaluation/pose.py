@@ -9,7 +9,9 @@ its 2D poses picked by the simulated detector's id, see `perception.pose.samples
 - PCP: a bone (`perception.skeleton.BONES`, 14) is correct when the mean of its two end-point errors is
   at most ``alpha`` (0.5) times its true length; PCP is the share of correct bones.
 
-Rows: each ``--model NAME=CKPT`` and triangulation (the weights-free baseline).
+Rows: each ``--model NAME=CKPT`` and triangulation (the weights-free baseline). Each row's poses are
+fitted to their player's median bone lengths so far, as the live stage does (``pose.bone_fit``,
+`perception.pose.bonefit`: samples of each sequence in frame order; ``--no-bone-fit``: the raw estimates).
 
 Body profiles (``--profiles``): every row's poses are fed, in frame order, to
 `perception.pose.profile.BodyProfileTracker` per player; its height and median bone lengths are compared
@@ -124,6 +126,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
     parser.add_argument("--tta", choices=TTA_CHOICES, default="none",
                         help="test-time augmentation of the network rows: flip (x2 cost) or d4 (x8); see pose.tta")
+    parser.add_argument("--no-bone-fit", action="store_true",
+                        help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
     parser.add_argument("--profiles", action="store_true",
                         help="also score per-player body profiles (height, bone lengths) against ground truth")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
@@ -141,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.threads <= 2:
         raise ConfigError("--threads", f"must be 1 or 2, got {args.threads}")
     torch.set_num_threads(args.threads)
-    cfg = PoseConfig(tta=args.tta)
+    cfg = PoseConfig(tta=args.tta, bone_fit=not args.no_bone_fit)
     data = concat_samples([load_samples(d, cfg) for d in args.data])
     if args.max_samples and len(data) > args.max_samples:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))
@@ -157,13 +161,14 @@ def run(args: argparse.Namespace) -> int:
         model = PoseModel.load(path) if path else None
         est = PoseEstimator(cfg, data.rig, model)
         t = time.perf_counter()
-        pred, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
+        raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
+        pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         dt = time.perf_counter() - t
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
                "ms_per_player": round(1000 * dt / max(1, len(data)), 2),
-               "tta": args.tta if model is not None else None}
-        if args.profiles:
-            row["profile"] = profile_metrics(pred, conf, data.joints, data.player_ids, data.frame_ids,
+               "tta": args.tta if model is not None else None, "bone_fit": cfg.bone_fit}
+        if args.profiles:  # the profiles are of the raw poses, as in the live stage
+            row["profile"] = profile_metrics(raw, conf, data.joints, data.player_keys(), data.frame_ids,
                                              cfg.profile_min_frames)
         if model is not None:
             row.update({"variant": model.cfg.variant, "input": model.cfg.mode, "resolution": model.cfg.resolution,

@@ -132,12 +132,34 @@ class RegainStats:
         return self.kept / self.exits if self.exits else float("nan")
 
 
+def _first_matched_return(flags: list[bool], assigned: list[dict[int, int]], p: int, t: int,
+                          window: int) -> tuple[int | None, list[int]]:
+    """From an exit at frame ``t``: the return frame and the ids of the first ``window`` matched on-court
+    frames after it, skipping returns in which the player is never matched before leaving again.
+    (None, []) when he never comes back; (back, []) when he comes back but is never matched again."""
+    back = None
+    while True:
+        nxt = next((u for u in range(t, len(flags)) if flags[u]), None)
+        if nxt is None:
+            return back, []
+        back, after, u = nxt, [], nxt
+        while u < len(flags) and flags[u] and len(after) < window:
+            if assigned[u].get(p) is not None:
+                after.append(assigned[u][p])
+            u += 1
+        if after or u >= len(flags) or flags[u]:
+            return back, after
+        t = u  # never matched in this stint, which ended with another exit: the excursion goes on
+
+
 def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> RegainStats:
     """Exit / re-entry statistics: for each player who leaves the court and returns, the tracker id
     matched (distance similarity >= 0.5) in the last on-court frames before the exit vs the first
     ``window`` frames after the re-entry in which the player is matched, on court, before the next exit
     (the most frequent id in each). A player back on court but not yet detected is judged by the id the
-    tracker gives once he is; one never matched again before his next exit is ``unmatched`` (not kept)."""
+    tracker gives once he is; a return during which he is never matched before he leaves again is no
+    re-entry the tracker saw, so that excursion goes on to his next return (one exit, not two); one never
+    matched again is ``unmatched`` (not kept)."""
     assigned: list[dict[int, int]] = []
     on_court: list[dict[int, bool]] = []
     for gt, out in zip(gts, outputs, strict=True):
@@ -152,17 +174,10 @@ def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame]
         t = 0
         while t < len(flags):
             if t > 0 and flags[t - 1] and not flags[t]:
-                back = next((u for u in range(t, len(flags)) if flags[u]), None)
+                before = [b for b in (assigned[u].get(p) for u in range(max(0, t - window), t)) if b is not None]
+                back, after = _first_matched_return(flags, assigned, p, t, window)
                 if back is None:
                     break
-                before = [assigned[u].get(p) for u in range(max(0, t - window), t)]
-                after = []
-                for u in range(back, len(flags)):
-                    if not flags[u] or len(after) >= window:
-                        break
-                    if assigned[u].get(p) is not None:
-                        after.append(assigned[u][p])
-                before = [b for b in before if b is not None]
                 stats.exits += 1
                 if not before or not after:
                     stats.unmatched += 1

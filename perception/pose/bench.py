@@ -6,6 +6,9 @@ network + soft-argmax, batched over the frame's players; or triangulation) ``--r
 warm-up, and the median frame time divided by the player count is reported. Weights do not change the
 speed: a missing checkpoint is replaced by random weights of the same shape (said in the row).
 
+A last row times the bone-length fit (``pose.bone_fit``, `perception.pose.bonefit`) of the frame's fast-model
+poses against profiles that already hold a full history (300 poses per player), per frame and per player.
+
 ``--paper`` adds the paper-size network (R = 64, 7^3 front conv at full resolution, V2V widths 32/64/128
 per encoder and a full V2V fusion net; forward of one player only, it takes seconds on this CPU).
 """
@@ -51,6 +54,31 @@ def _frame(players: int):
     return _stack(sim.rig, rows, PoseConfig().max_points, "bench")
 
 
+def _bone_fit_row(model, cfg, s, pts, repeats: int) -> dict:
+    """Time ``fit_frame`` on one frame's poses, profiles in steady state (a full 300-pose history)."""
+    from perception.pose.bonefit import fit_frame
+    from perception.pose.estimator import PoseEstimator
+    from perception.pose.profile import BodyProfileTracker
+
+    est = PoseEstimator(cfg, s.rig, model)
+    joints, conf = est.estimate(pts, s.centres, s.pose2d, s.boxes)
+    mob = est.mobility(conf)
+    ids = list(range(len(s)))
+    rng = np.random.default_rng(0)
+    profiles = BodyProfileTracker(cfg.profile_min_frames)
+    for _ in range(300):
+        fit_frame(profiles, ids, joints + rng.normal(0, 0.01, joints.shape), conf, mob, cfg.bone_fit_min_frames, 0)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fit_frame(profiles, ids, joints, conf, mob, cfg.bone_fit_min_frames, cfg.bone_fit_iters)
+        times.append(time.perf_counter() - t)
+    ms = 1000 * float(np.median(times))
+    print(f"bench pose: bone fit: {ms:.2f} ms per frame of {len(s)} players", file=sys.stderr)
+    return {"estimator": "bone fit (pose.bone_fit, per frame after the network)", "ms_per_player": round(ms / len(s), 3),
+            "ms_per_frame": round(ms, 3), "players": len(s), "repeats": repeats}
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -91,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
                         "variant": model.cfg.variant})
         rows.append(row)
         print(f"bench pose: {name}: {ms:.2f} ms per player", file=sys.stderr)
+    rows.append(_bone_fit_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     if args.paper:
         for res in (32, 64):
             model = PoseModel(paper_net_config(res))

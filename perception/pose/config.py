@@ -134,6 +134,10 @@ class PoseConfig:
     tta: str = "none"
     threads: int = 1  # torch threads at run time (2 threads oversubscribe a shared 2-core CPU: 2.7x slower, measured)
     profile_min_frames: int = 5  # frames of history before a body profile is published
+    # fit each pose to its track's median bone lengths so far (perception.pose.bonefit): uncertain joints move
+    bone_fit: bool = True
+    bone_fit_min_frames: int = 5  # poses of a track before its lengths are imposed
+    bone_fit_iters: int = 3  # projection sweeps over the 14 bones (3 and 5 measure the same)
     # where 2D poses come from: "frame" (the frame's own: simulated detector or files) | "mediapipe" (a real
     # estimator on player crops, perception.pose.pose2d_source; needs .venv-mediapipe, see docs/pose2d.md)
     pose2d_source: str = "frame"

@@ -11,7 +11,9 @@ Per track updated this frame (``time_since_update == 0``, not LOST / LEFT):
 2. its 2D pose in every view: ``frame.pose2d`` associated to the track by projecting the track box into
    the view and matching 2D keypoint boxes (`perception.pose.association`; ground-truth ids in
    ``frame.pose2d_ids`` are never read here);
-3. PointVoxel (all players in batches) or, without a checkpoint, triangulation.
+3. PointVoxel (all players in batches) or, without a checkpoint, triangulation;
+4. with ``pose.bone_fit`` (default), each pose fitted to its track's median bone lengths so far
+   (`perception.pose.bonefit`; the raw pose feeds the body profile).
 
 The network's per-joint confidence is ``1 - H_j / ln(R^3)`` (H_j the joint's soft-max entropy); the
 triangulation's is the mean 2D confidence of its inlier views (0 for a joint it could not place, which
@@ -29,6 +31,7 @@ import torch
 from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
+from perception.pose.bonefit import fit_frame, fit_sequence
 from perception.pose.config import TTA_CHOICES, PoseConfig
 from perception.pose.model import WEIGHTS_DIR, PoseModel
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
@@ -100,6 +103,19 @@ class PoseEstimator:
             joints[i], conf[i] = j, r.confidence
         return joints, conf
 
+    def mobility(self, conf: np.ndarray) -> np.ndarray | None:
+        """How far each joint may move in the bone fit: ``exp(H_j)`` for the network (None: equally)."""
+        if self.model is None:
+            return None
+        return np.exp((1.0 - np.asarray(conf, np.float64)) * math.log(self.model.cfg.resolution ** 3))
+
+    def fit_samples(self, joints: np.ndarray, conf: np.ndarray, player_ids: np.ndarray,
+                    frame_ids: np.ndarray) -> np.ndarray:
+        """The bone fit over samples in frame order, a fresh profile per player (``player_ids``: one id per
+        player per sequence, e.g. `SampleSet.player_keys`)."""
+        return fit_sequence(joints, conf, self.mobility(conf), player_ids, frame_ids,
+                            self.config.bone_fit_min_frames, self.config.bone_fit_iters)
+
     def step(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None) -> Poses:
         """Poses of the tracks updated this frame.
 
@@ -122,10 +138,15 @@ class PoseEstimator:
         centres = np.stack([cube_centre(p, b) for p, b in zip(points, boxes, strict=True)])
         pose2d = associate_pose2d(boxes, self.rig.cameras, frame.pose2d, self.config.assoc_min_affinity)
         joints, conf = self.estimate(points, centres, pose2d, boxes)
-        for k, t in enumerate(active):
-            pose = Pose(int(t.track_id), joints[k].astype(np.float64), conf[k].astype(np.float64))
-            poses[int(t.track_id)] = pose
-            self.profile_tracker.update(pose)
+        ids = [int(t.track_id) for t in active]
+        if self.config.bone_fit:  # feeds the raw poses to the profiles, then fits them
+            joints = fit_frame(self.profile_tracker, ids, joints, conf, self.mobility(conf),
+                               self.config.bone_fit_min_frames, self.config.bone_fit_iters)
+        for k, tid in enumerate(ids):
+            pose = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64))
+            poses[tid] = pose
+            if not self.config.bone_fit:
+                self.profile_tracker.update(pose)
         return Poses(frame.frame_id, frame.t_capture_us, poses)
 
     def profiles(self) -> dict[int, BodyProfileEstimate]:

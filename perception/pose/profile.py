@@ -45,6 +45,8 @@ class BodyProfileTracker:
         self._bones: dict[int, deque] = {}
         self._heights: dict[int, deque] = {}
         self._seen_us: dict[int, int] = {}  # track id -> capture time of its last pose (when given)
+        self._updates: dict[int, int] = {}  # track id -> poses added so far
+        self._median: dict[int, tuple[int, np.ndarray]] = {}  # track id -> (updates when computed, medians)
 
     def update(self, pose: Pose, t_us: int | None = None) -> None:
         """Add one frame's pose of a track (``t_us``: its capture time, for ``forget_unseen``)."""
@@ -57,6 +59,7 @@ class BodyProfileTracker:
         if t_us is not None:
             self._seen_us[tid] = int(t_us)
         self._bones.setdefault(tid, deque(maxlen=self.history)).append(lengths)
+        self._updates[tid] = self._updates.get(tid, 0) + 1
         ankles = [J["l_ankle"], J["r_ankle"]]
         if ok.all() and max(jt[a, 2] for a in ankles) < 0.15:
             self._heights.setdefault(tid, deque(maxlen=self.history)).append(
@@ -64,14 +67,37 @@ class BodyProfileTracker:
 
     def forget(self, track_id: int) -> None:
         """Drop a track's history (e.g. it left for good)."""
-        self._bones.pop(track_id, None)
-        self._heights.pop(track_id, None)
-        self._seen_us.pop(track_id, None)
+        for d in (self._bones, self._heights, self._seen_us, self._updates, self._median):
+            d.pop(track_id, None)
 
     def forget_unseen(self, before_us: int) -> None:
         """Drop every track whose last timed pose is older than ``before_us``."""
         for tid in [k for k, seen in self._seen_us.items() if seen < before_us]:
             self.forget(tid)
+
+    def bone_lengths(self, track_id: int, min_frames: int) -> np.ndarray | None:
+        """(14,) median bone lengths of a track's history (NaN: a bone never seen confidently), or None
+        before ``min_frames`` poses."""
+        hist = self._bones.get(track_id)
+        if not hist or len(hist) < min_frames:
+            return None
+        n = self._updates[track_id]
+        cached = self._median.get(track_id)
+        if cached is not None and n - cached[0] < max(1, len(hist) // 20):  # a long history moves slowly:
+            return cached[1].copy()  # recomputed after every 5 % of it is new
+        out = self._medians(np.array(hist))
+        self._median[track_id] = (n, out)
+        return out
+
+    @staticmethod
+    def _medians(bones: np.ndarray) -> np.ndarray:
+        finite = np.isfinite(bones)
+        if finite.all():  # the usual case; np.median is ~8x faster than np.nanmedian
+            return np.median(bones, axis=0)
+        seen = finite.any(axis=0)
+        out = np.full(len(BONES), np.nan)
+        out[seen] = np.nanmedian(bones[:, seen], axis=0)
+        return out
 
     def estimate(self, track_id: int) -> BodyProfileEstimate | None:
         """The profile of one track, or None before ``min_frames`` height samples."""
@@ -81,10 +107,7 @@ class BodyProfileTracker:
         hs = np.array(h)
         med = float(np.median(hs))
         spread = float(np.median(np.abs(hs - med)) / max(med, 1e-6))
-        bones = np.array(self._bones[track_id])
-        with np.errstate(all="ignore"):
-            lengths = np.array([np.nanmedian(bones[:, b]) if np.isfinite(bones[:, b]).any() else np.nan
-                                for b in range(len(BONES))])
+        lengths = self.bone_lengths(track_id, 1)
         conf = min(1.0, len(hs) / (2.0 * self.min_frames)) * float(np.clip(1.0 - 10.0 * spread, 0.0, 1.0))
         return BodyProfileEstimate(track_id, med, lengths, conf, len(hs))
 

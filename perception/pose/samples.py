@@ -46,13 +46,23 @@ class SampleSet:
     player_ids: np.ndarray  # (S,) int64
     frame_ids: np.ndarray  # (S,) int64
     source: str = ""
+    sequence: np.ndarray | None = None  # (S,) int64 which directory of a concatenation (None: all 0)
+
+    def __post_init__(self) -> None:
+        if self.sequence is None:
+            self.sequence = np.zeros(len(self.counts), np.int64)
 
     def __len__(self) -> int:
         return int(self.counts.shape[0])
 
     def subset(self, idx: np.ndarray) -> SampleSet:
         return SampleSet(self.rig, self.points[idx], self.counts[idx], self.centres[idx], self.pose2d[idx],
-                         self.joints[idx], self.boxes[idx], self.player_ids[idx], self.frame_ids[idx], self.source)
+                         self.joints[idx], self.boxes[idx], self.player_ids[idx], self.frame_ids[idx], self.source,
+                         self.sequence[idx])
+
+    def player_keys(self) -> np.ndarray:
+        """(S,) one id per player per sequence (player ids repeat across concatenated directories)."""
+        return self.sequence * 1_000_000 + self.player_ids
 
     def player_points(self, i: int) -> np.ndarray:
         return self.points[i, : self.counts[i]]
@@ -160,7 +170,16 @@ def concat_samples(sets: list[SampleSet]) -> SampleSet:
                      np.concatenate([s.centres for s in sets]), np.concatenate([s.pose2d for s in sets]),
                      np.concatenate([s.joints for s in sets]), np.concatenate([s.boxes for s in sets]),
                      np.concatenate([s.player_ids for s in sets]), np.concatenate([s.frame_ids for s in sets]),
-                     ",".join(s.source for s in sets))
+                     ",".join(s.source for s in sets), _sequences(sets))
+
+
+def _sequences(sets: list[SampleSet]) -> np.ndarray:
+    """Sequence indices of a concatenation, distinct across the sets (each set may already hold several)."""
+    out, base = [], 0
+    for s in sets:
+        out.append(s.sequence + base)
+        base += int(s.sequence.max()) + 1 if len(s) else 1
+    return np.concatenate(out) if out else np.zeros(0, np.int64)
 
 
 def rig_key(rig: Rig) -> bytes:

@@ -38,6 +38,7 @@ import torch
 from perception.errors import ConfigError
 from perception.pose.augmentation import PoseAugmentation
 from perception.pose.backprojection import CameraTensors
+from perception.pose.bonefit import fit_sequence
 from perception.pose.config import PRIOR_PRESETS, NetConfig, PoseConfig, PriorConfig, UnsupConfig
 from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
@@ -103,6 +104,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="unsup: pseudo 3D labels from the sample's previous prediction (last, the paper's), "
                              "from an EMA (mean) teacher, or (tta) labelled once before training by the source "
                              "model's prediction averaged over 8 mirrored / turned copies of the input")
+    parser.add_argument("--label-bone-fit", action="store_true",
+                        help="unsup, --teacher tta: fit the labels to each player's median bone lengths (pose.bone_fit)")
     parser.add_argument("--ema-decay", type=float, default=0.99, help="unsup: EMA teacher decay per step")
     parser.add_argument("--adabn", action="store_true",
                         help="unsup: first re-estimate the BatchNorm statistics on the target data (AdaBN; no labels)")
@@ -207,11 +210,19 @@ def adapt_batchnorm(model: PoseModel, samples: SampleSet, batch_size: int = 16) 
 
 
 def tta_labels(model: PoseModel, data: SampleSet, cams: CameraTensors, entropy_lambda: float,
-               pseudo: np.ndarray, pseudo_ok: np.ndarray, tta: str = "d4", batch_size: int = 16) -> float:
+               pseudo: np.ndarray, pseudo_ok: np.ndarray, tta: str = "d4", batch_size: int = 16,
+               bone_fit: bool = False) -> float:
     """Pseudo 3D labels of every sample from the model's test-time-augmented prediction (eval mode), kept
-    where the averaged max-joint entropy is below ``entropy_lambda``; returns the labelled fraction."""
+    where the averaged max-joint entropy is below ``entropy_lambda``; with ``bone_fit`` each label is
+    fitted to its player's median bone lengths so far (`perception.pose.bonefit`, frame order). Returns the
+    labelled fraction."""
     pts = [data.player_points(i) for i in range(len(data))]
     joints, ent = model.predict(pts, data.centres, data.pose2d, cams, batch_size, tta)
+    if bone_fit:
+        pc = PoseConfig()
+        conf = np.clip(1.0 - ent / (3.0 * np.log(model.cfg.resolution)), 0.0, 1.0)  # as the estimator's
+        joints = fit_sequence(joints, conf, np.exp(ent), data.player_keys(), data.frame_ids,
+                              pc.bone_fit_min_frames, pc.bone_fit_iters)
     ok = ent.max(axis=1) < entropy_lambda
     pseudo[:] = joints.astype(np.float32)
     pseudo_ok[:] = ok
@@ -343,6 +354,7 @@ def train(args: argparse.Namespace) -> dict:
                        "point_noise_m": args.point_noise,
                        "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust, "l2d_delta": args.l2d_delta,
                        "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
+                       "label_bone_fit": args.label_bone_fit,
                        "ema_decay": args.ema_decay if args.teacher == "ema" else None,
                        "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
                        "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
@@ -383,7 +395,7 @@ def train(args: argparse.Namespace) -> dict:
 
     if args.mode == "unsup" and ucfg.teacher == "tta" and ucfg.use_entropy and step == 0:
         # one labelling, by the (AdaBN'd) source model; relabelling every epoch drifts (measured)
-        frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok)
+        frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok, bone_fit=args.label_bone_fit)
         print(f"train pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples", file=sys.stderr)
     model.net.train()
     while epoch_f < args.epochs and time.perf_counter() - t0 < budget:

@@ -64,7 +64,7 @@ class TrackingConfig:
     entry_far_m: float = 6.0  # ... a young track this far inside an edge, moving inward, may enter across it
     entry_inward_mps: float = 0.5  # ... "moving inward": velocity component into the field of at least this
     entry_back_s: float = 2.0  # ... or up to this many seconds of its inward speed inside (a runner first seen late)
-    exit_horizon_s: float = 2.0  # ... a lost track that its velocity carries across an edge within this has left
+    exit_horizon_s: float = 3.0  # ... a lost track that its velocity carries across an edge within this has left
     edge_regain_threshold: float = 0.40  # ... the regain threshold of a track that left across an edge
     wide_regain_threshold: float = 0.35  # ... the regain threshold of a track lost inside (few close encounters)
     edge_rank_per_m: float = 0.005  # ... cost per metre from the exit point, ranking left tracks of equal score
@@ -80,7 +80,7 @@ class TrackingConfig:
     roster_near_m: float = 10.0
     follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
     follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
-    count_radius_m: float = 2.5  # area for the player-count consistency check
+    count_radius_m: float = 0.0  # > 0: the player-count check counts within this (at most r(t)); 0: within r(t)
     interpolate_gaps: bool = True  # fill the frames of a regained in-field gap by linear interpolation
     interpolate_max_s: float = 1.5  # ... when the gap is at most this long
 
@@ -111,7 +111,7 @@ class TrackingConfig:
         for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
                      "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "entry_back_s", "roster_size",
-                     "roster_near_m", "roster_regain_threshold"):
+                     "roster_near_m", "roster_regain_threshold", "count_radius_m"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

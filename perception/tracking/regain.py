@@ -120,7 +120,8 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
                   court: Court, *, alpha: float, geometry: bool, radius_m: float, growth_mps: float,
                   radius_max_m: float, entry_margin_m: float, exit_radius_m: float = 0.0,
                   exit_growth_mps: float = 0.0, entry_far_m: float = 0.0, entry_inward_mps: float = 0.5,
-                  entry_back_s: float = 0.0, det_velocity: np.ndarray | None = None) -> np.ndarray:
+                  entry_back_s: float = 0.0, det_velocity: np.ndarray | None = None,
+                  count_radius_m: float = 0.0) -> np.ndarray:
     """Regain score (U, L) of unmatched detections vs lost tracks; -1 where a constraint fails.
 
     Args:
@@ -183,7 +184,7 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
                 r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
                 left_ok |= (dist <= r_exit[None, :]) & entering[:, None]
         if not edge_only.all():
-            in_ok = _inside_ok(lost, p, dist, lost_s, active_xy, radius_m, growth_mps, radius_max_m)
+            in_ok = _inside_ok(lost, p, dist, lost_s, active_xy, radius_m, growth_mps, radius_max_m, count_radius_m)
         allowed = np.where(edge_only[None, :], left_ok, in_ok)
     ii, jj = np.nonzero(allowed)
     if len(ii) == 0:
@@ -201,21 +202,22 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
 
 
 def _inside_ok(lost: list[LostInfo], p: np.ndarray, dist: np.ndarray, lost_s: np.ndarray, active_xy: np.ndarray,
-               radius_m: float, growth_mps: float, radius_max_m: float) -> np.ndarray:
+               radius_m: float, growth_mps: float, radius_max_m: float, count_radius_m: float = 0.0) -> np.ndarray:
     """(U, L) bool: the detection is within the local radius r(t) of where the track was lost, and the
     player count in that circle is consistent (now, with the detection, no more than at the loss)."""
     r = np.minimum(radius_m + growth_mps * lost_s, radius_max_m)
+    rc = np.minimum(r, count_radius_m) if count_radius_m > 0 else r  # the circle players are counted in
     n_lost = len(lost)
     q_max = max((len(lt.neighbours) for lt in lost), default=0)
     neigh = np.full((n_lost, max(q_max, 1), 2), np.inf)
     for j, lt in enumerate(lost):
         if len(lt.neighbours):
             neigh[j, :len(lt.neighbours)] = lt.neighbours
-    before = 1 + np.sum(np.hypot(neigh[..., 0] - p[:, None, 0], neigh[..., 1] - p[:, None, 1]) <= r[:, None],
+    before = 1 + np.sum(np.hypot(neigh[..., 0] - p[:, None, 0], neigh[..., 1] - p[:, None, 1]) <= rc[:, None],
                         axis=1)
     active_xy = np.asarray(active_xy, dtype=np.float64).reshape(-1, 2)
     now = 1 + np.sum(np.hypot(active_xy[:, None, 0] - p[None, :, 0], active_xy[:, None, 1] - p[None, :, 1])
-                     <= r[None, :], axis=0)
+                     <= rc[None, :], axis=0)
     return (dist <= r[None, :]) & (now <= before)[None, :]
 
 

@@ -538,7 +538,7 @@ class Tracker:
                   geometry=c.regain_geometry, radius_m=c.regain_radius_m,
                   growth_mps=c.regain_radius_growth_mps, radius_max_m=c.regain_radius_max_m,
                   entry_margin_m=c.entry_margin_m, exit_radius_m=c.exit_radius_m,
-                  exit_growth_mps=c.exit_radius_growth_mps,
+                  exit_growth_mps=c.exit_radius_growth_mps, count_radius_m=c.count_radius_m,
                   **(dict(entry_far_m=c.entry_far_m, entry_inward_mps=c.entry_inward_mps, entry_back_s=c.entry_back_s,
                           det_velocity=np.array([t.x[3:5] for t in young])) if edges else {}))
         s = regain_scores(ybox, app, infos, active_xy, self.court, **kw)

@@ -117,6 +117,22 @@ def test_regain_stats_judge_a_late_detected_reentry_by_its_first_matched_ids():
     assert (st.exits, st.kept, st.unmatched) == (1, 0, 1)
 
 
+def test_regain_stats_a_return_never_seen_before_leaving_again_is_one_excursion():
+    # out at 3, back 6-9 (never detected), out again at 10, back at 14 and tracked from then on
+    on = [True] * 3 + [False] * 3 + [True] * 4 + [False] * 4 + [True] * 30
+    gts = [_gt(f, [1], [13.0], [on[f]]) for f in range(len(on))]
+    for late_id, kept in ((5, 1), (9, 0)):
+        trk = [_tracks(f, [5] if f < 3 else ([late_id] if f >= 14 else []), [13.0] if f < 3 or f >= 14 else [])
+               for f in range(len(on))]
+        st = regain_statistics(gts, outputs_from_tracks(trk))
+        assert (st.exits, st.kept, st.unmatched) == (1, kept, 0)
+    # detected during the short return: two exits, each judged on its own
+    trk = [_tracks(f, [5] if f < 3 or 6 <= f < 10 or f >= 14 else [], [13.0] if f < 3 or 6 <= f < 10 or f >= 14 else [])
+           for f in range(len(on))]
+    st = regain_statistics(gts, outputs_from_tracks(trk))
+    assert (st.exits, st.kept, st.unmatched) == (2, 2, 0)
+
+
 def test_merge_and_gap_fill_are_applied():
     gts = [_gt(f, [1], [float(f)], [True]) for f in range(6)]
     trk = [_tracks(0, [3], [0.0]), _tracks(1, [3], [1.0]), _tracks(2, [], []), _tracks(3, [8], [3.0]),

@@ -117,3 +117,45 @@ def test_unsup_tta_teacher_labels_every_sample_once_from_the_source(seq_dir, tmp
     plain, _ = src.predict([data.player_points(i) for i in range(len(data))], data.centres, data.pose2d,
                            CameraTensors(data.rig.cameras))
     assert not np.allclose(plain, pseudo, atol=1e-4)  # ... not the single-copy prediction
+
+
+def test_tta_labels_can_be_fitted_to_each_player_bones(seq_dir):
+    import dataclasses
+
+    import numpy as np
+
+    from perception.pose.backprojection import CameraTensors
+    from perception.pose.config import NetConfig
+    from perception.pose.model import PoseModel
+    from perception.pose.samples import concat_samples, load_samples
+    from perception.pose.train import tta_labels
+    from perception.skeleton import BONES
+
+    one = load_samples(seq_dir, progress=False)  # 2 frames: repeated as 8 frames of the same players
+    step = int(one.frame_ids.max()) + 1
+    data = concat_samples([dataclasses.replace(one, frame_ids=one.frame_ids + k * step) for k in range(4)])
+    data.sequence[:] = 0  # one sequence, so the players keep their profiles across the copies
+    rng = np.random.default_rng(0)
+    data.points = data.points + rng.normal(0, 0.03, data.points.shape).astype(np.float32)  # copies differ
+    model = PoseModel(NetConfig(variant="fast", resolution=8, channels=(4, 4, 8, 8), sigma_m=0.15))
+    cams = CameraTensors(data.rig.cameras)
+    labels = {}
+    for fit in (False, True):
+        pseudo, ok = np.zeros((len(data), 15, 3), np.float32), np.zeros(len(data), bool)
+        tta_labels(model, data, cams, 1e9, pseudo, ok, batch_size=4, bone_fit=fit)
+        labels[fit] = pseudo
+    early = data.frame_ids < np.unique(data.frame_ids)[4]  # fewer than 5 poses of history: left alone
+    np.testing.assert_allclose(labels[True][early], labels[False][early], atol=1e-6)
+    length = lambda x: np.stack([np.linalg.norm(x[:, c] - x[:, p], axis=-1) for p, c in BONES], 1)  # noqa: E731
+    for pid in np.unique(data.player_ids):
+        late = ~early & (data.player_ids == pid)
+        spread = {f: length(labels[f][late]).std(0).mean() for f in (False, True)}
+        assert spread[True] < 0.5 * spread[False]  # the fitted bones keep (nearly) one length per player
+
+
+def test_bench_pose_times_every_estimator_and_the_bone_fit(capsys):
+    assert main(["bench", "pose", "--repeats", "1", "--players", "3", "--json"]) == 0
+    rows = {r["estimator"].split(" ")[0]: r for r in json.loads(capsys.readouterr().out.strip().splitlines()[-1])["rows"]}
+    assert {"triangulation", "fast", "full", "bone"} <= set(rows)
+    assert all(r["ms_per_player"] > 0 for r in rows.values())
+    assert rows["bone"]["ms_per_frame"] == pytest.approx(3 * rows["bone"]["ms_per_player"], rel=0.01)

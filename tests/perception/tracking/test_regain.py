@@ -62,3 +62,14 @@ def test_interpolation():
     rows = interpolate_gap(player_box(np.array([0.0, 0.0])), 10, player_box(np.array([4.0, 2.0])), 14)
     assert rows[:, 0].tolist() == [11, 12, 13]
     assert rows[1, 1:3] == pytest.approx([2.0, 1.0])
+
+
+def test_count_radius_counts_players_in_a_smaller_circle():
+    lost = LostInfo(player_box(np.array([0.0, 0.0])), 2.0, -1, np.zeros((0, 2)))  # r(t) = 5 m
+    det = np.stack([player_box(np.array([3.0, 0.0]))])
+    walked_in = np.array([[0.0, 4.0]])  # 4 m away now, nobody was within 5 m at the loss
+    app = np.full((1, 1), 0.9)
+    assert regain_scores(det, app, [lost], walked_in, COURT, **KW)[0, 0] == -1.0  # counted in r(t)
+    assert regain_scores(det, app, [lost], walked_in, COURT, count_radius_m=2.5, **KW)[0, 0] > 0
+    near = np.array([[0.5, 1.0]])  # inside 2.5 m: still an inconsistent count
+    assert regain_scores(det, app, [lost], near, COURT, count_radius_m=2.5, **KW)[0, 0] == -1.0
