@@ -136,7 +136,9 @@ def _first_matched_return(flags: list[bool], assigned: list[dict[int, int]], p: 
                           window: int) -> tuple[int | None, list[int]]:
     """From an exit at frame ``t``: the return frame and the ids of the first ``window`` matched on-court
     frames after it, skipping returns in which the player is never matched before leaving again.
-    (None, []) when he never comes back; (back, []) when he comes back but is never matched again."""
+    (None, []) when he never comes back, or comes back fewer than ``window`` frames before the sequence
+    ends and is not matched in them (too late to judge); (back, []) when he comes back but is never
+    matched again."""
     back = None
     while True:
         nxt = next((u for u in range(t, len(flags)) if flags[u]), None)
@@ -147,6 +149,8 @@ def _first_matched_return(flags: list[bool], assigned: list[dict[int, int]], p: 
             if assigned[u].get(p) is not None:
                 after.append(assigned[u][p])
             u += 1
+        if not after and u >= len(flags) and u - back < window:
+            return None, []  # back in the sequence's last frames, not yet matched: an exit it does not close
         if after or u >= len(flags) or flags[u]:
             return back, after
         t = u  # never matched in this stint, which ended with another exit: the excursion goes on
@@ -158,8 +162,9 @@ def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame]
     ``window`` frames after the re-entry in which the player is matched, on court, before the next exit
     (the most frequent id in each). A player back on court but not yet detected is judged by the id the
     tracker gives once he is; a return during which he is never matched before he leaves again is no
-    re-entry the tracker saw, so that excursion goes on to his next return (one exit, not two); one never
-    matched again is ``unmatched`` (not kept)."""
+    re-entry the tracker saw, so that excursion goes on to his next return (one exit, not two); a return
+    in the sequence's last ``window`` frames without a match is not counted (the sequence ends before it
+    can be judged); one never matched again in a longer stint is ``unmatched`` (not kept)."""
     assigned: list[dict[int, int]] = []
     on_court: list[dict[int, bool]] = []
     for gt, out in zip(gts, outputs, strict=True):

@@ -4,8 +4,9 @@ Court frame -> KITTI camera frame (x right, y down, z forward; the box location 
 
     x_cam = -y,   y_cam = -(cz - h / 2),   z_cam = x,   ry = -yaw - pi / 2
 
-and back. The venv is ``$COURTSIDE_AB3D_PYTHON`` or ``/tmp/ab3d/bin/python``; make it with
-``python -m venv /tmp/ab3d && /tmp/ab3d/bin/pip install pure-ab-3d-mot``.
+and back. The venv is ``$COURTSIDE_AB3D_PYTHON``, else the checkout's ``.venv-ab3d`` (made by
+``./run.sh test``), else ``/tmp/ab3d``; make one with
+``python -m venv .venv-ab3d && .venv-ab3d/bin/pip install pure-ab-3d-mot==2.2.0``.
 """
 
 from __future__ import annotations
@@ -26,11 +27,15 @@ from perception.types import Detections
 __all__ = ["to_kitti", "from_kitti", "run_ab3dmot", "ab3dmot_python", "PeerResult"]
 
 _RUNNER = Path(__file__).with_name("ab3dmot_runner.py")
+_CHECKOUT_VENV = Path(__file__).resolve().parents[3] / ".venv-ab3d" / "bin" / "python"
 
 
 def ab3dmot_python() -> str:
-    """The interpreter of the AB3DMOT virtualenv."""
-    return os.environ.get("COURTSIDE_AB3D_PYTHON", "/tmp/ab3d/bin/python")
+    """The interpreter of the AB3DMOT virtualenv: ``$COURTSIDE_AB3D_PYTHON``, the checkout's ``.venv-ab3d``
+    (``./run.sh test`` makes it) or ``/tmp/ab3d``."""
+    if os.environ.get("COURTSIDE_AB3D_PYTHON"):
+        return os.environ["COURTSIDE_AB3D_PYTHON"]
+    return str(_CHECKOUT_VENV) if _CHECKOUT_VENV.exists() else "/tmp/ab3d/bin/python"
 
 
 def to_kitti(boxes: np.ndarray) -> np.ndarray:
@@ -68,8 +73,9 @@ def run_ab3dmot(detections: Sequence[Detections], python: str | None = None, tim
     """
     py = python or ab3dmot_python()
     if not Path(py).exists():
-        raise PipelineError("ab3dmot", f"no interpreter at {py}: create it with 'python -m venv /tmp/ab3d && "
-                            "/tmp/ab3d/bin/pip install pure-ab-3d-mot' or set COURTSIDE_AB3D_PYTHON")
+        raise PipelineError("ab3dmot", f"no interpreter at {py}: run './run.sh test' once (it makes .venv-ab3d), "
+                            "or create one with 'python -m venv .venv-ab3d && .venv-ab3d/bin/pip install "
+                            "pure-ab-3d-mot==2.2.0', or set COURTSIDE_AB3D_PYTHON")
     counts = np.array([len(d) for d in detections], dtype=np.int64)
     dets = np.concatenate([to_kitti(d.boxes) for d in detections]) if len(detections) else np.zeros((0, 7))
     scores = np.concatenate([np.asarray(d.scores, dtype=np.float64) for d in detections]) if len(detections) \

@@ -2,7 +2,7 @@
 
 Runs under its own virtualenv (pure-ab-3d-mot pins numpy <= 2.3.4) and imports nothing of Courtside:
 
-    /tmp/ab3d/bin/python ab3dmot_runner.py IN.npz OUT.npz [REPEATS]
+    .venv-ab3d/bin/python ab3dmot_runner.py IN.npz OUT.npz [REPEATS]
 
 IN holds ``frames`` (F,) int, ``counts`` (F,) int and ``dets`` (sum counts, 7) ``[h, w, l, x, y, z, ry]``
 (KITTI camera frame: x right, y down, z forward; location = bottom centre) plus ``scores``.

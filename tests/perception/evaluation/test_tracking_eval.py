@@ -133,6 +133,27 @@ def test_regain_stats_a_return_never_seen_before_leaving_again_is_one_excursion(
     assert (st.exits, st.kept, st.unmatched) == (2, 2, 0)
 
 
+def test_regain_stats_do_not_judge_a_return_in_the_last_frames():
+    # out at 3, back 5 frames before the sequence ends and not matched in them: no exit to judge
+    on = [True] * 30 + [False] * 5 + [True] * 5
+    gts = [_gt(f, [1], [13.0], [on[f]]) for f in range(len(on))]
+    trk = [_tracks(f, [5] if f < 30 else [], [13.0] if f < 30 else []) for f in range(len(on))]
+    st = regain_statistics(gts, outputs_from_tracks(trk))
+    assert (st.exits, st.kept, st.unmatched) == (0, 0, 0)
+    # matched in those frames: judged as usual
+    for late_id, kept in ((5, 1), (9, 0)):
+        trk = [_tracks(f, [5] if f < 30 else ([late_id] if f >= 37 else []), [13.0] if f < 30 or f >= 37 else [])
+               for f in range(len(on))]
+        st = regain_statistics(gts, outputs_from_tracks(trk))
+        assert (st.exits, st.kept, st.unmatched) == (1, kept, 0)
+    # back for a full window (20 frames) before the end and never matched: the tracker missed him
+    on = [True] * 30 + [False] * 5 + [True] * 20
+    gts = [_gt(f, [1], [13.0], [on[f]]) for f in range(len(on))]
+    trk = [_tracks(f, [5] if f < 30 else [], [13.0] if f < 30 else []) for f in range(len(on))]
+    st = regain_statistics(gts, outputs_from_tracks(trk))
+    assert (st.exits, st.kept, st.unmatched) == (1, 0, 1)
+
+
 def test_merge_and_gap_fill_are_applied():
     gts = [_gt(f, [1], [float(f)], [True]) for f in range(6)]
     trk = [_tracks(0, [3], [0.0]), _tracks(1, [3], [1.0]), _tracks(2, [], []), _tracks(3, [8], [3.0]),
