@@ -138,8 +138,9 @@ class SourceRunner:
                     if wait <= 0:
                         break
                     time.sleep(min(wait, 0.05))
-                if not replay:  # a live capture: stamp the release time (the sensor's wall clock)
-                    t = codec.now_us()
+                if not replay:  # a live capture: its own clock rebased onto the wall clock at the first frame,
+                    # so a loop slower than real time delays frames but does not stretch the game's time
+                    t = int(round(t0_wall * 1e6)) + (st.t_capture_us - t0_src)
                     st.t_capture_us = st.tracks.t_capture_us = st.poses.t_capture_us = t
             t_enc = time.perf_counter()
             frame = codec.encode_frame(st.tracks, st.poses)

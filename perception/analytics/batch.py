@@ -230,7 +230,7 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
         vm = np.where(counted, v, -np.inf)
         wins = np.lib.stride_tricks.sliding_window_view(vm, k)
         vals = wins.min(axis=1) if config.top_speed_rule == "min" else wins.sum(axis=1) / k
-        top = np.nan_to_num(vals, nan=-np.inf).max()
+        top = np.where(np.isnan(vals), -np.inf, vals).max()  # (nan_to_num would turn -inf into -DBL_MAX)
         stats.top_speed_mps = float(top) if np.isfinite(top) else 0.0
     return stats, speed
 

@@ -112,6 +112,34 @@ def test_bad_sensor_file_is_counted_in_metrics_and_skipped(tmp_path):
     assert got == sorted(got)
 
 
+def test_a_source_slower_than_real_time_keeps_its_capture_intervals(tmp_path):
+    # frames 100 ms apart, each taking 250 ms to make (a perception loop slower than real time): the stamped
+    # capture times stay 100 ms apart, or speeds and distances of the recording would shrink 2.5x
+    import time
+
+    pytest.importorskip("perception.io.sequence")
+    root = tmp_path / "seq"
+    _write_sequence(root, frames=5)
+
+    class SlowSource(DatasetSource):
+        def states(self):
+            for st in super().states():
+                time.sleep(0.25)
+                yield st
+
+    async def main():
+        src = SlowSource(root)
+        async with LocalStream(src, keep=True) as s:
+            while s.runner.alive:
+                await asyncio.sleep(0.02)
+            return [s.published[k].t_capture_us for k in sorted(s.published)]
+
+    t = asyncio.run(main())
+    assert len(t) == 5
+    assert np.diff(t).tolist() == [100_000] * 4
+    assert abs(t[0] - time.time() * 1e6) < 10e6  # on the wall clock (Unix epoch), not the sequence's clock
+
+
 @pytest.mark.slow
 def test_perception_source_streams_pipeline_output():
     from perception.errors import DataSourceError

@@ -42,6 +42,15 @@ def test_speed_cap_clips_a_teleport():
     assert st.top_speed_mps < 12.0 / 2
 
 
+def test_top_speed_is_zero_when_no_hold_window_is_all_on_field():
+    # on the field every other sample only: no 1-s window of counted intervals, so no top speed (not -DBL_MAX)
+    t = np.round(np.arange(0, 5.0001, 0.1), 6)
+    on = (np.arange(len(t)) % 2).astype(bool)
+    st = batch_stats(_run(t, 2.0 * t, on_field=on), NOSMOOTH, rate_hz=10.0).players[1]
+    assert st.top_speed_mps == 0.0
+    assert st.playing_time_s > 0
+
+
 def test_zones_and_jogging_use_the_configured_bands():
     t = np.arange(0, 20.0001, 0.1)
     v = np.where(t < 10, 0.5, 3.0)  # 10 s at 0.5 m/s then 10 s at 3 m/s

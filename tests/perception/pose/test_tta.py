@@ -82,3 +82,11 @@ def test_the_estimator_rejects_an_unknown_tta(rig):
 
     with pytest.raises(ConfigError, match="pose.tta"):
         PoseEstimator(PoseConfig(tta="sideways"), rig, _model())
+
+
+def test_the_recorded_games_preset_turns_d4_on_and_leaves_the_rest():
+    from perception.config import CourtsideConfig, load_config
+
+    cfg, base = load_config("pose-recorded"), CourtsideConfig()
+    assert cfg.pose.tta == "d4" and base.pose.tta == "none"
+    assert cfg.tracking == base.tracking and cfg.pose.bone_fit == base.pose.bone_fit
