@@ -125,7 +125,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
     parser.add_argument("--tta", choices=TTA_CHOICES, default="none",
-                        help="test-time augmentation of the network rows: flip (x2 cost) or d4 (x8, the recorded-game setting of the preset pose-recorded; 1-3 mm better); see pose.tta")
+                        help="test-time augmentation of the network rows: flip (x2 cost) or d4 (x8, the "
+                             "recorded-game setting of the preset pose-recorded; 1-3 mm better); see pose.tta")
     parser.add_argument("--no-bone-fit", action="store_true",
                         help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
     parser.add_argument("--profiles", action="store_true",

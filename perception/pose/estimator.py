@@ -22,7 +22,6 @@ then takes the PointVoxel-free fallback position: the track box centre).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -93,8 +92,7 @@ class PoseEstimator:
         if self.model is not None:
             joints, ent = self.model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
                                              self.config.tta)
-            ceiling = math.log(self.model.cfg.resolution ** 3)
-            return joints, np.clip(1.0 - ent / ceiling, 0.0, 1.0)
+            return joints, self.model.confidence(ent)
         joints = np.zeros((P, NUM_JOINTS, 3))
         conf = np.zeros((P, NUM_JOINTS))
         for i in range(P):
@@ -104,10 +102,8 @@ class PoseEstimator:
         return joints, conf
 
     def mobility(self, conf: np.ndarray) -> np.ndarray | None:
-        """How far each joint may move in the bone fit: ``exp(H_j)`` for the network (None: equally)."""
-        if self.model is None:
-            return None
-        return np.exp((1.0 - np.asarray(conf, np.float64)) * math.log(self.model.cfg.resolution ** 3))
+        """How far each joint may move in the bone fit: ``PoseModel.mobility`` for the network (None: equally)."""
+        return None if self.model is None else self.model.mobility(conf)
 
     def fit_samples(self, joints: np.ndarray, conf: np.ndarray, player_ids: np.ndarray,
                     frame_ids: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ prediction (soft-argmax), and checkpoints.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -151,6 +152,15 @@ class PoseModel:
             joints[s:e] = j.numpy()
             ent[s:e] = h.numpy()
         return joints, ent
+
+    def confidence(self, ent: np.ndarray) -> np.ndarray:
+        """Per-joint confidence ``1 - H_j / ln(R^3)`` in [0, 1] of ``predict``'s entropies."""
+        return np.clip(1.0 - np.asarray(ent, np.float64) / math.log(self.cfg.resolution ** 3), 0.0, 1.0)
+
+    def mobility(self, conf: np.ndarray) -> np.ndarray:
+        """How far each joint may move in the bone fit (`perception.pose.bonefit`): ``exp(H_j)`` from its
+        confidence, so an uncertain joint moves more than a sharp one."""
+        return np.exp((1.0 - np.asarray(conf, np.float64)) * math.log(self.cfg.resolution ** 3))
 
     # -- checkpoints ----------------------------------------------------------------------------
     def state(self, **extra) -> dict:

@@ -220,8 +220,8 @@ def tta_labels(model: PoseModel, data: SampleSet, cams: CameraTensors, entropy_l
     joints, ent = model.predict(pts, data.centres, data.pose2d, cams, batch_size, tta)
     if bone_fit:
         pc = PoseConfig()
-        conf = np.clip(1.0 - ent / (3.0 * np.log(model.cfg.resolution)), 0.0, 1.0)  # as the estimator's
-        joints = fit_sequence(joints, conf, np.exp(ent), data.player_keys(), data.frame_ids,
+        conf = model.confidence(ent)
+        joints = fit_sequence(joints, conf, model.mobility(conf), data.player_keys(), data.frame_ids,
                               pc.bone_fit_min_frames, pc.bone_fit_iters)
     ok = ent.max(axis=1) < entropy_lambda
     pseudo[:] = joints.astype(np.float32)
