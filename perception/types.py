@@ -187,8 +187,9 @@ class Tracks:
     frame_id: int
     t_capture_us: int
     tracks: list[Track]
-    # Filled by a regain: track_id -> (G, 8) float64 rows frame_id, cx, cy, cz, l, w, h, yaw for earlier
-    # frames of the gap it closed (linear interpolation), so recorders / evaluation can back-fill them.
+    # track_id -> (G, 8) float64 rows frame_id, cx, cy, cz, l, w, h, yaw for earlier frames it was not
+    # reported in: the gap a regain closed or a short miss (linear interpolation), or a new track's
+    # tentative frames, so recorders / evaluation can back-fill them.
     gap_fills: dict[int, np.ndarray] = field(default_factory=dict)
     # Filled by a regain that absorbed a young track: young track_id -> the regained (old) track_id.
     merged: dict[int, int] = field(default_factory=dict)

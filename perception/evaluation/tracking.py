@@ -24,7 +24,7 @@ from perception.geometry.boxes import iou3d_matrix
 from perception.types import GroundTruth, Tracks, TrackStatus
 
 __all__ = ["similarity_matrix", "OutputFrame", "outputs_from_tracks", "tracking_sequence", "RegainStats",
-           "regain_statistics", "SIMILARITIES"]
+           "regain_statistics", "oracle_ids", "SIMILARITIES"]
 
 SIMILARITIES = ("distance", "iou3d")
 
@@ -87,6 +87,25 @@ def _match(sim: np.ndarray, threshold: float = 0.5) -> list[tuple[int, int]]:
         return []
     r, c = linear_sum_assignment(-sim)
     return [(i, j) for i, j in zip(r, c, strict=True) if sim[i, j] >= threshold]
+
+
+def oracle_ids(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], similarity: str = "distance") -> list[OutputFrame]:
+    """The same boxes with every id replaced by the ground-truth person's it is assigned to in its frame (a
+    Hungarian assignment on ``similarity`` > 0, i.e. within 1 m), and a box assigned to nobody given an id of
+    its own for that frame: what a tracker with perfect association would score on these boxes. The
+    difference to the real ids is the association still to be won; the rest is detection and localisation.
+    """
+    out, spare = [], 1 + max((int(np.max(g.player_ids)) for g in gts if len(g.player_ids)), default=0)
+    for gt, frame in zip(gts, outputs, strict=True):
+        ids = np.full(len(frame.ids), -1, dtype=np.int64)
+        sim = similarity_matrix(np.asarray(gt.boxes, dtype=np.float64).reshape(-1, 7), frame.boxes, similarity)
+        for i, j in _match(sim, threshold=1e-9):
+            ids[j] = int(gt.player_ids[i])
+        lone = np.nonzero(ids < 0)[0]
+        ids[lone] = spare + np.arange(len(lone))
+        spare += len(lone)
+        out.append(OutputFrame(frame.frame_id, ids, frame.boxes.copy()))
+    return out
 
 
 def tracking_sequence(name: str, gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame],
@@ -158,7 +177,8 @@ def _first_matched_return(flags: list[bool], assigned: list[dict[int, int]], p: 
 
 def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> RegainStats:
     """Exit / re-entry statistics: for each player who leaves the court and returns, the tracker id
-    matched (distance similarity >= 0.5) in the last on-court frames before the exit vs the first
+    matched (distance similarity >= 0.5) in his last 5 matched frames of the stint on court before the exit
+    (however long before it; until session 8 only within ``window`` frames of it) vs the first
     ``window`` frames after the re-entry in which the player is matched, on court, before the next exit
     (the most frequent id in each). A player back on court but not yet detected is judged by the id the
     tracker gives once he is; a return during which he is never matched before he leaves again is no
@@ -179,14 +199,17 @@ def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame]
         t = 0
         while t < len(flags):
             if t > 0 and flags[t - 1] and not flags[t]:
-                before = [b for b in (assigned[u].get(p) for u in range(max(0, t - window), t)) if b is not None]
+                s = t - 1  # the stint on court that this exit ends began at frame s
+                while s > 0 and flags[s - 1]:
+                    s -= 1
+                before = [b for b in (assigned[u].get(p) for u in range(s, t)) if b is not None][-5:]
                 back, after = _first_matched_return(flags, assigned, p, t, window)
                 if back is None:
                     break
                 stats.exits += 1
                 if not before or not after:
                     stats.unmatched += 1
-                elif max(set(before[-5:]), key=before[-5:].count) == max(set(after), key=after.count):
+                elif max(set(before), key=before.count) == max(set(after), key=after.count):
                     stats.kept += 1
                 t = back
             t += 1

@@ -12,25 +12,13 @@ callers use their numpy paths; tests check that both agree. Compiled code is cac
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
+from perception.jit import HAVE_NUMBA
+from perception.jit import jit as _jit
+
 __all__ = ["HAVE_NUMBA", "isect", "static_cast", "body_cast", "render_bodies"]
-
-try:  # pragma: no cover - exercised by whichever path is installed
-    if os.environ.get("COURTSIDE_NO_NUMBA"):
-        raise ImportError("COURTSIDE_NO_NUMBA is set")
-    import numba
-
-    HAVE_NUMBA = True
-    _jit = numba.njit(cache=True, nogil=True)
-except ImportError:  # pragma: no cover
-    HAVE_NUMBA = False
-
-    def _jit(f):
-        return f
-
 
 _INF = np.inf
 

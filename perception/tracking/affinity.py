@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from perception.geometry.boxes import _bev_intersection_pairs  # the shared exact quad intersection
+from perception.tracking import kernels
 
 __all__ = ["geometry_affinity", "appearance_affinity", "fuse", "bev_distance", "diou_pairs"]
 
@@ -50,6 +51,8 @@ def diou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     k = len(a)
     if k == 0:
         return np.zeros(0)
+    if kernels.HAVE_NUMBA:  # the same maths compiled (perception.tracking.kernels)
+        return kernels.diou_pairs(a, b)
     f = _footprints(np.concatenate([a, b]))
     fa, fb = f[:k], f[k:]
     d = fa[:, :, None, :] - fb[:, None, :, :]  # (K, 4, 4, 2)
@@ -95,6 +98,10 @@ def geometry_affinity(det_boxes: np.ndarray, trk_boxes: np.ndarray, gate_m: np.n
         (N, M) float64, DIoU in [0, 1] inside the gate, -1 outside.
     """
     n, m = len(det_boxes), len(trk_boxes)
+    if n and m and kernels.HAVE_NUMBA:  # the same maths compiled (perception.tracking.kernels)
+        gate = np.broadcast_to(np.asarray(gate_m, dtype=np.float64), (m,))
+        return kernels.diou_gated(np.asarray(det_boxes, dtype=np.float64).reshape(n, 7),
+                                  np.asarray(trk_boxes, dtype=np.float64).reshape(m, 7), gate)
     out = np.full((n, m), -1.0)
     if n == 0 or m == 0:
         return out
@@ -140,6 +147,9 @@ def appearance_affinity(features: np.ndarray, valid: np.ndarray, banks: np.ndarr
         return out
     # per pair the C x K cosine matrix (a batched matmul: 5x faster than einsum's own loops here)
     cos = features[ii].astype(np.float32, copy=False) @ banks[jj].astype(np.float32, copy=False).transpose(0, 2, 1)
+    if kernels.HAVE_NUMBA:  # the same top-k means compiled (perception.tracking.kernels)
+        out[ii, jj] = kernels.topk_affinity(cos, bank_valid[jj], valid[ii], kk, floor)
+        return out
     cos = np.where(bank_valid[jj][:, None, :], cos, -np.inf)
     top = -np.partition(-cos, kk - 1, axis=2)[..., :kk] if kk < k else cos
     per_view = top.sum(axis=2, dtype=np.float64) / kk  # (P, C), the mean (as np.mean computes it)

@@ -2,7 +2,8 @@
 
 A row per ablation (the paper's Table 1: 3d, 2d, 2d+3d, 2d+3d+regain, full) and per peer, with HOTA / DetA /
 AssA / LocA, MOTA / MOTP / IDSW, IDF1 (distance similarity, plus HOTA with 3D IoU), IDSW per 1,000
-player-frames, exit / re-entry statistics and milliseconds per frame.
+player-frames, exit / re-entry statistics and milliseconds per frame; with ``--oracle-ids`` each row is
+followed by the same boxes scored with ground-truth ids (the association ceiling of those boxes).
 """
 
 from __future__ import annotations
@@ -53,6 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", dest="overrides",
                         help="override a tracking config field for every row before the ablation switches, e.g. "
                         "--set bank_hold_m=0 (repeatable; values parsed as YAML)")
+    parser.add_argument("--oracle-ids", action="store_true",
+                        help="after each row a row METHOD+oracle-ids: the same boxes with the ground-truth ids "
+                        "(perception.evaluation.tracking.oracle_ids), the AssA that perfect association would "
+                        "reach on them")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -87,6 +92,28 @@ def _ours(run, config, roster: str = "none"):
         config = dataclasses.replace(config, roster_size=int(roster))
     outs, ms, _ = track_sequence(run, config)
     return outs, ms
+
+
+def _with_oracle(methods: dict) -> dict:
+    """Each method followed by METHOD+oracle-ids: its outputs (computed once per run) with ground-truth ids."""
+    from perception.evaluation.tracking import oracle_ids
+
+    out = {}
+    for name, fn in methods.items():
+        memo: dict[int, tuple] = {}
+
+        def once(r, fn=fn, memo=memo):
+            if id(r) not in memo:
+                memo[id(r)] = fn(r)
+            return memo[id(r)]
+
+        def oracle(r, once=once):
+            outs, ms = once(r)
+            return oracle_ids(r.gts, outs), ms
+
+        out[name] = once
+        out[f"{name}+oracle-ids"] = oracle
+    return out
 
 
 def _check_roster(text: str) -> str:
@@ -129,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
             return res.outputs, float(res.step_ms.mean()) if len(res.step_ms) else 0.0
 
         methods["ab3dmot"] = _ab3d
+    if args.oracle_ids:
+        methods = _with_oracle(methods)
     rows = score_rows(runs, methods, stderr_progress)
     result = {
         "sources": args.sources, "detector": args.detector, "encoder": args.encoder, "overrides": args.overrides,
@@ -141,10 +170,10 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=1))
     else:
-        print(f"{'method':14s} {'HOTA':>6s} {'DetA':>6s} {'AssA':>6s} {'LocA':>6s} {'MOTA':>6s} {'IDF1':>6s} "
+        print(f"{'method':24s} {'HOTA':>6s} {'DetA':>6s} {'AssA':>6s} {'LocA':>6s} {'MOTA':>6s} {'IDF1':>6s} "
               f"{'IDSW':>5s} {'HOTAiou':>7s} {'exits':>7s} {'ms':>7s}")
         for r in rows:
-            print(f"{r['method']:14s} {r['HOTA']:6.1f} {r['DetA']:6.1f} {r['AssA']:6.1f} {r['LocA']:6.1f} "
+            print(f"{r['method']:24s} {r['HOTA']:6.1f} {r['DetA']:6.1f} {r['AssA']:6.1f} {r['LocA']:6.1f} "
                   f"{r['MOTA']:6.1f} {r['IDF1']:6.1f} {r['IDSW']:5d} {r['HOTA_iou3d']:7.1f} "
                   f"{r['exits_kept']:>3d}/{r['exits']:<3d} {r['ms_per_frame']:7.3f}")
     best = max(rows, key=lambda r: r["HOTA"]) if rows else None

@@ -83,6 +83,13 @@ class TrackingConfig:
     count_radius_m: float = 0.0  # > 0: the player-count check counts within this (at most r(t)); 0: within r(t)
     interpolate_gaps: bool = True  # fill the frames of a regained in-field gap by linear interpolation
     interpolate_max_s: float = 1.5  # ... when the gap is at most this long
+    fill_short_gaps: bool = True  # also fill the missed frames of a reported track matched again by the
+    # ordinary association (at most _RECENT_MISSES frames lost), in every Table-1 row
+    duplicate_radius_m: float = 0.8  # a young track this near (BEV) a track matched in the same frame ...
+    duplicate_hits: int = 2  # ... needs this many hits before it may take a lost id (a split detection of a
+    # tracked player lasts a frame or two; 1 = no such wait)
+    fill_births: bool = True  # a track just confirmed also reports its tentative frames (matched boxes,
+    # interpolated between them), in every Table-1 row
 
     def validate(self) -> TrackingConfig:
         """Check ranges and choices.
@@ -105,13 +112,13 @@ class TrackingConfig:
             raise ConfigError("tracking.appearance_floor", f"{self.appearance_floor} is outside [-1, 1)")
         if not 0.0 <= self.alpha <= 1.0:
             raise ConfigError("tracking.alpha", f"{self.alpha} is outside [0, 1]")
-        for name in ("bank_size", "bank_frames", "top_k", "birth_hits"):
+        for name in ("bank_size", "bank_frames", "top_k", "birth_hits", "duplicate_hits"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
         for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
                      "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "entry_back_s", "roster_size",
-                     "roster_near_m", "roster_regain_threshold", "count_radius_m"):
+                     "roster_near_m", "roster_regain_threshold", "count_radius_m", "duplicate_radius_m"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

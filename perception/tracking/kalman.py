@@ -20,6 +20,7 @@ import numpy as np
 from filterpy.common import Q_discrete_white_noise
 
 from perception.errors import ConfigError
+from perception.tracking import kernels
 
 __all__ = ["KalmanModel"]
 
@@ -81,6 +82,8 @@ class KalmanModel:
         measurement matrix is the ``H = [I 0]`` that ``build`` makes)."""
         if len(x) == 0:
             return x, P
+        if kernels.HAVE_NUMBA:  # the same equations compiled (perception.tracking.kernels)
+            return kernels.kalman_update(x, P, z, self.R)
         R = self.R
         # H = [I 0] picks the centre: the products with H are column / row selections (bit-identical)
         y = z - x[:, :3]

@@ -26,15 +26,24 @@ class FeatureBank:
 
     def add(self, features: np.ndarray, frame_id: int) -> None:
         """Store (C', D) valid features seen in ``frame_id`` (oldest slots are overwritten)."""
-        f = np.asarray(features, dtype=np.float32).reshape(-1, self.features.shape[1])
+        f = features
+        if not (isinstance(f, np.ndarray) and f.dtype == np.float32 and f.ndim == 2):
+            f = np.asarray(features, dtype=np.float32).reshape(-1, self.features.shape[1])
         size = len(self.frames)
-        f = f[-size:]
-        if len(f) == 0:
+        if len(f) > size:
+            f = f[-size:]
+        n = len(f)
+        if n == 0:
             return
-        slots = (self._next + np.arange(len(f))) % size  # the same slots a row-by-row ring write would use
-        self.features[slots] = f
-        self.frames[slots] = frame_id
-        self._next = int((self._next + len(f)) % size)
+        # the slots a row-by-row ring write would use: [next, next + n) modulo K, in at most two slices
+        start, end = self._next, self._next + n
+        first = min(end, size) - start
+        self.features[start:start + first] = f[:first]
+        self.frames[start:start + first] = frame_id
+        if first < n:
+            self.features[:n - first] = f[first:]
+            self.frames[:n - first] = frame_id
+        self._next = end % size
 
     def valid(self, frame_id: int) -> np.ndarray:
         """(K,) bool: slots holding a feature from the last ``max_frames`` frames."""

@@ -12,7 +12,9 @@ Per frame:
 3. **associate** detections with tentative / confirmed / recently lost tracks: ``S = alpha S_ge +
    (1 - alpha) S_ap`` inside the BEV gate, Hungarian assignment (``scipy.optimize.linear_sum_assignment``),
    matches below ``match_threshold`` rejected;
-4. **update** matched tracks (filter, box size, memory bank); **follow off the court**: a confirmed track
+4. **update** matched tracks (filter, box size, memory bank); a reported track matched again after missing
+   1-3 frames, and a track confirmed in this frame, report the frames since their last match (or their
+   tentative frames) as ``gap_fills`` (``fill_short_gaps``, ``fill_births``); **follow off the court**: a confirmed track
    left unmatched that is near one of the detector's outer-band boxes (``Detections.outside_boxes``,
    people just beyond the court margin) within ``follow_gate_m`` of its prediction is updated with it and
    becomes LEFT with ``time_since_update`` 0 (off the court, still followed; band boxes never start a
@@ -89,6 +91,7 @@ class _Trk:
     exit_due: int = -1  # edge rules: frame from which a lost track counts as left across ``due_edge``
     due_edge: int = -1
     loss_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # BEV velocity when it was lost
+    early: list = field(default_factory=list)  # (frame, box) of its matches while tentative (fill_births)
 
     def box(self) -> np.ndarray:
         return np.array([self.x[0], self.x[1], self.x[2], *self.size])
@@ -99,6 +102,17 @@ def _widen(allowed: np.ndarray, cols: list[int], n: int) -> np.ndarray:
     out = np.zeros((allowed.shape[0], n), dtype=bool)
     out[:, cols] = allowed
     return out
+
+
+def _early_rows(early: list, box: np.ndarray, fid: int) -> np.ndarray:
+    """Gap-fill rows (G, 8) of a track's tentative matches ``early`` [(frame, box)] and the frames missed
+    between them and up to its confirming match ``box`` in frame ``fid``."""
+    rows = []
+    for k, (f, b) in enumerate(early):
+        rows.append(np.concatenate([[float(f)], b]))
+        nf, nb = early[k + 1] if k + 1 < len(early) else (fid, box)
+        rows.extend(interpolate_gap(b, f, nb, nf))
+    return np.array(rows).reshape(-1, 8)
 
 
 def _smoothed_sizes(sizes: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -190,6 +204,8 @@ class Tracker:
                    last_box=np.array(box, dtype=np.float64), last_frame=frame_id, born_frame=frame_id)
         if self.config.birth_hits <= 1:
             trk.status = TrackStatus.CONFIRMED
+        elif self.config.fill_births:
+            trk.early.append((frame_id, trk.last_box))
         self._next_id += 1
         if feats is not None and len(feats):
             trk.bank.add(feats, frame_id)
@@ -217,7 +233,8 @@ class Tracker:
 
         Returns:
             Tracks: every live track (tentative, confirmed, regained, lost, left) after this frame, with
-            ``gap_fills`` / ``merged`` set when a regain closed a gap.
+            ``gap_fills`` (boxes for earlier frames: a regain's in-field gap, a short miss, a new track's
+            tentative frames) and ``merged`` (young id -> old id) set.
 
         Raises:
             PipelineError: when the boxes are malformed or time runs backwards.
@@ -291,6 +308,7 @@ class Tracker:
                     matched_det[r] = True
 
         # 4. update matched
+        gap_fills: dict[int, np.ndarray] = {}
         if matches:
             mi = [k for _, k in matches]
             X = np.array([trks[k].x for k in mi])
@@ -301,8 +319,19 @@ class Tracker:
             mboxes = boxes[mrows]
             sizes = _smoothed_sizes(np.array([trks[k].size for k in mi]), mboxes)
             for i, (r, k) in enumerate(matches):
+                t = trks[k]
+                if (c.fill_short_gaps and t.misses > 0 and t.hits >= c.birth_hits and t.exit_edge < 0
+                        and not t.outside):  # a reported track seen again: its missed frames interpolated
+                    gap_fills[t.track_id] = interpolate_gap(t.last_box, t.last_frame, mboxes[i], fid)
+                tentative = t.status == TrackStatus.TENTATIVE
                 self._absorb_detection(trks[k], Xu[i], Pu[i], sizes[i], mboxes[i], float(scores[r]), fid,
                                        int(det_idx[r]), None if feats is None or r in crowded else feats[r][fvalid[r]])
+                if tentative and t.early:
+                    if t.status == TrackStatus.CONFIRMED:  # confirmed now: its tentative frames are reported too
+                        gap_fills[t.track_id] = _early_rows(t.early, mboxes[i], fid)
+                        t.early = []
+                    else:
+                        t.early.append((fid, mboxes[i]))
         matched_trk = {k for _, k in matches}
         band = detections.outside_boxes
         if c.follow_outside and band is not None and len(band):
@@ -340,7 +369,6 @@ class Tracker:
                     t.exit_edge, t.status = t.due_edge, TrackStatus.LEFT
 
         # 5. regain, 6. birth
-        gap_fills: dict[int, np.ndarray] = {}
         merged: dict[int, int] = {}
         unmatched = np.nonzero(~matched_det)[0]
         new_tracks: list[_Trk] = []
@@ -560,6 +588,11 @@ class Tracker:
             near = np.hypot(ybox[:, None, 0] - p[None, :, 0], ybox[:, None, 1] - p[None, :, 1]) <= c.roster_near_m
             thr = np.where(near, np.minimum(thr, c.roster_regain_threshold)[None, :], thr[None, :])
         cost = regain_costs(s, thr, ybox, infos, c.edge_rank_per_m if edges else 0.0)
+        if c.duplicate_radius_m > 0 and c.duplicate_hits > 1 and len(active_xy):
+            # a young track next to a player tracked in this frame may be a split detection of him: it waits
+            near = np.hypot(ybox[:, None, 0] - active_xy[None, :, 0],
+                            ybox[:, None, 1] - active_xy[None, :, 1]).min(axis=1) < c.duplicate_radius_m
+            cost[near & (np.array([t.hits for t in young]) < c.duplicate_hits)] = 1e6
         rows, cols = linear_sum_assignment(cost)
         drop: set[int] = set()
         for r, q in zip(rows, cols, strict=True):
@@ -571,6 +604,9 @@ class Tracker:
                 gap_fills[old.track_id] = interpolate_gap(old.last_box, old.last_frame, y.last_box, fid)
             if y.hits > 1 or y.status != TrackStatus.TENTATIVE:
                 merged[y.track_id] = old.track_id
+            if y.track_id in gap_fills:  # its tentative frames (fill_births): the old id's, before any interpolation
+                early = gap_fills.pop(y.track_id)
+                gap_fills[old.track_id] = np.concatenate([early, gap_fills.get(old.track_id, np.zeros((0, 8)))])
             self.events.append(RegainEvent(fid, old.track_id, lost_frames, old.exit_edge,
                                            y.track_id if y.track_id in merged else -1))
             old.x, old.P, old.size = y.x.copy(), y.P.copy(), y.size.copy()

@@ -11,6 +11,8 @@ from perception.errors import PipelineError, SensorFileError
 from perception.evaluation.hota import SequenceData, evaluate
 from perception.evaluation.motfile import mot_sequence, read_mot
 from perception.evaluation.tracking import (
+    OutputFrame,
+    oracle_ids,
     outputs_from_tracks,
     regain_statistics,
     similarity_matrix,
@@ -52,6 +54,25 @@ def test_perfect_and_swapped_tracks():
     assert p["IDSW"] == 0 and p["MOTA"] == pytest.approx(100.0)
     assert s["IDSW"] == 2
     assert s["AssA"] < p["AssA"] - 30
+
+
+def test_oracle_ids_undo_a_swap_and_leave_false_boxes_alone():
+    gts, outs = [], []
+    for t in range(20):
+        boxes = np.array([[0.0, 0.0, 0.9, 0.6, 0.6, 1.8, 0.0], [3.0, 0.0, 0.9, 0.6, 0.6, 1.8, 0.0]])
+        gts.append(GroundTruth(t, t * 100_000, np.array([7, 42]), boxes, np.zeros((2, 15, 3)), np.array([True, True])))
+        ids = np.array([1, 2, 3]) if t < 10 else np.array([2, 1, 3])  # a swap halfway; 3 is a false box
+        tb = np.concatenate([boxes + [0.05, 0, 0, 0, 0, 0, 0], [[10.0, 5.0, 0.9, 0.6, 0.6, 1.8, 0.0]]])
+        outs.append(OutputFrame(t, ids, tb))
+    fixed = oracle_ids(gts, outs)
+    assert all(list(f.ids[:2]) == [7, 42] for f in fixed)
+    false_ids = [int(f.ids[2]) for f in fixed]
+    assert len(set(false_ids)) == 20 and not {7, 42} & set(false_ids)  # one id per frame, no person's id
+    np.testing.assert_array_equal(fixed[3].boxes, outs[3].boxes)
+    real = evaluate([tracking_sequence("s", gts, outs)]).combined
+    ideal = evaluate([tracking_sequence("s", gts, fixed)]).combined
+    assert real["IDSW"] == 2 and ideal["IDSW"] == 0
+    assert ideal["AssA"] > real["AssA"] + 20 and ideal["DetA"] == pytest.approx(real["DetA"])
 
 
 def test_bad_similarity_raises():
@@ -152,6 +173,22 @@ def test_regain_stats_do_not_judge_a_return_in_the_last_frames():
     trk = [_tracks(f, [5] if f < 30 else [], [13.0] if f < 30 else []) for f in range(len(on))]
     st = regain_statistics(gts, outputs_from_tracks(trk))
     assert (st.exits, st.kept, st.unmatched) == (1, 0, 1)
+
+
+def test_regain_stats_judge_an_exit_by_the_last_matched_frames_however_long_before_it():
+    # tracked as 5 until frame 10, then undetected on court for 30 frames (3 s) before leaving at 40
+    on = [True] * 40 + [False] * 5 + [True] * 25
+    gts = [_gt(f, [1], [13.0], [on[f]]) for f in range(len(on))]
+    for late_id, kept in ((5, 1), (9, 0)):
+        trk = [_tracks(f, [5] if f < 10 else ([late_id] if f >= 45 else []), [13.0] if f < 10 or f >= 45 else [])
+               for f in range(len(on))]
+        st = regain_statistics(gts, outputs_from_tracks(trk))
+        assert (st.exits, st.kept, st.unmatched) == (1, kept, 0)
+    # the last 5 matched frames decide: 4 as 5, then 5 as 7 (a switch) -> 7 is the id before the exit
+    trk = [_tracks(f, [5] if f < 4 else [7] if f < 9 else [5] if f >= 45 else [], [13.0] if f < 9 or f >= 45 else [])
+           for f in range(len(on))]
+    st = regain_statistics(gts, outputs_from_tracks(trk))
+    assert (st.exits, st.kept, st.unmatched) == (1, 0, 0)
 
 
 def test_merge_and_gap_fill_are_applied():

@@ -24,6 +24,16 @@ def test_eval_tracking_json_on_a_simulated_scene(capsys):
     assert rows["full"]["AssA"] >= rows["3d"]["AssA"] - 1e-9
 
 
+def test_eval_tracking_oracle_rows(capsys):
+    assert main(["eval", "tracking", "scene:6:8:3", "--ablation", "3d,full", "--oracle-ids", "--json"]) == 0
+    rows = {r["method"]: r for r in json.loads(capsys.readouterr().out)["rows"]}
+    assert list(rows) == ["3d", "3d+oracle-ids", "full", "full+oracle-ids"]
+    for name in ("3d", "full"):
+        assert rows[f"{name}+oracle-ids"]["IDSW"] == 0
+        assert rows[f"{name}+oracle-ids"]["AssA"] >= rows[name]["AssA"] - 1e-9
+        assert rows[f"{name}+oracle-ids"]["num_tracker_dets"] == rows[name]["num_tracker_dets"]
+
+
 def test_eval_tracking_all_plus_extra_rows(capsys):
     assert main(["eval", "tracking", "scene:4:3:2", "--ablation", "all,full-nofollow,full", "--json"]) == 0
     rows = [r["method"] for r in json.loads(capsys.readouterr().out)["rows"]]
