@@ -6,7 +6,8 @@ CACHE is a ``courtside eval tracking --cache DIR`` folder that already holds the
 detector). For every on-court ground-truth player, each change of the tracker id matched to him (distance
 similarity >= 0.5) is printed with its frame, whether the id is new, an earlier one of his, or one that
 belonged first to another player (``swap``), and how far the nearest other player stood; then every exit the statistic
-of ``perception.evaluation.tracking.regain_statistics`` counts as lost, with the ids before and after.
+of ``perception.evaluation.tracking.regain_statistics`` counts as lost (``exit_records``), with the ids
+before and after.
 """
 
 from __future__ import annotations
@@ -17,22 +18,21 @@ import sys
 
 import numpy as np
 
-from perception.evaluation.tracking import _first_matched_return, _match, similarity_matrix
+from perception.evaluation.tracking import _match, exit_records, similarity_matrix
 from perception.tracking.benchmark import cached_source, track_sequence
 from perception.tracking.cli_eval import _base_config
 from perception.tracking.config import ablation_config
 
 
-def _assignments(run, outs):
-    """Per frame {player: tracker id} of the matched on-court players, and per frame the on-court flags."""
-    assigned, on_court = [], []
+def _assignments(run, outs) -> list[dict[int, int]]:
+    """Per frame {player: tracker id} of the matched on-court players."""
+    assigned = []
     for gt, out in zip(run.gts, outs, strict=True):
         ids = np.asarray(gt.player_ids)
         on = np.asarray(gt.on_court, dtype=bool)
         assigned.append({int(ids[i]): int(out.ids[j]) for i, j in _match(similarity_matrix(gt.boxes, out.boxes))
                          if on[i]})
-        on_court.append({int(p): bool(o) for p, o in zip(ids, on, strict=True)})
-    return assigned, on_court
+    return assigned
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         run = cached_source(args.cache, src, "geometric", args.encoder)
         cfg = dataclasses.replace(ablation_config("full", base), roster_size=run.roster_size())
         outs, _, _ = track_sequence(run, cfg)
-        assigned, on_court = _assignments(run, outs)
+        assigned = _assignments(run, outs)
         owner: dict[int, tuple[int, int]] = {}  # tracker id -> (player, frame) it was first matched to
         last: dict[int, int] = {}
         for f, (gt, frame) in enumerate(zip(run.gts, assigned, strict=True)):
@@ -64,26 +64,10 @@ def main(argv: list[str] | None = None) -> int:
                         f"swap (first p{first_p}'s)"
                     print(f"{src}: frame {f} p{p} id {last[p]} -> {t} {kind}, nearest player {d.min():.2f} m")
                 last[p] = t
-        for p in sorted({p for f in on_court for p in f}):
-            flags = [f.get(p, False) for f in on_court]
-            t = 1
-            while t < len(flags):
-                if flags[t - 1] and not flags[t]:
-                    s = t - 1
-                    while s > 0 and flags[s - 1]:
-                        s -= 1
-                    before = [b for b in (assigned[u].get(p) for u in range(s, t)) if b is not None][-5:]
-                    back, after = _first_matched_return(flags, assigned, p, t, 20)
-                    if back is None:
-                        break
-                    bid = max(set(before), key=before.count) if before else None
-                    aid = max(set(after), key=after.count) if after else None
-                    if bid is None or bid != aid:
-                        pos = np.asarray(run.gts[t - 1].boxes)[[int(i) for i in run.gts[t - 1].player_ids].index(p), :2]
-                        print(f"{src}: exit LOST p{p} out at frame {t} at ({pos[0]:.1f}, {pos[1]:.1f}), back at {back}, "
-                              f"id before {bid}, after {aid}")
-                    t = back
-                t += 1
+        for r in exit_records(run.gts, outs):
+            if not r.kept:
+                print(f"{src}: exit LOST p{r.player} out at frame {r.exit_frame} at ({r.exit_xy[0]:.1f}, "
+                      f"{r.exit_xy[1]:.1f}), back at {r.back_frame}, id before {r.before}, after {r.after}")
     return 0
 
 

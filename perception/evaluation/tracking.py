@@ -24,7 +24,7 @@ from perception.geometry.boxes import iou3d_matrix
 from perception.types import GroundTruth, Tracks, TrackStatus
 
 __all__ = ["similarity_matrix", "OutputFrame", "outputs_from_tracks", "tracking_sequence", "RegainStats",
-           "regain_statistics", "oracle_ids", "SIMILARITIES"]
+           "regain_statistics", "ExitRecord", "exit_records", "oracle_ids", "SIMILARITIES"]
 
 SIMILARITIES = ("distance", "iou3d")
 
@@ -175,26 +175,46 @@ def _first_matched_return(flags: list[bool], assigned: list[dict[int, int]], p: 
         t = u  # never matched in this stint, which ended with another exit: the excursion goes on
 
 
-def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> RegainStats:
-    """Exit / re-entry statistics: for each player who leaves the court and returns, the tracker id
-    matched (distance similarity >= 0.5) in his last 5 matched frames of the stint on court before the exit
-    (however long before it; until session 8 only within ``window`` frames of it) vs the first
-    ``window`` frames after the re-entry in which the player is matched, on court, before the next exit
-    (the most frequent id in each). A player back on court but not yet detected is judged by the id the
-    tracker gives once he is; a return during which he is never matched before he leaves again is no
-    re-entry the tracker saw, so that excursion goes on to his next return (one exit, not two); a return
-    in the sequence's last ``window`` frames without a match is not counted (the sequence ends before it
-    can be judged); one never matched again in a longer stint is ``unmatched`` (not kept)."""
+@dataclass
+class ExitRecord:
+    """One court exit and re-entry of a ground-truth player (``exit_records``)."""
+
+    player: int
+    exit_frame: int  # first frame off the court
+    back_frame: int  # first frame back on it (of the return that closes the excursion)
+    exit_xy: np.ndarray  # (2,) where he was in the last frame before the exit
+    before: int | None  # the tracker id before the exit (None: not matched in that stint)
+    after: int | None  # the tracker id after the re-entry (None: never matched again)
+
+    @property
+    def kept(self) -> bool:
+        return self.before is not None and self.before == self.after
+
+
+def _most_frequent(ids: list[int]) -> int | None:
+    return max(set(ids), key=ids.count) if ids else None
+
+
+def exit_records(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> list[ExitRecord]:
+    """Every exit / re-entry of a ground-truth player and the tracker ids around it: the id matched
+    (distance similarity >= 0.5) most often in his last 5 matched frames of the stint on court before the
+    exit (however long before it; until session 8 only within ``window`` frames of it) and in the first
+    ``window`` frames after the re-entry in which he is matched, on court, before the next exit. A player
+    back on court but not yet detected is judged by the id the tracker gives once he is; a return during
+    which he is never matched before he leaves again is no re-entry the tracker saw, so that excursion goes
+    on to his next return (one exit, not two); a return in the sequence's last ``window`` frames without a
+    match is left out (the sequence ends before it can be judged)."""
     assigned: list[dict[int, int]] = []
     on_court: list[dict[int, bool]] = []
+    where: list[dict[int, np.ndarray]] = []
     for gt, out in zip(gts, outputs, strict=True):
         sim = similarity_matrix(gt.boxes, out.boxes, "distance")
         ids = np.asarray(gt.player_ids)
         assigned.append({int(ids[i]): int(out.ids[j]) for i, j in _match(sim)})
         on_court.append({int(p): bool(o) for p, o in zip(ids, gt.on_court, strict=True)})
-    stats = RegainStats()
-    players = sorted({p for f in on_court for p in f})
-    for p in players:
+        where.append({int(p): b[:2] for p, b in zip(ids, np.asarray(gt.boxes).reshape(-1, 7), strict=True)})
+    records = []
+    for p in sorted({p for f in on_court for p in f}):
         flags = [f.get(p, False) for f in on_court]
         t = 0
         while t < len(flags):
@@ -206,11 +226,20 @@ def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame]
                 back, after = _first_matched_return(flags, assigned, p, t, window)
                 if back is None:
                     break
-                stats.exits += 1
-                if not before or not after:
-                    stats.unmatched += 1
-                elif max(set(before), key=before.count) == max(set(after), key=after.count):
-                    stats.kept += 1
+                records.append(ExitRecord(p, t, back, where[t - 1][p], _most_frequent(before), _most_frequent(after)))
                 t = back
             t += 1
+    return records
+
+
+def regain_statistics(gts: Sequence[GroundTruth], outputs: Sequence[OutputFrame], window: int = 20) -> RegainStats:
+    """Exit / re-entry statistics over ``exit_records``: exits, how many kept their id, and how many had
+    no matched id before or after (``unmatched``, not kept)."""
+    stats = RegainStats()
+    for r in exit_records(gts, outputs, window):
+        stats.exits += 1
+        if r.before is None or r.after is None:
+            stats.unmatched += 1
+        elif r.kept:
+            stats.kept += 1
     return stats
