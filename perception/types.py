@@ -198,13 +198,24 @@ class Tracks:
         return [t for t in self.tracks if t.status in (TrackStatus.CONFIRMED, TrackStatus.REGAINED)]
 
 
+class PoseState(enum.IntEnum):
+    """What a Pose rests on (the wire's ``PoseState``; 0 is left to writers older than schema v3)."""
+
+    ESTIMATED = 1  # LiDAR points and 2D-pose evidence (or triangulated 2D poses)
+    NOT_ESTIMATED = 2  # no evidence this frame: joints are NaN and travel empty; never an invented skeleton
+    POINTS_ONLY = 3  # LiDAR points alone (no 2D pose in any view)
+    IMAGES_ONLY = 4  # 2D poses alone (no LiDAR points)
+    IMPLAUSIBLE = 5  # joints present but the bones leave the player's body profile
+
+
 @dataclass
 class Pose:
-    """One player's 3D skeleton."""
+    """One player's 3D skeleton (``state`` says what it rests on; NOT_ESTIMATED carries NaN joints)."""
 
     track_id: int
     joints: np.ndarray  # (15, 3) float64 court frame
     confidence: np.ndarray  # (15,) float64 in [0, 1]
+    state: PoseState = PoseState.ESTIMATED
 
 
 @dataclass

@@ -12,6 +12,7 @@ class SchemaVersion(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     SCHEMA_VERSION_UNSPECIFIED: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_CURRENT: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_2: _ClassVar[SchemaVersion]
+    SCHEMA_VERSION_3: _ClassVar[SchemaVersion]
 
 class TrackStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -20,6 +21,15 @@ class TrackStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     TRACK_STATUS_LOST: _ClassVar[TrackStatus]
     TRACK_STATUS_REGAINED: _ClassVar[TrackStatus]
     TRACK_STATUS_LEFT: _ClassVar[TrackStatus]
+
+class PoseState(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    POSE_STATE_UNSPECIFIED: _ClassVar[PoseState]
+    POSE_STATE_ESTIMATED: _ClassVar[PoseState]
+    POSE_STATE_NOT_ESTIMATED: _ClassVar[PoseState]
+    POSE_STATE_POINTS_ONLY: _ClassVar[PoseState]
+    POSE_STATE_IMAGES_ONLY: _ClassVar[PoseState]
+    POSE_STATE_IMPLAUSIBLE: _ClassVar[PoseState]
 
 class EventType(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -48,11 +58,18 @@ class Channel(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
 SCHEMA_VERSION_UNSPECIFIED: SchemaVersion
 SCHEMA_VERSION_CURRENT: SchemaVersion
 SCHEMA_VERSION_2: SchemaVersion
+SCHEMA_VERSION_3: SchemaVersion
 TRACK_STATUS_TENTATIVE: TrackStatus
 TRACK_STATUS_CONFIRMED: TrackStatus
 TRACK_STATUS_LOST: TrackStatus
 TRACK_STATUS_REGAINED: TrackStatus
 TRACK_STATUS_LEFT: TrackStatus
+POSE_STATE_UNSPECIFIED: PoseState
+POSE_STATE_ESTIMATED: PoseState
+POSE_STATE_NOT_ESTIMATED: PoseState
+POSE_STATE_POINTS_ONLY: PoseState
+POSE_STATE_IMAGES_ONLY: PoseState
+POSE_STATE_IMPLAUSIBLE: PoseState
 EVENT_TYPE_UNSPECIFIED: EventType
 EVENT_TYPE_LOST: EventType
 EVENT_TYPE_REGAINED: EventType
@@ -249,7 +266,7 @@ class Frame(_message.Message):
     def __init__(self, frame_id: _Optional[int] = ..., players: _Optional[_Iterable[_Union[PlayerState, _Mapping]]] = ...) -> None: ...
 
 class PlayerState(_message.Message):
-    __slots__ = ("player_id", "status", "position_mm", "velocity_mm_s", "yaw_mrad", "size_mm", "joints_mm", "joint_confidence", "score")
+    __slots__ = ("player_id", "status", "position_mm", "velocity_mm_s", "yaw_mrad", "size_mm", "joints_mm", "joint_confidence", "score", "pose_state")
     PLAYER_ID_FIELD_NUMBER: _ClassVar[int]
     STATUS_FIELD_NUMBER: _ClassVar[int]
     POSITION_MM_FIELD_NUMBER: _ClassVar[int]
@@ -259,6 +276,7 @@ class PlayerState(_message.Message):
     JOINTS_MM_FIELD_NUMBER: _ClassVar[int]
     JOINT_CONFIDENCE_FIELD_NUMBER: _ClassVar[int]
     SCORE_FIELD_NUMBER: _ClassVar[int]
+    POSE_STATE_FIELD_NUMBER: _ClassVar[int]
     player_id: int
     status: TrackStatus
     position_mm: _containers.RepeatedScalarFieldContainer[int]
@@ -268,7 +286,8 @@ class PlayerState(_message.Message):
     joints_mm: _containers.RepeatedScalarFieldContainer[int]
     joint_confidence: bytes
     score: float
-    def __init__(self, player_id: _Optional[int] = ..., status: _Optional[_Union[TrackStatus, str]] = ..., position_mm: _Optional[_Iterable[int]] = ..., velocity_mm_s: _Optional[_Iterable[int]] = ..., yaw_mrad: _Optional[int] = ..., size_mm: _Optional[_Iterable[int]] = ..., joints_mm: _Optional[_Iterable[int]] = ..., joint_confidence: _Optional[bytes] = ..., score: _Optional[float] = ...) -> None: ...
+    pose_state: PoseState
+    def __init__(self, player_id: _Optional[int] = ..., status: _Optional[_Union[TrackStatus, str]] = ..., position_mm: _Optional[_Iterable[int]] = ..., velocity_mm_s: _Optional[_Iterable[int]] = ..., yaw_mrad: _Optional[int] = ..., size_mm: _Optional[_Iterable[int]] = ..., joints_mm: _Optional[_Iterable[int]] = ..., joint_confidence: _Optional[bytes] = ..., score: _Optional[float] = ..., pose_state: _Optional[_Union[PoseState, str]] = ...) -> None: ...
 
 class Stats(_message.Message):
     __slots__ = ("frame_id", "players")

@@ -25,7 +25,7 @@ from google.protobuf.message import DecodeError, Message
 
 from perception.errors import ProtocolError
 from perception.skeleton import BONES, JOINT_NAMES, NUM_JOINTS
-from perception.types import PlayerStats, Pose, Poses, Rig, Track, Tracks, TrackStatus
+from perception.types import PlayerStats, Pose, Poses, PoseState, Rig, Track, Tracks, TrackStatus
 from proto import courtside_pb2 as pb
 
 __all__ = [
@@ -57,7 +57,7 @@ __all__ = [
     "TEAM_UNKNOWN",
 ]
 
-SCHEMA_VERSION = pb.SCHEMA_VERSION_2  # the highest SchemaVersion value (see courtside.proto)
+SCHEMA_VERSION = pb.SCHEMA_VERSION_3  # the highest SchemaVersion value (see courtside.proto)
 SERVER_VERSION = "courtside 0.1.0"
 # the names of the Envelope's oneof payload fields
 PAYLOADS = tuple(f.name for f in pb.Envelope.DESCRIPTOR.oneofs_by_name["payload"].fields)
@@ -178,6 +178,7 @@ class FrameArrays:
     confidence: np.ndarray  # (P, 15) float64 in [0, 1] (0 where has_pose is False)
     has_pose: np.ndarray  # (P,) bool
     score: np.ndarray  # (P,) float64
+    pose_state: np.ndarray  # (P,) int64 PoseState values (0 = writer older than schema v3)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -217,6 +218,10 @@ def encode_frame(tracks: Tracks, poses: Poses | None = None, *, joints: bool = T
                          velocity_mm_s=vel_l[i], yaw_mrad=yaw_l[i], size_mm=size_l[i], score=float(t.score))
         pose = pose_map.get(t.track_id)
         if pose is not None:
+            if pose.state != PoseState.ESTIMATED:
+                ps.pose_state = int(pose.state)
+            if pose.state == PoseState.NOT_ESTIMATED:
+                continue
             j = np.asarray(pose.joints, dtype=np.float64)
             if j.shape != (NUM_JOINTS, 3):
                 raise ProtocolError("pose.joints", f"track {t.track_id}: expected (15, 3), got {j.shape}")
@@ -250,7 +255,7 @@ def decode_frame(frame: pb.Frame) -> FrameArrays:
         frame_id=int(frame.frame_id), ids=np.zeros(n, np.int64), status=np.zeros(n, np.int64),
         position=np.zeros((n, 3)), velocity=np.zeros((n, 3)), yaw=np.zeros(n), size=np.zeros((n, 3)),
         joints=np.full((n, NUM_JOINTS, 3), np.nan), confidence=np.zeros((n, NUM_JOINTS)),
-        has_pose=np.zeros(n, bool), score=np.zeros(n))
+        has_pose=np.zeros(n, bool), score=np.zeros(n), pose_state=np.zeros(n, np.int64))
     for i, ps in enumerate(frame.players):
         where = f"frame.players[{i}]"
         out.ids[i] = ps.player_id
@@ -261,6 +266,7 @@ def decode_frame(frame: pb.Frame) -> FrameArrays:
         out.size[i] = _fixed(ps.size_mm, 3, where + ".size_mm") / _MM if ps.size_mm else 0.0
         out.yaw[i] = ps.yaw_mrad / _MM
         out.score[i] = ps.score
+        out.pose_state[i] = ps.pose_state
         if ps.joints_mm:
             j = _fixed(ps.joints_mm, NUM_JOINTS * 3, where + ".joints_mm").reshape(NUM_JOINTS, 3)
             out.joints[i] = (j + pos) / _MM
@@ -283,8 +289,12 @@ def frame_to_tracks_poses(frame: pb.Frame, t_capture_us: int = 0) -> tuple[Track
         box = np.concatenate([a.position[i], a.size[i], [a.yaw[i]]])
         tid = int(a.ids[i])
         tracks.append(Track(tid, box, a.velocity[i].copy(), TrackStatus(int(a.status[i])), float(a.score[i])))
+        state = int(a.pose_state[i])
         if a.has_pose[i]:
-            poses[tid] = Pose(tid, a.joints[i].copy(), a.confidence[i].copy())
+            poses[tid] = Pose(tid, a.joints[i].copy(), a.confidence[i].copy(),
+                              PoseState(state) if state else PoseState.ESTIMATED)
+        elif state == PoseState.NOT_ESTIMATED:
+            poses[tid] = Pose(tid, a.joints[i].copy(), a.confidence[i].copy(), PoseState.NOT_ESTIMATED)
     return Tracks(a.frame_id, t_capture_us, tracks), Poses(a.frame_id, t_capture_us, poses)
 
 

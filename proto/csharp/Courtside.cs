@@ -68,12 +68,13 @@ namespace Courtside.Wire {
             "DXJlY2VudF9ldmVudHMYAyADKAsyEy5jb3VydHNpZGUudjEuRXZlbnQSKwoG",
             "cm9zdGVyGAQgAygLMhsuY291cnRzaWRlLnYxLlBsYXllclByb2ZpbGUiRQoF",
             "RnJhbWUSEAoIZnJhbWVfaWQYASABKAQSKgoHcGxheWVycxgCIAMoCzIZLmNv",
-            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0ZSLmAQoLUGxheWVyU3RhdGUSEQoJcGxh",
+            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0ZSKTAgoLUGxheWVyU3RhdGUSEQoJcGxh",
             "eWVyX2lkGAEgASgNEikKBnN0YXR1cxgCIAEoDjIZLmNvdXJ0c2lkZS52MS5U",
             "cmFja1N0YXR1cxIXCgtwb3NpdGlvbl9tbRgDIAMoEUICEAESGQoNdmVsb2Np",
             "dHlfbW1fcxgEIAMoEUICEAESEAoIeWF3X21yYWQYBSABKBESEwoHc2l6ZV9t",
             "bRgGIAMoEUICEAESFQoJam9pbnRzX21tGAcgAygRQgIQARIYChBqb2ludF9j",
-            "b25maWRlbmNlGAggASgMEg0KBXNjb3JlGAkgASgCIkgKBVN0YXRzEhAKCGZy",
+            "b25maWRlbmNlGAggASgMEg0KBXNjb3JlGAkgASgCEisKCnBvc2Vfc3RhdGUY",
+            "CiABKA4yFy5jb3VydHNpZGUudjEuUG9zZVN0YXRlIkgKBVN0YXRzEhAKCGZy",
             "YW1lX2lkGAEgASgEEi0KB3BsYXllcnMYAiADKAsyHC5jb3VydHNpZGUudjEu",
             "UGxheWVyU3RhdHNNc2ciggUKDlBsYXllclN0YXRzTXNnEhEKCXBsYXllcl9p",
             "ZBgBIAEoDRIWCg5wbGF5aW5nX3RpbWVfcxgCIAEoAhISCgpkaXN0YW5jZV9t",
@@ -103,25 +104,30 @@ namespace Courtside.Wire {
             "bGllbnRfdGltZV91cxgBIAEoAxINCgVub25jZRgCIAEoBCJpCgRTZWVrEg8K",
             "B3RpbWVfdXMYASABKAMSEwoLcmVsYXRpdmVfdXMYAiABKAMSDQoFc3BlZWQY",
             "AyABKAISDQoFcGF1c2UYBCABKAgSDgoGcmVzdW1lGAUgASgIEg0KBXRva2Vu",
-            "GAYgASgJKmEKDVNjaGVtYVZlcnNpb24SHgoaU0NIRU1BX1ZFUlNJT05fVU5T",
+            "GAYgASgJKncKDVNjaGVtYVZlcnNpb24SHgoaU0NIRU1BX1ZFUlNJT05fVU5T",
             "UEVDSUZJRUQQABIaChZTQ0hFTUFfVkVSU0lPTl9DVVJSRU5UEAESFAoQU0NI",
-            "RU1BX1ZFUlNJT05fMhACKo4BCgtUcmFja1N0YXR1cxIaChZUUkFDS19TVEFU",
-            "VVNfVEVOVEFUSVZFEAASGgoWVFJBQ0tfU1RBVFVTX0NPTkZJUk1FRBABEhUK",
-            "EVRSQUNLX1NUQVRVU19MT1NUEAISGQoVVFJBQ0tfU1RBVFVTX1JFR0FJTkVE",
-            "EAMSFQoRVFJBQ0tfU1RBVFVTX0xFRlQQBCqCAQoJRXZlbnRUeXBlEhoKFkVW",
-            "RU5UX1RZUEVfVU5TUEVDSUZJRUQQABITCg9FVkVOVF9UWVBFX0xPU1QQARIX",
-            "ChNFVkVOVF9UWVBFX1JFR0FJTkVEEAISFgoSRVZFTlRfVFlQRV9FTlRFUkVE",
-            "EAMSEwoPRVZFTlRfVFlQRV9MRUZUEAQqygEKCUVycm9yQ29kZRIaChZFUlJP",
-            "Ul9DT0RFX1VOU1BFQ0lGSUVEEAASGAoURVJST1JfQ09ERV9NQUxGT1JNRUQQ",
-            "ARIaChZFUlJPUl9DT0RFX1VOU1VQUE9SVEVEEAISGwoXRVJST1JfQ09ERV9V",
-            "TkFVVEhPUklaRUQQAxIaChZFUlJPUl9DT0RFX0JBRF9SRVFVRVNUEAQSGQoV",
-            "RVJST1JfQ09ERV9OT1RfUkVQTEFZEAUSFwoTRVJST1JfQ09ERV9JTlRFUk5B",
-            "TBAGKl0KB0NoYW5uZWwSFwoTQ0hBTk5FTF9VTlNQRUNJRklFRBAAEhIKDkNI",
-            "QU5ORUxfRlJBTUVTEAESEQoNQ0hBTk5FTF9TVEFUUxACEhIKDkNIQU5ORUxf",
-            "RVZFTlRTEANCEaoCDkNvdXJ0c2lkZS5XaXJlYgZwcm90bzM="));
+            "RU1BX1ZFUlNJT05fMhACEhQKEFNDSEVNQV9WRVJTSU9OXzMQAyqOAQoLVHJh",
+            "Y2tTdGF0dXMSGgoWVFJBQ0tfU1RBVFVTX1RFTlRBVElWRRAAEhoKFlRSQUNL",
+            "X1NUQVRVU19DT05GSVJNRUQQARIVChFUUkFDS19TVEFUVVNfTE9TVBACEhkK",
+            "FVRSQUNLX1NUQVRVU19SRUdBSU5FRBADEhUKEVRSQUNLX1NUQVRVU19MRUZU",
+            "EAQqswEKCVBvc2VTdGF0ZRIaChZQT1NFX1NUQVRFX1VOU1BFQ0lGSUVEEAAS",
+            "GAoUUE9TRV9TVEFURV9FU1RJTUFURUQQARIcChhQT1NFX1NUQVRFX05PVF9F",
+            "U1RJTUFURUQQAhIaChZQT1NFX1NUQVRFX1BPSU5UU19PTkxZEAMSGgoWUE9T",
+            "RV9TVEFURV9JTUFHRVNfT05MWRAEEhoKFlBPU0VfU1RBVEVfSU1QTEFVU0lC",
+            "TEUQBSqCAQoJRXZlbnRUeXBlEhoKFkVWRU5UX1RZUEVfVU5TUEVDSUZJRUQQ",
+            "ABITCg9FVkVOVF9UWVBFX0xPU1QQARIXChNFVkVOVF9UWVBFX1JFR0FJTkVE",
+            "EAISFgoSRVZFTlRfVFlQRV9FTlRFUkVEEAMSEwoPRVZFTlRfVFlQRV9MRUZU",
+            "EAQqygEKCUVycm9yQ29kZRIaChZFUlJPUl9DT0RFX1VOU1BFQ0lGSUVEEAAS",
+            "GAoURVJST1JfQ09ERV9NQUxGT1JNRUQQARIaChZFUlJPUl9DT0RFX1VOU1VQ",
+            "UE9SVEVEEAISGwoXRVJST1JfQ09ERV9VTkFVVEhPUklaRUQQAxIaChZFUlJP",
+            "Ul9DT0RFX0JBRF9SRVFVRVNUEAQSGQoVRVJST1JfQ09ERV9OT1RfUkVQTEFZ",
+            "EAUSFwoTRVJST1JfQ09ERV9JTlRFUk5BTBAGKl0KB0NoYW5uZWwSFwoTQ0hB",
+            "Tk5FTF9VTlNQRUNJRklFRBAAEhIKDkNIQU5ORUxfRlJBTUVTEAESEQoNQ0hB",
+            "Tk5FTF9TVEFUUxACEhIKDkNIQU5ORUxfRVZFTlRTEANCEaoCDkNvdXJ0c2lk",
+            "ZS5XaXJlYgZwcm90bzM="));
       descriptor = pbr::FileDescriptor.FromGeneratedCode(descriptorData,
           new pbr::FileDescriptor[] { },
-          new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Courtside.Wire.SchemaVersion), typeof(global::Courtside.Wire.TrackStatus), typeof(global::Courtside.Wire.EventType), typeof(global::Courtside.Wire.ErrorCode), typeof(global::Courtside.Wire.Channel), }, null, new pbr::GeneratedClrTypeInfo[] {
+          new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Courtside.Wire.SchemaVersion), typeof(global::Courtside.Wire.TrackStatus), typeof(global::Courtside.Wire.PoseState), typeof(global::Courtside.Wire.EventType), typeof(global::Courtside.Wire.ErrorCode), typeof(global::Courtside.Wire.Channel), }, null, new pbr::GeneratedClrTypeInfo[] {
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Envelope), global::Courtside.Wire.Envelope.Parser, new[]{ "SchemaVersion", "Sequence", "CaptureTimeUs", "SendTimeUs", "Hello", "Snapshot", "Frame", "Stats", "Event", "Error", "Pong", "Roster", "Subscribe", "Ping", "Seek" }, new[]{ "Payload" }, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Hello), global::Courtside.Wire.Hello.Parser, new[]{ "ServerVersion", "SchemaVersion", "GameId", "Court", "Rig", "Skeleton", "Roster", "RateHz", "IsReplay", "StartTimeUs", "EndTimeUs", "PositionUnitUm", "Channels" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Court), global::Courtside.Wire.Court.Parser, new[]{ "Name", "LengthM", "WidthM", "Lines", "HoopsMm" }, null, null, null, null),
@@ -133,7 +139,7 @@ namespace Courtside.Wire {
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Roster), global::Courtside.Wire.Roster.Parser, new[]{ "Players" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Snapshot), global::Courtside.Wire.Snapshot.Parser, new[]{ "Frame", "Stats", "RecentEvents", "Roster" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Frame), global::Courtside.Wire.Frame.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerState), global::Courtside.Wire.PlayerState.Parser, new[]{ "PlayerId", "Status", "PositionMm", "VelocityMmS", "YawMrad", "SizeMm", "JointsMm", "JointConfidence", "Score" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerState), global::Courtside.Wire.PlayerState.Parser, new[]{ "PlayerId", "Status", "PositionMm", "VelocityMmS", "YawMrad", "SizeMm", "JointsMm", "JointConfidence", "Score", "PoseState" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Stats), global::Courtside.Wire.Stats.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerStatsMsg), global::Courtside.Wire.PlayerStatsMsg.Parser, new[]{ "PlayerId", "PlayingTimeS", "DistanceM", "SpeedMps", "MeanSpeedMps", "TopSpeedMps", "SprintDistanceM", "SprintTimeS", "SprintCount", "JogTimeS", "Accelerations", "Decelerations", "MetresPerMinute", "MeanPosition", "ZoneTimeS", "ZoneDistanceM", "HeatmapNx", "HeatmapNy", "Heatmap" }, null, null, null, new pbr::GeneratedClrTypeInfo[] { null, null, }),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Event), global::Courtside.Wire.Event.Parser, new[]{ "Type", "PlayerId", "FrameId", "TimeUs", "PositionMm", "Detail" }, null, null, null, null),
@@ -161,6 +167,10 @@ namespace Courtside.Wire {
     /// adds Roster updates and the measured body profile fields of PlayerProfile
     /// </summary>
     [pbr::OriginalName("SCHEMA_VERSION_2")] _2 = 2,
+    /// <summary>
+    /// adds PlayerState.pose_state (the "not estimated" pose state)
+    /// </summary>
+    [pbr::OriginalName("SCHEMA_VERSION_3")] _3 = 3,
   }
 
   /// <summary>
@@ -172,6 +182,38 @@ namespace Courtside.Wire {
     [pbr::OriginalName("TRACK_STATUS_LOST")] Lost = 2,
     [pbr::OriginalName("TRACK_STATUS_REGAINED")] Regained = 3,
     [pbr::OriginalName("TRACK_STATUS_LEFT")] Left = 4,
+  }
+
+  /// <summary>
+  /// What a player's pose in a Frame rests on. UNSPECIFIED (not written, so no bytes on the wire) means:
+  /// joints present = estimated, joints empty = no pose this frame (as in v1/v2 streams). A writer sends
+  /// pose_state only for the other states; ESTIMATED may be sent but need not be.
+  /// </summary>
+  public enum PoseState {
+    /// <summary>
+    /// see above
+    /// </summary>
+    [pbr::OriginalName("POSE_STATE_UNSPECIFIED")] Unspecified = 0,
+    /// <summary>
+    /// joints from LiDAR points and 2D-pose evidence (or triangulated 2D)
+    /// </summary>
+    [pbr::OriginalName("POSE_STATE_ESTIMATED")] Estimated = 1,
+    /// <summary>
+    /// no evidence for this player this frame: joints_mm empty; a viewer keeps
+    /// </summary>
+    [pbr::OriginalName("POSE_STATE_NOT_ESTIMATED")] NotEstimated = 2,
+    /// <summary>
+    /// the last good pose, faded, or shows none; never an invented skeleton
+    /// </summary>
+    [pbr::OriginalName("POSE_STATE_POINTS_ONLY")] PointsOnly = 3,
+    /// <summary>
+    /// estimated from 2D poses alone (no LiDAR points): camera-only rig
+    /// </summary>
+    [pbr::OriginalName("POSE_STATE_IMAGES_ONLY")] ImagesOnly = 4,
+    /// <summary>
+    /// joints sent but the bones leave the player's body profile: show faded
+    /// </summary>
+    [pbr::OriginalName("POSE_STATE_IMPLAUSIBLE")] Implausible = 5,
   }
 
   public enum EventType {
@@ -4744,6 +4786,7 @@ namespace Courtside.Wire {
       jointsMm_ = other.jointsMm_.Clone();
       jointConfidence_ = other.jointConfidence_;
       score_ = other.score_;
+      poseState_ = other.poseState_;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -4882,6 +4925,21 @@ namespace Courtside.Wire {
       }
     }
 
+    /// <summary>Field number for the "pose_state" field.</summary>
+    public const int PoseStateFieldNumber = 10;
+    private global::Courtside.Wire.PoseState poseState_ = global::Courtside.Wire.PoseState.Unspecified;
+    /// <summary>
+    /// what the joints are based on (v3); see PoseState
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public global::Courtside.Wire.PoseState PoseState {
+      get { return poseState_; }
+      set {
+        poseState_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -4906,6 +4964,7 @@ namespace Courtside.Wire {
       if(!jointsMm_.Equals(other.jointsMm_)) return false;
       if (JointConfidence != other.JointConfidence) return false;
       if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(Score, other.Score)) return false;
+      if (PoseState != other.PoseState) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -4922,6 +4981,7 @@ namespace Courtside.Wire {
       hash ^= jointsMm_.GetHashCode();
       if (JointConfidence.Length != 0) hash ^= JointConfidence.GetHashCode();
       if (Score != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(Score);
+      if (PoseState != global::Courtside.Wire.PoseState.Unspecified) hash ^= PoseState.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -4964,6 +5024,10 @@ namespace Courtside.Wire {
         output.WriteRawTag(77);
         output.WriteFloat(Score);
       }
+      if (PoseState != global::Courtside.Wire.PoseState.Unspecified) {
+        output.WriteRawTag(80);
+        output.WriteEnum((int) PoseState);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -4998,6 +5062,10 @@ namespace Courtside.Wire {
         output.WriteRawTag(77);
         output.WriteFloat(Score);
       }
+      if (PoseState != global::Courtside.Wire.PoseState.Unspecified) {
+        output.WriteRawTag(80);
+        output.WriteEnum((int) PoseState);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -5026,6 +5094,9 @@ namespace Courtside.Wire {
       }
       if (Score != 0F) {
         size += 1 + 4;
+      }
+      if (PoseState != global::Courtside.Wire.PoseState.Unspecified) {
+        size += 1 + pb::CodedOutputStream.ComputeEnumSize((int) PoseState);
       }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
@@ -5057,6 +5128,9 @@ namespace Courtside.Wire {
       }
       if (other.Score != 0F) {
         Score = other.Score;
+      }
+      if (other.PoseState != global::Courtside.Wire.PoseState.Unspecified) {
+        PoseState = other.PoseState;
       }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
@@ -5117,6 +5191,10 @@ namespace Courtside.Wire {
             Score = input.ReadFloat();
             break;
           }
+          case 80: {
+            PoseState = (global::Courtside.Wire.PoseState) input.ReadEnum();
+            break;
+          }
         }
       }
     #endif
@@ -5174,6 +5252,10 @@ namespace Courtside.Wire {
           }
           case 77: {
             Score = input.ReadFloat();
+            break;
+          }
+          case 80: {
+            PoseState = (global::Courtside.Wire.PoseState) input.ReadEnum();
             break;
           }
         }

@@ -8,7 +8,7 @@ import pytest
 from perception.errors import ProtocolError
 from perception.geometry.courts import basketball_court
 from perception.skeleton import BONES, JOINT_NAMES
-from perception.types import PlayerStats, Pose, Poses, Track, Tracks, TrackStatus
+from perception.types import PlayerStats, Pose, Poses, PoseState, Track, Tracks, TrackStatus
 from proto import courtside_pb2 as pb
 from server import codec
 
@@ -83,6 +83,21 @@ def test_tracks_poses_round_trip():
     t2, p2 = codec.frame_to_tracks_poses(codec.encode_frame(tracks, poses), tracks.t_capture_us)
     assert [t.status for t in t2.tracks] == [t.status for t in tracks.tracks]
     assert np.allclose(p2.poses[3].joints, poses.poses[3].joints, atol=6e-4)
+
+
+def test_pose_state_round_trip_and_not_estimated_sends_no_joints():
+    tracks, poses = _game(players=4)
+    poses.poses[1].state = PoseState.NOT_ESTIMATED
+    poses.poses[1].joints[:] = np.nan
+    poses.poses[2].state = PoseState.POINTS_ONLY
+    msg = codec.encode_frame(tracks, poses)
+    assert not msg.players[0].joints_mm and msg.players[0].pose_state == pb.POSE_STATE_NOT_ESTIMATED
+    assert msg.players[1].pose_state == pb.POSE_STATE_POINTS_ONLY
+    assert msg.players[2].pose_state == pb.POSE_STATE_UNSPECIFIED  # ESTIMATED costs no bytes
+    _, p2 = codec.frame_to_tracks_poses(msg)
+    assert p2.poses[1].state == PoseState.NOT_ESTIMATED and np.isnan(p2.poses[1].joints).all()
+    assert p2.poses[2].state == PoseState.POINTS_ONLY and p2.poses[3].state == PoseState.ESTIMATED
+    assert [int(s) for s in PoseState] == [pb.PoseState.Value("POSE_STATE_" + s.name) for s in PoseState]
 
 
 def test_bad_pose_shape_names_the_field():

@@ -12,7 +12,7 @@ namespace Courtside.Core.Wire
     public static class Codec
     {
         /// <summary>The schema version this reader was written for (SCHEMA_VERSION_CURRENT).</summary>
-        public const uint SchemaVersion = 2;
+        public const uint SchemaVersion = 3;
 
         /// <summary>Decode one WebSocket binary message.</summary>
         /// <exception cref="WireFormatException">malformed bytes or no payload</exception>
@@ -248,6 +248,7 @@ namespace Courtside.Core.Wire
                     case 7: r.ReadSInt32s(m.JointsMm); break;
                     case 8: m.JointConfidence = r.ReadBytes(); break;
                     case 9: m.Score = r.ReadFloat(); break;
+                    case 10: m.PoseState = (PoseState)r.ReadEnum(); break;
                     default: r.Skip(); break;
                 }
             }

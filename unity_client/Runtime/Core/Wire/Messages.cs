@@ -15,6 +15,8 @@ namespace Courtside.Core.Wire
     public enum TrackStatus { Tentative = 0, Confirmed = 1, Lost = 2, Regained = 3, Left = 4 }
     public enum EventType { Unspecified = 0, Lost = 1, Regained = 2, Entered = 3, Left = 4 }
     public enum Channel { Unspecified = 0, Frames = 1, Stats = 2, Events = 3 }
+    /// <summary>What a player's pose rests on (schema v3); Unspecified: joints present = estimated.</summary>
+    public enum PoseState { Unspecified = 0, Estimated = 1, NotEstimated = 2, PointsOnly = 3, ImagesOnly = 4, Implausible = 5 }
     public enum ErrorCode { Unspecified = 0, Malformed = 1, Unsupported = 2, Unauthorized = 3, BadRequest = 4, NotReplay = 5, Internal = 6 }
 
     public sealed class Envelope
@@ -145,6 +147,7 @@ namespace Courtside.Core.Wire
         /// <summary>15 bytes (confidence x 255) or null / empty (all 1.0).</summary>
         public byte[] JointConfidence;
         public float Score;
+        public PoseState PoseState;
     }
 
     public sealed class Stats
