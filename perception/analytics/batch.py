@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from perception.analytics.config import AnalyticsConfig
-from perception.analytics.definitions import EPS_S, Grid, hold_intervals
+from perception.analytics.definitions import EPS_S, Grid, held_speeds, hold_intervals
 from perception.analytics.smoothing import Smoother, make_smoother
 from perception.errors import DataSourceError
 from perception.types import PlayerStats
@@ -96,11 +96,13 @@ class _Track:
 
 
 def _expand(grid_t: np.ndarray, t: np.ndarray, xy: np.ndarray, f: np.ndarray, per: np.ndarray,
-            max_gap_s: float) -> _Track:
-    """Fill gaps <= max_gap_s on the frame clock and number the segments (the live engine's rule)."""
+            max_gap_s: float, jump_mps: float = np.inf) -> _Track:
+    """Fill gaps <= max_gap_s on the frame clock and number the segments (the live engine's rule; a step
+    faster than ``jump_mps`` ends a segment)."""
     gi = np.searchsorted(grid_t, t)
     gap = np.diff(t)
-    joined = (gap <= max_gap_s + 1e-9) & (per[1:] == per[:-1])
+    step = np.hypot(*np.diff(xy, axis=0).T) if len(t) > 1 else np.zeros(0)
+    joined = (gap <= max_gap_s + 1e-9) & (per[1:] == per[:-1]) & (step <= jump_mps * gap)
     n_fill = np.where(joined, np.diff(gi) - 1, 0)
     if not n_fill.any():
         seg = np.concatenate([[0], np.cumsum(~joined)])
@@ -204,7 +206,7 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
         stats.mean_position = (cdt[:, None] * send).sum(axis=0) / stats.playing_time_s
         ix, iy = grid.indices(send)
         np.add.at(stats.heatmap, (ix, iy), cdt)
-        stats.speed_mps = float(cv[-1])
+
     edges = np.asarray(config.zone_edges_mps, np.float64)
     zi = np.searchsorted(edges, cv, side="right") - 1
     zt = np.bincount(zi, weights=cdt, minlength=len(edges))
@@ -225,13 +227,10 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
         st, _ = _effort_runs(acc_ok & (acc <= -config.accel_mps2), dt, config.accel_min_s)
         stats.decelerations = int(len(st))
 
-    k = hold_intervals(config.top_speed_hold_s, rate_hz)
-    if len(v) >= k:
-        vm = np.where(counted, v, -np.inf)
-        wins = np.lib.stride_tricks.sliding_window_view(vm, k)
-        vals = wins.min(axis=1) if config.top_speed_rule == "min" else wins.sum(axis=1) / k
-        top = np.where(np.isnan(vals), -np.inf, vals).max()  # (nan_to_num would turn -inf into -DBL_MAX)
-        stats.top_speed_mps = float(top) if np.isfinite(top) else 0.0
+    held = held_speeds(v, counted, hold_intervals(config.top_speed_hold_s, rate_hz), config.top_speed_rule)
+    if counted.any():
+        stats.speed_mps = float(held[counted][-1])
+        stats.top_speed_mps = float(np.nanmax(held))
     return stats, speed
 
 
@@ -304,7 +303,7 @@ def batch_stats(data: pd.DataFrame | dict, config: AnalyticsConfig | None = None
     has_speed = "speed" in df.columns
     for pid, g in df.groupby("player_id", sort=True):
         tr = _expand(grid_t, g["t"].to_numpy(), g[["x", "y"]].to_numpy(), g["on_field"].to_numpy(),
-                     g["period"].to_numpy(), config.max_gap_s)
+                     g["period"].to_numpy(), config.max_gap_s, config.jump_mps)
         s = _smooth(tr, smoother)
         st, speed = player_stats_from_samples(int(pid), tr.t, s, tr.on_field, tr.segment, config, rate_hz, grid)
         players[int(pid)] = st

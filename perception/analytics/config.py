@@ -36,12 +36,13 @@ class AnalyticsConfig:
     rate_hz: float = 10.0  # nominal sample rate of live input (batch input: measured from the data)
     max_gap_s: float = 0.5  # gaps up to this long are filled linearly; longer ones end a segment
     speed_cap_mps: float = 12.0  # interval speeds above this are clipped (tracking glitches)
+    jump_mps: float = 13.0  # a raw step faster than this is a position jump: the trajectory breaks there
     # --- efforts ------------------------------------------------------------------------------
     sprint_mps: float = 6.0  # paper: sprint > 6 m/s
     sprint_min_s: float = 1.0  # minimum dwell above the threshold for a sprint to count
     jog_band_mps: tuple[float, float] = (0.0, 1.0)  # paper's text: jogging < 1 m/s (lo <= v < hi)
-    top_speed_hold_s: float = 1.0  # top speed is measured over windows of this length
-    top_speed_rule: str = "mean"  # "mean": best mean speed over the window | "min": best speed held throughout
+    top_speed_hold_s: float = 1.0  # current and top speed are held over windows of this length
+    top_speed_rule: str = "mean"  # "mean": mean speed over the window | "min": the speed held throughout
     accel_mps2: float = 3.0  # acceleration / deceleration threshold
     accel_min_s: float = 0.5  # minimum dwell of an acceleration / deceleration
     zone_edges_mps: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 5.5, 7.0)  # lower edges; last zone open
@@ -51,7 +52,8 @@ class AnalyticsConfig:
     def __post_init__(self) -> None:
         if self.smoothing not in SMOOTHERS:
             raise ConfigError("analytics.smoothing", f"unknown smoother {self.smoothing!r}; one of {SMOOTHERS}")
-        positive = ("window_s", "butter_window_s", "rate_hz", "max_gap_s", "speed_cap_mps", "sprint_mps", "heatmap_bin_m",
+        positive = ("window_s", "butter_window_s", "rate_hz", "max_gap_s", "speed_cap_mps", "jump_mps", "sprint_mps",
+                    "heatmap_bin_m",
                     "butter_cutoff_hz", "kalman_accel_std", "kalman_meas_std_m", "accel_mps2")
         for name in positive:
             if not getattr(self, name) > 0:

@@ -15,14 +15,20 @@ An interval *counts* when its end sample is on the field. Over counted intervals
 - sprint: a run of consecutive counted intervals with v > sprint_mps lasting >= sprint_min_s; its time
   and distance count in full and it counts once.
 - acceleration / deceleration: a run with a >= accel_mps2 (a <= -accel_mps2) lasting >= accel_min_s.
-- top speed: over every K consecutive counted intervals (K = round(top_speed_hold_s x rate), at least 1)
-  take the mean of v (rule "mean", the default: the best 1-s average speed) or the min of v (rule
-  "min": the highest speed held throughout); the top speed is the highest such value, 0 when no
-  window exists. (On Hawk-Eye data "mean" over 1 s tracked the provider's own top speed within
+- held speed (the speed shown as "current"): at each counted interval, the mean of v over the last K
+  counted intervals of its run (K = round(top_speed_hold_s x rate), at least 1; fewer at the start of a
+  run, which a segment end or an uncounted interval begins anew) — rule "mean", the default: the 1-s
+  average speed — or their min (rule "min": the speed held throughout).
+- top speed: the peak of the held speed, so it is never below a current speed that was shown; 0 when
+  no interval counted. (On Hawk-Eye data the 1-s "mean" tracked the provider's own top speed within
   0.12 m/s after 10 Hz + 5 cm noise; "min" over 0.5 s was off by up to 0.35 m/s.)
 - heatmap: dt added to the grid bin of s_i (bins of heatmap_bin_m from -L/2, -W/2; points outside
   the field go to the edge bin), so its mass equals the playing time; mean position: dt-weighted mean of s_i.
-- current speed: v of the last counted interval.
+- current speed: the held speed of the last counted interval.
+
+A raw step between two observations of a player faster than ``jump_mps`` (beyond any human sprint) is a
+position jump — a re-identification, a swap or a wrapped replay — not running: the segment ends there,
+so the jump is neither smoothed into a sprint nor counted as distance.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ import math
 
 import numpy as np
 
-__all__ = ["EPS_S", "hold_intervals", "Grid"]
+__all__ = ["EPS_S", "hold_intervals", "held_speeds", "Grid"]
 
 EPS_S = 1e-6  # tolerance on dwell comparisons (10 x 0.1 s sums to 0.9999999...)
 
@@ -39,6 +45,30 @@ EPS_S = 1e-6  # tolerance on dwell comparisons (10 x 0.1 s sums to 0.9999999...)
 def hold_intervals(hold_s: float, rate_hz: float) -> int:
     """K, the number of consecutive intervals a top speed must be held."""
     return max(1, int(round(hold_s * rate_hz)))
+
+
+def held_speeds(v: np.ndarray, counted: np.ndarray, k: int, rule: str = "mean") -> np.ndarray:
+    """The held speed at each interval (NaN where ``counted`` is False): the mean (or min) of ``v`` over
+    the last ``k`` counted intervals of its run of consecutive counted intervals."""
+    v = np.asarray(v, np.float64)
+    counted = np.asarray(counted, bool) & np.isfinite(v)
+    n = len(v)
+    out = np.full(n, np.nan)
+    if n == 0 or not counted.any():
+        return out
+    idx = np.arange(n)
+    starts = np.maximum.accumulate(np.where(counted & ~np.concatenate([[False], counted[:-1]]), idx, 0))
+    first = np.maximum(idx - k + 1, starts)
+    if rule == "min":
+        acc = v.copy()
+        for d in range(1, k):
+            prev = np.concatenate([np.full(d, np.inf), v[:-d]])
+            acc = np.where(idx - d >= first, np.minimum(acc, prev), acc)
+    else:
+        c = np.concatenate([[0.0], np.cumsum(np.where(counted, v, 0.0))])
+        acc = (c[idx + 1] - c[first]) / (idx - first + 1)
+    out[counted] = acc[counted]
+    return out
 
 
 class Grid:

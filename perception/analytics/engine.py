@@ -84,7 +84,8 @@ class _Lane:
     def observe(self, t: float, x: float, y: float, f: bool, times: deque) -> None:
         if self.last_t is not None:
             t0 = self.last_t
-            if t - t0 <= self.eng.max_gap + 1e-9:
+            jump = math.hypot(x - self.last_x, y - self.last_y) > self.eng.jump * (t - t0)
+            if not jump and t - t0 <= self.eng.max_gap + 1e-9:
                 if len(times) >= 2 and times[-2] > t0:  # frames were missed: fill them on the frame clock
                     fill = [tf for tf in times if t0 < tf < t]
                     x0, y0 = self.last_x, self.last_y
@@ -162,7 +163,6 @@ class _Lane:
         st = self.stats
         st.playing_time_s += dt
         st.distance_m += ds
-        st.speed_mps = v
         z = e.zone_names[bisect_right(e.zone_edges, v) - 1]
         st.zone_time_s[z] += dt
         st.zone_distance_m[z] += ds
@@ -210,15 +210,15 @@ class _Lane:
         else:
             self.dec_dur = 0.0
             self.dec_ok = False
-        # top speed held for K intervals
+        # held speed over the last K intervals of the run: the current speed; its peak is the top speed
         win = self.topwin
         win.append(v)
-        if len(win) == e.hold_k:
-            m = min(win) if e.top_min else sum(win) / e.hold_k
-            if m > st.top_speed_mps:
-                st.top_speed_mps = m
-            if m > self.period_top:
-                self.period_top = m
+        m = min(win) if e.top_min else sum(win) / len(win)
+        st.speed_mps = m
+        if m > st.top_speed_mps:
+            st.top_speed_mps = m
+        if m > self.period_top:
+            self.period_top = m
 
     def split(self) -> PlayerStats:
         """The statistics since the start of the current period (totals minus the period's base)."""
@@ -289,6 +289,7 @@ class StatsEngine:
         self.zone_edges = [float(e) for e in cfg.zone_edges_mps]
         self.jog_lo, self.jog_hi = (float(v) for v in cfg.jog_band_mps)
         self.cap = float(cfg.speed_cap_mps)
+        self.jump = float(cfg.jump_mps)
         self.sprint = float(cfg.sprint_mps)
         self.sprint_min = float(cfg.sprint_min_s)
         self.accel = float(cfg.accel_mps2)

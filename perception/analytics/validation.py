@@ -29,7 +29,7 @@ import pandas as pd
 
 from perception.analytics.batch import _effort_runs, batch_stats
 from perception.analytics.config import AnalyticsConfig
-from perception.analytics.definitions import hold_intervals
+from perception.analytics.definitions import held_speeds, hold_intervals
 from perception.analytics.sources import Samples, load_hawkeye_centroids
 from perception.errors import DataSourceError
 
@@ -72,14 +72,10 @@ def downsample_with_noise(frame: pd.DataFrame, step: int, noise_m: float, seed: 
 
 
 def held_top_speed(speed: np.ndarray, k: int, rule: str = "mean") -> float:
-    """The highest mean ("mean") or min ("min") of ``k`` consecutive speeds (NaN breaks a window)."""
-    v = np.where(np.isfinite(speed), speed, -np.inf)
-    if len(v) < k:
-        return 0.0
-    wins = np.lib.stride_tricks.sliding_window_view(v, k)
-    vals = wins.min(axis=1) if rule == "min" else wins.sum(axis=1) / k
-    top = np.nan_to_num(vals, nan=-np.inf).max()
-    return float(top) if np.isfinite(top) else 0.0
+    """The peak held speed (`definitions.held_speeds`) of a speed series (NaN breaks a run); 0 when empty."""
+    speed = np.asarray(speed, np.float64)
+    held = held_speeds(speed, np.isfinite(speed), k, rule)
+    return float(np.nanmax(held)) if np.isfinite(held).any() else 0.0
 
 
 def sprint_intervals(t: np.ndarray, speed: np.ndarray, config: AnalyticsConfig) -> list[tuple[float, float]]:

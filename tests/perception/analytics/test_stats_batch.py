@@ -34,21 +34,41 @@ def test_short_gap_is_filled_long_gap_splits():
     assert st.distance_m == pytest.approx(2.0 * (10.0 - 1.1))
 
 
-def test_speed_cap_clips_a_teleport():
+def test_a_position_jump_breaks_the_trajectory_and_leaves_top_speed_alone():
     t = np.arange(0, 5.0, 0.1)
-    x = np.where(t < 2.5, 0.0, 30.0)  # an id swap: 30 m in one frame
+    x = np.where(t < 2.5, 0.0, 30.0) + 2.0 * t  # jogging at 2 m/s, then an id swap: 30 m in one frame
+    st = batch_stats(_run(t, x), NOSMOOTH).players[1]
+    assert st.distance_m == pytest.approx(2.0 * (4.9 - 0.1))  # every interval but the jump
+    assert st.top_speed_mps == pytest.approx(2.0) and st.sprint_count == 0
+    smooth = batch_stats(_run(t, x), AnalyticsConfig()).players[1]  # Savitzky-Golay: no sprint smeared in
+    assert smooth.top_speed_mps == pytest.approx(2.0, abs=0.05)
+
+
+def test_speed_cap_clips_a_fast_step_below_the_jump_limit():
+    t = np.arange(0, 5.0, 0.1)
+    x = np.where(t < 2.5, 0.0, 1.25)  # 12.5 m/s for one interval: capped at 12, not a jump (13)
     st = batch_stats(_run(t, x), NOSMOOTH).players[1]
     assert st.distance_m == pytest.approx(12.0 * 0.1)
     assert st.top_speed_mps < 12.0 / 2
 
 
-def test_top_speed_is_zero_when_no_hold_window_is_all_on_field():
-    # on the field every other sample only: no 1-s window of counted intervals, so no top speed (not -DBL_MAX)
+def test_current_speed_never_reads_above_top_speed():
+    t = np.arange(0, 3.0, 0.1)
+    x = np.cumsum(np.where(t < 2.5, 0.2, 0.8))  # 2 m/s, then 8 m/s for the last 0.5 s
+    st = batch_stats(_run(t, x), NOSMOOTH).players[1]
+    assert st.speed_mps == pytest.approx(st.top_speed_mps)  # the last held 1-s mean is the peak
+    assert st.speed_mps == pytest.approx((5 * 2.0 + 5 * 8.0) / 10)
+
+
+def test_top_speed_is_the_peak_held_speed_and_zero_when_nothing_counted():
+    # on the field every other sample only: runs of one counted interval hold 2 m/s (their own speed)
     t = np.round(np.arange(0, 5.0001, 0.1), 6)
     on = (np.arange(len(t)) % 2).astype(bool)
     st = batch_stats(_run(t, 2.0 * t, on_field=on), NOSMOOTH, rate_hz=10.0).players[1]
-    assert st.top_speed_mps == 0.0
-    assert st.playing_time_s > 0
+    assert st.top_speed_mps == pytest.approx(2.0)
+    # never on the field: nothing counted, so no top speed (0, not -DBL_MAX or NaN)
+    st = batch_stats(_run(t, 2.0 * t, on_field=np.zeros(len(t), bool)), NOSMOOTH, rate_hz=10.0).players[1]
+    assert st.top_speed_mps == 0.0 and st.speed_mps == 0.0
 
 
 def test_zones_and_jogging_use_the_configured_bands():

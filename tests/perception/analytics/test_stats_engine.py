@@ -176,3 +176,22 @@ def test_empty_frames_do_not_change_the_result():
         eng.step(TrackFrame(float(t) + 0.05, np.zeros(0, np.int64), np.zeros((0, 2)), None, int(g["period"].iloc[0])))
     with_empty = stats_frame(eng.flush())
     np.testing.assert_allclose(plain.to_numpy(float), with_empty.to_numpy(float), rtol=1e-12, atol=1e-12)
+
+
+def test_a_10m_jump_in_one_frame_does_not_change_top_speed():
+    df = _constant_run(4.0, 20.0)
+    base = _feed(StatsEngine(AnalyticsConfig()), df)[7]
+    jumped = df.copy()
+    jumped.loc[jumped["t"] >= 10.0 - 1e-9, "x"] += 10.0  # a wrapped game or an id swap: 10 m in 0.1 s
+    st = _feed(StatsEngine(AnalyticsConfig()), jumped)[7]
+    assert st.top_speed_mps == pytest.approx(base.top_speed_mps, abs=0.02)
+    assert st.sprint_count == 0 and st.distance_m == pytest.approx(base.distance_m - 0.4, abs=0.05)
+
+
+def test_current_speed_is_never_above_top_speed_while_live():
+    eng = StatsEngine(AnalyticsConfig())
+    for t, g in _walks(seed=5).groupby("t", sort=True):
+        on = g["on_field"].to_numpy()
+        stats = eng.step(TrackFrame(float(t), g["player_id"].to_numpy(), g[["x", "y"]].to_numpy(), on,
+                                    int(g["period"].iloc[0])))
+        assert all(s.speed_mps <= s.top_speed_mps + 1e-12 for s in stats.values())
