@@ -53,6 +53,9 @@ namespace Courtside.Core
     /// (joints moved with it) for dt up to <see cref="JitterBufferOptions.MaxExtrapolationUs"/>, then held.
     /// A player missing from the later frame is extrapolated from the earlier one; a player only in the later frame
     /// appears once playback reaches that frame.
+    ///
+    /// Steady state allocates nothing: frames taken from <see cref="RentFrame"/> are recycled once dropped, and
+    /// <see cref="Sample"/> writes into states the buffer owns and reuses.
     /// </summary>
     public sealed class JitterBuffer
     {
@@ -60,6 +63,9 @@ namespace Courtside.Core
         /// <summary>Client-to-server clock estimate (feed it Pongs and one-way samples).</summary>
         public readonly ClockOffset Clock;
         private readonly List<PlayerFrame> _frames = new List<PlayerFrame>();
+        private readonly List<PlayerFrame> _free = new List<PlayerFrame>();
+        private readonly List<PlayerState> _samples = new List<PlayerState>();
+        private int _samplesUsed;
         private readonly long[] _lags = new long[64];
         private int _lagCount;
         private int _lagNext;
@@ -103,6 +109,7 @@ namespace Courtside.Core
         /// <summary>Drop every frame and the lag estimate (after a seek or reconnect).</summary>
         public void Clear()
         {
+            for (int i = 0; i < _frames.Count; i++) Recycle(_frames[i]);
             _frames.Clear();
             _lastSampleUs = long.MinValue;
             _lagCount = 0;
@@ -118,10 +125,27 @@ namespace Courtside.Core
             _lastSampleUs = long.MinValue;
         }
 
+        /// <summary>An empty frame to fill and <see cref="Add"/> (one the buffer dropped earlier, when there is one).</summary>
+        public PlayerFrame RentFrame()
+        {
+            if (_free.Count == 0) return new PlayerFrame();
+            PlayerFrame f = _free[_free.Count - 1];
+            _free.RemoveAt(_free.Count - 1);
+            return f;
+        }
+
+        private void Recycle(PlayerFrame f)
+        {
+            if (_free.Count >= Options.Capacity + 4) return;
+            f.Recycle();
+            _free.Add(f);
+        }
+
         /// <summary>
         /// Add a frame (kept in capture-time order). Returns false for a duplicate capture time.
         /// </summary>
-        /// <param name="frame">the frame; the buffer keeps the reference, do not modify it afterwards</param>
+        /// <param name="frame">the frame; the buffer keeps the reference and reuses it once dropped (for
+        /// <see cref="RentFrame"/>): do not modify or keep it afterwards</param>
         /// <param name="clientRecvUs">client clock at arrival, for the one-way clock estimate (0 to skip)</param>
         public bool Add(PlayerFrame frame, long clientRecvUs = 0)
         {
@@ -138,28 +162,35 @@ namespace Courtside.Core
             if (_lastSampleUs != long.MinValue && frame.CaptureUs < _lastSampleUs) Late++;
             int i = _frames.Count;
             while (i > 0 && _frames[i - 1].CaptureUs > frame.CaptureUs) i--;
-            if (i > 0 && _frames[i - 1].CaptureUs == frame.CaptureUs) { Duplicates++; return false; }
+            if (i > 0 && _frames[i - 1].CaptureUs == frame.CaptureUs)
+            {
+                Duplicates++;
+                if (!ReferenceEquals(_frames[i - 1], frame)) Recycle(frame);
+                return false;
+            }
             _frames.Insert(i, frame);
             Accepted++;
-            while (_frames.Count > Options.Capacity) _frames.RemoveAt(0);
+            while (_frames.Count > Options.Capacity) { Recycle(_frames[0]); _frames.RemoveAt(0); }
             return true;
         }
 
         /// <summary>Drop frames that playback has left behind (keeps the one at or before <paramref name="playUs"/>).</summary>
         public void Trim(long playUs)
         {
-            while (_frames.Count > 2 && _frames[1].CaptureUs <= playUs) _frames.RemoveAt(0);
+            while (_frames.Count > 2 && _frames[1].CaptureUs <= playUs) { Recycle(_frames[0]); _frames.RemoveAt(0); }
         }
 
         /// <summary>
         /// Sample every player at capture time <paramref name="playUs"/> into <paramref name="output"/>
-        /// (cleared first; its states are fresh objects).
+        /// (cleared first). Its states belong to the buffer and are reused by the next call: copy what must last
+        /// longer (<see cref="PlayerState.CopyFrom"/>). Allocates nothing in steady state.
         /// </summary>
         /// <returns>how the sample was made (see <see cref="SampleKind"/>)</returns>
         public SampleKind Sample(long playUs, Dictionary<int, PlayerState> output)
         {
             if (output == null) throw new ArgumentNullException("output");
             output.Clear();
+            _samplesUsed = 0;
             if (playUs > _lastSampleUs) _lastSampleUs = playUs;
             int n = _frames.Count;
             if (n == 0) return SampleKind.Empty;
@@ -175,7 +206,7 @@ namespace Courtside.Core
                 if (dt == 0) { CopyAll(last, output); return SampleKind.Exact; }
                 bool held = dt > Options.MaxExtrapolationUs;
                 long use = held ? Options.MaxExtrapolationUs : dt;
-                foreach (var kv in last.Players) output[kv.Key] = Extrapolate(kv.Value, use * 1e-6f);
+                foreach (var kv in last.Players) output[kv.Key] = ExtrapolateInto(kv.Value, use * 1e-6f, NextSample());
                 return held ? SampleKind.Held : SampleKind.Extrapolated;
             }
             int hi = 1;
@@ -188,25 +219,40 @@ namespace Courtside.Core
             foreach (var kv in a.Players)
             {
                 PlayerState sb;
-                if (b.Players.TryGetValue(kv.Key, out sb)) output[kv.Key] = Interpolate(kv.Value, sb, u, h, Options.MaxCurveDeviationM);
+                if (b.Players.TryGetValue(kv.Key, out sb))
+                    output[kv.Key] = InterpolateInto(kv.Value, sb, u, h, Options.MaxCurveDeviationM, NextSample());
                 else
                 {
                     long dt = Math.Min(playUs - a.CaptureUs, Options.MaxExtrapolationUs);
-                    output[kv.Key] = Extrapolate(kv.Value, dt * 1e-6f);
+                    output[kv.Key] = ExtrapolateInto(kv.Value, dt * 1e-6f, NextSample());
                 }
             }
             return SampleKind.Interpolated;
         }
 
-        private static void CopyAll(PlayerFrame f, Dictionary<int, PlayerState> output)
+        private PlayerState NextSample()
         {
-            foreach (var kv in f.Players) output[kv.Key] = kv.Value.Clone();
+            if (_samplesUsed == _samples.Count) _samples.Add(new PlayerState());
+            return _samples[_samplesUsed++];
+        }
+
+        private void CopyAll(PlayerFrame f, Dictionary<int, PlayerState> output)
+        {
+            foreach (var kv in f.Players)
+            {
+                PlayerState o = NextSample();
+                o.CopyFrom(kv.Value);
+                output[kv.Key] = o;
+            }
         }
 
         /// <summary>Move a state along its velocity for <paramref name="dtS"/> seconds (joints with it).</summary>
-        public static PlayerState Extrapolate(PlayerState s, float dtS)
+        public static PlayerState Extrapolate(PlayerState s, float dtS) { return ExtrapolateInto(s, dtS, new PlayerState()); }
+
+        /// <summary><see cref="Extrapolate"/> into <paramref name="o"/> (returned).</summary>
+        public static PlayerState ExtrapolateInto(PlayerState s, float dtS, PlayerState o)
         {
-            PlayerState o = s.Clone();
+            o.CopyFrom(s);
             if (!s.HasVelocity) return o;
             Vec3 d = s.Velocity * dtS;
             o.Position = s.Position + d;
@@ -217,7 +263,16 @@ namespace Courtside.Core
         /// <summary>Interpolate two states of one player at fraction u of an interval of h seconds.</summary>
         public static PlayerState Interpolate(PlayerState a, PlayerState b, float u, float h, float maxDeviation)
         {
-            var o = new PlayerState { Id = b.Id, HasVelocity = a.HasVelocity && b.HasVelocity };
+            return InterpolateInto(a, b, u, h, maxDeviation, new PlayerState());
+        }
+
+        /// <summary><see cref="Interpolate"/> into <paramref name="o"/> (returned; reset first).</summary>
+        public static PlayerState InterpolateInto(PlayerState a, PlayerState b, float u, float h, float maxDeviation, PlayerState o)
+        {
+            o.Reset();
+            o.Id = b.Id;
+            o.HasVelocity = a.HasVelocity && b.HasVelocity;
+            o.PoseState = u < 0.5f ? a.PoseState : b.PoseState;
             Vec3 line = Vec3.Lerp(a.Position, b.Position, u);
             Vec3 pos = line;
             if (o.HasVelocity)
@@ -240,21 +295,21 @@ namespace Courtside.Core
             Vec3 shift = pos - line;
             if (a.Joints != null && b.Joints != null && a.Joints.Length == b.Joints.Length)
             {
-                o.Joints = new Vec3[a.Joints.Length];
-                for (int j = 0; j < a.Joints.Length; j++) o.Joints[j] = Vec3.Lerp(a.Joints[j], b.Joints[j], u) + shift;
+                Vec3[] oj = o.PoseBuffer(a.Joints.Length);
+                for (int j = 0; j < a.Joints.Length; j++) oj[j] = Vec3.Lerp(a.Joints[j], b.Joints[j], u) + shift;
             }
             else if (b.Joints != null || a.Joints != null)
             {
                 // pose only in one frame: take the nearer one, moved with the centre.
                 PlayerState src = (u < 0.5f && a.Joints != null) || b.Joints == null ? a : b;
                 Vec3 d = pos - src.Position;
-                o.Joints = new Vec3[src.Joints.Length];
-                for (int j = 0; j < src.Joints.Length; j++) o.Joints[j] = src.Joints[j] + d;
+                Vec3[] oj = o.PoseBuffer(src.Joints.Length);
+                for (int j = 0; j < src.Joints.Length; j++) oj[j] = src.Joints[j] + d;
             }
             if (a.Confidence != null && b.Confidence != null && a.Confidence.Length == b.Confidence.Length)
             {
-                o.Confidence = new float[a.Confidence.Length];
-                for (int j = 0; j < a.Confidence.Length; j++) o.Confidence[j] = a.Confidence[j] + (b.Confidence[j] - a.Confidence[j]) * u;
+                float[] oc = o.ConfidenceBuffer(a.Confidence.Length);
+                for (int j = 0; j < a.Confidence.Length; j++) oc[j] = a.Confidence[j] + (b.Confidence[j] - a.Confidence[j]) * u;
             }
             return o;
         }

@@ -44,6 +44,7 @@ namespace Courtside.Core
 
         private readonly Quat[] _k = new Quat[BoneCount];
         private readonly OneEuroFilter[] _filters;
+        private readonly Vec3[] _filtered = new Vec3[Skeleton.Count];
 
         /// <summary>Joint (from, to) of a bone: its direction runs from the first to the second joint.</summary>
         public static void BoneJoints(AvatarBone bone, out int from, out int to)
@@ -123,7 +124,7 @@ namespace Courtside.Core
             Vec3[] j = joints;
             if (_filters != null)
             {
-                j = new Vec3[Skeleton.Count];
+                j = _filtered;
                 for (int i = 0; i < Skeleton.Count; i++) j[i] = _filters[i].Filter(joints[i], dtS);
             }
             Vec3 right, up, fwd;

@@ -10,7 +10,10 @@ using Courtside.Core.Wire;
 namespace Courtside.Core
 {
     /// <summary>Connection states of a <see cref="StreamClient"/>.</summary>
-    public enum ConnectionState { Idle = 0, Connecting = 1, Open = 2, Waiting = 3, Stopped = 4 }
+    /// <remarks>Stalled: connected, but nothing arrived for <see cref="StreamClientOptions.StallFrameIntervals"/> frame
+    /// intervals (a hung server or network); after <see cref="StreamClientOptions.StallReconnectMs"/> more the client
+    /// drops the connection and reconnects.</remarks>
+    public enum ConnectionState { Idle = 0, Connecting = 1, Open = 2, Waiting = 3, Stopped = 4, Stalled = 5 }
 
     /// <summary>Settings of a <see cref="StreamClient"/>.</summary>
     public sealed class StreamClientOptions
@@ -30,6 +33,13 @@ namespace Courtside.Core
         public int ConnectTimeoutMs = 5000;
         /// <summary>Sent after every (re)connect, or null for the server's default (everything).</summary>
         public Subscribe Subscribe;
+        /// <summary>Receive watchdog: Stalled after this many frame intervals without any message (the interval is
+        /// 1 / Hello.rate_hz; 100 ms before a Hello).</summary>
+        public int StallFrameIntervals = 5;
+        /// <summary>Stalled this long (ms) more: drop the connection and reconnect.</summary>
+        public int StallReconnectMs = 3000;
+        /// <summary>Watchdog check period (ms).</summary>
+        public int WatchdogTickMs = 20;
     }
 
     /// <summary>
@@ -53,11 +63,27 @@ namespace Courtside.Core
 
         /// <summary>Current state (written by the background task).</summary>
         public volatile ConnectionState State = ConnectionState.Idle;
-        /// <summary>Counters: messages received, malformed messages, connection attempts, connections made.</summary>
-        public long Received, Malformed, Attempts, Connections;
+        /// <summary>Counters: messages received, malformed messages, connection attempts, connections made, stalls
+        /// (watchdog), reconnects forced by the watchdog.</summary>
+        public long Received, Malformed, Attempts, Connections, Stalls, StallReconnects;
+        /// <summary>Unknown fields and payload types skipped, players dropped from frames (counted apart from
+        /// <see cref="Malformed"/>; written by the network task).</summary>
+        public readonly DecodeCounters Decode = new DecodeCounters();
 
-        /// <summary>Frames dropped because the main thread did not drain the queue in time.</summary>
+        /// <summary>Frames dropped because the main thread did not drain the queue in time (or superseded while paused).</summary>
         public long Dropped { get { return _queue.Dropped; } }
+        /// <summary>Stats, Pongs and Rosters coalesced while paused or full.</summary>
+        public long Coalesced { get { return _queue.Coalesced; } }
+        /// <summary>Frames waiting for <see cref="Drain"/>.</summary>
+        public int PendingFrames { get { return _queue.PendingFrames; } }
+
+        /// <summary>The app is in the background: hold at most one pending frame and coalesce stats (see
+        /// <see cref="MessageQueue"/>). A consumer that stops draining is treated the same after 250 ms.</summary>
+        public bool Paused { get { return _queue.Paused; } set { _queue.Paused = value; } }
+
+        /// <summary>False while the stream is meant to be quiet (a paused replay): the watchdog then waits for pings
+        /// (3 ping intervals) instead of frames.</summary>
+        public volatile bool ExpectFrames = true;
         /// <summary>The last connection error, or null.</summary>
         public volatile string LastError;
 
@@ -72,7 +98,24 @@ namespace Courtside.Core
             Options = options ?? new StreamClientOptions();
             if (Options.QueueCapacity < 4) throw new ArgumentException("QueueCapacity must be at least 4", "options");
             _clockUs = clockUs ?? MonotonicClock.NowUs;
-            _queue = new MessageQueue(Options.QueueCapacity);
+            _queue = new MessageQueue(Options.QueueCapacity, _clockUs);
+            _queue.Recycle = Recycle;
+        }
+
+        private readonly Stack<Envelope> _pool = new Stack<Envelope>();
+        private long _lastRecvUs;
+        private long _frameIntervalUs = 100000;
+
+        /// <summary>Hand a Frame's envelope back for reuse (<see cref="Drain"/> does it after its handler returns).</summary>
+        public void Recycle(Envelope e)
+        {
+            if (e == null || e.Payload != PayloadCase.Frame) return;
+            lock (_pool) { if (_pool.Count < Options.QueueCapacity + 4) _pool.Push(e); }
+        }
+
+        private Envelope RentEnvelope()
+        {
+            lock (_pool) return _pool.Count > 0 ? _pool.Pop() : null;
         }
 
         /// <summary>Start the background connection (no-op when running).</summary>
@@ -99,7 +142,8 @@ namespace Courtside.Core
         public int Pending { get { return _queue.Count; } }
 
         /// <summary>Hand up to <paramref name="max"/> queued messages to <paramref name="handler"/>, oldest first, on
-        /// the caller's thread. Returns how many were handed over.</summary>
+        /// the caller's thread. Returns how many were handed over. A Frame's envelope (and its Frame) is reused once
+        /// the handler returns: convert it there (<see cref="StreamConvert.ToPlayerFrame"/>), do not keep it.</summary>
         public int Drain(Action<Received> handler, int max = int.MaxValue)
         {
             int n = 0;
@@ -108,6 +152,7 @@ namespace Courtside.Core
                 Received r;
                 if (!_queue.TryTake(out r)) break;
                 handler(r);
+                Recycle(r.Envelope);
                 n++;
             }
             return n;
@@ -143,17 +188,23 @@ namespace Courtside.Core
                         State = ConnectionState.Open;
                         Interlocked.Increment(ref Connections);
                         openedAt = _clockUs();
+                        Interlocked.Exchange(ref _lastRecvUs, openedAt);
                         LastError = null;
                         if (Options.Subscribe != null) Send(Codec.EncodeSubscribe(Options.Subscribe, NextSequence(), _clockUs()));
-                        Task sender = SendLoopAsync(ws, token);
-                        await ReceiveLoopAsync(ws, token).ConfigureAwait(false);
-                        await sender.ConfigureAwait(false);
+                        using (var conn = CancellationTokenSource.CreateLinkedTokenSource(token))
+                        {
+                            Task sender = SendLoopAsync(ws, conn);
+                            try { await ReceiveLoopAsync(ws, conn.Token).ConfigureAwait(false); }
+                            finally { conn.Cancel(); }
+                            try { await sender.ConfigureAwait(false); } catch (OperationCanceledException) { }
+                        }
                     }
                     catch (OperationCanceledException) when (token.IsCancellationRequested) { break; }
                     catch (Exception e) { LastError = e.GetType().Name + ": " + e.Message; }
                 }
                 if (token.IsCancellationRequested) break;
                 if (openedAt > 0 && _clockUs() - openedAt > 5000000) backoff = Options.InitialBackoffMs;
+                if (State == ConnectionState.Stalled) backoff = Options.InitialBackoffMs; // the server was up: retry soon
                 State = ConnectionState.Waiting;
                 int wait = (int)(backoff * (0.8 + 0.4 * _rng.NextDouble()));
                 try { await Task.Delay(wait, token).ConfigureAwait(false); } catch (OperationCanceledException) { break; }
@@ -185,10 +236,15 @@ namespace Courtside.Core
                 } while (!res.EndOfMessage);
                 long now = _clockUs();
                 if (tooBig || res.MessageType != WebSocketMessageType.Binary) { Interlocked.Increment(ref Malformed); continue; }
+                Interlocked.Exchange(ref _lastRecvUs, now);
+                if (State == ConnectionState.Stalled) State = ConnectionState.Open;
                 try
                 {
-                    Envelope e = Codec.DecodeEnvelope(msg, 0, len);
+                    Envelope e = Codec.DecodeEnvelope(msg, 0, len, Decode, RentEnvelope());
                     Interlocked.Increment(ref Received);
+                    if (e.Payload == PayloadCase.Unknown) continue;   // counted in Decode.UnknownPayloads
+                    if (e.Payload == PayloadCase.Hello && e.Hello.RateHz > 0.1f)
+                        Interlocked.Exchange(ref _frameIntervalUs, (long)(1e6 / e.Hello.RateHz));
                     _queue.Add(new Received { Envelope = e, ClientRecvUs = now });
                 }
                 catch (WireFormatException ex)
@@ -199,13 +255,44 @@ namespace Courtside.Core
             }
         }
 
-        private async Task SendLoopAsync(ClientWebSocket ws, CancellationToken token)
+        /// <summary>How long (µs) the connection may stay quiet before it counts as stalled.</summary>
+        public long StallAfterUs
         {
+            get
+            {
+                long frames = Options.StallFrameIntervals * Interlocked.Read(ref _frameIntervalUs);
+                return ExpectFrames ? frames : Math.Max(frames, 3000L * Math.Max(Options.PingIntervalMs, 1000));
+            }
+        }
+
+        // the receive watchdog: Stalled after StallAfterUs of silence, reconnect after StallReconnectMs more
+        private bool Watchdog(long now, CancellationTokenSource conn)
+        {
+            long quiet = now - Interlocked.Read(ref _lastRecvUs);
+            long limit = StallAfterUs;
+            if (quiet <= limit) return true;
+            if (State == ConnectionState.Open)
+            {
+                State = ConnectionState.Stalled;
+                Interlocked.Increment(ref Stalls);
+                LastError = "stalled: no message for " + quiet / 1000 + " ms";
+            }
+            if (quiet <= limit + Options.StallReconnectMs * 1000L) return true;
+            LastError = "stalled: no message for " + quiet / 1000 + " ms; reconnecting";
+            Interlocked.Increment(ref StallReconnects);
+            conn.Cancel();
+            return false;
+        }
+
+        private async Task SendLoopAsync(ClientWebSocket ws, CancellationTokenSource conn)
+        {
+            CancellationToken token = conn.Token;
             long nextPing = _clockUs();
             ulong nonce = 0;
             while (ws.State == WebSocketState.Open && !token.IsCancellationRequested)
             {
                 long now = _clockUs();
+                if (!Watchdog(now, conn)) return;
                 if (Options.PingIntervalMs > 0 && now >= nextPing)
                 {
                     Send(Codec.EncodePing(now, ++nonce, NextSequence()));
@@ -218,7 +305,7 @@ namespace Courtside.Core
                     await ws.SendAsync(new ArraySegment<byte>(next), WebSocketMessageType.Binary, true, token).ConfigureAwait(false);
                     continue;
                 }
-                try { await Task.Delay(20, token).ConfigureAwait(false); } catch (OperationCanceledException) { return; }
+                try { await Task.Delay(Options.WatchdogTickMs, token).ConfigureAwait(false); } catch (OperationCanceledException) { return; }
             }
         }
     }

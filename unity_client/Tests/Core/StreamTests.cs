@@ -15,7 +15,8 @@ namespace Courtside.Core.Tests
         [Test]
         public static void QueueDropsOldestFrameOnly()
         {
-            var q = new MessageQueue(3);
+            long now = 0;
+            var q = new MessageQueue(3, () => now);   // a still clock: the consumer never goes stale
             Assert.True(q.Add(Msg(PayloadCase.Hello, 1)), "hello");
             Assert.True(q.Add(Msg(PayloadCase.Frame, 2)), "frame 2");
             Assert.True(q.Add(Msg(PayloadCase.Frame, 3)), "frame 3");
@@ -26,11 +27,64 @@ namespace Courtside.Core.Tests
             Assert.True(q.TryTake(out r) && r.Envelope.Sequence == 3, "frame 2 (the oldest frame) was dropped");
             Assert.True(q.TryTake(out r) && r.Envelope.Sequence == 4, "event kept");
             Assert.True(!q.TryTake(out r), "empty");
-            // only non-frames: nothing is dropped, the queue grows past capacity
-            var q2 = new MessageQueue(2);
+            // only stats: the older ones are coalesced, the newest kept; Hello and Errors are never dropped
+            var q2 = new MessageQueue(2, () => now);
             for (ulong i = 0; i < 5; i++) q2.Add(Msg(PayloadCase.Stats, i));
-            Assert.Equal(5, q2.Count, "stats never dropped");
+            Assert.Equal(2, q2.Count, "stats bounded");
+            Assert.Equal(3L, q2.Coalesced, "older stats coalesced");
+            for (ulong i = 0; i < 4; i++) q2.Add(Msg(PayloadCase.Error, 10 + i));
+            Assert.Equal(5, q2.Count, "errors kept past capacity (one stats left)");
+            Assert.True(q2.TryTake(out r) && r.Envelope.Sequence == 4, "the newest stats kept");
             Assert.Throws<ArgumentOutOfRangeException>(() => new MessageQueue(0), "capacity 0");
+        }
+
+        [Test]
+        public static void PausedQueueHoldsOneFrameAndCoalescesStats()
+        {
+            long now = 0;
+            var recycled = new System.Collections.Generic.List<Envelope>();
+            var q = new MessageQueue(64, () => now) { Recycle = recycled.Add };
+            q.Paused = true;
+            q.Add(Msg(PayloadCase.Hello, 1));
+            for (ulong i = 0; i < 300; i++)
+            {
+                q.Add(Msg(PayloadCase.Frame, 100 + i));
+                if (i % 10 == 0) q.Add(Msg(PayloadCase.Stats, 1000 + i));
+                if (i % 10 == 5) q.Add(Msg(PayloadCase.Pong, 2000 + i));
+            }
+            Assert.Equal(1, q.PendingFrames, "at most one pending frame while paused");
+            Assert.Equal(4, q.Count, "hello, one frame, one stats, one pong");
+            Assert.Equal(299L, q.Dropped, "superseded frames counted");
+            Assert.Equal(299, recycled.Count, "superseded frames handed back for reuse");
+            Received r;
+            Assert.True(q.TryTake(out r) && r.Envelope.Payload == PayloadCase.Hello, "hello kept");
+            ulong frame = 0, stats = 0;
+            while (q.TryTake(out r))
+            {
+                if (r.Envelope.Payload == PayloadCase.Frame) frame = r.Envelope.Sequence;
+                if (r.Envelope.Payload == PayloadCase.Stats) stats = r.Envelope.Sequence;
+            }
+            Assert.Equal(399UL, frame, "the newest frame is the one kept");
+            Assert.Equal(1290UL, stats, "the newest stats is the one kept");
+        }
+
+        [Test]
+        public static void AConsumerThatStopsTakingCountsAsPaused()
+        {
+            long now = 0;
+            var q = new MessageQueue(64, () => now);
+            q.Add(Msg(PayloadCase.Frame, 1));
+            q.Add(Msg(PayloadCase.Frame, 2));
+            Assert.Equal(2, q.PendingFrames, "running: frames queue up");
+            now += q.StaleAfterUs + 1;   // the app stopped calling Drain (backgrounded without a pause callback)
+            for (ulong i = 3; i < 50; i++) q.Add(Msg(PayloadCase.Frame, i));
+            Assert.Equal(1, q.PendingFrames, "stale consumer: one frame pending");
+            Received r;
+            q.TryTake(out r);
+            Assert.Equal(49UL, r.Envelope.Sequence, "the newest");
+            q.Add(Msg(PayloadCase.Frame, 50));
+            q.Add(Msg(PayloadCase.Frame, 51));
+            Assert.Equal(2, q.PendingFrames, "taking again: running");
         }
 
         [Test]

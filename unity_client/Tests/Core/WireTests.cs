@@ -122,7 +122,7 @@ namespace Courtside.Core.Tests
             Assert.True(uncovered.Count == 0, "golden files without a test: " + string.Join(", ", uncovered));
             // every Envelope payload case has a golden file
             foreach (PayloadCase c in Enum.GetValues(typeof(PayloadCase)))
-                if (c != PayloadCase.None)
+                if (c != PayloadCase.None && c != PayloadCase.Unknown)
                     Assert.True(names.Contains(c.ToString().ToLowerInvariant()), "no golden file for payload " + c);
         }
 
@@ -220,10 +220,16 @@ namespace Courtside.Core.Tests
             Assert.Throws<WireFormatException>(() => Codec.DecodeEnvelope(new byte[0]), "empty message");
             var e2 = Assert.Throws<WireFormatException>(() => Codec.DecodeEnvelope(new byte[] { 0x08, 0x01 }), "no payload");
             Assert.Equal("envelope.payload", e2.Field, "no payload field");
-            // a PlayerState with 2 position values: frame(12) { players(2) { position_mm(3) packed [1, 2] } }
+            // a PlayerState with 2 position values: frame(12) { players(2) { position_mm(3) packed [1, 2] } }: the
+            // player is dropped (and named), the frame stands
             byte[] bad = { 0x62, 0x06, 0x12, 0x04, 0x1a, 0x02, 0x02, 0x04 };
-            var e3 = Assert.Throws<WireFormatException>(() => Codec.DecodeEnvelope(bad), "short position");
-            Assert.Equal("envelope.frame.players[0].position_mm", e3.Field, "names the field");
+            var counters = new DecodeCounters();
+            Envelope e3 = Codec.DecodeEnvelope(bad, 0, bad.Length, counters);
+            Assert.Equal(PayloadCase.Frame, e3.Payload, "the frame stands");
+            Assert.Equal(0, e3.Frame.Players.Count, "the bad player is left out");
+            Assert.Equal(1L, counters.DroppedPlayers, "counted");
+            Assert.True(counters.LastDropped.StartsWith("envelope.frame.players[0].position_mm:", StringComparison.Ordinal),
+                        "names the field: " + counters.LastDropped);
         }
 
         [Test]

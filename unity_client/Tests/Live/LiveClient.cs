@@ -98,10 +98,10 @@ namespace Courtside.Core.Live
                                         if (m >= 0) { errExtrap.Add(m); meanExtrap.Add(MeanJointError(pred, f.Players)); }
                                     }
                                 }
-                                jb.Add(f, r.ClientRecvUs);
+                                jb.Add(f.Clone(), r.ClientRecvUs);   // the buffer reuses what it drops: keep our own
                                 if (jb.Clock.HasRoundTrip) arrival.Add((r.ClientRecvUs + jb.Clock.OffsetUs - f.CaptureUs) * 1e-3);
                                 if (!truth.ContainsKey(f.CaptureUs)) truth.Add(f.CaptureUs, f);
-                                if (f.FrameId % 2 == 0) loo.Add(f);   // odd frames are withheld from it
+                                if (f.FrameId % 2 == 0) loo.Add(f.Clone());   // odd frames are withheld from it
                                 break;
                             }
                     }

@@ -18,11 +18,22 @@ namespace Courtside.Core.Wire
         /// <exception cref="WireFormatException">malformed bytes or no payload</exception>
         public static Envelope DecodeEnvelope(byte[] data) { return DecodeEnvelope(data, 0, data == null ? 0 : data.Length); }
 
-        public static Envelope DecodeEnvelope(byte[] data, int offset, int count)
+        /// <summary>
+        /// Decode one Envelope. A payload of a type this reader does not know gives <see cref="PayloadCase.Unknown"/>
+        /// (counted in <paramref name="counters"/>, not an error); a player whose own fields are malformed is left
+        /// out of its Frame (counted) and the frame stands.
+        /// </summary>
+        /// <param name="counters">where unknown fields, unknown payloads and dropped players are counted (or null)</param>
+        /// <param name="reuse">an Envelope to decode into (its Frame and player objects are reused: nothing is
+        /// allocated for a Frame in steady state), or null for a new one</param>
+        public static Envelope DecodeEnvelope(byte[] data, int offset, int count, DecodeCounters counters = null, Envelope reuse = null)
         {
             if (data == null) throw new WireFormatException("envelope", "no data");
-            var r = new WireReader(data, offset, count, "envelope");
-            var e = new Envelope();
+            var r = new WireReader(data, offset, count, "envelope", counters);
+            Envelope e = reuse ?? new Envelope();
+            e.SchemaVersion = 0; e.Sequence = 0; e.CaptureTimeUs = 0; e.SendTimeUs = 0;
+            SetPayload(e, PayloadCase.None);
+            bool unknown = false;
             while (r.Next())
             {
                 switch (r.FieldNumber)
@@ -33,7 +44,16 @@ namespace Courtside.Core.Wire
                     case 4: e.SendTimeUs = r.ReadInt64(); break;
                     case 10: SetPayload(e, PayloadCase.Hello); e.Hello = ReadHello(r.ReadMessage("envelope.hello")); break;
                     case 11: SetPayload(e, PayloadCase.Snapshot); e.Snapshot = ReadSnapshot(r.ReadMessage("envelope.snapshot")); break;
-                    case 12: SetPayload(e, PayloadCase.Frame); e.Frame = ReadFrame(r.ReadMessage("envelope.frame")); break;
+                    case 12:
+                        {
+                            SetPayload(e, PayloadCase.Frame);
+                            Frame f = e.SpareFrame ?? new Frame();
+                            e.SpareFrame = f;
+                            f.Recycle();
+                            ReadFrameInto(r.ReadMessage("envelope.frame"), f);
+                            e.Frame = f;
+                            break;
+                        }
                     case 13: SetPayload(e, PayloadCase.Stats); e.Stats = ReadStats(r.ReadMessage("envelope.stats")); break;
                     case 14: SetPayload(e, PayloadCase.Event); e.Event = ReadEvent(r.ReadMessage("envelope.event")); break;
                     case 15: SetPayload(e, PayloadCase.Error); e.Error = ReadError(r.ReadMessage("envelope.error")); break;
@@ -42,10 +62,15 @@ namespace Courtside.Core.Wire
                     case 20: SetPayload(e, PayloadCase.Subscribe); e.Subscribe = ReadSubscribe(r.ReadMessage("envelope.subscribe")); break;
                     case 21: SetPayload(e, PayloadCase.Ping); e.Ping = ReadPing(r.ReadMessage("envelope.ping")); break;
                     case 22: SetPayload(e, PayloadCase.Seek); e.Seek = ReadSeek(r.ReadMessage("envelope.seek")); break;
-                    default: r.Skip(); break;
+                    default: unknown = true; r.SkipUnknown(); break;
                 }
             }
-            if (e.Payload == PayloadCase.None) throw new WireFormatException("envelope.payload", "no payload set (or only unknown fields)");
+            if (e.Payload == PayloadCase.None)
+            {
+                if (!unknown) throw new WireFormatException("envelope.payload", "no payload set");
+                e.Payload = PayloadCase.Unknown;
+                if (counters != null) counters.UnknownPayloads++;
+            }
             return e;
         }
 
@@ -77,7 +102,7 @@ namespace Courtside.Core.Wire
                     case 11: m.EndTimeUs = r.ReadInt64(); break;
                     case 12: m.PositionUnitUm = r.ReadUInt32(); break;
                     case 13: r.ReadInt32s(m.Channels); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -97,12 +122,12 @@ namespace Courtside.Core.Wire
                         {
                             var pr = r.ReadMessage(r.Path + ".lines[" + m.Lines.Count + "]");
                             var p = new Polyline();
-                            while (pr.Next()) { if (pr.FieldNumber == 1) pr.ReadSInt32s(p.XyMm); else pr.Skip(); }
+                            while (pr.Next()) { if (pr.FieldNumber == 1) pr.ReadSInt32s(p.XyMm); else pr.SkipUnknown(); }
                             m.Lines.Add(p);
                             break;
                         }
                     case 5: r.ReadSInt32s(m.HoopsMm); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -118,7 +143,7 @@ namespace Courtside.Core.Wire
                     case 1: m.Name = r.ReadString(); break;
                     case 2: m.Lidars.Add(ReadSensor(r.ReadMessage(r.Path + ".lidars[" + m.Lidars.Count + "]"))); break;
                     case 3: m.Cameras.Add(ReadSensor(r.ReadMessage(r.Path + ".cameras[" + m.Cameras.Count + "]"))); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -137,7 +162,7 @@ namespace Courtside.Core.Wire
                     case 4: m.ImageWidth = r.ReadUInt32(); break;
                     case 5: m.ImageHeight = r.ReadUInt32(); break;
                     case 6: r.ReadFloats(m.Rotation); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -153,7 +178,7 @@ namespace Courtside.Core.Wire
                     case 1: m.JointNames.Add(r.ReadString()); break;
                     case 2: r.ReadUInt32s(m.Bones); break;
                     case 3: m.Name = r.ReadString(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -180,7 +205,7 @@ namespace Courtside.Core.Wire
                     case 12: r.ReadFloats(m.BoneLengthM); break;
                     case 13: m.ProfileConfidence = r.ReadFloat(); break;
                     case 14: m.ProfileFrames = r.ReadUInt32(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -194,7 +219,7 @@ namespace Courtside.Core.Wire
                 switch (r.FieldNumber)
                 {
                     case 1: m.Players.Add(ReadProfile(r.ReadMessage(r.Path + ".players[" + m.Players.Count + "]"))); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -211,7 +236,7 @@ namespace Courtside.Core.Wire
                     case 2: m.Stats = ReadStats(r.ReadMessage(r.Path + ".stats")); break;
                     case 3: m.RecentEvents.Add(ReadEvent(r.ReadMessage(r.Path + ".recent_events[" + m.RecentEvents.Count + "]"))); break;
                     case 4: m.Roster.Add(ReadProfile(r.ReadMessage(r.Path + ".roster[" + m.Roster.Count + "]"))); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -220,21 +245,52 @@ namespace Courtside.Core.Wire
         public static Frame ReadFrame(WireReader r)
         {
             var m = new Frame();
+            ReadFrameInto(r, m);
+            return m;
+        }
+
+        /// <summary>Read a Frame into an emptied <paramref name="m"/> (see <see cref="Frame.Recycle"/>). A player whose
+        /// own fields are malformed is dropped and counted; a length that runs past the frame still fails it.</summary>
+        public static void ReadFrameInto(WireReader r, Frame m)
+        {
+            int seen = 0;
             while (r.Next())
             {
                 switch (r.FieldNumber)
                 {
                     case 1: m.FrameId = r.ReadUInt64(); break;
-                    case 2: m.Players.Add(ReadPlayer(r.ReadMessage(r.Path + ".players[" + m.Players.Count + "]"))); break;
-                    default: r.Skip(); break;
+                    case 2:
+                        {
+                            WireReader pr = r.ReadMessage("players", seen++);
+                            WirePlayer p = m.TakePlayer();
+                            try
+                            {
+                                ReadPlayerInto(pr, p);
+                                m.Players.Add(p);
+                            }
+                            catch (WireFormatException ex)
+                            {
+                                m.GiveBack(p);
+                                m.DroppedPlayers++;
+                                if (r.Counters != null) { r.Counters.DroppedPlayers++; r.Counters.LastDropped = ex.Message; }
+                            }
+                            break;
+                        }
+                    default: r.SkipUnknown(); break;
                 }
             }
-            return m;
         }
 
         public static WirePlayer ReadPlayer(WireReader r)
         {
             var m = new WirePlayer();
+            ReadPlayerInto(r, m);
+            return m;
+        }
+
+        /// <summary>Read a PlayerState into a cleared <paramref name="m"/> (see <see cref="WirePlayer.Reset"/>).</summary>
+        public static void ReadPlayerInto(WireReader r, WirePlayer m)
+        {
             while (r.Next())
             {
                 switch (r.FieldNumber)
@@ -246,20 +302,19 @@ namespace Courtside.Core.Wire
                     case 5: m.YawMrad = r.ReadSInt32(); break;
                     case 6: r.ReadSInt32s(m.SizeMm); break;
                     case 7: r.ReadSInt32s(m.JointsMm); break;
-                    case 8: m.JointConfidence = r.ReadBytes(); break;
+                    case 8: m.ReadConfidence(ref r); break;
                     case 9: m.Score = r.ReadFloat(); break;
                     case 10: m.PoseState = (PoseState)r.ReadEnum(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
-            string p = r.Path;
-            if (m.PositionMm.Count != 3) throw new WireFormatException(p + ".position_mm", "expected 3 values, got " + m.PositionMm.Count);
-            if (m.VelocityMmS.Count != 0 && m.VelocityMmS.Count != 3) throw new WireFormatException(p + ".velocity_mm_s", "expected 3 values, got " + m.VelocityMmS.Count);
-            if (m.SizeMm.Count != 0 && m.SizeMm.Count != 3) throw new WireFormatException(p + ".size_mm", "expected 3 values, got " + m.SizeMm.Count);
-            if (m.JointsMm.Count != 0 && m.JointsMm.Count != 45) throw new WireFormatException(p + ".joints_mm", "expected 45 values, got " + m.JointsMm.Count);
+            // (the path string is only put together for an error)
+            if (m.PositionMm.Count != 3) throw new WireFormatException(r.Path + ".position_mm", "expected 3 values, got " + m.PositionMm.Count);
+            if (m.VelocityMmS.Count != 0 && m.VelocityMmS.Count != 3) throw new WireFormatException(r.Path + ".velocity_mm_s", "expected 3 values, got " + m.VelocityMmS.Count);
+            if (m.SizeMm.Count != 0 && m.SizeMm.Count != 3) throw new WireFormatException(r.Path + ".size_mm", "expected 3 values, got " + m.SizeMm.Count);
+            if (m.JointsMm.Count != 0 && m.JointsMm.Count != 45) throw new WireFormatException(r.Path + ".joints_mm", "expected 45 values, got " + m.JointsMm.Count);
             if (m.JointConfidence != null && m.JointConfidence.Length != 0 && m.JointConfidence.Length != 15)
-                throw new WireFormatException(p + ".joint_confidence", "expected 15 bytes, got " + m.JointConfidence.Length);
-            return m;
+                throw new WireFormatException(r.Path + ".joint_confidence", "expected 15 bytes, got " + m.JointConfidence.Length);
         }
 
         public static Stats ReadStats(WireReader r)
@@ -271,7 +326,7 @@ namespace Courtside.Core.Wire
                 {
                     case 1: m.FrameId = r.ReadUInt64(); break;
                     case 2: m.Players.Add(ReadPlayerStats(r.ReadMessage(r.Path + ".players[" + m.Players.Count + "]"))); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -303,7 +358,7 @@ namespace Courtside.Core.Wire
                     case 17: m.HeatmapNx = r.ReadUInt32(); break;
                     case 18: m.HeatmapNy = r.ReadUInt32(); break;
                     case 19: r.ReadFloats(m.Heatmap); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             if (m.Heatmap.Count != (long)m.HeatmapNx * m.HeatmapNy)
@@ -320,7 +375,7 @@ namespace Courtside.Core.Wire
             {
                 if (r.FieldNumber == 1) k = r.ReadString();
                 else if (r.FieldNumber == 2) v = r.ReadFloat();
-                else r.Skip();
+                else r.SkipUnknown();
             }
             into[k] = v;
         }
@@ -338,7 +393,7 @@ namespace Courtside.Core.Wire
                     case 4: m.TimeUs = r.ReadInt64(); break;
                     case 5: r.ReadSInt32s(m.PositionMm); break;
                     case 6: m.Detail = r.ReadString(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -355,7 +410,7 @@ namespace Courtside.Core.Wire
                     case 2: m.Message = r.ReadString(); break;
                     case 3: m.Field = r.ReadString(); break;
                     case 4: m.Fatal = r.ReadBool(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -371,7 +426,7 @@ namespace Courtside.Core.Wire
                     case 1: m.ClientTimeUs = r.ReadInt64(); break;
                     case 2: m.ServerReceiveTimeUs = r.ReadInt64(); break;
                     case 3: m.Nonce = r.ReadUInt64(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -389,7 +444,7 @@ namespace Courtside.Core.Wire
                     case 3: m.MaxRateHz = r.ReadFloat(); break;
                     case 4: m.Token = r.ReadString(); break;
                     case 5: m.JointsOff = r.ReadBool(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -404,7 +459,7 @@ namespace Courtside.Core.Wire
                 {
                     case 1: m.ClientTimeUs = r.ReadInt64(); break;
                     case 2: m.Nonce = r.ReadUInt64(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;
@@ -423,7 +478,7 @@ namespace Courtside.Core.Wire
                     case 4: m.Pause = r.ReadBool(); break;
                     case 5: m.Resume = r.ReadBool(); break;
                     case 6: m.Token = r.ReadString(); break;
-                    default: r.Skip(); break;
+                    default: r.SkipUnknown(); break;
                 }
             }
             return m;

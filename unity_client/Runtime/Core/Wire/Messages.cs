@@ -8,6 +8,8 @@ namespace Courtside.Core.Wire
     /// <summary>Which payload an Envelope carries (the .proto's oneof field numbers).</summary>
     public enum PayloadCase
     {
+        /// <summary>A payload field this reader does not know (a newer server): skipped, counted, not malformed.</summary>
+        Unknown = -1,
         None = 0, Hello = 10, Snapshot = 11, Frame = 12, Stats = 13, Event = 14, Error = 15, Pong = 16, Roster = 17,
         Subscribe = 20, Ping = 21, Seek = 22,
     }
@@ -37,6 +39,8 @@ namespace Courtside.Core.Wire
         public Subscribe Subscribe;
         public Ping Ping;
         public Seek Seek;
+        // the Frame kept for reuse when this Envelope is decoded into again (Codec.DecodeEnvelope's reuse)
+        internal Frame SpareFrame;
     }
 
     public sealed class Hello
@@ -131,6 +135,31 @@ namespace Courtside.Core.Wire
     {
         public ulong FrameId;
         public readonly List<WirePlayer> Players = new List<WirePlayer>();
+        /// <summary>Players left out because their own fields were malformed (the rest of the frame stands).</summary>
+        public int DroppedPlayers;
+        private readonly List<WirePlayer> _spare = new List<WirePlayer>();
+
+        /// <summary>Empty the frame for reuse, keeping its player objects for <see cref="TakePlayer"/>.</summary>
+        public void Recycle()
+        {
+            for (int i = 0; i < Players.Count; i++) _spare.Add(Players[i]);
+            Players.Clear();
+            FrameId = 0;
+            DroppedPlayers = 0;
+        }
+
+        /// <summary>A cleared player object (reused when one is spare).</summary>
+        public WirePlayer TakePlayer()
+        {
+            if (_spare.Count == 0) return new WirePlayer();
+            WirePlayer p = _spare[_spare.Count - 1];
+            _spare.RemoveAt(_spare.Count - 1);
+            p.Reset();
+            return p;
+        }
+
+        /// <summary>Give back a player object taken with <see cref="TakePlayer"/> and not added.</summary>
+        public void GiveBack(WirePlayer p) { _spare.Add(p); }
     }
 
     /// <summary>The .proto's PlayerState (renamed: Core's own PlayerState holds Unity-frame metres).</summary>
@@ -148,6 +177,21 @@ namespace Courtside.Core.Wire
         public byte[] JointConfidence;
         public float Score;
         public PoseState PoseState;
+        private byte[] _confidenceStore;
+
+        /// <summary>Every field back to its default (the lists and the confidence buffer are kept for reuse).</summary>
+        public void Reset()
+        {
+            PlayerId = 0; Status = TrackStatus.Tentative; YawMrad = 0; Score = 0f; PoseState = PoseState.Unspecified;
+            PositionMm.Clear(); VelocityMmS.Clear(); SizeMm.Clear(); JointsMm.Clear();
+            JointConfidence = null;
+        }
+
+        internal void ReadConfidence(ref WireReader r)
+        {
+            r.ReadBytesInto(ref _confidenceStore);
+            JointConfidence = _confidenceStore;
+        }
     }
 
     public sealed class Stats

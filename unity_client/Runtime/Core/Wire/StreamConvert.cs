@@ -12,20 +12,25 @@ namespace Courtside.Core.Wire
         /// <param name="captureUs">Envelope.capture_time_us</param>
         /// <param name="sendUs">Envelope.send_time_us</param>
         /// <param name="unitUm">Hello.position_unit_um (0 = 1000, millimetres)</param>
-        public static PlayerFrame ToPlayerFrame(Frame frame, long captureUs, long sendUs, uint unitUm = 1000)
+        /// <param name="into">a frame to fill (recycled first; its states are reused), or null for a new one</param>
+        public static PlayerFrame ToPlayerFrame(Frame frame, long captureUs, long sendUs, uint unitUm = 1000, PlayerFrame into = null)
         {
             float unit = (unitUm == 0 ? 1000u : unitUm) * 1e-6f;
-            var f = new PlayerFrame { FrameId = (long)frame.FrameId, CaptureUs = captureUs, SendUs = sendUs };
-            foreach (WirePlayer p in frame.Players)
+            PlayerFrame f = into ?? new PlayerFrame();
+            f.Recycle();
+            f.FrameId = (long)frame.FrameId;
+            f.CaptureUs = captureUs;
+            f.SendUs = sendUs;
+            for (int i = 0; i < frame.Players.Count; i++)
             {
+                WirePlayer p = frame.Players[i];
                 if (p.Status == TrackStatus.Left) continue;
                 int px = p.PositionMm[0], py = p.PositionMm[1], pz = p.PositionMm[2];
-                var s = new PlayerState
-                {
-                    Id = (int)p.PlayerId,
-                    Position = CourtFrame.ToUnity(px * unit, py * unit, pz * unit),
-                    HeadingRad = p.YawMrad * 0.001f,
-                };
+                PlayerState s = f.RentState();
+                s.Id = (int)p.PlayerId;
+                s.Position = CourtFrame.ToUnity(px * unit, py * unit, pz * unit);
+                s.HeadingRad = p.YawMrad * 0.001f;
+                s.PoseState = p.PoseState;
                 if (p.VelocityMmS.Count == 3)
                 {
                     s.Velocity = CourtFrame.ToUnity(p.VelocityMmS[0] * unit, p.VelocityMmS[1] * unit, p.VelocityMmS[2] * unit);
@@ -33,13 +38,13 @@ namespace Courtside.Core.Wire
                 }
                 if (p.JointsMm.Count == 45)
                 {
-                    s.Joints = new Vec3[15];
+                    Vec3[] joints = s.PoseBuffer(15);
                     for (int j = 0; j < 15; j++)
-                        s.Joints[j] = CourtFrame.ToUnity((px + p.JointsMm[3 * j]) * unit, (py + p.JointsMm[3 * j + 1]) * unit,
+                        joints[j] = CourtFrame.ToUnity((px + p.JointsMm[3 * j]) * unit, (py + p.JointsMm[3 * j + 1]) * unit,
                                                          (pz + p.JointsMm[3 * j + 2]) * unit);
-                    s.Confidence = new float[15];
+                    float[] conf = s.ConfidenceBuffer(15);
                     bool has = p.JointConfidence != null && p.JointConfidence.Length == 15;
-                    for (int j = 0; j < 15; j++) s.Confidence[j] = has ? p.JointConfidence[j] / 255f : 1f;
+                    for (int j = 0; j < 15; j++) conf[j] = has ? p.JointConfidence[j] / 255f : 1f;
                 }
                 f.Players[s.Id] = s;
             }

@@ -1,6 +1,7 @@
 // Courtside.Core: pure C# (7.x), no UnityEngine reference.
 using System;
 using System.Collections.Generic;
+using System.Runtime.InteropServices;
 using System.Text;
 
 namespace Courtside.Core.Wire
@@ -19,6 +20,25 @@ namespace Courtside.Core.Wire
         }
     }
 
+    /// <summary>
+    /// What a decode skipped or repaired instead of failing (shared by every reader of one decode, and across decodes
+    /// when the caller keeps it): unknown fields and unknown payload types (a newer server), players dropped from a
+    /// frame because their own fields were malformed. Counted apart from malformed messages.
+    /// </summary>
+    public sealed class DecodeCounters
+    {
+        /// <summary>Fields with a number this reader does not know (skipped).</summary>
+        public long UnknownFields;
+        /// <summary>Envelopes whose payload is of a type this reader does not know (skipped, not malformed).</summary>
+        public long UnknownPayloads;
+        /// <summary>Players left out of a Frame because their own fields were malformed (the rest of the frame stays).</summary>
+        public long DroppedPlayers;
+        /// <summary>Why the last player was dropped (field path and reason), or null.</summary>
+        public string LastDropped;
+
+        public void Reset() { UnknownFields = 0; UnknownPayloads = 0; DroppedPlayers = 0; LastDropped = null; }
+    }
+
     /// <summary>Protocol-buffer wire types.</summary>
     public enum WireType { Varint = 0, Fixed64 = 1, LengthDelimited = 2, StartGroup = 3, EndGroup = 4, Fixed32 = 5 }
 
@@ -32,25 +52,45 @@ namespace Courtside.Core.Wire
         private readonly byte[] _buf;
         private int _pos;
         private readonly int _end;
-        /// <summary>Field path of this message, for error messages.</summary>
-        public readonly string Path;
+        // the path is built only when asked for (an error): parent path, child name, index (-1 = none)
+        private readonly string _parent;
+        private readonly string _child;
+        private readonly int _index;
+        /// <summary>Where unknown fields are counted (null = not counted); passed on to nested readers.</summary>
+        public readonly DecodeCounters Counters;
         /// <summary>Field number and wire type of the current field (after <see cref="Next"/>).</summary>
         public int FieldNumber;
         public WireType Type;
 
-        public WireReader(byte[] buffer, int offset, int count, string path)
+        public WireReader(byte[] buffer, int offset, int count, string path, DecodeCounters counters = null)
+            : this(buffer, offset, count, path, null, -1, counters) { }
+
+        private WireReader(byte[] buffer, int offset, int count, string parent, string child, int index, DecodeCounters counters)
         {
             if (buffer == null) throw new ArgumentNullException("buffer");
             if (offset < 0 || count < 0 || offset + count > buffer.Length) throw new ArgumentOutOfRangeException("count");
             _buf = buffer;
             _pos = offset;
             _end = offset + count;
-            Path = path;
+            _parent = parent;
+            _child = child;
+            _index = index;
+            Counters = counters;
             FieldNumber = 0;
             Type = WireType.Varint;
         }
 
         public WireReader(byte[] buffer, string path) : this(buffer, 0, buffer == null ? 0 : buffer.Length, path) { }
+
+        /// <summary>Dotted field path of this message, for error messages (built on each call: not for hot paths).</summary>
+        public string Path
+        {
+            get
+            {
+                string p = _child == null ? _parent : _parent + "." + _child;
+                return _index < 0 ? p : p + "[" + _index + "]";
+            }
+        }
 
         private WireFormatException Fail(string reason)
         {
@@ -117,10 +157,17 @@ namespace Courtside.Core.Wire
             return lo | ((ulong)hi << 32);
         }
 
+        [StructLayout(LayoutKind.Explicit)]
+        private struct Bits32
+        {
+            [FieldOffset(0)] public uint U;
+            [FieldOffset(0)] public float F;
+        }
+
         public float ReadFloat()
         {
             Expect(WireType.Fixed32);
-            return BitConverter.ToSingle(BitConverter.GetBytes(RawFixed32()), 0);
+            return new Bits32 { U = RawFixed32() }.F;
         }
 
         public double ReadDouble() { Expect(WireType.Fixed64); return BitConverter.Int64BitsToDouble((long)RawFixed64()); }
@@ -137,7 +184,17 @@ namespace Courtside.Core.Wire
         public WireReader ReadMessage(string path)
         {
             int n = ReadLength();
-            var r = new WireReader(_buf, _pos, n, path);
+            var r = new WireReader(_buf, _pos, n, path, null, -1, Counters);
+            _pos += n;
+            return r;
+        }
+
+        /// <summary>A reader over the current nested message, named <c>Path.child[index]</c> (index -1: no index);
+        /// the name is only put together when an error needs it.</summary>
+        public WireReader ReadMessage(string child, int index)
+        {
+            int n = ReadLength();
+            var r = new WireReader(_buf, _pos, n, Path, child, index, Counters);
             _pos += n;
             return r;
         }
@@ -150,6 +207,15 @@ namespace Courtside.Core.Wire
             catch (ArgumentException) { throw Fail("string is not valid UTF-8"); }
             _pos += n;
             return s;
+        }
+
+        /// <summary>Read a bytes field into <paramref name="into"/>, reusing it when it has the field's length.</summary>
+        public void ReadBytesInto(ref byte[] into)
+        {
+            int n = ReadLength();
+            if (into == null || into.Length != n) into = new byte[n];
+            Buffer.BlockCopy(_buf, _pos, into, 0, n);
+            _pos += n;
         }
 
         public byte[] ReadBytes()
@@ -194,8 +260,8 @@ namespace Courtside.Core.Wire
             if (Type == WireType.Fixed32) { into.Add(ReadFloat()); return; }
             int n = ReadLength();
             if (n % 4 != 0) throw Fail("packed floats of " + n + " bytes (not a multiple of 4)");
-            for (int i = 0; i < n; i += 4) into.Add(BitConverter.ToSingle(_buf, _pos + i));
             if (!BitConverter.IsLittleEndian) throw Fail("big-endian hosts are not supported");
+            for (int i = 0; i < n; i += 4) into.Add(BitConverter.ToSingle(_buf, _pos + i));
             _pos += n;
         }
 
@@ -207,7 +273,14 @@ namespace Courtside.Core.Wire
             return v;
         }
 
-        /// <summary>Skip the current field (unknown fields are ignored: forward compatibility).</summary>
+        /// <summary>Skip a field this reader does not know (forward compatibility), counting it.</summary>
+        public void SkipUnknown()
+        {
+            if (Counters != null) Counters.UnknownFields++;
+            Skip();
+        }
+
+        /// <summary>Skip the current field.</summary>
         public void Skip()
         {
             switch (Type)

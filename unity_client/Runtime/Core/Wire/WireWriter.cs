@@ -73,5 +73,24 @@ namespace Courtside.Core.Wire
             Raw((ulong)tmp._b.Count);
             _b.AddRange(tmp._b);
         }
+    
+        /// <summary>Repeated sint32 (zig-zag), packed.</summary>
+        public void PackedSInt32(int field, IList<int> values)
+        {
+            if (values == null || values.Count == 0) return;
+            var tmp = new WireWriter();
+            foreach (int v in values) tmp.Raw((uint)((v << 1) ^ (v >> 31)));
+            Tag(field, WireType.LengthDelimited);
+            Raw((ulong)tmp._b.Count);
+            _b.AddRange(tmp._b);
+        }
+
+        public void Bytes(int field, byte[] b)
+        {
+            if (b == null || b.Length == 0) return;
+            Tag(field, WireType.LengthDelimited);
+            Raw((ulong)b.Length);
+            _b.AddRange(b);
+        }
     }
 }
