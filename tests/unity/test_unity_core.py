@@ -36,13 +36,22 @@ def test_core_tests_pass_under_mono(tmp_path, monkeypatch):
     passed, failed = int(m.group(1)), int(m.group(2))
     assert failed == 0 and proc.returncode == 0, f"{failed} C# tests failed:\n" + "\n".join(
         line for line in out.splitlines() if line.startswith("FAIL") or "error" in line)
-    assert passed >= 30
+    assert passed >= 55
     # every area the issue asks for has tests
     for name in ("WireTests.Frame", "WireTests.Hello", "JitterBufferTests.InterpolatesBetweenTwoFrames",
                  "JitterBufferTests.ExtrapolatesOverOneMissingFrame", "MathTests.CourtToUnityHandCheckedPoint",
                  "RetargetTests.KnownPoseBonesWithinTwoDegrees", "CameraTests.OrbitLooksAtTheTarget",
                  "CameraTests.FreeMovesInItsOwnAxes", "CameraTests.FollowSitsBehindAndLooksAhead",
-                 "CameraTests.FirstPersonFromTheHead"):
+                 "CameraTests.FirstPersonFromTheHead",
+                 # issue 22: garbage, watchdog, paused queue, forward compatibility, the proto walk
+                 "AllocationTests.SteadyStateRenderFrameAllocatesAtMost256Bytes", "AllocationTests.TheMeterSeesAllocations",
+                 "WatchdogTests.HungServerIsDetectedWithinOneSecondAndReconnected",
+                 "StreamTests.PausedQueueHoldsOneFrameAndCoalescesStats", "StreamTests.AConsumerThatStopsTakingCountsAsPaused",
+                 "ForwardCompatTests.UnknownPayloadTypeIsSkippedAndCountedNotMalformed",
+                 "ForwardCompatTests.UnknownFieldsInsideMessagesAreCounted", "ForwardCompatTests.OneBadPlayerIsDroppedNotTheFrame",
+                 "ForwardCompatTests.PoseHoldKeepsTheLastGoodPoseFaded",
+                 "ProtoWalkTests.EveryProtoFieldHasACSharpField",
+                 "ProtoWalkTests.GoldenFilesFillAndTheReaderDecodesEveryField"):
         assert f"PASS {name}" in proc.stdout, name
     assert (tmp_path / "Courtside.Core.dll").exists()
 

@@ -39,3 +39,42 @@ def test_description_lists_set_fields():
     assert lines == ["ClientTimeUs=5"]
     lines = mod.describe(pb.Court(length_m=28.0, hoops_mm=[1, -2]))
     assert lines == ["HoopsMm=1,-2", "LengthM=41e00000"]
+
+
+def _fields(descriptor, seen=None) -> set[tuple[str, str]]:
+    """(message, field) of every field reachable from ``descriptor`` (map entries count as their field)."""
+    seen = set() if seen is None else seen
+    out: set[tuple[str, str]] = set()
+    if descriptor.full_name in seen or descriptor.GetOptions().map_entry:
+        return out
+    seen.add(descriptor.full_name)
+    for f in descriptor.fields:
+        out.add((descriptor.name, f.name))
+        if f.message_type is not None:
+            out |= _fields(f.message_type, seen)
+    return out
+
+
+def _set_fields(msg, into: set[tuple[str, str]]) -> None:
+    for f, value in msg.ListFields():
+        into.add((msg.DESCRIPTOR.name, f.name))
+        if f.message_type is None or f.message_type.GetOptions().map_entry:
+            continue
+        for m in (value if f.is_repeated else [value]):
+            _set_fields(m, into)
+
+
+def test_goldens_fill_every_field_of_the_proto():
+    """Together the golden files set every field of every message (Rig, Error.fatal, Seek.resume, pose_state ...),
+    so the C# proto walk (ProtoWalkTests) sees each one decoded."""
+    from proto import courtside_pb2 as pb
+
+    mod = _load()
+    seen: set[tuple[str, str]] = set()
+    for name, data in mod.build().items():
+        if name.endswith(".bin"):
+            env = pb.Envelope()
+            env.ParseFromString(data)
+            _set_fields(env, seen)
+    missing = sorted(_fields(pb.Envelope.DESCRIPTOR) - seen)
+    assert not missing, f"fields no golden file sets (fill them in make_golden.py): {missing}"

@@ -25,7 +25,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from perception.geometry.courts import basketball_court  # noqa: E402
-from perception.types import PlayerStats, Pose, Poses, Track, Tracks, TrackStatus  # noqa: E402
+from perception.types import PlayerStats, Pose, Poses, PoseState, Track, Tracks, TrackStatus  # noqa: E402
 from proto import courtside_pb2 as pb  # noqa: E402
 from server import codec  # noqa: E402
 
@@ -91,6 +91,25 @@ class _Profile:
         self.shoe_bgr, self.shorts_bgr = (240, 240, 240), kit
 
 
+class _Node:  # a perception.types.LidarNode-like LiDAR node
+    def __init__(self, node_id, model, translation, yaw):
+        c, s = np.cos(yaw), np.sin(yaw)
+        self.node_id, self.model, self.translation = node_id, model, np.asarray(translation, dtype=float)
+        self.rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class _Camera:  # a perception.types.Camera-like camera
+    def __init__(self, camera_id, center, width, height):
+        self.camera_id, self.center, self.width, self.height = camera_id, np.asarray(center, dtype=float), width, height
+        self.R = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+
+
+class _Rig:  # a perception.types.Rig-like rig, fixed here so the golden files do not follow the simulator
+    name = "golden-rig"
+    nodes = (_Node("lidar-a", "mid100", [-15.0, -8.5, 4.0], 0.5), _Node("lidar-b", "mid100", [15.0, 8.5, 4.0], -2.6))
+    cameras = (_Camera("cam-a", [0.0, -10.0, 6.0], 1920, 1080),)
+
+
 class _Measured:  # a perception.pose.profile.BodyProfileEstimate-like measured profile
     def __init__(self, track_id, height, bones, confidence, frames):
         self.track_id, self.height_m, self.bone_lengths_m = track_id, height, bones
@@ -114,12 +133,14 @@ def _poses_and_tracks():
         box = np.array([xy[0], xy[1], 0.9, 0.6, 0.5, 1.8, yaw])
         vel = np.array([rng.normal(0, 3), rng.normal(0, 3), 0.0])
         tracks.append(Track(tid, box, vel, status, score=float(0.5 + 0.1 * k)))
-        if k < 2:  # the tentative and the left track travel without a pose
+        if k == 2:  # the tentative track: no pose evidence this frame (schema v3: sent as pose_state only)
+            poses[tid] = Pose(tid, np.full((15, 3), np.nan), np.zeros(15), PoseState.NOT_ESTIMATED)
+        if k < 2:  # the left track travels without a pose
             c, s = np.cos(yaw), np.sin(yaw)
             rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
             joints = base @ rot.T + np.array([xy[0], xy[1], 0.0]) + rng.normal(0, 0.004, base.shape)
             conf = np.ones(15) if k == 0 else rng.uniform(0.3, 1.0, 15)
-            poses[tid] = Pose(tid, joints, conf)
+            poses[tid] = Pose(tid, joints, conf, PoseState.ESTIMATED if k == 0 else PoseState.POINTS_ONLY)
     return Tracks(120, T0, tracks), Poses(120, T0, poses)
 
 
@@ -136,7 +157,7 @@ def messages() -> dict[str, tuple[object, int]]:
         PlayerStats(player_id=7, distance_m=5.0)], frame_id=120)
     profiles = [_Profile(3, 0, 23, 1.98, 1.05, (40, 40, 200)), _Profile(7, 1, 6, 2.06, 0.95, (200, 120, 20)),
                 _Profile(99, 2, 0, 1.80, 1.0, (10, 10, 10))]
-    hello = codec.make_hello(game_id="golden-game", court=basketball_court(), profiles=profiles, rate_hz=10.0,
+    hello = codec.make_hello(game_id="golden-game", court=basketball_court(), rig=_Rig(), profiles=profiles, rate_hz=10.0,
                              is_replay=True, start_time_us=T0 - 5_000_000, end_time_us=T0 + 60_000_000)
     event = codec.make_event(pb.EVENT_TYPE_REGAINED, 7, 120, T0, position_m=[1.25, -3.5, 0.0], detail="after 4 frames")
     snapshot = pb.Snapshot(frame=frame, stats=stats, recent_events=[event], roster=codec.encode_profiles(profiles[:1]))
@@ -147,14 +168,16 @@ def messages() -> dict[str, tuple[object, int]]:
         "frame_empty": (pb.Frame(frame_id=121), T0 + 100_000),
         "stats": (stats, T0),
         "event": (event, T0),
-        "error": (codec.make_error(pb.ERROR_CODE_NOT_REPLAY, "seek on a live stream", field="seek", fatal=False), 0),
+        "error": (codec.make_error(pb.ERROR_CODE_NOT_REPLAY, "seek on a live stream", field="seek", fatal=True), 0),
         "pong": (pb.Pong(client_time_us=987_654_321, server_receive_time_us=SEND - 1000, nonce=17), 0),
         "roster": (pb.Roster(players=codec.encode_measured_profiles([_Measured(
             12, 1.915, [0.52, 0.21, 0.19, 0.18, 0.3, 0.27, 0.3, 0.27, 0.45, 0.43, 0.45, 0.43, 0.1, 0.1], 0.85, 57)])), T0),
         "subscribe": (pb.Subscribe(channels=[pb.CHANNEL_FRAMES, pb.CHANNEL_EVENTS], player_ids=[3, 7], max_rate_hz=5.0,
                                    token="secret", joints_off=True), 0),
         "ping": (pb.Ping(client_time_us=987_654_321, nonce=17), 0),
-        "seek": (pb.Seek(time_us=T0 + 2_000_000, relative_us=-500_000, speed=1.5, pause=True, token="secret"), 0),
+        # every field set (pause and resume together only so that the golden file fills both)
+        "seek": (pb.Seek(time_us=T0 + 2_000_000, relative_us=-500_000, speed=1.5, pause=True, resume=True,
+                         token="secret"), 0),
     }
 
 

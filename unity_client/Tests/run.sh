@@ -68,7 +68,8 @@ case "$mode" in
     echo "typecheck: Runtime/ and Samples~/ compile against the UnityEngine stand-in" ;;
   test)
     cd "$out"
-    exec mono --debug "$out/CoreTests.exe" "$here/golden" "${2:-}" ;;
+    COURTSIDE_PROTO="${COURTSIDE_PROTO:-$(dirname "$pkg")/proto/courtside.proto}" \
+      exec mono --debug "$out/CoreTests.exe" "$here/golden" "${2:-}" ;;
   bench)
     cd "$out"
     exec mono "$out/CoreBench.exe" "$here/golden" "${2:-1}" ;;

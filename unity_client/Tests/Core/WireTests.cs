@@ -188,7 +188,7 @@ namespace Courtside.Core.Tests
             Envelope es = Codec.DecodeEnvelope(Codec.EncodeSubscribe(s, 1, 5));
             List<string> a = Describe(es.Subscribe, ""), b = Describe(Load("subscribe").Subscribe, "");
             Assert.Equal(string.Join("|", b), string.Join("|", a), "Subscribe as Python writes it");
-            var k = new Seek { TimeUs = 1765500002000000, RelativeUs = -500000, Speed = 1.5f, Pause = true, Token = "secret" };
+            var k = new Seek { TimeUs = 1765500002000000, RelativeUs = -500000, Speed = 1.5f, Pause = true, Resume = true, Token = "secret" };
             Envelope ek = Codec.DecodeEnvelope(Codec.EncodeSeek(k, 2, 5));
             Assert.Equal(string.Join("|", Describe(Load("seek").Seek, "")), string.Join("|", Describe(ek.Seek, "")), "Seek as Python writes it");
         }
