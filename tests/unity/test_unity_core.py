@@ -105,9 +105,31 @@ def test_client_messages_decode_in_python(unity_build, tmp_path):
 
 
 @needs_mono
-def test_runtime_typechecks_against_the_stand_in(unity_build, monkeypatch):
-    """Runtime/ and the sample compile against Tests/UnityStandIn~ (catches C# errors; not a Unity compile)."""
+def test_runtime_editor_and_sample_typecheck_against_the_stand_ins(unity_build, monkeypatch):
+    """Runtime/, Samples~/ and Editor/ compile against Tests/UnityStandIn~ without and with every optional package
+    (catches C# errors and members we use that the stand-ins do not declare; not a Unity compile)."""
     monkeypatch.setenv("COURTSIDE_UNITY_BUILD", str(unity_build))  # Core is already built there
     proc = _run("typecheck")
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
-    assert (unity_build / "Courtside.Runtime.StandIn.dll").exists()
+    for variant in ("plain", "full"):
+        for dll in ("Courtside.Runtime.dll", "Courtside.Samples.Demo.dll", "Courtside.Editor.dll"):
+            assert (unity_build / variant / dll).exists(), f"{variant}/{dll}"
+
+
+@needs_mono
+def test_monobehaviour_logic_through_the_stand_in(unity_build, monkeypatch):
+    """The Unity Test Framework tests (Tests/Runtime, Tests/Editor) and the stand-in tests (Tests/StandIn~) pass under
+    mono: the demo with no config plays a live (stub) stream as capsules, avatars are pooled and share materials,
+    a not-estimated pose is held faded, the desktop camera never moves an XR rig."""
+    monkeypatch.setenv("COURTSIDE_UNITY_BUILD", str(unity_build))
+    proc = _run("runtime")
+    m = re.search(r"^(\d+) passed, (\d+) failed$", proc.stdout, re.M)
+    assert m and proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    for name in ("StandInTests.DemoViewerWithNoConfigPlaysALiveStreamAsCapsules",
+                 "StandInTests.AnAvatarManagerWhoseConfigIsSetToNullStillDraws",
+                 "StandInTests.DesktopCameraNeverMovesTheXrRig",
+                 "CourtsideRuntimeTests.ViewerWithoutConfigDrawsCapsules",
+                 "CourtsideRuntimeTests.AvatarsArePooledOnIdChurnAndShareMaterials",
+                 "CourtsideRuntimeTests.NotEstimatedKeepsTheLastPoseFaded",
+                 "CourtsideEditorTests.DesktopViewerHasEveryPart"):
+        assert f"PASS {name}" in proc.stdout, name

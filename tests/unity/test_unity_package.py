@@ -24,6 +24,29 @@ def test_package_manifest():
     for sample in manifest["samples"]:
         assert (PKG / sample["path"]).is_dir(), sample["path"]
     assert (PKG / "Documentation~" / "index.md").exists()
+    assert "MIT License" in (PKG / "LICENSE.md").read_text()
+    deps = manifest["dependencies"]
+    for module in ("com.unity.modules.animation", "com.unity.modules.imgui", "com.unity.modules.physics",
+                   "com.unity.modules.xr", "com.unity.inputsystem", "com.unity.xr.core-utils",
+                   "com.unity.xr.arfoundation", "com.unity.xr.openxr", "com.unity.textmeshpro"):
+        assert module in deps, module
+
+
+def test_optional_package_defines_match_the_manifest():
+    """Every COURTSIDE_* define the code tests comes from a versionDefine on a package the manifest declares."""
+    import re
+
+    manifest = json.loads((PKG / "package.json").read_text())
+    declared = set(manifest["dependencies"]) | {"com.unity.ugui"}
+    defines = set()
+    for asmdef in ("Runtime/Courtside.Runtime.asmdef", "Editor/Courtside.Editor.asmdef"):
+        for vd in json.loads((PKG / asmdef).read_text())["versionDefines"]:
+            assert vd["name"] in declared, f"{asmdef}: {vd['name']} is not a dependency"
+            defines.add(vd["define"])
+    used = set()
+    for cs in list((PKG / "Runtime").glob("*.cs")) + list((PKG / "Editor").glob("*.cs")):
+        used |= set(re.findall(r"#(?:el)?if[^\n]*?(COURTSIDE_[A-Z_]+)", cs.read_text()))
+    assert used <= defines, used - defines
 
 
 def test_assembly_definitions():
@@ -34,6 +57,11 @@ def test_assembly_definitions():
     assert asm["Courtside.Editor.asmdef"]["includePlatforms"] == ["Editor"]
     # the mono-only test runner must never compile inside Unity
     assert asm["Courtside.Core.Tests.asmdef"]["defineConstraints"] == ["COURTSIDE_MONO_TESTS"]
+    # Unity Test Framework assemblies: play mode (all platforms) and edit mode (Editor), NUnit, test-only
+    for name, platforms in (("Courtside.Runtime.Tests.asmdef", []), ("Courtside.Editor.Tests.asmdef", ["Editor"])):
+        a = asm[name]
+        assert a["includePlatforms"] == platforms and a["defineConstraints"] == ["UNITY_INCLUDE_TESTS"]
+        assert "UnityEngine.TestRunner" in a["references"] and a["precompiledReferences"] == ["nunit.framework.dll"]
     names = [a["name"] for a in asm.values()]
     assert len(names) == len(set(names))
 

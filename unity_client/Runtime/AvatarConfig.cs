@@ -12,8 +12,10 @@ namespace Courtside.Unity
         public GameObject humanoidPrefab;
         [Tooltip("Optional per-team prefabs (index = team: 0, 1, 2 = officials); empty entries use humanoidPrefab")]
         public GameObject[] teamPrefabs = new GameObject[0];
-        [Tooltip("Material for the capsule fallback and for tinting (its colour is set per team); empty = a default")]
+        [Tooltip("Shared material of the capsule fallback (tinted per player with a MaterialPropertyBlock: _BaseColor / _Color); empty = the primitive's default")]
         public Material capsuleMaterial;
+        [Tooltip("Shared transparent material for faded poses (not estimated: the last good pose held; implausible); empty = the colour is greyed instead")]
+        public Material fadedMaterial;
         [Tooltip("Team colours when the roster has no kit colour (index = team)")]
         public Color[] teamColours = { new Color(0.85f, 0.15f, 0.15f), new Color(0.15f, 0.35f, 0.9f), new Color(0.1f, 0.1f, 0.1f) };
         [Tooltip("Use the roster's kit colour (0xRRGGBB) when present")]
@@ -31,8 +33,12 @@ namespace Courtside.Unity
         public float smoothingBeta = 0.5f;
         [Tooltip("Capsule radius (m) of the fallback limbs")]
         public float capsuleRadius = 0.06f;
-        [Tooltip("Remove an avatar after its player has been missing this long (s)")]
+        [Tooltip("Remove an avatar after its player has been missing this long (s); removed avatars are pooled for reuse")]
         public float removeAfterSeconds = 1.5f;
+        [Tooltip("Keep a not-estimated player's last good pose (faded) for at most this long (s)")]
+        public float holdPoseSeconds = 5f;
+        [Tooltip("Opacity of a held or implausible pose")]
+        [Range(0.05f, 1f)] public float fadedAlpha = 0.35f;
 
         public GameObject PrefabFor(int team)
         {

@@ -17,6 +17,8 @@ namespace Courtside.Unity
         public float lineWidth = 0.05f;
         [Tooltip("Floor margin around the playing area (m)")]
         public float margin = 2f;
+        [Tooltip("Draw the opaque floor (off in AR / passthrough: only lines, hoops and players over the room)")]
+        public bool drawFloor = true;
 
         private bool _subscribed;
 
@@ -42,6 +44,12 @@ namespace Courtside.Unity
             for (int i = transform.childCount - 1; i >= 0; i--) Destroy(transform.GetChild(i).gameObject);
             Court court = hello.Court;
             if (court == null) return;
+            if (drawFloor) BuildFloor(court);
+            BuildLines(court);
+        }
+
+        private void BuildFloor(Court court)
+        {
             GameObject floor = GameObject.CreatePrimitive(PrimitiveType.Quad);
             Destroy(floor.GetComponent<Collider>());
             floor.name = "Floor";
@@ -51,8 +59,20 @@ namespace Courtside.Unity
             floor.transform.localScale = new Vector3(court.LengthM + 2 * margin, court.WidthM + 2 * margin, 1f);
             floor.transform.localPosition = new Vector3(0f, -0.005f, 0f);
             Renderer fr = floor.GetComponent<Renderer>();
-            if (floorMaterial != null) fr.material = floorMaterial;
-            fr.material.color = floorColour;
+            if (floorMaterial != null) fr.sharedMaterial = floorMaterial;
+            Tint(fr, floorColour);
+        }
+
+        private static void Tint(Renderer r, Color c)
+        {
+            var block = new MaterialPropertyBlock();
+            block.SetColor(Shader.PropertyToID("_BaseColor"), c);
+            block.SetColor(Shader.PropertyToID("_Color"), c);
+            r.SetPropertyBlock(block);
+        }
+
+        private void BuildLines(Court court)
+        {
             foreach (Polyline line in court.Lines)
             {
                 int n = line.XyMm.Count / 2;
@@ -65,7 +85,7 @@ namespace Courtside.Unity
                 lr.widthMultiplier = lineWidth;
                 lr.alignment = LineAlignment.TransformZ;
                 go.transform.localRotation = Quaternion.Euler(90f, 0f, 0f);
-                if (lineMaterial != null) lr.material = lineMaterial;
+                if (lineMaterial != null) lr.sharedMaterial = lineMaterial;
                 lr.startColor = lr.endColor = lineColour;
                 for (int i = 0; i < n; i++)
                 {
@@ -83,7 +103,7 @@ namespace Courtside.Unity
                 ring.transform.localPosition = CourtFrame.MillimetresToUnity(court.HoopsMm[h], court.HoopsMm[h + 1], court.HoopsMm[h + 2]).ToUnity();
                 float d = 2f * court.HoopsMm[h + 3] * 0.001f;
                 ring.transform.localScale = new Vector3(d, 0.01f, d);
-                ring.GetComponent<Renderer>().material.color = new Color(1f, 0.4f, 0f);
+                Tint(ring.GetComponent<Renderer>(), new Color(1f, 0.4f, 0f));
             }
         }
     }

@@ -8,9 +8,11 @@ using UnityEngine;
 namespace Courtside.Unity
 {
     /// <summary>
-    /// Connects to a Courtside server (WebSocket, reconnect with back-off, bounded queue: Core's StreamClient),
-    /// dispatches its messages on the main thread in Update, feeds frames into the jitter buffer and exposes the
-    /// interpolated players of this frame in <see cref="Players"/>. Runs before other Courtside components.
+    /// Connects to a Courtside server (WebSocket, reconnect with back-off, receive watchdog, bounded queue: Core's
+    /// StreamClient), dispatches its messages on the main thread in Update, feeds frames into the jitter buffer and
+    /// exposes the interpolated players of this frame in <see cref="Players"/>. Runs before other Courtside components.
+    /// Steady state allocates nothing per frame (decode reuse, pooled frames and samples). While the app is paused or
+    /// unfocused the queue holds at most one frame and coalesces stats.
     /// </summary>
     [DefaultExecutionOrder(-100)]
     [AddComponentMenu("Courtside/Courtside Connection")]
@@ -30,6 +32,15 @@ namespace Courtside.Unity
         public bool connectOnEnable = true;
         [Tooltip("Messages handled per Update at most (the rest wait for the next frame)")]
         public int maxMessagesPerFrame = 256;
+        [Tooltip("Receive watchdog: 'Stalled' after this many frame intervals without a message")]
+        [Range(2, 50)] public int stallFrameIntervals = 5;
+        [Tooltip("Stalled this long (ms) more: drop the connection and reconnect")]
+        [Range(500, 30000)] public int stallReconnectMs = 3000;
+        [Tooltip("Remember the last server address on this device (PlayerPrefs) and use it at start")]
+        public bool rememberServer = true;
+
+        /// <summary>PlayerPrefs key of the remembered server address.</summary>
+        public const string ServerPrefKey = "courtside.serverUrl";
 
         /// <summary>Everything that does not change during a game (null before the first Hello).</summary>
         public Hello Hello { get; private set; }
@@ -52,15 +63,48 @@ namespace Courtside.Unity
         public event Action<Roster> RosterReceived;
 
         public ConnectionState State { get { return _client != null ? _client.State : ConnectionState.Idle; } }
-        public string LastError { get { return _client != null ? _client.LastError : null; } }
+        public string LastError { get { return _client != null ? _client.LastError : _urlError; } }
         public JitterBuffer Buffer { get { return _buffer; } }
+        /// <summary>The stream client (counters: received, malformed, stalls, decode counters), or null.</summary>
+        public StreamClient Client { get { return _client; } }
 
         private StreamClient _client;
         private JitterBuffer _buffer;
         private uint _unitUm = 1000;
         private Action<Received> _handler;
 
-        private void Awake() { _handler = Handle; }
+        private string _urlError;
+
+        private void Awake()
+        {
+            _handler = Handle;
+            if (rememberServer)
+            {
+                string saved = PlayerPrefs.GetString(ServerPrefKey, "");
+                if (saved.Length > 0) serverUrl = saved;
+            }
+        }
+
+        /// <summary>Use another server (from the connection panel): validated, remembered, connected.</summary>
+        /// <returns>null, or why the address is refused</returns>
+        public string SetServer(string url)
+        {
+            Uri uri;
+            url = (url ?? "").Trim();
+            if (url.Length > 0 && url.IndexOf("://", StringComparison.Ordinal) < 0) url = "ws://" + url;
+            if (url.Length > 0 && !url.EndsWith("/", StringComparison.Ordinal) && url.IndexOf('/', url.IndexOf("://", StringComparison.Ordinal) + 3) < 0) url += "/";
+            if (!Uri.TryCreate(url, UriKind.Absolute, out uri) || (uri.Scheme != "ws" && uri.Scheme != "wss"))
+                return "not a ws:// or wss:// address: '" + url + "'";
+            serverUrl = url;
+            if (rememberServer) { PlayerPrefs.SetString(ServerPrefKey, url); PlayerPrefs.Save(); }
+            Connect();
+            return null;
+        }
+
+        // the app in the background (Quest: headset off or the system menu; HoloLens: another app in focus): keep at
+        // most one pending frame and coalesce stats until it is back
+        private void OnApplicationPause(bool paused) { if (_client != null) _client.Paused = paused; }
+        private void OnApplicationFocus(bool focused) { if (_client != null) _client.Paused = !focused; }
 
         private bool _started;
 
@@ -85,15 +129,20 @@ namespace Courtside.Unity
             Uri uri;
             if (!Uri.TryCreate(serverUrl, UriKind.Absolute, out uri) || (uri.Scheme != "ws" && uri.Scheme != "wss"))
             {
-                Debug.LogError("Courtside: serverUrl must be ws://host:port/ or wss://..., got '" + serverUrl + "'", this);
+                _urlError = "serverUrl must be ws://host:port/ or wss://..., got '" + serverUrl + "'";
+                Debug.LogError("Courtside: " + _urlError, this);
                 return;
             }
+            _urlError = null;
             _buffer = new JitterBuffer(new JitterBufferOptions
             {
                 DelayUs = delayMs * 1000L,
                 MaxExtrapolationUs = maxExtrapolationMs * 1000L,
             });
-            _client = new StreamClient(uri, new StreamClientOptions { QueueCapacity = queueCapacity });
+            _client = new StreamClient(uri, new StreamClientOptions
+            {
+                QueueCapacity = queueCapacity, StallFrameIntervals = stallFrameIntervals, StallReconnectMs = stallReconnectMs,
+            });
             _client.Start();
         }
 
@@ -130,11 +179,12 @@ namespace Courtside.Unity
                 case PayloadCase.Snapshot:
                     foreach (PlayerProfile p in e.Snapshot.Roster) Roster[(int)p.PlayerId] = p;
                     if (e.Snapshot.Frame != null)
-                        _buffer.Add(StreamConvert.ToPlayerFrame(e.Snapshot.Frame, e.CaptureTimeUs, e.SendTimeUs, _unitUm), r.ClientRecvUs);
+                        _buffer.Add(StreamConvert.ToPlayerFrame(e.Snapshot.Frame, e.CaptureTimeUs, e.SendTimeUs, _unitUm, _buffer.RentFrame()), r.ClientRecvUs);
                     if (e.Snapshot.Stats != null) KeepStats(e.Snapshot.Stats);
                     break;
                 case PayloadCase.Frame:
-                    _buffer.Add(StreamConvert.ToPlayerFrame(e.Frame, e.CaptureTimeUs, e.SendTimeUs, _unitUm), r.ClientRecvUs);
+                    // (the envelope and its Frame are reused once this returns: converted here into a pooled frame)
+                    _buffer.Add(StreamConvert.ToPlayerFrame(e.Frame, e.CaptureTimeUs, e.SendTimeUs, _unitUm, _buffer.RentFrame()), r.ClientRecvUs);
                     break;
                 case PayloadCase.Stats:
                     KeepStats(e.Stats);
@@ -168,6 +218,8 @@ namespace Courtside.Unity
             if (_client == null) return;
             if (Hello != null && !Hello.IsReplay) { Debug.LogWarning("Courtside: Seek needs a replay server", this); return; }
             var s = new Seek { TimeUs = timeUs, RelativeUs = relativeUs, Speed = speed, Pause = pause, Resume = resume, Token = controlToken };
+            if (pause) _client.ExpectFrames = false;     // a paused replay is quiet: the watchdog waits for pongs instead
+            if (resume || timeUs != 0 || relativeUs != 0) _client.ExpectFrames = true;
             _client.Send(Codec.EncodeSeek(s, _client.NextSequence(), MonotonicClock.NowUs()));
             // a jump: the server answers with a Snapshot at the new position; pause / resume / speed only change
             // the capture-vs-send lag, so re-learn it

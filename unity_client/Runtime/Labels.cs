@@ -3,28 +3,74 @@ using UnityEngine;
 
 namespace Courtside.Unity
 {
-    /// <summary>World-space text with the built-in font (TextMesh: no TextMeshPro dependency).</summary>
-    public static class Labels
+    /// <summary>
+    /// World-space text: TextMeshPro when the package is present (COURTSIDE_TMP, from com.unity.textmeshpro /
+    /// com.unity.ugui 2.x), else the built-in TextMesh with Unity's runtime font. Text is only rebuilt when it changes.
+    /// </summary>
+    public sealed class Label
     {
+#if COURTSIDE_TMP
+        private readonly TMPro.TextMeshPro _tmp;
+#else
         private static Font _font;
+        private readonly TextMesh _mesh;
+#endif
+        private string _text = "";
+        public readonly GameObject GameObject;
 
-        /// <summary>Add a TextMesh to <paramref name="go"/> with Unity's built-in runtime font
-        /// ("LegacyRuntime.ttf", Unity 2022.2 and later) and its material.</summary>
-        public static TextMesh Add(GameObject go, float characterSize, int fontSize, TextAnchor anchor)
+        private Label(GameObject go, float heightM, bool leftAligned)
         {
+            GameObject = go;
+#if COURTSIDE_TMP
+            _tmp = go.AddComponent<TMPro.TextMeshPro>();
+            _tmp.fontSize = heightM * 10f;   // a world-space TextMeshPro: 10 points = 1 m of line height
+            _tmp.alignment = leftAligned ? TMPro.TextAlignmentOptions.BottomLeft : TMPro.TextAlignmentOptions.Center;
+            _tmp.enableWordWrapping = false;
+#else
+            _mesh = go.GetComponent<TextMesh>();
+            if (_mesh == null) _mesh = go.AddComponent<TextMesh>();
             if (_font == null) _font = Resources.GetBuiltinResource<Font>("LegacyRuntime.ttf");
-            TextMesh text = go.GetComponent<TextMesh>();
-            if (text == null) text = go.AddComponent<TextMesh>();
             if (_font != null)
             {
-                text.font = _font;
+                _mesh.font = _font;
                 MeshRenderer r = go.GetComponent<MeshRenderer>();
                 if (r != null) r.sharedMaterial = _font.material;
             }
-            text.characterSize = characterSize;
-            text.fontSize = fontSize;
-            text.anchor = anchor;
-            return text;
+            _mesh.fontSize = 64;
+            _mesh.characterSize = heightM * 0.1f;   // TextMesh: line height ~ characterSize x fontSize / 64 x 10
+            _mesh.anchor = leftAligned ? TextAnchor.LowerLeft : TextAnchor.MiddleCenter;
+#endif
+        }
+
+        /// <summary>A label on <paramref name="go"/>, <paramref name="heightM"/> metres per line.</summary>
+        public static Label Add(GameObject go, float heightM, bool leftAligned = false) { return new Label(go, heightM, leftAligned); }
+
+        public string Text
+        {
+            get { return _text; }
+            set
+            {
+                if (value == null) value = "";
+                if (value == _text) return;
+                _text = value;
+#if COURTSIDE_TMP
+                _tmp.text = value;
+#else
+                _mesh.text = value;
+#endif
+            }
+        }
+
+        public Color Color
+        {
+            set
+            {
+#if COURTSIDE_TMP
+                _tmp.color = value;
+#else
+                _mesh.color = value;
+#endif
+            }
         }
     }
 }

@@ -6,13 +6,24 @@ using UnityEngine;
 
 namespace Courtside.Unity
 {
-    /// <summary>One player's avatar: a retargeted Humanoid, or capsules between the joints (the fallback).</summary>
+    /// <summary>
+    /// One player's avatar: a retargeted Humanoid, or capsules between the joints (the fallback). Built once per
+    /// prefab and reused for other players (<see cref="AvatarManager"/> pools them); materials stay shared, the
+    /// player's colour and fade go in a MaterialPropertyBlock. The pose state is shown honestly (Core's PoseHold):
+    /// a not-estimated player keeps the last good pose, faded; an implausible pose is faded; no pose = one capsule.
+    /// </summary>
     public sealed class PlayerAvatar : MonoBehaviour
     {
         public int PlayerId { get; private set; }
         public PlayerProfile Profile { get; private set; }
-        /// <summary>The state drawn last (Unity frame).</summary>
-        public PlayerState Current { get; private set; }
+        /// <summary>The state drawn last (Unity frame; this avatar's own copy).</summary>
+        public PlayerState Current { get { return _current; } }
+        /// <summary>True once a state was applied since the last <see cref="Bind"/>.</summary>
+        public bool HasState { get; private set; }
+        /// <summary>Opacity the pose was drawn with last (1 estimated, faded for held / implausible, 0 no pose).</summary>
+        public float PoseAlpha { get; private set; }
+        /// <summary>True for the capsule fallback (no Humanoid).</summary>
+        public bool IsCapsules { get { return _capsules != null; } }
         public float LastSeen;
 
         private static readonly HumanBodyBones[] BoneMap =
@@ -22,7 +33,11 @@ namespace Courtside.Unity
             HumanBodyBones.LeftUpperLeg, HumanBodyBones.LeftLowerLeg, HumanBodyBones.RightUpperLeg,
             HumanBodyBones.RightLowerLeg,
         };
+        private static readonly int BaseColorId = Shader.PropertyToID("_BaseColor");
+        private static readonly int ColorId = Shader.PropertyToID("_Color");
 
+        private readonly PlayerState _current = new PlayerState();
+        private readonly PoseHold _hold = new PoseHold();
         private Animator _animator;
         private Transform[] _bones;
         private Retargeter _retargeter;
@@ -31,37 +46,79 @@ namespace Courtside.Unity
         private Transform[] _capsules;
         private Transform _head;
         private Transform _centre;
-        private TextMesh _number;
+        private Label _number;
         private AvatarConfig _config;
         private Transform _body;
+        private Renderer[] _renderers = new Renderer[0];
+        private Material[] _opaque;
+        private MaterialPropertyBlock _block;
+        private Color _colour;
+        private float _drawnAlpha = -1f;
+
+        /// <summary>Build the body once: a Humanoid from <paramref name="prefab"/>, or capsules.</summary>
+        public void Build(GameObject prefab, Material material, AvatarConfig config)
+        {
+            _config = config;
+            _hold.HoldSeconds = config.holdPoseSeconds;
+            _hold.FadedAlpha = config.fadedAlpha;
+            _block = new MaterialPropertyBlock();
+            if (prefab != null) TryHumanoid(prefab);
+            if (_retargeter == null) BuildCapsules(material);
+            _opaque = new Material[_renderers.Length];
+            for (int i = 0; i < _renderers.Length; i++) _opaque[i] = _renderers[i].sharedMaterial;
+            if (config.showNumbers)
+            {
+                var label = new GameObject("Number");
+                label.transform.SetParent(transform, false);
+                _number = Label.Add(label, 0.3f);
+            }
+        }
+
+        /// <summary>Give this avatar to a player (a new one, or reused from the pool).</summary>
+        public void Bind(int id, PlayerProfile profile, Color colour)
+        {
+            PlayerId = id;
+            HasState = false;
+            _hold.Reset();
+            _colour = colour;
+            _drawnAlpha = -1f;
+            SetProfile(profile);
+            if (_number != null)
+            {
+                _number.Text = profile != null ? profile.Number.ToString() : "";
+                _number.Color = colour;
+            }
+        }
 
         /// <summary>A newer roster entry: re-scale a humanoid to its height (team, colour and number stay).</summary>
         public void SetProfile(PlayerProfile profile)
         {
             Profile = profile;
-            if (_retargeter == null || _body == null || profile == null || !_config.scaleToProfileHeight) return;
-            _scale = _retargeter.ScaleFor(profile.HeightM);
+            if (_retargeter == null || _body == null || _config == null || !_config.scaleToProfileHeight) return;
+            _scale = profile != null ? _retargeter.ScaleFor(profile.HeightM) : 1f;
             _body.localScale = Vector3.one * _scale;
         }
 
-        public void Init(int id, PlayerProfile profile, GameObject prefab, Material material, Color colour, AvatarConfig config)
+        // colour and opacity through a MaterialPropertyBlock (shared materials stay shared); faded poses use the
+        // config's transparent material when there is one, else a greyed colour
+        private void Tint(float alpha)
         {
-            PlayerId = id;
-            Profile = profile;
-            _config = config;
-            if (prefab != null) TryHumanoid(prefab, colour);
-            if (_retargeter == null) BuildCapsules(material, colour);
-            if (config.showNumbers && profile != null)
+            if (Mathf.Approximately(alpha, _drawnAlpha)) return;
+            _drawnAlpha = alpha;
+            bool faded = alpha < 0.999f;
+            Color c = _colour;
+            if (faded && _config.fadedMaterial == null) c = Color.Lerp(Color.grey, _colour, alpha);
+            c.a = faded ? alpha : 1f;
+            _block.SetColor(BaseColorId, c);
+            _block.SetColor(ColorId, c);
+            for (int i = 0; i < _renderers.Length; i++)
             {
-                var label = new GameObject("Number");
-                label.transform.SetParent(transform, false);
-                _number = Labels.Add(label, 0.05f, 64, TextAnchor.MiddleCenter);
-                _number.text = profile.Number.ToString();
-                _number.color = colour;
+                if (_config.fadedMaterial != null) _renderers[i].sharedMaterial = faded ? _config.fadedMaterial : _opaque[i];
+                _renderers[i].SetPropertyBlock(_block);
             }
         }
 
-        private void TryHumanoid(GameObject prefab, Color colour)
+        private void TryHumanoid(GameObject prefab)
         {
             GameObject body = Instantiate(prefab, transform);
             _body = body.transform;
@@ -120,15 +177,15 @@ namespace Courtside.Unity
             }
             if (_config.scaleToProfileHeight && Profile != null) _scale = _retargeter.ScaleFor(Profile.HeightM);
             body.transform.localScale = Vector3.one * _scale;
+            // tinted renderers: those with a material named like the config says (shared materials stay shared; the
+            // colour goes in a MaterialPropertyBlock)
             string tint = _config.tintMaterialsNamed ?? "";
-            if (tint == "-") return;
-            foreach (Renderer r in body.GetComponentsInChildren<Renderer>())
-                foreach (Material m in r.materials)   // instances: the prefab's materials stay untouched
-                {
-                    if (tint.Length > 0 && m.name.IndexOf(tint, System.StringComparison.OrdinalIgnoreCase) < 0) continue;
-                    if (m.HasProperty("_BaseColor")) m.SetColor("_BaseColor", colour);
-                    else if (m.HasProperty("_Color")) m.color = colour;
-                }
+            var tinted = new System.Collections.Generic.List<Renderer>();
+            if (tint != "-")
+                foreach (Renderer r in body.GetComponentsInChildren<Renderer>())
+                    foreach (Material m in r.sharedMaterials)
+                        if (m != null && (tint.Length == 0 || m.name.IndexOf(tint, System.StringComparison.OrdinalIgnoreCase) >= 0)) { tinted.Add(r); break; }
+            _renderers = tinted.ToArray();
         }
 
         private static Vec3 Local(Transform space, Vector3 world)
@@ -136,38 +193,37 @@ namespace Courtside.Unity
             return (space != null ? space.InverseTransformPoint(world) : world).ToCore();
         }
 
-        private void BuildCapsules(Material material, Color colour)
+        private Transform Primitive(PrimitiveType type, Material material, System.Collections.Generic.List<Renderer> into)
         {
-            _capsules = new Transform[Skeleton.Bones.GetLength(0)];
-            for (int b = 0; b < _capsules.Length; b++)
-            {
-                GameObject c = GameObject.CreatePrimitive(PrimitiveType.Capsule);
-                Destroy(c.GetComponent<Collider>());
-                c.transform.SetParent(transform, false);
-                Renderer r = c.GetComponent<Renderer>();
-                if (material != null) r.sharedMaterial = material;
-                r.material.color = colour;   // (an instance per renderer, tinted)
-                _capsules[b] = c.transform;
-            }
-            GameObject h = GameObject.CreatePrimitive(PrimitiveType.Sphere);
-            Destroy(h.GetComponent<Collider>());
-            h.transform.SetParent(transform, false);
-            if (material != null) h.GetComponent<Renderer>().sharedMaterial = material;
-            _head = h.transform;
-            // a player without a pose: one capsule for the whole body at the box centre
-            GameObject whole = GameObject.CreatePrimitive(PrimitiveType.Capsule);
-            Destroy(whole.GetComponent<Collider>());
-            whole.transform.SetParent(transform, false);
-            Renderer wr = whole.GetComponent<Renderer>();
-            if (material != null) wr.sharedMaterial = material;
-            wr.material.color = colour;
-            _centre = whole.transform;
+            GameObject c = GameObject.CreatePrimitive(type);
+            Destroy(c.GetComponent<Collider>());
+            c.transform.SetParent(transform, false);
+            Renderer r = c.GetComponent<Renderer>();
+            if (material != null) r.sharedMaterial = material;
+            into.Add(r);
+            return c.transform;
         }
 
-        /// <summary>Pose the avatar for this frame's state (Unity frame, court root's local space).</summary>
-        public void Apply(PlayerState s, float dt)
+        private void BuildCapsules(Material material)
         {
-            Current = s;
+            var renderers = new System.Collections.Generic.List<Renderer>();
+            _capsules = new Transform[Skeleton.Bones.GetLength(0)];
+            for (int b = 0; b < _capsules.Length; b++) _capsules[b] = Primitive(PrimitiveType.Capsule, material, renderers);
+            _head = Primitive(PrimitiveType.Sphere, material, renderers);
+            // a player without a pose: one capsule for the whole body at the box centre
+            _centre = Primitive(PrimitiveType.Capsule, material, renderers);
+            _renderers = renderers.ToArray();
+        }
+
+        /// <summary>Pose the avatar for this frame's state (Unity frame, court root's local space); the state is copied.</summary>
+        public void Apply(PlayerState state, float dt)
+        {
+            _current.CopyFrom(state);
+            HasState = true;
+            PlayerState s = _current;
+            float alpha = _hold.Apply(s, dt);
+            PoseAlpha = alpha;
+            Tint(alpha > 0f ? alpha : 1f);
             Transform root = transform.parent;
             bool posed = s.Joints != null;
             if (_retargeter != null && posed)
@@ -180,48 +236,49 @@ namespace Courtside.Unity
                     for (int b = 0; b < _bones.Length; b++) _bones[b].rotation = parent * _rotations[b].ToUnity();
                 }
             }
-            else if (_capsules != null)
-            {
-                for (int b = 0; b < _capsules.Length; b++) _capsules[b].gameObject.SetActive(posed);
-                _head.gameObject.SetActive(posed);
-                _centre.gameObject.SetActive(!posed);
-                if (posed)
-                {
-                    for (int b = 0; b < _capsules.Length; b++)
-                    {
-                        Vector3 a = s.Joints[Skeleton.Bones[b, 0]].ToUnity(), c = s.Joints[Skeleton.Bones[b, 1]].ToUnity();
-                        Vector3 d = c - a;
-                        float len = d.magnitude;
-                        _capsules[b].localPosition = (a + c) * 0.5f;
-                        _capsules[b].localRotation = len > 1e-4f ? Quaternion.FromToRotation(Vector3.up, d / len) : Quaternion.identity;
-                        float r = _config.capsuleRadius * 2f * (Profile != null && Profile.Build > 0.5f ? Profile.Build : 1f);
-                        _capsules[b].localScale = new Vector3(r, Mathf.Max(len * 0.5f, r * 0.5f), r);
-                    }
-                    Vector3 neck = s.Joints[Skeleton.Neck].ToUnity(), nose = s.Joints[Skeleton.Nose].ToUnity();
-                    _head.localPosition = Vector3.Lerp(neck, nose, 0.6f);
-                    _head.localScale = Vector3.one * 0.22f;
-                }
-                else
-                {
-                    _centre.localPosition = s.Position.ToUnity();
-                    _centre.localRotation = Quaternion.identity;
-                    _centre.localScale = new Vector3(0.45f, 0.9f, 0.45f);
-                }
-            }
+            else if (_capsules != null) PoseCapsules(s, posed);
             if (_number != null)
             {
                 Vector3 top = posed ? s.Joints[Skeleton.Nose].ToUnity() + Vector3.up * 0.35f : s.Position.ToUnity() + Vector3.up * 1.3f;
-                _number.transform.localPosition = top;
+                Transform t = _number.GameObject.transform;
+                t.localPosition = top;
                 Camera cam = Camera.main;
-                if (cam != null) _number.transform.rotation = Quaternion.LookRotation(_number.transform.position - cam.transform.position);
+                if (cam != null) t.rotation = Quaternion.LookRotation(t.position - cam.transform.position);
             }
         }
 
-        /// <summary>World position of the player's head (for the stats panel and first-person view).</summary>
+        private void PoseCapsules(PlayerState s, bool posed)
+        {
+            for (int b = 0; b < _capsules.Length; b++) _capsules[b].gameObject.SetActive(posed);
+            _head.gameObject.SetActive(posed);
+            _centre.gameObject.SetActive(!posed);
+            if (!posed)
+            {
+                _centre.localPosition = s.Position.ToUnity();
+                _centre.localRotation = Quaternion.identity;
+                _centre.localScale = new Vector3(0.45f, 0.9f, 0.45f);
+                return;
+            }
+            float r = _config.capsuleRadius * 2f * (Profile != null && Profile.Build > 0.5f ? Profile.Build : 1f);
+            for (int b = 0; b < _capsules.Length; b++)
+            {
+                Vector3 a = s.Joints[Skeleton.Bones[b, 0]].ToUnity(), c = s.Joints[Skeleton.Bones[b, 1]].ToUnity();
+                Vector3 d = c - a;
+                float len = d.magnitude;
+                _capsules[b].localPosition = (a + c) * 0.5f;
+                _capsules[b].localRotation = len > 1e-4f ? Quaternion.FromToRotation(Vector3.up, d / len) : Quaternion.identity;
+                _capsules[b].localScale = new Vector3(r, Mathf.Max(len * 0.5f, r * 0.5f), r);
+            }
+            Vector3 neck = s.Joints[Skeleton.Neck].ToUnity(), nose = s.Joints[Skeleton.Nose].ToUnity();
+            _head.localPosition = Vector3.Lerp(neck, nose, 0.6f);
+            _head.localScale = Vector3.one * 0.22f;
+        }
+
+        /// <summary>World position of the player's head (for the stats panel and the XR seats).</summary>
         public Vector3 HeadWorld()
         {
-            if (Current == null) return transform.position;
-            Vector3 local = Current.Joints != null ? Current.Joints[Skeleton.Nose].ToUnity() : Current.Position.ToUnity() + Vector3.up * 0.8f;
+            if (!HasState) return transform.position;
+            Vector3 local = _current.Joints != null ? _current.Joints[Skeleton.Nose].ToUnity() : _current.Position.ToUnity() + Vector3.up * 0.8f;
             return transform.parent != null ? transform.parent.TransformPoint(local) : local;
         }
     }

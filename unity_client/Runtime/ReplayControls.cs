@@ -6,41 +6,28 @@ namespace Courtside.Unity
 {
     /// <summary>
     /// Seek / pause / speed for a replay server (`courtside replay`), shown only when Hello.is_replay.
-    /// Desktop: an IMGUI bar (IMGUI is not drawn in XR). XR: left controller primary button = pause/resume,
-    /// left thumbstick left/right = seek ∓/± <see cref="xrSeekStepS"/> seconds.
+    /// Desktop: an IMGUI bar (IMGUI is not drawn in XR) and Space = pause/resume. XR (CourtsideInput actions):
+    /// left controller Y = pause/resume, left thumbstick left/right = seek ∓/± <see cref="xrSeekStepS"/> seconds.
     /// </summary>
     [AddComponentMenu("Courtside/Replay Controls")]
     public sealed class ReplayControls : MonoBehaviour
     {
         public CourtsideConnection connection;
+        public CourtsideInput input;
         public float xrSeekStepS = 5f;
         private bool _paused;
         private float _speed = 1f;
         private float _dragFraction = -1f;
-        private bool _buttonWas;
-        private int _stickWas;
-        private readonly System.Collections.Generic.List<InputDevice> _devices = new System.Collections.Generic.List<InputDevice>();
+        private static readonly float[] Speeds = { 0.5f, 1f, 2f };
+        private static readonly string[] SpeedLabels = { "0.5x", "1x", "2x" };
 
         private bool Active { get { return connection != null && connection.Hello != null && connection.Hello.IsReplay; } }
 
         private void Update()
         {
-            if (!Active) return;
-            InputDevices.GetDevicesWithCharacteristics(InputDeviceCharacteristics.Controller | InputDeviceCharacteristics.Left, _devices);
-            bool button = false;
-            Vector2 stick = Vector2.zero;
-            foreach (InputDevice d in _devices)
-            {
-                bool b;
-                Vector2 v;
-                if (d.TryGetFeatureValue(CommonUsages.primaryButton, out b)) button |= b;
-                if (d.TryGetFeatureValue(CommonUsages.primary2DAxis, out v)) stick = v;
-            }
-            if (button && !_buttonWas) TogglePause();
-            _buttonWas = button;
-            int dir = stick.x > 0.7f ? 1 : stick.x < -0.7f ? -1 : 0;
-            if (dir != 0 && dir != _stickWas) connection.Seek(relativeUs: (long)(dir * xrSeekStepS * 1e6));
-            _stickWas = dir;
+            if (!Active || input == null) return;
+            if (input.Pause) TogglePause();
+            if (input.SeekStep != 0) connection.Seek(relativeUs: (long)(input.SeekStep * xrSeekStepS * 1e6));
         }
 
         public void TogglePause()
@@ -69,11 +56,11 @@ namespace Courtside.Unity
                 _dragFraction = -1f;
             }
             GUILayout.Label(((connection.PlaybackTimeUs - start) / 1e6).ToString("F1") + " s", GUILayout.Width(70));
-            foreach (float s in new[] { 0.5f, 1f, 2f })
-                if (GUILayout.Toggle(Mathf.Approximately(_speed, s), s + "x", GUILayout.Width(45)) && !Mathf.Approximately(_speed, s))
+            for (int i = 0; i < Speeds.Length; i++)
+                if (GUILayout.Toggle(Mathf.Approximately(_speed, Speeds[i]), SpeedLabels[i], GUILayout.Width(45)) && !Mathf.Approximately(_speed, Speeds[i]))
                 {
-                    _speed = s;
-                    connection.Seek(speed: s);
+                    _speed = Speeds[i];
+                    connection.Seek(speed: Speeds[i]);
                 }
             GUILayout.EndHorizontal();
             GUILayout.EndArea();

@@ -4,30 +4,31 @@ using UnityEngine;
 
 namespace Courtside.Unity
 {
-    /// <summary>A world-space text panel that floats beside the selected player (the camera controller's
-    /// selection), facing the viewer: name, number, speed, distance, top speed, sprints (from Stats, ~1 Hz).</summary>
+    /// <summary>A world-space text panel that floats beside the selected player (the shared PlayerSelection),
+    /// facing the viewer: name, number, speed, distance, top speed, sprints (from Stats, ~1 Hz).</summary>
     [AddComponentMenu("Courtside/Stats Panel")]
     public sealed class StatsPanel : MonoBehaviour
     {
         public CourtsideConnection connection;
-        public AvatarManager avatars;
-        public CameraModeController cameras;
+        public PlayerSelection selection;
         [Tooltip("Offset from the player's head (m): right, up")]
         public Vector2 offset = new Vector2(0.6f, 0.3f);
-        private TextMesh _text;
+        private Label _text;
+        private PlayerStatsMsg _shown;
+        private int _shownId = -1;
 
         private void Awake()
         {
-            _text = Labels.Add(gameObject, 0.03f, 48, TextAnchor.LowerLeft);
+            _text = Label.Add(gameObject, 0.12f, true);
         }
 
         private void LateUpdate()
         {
-            PlayerAvatar a = null;
-            if (cameras == null || avatars == null || cameras.SelectedPlayer < 0 ||
-                !avatars.Avatars.TryGetValue(cameras.SelectedPlayer, out a) || a == null)
+            PlayerAvatar a = selection != null ? selection.Selected : null;
+            if (a == null || connection == null)
             {
-                _text.text = "";
+                _text.Text = "";
+                _shownId = -1;
                 return;
             }
             Camera cam = Camera.main;
@@ -39,9 +40,12 @@ namespace Courtside.Unity
             PlayerStatsMsg s;
             connection.Roster.TryGetValue(a.PlayerId, out p);
             connection.LatestStats.TryGetValue(a.PlayerId, out s);
+            if (a.PlayerId == _shownId && ReferenceEquals(s, _shown)) return;   // text only rebuilt when stats change (~1 Hz)
+            _shownId = a.PlayerId;
+            _shown = s;
             string title = p != null ? ("#" + p.Number + " " + p.Name).Trim() : "player " + a.PlayerId;
-            if (s == null) { _text.text = title; return; }
-            _text.text = title
+            if (s == null) { _text.Text = title; return; }
+            _text.Text = title
                 + "\nspeed " + s.SpeedMps.ToString("F1") + " m/s   top " + s.TopSpeedMps.ToString("F1")
                 + "\ndistance " + s.DistanceM.ToString("F0") + " m"
                 + "\nsprints " + s.SprintCount + " (" + s.SprintDistanceM.ToString("F0") + " m)";

@@ -5,8 +5,11 @@
 #   unity_client/Tests/run.sh live URL [N]    # also build the console client and play N frames from a live
 #                                             # `courtside serve` at URL (ws://host:port/path), checking playback
 #   unity_client/Tests/run.sh bench [SECONDS] # time decode / sample / retarget (JSON on stdout)
-#   unity_client/Tests/run.sh typecheck       # compile Runtime/ + the sample against a stand-in of UnityEngine
-#                                             # (Tests/UnityStandIn~: catches C# errors, not Unity API drift)
+#   unity_client/Tests/run.sh typecheck       # compile Runtime/, Samples~/ and Editor/ against stand-ins of UnityEngine,
+#                                             # UnityEditor and the XR packages (Tests/UnityStandIn~), with and without
+#                                             # the optional packages (catches C# errors; not a Unity compile)
+#   unity_client/Tests/run.sh runtime [FILTER] # also run the MonoBehaviour tests through the stand-in (Tests/Runtime,
+#                                             # Tests/Editor: the Unity Test Framework tests; Tests/StandIn~: mono only)
 #   unity_client/Tests/run.sh build           # only build (prints the output folder)
 #
 # mono comes from Debian's packages (mono-mcs: the mcs compiler; mono-runtime: the VM). When they are missing
@@ -57,15 +60,45 @@ elif ! build; then
   exit 2
 fi
 
+# Runtime/, Samples~/ and Editor/ against the stand-ins of UnityEngine, UnityEditor and the XR packages
+# (Tests/UnityStandIn~): "plain" = no optional package (legacy input), "full" = every COURTSIDE_* package define.
+# plain/ also gets the Unity Test Framework tests (Tests/Runtime, Tests/Editor, against an NUnit stand-in) and the
+# mono-only MonoBehaviour tests (Tests/StandIn~), run by `run.sh runtime`.
+standin() {
+  local si="$here/UnityStandIn~" full="COURTSIDE_INPUT_SYSTEM;COURTSIDE_CORE_UTILS;COURTSIDE_ARFOUNDATION;COURTSIDE_TMP;COURTSIDE_OPENXR"
+  mkdir -p "$out/plain" "$out/full" "$out/full-editor"
+  "${csc[@]}" -target:library -out:"$out/UnityEngine.dll" -r:"$out/Courtside.Core.dll" "$si/UnityEngine.cs" &&
+  "${csc[@]}" -target:library -out:"$out/UnityEditor.dll" -r:"$out/UnityEngine.dll" "$si/UnityEditor.cs" &&
+  "${csc[@]}" -target:library -out:"$out/full/UnityPackages.dll" -r:"$out/UnityEngine.dll" "$si/Packages.cs" &&
+  "${csc[@]}" -target:library -out:"$out/full-editor/UnityPackages.dll" -r:"$out/UnityEngine.dll" -r:"$out/UnityEditor.dll" \
+    -define:UNITY_EDITOR_STANDIN "$si/Packages.cs" &&
+  "${csc[@]}" -target:library -out:"$out/NUnit.StandIn.dll" -r:"$out/UnityEngine.dll" "$si/NUnit.cs" &&
+  local v core="-r:$out/Courtside.Core.dll" eng="-r:$out/UnityEngine.dll"
+  for v in plain full; do
+    local defs="ENABLE_LEGACY_INPUT_MANAGER" pk="" pke=""
+    if [ "$v" = full ]; then defs="$full"; pk="-r:$out/full/UnityPackages.dll"; pke="-r:$out/full-editor/UnityPackages.dll"; fi
+    "${csc[@]}" -target:library -out:"$out/$v/Courtside.Runtime.dll" $core $eng $pk -define:"$defs" "$pkg"/Runtime/*.cs &&
+    "${csc[@]}" -target:library -out:"$out/$v/Courtside.Samples.Demo.dll" $core $eng $pk -r:"$out/$v/Courtside.Runtime.dll" \
+      "$pkg"/Samples~/Demo/*.cs &&
+    "${csc[@]}" -target:library -out:"$out/$v/Courtside.Editor.dll" $core $eng ${pke:-} -r:"$out/UnityEditor.dll" \
+      -r:"$out/$v/Courtside.Runtime.dll" -define:"$defs;UNITY_EDITOR" "$pkg"/Editor/*.cs || return 1
+  done
+  "${csc[@]}" -target:library -out:"$out/plain/Courtside.Runtime.Tests.dll" $core $eng -r:"$out/NUnit.StandIn.dll" \
+    -r:"$out/plain/Courtside.Runtime.dll" -r:"$out/plain/Courtside.Samples.Demo.dll" "$here"/Runtime/*.cs &&
+  "${csc[@]}" -target:library -out:"$out/plain/Courtside.Editor.Tests.dll" $core $eng -r:"$out/NUnit.StandIn.dll" \
+    -r:"$out/UnityEditor.dll" -r:"$out/plain/Courtside.Runtime.dll" -r:"$out/plain/Courtside.Editor.dll" "$here"/Editor/*.cs &&
+  "${csc[@]}" -target:exe -out:"$out/plain/StandInTests.exe" $core $eng -r:"$out/NUnit.StandIn.dll" -r:"$out/CoreTests.exe" \
+    -r:"$out/plain/Courtside.Runtime.dll" -r:"$out/plain/Courtside.Samples.Demo.dll" \
+    -r:"$out/plain/Courtside.Runtime.Tests.dll" -r:"$out/plain/Courtside.Editor.Tests.dll" "$here"/StandIn~/*.cs &&
+  cp "$out"/UnityEngine.dll "$out"/UnityEditor.dll "$out"/NUnit.StandIn.dll "$out"/Courtside.Core.dll "$out"/CoreTests.exe "$out/plain/"
+}
+
 case "$mode" in
   build) echo "$out" ;;
   typecheck)
-    "${csc[@]}" -target:library -out:"$out/UnityEngine.StandIn.dll" "$here/UnityStandIn~/UnityEngine.cs" &&
-    "${csc[@]}" -target:library -out:"$out/Courtside.Runtime.StandIn.dll" -r:"$out/Courtside.Core.dll" \
-      -r:"$out/UnityEngine.StandIn.dll" -define:ENABLE_LEGACY_INPUT_MANAGER "$pkg"/Runtime/*.cs &&
-    "${csc[@]}" -target:library -out:"$out/Courtside.Samples.StandIn.dll" -r:"$out/Courtside.Core.dll" \
-      -r:"$out/UnityEngine.StandIn.dll" -r:"$out/Courtside.Runtime.StandIn.dll" "$pkg"/Samples~/Demo/*.cs &&
-    echo "typecheck: Runtime/ and Samples~/ compile against the UnityEngine stand-in" ;;
+    standin && echo "typecheck: Runtime/, Samples~/ and Editor/ compile against the stand-ins, without and with the XR packages" ;;
+  runtime)
+    standin && cd "$out" && exec mono --debug "$out/plain/StandInTests.exe" "$here/golden" "${2:-}" ;;
   test)
     cd "$out"
     COURTSIDE_PROTO="${COURTSIDE_PROTO:-$(dirname "$pkg")/proto/courtside.proto}" \
@@ -77,5 +110,5 @@ case "$mode" in
     shift
     cd "$out"
     exec mono --debug "$out/LiveClient.exe" "$@" ;;
-  *) echo "usage: $0 [test [FILTER] | live URL [FRAMES] | bench [SECONDS] | typecheck | build]" >&2; exit 2 ;;
+  *) echo "usage: $0 [test [FILTER] | runtime [FILTER] | live URL [FRAMES] | bench [SECONDS] | typecheck | build]" >&2; exit 2 ;;
 esac

@@ -5,58 +5,37 @@ using UnityEngine;
 
 namespace Courtside.Samples
 {
-    /// <summary>Builds the whole viewer at start-up: connection, court, avatars (capsules unless a config with a
-    /// Humanoid prefab is assigned), camera modes, stats panel and replay controls.</summary>
+    /// <summary>Builds the whole viewer at start-up (ViewerBuilder): connection, court, avatars (capsules unless a
+    /// config with a Humanoid prefab is assigned), desktop camera modes, the XR viewer (seats, follow seat), optional AR
+    /// tabletop placement, stats panel, replay controls and the connection panel; connects in Start.</summary>
     public sealed class DemoViewer : MonoBehaviour
     {
-        [Tooltip("ws://<server address>:8765/ — on a headset use the PC's LAN address, not 127.0.0.1")]
+        [Tooltip("ws://<server address>:8765/ — on a headset use the PC's LAN address, not 127.0.0.1 (an address typed in the connection panel is remembered and wins)")]
         public string serverUrl = "ws://127.0.0.1:8765/";
-        [Tooltip("Optional: Humanoid prefab, colours, smoothing")]
+        [Tooltip("Optional: Humanoid prefab, colours, smoothing; empty = capsules")]
         public AvatarConfig avatarConfig;
-        [Tooltip("On a headset: the XR Origin (its camera is moved by the camera modes)")]
+        [Tooltip("On a headset: the XR Origin (moved only by comfortable discrete steps); empty = found at run time")]
         public Transform xrOrigin;
+        [Tooltip("AR: place the court as a miniature on a real table (AR Foundation), see-through")]
+        public bool tabletop;
+
+        /// <summary>The built viewer (after Awake).</summary>
+        public ViewerBuilder.Viewer Viewer { get; private set; }
 
         private void Awake()
         {
-            var connection = gameObject.AddComponent<CourtsideConnection>();
-            connection.connectOnEnable = false;
-            connection.serverUrl = serverUrl;
-
-            var court = new GameObject("Court");
-            court.transform.SetParent(transform, false);
-            court.AddComponent<CourtView>().connection = connection;
-
-            var players = new GameObject("Players");
-            players.transform.SetParent(transform, false);
-            var avatars = players.AddComponent<AvatarManager>();
-            avatars.connection = connection;
-            avatars.config = avatarConfig;
-            avatars.courtRoot = players.transform;
-
-            var cameras = gameObject.AddComponent<CameraModeController>();
-            cameras.avatars = avatars;
-            cameras.courtRoot = players.transform;
-            cameras.xrRigRoot = xrOrigin;
-            if (Camera.main != null) cameras.cameraTransform = Camera.main.transform;
-
-            var panel = new GameObject("Stats Panel");
-            panel.transform.SetParent(transform, false);
-            var stats = panel.AddComponent<StatsPanel>();
-            stats.connection = connection;
-            stats.avatars = avatars;
-            stats.cameras = cameras;
-
-            gameObject.AddComponent<ReplayControls>().connection = connection;
-            connection.Connect();   // (connectOnEnable is off, so Start does not connect a second time)
+            Viewer = ViewerBuilder.Build(gameObject, new ViewerOptions
+            {
+                AvatarConfig = avatarConfig, Xr = xrOrigin != null || UnityEngine.XR.XRSettings.enabled, XrOrigin = xrOrigin,
+                Tabletop = tabletop, Passthrough = tabletop,
+            });
         }
 
-        private void OnGUI()
+        private void Start()
         {
-            var c = GetComponent<CourtsideConnection>();
-            if (c == null) return;
-            GUILayout.Label("Courtside " + c.State + (c.LastError != null ? " (" + c.LastError + ")" : "") +
-                            "  players " + c.Players.Count + "  " + c.LastSample +
-                            "  [Tab] camera mode  [N] next player  right-drag look  WASD/QE move");
+            CourtsideConnection c = Viewer.Connection;
+            if (!(c.rememberServer && PlayerPrefs.HasKey(CourtsideConnection.ServerPrefKey))) c.serverUrl = serverUrl;
+            c.Connect();   // (connectOnEnable is off, so the connection does not connect a second time)
         }
     }
 }

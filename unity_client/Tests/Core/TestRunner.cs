@@ -55,11 +55,14 @@ namespace Courtside.Core.Tests
         /// <summary>Folder of the golden wire files (first command-line argument).</summary>
         public static string GoldenDir = "golden";
 
-        public static int Main(string[] args)
+        public static int Main(string[] args) { return Run(typeof(TestRunner).Assembly, args); }
+
+        /// <summary>Run every public static [Test] method of <paramref name="assembly"/> (args: golden dir, filter).</summary>
+        public static int Run(Assembly assembly, string[] args)
         {
             if (args.Length > 0) GoldenDir = args[0];
-            string filter = args.Length > 1 ? args[1] : null;
-            var tests = typeof(TestRunner).Assembly.GetTypes()
+            string filter = args.Length > 1 && args[1].Length > 0 ? args[1] : null;
+            var tests = assembly.GetTypes()
                 .SelectMany(t => t.GetMethods(BindingFlags.Public | BindingFlags.Static))
                 .Where(m => m.GetCustomAttributes(typeof(TestAttribute), false).Length > 0)
                 .OrderBy(m => m.DeclaringType.Name + "." + m.Name).ToList();
