@@ -127,7 +127,8 @@ def test_monobehaviour_logic_through_the_stand_in(unity_build, monkeypatch):
     assert m and proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     for name in ("StandInTests.DemoViewerWithNoConfigPlaysALiveStreamAsCapsules",
                  "StandInTests.AnAvatarManagerWhoseConfigIsSetToNullStillDraws",
-                 "StandInTests.DesktopCameraNeverMovesTheXrRig",
+                 "StandInTests.DesktopCameraNeverMovesTheXrRig", "StandInTests.XrSeatChangeIsOneFadeTeleport",
+                 "StandInTests.XrFollowSeatIsBoundedAndNeverTurns",
                  "CourtsideRuntimeTests.ViewerWithoutConfigDrawsCapsules",
                  "CourtsideRuntimeTests.AvatarsArePooledOnIdChurnAndShareMaterials",
                  "CourtsideRuntimeTests.NotEstimatedKeepsTheLastPoseFaded",

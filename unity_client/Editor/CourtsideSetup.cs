@@ -78,6 +78,7 @@ namespace Courtside.Unity.EditorTools
                 tpd.rotationInput = new InputActionProperty(new InputAction("Head Rotation", binding: "<XRHMD>/centerEyeRotation"));
             }
 #endif
+            xr.Origin = go;
             xr.Camera = cam;
             xr.CameraFloorOffsetObject = offset;
             xr.RequestedTrackingOriginMode = tabletop ? XROrigin.TrackingOriginMode.Device : XROrigin.TrackingOriginMode.Floor;

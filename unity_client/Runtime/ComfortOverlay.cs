@@ -36,6 +36,8 @@ namespace Courtside.Unity
                 if (s != null) material = new Material(s);
             }
             _block = new MaterialPropertyBlock();
+            Camera cam = GetComponent<Camera>();
+            if (cam != null && distance < cam.nearClipPlane * 1.5f) distance = cam.nearClipPlane * 1.5f;   // else clipped away
             _fade = Part("Fade", Quad());
             _vignette = Part("Vignette", Ring(48, aperture));
         }

@@ -33,7 +33,9 @@ namespace Courtside.Unity
 
         private void Awake()
         {
-            _label = Label.Add(gameObject, 0.04f, true);
+            var text = new GameObject("Text");   // a child: hiding the text must not stop this component
+            text.transform.SetParent(transform, false);
+            _label = Label.Add(text, 0.04f, true);
         }
 
         private void Start()
@@ -79,7 +81,7 @@ namespace Courtside.Unity
                 _keyboard = null;
             }
             bool show = !onlyWhenNotOpen || connection == null || connection.State != ConnectionState.Open;
-            _label.GameObject.SetActive(show);
+            _label.GameObject.SetActive(show && XRSettings.isDeviceActive);   // the desktop gets the IMGUI panel
             if (!show) return;
             if (Time.unscaledTime >= _nextText) { _label.Text = Status(); _nextText = Time.unscaledTime + 0.25f; }
             if (head != null) Follow(Time.unscaledDeltaTime);

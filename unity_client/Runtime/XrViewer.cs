@@ -72,9 +72,13 @@ namespace Courtside.Unity
 
         private void OnDestroy() { if (_subscribed && connection != null) connection.HelloReceived -= OnHello; }
 
+        private bool _seated;
+
+        // the court's size gives the seats; the first Hello puts the user in the first seat (one fade teleport)
         private void OnHello(Hello h)
         {
             if (h.Court != null && h.Court.LengthM > 1f && h.Court.WidthM > 1f) BuildSeats(h.Court.LengthM, h.Court.WidthM);
+            if (!_seated && mode == XrViewMode.Seats && origin != null && head != null) { _seated = true; GoToSeat(0); }
         }
 
         /// <summary>Seats around a court of <paramref name="lengthM"/> x <paramref name="widthM"/>, each facing the centre.</summary>
@@ -118,10 +122,10 @@ namespace Courtside.Unity
         {
             if (origin == null || head == null || input == null) return;
             float dt = Time.deltaTime;
+            if (input.NextPlayer && selection != null) selection.Next();
             if (mode != XrViewMode.Tabletop)
             {
                 if (input.NextSeat) { mode = XrViewMode.Seats; GoToSeat(SeatIndex + 1); }
-                if (input.NextPlayer && selection != null) selection.Next();
                 if (input.Follow) { mode = mode == XrViewMode.FollowSeat ? XrViewMode.Seats : XrViewMode.FollowSeat; Follow.Reset(); }
                 if (input.SnapTurn != 0 && !Teleport.Busy) SetOrigin(Comfort.SnapTurn(OriginPose(), head.position.ToCore(), input.SnapTurn * snapTurnDeg));
             }

@@ -243,8 +243,7 @@ namespace Courtside.Core
                     Envelope e = Codec.DecodeEnvelope(msg, 0, len, Decode, RentEnvelope());
                     Interlocked.Increment(ref Received);
                     if (e.Payload == PayloadCase.Unknown) continue;   // counted in Decode.UnknownPayloads
-                    if (e.Payload == PayloadCase.Hello && e.Hello.RateHz > 0.1f)
-                        Interlocked.Exchange(ref _frameIntervalUs, (long)(1e6 / e.Hello.RateHz));
+                    if (e.Payload == PayloadCase.Hello) Interlocked.Exchange(ref _frameIntervalUs, FrameIntervalUs(e.Hello.RateHz));
                     _queue.Add(new Received { Envelope = e, ClientRecvUs = now });
                 }
                 catch (WireFormatException ex)
@@ -253,6 +252,16 @@ namespace Courtside.Core
                     LastError = "malformed message: " + ex.Message;
                 }
             }
+        }
+
+        /// <summary>The expected time between frames (µs): the sensor rate of the Hello, or the subscription's
+        /// max_rate_hz when that is lower (the server decimates to it); 100 ms when neither is known.</summary>
+        public long FrameIntervalUs(float helloRateHz)
+        {
+            float hz = helloRateHz > 0.1f ? helloRateHz : 10f;
+            Subscribe s = Options.Subscribe;
+            if (s != null && s.MaxRateHz > 0.1f && s.MaxRateHz < hz) hz = s.MaxRateHz;
+            return (long)(1e6 / hz);
         }
 
         /// <summary>How long (µs) the connection may stay quiet before it counts as stalled.</summary>

@@ -56,6 +56,11 @@ namespace Courtside.Core.Tests
             c.ExpectFrames = false;   // a paused replay sends no frames, only Pongs
             Assert.Equal(500000L, frames, "5 frame intervals at 10 Hz");
             Assert.Equal(3000000L, c.StallAfterUs, "paused: 3 ping intervals");
+            // a decimated subscription (2 Hz) stretches the frame interval: no false stall between its frames
+            var d = new StreamClient(new Uri("ws://127.0.0.1:1/"), new StreamClientOptions { Subscribe = new Courtside.Core.Wire.Subscribe { MaxRateHz = 2f } });
+            Assert.Equal(500000L, d.FrameIntervalUs(10f), "2 Hz subscription");
+            Assert.Equal(100000L, c.FrameIntervalUs(10f), "10 Hz sensor rate");
+            Assert.Equal(33333L, c.FrameIntervalUs(30f), "30 Hz sensor rate");
         }
     }
 }

@@ -41,6 +41,7 @@ namespace Courtside.StandIn.Tests
                 string name = "StandInTests." + m.Name;
                 if (filter != null && name.IndexOf(filter, StringComparison.OrdinalIgnoreCase) < 0) continue;
                 StandInEngine.Reset();
+                UnityEngine.XR.XRSettings.isDeviceActive = false;
                 Exception e = null;
                 try { m.Invoke(null, null); } catch (TargetInvocationException x) { e = x.InnerException; }
                 if (Report(name, e)) passed++; else failed++;
@@ -160,6 +161,80 @@ namespace Courtside.StandIn.Tests
                 Core.Tests.Assert.True(p.x == 0.3f && p.y == 1.6f && p.z == 0.2f, "the head pose is untouched: " + p);
             }
             finally { UnityEngine.XR.XRSettings.isDeviceActive = false; }
+        }
+
+        private static ViewerBuilder.Viewer XrScene(out Transform origin, out Transform head)
+        {
+            var o = new GameObject("XR Origin");
+            var offset = new GameObject("Camera Offset");
+            offset.transform.SetParent(o.transform, false);
+            var cam = new GameObject("Main Camera").AddComponent<Camera>();
+            cam.transform.SetParent(offset.transform, false);
+            cam.transform.localPosition = new Vector3(0.4f, 1.6f, -0.3f);   // the tracked head, off the origin
+            cam.transform.localRotation = Quaternion.Euler(0f, 30f, 0f);
+            Camera.main = cam;
+            var root = new GameObject("Courtside");
+            ViewerBuilder.Viewer v = ViewerBuilder.Build(root, new ViewerOptions { Xr = true, XrOrigin = o.transform });
+            v.Xr.head = cam.transform;
+            UnityEngine.XR.XRSettings.isDeviceActive = true;   // a headset: the desktop camera keeps off the head
+            origin = o.transform;
+            head = cam.transform;
+            return v;
+        }
+
+        /// <summary>A seat change is one fade teleport: the origin jumps once, at full black, and the head lands above
+        /// the seat facing the court; otherwise the origin does not move.</summary>
+        [Test]
+        public static void XrSeatChangeIsOneFadeTeleport()
+        {
+            Transform origin, head;
+            ViewerBuilder.Viewer v = XrScene(out origin, out head);
+            StandInEngine.Tick(1f / 90f);   // Start
+            v.Xr.GoToSeat(2);
+            int jumps = 0;
+            float maxFade = 0f;
+            Vector3 last = origin.position;
+            for (int i = 0; i < 90; i++)
+            {
+                StandInEngine.Tick(1f / 90f);
+                if ((origin.position - last).magnitude > 1e-5f) { jumps++; Core.Tests.Assert.True(v.Xr.overlay.Fade >= 0.999f, "moved only while black"); }
+                last = origin.position;
+                maxFade = Math.Max(maxFade, v.Xr.overlay.Fade);
+            }
+            RigPose seat = v.Xr.Seats[2];
+            Core.Tests.Assert.Equal(1, jumps, "one discrete step");
+            Core.Tests.Assert.True(maxFade >= 0.999f && v.Xr.overlay.Fade == 0f, "faded out and back in");
+            Core.Tests.Assert.Near(seat.Position.x, head.position.x, 1e-3, "head above the seat (x)");
+            Core.Tests.Assert.Near(seat.Position.z, head.position.z, 1e-3, "head above the seat (z)");
+            Core.Tests.Assert.Near(1.6, head.position.y, 1e-3, "head height kept");
+            Core.Tests.Assert.Near(seat.YawDeg, head.eulerAngles.y, 1e-2, "facing the court");
+        }
+
+        /// <summary>The follow seat glides at most 1.5 m/s and never turns the origin (only the head turns).</summary>
+        [Test]
+        public static void XrFollowSeatIsBoundedAndNeverTurns()
+        {
+            Transform origin, head;
+            ViewerBuilder.Viewer v = XrScene(out origin, out head);
+            v.Connection.connectOnEnable = false;
+            StandInEngine.Tick(1f / 90f);
+            v.Connection.Players[9] = Courtside.Tests.CourtsideRuntimeTests.Posed(9, 3f);
+            StandInEngine.Tick(1f / 90f);
+            v.Selection.SelectedPlayer = 9;
+            v.Xr.mode = XrViewMode.FollowSeat;
+            float yaw0 = origin.eulerAngles.y, maxSpeed = 0f;
+            Vector3 last = origin.position;
+            for (int i = 0; i < 270; i++)
+            {
+                v.Connection.Players[9] = Courtside.Tests.CourtsideRuntimeTests.Posed(9, 3f + 4f * i / 90f);   // 4 m/s
+                StandInEngine.Tick(1f / 90f);
+                if (v.Xr.Teleport.Busy) { last = origin.position; continue; }
+                maxSpeed = Math.Max(maxSpeed, (origin.position - last).magnitude * 90f);
+                last = origin.position;
+                Core.Tests.Assert.Near(yaw0, origin.eulerAngles.y, 1e-3, "the origin never turns");
+            }
+            Core.Tests.Assert.True(maxSpeed > 0.5f, "it follows: " + maxSpeed);
+            Core.Tests.Assert.True(maxSpeed <= v.Xr.Follow.MaxSpeedMps + 0.01f, "bounded speed: " + maxSpeed + " m/s");
         }
     }
 }

@@ -27,6 +27,7 @@ namespace UnityEngine
         {
             Behaviours.Clear(); Objects.Clear(); Exceptions.Clear(); Errors.Clear(); Warnings.Clear();
             Camera.main = null; Time.time = 0f; Time.deltaTime = 0f; PlayerPrefs.DeleteAll();
+            UnityEngine.XR.XRSettings.isDeviceActive = false;
         }
 
         internal static void Send(Object target, string message, params object[] args)
