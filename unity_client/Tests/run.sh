@@ -41,7 +41,7 @@ build() {
   "${csc[@]}" -target:exe -out:"$out/CoreTests.exe" -r:"$out/Courtside.Core.dll" -recurse:"$here/Core/*.cs" &&
   "${csc[@]}" -target:exe -out:"$out/LiveClient.exe" -r:"$out/Courtside.Core.dll" -r:System.dll \
     -recurse:"$here/Live/*.cs" &&
-  "${csc[@]}" -target:exe -out:"$out/CoreBench.exe" -r:"$out/Courtside.Core.dll" -recurse:"$here/Bench/*.cs"
+  "${csc[@]}" -target:exe -out:"$out/CoreBench.exe" -r:"$out/Courtside.Core.dll" -r:"$out/CoreTests.exe" -recurse:"$here/Bench/*.cs"
 }
 # rebuild only when a source is newer than the oldest output (or an output is missing)
 up_to_date() {

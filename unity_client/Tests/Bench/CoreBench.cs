@@ -61,10 +61,35 @@ namespace Courtside.Core.Bench
                 pose[Skeleton.LWrist].y += 0.0001f;
                 rt.Solve(pose, rot, 1f / 60f);
             }));
+            // garbage: bytes allocated per call after a warm-up (GC.GetAllocatedBytesForCurrentThread)
+            Envelope reuse = null;
+            results.Add(Alloc("alloc_decode_fresh_b", "decode frame.bin into a new Envelope", () => Codec.DecodeEnvelope(frameBytes)));
+            results.Add(Alloc("alloc_decode_reuse_b", "decode frame.bin into a reused Envelope",
+                () => { reuse = Codec.DecodeEnvelope(frameBytes, 0, frameBytes.Length, null, reuse); }));
+            results.Add(Alloc("alloc_sample_10_players_b", "jitter buffer: sample 10 posed players", () => jb.Sample(1500000, output)));
+            results.Add(Alloc("alloc_retarget_player_b", "retarget one player", () => rt.Solve(pose, rot, 1f / 60f)));
+            long max;
+            double mean;
+            Courtside.Core.Tests.AllocationTests.Loop loop;
+            Courtside.Core.Tests.AllocationTests.Measure(10, out max, out mean, out loop);
+            Console.Error.WriteLine("render frame at 22 players (decode 10 Hz, sample, pose hold, retarget at 90 Hz): max " + max + " B, mean " + mean.ToString("F1") + " B");
+            results.Add("\"alloc_render_frame_22_players_max_b\": " + max);
+            results.Add("\"alloc_render_frame_22_players_mean_b\": " + mean.ToString("F1", CultureInfo.InvariantCulture));
             Type mono = Type.GetType("Mono.Runtime");
             object name = mono != null ? mono.GetMethod("GetDisplayName", System.Reflection.BindingFlags.NonPublic | System.Reflection.BindingFlags.Static).Invoke(null, null) : null;
             Console.WriteLine("{" + string.Join(", ", results) + ", \"runtime\": \"" + (name != null ? "mono " + name : ".NET " + Environment.Version) + "\"}");
             return 0;
+        }
+
+        private static string Alloc(string key, string what, Action a)
+        {
+            for (int i = 0; i < 200; i++) a();
+            const int n = 2000;
+            long before = GC.GetAllocatedBytesForCurrentThread();
+            for (int i = 0; i < n; i++) a();
+            double per = (GC.GetAllocatedBytesForCurrentThread() - before) / (double)n;
+            Console.Error.WriteLine(what + ": " + per.ToString("F1", CultureInfo.InvariantCulture) + " B per call");
+            return "\"" + key + "\": " + per.ToString("F1", CultureInfo.InvariantCulture);
         }
 
         private static string Case(string key, string what, double seconds, Action a)
