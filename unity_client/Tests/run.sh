@@ -41,16 +41,17 @@ build() {
   "${csc[@]}" -target:exe -out:"$out/CoreTests.exe" -r:"$out/Courtside.Core.dll" -recurse:"$here/Core/*.cs" &&
   "${csc[@]}" -target:exe -out:"$out/LiveClient.exe" -r:"$out/Courtside.Core.dll" -r:System.dll \
     -recurse:"$here/Live/*.cs" &&
+  "${csc[@]}" -target:exe -out:"$out/HangWatch.exe" -r:"$out/Courtside.Core.dll" -recurse:"$here/Hang/*.cs" &&
   "${csc[@]}" -target:exe -out:"$out/CoreBench.exe" -r:"$out/Courtside.Core.dll" -r:"$out/CoreTests.exe" -recurse:"$here/Bench/*.cs"
 }
 # rebuild only when a source is newer than the oldest output (or an output is missing)
 up_to_date() {
   local o oldest=""
-  for o in Courtside.Core.dll CoreTests.exe LiveClient.exe CoreBench.exe; do
+  for o in Courtside.Core.dll CoreTests.exe LiveClient.exe HangWatch.exe CoreBench.exe; do
     [ -f "$out/$o" ] || return 1
     if [ -z "$oldest" ] || [ "$out/$o" -ot "$oldest" ]; then oldest="$out/$o"; fi
   done
-  [ -z "$(find "$pkg/Runtime/Core" "$here/Core" "$here/Live" "$here/Bench" -name '*.cs' -newer "$oldest" | head -1)" ]
+  [ -z "$(find "$pkg/Runtime/Core" "$here/Core" "$here/Live" "$here/Hang" "$here/Bench" -name '*.cs' -newer "$oldest" | head -1)" ]
 }
 if up_to_date; then
   :
