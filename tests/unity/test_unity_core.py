@@ -132,5 +132,6 @@ def test_monobehaviour_logic_through_the_stand_in(unity_build, monkeypatch):
                  "CourtsideRuntimeTests.ViewerWithoutConfigDrawsCapsules",
                  "CourtsideRuntimeTests.AvatarsArePooledOnIdChurnAndShareMaterials",
                  "CourtsideRuntimeTests.NotEstimatedKeepsTheLastPoseFaded",
-                 "CourtsideEditorTests.DesktopViewerHasEveryPart"):
+                 "CourtsideEditorTests.DesktopViewerHasEveryPart",
+                 "ArTabletopTests.TabletopPlacesAnchorsScalesAndGoesFullSize"):
         assert f"PASS {name}" in proc.stdout, name

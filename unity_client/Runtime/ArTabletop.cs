@@ -15,8 +15,9 @@ namespace Courtside.Unity
     /// (Quest 3) on horizontal planes found by AR Foundation (ARRaycastManager, TrackableType.PlaneWithinPolygon).
     /// Placed: a select (air tap, pinch, trigger) confirms; the court is parented to an ARAnchor (OpenXR spatial anchor
     /// on HoloLens 2, Meta's anchors on Quest 3) so it stays put while the user walks around it. Both hands held:
-    /// scale and rotate. Holding select for <see cref="resetHoldS"/> s picks the court up again. "Full size" puts it
-    /// at scale 1 on the floor under the user (on-court mode). The XR Origin is never moved in this mode.
+    /// scale and rotate. Holding select for <see cref="resetHoldS"/> s picks the court up again. The follow button
+    /// (B / F) switches to full size on the floor under the user (on-court mode) and back. The XR Origin is never
+    /// moved in this mode.
     /// </summary>
     [AddComponentMenu("Courtside/AR Tabletop")]
     public sealed class ArTabletop : MonoBehaviour
@@ -75,6 +76,7 @@ namespace Courtside.Unity
 
         private void Adjust()
         {
+            if (input.Follow) { if (Placement.Scale >= 0.999f) PickUp(); else FullSize(); return; }
             if (input.LeftHeld && input.RightHeld) Placement.TwoHand(input.LeftPosition.ToCore(), input.RightPosition.ToCore());
             else Placement.EndGesture();
             _held = input.SelectHeld && !(input.LeftHeld && input.RightHeld) ? _held + Time.deltaTime : 0f;
@@ -107,10 +109,20 @@ namespace Courtside.Unity
         /// <summary>On-court mode: the court at full size, centred on the floor under the user, anchored there.</summary>
         public void FullSize()
         {
-            Vector3 feet = head.position;
-            feet.y = 0f;
-            Placement.FullSize(feet.ToCore(), head.eulerAngles.y);
+            Placement.FullSize(FloorUnderHead().ToCore(), head.eulerAngles.y);
+            if (_anchor != null) { courtRoot.SetParent(null, true); Destroy(_anchor.gameObject); _anchor = null; }
             Anchor();
+        }
+
+        // the floor below the head: a plane hit straight down, else 1.6 m below the eyes
+        private Vector3 FloorUnderHead()
+        {
+            Vector3 p = head.position;
+#if COURTSIDE_ARFOUNDATION
+            if (raycasts != null && raycasts.Raycast(new Ray(p, Vector3.down), Hits, TrackableType.PlaneWithinPolygon))
+                return Hits[0].pose.position;
+#endif
+            return new Vector3(p.x, p.y - 1.6f, p.z);
         }
 
         private void Apply()

@@ -91,6 +91,9 @@ standin() {
   "${csc[@]}" -target:exe -out:"$out/plain/StandInTests.exe" $core $eng -r:"$out/NUnit.StandIn.dll" -r:"$out/CoreTests.exe" \
     -r:"$out/plain/Courtside.Runtime.dll" -r:"$out/plain/Courtside.Samples.Demo.dll" \
     -r:"$out/plain/Courtside.Runtime.Tests.dll" -r:"$out/plain/Courtside.Editor.Tests.dll" "$here"/StandIn~/*.cs &&
+  "${csc[@]}" -target:exe -out:"$out/full/StandInFullTests.exe" $core $eng -r:"$out/full/UnityPackages.dll" \
+    -r:"$out/CoreTests.exe" -r:"$out/full/Courtside.Runtime.dll" "$here"/StandIn~/Full/*.cs &&
+  cp "$out"/UnityEngine.dll "$out"/Courtside.Core.dll "$out"/CoreTests.exe "$out/full/" &&
   cp "$out"/UnityEngine.dll "$out"/UnityEditor.dll "$out"/NUnit.StandIn.dll "$out"/Courtside.Core.dll "$out"/CoreTests.exe "$out/plain/"
 }
 
@@ -99,7 +102,19 @@ case "$mode" in
   typecheck)
     standin && echo "typecheck: Runtime/, Samples~/ and Editor/ compile against the stand-ins, without and with the XR packages" ;;
   runtime)
-    standin && cd "$out" && exec mono --debug "$out/plain/StandInTests.exe" "$here/golden" "${2:-}" ;;
+    standin || { echo "unity tests: stand-in build failed" >&2; echo "0 passed, 1 failed"; exit 2; }
+    cd "$out"
+    passed=0; failed=0
+    for exe in plain/StandInTests.exe full/StandInFullTests.exe; do
+      log="$(mono --debug "$out/$exe" "$here/golden" "${2:-}" 2>&1 || true)"
+      printf '%s\n' "$log" | grep -v -E '^[0-9]+ passed, [0-9]+ failed$' || true
+      sum="$(printf '%s\n' "$log" | grep -E '^[0-9]+ passed, [0-9]+ failed$' | tail -1)"
+      if [ -z "$sum" ]; then failed=$((failed + 1)); continue; fi
+      passed=$((passed + ${sum%% *}))
+      failed=$((failed + $(printf '%s' "$sum" | sed -E 's/.* ([0-9]+) failed$/\1/')))
+    done
+    echo "$passed passed, $failed failed"
+    [ "$failed" = 0 ] && [ "$passed" -gt 0 ] ;;
   test)
     cd "$out"
     COURTSIDE_PROTO="${COURTSIDE_PROTO:-$(dirname "$pkg")/proto/courtside.proto}" \

@@ -1,7 +1,8 @@
 // NOT the packages. Signature stand-ins (no behaviour) for the members of com.unity.inputsystem 1.7,
 // com.unity.xr.core-utils 2.2, com.unity.xr.arfoundation 5.1, com.unity.xr.openxr 1.10 and com.unity.textmeshpro
 // 3.0 that Runtime/ and Editor/ use, written from those packages' public C# sources, so that the package-dependent
-// code paths (COURTSIDE_* defines) compile here too. Compile-only: nothing here runs.
+// code paths (COURTSIDE_* defines) compile here too. Nothing here behaves like the packages, except that a test
+// can script ARRaycastManager.Raycast's hits (StandIn.ARFoundationStandIn) to run the AR placement glue.
 using System;
 using System.Collections.Generic;
 
@@ -67,16 +68,34 @@ namespace UnityEngine.XR.ARSubsystems
 namespace UnityEngine.XR.ARFoundation
 {
     using UnityEngine.XR.ARSubsystems;
-    public struct ARRaycastHit { public Pose pose { get { return default(Pose); } } public float distance { get { return 0f; } } }
+    public struct ARRaycastHit
+    {
+        internal Pose Pose;
+        public Pose pose { get { return Pose; } }
+        public float distance { get { return 0f; } }
+    }
     public class ARRaycastManager : MonoBehaviour
     {
-        public bool Raycast(Ray ray, List<ARRaycastHit> hitResults, TrackableType trackableTypes = TrackableType.All) { return false; }
+        public bool Raycast(Ray ray, List<ARRaycastHit> hitResults, TrackableType trackableTypes = TrackableType.All)
+        {
+            hitResults.Clear();
+            Pose? p = StandIn.ARFoundationStandIn.Raycast != null ? StandIn.ARFoundationStandIn.Raycast(ray) : null;
+            if (p == null) return false;
+            hitResults.Add(new ARRaycastHit { Pose = p.Value });
+            return true;
+        }
     }
     public class ARPlaneManager : MonoBehaviour { public PlaneDetectionMode requestedDetectionMode { get; set; } }
     public class ARAnchorManager : MonoBehaviour { }
     public class ARAnchor : MonoBehaviour { }
     public class ARSession : MonoBehaviour { }
     public class ARCameraManager : MonoBehaviour { }
+}
+
+namespace StandIn
+{
+    /// <summary>Test hook (not an AR Foundation API): what ARRaycastManager.Raycast hits for a ray (null = nothing).</summary>
+    public static class ARFoundationStandIn { public static System.Func<UnityEngine.Ray, UnityEngine.Pose?> Raycast; }
 }
 
 namespace UnityEngine.XR.OpenXR.Features
