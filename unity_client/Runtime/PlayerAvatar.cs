@@ -50,6 +50,7 @@ namespace Courtside.Unity
         private AvatarConfig _config;
         private Transform _body;
         private Renderer[] _renderers = new Renderer[0];
+        private int[] _slots;   // Humanoid: the material slot of each tinted renderer; null = capsules (whole renderer)
         private Material[] _opaque;
         private MaterialPropertyBlock _block;
         private Color _colour;
@@ -99,22 +100,24 @@ namespace Courtside.Unity
             _body.localScale = Vector3.one * _scale;
         }
 
-        // colour and opacity through a MaterialPropertyBlock (shared materials stay shared); faded poses use the
-        // config's transparent material when there is one, else a greyed colour
+        // colour and opacity through a MaterialPropertyBlock (shared materials stay shared); faded capsules use the
+        // config's transparent material when there is one, else (and always on a Humanoid) a greyed opaque colour
         private void Tint(float alpha)
         {
             if (Mathf.Approximately(alpha, _drawnAlpha)) return;
             _drawnAlpha = alpha;
             bool faded = alpha < 0.999f;
             Color c = _colour;
-            if (faded && _config.fadedMaterial == null) c = Color.Lerp(Color.grey, _colour, alpha);
             c.a = faded ? alpha : 1f;
             _block.SetColor(BaseColorId, c);
             _block.SetColor(ColorId, c);
+            bool swap = _config.fadedMaterial != null && _slots == null;   // Humanoids keep their materials: greyed instead
+            if (faded && !swap) { c = Color.Lerp(Color.grey, _colour, alpha); c.a = 1f; _block.SetColor(BaseColorId, c); _block.SetColor(ColorId, c); }
             for (int i = 0; i < _renderers.Length; i++)
             {
-                if (_config.fadedMaterial != null) _renderers[i].sharedMaterial = faded ? _config.fadedMaterial : _opaque[i];
-                _renderers[i].SetPropertyBlock(_block);
+                if (swap) _renderers[i].sharedMaterial = faded ? _config.fadedMaterial : _opaque[i];
+                if (_slots != null) _renderers[i].SetPropertyBlock(_block, _slots[i]);
+                else _renderers[i].SetPropertyBlock(_block);
             }
         }
 
@@ -179,13 +182,23 @@ namespace Courtside.Unity
             body.transform.localScale = Vector3.one * _scale;
             // tinted renderers: those with a material named like the config says (shared materials stay shared; the
             // colour goes in a MaterialPropertyBlock)
+            // (per material slot: a renderer with skin and kit materials gets the colour on its kit slot only)
             string tint = _config.tintMaterialsNamed ?? "";
             var tinted = new System.Collections.Generic.List<Renderer>();
+            var slots = new System.Collections.Generic.List<int>();
             if (tint != "-")
                 foreach (Renderer r in body.GetComponentsInChildren<Renderer>())
-                    foreach (Material m in r.sharedMaterials)
-                        if (m != null && (tint.Length == 0 || m.name.IndexOf(tint, System.StringComparison.OrdinalIgnoreCase) >= 0)) { tinted.Add(r); break; }
+                {
+                    Material[] mats = r.sharedMaterials;
+                    for (int i = 0; i < mats.Length; i++)
+                        if (mats[i] != null && (tint.Length == 0 || mats[i].name.IndexOf(tint, System.StringComparison.OrdinalIgnoreCase) >= 0))
+                        {
+                            tinted.Add(r);
+                            slots.Add(i);
+                        }
+                }
             _renderers = tinted.ToArray();
+            _slots = slots.ToArray();
         }
 
         private static Vec3 Local(Transform space, Vector3 world)

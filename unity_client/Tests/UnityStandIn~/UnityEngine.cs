@@ -441,6 +441,7 @@ namespace UnityEngine
         public readonly MaterialPropertyBlock Block = new MaterialPropertyBlock();
         private bool _hasBlock;
         public bool HasPropertyBlock() { return _hasBlock; }
+        public void SetPropertyBlock(MaterialPropertyBlock b, int materialIndex) { SetPropertyBlock(b); }
         public void SetPropertyBlock(MaterialPropertyBlock b) { _hasBlock = true; Block.Colors.Clear(); foreach (var kv in b.Colors) Block.Colors[kv.Key] = kv.Value; }
         public bool enabled = true;
     }
@@ -512,9 +513,9 @@ namespace UnityEngine
     {
         public enum Status { Visible, Done, Canceled, LostFocus }
         public static bool isSupported { get { return false; } }
-        public string text = "";
-        public Status status = Status.Visible;
-        public static TouchScreenKeyboard Open(string text, TouchScreenKeyboardType type, bool autocorrection, bool multiline,
+        public string text { get; set; }
+        public Status status { get { return Status.Visible; } }
+        public static TouchScreenKeyboard Open(string text, TouchScreenKeyboardType keyboardType, bool autocorrection, bool multiline,
                                                bool secure, bool alert, string textPlaceholder) { return new TouchScreenKeyboard { text = text }; }
     }
 
