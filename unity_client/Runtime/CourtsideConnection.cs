@@ -48,7 +48,8 @@ namespace Courtside.Unity
         public readonly Dictionary<int, PlayerProfile> Roster = new Dictionary<int, PlayerProfile>();
         /// <summary>Latest stats by player id.</summary>
         public readonly Dictionary<int, PlayerStatsMsg> LatestStats = new Dictionary<int, PlayerStatsMsg>();
-        /// <summary>The players to draw this frame (interpolated; Unity frame).</summary>
+        /// <summary>The players to draw this frame (interpolated; Unity frame). The states are the jitter buffer's and
+        /// are reused next frame: copy what must last longer (<see cref="PlayerState.CopyFrom"/>).</summary>
         public readonly Dictionary<int, PlayerState> Players = new Dictionary<int, PlayerState>();
         /// <summary>How this frame's players were sampled.</summary>
         public SampleKind LastSample { get; private set; }

@@ -110,6 +110,12 @@ namespace Courtside.Core
         public void Recycle(Envelope e)
         {
             if (e == null || e.Payload != PayloadCase.Frame) return;
+            Pool(e);
+        }
+
+        // (also for envelopes nobody saw: unknown payloads, decodes that failed)
+        private void Pool(Envelope e)
+        {
             lock (_pool) { if (_pool.Count < Options.QueueCapacity + 4) _pool.Push(e); }
         }
 
@@ -238,16 +244,18 @@ namespace Courtside.Core
                 if (tooBig || res.MessageType != WebSocketMessageType.Binary) { Interlocked.Increment(ref Malformed); continue; }
                 Interlocked.Exchange(ref _lastRecvUs, now);
                 if (State == ConnectionState.Stalled) State = ConnectionState.Open;
+                Envelope rented = RentEnvelope();
                 try
                 {
-                    Envelope e = Codec.DecodeEnvelope(msg, 0, len, Decode, RentEnvelope());
+                    Envelope e = Codec.DecodeEnvelope(msg, 0, len, Decode, rented);
                     Interlocked.Increment(ref Received);
-                    if (e.Payload == PayloadCase.Unknown) continue;   // counted in Decode.UnknownPayloads
+                    if (e.Payload == PayloadCase.Unknown) { Pool(e); continue; }   // counted in Decode.UnknownPayloads
                     if (e.Payload == PayloadCase.Hello) Interlocked.Exchange(ref _frameIntervalUs, FrameIntervalUs(e.Hello.RateHz));
                     _queue.Add(new Received { Envelope = e, ClientRecvUs = now });
                 }
                 catch (WireFormatException ex)
                 {
+                    if (rented != null) Pool(rented);
                     Interlocked.Increment(ref Malformed);
                     LastError = "malformed message: " + ex.Message;
                 }
