@@ -68,7 +68,8 @@ fi
 standin() {
   local si="$here/UnityStandIn~" full="COURTSIDE_INPUT_SYSTEM;COURTSIDE_CORE_UTILS;COURTSIDE_ARFOUNDATION;COURTSIDE_TMP;COURTSIDE_OPENXR"
   mkdir -p "$out/plain" "$out/full" "$out/full-editor"
-  "${csc[@]}" -target:library -out:"$out/UnityEngine.dll" -r:"$out/Courtside.Core.dll" "$si/UnityEngine.cs" &&
+  "${csc[@]}" -target:library -out:"$out/UnityEngine.dll" -r:"$out/Courtside.Core.dll" "$si/UnityEngine.cs" \
+    "$si/UnityEngine.Values.cs" &&
   "${csc[@]}" -target:library -out:"$out/UnityEditor.dll" -r:"$out/UnityEngine.dll" "$si/UnityEditor.cs" &&
   "${csc[@]}" -target:library -out:"$out/full/UnityPackages.dll" -r:"$out/UnityEngine.dll" "$si/Packages.cs" &&
   "${csc[@]}" -target:library -out:"$out/full-editor/UnityPackages.dll" -r:"$out/UnityEngine.dll" -r:"$out/UnityEditor.dll" \
