@@ -23,6 +23,7 @@ namespace Courtside.Unity
         [Tooltip("Show the panel only while the stream is not Open")]
         public bool onlyWhenNotOpen = false;
 
+        private const string Keys = "[Tab] camera mode  [N] next player  right-drag look  wheel zoom  WASD/QE move";
         private Label _label;
         private float _nextText;
         private bool _gliding;
@@ -112,8 +113,9 @@ namespace Courtside.Unity
         private void OnGUI()
         {
             if (XRSettings.isDeviceActive || connection == null) return;
-            GUILayout.BeginArea(new Rect(10, 10, 520, 200));
+            GUILayout.BeginArea(new Rect(10, 10, 560, 220));
             GUILayout.Label(Status());
+            GUILayout.Label(Keys);
             GUILayout.BeginHorizontal();
             if (_edit == null) { if (GUILayout.Button("Server...", GUILayout.Width(90))) EditAddress(); }
             else
