@@ -26,7 +26,6 @@ import collections
 import hmac
 import json
 import logging
-import math
 import time
 from collections.abc import Callable
 from http import HTTPStatus
@@ -42,6 +41,7 @@ from perception.errors import ProtocolError
 from proto import courtside_pb2 as pb
 from server import codec
 from server.hub import Client, Hub, Subscription
+from server.runner import check_speed
 
 __all__ = ["StreamServer", "WS_PATHS", "CLOSE_UNSUPPORTED", "CLOSE_INVALID", "CLOSE_POLICY", "CLOSE_TOO_BIG"]
 
@@ -251,23 +251,31 @@ class StreamServer:
         client.last_frame_us = -(1 << 62)
 
     async def _seek(self, client: Client, msg: pb.Seek) -> None:
-        if self.control is None or not self.hub.info.is_replay:
-            await self._error(client, pb.ERROR_CODE_NOT_REPLAY, "this stream is live; Seek needs a replay", "seek")
+        """Replay control. Policy: Seek needs the control token; a server without one refuses every Seek."""
+        if self.control is None or not self.hub.info.is_replay or getattr(self.control, "exit_at_end", False):
+            await self._error(client, pb.ERROR_CODE_NOT_REPLAY, "Seek needs a replay that holds at its end "
+                              "(this stream is live, or a replay run with --exit-at-end)", "seek")
+            return
+        if self.control_token is None:
+            self.metrics.inc("bad_client_messages_total", reason="unauthorized")
+            await self._error(client, pb.ERROR_CODE_UNAUTHORIZED, "Seek is off: this replay has no control token "
+                              "(start it with --control-token)", "seek.token")
             return
         if not client.control:
-            if not (msg.token and self.control_token
-                    and hmac.compare_digest(msg.token.encode(), self.control_token.encode())):
+            if not (msg.token and hmac.compare_digest(msg.token.encode(), self.control_token.encode())):
                 await self._error(client, pb.ERROR_CODE_UNAUTHORIZED, "Seek needs the control token", "seek.token",
                                   fatal=True)
                 await self._bad(client.conn, "unauthorized", CLOSE_POLICY, "Seek needs the control token")
                 return
             client.control = True
-        if not math.isfinite(msg.speed) or msg.speed < 0 or msg.speed > 100:
-            self.metrics.inc("bad_client_messages_total", reason="bad_request")
-            await self._error(client, pb.ERROR_CODE_BAD_REQUEST, "speed must be in [0, 100]", "seek.speed")
-            return
-        if msg.speed > 0:
-            self.control.command("speed", speed=float(msg.speed))
+        if msg.speed != 0:
+            try:
+                speed = check_speed(msg.speed, "seek.speed")
+            except ValueError as exc:
+                self.metrics.inc("bad_client_messages_total", reason="bad_request")
+                await self._error(client, pb.ERROR_CODE_BAD_REQUEST, str(exc), "seek.speed")
+                return
+            self.control.command("speed", speed=speed)
         if msg.pause:
             self.control.command("pause")
         if msg.resume:
@@ -275,6 +283,9 @@ class StreamServer:
         if msg.time_us or msg.relative_us:
             cur = self.hub.latest.t_capture_us if self.hub.latest else self.hub.info.start_time_us
             target = msg.time_us if msg.time_us else cur + msg.relative_us
+            info = self.hub.info
+            if info.end_time_us > info.start_time_us:  # clamp: past either end means the first / last frame
+                target = min(max(target, info.start_time_us), info.end_time_us)
             self.control.command("seek", time_us=int(target))
 
 

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 
 from perception.errors import CourtsideError
 from server import codec
@@ -25,9 +27,38 @@ from server.hub import Hub, Published
 from server.livestats import BasicStats, make_stats_engine
 from server.source import LiveSource
 
-__all__ = ["SourceRunner"]
+__all__ = ["SourceRunner", "MIN_SPEED", "MAX_SPEED", "check_speed"]
 
 log = logging.getLogger(__name__)
+MIN_SPEED, MAX_SPEED = 1 / 16, 16.0  # replay speeds accepted from the command line and from Seek
+
+
+def check_speed(speed: float, name: str = "speed") -> float:
+    """``speed`` as a float when finite and within [MIN_SPEED, MAX_SPEED]. Raises: ValueError naming ``name``."""
+    try:
+        v = float(speed)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: {speed!r} is not a number") from None
+    if not math.isfinite(v) or not MIN_SPEED <= v <= MAX_SPEED:
+        raise ValueError(f"{name}: {speed!r} is outside [1/16, 16]")
+    return v
+
+
+@dataclass
+class _Playback:
+    """The worker's playback state: where the source is and how it is paced."""
+
+    states: Iterator
+    events: EventDetector
+    held: object | None = None  # a state read but not yet released (a command arrived while it waited)
+    t0_src: int | None = None  # source time and wall time of the pacing origin
+    t0_wall: float = 0.0
+    last_t: int | None = None  # source time of the last released frame
+    paused: bool = False
+    at_end: bool = False  # a replay that reached its last frame (paused until a Seek)
+    jump: bool = False  # the next frame is the first after a Seek
+    seeks: int = 0
+    reset_stats: bool = False  # time went backwards: fresh stats engine and event detector
 
 
 class SourceRunner:
@@ -43,14 +74,17 @@ class SourceRunner:
         heatmap_period_s: period of the Stats messages that carry the heatmap grids (the others leave them
             out: with them a 10-player Stats message is ~17 kB instead of ~1 kB).
         on_end: called (in the worker thread) when a finite source ends.
+        exit_at_end: a replay ends at its last frame (default: it holds the last frame, paused, and waits
+            for a Seek, so that no viewer's Seek can end the server).
         publish: where items go (default ``hub.publish`` on ``loop``); the NATS publisher passes its own.
     """
 
     def __init__(self, source: LiveSource, hub: Hub, loop: asyncio.AbstractEventLoop, *, speed: float = 1.0,
                  recorder=None, stats_period_s: float = 1.0, heatmap_period_s: float = 10.0, on_end: Callable[[], None] | None = None,
-                 publish: Callable[[Published], None] | None = None):
+                 publish: Callable[[Published], None] | None = None, exit_at_end: bool = False):
         self.source, self.hub, self.loop = source, hub, loop
-        self.speed = speed
+        self.speed = check_speed(speed)
+        self.exit_at_end = exit_at_end
         self.recorder = recorder
         self.stats_period_us = int(stats_period_s * 1e6)
         self.heatmap_period_us = int(heatmap_period_s * 1e6)
@@ -71,12 +105,19 @@ class SourceRunner:
 
     def stop(self, timeout: float = 5.0) -> None:
         self._stop.set()
+        self._commands.put(("stop", {}))  # wakes a worker waiting on its queue
         if self._thread is not None:
             self._thread.join(timeout)
         self.source.close()
 
     def command(self, name: str, **kwargs) -> None:
-        """Queue a control command (``seek``/``pause``/``resume``/``speed``) for the worker."""
+        """Queue a control command (``seek``/``pause``/``resume``/``speed``) for the worker.
+
+        Raises:
+            ValueError: ``speed`` outside [MIN_SPEED, MAX_SPEED] or not finite.
+        """
+        if name == "speed":
+            kwargs["speed"] = check_speed(kwargs["speed"])
         self._commands.put((name, kwargs))
 
     @property
@@ -97,51 +138,104 @@ class SourceRunner:
             if self.on_end is not None and not self._stop.is_set():
                 self.on_end()
 
-    def _loop(self) -> None:
-        events = EventDetector()
-        stats_engine = self.stats_engine
-        replay = self.source.info.is_replay
-        states = self.source.states()
-        t0_src = t0_wall = None
-        last_stats_us = last_heat_us = None
-        paused = jump = False
-        while not self._stop.is_set():
-            while not self._commands.empty():
-                name, kw = self._commands.get_nowait()
-                if name == "seek" and hasattr(self.source, "seek"):
-                    states = self.source.seek(kw["time_us"])
-                    t0_src = None
-                    events = EventDetector()
-                    jump = True
-                elif name == "pause":
-                    paused = True
-                elif name == "resume":
-                    paused, t0_src = False, None
-                elif name == "speed":
-                    self.speed, t0_src = kw["speed"], None
-            if paused:
-                time.sleep(0.02)
-                continue
+    def _apply(self, p: _Playback, name: str, kw: dict) -> None:
+        """Execute one control command on the playback state (worker thread)."""
+        if name == "seek" and hasattr(self.source, "seek"):
+            p.states, p.held, p.at_end, p.jump = self.source.seek(kw["time_us"]), None, False, True
+            p.seeks += 1
+            p.t0_src = None
+            p.events = EventDetector()
+        elif name == "pause":
+            p.paused = True
+        elif name == "resume":
+            p.paused, p.t0_src = False, None
+        elif name == "speed":
+            self.speed = kw["speed"]
+            if p.last_t is not None:  # rebase on the last released frame: the next one keeps its spacing
+                p.t0_src, p.t0_wall = p.last_t, time.time()
+            else:
+                p.t0_src = None
+
+    def _wait_command(self, p: _Playback, timeout: float | None) -> bool:
+        """Block on the command queue up to ``timeout`` s (None: until a command); True when one was applied."""
+        try:
+            name, kw = self._commands.get(timeout=timeout)
+        except queue.Empty:
+            return False
+        self._apply(p, name, kw)
+        return True
+
+    def _next_state(self, p: _Playback):
+        """The next state to release at its due time, or None (stopped, paused, seeked, or the end)."""
+        while not self._commands.empty():
+            self._wait_command(p, 0)
+        if self._stop.is_set():
+            return None
+        if p.paused or p.at_end:
+            self._wait_command(p, None)
+            return None
+        st = p.held
+        p.held = None
+        if st is None:
             t_read = time.perf_counter()
             try:
-                st = next(states)
+                st = next(p.states)
             except StopIteration:
-                return
+                if not self.source.info.is_replay or self.exit_at_end:
+                    raise
+                p.at_end = True  # a replay holds its last frame and waits for a Seek
+                log.info("end of the replay: paused at the last frame (Seek to go on)")
+                return None
             self.metrics.observe("source", time.perf_counter() - t_read)
             self.metrics.set_counter("bad_inputs_total", self.source.errors)
-            if self.source.realtime:
-                if t0_src is None:
-                    t0_src, t0_wall = st.t_capture_us, time.time()
-                due = t0_wall + (st.t_capture_us - t0_src) * 1e-6 / max(self.speed, 1e-6)
-                while not self._stop.is_set():
-                    wait = due - time.time()
-                    if wait <= 0:
-                        break
-                    time.sleep(min(wait, 0.05))
-                if not replay:  # a live capture: its own clock rebased onto the wall clock at the first frame,
-                    # so a loop slower than real time delays frames but does not stretch the game's time
-                    t = int(round(t0_wall * 1e6)) + (st.t_capture_us - t0_src)
-                    st.t_capture_us = st.tracks.t_capture_us = st.poses.t_capture_us = t
+        if p.last_t is not None and st.t_capture_us < p.last_t:  # a loop or a Seek back: time restarts
+            p.t0_src = None
+            p.reset_stats = True
+        if not self.source.realtime:
+            return st
+        if p.t0_src is None:
+            p.t0_src, p.t0_wall = st.t_capture_us, time.time()
+        seeks = p.seeks
+        while True:
+            due = p.t0_wall + (st.t_capture_us - p.t0_src) * 1e-6 / self.speed
+            wait = due - time.time()
+            if wait <= 0:
+                return st
+            if self._wait_command(p, wait):
+                if self._stop.is_set():
+                    return None
+                if p.seeks != seeks:
+                    return None
+                p.held = st
+                if p.paused:
+                    return None
+                p.held = None
+                if p.t0_src is None:
+                    p.t0_src, p.t0_wall = st.t_capture_us, time.time()
+
+    def _loop(self) -> None:
+        p = _Playback(self.source.states(), EventDetector())
+        stats_engine = self.stats_engine
+        replay = self.source.info.is_replay
+        last_stats_us = last_heat_us = None
+        while not self._stop.is_set():
+            try:
+                st = self._next_state(p)
+            except StopIteration:
+                return
+            if st is None:
+                continue
+            if p.reset_stats:
+                p.reset_stats, last_stats_us, last_heat_us = False, None, None
+                stats_engine = make_stats_engine(self.source.info.court, self.source.info.rate_hz)
+                p.events = EventDetector()
+            p.last_t = st.t_capture_us  # the source's own clock (pacing and loop detection)
+            events = p.events
+            if self.source.realtime and not replay:
+                # a live capture: its own clock rebased onto the wall clock at the first frame,
+                # so a loop slower than real time delays frames but does not stretch the game's time
+                t = int(round(p.t0_wall * 1e6)) + (st.t_capture_us - p.t0_src)
+                st.t_capture_us = st.tracks.t_capture_us = st.poses.t_capture_us = t
             t_enc = time.perf_counter()
             frame = codec.encode_frame(st.tracks, st.poses)
             frame_bytes = frame.SerializeToString()
@@ -164,9 +258,9 @@ class SourceRunner:
                 if heat:
                     last_heat_us = st.t_capture_us
             self.metrics.observe("encode", time.perf_counter() - t_enc)
-            item = Published(st.frame_id, st.t_capture_us, frame, frame_bytes, stats_msg, evs, codec.now_us(), jump,
+            item = Published(st.frame_id, st.t_capture_us, frame, frame_bytes, stats_msg, evs, codec.now_us(), p.jump,
                              list(st.roster or ()))
-            jump = False
+            p.jump = False
             if self.recorder is not None:
                 with self.metrics.stage("record"):
                     self.recorder.write_published(item)

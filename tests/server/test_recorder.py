@@ -81,17 +81,113 @@ def _end(reader, record_offset):
     raise AssertionError(record_offset)
 
 
-def test_corrupt_record_stops_the_reader(tmp_path):
+def _frame_ids(reader: RecordingReader) -> list[int]:
+    return [int(env.frame.frame_id) for env in reader.envelopes() if env.WhichOneof("payload") == "frame"]
+
+
+def test_one_corrupt_record_is_skipped_and_reported(tmp_path):
     path = tmp_path / "c.csrec"
     with Recorder(path, _hello()) as rec:
         for it in _items(10, players=2):
             rec.write_published(it)
     data = bytearray(path.read_bytes())
-    r = RecordingReader(path)
-    fifth = r.frames[5].offset
+    fifth = RecordingReader(path).frames[5].offset
     data[fifth + 20] ^= 0xFF  # flip a payload byte: its CRC fails
     path.write_bytes(bytes(data))
-    assert len(RecordingReader(path)) == 5
+    r = RecordingReader(path)
+    assert _frame_ids(r) == [0, 1, 2, 3, 4, 6, 7, 8, 9]
+    assert [s.offset for s in r.skipped] == [fifth] and "CRC" in r.skipped[0].reason
+    assert r.problems()[0].startswith(f"{path}: skipped bytes {fifth}..")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_flipped_block_in_the_middle_loses_only_the_damaged_records(tmp_path, seed):
+    import random
+
+    path = tmp_path / "b.csrec"
+    with Recorder(path, _hello(), index_every=20) as rec:
+        for it in _items(200, players=4):
+            rec.write_published(it)
+    clean = RecordingReader(path)
+    spans = [(e.offset, clean.frames[i + 1].offset if i + 1 < len(clean) else clean.valid_bytes, i)
+             for i, e in enumerate(clean.frames)]  # each frame with the stats / events recorded after it
+    data = bytearray(path.read_bytes())
+    rng = random.Random(seed)
+    start = rng.randrange(len(data) // 3, len(data) // 2)
+    for k in range(start, start + 300):
+        data[k] ^= rng.randrange(1, 256)
+    path.write_bytes(bytes(data))
+    r = RecordingReader(path)
+    damaged = {i for lo, hi, i in spans if lo < start + 300 and hi > start}  # frames whose bytes overlap
+    got = _frame_ids(r)
+    assert set(range(200)) - set(got) <= damaged  # only the records in the block are lost
+    assert len(got) >= 200 - len(damaged) - 1  # a frame record just before the block may be hit by it too
+    assert got == sorted(got) and r.skipped
+    assert all(s.offset <= start + 300 and s.offset + s.length >= start for s in r.skipped)
+
+
+def test_damaged_index_is_rebuilt_and_replays_whole(tmp_path):
+    path = tmp_path / "i.csrec"
+    with Recorder(path, _hello(), index_every=20) as rec:
+        for it in _items(100, players=3):
+            rec.write_published(it)
+    clean = RecordingReader(path)
+    index_records = [off for kind, off, _n in clean.records if kind == 2]
+    data = bytearray(path.read_bytes())
+    # rewrite the second index's first entry to point at no record, with a matching CRC (a "valid" bad index)
+    import struct
+    import zlib
+
+    off = index_records[1]
+    length = struct.unpack_from("<I", data, off - 8)[0]
+    struct.pack_into("<qq", data, off + 8, 0, 12345)
+    struct.pack_into("<I", data, off - 4, zlib.crc32(bytes(data[off:off + length])))
+    path.write_bytes(bytes(data))
+    r = RecordingReader(path)
+    assert r.index_rebuilt and len(r) == 100 and _frame_ids(r) == list(range(100))
+    assert any("rebuilt" in line for line in r.problems())
+
+
+def test_lost_index_record_is_rebuilt(tmp_path):
+    path = tmp_path / "l.csrec"
+    with Recorder(path, _hello(), index_every=20) as rec:
+        for it in _items(100, players=3):
+            rec.write_published(it)
+    clean = RecordingReader(path)
+    off = [o for kind, o, _n in clean.records if kind == 2][0]
+    data = bytearray(path.read_bytes())
+    data[off + 3] ^= 0x55  # the first index record fails its CRC and is skipped
+    path.write_bytes(bytes(data))
+    r = RecordingReader(path)
+    assert r.index_rebuilt and _frame_ids(r) == list(range(100)) and len(r.skipped) == 1
+
+
+def test_repair_writes_a_clean_file(tmp_path):
+    path, fixed = tmp_path / "d.csrec", tmp_path / "fixed.csrec"
+    with Recorder(path, _hello(), index_every=10) as rec:
+        for it in _items(60, players=2):
+            rec.write_published(it)
+    data = bytearray(path.read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 64] = bytes(64)
+    path.write_bytes(bytes(data) + b"\x01\x02\x03")  # and a partial tail
+    r = RecordingReader(path)
+    assert r.skipped and r.ignored_bytes == 3
+    n = r.repair(fixed)
+    again = RecordingReader(fixed)
+    assert not again.problems() and len(again) == n == len(r) and _frame_ids(again) == _frame_ids(r)
+
+
+@pytest.mark.parametrize("kind", ["missing", "directory", "empty"])
+def test_unreadable_paths_name_the_file(tmp_path, kind):
+    p = tmp_path / "x.csrec"
+    if kind == "directory":
+        p.mkdir()
+    elif kind == "empty":
+        p.write_bytes(b"")
+    with pytest.raises(SensorFileError) as info:
+        RecordingReader(p)
+    assert str(p) in str(info.value)
 
 
 def test_not_a_recording(tmp_path):
