@@ -36,9 +36,9 @@ class RecordingSource(LiveSource):
     def __init__(self, path: str | Path, loop: bool = False):
         self.reader = RecordingReader(path)
         self.loop = loop
-        self.errors = 0
-        if self.reader.ignored_bytes:
-            log.warning("%s: ignoring %d bytes of an incomplete last record", path, self.reader.ignored_bytes)
+        self.errors = len(self.reader.skipped)
+        for line in self.reader.problems():
+            log.warning("%s", line)
         h = self.reader.hello
         try:
             court = get_court(h.court.name or "basketball")

@@ -54,6 +54,7 @@ class _Playback:
     t0_src: int | None = None  # source time and wall time of the pacing origin
     t0_wall: float = 0.0
     last_t: int | None = None  # source time of the last released frame
+    last_wall: float = 0.0  # and the wall time it was released
     paused: bool = False
     at_end: bool = False  # a replay that reached its last frame (paused until a Seek)
     jump: bool = False  # the next frame is the first after a Seek
@@ -191,6 +192,9 @@ class SourceRunner:
         if p.last_t is not None and st.t_capture_us < p.last_t:  # a loop or a Seek back: time restarts
             p.t0_src = None
             p.reset_stats = True
+            if not p.jump:  # a loop: the new pass starts one frame period after the last frame of the old
+                p.t0_src = st.t_capture_us
+                p.t0_wall = p.last_wall + 1.0 / (max(self.source.info.rate_hz, 1e-3) * self.speed)
         if not self.source.realtime:
             return st
         if p.t0_src is None:
@@ -229,7 +233,7 @@ class SourceRunner:
                 p.reset_stats, last_stats_us, last_heat_us = False, None, None
                 stats_engine = make_stats_engine(self.source.info.court, self.source.info.rate_hz)
                 p.events = EventDetector()
-            p.last_t = st.t_capture_us  # the source's own clock (pacing and loop detection)
+            p.last_t, p.last_wall = st.t_capture_us, time.time()  # the source's clock (pacing, loop detection)
             events = p.events
             if self.source.realtime and not replay:
                 # a live capture: its own clock rebased onto the wall clock at the first frame,

@@ -64,7 +64,8 @@ def _bad_client_total(metrics: Metrics) -> int:
 
 
 async def run_server(source: LiveSource | None, args: argparse.Namespace, *, speed: float = 1.0, recorder=None,
-                     publish=None, hub: Hub | None = None, on_ready=None, run_source: bool = True) -> ServeResult:
+                     publish=None, hub: Hub | None = None, on_ready=None, run_source: bool = True,
+                     exit_at_end: bool = False) -> ServeResult:
     """Serve ``source`` until ``args.seconds`` pass, the (finite) source ends, or SIGINT / SIGTERM.
 
     Args:
@@ -76,6 +77,7 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
         hub: an existing hub (the edge command makes its own).
         on_ready: ``callable(server)`` once listening (the demo prints URLs and starts the dashboard).
         run_source: False when something else feeds the hub (edge).
+        exit_at_end: a replay stops at its last frame instead of holding it.
     Returns:
         The run's summary.
     """
@@ -89,7 +91,7 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     runner = None
     if run_source:
         runner = SourceRunner(source, hub, loop, speed=speed, recorder=recorder, publish=publish,
-                              on_end=lambda: loop.call_soon_threadsafe(done.set))
+                              on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end)
     health = (lambda: runner.alive or runner.error is None) if runner else None
     server = StreamServer(hub, args.host, args.port, token=args.token, control_token=args.control_token,
                           origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health)

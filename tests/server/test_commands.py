@@ -47,7 +47,7 @@ def test_demo_ground_truth(tmp_path):
 @pytest.mark.slow
 def test_demo_recording_replays(tmp_path):
     out, rec = _demo(tmp_path, "3", "--ground-truth")
-    res = subprocess.run(CLI + ["replay", rec, "--port", "0", "--speed", "4", "--json"], capture_output=True,
+    res = subprocess.run(CLI + ["replay", rec, "--port", "0", "--speed", "4", "--exit-at-end", "--json"], capture_output=True,
                          text=True, timeout=180)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1])["frames"] == out["frames"]
