@@ -56,12 +56,16 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "detector": ("perception.detection.bev.train", "train the multimodal BEV detection network"),
         "pose": ("perception.pose.train", "train PointVoxel 3D pose (supervised, or unsupervised adaptation)"),
     },
+    "recording": {
+        "check": ("server.commands.recording", "report a recording's damaged records and index; --repair rewrites it"),
+    },
 }
 
 GROUP_HELP = {
     "bench": "measure speed (JSON results for BENCHMARKS.md)",
     "eval": "measure accuracy against ground truth",
     "train": "train a learned model",
+    "recording": "check and repair stream recordings",
 }
 
 
@@ -69,9 +73,16 @@ def _load(module: str):
     return importlib.import_module(module)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line usage error: ``courtside CMD: error: argument --x: why (see --help)``, exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="courtside", description="Courtside: live 3D players from "
-                                     "LiDAR + camera nodes around a court.")
+    parser = _Parser(prog="courtside", description="Courtside: live 3D players from "
+                     "LiDAR + camera nodes around a court.")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     argv = sys.argv[1:] if argv is None else argv
@@ -109,11 +120,32 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(run(args) or 0)
     except CourtsideError as exc:
-        print(f"courtside: error: {exc}", file=sys.stderr)
-        return 1
+        return _fail(args, f"courtside: error: {exc}")
     except KeyboardInterrupt:
         print("courtside: interrupted", file=sys.stderr)
         return 130
+    except (OSError, ValueError, RecursionError, MemoryError) as exc:  # bad input the command did not name
+        return _fail(args, f"courtside: error: {_describe(exc)}")
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback with -v
+        return _fail(args, f"courtside: internal error: {type(exc).__name__}: {exc} (run with -v for the traceback)")
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    if isinstance(exc, RecursionError):
+        return "input nested too deeply"
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _fail(args: argparse.Namespace, line: str) -> int:
+    """One line on stderr (and the traceback with -v); exit status 1 (bad input)."""
+    if getattr(args, "verbose", False):
+        import traceback
+
+        traceback.print_exc()
+    print(line.splitlines()[0] if line else line, file=sys.stderr)
+    return 1
 
 
 if __name__ == "__main__":

@@ -12,9 +12,12 @@ Close codes for a bad client (only that connection is affected, and each is coun
 
 A plain GET of ``/`` (or ``/viewer``) returns a small web viewer page (``server/static/viewer.html``).
 
-Handshake refusals (HTTP): 401 missing / wrong token (``?token=`` or ``Authorization: Bearer``),
-403 origin not allowed (browsers; clients that send no Origin are allowed), 429 too many connections
-from one address, 404 unknown path.
+Every route (the WebSocket upgrade, the pages, routes added later) goes through one access policy
+(``server.access``): 405 for a method other than GET / HEAD, 421 for a Host outside the allow-list, 401
+without the stream token (``?token=`` or ``Authorization: Bearer``) on a private server (``/healthz``
+is open; ``/metrics`` takes its own token when one is set). Then the upgrade may get 403 (origin not
+allowed; clients that send no Origin are allowed) or 429 (too many connections from one address),
+and a page 404 (unknown path).
 
 Extra HTTP routes: pass ``routes={path: handler}`` (``handler(request) -> (status, content_type, body)``),
 or provide ``dashboard/overlay.py`` with ``routes(hub) -> dict`` (mounted when importable).
@@ -26,11 +29,12 @@ import collections
 import hmac
 import json
 import logging
+import ssl
 import time
 from collections.abc import Callable
 from http import HTTPStatus
 from pathlib import Path
-from urllib.parse import parse_qs, urlsplit
+from urllib.parse import urlsplit
 
 from websockets.asyncio.server import ServerConnection, serve
 from websockets.datastructures import Headers
@@ -40,6 +44,7 @@ from websockets.http11 import Request, Response
 from perception.errors import ProtocolError
 from proto import courtside_pb2 as pb
 from server import codec
+from server.access import AccessPolicy, default_hosts, has_token, install_redaction
 from server.hub import Client, Hub, Subscription
 from server.runner import check_speed
 
@@ -83,14 +88,27 @@ class StreamServer:
         routes: extra HTTP routes.
         control: the SourceRunner (for Seek on a replay), or None.
         health: extra liveness check for /healthz (False -> 503).
+        health_info: extra fields for /healthz (e.g. the bus state), called per request; ``healthy: False``
+            in them makes /healthz answer 503.
+        metrics_token: token of /metrics (None: the stream token guards it).
+        allowed_hosts: Host header allow-list (None: loopback names on a loopback server, else any).
+        trusted_proxies: addresses / networks whose X-Forwarded-For gives the client address.
+        ssl_context: serve wss:// and https:// (``server.tls.server_context``).
     """
 
     def __init__(self, hub: Hub, host: str = "127.0.0.1", port: int = 8765, *, token: str | None = None,
                  control_token: str | None = None, origins: list[str] | None = None, max_per_address: int = 64,
                  max_message: int = 4096, ping_interval: float | None = 20.0, ping_timeout: float | None = 20.0,
                  message_rate: float = 20.0, message_burst: float = 50.0, routes: dict[str, Route] | None = None,
-                 control=None, health: Callable[[], bool] | None = None, backlog: int = 1024):
+                 control=None, health: Callable[[], bool] | None = None, backlog: int = 1024,
+                 health_info: Callable[[], dict] | None = None, metrics_token: str | None = None,
+                 allowed_hosts: list[str] | None = None, trusted_proxies: list[str] | None = None,
+                 ssl_context: ssl.SSLContext | None = None):
         self.hub, self.host, self.port = hub, host, port
+        self.access = AccessPolicy(token, metrics_token, allowed_hosts if allowed_hosts else default_hosts(host),
+                                   list(trusted_proxies or ()))
+        self.health_info = health_info
+        self.ssl_context = ssl_context
         self.token, self.control_token = token, control_token if control_token is not None else token
         self.origins = origins
         self.max_per_address, self.max_message = max_per_address, max_message
@@ -112,15 +130,18 @@ class StreamServer:
 
     @property
     def url(self) -> str:
-        return f"ws://{self.host}:{self.port}/"
+        scheme = "wss" if self.ssl_context is not None else "ws"
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"{scheme}://{host}:{self.port}/"
 
     async def start(self) -> None:
+        install_redaction()
         origins = None if self.origins is None else [*self.origins, None]
         self._server = await serve(self._handler, self.host, self.port, compression=None,
                                    max_size=self.max_message, max_queue=4, ping_interval=self.ping_interval,
                                    ping_timeout=self.ping_timeout, origins=origins,
                                    process_request=self._process_request, server_header=codec.SERVER_VERSION,
-                                   backlog=self.backlog)
+                                   backlog=self.backlog, ssl=self.ssl_context)
         self.port = self._server.sockets[0].getsockname()[1]
         log.info("serving %s (game %s)", self.url, self.hub.info.game_id)
 
@@ -139,39 +160,50 @@ class StreamServer:
 
     # -- HTTP ----------------------------------------------------------------------------------
     def _process_request(self, conn: ServerConnection, request: Request) -> Response | None:
-        parts = urlsplit(request.path)
+        refusal = self.access.check(request.method, request.path, request.headers)
+        if refusal is not None:
+            self.metrics.inc("rejected_connections_total", reason=refusal.reason)
+            return _response(refusal.status, "text/plain", f"{refusal.text}\n".encode(), refusal.headers)
+        path = urlsplit(request.path).path
         upgrade = request.headers.get("Upgrade", "").lower() == "websocket"
-        if not upgrade or parts.path not in WS_PATHS:
-            route = self.routes.get(parts.path)
-            if route is None:
-                return _response(404, "text/plain", b"not found\n")
-            try:
-                status, ctype, body = route(request)
-            except Exception as exc:  # noqa: BLE001 - a broken page must not take the server down
-                log.exception("route %s failed", parts.path)
-                return _response(500, "text/plain", f"internal error: {exc}\n".encode())
-            return _response(status, ctype, body)
-        if self.token is not None and not self._has_token(request, self.token):
-            self.metrics.inc("rejected_connections_total", reason="token")
-            return _response(401, "text/plain", b"missing or wrong token\n")
-        addr = _address(conn)
+        if not upgrade or path not in WS_PATHS:
+            response = self._page(path, request)
+            if request.method == "HEAD":
+                response.body = b""  # HEAD: the headers of the GET answer (Content-Length included)
+            return response
+        addr = self._address(conn)
         if self.per_address[addr] >= self.max_per_address:
             self.metrics.inc("rejected_connections_total", reason="per_address")
             return _response(429, "text/plain", b"too many connections from this address\n")
         return None
 
-    @staticmethod
-    def _has_token(request: Request, token: str) -> bool:
-        q = parse_qs(urlsplit(request.path).query).get("token", [""])[0]
-        auth = request.headers.get("Authorization", "")
-        got = auth[7:] if auth.startswith("Bearer ") else q
-        return bool(got) and hmac.compare_digest(got.encode(), token.encode())
+    def _page(self, path: str, request: Request) -> Response:
+        route = self.routes.get(path)
+        if route is None:
+            return _response(404, "text/plain", b"not found\n")
+        try:
+            status, ctype, body = route(request)
+        except Exception as exc:  # noqa: BLE001 - a broken page must not take the server down
+            log.exception("route %s failed", path)
+            return _response(500, "text/plain", f"internal error: {type(exc).__name__}\n".encode())
+        return _response(status, ctype, body)
+
+    def _address(self, conn: ServerConnection) -> str:
+        addr = conn.remote_address
+        peer = str(addr[0]) if addr else "?"
+        request = getattr(conn, "request", None)
+        return self.access.client_address(peer, request.headers if request is not None else None)
 
     def _healthz(self, request: Request) -> tuple[int, str, bytes]:
         ok = self.health() if self.health is not None else True
         body = {"status": "ok" if ok else "unhealthy", "game_id": self.hub.info.game_id,
                 "clients": len(self.hub.clients), "frames": self.hub.frames_published,
                 "latest_frame_id": self.hub.latest.frame_id if self.hub.latest else None}
+        if self.health_info is not None:
+            extra = self.health_info()
+            if extra.get("healthy") is False:
+                ok, body["status"] = False, "unhealthy"
+            body.update(extra)
         return (200 if ok else 503), "application/json", json.dumps(body).encode()
 
     def _viewer(self, request: Request) -> tuple[int, str, bytes]:
@@ -183,9 +215,10 @@ class StreamServer:
 
     # -- WebSocket -----------------------------------------------------------------------------
     async def _handler(self, conn: ServerConnection) -> None:
-        addr = _address(conn)
+        addr = self._address(conn)
         self.per_address[addr] += 1
-        control = self.control_token is None or self._has_token(conn.request, self.control_token)
+        control = self.control_token is not None and has_token(conn.request.path, conn.request.headers,
+                                                                self.control_token)
         client = Client(conn, addr, control=control)
         limit = _RateLimit(self.message_rate, self.message_burst)
         try:
@@ -289,14 +322,10 @@ class StreamServer:
             self.control.command("seek", time_us=int(target))
 
 
-def _address(conn: ServerConnection) -> str:
-    addr = conn.remote_address
-    return str(addr[0]) if addr else "?"
-
-
-def _response(status: int, ctype: str, body: bytes) -> Response:
+def _response(status: int, ctype: str, body: bytes, extra: tuple[tuple[str, str], ...] = ()) -> Response:
     st = HTTPStatus(status)
-    headers = Headers([("Content-Type", ctype), ("Content-Length", str(len(body))), ("Connection", "close")])
+    headers = Headers([("Content-Type", ctype), ("Content-Length", str(len(body))), ("Connection", "close"),
+                       *extra])
     return Response(st.value, st.phrase, headers, body)
 
 

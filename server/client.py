@@ -18,6 +18,7 @@ from websockets.asyncio.client import ClientConnection, connect
 from perception.errors import ProtocolError
 from proto import courtside_pb2 as pb
 from server import codec
+from server.access import install_redaction
 
 __all__ = ["StreamClient", "ClientState"]
 
@@ -46,8 +47,10 @@ class StreamClient:
         open_timeout: handshake timeout, seconds.
     """
 
-    def __init__(self, url: str, *, token: str | None = None, open_timeout: float = 5.0, origin: str | None = None):
+    def __init__(self, url: str, *, token: str | None = None, open_timeout: float = 5.0, origin: str | None = None,
+                 ssl=None):
         self.url, self.token, self.open_timeout, self.origin = url, token, open_timeout, origin
+        self.ssl = ssl  # an ssl.SSLContext for wss:// (server.tls.client_context), None: the default
         self.ws: ClientConnection | None = None
         self.state = ClientState()
         self._seq = 0
@@ -58,9 +61,11 @@ class StreamClient:
         Raises:
             ProtocolError: the server did not start with Hello then Snapshot.
         """
+        install_redaction()
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else None
         self.ws = await connect(self.url, compression=None, open_timeout=self.open_timeout, max_size=2**22,
-                                additional_headers=headers, origin=self.origin)
+                                additional_headers=headers, origin=self.origin,
+                                **({"ssl": self.ssl} if self.ssl is not None else {}))
         env = await self.recv()
         if env.WhichOneof("payload") != "hello":
             raise ProtocolError("envelope.payload", f"expected hello first, got {env.WhichOneof('payload')}")

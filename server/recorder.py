@@ -51,13 +51,20 @@ class Recorder:
         meta: extra JSON metadata for the header.
         index_every: frames between index records.
         fsync_every: frames between ``os.fsync`` calls (0 = never; the OS still has every record).
+    Raises:
+        SensorFileError: the file cannot be created (a missing directory, no permission).
     """
 
     def __init__(self, path: str | Path, hello: pb.Hello, meta: dict | None = None, *, index_every: int = 50,
                  fsync_every: int = 0):
         self.path = Path(path)
         self.index_every, self.fsync_every = index_every, fsync_every
-        self._f = open(self.path, "wb", buffering=0)  # noqa: SIM115 - closed in close()
+        if self.path.is_dir():
+            raise SensorFileError(self.path, "is a directory; --record needs a file name")
+        try:
+            self._f = open(self.path, "wb", buffering=0)  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise SensorFileError(self.path, f"cannot create the recording: {exc.strerror or exc}") from None
         m = json.dumps({"format": "courtside-recording", "version": 1, "schema_version": codec.SCHEMA_VERSION,
                         "game_id": hello.game_id, **(meta or {})}).encode()
         self._f.write(MAGIC + struct.pack("<I", len(m)) + m)

@@ -19,7 +19,6 @@ reported.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import time
@@ -28,6 +27,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from perception import jsonout
 from perception.errors import PipelineError, SensorFileError
 from perception.geometry.courts import Court
 from perception.types import Detections, GroundTruth, SensorFrame
@@ -352,7 +352,7 @@ def run(args: argparse.Namespace) -> int:
     rep = ev.report()
     out = {"detector": args.detector, "checkpoint": args.checkpoint, "sources": names, **asdict(rep)}
     if args.json:
-        print(json.dumps(out, indent=1, default=float))
+        print(jsonout.dumps(out, indent=1))
     else:
         for k, v in out.items():
             print(f"{k:>22}: {v}")

@@ -11,12 +11,12 @@ the mean point count per node and frame (from the index / PCD headers, no point 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
 import numpy as np
 
+from perception import jsonout
 from perception.io.dataset import Dataset, open_dataset
 
 __all__ = ["add_arguments", "run", "dataset_info"]
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     ds = open_dataset(args.dir)
     info = dataset_info(ds)
     if args.json:
-        print(json.dumps(info))
+        print(jsonout.dumps(info))
     else:
         for key, value in info.items():
             print(f"{key:>22}: {value}")

@@ -4,41 +4,86 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
+import ipaddress
 import logging
+import math
 import os
 import signal
 import sys
 import time
 from dataclasses import dataclass, field
 
+from perception.errors import ConfigError, DataSourceError
+from perception.jsonout import dumps
 from server.app import StreamServer
 from server.hub import Hub
 from server.metrics import Metrics
 from server.runner import SourceRunner
 from server.source import LiveSource
 
-__all__ = ["add_server_arguments", "run_server", "ServeResult", "print_result"]
+__all__ = ["add_server_arguments", "run_server", "ServeResult", "print_result", "port_number", "positive_int",
+           "seconds", "server_security"]
 
 log = logging.getLogger(__name__)
+
+
+def port_number(text: str) -> int:
+    """argparse type of a TCP port: an integer in [0, 65535]."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"{v} is outside [0, 65535]")
+    return v
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} must be at least 1")
+    return v
+
+
+def seconds(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
+    return v
 
 
 def add_server_arguments(parser: argparse.ArgumentParser, *, port: int = 8765) -> None:
     """The options every serving command shares."""
     g = parser.add_argument_group("server")
     g.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    g.add_argument("--port", type=int, default=port, help=f"TCP port (default {port}; 0 = any free port)")
+    g.add_argument("--port", type=port_number, default=port, help=f"TCP port (default {port}; 0 = any free port)")
     g.add_argument("--token", default=os.environ.get("COURTSIDE_TOKEN"),
                    help="viewers must present this token (env COURTSIDE_TOKEN); default: public stream")
     g.add_argument("--control-token", default=os.environ.get("COURTSIDE_CONTROL_TOKEN"),
                    help="token for control messages such as Seek (env COURTSIDE_CONTROL_TOKEN; "
                         "default: --token)")
+    g.add_argument("--metrics-token", default=os.environ.get("COURTSIDE_METRICS_TOKEN"),
+                   help="token of /metrics (env COURTSIDE_METRICS_TOKEN; default: --token)")
     g.add_argument("--origin", action="append", default=None,
                    help="allowed browser Origin (repeatable); default: any")
-    g.add_argument("--max-per-address", type=int, default=64, help="connections per client address (default 64)")
-    g.add_argument("--max-buffer", type=int, default=64 * 1024,
+    g.add_argument("--allowed-host", action="append", default=None, metavar="NAME",
+                   help="allowed Host header name (repeatable); default: loopback names when --host is loopback, "
+                        "else any")
+    g.add_argument("--trusted-proxy", action="append", default=None, metavar="ADDR",
+                   help="reverse proxy address or network whose X-Forwarded-For is believed (repeatable)")
+    g.add_argument("--tls-cert", default=None, metavar="PEM", help="serve wss:// / https:// with this certificate")
+    g.add_argument("--tls-key", default=None, metavar="PEM", help="the certificate's private key")
+    g.add_argument("--max-per-address", type=positive_int, default=64,
+                   help="connections per client address (default 64)")
+    g.add_argument("--max-buffer", type=positive_int, default=64 * 1024,
                    help="write-buffer bytes above which a viewer skips frames (default 65536)")
-    g.add_argument("--seconds", type=float, default=0.0, help="stop after this many seconds (0 = run until ^C)")
+    g.add_argument("--seconds", type=seconds, default=0.0, help="stop after this many seconds (0 = run until ^C)")
     g.add_argument("--json", action="store_true", help="print a JSON summary on exit")
 
 
@@ -59,13 +104,41 @@ class ServeResult:
     extra: dict = field(default_factory=dict)
 
 
+def server_security(args: argparse.Namespace) -> dict:
+    """StreamServer options from the security arguments. Raises: ConfigError for a bad TLS / proxy option."""
+    ssl_context = None
+    if args.tls_cert or args.tls_key:
+        if not args.tls_cert:
+            raise ConfigError("--tls-key", "needs --tls-cert")
+        from server.tls import server_context
+
+        ssl_context = server_context(args.tls_cert, args.tls_key)
+    proxies = list(args.trusted_proxy or ())
+    for p in proxies:
+        try:
+            ipaddress.ip_network(p, strict=False)
+        except ValueError:
+            raise ConfigError("--trusted-proxy", f"{p!r} is not an address or network") from None
+    return {"metrics_token": args.metrics_token, "allowed_hosts": args.allowed_host, "trusted_proxies": proxies,
+            "ssl_context": ssl_context}
+
+
+async def _listen(server: StreamServer) -> None:
+    """Start listening. Raises: DataSourceError naming --host / --port when the address cannot be used."""
+    try:
+        await server.start()
+    except OSError as exc:
+        raise DataSourceError(f"--host {server.host} --port {server.port}",
+                              f"cannot listen: {exc.strerror or exc}") from None
+
+
 def _bad_client_total(metrics: Metrics) -> int:
     return int(sum(v for k, v in metrics.counters.items() if k.startswith("bad_client_messages_total")))
 
 
 async def run_server(source: LiveSource | None, args: argparse.Namespace, *, speed: float = 1.0, recorder=None,
                      publish=None, hub: Hub | None = None, on_ready=None, run_source: bool = True,
-                     exit_at_end: bool = False) -> ServeResult:
+                     exit_at_end: bool = False, health_info=None) -> ServeResult:
     """Serve ``source`` until ``args.seconds`` pass, the (finite) source ends, or SIGINT / SIGTERM.
 
     Args:
@@ -78,6 +151,7 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
         on_ready: ``callable(server)`` once listening (the demo prints URLs and starts the dashboard).
         run_source: False when something else feeds the hub (edge).
         exit_at_end: a replay stops at its last frame instead of holding it.
+        health_info: extra /healthz fields (the bus state), see StreamServer.
     Returns:
         The run's summary.
     """
@@ -94,8 +168,9 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
                               on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end)
     health = (lambda: runner.alive or runner.error is None) if runner else None
     server = StreamServer(hub, args.host, args.port, token=args.token, control_token=args.control_token,
-                          origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health)
-    await server.start()
+                          origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health,
+                          health_info=health_info, **server_security(args))
+    await _listen(server)
     print(f"courtside: streaming {info.description or info.game_id} on {server.url} "
           f"(http://{server.host}:{server.port}/healthz, /metrics)", file=sys.stderr)
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -150,4 +225,4 @@ def print_result(result: ServeResult, as_json: bool) -> None:
           f"up to {result.clients_peak} viewers ({result.frames_dropped} skipped sends, "
           f"{result.bad_inputs} bad inputs, {result.bad_client_messages} bad client messages)", file=sys.stderr)
     if as_json:
-        print(json.dumps(result.__dict__))
+        print(dumps(result.__dict__))

@@ -70,7 +70,10 @@ def test_subscription_filters_players_joints_and_rate():
         async with LocalStream(_source()) as s:
             async with StreamClient(s.url) as c:
                 await c.subscribe(players=[2, 5], max_rate_hz=10, joints=False, channels=[pb.CHANNEL_FRAMES])
-                await c.next_frame()  # may still be an unfiltered one in flight
+                for _ in range(50):  # unfiltered frames may still be in flight
+                    env = await c.next_frame()
+                    if sorted(p.player_id for p in env.frame.players) == [2, 5]:
+                        break
                 frames = [await c.next_frame() for _ in range(8)]
             for env in frames:
                 assert sorted(p.player_id for p in env.frame.players) == [2, 5]
