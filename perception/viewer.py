@@ -22,6 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from perception.argtypes import int_in
 from perception.errors import CourtsideError, PipelineError
 from perception.geometry.boxes import bev_polygon, box_corners
 from perception.geometry.camera import Camera
@@ -335,7 +336,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dir", help="a dataset directory (Courtside sequence or the paper's BasketBall layout)")
     parser.add_argument("--frame", type=int, default=0, help="frame index, 0-based (default 0)")
     parser.add_argument("--out", required=True, help="the PNG (or JPEG) file to write")
-    parser.add_argument("--tile-width", type=int, default=640, help="width of each camera tile in pixels")
+    parser.add_argument("--tile-width", type=int_in(16, 8192), default=640,
+                        help="width of each camera tile in pixels, 16..8192 (default 640)")
     parser.add_argument("--detections", action="store_true", help="run a detector and draw its boxes")
     parser.add_argument("--detector", default="geometric", help="detector name for --detections (default "
                         "geometric)")

@@ -198,6 +198,10 @@ def read_calibration(path: str | Path, width: int = 2048, height: int = 1536) ->
         raise CalibrationError(p, "no such calibration file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CalibrationError(p, f"not valid JSON: {exc}") from None
+    except RecursionError:
+        raise CalibrationError(p, "nested too deeply to be a calibration file") from None
+    except OSError as exc:
+        raise CalibrationError(p, f"cannot read: {exc.strerror or exc}") from None
     if not isinstance(data, dict) or not data:
         raise CalibrationError(p, "expected a mapping of camera index -> calibration")
     cams = []
@@ -293,7 +297,7 @@ class BasketballDataset(Dataset):
             log.warning("%s: no point cloud to find the floor; using the world frame as the court frame",
                         self.pcd_dir)
             return CourtTransform.identity()
-        pts = read_pcd(path).xyzi()
+        pts = read_pcd(path).xyzi(finite_only=True)
         try:
             return estimate_court_transform(pts, np.array([c.center for c in cams]))
         except ValueError as exc:
@@ -339,7 +343,7 @@ class BasketballDataset(Dataset):
         clouds = {}
         path = self.pcd_dir / f"{num:06d}.pcd"
         if path.is_file():
-            clouds[MERGED_NODE] = self.court_transform.apply(read_pcd(path).xyzi())
+            clouds[MERGED_NODE] = self.court_transform.apply(read_pcd(path).xyzi(finite_only=True))
         images = {}
         for cam in self.rig.cameras:
             ip = self._image_path(cam.camera_id, num)
@@ -362,7 +366,7 @@ class BasketballDataset(Dataset):
                     continue
                 try:
                     arr = np.asarray(json.loads(f.read_text()), dtype=np.float64)
-                except (json.JSONDecodeError, ValueError, TypeError, UnicodeDecodeError) as exc:
+                except (json.JSONDecodeError, ValueError, TypeError, UnicodeDecodeError, RecursionError) as exc:
                     raise SensorFileError(f, f"not a JSON list of 15 [x, y, confidence]: {exc}") from None
                 if arr.shape != (15, 3):
                     raise SensorFileError(f, f"holds shape {arr.shape}, expected 15 joints x [x, y, confidence]")

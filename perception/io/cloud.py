@@ -29,9 +29,21 @@ class PointCloud:
             return int(arr.shape[0])
         return 0
 
-    def xyzi(self) -> np.ndarray:
+    def xyzi(self, finite_only: bool = False) -> np.ndarray:
         """The points as (N, 4) float32 x, y, z, intensity (intensity 0 when the cloud has none;
-        a PLY/PCD 'reflectivity' or 'scalar_intensity' field counts as intensity)."""
+        a PLY/PCD 'reflectivity' or 'scalar_intensity' field counts as intensity).
+
+        Args:
+            finite_only: leave out the points whose x, y or z is not finite (PCL marks the invalid points
+                of a non-dense cloud with NaN) and read a non-finite intensity as 0.
+        """
+        out = self._xyzi()
+        if finite_only:
+            out = out[np.isfinite(out[:, :3]).all(axis=1)]
+            out[~np.isfinite(out[:, 3]), 3] = 0.0
+        return out
+
+    def _xyzi(self) -> np.ndarray:
         n = len(self)
         out = np.zeros((n, 4), np.float32)
         for i, name in enumerate("xyz"):
@@ -69,6 +81,8 @@ class PointCloud:
 def read_points(path: str | Path) -> np.ndarray:
     """Read a point cloud file (.pcd, .ply or .npy) as (N, 4) float32 x, y, z, intensity.
 
+    Points with a non-finite x, y or z (the invalid points of a non-dense PCL cloud) are left out.
+
     Raises:
         SensorFileError: unknown suffix, or the file is unreadable (TruncatedFileError when cut short).
     """
@@ -95,7 +109,7 @@ def read_points(path: str | Path) -> np.ndarray:
     else:
         raise SensorFileError(p, f"unknown point-cloud suffix '{suffix}' (expected .pcd, .ply or .npy)")
     try:
-        return cloud.xyzi()
+        return cloud.xyzi(finite_only=True)
     except KeyError as exc:
         raise SensorFileError(p, str(exc.args[0])) from None
 

@@ -24,6 +24,7 @@ Schema (``rig.yaml``)::
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -105,8 +106,8 @@ def rig_from_dict(data: dict, source: str = "<rig>") -> Rig:
     if not isinstance(court, str):
         raise CalibrationError(source, "field 'court' must be a court name")
     rate = data.get("rate_hz", 10.0)
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or rate <= 0:
-        raise CalibrationError(source, f"field 'rate_hz' must be a positive number, got {rate!r}")
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        raise CalibrationError(source, f"field 'rate_hz' must be a positive finite number, got {rate!r}")
     nodes = []
     raw_nodes = data.get("nodes", []) or []
     if not isinstance(raw_nodes, list):
@@ -156,12 +157,16 @@ def read_rig(path: str | Path) -> Rig:
         text = p.read_text()
     except FileNotFoundError:
         raise CalibrationError(p, "no such rig file") from None
+    except IsADirectoryError:
+        raise CalibrationError(p, "is a directory, not a rig file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CalibrationError(p, f"cannot read: {exc}") from None
     try:
         data = json.loads(text) if p.suffix.lower() == ".json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise CalibrationError(p, f"not valid {'JSON' if p.suffix.lower() == '.json' else 'YAML'}: {exc}") from None
+    except RecursionError:
+        raise CalibrationError(p, "nested too deeply to be a rig file") from None
     return rig_from_dict(data, str(p))
 
 

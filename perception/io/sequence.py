@@ -244,8 +244,8 @@ class SequenceDataset(Dataset):
             self.meta = json.loads(meta_path.read_text())
         except FileNotFoundError:
             raise SensorFileError(meta_path, "no such file") from None
-        except json.JSONDecodeError as exc:
-            raise SensorFileError(meta_path, f"not valid JSON: {exc}") from None
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+            raise SensorFileError(meta_path, f"not valid JSON: {type(exc).__name__}: {exc}") from None
         if not isinstance(self.meta, dict) or self.meta.get("format") != FORMAT_NAME:
             raise SensorFileError(meta_path, f"field 'format' must be '{FORMAT_NAME}'")
         if int(self.meta.get("version", 0)) > FORMAT_VERSION:
@@ -267,7 +267,7 @@ class SequenceDataset(Dataset):
             try:
                 entry = json.loads(line)
                 _ = int(entry["index"]), int(entry["t_capture_us"]), dict(entry["clouds"])
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError, RecursionError) as exc:
                 if k == len(lines) - 1:  # a writer killed mid-line: keep the whole frames before it
                     log.warning("%s: ignoring a partial last line", path)
                     break
@@ -298,6 +298,9 @@ class SequenceDataset(Dataset):
             pts = read_pcd(path).xyzi()
             if len(pts) != int(count):
                 raise SensorFileError(path, f"holds {len(pts)} points, frames.jsonl says {count}")
+            bad = int((~np.isfinite(pts)).any(axis=1).sum())
+            if bad:
+                raise SensorFileError(path, f"{bad} of {len(pts)} points have a non-finite value")
             clouds[nid] = pts
         images = {cid: read_image(self.root / "images" / cid / f"{idx:06d}{self.image_ext}")
                   for cid in e.get("images", [])}

@@ -6,13 +6,13 @@ import argparse
 import asyncio
 import ipaddress
 import logging
-import math
 import os
 import signal
 import sys
 import time
 from dataclasses import dataclass, field
 
+from perception.argtypes import nonnegative_float, port_number, positive_int
 from perception.errors import ConfigError, DataSourceError
 from perception.jsonout import dumps
 from server.app import StreamServer
@@ -21,41 +21,9 @@ from server.metrics import Metrics
 from server.runner import SourceRunner
 from server.source import LiveSource
 
-__all__ = ["add_server_arguments", "run_server", "ServeResult", "print_result", "port_number", "positive_int",
-           "seconds", "server_security"]
+__all__ = ["add_server_arguments", "run_server", "ServeResult", "print_result", "server_security"]
 
 log = logging.getLogger(__name__)
-
-
-def port_number(text: str) -> int:
-    """argparse type of a TCP port: an integer in [0, 65535]."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"{v} is outside [0, 65535]")
-    return v
-
-
-def positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{v} must be at least 1")
-    return v
-
-
-def seconds(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
-    return v
 
 
 def add_server_arguments(parser: argparse.ArgumentParser, *, port: int = 8765) -> None:
@@ -83,7 +51,7 @@ def add_server_arguments(parser: argparse.ArgumentParser, *, port: int = 8765) -
                    help="connections per client address (default 64)")
     g.add_argument("--max-buffer", type=positive_int, default=64 * 1024,
                    help="write-buffer bytes above which a viewer skips frames (default 65536)")
-    g.add_argument("--seconds", type=seconds, default=0.0, help="stop after this many seconds (0 = run until ^C)")
+    g.add_argument("--seconds", type=nonnegative_float, default=0.0, help="stop after this many seconds (0 = run until ^C)")
     g.add_argument("--json", action="store_true", help="print a JSON summary on exit")
 
 
