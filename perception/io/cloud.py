@@ -49,10 +49,10 @@ class PointCloud:
         for i, name in enumerate("xyz"):
             if name not in self.fields:
                 raise KeyError(f"the cloud has no '{name}' field (fields: {', '.join(self.fields)})")
-            out[:, i] = self.fields[name].reshape(n, -1)[:, 0]
+            out[:, i] = _first_column(self.fields[name], n)
         for name in ("intensity", "reflectivity", "scalar_intensity", "i"):
             if name in self.fields:
-                out[:, 3] = self.fields[name].reshape(n, -1)[:, 0]
+                out[:, 3] = _first_column(self.fields[name], n)
                 break
         return out
 
@@ -76,6 +76,11 @@ class PointCloud:
                 raise ValueError(f"extra field '{name}' has {arr.shape[0]} rows, the points {len(pts)}")
             fields[name] = arr
         return PointCloud(fields=fields, width=len(pts), height=1)
+
+
+def _first_column(arr: np.ndarray, n: int) -> np.ndarray:
+    """The first value of each point of an (N,) or (N, count) field (an empty cloud included)."""
+    return arr if arr.ndim == 1 else arr.reshape(n, -1)[:, 0] if n else np.zeros(0, arr.dtype)
 
 
 def read_points(path: str | Path) -> np.ndarray:
