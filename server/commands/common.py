@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from perception.argtypes import nonnegative_float, port_number, positive_int
 from perception.errors import ConfigError, DataSourceError
 from perception.jsonout import dumps
+from server import lograte
 from server.app import StreamServer
 from server.hub import Hub
 from server.metrics import Metrics
@@ -125,6 +126,7 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     """
     if not log.isEnabledFor(logging.DEBUG):
         logging.getLogger("websockets").setLevel(logging.WARNING)
+    lograte.install()
     loop = asyncio.get_running_loop()
     metrics = hub.metrics if hub is not None else Metrics()
     hub = hub or Hub(source.info, metrics, max_buffer=args.max_buffer)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 
+from server.busconn import BusOptions, add_bus_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.source import SIM_BACKENDS, make_source
 
@@ -30,8 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
     parser.add_argument("--bus", default=None, metavar="URL",
-                        help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well")
+                        help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well; local viewers "
+                             "are served while NATS is down (it is retried with back-off)")
     add_server_arguments(parser)
+    add_bus_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,11 +63,12 @@ async def _serve(source, args) -> int:
     if args.bus:
         from server.bus import BusPublisher
 
-        bus = BusPublisher(args.bus, hub)
-        await bus.connect()
+        bus = BusPublisher(args.bus, hub, BusOptions.from_args(args), private=args.token is not None)
+        bus.connect_in_background()
         publish = bus.publish_threadsafe
     try:
-        result = await run_server(source, args, recorder=recorder, hub=hub, publish=publish)
+        result = await run_server(source, args, recorder=recorder, hub=hub, publish=publish,
+                                  health_info=bus.link.health if bus is not None else None)
     finally:
         if bus is not None:
             await bus.close()
