@@ -2,7 +2,7 @@
 
 ``BusOptions`` holds what ``serve --bus`` and ``edge`` take on the command line (user / password, token,
 NKey seed file, TLS CA / client certificate) and turns it into ``nats.connect`` arguments. ``connect``
-retries with exponential back-off (0.5 s doubling to 5 s) while the server is unreachable, logging one
+retries with back-off (0.5 s, 1 s, then every 1.5 s, so it is back within 2 s of NATS) while the server is unreachable, logging one
 line per kind of failure (``server.lograte``), and gives up at once on an authorization error.
 ``BusLink`` follows the connection's state (nats-py reconnects on its own, every 0.5 s) and the age of
 the last frame, for ``/healthz``.
@@ -94,6 +94,7 @@ class BusLink:
         self.state = "connecting"  # connecting | connected | disconnected | closed
         self.last_frame = None  # time.monotonic() of the last frame
         self.errors = 0
+        self.last_error: Exception | None = None
 
     def frame(self) -> None:
         self.last_frame = time.monotonic()
@@ -106,6 +107,7 @@ class BusLink:
 
     async def on_error(self, exc: Exception) -> None:
         self.errors += 1
+        self.last_error = exc
         log.warning("NATS %s: %s", _without_secret(self.url), type(exc).__name__ + (f": {exc}" if str(exc) else ""))
 
     async def on_disconnected(self) -> None:
@@ -145,14 +147,18 @@ async def connect(url: str, options: BusOptions | None, link: BusLink, *, deadli
     delay = 0.5
     while True:
         try:
-            nc = await nats.connect(url, connect_timeout=2, allow_reconnect=True, max_reconnect_attempts=-1,
+            link.last_error = None
+            # two attempts here (nats-py would retry a first connect forever); reconnects forever once connected
+            nc = await nats.connect(url, connect_timeout=2, allow_reconnect=True, max_reconnect_attempts=1,
                                     reconnect_time_wait=0.5, error_cb=link.on_error,
                                     disconnected_cb=link.on_disconnected, reconnected_cb=link.on_reconnected,
                                     closed_cb=link.on_closed, **kw)
+            nc.options["max_reconnect_attempts"] = -1
             link.state = "connected"
             return nc
         except Exception as exc:  # noqa: BLE001 - nats-py raises several unrelated types
-            text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            cause = link.last_error or exc
+            text = f"{type(cause).__name__}: {cause}" if str(cause) else type(cause).__name__
             if any(w in text.lower() for w in ("authorization", "authentication", "permissions", "certificate")):
                 raise DataSourceError(_without_secret(url), f"NATS refused the connection: {text}") from None
             if end is not None and loop.time() + delay > end:
@@ -160,4 +166,4 @@ async def connect(url: str, options: BusOptions | None, link: BusLink, *, deadli
             link.state = "connecting"
             log.warning("NATS %s is not reachable (%s); retrying with back-off", _without_secret(url), text)
             await asyncio.sleep(delay)
-            delay = min(delay * 2, 5.0)
+            delay = min(delay * 2, 1.5)
