@@ -7,6 +7,7 @@ command -v mcs >/dev/null 2>&1 || need+=(mono-mcs)
 command -v mono >/dev/null 2>&1 || need+=(mono-runtime)
 # Stream scale-out tests (tests/server/test_bus.py): a real NATS server on loopback.
 command -v nats-server >/dev/null 2>&1 || need+=(nats-server)
+command -v nginx >/dev/null 2>&1 || need+=(nginx-light)  # tests/server/test_proxy.py: the documented reverse proxy
 # Dashboard / overlay browser test (tests/browser): headless Chromium and its WebDriver.
 command -v chromium >/dev/null 2>&1 || need+=(chromium)
 command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
