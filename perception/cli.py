@@ -40,6 +40,7 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "io": ("perception.io.bench", "sequence write/read frames per second and point-cloud file readers"),
         "tracking": ("perception.tracking.cli_bench", "tracker step time vs pure-ab-3d-mot"),
         "stream": ("server.bench", "stream fan-out: added latency, CPU and bytes per frame for N viewers"),
+        "fanout": ("server.bench_fanout", "hub fan-out ms per frame: default vs per-viewer 1,000-id filters"),
         "stats": ("perception.analytics.bench", "live stats engine: microseconds per player per frame"),
         "detection": ("perception.detection.bench", "detector milliseconds per frame (geometric, BEV network)"),
         "pose": ("perception.pose.bench", "3D pose milliseconds per player (fast, full, paper-size, triangulation)"),

@@ -7,6 +7,11 @@ variant and written with ``websockets.broadcast`` to the viewers whose transport
 the next one makes it whole) and the drop is counted. ``naive=True`` instead awaits ``send`` per viewer
 in turn (the baseline of ``courtside bench stream``).
 
+Subscriptions: viewers are grouped by what their filter lets through this frame (the filter's ids
+present in the frame, and joints on / off), not by the filter itself, so 250 viewers with 250 different
+1,000-id filters cost about as much as 250 with none: the number of distinct variants is bounded by the
+subsets of the players on court that viewers actually ask for (docs/bench/stream.md).
+
 Sequence numbers: one counter for the whole stream, +1 per broadcast message; a viewer sees gaps where
 it skipped or decimated frames. Hello, Snapshot, Pong and Error carry the current value.
 """
@@ -21,13 +26,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import websockets
-from websockets.frames import Frame, Opcode
 from websockets.protocol import State
 
 from proto import courtside_pb2 as pb
 from server import codec
 from server.metrics import Metrics
 from server.source import GameInfo
+from server.splice import FrameSplicer
 
 __all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast"]
 
@@ -83,6 +88,7 @@ class Client:
     last_frame_us: int = -(1 << 62)  # capture time of the last frame sent (for decimation)
     sent: int = 0
     dropped: int = 0
+    effective: tuple | None = None  # (subscription, on-court ids, the ids its filter lets through) of the hub
 
     def buffered(self) -> int:
         """Bytes waiting in this connection's transport write buffer."""
@@ -134,10 +140,22 @@ def write_shared(conns: list, data: bytes) -> None:
             rest.append(conn)
             continue
         if raw is None:
-            raw = Frame(Opcode.BINARY, data).serialize(mask=False, extensions=[])
+            raw = binary_frame(data)
         conn.transport.write(raw)
     if rest:
         websockets.broadcast(rest, data)
+
+
+def binary_frame(data: bytes) -> bytes:
+    """An unmasked, final, uncompressed binary WebSocket frame of ``data`` (RFC 6455 section 5.2): the bytes
+    ``websockets.frames.Frame(Opcode.BINARY, data).serialize(mask=False, extensions=[])`` gives, without
+    building the object."""
+    n = len(data)
+    if n < 126:
+        return bytes((0x82, n)) + data
+    if n < 65536:
+        return b"\x82\x7e" + n.to_bytes(2, "big") + data
+    return b"\x82\x7f" + n.to_bytes(8, "big") + data
 
 
 WRITERS = {"shared": write_shared, "broadcast": write_broadcast}
@@ -175,6 +193,7 @@ class Hub:
         self.recent = collections.deque(maxlen=recent_events)
         self.roster: dict[int, pb.PlayerProfile] = {}  # entries changed since Hello (Snapshot.roster)
         self.frames_published = 0
+        self._present: frozenset[int] = frozenset()
         self._naive_task: asyncio.Task | None = None
         self._naive_queue: asyncio.Queue | None = None
         self.set_info(info)
@@ -246,6 +265,7 @@ class Hub:
         variants: dict[tuple, list] = {}
         period = {}
         dropped = 0
+        present = None  # the frame's player ids, for grouping viewers by what their filter lets through
         for c in self.clients:
             s = c.sub
             if not s.frames:
@@ -262,16 +282,32 @@ class Hub:
                 continue
             c.last_frame_us = item.t_capture_us
             c.sent += 1
-            variants.setdefault(s.variant, []).append(c.conn)
+            players = s.players
+            if players is not None:
+                if present is None:
+                    present = self._present_ids(item.frame)
+                eff = c.effective
+                if eff is None or eff[0] is not s or eff[1] is not present:  # cached while both are unchanged
+                    shown = players & present
+                    eff = c.effective = (s, present, None if shown == present else shown)
+                players = eff[2]  # a filter that keeps everyone on court is no filter
+            variants.setdefault((players, s.joints), []).append(c.conn)
+        splicer = None
+        head = codec.envelope_head("frame", sequence=self.sequence, capture_time_us=item.t_capture_us)
+        sent = sent_bytes = 0
         for (players, joints), conns in variants.items():
             if players is None and joints:
                 payload = item.frame_bytes
             else:
-                payload = codec.filter_frame(item.frame, players, joints=joints).SerializeToString()
-            data = codec.pack_bytes("frame", payload, sequence=self.sequence, capture_time_us=item.t_capture_us)
+                splicer = splicer or FrameSplicer(item.frame)
+                payload = splicer.bytes(players, joints)
+            data = codec.with_head(head, payload)
             self._write(conns, data)
-            self.metrics.inc("messages_sent_total", len(conns))
-            self.metrics.inc("bytes_sent_total", len(data) * len(conns))
+            sent += len(conns)
+            sent_bytes += len(data) * len(conns)
+        if sent:
+            self.metrics.inc("messages_sent_total", sent)
+            self.metrics.inc("bytes_sent_total", sent_bytes)
         if dropped:
             self.metrics.inc("frames_dropped_total", dropped)
         if item.stats is not None:
@@ -282,6 +318,13 @@ class Hub:
             self.recent.append(ev)
             self._send_channel("event", ev.SerializeToString(), item.t_capture_us, lambda s: s.events)
         self.metrics.observe("fanout", (codec.now_us() - t0) * 1e-6)
+
+    def _present_ids(self, frame: pb.Frame) -> frozenset[int]:
+        """The frame's player ids; the same object as last frame's while they do not change."""
+        ids = frozenset(p.player_id for p in frame.players)
+        if ids != self._present:
+            self._present = ids
+        return self._present
 
     def _send_channel(self, name: str, payload: bytes, t_us: int, wants, latest_wins: bool = False) -> None:
         conns = [c.conn for c in self.clients if wants(c.sub) and not (latest_wins and c.buffered() > self.max_buffer)]
