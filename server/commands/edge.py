@@ -17,7 +17,7 @@ from server.busconn import BusOptions, add_bus_arguments
 from server.busguard import BusGuard
 from server.commands.common import add_server_arguments, print_result, run_server
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "check_privacy"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,20 +35,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_bus_arguments(parser)
 
 
+def check_privacy(origin_policy: dict, token: str | None, game: str) -> None:
+    """An edge serves with its origin's rules. Raises: ConfigError when the origin is private and ``token`` unset."""
+    if origin_policy.get("private") and not token:
+        raise ConfigError("--token", f"the origin of game '{game}' is private; an edge of it needs its own "
+                          "--token (env COURTSIDE_TOKEN) and will not serve it publicly")
+
+
 def run(args: argparse.Namespace) -> int:
     return asyncio.run(_edge(args))
 
 
 async def _edge(args) -> int:
+    from server import lograte
     from server.bus import BusEdge
 
+    lograte.install()  # one line per kind of NATS failure per minute while it waits
     edge = BusEdge(args.bus, args.game, timeout=args.wait, max_buffer=args.max_buffer, options=BusOptions.from_args(args),
                    guard=BusGuard(args.max_bus_bytes, args.max_players), stale_s=args.stale)
     try:
         hub = await edge.start()
-        if edge.origin_policy.get("private") and not args.token:
-            raise ConfigError("--token", f"the origin of game '{args.game}' is private; an edge of it needs its own "
-                              "--token (env COURTSIDE_TOKEN) and will not serve it publicly")
+        check_privacy(edge.origin_policy, args.token, args.game)
         result = await run_server(None, args, hub=hub, run_source=False, health_info=edge.link.health)
     finally:
         await edge.close()

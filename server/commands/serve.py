@@ -49,8 +49,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _serve(source, args) -> int:
+    from server import lograte
     from server.hub import Hub
     from server.metrics import Metrics
+
+    lograte.install()
 
     hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
     recorder = None

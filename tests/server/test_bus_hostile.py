@@ -19,6 +19,7 @@ from server.bus import BusEdge, BusPublisher, subject_for
 from server.busconn import BusOptions
 from server.busguard import BusGuard
 from server.client import StreamClient
+from server.commands.edge import check_privacy
 from server.local import LocalStream
 from server.source import SimulatedSource
 
@@ -207,6 +208,9 @@ def test_auth_user_password_and_token():
             edge = BusEdge(n.url, "g", timeout=5, options=BusOptions(user="edge", password="s3cret"))
             await edge.start()
             assert edge.origin_policy == {"private": True}  # an edge must then have its own --token
+            with pytest.raises(ConfigError, match="--token"):
+                check_privacy(edge.origin_policy, None, "g")
+            check_privacy(edge.origin_policy, "edge-token", "g")
             await edge.close()
             await bus.close()
         with pytest.raises(ConfigError, match="give both"):
