@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from perception.argtypes import int_in, positive_float, positive_int
 from server import codec
 from server.app import StreamServer
 from server.hub import Hub
@@ -37,23 +38,36 @@ from server.source import SimulatedSource
 __all__ = ["add_arguments", "run", "bench_once"]
 
 
+def _counts(text: str) -> list[int]:
+    """argparse type of --clients: comma-separated viewer counts, each 1..100000."""
+    try:
+        counts = [int(c) for c in text.split(",") if c.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers") from None
+    if not counts or any(not 1 <= c <= 100_000 for c in counts):
+        raise argparse.ArgumentTypeError(f"{text!r}: each count must be in [1, 100000]")
+    return counts
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--clients", default="1000,3000", help="comma-separated viewer counts (default 1000,3000)")
-    parser.add_argument("--rate", type=float, default=10.0, help="frames per second (default 10)")
-    parser.add_argument("--players", type=int, default=10, help="players per frame (default 10)")
-    parser.add_argument("--seconds", type=float, default=None,
+    parser.add_argument("--clients", type=_counts, default=[1000, 3000],
+                        help="comma-separated viewer counts (default 1000,3000)")
+    parser.add_argument("--rate", type=positive_float, default=10.0, help="frames per second (default 10)")
+    parser.add_argument("--players", type=int_in(0, 64), default=10, help="players per frame, 0..64 (default 10)")
+    parser.add_argument("--seconds", type=positive_float, default=None,
                         help="measured seconds per run (default 10; 600 with --soak)")
     parser.add_argument("--modes", default="shared,naive",
                         help="comma-separated writer modes: shared, broadcast, naive (default shared,naive)")
-    parser.add_argument("--procs", type=int, default=2, help="load-generator processes (default 2)")
-    parser.add_argument("--probes", type=int, default=200, help="viewers that measure latency (default 200)")
-    parser.add_argument("--stalled", type=int, default=0, metavar="K",
+    parser.add_argument("--procs", type=positive_int, default=2, help="load-generator processes (default 2)")
+    parser.add_argument("--probes", type=int_in(0, 100_000), default=200,
+                        help="viewers that measure latency (default 200)")
+    parser.add_argument("--stalled", type=int_in(0, 100_000), default=0, metavar="K",
                         help="fault run: each count twice, without and with K extra viewers that stop reading, "
                              "and the p99 ratio of the others")
     parser.add_argument("--soak", action="store_true",
                         help="soak run: the first --clients count, shared mode, --seconds (default 600) with the "
                              "server's memory (RSS) sampled every 10 s")
-    parser.add_argument("--fuzz", type=int, default=0, metavar="N",
+    parser.add_argument("--fuzz", type=int_in(0, 10**8), default=0, metavar="N",
                         help="instead: send N random / mutated client messages to a streaming server while a "
                              "well-behaved viewer watches (the fault test at full size: --fuzz 100000)")
     parser.add_argument("--floor", action="store_true",
@@ -163,7 +177,7 @@ async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: f
 
 
 def run(args: argparse.Namespace) -> int:
-    counts = [int(c) for c in str(args.clients).split(",") if c.strip()]
+    counts = list(args.clients)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     for m in modes:
         if m not in ("shared", "broadcast", "naive"):

@@ -18,6 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from perception.argtypes import int_in, port_number
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.source import SIM_BACKENDS, SimulatedSource
 
@@ -27,7 +28,7 @@ DASHBOARD_APP = Path(__file__).resolve().parents[2] / "dashboard" / "app.py"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
+    parser.add_argument("--players", type=int_in(1, 64), default=10, help="simulated players, 1..64 (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
     parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto", help="simulated game backend")
     parser.add_argument("--ground-truth", action="store_true",
@@ -39,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="YAML config of the perception loop (sections detection, tracking, pose, analytics); "
                              "default: the built-in defaults")
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
-    parser.add_argument("--dashboard-port", type=int, default=8501, help="dashboard port (default 8501)")
+    parser.add_argument("--dashboard-port", type=port_number, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
     add_server_arguments(parser)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 
+from perception.argtypes import int_in
 from server.busconn import BusOptions, add_bus_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.source import SIM_BACKENDS, make_source
@@ -16,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source", default="sim",
                         help="'sim' (a simulated game), a sequence directory, or a recording file (default sim)")
     parser.add_argument("--game", default=None, help="game id announced to viewers (default: from the source)")
-    parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
+    parser.add_argument("--players", type=int_in(1, 64), default=10, help="simulated players, 1..64 (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
     parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto",
                         help="simulated game: perception.sim Simulator, its motion+bodies, or the built-in "
