@@ -53,6 +53,10 @@ class BusOptions:
         if self.nkey_seed:
             if not os.path.isfile(self.nkey_seed):
                 raise ConfigError("--bus-nkey-seed", f"{self.nkey_seed}: no such file")
+            try:
+                import nkeys  # noqa: F401 - nats-py signs the NKey challenge with it
+            except ImportError:
+                raise ConfigError("--bus-nkey-seed", "NKey auth needs the nkeys package (pip install nkeys)") from None
             kw["nkeys_seed"] = self.nkey_seed
         if self.tls_ca or self.tls_cert:
             import ssl

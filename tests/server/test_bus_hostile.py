@@ -233,3 +233,28 @@ def test_auth_user_password_and_token():
         asyncio.run(token())
     finally:
         t.stop()
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed")
+def test_tls_to_nats(tmp_path):
+    key, cert = tmp_path / "key.pem", tmp_path / "cert.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
+                    "-keyout", str(key), "-out", str(cert), "-days", "2", "-subj", "/CN=localhost",
+                    "-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1"], check=True, capture_output=True, timeout=30)
+    n = Nats("--tls", "--tlscert", str(cert), "--tlskey", str(key))
+    n.start()
+
+    async def main():
+        from server.busconn import BusLink, connect
+
+        nc = await connect(n.url, BusOptions(tls_ca=str(cert)), BusLink(n.url), deadline_s=5)
+        await nc.publish("x", b"y")
+        await nc.flush()
+        await nc.close()
+        with pytest.raises(DataSourceError):  # a client that does not trust the certificate
+            await connect(n.url, BusOptions(), BusLink(n.url), deadline_s=1.5)
+
+    try:
+        asyncio.run(main())
+    finally:
+        n.stop()
