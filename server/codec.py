@@ -35,8 +35,6 @@ __all__ = [
     "CLIENT_PAYLOADS",
     "SERVER_PAYLOADS",
     "FrameArrays",
-    "envelope_head",
-    "with_head",
     "now_us",
     "pack",
     "unpack",
@@ -128,27 +126,12 @@ def pack_bytes(name: str, payload: bytes, *, sequence: int = 0, capture_time_us:
     Raises:
         ProtocolError: ``name`` is not a payload field.
     """
-    return envelope_head(name, sequence=sequence, capture_time_us=capture_time_us,
-                         send_time_us=send_time_us) + _varint(len(payload)) + payload
-
-
-def envelope_head(name: str, *, sequence: int = 0, capture_time_us: int = 0, send_time_us: int | None = None) -> bytes:
-    """The bytes of an Envelope up to its ``name`` payload's length: ``head + varint(len) + payload`` is one.
-
-    Raises:
-        ProtocolError: ``name`` is not a payload field.
-    """
     num = _FIELD_NUMBER.get(name)
     if num is None:
         raise ProtocolError("payload", f"'{name}' is not an Envelope payload field")
     head = pb.Envelope(schema_version=SCHEMA_VERSION, sequence=sequence, capture_time_us=capture_time_us,
                        send_time_us=now_us() if send_time_us is None else send_time_us).SerializeToString()
-    return head + _varint((num << 3) | 2)
-
-
-def with_head(head: bytes, payload: bytes) -> bytes:
-    """``envelope_head(...)`` joined with a serialised payload (one Envelope)."""
-    return head + _varint(len(payload)) + payload
+    return head + _varint((num << 3) | 2) + _varint(len(payload)) + payload
 
 
 def unpack(data: bytes, *, max_size: int | None = None) -> pb.Envelope:

@@ -32,7 +32,7 @@ from proto import courtside_pb2 as pb
 from server import codec
 from server.metrics import Metrics
 from server.source import GameInfo
-from server.splice import FrameSplicer
+from server.splice import FrameSplicer, envelope_head, with_head
 
 __all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast"]
 
@@ -293,7 +293,7 @@ class Hub:
                 players = eff[2]  # a filter that keeps everyone on court is no filter
             variants.setdefault((players, s.joints), []).append(c.conn)
         splicer = None
-        head = codec.envelope_head("frame", sequence=self.sequence, capture_time_us=item.t_capture_us)
+        head = envelope_head("frame", sequence=self.sequence, capture_time_us=item.t_capture_us)
         sent = sent_bytes = 0
         for (players, joints), conns in variants.items():
             if players is None and joints:
@@ -301,7 +301,7 @@ class Hub:
             else:
                 splicer = splicer or FrameSplicer(item.frame)
                 payload = splicer.bytes(players, joints)
-            data = codec.with_head(head, payload)
+            data = with_head(head, payload)
             self._write(conns, data)
             sent += len(conns)
             sent_bytes += len(data) * len(conns)

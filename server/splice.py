@@ -3,9 +3,21 @@
 from __future__ import annotations
 
 from proto import courtside_pb2 as pb
+from server import codec
 from server.codec import _varint
 
-__all__ = ["FrameSplicer"]
+__all__ = ["FrameSplicer", "envelope_head", "with_head"]
+
+
+def envelope_head(name: str, *, sequence: int = 0, capture_time_us: int = 0) -> bytes:
+    """The bytes of an Envelope up to its ``name`` payload's length (``with_head`` completes it): built once
+    per broadcast, shared by every filtered variant of the frame. Same bytes as ``codec.pack_bytes``."""
+    return codec.pack_bytes(name, b"", sequence=sequence, capture_time_us=capture_time_us)[:-1]  # drop len 0
+
+
+def with_head(head: bytes, payload: bytes) -> bytes:
+    """``envelope_head(...)`` joined with a serialised payload: one Envelope."""
+    return head + _varint(len(payload)) + payload
 
 
 class FrameSplicer:
