@@ -25,15 +25,15 @@ from server.source import SimulatedSource
 pytestmark = pytest.mark.timeout(60)
 
 
-def write_recording(path, seconds: float = 4.0, rate_hz: float = 10.0, players: int = 4) -> None:
-    """A recording of a walkers game at ``rate_hz`` (with a Stats message each second)."""
+def write_recording(path, seconds: float = 4.0, rate_hz: float = 10.0, players: int = 4, stats: bool = True) -> None:
+    """A recording of a walkers game at ``rate_hz`` (with a Stats message each second when ``stats``)."""
     src = SimulatedSource(players=players, seconds=seconds, backend="walkers", rate_hz=rate_hz)
     with Recorder(path, codec.make_hello(game_id="hostile", rate_hz=rate_hz), index_every=20) as rec:
         for st in src.states():
             frame = codec.encode_frame(st.tracks, st.poses)
-            stats = codec.encode_stats({}, st.frame_id) if st.frame_id % int(rate_hz) == 0 else None
+            msg = codec.encode_stats({}, st.frame_id) if stats and st.frame_id % int(rate_hz) == 0 else None
             rec.write_published(Published(st.frame_id, 1_000_000 + st.t_capture_us, frame,
-                                          frame.SerializeToString(), stats))
+                                          frame.SerializeToString(), msg))
 
 
 async def frames_in(client: StreamClient, seconds: float) -> int:
@@ -138,9 +138,9 @@ def test_evil_origin_cannot_seek_and_viewers_keep_10hz(tmp_path):
     asyncio.run(main())
 
 
-def test_loop_paces_every_pass_and_stats_survive(tmp_path):
+def test_loop_paces_every_pass_and_stats_survive(tmp_path, caplog):
     path = tmp_path / "r.csrec"
-    write_recording(path, seconds=1.0)  # 10 frames a pass
+    write_recording(path, seconds=1.0, stats=False)  # 10 frames a pass; the live stats engine computes them
 
     async def main():
         async with serve(path, loop=True) as s, StreamClient(s.url) as viewer:
@@ -157,3 +157,4 @@ def test_loop_paces_every_pass_and_stats_survive(tmp_path):
             assert 29 <= len(times) <= 31
             assert stats >= 2 and s.runner.alive and s.runner.error is None
     asyncio.run(main())
+    assert not [r for r in caplog.records if "stats engine failed" in r.getMessage()]
