@@ -141,8 +141,9 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
                           origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health,
                           health_info=health_info, **server_security(args))
     await _listen(server)
+    web = server.url.replace("ws", "http", 1).rstrip("/")
     print(f"courtside: streaming {info.description or info.game_id} on {server.url} "
-          f"(http://{server.host}:{server.port}/healthz, /metrics)", file=sys.stderr)
+          f"({web}/healthz, /metrics)", file=sys.stderr)
     for sig in (signal.SIGINT, signal.SIGTERM):
         try:
             loop.add_signal_handler(sig, done.set)

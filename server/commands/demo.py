@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     dash: list[subprocess.Popen] = []
 
     def ready(server) -> None:
-        http = f"http://{server.host}:{server.port}"
+        http = server.url.replace("ws", "http", 1).rstrip("/")
         lines = [f"  stream     {server.url}", f"  viewer     {http}/", f"  health     {http}/healthz",
                  f"  metrics    {http}/metrics"]
         lines += [f"  {path[1:]:<10} {http}{path}" for path in sorted(server.routes)
