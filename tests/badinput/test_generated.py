@@ -2,7 +2,7 @@
 
 Each property runs its examples in-process with a per-example deadline, and checks that bad input is
 refused with the layer's own error naming the file / argument (never another exception, never a hang).
-About 420 examples in all; ``derandomize`` keeps the run reproducible.
+About 580 examples in all; ``derandomize`` keeps the run reproducible.
 """
 
 from __future__ import annotations
@@ -75,6 +75,8 @@ def test_recording_check_of_any_bytes(tmp_path_factory, blob, name):
     path.write_bytes(blob)
     rc, _out, err = run_cli(["recording", "check", str(path)], limit_s=5)
     assert_one_line(rc, err, str(path), codes=(1,))
+    rc, _out, err = run_cli(["replay", str(path), "--port", "0"], limit_s=5)
+    assert_one_line(rc, err, str(path), codes=(1,))
 
 
 # -- rig files -------------------------------------------------------------------------------------------
@@ -122,6 +124,24 @@ def test_rig_files_with_a_bad_field(tmp_path_factory, where, value, fmt):
         read_rig(path)
     except CourtsideError as exc:
         assert str(path) in str(exc)
+
+
+@settings(max_examples=40, deadline=3000, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(where=st.sampled_from(FIELDS), value=VALUES)
+def test_dataset_info_with_a_bad_rig_file(tmp_path_factory, where, value):
+    rig = _good_rig()
+    _set_path(rig, where, value)
+    seq = tmp_path_factory.mktemp("seq")
+    try:
+        (seq / "rig.yaml").write_text(yaml.safe_dump(rig))
+    except (ValueError, TypeError):
+        return
+    (seq / "meta.json").write_text('{"format": "courtside-sequence", "version": 1}')
+    (seq / "frames.jsonl").write_text("")
+    rc, _out, err = run_cli(["dataset", "info", str(seq), "--json"], limit_s=5)
+    if rc != 0:
+        assert_one_line(rc, err, str(seq), codes=(1,))
 
 
 @FAST
