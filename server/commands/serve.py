@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import asyncio
 
+from perception.argtypes import int_in
+from server.busconn import BusOptions, add_bus_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.source import SIM_BACKENDS, make_source
 
@@ -15,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source", default="sim",
                         help="'sim' (a simulated game), a sequence directory, or a recording file (default sim)")
     parser.add_argument("--game", default=None, help="game id announced to viewers (default: from the source)")
-    parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
+    parser.add_argument("--players", type=int_in(1, 64), default=10, help="simulated players, 1..64 (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
     parser.add_argument("--sim-backend", choices=SIM_BACKENDS, default="auto",
                         help="simulated game: perception.sim Simulator, its motion+bodies, or the built-in "
@@ -30,8 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
     parser.add_argument("--bus", default=None, metavar="URL",
-                        help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well")
+                        help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well; local viewers "
+                             "are served while NATS is down (it is retried with back-off)")
     add_server_arguments(parser)
+    add_bus_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,8 +50,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _serve(source, args) -> int:
+    from server import lograte
     from server.hub import Hub
     from server.metrics import Metrics
+
+    lograte.install()
 
     hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
     recorder = None
@@ -60,11 +67,12 @@ async def _serve(source, args) -> int:
     if args.bus:
         from server.bus import BusPublisher
 
-        bus = BusPublisher(args.bus, hub)
-        await bus.connect()
+        bus = BusPublisher(args.bus, hub, BusOptions.from_args(args), private=args.token is not None)
+        bus.connect_in_background()
         publish = bus.publish_threadsafe
     try:
-        result = await run_server(source, args, recorder=recorder, hub=hub, publish=publish)
+        result = await run_server(source, args, recorder=recorder, hub=hub, publish=publish,
+                                  health_info=bus.link.health if bus is not None else None)
     finally:
         if bus is not None:
             await bus.close()
