@@ -1,5 +1,5 @@
 """Dashboard analytics: the user's settings, an incremental `StatsEngine` over the position history,
-the player table, per-player speed series, heatmaps and per-period splits.
+per-player speed series, heatmaps and per-period splits (the tables are in `dashboard.tables`).
 
 Every number comes from `perception.analytics`: the table and splits from `StatsEngine` fed the
 history frame by frame (only new frames on each refresh; a settings change rebuilds the engine and
@@ -22,16 +22,7 @@ from perception.analytics.tables import periods_frame
 from perception.errors import ConfigError
 from perception.types import PlayerStats
 
-__all__ = ["Settings", "Analysis", "TABLE_COLUMNS", "player_table", "speed_series", "team_heatmap",
-           "comparison_table"]
-
-# Displayed table columns: (PlayerStats field or derived name, header)
-TABLE_COLUMNS = (
-    ("speed_mps", "speed m/s"), ("top_speed_mps", "top m/s"), ("distance_m", "distance m"),
-    ("sprint_distance_m", "sprint m"), ("sprint_time_s", "sprint s"), ("sprint_count", "sprints"),
-    ("jog_time_s", "jog s"), ("playing_time_s", "playing s"), ("metres_per_minute", "m/min"),
-)
-
+__all__ = ["Settings", "Analysis", "speed_series", "team_heatmap"]
 
 @dataclass(frozen=True)
 class Settings:
@@ -136,44 +127,6 @@ class Analysis:
     def periods(self, teams: dict[int, int] | None = None) -> pd.DataFrame:
         """Per-period splits, one row per (player, period)."""
         return periods_frame(self.engine.period_stats(), teams) if self.engine is not None else pd.DataFrame()
-
-
-def player_table(stats: dict[int, PlayerStats], roster: dict[int, dict] | None = None) -> pd.DataFrame:
-    """The player table: one row per player, the `TABLE_COLUMNS` plus player / team / number / name.
-
-    Args:
-        stats: player_id -> PlayerStats.
-        roster: player_id -> {"team": int, "number": int, "name": str} (from Hello).
-    """
-    roster = roster or {}
-    rows = []
-    for pid in sorted(stats):
-        st = stats[pid]
-        info = roster.get(pid, {})
-        row = {"player": int(pid), "team": int(info.get("team", -1)), "number": int(info.get("number", 0)),
-               "name": str(info.get("name", ""))}
-        for key, _ in TABLE_COLUMNS:
-            v = getattr(st, key)
-            row[key] = int(v) if key == "sprint_count" else float(v)
-        rows.append(row)
-    cols = ["player", "team", "number", "name"] + [k for k, _ in TABLE_COLUMNS]
-    return pd.DataFrame(rows, columns=cols)
-
-
-def comparison_table(stats: dict[int, PlayerStats], players: list[int], names: dict[int, str] | None = None
-                     ) -> pd.DataFrame:
-    """Chosen players side by side: one column per player (``names[pid]`` or "player <id>"), one row per
-    statistic and zone time."""
-    cols = {}
-    for pid in players:
-        st = stats.get(pid)
-        if st is None:
-            continue
-        col = {header: float(getattr(st, key)) for key, header in TABLE_COLUMNS}
-        for z, v in st.zone_time_s.items():
-            col[f"zone {z} m/s, s"] = float(v)
-        cols[(names or {}).get(pid, f"player {pid}")] = col
-    return pd.DataFrame(cols)
 
 
 def speed_series(history: PositionHistory, settings: Settings, players: list[int] | None = None,

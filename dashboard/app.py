@@ -4,8 +4,10 @@
     streamlit run dashboard/app.py -- --recording game.csrec             # recorded (a recording or sequence dir)
 
 Live mode: one background `StreamReader` per server process (``st.cache_resource``); the views refresh
-in an ``st.fragment(run_every=...)``. Every number is recomputed by `perception.analytics.StatsEngine` from
-the reader's position history with the sidebar settings (`dashboard.analysis`).
+in an ``st.fragment(run_every=...)``. The tables show the server's running totals (``/stats.json``: the
+whole game, whenever the dashboard was opened) or, on request, numbers recomputed by
+`perception.analytics.StatsEngine` from the frames this dashboard received with the sidebar settings
+(`dashboard.analysis`); charts, court and heatmaps are drawn from those frames.
 """
 
 from __future__ import annotations
@@ -13,21 +15,18 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from dataclasses import dataclass
 
 import pandas as pd
 import streamlit as st
 
-from dashboard.analysis import (
-    TABLE_COLUMNS,
-    Analysis,
-    Settings,
-    comparison_table,
-    player_table,
-    speed_series,
-    team_heatmap,
-)
+from dashboard.analysis import Analysis, Settings, speed_series, team_heatmap
+from dashboard.history import PositionHistory
 from dashboard.recording import Recorded, load_recorded
 from dashboard.stream_client import StreamReader, court_of, roster_of
+from dashboard.tables import comparison_table, player_columns, player_table, stats_rows, team_table
+from dashboard.totals import HSR_DEFAULT_MPS, hsr_choices, team_colours
+from dashboard.units import UNITS, Units, units_named
 from dashboard.views import court_figure, heatmap_figure, player_label, speed_figure
 from perception.errors import CourtsideError
 
@@ -37,16 +36,18 @@ def _cli() -> argparse.Namespace:
     p.add_argument("--stream", default=os.environ.get("COURTSIDE_STREAM_URL", "ws://127.0.0.1:8765/"))
     p.add_argument("--recording", default=os.environ.get("COURTSIDE_RECORDING", ""))
     p.add_argument("--refresh", type=float, default=float(os.environ.get("COURTSIDE_DASHBOARD_REFRESH_S", "1.0")))
+    p.add_argument("--units", default=os.environ.get("COURTSIDE_UNITS", "kmh"))
+    p.add_argument("--token", default=os.environ.get("COURTSIDE_TOKEN") or None)
     args, _ = p.parse_known_args(sys.argv[1:])
     return args
 
 
 @st.cache_resource(show_spinner=False)
-def shared_reader(url: str) -> StreamReader:
+def shared_reader(url: str, token: str | None = None) -> StreamReader:
     """The one stream reader of this server process for ``url`` (shared by every session); a reader already
     registered for ``url`` in this process (`StreamReader.registry`, e.g. a benchmark's) is reused."""
     reader = StreamReader.registry.get(url)
-    return reader if reader is not None else StreamReader(url).start()
+    return reader if reader is not None else StreamReader(url, token=token).start()
 
 
 @st.cache_resource(show_spinner="Loading the recording ...")
@@ -54,23 +55,48 @@ def shared_recording(path: str) -> Recorded:
     return load_recorded(path)
 
 
-def _settings() -> Settings:
+def _units(default: str) -> Units:
+    try:
+        first = units_named(default)
+    except CourtsideError as exc:
+        st.sidebar.error(f"--units: {exc}; using km/h.")
+        first = UNITS["kmh"]
+    keys = list(UNITS)
+    key = st.sidebar.radio("Speed unit", keys, index=keys.index(first.key), horizontal=True, key="units",
+                           format_func=lambda k: UNITS[k].label)
+    return UNITS[key]
+
+
+def _settings(units: Units) -> Settings:
+    """The recomputation settings, typed in ``units`` (one widget key per unit), kept in m/s."""
     sb = st.sidebar
     sb.header("Settings")
-    sprint = sb.number_input("Sprint threshold (m/s)", 0.5, 12.0, 6.0, 0.25, key="sprint_mps")
+    u, k, f = units.label, units.key, units.factor
+    sprint = sb.number_input(f"Sprint threshold ({u})", 0.5 * f, 12.0 * f, 6.0 * f, 0.25 * f, key=f"sprint_{k}")
     dwell = sb.number_input("Sprint dwell (s)", 0.0, 5.0, 1.0, 0.1, key="dwell_s")
-    jog_lo, jog_hi = sb.slider("Jog band (m/s)", 0.0, 8.0, (0.0, 1.0), 0.1, key="jog_band")
-    edges = sb.text_input("Zone edges (m/s)", "0, 1, 2, 4, 5.5, 7", key="zone_edges")
+    jog_lo, jog_hi = sb.slider(f"Jog band ({u})", 0.0, 8.0 * f, (0.0, 1.0 * f), 0.1 * f, key=f"jog_band_{k}")
+    default_edges = ", ".join(f"{e * f:g}" for e in Settings().zone_edges_mps)
+    edges = sb.text_input(f"Zone edges ({u})", default_edges, key=f"zone_edges_{k}")
     bin_m = sb.number_input("Heatmap bin (m)", 0.25, 5.0, 1.0, 0.25, key="heatmap_bin_m")
     period_min = sb.number_input("Period length (min, 0 = one period)", 0.0, 60.0, 0.0, 1.0, key="period_min")
     try:
-        s = Settings(sprint_mps=sprint, dwell_s=dwell, jog_lo_mps=jog_lo, jog_hi_mps=max(jog_hi, jog_lo + 0.1),
-                     zone_edges_mps=Settings.parse_edges(edges), heatmap_bin_m=bin_m, period_s=60.0 * period_min)
+        lo, hi = round(units.to_mps(jog_lo), 6), round(units.to_mps(jog_hi), 6)
+        s = Settings(sprint_mps=round(units.to_mps(sprint), 6), dwell_s=dwell, jog_lo_mps=lo, jog_hi_mps=max(hi, lo + 0.1),
+                     zone_edges_mps=tuple(round(units.to_mps(e), 6) for e in Settings.parse_edges(edges)),
+                     heatmap_bin_m=bin_m, period_s=60.0 * period_min)
         s.config()
         return s
     except CourtsideError as exc:
         sb.error(f"Invalid setting ({exc}); using the defaults.")
         return Settings()
+
+
+def _hsr(units: Units, settings: Settings) -> float:
+    """The HSR threshold (m/s): one of the zone edges (HSR distance is the distance in the zones above)."""
+    choices = hsr_choices(Settings().config().zone_names() + settings.config().zone_names()) or [HSR_DEFAULT_MPS]
+    index = choices.index(HSR_DEFAULT_MPS) if HSR_DEFAULT_MPS in choices else len(choices) - 1
+    return st.sidebar.selectbox("HSR threshold", choices, index=index, key="hsr_mps",
+                                format_func=lambda v: f"{units.show(v):.3g} {units.label}")
 
 
 @st.cache_resource(max_entries=8, show_spinner=False)
@@ -95,66 +121,142 @@ def _csv(df: pd.DataFrame) -> bytes:
 VIEWS = ("Players", "Speed", "Court", "Heatmaps", "Compare", "Periods")
 
 
-def _views(history, roster: dict, court: dict, settings: Settings, analysis: Analysis, upto: int | None) -> None:
-    """Recompute with the analytics engine and draw the chosen view (only that one is built per refresh)."""
-    if analysis.needs_rebuild(history, settings, upto) and len(history) > 600:
-        with st.spinner(f"Recomputing {len(history)} frames with the new settings ..."):
+@dataclass
+class Shown:
+    """What one refresh draws: the frames, roster, court, settings and (live) the server's totals."""
+
+    history: PositionHistory
+    roster: dict
+    court: dict
+    settings: Settings
+    analysis: Analysis
+    upto: int | None
+    units: Units
+    server_rows: list[dict] | None = None  # the server's whole-game rows; None: recompute from history
+    coverage: str = ""  # what the recomputed numbers cover
+    hsr_mps: float = HSR_DEFAULT_MPS
+
+
+def _table_height(rows: int) -> int:
+    return 38 + 35 * max(rows, 1)  # every row visible (header + 35 px per row)
+
+
+def _players_view(rows: list[dict], show: Shown, hsr: float) -> None:
+    table = player_table(rows, show.roster, show.units, hsr)
+    cols = player_columns(show.units, hsr)
+    st.dataframe(table, hide_index=True, width="stretch", key="player_table", height=_table_height(len(table)),
+                 column_config={c.key: st.column_config.NumberColumn(c.header, format=c.fmt, help=c.help)
+                                for c in cols})
+    st.download_button("Table as CSV", _csv(table.rename(columns={c.key: c.header for c in cols})),
+                       "courtside_players.csv", "text/csv", key="csv_table")
+    st.subheader("Teams")
+    teams = team_table(table, show.units)
+    if len(teams):
+        colours = team_colours(show.roster)
+        teams.insert(1, "colour", [colours.get(int(t), "#2ca02c") for t in teams["team"]])
+        st.table(teams.style.format(precision=1).map(lambda c: f"background-color: {c}; color: {c}",
+                                                     subset=["colour"]).hide(axis="index"))
+    st.caption("Team totals leave officials (team 2) out; 'per player' averages over the team's players.")
+
+
+def _views(show: Shown) -> None:
+    """Draw the chosen view (only that one is built per refresh)."""
+    history, settings, analysis, upto, units = show.history, show.settings, show.analysis, show.upto, show.units
+    view = st.radio("View", VIEWS, horizontal=True, key="view", label_visibility="collapsed")
+    need_engine = show.server_rows is None or view in ("Heatmaps", "Periods")
+    stats = {}
+    if need_engine and len(history):
+        if analysis.needs_rebuild(history, settings, upto) and len(history) > 600:
+            with st.spinner(f"Recomputing {len(history)} frames with the new settings ..."):
+                stats = analysis.update(history, settings, upto)
+        else:
             stats = analysis.update(history, settings, upto)
-    else:
-        stats = analysis.update(history, settings, upto)
-    if not stats:
+    rows = show.server_rows if show.server_rows is not None else stats_rows(stats, show.roster)
+    if not rows:
         st.info("No data yet: no player on court so far.")
         return
-    table = player_table(stats, roster)
-    ids = [int(p) for p in table["player"]]
+    hsr = show.hsr_mps
+    ids = [int(r["player_id"]) for r in rows]
     def name(pid: int) -> str:
-        return player_label(pid, roster)
+        return player_label(pid, show.roster)
 
-    view = st.radio("View", VIEWS, horizontal=True, key="view", label_visibility="collapsed")
+    if show.coverage and (show.server_rows is None or view in ("Speed", "Court", "Heatmaps", "Periods")):
+        st.caption(show.coverage)
     if view == "Players":
-        labels = {key: header for key, header in TABLE_COLUMNS}
-        st.dataframe(table, hide_index=True, width="stretch", key="player_table",
-                     column_config={k: st.column_config.NumberColumn(v, format="%d" if k == "sprint_count" else "%.1f")
-                                    for k, v in labels.items()})
-        st.download_button("Table as CSV", _csv(table), "courtside_players.csv", "text/csv", key="csv_table")
+        _players_view(rows, show, hsr)
     elif view == "Speed":
         chosen = st.multiselect("Players", ids, default=ids[:3], key="speed_players", format_func=name)
         series = speed_series(history, settings, chosen, window_s=120.0, upto=upto, rate_hz=analysis.rate_hz)
-        st.plotly_chart(speed_figure(series, settings.zone_edges_mps, roster, "Speed, last 2 minutes"),
+        st.plotly_chart(speed_figure(series, settings.zone_edges_mps, show.roster, "Speed, last 2 minutes", units),
                         width="stretch", key="speed_chart")
         if chosen:
             def series_csv() -> bytes:  # built only when the button is pressed (the whole game)
-                return _csv(speed_series(history, settings, chosen, window_s=None, upto=upto,
-                                         rate_hz=analysis.rate_hz))
+                df = speed_series(history, settings, chosen, window_s=None, upto=upto, rate_hz=analysis.rate_hz)
+                return _csv(df.assign(speed=df["speed"] * units.factor).rename(columns={"speed": f"speed {units.label}"}))
 
-            st.download_button("Time series as CSV (whole game)", series_csv, "courtside_speed.csv", "text/csv",
+            st.download_button("Time series as CSV", series_csv, "courtside_speed.csv", "text/csv",
                                key="csv_series")
     elif view == "Court":
-        st.plotly_chart(court_figure(court, history.trails(5.0, upto), roster, "Positions, 5 s trails"),
+        st.plotly_chart(court_figure(show.court, history.trails(5.0, upto), show.roster, "Positions, 5 s trails"),
                         width="stretch", key="court_chart")
     elif view == "Heatmaps":
-        left, right = st.columns(2)
-        who = left.selectbox("Player", ids, key="heat_player", format_func=name)
-        left.plotly_chart(heatmap_figure(court, stats[who].heatmap, settings.heatmap_bin_m, f"Player {name(who)}"),
-                          width="stretch", key="heat_player_chart")
-        teams = sorted({int(roster.get(p, {}).get("team", -1)) for p in ids})
-        team = right.selectbox("Team", teams, key="heat_team")
-        members = [p for p in ids if int(roster.get(p, {}).get("team", -1)) == team]
-        right.plotly_chart(heatmap_figure(court, team_heatmap(stats, members), settings.heatmap_bin_m,
-                                          f"Team {team}"), width="stretch", key="heat_team_chart")
+        _heatmaps(show, stats, ids, name)
     elif view == "Compare":
         pick = st.multiselect("Compare players", ids, default=ids[:2], key="compare_players", format_func=name)
-        st.dataframe(comparison_table(stats, pick, {p: name(p) for p in pick}), width="stretch",
+        st.dataframe(comparison_table(rows, pick, {p: name(p) for p in pick}, units, hsr), width="stretch",
                      key="compare_table")
     else:
         if settings.period_s <= 0:
             st.caption("One period: set a period length in the sidebar to split the game.")
-        periods = analysis.periods({p: int(roster.get(p, {}).get("team", -1)) for p in ids})
+        periods = analysis.periods({p: int(show.roster.get(p, {}).get("team", -1)) for p in ids})
         st.dataframe(periods, hide_index=True, width="stretch", key="periods_table")
 
 
-def _live(url: str, settings: Settings, refresh: float) -> None:
-    reader = shared_reader(url)
+def _heatmaps(show: Shown, stats: dict, ids: list[int], name) -> None:
+    left, right = st.columns(2)
+    bin_m = show.settings.heatmap_bin_m
+    seen = [p for p in ids if p in stats]
+    if not seen:
+        st.info("No heatmap yet: no frame received.")
+        return
+    who = left.selectbox("Player", seen, key="heat_player", format_func=name)
+    left.plotly_chart(heatmap_figure(show.court, stats[who].heatmap, bin_m, f"Player {name(who)}"),
+                      width="stretch", key="heat_player_chart")
+    teams = sorted({int(show.roster.get(p, {}).get("team", -1)) for p in seen})
+    team = right.selectbox("Team", teams, key="heat_team")
+    members = [p for p in seen if int(show.roster.get(p, {}).get("team", -1)) == team]
+    right.plotly_chart(heatmap_figure(show.court, team_heatmap(stats, members), bin_m, f"Team {team}"),
+                       width="stretch", key="heat_team_chart")
+
+
+def _clock(seconds: float | None) -> str:
+    if seconds is None:
+        return "--:--"
+    m, sec = divmod(int(seconds), 60)
+    return f"{m // 60}:{m % 60:02d}:{sec:02d}" if m >= 60 else f"{m:02d}:{sec:02d}"
+
+
+def _indicators(status, meta: dict) -> None:
+    """The state line: live / lost / ended, game clock, age of the newest data, what the totals cover."""
+    age = status.seconds_since_frame
+    colour = "green" if age is not None and age < 2 else "orange" if age is not None and age < 10 else "red"
+    age_text = "no frame yet" if age is None else f"{age:.1f} s old"
+    parts = [f"Game clock **{_clock(meta.get('clock_s'))}**", f"newest data :{colour}[{age_text}]"]
+    if meta.get("frame_id") is not None:
+        parts.append(f"server totals at frame {meta['frame_id']}")
+    if meta.get("restarts"):
+        parts.append(f"{meta['restarts']} server restart(s) carried over")
+    if status.totals_error:
+        parts.append(f":orange[totals: {status.totals_error}]")
+    st.markdown(" · ".join(parts))
+
+
+def _live(url: str, token: str | None, settings: Settings, refresh: float, units: Units, hsr: float) -> None:
+    reader = shared_reader(url, token)
+    numbers = st.sidebar.radio("Numbers", ["Server totals (whole game)", "Recomputed here with these settings"],
+                               key="numbers", help="Server totals are the server's running totals (/stats.json) "
+                               "since the game began. Recomputed numbers cover only the frames this dashboard "
+                               "received, with the settings below.")
 
     @st.fragment(run_every=refresh)
     def live_fragment() -> None:
@@ -164,20 +266,29 @@ def _live(url: str, settings: Settings, refresh: float) -> None:
             if status.last_error:
                 st.caption(status.last_error)
             return
-        if status.state == "lost":
+        rows, meta = reader.server_totals()
+        if status.state == "ended":
+            st.info(f"Game ended: game {status.game_id}, final numbers at game clock {_clock(meta.get('clock_s'))}.")
+        elif status.state == "lost":
             st.warning(f"Stream lost - reconnecting to {url} ... ({status.last_error or 'no frames'})")
         else:
             st.success(f"Live: game {status.game_id} · {status.frames} frames")
-        if not len(reader.history):
+        _indicators(status, meta)
+        if not len(reader.history) and not rows:
             st.info("No data yet: connected, waiting for the first frame.")
             return
-        _views(reader.history, roster_of(reader.hello), court_of(reader.hello), settings,
-               shared_analysis(url, repr(settings), reader.rate_hz), None)
+        frames = reader.history.frames()
+        span = (frames[-1].t_us - frames[0].t_us) / 1e6 if len(frames) > 1 else 0.0
+        coverage = f"Drawn from the {span:.0f} s of frames this dashboard received."
+        server = numbers.startswith("Server")
+        _views(Shown(reader.history, roster_of(reader.hello), court_of(reader.hello), settings,
+                     shared_analysis(url, repr(settings), reader.rate_hz), None, units,
+                     rows if server else None, coverage, hsr))
 
     live_fragment()
 
 
-def _recorded(path: str, settings: Settings) -> None:
+def _recorded(path: str, settings: Settings, units: Units, hsr: float) -> None:
     try:
         game = shared_recording(path)
     except (CourtsideError, OSError) as exc:
@@ -191,7 +302,8 @@ def _recorded(path: str, settings: Settings) -> None:
     t_cut = frames[0].t_us + int(t * 1e6)
     upto = next((i for i, r in enumerate(frames) if r.t_us > t_cut), n)
     st.caption(f"{game.source}: {n} frames, {duration:.1f} s" + (f", {game.skipped} skipped" if game.skipped else ""))
-    _views(hist, game.roster, game.court, settings, _analysis(path, game.rate_hz), max(upto, 1))
+    _views(Shown(hist, game.roster, game.court, settings, _analysis(path, game.rate_hz), max(upto, 1), units,
+                 hsr_mps=hsr))
 
 
 def main() -> None:
@@ -204,11 +316,13 @@ def main() -> None:
     else:
         path = st.sidebar.text_input("Recording file or sequence directory", args.recording, key="recording_path")
     refresh = st.sidebar.number_input("Refresh (s)", 0.2, 10.0, args.refresh, 0.1, key="refresh_s")
-    settings = _settings()
+    units = _units(args.units)
+    settings = _settings(units)
+    hsr = _hsr(units, settings)
     if mode == "Live":
-        _live(url, settings, refresh)
+        _live(url, args.token, settings, refresh, units, hsr)
     elif path:
-        _recorded(path, settings)
+        _recorded(path, settings, units, hsr)
     else:
         st.info("Enter a recording file or a sequence directory in the sidebar.")
 

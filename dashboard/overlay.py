@@ -1,9 +1,12 @@
 """The broadcaster overlay: HTTP routes the stream server mounts (``server.app`` calls `routes`).
 
-- ``/overlay?player=ID`` or ``/overlay?team=N``: a transparent HTML lower-third (``server/static/overlay.html``)
-  with live speed, distance and sprint count, for an OBS / vMix browser source.
-- ``/stats.json``: the latest Stats of the stream as JSON (the overlay polls it once a second; other
-  graphics systems may too).
+- ``/overlay``: a transparent HTML page (``server/static/overlay.html``) for an OBS / vMix browser source:
+  ``?player=ID`` a team-coloured lower third (live speed, distance, sprints), ``?team=N`` the team's,
+  ``?view=leaders`` a top-speed leaderboard, ``?view=teams`` a team comparison; ``&units=kmh|mps``,
+  ``&token=`` (passed on to ``/stats.json``). It fades out when the data is stale or the server is gone.
+- ``/stats.json``: the latest Stats of the stream as JSON with the game clock, team colours (roster
+  ``kit_rgb``), HSR distance and team totals (the overlay and the dashboard poll it; other graphics systems
+  may too).
 
 Why JSON polling and not the WebSocket: the stats channel ticks at about 1 Hz, so a 1 s poll shows the
 same numbers as a socket would; the page needs no protobuf decoder (protobufjs is not bundled, and a
@@ -17,24 +20,32 @@ import json
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
+from dashboard.totals import FALLBACK_COLOURS, HSR_DEFAULT_MPS, TEAM_OFFICIALS, hsr_distance, team_colours
 from perception.analytics.tables import stats_json
 from server import codec
 
-__all__ = ["routes", "stats_document", "OVERLAY_PATH"]
+__all__ = ["routes", "stats_document", "team_rows", "OVERLAY_PATH", "OVERLAY_VIEWS"]
 
 OVERLAY_PATH = Path(__file__).resolve().parents[1] / "server" / "static" / "overlay.html"
+OVERLAY_VIEWS = ("player", "team", "leaders", "teams")  # lower third, team lower third, leaderboard, comparison
+_OVERLAY_CHOICES = {"view": OVERLAY_VIEWS, "units": ("kmh", "mps")}
 
 
 def stats_document(hub) -> dict:
-    """The ``/stats.json`` body: game, frame id, per-player stats (with team, number, name) and team sums.
+    """The ``/stats.json`` body: game, frame id, clock, per-player stats (with team, number, name, kit
+    colour, HSR distance) and per-team totals and averages (officials, roster team 2, in none).
 
     Args:
-        hub: a `server.hub.Hub` (reads ``latest_stats`` and the Hello roster).
+        hub: a `server.hub.Hub` (reads ``latest_stats``, its capture time, the first frame's capture time
+            and the Hello roster).
     Returns:
-        {"game_id", "frame_id", "players": [...], "teams": [...]} (players empty before the first Stats).
+        {"game_id", "frame_id", "clock": {"start_us", "latest_us", "elapsed_s"}, "hsr_mps", "players": [...],
+        "teams": [...]} (players empty before the first Stats; clock values None before the first frame).
     """
     msg = getattr(hub, "latest_stats", None)
-    roster = {int(p.player_id): p for p in hub.hello.roster} if getattr(hub, "hello", None) is not None else {}
+    hello = getattr(hub, "hello", None)
+    roster = {int(p.player_id): p for p in hello.roster} if hello is not None else {}
+    colours = team_colours({pid: {"team": p.team, "kit_rgb": p.kit_rgb} for pid, p in roster.items()})
     players = []
     if msg is not None:
         stats = codec.decode_stats(msg)
@@ -44,21 +55,49 @@ def stats_document(hub) -> dict:
             row["number"] = int(p.number) if p is not None else 0
             row["name"] = p.name if p is not None else ""
             row.setdefault("team", -1)
+            row["colour"] = colours.get(row["team"], FALLBACK_COLOURS[-1])  # the team's kit colour
+            row["hsr_distance_m"] = hsr_distance(row["zone_distance_m"], HSR_DEFAULT_MPS)
             players.append(row)
-    team_rows: dict[int, dict] = {}
-    for row in players:
-        tr = team_rows.setdefault(row["team"], {"team": row["team"], "players": 0, "distance_m": 0.0,
-                                                "sprint_count": 0, "top_speed_mps": 0.0, "speed_mps": 0.0})
-        tr["players"] += 1
-        tr["distance_m"] += row["distance_m"]
-        tr["sprint_count"] += row["sprint_count"]
-        tr["top_speed_mps"] = max(tr["top_speed_mps"], row["top_speed_mps"])
-        tr["speed_mps"] += row["speed_mps"]
-    for tr in team_rows.values():
-        tr["speed_mps"] = tr["speed_mps"] / tr["players"]  # mean current speed of the team
     return {"game_id": hub.info.game_id if getattr(hub, "info", None) is not None else "",
-            "frame_id": int(msg.frame_id) if msg is not None else None, "players": players,
-            "teams": [team_rows[k] for k in sorted(team_rows)]}
+            "frame_id": int(msg.frame_id) if msg is not None else None, "clock": _clock(hub),
+            "hsr_mps": HSR_DEFAULT_MPS, "players": players, "teams": team_rows(players, colours)}
+
+
+def _clock(hub) -> dict:
+    hello = getattr(hub, "hello", None)
+    start = int(hello.start_time_us) if hello is not None and hello.start_time_us else None
+    start = start if start is not None else getattr(hub, "first_capture_us", None)
+    latest = getattr(hub, "latest_stats_us", None)
+    elapsed = None if start is None or latest is None else round(max(0.0, (latest - start) / 1e6), 3)
+    return {"start_us": start, "latest_us": latest, "elapsed_s": elapsed}
+
+
+def team_rows(players: list[dict], colours: dict[int, str] | None = None) -> list[dict]:
+    """Per team (officials left out): players, summed distance / HSR / sprints / accelerations, the best
+    top speed, the mean of distance and top speed per player, mean current speed and m/min (summed
+    distance over summed playing time)."""
+    colours = colours or FALLBACK_COLOURS
+    out: dict[int, dict] = {}
+    for row in players:
+        if row["team"] == TEAM_OFFICIALS:
+            continue
+        tr = out.setdefault(row["team"], {"team": row["team"], "colour": colours.get(row["team"], "#2ca02c"),
+                                          "players": 0, "distance_m": 0.0, "hsr_distance_m": 0.0,
+                                          "sprint_count": 0, "accelerations": 0, "decelerations": 0,
+                                          "top_speed_mps": 0.0, "speed_mps": 0.0, "playing_time_s": 0.0,
+                                          "mean_top_speed_mps": 0.0})
+        tr["players"] += 1
+        for k in ("distance_m", "hsr_distance_m", "sprint_count", "accelerations", "decelerations", "speed_mps",
+                  "playing_time_s", "mean_top_speed_mps"):
+            tr[k] += row.get("top_speed_mps" if k == "mean_top_speed_mps" else k, 0)
+        tr["top_speed_mps"] = max(tr["top_speed_mps"], row["top_speed_mps"])
+    for tr in out.values():
+        n = tr["players"]
+        tr["speed_mps"] /= n  # mean current speed of the team
+        tr["mean_top_speed_mps"] /= n
+        tr["mean_distance_m"] = tr["distance_m"] / n
+        tr["metres_per_minute"] = 60.0 * tr["distance_m"] / tr["playing_time_s"] if tr["playing_time_s"] > 0 else 0.0
+    return [out[k] for k in sorted(out)]
 
 
 def routes(hub) -> dict:
@@ -79,10 +118,15 @@ def routes(hub) -> dict:
 
     def overlay_route(request) -> tuple[int, str, bytes]:
         query = parse_qs(urlsplit(request.path).query)
-        for name in ("player", "team"):
+        for name in ("player", "team", "n", "poll_ms", "stale_ms"):
             for v in query.get(name, []):
                 if not v.isdigit():
                     return 400, "text/plain", f"overlay: query parameter {name!r} must be an integer, got {v!r}\n".encode()
+        for name, allowed in _OVERLAY_CHOICES.items():
+            for v in query.get(name, []):
+                if v not in allowed:
+                    return 400, "text/plain", f"overlay: query parameter {name!r} must be one of {', '.join(allowed)}, " \
+                                              f"got {v!r}\n".encode()
         return 200, "text/html; charset=utf-8", OVERLAY_PATH.read_bytes()
 
     return {"/overlay": overlay_route, "/stats.json": stats_route}

@@ -3,30 +3,41 @@ stream into a `PositionHistory` (never calling Streamlit from the thread).
 
     reader = StreamReader("ws://127.0.0.1:8765/")
     reader.start()
-    reader.status()        # ReaderStatus: state "waiting" | "live" | "lost", frames, last error
-    reader.history         # PositionHistory of confirmed players
+    reader.status()        # ReaderStatus: state "waiting" | "live" | "lost" | "ended", frames, data age, clock
+    reader.history         # PositionHistory of confirmed players (what this reader received)
+    reader.totals          # ServerTotals: the server's running totals (/stats.json, polled), whole game
 
 States: ``waiting`` = never connected yet (no server); ``live`` = connected and frames arrive;
-``lost`` = was connected, the connection dropped (or no frame for ``stale_s``), reconnecting with backoff.
+``lost`` = was connected, the connection dropped (or no frame for ``stale_s``), reconnecting with backoff;
+``ended`` = a replay reached its last frame, or no frame for ``end_after_s`` (the numbers are final; the
+reader still retries, and a new game makes it live again).
+
+Besides the WebSocket, the reader polls the server's ``/stats.json`` (same host and port, the token passed
+as ``?token=``) every ``poll_s``: those are the server's running totals since the game began, so a reader
+started late shows the whole game.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import threading
 import time
+import urllib.request
 from dataclasses import dataclass
+from urllib.parse import quote, urlsplit, urlunsplit
 
 import numpy as np
 
 from dashboard.history import ON_COURT_STATUSES, PositionHistory
+from dashboard.totals import ServerTotals
 from perception.errors import CourtsideError
 from proto import courtside_pb2 as pb
 from server import codec
 from server.client import StreamClient
 
-__all__ = ["StreamReader", "ReaderStatus", "roster_of", "court_of"]
+__all__ = ["StreamReader", "ReaderStatus", "roster_of", "court_of", "stats_url"]
 
 log = logging.getLogger(__name__)
 
@@ -40,15 +51,26 @@ class ReaderStatus:
     frames: int  # frames received since start
     connects: int  # successful connections
     last_error: str
-    seconds_since_frame: float | None  # None: no frame yet
+    seconds_since_frame: float | None  # None: no frame yet (the age of the newest data)
     game_id: str
+    clock_s: float | None = None  # game clock: seconds from the game's first frame to the latest Stats
+    totals_error: str = ""  # the last failure polling /stats.json ("" when the last poll worked)
 
 
 def roster_of(hello: pb.Hello | None) -> dict[int, dict]:
-    """player_id -> {"team", "number", "name"} from a Hello."""
+    """player_id -> {"team", "number", "name", "kit_rgb"} from a Hello."""
     if hello is None:
         return {}
-    return {int(p.player_id): {"team": int(p.team), "number": int(p.number), "name": p.name} for p in hello.roster}
+    return {int(p.player_id): {"team": int(p.team), "number": int(p.number), "name": p.name,
+                               "kit_rgb": int(p.kit_rgb)} for p in hello.roster}
+
+
+def stats_url(ws_url: str, token: str | None = None) -> str:
+    """``http(s)://host:port/stats.json[?token=...]`` of a ``ws(s)://host:port/...`` stream URL."""
+    parts = urlsplit(ws_url)
+    scheme = "https" if parts.scheme == "wss" else "http"
+    query = f"token={quote(token, safe='')}" if token else ""
+    return urlunsplit((scheme, parts.netloc, "/stats.json", query, ""))
 
 
 def court_of(hello: pb.Hello | None) -> dict:
@@ -71,11 +93,18 @@ class StreamReader:
         token: for a private stream.
         stale_s: no frame for this long while connected counts as lost.
         max_backoff_s: longest wait between reconnect attempts.
+        end_after_s: no frame for this long counts as the game ended.
+        poll_s: period of the ``/stats.json`` poll (0: no poll).
     """
 
-    def __init__(self, url: str, *, token: str | None = None, stale_s: float = 3.0, max_backoff_s: float = 2.0):
+    def __init__(self, url: str, *, token: str | None = None, stale_s: float = 3.0, max_backoff_s: float = 2.0,
+                 end_after_s: float = 30.0, poll_s: float = 1.0):
         self.url, self.token = url, token
         self.stale_s, self.max_backoff_s = float(stale_s), float(max_backoff_s)
+        self.end_after_s, self.poll_s = float(end_after_s), float(poll_s)
+        self.totals = ServerTotals()
+        self.totals_error = ""
+        self._last_t_us: int | None = None  # capture time of the newest frame
         self.history = PositionHistory()
         self.hello: pb.Hello | None = None
         self.stats: pb.Stats | None = None  # the latest Stats message from the server
@@ -115,18 +144,49 @@ class StreamReader:
         """The current state (see the module docstring)."""
         with self._lock:
             since = None if self._last_frame is None else time.monotonic() - self._last_frame
+            end_us = int(self.hello.end_time_us) if self.hello is not None else 0
+            at_end = bool(end_us) and self._last_t_us is not None and \
+                self._last_t_us >= end_us - int(1e6 / self.rate_hz)
             if self.connects == 0:
                 state = "waiting"
+            elif at_end or (since is not None and since > self.end_after_s):
+                state = "ended"
             elif self._connected and (since is None or since <= self.stale_s):
                 state = "live"
             else:
                 state = "lost"
             return ReaderStatus(state, self.url, self.frames, self.connects, self.last_error, since,
-                                self.hello.game_id if self.hello is not None else "")
+                                self.hello.game_id if self.hello is not None else "", self.totals.elapsed_s,
+                                self.totals_error)
+
+    def server_totals(self) -> tuple[list[dict], dict]:
+        """The server's whole-game player rows and {"frame_id", "clock_s", "restarts", "game_id"} (a copy)."""
+        with self._lock:
+            doc = self.totals.doc or {}
+            return self.totals.players(), {"frame_id": doc.get("frame_id"), "clock_s": self.totals.elapsed_s,
+                                           "restarts": self.totals.restarts, "game_id": self.totals.game_id}
 
     # -- the thread ----------------------------------------------------------------------------
     def _main(self) -> None:
-        asyncio.run(self._loop())
+        asyncio.run(self._both())
+
+    async def _both(self) -> None:
+        tasks = [self._loop()] + ([self._poll_totals()] if self.poll_s > 0 else [])
+        await asyncio.gather(*tasks)
+
+    async def _poll_totals(self) -> None:
+        """Fetch ``/stats.json`` every ``poll_s`` into `totals` (a failure is kept in `totals_error`)."""
+        url = stats_url(self.url, self.token)
+        while not self._stop.is_set():
+            try:
+                doc = await asyncio.to_thread(_get_json, url, self.token)
+                with self._lock:
+                    self.totals.update(doc)
+                    self.totals_error = ""
+            except Exception as exc:  # noqa: BLE001 - any failure: keep the totals so far, try again
+                with self._lock:
+                    self.totals_error = f"{url}: {type(exc).__name__}: {exc}"
+            await asyncio.to_thread(self._stop.wait, self.poll_s)
 
     async def _loop(self) -> None:
         backoff = 0.2
@@ -189,3 +249,14 @@ class StreamReader:
         with self._lock:
             self.frames += 1
             self._last_frame = time.monotonic()
+            self._last_t_us = int(t_us)
+
+
+def _get_json(url: str, token: str | None) -> dict:
+    """GET ``url`` as JSON (2 s timeout; the token also as a Bearer header)."""
+    req = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
+    with urllib.request.urlopen(req, timeout=2.0) as r:  # noqa: S310 - the stream's own host
+        doc = json.loads(r.read())
+    if not isinstance(doc, dict) or not isinstance(doc.get("players"), list):
+        raise ValueError("not a /stats.json document")
+    return doc

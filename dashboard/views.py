@@ -9,9 +9,11 @@ import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
 
-__all__ = ["TEAM_COLOURS", "court_figure", "heatmap_figure", "speed_figure", "ZONE_COLOURS", "player_label"]
+from dashboard.totals import team_colours
+from dashboard.units import UNITS, Units
 
-TEAM_COLOURS = {0: "#1f5fbf", 1: "#d62728", 2: "#555555", -1: "#2ca02c"}
+__all__ = ["court_figure", "heatmap_figure", "speed_figure", "ZONE_COLOURS", "player_label"]
+
 ZONE_COLOURS = ("#e8f4ea", "#cfe8d3", "#fff3c4", "#ffd9a8", "#ffb3a1", "#ff8c8c", "#e86a6a")
 _FLOOR = "#d9b382"
 
@@ -58,15 +60,17 @@ def court_figure(court: dict, trails: dict[int, np.ndarray], roster: dict[int, d
     Args:
         court: {"length", "width", "lines"} (see `dashboard.stream_client.court_of`).
         trails: player_id -> (K, 2) positions, oldest first.
-        roster: player_id -> {"team", "number", ...}.
+        roster: player_id -> {"team", "number", "kit_rgb", ...}; markers in the team's kit colour
+            (`dashboard.totals.team_colours`, as the overlay and the web viewer).
     """
     roster = roster or {}
+    colours = team_colours(roster)
     fig = go.Figure(_court_traces(court))
     by_team: dict[int, list[int]] = {}
     for pid in sorted(trails):
         by_team.setdefault(int(roster.get(pid, {}).get("team", -1)), []).append(pid)
     for team, pids in sorted(by_team.items()):
-        colour = TEAM_COLOURS.get(team, "#2ca02c")
+        colour = colours.get(team, "#2ca02c")
         tx: list = []
         ty: list = []
         for pid in pids:
@@ -100,21 +104,24 @@ def heatmap_figure(court: dict, grid: np.ndarray | None, bin_m: float, title: st
 
 
 def speed_figure(series: pd.DataFrame, zone_edges: tuple[float, ...], roster: dict[int, dict] | None = None,
-                 title: str = "Speed") -> go.Figure:
-    """Speed over time per player with horizontal zone bands (``zone_edges`` are the lower edges, m/s)."""
+                 title: str = "Speed", units: Units = UNITS["mps"]) -> go.Figure:
+    """Speed over time per player with horizontal zone bands (``series["speed"]`` and ``zone_edges``, the
+    lower edges, in m/s; drawn in ``units``)."""
     roster = roster or {}
-    top = float(series["speed"].max()) if len(series) else 0.0
-    ymax = max(top * 1.1, (zone_edges[-1] if zone_edges else 0.0) + 1.0, 1.0)
-    edges = list(zone_edges) + [ymax]
+    f = units.factor
+    top = float(series["speed"].max()) * f if len(series) else 0.0
+    ymax = max(top * 1.1, ((zone_edges[-1] if zone_edges else 0.0) + 1.0) * f, 1.0)
+    edges = [e * f for e in zone_edges] + [ymax]
     # zone bands as layout shapes in one go (add_hrect validates the whole layout per call: ~15 ms each)
     shapes = [{"type": "rect", "xref": "paper", "x0": 0, "x1": 1, "yref": "y", "y0": edges[i], "y1": edges[i + 1],
                "fillcolor": ZONE_COLOURS[i % len(ZONE_COLOURS)], "opacity": 0.6, "line": {"width": 0},
                "layer": "below"} for i in range(len(edges) - 1)]
     data = []
     for pid, g in series.groupby("player_id", sort=True):
-        data.append({"type": "scatter", "x": g["t"].to_numpy(), "y": g["speed"].to_numpy(), "mode": "lines",
+        data.append({"type": "scatter", "x": g["t"].to_numpy(), "y": g["speed"].to_numpy() * f, "mode": "lines",
                      "name": player_label(int(pid), roster)})
     layout = {"title": {"text": title}, "height": 360, "margin": {"l": 10, "r": 10, "t": 40, "b": 10},
-              "xaxis": {"title": {"text": "time (s)"}}, "yaxis": {"title": {"text": "speed (m/s)"}, "range": [0, ymax]},
+              "xaxis": {"title": {"text": "time (s)"}}, "yaxis": {"title": {"text": f"speed ({units.label})"},
+                                                                  "range": [0, ymax]},
               "shapes": shapes}
     return go.Figure({"data": data, "layout": layout}, skip_invalid=False)

@@ -172,6 +172,8 @@ class Hub:
         self.sequence = 0
         self.latest: Published | None = None
         self.latest_stats: pb.Stats | None = None
+        self.latest_stats_us: int | None = None  # capture time of latest_stats
+        self.first_capture_us: int | None = None  # capture time of the first frame published
         self.recent = collections.deque(maxlen=recent_events)
         self.roster: dict[int, pb.PlayerProfile] = {}  # entries changed since Hello (Snapshot.roster)
         self.frames_published = 0
@@ -226,6 +228,8 @@ class Hub:
         """Send one frame (and its stats / events) to every subscribed viewer, never blocking."""
         t0 = codec.now_us()
         self.latest = item
+        if self.first_capture_us is None:
+            self.first_capture_us = item.t_capture_us
         self.frames_published += 1
         self.metrics.inc("frames_total")
         if item.t_ready_us:
@@ -237,7 +241,7 @@ class Hub:
             return
         if item.jump:
             if item.stats is not None:
-                self.latest_stats = item.stats
+                self.latest_stats, self.latest_stats_us = item.stats, item.t_capture_us
             self.recent.clear()
             self.sequence += 1
             self.broadcast_snapshot()
@@ -275,7 +279,7 @@ class Hub:
         if dropped:
             self.metrics.inc("frames_dropped_total", dropped)
         if item.stats is not None:
-            self.latest_stats = item.stats
+            self.latest_stats, self.latest_stats_us = item.stats, item.t_capture_us
             self._send_channel("stats", item.stats.SerializeToString(), item.t_capture_us, lambda s: s.stats,
                                latest_wins=True)  # the next Stats replaces it; events always go
         for ev in item.events:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dashboard.analysis import Analysis, Settings, comparison_table, player_table, speed_series, team_heatmap
+from dashboard.analysis import Analysis, Settings, speed_series, team_heatmap
 from dashboard.history import PositionHistory
+from dashboard.tables import comparison_table, player_table
 from perception.analytics.engine import StatsEngine
 from perception.errors import ConfigError
 
@@ -77,6 +78,7 @@ def test_tables_series_and_team_heatmap():
     assert df.loc[0, "distance_m"] == pytest.approx(st[7].distance_m)
     cmp = comparison_table(st, [7, 9])
     assert list(cmp.columns) == ["player 7", "player 9"] and cmp.loc["sprints", "player 7"] == st[7].sprint_count
+    assert cmp.loc["top km/h (peak 1-s)", "player 7"] == pytest.approx(3.6 * st[7].top_speed_mps)
     ser = speed_series(h, Settings(), [7], window_s=5.0)
     assert set(ser["player_id"]) == {7} and ser["t"].min() >= 14.9 - 1e-9 and ser["speed"].max() > 5.0
     hm = team_heatmap(st, [7, 8])

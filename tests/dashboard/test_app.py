@@ -17,8 +17,11 @@ from perception.analytics.engine import StatsEngine
 from server import codec
 
 APP = str(Path(__file__).resolve().parents[2] / "dashboard" / "app.py")
-FIELDS = ("speed_mps", "top_speed_mps", "distance_m", "sprint_distance_m", "sprint_time_s", "sprint_count",
-          "jog_time_s", "playing_time_s", "metres_per_minute")
+FIELDS = {"speed": "speed_mps", "top_speed": "top_speed_mps", "distance_m": "distance_m",
+          "sprint_distance_m": "sprint_distance_m", "sprint_count": "sprint_count", "accelerations": "accelerations",
+          "decelerations": "decelerations", "jog_time_s": "jog_time_s", "playing_time_s": "playing_time_s",
+          "metres_per_minute": "metres_per_minute"}
+KMH = {"speed", "top_speed"}  # shown in km/h (the default unit)
 
 
 @pytest.fixture(autouse=True)
@@ -67,7 +70,7 @@ def _expected(stream, reader: StreamReader, settings: Settings) -> dict:
 
 
 def _table(at: AppTest):
-    tables = [d for d in at.dataframe if "sprint_time_s" in d.value.columns]
+    tables = [d for d in at.dataframe if "pct_of_top" in d.value.columns]
     assert tables, "no player table on the page"
     return tables[0].value
 
@@ -76,8 +79,9 @@ def _check_equal(df, expected: dict) -> None:
     assert sorted(df["player"].tolist()) == sorted(expected)
     for _, row in df.iterrows():
         st_ = expected[int(row["player"])]
-        for f in FIELDS:
-            assert row[f] == pytest.approx(getattr(st_, f), abs=1e-9), (int(row["player"]), f)
+        for col, f in FIELDS.items():
+            want = getattr(st_, f) if not isinstance(st_, dict) else st_[f]
+            assert row[col] == pytest.approx(want * (3.6 if col in KMH else 1.0), abs=1e-9), (int(row["player"]), col)
 
 
 def test_waiting_state_without_a_server(monkeypatch):
@@ -93,6 +97,7 @@ def test_table_equals_engine_and_sprint_threshold_recomputes(stream, monkeypatch
     assert not at.exception
     reader = StreamReader.registry[stream.url]
     _wait_until_source_ends(reader, stream)
+    at.sidebar.radio(key="numbers").set_value("Recomputed here with these settings")
     at.run()  # run_every never fires under AppTest: rerun by hand
     assert not at.exception
     roster = {p.player_id for p in reader.hello.roster}
@@ -101,14 +106,15 @@ def test_table_equals_engine_and_sprint_threshold_recomputes(stream, monkeypatch
     _check_equal(df, _expected(stream, reader, Settings()))
     assert df["distance_m"].min() > 0
 
-    at.number_input(key="sprint_mps").set_value(1.0)
+    at.number_input(key="sprint_kmh").set_value(3.6)
     at.number_input(key="dwell_s").set_value(0.3)
     at.run()
     assert not at.exception
     low = _table(at)
+    assert low["sprint_count"].sum() >= df["sprint_count"].sum()
     expected = _expected(stream, reader, Settings(sprint_mps=1.0, dwell_s=0.3))
     _check_equal(low, expected)
-    assert low["sprint_time_s"].sum() > df["sprint_time_s"].sum()  # a lower threshold: more sprint time
+    assert low["sprint_distance_m"].sum() > df["sprint_distance_m"].sum()  # a lower threshold: more sprinting
 
 
 def test_stream_lost_shows_reconnecting(stream, monkeypatch):
@@ -125,3 +131,26 @@ def test_stream_lost_shows_reconnecting(stream, monkeypatch):
     at.run()
     assert not at.exception
     assert any("Stream lost" in w.value for w in at.warning)
+
+
+def test_server_totals_equal_stats_json_and_show_clock_and_teams(stream, monkeypatch):
+    """Default numbers: the server's running totals (/stats.json), whole game, in the chosen unit."""
+    monkeypatch.setenv("COURTSIDE_STREAM_URL", stream.url)
+    at = AppTest.from_file(APP, default_timeout=30).run()
+    reader = StreamReader.registry[stream.url]
+    _wait_until_source_ends(reader, stream)
+    time.sleep(1.5)  # one more /stats.json poll after the last Stats
+    at.run()
+    assert not at.exception
+    doc = reader.totals.doc
+    assert doc is not None and doc["frame_id"] == stream.local.hub.latest_stats.frame_id
+    df = _table(at)
+    _check_equal(df, {p["player_id"]: p for p in doc["players"]})
+    assert df["hsr_m"].min() >= 0 and (df["pct_of_top"] <= 100.0 + 1e-9).all()
+    text = " ".join(m.value for m in at.markdown)
+    assert "Game clock **00:0" in text and "server totals at frame" in text
+    teams = at.table[0].value
+    assert teams["players"].sum() == len(df)
+    at.sidebar.radio(key="units").set_value("mps")
+    at.run()
+    assert _table(at)["top_speed"].max() == pytest.approx(max(p["top_speed_mps"] for p in doc["players"]))

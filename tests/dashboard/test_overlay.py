@@ -41,10 +41,18 @@ def test_stats_json_is_the_latest_stats_with_roster_and_team_sums(stream):
         assert p["sprint_count"] == ref.sprint_count and p["speed_mps"] == pytest.approx(ref.speed_mps, rel=1e-6)
         assert p["team"] == roster[p["player_id"]].team and p["number"] == roster[p["player_id"]].number
     assert sum(p["distance_m"] for p in doc["players"]) > 0
+    kits = {p.team: f"#{p.kit_rgb:06x}" for p in hub.hello.roster}
     for t in doc["teams"]:
         members = [p for p in doc["players"] if p["team"] == t["team"]]
-        assert t["players"] == len(members)
+        assert t["players"] == len(members) and t["colour"] == kits[t["team"]]
         assert t["distance_m"] == pytest.approx(sum(p["distance_m"] for p in members))
+        assert t["mean_distance_m"] == pytest.approx(t["distance_m"] / len(members))
+        assert all(p["colour"] == t["colour"] for p in members)
+    clock = doc["clock"]
+    assert clock["start_us"] == hub.first_capture_us and clock["elapsed_s"] > 1.5
+    assert all(p["hsr_distance_m"] == pytest.approx(sum(v for z, v in p["zone_distance_m"].items()
+                                                         if float(z.split("-")[0].rstrip("+")) >= 5.5))
+               for p in doc["players"])
 
 
 def test_overlay_page_and_bad_query(stream):
@@ -54,6 +62,10 @@ def test_overlay_page_and_bad_query(stream):
     assert _get(stream.http + "/overlay?team=1")[0] == 200
     code, _, body = _get(stream.http + "/overlay?player=abc")
     assert code == 400 and b"'player'" in body
+    assert _get(stream.http + "/overlay?view=leaders&units=mps&n=5")[0] == 200
+    code, _, body = _get(stream.http + "/overlay?view=scoreboard")
+    assert code == 400 and b"'view'" in body and b"leaders" in body
+    assert _get(stream.http + "/overlay?units=mph")[0] == 400
 
 
 def test_stats_document_before_any_stats():
@@ -62,4 +74,5 @@ def test_stats_document_before_any_stats():
         hello = None
         info = None
 
-    assert stats_document(Hub()) == {"game_id": "", "frame_id": None, "players": [], "teams": []}
+    assert stats_document(Hub()) == {"game_id": "", "frame_id": None, "players": [], "teams": [], "hsr_mps": 5.5,
+                                     "clock": {"start_us": None, "latest_us": None, "elapsed_s": None}}
