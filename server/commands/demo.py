@@ -4,7 +4,8 @@ Runs on embedded defaults with no arguments: a simulated 10-player basketball ga
 LiDAR point clouds, camera images, simulated 2D poses) through the perception loop (``perception.pipeline``:
 geometric detection, tracking, pose, stats) -- published as fast as the CPU manages, a few frames per second
 on a 2-core machine -- on ws://127.0.0.1:8765/, and the Streamlit dashboard (``dashboard/app.py``) on
-http://127.0.0.1:8501/ reading that stream (env ``COURTSIDE_STREAM_URL``). ``--ground-truth`` streams the
+http://127.0.0.1:8501/ reading that stream (env ``COURTSIDE_STREAM_URL``; the dashboard listens on
+``--host`` too, and gets ``--token``). A port already in use is one line naming it (exit status 2). ``--ground-truth`` streams the
 simulated ground truth at the full 10 Hz instead (no perception).
 """
 
@@ -14,6 +15,7 @@ import argparse
 import asyncio
 import os
 import shutil
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +23,7 @@ from pathlib import Path
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.source import SIM_BACKENDS, SimulatedSource
 
-__all__ = ["add_arguments", "run", "DASHBOARD_APP"]
+__all__ = ["add_arguments", "run", "DASHBOARD_APP", "port_clash"]
 
 DASHBOARD_APP = Path(__file__).resolve().parents[2] / "dashboard" / "app.py"
 
@@ -44,19 +46,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_server_arguments(parser)
 
 
-def _start_dashboard(url: str, port: int) -> subprocess.Popen | None:
+def port_clash(host: str, port: int) -> str | None:
+    """Why ``host:port`` cannot be listened on (another server holds it, or the address is not this
+    machine's), or None when it can (port 0: any free port)."""
+    if not port:
+        return None
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except OSError as exc:
+        return f"cannot resolve {host!r}: {exc.strerror or exc}"
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is no clash
+        try:
+            s.bind(addr)
+        except OSError as exc:
+            return exc.strerror or str(exc)
+    return None
+
+
+def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | None = None
+                     ) -> subprocess.Popen | None:
     if not DASHBOARD_APP.exists():
         print(f"courtside: no dashboard yet ({DASHBOARD_APP} is missing); streaming only", file=sys.stderr)
         return None
     streamlit = shutil.which("streamlit")
     cmd = [streamlit] if streamlit else [sys.executable, "-m", "streamlit"]
-    cmd += ["run", str(DASHBOARD_APP), "--server.port", str(port), "--server.headless", "true",
-            "--browser.gatherUsageStats", "false", "--", "--stream", url]
+    cmd += ["run", str(DASHBOARD_APP), "--server.address", host, "--server.port", str(port), "--server.headless",
+            "true", "--browser.gatherUsageStats", "false", "--", "--stream", url]
     env = dict(os.environ, COURTSIDE_STREAM_URL=url)
+    if token:
+        env["COURTSIDE_TOKEN"] = token  # the dashboard passes it on to the stream and /stats.json
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def run(args: argparse.Namespace) -> int:
+    clashes = [(name, port) for name, port in (("--port", args.port), ("--dashboard-port", args.dashboard_port))
+               if not (name == "--dashboard-port" and args.no_dashboard)]
+    for name, port in clashes:
+        why = port_clash(args.host, port)
+        if why is not None:
+            print(f"courtside demo: cannot listen on {args.host}:{port} ({name}): {why}; stop the other server "
+                  f"or choose another {name}", file=sys.stderr)
+            return 2
     if not args.ground_truth:
         from perception.config import load_config
         from perception.pipeline import PipelineOptions
@@ -78,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         lines += [f"  {path[1:]:<10} {http}{path}" for path in sorted(server.routes)
                   if path not in ("/", "/viewer", "/healthz", "/metrics")]
         if not args.no_dashboard:
-            proc = _start_dashboard(server.url, args.dashboard_port)
+            proc = _start_dashboard(server.url, args.dashboard_port, server.host, args.token)
             if proc is not None:
                 dash.append(proc)
                 lines.append(f"  dashboard  http://{server.host}:{args.dashboard_port}/")
