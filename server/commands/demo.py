@@ -74,7 +74,9 @@ def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | 
     cmd = [streamlit] if streamlit else [sys.executable, "-m", "streamlit"]
     cmd += ["run", str(DASHBOARD_APP), "--server.address", host, "--server.port", str(port), "--server.headless",
             "true", "--browser.gatherUsageStats", "false", "--", "--stream", url]
-    env = dict(os.environ, COURTSIDE_STREAM_URL=url)
+    root = str(DASHBOARD_APP.parents[1])  # the app imports this checkout's packages, installed or not
+    env = dict(os.environ, COURTSIDE_STREAM_URL=url,
+               PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p))
     if token:
         env["COURTSIDE_TOKEN"] = token  # the dashboard passes it on to the stream and /stats.json
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

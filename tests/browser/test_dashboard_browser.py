@@ -1,5 +1,9 @@
-"""Headless Chromium (Selenium) against ``courtside demo``: the dashboard and the overlay page render,
-screenshots are taken and the browser console has no errors.
+"""Headless Chromium (Selenium) against ``courtside demo`` / ``courtside serve``: the dashboard opened late
+shows the server's totals (``/stats.json``) for the whole game, team colours agree between the dashboard
+and the overlay, the overlay's views render and it fades out within 2 s of the server stopping (and back
+in); screenshots are taken and the browser console has no errors.
+
+``python -m pytest tests/browser -m slow`` runs the issue's 60-s case on a fresh demo.
 
 Needs Debian's ``chromium`` + ``chromium-driver`` (scripts/system-deps.sh) and ``selenium`` (test extra);
 skipped without them. Set ``COURTSIDE_SAVE_SCREENSHOTS=DIR`` to keep the PNGs (docs/img holds them).
@@ -7,6 +11,7 @@ skipped without them. Set ``COURTSIDE_SAVE_SCREENSHOTS=DIR`` to keep the PNGs (d
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -19,6 +24,7 @@ from pathlib import Path
 import pytest
 
 webdriver = pytest.importorskip("selenium.webdriver")
+from selenium.common.exceptions import TimeoutException  # noqa: E402
 from selenium.webdriver.chrome.options import Options  # noqa: E402
 from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
@@ -48,24 +54,37 @@ def _wait_http(url: str, timeout: float) -> None:
     raise TimeoutError(f"{url} did not answer in {timeout} s")
 
 
-@pytest.fixture(scope="module")
-def demo(tmp_path_factory):
+def _demo(log: Path):
+    """Start ``courtside demo --ground-truth`` (walkers) on free ports; returns (process, urls)."""
     port, dash = _free_port(), _free_port()
-    log = tmp_path_factory.mktemp("demo") / "demo.log"
     with open(log, "wb") as out:
         proc = subprocess.Popen([sys.executable, "-m", "perception.cli", "demo", "--port", str(port),
                                  "--dashboard-port", str(dash), "--ground-truth", "--sim-backend", "walkers"],
                                 stdout=out, stderr=subprocess.STDOUT)
     try:
         _wait_http(f"http://127.0.0.1:{port}/healthz", 60)
+        started = time.monotonic()
         _wait_http(f"http://127.0.0.1:{dash}/_stcore/health", 90)
-        yield {"http": f"http://127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}/"}
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    except BaseException:
+        _stop(proc)
+        raise
+    return proc, {"http": f"http://127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}/", "started": started}
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    proc, urls = _demo(tmp_path_factory.mktemp("demo") / "demo.log")
+    yield urls
+    _stop(proc)
 
 
 @pytest.fixture
@@ -97,36 +116,152 @@ def _save(drv, tmp_path: Path, name: str) -> Path:
     return path
 
 
-def test_dashboard_live_against_demo(demo, browser, tmp_path):
-    browser.get(demo["dashboard"])
-    wait = WebDriverWait(browser, 90, poll_frequency=0.5)
-    wait.until(lambda d: "Live: game" in d.find_element(By.TAG_NAME, "body").text)
-    wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "[data-testid='stDataFrame']"))
-    time.sleep(1.5)  # let the grid and a refresh draw
+def _get_json(url: str) -> dict:
+    with urllib.request.urlopen(url, timeout=5) as r:
+        return json.loads(r.read())
+
+
+_READ_PAGE = """
+const m = document.body.innerText.match(/server totals at frame (\\d+)/);
+const grid = document.querySelector("[data-testid='stDataFrame'] table");
+if (!m || !grid) return null;
+const head = Array.from(grid.querySelectorAll("thead th")).map((th) => th.innerText.trim());
+const rows = Array.from(grid.querySelectorAll("tbody tr")).map(
+  (tr) => Array.from(tr.querySelectorAll("td")).map((td) => td.textContent.trim()));
+const colours = Array.from(document.querySelectorAll("[data-testid='stTable'] tbody tr")).map(
+  (tr) => Array.from(tr.querySelectorAll("td, th")).map((td) => td.textContent.trim()));
+return {frame: parseInt(m[1], 10), head: head, rows: rows, teams: colours};
+"""
+
+
+def _same_frame(drv, stats_url: str, timeout: float = 40.0) -> tuple[dict, dict]:
+    """The page (its grid's cells and team table) and the /stats.json document of the same Stats frame.
+
+    The grid's accessible table can redraw a moment after the text above it, so a page counts once three
+    reads 0.2 s apart agree."""
+    docs: dict[int, dict] = {}
+    deadline = time.monotonic() + timeout
+    last, same = None, 0
+    while time.monotonic() < deadline:
+        doc = _get_json(stats_url)
+        docs[doc["frame_id"]] = doc
+        page = drv.execute_script(_READ_PAGE)
+        same = same + 1 if page and page == last else 0
+        last = page
+        if same >= 2 and page["frame"] in docs and len(page["rows"]) == len(docs[page["frame"]]["players"]):
+            return page, docs[page["frame"]]
+        time.sleep(0.2)
+    raise TimeoutError(f"the dashboard never showed a frame /stats.json had ({sorted(docs)[-3:]})")
+
+
+def _check_late_dashboard(drv, demo: dict, delay_s: float, tmp_path: Path, shot: str | None) -> None:
+    """Open the dashboard ``delay_s`` after the server started: every player's distance equals the
+    server's /stats.json at the same Stats frame within 1 %, over the whole game."""
+    time.sleep(max(0.0, demo["started"] + delay_s - time.monotonic()))
+    opened = time.monotonic() - demo["started"]
+    drv.get(demo["dashboard"])
+    wait = WebDriverWait(drv, 90, poll_frequency=0.5)
+    try:
+        wait.until(lambda d: "server totals at frame" in d.find_element(By.TAG_NAME, "body").text)
+    except TimeoutException:
+        raise AssertionError(drv.find_element(By.TAG_NAME, "body").text[-1500:]) from None
+    page, doc = _same_frame(drv, demo["http"] + "/stats.json")
+    col = page["head"].index("distance m") if "distance m" in page["head"] else 7
+    shown = {int(float(r[0])): float(r[col]) for r in page["rows"]}
+    want = {p["player_id"]: p["distance_m"] for p in doc["players"]}
+    assert sorted(shown) == sorted(want)
+    for pid, d in want.items():
+        assert shown[pid] == pytest.approx(d, rel=0.01), pid
+    longest = max(p["playing_time_s"] for p in doc["players"])
+    assert longest >= opened - 3.0, (longest, opened)  # the whole game, not only since the page opened
+    kits = {t["team"]: t["colour"] for t in doc["teams"]}
+    assert {int(r[0]): r[1] for r in page["teams"]} == kits  # team colours = the roster's kit colours
+    if shot:
+        _save(drv, tmp_path, shot)
+    assert _errors(drv) == []
+
+
+def test_dashboard_opened_late_shows_the_server_totals(demo, browser, tmp_path):
+    _check_late_dashboard(browser, demo, 10.0, tmp_path, "dashboard.png")
     body = browser.find_element(By.TAG_NAME, "body").text
-    assert "Courtside" in body and "Players" in body and "Traceback" not in body
-    shot = _save(browser, tmp_path, "dashboard.png")
-    assert shot.stat().st_size > 10_000
+    assert "Courtside" in body and "Game clock" in body and "Teams" in body and "Traceback" not in body
     court = [e for e in browser.find_elements(By.CSS_SELECTOR, "[data-testid='stRadio'] label") if e.text == "Court"]
     assert court, "no Court view in the view selector"
     court[0].click()
-    wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, ".js-plotly-plot .scatterlayer .trace"))
+    WebDriverWait(browser, 60, poll_frequency=0.5).until(
+        lambda d: d.find_elements(By.CSS_SELECTOR, ".js-plotly-plot .scatterlayer .trace"))
     time.sleep(1.5)
     _save(browser, tmp_path, "dashboard-court.png")
     assert _errors(browser) == []
 
 
-def test_overlay_against_demo(demo, browser, tmp_path):
+@pytest.mark.slow
+def test_dashboard_opened_60_s_late_shows_the_server_totals(browser, tmp_path):
+    """The issue's case: a fresh dashboard opened 60 s after the server started (its own demo)."""
+    proc, urls = _demo(tmp_path / "demo.log")
+    try:
+        _check_late_dashboard(browser, urls, 60.0, tmp_path, None)
+    finally:
+        _stop(proc)
+
+
+def _overlay_state(drv) -> tuple[str, float]:
+    return drv.execute_script("return [document.body.dataset.state || '', "
+                              "parseFloat(getComputedStyle(document.getElementById('root')).opacity)]")
+
+
+def test_overlay_views_against_demo(demo, browser, tmp_path):
+    doc = _get_json(demo["http"] + "/stats.json")
+    team_of = {p["player_id"]: p for p in doc["players"]}
     browser.get(demo["http"] + "/overlay?player=1")
-    wait = WebDriverWait(browser, 30, poll_frequency=0.3)
-    wait.until(lambda d: d.execute_script("return document.body.dataset.ready") == "1")
+    wait = WebDriverWait(browser, 30, poll_frequency=0.2)
+    wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
     assert browser.find_element(By.ID, "num").text.startswith("#")
     float(browser.find_element(By.ID, "speed").text)
     int(browser.find_element(By.ID, "sprints").text)
-    # show the transparent lower-third over a dark "video" backdrop in the screenshot
+    bg = browser.execute_script("return getComputedStyle(document.getElementById('who')).backgroundColor")
+    rgb = tuple(int(team_of[1]["colour"][i:i + 2], 16) for i in (1, 3, 5))
+    assert bg == f"rgb({rgb[0]}, {rgb[1]}, {rgb[2]})"  # the team's kit colour, as on the dashboard
+    # the transparent graphics over a dark "video" backdrop in the screenshots
     browser.execute_cdp_cmd("Emulation.setDefaultBackgroundColorOverride", {"color": {"r": 40, "g": 60, "b": 40, "a": 1}})
     browser.set_window_size(1280, 360)
-    time.sleep(0.5)
-    shot = _save(browser, tmp_path, "overlay.png")
-    assert shot.stat().st_size > 2_000
+    time.sleep(0.6)
+    assert _save(browser, tmp_path, "overlay.png").stat().st_size > 2_000
+    browser.set_window_size(1920, 1080)
+    for view, element in (("leaders", "board"), ("teams", "cmp")):
+        browser.get(demo["http"] + f"/overlay?view={view}&units=kmh")
+        wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
+        assert browser.find_element(By.ID, element).is_displayed()
+        _save(browser, tmp_path, f"overlay-{view}.png")
+    rows = browser.find_elements(By.CSS_SELECTOR, "#lines .line")
+    assert len(rows) == 4 and "km/h" in rows[-1].text
     assert _errors(browser) == []
+
+
+def _serve(port: int, log: Path) -> subprocess.Popen:
+    with open(log, "ab") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "perception.cli", "serve", "--source", "sim", "--sim-backend",
+                                 "walkers", "--port", str(port)], stdout=out, stderr=subprocess.STDOUT)
+    _wait_http(f"http://127.0.0.1:{port}/healthz", 60)
+    return proc
+
+
+def test_overlay_fades_out_within_2_s_of_the_server_stopping_and_back_in(browser, tmp_path):
+    port = _free_port()
+    proc = _serve(port, tmp_path / "serve.log")
+    try:
+        browser.get(f"http://127.0.0.1:{port}/overlay?player=1")
+        wait = WebDriverWait(browser, 30, poll_frequency=0.1)
+        wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
+        _stop(proc)
+        t0 = time.monotonic()
+        WebDriverWait(browser, 5, poll_frequency=0.05).until(lambda d: _overlay_state(d)[1] <= 0.01)
+        faded = time.monotonic() - t0
+        print(f"overlay faded out {faded:.2f} s after the server stopped")
+        assert faded <= 2.0, faded
+        assert _overlay_state(browser)[0] == "down"
+        assert "retrying" not in browser.find_element(By.TAG_NAME, "body").text  # no debug text on air
+        proc = _serve(port, tmp_path / "serve.log")
+        wait.until(lambda d: _overlay_state(d) == ["live", 1.0])  # back when the data returns
+    finally:
+        _stop(proc)
