@@ -154,3 +154,16 @@ def test_server_totals_equal_stats_json_and_show_clock_and_teams(stream, monkeyp
     at.sidebar.radio(key="units").set_value("mps")
     at.run()
     assert _table(at)["top_speed"].max() == pytest.approx(max(p["top_speed_mps"] for p in doc["players"]))
+
+
+def test_game_ended_keeps_the_final_numbers(stream, monkeypatch):
+    monkeypatch.setenv("COURTSIDE_STREAM_URL", stream.url)
+    reader = StreamReader(stream.url, end_after_s=1.0, poll_s=0.2).start()  # the app reuses this reader
+    deadline = time.monotonic() + 20
+    while reader.status().state != "ended" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(0.5)
+    at = AppTest.from_file(APP, default_timeout=30).run()
+    assert not at.exception
+    assert any("Game ended" in i.value for i in at.info)
+    assert len(_table(at)) == len(reader.totals.players()) > 0
