@@ -144,8 +144,9 @@ def _table_height(rows: int) -> int:
 def _players_view(rows: list[dict], show: Shown, hsr: float) -> None:
     table = player_table(rows, show.roster, show.units, hsr)
     cols = player_columns(show.units, hsr)
+    order = [c for c in table.columns if c != "name" or table["name"].astype(bool).any()]  # no empty name column
     st.dataframe(table, hide_index=True, width="stretch", key="player_table", height=_table_height(len(table)),
-                 column_config={c.key: st.column_config.NumberColumn(c.header, format=c.fmt, help=c.help)
+                 column_order=order, column_config={c.key: st.column_config.NumberColumn(c.header, format=c.fmt, help=c.help)
                                 for c in cols})
     st.download_button("Table as CSV", _csv(table.rename(columns={c.key: c.header for c in cols})),
                        "courtside_players.csv", "text/csv", key="csv_table")

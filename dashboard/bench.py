@@ -86,6 +86,8 @@ def measure(players: int = 22, minutes: float = 10.0, refreshes: int = 10, rate_
     st.cache_resource.clear()
     try:
         at = AppTest.from_file(str(APP), default_timeout=120)
+        at.run()  # no server totals here (no /stats.json): time the dashboard's own recomputation
+        at.sidebar.radio(key="numbers").set_value("Recomputed here with these settings")
         t = time.perf_counter()
         at.run()
         cold = time.perf_counter() - t
@@ -93,7 +95,7 @@ def measure(players: int = 22, minutes: float = 10.0, refreshes: int = 10, rate_
             raise RuntimeError(f"the app failed: {at.exception[0].message}")
         if progress:
             progress(f"cold run (replay of {warm_frames} frames x {players} players): {cold * 1e3:.0f} ms")
-        tables = [d.value for d in at.dataframe if "sprint_time_s" in d.value.columns]
+        tables = [d.value for d in at.dataframe if "pct_of_top" in d.value.columns]
         rows = len(tables[0]) if tables else 0
         if len(reader.history) != warm_frames:
             raise RuntimeError(f"history holds {len(reader.history)} frames, expected {warm_frames}")

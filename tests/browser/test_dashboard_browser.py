@@ -116,6 +116,11 @@ def _save(drv, tmp_path: Path, name: str) -> Path:
     return path
 
 
+def _body(drv) -> str:
+    """The page's text (read in the page: Streamlit replaces elements under a held reference)."""
+    return drv.execute_script("return document.body ? document.body.innerText : ''") or ""
+
+
 def _get_json(url: str) -> dict:
     with urllib.request.urlopen(url, timeout=5) as r:
         return json.loads(r.read())
@@ -162,11 +167,12 @@ def _check_late_dashboard(drv, demo: dict, delay_s: float, tmp_path: Path, shot:
     drv.get(demo["dashboard"])
     wait = WebDriverWait(drv, 90, poll_frequency=0.5)
     try:
-        wait.until(lambda d: "server totals at frame" in d.find_element(By.TAG_NAME, "body").text)
+        wait.until(lambda d: "server totals at frame" in _body(d))
     except TimeoutException:
-        raise AssertionError(drv.find_element(By.TAG_NAME, "body").text[-1500:]) from None
+        raise AssertionError(_body(drv)[-1500:]) from None
     page, doc = _same_frame(drv, demo["http"] + "/stats.json")
-    col = page["head"].index("distance m") if "distance m" in page["head"] else 7
+    assert "distance m" in page["head"], page["head"]
+    col = page["head"].index("distance m")
     shown = {int(float(r[0])): float(r[col]) for r in page["rows"]}
     want = {p["player_id"]: p["distance_m"] for p in doc["players"]}
     assert sorted(shown) == sorted(want)
@@ -177,13 +183,16 @@ def _check_late_dashboard(drv, demo: dict, delay_s: float, tmp_path: Path, shot:
     kits = {t["team"]: t["colour"] for t in doc["teams"]}
     assert {int(r[0]): r[1] for r in page["teams"]} == kits  # team colours = the roster's kit colours
     if shot:
+        drv.set_window_size(1600, 1350)  # the whole table and the team table in the picture
+        time.sleep(2.0)
         _save(drv, tmp_path, shot)
+        drv.set_window_size(1400, 1000)
     assert _errors(drv) == []
 
 
 def test_dashboard_opened_late_shows_the_server_totals(demo, browser, tmp_path):
     _check_late_dashboard(browser, demo, 10.0, tmp_path, "dashboard.png")
-    body = browser.find_element(By.TAG_NAME, "body").text
+    body = _body(browser)
     assert "Courtside" in body and "Game clock" in body and "Teams" in body and "Traceback" not in body
     court = [e for e in browser.find_elements(By.CSS_SELECTOR, "[data-testid='stRadio'] label") if e.text == "Court"]
     assert court, "no Court view in the view selector"
@@ -253,14 +262,15 @@ def test_overlay_fades_out_within_2_s_of_the_server_stopping_and_back_in(browser
         browser.get(f"http://127.0.0.1:{port}/overlay?player=1")
         wait = WebDriverWait(browser, 30, poll_frequency=0.1)
         wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
-        _stop(proc)
         t0 = time.monotonic()
+        proc.terminate()  # the server stops (SIGTERM: it closes its listener and connections, then exits)
         WebDriverWait(browser, 5, poll_frequency=0.05).until(lambda d: _overlay_state(d)[1] <= 0.01)
         faded = time.monotonic() - t0
+        _stop(proc)
         print(f"overlay faded out {faded:.2f} s after the server stopped")
         assert faded <= 2.0, faded
         assert _overlay_state(browser)[0] == "down"
-        assert "retrying" not in browser.find_element(By.TAG_NAME, "body").text  # no debug text on air
+        assert "retrying" not in _body(browser)  # no debug text on air
         proc = _serve(port, tmp_path / "serve.log")
         wait.until(lambda d: _overlay_state(d) == ["live", 1.0])  # back when the data returns
     finally:
