@@ -173,6 +173,10 @@ def _views(show: Shown) -> None:
         else:
             stats = analysis.update(history, settings, upto)
     rows = show.server_rows if show.server_rows is not None else stats_rows(stats, show.roster)
+    if not rows and show.server_rows is not None and len(history):
+        st.warning("No server totals yet (/stats.json: see the line above). *Numbers: Recomputed here* shows "
+                   "the frames this dashboard received.")
+        return
     if not rows:
         st.info("No data yet: no player on court so far.")
         return
@@ -210,7 +214,10 @@ def _views(show: Shown) -> None:
         if settings.period_s <= 0:
             st.caption("One period: set a period length in the sidebar to split the game.")
         periods = analysis.periods({p: int(show.roster.get(p, {}).get("team", -1)) for p in ids})
-        st.dataframe(periods, hide_index=True, width="stretch", key="periods_table")
+        speeds = [c for c in periods.columns if c.endswith("_mps")]
+        periods[speeds] = periods[speeds] * units.factor
+        st.dataframe(periods.rename(columns={c: f"{c[:-4]} {units.label}" for c in speeds}), hide_index=True,
+                     width="stretch", key="periods_table")
 
 
 def _heatmaps(show: Shown, stats: dict, ids: list[int], name) -> None:

@@ -167,3 +167,21 @@ def test_game_ended_keeps_the_final_numbers(stream, monkeypatch):
     assert not at.exception
     assert any("Game ended" in i.value for i in at.info)
     assert len(_table(at)) == len(reader.totals.players()) > 0
+
+
+def test_every_view_renders_in_the_chosen_unit(stream, monkeypatch):
+    monkeypatch.setenv("COURTSIDE_STREAM_URL", stream.url)
+    at = AppTest.from_file(APP, default_timeout=30).run()
+    reader = StreamReader.registry[stream.url]
+    _wait_until_source_ends(reader, stream)
+    at.run()
+    at.sidebar.number_input(key="period_min").set_value(0.02)  # periods of 1.2 s
+    for view in ("Speed", "Court", "Heatmaps", "Compare", "Periods"):
+        at.radio(key="view").set_value(view)
+        at.run()
+        assert not at.exception, view
+    periods = [d.value for d in at.dataframe if "period" in d.value.columns][0]
+    assert "top_speed km/h" in periods.columns and periods["period"].nunique() >= 2
+    at.radio(key="view").set_value("Speed")
+    at.run()
+    assert "speed (km" in at.get("plotly_chart")[0].proto.spec  # the axis in the chosen unit
