@@ -80,9 +80,10 @@ def combine_rows(old: dict, new: dict | None) -> dict:
 class ServerTotals:
     """Whole-game totals from successive ``/stats.json`` documents.
 
-    A document whose totals went back (a lower ``frame_id`` or a player with less playing time) is a
-    server restart when its clock starts at or after the last capture time seen (a live server started
-    again): the previous run's totals are carried and added. When time went back too (a replay started
+    A document from a new run of the server (its clock's start changed, or its totals went back: a lower
+    ``frame_id`` or a player with less playing time) is a server restart when its clock starts at or after
+    the last capture time seen (a live server started again): the previous run's totals are carried and
+    added, even when the dashboard missed the first documents of the new run. When time went back too (a replay started
     over, a seek back) or the game id changed, the totals start again.
 
     Attributes:
@@ -100,6 +101,7 @@ class ServerTotals:
         self._last_frame: int | None = None
         self._last_us: int | None = None
         self._start_us: int | None = None  # the first run's first capture time (the game clock's origin)
+        self._run_start: int | None = None  # the current run's first capture time
 
     def update(self, doc: dict) -> None:
         """Fold in one document (``{"game_id", "frame_id", "clock", "players": [...], ...}``)."""
@@ -109,7 +111,8 @@ class ServerTotals:
         frame = doc.get("frame_id")
         if doc.get("game_id") != self.game_id:
             self._reset(doc.get("game_id"))
-        elif self._went_back(frame, players):
+        elif self._went_back(frame, players) or (start_us is not None and self._run_start is not None
+                                                  and int(start_us) != self._run_start):
             later = start_us is not None and self._last_us is not None and start_us >= self._last_us
             if later:
                 self._carry = self._merged()
@@ -118,6 +121,8 @@ class ServerTotals:
                 self._reset(self.game_id)
         if self._start_us is None and start_us is not None:
             self._start_us = int(start_us)
+        if start_us is not None:
+            self._run_start = int(start_us)
         self._current = players
         self.doc = doc
         if frame is not None:
@@ -127,7 +132,7 @@ class ServerTotals:
 
     def _reset(self, game_id: str | None) -> None:
         self.game_id, self._carry, self._current, self.restarts = game_id, {}, {}, 0
-        self._last_frame = self._last_us = self._start_us = None
+        self._last_frame = self._last_us = self._start_us = self._run_start = None
 
     def _went_back(self, frame, players: dict[int, dict]) -> bool:
         if frame is not None and self._last_frame is not None and int(frame) < self._last_frame:

@@ -57,10 +57,10 @@ def test_app_recorded_mode_scrubber_recomputes(recording, monkeypatch):
     monkeypatch.setenv("COURTSIDE_RECORDING", str(path))
     at = AppTest.from_file(APP, default_timeout=30).run()
     assert not at.exception
-    full = [d.value for d in at.dataframe if "sprint_time_s" in d.value.columns][0]
+    full = [d.value for d in at.dataframe if "pct_of_top" in d.value.columns][0]
     at.slider(key="scrub").set_value(1.0).run()
     assert not at.exception
-    part = [d.value for d in at.dataframe if "sprint_time_s" in d.value.columns][0]
+    part = [d.value for d in at.dataframe if "pct_of_top" in d.value.columns][0]
     assert part["playing_time_s"].max() < full["playing_time_s"].max()
     assert part["distance_m"].sum() < full["distance_m"].sum()
     st.cache_resource.clear()
@@ -78,7 +78,7 @@ def test_app_every_view_renders_from_a_recording(recording, monkeypatch):
     assert not at.exception
     periods = [d.value for d in at.dataframe if "period" in d.value.columns][0]
     assert set(periods["period"]) == {1} and len(periods) == 4
-    at.text_input(key="zone_edges").set_value("1, 2").run()  # invalid: must start at 0
+    at.text_input(key="zone_edges_kmh").set_value("3.6, 7.2").run()  # invalid: must start at 0
     assert not at.exception and any("Invalid setting" in e.value for e in at.error)
     st.cache_resource.clear()
 

@@ -37,8 +37,11 @@ def test_a_live_server_restart_is_carried_and_a_replay_restart_resets():
     assert tot.elapsed_s == 28.0  # the game clock keeps the first run's origin
     tot.update(_doc(40, 25_000_000, 29_000_000, [_row(1, 4.0, 12.0, 5.0)]))  # the new run goes on
     assert tot.players()[0]["distance_m"] == 72.0 and tot.restarts == 1
+    # a restart seen late (the new run already past the old frame ids): its clock's start changed
+    tot.update(_doc(900, 40_000_000, 60_000_000, [_row(1, 20.0, 50.0, 6.5)]))
+    assert tot.restarts == 2 and tot.players()[0]["distance_m"] == 122.0 and tot.elapsed_s == 60.0
     # a replay starting over: time went back, so the totals start again
-    tot.update(_doc(5, 25_000_000, 25_500_000, [_row(1, 0.5, 1.0, 2.0)]))
+    tot.update(_doc(5, 40_000_000, 40_500_000, [_row(1, 0.5, 1.0, 2.0)]))
     assert tot.restarts == 0 and [p["distance_m"] for p in tot.players()] == [1.0]
     tot.update(_doc(6, 0, 1_000_000, [_row(9, 1.0, 2.0, 2.0)], game="other"))  # another game
     assert [p["player_id"] for p in tot.players()] == [9] and tot.game_id == "other"
