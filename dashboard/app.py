@@ -17,10 +17,11 @@ import os
 import sys
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 import streamlit as st
 
-from dashboard.analysis import Analysis, Settings, speed_series, team_heatmap
+from dashboard.analysis import Analysis, Settings, speed_series
 from dashboard.history import PositionHistory
 from dashboard.recording import Recorded, load_recorded
 from dashboard.stream_client import StreamReader, court_of, roster_of
@@ -135,6 +136,7 @@ class Shown:
     server_rows: list[dict] | None = None  # the server's whole-game rows; None: recompute from history
     coverage: str = ""  # what the recomputed numbers cover
     hsr_mps: float = HSR_DEFAULT_MPS
+    server_heatmaps: dict | None = None  # the server's whole-game heatmaps (server totals mode)
 
 
 def _table_height(rows: int) -> int:
@@ -164,7 +166,8 @@ def _views(show: Shown) -> None:
     """Draw the chosen view (only that one is built per refresh)."""
     history, settings, analysis, upto, units = show.history, show.settings, show.analysis, show.upto, show.units
     view = st.radio("View", VIEWS, horizontal=True, key="view", label_visibility="collapsed")
-    need_engine = show.server_rows is None or view in ("Heatmaps", "Periods")
+    server_maps = bool(show.server_rows is not None and show.server_heatmaps)
+    need_engine = show.server_rows is None or view == "Periods" or (view == "Heatmaps" and not server_maps)
     stats = {}
     if need_engine and len(history):
         if analysis.needs_rebuild(history, settings, upto) and len(history) > 600:
@@ -185,7 +188,9 @@ def _views(show: Shown) -> None:
     def name(pid: int) -> str:
         return player_label(pid, show.roster)
 
-    if show.coverage and (show.server_rows is None or view in ("Speed", "Court", "Heatmaps", "Periods")):
+    if view == "Heatmaps" and server_maps:
+        st.caption("The server's heatmaps: the whole game, updated every 10 s.")
+    elif show.coverage and (show.server_rows is None or view in ("Speed", "Court", "Heatmaps", "Periods")):
         st.caption(show.coverage)
     if view == "Players":
         _players_view(rows, show, hsr)
@@ -205,7 +210,12 @@ def _views(show: Shown) -> None:
         st.plotly_chart(court_figure(show.court, history.trails(5.0, upto), show.roster, "Positions, 5 s trails"),
                         width="stretch", key="court_chart")
     elif view == "Heatmaps":
-        _heatmaps(show, stats, ids, name)
+        if server_maps:
+            grids = show.server_heatmaps
+            nx = next(iter(grids.values())).shape[0]
+            _heatmaps(show, grids, ids, name, show.court["length"] / max(nx, 1))
+        else:
+            _heatmaps(show, {p: s.heatmap for p, s in stats.items()}, ids, name, show.settings.heatmap_bin_m)
     elif view == "Compare":
         pick = st.multiselect("Compare players", ids, default=ids[:2], key="compare_players", format_func=name)
         st.dataframe(comparison_table(rows, pick, {p: name(p) for p in pick}, units, hsr), width="stretch",
@@ -220,21 +230,26 @@ def _views(show: Shown) -> None:
                      width="stretch", key="periods_table")
 
 
-def _heatmaps(show: Shown, stats: dict, ids: list[int], name) -> None:
+def _heatmaps(show: Shown, grids: dict, ids: list[int], name, bin_m: float) -> None:
+    """One player's and one team's heatmap from ``grids`` (player_id -> (nx, ny) seconds per bin)."""
     left, right = st.columns(2)
-    bin_m = show.settings.heatmap_bin_m
-    seen = [p for p in ids if p in stats]
+    seen = [p for p in ids if grids.get(p) is not None]
     if not seen:
         st.info("No heatmap yet: no frame received.")
         return
     who = left.selectbox("Player", seen, key="heat_player", format_func=name)
-    left.plotly_chart(heatmap_figure(show.court, stats[who].heatmap, bin_m, f"Player {name(who)}"),
+    left.plotly_chart(heatmap_figure(show.court, grids[who], bin_m, f"Player {name(who)}"),
                       width="stretch", key="heat_player_chart")
     teams = sorted({int(show.roster.get(p, {}).get("team", -1)) for p in seen})
     team = right.selectbox("Team", teams, key="heat_team")
     members = [p for p in seen if int(show.roster.get(p, {}).get("team", -1)) == team]
-    right.plotly_chart(heatmap_figure(show.court, team_heatmap(stats, members), bin_m, f"Team {team}"),
+    right.plotly_chart(heatmap_figure(show.court, _team_grid(grids, members), bin_m, f"Team {team}"),
                        width="stretch", key="heat_team_chart")
+
+
+def _team_grid(grids: dict, members: list[int]):
+    maps = [grids[p] for p in members if grids.get(p) is not None]
+    return np.sum(maps, axis=0) if maps else None
 
 
 def _clock(seconds: float | None) -> str:
@@ -291,7 +306,7 @@ def _live(url: str, token: str | None, settings: Settings, refresh: float, units
         server = numbers.startswith("Server")
         _views(Shown(reader.history, roster_of(reader.hello), court_of(reader.hello), settings,
                      shared_analysis(url, repr(settings), reader.rate_hz), None, units,
-                     rows if server else None, coverage, hsr))
+                     rows if server else None, coverage, hsr, reader.server_heatmaps() if server else None))
 
     live_fragment()
 

@@ -104,6 +104,7 @@ class StreamReader:
         self.end_after_s, self.poll_s = float(end_after_s), float(poll_s)
         self.totals = ServerTotals()
         self.totals_error = ""
+        self.heatmaps: dict[int, np.ndarray] = {}  # the server's whole-game heatmaps (Stats carry them every 10 s)
         self._last_t_us: int | None = None  # capture time of the newest frame
         self.history = PositionHistory()
         self.hello: pb.Hello | None = None
@@ -215,11 +216,13 @@ class StreamReader:
         if not same:
             self.history.reset((court["length"], court["width"]))
         with self._lock:
+            if not same:
+                self.heatmaps = {}
             self.hello = hello
             self.connects += 1
             self._connected = True
-            if client.state.stats is not None:
-                self.stats = client.state.stats
+        if client.state.stats is not None:
+            self._on_stats(client.state.stats)
 
     async def _read(self, client: StreamClient) -> None:
         while not self._stop.is_set():
@@ -231,10 +234,27 @@ class StreamReader:
             if kind == "frame":
                 self._on_frame(env.frame, env.capture_time_us)
             elif kind == "stats":
-                with self._lock:
-                    self.stats = env.stats
+                self._on_stats(env.stats)
             elif kind == "hello":
                 raise CourtsideError("a second Hello on one connection")
+
+    def _on_stats(self, msg: pb.Stats) -> None:
+        """Keep the latest Stats and each player's latest heatmap (only some Stats carry them)."""
+        try:
+            grids = {pid: s.heatmap for pid, s in codec.decode_stats(msg).items() if s.heatmap is not None}
+        except CourtsideError as exc:
+            grids = {}
+            with self._lock:
+                self.errors += 1
+                self.last_error = str(exc)
+        with self._lock:
+            self.stats = msg
+            self.heatmaps.update(grids)
+
+    def server_heatmaps(self) -> dict[int, np.ndarray]:
+        """player_id -> the server's latest whole-game heatmap (seconds per bin, (nx, ny)); a copy."""
+        with self._lock:
+            return dict(self.heatmaps)
 
     def _on_frame(self, frame: pb.Frame, t_us: int) -> None:
         try:

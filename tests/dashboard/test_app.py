@@ -154,6 +154,10 @@ def test_server_totals_equal_stats_json_and_show_clock_and_teams(stream, monkeyp
     at.sidebar.radio(key="units").set_value("mps")
     at.run()
     assert _table(at)["top_speed"].max() == pytest.approx(max(p["top_speed_mps"] for p in doc["players"]))
+    at.radio(key="view").set_value("Heatmaps")
+    at.run()
+    assert not at.exception and reader.server_heatmaps()
+    assert any("server's heatmaps" in c.value for c in at.caption)
 
 
 def test_game_ended_keeps_the_final_numbers(stream, monkeypatch):
