@@ -195,17 +195,7 @@ def _views(show: Shown) -> None:
     if view == "Players":
         _players_view(rows, show, hsr)
     elif view == "Speed":
-        chosen = st.multiselect("Players", ids, default=ids[:3], key="speed_players", format_func=name)
-        series = speed_series(history, settings, chosen, window_s=120.0, upto=upto, rate_hz=analysis.rate_hz)
-        st.plotly_chart(speed_figure(series, settings.zone_edges_mps, show.roster, "Speed, last 2 minutes", units),
-                        width="stretch", key="speed_chart")
-        if chosen:
-            def series_csv() -> bytes:  # built only when the button is pressed (the whole game)
-                df = speed_series(history, settings, chosen, window_s=None, upto=upto, rate_hz=analysis.rate_hz)
-                return _csv(df.assign(speed=df["speed"] * units.factor).rename(columns={"speed": f"speed {units.label}"}))
-
-            st.download_button("Time series as CSV", series_csv, "courtside_speed.csv", "text/csv",
-                               key="csv_series")
+        _speed_view(show, ids, name)
     elif view == "Court":
         st.plotly_chart(court_figure(show.court, history.trails(5.0, upto), show.roster, "Positions, 5 s trails"),
                         width="stretch", key="court_chart")
@@ -228,6 +218,21 @@ def _views(show: Shown) -> None:
         periods[speeds] = periods[speeds] * units.factor
         st.dataframe(periods.rename(columns={c: f"{c[:-4]} {units.label}" for c in speeds}), hide_index=True,
                      width="stretch", key="periods_table")
+
+
+def _speed_view(show: Shown, ids: list[int], name) -> None:
+    """Speed over the last 2 minutes for chosen players (the frames this dashboard received)."""
+    history, settings, upto, units, rate = show.history, show.settings, show.upto, show.units, show.analysis.rate_hz
+    chosen = st.multiselect("Players", ids, default=ids[:3], key="speed_players", format_func=name)
+    series = speed_series(history, settings, chosen, window_s=120.0, upto=upto, rate_hz=rate)
+    st.plotly_chart(speed_figure(series, settings.zone_edges_mps, show.roster, "Speed, last 2 minutes", units),
+                    width="stretch", key="speed_chart")
+    if chosen:
+        def series_csv() -> bytes:  # built only when the button is pressed (the whole history)
+            df = speed_series(history, settings, chosen, window_s=None, upto=upto, rate_hz=rate)
+            return _csv(df.assign(speed=df["speed"] * units.factor).rename(columns={"speed": f"speed {units.label}"}))
+
+        st.download_button("Time series as CSV", series_csv, "courtside_speed.csv", "text/csv", key="csv_series")
 
 
 def _heatmaps(show: Shown, grids: dict, ids: list[int], name, bin_m: float) -> None:
