@@ -89,6 +89,7 @@ def test_tokens_are_never_logged(caplog):
             await asyncio.to_thread(_request, s.server.port, "GET", "/?token=tok-XYZ-123")
             await asyncio.to_thread(_request, s.server.port, "GET", "/ws?token=tok-XYZ-123&x=1")
 
+    caplog.set_level(logging.DEBUG, logger="websockets")  # a command run earlier in this process may have quietened it
     with caplog.at_level(logging.DEBUG):
         asyncio.run(main())
     text = "\n".join(r.getMessage() for r in caplog.records)
