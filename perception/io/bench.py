@@ -2,7 +2,8 @@
 
 Simulates a few frames in memory first (untimed), then times ``SequenceWriter.write`` and
 ``SequenceDataset.frame`` / ``ground_truth`` on them, and the single-file readers on clouds of the
-simulator's size (binary / ascii / binary_compressed PCD, binary PLY, .lvx).
+simulator's size (binary / ascii / binary_compressed PCD, binary PLY, .lvx), and the Livox SDK 1 packet
+decoder's rate in points per second on one thread.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["add_arguments", "run", "bench_io"]
+__all__ = ["add_arguments", "run", "bench_io", "bench_livox_decode"]
 
 
 def _timeit(fn, repeat: int) -> float:
@@ -38,6 +39,36 @@ def bench_basketball(root: str | Path, repeat: int = 3) -> dict:
     frame_s = _timeit(lambda: ds.frame(0), repeat)
     return {"basketball_open_ms": round(1e3 * open_s, 1), "basketball_frame_ms": round(1e3 * frame_s, 1),
             "basketball_points": int(sum(len(c) for c in ds.frame(0).clouds.values()))}
+
+
+def bench_livox_decode(points: int = 1_000_000, repeat: int = 3) -> dict:
+    """Decode rate of SDK 1 point packets (data type 0 and dual-return 4), one thread, best of ``repeat``.
+
+    The datagrams are built first (untimed); the timed part joins them and runs ``decode_packets``, as the
+    live receiver does with each batch it reads.
+    """
+    from perception.io.livox.packets import POINT_LAYOUT, decode_packets, encode_packet, packet_records
+
+    rng = np.random.default_rng(0)
+    out = {}
+    for dt in (0, 4):
+        n = POINT_LAYOUT[dt][0]
+        rec = np.zeros(n, packet_records(dt))
+        for name in rec.dtype.names:
+            rec[name] = rng.integers(0, 100, n)
+        pkt = encode_packet(dt, rec, 1_000_000)
+        per = n * POINT_LAYOUT[dt][2]
+        grams = [pkt] * (points // per)
+
+        def run(grams=grams):
+            lengths = np.fromiter((len(g) for g in grams), np.int64, len(grams))
+            offsets = np.zeros(len(grams), np.int64)
+            np.cumsum(lengths[:-1], out=offsets[1:])
+            return decode_packets(b"".join(grams), offsets, lengths)
+
+        secs = _timeit(run, repeat)
+        out[f"livox_decode_type{dt}_mpts_s"] = round(len(grams) * per / secs / 1e6, 2)
+    return out
 
 
 def bench_io(frames: int = 10, players: int = 10, image_scale: float = 0.5, seed: int = 1,
@@ -120,11 +151,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     res = bench_io(args.frames, args.players, args.image_scale, args.seed, progress=True)
+    res.update(bench_livox_decode())
     if args.basketball:
         res.update(bench_basketball(args.basketball))
     if args.json:
         print(json.dumps(res))
     print(f"sequence write {res['sequence_write_fps']} frames/s, read {res['sequence_read_fps']} frames/s, "
           f"{res['sequence_mb_per_frame']} MB/frame; binary PCD read {res['read_ms']['pcd_binary']} ms for "
-          f"{res['cloud_points']} points", file=sys.stderr)
+          f"{res['cloud_points']} points; Livox packets {res['livox_decode_type0_mpts_s']} M points/s", file=sys.stderr)
     return 0

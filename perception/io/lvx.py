@@ -12,10 +12,9 @@ Layout, packed little-endian::
                           offsets), then packages up to next_offset:
                           package header 19 B: uint8 device_index, version, port_id, lidar_index, rsvd;
                           uint32 error_code; uint8 timestamp_type, data_type; uint8 timestamp[8]
-                          then the points of data_type:
-                            0: 100 x (int32 x, y, z mm; uint8 reflectivity)            = 13 B each
-                            2:  96 x (int32 x, y, z mm; uint8 reflectivity, uint8 tag)  = 14 B each
-                            1 / 3 / 4 / 5 / 6 (spherical, dual return, IMU): sizes known, skipped
+                          then the points of data_type: the package after its device_index byte is
+                          one SDK 1 point packet, decoded by ``perception.io.livox.packets`` (every
+                          data type: Cartesian / spherical, single / dual / triple return; IMU skipped)
 
 The writer emits data_type 0 packages of 100 points (a last partial package is padded with (0, 0, 0)
 points, which the reader drops by default: Livox marks "no return" with zeros too).
@@ -31,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import SensorFileError, TruncatedFileError
+from perception.io.livox.packets import POINT_LAYOUT, decode_packets, packet_size
 
 __all__ = ["LvxDevice", "LvxFrame", "LvxFile", "read_lvx", "write_lvx", "LVX_MAGIC", "DEVICE_TYPE_MID40"]
 
@@ -45,10 +45,7 @@ _DEVICE = struct.Struct("<16s16s3B6f")
 _FRAME = struct.Struct("<3Q")
 _PACKAGE = struct.Struct("<5BI2B8s")
 # data_type -> (points per package, bytes per point)
-_POINT_LAYOUT = {0: (100, 13), 1: (100, 9), 2: (96, 14), 3: (96, 10), 4: (48, 28), 5: (48, 16), 6: (1, 24)}
 _CART0 = np.dtype([("x", "<i4"), ("y", "<i4"), ("z", "<i4"), ("r", "u1")])
-_CART2 = np.dtype([("x", "<i4"), ("y", "<i4"), ("z", "<i4"), ("r", "u1"), ("tag", "u1")])
-_PKG0 = np.dtype([("hdr", "u1", (19,)), ("pts", _CART0, (100,))])
 
 
 @dataclass(frozen=True)
@@ -146,60 +143,45 @@ def read_lvx(path: str | Path, drop_zeros: bool = True) -> LvxFile:
         frames.append(frame)
         pos = nxt
     if skipped:
-        log.info("%s: skipped %d packages of non-Cartesian data types", p, skipped)
+        log.info("%s: skipped %d IMU or undecodable packages", p, skipped)
     return LvxFile(int(duration), tuple(devices), frames)
 
 
 def _read_frame(path: Path, blob: bytes, start: int, end: int, fidx: int,
                 drop_zeros: bool) -> tuple[LvxFrame, int]:
-    length = end - start
-    pkg = _PKG0.itemsize
-    # Fast path: the frame is whole data_type 0 packages.
-    if length % pkg == 0 and length:
-        rec = np.frombuffer(blob, dtype=_PKG0, count=length // pkg, offset=start)
-        hdr = rec["hdr"]
-        if np.all(hdr[:, 10] == 0):
-            dev = hdr[:, 0]
-            ts = int(np.frombuffer(hdr[0, 11:19].tobytes(), "<u8")[0])
-            points = {}
-            for d in np.unique(dev):
-                pts = rec["pts"][dev == d].reshape(-1)
-                points[int(d)] = _to_xyzr(pts, drop_zeros)
-            return LvxFrame(int(fidx), points, ts), 0
-    parts: dict[int, list[np.ndarray]] = {}
-    pos, skipped, ts = start, 0, None
+    """One frame's packages through the shared SDK 1 packet decoder (``perception.io.livox.packets``)."""
+    offsets, devs = [], []
+    pos = start
     while pos < end:
         if end < pos + _PACKAGE.size:
             raise TruncatedFileError(path, f"frame {fidx} ends inside a package header at byte {pos}")
-        dev, _ver, _port, _lidx, _rsvd, _err, _tstype, dtype, stamp = _PACKAGE.unpack_from(blob, pos)
-        if dtype not in _POINT_LAYOUT:
+        dtype = blob[pos + 10]
+        if dtype not in POINT_LAYOUT:
             raise SensorFileError(path, f"frame {fidx}, byte {pos}: unknown package data_type {dtype}")
-        npts, psize = _POINT_LAYOUT[dtype]
-        body = pos + _PACKAGE.size
-        if end < body + npts * psize:
+        size = packet_size(dtype)
+        if end < pos + 1 + size:
             raise TruncatedFileError(path, f"frame {fidx} ends inside a data_type {dtype} package at byte {pos}")
-        if ts is None:
-            ts = int.from_bytes(stamp, "little")
-        if dtype in (0, 2):
-            pts = np.frombuffer(blob, dtype=_CART0 if dtype == 0 else _CART2, count=npts, offset=body)
-            parts.setdefault(int(dev), []).append(_to_xyzr(pts, drop_zeros))
-        else:
-            skipped += 1
-        pos = body + npts * psize
-    points = {d: np.concatenate(v) for d, v in parts.items()}
-    return LvxFrame(int(fidx), points, ts or 0), skipped
-
-
-def _to_xyzr(pts: np.ndarray, drop_zeros: bool) -> np.ndarray:
-    out = np.empty((len(pts), 4), np.float32)
-    out[:, 0] = pts["x"] * 1e-3
-    out[:, 1] = pts["y"] * 1e-3
-    out[:, 2] = pts["z"] * 1e-3
-    out[:, 3] = pts["r"]
+        offsets.append(pos + 1)
+        devs.append(blob[pos])
+        pos += 1 + size
+    if not offsets:
+        return LvxFrame(int(fidx), {}, 0), 0
+    off = np.asarray(offsets, np.int64)
+    lengths = np.array([packet_size(blob[o + 9]) for o in offsets], np.int64)
+    dec = decode_packets(blob, off, lengths)
     if drop_zeros:
-        keep = (pts["x"] != 0) | (pts["y"] != 0) | (pts["z"] != 0)
-        out = out[keep]
-    return out
+        dec = dec.nonzero()
+    dev = np.asarray(devs, np.int64)[dec.packet]
+    points = {}
+    for d in np.unique(dev).tolist():
+        keep = dev == d
+        out = np.empty((int(keep.sum()), 4), np.float32)
+        out[:, :3] = dec.xyz[keep]
+        out[:, 3] = dec.reflectivity[keep]
+        points[int(d)] = out
+    ts = int.from_bytes(blob[start + 11:start + 19], "little")
+    bad = sum(dec.errors.values())
+    return LvxFrame(int(fidx), points, ts), dec.imu + bad
 
 
 def write_lvx(path: str | Path, devices: tuple[LvxDevice, ...] | list[LvxDevice], frames: list[LvxFrame],

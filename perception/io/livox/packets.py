@@ -1,0 +1,323 @@
+"""Livox SDK 1 point-data packets (``LivoxEthPacket`` of Livox-SDK ``livox_def.h``): decode and encode.
+
+One packet, packed little-endian::
+
+    header 18 B   uint8 version (5), slot, id, rsvd; uint32 err_code; uint8 timestamp_type, data_type;
+                  uint8 timestamp[8]
+    data          points of data_type (the SDK's ``PointDataType``):
+
+    type  name                      points  bytes  one point
+    0     Cartesian                 100     13     int32 x, y, z (mm); uint8 reflectivity
+    1     spherical                 100      9     uint32 depth (mm); uint16 theta, phi (0.01 deg); uint8 refl
+    2     extend Cartesian           96     14     type 0 + uint8 tag
+    3     extend spherical           96     10     type 1 + uint8 tag
+    4     dual extend Cartesian      48     28     2 x (int32 x, y, z; uint8 refl, tag)
+    5     dual extend spherical      48     16     uint16 theta, phi; 2 x (uint32 depth; uint8 refl, tag)
+    6     IMU                         1     24     float gyro x, y, z (rad/s), acc x, y, z (g): skipped
+    7     triple extend Cartesian    30     42     3 x (int32 x, y, z; uint8 refl, tag)
+    8     triple extend spherical    30     22     uint16 theta, phi; 3 x (uint32 depth; uint8 refl, tag)
+
+Spherical to Cartesian (theta = zenith angle, phi = azimuth)::
+
+    x = depth sin(theta) cos(phi),  y = depth sin(theta) sin(phi),  z = depth cos(theta)
+
+Timestamps (``TimestampType``): 0 no sync, 1 PTP, 2 reserved, 4 PPS: uint64 nanoseconds (device clock,
+PTP time for 1); 3 PPS + GPS: UTC ``uint8 year (since 2000), month, day, hour; uint32 microseconds in the
+hour``. The stamp is the first point's; point ``k`` of a packet is ``k * point_interval_ns`` later (the
+points of one multi-return record share a time).
+
+``decode_packets`` decodes many packets at once (one numpy gather per data type), which is what makes
+the rate: packets of a bad length, an unknown data type or timestamp type are counted in
+``DecodedPoints.errors`` and skipped; IMU packets are counted in ``imu`` and skipped. Nothing raises.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["HEADER_SIZE", "POINT_LAYOUT", "DATA_TYPE_NAMES", "PACKET_VERSION", "DecodedPoints", "decode_packets",
+           "decode_packet", "encode_packet", "encode_utc", "packet_records", "packet_size", "utc_stamp",
+           "DATA_TYPE_IMU"]
+
+HEADER_SIZE = 18
+PACKET_VERSION = 5
+DATA_TYPE_IMU = 6
+# data_type -> (records per packet, bytes per record, returns per record, spherical)
+POINT_LAYOUT: dict[int, tuple[int, int, int, bool]] = {
+    0: (100, 13, 1, False), 1: (100, 9, 1, True), 2: (96, 14, 1, False), 3: (96, 10, 1, True),
+    4: (48, 28, 2, False), 5: (48, 16, 2, True), 6: (1, 24, 0, False), 7: (30, 42, 3, False),
+    8: (30, 22, 3, True),
+}
+DATA_TYPE_NAMES = {0: "cartesian", 1: "spherical", 2: "extend_cartesian", 3: "extend_spherical",
+                   4: "dual_extend_cartesian", 5: "dual_extend_spherical", 6: "imu",
+                   7: "triple_extend_cartesian", 8: "triple_extend_spherical"}
+NS_TIMESTAMP_TYPES = (0, 1, 2, 4)
+UTC_TIMESTAMP_TYPE = 3
+
+_HDR = np.dtype([("version", "u1"), ("slot", "u1"), ("id", "u1"), ("rsvd", "u1"), ("err_code", "<u4"),
+                 ("ts_type", "u1"), ("data_type", "u1"), ("ts", "<u8")])
+_UTC = np.dtype([("year", "u1"), ("month", "u1"), ("day", "u1"), ("hour", "u1"), ("us", "<u4")])
+
+
+def _cart(k: int) -> list:
+    return [(f"x{k}", "<i4"), (f"y{k}", "<i4"), (f"z{k}", "<i4"), (f"r{k}", "u1"), (f"t{k}", "u1")]
+
+
+def _sph(k: int) -> list:
+    return [(f"d{k}", "<u4"), (f"r{k}", "u1"), (f"t{k}", "u1")]
+
+
+_RECORD = {
+    0: np.dtype([("x0", "<i4"), ("y0", "<i4"), ("z0", "<i4"), ("r0", "u1")]),
+    1: np.dtype([("d0", "<u4"), ("th", "<u2"), ("ph", "<u2"), ("r0", "u1")]),
+    2: np.dtype(_cart(0)),
+    3: np.dtype([("d0", "<u4"), ("th", "<u2"), ("ph", "<u2"), ("r0", "u1"), ("t0", "u1")]),
+    4: np.dtype(_cart(0) + _cart(1)),
+    5: np.dtype([("th", "<u2"), ("ph", "<u2")] + _sph(0) + _sph(1)),
+    6: np.dtype([(n, "<f4") for n in ("gx", "gy", "gz", "ax", "ay", "az")]),
+    7: np.dtype(_cart(0) + _cart(1) + _cart(2)),
+    8: np.dtype([("th", "<u2"), ("ph", "<u2")] + _sph(0) + _sph(1) + _sph(2)),
+}
+_PACKET = {dt: np.dtype([("hdr", _HDR), ("pts", _RECORD[dt], (n,))]) for dt, (n, _s, _r, _sp) in POINT_LAYOUT.items()}
+for _dt, (_n, _s, _r, _sp) in POINT_LAYOUT.items():
+    assert _RECORD[_dt].itemsize == _s and _PACKET[_dt].itemsize == HEADER_SIZE + _n * _s
+
+
+def packet_size(data_type: int) -> int:
+    """Bytes of one packet of ``data_type`` (header included); KeyError for an unknown type."""
+    n, s, _r, _sp = POINT_LAYOUT[data_type]
+    return HEADER_SIZE + n * s
+
+
+@dataclass
+class DecodedPoints:
+    """Points of a batch of packets (one row per return), in arrival order of the packets.
+
+    Attributes:
+        xyz: (N, 3) float32 metres in the device frame ((0, 0, 0) = no return, kept unless dropped).
+        reflectivity: (N,) uint8.
+        tag: (N,) uint8 (0 for data types without a tag).
+        t_ns: (N,) int64 device time of each point (ns; UTC stamps as Unix-epoch ns).
+        packet: (N,) int32 index of the packet (in the input) each point came from.
+        packets: (P, 5) int64 per decoded packet: input index, slot, id, timestamp_type, first-point time ns.
+        err_codes: (P,) uint32 each decoded packet's device status word.
+        errors: skipped packets by reason ("bad_length", "unknown_data_type", "bad_timestamp_type").
+        imu: IMU packets skipped.
+    """
+
+    xyz: np.ndarray
+    reflectivity: np.ndarray
+    tag: np.ndarray
+    t_ns: np.ndarray
+    packet: np.ndarray
+    packets: np.ndarray
+    err_codes: np.ndarray
+    errors: dict[str, int] = field(default_factory=dict)
+    imu: int = 0
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+    @staticmethod
+    def empty() -> DecodedPoints:
+        return DecodedPoints(np.zeros((0, 3), np.float32), np.zeros(0, np.uint8), np.zeros(0, np.uint8),
+                             np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros((0, 5), np.int64),
+                             np.zeros(0, np.uint32))
+
+    def nonzero(self) -> DecodedPoints:
+        """The same points without the (0, 0, 0) no-return rows."""
+        keep = np.any(self.xyz != 0, axis=1)
+        return DecodedPoints(self.xyz[keep], self.reflectivity[keep], self.tag[keep], self.t_ns[keep],
+                             self.packet[keep], self.packets, self.err_codes, dict(self.errors), self.imu)
+
+
+def utc_stamp(raw: np.ndarray) -> np.ndarray:
+    """UTC timestamps (``_UTC`` records, timestamp type 3) -> int64 Unix-epoch ns; -1 where the date is bad."""
+    year = raw["year"].astype(np.int64) + 2000
+    month = raw["month"].astype(np.int64)
+    day = raw["day"].astype(np.int64)
+    hour = raw["hour"].astype(np.int64)
+    ok = (month >= 1) & (month <= 12) & (day >= 1) & (day <= 31) & (hour <= 23) & (raw["us"] < 3_600_000_000)
+    months = ((year - 1970) * 12 + np.where(ok, month - 1, 0)).astype("timedelta64[M]")
+    days = (np.datetime64("1970-01", "M") + months).astype("datetime64[D]").astype(np.int64) + np.where(ok, day - 1, 0)
+    # a day past the month's end (e.g. 31 February) rolls over in the maths above: reject it
+    ends = (np.datetime64("1970-01", "M") + months + np.timedelta64(1, "M")).astype("datetime64[D]").astype(np.int64)
+    ok &= days < ends
+    ns = (days * 86_400 + hour * 3600) * 1_000_000_000 + raw["us"].astype(np.int64) * 1000
+    return np.where(ok, ns, -1)
+
+
+def _stamps(hdr: np.ndarray) -> np.ndarray:
+    """First-point time (ns) of each header; -1 for an unknown timestamp type or a bad UTC date."""
+    ts = hdr["ts"].astype(np.int64)
+    kind = hdr["ts_type"]
+    out = np.where(np.isin(kind, NS_TIMESTAMP_TYPES), ts, -1)
+    utc = kind == UTC_TIMESTAMP_TYPE
+    if utc.any():
+        raw = hdr["ts"][utc].copy().view(_UTC)
+        out[utc] = utc_stamp(raw)
+    return out
+
+
+def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, n) records -> xyz (P, n, R, 3) float32, reflectivity (P, n, R), tag (P, n, R)."""
+    n_ret = POINT_LAYOUT[dt][2]
+    spherical = POINT_LAYOUT[dt][3]
+    shape = pts.shape + (n_ret,)
+    xyz = np.empty(shape + (3,), np.float32)
+    refl = np.empty(shape, np.uint8)
+    tag = np.zeros(shape, np.uint8)
+    names = pts.dtype.names
+    if spherical:
+        th = pts["th"].astype(np.float32) * np.float32(np.pi / 18000.0)
+        ph = pts["ph"].astype(np.float32) * np.float32(np.pi / 18000.0)
+        st, ct, sp, cp = np.sin(th), np.cos(th), np.sin(ph), np.cos(ph)
+    for k in range(n_ret):
+        if spherical:
+            d = pts[f"d{k}"].astype(np.float32) * np.float32(1e-3)
+            xyz[..., k, 0] = d * st * cp
+            xyz[..., k, 1] = d * st * sp
+            xyz[..., k, 2] = d * ct
+        else:
+            for c, axis in enumerate("xyz"):
+                xyz[..., k, c] = pts[f"{axis}{k}"] * np.float32(1e-3)
+        refl[..., k] = pts[f"r{k}"]
+        if f"t{k}" in names:
+            tag[..., k] = pts[f"t{k}"]
+    return xyz, refl, tag
+
+
+def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets: np.ndarray, lengths: np.ndarray,
+                   point_interval_ns: int = 10_000) -> DecodedPoints:
+    """Decode the packets found at ``offsets`` (each ``lengths`` bytes long) in ``buffer``.
+
+    Args:
+        buffer: the bytes holding the packets (e.g. ``b"".join(datagrams)`` or a whole .lvx frame).
+        offsets, lengths: (P,) where each packet starts and how many bytes it has (a datagram's size).
+        point_interval_ns: time between consecutive records of one packet (Mid-40: 10 us = 100,000 pts/s).
+
+    Returns:
+        The points of every packet that decoded (see ``DecodedPoints``); the others counted in ``errors``.
+    """
+    raw = np.frombuffer(buffer, np.uint8) if not isinstance(buffer, np.ndarray) else buffer.view(np.uint8)
+    offsets = np.asarray(offsets, np.int64)
+    lengths = np.asarray(lengths, np.int64)
+    errors: dict[str, int] = {}
+    inside = (offsets >= 0) & (offsets + lengths <= len(raw)) & (lengths >= HEADER_SIZE)
+    if not inside.all():
+        errors["bad_length"] = int((~inside).sum())
+    idx_ok = np.flatnonzero(inside)
+    dtypes = raw[offsets[idx_ok] + 9] if len(idx_ok) else np.zeros(0, np.uint8)
+    parts = []
+    imu = 0
+    for dt in np.unique(dtypes).tolist():
+        sel = idx_ok[dtypes == dt]
+        if dt not in POINT_LAYOUT:
+            errors["unknown_data_type"] = errors.get("unknown_data_type", 0) + len(sel)
+            continue
+        size = packet_size(dt)
+        good = lengths[sel] == size
+        if not good.all():
+            errors["bad_length"] = errors.get("bad_length", 0) + int((~good).sum())
+            sel = sel[good]
+        if dt == DATA_TYPE_IMU:
+            imu += len(sel)
+            continue
+        if not len(sel):
+            continue
+        gather = raw[offsets[sel][:, None] + np.arange(size)]
+        rec = gather.view(_PACKET[dt]).reshape(len(sel))
+        stamps = _stamps(rec["hdr"])
+        bad = stamps < 0
+        if bad.any():
+            errors["bad_timestamp_type"] = errors.get("bad_timestamp_type", 0) + int(bad.sum())
+            rec, sel, stamps = rec[~bad], sel[~bad], stamps[~bad]
+        parts.append((dt, sel, rec, stamps))
+    return _assemble(parts, point_interval_ns, errors, imu)
+
+
+def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int) -> DecodedPoints:
+    if not parts:
+        out = DecodedPoints.empty()
+        out.errors, out.imu = errors, imu
+        return out
+    xyz, refl, tag, t_ns, pkt, info, errc = [], [], [], [], [], [], []
+    for dt, sel, rec, stamps in parts:
+        n, _s, n_ret, _sp = POINT_LAYOUT[dt]
+        x, r, g = _returns(dt, rec["pts"])
+        xyz.append(x.reshape(-1, 3))
+        refl.append(r.reshape(-1))
+        tag.append(g.reshape(-1))
+        times = stamps[:, None] + (np.arange(n, dtype=np.int64) * interval)[None, :]
+        t_ns.append(np.repeat(times.reshape(-1), n_ret))
+        pkt.append(np.repeat(sel.astype(np.int32), n * n_ret))
+        hdr = rec["hdr"]
+        info.append(np.stack([sel, hdr["slot"], hdr["id"], hdr["ts_type"], stamps], axis=1).astype(np.int64))
+        errc.append(hdr["err_code"].astype(np.uint32))
+    out = DecodedPoints(np.concatenate(xyz), np.concatenate(refl), np.concatenate(tag), np.concatenate(t_ns),
+                        np.concatenate(pkt), np.concatenate(info), np.concatenate(errc), errors, imu)
+    if len(parts) > 1:  # back into input order
+        order = np.argsort(out.packet, kind="stable")
+        out.xyz, out.reflectivity, out.tag = out.xyz[order], out.reflectivity[order], out.tag[order]
+        out.t_ns, out.packet = out.t_ns[order], out.packet[order]
+        porder = np.argsort(out.packets[:, 0], kind="stable")
+        out.packets, out.err_codes = out.packets[porder], out.err_codes[porder]
+    return out
+
+
+def decode_packet(data: bytes, point_interval_ns: int = 10_000) -> DecodedPoints:
+    """Decode one datagram (see ``decode_packets``)."""
+    return decode_packets(data, np.zeros(1, np.int64), np.array([len(data)]), point_interval_ns)
+
+
+def encode_packet(data_type: int, records: np.ndarray, timestamp: int | bytes, timestamp_type: int = 0,
+                  slot: int = 1, lidar_id: int = 1, err_code: int = 0, version: int = PACKET_VERSION) -> bytes:
+    """Build one packet.
+
+    Args:
+        data_type: 0..8 (see the module table).
+        records: a structured array of ``packet_records(data_type)`` dtype, or for data types 0/2 an
+            (n, 4) float array x, y, z (m), reflectivity (0..255) padded with zeros to the packet's count.
+        timestamp: ns (int) or the 8 raw timestamp bytes (e.g. from ``encode_utc``).
+        timestamp_type, slot, lidar_id, err_code, version: the header fields.
+
+    Raises:
+        ValueError: an unknown data type, or too many records / points for one packet.
+    """
+    if data_type not in POINT_LAYOUT:
+        raise ValueError(f"unknown data_type {data_type}")
+    n = POINT_LAYOUT[data_type][0]
+    rec = np.zeros(n, _RECORD[data_type])
+    if records.dtype.names is None:
+        pts = np.asarray(records, np.float64)
+        if data_type not in (0, 2):
+            raise ValueError("plain (n, 4) points only for data types 0 and 2")
+        if len(pts) > n:
+            raise ValueError(f"{len(pts)} points do not fit one data_type {data_type} packet ({n})")
+        for c, axis in enumerate("xyz"):
+            rec[f"{axis}0"][: len(pts)] = np.round(pts[:, c] * 1000.0)
+        if pts.shape[1] > 3:
+            rec["r0"][: len(pts)] = np.clip(np.round(pts[:, 3]), 0, 255)
+    else:
+        if len(records) > n:
+            raise ValueError(f"{len(records)} records do not fit one data_type {data_type} packet ({n})")
+        rec[: len(records)] = records.astype(_RECORD[data_type])
+    stamp = timestamp if isinstance(timestamp, bytes) else int(timestamp).to_bytes(8, "little")
+    hdr = np.zeros(1, _HDR)
+    hdr["version"], hdr["slot"], hdr["id"], hdr["err_code"] = version, slot, lidar_id, err_code
+    hdr["ts_type"], hdr["data_type"] = timestamp_type, data_type
+    return hdr.tobytes()[:10] + stamp + rec.tobytes()
+
+
+def packet_records(data_type: int) -> np.dtype:
+    """The numpy dtype of one record (point) of ``data_type``."""
+    return _RECORD[data_type]
+
+
+def encode_utc(year: int, month: int, day: int, hour: int, microsecond: int) -> bytes:
+    """The 8 timestamp bytes of a type-3 (PPS + GPS) UTC stamp; ``year`` is the full year (2000..2255)."""
+    rec = np.zeros(1, _UTC)
+    rec["year"], rec["month"], rec["day"], rec["hour"], rec["us"] = year - 2000, month, day, hour, microsecond
+    return rec.tobytes()
