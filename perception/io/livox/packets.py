@@ -116,6 +116,7 @@ class DecodedPoints:
     err_codes: np.ndarray
     errors: dict[str, int] = field(default_factory=dict)
     imu: int = 0
+    imu_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # input index of each IMU packet
 
     def __len__(self) -> int:
         return len(self.xyz)
@@ -212,6 +213,7 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
     dtypes = raw[offsets[idx_ok] + 9] if len(idx_ok) else np.zeros(0, np.uint8)
     parts = []
     imu = 0
+    imu_idx: list[np.ndarray] = []
     for dt in np.unique(dtypes).tolist():
         sel = idx_ok[dtypes == dt]
         if dt not in POINT_LAYOUT:
@@ -224,18 +226,32 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
             sel = sel[good]
         if dt == DATA_TYPE_IMU:
             imu += len(sel)
+            imu_idx.append(sel)
             continue
         if not len(sel):
             continue
-        gather = raw[offsets[sel][:, None] + np.arange(size)]
-        rec = gather.view(_PACKET[dt]).reshape(len(sel))
+        rec = _records(raw, offsets[sel], size).view(_PACKET[dt]).reshape(len(sel))
         stamps = _stamps(rec["hdr"])
         bad = stamps < 0
         if bad.any():
             errors["bad_timestamp_type"] = errors.get("bad_timestamp_type", 0) + int(bad.sum())
             rec, sel, stamps = rec[~bad], sel[~bad], stamps[~bad]
         parts.append((dt, sel, rec, stamps))
-    return _assemble(parts, point_interval_ns, errors, imu)
+    out = _assemble(parts, point_interval_ns, errors, imu)
+    if imu_idx:
+        out.imu_index = np.sort(np.concatenate(imu_idx))
+    return out
+
+
+def _records(raw: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
+    """(P, size) uint8 rows of the packets at ``offsets``: a strided view when they are evenly spaced (a
+    joined batch of datagrams, an .lvx frame), else a gathered copy."""
+    if len(offsets) == 1 or (len(offsets) > 1 and np.all(np.diff(offsets) == offsets[1] - offsets[0])
+                             and offsets[1] - offsets[0] >= size):
+        stride = int(offsets[1] - offsets[0]) if len(offsets) > 1 else size
+        return np.lib.stride_tricks.as_strided(raw[int(offsets[0]):], shape=(len(offsets), size),
+                                               strides=(stride, 1), writeable=False)
+    return raw[offsets[:, None] + np.arange(size)]
 
 
 def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int) -> DecodedPoints:

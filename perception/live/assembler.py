@@ -1,0 +1,140 @@
+"""The frame assembler: points and images on one rig clock, cut into fixed windows.
+
+Window ``k`` holds everything stamped in ``[k * period, (k + 1) * period)`` on the rig clock (Unix
+microseconds, so every host cuts the same windows). Each LiDAR packet goes to the window of its first
+point's time (a packet spans 1 ms); each image to the window of its time. A window is released by the
+clock, never by the data: ``pop_ready(now)`` returns every window whose end is more than ``latency``
+behind ``now``, with the nodes and cameras that arrived (a missing one is counted, and the frame goes
+out without it). Data for a window already released is counted as late and dropped.
+
+Thread-safe: the Livox host and camera readers add from their threads, the source pops from its own.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FrameAssembler", "AssembledWindow", "UnitMap"]
+
+
+@dataclass(frozen=True)
+class UnitMap:
+    """Where a LiDAR unit's points go: its node and the unit -> node transform."""
+
+    node_id: str
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass
+class AssembledWindow:
+    """One window's data."""
+
+    index: int
+    t_start_us: int
+    clouds: dict[str, np.ndarray]  # node_id -> (N, 4) float32 node-frame x, y, z, reflectivity / 255
+    images: dict[str, np.ndarray]  # camera_id -> image
+    image_times_us: dict[str, int]
+    missing_nodes: tuple[str, ...] = ()
+    missing_cameras: tuple[str, ...] = ()
+
+
+class FrameAssembler:
+    """Per-window buffers of points and images (state: open windows, counters).
+
+    Args:
+        units: serial -> UnitMap.
+        node_ids, camera_ids: every node and camera of the rig (what a window should hold).
+        period_us: window length (100 ms at 10 Hz).
+        latency_us: how long after its end a window waits for late data.
+    """
+
+    def __init__(self, units: dict[str, UnitMap], node_ids: list[str], camera_ids: list[str],
+                 period_us: int = 100_000, latency_us: int = 150_000):
+        self.units, self.node_ids, self.camera_ids = units, list(node_ids), list(camera_ids)
+        self.period_us, self.latency_us = int(period_us), int(latency_us)
+        self._lock = threading.Lock()
+        self._points: dict[int, dict[str, list[np.ndarray]]] = {}
+        self._images: dict[int, dict[str, tuple[int, np.ndarray]]] = {}
+        self._released = -1  # highest window index released
+        self.windows = 0
+        self.missing_node = {n: 0 for n in node_ids}
+        self.missing_camera = {c: 0 for c in camera_ids}
+        self.late_packets = 0
+        self.late_images = 0
+        self.unknown_units = 0
+        self.cpu_s = 0.0  # thread time spent adding and assembling
+
+    def add_points(self, serial: str, t_ns: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per_packet: np.ndarray,
+                   keep: np.ndarray | None = None) -> None:
+        """Packets of one unit: per-packet rig times (ns), their points (N, 3) and reflectivity, points per
+        packet; ``keep`` (N,) drops rows (e.g. the no-return zeros)."""
+        c0 = time.thread_time()
+        um = self.units.get(serial)
+        if um is None:
+            self.unknown_units += 1
+            return
+        win = (np.asarray(t_ns, np.int64) // 1000) // self.period_us
+        rows = np.repeat(win, per_packet)
+        pts = np.empty((len(xyz), 4), np.float32)
+        pts[:, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
+        pts[:, 3] = refl * np.float32(1.0 / 255.0)
+        if keep is not None:
+            pts, rows = pts[keep], rows[keep]
+        with self._lock:
+            late = win <= self._released
+            if late.any():
+                self.late_packets += int(late.sum())
+            for w in np.unique(win[~late]).tolist():
+                sel = rows == w
+                self._points.setdefault(w, {}).setdefault(um.node_id, []).append(pts[sel])
+        self.cpu_s += time.thread_time() - c0
+
+    def add_image(self, camera_id: str, t_us: int, image: np.ndarray) -> None:
+        """One decoded image with its rig time (µs); the first image of a window is kept."""
+        w = int(t_us) // self.period_us
+        with self._lock:
+            if w <= self._released:
+                self.late_images += 1
+                return
+            self._images.setdefault(w, {}).setdefault(camera_id, (int(t_us), image))
+
+    def pop_ready(self, now_us: int) -> list[AssembledWindow]:
+        """Every window whose end is ``latency`` behind ``now_us``, oldest first; windows with no data at all
+        since the last release are skipped only before the first data arrives."""
+        c0 = time.thread_time()
+        last = (int(now_us) - self.latency_us) // self.period_us - 1
+        out = []
+        with self._lock:
+            if self._released < 0:
+                pending = sorted(set(self._points) | set(self._images))
+                if not pending:
+                    return []
+                self._released = min(pending) - 1
+            for w in range(self._released + 1, last + 1):
+                pts = self._points.pop(w, {})
+                imgs = self._images.pop(w, {})
+                out.append(self._window(w, pts, imgs))
+            self._released = max(self._released, last)
+            for w in [k for k in self._points if k <= self._released]:
+                self._points.pop(w)
+            for w in [k for k in self._images if k <= self._released]:
+                self._images.pop(w)
+        self.cpu_s += time.thread_time() - c0
+        return out
+
+    def _window(self, w: int, pts: dict, imgs: dict) -> AssembledWindow:
+        clouds = {n: np.concatenate(v) for n, v in pts.items()}
+        miss_n = tuple(n for n in self.node_ids if n not in clouds)
+        miss_c = tuple(c for c in self.camera_ids if c not in imgs)
+        for n in miss_n:
+            self.missing_node[n] += 1
+        for c in miss_c:
+            self.missing_camera[c] += 1
+        self.windows += 1
+        return AssembledWindow(w, w * self.period_us, clouds, {c: im for c, (_t, im) in imgs.items()},
+                               {c: t for c, (t, _im) in imgs.items()}, miss_n, miss_c)

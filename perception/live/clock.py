@@ -1,0 +1,78 @@
+"""One rig clock: a sensor's own time mapped onto the host's receive clock, with clock-jump detection.
+
+For every packet (or image) the host knows its device time ``d`` and its receive time ``r`` (both ns).
+``r - d = offset + latency`` with ``latency >= 0``, so the smallest ``r - d`` over the recent past is the
+offset (plus the least latency, a fraction of a millisecond on a LAN). A sensor with PTP or GPS time gives
+``d`` in Unix time already and its offset is just that least latency.
+
+A clock jump shows as a sample far from the estimate: below it by more than ``jump_ns`` (the device time
+leapt forward: a negative latency cannot happen) at once, or above it by more than ``jump_ns`` for
+``confirm`` samples in a row (the device time went back, or a long stall). Either way the estimator
+restarts from the new samples, the jump is counted, and the samples in doubt are reported as such
+(``map`` returns None for them) so the caller drops them instead of mixing two time bases.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+__all__ = ["ClockSync"]
+
+
+@dataclass
+class ClockSync:
+    """Offset estimator of one sensor (state: recent minima, jump counter).
+
+    Args:
+        window: samples the running minimum looks back over (old minima age out, so drift is followed).
+        jump_ns: a sample this far from the estimate is a jump candidate (default 200 ms).
+        confirm: samples in a row above the estimate by more than ``jump_ns`` that confirm a backward jump.
+    """
+
+    window: int = 256
+    jump_ns: int = 200_000_000
+    confirm: int = 8
+    jumps: int = 0  # clock jumps detected
+    doubtful: int = 0  # samples dropped while a jump was being confirmed
+
+    def __post_init__(self) -> None:
+        self._recent: deque[int] = deque(maxlen=self.window)
+        self._offset: int | None = None
+        self._high = 0
+        self._count = 0
+
+    @property
+    def offset_ns(self) -> int | None:
+        """The current offset (receive - device), or None before the first sample."""
+        return self._offset
+
+    def reset(self) -> None:
+        """Forget the estimate (a device that reconnected may have rebooted its clock)."""
+        self._recent.clear()
+        self._offset = None
+        self._high = 0
+
+    def map(self, device_ns: int, recv_ns: int) -> int | None:
+        """Feed one sample; its device time on the rig clock, or None when it must be dropped."""
+        sample = recv_ns - device_ns
+        if self._offset is not None:
+            if sample < self._offset - self.jump_ns:
+                self.jumps += 1
+                self.reset()
+            elif sample > self._offset + self.jump_ns:
+                self._high += 1
+                if self._high < self.confirm:
+                    self.doubtful += 1
+                    return None
+                self.jumps += 1
+                self.reset()
+            else:
+                self._high = 0
+        self._recent.append(sample)
+        self._count += 1
+        if self._offset is None or sample < self._offset:
+            self._offset = sample
+        elif self._count % (self.window // 4 or 1) == 0:
+            self._offset = min(self._recent)  # old minima age out, so a drifting clock is followed
+        return device_ns + self._offset

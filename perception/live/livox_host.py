@@ -1,0 +1,398 @@
+"""The host side of Livox SDK 1 on UDP: discovery, handshake, heartbeat, sampling, point data.
+
+``LivoxHost`` listens for broadcasts on the discovery port (55000 on a real network; any port on
+loopback). A broadcast from a broadcast code in the rig gets a handshake from a command socket of its
+own, naming a data socket of its own; on the acknowledgement the host asks the device to start sampling
+and sends a heartbeat every second. A device silent for ``timeout_s`` is marked lost (counted) and
+connected again when it next broadcasts. Point datagrams are drained in batches, decoded by
+``perception.io.livox.packets.decode_packets``, put on the rig clock (``ClockSync``) and handed to
+``sink(serial, t_ns, xyz, reflectivity)`` with per-packet rig times.
+
+Everything runs in one thread (``start`` / ``stop``) over a ``selectors`` loop. Nothing a device or a
+stranger sends can raise out of it: bad datagrams are counted in ``UnitHealth`` and logged at most once a
+minute per kind.
+"""
+
+from __future__ import annotations
+
+import logging
+import selectors
+import socket
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.errors import ProtocolError
+from perception.io.livox import control as ctl
+from perception.io.livox.packets import decode_packets
+from perception.live.clock import ClockSync
+
+__all__ = ["LivoxHost", "UnitHealth", "RateLimitedLog"]
+
+log = logging.getLogger(__name__)
+
+
+class RateLimitedLog:
+    """Log each kind of trouble at most once per ``every_s`` (default one minute), counting the rest."""
+
+    def __init__(self, logger: logging.Logger, every_s: float = 60.0):
+        self.logger, self.every_s = logger, every_s
+        self._last: dict[str, float] = {}
+        self.suppressed: dict[str, int] = {}
+
+    def warning(self, kind: str, msg: str, *args) -> None:
+        now = time.monotonic()
+        if now - self._last.get(kind, -1e18) >= self.every_s:
+            self._last[kind] = now
+            n = self.suppressed.pop(kind, 0)
+            self.logger.warning(msg + (f" ({n} more since the last report)" if n else ""), *args)
+        else:
+            self.suppressed[kind] = self.suppressed.get(kind, 0) + 1
+
+
+@dataclass
+class UnitHealth:
+    """Health of one LiDAR unit (what ``/metrics`` shows)."""
+
+    serial: str
+    connected: bool = False
+    packets: int = 0  # point packets decoded
+    points: int = 0
+    bad_packets: int = 0  # malformed, truncated, unknown data / timestamp type
+    imu_packets: int = 0
+    duplicates: int = 0
+    lost_packets: int = 0  # gaps in the packet times (estimated from the expected packet period)
+    disconnects: int = 0
+    connects: int = 0
+    clock_jumps: int = 0
+    clock_dropped: int = 0
+    last_seen_s: float = 0.0  # time.time() of the last datagram
+    offset_ns: int | None = None
+    _rate: list = field(default_factory=list, repr=False)
+
+    def packets_per_s(self, now: float) -> float:
+        self._rate = [t for t in self._rate if now - t[0] <= 2.0]
+        return sum(n for _t, n in self._rate) / 2.0
+
+
+@dataclass
+class _Unit:
+    serial: str
+    health: UnitHealth
+    clock: ClockSync
+    cmd: socket.socket | None = None
+    data: socket.socket | None = None
+    device: tuple[str, int] | None = None  # (ip, command port) of the device
+    state: str = "idle"  # idle | handshake | connected
+    seq: int = 0
+    last_hb: float = 0.0
+    last_rx: float = 0.0
+    last_stamp: int | None = None
+    seen: set = field(default_factory=set)
+    pending: list = field(default_factory=list)
+    stamps: list = field(default_factory=list)
+    gaps: deque = field(default_factory=lambda: deque(maxlen=64))
+
+
+class LivoxHost:
+    """SDK 1 host for the units of a rig.
+
+    Args:
+        serials: broadcast codes to connect (others are counted in ``unknown_serials`` and ignored).
+        sink: called with (serial, per-packet rig times ns (P,), xyz (N, 3) float32, reflectivity (N,),
+            points per packet (P,)) from the host's thread.
+        bind_ip: local address for every socket (loopback for the emulators).
+        discovery_port: where broadcasts arrive (55000 on a real network).
+        timeout_s: silence after which a unit is lost.
+        packet_period_ns: expected time between a unit's packets (loss estimate; Mid-40: 1 ms).
+    """
+
+    def __init__(self, serials: list[str], sink: Callable, bind_ip: str = "127.0.0.1", discovery_port: int = 55000,
+                 timeout_s: float = 2.0, heartbeat_s: float = 1.0, packet_period_ns: int | None = None):
+        self.sink, self.bind_ip, self.timeout_s, self.heartbeat_s = sink, bind_ip, timeout_s, heartbeat_s
+        self.packet_period_ns = packet_period_ns
+        self.units = {s: _Unit(s, UnitHealth(s), ClockSync()) for s in serials}
+        self.unknown_serials: dict[str, int] = {}
+        self.bad_control = 0
+        self.rlog = RateLimitedLog(log)
+        self.sel = selectors.DefaultSelector()
+        self.disc = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.disc.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            self.disc.bind((bind_ip, discovery_port))
+        except OSError as exc:
+            self.disc.close()
+            raise ProtocolError("live.discovery_port", f"cannot listen on {bind_ip}:{discovery_port}: "
+                                f"{exc.strerror}") from None
+        self.disc.setblocking(False)
+        self.sel.register(self.disc, selectors.EVENT_READ, ("disc", None))
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.busy_s = 0.0  # CPU (thread time) spent in this host's loop
+        self.tick_s = 0.02  # point datagrams are decoded in one batch per tick, all units together
+        self._last_flush = 0.0
+
+    @property
+    def discovery_port(self) -> int:
+        return self.disc.getsockname()[1]
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="livox-host", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        for u in self.units.values():
+            self._close_unit(u)
+        self.sel.close()
+        self.disc.close()
+
+    # -- loop -------------------------------------------------------------------------------------
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            events = self.sel.select(timeout=0.05)
+            c0 = time.thread_time()
+            for key, _mask in events:
+                kind, unit = key.data
+                try:
+                    if kind == "disc":
+                        self._on_discovery()
+                    elif kind == "cmd":
+                        self._on_command(unit)
+                    else:
+                        self._drain(unit)
+                except Exception as exc:  # noqa: BLE001 - the loop must survive any datagram
+                    self.rlog.warning(f"loop:{kind}", "livox host: %s: %s", type(exc).__name__, exc)
+            now = time.time()
+            if now - self._last_flush >= self.tick_s:
+                self._last_flush = now
+                self._flush()
+            self._timers(now)
+            self.busy_s += time.thread_time() - c0
+
+    def _timers(self, now: float) -> None:
+        for u in self.units.values():
+            if u.state == "connected" and now - u.last_rx > self.timeout_s:
+                u.health.connected = False
+                u.health.disconnects += 1
+                log.info("livox unit %s: silent for %.1f s; lost (waiting for its broadcast)", u.serial,
+                         self.timeout_s)
+                self._close_unit(u)
+            elif u.state == "handshake" and now - u.last_hb > 1.0:
+                self._close_unit(u)  # no acknowledgement: retry on the next broadcast
+            elif u.state == "connected" and now - u.last_hb >= self.heartbeat_s:
+                u.last_hb = now
+                self._send(u, ctl.HEARTBEAT)
+
+    def _close_unit(self, u: _Unit) -> None:
+        for s in (u.cmd, u.data):
+            if s is not None:
+                try:
+                    self.sel.unregister(s)
+                except (KeyError, ValueError):
+                    pass
+                s.close()
+        u.cmd = u.data = None
+        u.state = "idle"
+
+    def _send(self, u: _Unit, cmd_id: int, data: bytes = b"") -> None:
+        u.seq = (u.seq + 1) & 0xFFFF
+        if u.cmd is not None and u.device is not None:
+            try:
+                u.cmd.sendto(ctl.pack_frame(ctl.CMD, u.seq, 0, cmd_id, data), u.device)
+            except OSError as exc:
+                self.rlog.warning(f"send:{u.serial}", "livox unit %s: cannot send: %s", u.serial, exc)
+
+    # -- discovery and commands -------------------------------------------------------------------
+    def _on_discovery(self) -> None:
+        while True:
+            try:
+                buf, addr = self.disc.recvfrom(2048)
+            except (BlockingIOError, OSError):
+                return
+            try:
+                fr = ctl.parse_frame(buf)
+                if fr.cmd_id != ctl.BROADCAST:
+                    continue
+                code, _dev_type = ctl.parse_broadcast(fr.data)
+            except ProtocolError as exc:
+                self.bad_control += 1
+                self.rlog.warning("bad_broadcast", "livox discovery: bad datagram from %s: %s", addr, exc)
+                continue
+            unit = self.units.get(code)
+            if unit is None:
+                self.unknown_serials[code] = self.unknown_serials.get(code, 0) + 1
+                self.rlog.warning(f"unknown:{code}", "livox discovery: broadcast code %r is not in the rig "
+                                  "(ignored)", code)
+                continue
+            if unit.state == "connected":  # a connected device only broadcasts after a reboot
+                unit.health.disconnects += 1
+                self._close_unit(unit)
+            if unit.state == "idle":
+                self._handshake(unit, addr)
+
+    def _handshake(self, u: _Unit, addr: tuple[str, int]) -> None:
+        u.cmd = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        u.cmd.bind((self.bind_ip, 0))
+        u.cmd.setblocking(False)
+        u.data = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        u.data.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+        u.data.bind((self.bind_ip, 0))
+        u.data.setblocking(False)
+        self.sel.register(u.cmd, selectors.EVENT_READ, ("cmd", u))
+        self.sel.register(u.data, selectors.EVENT_READ, ("data", u))
+        u.device, u.state, u.last_hb = addr, "handshake", time.time()
+        u.clock.reset()
+        u.last_stamp = None
+        self._send(u, ctl.HANDSHAKE, ctl.pack_handshake(self.bind_ip, u.data.getsockname()[1],
+                                                        u.cmd.getsockname()[1]))
+
+    def _on_command(self, u: _Unit) -> None:
+        while u.cmd is not None:
+            try:
+                buf, addr = u.cmd.recvfrom(2048)
+            except (BlockingIOError, OSError):
+                return
+            try:
+                fr = ctl.parse_frame(buf)
+            except ProtocolError as exc:
+                self.bad_control += 1
+                self.rlog.warning(f"bad_ack:{u.serial}", "livox unit %s: bad control frame: %s", u.serial, exc)
+                continue
+            u.last_rx = time.time()
+            if fr.packet_type == ctl.ACK and fr.cmd_id == ctl.HANDSHAKE and u.state == "handshake":
+                if fr.data[:1] == b"\0":
+                    u.state = "connected"
+                    u.health.connected = True
+                    u.health.connects += 1
+                    log.info("livox unit %s connected (%s:%d)", u.serial, *addr)
+                    self._send(u, ctl.SAMPLING, b"\x01")
+            elif fr.packet_type == ctl.ACK and fr.cmd_id == ctl.HEARTBEAT:
+                try:
+                    ctl.parse_heartbeat_ack(fr.data)
+                except ProtocolError as exc:
+                    self.bad_control += 1
+                    self.rlog.warning(f"bad_hb:{u.serial}", "livox unit %s: %s", u.serial, exc)
+
+    # -- point data -------------------------------------------------------------------------------
+    def _drain(self, u: _Unit, max_batch: int = 4096) -> None:
+        """Read every waiting datagram of a unit (decoded at the next tick)."""
+        n0 = len(u.pending)
+        while u.data is not None and len(u.pending) - n0 < max_batch:
+            try:
+                g = u.data.recv(2048)
+            except (BlockingIOError, OSError):
+                break
+            u.pending.append(g)
+            u.stamps.append(time.time_ns())
+        if len(u.pending) > n0:
+            now = time.time()
+            u.health.last_seen_s = u.last_rx = now
+            u.health._rate.append((now, len(u.pending) - n0))
+
+    def _flush(self) -> None:
+        """Decode the datagrams of every unit in one call, then hand each unit its points."""
+        grams, stamps, owner = [], [], []
+        for k, u in enumerate(self.units.values()):
+            if not u.pending:
+                continue
+            g, s = self._dedupe(u, u.pending, u.stamps)
+            u.pending, u.stamps = [], []
+            grams += g
+            stamps += s
+            owner += [k] * len(g)
+        if not grams:
+            return
+        lengths = np.fromiter((len(g) for g in grams), np.int64, len(grams))
+        offsets = np.zeros(len(grams), np.int64)
+        np.cumsum(lengths[:-1], out=offsets[1:])
+        dec = decode_packets(b"".join(grams), offsets, lengths)
+        owner_arr = np.asarray(owner, np.int64)
+        units = list(self.units.values())
+        if dec.errors or dec.imu:
+            self._count_bad(units, owner_arr, dec, len(grams))
+        if not len(dec.packets):
+            return
+        p_owner = owner_arr[dec.packets[:, 0]]
+        pt_owner = owner_arr[dec.packet]
+        stamps_arr = np.asarray(stamps, np.int64)
+        for k in np.unique(p_owner).tolist():
+            psel = p_owner == k
+            self._deliver(units[k], dec.packets[psel], dec.xyz[pt_owner == k], dec.reflectivity[pt_owner == k],
+                          dec.packet[pt_owner == k], stamps_arr)
+
+    def _count_bad(self, units: list, owner: np.ndarray, dec, n: int) -> None:
+        """Per unit: IMU packets (skipped, not errors) and packets that did not decode."""
+        bad = np.ones(n, bool)
+        bad[dec.packets[:, 0]] = False
+        bad[dec.imu_index] = False
+        for k in np.unique(owner[dec.imu_index]).tolist():
+            units[k].health.imu_packets += int(np.sum(owner[dec.imu_index] == k))
+        for k in np.unique(owner[bad]).tolist():
+            u = units[k]
+            count = int(np.sum(owner[bad] == k))
+            u.health.bad_packets += count
+            self.rlog.warning(f"bad_packet:{u.serial}", "livox unit %s: %d bad point packets skipped (%s)",
+                              u.serial, count, dec.errors)
+
+    def _dedupe(self, u: _Unit, grams: list, stamps: list) -> tuple[list, list]:
+        """Drop datagrams already seen (a duplicate has the same bytes as one of the recent ones)."""
+        out_g, out_s = [], []
+        for g, s in zip(grams, stamps, strict=True):
+            key = hash(g[10:18] + g[18:42])
+            if key in u.seen:
+                u.health.duplicates += 1
+                continue
+            u.seen.add(key)
+            out_g.append(g)
+            out_s.append(s)
+        if len(u.seen) > 8192:
+            u.seen.clear()
+        return out_g, out_s
+
+    def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, pkt: np.ndarray,
+                 recv_ns: np.ndarray) -> None:
+        h = u.health
+        first = packets[:, 4]
+        rig = np.empty(len(first), np.int64)
+        keep = np.ones(len(first), bool)
+        jumps0 = u.clock.jumps
+        for i, (d, r) in enumerate(zip(first.tolist(), recv_ns[packets[:, 0]].tolist(), strict=True)):
+            m = u.clock.map(d, r)
+            if m is None:
+                keep[i] = False
+            else:
+                rig[i] = m
+        if u.clock.jumps > jumps0:
+            self.rlog.warning(f"jump:{u.serial}", "livox unit %s: clock jump detected; realigned", u.serial)
+        h.clock_jumps, h.clock_dropped, h.offset_ns = u.clock.jumps, u.clock.doubtful, u.clock.offset_ns
+        self._count_loss(u, first)
+        per = np.bincount(np.searchsorted(packets[:, 0], pkt), minlength=len(first))
+        h.packets += int(keep.sum())
+        if not keep.all():
+            pmask = np.repeat(keep, per)
+            xyz, refl, rig, per = xyz[pmask], refl[pmask], rig[keep], per[keep]
+        nz = np.any(xyz != 0, axis=1)
+        h.points += int(nz.sum())
+        self.sink(u.serial, rig, xyz, refl, per, nz)
+
+    def _count_loss(self, u: _Unit, first: np.ndarray) -> None:
+        """Estimate lost packets from gaps in the packet times (period: the median of recent spacings)."""
+        t = np.sort(first)
+        if u.last_stamp is not None:
+            t = np.r_[u.last_stamp, t]
+        gaps = np.diff(t)
+        gaps = gaps[gaps > 0]
+        u.gaps.extend(gaps.tolist())
+        if len(u.gaps) >= 16:
+            period = self.packet_period_ns or float(np.median(u.gaps))
+            big = gaps[(gaps > 1.5 * period) & (gaps < 200 * period)]
+            u.health.lost_packets += int(np.sum(np.round(big / period) - 1))
+        if len(t):
+            u.last_stamp = max(int(t[-1]), u.last_stamp or 0)
