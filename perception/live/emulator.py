@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.io.livox import control as ctl
-from perception.io.livox.packets import encode_packet
+from perception.io.livox.packets import packet_dtype
 
 __all__ = ["Faults", "EmulatedLivox", "split_units", "reflectivity"]
 
@@ -82,7 +82,7 @@ class EmulatedLivox:
         self.last_broadcast = 0.0
         self.heartbeat_timeout_s = 3.0
         self._held: bytes | None = None
-        self._pending: list[tuple[int, np.ndarray]] = []
+        self._pending: list[tuple[int, bytes]] = []
         self._seq = 0
         self._jumped = False
         self._down = False
@@ -193,12 +193,24 @@ class EmulatedLivox:
     def schedule(self, points: np.ndarray, t0_ns: int, span_ns: int) -> None:
         """Queue ``points`` ((N, 4) x, y, z m, reflectivity 0..255) captured over [t0, t0 + span) rig time:
         packets of 100, packet ``k`` stamped ``t0 + k * span / packets``, each sent once its time has come
-        (``pump``), as a device sends a packet right after it fired."""
+        (``pump``), as a device sends a packet right after it fired. All packets are built here at once."""
         n = len(points)
         npk = max(1, -(-n // 100))
         step = span_ns // npk
-        for k in range(npk):
-            self._pending.append((t0_ns + k * step, points[k * 100:(k + 1) * 100]))
+        stamps = [t0_ns + k * step for k in range(npk)]
+        rec = np.zeros(npk, packet_dtype(0))
+        padded = np.zeros((npk * 100, 4))
+        padded[:n] = points[:, :4]
+        padded[:, :3] = np.round(padded[:, :3] * 1000.0)
+        pts = rec["pts"]  # (npk, 100) view
+        for c, name in enumerate(("x0", "y0", "z0", "r0")):
+            pts[name] = padded[:, c].reshape(npk, 100)
+        hdr = rec["hdr"]
+        hdr["version"], hdr["slot"], hdr["id"], hdr["ts_type"] = 5, 1, 1, self.timestamp_type
+        hdr["ts"] = [self.device_ns(t) for t in stamps]
+        blob = rec.tobytes()
+        size = rec.dtype.itemsize
+        self._pending += [(t, blob[k * size:(k + 1) * size]) for k, t in enumerate(stamps)]
 
     def pump(self, now: float) -> int:
         """Send every queued packet whose time has come (dropped while not sampling or unplugged); returns
@@ -215,11 +227,9 @@ class EmulatedLivox:
         f = self.faults
         draws = self.rng.random((len(batch), 3))
         sent = 0
-        for k, (stamp, pts) in enumerate(batch):
+        for k, (_stamp, pkt) in enumerate(batch):
             if draws[k, 0] < f.loss:
                 continue
-            pkt = encode_packet(0, pts, self.device_ns(stamp), timestamp_type=self.timestamp_type, slot=1,
-                                lidar_id=1)
             out = [pkt, pkt] if draws[k, 2] < f.duplicate else [pkt]
             if self._held is not None:
                 out.append(self._held)

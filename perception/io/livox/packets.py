@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["HEADER_SIZE", "POINT_LAYOUT", "DATA_TYPE_NAMES", "PACKET_VERSION", "DecodedPoints", "decode_packets",
-           "decode_packet", "encode_packet", "encode_utc", "packet_records", "packet_size", "utc_stamp",
+           "decode_packet", "encode_packet", "encode_utc", "packet_records", "packet_dtype", "packet_size", "utc_stamp",
            "DATA_TYPE_IMU"]
 
 HEADER_SIZE = 18
@@ -325,6 +325,11 @@ def encode_packet(data_type: int, records: np.ndarray, timestamp: int | bytes, t
     hdr["version"], hdr["slot"], hdr["id"], hdr["err_code"] = version, slot, lidar_id, err_code
     hdr["ts_type"], hdr["data_type"] = timestamp_type, data_type
     return hdr.tobytes()[:10] + stamp + rec.tobytes()
+
+
+def packet_dtype(data_type: int) -> np.dtype:
+    """The numpy dtype of a whole packet of ``data_type`` (fields ``hdr`` and ``pts``)."""
+    return _PACKET[data_type]
 
 
 def packet_records(data_type: int) -> np.dtype:

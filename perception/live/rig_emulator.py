@@ -1,0 +1,201 @@
+"""A whole emulated rig: every LiDAR unit and camera of a recorded (or simulated) game, live on loopback.
+
+Frame ``i`` of the source is the rig's capture window ``[t0 + i * period, t0 + (i + 1) * period)``: each
+node's cloud is shared among its emulated units (``EmulatedLivox``, one per Mid-40 unit, serial
+``EMU<node><unit>``) and sent over that window as the packets' times come; each camera's image
+(the recorded JPEG, or the simulator's render encoded) is published by its ``VirtualCamera`` at the
+window's middle. ``t0`` is a whole multiple of the period (default: the next whole second + 1 s), so two
+emulator processes given the same ``t0`` agree.
+
+``live_section()`` is the rig file's ``live:`` section that connects to these emulators.
+These are emulators: real wire formats, sockets and timing; simulated or recorded sensor data.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+
+from perception.live.camera import VirtualCamera
+from perception.live.emulator import EmulatedLivox, Faults, reflectivity, split_units
+from perception.types import Rig, SensorFrame
+
+__all__ = ["RigEmulator", "EmulatorStats", "unit_serial", "dataset_frames"]
+
+log = logging.getLogger(__name__)
+
+
+def unit_serial(node_index: int, unit: int) -> str:
+    """The broadcast code of an emulated unit."""
+    return f"EMU{node_index:02d}U{unit}00000000"[:15]
+
+
+@dataclass
+class EmulatorStats:
+    frames: int = 0
+    late_frames: int = 0  # frames the reader delivered after their window had started
+    packets: int = 0
+    images: int = 0
+    cpu_s: float = 0.0  # CPU (thread time) of the sending loop and the reader thread
+    extra: dict = field(default_factory=dict)
+
+
+def dataset_frames(path: str | Path, loop: bool = False) -> tuple[Rig, Iterator[tuple[SensorFrame, dict]]]:
+    """(rig, iterator of (frame, {camera_id: jpeg bytes})) of a dataset directory (recorded JPEGs sent as
+    they are)."""
+    from perception.io.dataset import open_dataset
+
+    ds = open_dataset(path)
+
+    def gen():
+        while True:
+            for i in range(len(ds)):
+                frame = ds.frame(i)
+                jpegs = {}
+                for cid, img in frame.images.items():
+                    p = Path(path) / "images" / cid / f"{i:06d}.jpg"
+                    jpegs[cid] = p.read_bytes() if p.is_file() else cv2.imencode(".jpg", img)[1].tobytes()
+                frame.images = {}
+                yield frame, jpegs
+            if not loop:
+                return
+    return ds.rig, gen()
+
+
+class RigEmulator:
+    """Emulated units and cameras of ``rig`` fed by ``frames``.
+
+    Args:
+        rig: the rig (its nodes' ``units`` decide how many devices each node has).
+        frames: (SensorFrame, {camera_id: jpeg}) in order.
+        discovery: (address, port) the units broadcast to.
+        lidar, cameras: which kinds to emulate.
+        faults: serial -> Faults (others: none); ``default_faults`` for every unit not named.
+        camera_ports: first TCP port of the cameras (0 = free ports).
+        t0_s: the first window's start (Unix seconds, rounded to the period).
+        timestamp_type: the units' timestamp type (0 no sync, 1 PTP).
+    """
+
+    def __init__(self, rig: Rig, frames: Iterator, discovery: tuple[str, int] = ("127.0.0.1", 55000),
+                 lidar: bool = True, cameras: bool = True, faults: dict[str, Faults] | None = None,
+                 default_faults: Faults | None = None, camera_port: int = 0, t0_s: float | None = None,
+                 timestamp_type: int = 0, host_ip: str = "127.0.0.1"):
+        self.rig, self.frames = rig, frames
+        self.period_ns = int(round(1e9 / rig.rate_hz))
+        if t0_s is None:
+            t0_s = int(time.time()) + 2
+        self.t0_ns = int(round(t0_s * 1e9)) // self.period_ns * self.period_ns
+        faults = faults or {}
+        self.units: dict[str, list[EmulatedLivox]] = {}
+        if lidar:
+            for k, node in enumerate(rig.nodes):
+                devs = []
+                for u in range(max(node.units, 1)):
+                    serial = unit_serial(k, u)
+                    f = faults.get(serial, default_faults or Faults(seed=k * 10 + u))
+                    devs.append(EmulatedLivox(serial, discovery, host_ip=host_ip, faults=f,
+                                              timestamp_type=timestamp_type, start_s=self.t0_ns * 1e-9))
+                self.units[node.node_id] = devs
+        self.cameras: dict[str, VirtualCamera] = {}
+        if cameras:
+            for k, cam in enumerate(rig.cameras):
+                self.cameras[cam.camera_id] = VirtualCamera(host_ip, camera_port + k if camera_port else 0)
+        self.stats = EmulatorStats()
+        self._stop = threading.Event()
+        self._queue: queue.Queue = queue.Queue(maxsize=8)
+        self._reader = threading.Thread(target=self._read, name="emulator-reader", daemon=True)
+
+    def live_section(self, discovery_port: int, bind: str = "127.0.0.1") -> dict:
+        """The rig file's ``live:`` section for these emulators."""
+        units = [{"serial": d.code, "node": node} for node, devs in self.units.items() for d in devs]
+        cams = [{"id": cid, "url": cam.url} for cid, cam in self.cameras.items()]
+        return {"bind": bind, "discovery_port": discovery_port, "units": units, "cameras": cams}
+
+    def frame_index(self, t_us: int) -> int:
+        """The source frame whose window starts at rig time ``t_us``."""
+        return int(round((t_us * 1000 - self.t0_ns) / self.period_ns))
+
+    def _read(self) -> None:
+        c0 = time.thread_time()
+        try:
+            for item in self.frames:
+                while not self._stop.is_set():
+                    try:
+                        self._queue.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if self._stop.is_set():
+                    break
+        finally:
+            self._queue.put(None)
+            self.stats.cpu_s += time.thread_time() - c0
+
+    def run(self, seconds: float | None = None, progress: bool = False) -> EmulatorStats:
+        """Send frames in real time until the source ends, ``seconds`` pass or ``stop``."""
+        self._reader.start()
+        c0 = time.thread_time()
+        i, end_ns = 0, None if seconds is None else self.t0_ns + int(seconds * 1e9)
+        pending_img: list[tuple[int, str, bytes]] = []
+        nxt = self._queue.get()
+        devs = [d for ds in self.units.values() for d in ds]
+        try:
+            while not self._stop.is_set():
+                now_ns = time.time_ns()
+                if end_ns is not None and now_ns >= end_ns + self.period_ns:
+                    break
+                due = self.t0_ns + i * self.period_ns
+                if nxt is not None and now_ns >= due and (end_ns is None or due < end_ns):
+                    self._schedule(nxt, due, pending_img, now_ns)
+                    i += 1
+                    nxt = self._queue.get()
+                    if progress and i % 50 == 0:
+                        log.info("emulator: %d frames sent", i)
+                now = time.time()
+                for d in devs:
+                    d.poll(now)
+                    self.stats.packets += d.pump(now)
+                while pending_img and pending_img[0][0] <= time.time_ns():
+                    t, cid, jpeg = pending_img.pop(0)
+                    self.cameras[cid].publish(jpeg, t)
+                    self.stats.images += 1
+                if nxt is None and not pending_img and all(not d._pending for d in devs):
+                    break
+                time.sleep(0.003)
+        finally:
+            self.stats.cpu_s += time.thread_time() - c0
+        return self.stats
+
+    def _schedule(self, item, due: int, pending_img: list, now_ns: int) -> None:
+        frame, jpegs = item
+        if now_ns - due > self.period_ns // 2:
+            self.stats.late_frames += 1
+        for node_id, devs in self.units.items():
+            cloud = frame.clouds.get(node_id)
+            if cloud is None:
+                continue
+            for dev, part in zip(devs, split_units(reflectivity(cloud), len(devs)), strict=True):
+                dev.schedule(part, due, self.period_ns)
+        for cid in self.cameras:
+            if cid in jpegs:
+                pending_img.append((due + self.period_ns // 2, cid, jpegs[cid]))
+        pending_img.sort(key=lambda x: x[0])
+        self.stats.frames += 1
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def close(self) -> None:
+        self._stop.set()
+        for devs in self.units.values():
+            for d in devs:
+                d.close()
+        for cam in self.cameras.values():
+            cam.close()
