@@ -29,6 +29,10 @@ class UnitMap:
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
+    @property
+    def identity(self) -> bool:
+        return bool(np.array_equal(self.rotation, np.eye(3)) and not np.any(self.translation))
+
 
 @dataclass
 class AssembledWindow:
@@ -79,19 +83,24 @@ class FrameAssembler:
             self.unknown_units += 1
             return
         win = (np.asarray(t_ns, np.int64) // 1000) // self.period_us
-        rows = np.repeat(win, per_packet)
         pts = np.empty((len(xyz), 4), np.float32)
-        pts[:, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
+        if um.identity:
+            pts[:, :3] = xyz
+        else:
+            pts[:, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
         pts[:, 3] = refl * np.float32(1.0 / 255.0)
+        one = len(win) and win[0] == win[-1] and np.all(win == win[0])
+        rows = None if one else np.repeat(win, per_packet)
         if keep is not None:
-            pts, rows = pts[keep], rows[keep]
+            pts = pts[keep]
+            rows = None if rows is None else rows[keep]
         with self._lock:
             late = win <= self._released
             if late.any():
                 self.late_packets += int(late.sum())
             for w in np.unique(win[~late]).tolist():
-                sel = rows == w
-                self._points.setdefault(w, {}).setdefault(um.node_id, []).append(pts[sel])
+                part = pts if rows is None else pts[rows == w]
+                self._points.setdefault(w, {}).setdefault(um.node_id, []).append(part)
         self.cpu_s += time.thread_time() - c0
 
     def add_image(self, camera_id: str, t_us: int, image: np.ndarray) -> None:

@@ -7,7 +7,8 @@ offset (plus the least latency, a fraction of a millisecond on a LAN). A sensor 
 
 A clock jump shows as a sample far from the estimate: below it by more than ``jump_ns`` (the device time
 leapt forward: a negative latency cannot happen) at once, or above it by more than ``jump_ns`` for
-``confirm`` samples in a row (the device time went back, or a long stall). Either way the estimator
+``confirm`` samples in a row spanning ``confirm_ns`` (the device time went back; a stall of the host is
+shorter, and receive times come from the kernel's socket timestamps where it has them). Either way the estimator
 restarts from the new samples, the jump is counted, and the samples in doubt are reported as such
 (``map`` returns None for them) so the caller drops them instead of mixing two time bases.
 """
@@ -16,6 +17,8 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+
+import numpy as np
 
 __all__ = ["ClockSync"]
 
@@ -27,12 +30,14 @@ class ClockSync:
     Args:
         window: samples the running minimum looks back over (old minima age out, so drift is followed).
         jump_ns: a sample this far from the estimate is a jump candidate (default 200 ms).
-        confirm: samples in a row above the estimate by more than ``jump_ns`` that confirm a backward jump.
+        confirm, confirm_ns: a backward jump is confirmed by this many samples in a row above the estimate by
+            more than ``jump_ns``, spanning at least ``confirm_ns`` of device time (a stall is shorter).
     """
 
     window: int = 256
     jump_ns: int = 200_000_000
     confirm: int = 8
+    confirm_ns: int = 500_000_000
     jumps: int = 0  # clock jumps detected
     doubtful: int = 0  # samples dropped while a jump was being confirmed
 
@@ -62,7 +67,9 @@ class ClockSync:
                 self.reset()
             elif sample > self._offset + self.jump_ns:
                 self._high += 1
-                if self._high < self.confirm:
+                if self._high == 1:
+                    self._high_since = device_ns
+                if self._high < self.confirm or abs(device_ns - self._high_since) < self.confirm_ns:
                     self.doubtful += 1
                     return None
                 self.jumps += 1
@@ -76,3 +83,23 @@ class ClockSync:
         elif self._count % (self.window // 4 or 1) == 0:
             self._offset = min(self._recent)  # old minima age out, so a drifting clock is followed
         return device_ns + self._offset
+
+    def map_many(self, device_ns: np.ndarray, recv_ns: np.ndarray) -> np.ndarray:
+        """``map`` for many samples in order: (N,) rig times, -1 where a sample must be dropped.
+
+        When every sample is within ``jump_ns`` of the estimate (the usual case) this is one vectorised step
+        (the batch's minimum joins the running window); otherwise it falls back to ``map`` one by one.
+        """
+        d = np.asarray(device_ns, np.int64)
+        samples = np.asarray(recv_ns, np.int64) - d
+        if self._offset is not None and len(samples) and self._high == 0:
+            lo, hi = int(samples.min()), int(samples.max())
+            if lo >= self._offset - self.jump_ns and hi <= self._offset + self.jump_ns:
+                self._recent.append(lo)
+                self._offset = min(self._recent)  # the window holds batch minima: old ones age out
+                return d + self._offset
+        out = np.empty(len(d), np.int64)
+        for i, (dv, rv) in enumerate(zip(d.tolist(), np.asarray(recv_ns, np.int64).tolist(), strict=True)):
+            m = self.map(dv, rv)
+            out[i] = -1 if m is None else m
+        return out

@@ -18,6 +18,8 @@ from __future__ import annotations
 import logging
 import selectors
 import socket
+import struct
+import sys
 import threading
 import time
 from collections import deque
@@ -34,6 +36,18 @@ from perception.live.clock import ClockSync
 __all__ = ["LivoxHost", "UnitHealth", "RateLimitedLog"]
 
 log = logging.getLogger(__name__)
+
+
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
+
+
+def _kernel_time(ancdata: list) -> int:
+    """The kernel's receive time of a datagram (SO_TIMESTAMPNS), else now (both Unix ns)."""
+    for level, kind, data in ancdata:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
+            sec, nsec = struct.unpack_from("qq", data)
+            return sec * 1_000_000_000 + nsec
+    return time.time_ns()
 
 
 class RateLimitedLog:
@@ -96,6 +110,7 @@ class _Unit:
     pending: list = field(default_factory=list)
     stamps: list = field(default_factory=list)
     gaps: deque = field(default_factory=lambda: deque(maxlen=64))
+    period: float = 0.0
 
 
 class LivoxHost:
@@ -133,7 +148,7 @@ class LivoxHost:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.busy_s = 0.0  # CPU (thread time) spent in this host's loop
-        self.tick_s = 0.02  # point datagrams are decoded in one batch per tick, all units together
+        self.tick_s = 0.05  # point datagrams are decoded in one batch per tick, all units together
         self._last_flush = 0.0
 
     @property
@@ -155,48 +170,56 @@ class LivoxHost:
 
     # -- loop -------------------------------------------------------------------------------------
     def _run(self) -> None:
+        """Control sockets through the selector; data sockets drained and decoded once per tick."""
         while not self._stop.is_set():
-            events = self.sel.select(timeout=0.05)
+            wait = max(0.0, self._last_flush + self.tick_s - time.time())
+            events = self.sel.select(timeout=wait)
             c0 = time.thread_time()
             for key, _mask in events:
                 kind, unit = key.data
                 try:
                     if kind == "disc":
                         self._on_discovery()
-                    elif kind == "cmd":
-                        self._on_command(unit)
                     else:
-                        self._drain(unit)
+                        self._on_command(unit)
                 except Exception as exc:  # noqa: BLE001 - the loop must survive any datagram
                     self.rlog.warning(f"loop:{kind}", "livox host: %s: %s", type(exc).__name__, exc)
             now = time.time()
             if now - self._last_flush >= self.tick_s:
                 self._last_flush = now
-                self._flush()
-            self._timers(now)
+                try:
+                    for u in self.units.values():
+                        if u.data is not None:
+                            self._drain(u)
+                    self._flush()
+                except Exception as exc:  # noqa: BLE001
+                    self.rlog.warning("loop:data", "livox host: %s: %s", type(exc).__name__, exc)
+                self._timers(now)
             self.busy_s += time.thread_time() - c0
 
     def _timers(self, now: float) -> None:
         for u in self.units.values():
             if u.state == "connected" and now - u.last_rx > self.timeout_s:
+                # lost: heartbeats go on, so a device back from a glitch resumes at once; one that rebooted
+                # broadcasts again and is shaken hands with anew
+                u.state = "stale"
                 u.health.connected = False
                 u.health.disconnects += 1
-                log.info("livox unit %s: silent for %.1f s; lost (waiting for its broadcast)", u.serial,
-                         self.timeout_s)
-                self._close_unit(u)
+                log.info("livox unit %s: silent for %.1f s; lost", u.serial, self.timeout_s)
             elif u.state == "handshake" and now - u.last_hb > 1.0:
                 self._close_unit(u)  # no acknowledgement: retry on the next broadcast
-            elif u.state == "connected" and now - u.last_hb >= self.heartbeat_s:
+            elif u.state in ("connected", "stale") and now - u.last_hb >= self.heartbeat_s:
                 u.last_hb = now
                 self._send(u, ctl.HEARTBEAT)
 
     def _close_unit(self, u: _Unit) -> None:
+        if u.cmd is not None:
+            try:
+                self.sel.unregister(u.cmd)
+            except (KeyError, ValueError):
+                pass
         for s in (u.cmd, u.data):
             if s is not None:
-                try:
-                    self.sel.unregister(s)
-                except (KeyError, ValueError):
-                    pass
                 s.close()
         u.cmd = u.data = None
         u.state = "idle"
@@ -231,8 +254,10 @@ class LivoxHost:
                 self.rlog.warning(f"unknown:{code}", "livox discovery: broadcast code %r is not in the rig "
                                   "(ignored)", code)
                 continue
-            if unit.state == "connected":  # a connected device only broadcasts after a reboot
-                unit.health.disconnects += 1
+            if unit.state in ("connected", "stale"):  # a connected device only broadcasts after a reboot
+                if unit.state == "connected":
+                    unit.health.disconnects += 1
+                    unit.health.connected = False
                 self._close_unit(unit)
             if unit.state == "idle":
                 self._handshake(unit, addr)
@@ -245,8 +270,12 @@ class LivoxHost:
         u.data.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         u.data.bind((self.bind_ip, 0))
         u.data.setblocking(False)
+        if SO_TIMESTAMPNS is not None:
+            try:
+                u.data.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+            except OSError:
+                pass
         self.sel.register(u.cmd, selectors.EVENT_READ, ("cmd", u))
-        self.sel.register(u.data, selectors.EVENT_READ, ("data", u))
         u.device, u.state, u.last_hb = addr, "handshake", time.time()
         u.clock.reset()
         u.last_stamp = None
@@ -286,13 +315,17 @@ class LivoxHost:
         n0 = len(u.pending)
         while u.data is not None and len(u.pending) - n0 < max_batch:
             try:
-                g = u.data.recv(2048)
+                g, anc, _flags, _addr = u.data.recvmsg(2048, 64)
             except (BlockingIOError, OSError):
                 break
             u.pending.append(g)
-            u.stamps.append(time.time_ns())
+            u.stamps.append(_kernel_time(anc))
         if len(u.pending) > n0:
             now = time.time()
+            if u.state == "stale":
+                u.state, u.health.connected = "connected", True
+                u.health.connects += 1
+                log.info("livox unit %s: back", u.serial)
             u.health.last_seen_s = u.last_rx = now
             u.health._rate.append((now, len(u.pending) - n0))
 
@@ -319,13 +352,15 @@ class LivoxHost:
             self._count_bad(units, owner_arr, dec, len(grams))
         if not len(dec.packets):
             return
+        # the datagrams were joined unit by unit, and the decoder keeps input order: each unit is one slice
         p_owner = owner_arr[dec.packets[:, 0]]
-        pt_owner = owner_arr[dec.packet]
+        per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
         stamps_arr = np.asarray(stamps, np.int64)
-        for k in np.unique(p_owner).tolist():
-            psel = p_owner == k
-            self._deliver(units[k], dec.packets[psel], dec.xyz[pt_owner == k], dec.reflectivity[pt_owner == k],
-                          dec.packet[pt_owner == k], stamps_arr)
+        p_cuts = np.r_[0, np.flatnonzero(np.diff(p_owner)) + 1, len(p_owner)]
+        pt_cuts = np.r_[0, np.cumsum(per)][p_cuts]
+        for a, b, pa, pb in zip(p_cuts[:-1], p_cuts[1:], pt_cuts[:-1], pt_cuts[1:], strict=True):
+            self._deliver(units[int(p_owner[a])], dec.packets[a:b], dec.xyz[pa:pb], dec.reflectivity[pa:pb],
+                          per[a:b], stamps_arr)
 
     def _count_bad(self, units: list, owner: np.ndarray, dec, n: int) -> None:
         """Per unit: IMU packets (skipped, not errors) and packets that did not decode."""
@@ -356,24 +391,17 @@ class LivoxHost:
             u.seen.clear()
         return out_g, out_s
 
-    def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, pkt: np.ndarray,
+    def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per: np.ndarray,
                  recv_ns: np.ndarray) -> None:
         h = u.health
         first = packets[:, 4]
-        rig = np.empty(len(first), np.int64)
-        keep = np.ones(len(first), bool)
         jumps0 = u.clock.jumps
-        for i, (d, r) in enumerate(zip(first.tolist(), recv_ns[packets[:, 0]].tolist(), strict=True)):
-            m = u.clock.map(d, r)
-            if m is None:
-                keep[i] = False
-            else:
-                rig[i] = m
+        rig = u.clock.map_many(first, recv_ns[packets[:, 0]])
+        keep = rig >= 0
         if u.clock.jumps > jumps0:
             self.rlog.warning(f"jump:{u.serial}", "livox unit %s: clock jump detected; realigned", u.serial)
         h.clock_jumps, h.clock_dropped, h.offset_ns = u.clock.jumps, u.clock.doubtful, u.clock.offset_ns
         self._count_loss(u, first)
-        per = np.bincount(np.searchsorted(packets[:, 0], pkt), minlength=len(first))
         h.packets += int(keep.sum())
         if not keep.all():
             pmask = np.repeat(keep, per)
@@ -389,10 +417,13 @@ class LivoxHost:
             t = np.r_[u.last_stamp, t]
         gaps = np.diff(t)
         gaps = gaps[gaps > 0]
-        u.gaps.extend(gaps.tolist())
-        if len(u.gaps) >= 16:
-            period = self.packet_period_ns or float(np.median(u.gaps))
-            big = gaps[(gaps > 1.5 * period) & (gaps < 200 * period)]
-            u.health.lost_packets += int(np.sum(np.round(big / period) - 1))
+        if len(gaps) >= 4 or not u.period:
+            u.gaps.extend(gaps.tolist())
+            if len(u.gaps) >= 16:
+                u.period = self.packet_period_ns or float(np.median(u.gaps))
+        if u.period:
+            big = gaps[(gaps > 1.5 * u.period) & (gaps < 200 * u.period)]
+            if len(big):
+                u.health.lost_packets += int(np.sum(np.round(big / u.period) - 1))
         if len(t):
             u.last_stamp = max(int(t[-1]), u.last_stamp or 0)
