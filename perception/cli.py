@@ -27,6 +27,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("server.commands.demo", "simulated game -> server -> dashboard in one command, printing the URLs"),
     "stats": ("perception.analytics.cli", "player statistics (distance, speeds, sprints, zones, heatmaps) of a "
               "recording, sequence or provider file"),
+    "emulate": ("perception.live.cli_emulate", "emulated Livox units and cameras of a recorded game on loopback "
+                "(real SDK 1 packets and MJPEG over HTTP)"),
     "pose2d": ("perception.pose.cli_pose2d", "run a real 2D-pose estimator (MediaPipe) on a dataset's player "
                "crops; write pose_2d_ped JSON and its agreement with the dataset's own 2D poses"),
 }
@@ -37,7 +39,10 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "simulate": ("perception.sim.bench", "simulator frames per second"),
         "pipeline": ("perception.bench_pipeline", "the whole perception loop: per-stage ms and frames/s"),
         "motion": ("perception.sim.bench_motion", "motion source + body animator + capsules, ms per frame"),
-        "io": ("perception.io.bench", "sequence write/read frames per second and point-cloud file readers"),
+        "io": ("perception.io.bench", "sequence write/read frames per second, point-cloud file readers, Livox "
+               "packet decoding"),
+        "live": ("perception.live.bench", "a recorded game through emulated Livox units and cameras: windows "
+                 "assembled, points delivered, CPU, faults"),
         "tracking": ("perception.tracking.cli_bench", "tracker step time vs pure-ab-3d-mot"),
         "stream": ("server.bench", "stream fan-out: added latency, CPU and bytes per frame for N viewers"),
         "stats": ("perception.analytics.bench", "live stats engine: microseconds per player per frame"),

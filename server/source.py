@@ -457,7 +457,7 @@ class DatasetPerceptionSource(LiveSource):
 
 def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: int = 1, backend: str = "auto",
                 game_id: str | None = None, loop: bool = True, perception: bool = False, config=None) -> LiveSource:
-    """A source from a command-line spec: ``sim``, a sequence directory, or a recording file.
+    """A source from a command-line spec: ``sim``, a sequence directory, a recording file, or ``live:RIG.yaml``.
 
     Args:
         perception: run the sensor frames (simulated, or a dataset's) through the perception loop instead of
@@ -466,6 +466,10 @@ def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: i
     Raises:
         DataSourceError: the spec is neither ``sim`` nor an existing directory / recording.
     """
+    if spec.startswith("live:"):  # live sensors: always through perception (server.live_source)
+        from server.live_source import LiveRigSource
+
+        return LiveRigSource(spec[len("live:"):], game_id=game_id, config=config)
     if spec == "sim" and perception:
         return PerceptionSource(players=players, seconds=seconds, seed=seed, game_id=game_id or "sim", config=config)
     if spec == "sim":
@@ -483,4 +487,4 @@ def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: i
         from server.replay import RecordingSource
 
         return RecordingSource(path, loop=loop)
-    raise DataSourceError(spec, "not 'sim', a sequence directory or a recording file")
+    raise DataSourceError(spec, "not 'sim', a sequence directory, a recording file or live:RIG.yaml")

@@ -73,6 +73,13 @@ class FrameAssembler:
         self.unknown_units = 0
         self.cpu_s = 0.0  # thread time spent adding and assembling
 
+    def start(self, now_us: int) -> None:
+        """Release windows from ``now_us`` on even when no sensor sends anything (each then counted missing);
+        without it the first window is the first one with data."""
+        with self._lock:
+            if self._released < 0:
+                self._released = int(now_us) // self.period_us - 1
+
     def add_points(self, serial: str, t_ns: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per_packet: np.ndarray,
                    keep: np.ndarray | None = None) -> None:
         """Packets of one unit: per-packet rig times (ns), their points (N, 3) and reflectivity, points per

@@ -47,23 +47,43 @@ class EmulatorStats:
     extra: dict = field(default_factory=dict)
 
 
-def dataset_frames(path: str | Path, loop: bool = False) -> tuple[Rig, Iterator[tuple[SensorFrame, dict]]]:
-    """(rig, iterator of (frame, {camera_id: jpeg bytes})) of a dataset directory (recorded JPEGs sent as
-    they are)."""
+def dataset_frames(path: str | Path, loop: bool = False,
+                   cache_frames: int = 120) -> tuple[Rig, Iterator[tuple[SensorFrame, dict]]]:
+    """(rig, iterator of (frame, {camera_id: jpeg bytes})) of a dataset directory.
+
+    Our sequence format is read without decoding its images (the recorded JPEGs are sent as they are); a
+    sequence of up to ``cache_frames`` frames is kept in memory after its first pass, so looping it costs
+    no reading. Another layout goes through ``open_dataset`` (its images encoded to JPEG).
+    """
     from perception.io.dataset import open_dataset
+    from perception.io.pcd import read_pcd
+    from perception.io.sequence import SequenceDataset
 
     ds = open_dataset(path)
+    root = Path(path)
+
+    def read(i: int) -> tuple[SensorFrame, dict]:
+        if isinstance(ds, SequenceDataset):
+            e = ds.entries[i]
+            idx = int(e["index"])
+            clouds = {nid: read_pcd(root / "clouds" / nid / f"{idx:06d}.pcd").xyzi() for nid in e["clouds"]}
+            jpegs = {cid: (root / "images" / cid / f"{idx:06d}{ds.image_ext}").read_bytes()
+                     for cid in e.get("images", [])}
+            return SensorFrame(i, int(e["t_capture_us"]), clouds, {}, ds.rig), jpegs
+        frame = ds.frame(i)
+        jpegs = {cid: cv2.imencode(".jpg", img)[1].tobytes() for cid, img in frame.images.items()}
+        frame.images = {}
+        return frame, jpegs
 
     def gen():
+        cache: dict[int, tuple] = {}
+        keep = len(ds) <= cache_frames
         while True:
             for i in range(len(ds)):
-                frame = ds.frame(i)
-                jpegs = {}
-                for cid, img in frame.images.items():
-                    p = Path(path) / "images" / cid / f"{i:06d}.jpg"
-                    jpegs[cid] = p.read_bytes() if p.is_file() else cv2.imencode(".jpg", img)[1].tobytes()
-                frame.images = {}
-                yield frame, jpegs
+                item = cache.get(i) or read(i)
+                if keep:
+                    cache[i] = item
+                yield item
             if not loop:
                 return
     return ds.rig, gen()
@@ -168,7 +188,7 @@ class RigEmulator:
                     self.stats.images += 1
                 if nxt is None and not pending_img and all(not d._pending for d in devs):
                     break
-                time.sleep(0.003)
+                time.sleep(0.005)
         finally:
             self.stats.cpu_s += time.thread_time() - c0
         return self.stats

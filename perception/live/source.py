@@ -45,6 +45,7 @@ class LiveRig:
     def start(self) -> None:
         if not self._started:
             self._started = True
+            self.assembler.start(time.time_ns() // 1000)
             self.host.start()
             for c in self.cameras:
                 c.start()

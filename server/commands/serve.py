@@ -13,7 +13,9 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source", default="sim",
-                        help="'sim' (a simulated game), a sequence directory, or a recording file (default sim)")
+                        help="'sim' (a simulated game), a sequence directory, a recording file, or live:RIG.yaml (live "
+                             "Livox units and camera streams named in the rig file's live section; always "
+                             "through perception) (default sim)")
     parser.add_argument("--game", default=None, help="game id announced to viewers (default: from the source)")
     parser.add_argument("--players", type=int, default=10, help="simulated players (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
@@ -50,6 +52,8 @@ async def _serve(source, args) -> int:
     from server.metrics import Metrics
 
     hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
+    if hasattr(source, "attach_metrics"):  # live sensors: their health in /metrics
+        source.attach_metrics(hub.metrics)
     recorder = None
     if args.record:
         from server.recorder import Recorder

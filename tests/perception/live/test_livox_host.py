@@ -33,7 +33,7 @@ def test_control_frame_crcs_and_errors():
 
 
 def test_clock_sync_offset_and_jumps():
-    c = ClockSync(confirm=3)
+    c = ClockSync(confirm=3, confirm_ns=0)
     rng = np.random.default_rng(0)
     for k in range(100):
         assert c.map(k * 1000, 5_000_000 + k * 1000 + int(rng.integers(0, 300))) is not None
@@ -43,6 +43,20 @@ def test_clock_sync_offset_and_jumps():
     base = c.offset_ns
     results = [c.map(k, k + base + 2_000_000_000) for k in range(5)]  # backward jump: after 3 in a row
     assert results[:2] == [None, None] and results[2] is not None and c.jumps == 2 and c.doubtful == 2
+    # a host stall (samples late by > jump_ns for less than confirm_ns of device time) is not a jump
+    s = ClockSync()
+    for k in range(50):
+        s.map(k * 1_000_000, k * 1_000_000 + 1000)
+    stalled = [s.map(k * 1_000_000, 300_000_000 + 60_000_000) for k in range(50, 60)]
+    assert stalled == [None] * 10 and s.jumps == 0 and s.map(61_000_000, 61_001_000) == 61_001_000
+    # many samples in one call: the vectorised path agrees with the one-by-one one
+    a, b = ClockSync(), ClockSync()
+    d = np.arange(0, 10**9, 10**6, dtype=np.int64)
+    r = d + 7_000_000 + np.random.default_rng(2).integers(0, 500_000, len(d))
+    one = [a.map(int(x), int(y)) for x, y in zip(d[:10], r[:10], strict=True)]
+    assert b.map_many(d[:10], r[:10]).tolist() == one
+    np.testing.assert_array_equal(b.map_many(d[10:], r[10:]) - d[10:], b.offset_ns)
+    assert 7_000_000 <= b.offset_ns <= 7_010_000
 
 
 def _run(host, devs, asm, frames, points=2000, on_frame=None):

@@ -1,0 +1,213 @@
+"""``courtside bench live``: a recorded game through emulated sensors and the live input path, checked.
+
+The emulators (``courtside emulate all``, one child process: every Livox unit of the rig and every camera)
+replay a sequence directory on loopback in real time, looping it; this process runs the live rig
+(``LiveRig``: SDK 1 host, camera readers, frame assembler) and checks every assembled 100 ms window
+against the recorded frame it should hold: which nodes and cameras arrived, how many of the recorded
+points, and whether a window got more points than its frame has (points of another window mixed in).
+
+Scenarios (``--scenario``, repeatable): ``clean``; ``net`` (5 % packet loss, 5 % reordered, 5 %
+duplicated on every unit); ``unplug`` (every unit of ``node0`` silent for 10 s from 20 s, then back as
+if power-cycled); ``jump`` (a 2 s clock jump on every unit of ``node1`` at 15 s).
+
+``--perception-frames N`` also runs the perception loop (``perception.pipeline.Pipeline``) on the first
+``N`` live windows after a 2 s warm-up and on the same recorded frames, and compares detection recall
+(0.5 m) and tracking HOTA; the windows are kept in memory for that, so ``N`` stays in the hundreds.
+CPU: the live path's thread time (receive, decode, clock, assemble, camera JPEG decode) per window, and
+the emulator child's CPU (``RUSAGE_CHILDREN``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import platform
+import resource
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from perception.io.dataset import open_dataset
+from perception.live.rigconfig import live_from_dict
+from perception.live.source import LiveRig
+
+__all__ = ["add_arguments", "run", "bench_live", "SCENARIOS"]
+
+log = logging.getLogger(__name__)
+SCENARIOS = {
+    "clean": [],
+    "net": ["--loss", "0.05", "--reorder", "0.05", "--duplicate", "0.05"],
+    "unplug": ["--unplug", "node0:20:10"],
+    "jump": ["--clock-jump", "node1:15:2"],
+}
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _emulator(seq: str, port: int, rig_out: Path, seconds: float, t0: float, extra: list[str]):
+    cmd = [sys.executable, "-m", "perception.cli", "emulate", "all", "--source", seq, "--discovery",
+           f"127.0.0.1:{port}", "--camera-port", "0", "--rig-out", str(rig_out), "--loop", "--seconds",
+           str(seconds), "--t0", str(t0), "--json", *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            env=dict(os.environ, PYTHONPATH=os.environ.get("PYTHONPATH", os.getcwd())))
+
+
+def _check_window(w, ref_counts: dict[str, int], n_cams: int, acc: dict) -> None:
+    live = {n: len(c) for n, c in w.clouds.items()}
+    acc["windows"] += 1
+    acc["ref_points"] += sum(ref_counts.values())
+    acc["live_points"] += sum(min(live.get(n, 0), k) for n, k in ref_counts.items())
+    acc["extra_points"] += sum(max(live.get(n, 0) - k, 0) for n, k in ref_counts.items())
+    acc["windows_all_nodes"] += int(all(n in live for n in ref_counts))
+    acc["windows_exact"] += int(live == ref_counts)
+    acc["windows_all_cameras"] += int(len(w.images) == n_cams)
+    for n in ref_counts:
+        if n not in live:
+            acc["missing"][n] = acc["missing"].get(n, 0) + 1
+
+
+def _perception(ds, pairs: list, rig) -> dict:
+    """Detection recall (0.5 m) and HOTA of the live windows vs the recorded frames they hold."""
+    from perception.evaluation.detection import DetectionEvaluator
+    from perception.evaluation.hota import evaluate
+    from perception.evaluation.tracking import outputs_from_tracks, tracking_sequence
+    from perception.geometry.courts import get_court
+    from perception.pipeline import Pipeline, PipelineOptions
+
+    court = get_court(rig.court)
+    out = {}
+    for name in ("recorded", "live"):
+        pipe = Pipeline(rig, court, options=PipelineOptions(pose=None, stats=False, profiles=False))
+        ev = DetectionEvaluator(court)
+        tracks, gts = [], []
+        for k, (i, frame) in enumerate(pairs):
+            src = ds.frame(i) if name == "recorded" else frame
+            src.frame_id = k
+            if name == "recorded":
+                src.t_capture_us = frame.t_capture_us
+            gt = ds.ground_truth(i)
+            gt.frame_id = k
+            res = pipe.step(src)
+            ev.add(res.detections, gt)
+            tracks.append(res.tracks)
+            gts.append(gt)
+        rep = ev.report()
+        hota = evaluate([tracking_sequence(name, gts, outputs_from_tracks(tracks))]).combined
+        out[name] = {"recall_0.5": round(100 * rep.recall["0.5"], 2), "hota": round(float(hota["HOTA"]), 2)}
+    out["recall_diff_points"] = round(out["live"]["recall_0.5"] - out["recorded"]["recall_0.5"], 2)
+    out["hota_diff_points"] = round(out["live"]["hota"] - out["recorded"]["hota"], 2)
+    return out
+
+
+def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int = 0, latency_ms: float = 300.0,
+               progress: bool = True) -> dict:
+    """Run one scenario and return its figures (see the module docstring)."""
+    ds = open_dataset(seq)
+    port = _free_udp_port()
+    lead = 3.0
+    t0 = float(int(time.time() + lead + 1))
+    with tempfile.TemporaryDirectory() as tmp:
+        rig_out = Path(tmp) / "live.yaml"
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        proc = _emulator(seq, port, rig_out, seconds, t0, SCENARIOS[scenario])
+        for _ in range(200):
+            if rig_out.is_file() and rig_out.stat().st_size:
+                break
+            time.sleep(0.05)
+        data = yaml.safe_load(rig_out.read_text())
+        data["live"]["latency_ms"] = latency_ms
+        live_cfg = live_from_dict(data["live"], ds.rig)
+        rig = LiveRig(ds.rig, live_cfg)
+        rig.start()
+        acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
+               "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
+        period_us = rig.period_us
+        cpu0 = rig.cpu_s()
+        kept, node0_seen = [], []
+        try:
+            for w in rig.windows(until_s=t0 + seconds + 0.5):
+                k = int(round((w.t_start_us - t0 * 1e6) / period_us))
+                if k < 0:
+                    cpu0 = rig.cpu_s()
+                    continue
+                if k >= int(seconds * 10):
+                    break
+                i = k % len(ds)
+                _check_window(w, ds.point_counts(i), len(ds.rig.cameras), acc)
+                if "node0" in w.clouds:
+                    node0_seen.append(k * period_us / 1e6)
+                if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
+                    kept.append((i, rig.to_frame(w)))
+                if progress and acc["windows"] % 100 == 0:
+                    print(f"\r{scenario}: {acc['windows']} windows", end="", file=sys.stderr)
+        finally:
+            rig.stop()
+            emu_out, _ = proc.communicate(timeout=60)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if progress:
+        print(file=sys.stderr)
+    emu = json.loads(emu_out.strip().splitlines()[-1]) if emu_out.strip() else {}
+    n = max(acc["windows"], 1)
+    h = [u.health for u in rig.host.units.values()]
+    res = {"scenario": scenario, "seconds": seconds, "windows_expected": int(seconds * 10),
+           "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
+           "windows_exact_point_counts": acc["windows_exact"], "windows_with_all_cameras": acc["windows_all_cameras"],
+           "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
+           "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"],
+           "late_packets": rig.assembler.late_packets, "clock_jumps": sum(x.clock_jumps for x in h),
+           "clock_dropped_packets": sum(x.clock_dropped for x in h), "disconnects": sum(x.disconnects for x in h),
+           "duplicates_dropped": sum(x.duplicates for x in h), "lost_packets_estimated": sum(x.lost_packets for x in h),
+           "live_cpu_ms_per_window": round(1e3 * (rig.cpu_s() - cpu0) / n, 2),
+           "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
+           "emulator_cpu_s": round((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), 2),
+           "emulator": emu, "latency_ms": latency_ms}
+    if scenario == "unplug":
+        back = [t for t in node0_seen if t >= 30.0]
+        res["node0_back_after_s"] = round(back[0] - 30.0, 2) if back else None
+    if kept:
+        res["perception"] = _perception(ds, kept, ds.rig)
+        res["perception"]["frames"] = len(kept)
+    return res
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--sequence", required=True, help="a sequence directory (e.g. from `courtside simulate`)")
+    parser.add_argument("--seconds", type=float, default=40.0, help="length of each run (default 40; the "
+                        "sequence loops)")
+    parser.add_argument("--scenario", action="append", choices=sorted(SCENARIOS), default=None,
+                        help="clean | net | unplug | jump (repeatable; default clean)")
+    parser.add_argument("--perception-frames", type=int, default=0,
+                        help="also compare perception on this many live windows vs the recorded frames")
+    parser.add_argument("--latency-ms", type=float, default=300.0,
+                        help="how long a window waits for late data (default 300 on a shared 2-core machine)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    results = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "sequence": args.sequence, "runs": []}
+    for sc in args.scenario or ["clean"]:
+        r = bench_live(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms)
+        results["runs"].append(r)
+        if "perception" in r:
+            p = r["perception"]
+            print(f"{sc}: perception on {p['frames']} windows: recall {p['live']['recall_0.5']} (recorded "
+                  f"{p['recorded']['recall_0.5']}), HOTA {p['live']['hota']} (recorded {p['recorded']['hota']})",
+                  file=sys.stderr)
+        print(f"{sc}: {r['windows_assembled']}/{r['windows_expected']} windows, {r['points_delivered_pct']} % of "
+              f"points, {r['points_in_wrong_window']} in a wrong window, live path "
+              f"{r['live_cpu_ms_per_window']} ms CPU/window, emulator {r['emulator_cpu_s']} s CPU", file=sys.stderr)
+    if args.json:
+        print(json.dumps(results))
+    return 0
+

@@ -1,0 +1,87 @@
+"""``--source live:RIG.yaml``: live Livox units and camera streams -> the perception loop -> the stream.
+
+The rig file's ``live:`` section (``perception.live.rigconfig``) names each unit's serial and each
+camera's URL. ``LiveRigSource`` starts the live rig (``perception.live.source.LiveRig``), runs every
+assembled 100 ms window through ``perception.pipeline.Pipeline`` and yields its tracks and poses. The
+live rig paces itself (windows are released by the clock), so the runner publishes each state as it
+comes, with the window's start (Unix µs on the rig clock) as capture time: a client's ``now - capture``
+is the sensor-to-viewer latency. Per-sensor health goes to ``/metrics`` as ``courtside_live_*`` gauges
+once ``attach_metrics`` was given the server's metrics.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+
+from perception.errors import CourtsideError, DataSourceError
+from perception.geometry.courts import get_court
+from perception.types import Poses
+from server.source import GameInfo, LiveSource, LiveState, ProfileChanges
+
+__all__ = ["LiveRigSource"]
+
+log = logging.getLogger(__name__)
+
+
+class LiveRigSource(LiveSource):
+    """Live sensors through perception.
+
+    Args:
+        rig_path: a rig file with a ``live`` section.
+        game_id: announced in Hello (default "live").
+        pipeline_options, config: the perception loop's options and config (None = defaults).
+    Raises:
+        DataSourceError: the rig file, its live section or the pipeline is bad (the message names the field).
+    """
+
+    realtime = False
+
+    def __init__(self, rig_path: str, game_id: str | None = None, pipeline_options=None, config=None):
+        from perception.live.rigconfig import read_live_rig
+        from perception.live.source import LiveRig
+
+        try:
+            rig, live = read_live_rig(rig_path)
+        except CourtsideError as exc:
+            raise DataSourceError(f"live:{rig_path}", str(exc)) from None
+        try:
+            from perception.pipeline import Pipeline
+
+            self.pipeline = Pipeline(rig, get_court(rig.court), config=config, options=pipeline_options)
+        except (ImportError, CourtsideError) as exc:
+            raise DataSourceError("perception", f"cannot build the pipeline: {exc}") from exc
+        self.live = LiveRig(rig, live)
+        self.errors = 0
+        self.metrics = None
+        self._profiles = ProfileChanges()
+        self.info = GameInfo(game_id=game_id or "live", court=get_court(rig.court), rig=rig,
+                             rate_hz=float(rig.rate_hz),
+                             description=f"live sensors ({len(live.units)} Livox units, {len(live.cameras)} "
+                             "cameras) -> perception (detection, tracking, pose, stats)")
+
+    def attach_metrics(self, metrics) -> None:
+        """Publish the live sensors' health into the server's ``Metrics`` after every window."""
+        self.metrics = metrics
+
+    def _publish_health(self) -> None:
+        if self.metrics is None:
+            return
+        for name, labels, value in self.live.health():
+            self.metrics.set(name, float(value), **labels)
+
+    def states(self) -> Iterator[LiveState]:
+        for frame in self.live.frames():
+            self._publish_health()
+            try:
+                out = self.pipeline.step(frame)
+            except CourtsideError as exc:
+                self.errors += 1
+                log.warning("perception skipped live frame %s: %s", frame.frame_id, exc)
+                continue
+            poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
+            yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
+                            self._profiles(out.profiles) if out.profiles else None)
+
+    def close(self) -> None:
+        self.live.stop()
