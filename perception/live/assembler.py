@@ -62,7 +62,7 @@ class FrameAssembler:
         self.units, self.node_ids, self.camera_ids = units, list(node_ids), list(camera_ids)
         self.period_us, self.latency_us = int(period_us), int(latency_us)
         self._lock = threading.Lock()
-        self._points: dict[int, dict[str, list[np.ndarray]]] = {}
+        self._points: dict[int, dict[str, list[tuple]]] = {}  # window -> node -> (unit, xyz, refl, keep)
         self._images: dict[int, dict[str, tuple[int, np.ndarray]]] = {}
         self._released = -1  # highest window index released
         self.windows = 0
@@ -83,32 +83,47 @@ class FrameAssembler:
     def add_points(self, serial: str, t_ns: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per_packet: np.ndarray,
                    keep: np.ndarray | None = None) -> None:
         """Packets of one unit: per-packet rig times (ns), their points (N, 3) and reflectivity, points per
-        packet; ``keep`` (N,) drops rows (e.g. the no-return zeros)."""
+        packet; ``keep`` (N,) drops rows (e.g. the no-return zeros). The arrays are kept as they are (no
+        copy) until their window is released."""
         c0 = time.thread_time()
         um = self.units.get(serial)
         if um is None:
             self.unknown_units += 1
             return
         win = (np.asarray(t_ns, np.int64) // 1000) // self.period_us
-        pts = np.empty((len(xyz), 4), np.float32)
-        if um.identity:
-            pts[:, :3] = xyz
-        else:
-            pts[:, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
-        pts[:, 3] = refl * np.float32(1.0 / 255.0)
-        one = len(win) and win[0] == win[-1] and np.all(win == win[0])
-        rows = None if one else np.repeat(win, per_packet)
-        if keep is not None:
-            pts = pts[keep]
-            rows = None if rows is None else rows[keep]
         with self._lock:
             late = win <= self._released
             if late.any():
                 self.late_packets += int(late.sum())
-            for w in np.unique(win[~late]).tolist():
-                part = pts if rows is None else pts[rows == w]
-                self._points.setdefault(w, {}).setdefault(um.node_id, []).append(part)
+            if len(win) and win[0] == win[-1] and not late[0] and (len(win) < 3 or np.all(win == win[0])):
+                self._points.setdefault(int(win[0]), {}).setdefault(um.node_id, []).append((um, xyz, refl, keep))
+            else:
+                rows = np.repeat(win, per_packet)
+                for w in np.unique(win[~late]).tolist():
+                    sel = rows == w
+                    part = (um, xyz[sel], refl[sel], None if keep is None else keep[sel])
+                    self._points.setdefault(w, {}).setdefault(um.node_id, []).append(part)
         self.cpu_s += time.thread_time() - c0
+
+    @staticmethod
+    def _cloud(parts: list) -> np.ndarray:
+        """(N, 4) float32 node-frame x, y, z, reflectivity / 255 of one node's parts of a window."""
+        n = sum(len(p[1]) for p in parts)
+        out = np.empty((n, 4), np.float32)
+        keep = np.ones(n, bool)
+        k = 0
+        for um, xyz, refl, kp in parts:
+            m = len(xyz)
+            if um.identity:
+                out[k:k + m, :3] = xyz
+            else:
+                out[k:k + m, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
+            out[k:k + m, 3] = refl
+            if kp is not None:
+                keep[k:k + m] = kp
+            k += m
+        out[:, 3] *= np.float32(1.0 / 255.0)
+        return out if keep.all() else out[keep]
 
     def add_image(self, camera_id: str, t_us: int, image: np.ndarray) -> None:
         """One decoded image with its rig time (µs); the first image of a window is kept."""
@@ -144,7 +159,7 @@ class FrameAssembler:
         return out
 
     def _window(self, w: int, pts: dict, imgs: dict) -> AssembledWindow:
-        clouds = {n: np.concatenate(v) for n, v in pts.items()}
+        clouds = {n: self._cloud(v) for n, v in pts.items()}
         miss_n = tuple(n for n in self.node_ids if n not in clouds)
         miss_c = tuple(c for c in self.camera_ids if c not in imgs)
         for n in miss_n:

@@ -345,7 +345,7 @@ class LivoxHost:
         lengths = np.fromiter((len(g) for g in grams), np.int64, len(grams))
         offsets = np.zeros(len(grams), np.int64)
         np.cumsum(lengths[:-1], out=offsets[1:])
-        dec = decode_packets(b"".join(grams), offsets, lengths)
+        dec = decode_packets(b"".join(grams), offsets, lengths, point_times=False)
         owner_arr = np.asarray(owner, np.int64)
         units = list(self.units.values())
         if dec.errors or dec.imu:

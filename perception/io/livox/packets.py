@@ -130,7 +130,8 @@ class DecodedPoints:
     def nonzero(self) -> DecodedPoints:
         """The same points without the (0, 0, 0) no-return rows."""
         keep = np.any(self.xyz != 0, axis=1)
-        return DecodedPoints(self.xyz[keep], self.reflectivity[keep], self.tag[keep], self.t_ns[keep],
+        t_ns = self.t_ns[keep] if len(self.t_ns) == len(keep) else self.t_ns
+        return DecodedPoints(self.xyz[keep], self.reflectivity[keep], self.tag[keep], t_ns,
                              self.packet[keep], self.packets, self.err_codes, dict(self.errors), self.imu)
 
 
@@ -191,13 +192,15 @@ def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets: np.ndarray, lengths: np.ndarray,
-                   point_interval_ns: int = 10_000) -> DecodedPoints:
+                   point_interval_ns: int = 10_000, point_times: bool = True) -> DecodedPoints:
     """Decode the packets found at ``offsets`` (each ``lengths`` bytes long) in ``buffer``.
 
     Args:
         buffer: the bytes holding the packets (e.g. ``b"".join(datagrams)`` or a whole .lvx frame).
         offsets, lengths: (P,) where each packet starts and how many bytes it has (a datagram's size).
         point_interval_ns: time between consecutive records of one packet (Mid-40: 10 us = 100,000 pts/s).
+        point_times: fill ``t_ns`` per point (False: ``t_ns`` is empty; ``packets`` still has each packet's
+            first-point time, which is all the live host needs).
 
     Returns:
         The points of every packet that decoded (see ``DecodedPoints``); the others counted in ``errors``.
@@ -237,7 +240,7 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
             errors["bad_timestamp_type"] = errors.get("bad_timestamp_type", 0) + int(bad.sum())
             rec, sel, stamps = rec[~bad], sel[~bad], stamps[~bad]
         parts.append((dt, sel, rec, stamps))
-    out = _assemble(parts, point_interval_ns, errors, imu)
+    out = _assemble(parts, point_interval_ns, errors, imu, point_times)
     if imu_idx:
         out.imu_index = np.sort(np.concatenate(imu_idx))
     return out
@@ -254,7 +257,7 @@ def _records(raw: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
     return raw[offsets[:, None] + np.arange(size)]
 
 
-def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int) -> DecodedPoints:
+def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, point_times: bool = True) -> DecodedPoints:
     if not parts:
         out = DecodedPoints.empty()
         out.errors, out.imu = errors, imu
@@ -266,8 +269,11 @@ def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int) -> D
         xyz.append(x.reshape(-1, 3))
         refl.append(r.reshape(-1))
         tag.append(g.reshape(-1))
-        times = stamps[:, None] + (np.arange(n, dtype=np.int64) * interval)[None, :]
-        t_ns.append(np.repeat(times.reshape(-1), n_ret))
+        if point_times:
+            times = stamps[:, None] + (np.arange(n, dtype=np.int64) * interval)[None, :]
+            t_ns.append(np.repeat(times.reshape(-1), n_ret) if n_ret > 1 else times.reshape(-1))
+        else:
+            t_ns.append(np.zeros(0, np.int64))
         pkt.append(np.repeat(sel.astype(np.int32), n * n_ret))
         hdr = rec["hdr"]
         info.append(np.stack([sel, hdr["slot"], hdr["id"], hdr["ts_type"], stamps], axis=1).astype(np.int64))
@@ -277,7 +283,9 @@ def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int) -> D
     if len(parts) > 1:  # back into input order
         order = np.argsort(out.packet, kind="stable")
         out.xyz, out.reflectivity, out.tag = out.xyz[order], out.reflectivity[order], out.tag[order]
-        out.t_ns, out.packet = out.t_ns[order], out.packet[order]
+        out.packet = out.packet[order]
+        if point_times:
+            out.t_ns = out.t_ns[order]
         porder = np.argsort(out.packets[:, 0], kind="stable")
         out.packets, out.err_codes = out.packets[porder], out.err_codes[porder]
     return out
