@@ -1,0 +1,145 @@
+"""A recorded sequence -> emulated units and a virtual camera on loopback -> LiveRig / serve's live source."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from perception.errors import ConfigError, DataSourceError
+from perception.geometry.camera import Camera, look_at_rotation
+from perception.io.rigfile import rig_to_dict
+from perception.io.sequence import SequenceWriter
+from perception.live.rig_emulator import RigEmulator, dataset_frames
+from perception.live.rigconfig import live_from_dict
+from perception.live.source import LiveRig
+from perception.types import LidarNode, Rig, SensorFrame
+
+
+def _rig() -> Rig:
+    eye = np.array([-10.0, -8.0, 4.0])
+    R = look_at_rotation(eye, np.array([0.0, 0.0, 1.0]))
+    K = np.array([[200.0, 0.0, 80.0], [0.0, 200.0, 60.0], [0.0, 0.0, 1.0]])
+    cam = Camera("cam0", K, R, -R @ eye, 160, 120, np.zeros(5))
+    nodes = (LidarNode("node0", np.eye(3), np.array([-10.0, -8.0, 4.0]), model="mid100", units=2),
+             LidarNode("node1", np.eye(3), np.array([10.0, 8.0, 4.0]), model="mid40", units=1))
+    return Rig("tiny-live", "basketball", nodes, (cam,), 10.0)
+
+
+@pytest.fixture(scope="module")
+def sequence(tmp_path_factory):
+    root = tmp_path_factory.mktemp("live") / "seq"
+    rig = _rig()
+    rng = np.random.default_rng(0)
+    with SequenceWriter(root, rig) as w:
+        for i in range(12):
+            clouds = {"node0": np.c_[rng.uniform(-20, 20, (430 + i, 3)), rng.uniform(0, 1, 430 + i)].astype(np.float32),
+                      "node1": np.c_[rng.uniform(-20, 20, (250, 3)), rng.uniform(0, 1, 250)].astype(np.float32)}
+            img = np.full((120, 160, 3), 20 * i, np.uint8)
+            w.write(SensorFrame(i, 1_700_000_000_000_000 + 100_000 * i, clouds, {"cam0": img}, rig))
+    return root
+
+
+def _port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_windows_hold_the_recorded_frames(sequence):
+    rig, frames = dataset_frames(sequence)
+    port = _port()
+    emu = RigEmulator(rig, frames, discovery=("127.0.0.1", port), t0_s=time.time() + 1.5)
+    data = emu.live_section(port)
+    data["latency_ms"] = 300
+    live = LiveRig(rig, live_from_dict(data, rig))
+    live.start()
+    th = threading.Thread(target=emu.run, daemon=True)
+    th.start()
+    try:
+        windows = list(live.windows(until_s=emu.t0_ns / 1e9 + 1.6))
+    finally:
+        live.stop()
+        emu.close()
+    from perception.io.dataset import open_dataset
+
+    ds = open_dataset(sequence)
+    got = {emu.frame_index(w.t_start_us): w for w in windows}
+    assert all(k in got for k in range(12))  # every window released, in order
+    exact = 0
+    for k in range(12):
+        w, ref = got[k], ds.frame(k)
+        assert set(w.clouds) <= {"node0", "node1"}
+        if all(n in w.clouds and len(w.clouds[n]) == len(ref.clouds[n]) for n in ref.clouds):
+            exact += 1
+            # mm and 1/255 quantisation, the node's points in the recorded order
+            np.testing.assert_allclose(w.clouds["node1"][:, :3], ref.clouds["node1"][:, :3], atol=6e-4)
+            np.testing.assert_allclose(w.clouds["node1"][:, 3], ref.clouds["node1"][:, 3], atol=2.5e-3)
+        if "cam0" in w.images:
+            assert w.images["cam0"].shape == (120, 160, 3)
+            assert abs(float(w.images["cam0"].mean()) - 20 * k) < 3
+    assert exact >= 10  # a loaded machine may make a window late; none is ever mixed
+    assert sum("cam0" in got[k].images for k in range(12)) >= 10
+    health = {(n, lab.get("sensor", "")): v for n, lab, v in live.health()}
+    assert health[("live_sensor_connected", "cam0")] == 1.0 or health[("live_sensor_frames_total", "cam0")] >= 10
+    assert health[("live_windows_total", "")] >= 12
+
+
+def _rig_file(tmp_path, live: dict) -> str:
+    data = rig_to_dict(_rig())
+    data["live"] = live
+    p = tmp_path / "rig.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return str(p)
+
+
+@pytest.mark.parametrize("live,field", [
+    ({"units": [{"serial": "A", "node": "node0", "colour": 1}]}, "live.units[0].colour"),
+    ({"bind": "10.0.0.300"}, "live.bind"),
+    ({"discovery_port": 70000}, "live.discovery_port"),
+    ({"units": [{"serial": "A", "node": "node9"}]}, "live.units[0].node"),
+    ({"units": [{"serial": "A", "node": "node0"}, {"serial": "A", "node": "node1"}]}, "live.units[1].serial"),
+    ({"cameras": [{"id": "cam0", "url": "http://:80/x"}]}, "live.cameras[0].url"),
+    ({"cameras": [{"id": "cam0", "url": "ftp://host/x"}]}, "live.cameras[0].url"),
+    ({"cameras": [{"id": "camX", "url": "http://h/x"}]}, "live.cameras[0].id"),
+    ({"latency": 1}, "live.latency"),
+])
+def test_bad_live_section_names_the_field(tmp_path, live, field):
+    from server.source import make_source
+
+    with pytest.raises(DataSourceError) as exc:
+        make_source(f"live:{_rig_file(tmp_path, live)}")
+    msg = str(exc.value)
+    assert field in msg and "\n" not in msg
+    with pytest.raises(ConfigError):
+        live_from_dict(live, _rig())
+
+
+def test_serve_live_source_runs_perception_and_publishes_health(tmp_path, sequence):
+    from server.metrics import Metrics
+    from server.source import make_source
+
+    rig, frames = dataset_frames(sequence, loop=True)
+    port = _port()
+    emu = RigEmulator(rig, frames, discovery=("127.0.0.1", port), t0_s=time.time() + 1.0)
+    section = emu.live_section(port)
+    src = make_source(f"live:{_rig_file(tmp_path, section)}")
+    metrics = Metrics()
+    src.attach_metrics(metrics)
+    th = threading.Thread(target=emu.run, kwargs={"seconds": 3.0}, daemon=True)
+    th.start()
+    try:
+        states = src.states()
+        got = [next(states) for _ in range(8)]
+    finally:
+        src.close()
+        emu.close()
+    assert [s.frame_id for s in got] == list(range(8))
+    assert np.all(np.diff([s.t_capture_us for s in got]) > 0)
+    text = metrics.render()
+    assert 'live_sensor_packets_total{kind="lidar",sensor="EMU00U000000000"}' in text.replace(", ", ",")
+    assert "live_windows_total" in text
