@@ -32,7 +32,8 @@ class LiveRigSource(LiveSource):
         game_id: announced in Hello (default "live").
         pipeline_options, config: the perception loop's options and config (None = defaults).
     Raises:
-        DataSourceError: the rig file, its live section or the pipeline is bad (the message names the field).
+        ConfigError: the live section is bad; CalibrationError: the rig part is (both name file and field).
+        DataSourceError: the pipeline cannot be built.
     """
 
     realtime = False
@@ -41,10 +42,7 @@ class LiveRigSource(LiveSource):
         from perception.live.rigconfig import read_live_rig
         from perception.live.source import LiveRig
 
-        try:
-            rig, live = read_live_rig(rig_path)
-        except CourtsideError as exc:
-            raise DataSourceError(f"live:{rig_path}", str(exc)) from None
+        rig, live = read_live_rig(rig_path)  # ConfigError / CalibrationError name the file and field
         try:
             from perception.pipeline import Pipeline
 

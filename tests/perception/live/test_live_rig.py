@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from perception.errors import ConfigError, DataSourceError
+from perception.errors import ConfigError
 from perception.geometry.camera import Camera, look_at_rotation
 from perception.io.rigfile import rig_to_dict
 from perception.io.sequence import SequenceWriter
@@ -111,7 +111,7 @@ def _rig_file(tmp_path, live: dict) -> str:
 def test_bad_live_section_names_the_field(tmp_path, live, field):
     from server.source import make_source
 
-    with pytest.raises(DataSourceError) as exc:
+    with pytest.raises(ConfigError) as exc:
         make_source(f"live:{_rig_file(tmp_path, live)}")
     msg = str(exc.value)
     assert field in msg and "\n" not in msg
