@@ -29,6 +29,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
               "recording, sequence or provider file"),
     "emulate": ("perception.live.cli_emulate", "emulated Livox units and cameras of a recorded game on loopback "
                 "(real SDK 1 packets and MJPEG over HTTP)"),
+    "record-raw": ("perception.live.cli_record", "record live sensors (a rig file's live section) to a sequence "
+                   "directory and .lvx"),
     "pose2d": ("perception.pose.cli_pose2d", "run a real 2D-pose estimator (MediaPipe) on a dataset's player "
                "crops; write pose_2d_ped JSON and its agreement with the dataset's own 2D poses"),
 }

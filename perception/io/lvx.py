@@ -32,7 +32,7 @@ import numpy as np
 from perception.errors import SensorFileError, TruncatedFileError
 from perception.io.livox.packets import POINT_LAYOUT, decode_packets, packet_size
 
-__all__ = ["LvxDevice", "LvxFrame", "LvxFile", "read_lvx", "write_lvx", "LVX_MAGIC", "DEVICE_TYPE_MID40"]
+__all__ = ["LvxDevice", "LvxFrame", "LvxFile", "LvxWriter", "read_lvx", "write_lvx", "LVX_MAGIC", "DEVICE_TYPE_MID40"]
 
 log = logging.getLogger(__name__)
 
@@ -184,6 +184,71 @@ def _read_frame(path: Path, blob: bytes, start: int, end: int, fidx: int,
     return LvxFrame(int(fidx), points, ts), dec.imu + bad
 
 
+def _header(devices, frame_duration_ms: int) -> bytes:
+    out = bytearray()
+    out += _PUBLIC.pack(_SIGNATURE.ljust(16, b"\0"), 1, 1, 0, 0, LVX_MAGIC)
+    out += _PRIVATE.pack(int(frame_duration_ms), len(devices))
+    for d in devices:
+        out += _DEVICE.pack(d.lidar_code.encode("ascii")[:15].ljust(16, b"\0"),
+                            d.hub_code.encode("ascii")[:15].ljust(16, b"\0"), d.device_index, d.device_type,
+                            int(d.extrinsic_enable), *map(float, d.rpy_deg), *map(float, d.xyz_m))
+    return bytes(out)
+
+
+def _frame_body(fi: int, frame: LvxFrame, known: set[int]) -> bytes:
+    period_ns = 10_000  # 100 points at 100,000 pts/s: one package every 1 ms; stamp packages 10 us apart
+    body = bytearray()
+    stamp = int(frame.timestamp_ns)
+    for dev, pts in sorted(frame.points.items()):
+        if dev not in known:
+            raise ValueError(f"frame {fi} has points for device {dev}, which is not in the device list")
+        pts = np.asarray(pts, dtype=np.float64)
+        mm = np.round(pts[:, :3] * 1000.0)
+        if mm.size and (mm.max() > 2**31 - 1 or mm.min() < -(2**31)):
+            raise ValueError(f"frame {fi}, device {dev}: a coordinate does not fit int32 millimetres")
+        n = len(pts)
+        npk = -(-n // 100)
+        arr = np.zeros((npk * 100,), _CART0)
+        arr["x"][:n], arr["y"][:n], arr["z"][:n] = mm[:, 0], mm[:, 1], mm[:, 2]
+        if pts.shape[1] > 3:
+            arr["r"][:n] = np.clip(np.round(pts[:, 3]), 0, 255)
+        arr = arr.reshape(npk, 100)
+        for k in range(npk):
+            body += _PACKAGE.pack(dev, 5, 0, 0, 0, 0, 0, 0, (stamp + k * period_ns).to_bytes(8, "little"))
+            body += arr[k].tobytes()
+    return bytes(body)
+
+
+class LvxWriter:
+    """An .lvx v1.1 file written frame by frame (a live recording): ``write(frame)``, then ``close()``.
+
+    Raises (from ``write``):
+        ValueError: a frame names a device index that is not in ``devices``, or a coordinate does not fit
+            int32 millimetres.
+    """
+
+    def __init__(self, path: str | Path, devices, frame_duration_ms: int = 50):
+        self._known = {d.device_index for d in devices}
+        self._f = open(path, "wb")  # noqa: SIM115 - kept open across writes, closed by close()
+        self._f.write(_header(devices, frame_duration_ms))
+        self.frames = 0
+
+    def write(self, frame: LvxFrame) -> None:
+        body = _frame_body(self.frames, frame, self._known)
+        cur = self._f.tell()
+        self._f.write(_FRAME.pack(cur, cur + _FRAME.size + len(body), frame.frame_index) + body)
+        self.frames += 1
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> LvxWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def write_lvx(path: str | Path, devices: tuple[LvxDevice, ...] | list[LvxDevice], frames: list[LvxFrame],
               frame_duration_ms: int = 50) -> None:
     """Write a Livox .lvx v1.1 file with data_type 0 (Cartesian mm) packages of 100 points.
@@ -198,37 +263,6 @@ def write_lvx(path: str | Path, devices: tuple[LvxDevice, ...] | list[LvxDevice]
         ValueError: a frame names a device index that is not in ``devices``, or a coordinate does not fit
             int32 millimetres.
     """
-    known = {d.device_index for d in devices}
-    out = bytearray()
-    out += _PUBLIC.pack(_SIGNATURE.ljust(16, b"\0"), 1, 1, 0, 0, LVX_MAGIC)
-    out += _PRIVATE.pack(int(frame_duration_ms), len(devices))
-    for d in devices:
-        out += _DEVICE.pack(d.lidar_code.encode("ascii")[:15].ljust(16, b"\0"),
-                            d.hub_code.encode("ascii")[:15].ljust(16, b"\0"), d.device_index, d.device_type,
-                            int(d.extrinsic_enable), *map(float, d.rpy_deg), *map(float, d.xyz_m))
-    period_ns = 10_000  # 100 points at 100,000 pts/s: one package every 1 ms; stamp packages 10 us apart
-    for fi, frame in enumerate(frames):
-        body = bytearray()
-        stamp = int(frame.timestamp_ns)
-        for dev, pts in sorted(frame.points.items()):
-            if dev not in known:
-                raise ValueError(f"frame {fi} has points for device {dev}, which is not in the device list")
-            pts = np.asarray(pts, dtype=np.float64)
-            mm = np.round(pts[:, :3] * 1000.0)
-            if mm.size and (mm.max() > 2**31 - 1 or mm.min() < -(2**31)):
-                raise ValueError(f"frame {fi}, device {dev}: a coordinate does not fit int32 millimetres")
-            n = len(pts)
-            npk = -(-n // 100)
-            arr = np.zeros((npk * 100,), _CART0)
-            arr["x"][:n], arr["y"][:n], arr["z"][:n] = mm[:, 0], mm[:, 1], mm[:, 2]
-            if pts.shape[1] > 3:
-                arr["r"][:n] = np.clip(np.round(pts[:, 3]), 0, 255)
-            arr = arr.reshape(npk, 100)
-            for k in range(npk):
-                body += _PACKAGE.pack(dev, 5, 0, 0, 0, 0, 0, 0, (stamp + k * period_ns).to_bytes(8, "little"))
-                body += arr[k].tobytes()
-        cur = len(out)
-        nxt = cur + _FRAME.size + len(body)
-        out += _FRAME.pack(cur, nxt, frame.frame_index)
-        out += body
-    Path(path).write_bytes(bytes(out))
+    with LvxWriter(path, devices, frame_duration_ms) as w:
+        for frame in frames:
+            w.write(frame)

@@ -143,3 +143,35 @@ def test_serve_live_source_runs_perception_and_publishes_health(tmp_path, sequen
     text = metrics.render()
     assert 'live_sensor_packets_total{kind="lidar",sensor="EMU00U000000000"}' in text.replace(", ", ",")
     assert "live_windows_total" in text
+
+
+def test_record_raw_writes_a_sequence_and_lvx(tmp_path, sequence):
+    import argparse
+
+    from perception.io.dataset import open_dataset
+    from perception.io.lvx import read_lvx
+    from perception.live.cli_record import rpy_deg
+    from perception.live.cli_record import run as record
+
+    r = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # yaw +90 deg
+    np.testing.assert_allclose(rpy_deg(r), (0.0, 0.0, 90.0), atol=1e-9)
+    rig, frames = dataset_frames(sequence, loop=True)
+    port = _port()
+    emu = RigEmulator(rig, frames, discovery=("127.0.0.1", port), t0_s=time.time() + 0.5)
+    path = _rig_file(tmp_path, {**emu.live_section(port), "latency_ms": 300})
+    th = threading.Thread(target=emu.run, kwargs={"seconds": 2.5}, daemon=True)
+    th.start()
+    out = tmp_path / "rec"
+    try:
+        assert record(argparse.Namespace(rig=path, out=str(out), seconds=2.0, no_lvx=False, json=False)) == 0
+    finally:
+        emu.stop()
+        th.join(timeout=5)
+        emu.close()
+    ds = open_dataset(out)
+    lvx = read_lvx(out / "lidar.lvx")
+    assert len(ds) >= 15 and len(lvx.frames) == len(ds)
+    full = [i for i in range(len(ds)) if set(ds.point_counts(i)) == {"node0", "node1"}]
+    assert len(full) >= 5  # the units connect within about a second of the first broadcast
+    i = full[-1]
+    np.testing.assert_allclose(lvx.frames[i].points[1][:, :3], ds.frame(i).clouds["node1"][:, :3], atol=6e-4)
