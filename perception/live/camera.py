@@ -197,10 +197,16 @@ class MjpegReader(_Reader):
     """MJPEG over HTTP (``multipart/x-mixed-replace``), camera time from ``X-Timestamp-Us`` when present."""
 
     _conn: http.client.HTTPConnection | None = None
+    _sock: socket.socket | None = None
 
     def _close(self) -> None:
         conn, self._conn = self._conn, None
         if conn is not None:
+            try:
+                if self._sock is not None:
+                    self._sock.shutdown(socket.SHUT_RDWR)  # wakes a read blocked in the reader thread
+            except OSError:
+                pass
             try:
                 conn.close()
             except OSError:
@@ -210,6 +216,8 @@ class MjpegReader(_Reader):
         u = urllib.parse.urlsplit(self.url)
         cls = http.client.HTTPSConnection if u.scheme == "https" else http.client.HTTPConnection
         self._conn = cls(u.hostname, u.port, timeout=self.timeout_s)
+        self._conn.connect()
+        self._sock = self._conn.sock
         self._conn.request("GET", (u.path or "/") + (f"?{u.query}" if u.query else ""))
         resp = self._conn.getresponse()
         ctype = resp.getheader("Content-Type", "")
