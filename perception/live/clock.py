@@ -7,8 +7,9 @@ offset (plus the least latency, a fraction of a millisecond on a LAN). A sensor 
 
 A clock jump shows as a sample far from the estimate: below it by more than ``jump_ns`` (the device time
 leapt forward: a negative latency cannot happen) at once, or above it by more than ``jump_ns`` for
-``confirm`` samples in a row spanning ``confirm_ns`` (the device time went back; a stall of the host is
-shorter, and receive times come from the kernel's socket timestamps where it has them). Either way the estimator
+``confirm`` samples in a row received over ``confirm_ns`` (the device time went back: it stays late; a
+sender catching up after a stall sends one burst, and the host's own stalls do not count because receive
+times come from the kernel's socket timestamps where it has them). Either way the estimator
 restarts from the new samples, the jump is counted, and the samples in doubt are reported as such
 (``map`` returns None for them) so the caller drops them instead of mixing two time bases.
 """
@@ -31,7 +32,8 @@ class ClockSync:
         window: samples the running minimum looks back over (old minima age out, so drift is followed).
         jump_ns: a sample this far from the estimate is a jump candidate (default 200 ms).
         confirm, confirm_ns: a backward jump is confirmed by this many samples in a row above the estimate by
-            more than ``jump_ns``, spanning at least ``confirm_ns`` of device time (a stall is shorter).
+            more than ``jump_ns``, received over at least ``confirm_ns`` (a sender that stalled and catches
+            up sends its late packets in one burst; a clock that went back stays late).
     """
 
     window: int = 256
@@ -68,8 +70,8 @@ class ClockSync:
             elif sample > self._offset + self.jump_ns:
                 self._high += 1
                 if self._high == 1:
-                    self._high_since = device_ns
-                if self._high < self.confirm or abs(device_ns - self._high_since) < self.confirm_ns:
+                    self._high_since = recv_ns
+                if self._high < self.confirm or recv_ns - self._high_since < self.confirm_ns:
                     self.doubtful += 1
                     return None
                 self.jumps += 1
