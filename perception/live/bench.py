@@ -10,9 +10,10 @@ Scenarios (``--scenario``, repeatable): ``clean``; ``net`` (5 % packet loss, 5 %
 duplicated on every unit); ``unplug`` (every unit of ``node0`` silent for 10 s from 20 s, then back as
 if power-cycled); ``jump`` (a 2 s clock jump on every unit of ``node1`` at 15 s).
 
-``--perception-frames N`` also runs the perception loop (``perception.pipeline.Pipeline``) on the first
-``N`` live windows after a 2 s warm-up and on the same recorded frames, and compares detection recall
-(0.5 m) and tracking HOTA; the windows are kept in memory for that, so ``N`` stays in the hundreds.
+``--perception-frames N`` also runs the perception loop (``perception.pipeline.Pipeline``, pose off) on
+the first ``N`` live windows after a 2 s warm-up and on the same recorded frames, and compares detection
+recall (0.5 m) and tracking HOTA; the windows are kept in memory for that (about 2 MB each), and the
+comparisons run after all live runs, at a lower priority.
 CPU: the live path's thread time (receive, decode, clock, assemble, camera JPEG decode) per window, and
 the emulator child's CPU (``RUSAGE_CHILDREN``).
 """
@@ -176,9 +177,17 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
         back = [t for t in node0_seen if t >= 30.0]
         res["node0_back_after_s"] = round(back[0] - 30.0, 2) if back else None
     if kept:
+        res["_kept"] = kept  # compared by ``run`` after every live run (at lower priority)
+    return res
+
+
+def compare_perception(seq: str, res: dict) -> None:
+    """Fill ``res["perception"]`` from the windows a live run kept (``--perception-frames``)."""
+    kept = res.pop("_kept", None)
+    if kept:
+        ds = open_dataset(seq)
         res["perception"] = _perception(ds, kept, ds.rig)
         res["perception"]["frames"] = len(kept)
-    return res
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -196,9 +205,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     results = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "sequence": args.sequence, "runs": []}
-    for sc in args.scenario or ["clean"]:
-        r = bench_live(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms)
-        results["runs"].append(r)
+    for sc in args.scenario or ["clean"]:  # the live runs first, at normal priority: they are real time
+        results["runs"].append(bench_live(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
+    if args.perception_frames:
+        os.nice(10)  # the perception comparison is offline work
+    for r in results["runs"]:
+        sc = r["scenario"]
+        compare_perception(args.sequence, r)
         if "perception" in r:
             p = r["perception"]
             print(f"{sc}: perception on {p['frames']} windows: recall {p['live']['recall_0.5']} (recorded "
