@@ -42,7 +42,8 @@ def bench_basketball(root: str | Path, repeat: int = 3) -> dict:
 
 
 def bench_livox_decode(points: int = 1_000_000, repeat: int = 3) -> dict:
-    """Decode rate of SDK 1 point packets (data type 0 and dual-return 4), one thread, best of ``repeat``.
+    """Decode rate of SDK 1 point packets (data type 0 and dual-return 4), one thread, best of ``repeat``
+    (points per CPU second of the thread, and per wall-clock second).
 
     The datagrams are built first (untimed); the timed part joins them and runs ``decode_packets``, as the
     live receiver does with each batch it reads.
@@ -66,8 +67,13 @@ def bench_livox_decode(points: int = 1_000_000, repeat: int = 3) -> dict:
             np.cumsum(lengths[:-1], out=offsets[1:])
             return decode_packets(b"".join(grams), offsets, lengths)
 
-        secs = _timeit(run, repeat)
-        out[f"livox_decode_type{dt}_mpts_s"] = round(len(grams) * per / secs / 1e6, 2)
+        cpu = float("inf")
+        for _ in range(repeat):  # CPU time of this thread: the rate on one core, even on a busy machine
+            c0 = time.thread_time()
+            run()
+            cpu = min(cpu, time.thread_time() - c0)
+        out[f"livox_decode_type{dt}_mpts_s"] = round(len(grams) * per / cpu / 1e6, 2)
+        out[f"livox_decode_type{dt}_wall_mpts_s"] = round(len(grams) * per / _timeit(run, repeat) / 1e6, 2)
     return out
 
 
