@@ -35,6 +35,7 @@ from pathlib import Path
 
 import yaml
 
+from perception.errors import CourtsideError
 from perception.io.dataset import open_dataset
 from perception.live.rigconfig import live_from_dict
 from perception.live.source import LiveRig
@@ -85,9 +86,11 @@ def _perception(ds, pairs: list, rig) -> dict:
     from perception.evaluation.tracking import outputs_from_tracks, tracking_sequence
     from perception.geometry.courts import get_court
     from perception.pipeline import Pipeline, PipelineOptions
+    from perception.types import Detections, Tracks
 
     court = get_court(rig.court)
-    out = {}
+    out: dict = {}
+    skipped: dict[str, int] = {}
     for name in ("recorded", "live"):
         pipe = Pipeline(rig, court, options=PipelineOptions(pose=None, stats=False, profiles=False))
         ev = DetectionEvaluator(court)
@@ -99,13 +102,20 @@ def _perception(ds, pairs: list, rig) -> dict:
                 src.t_capture_us = frame.t_capture_us
             gt = ds.ground_truth(i)
             gt.frame_id = k
-            res = pipe.step(src)
-            ev.add(res.detections, gt)
-            tracks.append(res.tracks)
+            try:
+                res = pipe.step(src)
+                det, trk = res.detections, res.tracks
+            except CourtsideError as exc:  # e.g. a window with too few points: an empty frame, counted
+                log.warning("perception skipped %s window %d: %s", name, k, exc)
+                det, trk = Detections.empty(k, src.t_capture_us), Tracks(k, src.t_capture_us, [])
+                skipped[name] = skipped.get(name, 0) + 1
+            ev.add(det, gt)
+            tracks.append(trk)
             gts.append(gt)
         rep = ev.report()
         hota = evaluate([tracking_sequence(name, gts, outputs_from_tracks(tracks))]).combined
         out[name] = {"recall_0.5": round(100 * rep.recall["0.5"], 2), "hota": round(float(hota["HOTA"]), 2)}
+    out["frames_skipped"] = skipped
     out["recall_diff_points"] = round(out["live"]["recall_0.5"] - out["recorded"]["recall_0.5"], 2)
     out["hota_diff_points"] = round(out["live"]["hota"] - out["recorded"]["hota"], 2)
     return out

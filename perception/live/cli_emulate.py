@@ -121,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         emu.close()
     result = {"frames": stats.frames, "late_frames": stats.late_frames, "packets": stats.packets,
-              "images": stats.images, "cpu_s": round(stats.cpu_s, 3), "wall_s": round(time.time() - t0, 2),
+              "images": stats.images, "overdue_packets": stats.overdue_packets,
+              "overdue_images": stats.overdue_images, "cpu_s": round(stats.cpu_s, 3), "wall_s": round(time.time() - t0, 2),
               "t0": emu.t0_ns / 1e9}
     if args.json:
         print(json.dumps(result))

@@ -30,16 +30,16 @@ class ClockSync:
 
     Args:
         window: samples the running minimum looks back over (old minima age out, so drift is followed).
-        jump_ns: a sample this far from the estimate is a jump candidate (default 200 ms).
+        jump_ns: a sample this far from the estimate is a jump candidate (default 500 ms).
         confirm, confirm_ns: a backward jump is confirmed by this many samples in a row above the estimate by
             more than ``jump_ns``, received over at least ``confirm_ns`` (a sender that stalled and catches
             up sends its late packets in one burst; a clock that went back stays late).
     """
 
     window: int = 256
-    jump_ns: int = 200_000_000
+    jump_ns: int = 500_000_000
     confirm: int = 8
-    confirm_ns: int = 500_000_000
+    confirm_ns: int = 1_000_000_000
     jumps: int = 0  # clock jumps detected
     doubtful: int = 0  # samples dropped while a jump was being confirmed
 

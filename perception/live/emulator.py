@@ -87,6 +87,8 @@ class EmulatedLivox:
         self._jumped = False
         self._down = False
         self.sent = 0  # point packets sent (after loss)
+        self.max_lag_ns = 100_000_000
+        self.overdue = 0  # packets dropped because the emulator was too late to send them
 
     @property
     def cmd_port(self) -> int:
@@ -224,6 +226,11 @@ class EmulatedLivox:
         batch, self._pending = self._pending[:due], self._pending[due:]
         if not self.sampling or self.data_to is None or self.unplugged(now):
             return 0
+        # a device sends each packet right after it fired; one the emulator could not send within max_lag_s
+        # (its process starved of CPU) is dropped and counted, as a device with a full send buffer would
+        fresh = [b for b in batch if now_ns - b[0] <= self.max_lag_ns]
+        self.overdue += len(batch) - len(fresh)
+        batch = fresh
         f = self.faults
         draws = self.rng.random((len(batch), 3))
         sent = 0

@@ -43,6 +43,8 @@ class EmulatorStats:
     late_frames: int = 0  # frames the reader delivered after their window had started
     packets: int = 0
     images: int = 0
+    overdue_packets: int = 0  # packets / images the emulator was too late to send (its CPU starved)
+    overdue_images: int = 0
     cpu_s: float = 0.0  # CPU (thread time) of the sending loop and the reader thread
     extra: dict = field(default_factory=dict)
 
@@ -184,6 +186,9 @@ class RigEmulator:
                     self.stats.packets += d.pump(now)
                 while pending_img and pending_img[0][0] <= time.time_ns():
                     t, cid, jpeg = pending_img.pop(0)
+                    if time.time_ns() - t > 100_000_000:  # too late to be a live frame: dropped, counted
+                        self.stats.overdue_images += 1
+                        continue
                     self.cameras[cid].publish(jpeg, t)
                     self.stats.images += 1
                 if nxt is None and not pending_img and all(not d._pending for d in devs):
@@ -191,6 +196,7 @@ class RigEmulator:
                 time.sleep(0.005)
         finally:
             self.stats.cpu_s += time.thread_time() - c0
+            self.stats.overdue_packets = sum(d.overdue for d in devs)
         return self.stats
 
     def _schedule(self, item, due: int, pending_img: list, now_ns: int) -> None:

@@ -47,7 +47,7 @@ def test_clock_sync_offset_and_jumps():
     s = ClockSync()
     for k in range(50):
         s.map(k * 1_000_000, k * 1_000_000 + 1000)
-    stalled = [s.map(k * 1_000_000, 360_000_000 + k) for k in range(50, 60)]  # a burst of late packets
+    stalled = [s.map(k * 1_000_000, 900_000_000 + k) for k in range(50, 60)]  # a burst of late packets
     assert stalled == [None] * 10 and s.jumps == 0 and s.map(61_000_000, 61_001_000) == 61_001_000
     # many samples in one call: the vectorised path agrees with the one-by-one one
     a, b = ClockSync(), ClockSync()
