@@ -209,7 +209,8 @@ class EmulatedLivox:
             pts[name] = padded[:, c].reshape(npk, 100)
         hdr = rec["hdr"]
         hdr["version"], hdr["slot"], hdr["id"], hdr["ts_type"] = 5, 1, 1, self.timestamp_type
-        hdr["ts"] = [self.device_ns(t) for t in stamps]
+        # the device time is written when the packet is sent (``pump``): a reboot or clock jump in between
+        # must show in it, as on a device
         blob = rec.tobytes()
         size = rec.dtype.itemsize
         self._pending += [(t, blob[k * size:(k + 1) * size]) for k, t in enumerate(stamps)]
@@ -234,9 +235,10 @@ class EmulatedLivox:
         f = self.faults
         draws = self.rng.random((len(batch), 3))
         sent = 0
-        for k, (_stamp, pkt) in enumerate(batch):
+        for k, (stamp, pkt) in enumerate(batch):
             if draws[k, 0] < f.loss:
                 continue
+            pkt = pkt[:10] + self.device_ns(stamp).to_bytes(8, "little") + pkt[18:]
             out = [pkt, pkt] if draws[k, 2] < f.duplicate else [pkt]
             if self._held is not None:
                 out.append(self._held)
