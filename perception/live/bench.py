@@ -147,7 +147,7 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
         cpu0 = rig.cpu_s()
         kept, node0_seen = [], []
         try:
-            for w in rig.windows(until_s=t0 + seconds + 0.5):
+            for w in rig.windows(until_s=t0 + seconds + latency_ms / 1000 + 0.5):
                 k = int(round((w.t_start_us - t0 * 1e6) / period_us))
                 if k < 0:
                     cpu0 = rig.cpu_s()
