@@ -356,11 +356,13 @@ class LivoxHost:
         p_owner = owner_arr[dec.packets[:, 0]]
         per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
         stamps_arr = np.asarray(stamps, np.int64)
+        # no-return rows are (0, 0, 0): x*x + y*y + z*z > 0 in one pass over every unit's points
+        nonzero = np.einsum("ij,ij->i", dec.xyz, dec.xyz) > 0
         p_cuts = np.r_[0, np.flatnonzero(np.diff(p_owner)) + 1, len(p_owner)]
         pt_cuts = np.r_[0, np.cumsum(per)][p_cuts]
         for a, b, pa, pb in zip(p_cuts[:-1], p_cuts[1:], pt_cuts[:-1], pt_cuts[1:], strict=True):
             self._deliver(units[int(p_owner[a])], dec.packets[a:b], dec.xyz[pa:pb], dec.reflectivity[pa:pb],
-                          per[a:b], stamps_arr)
+                          per[a:b], stamps_arr, nonzero[pa:pb])
 
     def _count_bad(self, units: list, owner: np.ndarray, dec, n: int) -> None:
         """Per unit: IMU packets (skipped, not errors) and packets that did not decode."""
@@ -392,7 +394,7 @@ class LivoxHost:
         return out_g, out_s
 
     def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per: np.ndarray,
-                 recv_ns: np.ndarray) -> None:
+                 recv_ns: np.ndarray, nz: np.ndarray) -> None:
         h = u.health
         first = packets[:, 4]
         jumps0 = u.clock.jumps
@@ -405,9 +407,8 @@ class LivoxHost:
         h.packets += int(keep.sum())
         if not keep.all():
             pmask = np.repeat(keep, per)
-            xyz, refl, rig, per = xyz[pmask], refl[pmask], rig[keep], per[keep]
-        nz = np.any(xyz != 0, axis=1)
-        h.points += int(nz.sum())
+            xyz, refl, rig, per, nz = xyz[pmask], refl[pmask], rig[keep], per[keep], nz[pmask]
+        h.points += int(np.count_nonzero(nz))
         self.sink(u.serial, rig, xyz, refl, per, nz)
 
     def _count_loss(self, u: _Unit, first: np.ndarray) -> None:
