@@ -23,6 +23,7 @@ from pathlib import Path
 
 import cv2
 
+from perception.errors import ConfigError
 from perception.live.camera import VirtualCamera
 from perception.live.emulator import EmulatedLivox, Faults, reflectivity, split_units
 from perception.types import Rig, SensorFrame
@@ -115,6 +116,7 @@ class RigEmulator:
             t0_s = int(time.time()) + 2
         self.t0_ns = int(round(t0_s * 1e9)) // self.period_ns * self.period_ns
         faults = faults or {}
+        self._stop = threading.Event()
         self.units: dict[str, list[EmulatedLivox]] = {}
         if lidar:
             for k, node in enumerate(rig.nodes):
@@ -128,9 +130,14 @@ class RigEmulator:
         self.cameras: dict[str, VirtualCamera] = {}
         if cameras:
             for k, cam in enumerate(rig.cameras):
-                self.cameras[cam.camera_id] = VirtualCamera(host_ip, camera_port + k if camera_port else 0)
+                port = camera_port + k if camera_port else 0
+                try:
+                    self.cameras[cam.camera_id] = VirtualCamera(host_ip, port)
+                except OSError as exc:
+                    self.close()
+                    raise ConfigError("--camera-port", f"cannot serve camera {cam.camera_id} on {host_ip}:{port}: "
+                                      f"{exc.strerror}") from None
         self.stats = EmulatorStats()
-        self._stop = threading.Event()
         self._queue: queue.Queue = queue.Queue(maxsize=8)
         self._reader = threading.Thread(target=self._read, name="emulator-reader", daemon=True)
 
