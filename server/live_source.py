@@ -4,7 +4,8 @@ The rig file's ``live:`` section (``perception.live.rigconfig``) names each unit
 camera's URL. ``LiveRigSource`` starts the live rig (``perception.live.source.LiveRig``), runs every
 assembled 100 ms window through ``perception.pipeline.Pipeline`` and yields its tracks and poses. The
 live rig paces itself (windows are released by the clock), so the runner publishes each state as it
-comes, with the window's start (Unix µs on the rig clock) as capture time: a client's ``now - capture``
+comes (when perception is slower than the sensors, the windows it could not take are skipped and counted in
+``courtside_live_windows_skipped_behind_total``, so the stream never falls further behind), with the window's start (Unix µs on the rig clock) as capture time: a client's ``now - capture``
 is the sensor-to-viewer latency. Per-sensor health goes to ``/metrics`` as ``courtside_live_*`` gauges
 once ``attach_metrics`` was given the server's metrics.
 """
@@ -69,7 +70,7 @@ class LiveRigSource(LiveSource):
             self.metrics.set(name, float(value), **labels)
 
     def states(self) -> Iterator[LiveState]:
-        for frame in self.live.frames():
+        for frame in self.live.frames(latest_only=True):  # a slow perception step skips windows, never lags
             self._publish_health()
             try:
                 out = self.pipeline.step(frame)

@@ -40,6 +40,7 @@ class LiveRig:
                               discovery_port=live.discovery_port, timeout_s=live.timeout_s)
         self.cameras = [open_camera(c.camera_id, c.url, self.assembler.add_image) for c in live.cameras]
         self.frame_id = 0
+        self.skipped_behind = 0  # windows passed over because the consumer was behind (latest_only)
         self._started = False
 
     def start(self) -> None:
@@ -55,8 +56,12 @@ class LiveRig:
             c.stop()
         self.host.stop()
 
-    def windows(self, until_s: float | None = None) -> Iterator[AssembledWindow]:
-        """Assembled windows as the clock releases them (endless unless ``until_s``, a ``time.time()``)."""
+    def windows(self, until_s: float | None = None, latest_only: bool = False) -> Iterator[AssembledWindow]:
+        """Assembled windows as the clock releases them (endless unless ``until_s``, a ``time.time()``).
+
+        ``latest_only``: when the consumer fell behind and several windows are ready, yield only the newest
+        (the others are counted in ``skipped_behind``), so a slow consumer never lags more and more.
+        """
         self.start()
         while until_s is None or time.time() < until_s:
             now_us = time.time_ns() // 1000
@@ -64,11 +69,15 @@ class LiveRig:
             nxt = ((now_us - self.assembler.latency_us) // self.period_us + 1) * self.period_us \
                 + self.assembler.latency_us + 1
             time.sleep(max(0.0, (nxt - time.time_ns() // 1000) * 1e-6))
-            yield from self.assembler.pop_ready(time.time_ns() // 1000)
+            ready = self.assembler.pop_ready(time.time_ns() // 1000)
+            if latest_only and len(ready) > 1:
+                self.skipped_behind += len(ready) - 1
+                ready = ready[-1:]
+            yield from ready
 
-    def frames(self, until_s: float | None = None) -> Iterator[SensorFrame]:
-        """``SensorFrame``s of the assembled windows (clouds in each node's frame)."""
-        for w in self.windows(until_s):
+    def frames(self, until_s: float | None = None, latest_only: bool = False) -> Iterator[SensorFrame]:
+        """``SensorFrame``s of the assembled windows (clouds in each node's frame); see ``windows``."""
+        for w in self.windows(until_s, latest_only):
             yield self.to_frame(w)
 
     def to_frame(self, w: AssembledWindow) -> SensorFrame:
@@ -111,6 +120,7 @@ class LiveRig:
                     ("live_sensor_last_seen_age_s", lab, now - h.last_seen_s if h.last_seen_s else -1.0)]
         a = self.assembler
         out.append(("live_windows_total", {}, a.windows))
+        out.append(("live_windows_skipped_behind_total", {}, self.skipped_behind))
         out += [("live_window_missing_total", {"sensor": n}, v) for n, v in a.missing_node.items()]
         out += [("live_window_missing_total", {"sensor": c}, v) for c, v in a.missing_camera.items()]
         out += [("live_late_packets_total", {}, a.late_packets), ("live_late_images_total", {}, a.late_images),
