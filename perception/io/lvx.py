@@ -12,10 +12,9 @@ Layout, packed little-endian::
                           offsets), then packages up to next_offset:
                           package header 19 B: uint8 device_index, version, port_id, lidar_index, rsvd;
                           uint32 error_code; uint8 timestamp_type, data_type; uint8 timestamp[8]
-                          then the points of data_type:
-                            0: 100 x (int32 x, y, z mm; uint8 reflectivity)            = 13 B each
-                            2:  96 x (int32 x, y, z mm; uint8 reflectivity, uint8 tag)  = 14 B each
-                            1 / 3 / 4 / 5 / 6 (spherical, dual return, IMU): sizes known, skipped
+                          then the points of data_type: the package after its device_index byte is
+                          one SDK 1 point packet, decoded by ``perception.io.livox.packets`` (every
+                          data type: Cartesian / spherical, single / dual / triple return; IMU skipped)
 
 The writer emits data_type 0 packages of 100 points (a last partial package is padded with (0, 0, 0)
 points, which the reader drops by default: Livox marks "no return" with zeros too).
@@ -31,8 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import SensorFileError, TruncatedFileError
+from perception.io.livox.packets import POINT_LAYOUT, decode_packets, packet_size
 
-__all__ = ["LvxDevice", "LvxFrame", "LvxFile", "read_lvx", "write_lvx", "LVX_MAGIC", "DEVICE_TYPE_MID40"]
+__all__ = ["LvxDevice", "LvxFrame", "LvxFile", "LvxWriter", "read_lvx", "write_lvx", "LVX_MAGIC", "DEVICE_TYPE_MID40"]
 
 log = logging.getLogger(__name__)
 
@@ -45,10 +45,7 @@ _DEVICE = struct.Struct("<16s16s3B6f")
 _FRAME = struct.Struct("<3Q")
 _PACKAGE = struct.Struct("<5BI2B8s")
 # data_type -> (points per package, bytes per point)
-_POINT_LAYOUT = {0: (100, 13), 1: (100, 9), 2: (96, 14), 3: (96, 10), 4: (48, 28), 5: (48, 16), 6: (1, 24)}
 _CART0 = np.dtype([("x", "<i4"), ("y", "<i4"), ("z", "<i4"), ("r", "u1")])
-_CART2 = np.dtype([("x", "<i4"), ("y", "<i4"), ("z", "<i4"), ("r", "u1"), ("tag", "u1")])
-_PKG0 = np.dtype([("hdr", "u1", (19,)), ("pts", _CART0, (100,))])
 
 
 @dataclass(frozen=True)
@@ -146,60 +143,110 @@ def read_lvx(path: str | Path, drop_zeros: bool = True) -> LvxFile:
         frames.append(frame)
         pos = nxt
     if skipped:
-        log.info("%s: skipped %d packages of non-Cartesian data types", p, skipped)
+        log.info("%s: skipped %d IMU or undecodable packages", p, skipped)
     return LvxFile(int(duration), tuple(devices), frames)
 
 
 def _read_frame(path: Path, blob: bytes, start: int, end: int, fidx: int,
                 drop_zeros: bool) -> tuple[LvxFrame, int]:
-    length = end - start
-    pkg = _PKG0.itemsize
-    # Fast path: the frame is whole data_type 0 packages.
-    if length % pkg == 0 and length:
-        rec = np.frombuffer(blob, dtype=_PKG0, count=length // pkg, offset=start)
-        hdr = rec["hdr"]
-        if np.all(hdr[:, 10] == 0):
-            dev = hdr[:, 0]
-            ts = int(np.frombuffer(hdr[0, 11:19].tobytes(), "<u8")[0])
-            points = {}
-            for d in np.unique(dev):
-                pts = rec["pts"][dev == d].reshape(-1)
-                points[int(d)] = _to_xyzr(pts, drop_zeros)
-            return LvxFrame(int(fidx), points, ts), 0
-    parts: dict[int, list[np.ndarray]] = {}
-    pos, skipped, ts = start, 0, None
+    """One frame's packages through the shared SDK 1 packet decoder (``perception.io.livox.packets``)."""
+    offsets, devs = [], []
+    pos = start
     while pos < end:
         if end < pos + _PACKAGE.size:
             raise TruncatedFileError(path, f"frame {fidx} ends inside a package header at byte {pos}")
-        dev, _ver, _port, _lidx, _rsvd, _err, _tstype, dtype, stamp = _PACKAGE.unpack_from(blob, pos)
-        if dtype not in _POINT_LAYOUT:
+        dtype = blob[pos + 10]
+        if dtype not in POINT_LAYOUT:
             raise SensorFileError(path, f"frame {fidx}, byte {pos}: unknown package data_type {dtype}")
-        npts, psize = _POINT_LAYOUT[dtype]
-        body = pos + _PACKAGE.size
-        if end < body + npts * psize:
+        size = packet_size(dtype)
+        if end < pos + 1 + size:
             raise TruncatedFileError(path, f"frame {fidx} ends inside a data_type {dtype} package at byte {pos}")
-        if ts is None:
-            ts = int.from_bytes(stamp, "little")
-        if dtype in (0, 2):
-            pts = np.frombuffer(blob, dtype=_CART0 if dtype == 0 else _CART2, count=npts, offset=body)
-            parts.setdefault(int(dev), []).append(_to_xyzr(pts, drop_zeros))
-        else:
-            skipped += 1
-        pos = body + npts * psize
-    points = {d: np.concatenate(v) for d, v in parts.items()}
-    return LvxFrame(int(fidx), points, ts or 0), skipped
-
-
-def _to_xyzr(pts: np.ndarray, drop_zeros: bool) -> np.ndarray:
-    out = np.empty((len(pts), 4), np.float32)
-    out[:, 0] = pts["x"] * 1e-3
-    out[:, 1] = pts["y"] * 1e-3
-    out[:, 2] = pts["z"] * 1e-3
-    out[:, 3] = pts["r"]
+        offsets.append(pos + 1)
+        devs.append(blob[pos])
+        pos += 1 + size
+    if not offsets:
+        return LvxFrame(int(fidx), {}, 0), 0
+    off = np.asarray(offsets, np.int64)
+    lengths = np.array([packet_size(blob[o + 9]) for o in offsets], np.int64)
+    dec = decode_packets(blob, off, lengths)
     if drop_zeros:
-        keep = (pts["x"] != 0) | (pts["y"] != 0) | (pts["z"] != 0)
-        out = out[keep]
-    return out
+        dec = dec.nonzero()
+    dev = np.asarray(devs, np.int64)[dec.packet]
+    points = {}
+    for d in np.unique(dev).tolist():
+        keep = dev == d
+        out = np.empty((int(keep.sum()), 4), np.float32)
+        out[:, :3] = dec.xyz[keep]
+        out[:, 3] = dec.reflectivity[keep]
+        points[int(d)] = out
+    ts = int.from_bytes(blob[start + 11:start + 19], "little")
+    bad = sum(dec.errors.values())
+    return LvxFrame(int(fidx), points, ts), dec.imu + bad
+
+
+def _header(devices, frame_duration_ms: int) -> bytes:
+    out = bytearray()
+    out += _PUBLIC.pack(_SIGNATURE.ljust(16, b"\0"), 1, 1, 0, 0, LVX_MAGIC)
+    out += _PRIVATE.pack(int(frame_duration_ms), len(devices))
+    for d in devices:
+        out += _DEVICE.pack(d.lidar_code.encode("ascii")[:15].ljust(16, b"\0"),
+                            d.hub_code.encode("ascii")[:15].ljust(16, b"\0"), d.device_index, d.device_type,
+                            int(d.extrinsic_enable), *map(float, d.rpy_deg), *map(float, d.xyz_m))
+    return bytes(out)
+
+
+def _frame_body(fi: int, frame: LvxFrame, known: set[int]) -> bytes:
+    period_ns = 10_000  # 100 points at 100,000 pts/s: one package every 1 ms; stamp packages 10 us apart
+    body = bytearray()
+    stamp = int(frame.timestamp_ns)
+    for dev, pts in sorted(frame.points.items()):
+        if dev not in known:
+            raise ValueError(f"frame {fi} has points for device {dev}, which is not in the device list")
+        pts = np.asarray(pts, dtype=np.float64)
+        mm = np.round(pts[:, :3] * 1000.0)
+        if mm.size and (mm.max() > 2**31 - 1 or mm.min() < -(2**31)):
+            raise ValueError(f"frame {fi}, device {dev}: a coordinate does not fit int32 millimetres")
+        n = len(pts)
+        npk = -(-n // 100)
+        arr = np.zeros((npk * 100,), _CART0)
+        arr["x"][:n], arr["y"][:n], arr["z"][:n] = mm[:, 0], mm[:, 1], mm[:, 2]
+        if pts.shape[1] > 3:
+            arr["r"][:n] = np.clip(np.round(pts[:, 3]), 0, 255)
+        arr = arr.reshape(npk, 100)
+        for k in range(npk):
+            body += _PACKAGE.pack(dev, 5, 0, 0, 0, 0, 0, 0, (stamp + k * period_ns).to_bytes(8, "little"))
+            body += arr[k].tobytes()
+    return bytes(body)
+
+
+class LvxWriter:
+    """An .lvx v1.1 file written frame by frame (a live recording): ``write(frame)``, then ``close()``.
+
+    Raises (from ``write``):
+        ValueError: a frame names a device index that is not in ``devices``, or a coordinate does not fit
+            int32 millimetres.
+    """
+
+    def __init__(self, path: str | Path, devices, frame_duration_ms: int = 50):
+        self._known = {d.device_index for d in devices}
+        self._f = open(path, "wb")  # noqa: SIM115 - kept open across writes, closed by close()
+        self._f.write(_header(devices, frame_duration_ms))
+        self.frames = 0
+
+    def write(self, frame: LvxFrame) -> None:
+        body = _frame_body(self.frames, frame, self._known)
+        cur = self._f.tell()
+        self._f.write(_FRAME.pack(cur, cur + _FRAME.size + len(body), frame.frame_index) + body)
+        self.frames += 1
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> LvxWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def write_lvx(path: str | Path, devices: tuple[LvxDevice, ...] | list[LvxDevice], frames: list[LvxFrame],
@@ -216,37 +263,6 @@ def write_lvx(path: str | Path, devices: tuple[LvxDevice, ...] | list[LvxDevice]
         ValueError: a frame names a device index that is not in ``devices``, or a coordinate does not fit
             int32 millimetres.
     """
-    known = {d.device_index for d in devices}
-    out = bytearray()
-    out += _PUBLIC.pack(_SIGNATURE.ljust(16, b"\0"), 1, 1, 0, 0, LVX_MAGIC)
-    out += _PRIVATE.pack(int(frame_duration_ms), len(devices))
-    for d in devices:
-        out += _DEVICE.pack(d.lidar_code.encode("ascii")[:15].ljust(16, b"\0"),
-                            d.hub_code.encode("ascii")[:15].ljust(16, b"\0"), d.device_index, d.device_type,
-                            int(d.extrinsic_enable), *map(float, d.rpy_deg), *map(float, d.xyz_m))
-    period_ns = 10_000  # 100 points at 100,000 pts/s: one package every 1 ms; stamp packages 10 us apart
-    for fi, frame in enumerate(frames):
-        body = bytearray()
-        stamp = int(frame.timestamp_ns)
-        for dev, pts in sorted(frame.points.items()):
-            if dev not in known:
-                raise ValueError(f"frame {fi} has points for device {dev}, which is not in the device list")
-            pts = np.asarray(pts, dtype=np.float64)
-            mm = np.round(pts[:, :3] * 1000.0)
-            if mm.size and (mm.max() > 2**31 - 1 or mm.min() < -(2**31)):
-                raise ValueError(f"frame {fi}, device {dev}: a coordinate does not fit int32 millimetres")
-            n = len(pts)
-            npk = -(-n // 100)
-            arr = np.zeros((npk * 100,), _CART0)
-            arr["x"][:n], arr["y"][:n], arr["z"][:n] = mm[:, 0], mm[:, 1], mm[:, 2]
-            if pts.shape[1] > 3:
-                arr["r"][:n] = np.clip(np.round(pts[:, 3]), 0, 255)
-            arr = arr.reshape(npk, 100)
-            for k in range(npk):
-                body += _PACKAGE.pack(dev, 5, 0, 0, 0, 0, 0, 0, (stamp + k * period_ns).to_bytes(8, "little"))
-                body += arr[k].tobytes()
-        cur = len(out)
-        nxt = cur + _FRAME.size + len(body)
-        out += _FRAME.pack(cur, nxt, frame.frame_index)
-        out += body
-    Path(path).write_bytes(bytes(out))
+    with LvxWriter(path, devices, frame_duration_ms) as w:
+        for frame in frames:
+            w.write(frame)
