@@ -1,0 +1,59 @@
+"""The 3D web viewer's JavaScript modules (server/static/js) under Node: the wire decoder against the .proto and
+the C# client's goldens, the playback model against the C# JitterBuffer cases, pose states from the codec."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perception.types import Pose, Poses, PoseState, Track, Tracks, TrackStatus
+from server import codec
+
+HERE = Path(__file__).parent
+REPO = HERE.parents[1]
+NODE = shutil.which("node")
+pytestmark = pytest.mark.skipif(NODE is None, reason="node is not installed")
+
+
+def _node(*args: str, timeout: float = 60) -> str:
+    res = subprocess.run([NODE, *args], capture_output=True, text=True, timeout=timeout, cwd=REPO)
+    assert res.returncode == 0, res.stderr
+    return res.stdout
+
+
+def test_wire_js_matches_the_proto_and_decodes_every_golden():
+    if not (HERE / "node_modules" / "protobufjs").exists():
+        pytest.skip("tests/node/node_modules is missing: run scripts/system-deps.sh")
+    got = json.loads(_node(str(HERE / "wire_check.mjs"), str(REPO / "unity_client" / "Tests" / "golden")))
+    assert got["schema"] == []
+    assert len(got["goldens"]) >= 12
+    for name, g in got["goldens"].items():
+        assert g["missing"] == [] and g["extra"] == [], name
+        assert g["roundtrip"] and g["same_bytes"], name
+
+
+def test_playback_js_reproduces_the_csharp_jitter_buffer_cases():
+    assert _node(str(HERE / "playback_check.mjs")).startswith("ok ")
+
+
+def test_pose_states_from_the_codec_reach_the_viewer(tmp_path):
+    tracks = Tracks(frame_id=3, t_capture_us=1_765_500_000_000_000, tracks=[
+        Track(track_id=i, box=np.array([i, 0, 0.9, 0.6, 0.5, 1.8, 0.0]), velocity=np.zeros(3),
+              status=TrackStatus.CONFIRMED, score=0.9) for i in (1, 2, 3)])
+    joints = np.tile(np.array([[1.0, 0.0, 1.0]]), (15, 1))
+    poses = Poses(3, tracks.t_capture_us, {
+        1: Pose(1, joints, np.ones(15)),
+        2: Pose(2, np.full((15, 3), np.nan), np.zeros(15), PoseState.NOT_ESTIMATED),
+        3: Pose(3, joints + [2.0, 0, 0], np.ones(15), PoseState.IMPLAUSIBLE)})
+    (tmp_path / "f.bin").write_bytes(codec.pack(codec.encode_frame(tracks, poses), capture_time_us=tracks.t_capture_us))
+    script = ("import fs from 'node:fs'; import {decode} from './server/static/js/wire.js';"
+              "import {frameFromWire} from './server/static/js/playback.js';"
+              f"const f = frameFromWire(decode(fs.readFileSync('{tmp_path / 'f.bin'}')));"
+              "console.log(JSON.stringify([...f.players.values()].map(p => [p.id, p.poseState, !!p.joints])));")
+    got = json.loads(_node("--input-type=module", "-e", script))
+    assert got == [[1, 0, True], [2, int(PoseState.NOT_ESTIMATED), False], [3, int(PoseState.IMPLAUSIBLE), True]]
