@@ -10,7 +10,8 @@ Close codes for a bad client (only that connection is affected, and each is coun
 - 1008 (policy violation): a server-only payload, a Seek without the control token, too many messages.
 - 1009 (message too big): over ``max_message`` bytes (websockets enforces ``max_size``).
 
-A plain GET of ``/`` (or ``/viewer``) returns a small web viewer page (``server/static/viewer.html``).
+A plain GET of ``/`` (or ``/3d``) returns the 3D web viewer (``server/static/viewer3d.html``, docs/viewer.md);
+``/top`` (or ``/viewer``) the flat top view (``server/static/viewer.html``); ``/static/...`` the viewer's modules.
 
 Handshake refusals (HTTP): 401 missing / wrong token (``?token=`` or ``Authorization: Bearer``),
 403 origin not allowed (browsers; clients that send no Origin are allowed), 429 too many connections
@@ -47,7 +48,10 @@ __all__ = ["StreamServer", "WS_PATHS", "CLOSE_UNSUPPORTED", "CLOSE_INVALID", "CL
 
 log = logging.getLogger(__name__)
 WS_PATHS = ("/", "/ws", "/stream")
-_VIEWER_PATH = Path(__file__).parent / "static" / "viewer.html"
+_STATIC = Path(__file__).parent / "static"
+_VIEWER_PATH = _STATIC / "viewer.html"
+_STATIC_TYPES = {".js": "text/javascript; charset=utf-8", ".html": "text/html; charset=utf-8", ".png": "image/png",
+                 ".LICENSE": "text/plain; charset=utf-8"}
 CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_POLICY, CLOSE_TOO_BIG = 1003, 1007, 1008, 1009
 Route = Callable[[Request], tuple[int, str, bytes]]
 
@@ -100,8 +104,9 @@ class StreamServer:
         self.health = health
         self.backlog = backlog  # listen backlog: a burst of viewers joining at once must not overflow it
         self.per_address: collections.Counter[str] = collections.Counter()
-        self.routes: dict[str, Route] = {"/healthz": self._healthz, "/metrics": self._metrics, "/": self._viewer,
-                                         "/viewer": self._viewer}
+        self.routes: dict[str, Route] = {"/healthz": self._healthz, "/metrics": self._metrics, "/": self._viewer3d,
+                                         "/3d": self._viewer3d, "/top": self._viewer, "/viewer": self._viewer}
+        self.routes.update(_static_routes())
         self.routes.update(_optional_routes(hub))
         self.routes.update(routes or {})
         self._server = None
@@ -177,6 +182,10 @@ class StreamServer:
     def _viewer(self, request: Request) -> tuple[int, str, bytes]:
         """A small dependency-free web viewer (top view of the court) of this stream."""
         return 200, "text/html; charset=utf-8", _VIEWER_PATH.read_bytes()
+
+    def _viewer3d(self, request: Request) -> tuple[int, str, bytes]:
+        """The three.js viewer (3D, WebXR) of this stream."""
+        return 200, "text/html; charset=utf-8", (_STATIC / "viewer3d.html").read_bytes()
 
     def _metrics(self, request: Request) -> tuple[int, str, bytes]:
         return 200, "text/plain; version=0.0.4", self.metrics.render().encode()
@@ -287,6 +296,17 @@ def _response(status: int, ctype: str, body: bytes) -> Response:
     st = HTTPStatus(status)
     headers = Headers([("Content-Type", ctype), ("Content-Length", str(len(body))), ("Connection", "close")])
     return Response(st.value, st.phrase, headers, body)
+
+
+def _static_routes() -> dict[str, Route]:
+    """``/static/<path>``: one exact route per file of the 3D viewer (its modules and the vendored three.js)."""
+    routes: dict[str, Route] = {}
+    for path in sorted(_STATIC.rglob("*")):
+        ctype = _STATIC_TYPES.get(path.suffix)
+        if path.is_file() and ctype is not None:
+            routes["/static/" + path.relative_to(_STATIC).as_posix()] = (
+                lambda request, path=path, ctype=ctype: (200, ctype, path.read_bytes()))
+    return routes
 
 
 def _optional_routes(hub: Hub) -> dict[str, Route]:

@@ -73,10 +73,10 @@ def run(args: argparse.Namespace) -> int:
 
     def ready(server) -> None:
         http = f"http://{server.host}:{server.port}"
-        lines = [f"  stream     {server.url}", f"  viewer     {http}/", f"  health     {http}/healthz",
+        lines = [f"  stream     {server.url}", f"  viewer     {http}/  (3D, WebXR)", f"  health     {http}/healthz",
                  f"  metrics    {http}/metrics"]
         lines += [f"  {path[1:]:<10} {http}{path}" for path in sorted(server.routes)
-                  if path not in ("/", "/viewer", "/healthz", "/metrics")]
+                  if path not in ("/", "/3d", "/viewer", "/healthz", "/metrics") and not path.startswith("/static/")]
         if not args.no_dashboard:
             proc = _start_dashboard(server.url, args.dashboard_port)
             if proc is not None:
