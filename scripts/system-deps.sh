@@ -24,3 +24,9 @@ if command -v npm >/dev/null 2>&1 && [ -f "$node_dir/package.json" ] \
   (cd "$node_dir" && npm install --no-audit --no-fund --loglevel=error) \
     || echo "courtside: npm install in tests/node failed (the Node client test will be skipped)" >&2
 fi
+# 3D web viewer WebXR test (tests/browser/test_viewer3d_browser.py): the iwer emulated-headset runtime.
+browser_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/browser"
+if command -v npm >/dev/null 2>&1 && [ -f "$browser_dir/package.json" ] && [ ! -d "$browser_dir/node_modules/iwer" ]; then
+  (cd "$browser_dir" && npm install --no-audit --no-fund --loglevel=error) \
+    || echo "courtside: npm install in tests/browser failed (the WebXR viewer test will be skipped)" >&2
+fi

@@ -85,7 +85,7 @@ class Labels {
       uniforms: { atlas: { value: this.texture }, scale: { value: 300 } }, transparent: true, depthTest: false,
       vertexShader: `attribute float cell; varying float vCell; uniform float scale;
         void main() { vCell = cell; vec4 mv = modelViewMatrix * vec4(position, 1.0);
-          gl_Position = projectionMatrix * mv; gl_PointSize = scale / max(-mv.z, 0.05); }`,
+          gl_Position = projectionMatrix * mv; gl_PointSize = clamp(scale / max(-mv.z, 0.05), 22.0, 64.0); }`,
       fragmentShader: `uniform sampler2D atlas; varying float vCell;
         void main() { vec2 c = vec2(mod(vCell, ${CELLS}.0), floor(vCell / ${CELLS}.0));
           vec4 t = texture2D(atlas, vec2((c.x + gl_PointCoord.x) / ${CELLS}.0, 1.0 - (c.y + gl_PointCoord.y) / ${CELLS}.0));

@@ -2,7 +2,8 @@
 // venue from Hello, draws the jitter-buffered players every animation frame, and exposes its state on
 // window.courtside (read by tests/browser/test_viewer3d_browser.py).
 import * as THREE from "../vendor/three.bundle.min.js";
-import { StreamState } from "./stream.js";
+import { StreamState, nowUs } from "./stream.js";
+import { freshness } from "./playback.js";
 import { buildVenue, addLights, courtToThree } from "./scene.js";
 import { Avatars } from "./avatars.js";
 import { CameraRig } from "./cameras.js";
@@ -97,7 +98,8 @@ function frame(t, xrFrame) {
   view.fpsWindow.push(now);
   while (view.fpsWindow.length && view.fpsWindow[0] < now - 1000) view.fpsWindow.shift();
   view.fps = view.fpsWindow.length;
-  if (view.renders % 10 === 0) {
+  if (now - (view.hudAt || 0) > 250) {  // the HUD text four times a second
+    view.hudAt = now;
     hud.update(stream, s.fresh, view.players, view.fps);
     if (view.selected !== null) select(view.selected);
   }
@@ -117,6 +119,8 @@ window.courtside = {
   get players() { return view.players.map((p) => ({ ...p, screen: screenOf(p) })); },
   get camera() { return view.rig ? view.rig.describe() : null; },
   get freshness() { return view.fresh; },
+  freshNow: () => freshness(stream.buffer, nowUs(), stream.isReplay),
+  get statusText() { return document.getElementById("status").textContent; },
   get fps() { return view.fps; },
   get renders() { return view.renders; },
   get selected() { return view.selected; },
@@ -124,5 +128,5 @@ window.courtside = {
   get xr() { return view.xr; },
   get counts() { return { ...stream.counts, late: stream.buffer.late, kind: view.kind, buffered: stream.buffer.count }; },
   setMode, select,
-  follow: (id) => { select(id); setMode("follow", id); },
+  follow: (id) => { select(id); setMode("follow", id); document.getElementById("player").value = String(id); },
 };

@@ -3,7 +3,8 @@
 import { decode, envelope } from "./wire.js";
 import { JitterBuffer, frameFromWire, freshness } from "./playback.js";
 
-const nowUs = () => (performance.timeOrigin + performance.now()) * 1000;
+/** The page's clock in µs (performance.timeOrigin + now: monotonic within the page). */
+export const nowUs = () => (performance.timeOrigin + performance.now()) * 1000;
 
 export class StreamState {
   /**
