@@ -46,8 +46,8 @@ pytestmark = pytest.mark.skipif(not (os.path.exists(CHROMIUM) and os.path.exists
 FLAGS = ("--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
          "--in-process-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--no-first-run", "--disable-dev-shm-usage", "--disable-quic", "--window-size=960,640")
-SKEW = ("(() => { const t = performance.timeOrigin + %d;"
-        " Object.defineProperty(performance, 'timeOrigin', {get: () => t}); })();" % SKEW_MS)
+SKEW = (f"(() => {{ const t = performance.timeOrigin + {SKEW_MS};"
+        " Object.defineProperty(performance, 'timeOrigin', {get: () => t}); })();")
 
 
 def _free_port() -> int:

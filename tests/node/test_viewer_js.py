@@ -57,3 +57,7 @@ def test_pose_states_from_the_codec_reach_the_viewer(tmp_path):
               "console.log(JSON.stringify([...f.players.values()].map(p => [p.id, p.poseState, !!p.joints])));")
     got = json.loads(_node("--input-type=module", "-e", script))
     assert got == [[1, 0, True], [2, int(PoseState.NOT_ESTIMATED), False], [3, int(PoseState.IMPLAUSIBLE), True]]
+
+
+def test_avatar_pose_states_bone_lengths_and_retarget():
+    assert _node(str(HERE / "avatar_check.mjs")).startswith("ok ")
