@@ -144,7 +144,7 @@ class Labels {
 export class Avatars {
   constructor(scene, world) {
     this.scene = scene; this.world = world;
-    const cyl = new THREE.CylinderGeometry(1, 1, 1, 7, 1, true), sph = new THREE.SphereGeometry(1, 8, 5);
+    const cyl = new THREE.CylinderGeometry(1, 1, 1, 6, 1, true), sph = new THREE.SphereGeometry(1, 6, 4);
     // matcap shading: one texture lookup per pixel, lit-looking, and light on a software renderer
     const matcap = litSphere();
     const solid = new THREE.MeshMatcapMaterial({ matcap });

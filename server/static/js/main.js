@@ -18,7 +18,20 @@ const delayMs = parseFloat(params.get("delay_ms") || "200");
 const stream = new StreamState(wsUrl, { delayUs: (Number.isFinite(delayMs) ? delayMs : 200) * 1000,
   seekToken: params.get("control") || token, onError: (t) => console.warn(t) });
 
-const renderer = new THREE.WebGLRenderer({ antialias: params.get("aa") !== "0", alpha: true });
+/** True when WebGL runs on the CPU (SwiftShader, llvmpipe): antialiasing is then left off by default. */
+function softwareGl() {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return false;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+  const lose = gl.getExtension("WEBGL_lose_context");
+  if (lose) lose.loseContext();
+  return /swiftshader|llvmpipe|software/i.test(name);
+}
+const software = softwareGl();
+// an opaque canvas (the compositor need not blend it); AR draws into the XR layer, which has its own alpha
+const renderer = new THREE.WebGLRenderer({ antialias: params.has("aa") ? params.get("aa") !== "0" : !software,
+  alpha: false });
 renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
 renderer.setSize(window.innerWidth, window.innerHeight);
 document.body.appendChild(renderer.domElement);
@@ -114,7 +127,7 @@ renderer.setAnimationLoop(frame);
 stream.connect();
 
 window.courtside = {
-  stream, view, renderer,
+  stream, view, renderer, software,
   get ready() { return !!view.avatars && view.players.length > 0; },
   get players() { return view.players.map((p) => ({ ...p, screen: screenOf(p) })); },
   get camera() { return view.rig ? view.rig.describe() : null; },
