@@ -102,8 +102,8 @@ const joint = (s, j) => Array.from(s.joints.slice(3 * j, 3 * j + 3));
   near(jb.playbackTimeUs(client), T0, 1, "playback time");
   const f = freshness(jb, T0 + 100000 + 80000 - off, false);  // 80 ms after the newest capture, server time
   near(f.ageMs, 80, 0.01, "live freshness"); assert.equal(f.replayClock, false);
-  const r = freshness(jb, T0 + 100000 + 80000 - off, true);   // replay clock = server now - lag
-  near(r.ageMs, 50, 0.01, "replay freshness"); near(r.clockUs, T0 + 150000, 1, "replay clock");
+  const r = freshness(jb, T0 + 100000 + 80000 - off, true);   // replay: since the newest frame was sent
+  near(r.ageMs, 45, 0.01, "replay freshness"); near(r.clockUs, T0 + 150000, 1, "replay clock = server now - lag");
   jb.add(frame(3, T0 - 600000000, 0, 0, true, 600030000));
   assert.equal(jb.count, 1); assert.equal(jb.cleared, 1);
 }

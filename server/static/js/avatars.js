@@ -82,10 +82,11 @@ class Labels {
     this.geometry.setAttribute("position", new THREE.BufferAttribute(this.pos, 3).setUsage(THREE.DynamicDrawUsage));
     this.geometry.setAttribute("cell", new THREE.BufferAttribute(this.cell, 1).setUsage(THREE.DynamicDrawUsage));
     this.material = new THREE.ShaderMaterial({
-      uniforms: { atlas: { value: this.texture }, scale: { value: 300 } }, transparent: true, depthTest: false,
-      vertexShader: `attribute float cell; varying float vCell; uniform float scale;
+      uniforms: { atlas: { value: this.texture }, scale: { value: 300 }, minPx: { value: 22 }, maxPx: { value: 64 } },
+      transparent: true, depthTest: false,
+      vertexShader: `attribute float cell; varying float vCell; uniform float scale, minPx, maxPx;
         void main() { vCell = cell; vec4 mv = modelViewMatrix * vec4(position, 1.0);
-          gl_Position = projectionMatrix * mv; gl_PointSize = clamp(scale / max(-mv.z, 0.05), 22.0, 64.0); }`,
+          gl_Position = projectionMatrix * mv; gl_PointSize = clamp(scale / max(-mv.z, 0.05), minPx, maxPx); }`,
       fragmentShader: `uniform sampler2D atlas; varying float vCell;
         void main() { vec2 c = vec2(mod(vCell, ${CELLS}.0), floor(vCell / ${CELLS}.0));
           vec4 t = texture2D(atlas, vec2((c.x + gl_PointCoord.x) / ${CELLS}.0, 1.0 - (c.y + gl_PointCoord.y) / ${CELLS}.0));
@@ -98,9 +99,10 @@ class Labels {
   }
 
   /** Label size on screen: `metres` tall at the label's distance for this camera and viewport height. */
-  setScale(camera, heightPx, metres = 1.0) {
+  setScale(camera, heightPx, metres = 1.0, minPx = 22, maxPx = 64) {
     const f = camera.isPerspectiveCamera ? heightPx / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov) / 2)) : 300;
-    this.material.uniforms.scale.value = metres * f;
+    const u = this.material.uniforms;
+    u.scale.value = metres * f; u.minPx.value = minPx; u.maxPx.value = maxPx;
   }
 
   _draw(slot, number, colour, note) {

@@ -11,9 +11,12 @@ export function freshnessText(fresh, hello) {
   if (!fresh) return "waiting for the clock ...";
   if (!fresh.replayClock) return `live · newest frame ${Math.round(fresh.ageMs)} ms old`;
   const start = (hello && hello.startTimeUs) || 0, end = (hello && hello.endTimeUs) || 0;
-  const pos = clock(fresh.playbackUs - start), total = end > start ? ` / ${clock(end - start)}` : "";
+  // on screen: the playback time, or the newest frame when playback has run past it (paused, slowed, stalled)
+  const pos = clock(Math.min(fresh.playbackUs, fresh.newestUs) - start), total = end > start ? ` / ${clock(end - start)}` : "";
   const what = hello && hello.isReplay ? "replay" : "recorded clock";
-  return `${what} ${pos}${total} · newest frame ${Math.round(fresh.ageMs)} ms behind it`;
+  const age = fresh.ageMs > 1000 ? `no new frame for ${(fresh.ageMs / 1000).toFixed(1)} s (paused?)`
+    : `newest frame sent ${Math.round(fresh.ageMs)} ms ago`;
+  return `${what} ${pos}${total} · ${age}`;
 }
 
 export function statsCard(id, prof, st, sample) {
@@ -62,7 +65,8 @@ export class Hud {
     this.status.innerHTML = `${stream.connected ? "" : "connecting ... · "}${n} players · ${freshnessText(fresh, stream.hello)}` +
       ` · ${fps.toFixed(0)} fps${c.malformed ? ` · ${c.malformed} bad messages` : ""}${err}`;
     if (!this.replay.hidden && fresh && this.end > this.start && document.activeElement !== this.slider) {
-      this.slider.value = String(Math.round(1000 * (fresh.playbackUs - this.start) / (this.end - this.start)));
+      const on = Math.min(fresh.playbackUs, fresh.newestUs);
+      this.slider.value = String(Math.round(1000 * (on - this.start) / (this.end - this.start)));
     }
     const ids = sample.map((p) => p.id).join(",");
     if (ids !== this.players) {  // the follow list

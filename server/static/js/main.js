@@ -105,7 +105,9 @@ function frame(t, xrFrame) {
   const bones = stream.hello.skeleton && stream.hello.skeleton.bones;
   view.players = view.avatars.update(s.players, stream.roster, bones && bones.length === 28 ? bones : undefined, view.selected);
   if (view.xr.session) view.xr.frame(xrFrame); else view.rig.update(view.players, dt);
-  view.avatars.labels.setScale(camera, renderer.xr.isPresenting ? 1600 : window.innerHeight, 1.0 * stage.scale.x);
+  const table = stage.scale.x < 1;  // the AR tabletop: small labels for small players
+  view.avatars.labels.setScale(camera, renderer.xr.isPresenting ? 1600 : window.innerHeight, stage.scale.x,
+    table ? 8 : 22, table ? 26 : 64);
   renderer.render(scene, camera);
   view.renders++;
   view.fpsWindow.push(now);

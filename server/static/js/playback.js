@@ -188,17 +188,19 @@ export class JitterBuffer {
 export const OFF_WALL_CLOCK_US = 5_000_000;
 
 /**
- * The freshness indicator: the age (ms) of the newest frame against the stream's clock.
- * Live stream: server now - newest capture time (the sensor-to-viewer age). Replay (or a stream whose
- * capture times are not wall-clock times, e.g. perception over a recorded sequence): the stream clock is
- * server now - lag, and `clockUs` is the capture time that clock reads (shown as the replay position).
+ * The freshness indicator: how old the newest frame is, on the server clock (Ping/Pong offset).
+ * Live stream (capture times on the wall clock): server now - newest capture time, the sensor-to-viewer age.
+ * Replay, or a stream whose capture times are not wall-clock times (perception over a recorded sequence,
+ * slower than real time): server now - the newest frame's send time (how long the view has had nothing
+ * newer), and `clockUs`, the capture time the stream's clock reads (server now - lag), shown as its position.
  */
 export function freshness(buffer, clientNowUs, isReplay) {
   const newest = buffer.newestCaptureUs;
   if (newest === null || !buffer.clock.hasEstimate) return null;
   const serverNow = buffer.clock.toServer(clientNowUs), lag = buffer.lagUs;
   const replayClock = isReplay || Math.abs(lag) > OFF_WALL_CLOCK_US;
-  const clockUs = replayClock ? serverNow - lag : serverNow;
-  return { ageMs: (clockUs - newest) / 1000, clockUs, newestUs: newest, replayClock,
+  const sent = buffer.frames[buffer.frames.length - 1].sendUs || newest + lag;
+  return { ageMs: ((replayClock ? serverNow - sent : serverNow - newest)) / 1000,
+    clockUs: replayClock ? serverNow - lag : serverNow, newestUs: newest, replayClock,
     playbackUs: buffer.playbackTimeUs(clientNowUs) };
 }

@@ -15,7 +15,7 @@ export function seats(court) {
   const make = (p) => ({ position: courtToThree(p), yaw: face(p) });
   return {
     courtside: make([0, -(s.W / 2 + 1.2), 0]),
-    behind_basket: make([-(s.L / 2 + 2.5), 0, 0]),
+    behind_basket: make([-(s.L / 2 + 2.5), 2.5, 0]),  // off the hoop's post, which would hide the court
     top_of_stand: make([0, -(s.W / 2 + s.gap + s.rowDepth * (top + 0.5)), s.rowRise * (top + 1)]),
   };
 }
@@ -34,6 +34,12 @@ export class XRViewer {
     scene.add(this.reticle);
     this._stick = new Map();
     renderer.xr.enabled = true;
+    const ray = new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(0, 0, 0), new THREE.Vector3(0, 0, -2)]);
+    for (const i of [0, 1]) {  // a pointing ray on each controller (target-ray space: hands too)
+      const c = renderer.xr.getController(i);
+      c.add(new THREE.Line(ray, new THREE.LineBasicMaterial({ color: 0xffd36a })));
+      scene.add(c);
+    }
   }
 
   async supported() {
