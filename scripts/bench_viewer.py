@@ -30,7 +30,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--seconds", type=float, default=10.0, help="measuring time after warm-up (default 10)")
     p.add_argument("--size", default="960,640", help="browser window WIDTH,HEIGHT (default 960,640)")
     p.add_argument("--mode", default="orbit", choices=["orbit", "broadcast", "follow", "eye"], help="camera mode")
-    p.add_argument("--no-aa", action="store_true", help="turn antialiasing off (?aa=0)")
+    p.add_argument("--no-aa", action="store_true", help="force antialiasing off (?aa=0); it is off by default on software WebGL")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     args = p.parse_args(argv)
     if args.players < 1 or args.seconds <= 0:
@@ -91,7 +91,9 @@ def main(argv: list[str] | None = None) -> int:
             left -= step
             print(f"bench_viewer: {windows[-1]:.1f} frames/s, {cpu_ms[-1]:.0f} ms of browser CPU per frame",
                   file=sys.stderr, flush=True)
-        drawn = drv.execute_script("return courtside.players.length")
+        drawn, aa, software = drv.execute_script("return [courtside.players.length,"
+                                                 " courtside.renderer.getContext().getContextAttributes().antialias,"
+                                                 " courtside.software]")
         version = drv.capabilities.get("browserVersion", "?")
     finally:
         drv.quit()
@@ -100,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {"players": args.players, "drawn": drawn, "fps_mean": round(statistics.fmean(windows), 1),
               "fps_min": round(min(windows), 1), "fps_max": round(max(windows), 1),
               "cpu_ms_per_frame": round(statistics.median(cpu_ms), 1), "seconds": args.seconds,
-              "size": args.size, "mode": args.mode, "antialias": not args.no_aa, "chromium": version,
+              "size": args.size, "mode": args.mode, "antialias": aa, "software_gl": software, "chromium": version,
               "renderer": "SwiftShader (ANGLE)", "load_average_1m": round(os.getloadavg()[0], 2),
               "cpus": os.cpu_count()}
     if args.json:
