@@ -3,9 +3,13 @@ the C# client's goldens, the playback model against the C# JitterBuffer cases, p
 
 from __future__ import annotations
 
+import asyncio
 import json
+import re
 import shutil
 import subprocess
+import urllib.error
+import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +17,8 @@ import pytest
 
 from perception.types import Pose, Poses, PoseState, Track, Tracks, TrackStatus
 from server import codec
+from server.local import LocalStream
+from server.source import SimulatedSource
 
 HERE = Path(__file__).parent
 REPO = HERE.parents[1]
@@ -61,3 +67,32 @@ def test_pose_states_from_the_codec_reach_the_viewer(tmp_path):
 
 def test_avatar_pose_states_bone_lengths_and_retarget():
     assert _node(str(HERE / "avatar_check.mjs")).startswith("ok ")
+
+
+def test_server_serves_the_3d_viewer_its_modules_and_the_flat_view():
+    def get(url: str) -> tuple[int, str, bytes]:
+        try:
+            with urllib.request.urlopen(url, timeout=5) as r:
+                return r.status, r.headers["Content-Type"], r.read()
+        except urllib.error.HTTPError as exc:
+            return exc.code, "", b""
+
+    async def main():
+        async with LocalStream(SimulatedSource(players=2, seconds=5, backend="walkers")) as s:
+            return {p: await asyncio.to_thread(get, s.http + p) for p in (
+                "/", "/3d", "/top", "/static/js/main.js", "/static/vendor/three.bundle.min.js",
+                "/static/vendor/three.LICENSE", "/static/../app.py", "/static/js/missing.js")}
+
+    got = asyncio.run(main())
+    assert got["/"][0] == 200 and b"/static/js/main.js" in got["/"][2] and got["/3d"][2] == got["/"][2]
+    assert got["/top"][0] == 200 and b"top view" in got["/top"][2]
+    for path in ("/static/js/main.js", "/static/vendor/three.bundle.min.js"):
+        assert got[path][0] == 200 and got[path][1].startswith("text/javascript"), path
+    assert got["/static/vendor/three.LICENSE"][0] == 200 and b"MIT" in got["/static/vendor/three.LICENSE"][2]
+    for path in ("/static/../app.py", "/static/js/missing.js"):
+        assert got[path][0] == 404, path
+    # every module the page imports is served (no 404 for a relative import)
+    for js in (REPO / "server" / "static" / "js").glob("*.js"):
+        for dep in re.findall(r'from "\.\./(vendor/[^"]+)"|from "\./([^"]+)"', js.read_text()):
+            name = dep[0] or f"js/{dep[1]}"
+            assert (REPO / "server" / "static" / name).exists(), (js.name, name)
