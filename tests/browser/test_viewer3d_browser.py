@@ -91,6 +91,34 @@ def live(tmp_path_factory):
     _stop(proc)
 
 
+NO_POSE, IMPLAUSIBLE = 2, 3  # player ids whose pose state the recorded game changes
+
+
+def _with_pose_states(src):
+    """The simulated game as perception would mark it (test-only wrapper): player NO_POSE has no pose
+    (NOT_ESTIMATED, NaN joints: the wire carries none), player IMPLAUSIBLE's pose is flagged IMPLAUSIBLE."""
+    import dataclasses
+
+    from perception.types import PoseState
+
+    inner = src.states
+
+    def states():
+        for st in inner():
+            poses = dict(st.poses.poses)
+            if NO_POSE in poses:
+                p = poses[NO_POSE]
+                poses[NO_POSE] = dataclasses.replace(p, joints=np.full_like(p.joints, np.nan),
+                                                     confidence=np.zeros_like(p.confidence),
+                                                     state=PoseState.NOT_ESTIMATED)
+            if IMPLAUSIBLE in poses:
+                poses[IMPLAUSIBLE] = dataclasses.replace(poses[IMPLAUSIBLE], state=PoseState.IMPLAUSIBLE)
+            yield dataclasses.replace(st, poses=dataclasses.replace(st.poses, poses=poses))
+
+    src.states = states
+    return src
+
+
 def _record(path: Path, seconds: float = 8.0) -> None:
     """A short simulated game recorded at 20x speed (10 players, walkers, seed 1: the same game every run)."""
     from server.hub import Hub
@@ -100,7 +128,7 @@ def _record(path: Path, seconds: float = 8.0) -> None:
     from server.source import SimulatedSource
 
     async def main():
-        src = SimulatedSource(players=10, seconds=seconds, backend="walkers", rate_hz=10.0)
+        src = _with_pose_states(SimulatedSource(players=10, seconds=seconds, backend="walkers", rate_hz=10.0))
         hub = Hub(src.info, Metrics())
         with Recorder(path, hub.hello, {"source": "test_viewer3d_browser"}) as rec:
             async with LocalStream(src, hub=hub, recorder=rec, speed=20.0) as s:
@@ -256,10 +284,16 @@ def test_replay_clock_seek_pause_and_reference_screenshot(replay, browser, tmp_p
     start = _js(browser, "courtside.stream.hello.startTimeUs")
     # jump to 4 s and slow to 1 % (the next frame is 10 s away): the view holds that one frame, the same every run
     _js(browser, "courtside.stream.seek({timeUs: arguments[0], speed: 0.01})", start + 4_000_000)
-    WebDriverWait(browser, 10).until(lambda d: abs(_js(d, "courtside.stream.buffer.newestCaptureUs") - start - 4e6) < 2e5
+    WebDriverWait(browser, 25).until(lambda d: abs(_js(d, "courtside.stream.buffer.newestCaptureUs") - start - 4e6) < 2e5
                                      and _js(d, "courtside.counts.kind") == "held")
     time.sleep(0.5)
-    assert len(_js(browser, "courtside.players")) == 10
+    players = {p["id"]: p for p in _js(browser, "courtside.players")}
+    assert len(players) == 10
+    # pose states as sent: no pose -> a faded capsule (nothing seen since the Seek), implausible -> faded pose
+    assert (players[NO_POSE]["draw"], players[NO_POSE]["faded"], players[NO_POSE]["label"]) == ("capsule", True, "no pose")
+    assert (players[IMPLAUSIBLE]["draw"], players[IMPLAUSIBLE]["faded"]) == ("pose", True)
+    assert players[IMPLAUSIBLE]["label"] == "implausible"
+    assert all(p["draw"] == "pose" and not p["faded"] for i, p in players.items() if i not in (NO_POSE, IMPLAUSIBLE))
     _save(browser, "viewer-replay.png", tmp_path)
     _js(browser, "document.getElementById('hud').style.visibility = 'hidden'")
     time.sleep(0.3)

@@ -216,6 +216,9 @@ export class Avatars {
     return [p[0], p[1], height - 0.1];
   }
 
+  /** Forget the last good poses (after a Seek: they belong to another moment of the game). */
+  reset() { this.lastGood.clear(); }
+
   /** Draw every sampled player (Map id -> state) with the roster (Map id -> PlayerProfile). */
   update(players, roster, bones = DEFAULT_BONES, selected = null) {
     for (const m of Object.values(this.meshes)) m.count = 0;

@@ -100,6 +100,7 @@ function frame(t, xrFrame) {
   if (!view.avatars) { if (stream.hello) build(stream.hello); renderer.render(scene, camera); return; }
   const now = performance.now(), dt = (now - view.last) / 1000;
   view.last = now;
+  if (stream.buffer.cleared !== view.cleared) { view.cleared = stream.buffer.cleared; view.avatars.reset(); }
   const s = stream.sampleNow();
   view.kind = s.kind; view.fresh = s.fresh;
   const bones = stream.hello.skeleton && stream.hello.skeleton.bones;
