@@ -138,12 +138,30 @@ def _record(path: Path, seconds: float = 8.0) -> None:
     asyncio.run(main())
 
 
+SEEK_FRAME = 40  # the simulator's frame id the replay test jumps to (4 s into the game)
+
+
+def _capture_time_of(path: Path, frame_id: int) -> int:
+    """Capture time (µs) of the recorded frame with the simulator's ``frame_id`` (whatever frame the file starts at)."""
+    from server.recorder import RecordingReader
+
+    reader = RecordingReader(path)
+    try:
+        for env in reader.envelopes(0):
+            if env.WhichOneof("payload") == "frame" and env.frame.frame_id == frame_id:
+                return int(env.capture_time_us)
+    finally:
+        reader.close()
+    raise AssertionError(f"{path}: no frame {frame_id}")
+
+
 @pytest.fixture(scope="module")
 def replay(tmp_path_factory):
     d = tmp_path_factory.mktemp("replay")
     _record(d / "game.csrec")
+    target = _capture_time_of(d / "game.csrec", SEEK_FRAME)
     proc, http = _start(["replay", str(d / "game.csrec"), "--loop"], d / "replay.log")
-    yield http
+    yield http, target
     _stop(proc)
 
 
@@ -276,15 +294,15 @@ def test_follow_eye_and_stats_card(live, browser, tmp_path):
 
 
 def test_replay_clock_seek_pause_and_reference_screenshot(replay, browser, tmp_path):
-    _open(browser, f"{replay}/?token={TOKEN}&mode=broadcast", 10)
+    http, target = replay
+    _open(browser, f"{http}/?token={TOKEN}&mode=broadcast", 10)
     assert browser.find_element(By.ID, "replay").is_displayed()
     f = _js(browser, "courtside.freshNow()")
     assert f["replayClock"] and abs(f["ageMs"]) < 500, f
     assert "replay 00:0" in _js(browser, "courtside.statusText"), _js(browser, "courtside.statusText")
-    start = _js(browser, "courtside.stream.hello.startTimeUs")
-    # jump to 4 s and slow to 1 % (the next frame is 10 s away): the view holds that one frame, the same every run
-    _js(browser, "courtside.stream.seek({timeUs: arguments[0], speed: 0.01})", start + 4_000_000)
-    WebDriverWait(browser, 25).until(lambda d: abs(_js(d, "courtside.stream.buffer.newestCaptureUs") - start - 4e6) < 2e5
+    # jump to frame 40 and slow to 1 % (the next frame is 10 s away): the view holds that one frame, every run
+    _js(browser, "courtside.stream.seek({timeUs: arguments[0], speed: 0.01})", target)
+    WebDriverWait(browser, 25).until(lambda d: _js(d, "courtside.stream.buffer.newestCaptureUs") == target
                                      and _js(d, "courtside.counts.kind") == "held")
     time.sleep(0.5)
     players = {p["id"]: p for p in _js(browser, "courtside.players")}

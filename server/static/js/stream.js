@@ -77,8 +77,9 @@ export class StreamState {
     for (const p of env.snapshot.roster || []) this.roster.set(p.playerId || 0, p);
     if (env.snapshot.stats) this.on_stats({ stats: env.snapshot.stats });
     if (env.snapshot.frame && env.captureTimeUs) {
-      const newest = this.buffer.newestCaptureUs;
-      if (newest !== null && Math.abs(env.captureTimeUs - newest) > 1e6) this.buffer.clear();  // after a Seek
+      // a Snapshot starts the stream afresh (on connect, after a Seek): frames from before it, even a near
+      // one still on its way, belong to the old position
+      this.buffer.clear();
       this.buffer.add(frameFromWire(env, this.unitUm), 0);
     }
   }
