@@ -373,7 +373,7 @@ def test_webxr_vr_teleport_snap_turn_and_ar_tabletop_on_emulated_quest3(live, br
     added = browser.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument",
                                     {"source": IWER.read_text() + "\n" + TABLE_SEM})
     try:
-        _open(browser, f"{live}/?token={TOKEN}", 22)
+        _open(browser, f"{live}/?token={TOKEN}&xr_scale=0.3", 22)  # a small XR framebuffer: SwiftShader is slow
         WebDriverWait(browser, 10).until(lambda d: not d.find_element(By.ID, "vr").get_property("disabled"))
         assert not browser.find_element(By.ID, "ar").get_property("disabled")
         browser.execute_async_script("courtside.xr.enter('immersive-vr').then(() => arguments[0](1), e => arguments[0](String(e)))")

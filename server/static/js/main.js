@@ -73,6 +73,8 @@ function build(hello) {
   view.rig = new CameraRig(camera, renderer.domElement, court);
   view.xr = new XRViewer(renderer, scene, stage, court, [world.getObjectByName("stands"), world.getObjectByName("apron")]);
   view.xr.onend = () => { scene.background = new THREE.Color(0x14181f); };
+  const xrScale = parseFloat(params.get("xr_scale") || "1");  // XR framebuffer scale (1 = the headset's own)
+  if (Number.isFinite(xrScale) && xrScale > 0 && xrScale <= 2) renderer.xr.setFramebufferScaleFactor(xrScale);
   view.xr.supported().then((s) => hud.setXr(s));
   hud.setHello(hello);
   setMode(params.get("mode") || "orbit", params.has("player") ? parseInt(params.get("player"), 10) : null);
