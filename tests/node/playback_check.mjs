@@ -3,6 +3,7 @@
 //   node tests/node/playback_check.mjs   -> prints "ok N" or throws
 import assert from "node:assert/strict";
 import { ClockOffset, JitterBuffer, SampleKind, freshness } from "../../server/static/js/playback.js";
+import { freshnessText } from "../../server/static/js/hud.js";
 
 const T0 = 1765500000000000;
 let checks = 0;
@@ -106,5 +107,16 @@ const joint = (s, j) => Array.from(s.joints.slice(3 * j, 3 * j + 3));
   near(r.ageMs, 45, 0.01, "replay freshness"); near(r.clockUs, T0 + 150000, 1, "replay clock = server now - lag");
   jb.add(frame(3, T0 - 600000000, 0, 0, true, 600030000));
   assert.equal(jb.count, 1); assert.equal(jb.cleared, 1);
+}
+{ // the status line: live age; replay clock and position; a stalled replay says so
+  const hello = { isReplay: true, startTimeUs: T0, endTimeUs: T0 + 60e6 };
+  assert.equal(freshnessText({ replayClock: false, ageMs: 42.4 }, {}), "live · newest frame 42 ms old");
+  assert.equal(freshnessText({ replayClock: true, ageMs: 30, playbackUs: T0 + 12.3e6, newestUs: T0 + 12.5e6 }, hello),
+    "replay 00:12.3 / 01:00.0 · newest frame sent 30 ms ago");
+  assert.equal(freshnessText({ replayClock: true, ageMs: 2500, playbackUs: T0 + 20e6, newestUs: T0 + 12.5e6 }, hello),
+    "replay 00:12.5 / 01:00.0 · no new frame for 2.5 s (paused?)");
+  assert.equal(freshnessText({ replayClock: true, ageMs: 10, playbackUs: T0 + 1e6, newestUs: T0 + 2e6 }, { startTimeUs: T0 }),
+    "recorded clock 00:01.0 · newest frame sent 10 ms ago");
+  checks += 4;
 }
 console.log(`ok ${checks}`);
