@@ -7,8 +7,10 @@ hold for the routes added later (static viewer pages, overlays):
 - Host: the ``Host`` header (port stripped) must be in ``hosts`` when that list is set; a loopback
   server allows only loopback names by default (a DNS-rebinding page cannot reach it) -> 421.
 - Tokens: every route carries game data and needs the stream token (``Authorization: Bearer T`` or
-  ``?token=T``) on a private server, except ``OPEN_PATHS`` (``/healthz``); ``/metrics`` needs the
-  metrics token when one is set (else the stream token) -> 401.
+  ``?token=T``) on a private server, except ``OPEN_PATHS`` (``/healthz``) and the files under
+  ``OPEN_PREFIXES`` (``/static/``: the viewer's code and the vendored three.js, the same for every
+  game; module imports cannot carry a token); ``/metrics`` needs the metrics token when one is set
+  (else the stream token) -> 401.
 - Client address: the peer address, or the right-most ``X-Forwarded-For`` entry not itself a trusted
   proxy when the peer is in ``trusted_proxies`` (so per-address limits still mean something behind a
   reverse proxy); a peer outside that list cannot choose its address with the header.
@@ -25,10 +27,11 @@ import re
 from dataclasses import dataclass, field
 from urllib.parse import parse_qs, urlsplit
 
-__all__ = ["AccessPolicy", "Decision", "OPEN_PATHS", "METRICS_PATHS", "LOOPBACK_HOSTS", "default_hosts",
+__all__ = ["AccessPolicy", "Decision", "OPEN_PATHS", "OPEN_PREFIXES", "METRICS_PATHS", "LOOPBACK_HOSTS", "default_hosts",
            "client_address", "redact", "RedactTokens", "has_token", "install_redaction"]
 
 OPEN_PATHS = frozenset({"/healthz"})
+OPEN_PREFIXES = ("/static/",)
 METRICS_PATHS = frozenset({"/metrics"})
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 METHODS = ("GET", "HEAD")
@@ -74,7 +77,7 @@ class AccessPolicy:
             if host not in self._hosts:
                 return Decision(421, "this server does not answer for that Host", "host")
         route = urlsplit(path).path
-        if route in OPEN_PATHS:
+        if route in OPEN_PATHS or route.startswith(OPEN_PREFIXES):
             return None
         need = self.metrics_token if route in METRICS_PATHS and self.metrics_token else self.token
         if need is not None and not has_token(path, headers, need):

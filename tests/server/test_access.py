@@ -103,6 +103,9 @@ def test_policy_units():
     assert pol.check("GET", "/healthz", h([("Host", "127.0.0.1:1")])) is None
     assert pol.check("GET", "/3d", h([("Host", "localhost")])).status == 401  # any new page is guarded too
     assert pol.check("GET", "/3d?token=t", h([("Host", "localhost")])) is None
+    assert pol.check("GET", "/static/js/main.js", h([("Host", "localhost")])) is None  # code, no game data
+    assert pol.check("GET", "/stats.json", h([("Host", "localhost")])).status == 401
+    assert pol.check("GET", "/staticx", h([("Host", "localhost")])).status == 401
     assert pol.check("BREW", "/", h()).status == 405
     assert default_hosts("0.0.0.0") is None and "localhost" in default_hosts("::1")
     trusted = pol.is_trusted
