@@ -58,6 +58,7 @@ class _Playback:
     paused: bool = False
     at_end: bool = False  # a replay that reached its last frame (paused until a Seek)
     jump: bool = False  # the next frame is the first after a Seek
+    show_one: bool = False  # a Seek while paused: release the target frame, then stay paused
     seeks: int = 0
     reset_stats: bool = False  # time went backwards: fresh stats engine and event detector
 
@@ -143,6 +144,7 @@ class SourceRunner:
         """Execute one control command on the playback state (worker thread)."""
         if name == "seek" and hasattr(self.source, "seek"):
             p.states, p.held, p.at_end, p.jump = self.source.seek(kw["time_us"]), None, False, True
+            p.show_one = p.paused
             p.seeks += 1
             p.t0_src = None
             p.events = EventDetector()
@@ -172,7 +174,7 @@ class SourceRunner:
             self._wait_command(p, 0)
         if self._stop.is_set():
             return None
-        if p.paused or p.at_end:
+        if (p.paused or p.at_end) and not p.show_one:
             self._wait_command(p, None)
             return None
         st = p.held
@@ -195,6 +197,10 @@ class SourceRunner:
             if not p.jump:  # a loop: the new pass starts one frame period after the last frame of the old
                 p.t0_src = st.t_capture_us
                 p.t0_wall = p.last_wall + 1.0 / (max(self.source.info.rate_hz, 1e-3) * self.speed)
+        if p.show_one:  # the frame a paused viewer seeked to: shown at once, then paused again
+            p.show_one = False
+            if p.paused:
+                return st
         if not self.source.realtime:
             return st
         if p.t0_src is None:

@@ -120,7 +120,7 @@ def _with_pose_states(src):
 
 
 def _record(path: Path, seconds: float = 8.0) -> None:
-    """A short simulated game recorded at 20x speed (10 players, walkers, seed 1: the same game every run)."""
+    """A short simulated game recorded at 16x speed (the fastest a runner plays) (10 players, walkers, seed 1: the same game every run)."""
     from server.hub import Hub
     from server.local import LocalStream
     from server.metrics import Metrics
@@ -131,7 +131,7 @@ def _record(path: Path, seconds: float = 8.0) -> None:
         src = _with_pose_states(SimulatedSource(players=10, seconds=seconds, backend="walkers", rate_hz=10.0))
         hub = Hub(src.info, Metrics())
         with Recorder(path, hub.hello, {"source": "test_viewer3d_browser"}) as rec:
-            async with LocalStream(src, hub=hub, recorder=rec, speed=20.0) as s:
+            async with LocalStream(src, hub=hub, recorder=rec, speed=16.0) as s:
                 await s.wait_frames(int(seconds * 10) - 1, timeout=60)
                 await asyncio.sleep(0.3)
 

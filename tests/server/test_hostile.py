@@ -158,3 +158,23 @@ def test_loop_paces_every_pass_and_stats_survive(tmp_path, caplog):
             assert stats >= 2 and s.runner.alive and s.runner.error is None
     asyncio.run(main())
     assert not [r for r in caplog.records if "stats engine failed" in r.getMessage()]
+
+
+def test_a_seek_while_paused_shows_the_target_frame_and_stays_paused(tmp_path):
+    path = tmp_path / "r.csrec"
+    write_recording(path, seconds=3.0)
+
+    async def main():
+        async with serve(path) as s, StreamClient(s.url) as viewer, StreamClient(s.url) as ctl:
+            await ctl.subscribe(channels=[pb.CHANNEL_EVENTS])
+            await ctl.send(pb.Seek(pause=True, token="ctl"))
+            await asyncio.sleep(0.3)
+            assert await frames_in(viewer, 0.4) == 0
+            target = s.hub.info.start_time_us + 1_500_000
+            await ctl.send(pb.Seek(time_us=target, token="ctl"))
+            snap = await wait_for(viewer, "snapshot")
+            assert snap.capture_time_us == target  # the frame the viewer scrubbed to, at once
+            assert await frames_in(viewer, 0.5) == 0  # and still paused
+            await ctl.send(pb.Seek(resume=True, token="ctl"))
+            assert 3 <= await frames_in(viewer, 0.5) <= 7
+    asyncio.run(main())
