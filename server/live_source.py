@@ -17,8 +17,7 @@ from collections.abc import Iterator
 
 from perception.errors import CourtsideError, DataSourceError
 from perception.geometry.courts import get_court
-from perception.types import Poses
-from server.source import GameInfo, LiveSource, LiveState, ProfileChanges
+from server.source import GameInfo, LiveSource, LiveState, ProfileChanges, perceived_states
 
 __all__ = ["LiveRigSource"]
 
@@ -70,17 +69,12 @@ class LiveRigSource(LiveSource):
             self.metrics.set(name, float(value), **labels)
 
     def states(self) -> Iterator[LiveState]:
+        yield from perceived_states(self, self._windows())
+
+    def _windows(self):
         for frame in self.live.frames(latest_only=True):  # a slow perception step skips windows, never lags
             self._publish_health()
-            try:
-                out = self.pipeline.step(frame)
-            except CourtsideError as exc:
-                self.errors += 1
-                log.warning("perception skipped live frame %s: %s", frame.frame_id, exc)
-                continue
-            poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
-            yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
-                            self._profiles(out.profiles) if out.profiles else None)
+            yield frame
 
     def close(self) -> None:
         self.live.stop()

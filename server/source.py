@@ -376,16 +376,22 @@ class PerceptionSource(LiveSource):
                              description="simulated sensors -> perception (detection, tracking, pose, stats)")
 
     def states(self) -> Iterator[LiveState]:
-        for frame, _gt in self.sim.frames():
-            try:
-                out = self.pipeline.step(frame)
-            except CourtsideError as exc:
-                self.errors += 1
-                log.warning("perception skipped frame %s: %s", frame.frame_id, exc)
-                continue
-            poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
-            yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
-                            self._profiles(out.profiles) if out.profiles else None)
+        yield from perceived_states(self, (frame for frame, _gt in self.sim.frames()))
+
+
+def perceived_states(source: LiveSource, frames) -> Iterator[LiveState]:
+    """Each sensor frame through ``source.pipeline``; a frame a stage refuses is logged, counted in
+    ``source.errors`` and skipped (the loop goes on)."""
+    for frame in frames:
+        try:
+            out = source.pipeline.step(frame)
+        except CourtsideError as exc:
+            source.errors += 1
+            log.warning("perception skipped frame %s: %s", frame.frame_id, exc)
+            continue
+        poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
+        yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
+                        source._profiles(out.profiles) if out.profiles else None)
 
 
 class DatasetPerceptionSource(LiveSource):
