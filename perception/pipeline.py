@@ -22,7 +22,7 @@ from perception.config import CourtsideConfig
 from perception.errors import CourtsideError
 from perception.geometry.courts import Court
 from perception.timing import StageTimers
-from perception.types import Detections, PlayerStats, Poses, Rig, SensorFrame, Tracks
+from perception.types import Detections, PlayerStats, Poses, PoseState, Rig, SensorFrame, Tracks
 
 __all__ = ["PipelineOutput", "Pipeline", "PipelineOptions"]
 
@@ -148,8 +148,9 @@ class Pipeline:
 
     def _update_profiles(self, poses: Poses, t_us: int) -> dict:
         """Feed this frame's poses to the body profiles; once a second return every current estimate."""
-        for pose in poses.poses.values():
-            self.profiles.update(pose, t_us)
+        for pose in poses.poses.values():  # only poses that rest on evidence and look like a body
+            if pose.state not in (PoseState.NOT_ESTIMATED, PoseState.IMPLAUSIBLE):
+                self.profiles.update(pose, t_us)
         if self._profile_next_us is not None and t_us < self._profile_next_us:
             return {}
         self._profile_next_us = t_us + 1_000_000

@@ -225,10 +225,13 @@ def encode_frame(tracks: Tracks, poses: Poses | None = None, *, joints: bool = T
             j = np.asarray(pose.joints, dtype=np.float64)
             if j.shape != (NUM_JOINTS, 3):
                 raise ProtocolError("pose.joints", f"track {t.track_id}: expected (15, 3), got {j.shape}")
+            placed = np.isfinite(j).all(axis=-1)  # an unplaced (NaN) joint travels at the player, confidence 0
+            j = np.where(placed[:, None], j, boxes[i, :3])
             ps.joints_mm.extend((_q(j, _MM) - pos_mm[i]).ravel().tolist())
             c = np.asarray(pose.confidence, dtype=np.float64).reshape(-1)
             if c.size != NUM_JOINTS:
                 raise ProtocolError("pose.confidence", f"track {t.track_id}: expected 15 values, got {c.size}")
+            c = np.where(placed, c, 0.0)
             if not np.all(c >= 1.0):
                 ps.joint_confidence = np.clip(np.rint(c * _CONF), 0, 255).astype(np.uint8).tobytes()
     return frame

@@ -165,7 +165,10 @@ def run(args: argparse.Namespace) -> int:
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         dt = time.perf_counter() - t
+        unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)
+        pred = np.where(unplaced[..., None], np.asarray(data.boxes)[:, None, :3], pred)
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
+               "unplaced_joint_rate": round(float(unplaced.mean()), 4) if unplaced.size else 0.0,
                "ms_per_player": round(1000 * dt / max(1, len(data)), 2),
                "tta": args.tta if model is not None else None, "bone_fit": cfg.bone_fit}
         if args.profiles:  # the profiles are of the raw poses, as in the live stage

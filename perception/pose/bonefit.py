@@ -61,7 +61,8 @@ def fit_bone_lengths(joints: np.ndarray, lengths: np.ndarray, mobility: np.ndarr
                      iters: int = 3) -> np.ndarray:
     """Joints (P, 15, 3) moved so that bone b has length ``lengths[:, b]`` (P, 14; NaN: leave that bone).
 
-    ``mobility`` (P, 15) > 0 splits each bone's correction between its joints (None: equally).
+    ``mobility`` (P, 15) > 0 splits each bone's correction between its joints (None: equally); a bone with
+    an unplaced (NaN) joint is left as it is.
     """
     x = np.array(joints, np.float64, copy=True)
     if x.size == 0:
@@ -78,7 +79,8 @@ def fit_bone_lengths(joints: np.ndarray, lengths: np.ndarray, mobility: np.ndarr
         for p, c, tg, ok, share in plan:  # bones of a group share no joint: one vectorised update
             v = x[:, c] - x[:, p]
             n = np.linalg.norm(v, axis=-1)
-            step = (np.where(ok & (n > 1e-6), 1.0 - tg / np.maximum(n, 1e-6), 0.0))[..., None] * v
+            scale = np.where(ok & (n > 1e-6), 1.0 - tg / np.maximum(n, 1e-6), 0.0)
+            step = np.where(np.isfinite(v), scale[..., None] * v, 0.0)  # an unplaced (NaN) joint: bone left
             x[:, p] += share * step
             x[:, c] -= (1.0 - share) * step
     return x

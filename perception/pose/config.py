@@ -141,3 +141,11 @@ class PoseConfig:
     # where 2D poses come from: "frame" (the frame's own: simulated detector or files) | "mediapipe" (a real
     # estimator on player crops, perception.pose.pose2d_source; needs .venv-mediapipe, see docs/pose2d.md)
     pose2d_source: str = "frame"
+    # what a pose rests on (Pose.state, perception.pose.states) and when it is flagged implausible
+    points_checkpoint: str = ""  # points-only checkpoint for players with no 2D pose (empty: weights/points.pt
+    # when shipped, else such players are NOT_ESTIMATED)
+    min_points: int = 20  # LiDAR points a player needs for the point modality
+    min_2d_joints: int = 4  # detected 2D joints (all views together) a player needs for the image modality
+    min_placed_joints: int = 8  # triangulated joints a pose needs; fewer: NOT_ESTIMATED
+    plausible_max_deviation: float = 0.4  # largest relative bone deviation from the body profile
+    implausible_confidence_scale: float = 0.25  # confidences of an IMPLAUSIBLE pose are multiplied by this

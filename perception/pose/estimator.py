@@ -16,8 +16,16 @@ Per track updated this frame (``time_since_update == 0``, not LOST / LEFT):
    (`perception.pose.bonefit`; the raw pose feeds the body profile).
 
 The network's per-joint confidence is ``1 - H_j / ln(R^3)`` (H_j the joint's soft-max entropy); the
-triangulation's is the mean 2D confidence of its inlier views (0 for a joint it could not place, which
-then takes the PointVoxel-free fallback position: the track box centre).
+triangulation's is the mean 2D confidence of its inlier views; a joint it could not place is NaN with
+confidence 0 (never parked anywhere), and moves freely in the bone fit.
+
+Each pose says what it rests on (``Pose.state``, `perception.types.PoseState`; the rules in
+`perception.pose.states`): a player with no 2D pose in any view gets the points-only checkpoint's estimate
+(POINTS_ONLY) when one is configured or shipped (``weights/points.pt``), else NOT_ESTIMATED (NaN joints);
+a player with 2D poses but no LiDAR points is triangulated (IMAGES_ONLY); a skeleton whose bones leave the
+player's body profile by more than ``pose.plausible_max_deviation`` (40 %) is IMPLAUSIBLE, its confidences
+scaled by ``pose.implausible_confidence_scale`` (`perception.pose.plausibility`), and it feeds neither the
+body profile nor the bone fit.
 """
 
 from __future__ import annotations
@@ -30,14 +38,23 @@ import torch
 from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
-from perception.pose.bonefit import fit_frame, fit_sequence
+from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.config import TTA_CHOICES, PoseConfig
 from perception.pose.model import WEIGHTS_DIR, PoseModel
+from perception.pose.plausibility import reference_lengths, skeleton_deviation
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
+from perception.pose.states import (
+    ROUTE_MAIN,
+    ROUTE_POINTS,
+    ROUTE_TRIANGULATE,
+    check_inputs,
+    route_players,
+    warn_frame_inputs,
+)
 from perception.pose.triangulation import triangulate_pose
 from perception.pose.volume import crop_points, cube_centre
 from perception.skeleton import NUM_JOINTS
-from perception.types import Detections, Pose, Poses, Rig, SensorFrame, Track, Tracks, TrackStatus
+from perception.types import Detections, Pose, Poses, PoseState, Rig, SensorFrame, Track, Tracks, TrackStatus
 
 __all__ = ["PoseEstimator", "make_pose_estimator", "shipped_checkpoint"]
 
@@ -55,17 +72,31 @@ class PoseEstimator:
         config: the pose section.
         rig: the rig whose cameras the 2D poses come from.
         model: a PointVoxel model, or None for triangulation.
+        points_model: a points-only PointVoxel model for players with no 2D pose (None: they are
+            NOT_ESTIMATED, or triangulated when the main estimator is triangulation and they have 2D).
+
+    Raises:
+        ConfigError: a bad ``pose.tta``, or a checkpoint the rig cannot feed (`perception.pose.states`).
     """
 
-    def __init__(self, config: PoseConfig, rig: Rig, model: PoseModel | None = None):
+    def __init__(self, config: PoseConfig, rig: Rig, model: PoseModel | None = None,
+                 points_model: PoseModel | None = None):
         if config.tta not in TTA_CHOICES:
             raise ConfigError("pose.tta", f"must be one of {', '.join(TTA_CHOICES)}, got '{config.tta}'")
+        for m in (model, points_model):
+            if m is not None:
+                check_inputs(m.cfg.mode, rig, m.path)
+        if points_model is not None and points_model.cfg.mode != "points":
+            raise ConfigError("pose.points_checkpoint", f"{points_model.path} has input mode "
+                              f"'{points_model.cfg.mode}', not 'points'")
         self.config = config
         self.rig = rig
         self.model = model
+        self.points_model = points_model if rig.nodes else None
         self.cams = CameraTensors(rig.cameras) if rig.cameras else None
         self.profile_tracker = BodyProfileTracker(config.profile_min_frames)
         self.name = "triangulation" if model is None else f"pointvoxel-{model.cfg.variant}"
+        self._warned: set[str] = set()
 
     @staticmethod
     def _active(tracks: Tracks) -> list[Track]:
@@ -84,26 +115,55 @@ class PoseEstimator:
                            self.config.max_points), cloud
 
     def estimate(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
-                 boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joints (P, 15, 3) and confidences (P, 15) from prepared inputs (network or triangulation)."""
+                 boxes: np.ndarray, model: PoseModel | None | str = "main") -> tuple[np.ndarray, np.ndarray]:
+        """Joints (P, 15, 3) and confidences (P, 15) from prepared inputs (``model``: "main" = the
+        estimator's own, None = triangulation, or a model). Triangulation leaves a joint it cannot place
+        NaN with confidence 0."""
+        model = self.model if isinstance(model, str) else model
         P = len(points)
         if P == 0:
             return np.zeros((0, NUM_JOINTS, 3)), np.zeros((0, NUM_JOINTS))
-        if self.model is not None:
-            joints, ent = self.model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
-                                             self.config.tta)
-            return joints, self.model.confidence(ent)
-        joints = np.zeros((P, NUM_JOINTS, 3))
+        if model is not None:
+            joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
+                                        self.config.tta)
+            return joints, model.confidence(ent)
+        joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
         for i in range(P):
             r = triangulate_pose(pose2d[i], self.rig.cameras, self.config.triangulation)
-            j = np.where(np.isfinite(r.joints), r.joints, np.asarray(boxes[i][:3])[None, :])
-            joints[i], conf[i] = j, r.confidence
+            joints[i], conf[i] = r.joints, r.confidence
         return joints, conf
 
-    def mobility(self, conf: np.ndarray) -> np.ndarray | None:
-        """How far each joint may move in the bone fit: ``PoseModel.mobility`` for the network (None: equally)."""
-        return None if self.model is None else self.model.mobility(conf)
+    def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
+                        boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joints (P, 15, 3), confidences (P, 15) and states (P,) of each player from the evidence it has
+        (`perception.pose.states.route_players`); NOT_ESTIMATED players have NaN joints, confidence 0."""
+        P = len(points)
+        seen2d = (np.asarray(pose2d)[..., 2] > 0).reshape(P, -1).sum(1) >= self.config.min_2d_joints
+        has_pts = np.array([len(p) >= self.config.min_points for p in points], bool)
+        mode = None if self.model is None else self.model.cfg.mode
+        routes, states = route_players(mode, seen2d, has_pts, self.points_model is not None)
+        joints = np.full((P, NUM_JOINTS, 3), np.nan)
+        conf = np.zeros((P, NUM_JOINTS))
+        for route, model in ((ROUTE_MAIN, "main"), (ROUTE_POINTS, self.points_model), (ROUTE_TRIANGULATE, None)):
+            idx = np.flatnonzero(routes == route)
+            if len(idx) == 0:
+                continue
+            j, c = self.estimate([points[i] for i in idx], centres[idx], pose2d[idx], boxes[idx], model)
+            joints[idx], conf[idx] = j, c
+            if route == ROUTE_TRIANGULATE:
+                few = np.isfinite(j).all(-1).sum(1) < self.config.min_placed_joints
+                states[idx[few]] = int(PoseState.NOT_ESTIMATED)
+        gone = states == int(PoseState.NOT_ESTIMATED)
+        joints[gone], conf[gone] = np.nan, 0.0
+        return joints, conf, states
+
+    def mobility(self, conf: np.ndarray) -> np.ndarray:
+        """How far each joint may move in the bone fit: ``PoseModel.mobility`` for the network, else
+        ``1 / max(c, 1e-4)`` (a zero-confidence joint moves freely, its neighbours stay)."""
+        if self.model is not None:
+            return self.model.mobility(conf)
+        return 1.0 / np.maximum(np.asarray(conf, np.float64), 1e-4)
 
     def fit_samples(self, joints: np.ndarray, conf: np.ndarray, player_ids: np.ndarray,
                     frame_ids: np.ndarray) -> np.ndarray:
@@ -112,19 +172,41 @@ class PoseEstimator:
         return fit_sequence(joints, conf, self.mobility(conf), player_ids, frame_ids,
                             self.config.bone_fit_min_frames, self.config.bone_fit_iters)
 
+    def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
+                         boxes: np.ndarray) -> np.ndarray:
+        """(P,) skeleton deviations from each track's body profile (`perception.pose.plausibility`); poses
+        above ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down (in
+        place)."""
+        ref = np.stack([reference_lengths(self._profile_lengths(tid), float(b[5])) for tid, b in
+                        zip(ids, boxes, strict=True)]) if ids else np.zeros((0, 14))
+        dev = skeleton_deviation(joints, ref, boxes)
+        bad = (dev > self.config.plausible_max_deviation) & (states != int(PoseState.NOT_ESTIMATED))
+        states[bad] = int(PoseState.IMPLAUSIBLE)
+        conf[bad] *= self.config.implausible_confidence_scale
+        return dev
+
+    def _profile_lengths(self, track_id: int) -> np.ndarray | None:
+        med = self.profile_tracker.bone_lengths(int(track_id), self.config.bone_fit_min_frames)
+        return None if med is None else symmetric_lengths(med)
+
     def step(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None) -> Poses:
-        """Poses of the tracks updated this frame.
+        """Poses of the tracks updated this frame, each with its ``state``.
 
         Raises:
-            PipelineError: the frame's rig has other cameras than the estimator's.
+            PipelineError: the frame has 2D poses of cameras the estimator's rig does not have.
         """
         active = self._active(tracks)
         poses: dict[int, Pose] = {}
         if not active:
             return Poses(frame.frame_id, frame.t_capture_us, poses)
-        if frame.pose2d and any(cid not in {c.camera_id for c in self.rig.cameras} for cid in frame.pose2d):
-            raise PipelineError("pose", f"frame {frame.frame_id} has 2D poses of cameras the rig '{self.rig.name}' "
-                                "does not have")
+        rig_cams = {c.camera_id for c in self.rig.cameras}
+        unknown = sorted(cid for cid in (frame.pose2d or {}) if cid not in rig_cams)
+        if unknown:
+            raise PipelineError("pose", f"frame {frame.frame_id}: pose2d has camera(s) {', '.join(unknown)} that "
+                                f"rig '{self.rig.name}' does not have")
+        model = self.model
+        warn_frame_inputs(None if model is None else model.cfg.mode, None if model is None else model.path,
+                          bool(frame.clouds), bool(frame.pose2d), self._warned)
         cloud = None
         points = []
         for t in active:
@@ -133,15 +215,19 @@ class PoseEstimator:
         boxes = np.stack([t.box for t in active])
         centres = np.stack([cube_centre(p, b) for p, b in zip(points, boxes, strict=True)])
         pose2d = associate_pose2d(boxes, self.rig.cameras, frame.pose2d, self.config.assoc_min_affinity)
-        joints, conf = self.estimate(points, centres, pose2d, boxes)
+        joints, conf, states = self.estimate_routed(points, centres, pose2d, boxes)
         ids = [int(t.track_id) for t in active]
-        if self.config.bone_fit:  # feeds the raw poses to the profiles, then fits them
-            joints = fit_frame(self.profile_tracker, ids, joints, conf, self.mobility(conf),
-                               self.config.bone_fit_min_frames, self.config.bone_fit_iters)
+        self.flag_implausible(ids, joints, conf, states, boxes)
+        usable = ~np.isin(states, [int(PoseState.NOT_ESTIMATED), int(PoseState.IMPLAUSIBLE)])
+        u = np.flatnonzero(usable)
+        if self.config.bone_fit and len(u):  # feeds the raw poses to the profiles, then fits them
+            joints[u] = fit_frame(self.profile_tracker, [ids[k] for k in u], joints[u], conf[u],
+                                  self.mobility(conf[u]), self.config.bone_fit_min_frames,
+                                  self.config.bone_fit_iters)
         for k, tid in enumerate(ids):
-            pose = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64))
+            pose = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))
             poses[tid] = pose
-            if not self.config.bone_fit:
+            if not self.config.bone_fit and usable[k]:
                 self.profile_tracker.update(pose)
         return Poses(frame.frame_id, frame.t_capture_us, poses)
 
@@ -164,7 +250,7 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
 
     Raises:
         ConfigError: an unknown variant or estimator.
-        SensorFileError: the checkpoint cannot be read.
+        SensorFileError: the checkpoint (or ``config.points_checkpoint``) cannot be read.
     """
     config = config or PoseConfig()
     variant = variant or "fast"
@@ -173,9 +259,11 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
     if config.estimator not in ("auto", "triangulation"):
         raise ConfigError("pose.estimator", f"must be auto or triangulation, got '{config.estimator}'")
     torch.set_num_threads(max(1, min(config.threads, 2)))
+    points_path = config.points_checkpoint or shipped_checkpoint("points")
+    points_model = PoseModel.load(points_path) if points_path else None
     if variant == "triangulation" or config.estimator == "triangulation":
-        return PoseEstimator(config, rig, None)
+        return PoseEstimator(config, rig, None, points_model)
     path = checkpoint or config.checkpoint or shipped_checkpoint(variant)
     if not path:
-        return PoseEstimator(config, rig, None)
-    return PoseEstimator(config, rig, PoseModel.load(path))
+        return PoseEstimator(config, rig, None, points_model)
+    return PoseEstimator(config, rig, PoseModel.load(path), points_model)

@@ -93,6 +93,7 @@ class PoseModel:
         self.cfg = cfg
         self.net = net if net is not None else build_net(cfg)
         self.meta = dict(meta or {})
+        self.path: Path | None = None  # the checkpoint file when loaded from one
 
     @property
     def parameters(self) -> int:
@@ -205,4 +206,5 @@ class PoseModel:
         except RuntimeError as exc:
             raise SensorFileError(path, f"weights do not match the stored net_config: {exc}") from None
         model.net.eval()
+        model.path = Path(path)
         return model

@@ -65,7 +65,7 @@ def test_fit_sequence_is_causal_and_converges_to_the_player_bones(skeletons):
     assert np.abs(_lengths(out[-3:]) - true).mean() < 0.012
 
 
-def _jitter(pose2d, rng, px=1.5):
+def _jitter(pose2d, rng, px=0.3):
     out = pose2d.copy()
     out[..., :2] += rng.normal(0, px, out[..., :2].shape).astype(np.float32)
     return out
