@@ -4,7 +4,11 @@ Left: a grid of the camera images with the court lines, ground-truth 3D boxes (p
 skeletons (``perception.skeleton.BONES``), 2D poses and per-person points projected on them. Right: a
 bird's-eye plot of the points (coloured by height, or by ground-truth label), the court lines and the boxes.
 
-    courtside view DIR --frame 0 --out frame.png [--detections [--detector geometric]]
+    courtside view DIR --frame 0 --out frame.png [--detections [--detector geometric]] [--poses [fast]]
+
+``--poses`` runs detection, tracking and the pose stage over frames 0..FRAME and draws every track's
+skeleton with its pose state (``Pose.state``: "not estimated" players get a grey box and no skeleton,
+implausible ones a red skeleton) and mean joint confidence.
 
 ``FrameView`` is the drawing surface; ``draw_detections(view, detections)`` is the hook for detector
 output (boxes in the bird's-eye plot and projected into every view).
@@ -29,7 +33,8 @@ from perception.geometry.courts import Court, get_court
 from perception.skeleton import BONES
 from perception.types import POINT_LABEL_FLOOR, POINT_LABEL_FURNITURE, Detections, GroundTruth, SensorFrame
 
-__all__ = ["FrameView", "draw_detections", "render_frame", "id_color", "add_arguments", "run"]
+__all__ = ["FrameView", "draw_detections", "draw_poses", "run_poses", "render_frame", "id_color", "add_arguments",
+           "run"]
 
 _BOX_EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7))
 _DET_COLOR = (0, 255, 255)  # yellow (BGR)
@@ -203,8 +208,11 @@ class FrameView:
     def draw_skeleton(self, joints: np.ndarray, color, thickness: int = 2) -> None:
         """One 15-joint 3D skeleton (15, 3) projected into every tile (bones of perception.skeleton)."""
         joints = np.asarray(joints, np.float64).reshape(15, 3)
+        placed = np.isfinite(joints).all(axis=1)
+        joints = np.where(placed[:, None], joints, 0.0)
         for k in range(len(self.cameras)):
             uv, ok = self.project(k, joints)
+            ok &= placed
             for a, b in BONES:
                 if ok[a] and ok[b]:
                     cv2.line(self.canvas, tuple(np.round(uv[a]).astype(int)), tuple(np.round(uv[b]).astype(int)),
@@ -288,6 +296,49 @@ def draw_detections(view: FrameView, detections: Detections, color=_DET_COLOR) -
                 cv2.rectangle(view.canvas, p, q, color, 1, cv2.LINE_AA)
 
 
+_STATE_LABEL = {"ESTIMATED": "", "NOT_ESTIMATED": "not estimated", "POINTS_ONLY": "points only",
+                "IMAGES_ONLY": "images only", "IMPLAUSIBLE": "implausible"}
+_GREY = (150, 150, 150)
+_RED = (0, 0, 255)
+
+
+def draw_poses(view: FrameView, tracks, poses) -> dict[str, int]:
+    """The pose stage's output on a FrameView: each track's box labelled with its id, pose state and mean
+    joint confidence; its skeleton in the track's colour (IMPLAUSIBLE: red; NOT_ESTIMATED: no skeleton,
+    a grey box). Returns the count of poses per state name."""
+    counts: dict[str, int] = {}
+    boxes = {int(t.track_id): t.box for t in tracks.tracks}
+    for tid, pose in sorted(poses.poses.items()):
+        name = pose.state.name
+        counts[name] = counts.get(name, 0) + 1
+        conf = np.asarray(pose.confidence, np.float64)
+        label = f"{tid} {_STATE_LABEL[name]}".strip()
+        if name != "NOT_ESTIMATED":
+            label += f" {conf.mean():.2f}"
+        col = _GREY if name == "NOT_ESTIMATED" else _RED if name == "IMPLAUSIBLE" else id_color(tid)
+        if tid in boxes:
+            view.draw_box(boxes[tid], col, label, thickness=1)
+        if name != "NOT_ESTIMATED":
+            view.draw_skeleton(pose.joints, col)
+    return counts
+
+
+def run_poses(ds, frame_index: int, variant: str, checkpoint: str | None = None):
+    """Detection, tracking and the pose stage over frames 0..``frame_index`` of a dataset (so tracks have
+    their history); returns the last frame's ``PipelineOutput``."""
+    from perception.pipeline import Pipeline, PipelineOptions
+
+    pipe = Pipeline(ds.rig, get_court(ds.rig.court), options=PipelineOptions(
+        pose=variant, pose_checkpoint=checkpoint, appearance=False, stats=False))
+    out = None
+    try:
+        for i in range(frame_index + 1):
+            out = pipe.step(ds.frame(i))
+    finally:
+        pipe.close()
+    return out
+
+
 def render_frame(frame: SensorFrame, gt: GroundTruth | None = None, detections: Detections | None = None,
                  person_points: dict[int, np.ndarray] | None = None, tile_width: int = 640,
                  court_lines: bool = True, pose2d: bool = True, skeletons: bool = True) -> np.ndarray:
@@ -342,6 +393,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-court-lines", action="store_true", help="do not project the court lines")
     parser.add_argument("--no-pose2d", action="store_true", help="do not draw the 2D poses")
     parser.add_argument("--no-skeletons", action="store_true", help="do not draw the ground-truth skeletons")
+    parser.add_argument("--poses", nargs="?", const="fast", default=None, metavar="VARIANT",
+                        help="run detection, tracking and the pose stage (fast | full | triangulation; default "
+                             "fast) over frames 0..FRAME and draw each track's skeleton and pose state")
+    parser.add_argument("--pose-checkpoint", default=None, help="a PointVoxel checkpoint for --poses")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
@@ -370,6 +425,14 @@ def run(args: argparse.Namespace) -> int:
     img = render_frame(frame, gt, detections, persons, tile_width=args.tile_width,
                        court_lines=not args.no_court_lines, pose2d=not args.no_pose2d,
                        skeletons=not args.no_skeletons)
+    states = None
+    if args.poses:
+        if args.poses not in ("fast", "full", "triangulation"):
+            raise CourtsideError(f"--poses: must be fast, full or triangulation, got '{args.poses}'")
+        out = run_poses(ds, args.frame, args.poses, args.pose_checkpoint)
+        view = FrameView(frame, tile_width=args.tile_width)
+        view.canvas = img
+        states = draw_poses(view, out.tracks, out.poses)
     from perception.io.images import write_image
 
     out = Path(args.out)
@@ -377,7 +440,7 @@ def run(args: argparse.Namespace) -> int:
     write_image(out, img)
     result = {"out": str(out), "format": ds.format, "frame": args.frame, "width": int(img.shape[1]),
               "height": int(img.shape[0]), "players": 0 if gt is None else int(len(gt.player_ids)),
-              "detections": None if detections is None else len(detections),
+              "detections": None if detections is None else len(detections), "pose_states": states,
               "seconds": round(time.perf_counter() - t0, 3)}
     if args.json:
         print(json.dumps(result))

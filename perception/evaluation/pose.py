@@ -117,6 +117,31 @@ def profile_metrics(pred: np.ndarray, conf: np.ndarray, gt: np.ndarray, player_i
             "confidence_mean": float(np.mean([got[k].confidence for k in common])) if common else nan}
 
 
+def plausibility_metrics(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray,
+                         boxes: np.ndarray, max_dev: float = 0.4) -> dict:
+    """How often the stage's plausibility flag fires, and how many confident skeletons are still off.
+
+    Each reported (fitted) sample is flagged as the live stage flags a pose with no profile history (the
+    nominal body scaled by the box height, `perception.pose.plausibility`). ``confident_off_profile``
+    counts the reported skeletons (fitted, after the flag lowered the confidence of implausible ones)
+    with mean confidence > 0.5 whose bones are more than ``max_dev`` off the player's *true* bone
+    lengths (from the ground truth, which the flag never sees).
+    """
+    from perception.pose.plausibility import skeleton_deviation
+    from perception.types import PoseState
+
+    states = np.full(len(raw), int(PoseState.ESTIMATED))
+    c = np.array(conf, np.float64, copy=True)
+    est.flag_implausible(list(range(len(raw))), np.asarray(pred, np.float64), c, states, boxes)
+    p, q = np.array([b[0] for b in BONES]), np.array([b[1] for b in BONES])
+    true_len = np.linalg.norm(gt[:, q] - gt[:, p], axis=-1)
+    off = skeleton_deviation(pred, true_len)
+    confident = c.mean(axis=1) > 0.5
+    return {"implausible_rate": round(float(np.mean(states == int(PoseState.IMPLAUSIBLE))), 4) if len(raw) else 0.0,
+            "off_profile": int((off > max_dev).sum()),
+            "confident_off_profile": int((confident & (off > max_dev)).sum())}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", nargs="+", help="sequence directories with ground truth (courtside simulate --out)")
     parser.add_argument("--model", action="append", default=[],
@@ -165,10 +190,11 @@ def run(args: argparse.Namespace) -> int:
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         dt = time.perf_counter() - t
+        plaus = plausibility_metrics(est, raw, pred, conf, data.joints, data.boxes)
         unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)
         pred = np.where(unplaced[..., None], np.asarray(data.boxes)[:, None, :3], pred)
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
-               "unplaced_joint_rate": round(float(unplaced.mean()), 4) if unplaced.size else 0.0,
+               "unplaced_joint_rate": round(float(unplaced.mean()), 4) if unplaced.size else 0.0, **plaus,
                "ms_per_player": round(1000 * dt / max(1, len(data)), 2),
                "tta": args.tta if model is not None else None, "bone_fit": cfg.bone_fit}
         if args.profiles:  # the profiles are of the raw poses, as in the live stage

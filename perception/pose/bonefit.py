@@ -87,11 +87,14 @@ def fit_bone_lengths(joints: np.ndarray, lengths: np.ndarray, mobility: np.ndarr
 
 
 def fit_frame(profiles: BodyProfileTracker, track_ids: list[int], joints: np.ndarray, conf: np.ndarray,
-              mobility: np.ndarray | None, min_frames: int, iters: int) -> np.ndarray:
-    """One frame: each raw pose goes into ``profiles`` first, then is fitted to its track's medians so far."""
+              mobility: np.ndarray | None, min_frames: int, iters: int, feed: np.ndarray | None = None
+              ) -> np.ndarray:
+    """One frame: each raw pose goes into ``profiles`` first (only where ``feed``, default all), then is
+    fitted to its track's medians so far."""
     lengths = np.full((len(track_ids), len(BONES)), np.nan)
     for k, tid in enumerate(track_ids):
-        profiles.update(Pose(int(tid), np.asarray(joints[k], np.float64), np.asarray(conf[k], np.float64)))
+        if feed is None or feed[k]:
+            profiles.update(Pose(int(tid), np.asarray(joints[k], np.float64), np.asarray(conf[k], np.float64)))
         med = profiles.bone_lengths(int(tid), min_frames)
         if med is not None:
             lengths[k] = med

@@ -147,5 +147,6 @@ class PoseConfig:
     min_points: int = 20  # LiDAR points a player needs for the point modality
     min_2d_joints: int = 4  # detected 2D joints (all views together) a player needs for the image modality
     min_placed_joints: int = 8  # triangulated joints a pose needs; fewer: NOT_ESTIMATED
-    plausible_max_deviation: float = 0.4  # largest relative bone deviation from the body profile
+    plausible_max_deviation: float = 0.4  # largest relative bone deviation of a reported (fitted) pose
+    profile_max_deviation: float = 1.0  # a raw pose further off than this does not feed the body profile
     implausible_confidence_scale: float = 0.25  # confidences of an IMPLAUSIBLE pose are multiplied by this

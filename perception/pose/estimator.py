@@ -23,9 +23,9 @@ Each pose says what it rests on (``Pose.state``, `perception.types.PoseState`; t
 `perception.pose.states`): a player with no 2D pose in any view gets the points-only checkpoint's estimate
 (POINTS_ONLY) when one is configured or shipped (``weights/points.pt``), else NOT_ESTIMATED (NaN joints);
 a player with 2D poses but no LiDAR points is triangulated (IMAGES_ONLY); a skeleton whose bones leave the
-player's body profile by more than ``pose.plausible_max_deviation`` (40 %) is IMPLAUSIBLE, its confidences
-scaled by ``pose.implausible_confidence_scale`` (`perception.pose.plausibility`), and it feeds neither the
-body profile nor the bone fit.
+player's body profile by more than ``pose.plausible_max_deviation`` (40 %) after the bone fit is IMPLAUSIBLE,
+its confidences scaled by ``pose.implausible_confidence_scale`` (`perception.pose.plausibility`); a raw
+pose more than ``pose.profile_max_deviation`` (100 %) off does not feed the body profile.
 """
 
 from __future__ import annotations
@@ -172,14 +172,17 @@ class PoseEstimator:
         return fit_sequence(joints, conf, self.mobility(conf), player_ids, frame_ids,
                             self.config.bone_fit_min_frames, self.config.bone_fit_iters)
 
-    def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
-                         boxes: np.ndarray) -> np.ndarray:
-        """(P,) skeleton deviations from each track's body profile (`perception.pose.plausibility`); poses
-        above ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down (in
-        place)."""
+    def deviation(self, ids: list[int], joints: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """(P,) skeleton deviations from each track's body profile so far (`perception.pose.plausibility`)."""
         ref = np.stack([reference_lengths(self._profile_lengths(tid), float(b[5])) for tid, b in
                         zip(ids, boxes, strict=True)]) if ids else np.zeros((0, 14))
-        dev = skeleton_deviation(joints, ref, boxes)
+        return skeleton_deviation(joints, ref, boxes)
+
+    def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
+                         boxes: np.ndarray) -> np.ndarray:
+        """(P,) deviations of the (fitted) poses from their tracks' body profiles; poses above
+        ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down (in place)."""
+        dev = self.deviation(ids, joints, boxes)
         bad = (dev > self.config.plausible_max_deviation) & (states != int(PoseState.NOT_ESTIMATED))
         states[bad] = int(PoseState.IMPLAUSIBLE)
         conf[bad] *= self.config.implausible_confidence_scale
@@ -217,18 +220,19 @@ class PoseEstimator:
         pose2d = associate_pose2d(boxes, self.rig.cameras, frame.pose2d, self.config.assoc_min_affinity)
         joints, conf, states = self.estimate_routed(points, centres, pose2d, boxes)
         ids = [int(t.track_id) for t in active]
-        self.flag_implausible(ids, joints, conf, states, boxes)
-        usable = ~np.isin(states, [int(PoseState.NOT_ESTIMATED), int(PoseState.IMPLAUSIBLE)])
+        usable = states != int(PoseState.NOT_ESTIMATED)
+        feed = usable & (self.deviation(ids, joints, boxes) <= self.config.profile_max_deviation)
         u = np.flatnonzero(usable)
         if self.config.bone_fit and len(u):  # feeds the raw poses to the profiles, then fits them
             joints[u] = fit_frame(self.profile_tracker, [ids[k] for k in u], joints[u], conf[u],
                                   self.mobility(conf[u]), self.config.bone_fit_min_frames,
-                                  self.config.bone_fit_iters)
+                                  self.config.bone_fit_iters, feed[u])
+        elif not self.config.bone_fit:
+            for k in np.flatnonzero(feed):
+                self.profile_tracker.update(Pose(ids[k], joints[k], conf[k]))
+        self.flag_implausible(ids, joints, conf, states, boxes)
         for k, tid in enumerate(ids):
-            pose = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))
-            poses[tid] = pose
-            if not self.config.bone_fit and usable[k]:
-                self.profile_tracker.update(pose)
+            poses[tid] = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))
         return Poses(frame.frame_id, frame.t_capture_us, poses)
 
     def profiles(self) -> dict[int, BodyProfileEstimate]:

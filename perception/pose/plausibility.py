@@ -6,10 +6,10 @@ standing person (Winter's table, the simulator's ``SEGMENTS``) scaled by the tra
 [1.7, 2.05] m (a crouching player's box is short; the clip keeps a crouch from shrinking the reference).
 The deviation of a bone is
 
-    d_b = |l_b - ref_b| / max(ref_b, 0.15 m)
+    d_b = |l_b - ref_b| / max(ref_b, 0.25 m)
 
-(the floor keeps 10 cm bones, the hips, from failing on a few centimetres of noise), and a skeleton's
-deviation is the largest d_b over bones whose two joints are placed (finite). A joint further than
+(the floor keeps the short bones, hips 10 cm, shoulders and head 20 cm, from failing on a few
+centimetres of noise), and a skeleton's deviation is the largest d_b over bones whose two joints are placed (finite). A joint further than
 ``box_margin_m`` outside the track box (footprint grown, top raised by the arm reach) counts as a deviation
 of 1. A skeleton with deviation > ``max_deviation`` (0.4) is implausible.
 """
@@ -29,7 +29,7 @@ NOMINAL_BONE_FRACTIONS = np.array([0.300, _HEAD, 0.112, 0.186, 0.146, 0.055, 0.2
                                    0.112, 0.186, 0.146, 0.055, 0.245, 0.246])
 _PARENT = np.array([p for p, _ in BONES])
 _CHILD = np.array([c for _, c in BONES])
-_FLOOR_M = 0.15
+_FLOOR_M = 0.25
 
 
 def nominal_lengths(height_m: float) -> np.ndarray:

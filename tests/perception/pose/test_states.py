@@ -75,7 +75,7 @@ def test_a_stretched_skeleton_is_flagged_and_its_confidence_lowered(rig, skeleto
     conf, states = np.full((3, 15), 0.9), np.full(3, E)
     dev = est.flag_implausible([1, 2, 3], joints, conf, states, boxes)
     assert states.tolist() == [E, int(PoseState.IMPLAUSIBLE), E]
-    assert dev[1] > 3 and dev[0] < 0.4 and dev[2] < 0.4
+    assert dev[1] > 2.5 and dev[0] < 0.4 and dev[2] < 0.4
     assert conf[1].max() <= 0.25 and conf[0].min() == 0.9
 
 
