@@ -69,6 +69,12 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
         default="shelf",
         help="simulated 2D-pose detector noise model: shelf | topdown | none (default shelf)",
     )
+    parser.add_argument(
+        "--body-motion",
+        default="gait",
+        help="body motion: gait (default) | bvh:DIR (BVH mocap) | poses[:KIND,...] (the pose generator), joined "
+        "by '+', mixed with the gait model with an optional @SHARE (default 0.5), e.g. bvh:DIR+poses@0.6",
+    )
     parser.add_argument("--no-images", action="store_true", help="do not write camera images")
     parser.add_argument("--no-pose2d", action="store_true", help="do not run the simulated 2D-pose detector")
 
@@ -99,6 +105,7 @@ def sim_config_from_args(args: argparse.Namespace):
         lidar_noise_m=args.lidar_noise,
         pose2d_noise=args.pose2d_noise,
         spectators=args.spectators,
+        body_motion=getattr(args, "body_motion", "gait"),
     )
 
 

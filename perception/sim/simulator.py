@@ -59,6 +59,7 @@ class SimConfig:
     lidar_noise_m: float = 0.02
     pose2d_noise: str = "shelf"  # a name in perception.sim.pose2d.NOISE_MODELS
     spectators: int = 0  # people standing outside the court margin
+    body_motion: str = "gait"  # body motion spec, see perception.sim.body_motion (gait | bvh:DIR | poses, mixed)
 
     def validate(self) -> None:
         """Raises ConfigError naming the first bad field."""
@@ -140,7 +141,11 @@ class Simulator:
         self.numbers = {p.player_id: p.number for p in self.source.players}
         self.teams = {p.player_id: p.team for p in self.source.players}
         self.n_frames = max(1, int(round(cfg.seconds * cfg.rate_hz)))
-        self._animator = BodyAnimator(self.profiles, cfg.seed)
+        from perception.sim.body_motion import MixedAnimator, parse_body_motion
+
+        bank, share = parse_body_motion(cfg.body_motion, cfg.seed)
+        self._animator = MixedAnimator(self.profiles, cfg.seed, bank, share) if bank else BodyAnimator(
+            self.profiles, cfg.seed)
         venue = venue_for(self.court)
         floor = FloorTexture(self.court, venue)
         furniture = build_furniture(self.court)

@@ -1,0 +1,239 @@
+"""BVH (Biovision Hierarchy) motion capture: a small reader, forward kinematics and the body-15 joints.
+
+    bvh = read_bvh("motions/06_01.bvh")          # BvhMotion: hierarchy + channels (F, C), frame time
+    pos = bvh.positions()                          # (F, J, 3) joint positions, the file's axes and units
+    clip = bvh_clip(bvh, rate_hz=30)               # perception.sim.body_motion.Clip (body-15 bone directions)
+
+The format: ``HIERARCHY`` then nested ``ROOT``/``JOINT`` blocks, each with an ``OFFSET x y z`` (its
+position relative to its parent at rest) and ``CHANNELS n <names>``, ``End Site`` leaves; then ``MOTION``,
+``Frames: F``, ``Frame Time: dt`` and F lines of the channel values in hierarchy order. A joint's local
+transform is its offset plus the position channels (root), rotated by the rotation channels applied in
+the order listed (intrinsic: R = R_c1 R_c2 R_c3, degrees); world = parent world ∘ local.
+
+Body-15 from a BVH skeleton (names matched without a ``prefix:`` and case-insensitively, CMU and Mixamo
+spellings): mid-hip = Hips; hips = LeftUpLeg / RightUpLeg; knees = LeftLeg / RightLeg; ankles =
+LeftFoot / RightFoot; shoulders = LeftArm / RightArm; elbows = LeftForeArm / RightForeArm; wrists =
+LeftHand / RightHand; neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
+to its end site and 40 % of the head length forward (the BVH has no nose). Axes: BVH y-up becomes the
+court's z-up by the cyclic permutation (x, y, z) -> (z, x, y), which keeps handedness.
+
+Raises ``SensorFileError`` (one line naming the file and the reason) on a file that does not parse.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from perception.errors import SensorFileError
+from perception.skeleton import NUM_JOINTS, J
+
+__all__ = ["BvhMotion", "read_bvh", "parse_bvh", "bvh_body15", "write_bvh"]
+
+_ALIASES = {
+    "mid_hip": ("hips", "hip", "pelvis"),
+    "l_hip": ("leftupleg", "leftthigh", "lhip"), "r_hip": ("rightupleg", "rightthigh", "rhip"),
+    "l_knee": ("leftleg", "leftshin", "lknee"), "r_knee": ("rightleg", "rightshin", "rknee"),
+    "l_ankle": ("leftfoot", "leftankle", "lankle"), "r_ankle": ("rightfoot", "rightankle", "rankle"),
+    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder"), "r_shoulder": ("rightarm", "rightupperarm", "rshoulder"),
+    "l_elbow": ("leftforearm", "leftlowerarm", "lelbow"), "r_elbow": ("rightforearm", "rightlowerarm", "relbow"),
+    "l_wrist": ("lefthand", "leftwrist", "lwrist"), "r_wrist": ("righthand", "rightwrist", "rwrist"),
+    "head": ("head",),
+}
+
+
+@dataclass
+class BvhMotion:
+    """A parsed BVH file."""
+
+    path: str  # where it came from (for messages)
+    names: list[str]  # joint names in hierarchy order
+    parents: np.ndarray  # (J,) parent index, -1 for the root
+    offsets: np.ndarray  # (J, 3) rest offsets from the parent
+    channels: list[list[str]]  # per joint its channel names ("Xposition", "Zrotation", ...)
+    end_sites: dict[int, np.ndarray]  # joint index -> offset of its End Site
+    motion: np.ndarray  # (F, C) channel values, hierarchy order
+    frame_time: float  # seconds per frame
+
+    @property
+    def frames(self) -> int:
+        return int(self.motion.shape[0])
+
+    def positions(self, frames: np.ndarray | None = None, end_sites: bool = False) -> np.ndarray:
+        """(F, J, 3) world joint positions (file axes and units); with ``end_sites`` also (F, J, 3) of each
+        joint's end site (NaN where it has none) stacked after: (F, 2J, 3)."""
+        m = self.motion if frames is None else self.motion[np.asarray(frames)]
+        F, nj = len(m), len(self.names)
+        rot = np.zeros((F, nj, 3, 3))
+        pos = np.zeros((F, nj, 3))
+        col = 0
+        for j in range(nj):
+            chans = self.channels[j]
+            vals = m[:, col:col + len(chans)]
+            col += len(chans)
+            local_t = np.broadcast_to(self.offsets[j], (F, 3)).copy()
+            order, angles = "", []
+            for k, c in enumerate(chans):
+                axis, kind = c[0].upper(), c[1:].lower()
+                if kind == "position":
+                    local_t[:, "XYZ".index(axis)] += vals[:, k]
+                else:
+                    order += axis
+                    angles.append(vals[:, k])
+            local_r = (Rotation.from_euler(order, np.stack(angles, 1), degrees=True).as_matrix()
+                       if order else np.broadcast_to(np.eye(3), (F, 3, 3)))
+            p = self.parents[j]
+            if p < 0:
+                rot[:, j], pos[:, j] = local_r, local_t
+            else:
+                rot[:, j] = rot[:, p] @ local_r
+                pos[:, j] = pos[:, p] + np.einsum("fab,fb->fa", rot[:, p], local_t)
+        if not end_sites:
+            return pos
+        ends = np.full((F, nj, 3), np.nan)
+        for j, off in self.end_sites.items():
+            ends[:, j] = pos[:, j] + np.einsum("fab,b->fa", rot[:, j], off)
+        return np.concatenate([pos, ends], axis=1)
+
+
+def _fail(path: str, reason: str):
+    raise SensorFileError(path, reason)
+
+
+def parse_bvh(text: str, path: str = "<bvh>") -> BvhMotion:
+    """Parse BVH text (see the module docstring). Raises SensorFileError naming ``path``."""
+    tok = text.split()
+    if not tok or tok[0].upper() != "HIERARCHY":
+        _fail(path, "not a BVH file (no HIERARCHY header)")
+    names, parents, offsets, channels, ends = [], [], [], [], {}
+    stack: list[int] = []
+    i, in_end = 1, False
+    try:
+        while i < len(tok) and tok[i].upper() != "MOTION":
+            t = tok[i].upper()
+            if t in ("ROOT", "JOINT"):
+                names.append(tok[i + 1])
+                parents.append(stack[-1] if stack else -1)
+                offsets.append(np.zeros(3))
+                channels.append([])
+                i += 2
+            elif t == "END":  # End Site
+                in_end = True
+                i += 2
+            elif t == "{":
+                if not in_end:
+                    stack.append(len(names) - 1)
+                i += 1
+            elif t == "}":
+                if in_end:
+                    in_end = False
+                else:
+                    stack.pop()
+                i += 1
+            elif t == "OFFSET":
+                v = np.array([float(x) for x in tok[i + 1:i + 4]])
+                if in_end:
+                    ends[stack[-1]] = v
+                else:
+                    offsets[-1] = v
+                i += 4
+            elif t == "CHANNELS":
+                n = int(tok[i + 1])
+                channels[-1] = tok[i + 2:i + 2 + n]
+                i += 2 + n
+            else:
+                _fail(path, f"unexpected token '{tok[i]}' in the HIERARCHY")
+        if i >= len(tok):
+            _fail(path, "no MOTION section")
+        if stack or not names:
+            _fail(path, "unbalanced braces or no joints in the HIERARCHY")
+        frames = int(tok[i + 2])
+        frame_time = float(tok[i + 5])
+        values = np.array(tok[i + 6:], dtype=np.float64)
+    except (IndexError, ValueError) as exc:
+        _fail(path, f"malformed BVH ({exc})")
+    n_ch = sum(len(c) for c in channels)
+    if frames <= 0 or n_ch == 0 or values.size != frames * n_ch:
+        _fail(path, f"MOTION has {values.size} values, expected {frames} frames x {n_ch} channels")
+    if not frame_time > 0:
+        _fail(path, f"Frame Time must be > 0, got {frame_time}")
+    for c in channels:
+        for name in c:
+            if len(name) < 2 or name[0].upper() not in "XYZ" or name[1:].lower() not in ("position", "rotation"):
+                _fail(path, f"unknown channel '{name}'")
+    return BvhMotion(path, names, np.array(parents), np.array(offsets), [list(c) for c in channels], ends,
+                     values.reshape(frames, n_ch), frame_time)
+
+
+def read_bvh(path: str | Path) -> BvhMotion:
+    """Read a BVH file. Raises SensorFileError (missing, unreadable or not parseable)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8", errors="strict")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SensorFileError(path, f"cannot read: {exc}") from None
+    return parse_bvh(text, str(path))
+
+
+def _index(bvh: BvhMotion) -> dict[str, int]:
+    low = {n.split(":")[-1].lower().replace("_", ""): k for k, n in enumerate(bvh.names)}
+    out = {}
+    for key, names in _ALIASES.items():
+        k = next((low[n] for n in names if n in low), None)
+        if k is None:
+            _fail(bvh.path, f"no joint for {key} (looked for {', '.join(names)})")
+        out[key] = k
+    return out
+
+
+def bvh_body15(bvh: BvhMotion, frames: np.ndarray | None = None) -> np.ndarray:
+    """(F, 15, 3) body-15 joints in z-up axes (file units) of a BVH motion (module docstring)."""
+    idx = _index(bvh)
+    pos = bvh.positions(frames, end_sites=True)
+    nj = len(bvh.names)
+    pos = pos[..., [2, 0, 1]]  # y-up -> z-up
+    out = np.zeros((len(pos), NUM_JOINTS, 3))
+    for key, k in idx.items():
+        if key != "head":
+            out[:, J[key]] = pos[:, k]
+    out[:, J["neck"]] = 0.5 * (out[:, J["l_shoulder"]] + out[:, J["r_shoulder"]])
+    head = pos[:, idx["head"]]
+    end = pos[:, nj + idx["head"]]
+    short = ~np.isfinite(end).all(1) | (np.linalg.norm(np.nan_to_num(end - head), axis=1) < 1e-9)
+    end = np.where(short[:, None], head + 0.5 * (head - out[:, J["neck"]]), end)  # no usable end site
+    left = out[:, J["l_hip"]] - out[:, J["r_hip"]]
+    fwd = np.cross(left, np.array([0.0, 0.0, 1.0]))
+    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
+    head_len = np.linalg.norm(end - head, axis=1, keepdims=True)
+    out[:, J["nose"]] = head + 0.6 * (end - head) + 0.4 * head_len * fwd
+    return out
+
+
+def write_bvh(path: str | Path, names: list[str], parents: list[int], offsets: np.ndarray, motion: np.ndarray,
+              frame_time: float) -> None:
+    """Write a BVH whose root has 6 channels (Xposition Yposition Zposition Zrotation Yrotation Xrotation)
+    and every other joint 3 (Zrotation Yrotation Xrotation); leaves get an End Site of zero offset."""
+    children = {k: [c for c, p in enumerate(parents) if p == k] for k in range(len(names))}
+    lines = ["HIERARCHY"]
+
+    def block(k: int, depth: int) -> None:
+        pad = "  " * depth
+        lines.append(f"{pad}{'ROOT' if parents[k] < 0 else 'JOINT'} {names[k]}")
+        lines.append(pad + "{")
+        lines.append(f"{pad}  OFFSET {' '.join(f'{v:.5f}' for v in offsets[k])}")
+        ch = "6 Xposition Yposition Zposition Zrotation Yrotation Xrotation" if parents[k] < 0 else \
+            "3 Zrotation Yrotation Xrotation"
+        lines.append(f"{pad}  CHANNELS {ch}")
+        for c in children[k]:
+            block(c, depth + 1)
+        if not children[k]:
+            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET 0.0 0.0 0.0", pad + "  }"])
+        lines.append(pad + "}")
+
+    block(0, 0)
+    lines += ["MOTION", f"Frames: {len(motion)}", f"Frame Time: {frame_time:.7f}"]
+    lines += [" ".join(f"{v:.4f}" for v in row) for row in np.asarray(motion)]
+    Path(path).write_text("\n".join(lines) + "\n")
