@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from perception.errors import ConfigError, SensorFileError
+from perception.sim.bodies import make_profiles
 from perception.sim.body_motion import (
     MixedAnimator,
     bone_lengths,
@@ -14,7 +15,6 @@ from perception.sim.body_motion import (
     parse_body_motion,
     retarget,
 )
-from perception.sim.bodies import make_profiles
 from perception.sim.bvh import bvh_body15, parse_bvh, read_bvh, write_bvh
 from perception.sim.motion import MotionState, PlayerInfo
 from perception.sim.pose_generator import LIMITS, POSE_KINDS, generate_clip, sample_angles
