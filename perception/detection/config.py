@@ -48,6 +48,13 @@ class GeometricConfig:
     split_three_m: float = 1.5  # ... longer than this: three people
     split_min_sep_m: float = 0.3  # ... unless the two halves' centres are closer than this
     merge_sep_m: float = 0.45  # parts of two different splits closer than this may be one person
+    # a split stands only where the parts' boundary is a valley of the density along the split axis (its
+    # points < this x the sparser part's densest window): one player with arms spread has its torso there.
+    # 0: no valley test
+    split_valley: float = 0.85
+    arms_merge_m: float = 1.2  # two people closer than this may be one player with arms spread (0: never)
+    arms_legs_m: float = 0.6  # ... when their points below upper_min_m span less than this between them
+    arms_valley: float = 0.5  # ... and the density between them is not a valley this deep (see split_valley)
     # splitting players in a crowd at their heads (heads stay apart when bodies touch): tried on a person
     # whose upper body's spread along its major axis (std) is at least head_split_sd_m. Off by default: it
     # raises recall in crowds but also splits some single players, which cost the tracker more than the

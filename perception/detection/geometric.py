@@ -220,17 +220,18 @@ class GeometricDetector:
                     parts = np.argmin(np.abs(t[:, None] - centres[None, :]), axis=1)
                     groups = [m[parts == i] for i in range(k)]
                     fits = [self._fit(xy, h, g) for g in groups]
-                    if all(f is not None for f in fits):
+                    if all(f is not None for f in fits) and _valleys(t, parts, centres, cfg.split_valley):
                         cen = np.array([f[0][:2] for f in fits])
                         gap = np.linalg.norm(cen[:, None] - cen[None], axis=2) + np.eye(k) * 1e9
                         if gap.min() >= cfg.split_min_sep_m:
                             parent_id += 1
                             queue += [(g, depth + 1, parent_id) for g in groups]
                             continue
-            if box[3] > cfg.max_extent_m:
-                continue
+            if box[3] > cfg.max_extent_m and _lower_extent(xy, h, m, box, cfg.upper_min_m) > cfg.max_extent_m:
+                continue  # too long for one person even below the arms (arms spread reach 2.1 m)
             kept.append((box, m, parent))
         kept = self._merge_fragments(xy, h, kept)
+        kept = self._merge_arms(xy, h, kept)
         boxes, scores, members = [], [], []
         for box, m, _ in kept:
             hp = h[m]
@@ -331,6 +332,46 @@ class GeometricDetector:
                     out.append((fit[0], m, -1))
         return [k for i, k in enumerate(kept) if i not in dead] + out
 
+    def _merge_arms(self, xy: np.ndarray, h: np.ndarray,
+                    kept: list[tuple[np.ndarray, np.ndarray, int]]) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """Re-join two people closer than ``arms_merge_m`` that are one player with arms spread: below the
+        arms (``upper_min_m``) their points are one pair of legs, narrower than ``arms_legs_m`` along the
+        line between them, and that line has no deep density valley between the two (`_valleys` with
+        ``arms_valley``: the torso's two flanks seen from outside leave a shallow one)."""
+        cfg = self.cfg
+        if cfg.arms_merge_m <= 0 or len(kept) < 2:
+            return kept
+        dead: set[int] = set()
+        out = []
+        for i in range(len(kept)):
+            for j in range(i + 1, len(kept)):
+                if i in dead or j in dead:
+                    continue
+                d = kept[j][0][:2] - kept[i][0][:2]
+                dist = float(np.hypot(*d))
+                if dist >= cfg.arms_merge_m or dist < 1e-6:
+                    continue
+                m = np.concatenate([kept[i][1], kept[j][1]])
+                axis = d / dist
+                low = m[h[m] < cfg.upper_min_m]
+                if low.size < 10:
+                    continue
+                lo, hi = np.percentile(xy[low] @ axis, [3.0, 97.0])
+                if hi - lo > cfg.arms_legs_m:
+                    continue
+                t = xy[m] @ axis
+                parts = np.r_[np.zeros(kept[i][1].size, np.int64), np.ones(kept[j][1].size, np.int64)]
+                centres = np.array([t[parts == 0].mean(), t[parts == 1].mean()])
+                if centres[0] > centres[1]:
+                    centres, parts = centres[::-1], 1 - parts
+                if _valleys(t, parts, centres, cfg.arms_valley):
+                    continue  # a deep gap between them: two players
+                fit = self._fit(xy, h, m)
+                if fit is not None:
+                    dead |= {i, j}
+                    out.append((fit[0], m, -1))
+        return [k for i, k in enumerate(kept) if i not in dead] + out
+
     def _fit(self, xy: np.ndarray, h: np.ndarray, m: np.ndarray) -> tuple | None:
         """Fit points ``m``: None when they are not a person (too few, too low or high, a pole), else
         (box (7,) as cx, cy, 0, length, width, 0, yaw; each point's coordinate along the upper body's
@@ -376,6 +417,39 @@ class GeometricDetector:
         t = (pxy - qm) @ qv[:, 1]
         lo, hi = np.percentile(t[up], [3.0, 97.0])
         return np.array([cxy[0], cxy[1], 0.0, length, width, 0.0, yaw]), t, float(hi - lo), up
+
+
+def _valleys(t: np.ndarray, parts: np.ndarray, centres: np.ndarray, ratio: float, half_m: float = 0.1) -> bool:
+    """Whether every boundary between adjacent k-means parts lies in a valley of the points' density along
+    the split axis: the points within ``half_m`` of the boundary are fewer than ``ratio`` times those of the
+    densest window of the same width in the sparser of the two parts. Two players have a gap (or a thin
+    contact) between their bodies; one player with arms spread has the k-means boundary in the torso, the
+    densest part of the body, so the split is refused."""
+    if ratio <= 0:
+        return True
+    for i in range(len(centres) - 1):
+        b = 0.5 * (centres[i] + centres[i + 1])
+        at = int((np.abs(t - b) < half_m).sum())
+        peaks = []
+        for g in (i, i + 1):
+            u = np.sort(t[parts == g])
+            if u.size == 0:
+                return False
+            right = np.searchsorted(u, u + 2 * half_m)  # points in [u_k, u_k + 2 half) for every k
+            peaks.append(int((right - np.arange(u.size)).max()))
+        if at >= ratio * min(peaks):
+            return False
+    return True
+
+
+def _lower_extent(xy: np.ndarray, h: np.ndarray, m: np.ndarray, box: np.ndarray, upper_min_m: float) -> float:
+    """Extent along the box's major axis of the points below ``upper_min_m`` (legs and hips, no arms)."""
+    low = m[h[m] < upper_min_m]
+    if low.size < 3:
+        return float(box[3])
+    u = xy[low] @ np.array([np.cos(box[6]), np.sin(box[6])])
+    lo, hi = np.percentile(u, [2.0, 98.0])
+    return float(hi - lo)
 
 
 def _kmeans_1d(u: np.ndarray, k: int, iterations: int = 10) -> np.ndarray | None:
