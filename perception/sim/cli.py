@@ -67,7 +67,8 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
     parser.add_argument(
         "--pose2d-noise",
         default="shelf",
-        help="simulated 2D-pose detector noise model: shelf | topdown | none (default shelf)",
+        help="simulated 2D-pose detector noise model: shelf | topdown | heavy | failures (shelf + occluder pose "
+        "taken, limbs missing, crops cut at the edge, people merged) | none (default shelf)",
     )
     parser.add_argument(
         "--body-motion",

@@ -16,7 +16,10 @@ and corrupts them the way OpenPose does on Shelf (REFERENCES.md, "Realism target
   ones.
 
 The class is ``SimulatedPose2DDetector``; noise models by name in ``NOISE_MODELS`` ("shelf" is the
-realism target, "topdown" a better HRNet-like detector, "none" exact projections).
+realism target, "topdown" a better HRNet-like detector, "heavy" a worse one, "failures" the realism
+target plus the failure modes of real detectors in crowds: the occluder's whole pose taken, whole limbs
+missing, crops cut at the image edge, two people merged into one detection (``apply_failures``), "none"
+exact projections).
 ``pose2d_error_stats`` measures the statistics the same way they were measured on Shelf: a joint is
 missing when it has no detection within 25 % of H; the errors of the others give median / p90 / p99.
 """
@@ -35,6 +38,7 @@ __all__ = [
     "PoseNoiseModel",
     "NOISE_MODELS",
     "SimulatedPose2DDetector",
+    "apply_failures",
     "pose2d_error_stats",
     "person_heights_px",
 ]
@@ -54,6 +58,11 @@ class PoseNoiseModel:
     limb_swap: float = 0.03  # probability of one swapped left/right pair per detection
     borrow: float = 0.15  # per joint, times the overlap fraction: taken from an overlapping nearer person
     min_visibility: float = 0.1  # people less visible than this are not detected
+    # failure modes of real detectors (perception.sim.pose2d.apply_failures; 0 = off, as in "shelf")
+    take_occluder: float = 0.0  # times the overlap: the whole pose reported is the nearer occluder's
+    limb_drop: float = 0.0  # per detection: one whole arm or leg missing
+    edge_cut_px: float = 0.0  # joints up to this fraction of H outside the image are put on its edge
+    merge: float = 0.0  # times the overlap: two overlapping people reported as one (mixed) detection
 
 
 # body-15: neck, nose, mid-hip, l-sho, l-elb, l-wri, l-hip, l-knee, l-ank, r-sho, r-elb, r-wri, r-hip, r-knee, r-ank
@@ -98,6 +107,9 @@ NOISE_MODELS: dict[str, PoseNoiseModel] = {
         limb_swap=0.05,
         borrow=0.2,
     ),
+    # the realism target plus the failure modes of real detectors on crowded courts (pose from the person
+    # in front, whole limbs missing, crops cut at the image edge, two people merged into one detection)
+    "failures": PoseNoiseModel("failures", _SHELF, take_occluder=0.5, limb_drop=0.05, edge_cut_px=0.15, merge=0.3),
     "none": PoseNoiseModel(
         "none",
         (0.0,) * NUM_JOINTS,
@@ -234,11 +246,72 @@ class SimulatedPose2DDetector:
             np.where(hidden, m.miss_hidden, m.miss) + 0.3 * (1.0 - visibility[det])[:, None] * m.miss_hidden
         )
         missing = (rng.random((n, NUM_JOINTS)) < p_miss) | ~inside
+        if m.edge_cut_px > 0:  # a crop cut at the image edge: joints just outside land on the border
+            near = ~inside & (z > 0) & _near_image(camera, out_uv, m.edge_cut_px * height[:, None])
+            out_uv = np.where(near[..., None], _clamp(camera, out_uv), out_uv)
+            conf = np.where(near, conf * 0.6, conf)
+            missing &= ~near | (rng.random((n, NUM_JOINTS)) < m.miss)
         out = np.zeros((n, NUM_JOINTS, 3), np.float32)
         out[..., :2] = out_uv
         out[..., 2] = np.clip(conf, 0.0, 1.0)
         out[missing] = 0.0
-        return out, ids[det].copy()
+        keep = apply_failures(out, uv, z, height, m, rng)
+        return out[keep], ids[det][keep].copy()
+
+
+def _near_image(camera: Camera, uv: np.ndarray, margin: np.ndarray) -> np.ndarray:
+    u, v = uv[..., 0], uv[..., 1]
+    return (u > -margin) & (u < camera.width + margin) & (v > -margin) & (v < camera.height + margin)
+
+
+def _clamp(camera: Camera, uv: np.ndarray) -> np.ndarray:
+    return np.stack([np.clip(uv[..., 0], 0, camera.width - 1), np.clip(uv[..., 1], 0, camera.height - 1)], -1)
+
+
+_LIMBS = ((3, 4, 5), (9, 10, 11), (6, 7, 8), (12, 13, 14))  # arms and legs (shoulder/hip down)
+
+
+def apply_failures(out: np.ndarray, uv: np.ndarray, z: np.ndarray, height: np.ndarray, m: PoseNoiseModel,
+                   rng: np.random.Generator) -> np.ndarray:
+    """The failure modes of ``m`` on one view's detections (in place); returns which detections remain.
+
+    Args:
+        out: (n, 15, 3) detections (x, y, confidence; 0 = missing).
+        uv, z: (n, 15, 2) true projections and (n, 15) depths of the same people.
+        height: (n,) their image heights.
+
+    With probability ``take_occluder`` x overlap a person partly hidden by a nearer one is reported with
+    the occluder's whole pose (plus 2 % of H noise, confidence 0.6); with ``merge`` x overlap the two are
+    one detection (the nearer one's upper body, the farther one's legs) and the nearer one's own
+    detection is gone; with ``limb_drop`` one whole arm or leg is missing.
+    """
+    n = len(out)
+    keep = np.ones(n, bool)
+    if n > 1 and (m.take_occluder > 0 or m.merge > 0):
+        lo, hi = uv.min(axis=1), uv.max(axis=1)
+        zc = z.mean(axis=1)
+        for i in range(n):
+            ox = np.clip(np.minimum(hi[i, 0], hi[:, 0]) - np.maximum(lo[i, 0], lo[:, 0]), 0, None)
+            oy = np.clip(np.minimum(hi[i, 1], hi[:, 1]) - np.maximum(lo[i, 1], lo[:, 1]), 0, None)
+            frac = ox * oy / max(float(np.prod(hi[i] - lo[i])), 1.0)
+            frac[i] = 0.0
+            frac[zc >= zc[i]] = 0.0
+            k = int(np.argmax(frac))
+            if frac[k] <= 0.1 or not keep[k]:
+                continue
+            r = rng.random()
+            if r < m.take_occluder * frac[k]:
+                out[i, :, :2] = uv[k] + rng.normal(0, 0.02 * height[k], (NUM_JOINTS, 2))
+                out[i, :, 2] = 0.6
+            elif r < (m.take_occluder + m.merge) * frac[k]:
+                upper = np.array([0, 1, 3, 4, 5, 9, 10, 11])
+                out[i, upper, :2] = uv[k, upper]
+                out[i, upper, 2] = 0.65
+                keep[k] = False
+    if m.limb_drop > 0:
+        for i in np.flatnonzero(rng.random(n) < m.limb_drop):
+            out[i, list(_LIMBS[int(rng.integers(len(_LIMBS)))])] = 0.0
+    return keep
 
 
 def pose2d_error_stats(
