@@ -85,7 +85,7 @@ class Pipeline:
         if self.pose is not None and self.config.pose.pose2d_source != "frame":
             from perception.pose.pose2d_source import make_pose2d_source
 
-            self.pose2d_source = make_pose2d_source(self.config.pose.pose2d_source)
+            self.pose2d_source = make_pose2d_source(self.config.pose.pose2d_source, rig=rig)
         self.stats = None
         if self.options.stats:
             from perception.analytics import StatsEngine

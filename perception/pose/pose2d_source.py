@@ -546,14 +546,22 @@ def _has_camera(frame: SensorFrame, cam_id: str) -> bool:
 
 
 def make_pose2d_source(name: str, **kwargs) -> Pose2DSource:
-    """The 2D-pose source called ``name`` ("frame" | "mediapipe"); kwargs go to its constructor.
+    """The 2D-pose source called ``name`` ("frame" | "mediapipe" | "openpose:DIR" | "coco:DIR", the last two
+    files read by `perception.pose.pose2d_files`, which need ``rig=``); other kwargs go to its constructor.
 
     Raises:
         ConfigError: an unknown name (field ``pose.pose2d_source``).
     """
+    rig = kwargs.pop("rig", None)
     if name == "frame":
         return FramePose2D()
     if name == "mediapipe":
         return MediaPipePose2D(**kwargs)
+    if name.partition(":")[0] in ("openpose", "coco") and name.partition(":")[2]:
+        from perception.pose.pose2d_files import Pose2DFileSource
+
+        if rig is None:
+            raise ConfigError("pose.pose2d_source", f"'{name}' needs the rig (make_pose2d_source(..., rig=rig))")
+        return Pose2DFileSource(name, rig)
     raise ConfigError("pose.pose2d_source",
                       f"unknown 2D-pose source '{name}'; known: {', '.join(POSE2D_SOURCES)}")
