@@ -9,7 +9,8 @@ its 2D poses picked by the simulated detector's id, see `perception.pose.samples
 - PCP: a bone (`perception.skeleton.BONES`, 14) is correct when the mean of its two end-point errors is
   at most ``alpha`` (0.5) times its true length; PCP is the share of correct bones.
 
-Rows: each ``--model NAME=CKPT`` and triangulation (the weights-free baseline). Each row's poses are
+Rows: each ``--model NAME=CKPT`` (default: every shipped checkpoint, ``perception/pose/weights/*.pt``) and
+triangulation (the weights-free baseline). Each row's poses are
 fitted to their player's median bone lengths so far, as the live stage does (``pose.bone_fit``,
 `perception.pose.bonefit`: samples of each sequence in frame order; ``--no-bone-fit``: the raw estimates).
 
@@ -145,7 +146,8 @@ def plausibility_metrics(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarra
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", nargs="+", help="sequence directories with ground truth (courtside simulate --out)")
     parser.add_argument("--model", action="append", default=[],
-                        help="NAME=CKPT (repeatable): a PointVoxel checkpoint row; a bare path is named by its file")
+                        help="NAME=CKPT (repeatable): a PointVoxel checkpoint row; a bare path is named by its file "
+                             "(default: every shipped checkpoint, perception/pose/weights/*.pt)")
     parser.add_argument("--no-triangulation", action="store_true", help="leave out the triangulation row")
     parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
@@ -181,6 +183,10 @@ def run(args: argparse.Namespace) -> int:
     for m in args.model:
         name, _, path = m.rpartition("=")
         specs.append((name or m.rsplit("/", 1)[-1], path))
+    if not args.model:  # every shipped checkpoint
+        from perception.pose.model import WEIGHTS_DIR
+
+        specs = [(p.stem, str(p)) for p in sorted(WEIGHTS_DIR.glob("*.pt"))]
     if not args.no_triangulation:
         specs.append(("triangulation", None))
     for name, path in specs:

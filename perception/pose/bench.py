@@ -33,6 +33,27 @@ def paper_net_config(resolution: int = 64):
                      stem_stride=1, fusion_channels=0)
 
 
+def _plausibility_row(model, cfg, s, pts, repeats: int) -> dict:
+    """Milliseconds per player of the pose-state work of a frame: routing by evidence and the plausibility
+    flag (`perception.pose.states`, `perception.pose.plausibility`), on the fast model's poses."""
+    from perception.pose.estimator import PoseEstimator
+    from perception.types import PoseState
+
+    est = PoseEstimator(cfg, s.rig, model)
+    joints, conf = est.estimate(pts, s.centres, s.pose2d, s.boxes)
+    ids = list(range(len(s)))
+    times = []
+    for _ in range(repeats):
+        c, states = conf.copy(), np.full(len(s), int(PoseState.ESTIMATED))
+        t = time.perf_counter()
+        est.flag_implausible(ids, joints, c, states, s.boxes)
+        times.append(time.perf_counter() - t)
+    ms = 1000 * float(np.median(times)) / len(s)
+    print(f"bench pose: plausibility flag: {ms:.3f} ms per player", file=sys.stderr)
+    return {"estimator": "plausibility flag (per frame, fast poses)", "ms_per_player": round(ms, 3), "players": len(s),
+            "repeats": repeats}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed frames per estimator (default 5)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1; 2 was slower on the shared CPU)")
@@ -94,15 +115,16 @@ def run(args: argparse.Namespace) -> int:
     pts = [s.player_points(i) for i in range(len(s))]
     rows = []
     targets: list[tuple[str, object]] = [("triangulation", None)]
-    for variant in ("fast", "full"):
+    for variant in ("fast", "full", "points"):
         path = shipped_checkpoint(variant)
         if path is not None:
             targets.append((variant, PoseModel.load(path)))
         else:
             from perception.pose.config import NetConfig
 
-            nc = NetConfig(variant=variant, resolution=24,
-                           channels=(8, 8, 16, 24) if variant == "fast" else (8, 16, 32, 48))
+            nc = NetConfig(variant="full" if variant == "full" else "fast", resolution=24,
+                           channels=(8, 16, 32, 48) if variant == "full" else (8, 8, 16, 24),
+                           mode="points" if variant == "points" else "both", heat_skip=variant != "points")
             targets.append((f"{variant} (random weights)", PoseModel(nc)))
     for name, model in targets:
         est = PoseEstimator(cfg, s.rig, model)
@@ -120,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
         rows.append(row)
         print(f"bench pose: {name}: {ms:.2f} ms per player", file=sys.stderr)
     rows.append(_bone_fit_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
+    rows.append(_plausibility_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     if args.paper:
         for res in (32, 64):
             model = PoseModel(paper_net_config(res))
