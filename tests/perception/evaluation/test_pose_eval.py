@@ -40,3 +40,25 @@ def test_pcp_counts_bones_within_half_their_length():
     assert pcp(far, gt) == 0.0
     m = pose_metrics(gt + 0.001, gt)
     assert abs(m["mpjpe_mm"] - np.sqrt(3)) < 1e-6 and m["samples"] == 4 and m["pcp"] == 1.0
+
+
+def test_plausibility_metrics_count_confident_skeletons_off_the_true_bones():
+    from perception.evaluation.pose import plausibility_metrics
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+    from perception.sim.body_motion import bone_lengths, retarget
+    from perception.sim.pose_generator import pose_directions, sample_angles
+    from perception.types import Rig
+
+    rng = np.random.default_rng(0)
+    L = bone_lengths(1.9)
+    gt = np.stack([retarget(pose_directions(sample_angles("defense", rng)), 0.0, L, np.zeros(2), 0.0)
+                   for _ in range(4)])
+    boxes = np.array([[0.0, 0.0, 0.95, 0.8, 0.8, 1.9, 0.0]] * 4)
+    pred = gt.copy()
+    pred[1, 1] = pred[1, 0] + np.array([0.0, 0.0, 0.6])  # a stretched head: flagged, confidence lowered
+    pred[2, 7] = pred[2, 6] + 0.3 * (pred[2, 7] - pred[2, 6])  # a thigh 70 % short
+    conf = np.full((4, 15), 0.9)
+    est = PoseEstimator(PoseConfig(), Rig("r", "basketball", (), ()), None)
+    m = plausibility_metrics(est, pred, pred, conf, gt, boxes)
+    assert m["off_profile"] == 2 and m["confident_off_profile"] == 0 and m["implausible_rate"] == 0.5
