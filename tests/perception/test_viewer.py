@@ -119,3 +119,15 @@ def test_detections_without_the_detection_package(tmp_path, capsys, monkeypatch)
     monkeypatch.setitem(sys.modules, "perception.detection", None)  # makes the import fail
     assert main(["view", str(seq), "--out", str(tmp_path / "d.png"), "--detections"]) == 1
     assert "perception.detection.make_detector" in capsys.readouterr().err
+
+
+def test_poses_flag_on_the_paper_frame_reports_every_players_state(basketball_sample, tmp_path, capsys):
+    out = tmp_path / "poses.png"
+    assert main(["view", str(basketball_sample), "--poses", "--out", str(out), "--tile-width", "320", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    states = res["pose_states"]
+    assert sum(states.values()) == 10  # one pose per tracked player, each with a state
+    assert states.get("ESTIMATED", 0) == 1  # the one player with 2D poses (the fast model)
+    assert states.get("NOT_ESTIMATED", 0) + states.get("POINTS_ONLY", 0) + states.get("IMPLAUSIBLE", 0) >= 8
+    assert read_image(out).shape == (res["height"], res["width"], 3)
+    assert main(["view", str(basketball_sample), "--poses", "dance", "--out", str(out)]) == 1
