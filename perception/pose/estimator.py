@@ -24,7 +24,8 @@ Each pose says what it rests on (``Pose.state``, `perception.types.PoseState`; t
 (POINTS_ONLY) when one is configured or shipped (``weights/points.pt``), else NOT_ESTIMATED (NaN joints);
 a player with 2D poses but no LiDAR points is triangulated (IMAGES_ONLY); a skeleton whose bones leave the
 player's body profile by more than ``pose.plausible_max_deviation`` (40 %) after the bone fit is IMPLAUSIBLE,
-its confidences scaled by ``pose.implausible_confidence_scale`` (`perception.pose.plausibility`); a raw
+its confidences scaled by ``pose.implausible_confidence_scale`` (`perception.pose.plausibility`; below the
+limit, confidences fall from 1x at half the limit to 0.5x at it, `doubt_factor`); a raw
 pose more than ``pose.profile_max_deviation`` (100 %) off does not feed the body profile.
 """
 
@@ -41,7 +42,7 @@ from perception.pose.backprojection import CameraTensors
 from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.config import TTA_CHOICES, PoseConfig
 from perception.pose.model import WEIGHTS_DIR, PoseModel
-from perception.pose.plausibility import reference_lengths, skeleton_deviation
+from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.states import (
     ROUTE_MAIN,
@@ -180,9 +181,12 @@ class PoseEstimator:
 
     def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
                          boxes: np.ndarray) -> np.ndarray:
-        """(P,) deviations of the (fitted) poses from their tracks' body profiles; poses above
-        ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down (in place)."""
+        """(P,) deviations of the (fitted) poses from their tracks' body profiles; confidences are scaled by
+        `doubt_factor` (from 1 at half the limit down to 0.5 at it) and poses above
+        ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down further (in
+        place)."""
         dev = self.deviation(ids, joints, boxes)
+        conf *= doubt_factor(dev, self.config.plausible_max_deviation)[:, None]
         bad = (dev > self.config.plausible_max_deviation) & (states != int(PoseState.NOT_ESTIMATED))
         states[bad] = int(PoseState.IMPLAUSIBLE)
         conf[bad] *= self.config.implausible_confidence_scale

@@ -11,7 +11,9 @@ The deviation of a bone is
 (the floor keeps the short bones, hips 10 cm, shoulders and head 20 cm, from failing on a few
 centimetres of noise), and a skeleton's deviation is the largest d_b over bones whose two joints are placed (finite). A joint further than
 ``box_margin_m`` outside the track box (footprint grown, top raised by the arm reach) counts as a deviation
-of 1. A skeleton with deviation > ``max_deviation`` (0.4) is implausible.
+of 1. A skeleton with deviation > ``max_deviation`` (0.4) is implausible. Below that the confidence is
+lowered in proportion (``doubt_factor``: 1 up to half the limit, falling linearly to 0.5 at the limit),
+so a skeleton close to the limit is not reported as a sure one either.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from perception.skeleton import BONES, NUM_JOINTS
 
 __all__ = ["NOMINAL_BONE_FRACTIONS", "nominal_lengths", "reference_lengths", "bone_deviation",
-           "outside_box", "skeleton_deviation"]
+           "outside_box", "skeleton_deviation", "doubt_factor"]
 
 _HEAD = float(np.hypot(0.085, 0.055))
 # bone lengths as fractions of the standing height, in perception.skeleton.BONES order
@@ -80,3 +82,11 @@ def skeleton_deviation(joints: np.ndarray, ref: np.ndarray, boxes: np.ndarray | 
     if boxes is not None:
         worst = np.where(outside_box(joints, boxes, box_margin_m), np.maximum(worst, 1.0), worst)
     return worst
+
+
+def doubt_factor(deviation: np.ndarray, max_deviation: float = 0.4) -> np.ndarray:
+    """(P,) confidence factor of skeleton deviations: 1 up to ``max_deviation / 2``, linearly down to 0.5 at
+    ``max_deviation`` and beyond."""
+    d = np.asarray(deviation, np.float64)
+    half = 0.5 * max_deviation
+    return 1.0 - 0.5 * np.clip((d - half) / max(half, 1e-9), 0.0, 1.0)
