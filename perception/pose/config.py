@@ -144,6 +144,8 @@ class PoseConfig:
     # what a pose rests on (Pose.state, perception.pose.states) and when it is flagged implausible
     points_checkpoint: str = ""  # points-only checkpoint for players with no 2D pose (empty: weights/points.pt
     # when shipped, else such players are NOT_ESTIMATED)
+    heatmaps_checkpoint: str = ""  # heatmaps-only checkpoint for players with 2D poses but no points (empty:
+    # weights/heatmaps.pt when shipped, else such players are triangulated)
     min_points: int = 20  # LiDAR points a player needs for the point modality
     min_2d_joints: int = 4  # detected 2D joints (all views together) a player needs for the image modality
     min_placed_joints: int = 8  # triangulated joints a pose needs; fewer: NOT_ESTIMATED

@@ -45,6 +45,7 @@ from perception.pose.model import WEIGHTS_DIR, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.states import (
+    ROUTE_IMAGES,
     ROUTE_MAIN,
     ROUTE_POINTS,
     ROUTE_TRIANGULATE,
@@ -75,25 +76,27 @@ class PoseEstimator:
         model: a PointVoxel model, or None for triangulation.
         points_model: a points-only PointVoxel model for players with no 2D pose (None: they are
             NOT_ESTIMATED, or triangulated when the main estimator is triangulation and they have 2D).
+        images_model: a heatmaps-only model for players with 2D poses but no points (None: triangulated).
 
     Raises:
         ConfigError: a bad ``pose.tta``, or a checkpoint the rig cannot feed (`perception.pose.states`).
     """
 
     def __init__(self, config: PoseConfig, rig: Rig, model: PoseModel | None = None,
-                 points_model: PoseModel | None = None):
+                 points_model: PoseModel | None = None, images_model: PoseModel | None = None):
         if config.tta not in TTA_CHOICES:
             raise ConfigError("pose.tta", f"must be one of {', '.join(TTA_CHOICES)}, got '{config.tta}'")
-        for m in (model, points_model):
+        for m in (model, points_model, images_model):
             if m is not None:
                 check_inputs(m.cfg.mode, rig, m.path)
-        if points_model is not None and points_model.cfg.mode != "points":
-            raise ConfigError("pose.points_checkpoint", f"{points_model.path} has input mode "
-                              f"'{points_model.cfg.mode}', not 'points'")
+        for m, want, key in ((points_model, "points", "points"), (images_model, "heatmaps", "heatmaps")):
+            if m is not None and m.cfg.mode != want:
+                raise ConfigError(f"pose.{key}_checkpoint", f"{m.path} has input mode '{m.cfg.mode}', not '{want}'")
         self.config = config
         self.rig = rig
         self.model = model
         self.points_model = points_model if rig.nodes else None
+        self.images_model = images_model if rig.cameras else None
         self.cams = CameraTensors(rig.cameras) if rig.cameras else None
         self.profile_tracker = BodyProfileTracker(config.profile_min_frames)
         self.name = "triangulation" if model is None else f"pointvoxel-{model.cfg.variant}"
@@ -143,10 +146,12 @@ class PoseEstimator:
         seen2d = (np.asarray(pose2d)[..., 2] > 0).reshape(P, -1).sum(1) >= self.config.min_2d_joints
         has_pts = np.array([len(p) >= self.config.min_points for p in points], bool)
         mode = None if self.model is None else self.model.cfg.mode
-        routes, states = route_players(mode, seen2d, has_pts, self.points_model is not None)
+        routes, states = route_players(mode, seen2d, has_pts, self.points_model is not None,
+                                       self.images_model is not None)
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
-        for route, model in ((ROUTE_MAIN, "main"), (ROUTE_POINTS, self.points_model), (ROUTE_TRIANGULATE, None)):
+        for route, model in ((ROUTE_MAIN, "main"), (ROUTE_POINTS, self.points_model), (ROUTE_TRIANGULATE, None),
+                             (ROUTE_IMAGES, self.images_model)):
             idx = np.flatnonzero(routes == route)
             if len(idx) == 0:
                 continue
@@ -269,9 +274,11 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
     torch.set_num_threads(max(1, min(config.threads, 2)))
     points_path = config.points_checkpoint or shipped_checkpoint("points")
     points_model = PoseModel.load(points_path) if points_path else None
+    images_path = config.heatmaps_checkpoint or shipped_checkpoint("heatmaps")
+    images_model = PoseModel.load(images_path) if images_path else None
     if variant == "triangulation" or config.estimator == "triangulation":
         return PoseEstimator(config, rig, None, points_model)
     path = checkpoint or config.checkpoint or shipped_checkpoint(variant)
     if not path:
         return PoseEstimator(config, rig, None, points_model)
-    return PoseEstimator(config, rig, PoseModel.load(path), points_model)
+    return PoseEstimator(config, rig, PoseModel.load(path), points_model, images_model)

@@ -13,7 +13,9 @@ then picks a route per player:
 | triangulation | triangulation → ESTIMATED | triangulation → ESTIMATED | points model → POINTS_ONLY | NOT_ESTIMATED |
 
 "points model" is the points-only checkpoint (``pose.points_checkpoint`` or the shipped
-``weights/points.pt``); without one those players are NOT_ESTIMATED. A triangulated pose with fewer than
+``weights/points.pt``); without one those players are NOT_ESTIMATED. With a heatmaps-only checkpoint
+(``pose.heatmaps_checkpoint`` or the shipped ``weights/heatmaps.pt``) it replaces triangulation in the
+"images only" column. A triangulated pose with fewer than
 ``pose.min_placed_joints`` placed joints becomes NOT_ESTIMATED too.
 
 ``check_inputs`` refuses a checkpoint whose input mode the rig cannot feed at all (a points-only model on
@@ -30,16 +32,17 @@ import numpy as np
 from perception.errors import ConfigError
 from perception.types import PoseState, Rig
 
-__all__ = ["ROUTE_MAIN", "ROUTE_POINTS", "ROUTE_TRIANGULATE", "ROUTE_NONE", "route_players", "check_inputs",
+__all__ = ["ROUTE_MAIN", "ROUTE_POINTS", "ROUTE_TRIANGULATE", "ROUTE_IMAGES", "ROUTE_NONE", "route_players",
+           "check_inputs",
            "warn_frame_inputs"]
 
 log = logging.getLogger(__name__)
 
-ROUTE_NONE, ROUTE_MAIN, ROUTE_POINTS, ROUTE_TRIANGULATE = 0, 1, 2, 3
+ROUTE_NONE, ROUTE_MAIN, ROUTE_POINTS, ROUTE_TRIANGULATE, ROUTE_IMAGES = 0, 1, 2, 3, 4
 
 
-def route_players(mode: str | None, seen2d: np.ndarray, has_points: np.ndarray, points_model: bool
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def route_players(mode: str | None, seen2d: np.ndarray, has_points: np.ndarray, points_model: bool,
+                  images_model: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Route (P,) and state (P,) of each player (module docstring's table).
 
     Args:
@@ -47,6 +50,8 @@ def route_players(mode: str | None, seen2d: np.ndarray, has_points: np.ndarray, 
         seen2d: (P,) whether the player is seen in the images.
         has_points: (P,) whether it has LiDAR points.
         points_model: whether a points-only checkpoint is loaded.
+        images_model: whether a heatmaps-only checkpoint is loaded: it replaces triangulation for the
+            players seen only in the images (state IMAGES_ONLY).
     """
     seen2d, has_points = np.asarray(seen2d, bool), np.asarray(has_points, bool)
     routes = np.full(len(seen2d), ROUTE_NONE)
@@ -57,16 +62,17 @@ def route_players(mode: str | None, seen2d: np.ndarray, has_points: np.ndarray, 
         routes[free] = route
         states[free] = int(state)
 
+    images = ROUTE_IMAGES if images_model else ROUTE_TRIANGULATE
     if mode is None:
         put(seen2d, ROUTE_TRIANGULATE, PoseState.ESTIMATED)
     elif mode == "both":
         put(seen2d & has_points, ROUTE_MAIN, PoseState.ESTIMATED)
-        put(seen2d, ROUTE_TRIANGULATE, PoseState.IMAGES_ONLY)
+        put(seen2d, images, PoseState.IMAGES_ONLY)
     elif mode == "heatmaps":
         put(seen2d, ROUTE_MAIN, PoseState.IMAGES_ONLY)
     elif mode == "points":
         put(has_points, ROUTE_MAIN, PoseState.POINTS_ONLY)
-        put(seen2d, ROUTE_TRIANGULATE, PoseState.IMAGES_ONLY)
+        put(seen2d, images, PoseState.IMAGES_ONLY)
     else:
         raise ValueError(f"unknown input mode '{mode}'")
     if points_model:

@@ -14,7 +14,14 @@ from perception.pose.config import NetConfig, PoseConfig
 from perception.pose.estimator import PoseEstimator
 from perception.pose.model import PoseModel
 from perception.pose.plausibility import nominal_lengths, skeleton_deviation
-from perception.pose.states import ROUTE_MAIN, ROUTE_NONE, ROUTE_POINTS, ROUTE_TRIANGULATE, route_players
+from perception.pose.states import (
+    ROUTE_IMAGES,
+    ROUTE_MAIN,
+    ROUTE_NONE,
+    ROUTE_POINTS,
+    ROUTE_TRIANGULATE,
+    route_players,
+)
 from perception.pose.triangulation import triangulate_pose
 from perception.skeleton import BONES
 from perception.types import PoseState, Rig
@@ -121,3 +128,23 @@ def test_a_points_checkpoint_on_a_rig_without_lidar_is_refused(rig, tmp_path):
     PoseModel(NetConfig(**_TINY)).save(tmp_path / "both.pt")
     with pytest.raises(ConfigError, match="both.pt.*not 'points'"):
         make_pose_estimator(PoseConfig(points_checkpoint=str(tmp_path / "both.pt")), rig, variant="triangulation")
+
+
+def test_a_heatmaps_model_takes_the_players_without_points(rig, skeletons, project_all, tmp_path):
+    seen, pts = np.array([1, 1, 0], bool), np.array([1, 0, 1], bool)
+    r, s = route_players("both", seen, pts, points_model=False, images_model=True)
+    assert r.tolist() == [ROUTE_MAIN, ROUTE_IMAGES, ROUTE_NONE] and s.tolist() == [E, IM, N]
+    frame, tracks = _scene(rig, skeletons, project_all)
+    frame = dataclasses.replace(frame, clouds={})  # no LiDAR this frame: every player has 2D only
+    PoseModel(NetConfig(**_TINY)).save(tmp_path / "both.pt")
+    PoseModel(NetConfig(**_TINY, mode="heatmaps")).save(tmp_path / "heat.pt")
+    cfg = PoseConfig(heatmaps_checkpoint=str(tmp_path / "heat.pt"), points_checkpoint="")
+    est = make_pose_estimator(cfg, rig, checkpoint=tmp_path / "both.pt")
+    assert est.images_model is not None and est.images_model.cfg.mode == "heatmaps"
+    poses = est.step(frame, tracks)
+    for tid in (10, 11, 12):
+        assert poses.poses[tid].state in (PoseState.IMAGES_ONLY, PoseState.IMPLAUSIBLE)
+        assert np.linalg.norm(poses.poses[tid].joints - skeletons[tid - 10], axis=1).mean() < 0.3
+    with pytest.raises(ConfigError, match="not 'heatmaps'"):
+        make_pose_estimator(PoseConfig(heatmaps_checkpoint=str(tmp_path / "both.pt")), rig,
+                            checkpoint=tmp_path / "both.pt")
