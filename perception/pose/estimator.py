@@ -25,7 +25,7 @@ Each pose says what it rests on (``Pose.state``, `perception.types.PoseState`; t
 a player with 2D poses but no LiDAR points is triangulated (IMAGES_ONLY); a skeleton whose bones leave the
 player's body profile by more than ``pose.plausible_max_deviation`` (40 %) after the bone fit is IMPLAUSIBLE,
 its confidences scaled by ``pose.implausible_confidence_scale`` (`perception.pose.plausibility`; below the
-limit, confidences fall from 1x at half the limit to 0.5x at it, `doubt_factor`); a raw
+limit, confidences fall from 1x at a quarter of the limit to 0.4x at it, `doubt_factor`); a raw
 pose more than ``pose.profile_max_deviation`` (100 %) off does not feed the body profile.
 """
 
@@ -187,7 +187,7 @@ class PoseEstimator:
     def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
                          boxes: np.ndarray) -> np.ndarray:
         """(P,) deviations of the (fitted) poses from their tracks' body profiles; confidences are scaled by
-        `doubt_factor` (from 1 at half the limit down to 0.5 at it) and poses above
+        `doubt_factor` (from 1 at a quarter of the limit down to 0.4 at it) and poses above
         ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down further (in
         place)."""
         dev = self.deviation(ids, joints, boxes)

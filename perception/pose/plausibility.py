@@ -12,7 +12,7 @@ The deviation of a bone is
 centimetres of noise), and a skeleton's deviation is the largest d_b over bones whose two joints are placed (finite). A joint further than
 ``box_margin_m`` outside the track box (footprint grown, top raised by the arm reach) counts as a deviation
 of 1. A skeleton with deviation > ``max_deviation`` (0.4) is implausible. Below that the confidence is
-lowered in proportion (``doubt_factor``: 1 up to half the limit, falling linearly to 0.5 at the limit),
+lowered in proportion (``doubt_factor``: 1 up to a quarter of the limit, falling linearly to 0.4 at it),
 so a skeleton close to the limit is not reported as a sure one either.
 """
 
@@ -85,8 +85,8 @@ def skeleton_deviation(joints: np.ndarray, ref: np.ndarray, boxes: np.ndarray | 
 
 
 def doubt_factor(deviation: np.ndarray, max_deviation: float = 0.4) -> np.ndarray:
-    """(P,) confidence factor of skeleton deviations: 1 up to ``max_deviation / 2``, linearly down to 0.5 at
+    """(P,) confidence factor of skeleton deviations: 1 up to ``max_deviation / 4``, linearly down to 0.4 at
     ``max_deviation`` and beyond."""
     d = np.asarray(deviation, np.float64)
-    half = 0.5 * max_deviation
-    return 1.0 - 0.5 * np.clip((d - half) / max(half, 1e-9), 0.0, 1.0)
+    start = 0.25 * max_deviation
+    return 1.0 - 0.6 * np.clip((d - start) / max(max_deviation - start, 1e-9), 0.0, 1.0)
