@@ -1,6 +1,6 @@
 """Make a copy of a Courtside sequence whose 2D-pose input is another source's pose_2d_ped JSON.
 
-    python scripts/pose2d_into_sequence.py SEQ POSE2D_OUT NEW_SEQ
+    python scripts/pose2d_into_sequence.py SEQ POSE2D_OUT NEW_SEQ [--json]
 
 ``courtside pose2d SEQ --out POSE2D_OUT`` writes MediaPipe's poses as ``POSE2D_OUT/pose_2d_ped/<camera>/
 <frame:06d>_<player:03d>.json``; this links SEQ's clouds, images, ground truth and rig into NEW_SEQ and
@@ -10,6 +10,7 @@ NEW_SEQ`` scores the 3D pose from MediaPipe's 2D instead of the simulated detect
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import shutil
@@ -22,11 +23,20 @@ _NAME = re.compile(r"^(\d{6})_(\d+)\.json$")
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 3:
-        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
-        return 2
-    seq, src, out = (Path(a) for a in argv)
-    out.mkdir(parents=True, exist_ok=False)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("seq", help="a Courtside sequence (courtside simulate --out)")
+    ap.add_argument("pose2d_out", help="what courtside pose2d SEQ --out wrote (holds pose_2d_ped/)")
+    ap.add_argument("new_seq", help="the sequence to write (must not exist)")
+    ap.add_argument("--json", action="store_true", help="print a JSON summary")
+    a = ap.parse_args(argv)
+    seq, src, out = Path(a.seq), Path(a.pose2d_out), Path(a.new_seq)
+    if not (src / "pose_2d_ped").is_dir() or not (seq / "frames.jsonl").is_file():
+        print(f"pose2d_into_sequence: {seq} needs frames.jsonl and {src} needs pose_2d_ped/", file=sys.stderr)
+        return 1
+    if out.exists():
+        print(f"pose2d_into_sequence: {out} already exists", file=sys.stderr)
+        return 1
+    out.mkdir(parents=True)
     for entry in seq.iterdir():
         if entry.name != "pose2d":
             (out / entry.name).symlink_to(entry.resolve())
@@ -46,8 +56,10 @@ def main(argv: list[str]) -> int:
             arrays[f"ids/{cam}"] = np.array([r[0] for r in rows], np.int64)
         np.savez(out / "pose2d" / f"{i:06d}.npz", **arrays)
     shutil.copystat(seq, out)
-    print(f"{out}: {n} frames, 2D poses of {sum(len(v) for v in frames.values())} camera-frames from {src}",
-          file=sys.stderr)
+    views = sum(len(v) for v in frames.values())
+    print(f"{out}: {n} frames, 2D poses of {views} camera-frames from {src}", file=sys.stderr)
+    if a.json:
+        print(json.dumps({"out": str(out), "frames": n, "camera_frames": views}))
     return 0
 
 
