@@ -9,7 +9,8 @@ its 2D poses picked by the simulated detector's id, see `perception.pose.samples
 - PCP: a bone (`perception.skeleton.BONES`, 14) is correct when the mean of its two end-point errors is
   at most ``alpha`` (0.5) times its true length; PCP is the share of correct bones.
 
-Rows: each ``--model NAME=CKPT`` and triangulation (the weights-free baseline). Each row's poses are
+Rows: each ``--model NAME=CKPT`` (default: every shipped checkpoint, ``perception/pose/weights/*.pt``) and
+triangulation (the weights-free baseline). Each row's poses are
 fitted to their player's median bone lengths so far, as the live stage does (``pose.bone_fit``,
 `perception.pose.bonefit`: samples of each sequence in frame order; ``--no-bone-fit``: the raw estimates).
 
@@ -117,10 +118,36 @@ def profile_metrics(pred: np.ndarray, conf: np.ndarray, gt: np.ndarray, player_i
             "confidence_mean": float(np.mean([got[k].confidence for k in common])) if common else nan}
 
 
+def plausibility_metrics(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray,
+                         boxes: np.ndarray, max_dev: float = 0.4) -> dict:
+    """How often the stage's plausibility flag fires, and how many confident skeletons are still off.
+
+    Each reported (fitted) sample is flagged as the live stage flags a pose with no profile history (the
+    nominal body scaled by the box height, `perception.pose.plausibility`). ``confident_off_profile``
+    counts the reported skeletons (fitted, after the flag lowered the confidence of implausible ones)
+    with mean confidence > 0.5 whose bones are more than ``max_dev`` off the player's *true* bone
+    lengths (from the ground truth, which the flag never sees).
+    """
+    from perception.pose.plausibility import skeleton_deviation
+    from perception.types import PoseState
+
+    states = np.full(len(raw), int(PoseState.ESTIMATED))
+    c = np.array(conf, np.float64, copy=True)
+    est.flag_implausible(list(range(len(raw))), np.asarray(pred, np.float64), c, states, boxes)
+    p, q = np.array([b[0] for b in BONES]), np.array([b[1] for b in BONES])
+    true_len = np.linalg.norm(gt[:, q] - gt[:, p], axis=-1)
+    off = skeleton_deviation(pred, true_len)
+    confident = c.mean(axis=1) > 0.5
+    return {"implausible_rate": round(float(np.mean(states == int(PoseState.IMPLAUSIBLE))), 4) if len(raw) else 0.0,
+            "off_profile": int((off > max_dev).sum()),
+            "confident_off_profile": int((confident & (off > max_dev)).sum())}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", nargs="+", help="sequence directories with ground truth (courtside simulate --out)")
     parser.add_argument("--model", action="append", default=[],
-                        help="NAME=CKPT (repeatable): a PointVoxel checkpoint row; a bare path is named by its file")
+                        help="NAME=CKPT (repeatable): a PointVoxel checkpoint row; a bare path is named by its file "
+                             "(default: every shipped checkpoint, perception/pose/weights/*.pt)")
     parser.add_argument("--no-triangulation", action="store_true", help="leave out the triangulation row")
     parser.add_argument("--max-samples", type=int, default=0, help="evaluate a fixed random subset (0: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (at most 2)")
@@ -156,6 +183,10 @@ def run(args: argparse.Namespace) -> int:
     for m in args.model:
         name, _, path = m.rpartition("=")
         specs.append((name or m.rsplit("/", 1)[-1], path))
+    if not args.model:  # every shipped checkpoint
+        from perception.pose.model import WEIGHTS_DIR
+
+        specs = [(p.stem, str(p)) for p in sorted(WEIGHTS_DIR.glob("*.pt"))]
     if not args.no_triangulation:
         specs.append(("triangulation", None))
     for name, path in specs:
@@ -165,7 +196,11 @@ def run(args: argparse.Namespace) -> int:
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         dt = time.perf_counter() - t
+        plaus = plausibility_metrics(est, raw, pred, conf, data.joints, data.boxes)
+        unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)
+        pred = np.where(unplaced[..., None], np.asarray(data.boxes)[:, None, :3], pred)
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
+               "unplaced_joint_rate": round(float(unplaced.mean()), 4) if unplaced.size else 0.0, **plaus,
                "ms_per_player": round(1000 * dt / max(1, len(data)), 2),
                "tta": args.tta if model is not None else None, "bone_fit": cfg.bone_fit}
         if args.profiles:  # the profiles are of the raw poses, as in the live stage
