@@ -351,12 +351,16 @@ class PerceptionSource(LiveSource):
         players, seconds, seed, rig, game_id: the simulated game (``perception.sim.SimConfig``).
         image_scale: camera image scale of the simulator.
         pipeline_options: ``perception.pipeline.PipelineOptions`` (None = its defaults).
+        sim_process: simulate in a child process (``perception.sim.worker``), so perception has the
+            other core; the frames are the same.
     Raises:
         DataSourceError: the simulator or the pipeline cannot be built.
     """
 
     def __init__(self, players: int = 10, seconds: float = 600.0, seed: int = 1, rig: str = "basketball-4",
-                 game_id: str = "sim", image_scale: float = 0.25, pipeline_options=None, config=None):
+                 game_id: str = "sim", image_scale: float = 0.25, pipeline_options=None, config=None,
+                 sim_process: bool = False):
+        self.sim_process = sim_process
         try:
             from perception.pipeline import Pipeline
             from perception.sim import SimConfig, Simulator
@@ -376,7 +380,12 @@ class PerceptionSource(LiveSource):
                              description="simulated sensors -> perception (detection, tracking, pose, stats)")
 
     def states(self) -> Iterator[LiveState]:
-        yield from perceived_states(self, (frame for frame, _gt in self.sim.frames()))
+        if self.sim_process:
+            from perception.sim.worker import frames_in_process
+
+            yield from perceived_states(self, frames_in_process(self.sim.config))
+        else:
+            yield from perceived_states(self, (frame for frame, _gt in self.sim.frames()))
 
 
 def perceived_states(source: LiveSource, frames) -> Iterator[LiveState]:

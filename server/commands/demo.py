@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         options = PipelineOptions(pose=None if args.pose == "none" else args.pose)
         config = load_config(args.config) if args.config else None
         source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options,
-                                  config=config)
+                                  config=config, sim_process=True)
     else:
         source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
                                  loop=True)
