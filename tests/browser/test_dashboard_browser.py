@@ -30,6 +30,8 @@ from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
+from tests.browser.helpers import save_screenshot, stop  # noqa: E402
+
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
 pytestmark = pytest.mark.skipif(not (os.path.exists(CHROMIUM) and os.path.exists(DRIVER)),
@@ -66,25 +68,18 @@ def _demo(log: Path):
         started = time.monotonic()
         _wait_http(f"http://127.0.0.1:{dash}/_stcore/health", 90)
     except BaseException:
-        _stop(proc)
+        stop(proc)
         raise
     return proc, {"http": f"http://127.0.0.1:{port}", "dashboard": f"http://127.0.0.1:{dash}/", "started": started}
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(15)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(5)
 
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     proc, urls = _demo(tmp_path_factory.mktemp("demo") / "demo.log")
     yield urls
-    _stop(proc)
+    stop(proc)
 
 
 @pytest.fixture
@@ -106,14 +101,6 @@ def _errors(drv) -> list[dict]:
     return [e for e in drv.get_log("browser") if e.get("level") == "SEVERE"]
 
 
-def _save(drv, tmp_path: Path, name: str) -> Path:
-    path = tmp_path / name
-    drv.save_screenshot(str(path))
-    keep = os.environ.get("COURTSIDE_SAVE_SCREENSHOTS")
-    if keep:
-        Path(keep).mkdir(parents=True, exist_ok=True)
-        shutil.copy(path, Path(keep) / name)
-    return path
 
 
 def _body(drv) -> str:
@@ -185,7 +172,7 @@ def _check_late_dashboard(drv, demo: dict, delay_s: float, tmp_path: Path, shot:
     if shot:
         drv.set_window_size(1600, 1350)  # the whole table and the team table in the picture
         time.sleep(2.0)
-        _save(drv, tmp_path, shot)
+        save_screenshot(drv, tmp_path, shot)
         drv.set_window_size(1400, 1000)
     assert _errors(drv) == []
 
@@ -200,7 +187,7 @@ def test_dashboard_opened_late_shows_the_server_totals(demo, browser, tmp_path):
     WebDriverWait(browser, 60, poll_frequency=0.5).until(
         lambda d: d.find_elements(By.CSS_SELECTOR, ".js-plotly-plot .scatterlayer .trace"))
     time.sleep(1.5)
-    _save(browser, tmp_path, "dashboard-court.png")
+    save_screenshot(browser, tmp_path, "dashboard-court.png")
     assert _errors(browser) == []
 
 
@@ -211,7 +198,7 @@ def test_dashboard_opened_60_s_late_shows_the_server_totals(browser, tmp_path):
     try:
         _check_late_dashboard(browser, urls, 60.0, tmp_path, None)
     finally:
-        _stop(proc)
+        stop(proc)
 
 
 def _overlay_state(drv) -> tuple[str, float]:
@@ -235,13 +222,13 @@ def test_overlay_views_against_demo(demo, browser, tmp_path):
     browser.execute_cdp_cmd("Emulation.setDefaultBackgroundColorOverride", {"color": {"r": 40, "g": 60, "b": 40, "a": 1}})
     browser.set_window_size(1280, 360)
     time.sleep(0.6)
-    assert _save(browser, tmp_path, "overlay.png").stat().st_size > 2_000
+    assert save_screenshot(browser, tmp_path, "overlay.png").stat().st_size > 2_000
     browser.set_window_size(1920, 1080)
     for view, element in (("leaders", "board"), ("teams", "cmp")):
         browser.get(demo["http"] + f"/overlay?view={view}&units=kmh")
         wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
         assert browser.find_element(By.ID, element).is_displayed()
-        _save(browser, tmp_path, f"overlay-{view}.png")
+        save_screenshot(browser, tmp_path, f"overlay-{view}.png")
     rows = browser.find_elements(By.CSS_SELECTOR, "#lines .line")
     assert len(rows) == 4 and "km/h" in rows[-1].text
     assert _errors(browser) == []
@@ -266,7 +253,7 @@ def test_overlay_fades_out_within_2_s_of_the_server_stopping_and_back_in(browser
         proc.terminate()  # the server stops (SIGTERM: it closes its listener and connections, then exits)
         WebDriverWait(browser, 5, poll_frequency=0.05).until(lambda d: _overlay_state(d)[1] <= 0.01)
         faded = time.monotonic() - t0
-        _stop(proc)
+        stop(proc)
         print(f"overlay faded out {faded:.2f} s after the server stopped")
         assert faded <= 2.0, faded
         assert _overlay_state(browser)[0] == "down"
@@ -274,4 +261,4 @@ def test_overlay_fades_out_within_2_s_of_the_server_stopping_and_back_in(browser
         proc = _serve(port, tmp_path / "serve.log")
         wait.until(lambda d: _overlay_state(d) == ["live", 1.0])  # back when the data returns
     finally:
-        _stop(proc)
+        stop(proc)

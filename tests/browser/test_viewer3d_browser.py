@@ -33,6 +33,8 @@ from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
+from tests.browser.helpers import save_screenshot, stop  # noqa: E402
+
 HERE = Path(__file__).parent
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
@@ -75,12 +77,6 @@ def _start(args: list[str], log: Path) -> tuple[subprocess.Popen, str]:
     raise TimeoutError(f"{args[0]} did not serve frames in 60 s: {log.read_text()[-2000:]}")
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(15)
-    except subprocess.TimeoutExpired:
-        proc.kill()
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +84,7 @@ def live(tmp_path_factory):
     proc, http = _start(["serve", "--players", "22", "--sim-backend", "walkers"],
                         tmp_path_factory.mktemp("live") / "serve.log")
     yield http
-    _stop(proc)
+    stop(proc)
 
 
 NO_POSE, IMPLAUSIBLE = 2, 3  # player ids whose pose state the recorded game changes
@@ -162,7 +158,7 @@ def replay(tmp_path_factory):
     target = _capture_time_of(d / "game.csrec", SEEK_FRAME)
     proc, http = _start(["replay", str(d / "game.csrec"), "--loop"], d / "replay.log")
     yield http, target
-    _stop(proc)
+    stop(proc)
 
 
 @pytest.fixture(scope="module")
@@ -191,14 +187,6 @@ def _js(drv, expr: str, *args):
     return drv.execute_script("return " + expr, *args)
 
 
-def _save(drv, name: str, tmp: Path) -> Path:
-    path = tmp / name
-    drv.save_screenshot(str(path))
-    keep = os.environ.get("COURTSIDE_SAVE_SCREENSHOTS")
-    if keep:
-        Path(keep).mkdir(parents=True, exist_ok=True)
-        shutil.copy(path, Path(keep) / name)
-    return path
 
 
 def _errors(drv) -> list[dict]:
@@ -237,7 +225,7 @@ def test_live_players_freshness_and_frame_rate(live, browser, tmp_path):
     fps = (r1 - r0) / (t1 - t0) * 1000
     assert fps > 1, "the page stopped rendering"
     print(json.dumps({"players": 22, "fps": round(fps, 1), "freshness_error_ms": round(max(errors), 1)}))
-    _save(browser, "viewer-orbit.png", tmp_path)
+    save_screenshot(browser, tmp_path, "viewer-orbit.png")
     assert _errors(browser) == []
 
 
@@ -256,13 +244,13 @@ def test_follow_eye_and_stats_card(live, browser, tmp_path):
     cx, cy, cz = cam["position"][0], -cam["position"][2], cam["position"][1]  # three (x, z, -y) -> court
     assert 3.0 < math.hypot(cx - x, cy - y) < 7.5 and 2.0 < cz < 4.5, (cam, p)
     assert math.hypot(cam["lookAt"][0] - x, -cam["lookAt"][2] - y) < 1.5
-    _save(browser, "viewer-follow.png", tmp_path)
+    save_screenshot(browser, tmp_path, "viewer-follow.png")
     _js(browser, "courtside.setMode('eye', arguments[0])", pid)
     time.sleep(0.5)
     cam, p = _js(browser, "[courtside.camera, courtside.players.find(q => q.id === arguments[0])]", pid)
     assert abs(cam["position"][1] - p["head"][2]) < 0.05
     assert math.hypot(cam["position"][0] - p["head"][0], -cam["position"][2] - p["head"][1]) < 0.3
-    _save(browser, "viewer-eye.png", tmp_path)
+    save_screenshot(browser, tmp_path, "viewer-eye.png")
     # broadcast view, then a real mouse click on a player opens his stats card
     _js(browser, "courtside.setMode('broadcast')")
     time.sleep(1.2)  # a Stats message (about 1 Hz) has arrived by now
@@ -289,7 +277,7 @@ def test_follow_eye_and_stats_card(live, browser, tmp_path):
     assert _js(browser, "courtside.selected") == target["id"]
     card = _js(browser, "courtside.card")
     assert f"#{target['number']}" in card and "speed" in card and "distance" in card
-    _save(browser, "viewer-broadcast.png", tmp_path)
+    save_screenshot(browser, tmp_path, "viewer-broadcast.png")
     assert _errors(browser) == []
 
 
@@ -312,10 +300,10 @@ def test_replay_clock_seek_pause_and_reference_screenshot(replay, browser, tmp_p
     assert (players[IMPLAUSIBLE]["draw"], players[IMPLAUSIBLE]["faded"]) == ("pose", True)
     assert players[IMPLAUSIBLE]["label"] == "implausible"
     assert all(p["draw"] == "pose" and not p["faded"] for i, p in players.items() if i not in (NO_POSE, IMPLAUSIBLE))
-    _save(browser, "viewer-replay.png", tmp_path)
+    save_screenshot(browser, tmp_path, "viewer-replay.png")
     _js(browser, "document.getElementById('hud').style.visibility = 'hidden'")
     time.sleep(0.3)
-    shot = _save(browser, "viewer-replay-nohud.png", tmp_path)
+    shot = save_screenshot(browser, tmp_path, "viewer-replay-nohud.png")
     if os.environ.get("COURTSIDE_UPDATE_VIEWER_REFERENCE") == "1":
         REFERENCE.parent.mkdir(exist_ok=True)
         shutil.copy(shot, REFERENCE)
@@ -324,7 +312,7 @@ def test_replay_clock_seek_pause_and_reference_screenshot(replay, browser, tmp_p
     browser.execute_script("for (const m of Object.values(courtside.view.avatars.meshes)) m.visible = false;"
                            "courtside.view.avatars.labels.points.visible = false")
     time.sleep(0.3)
-    empty = _changed(_save(browser, "viewer-empty.png", tmp_path), REFERENCE)
+    empty = _changed(save_screenshot(browser, tmp_path, "viewer-empty.png"), REFERENCE)
     print(json.dumps({"changed_pct": round(diff, 3), "without_players_pct": round(empty, 3)}))
     assert diff < TOLERANCE < empty / 2, (diff, empty)
     _js(browser, "courtside.stream.seek({resume: true})")
@@ -387,7 +375,7 @@ def test_webxr_vr_teleport_snap_turn_and_ar_tabletop_on_emulated_quest3(live, br
         _xr_frames(browser)
         st = _js(browser, "courtside.xr.state")
         assert near(st["viewer"], seats["behind_basket"]), st
-        _save(browser, "viewer-vr.png", tmp_path)
+        save_screenshot(browser, tmp_path, "viewer-vr.png")
         yaw = st["yaw"]
         _press(browser, "__xrdevice.controllers.right.updateAxes('thumbstick', VALUE, 0)")  # stick right: snap turn
         st = _js(browser, "courtside.xr.state")
@@ -413,7 +401,7 @@ def test_webxr_vr_teleport_snap_turn_and_ar_tabletop_on_emulated_quest3(live, br
         assert st["placed"] and abs(st["placedAt"][1] - 0.8) < 0.02, st
         stage = _js(browser, "[courtside.xr.stage.position.toArray(), courtside.xr.stage.scale.x, courtside.xr.stage.visible]")
         assert np.allclose(stage[0], st["placedAt"]) and abs(stage[1] - 1 / 40) < 1e-9 and stage[2]
-        _save(browser, "viewer-ar.png", tmp_path)
+        save_screenshot(browser, tmp_path, "viewer-ar.png")
         browser.execute_async_script("courtside.xr.session.end().then(() => arguments[0](1))")
     finally:
         browser.execute_cdp_cmd("Page.removeScriptToEvaluateOnNewDocument", {"identifier": added["identifier"]})
