@@ -20,8 +20,9 @@ is open; ``/metrics`` takes its own token when one is set). Then the upgrade may
 allowed; clients that send no Origin are allowed) or 429 (too many connections from one address),
 and a page 404 (unknown path).
 
-Extra HTTP routes: pass ``routes={path: handler}`` (``handler(request) -> (status, content_type, body)``),
-or provide ``dashboard/overlay.py`` with ``routes(hub) -> dict`` (mounted when importable).
+Extra HTTP routes: pass ``routes={path: handler}`` (``handler(request) -> (status, content_type, body)``) or
+``routes=factory`` (``factory(hub) -> dict``). The server imports nothing from ``dashboard``: the command that
+wires it (``server.commands.common.page_routes``) hands it the broadcaster overlay's routes.
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ class StreamServer:
         max_per_address: concurrent connections per client IP address.
         max_message: largest accepted client message, bytes.
         ping_interval, ping_timeout: keepalive (seconds).
-        routes: extra HTTP routes.
+        routes: extra HTTP routes, or a callable ``routes(hub) -> dict`` giving them.
         control: the SourceRunner (for Seek on a replay), or None.
         health: extra liveness check for /healthz (False -> 503).
         health_info: extra fields for /healthz (e.g. the bus state), called per request; ``healthy: False``
@@ -103,7 +104,7 @@ class StreamServer:
     def __init__(self, hub: Hub, host: str = "127.0.0.1", port: int = 8765, *, token: str | None = None,
                  control_token: str | None = None, origins: list[str] | None = None, max_per_address: int = 64,
                  max_message: int = 4096, ping_interval: float | None = 20.0, ping_timeout: float | None = 20.0,
-                 message_rate: float = 20.0, message_burst: float = 50.0, routes: dict[str, Route] | None = None,
+                 message_rate: float = 20.0, message_burst: float = 50.0, routes: dict[str, Route] | Callable[[Hub], dict[str, Route]] | None = None,
                  control=None, health: Callable[[], bool] | None = None, backlog: int = 1024,
                  health_info: Callable[[], dict] | None = None, metrics_token: str | None = None,
                  allowed_hosts: list[str] | None = None, trusted_proxies: list[str] | None = None,
@@ -125,8 +126,7 @@ class StreamServer:
         self.routes: dict[str, Route] = {"/healthz": self._healthz, "/metrics": self._metrics, "/": self._viewer3d,
                                          "/3d": self._viewer3d, "/top": self._viewer, "/viewer": self._viewer}
         self.routes.update(_static_routes())
-        self.routes.update(_optional_routes(hub))
-        self.routes.update(routes or {})
+        self.routes.update((routes(hub) if callable(routes) else routes) or {})
         self._server = None
 
     @property
@@ -347,17 +347,3 @@ def _static_routes() -> dict[str, Route]:
             routes["/static/" + path.relative_to(_STATIC).as_posix()] = (
                 lambda request, path=path, ctype=ctype: (200, ctype, path.read_bytes()))
     return routes
-
-
-def _optional_routes(hub: Hub) -> dict[str, Route]:
-    """Routes from ``dashboard.overlay.routes(hub)`` when that module exists."""
-    try:
-        from dashboard import overlay  # type: ignore[attr-defined]
-    except ImportError:
-        return {}
-    try:
-        return dict(overlay.routes(hub))
-    except Exception:  # noqa: BLE001 - a broken optional module must not stop the stream
-        log.exception("dashboard.overlay.routes failed; /overlay pages are off")
-        return {}
-

@@ -355,15 +355,15 @@ def load_sequence(path: str | Path) -> Samples:
 
 
 def load_recording(path: str | Path) -> Samples:
-    """The confirmed / regained tracks of a Courtside server recording (``server.recorder``).
+    """The confirmed / regained tracks of a Courtside server recording (``perception.io.recording``).
 
     A player is on the field while inside the recorded court's rectangle.
 
     Raises:
         SensorFileError: not a recording; DataSourceError: it holds no player frames.
     """
-    from server import codec
-    from server.recorder import RecordingReader
+    from perception.io import wire as codec
+    from perception.io.recording import RecordingReader
 
     reader = RecordingReader(path)
     try:

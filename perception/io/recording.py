@@ -32,8 +32,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from perception.errors import ProtocolError, SensorFileError, TruncatedFileError
+from perception.io import wire as codec
 from proto import courtside_pb2 as pb
-from server import codec
 
 __all__ = ["MAGIC", "Recorder", "RecordingReader", "Skipped", "KIND_ENVELOPE", "KIND_INDEX"]
 

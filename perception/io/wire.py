@@ -1,6 +1,6 @@
 """Codec: numpy frame objects (perception.types) <-> protobuf messages (proto/courtside.proto).
 
-No I/O here: the server, recorder and clients call these functions with objects and bytes.
+No I/O here: the server, the recording format (perception.io.recording), the stats reader and clients call these functions with objects and bytes.
 
 Fixed point (see the .proto): positions and joints in millimetres (``round(m * 1000)``), velocities in
 mm/s, yaw in milliradians, joint confidences as bytes ``round(c * 255)``. Joints travel relative to the

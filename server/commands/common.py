@@ -22,7 +22,7 @@ from server.metrics import Metrics
 from server.runner import SourceRunner
 from server.source import LiveSource
 
-__all__ = ["add_server_arguments", "run_server", "ServeResult", "print_result", "server_security"]
+__all__ = ["add_server_arguments", "run_server", "ServeResult", "print_result", "server_security", "page_routes"]
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +92,24 @@ def server_security(args: argparse.Namespace) -> dict:
             "ssl_context": ssl_context}
 
 
+def page_routes(hub: Hub) -> dict:
+    """The pages the commands mount beside the stream: the broadcaster overlay (``dashboard.overlay``).
+
+    This wiring layer is the one place in ``server`` that imports ``dashboard``; a broken overlay leaves
+    the stream up with its pages off.
+    """
+    try:
+        from dashboard import overlay
+    except ImportError as exc:
+        log.warning("dashboard.overlay not importable (%s); /overlay pages are off", exc)
+        return {}
+    try:
+        return dict(overlay.routes(hub))
+    except Exception:  # noqa: BLE001 - a broken optional module must not stop the stream
+        log.exception("dashboard.overlay.routes failed; /overlay pages are off")
+        return {}
+
+
 async def _listen(server: StreamServer) -> None:
     """Start listening. Raises: DataSourceError naming --host / --port when the address cannot be used."""
     try:
@@ -139,7 +157,7 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     health = (lambda: runner.alive or runner.error is None) if runner else None
     server = StreamServer(hub, args.host, args.port, token=args.token, control_token=args.control_token,
                           origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health,
-                          health_info=health_info, **server_security(args))
+                          health_info=health_info, routes=page_routes, **server_security(args))
     await _listen(server)
     web = server.url.replace("ws", "http", 1).rstrip("/")
     print(f"courtside: streaming {info.description or info.game_id} on {server.url} "

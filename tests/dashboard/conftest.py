@@ -7,6 +7,7 @@ import threading
 
 import pytest
 
+from server.commands.common import page_routes
 from server.local import LocalStream
 from server.source import SimulatedSource
 
@@ -31,7 +32,8 @@ class ThreadStream:
     async def _main(self, speed: float) -> None:
         self._loop = asyncio.get_running_loop()
         self._stop = asyncio.Event()
-        async with LocalStream(self.source, keep=True, speed=speed, recorder=self.recorder, port=self.port) as s:
+        async with LocalStream(self.source, keep=True, speed=speed, recorder=self.recorder, port=self.port,
+                               server_options={"routes": page_routes}) as s:
             self.local = s
             self.ready.set()
             await self._stop.wait()

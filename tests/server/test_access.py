@@ -11,6 +11,7 @@ from websockets.datastructures import Headers
 
 from server.access import AccessPolicy, client_address, default_hosts, redact
 from server.client import StreamClient
+from server.commands.common import page_routes
 from server.local import LocalStream
 from server.source import SimulatedSource
 
@@ -34,7 +35,7 @@ def _source():
 
 def test_private_server_guards_every_data_route():
     async def main():
-        opts = {"token": "s3cret", "metrics_token": "m3trics"}
+        opts = {"token": "s3cret", "metrics_token": "m3trics", "routes": page_routes}
         async with LocalStream(_source(), server_options=opts) as s:
             await s.wait_frames(2)
             port = s.server.port
