@@ -12,9 +12,14 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   # The CPU build of torch; for a GPU build install torch yourself first (see README).
   python -m pip install -q "torch==2.13.0"
   python -m pip install -q -e ".[test]"
-  # trackeval's PyPI metadata pulls opencv-python, which clashes with opencv-python-headless:
-  # install it without dependencies (it needs only numpy and scipy, installed above).
-  python -m pip install -q --no-deps "trackeval==1.3.0"
+  # trackeval (the [eval] extra, in [test]) requires opencv-python, which shares the cv2 package with
+  # opencv-python-headless; its metric classes never import cv2. Remove opencv-python and put the headless
+  # build's files back (--no-deps: nothing else changes).
+  if python -m pip show opencv-python >/dev/null 2>&1; then
+    python -m pip uninstall -q -y opencv-python
+    headless=$(python -m pip show opencv-python-headless | sed -n 's/^Version: //p')
+    python -m pip install -q --force-reinstall --no-deps "opencv-python-headless==$headless"
+  fi
   touch "$stamp"
 fi
 if [ "${1:-}" = "test" ] && [ -f scripts/system-deps.sh ]; then

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from perception.errors import PipelineError
+from perception.errors import CourtsideError, PipelineError
 
 __all__ = ["SequenceData", "MetricsResult", "evaluate", "to_trackeval", "METRIC_KEYS"]
 
@@ -30,10 +30,16 @@ METRIC_KEYS = ("HOTA", "DetA", "AssA", "LocA", "DetRe", "DetPr", "AssRe", "AssPr
                "num_tracker_dets", "num_gt_ids", "num_tracker_ids", "num_timesteps")
 
 
+TRACKEVAL_MISSING = "trackeval is not installed: pip install 'courtside[eval]' (or ./run.sh, which installs it)"
+
+
 def _metric_classes():
     # trackeval prints a warning about optional datasets (BURST/pycocotools) on import: keep stdout clean.
-    with contextlib.redirect_stdout(io.StringIO()):
-        from trackeval.metrics import CLEAR, HOTA, Identity
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            from trackeval.metrics import CLEAR, HOTA, Identity
+    except ImportError:
+        raise CourtsideError(TRACKEVAL_MISSING) from None
     return HOTA(), CLEAR({"THRESHOLD": 0.5, "PRINT_CONFIG": False}), Identity({"THRESHOLD": 0.5,
                                                                                "PRINT_CONFIG": False})
 

@@ -200,3 +200,16 @@ def test_merge_and_gap_fill_are_applied():
     assert [list(o.ids) for o in outs] == [[3]] * 6
     res = evaluate([tracking_sequence("m", gts, outs)]).combined
     assert res["IDSW"] == 0 and res["CLR_FN"] == 0
+
+
+def test_missing_trackeval_is_one_line_naming_the_extra(monkeypatch):
+    import sys
+
+    from perception.errors import CourtsideError
+    from perception.evaluation import hota
+
+    monkeypatch.setitem(sys.modules, "trackeval", None)  # None in sys.modules: the import raises ImportError
+    monkeypatch.setitem(sys.modules, "trackeval.metrics", None)
+    with pytest.raises(CourtsideError) as err:
+        hota.evaluate([hota.SequenceData("s")])
+    assert "courtside[eval]" in str(err.value) and "\n" not in str(err.value)
