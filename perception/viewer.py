@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 
 from perception.argtypes import int_in
-from perception.errors import CourtsideError, PipelineError
+from perception.errors import CourtsideError
 from perception.geometry.boxes import bev_polygon, box_corners
 from perception.geometry.camera import Camera
 from perception.geometry.courts import Court, get_court
@@ -403,11 +403,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_detector(name: str, ds, frame: SensorFrame) -> Detections:
-    try:
-        from perception.detection import make_detector
-    except ImportError as exc:
-        raise PipelineError("view", f"--detections needs perception.detection.make_detector, which cannot be "
-                            f"imported yet ({exc})") from None
+    from perception.detection import make_detector
+
     detector = make_detector(name, ds.rig, ds.rig.court)
     return detector.step(frame)
 

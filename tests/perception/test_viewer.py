@@ -1,7 +1,6 @@
 import json
 
 import numpy as np
-import pytest
 
 from perception.cli import main
 from perception.geometry.camera import Camera, look_at_rotation
@@ -95,30 +94,28 @@ def test_view_command_on_the_paper_layout(basketball_sample, tmp_path, capsys):
     assert img.shape == (res["height"], res["width"], 3) and img[:, :640].std() > 10
 
 
-def test_detections_flag(tmp_path, capsys):
-    pytest.importorskip("perception.detection")
-    rig, frame, gt = _scene()
+def _person_scene():
+    """The test rig over a flat floor (z = 0) with one standing person: a 0.4 m wide column of points 0-1.8 m
+    high at (2, 1)."""
+    rig, _, gt = _scene()
+    rng = np.random.default_rng(1)
+    floor = np.c_[rng.uniform(-14, 14, (6000, 2)) * [1.0, 0.5], np.zeros(6000)]
+    ang, r = rng.uniform(0, 2 * np.pi, 1500), 0.2 * np.sqrt(rng.uniform(0, 1, 1500))
+    body = np.c_[2.0 + r * np.cos(ang), 1.0 + r * np.sin(ang), rng.uniform(0.05, 1.8, 1500)]
+    pts = np.c_[np.r_[floor, body], np.zeros(7500)].astype(np.float32)
+    images = {c.camera_id: np.full((480, 640, 3), 90, np.uint8) for c in rig.cameras}
+    labels = {"n0": np.r_[np.full(6000, -1), np.full(1500, 5)].astype(np.int32)}
+    gt = GroundTruth(3, 1_000_000, gt.player_ids, gt.boxes, gt.joints, gt.on_court, point_labels=labels)
+    return rig, SensorFrame(3, 1_000_000, {"n0": pts}, images, rig), gt
+
+
+def test_detections_flag_finds_the_one_person(tmp_path, capsys):
+    rig, frame, gt = _person_scene()
     seq = tmp_path / "seq"
     with SequenceWriter(seq, rig) as w:
         w.write(frame, gt)
-    code = main(["view", str(seq), "--out", str(tmp_path / "d.png"), "--detections", "--json"])
-    captured = capsys.readouterr()
-    if code == 0:
-        assert json.loads(captured.out)["detections"] >= 0
-    else:  # the detector's own typed error, reported cleanly
-        assert "courtside: error" in captured.err
-
-
-def test_detections_without_the_detection_package(tmp_path, capsys, monkeypatch):
-    import sys
-
-    rig, frame, gt = _scene()
-    seq = tmp_path / "seq"
-    with SequenceWriter(seq, rig) as w:
-        w.write(frame, gt)
-    monkeypatch.setitem(sys.modules, "perception.detection", None)  # makes the import fail
-    assert main(["view", str(seq), "--out", str(tmp_path / "d.png"), "--detections"]) == 1
-    assert "perception.detection.make_detector" in capsys.readouterr().err
+    assert main(["view", str(seq), "--out", str(tmp_path / "d.png"), "--detections", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["detections"] == 1
 
 
 def test_poses_flag_on_the_paper_frame_reports_every_players_state(basketball_sample, tmp_path, capsys):

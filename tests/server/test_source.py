@@ -84,7 +84,6 @@ def _write_sequence(root, frames: int = 8):
 
 
 def test_bad_sensor_file_is_counted_in_metrics_and_skipped(tmp_path):
-    pytest.importorskip("perception.io.sequence")
     root = tmp_path / "seq"
     _write_sequence(root)
     (root / "clouds" / "n1" / "000003.pcd").write_bytes(b"VERSION .7\nthis is not a pcd file\n")
@@ -117,7 +116,6 @@ def test_a_source_slower_than_real_time_keeps_its_capture_intervals(tmp_path):
     # capture times stay 100 ms apart, or speeds and distances of the recording would shrink 2.5x
     import time
 
-    pytest.importorskip("perception.io.sequence")
     root = tmp_path / "seq"
     _write_sequence(root, frames=5)
 
@@ -142,13 +140,9 @@ def test_a_source_slower_than_real_time_keeps_its_capture_intervals(tmp_path):
 
 @pytest.mark.slow
 def test_perception_source_streams_pipeline_output():
-    from perception.errors import DataSourceError
     from server.source import PerceptionSource
 
-    try:
-        src = PerceptionSource(players=4, seconds=1.0)
-    except DataSourceError as exc:
-        pytest.skip(f"the perception loop is not complete yet: {exc}")
+    src = PerceptionSource(players=4, seconds=1.0)
     states = list(src.states())
     assert len(states) + src.errors == 10 and states
     assert all(st.tracks.frame_id == st.frame_id for st in states)

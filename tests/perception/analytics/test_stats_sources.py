@@ -82,10 +82,10 @@ def test_bad_sources_raise_data_source_error(tmp_path):
 
 
 def test_server_recording_is_a_source(tmp_path):
-    recorder = pytest.importorskip("server.recorder")
     from perception.geometry.courts import get_court
+    from perception.io import recording as recorder
+    from perception.io import wire as codec
     from perception.types import Track, Tracks, TrackStatus
-    from server import codec
 
     path = tmp_path / "game.csrec"
     hello = codec.make_hello(game_id="t", court=get_court("basketball"), rate_hz=10.0)

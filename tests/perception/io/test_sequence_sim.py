@@ -8,14 +8,13 @@ import pytest
 from perception.cli import main
 from perception.io.dataset import open_dataset
 from perception.io.sequence import SequenceWriter
+from perception.sim.simulator import SimConfig, Simulator
 
 pytestmark = pytest.mark.slow
 
 
 def test_simulated_frames_round_trip(tmp_path):
-    sim_mod = pytest.importorskip("perception.sim.simulator")
-    sim = sim_mod.Simulator(sim_mod.SimConfig(rig="basketball-4", players=4, seconds=0.3, seed=3,
-                                              image_scale=0.25))
+    sim = Simulator(SimConfig(rig="basketball-4", players=4, seconds=0.3, seed=3, image_scale=0.25))
     data = list(sim.frames())
     out = tmp_path / "sim"
     with SequenceWriter(out, sim.rig, meta={"seed": 3}) as w:
@@ -35,7 +34,6 @@ def test_simulated_frames_round_trip(tmp_path):
 
 
 def test_bench_io_command(capsys):
-    pytest.importorskip("perception.sim.simulator")
     assert main(["bench", "io", "--frames", "2", "--players", "2", "--image-scale", "0.25", "--json"]) == 0
     res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert res["frames"] == 2 and res["sequence_write_fps"] > 0 and res["read_ms"]["pcd_binary"] > 0
