@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import kloppy
 import numpy as np
 import pandas as pd
 import pytest
@@ -11,7 +12,6 @@ import pytest
 from perception.analytics.sources import load_hawkeye_centroids, load_source
 from perception.errors import DataSourceError
 
-kloppy = pytest.importorskip("kloppy")
 FILES = Path(kloppy.__file__).parent / "tests" / "files"
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import motmetrics
 import numpy as np
 import pytest
 
@@ -20,7 +21,6 @@ from perception.evaluation.tracking import (
 )
 from perception.types import GroundTruth, Track, Tracks, TrackStatus
 
-motmetrics = pytest.importorskip("motmetrics")
 TUD = Path(motmetrics.__file__).parent / "data"
 
 

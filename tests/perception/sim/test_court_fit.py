@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import kloppy
 import numpy as np
 import pytest
 
@@ -13,7 +14,6 @@ from perception.sim.court_fit import fit_to_court, parse_fit_suffix
 from perception.sim.motion import PlayerInfo, load_motion
 from perception.sim.sampled import SampledMotion
 
-kloppy = pytest.importorskip("kloppy")
 FILES = Path(kloppy.__file__).parent / "tests" / "files"
 HAWKEYE = FILES / "hawkeye_2_46.football.samples.centroids"
 needs_files = pytest.mark.skipif(not HAWKEYE.exists(), reason=f"kloppy's test files are not in {FILES}")

@@ -5,13 +5,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import kloppy
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from perception.errors import DataSourceError
+from perception.sim.bench_motion import game_statistics
 from perception.sim.motion import TEAM_OFFICIAL, MotionState, load_motion
 
-kloppy = pytest.importorskip("kloppy")
 FILES = Path(kloppy.__file__).parent / "tests" / "files"
 HAWKEYE = FILES / "hawkeye_1_1.football.samples.centroids"
 SKILLCORNER = FILES / "skillcorner_structured_data.json"
@@ -96,21 +98,33 @@ def test_procedural_speeds_and_accelerations_in_range(game):
 
 
 def _excursions(court, ts, xy):
-    """Per off-court excursion: (player, t_out, edge_out, t_in, edge_in, max distance beyond the edge)."""
-    on = np.stack([court.contains(x) for x in xy])
+    """Per off-court excursion: (player, t_out, edge_out, t_in, edge_in, max distance beyond the edge).
+
+    Found independently of ``bench_motion.game_statistics``: each labelled run of off-court samples
+    (``scipy.ndimage.label``) with on-court samples on both sides; beyond = -min of the edge distances.
+    """
+    off = ~np.stack([court.contains(x) for x in xy])
     out = []
     for p in range(xy.shape[1]):
-        start = None
-        for k in range(1, len(ts)):
-            if on[k - 1, p] and not on[k, p]:
-                start = k
-            elif start is not None and not on[k - 1, p] and on[k, p]:
-                seg = xy[start:k, p]
-                beyond = np.maximum(np.abs(seg[:, 0]) - court.half_length, np.abs(seg[:, 1]) - court.half_width)
-                out.append((p, ts[start], int(court.nearest_edge(xy[start, p])[0]), ts[k],
-                            int(court.nearest_edge(xy[k - 1, p])[0]), float(beyond.max())))
-                start = None
+        labels, _ = ndimage.label(off[:, p])
+        for (run,) in ndimage.find_objects(labels):
+            a, b = run.start, run.stop
+            if a == 0 or b == len(ts):
+                continue  # off court at the start or the end: not an exit and a re-entry
+            beyond = float(-court.edge_distances(xy[a:b, p]).min(axis=1).min())
+            out.append((p, ts[a], int(court.nearest_edge(xy[a, p])[0]), ts[b],
+                        int(court.nearest_edge(xy[b - 1, p])[0]), beyond))
     return out
+
+
+def test_game_statistics_count_the_exits_the_oracle_finds(game):
+    src, ts, states = game
+    real = [e for e in _excursions(src.court, ts, np.stack([s.xy for s in states])) if e[5] >= 1.0]
+    stats = game_statistics(src, 60.0, rate=RATE)  # the fixture's game
+    assert stats["frames"] == len(ts)
+    assert stats["exits_same_edge"] == sum(e[2] == e[4] for e in real)
+    assert stats["exits_other_edge"] == sum(e[2] != e[4] for e in real)
+    assert stats["exit_beyond_max_m"] == pytest.approx(max(e[5] for e in real), abs=0.006)
 
 
 def test_procedural_exits_reentries_and_close_encounters(game):

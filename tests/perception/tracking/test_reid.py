@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
+import torch
 
-torch = pytest.importorskip("torch")
-
-from perception.errors import SensorFileError  # noqa: E402
-from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint, train_reid  # noqa: E402
+from perception.errors import SensorFileError
+from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint, train_reid
 
 
 def _crops(rng, n, colour):
