@@ -31,6 +31,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                 "(real SDK 1 packets and MJPEG over HTTP)"),
     "record-raw": ("perception.live.cli_record", "record live sensors (a rig file's live section) to a sequence "
                    "directory and .lvx"),
+    "config": ("perception.config_schema", "the configuration reference (--schema: every field's type, default "
+               "and doc) or a YAML's effective config"),
     "pose2d": ("perception.pose.cli_pose2d", "run a real 2D-pose estimator (MediaPipe) on a dataset's player "
                "crops; write pose_2d_ped JSON and its agreement with the dataset's own 2D poses"),
 }

@@ -1,7 +1,10 @@
 """One typed configuration for Courtside, loaded from YAML, refusing unknown keys.
 
 Each stage owns its section's dataclass (``perception/<stage>/config.py``); this module composes them
-and gives the strict loader. Presets live in ``perception/presets/*.yaml``.
+and gives the strict loader. Presets live in ``perception/presets/*.yaml``. This is the runtime config (what
+``serve --config`` reads); training options are in ``perception.config_train``, and the fields a checkpoint
+owns are refused here (``CHECKPOINT_OWNED``). Every field is listed in docs/config.md
+(``courtside config --schema``).
 
     cfg = load_config("my.yaml")            # or load_config(None) for the defaults
     cfg.tracking.alpha                      # typed access
@@ -24,7 +27,8 @@ from perception.errors import ConfigError
 from perception.pose.config import PoseConfig
 from perception.tracking.config import TrackingConfig
 
-__all__ = ["CourtsideConfig", "load_config", "from_dict", "to_dict", "PRESET_DIR"]
+__all__ = ["CourtsideConfig", "load_config", "from_dict", "to_dict", "read_yaml", "check_runtime_keys", "PRESET_DIR",
+           "CHECKPOINT_OWNED", "TRAINING_ONLY"]
 
 PRESET_DIR = Path(__file__).parent / "presets"
 
@@ -104,13 +108,44 @@ def to_dict(obj: Any) -> dict:
     return dataclasses.asdict(obj)
 
 
-def load_config(path: str | Path | None = None) -> CourtsideConfig:
-    """Load a YAML config (None -> defaults). A name without a suffix is looked up in the presets."""
-    if path is None:
-        return CourtsideConfig()
+# A runtime YAML may not set these: the checkpoint stores them and its own values win (the network's shape).
+CHECKPOINT_OWNED = tuple(f"detection.bev.{k}" for k in (
+    "voxel_m", "x_range", "y_range", "z_range", "pillar_channels", "backbone_channels", "up_channels",
+    "image_branch", "image_channels", "image_width", "image_size", "max_views", "heatmap_sigma_m")) + ("pose.net",)
+# Training options live in the training config (perception.config_train), not in what `serve --config` reads.
+TRAINING_ONLY = {
+    "detection.train": "a training option of `courtside train detector` (its --config, docs/config.md)",
+    "pose.unsup": "a training option of `courtside train pose` (its flags, docs/config.md)",
+    "pose.prior": "a training option of `courtside train pose` (its flags, docs/config.md)",
+}
+
+
+def _set_keys(data: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for k, v in data.items():
+        key = f"{prefix}{k}"
+        keys.append(key)
+        if isinstance(v, dict):
+            keys.extend(_set_keys(v, key + "."))
+    return keys
+
+
+def check_runtime_keys(data: dict) -> None:
+    """Refuse, naming the key, a runtime YAML that sets a checkpoint-owned field or a training option."""
+    for key in _set_keys(data):
+        if key in TRAINING_ONLY:
+            raise ConfigError(key, f"not a runtime setting: {TRAINING_ONLY[key]}")
+        owned = next((o for o in CHECKPOINT_OWNED if key == o or key.startswith(o + ".")), None)
+        if owned:
+            raise ConfigError(key, "owned by the checkpoint (stored in it, and its value wins); set it when "
+                                   "training (docs/config.md), or remove it")
+
+
+def read_yaml(path: str | Path, preset_dir: Path | None = PRESET_DIR) -> dict:
+    """A YAML mapping of sections; a name without a suffix is looked up in ``preset_dir``."""
     p = Path(path)
-    if not p.suffix and not p.exists():
-        p = PRESET_DIR / f"{path}.yaml"
+    if preset_dir is not None and not p.suffix and not p.exists():
+        p = preset_dir / f"{path}.yaml"
     try:
         data = yaml.safe_load(p.read_text()) or {}
     except FileNotFoundError:
@@ -119,4 +154,18 @@ def load_config(path: str | Path | None = None) -> CourtsideConfig:
         raise ConfigError(str(path), f"not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError(str(path), "the top level must be a mapping of sections")
+    return data
+
+
+def load_config(path: str | Path | None = None) -> CourtsideConfig:
+    """Load a runtime YAML config (None -> defaults). A name without a suffix is looked up in the presets.
+
+    Raises:
+        ConfigError: unreadable file, unknown key, wrong type, or a key the runtime config does not own
+            (``check_runtime_keys``).
+    """
+    if path is None:
+        return CourtsideConfig()
+    data = read_yaml(path)
+    check_runtime_keys(data)
     return from_dict(CourtsideConfig, data)

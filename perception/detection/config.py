@@ -2,7 +2,8 @@
 
 Two detectors share this section: the geometric one (``detector: geometric``, no weights) and the
 multimodal BEV network (``detector: bev``, needs a checkpoint). Every field has a default; the YAML loader
-refuses unknown keys.
+refuses unknown keys. ``BevTrainConfig`` is a training option (``perception.config_train``), not part of
+the runtime section; the checkpoint owns every ``BevConfig`` field but the two decoding thresholds.
 """
 
 from __future__ import annotations
@@ -131,4 +132,3 @@ class DetectionConfig:
     checkpoint: str = ""  # BEV network checkpoint ("" = the shipped one)
     geometric: GeometricConfig = field(default_factory=GeometricConfig)
     bev: BevConfig = field(default_factory=BevConfig)
-    train: BevTrainConfig = field(default_factory=BevTrainConfig)

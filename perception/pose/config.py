@@ -3,7 +3,9 @@
 Three estimators share it: ``triangulation`` (no weights), and the PointVoxel network in its ``full``
 (3D V2V-style convolutions) and ``fast`` (Faster-VoxelPose-style plane projections + 2D convolutions)
 variants. The network shape (``NetConfig``) is stored inside every checkpoint; a checkpoint's own shape
-wins over the YAML one. Every field has a default; the YAML loader refuses unknown keys.
+wins, so a runtime YAML may not set ``pose.net``. ``UnsupConfig`` and ``PriorConfig`` are training options
+(``courtside train pose``), not part of the runtime section. Every field has a default; the YAML loader
+refuses unknown keys.
 """
 
 from __future__ import annotations
@@ -119,8 +121,6 @@ class PoseConfig:
     estimator: str = "auto"  # "auto" (network when a checkpoint is given, else triangulation) | "triangulation"
     checkpoint: str = ""  # a PointVoxel checkpoint; empty -> the shipped one for the variant, else triangulation
     net: NetConfig = field(default_factory=NetConfig)
-    prior: PriorConfig = field(default_factory=PriorConfig)
-    unsup: UnsupConfig = field(default_factory=UnsupConfig)
     triangulation: TriangulationConfig = field(default_factory=TriangulationConfig)
     # per-player point crop around the track box (when the detector attached no points)
     crop_margin_m: float = 0.2  # grown around the box footprint

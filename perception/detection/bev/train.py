@@ -36,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", action="store_true", help="continue from OUT.state")
     parser.add_argument("--init", default=None, metavar="CKPT", help="start from these weights (a checkpoint "
                         "of `courtside train detector`; its network shape is used, a fresh schedule)")
-    parser.add_argument("--config", default=None, help="a Courtside YAML config (detection.bev / detection.train)")
+    parser.add_argument("--config", default=None, help="a training YAML (detection.bev: the network to train, "
+                        "detection.train: how; docs/config.md)")
     parser.add_argument("--epochs", type=int, default=None)
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--lr", type=float, default=None)
@@ -116,14 +117,14 @@ def run(args: argparse.Namespace) -> int:
     """Train; prints progress on stderr and a one-line summary (``--json``: the result on stdout)."""
     import torch
 
-    from perception.config import load_config
+    from perception.config_train import load_training_config
     from perception.detection.bev.data import collate, load_samples
     from perception.detection.bev.losses import detection_loss
     from perception.detection.bev.network import BevNet
     from perception.errors import ConfigError
     from perception.geometry.courts import get_court
 
-    dcfg = load_config(args.config).detection
+    dcfg = load_training_config(args.config).detection
     cfg, tcfg = dcfg.bev, dcfg.train
     for name in ("epochs", "batch_size", "lr", "threads", "close_pair_weight"):
         if getattr(args, name, None) is not None:
