@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
+
+from perception.progress import progress
 
 __all__ = ["add_arguments", "run"]
 
@@ -40,12 +41,10 @@ def run(args: argparse.Namespace) -> int:
     sim = Simulator(SimConfig(rig=args.rig, players=args.players, seconds=n / 10.0 + 0.05, seed=args.seed,
                               image_scale=args.image_scale, render_images=True, pose2d=True))
     frames = []
-    for i, (frame, _gt) in enumerate(sim.frames()):
+    for frame, _gt in progress(sim.frames(), total=n, desc="simulating", unit="frame"):
         frames.append(frame)
-        print(f"\rsimulating frames {i + 1}/{n}", end="", file=sys.stderr)
         if len(frames) >= n:
             break
-    print(file=sys.stderr)
     pose = None if args.pose == "none" else args.pose
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
                                                                 appearance=not args.no_appearance))
@@ -53,11 +52,9 @@ def run(args: argparse.Namespace) -> int:
         pipe.step(f)
     pipe.timers = type(pipe.timers)()
     t0 = time.perf_counter()
-    for i, f in enumerate(frames[args.warmup:]):
+    for f in progress(frames[args.warmup:], desc="perception", unit="frame"):
         pipe.step(f)
-        print(f"\rperception frames {i + 1}/{args.frames}", end="", file=sys.stderr)
     wall = time.perf_counter() - t0
-    print(file=sys.stderr)
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,

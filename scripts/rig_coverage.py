@@ -22,6 +22,7 @@ import sys
 import numpy as np
 
 from perception.geometry.courts import get_court
+from perception.progress import progress
 from perception.sim.lidar import rosette_directions
 from perception.sim.rig import load_rig, unit_rotations
 
@@ -97,6 +98,7 @@ def run_probe(spec: str, out_path: str) -> dict:
     pos = [(x, hw + o) for x in np.arange(0, hl + 4.01, 3.0) for o in offs]
     pos += [(hl + o, y) for y in np.arange(0, hw + 0.01, 3.0) for o in offs]
     rows = []
+    bar = progress(total=len(pos), desc=spec, unit="spot")
     for k, p in enumerate(np.array(pos)):
         st = MotionState(0.0, np.array([1]), p[None], np.zeros((1, 2)), np.array([np.arctan2(-p[1], -p[0])]),
                          np.ones(1, bool), np.array([ACTION_STAND]))
@@ -111,8 +113,8 @@ def run_probe(spec: str, out_path: str) -> dict:
         region = "inside" if off < -2 else "strip" if off <= 0 else "line" if off <= 1 else "band"
         rows.append({"x": float(p[0]), "y": float(p[1]), "region": region, "points": pts,
                      "total": sum(pts.values()), "upper": upper, "found": found})
-        print(f"\r{spec}: {k + 1}/{len(pos)}", end="", file=sys.stderr)
-    print(file=sys.stderr)
+        bar.update(1)
+    bar.close()
     with open(out_path, "w") as fh:
         json.dump(rows, fh)
     summary = {}

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from perception.progress import progress as show_progress
+
 __all__ = ["add_arguments", "run", "bench_io", "bench_livox_decode"]
 
 
@@ -92,12 +94,8 @@ def bench_io(frames: int = 10, players: int = 10, image_scale: float = 0.5, seed
     sim = Simulator(SimConfig(rig="basketball-4", players=players, seconds=frames / 10.0, seed=seed,
                               image_scale=image_scale, render_images=True, pose2d=True))
     data = []
-    for frame, gt in sim.frames():
+    for frame, gt in show_progress(sim.frames(), total=frames, desc="simulating", unit="frame", quiet=not progress):
         data.append((frame, gt))
-        if progress:
-            print(f"\rsimulating {len(data)}/{frames}", end="", file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
     result: dict = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
                     "frames": len(data), "players": players, "image_scale": image_scale,
                     "points_per_frame": int(np.mean([sum(len(c) for c in f.clouds.values()) for f, _ in data]))}

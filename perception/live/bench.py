@@ -39,6 +39,7 @@ from perception.errors import CourtsideError
 from perception.io.dataset import open_dataset
 from perception.live.rigconfig import live_from_dict
 from perception.live.source import LiveRig
+from perception.progress import progress as show_progress
 
 __all__ = ["add_arguments", "run", "bench_live", "SCENARIOS"]
 
@@ -146,6 +147,7 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
         period_us = rig.period_us
         cpu0 = rig.cpu_s()
         kept, node0_seen = [], []
+        bar = show_progress(desc=scenario, unit="window", quiet=not progress)
         try:
             for w in rig.windows(until_s=t0 + seconds + latency_ms / 1000 + 0.5):
                 k = int(round((w.t_start_us - t0 * 1e6) / period_us))
@@ -160,14 +162,12 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
                     node0_seen.append(k * period_us / 1e6)
                 if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
                     kept.append((i, rig.to_frame(w)))
-                if progress and acc["windows"] % 100 == 0:
-                    print(f"\r{scenario}: {acc['windows']} windows", end="", file=sys.stderr)
+                bar.update(acc["windows"] - bar.n)
         finally:
             rig.stop()
             emu_out, _ = proc.communicate(timeout=60)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if progress:
-        print(file=sys.stderr)
+    bar.close()
     emu = json.loads(emu_out.strip().splitlines()[-1]) if emu_out.strip() else {}
     n = max(acc["windows"], 1)
     h = [u.health for u in rig.host.units.values()]

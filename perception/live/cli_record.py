@@ -22,6 +22,7 @@ from perception.io.lvx import LvxDevice, LvxFrame, LvxWriter
 from perception.io.sequence import SequenceWriter
 from perception.live.rigconfig import read_live_rig
 from perception.live.source import LiveRig
+from perception.progress import progress
 
 __all__ = ["add_arguments", "run", "rpy_deg"]
 
@@ -54,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
                          xyz_m=tuple(float(v) for v in n.translation)) for k, n in enumerate(rig.nodes)]
     until = time.time() + args.seconds if args.seconds > 0 else None
     frames = 0
+    bar = progress(desc="record-raw", unit="frame")
     t0 = time.time()
     lvx = None
     try:
@@ -65,11 +67,11 @@ def run(args: argparse.Namespace) -> int:
                     pts = {index[n]: np.c_[c[:, :3], c[:, 3] * 255.0] for n, c in frame.clouds.items()}
                     lvx.write(LvxFrame(frame.frame_id, pts, frame.t_capture_us * 1000))
                 frames += 1
-                if frames % 50 == 0:
-                    print(f"\rrecord-raw: {frames} frames", end="", file=sys.stderr)
+                bar.update(1)
     except KeyboardInterrupt:
         pass
     finally:
+        bar.close()
         live.stop()
         if lvx is not None:
             lvx.close()

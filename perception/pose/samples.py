@@ -14,7 +14,6 @@ The samples of a directory are cached in ``DIR/pose_samples.npz`` (made again wh
 from __future__ import annotations
 
 import logging
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 from perception.errors import SensorFileError
 from perception.pose.config import PoseConfig
 from perception.pose.volume import crop_points, cube_centre
+from perception.progress import progress as show_progress
 from perception.skeleton import NUM_JOINTS
 from perception.types import GroundTruth, Rig, SensorFrame
 
@@ -139,14 +139,13 @@ def load_samples(path: str | Path, cfg: PoseConfig | None = None, use_cache: boo
                                  z["player_ids"], z["frame_ids"], str(path))
     rows: list[dict] = []
     n = len(ds)
+    bar = show_progress(total=n, desc=f"samples {path.name}", unit="frame", quiet=not progress)
     for i, (frame, gt) in enumerate(ds.iter_frames()):
         if gt is None:
             raise SensorFileError(path, f"frame {i} has no ground truth (boxes and ids are needed for samples)")
         rows.extend(frame_samples(frame, gt, cfg))
-        if progress and (i % 20 == 0 or i == n - 1):
-            print(f"\rsamples {path.name}: frame {i + 1}/{n}, {len(rows)} players", end="", file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
+        bar.update(1)
+    bar.close()
     out = _stack(ds.rig, rows, cfg.max_points, str(path))
     if use_cache:
         try:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -44,6 +45,7 @@ from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
 from perception.pose.nets import soft_argmax
 from perception.pose.samples import SampleSet, group_by_rig, load_samples
+from perception.progress import progress
 
 __all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate", "adapt_batchnorm", "resume_path"]
 
@@ -398,6 +400,7 @@ def train(args: argparse.Namespace) -> dict:
         frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok, bone_fit=args.label_bone_fit)
         print(f"train pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples", file=sys.stderr)
     model.net.train()
+    bar = progress(total=math.ceil(args.epochs * steps_per_epoch), initial=step, desc="train pose", unit="step")
     while epoch_f < args.epochs and time.perf_counter() - t0 < budget:
         if multi:
             if pos >= len(plan):
@@ -433,18 +436,19 @@ def train(args: argparse.Namespace) -> dict:
         prev_epoch = int(epoch_f)
         epoch_f += 1.0 / steps_per_epoch
         last_loss = 0.9 * last_loss + 0.1 * loss.item() if np.isfinite(last_loss) else loss.item()
+        bar.update(1)
         if step % 10 == 0:
-            print(f"\rtrain pose: step {step} epoch {epoch_f:.2f} loss {last_loss:.2f} "
-                  f"{time.perf_counter() - t0:.0f}s" + (f" pseudo {gated:.2f}" if args.mode == "unsup" else ""),
-                  end="", file=sys.stderr)
+            bar.set_postfix_str(f"epoch {epoch_f:.2f} loss {last_loss:.2f}"
+                                + (f" pseudo {gated:.2f}" if args.mode == "unsup" else ""), refresh=False)
         if step % args.save_every == 0:
             save()
         if int(epoch_f) > prev_epoch:
             v = validate()
             history.append({"epoch": round(epoch_f, 2), "loss": last_loss, "val_mpjpe_mm": v,
                             "val_by_dir": dict(val_by_dir)})
-            print(f"\ntrain pose: epoch {epoch_f:.2f} loss {last_loss:.2f} val MPJPE {v}"
-                  + (f" {val_by_dir}" if len(val_by_dir) > 1 else ""), file=sys.stderr)
+            bar.write(f"train pose: epoch {epoch_f:.2f} loss {last_loss:.2f} val MPJPE {v}"
+                      + (f" {val_by_dir}" if len(val_by_dir) > 1 else ""), file=sys.stderr)
+    bar.close()
     save()
     v = validate()
     size = out.stat().st_size

@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from perception.sim.cli import add_sim_arguments, progress, sim_config_from_args
+from perception.progress import progress
+from perception.sim.cli import add_sim_arguments, sim_config_from_args
 
 __all__ = ["add_arguments", "run", "bench_simulate"]
 
@@ -46,7 +47,8 @@ def bench_simulate(cfg, show_progress: bool = True) -> dict:
     unit_counts, per_player, people = [], [], set()
     preds, uvs, heights = [], [], []
     c0, w0 = time.process_time(), time.perf_counter()
-    for k, (frame, gt) in enumerate(sim.frames()):
+    bar = progress(total=n, desc="bench simulate", unit="frame", quiet=not show_progress)
+    for frame, gt in sim.frames():
         for cam in sim.rig.cameras if cfg.pose2d else ():
             t_pose = time.process_time()
             row = {int(p): i for i, p in enumerate(gt.player_ids)}
@@ -61,8 +63,8 @@ def bench_simulate(cfg, show_progress: bool = True) -> dict:
         labels = np.concatenate(list(gt.point_labels.values()))
         per_player.extend(int((labels == p).sum()) for p in gt.player_ids)
         people.update(int(p) for p in gt.player_ids)
-        if show_progress:
-            progress("bench simulate", k + 1, n, time.perf_counter() - w0)
+        bar.update(1)
+    bar.close()
     wall = time.perf_counter() - w0
     cpu = time.process_time() - c0
     stage_ms = {k: round(1000 * v / n, 1) for k, v in sim.timings.items()}

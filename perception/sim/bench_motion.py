@@ -19,6 +19,8 @@ import time
 
 import numpy as np
 
+from perception.progress import progress
+
 __all__ = ["add_arguments", "run", "measure", "game_statistics"]
 
 
@@ -120,11 +122,9 @@ def _game_seeds(args: argparse.Namespace) -> int:
     from perception.sim.motion import load_motion
 
     rows = []
-    for seed in range(args.game_seeds):
+    for seed in progress(range(args.game_seeds), desc="bench motion: games", unit="game"):
         src = load_motion(args.motion, court=args.court, players=args.players, seconds=args.seconds, seed=seed)
         rows.append({"seed": seed, **game_statistics(src, args.seconds)})
-        print(f"\rbench motion: game {seed + 1}/{args.game_seeds}", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
     keys = [k for k in rows[0] if k not in ("seed", "frames")]
     summary = {k: [min(r[k] for r in rows), max(r[k] for r in rows)] for k in keys}
     if args.json:
@@ -138,11 +138,9 @@ def run(args: argparse.Namespace) -> int:
     if args.game_seeds > 0:
         return _game_seeds(args)
 
-    def progress(i, n):
-        print(f"\rbench motion: {i}/{n} frames", end="", file=sys.stderr, flush=True)
-
-    res = measure(args.motion, args.court, args.players, args.frames, args.seed, progress)
-    print(file=sys.stderr)
+    with progress(total=args.frames, desc="bench motion", unit="frame") as bar:
+        res = measure(args.motion, args.court, args.players, args.frames, args.seed,
+                      lambda i, n: bar.update(i - bar.n))
     if args.json:
         print(json.dumps(res))
     print(f"bench motion: {res['people_mean']:.0f} people, state+step+capsules {res['total']['median_ms']} ms "

@@ -15,7 +15,9 @@ import time
 
 import numpy as np
 
-__all__ = ["add_arguments", "add_sim_arguments", "run", "sim_config_from_args", "progress"]
+from perception.progress import progress
+
+__all__ = ["add_arguments", "add_sim_arguments", "run", "sim_config_from_args"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -80,15 +82,6 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
     parser.add_argument("--no-pose2d", action="store_true", help="do not run the simulated 2D-pose detector")
 
 
-def progress(what: str, done: int, total: int, elapsed_s: float) -> None:
-    """Progress on stderr: a self-overwriting line on a terminal, a line per 10 % otherwise."""
-    msg = f"{what}: frame {done}/{total}  {done / max(elapsed_s, 1e-9):.1f} frames/s"
-    if sys.stderr.isatty():
-        print("\r" + msg, end="\n" if done == total else "", file=sys.stderr, flush=True)
-    elif done == total or done % max(1, total // 10) == 0:
-        print(msg, file=sys.stderr, flush=True)
-
-
 def sim_config_from_args(args: argparse.Namespace):
     """A ``SimConfig`` from parsed arguments."""
     from perception.sim.simulator import SimConfig
@@ -136,11 +129,10 @@ def run(args: argparse.Namespace) -> int:
     points, ids = [], set()
     t1 = time.perf_counter()
     with SequenceWriter(args.out, sim.rig, meta=meta, image_ext=args.image_ext) as writer:
-        for k, (frame, gt) in enumerate(sim.frames()):
+        for frame, gt in progress(sim.frames(), total=n, desc="simulate", unit="frame"):
             writer.write(frame, gt)
             points.append(np.mean([len(c) for c in frame.clouds.values()]))
             ids.update(int(p) for p in gt.player_ids)
-            progress("simulate", k + 1, n, time.perf_counter() - t1)
     wall = time.perf_counter() - t1
     result = {
         "out": str(args.out),
