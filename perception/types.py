@@ -1,4 +1,4 @@
-"""The frame dataclasses that flow between stages (DESIGN.md, "What flows through it").
+"""The frame dataclasses that flow between stages (docs/architecture.md, "The flow").
 
 Conventions: court frame (x along the long axis, y across, z up, metres), capture time in int64
 microseconds since the Unix epoch, joints in body-15 order (`perception.skeleton`).
