@@ -43,6 +43,35 @@ class CourtsideConfig:
     analytics: AnalyticsConfig = field(default_factory=AnalyticsConfig)
 
 
+def _coerce_sequence(tp: Any, origin: Any, value: Any, where: str) -> Any:
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(where, f"expected a list, got {type(value).__name__}")
+    args = typing.get_args(tp)
+    if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_coerce(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+    if origin is tuple and args:
+        if len(args) != len(value):
+            raise ConfigError(where, f"expected {len(args)} values, got {len(value)}")
+        return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+    inner = args[0] if args else Any
+    return [_coerce(inner, v, f"{where}[{i}]") for i, v in enumerate(value)]
+
+
+def _coerce_scalar(tp: Any, value: Any, where: str) -> Any:
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(where, f"expected a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(where, f"expected an integer, got {value!r}")
+        return value
+    expected = {bool: ("true or false", bool), str: ("a string", str)}.get(tp)
+    if expected is not None and not isinstance(value, expected[1]):
+        raise ConfigError(where, f"expected {expected[0]}, got {value!r}")
+    return value
+
+
 def _coerce(tp: Any, value: Any, where: str) -> Any:
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp):
@@ -55,38 +84,12 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             return None
         return _coerce(args[0], value, where)
     if origin in (tuple, list):
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(where, f"expected a list, got {type(value).__name__}")
-        args = typing.get_args(tp)
-        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
-        if origin is tuple and args:
-            if len(args) != len(value):
-                raise ConfigError(where, f"expected {len(args)} values, got {len(value)}")
-            return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
-        inner = args[0] if args else Any
-        return [_coerce(inner, v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return _coerce_sequence(tp, origin, value, where)
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigError(where, f"expected a mapping, got {type(value).__name__}")
         return dict(value)
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(where, f"expected a number, got {value!r}")
-        return float(value)
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(where, f"expected an integer, got {value!r}")
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(where, f"expected true or false, got {value!r}")
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(where, f"expected a string, got {value!r}")
-        return value
-    return value
+    return _coerce_scalar(tp, value, where)
 
 
 def from_dict(cls: type, data: dict, where: str = "") -> Any:

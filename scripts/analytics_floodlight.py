@@ -42,14 +42,8 @@ def _matrix(frame, pids):
     return times, xy
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--floodlight-python", default="/tmp/fl/bin/python")
-    ap.add_argument("--seeds", type=int, default=5)
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args()
-    files, meta = kloppy_test_files()
-    cfg = AnalyticsConfig()
+def _score_ours(files, meta, seeds: int, cfg: AnalyticsConfig):
+    """Courtside's methods on every file and condition: (cases for floodlight, Hawk-Eye truth, scores)."""
     ours = {"full": [("courtside-auto(none)", cfg)],
             "noisy": [(f"courtside-{k}", replace(cfg, smoothing=k)) for k in ("savgol", "butterworth", "kalman")]
             + [("courtside-none", replace(cfg, smoothing="none"))]}
@@ -60,7 +54,7 @@ def main() -> int:
         pids = sorted(p for p, r in he.roles.items() if not r.lower().startswith("assistant"))
         truth[f.name] = he
         conds = [("full", he.frame, 0)] + [("noisy", downsample_with_noise(he.frame, 5, 0.05, s), s)
-                                           for s in range(args.seeds)]
+                                           for s in range(seeds)]
         for cond, frame, seed in conds:
             rate = 50.0 if cond == "full" else 10.0
             key = f"{f.stem}:{cond}:{seed}"
@@ -76,11 +70,15 @@ def main() -> int:
                         g["t"].to_numpy(), g["speed"].to_numpy(), float(g["distance"].sum()), q["t"].to_numpy(),
                         q["speed"].to_numpy(), res.players[pid].distance_m, c, rate, 50.0))
             print(f"courtside: {key} done", file=sys.stderr)
+    return cases, truth, scores
+
+
+def _score_floodlight(python: str, cases: dict, truth: dict, cfg: AnalyticsConfig, scores: dict) -> None:
+    """floodlight's methods on the same cases (in its own interpreter), scored into ``scores``."""
     with tempfile.TemporaryDirectory() as tmp:
         src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.npz"
         np.savez(src, **{f"{k}/xy": v[1] for k, v in cases.items()}, **{f"{k}/rate": v[2] for k, v in cases.items()})
-        subprocess.run([args.floodlight_python, str(HERE / "floodlight_kinematics.py"), str(src), str(dst)],
-                       check=True)
+        subprocess.run([python, str(HERE / "floodlight_kinematics.py"), str(src), str(dst)], check=True)
         fl = np.load(dst)
         methods = sorted({k.split("/")[1] for k in fl.files})
         for key, (times, _xy, rate, pids, fname, cond) in cases.items():
@@ -93,6 +91,9 @@ def main() -> int:
                     scores.setdefault((cond, m), []).append(score_series(
                         g["t"].to_numpy(), g["speed"].to_numpy(), float(g["distance"].sum()), times,
                         speed[:, j], float(dist[j]), cfg, rate, 50.0))
+
+
+def _table(scores: dict) -> list[dict]:
     table = []
     for (cond, name), rows in sorted(scores.items()):
         de = np.array([r["distance_err_pct"] for r in rows])
@@ -105,17 +106,36 @@ def main() -> int:
                       "sprints": int(sum(r["sprints"] for r in rows)),
                       "he_sprints": int(sum(r["he_sprints"] for r in rows)),
                       "false_sprints": int(sum(r["false_sprints"] for r in rows))})
+    return table
+
+
+def _print_markdown(table: list[dict]) -> None:
+    print("| condition | method | person-runs | max abs distance err % | mean distance err % | "
+          "max abs top-speed err m/s | max speed RMSE m/s | sprints (Hawk-Eye) | false sprints |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in table:
+        rm = "-" if r["max_speed_rmse_mps"] is None else f"{r['max_speed_rmse_mps']:.3f}"
+        print(f"| {r['condition']} | {r['method']} | {r['n']} | {r['max_abs_distance_err_pct']:.2f} | "
+              f"{r['mean_distance_err_pct']:+.2f} | {r['max_abs_top_err_mps']:.3f} | {rm} | "
+              f"{r['sprints']} ({r['he_sprints']}) | {r['false_sprints']} |")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--floodlight-python", default="/tmp/fl/bin/python",
+                    help="the interpreter of a virtualenv with floodlight==1.2.0")
+    ap.add_argument("--seeds", type=int, default=5, help="noise seeds of the 10 Hz condition")
+    ap.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
+    args = ap.parse_args()
+    files, meta = kloppy_test_files()
+    cfg = AnalyticsConfig()
+    cases, truth, scores = _score_ours(files, meta, args.seeds, cfg)
+    _score_floodlight(args.floodlight_python, cases, truth, cfg, scores)
+    table = _table(scores)
     if args.json:
         print(json.dumps(table, indent=2))
     else:
-        print("| condition | method | person-runs | max abs distance err % | mean distance err % | "
-              "max abs top-speed err m/s | max speed RMSE m/s | sprints (Hawk-Eye) | false sprints |")
-        print("|---|---|---|---|---|---|---|---|---|")
-        for r in table:
-            rm = "-" if r["max_speed_rmse_mps"] is None else f"{r['max_speed_rmse_mps']:.3f}"
-            print(f"| {r['condition']} | {r['method']} | {r['n']} | {r['max_abs_distance_err_pct']:.2f} | "
-                  f"{r['mean_distance_err_pct']:+.2f} | {r['max_abs_top_err_mps']:.3f} | {rm} | "
-                  f"{r['sprints']} ({r['he_sprints']}) | {r['false_sprints']} |")
+        _print_markdown(table)
     print(f"analytics_floodlight: {len(files)} files, {args.seeds} noise seeds, {len(table)} method rows",
           file=sys.stderr)
     return 0

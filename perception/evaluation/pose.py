@@ -161,6 +161,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
 
 
+def _model_specs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
+    """The rows to score: (name, checkpoint path) per --model NAME=PATH (every shipped checkpoint when none),
+    then triangulation (path None) unless --no-triangulation."""
+    specs: list[tuple[str, str | None]] = []
+    for m in args.model:
+        name, _, path = m.rpartition("=")
+        specs.append((name or m.rsplit("/", 1)[-1], path))
+    if not args.model:
+        from perception.pose.model import WEIGHTS_DIR
+
+        specs = [(p.stem, str(p)) for p in sorted(WEIGHTS_DIR.glob("*.pt"))]
+    if not args.no_triangulation:
+        specs.append(("triangulation", None))
+    return specs
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -179,17 +195,7 @@ def run(args: argparse.Namespace) -> int:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))
     points = [data.player_points(i) for i in range(len(data))]
     rows = []
-    specs = []
-    for m in args.model:
-        name, _, path = m.rpartition("=")
-        specs.append((name or m.rsplit("/", 1)[-1], path))
-    if not args.model:  # every shipped checkpoint
-        from perception.pose.model import WEIGHTS_DIR
-
-        specs = [(p.stem, str(p)) for p in sorted(WEIGHTS_DIR.glob("*.pt"))]
-    if not args.no_triangulation:
-        specs.append(("triangulation", None))
-    for name, path in specs:
+    for name, path in _model_specs(args):
         model = PoseModel.load(path) if path else None
         est = PoseEstimator(cfg, data.rig, model)
         t = time.perf_counter()

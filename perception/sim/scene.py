@@ -22,23 +22,9 @@ import numpy as np
 from perception.geometry.courts import Court
 
 __all__ = [
-    "dot3",
-    "ray_capsule",
-    "ray_capsule_pairs",
-    "ray_capsule_one",
-    "Furniture",
-    "Venue",
-    "FloorTexture",
-    "StaticHits",
-    "build_furniture",
-    "venue_for",
-    "cast_static",
-    "cast_static_numpy",
-    "SURFACE_NONE",
-    "SURFACE_WALL",
-    "SURFACE_FLOOR",
-    "SURFACE_BOARD",
-    "SURFACE_FURNITURE",
+    "dot3", "ray_capsule", "ray_capsule_pairs", "ray_capsule_one", "Furniture", "Venue", "FloorTexture",
+    "StaticHits", "build_furniture", "venue_for", "cast_static", "cast_static_numpy", "SURFACE_NONE",
+    "SURFACE_WALL", "SURFACE_FLOOR", "SURFACE_BOARD", "SURFACE_FURNITURE",
 ]
 
 # what a static ray hit
