@@ -26,6 +26,7 @@ import yaml
 
 from perception.config import CHECKPOINT_OWNED, TRAINING_ONLY, CourtsideConfig, load_config, to_dict
 from perception.config_train import TrainingConfig
+from perception.jsonout import dumps
 from perception.pose.config import PriorConfig, UnsupConfig
 
 __all__ = ["FieldDoc", "schema", "render_text", "render_markdown", "field_docs", "add_arguments", "run"]
@@ -159,11 +160,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if not args.schema:
         cfg = json.loads(json.dumps(to_dict(load_config(args.config))))  # tuples as lists, for YAML
-        print(json.dumps(cfg) if args.json else yaml.safe_dump(cfg, sort_keys=False), end="\n" if args.json else "")
+        print(dumps(cfg) if args.json else yaml.safe_dump(cfg, sort_keys=False), end="\n" if args.json else "")
         return 0
     rows = schema()
     if args.json:
-        print(json.dumps([dataclasses.asdict(r) for r in rows]))
+        print(dumps([dataclasses.asdict(r) for r in rows]))
     else:
         sys.stdout.write(render_markdown(rows) if args.markdown else render_text(rows))
     return 0
