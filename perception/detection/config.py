@@ -21,7 +21,7 @@ class GeometricConfig:
     # become players. "auto" uses the court only when the fitted floor is at z ~ 0 (a court-frame cloud);
     # "court" always; "none" keeps the whole cloud (e.g. an already cropped recording in its own frame).
     margin_m: float = 1.0
-    roi: str = "auto"
+    roi: str = "auto"  # "auto" | "court" | "none" (see margin_m)
     roi_pad_m: float = 0.6  # extra band clustered beyond the margin, so a body on the edge is judged whole
     # outer band: people whose centre is beyond the margin but within this of the court are reported
     # separately in Detections.outside_boxes (never as players; the tracker only follows a player who
@@ -30,7 +30,7 @@ class GeometricConfig:
     z_max_m: float = 2.85  # points higher than this above the floor are dropped (backboards, rims)
     # floor: robust plane fit z = a x + b y + c
     floor_band_m: float = 0.25  # initial band around the floor mode used for the fit
-    floor_iterations: int = 4
+    floor_iterations: int = 4  # least-squares refits of the plane, each on the points near the last
     floor_sample: int = 8000  # about this many points (a strided subset) are used for the fit
     floor_clear_m: float = 0.12  # points lower than this above the plane are floor
     max_tilt_deg: float = 5.0  # a fit steeper than this is refused (flat floor assumed)
@@ -61,7 +61,7 @@ class GeometricConfig:
     # raises recall in crowds but also splits some single players, which cost the tracker more than the
     # recall gave on the tuning sequences (docs/bench/tracking.md, session 3)
     head_split: bool = False
-    head_split_sd_m: float = 0.25
+    head_split_sd_m: float = 0.25  # see head_split
     head_min_m: float = 1.2  # a head is at least this high
     head_top_radius_m: float = 0.2  # ... and the highest point within this (BEV)
     head_band_m: float = 0.25  # its support: points within 0.12 m (BEV) and this far below it
@@ -69,7 +69,7 @@ class GeometricConfig:
     head_min_sep_m: float = 0.25  # two heads closer than this are one
     # rejection of non-human clusters
     min_top_m: float = 0.95  # the highest point of a person is at least this high (crouching)
-    max_top_m: float = 3.2
+    max_top_m: float = 3.2  # ... and at most this high
     min_body_m: float = 1.0  # a person's points span at least this height (crouching; jumping people too)
     min_extent_m: float = 0.22  # BEV major extent below this: a post or pole
     max_extent_m: float = 1.6  # BEV major extent above this after splitting: not one person
@@ -87,39 +87,39 @@ class BevConfig:
 
     voxel_m: float = 0.2  # pillar size on the ground grid
     x_range: tuple[float, float] = (-15.2, 15.2)  # court frame, metres (court + margin)
-    y_range: tuple[float, float] = (-8.8, 8.8)
+    y_range: tuple[float, float] = (-8.8, 8.8)  # court frame, metres, across the court
     z_range: tuple[float, float] = (-0.3, 3.0)  # heights; the top is used (points from 5 cm above the floor)
-    pillar_channels: int = 16
+    pillar_channels: int = 16  # features per pillar (the pseudo-image channels)
     backbone_channels: tuple[int, ...] = (16, 32, 64)  # per scale (strides 1, 2, 4); the small CPU config
     up_channels: int = 16  # each deconvolved scale
-    image_branch: bool = True
+    image_branch: bool = True  # fuse the camera views (false: LiDAR pillars only)
     image_channels: int = 8  # channels of each view's feature map projected to BEV
     image_width: tuple[int, ...] = (16, 24, 32, 48)  # ResNet-18-style stage widths (small config)
     image_size: tuple[int, int] = (96, 72)  # (W, H) the views are resized to before the CNN
-    max_views: int = 4
+    max_views: int = 4  # camera views fused at most
     # score targets: 0 = binary discs (session 1's checkpoint); > 0 = a CenterNet Gaussian heat map of this
     # width (m) with the penalty-reduced focal loss (only training reads it; decoding is the same)
     heatmap_sigma_m: float = 0.1
     # both tuned on the training runs' validation frames (best F1; docs/bench/detection.md)
     score_threshold: float = 0.35
-    nms_radius_m: float = 0.25
+    nms_radius_m: float = 0.25  # of two peaks closer than this, the weaker goes
 
 
 @dataclass
 class BevTrainConfig:
     """Training settings of `courtside train detector`."""
 
-    epochs: int = 6
-    batch_size: int = 4
-    lr: float = 2e-3
-    weight_decay: float = 1e-4
-    val_fraction: float = 0.15
+    epochs: int = 6  # passes over the training frames
+    batch_size: int = 4  # frames per step
+    lr: float = 2e-3  # AdamW learning rate
+    weight_decay: float = 1e-4  # AdamW weight decay
+    val_fraction: float = 0.15  # the last part of each sequence, held out for validation
     threads: int = 1  # 2 threads on a shared, loaded 2-core machine ran 8x slower (OpenMP contention)
-    seed: int = 0
-    focal_alpha: float = 0.25
-    focal_gamma: float = 2.0
-    box_weight: float = 1.0
-    dir_weight: float = 0.2
+    seed: int = 0  # torch and numpy seed (batch order, initial weights)
+    focal_alpha: float = 0.25  # focal loss of the score map: positive-class weight
+    focal_gamma: float = 2.0  # ... and focusing exponent
+    box_weight: float = 1.0  # weight of the box regression loss
+    dir_weight: float = 0.2  # weight of the heading-direction loss
     # frames are drawn with probability ~ 1 + close_pair_weight x (players < 0.8 m from another); 0: shuffle
     close_pair_weight: float = 0.0
 

@@ -55,10 +55,10 @@ class PriorConfig:
     """The skeleton prior: bone length range, left/right symmetry, angle (nose in front, knees forward)."""
 
     l_min_m: float = 0.05  # paper text (released code: 0.1)
-    l_max_m: float = 0.7
-    w_length: float = 1.0
-    w_symmetry: float = 1.0
-    w_angle: float = 1.0
+    l_max_m: float = 0.7  # bones longer than this are penalised (shorter than l_min_m too)
+    w_length: float = 1.0  # weight of the bone-length term
+    w_symmetry: float = 1.0  # weight of the left/right symmetry term
+    w_angle: float = 1.0  # weight of the angle term (nose in front, knees forward)
     knee_margin_m: float = 0.02  # a knee may sit this far behind the hip-ankle line (straight legs)
 
 
@@ -71,8 +71,8 @@ class UnsupConfig:
     """Unsupervised adaptation: L = w2d L2D + w3d 1[H < lambda] L3D + wprior Lprior."""
 
     w2d: float = 0.02  # paper text (released code: 0.1)
-    w3d: float = 1.0
-    wprior: float = 10.0
+    w3d: float = 1.0  # weight of the pseudo-3D term
+    wprior: float = 10.0  # weight of the prior term
     entropy_lambda: float = 6.0  # H < lambda -> the prediction becomes the sample's pseudo 3D label
     use_entropy: bool = True  # ablation switch: the gated pseudo-3D term
     use_prior: bool = True  # ablation switch: the prior term
@@ -108,7 +108,7 @@ class TriangulationConfig:
 
     min_confidence: float = 0.2  # 2D joints below this are not used
     inlier_px: float = 0.06  # reprojection inlier threshold, fraction of the person's image height
-    min_views: int = 2
+    min_views: int = 2  # consistent views a joint needs (fewer: confidence 0)
 
 
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)

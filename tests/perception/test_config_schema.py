@@ -93,3 +93,12 @@ def test_config_command_prints_the_effective_yaml(capsys):
     assert "tta: d4" in capsys.readouterr().out
     for preset in Path(__file__).resolve().parents[2].joinpath("perception", "presets").glob("*.yaml"):
         load_config(preset)  # every shipped preset is a valid runtime config
+
+
+# fields still without a comment, in a section another change is reworking; remove each once documented
+UNDOCUMENTED = {"tracking.regain_radius_max_m", "tracking.roster_regain_threshold", "tracking.roster_near_m"}
+
+
+def test_every_field_has_a_doc():
+    missing = sorted({r.key for r in schema() if not r.doc} - UNDOCUMENTED)
+    assert not missing, f"give these config fields a comment beside them in their dataclass: {missing}"
