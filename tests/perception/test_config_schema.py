@@ -41,7 +41,8 @@ def test_field_docs_take_the_comment_beside_and_above():
     docs = field_docs(GeometricConfig)
     assert docs["z_max_m"] == "points higher than this above the floor are dropped (backboards, rims)"
     assert docs["floor_band_m"].startswith("floor: robust plane fit") and "initial band" in docs["floor_band_m"]
-    assert docs["floor_iterations"] == ""  # no comment of its own; the block above went to floor_band_m
+    assert docs["floor_iterations"].startswith("least-squares refits")  # the block above went to floor_band_m
+    assert docs["split_valley"].startswith("a split stands only") and docs["split_valley"].endswith("0: no valley test")
 
 
 def test_schema_json_and_owners(capsys):
