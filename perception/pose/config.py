@@ -3,7 +3,9 @@
 Three estimators share it: ``triangulation`` (no weights), and the PointVoxel network in its ``full``
 (3D V2V-style convolutions) and ``fast`` (Faster-VoxelPose-style plane projections + 2D convolutions)
 variants. The network shape (``NetConfig``) is stored inside every checkpoint; a checkpoint's own shape
-wins over the YAML one. Every field has a default; the YAML loader refuses unknown keys.
+wins, so a runtime YAML may not set ``pose.net``. ``UnsupConfig`` and ``PriorConfig`` are training options
+(``courtside train pose``), not part of the runtime section. Every field has a default; the YAML loader
+refuses unknown keys.
 """
 
 from __future__ import annotations
@@ -53,10 +55,10 @@ class PriorConfig:
     """The skeleton prior: bone length range, left/right symmetry, angle (nose in front, knees forward)."""
 
     l_min_m: float = 0.05  # paper text (released code: 0.1)
-    l_max_m: float = 0.7
-    w_length: float = 1.0
-    w_symmetry: float = 1.0
-    w_angle: float = 1.0
+    l_max_m: float = 0.7  # bones longer than this are penalised (shorter than l_min_m too)
+    w_length: float = 1.0  # weight of the bone-length term
+    w_symmetry: float = 1.0  # weight of the left/right symmetry term
+    w_angle: float = 1.0  # weight of the angle term (nose in front, knees forward)
     knee_margin_m: float = 0.02  # a knee may sit this far behind the hip-ankle line (straight legs)
 
 
@@ -69,8 +71,8 @@ class UnsupConfig:
     """Unsupervised adaptation: L = w2d L2D + w3d 1[H < lambda] L3D + wprior Lprior."""
 
     w2d: float = 0.02  # paper text (released code: 0.1)
-    w3d: float = 1.0
-    wprior: float = 10.0
+    w3d: float = 1.0  # weight of the pseudo-3D term
+    wprior: float = 10.0  # weight of the prior term
     entropy_lambda: float = 6.0  # H < lambda -> the prediction becomes the sample's pseudo 3D label
     use_entropy: bool = True  # ablation switch: the gated pseudo-3D term
     use_prior: bool = True  # ablation switch: the prior term
@@ -106,7 +108,7 @@ class TriangulationConfig:
 
     min_confidence: float = 0.2  # 2D joints below this are not used
     inlier_px: float = 0.06  # reprojection inlier threshold, fraction of the person's image height
-    min_views: int = 2
+    min_views: int = 2  # consistent views a joint needs (fewer: confidence 0)
 
 
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
@@ -119,8 +121,6 @@ class PoseConfig:
     estimator: str = "auto"  # "auto" (network when a checkpoint is given, else triangulation) | "triangulation"
     checkpoint: str = ""  # a PointVoxel checkpoint; empty -> the shipped one for the variant, else triangulation
     net: NetConfig = field(default_factory=NetConfig)
-    prior: PriorConfig = field(default_factory=PriorConfig)
-    unsup: UnsupConfig = field(default_factory=UnsupConfig)
     triangulation: TriangulationConfig = field(default_factory=TriangulationConfig)
     # per-player point crop around the track box (when the detector attached no points)
     crop_margin_m: float = 0.2  # grown around the box footprint
