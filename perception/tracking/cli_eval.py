@@ -21,7 +21,13 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 from perception.tracking.benchmark import cached_source, score_rows, stderr_progress, track_sequence  # noqa: E402
-from perception.tracking.config import ABLATIONS, EXTRA_ABLATIONS, TrackingConfig, ablation_config  # noqa: E402
+from perception.tracking.config import (  # noqa: E402
+    ABLATIONS,
+    EXTRA_ABLATIONS,
+    RETIRED_KEYS,
+    TrackingConfig,
+    ablation_config,
+)
 
 __all__ = ["add_arguments", "run"]
 
@@ -77,6 +83,8 @@ def _base_config(overrides: list[str]) -> TrackingConfig:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError("--set", f"'{item}' is not FIELD=VALUE")
+        if key.strip() in RETIRED_KEYS:
+            raise ConfigError(f"tracking.{key.strip()}", f"no longer a setting: {RETIRED_KEYS[key.strip()]}")
         if key.strip() not in data:
             raise ConfigError(f"tracking.{key.strip()}", f"unknown field; known: {', '.join(sorted(data))}")
         data[key.strip()] = yaml.safe_load(text)

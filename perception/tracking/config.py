@@ -1,7 +1,11 @@
 """Configuration of the tracking stage (a section of `perception.config.CourtsideConfig`).
 
-The paper's Table-1 switches are plain fields (``affinity``, ``regain``, ``regain_geometry``); the named
-ablations in ``ABLATIONS`` set them.
+The paper's Table-1 switches are plain fields (``affinity``, ``regain``, ``regain_geometry``,
+``follow_outside``); the named ablations in ``ABLATIONS`` set them. What every row ran with the same way is
+no field but the tracker's behaviour: a regained in-field gap, a reported track's short miss (at most
+``phases.RECENT_MISSES`` frames) and a new track's tentative frames are always reported as gap fills, and a
+tentative track dies after ``phases.TENTATIVE_MAX_MISSES`` miss. A config file that still sets one of the
+keys those fields had (``RETIRED_KEYS``) is refused with one line naming the key, like any unknown key.
 """
 
 from __future__ import annotations
@@ -11,7 +15,16 @@ from dataclasses import dataclass
 
 from perception.errors import ConfigError
 
-__all__ = ["TrackingConfig", "ABLATIONS", "EXTRA_ABLATIONS", "ablation_config"]
+__all__ = ["TrackingConfig", "ABLATIONS", "EXTRA_ABLATIONS", "ablation_config", "RETIRED_KEYS"]
+
+# keys of fields every benchmark row set the same way, now the tracker's fixed behaviour
+RETIRED_KEYS = {
+    "fill_short_gaps": "always on: a reported track's short miss is reported as gap fills",
+    "fill_births": "always on: a new track's tentative frames are reported once it is confirmed",
+    "interpolate_gaps": "always on: a regained in-field gap up to interpolate_max_s is interpolated",
+    "tentative_max_misses": "fixed at 1",
+    "appearance_center_rate": "removed (0: no running-mean feature subtracted)",
+}
 
 
 @dataclass
@@ -35,7 +48,6 @@ class TrackingConfig:
     measurement_noise_m: float = 0.08  # std of a detection centre
     # --- lifecycle ----------------------------------------------------------------------------
     birth_hits: int = 2  # matched frames before a track is confirmed
-    tentative_max_misses: int = 1  # a tentative track dies after this many misses
     lost_max_s: float = 60.0  # a lost (in-field) track is dropped after this long
     left_max_s: float = 120.0  # a track seen leaving is kept this long for regain across its edge
     predict_lost_s: float = 1.0  # a lost track's filter extrapolates at most this long, then it stays put
@@ -46,7 +58,6 @@ class TrackingConfig:
     bank_frames: int = 60  # l: features older than this many frames are forgotten
     top_k: int = 3  # top-k cosine similarities per view, averaged
     appearance_floor: float = 0.6  # the cosine mapped to S_ap = 0 (S_ap is linear from here to cosine 1)
-    appearance_center_rate: float = 0.0  # > 0: subtract a running mean feature (this update rate per frame)
     # > 0: a matched detection within this (BEV, m) of another detection or of another track's prediction
     # adds nothing to its track's memory bank (its crops show two players; a merged box is not one player)
     bank_hold_m: float = 0.5
@@ -81,15 +92,10 @@ class TrackingConfig:
     follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
     follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
     count_radius_m: float = 0.0  # > 0: the player-count check counts within this (at most r(t)); 0: within r(t)
-    interpolate_gaps: bool = True  # fill the frames of a regained in-field gap by linear interpolation
-    interpolate_max_s: float = 1.5  # ... when the gap is at most this long
-    fill_short_gaps: bool = True  # also fill the missed frames of a reported track matched again by the
-    # ordinary association (at most _RECENT_MISSES frames lost), in every Table-1 row
+    interpolate_max_s: float = 1.5  # a regained in-field gap at most this long is filled by linear interpolation
     duplicate_radius_m: float = 0.8  # a young track this near (BEV) a track matched in the same frame ...
     duplicate_hits: int = 2  # ... needs this many hits before it may take a lost id (a split detection of a
     # tracked player lasts a frame or two; 1 = no such wait)
-    fill_births: bool = True  # a track just confirmed also reports its tentative frames (matched boxes,
-    # interpolated between them), in every Table-1 row
 
     def validate(self) -> TrackingConfig:
         """Check ranges and choices.

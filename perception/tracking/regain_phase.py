@@ -30,8 +30,6 @@ from perception.tracking.regain import (
 
 __all__ = ["RegainEvent", "RegainContext", "regain"]
 
-_INTERPOLATE = True  # fill the frames of a regained in-field gap (at most interpolate_max_s) by interpolation
-
 
 @dataclass
 class RegainEvent:
@@ -180,7 +178,7 @@ def _take_over(old: TrackRecord, y: TrackRecord, ctx: RegainContext, gap_fills: 
     frames become the old id's gap fills."""
     c, fid, dt = ctx.config, ctx.fid, ctx.dt
     lost_frames = fid - old.last_frame
-    if old.exit_edge < 0 and _INTERPOLATE and 1 < lost_frames and lost_frames * dt <= c.interpolate_max_s:
+    if old.exit_edge < 0 and 1 < lost_frames and lost_frames * dt <= c.interpolate_max_s:
         gap_fills[old.track_id] = interpolate_gap(old.last_box, old.last_frame, y.last_box, fid)
     if y.hits > 1 or y.state is not Life.TENTATIVE:
         merged[y.track_id] = old.track_id

@@ -71,7 +71,8 @@ def test_set_overrides_a_tracking_field_and_rejects_bad_ones():
     assert _base_config(["bank_hold_m=0", "top_k=5"]).bank_hold_m == 0.0
     assert _base_config(["top_k=5"]).top_k == 5
     for bad, field in ((["no_such=1"], "tracking.no_such"), (["top_k=many"], "tracking.top_k"),
-                       (["top_k"], "--set"), (["gate_m=-1"], "gate_m")):
+                       (["top_k"], "--set"), (["gate_m=-1"], "gate_m"),
+                       (["fill_births=false"], "no longer a setting")):
         with pytest.raises(ConfigError) as e:
             _base_config(bad)
         assert field in str(e.value)

@@ -157,41 +157,36 @@ def test_lost_inside_and_regained_is_interpolated():
 def test_a_short_miss_is_filled_when_the_track_is_matched_again(ablation):
     ident = _identities(2, seed=3)
     frames = [{1: (6.0, -3.0)} | ({} if f in (12, 13) else {0: (-5.0 + 0.2 * f, 1.0)}) for f in range(25)]
-    for fill in (True, False):  # player 0 missed in frames 12 and 13
-        cfg = dataclasses.replace(ablation_config(ablation), fill_short_gaps=fill, fill_births=False)
-        tracker = Tracker(cfg, None, "basketball")
-        rng = np.random.default_rng(0)
-        fills, ids = {}, set()
-        for f, pos in enumerate(frames):
-            det, ps = _detections(f, pos, ident, rng)
-            tr = tracker.step(det)
+    tracker = Tracker(ablation_config(ablation), None, "basketball")  # player 0 missed in frames 12 and 13
+    rng = np.random.default_rng(0)
+    fills, ids = {}, set()
+    for f, pos in enumerate(frames):
+        det, ps = _detections(f, pos, ident, rng)
+        tr = tracker.step(det)
+        if f > 1:  # frame 1 confirms both tracks, which report their tentative frame 0
             fills.update(tr.gap_fills)
-            ids |= {t.track_id for t in tr.tracks if t.detection_index >= 0 and ps[t.detection_index] == 0}
-        assert len(ids) == 1  # the ordinary association took him back: no regain needed
-        if fill:
-            rows = fills.pop(ids.pop())
-            assert list(rows[:, 0].astype(int)) == [12, 13]
-            assert rows[:, 1] == pytest.approx([-5.0 + 0.2 * 12, -5.0 + 0.2 * 13], abs=0.15)
-        assert fills == {}  # nothing for the player seen in every frame
+        ids |= {t.track_id for t in tr.tracks if t.detection_index >= 0 and ps[t.detection_index] == 0}
+    assert len(ids) == 1  # the ordinary association took him back: no regain needed
+    rows = fills.pop(ids.pop())
+    assert list(rows[:, 0].astype(int)) == [12, 13]
+    assert rows[:, 1] == pytest.approx([-5.0 + 0.2 * 12, -5.0 + 0.2 * 13], abs=0.15)
+    assert fills == {}  # nothing for the player seen in every frame
 
 
 @pytest.mark.parametrize("ablation", ["3d", "full"])
 def test_a_new_track_reports_its_tentative_frames_once_confirmed(ablation):
     ident = _identities(2, seed=4)
     frames = [{0: (-5.0 + 0.2 * f, 1.0)} | ({1: (6.0, -3.0)} if f == 4 else {}) for f in range(12)]  # 1: one frame
-    for fill in (True, False):
-        cfg = dataclasses.replace(ablation_config(ablation), fill_births=fill)
-        assert cfg.birth_hits == 2
-        tracker = Tracker(cfg, None, "basketball")
-        rng = np.random.default_rng(0)
-        fills = {}
-        for f, pos in enumerate(frames):
-            fills |= tracker.step(_detections(f, pos, ident, rng)[0]).gap_fills
-        if fill:  # player 0's first frame, before his track was confirmed; nothing for the one-frame ghost
-            (tid, rows), = fills.items()
-            assert list(rows[:, 0].astype(int)) == [0] and rows[0, 1] == pytest.approx(-5.0, abs=0.15)
-        else:
-            assert fills == {}
+    cfg = ablation_config(ablation)
+    assert cfg.birth_hits == 2
+    tracker = Tracker(cfg, None, "basketball")
+    rng = np.random.default_rng(0)
+    fills = {}
+    for f, pos in enumerate(frames):
+        fills |= tracker.step(_detections(f, pos, ident, rng)[0]).gap_fills
+    # player 0's first frame, before his track was confirmed; nothing for the one-frame ghost
+    (tid, rows), = fills.items()
+    assert list(rows[:, 0].astype(int)) == [0] and rows[0, 1] == pytest.approx(-5.0, abs=0.15)
 
 
 @pytest.mark.parametrize("stay", [1, 6])
