@@ -129,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from perception.errors import ConfigError
-    from perception.tracking.reid import WEIGHTS, _progress, save_checkpoint, train_reid
+    from perception.tracking.reid import WEIGHTS, _progress, save_checkpoint
+    from perception.tracking.reid_train import train_reid
 
     if not 1 <= args.threads <= 2:
         raise ConfigError("threads", f"must be 1 or 2 (the CPU is shared), got {args.threads}")

@@ -4,7 +4,7 @@ Network (``ReidNet``): input 64 x 32 BGR crop (scaled to [0, 1], mean-centred), 
 (``widths`` channels, default 32, 48, 64, 96; max-pool between), global average + max pooling, a linear
 layer to D = 64, L2-normalised. The widths are stored in the checkpoint.
 
-Training (``train_reid``): batches of P identities x K crops drawn from *one* sequence at a time, so most
+Training (``train_reid``, in ``perception.tracking.reid_train``): batches of P identities x K crops drawn from *one* sequence at a time, so most
 negatives are team-mates in the same kit; batch-hard triplet loss (margin 0.3) plus a cosine-softmax
 identity loss (scale 16, label smoothing 0.1) over the training identities; augmentation (``augment``):
 mirror, crop jitter (scale / shift), down-scaling blur, brightness / contrast and small per-channel gains
@@ -22,8 +22,6 @@ player they are matched to; what the tracker sees) or ``collect_crops`` (ground-
 from __future__ import annotations
 
 import sys
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +31,7 @@ import numpy as np
 from perception.errors import ConfigError, SensorFileError
 
 __all__ = ["CROP_H", "CROP_W", "WEIGHTS", "DEFAULT_WIDTHS", "EVALUATION_SEEDS", "CnnEncoder", "CropSet",
-           "collect_crops", "crops_from_runs", "concat_cropsets", "train_reid", "build_net", "save_checkpoint",
+           "collect_crops", "crops_from_runs", "concat_cropsets", "build_net", "save_checkpoint",
            "retrieval_scores", "augment", "check_training_seed"]
 
 CROP_H, CROP_W = 64, 32
@@ -249,16 +247,6 @@ def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSe
     return out.build()
 
 
-def _batch_hard_triplet(emb, labels, margin: float):
-    import torch
-
-    d = torch.cdist(emb, emb)
-    same = labels[:, None] == labels[None, :]
-    hardest_pos = torch.where(same, d, torch.zeros_like(d)).amax(dim=1)
-    hardest_neg = torch.where(same, torch.full_like(d, 1e6), d).amin(dim=1)
-    return torch.relu(hardest_pos - hardest_neg + margin).mean()
-
-
 def augment(x, gen):
     """Augment a batch of network inputs (B, 3, H, W) in [-0.5, 0.5] (torch; ``gen`` a torch Generator).
 
@@ -308,17 +296,6 @@ def augment(x, gen):
     return x
 
 
-def _embed(net, data: CropSet, idx: np.ndarray, chunk: int = 512) -> np.ndarray:
-    import torch
-
-    out = []
-    with torch.inference_mode():
-        net.eval()
-        for a in range(0, len(idx), chunk):
-            out.append(net(torch.from_numpy(_as_input(data.images[idx[a:a + chunk]]))).numpy())
-    return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
-
-
 def _histogram_features(data: CropSet, idx: np.ndarray) -> np.ndarray:
     from perception.tracking.appearance import HistogramEncoder
 
@@ -361,170 +338,6 @@ def retrieval_scores(emb: np.ndarray, data: CropSet, idx: np.ndarray, min_gap: i
             "map_pct": round(100 * float(ap.mean()), 2) if len(ap) else float("nan")}
 
 
-def _val_report(emb: np.ndarray, data: CropSet, val: np.ndarray, hist: np.ndarray | None) -> dict[str, float]:
-    """CNN (embeddings ``emb`` of the crops ``val``), and CNN ++ histogram (each unit length, equal weight),
-    retrieval scores on ``val``."""
-    out = {f"cnn_{k}": v for k, v in retrieval_scores(emb, data, val).items()}
-    if hist is not None:
-        comb = np.concatenate([emb, hist], axis=1) / np.sqrt(2.0)
-        out.update({f"combined_{k}": v for k, v in retrieval_scores(comb, data, val).items()})
-    return out
-
-
-def _subsample(idx: np.ndarray, cap: int, rng: np.random.Generator) -> np.ndarray:
-    return np.sort(rng.choice(idx, size=cap, replace=False)) if len(idx) > cap else idx
-
-
-def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4, lr: float = 2e-3,
-               margin: float = 0.3, dim: int = 64, seed: int = 0, threads: int = 2, progress=None,
-               val_mask: np.ndarray | None = None, widths: tuple[int, ...] = DEFAULT_WIDTHS,
-               steps_per_epoch: int | None = None, id_loss: float = 1.0, use_augment: bool = False,
-               val_cap: int = 3000, state_path: str | Path | None = None,
-               on_epoch: Callable | None = None):
-    """Train a ReidNet; returns (net, stats dict).
-
-    Args:
-        data: the crops.
-        epochs, steps_per_epoch: training length (default steps: training crops / (P x K)).
-        p_ids, k_crops: P identities x K crops per batch, all from one sequence.
-        val_mask: (n,) bool crops to validate on (None: the last sequence; with one sequence its last
-            fifth in time).
-        widths: the four stage widths.
-        id_loss: weight of the cosine-softmax identity loss (0: triplet only).
-        use_augment: apply ``augment`` to every batch (else mirror + lighting only).
-        val_cap: at most this many validation crops per sequence (random, fixed).
-        state_path: write the training state here after every epoch and resume from it when it exists
-            (same data and settings).
-        on_epoch: called as ``on_epoch(net, epoch, report)`` after every epoch.
-
-    Raises:
-        ConfigError: when there is nothing to train on or the resume state does not fit.
-    """
-    import torch
-    from torch.nn import functional as F
-
-    torch.manual_seed(seed)
-    torch.set_num_threads(threads)
-    rng = np.random.default_rng(seed)
-    gen = torch.Generator().manual_seed(seed)
-    n = len(data.labels)
-    if val_mask is None:
-        last = int(data.sequence.max())
-        if last > 0:
-            val_mask = data.sequence == last  # hold out the last sequence
-        else:  # one sequence: hold out its last fifth (in time)
-            val_mask = data.frame >= np.quantile(data.frame, 0.8)
-    train_mask = ~np.asarray(val_mask, dtype=bool)
-    val_all = np.nonzero(~train_mask)[0]
-    vrng = np.random.default_rng(1234)
-    val = np.concatenate([_subsample(val_all[data.sequence[val_all] == s], val_cap, vrng)
-                          for s in np.unique(data.sequence[val_all])]) if len(val_all) else val_all
-    net = build_net(dim, widths)
-    train_labels = np.unique(data.labels[train_mask])
-    label_index = np.full(int(data.labels.max()) + 1 if n else 1, -1, dtype=np.int64)
-    label_index[train_labels] = np.arange(len(train_labels))
-    classifier = torch.nn.Linear(dim, max(len(train_labels), 1), bias=False)
-    params = list(net.parameters()) + (list(classifier.parameters()) if id_loss > 0 else [])
-    opt = torch.optim.Adam(params, lr=lr, weight_decay=1e-4)
-    by_seq: dict[int, dict[int, np.ndarray]] = {}
-    for s in np.unique(data.sequence):
-        sel = np.nonzero(train_mask & (data.sequence == s))[0]
-        groups = {int(lab): sel[data.labels[sel] == lab] for lab in np.unique(data.labels[sel])}
-        groups = {lab: ix for lab, ix in groups.items() if len(ix) >= 2}
-        if len(groups) >= 2:
-            by_seq[int(s)] = groups
-    if not by_seq:
-        raise ConfigError("train reid", "no training sequence with two or more identities")
-    seq_keys = sorted(by_seq)
-    steps = steps_per_epoch or max(1, int(train_mask.sum()) // (p_ids * k_crops))
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=epochs * steps)
-    hist = _histogram_features(data, val) if len(val) else None
-    stats: dict = {"crops": int(n), "identities": int(len(np.unique(data.labels))),
-                   "train_identities": int(len(train_labels)), "epochs": epochs, "steps_per_epoch": steps,
-                   "val_crops": int(len(val)), "widths": list(widths)}
-    if hist is not None:
-        stats.update({f"val_histogram_{k}": v for k, v in retrieval_scores(hist, data, val).items()})
-        stats["val_rank1_histogram_pct"] = stats["val_histogram_rank1_pct"]
-    start, history, elapsed = 0, [], 0.0
-    settings = [n, epochs, steps, p_ids, k_crops, lr, dim, list(widths), seed, id_loss, use_augment]
-    sp = Path(state_path) if state_path else None
-    if sp is not None and sp.exists():
-        st = torch.load(sp, map_location="cpu", weights_only=False)
-        if st.get("settings") != settings:
-            raise ConfigError("resume", f"{sp} was written for other data or settings; delete it to start over")
-        net.load_state_dict(st["net"])
-        classifier.load_state_dict(st["classifier"])
-        opt.load_state_dict(st["opt"])
-        sched.load_state_dict(st["sched"])
-        rng.bit_generator.state = st["rng"]
-        gen.set_state(st["gen"])
-        start, history, elapsed = int(st["epoch"]), list(st["history"]), float(st["elapsed"])
-        if progress:
-            progress(f"resumed from {sp} after epoch {start}/{epochs}")
-    t0 = time.perf_counter() - elapsed
-    for ep in range(start, epochs):
-        net.train()
-        total = 0.0
-        for it in range(steps):
-            s = seq_keys[int(rng.integers(len(seq_keys)))]
-            labs = list(by_seq[s])
-            chosen = rng.choice(labs, size=min(p_ids, len(labs)), replace=False)
-            idx = np.concatenate([rng.choice(by_seq[s][int(lab)], size=k_crops, replace=len(by_seq[s][int(lab)]) < k_crops)
-                                  for lab in chosen])
-            x = torch.from_numpy(_as_input(data.images[idx]))
-            if use_augment:
-                x = augment(x, gen)
-            else:
-                if rng.random() < 0.5:
-                    x = torch.flip(x, dims=[3])  # mirror: the same player seen from the other side
-                x = x * float(rng.uniform(0.8, 1.2)) + float(rng.uniform(-0.1, 0.1))  # lighting
-            emb = net(x)
-            lab_t = torch.from_numpy(data.labels[idx])
-            loss = _batch_hard_triplet(emb, lab_t, margin)
-            if id_loss > 0:
-                logits = 16.0 * emb @ F.normalize(classifier.weight, dim=1).T
-                loss = loss + id_loss * F.cross_entropy(logits, torch.from_numpy(label_index[data.labels[idx]]),
-                                                        label_smoothing=0.1)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            sched.step()
-            total += float(loss.detach())
-            if progress and (it + 1) % max(1, steps // 5) == 0 and it + 1 < steps:
-                progress(f"  epoch {ep + 1} step {it + 1}/{steps}: loss {total / (it + 1):.3f} "
-                         f"({time.perf_counter() - t0:.0f} s)")
-        rep = _val_report(_embed(net, data, val), data, val, hist) if len(val) else {}
-        history.append({"epoch": ep + 1, "loss": round(total / steps, 4), **rep,
-                        "s": round(time.perf_counter() - t0, 1)})
-        if progress:
-            progress(f"epoch {ep + 1}/{epochs}: loss {total / steps:.3f}, val " +
-                     ", ".join(f"{k} {v}" for k, v in rep.items()) + f" ({time.perf_counter() - t0:.0f} s)")
-        if on_epoch is not None:
-            on_epoch(net, ep + 1, history[-1])
-        if sp is not None:
-            sp.parent.mkdir(parents=True, exist_ok=True)
-            tmp = sp.with_suffix(".tmp")
-            torch.save({"settings": settings, "net": net.state_dict(), "classifier": classifier.state_dict(),
-                        "opt": opt.state_dict(), "sched": sched.state_dict(), "rng": rng.bit_generator.state,
-                        "gen": gen.get_state(), "epoch": ep + 1, "history": history,
-                        "elapsed": time.perf_counter() - t0}, tmp)
-            tmp.replace(sp)
-    emb = _embed(net, data, val) if len(val) else None
-    final = _val_report(emb, data, val, hist) if len(val) else {}
-    stats.update({f"val_{k}": v for k, v in final.items()})
-    per_seq = {}
-    for s in np.unique(data.sequence[val]) if len(val) else []:
-        sel = data.sequence[val] == s  # the retrieval is within a sequence: slices of the whole are exact
-        sub, h = val[sel], hist[sel]
-        per_seq[int(s)] = {**_val_report(emb[sel], data, sub, h),
-                           **{f"histogram_{k}": v for k, v in retrieval_scores(h, data, sub).items()}}
-    stats["val_per_sequence"] = per_seq
-    stats["val_rank1_pct"] = final.get("cnn_rank1_pct", float("nan"))
-    stats["history"] = history
-    stats["train_s"] = round(time.perf_counter() - t0, 1)
-    return net.eval(), stats
-
-
 def save_checkpoint(net, path: str | Path, dim: int, meta: dict, widths: tuple[int, ...] = DEFAULT_WIDTHS) -> int:
     """Write a checkpoint (weights, D, stage widths, ``meta``); returns its size in bytes."""
     import torch
@@ -539,3 +352,4 @@ def save_checkpoint(net, path: str | Path, dim: int, meta: dict, widths: tuple[i
 
 def _progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
+

@@ -4,7 +4,8 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from perception.errors import SensorFileError  # noqa: E402
-from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint, train_reid  # noqa: E402
+from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint  # noqa: E402
+from perception.tracking.reid_train import train_reid  # noqa: E402
 
 
 def _crops(rng, n, colour):
