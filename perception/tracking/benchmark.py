@@ -132,6 +132,47 @@ def parse_sim_source(source: str) -> tuple[str, int, str, float, int]:
     return rig_name, players, motion, seconds, sim_seed
 
 
+def _scene_run(source: str, limit: int | None) -> SequenceRun:
+    """The simulated scene ``scene:PLAYERS:SECONDS:SEED[:COURT]`` as a run (features, no images).
+
+    Raises:
+        DataSourceError: the spec is not of that form.
+    """
+    from perception.tracking.simulated_scene import SceneSpec, simulated_scene
+
+    parts = source.split(":")[1:]
+    try:
+        spec = SceneSpec(players=int(parts[0]), seconds=float(parts[1]), seed=int(parts[2]),
+                         court=parts[3] if len(parts) > 3 else ("basketball" if int(parts[0]) <= 12 else "football"))
+    except (IndexError, ValueError):
+        raise DataSourceError(source, "expected scene:PLAYERS:SECONDS:SEED[:COURT]") from None
+    pairs = simulated_scene(spec)[:limit]
+    return SequenceRun(source, spec.court, None, [d for d, _ in pairs], [g for _, g in pairs], encoder="simulated")
+
+
+def _open_frames(source: str, encoder: str, image_scale: float, spectators: int):
+    """(frames iterator of (SensorFrame, GroundTruth), rig, court name, spectator positions or None) of a
+    ``sim:`` source or a sequence directory.
+
+    Raises:
+        DataSourceError: the simulator is missing or the source cannot be read.
+    """
+    if source.startswith("sim:"):
+        try:
+            from perception.sim import SimConfig, Simulator
+        except ImportError as exc:
+            raise DataSourceError(source, f"the simulator is not available: {exc}") from None
+        rig_name, players, motion, seconds, sim_seed = parse_sim_source(source)
+        sim = Simulator(SimConfig(rig=rig_name, players=players, seconds=seconds, seed=sim_seed, motion=motion,
+                                  image_scale=image_scale, render_images=encoder != "none", pose2d=False,
+                                  spectators=spectators))
+        return sim.frames(), sim.rig, sim.court.name, np.asarray(sim.spectator_xy, dtype=np.float64).reshape(-1, 2)
+    from perception.io.dataset import open_dataset
+
+    ds = open_dataset(source)
+    return ds.iter_frames(), ds.rig, ds.rig.court, None
+
+
 def load_source(source: str, detector: str = "gt", encoder: str = "histogram", gt_noise_m: float = 0.05,
                 gt_miss: float = 0.02, seed: int = 0, progress: Callable[[str], None] | None = None,
                 limit: int | None = None, image_scale: float = 0.25, spectators: int = 0) -> SequenceRun:
@@ -143,36 +184,8 @@ def load_source(source: str, detector: str = "gt", encoder: str = "histogram", g
     """
     rng = np.random.default_rng(seed)
     if source.startswith("scene:"):
-        from perception.tracking.simulated_scene import SceneSpec, simulated_scene
-
-        parts = source.split(":")[1:]
-        try:
-            spec = SceneSpec(players=int(parts[0]), seconds=float(parts[1]), seed=int(parts[2]),
-                             court=parts[3] if len(parts) > 3 else ("basketball" if int(parts[0]) <= 12 else "football"))
-        except (IndexError, ValueError):
-            raise DataSourceError(source, "expected scene:PLAYERS:SECONDS:SEED[:COURT]") from None
-        pairs = simulated_scene(spec)[:limit]
-        return SequenceRun(source, spec.court, None, [d for d, _ in pairs], [g for _, g in pairs],
-                           encoder="simulated")
-    if source.startswith("sim:"):
-        try:
-            from perception.sim import SimConfig, Simulator
-        except ImportError as exc:
-            raise DataSourceError(source, f"the simulator is not available: {exc}") from None
-        rig_name, players, motion, seconds, sim_seed = parse_sim_source(source)
-        sim = Simulator(SimConfig(rig=rig_name, players=players, seconds=seconds, seed=sim_seed, motion=motion,
-                                  image_scale=image_scale, render_images=encoder != "none", pose2d=False,
-                                  spectators=spectators))
-        frames = sim.frames()
-        rig, court_name = sim.rig, sim.court.name
-        spectator_xy = np.asarray(sim.spectator_xy, dtype=np.float64).reshape(-1, 2)
-    else:
-        from perception.io.dataset import open_dataset
-
-        ds = open_dataset(source)
-        frames = ds.iter_frames()
-        rig, court_name = ds.rig, ds.rig.court
-        spectator_xy = None
+        return _scene_run(source, limit)
+    frames, rig, court_name, spectator_xy = _open_frames(source, encoder, image_scale, spectators)
     run = SequenceRun(source, court_name, rig, spectator_xy=spectator_xy)
     det_obj = None
     if detector != "gt":

@@ -204,6 +204,44 @@ def topk_affinity(cos: np.ndarray, bank_valid: np.ndarray, valid: np.ndarray, kk
 
 
 @_jit
+def _inverse3(S, Si):
+    """Si = S^-1 of a 3 x 3 matrix (the innovation covariance) by cofactors."""
+    c00 = S[1, 1] * S[2, 2] - S[1, 2] * S[2, 1]
+    c01 = S[1, 2] * S[2, 0] - S[1, 0] * S[2, 2]
+    c02 = S[1, 0] * S[2, 1] - S[1, 1] * S[2, 0]
+    det = S[0, 0] * c00 + S[0, 1] * c01 + S[0, 2] * c02
+    Si[0, 0], Si[1, 0], Si[2, 0] = c00 / det, c01 / det, c02 / det
+    Si[0, 1] = (S[0, 2] * S[2, 1] - S[0, 1] * S[2, 2]) / det
+    Si[1, 1] = (S[0, 0] * S[2, 2] - S[0, 2] * S[2, 0]) / det
+    Si[2, 1] = (S[0, 1] * S[2, 0] - S[0, 0] * S[2, 1]) / det
+    Si[0, 2] = (S[0, 1] * S[1, 2] - S[0, 2] * S[1, 1]) / det
+    Si[1, 2] = (S[0, 2] * S[1, 0] - S[0, 0] * S[1, 2]) / det
+    Si[2, 2] = (S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]) / det
+
+
+@_jit
+def _joseph(A, P, K, R, T, P_out):
+    """P_out = A P A^T + K R K^T (the Joseph form; ``T`` is scratch space for A P)."""
+    n = P.shape[0]
+    for i in range(n):  # T = A P
+        for j in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += A[i, q] * P[q, j]
+            T[i, j] = acc
+    for i in range(n):  # P = T A^T + K R K^T
+        for j in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += T[i, q] * A[j, q]
+            kr = 0.0
+            for a in range(3):
+                for b in range(3):
+                    kr += K[i, a] * R[a, b] * K[j, b]
+            P_out[i, j] = acc + kr
+
+
+@_jit
 def _kalman_update(x, P, z, R, x_out, P_out):
     m, n = x.shape
     S = np.empty((3, 3))
@@ -215,18 +253,7 @@ def _kalman_update(x, P, z, R, x_out, P_out):
         for i in range(3):
             for j in range(3):
                 S[i, j] = P[t, i, j] + R[i, j]
-        # inverse of the 3 x 3 innovation covariance by cofactors
-        c00 = S[1, 1] * S[2, 2] - S[1, 2] * S[2, 1]
-        c01 = S[1, 2] * S[2, 0] - S[1, 0] * S[2, 2]
-        c02 = S[1, 0] * S[2, 1] - S[1, 1] * S[2, 0]
-        det = S[0, 0] * c00 + S[0, 1] * c01 + S[0, 2] * c02
-        Si[0, 0], Si[1, 0], Si[2, 0] = c00 / det, c01 / det, c02 / det
-        Si[0, 1] = (S[0, 2] * S[2, 1] - S[0, 1] * S[2, 2]) / det
-        Si[1, 1] = (S[0, 0] * S[2, 2] - S[0, 2] * S[2, 0]) / det
-        Si[2, 1] = (S[0, 1] * S[2, 0] - S[0, 0] * S[2, 1]) / det
-        Si[0, 2] = (S[0, 1] * S[1, 2] - S[0, 2] * S[1, 1]) / det
-        Si[1, 2] = (S[0, 2] * S[1, 0] - S[0, 0] * S[1, 2]) / det
-        Si[2, 2] = (S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]) / det
+        _inverse3(S, Si)
         for i in range(n):  # K = P H^T S^-1 (H = [I 0]: the first three columns of P)
             for j in range(3):
                 acc = 0.0
@@ -238,22 +265,7 @@ def _kalman_update(x, P, z, R, x_out, P_out):
             x_out[t, i] = x[t, i] + (K[i, 0] * y0 + K[i, 1] * y1 + K[i, 2] * y2)
             for j in range(n):
                 A[i, j] = (1.0 if i == j else 0.0) - (K[i, j] if j < 3 else 0.0)
-        for i in range(n):  # T = A P
-            for j in range(n):
-                acc = 0.0
-                for q in range(n):
-                    acc += A[i, q] * P[t, q, j]
-                T[i, j] = acc
-        for i in range(n):  # P = T A^T + K R K^T
-            for j in range(n):
-                acc = 0.0
-                for q in range(n):
-                    acc += T[i, q] * A[j, q]
-                kr = 0.0
-                for a in range(3):
-                    for b in range(3):
-                        kr += K[i, a] * R[a, b] * K[j, b]
-                P_out[t, i, j] = acc + kr
+        _joseph(A, P[t], K, R, T, P_out[t])
 
 
 def kalman_update(x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -158,34 +158,26 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
     allowed = np.ones((u, n_lost), dtype=bool)
     edge_only = np.zeros(n_lost, dtype=bool)
     if geometry:  # vectorised over detections x lost tracks (one frame may hold dozens of lost tracks)
-        det_xy = det_boxes[:, :2]
-        edge_d = court.edge_distances(det_xy)  # (U, 4)
-        near_edge = np.argmin(edge_d, axis=1)
-        exit_edge = np.array([lt.exit_edge for lt in lost], dtype=np.int64)
-        lost_s = np.array([lt.lost_s for lt in lost], dtype=np.float64)
+        edge_only = np.array([lt.exit_edge >= 0 for lt in lost], dtype=bool)
         p = lost_boxes[:, :2]
-        dist = np.hypot(det_xy[:, None, 0] - p[None, :, 0], det_xy[:, None, 1] - p[None, :, 1])  # (U, L)
-        edge_only = exit_edge >= 0
-        # left across edge e: only a detection entering across e (or, with exit_radius_m, across another
-        # edge near the exit point)
+        lost_s = np.array([lt.lost_s for lt in lost], dtype=np.float64)
+        dist = np.hypot(det_boxes[:, None, 0] - p[None, :, 0], det_boxes[:, None, 1] - p[None, :, 1])  # (U, L)
         left_ok = in_ok = np.zeros((u, n_lost), dtype=bool)
         if edge_only.any():
-            e = np.where(edge_only, exit_edge, 0)
-            left_ok = (edge_d[:, e] <= entry_margin_m) & (near_edge[:, None] == e[None, :])
-            entering = (edge_d <= entry_margin_m).any(axis=1)  # (U,) enters across some edge
-            if entry_far_m > entry_margin_m and det_velocity is not None:
-                # edge rules: further inside but moving into the field from that edge
-                inward = np.asarray(det_velocity, dtype=np.float64).reshape(u, 2) @ EDGE_INWARD.T  # (U, 4)
-                reach = np.maximum(entry_far_m, inward * entry_back_s)  # (U, 4)
-                far = (edge_d <= reach) & (inward >= entry_inward_mps)
-                left_ok |= far[:, e]
-                entering |= far.any(axis=1)
-            if exit_radius_m > 0:
-                r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
-                left_ok |= (dist <= r_exit[None, :]) & entering[:, None]
+            left_ok = _entering_ok(det_boxes[:, :2], lost, dist, lost_s, court, entry_margin_m, exit_radius_m,
+                                   exit_growth_mps, radius_max_m, entry_far_m, entry_inward_mps, entry_back_s,
+                                   det_velocity)
         if not edge_only.all():
             in_ok = _inside_ok(lost, p, dist, lost_s, active_xy, radius_m, growth_mps, radius_max_m, count_radius_m)
         allowed = np.where(edge_only[None, :], left_ok, in_ok)
+    return _pair_scores(out, allowed, edge_only, det_boxes, lost_boxes, appearance, alpha)
+
+
+def _pair_scores(out: np.ndarray, allowed: np.ndarray, edge_only: np.ndarray, det_boxes: np.ndarray,
+                 lost_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.ndarray], np.ndarray],
+                 alpha: float) -> np.ndarray:
+    """``out`` (U, L) with the ``allowed`` pairs scored: A for a track that left across an edge
+    (``edge_only``), ``alpha * G + (1 - alpha) * A`` otherwise (A falls back to G where undefined)."""
     ii, jj = np.nonzero(allowed)
     if len(ii) == 0:
         return out
@@ -199,6 +191,32 @@ def regain_scores(det_boxes: np.ndarray, appearance: np.ndarray | Callable[[np.n
     a = np.where(np.isfinite(a), a, g)
     out[ii, jj] = np.where(edge_only[jj], a, alpha * g + (1.0 - alpha) * a)
     return out
+
+
+def _entering_ok(det_xy: np.ndarray, lost: list[LostInfo], dist: np.ndarray, lost_s: np.ndarray, court: Court,
+                 entry_margin_m: float, exit_radius_m: float, exit_growth_mps: float, radius_max_m: float,
+                 entry_far_m: float, entry_inward_mps: float, entry_back_s: float,
+                 det_velocity: np.ndarray | None) -> np.ndarray:
+    """(U, L) bool for the tracks that left across edge e: the detection enters across e (within
+    ``entry_margin_m`` of it, or, edge rules, further inside but moving into the field from it), or, with
+    ``exit_radius_m``, across another edge near the exit point (see ``regain_scores``)."""
+    u = len(det_xy)
+    edge_d = court.edge_distances(det_xy)  # (U, 4)
+    near_edge = np.argmin(edge_d, axis=1)
+    exit_edge = np.array([lt.exit_edge for lt in lost], dtype=np.int64)
+    e = np.where(exit_edge >= 0, exit_edge, 0)
+    left_ok = (edge_d[:, e] <= entry_margin_m) & (near_edge[:, None] == e[None, :])
+    entering = (edge_d <= entry_margin_m).any(axis=1)  # (U,) enters across some edge
+    if entry_far_m > entry_margin_m and det_velocity is not None:
+        inward = np.asarray(det_velocity, dtype=np.float64).reshape(u, 2) @ EDGE_INWARD.T  # (U, 4)
+        reach = np.maximum(entry_far_m, inward * entry_back_s)  # (U, 4)
+        far = (edge_d <= reach) & (inward >= entry_inward_mps)
+        left_ok |= far[:, e]
+        entering |= far.any(axis=1)
+    if exit_radius_m > 0:
+        r_exit = np.minimum(exit_radius_m + exit_growth_mps * lost_s, max(radius_max_m, exit_radius_m))
+        left_ok |= (dist <= r_exit[None, :]) & entering[:, None]
+    return left_ok
 
 
 def _inside_ok(lost: list[LostInfo], p: np.ndarray, dist: np.ndarray, lost_s: np.ndarray, active_xy: np.ndarray,

@@ -4,8 +4,8 @@ Network (``ReidNet``): input 64 x 32 BGR crop (scaled to [0, 1], mean-centred), 
 (``widths`` channels, default 32, 48, 64, 96; max-pool between), global average + max pooling, a linear
 layer to D = 64, L2-normalised. The widths are stored in the checkpoint.
 
-Training (``train_reid``, in ``perception.tracking.reid_train``): batches of P identities x K crops drawn from *one* sequence at a time, so most
-negatives are team-mates in the same kit; batch-hard triplet loss (margin 0.3) plus a cosine-softmax
+Training (``train_reid``, in ``perception.tracking.reid_train``): batches of P identities x K crops drawn
+from *one* sequence at a time, so most negatives are team-mates in the same kit; batch-hard triplet loss (margin 0.3) plus a cosine-softmax
 identity loss (scale 16, label smoothing 0.1) over the training identities; augmentation (``augment``):
 mirror, crop jitter (scale / shift), down-scaling blur, brightness / contrast and small per-channel gains
 (no hue change, so skin, hair and shoes stay distinguishable), and partial occlusion by a patch of another
