@@ -222,7 +222,7 @@ def regain(trks: list[TrackRecord], ctx: RegainContext, gap_fills: dict, merged:
     active_xy = np.array([t.x[:2] for t in trks if t.misses == 0 and t.state in REPORTED
                           and id(t) not in young_ids]).reshape(-1, 2)
     s = _scores(young, lost, infos, moved, active_xy, ctx)
-    held = sum(t.state in HELD and id(t) not in young_ids for t in trks)
+    held = sum(t.state in HELD and id(t) not in young_ids for t in trks) if ctx.config.roster_size > 0 else 0
     cost = _costs(s, young, infos, active_xy, held, ctx)
     rows, cols = linear_sum_assignment(cost)
     events = [_take_over(lost[q], young[r], ctx, gap_fills, merged)
