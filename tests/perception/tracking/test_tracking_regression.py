@@ -5,8 +5,8 @@ appearance features, no images) under one configuration and compares
 
 * a SHA-256 digest of every output row — per frame each track's (frame, id, status, hits, misses, detection
   index, box rounded to 1e-6 m), the frame's gap fills and merges — and of every regain event, and
-* the tracking figures of ``perception.tracking.benchmark.score_rows`` (HOTA, DetA, AssA, IDSW, regained
-  exits) and the number of ids reported,
+* the tracking figures as ``perception.tracking.benchmark.score_rows`` computes them (HOTA, DetA, AssA,
+  IDSW with the distance similarity; regained exits) and the number of ids reported,
 
 with the values in ``EXPECTED``. Those were measured by running this file's ``__main__`` on the code of
 commit f0ac905 (before the tracker was split into phases), not chosen:
@@ -30,9 +30,10 @@ import sys
 import numpy as np
 import pytest
 
-from perception.evaluation.tracking import outputs_from_tracks
+from perception.evaluation.hota import evaluate
+from perception.evaluation.tracking import outputs_from_tracks, regain_statistics, tracking_sequence
 from perception.geometry.courts import get_court
-from perception.tracking.benchmark import SequenceRun, load_source, score_rows
+from perception.tracking.benchmark import SequenceRun, load_source
 from perception.tracking.config import TrackingConfig, ablation_config
 from perception.tracking.simulated_scene import SceneSpec, _trajectories, player_box, simulated_scene
 from perception.tracking.tracker import Tracker
@@ -149,11 +150,12 @@ def measure(case: tuple[str, str, bool, dict]) -> dict:
     tracker = Tracker(cfg, run.rig, get_court(run.court))
     tracks = [tracker.step(det, None) for det in run.detections]
     outs = outputs_from_tracks(tracks)
-    row = score_rows([run], {"m": lambda r: (outs, 0.0)})[0]
+    row = evaluate([tracking_sequence(run.name, run.gts, outs, "distance")]).combined  # as score_rows does
+    exits = regain_statistics(run.gts, outs)
     ids = {int(i) for o in outs for i in o.ids}
-    return {"digest": _digest(tracks, tracker.events), "HOTA": row["HOTA"], "DetA": row["DetA"],
-            "AssA": row["AssA"], "IDSW": row["IDSW"], "ids": len(ids), "regains": len(tracker.events),
-            "exits_kept": row["exits_kept"], "exits": row["exits"]}
+    return {"digest": _digest(tracks, tracker.events), **{k: round(row[k], 3) for k in ("HOTA", "DetA", "AssA")},
+            "IDSW": row["IDSW"], "ids": len(ids), "regains": len(tracker.events), "exits_kept": exits.kept,
+            "exits": exits.exits}
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
