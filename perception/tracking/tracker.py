@@ -28,11 +28,12 @@ Per frame (``perception.tracking.phases``; each phase is a function of its own):
 The life cycle (tentative, confirmed, regained, lost, left, followed, removed) is the state machine of
 ``perception.tracking.lifecycle``.
 
-**For an identity layer above the tracker ids** (``FrameIdentity``, ``Tracker.identity``): after each
-``step``, ``tracker.regained_from`` maps every id that a regain gave back in that frame to the young id it
-absorbed (``-1`` when the young track was still tentative and never reported), ``Tracks.merged`` is the same
-for the reported young ids only, and ``tracker.embeddings()`` gives each live track's appearance embedding
-(the unit mean of its memory bank, or None before it holds a feature).
+**For an identity layer above the tracker ids** (the interface, nothing more): after each ``step``,
+``Tracker.regained_from`` maps every id that a regain gave back in that frame to the young id it absorbed
+(``-1`` when the young track was still tentative and never reported); ``Tracks.merged`` maps the reported
+young ids to the old ones; ``Tracker.events`` holds every ``RegainEvent`` so far; ``Tracker.embeddings()``
+gives each live track's appearance embedding (the unit mean of its memory bank, None before it holds a
+feature).
 """
 
 from __future__ import annotations
