@@ -28,3 +28,15 @@ def test_ablations_are_the_table_rows():
 def test_validate_names_the_field(field, value):
     with pytest.raises(ConfigError, match=f"tracking.{field}"):
         TrackingConfig(**{field: value}).validate()
+
+
+@pytest.mark.parametrize("key", ["fill_births", "fill_short_gaps", "interpolate_gaps", "tentative_max_misses",
+                                 "appearance_center_rate"])
+def test_a_retired_switch_in_a_config_file_is_refused_naming_the_key(tmp_path, key):
+    from perception.tracking.config import RETIRED_KEYS
+
+    assert key in RETIRED_KEYS and not hasattr(TrackingConfig(), key)
+    p = tmp_path / "c.yaml"
+    p.write_text(f"tracking:\n  {key}: 1\n")
+    with pytest.raises(ConfigError, match=f"tracking.{key}'"):
+        load_config(p)
