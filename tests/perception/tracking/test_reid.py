@@ -3,7 +3,8 @@ import pytest
 import torch
 
 from perception.errors import SensorFileError
-from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint, train_reid
+from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint
+from perception.tracking.reid_train import train_reid
 
 
 def _crops(rng, n, colour):
