@@ -89,12 +89,16 @@ class Dataset(ABC):
 
 
 def detect_format(path: str | Path) -> str:
-    """Which reader a directory needs: "courtside" (rig.yaml + meta.json) or "basketball"
-    (calibration.json + points_pcd_roi/ or images/camera/).
+    """Which reader a path needs: "courtside" (rig.yaml + meta.json) or "basketball"
+    (calibration.json + points_pcd_roi/ or images/camera/), "mcap" (a ROS 2 bag: ``FILE.mcap`` or ``mcap:FILE``).
 
     Raises:
         SensorFileError: the path is not a directory or matches no known layout.
     """
+    from perception.io.mcap_bag import is_mcap_path
+
+    if is_mcap_path(path):
+        return "mcap"
     p = Path(path)
     if not p.is_dir():
         raise SensorFileError(p, "not a dataset directory (does not exist or is a file)")
@@ -107,12 +111,16 @@ def detect_format(path: str | Path) -> str:
 
 
 def open_dataset(path: str | Path) -> Dataset:
-    """Open a dataset directory, detecting its format.
+    """Open a dataset directory (or a ROS 2 MCAP bag file), detecting its format.
 
     Raises:
         SensorFileError / CalibrationError: unknown layout, or a bad rig / calibration / meta file.
     """
     fmt = detect_format(path)
+    if fmt == "mcap":
+        from perception.io.mcap_bag import McapDataset
+
+        return McapDataset(path)
     if fmt == "courtside":
         from perception.io.sequence import SequenceDataset
 
