@@ -25,7 +25,7 @@ from perception.errors import SensorFileError
 from perception.skeleton import BONES
 from perception.types import Poses, PoseState, Rig, Tracks, TrackStatus
 
-__all__ = ["McapSceneWriter", "TOPIC_TRACKS", "TOPIC_SKELETONS", "TOPIC_POINTS", "TOPIC_TF", "COURT_FRAME"]
+__all__ = ["McapSceneWriter", "tee_source", "check_output_path", "TOPIC_TRACKS", "TOPIC_SKELETONS", "TOPIC_POINTS", "TOPIC_TF", "COURT_FRAME"]
 
 TOPIC_TRACKS = "/courtside/tracks"
 TOPIC_SKELETONS = "/courtside/skeletons"
@@ -35,6 +35,20 @@ COURT_FRAME = "court"
 
 _TEAM_RGBA = (0.95, 0.55, 0.1, 0.6)
 _BONE_RGBA = (0.2, 0.8, 1.0, 1.0)
+
+
+def check_output_path(path: str | Path) -> Path:
+    """``path`` if an MCAP file can be created there (checked before a long run starts).
+
+    Raises:
+        SensorFileError: its directory does not exist or it is a directory.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise SensorFileError(p, "cannot create the MCAP output: it is a directory")
+    if not p.parent.is_dir():
+        raise SensorFileError(p, f"cannot create the MCAP output: directory {p.parent} does not exist")
+    return p
 
 
 def _stamp(msg_ts, t_us: int) -> None:
@@ -90,9 +104,11 @@ class McapSceneWriter:
         self.skeletons_written = 0
         self._closed = False
 
-    def write(self, tracks: Tracks, poses: Poses | None = None, points: np.ndarray | None = None) -> None:
-        """One frame: its tracks, poses (None: none) and court-frame points (N, >=3) (None: not written)."""
-        t_us = int(tracks.t_capture_us)
+    def write(self, tracks: Tracks, poses: Poses | None = None, points: np.ndarray | None = None,
+              t_us: int | None = None) -> None:
+        """One frame: its tracks, poses (None: none), court-frame points (N, >=3) (None: not written), at
+        ``t_us`` (default: the tracks' capture time)."""
+        t_us = int(tracks.t_capture_us if t_us is None else t_us)
         log_ns = t_us * 1000
         if self.frames == 0 and self._rig is not None and self._rig.nodes:
             self._writer.write_message(TOPIC_TF, self._transforms(t_us), log_ns, log_ns)
@@ -219,3 +235,35 @@ def _point_cloud(points: np.ndarray, t_us: int):
         f.name, f.offset, f.type = name, 4 * k, PackedElementField.NumericType.FLOAT32
     msg.data = pts.tobytes()
     return msg
+
+
+def tee_source(source, path: str | Path, points: bool = True) -> McapSceneWriter:
+    """Write every state a stream source yields (``source.states()``) to MCAP as well; returns the writer
+    (close it when the source is done).
+
+    A source with a perception ``pipeline`` also gets each frame's merged points and its sensor capture
+    time; other sources (ground truth, recordings) give tracks and skeletons at the state's time.
+    """
+    writer = McapSceneWriter(path, getattr(source.info, "rig", None))
+    last: dict = {}
+    pipeline = getattr(source, "pipeline", None)
+    if pipeline is not None:
+        step = pipeline.step
+
+        def step_and_keep(frame):
+            out = step(frame)
+            last["t_us"] = int(frame.t_capture_us)
+            if points:
+                last["points"] = frame.merged_cloud()
+            return out
+
+        pipeline.step = step_and_keep
+    states = source.states
+
+    def teed():
+        for state in states():
+            writer.write(state.tracks, state.poses, last.pop("points", None), last.pop("t_us", state.t_capture_us))
+            yield state
+
+    source.states = teed
+    return writer

@@ -15,9 +15,9 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source", default="sim",
-                        help="'sim' (a simulated game), a sequence directory, a recording file, or live:RIG.yaml (live "
-                             "Livox units and camera streams named in the rig file's live section; always "
-                             "through perception) (default sim)")
+                        help="'sim' (a simulated game), a sequence directory, a ROS 2 bag (FILE.mcap or "
+                             "mcap:FILE), a recording file, or live:RIG.yaml (live Livox units and camera streams "
+                             "named in the rig file's live section; always through perception) (default sim)")
     parser.add_argument("--game", default=None, help="game id announced to viewers (default: from the source)")
     parser.add_argument("--players", type=int_in(1, 64), default=10, help="simulated players, 1..64 (default 10)")
     parser.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
@@ -33,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "or a preset name; default: the built-in defaults")
     parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
+    parser.add_argument("--mcap-out", default=None, metavar="FILE",
+                        help="also write the tracks, skeletons and (through perception) the points to FILE.mcap with "
+                             "Foxglove schemas (open it in Foxglove)")
     parser.add_argument("--bus", default=None, metavar="URL",
                         help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well; local viewers "
                              "are served while NATS is down (it is retried with back-off)")
@@ -44,11 +47,24 @@ def run(args: argparse.Namespace) -> int:
     from perception.config import load_config
 
     config = load_config(args.config) if args.config else None
+    if args.mcap_out:
+        from perception.io.mcap_out import check_output_path
+
+        check_output_path(args.mcap_out)
     source = make_source(args.source, players=args.players, seed=args.seed, backend=args.sim_backend,
                          game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config)
     if args.game:
         source.info.game_id = args.game
-    return asyncio.run(_serve(source, args))
+    mcap = None
+    if args.mcap_out:
+        from perception.io.mcap_out import tee_source
+
+        mcap = tee_source(source, args.mcap_out)
+    try:
+        return asyncio.run(_serve(source, args))
+    finally:
+        if mcap is not None:
+            mcap.close()
 
 
 async def _serve(source, args) -> int:

@@ -270,3 +270,46 @@ def test_foxglove_output_holds_every_track_and_skeleton(tmp_path, rig):
             np.testing.assert_allclose(np.reshape(pts, (-1, 3)), pose.joints[present])
     cloud = by_topic["/courtside/points"][0][1]
     assert cloud.point_stride == 16 and len(cloud.data) == 100 * 16
+
+
+def test_serve_tee_writes_what_the_source_streams(tmp_path, rig, frames):
+    """``serve --mcap-out``: every state of a perception source goes to the file, with the frame's points."""
+    from types import SimpleNamespace
+
+    from mcap.reader import make_reader
+
+    from perception.io.mcap_out import tee_source
+    from perception.types import Poses, Track, Tracks, TrackStatus
+
+    class FakePipeline:
+        def step(self, frame):
+            box = np.array([1.0, 2.0, 0.9, 0.6, 0.5, 1.8, 0.0])
+            return Tracks(frame.frame_id, frame.t_capture_us, [Track(7, box, np.zeros(3), TrackStatus.CONFIRMED)])
+
+    class FakeSource:
+        info = SimpleNamespace(rig=rig)
+        pipeline = FakePipeline()
+
+        def states(self):
+            for i, (fr, _gt) in enumerate(frames):
+                tracks = self.pipeline.step(fr)
+                yield SimpleNamespace(t_capture_us=i, tracks=tracks, poses=Poses(i, i, {}))
+
+    src = FakeSource()
+    writer = tee_source(src, tmp_path / "tee.mcap")
+    assert len(list(src.states())) == 3
+    writer.close()
+    with open(tmp_path / "tee.mcap", "rb") as fh:
+        got = [(ch.topic, m.log_time, len(m.data)) for _s, ch, m in make_reader(fh).iter_messages()]
+    assert [lt for topic, lt, _ in got if topic == "/courtside/tracks"] == [fr.t_capture_us * 1000 for fr, _ in frames]
+    sizes = [n for topic, _, n in got if topic == "/courtside/points"]
+    assert len(sizes) == 3 and all(n > 16 * 1000 for n in sizes)
+    assert writer.tracks_written == 3
+
+
+def test_mcap_out_bad_path_is_one_line(tmp_path, capsys):
+    rc = main(["serve", "--source", "sim", "--seconds", "0.1", "--port", "0",
+               "--mcap-out", str(tmp_path / "no" / "such" / "dir" / "x.mcap")])
+    assert rc != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("courtside: error:") and "x.mcap" in err[-1] and "cannot create" in err[-1]
