@@ -104,6 +104,15 @@ def read_lvx(path: str | Path, drop_zeros: bool = True) -> LvxFile:
         raise SensorFileError(p, "no such file") from None
     except OSError as exc:
         raise SensorFileError(p, f"cannot read: {exc.strerror}") from None
+    duration, devices, pos = _read_headers(p, blob)
+    frames, skipped = _read_frames(p, blob, pos, drop_zeros)
+    if skipped:
+        log.info("%s: skipped %d IMU or undecodable packages", p, skipped)
+    return LvxFile(int(duration), tuple(devices), frames)
+
+
+def _read_headers(p: Path, blob: bytes) -> tuple[int, list[LvxDevice], int]:
+    """(duration, devices, offset of the first frame) from the public and private headers."""
     size = len(blob)
     if size < _PUBLIC.size:
         raise TruncatedFileError(p, f"{size} bytes: shorter than the 24-byte public header")
@@ -126,6 +135,12 @@ def read_lvx(path: str | Path, drop_zeros: bool = True) -> LvxFile:
         lc, hc, idx, dtype, ext, roll, pitch, yaw, x, y, z = _DEVICE.unpack_from(blob, pos)
         pos += _DEVICE.size
         devices.append(LvxDevice(idx, _code(lc), _code(hc), dtype, bool(ext), (roll, pitch, yaw), (x, y, z)))
+    return duration, devices, pos
+
+
+def _read_frames(p: Path, blob: bytes, pos: int, drop_zeros: bool) -> tuple[list[LvxFrame], int]:
+    """Every frame from ``pos`` to the end, and the number of packages skipped."""
+    size = len(blob)
     frames = []
     skipped = 0
     while pos < size:
@@ -142,9 +157,7 @@ def read_lvx(path: str | Path, drop_zeros: bool = True) -> LvxFile:
         skipped += n_skip
         frames.append(frame)
         pos = nxt
-    if skipped:
-        log.info("%s: skipped %d IMU or undecodable packages", p, skipped)
-    return LvxFile(int(duration), tuple(devices), frames)
+    return frames, skipped
 
 
 def _read_frame(path: Path, blob: bytes, start: int, end: int, fidx: int,

@@ -122,9 +122,34 @@ class SequenceWriter:
         if self._index.closed:
             raise SensorFileError(self.out_dir, "the writer is closed")
         i = self.count
+        self._check_frame(frame)  # check everything before writing anything
+        counts = {nid: int(len(pts)) for nid, pts in frame.clouds.items()}
+        if gt is not None:
+            for nid, lab in gt.point_labels.items():
+                if nid in counts and np.size(lab) != counts[nid]:
+                    raise SensorFileError(self.out_dir, f"frame {gt.frame_id}: point_labels['{nid}'] has "
+                                          f"{np.size(lab)} labels for {counts[nid]} points")
+        gt_arrays = self._gt_arrays(gt) if gt is not None else None
+        self._write_sensors(i, frame)
+        if gt_arrays is not None:
+            (self.out_dir / "gt").mkdir(exist_ok=True)
+            np.savez_compressed(self.out_dir / "gt" / f"{i:06d}.npz", **gt_arrays)
+            self.has_gt = True
+        entry = {"index": i, "frame_id": int(frame.frame_id), "t_capture_us": int(frame.t_capture_us),
+                 "clouds": counts, "images": sorted(frame.images), "gt": gt is not None,
+                 "pose2d": bool(frame.pose2d), "clouds_in_court_frame": bool(frame.clouds_in_court_frame)}
+        self._index.write(json.dumps(entry) + "\n")
+        self._index.flush()
+        self._t0 = int(frame.t_capture_us) if self._t0 is None else self._t0
+        self._t1 = int(frame.t_capture_us)
+        self.count += 1
+        if self.count == 1 or self.count % 50 == 0:
+            self._write_meta()
+
+    def _check_frame(self, frame: SensorFrame) -> None:
+        """Every cloud and image of ``frame`` belongs to the rig, every cloud is (N, >=3)."""
         node_ids = {n.node_id for n in self.rig.nodes}
         cam_ids = {c.camera_id for c in self.rig.cameras}
-        # check everything before writing anything
         for nid, pts in frame.clouds.items():
             if nid not in node_ids:
                 raise SensorFileError(self.out_dir, f"frame {frame.frame_id}: cloud of node '{nid}', which the rig "
@@ -137,13 +162,9 @@ class SequenceWriter:
             if cid not in cam_ids:
                 raise SensorFileError(self.out_dir, f"frame {frame.frame_id}: image of camera '{cid}', which the "
                                       "rig does not have")
-        counts = {nid: int(len(pts)) for nid, pts in frame.clouds.items()}
-        if gt is not None:
-            for nid, lab in gt.point_labels.items():
-                if nid in counts and np.size(lab) != counts[nid]:
-                    raise SensorFileError(self.out_dir, f"frame {gt.frame_id}: point_labels['{nid}'] has "
-                                          f"{np.size(lab)} labels for {counts[nid]} points")
-        gt_arrays = self._gt_arrays(gt) if gt is not None else None
+
+    def _write_sensors(self, i: int, frame: SensorFrame) -> None:
+        """Frame ``i``'s clouds, images and 2D poses."""
         for nid, pts in frame.clouds.items():
             d = self.out_dir / "clouds" / nid
             d.mkdir(parents=True, exist_ok=True)
@@ -161,20 +182,6 @@ class SequenceWriter:
                                         else np.full(len(arrays[f"pose2d/{cid}"]), -1, np.int64))
             (self.out_dir / "pose2d").mkdir(exist_ok=True)
             np.savez(self.out_dir / "pose2d" / f"{i:06d}.npz", **arrays)
-        if gt_arrays is not None:
-            (self.out_dir / "gt").mkdir(exist_ok=True)
-            np.savez_compressed(self.out_dir / "gt" / f"{i:06d}.npz", **gt_arrays)
-            self.has_gt = True
-        entry = {"index": i, "frame_id": int(frame.frame_id), "t_capture_us": int(frame.t_capture_us),
-                 "clouds": counts, "images": sorted(frame.images), "gt": gt is not None,
-                 "pose2d": bool(frame.pose2d), "clouds_in_court_frame": bool(frame.clouds_in_court_frame)}
-        self._index.write(json.dumps(entry) + "\n")
-        self._index.flush()
-        self._t0 = int(frame.t_capture_us) if self._t0 is None else self._t0
-        self._t1 = int(frame.t_capture_us)
-        self.count += 1
-        if self.count == 1 or self.count % 50 == 0:
-            self._write_meta()
 
     def _gt_arrays(self, gt: GroundTruth) -> dict[str, np.ndarray]:
         try:
