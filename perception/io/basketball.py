@@ -108,6 +108,26 @@ def estimate_court_transform(points: np.ndarray, camera_centres: np.ndarray | No
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 100:
         raise ValueError(f"need at least 100 points to find the floor, got {len(pts)}")
+    n, d = _ransac_floor(pts, threshold_m, iterations, seed)
+    for _ in range(3):  # least-squares refits on the inliers
+        inl = pts[np.abs(pts @ n - d) < threshold_m]
+        n, d = _fit_plane(inl)
+    inl = pts[np.abs(pts @ n - d) < threshold_m]
+    rms = float(np.sqrt(np.mean((inl @ n - d) ** 2)))
+    up_ref = (np.asarray(camera_centres, np.float64).reshape(-1, 3).mean(axis=0) if camera_centres is not None
+              and len(camera_centres) else None)
+    if up_ref is not None:
+        if n @ up_ref - d < 0:
+            n, d = -n, -d
+    elif n[2] < 0:
+        n, d = -n, -d
+    A, origin, (w, h) = _floor_rectangle(inl, n, d)
+    A, origin, method = _refine_with_backboards(pts, A, origin, min_backboard_points)
+    return CourtTransform(A, origin, rms, int(len(inl)), (float(w), float(h)), method)
+
+
+def _ransac_floor(pts: np.ndarray, threshold_m: float, iterations: int, seed: int) -> tuple[np.ndarray, float]:
+    """The plane (unit normal n, offset d: n @ p = d) holding the most points of a 20,000-point sample."""
     rng = np.random.default_rng(seed)
     sample = pts if len(pts) <= 20000 else pts[rng.choice(len(pts), 20000, replace=False)]
     best, best_count = None, -1
@@ -123,19 +143,11 @@ def estimate_court_transform(points: np.ndarray, camera_centres: np.ndarray | No
             best, best_count = (n, float(n @ a)), count
     if best is None or best_count < 0.2 * len(sample):
         raise ValueError("no plane holds 20 % of the points: is this a cloud of the court?")
-    n, d = best
-    for _ in range(3):  # least-squares refits on the inliers
-        inl = pts[np.abs(pts @ n - d) < threshold_m]
-        n, d = _fit_plane(inl)
-    inl = pts[np.abs(pts @ n - d) < threshold_m]
-    rms = float(np.sqrt(np.mean((inl @ n - d) ** 2)))
-    up_ref = (np.asarray(camera_centres, np.float64).reshape(-1, 3).mean(axis=0) if camera_centres is not None
-              and len(camera_centres) else None)
-    if up_ref is not None:
-        if n @ up_ref - d < 0:
-            n, d = -n, -d
-    elif n[2] < 0:
-        n, d = -n, -d
+    return best
+
+
+def _floor_rectangle(inl: np.ndarray, n: np.ndarray, d: float):
+    """(A world -> court rotation rows x, y, n; origin at the floor rectangle's centre; (long, short) sides)."""
     # in-plane basis: any u perpendicular to n, then the floor rectangle in (u, v)
     u = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0]) - n[0] * n
     u /= np.linalg.norm(u)
@@ -153,12 +165,16 @@ def estimate_court_transform(points: np.ndarray, camera_centres: np.ndarray | No
     y_axis = np.cross(n, x_axis)
     A = np.stack([x_axis, y_axis, n], axis=0)
     origin = cu * u + cv * v + d * n
-    method = "floor-rectangle"
-    # Refine with the two backboards: points 2.6..4.2 m above the floor at either end of the long axis.
+    return A, origin, (w, h)
+
+
+def _refine_with_backboards(pts: np.ndarray, A: np.ndarray, origin: np.ndarray, min_points: int):
+    """(A, origin, method) refined with the two backboards (points 2.6..4.2 m above the floor at either end
+    of the long axis) when both are seen, else unchanged ("floor-rectangle")."""
     local = (pts - origin) @ A.T
     high = local[(local[:, 2] > 2.6) & (local[:, 2] < 4.2)]
     ends = [high[high[:, 0] < 0], high[high[:, 0] > 0]]
-    if all(len(e) >= min_backboard_points for e in ends):
+    if all(len(e) >= min_points for e in ends):
         near = np.array([[np.percentile(ends[0][:, 0], 98), np.median(ends[0][:, 1])],
                          [np.percentile(ends[1][:, 0], 2), np.median(ends[1][:, 1])]])
         ax2 = near[1] - near[0]
@@ -167,10 +183,8 @@ def estimate_court_transform(points: np.ndarray, camera_centres: np.ndarray | No
             mid = near.mean(axis=0)
             c, s = np.cos(theta), np.sin(theta)
             rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-            origin = origin + A.T @ np.array([mid[0], mid[1], 0.0])
-            A = rot @ A
-            method = "backboards"
-    return CourtTransform(A, origin, rms, int(len(inl)), (float(w), float(h)), method)
+            return rot @ A, origin + A.T @ np.array([mid[0], mid[1], 0.0]), "backboards"
+    return A, origin, "floor-rectangle"
 
 
 def _calib_field(path: Path, cam: dict, key: str, where: str, size: int) -> np.ndarray:
