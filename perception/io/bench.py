@@ -83,10 +83,6 @@ def bench_io(frames: int = 10, players: int = 10, image_scale: float = 0.5, seed
     import torch
 
     torch.set_num_threads(1)
-    from perception.io.lvx import LvxDevice, LvxFrame, read_lvx, write_lvx
-    from perception.io.pcd import read_pcd, write_pcd
-    from perception.io.ply import read_ply, write_ply
-    from perception.io.sequence import SequenceDataset, SequenceWriter
     from perception.sim import SimConfig, Simulator
 
     sim = Simulator(SimConfig(rig="basketball-4", players=players, seconds=frames / 10.0, seed=seed,
@@ -102,46 +98,60 @@ def bench_io(frames: int = 10, players: int = 10, image_scale: float = 0.5, seed
                     "frames": len(data), "players": players, "image_scale": image_scale,
                     "points_per_frame": int(np.mean([sum(len(c) for c in f.clouds.values()) for f, _ in data]))}
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "seq"
-        t0 = time.perf_counter()
-        with SequenceWriter(out, sim.rig, meta={"seed": seed}) as writer:
-            for frame, gt in data:
-                writer.write(frame, gt)
-        write_s = time.perf_counter() - t0
-        size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
-        ds = SequenceDataset(out)
-        t0 = time.perf_counter()
-        for i in range(len(ds)):
-            ds.frame(i)
-            ds.ground_truth(i)
-        read_s = time.perf_counter() - t0
-        result.update({"sequence_write_fps": round(len(data) / write_s, 2),
-                       "sequence_read_fps": round(len(ds) / read_s, 2),
-                       "sequence_mb_per_frame": round(size / len(data) / 1e6, 3)})
-        pts = data[0][0].clouds[sim.rig.nodes[0].node_id]
-        files = {}
-        for kind in ("binary", "ascii", "binary_compressed"):
-            files[kind] = Path(tmp) / f"c_{kind}.pcd"
-            write_pcd(files[kind], pts, data=kind)
-        ply = Path(tmp) / "c.ply"
-        write_ply(ply, pts)
-        lvx = Path(tmp) / "c.lvx"
-        write_lvx(lvx, [LvxDevice(0)], [LvxFrame(0, {0: np.c_[pts[:, :3], pts[:, 3] * 255]})])
-        n = len(pts)
-        result["cloud_points"] = n
-        result["read_ms"] = {
-            "pcd_binary": round(1e3 * _timeit(lambda: read_pcd(files["binary"]), 5), 2),
-            "pcd_ascii": round(1e3 * _timeit(lambda: read_pcd(files["ascii"]), 3), 2),
-            "pcd_binary_compressed": round(1e3 * _timeit(lambda: read_pcd(files["binary_compressed"]), 3), 2),
-            "ply_binary": round(1e3 * _timeit(lambda: read_ply(ply), 5), 2),
-            "lvx": round(1e3 * _timeit(lambda: read_lvx(lvx), 5), 2),
-        }
-        result["write_ms"] = {
-            "pcd_binary": round(1e3 * _timeit(lambda: write_pcd(files["binary"], pts), 5), 2),
-            "pcd_ascii": round(1e3 * _timeit(lambda: write_pcd(files["ascii"], pts, data="ascii"), 2), 2),
-            "pcd_binary_compressed": round(1e3 * _timeit(
-                lambda: write_pcd(files["binary_compressed"], pts, data="binary_compressed"), 1), 2),
-        }
+        result.update(_bench_sequence(Path(tmp) / "seq", sim.rig, data, seed))
+        result.update(_bench_cloud_files(Path(tmp), data[0][0].clouds[sim.rig.nodes[0].node_id]))
+    return result
+
+
+def _bench_sequence(out: Path, rig, data: list, seed: int) -> dict:
+    """Sequence write and read frames per second, megabytes per frame."""
+    from perception.io.sequence import SequenceDataset, SequenceWriter
+
+    t0 = time.perf_counter()
+    with SequenceWriter(out, rig, meta={"seed": seed}) as writer:
+        for frame, gt in data:
+            writer.write(frame, gt)
+    write_s = time.perf_counter() - t0
+    size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
+    ds = SequenceDataset(out)
+    t0 = time.perf_counter()
+    for i in range(len(ds)):
+        ds.frame(i)
+        ds.ground_truth(i)
+    read_s = time.perf_counter() - t0
+    return {"sequence_write_fps": round(len(data) / write_s, 2),
+            "sequence_read_fps": round(len(ds) / read_s, 2),
+            "sequence_mb_per_frame": round(size / len(data) / 1e6, 3)}
+
+
+def _bench_cloud_files(tmp: Path, pts: np.ndarray) -> dict:
+    """Read / write milliseconds of one node's cloud as PCD (3 encodings), PLY and .lvx."""
+    from perception.io.lvx import LvxDevice, LvxFrame, read_lvx, write_lvx
+    from perception.io.pcd import read_pcd, write_pcd
+    from perception.io.ply import read_ply, write_ply
+
+    files = {}
+    for kind in ("binary", "ascii", "binary_compressed"):
+        files[kind] = tmp / f"c_{kind}.pcd"
+        write_pcd(files[kind], pts, data=kind)
+    ply = tmp / "c.ply"
+    write_ply(ply, pts)
+    lvx = tmp / "c.lvx"
+    write_lvx(lvx, [LvxDevice(0)], [LvxFrame(0, {0: np.c_[pts[:, :3], pts[:, 3] * 255]})])
+    result: dict = {"cloud_points": len(pts)}
+    result["read_ms"] = {
+        "pcd_binary": round(1e3 * _timeit(lambda: read_pcd(files["binary"]), 5), 2),
+        "pcd_ascii": round(1e3 * _timeit(lambda: read_pcd(files["ascii"]), 3), 2),
+        "pcd_binary_compressed": round(1e3 * _timeit(lambda: read_pcd(files["binary_compressed"]), 3), 2),
+        "ply_binary": round(1e3 * _timeit(lambda: read_ply(ply), 5), 2),
+        "lvx": round(1e3 * _timeit(lambda: read_lvx(lvx), 5), 2),
+    }
+    result["write_ms"] = {
+        "pcd_binary": round(1e3 * _timeit(lambda: write_pcd(files["binary"], pts), 5), 2),
+        "pcd_ascii": round(1e3 * _timeit(lambda: write_pcd(files["ascii"], pts, data="ascii"), 2), 2),
+        "pcd_binary_compressed": round(1e3 * _timeit(
+            lambda: write_pcd(files["binary_compressed"], pts, data="binary_compressed"), 1), 2),
+    }
     return result
 
 

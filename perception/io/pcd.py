@@ -63,7 +63,8 @@ class PcdHeader:
         return np.dtype({"names": names, "formats": formats})
 
 
-def _parse_header(path: Path, blob: bytes) -> PcdHeader:
+def _header_lines(path: Path, blob: bytes) -> tuple[dict[str, list[str]], str, int]:
+    """(key -> values, version, offset of the data) of the header lines up to DATA."""
     pos = 0
     entries: dict[str, list[str]] = {}
     version = "0.7"
@@ -86,7 +87,11 @@ def _parse_header(path: Path, blob: bytes) -> PcdHeader:
         if key == "VERSION" and vals:
             version = vals[0]
         if key == "DATA":
-            break
+            return entries, version, pos
+
+
+def _parse_header(path: Path, blob: bytes) -> PcdHeader:
+    entries, version, pos = _header_lines(path, blob)
     for key in ("FIELDS", "SIZE", "TYPE", "WIDTH", "DATA"):
         if key not in entries:
             raise SensorFileError(path, f"PCD header has no {key} line")

@@ -141,27 +141,8 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
         live_cfg = live_from_dict(data["live"], ds.rig)
         rig = LiveRig(ds.rig, live_cfg)
         rig.start()
-        acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
-               "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
-        period_us = rig.period_us
-        cpu0 = rig.cpu_s()
-        kept, node0_seen = [], []
         try:
-            for w in rig.windows(until_s=t0 + seconds + latency_ms / 1000 + 0.5):
-                k = int(round((w.t_start_us - t0 * 1e6) / period_us))
-                if k < 0:
-                    cpu0 = rig.cpu_s()
-                    continue
-                if k >= int(seconds * 10):
-                    break
-                i = k % len(ds)
-                _check_window(w, ds.point_counts(i), len(ds.rig.cameras), acc)
-                if "node0" in w.clouds:
-                    node0_seen.append(k * period_us / 1e6)
-                if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
-                    kept.append((i, rig.to_frame(w)))
-                if progress and acc["windows"] % 100 == 0:
-                    print(f"\r{scenario}: {acc['windows']} windows", end="", file=sys.stderr)
+            run = _collect(rig, ds, t0, seconds, latency_ms, scenario, perception_frames, progress)
         finally:
             rig.stop()
             emu_out, _ = proc.communicate(timeout=60)
@@ -169,26 +150,59 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
     if progress:
         print(file=sys.stderr)
     emu = json.loads(emu_out.strip().splitlines()[-1]) if emu_out.strip() else {}
+    res = _result(rig, run, scenario, seconds, latency_ms, emu)
+    res["emulator_cpu_s"] = round((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), 2)
+    res["emulator"], res["latency_ms"] = emu, latency_ms
+    if scenario == "unplug":
+        back = [t for t in run["node0_seen"] if t >= 30.0]
+        res["node0_back_after_s"] = round(back[0] - 30.0, 2) if back else None
+    if run["kept"]:
+        res["_kept"] = run["kept"]  # compared by ``run`` after every live run (at lower priority)
+    return res
+
+
+def _collect(rig, ds, t0: float, seconds: float, latency_ms: float, scenario: str, perception_frames: int,
+             progress: bool) -> dict:
+    """Check every window of the run against its recorded frame; keep those perception compares."""
+    acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
+           "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
+    period_us = rig.period_us
+    cpu0 = rig.cpu_s()
+    kept, node0_seen = [], []
+    for w in rig.windows(until_s=t0 + seconds + latency_ms / 1000 + 0.5):
+        k = int(round((w.t_start_us - t0 * 1e6) / period_us))
+        if k < 0:
+            cpu0 = rig.cpu_s()
+            continue
+        if k >= int(seconds * 10):
+            break
+        i = k % len(ds)
+        _check_window(w, ds.point_counts(i), len(ds.rig.cameras), acc)
+        if "node0" in w.clouds:
+            node0_seen.append(k * period_us / 1e6)
+        if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
+            kept.append((i, rig.to_frame(w)))
+        if progress and acc["windows"] % 100 == 0:
+            print(f"\r{scenario}: {acc['windows']} windows", end="", file=sys.stderr)
+    return {"acc": acc, "cpu_s": rig.cpu_s() - cpu0, "kept": kept, "node0_seen": node0_seen}
+
+
+def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, emu: dict) -> dict:
+    """The figures of one run (windows, points, faults counted, CPU)."""
+    acc = run["acc"]
     n = max(acc["windows"], 1)
     h = [u.health for u in rig.host.units.values()]
-    res = {"scenario": scenario, "seconds": seconds, "windows_expected": int(seconds * 10),
-           "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
-           "windows_exact_point_counts": acc["windows_exact"], "windows_with_all_cameras": acc["windows_all_cameras"],
-           "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
-           "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"],
-           "late_packets": rig.assembler.late_packets, "clock_jumps": sum(x.clock_jumps for x in h),
-           "clock_dropped_packets": sum(x.clock_dropped for x in h), "disconnects": sum(x.disconnects for x in h),
-           "duplicates_dropped": sum(x.duplicates for x in h), "lost_packets_estimated": sum(x.lost_packets for x in h),
-           "live_cpu_ms_per_window": round(1e3 * (rig.cpu_s() - cpu0) / n, 2),
-           "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
-           "emulator_cpu_s": round((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), 2),
-           "emulator": emu, "latency_ms": latency_ms}
-    if scenario == "unplug":
-        back = [t for t in node0_seen if t >= 30.0]
-        res["node0_back_after_s"] = round(back[0] - 30.0, 2) if back else None
-    if kept:
-        res["_kept"] = kept  # compared by ``run`` after every live run (at lower priority)
-    return res
+    return {"scenario": scenario, "seconds": seconds, "windows_expected": int(seconds * 10),
+            "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
+            "windows_exact_point_counts": acc["windows_exact"], "windows_with_all_cameras": acc["windows_all_cameras"],
+            "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
+            "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"],
+            "late_packets": rig.assembler.late_packets, "clock_jumps": sum(x.clock_jumps for x in h),
+            "clock_dropped_packets": sum(x.clock_dropped for x in h), "disconnects": sum(x.disconnects for x in h),
+            "duplicates_dropped": sum(x.duplicates for x in h),
+            "lost_packets_estimated": sum(x.lost_packets for x in h),
+            "live_cpu_ms_per_window": round(1e3 * run["cpu_s"] / n, 2),
+            "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2)}
 
 
 def compare_perception(seq: str, res: dict) -> None:
