@@ -41,7 +41,7 @@ class AssembledWindow:
     index: int
     t_start_us: int
     clouds: dict[str, np.ndarray]  # node_id -> (N, 4) float32 node-frame x, y, z, reflectivity / 255
-    images: dict[str, np.ndarray]  # camera_id -> image
+    images: dict[str, np.ndarray]  # camera_id -> image: BGR array, or ``camera.JpegImage`` not yet decoded
     image_times_us: dict[str, int]
     missing_nodes: tuple[str, ...] = ()
     missing_cameras: tuple[str, ...] = ()
@@ -126,7 +126,7 @@ class FrameAssembler:
         return out if keep.all() else out[keep]
 
     def add_image(self, camera_id: str, t_us: int, image: np.ndarray) -> None:
-        """One decoded image with its rig time (µs); the first image of a window is kept."""
+        """One image (decoded, or a ``camera.JpegImage``) with its rig time (µs); the first of a window is kept."""
         w = int(t_us) // self.period_us
         with self._lock:
             if w <= self._released:

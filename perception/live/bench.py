@@ -14,8 +14,10 @@ if power-cycled); ``jump`` (a 2 s clock jump on every unit of ``node1`` at 15 s)
 the first ``N`` live windows after a 2 s warm-up and on the same recorded frames, and compares detection
 recall (0.5 m) and tracking HOTA; the windows are kept in memory for that (about 2 MB each), and the
 comparisons run after all live runs, at a lower priority.
-CPU: the live path's thread time (receive, decode, clock, assemble, camera JPEG decode) per window, and
-the emulator child's CPU (``RUSAGE_CHILDREN``).
+CPU: the live path's thread time (receive, decode, clock, assemble, camera stream reading) per window, by
+component; camera JPEGs are decoded only when a window becomes a frame (``LiveRig.to_frame``: the windows
+perception takes), measured here on every 10th window and the compared ones (``jpeg_decode_cpu_ms_per_frame``);
+and the emulator child's CPU (``RUSAGE_CHILDREN``).
 """
 
 from __future__ import annotations
@@ -182,9 +184,12 @@ def _collect(rig, ds, t0: float, seconds: float, latency_ms: float, scenario: st
             node0_seen.append(k * period_us / 1e6)
         if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
             kept.append((i, rig.to_frame(w)))
+        elif k % 10 == 0:  # JPEG decoding measured on every 10th window (the rest are never decoded here)
+            rig.to_frame(w)
         if progress and acc["windows"] % 100 == 0:
             print(f"\r{scenario}: {acc['windows']} windows", end="", file=sys.stderr)
-    return {"acc": acc, "cpu_s": rig.cpu_s() - cpu0, "kept": kept, "node0_seen": node0_seen}
+    return {"acc": acc, "cpu_s": rig.cpu_s() - cpu0, "kept": kept, "node0_seen": node0_seen,
+            "frames_decoded": rig.frame_id, "decode_cpu_s": rig.decode_cpu_s}
 
 
 def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, emu: dict) -> dict:
@@ -202,7 +207,11 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
             "duplicates_dropped": sum(x.duplicates for x in h),
             "lost_packets_estimated": sum(x.lost_packets for x in h),
             "live_cpu_ms_per_window": round(1e3 * run["cpu_s"] / n, 2),
-            "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2)}
+            "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
+            "assembler_cpu_ms_per_window": round(1e3 * rig.assembler.cpu_s / n, 2),
+            "camera_read_cpu_ms_per_window": round(1e3 * sum(c.cpu_s for c in rig.cameras) / n, 2),
+            "jpeg_decode_cpu_ms_per_frame": round(1e3 * run["decode_cpu_s"] / max(run["frames_decoded"], 1), 2),
+            "frames_decoded": run["frames_decoded"]}
 
 
 def compare_perception(seq: str, res: dict) -> None:

@@ -119,6 +119,19 @@ class VirtualCamera:
         self.server.server_close()
 
 
+class JpegImage(bytes):
+    """A camera frame still JPEG-encoded (an MJPEG part): ``decode`` it when the image is needed."""
+
+    @staticmethod
+    def looks_whole(data: bytes) -> bool:
+        """Starts with SOI and ends with EOI (a cut or garbled part is refused without decoding it)."""
+        return len(data) > 4 and data[:2] == b"\xff\xd8" and data.rstrip(b"\0")[-2:] == b"\xff\xd9"
+
+    def decode(self) -> np.ndarray | None:
+        """(H, W, 3) uint8 BGR, or None when it does not decode."""
+        return cv2.imdecode(np.frombuffer(self, np.uint8), cv2.IMREAD_COLOR)
+
+
 @dataclass
 class CameraHealth:
     """Health of one camera stream (what ``/metrics`` shows)."""
@@ -179,7 +192,7 @@ class _Reader:
     def _read_stream(self) -> None:
         raise NotImplementedError
 
-    def _emit(self, image: np.ndarray | None, device_ns: int | None, recv_ns: int) -> None:
+    def _emit(self, image: np.ndarray | JpegImage | None, device_ns: int | None, recv_ns: int) -> None:
         if image is None:
             self.health.errors += 1
             self.rlog.warning("decode", "camera %s: a frame did not decode as an image", self.camera_id)
@@ -235,9 +248,10 @@ class MjpegReader(_Reader):
             if len(body) < length:
                 raise OSError("the stream ended inside a frame")
             c0 = time.thread_time()
-            image = cv2.imdecode(np.frombuffer(body, np.uint8), cv2.IMREAD_COLOR)
+            # kept as JPEG: decoded only when a window becomes a frame (``LiveRig.to_frame``)
+            jpeg = JpegImage(body) if JpegImage.looks_whole(body) else None
             stamp = headers.get("x-timestamp-us")
-            self._emit(image, int(stamp) * 1000 if stamp and stamp.isdigit() else None, recv)
+            self._emit(jpeg, int(stamp) * 1000 if stamp and stamp.isdigit() else None, recv)
             self.cpu_s += time.thread_time() - c0
 
     @staticmethod

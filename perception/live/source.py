@@ -16,7 +16,7 @@ import time
 from collections.abc import Iterator
 
 from perception.live.assembler import AssembledWindow, FrameAssembler
-from perception.live.camera import open_camera
+from perception.live.camera import JpegImage, open_camera
 from perception.live.livox_host import LivoxHost
 from perception.live.rigconfig import LiveConfig
 from perception.types import Rig, SensorFrame
@@ -40,6 +40,7 @@ class LiveRig:
                               discovery_port=live.discovery_port, timeout_s=live.timeout_s)
         self.cameras = [open_camera(c.camera_id, c.url, self.assembler.add_image) for c in live.cameras]
         self.frame_id = 0
+        self.decode_cpu_s = 0.0  # thread time decoding camera JPEGs in ``to_frame``
         self.skipped_behind = 0  # windows passed over because the consumer was behind (latest_only)
         self._started = False
 
@@ -81,14 +82,32 @@ class LiveRig:
             yield self.to_frame(w)
 
     def to_frame(self, w: AssembledWindow) -> SensorFrame:
-        frame = SensorFrame(frame_id=self.frame_id, t_capture_us=w.t_start_us, clouds=w.clouds, images=w.images,
+        """The window as a frame: its camera JPEGs decoded here (CPU in ``decode_cpu_s``); one that does not
+        decode is left out of the frame and counted in its camera's errors."""
+        c0 = time.thread_time()
+        images = {}
+        for cid, img in w.images.items():
+            if isinstance(img, JpegImage):
+                img = img.decode()
+                if img is None:
+                    self._bad_image(cid)
+                    continue
+            images[cid] = img
+        self.decode_cpu_s += time.thread_time() - c0
+        frame = SensorFrame(frame_id=self.frame_id, t_capture_us=w.t_start_us, clouds=w.clouds, images=images,
                             rig=self.rig)
         self.frame_id += 1
         return frame
 
+    def _bad_image(self, camera_id: str) -> None:
+        for c in self.cameras:
+            if c.camera_id == camera_id:
+                c.health.errors += 1
+                c.rlog.warning("decode", "camera %s: a frame did not decode as an image", camera_id)
+
     def cpu_s(self) -> float:
         """CPU seconds the live input path has used: the host's loop (receive, decode, clock), the assembler,
-        the camera readers (receive, JPEG decode)."""
+        the camera readers (receive; JPEG decoding is in ``decode_cpu_s``, done for the windows made frames)."""
         return self.host.busy_s + self.assembler.cpu_s + sum(c.cpu_s for c in self.cameras)
 
     def health(self) -> list[tuple[str, dict[str, str], float]]:
@@ -126,5 +145,6 @@ class LiveRig:
         out += [("live_late_packets_total", {}, a.late_packets), ("live_late_images_total", {}, a.late_images),
                 ("live_unknown_serial_broadcasts_total", {}, sum(self.host.unknown_serials.values())),
                 ("live_bad_control_frames_total", {}, self.host.bad_control),
-                ("live_input_cpu_seconds_total", {}, self.cpu_s())]
+                ("live_input_cpu_seconds_total", {}, self.cpu_s()),
+                ("live_image_decode_cpu_seconds_total", {}, self.decode_cpu_s)]
         return out

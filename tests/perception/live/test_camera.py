@@ -41,7 +41,8 @@ def test_mjpeg_frames_carry_camera_time_onto_the_rig_clock():
     finally:
         reader.stop()
         cam.close()
-    assert [round(float(im.mean()) / 40) for _c, _t, im in got] == list(range(6))
+    # the parts come as JPEG, decoded when needed
+    assert [round(float(im.decode().mean()) / 40) for _c, _t, im in got] == list(range(6))
     # the offset is measured from the least latency: frame times agree with their capture to a few ms
     err = np.array([t for _c, t, _im in got]) - np.array(stamps)
     assert np.all(np.abs(err - err[0]) < 20_000) and reader.health.frames == 6 and reader.health.errors == 0
@@ -93,3 +94,22 @@ def test_opencv_reader_maps_stream_position(tmp_path):
     assert _wait(lambda: len(got) >= 4)
     reader.stop()
     assert reader.health.frames >= 4
+
+
+def test_jpeg_kept_encoded_and_a_bad_one_left_out_of_its_frame():
+    from perception.live.assembler import AssembledWindow
+    from perception.live.camera import JpegImage
+    from perception.live.rigconfig import CameraStream, LiveConfig
+    from perception.live.source import LiveRig
+    from perception.types import Rig
+
+    good = _jpeg(80)
+    assert JpegImage.looks_whole(good) and not JpegImage.looks_whole(good[: len(good) // 2])
+    rig = Rig("r", "basketball", (), ())
+    live = LiveRig(rig, LiveConfig(units=(), cameras=(CameraStream("cam0", "http://127.0.0.1:9/x"),
+                                                      CameraStream("cam1", "http://127.0.0.1:9/y"))))
+    bad = JpegImage(b"\xff\xd8" + b"\x00" * 64 + b"\xff\xd9")  # the markers of a JPEG, nothing inside
+    w = AssembledWindow(0, 0, {}, {"cam0": JpegImage(good), "cam1": bad}, {"cam0": 0, "cam1": 0})
+    frame = live.to_frame(w)
+    assert list(frame.images) == ["cam0"] and round(float(frame.images["cam0"].mean()) / 40) == 2
+    assert live.cameras[1].health.errors == 1 and live.decode_cpu_s > 0

@@ -79,9 +79,10 @@ def test_windows_hold_the_recorded_frames(sequence):
             # mm and 1/255 quantisation, the node's points in the recorded order
             np.testing.assert_allclose(w.clouds["node1"][:, :3], ref.clouds["node1"][:, :3], atol=6e-4)
             np.testing.assert_allclose(w.clouds["node1"][:, 3], ref.clouds["node1"][:, 3], atol=2.5e-3)
-        if "cam0" in w.images:
-            assert w.images["cam0"].shape == (120, 160, 3)
-            assert abs(float(w.images["cam0"].mean()) - 20 * k) < 3
+        if "cam0" in w.images:  # kept as JPEG until the window becomes a frame
+            img = live.to_frame(w).images["cam0"]
+            assert img.shape == (120, 160, 3)
+            assert abs(float(img.mean()) - 20 * k) < 3
     assert exact >= 10  # a loaded machine may make a window late; none is ever mixed
     assert sum("cam0" in got[k].images for k in range(12)) >= 10
     health = {(n, lab.get("sensor", "")): v for n, lab, v in live.health()}
