@@ -163,6 +163,12 @@ def _stamps(hdr: np.ndarray) -> np.ndarray:
     return out
 
 
+def _xyz_view(record: np.dtype, k: int) -> np.dtype:
+    """A dtype of ``record``'s size whose one field ``xyz`` is return ``k``'s x, y, z as (3,) int32."""
+    return np.dtype({"names": ["xyz"], "formats": [("<i4", (3,))], "offsets": [record.fields[f"x{k}"][1]],
+                     "itemsize": record.itemsize})
+
+
 def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P, n) records -> xyz (P, n, R, 3) float32, reflectivity (P, n, R), tag (P, n, R)."""
     n_ret = POINT_LAYOUT[dt][2]
@@ -182,9 +188,9 @@ def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
             xyz[..., k, 0] = d * st * cp
             xyz[..., k, 1] = d * st * sp
             xyz[..., k, 2] = d * ct
-        else:
-            for c, axis in enumerate("xyz"):
-                xyz[..., k, c] = pts[f"{axis}{k}"] * np.float32(1e-3)
+        else:  # x, y, z of a return are adjacent int32s: one strided (.., 3) view, one pass
+            np.multiply(pts.view(_xyz_view(pts.dtype, k))["xyz"], np.float32(1e-3), out=xyz[..., k, :],
+                        casting="unsafe")
         refl[..., k] = pts[f"r{k}"]
         if f"t{k}" in names:
             tag[..., k] = pts[f"t{k}"]
