@@ -208,6 +208,8 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
             "lost_packets_estimated": sum(x.lost_packets for x in h),
             "live_cpu_ms_per_window": round(1e3 * run["cpu_s"] / n, 2),
             "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
+            "host_cpu_us_per_packet": round(1e6 * rig.host.busy_s / max(sum(x.packets + x.duplicates for x in h), 1),
+                                            2),
             "assembler_cpu_ms_per_window": round(1e3 * rig.assembler.cpu_s / n, 2),
             "camera_read_cpu_ms_per_window": round(1e3 * sum(c.cpu_s for c in rig.cameras) / n, 2),
             "jpeg_decode_cpu_ms_per_frame": round(1e3 * run["decode_cpu_s"] / max(run["frames_decoded"], 1), 2),
