@@ -10,6 +10,10 @@ Scenarios (``--scenario``, repeatable): ``clean``; ``net`` (5 % packet loss, 5 %
 duplicated on every unit); ``unplug`` (every unit of ``node0`` silent for 10 s from 20 s, then back as
 if power-cycled); ``jump`` (a 2 s clock jump on every unit of ``node1`` at 15 s).
 
+``--offline``: the same checks on ``perception.live.replay`` (the devices' packets, faults, the host's
+decoder, de-duplication and clock and the assembler on simulated time, no sockets): what the faults alone
+do, apart from a starved CPU.
+
 ``--perception-frames N`` also runs the perception loop (``perception.pipeline.Pipeline``, pose off) on
 the first ``N`` live windows after a 2 s warm-up and on the same recorded frames, and compares detection
 recall (0.5 m) and tracking HOTA; the windows are kept in memory for that (about 2 MB each), and the
@@ -216,6 +220,39 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
             "frames_decoded": run["frames_decoded"]}
 
 
+def bench_offline(seq: str, seconds: float, scenario: str, perception_frames: int = 0,
+                  latency_ms: float = 300.0) -> dict:
+    """One scenario through ``perception.live.replay`` (simulated time: the faults alone, no CPU starvation)."""
+    from perception.live.replay import replay_windows
+    from perception.types import SensorFrame
+
+    ds = open_dataset(seq)
+    n = min(int(seconds * 10), len(ds))
+    c0 = time.process_time()
+    windows, counts = replay_windows(ds.rig, (ds.frame(i).clouds for i in range(n)), n, scenario, latency_ms)
+    cpu = time.process_time() - c0
+    acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
+           "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
+    kept = []
+    for w in windows:
+        k = w.index - windows[0].index
+        if k >= n:
+            break
+        _check_window(w, ds.point_counts(k), 0, acc)
+        if perception_frames and 20 <= k < 20 + perception_frames:  # the recorded images: LiDAR only differs
+            rec = ds.frame(k)
+            kept.append((k, SensorFrame(k, rec.t_capture_us, w.clouds, rec.images, ds.rig)))
+    res = {"scenario": scenario, "offline": True, "seconds": seconds, "windows_expected": n,
+           "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
+           "windows_exact_point_counts": acc["windows_exact"],
+           "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
+           "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"], **counts,
+           "replay_cpu_ms_per_window": round(1e3 * cpu / max(acc["windows"], 1), 2), "latency_ms": latency_ms}
+    if kept:
+        res["_kept"] = kept
+    return res
+
+
 def compare_perception(seq: str, res: dict) -> None:
     """Fill ``res["perception"]`` from the windows a live run kept (``--perception-frames``)."""
     kept = res.pop("_kept", None)
@@ -235,13 +272,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also compare perception on this many live windows vs the recorded frames")
     parser.add_argument("--latency-ms", type=float, default=300.0,
                         help="how long a window waits for late data (default 300 on a shared 2-core machine)")
+    parser.add_argument("--offline", action="store_true",
+                        help="replay through the emulated devices' packets and faults, the host's decoder, "
+                             "de-duplication and clock and the assembler on simulated time, no sockets "
+                             "(the faults alone, apart from CPU starvation; scenarios clean and net)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     results = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "sequence": args.sequence, "runs": []}
     for sc in args.scenario or ["clean"]:  # the live runs first, at normal priority: they are real time
-        results["runs"].append(bench_live(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
+        if args.offline and sc not in ("clean", "net"):
+            print(f"courtside: error: --offline has scenarios clean and net, not '{sc}'", file=sys.stderr)
+            return 2
+        bench = bench_offline if args.offline else bench_live
+        results["runs"].append(bench(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
     if args.perception_frames:
         os.nice(10)  # the perception comparison is offline work
     for r in results["runs"]:
@@ -252,9 +297,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"{sc}: perception on {p['frames']} windows: recall {p['live']['recall_0.5']} (recorded "
                   f"{p['recorded']['recall_0.5']}), HOTA {p['live']['hota']} (recorded {p['recorded']['hota']})",
                   file=sys.stderr)
+        cpu = (f"replay {r['replay_cpu_ms_per_window']} ms CPU/window" if r.get("offline") else
+               f"live path {r['live_cpu_ms_per_window']} ms CPU/window, emulator {r['emulator_cpu_s']} s CPU")
         print(f"{sc}: {r['windows_assembled']}/{r['windows_expected']} windows, {r['points_delivered_pct']} % of "
-              f"points, {r['points_in_wrong_window']} in a wrong window, live path "
-              f"{r['live_cpu_ms_per_window']} ms CPU/window, emulator {r['emulator_cpu_s']} s CPU", file=sys.stderr)
+              f"points, {r['points_in_wrong_window']} in a wrong window, {cpu}", file=sys.stderr)
     if args.json:
         print(json.dumps(results))
     return 0

@@ -1,0 +1,117 @@
+"""The live LiDAR path on simulated time: a recorded game through the emulated devices' packets and faults,
+the host's decoder, de-duplication and clock, and the frame assembler, with no sockets and no real time.
+
+``bench live --offline`` uses it to measure what the faults themselves do to the windows and to perception,
+apart from what a starved CPU does to a real-time run: each emulated unit (``EmulatedLivox``, its packet
+builder and fault draws) sends into a list instead of a socket; every 5 ms of simulated time the units
+pump, every 50 ms the host decodes what arrived (receive time = send time + 0.1 ms) exactly as its
+thread does (``LivoxHost._flush``), and the assembler releases the windows whose latency has passed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.live.assembler import AssembledWindow, FrameAssembler, UnitMap
+from perception.live.emulator import EmulatedLivox, Faults, reflectivity, split_units
+from perception.live.livox_host import LivoxHost
+from perception.live.rig_emulator import unit_serial
+from perception.types import Rig
+
+__all__ = ["replay_windows", "scenario_faults"]
+
+PUMP_NS = 5_000_000
+TICK_NS = 50_000_000
+LATENCY_NS = 100_000
+
+
+class _Outbox:
+    """Stands in for a device's data socket: the datagrams it sends, with their send times."""
+
+    def __init__(self) -> None:
+        self.now_ns = 0
+        self.out: list[tuple[bytes, int]] = []
+
+    def sendto(self, data, _addr) -> int:
+        self.out.append((bytes(data), self.now_ns + LATENCY_NS))
+        return len(data)
+
+    def close(self) -> None:
+        return None
+
+
+def scenario_faults(scenario: str, node_index: int, unit: int) -> Faults:
+    """The faults of a bench scenario on one unit (``net``: 5 % loss, reordering, duplicates)."""
+    seed = node_index * 10 + unit
+    if scenario == "net":
+        return Faults(loss=0.05, reorder=0.05, duplicate=0.05, seed=seed)
+    if scenario == "clean":
+        return Faults(seed=seed)
+    raise ValueError(f"offline replay has scenarios clean and net, not '{scenario}'")
+
+
+def _devices(rig: Rig, scenario: str, t0_ns: int) -> dict[str, list[EmulatedLivox]]:
+    units: dict[str, list[EmulatedLivox]] = {}
+    for k, node in enumerate(rig.nodes):
+        devs = []
+        for u in range(max(node.units, 1)):
+            d = EmulatedLivox(unit_serial(k, u), ("127.0.0.1", 9), faults=scenario_faults(scenario, k, u),
+                              start_s=t0_ns * 1e-9)
+            d.data.close()
+            d.data, d.sampling, d.data_to = _Outbox(), True, ("127.0.0.1", 9)
+            devs.append(d)
+        units[node.node_id] = devs
+    return units
+
+
+def replay_windows(rig: Rig, clouds, frames: int, scenario: str, latency_ms: float = 300.0,
+                   t0_ns: int = 1_800_000_000 * 10**9) -> tuple[list[AssembledWindow], dict]:
+    """The assembled windows of the first ``frames`` of ``clouds`` (an iterable of {node_id: (N, 4) cloud},
+    one per frame, in order, read as their time comes) and the host's counters (duplicates dropped, lost
+    packets estimated, packets decoded, datagrams sent)."""
+    period_ns = int(round(1e9 / rig.rate_hz))
+    units = _devices(rig, scenario, t0_ns)
+    devs = [d for ds in units.values() for d in ds]
+    maps = {d.code: UnitMap(node) for node, ds in units.items() for d in ds}
+    assembler = FrameAssembler(maps, [n.node_id for n in rig.nodes], [], period_ns // 1000,
+                               int(latency_ms * 1000))
+    host = LivoxHost(list(maps), assembler.add_points, discovery_port=0)
+    try:
+        assembler.start(t0_ns // 1000)
+        windows = _run(iter(clouds), frames, units, devs, host, assembler, t0_ns, period_ns, latency_ms)
+    finally:
+        host.stop()
+        for d in devs:
+            d.cmd.close()
+    h = [u.health for u in host.units.values()]
+    counts = {"duplicates_dropped": sum(x.duplicates for x in h), "lost_packets_estimated": sum(x.lost_packets for x in h),
+              "packets": sum(x.packets for x in h), "sent": sum(d.sent for d in devs)}
+    return windows, counts
+
+
+def _run(clouds, n: int, units: dict, devs: list, host: LivoxHost, assembler: FrameAssembler, t0_ns: int,
+         period_ns: int, latency_ms: float) -> list[AssembledWindow]:
+    end_ns = t0_ns + n * period_ns + int(latency_ms * 1e6) + 2 * TICK_NS
+    windows: list[AssembledWindow] = []
+    frame = 0
+    for now_ns in range(t0_ns, end_ns, PUMP_NS):
+        while frame < n and t0_ns + frame * period_ns <= now_ns:
+            current = next(clouds)
+            for node_id, ds in units.items():
+                cloud = current.get(node_id)
+                if cloud is not None:
+                    for d, part in zip(ds, split_units(reflectivity(np.asarray(cloud)), len(ds)), strict=True):
+                        d.schedule(part, t0_ns + frame * period_ns, period_ns)
+            frame += 1
+        for d in devs:
+            d.data.now_ns = now_ns
+            d.pump(now_ns * 1e-9)
+        if (now_ns - t0_ns) % TICK_NS == 0:
+            for d in devs:
+                u = host.units[d.code]
+                u.pending += [g for g, _t in d.data.out]
+                u.stamps += [t for _g, t in d.data.out]
+                d.data.out = []
+            host._flush()
+            windows += assembler.pop_ready(now_ns // 1000)
+    return windows
