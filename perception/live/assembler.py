@@ -29,9 +29,13 @@ class UnitMap:
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_identity", bool(np.array_equal(self.rotation, np.eye(3))
+                                                    and not np.any(self.translation)))
+
     @property
     def identity(self) -> bool:
-        return bool(np.array_equal(self.rotation, np.eye(3)) and not np.any(self.translation))
+        return self._identity
 
 
 @dataclass
@@ -71,7 +75,8 @@ class FrameAssembler:
         self.late_packets = 0
         self.late_images = 0
         self.unknown_units = 0
-        self.cpu_s = 0.0  # thread time spent adding and assembling
+        self.cpu_s = 0.0  # thread time spent assembling released windows (``pop_ready``, the consumer's thread)
+        self.add_cpu_s = 0.0  # thread time in ``add_points`` (the caller's thread: within the host's busy time)
 
     def start(self, now_us: int) -> None:
         """Release windows from ``now_us`` on even when no sensor sends anything (each then counted missing);
@@ -103,7 +108,7 @@ class FrameAssembler:
                     sel = rows == w
                     part = (um, xyz[sel], refl[sel], None if keep is None else keep[sel])
                     self._points.setdefault(w, {}).setdefault(um.node_id, []).append(part)
-        self.cpu_s += time.thread_time() - c0
+        self.add_cpu_s += time.thread_time() - c0
 
     @staticmethod
     def _cloud(parts: list) -> np.ndarray:

@@ -242,15 +242,32 @@ def bench_offline(seq: str, seconds: float, scenario: str, perception_frames: in
         if perception_frames and 20 <= k < 20 + perception_frames:  # the recorded images: LiDAR only differs
             rec = ds.frame(k)
             kept.append((k, SensorFrame(k, rec.t_capture_us, w.clouds, rec.images, ds.rig)))
+    host_s, asm_s = counts.pop("host_cpu_s"), counts.pop("assembler_cpu_s")
+    nw = max(acc["windows"], 1)
+    recv_ms = 1e3 * _receive_cpu_per_window(ds, counts["packets"] / nw)
     res = {"scenario": scenario, "offline": True, "seconds": seconds, "windows_expected": n,
            "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
            "windows_exact_point_counts": acc["windows_exact"],
            "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
            "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"], **counts,
-           "replay_cpu_ms_per_window": round(1e3 * cpu / max(acc["windows"], 1), 2), "latency_ms": latency_ms}
+           "replay_cpu_ms_per_window": round(1e3 * cpu / nw, 2),
+           "input_cpu_ms_per_window": {"receive": round(recv_ms, 2),
+                                       "decode_dedupe_clock": round(1e3 * host_s / nw, 2),
+                                       "assemble": round(1e3 * asm_s / nw, 2),
+                                       "total": round(recv_ms + 1e3 * (host_s + asm_s) / nw, 2)},
+           "latency_ms": latency_ms}
     if kept:
         res["_kept"] = kept
     return res
+
+
+def _receive_cpu_per_window(ds, packets_per_window: float) -> float:
+    """The host's receive loop's CPU seconds for one window's datagrams (data-type-0 packets, 1,318 bytes)."""
+    from perception.io.livox.packets import packet_size
+    from perception.live.replay import receive_cpu_s
+
+    n = max(1, int(round(packets_per_window)))
+    return receive_cpu_s([bytes(packet_size(0))] * n)
 
 
 def compare_perception(seq: str, res: dict) -> None:

@@ -10,6 +10,9 @@ thread does (``LivoxHost._flush``), and the assembler releases the windows whose
 
 from __future__ import annotations
 
+import socket
+import time
+
 import numpy as np
 
 from perception.live.assembler import AssembledWindow, FrameAssembler, UnitMap
@@ -18,7 +21,7 @@ from perception.live.livox_host import LivoxHost
 from perception.live.rig_emulator import unit_serial
 from perception.types import Rig
 
-__all__ = ["replay_windows", "scenario_faults"]
+__all__ = ["replay_windows", "scenario_faults", "receive_cpu_s"]
 
 PUMP_NS = 5_000_000
 TICK_NS = 50_000_000
@@ -84,7 +87,7 @@ def replay_windows(rig: Rig, clouds, frames: int, scenario: str, latency_ms: flo
         for d in devs:
             d.cmd.close()
     h = [u.health for u in host.units.values()]
-    counts = {"duplicates_dropped": sum(x.duplicates for x in h), "lost_packets_estimated": sum(x.lost_packets for x in h),
+    counts = {"host_cpu_s": host.busy_s, "assembler_cpu_s": assembler.cpu_s,"duplicates_dropped": sum(x.duplicates for x in h), "lost_packets_estimated": sum(x.lost_packets for x in h),
               "packets": sum(x.packets for x in h), "sent": sum(d.sent for d in devs)}
     return windows, counts
 
@@ -112,6 +115,39 @@ def _run(clouds, n: int, units: dict, devs: list, host: LivoxHost, assembler: Fr
                 u.pending += [g for g, _t in d.data.out]
                 u.stamps += [t for _g, t in d.data.out]
                 d.data.out = []
-            host._flush()
+            c0 = time.thread_time()
+            host._flush()  # decode, de-duplicate, clock, hand the points to the assembler
+            host.busy_s += time.thread_time() - c0
             windows += assembler.pop_ready(now_ns // 1000)
     return windows
+
+
+def receive_cpu_s(datagrams: list[bytes], repeat: int = 3) -> float:
+    """CPU seconds (this thread, best of ``repeat``) the host's receive loop (``LivoxHost._drain``: kernel
+    receive times, one ``recvmsg`` per datagram) takes to read ``datagrams`` sent over loopback to one unit."""
+    from perception.live.livox_host import SO_TIMESTAMPNS
+
+    host = LivoxHost(["RX"], lambda *a: None, discovery_port=0)
+    u = host.units["RX"]
+    u.data = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        u.data.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+        u.data.bind(("127.0.0.1", 0))
+        u.data.setblocking(False)
+        if SO_TIMESTAMPNS is not None:
+            u.data.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+        best = float("inf")
+        for _ in range(repeat):
+            for g in datagrams:
+                tx.sendto(g, u.data.getsockname())
+            c0 = time.thread_time()
+            host._drain(u, max_batch=len(datagrams) + 1)
+            best = min(best, time.thread_time() - c0)
+            u.pending, u.stamps = [], []
+        return best
+    finally:
+        tx.close()
+        u.data.close()
+        u.data = None
+        host.stop()

@@ -254,13 +254,14 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
 
 def _records(raw: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
     """(P, size) uint8 rows of the packets at ``offsets``: a strided view when they are evenly spaced (a
-    joined batch of datagrams, an .lvx frame), else a gathered copy."""
+    joined batch of datagrams, an .lvx frame), else a copy of the rows."""
     if len(offsets) == 1 or (len(offsets) > 1 and np.all(np.diff(offsets) == offsets[1] - offsets[0])
                              and offsets[1] - offsets[0] >= size):
         stride = int(offsets[1] - offsets[0]) if len(offsets) > 1 else size
         return np.lib.stride_tricks.as_strided(raw[int(offsets[0]):], shape=(len(offsets), size),
                                                strides=(stride, 1), writeable=False)
-    return raw[offsets[:, None] + np.arange(size)]
+    # rows copied out of a sliding view (no (P, size) index array)
+    return np.lib.stride_tricks.sliding_window_view(raw, size)[offsets]
 
 
 def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, point_times: bool = True) -> DecodedPoints:
