@@ -163,12 +163,6 @@ def _stamps(hdr: np.ndarray) -> np.ndarray:
     return out
 
 
-def _xyz_view(record: np.dtype, k: int) -> np.dtype:
-    """A dtype of ``record``'s size whose one field ``xyz`` is return ``k``'s x, y, z as (3,) int32."""
-    return np.dtype({"names": ["xyz"], "formats": [("<i4", (3,))], "offsets": [record.fields[f"x{k}"][1]],
-                     "itemsize": record.itemsize})
-
-
 def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P, n) records -> xyz (P, n, R, 3) float32, reflectivity (P, n, R), tag (P, n, R)."""
     n_ret = POINT_LAYOUT[dt][2]
@@ -188,9 +182,9 @@ def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
             xyz[..., k, 0] = d * st * cp
             xyz[..., k, 1] = d * st * sp
             xyz[..., k, 2] = d * ct
-        else:  # x, y, z of a return are adjacent int32s: one strided (.., 3) view, one pass
-            np.multiply(pts.view(_xyz_view(pts.dtype, k))["xyz"], np.float32(1e-3), out=xyz[..., k, :],
-                        casting="unsafe")
+        else:
+            for c, axis in enumerate("xyz"):
+                xyz[..., k, c] = pts[f"{axis}{k}"] * np.float32(1e-3)
         refl[..., k] = pts[f"r{k}"]
         if f"t{k}" in names:
             tag[..., k] = pts[f"t{k}"]
@@ -254,14 +248,13 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
 
 def _records(raw: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
     """(P, size) uint8 rows of the packets at ``offsets``: a strided view when they are evenly spaced (a
-    joined batch of datagrams, an .lvx frame), else a copy of the rows."""
+    joined batch of datagrams, an .lvx frame), else a gathered copy."""
     if len(offsets) == 1 or (len(offsets) > 1 and np.all(np.diff(offsets) == offsets[1] - offsets[0])
                              and offsets[1] - offsets[0] >= size):
         stride = int(offsets[1] - offsets[0]) if len(offsets) > 1 else size
         return np.lib.stride_tricks.as_strided(raw[int(offsets[0]):], shape=(len(offsets), size),
                                                strides=(stride, 1), writeable=False)
-    # rows copied out of a sliding view (no (P, size) index array)
-    return np.lib.stride_tricks.sliding_window_view(raw, size)[offsets]
+    return raw[offsets[:, None] + np.arange(size)]
 
 
 def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, point_times: bool = True) -> DecodedPoints:
