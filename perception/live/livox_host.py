@@ -106,8 +106,7 @@ class _Unit:
     last_hb: float = 0.0
     last_rx: float = 0.0
     last_stamp: int | None = None
-    seen: set = field(default_factory=set)  # keys of its recent datagrams (two generations of up to 8,192)
-    seen_old: set = field(default_factory=set)
+    seen: set = field(default_factory=set)
     pending: list = field(default_factory=list)
     stamps: list = field(default_factory=list)
     gaps: deque = field(default_factory=lambda: deque(maxlen=64))
@@ -333,37 +332,30 @@ class LivoxHost:
     def _flush(self) -> None:
         """Decode the datagrams of every unit in one call, then hand each unit its points."""
         grams, stamps, owner = [], [], []
-        units = list(self.units.values())
-        for k, u in enumerate(units):
+        for k, u in enumerate(self.units.values()):
             if not u.pending:
                 continue
-            grams += u.pending
-            stamps += u.stamps
-            owner += [k] * len(u.pending)
+            g, s = self._dedupe(u, u.pending, u.stamps)
             u.pending, u.stamps = [], []
+            grams += g
+            stamps += s
+            owner += [k] * len(g)
         if not grams:
             return
         lengths = np.fromiter((len(g) for g in grams), np.int64, len(grams))
         offsets = np.zeros(len(grams), np.int64)
         np.cumsum(lengths[:-1], out=offsets[1:])
-        blob = b"".join(grams)
+        dec = decode_packets(b"".join(grams), offsets, lengths, point_times=False)
         owner_arr = np.asarray(owner, np.int64)
-        stamps_arr = np.asarray(stamps, np.int64)
-        fresh = self._dedupe(units, np.frombuffer(blob, np.uint8), offsets, lengths, owner_arr)
-        if not fresh.all():  # joined again without the duplicates: evenly spaced packets decode fastest
-            keep = np.flatnonzero(fresh)
-            blob = b"".join([grams[i] for i in keep.tolist()])
-            lengths, owner_arr, stamps_arr = lengths[keep], owner_arr[keep], stamps_arr[keep]
-            offsets = np.zeros(len(keep), np.int64)
-            np.cumsum(lengths[:-1], out=offsets[1:])
-        dec = decode_packets(blob, offsets, lengths, point_times=False)
+        units = list(self.units.values())
         if dec.errors or dec.imu:
-            self._count_bad(units, owner_arr, dec, len(offsets))
+            self._count_bad(units, owner_arr, dec, len(grams))
         if not len(dec.packets):
             return
         # the datagrams were joined unit by unit, and the decoder keeps input order: each unit is one slice
         p_owner = owner_arr[dec.packets[:, 0]]
         per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
+        stamps_arr = np.asarray(stamps, np.int64)
         # no-return rows are (0, 0, 0): x*x + y*y + z*z > 0 in one pass over every unit's points
         nonzero = np.einsum("ij,ij->i", dec.xyz, dec.xyz) > 0
         p_cuts = np.r_[0, np.flatnonzero(np.diff(p_owner)) + 1, len(p_owner)]
@@ -386,27 +378,20 @@ class LivoxHost:
             self.rlog.warning(f"bad_packet:{u.serial}", "livox unit %s: %d bad point packets skipped (%s)",
                               u.serial, count, dec.errors)
 
-    def _dedupe(self, units: list, raw: np.ndarray, offsets: np.ndarray, lengths: np.ndarray,
-                owner: np.ndarray) -> np.ndarray:
-        """True for each datagram not seen before: a duplicate has the bytes 10..42 (time stamp and first
-        points) of a recent datagram of its unit (the last 8,192 to 16,384 remembered per unit)."""
-        fresh = np.ones(len(offsets), bool)
-        whole = np.flatnonzero(lengths >= 42)  # shorter ones are left to the decoder (counted bad)
-        if not len(whole):
-            return fresh
-        words = raw[offsets[whole, None] + np.arange(32)].view("<u8")
-        keys = (words[:, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (words[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)) \
-            ^ (words[:, 2] * np.uint64(0x165667B19E3779F9)) ^ words[:, 3]
-        for j, k, key in zip(whole.tolist(), owner[whole].tolist(), keys.tolist(), strict=True):
-            u = units[k]
-            if key in u.seen or key in u.seen_old:
-                fresh[j] = False
+    def _dedupe(self, u: _Unit, grams: list, stamps: list) -> tuple[list, list]:
+        """Drop datagrams already seen (a duplicate has the same bytes as one of the recent ones)."""
+        out_g, out_s = [], []
+        for g, s in zip(grams, stamps, strict=True):
+            key = hash(g[10:18] + g[18:42])
+            if key in u.seen:
                 u.health.duplicates += 1
                 continue
             u.seen.add(key)
-            if len(u.seen) > 8192:
-                u.seen_old, u.seen = u.seen, set()
-        return fresh
+            out_g.append(g)
+            out_s.append(s)
+        if len(u.seen) > 8192:
+            u.seen.clear()
+        return out_g, out_s
 
     def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per: np.ndarray,
                  recv_ns: np.ndarray, nz: np.ndarray) -> None:
