@@ -158,7 +158,7 @@ class _Reader:
         self.rlog = RateLimitedLog(log)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"camera-{camera_id}", daemon=True)
-        self.cpu_s = 0.0  # thread time spent reading and decoding
+        self.cpu_s = 0.0  # thread time reading the stream (each frame as it is read; the rest when it ends)
 
     def start(self) -> None:
         self._thread.start()
@@ -173,7 +173,7 @@ class _Reader:
 
     def _run(self) -> None:
         while not self._stop.is_set():
-            c0 = time.thread_time()
+            c0, counted = time.thread_time(), self.cpu_s
             try:
                 self._read_stream()
             except Exception as exc:  # noqa: BLE001 - any stream failure: count, log, retry
@@ -185,7 +185,8 @@ class _Reader:
             finally:
                 self.health.connected = False
                 self._close()
-                self.cpu_s += time.thread_time() - c0
+                # the stream's whole CPU (connecting too), without what its frames already counted
+                self.cpu_s = counted + max(time.thread_time() - c0, self.cpu_s - counted)
             self.health.reconnects += 1
             self._stop.wait(self.retry_s)
 
@@ -239,6 +240,7 @@ class MjpegReader(_Reader):
         self.health.connected = True
         log.info("camera %s connected (%s)", self.camera_id, self.url)
         while not self._stop.is_set():
+            c0 = time.thread_time()  # CPU only: the waits for data do not count
             headers = self._part_headers(resp)
             length = int(headers.get("content-length", "-1"))
             if length < 0:
@@ -247,7 +249,6 @@ class MjpegReader(_Reader):
             recv = time.time_ns()
             if len(body) < length:
                 raise OSError("the stream ended inside a frame")
-            c0 = time.thread_time()
             # kept as JPEG: decoded only when a window becomes a frame (``LiveRig.to_frame``)
             jpeg = JpegImage(body) if JpegImage.looks_whole(body) else None
             stamp = headers.get("x-timestamp-us")
