@@ -313,3 +313,25 @@ def test_mcap_out_bad_path_is_one_line(tmp_path, capsys):
     assert rc != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("courtside: error:") and "x.mcap" in err[-1] and "cannot create" in err[-1]
+
+
+@pytest.mark.slow
+def test_serve_a_ros2_bag_through_perception_to_foxglove_mcap(tmp_path, capsys):
+    """``serve --source BAG.mcap --perception --mcap-out OUT.mcap`` on a simulated game written as a ROS 2 bag:
+    every frame's tracks, skeletons and points in the output."""
+    from mcap.reader import make_reader
+
+    sim_mod = pytest.importorskip("perception.sim.simulator")
+    sim = sim_mod.Simulator(sim_mod.SimConfig(rig="basketball-4", players=4, seconds=0.4, seed=3,
+                                              image_scale=0.25))
+    bag = tmp_path / "game.mcap"
+    _write_bag(bag, sim.rig, [f for f, _gt in sim.frames()], compressed=True)
+    out = tmp_path / "out.mcap"
+    assert main(["serve", "--source", str(bag), "--perception", "--no-loop", "--port", "0", "--seconds", "120",
+                 "--mcap-out", str(out), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    with open(out, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    counts = {ch.topic: summary.statistics.channel_message_counts[cid] for cid, ch in summary.channels.items()}
+    assert res["frames"] == 4
+    assert counts["/courtside/tracks"] == counts["/courtside/skeletons"] == counts["/courtside/points"] == 4
