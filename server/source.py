@@ -491,9 +491,7 @@ def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: i
         return SimulatedSource(players=players, seconds=seconds, seed=seed, backend=backend,
                                game_id=game_id or "sim", loop=loop)
     path = Path(spec)
-    from perception.io.mcap_bag import is_mcap_path
-
-    if path.is_dir() or is_mcap_path(spec):  # a dataset: a sequence directory or a ROS 2 bag
+    if path.is_dir() or spec.lower().endswith(".mcap") or spec.startswith("mcap:"):  # a dataset, or a ROS 2 bag
         if perception:
             return DatasetPerceptionSource(path, game_id=game_id, loop=loop, config=config)
         src = DatasetSource(path, game_id=game_id, loop=loop)

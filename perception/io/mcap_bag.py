@@ -32,9 +32,9 @@ _IMAGE_TYPES = (rm.IMAGE, rm.COMPRESSED_IMAGE)
 
 
 def is_mcap_path(path: str | Path) -> bool:
-    """True for ``mcap:FILE`` or an existing file named ``*.mcap``."""
+    """True for ``mcap:FILE`` or a path named ``*.mcap`` that is not a directory."""
     s = str(path)
-    return s.startswith("mcap:") or (s.lower().endswith(".mcap") and Path(s).is_file())
+    return s.startswith("mcap:") or (s.lower().endswith(".mcap") and not Path(s).is_dir())
 
 
 def sensor_id(topic: str) -> str:
