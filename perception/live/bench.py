@@ -10,12 +10,18 @@ Scenarios (``--scenario``, repeatable): ``clean``; ``net`` (5 % packet loss, 5 %
 duplicated on every unit); ``unplug`` (every unit of ``node0`` silent for 10 s from 20 s, then back as
 if power-cycled); ``jump`` (a 2 s clock jump on every unit of ``node1`` at 15 s).
 
+``--offline``: the same checks on ``perception.live.replay`` (the devices' packets, faults, the host's
+decoder, de-duplication and clock and the assembler on simulated time, no sockets): what the faults alone
+do, apart from a starved CPU.
+
 ``--perception-frames N`` also runs the perception loop (``perception.pipeline.Pipeline``, pose off) on
 the first ``N`` live windows after a 2 s warm-up and on the same recorded frames, and compares detection
 recall (0.5 m) and tracking HOTA; the windows are kept in memory for that (about 2 MB each), and the
 comparisons run after all live runs, at a lower priority.
-CPU: the live path's thread time (receive, decode, clock, assemble, camera JPEG decode) per window, and
-the emulator child's CPU (``RUSAGE_CHILDREN``).
+CPU: the live path's thread time (receive, decode, clock, assemble, camera stream reading) per window, by
+component; camera JPEGs are decoded only when a window becomes a frame (``LiveRig.to_frame``: the windows
+perception takes), measured here on every 10th window and the compared ones (``jpeg_decode_cpu_ms_per_frame``);
+and the emulator child's CPU (``RUSAGE_CHILDREN``).
 """
 
 from __future__ import annotations
@@ -142,53 +148,126 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
         live_cfg = live_from_dict(data["live"], ds.rig)
         rig = LiveRig(ds.rig, live_cfg)
         rig.start()
-        acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
-               "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
-        period_us = rig.period_us
-        cpu0 = rig.cpu_s()
-        kept, node0_seen = [], []
-        bar = show_progress(desc=scenario, unit="window", quiet=not progress)
         try:
-            for w in rig.windows(until_s=t0 + seconds + latency_ms / 1000 + 0.5):
-                k = int(round((w.t_start_us - t0 * 1e6) / period_us))
-                if k < 0:
-                    cpu0 = rig.cpu_s()
-                    continue
-                if k >= int(seconds * 10):
-                    break
-                i = k % len(ds)
-                _check_window(w, ds.point_counts(i), len(ds.rig.cameras), acc)
-                if "node0" in w.clouds:
-                    node0_seen.append(k * period_us / 1e6)
-                if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
-                    kept.append((i, rig.to_frame(w)))
-                bar.update(acc["windows"] - bar.n)
+            run = _collect(rig, ds, t0, seconds, latency_ms, scenario, perception_frames, progress)
         finally:
             rig.stop()
             emu_out, _ = proc.communicate(timeout=60)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    bar.close()
     emu = json.loads(emu_out.strip().splitlines()[-1]) if emu_out.strip() else {}
+    res = _result(rig, run, scenario, seconds, latency_ms, emu)
+    res["emulator_cpu_s"] = round((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), 2)
+    res["emulator"], res["latency_ms"] = emu, latency_ms
+    if scenario == "unplug":
+        back = [t for t in run["node0_seen"] if t >= 30.0]
+        res["node0_back_after_s"] = round(back[0] - 30.0, 2) if back else None
+    if run["kept"]:
+        res["_kept"] = run["kept"]  # compared by ``run`` after every live run (at lower priority)
+    return res
+
+
+def _collect(rig, ds, t0: float, seconds: float, latency_ms: float, scenario: str, perception_frames: int,
+             progress: bool) -> dict:
+    """Check every window of the run against its recorded frame; keep those perception compares."""
+    acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
+           "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
+    period_us = rig.period_us
+    cpu0 = rig.cpu_s()
+    kept, node0_seen = [], []
+    bar = show_progress(desc=scenario, unit="window", quiet=not progress)
+    for w in rig.windows(until_s=t0 + seconds + latency_ms / 1000 + 0.5):
+        k = int(round((w.t_start_us - t0 * 1e6) / period_us))
+        if k < 0:
+            cpu0 = rig.cpu_s()
+            continue
+        if k >= int(seconds * 10):
+            break
+        i = k % len(ds)
+        _check_window(w, ds.point_counts(i), len(ds.rig.cameras), acc)
+        if "node0" in w.clouds:
+            node0_seen.append(k * period_us / 1e6)
+        if perception_frames and 20 <= k < min(20 + perception_frames, len(ds)):  # first pass only
+            kept.append((i, rig.to_frame(w)))
+        elif k % 10 == 0:  # JPEG decoding measured on every 10th window (the rest are never decoded here)
+            rig.to_frame(w)
+        bar.update(acc["windows"] - bar.n)
+    bar.close()
+    return {"acc": acc, "cpu_s": rig.cpu_s() - cpu0, "kept": kept, "node0_seen": node0_seen,
+            "frames_decoded": rig.frame_id, "decode_cpu_s": rig.decode_cpu_s}
+
+
+def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, emu: dict) -> dict:
+    """The figures of one run (windows, points, faults counted, CPU)."""
+    acc = run["acc"]
     n = max(acc["windows"], 1)
     h = [u.health for u in rig.host.units.values()]
-    res = {"scenario": scenario, "seconds": seconds, "windows_expected": int(seconds * 10),
+    return {"scenario": scenario, "seconds": seconds, "windows_expected": int(seconds * 10),
+            "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
+            "windows_exact_point_counts": acc["windows_exact"], "windows_with_all_cameras": acc["windows_all_cameras"],
+            "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
+            "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"],
+            "late_packets": rig.assembler.late_packets, "clock_jumps": sum(x.clock_jumps for x in h),
+            "clock_dropped_packets": sum(x.clock_dropped for x in h), "disconnects": sum(x.disconnects for x in h),
+            "duplicates_dropped": sum(x.duplicates for x in h),
+            "lost_packets_estimated": sum(x.lost_packets for x in h),
+            "live_cpu_ms_per_window": round(1e3 * run["cpu_s"] / n, 2),
+            "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
+            "host_cpu_us_per_packet": round(1e6 * rig.host.busy_s / max(sum(x.packets + x.duplicates for x in h), 1),
+                                            2),
+            "assembler_cpu_ms_per_window": round(1e3 * rig.assembler.cpu_s / n, 2),
+            "camera_read_cpu_ms_per_window": round(1e3 * sum(c.cpu_s for c in rig.cameras) / n, 2),
+            "jpeg_decode_cpu_ms_per_frame": round(1e3 * run["decode_cpu_s"] / max(run["frames_decoded"], 1), 2),
+            "frames_decoded": run["frames_decoded"]}
+
+
+def bench_offline(seq: str, seconds: float, scenario: str, perception_frames: int = 0,
+                  latency_ms: float = 300.0) -> dict:
+    """One scenario through ``perception.live.replay`` (simulated time: the faults alone, no CPU starvation)."""
+    from perception.live.replay import replay_windows
+    from perception.types import SensorFrame
+
+    ds = open_dataset(seq)
+    n = min(int(seconds * 10), len(ds))
+    c0 = time.process_time()
+    windows, counts = replay_windows(ds.rig, (ds.frame(i).clouds for i in range(n)), n, scenario, latency_ms)
+    cpu = time.process_time() - c0
+    acc = {"windows": 0, "ref_points": 0, "live_points": 0, "extra_points": 0, "windows_all_nodes": 0,
+           "windows_exact": 0, "windows_all_cameras": 0, "missing": {}}
+    kept = []
+    for w in windows:
+        k = w.index - windows[0].index
+        if k >= n:
+            break
+        _check_window(w, ds.point_counts(k), 0, acc)
+        if perception_frames and 20 <= k < 20 + perception_frames:  # the recorded images: LiDAR only differs
+            rec = ds.frame(k)
+            kept.append((k, SensorFrame(k, rec.t_capture_us, w.clouds, rec.images, ds.rig)))
+    host_s, asm_s = counts.pop("host_cpu_s"), counts.pop("assembler_cpu_s")
+    nw = max(acc["windows"], 1)
+    recv_ms = 1e3 * _receive_cpu_per_window(ds, counts["packets"] / nw)
+    res = {"scenario": scenario, "offline": True, "seconds": seconds, "windows_expected": n,
            "windows_assembled": acc["windows"], "windows_with_all_nodes": acc["windows_all_nodes"],
-           "windows_exact_point_counts": acc["windows_exact"], "windows_with_all_cameras": acc["windows_all_cameras"],
+           "windows_exact_point_counts": acc["windows_exact"],
            "points_delivered_pct": round(100 * acc["live_points"] / max(acc["ref_points"], 1), 3),
-           "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"],
-           "late_packets": rig.assembler.late_packets, "clock_jumps": sum(x.clock_jumps for x in h),
-           "clock_dropped_packets": sum(x.clock_dropped for x in h), "disconnects": sum(x.disconnects for x in h),
-           "duplicates_dropped": sum(x.duplicates for x in h), "lost_packets_estimated": sum(x.lost_packets for x in h),
-           "live_cpu_ms_per_window": round(1e3 * (rig.cpu_s() - cpu0) / n, 2),
-           "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
-           "emulator_cpu_s": round((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), 2),
-           "emulator": emu, "latency_ms": latency_ms}
-    if scenario == "unplug":
-        back = [t for t in node0_seen if t >= 30.0]
-        res["node0_back_after_s"] = round(back[0] - 30.0, 2) if back else None
+           "points_in_wrong_window": acc["extra_points"], "missing_node_windows": acc["missing"], **counts,
+           "replay_cpu_ms_per_window": round(1e3 * cpu / nw, 2),
+           "input_cpu_ms_per_window": {"receive": round(recv_ms, 2),
+                                       "decode_dedupe_clock": round(1e3 * host_s / nw, 2),
+                                       "assemble": round(1e3 * asm_s / nw, 2),
+                                       "total": round(recv_ms + 1e3 * (host_s + asm_s) / nw, 2)},
+           "latency_ms": latency_ms}
     if kept:
-        res["_kept"] = kept  # compared by ``run`` after every live run (at lower priority)
+        res["_kept"] = kept
     return res
+
+
+def _receive_cpu_per_window(ds, packets_per_window: float) -> float:
+    """The host's receive loop's CPU seconds for one window's datagrams (data-type-0 packets, 1,318 bytes)."""
+    from perception.io.livox.packets import packet_size
+    from perception.live.replay import receive_cpu_s
+
+    n = max(1, int(round(packets_per_window)))
+    return receive_cpu_s([bytes(packet_size(0))] * n)
 
 
 def compare_perception(seq: str, res: dict) -> None:
@@ -210,13 +289,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also compare perception on this many live windows vs the recorded frames")
     parser.add_argument("--latency-ms", type=float, default=300.0,
                         help="how long a window waits for late data (default 300 on a shared 2-core machine)")
+    parser.add_argument("--offline", action="store_true",
+                        help="replay through the emulated devices' packets and faults, the host's decoder, "
+                             "de-duplication and clock and the assembler on simulated time, no sockets "
+                             "(the faults alone, apart from CPU starvation; scenarios clean and net)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     results = {"machine": f"{platform.machine()} {os.cpu_count()} cores", "sequence": args.sequence, "runs": []}
     for sc in args.scenario or ["clean"]:  # the live runs first, at normal priority: they are real time
-        results["runs"].append(bench_live(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
+        if args.offline and sc not in ("clean", "net"):
+            print(f"courtside: error: --offline has scenarios clean and net, not '{sc}'", file=sys.stderr)
+            return 2
+        bench = bench_offline if args.offline else bench_live
+        results["runs"].append(bench(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
     if args.perception_frames:
         os.nice(10)  # the perception comparison is offline work
     for r in results["runs"]:
@@ -227,9 +314,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"{sc}: perception on {p['frames']} windows: recall {p['live']['recall_0.5']} (recorded "
                   f"{p['recorded']['recall_0.5']}), HOTA {p['live']['hota']} (recorded {p['recorded']['hota']})",
                   file=sys.stderr)
+        cpu = (f"replay {r['replay_cpu_ms_per_window']} ms CPU/window" if r.get("offline") else
+               f"live path {r['live_cpu_ms_per_window']} ms CPU/window, emulator {r['emulator_cpu_s']} s CPU")
         print(f"{sc}: {r['windows_assembled']}/{r['windows_expected']} windows, {r['points_delivered_pct']} % of "
-              f"points, {r['points_in_wrong_window']} in a wrong window, live path "
-              f"{r['live_cpu_ms_per_window']} ms CPU/window, emulator {r['emulator_cpu_s']} s CPU", file=sys.stderr)
+              f"points, {r['points_in_wrong_window']} in a wrong window, {cpu}", file=sys.stderr)
     if args.json:
         print(json.dumps(results))
     return 0

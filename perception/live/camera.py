@@ -119,6 +119,19 @@ class VirtualCamera:
         self.server.server_close()
 
 
+class JpegImage(bytes):
+    """A camera frame still JPEG-encoded (an MJPEG part): ``decode`` it when the image is needed."""
+
+    @staticmethod
+    def looks_whole(data: bytes) -> bool:
+        """Starts with SOI and ends with EOI (a cut or garbled part is refused without decoding it)."""
+        return len(data) > 4 and data[:2] == b"\xff\xd8" and data.rstrip(b"\0")[-2:] == b"\xff\xd9"
+
+    def decode(self) -> np.ndarray | None:
+        """(H, W, 3) uint8 BGR, or None when it does not decode."""
+        return cv2.imdecode(np.frombuffer(self, np.uint8), cv2.IMREAD_COLOR)
+
+
 @dataclass
 class CameraHealth:
     """Health of one camera stream (what ``/metrics`` shows)."""
@@ -145,7 +158,7 @@ class _Reader:
         self.rlog = RateLimitedLog(log)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"camera-{camera_id}", daemon=True)
-        self.cpu_s = 0.0  # thread time spent reading and decoding
+        self.cpu_s = 0.0  # thread time reading the stream (each frame as it is read; the rest when it ends)
 
     def start(self) -> None:
         self._thread.start()
@@ -160,7 +173,7 @@ class _Reader:
 
     def _run(self) -> None:
         while not self._stop.is_set():
-            c0 = time.thread_time()
+            c0, counted = time.thread_time(), self.cpu_s
             try:
                 self._read_stream()
             except Exception as exc:  # noqa: BLE001 - any stream failure: count, log, retry
@@ -172,14 +185,15 @@ class _Reader:
             finally:
                 self.health.connected = False
                 self._close()
-                self.cpu_s += time.thread_time() - c0
+                # the stream's whole CPU (connecting too), without what its frames already counted
+                self.cpu_s = counted + max(time.thread_time() - c0, self.cpu_s - counted)
             self.health.reconnects += 1
             self._stop.wait(self.retry_s)
 
     def _read_stream(self) -> None:
         raise NotImplementedError
 
-    def _emit(self, image: np.ndarray | None, device_ns: int | None, recv_ns: int) -> None:
+    def _emit(self, image: np.ndarray | JpegImage | None, device_ns: int | None, recv_ns: int) -> None:
         if image is None:
             self.health.errors += 1
             self.rlog.warning("decode", "camera %s: a frame did not decode as an image", self.camera_id)
@@ -226,6 +240,7 @@ class MjpegReader(_Reader):
         self.health.connected = True
         log.info("camera %s connected (%s)", self.camera_id, self.url)
         while not self._stop.is_set():
+            c0 = time.thread_time()  # CPU only: the waits for data do not count
             headers = self._part_headers(resp)
             length = int(headers.get("content-length", "-1"))
             if length < 0:
@@ -234,10 +249,10 @@ class MjpegReader(_Reader):
             recv = time.time_ns()
             if len(body) < length:
                 raise OSError("the stream ended inside a frame")
-            c0 = time.thread_time()
-            image = cv2.imdecode(np.frombuffer(body, np.uint8), cv2.IMREAD_COLOR)
+            # kept as JPEG: decoded only when a window becomes a frame (``LiveRig.to_frame``)
+            jpeg = JpegImage(body) if JpegImage.looks_whole(body) else None
             stamp = headers.get("x-timestamp-us")
-            self._emit(image, int(stamp) * 1000 if stamp and stamp.isdigit() else None, recv)
+            self._emit(jpeg, int(stamp) * 1000 if stamp and stamp.isdigit() else None, recv)
             self.cpu_s += time.thread_time() - c0
 
     @staticmethod
