@@ -58,11 +58,15 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "stats": ("perception.analytics.validation", "player statistics vs Hawk-Eye's own speed and distance"),
         "detection": ("perception.evaluation.detection", "detection precision/recall/AP, close pairs, speed"),
         "pose": ("perception.evaluation.pose", "3D pose MPJPE / PA-MPJPE / PCP per input mode, triangulation, ablation"),
+        "panoptic": ("perception.evaluation.pose_panoptic", "3D pose on real CMU Panoptic motion and calibrations "
+                     "(projected ground-truth 2D): triangulation and the camera-only checkpoints"),
     },
     "train": {
         "reid": ("perception.tracking.cli_train", "train the appearance CNN on simulator crops"),
         "detector": ("perception.detection.bev.train", "train the multimodal BEV detection network"),
         "pose": ("perception.pose.train", "train PointVoxel 3D pose (supervised, or unsupervised adaptation)"),
+        "calibration": ("perception.pose.calibration", "fit a pose checkpoint's per-joint confidence calibration "
+                        "on training/validation sequences"),
     },
     "recording": {
         "check": ("server.commands.recording", "report a recording's damaged records and index; --repair rewrites it"),

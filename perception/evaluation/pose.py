@@ -143,6 +143,16 @@ def plausibility_metrics(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarra
             "confident_off_profile": int((confident & (off > max_dev)).sum())}
 
 
+def row_checks(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, data, args: argparse.Namespace) -> dict:
+    """A row's ``plausibility_metrics`` and its confidence calibration under ``calibration``
+    (`perception.pose.calibration.calibration_metrics`: ECE and reliability diagram)."""
+    from perception.pose.calibration import calibration_metrics
+
+    return {**plausibility_metrics(est, raw, pred, conf, data.joints, data.boxes),
+            "calibration": calibration_metrics(est, pred, conf, data.joints, data.boxes,
+                                               getattr(args, "calibration_threshold_mm", 50.0))}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", nargs="+", help="sequence directories with ground truth (courtside simulate --out)")
     parser.add_argument("--model", action="append", default=[],
@@ -158,6 +168,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
     parser.add_argument("--profiles", action="store_true",
                         help="also score per-player body profiles (height, bone lengths) against ground truth")
+    parser.add_argument("--calibration-threshold-mm", type=float, default=50.0,
+                        help="per-joint confidence calibration: a joint is correct within this error (each row's "
+                             "'calibration': ECE and reliability diagram, perception.pose.calibration)")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
 
 
@@ -196,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         dt = time.perf_counter() - t
-        plaus = plausibility_metrics(est, raw, pred, conf, data.joints, data.boxes)
+        plaus = row_checks(est, raw, pred, conf, data, args)
         unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)
         pred = np.where(unplaced[..., None], np.asarray(data.boxes)[:, None, :3], pred)
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),

@@ -94,6 +94,7 @@ class PoseModel:
         self.net = net if net is not None else build_net(cfg)
         self.meta = dict(meta or {})
         self.path: Path | None = None  # the checkpoint file when loaded from one
+        self.calibration = None  # a perception.pose.calibration.ConfidenceCalibration, or None (raw)
 
     @property
     def parameters(self) -> int:
@@ -155,12 +156,15 @@ class PoseModel:
         return joints, ent
 
     def confidence(self, ent: np.ndarray) -> np.ndarray:
-        """Per-joint confidence ``1 - H_j / ln(R^3)`` in [0, 1] of ``predict``'s entropies."""
-        return np.clip(1.0 - np.asarray(ent, np.float64) / math.log(self.cfg.resolution ** 3), 0.0, 1.0)
+        """Per-joint confidence in [0, 1] of ``predict``'s entropies: the raw ``1 - H_j / ln(R^3)``, mapped
+        by the checkpoint's calibration when it has one (`perception.pose.calibration`)."""
+        raw = np.clip(1.0 - np.asarray(ent, np.float64) / math.log(self.cfg.resolution ** 3), 0.0, 1.0)
+        return raw if self.calibration is None else self.calibration.apply(raw)
 
     def mobility(self, conf: np.ndarray) -> np.ndarray:
         """How far each joint may move in the bone fit (`perception.pose.bonefit`): ``exp(H_j)`` from its
-        confidence, so an uncertain joint moves more than a sharp one."""
+        (raw, uncalibrated) confidence, so an uncertain joint moves more than a sharp one."""
+        conf = conf if self.calibration is None else self.calibration.invert(conf)
         return np.exp((1.0 - np.asarray(conf, np.float64)) * math.log(self.cfg.resolution ** 3))
 
     # -- checkpoints ----------------------------------------------------------------------------
@@ -207,4 +211,7 @@ class PoseModel:
             raise SensorFileError(path, f"weights do not match the stored net_config: {exc}") from None
         model.net.eval()
         model.path = Path(path)
+        from perception.pose.calibration import load_calibration
+
+        model.calibration = load_calibration(path)
         return model

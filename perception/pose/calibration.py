@@ -1,0 +1,257 @@
+"""Per-joint confidence calibration: reliability diagram, expected calibration error, and a fitted map —
+and the ``courtside train calibration`` command.
+
+A joint is *correct* when its 3D error (the reported, bone-fitted joint against the ground truth) is at
+most ``threshold_mm`` (50 mm unless stated); a joint that could not be placed is wrong. A calibrated
+confidence c means "about c of the joints reported with confidence c are correct".
+
+The map (``ConfidenceCalibration``) is Platt scaling on the logit of the network's raw confidence
+(``1 - H_j / ln(R^3)``), one (a, b) pair per joint: ``p = sigmoid(a_j * logit(c) + b_j)``, with
+``a_j > 0`` so the order of confidences is kept and the map can be inverted exactly (the bone fit's
+mobility is computed from the raw confidence, so calibrating never moves a joint). It is fitted on
+training/validation sequences only and stored beside its checkpoint as ``<checkpoint>.calibration.json``;
+`perception.pose.model.PoseModel.load` reads it.
+
+Expected calibration error (ECE): confidences in ``bins`` equal-width bins over [0, 1];
+``sum_b n_b / N * |accuracy_b - mean confidence_b|`` over every joint of every sample.
+
+    courtside train calibration --model perception/pose/weights/fast.pt --data VAL1 VAL2 --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from perception.errors import SensorFileError
+from perception.skeleton import NUM_JOINTS
+
+__all__ = ["ConfidenceCalibration", "correct_joints", "reliability", "expected_calibration_error",
+           "fit_platt", "calibration_path", "load_calibration", "add_arguments", "run"]
+
+_EPS = 1e-6
+SUFFIX = ".calibration.json"
+
+
+def _logit(c: np.ndarray) -> np.ndarray:
+    c = np.clip(np.asarray(c, np.float64), _EPS, 1.0 - _EPS)
+    return np.log(c) - np.log1p(-c)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, np.float64)))
+
+
+@dataclass
+class ConfidenceCalibration:
+    """Per-joint Platt scaling of raw confidences (see the module docstring)."""
+
+    a: np.ndarray  # (15,) slopes on logit(raw), > 0
+    b: np.ndarray  # (15,) offsets
+    threshold_mm: float = 50.0
+    meta: dict = field(default_factory=dict)  # what it was fitted on
+
+    def apply(self, raw: np.ndarray) -> np.ndarray:
+        """(..., 15) calibrated confidences of raw ones; a raw 0 stays 0 (an unplaced joint)."""
+        raw = np.asarray(raw, np.float64)
+        out = _sigmoid(self.a * _logit(raw) + self.b)
+        return np.where(raw <= 0.0, 0.0, out)
+
+    def invert(self, calibrated: np.ndarray) -> np.ndarray:
+        """(..., 15) raw confidences of calibrated ones (``apply``'s inverse)."""
+        p = np.asarray(calibrated, np.float64)
+        out = _sigmoid((_logit(p) - self.b) / self.a)
+        return np.where(p <= 0.0, 0.0, out)
+
+    def to_json(self) -> dict:
+        return {"kind": "platt-logit-per-joint", "threshold_mm": self.threshold_mm,
+                "a": [round(float(v), 6) for v in self.a], "b": [round(float(v), 6) for v in self.b], **self.meta}
+
+    @classmethod
+    def from_json(cls, d: dict, path: Path | None = None) -> ConfidenceCalibration:
+        try:
+            a = np.asarray(d["a"], np.float64)
+            b = np.asarray(d["b"], np.float64)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SensorFileError(path or "calibration", f"needs 'a' and 'b' lists of numbers ({exc})") from None
+        if a.shape != (NUM_JOINTS,) or b.shape != (NUM_JOINTS,) or not (a > 0).all() or not np.isfinite(b).all():
+            raise SensorFileError(path or "calibration",
+                                  f"'a' and 'b' must be {NUM_JOINTS} finite numbers each, every 'a' > 0")
+        meta = {k: v for k, v in d.items() if k not in ("a", "b", "kind", "threshold_mm")}
+        return cls(a, b, float(d.get("threshold_mm", 50.0)), meta)
+
+
+def calibration_path(checkpoint: str | Path) -> Path:
+    """``weights/fast.pt`` -> ``weights/fast.calibration.json``."""
+    p = Path(checkpoint)
+    return p.with_name(p.stem + SUFFIX)
+
+
+def load_calibration(checkpoint: str | Path) -> ConfidenceCalibration | None:
+    """The calibration stored beside a checkpoint, or None when there is none.
+
+    Raises:
+        SensorFileError: the file exists but is not valid JSON or not a calibration.
+    """
+    path = calibration_path(checkpoint)
+    if not path.exists():
+        return None
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise SensorFileError(path, f"not readable JSON ({exc})") from None
+    if not isinstance(d, dict):
+        raise SensorFileError(path, "must hold a JSON object")
+    return ConfidenceCalibration.from_json(d, path)
+
+
+def correct_joints(pred: np.ndarray, gt: np.ndarray, threshold_mm: float) -> np.ndarray:
+    """(S, 15) bool: joint error <= threshold (metres in, mm threshold); an unplaced (NaN) joint is wrong."""
+    err = np.linalg.norm(np.asarray(pred, np.float64) - np.asarray(gt, np.float64), axis=-1) * 1000.0
+    return np.where(np.isfinite(err), err <= threshold_mm, False)
+
+
+def reliability(conf: np.ndarray, correct: np.ndarray, bins: int = 10) -> list[dict]:
+    """Reliability diagram: per equal-width confidence bin its count, mean confidence and accuracy."""
+    c = np.asarray(conf, np.float64).ravel()
+    y = np.asarray(correct, bool).ravel()
+    idx = np.clip((c * bins).astype(int), 0, bins - 1)
+    rows = []
+    for k in range(bins):
+        m = idx == k
+        n = int(m.sum())
+        rows.append({"lo": k / bins, "hi": (k + 1) / bins, "count": n,
+                     "confidence": round(float(c[m].mean()), 4) if n else None,
+                     "accuracy": round(float(y[m].mean()), 4) if n else None})
+    return rows
+
+
+def expected_calibration_error(conf: np.ndarray, correct: np.ndarray, bins: int = 10) -> float:
+    """ECE over all joints (see the module docstring); 0.0 for no joints."""
+    rows = reliability(conf, correct, bins)
+    total = sum(r["count"] for r in rows)
+    if not total:
+        return 0.0
+    return float(sum(r["count"] / total * abs(r["accuracy"] - r["confidence"]) for r in rows if r["count"]))
+
+
+def _fit_one(x: np.ndarray, y: np.ndarray, iters: int = 50, l2: float = 1e-3) -> tuple[float, float]:
+    """Logistic regression y ~ sigmoid(a x + b) by Newton's method (a small ridge towards a=1, b=0)."""
+    w = np.array([1.0, 0.0])
+    X = np.stack([x, np.ones_like(x)], axis=1)
+    for _ in range(iters):
+        p = _sigmoid(X @ w)
+        g = X.T @ (p - y) / len(x) + l2 * (w - [1.0, 0.0])
+        H = (X * (p * (1 - p))[:, None]).T @ X / len(x) + l2 * np.eye(2)
+        step = np.linalg.solve(H, g)
+        w -= step
+        if np.abs(step).max() < 1e-9:
+            break
+    return max(float(w[0]), 1e-3), float(w[1])
+
+
+def fit_platt(raw: np.ndarray, correct: np.ndarray, threshold_mm: float, meta: dict | None = None
+              ) -> ConfidenceCalibration:
+    """Per-joint Platt scaling of (S, 15) raw confidences onto (S, 15) correctness; joints with raw
+    confidence 0 (unplaced) are left out of the fit (they stay 0)."""
+    raw = np.asarray(raw, np.float64)
+    correct = np.asarray(correct, np.float64)
+    a, b = np.ones(NUM_JOINTS), np.zeros(NUM_JOINTS)
+    for j in range(NUM_JOINTS):
+        m = raw[:, j] > 0
+        if m.sum() >= 20 and 0 < correct[m, j].mean() < 1:
+            a[j], b[j] = _fit_one(_logit(raw[m, j]), correct[m, j])
+    return ConfidenceCalibration(a, b, threshold_mm, dict(meta or {}))
+
+
+def reported_confidence(est, pred: np.ndarray, conf: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """The confidences the live stage reports for fitted poses: ``conf`` after the plausibility flag's
+    scaling (`PoseEstimator.flag_implausible`, on a copy)."""
+    from perception.types import PoseState
+
+    c = np.array(conf, np.float64, copy=True)
+    states = np.full(len(c), int(PoseState.ESTIMATED))
+    est.flag_implausible(list(range(len(c))), np.asarray(pred, np.float64), c, states, boxes)
+    return c
+
+
+def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray, boxes: np.ndarray,
+                        threshold_mm: float = 50.0, bins: int = 10) -> dict:
+    """ECE and reliability diagram of the reported confidences of one ``eval pose`` row; for a model with
+    a calibration, also the ECE its raw (uncalibrated) confidences would have had."""
+    correct = correct_joints(pred, gt, threshold_mm)
+    rep = reported_confidence(est, pred, conf, boxes)
+    out = {"threshold_mm": threshold_mm, "bins": bins, "accuracy": round(float(correct.mean()), 4) if correct.size else 0.0,
+           "mean_confidence": round(float(rep.mean()), 4) if rep.size else 0.0,
+           "ece": round(expected_calibration_error(rep, correct, bins), 4),
+           "reliability": reliability(rep, correct, bins)}
+    cal = getattr(est.model, "calibration", None) if est.model is not None else None
+    out["calibrated"] = cal is not None
+    if cal is not None:
+        raw = reported_confidence(est, pred, cal.invert(conf), boxes)
+        out["ece_uncalibrated"] = round(expected_calibration_error(raw, correct, bins), 4)
+    return out
+
+
+# -- the command ---------------------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--model", required=True, help="the PointVoxel checkpoint to calibrate")
+    parser.add_argument("--data", nargs="+", required=True,
+                        help="training/validation sequence directories with ground truth (never test sets)")
+    parser.add_argument("--threshold-mm", type=float, default=50.0, help="a joint is correct within this error")
+    parser.add_argument("--max-samples", type=int, default=0, help="a fixed random subset per run (0: all)")
+    parser.add_argument("--out", default=None, help="output JSON (default: beside the checkpoint, "
+                        "<name>.calibration.json)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
+def _raw_predictions(model_path: str, data_dirs: list[str], max_samples: int):
+    """Bone-fitted joints, raw confidences and ground truth of the model on the sequences."""
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+    from perception.pose.model import PoseModel
+    from perception.pose.samples import concat_samples, load_samples
+
+    cfg = PoseConfig()
+    data = concat_samples([load_samples(d, cfg) for d in data_dirs])
+    if max_samples and len(data) > max_samples:
+        data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), max_samples, replace=False)))
+    model = PoseModel.load(model_path)
+    model.calibration = None  # fit on the raw confidences
+    est = PoseEstimator(cfg, data.rig, model)
+    points = [data.player_points(i) for i in range(len(data))]
+    raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
+    pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
+    return est, pred, conf, data
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from perception.errors import ConfigError
+
+    if not 0 < args.threshold_mm < 1000:
+        raise ConfigError("--threshold-mm", f"must be in (0, 1000), got {args.threshold_mm}")
+    torch.set_num_threads(1)
+    est, pred, conf, data = _raw_predictions(args.model, args.data, args.max_samples)
+    correct = correct_joints(pred, data.joints, args.threshold_mm)
+    cal = fit_platt(conf, correct, args.threshold_mm,
+                    {"checkpoint": Path(args.model).name, "fitted_on": [Path(d).name for d in args.data],
+                     "samples": int(len(data)), "max_samples": args.max_samples})
+    out = Path(args.out) if args.out else calibration_path(args.model)
+    out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
+    before = expected_calibration_error(reported_confidence(est, pred, conf, data.boxes), correct)
+    after = expected_calibration_error(reported_confidence(est, pred, cal.apply(conf), data.boxes), correct)
+    res = {"model": args.model, "out": str(out), "samples": int(len(data)), "threshold_mm": args.threshold_mm,
+           "accuracy": round(float(correct.mean()), 4), "ece_fit_before": round(before, 4),
+           "ece_fit_after": round(after, 4), **cal.to_json()}
+    print(f"train calibration: {len(data)} players; ECE on the fitting data {before:.3f} -> {after:.3f} "
+          f"(correct = within {args.threshold_mm:g} mm: {correct.mean():.3f}) -> {out}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(res))
+    return 0
