@@ -27,9 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception.sim.gait_pose import foot_targets, pelvis, place_arms, place_legs, trunk
+from perception.sim.gait_pose import unit as _unit
 from perception.sim.motion import (
     ACTION_ARMS_UP,
-    ACTION_JUMP,
     ACTION_STAND,
     ACTION_TURN,
     TEAM_OFFICIAL,
@@ -153,28 +154,6 @@ def make_profiles(players: Sequence[PlayerInfo], seed: int, court: str | None = 
     return out
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
-
-
-def _two_link(hip: np.ndarray, target: np.ndarray, a: np.ndarray, b: np.ndarray, pole: np.ndarray):
-    """Knee and ankle of a leg of segment lengths a, b reaching for ``target``, knee bent towards ``pole``.
-
-    All (N, 3) / (N,); the ankle is ``target`` pulled in to the reach when it is too far.
-    """
-    d = target - hip
-    dist = np.linalg.norm(d, axis=1)
-    dist_c = np.clip(dist, np.abs(a - b) + 1e-3, (a + b) * 0.9995)
-    dh = d / np.maximum(dist, 1e-9)[:, None]
-    cos_h = (a * a + dist_c * dist_c - b * b) / (2 * a * dist_c)
-    sin_h = np.sqrt(np.clip(1 - cos_h * cos_h, 0, 1))
-    p = pole - np.sum(pole * dh, axis=1, keepdims=True) * dh
-    p = _unit(p)
-    knee = hip + a[:, None] * (cos_h[:, None] * dh + sin_h[:, None] * p)
-    ankle = hip + dist_c[:, None] * dh
-    return knee, ankle
-
-
 def _smooth(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
     u = np.clip((x - lo) / (hi - lo), 0.0, 1.0)
     return u * u * (3 - 2 * u)
@@ -268,101 +247,17 @@ class BodyAnimator:
         v3 = np.concatenate([vel, np.zeros((n, 1))], axis=1)
         move_dir = np.where((speed > 0.05)[:, None], v3 / np.maximum(speed, 1e-9)[:, None], fwd)
         v_gait = np.where(turning, 0.25, speed)
-        # ---- legs: foot targets relative to the hips in the direction of motion
-        duty = np.interp(v_gait, [0.0, 1.5, 2.2, 3.0, 5.0, 8.0], [0.65, 0.62, 0.5, 0.38, 0.3, 0.22])
-        half = v_gait * duty / np.maximum(f_step, 1e-6)  # stance excursion either side of the hip
-        half = np.where(turning, 0.08, half)
-        lift = np.clip(0.04 + 0.045 * v_gait, 0.04, 0.42) * (H / 1.8)
-        leg = s["thigh"] + s["shin"]
-        ext = np.interp(v_gait, [0.0, 1.5, 3.0, 8.0], [0.985, 0.975, 0.965, 0.95]) * leg
-        half = np.minimum(half, 0.6 * leg)
-        feet = {}
-        for side, sgn, ph_off in (("l", 1.0, 0.0), ("r", -1.0, 0.5)):
-            ph = (phase + ph_off) % 1.0
-            stance = ph < duty
-            u = np.where(stance, ph / np.maximum(duty, 1e-6), (ph - duty) / np.maximum(1 - duty, 1e-6))
-            x_rel = np.where(stance, half * (1 - 2 * u), -half + half * (1 - np.cos(np.pi * u)))
-            z_rel = np.where(stance, 0.0, lift * np.sin(np.pi * u))
-            stand_x = sgn * style[:, 2] * 0.5
-            since_off = ph - duty  # flight (running): after this foot's toe-off, before the other's strike
-            flight = (since_off >= 0) & (since_off < 0.5 - duty)
-            feet[side] = (sgn, stance, stand_x + blend * (x_rel - stand_x), blend * z_rel,
-                          np.where(flight, since_off / np.maximum(0.5 - duty, 1e-6), -1.0))
-        # pelvis height: every stance foot must reach the floor; the pelvis rises towards mid-stance
-        # (an inverted pendulum when walking, a stiffer knee-flexed leg when running) and on a low arc in
-        # the flight phase of running
-        h_min = np.sqrt(np.maximum(ext ** 2 - half ** 2, 0.05))
-        k_vault = np.interp(v_gait, [0.0, 1.5, 3.0, 5.0], [0.6, 0.6, 0.35, 0.25])
-        h_gait = np.full(n, np.inf)
-        for _sgn, stance, x_rel, _z, fl in feet.values():
-            h_leg = h_min + k_vault * (np.sqrt(np.maximum(ext ** 2 - x_rel ** 2, 0.05)) - h_min)
-            h_gait = np.where(stance, np.minimum(h_gait, h_leg), h_gait)
-            rise = 0.04 * np.clip(v_gait / 5.0, 0, 1) * H / 1.8
-            h_gait = np.where(~stance & (fl >= 0), np.minimum(h_gait, h_min + rise * np.sin(np.pi * np.clip(fl, 0, 1))),
-                              h_gait)
-        h_gait = np.where(np.isfinite(h_gait), h_gait, h_min)
-        hip_h_gait = s["ankle_h"] + h_gait
-        hip_h_stand = s["ankle_h"] + 0.99 * leg
-        hip_h = hip_h_stand + blend * (hip_h_gait - hip_h_stand)
-        jump_z = np.zeros(n)
-        jumping = act == ACTION_JUMP
-        if jumping.any():  # crouch 0-0.2 s, flight 0.2-0.65 s (ballistic), land 0.65-0.8 s
-            ta = t_act
-            crouch = np.where(ta < 0.2, np.sin(np.pi * ta / 0.4), np.where(ta > 0.65, np.sin(np.pi * np.clip(
-                (0.8 - ta) / 0.3, 0, 1)) * 0.6, 0.0))
-            tf = np.clip(ta - 0.2, 0.0, 0.45)
-            jump_z = np.where(jumping, 9.81 * tf * (0.45 - tf) / 2.0, 0.0)
-            hip_h = np.where(jumping, hip_h - 0.12 * H / 1.8 * crouch, hip_h)
-        mid_hip = np.concatenate([xy, (hip_h + jump_z)[:, None]], axis=1)
-        floor = s["ankle_h"] + jump_z
+        feet, half, ext, leg = foot_targets(s, H, style, blend, phase, v_gait, f_step, turning)
+        mid_hip, floor, jumping = pelvis(s, H, xy, feet, half, ext, leg, v_gait, blend, act, t_act)
         joints = np.zeros((n, NUM_JOINTS, 3))
         pelvis_twist = 0.15 * blend * np.sin(2 * np.pi * phase) * np.clip(v_gait / 3.0, 0, 1)
-        for side, (sgn, _stance, x_rel, z_rel, _fl) in feet.items():
-            lat = sgn * (s["hip"] + style[:, 1])
-            hip_dir = left * np.cos(pelvis_twist)[:, None] * sgn + fwd * np.sin(pelvis_twist)[:, None] * (-sgn)
-            hip = mid_hip + s["hip"][:, None] * hip_dir
-            foot = (mid_hip + lat[:, None] * left + x_rel[:, None] * move_dir
-                    + np.stack([np.zeros(n), np.zeros(n), floor + z_rel - mid_hip[:, 2]], axis=1))
-            pole = fwd + 0.05 * sgn * left
-            knee, ankle = _two_link(hip, foot, s["thigh"], s["shin"], pole)
-            joints[:, J[side + "_hip"]] = hip
-            joints[:, J[side + "_knee"]] = knee
-            joints[:, J[side + "_ankle"]] = ankle
+        place_legs(joints, s, style, feet, mid_hip, floor, pelvis_twist, left, fwd, move_dir)
         joints[:, J["mid_hip"]] = mid_hip
-        # ---- trunk: forward lean with speed, twist against the pelvis
-        lean = blend * np.interp(speed, [0.0, 1.5, 3.0, 5.0, 8.0], [0.02, 0.05, 0.12, 0.2, 0.3])
-        lean = np.where(jumping, 0.05, lean)
-        spine_dir = np.cos(lean)[:, None] * up + np.sin(lean)[:, None] * fwd
-        neck = mid_hip + s["spine"][:, None] * spine_dir
-        joints[:, J["neck"]] = neck
-        chest_fwd = np.cross(left, spine_dir)  # unit, forward-ish, perpendicular to the spine
-        twist = -pelvis_twist * 1.5 + np.where(turning, 0.3, 0.0)
-        sh_dir = left * np.cos(twist)[:, None] + fwd * np.sin(twist)[:, None]
-        joints[:, J["nose"]] = neck + s["head_up"][:, None] * spine_dir + s["head_fwd"][:, None] * chest_fwd
-        # ---- arms: swing against the legs; overhead for jumps and arms-up
-        swing_amp = style[:, 0] * blend * np.interp(v_gait, [0.0, 1.5, 3.0, 5.0, 8.0], [0.0, 0.3, 0.55, 0.8, 1.0])
-        elbow_bend = 0.15 + blend * np.interp(v_gait, [0.0, 1.5, 3.0, 5.0, 8.0], [0.0, 0.25, 1.1, 1.4, 1.6])
+        neck, spine_dir, chest_fwd, sh_dir = trunk(joints, s, mid_hip, blend, speed, jumping, turning,
+                                                    pelvis_twist, up, fwd, left)
         overhead = np.where(jumping, np.clip(np.sin(np.pi * np.clip(t_act / 0.8, 0, 1)) * 1.4, 0, 1), 0.0)
         overhead = np.where(act == ACTION_ARMS_UP, np.clip(t_act / 0.3, 0, 1), overhead)
-        for side, sgn, ph_off in (("l", 1.0, 0.5), ("r", -1.0, 0.0)):  # each arm swings with the other leg
-            shoulder = neck + (sgn * s["shoulder"])[:, None] * sh_dir
-            flex = swing_amp * np.sin(2 * np.pi * (phase + ph_off) + np.pi / 2)
-            flex = flex + overhead * (2.9 - flex)
-            abd = style[:, 3] + overhead * 0.15
-            bend = elbow_bend * (1 - overhead * 0.8)
-            # upper arm: from hanging (-spine) rotate forward by flex, outwards by abd
-            down = -spine_dir
-            ua = (np.cos(flex)[:, None] * down + np.sin(flex)[:, None] * chest_fwd)
-            ua = _unit(np.cos(abd)[:, None] * ua + (np.sin(abd) * sgn)[:, None] * left)
-            elbow = shoulder + s["upper_arm"][:, None] * ua
-            # forearm: bend forward (towards chest_fwd) around the elbow
-            perp = _unit(chest_fwd - np.sum(chest_fwd * ua, axis=1, keepdims=True) * ua)
-            perp = np.where((np.abs(np.sum(chest_fwd * ua, axis=1)) > 0.98)[:, None], _unit(-spine_dir * 0 + up), perp)
-            fa = np.cos(bend)[:, None] * ua + np.sin(bend)[:, None] * perp
-            wrist = elbow + s["forearm"][:, None] * _unit(fa)
-            joints[:, J[side + "_shoulder"]] = shoulder
-            joints[:, J[side + "_elbow"]] = elbow
-            joints[:, J[side + "_wrist"]] = wrist
+        place_arms(joints, s, style, blend, v_gait, overhead, phase, neck, spine_dir, chest_fwd, sh_dir, left, up)
         return list(joints)
 
 
@@ -414,7 +309,6 @@ def body_capsules(profiles: dict[int, BodyProfile], joints: dict[int, np.ndarray
         z3 = np.zeros((0, 3))
         return Capsules(z3, z3.copy(), np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64),
                         np.zeros((0, 3), np.uint8))
-    P = len(ids)
     jt = np.stack([np.asarray(joints[p], np.float64) for p in ids])  # (P, 15, 3)
     H = np.array([profiles[p].height_m if p in profiles else 1.85 for p in ids])
     B = np.array([profiles[p].build if p in profiles else 1.0 for p in ids])
@@ -423,40 +317,50 @@ def body_capsules(profiles: dict[int, BodyProfile], joints: dict[int, np.ndarray
         colors[key] = np.array([getattr(profiles[p], key + "_bgr") if p in profiles else (128, 128, 128)
                                 for p in ids], np.uint8)
     bald = np.array([profiles[p].bald if p in profiles else False for p in ids])
+    items = _trunk_capsules(jt, H, B, colors, bald) + _limb_capsules(jt, H, B, colors)
+    return _stack_capsules(items, ids, bald)
+
+
+def _frame(jt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, 3) spine (up), across (right shoulder -> left) and face (forward) directions."""
+    spine = _unit(jt[:, J["neck"]] - jt[:, J["mid_hip"]])
+    across = _unit(jt[:, J["l_shoulder"]] - jt[:, J["r_shoulder"]])
+    return spine, across, _unit(np.cross(across, spine))
+
+
+def _trunk_capsules(jt, H, B, colors, bald) -> list[tuple]:
+    """(part, a, b, radius, colour) of the pelvis, trunk, shoulders, head and hair of every person."""
     neck, mid = jt[:, J["neck"]], jt[:, J["mid_hip"]]
-    spine = _unit(neck - mid)
     lsh, rsh = jt[:, J["l_shoulder"]], jt[:, J["r_shoulder"]]
-    across = _unit(lsh - rsh)
-    face = _unit(np.cross(across, spine))  # forward
-    A, Bv, R, PART, COL = [], [], [], [], []
-
-    def add(part, a, b, r, col):
-        A.append(a)
-        Bv.append(b)
-        R.append(r)
-        PART.append(np.full(P, part))
-        COL.append(col)
-
+    spine, across, face = _frame(jt)
     hb = H * B
+    out = []
     # torso: pelvis across the hips, spine mid-hip -> chest, chest across the shoulders
-    add(PART_PELVIS, jt[:, J["l_hip"]], jt[:, J["r_hip"]], 0.062 * hb, colors["shorts"])
-    add(PART_TORSO, mid + 0.05 * H[:, None] * spine, neck - 0.055 * H[:, None] * spine, 0.072 * hb, colors["kit"])
+    out.append((PART_PELVIS, jt[:, J["l_hip"]], jt[:, J["r_hip"]], 0.062 * hb, colors["shorts"]))
+    out.append((PART_TORSO, mid + 0.05 * H[:, None] * spine, neck - 0.055 * H[:, None] * spine, 0.072 * hb,
+                colors["kit"]))
     chest_l = lsh - 0.055 * H[:, None] * spine - 0.02 * H[:, None] * across
     chest_r = rsh - 0.055 * H[:, None] * spine + 0.02 * H[:, None] * across
-    add(PART_SHOULDERS, chest_l, chest_r, 0.058 * hb, colors["kit"])
+    out.append((PART_SHOULDERS, chest_l, chest_r, 0.058 * hb, colors["kit"]))
     # head: a sphere whose top is at the body's height when standing upright
     head_c = neck + 0.108 * H[:, None] * spine + 0.012 * H[:, None] * face
-    head_r = 0.058 * H
-    add(PART_HEAD, head_c, head_c, head_r, colors["skin"])
+    out.append((PART_HEAD, head_c, head_c, 0.058 * H, colors["skin"]))
     hair_c = head_c + 0.012 * H[:, None] * spine - 0.012 * H[:, None] * face
-    hair_r = np.where(bald, 0.0, 0.052 * H)
-    add(PART_HAIR, hair_c, hair_c, hair_r, colors["hair"])
+    out.append((PART_HAIR, hair_c, hair_c, np.where(bald, 0.0, 0.052 * H), colors["hair"]))
+    return out
+
+
+def _limb_capsules(jt, H, B, colors) -> list[tuple]:
+    """(part, a, b, radius, colour) of the arms, legs and feet of every person."""
+    out = []
+    hb = H * B
+    face = _frame(jt)[2]
     for part, ja, jb, rf, ck in _LIMBS:
         a, b = jt[:, J[ja]], jt[:, J[jb]]
         if part == PART_FOREARM:  # reach on past the wrist for the hand
             b = b + 0.055 * H[:, None] * _unit(b - a)
         r = rf * hb if part != PART_FOREARM else rf * H * np.sqrt(B)
-        add(part, a, b, r, colors[ck] if ck != "shorts" else colors["shorts"])
+        out.append((part, a, b, r, colors[ck] if ck != "shorts" else colors["shorts"]))
     # feet: heel -> toe along the facing direction, resting on the floor when the ankle is at ankle height
     foot_r = 0.024 * H
     for side in ("l", "r"):
@@ -464,13 +368,18 @@ def body_capsules(profiles: dict[int, BodyProfile], joints: dict[int, np.ndarray
         drop = (0.039 * H - foot_r)[:, None] * np.array([0.0, 0.0, 1.0])
         heel = ank - drop - 0.03 * H[:, None] * face
         toe = ank - drop + 0.10 * H[:, None] * face
-        add(PART_FOOT, heel, toe, foot_r, colors["shoe"])
-    K = len(A)
-    a = np.stack(A, axis=1).reshape(P * K, 3)
-    b = np.stack(Bv, axis=1).reshape(P * K, 3)
-    r = np.stack(R, axis=1).reshape(P * K)
-    part = np.stack(PART, axis=1).reshape(P * K).astype(np.int64)
-    col = np.stack(COL, axis=1).reshape(P * K, 3).astype(np.uint8)
+        out.append((PART_FOOT, heel, toe, foot_r, colors["shoe"]))
+    return out
+
+
+def _stack_capsules(items: list[tuple], ids: list[int], bald: np.ndarray) -> Capsules:
+    """Rows grouped by person (each person's capsules in ``items`` order); empty hair caps dropped."""
+    P, K = len(ids), len(items)
+    a = np.stack([it[1] for it in items], axis=1).reshape(P * K, 3)
+    b = np.stack([it[2] for it in items], axis=1).reshape(P * K, 3)
+    r = np.stack([it[3] for it in items], axis=1).reshape(P * K)
+    part = np.stack([np.full(P, it[0]) for it in items], axis=1).reshape(P * K).astype(np.int64)
+    col = np.stack([it[4] for it in items], axis=1).reshape(P * K, 3).astype(np.uint8)
     owner = np.repeat(np.array(ids, np.int64), K)
     if bald.any():  # drop the empty hair caps
         keep = r > 0

@@ -103,53 +103,66 @@ def _fail(path: str, reason: str):
     raise SensorFileError(path, reason)
 
 
+def _parse_hierarchy(tok: list[str], path: str) -> tuple[int, list, list, list, list, dict]:
+    """The HIERARCHY tokens: (index of the MOTION token, names, parents, offsets, channels, end sites)."""
+    names, parents, offsets, channels, ends = [], [], [], [], {}
+    stack: list[int] = []
+    i, in_end = 1, False
+    while i < len(tok) and tok[i].upper() != "MOTION":
+        t = tok[i].upper()
+        if t in ("ROOT", "JOINT"):
+            names.append(tok[i + 1])
+            parents.append(stack[-1] if stack else -1)
+            offsets.append(np.zeros(3))
+            channels.append([])
+            i += 2
+        elif t == "END":  # End Site
+            in_end = True
+            i += 2
+        elif t == "{":
+            if not in_end:
+                stack.append(len(names) - 1)
+            i += 1
+        elif t == "}":
+            if in_end:
+                in_end = False
+            else:
+                stack.pop()
+            i += 1
+        elif t == "OFFSET":
+            v = np.array([float(x) for x in tok[i + 1:i + 4]])
+            if in_end:
+                ends[stack[-1]] = v
+            else:
+                offsets[-1] = v
+            i += 4
+        elif t == "CHANNELS":
+            n = int(tok[i + 1])
+            channels[-1] = tok[i + 2:i + 2 + n]
+            i += 2 + n
+        else:
+            _fail(path, f"unexpected token '{tok[i]}' in the HIERARCHY")
+    if i >= len(tok):
+        _fail(path, "no MOTION section")
+    if stack or not names:
+        _fail(path, "unbalanced braces or no joints in the HIERARCHY")
+    return i, names, parents, offsets, channels, ends
+
+
+def _check_channels(channels: list[list[str]], path: str) -> None:
+    for c in channels:
+        for name in c:
+            if len(name) < 2 or name[0].upper() not in "XYZ" or name[1:].lower() not in ("position", "rotation"):
+                _fail(path, f"unknown channel '{name}'")
+
+
 def parse_bvh(text: str, path: str = "<bvh>") -> BvhMotion:
     """Parse BVH text (see the module docstring). Raises SensorFileError naming ``path``."""
     tok = text.split()
     if not tok or tok[0].upper() != "HIERARCHY":
         _fail(path, "not a BVH file (no HIERARCHY header)")
-    names, parents, offsets, channels, ends = [], [], [], [], {}
-    stack: list[int] = []
-    i, in_end = 1, False
     try:
-        while i < len(tok) and tok[i].upper() != "MOTION":
-            t = tok[i].upper()
-            if t in ("ROOT", "JOINT"):
-                names.append(tok[i + 1])
-                parents.append(stack[-1] if stack else -1)
-                offsets.append(np.zeros(3))
-                channels.append([])
-                i += 2
-            elif t == "END":  # End Site
-                in_end = True
-                i += 2
-            elif t == "{":
-                if not in_end:
-                    stack.append(len(names) - 1)
-                i += 1
-            elif t == "}":
-                if in_end:
-                    in_end = False
-                else:
-                    stack.pop()
-                i += 1
-            elif t == "OFFSET":
-                v = np.array([float(x) for x in tok[i + 1:i + 4]])
-                if in_end:
-                    ends[stack[-1]] = v
-                else:
-                    offsets[-1] = v
-                i += 4
-            elif t == "CHANNELS":
-                n = int(tok[i + 1])
-                channels[-1] = tok[i + 2:i + 2 + n]
-                i += 2 + n
-            else:
-                _fail(path, f"unexpected token '{tok[i]}' in the HIERARCHY")
-        if i >= len(tok):
-            _fail(path, "no MOTION section")
-        if stack or not names:
-            _fail(path, "unbalanced braces or no joints in the HIERARCHY")
+        i, names, parents, offsets, channels, ends = _parse_hierarchy(tok, path)
         frames = int(tok[i + 2])
         frame_time = float(tok[i + 5])
         values = np.array(tok[i + 6:], dtype=np.float64)
@@ -160,10 +173,7 @@ def parse_bvh(text: str, path: str = "<bvh>") -> BvhMotion:
         _fail(path, f"MOTION has {values.size} values, expected {frames} frames x {n_ch} channels")
     if not frame_time > 0:
         _fail(path, f"Frame Time must be > 0, got {frame_time}")
-    for c in channels:
-        for name in c:
-            if len(name) < 2 or name[0].upper() not in "XYZ" or name[1:].lower() not in ("position", "rotation"):
-                _fail(path, f"unknown channel '{name}'")
+    _check_channels(channels, path)
     return BvhMotion(path, names, np.array(parents), np.array(offsets), [list(c) for c in channels], ends,
                      values.reshape(frames, n_ch), frame_time)
 
