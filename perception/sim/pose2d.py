@@ -194,53 +194,11 @@ class SimulatedPose2DDetector:
         height, _ = person_heights_px(camera, joints[det])
         n = len(det)
         inside = camera.in_image(uv.reshape(-1, 2), z.reshape(-1)).reshape(n, NUM_JOINTS)
-        hidden = np.zeros((n, NUM_JOINTS), bool)
-        if id_buffer is not None and depth_buffer is not None:
-            ui = np.clip(np.round(uv[..., 0]).astype(int), 0, camera.width - 1)
-            vi = np.clip(np.round(uv[..., 1]).astype(int), 0, camera.height - 1)
-            own = ids[det][:, None]
-            dist = np.linalg.norm(joints[det] - camera.center, axis=2)
-            in_front = depth_buffer[vi, ui] < dist - 0.3  # something well in front of the joint
-            hidden = inside & (id_buffer[vi, ui] != own) & in_front
-        # bulk + gross errors
-        med = np.asarray(m.joint_median)[None, :]
-        radial = rng.rayleigh(1.0, (n, NUM_JOINTS)) * med / _RAYLEIGH_MEDIAN
-        gross = rng.random((n, NUM_JOINTS)) < m.gross
-        radial = np.where(gross, rng.uniform(*m.gross_range, (n, NUM_JOINTS)), radial)
-        ang = rng.uniform(0, 2 * np.pi, (n, NUM_JOINTS))
-        err = np.stack([np.cos(ang), np.sin(ang)], axis=-1) * (radial * height[:, None])[..., None]
-        out_uv = uv + err
-        conf = np.clip(rng.normal(0.78, 0.05, (n, NUM_JOINTS)), 0.3, 0.99)
-        conf = np.where(gross, np.clip(rng.normal(0.55, 0.12, (n, NUM_JOINTS)), 0.1, 0.9), conf)
-        conf = np.where(hidden, conf - 0.15, conf)
-        # flips and swapped limbs
-        for i in range(n):
-            if rng.random() < m.flip:
-                for a, b in FLIP_PAIRS:
-                    out_uv[i, [a, b]] = out_uv[i, [b, a]]
-                conf[i] *= 0.85
-            elif rng.random() < m.limb_swap:
-                a, b = FLIP_PAIRS[rng.integers(len(FLIP_PAIRS))]
-                out_uv[i, [a, b]] = out_uv[i, [b, a]]
-                conf[i, [a, b]] *= 0.8
-        # joints taken from an overlapping nearer person
+        hidden = _hidden_joints(camera, uv, joints[det], ids[det], inside, id_buffer, depth_buffer)
+        out_uv, conf = _bulk_errors(m, rng, uv, height, hidden)
+        _flips(m, rng, out_uv, conf)
         if m.borrow > 0 and n > 1:
-            lo, hi = uv.min(axis=1), uv.max(axis=1)
-            zc = z.mean(axis=1)
-            for i in range(n):
-                ox = np.clip(np.minimum(hi[i, 0], hi[:, 0]) - np.maximum(lo[i, 0], lo[:, 0]), 0, None)
-                oy = np.clip(np.minimum(hi[i, 1], hi[:, 1]) - np.maximum(lo[i, 1], lo[:, 1]), 0, None)
-                area = max(float(np.prod(hi[i] - lo[i])), 1.0)
-                frac = ox * oy / area
-                frac[i] = 0.0
-                frac[zc >= zc[i]] = 0.0  # only people in front
-                k = int(np.argmax(frac))
-                if frac[k] <= 0.05:
-                    continue
-                take = rng.random(NUM_JOINTS) < m.borrow * min(1.0, float(frac[k]))
-                if np.any(take):
-                    out_uv[i, take] = uv[k, take] + rng.normal(0, 0.02 * height[k], (int(take.sum()), 2))
-                    conf[i, take] = np.clip(rng.normal(0.6, 0.1, int(take.sum())), 0.1, 0.9)
+            _borrow(m, rng, uv, z, height, out_uv, conf)
         # misses
         p_miss = (
             np.where(hidden, m.miss_hidden, m.miss) + 0.3 * (1.0 - visibility[det])[:, None] * m.miss_hidden
@@ -257,6 +215,64 @@ class SimulatedPose2DDetector:
         out[missing] = 0.0
         keep = apply_failures(out, uv, z, height, m, rng)
         return out[keep], ids[det][keep].copy()
+
+
+def _hidden_joints(camera: Camera, uv, joints, ids, inside, id_buffer, depth_buffer) -> np.ndarray:
+    """(n, 15) joints inside the image behind something else in the render (none without the buffers)."""
+    if id_buffer is None or depth_buffer is None:
+        return np.zeros(inside.shape, bool)
+    ui = np.clip(np.round(uv[..., 0]).astype(int), 0, camera.width - 1)
+    vi = np.clip(np.round(uv[..., 1]).astype(int), 0, camera.height - 1)
+    dist = np.linalg.norm(joints - camera.center, axis=2)
+    in_front = depth_buffer[vi, ui] < dist - 0.3  # something well in front of the joint
+    return inside & (id_buffer[vi, ui] != ids[:, None]) & in_front
+
+
+def _bulk_errors(m, rng, uv, height, hidden) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel positions with the bulk and gross errors of the model, and their confidences."""
+    n = len(uv)
+    med = np.asarray(m.joint_median)[None, :]
+    radial = rng.rayleigh(1.0, (n, NUM_JOINTS)) * med / _RAYLEIGH_MEDIAN
+    gross = rng.random((n, NUM_JOINTS)) < m.gross
+    radial = np.where(gross, rng.uniform(*m.gross_range, (n, NUM_JOINTS)), radial)
+    ang = rng.uniform(0, 2 * np.pi, (n, NUM_JOINTS))
+    err = np.stack([np.cos(ang), np.sin(ang)], axis=-1) * (radial * height[:, None])[..., None]
+    conf = np.clip(rng.normal(0.78, 0.05, (n, NUM_JOINTS)), 0.3, 0.99)
+    conf = np.where(gross, np.clip(rng.normal(0.55, 0.12, (n, NUM_JOINTS)), 0.1, 0.9), conf)
+    return uv + err, np.where(hidden, conf - 0.15, conf)
+
+
+def _flips(m, rng, out_uv, conf) -> None:
+    """Whole-body left/right flips and single swapped limbs, in place."""
+    for i in range(len(out_uv)):
+        if rng.random() < m.flip:
+            for a, b in FLIP_PAIRS:
+                out_uv[i, [a, b]] = out_uv[i, [b, a]]
+            conf[i] *= 0.85
+        elif rng.random() < m.limb_swap:
+            a, b = FLIP_PAIRS[rng.integers(len(FLIP_PAIRS))]
+            out_uv[i, [a, b]] = out_uv[i, [b, a]]
+            conf[i, [a, b]] *= 0.8
+
+
+def _borrow(m, rng, uv, z, height, out_uv, conf) -> None:
+    """Joints taken from an overlapping nearer person, in place."""
+    lo, hi = uv.min(axis=1), uv.max(axis=1)
+    zc = z.mean(axis=1)
+    for i in range(len(uv)):
+        ox = np.clip(np.minimum(hi[i, 0], hi[:, 0]) - np.maximum(lo[i, 0], lo[:, 0]), 0, None)
+        oy = np.clip(np.minimum(hi[i, 1], hi[:, 1]) - np.maximum(lo[i, 1], lo[:, 1]), 0, None)
+        area = max(float(np.prod(hi[i] - lo[i])), 1.0)
+        frac = ox * oy / area
+        frac[i] = 0.0
+        frac[zc >= zc[i]] = 0.0  # only people in front
+        k = int(np.argmax(frac))
+        if frac[k] <= 0.05:
+            continue
+        take = rng.random(NUM_JOINTS) < m.borrow * min(1.0, float(frac[k]))
+        if np.any(take):
+            out_uv[i, take] = uv[k, take] + rng.normal(0, 0.02 * height[k], (int(take.sum()), 2))
+            conf[i, take] = np.clip(rng.normal(0.6, 0.1, int(take.sum())), 0.1, 0.9)
 
 
 def _near_image(camera: Camera, uv: np.ndarray, margin: np.ndarray) -> np.ndarray:
