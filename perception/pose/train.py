@@ -44,74 +44,9 @@ from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
 from perception.pose.nets import soft_argmax
 from perception.pose.samples import SampleSet, group_by_rig, load_samples
+from perception.pose.train_args import add_arguments
 
 __all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate", "adapt_batchnorm", "resume_path"]
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--data", nargs="+", required=True, help="training sequence directories (courtside simulate --out)")
-    parser.add_argument("--val", nargs="*", default=[], help="validation directories (reported only)")
-    parser.add_argument("--out", required=True, help="checkpoint to write (CKPT.resume holds the resume state)")
-    parser.add_argument("--mode", default="sup", choices=["sup", "unsup"], help="supervised or unsupervised (default sup)")
-    parser.add_argument("--init", default=None, help="start from this checkpoint (its network shape wins)")
-    parser.add_argument("--variant", default="full", choices=["full", "fast"], help="network variant (default full)")
-    parser.add_argument("--input", default="both", choices=["points", "heatmaps", "both"], help="input mode")
-    parser.add_argument("--resolution", type=int, default=None, help="voxels per cube edge R")
-    parser.add_argument("--channels", type=int, nargs=4, default=None, help="4 encoder widths")
-    parser.add_argument("--fusion-channels", type=int, default=None, help="fusion net width (full)")
-    parser.add_argument("--beta", type=float, default=None,
-                        help="soft-argmax sharpness of a new net (default 100, the paper's; see docs/pose.md)")
-    parser.add_argument("--sigma", type=float, default=None,
-                        help="2D heatmap sigma of a new net, metres at the player (default 0.06)")
-    parser.add_argument("--schedule", default="step", choices=["step", "cosine"],
-                        help="learning-rate schedule (default step: 30 %% for the last 30 %%)")
-    parser.add_argument("--epochs", type=float, default=10.0, help="epochs (default 10)")
-    parser.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget (default 30)")
-    parser.add_argument("--batch-size", type=int, default=8)
-    parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--threads", type=int, default=1, help="torch threads, at most 2 (default 1)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--save-every", type=int, default=100, help="steps between checkpoints")
-    parser.add_argument("--no-entropy", action="store_true", help="unsup ablation: drop the gated L3D term")
-    parser.add_argument("--no-prior", action="store_true", help="unsup ablation: drop the prior term")
-    parser.add_argument("--entropy-lambda", type=float, default=None,
-                        help="unsup: entropy gate lambda (default 6, the paper's, for R = 64)")
-    parser.add_argument("--prior-preset", default="text", choices=sorted(PRIOR_PRESETS),
-                        help="w2d / l_min: the paper's text (default) or its released code")
-    parser.add_argument("--prior-units", default="m", choices=["m", "mm"],
-                        help="units of the prior term before its weight (default m; mm is 1000 x stronger)")
-    parser.add_argument("--view-dropout", type=float, default=0.0,
-                        help="augmentation: probability that a sample keeps only min..n-1 of its n views (default 0)")
-    parser.add_argument("--min-views", type=int, default=2,
-                        help="augmentation: fewest views view dropout keeps, 1 or 2 (default 2)")
-    parser.add_argument("--keypoint-noise", type=float, default=0.0,
-                        help="augmentation: largest per-sample 2D jitter sigma, in 2D pose heights (default 0)")
-    parser.add_argument("--keypoint-outliers", type=float, default=0.0,
-                        help="augmentation: largest per-sample rate of 2D joints moved 0.1-0.3 pose heights (default 0)")
-    parser.add_argument("--point-noise", type=float, default=0.0,
-                        help="augmentation: largest per-sample LiDAR point jitter sigma, m (default 0)")
-    parser.add_argument("--joint-dropout", type=float, default=0.0,
-                        help="augmentation: probability per 2D joint of going missing (default 0)")
-    parser.add_argument("--l2d-robust", default="none", choices=["none", "huber", "truncated"],
-                        help="unsup: form of L2D (default none: the paper's confidence-weighted L1)")
-    parser.add_argument("--l2d-delta", type=float, default=0.1,
-                        help="unsup: Huber knee / truncation threshold, in person image heights (default 0.1)")
-    parser.add_argument("--l2d-view-delta", type=float, default=0.0,
-                        help="unsup: drop a view from L2D when its median residual exceeds this (person heights; 0: off)")
-    parser.add_argument("--w2d", type=float, default=None,
-                        help="unsup: weight of L2D (default: the preset's, 0.02 in the paper's text)")
-    parser.add_argument("--teacher", default="last", choices=["last", "ema", "tta"],
-                        help="unsup: pseudo 3D labels from the sample's previous prediction (last, the paper's), "
-                             "from an EMA (mean) teacher, or (tta) labelled once before training by the source "
-                             "model's prediction averaged over 8 mirrored / turned copies of the input")
-    parser.add_argument("--label-bone-fit", action="store_true",
-                        help="unsup, --teacher tta: fit the labels to each player's median bone lengths (pose.bone_fit)")
-    parser.add_argument("--ema-decay", type=float, default=0.99, help="unsup: EMA teacher decay per step")
-    parser.add_argument("--adabn", action="store_true",
-                        help="unsup: first re-estimate the BatchNorm statistics on the target data (AdaBN; no labels)")
-    parser.add_argument("--max-samples", type=int, default=0, help="use at most this many training samples (0: all)")
-    parser.add_argument("--fresh", action="store_true", help="ignore CKPT.resume")
-    parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
 
 
 def _net_config(args: argparse.Namespace) -> NetConfig:
@@ -288,6 +223,26 @@ def train(args: argparse.Namespace) -> dict:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     pcfg = PoseConfig()
+    groups = _training_groups(args, pcfg, rng)
+    val_sets = [load_samples(d, pcfg) for d in args.val]
+    if args.init:
+        model = PoseModel.load(args.init)
+        model.net.train()
+    else:
+        model = PoseModel(_net_config(args))
+    ucfg, prior = _unsup_config(args)
+    if args.adabn and args.mode == "unsup" and not (resume_path(args.out).exists() and not args.fresh):
+        n = adapt_batchnorm(model, groups[0])
+        print(f"train pose: AdaBN re-estimated {n} BatchNorm layers on {len(groups[0])} target samples",
+              file=sys.stderr)
+    job = _TrainJob(args, model, groups, val_sets, ucfg, prior, aug, rng)
+    job.resume()
+    model.meta.update(_train_meta(args, ucfg))
+    return job.run()
+
+
+def _training_groups(args: argparse.Namespace, pcfg: PoseConfig, rng: np.random.Generator) -> list[SampleSet]:
+    """The training samples grouped by rig layout (at most ``--max-samples`` in all)."""
     groups = group_by_rig([load_samples(d, pcfg) for d in args.data])
     if len(groups) > 1 and args.mode == "unsup":
         raise ConfigError("--data", f"unsupervised adaptation takes sequences of one rig layout, got {len(groups)}")
@@ -298,14 +253,10 @@ def train(args: argparse.Namespace) -> dict:
         groups = [g.subset(keep[(keep >= a) & (keep < b)] - a) for g, a, b in zip(groups, offsets[:-1], offsets[1:],
                                                                                   strict=True)]
         groups = [g for g in groups if len(g)]
-    data = groups[0]
-    multi = len(groups) > 1
-    val_sets = [load_samples(d, pcfg) for d in args.val]
-    if args.init:
-        model = PoseModel.load(args.init)
-        model.net.train()
-    else:
-        model = PoseModel(_net_config(args))
+    return groups
+
+
+def _unsup_config(args: argparse.Namespace) -> tuple[UnsupConfig, PriorConfig]:
     ucfg = UnsupConfig(use_entropy=not args.no_entropy, use_prior=not args.no_prior, preset=args.prior_preset,
                        prior_units=args.prior_units, l2d_robust=args.l2d_robust, l2d_delta=args.l2d_delta,
                        l2d_view_delta=args.l2d_view_delta, teacher=args.teacher, ema_decay=args.ema_decay)
@@ -319,100 +270,110 @@ def train(args: argparse.Namespace) -> dict:
         if args.w2d < 0:
             raise ConfigError("--w2d", f"must be >= 0, got {args.w2d}")
         ucfg.w2d = args.w2d
-    if args.adabn and args.mode == "unsup" and not (resume_path(args.out).exists() and not args.fresh):
-        n = adapt_batchnorm(model, data)
-        print(f"train pose: AdaBN re-estimated {n} BatchNorm layers on {len(data)} target samples", file=sys.stderr)
-    opt = torch.optim.Adam(model.net.parameters(), lr=args.lr)
-    teacher = copy.deepcopy(model.net).eval() if args.mode == "unsup" and ucfg.teacher == "ema" else None
-    if teacher is not None:
-        for q in teacher.parameters():
-            q.requires_grad_(False)
-    cams = CameraTensors(data.rig.cameras)
-    group_cams = [cams] + [CameraTensors(g.rig.cameras) for g in groups[1:]]
-    S = sum(len(g) for g in groups)
-    pseudo = np.zeros((S, 15, 3), np.float32)
-    pseudo_ok = np.zeros(S, bool)
-    step, epoch_f, elapsed0 = 0, 0.0, 0.0
-    out = Path(args.out)
-    resume = resume_path(out)
-    if resume.exists() and not args.fresh:
-        st = torch.load(resume, map_location="cpu", weights_only=False)
-        model.net.load_state_dict(st["state_dict"])
-        opt.load_state_dict(st["optimizer"])
-        if teacher is not None and st.get("teacher") is not None:
-            teacher.load_state_dict(st["teacher"])
-        step, epoch_f, elapsed0 = st["step"], st["epoch"], st["elapsed_s"]
-        if st.get("pseudo") is not None and len(st["pseudo"]) == S:
-            pseudo, pseudo_ok = st["pseudo"], st["pseudo_ok"]
-        print(f"train pose: resumed at step {step} (epoch {epoch_f:.2f})", file=sys.stderr)
-    model.meta.update({"mode": args.mode, "data": [str(d) for d in args.data], "init": args.init,
-                       "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
-                       "prior_units": args.prior_units, "schedule": args.schedule,
-                       "view_dropout": args.view_dropout, "joint_dropout": args.joint_dropout,
-                       "min_views": args.min_views, "keypoint_noise": args.keypoint_noise,
-                       "keypoint_outliers": args.keypoint_outliers,
-                       "point_noise_m": args.point_noise,
-                       "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust, "l2d_delta": args.l2d_delta,
-                       "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
-                       "label_bone_fit": args.label_bone_fit,
-                       "ema_decay": args.ema_decay if args.teacher == "ema" else None,
-                       "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
-                       "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
-                       if "pose" in sys.argv else ""})
-    budget = args.minutes * 60.0
-    t0 = time.perf_counter() - elapsed0
-    history: list[dict] = []
-    bs = args.batch_size
-    if multi:
-        plan = _batch_plan([len(g) for g in groups], bs, rng)
-        steps_per_epoch = max(1, len(plan))
-        pos = int((epoch_f % 1.0) * steps_per_epoch)
-    else:
-        steps_per_epoch = max(1, S // bs)
-        order = rng.permutation(S)
-        pos = int((epoch_f % 1.0) * steps_per_epoch) * bs
-    last_loss = float("nan")
-    gated = 0.0
+    return ucfg, prior
 
-    def save() -> None:
-        model.meta.update({"steps": step, "epochs": epoch_f, "train_s": time.perf_counter() - t0})
-        model.save(out)
-        torch.save({"state_dict": model.net.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                    "epoch": epoch_f, "elapsed_s": time.perf_counter() - t0, "pseudo": pseudo,
-                    "pseudo_ok": pseudo_ok, "teacher": teacher.state_dict() if teacher is not None else None}, resume)
 
-    val_by_dir: dict[str, float] = {}
+def _train_meta(args: argparse.Namespace, ucfg: UnsupConfig) -> dict:
+    """The checkpoint's record of how it was trained."""
+    return {"mode": args.mode, "data": [str(d) for d in args.data], "init": args.init,
+            "no_entropy": args.no_entropy, "no_prior": args.no_prior, "prior_preset": args.prior_preset,
+            "prior_units": args.prior_units, "schedule": args.schedule,
+            "view_dropout": args.view_dropout, "joint_dropout": args.joint_dropout,
+            "min_views": args.min_views, "keypoint_noise": args.keypoint_noise,
+            "keypoint_outliers": args.keypoint_outliers,
+            "point_noise_m": args.point_noise,
+            "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust,
+            "l2d_delta": args.l2d_delta, "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
+            "label_bone_fit": args.label_bone_fit,
+            "ema_decay": args.ema_decay if args.teacher == "ema" else None,
+            "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
+            "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])
+            if "pose" in sys.argv else ""}
 
-    def validate() -> float | None:
-        if not val_sets:
+
+class _TrainJob:
+    """The state of one training run: optimiser, EMA teacher, pseudo labels, step and epoch counters."""
+
+    def __init__(self, args, model: PoseModel, groups: list[SampleSet], val_sets: list[SampleSet],
+                 ucfg: UnsupConfig, prior: PriorConfig, aug: PoseAugmentation, rng: np.random.Generator):
+        self.args, self.model, self.groups, self.val_sets = args, model, groups, val_sets
+        self.ucfg, self.prior, self.aug, self.rng = ucfg, prior, aug, rng
+        self.opt = torch.optim.Adam(model.net.parameters(), lr=args.lr)
+        self.teacher = copy.deepcopy(model.net).eval() if args.mode == "unsup" and ucfg.teacher == "ema" else None
+        if self.teacher is not None:
+            for q in self.teacher.parameters():
+                q.requires_grad_(False)
+        self.group_cams = [CameraTensors(g.rig.cameras) for g in groups]
+        self.S = sum(len(g) for g in groups)
+        self.pseudo = np.zeros((self.S, 15, 3), np.float32)
+        self.pseudo_ok = np.zeros(self.S, bool)
+        self.step, self.epoch_f, self.elapsed0 = 0, 0.0, 0.0
+        self.out = Path(args.out)
+        self.resume_file = resume_path(self.out)
+        self.val_by_dir: dict[str, float] = {}
+        self.last_loss, self.gated = float("nan"), 0.0
+
+    def resume(self) -> None:
+        if not self.resume_file.exists() or self.args.fresh:
+            return
+        st = torch.load(self.resume_file, map_location="cpu", weights_only=False)
+        self.model.net.load_state_dict(st["state_dict"])
+        self.opt.load_state_dict(st["optimizer"])
+        if self.teacher is not None and st.get("teacher") is not None:
+            self.teacher.load_state_dict(st["teacher"])
+        self.step, self.epoch_f, self.elapsed0 = st["step"], st["epoch"], st["elapsed_s"]
+        if st.get("pseudo") is not None and len(st["pseudo"]) == self.S:
+            self.pseudo, self.pseudo_ok = st["pseudo"], st["pseudo_ok"]
+        print(f"train pose: resumed at step {self.step} (epoch {self.epoch_f:.2f})", file=sys.stderr)
+
+    def save(self) -> None:
+        self.model.meta.update({"steps": self.step, "epochs": self.epoch_f, "train_s": time.perf_counter() - self.t0})
+        self.model.save(self.out)
+        torch.save({"state_dict": self.model.net.state_dict(), "optimizer": self.opt.state_dict(), "step": self.step,
+                    "epoch": self.epoch_f, "elapsed_s": time.perf_counter() - self.t0, "pseudo": self.pseudo,
+                    "pseudo_ok": self.pseudo_ok,
+                    "teacher": self.teacher.state_dict() if self.teacher is not None else None}, self.resume_file)
+
+    def validate(self) -> float | None:
+        if not self.val_sets:
             return None
-        errs = [evaluate_mpjpe(model, v) for v in val_sets]
-        val_by_dir.clear()
-        val_by_dir.update({str(d): round(e, 3) for d, e in zip(args.val, errs, strict=True)})
-        model.net.train()
-        n = np.array([len(v) for v in val_sets], np.float64)
+        errs = [evaluate_mpjpe(self.model, v) for v in self.val_sets]
+        self.val_by_dir.clear()
+        self.val_by_dir.update({str(d): round(e, 3) for d, e in zip(self.args.val, errs, strict=True)})
+        self.model.net.train()
+        n = np.array([len(v) for v in self.val_sets], np.float64)
         return float(np.dot(errs, n) / n.sum())
 
-    if args.mode == "unsup" and ucfg.teacher == "tta" and ucfg.use_entropy and step == 0:
-        # one labelling, by the (AdaBN'd) source model; relabelling every epoch drifts (measured)
-        frac = tta_labels(model, data, cams, ucfg.entropy_lambda, pseudo, pseudo_ok, bone_fit=args.label_bone_fit)
-        print(f"train pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples", file=sys.stderr)
-    model.net.train()
-    while epoch_f < args.epochs and time.perf_counter() - t0 < budget:
+    def _start_epoch_plan(self) -> None:
+        bs, multi = self.args.batch_size, len(self.groups) > 1
         if multi:
-            if pos >= len(plan):
-                plan, pos = _batch_plan([len(g) for g in groups], bs, rng), 0
-            gi, idx = plan[pos]
-            pos += 1
-            data, cams = groups[gi], group_cams[gi]
+            self.plan = _batch_plan([len(g) for g in self.groups], bs, self.rng)
+            self.steps_per_epoch = max(1, len(self.plan))
+            self.pos = int((self.epoch_f % 1.0) * self.steps_per_epoch)
         else:
-            if pos + bs > S:
-                order, pos = rng.permutation(S), 0
-            idx = order[pos: pos + bs]
-            pos += bs
-        frac = (time.perf_counter() - t0) / budget
-        for g in opt.param_groups:
-            g["lr"] = learning_rate(args.lr, max(frac, epoch_f / args.epochs), args.schedule)
+            self.steps_per_epoch = max(1, self.S // bs)
+            self.order = self.rng.permutation(self.S)
+            self.pos = int((self.epoch_f % 1.0) * self.steps_per_epoch) * bs
+
+    def _next_batch(self) -> tuple[SampleSet, CameraTensors, np.ndarray]:
+        bs = self.args.batch_size
+        if len(self.groups) > 1:
+            if self.pos >= len(self.plan):
+                self.plan, self.pos = _batch_plan([len(g) for g in self.groups], bs, self.rng), 0
+            gi, idx = self.plan[self.pos]
+            self.pos += 1
+            return self.groups[gi], self.group_cams[gi], idx
+        if self.pos + bs > self.S:
+            self.order, self.pos = self.rng.permutation(self.S), 0
+        idx = self.order[self.pos: self.pos + bs]
+        self.pos += bs
+        return self.groups[0], self.group_cams[0], idx
+
+    def _train_step(self, data: SampleSet, cams: CameraTensors, idx: np.ndarray) -> float:
+        args, model, rng, aug = self.args, self.model, self.rng, self.aug
+        frac = (time.perf_counter() - self.t0) / self.budget
+        for g in self.opt.param_groups:
+            g["lr"] = learning_rate(args.lr, max(frac, self.epoch_f / args.epochs), args.schedule)
         centres = data.centres[idx] + (rng.uniform(-0.05, 0.05, (len(idx), 3)) if args.mode == "sup" else 0.0)
         pts = [data.player_points(i) for i in idx]
         p2d = aug.apply(data.pose2d[idx], rng) if aug.active else data.pose2d[idx]
@@ -421,41 +382,60 @@ def train(args: argparse.Namespace) -> dict:
         if args.mode == "sup":
             loss = l1_loss(joints, torch.as_tensor(data.joints[idx], dtype=torch.float32))
         else:
-            loss, gated = _unsup_loss(joints, ent, idx, data, cams, ucfg, prior, pseudo, pseudo_ok, teacher,
-                                      pts, centres, model, (occ, heat),
-                                      aug.active or aug.point_noise_m > 0, gated)
-        opt.zero_grad()
+            loss, self.gated = _unsup_loss(joints, ent, idx, data, cams, self.ucfg, self.prior, self.pseudo,
+                                           self.pseudo_ok, self.teacher, pts, centres, model, (occ, heat),
+                                           aug.active or aug.point_noise_m > 0, self.gated)
+        self.opt.zero_grad()
         loss.backward()
-        opt.step()
-        if teacher is not None:
-            _ema_update(teacher, model.net, ucfg.ema_decay)
-        step += 1
-        prev_epoch = int(epoch_f)
-        epoch_f += 1.0 / steps_per_epoch
-        last_loss = 0.9 * last_loss + 0.1 * loss.item() if np.isfinite(last_loss) else loss.item()
-        if step % 10 == 0:
-            print(f"\rtrain pose: step {step} epoch {epoch_f:.2f} loss {last_loss:.2f} "
-                  f"{time.perf_counter() - t0:.0f}s" + (f" pseudo {gated:.2f}" if args.mode == "unsup" else ""),
+        self.opt.step()
+        if self.teacher is not None:
+            _ema_update(self.teacher, model.net, self.ucfg.ema_decay)
+        return loss.item()
+
+    def _progress(self, history: list[dict], prev_epoch: int) -> None:
+        args = self.args
+        if self.step % 10 == 0:
+            print(f"\rtrain pose: step {self.step} epoch {self.epoch_f:.2f} loss {self.last_loss:.2f} "
+                  f"{time.perf_counter() - self.t0:.0f}s" + (f" pseudo {self.gated:.2f}" if args.mode == "unsup" else ""),
                   end="", file=sys.stderr)
-        if step % args.save_every == 0:
-            save()
-        if int(epoch_f) > prev_epoch:
-            v = validate()
-            history.append({"epoch": round(epoch_f, 2), "loss": last_loss, "val_mpjpe_mm": v,
-                            "val_by_dir": dict(val_by_dir)})
-            print(f"\ntrain pose: epoch {epoch_f:.2f} loss {last_loss:.2f} val MPJPE {v}"
-                  + (f" {val_by_dir}" if len(val_by_dir) > 1 else ""), file=sys.stderr)
-    save()
-    v = validate()
-    size = out.stat().st_size
-    summary = {"out": str(out), "variant": model.cfg.variant, "input": model.cfg.mode, "mode": args.mode,
-               "resolution": model.cfg.resolution, "parameters": model.parameters, "samples": S,
-               "rig_layouts": len(groups), "steps": step,
-               "epochs": round(epoch_f, 3), "train_s": round(time.perf_counter() - t0, 1),
-               "loss": last_loss if np.isfinite(last_loss) else None,
-               "val_mpjpe_mm": v, "val_by_dir": dict(val_by_dir), "checkpoint_mb": round(size / 1e6, 2), "pseudo_fraction": gated,
-               "history": history}
-    return summary
+        if self.step % args.save_every == 0:
+            self.save()
+        if int(self.epoch_f) > prev_epoch:
+            v = self.validate()
+            history.append({"epoch": round(self.epoch_f, 2), "loss": self.last_loss, "val_mpjpe_mm": v,
+                            "val_by_dir": dict(self.val_by_dir)})
+            print(f"\ntrain pose: epoch {self.epoch_f:.2f} loss {self.last_loss:.2f} val MPJPE {v}"
+                  + (f" {self.val_by_dir}" if len(self.val_by_dir) > 1 else ""), file=sys.stderr)
+
+    def run(self) -> dict:
+        args, model = self.args, self.model
+        self.budget = args.minutes * 60.0
+        self.t0 = time.perf_counter() - self.elapsed0
+        history: list[dict] = []
+        self._start_epoch_plan()
+        if args.mode == "unsup" and self.ucfg.teacher == "tta" and self.ucfg.use_entropy and self.step == 0:
+            # one labelling, by the (AdaBN'd) source model; relabelling every epoch drifts (measured)
+            frac = tta_labels(model, self.groups[0], self.group_cams[0], self.ucfg.entropy_lambda, self.pseudo,
+                              self.pseudo_ok, bone_fit=args.label_bone_fit)
+            print(f"train pose: pseudo 3D labels from the 8-copy prediction, {frac:.2f} of the samples",
+                  file=sys.stderr)
+        model.net.train()
+        while self.epoch_f < args.epochs and time.perf_counter() - self.t0 < self.budget:
+            loss = self._train_step(*self._next_batch())
+            self.step += 1
+            prev_epoch = int(self.epoch_f)
+            self.epoch_f += 1.0 / self.steps_per_epoch
+            self.last_loss = 0.9 * self.last_loss + 0.1 * loss if np.isfinite(self.last_loss) else loss
+            self._progress(history, prev_epoch)
+        self.save()
+        v = self.validate()
+        return {"out": str(self.out), "variant": model.cfg.variant, "input": model.cfg.mode, "mode": args.mode,
+                "resolution": model.cfg.resolution, "parameters": model.parameters, "samples": self.S,
+                "rig_layouts": len(self.groups), "steps": self.step,
+                "epochs": round(self.epoch_f, 3), "train_s": round(time.perf_counter() - self.t0, 1),
+                "loss": self.last_loss if np.isfinite(self.last_loss) else None,
+                "val_mpjpe_mm": v, "val_by_dir": dict(self.val_by_dir), "checkpoint_mb": round(self.out.stat().st_size / 1e6, 2),
+                "pseudo_fraction": self.gated, "history": history}
 
 
 def run(args: argparse.Namespace) -> int:
