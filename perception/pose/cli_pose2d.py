@@ -27,6 +27,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -265,6 +266,121 @@ def _prepare_out(src: Path, out: Path, link: bool, force: bool, basketball: bool
     return ped
 
 
+@dataclass
+class _Tally:
+    """What ``run`` gathers over the frames: counts, and pairs of poses against their references."""
+
+    pairs_pred: list = field(default_factory=list)
+    pairs_ref: list = field(default_factory=list)
+    per_view: dict = field(default_factory=dict)
+    # --reference truth: triangulated 3D joint errors (m)
+    tri: dict = field(default_factory=lambda: {"mediapipe": [], "frame": [], "players": 0})
+    own_pred: list = field(default_factory=list)  # --reference truth: the frame's own 2D poses vs truth
+    own_ref: list = field(default_factory=list)
+    crops: int = 0
+    found: int = 0
+    written: int = 0
+    flips: int = 0
+
+
+def _frame_rects(frame, ds, mode_used: str, boxes3d, ids) -> tuple[dict, dict]:
+    """Per camera with an image: the crop rectangles and the row ids of the people in them."""
+    rects: dict[str, np.ndarray] = {}
+    row_ids: dict[str, np.ndarray] = {}
+    if mode_used == "pose2d":
+        for cid, poses in frame.pose2d.items():
+            kb, ok = keypoint_boxes(poses)
+            rid = frame.pose2d_ids.get(cid, np.arange(1, len(poses) + 1))
+            rects[cid], row_ids[cid] = kb[ok], np.asarray(rid, np.int64)[ok]
+    else:
+        for cid, (rect, ok) in track_rects(ds.rig.cameras, boxes3d).items():
+            rects[cid], row_ids[cid] = rect[ok], ids[ok]
+    return {c: r for c, r in rects.items() if c in frame.images}, row_ids
+
+
+def _view(t: _Tally, args, ds, frame, gt, cid: str, p: np.ndarray, rids: np.ndarray, ped: Path, reference: str,
+          mode_used: str) -> None:
+    """One view's poses: written as files, then paired with their references."""
+    hit = p[..., 2].max(axis=1) > 0 if len(p) else np.zeros(0, bool)
+    t.crops += len(p)
+    t.found += int(hit.sum())
+    (ped / cid).mkdir(exist_ok=True)
+    for row in np.flatnonzero(hit):
+        write_pose_json(ped / cid / f"{frame.frame_id:06d}_{int(rids[row]):03d}.json", p[row])
+        t.written += 1
+    if reference == "none":
+        return
+    ref, ref_ids = _references(frame, gt, ds.rig.camera(cid), reference, args.min_visible)
+    if not len(ref):
+        return
+    ids_known = (mode_used == "truth") if reference == "truth" else (mode_used in ("points", "pose2d"))
+    pr = _pair(p, rids, ref, ref_ids, ids_known and ref_ids is not None)
+    t.pairs_pred.extend(pr)
+    t.pairs_ref.extend(ref)
+    t.per_view.setdefault(cid, {"pred": [], "ref": []})
+    t.per_view[cid]["pred"].extend(pr)
+    t.per_view[cid]["ref"].extend(ref)
+    if reference == "truth" and cid in frame.pose2d and cid in frame.pose2d_ids:
+        own = np.asarray(frame.pose2d[cid], np.float64)
+        t.own_pred.extend(_pair(own, frame.pose2d_ids[cid], ref, ref_ids, True))
+        t.own_ref.extend(ref)
+
+
+def _frames(t: _Tally, args, ds, n: int, est, detector, ped: Path, reference: str) -> str:
+    """Pose every frame's crops into ``t``; returns the box mode used."""
+    mode_used = args.boxes
+    for i in range(n):
+        frame = ds.frame(i)
+        gt = ds.ground_truth(i) if reference == "truth" else None
+        if reference == "truth" and gt is None:
+            raise SensorFileError(ds.root, f"--reference truth: frame {i} has no ground truth")
+        mode_used, boxes3d, ids = person_boxes(ds, i, frame, args.boxes, detector)
+        rects, row_ids = _frame_rects(frame, ds, mode_used, boxes3d, ids)
+        poses = est.detect(frame, rects)
+        for _ in range(max(args.repeat, 1) - 1):
+            est.detect(frame, rects)
+        if not args.no_flip_fix:
+            poses, n_flip = resolve_left_right_by_id(poses, row_ids, ds.rig.cameras)
+            t.flips += n_flip
+        for cid, p in poses.items():
+            _view(t, args, ds, frame, gt, cid, p, row_ids[cid], ped, reference, mode_used)
+        if reference == "truth" and mode_used == "truth":
+            _triangulated(ds.rig.cameras, gt, poses, row_ids, frame, t.tri)
+        n_crops = sum(len(r) for r in rects.values())
+        print(f"pose2d: frame {i + 1}/{n} ({frame.frame_id}): {n_crops} crops, "
+              f"{t.found} poses so far", file=sys.stderr)
+    return mode_used
+
+
+def _timings(est) -> dict:
+    warm = est.crop_ms[1:] if len(est.crop_ms) > 1 else est.crop_ms
+    warm_found = list(zip(est.crop_ms[1:], est.crop_found[1:], strict=True))
+    return {
+        "startup_ms": round(est.startup_ms, 1),
+        "mediapipe_ms_per_crop_first": round(est.crop_ms[0], 1) if est.crop_ms else None,
+        "mediapipe_ms_per_crop_mean": round(float(np.mean(warm)), 1) if warm else None,
+        "mediapipe_ms_per_crop_median": round(float(np.median(warm)), 1) if warm else None,
+        "timed_crops": len(est.crop_ms),
+        "mediapipe_ms_per_crop_median_found": _median([m for m, f in warm_found if f]),
+        "mediapipe_ms_per_crop_median_not_found": _median([m for m, f in warm_found if not f]),
+        "ms_per_crop_with_transfer": round(float(np.sum(est.request_ms)) / len(est.crop_ms), 1) if est.crop_ms
+        else None,
+    }
+
+
+def _scores(t: _Tally) -> dict:
+    out = {}
+    if t.pairs_ref:
+        out["agreement"] = agreement(t.pairs_pred, t.pairs_ref)
+        out["agreement_per_view"] = {c: {k: v for k, v in agreement(d["pred"], d["ref"]).items()
+                                         if k != "per_joint_px"} for c, d in t.per_view.items()}
+        if t.own_ref:
+            out["frame_pose2d_agreement"] = agreement(t.own_pred, t.own_ref)
+    if t.tri["players"]:
+        out["triangulated"] = {k: _mpjpe(t.tri[k], t.tri["players"]) for k in ("mediapipe", "frame")}
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     t_start = time.perf_counter()
     ds = open_dataset(args.dir)
@@ -279,115 +395,26 @@ def run(args: argparse.Namespace) -> int:
 
         detector = make_detector("geometric", ds.rig, get_court(ds.rig.court), DetectionConfig())
     est = MediaPipePose2D(python=args.python, margin=args.margin, crop_px=args.crop_px, mask=not args.no_mask)
-    pairs_pred, pairs_ref, per_view = [], [], {}
-    tri = {"mediapipe": [], "frame": [], "players": 0}  # --reference truth: triangulated 3D joint errors (m)
-    own_pred, own_ref = [], []  # --reference truth: the frame's own 2D poses (simulated detector) vs truth
     reference = args.reference
     if reference == "auto":
         reference = "truth" if ds.has_ground_truth else "dataset"
-    crops = found = written = flips = 0
-    mode_used = args.boxes
+    t = _Tally()
     try:
         est.start()
-        for i in range(n):
-            frame = ds.frame(i)
-            gt = ds.ground_truth(i) if reference == "truth" else None
-            if reference == "truth" and gt is None:
-                raise SensorFileError(ds.root, f"--reference truth: frame {i} has no ground truth")
-            mode_used, boxes3d, ids = person_boxes(ds, i, frame, args.boxes, detector)
-            rects: dict[str, np.ndarray] = {}
-            row_ids: dict[str, np.ndarray] = {}
-            if mode_used == "pose2d":
-                for cid, poses in frame.pose2d.items():
-                    kb, ok = keypoint_boxes(poses)
-                    rid = frame.pose2d_ids.get(cid, np.arange(1, len(poses) + 1))
-                    rects[cid], row_ids[cid] = kb[ok], np.asarray(rid, np.int64)[ok]
-            else:
-                for cid, (rect, ok) in track_rects(ds.rig.cameras, boxes3d).items():
-                    rects[cid], row_ids[cid] = rect[ok], ids[ok]
-            rects = {c: r for c, r in rects.items() if c in frame.images}
-            poses = est.detect(frame, rects)
-            for _ in range(max(args.repeat, 1) - 1):
-                est.detect(frame, rects)
-            if not args.no_flip_fix:
-                poses, n_flip = resolve_left_right_by_id(poses, row_ids, ds.rig.cameras)
-                flips += n_flip
-            for cid, p in poses.items():
-                hit = p[..., 2].max(axis=1) > 0 if len(p) else np.zeros(0, bool)
-                crops += len(p)
-                found += int(hit.sum())
-                (ped / cid).mkdir(exist_ok=True)
-                for row in np.flatnonzero(hit):
-                    name = f"{frame.frame_id:06d}_{int(row_ids[cid][row]):03d}.json"
-                    write_pose_json(ped / cid / name, p[row])
-                    written += 1
-                if reference == "none":
-                    continue
-                ref, ref_ids = _references(frame, gt, ds.rig.camera(cid), reference, args.min_visible)
-                if not len(ref):
-                    continue
-                ids_known = (mode_used == "truth") if reference == "truth" else (mode_used in ("points",
-                                                                                               "pose2d"))
-                pr = _pair(p, row_ids[cid], ref, ref_ids, ids_known and ref_ids is not None)
-                pairs_pred.extend(pr)
-                pairs_ref.extend(ref)
-                per_view.setdefault(cid, {"pred": [], "ref": []})
-                per_view[cid]["pred"].extend(pr)
-                per_view[cid]["ref"].extend(ref)
-                if reference == "truth" and cid in frame.pose2d and cid in frame.pose2d_ids:
-                    own = np.asarray(frame.pose2d[cid], np.float64)
-                    own_pred.extend(_pair(own, frame.pose2d_ids[cid], ref, ref_ids, True))
-                    own_ref.extend(ref)
-            if reference == "truth" and mode_used == "truth":
-                _triangulated(ds.rig.cameras, gt, poses, row_ids, frame, tri)
-            n_crops = sum(len(r) for r in rects.values())
-            print(f"pose2d: frame {i + 1}/{n} ({frame.frame_id}): {n_crops} crops, "
-                  f"{found} poses so far", file=sys.stderr)
+        mode_used = _frames(t, args, ds, n, est, detector, ped, reference)
     finally:
         est.close()
-    warm = est.crop_ms[1:] if len(est.crop_ms) > 1 else est.crop_ms
-    warm_found = list(zip(est.crop_ms[1:], est.crop_found[1:], strict=True))
-    result = {
-        "estimator": est.version or "mediapipe",
-        "dataset": str(args.dir),
-        "out": str(ped),
-        "frames": n,
-        "boxes": mode_used,
-        "margin": args.margin,
-        "crop_px": args.crop_px,
-        "mask": not args.no_mask,
-        "repeat": max(args.repeat, 1),
-        "crops": crops,
-        "found": found,
-        "written": written,
-        "rejected_by_fit": est.rejected,
-        "flip_fix": not args.no_flip_fix,
-        "views_flipped": flips,
-        "startup_ms": round(est.startup_ms, 1),
-        "mediapipe_ms_per_crop_first": round(est.crop_ms[0], 1) if est.crop_ms else None,
-        "mediapipe_ms_per_crop_mean": round(float(np.mean(warm)), 1) if warm else None,
-        "mediapipe_ms_per_crop_median": round(float(np.median(warm)), 1) if warm else None,
-        "timed_crops": len(est.crop_ms),
-        "mediapipe_ms_per_crop_median_found": _median([m for m, f in warm_found if f]),
-        "mediapipe_ms_per_crop_median_not_found": _median([m for m, f in warm_found if not f]),
-        "ms_per_crop_with_transfer": round(float(np.sum(est.request_ms)) / len(est.crop_ms), 1) if est.crop_ms
-        else None,
-        "wall_s": round(time.perf_counter() - t_start, 2),
-    }
-    result["reference"] = reference
-    if pairs_ref:
-        result["agreement"] = agreement(pairs_pred, pairs_ref)
-        result["agreement_per_view"] = {c: {k: v for k, v in agreement(d["pred"], d["ref"]).items()
-                                            if k != "per_joint_px"} for c, d in per_view.items()}
-        if own_ref:
-            result["frame_pose2d_agreement"] = agreement(own_pred, own_ref)
-    if tri["players"]:
-        result["triangulated"] = {k: _mpjpe(tri[k], tri["players"]) for k in ("mediapipe", "frame")}
+    result = {"estimator": est.version or "mediapipe", "dataset": str(args.dir), "out": str(ped), "frames": n,
+              "boxes": mode_used, "margin": args.margin, "crop_px": args.crop_px, "mask": not args.no_mask,
+              "repeat": max(args.repeat, 1), "crops": t.crops, "found": t.found, "written": t.written,
+              "rejected_by_fit": est.rejected, "flip_fix": not args.no_flip_fix, "views_flipped": t.flips,
+              **_timings(est), "wall_s": round(time.perf_counter() - t_start, 2), "reference": reference,
+              **_scores(t)}
     if args.json:
         print(json.dumps(result, indent=2))
     a = result.get("agreement")
-    summary = (f"pose2d: {found}/{crops} crops posed by {result['estimator']} in {result['wall_s']} s, "
-               f"{written} files in {ped}")
+    summary = (f"pose2d: {t.found}/{t.crops} crops posed by {result['estimator']} in {result['wall_s']} s, "
+               f"{t.written} files in {ped}")
     if a:
         what = "the ground truth" if reference == "truth" else "the dataset's 2D poses"
         summary += f"; vs {what}: PCK@0.2 {a['pck@0.2']}, mean {a['mean_px']} px ({a['poses']} poses)"
