@@ -105,3 +105,26 @@ def test_shipped_calibrations_are_valid():
         if cal is not None:
             assert isinstance(cal, ConfidenceCalibration) and cal.meta.get("fitted_on")
             assert not {"src_test14", "kh_test51", "kh_testfail52"} & set(cal.meta["fitted_on"])
+
+
+def test_calibration_metrics_of_an_eval_row_use_the_reported_confidences():
+    from perception.pose.calibration import calibration_metrics
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+    from perception.sim.body_motion import bone_lengths, retarget
+    from perception.sim.pose_generator import pose_directions, sample_angles
+    from perception.types import Rig
+
+    rng = np.random.default_rng(0)
+    L = bone_lengths(1.9)
+    gt = np.stack([retarget(pose_directions(sample_angles("defense", rng)), 0.0, L, np.zeros(2), 0.0)
+                   for _ in range(6)])
+    boxes = np.array([[0.0, 0.0, 0.95, 0.8, 0.8, 1.9, 0.0]] * 6)
+    pred = gt.copy()
+    pred[:3, :, 0] += 0.08  # half the players 80 mm off: every joint wrong at 50 mm
+    conf = np.full((6, NUM_JOINTS), 0.9)
+    est = PoseEstimator(PoseConfig(), Rig("r", "basketball", (), ()), None)
+    m = calibration_metrics(est, pred, conf, gt, boxes, threshold_mm=50.0)
+    assert m["accuracy"] == 0.5 and m["ece"] == pytest.approx(0.4, abs=1e-6)
+    assert not m["calibrated"] and sum(r["count"] for r in m["reliability"]) == 6 * NUM_JOINTS
+    assert calibration_metrics(est, gt, conf, gt, boxes)["ece"] == pytest.approx(0.1, abs=1e-6)
