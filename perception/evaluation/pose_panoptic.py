@@ -143,6 +143,9 @@ def load_sequences(dirs: list[str], views: tuple[str, ...], min_conf: float, max
                 frames += [int(f.stem.rsplit("_", 1)[-1])] * len(j)
             except ValueError:
                 raise SensorFileError(f, "file name must end in _<frame number>.json") from None
+        if not sum(len(j) for j in joints):
+            raise SensorFileError(seq, f"no person has all 15 body joints at confidence >= {min_conf} "
+                                  "(--min-joint-confidence)")
         seqs.append((seq.name, cams, np.concatenate(joints), np.asarray(frames), np.concatenate(ids)))
     return seqs
 
