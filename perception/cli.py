@@ -56,6 +56,8 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
     "eval": {
         "tracking": ("perception.tracking.cli_eval", "tracking HOTA/MOTA/IDF1 per ablation and peer"),
         "stats": ("perception.analytics.validation", "player statistics vs Hawk-Eye's own speed and distance"),
+        "stats-e2e": ("perception.analytics.e2e", "player statistics after simulated sensors, detection, tracking "
+                      "and identities vs the provider's / ground truth"),
         "detection": ("perception.evaluation.detection", "detection precision/recall/AP, close pairs, speed"),
         "pose": ("perception.evaluation.pose", "3D pose MPJPE / PA-MPJPE / PCP per input mode, triangulation, ablation"),
     },

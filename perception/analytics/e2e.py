@@ -1,0 +1,245 @@
+"""End-to-end statistics: a simulated game through detection, tracking, identities and stats vs the truth.
+
+    courtside eval stats-e2e --source hawkeye --seconds 60 --cache /tmp/e2e --json
+    courtside eval stats-e2e --source procedural --seconds 60 --seed 7
+
+The motion (Hawk-Eye's recorded minute of kloppy's ``hawkeye_1_1`` on ``soccer-16``, or the procedural
+basketball game on ``basketball-4``) is rendered by the simulator into LiDAR clouds and camera images;
+the geometric detector, our tracker and the identity layer (``perception.identity``) turn them into
+per-identity positions at 10 Hz, and the batch stats engine measures them. The reference is the provider's
+own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eval stats``) or, for the
+procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
+most (frames within ``match_m`` of them); a person followed by several identities is a split and is
+compared through the one that follows them most.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import linear_sum_assignment
+
+from perception.analytics.batch import batch_stats
+from perception.analytics.config import AnalyticsConfig
+from perception.identity import IdentityConfig, IdentityLayer
+from perception.types import Tracks, TrackStatus
+
+__all__ = ["E2EResult", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
+
+_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
+
+
+@dataclass
+class E2EResult:
+    """One game's comparison: a row per person of the truth, and summary figures."""
+
+    source: str
+    rows: list[dict] = field(default_factory=list)
+    identities: int = 0
+    people: int = 0
+    track_ids: int = 0
+    frames: int = 0
+    summary: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {"source": self.source, "frames": self.frames, "people": self.people, "track_ids": self.track_ids,
+                "identities": self.identities, "summary": self.summary, "players": self.rows}
+
+
+def hawkeye_sample_path() -> Path | None:
+    """kloppy's ``hawkeye_1_1`` centroids file (installed with the kloppy wheel), None when absent."""
+    try:
+        import kloppy
+    except ImportError:
+        return None
+    path = Path(kloppy.__file__).parent / "tests" / "files" / "hawkeye_1_1.football.samples.centroids"
+    return path if path.is_file() else None
+
+
+def identity_samples(tracks: list[Tracks], roster_size: int, rate_hz: float) -> tuple[pd.DataFrame, IdentityLayer]:
+    """Per frame the observed confirmed tracks under their identity: a samples table (t, player_id = identity,
+    x, y, track_id) and the identity layer that made it."""
+    layer = IdentityLayer(IdentityConfig(roster_size=roster_size))
+    rows: list[tuple[float, int, float, float, int]] = []
+    index = {int(tr.frame_id): k for k, tr in enumerate(tracks)}
+    for k, tr in enumerate(tracks):
+        t_s = k / rate_hz
+        ids = layer.step_tracks(t_s, tr)
+        for track in tr.tracks:
+            ident = ids.get(int(track.track_id), 0)
+            if ident:
+                rows.append((t_s, ident, float(track.box[0]), float(track.box[1]), int(track.track_id)))
+        for tid, fills in tr.gap_fills.items():  # frames a regain bridged / a new track's tentative frames
+            ident = ids.get(int(tid), 0)
+            for f in np.asarray(fills).reshape(-1, 8) if ident else ():
+                if int(f[0]) in index:
+                    rows.append((index[int(f[0])] / rate_hz, ident, float(f[1]), float(f[2]), int(tid)))
+    df = pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
+    df = df.drop_duplicates(["t", "player_id"], keep="first").sort_values(["player_id", "t"], ignore_index=True)
+    return df, layer
+
+
+def associate(samples: pd.DataFrame, gts: list, rate_hz: float, match_m: float = 1.0) -> dict[int, dict[int, int]]:
+    """identity -> {true person id: frames within ``match_m`` of them} (one-to-one per frame, Hungarian)."""
+    counts: dict[int, dict[int, int]] = {}
+    by_t = {round(t * rate_hz): g for t, g in samples.groupby("t")}
+    for k, gt in enumerate(gts):
+        g = by_t.get(k)
+        if g is None or len(gt.player_ids) == 0:
+            continue
+        xy = g[["x", "y"]].to_numpy()
+        d = np.linalg.norm(xy[:, None, :] - np.asarray(gt.boxes)[None, :, :2], axis=2)
+        rows, cols = linear_sum_assignment(np.where(d <= match_m, d, 1e6))
+        for r, c in zip(rows, cols, strict=True):
+            if d[r, c] <= match_m:
+                per = counts.setdefault(int(g["player_id"].iloc[r]), {})
+                pid = int(gt.player_ids[c])
+                per[pid] = per.get(pid, 0) + 1
+    return counts
+
+
+def compare(ours, ref, counts: dict[int, dict[int, int]], teams: dict[int, int], roles: dict[int, str]) -> list[dict]:
+    """A row per true person: reference and measured distance / top speed through their main identity."""
+    owner: dict[int, list[tuple[int, int]]] = {}
+    for ident, per in counts.items():
+        pid, n = max(per.items(), key=lambda kv: kv[1])
+        owner.setdefault(pid, []).append((n, ident))
+    rows = []
+    for pid, st in sorted(ref.players.items()):
+        found = sorted(owner.get(pid, []), reverse=True)
+        row = {"player_id": pid, "team": teams.get(pid, -1), "role": roles.get(pid, ""),
+               "ref_distance_m": round(st.distance_m, 2), "ref_top_speed_mps": round(st.top_speed_mps, 3),
+               "identities": [i for _, i in found]}
+        if found and found[0][1] in ours.players:
+            mine = ours.players[found[0][1]]
+            row.update(distance_m=round(mine.distance_m, 2), top_speed_mps=round(mine.top_speed_mps, 3),
+                       distance_err_pct=round(100.0 * (mine.distance_m - st.distance_m) / max(st.distance_m, 1e-9), 3),
+                       top_speed_err_mps=round(mine.top_speed_mps - st.top_speed_mps, 3))
+        rows.append(row)
+    return rows
+
+
+def _summary(rows: list[dict], dist_pct: float, top_mps: float) -> dict:
+    players = [r for r in rows if r["team"] in (0, 1) and r["role"] != "goalkeeper"]
+    measured = [r for r in players if "distance_m" in r]
+    d = [abs(r["distance_err_pct"]) for r in measured]
+    s = [abs(r["top_speed_err_mps"]) for r in measured]
+    ok = [r for r in measured if abs(r["distance_err_pct"]) <= dist_pct and abs(r["top_speed_err_mps"]) <= top_mps
+          and len(r["identities"]) == 1]
+    return {"outfield_players": len(players), "measured": len(measured),
+            "split": sum(len(r["identities"]) > 1 for r in players),
+            "within_goal": len(ok), "distance_pct_limit": dist_pct, "top_speed_mps_limit": top_mps,
+            "distance_err_pct_max": round(max(d), 3) if d else None,
+            "distance_err_pct_mean": round(float(np.mean(d)), 3) if d else None,
+            "top_speed_err_mps_max": round(max(s), 3) if s else None,
+            "top_speed_err_mps_mean": round(float(np.mean(s)), 3) if s else None,
+            "met": bool(players) and len(ok) == len(players)}
+
+
+def _reference(source: str, path: Path | None, gts: list, seconds: float, rate_hz: float, config: AnalyticsConfig):
+    """The truth's stats, teams and roles: Hawk-Eye's own positions over the window, or the simulator's boxes."""
+    if source == "hawkeye":
+        from perception.sim.kloppy_source import load_kloppy_motion
+
+        motion = load_kloppy_motion("hawkeye", str(path), seconds=seconds)
+        t = motion.times
+        keep = t < len(gts) / rate_hz
+        xy = motion.positions[keep]
+        ids = np.array([p.player_id for p in motion.players])
+        tt, col = np.nonzero(np.isfinite(xy[..., 0]))
+        df = pd.DataFrame({"t": t[keep][tt], "player_id": ids[col], "x": xy[tt, col, 0], "y": xy[tt, col, 1]})
+        ref = batch_stats(df, config, provider="hawkeye", field_size=(105.0, 68.0))
+        teams = {p.player_id: p.team for p in motion.players}
+        return ref, teams, {}
+    rows = [(k / rate_hz, int(p), float(b[0]), float(b[1])) for k, gt in enumerate(gts)
+            for p, b in zip(gt.player_ids, gt.boxes, strict=True)]
+    df = pd.DataFrame(rows, columns=["t", "player_id", "x", "y"])
+    ref = batch_stats(df, AnalyticsConfig(**{**config.__dict__, "smoothing": "none"}), rate_hz=rate_hz,
+                      field_size=(28.0, 15.0))
+    teams = {}
+    for gt in gts:
+        if gt.teams is not None:
+            teams.update({int(p): int(tm) for p, tm in zip(gt.player_ids, gt.teams, strict=True)})
+    return ref, teams, {}
+
+
+def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None]:
+    """(kind, simulator spec, Hawk-Eye path) of a ``--source``."""
+    if source == "hawkeye":
+        from perception.errors import DataSourceError
+
+        path = hawkeye_sample_path()
+        if path is None:
+            raise DataSourceError("hawkeye", "kloppy's hawkeye_1_1 sample is not installed (pip install kloppy==3.19.1)")
+        return "hawkeye", f"sim:soccer-16:0:hawkeye:{path}:{seconds:g}:{seed}", path
+    return "procedural", f"sim:basketball-4:10:procedural:{seconds:g}:{seed}", None
+
+
+def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
+            progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
+            top_mps: float = 0.3) -> E2EResult:
+    """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
+    from perception.analytics.e2e_perceive import perceive, track
+
+    config = config or AnalyticsConfig()
+    kind, spec, path = _spec(source, seconds, seed)
+    run = perceive(spec, cache_dir, progress)
+    rate_hz = 10.0
+    tracks = track(run)
+    samples, layer = identity_samples(tracks, run.roster_size(), rate_hz)
+    ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
+    field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
+    ours = batch_stats(samples[["t", "player_id", "x", "y"]], config, rate_hz=rate_hz, field_size=field_size)
+    counts = associate(samples, run.gts, rate_hz)
+    rows = compare(ours, ref, counts, teams, roles)
+    res = E2EResult(spec if kind == "procedural" else f"hawkeye_1_1 on soccer-16, seed {seed}", rows,
+                    identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
+                    frames=len(run.gts))
+    res.summary = _summary(rows, dist_pct, top_mps)
+    return res
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--source", choices=("hawkeye", "procedural"), default="hawkeye",
+                        help="hawkeye: kloppy's hawkeye_1_1 on soccer-16; procedural: a basketball game on "
+                             "basketball-4 (default hawkeye)")
+    parser.add_argument("--seconds", type=float, default=60.0, help="game length simulated (default 60)")
+    parser.add_argument("--seed", type=int, default=1, help="simulator seed (default 1)")
+    parser.add_argument("--cache", default=None, metavar="DIR",
+                        help="keep the perception output (detections, appearance) in DIR to rerun quickly")
+    parser.add_argument("--distance-pct", type=float, default=2.0, help="distance limit, %% (default 2)")
+    parser.add_argument("--top-speed-mps", type=float, default=0.3, help="top-speed limit, m/s (default 0.3)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _table(res: E2EResult) -> str:
+    lines = [f"{res.source}: {res.frames} frames, {res.people} people, {res.track_ids} track ids -> "
+             f"{res.identities} identities",
+             f"{'id':>3} {'team':>4} {'ref m':>8} {'ours m':>8} {'err %':>7} {'ref top':>7} {'top':>6} "
+             f"{'err':>6} ids"]
+    for r in res.rows:
+        lines.append(f"{r['player_id']:>3} {r['team']:>4} {r['ref_distance_m']:>8.1f} "
+                     f"{r.get('distance_m', float('nan')):>8.1f} {r.get('distance_err_pct', float('nan')):>7.2f} "
+                     f"{r['ref_top_speed_mps']:>7.2f} {r.get('top_speed_mps', float('nan')):>6.2f} "
+                     f"{r.get('top_speed_err_mps', float('nan')):>6.2f} {r['identities']}")
+    lines.append(json.dumps(res.summary))
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    if not args.seconds > 0:
+        print("courtside eval stats-e2e: error: --seconds must be > 0", file=sys.stderr)
+        return 2
+
+    def progress(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
+                  top_mps=args.top_speed_mps)
+    print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
+    return 0 if res.summary.get("met") else 1

@@ -1,0 +1,168 @@
+"""The identity layer: tracker ids -> player identities that outlive track fragments.
+
+The tracker gives a player a new id whenever it loses and cannot regain them. The identity layer keeps
+one identity per person and hands a new track id the identity of a person whose track has ended — the
+one whose last position is nearest, within the distance a person can cover in the gap
+(``margin_m + max_speed_mps * gap``), on the same team when both teams are known, assigned jointly over
+all the new tracks of a frame (Hungarian). Once as many identities exist as the roster holds
+(``roster_size``: players and officials of the team sheet), a new track always takes one of the lost
+identities, the nearest (a wrong guess there costs a position jump that the stats engine breaks the
+trajectory on, never a split total); below that a new track out of every gate starts a new identity.
+
+Built on the tracker's public outputs only (``perception.types.Tracks``): the observed confirmed tracks
+of each frame and ``Tracks.merged`` (a regain that absorbed a young track).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from perception.types import Tracks, TrackStatus
+
+__all__ = ["IdentityConfig", "IdentityLayer", "Observation"]
+
+_FAR = 1e6  # cost of a match outside the gate (allowed only when the roster is full)
+_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
+
+
+@dataclass(frozen=True)
+class IdentityConfig:
+    """Gates of the fragment merge."""
+
+    roster_size: int = 0  # people on the team sheet (players + officials); 0 = not known (no cap)
+    max_speed_mps: float = 8.0  # how fast a lost person may have moved on average over the gap
+    margin_m: float = 2.0  # reach at a zero gap (box noise, a fragment starting a step away)
+    max_gap_s: float = 120.0  # identities lost longer than this are not offered below a full roster
+
+    def __post_init__(self) -> None:
+        from perception.errors import ConfigError
+
+        if self.roster_size < 0:
+            raise ConfigError("identity.roster_size", f"must be >= 0, got {self.roster_size}")
+        for name in ("max_speed_mps", "margin_m", "max_gap_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"identity.{name}", f"must be > 0, got {getattr(self, name)!r}")
+
+
+@dataclass
+class Observation:
+    """One observed track in one frame."""
+
+    track_id: int
+    xy: np.ndarray  # (2,) court metres
+    team: int = -1  # -1 = not known
+
+
+@dataclass
+class _Person:
+    identity: int
+    track_id: int
+    xy: np.ndarray
+    t_s: float
+    team: int = -1
+    tracks: list[int] = field(default_factory=list)
+
+
+class IdentityLayer:
+    """Online track id -> identity map (identities 1, 2, ... in order of first appearance)."""
+
+    def __init__(self, config: IdentityConfig | None = None):
+        self.config = config or IdentityConfig()
+        self._people: dict[int, _Person] = {}
+        self._of_track: dict[int, int] = {}
+
+    @property
+    def count(self) -> int:
+        """Identities so far."""
+        return len(self._people)
+
+    def mapping(self) -> dict[int, int]:
+        """Every track id seen -> its identity."""
+        return dict(self._of_track)
+
+    def tracks_of(self, identity: int) -> list[int]:
+        """The track ids an identity was given, in order."""
+        return list(self._people[identity].tracks)
+
+    def team_of(self, identity: int) -> int:
+        return self._people[identity].team
+
+    def set_team(self, identity: int, team: int) -> None:
+        """Bind an identity to a team (team sheet, manual assignment, the kit classifier)."""
+        self._people[identity].team = int(team)
+
+    def step_tracks(self, t_s: float, tracks: Tracks, teams: dict[int, int] | None = None) -> dict[int, int]:
+        """``step`` on a tracker output: its observed confirmed tracks and its ``merged`` map."""
+        obs = [Observation(int(tr.track_id), np.asarray(tr.box[:2], np.float64), (teams or {}).get(tr.track_id, -1))
+               for tr in tracks.tracks if tr.status in _OBSERVED and tr.time_since_update == 0]
+        return self.step(t_s, obs, tracks.merged)
+
+    def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None) -> dict[int, int]:
+        """Assign identities to this frame's observed tracks; returns track id -> identity for them."""
+        for young, old in (merged or {}).items():
+            if young in self._of_track and old not in self._of_track:
+                self._of_track[old] = self._of_track[young]
+        out: dict[int, int] = {}
+        claimed: set[int] = set()
+        fresh: list[Observation] = []
+        for ob in sorted(observed, key=lambda o: self._recency(o.track_id)):
+            ident = self._of_track.get(ob.track_id)
+            if ident is None or ident in claimed:
+                fresh.append(ob)
+                continue
+            claimed.add(ident)
+            out[ob.track_id] = ident
+        for ob, ident in zip(fresh, self._assign(t_s, fresh, claimed), strict=True):
+            out[ob.track_id] = ident
+            claimed.add(ident)
+        for ob in observed:
+            self._update(out[ob.track_id], ob, t_s)
+        return out
+
+    def _recency(self, track_id: int) -> int:
+        """Sort key: the track an identity holds now comes first (a reappearing old track yields to it)."""
+        ident = self._of_track.get(track_id)
+        return 0 if ident is not None and self._people[ident].track_id == track_id else 1
+
+    def _assign(self, t_s: float, fresh: list[Observation], claimed: set[int]) -> list[int]:
+        cfg = self.config
+        full = cfg.roster_size > 0 and self.count >= cfg.roster_size
+        lost = [p for p in self._people.values() if p.identity not in claimed
+                and (full or t_s - p.t_s <= cfg.max_gap_s)]
+        result = [0] * len(fresh)
+        if fresh and lost:
+            cost = np.full((len(fresh), len(lost)), np.inf)
+            for i, ob in enumerate(fresh):
+                for j, p in enumerate(lost):
+                    if ob.team >= 0 and p.team >= 0 and ob.team != p.team:
+                        continue
+                    d = float(np.hypot(*(ob.xy - p.xy)))
+                    reach = cfg.margin_m + cfg.max_speed_mps * max(t_s - p.t_s, 0.0)
+                    cost[i, j] = d / reach if d <= reach else (_FAR + d if full else np.inf)
+            finite = np.where(np.isfinite(cost), cost, 1e12)
+            rows, cols = linear_sum_assignment(finite)
+            for r, c in zip(rows, cols, strict=True):
+                if np.isfinite(cost[r, c]):
+                    result[r] = lost[c].identity
+        for i, ob in enumerate(fresh):
+            if result[i] == 0:
+                result[i] = self._new_identity(ob, t_s)
+        return result
+
+    def _new_identity(self, ob: Observation, t_s: float) -> int:
+        ident = self.count + 1
+        self._people[ident] = _Person(ident, ob.track_id, ob.xy.copy(), t_s, ob.team)
+        return ident
+
+    def _update(self, ident: int, ob: Observation, t_s: float) -> None:
+        p = self._people[ident]
+        if not p.tracks or p.tracks[-1] != ob.track_id:
+            if ob.track_id not in p.tracks:
+                p.tracks.append(ob.track_id)
+        self._of_track[ob.track_id] = ident
+        p.track_id, p.xy, p.t_s = ob.track_id, ob.xy.copy(), t_s
+        if p.team < 0 and ob.team >= 0:
+            p.team = ob.team
