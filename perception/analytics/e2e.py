@@ -182,13 +182,13 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
 
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
-            top_mps: float = 0.3) -> E2EResult:
+            top_mps: float = 0.3, encoder: str = "histogram") -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
     from perception.analytics.e2e_perceive import perceive, track
 
     config = config or AnalyticsConfig()
     kind, spec, path = _spec(source, seconds, seed)
-    run = perceive(spec, cache_dir, progress)
+    run = perceive(spec, cache_dir, progress, encoder=encoder)
     rate_hz = 10.0
     tracks = track(run)
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz)

@@ -18,9 +18,10 @@ __all__ = ["perceive", "track"]
 
 
 def perceive(source: str, cache_dir: str | None, progress: Callable[[str], None] | None = None,
-             detector: str = "geometric", image_scale: float = 0.25) -> SequenceRun:
-    """Simulate, detect and encode appearance for ``source`` (through the on-disk cache when set)."""
-    return cached_source(cache_dir, source, detector=detector, encoder="histogram", progress=progress,
+             detector: str = "geometric", image_scale: float = 0.25, encoder: str = "histogram") -> SequenceRun:
+    """Simulate, detect and encode appearance for ``source`` (through the on-disk cache when set;
+    ``encoder="none"``: no camera images rendered, the tracker on geometry alone)."""
+    return cached_source(cache_dir, source, detector=detector, encoder=encoder, progress=progress,
                          image_scale=image_scale)
 
 

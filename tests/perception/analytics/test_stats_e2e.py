@@ -1,0 +1,33 @@
+"""End to end on a few seconds of the procedural basketball game (the full runs: docs/bench/analytics.md)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from perception.analytics.batch import batch_stats
+from perception.analytics.config import AnalyticsConfig
+from perception.analytics.e2e import run_e2e
+
+
+def test_a_short_procedural_game_through_detection_tracking_and_identities():
+    res = run_e2e("procedural", seconds=4.0, seed=3, encoder="none")
+    out = res.to_json()
+    json.dumps(out, allow_nan=False)
+    assert res.people == 10 and res.identities == 10 and res.frames == 40
+    s = res.summary
+    assert s["outfield_players"] == 10 and s["measured"] == 10 and s["split"] == 0
+    assert s["top_speed_err_mps_max"] < 0.5  # 4 s: the tracks' first frames weigh; the 60 s figures are tighter
+    assert s["distance_err_pct_mean"] < 10.0
+
+
+def test_a_10m_jump_in_one_frame_leaves_batch_top_speed_alone():
+    t = np.arange(0, 20.0, 0.1)
+    x = 4.0 * t
+    df = pd.DataFrame({"t": t, "player_id": 1, "x": x, "y": 0.0})
+    base = batch_stats(df, AnalyticsConfig(), rate_hz=10.0).players[1]
+    df.loc[df["t"] >= 10.0 - 1e-9, "x"] += 10.0  # 10 m in one frame (0.1 s)
+    st = batch_stats(df, AnalyticsConfig(), rate_hz=10.0).players[1]
+    assert st.top_speed_mps == pytest.approx(base.top_speed_mps, abs=0.02)
+    assert st.sprint_count == base.sprint_count == 0

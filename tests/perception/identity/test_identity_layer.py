@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from perception.errors import ConfigError
+from perception.identity import IdentityConfig, IdentityLayer, Observation
+
+
+def _ob(tid, x, y, team=-1):
+    return Observation(tid, np.array([x, y], float), team)
+
+
+def test_a_new_track_near_where_an_old_one_ended_keeps_its_identity():
+    layer = IdentityLayer()
+    assert layer.step(0.0, [_ob(1, 0, 0), _ob(2, 10, 0)]) == {1: 1, 2: 2}
+    assert layer.step(0.1, [_ob(2, 10, 0)]) == {2: 2}  # track 1 lost
+    out = layer.step(1.0, [_ob(2, 10, 0), _ob(7, 2.0, 1.0)])  # 2.2 m away after 1 s: within reach
+    assert out == {2: 2, 7: 1} and layer.count == 2 and layer.tracks_of(1) == [1, 7]
+
+
+def test_a_track_out_of_every_gate_starts_a_new_identity_below_a_full_roster():
+    layer = IdentityLayer(IdentityConfig(roster_size=3))
+    layer.step(0.0, [_ob(1, 0, 0), _ob(2, 10, 0)])
+    layer.step(0.1, [_ob(2, 10, 0)])
+    assert layer.step(0.2, [_ob(2, 10, 0), _ob(3, 30, 5)])[3] == 3  # 30 m in 0.1 s: somebody else
+
+
+def test_a_full_roster_gives_a_new_track_the_nearest_lost_identity_even_out_of_reach():
+    layer = IdentityLayer(IdentityConfig(roster_size=2))
+    layer.step(0.0, [_ob(1, 0, 0), _ob(2, 10, 0)])
+    layer.step(0.1, [_ob(2, 10, 0)])
+    assert layer.step(0.2, [_ob(2, 10, 0), _ob(3, 30, 5)])[3] == 1 and layer.count == 2
+
+
+def test_teams_gate_the_merge_and_the_assignment_is_joint():
+    layer = IdentityLayer()
+    layer.step(0.0, [_ob(1, 0, 0, team=0), _ob(2, 1, 0, team=1)])
+    layer.step(0.1, [])
+    out = layer.step(0.5, [_ob(5, 0.9, 0, team=0), _ob(6, 0.1, 0, team=1)])  # each nearer the other's end
+    assert out == {5: 1, 6: 2}
+
+
+def test_an_old_track_reappearing_yields_its_identity_to_the_one_holding_it():
+    layer = IdentityLayer(IdentityConfig(roster_size=0))
+    layer.step(0.0, [_ob(1, 0, 0)])
+    layer.step(0.5, [_ob(4, 0.5, 0)])  # track 4 continues identity 1
+    out = layer.step(0.6, [_ob(4, 0.6, 0), _ob(1, 5, 5)])  # the stale track 1 comes back elsewhere
+    assert out[4] == 1 and out[1] != 1
+
+
+def test_a_regain_merge_keeps_the_young_tracks_identity():
+    layer = IdentityLayer()
+    layer.step(0.0, [_ob(3, 0, 0)])
+    out = layer.step(0.1, [_ob(9, 0.1, 0)], merged={3: 9})
+    assert out == {9: 1}
+
+
+def test_bad_gates_are_refused_by_name():
+    with pytest.raises(ConfigError) as err:
+        IdentityConfig(max_speed_mps=0)
+    assert err.value.field == "identity.max_speed_mps"
