@@ -92,60 +92,16 @@ def load_hawkeye_centroids(source: str | Path | list, meta: str | Path | None = 
         DataSourceError: a file is missing or not Hawk-Eye centroids JSON.
     """
     files = [Path(f) for f in source] if isinstance(source, (list, tuple)) else _hawkeye_files(source)
-    rows_t, rows_id, rows_x, rows_y, rows_s, rows_d, rows_p = [], [], [], [], [], [], []
+    rows: dict[str, list] = {k: [] for k in ("t", "id", "x", "y", "s", "d", "p")}
     ids: dict[str, int] = {}
     roles: dict[int, str] = {}
     team_of: dict[int, int] = {}
     team_ids: dict[str, int] = {}
     for f in files:
-        try:
-            doc = json.loads(Path(f).read_text())
-            people = doc["samples"]["people"]
-        except FileNotFoundError:
-            raise DataSourceError(str(f), "no such file") from None
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
-            raise DataSourceError(str(f), f"not Hawk-Eye centroids JSON ({exc})") from None
-        seq = doc.get("sequences", {}) or {}
-        minute = int(seq.get("match-minute", 1))
-        period = int(seq.get("segment", 1))
-        he_team = {}
-        for pl in (doc.get("details", {}) or {}).get("players", []):
-            try:
-                he_team[pl["id"]["heId"]] = pl["teamId"]["heId"]
-            except (KeyError, TypeError):
-                continue
-        for person in people:
-            try:
-                pid_info = person["personId"]
-                key = str(pid_info.get("fifaId") or pid_info.get("heId") or person["trackId"])
-                pid = _int_id(key, ids)
-                role = str(person.get("role", {}).get("name", ""))
-                roles[pid] = role
-                team_key = he_team.get(pid_info.get("heId"))
-                if team_key is None:
-                    team_of[pid] = OFFICIAL_TEAM
-                else:
-                    team_of[pid] = team_ids.setdefault(team_key, len(team_ids))
-                for c in person["centroid"]:
-                    rows_t.append((minute - 1) * 60.0 + float(c["time"]))
-                    rows_id.append(pid)
-                    rows_x.append(float(c["pos"][0]))
-                    rows_y.append(float(c["pos"][1]))
-                    rows_s.append(float(c["speed"]["mps"]))
-                    rows_d.append(float(c["distance"]["metres"]))
-                    rows_p.append(period)
-            except (KeyError, TypeError, IndexError, ValueError) as exc:
-                raise DataSourceError(str(f), f"malformed person entry ({exc!r})") from None
-    length, width = 105.0, 68.0
-    if meta is not None:
-        try:
-            m = json.loads(Path(meta).read_text())
-            length = float(m["Stadium"]["PitchLength"])
-            width = float(m["Stadium"]["PitchWidth"])
-        except FileNotFoundError:
-            raise DataSourceError(str(meta), "no such file") from None
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-            raise DataSourceError(str(meta), f"no Stadium.PitchLength / PitchWidth ({exc!r})") from None
+        _read_hawkeye_file(Path(f), rows, ids, roles, team_of, team_ids)
+    length, width = _hawkeye_pitch(meta)
+    rows_t, rows_id, rows_x, rows_y = rows["t"], rows["id"], rows["x"], rows["y"]
+    rows_s, rows_d, rows_p = rows["s"], rows["d"], rows["p"]
     df = pd.DataFrame({"t": np.array(rows_t), "player_id": np.array(rows_id, np.int64), "x": rows_x,
                        "y": rows_y, "on_field": True, "period": np.array(rows_p, np.int64),
                        "speed": rows_s, "distance": rows_d})
@@ -156,6 +112,58 @@ def load_hawkeye_centroids(source: str | Path | list, meta: str | Path | None = 
     steps = steps[steps > 0]
     rate = float(1.0 / np.median(steps)) if len(steps) else None  # measured (50 Hz in kloppy's samples)
     return Samples(df, "hawkeye", (length, width), ", ".join(str(f) for f in files), names, roles, rate)
+
+
+def _read_hawkeye_file(f: Path, rows: dict[str, list], ids: dict[str, int], roles: dict[int, str],
+                       team_of: dict[int, int], team_ids: dict[str, int]) -> None:
+    """Append one centroids file's samples to ``rows`` (t, id, x, y, s, d, p) and its people to the maps."""
+    try:
+        doc = json.loads(f.read_text())
+        people = doc["samples"]["people"]
+    except FileNotFoundError:
+        raise DataSourceError(str(f), "no such file") from None
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise DataSourceError(str(f), f"not Hawk-Eye centroids JSON ({exc})") from None
+    seq = doc.get("sequences", {}) or {}
+    minute = int(seq.get("match-minute", 1))
+    period = int(seq.get("segment", 1))
+    he_team = {}
+    for pl in (doc.get("details", {}) or {}).get("players", []):
+        try:
+            he_team[pl["id"]["heId"]] = pl["teamId"]["heId"]
+        except (KeyError, TypeError):
+            continue
+    for person in people:
+        try:
+            pid_info = person["personId"]
+            key = str(pid_info.get("fifaId") or pid_info.get("heId") or person["trackId"])
+            pid = _int_id(key, ids)
+            roles[pid] = str(person.get("role", {}).get("name", ""))
+            team_key = he_team.get(pid_info.get("heId"))
+            team_of[pid] = OFFICIAL_TEAM if team_key is None else team_ids.setdefault(team_key, len(team_ids))
+            for c in person["centroid"]:
+                rows["t"].append((minute - 1) * 60.0 + float(c["time"]))
+                rows["id"].append(pid)
+                rows["x"].append(float(c["pos"][0]))
+                rows["y"].append(float(c["pos"][1]))
+                rows["s"].append(float(c["speed"]["mps"]))
+                rows["d"].append(float(c["distance"]["metres"]))
+                rows["p"].append(period)
+        except (KeyError, TypeError, IndexError, ValueError) as exc:
+            raise DataSourceError(str(f), f"malformed person entry ({exc!r})") from None
+
+
+def _hawkeye_pitch(meta: str | Path | None) -> tuple[float, float]:
+    """(length, width) from a ``hawkeye_meta.json`` (105 x 68 m without one)."""
+    if meta is None:
+        return 105.0, 68.0
+    try:
+        m = json.loads(Path(meta).read_text())
+        return float(m["Stadium"]["PitchLength"]), float(m["Stadium"]["PitchWidth"])
+    except FileNotFoundError:
+        raise DataSourceError(str(meta), "no such file") from None
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise DataSourceError(str(meta), f"no Stadium.PitchLength / PitchWidth ({exc!r})") from None
 
 
 # --- kloppy ------------------------------------------------------------------------------------
@@ -174,17 +182,8 @@ def _period_offsets(dataset) -> dict[int, float]:
     return offsets
 
 
-def samples_from_kloppy(dataset, provider: str, source: str = "kloppy") -> Samples:
-    """Convert a kloppy ``TrackingDataset`` (in its provider's native coordinates) to Samples.
-
-    Positions are scaled to metres (centimetre and normalised systems too) and moved to the pitch
-    centre; a top-to-bottom y axis is flipped so the frame stays right-handed.
-
-    Raises:
-        DataSourceError: the dataset's coordinate unit is not understood.
-    """
-    meta = dataset.metadata
-    dims = meta.pitch_dimensions
+def _kloppy_scale(dims, source: str) -> tuple[float, float, float, float, float, float]:
+    """(length, width, x scale, y scale, x centre, y centre) of a kloppy pitch: native units -> metres."""
     unit = str(getattr(dims.unit, "name", dims.unit)).upper()
     length = float(dims.pitch_length or 105.0)
     width = float(dims.pitch_width or 68.0)
@@ -200,8 +199,21 @@ def samples_from_kloppy(dataset, provider: str, source: str = "kloppy") -> Sampl
         sx = sy = 0.9144
     else:
         raise DataSourceError(source, f"coordinate unit {unit!r} not understood")
+    return length, width, sx, sy, (xmin + xmax) / 2.0, (ymin + ymax) / 2.0
+
+
+def samples_from_kloppy(dataset, provider: str, source: str = "kloppy") -> Samples:
+    """Convert a kloppy ``TrackingDataset`` (in its provider's native coordinates) to Samples.
+
+    Positions are scaled to metres (centimetre and normalised systems too) and moved to the pitch
+    centre; a top-to-bottom y axis is flipped so the frame stays right-handed.
+
+    Raises:
+        DataSourceError: the dataset's coordinate unit is not understood.
+    """
+    meta = dataset.metadata
+    length, width, sx, sy, cx, cy = _kloppy_scale(meta.pitch_dimensions, source)
     flip = "TOP_TO_BOTTOM" in str(getattr(meta.coordinate_system, "vertical_orientation", ""))
-    cx, cy = (xmin + xmax) / 2.0, (ymin + ymax) / 2.0
     offsets = _period_offsets(dataset)
     ids: dict[str, int] = {}
     team_of: dict[int, int] = {}

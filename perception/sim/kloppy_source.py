@@ -87,55 +87,64 @@ def load_kloppy_motion(provider: str, arg: str, seconds: float = 0.0, seed: int 
         import kloppy  # noqa: F401
     except ImportError:
         raise DataSourceError(spec, "kloppy is not installed (pip install kloppy==3.19.1)") from None
-    officials = None
     try:
-        if provider == "hawkeye":
-            from kloppy import hawkeye
-
-            name = main.name
-            if not name.endswith(".centroids"):
-                raise DataSourceError(spec, "expected a Hawk-Eye '*.samples.centroids' file")
-            ball = main.with_name(name[: -len(".centroids")] + ".ball")
-            if not ball.is_file():
-                raise DataSourceError(spec, f"the ball feed {ball.name} is not beside {main}")
-            meta = extra or _beside(main, ("hawkeye_meta.json", "hawkeye_meta.xml"), ("*meta*.json", "*meta*.xml"),
-                                    "Hawk-Eye meta file", spec)
-            ds = hawkeye.load(ball_feeds=str(ball), player_centroid_feeds=str(main), meta_data=str(meta),
-                              coordinates="secondspectrum", limit=limit)
-            officials = _hawkeye_officials(main, spec)
-        elif provider == "skillcorner":
-            from kloppy import skillcorner
-
-            meta = extra or _beside(main, (main.name.replace("structured_data", "match_data"),),
-                                    ("*match_data*.json", "*meta*.json"), "SkillCorner match data", spec)
-            ds = skillcorner.load(meta_data=str(meta), raw_data=str(main), coordinates="secondspectrum",
-                                  limit=limit)
-            officials = _skillcorner_officials(main, meta, spec)
-        elif provider == "tracab":
-            from kloppy import tracab
-
-            pref = ("tracab_meta.json", "tracab_meta.xml") if main.suffix == ".json" else ("tracab_meta.xml",
-                                                                                         "tracab_meta.json")
-            meta = extra or _beside(main, pref, ("*meta*.xml", "*meta*.json"), "TRACAB meta file", spec)
-            ds = tracab.load(meta_data=str(meta), raw_data=str(main), coordinates="secondspectrum", limit=limit)
-        else:
-            from kloppy import metrica
-
-            if main.suffix.lower() == ".csv":
-                away = extra or main.with_name(main.name.replace("home", "away"))
-                if away == main or not away.is_file():
-                    raise DataSourceError(spec, f"the away-team CSV ({away.name}) is not beside {main}")
-                ds = metrica.load_tracking_csv(home_data=str(main), away_data=str(away),
-                                               coordinates="secondspectrum", limit=limit)
-            else:
-                meta = extra or _beside(main, (), ("*metadata*.xml", "*meta*.xml"), "Metrica EPTS metadata", spec)
-                ds = metrica.load_tracking_epts(meta_data=str(meta), raw_data=str(main),
-                                                coordinates="secondspectrum", limit=limit)
+        ds, officials = _load_dataset(provider, main, extra, limit, spec)
     except DataSourceError:
         raise
     except Exception as exc:  # kloppy raises many kinds
         raise DataSourceError(spec, f"kloppy could not read it: {type(exc).__name__}: {exc}") from None
     return _to_motion(ds, spec, officials, seed)
+
+
+def _load_dataset(provider: str, main: Path, extra: Path | None, limit: int | None, spec: str):
+    """(kloppy dataset, officials or None) of one provider's files."""
+    if provider == "hawkeye":
+        return _load_hawkeye(main, extra, limit, spec)
+    if provider == "skillcorner":
+        from kloppy import skillcorner
+
+        meta = extra or _beside(main, (main.name.replace("structured_data", "match_data"),),
+                                ("*match_data*.json", "*meta*.json"), "SkillCorner match data", spec)
+        ds = skillcorner.load(meta_data=str(meta), raw_data=str(main), coordinates="secondspectrum", limit=limit)
+        return ds, _skillcorner_officials(main, meta, spec)
+    if provider == "tracab":
+        from kloppy import tracab
+
+        pref = ("tracab_meta.json", "tracab_meta.xml") if main.suffix == ".json" else ("tracab_meta.xml",
+                                                                                     "tracab_meta.json")
+        meta = extra or _beside(main, pref, ("*meta*.xml", "*meta*.json"), "TRACAB meta file", spec)
+        return tracab.load(meta_data=str(meta), raw_data=str(main), coordinates="secondspectrum", limit=limit), None
+    return _load_metrica(main, extra, limit, spec), None
+
+
+def _load_hawkeye(main: Path, extra: Path | None, limit: int | None, spec: str):
+    from kloppy import hawkeye
+
+    name = main.name
+    if not name.endswith(".centroids"):
+        raise DataSourceError(spec, "expected a Hawk-Eye '*.samples.centroids' file")
+    ball = main.with_name(name[: -len(".centroids")] + ".ball")
+    if not ball.is_file():
+        raise DataSourceError(spec, f"the ball feed {ball.name} is not beside {main}")
+    meta = extra or _beside(main, ("hawkeye_meta.json", "hawkeye_meta.xml"), ("*meta*.json", "*meta*.xml"),
+                            "Hawk-Eye meta file", spec)
+    ds = hawkeye.load(ball_feeds=str(ball), player_centroid_feeds=str(main), meta_data=str(meta),
+                      coordinates="secondspectrum", limit=limit)
+    return ds, _hawkeye_officials(main, spec)
+
+
+def _load_metrica(main: Path, extra: Path | None, limit: int | None, spec: str):
+    from kloppy import metrica
+
+    if main.suffix.lower() == ".csv":
+        away = extra or main.with_name(main.name.replace("home", "away"))
+        if away == main or not away.is_file():
+            raise DataSourceError(spec, f"the away-team CSV ({away.name}) is not beside {main}")
+        return metrica.load_tracking_csv(home_data=str(main), away_data=str(away), coordinates="secondspectrum",
+                                         limit=limit)
+    meta = extra or _beside(main, (), ("*metadata*.xml", "*meta*.xml"), "Metrica EPTS metadata", spec)
+    return metrica.load_tracking_epts(meta_data=str(meta), raw_data=str(main), coordinates="secondspectrum",
+                                      limit=limit)
 
 
 def _hawkeye_officials(path: Path, spec: str) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
