@@ -1,0 +1,172 @@
+"""Teams from the images: jersey colours of each track's camera crops clustered into two teams + officials.
+
+Each crop's torso (rows 15-55 %) is reduced to the median colour in CIE Lab of its pixels that differ from
+the crop's border (the floor or pitch around the person). A track's colour is the mean over its crops; the tracks'
+colours are clustered with k-means (k = 3 when a third group lies at least ``official_gap`` Lab units from
+both others, else k = 2); with three groups the one with the fewest tracks is the officials. Clusters are
+re-fitted every ``refit_frames`` frames and matched to the previous ones (Hungarian on centroid distance),
+so labels stay put. A track's team follows a vote: each frame's crop votes for its nearest centroid and the
+team changes only when another team's votes exceed the current one's by ``hysteresis`` times (and by at
+least ``min_votes``). A team sheet's kit colours (``kit_bgr``) name the clusters; without them the team
+first seen in the most tracks is 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+__all__ = ["TEAM_UNKNOWN", "TEAM_OFFICIAL", "TeamConfig", "TeamClassifier", "torso_colour", "bgr_to_lab"]
+
+TEAM_UNKNOWN = -1
+TEAM_OFFICIAL = 2
+
+
+@dataclass(frozen=True)
+class TeamConfig:
+    official_gap: float = 25.0  # Lab distance of a third colour group from both teams to count as officials
+    refit_frames: int = 50  # re-cluster the tracks' colours this often
+    min_frames: int = 3  # a track votes only after this many crops
+    hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
+    min_votes: int = 5  # ... and by at least this many
+    officials: bool | None = None  # None: decide from the colours; True / False: a team sheet says
+
+
+def bgr_to_lab(bgr) -> np.ndarray:
+    """(..., 3) BGR 0-255 -> CIE Lab (L 0-100, a and b about -128..127)."""
+    arr = np.asarray(bgr, np.float32).reshape(-1, 1, 3) / 255.0
+    return cv2.cvtColor(arr, cv2.COLOR_BGR2LAB).reshape(np.shape(bgr))
+
+
+def torso_colour(crop: np.ndarray, background_gap: float = 12.0) -> np.ndarray | None:
+    """The median Lab colour of a person crop's torso, its background left out; None when it cannot tell.
+
+    The background is the median colour of the crop's border (floor or pitch around the person); torso
+    pixels (rows 15-55 %) within ``background_gap`` Lab units of it are dropped. A crop wider than tall (a
+    box clipped at the image edge) or with fewer than 3 torso pixels left gives None.
+    """
+    h, w = crop.shape[:2]
+    if h < 4 or w < 2 or w > h:
+        return None
+    lab = bgr_to_lab(crop.reshape(-1, 3)).reshape(h, w, 3)
+    border = np.concatenate([lab[0], lab[:, 0], lab[:, -1]])
+    bg = np.median(border, axis=0)
+    torso = lab[int(0.15 * h):max(int(0.55 * h), int(0.15 * h) + 1)].reshape(-1, 3)
+    fg = torso[np.linalg.norm(torso - bg, axis=1) > background_gap]
+    if len(fg) < 3:
+        return None
+    return np.median(fg, axis=0)
+
+
+@dataclass
+class _TrackColour:
+    total: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    n: int = 0
+    votes: dict[int, int] = field(default_factory=dict)
+    team: int = TEAM_UNKNOWN
+
+
+def _kmeans(x: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
+    cv2.setRNGSeed(seed)
+    _, labels, centres = cv2.kmeans(x.astype(np.float32), k, None, crit, 5, cv2.KMEANS_PP_CENTERS)
+    return labels.ravel(), centres.astype(np.float64)
+
+
+class TeamClassifier:
+    """Online kit-colour teams per track id (``observe`` crops colours each frame, ``teams`` to read)."""
+
+    def __init__(self, config: TeamConfig | None = None, kit_bgr: dict[int, tuple[int, int, int]] | None = None):
+        self.config = config or TeamConfig()
+        self._tracks: dict[int, _TrackColour] = {}
+        self._centres: dict[int, np.ndarray] = {}  # team -> Lab centre
+        self._kits = {int(t): bgr_to_lab(np.array(c, np.float64)) for t, c in (kit_bgr or {}).items()}
+        self._frames = 0
+
+    @property
+    def kit_lab(self) -> dict[int, np.ndarray]:
+        """team -> the Lab centre of its kit (measured)."""
+        return dict(self._centres)
+
+    def kit_bgr(self) -> dict[int, tuple[int, int, int]]:
+        """team -> its measured kit colour (B, G, R), for the roster."""
+        out = {}
+        for team, lab in self._centres.items():
+            bgr = cv2.cvtColor(np.array(lab, np.float32).reshape(1, 1, 3), cv2.COLOR_LAB2BGR).ravel()
+            out[team] = tuple(int(round(v)) for v in np.clip(bgr * 255.0, 0, 255))
+        return out
+
+    def observe(self, colours: dict[int, list[np.ndarray]]) -> dict[int, int]:
+        """One frame: track id -> its crops' torso colours. Returns every known track's team."""
+        for tid, cols in colours.items():
+            tc = self._tracks.setdefault(int(tid), _TrackColour())
+            for c in cols:
+                tc.total += c
+                tc.n += 1
+        self._frames += 1
+        if not self._centres or self._frames % self.config.refit_frames == 0:
+            self._refit()
+        if self._centres:
+            for tid, cols in colours.items():
+                self._vote(self._tracks[int(tid)], cols)
+        return self.teams()
+
+    def teams(self) -> dict[int, int]:
+        return {tid: tc.team for tid, tc in self._tracks.items()}
+
+    def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
+        if tc.n < self.config.min_frames or not cols:
+            return
+        teams = list(self._centres)
+        cen = np.stack([self._centres[t] for t in teams])
+        for c in cols:
+            team = teams[int(np.argmin(np.linalg.norm(cen - c, axis=1)))]
+            tc.votes[team] = tc.votes.get(team, 0) + 1
+        best, n = max(tc.votes.items(), key=lambda kv: kv[1])
+        cur = tc.votes.get(tc.team, 0) if tc.team != TEAM_UNKNOWN else 0
+        if tc.team == TEAM_UNKNOWN or (best != tc.team and n >= self.config.hysteresis * cur
+                                       and n - cur >= self.config.min_votes):
+            tc.team = best
+
+    def _refit(self) -> None:
+        ready = [tc for tc in self._tracks.values() if tc.n >= self.config.min_frames]
+        if len(ready) < 2:
+            return
+        x = np.stack([tc.total / tc.n for tc in ready])
+        labels, centres = self._cluster(x)
+        counts = np.bincount(labels, minlength=len(centres))
+        self._centres = self._name(centres, counts)
+
+    def _cluster(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        want = self.config.officials
+        if want is False or len(x) < 3:
+            return _kmeans(x, 2)
+        labels, centres = _kmeans(x, 3)
+        if want is None:
+            counts = np.bincount(labels, minlength=3)
+            small = int(np.argmin(counts))
+            others = [i for i in range(3) if i != small]
+            gap = min(np.linalg.norm(centres[small] - centres[i]) for i in others)
+            if gap < self.config.official_gap or np.linalg.norm(centres[others[0]] - centres[others[1]]) < \
+                    self.config.official_gap:
+                return _kmeans(x, 2)
+        return labels, centres
+
+    def _name(self, centres: np.ndarray, counts: np.ndarray) -> dict[int, np.ndarray]:
+        """Cluster -> team: by the team sheet's kits, else by the previous fit, else by size."""
+        ref = self._kits or self._centres
+        if ref:
+            teams = list(ref)
+            cost = np.linalg.norm(centres[:, None, :] - np.stack([ref[t] for t in teams])[None], axis=2)
+            rows, cols = linear_sum_assignment(cost)
+            named = {teams[c]: centres[r] for r, c in zip(rows, cols, strict=True)}
+            if len(named) == len(centres):
+                return named
+        order = np.argsort(-counts, kind="stable")
+        named = {}
+        for rank, i in enumerate(order):
+            named[rank if rank < 2 else TEAM_OFFICIAL] = centres[i]
+        return named

@@ -1,0 +1,68 @@
+"""How often the kit-colour teams (``perception.analytics.teams``) are right, against a simulated truth.
+
+Per frame each observed track is matched to a true person (within ``match_m``, Hungarian) and its team at
+that frame (the online classifier's, with no team sheet) is compared with the person's. The classifier's
+team labels are arbitrary without a team sheet: the two player teams are mapped to the truth's by the
+permutation that agrees most (officials keep their label).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
+from perception.types import TrackStatus
+
+__all__ = ["team_accuracy"]
+
+_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
+
+
+def _frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
+    by_det: dict[int, list[np.ndarray]] = {}
+    for det, _view, crop in crops:
+        c = torso_colour(crop)
+        if c is not None:
+            by_det.setdefault(int(det), []).append(c)
+    return {int(t.track_id): by_det.get(int(t.detection_index), []) for t in tracks.tracks
+            if t.status in _OBSERVED and t.time_since_update == 0}
+
+
+def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int, int]]:
+    """(predicted team, true team) of this frame's matched observed tracks."""
+    obs = [t for t in tracks.tracks if t.status in _OBSERVED and t.time_since_update == 0]
+    if not obs or len(gt.player_ids) == 0 or gt.teams is None:
+        return []
+    d = np.linalg.norm(np.array([t.box[:2] for t in obs])[:, None] - np.asarray(gt.boxes)[None, :, :2], axis=2)
+    out = []
+    for r, c in zip(*linear_sum_assignment(np.where(d <= match_m, d, 1e6)), strict=True):
+        if d[r, c] <= match_m:
+            out.append((teams.get(int(obs[r].track_id), -1), int(gt.teams[c])))
+    return out
+
+
+def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: float = 1.0) -> dict:
+    """Player-frames on the right team and officials' frames put in a team, over a perceived sequence
+    (``run``: a ``perception.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's outputs)."""
+    clf = TeamClassifier(config)
+    pairs: list[tuple[int, int]] = []
+    for tr, crops, gt in zip(tracks, run.crops, run.gts, strict=True):
+        teams = clf.observe(_frame_colours(tr, crops))
+        pairs.extend(_pairs(tr, gt, teams, match_m))
+    arr = np.array(pairs, np.int64).reshape(-1, 2)
+    pred, true = arr[:, 0], arr[:, 1]
+    swap = np.where(pred == 0, 1, np.where(pred == 1, 0, pred))
+    players = np.isin(true, (0, 1))
+    if (swap[players] == true[players]).sum() > (pred[players] == true[players]).sum():
+        pred = swap
+    officials = true == TEAM_OFFICIAL
+    n_players = int(players.sum())
+    return {"player_frames": n_players,
+            "right_team": round(float((pred[players] == true[players]).mean()), 4) if n_players else None,
+            "unknown": int((pred[players] < 0).sum()),
+            "official_frames": int(officials.sum()),
+            "officials_in_a_team": int(np.isin(pred[officials], (0, 1)).sum()),
+            "officials_recognised": round(float((pred[officials] == TEAM_OFFICIAL).mean()), 4)
+            if officials.any() else None,
+            "kit_bgr": {str(k): list(v) for k, v in sorted(clf.kit_bgr().items())}}
