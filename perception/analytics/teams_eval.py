@@ -14,12 +14,13 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
 from perception.types import TrackStatus
 
-__all__ = ["team_accuracy"]
+__all__ = ["team_accuracy", "frame_colours"]
 
 _OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
-def _frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
+def frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
+    """Observed track id -> the torso colours of its detection's (detection, view, crop) triples."""
     by_det: dict[int, list[np.ndarray]] = {}
     for det, _view, crop in crops:
         c = torso_colour(crop)
@@ -48,7 +49,7 @@ def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: 
     clf = TeamClassifier(config)
     pairs: list[tuple[int, int]] = []
     for tr, crops, gt in zip(tracks, run.crops, run.gts, strict=True):
-        teams = clf.observe(_frame_colours(tr, crops))
+        teams = clf.observe(frame_colours(tr, crops))
         pairs.extend(_pairs(tr, gt, teams, match_m))
     arr = np.array(pairs, np.int64).reshape(-1, 2)
     pred, true = arr[:, 0], arr[:, 1]

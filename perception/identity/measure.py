@@ -4,7 +4,8 @@
 
 The simulator (``basketball-4``, procedural, the demo's defaults), the geometric detector and our tracker
 (with its camera-appearance term, as in ``perception.pipeline``) run frame by frame; the identity layer maps
-the tracks to identities with the roster size of the team sheet (the number of simulated players). Every
+the tracks to identities with the roster size of the team sheet (the number of simulated players), gated by
+the kit-colour teams (``perception.analytics.teams``) when there are images. Every
 ``--every`` simulated seconds it reports track ids, identities and how pure they are against the
 simulator's ground truth (frames of each identity on its main person).
 """
@@ -19,9 +20,19 @@ import time
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from perception.analytics.teams import TeamClassifier
+from perception.analytics.teams_eval import frame_colours
 from perception.identity.layer import IdentityConfig, IdentityLayer
 
 __all__ = ["measure", "main"]
+
+
+def _colours(tracks, dets, frame) -> dict[int, list[np.ndarray]]:
+    """track id -> the torso colours of its detection's crops this frame."""
+    from perception.tracking.appearance import detection_crops
+
+    _, _, crops = detection_crops(dets, frame)
+    return frame_colours(tracks, crops)
 
 
 def _count(counts: dict, ids: dict[int, int], tracks, gt, match_m: float = 1.0) -> None:
@@ -35,12 +46,15 @@ def _count(counts: dict, ids: dict[int, int], tracks, gt, match_m: float = 1.0) 
             per[int(gt.player_ids[c])] = per.get(int(gt.player_ids[c]), 0) + 1
 
 
-def _report(t_s: float, layer: IdentityLayer, counts: dict, wall: float) -> dict:
+def _purity(counts: dict) -> float | None:
     total = sum(sum(p.values()) for p in counts.values())
-    main = sum(max(p.values()) for p in counts.values())
+    return round(sum(max(p.values()) for p in counts.values()) / total, 4) if total else None
+
+
+def _report(t_s: float, layer: IdentityLayer, counts: dict, track_counts: dict, wall: float) -> dict:
     people = {max(p.items(), key=lambda kv: kv[1])[0] for p in counts.values()}
     return {"t_s": round(t_s, 1), "track_ids": len(layer.mapping()), "identities": layer.count,
-            "people_covered": len(people), "purity": round(main / total, 4) if total else None,
+            "people_covered": len(people), "identity_purity": _purity(counts), "track_purity": _purity(track_counts),
             "wall_s": round(wall, 1)}
 
 
@@ -58,18 +72,23 @@ def measure(players: int = 10, seconds: float = 600.0, seed: int = 1, images: bo
     tracker = Tracker(TrackingConfig(encoder="histogram" if images else "none"), sim.rig, sim.court)
     layer = IdentityLayer(IdentityConfig(roster_size=players))
     counts: dict[int, dict[int, int]] = {}
+    track_counts: dict[int, dict[int, int]] = {}
+    teams = TeamClassifier() if images else None
     reports, t0, next_s = [], time.perf_counter(), every_s
     for k, (frame, gt) in enumerate(sim.frames()):
-        tracks = tracker.step(detector.step(frame), frame if images else None)
+        dets = detector.step(frame)
+        tracks = tracker.step(dets, frame if images else None)
         t_s = (k + 1) / sim.rig.rate_hz
-        _count(counts, layer.step_tracks(t_s, tracks), tracks, gt)
+        team_of = teams.observe(_colours(tracks, dets, frame)) if teams is not None else {}
+        _count(counts, layer.step_tracks(t_s, tracks, team_of), tracks, gt)
+        _count(track_counts, {t.track_id: t.track_id for t in tracks.tracks}, tracks, gt)
         if t_s >= next_s - 1e-9:
-            reports.append(_report(t_s, layer, counts, time.perf_counter() - t0))
+            reports.append(_report(t_s, layer, counts, track_counts, time.perf_counter() - t0))
             next_s += every_s
             if progress:
                 progress(json.dumps(reports[-1]))
     if not reports or reports[-1]["t_s"] < t_s:
-        reports.append(_report(t_s, layer, counts, time.perf_counter() - t0))
+        reports.append(_report(t_s, layer, counts, track_counts, time.perf_counter() - t0))
     return reports
 
 
