@@ -196,17 +196,27 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
         acc = np.concatenate([[np.nan], np.diff(v) / dt[1:]])
     acc_ok = counted & prev_valid
 
-    cdt, cds, cv = dt[counted], ds[counted], v[counted]
+    _totals(stats, config, names, grid, dt[counted], ds[counted], v[counted], s[1:][counted])
+    _efforts(stats, config, counted, acc_ok, acc, dt, ds, v)
+
+    held = held_speeds(v, counted, hold_intervals(config.top_speed_hold_s, rate_hz), config.top_speed_rule)
+    if counted.any():
+        stats.speed_mps = float(held[counted][-1])
+        stats.top_speed_mps = float(np.nanmax(held))
+    return stats, speed
+
+
+def _totals(stats: PlayerStats, config: AnalyticsConfig, names: list[str], grid: Grid, cdt: np.ndarray,
+            cds: np.ndarray, cv: np.ndarray, send: np.ndarray) -> None:
+    """Time, distance, means, heatmap, zones and jog time of the counted intervals."""
     stats.playing_time_s = float(cdt.sum())
     stats.distance_m = float(cds.sum())
     if stats.playing_time_s > 0:
         stats.mean_speed_mps = stats.distance_m / stats.playing_time_s
         stats.metres_per_minute = 60.0 * stats.mean_speed_mps
-        send = s[1:][counted]
         stats.mean_position = (cdt[:, None] * send).sum(axis=0) / stats.playing_time_s
         ix, iy = grid.indices(send)
         np.add.at(stats.heatmap, (ix, iy), cdt)
-
     edges = np.asarray(config.zone_edges_mps, np.float64)
     zi = np.searchsorted(edges, cv, side="right") - 1
     zt = np.bincount(zi, weights=cdt, minlength=len(edges))
@@ -217,6 +227,10 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
     lo, hi = config.jog_band_mps
     stats.jog_time_s = float(cdt[(cv >= lo) & (cv < hi)].sum())
 
+
+def _efforts(stats: PlayerStats, config: AnalyticsConfig, counted: np.ndarray, acc_ok: np.ndarray,
+             acc: np.ndarray, dt: np.ndarray, ds: np.ndarray, v: np.ndarray) -> None:
+    """Sprints, accelerations and decelerations (runs held at least their minimum time)."""
     st, en = _effort_runs(counted & (v > config.sprint_mps), dt, config.sprint_min_s)
     stats.sprint_count = int(len(st))
     stats.sprint_time_s = float(sum(dt[a:b].sum() for a, b in zip(st, en, strict=True)))
@@ -226,12 +240,6 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
         stats.accelerations = int(len(st))
         st, _ = _effort_runs(acc_ok & (acc <= -config.accel_mps2), dt, config.accel_min_s)
         stats.decelerations = int(len(st))
-
-    held = held_speeds(v, counted, hold_intervals(config.top_speed_hold_s, rate_hz), config.top_speed_rule)
-    if counted.any():
-        stats.speed_mps = float(held[counted][-1])
-        stats.top_speed_mps = float(np.nanmax(held))
-    return stats, speed
 
 
 @dataclass

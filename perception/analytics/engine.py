@@ -161,6 +161,20 @@ class _Lane:
             self._break_runs()
             return
         st = self.stats
+        self._totals(st, e, dt, ds, v, x, y)
+        self._sprint(st, e, dt, ds, v)
+        self._accel(st, e, None if pv is None else (v - pv) / dt, dt)
+        # held speed over the last K intervals of the run: the current speed; its peak is the top speed
+        win = self.topwin
+        win.append(v)
+        m = min(win) if e.top_min else sum(win) / len(win)
+        st.speed_mps = m
+        if m > st.top_speed_mps:
+            st.top_speed_mps = m
+        if m > self.period_top:
+            self.period_top = m
+
+    def _totals(self, st: PlayerStats, e: StatsEngine, dt: float, ds: float, v: float, x: float, y: float) -> None:
         st.playing_time_s += dt
         st.distance_m += ds
         z = e.zone_names[bisect_right(e.zone_edges, v) - 1]
@@ -177,7 +191,8 @@ class _Lane:
         st.metres_per_minute = 60.0 * st.mean_speed_mps
         ix, iy = e.grid.index(x, y)
         st.heatmap[ix, iy] += dt
-        # sprint run
+
+    def _sprint(self, st: PlayerStats, e: StatsEngine, dt: float, ds: float, v: float) -> None:
         if v > e.sprint:
             self.sp_dur += dt
             self.sp_dist += ds
@@ -192,8 +207,9 @@ class _Lane:
         else:
             self.sp_dur = self.sp_dist = 0.0
             self.sp_ok = False
-        # acceleration / deceleration runs
-        a = None if pv is None else (v - pv) / dt
+
+    def _accel(self, st: PlayerStats, e: StatsEngine, a: float | None, dt: float) -> None:
+        """Acceleration / deceleration runs (``a``: this interval's acceleration, None for the first)."""
         if a is not None and a >= e.accel:
             self.acc_dur += dt
             if not self.acc_ok and self.acc_dur >= e.accel_min - EPS_S:
@@ -210,15 +226,6 @@ class _Lane:
         else:
             self.dec_dur = 0.0
             self.dec_ok = False
-        # held speed over the last K intervals of the run: the current speed; its peak is the top speed
-        win = self.topwin
-        win.append(v)
-        m = min(win) if e.top_min else sum(win) / len(win)
-        st.speed_mps = m
-        if m > st.top_speed_mps:
-            st.top_speed_mps = m
-        if m > self.period_top:
-            self.period_top = m
 
     def split(self) -> PlayerStats:
         """The statistics since the start of the current period (totals minus the period's base)."""
