@@ -8,8 +8,7 @@ The model, integrated on a fine internal step (``DT`` = 0.05 s) and linearly int
   ``a = (v* - v) / TAU`` clipped to ``|a| <= A_MAX`` (3.8 m/s^2), plus a short-range repulsion between
   players (contact distance ``CONTACT_M`` = 0.5 m; closing speed damped within 1.2 m; players predicted
   to pass nearer than 0.6 m within 1.5 s swerve apart), which has priority within the same clip; speed
-  capped at the
-  player's top speed; semi-implicit Euler. Heading turns towards the velocity when running and
+  capped at the player's top speed; semi-implicit Euler. Heading turns towards the velocity when running and
   towards a focus point (ball, man marked) when slow, at most ``TURN_RATE`` rad/s.
 - **Game** (decided every 0.1 s): two teams; the team in possession sets up in its attacking half
   (basketball: slots around the arc, wings, corners, posts; football: a 4-4-2 block that moves with
@@ -32,7 +31,6 @@ order of ``state(t)`` gives the same trajectories.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -49,6 +47,7 @@ from perception.sim.motion import (
     MotionState,
     PlayerInfo,
 )
+from perception.sim.procedural_agents import Agent, CourtExits, make_roster
 
 __all__ = ["ProceduralMotion", "DT", "A_MAX", "SPEEDS"]
 
@@ -65,33 +64,7 @@ CHUNK_S = 10.0  # the trajectory is extended in chunks of this length
 SPEEDS = {"walk": 1.5, "jog": 3.0, "run": 5.0}  # sprint: the player's own top speed (6-8.5 m/s)
 
 
-@dataclass
-class _Agent:
-    """Decision state of one simulated person (positions live in the vectorised arrays)."""
-
-    index: int
-    team: int
-    slot: int = 0
-    mode: str = "game"  # game | screen | cut | rebound | exit | reenter
-    waypoints: list = field(default_factory=list)
-    wait_until: float = 0.0
-    mode_until: float = 0.0
-    retarget_at: float = 0.0
-    exit_at: float = 1e9
-    exit_kind: str = "same"
-    screen_index: int = -1
-    screen_side: float = 1.0
-    action: int = ACTION_STAND
-    action_until: float = 0.0
-    jitter: np.ndarray = field(default_factory=lambda: np.zeros(2))
-
-    @property
-    def out(self) -> bool:
-        """Off the court on purpose (leaving, waiting outside or coming back)."""
-        return self.mode in ("exit", "reenter")
-
-
-class ProceduralMotion(FootballPlay):
+class ProceduralMotion(FootballPlay, CourtExits):
     """A simulated game on a basketball court or football pitch (see the module docstring).
 
     Args:
@@ -104,6 +77,8 @@ class ProceduralMotion(FootballPlay):
     Raises:
         DataSourceError: unknown court, players < 1, or options given.
     """
+
+    JOG_MPS = SPEEDS["jog"]
 
     def __init__(self, court: str = "basketball", players: int = 10, seconds: float = 60.0, seed: int = 0,
                  options: str = ""):
@@ -123,20 +98,14 @@ class ProceduralMotion(FootballPlay):
         teams = [0] * n0 + [1] * (players - n0)
         if self.football:
             teams += [TEAM_OFFICIAL] * 3
-        roster = []
-        used: dict[int, set] = {0: set(), 1: set(), TEAM_OFFICIAL: set()}
-        for i, team in enumerate(teams):
-            pool = [n for n in range(0, 100) if n not in used[team]]
-            number = int(pool[rng.integers(0, min(len(pool), 40))]) if team != TEAM_OFFICIAL else 0
-            used[team].add(number)
-            roster.append(PlayerInfo(player_id=i + 1, team=team, number=number))
+        roster = make_roster(teams, rng)
         self.players: tuple[PlayerInfo, ...] = tuple(roster)
         p = len(roster)
         self._ids = np.array([pi.player_id for pi in roster], dtype=np.int64)
         self._team = np.array(teams, dtype=np.int64)
         self._top = np.where(self._team == TEAM_OFFICIAL, rng.uniform(6.0, 7.0, p), rng.uniform(6.5, 8.5, p))
-        self._agents = [_Agent(i, t) for i, t in enumerate(teams)]
-        # vectorised dynamic state
+        self._agents = [Agent(i, t) for i, t in enumerate(teams)]
+        # vectorised dynamic state, then the game state
         self._pos = np.zeros((p, 2))
         self._vel = np.zeros((p, 2))
         self._head = np.zeros(p)
@@ -145,7 +114,6 @@ class ProceduralMotion(FootballPlay):
         self._focus = np.zeros((p, 2))
         self._turning = np.zeros(p)  # heading still to turn, rad
         self._side = np.where(np.arange(p)[:, None] < np.arange(p)[None, :], 1.0, -1.0)  # swerve sides
-        # game state
         self._offence = int(rng.integers(0, 2))
         self._attack_dir = {0: 1.0, 1: -1.0}  # +x / -x attacked by team 0 / 1
         self._possession_until = float(rng.uniform(6.0, 14.0))
@@ -156,17 +124,19 @@ class ProceduralMotion(FootballPlay):
         self._ball_target = np.zeros(2)
         self._ball_until = 0.0
         self._init_positions()
-        # recorded trajectory: step k is time k * DT
+        self._start_recording(p)
+        self._extend(self.duration_s + 1.0)
+
+    def _start_recording(self, p: int) -> None:
+        """Recorded trajectory: step k is time k * DT, steps 0..self._steps in buffers grown by doubling."""
         self._t = 0.0
         self._steps = 0
-        # recorded steps 0..self._steps, in buffers grown by doubling
         cap = int(math.ceil((self.duration_s + 1.0) / DT)) + 4
         self._arr_pos = np.zeros((cap, p, 2))
         self._arr_vel = np.zeros((cap, p, 2))
         self._arr_head = np.zeros((cap, p))
         self._arr_act = np.zeros((cap, p), np.int64)
         self._record(0)
-        self._extend(self.duration_s + 1.0)
 
     # ---------------------------------------------------------------- public
     def state(self, t: float) -> MotionState:
@@ -209,13 +179,13 @@ class ProceduralMotion(FootballPlay):
         self._target[:] = self._pos
         self._head[:] = np.where(self._team == 1, np.pi, 0.0)
 
-    def _team_rank(self, ag: _Agent) -> int:
+    def _team_rank(self, ag: Agent) -> int:
         ranks = self.__dict__.get("_ranks")
         if ranks is None:
             ranks = self._ranks = [sum(1 for o in self._agents[: a.index] if o.team == a.team) for a in self._agents]
         return ranks[ag.index]
 
-    def _members(self, team: int) -> list[_Agent]:
+    def _members(self, team: int) -> list[Agent]:
         teams = self.__dict__.get("_by_team")
         if teams is None:
             teams = self._by_team = {t: [a for a in self._agents if a.team == t] for t in (0, 1, TEAM_OFFICIAL)}
@@ -370,7 +340,7 @@ class ProceduralMotion(FootballPlay):
                                                   rng.normal(0.0, 0.9)])]
                 a.wait_until = t + float(rng.uniform(0.6, 1.0))  # the jump
 
-    def _step_rebound(self, ag: _Agent, t: float) -> None:
+    def _step_rebound(self, ag: Agent, t: float) -> None:
         i = ag.index
         if t >= ag.mode_until:
             ag.mode, ag.retarget_at = "game", t
@@ -419,25 +389,14 @@ class ProceduralMotion(FootballPlay):
         hl, hw = self.court.half_length - margin, self.court.half_width - margin
         return np.clip(xy, (-hl, -hw), (hl, hw))
 
-    def _step_attacker(self, ag: _Agent, t: float) -> None:
+    def _step_attacker(self, ag: Agent, t: float) -> None:
         rng = self._rng
         i = ag.index
         basket = self._basket(ag.team)
         self._focus[i] = self._ball if i != self._handler else basket
         transition = t < self._transition_until
-        if ag.mode == "screen":
-            if t >= ag.mode_until or ag.screen_index < 0:
-                ag.mode, ag.retarget_at = "game", t
-            else:
-                j = ag.screen_index
-                side = np.array([-self._vel[j, 1], self._vel[j, 0]])
-                if np.hypot(*side) < 0.3:
-                    side = np.array([0.0, 1.0])
-                side = side / np.hypot(*side) * ag.screen_side
-                self._target[i] = self._inside(self._pos[j] + 0.62 * side)
-                self._goal_speed[i] = self._speed("jog", i)
-                self._focus[i] = self._pos[j]
-                return
+        if ag.mode == "screen" and self._hold_screen(ag, t):
+            return
         if ag.mode == "cut":
             if ag.waypoints and np.hypot(*(self._pos[i] - ag.waypoints[0])) < 0.6:
                 ag.waypoints.pop(0)
@@ -450,8 +409,29 @@ class ProceduralMotion(FootballPlay):
             far = np.hypot(*(self._target[i] - self._pos[i])) > 6.0
             self._goal_speed[i] = self._speed("sprint" if far and rng.random() < 0.3 else "run" if far else "jog", i)
             return
-        if t < ag.retarget_at:
-            return
+        if t >= ag.retarget_at:
+            self._retarget_attacker(ag, t, basket)
+
+    def _hold_screen(self, ag: Agent, t: float) -> bool:
+        """Stand beside the screened defender; False when the screen is over (back to the game)."""
+        i = ag.index
+        if t >= ag.mode_until or ag.screen_index < 0:
+            ag.mode, ag.retarget_at = "game", t
+            return False
+        j = ag.screen_index
+        side = np.array([-self._vel[j, 1], self._vel[j, 0]])
+        if np.hypot(*side) < 0.3:
+            side = np.array([0.0, 1.0])
+        side = side / np.hypot(*side) * ag.screen_side
+        self._target[i] = self._inside(self._pos[j] + 0.62 * side)
+        self._goal_speed[i] = self._speed("jog", i)
+        self._focus[i] = self._pos[j]
+        return True
+
+    def _retarget_attacker(self, ag: Agent, t: float, basket: np.ndarray) -> None:
+        """A new move: screen, cut through the key, relocate or hold the slot."""
+        rng = self._rng
+        i = ag.index
         ag.retarget_at = t + float(rng.uniform(2.0, 5.0))
         r = rng.random()
         team_n = len(self._members(ag.team))
@@ -483,7 +463,7 @@ class ProceduralMotion(FootballPlay):
             self._goal_speed[i] = 1.0
         self._target[i] = self._inside(self._slot_xy(ag.team, ag.slot) + ag.jitter)
 
-    def _step_defender(self, ag: _Agent, t: float, attackers: list[_Agent]) -> None:
+    def _step_defender(self, ag: Agent, t: float, attackers: list[Agent]) -> None:
         i = ag.index
         basket = self._basket(1 - ag.team)  # the basket this team defends
         if not attackers:
@@ -501,79 +481,8 @@ class ProceduralMotion(FootballPlay):
         d = np.hypot(*(self._target[i] - self._pos[i]))
         self._goal_speed[i] = min(float(self._top[i]), float(np.hypot(*self._vel[mark.index])) + 0.7 * max(d - 0.3, 0.0))
 
-    # ---------------------------------------------------------------- exits
-    def _plan_exit(self, ag: _Agent, t: float) -> None:
-        """Leave the court by 1-4 m; come back across the same edge or, round a corner, another one."""
-        rng = self._rng
-        i = ag.index
-        hl, hw = self.court.half_length, self.court.half_width
-        p = self._pos[i]
-        ag.exit_kind = "same" if rng.random() < 0.5 else "other"
-        ag.mode_until = t + 10.0  # give up the walk outside after this (come back at once)
-        depth = float(rng.uniform(1.0, 3.3))
-        sx = 1.0 if p[0] >= 0 else -1.0
-        sy = 1.0 if p[1] >= 0 else -1.0
-        side = rng.random() < 0.6  # leave over the sideline (else the baseline)
-        if ag.exit_kind == "same":
-            if side:
-                q = np.array([np.clip(p[0] + rng.normal(0, 2.0), -hl + 1, hl - 1), sy * (hw + depth)])
-            else:
-                qy = float(np.clip(p[1] + rng.normal(0, 1.5), -hw + 1, hw - 1))
-                for x, y, _z0, _z1, _rad in self.court.posts:  # not into a backboard post
-                    if abs(sx * (hl + depth) - x) < 1.0 and abs(qy - y) < 1.0:
-                        qy = y + (1.0 if qy >= y else -1.0)
-                q = np.array([sx * (hl + depth), qy])
-            ag.waypoints = [q]
-        else:  # round the nearest corner (sx, sy)
-            c = np.array([sx * hl, sy * hw])
-            d2 = float(rng.uniform(1.0, 3.3))
-            if side:
-                q1 = c + np.array([-sx * rng.uniform(1.0, 3.0), sy * depth])
-                q3 = c + np.array([sx * d2, -sy * rng.uniform(1.5, 3.5)])
-            else:
-                q1 = c + np.array([sx * depth, -sy * rng.uniform(1.0, 3.0)])
-                q3 = c + np.array([-sx * rng.uniform(1.5, 3.5), sy * d2])
-            q2 = c + np.array([sx * max(depth, d2) * 0.8, sy * max(depth, d2) * 0.8])
-            ag.waypoints = [q1, q2, q3]
-        ag.wait_until = -1.0
-        ag.mode = "exit"
-        self._target[i] = ag.waypoints[0]
-        self._goal_speed[i] = self._speed("jog" if rng.random() < 0.7 else "run", i)
-
-    def _step_exit(self, ag: _Agent, t: float) -> None:
-        rng = self._rng
-        i = ag.index
-        self._focus[i] = self._ball
-        if ag.waypoints and t >= ag.mode_until:  # stuck outside (blocked): come back now
-            ag.waypoints = []
-            ag.wait_until = t
-        if ag.waypoints:
-            if np.hypot(*(self._pos[i] - ag.waypoints[0])) < 0.5:
-                ag.waypoints.pop(0)
-                if not ag.waypoints:
-                    ag.wait_until = t + float(rng.uniform(0.5, 3.0))
-                    self._target[i] = self._pos[i].copy()
-                    self._goal_speed[i] = 0.0
-            if ag.waypoints:
-                self._target[i] = ag.waypoints[0]
-                if len(ag.waypoints) == 2:  # going round the corner
-                    self._goal_speed[i] = max(self._goal_speed[i], SPEEDS["jog"])
-                return
-        if ag.mode == "reenter":  # straight back over the line, then into the game
-            if self.court.contains(self._pos[i][None], margin=-1.0)[0] or t >= ag.mode_until:
-                ag.mode, ag.retarget_at = "game", t
-            return
-        if t >= ag.wait_until:  # come back
-            ag.mode = "reenter"
-            ag.mode_until = t + 6.0
-            ag.exit_at = t + float(rng.exponential(25.0)) + 8.0
-            back = np.clip(self._pos[i], (-self.court.half_length + 2.5, -self.court.half_width + 2.5),
-                           (self.court.half_length - 2.5, self.court.half_width - 2.5))
-            self._target[i] = back
-            self._goal_speed[i] = self._speed("run", i)
-
     # ---------------------------------------------------------------- actions
-    def _step_action(self, ag: _Agent, t: float) -> None:
+    def _step_action(self, ag: Agent, t: float) -> None:
         if ag.action in (ACTION_JUMP, ACTION_ARMS_UP) and t < ag.action_until:
             return
         i = ag.index
