@@ -40,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--teams-csv", help="write the team aggregates as CSV (or .parquet)")
     parser.add_argument("--samples", help="write the smoothed per-sample table (t, x, y, speed, ...) as "
                         ".csv or .parquet")
+    parser.add_argument("--team-sheet", metavar="FILE", help="a team-sheet YAML (docs/FORMAT.md): names, numbers "
+                        "and teams of the ids it binds; its officials are left out of the player and team tables")
     parser.add_argument("--json", action="store_true", help="print the per-player list as JSON")
 
 
@@ -57,6 +59,13 @@ def run(args: argparse.Namespace) -> int:
     result = batch_stats(samples.frame, cfg, provider=samples.provider, field_size=samples.field_size,
                          rate_hz=samples.rate_hz, source=samples.source)
     teams = samples.teams
+    sheet = None
+    if args.team_sheet:
+        from perception.analytics.teamsheet import load_team_sheet
+
+        sheet = load_team_sheet(args.team_sheet)
+        _apply_sheet(result, samples, sheet)
+        teams = result.teams
     players = result.players_frame()
     if samples.names:
         players.insert(1, "key", [samples.names.get(int(p), "") for p in players["player_id"]])
@@ -71,11 +80,14 @@ def run(args: argparse.Namespace) -> int:
         export_frame(result.samples, args.samples)
     if args.json:
         rows = stats_json(result.players, teams)
+        bound = sheet.bound() if sheet else {}
         for r in rows:
             if samples.names:
                 r["key"] = samples.names.get(r["player_id"], "")
             if samples.roles:
                 r["role"] = samples.roles.get(r["player_id"], "")
+            if r["player_id"] in bound:
+                r["name"], r["number"] = bound[r["player_id"]].name, bound[r["player_id"]].number
         print(json.dumps(rows, indent=2))
     else:
         cols = ["player_id", "playing_time_s", "distance_m", "top_speed_mps", "sprint_distance_m",
@@ -86,3 +98,18 @@ def run(args: argparse.Namespace) -> int:
           f"(window {result.window} samples at {result.rate_hz:.3g} Hz), {time.perf_counter() - t0:.1f} s",
           file=sys.stderr)
     return 0
+
+
+def _apply_sheet(result, samples, sheet) -> None:
+    """Teams from the sheet for the ids it binds; officials (the sheet's, or the data's team 2 / referee roles)
+    dropped from the players."""
+    from perception.analytics.teamsheet import OFFICIAL_TEAM
+
+    for pid, entry in sheet.bound().items():
+        result.teams[pid] = entry.team
+    officials = sheet.official_ids() | {p for p, t in result.teams.items() if t == OFFICIAL_TEAM}
+    officials |= {p for p, role in samples.roles.items() if "referee" in role.lower()}
+    for pid in officials:
+        result.players.pop(pid, None)
+    print(f"stats: team sheet {sheet.source}: {len(sheet.bound())} ids bound, {len(officials)} officials left out",
+          file=sys.stderr)

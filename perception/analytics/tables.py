@@ -10,6 +10,8 @@ import pandas as pd
 from perception.errors import DataSourceError
 from perception.types import PlayerStats
 
+OFFICIAL_TEAM = 2  # officials: never in a team total
+
 __all__ = ["stats_row", "stats_frame", "periods_frame", "team_frame", "export_frame", "stats_json"]
 
 _SCALARS = ("playing_time_s", "distance_m", "speed_mps", "mean_speed_mps", "top_speed_mps",
@@ -60,13 +62,14 @@ def periods_frame(periods: dict[tuple[int, int], PlayerStats], teams: dict[int, 
 def team_frame(players: dict[int, PlayerStats], teams: dict[int, int]) -> pd.DataFrame:
     """Team aggregates: players, summed times / distances / efforts, the best top speed, mean m/min.
 
-    Players without a team are grouped under team -1.
+    Players without a team are grouped under team -1; officials (team 2) are left out.
     """
     df = stats_frame(players, teams or {})
     if not len(df):
         return df
     if "team" not in df.columns:
         df["team"] = -1
+    df = df[df["team"] != OFFICIAL_TEAM]
     sums = ["playing_time_s", "distance_m", "sprint_distance_m", "sprint_time_s", "sprint_count",
             "jog_time_s", "accelerations", "decelerations"]
     zone_cols = [c for c in df.columns if c.startswith("zone_")]
