@@ -6,8 +6,10 @@ one whose last position is nearest, within the distance a person can cover in th
 (``margin_m + max_speed_mps * gap``), on the same team when both teams are known, assigned jointly over
 all the new tracks of a frame (Hungarian). Once as many identities exist as the roster holds
 (``roster_size``: players and officials of the team sheet), a new track always takes one of the lost
-identities, the nearest (a wrong guess there costs a position jump that the stats engine breaks the
-trajectory on, never a split total); below that a new track out of every gate starts a new identity.
+identities, the nearest (out of reach or on the other team only as the last resort; a wrong guess costs a
+position jump that the stats engine breaks the trajectory on, never a split total) and a track beyond the
+roster gets no identity (0) until one is free; below a full roster a new track out of every gate starts a
+new identity.
 
 Built on the tracker's public outputs only (``perception.types.Tracks``): the observed confirmed tracks
 of each frame and ``Tracks.merged`` (a regain that absorbed a young track).
@@ -101,7 +103,8 @@ class IdentityLayer:
         return self.step(t_s, obs, tracks.merged)
 
     def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None) -> dict[int, int]:
-        """Assign identities to this frame's observed tracks; returns track id -> identity for them."""
+        """Assign identities to this frame's observed tracks; returns track id -> identity for those that have
+        one (a track beyond a full roster has none this frame)."""
         for young, old in (merged or {}).items():
             if young in self._of_track and old not in self._of_track:
                 self._of_track[old] = self._of_track[young]
@@ -116,10 +119,12 @@ class IdentityLayer:
             claimed.add(ident)
             out[ob.track_id] = ident
         for ob, ident in zip(fresh, self._assign(t_s, fresh, claimed), strict=True):
-            out[ob.track_id] = ident
-            claimed.add(ident)
+            if ident:  # 0: more tracks than the roster holds (a duplicate or a stranger): retried next frame
+                out[ob.track_id] = ident
+                claimed.add(ident)
         for ob in observed:
-            self._update(out[ob.track_id], ob, t_s)
+            if ob.track_id in out:
+                self._update(out[ob.track_id], ob, t_s)
         return out
 
     def _recency(self, track_id: int) -> int:
@@ -137,18 +142,20 @@ class IdentityLayer:
             cost = np.full((len(fresh), len(lost)), np.inf)
             for i, ob in enumerate(fresh):
                 for j, p in enumerate(lost):
-                    if ob.team >= 0 and p.team >= 0 and ob.team != p.team:
-                        continue
                     d = float(np.hypot(*(ob.xy - p.xy)))
                     reach = cfg.margin_m + cfg.max_speed_mps * max(t_s - p.t_s, 0.0)
-                    cost[i, j] = d / reach if d <= reach else (_FAR + d if full else np.inf)
+                    clash = ob.team >= 0 and p.team >= 0 and ob.team != p.team
+                    if d <= reach and not clash:
+                        cost[i, j] = d / reach
+                    elif full:  # a full roster: out of reach, then the other team, as the last resort
+                        cost[i, j] = (2 * _FAR if clash else _FAR) + d
             finite = np.where(np.isfinite(cost), cost, 1e12)
             rows, cols = linear_sum_assignment(finite)
             for r, c in zip(rows, cols, strict=True):
                 if np.isfinite(cost[r, c]):
                     result[r] = lost[c].identity
         for i, ob in enumerate(fresh):
-            if result[i] == 0:
+            if result[i] == 0 and not (cfg.roster_size > 0 and self.count >= cfg.roster_size):
                 result[i] = self._new_identity(ob, t_s)
         return result
 

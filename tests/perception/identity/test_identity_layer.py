@@ -58,3 +58,12 @@ def test_bad_gates_are_refused_by_name():
     with pytest.raises(ConfigError) as err:
         IdentityConfig(max_speed_mps=0)
     assert err.value.field == "identity.max_speed_mps"
+
+
+def test_a_full_roster_never_grows_and_a_team_clash_is_the_last_resort():
+    layer = IdentityLayer(IdentityConfig(roster_size=2))
+    layer.step(0.0, [_ob(1, 0, 0, team=0), _ob(2, 10, 0, team=1)])
+    layer.step(0.1, [_ob(2, 10, 0, team=1)])
+    assert layer.step(0.2, [_ob(2, 10, 0, team=1), _ob(3, 30, 5, team=1)])[3] == 1  # only identity 1 is free
+    out = layer.step(0.3, [_ob(2, 10, 0, team=1), _ob(3, 30, 5, team=1), _ob(4, 1, 1, team=0)])
+    assert 4 not in out and layer.count == 2  # a third person on a roster of two: no identity
