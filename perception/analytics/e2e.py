@@ -45,10 +45,11 @@ class E2EResult:
     track_ids: int = 0
     frames: int = 0
     summary: dict = field(default_factory=dict)
+    teams: dict = field(default_factory=dict)  # perception.analytics.teams_eval.team_accuracy (with images)
 
     def to_json(self) -> dict:
         return {"source": self.source, "frames": self.frames, "people": self.people, "track_ids": self.track_ids,
-                "identities": self.identities, "summary": self.summary, "players": self.rows}
+                "identities": self.identities, "summary": self.summary, "teams": self.teams, "players": self.rows}
 
 
 def hawkeye_sample_path() -> Path | None:
@@ -201,6 +202,10 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                     identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
                     frames=len(run.gts))
     res.summary = _summary(rows, dist_pct, top_mps)
+    if any(run.crops):
+        from perception.analytics.teams_eval import team_accuracy
+
+        res.teams = team_accuracy(run, tracks)
     return res
 
 
@@ -228,6 +233,8 @@ def _table(res: E2EResult) -> str:
                      f"{r['ref_top_speed_mps']:>7.2f} {r.get('top_speed_mps', float('nan')):>6.2f} "
                      f"{r.get('top_speed_err_mps', float('nan')):>6.2f} {r['identities']}")
     lines.append(json.dumps(res.summary))
+    if res.teams:
+        lines.append("teams: " + json.dumps(res.teams))
     return "\n".join(lines)
 
 

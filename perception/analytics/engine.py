@@ -278,12 +278,15 @@ class StatsEngine:
         field_size: (length, width) in metres for the heatmap grid; taken from ``court`` when given.
         court: when given, a player is on the field while ``court.contains(xy)``.
         rate_hz: the input's sample rate (default ``config.rate_hz``); sets the window and the hold K.
+        identities: an identity layer (``perception.identity.IdentityLayer``): statistics of ``Tracks`` input
+            are kept per player identity (its fragments' totals together), not per track id.
     """
 
     def __init__(self, config: AnalyticsConfig | None = None, *, provider: str | None = None,
                  field_size: tuple[float, float] = (28.0, 15.0), court: Court | None = None,
-                 rate_hz: float | None = None):
+                 rate_hz: float | None = None, identities=None):
         self.config = cfg = config or AnalyticsConfig()
+        self.identities = identities
         self.rate_hz = float(rate_hz or cfg.rate_hz)
         self.smoother: Smoother = smoother_for(cfg, provider, self.rate_hz)
         sm = self.smoother
@@ -322,15 +325,20 @@ class StatsEngine:
     def _unpack(self, frame: Tracks | TrackFrame, period: int | None):
         """(t, ids list, [(x, y)] list, on-field list or None, period) of one input frame."""
         if isinstance(frame, Tracks):
+            if self._t0_us is None:
+                self._t0_us = int(frame.t_capture_us)
+            t = (int(frame.t_capture_us) - self._t0_us) / 1e6  # seconds since the first frame (exact in float)
             conf = frame.confirmed()
             ids = [tr.track_id for tr in conf]
+            if self.identities is not None:
+                self.identities.step_tracks(t, frame)
+                known = self.identities.mapping()
+                conf = sorted((tr for tr in conf if tr.track_id in known), key=lambda tr: tr.time_since_update)
+                ids = [known[tr.track_id] for tr in conf]
             xy = [tr.box[:2].tolist() for tr in conf]
             on = None
             if self.court is not None and xy:
                 on = self.court.contains(np.asarray(xy, np.float64)).tolist()
-            if self._t0_us is None:
-                self._t0_us = int(frame.t_capture_us)
-            t = (int(frame.t_capture_us) - self._t0_us) / 1e6  # seconds since the first frame (exact in float)
             return t, ids, xy, on, 1 if period is None else period
         if isinstance(frame, TrackFrame):
             xy = np.asarray(frame.xy, np.float64).reshape(-1, 2)

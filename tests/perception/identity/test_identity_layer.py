@@ -67,3 +67,23 @@ def test_a_full_roster_never_grows_and_a_team_clash_is_the_last_resort():
     assert layer.step(0.2, [_ob(2, 10, 0, team=1), _ob(3, 30, 5, team=1)])[3] == 1  # only identity 1 is free
     out = layer.step(0.3, [_ob(2, 10, 0, team=1), _ob(3, 30, 5, team=1), _ob(4, 1, 1, team=0)])
     assert 4 not in out and layer.count == 2  # a third person on a roster of two: no identity
+
+
+def test_the_live_engine_keeps_a_fragmented_players_totals_under_one_identity():
+    from perception.analytics import StatsEngine
+    from perception.analytics.config import AnalyticsConfig
+    from perception.types import Track, Tracks, TrackStatus
+
+    def frame(k, tid, x):
+        box = np.array([x, 0.0, 0.9, 0.5, 0.5, 1.8, 0.0])
+        return Tracks(k, k * 100_000, [Track(tid, box, np.zeros(3), TrackStatus.CONFIRMED)])
+
+    eng = StatsEngine(AnalyticsConfig(smoothing="none"), identities=IdentityLayer(IdentityConfig(roster_size=1)))
+    for k in range(100):  # 3 m/s; the tracker hands out a new id at frame 50 after a 0.3 s miss
+        if 50 <= k < 53:
+            eng.step(Tracks(k, k * 100_000, []))
+            continue
+        eng.step(frame(k, 1 if k < 50 else 8, 0.3 * k))
+    stats = eng.flush()
+    assert list(stats) == [1]
+    assert stats[1].distance_m == pytest.approx(0.3 * 99, rel=1e-6)
