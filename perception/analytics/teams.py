@@ -41,7 +41,7 @@ def bgr_to_lab(bgr) -> np.ndarray:
     return cv2.cvtColor(arr, cv2.COLOR_BGR2LAB).reshape(np.shape(bgr))
 
 
-def torso_colour(crop: np.ndarray, background_gap: float = 12.0) -> np.ndarray | None:
+def torso_colour(crop: np.ndarray, background_gap: float = 30.0) -> np.ndarray | None:
     """The median Lab colour of a person crop's torso, its background left out; None when it cannot tell.
 
     The background is the median colour of the crop's border (floor or pitch around the person); torso
