@@ -161,6 +161,20 @@ class _Lane:
             self._break_runs()
             return
         st = self.stats
+        self._totals(st, e, dt, ds, v, x, y)
+        self._sprint(st, e, dt, ds, v)
+        self._accel(st, e, None if pv is None else (v - pv) / dt, dt)
+        # held speed over the last K intervals of the run: the current speed; its peak is the top speed
+        win = self.topwin
+        win.append(v)
+        m = min(win) if e.top_min else sum(win) / len(win)
+        st.speed_mps = m
+        if m > st.top_speed_mps:
+            st.top_speed_mps = m
+        if m > self.period_top:
+            self.period_top = m
+
+    def _totals(self, st: PlayerStats, e: StatsEngine, dt: float, ds: float, v: float, x: float, y: float) -> None:
         st.playing_time_s += dt
         st.distance_m += ds
         z = e.zone_names[bisect_right(e.zone_edges, v) - 1]
@@ -177,7 +191,8 @@ class _Lane:
         st.metres_per_minute = 60.0 * st.mean_speed_mps
         ix, iy = e.grid.index(x, y)
         st.heatmap[ix, iy] += dt
-        # sprint run
+
+    def _sprint(self, st: PlayerStats, e: StatsEngine, dt: float, ds: float, v: float) -> None:
         if v > e.sprint:
             self.sp_dur += dt
             self.sp_dist += ds
@@ -192,8 +207,9 @@ class _Lane:
         else:
             self.sp_dur = self.sp_dist = 0.0
             self.sp_ok = False
-        # acceleration / deceleration runs
-        a = None if pv is None else (v - pv) / dt
+
+    def _accel(self, st: PlayerStats, e: StatsEngine, a: float | None, dt: float) -> None:
+        """Acceleration / deceleration runs (``a``: this interval's acceleration, None for the first)."""
         if a is not None and a >= e.accel:
             self.acc_dur += dt
             if not self.acc_ok and self.acc_dur >= e.accel_min - EPS_S:
@@ -210,15 +226,6 @@ class _Lane:
         else:
             self.dec_dur = 0.0
             self.dec_ok = False
-        # held speed over the last K intervals of the run: the current speed; its peak is the top speed
-        win = self.topwin
-        win.append(v)
-        m = min(win) if e.top_min else sum(win) / len(win)
-        st.speed_mps = m
-        if m > st.top_speed_mps:
-            st.top_speed_mps = m
-        if m > self.period_top:
-            self.period_top = m
 
     def split(self) -> PlayerStats:
         """The statistics since the start of the current period (totals minus the period's base)."""
@@ -271,12 +278,15 @@ class StatsEngine:
         field_size: (length, width) in metres for the heatmap grid; taken from ``court`` when given.
         court: when given, a player is on the field while ``court.contains(xy)``.
         rate_hz: the input's sample rate (default ``config.rate_hz``); sets the window and the hold K.
+        identities: an identity layer (``perception.identity.IdentityLayer``): statistics of ``Tracks`` input
+            are kept per player identity (its fragments' totals together), not per track id.
     """
 
     def __init__(self, config: AnalyticsConfig | None = None, *, provider: str | None = None,
                  field_size: tuple[float, float] = (28.0, 15.0), court: Court | None = None,
-                 rate_hz: float | None = None):
+                 rate_hz: float | None = None, identities=None):
         self.config = cfg = config or AnalyticsConfig()
+        self.identities = identities
         self.rate_hz = float(rate_hz or cfg.rate_hz)
         self.smoother: Smoother = smoother_for(cfg, provider, self.rate_hz)
         sm = self.smoother
@@ -315,15 +325,20 @@ class StatsEngine:
     def _unpack(self, frame: Tracks | TrackFrame, period: int | None):
         """(t, ids list, [(x, y)] list, on-field list or None, period) of one input frame."""
         if isinstance(frame, Tracks):
+            if self._t0_us is None:
+                self._t0_us = int(frame.t_capture_us)
+            t = (int(frame.t_capture_us) - self._t0_us) / 1e6  # seconds since the first frame (exact in float)
             conf = frame.confirmed()
             ids = [tr.track_id for tr in conf]
+            if self.identities is not None:
+                self.identities.step_tracks(t, frame)
+                known = self.identities.mapping()
+                conf = sorted((tr for tr in conf if tr.track_id in known), key=lambda tr: tr.time_since_update)
+                ids = [known[tr.track_id] for tr in conf]
             xy = [tr.box[:2].tolist() for tr in conf]
             on = None
             if self.court is not None and xy:
                 on = self.court.contains(np.asarray(xy, np.float64)).tolist()
-            if self._t0_us is None:
-                self._t0_us = int(frame.t_capture_us)
-            t = (int(frame.t_capture_us) - self._t0_us) / 1e6  # seconds since the first frame (exact in float)
             return t, ids, xy, on, 1 if period is None else period
         if isinstance(frame, TrackFrame):
             xy = np.asarray(frame.xy, np.float64).reshape(-1, 2)
