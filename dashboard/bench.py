@@ -1,6 +1,6 @@
 """``courtside bench dashboard``: the dashboard's refresh cost with N players at 10 Hz.
 
-Fills a position history with a simulated random-walk game (``perception.analytics.bench.simulated_walk``,
+Fills a position history with a simulated random-walk game (``perception.tools.analytics.bench.simulated_walk``,
 positions folded into the court) of ``--minutes``, hands it to the app as its live reader, and times
 full reruns of ``dashboard/app.py`` under Streamlit's ``AppTest`` in each view (table, speed series,
 court, heatmaps, comparison, periods), adding one second of frames (10 per player) before each rerun,
@@ -55,8 +55,8 @@ def measure(players: int = 22, minutes: float = 10.0, refreshes: int = 10, rate_
     from streamlit.testing.v1 import AppTest
 
     from dashboard.stream_client import StreamReader
-    from perception.analytics.bench import simulated_walk
     from perception.geometry.courts import basketball_court
+    from perception.tools.analytics.bench import simulated_walk
     from proto import courtside_pb2 as pb
     from server import codec
 

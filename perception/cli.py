@@ -19,21 +19,21 @@ __all__ = ["main", "COMMANDS", "GROUPS"]
 # command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("perception.sim.cli", "simulate a game on a rig and write a sequence directory"),
-    "dataset": ("perception.io.cli", "inspect a dataset directory (ours or the paper's BasketBall layout)"),
+    "dataset": ("perception.tools.io.cli", "inspect a dataset directory (ours or the paper's BasketBall layout)"),
     "view": ("perception.viewer", "draw a frame: camera images with boxes/skeletons and a bird's-eye plot"),
     "serve": ("server.commands.serve", "stream a game (simulated, a sequence directory or a recording) over WebSocket"),
     "replay": ("server.commands.replay", "serve a recording with seek and --speed"),
     "edge": ("server.commands.edge", "an edge server: fan a game out from NATS to its own viewers"),
     "demo": ("server.commands.demo", "simulated game -> server -> dashboard in one command, printing the URLs"),
-    "stats": ("perception.analytics.cli", "player statistics (distance, speeds, sprints, zones, heatmaps) of a "
+    "stats": ("perception.tools.analytics.cli", "player statistics (distance, speeds, sprints, zones, heatmaps) of a "
               "recording, sequence or provider file"),
-    "emulate": ("perception.live.cli_emulate", "emulated Livox units and cameras of a recorded game on loopback "
+    "emulate": ("perception.tools.live.cli_emulate", "emulated Livox units and cameras of a recorded game on loopback "
                 "(real SDK 1 packets and MJPEG over HTTP)"),
-    "record-raw": ("perception.live.cli_record", "record live sensors (a rig file's live section) to a sequence "
+    "record-raw": ("perception.tools.live.cli_record", "record live sensors (a rig file's live section) to a sequence "
                    "directory and .lvx"),
     "config": ("perception.config_schema", "the configuration reference (--schema: every field's type, default "
                "and doc) or a YAML's effective config"),
-    "pose2d": ("perception.pose.cli_pose2d", "run a real 2D-pose estimator (MediaPipe) on a dataset's player "
+    "pose2d": ("perception.tools.pose.cli_pose2d", "run a real 2D-pose estimator (MediaPipe) on a dataset's player "
                "crops; write pose_2d_ped JSON and its agreement with the dataset's own 2D poses"),
 }
 
@@ -43,22 +43,22 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "simulate": ("perception.sim.bench", "simulator frames per second"),
         "pipeline": ("perception.bench_pipeline", "the whole perception loop: per-stage ms and frames/s"),
         "motion": ("perception.sim.bench_motion", "motion source + body animator + capsules, ms per frame"),
-        "io": ("perception.io.bench", "sequence write/read frames per second, point-cloud file readers, Livox "
+        "io": ("perception.tools.io.bench", "sequence write/read frames per second, point-cloud file readers, Livox "
                "packet decoding"),
-        "live": ("perception.live.bench", "a recorded game through emulated Livox units and cameras: windows "
+        "live": ("perception.tools.live.bench", "a recorded game through emulated Livox units and cameras: windows "
                  "assembled, points delivered, CPU, faults"),
-        "tracking": ("perception.tracking.cli_bench", "tracker step time vs pure-ab-3d-mot"),
+        "tracking": ("perception.tools.tracking.cli_bench", "tracker step time vs pure-ab-3d-mot"),
         "stream": ("server.bench", "stream fan-out: added latency, CPU and bytes per frame for N viewers"),
         "fanout": ("server.bench_fanout", "hub fan-out ms per frame: default vs per-viewer 1,000-id filters"),
-        "stats": ("perception.analytics.bench", "live stats engine: microseconds per player per frame"),
-        "detection": ("perception.detection.bench", "detector milliseconds per frame (geometric, BEV network)"),
-        "pose": ("perception.pose.bench", "3D pose milliseconds per player (fast, full, paper-size, triangulation)"),
+        "stats": ("perception.tools.analytics.bench", "live stats engine: microseconds per player per frame"),
+        "detection": ("perception.tools.detection.bench", "detector milliseconds per frame (geometric, BEV network)"),
+        "pose": ("perception.tools.pose.bench", "3D pose milliseconds per player (fast, full, paper-size, triangulation)"),
         "dashboard": ("dashboard.bench", "dashboard refresh milliseconds with N players at 10 Hz, per view"),
     },
     "eval": {
-        "tracking": ("perception.tracking.cli_eval", "tracking HOTA/MOTA/IDF1 per ablation and peer"),
+        "tracking": ("perception.tools.tracking.cli_eval", "tracking HOTA/MOTA/IDF1 per ablation and peer"),
         "stats": ("perception.analytics.validation", "player statistics vs Hawk-Eye's own speed and distance"),
-        "stats-e2e": ("perception.analytics.e2e", "player statistics after simulated sensors, detection, tracking "
+        "stats-e2e": ("perception.tools.analytics.e2e", "player statistics after simulated sensors, detection, tracking "
                       "and identities vs the provider's / ground truth"),
         "detection": ("perception.evaluation.detection", "detection precision/recall/AP, close pairs, speed"),
         "pose": ("perception.evaluation.pose", "3D pose MPJPE / PA-MPJPE / PCP per input mode, triangulation, ablation"),
@@ -66,9 +66,9 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
                      "(projected ground-truth 2D): triangulation and the camera-only checkpoints"),
     },
     "train": {
-        "reid": ("perception.tracking.cli_train", "train the appearance CNN on simulator crops"),
-        "detector": ("perception.detection.bev.train", "train the multimodal BEV detection network"),
-        "pose": ("perception.pose.train", "train PointVoxel 3D pose (supervised, or unsupervised adaptation)"),
+        "reid": ("perception.tools.tracking.cli_train", "train the appearance CNN on simulator crops"),
+        "detector": ("perception.tools.detection.bev_train", "train the multimodal BEV detection network"),
+        "pose": ("perception.tools.pose.train", "train PointVoxel 3D pose (supervised, or unsupervised adaptation)"),
         "calibration": ("perception.pose.calibration", "fit a pose checkpoint's per-joint confidence calibration "
                         "on training/validation sequences"),
     },

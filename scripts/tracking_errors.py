@@ -19,8 +19,8 @@ import sys
 import numpy as np
 
 from perception.evaluation.tracking import _match, exit_records, similarity_matrix
-from perception.tracking.benchmark import cached_source, track_sequence
-from perception.tracking.cli_eval import _base_config
+from perception.tools.tracking.benchmark import cached_source, track_sequence
+from perception.tools.tracking.cli_eval import _base_config
 from perception.tracking.config import ablation_config
 
 

@@ -18,23 +18,12 @@ PACKAGES = ("perception", "server", "dashboard")
 
 # the runtime stage packages: what `serve` runs on live or recorded data
 STAGES = ("perception.detection", "perception.tracking", "perception.pose", "perception.analytics",
-          "perception.io", "perception.live")
+          "perception.io", "perception.live", "perception.identity")
 # what only tools (simulate, train, bench, eval) need
-TOOL_ONLY = ("perception.sim", "perception.evaluation")
-# known tool modules still inside the stage packages (train / bench / eval / CLI); each may import TOOL_ONLY.
-# They are to move out of the stage packages; remove a name here once its module has moved.
-KNOWN_TOOL_MODULES = frozenset({
-    "perception.detection.bench",
-    "perception.detection.bev.train",
-    "perception.io.bench",
-    "perception.live.bench",
-    "perception.pose.bench",
-    "perception.pose.domain",
-    "perception.tracking.benchmark",
-    "perception.tracking.cli_eval",
-    "perception.tracking.reid",
-    "perception.tracking.peers.ab3dmot",
-})
+TOOL_ONLY = ("perception.sim", "perception.evaluation", "perception.tools")
+# tool modules (train / bench / eval / CLI) live in perception.tools, outside the stage packages; a module named
+# here would be one still inside a stage package that may import TOOL_ONLY (none is left).
+KNOWN_TOOL_MODULES: frozenset[str] = frozenset()
 # the layer that wires the server together (the commands): the one place in `server` that may import dashboard
 SERVER_WIRING = ("server.commands",)
 
@@ -109,7 +98,7 @@ def test_known_tool_modules_still_need_their_exemption():
     ("server.app", "dashboard.overlay", True),
     ("server.commands.common", "dashboard.overlay", False),
     ("perception.tracking.tracker", "perception.sim.simulator", True),
-    ("perception.tracking.benchmark", "perception.sim.simulator", False),
+    ("perception.tools.tracking.benchmark", "perception.sim.simulator", False),
     ("perception.pose.estimator", "perception.evaluation.pose", True),
     ("perception.tracking.tracker", "perception.simulator_x", False),  # matched by package, not by string
     ("perception.sim.cli", "perception.evaluation.hota", False),

@@ -45,7 +45,7 @@ def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int,
 
 def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: float = 1.0) -> dict:
     """Player-frames on the right team and officials' frames put in a team, over a perceived sequence
-    (``run``: a ``perception.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's outputs)."""
+    (``run``: a ``perception.tools.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's outputs)."""
     clf = TeamClassifier(config)
     pairs: list[tuple[int, int]] = []
     for tr, crops, gt in zip(tracks, run.crops, run.gts, strict=True):

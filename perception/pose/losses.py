@@ -14,7 +14,7 @@ the trainer multiplies it by 1e-3 (metres) unless ``--prior-units mm`` (measured
   whose reference residual exceeds ``delta`` gets weight 0: gross errors, flips, borrowed joints); with
   ``view_delta`` > 0 also a whole view whose median joint residual exceeds it gets weight 0.
 - gated L3D: ``1[H < lambda] * L1(pred, pseudo)`` with H the maximum joint entropy of the sample's previous
-  prediction (the pseudo label), see ``perception.pose.train``.
+  prediction (the pseudo label), see ``perception.tools.pose.train``.
 - ``prior_loss``: length (every bone in [l_min, l_max]) + symmetry (|left - right| per bone pair) + angle
   (nose in front of the body: ``f = (mid_hip - neck) x (l_shoulder - neck)``, penalty
   ``relu(-(nose - neck) . f_hat)``; knees bend forward: ``relu(-(knee - mid(hip, ankle)) . f_hat - margin)``),

@@ -4,7 +4,7 @@ Network (``ReidNet``): input 64 x 32 BGR crop (scaled to [0, 1], mean-centred), 
 (``widths`` channels, default 32, 48, 64, 96; max-pool between), global average + max pooling, a linear
 layer to D = 64, L2-normalised. The widths are stored in the checkpoint.
 
-Training (``train_reid``, in ``perception.tracking.reid_train``): batches of P identities x K crops drawn
+Training (``train_reid``, in ``perception.tools.tracking.reid_train``): batches of P identities x K crops drawn
 from *one* sequence at a time, so most negatives are team-mates in the same kit; batch-hard triplet loss (margin 0.3) plus a cosine-softmax
 identity loss (scale 16, label smoothing 0.1) over the training identities; augmentation (``augment``):
 mirror, crop jitter (scale / shift), down-scaling blur, brightness / contrast and small per-channel gains
@@ -16,7 +16,7 @@ same sequence from another camera or at least 20 frames away (``retrieval_scores
     feats = enc.encode(crops)            # (n, 64) float32, unit length
 
 Training data: ``crops_from_runs`` (detector crops of prepared sequences labelled by the ground-truth
-player they are matched to; what the tracker sees) or ``collect_crops`` (ground-truth 2D boxes).
+player they are matched to; what the tracker sees) or ``perception.tools.tracking.reid_train.collect_crops`` (ground-truth 2D boxes).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 from perception.errors import ConfigError, SensorFileError
 
 __all__ = ["CROP_H", "CROP_W", "WEIGHTS", "DEFAULT_WIDTHS", "EVALUATION_SEEDS", "CnnEncoder", "CropSet",
-           "collect_crops", "crops_from_runs", "concat_cropsets", "build_net", "save_checkpoint",
+           "crops_from_runs", "concat_cropsets", "build_net", "save_checkpoint",
            "retrieval_scores", "augment", "check_training_seed"]
 
 CROP_H, CROP_W = 64, 32
@@ -190,44 +190,8 @@ class _CropCollector:
                        cols[:, 3].copy())
 
 
-def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: float = 16.0,
-                  every: int = 2, progress=None) -> CropSet:
-    """Crops of every player in simulator sequences (ground-truth 2D boxes).
-
-    Args:
-        specs: SimConfig keyword dicts, one per sequence (e.g. ``{"rig": "basketball-4", "seed": 100}``).
-        min_visible: smallest visible fraction of a view to use it.
-        min_height_px: smallest 2D box height.
-        every: use every n-th frame.
-
-    Returns:
-        CropSet with a label per (sequence, player).
-    """
-    from perception.sim import SimConfig, Simulator
-    from perception.tracking.appearance import crops_of
-
-    out = _CropCollector()
-    for si, spec in enumerate(specs):
-        sim = Simulator(SimConfig(**{"pose2d": False, "render_images": True, **spec}))
-        for fi, (frame, gt) in enumerate(sim.frames()):
-            if fi % every:
-                continue
-            for ci, (cid, img) in enumerate(sorted(frame.images.items())):
-                b2 = gt.boxes2d.get(cid)
-                vis = gt.visibility.get(cid)
-                if b2 is None or vis is None:
-                    continue
-                ok = (np.asarray(vis) >= min_visible) & ((b2[:, 3] - b2[:, 1]) >= min_height_px)
-                rows = np.nonzero(ok)[0]
-                for r, crop in zip(rows, crops_of(img, b2[rows]), strict=True):
-                    out.add(crop, si, int(gt.player_ids[r]), fi, ci)
-        if progress:
-            progress(f"sequence {si + 1}/{len(specs)}: {len(out.imgs)} crops, {len(out.labels)} identities")
-    return out.build()
-
-
 def crops_from_runs(runs, every: int = 1, min_height_px: float = 16.0) -> CropSet:
-    """Crops of prepared sequences (``perception.tracking.benchmark.SequenceRun``: detector boxes, their
+    """Crops of prepared sequences (``perception.tools.tracking.benchmark.SequenceRun``: detector boxes, their
     kept crops and ground truth), labelled with the ground-truth player each detection is matched to
     (BEV distance < 0.5 m, Hungarian); one sequence index per run; every ``every``-th frame."""
     from scipy.optimize import linear_sum_assignment

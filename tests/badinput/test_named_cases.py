@@ -131,7 +131,7 @@ def test_rate_hz_not_a_positive_finite_number(tmp_path, value):
 
 
 def test_json_output_never_holds_nan(tmp_path, monkeypatch, capsys):
-    import perception.io.cli as io_cli
+    import perception.tools.io.cli as io_cli
 
     assert dumps({"a": float("nan"), "b": [np.float32("inf"), 1.5], "c": np.array([np.nan, 2.0])}) == \
         '{"a": null, "b": [null, 1.5], "c": [null, 2.0]}'

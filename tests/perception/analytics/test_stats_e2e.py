@@ -8,7 +8,7 @@ import pytest
 
 from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
-from perception.analytics.e2e import run_e2e
+from perception.tools.analytics.e2e import run_e2e
 
 
 def test_a_short_procedural_game_through_detection_tracking_and_identities():

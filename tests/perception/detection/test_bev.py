@@ -155,8 +155,8 @@ def test_checkpoint_round_trip_and_bad_files(rig, court, scene, tmp_path):
 
 
 def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monkeypatch):
-    from perception.detection.bev import train
     from perception.io.sequence import SequenceWriter
+    from perception.tools.detection import bev_train as train
 
     seq = tmp_path / "seq"
     with SequenceWriter(seq, rig) as w:
@@ -214,7 +214,7 @@ def test_the_shipped_checkpoint_loads_and_detects(rig, court, scene):
 
 
 def test_close_count_for_oversampling():
-    from perception.detection.bev.train import close_count
+    from perception.tools.detection.bev_train import close_count
 
     assert close_count(_boxes([(0.0, 0.0), (0.0, 0.6), (3.0, 0.0)])) == 2
     assert close_count(_boxes([(0.0, 0.0), (0.0, 0.9)])) == 0

@@ -151,8 +151,8 @@ def test_record_raw_writes_a_sequence_and_lvx(tmp_path, sequence):
 
     from perception.io.dataset import open_dataset
     from perception.io.lvx import read_lvx
-    from perception.live.cli_record import rpy_deg
-    from perception.live.cli_record import run as record
+    from perception.tools.live.cli_record import rpy_deg
+    from perception.tools.live.cli_record import run as record
 
     r = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # yaw +90 deg
     np.testing.assert_allclose(rpy_deg(r), (0.0, 0.0, 90.0), atol=1e-9)

@@ -1,10 +1,10 @@
-"""The live LiDAR path on simulated time (``perception.live.replay``): faults alone, no CPU starvation."""
+"""The live LiDAR path on simulated time (``perception.tools.live.replay``): faults alone, no CPU starvation."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from perception.live.replay import replay_windows
+from perception.tools.live.replay import replay_windows
 from perception.types import LidarNode, Rig
 
 

@@ -12,7 +12,6 @@ from perception.cli import main
 from perception.errors import ConfigError, PipelineError
 from perception.geometry.courts import get_court
 from perception.pipeline import Pipeline, PipelineOptions
-from perception.pose.cli_pose2d import _references, agreement
 from perception.pose.config import PoseConfig
 from perception.pose.pose2d_source import (
     MP33_TO_BODY15,
@@ -32,6 +31,7 @@ from perception.pose.pose2d_source import (
     track_rects,
 )
 from perception.skeleton import JOINT_NAMES
+from perception.tools.pose.cli_pose2d import _references, agreement
 from perception.types import GroundTruth, SensorFrame, Track, Tracks, TrackStatus
 
 HAS_VENV = Path(mediapipe_python()).exists()

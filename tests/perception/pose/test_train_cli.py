@@ -96,7 +96,7 @@ def test_unsup_tta_teacher_labels_every_sample_once_from_the_source(seq_dir, tmp
     from perception.pose.backprojection import CameraTensors
     from perception.pose.model import PoseModel
     from perception.pose.samples import load_samples
-    from perception.pose.train import tta_labels
+    from perception.tools.pose.train import tta_labels
 
     ck = tmp_path / "tiny.pt"
     assert main(["train", "pose", "--data", str(seq_dir), "--out", str(ck), "--variant", "fast", "--resolution", "8",
@@ -128,8 +128,8 @@ def test_tta_labels_can_be_fitted_to_each_player_bones(seq_dir):
     from perception.pose.config import NetConfig
     from perception.pose.model import PoseModel
     from perception.pose.samples import concat_samples, load_samples
-    from perception.pose.train import tta_labels
     from perception.skeleton import BONES
+    from perception.tools.pose.train import tta_labels
 
     one = load_samples(seq_dir, progress=False)  # 2 frames: repeated as 8 frames of the same players
     step = int(one.frame_ids.max()) + 1

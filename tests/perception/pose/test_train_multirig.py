@@ -7,7 +7,7 @@ import pytest
 
 from perception.cli import main
 from perception.pose.samples import group_by_rig, load_samples, rig_key
-from perception.pose.train import _batch_plan
+from perception.tools.pose.train import _batch_plan
 
 
 def _simulate(out, rig: str, seed: int):

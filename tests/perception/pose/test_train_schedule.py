@@ -7,7 +7,7 @@ import pytest
 
 from perception.errors import ConfigError
 from perception.pose.model import PoseModel
-from perception.pose.train import _net_config, add_arguments, learning_rate, train
+from perception.tools.pose.train import _net_config, add_arguments, learning_rate, train
 
 
 def _args(*argv: str) -> argparse.Namespace:

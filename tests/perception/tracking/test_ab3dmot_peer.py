@@ -3,8 +3,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception.tracking.peers.ab3dmot import ab3dmot_python, from_kitti, run_ab3dmot, to_kitti
-from perception.tracking.simulated_scene import SceneSpec, simulated_scene
+from perception.tools.tracking.peers.ab3dmot import ab3dmot_python, from_kitti, run_ab3dmot, to_kitti
+from perception.tools.tracking.simulated_scene import SceneSpec, simulated_scene
 
 
 def test_kitti_conversion_hand_checked():

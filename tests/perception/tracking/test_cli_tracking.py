@@ -66,7 +66,7 @@ def test_bench_tracking_json_without_peer(capsys):
 
 def test_set_overrides_a_tracking_field_and_rejects_bad_ones():
     from perception.errors import ConfigError
-    from perception.tracking.cli_eval import _base_config
+    from perception.tools.tracking.cli_eval import _base_config
 
     assert _base_config(["bank_hold_m=0", "top_k=5"]).bank_hold_m == 0.0
     assert _base_config(["top_k=5"]).top_k == 5

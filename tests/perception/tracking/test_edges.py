@@ -8,8 +8,8 @@ import dataclasses
 
 import numpy as np
 
+from perception.tools.tracking.scripted_scene import first_last_ids, run_scripted, teammate_features
 from perception.tracking.config import TrackingConfig, ablation_config
-from perception.tracking.scripted_scene import first_last_ids, run_scripted, teammate_features
 
 RATE = 10.0
 DIM = 16

@@ -9,6 +9,7 @@ import pytest
 
 from perception.errors import ConfigError
 from perception.geometry.courts import basketball_court, football_pitch
+from perception.tools.tracking.simulated_scene import player_box
 from perception.tracking.config import TrackingConfig
 from perception.tracking.regain import (
     LostInfo,
@@ -18,7 +19,6 @@ from perception.tracking.regain import (
     regain_scores,
     regain_thresholds,
 )
-from perception.tracking.simulated_scene import player_box
 
 PITCH = football_pitch()  # 105 x 68 m: half length 52.5, half width 34
 KW = dict(alpha=0.5, geometry=True, radius_m=1.0, growth_mps=2.5, radius_max_m=15.0, entry_margin_m=2.0)

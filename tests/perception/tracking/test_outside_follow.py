@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from perception.geometry.courts import get_court
+from perception.tools.tracking.simulated_scene import player_box
 from perception.tracking.config import TrackingConfig, ablation_config
-from perception.tracking.simulated_scene import player_box
 from perception.tracking.tracker import Tracker
 from perception.types import Detections, TrackStatus
 
@@ -188,7 +188,7 @@ def test_simulated_spectators_get_no_id_and_are_band_boxes():
     from perception.detection.geometric import GeometricDetector
     from perception.evaluation.tracking import outputs_from_tracks
     from perception.sim import SimConfig, Simulator
-    from perception.tracking.benchmark import spectator_track_ids
+    from perception.tools.tracking.benchmark import spectator_track_ids
 
     sim = Simulator(SimConfig(rig="basketball-4", players=4, seconds=3.0, seed=21, motion="procedural",
                               render_images=False, pose2d=False, spectators=16))
@@ -210,7 +210,7 @@ def test_simulated_spectators_get_no_id_and_are_band_boxes():
 
 def test_spectator_track_ids_counts_ids_standing_on_a_spectator():
     from perception.evaluation.tracking import OutputFrame
-    from perception.tracking.benchmark import spectator_track_ids
+    from perception.tools.tracking.benchmark import spectator_track_ids
 
     spec = np.array([[16.0, 0.0], [0.0, 10.0]])
     outs = [OutputFrame(f, np.array([1, 2]), np.array([player_box(np.array([0.0, 0.0])),

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from perception.geometry.courts import basketball_court
+from perception.tools.tracking.simulated_scene import player_box
 from perception.tracking.regain import LostInfo, edge_distance, interpolate_gap, regain_scores
-from perception.tracking.simulated_scene import player_box
 
 COURT = basketball_court()
 KW = dict(alpha=0.5, geometry=True, radius_m=1.0, growth_mps=2.0, radius_max_m=10.0, entry_margin_m=2.0)

@@ -3,8 +3,8 @@ import pytest
 import torch
 
 from perception.errors import SensorFileError
+from perception.tools.tracking.reid_train import train_reid
 from perception.tracking.reid import CnnEncoder, CropSet, build_net, save_checkpoint
-from perception.tracking.reid_train import train_reid
 
 
 def _crops(rng, n, colour):
@@ -80,7 +80,7 @@ def test_retrieval_scores_perfect_random_and_protocol():
 
 def test_evaluation_seeds_are_refused():
     from perception.errors import ConfigError
-    from perception.tracking.cli_train import parse_seeds
+    from perception.tools.tracking.cli_train import parse_seeds
     from perception.tracking.reid import check_training_seed
 
     with pytest.raises(ConfigError, match="evaluation seed"):
@@ -145,7 +145,8 @@ def test_widths_roundtrip_and_resume(tmp_path):
 def test_shipped_checkpoint_beats_histogram_on_unseen_people():
     """The shipped CNN on a basketball sequence it never saw (seed 150: other people): better mAP than the
     colour histogram (ground-truth crops, the retrieval protocol of training)."""
-    from perception.tracking.reid import _as_input, _histogram_features, collect_crops, retrieval_scores
+    from perception.tools.tracking.reid_train import collect_crops
+    from perception.tracking.reid import _as_input, _histogram_features, retrieval_scores
 
     data = collect_crops([{"rig": "basketball-4", "players": 10, "seconds": 4, "seed": 150}], every=2)
     idx = np.arange(len(data.labels))

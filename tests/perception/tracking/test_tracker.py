@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from perception.errors import ConfigError, PipelineError
-from perception.tracking.config import TrackingConfig, ablation_config
-from perception.tracking.scripted_scene import (
+from perception.tools.tracking.scripted_scene import (
     first_last_ids,
     run_scripted,
     scripted_detections,
     teammate_features,
 )
+from perception.tracking.config import TrackingConfig, ablation_config
 from perception.tracking.tracker import Tracker
 from perception.types import Detections
 

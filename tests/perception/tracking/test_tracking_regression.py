@@ -1,11 +1,11 @@
 """Regression of the tracker's output on fixed, deterministic sequences.
 
-Every case runs ``Tracker`` over a simulated scene (``perception.tracking.simulated_scene``: detections with
+Every case runs ``Tracker`` over a simulated scene (``perception.tools.tracking.simulated_scene``: detections with
 appearance features, no images) under one configuration and compares
 
 * a SHA-256 digest of every output row — per frame each track's (frame, id, status, hits, misses, detection
   index, box rounded to 1e-6 m), the frame's gap fills and merges — and of every regain event, and
-* the tracking figures as ``perception.tracking.benchmark.score_rows`` computes them (HOTA, DetA, AssA,
+* the tracking figures as ``perception.tools.tracking.benchmark.score_rows`` computes them (HOTA, DetA, AssA,
   IDSW with the distance similarity; regained exits) and the number of ids reported,
 
 with the values in ``EXPECTED``. Those were measured by running this file's ``__main__`` on the code of
@@ -33,9 +33,9 @@ import pytest
 from perception.evaluation.hota import evaluate
 from perception.evaluation.tracking import outputs_from_tracks, regain_statistics, tracking_sequence
 from perception.geometry.courts import get_court
-from perception.tracking.benchmark import SequenceRun, load_source
+from perception.tools.tracking.benchmark import SequenceRun, load_source
+from perception.tools.tracking.simulated_scene import SceneSpec, _trajectories, player_box, simulated_scene
 from perception.tracking.config import TrackingConfig, ablation_config
-from perception.tracking.simulated_scene import SceneSpec, _trajectories, player_box, simulated_scene
 from perception.tracking.tracker import Tracker
 
 # (source, ablation, band, overrides)

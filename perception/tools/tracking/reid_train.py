@@ -21,13 +21,14 @@ from perception.tracking.reid import (
     DEFAULT_WIDTHS,
     CropSet,
     _as_input,
+    _CropCollector,
     _histogram_features,
     augment,
     build_net,
     retrieval_scores,
 )
 
-__all__ = ["train_reid"]
+__all__ = ["train_reid", "collect_crops"]
 
 
 def _batch_hard_triplet(emb, labels, margin: float):
@@ -314,3 +315,39 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
     stats["history"] = history
     stats["train_s"] = round(time.perf_counter() - t0, 1)
     return tr.net.eval(), stats
+
+
+def collect_crops(specs: list[dict], min_visible: float = 0.6, min_height_px: float = 16.0,
+                  every: int = 2, progress=None) -> CropSet:
+    """Crops of every player in simulator sequences (ground-truth 2D boxes).
+
+    Args:
+        specs: SimConfig keyword dicts, one per sequence (e.g. ``{"rig": "basketball-4", "seed": 100}``).
+        min_visible: smallest visible fraction of a view to use it.
+        min_height_px: smallest 2D box height.
+        every: use every n-th frame.
+
+    Returns:
+        CropSet with a label per (sequence, player).
+    """
+    from perception.sim import SimConfig, Simulator
+    from perception.tracking.appearance import crops_of
+
+    out = _CropCollector()
+    for si, spec in enumerate(specs):
+        sim = Simulator(SimConfig(**{"pose2d": False, "render_images": True, **spec}))
+        for fi, (frame, gt) in enumerate(sim.frames()):
+            if fi % every:
+                continue
+            for ci, (cid, img) in enumerate(sorted(frame.images.items())):
+                b2 = gt.boxes2d.get(cid)
+                vis = gt.visibility.get(cid)
+                if b2 is None or vis is None:
+                    continue
+                ok = (np.asarray(vis) >= min_visible) & ((b2[:, 3] - b2[:, 1]) >= min_height_px)
+                rows = np.nonzero(ok)[0]
+                for r, crop in zip(rows, crops_of(img, b2[rows]), strict=True):
+                    out.add(crop, si, int(gt.player_ids[r]), fi, ci)
+        if progress:
+            progress(f"sequence {si + 1}/{len(specs)}: {len(out.imgs)} crops, {len(out.labels)} identities")
+    return out.build()

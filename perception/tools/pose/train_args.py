@@ -1,4 +1,4 @@
-"""The arguments of ``courtside train pose`` (`perception.pose.train`)."""
+"""The arguments of ``courtside train pose`` (`perception.tools.pose.train`)."""
 
 from __future__ import annotations
 

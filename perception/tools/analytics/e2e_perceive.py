@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from perception.tracking.benchmark import SequenceRun, cached_source
+from perception.tools.tracking.benchmark import SequenceRun, cached_source
 from perception.tracking.config import TrackingConfig
 from perception.types import Tracks
 

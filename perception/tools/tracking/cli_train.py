@@ -96,7 +96,7 @@ def _cropset(sources: list[str], args: argparse.Namespace, progress):
     """The CropSet of ``sources`` (one sequence index each), through an .npz in the cache directory."""
     import numpy as np
 
-    from perception.tracking.benchmark import cached_source
+    from perception.tools.tracking.benchmark import cached_source
     from perception.tracking.reid import CropSet, concat_cropsets, crops_from_runs
 
     key = hashlib.sha1(repr((sources, args.detector, args.every, args.min_height, args.image_scale)).encode()
@@ -129,8 +129,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from perception.errors import ConfigError
+    from perception.tools.tracking.reid_train import train_reid
     from perception.tracking.reid import WEIGHTS, _progress, save_checkpoint
-    from perception.tracking.reid_train import train_reid
 
     if not 1 <= args.threads <= 2:
         raise ConfigError("threads", f"must be 1 or 2 (the CPU is shared), got {args.threads}")
@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.from_source:
         sources, n_val = list(args.from_source), 1
-        from perception.tracking.benchmark import parse_sim_source
+        from perception.tools.tracking.benchmark import parse_sim_source
         from perception.tracking.reid import check_training_seed
 
         for src in sources:

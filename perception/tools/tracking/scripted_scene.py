@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from perception.tools.tracking.simulated_scene import player_box
 from perception.tracking.config import TrackingConfig
-from perception.tracking.simulated_scene import player_box
 from perception.tracking.tracker import Tracker
 from perception.types import Detections, TrackStatus
 

@@ -185,7 +185,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram") -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
-    from perception.analytics.e2e_perceive import perceive, track
+    from perception.tools.analytics.e2e_perceive import perceive, track
 
     config = config or AnalyticsConfig()
     kind, spec, path = _spec(source, seconds, seed)

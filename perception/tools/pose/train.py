@@ -45,8 +45,8 @@ from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
 from perception.pose.nets import soft_argmax
 from perception.pose.samples import SampleSet, group_by_rig, load_samples
-from perception.pose.train_args import add_arguments
 from perception.progress import progress
+from perception.tools.pose.train_args import add_arguments
 
 __all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate", "adapt_batchnorm", "resume_path"]
 

@@ -1,6 +1,6 @@
 """How many identities the perception loop's tracks become over a simulated game (the demo's setting).
 
-    python -m perception.identity.measure --players 10 --seconds 600 --seed 1 --json
+    python -m perception.tools.identity.measure --players 10 --seconds 600 --seed 1 --json
 
 The simulator (``basketball-4``, procedural, the demo's defaults), the geometric detector and our tracker
 (with its camera-appearance term, as in ``perception.pipeline``) run frame by frame; the identity layer maps

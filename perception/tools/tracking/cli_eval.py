@@ -20,7 +20,7 @@ import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
-from perception.tracking.benchmark import cached_source, score_rows, stderr_progress, track_sequence  # noqa: E402
+from perception.tools.tracking.benchmark import cached_source, score_rows, stderr_progress, track_sequence  # noqa: E402
 from perception.tracking.config import (  # noqa: E402
     ABLATIONS,
     EXTRA_ABLATIONS,
@@ -157,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     roster = _check_roster(args.roster)
     methods = {n: functools.partial(_ours, config=cfg, roster=roster) for n, cfg in configs.items()}
     if "ab3dmot" in peers:
-        from perception.tracking.peers.ab3dmot import run_ab3dmot
+        from perception.tools.tracking.peers.ab3dmot import run_ab3dmot
 
         def _ab3d(r):
             res = run_ab3dmot(r.detections)

@@ -5,7 +5,7 @@ Sources (``load_source``):
 * a sequence directory (``perception.io.dataset.open_dataset``; needs ground truth);
 * ``sim:RIG:PLAYERS:MOTION:SECONDS:SEED`` — the simulator in memory (``perception.sim.Simulator``), e.g.
   ``sim:basketball-4:10:procedural:30:1``;
-* ``scene:PLAYERS:SECONDS:SEED[:COURT]`` — the simulated scene of ``perception.tracking.simulated_scene``
+* ``scene:PLAYERS:SECONDS:SEED[:COURT]`` — the simulated scene of ``perception.tools.tracking.simulated_scene``
   (detections and appearance features without images; no detector involved).
 
 Detectors: ``gt`` (ground-truth boxes with ``gt_noise_m`` centre noise and ``gt_miss`` misses; per-view 2D
@@ -138,7 +138,7 @@ def _scene_run(source: str, limit: int | None) -> SequenceRun:
     Raises:
         DataSourceError: the spec is not of that form.
     """
-    from perception.tracking.simulated_scene import SceneSpec, simulated_scene
+    from perception.tools.tracking.simulated_scene import SceneSpec, simulated_scene
 
     parts = source.split(":")[1:]
     try:

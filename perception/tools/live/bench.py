@@ -10,7 +10,7 @@ Scenarios (``--scenario``, repeatable): ``clean``; ``net`` (5 % packet loss, 5 %
 duplicated on every unit); ``unplug`` (every unit of ``node0`` silent for 10 s from 20 s, then back as
 if power-cycled); ``jump`` (a 2 s clock jump on every unit of ``node1`` at 15 s).
 
-``--offline``: the same checks on ``perception.live.replay`` (the devices' packets, faults, the host's
+``--offline``: the same checks on ``perception.tools.live.replay`` (the devices' packets, faults, the host's
 decoder, de-duplication and clock and the assembler on simulated time, no sockets): what the faults alone
 do, apart from a starved CPU.
 
@@ -222,8 +222,8 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
 
 def bench_offline(seq: str, seconds: float, scenario: str, perception_frames: int = 0,
                   latency_ms: float = 300.0) -> dict:
-    """One scenario through ``perception.live.replay`` (simulated time: the faults alone, no CPU starvation)."""
-    from perception.live.replay import replay_windows
+    """One scenario through ``perception.tools.live.replay`` (simulated time: the faults alone, no CPU starvation)."""
+    from perception.tools.live.replay import replay_windows
     from perception.types import SensorFrame
 
     ds = open_dataset(seq)
@@ -264,7 +264,7 @@ def bench_offline(seq: str, seconds: float, scenario: str, perception_frames: in
 def _receive_cpu_per_window(ds, packets_per_window: float) -> float:
     """The host's receive loop's CPU seconds for one window's datagrams (data-type-0 packets, 1,318 bytes)."""
     from perception.io.livox.packets import packet_size
-    from perception.live.replay import receive_cpu_s
+    from perception.tools.live.replay import receive_cpu_s
 
     n = max(1, int(round(packets_per_window)))
     return receive_cpu_s([bytes(packet_size(0))] * n)

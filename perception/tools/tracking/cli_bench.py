@@ -1,6 +1,6 @@
 """``courtside bench tracking [--players 10,22] [--seconds 30] --json``: tracker step time.
 
-For each player count, on the same simulated detections (``perception.tracking.simulated_scene``):
+For each player count, on the same simulated detections (``perception.tools.tracking.simulated_scene``):
 our tracker's step without the appearance CNN (geometry only, and the full method with pre-computed
 appearance features: memory-bank matching and regain included), pure-ab-3d-mot's ``track`` call (in its
 own virtualenv), and the appearance encoders' cost per frame (colour histogram; the CNN when its weights
@@ -70,8 +70,8 @@ def _encoder_ms(encoder, crops: list[np.ndarray], repeats: int = 20) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    from perception.tools.tracking.simulated_scene import SceneSpec, simulated_scene
     from perception.tracking.appearance import HistogramEncoder
-    from perception.tracking.simulated_scene import SceneSpec, simulated_scene
 
     counts = [int(x) for x in args.players.split(",") if x.strip()]
     rows = []
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
             row["cnn_encoder_ms_per_frame"] = None
             row["cnn_encoder_error"] = str(exc)[:200]
         if not args.no_peer:
-            from perception.tracking.peers.ab3dmot import run_ab3dmot
+            from perception.tools.tracking.peers.ab3dmot import run_ab3dmot
 
             res = run_ab3dmot(dets, repeats=args.peer_repeats)
             row["ab3dmot"] = _stats(res.step_ms, res.cpu_ms)

@@ -1,0 +1,1 @@
+"""Tools (training, benchmarks, command lines) kept out of the runtime stage packages."""
