@@ -25,7 +25,8 @@ import torch.nn.functional as F
 from perception.geometry.camera import Camera
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["CameraTensors", "project_points", "camera_to_pixels", "backproject_heatmaps", "render_heatmaps"]
+__all__ = ["CameraTensors", "project_points", "camera_to_pixels", "backproject_heatmaps", "render_heatmaps",
+           "heatmap_factors", "select_views"]
 
 
 class CameraTensors:
@@ -114,6 +115,27 @@ def _pixels(cams: CameraTensors, X: torch.Tensor, Y: torch.Tensor, z: torch.Tens
     return u, v, z
 
 
+def heatmap_factors(pose2d: torch.Tensor, window: torch.Tensor, sigma_px: torch.Tensor, size: int
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
+    """The column and row factors of ``render_heatmaps`` (heatmap = ``gy[..., :, None] * gx[..., None, :]``).
+
+    Returns:
+        gx, gy (M, 15, S) float32; gx carries the confidence; factors below 1e-15 are 0.
+    """
+    t = torch.linspace(0.0, 1.0, size)
+    xs = window[:, 0:1] + t[None] * (window[:, 2:3] - window[:, 0:1])  # (M, S)
+    ys = window[:, 1:2] + t[None] * (window[:, 3:4] - window[:, 1:2])
+    s2 = (2.0 * sigma_px**2)[:, None, None]
+    gx = torch.exp(-((xs[:, None, :] - pose2d[:, :, 0:1]) ** 2) / s2)  # (M, 15, S)
+    gy = torch.exp(-((ys[:, None, :] - pose2d[:, :, 1:2]) ** 2) / s2)
+    # factors below 1e-15 become 0, so that every nonzero product is >= 1e-30, no denormal float: those
+    # slow every later op ~10x on the CPU (masking the 1D factors costs 1/S of masking the heatmaps)
+    gx = gx * pose2d[:, :, 2, None]
+    gx = gx.masked_fill_(gx < 1e-15, 0.0)
+    gy = gy.masked_fill_(gy < 1e-15, 0.0)
+    return gx, gy
+
+
 def render_heatmaps(pose2d: torch.Tensor, window: torch.Tensor, sigma_px: torch.Tensor, size: int) -> torch.Tensor:
     """Gaussian heatmaps of 2D joints on crops.
 
@@ -127,22 +149,49 @@ def render_heatmaps(pose2d: torch.Tensor, window: torch.Tensor, sigma_px: torch.
     Returns:
         (M, 15, S, S) float32 heatmaps, peak = confidence.
     """
-    t = torch.linspace(0.0, 1.0, size)
-    xs = window[:, 0:1] + t[None] * (window[:, 2:3] - window[:, 0:1])  # (M, S)
-    ys = window[:, 1:2] + t[None] * (window[:, 3:4] - window[:, 1:2])
-    s2 = (2.0 * sigma_px**2)[:, None, None]
-    gx = torch.exp(-((xs[:, None, :] - pose2d[:, :, 0:1]) ** 2) / s2)  # (M, 15, S)
-    gy = torch.exp(-((ys[:, None, :] - pose2d[:, :, 1:2]) ** 2) / s2)
-    # factors below 1e-15 become 0, so that every nonzero product is >= 1e-30, no denormal float: those
-    # slow every later op ~10x on the CPU (masking the 1D factors costs 1/S of masking the heatmaps)
-    gx = gx * pose2d[:, :, 2, None]
-    gx = gx.masked_fill_(gx < 1e-15, 0.0)
-    gy = gy.masked_fill_(gy < 1e-15, 0.0)
+    gx, gy = heatmap_factors(pose2d, window, sigma_px, size)
     return gy[..., :, None] * gx[..., None, :]
 
 
+def select_views(pose2d: torch.Tensor, offset: torch.Tensor, cams: CameraTensors, max_views: int | None
+                 ) -> torch.Tensor:
+    """(B, V) bool: the views each player is back-projected from.
+
+    Every view when there are at most ``max_views`` (or it is None); else the ``max_views`` views with the
+    highest score ``sum_j conf_vj * fx_v / depth_v`` (2D evidence times pixels per metre at the player;
+    ties in view order), so a far or barely seen view drops out first.
+    """
+    B, V = pose2d.shape[:2]
+    if max_views is None or V <= max_views:
+        return torch.ones((B, V), dtype=torch.bool)
+    depth = offset[..., 2]
+    score = pose2d[..., 2].sum(-1) * cams.K[:, 0, 0][None, :] / depth.clamp(min=0.1)
+    score = torch.where(depth > 1e-3, score, torch.full_like(score, -1.0))
+    order = torch.sort(-score, dim=1, stable=True).indices[:, :max_views]
+    keep = torch.zeros((B, V), dtype=torch.bool)
+    keep.scatter_(1, order, True)
+    return keep
+
+
+def _crop_geometry(cams: CameraTensors, centres: torch.Tensor, cube_m: float, sigma_m: float
+                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Per player and view: the cube centre in the camera frame (B, V, 3), the crop window covering the
+    projection of the cube's 8 corners, squared (B, V, 4), and the heatmap sigma in pixels (B, V)."""
+    offset = torch.einsum("vij,bj->bvi", cams.R, centres) + cams.T[None]  # (B, V, 3): the centre in camera v
+    corners = torch.tensor([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                           dtype=torch.float32) * (cube_m / 2)
+    cuv, _ = camera_to_pixels(cams, torch.einsum("vij,nj->vni", cams.R, corners)[None] + offset[:, :, None, :])
+    lo, hi = cuv.min(dim=2).values, cuv.max(dim=2).values
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo).max(dim=-1).values.clamp(min=1.0)
+    window = torch.cat([mid - half[..., None], mid + half[..., None]], dim=-1)  # (B, V, 4)
+    fx = cams.K[:, 0, 0][None, :]
+    sigma_px = sigma_m * fx / offset[..., 2].clamp(min=0.1)  # (B, V)
+    return offset, window, sigma_px
+
+
 def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray | torch.Tensor, cams: CameraTensors,
-                         cube_m: float, resolution: int, sigma_m: float = 0.06, crop_px: int = 48) -> torch.Tensor:
+                         cube_m: float, resolution: int, sigma_m: float = 0.06, crop_px: int = 48,
+                         max_views: int | None = None, compiled: bool | None = None) -> torch.Tensor:
     """Back-project per-view 2D-pose heatmaps into each player's voxel cube.
 
     Args:
@@ -154,35 +203,60 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
         resolution: R.
         sigma_m: heatmap sigma in metres at the player's depth.
         crop_px: crop side S the heatmaps are rendered at.
+        max_views: back-project each player from at most this many views (`select_views`; None: all).
+        compiled: the numba kernel (`perception.pose.kernels`) or the torch path (None: numba when installed).
 
     Returns:
         (B, 15, R, R, R) float32 in [0, 1], axis order x, y, z.
     """
+    from perception.pose import kernels
+
     pose2d = torch.as_tensor(pose2d, dtype=torch.float32)
     centres = torch.as_tensor(centres, dtype=torch.float32)
     B, V = pose2d.shape[:2]
     R = resolution
     if B == 0:
         return torch.zeros((0, NUM_JOINTS, R, R, R))
-    # voxel centres in every camera: the cached rotated grid plus one offset per player and view
-    offset = torch.einsum("vij,bj->bvi", cams.R, centres) + cams.T[None]  # (B, V, 3): the centre in camera v
+    offset, window, sigma_px = _crop_geometry(cams, centres, cube_m, sigma_m)
+    views = select_views(pose2d, offset, cams, max_views)
     rg = cams.rotated_grid(cube_m, R)  # (3, V, N): x, y, z rows
+    use_numba = kernels.HAVE_NUMBA if compiled is None else compiled
+    fn = _sample_numba if use_numba else _sample_torch
+    vol = fn(pose2d, offset, window, sigma_px, views, rg, cams, crop_px)
+    return vol.clamp_(0.0, 1.0).reshape(B, NUM_JOINTS, R, R, R)
+
+
+def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) -> torch.Tensor:
+    """(B, 15, N) mean heatmap samples by the compiled kernel (`perception.pose.kernels.backproject`)."""
+    from perception.pose.kernels import backproject
+
+    B, V = pose2d.shape[:2]
+    pb, pv = torch.nonzero(views, as_tuple=True)
+    seen = (pose2d[pb, pv, :, 2] != 0).any(dim=-1)
+    win = window[pb, pv]
+    gx, gy = heatmap_factors(pose2d[pb, pv], win, sigma_px[pb, pv], crop_px)
+    N = rg.shape[2]
+    vol = np.zeros((B, NUM_JOINTS, N), np.float32)
+    count = np.zeros((B, N), np.float32)
+    backproject(rg.numpy(), offset.contiguous().numpy(), cams.K.numpy(), cams.dist.numpy(), cams.size.numpy(),
+                pb.numpy(), pv.numpy(), seen.numpy(), win.contiguous().numpy(),
+                F.pad(gx, (1, 2)).contiguous().numpy(), F.pad(gy, (1, 2)).contiguous().numpy(), vol, count)
+    vol /= np.maximum(count, 1.0)[:, None, :]
+    return torch.from_numpy(vol)
+
+
+def _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) -> torch.Tensor:
+    """(B, 15, N) mean heatmap samples by one ``grid_sample`` over the (player, view) pairs."""
+    B, V = pose2d.shape[:2]
+    # voxel centres in every camera: the cached rotated grid plus one offset per player and view
     u, v, depth = _pixels(cams, rg[0][None] + offset[:, :, 0, None], rg[1][None] + offset[:, :, 1, None],
                           rg[2][None] + offset[:, :, 2, None])  # (B, V, N) each
     size = cams.size[None, :, None, :]
     inside = (depth > 1e-3) & (u >= 0) & (v >= 0) & (u < size[..., 0]) & (v < size[..., 1])  # (B, V, N)
-    # crop windows: the projection of the cube's 8 corners, squared
-    corners = torch.tensor([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
-                           dtype=torch.float32) * (cube_m / 2)
-    cuv, _ = camera_to_pixels(cams, torch.einsum("vij,nj->vni", cams.R, corners)[None] + offset[:, :, None, :])
-    lo, hi = cuv.min(dim=2).values, cuv.max(dim=2).values
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo).max(dim=-1).values.clamp(min=1.0)
-    window = torch.cat([mid - half[..., None], mid + half[..., None]], dim=-1)  # (B, V, 4)
-    fx = cams.K[:, 0, 0][None, :]
-    sigma_px = sigma_m * fx / offset[..., 2].clamp(min=0.1)  # (B, V)
+    inside &= views[:, :, None]
     # only (player, view) pairs with a detected joint are sampled: the others contribute exact zeros (but
     # still count in the average where the voxel is inside the image)
-    seen = (pose2d[..., 2] != 0).any(dim=-1).reshape(-1)  # (BV,)
+    seen = ((pose2d[..., 2] != 0).any(dim=-1) & views).reshape(-1)  # (BV,)
     count = inside.sum(dim=1, dtype=torch.float32).clamp(min=1.0)  # (B, N)
     vol = torch.zeros((B, NUM_JOINTS, u.shape[2]))
     if bool(seen.any()):
@@ -199,4 +273,4 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
                                 align_corners=True)[:, :, 0]  # (M, 15, N)
         vol.index_add_(0, torch.div(idx, V, rounding_mode="floor"), sampled)
     vol /= count[:, None, :]
-    return vol.clamp_(0.0, 1.0).reshape(B, NUM_JOINTS, R, R, R)
+    return vol

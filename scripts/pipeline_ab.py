@@ -1,0 +1,146 @@
+"""Side-by-side speed and accuracy of the perception loop of two source trees on the same simulated frames.
+
+    python scripts/pipeline_ab.py --rig soccer-16 --players 22 --frames 40 --trees /work/wt/O1-base,. --rounds 3
+
+The frames (and their ground truth) are simulated once into a pickle, then each tree's ``Pipeline`` runs them
+in a child process of its own (``PYTHONPATH`` = the tree), the trees alternating for ``--rounds`` rounds so a
+load change on a shared machine hits both alike. Each run reports frames/s (after ``--warmup`` untimed frames),
+per-stage milliseconds, tracking HOTA (`perception.evaluation.hota`, BEV-distance similarity) and pose MPJPE
+(mm, every finite joint of a pose whose track box is within 0.5 m of a ground-truth player). The summary is
+the per-round ratio of the second tree's frames/s to the first's, and the median of the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pickle
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def simulate(args: argparse.Namespace, path: Path) -> None:
+    """Simulate the frames and their ground truth into ``path``."""
+    from perception.sim import SimConfig, Simulator
+
+    n = args.frames + args.warmup
+    sim = Simulator(SimConfig(rig=args.rig, players=args.players, seconds=n / 10.0 + 0.05, seed=args.seed,
+                              image_scale=args.image_scale, render_images=True, pose2d=True))
+    pairs = []
+    for frame, gt in sim.frames():
+        pairs.append((frame, gt))
+        print(f"\rsimulating {len(pairs)}/{n}", end="", file=sys.stderr)
+        if len(pairs) >= n:
+            break
+    print(file=sys.stderr)
+    with path.open("wb") as f:
+        pickle.dump({"rig": sim.rig, "court": sim.court, "pairs": pairs}, f)
+
+
+def _mpjpe_errors(out, gt) -> list[float]:
+    import numpy as np
+
+    if out.poses is None:
+        return []
+    errs = []
+    boxes = {t.track_id: t.box for t in out.tracks.tracks}
+    for tid, pose in out.poses.poses.items():
+        if tid not in boxes or len(gt.boxes) == 0:
+            continue
+        d = np.hypot(gt.boxes[:, 0] - boxes[tid][0], gt.boxes[:, 1] - boxes[tid][1])
+        k = int(np.argmin(d))
+        if d[k] > 0.5:
+            continue
+        e = np.linalg.norm(np.asarray(pose.joints) - gt.joints[k], axis=-1)
+        errs.extend(float(x) for x in e[np.isfinite(e)])
+    return errs
+
+
+def run_tree(args: argparse.Namespace, path: Path) -> dict:
+    """Run the current tree's pipeline on the pickled frames (this process's ``PYTHONPATH``)."""
+    import numpy as np
+    import torch
+
+    from perception.evaluation.hota import evaluate
+    from perception.evaluation.tracking import outputs_from_tracks, tracking_sequence
+    from perception.pipeline import Pipeline, PipelineOptions
+
+    torch.set_num_threads(1)
+    data = pickle.loads(path.read_bytes())
+    pairs = data["pairs"]
+    pipe = Pipeline(data["rig"], data["court"], options=PipelineOptions(
+        pose=None if args.pose == "none" else args.pose, appearance=not args.no_appearance))
+    outs = []
+    t0 = 0.0
+    for i, (frame, _gt) in enumerate(pairs):
+        if i == args.warmup:
+            pipe.timers = type(pipe.timers)()
+            t0 = time.perf_counter()
+        outs.append(pipe.step(frame))
+    wall = time.perf_counter() - t0
+    close = getattr(pipe, "close", None)
+    if close:
+        close()
+    gts = [g for _f, g in pairs]
+    hota = evaluate([tracking_sequence("ab", gts, outputs_from_tracks([o.tracks for o in outs]))]).combined
+    errs = [e for o, g in zip(outs, gts, strict=True) for e in _mpjpe_errors(o, g)]
+    timed = len(pairs) - args.warmup
+    return {"frames_per_s": timed / wall, "stages_ms": {k: round(v["mean_ms"], 1) for k, v in pipe.timers.summary().items()},
+            "hota": float(hota["HOTA"]), "mpjpe_mm": 1000 * float(np.mean(errs)) if errs else None,
+            "joints": len(errs)}
+
+
+def _child(args: argparse.Namespace, tree: str, path: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(path), "--warmup", str(args.warmup),
+           "--pose", args.pose] + (["--no-appearance"] if args.no_appearance else [])
+    res = subprocess.run(cmd, env=env, cwd=str(Path(tree).resolve()), capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise SystemExit(f"tree {tree}: child failed: {res.stderr.strip().splitlines()[-1:]}")
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--rig", default="basketball-4")
+    p.add_argument("--players", type=int, default=10)
+    p.add_argument("--frames", type=int, default=40, help="timed frames (default 40)")
+    p.add_argument("--warmup", type=int, default=5)
+    p.add_argument("--seed", type=int, default=11)
+    p.add_argument("--image-scale", type=float, default=0.5)
+    p.add_argument("--pose", default="fast")
+    p.add_argument("--no-appearance", action="store_true")
+    p.add_argument("--trees", default="/work/wt/O1-base,.", help="two source trees, old first")
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--frames-file", default=None, help="reuse (or write) the simulated frames here")
+    p.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args()
+    if args.child:
+        print(json.dumps(run_tree(args, Path(args.child))))
+        return 0
+    path = Path(args.frames_file or f"/tmp/pipeline_ab_{args.rig}_{args.players}_{args.frames}_{args.seed}.pkl")
+    if not path.is_file():
+        simulate(args, path)
+    trees = args.trees.split(",")
+    rounds = []
+    for r in range(args.rounds):
+        row = {"load_avg_1m": os.getloadavg()[0]}
+        for name, tree in zip(("old", "new"), trees, strict=True):
+            row[name] = _child(args, tree, path)
+            print(f"round {r + 1} {name}: {row[name]['frames_per_s']:.2f} frames/s {row[name]['stages_ms']} "
+                  f"HOTA {row[name]['hota']:.2f} MPJPE {row[name]['mpjpe_mm']}", file=sys.stderr)
+        row["ratio"] = row["new"]["frames_per_s"] / row["old"]["frames_per_s"]
+        rounds.append(row)
+    summary = {"rig": args.rig, "players": args.players, "frames": args.frames, "trees": trees, "rounds": rounds,
+               "median_ratio": statistics.median(r["ratio"] for r in rounds)}
+    print(json.dumps(summary, indent=2) if args.json else f"median new/old frames/s ratio {summary['median_ratio']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
