@@ -110,7 +110,7 @@ class Pipeline:
                 frame = self._detect_pose2d(frame, tracks)
         if self.pose is not None:
             with self.timers.time("pose"):
-                poses = self.pose.step(frame, tracks, dets)
+                poses = self.pose.step(frame, tracks, dets, cloud=getattr(self.detector, "last_cloud", None))
         stats: dict[int, PlayerStats] = {}
         if self.stats is not None:
             with self.timers.time("stats"):

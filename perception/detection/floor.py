@@ -85,9 +85,11 @@ def fit_floor(xyz: np.ndarray, *, band_m: float = 0.25, iterations: int = 4, sam
         if n_in < 30:
             raise PipelineError("detection.floor", f"only {n_in} floor candidates near z = {c0:.2f} m")
         xi, yi, zi = x[inl], y[inl], z[inl]
-        # normal equations of z = a x + b y + c (3 x 3)
-        A = np.array([[xi @ xi, xi @ yi, xi.sum()], [xi @ yi, yi @ yi, yi.sum()], [xi.sum(), yi.sum(), n_in]])
-        rhs = np.array([xi @ zi, yi @ zi, zi.sum()])
+        # normal equations of z = a x + b y + c (3 x 3); elementwise sums, not BLAS dot products (those
+        # start BLAS threads above ~10k points, which on a loaded CPU cost 30x the arithmetic)
+        sx, sy, sxy = xi.sum(), yi.sum(), float((xi * yi).sum())
+        A = np.array([[float((xi * xi).sum()), sxy, sx], [sxy, float((yi * yi).sum()), sy], [sx, sy, n_in]])
+        rhs = np.array([float((xi * zi).sum()), float((yi * zi).sum()), zi.sum()])
         try:
             a, b, c = np.linalg.solve(A, rhs)
         except np.linalg.LinAlgError:  # all inliers on a line: keep a level floor through their mean

@@ -24,6 +24,7 @@ import numpy as np
 from perception.detection.clusters import BevGrid, segment_people
 from perception.detection.config import GeometricConfig
 from perception.detection.floor import FloorPlane, fit_floor
+from perception.detection.kernels import to_court
 from perception.detection.views import project_boxes
 from perception.errors import PipelineError
 from perception.geometry.courts import Court
@@ -54,7 +55,7 @@ def check_cloud(frame: SensorFrame) -> np.ndarray:
             bad = int((~np.isfinite(arr[:, :3])).any(axis=1).sum())
             raise PipelineError("detection", f"frame {frame.frame_id}: cloud of node '{node_id}' has {bad} "
                                 "points with NaN or infinite coordinates")
-    # the same as frame.merged_cloud(), with one (N, 4) x (4, 4) product per node (no strided copies)
+    # the same as frame.merged_cloud(), by a compiled loop per node (`perception.detection.kernels`)
     parts = []
     for node_id, pts in frame.clouds.items():
         arr = np.ascontiguousarray(pts, dtype=np.float32)
@@ -68,11 +69,7 @@ def check_cloud(frame: SensorFrame) -> np.ndarray:
             node = frame.rig.node(node_id)
         except KeyError as exc:
             raise PipelineError("detection", f"frame {frame.frame_id}: {exc.args[0]}") from None
-        m = np.eye(4, dtype=np.float32)
-        m[:3, :3] = node.rotation.T.astype(np.float32)
-        out = arr @ m
-        out[:, :3] += node.translation.astype(np.float32)
-        parts.append(out)
+        parts.append(to_court(arr, node.rotation, node.translation))
     cloud = np.concatenate(parts, axis=0) if parts else np.zeros((0, 4), np.float32)
     return cloud
 
@@ -99,6 +96,7 @@ class GeometricDetector:
                                 f"'{self.cfg.occlusion_measure}'")
         self.last_floor: FloorPlane | None = None  # the floor of the last frame (diagnostics)
         self.last_n_components = 0
+        self.last_cloud: np.ndarray | None = None  # the last frame's merged court-frame cloud (N, 4)
 
     # ---------------------------------------------------------------------------------------------
     def _use_court(self, floor: FloorPlane) -> bool:
@@ -122,7 +120,9 @@ class GeometricDetector:
             PipelineError: a corrupt cloud (NaN / inf, wrong shape) or no floor to be found.
         """
         cfg = self.cfg
+        self.last_cloud = None
         cloud = check_cloud(frame)
+        self.last_cloud = cloud
         cameras = tuple(self.rig.cameras)
         if cloud.shape[0] < 50:
             return self._empty(frame, cameras)

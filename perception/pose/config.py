@@ -128,7 +128,10 @@ class PoseConfig:
     max_points: int = 1024  # random subsample above this
     # 2D pose -> track association (perception.pose.association): centre distance and height ratio
     assoc_min_affinity: float = 0.3  # weakest accepted affinity of a 2D pose to a projected track box
-    batch_size: int = 16  # players per network forward
+    batch_size: int = 32  # players per network forward (32: one forward for a football frame's 25 people)
+    # back-project each player's heatmaps from at most this many views: those with the most 2D evidence
+    # times pixels per metre (perception.pose.backprojection.select_views; 0: every view)
+    max_views: int = 6
     # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
     # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
     tta: str = "none"

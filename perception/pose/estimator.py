@@ -129,7 +129,7 @@ class PoseEstimator:
             return np.zeros((0, NUM_JOINTS, 3)), np.zeros((0, NUM_JOINTS))
         if model is not None:
             joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
-                                        self.config.tta)
+                                        self.config.tta, self.config.max_views or None)
             return joints, model.confidence(ent)
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
@@ -201,8 +201,10 @@ class PoseEstimator:
         med = self.profile_tracker.bone_lengths(int(track_id), self.config.bone_fit_min_frames)
         return None if med is None else symmetric_lengths(med)
 
-    def step(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None) -> Poses:
-        """Poses of the tracks updated this frame, each with its ``state``.
+    def step(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None,
+             cloud: np.ndarray | None = None) -> Poses:
+        """Poses of the tracks updated this frame, each with its ``state`` (``cloud``: the frame's merged
+        court-frame cloud when the caller has it, e.g. the detector's; else it is merged here when needed).
 
         Raises:
             PipelineError: the frame has 2D poses of cameras the estimator's rig does not have.
@@ -219,7 +221,8 @@ class PoseEstimator:
         model = self.model
         warn_frame_inputs(None if model is None else model.cfg.mode, None if model is None else model.path,
                           bool(frame.clouds), bool(frame.pose2d), self._warned)
-        cloud = None
+        if cloud is not None:
+            cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
         points = []
         for t in active:
             pts, cloud = self._points(frame, t, detections, cloud)

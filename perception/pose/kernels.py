@@ -20,6 +20,14 @@ import numpy as np
 from perception.jit import HAVE_NUMBA
 from perception.jit import jit as _jit
 
+if HAVE_NUMBA:  # the accumulation loop may reorder float operations (fastmath) to vectorise
+    import numba
+
+    _fast = numba.njit(cache=True, nogil=True, fastmath=True)
+else:  # pragma: no cover
+    def _fast(f):
+        return f
+
 __all__ = ["HAVE_NUMBA", "backproject"]
 
 
@@ -37,6 +45,10 @@ def _project_pair(rg, off, K, dist, size, b, v, win, s1, col, frac_x, row, frac_
     inside = 0
     for n in range(rg.shape[2]):
         ok[n] = False
+        col[n] = 0
+        row[n] = 0
+        frac_x[n] = 0.0
+        frac_y[n] = 0.0
         z = rg[2, v, n] + oz
         if z <= 1e-3:
             continue
@@ -83,8 +95,8 @@ def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol, 
     n_vox = rg.shape[2]
     n_j = gx.shape[1]
     s1 = float(gx.shape[2] - 4)
-    col = np.zeros(n_vox, np.int64)
-    row = np.zeros(n_vox, np.int64)
+    col = np.zeros(n_vox, np.int32)
+    row = np.zeros(n_vox, np.int32)
     frac_x = np.zeros(n_vox, np.float32)
     frac_y = np.zeros(n_vox, np.float32)
     ok = np.zeros(n_vox, np.bool_)
@@ -102,8 +114,16 @@ def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol, 
             fyj = gy[m, j]
             if fxj.max() == 0.0:  # a joint this view did not detect
                 continue
-            out = vol[b, j]
-            for n in range(n_vox):
-                if ok[n]:
-                    i, r, a, c = col[n], row[n], frac_x[n], frac_y[n]
-                    out[n] += (fxj[i] + a * (fxj[i + 1] - fxj[i])) * (fyj[r] + c * (fyj[r + 1] - fyj[r]))
+            _accumulate(vol[b, j], fxj, fyj, col, frac_x, row, frac_y)
+
+
+@_fast
+def _accumulate(out, fx, fy, col, frac_x, row, frac_y):
+    """``out[n] += lerp(fx, col[n] + frac_x[n]) * lerp(fy, row[n] + frac_y[n])`` (outside voxels index the
+    zero padding), branch-free so that it vectorises."""
+    for n in range(out.shape[0]):
+        i = col[n]
+        r = row[n]
+        x0 = fx[i]
+        y0 = fy[r]
+        out[n] += (x0 + frac_x[n] * (fx[i + 1] - x0)) * (y0 + frac_y[n] * (fy[r + 1] - y0))

@@ -59,7 +59,7 @@ WEIGHTS_DIR = Path(__file__).parent / "weights"
 
 
 def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                 cfg: NetConfig) -> tuple[torch.Tensor, torch.Tensor]:
+                 cfg: NetConfig, max_views: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """Network inputs of B players.
 
     Args:
@@ -68,6 +68,7 @@ def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.n
         pose2d: (B, V, 15, 3) per-view 2D poses.
         cams: the V cameras.
         cfg: the network shape (mode, R, cube, sigma, crop).
+        max_views: heatmaps from at most this many views per player (`backprojection.select_views`; None: all).
 
     Returns:
         occupancy (B, 1, R, R, R) and heatmaps (B, 15, R, R, R); an unused modality is an empty (B, 0, ...) tensor.
@@ -79,7 +80,7 @@ def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.n
     else:
         occ = torch.zeros((B, 0, R, R, R))
     if cfg.mode in ("heatmaps", "both"):
-        heat = backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px)
+        heat = backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views)
     else:
         heat = torch.zeros((B, 0, R, R, R))
     return occ, heat
@@ -139,16 +140,18 @@ class PoseModel:
 
     @torch.inference_mode()
     def predict(self, points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                batch_size: int = 16, tta: str = "none") -> tuple[np.ndarray, np.ndarray]:
+                batch_size: int = 16, tta: str = "none", max_views: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
         """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched; ``tta``: see
-        ``forward_tta``)."""
-        self.net.eval()
+        ``forward_tta``; ``max_views``: see ``build_inputs``)."""
+        if self.net.training:  # eval() walks every module: only when needed
+            self.net.eval()
         B = len(points)
         joints = np.zeros((B, NUM_JOINTS, 3))
         ent = np.zeros((B, NUM_JOINTS))
         for s in range(0, B, batch_size):
             e = min(B, s + batch_size)
-            occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg)
+            occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views)
             j, h = self.forward_tta(occ, heat, torch.as_tensor(centres[s:e], dtype=torch.float32), tta)
             joints[s:e] = j.numpy()
             ent[s:e] = h.numpy()
