@@ -13,20 +13,23 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from perception.config import CourtsideConfig
-from perception.errors import CourtsideError
+from perception.errors import CourtsideError, DataSourceError
 from perception.geometry.courts import Court
 from perception.timing import StageTimers
-from perception.types import Detections, PlayerStats, Poses, PoseState, Rig, SensorFrame, Tracks
+from perception.types import Detections, PlayerStats, Poses, Rig, SensorFrame, Tracks
 
 __all__ = ["PipelineOutput", "Pipeline", "PipelineOptions"]
 
 log = logging.getLogger(__name__)
+
+_STAGES = ("detection", "tracking", "pose2d", "pose", "stats", "profiles")
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,10 @@ class PipelineOptions:
     stats: bool = True
     profiles: bool = True  # measure each track's body profile from its poses (needs a pose stage)
     profile_forget_s: float = 60.0  # drop a track's profile history after this long unseen
+    # run the pose stage (and the profiles) in a child process, one frame behind detection + tracking
+    # (``Pipeline.run`` only; ``step`` stays in-process)
+    pose_process: bool = False
+    pose_depth: int = 1  # frames detected ahead of the oldest pose in flight
 
 
 @dataclass
@@ -93,37 +100,45 @@ class Pipeline:
             self.stats = StatsEngine(self.config.analytics, court=court, rate_hz=rig.rate_hz)
         self.profiles = None
         if self.options.profiles and self.pose is not None:
-            from perception.pose.profile import BodyProfileTracker
+            from perception.pipeline_pose import ProfileStage
 
-            self.profiles = BodyProfileTracker()
-        self._profile_next_us: int | None = None
+            self.profiles = ProfileStage(self.options.profile_forget_s)
+        self.pose_worker = None  # perception.pipeline_pose.PoseProcess, started by run() with pose_process
 
     def step(self, frame: SensorFrame) -> PipelineOutput:
         """Run every stage on one frame (raises the stage's typed error on bad input)."""
+        out, frame = self._front(frame)
+        if self.pose is not None:
+            with self.timers.time("pose"):
+                out.poses = self.pose.step(frame, out.tracks, out.detections,
+                                           cloud=getattr(self.detector, "last_cloud", None))
+        if self.profiles is not None and out.poses is not None:
+            with self.timers.time("profiles"):
+                out.profiles = self.profiles.step(out.poses, frame.t_capture_us)
+        return self._finish(out)
+
+    def _front(self, frame: SensorFrame) -> tuple[PipelineOutput, SensorFrame]:
+        """Detection, tracking, the 2D-pose source and stats of one frame: the output without poses, and
+        the frame the pose stage reads."""
         with self.timers.time("detection"):
             dets = self.detector.step(frame)
         with self.timers.time("tracking"):
             tracks = self.tracker.step(dets, frame if self.options.appearance else None)
-        poses = None
-        if self.pose is not None and self.pose2d_source is not None:
+        if self.pose2d_source is not None:
             with self.timers.time("pose2d"):
                 frame = self._detect_pose2d(frame, tracks)
-        if self.pose is not None:
-            with self.timers.time("pose"):
-                poses = self.pose.step(frame, tracks, dets, cloud=getattr(self.detector, "last_cloud", None))
         stats: dict[int, PlayerStats] = {}
         if self.stats is not None:
             with self.timers.time("stats"):
                 stats = self.stats.step(tracks)
-        profiles = {}
-        if self.profiles is not None and poses is not None:
-            with self.timers.time("profiles"):
-                profiles = self._update_profiles(poses, frame.t_capture_us)
-        timings = {k: self.timers.last(k) for k in ("detection", "tracking", "pose2d", "pose", "stats",
-                                                    "profiles") if k in self.timers.samples}
-        timings["total"] = sum(timings.values())
-        self.timers.add("total", timings["total"])
-        return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, poses, stats, timings, profiles)
+        return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, None, stats), frame
+
+    def _finish(self, out: PipelineOutput) -> PipelineOutput:
+        """The output with this frame's stage timings."""
+        out.timings_ms = {k: self.timers.last(k) for k in _STAGES if k in self.timers.samples}
+        out.timings_ms["total"] = sum(out.timings_ms.values())
+        self.timers.add("total", out.timings_ms["total"])
+        return out
 
     def _detect_pose2d(self, frame: SensorFrame, tracks: Tracks) -> SensorFrame:
         """The frame with its 2D poses replaced by the configured source's (run on the updated tracks)."""
@@ -142,27 +157,73 @@ class Pipeline:
         return dataclasses.replace(frame, pose2d=pose2d, pose2d_ids=ids)
 
     def close(self) -> None:
-        """Release what the stages hold (the 2D-pose worker process)."""
+        """Release what the stages hold (the 2D-pose worker process, the pose process)."""
         if self.pose2d_source is not None:
             self.pose2d_source.close()
-
-    def _update_profiles(self, poses: Poses, t_us: int) -> dict:
-        """Feed this frame's poses to the body profiles; once a second return every current estimate."""
-        for pose in poses.poses.values():  # only poses that rest on evidence and look like a body
-            if pose.state not in (PoseState.NOT_ESTIMATED, PoseState.IMPLAUSIBLE):
-                self.profiles.update(pose, t_us)
-        if self._profile_next_us is not None and t_us < self._profile_next_us:
-            return {}
-        self._profile_next_us = t_us + 1_000_000
-        self.profiles.forget_unseen(t_us - int(self.options.profile_forget_s * 1e6))
-        return self.profiles.estimates()
+        if self.pose_worker is not None:
+            self.pose_worker.close()
+            self.pose_worker = None
 
     def run(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:
-        """Step through frames; a frame that fails with a Courtside error is logged, counted and skipped."""
+        """Step through frames; a frame that fails with a Courtside error is logged, counted and skipped.
+
+        With ``options.pose_process`` the pose stage runs in a child process (`perception.pipeline_pose`)
+        one frame behind detection + tracking: the outputs are the same and in the same order, each comes
+        when its poses are done.
+        """
+        if self.options.pose is not None and self.options.pose_process:
+            yield from self._run_pipelined(frames)
+            return
         for frame in frames:
             try:
                 yield self.step(frame)
             except CourtsideError as exc:
-                kind = type(exc).__name__
-                self.errors[kind] = self.errors.get(kind, 0) + 1
-                log.warning("frame %s skipped: %s", getattr(frame, "frame_id", "?"), exc)
+                self._skipped(frame, exc)
+
+    def _skipped(self, frame, exc: CourtsideError) -> None:
+        kind = type(exc).__name__
+        self.errors[kind] = self.errors.get(kind, 0) + 1
+        log.warning("frame %s skipped: %s", getattr(frame, "frame_id", "?"), exc)
+
+    def _run_pipelined(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:
+        """``run`` with the pose stage in a child process for the length of the run."""
+        from perception.pipeline_pose import PoseProcess
+
+        self.pose_worker = PoseProcess(self.rig, self.config, self.options)
+        try:
+            yield from self._pipelined(frames)
+        finally:
+            self.pose_worker.close()
+            self.pose_worker = None
+
+    def _pipelined(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:
+        pending: deque[PipelineOutput] = deque()
+        for frame in frames:
+            try:
+                out, pose_frame = self._front(frame)
+                self.pose_worker.submit(pose_frame, out.tracks, out.detections,
+                                        getattr(self.detector, "last_cloud", None))
+                pending.append(out)
+            except CourtsideError as exc:
+                self._skipped(frame, exc)
+            while len(pending) > self.options.pose_depth:
+                done = self._collect(pending.popleft())
+                if done is not None:
+                    yield done
+        while pending:
+            done = self._collect(pending.popleft())
+            if done is not None:
+                yield done
+
+    def _collect(self, out: PipelineOutput) -> PipelineOutput | None:
+        """The oldest pending output completed with its poses from the pose process (None: refused)."""
+        try:
+            out.poses, out.profiles, ms = self.pose_worker.collect()
+        except DataSourceError:  # the pose process is gone: the run cannot go on
+            raise
+        except CourtsideError as exc:
+            self._skipped(out, exc)
+            return None
+        for stage, value in ms.items():
+            self.timers.add(stage, value)
+        return self._finish(out)

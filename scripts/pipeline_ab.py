@@ -7,12 +7,15 @@ in a child process of its own (``PYTHONPATH`` = the tree), the trees alternating
 load change on a shared machine hits both alike. Each run reports frames/s (after ``--warmup`` untimed frames),
 per-stage milliseconds, tracking HOTA (`perception.evaluation.hota`, BEV-distance similarity) and pose MPJPE
 (mm, every finite joint of a pose whose track box is within 0.5 m of a ground-truth player). The summary is
-the per-round ratio of the second tree's frames/s to the first's, and the median of the ratios.
+the per-round ratio of the second tree's frames/s to the first's and of the first's CPU time per frame (all
+processes of the run) to the second's, and the medians of the ratios (CPU time is what a loaded machine
+distorts least).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import pickle
@@ -72,24 +75,31 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
     torch.set_num_threads(1)
     data = pickle.loads(path.read_bytes())
     pairs = data["pairs"]
-    pipe = Pipeline(data["rig"], data["court"], options=PipelineOptions(
-        pose=None if args.pose == "none" else args.pose, appearance=not args.no_appearance))
+    opts = {"pose": None if args.pose == "none" else args.pose, "appearance": not args.no_appearance}
+    if "pose_process" in {f.name for f in dataclasses.fields(PipelineOptions)}:  # the two-process loop
+        opts["pose_process"] = not args.in_process
+    pipe = Pipeline(data["rig"], data["court"], options=PipelineOptions(**opts))
     outs = []
-    t0 = 0.0
-    for i, (frame, _gt) in enumerate(pairs):
-        if i == args.warmup:
+    t0 = c0 = child0 = child = 0.0
+    for out in pipe.run(f for f, _g in pairs):  # timed from the last warm-up frame's output to the last one
+        outs.append(out)
+        worker = getattr(pipe, "pose_worker", None)
+        child = worker.child_cpu_s if worker is not None else 0.0  # the pose process's CPU so far
+        if len(outs) == args.warmup:
             pipe.timers = type(pipe.timers)()
-            t0 = time.perf_counter()
-        outs.append(pipe.step(frame))
+            t0, c0, child0 = time.perf_counter(), time.process_time(), child
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0 + child - child0
     close = getattr(pipe, "close", None)
     if close:
         close()
+    if len(outs) != len(pairs):
+        raise SystemExit(f"{len(pairs) - len(outs)} frames skipped: {pipe.errors}")
     gts = [g for _f, g in pairs]
     hota = evaluate([tracking_sequence("ab", gts, outputs_from_tracks([o.tracks for o in outs]))]).combined
     errs = [e for o, g in zip(outs, gts, strict=True) for e in _mpjpe_errors(o, g)]
     timed = len(pairs) - args.warmup
-    return {"frames_per_s": timed / wall, "stages_ms": {k: round(v["mean_ms"], 1) for k, v in pipe.timers.summary().items()},
+    return {"frames_per_s": timed / wall, "cpu_ms_per_frame": 1000 * cpu / timed, "stages_ms": {k: round(v["mean_ms"], 1) for k, v in pipe.timers.summary().items()},
             "hota": float(hota["HOTA"]), "mpjpe_mm": 1000 * float(np.mean(errs)) if errs else None,
             "joints": len(errs)}
 
@@ -97,7 +107,8 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
 def _child(args: argparse.Namespace, tree: str, path: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(path), "--warmup", str(args.warmup),
-           "--pose", args.pose] + (["--no-appearance"] if args.no_appearance else [])
+           "--pose", args.pose] + (["--no-appearance"] if args.no_appearance else []) + (
+               ["--in-process"] if args.in_process else [])
     res = subprocess.run(cmd, env=env, cwd=str(Path(tree).resolve()), capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise SystemExit(f"tree {tree}: child failed: {res.stderr.strip().splitlines()[-1:]}")
@@ -114,6 +125,7 @@ def main() -> int:
     p.add_argument("--image-scale", type=float, default=0.5)
     p.add_argument("--pose", default="fast")
     p.add_argument("--no-appearance", action="store_true")
+    p.add_argument("--in-process", action="store_true", help="the new tree's pose stage in-process too")
     p.add_argument("--trees", default="/work/wt/O1-base,.", help="two source trees, old first")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--frames-file", default=None, help="reuse (or write) the simulated frames here")
@@ -132,13 +144,17 @@ def main() -> int:
         row = {"load_avg_1m": os.getloadavg()[0]}
         for name, tree in zip(("old", "new"), trees, strict=True):
             row[name] = _child(args, tree, path)
-            print(f"round {r + 1} {name}: {row[name]['frames_per_s']:.2f} frames/s {row[name]['stages_ms']} "
+            print(f"round {r + 1} {name}: {row[name]['frames_per_s']:.2f} frames/s "
+                  f"{row[name]['cpu_ms_per_frame']:.0f} CPU ms/frame {row[name]['stages_ms']} "
                   f"HOTA {row[name]['hota']:.2f} MPJPE {row[name]['mpjpe_mm']}", file=sys.stderr)
         row["ratio"] = row["new"]["frames_per_s"] / row["old"]["frames_per_s"]
+        row["cpu_ratio"] = row["old"]["cpu_ms_per_frame"] / row["new"]["cpu_ms_per_frame"]
         rounds.append(row)
     summary = {"rig": args.rig, "players": args.players, "frames": args.frames, "trees": trees, "rounds": rounds,
-               "median_ratio": statistics.median(r["ratio"] for r in rounds)}
-    print(json.dumps(summary, indent=2) if args.json else f"median new/old frames/s ratio {summary['median_ratio']:.2f}")
+               "median_ratio": statistics.median(r["ratio"] for r in rounds),
+               "median_cpu_ratio": statistics.median(r["cpu_ratio"] for r in rounds)}
+    print(json.dumps(summary, indent=2) if args.json else f"median new/old frames/s ratio {summary['median_ratio']:.2f}, "
+          f"old/new CPU per frame {summary['median_cpu_ratio']:.2f}")
     return 0
 
 

@@ -15,7 +15,7 @@ def test_profiles_once_a_second_and_forgotten_when_unseen(skeletons):
     for k in range(25):  # 10 Hz: estimates come at t = 0, 1 and 2 s; the first has too few samples
         t = 1_000_000 + k * 100_000
         poses = Poses(k, t, {tid: Pose(tid, skeletons[i], np.full(15, 0.9)) for i, tid in enumerate((4, 9))})
-        out.append(pipe._update_profiles(poses, t))
+        out.append(pipe.profiles.step(poses, t))
     filled = [k for k, p in enumerate(out) if p]
     assert filled == [10, 20]
     est = out[20][9]
@@ -25,7 +25,7 @@ def test_profiles_once_a_second_and_forgotten_when_unseen(skeletons):
     # track 4 unseen for more than profile_forget_s: gone at the next refresh
     for k in range(25, 90):
         t = 1_000_000 + k * 100_000
-        p = pipe._update_profiles(Poses(k, t, {9: Pose(9, skeletons[1], np.full(15, 0.9))}), t)
+        p = pipe.profiles.step(Poses(k, t, {9: Pose(9, skeletons[1], np.full(15, 0.9))}), t)
         if p:
             last = p
     assert sorted(last) == [9]
