@@ -392,21 +392,13 @@ def perceived_states(source: LiveSource, frames) -> Iterator[LiveState]:
     """Each sensor frame through ``source.pipeline.run`` (with ``pose_process``, pose in a child process one
     frame behind); a frame a stage refuses is logged by the pipeline, counted in ``source.errors`` and skipped
     (the loop goes on)."""
-    pipe = source.pipeline
-    base = source.errors
-    try:
-        for out in pipe.run(frames):
-            source.errors = base + sum(pipe.errors.values())
-            yield _live_state(source, out)
-    finally:
+    pipe, base = source.pipeline, source.errors
+    for out in pipe.run(frames):
         source.errors = base + sum(pipe.errors.values())
-
-
-def _live_state(source: LiveSource, out) -> LiveState:
-    """The live state of one pipeline output."""
-    poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
-    return LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
-                     source._profiles(out.profiles) if out.profiles else None)
+        poses = out.poses if out.poses is not None else Poses(out.frame_id, out.t_capture_us, {})
+        yield LiveState(out.frame_id, out.t_capture_us, out.tracks, poses, out.stats or None,
+                        source._profiles(out.profiles) if out.profiles else None)
+    source.errors = base + sum(pipe.errors.values())
 
 
 class DatasetPerceptionSource(LiveSource):

@@ -65,6 +65,33 @@ def _disk(radius: int) -> np.ndarray:
     return (r[:, None] ** 2 + r[None, :] ** 2) <= radius * radius + radius  # a "round" square
 
 
+def _assign(xy: np.ndarray, point_comp: np.ndarray, pxy: np.ndarray, pcomp: np.ndarray, n_comp: int,
+            refine_iterations: int) -> tuple[np.ndarray, np.ndarray]:
+    """Person index per point and the people's centres: the nearest centre of the same component, refined
+    k-means style (the peaks sit on the densest side of a body; the means of the assigned points move to the
+    bodies' middles)."""
+    n_pk = len(pxy)
+    per_comp = np.bincount(pcomp, minlength=n_comp + 1)
+    first = np.full(n_comp + 1, -1, np.int64)
+    first[pcomp[::-1]] = np.arange(n_pk - 1, -1, -1)  # a peak of each component
+    person = np.where(per_comp[point_comp] == 1, first[point_comp], -1)
+    multi = np.flatnonzero(per_comp[point_comp] > 1)  # only these need a nearest-centre search
+    centres = pxy.copy()
+    if multi.size:
+        mxy = xy[multi]
+        same = point_comp[multi][:, None] == pcomp[None, :]
+        for _ in range(1 + max(0, refine_iterations)):
+            dist = np.linalg.norm(mxy[:, None, :] - centres[None, :, :], axis=2)
+            dist[~same] = np.inf
+            person[multi] = np.argmin(dist, axis=1)
+            cnt = np.bincount(person[multi], minlength=n_pk).astype(np.float64)
+            has = cnt > 0
+            for k in (0, 1):
+                sums = np.bincount(person[multi], weights=mxy[:, k], minlength=n_pk)
+                centres[has, k] = sums[has] / cnt[has]
+    return person, centres
+
+
 def segment_people(xy: np.ndarray, height: np.ndarray, grid: BevGrid, cfg: GeometricConfig) -> Segmentation:
     """Cluster above-floor points into people.
 
@@ -117,26 +144,5 @@ def segment_people(xy: np.ndarray, height: np.ndarray, grid: BevGrid, cfg: Geome
         if alive[i]:
             alive[(d[i] < cfg.peak_min_sep_m) & (np.arange(pk.size) > i)] = False
     pxy, pcomp = pxy[alive], pcomp[alive]
-    # assignment: nearest centre of the same component, refined k-means style (the peaks sit on the
-    # densest side of a body; the means of the assigned points move to the bodies' middles)
-    n_pk = len(pxy)
-    per_comp = np.bincount(pcomp, minlength=n_comp + 1)
-    first = np.full(n_comp + 1, -1, np.int64)
-    first[pcomp[::-1]] = np.arange(n_pk - 1, -1, -1)  # a peak of each component
-    person = np.where(per_comp[point_comp] == 1, first[point_comp], -1)
-    multi = np.flatnonzero(per_comp[point_comp] > 1)  # only these need a nearest-centre search
-    centres = pxy.copy()
-    if multi.size:
-        mxy = xy[multi]
-        same = point_comp[multi][:, None] == pcomp[None, :]
-        for _ in range(1 + max(0, cfg.refine_iterations)):
-            dist = np.linalg.norm(mxy[:, None, :] - centres[None, :, :], axis=2)
-            dist[~same] = np.inf
-            person[multi] = np.argmin(dist, axis=1)
-            cnt = np.bincount(person[multi], minlength=n_pk).astype(np.float64)
-            has = cnt > 0
-            for k in (0, 1):
-                sums = np.bincount(person[multi], weights=mxy[:, k], minlength=n_pk)
-                centres[has, k] = sums[has] / cnt[has]
-    pxy = centres
+    person, pxy = _assign(xy, point_comp, pxy, pcomp, n_comp, cfg.refine_iterations)
     return Segmentation(person, pxy, pcomp.astype(np.int64), n_comp)

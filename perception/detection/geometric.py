@@ -126,28 +126,18 @@ class GeometricDetector:
         cameras = tuple(self.rig.cameras)
         if cloud.shape[0] < 50:
             return self._empty(frame, cameras)
-        xyz = cloud[:, :3]
-        floor = fit_floor(xyz, band_m=cfg.floor_band_m, iterations=cfg.floor_iterations,
+        floor = fit_floor(cloud[:, :3], band_m=cfg.floor_band_m, iterations=cfg.floor_iterations,
                           sample=cfg.floor_sample, max_tilt_deg=cfg.max_tilt_deg, seed=frame.frame_id)
         self.last_floor = floor
-        h = floor.height(xyz)
-        keep = (h > cfg.floor_clear_m) & (h < cfg.z_max_m)
         use_court = self._use_court(floor)
-        if use_court:
-            reach = max(cfg.margin_m, cfg.outer_margin_m)
-            lim_x = self.court.half_length + reach + cfg.roi_pad_m
-            lim_y = self.court.half_width + reach + cfg.roi_pad_m
-            keep &= (np.abs(xyz[:, 0]) <= lim_x) & (np.abs(xyz[:, 1]) <= lim_y)
-            for px, py, _z0, _z1, pr in self.court.posts:
-                keep &= (xyz[:, 0] - px) ** 2 + (xyz[:, 1] - py) ** 2 > (pr + cfg.post_clear_m) ** 2
-        idx = np.flatnonzero(keep)
+        idx, h, lims = self._roi(cloud[:, :3], floor, use_court)
         if idx.size < cfg.min_points:
             return self._empty(frame, cameras)
         pts = cloud[idx]
         ph = h[idx]
         xy = pts[:, :2].astype(np.float64)
         if use_court:
-            grid = BevGrid.around(-lim_x, lim_x, -lim_y, lim_y, cfg.cell_m)
+            grid = BevGrid.around(-lims[0], lims[0], -lims[1], lims[1], cfg.cell_m)
         else:
             lo, hi = xy.min(axis=0) - 0.5, xy.max(axis=0) + 0.5
             grid = BevGrid.around(lo[0], hi[0], lo[1], hi[1], cfg.cell_m)
@@ -172,6 +162,22 @@ class GeometricDetector:
         if cfg.keep_points:
             det.points = [pts[m] for m in members]
         return det
+
+    def _roi(self, xyz: np.ndarray, floor: FloorPlane, use_court: bool
+             ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+        """Indices of the points between ``floor_clear_m`` and ``z_max_m`` above the floor (inside the grown
+        court and away from its posts with ``use_court``), every point's height, and the court ROI's half
+        extents (x, y)."""
+        cfg = self.cfg
+        h = floor.height(xyz)
+        keep = (h > cfg.floor_clear_m) & (h < cfg.z_max_m)
+        reach = max(cfg.margin_m, cfg.outer_margin_m)
+        lims = (self.court.half_length + reach + cfg.roi_pad_m, self.court.half_width + reach + cfg.roi_pad_m)
+        if use_court:
+            keep &= (np.abs(xyz[:, 0]) <= lims[0]) & (np.abs(xyz[:, 1]) <= lims[1])
+            for px, py, _z0, _z1, pr in self.court.posts:
+                keep &= (xyz[:, 0] - px) ** 2 + (xyz[:, 1] - py) ** 2 > (pr + cfg.post_clear_m) ** 2
+        return np.flatnonzero(keep), h, lims
 
     # ---------------------------------------------------------------------------------------------
     def _empty(self, frame: SensorFrame, cameras: tuple) -> Detections:
@@ -231,7 +237,12 @@ class GeometricDetector:
                 continue  # too long for one person even below the arms (arms spread reach 2.1 m)
             kept.append((box, m, parent))
         kept = self._merge_fragments(xy, h, kept)
-        kept = self._merge_arms(xy, h, kept)
+        return self._final_boxes(h, floor, self._merge_arms(xy, h, kept))
+
+    def _final_boxes(self, h: np.ndarray, floor: FloorPlane, kept: list[tuple[np.ndarray, np.ndarray, int]]
+                     ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Boxes standing on the floor with their heights, minimum footprints and scores."""
+        cfg = self.cfg
         boxes, scores, members = [], [], []
         for box, m, _ in kept:
             hp = h[m]

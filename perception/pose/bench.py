@@ -100,11 +100,49 @@ def _bone_fit_row(model, cfg, s, pts, repeats: int) -> dict:
             "ms_per_frame": round(ms, 3), "players": len(s), "repeats": repeats}
 
 
+def _targets() -> list[tuple[str, object]]:
+    """Triangulation and each shipped network (a random-weights stand-in where a checkpoint is missing)."""
+    from perception.pose.config import NetConfig
+    from perception.pose.estimator import shipped_checkpoint
+    from perception.pose.model import PoseModel
+
+    targets: list[tuple[str, object]] = [("triangulation", None)]
+    for variant in ("fast", "full", "points"):
+        path = shipped_checkpoint(variant)
+        if path is not None:
+            targets.append((variant, PoseModel.load(path)))
+        else:
+            nc = NetConfig(variant="full" if variant == "full" else "fast", resolution=24,
+                           channels=(8, 16, 32, 48) if variant == "full" else (8, 8, 16, 24),
+                           mode="points" if variant == "points" else "both", heat_skip=variant != "points")
+            targets.append((f"{variant} (random weights)", PoseModel(nc)))
+    return targets
+
+
+def _estimator_row(name: str, est, s, pts: list, repeats: int) -> dict:
+    """Median milliseconds per player of one estimator over ``repeats`` runs on the frame (after a warm-up)."""
+    from perception.pose.nets import count_parameters
+
+    est.estimate(pts, s.centres, s.pose2d, s.boxes)  # warm-up
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        est.estimate(pts, s.centres, s.pose2d, s.boxes)
+        times.append(time.perf_counter() - t)
+    ms = 1000 * float(np.median(times)) / len(s)
+    row = {"estimator": name, "ms_per_player": round(ms, 2), "players": len(s), "repeats": repeats}
+    if est.model is not None:
+        row.update({"resolution": est.model.cfg.resolution, "parameters": count_parameters(est.model.net),
+                    "variant": est.model.cfg.variant})
+    print(f"bench pose: {name}: {ms:.2f} ms per player", file=sys.stderr)
+    return row
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
     from perception.pose.config import PoseConfig
-    from perception.pose.estimator import PoseEstimator, shipped_checkpoint
+    from perception.pose.estimator import PoseEstimator
     from perception.pose.model import PoseModel
     from perception.pose.nets import count_parameters
 
@@ -113,34 +151,8 @@ def run(args: argparse.Namespace) -> int:
     print("bench pose: simulating a frame ...", file=sys.stderr)
     s = _frame(args.players)
     pts = [s.player_points(i) for i in range(len(s))]
-    rows = []
-    targets: list[tuple[str, object]] = [("triangulation", None)]
-    for variant in ("fast", "full", "points"):
-        path = shipped_checkpoint(variant)
-        if path is not None:
-            targets.append((variant, PoseModel.load(path)))
-        else:
-            from perception.pose.config import NetConfig
-
-            nc = NetConfig(variant="full" if variant == "full" else "fast", resolution=24,
-                           channels=(8, 16, 32, 48) if variant == "full" else (8, 8, 16, 24),
-                           mode="points" if variant == "points" else "both", heat_skip=variant != "points")
-            targets.append((f"{variant} (random weights)", PoseModel(nc)))
-    for name, model in targets:
-        est = PoseEstimator(cfg, s.rig, model)
-        est.estimate(pts, s.centres, s.pose2d, s.boxes)  # warm-up
-        times = []
-        for _ in range(args.repeats):
-            t = time.perf_counter()
-            est.estimate(pts, s.centres, s.pose2d, s.boxes)
-            times.append(time.perf_counter() - t)
-        ms = 1000 * float(np.median(times)) / len(s)
-        row = {"estimator": name, "ms_per_player": round(ms, 2), "players": len(s), "repeats": args.repeats}
-        if model is not None:
-            row.update({"resolution": model.cfg.resolution, "parameters": count_parameters(model.net),
-                        "variant": model.cfg.variant})
-        rows.append(row)
-        print(f"bench pose: {name}: {ms:.2f} ms per player", file=sys.stderr)
+    targets = _targets()
+    rows = [_estimator_row(name, PoseEstimator(cfg, s.rig, model), s, pts, args.repeats) for name, model in targets]
     rows.append(_bone_fit_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     rows.append(_plausibility_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     if args.paper:

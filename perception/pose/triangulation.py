@@ -57,6 +57,24 @@ def dlt(xy: np.ndarray, weights: np.ndarray, P: np.ndarray) -> np.ndarray:
     return X[:, :3] / np.where(np.abs(X[:, 3:4]) < 1e-12, 1e-12, X[:, 3:4])
 
 
+def _score_hypotheses(X: np.ndarray, hj: np.ndarray, pose2d: np.ndarray, conf: np.ndarray,
+                      cameras: Sequence[Camera], cfg: TriangulationConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inlier views (H, V), inlier counts (H,) and scores (H,: count first, then the smaller summed
+    reprojection error) of H joint hypotheses ``X`` (H, 3) of joints ``hj``."""
+    V = len(cameras)
+    err = np.full((len(hj), V), np.inf)
+    height = np.ones((len(hj), V))
+    for v, cam in enumerate(cameras):
+        uv, z = cam.project(X, return_depth=True)
+        err[:, v] = np.linalg.norm(uv - pose2d[v, hj, :2], axis=1)
+        height[:, v] = cam.fy * _PERSON_M / np.maximum(z, 0.1)
+        err[z <= 0, v] = np.inf
+    valid = conf[:, hj].T > 0  # (H, V)
+    inl = valid & (err <= cfg.inlier_px * height)
+    count = inl.sum(1)
+    return inl, count, count * 1e6 - np.where(inl, err, 0.0).sum(1)
+
+
 def triangulate_pose(pose2d: np.ndarray, cameras: Sequence[Camera], cfg: TriangulationConfig | None = None
                      ) -> TriangulationResult:
     """Triangulate one player's 15 joints from its 2D poses.
@@ -92,18 +110,7 @@ def triangulate_pose(pose2d: np.ndarray, cameras: Sequence[Camera], cfg: Triangu
     hj = np.array(hyp_j)
     hp = np.array(hyp_pairs)
     X = dlt(xy[hp, hj[:, None]], conf[hp, hj[:, None]], Pv[hp])  # (H, 3)
-    # reprojection error of every hypothesis in every view
-    err = np.full((len(hj), V), np.inf)
-    height = np.ones((len(hj), V))
-    for v, cam in enumerate(cameras):
-        uv, z = cam.project(X, return_depth=True)
-        err[:, v] = np.linalg.norm(uv - pose2d[v, hj, :2], axis=1)
-        height[:, v] = cam.fy * _PERSON_M / np.maximum(z, 0.1)
-        err[z <= 0, v] = np.inf
-    valid = conf[:, hj].T > 0  # (H, V)
-    inl = valid & (err <= cfg.inlier_px * height)
-    count = inl.sum(1)
-    score = count * 1e6 - np.where(inl, err, 0.0).sum(1)
+    inl, count, score = _score_hypotheses(X, hj, pose2d, conf, cameras, cfg)
     fit_j, fit_mask = [], []
     for j in np.unique(hj):
         rows = np.nonzero(hj == j)[0]

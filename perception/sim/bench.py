@@ -29,13 +29,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
+def _point_stats(unit_counts: list, per_player: list) -> dict:
+    """Mean points per LiDAR unit, median and 10th / 90th percentiles of points per player."""
+    return {
+        "points_per_unit_mean": round(float(np.mean(unit_counts)), 1) if unit_counts else 0.0,
+        "points_per_player_median": float(np.median(per_player)) if per_player else 0.0,
+        "points_per_player_p10_p90": [float(np.percentile(per_player, 10)), float(np.percentile(per_player, 90))]
+        if per_player else [0.0, 0.0],
+    }
+
+
+def _pose2d_stats(preds: list, uvs: list, heights: list) -> dict | None:
+    """The simulated 2D detector's error statistics (None without 2D poses)."""
+    from perception.sim.pose2d import pose2d_error_stats
+
+    if not preds:
+        return None
+    stats = pose2d_error_stats(np.array(preds), np.array(uvs), np.array(heights))
+    return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in stats.items() if k != "joint_median"}
+
+
 def bench_simulate(cfg, show_progress: bool = True) -> dict:
     """Run the simulator over ``cfg`` and time it.
 
     Returns:
         The benchmark result (JSON-serialisable).
     """
-    from perception.sim.pose2d import person_heights_px, pose2d_error_stats
+    from perception.sim.pose2d import person_heights_px
     from perception.sim.simulator import Simulator
 
     load0 = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
@@ -63,8 +83,7 @@ def bench_simulate(cfg, show_progress: bool = True) -> dict:
         people.update(int(p) for p in gt.player_ids)
         if show_progress:
             progress("bench simulate", k + 1, n, time.perf_counter() - w0)
-    wall = time.perf_counter() - w0
-    cpu = time.process_time() - c0
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     stage_ms = {k: round(1000 * v / n, 1) for k, v in sim.timings.items()}
     stage_ms["other"] = round(1000 * wall / n - sum(stage_ms.values()), 1)
     return {
@@ -81,23 +100,8 @@ def bench_simulate(cfg, show_progress: bool = True) -> dict:
         "cpu_fps": round(n / cpu, 2),
         "ms_per_frame": round(1000 * wall / n, 1),
         "stage_ms": stage_ms,
-        "points_per_unit_mean": round(float(np.mean(unit_counts)), 1) if unit_counts else 0.0,
-        "points_per_player_median": float(np.median(per_player)) if per_player else 0.0,
-        "points_per_player_p10_p90": [
-            float(np.percentile(per_player, 10)),
-            float(np.percentile(per_player, 90)),
-        ]
-        if per_player
-        else [0.0, 0.0],
-        "pose2d_stats": (
-            {
-                k: (round(v, 4) if isinstance(v, float) else v)
-                for k, v in pose2d_error_stats(np.array(preds), np.array(uvs), np.array(heights)).items()
-                if k != "joint_median"
-            }
-            if preds
-            else None
-        ),
+        **_point_stats(unit_counts, per_player),
+        "pose2d_stats": _pose2d_stats(preds, uvs, heights),
         "machine": {
             "cpus": os.cpu_count(),
             "processor": platform.processor() or platform.machine(),

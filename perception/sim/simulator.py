@@ -237,6 +237,43 @@ class Simulator:
         return caps, ids, np.stack([joints[int(p)] for p in ids])
 
     # -- frames ---------------------------------------------------------------------------------
+    def _views(self, scene: BodyVolumes, i: int, ids: np.ndarray, jt: np.ndarray, gt: GroundTruth
+               ) -> tuple[dict, dict, dict]:
+        """Render every camera of frame ``i`` (filling ``gt``'s 2D boxes and visibilities): the images, the
+        simulated 2D poses and their ids per camera."""
+        cfg = self.config
+        _spec_caps, spec_ids, spec_joints = self._spectators
+        images, pose2d, pose2d_ids = {}, {}, {}
+        all_ids = np.concatenate([ids, spec_ids])
+        all_joints = np.concatenate([jt, spec_joints]) if len(spec_ids) else jt
+        views = zip(self.rig.cameras, self._renderers, strict=True) if self._renderers else ()
+        for k, (cam, rend) in enumerate(views):
+            tick = time.perf_counter()
+            res = rend.render(scene, i, self.numbers, PART_TORSO)
+            self.last_renders[cam.camera_id] = res
+            tock = time.perf_counter()
+            self.timings["render"] += tock - tick
+            order = {int(p): n for n, p in enumerate(res.player_ids)}
+            idx = np.array([order.get(int(p), -1) for p in ids], np.int64)
+            boxes = np.full((len(ids), 4), np.nan)
+            vis = np.zeros(len(ids))
+            ok = idx >= 0
+            boxes[ok] = res.boxes2d[idx[ok]]
+            vis[ok] = res.visibility[idx[ok]]
+            gt.boxes2d[cam.camera_id] = boxes
+            gt.visibility[cam.camera_id] = vis
+            if cfg.render_images:
+                images[cam.camera_id] = res.image
+            if self._detector is not None:
+                svis = np.array([res.visibility[order[int(p)]] if int(p) in order else 0.0 for p in spec_ids])
+                poses, pid = self._detector.detect(
+                    cam, all_ids, all_joints, np.concatenate([vis, svis]), res.ids, res.depth, i, k
+                )
+                pose2d[cam.camera_id] = poses
+                pose2d_ids[cam.camera_id] = np.where(pid >= SPECTATOR_ID_BASE, -1, pid)
+                self.timings["pose2d"] += time.perf_counter() - tock
+        return images, pose2d, pose2d_ids
+
     def frames(self) -> Iterator[tuple[SensorFrame, GroundTruth]]:
         """Yield (SensorFrame, GroundTruth) for every frame, in order (a fresh simulator repeats them)."""
         cfg = self.config
@@ -256,18 +293,7 @@ class Simulator:
             )
             heading = np.asarray(state.heading, np.float64)[sel] if len(ids) else np.zeros(0)
             xy = np.asarray(state.xy, np.float64)[sel] if len(ids) else np.zeros((0, 2))
-            scene = caps
-            if spec_caps is not None:
-                scene = BodyVolumes(
-                    np.concatenate([caps.a, spec_caps.a]),
-                    np.concatenate([caps.b, spec_caps.b]),
-                    np.concatenate([caps.radius, spec_caps.radius]),
-                    np.concatenate([caps.owner, spec_caps.owner]),
-                    np.concatenate([caps.color_bgr, spec_caps.color_bgr]),
-                    None
-                    if caps.part is None or spec_caps.part is None
-                    else np.concatenate([caps.part, spec_caps.part]),
-                )
+            scene = _with_spectators(caps, spec_caps)
             tock = time.perf_counter()
             self.timings["motion"] += tock - tick
             clouds, labels = self._scanner.scan(i, scene)
@@ -287,37 +313,7 @@ class Simulator:
                 point_labels=labels,
                 teams=np.array([self.teams.get(int(p), -1) for p in ids], np.int64),
             )
-            images, pose2d, pose2d_ids = {}, {}, {}
-            all_ids = np.concatenate([ids, spec_ids])
-            all_joints = np.concatenate([jt, spec_joints]) if len(spec_ids) else jt
-            views = zip(self.rig.cameras, self._renderers, strict=True) if self._renderers else ()
-            for k, (cam, rend) in enumerate(views):
-                tick = time.perf_counter()
-                res = rend.render(scene, i, self.numbers, PART_TORSO)
-                self.last_renders[cam.camera_id] = res
-                tock = time.perf_counter()
-                self.timings["render"] += tock - tick
-                order = {int(p): n for n, p in enumerate(res.player_ids)}
-                idx = np.array([order.get(int(p), -1) for p in ids], np.int64)
-                boxes = np.full((len(ids), 4), np.nan)
-                vis = np.zeros(len(ids))
-                ok = idx >= 0
-                boxes[ok] = res.boxes2d[idx[ok]]
-                vis[ok] = res.visibility[idx[ok]]
-                gt.boxes2d[cam.camera_id] = boxes
-                gt.visibility[cam.camera_id] = vis
-                if cfg.render_images:
-                    images[cam.camera_id] = res.image
-                if self._detector is not None:
-                    svis = np.array(
-                        [res.visibility[order[int(p)]] if int(p) in order else 0.0 for p in spec_ids]
-                    )
-                    poses, pid = self._detector.detect(
-                        cam, all_ids, all_joints, np.concatenate([vis, svis]), res.ids, res.depth, i, k
-                    )
-                    pose2d[cam.camera_id] = poses
-                    pose2d_ids[cam.camera_id] = np.where(pid >= SPECTATOR_ID_BASE, -1, pid)
-                    self.timings["pose2d"] += time.perf_counter() - tock
+            images, pose2d, pose2d_ids = self._views(scene, i, ids, jt, gt)
             frame = SensorFrame(
                 frame_id=i,
                 t_capture_us=t_us,
@@ -328,3 +324,17 @@ class Simulator:
                 pose2d_ids=pose2d_ids,
             )
             yield frame, gt
+
+
+def _with_spectators(caps: BodyVolumes, spec_caps: BodyVolumes | None) -> BodyVolumes:
+    """The players' capsules followed by the spectators' (the players' alone without spectators)."""
+    if spec_caps is None:
+        return caps
+    return BodyVolumes(
+        np.concatenate([caps.a, spec_caps.a]),
+        np.concatenate([caps.b, spec_caps.b]),
+        np.concatenate([caps.radius, spec_caps.radius]),
+        np.concatenate([caps.owner, spec_caps.owner]),
+        np.concatenate([caps.color_bgr, spec_caps.color_bgr]),
+        None if caps.part is None or spec_caps.part is None else np.concatenate([caps.part, spec_caps.part]),
+    )
