@@ -71,7 +71,10 @@ class Pipeline:
     def __init__(self, rig: Rig, court: Court, config: CourtsideConfig | None = None,
                  options: PipelineOptions | None = None):
         from perception.detection import make_detector
+        from perception.pipeline_pose import steady_allocator
         from perception.tracking.tracker import Tracker
+
+        steady_allocator()
 
         self.rig = rig
         self.court = court

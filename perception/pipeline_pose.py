@@ -26,9 +26,36 @@ import numpy as np
 from perception.errors import CourtsideError, DataSourceError, PipelineError
 from perception.types import Detections, Poses, PoseState, SensorFrame, Tracks
 
-__all__ = ["PoseProcess", "ProfileStage", "slim_frame"]
+__all__ = ["PoseProcess", "ProfileStage", "slim_frame", "steady_allocator"]
 
 _STOP = "stop"
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc mallopt parameters
+_tuned = False
+
+
+def steady_allocator(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 << 20) -> bool:
+    """Keep the process's big buffers on the heap (glibc only; once per process; False elsewhere).
+
+    The loop allocates and frees the same tens of megabytes every frame (voxel volumes, network
+    activations). glibc serves blocks above its mmap threshold with fresh ``mmap`` pages and returns them on
+    free, so every frame page-faults them in again; its dynamic threshold usually adapts, but once numba's
+    runtime has allocated in the process it did not (measured: the pose network 38 -> 72 ms a frame on
+    basketball-4). A fixed threshold of 32 MB (glibc's maximum) and a trim threshold of 256 MB keep them.
+    """
+    global _tuned
+    if _tuned:
+        return True
+    try:
+        import ctypes
+        import ctypes.util
+
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        ok = bool(libc.mallopt(_M_MMAP_THRESHOLD, int(mmap_threshold))) and bool(
+            libc.mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)))
+    except (OSError, AttributeError):  # not glibc
+        return False
+    _tuned = ok
+    return ok
 
 
 class ProfileStage:
@@ -70,6 +97,7 @@ def _serve(rig, config, options, jobs, results) -> None:
     from perception.pose import make_pose_estimator
 
     try:
+        steady_allocator()
         torch.set_num_threads(1)
         pose = make_pose_estimator(config.pose, rig, checkpoint=options.pose_checkpoint, variant=options.pose)
         profiles = ProfileStage(options.profile_forget_s) if options.profiles else None

@@ -236,13 +236,12 @@ def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) ->
     win = window[pb, pv]
     gx, gy = heatmap_factors(pose2d[pb, pv], win, sigma_px[pb, pv], crop_px)
     N = rg.shape[2]
-    vol = np.zeros((B, NUM_JOINTS, N), np.float32)
+    vol = torch.zeros((B, NUM_JOINTS, N))  # torch's own (aligned) memory, filled in place by the kernel
     count = np.zeros((B, N), np.float32)
     backproject(rg.numpy(), offset.contiguous().numpy(), cams.K.numpy(), cams.dist.numpy(), cams.size.numpy(),
                 pb.numpy(), pv.numpy(), seen.numpy(), win.contiguous().numpy(),
-                F.pad(gx, (1, 2)).contiguous().numpy(), F.pad(gy, (1, 2)).contiguous().numpy(), vol, count)
-    vol /= np.maximum(count, 1.0)[:, None, :]
-    return torch.from_numpy(vol)
+                F.pad(gx, (1, 2)).contiguous().numpy(), F.pad(gy, (1, 2)).contiguous().numpy(), vol.numpy(), count)
+    return vol.div_(torch.from_numpy(count).clamp_(min=1.0)[:, None, :])
 
 
 def _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) -> torch.Tensor:

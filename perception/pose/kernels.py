@@ -120,10 +120,12 @@ def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol, 
 @_fast
 def _accumulate(out, fx, fy, col, frac_x, row, frac_y):
     """``out[n] += lerp(fx, col[n] + frac_x[n]) * lerp(fy, row[n] + frac_y[n])`` (outside voxels index the
-    zero padding), branch-free so that it vectorises."""
+    zero padding; a product below 1e-30 adds 0, as the torch path's heatmaps have no value below it), written
+    without branches on the data so that it vectorises."""
     for n in range(out.shape[0]):
         i = col[n]
         r = row[n]
         x0 = fx[i]
         y0 = fy[r]
-        out[n] += (x0 + frac_x[n] * (fx[i + 1] - x0)) * (y0 + frac_y[n] * (fy[r + 1] - y0))
+        v = (x0 + frac_x[n] * (fx[i + 1] - x0)) * (y0 + frac_y[n] * (fy[r + 1] - y0))
+        out[n] += v if v >= 1e-30 else 0.0  # no float32 denormals downstream (they slow the CPU ~10x)

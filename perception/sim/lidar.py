@@ -224,6 +224,18 @@ class MidScanner:
         refl[m] = bodies.reflectivity[hit[m]]
 
     def _cast(self, o: np.ndarray, d: np.ndarray, bodies: BodyVolumes | None, rng: np.random.Generator):
+        t, cosi, label, refl = self._cast_static(o, d)
+        # bodies, culled by their bounding spheres
+        if bodies is not None and len(bodies.radius) and kernels.HAVE_NUMBA:
+            self._bodies_compiled(o, d, bodies, t, label, refl, cosi)
+        elif bodies is not None and len(bodies.radius):
+            cands = _body_candidates(o, d, bodies)
+            if cands is not None:
+                _nearest_body_hits(o, d, cands, t, label, refl, cosi)
+        return self._returns(o, d, t, cosi, label, refl, rng)
+
+    def _cast_static(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, incidence cosine, label and reflectivity of every ray against the fixed scene."""
         n = len(d)
         st = cast_static(o, d, self.venue, self.furniture)
         t = st.t.copy()
@@ -240,87 +252,14 @@ class MidScanner:
         furn = st.surface == SURFACE_FURNITURE
         label[furn] = POINT_LABEL_FURNITURE
         refl[furn] = self.furniture.reflectivity[st.index[furn]]
-        # bodies, culled by their bounding spheres
-        if bodies is not None and len(bodies.radius) and kernels.HAVE_NUMBA:
-            self._bodies_compiled(o, d, bodies, t, label, refl, cosi)
-            bodies = None  # done
-        groups = []  # per candidate set: spheres, members, capsule arrays, labels
-        if bodies is not None and len(bodies.radius):
-            _, centres, radii, members = bodies.spheres()
-            groups.append(
-                (
-                    centres,
-                    radii,
-                    members,
-                    bodies.a,
-                    bodies.b,
-                    bodies.radius,
-                    bodies.reflectivity,
-                    bodies.owner.astype(np.int32),
-                )
-            )
-        ray_idx, cap_a, cap_b, cap_r, cap_refl, cap_lab = [], [], [], [], [], []
-        for centres, radii, members, ca, cb, cr, crefl, clab in groups:
-            v = centres - o
-            dist = np.linalg.norm(v, axis=1)
-            cos_lim = np.cos(np.arcsin(np.clip(radii / np.maximum(dist, 1e-9), 0.0, 1.0)))
-            cosang = np.einsum("ij,kj->ik", d, v / dist[:, None])  # (n, G)
-            cand = cosang > cos_lim[None, :]
-            # capsule bounding spheres: centre, radius, unit direction and cone cosine from the origin
-            cc = 0.5 * (ca + cb)
-            vc = cc - o
-            dc = np.linalg.norm(vc, axis=1)
-            rc = 0.5 * np.linalg.norm(cb - ca, axis=1) + cr
-            uc = vc / np.maximum(dc, 1e-9)[:, None]
-            cosc = np.cos(np.arcsin(np.clip(rc / np.maximum(dc, 1e-9), 0.0, 1.0)))
-            for g in np.nonzero(cand.any(axis=0))[0]:
-                rays = np.nonzero(cand[:, g])[0]
-                caps = members[g]
-                inside = (
-                    np.einsum("ij,kj->ik", d[rays], uc[caps]) > cosc[caps][None, :]
-                )  # (rays, capsules of g)
-                rr, kk = np.nonzero(inside)
-                if len(rr) == 0:
-                    continue
-                ray_idx.append(rays[rr])
-                ci = caps[kk]
-                cap_a.append(ca[ci])
-                cap_b.append(cb[ci])
-                cap_r.append(cr[ci])
-                cap_refl.append(crefl[ci])
-                cap_lab.append(clab[ci])
-        if ray_idx:
-            ri = np.concatenate(ray_idx)
-            ca, cb, cr = np.concatenate(cap_a), np.concatenate(cap_b), np.concatenate(cap_r)
-            tc = ray_capsule(o, d[ri], ca, cb, cr)
-            hit = np.isfinite(tc)
-            ri, tc = ri[hit], tc[hit]
-            ca, cb, cr = ca[hit], cb[hit], cr[hit]
-            crefl, clab = np.concatenate(cap_refl)[hit], np.concatenate(cap_lab)[hit]
-            order = np.lexsort((tc, ri))  # per ray, nearest first
-            ri, tc = ri[order], tc[order]
-            first = np.ones(len(ri), bool)
-            first[1:] = ri[1:] != ri[:-1]
-            sel = order[first]
-            ri, tc = ri[first], tc[first]
-            closer = tc < t[ri]
-            ri, tc, sel = ri[closer], tc[closer], sel[closer]
-            t[ri] = tc
-            label[ri] = clab[sel]
-            refl[ri] = crefl[sel]
-            # incidence from the capsule normal
-            p = o + tc[:, None] * d[ri]
-            ab = cb[sel] - ca[sel]
-            s = np.clip(
-                np.einsum("ij,ij->i", p - ca[sel], ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
-                0.0,
-                1.0,
-            )
-            nrm = p - (ca[sel] + s[:, None] * ab)
-            nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
-            cosi[ri] = np.abs(np.einsum("ij,ij->i", nrm, d[ri]))
-        # returns that are lost
+        return t, cosi, label, refl
+
+    def _returns(self, o: np.ndarray, d: np.ndarray, t: np.ndarray, cosi: np.ndarray, label: np.ndarray,
+                 refl: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The returns that are not lost (range by reflectivity, grazing angle, dropout), with range noise and
+        intensity: points (M, 4), their labels and the kept-ray mask."""
         cfg = self.config
+        n = len(d)
         keep = np.isfinite(t)
         keep &= t <= 90.0 * np.sqrt(np.maximum(refl, 1e-6) / 0.1)
         keep &= cosi >= cfg.grazing_cos
@@ -335,3 +274,70 @@ class MidScanner:
             np.clip(np.round(inten), 0, 255) / 255.0
         )  # Livox reflectivity / 255, as in the paper's PCDs
         return pts, label[keep], keep
+
+
+def _body_candidates(o: np.ndarray, d: np.ndarray, bodies: BodyVolumes) -> tuple | None:
+    """(ray, capsule) pairs whose capsule's bounding cone holds the ray, among the people whose bounding
+    sphere's cone does: ray indices and the capsules' ends, radii, reflectivities and labels (None: none)."""
+    _, centres, radii, members = bodies.spheres()
+    ca, cb, cr = bodies.a, bodies.b, bodies.radius
+    crefl, clab = bodies.reflectivity, bodies.owner.astype(np.int32)
+    ray_idx, cap_idx = [], []
+    v = centres - o
+    dist = np.linalg.norm(v, axis=1)
+    cos_lim = np.cos(np.arcsin(np.clip(radii / np.maximum(dist, 1e-9), 0.0, 1.0)))
+    cosang = np.einsum("ij,kj->ik", d, v / dist[:, None])  # (n, G)
+    cand = cosang > cos_lim[None, :]
+    # capsule bounding spheres: centre, radius, unit direction and cone cosine from the origin
+    cc = 0.5 * (ca + cb)
+    vc = cc - o
+    dc = np.linalg.norm(vc, axis=1)
+    rc = 0.5 * np.linalg.norm(cb - ca, axis=1) + cr
+    uc = vc / np.maximum(dc, 1e-9)[:, None]
+    cosc = np.cos(np.arcsin(np.clip(rc / np.maximum(dc, 1e-9), 0.0, 1.0)))
+    for g in np.nonzero(cand.any(axis=0))[0]:
+        rays = np.nonzero(cand[:, g])[0]
+        caps = members[g]
+        inside = np.einsum("ij,kj->ik", d[rays], uc[caps]) > cosc[caps][None, :]  # (rays, capsules of g)
+        rr, kk = np.nonzero(inside)
+        if len(rr) == 0:
+            continue
+        ray_idx.append(rays[rr])
+        cap_idx.append(caps[kk])
+    if not ray_idx:
+        return None
+    ci = np.concatenate(cap_idx)
+    return np.concatenate(ray_idx), ca[ci], cb[ci], cr[ci], crefl[ci], clab[ci]
+
+
+def _nearest_body_hits(o: np.ndarray, d: np.ndarray, cands: tuple, t: np.ndarray, label: np.ndarray,
+                       refl: np.ndarray, cosi: np.ndarray) -> None:
+    """Intersect the candidate pairs; per ray the nearest capsule hit in front of the fixed scene replaces
+    its distance, label, reflectivity and incidence cosine (from the capsule normal), in place."""
+    ri, ca, cb, cr, crefl, clab = cands
+    tc = ray_capsule(o, d[ri], ca, cb, cr)
+    hit = np.isfinite(tc)
+    ri, tc = ri[hit], tc[hit]
+    ca, cb, cr = ca[hit], cb[hit], cr[hit]
+    crefl, clab = crefl[hit], clab[hit]
+    order = np.lexsort((tc, ri))  # per ray, nearest first
+    ri, tc = ri[order], tc[order]
+    first = np.ones(len(ri), bool)
+    first[1:] = ri[1:] != ri[:-1]
+    sel = order[first]
+    ri, tc = ri[first], tc[first]
+    closer = tc < t[ri]
+    ri, tc, sel = ri[closer], tc[closer], sel[closer]
+    t[ri] = tc
+    label[ri] = clab[sel]
+    refl[ri] = crefl[sel]
+    p = o + tc[:, None] * d[ri]
+    ab = cb[sel] - ca[sel]
+    s = np.clip(
+        np.einsum("ij,ij->i", p - ca[sel], ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+        0.0,
+        1.0,
+    )
+    nrm = p - (ca[sel] + s[:, None] * ab)
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    cosi[ri] = np.abs(np.einsum("ij,ij->i", nrm, d[ri]))

@@ -189,7 +189,6 @@ class CameraRenderer:
         """
         cam = self.camera
         h, w = cam.height, cam.width
-        hw = h * w
         depth = self.bg_depth.copy()
         capbuf = np.full((h, w), -1, np.int32)
         image = self.background.copy()
@@ -205,107 +204,116 @@ class CameraRenderer:
         boxes = np.full((n_p, 4), np.nan)
         vis = np.zeros(n_p)
         sil = np.zeros(n_p, np.int64)
-        rw = np.clip(rects[:, 2] - rects[:, 0], 0, None)
-        rh = np.clip(rects[:, 3] - rects[:, 1], 0, None)
-        area = rw * rh
-        total = int(area.sum())
-        if total and kernels.HAVE_NUMBA:
-            stamp = np.full((h, w), -1, np.int32)
-            order = np.argsort(pinv, kind="stable").astype(np.int64)
-            bx = np.zeros((n_p, 4), np.int64)
-            bx[:, :2] = np.iinfo(np.int64).max
-            bx[:, 2:] = -1
-            vis_px = np.zeros(n_p, np.int64)
-            kernels.render_bodies(
-                self.rays,
-                self.origin,
-                np.ascontiguousarray(rects, dtype=np.int64),
-                order,
-                pinv.astype(np.int64),
-                bodies.a,
-                bodies.b,
-                bodies.radius,
-                bodies.color_bgr,
-                _LIGHT,
-                depth,
-                capbuf,
-                stamp,
-                image,
-                ids,
-                bodies.owner,
-                sil,
-                bx,
-                vis_px,
-            )
-            has = sil > 0
-            boxes[has] = bx[has]
-            vis[has] = vis_px[has] / sil[has]
-        elif total:
-            # every (pixel, capsule) pair inside the capsules' rectangles, intersected at once
-            cap = np.repeat(np.arange(len(area)), area)
-            off = np.arange(total) - np.repeat(np.cumsum(area) - area, area)
-            rwc = rw[cap]
-            pix = (rects[cap, 1] + off // rwc) * w + rects[cap, 0] + off % rwc
-            rays = self.rays.reshape(-1, 3)
-            d = rays[pix]
-            t = ray_capsule_pairs(self.origin, d, cap, bodies.a, bodies.b, bodies.radius)
-            hit = np.isfinite(t)
-            pix, cap, t = pix[hit], cap[hit], t[hit]
-            # silhouettes (every pixel of a player, hidden or not) -> pixel counts and boxes
-            key = np.unique(pinv[cap] * hw + pix)
-            own = key // hw
-            sil = np.bincount(own, minlength=n_p)
-            kp = key % hw
-            ky, kx = kp // w, kp % w
-            has = sil > 0
-            starts = np.searchsorted(own, np.arange(n_p))[has]
-            boxes[has, 0] = np.minimum.reduceat(kx, starts)
-            boxes[has, 1] = np.minimum.reduceat(ky, starts)
-            boxes[has, 2] = np.maximum.reduceat(kx, starts) + 1
-            boxes[has, 3] = np.maximum.reduceat(ky, starts) + 1
-            # z-buffer: the nearest capsule per pixel, if nearer than the fixed scene
-            order = np.lexsort((t, pix))
-            pix, cap, t = pix[order], cap[order], t[order]
-            first = np.ones(len(pix), bool)
-            first[1:] = pix[1:] != pix[:-1]
-            pix, cap, t = pix[first], cap[first], t[first]
-            near = t < self.bg_depth.reshape(-1)[pix]
-            pix, cap, t = pix[near], cap[near], t[near]
-            vis[has] = np.bincount(pinv[cap], minlength=n_p)[has] / sil[has]
-            # Lambert + ambient + a little view-facing light
-            dw = rays[pix]
-            pnt = self.origin + t[:, None] * dw
-            ca, ab = bodies.a[cap], bodies.b[cap] - bodies.a[cap]
-            sfrac = np.clip(
-                np.einsum("ij,ij->i", pnt - ca, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
-                0.0,
-                1.0,
-            )
-            nrm = (pnt - (ca + sfrac[:, None] * ab)) / bodies.radius[cap][:, None]
-            shade = (
-                0.45
-                + 0.4 * np.clip(dot3(nrm, _LIGHT), 0.0, 1.0)
-                + 0.2 * np.clip(-np.einsum("ij,ij->i", nrm, dw), 0.0, 1.0)
-            )
-            image.reshape(-1, 3)[pix] = np.clip(
-                bodies.color_bgr[cap].astype(np.float32) * shade[:, None], 0, 255
-            )
-            ids.reshape(-1)[pix] = bodies.owner[cap]
-            capbuf.reshape(-1)[pix] = cap
-            depth.reshape(-1)[pix] = t
+        bufs = (depth, capbuf, image, ids)
+        area = np.clip(rects[:, 2] - rects[:, 0], 0, None) * np.clip(rects[:, 3] - rects[:, 1], 0, None)
+        if int(area.sum()) and kernels.HAVE_NUMBA:
+            sil = self._render_compiled(bodies, rects, pinv, bufs, boxes, vis)
+        elif int(area.sum()):
+            sil = self._render_numpy(bodies, rects, pinv, bufs, boxes, vis)
         if numbers and torso_part is not None and bodies is not None and bodies.part is not None:
             self._numbers(image, capbuf, bodies, numbers, torso_part)
         if add_noise:
-            gain = 1.0 + 0.05 * np.sin(2 * np.pi * frame_index / 70.0 + self.exposure_phase)
-            lut = np.clip(
-                np.arange(256, dtype=np.float32)[:, None] * (self.white_balance * gain)[None, :], 0, 255
-            )
-            image = cv2.LUT(image, lut.astype(np.uint8).reshape(1, 256, 3))
-            rng = np.random.default_rng([self.seed, 0x7015E, frame_index])
-            dy, dx = rng.integers(0, _NOISE_PAD, 2)
-            cv2.add(image, self._noise_pos[dy : dy + h, dx : dx + w], dst=image)
-            cv2.subtract(image, self._noise_neg[dy : dy + h, dx : dx + w], dst=image)
+            image = self._noisy(image, frame_index)
         return RenderResult(image, ids, depth, pids, boxes, vis, sil)
+
+    def _render_compiled(self, bodies: BodyVolumes, rects: np.ndarray, pinv: np.ndarray, bufs: tuple,
+                         boxes: np.ndarray, vis: np.ndarray) -> np.ndarray:
+        """The capsules into the buffers (depth, capsule, image, ids) by the compiled z-buffer; fills the
+        people's ``boxes`` and visible fractions ``vis``; returns their silhouette pixel counts."""
+        depth, capbuf, image, ids = bufs
+        h, w = self.camera.height, self.camera.width
+        n_p = len(boxes)
+        sil = np.zeros(n_p, np.int64)
+        stamp = np.full((h, w), -1, np.int32)
+        order = np.argsort(pinv, kind="stable").astype(np.int64)
+        bx = np.zeros((n_p, 4), np.int64)
+        bx[:, :2] = np.iinfo(np.int64).max
+        bx[:, 2:] = -1
+        vis_px = np.zeros(n_p, np.int64)
+        kernels.render_bodies(
+            self.rays, self.origin, np.ascontiguousarray(rects, dtype=np.int64), order, pinv.astype(np.int64),
+            bodies.a, bodies.b, bodies.radius, bodies.color_bgr, _LIGHT, depth, capbuf, stamp, image, ids,
+            bodies.owner, sil, bx, vis_px,
+        )
+        has = sil > 0
+        boxes[has] = bx[has]
+        vis[has] = vis_px[has] / sil[has]
+        return sil
+
+    def _render_numpy(self, bodies: BodyVolumes, rects: np.ndarray, pinv: np.ndarray, bufs: tuple,
+                      boxes: np.ndarray, vis: np.ndarray) -> np.ndarray:
+        """``_render_compiled`` in numpy: every (pixel, capsule) pair inside the capsules' rectangles,
+        intersected at once."""
+        depth, capbuf, image, ids = bufs
+        w = self.camera.width
+        hw = self.camera.height * w
+        n_p = len(boxes)
+        rw = np.clip(rects[:, 2] - rects[:, 0], 0, None)
+        area = rw * np.clip(rects[:, 3] - rects[:, 1], 0, None)
+        cap = np.repeat(np.arange(len(area)), area)
+        off = np.arange(int(area.sum())) - np.repeat(np.cumsum(area) - area, area)
+        rwc = rw[cap]
+        pix = (rects[cap, 1] + off // rwc) * w + rects[cap, 0] + off % rwc
+        rays = self.rays.reshape(-1, 3)
+        t = ray_capsule_pairs(self.origin, rays[pix], cap, bodies.a, bodies.b, bodies.radius)
+        hit = np.isfinite(t)
+        pix, cap, t = pix[hit], cap[hit], t[hit]
+        # silhouettes (every pixel of a player, hidden or not) -> pixel counts and boxes
+        key = np.unique(pinv[cap] * hw + pix)
+        own = key // hw
+        sil = np.bincount(own, minlength=n_p)
+        kp = key % hw
+        ky, kx = kp // w, kp % w
+        has = sil > 0
+        starts = np.searchsorted(own, np.arange(n_p))[has]
+        boxes[has, 0] = np.minimum.reduceat(kx, starts)
+        boxes[has, 1] = np.minimum.reduceat(ky, starts)
+        boxes[has, 2] = np.maximum.reduceat(kx, starts) + 1
+        boxes[has, 3] = np.maximum.reduceat(ky, starts) + 1
+        # z-buffer: the nearest capsule per pixel, if nearer than the fixed scene
+        order = np.lexsort((t, pix))
+        pix, cap, t = pix[order], cap[order], t[order]
+        first = np.ones(len(pix), bool)
+        first[1:] = pix[1:] != pix[:-1]
+        pix, cap, t = pix[first], cap[first], t[first]
+        near = t < self.bg_depth.reshape(-1)[pix]
+        pix, cap, t = pix[near], cap[near], t[near]
+        vis[has] = np.bincount(pinv[cap], minlength=n_p)[has] / sil[has]
+        image.reshape(-1, 3)[pix] = self._shade(bodies, rays[pix], cap, t)
+        ids.reshape(-1)[pix] = bodies.owner[cap]
+        capbuf.reshape(-1)[pix] = cap
+        depth.reshape(-1)[pix] = t
+        return sil
+
+    def _shade(self, bodies: BodyVolumes, dw: np.ndarray, cap: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Colours of capsule hits (rays ``dw``, capsules ``cap`` at distances ``t``): Lambert + ambient + a
+        little view-facing light."""
+        pnt = self.origin + t[:, None] * dw
+        ca, ab = bodies.a[cap], bodies.b[cap] - bodies.a[cap]
+        sfrac = np.clip(
+            np.einsum("ij,ij->i", pnt - ca, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+            0.0,
+            1.0,
+        )
+        nrm = (pnt - (ca + sfrac[:, None] * ab)) / bodies.radius[cap][:, None]
+        shade = (
+            0.45
+            + 0.4 * np.clip(dot3(nrm, _LIGHT), 0.0, 1.0)
+            + 0.2 * np.clip(-np.einsum("ij,ij->i", nrm, dw), 0.0, 1.0)
+        )
+        return np.clip(bodies.color_bgr[cap].astype(np.float32) * shade[:, None], 0, 255)
+
+    def _noisy(self, image: np.ndarray, frame_index: int) -> np.ndarray:
+        """The image with this frame's exposure drift, white balance and sensor noise."""
+        h, w = self.camera.height, self.camera.width
+        gain = 1.0 + 0.05 * np.sin(2 * np.pi * frame_index / 70.0 + self.exposure_phase)
+        lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * (self.white_balance * gain)[None, :], 0, 255)
+        image = cv2.LUT(image, lut.astype(np.uint8).reshape(1, 256, 3))
+        rng = np.random.default_rng([self.seed, 0x7015E, frame_index])
+        dy, dx = rng.integers(0, _NOISE_PAD, 2)
+        cv2.add(image, self._noise_pos[dy : dy + h, dx : dx + w], dst=image)
+        cv2.subtract(image, self._noise_neg[dy : dy + h, dx : dx + w], dst=image)
+        return image
 
     def _numbers(
         self,

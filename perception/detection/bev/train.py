@@ -112,16 +112,14 @@ def _split(origin: list[str], fraction: float) -> tuple[list[int], list[int]]:
     return train, val
 
 
-def run(args: argparse.Namespace) -> int:
-    """Train; prints progress on stderr and a one-line summary (``--json``: the result on stdout)."""
-    import torch
+def _train_config(args: argparse.Namespace):
+    """The BEV network and training sections of ``--config``, with the command-line overrides.
 
+    Raises:
+        ConfigError: epochs or batch size below 1.
+    """
     from perception.config import load_config
-    from perception.detection.bev.data import collate, load_samples
-    from perception.detection.bev.losses import detection_loss
-    from perception.detection.bev.network import BevNet
     from perception.errors import ConfigError
-    from perception.geometry.courts import get_court
 
     dcfg = load_config(args.config).detection
     cfg, tcfg = dcfg.bev, dcfg.train
@@ -132,33 +130,137 @@ def run(args: argparse.Namespace) -> int:
         cfg.image_branch = False
     if tcfg.epochs < 1 or tcfg.batch_size < 1:
         raise ConfigError("detection.train", "epochs and batch_size must be >= 1")
+    return cfg, tcfg
+
+
+def _start_state(args: argparse.Namespace, cfg, state_path: Path):
+    """The training state to resume (``--resume``) and the checkpoint to start from (``--init``), with the
+    network config they imply: (state or None, init or None, cfg)."""
+    import torch
+
+    from perception.detection.bev.detector import bev_config_from_dict, load_checkpoint
+    from perception.errors import ConfigError
+
+    state = init = None
+    if args.resume:
+        if not state_path.is_file():
+            raise ConfigError("--resume", f"no training state at {state_path}")
+        state = torch.load(state_path, map_location="cpu", weights_only=False)
+        cfg = bev_config_from_dict(state["config"])
+    if getattr(args, "init", None) and state is None:
+        init = load_checkpoint(args.init)
+        sigma = cfg.heatmap_sigma_m
+        cfg = bev_config_from_dict(init["config"])
+        cfg.heatmap_sigma_m = sigma  # a training-only field: this run's
+    return state, init, cfg
+
+
+def _resume(state: dict, net, opt, sched, tcfg, steps_per_epoch: int, total: int, state_path: Path):
+    """Load a saved state into the network, optimiser and schedule: (sched, total, epoch0, history, best_f1,
+    rng); a changed epoch count gets a fresh one-cycle schedule over the remaining steps."""
+    import torch
+
+    net.load_state_dict(state["model"])
+    opt.load_state_dict(state["optimizer"])
+    if state.get("total_steps") == total:
+        sched.load_state_dict(state["scheduler"])
+    else:  # a different epoch count: a fresh one-cycle schedule over the remaining steps
+        remaining = max(1, steps_per_epoch * (tcfg.epochs - state["epoch"]))
+        for grp in opt.param_groups:
+            grp["lr"] = tcfg.lr
+        sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=tcfg.lr, total_steps=remaining, pct_start=0.15)
+        total = remaining
+        print(f"train detector: epochs changed; a new schedule over {remaining} steps", file=sys.stderr)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = state["rng"]
+    print(f"train detector: resumed at epoch {state['epoch']} from {state_path}", file=sys.stderr)
+    return sched, total, state["epoch"], state["history"], state["best_f1"], rng
+
+
+def _train_epoch(ctx: dict, epoch: int, rng: np.random.Generator, t_start: float, max_minutes) -> tuple[list, bool]:
+    """One epoch of steps: the per-step [loss, cls, box, dir] and whether ``--max-minutes`` stopped it."""
+    import torch
+
+    from perception.detection.bev.data import collate
+    from perception.detection.bev.losses import detection_loss
+
+    net, opt, sched, tcfg, cfg = ctx["net"], ctx["opt"], ctx["sched"], ctx["tcfg"], ctx["cfg"]
+    samples, tr_idx, steps = ctx["samples"], ctx["tr_idx"], ctx["steps_per_epoch"]
+    t_ep = time.perf_counter()
+    if tcfg.close_pair_weight > 0:  # oversample frames with close pairs (drawn with replacement)
+        w = 1.0 + tcfg.close_pair_weight * np.array([close_count(samples[i].gt_boxes) for i in tr_idx], float)
+        order = rng.choice(np.asarray(tr_idx), size=len(tr_idx), replace=True, p=w / w.sum())
+    else:
+        order = rng.permutation(tr_idx)
+    parts = []
+    for step in range(steps):
+        chunk = [samples[i] for i in order[step * tcfg.batch_size:(step + 1) * tcfg.batch_size]]
+        if not chunk:
+            continue
+        b = collate(chunk, ctx["device"])
+        cls, reg, dirs = net(b["points"], b["batch"], b["batch_size"], b.get("images"), b.get("view_ok"))
+        loss, part = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"], tcfg.focal_alpha,
+                                    tcfg.focal_gamma, tcfg.box_weight, tcfg.dir_weight,
+                                    heatmap=cfg.heatmap_sigma_m > 0)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
+        opt.step()
+        if sched.last_epoch < ctx["total"] - 1:
+            sched.step()
+        parts.append([float(loss.detach()), part["cls"], part["box"], part["dir"]])
+        if (step + 1) % 10 == 0 or step + 1 == steps:
+            m = np.mean(parts[-10:], axis=0)
+            print(f"train detector: epoch {epoch + 1}/{tcfg.epochs} step {step + 1}/{steps} "
+                  f"loss {m[0]:.3f} (cls {m[1]:.3f} box {m[2]:.3f} dir {m[3]:.3f}) "
+                  f"{(time.perf_counter() - t_ep) / (step + 1):.2f} s/step", file=sys.stderr, flush=True)
+        if max_minutes is not None and time.perf_counter() - t_start > 60 * max_minutes:
+            return parts, True
+    return parts, False
+
+
+def _save(ctx: dict, args: argparse.Namespace, epoch: int, val: dict, f1: float, history: list, best_f1: float,
+          rng: np.random.Generator) -> float:
+    """Write the checkpoint when this epoch is the best so far (or none exists) and the resumable state
+    always; returns the best F1."""
+    import torch
+
+    net, out, cfg_dict = ctx["net"], ctx["out"], asdict(ctx["cfg"])
+    if f1 > best_f1 or not out.exists():
+        best_f1 = max(f1, best_f1)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        torch.save({"format": "courtside-bev", "version": 1, "config": cfg_dict,
+                    "model": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+                    "epoch": epoch + 1, "val": val, "data": [str(d) for d in args.data],
+                    "init": getattr(args, "init", None),
+                    "command": "courtside " + " ".join(sys.argv[1:])}, out)
+    torch.save({"config": cfg_dict, "model": net.state_dict(), "optimizer": ctx["opt"].state_dict(),
+                "scheduler": ctx["sched"].state_dict(), "total_steps": ctx["total"], "epoch": epoch + 1,
+                "history": history, "best_f1": best_f1, "rng": rng.bit_generator.state}, ctx["state_path"])
+    return best_f1
+
+
+def _setup(args: argparse.Namespace) -> tuple[dict, np.random.Generator, int, list, float, float]:
+    """Read the data and build the network, optimiser and schedule (resumed or initialised as asked): the
+    training context, the sampling stream, the first epoch, the history, the best F1 and the start time."""
+    import torch
+
+    from perception.detection.bev.data import load_samples
+    from perception.detection.bev.network import BevNet
+    from perception.errors import ConfigError
+
+    cfg, tcfg = _train_config(args)
     torch.set_num_threads(max(1, tcfg.threads))
     torch.manual_seed(tcfg.seed)
     rng = np.random.default_rng(tcfg.seed)
     out = Path(args.out)
     state_path = out.with_name(out.name + ".state")
-    state = None
-    if args.resume:
-        if not state_path.is_file():
-            raise ConfigError("--resume", f"no training state at {state_path}")
-        state = torch.load(state_path, map_location="cpu", weights_only=False)
-        from perception.detection.bev.detector import bev_config_from_dict
-
-        cfg = bev_config_from_dict(state["config"])
-    init = None
-    if getattr(args, "init", None) and state is None:
-        from perception.detection.bev.detector import bev_config_from_dict, load_checkpoint
-
-        init = load_checkpoint(args.init)
-        sigma = cfg.heatmap_sigma_m
-        cfg = bev_config_from_dict(init["config"])
-        cfg.heatmap_sigma_m = sigma  # a training-only field: this run's
+    state, init, cfg = _start_state(args, cfg, state_path)
     t_start = time.perf_counter()
     samples, origin, rig = load_samples(list(args.data), cfg, args.limit)
     tr_idx, va_idx = _split(origin, tcfg.val_fraction)
     print(f"train detector: {len(samples)} frames ({len(tr_idx)} train, {len(va_idx)} validation) read in "
           f"{time.perf_counter() - t_start:.0f} s", file=sys.stderr)
-    court = get_court(rig.court)
     device = torch.device(args.device)
     net = BevNet(cfg, tuple(rig.cameras)).to(device)
     if init is not None:
@@ -167,65 +269,41 @@ def run(args: argparse.Namespace) -> int:
         except RuntimeError as exc:
             raise ConfigError("--init", f"{args.init} does not fit the network: {exc}") from None
         print(f"train detector: weights from {args.init}", file=sys.stderr)
-    n_params = sum(p.numel() for p in net.parameters())
     opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=tcfg.weight_decay)
     steps_per_epoch = max(1, math.ceil(len(tr_idx) / tcfg.batch_size))
     total = steps_per_epoch * tcfg.epochs
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=tcfg.lr, total_steps=total, pct_start=0.15)
     epoch0, history, best_f1 = 0, [], -1.0
     if state is not None:
-        net.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        if state.get("total_steps") == total:
-            sched.load_state_dict(state["scheduler"])
-        else:  # a different epoch count: a fresh one-cycle schedule over the remaining steps
-            remaining = max(1, steps_per_epoch * (tcfg.epochs - state["epoch"]))
-            for grp in opt.param_groups:
-                grp["lr"] = tcfg.lr
-            sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=tcfg.lr, total_steps=remaining, pct_start=0.15)
-            total = remaining
-            print(f"train detector: epochs changed; a new schedule over {remaining} steps", file=sys.stderr)
-        epoch0, history, best_f1 = state["epoch"], state["history"], state["best_f1"]
-        rng = np.random.default_rng()
-        rng.bit_generator.state = state["rng"]
-        print(f"train detector: resumed at epoch {epoch0} from {state_path}", file=sys.stderr)
-    print(f"train detector: {n_params / 1e6:.2f} M parameters, image branch {cfg.image_branch}, "
+        sched, total, epoch0, history, best_f1, rng = _resume(state, net, opt, sched, tcfg, steps_per_epoch,
+                                                              total, state_path)
+    ctx = {"net": net, "opt": opt, "sched": sched, "total": total, "cfg": cfg, "tcfg": tcfg, "samples": samples,
+           "tr_idx": tr_idx, "va_idx": va_idx, "steps_per_epoch": steps_per_epoch, "device": device,
+           "court": _court_of(rig), "out": out, "state_path": state_path,
+           "n_params": sum(p.numel() for p in net.parameters())}
+    print(f"train detector: {ctx['n_params'] / 1e6:.2f} M parameters, image branch {cfg.image_branch}, "
           f"{tcfg.epochs} epochs x {steps_per_epoch} steps, {tcfg.threads} threads, {device}", file=sys.stderr)
+    return ctx, rng, epoch0, history, best_f1, t_start
+
+
+def _court_of(rig):
+    """The court of a rig."""
+    from perception.geometry.courts import get_court
+
+    return get_court(rig.court)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train; prints progress on stderr and a one-line summary (``--json``: the result on stdout)."""
+    ctx, rng, epoch0, history, best_f1, t_start = _setup(args)
+    tcfg, samples, va_idx = ctx["tcfg"], ctx["samples"], ctx["va_idx"]
     stopped = False
-    net.train()
+    ctx["net"].train()
     for epoch in range(epoch0, tcfg.epochs):
         t_ep = time.perf_counter()
-        if tcfg.close_pair_weight > 0:  # oversample frames with close pairs (drawn with replacement)
-            w = 1.0 + tcfg.close_pair_weight * np.array([close_count(samples[i].gt_boxes) for i in tr_idx], float)
-            order = rng.choice(np.asarray(tr_idx), size=len(tr_idx), replace=True, p=w / w.sum())
-        else:
-            order = rng.permutation(tr_idx)
-        parts = []
-        for step in range(steps_per_epoch):
-            chunk = [samples[i] for i in order[step * tcfg.batch_size:(step + 1) * tcfg.batch_size]]
-            if not chunk:
-                continue
-            b = collate(chunk, device)
-            cls, reg, dirs = net(b["points"], b["batch"], b["batch_size"], b.get("images"), b.get("view_ok"))
-            loss, part = detection_loss(cls, reg, dirs, b["t_cls"], b["t_reg"], b["t_dir"], tcfg.focal_alpha,
-                                        tcfg.focal_gamma, tcfg.box_weight, tcfg.dir_weight,
-                                        heatmap=cfg.heatmap_sigma_m > 0)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
-            opt.step()
-            if sched.last_epoch < total - 1:
-                sched.step()
-            parts.append([float(loss.detach()), part["cls"], part["box"], part["dir"]])
-            if (step + 1) % 10 == 0 or step + 1 == steps_per_epoch:
-                m = np.mean(parts[-10:], axis=0)
-                print(f"train detector: epoch {epoch + 1}/{tcfg.epochs} step {step + 1}/{steps_per_epoch} "
-                      f"loss {m[0]:.3f} (cls {m[1]:.3f} box {m[2]:.3f} dir {m[3]:.3f}) "
-                      f"{(time.perf_counter() - t_ep) / (step + 1):.2f} s/step", file=sys.stderr, flush=True)
-            if args.max_minutes is not None and time.perf_counter() - t_start > 60 * args.max_minutes:
-                stopped = True
-                break
-        val = validate(net, [samples[i] for i in va_idx], cfg, device, court=court) if va_idx else {}
+        parts, stopped = _train_epoch(ctx, epoch, rng, t_start, args.max_minutes)
+        val = validate(ctx["net"], [samples[i] for i in va_idx], ctx["cfg"], ctx["device"],
+                       court=ctx["court"]) if va_idx else {}
         rec = {"epoch": epoch + 1, "train_loss": float(np.mean([p[0] for p in parts])) if parts else float("nan"),
                "seconds": time.perf_counter() - t_ep, **{f"val_{k}": v for k, v in val.items()}}
         history.append(rec)
@@ -233,28 +311,18 @@ def run(args: argparse.Namespace) -> int:
               + (f", val loss {val['loss']:.3f} recall {val['recall']:.3f} precision {val['precision']:.3f} "
                  f"close-pair recall {val['close_pair_recall']:.3f}" if val else ""), file=sys.stderr)
         f1 = val.get("f1", 0.0) if val else -float(rec["train_loss"])
-        cfg_dict = asdict(cfg)
-        if f1 > best_f1 or not out.exists():
-            best_f1 = max(f1, best_f1)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            torch.save({"format": "courtside-bev", "version": 1, "config": cfg_dict,
-                        "model": {k: v.detach().cpu() for k, v in net.state_dict().items()},
-                        "epoch": epoch + 1, "val": val, "data": [str(d) for d in args.data],
-                        "init": getattr(args, "init", None),
-                        "command": "courtside " + " ".join(sys.argv[1:])}, out)
-        torch.save({"config": cfg_dict, "model": net.state_dict(), "optimizer": opt.state_dict(),
-                    "scheduler": sched.state_dict(), "total_steps": total, "epoch": epoch + 1, "history": history, "best_f1": best_f1,
-                    "rng": rng.bit_generator.state}, state_path)
+        best_f1 = _save(ctx, args, epoch, val, f1, history, best_f1, rng)
         if stopped:
             print(f"train detector: stopped after {args.max_minutes} min (resume with --resume)", file=sys.stderr)
             break
-    result = {"out": str(out), "state": str(state_path), "parameters": n_params, "frames": len(samples),
-              "train_frames": len(tr_idx), "val_frames": len(va_idx), "epochs_done": len(history),
-              "best_val_f1": best_f1, "history": history, "minutes": (time.perf_counter() - t_start) / 60,
-              "threads": tcfg.threads, "device": str(device), "stopped_early": stopped}
+    result = {"out": str(ctx["out"]), "state": str(ctx["state_path"]), "parameters": ctx["n_params"],
+              "frames": len(samples), "train_frames": len(ctx["tr_idx"]), "val_frames": len(va_idx),
+              "epochs_done": len(history), "best_val_f1": best_f1, "history": history,
+              "minutes": (time.perf_counter() - t_start) / 60, "threads": tcfg.threads,
+              "device": str(ctx["device"]), "stopped_early": stopped}
     if args.json:
         print(json.dumps(result, indent=1, default=float))
     last = history[-1] if history else {}
     print(f"train detector: {len(history)} epochs in {result['minutes']:.1f} min, best val F1 {best_f1:.3f}, "
-          f"last val recall {last.get('val_recall', float('nan')):.3f} -> {out}", file=sys.stderr)
+          f"last val recall {last.get('val_recall', float('nan')):.3f} -> {ctx['out']}", file=sys.stderr)
     return 0
