@@ -131,3 +131,37 @@ def test_plane_net_projects_each_modality_like_the_concatenation():
         ref = (net.planes[0](x.amax(4))[..., None] + net.planes[1](x.amax(3))[..., None, :]
                + net.planes[2](x.amax(2))[..., None, :, :] + net.skip_gain * heat)
     np.testing.assert_allclose(out.numpy(), ref.numpy(), atol=1e-5)
+
+
+def test_compiled_backprojection_matches_the_torch_path_with_and_without_view_selection(rig):
+    from perception.pose import kernels
+
+    if not kernels.HAVE_NUMBA:
+        import pytest
+
+        pytest.skip("numba is not installed")
+    centres, pose2d = _players(rig, np.random.default_rng(5))
+    cams = CameraTensors(rig.cameras)
+    for max_views in (None, 2):
+        ref = backproject_heatmaps(pose2d, centres, cams, 2.0, 24, 0.1, 48, max_views, compiled=False)
+        vol = backproject_heatmaps(pose2d, centres, cams, 2.0, 24, 0.1, 48, max_views, compiled=True)
+        np.testing.assert_allclose(vol.numpy(), ref.numpy(), atol=2e-5)
+        assert float(ref.max()) > 0.2
+    full = backproject_heatmaps(pose2d, centres, cams, 2.0, 24, 0.1, 48, None)
+    assert not np.allclose(full.numpy(), ref.numpy())  # two of four views give another volume
+
+
+def test_view_selection_keeps_the_views_with_most_evidence_per_metre(rig):
+    from perception.pose.backprojection import select_views
+
+    centres, pose2d = _players(rig, np.random.default_rng(2), B=3)
+    cams = CameraTensors(rig.cameras)
+    t = torch.as_tensor(pose2d)
+    offset = torch.einsum("vij,bj->bvi", cams.R, torch.as_tensor(centres, dtype=torch.float32)) + cams.T[None]
+    assert bool(select_views(t, offset, cams, None).all()) and bool(select_views(t, offset, cams, 4).all())
+    keep = select_views(t, offset, cams, 2)
+    assert keep.sum(1).tolist() == [2, 2, 2]
+    score = (t[..., 2].sum(-1) * cams.K[:, 0, 0] / offset[..., 2]).numpy()
+    for b in range(3):
+        assert set(np.flatnonzero(keep[b].numpy())) == set(np.argsort(-score[b], kind="stable")[:2])
+    assert not bool(keep[1, 2])  # the view that does not see player 1 goes first
