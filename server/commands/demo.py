@@ -97,8 +97,7 @@ def run(args: argparse.Namespace) -> int:
         from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
 
-        # pose in a process of its own, one frame behind detection + tracking (the simulator has a third)
-        options = PipelineOptions(pose=None if args.pose == "none" else args.pose, pose_process=True)
+        options = PipelineOptions(pose=None if args.pose == "none" else args.pose)
         config = load_config(args.config) if args.config else None
         source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options,
                                   config=config, sim_process=True)
