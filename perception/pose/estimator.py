@@ -79,13 +79,16 @@ class PoseEstimator:
         images_model: a heatmaps-only model for players with 2D poses but no points (None: triangulated).
 
     Raises:
-        ConfigError: a bad ``pose.tta``, or a checkpoint the rig cannot feed (`perception.pose.states`).
+        ConfigError: a bad ``pose.tta`` or ``pose.max_views``, or a checkpoint the rig cannot feed
+            (`perception.pose.states`).
     """
 
     def __init__(self, config: PoseConfig, rig: Rig, model: PoseModel | None = None,
                  points_model: PoseModel | None = None, images_model: PoseModel | None = None):
         if config.tta not in TTA_CHOICES:
             raise ConfigError("pose.tta", f"must be one of {', '.join(TTA_CHOICES)}, got '{config.tta}'")
+        if not isinstance(config.max_views, int) or config.max_views < 0:
+            raise ConfigError("pose.max_views", f"must be a whole number >= 0 (0: every view), got {config.max_views!r}")
         for m in (model, points_model, images_model):
             if m is not None:
                 check_inputs(m.cfg.mode, rig, m.path)

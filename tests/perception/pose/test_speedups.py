@@ -165,3 +165,14 @@ def test_view_selection_keeps_the_views_with_most_evidence_per_metre(rig):
     for b in range(3):
         assert set(np.flatnonzero(keep[b].numpy())) == set(np.argsort(-score[b], kind="stable")[:2])
     assert not bool(keep[1, 2])  # the view that does not see player 1 goes first
+
+
+def test_a_negative_max_views_is_refused_in_one_line(rig):
+    import pytest
+
+    from perception.errors import ConfigError
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+
+    with pytest.raises(ConfigError, match="pose.max_views"):
+        PoseEstimator(PoseConfig(max_views=-1), rig)
