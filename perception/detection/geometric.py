@@ -24,6 +24,7 @@ import numpy as np
 from perception.detection.clusters import BevGrid, segment_people
 from perception.detection.config import GeometricConfig
 from perception.detection.floor import FloorPlane, fit_floor
+from perception.detection.kernels import to_court
 from perception.detection.views import project_boxes
 from perception.errors import PipelineError
 from perception.geometry.courts import Court
@@ -54,7 +55,7 @@ def check_cloud(frame: SensorFrame) -> np.ndarray:
             bad = int((~np.isfinite(arr[:, :3])).any(axis=1).sum())
             raise PipelineError("detection", f"frame {frame.frame_id}: cloud of node '{node_id}' has {bad} "
                                 "points with NaN or infinite coordinates")
-    # the same as frame.merged_cloud(), with one (N, 4) x (4, 4) product per node (no strided copies)
+    # the same as frame.merged_cloud(), by a compiled loop per node (`perception.detection.kernels`)
     parts = []
     for node_id, pts in frame.clouds.items():
         arr = np.ascontiguousarray(pts, dtype=np.float32)
@@ -68,11 +69,7 @@ def check_cloud(frame: SensorFrame) -> np.ndarray:
             node = frame.rig.node(node_id)
         except KeyError as exc:
             raise PipelineError("detection", f"frame {frame.frame_id}: {exc.args[0]}") from None
-        m = np.eye(4, dtype=np.float32)
-        m[:3, :3] = node.rotation.T.astype(np.float32)
-        out = arr @ m
-        out[:, :3] += node.translation.astype(np.float32)
-        parts.append(out)
+        parts.append(to_court(arr, node.rotation, node.translation))
     cloud = np.concatenate(parts, axis=0) if parts else np.zeros((0, 4), np.float32)
     return cloud
 
@@ -99,6 +96,7 @@ class GeometricDetector:
                                 f"'{self.cfg.occlusion_measure}'")
         self.last_floor: FloorPlane | None = None  # the floor of the last frame (diagnostics)
         self.last_n_components = 0
+        self.last_cloud: np.ndarray | None = None  # the last frame's merged court-frame cloud (N, 4)
 
     # ---------------------------------------------------------------------------------------------
     def _use_court(self, floor: FloorPlane) -> bool:
@@ -122,32 +120,24 @@ class GeometricDetector:
             PipelineError: a corrupt cloud (NaN / inf, wrong shape) or no floor to be found.
         """
         cfg = self.cfg
+        self.last_cloud = None
         cloud = check_cloud(frame)
+        self.last_cloud = cloud
         cameras = tuple(self.rig.cameras)
         if cloud.shape[0] < 50:
             return self._empty(frame, cameras)
-        xyz = cloud[:, :3]
-        floor = fit_floor(xyz, band_m=cfg.floor_band_m, iterations=cfg.floor_iterations,
+        floor = fit_floor(cloud[:, :3], band_m=cfg.floor_band_m, iterations=cfg.floor_iterations,
                           sample=cfg.floor_sample, max_tilt_deg=cfg.max_tilt_deg, seed=frame.frame_id)
         self.last_floor = floor
-        h = floor.height(xyz)
-        keep = (h > cfg.floor_clear_m) & (h < cfg.z_max_m)
         use_court = self._use_court(floor)
-        if use_court:
-            reach = max(cfg.margin_m, cfg.outer_margin_m)
-            lim_x = self.court.half_length + reach + cfg.roi_pad_m
-            lim_y = self.court.half_width + reach + cfg.roi_pad_m
-            keep &= (np.abs(xyz[:, 0]) <= lim_x) & (np.abs(xyz[:, 1]) <= lim_y)
-            for px, py, _z0, _z1, pr in self.court.posts:
-                keep &= (xyz[:, 0] - px) ** 2 + (xyz[:, 1] - py) ** 2 > (pr + cfg.post_clear_m) ** 2
-        idx = np.flatnonzero(keep)
+        idx, h, lims = self._roi(cloud[:, :3], floor, use_court)
         if idx.size < cfg.min_points:
             return self._empty(frame, cameras)
         pts = cloud[idx]
         ph = h[idx]
         xy = pts[:, :2].astype(np.float64)
         if use_court:
-            grid = BevGrid.around(-lim_x, lim_x, -lim_y, lim_y, cfg.cell_m)
+            grid = BevGrid.around(-lims[0], lims[0], -lims[1], lims[1], cfg.cell_m)
         else:
             lo, hi = xy.min(axis=0) - 0.5, xy.max(axis=0) + 0.5
             grid = BevGrid.around(lo[0], hi[0], lo[1], hi[1], cfg.cell_m)
@@ -172,6 +162,22 @@ class GeometricDetector:
         if cfg.keep_points:
             det.points = [pts[m] for m in members]
         return det
+
+    def _roi(self, xyz: np.ndarray, floor: FloorPlane, use_court: bool
+             ) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+        """Indices of the points between ``floor_clear_m`` and ``z_max_m`` above the floor (inside the grown
+        court and away from its posts with ``use_court``), every point's height, and the court ROI's half
+        extents (x, y)."""
+        cfg = self.cfg
+        h = floor.height(xyz)
+        keep = (h > cfg.floor_clear_m) & (h < cfg.z_max_m)
+        reach = max(cfg.margin_m, cfg.outer_margin_m)
+        lims = (self.court.half_length + reach + cfg.roi_pad_m, self.court.half_width + reach + cfg.roi_pad_m)
+        if use_court:
+            keep &= (np.abs(xyz[:, 0]) <= lims[0]) & (np.abs(xyz[:, 1]) <= lims[1])
+            for px, py, _z0, _z1, pr in self.court.posts:
+                keep &= (xyz[:, 0] - px) ** 2 + (xyz[:, 1] - py) ** 2 > (pr + cfg.post_clear_m) ** 2
+        return np.flatnonzero(keep), h, lims
 
     # ---------------------------------------------------------------------------------------------
     def _empty(self, frame: SensorFrame, cameras: tuple) -> Detections:
@@ -231,7 +237,12 @@ class GeometricDetector:
                 continue  # too long for one person even below the arms (arms spread reach 2.1 m)
             kept.append((box, m, parent))
         kept = self._merge_fragments(xy, h, kept)
-        kept = self._merge_arms(xy, h, kept)
+        return self._final_boxes(h, floor, self._merge_arms(xy, h, kept))
+
+    def _final_boxes(self, h: np.ndarray, floor: FloorPlane, kept: list[tuple[np.ndarray, np.ndarray, int]]
+                     ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Boxes standing on the floor with their heights, minimum footprints and scores."""
+        cfg = self.cfg
         boxes, scores, members = [], [], []
         for box, m, _ in kept:
             hp = h[m]
