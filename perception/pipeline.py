@@ -148,7 +148,7 @@ class Pipeline:
         from perception.pose.estimator import PoseEstimator
         from perception.pose.pose2d_source import resolve_left_right_by_id, track_rects
 
-        active = PoseEstimator._active(tracks)
+        active = PoseEstimator.active_tracks(tracks)
         boxes = np.stack([t.box for t in active]) if active else np.zeros((0, 7))
         projected = track_rects(self.rig.cameras, boxes)
         rects = {cid: rect[ok] for cid, (rect, ok) in projected.items()}

@@ -59,7 +59,7 @@ class GeometricConfig:
     # splitting players in a crowd at their heads (heads stay apart when bodies touch): tried on a person
     # whose upper body's spread along its major axis (std) is at least head_split_sd_m. Off by default: it
     # raises recall in crowds but also splits some single players, which cost the tracker more than the
-    # recall gave on the tuning sequences (docs/bench/tracking.md, session 3)
+    # recall gave on the tuning sequences (docs/bench/history/tracking.md)
     head_split: bool = False
     head_split_sd_m: float = 0.25  # see head_split
     head_min_m: float = 1.2  # a head is at least this high
@@ -97,7 +97,7 @@ class BevConfig:
     image_width: tuple[int, ...] = (16, 24, 32, 48)  # ResNet-18-style stage widths (small config)
     image_size: tuple[int, int] = (96, 72)  # (W, H) the views are resized to before the CNN
     max_views: int = 4  # camera views fused at most
-    # score targets: 0 = binary discs (session 1's checkpoint); > 0 = a CenterNet Gaussian heat map of this
+    # score targets: 0 = binary discs; > 0 = a CenterNet Gaussian heat map of this
     # width (m) with the penalty-reduced focal loss (only training reads it; decoding is the same)
     heatmap_sigma_m: float = 0.1
     # both tuned on the training runs' validation frames (best F1; docs/bench/detection.md)

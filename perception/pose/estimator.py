@@ -106,7 +106,8 @@ class PoseEstimator:
         self._warned: set[str] = set()
 
     @staticmethod
-    def _active(tracks: Tracks) -> list[Track]:
+    def active_tracks(tracks: Tracks) -> list[Track]:
+        """The tracks the pose stage estimates: updated this frame and still on the court."""
         return [t for t in tracks.tracks if t.time_since_update == 0
                 and t.status not in (TrackStatus.LOST, TrackStatus.LEFT)]
 
@@ -212,7 +213,7 @@ class PoseEstimator:
         Raises:
             PipelineError: the frame has 2D poses of cameras the estimator's rig does not have.
         """
-        active = self._active(tracks)
+        active = self.active_tracks(tracks)
         poses: dict[int, Pose] = {}
         if not active:
             return Poses(frame.frame_id, frame.t_capture_us, poses)
