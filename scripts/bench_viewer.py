@@ -55,10 +55,11 @@ def _cpu_seconds(tag: str) -> float:
 def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
     try:
+        from helpers import stop as _stop
         from selenium import webdriver
         from selenium.webdriver.chrome.options import Options
         from selenium.webdriver.chrome.service import Service
-        from test_viewer3d_browser import FLAGS, TOKEN, _open, _start, _stop
+        from test_viewer3d_browser import FLAGS, TOKEN, _open, _start
     except ImportError as exc:
         print(f"bench_viewer: needs selenium ({exc})", file=sys.stderr)
         return 2

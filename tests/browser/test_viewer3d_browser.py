@@ -45,9 +45,11 @@ SKEW_MS = 7000
 TOLERANCE = 0.3  # per cent of pixels allowed to differ from the reference screenshot (the 10 players cover ~1.5 %)
 pytestmark = pytest.mark.skipif(not (os.path.exists(CHROMIUM) and os.path.exists(DRIVER)),
                                 reason="needs Debian chromium + chromium-driver (scripts/system-deps.sh)")
+# WebGL through SwiftShader with the page composited in software: what Chromium itself does on a machine with
+# no usable GPU (compositing through SwiftShader as well costs about three times as much per frame)
 FLAGS = ("--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-         "--in-process-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--no-first-run", "--disable-dev-shm-usage", "--disable-quic", "--window-size=960,640")
+         "--in-process-gpu", "--disable-gpu-compositing", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage", "--disable-quic", "--window-size=960,640")
 SKEW = (f"(() => {{ const t = performance.timeOrigin + {SKEW_MS};"
         " Object.defineProperty(performance, 'timeOrigin', {get: () => t}); })();")
 

@@ -4,6 +4,7 @@
 import * as THREE from "../vendor/three.bundle.min.js";
 import { PoseState, TrackStatus } from "./wire.js";
 import { courtToThree } from "./scene.js";
+import { ImpostorAvatars } from "./impostors.js";
 
 // body-15 bones (Hello.skeleton.bones order) with a reference length (fraction of body height, adult
 // proportions) and a radius (m, for build 1.0); used when the roster has no measured bone lengths.
@@ -143,9 +144,9 @@ class Labels {
   }
 }
 
-export class Avatars {
-  constructor(scene, world) {
-    this.scene = scene; this.world = world;
+/** The mesh sink of Avatars ("quality"): a cylinder per bone and a sphere per joint, instanced (four draws). */
+class MeshAvatars {
+  constructor(parent) {
     const cyl = new THREE.CylinderGeometry(1, 1, 1, 6, 1, true), sph = new THREE.SphereGeometry(1, 6, 4);
     // matcap shading: one texture lookup per pixel, lit-looking, and light on a software renderer
     const matcap = litSphere();
@@ -157,14 +158,14 @@ export class Avatars {
       m.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
       m.setColorAt(0, new THREE.Color());
       m.frustumCulled = false; m.count = 0;
-      world.add(m); this.meshes[k] = m;
+      parent.add(m); this.meshes[k] = m;
     }
-    this.labels = new Labels(scene); this.lastGood = new Map(); this.state = [];
-    this.ring = new THREE.Mesh(new THREE.RingGeometry(0.45, 0.55, 32), new THREE.MeshBasicMaterial({ color: 0xffd36a, side: THREE.DoubleSide }));
-    this.ring.visible = false; world.add(this.ring);
     this._m = new THREE.Matrix4(); this._q = new THREE.Quaternion(); this._v = new THREE.Vector3();
-    this._s = new THREE.Vector3(); this._c = new THREE.Color(); this._up = new THREE.Vector3(0, 1, 0);
+    this._p = new THREE.Vector3(); this._s = new THREE.Vector3(); this._c = new THREE.Color();
+    this._up = new THREE.Vector3(0, 1, 0);
   }
+
+  begin() { for (const m of Object.values(this.meshes)) m.count = 0; }
 
   _put(kind, faded, pos, quat, scale, rgb) {
     const m = this.meshes[kind + (faded ? "F" : "S")];
@@ -175,18 +176,41 @@ export class Avatars {
     m.count++;
   }
 
-  _bone(a, b, r, rgb, faded) {
+  bone(a, b, r, rgb, faded) {
     const d = this._v.set(b[0] - a[0], b[1] - a[1], b[2] - a[2]), len = d.length();
     if (len < 1e-4) return;
     this._q.setFromUnitVectors(this._up, d.divideScalar(len));
-    const mid = new THREE.Vector3((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2);
-    this._put("cyl", faded, mid, this._q, this._s.set(r, len, r), rgb);
+    this._p.set((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2);
+    this._put("cyl", faded, this._p, this._q, this._s.set(r, len, r), rgb);
   }
 
-  _ball(p, r, rgb, faded) {
+  ball(p, r, rgb, faded) {
     this._q.identity();
-    this._put("sph", faded, new THREE.Vector3(p[0], p[1], p[2]), this._q, this._s.set(r, r, r), rgb);
+    this._put("sph", faded, this._p.set(p[0], p[1], p[2]), this._q, this._s.set(r, r, r), rgb);
   }
+
+  end() {
+    for (const m of Object.values(this.meshes)) {
+      m.instanceMatrix.needsUpdate = true;
+      if (m.instanceColor) m.instanceColor.needsUpdate = true;
+    }
+  }
+}
+
+export class Avatars {
+  /** `impostors`: draw the players as shaded capsule quads (the "performance" quality) instead of meshes. */
+  constructor(scene, world, { impostors = false } = {}) {
+    this.scene = scene; this.world = world;
+    this.sink = impostors ? new ImpostorAvatars(world) : new MeshAvatars(world);
+    this.meshes = this.sink.meshes;
+    this.labels = new Labels(scene); this.lastGood = new Map(); this.state = [];
+    this.ring = new THREE.Mesh(new THREE.RingGeometry(0.45, 0.55, 32), new THREE.MeshBasicMaterial({ color: 0xffd36a, side: THREE.DoubleSide }));
+    this.ring.visible = false; world.add(this.ring);
+  }
+
+  _bone(a, b, r, rgb, faded) { this.sink.bone(a, b, r, rgb, faded); }
+
+  _ball(p, r, rgb, faded) { this.sink.ball(p, r, rgb, faded); }
 
   _skeleton(j, bones, prof, faded) {
     const build = prof && prof.build > 0.5 ? prof.build : 1, h = prof && prof.heightM > 0.5 ? prof.heightM / 1.8 : 1;
@@ -221,7 +245,7 @@ export class Avatars {
 
   /** Draw every sampled player (Map id -> state) with the roster (Map id -> PlayerProfile). */
   update(players, roster, bones = DEFAULT_BONES, selected = null) {
-    for (const m of Object.values(this.meshes)) m.count = 0;
+    this.sink.begin();
     const seen = new Set(), state = [];
     this.labels.begin();
     for (const [id, s] of players) {
@@ -246,7 +270,7 @@ export class Avatars {
         headingRad: s.headingRad });
     }
     this.labels.end();
-    for (const m of Object.values(this.meshes)) { m.instanceMatrix.needsUpdate = true; if (m.instanceColor) m.instanceColor.needsUpdate = true; }
+    this.sink.end();
     const sel = selected !== null && state.find((p) => p.id === selected);
     this.ring.visible = !!sel;
     if (sel) this.ring.position.set(sel.position[0], sel.position[1], 0.01);

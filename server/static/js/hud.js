@@ -51,6 +51,20 @@ export class Hud {
     $("game").textContent = hello.gameId || "";
   }
 
+  /** The quality menu (changing it reloads the page with ?quality=) and what the renderer is. */
+  setQuality(quality, glName) {
+    const sel = $("quality");
+    sel.value = quality.name;
+    sel.onchange = () => {
+      const q = new URLSearchParams(location.search);
+      q.set("quality", sel.value);
+      location.search = q.toString();
+    };
+    const gl = $("gl");
+    gl.textContent = quality.software ? `${/swiftshader/i.test(glName) ? "SwiftShader" : "software"} WebGL (CPU)` : "";
+    gl.title = `WebGL renderer: ${glName || "not known"}${quality.software && !quality.chosen ? " (performance quality by default)" : ""}`;
+  }
+
   setMode(mode) { for (const b of document.querySelectorAll("[data-mode]")) b.classList.toggle("on", b.dataset.mode === mode); }
 
   setXr(support) {

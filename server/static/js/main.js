@@ -9,6 +9,7 @@ import { Avatars } from "./avatars.js";
 import { CameraRig } from "./cameras.js";
 import { XRViewer } from "./xr.js";
 import { Hud, statsCard } from "./hud.js";
+import { qualitySettings } from "./quality.js";
 
 const params = new URLSearchParams(location.search);
 const token = params.get("token") || "";
@@ -18,21 +19,21 @@ const delayMs = parseFloat(params.get("delay_ms") || "200");
 const stream = new StreamState(wsUrl, { delayUs: (Number.isFinite(delayMs) ? delayMs : 200) * 1000,
   seekToken: params.get("control") || token, onError: (t) => console.warn(t) });
 
-/** True when WebGL runs on the CPU (SwiftShader, llvmpipe): antialiasing is then left off by default. */
-function softwareGl() {
+/** The WebGL renderer's name (WEBGL_debug_renderer_info), and whether it runs on the CPU (SwiftShader, llvmpipe). */
+function glRenderer() {
   const gl = document.createElement("canvas").getContext("webgl2");
-  if (!gl) return false;
+  if (!gl) return { name: "", software: false };
   const info = gl.getExtension("WEBGL_debug_renderer_info");
   const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
   const lose = gl.getExtension("WEBGL_lose_context");
   if (lose) lose.loseContext();
-  return /swiftshader|llvmpipe|software/i.test(name);
+  return { name, software: /swiftshader|llvmpipe|software/i.test(name) };
 }
-const software = softwareGl();
+const gpu = glRenderer(), software = gpu.software;
+const quality = qualitySettings(params, software);
 // an opaque canvas (the compositor need not blend it); AR draws into the XR layer, which has its own alpha
-const renderer = new THREE.WebGLRenderer({ antialias: params.has("aa") ? params.get("aa") !== "0" : !software,
-  alpha: false });
-renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+const renderer = new THREE.WebGLRenderer({ antialias: quality.antialias, alpha: false });
+renderer.setPixelRatio(quality.pixelRatio);
 renderer.setSize(window.innerWidth, window.innerHeight);
 document.body.appendChild(renderer.domElement);
 const scene = new THREE.Scene();
@@ -69,7 +70,7 @@ function build(hello) {
   const world = buildVenue(court);
   stage.add(world);
   view.venue = world;
-  view.avatars = new Avatars(stage, world);
+  view.avatars = new Avatars(stage, world, { impostors: quality.impostors });
   view.rig = new CameraRig(camera, renderer.domElement, court);
   view.xr = new XRViewer(renderer, scene, stage, court, [world.getObjectByName("stands"), world.getObjectByName("apron")]);
   view.xr.onend = () => { scene.background = new THREE.Color(0x14181f); };
@@ -77,6 +78,7 @@ function build(hello) {
   if (Number.isFinite(xrScale) && xrScale > 0 && xrScale <= 2) renderer.xr.setFramebufferScaleFactor(xrScale);
   view.xr.supported().then((s) => hud.setXr(s));
   hud.setHello(hello);
+  hud.setQuality(quality, gpu.name);
   setMode(params.get("mode") || "orbit", params.has("player") ? parseInt(params.get("player"), 10) : null);
 }
 
@@ -132,7 +134,7 @@ renderer.setAnimationLoop(frame);
 stream.connect();
 
 window.courtside = {
-  stream, view, renderer, software,
+  stream, view, renderer, software, quality, gpu: gpu.name,
   get ready() { return !!view.avatars && view.players.length > 0; },
   get players() { return view.players.map((p) => ({ ...p, screen: screenOf(p) })); },
   get camera() { return view.rig ? view.rig.describe() : null; },

@@ -50,21 +50,36 @@ function hoops(court) {
   return group;
 }
 
+/** A quad (4 corners in order) as two triangles wound so that their front faces the direction `out`. */
+function pushQuad(pos, col, q, out, rgb) {
+  const u = [0, 1, 2].map((k) => q[1][k] - q[0][k]), v = [0, 1, 2].map((k) => q[2][k] - q[0][k]);
+  const n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+  const c = n[0] * out[0] + n[1] * out[1] + n[2] * out[2] < 0 ? [q[0], q[3], q[2], q[1]] : q;
+  for (const i of [0, 1, 2, 0, 2, 3]) { pos.push(...c[i]); col.push(rgb.r, rgb.g, rgb.b); }
+}
+
 function stands(court) {
-  // every row of both stands in one instanced draw (software WebGL pays about a millisecond per draw call)
-  const s = standLayout(court), n = 2 * s.rows;
-  const mesh = new THREE.InstancedMesh(new THREE.BoxGeometry(1, 1, 1), new THREE.MeshBasicMaterial(), n);
-  const m = new THREE.Matrix4(), c = new THREE.Color();
-  let i = 0;
+  // both stands as one stepped solid: only the faces that show (treads, risers, ends, back), so a software
+  // renderer fills each pixel of them about once
+  const s = standLayout(court), X = (s.L + 6) / 2, pos = [], col = [], c = new THREE.Color();
   for (const side of [-1, 1]) {
-    for (let r = 0; r < s.rows; r++, i++) {
-      const h = s.rowRise * (r + 1);
-      m.makeScale(s.L + 6, s.rowDepth, h).setPosition(0, side * (s.W / 2 + s.gap + s.rowDepth * (r + 0.5)), h / 2);
-      mesh.setMatrixAt(i, m);
-      mesh.setColorAt(i, c.setHex(0x39404d).multiplyScalar(0.8 + 0.04 * r));
+    const y0 = side * (s.W / 2 + s.gap), y = (r) => y0 + side * s.rowDepth * r, h = (r) => s.rowRise * (r + 1);
+    for (let r = 0; r < s.rows; r++) {
+      const tone = c.setHex(0x39404d).multiplyScalar(0.8 + 0.04 * r).clone(), dark = tone.clone().multiplyScalar(0.85);
+      const lo = r ? h(r - 1) : 0;
+      pushQuad(pos, col, [[-X, y(r), h(r)], [X, y(r), h(r)], [X, y(r + 1), h(r)], [-X, y(r + 1), h(r)]], [0, 0, 1], tone);
+      pushQuad(pos, col, [[-X, y(r), lo], [X, y(r), lo], [X, y(r), h(r)], [-X, y(r), h(r)]], [0, -side, 0], dark);
+      for (const e of [-1, 1]) {
+        pushQuad(pos, col, [[e * X, y(r), 0], [e * X, y(r + 1), 0], [e * X, y(r + 1), h(r)], [e * X, y(r), h(r)]], [e, 0, 0], dark);
+      }
     }
+    const top = h(s.rows - 1), back = y(s.rows);
+    pushQuad(pos, col, [[-X, back, 0], [X, back, 0], [X, back, top], [-X, back, top]], [0, side, 0], c.setHex(0x2b3039));
   }
-  return mesh;
+  const g = new THREE.BufferGeometry();
+  g.setAttribute("position", new THREE.Float32BufferAttribute(pos, 3));
+  g.setAttribute("color", new THREE.Float32BufferAttribute(col, 3));
+  return new THREE.Mesh(g, new THREE.MeshBasicMaterial({ vertexColors: true }));
 }
 
 /** The venue in court coordinates, and the lights. */
