@@ -111,8 +111,11 @@ function frame(t, xrFrame) {
   view.players = view.avatars.update(s.players, stream.roster, bones && bones.length === 28 ? bones : undefined, view.selected);
   if (view.xr.session) view.xr.frame(xrFrame); else view.rig.update(view.players, dt);
   const table = stage.scale.x < 1;  // the AR tabletop: small labels for small players
-  view.avatars.labels.setScale(camera, renderer.xr.isPresenting ? 1600 : window.innerHeight, stage.scale.x,
-    table ? 8 : 22, table ? 26 : 64);
+  // label sizes in drawing-buffer pixels: at a reduced render scale the smallest label stays legible (twice
+  // as tall on the page at scale 0.5), on a high-density screen it grows with the pixel ratio
+  const pr = renderer.xr.isPresenting ? 1 : renderer.getPixelRatio(), k = Math.max(pr, 1);
+  view.avatars.labels.setScale(camera, renderer.xr.isPresenting ? 1600 : window.innerHeight * pr, stage.scale.x,
+    (table ? 8 : 22) * k, (table ? 26 : 64) * k);
   renderer.render(scene, camera);
   view.renders++;
   view.fpsWindow.push(now);

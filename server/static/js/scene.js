@@ -1,4 +1,5 @@
-// The venue: floor, painted lines (Hello.court), hoops, a simple stand on each long side, lights.
+// The venue: floor, painted lines (Hello.court), hoops, a simple stand on each long side, lights; few draw
+// calls (a software renderer pays for each).
 // Everything is built in the court frame (x along, y across, z up, metres) inside `world`, a group turned
 // so that court z is three.js's (and WebXR's) y: three = (x, z, -y).
 import * as THREE from "../vendor/three.bundle.min.js";
@@ -11,42 +12,69 @@ export function standLayout(court) {
   return { L, W, gap: 2.0, rows: 10, rowDepth: 0.9, rowRise: 0.45 };
 }
 
-function linesMesh(court) {
-  // each polyline segment as a thin floor quad (5 cm wide): WebGL lines are one pixel wide everywhere
-  const pos = [], half = 0.025, z = 0.004;
+/** The floor and its painted lines (each polyline segment a 5 cm wide quad) in one vertex-coloured mesh, and
+ * the lines' centres once more as one-pixel GL lines (child "lines"), so that a line thinner than a pixel
+ * far away, or at a reduced render scale, stays unbroken. */
+function floorMesh(court, L, W) {
+  const pos = [], col = [], centre = [], half = 0.025, z = 0.012, up = [0, 0, 1];
+  const wood = new THREE.Color(0xb98556), paint = new THREE.Color(0xf4f1ea);
+  pushQuad(pos, col, [[-L / 2, -W / 2, 0.004], [L / 2, -W / 2, 0.004], [L / 2, W / 2, 0.004], [-L / 2, W / 2, 0.004]], up, wood);
   for (const line of court.lines || []) {
     const xy = line.xyMm || [];
     for (let i = 0; i + 3 < xy.length; i += 2) {
       const ax = xy[i] / 1000, ay = xy[i + 1] / 1000, bx = xy[i + 2] / 1000, by = xy[i + 3] / 1000;
       const dx = bx - ax, dy = by - ay, n = Math.hypot(dx, dy) || 1, ox = (-dy / n) * half, oy = (dx / n) * half;
-      pos.push(ax + ox, ay + oy, z, bx + ox, by + oy, z, bx - ox, by - oy, z,
-        ax + ox, ay + oy, z, bx - ox, by - oy, z, ax - ox, ay - oy, z);
+      pushQuad(pos, col, [[ax + ox, ay + oy, z], [bx + ox, by + oy, z], [bx - ox, by - oy, z], [ax - ox, ay - oy, z]], up, paint);
+      centre.push(ax, ay, z, bx, by, z);
     }
   }
+  const mesh = new THREE.Mesh(colouredGeometry(pos, col), new THREE.MeshBasicMaterial({ vertexColors: true }));
+  mesh.name = "floor";
   const g = new THREE.BufferGeometry();
-  g.setAttribute("position", new THREE.Float32BufferAttribute(pos, 3));
-  const m = new THREE.MeshBasicMaterial({ color: 0xf4f1ea, side: THREE.DoubleSide });
-  const mesh = new THREE.Mesh(g, m);
-  mesh.name = "lines";
+  g.setAttribute("position", new THREE.Float32BufferAttribute(centre, 3));
+  // drawn right after the floor without a depth test (a line's depth is not a triangle's: it would break up
+  // against the floor); everything else is drawn after them and covers them where it stands in front
+  const lines = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: 0xf4f1ea, depthTest: false, depthWrite: false }));
+  lines.name = "lines";
+  mesh.renderOrder = -2; lines.renderOrder = -1;
+  mesh.add(lines);
   return mesh;
 }
 
+function colouredGeometry(pos, col, normals = null) {
+  const g = new THREE.BufferGeometry();
+  g.setAttribute("position", new THREE.Float32BufferAttribute(pos, 3));
+  g.setAttribute("color", new THREE.Float32BufferAttribute(col, 3));
+  if (normals) g.setAttribute("normal", new THREE.Float32BufferAttribute(normals, 3));
+  return g;
+}
+
+/** Geometries (each moved to its place) merged into one vertex-coloured geometry. */
+function merged(parts) {
+  const pos = [], nor = [], col = [], c = new THREE.Color();
+  for (const [geo, x, y, z, hex] of parts) {
+    const g = geo.toNonIndexed().translate(x, y, z), p = g.getAttribute("position").array;
+    c.setHex(hex);
+    pos.push(...p); nor.push(...g.getAttribute("normal").array);
+    for (let i = 0; i < p.length; i += 3) col.push(c.r, c.g, c.b);
+  }
+  return colouredGeometry(pos, col, nor);
+}
+
 function hoops(court) {
-  const group = new THREE.Group(), h = court.hoopsMm || [];
-  const metal = new THREE.MeshLambertMaterial({ color: 0xe0592a }), board = new THREE.MeshLambertMaterial(
-    { color: 0xffffff, transparent: true, opacity: 0.7 }), pole = new THREE.MeshLambertMaterial({ color: 0x333a44 });
+  // both hoops in two draws: rings, posts and arms (opaque), backboards (see-through)
+  const h = court.hoopsMm || [], solid = [], boards = [];
   for (let i = 0; i + 3 < h.length; i += 4) {
     const x = h[i] / 1000, y = h[i + 1] / 1000, z = h[i + 2] / 1000, r = h[i + 3] / 1000, out = Math.sign(x) || 1;
-    const ring = new THREE.Mesh(new THREE.TorusGeometry(r, 0.012, 6, 24), metal);
-    ring.position.set(x, y, z);
-    const bb = new THREE.Mesh(new THREE.BoxGeometry(0.03, 1.8, 1.05), board);
-    bb.position.set(x + out * (r + 0.15), y, z + 0.45);
-    const post = new THREE.Mesh(new THREE.BoxGeometry(0.15, 0.15, z + 0.5), pole);
-    post.position.set(x + out * (r + 1.4), y, (z + 0.5) / 2);
-    const arm = new THREE.Mesh(new THREE.BoxGeometry(1.3, 0.1, 0.1), pole);
-    arm.position.set(x + out * (r + 0.8), y, z + 0.4);
-    group.add(ring, bb, post, arm);
+    solid.push([new THREE.TorusGeometry(r, 0.012, 6, 24), x, y, z, 0xe0592a],
+      [new THREE.BoxGeometry(0.15, 0.15, z + 0.5), x + out * (r + 1.4), y, (z + 0.5) / 2, 0x333a44],
+      [new THREE.BoxGeometry(1.3, 0.1, 0.1), x + out * (r + 0.8), y, z + 0.4, 0x333a44]);
+    boards.push([new THREE.BoxGeometry(0.03, 1.8, 1.05), x + out * (r + 0.15), y, z + 0.45, 0xffffff]);
   }
+  const group = new THREE.Group();
+  if (!solid.length) return group;
+  group.add(new THREE.Mesh(merged(solid), new THREE.MeshLambertMaterial({ vertexColors: true })),
+    new THREE.Mesh(merged(boards), new THREE.MeshLambertMaterial({ vertexColors: true, transparent: true, opacity: 0.7 })));
   return group;
 }
 
@@ -76,10 +104,7 @@ function stands(court) {
     const top = h(s.rows - 1), back = y(s.rows);
     pushQuad(pos, col, [[-X, back, 0], [X, back, 0], [X, back, top], [-X, back, top]], [0, side, 0], c.setHex(0x2b3039));
   }
-  const g = new THREE.BufferGeometry();
-  g.setAttribute("position", new THREE.Float32BufferAttribute(pos, 3));
-  g.setAttribute("color", new THREE.Float32BufferAttribute(col, 3));
-  return new THREE.Mesh(g, new THREE.MeshBasicMaterial({ vertexColors: true }));
+  return new THREE.Mesh(colouredGeometry(pos, col), new THREE.MeshBasicMaterial({ vertexColors: true }));
 }
 
 /** The venue in court coordinates, and the lights. */
@@ -88,12 +113,10 @@ export function buildVenue(court) {
   world.rotation.x = -Math.PI / 2;  // court z up -> three y up
   const L = court.lengthM || 28, W = court.widthM || 15;
   const apron = new THREE.Mesh(new THREE.PlaneGeometry(L + 8, W + 6), new THREE.MeshBasicMaterial({ color: 0x5a3e2b }));
-  const floor = new THREE.Mesh(new THREE.PlaneGeometry(L, W), new THREE.MeshBasicMaterial({ color: 0xb98556 }));
-  floor.position.z = 0.002;
-  floor.name = "floor"; apron.name = "apron";
+  apron.name = "apron"; apron.renderOrder = -3;
   const seating = stands(court);
   seating.name = "stands";
-  world.add(apron, floor, linesMesh(court), hoops(court), seating);
+  world.add(apron, floorMesh(court, L, W), hoops(court), seating);
   return world;
 }
 
