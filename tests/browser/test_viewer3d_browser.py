@@ -217,7 +217,7 @@ def test_live_players_freshness_and_frame_rate(live, browser, tmp_path):
         t1 = time.time() * 1e6
         lo, hi = (t0 - f["newestUs"]) / 1000, (t1 - f["newestUs"]) / 1000
         errors.append(max(lo - f["ageMs"], f["ageMs"] - hi, 0.0))
-        assert not f["replayClock"]
+        assert not f["replayClock"], (f, _js(browser, "courtside.stream.buffer.lagUs"))
         time.sleep(0.1)
     assert max(errors) < 50, errors
     assert "live · newest frame" in _js(browser, "courtside.statusText")
