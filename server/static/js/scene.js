@@ -107,12 +107,22 @@ function stands(court) {
   return new THREE.Mesh(colouredGeometry(pos, col), new THREE.MeshBasicMaterial({ vertexColors: true }));
 }
 
+/** The surround of the court, 4 m beyond each end and 3 m beyond each side, with the court cut out (no pixel
+ * drawn twice under the floor). */
+function apronGeometry(L, W) {
+  const pos = [], col = [], c = new THREE.Color(0x5a3e2b), X = L / 2 + 4, Y = W / 2 + 3, x = L / 2, y = W / 2;
+  for (const [x0, y0, x1, y1] of [[-X, -Y, X, -y], [-X, y, X, Y], [-X, -y, -x, y], [x, -y, X, y]]) {
+    pushQuad(pos, col, [[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0]], [0, 0, 1], c);
+  }
+  return colouredGeometry(pos, col);
+}
+
 /** The venue in court coordinates, and the lights. */
 export function buildVenue(court) {
   const world = new THREE.Group();
   world.rotation.x = -Math.PI / 2;  // court z up -> three y up
   const L = court.lengthM || 28, W = court.widthM || 15;
-  const apron = new THREE.Mesh(new THREE.PlaneGeometry(L + 8, W + 6), new THREE.MeshBasicMaterial({ color: 0x5a3e2b }));
+  const apron = new THREE.Mesh(apronGeometry(L, W), new THREE.MeshBasicMaterial({ vertexColors: true }));
   apron.name = "apron"; apron.renderOrder = -3;
   const seating = stands(court);
   seating.name = "stands";
