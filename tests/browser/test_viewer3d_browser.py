@@ -209,6 +209,10 @@ def test_live_players_freshness_and_frame_rate(live, browser, tmp_path):
     assert len({p["id"] for p in players}) == 22
     assert all(p["number"] is not None and p["draw"] == "pose" and not p["faded"] for p in players)
     assert _js(browser, "courtside.stream.url").endswith(f"/ws?token={TOKEN}")
+    # SwiftShader is detected and said on the page; the performance quality draws every player as capsules
+    assert _js(browser, "courtside.quality.name") == "performance" and _js(browser, "courtside.software")
+    assert "SwiftShader" in browser.find_element(By.ID, "gl").text
+    assert _js(browser, "courtside.view.avatars.sink.solid.count") == 22 * 28  # 13 bones, 14 joints, a head
     # freshness: the page's clock runs 7 s off; its age of the newest frame must still match the truth
     errors = []
     for _ in range(10):

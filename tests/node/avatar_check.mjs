@@ -5,6 +5,7 @@
 import assert from "node:assert/strict";
 import { boneLengths, poseStyle, retarget } from "../../server/static/js/avatars.js";
 import { PoseState, TrackStatus } from "../../server/static/js/wire.js";
+import { qualitySettings } from "../../server/static/js/quality.js";
 
 let checks = 0;
 const eq = (a, b, what) => { assert.deepEqual(a, b, what); checks++; };
@@ -39,4 +40,13 @@ for (let b = 0; b < 14; b++) {
   assert.ok(cos > 1 - 1e-6, `bone ${b} direction`); checks += 2;
 }
 assert.ok(Math.abs(Math.min(r[26], r[44]) - 0) < 1e-5, "lower ankle stays on the floor"); checks++;
+
+// the quality setting: performance by default on software WebGL, quality on a GPU, the URL wins
+const q = (query, software, dpr = 1) => qualitySettings(new URLSearchParams(query), software, dpr);
+eq(q("", true), { name: "performance", chosen: false, software: true, antialias: false, pixelRatio: 0.5, impostors: true }, "software GL");
+eq(q("", false, 3), { name: "quality", chosen: false, software: false, antialias: true, pixelRatio: 2, impostors: false }, "GPU, dpr capped");
+eq(q("quality=quality", true).impostors, false, "asked for quality on software GL");
+eq(q("quality=performance&scale=0.75&aa=1", false), { name: "performance", chosen: true, software: false, antialias: true,
+  pixelRatio: 0.75, impostors: true }, "URL scale and aa");
+eq(q("quality=ultra&scale=9", true), q("", true), "unknown quality and out-of-range scale: the defaults");
 console.log(`ok ${checks}`);
