@@ -44,9 +44,11 @@ SKEW_MS = 7000
 TOLERANCE = 0.3  # per cent of pixels allowed to differ from the reference screenshot (the 10 players cover ~1.5 %)
 pytestmark = pytest.mark.skipif(not (os.path.exists(CHROMIUM) and os.path.exists(DRIVER)),
                                 reason="needs Debian chromium + chromium-driver (scripts/system-deps.sh)")
+# WebGL through SwiftShader with the page composited in software: what Chromium itself does on a machine with
+# no usable GPU (compositing through SwiftShader as well costs about three times as much per frame)
 FLAGS = ("--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-         "--in-process-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--no-first-run", "--disable-dev-shm-usage", "--disable-quic", "--window-size=960,640")
+         "--in-process-gpu", "--disable-gpu-compositing", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-dev-shm-usage", "--disable-quic", "--window-size=960,640")
 SKEW = (f"(() => {{ const t = performance.timeOrigin + {SKEW_MS};"
         " Object.defineProperty(performance, 'timeOrigin', {get: () => t}); })();")
 
@@ -206,6 +208,10 @@ def test_live_players_freshness_and_frame_rate(live, browser, tmp_path):
     assert len({p["id"] for p in players}) == 22
     assert all(p["number"] is not None and p["draw"] == "pose" and not p["faded"] for p in players)
     assert _js(browser, "courtside.stream.url").endswith(f"/ws?token={TOKEN}")
+    # SwiftShader is detected and said on the page; the performance quality draws every player as capsules
+    assert _js(browser, "courtside.quality.name") == "performance" and _js(browser, "courtside.software")
+    assert "SwiftShader" in browser.find_element(By.ID, "gl").text
+    assert _js(browser, "courtside.view.avatars.sink.solid.count") == 22 * 28  # 13 bones, 14 joints, a head
     # freshness: the page's clock runs 7 s off; its age of the newest frame must still match the truth
     errors = []
     for _ in range(10):
@@ -214,7 +220,7 @@ def test_live_players_freshness_and_frame_rate(live, browser, tmp_path):
         t1 = time.time() * 1e6
         lo, hi = (t0 - f["newestUs"]) / 1000, (t1 - f["newestUs"]) / 1000
         errors.append(max(lo - f["ageMs"], f["ageMs"] - hi, 0.0))
-        assert not f["replayClock"]
+        assert not f["replayClock"], (f, _js(browser, "courtside.stream.buffer.lagUs"))
         time.sleep(0.1)
     assert max(errors) < 50, errors
     assert "live · newest frame" in _js(browser, "courtside.statusText")
