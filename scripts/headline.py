@@ -58,7 +58,7 @@ HEADLINES: tuple[Headline, ...] = (
     Headline("pipeline_bb4", "perception loop, basketball-4, 10 players (geometric detector, appearance, fast pose)",
              "≥ 20 frames/s", "courtside bench pipeline --json", "frames_per_s", "frames/s"),
     Headline("pipeline_soccer16", "perception loop, soccer-16, 22 players + 3 officials",
-             "≥ 10 frames/s", "courtside bench pipeline --rig soccer-16 --players 25 --frames 20 --json",
+             "≥ 10 frames/s", "courtside bench pipeline --rig soccer-16 --players 22 --frames 20 --json",
              "frames_per_s", "frames/s"),
     Headline("detection_recall", "detection recall at 0.5 m, unseen simulator seeds 31-33 with spectators",
              "≥ 0.99", DETECT, "recall/0.5", "", 4),

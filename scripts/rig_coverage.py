@@ -1,4 +1,4 @@
-"""How well a football rig covers the pitch, its edges and the run-off (the figures of docs/bench/simulate.md).
+"""How well a football rig covers the pitch, its edges and the run-off (the figures of docs/bench/history/simulate.md).
 
     python scripts/rig_coverage.py estimate soccer-8 soccer-16          # fast, no occlusion (~20 s per rig)
     python scripts/rig_coverage.py probe soccer-16 --out /tmp/p16.json  # full scanner + detector (minutes)

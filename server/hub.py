@@ -10,7 +10,7 @@ in turn (the baseline of ``courtside bench stream``).
 Subscriptions: viewers are grouped by what their filter lets through this frame (the filter's ids
 present in the frame, and joints on / off), not by the filter itself, so 250 viewers with 250 different
 1,000-id filters cost about as much as 250 with none: the number of distinct variants is bounded by the
-subsets of the players on court that viewers actually ask for (docs/bench/stream.md).
+subsets of the players on court that viewers actually ask for (docs/bench/history/stream.md).
 
 Sequence numbers: one counter for the whole stream, +1 per broadcast message; a viewer sees gaps where
 it skipped or decimated frames. Hello, Snapshot, Pong and Error carry the current value.
@@ -126,7 +126,7 @@ def write_shared(conns: list, data: bytes) -> None:
     Server frames are unmasked, so the bytes on the wire are the same for every viewer: the frame is
     serialised once and each open connection (no extensions; compression is off) gets a plain
     ``transport.write``, about a third of ``websockets.broadcast``'s per-viewer cost (see
-    docs/bench/stream.md). The protocol object sees no difference: it keeps no state about sent
+    docs/bench/history/stream.md). The protocol object sees no difference: it keeps no state about sent
     data frames besides continuation, which we check. Connections with extensions fall back to
     ``websockets.broadcast``.
     """

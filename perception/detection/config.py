@@ -100,7 +100,7 @@ class BevConfig:
     # score targets: 0 = binary discs; > 0 = a CenterNet Gaussian heat map of this
     # width (m) with the penalty-reduced focal loss (only training reads it; decoding is the same)
     heatmap_sigma_m: float = 0.1
-    # both tuned on the training runs' validation frames (best F1; docs/bench/detection.md)
+    # both tuned on the training runs' validation frames (best F1; docs/bench/history/detection.md)
     score_threshold: float = 0.35
     nms_radius_m: float = 0.25  # of two peaks closer than this, the weaker goes
 

@@ -13,7 +13,7 @@ image gets 2D confidence 0. Gaussian pixel noise (``--noise-px``, one row set pe
 points) estimates the 3D pose from those 2D poses, with the player box taken from the ground truth
 (the joints' bounding box on the floor). So the motion, the people's bodies and the camera geometry are
 real; the 2D poses are the projected truth, not a real detector's (the mmpose subset has no images for
-the frames that have ground truth, see docs/bench/pose.md).
+the frames that have ground truth, see docs/bench/history/pose.md).
 
 Court frame: Panoptic's y axis points down and its unit is the centimetre; the court frame is
 ``(x, z, -y) / 100`` (metres, z up, floor at 0).

@@ -22,7 +22,7 @@ Presets:
   4 m behind the touchline aimed along it past the half-way line. Every point of the pitch and of a 4 m
   band around it lies in the cones of Mid-40 units worth at least 1.5 units at 30 m. The layout was
   chosen by a coverage search over candidate mounts (rays through each 0.5 m cell at player heights,
-  ``docs/bench/simulate.md``), not on any sequence.
+  ``docs/bench/history/simulate.md``), not on any sequence.
 
 Random rigs (``random:SEED`` or ``random:SEED:N``, ``random_rig``): a seeded generator of generic
 basketball rigs, for training data that has seen many layouts (players seen by 2, 3, 4 ... cameras from many

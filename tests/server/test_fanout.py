@@ -69,7 +69,7 @@ def test_splicer_matches_filter_frame():
 
 def test_distinct_filters_cost_about_the_default():
     r = measure(viewers=100, filter_size=1000, frames=40, players=10)
-    assert r["filters_over_default"] < 3.0  # docs/bench/stream.md: 1.0x at 250 viewers (the 2x criterion)
+    assert r["filters_over_default"] < 3.0  # docs/bench/history/stream.md: 1.0x at 250 viewers (the 2x criterion)
     assert r["per_filter_copy_over_default"] > r["filters_over_default"]
 
 

@@ -1,4 +1,4 @@
-"""End to end on a few seconds of the procedural basketball game (the full runs: docs/bench/analytics.md)."""
+"""End to end on a few seconds of the procedural basketball game (the full runs: docs/bench/history/analytics.md)."""
 
 import json
 
