@@ -98,6 +98,7 @@ class StreamServer:
         allowed_hosts: Host header allow-list (None: loopback names on a loopback server, else any).
         trusted_proxies: addresses / networks whose X-Forwarded-For gives the client address.
         ssl_context: serve wss:// and https:// (``server.tls.server_context``).
+        reuse_port: listen with SO_REUSEPORT (the workers of ``server.pool`` share one port).
     """
 
     def __init__(self, hub: Hub, host: str = "127.0.0.1", port: int = 8765, *, token: str | None = None,
@@ -107,8 +108,9 @@ class StreamServer:
                  control=None, health: Callable[[], bool] | None = None, backlog: int = 1024,
                  health_info: Callable[[], dict] | None = None, metrics_token: str | None = None,
                  allowed_hosts: list[str] | None = None, trusted_proxies: list[str] | None = None,
-                 ssl_context: ssl.SSLContext | None = None):
+                 ssl_context: ssl.SSLContext | None = None, reuse_port: bool = False):
         self.hub, self.host, self.port = hub, host, port
+        self.reuse_port = reuse_port  # a fan-out worker shares the port with the others (server.pool)
         self.access = AccessPolicy(token, metrics_token, allowed_hosts if allowed_hosts else default_hosts(host),
                                    list(trusted_proxies or ()))
         self.health_info = health_info
@@ -146,7 +148,8 @@ class StreamServer:
                                    max_size=self.max_message, max_queue=4, ping_interval=self.ping_interval,
                                    ping_timeout=self.ping_timeout, origins=origins,
                                    process_request=self._process_request, server_header=codec.SERVER_VERSION,
-                                   backlog=self.backlog, ssl=self.ssl_context)
+                                   backlog=self.backlog, ssl=self.ssl_context,
+                                   **({"reuse_port": True} if self.reuse_port else {}))
         self.port = self._server.sockets[0].getsockname()[1]
         log.info("serving %s (game %s)", self.url, self.hub.info.game_id)
 

@@ -242,6 +242,10 @@ class Hub:
         self.clients.discard(client)
         self.metrics.set("clients", len(self.clients))
 
+    def viewer_count(self) -> int:
+        """Viewers connected (a PoolHub counts its workers' viewers)."""
+        return len(self.clients)
+
     # -- publishing ----------------------------------------------------------------------------
     def publish(self, item: Published) -> None:
         """Send one frame (and its stats / events) to every subscribed viewer, never blocking."""

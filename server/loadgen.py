@@ -24,11 +24,35 @@ from proto import courtside_pb2 as pb
 __all__ = ["Viewer", "run_viewers", "main"]
 
 
+def _next_frame(buf: bytearray) -> tuple[int, bytes] | None:
+    """Take one whole WebSocket frame ``(opcode, payload)`` off the front of ``buf``, or None (incomplete)."""
+    if len(buf) < 2:
+        return None
+    n = buf[1] & 0x7F
+    head = 2
+    if n == 126:
+        if len(buf) < 4:
+            return None
+        n, head = struct.unpack_from(">H", buf, 2)[0], 4
+    elif n == 127:
+        if len(buf) < 10:
+            return None
+        n, head = struct.unpack_from(">Q", buf, 2)[0], 10
+    if len(buf) < head + n:
+        return None
+    op = buf[0] & 0x0F
+    payload = bytes(buf[head:head + n])
+    del buf[:head + n]
+    return op, payload
+
+
 class Viewer(asyncio.Protocol):
     """One raw WebSocket viewer."""
 
-    def __init__(self, host: str, port: int, path: str, probe: bool, t_start_us: list[int], stall: bool = False):
+    def __init__(self, host: str, port: int, path: str, probe: bool, t_start_us: list[int], stall: bool = False,
+                 polled: bool = False):
         self.host, self.port, self.path, self.probe = host, port, path, probe
+        self.polled = polled and not probe and not stall  # a sink read by drain() sweeps, off the event loop
         self.stall = stall  # stops reading right after the handshake (a frozen viewer)
         self.t_start_us = t_start_us  # shared: latencies before t_start_us[0] are warm-up
         self.buf = bytearray()
@@ -42,6 +66,7 @@ class Viewer(asyncio.Protocol):
         self.transport = None
         self.last_seq = 0
         self.gaps = 0
+        self.fd = -1  # a polled sink's socket (see drain)
 
     def connection_made(self, transport) -> None:
         self.transport = transport
@@ -56,61 +81,76 @@ class Viewer(asyncio.Protocol):
             return  # a sink only counts bytes (the bench turns keepalive pings off)
         now = time.time_ns() // 1000
         self.buf += data
-        if not self.open:
-            end = self.buf.find(b"\r\n\r\n")
-            if end < 0:
+        if not self.open and not self._handshake():
+            return
+        while True:
+            msg = _next_frame(self.buf)
+            if msg is None:
                 return
-            status = bytes(self.buf[:12])
-            del self.buf[:end + 4]
-            if b" 101" not in status:
-                if not self.ready.done():
-                    self.ready.set_exception(ConnectionError(f"handshake refused: {status!r}"))
-                self.transport.close()
-                return
-            self.open = True
+            self._on_frame(msg[0], msg[1], now)
+
+    def _handshake(self) -> bool:
+        """Consume the HTTP answer; True when frames may follow in ``buf`` (a probe past a good handshake)."""
+        end = self.buf.find(b"\r\n\r\n")
+        if end < 0:
+            return False
+        status = bytes(self.buf[:12])
+        del self.buf[:end + 4]
+        if b" 101" not in status:
             if not self.ready.done():
-                self.ready.set_result(True)
-            if self.stall:
+                self.ready.set_exception(ConnectionError(f"handshake refused: {status!r}"))
+            self.transport.close()
+            return False
+        self.open = True
+        if not self.ready.done():
+            self.ready.set_result(True)
+        if self.stall:
+            self.transport.pause_reading()
+            return False
+        if not self.probe:
+            self.buf.clear()
+            if self.polled:
                 self.transport.pause_reading()
-                return
-            if not self.probe:
-                self.buf.clear()
-                return
-        buf = self.buf
-        while len(buf) >= 2:
-            op = buf[0] & 0x0F
-            n = buf[1] & 0x7F
-            head = 2
-            if n == 126:
-                if len(buf) < 4:
+                self.fd = self.transport.get_extra_info("socket").fileno()
+            return False
+        return True
+
+    def _on_frame(self, op: int, payload: bytes, now: int) -> None:
+        if op == 0x2:
+            self.messages += 1
+            if self.probe:
+                self._measure(payload, now)
+        elif op == 0x9:  # ping -> pong (masked)
+            self._send(0xA, payload)
+        elif op == 0x8:
+            self._send(0x8, payload[:2])
+            self.transport.close()
+
+    def _measure(self, payload: bytes, now: int) -> None:
+        env = pb.Envelope()
+        env.ParseFromString(payload)
+        if env.WhichOneof("payload") == "frame" and env.capture_time_us >= self.t_start_us[0] > 0:
+            self.latencies_us.append(now - env.capture_time_us)
+            self.added_us.append(now - env.send_time_us)
+            if self.last_seq and env.sequence > self.last_seq + 1:
+                self.gaps += 1
+            self.last_seq = env.sequence
+
+    def drain(self) -> None:
+        """A polled sink: read what the kernel holds for it without the event loop (``run_viewers(poll_s=...)``)."""
+        try:
+            while True:
+                data = os.read(self.fd, 1 << 16)
+                if not data:
+                    self.open = False
                     return
-                n = struct.unpack_from(">H", buf, 2)[0]
-                head = 4
-            elif n == 127:
-                if len(buf) < 10:
+                self.bytes += len(data)
+                if len(data) < 1 << 16:
                     return
-                n = struct.unpack_from(">Q", buf, 2)[0]
-                head = 10
-            if len(buf) < head + n:
-                return
-            payload = bytes(buf[head:head + n])
-            del buf[:head + n]
-            if op == 0x2:
-                self.messages += 1
-                if self.probe:
-                    env = pb.Envelope()
-                    env.ParseFromString(payload)
-                    if env.WhichOneof("payload") == "frame" and env.capture_time_us >= self.t_start_us[0] > 0:
-                        self.latencies_us.append(now - env.capture_time_us)
-                        self.added_us.append(now - env.send_time_us)
-                        if self.last_seq and env.sequence > self.last_seq + 1:
-                            self.gaps += 1
-                        self.last_seq = env.sequence
-            elif op == 0x9:  # ping -> pong (masked)
-                self._send(0xA, payload)
-            elif op == 0x8:
-                self._send(0x8, payload[:2])
-                self.transport.close()
+        except BlockingIOError:
+            return
+        except OSError:
+            self.open = False
 
     def _send(self, op: int, payload: bytes) -> None:
         mask = os.urandom(4)
@@ -130,12 +170,24 @@ class Viewer(asyncio.Protocol):
             self.transport.close()
 
 
+async def _sweep(viewers: list[Viewer], period: float) -> None:
+    """Drain every polled sink each ``period`` seconds."""
+    while True:
+        for v in viewers:
+            if v.fd >= 0 and v.open:
+                v.drain()
+        await asyncio.sleep(period)
+
+
 async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: float = 1.0,
-                      ready_line: bool = True, wait_go: bool = False, stalled: int = 0) -> dict:
+                      ready_line: bool = True, wait_go: bool = False, stalled: int = 0, poll_s: float = 0.0) -> dict:
     """Open ``n`` viewers (``probes`` of them measuring), read for ``seconds``, return the counts.
 
     With ``wait_go``, after printing "ready" wait for a line on stdin before the warm-up starts (the
-    bench aligns its processes' windows this way).
+    bench aligns its processes' windows this way). With ``poll_s`` > 0 the sinks are not on the event
+    loop: one sweep every ``poll_s`` seconds reads each sink's socket (one read per sink per sweep instead
+    of one wake-up per frame), so the load generator costs the server's cores far less; the kernel
+    buffers the frames in between (``poll_s`` x rate x frame size per sink).
     """
     parts = urlsplit(url)
     loop = asyncio.get_running_loop()
@@ -146,7 +198,8 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
 
     async def open_one(i: int) -> None:
         nonlocal failed
-        v = Viewer(parts.hostname, parts.port, parts.path or "/", i < probes, t_start, stall=i >= n - stalled)
+        v = Viewer(parts.hostname, parts.port, parts.path or "/", i < probes, t_start, stall=i >= n - stalled,
+                   polled=poll_s > 0)
         async with gate:
             try:
                 await asyncio.wait_for(loop.create_connection(lambda: v, parts.hostname, parts.port), 30)
@@ -156,6 +209,7 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
                 failed += 1
 
     await asyncio.gather(*(open_one(i) for i in range(n)))
+    sweeper = loop.create_task(_sweep(viewers, poll_s)) if poll_s > 0 else None
     if ready_line:
         print("ready", flush=True)
     if wait_go:
@@ -165,6 +219,11 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     base = sum(v.messages for v in viewers if not v.stall)
     bytes0 = sum(v.bytes for v in viewers if not v.stall)
     await asyncio.sleep(seconds)
+    if sweeper is not None:
+        sweeper.cancel()
+        for v in viewers:
+            if v.fd >= 0 and v.open:
+                v.drain()
     msgs = sum(v.messages for v in viewers if not v.stall) - base  # probes only
     sink_bytes = sum(v.bytes for v in viewers if not v.stall) - bytes0
     lat = [x for v in viewers for x in v.latencies_us]
@@ -180,12 +239,13 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) not in (4, 5):
-        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED]", file=sys.stderr)
+    if len(argv) not in (4, 5, 6):
+        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S]]", file=sys.stderr)
         return 2
     url, n, probes, seconds = argv[0], int(argv[1]), int(argv[2]), float(argv[3])
-    stalled = int(argv[4]) if len(argv) == 5 else 0
-    result = asyncio.run(run_viewers(url, n, probes, seconds, wait_go=True, stalled=stalled))
+    stalled = int(argv[4]) if len(argv) >= 5 else 0
+    poll = float(argv[5]) if len(argv) == 6 else 0.0
+    result = asyncio.run(run_viewers(url, n, probes, seconds, wait_go=True, stalled=stalled, poll_s=poll))
     print(json.dumps(result), flush=True)
     return 0
 
