@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -126,12 +127,15 @@ class _Served:
     server: object  # StreamServer or WorkerPool
     pool: WorkerPool | None = None
 
-    def cpu_seconds(self) -> float:
-        """CPU seconds of every server process: this one (source, encoding, hub) and each worker."""
-        return time.process_time() + sum(proc_cpu_seconds(pid) for pid in (self.pool.pids() if self.pool else ()))
-
-    def worker_cpu_seconds(self) -> float:
-        return sum(proc_cpu_seconds(pid) for pid in self.pool.pids()) if self.pool else 0.0
+    def cpu_seconds(self) -> tuple[float, float, float]:
+        """(user, system, of which workers) CPU seconds of every server process: this one (source, encoding,
+        hub) and each worker."""
+        t = os.times()
+        user, system, workers = t.user, t.system, 0.0
+        for pid in self.pool.pids() if self.pool else ():
+            u, s = proc_cpu_seconds(pid)
+            user, system, workers = user + u, system + s, workers + u + s
+        return user, system, workers
 
     def dropped(self) -> float:
         if self.pool is not None:
@@ -188,19 +192,21 @@ async def _window(srv: _Served, gens: list, rss_period: float | None) -> dict:
         g.stdin.write(b"go\n")
         await g.stdin.drain()
     await asyncio.sleep(1.0)  # the load generators' warm-up
-    cpu0, wcpu0, wall0 = srv.cpu_seconds(), srv.worker_cpu_seconds(), time.monotonic()
+    cpu0, wall0 = srv.cpu_seconds(), time.monotonic()
     drops0, frames0 = srv.dropped(), srv.hub.frames_published
     rss: list = []
     sampler = asyncio.get_running_loop().create_task(_sample_rss(rss, rss_period)) if rss_period else None
     outs = [json.loads((await g.stdout.readline()).decode()) for g in gens]
-    cpu1, wcpu1, wall1 = srv.cpu_seconds(), srv.worker_cpu_seconds(), time.monotonic()
+    cpu1, wall1 = srv.cpu_seconds(), time.monotonic()
     if sampler is not None:
         sampler.cancel()
     frames1 = srv.hub.frames_published
     if srv.pool is not None:
         await asyncio.sleep(1.2)  # the workers' next report (their counters arrive once a second)
     wall = max(wall1 - wall0, 1e-9)
-    return {"outs": outs, "rss": rss, "cpu": (cpu1 - cpu0) / wall, "worker_cpu": (wcpu1 - wcpu0) / wall,
+    user, system, workers = ((b - a) / wall for a, b in zip(cpu0, cpu1, strict=True))
+    return {"outs": outs, "rss": rss, "cpu": user + system, "cpu_user": user, "cpu_system": system,
+            "worker_cpu": workers,
             "frames": frames1 - frames0, "dropped": int(srv.dropped() - drops0)}
 
 
@@ -223,7 +229,8 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
         "added_ms_p50": _pct(added, 50), "added_ms_p99": _pct(added, 99),
         "sensor_to_client_ms_p50": _pct(lat, 50), "sensor_to_client_ms_p99": _pct(lat, 99),
         "latency_samples": len(lat),
-        "server_cpu": round(cpu, 3), "server_cpu_workers": round(w["worker_cpu"], 3),
+        "server_cpu": round(cpu, 3), "server_cpu_user": round(w["cpu_user"], 3),
+        "server_cpu_system": round(w["cpu_system"], 3), "server_cpu_workers": round(w["worker_cpu"], 3),
         "cpu_per_1000_viewers": round(cpu * 1000 / max(viewers, 1), 4),
         "viewers_per_core": round(viewers / cpu) if cpu > 0 else None,
         "fanout_ms_mean": srv.fanout_ms(),

@@ -22,6 +22,7 @@ import asyncio
 import collections
 import logging
 import math
+import socket
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -34,7 +35,7 @@ from server.metrics import Metrics
 from server.source import GameInfo
 from server.splice import FrameSplicer, envelope_head, with_head
 
-__all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast"]
+__all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast", "write_now"]
 
 log = logging.getLogger(__name__)
 
@@ -124,26 +125,54 @@ def write_shared(conns: list, data: bytes) -> None:
     """Send ``data`` to ``conns`` as one pre-built WebSocket frame written to every transport.
 
     Server frames are unmasked, so the bytes on the wire are the same for every viewer: the frame is
-    serialised once and each open connection (no extensions; compression is off) gets a plain
-    ``transport.write``, about a third of ``websockets.broadcast``'s per-viewer cost (see
-    docs/bench/stream.md). The protocol object sees no difference: it keeps no state about sent
-    data frames besides continuation, which we check. Connections with extensions fall back to
-    ``websockets.broadcast``.
+    serialised once and each open connection (no extensions; compression is off) gets a plain write,
+    about a third of ``websockets.broadcast``'s per-viewer cost (see docs/bench/stream.md). The protocol
+    object sees no difference: it keeps no state about sent data frames besides continuation, which we
+    check. Connections with extensions fall back to ``websockets.broadcast``. The write itself is
+    ``write_now``.
     """
     raw = None
     rest = []
     for conn in conns:
         p = conn.protocol
-        if p.state is not State.OPEN or p.expect_continuation_frame or conn.transport.is_closing():
+        if p.state is not State.OPEN or p.expect_continuation_frame:
+            continue
+        transport = conn.transport
+        if transport.is_closing():
             continue
         if p.extensions:
             rest.append(conn)
             continue
         if raw is None:
             raw = binary_frame(data)
-        conn.transport.write(raw)
+        write_now(transport, raw)
     if rest:
         websockets.broadcast(rest, data)
+
+
+def write_now(transport, raw: bytes) -> None:
+    """Write ``raw`` to ``transport``: straight to its socket when nothing is queued before it.
+
+    An asyncio selector transport with an empty write buffer would itself call ``sock.send`` at once;
+    doing it here skips its per-call checks (a third of the per-viewer CPU at 1,000 viewers, see
+    docs/bench/stream.md). Whatever the socket does not take (a full kernel buffer, a partial send) goes
+    to ``transport.write``, so the bytes stay in order and the transport's buffer, flow control and
+    error handling work as before. Transports without a plain socket (TLS, other loops) get
+    ``transport.write``.
+    """
+    sock = getattr(transport, "_sock", None)
+    if sock is None or transport.get_write_buffer_size() or not isinstance(sock, socket.socket):
+        transport.write(raw)
+        return
+    try:
+        n = sock.send(raw)
+    except (BlockingIOError, InterruptedError):
+        n = 0
+    except OSError:
+        transport.write(raw)  # the transport reports the error its own way (connection_lost)
+        return
+    if n < len(raw):
+        transport.write(raw[n:])
 
 
 def binary_frame(data: bytes) -> bytes:
@@ -196,6 +225,8 @@ class Hub:
         self.roster: dict[int, pb.PlayerProfile] = {}  # entries changed since Hello (Snapshot.roster)
         self.frames_published = 0
         self._present: frozenset[int] = frozenset()
+        self._periods: dict[float, int] = {}  # decimation period per max_rate_hz
+        self._frame_present: frozenset[int] | None = None
         self._naive_task: asyncio.Task | None = None
         self._naive_queue: asyncio.Queue | None = None
         self.set_info(info)
@@ -250,15 +281,7 @@ class Hub:
     def publish(self, item: Published) -> None:
         """Send one frame (and its stats / events) to every subscribed viewer, never blocking."""
         t0 = codec.now_us()
-        self.latest = item
-        if self.first_capture_us is None:
-            self.first_capture_us = item.t_capture_us
-        self.frames_published += 1
-        self.metrics.inc("frames_total")
-        if item.t_ready_us:
-            self.metrics.observe("handoff", max(0, t0 - item.t_ready_us) * 1e-6)
-        if item.roster:
-            self._send_roster(item.roster, item.t_capture_us)
+        self._note(item, t0)
         if self.naive:
             self._publish_naive(item)
             return
@@ -270,36 +293,89 @@ class Hub:
             self.broadcast_snapshot()
             return
         self.sequence += 1
+        variants, dropped = self._group(item)
+        self._send_frames(item, variants)
+        if dropped:
+            self.metrics.inc("frames_dropped_total", dropped)
+        self._send_side(item)
+        self.metrics.observe("fanout", (codec.now_us() - t0) * 1e-6)
+
+    def _note(self, item: Published, t0: int) -> None:
+        """Bookkeeping of a published item: latest state, counters, hand-off time, roster."""
+        self.latest = item
+        if self.first_capture_us is None:
+            self.first_capture_us = item.t_capture_us
+        self.frames_published += 1
+        self.metrics.inc("frames_total")
+        if item.t_ready_us:
+            self.metrics.observe("handoff", max(0, t0 - item.t_ready_us) * 1e-6)
+        if item.roster:
+            self._send_roster(item.roster, item.t_capture_us)
+
+    def _group(self, item: Published) -> tuple[dict[tuple, list], int]:
+        """The viewers due a frame, grouped by what their filter lets through; and how many skip it (full buffer).
+
+        Viewers with the default subscription take a short path (no rate or filter checks).
+        """
         variants: dict[tuple, list] = {}
-        period = {}
+        plain: list = []
+        limit = self.max_buffer
+        t_us = item.t_capture_us
         dropped = 0
-        present = None  # the frame's player ids, for grouping viewers by what their filter lets through
+        self._frame_present = None  # this frame's player ids, computed for the first filtered viewer
         for c in self.clients:
             s = c.sub
-            if not s.frames:
-                continue
-            if s.max_rate_hz > 0:
-                p = period.get(s.max_rate_hz)
-                if p is None:
-                    p = period[s.max_rate_hz] = int(1e6 / s.max_rate_hz) - int(0.5e6 / max(self.info.rate_hz, 1))
-                if item.t_capture_us - c.last_frame_us < p:
+            if not (s.max_rate_hz or s.players is not None) and s.frames and s.joints:
+                transport = getattr(c.conn, "transport", None)
+                if transport is not None and transport.get_write_buffer_size() > limit:
+                    c.dropped += 1
+                    dropped += 1
                     continue
-            if c.buffered() > self.max_buffer:
-                c.dropped += 1
+                c.last_frame_us = t_us
+                c.sent += 1
+                plain.append(c.conn)
+                continue
+            key = self._variant(c, item)
+            if key is None:
+                continue
+            if key is False:
                 dropped += 1
                 continue
-            c.last_frame_us = item.t_capture_us
-            c.sent += 1
-            players = s.players
-            if players is not None:
-                if present is None:
-                    present = self._present_ids(item.frame)
-                eff = c.effective
-                if eff is None or eff[0] is not s or eff[1] is not present:  # cached while both are unchanged
-                    shown = players & present
-                    eff = c.effective = (s, present, None if shown == present else shown)
-                players = eff[2]  # a filter that keeps everyone on court is no filter
-            variants.setdefault((players, s.joints), []).append(c.conn)
+            variants.setdefault(key, []).append(c.conn)
+        if plain:
+            variants.setdefault((None, True), []).extend(plain)
+        return variants, dropped
+
+    def _variant(self, c: Client, item: Published) -> tuple | None | bool:
+        """A filtered / decimated viewer's variant for this frame; None: not due one; False: skips it (buffer)."""
+        s = c.sub
+        if not s.frames:
+            return None
+        if s.max_rate_hz > 0:
+            p = self._periods.get(s.max_rate_hz)
+            if p is None:
+                p = self._periods[s.max_rate_hz] = (int(1e6 / s.max_rate_hz)
+                                                    - int(0.5e6 / max(self.info.rate_hz, 1)))
+            if item.t_capture_us - c.last_frame_us < p:
+                return None
+        if c.buffered() > self.max_buffer:
+            c.dropped += 1
+            return False
+        c.last_frame_us = item.t_capture_us
+        c.sent += 1
+        players = s.players
+        if players is not None:
+            present = self._frame_present
+            if present is None:
+                present = self._frame_present = self._present_ids(item.frame)
+            eff = c.effective
+            if eff is None or eff[0] is not s or eff[1] is not present:  # cached while both are unchanged
+                shown = players & present
+                eff = c.effective = (s, present, None if shown == present else shown)
+            players = eff[2]  # a filter that keeps everyone on court is no filter
+        return players, s.joints
+
+    def _send_frames(self, item: Published, variants: dict[tuple, list]) -> None:
         splicer = None
         head = envelope_head("frame", sequence=self.sequence, capture_time_us=item.t_capture_us)
         sent = sent_bytes = 0
@@ -316,8 +392,9 @@ class Hub:
         if sent:
             self.metrics.inc("messages_sent_total", sent)
             self.metrics.inc("bytes_sent_total", sent_bytes)
-        if dropped:
-            self.metrics.inc("frames_dropped_total", dropped)
+
+    def _send_side(self, item: Published) -> None:
+        """The item's Stats (latest wins) and events (always sent)."""
         if item.stats is not None:
             self.latest_stats, self.latest_stats_us = item.stats, item.t_capture_us
             self._send_channel("stats", item.stats.SerializeToString(), item.t_capture_us, lambda s: s.stats,
@@ -325,7 +402,6 @@ class Hub:
         for ev in item.events:
             self.recent.append(ev)
             self._send_channel("event", ev.SerializeToString(), item.t_capture_us, lambda s: s.events)
-        self.metrics.observe("fanout", (codec.now_us() - t0) * 1e-6)
 
     def _present_ids(self, frame: pb.Frame) -> frozenset[int]:
         """The frame's player ids; the same object as last frame's while they do not change."""
