@@ -232,6 +232,7 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
         "server_cpu": round(cpu, 3), "server_cpu_user": round(w["cpu_user"], 3),
         "server_cpu_system": round(w["cpu_system"], 3), "server_cpu_workers": round(w["worker_cpu"], 3),
         "cpu_per_1000_viewers": round(cpu * 1000 / max(viewers, 1), 4),
+        "loadgen_cpu": round(sum(o.get("cpu_s", 0.0) for o in outs) / seconds, 3),
         "viewers_per_core": round(viewers / cpu) if cpu > 0 else None,
         "fanout_ms_mean": srv.fanout_ms(),
         "bytes_per_frame": wire_bytes,  # the whole WebSocket message: frame, envelope and WebSocket headers

@@ -216,6 +216,7 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
         await loop.run_in_executor(None, sys.stdin.readline)
     await asyncio.sleep(warmup)
     t_start[0] = time.time_ns() // 1000
+    cpu0 = os.times()
     base = sum(v.messages for v in viewers if not v.stall)
     bytes0 = sum(v.bytes for v in viewers if not v.stall)
     await asyncio.sleep(seconds)
@@ -226,6 +227,7 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
                 v.drain()
     msgs = sum(v.messages for v in viewers if not v.stall) - base  # probes only
     sink_bytes = sum(v.bytes for v in viewers if not v.stall) - bytes0
+    cpu = os.times()
     lat = [x for v in viewers for x in v.latencies_us]
     added = [x for v in viewers for x in v.added_us]
     still_open = sum(1 for v in viewers if v.open and not v.stall)
@@ -234,7 +236,8 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     return {"viewers": len(viewers), "stalled": sum(1 for v in viewers if v.stall), "failed": failed, "open_at_end": still_open, "messages": msgs,
             "latencies_us": lat, "added_us": added, "window_bytes": sink_bytes,
             "probes": sum(1 for v in viewers if v.probe), "bytes": sum(v.bytes for v in viewers),
-            "gaps": sum(v.gaps for v in viewers)}
+            "gaps": sum(v.gaps for v in viewers),
+            "cpu_s": round(cpu.user + cpu.system - cpu0.user - cpu0.system, 3)}  # this process's CPU in the window
 
 
 def main(argv: list[str] | None = None) -> int:

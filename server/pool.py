@@ -36,7 +36,7 @@ import time
 
 from server.hub import Hub, Published
 
-__all__ = ["PoolHub", "WorkerPool", "resolve_workers", "pack_item", "unpack_item", "read_message", "frame_message",
+__all__ = ["PoolHub", "WorkerPool", "resolve_workers", "workers_arg", "pack_item", "unpack_item", "read_message", "frame_message",
            "proc_cpu_seconds"]
 
 log = logging.getLogger(__name__)
@@ -58,6 +58,16 @@ def resolve_workers(value: str | int) -> int:
     if not 0 <= n <= 256:
         raise ValueError(f"--stream-workers: {n} is outside [0, 256]")
     return n
+
+
+def workers_arg(text: str) -> int:
+    """argparse type of ``--stream-workers`` (see ``resolve_workers``)."""
+    import argparse
+
+    try:
+        return resolve_workers(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).split(": ", 1)[1]) from None
 
 
 def frame_message(obj: tuple) -> bytes:

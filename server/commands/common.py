@@ -99,10 +99,64 @@ async def _listen(server: StreamServer) -> None:
     except OSError as exc:
         raise DataSourceError(f"--host {server.host} --port {server.port}",
                               f"cannot listen: {exc.strerror or exc}") from None
+    except RuntimeError as exc:  # a stream worker that did not start
+        raise DataSourceError("--stream-workers", str(exc)) from None
 
 
-def _bad_client_total(metrics: Metrics) -> int:
-    return int(sum(v for k, v in metrics.counters.items() if k.startswith("bad_client_messages_total")))
+def _bad_client_total(hub: Hub) -> int:
+    pool = getattr(hub, "pool", None)
+    if pool is not None:
+        return int(pool.report_total("bad_client_messages_total"))
+    return int(sum(v for k, v in hub.metrics.counters.items() if k.startswith("bad_client_messages_total")))
+
+
+def _make_server(hub: Hub, args: argparse.Namespace, runner, health, health_info):
+    """The StreamServer, or with ``args.stream_workers`` > 0 (a PoolHub) the WorkerPool that stands for it."""
+    from server.pool import PoolHub, WorkerPool
+
+    if isinstance(hub, PoolHub):
+        security = server_security(args)
+        security.pop("ssl_context")  # each worker builds its own from the files
+        options = {"token": args.token, "control_token": args.control_token, "origins": args.origin,
+                   "max_per_address": args.max_per_address, "max_buffer": args.max_buffer,
+                   "tls_cert": args.tls_cert, "tls_key": args.tls_key, **security}
+        return WorkerPool(hub, args.stream_workers, args.host, args.port, options, control=runner, health=health,
+                          health_info=health_info)
+    return StreamServer(hub, args.host, args.port, token=args.token, control_token=args.control_token,
+                        origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health,
+                        health_info=health_info, **server_security(args))
+
+
+def _signals(loop: asyncio.AbstractEventLoop, handler=None) -> None:
+    """Route SIGINT / SIGTERM to ``handler`` (None: remove the handlers)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            if handler is None:
+                loop.remove_signal_handler(sig)
+            else:
+                loop.add_signal_handler(sig, handler)
+        except (NotImplementedError, RuntimeError):
+            pass
+
+
+async def _wait(done: asyncio.Event, hub: Hub, args: argparse.Namespace) -> int:
+    """Wait for the end (``done``, or ``args.seconds``), reporting every 10 s; returns the peak viewer count."""
+    t0 = time.monotonic()
+    peak, next_report = 0, t0 + 10
+    while not done.is_set():
+        try:
+            await asyncio.wait_for(done.wait(), 0.5)
+        except asyncio.TimeoutError:
+            pass
+        peak = max(peak, hub.viewer_count())
+        now = time.monotonic()
+        if args.seconds and now - t0 >= args.seconds:
+            break
+        if now >= next_report:
+            next_report = now + 10
+            print(f"courtside: {hub.frames_published} frames, {hub.viewer_count()} viewers, "
+                  f"{int(hub.metrics.counter('frames_dropped_total'))} skipped sends", file=sys.stderr)
+    return peak
 
 
 async def run_server(source: LiveSource | None, args: argparse.Namespace, *, speed: float = 1.0, recorder=None,
@@ -116,7 +170,8 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
         speed: playback speed.
         recorder: optional Recorder fed by the runner.
         publish: replaces local publishing (the NATS edge feeds the hub itself).
-        hub: an existing hub (the edge command makes its own).
+        hub: an existing hub (the edge command makes its own; ``serve --stream-workers`` a PoolHub, whose
+            viewers are served by worker processes, see server.pool).
         on_ready: ``callable(server)`` once listening (the demo prints URLs and starts the dashboard).
         run_source: False when something else feeds the hub (edge).
         exit_at_end: a replay stops at its last frame instead of holding it.
@@ -137,57 +192,46 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
         runner = SourceRunner(source, hub, loop, speed=speed, recorder=recorder, publish=publish,
                               on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end)
     health = (lambda: runner.alive or runner.error is None) if runner else None
-    server = StreamServer(hub, args.host, args.port, token=args.token, control_token=args.control_token,
-                          origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health,
-                          health_info=health_info, **server_security(args))
+    server = _make_server(hub, args, runner, health, health_info)
     await _listen(server)
     web = server.url.replace("ws", "http", 1).rstrip("/")
     print(f"courtside: streaming {info.description or info.game_id} on {server.url} "
           f"({web}/healthz, /metrics)", file=sys.stderr)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        try:
-            loop.add_signal_handler(sig, done.set)
-        except (NotImplementedError, RuntimeError):
-            pass
+    _signals(loop, done.set)
     if runner is not None:
         runner.start()
     if on_ready is not None:
         on_ready(server)
     t0 = time.monotonic()
-    peak, next_report = 0, t0 + 10
     try:
-        while not done.is_set():
-            try:
-                await asyncio.wait_for(done.wait(), 0.5)
-            except asyncio.TimeoutError:
-                pass
-            peak = max(peak, len(hub.clients))
-            now = time.monotonic()
-            if args.seconds and now - t0 >= args.seconds:
-                break
-            if now >= next_report:
-                next_report = now + 10
-                print(f"courtside: {hub.frames_published} frames, {len(hub.clients)} viewers, "
-                      f"{int(metrics.counter('frames_dropped_total'))} skipped sends", file=sys.stderr)
+        peak = await _wait(done, hub, args)
     finally:
         if runner is not None:
             await asyncio.to_thread(runner.stop)
         if recorder is not None:
             recorder.close()
         await server.stop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                loop.remove_signal_handler(sig)
-            except (NotImplementedError, RuntimeError):
-                pass
+        _signals(loop)
     if runner is not None and runner.error is not None:
         log.error("the source stopped with an error: %s", runner.error)
     return ServeResult(url=server.url, game_id=hub.info.game_id, seconds=round(time.monotonic() - t0, 3),
                        frames=hub.frames_published, clients_peak=peak,
-                       messages_sent=int(metrics.counter("messages_sent_total")),
-                       frames_dropped=int(metrics.counter("frames_dropped_total")),
+                       messages_sent=int(_sent_total(hub)),
+                       frames_dropped=int(_dropped_total(hub)),
                        bad_inputs=int(metrics.counter("bad_inputs_total")),
-                       bad_client_messages=_bad_client_total(metrics), source=info.description)
+                       bad_client_messages=_bad_client_total(hub), source=info.description)
+
+
+def _sent_total(hub: Hub) -> float:
+    pool = getattr(hub, "pool", None)
+    return pool.report_total("messages_sent_total") if pool is not None else hub.metrics.counter("messages_sent_total")
+
+
+def _dropped_total(hub: Hub) -> float:
+    pool = getattr(hub, "pool", None)
+    if pool is not None:
+        return pool.report_total("frames_dropped_total")
+    return hub.metrics.counter("frames_dropped_total")
 
 
 def print_result(result: ServeResult, as_json: bool) -> None:

@@ -8,6 +8,7 @@ import asyncio
 from perception.argtypes import int_in
 from server.busconn import BusOptions, add_bus_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
+from server.pool import workers_arg
 from server.source import SIM_BACKENDS, make_source
 
 __all__ = ["add_arguments", "run"]
@@ -36,6 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bus", default=None, metavar="URL",
                         help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well; local viewers "
                              "are served while NATS is down (it is retried with back-off)")
+    parser.add_argument("--stream-workers", type=workers_arg, default=0, metavar="N",
+                        help="fan the stream out from N worker processes sharing the port (SO_REUSEPORT), fed by "
+                             "this process, which reads and encodes each frame once; 'auto' = cores - 1 on a machine "
+                             "with 4 or more cores, else 0; default 0: one process serves every viewer "
+                             "(docs/bench/stream.md)")
     add_server_arguments(parser)
     add_bus_arguments(parser)
 
@@ -58,7 +64,12 @@ async def _serve(source, args) -> int:
 
     lograte.install()
 
-    hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
+    if args.stream_workers:
+        from server.pool import PoolHub
+
+        hub = PoolHub(source.info, Metrics(), max_buffer=args.max_buffer)
+    else:
+        hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
     if hasattr(source, "attach_metrics"):  # live sensors: their health in /metrics
         source.attach_metrics(hub.metrics)
     recorder = None
