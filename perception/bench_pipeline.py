@@ -24,18 +24,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="geometric", help="geometric | bev (default geometric)")
     p.add_argument("--pose", default="fast", help="none | triangulation | fast | full (default fast)")
     p.add_argument("--no-appearance", action="store_true", help="track on geometry only")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: on a 2-core CPU two threads "
-                   "contend with the other stages and are slower, measured)")
+    from perception.device import add_device_arguments
+
+    add_device_arguments(p, threads_default=1)  # 1: on a 2-core CPU two threads contend with the other stages
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
-    import torch
-
+    from perception.device import apply
     from perception.pipeline import Pipeline, PipelineOptions
     from perception.sim import SimConfig, Simulator
 
-    torch.set_num_threads(args.threads)
+    device = apply(args)
     n = args.frames + args.warmup
     sim = Simulator(SimConfig(rig=args.rig, players=args.players, seconds=n / 10.0 + 0.05, seed=args.seed,
                               image_scale=args.image_scale, render_images=True, pose2d=True))
@@ -48,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     print(file=sys.stderr)
     pose = None if args.pose == "none" else args.pose
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
-                                                                appearance=not args.no_appearance))
+                                                                appearance=not args.no_appearance,
+                                                                device=str(device)))
     for f in frames[: args.warmup]:
         pipe.step(f)
     pipe.timers = type(pipe.timers)()
@@ -61,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
+        "device": str(device), "threads": args.threads,
         "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
         "stages_ms": pipe.timers.summary(),
     }

@@ -125,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     if run is None:
         parser.print_help()
         return 2
+    _default_threads(args)
     try:
         return int(run(args) or 0)
     except CourtsideError as exc:
@@ -136,6 +137,20 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(args, f"courtside: error: {_describe(exc)}")
     except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback with -v
         return _fail(args, f"courtside: internal error: {type(exc).__name__}: {exc} (run with -v for the traceback)")
+
+
+def _default_threads(args: argparse.Namespace) -> None:
+    """Torch's CPU thread count, set here once for every command before torch starts: ``--threads`` where the
+    command has it, else the environment's OMP_NUM_THREADS, else 1 (two threads oversubscribe a shared 2-core
+    CPU, measured in docs/bench/pose.md). Library code sets none; commands with ``--device`` also call
+    ``perception.device.apply``."""
+    import os
+
+    threads = getattr(args, "threads", None)
+    if threads:
+        os.environ["OMP_NUM_THREADS"] = str(threads)
+    else:
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def _describe(exc: BaseException) -> str:

@@ -41,6 +41,7 @@ class PipelineOptions:
     stats: bool = True
     profiles: bool = True  # measure each track's body profile from its poses (needs a pose stage)
     profile_forget_s: float = 60.0  # drop a track's profile history after this long unseen
+    device: str = "cpu"  # torch device of the networks (detector, re-id, pose); see perception.device
 
 
 @dataclass
@@ -73,14 +74,14 @@ class Pipeline:
         self.timers = StageTimers()
         self.errors: dict[str, int] = {}
         self.detector = make_detector(self.options.detector, rig, court, self.config.detection,
-                                      self.options.detector_checkpoint)
-        self.tracker = Tracker(self.config.tracking, rig, court)
+                                      self.options.detector_checkpoint, device=self.options.device)
+        self.tracker = Tracker(self.config.tracking, rig, court, device=self.options.device)
         self.pose = None
         if self.options.pose is not None:
             from perception.pose import make_pose_estimator
 
             self.pose = make_pose_estimator(self.config.pose, rig, checkpoint=self.options.pose_checkpoint,
-                                            variant=self.options.pose)
+                                            variant=self.options.pose, device=self.options.device)
         self.pose2d_source = None  # a real 2D-pose estimator run on the track boxes (None: the frame's own)
         if self.pose is not None and self.config.pose.pose2d_source != "frame":
             from perception.pose.pose2d_source import make_pose2d_source

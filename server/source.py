@@ -28,8 +28,9 @@ import numpy as np
 
 from perception.errors import CourtsideError, DataSourceError
 from perception.geometry.courts import Court, get_court
-from perception.types import GroundTruth, PlayerStats, Pose, Poses, Rig, Track, Tracks, TrackStatus
+from perception.types import GroundTruth, PlayerStats, Poses, Rig, Tracks
 from server import codec
+from server.gtconvert import GroundTruthConverter, boxes_from_joints
 
 __all__ = ["GameInfo", "LiveState", "LiveSource", "ProfileChanges", "GroundTruthConverter", "SimulatedSource", "DatasetSource",
            "PerceptionSource", "make_source", "SIM_BACKENDS"]
@@ -80,50 +81,6 @@ class LiveSource(ABC):
     def close(self) -> None:
         """Release files / workers (default: nothing)."""
         return None
-
-
-class GroundTruthConverter:
-    """Ground truth -> Tracks + Poses (what perception will produce), velocities by finite differences.
-
-    A player inside the court is CONFIRMED, outside it LEFT; joints get confidence 1.
-    """
-
-    def __init__(self) -> None:
-        self._prev: dict[int, tuple[int, np.ndarray]] = {}
-
-    def convert(self, gt: GroundTruth) -> tuple[Tracks, Poses]:
-        """Args: one frame's ground truth. Returns: (Tracks, Poses) with the same frame id and time."""
-        tracks, poses, seen = [], {}, {}
-        ids = np.asarray(gt.player_ids, dtype=np.int64)
-        for i, pid in enumerate(ids.tolist()):
-            box = np.asarray(gt.boxes[i], dtype=np.float64)
-            vel = np.zeros(3)
-            prev = self._prev.get(pid)
-            if prev is not None and gt.t_capture_us > prev[0]:
-                vel = (box[:3] - prev[1]) / ((gt.t_capture_us - prev[0]) * 1e-6)
-            seen[pid] = (gt.t_capture_us, box[:3].copy())
-            on = bool(gt.on_court[i]) if gt.on_court is not None and len(gt.on_court) > i else True
-            tracks.append(Track(pid, box, vel, TrackStatus.CONFIRMED if on else TrackStatus.LEFT, 1.0))
-            poses[pid] = Pose(pid, np.asarray(gt.joints[i], dtype=np.float64), np.ones(gt.joints.shape[1]))
-        self._prev = seen
-        return Tracks(gt.frame_id, gt.t_capture_us, tracks), Poses(gt.frame_id, gt.t_capture_us, poses)
-
-
-def _boxes_from_joints(xy: np.ndarray, joints: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """(P, 7) boxes around each skeleton: centre at the player's xy, l/w from the joints' spread."""
-    p = len(xy)
-    out = np.zeros((p, 7))
-    if p == 0:
-        return out
-    top = joints[:, :, 2].max(axis=1) + 0.12
-    spread = joints[:, :, :2].max(axis=1) - joints[:, :, :2].min(axis=1)
-    out[:, 0:2] = xy
-    out[:, 2] = top / 2
-    out[:, 3] = np.maximum(spread.max(axis=1), 0.35) + 0.1
-    out[:, 4] = np.maximum(spread.min(axis=1), 0.25) + 0.1
-    out[:, 5] = top
-    out[:, 6] = heading
-    return out
 
 
 def _preset_rig(name: str) -> Rig | None:
@@ -213,7 +170,7 @@ class SimulatedSource(LiveSource):
             keep = [i for i, pid in enumerate(st.ids.tolist()) if st.present[i] and int(pid) in joints]
             ids = st.ids[keep]
             jj = np.stack([joints[int(p)] for p in ids]) if keep else np.zeros((0, 15, 3))
-            boxes = _boxes_from_joints(st.xy[keep], jj, st.heading[keep])
+            boxes = boxes_from_joints(st.xy[keep], jj, st.heading[keep])
             gt = GroundTruth(k, int(round(k * dt * 1e6)), ids, boxes, jj, motion.court.contains(st.xy[keep]))
             yield conv.convert(gt)
 
@@ -229,7 +186,7 @@ class SimulatedSource(LiveSource):
         conv = GroundTruthConverter()
         for k in range(int(round(self.seconds * self.rate_hz))):
             ids, xy, v, joints = walk.step(dt)
-            boxes = _boxes_from_joints(xy, joints, walk.heading)
+            boxes = boxes_from_joints(xy, joints, walk.heading)
             gt = GroundTruth(k, int(round(k * dt * 1e6)), ids, boxes, joints, walk.court.contains(xy))
             tracks, poses = conv.convert(gt)
             for t, vel in zip(tracks.tracks, v, strict=True):  # the walkers know their true velocity
@@ -470,14 +427,25 @@ class DatasetPerceptionSource(LiveSource):
                 return
 
 
+def _options(device: str):
+    """PipelineOptions on ``device`` (None for the default cpu: the sources' own defaults)."""
+    if device == "cpu":
+        return None
+    from perception.pipeline import PipelineOptions
+
+    return PipelineOptions(device=device)
+
+
 def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: int = 1, backend: str = "auto",
-                game_id: str | None = None, loop: bool = True, perception: bool = False, config=None) -> LiveSource:
+                game_id: str | None = None, loop: bool = True, perception: bool = False, config=None,
+                device: str = "cpu") -> LiveSource:
     """A source from a command-line spec: ``sim``, a sequence directory, a recording file, or ``live:RIG.yaml``.
 
     Args:
         perception: run the sensor frames (simulated, or a dataset's) through the perception loop instead of
             streaming ground truth; a dataset without ground truth always goes through perception.
         config: the perception loop's ``CourtsideConfig`` (None = the defaults), e.g. from ``--config FILE``.
+        device: torch device of the perception loop's networks (``PipelineOptions.device``).
     Raises:
         DataSourceError: the spec is neither ``sim`` nor an existing directory / recording.
     """
@@ -485,18 +453,18 @@ def make_source(spec: str, *, players: int = 10, seconds: float = 600.0, seed: i
         from server.live_source import LiveRigSource
 
         return LiveRigSource(spec[len("live:"):], game_id=game_id, config=config)
+    opts = _options(device)
     if spec == "sim" and perception:
-        return PerceptionSource(players=players, seconds=seconds, seed=seed, game_id=game_id or "sim", config=config)
+        return PerceptionSource(players=players, seconds=seconds, seed=seed, game_id=game_id or "sim", config=config,
+                                pipeline_options=opts)
     if spec == "sim":
         return SimulatedSource(players=players, seconds=seconds, seed=seed, backend=backend,
                                game_id=game_id or "sim", loop=loop)
     path = Path(spec)
     if path.is_dir():
-        if perception:
-            return DatasetPerceptionSource(path, game_id=game_id, loop=loop, config=config)
-        src = DatasetSource(path, game_id=game_id, loop=loop)
-        if len(src.dataset) and src.dataset.ground_truth(0) is None:  # no ground truth: run perception on it
-            return DatasetPerceptionSource(path, game_id=game_id, loop=loop, config=config)
+        src = None if perception else DatasetSource(path, game_id=game_id, loop=loop)
+        if src is None or (len(src.dataset) and src.dataset.ground_truth(0) is None):  # no ground truth: perceive
+            return DatasetPerceptionSource(path, game_id=game_id, loop=loop, config=config, pipeline_options=opts)
         return src
     if path.is_file():
         from server.replay import RecordingSource

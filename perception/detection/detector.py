@@ -25,7 +25,7 @@ class Detector(Protocol):
 
 def make_detector(name: str, rig: Rig, court: Court | str | None = None,
                   config: DetectionConfig | GeometricConfig | None = None,
-                  checkpoint: str | Path | None = None) -> Detector:
+                  checkpoint: str | Path | None = None, device="cpu") -> Detector:
     """Build a detector.
 
     Args:
@@ -34,6 +34,7 @@ def make_detector(name: str, rig: Rig, court: Court | str | None = None,
         court: a `Court`, a court name, or None for ``rig.court``.
         config: the detection section (or just its geometric part); defaults when None.
         checkpoint: BEV network weights; None -> ``config.checkpoint`` or the shipped checkpoint.
+        device: torch device of the BEV network (the geometric detector has none).
 
     Returns:
         An object with ``step(frame) -> Detections``.
@@ -57,5 +58,5 @@ def make_detector(name: str, rig: Rig, court: Court | str | None = None,
         from perception.detection.bev.detector import BevDetector
 
         ckpt = checkpoint or config.checkpoint or None
-        return BevDetector(rig, court, checkpoint=ckpt, config=config)
+        return BevDetector(rig, court, checkpoint=ckpt, config=config, device=device)
     raise ConfigError("detection.detector", f"unknown detector '{name}'; known: {', '.join(DETECTORS)}")

@@ -79,10 +79,8 @@ def bench_livox_decode(points: int = 1_000_000, repeat: int = 3) -> dict:
 
 def bench_io(frames: int = 10, players: int = 10, image_scale: float = 0.5, seed: int = 1,
              progress: bool = True) -> dict:
-    """Run the benchmark and return its JSON-able result (seconds are best-of / per frame)."""
-    import torch
-
-    torch.set_num_threads(1)
+    """Run the benchmark and return its JSON-able result (seconds are best-of / per frame; ``run`` sets one
+    torch thread)."""
     from perception.io.lvx import LvxDevice, LvxFrame, read_lvx, write_lvx
     from perception.io.pcd import read_pcd, write_pcd
     from perception.io.ply import read_ply, write_ply
@@ -156,6 +154,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from perception.device import set_threads
+
+    set_threads(1)
     res = bench_io(args.frames, args.players, args.image_scale, args.seed, progress=True)
     res.update(bench_livox_decode())
     if args.basketball:

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     from perception.pose.model import PoseModel
     from perception.pose.nets import count_parameters
 
-    torch.set_num_threads(max(1, min(2, args.threads)))
+    torch.set_num_threads(max(1, args.threads))
     cfg = PoseConfig()
     print("bench pose: simulating a frame ...", file=sys.stderr)
     s = _frame(args.players)

@@ -34,7 +34,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
@@ -250,7 +249,7 @@ class PoseEstimator:
 
 
 def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | Path | None = None,
-                        variant: str | None = None) -> PoseEstimator:
+                        variant: str | None = None, device="cpu") -> PoseEstimator:
     """The pose stage for a rig.
 
     Args:
@@ -260,6 +259,7 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
             ``weights/<variant>.pt``; when none exists (or ``variant == "triangulation"`` or
             ``config.estimator == "triangulation"``) the estimator triangulates.
         variant: "fast" | "full" | "triangulation" | None (None: "fast").
+        device: torch device of the networks (the thread count is the command line's, perception.device).
 
     Raises:
         ConfigError: an unknown variant or estimator.
@@ -271,14 +271,13 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
         raise ConfigError("pose.variant", f"must be fast, full or triangulation, got '{variant}'")
     if config.estimator not in ("auto", "triangulation"):
         raise ConfigError("pose.estimator", f"must be auto or triangulation, got '{config.estimator}'")
-    torch.set_num_threads(max(1, min(config.threads, 2)))
     points_path = config.points_checkpoint or shipped_checkpoint("points")
-    points_model = PoseModel.load(points_path) if points_path else None
+    points_model = PoseModel.load(points_path, device) if points_path else None
     images_path = config.heatmaps_checkpoint or shipped_checkpoint("heatmaps")
-    images_model = PoseModel.load(images_path) if images_path else None
+    images_model = PoseModel.load(images_path, device) if images_path else None
     if variant == "triangulation" or config.estimator == "triangulation":
         return PoseEstimator(config, rig, None, points_model)
     path = checkpoint or config.checkpoint or shipped_checkpoint(variant)
     if not path:
         return PoseEstimator(config, rig, None, points_model)
-    return PoseEstimator(config, rig, PoseModel.load(path), points_model, images_model)
+    return PoseEstimator(config, rig, PoseModel.load(path, device), points_model, images_model)

@@ -94,6 +94,13 @@ class PoseModel:
         self.net = net if net is not None else build_net(cfg)
         self.meta = dict(meta or {})
         self.path: Path | None = None  # the checkpoint file when loaded from one
+        self.device = torch.device("cpu")  # where the network runs (``to``)
+
+    def to(self, device) -> PoseModel:
+        """Move the network to ``device`` (``predict`` moves its inputs there and its outputs back)."""
+        self.device = torch.device(device)
+        self.net.to(self.device)
+        return self
 
     @property
     def parameters(self) -> int:
@@ -149,9 +156,11 @@ class PoseModel:
         for s in range(0, B, batch_size):
             e = min(B, s + batch_size)
             occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg)
-            j, h = self.forward_tta(occ, heat, torch.as_tensor(centres[s:e], dtype=torch.float32), tta)
-            joints[s:e] = j.numpy()
-            ent[s:e] = h.numpy()
+            dev = self.device
+            j, h = self.forward_tta(occ.to(dev), heat.to(dev), torch.as_tensor(centres[s:e], dtype=torch.float32,
+                                                                                device=dev), tta)
+            joints[s:e] = j.cpu().numpy()
+            ent[s:e] = h.cpu().numpy()
         return joints, ent
 
     def confidence(self, ent: np.ndarray) -> np.ndarray:
@@ -190,7 +199,7 @@ class PoseModel:
         return ck
 
     @classmethod
-    def load(cls, path: str | Path) -> PoseModel:
+    def load(cls, path: str | Path, device="cpu") -> PoseModel:
         """Load a checkpoint written by ``save``.
 
         Raises:
@@ -207,4 +216,4 @@ class PoseModel:
             raise SensorFileError(path, f"weights do not match the stored net_config: {exc}") from None
         model.net.eval()
         model.path = Path(path)
-        return model
+        return model.to(device)

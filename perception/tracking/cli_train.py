@@ -166,6 +166,9 @@ def run(args: argparse.Namespace) -> int:
     state = out.with_name(out.name + ".state")
     if not args.resume and state.exists():
         state.unlink()
+    from perception.device import set_threads
+
+    set_threads(args.threads)
     net, stats = train_reid(data, epochs=args.epochs, p_ids=args.p_ids, k_crops=args.k_crops, lr=args.lr,
                             seed=args.train_seed, threads=args.threads, progress=_progress, val_mask=val_mask,
                             widths=widths, steps_per_epoch=args.steps, id_loss=args.id_loss,

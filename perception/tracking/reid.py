@@ -103,15 +103,16 @@ def _as_input(images: np.ndarray) -> np.ndarray:
 
 
 class CnnEncoder:
-    """Appearance features from the trained ReidNet (CPU, at most ``threads`` torch threads)."""
+    """Appearance features from the trained ReidNet on ``device`` (torch's thread count is the command line's)."""
 
-    def __init__(self, net, dim: int, threads: int = 1):
-        self.net = net.eval()
+    def __init__(self, net, dim: int, threads: int = 1, device="cpu"):
+        self.device = device
+        self.net = net.eval().to(device)
         self.dim = dim
-        self.threads = threads
+        self.threads = threads  # kept for callers; the thread count is set once by the command line
 
     @staticmethod
-    def load(path: str | Path | None = None, threads: int = 1) -> CnnEncoder:
+    def load(path: str | Path | None = None, threads: int = 1, device="cpu") -> CnnEncoder:
         """Load a checkpoint (None -> the shipped weights).
 
         Raises:
@@ -129,7 +130,7 @@ class CnnEncoder:
             net.load_state_dict(ckpt["state_dict"])
         except (KeyError, RuntimeError, ValueError, TypeError, AttributeError) as exc:
             raise SensorFileError(p, f"not a ReidNet checkpoint: {exc}") from None
-        return CnnEncoder(net, int(ckpt["dim"]), threads)
+        return CnnEncoder(net, int(ckpt["dim"]), threads, device)
 
     def encode(self, crops: list[np.ndarray]) -> np.ndarray:
         """(n, D) unit-length float32 features of BGR crops."""
@@ -137,13 +138,9 @@ class CnnEncoder:
 
         if not crops:
             return np.zeros((0, self.dim), dtype=np.float32)
-        prev = torch.get_num_threads()
-        torch.set_num_threads(self.threads)
-        try:
-            with torch.inference_mode():
-                return self.net(torch.from_numpy(_prepare(crops))).numpy().astype(np.float32)
-        finally:
-            torch.set_num_threads(prev)
+        with torch.inference_mode():
+            x = torch.from_numpy(_prepare(crops)).to(self.device)
+            return self.net(x).cpu().numpy().astype(np.float32)
 
 
 @dataclass
@@ -403,8 +400,7 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
     import torch
     from torch.nn import functional as F
 
-    torch.manual_seed(seed)
-    torch.set_num_threads(threads)
+    torch.manual_seed(seed)  # the thread count (``threads``) is set by the caller's command line
     rng = np.random.default_rng(seed)
     gen = torch.Generator().manual_seed(seed)
     n = len(data.labels)

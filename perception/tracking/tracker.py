@@ -134,8 +134,9 @@ class Tracker:
         ConfigError: when ``config`` is invalid.
     """
 
-    def __init__(self, config: TrackingConfig, rig: Rig | None, court: Court | str):
+    def __init__(self, config: TrackingConfig, rig: Rig | None, court: Court | str, device="cpu"):
         self.config = config.validate()
+        self.device = device  # torch device of the re-id CNN encoder
         self.rig = rig
         self.court = get_court(court) if isinstance(court, str) else court
         self._edges = config.regain and config.regain_geometry and edge_rules_active(config.edge_rules, self.court)
@@ -165,7 +166,7 @@ class Tracker:
                 self._encoder = HistogramEncoder()
             elif self.config.encoder == "cnn":
                 from perception.tracking.reid import CnnEncoder
-                self._encoder = CnnEncoder.load(self.config.cnn_weights or None)
+                self._encoder = CnnEncoder.load(self.config.cnn_weights or None, device=self.device)
         return self._encoder
 
     def _features(self, det: Detections, frame: SensorFrame | None) -> tuple[np.ndarray | None, np.ndarray | None]:

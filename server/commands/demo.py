@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from perception.argtypes import int_in, port_number
+from perception.device import add_device_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.source import SIM_BACKENDS, SimulatedSource
 
@@ -44,6 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
     parser.add_argument("--dashboard-port", type=port_number, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
+    add_device_arguments(parser)
     add_server_arguments(parser)
 
 
@@ -94,11 +96,13 @@ def run(args: argparse.Namespace) -> int:
             return 2
     if not args.ground_truth:
         from perception.config import load_config
+        from perception.device import apply
         from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
 
-        options = PipelineOptions(pose=None if args.pose == "none" else args.pose)
         config = load_config(args.config) if args.config else None
+        device = apply(args, config.pose.threads if config is not None else None)
+        options = PipelineOptions(pose=None if args.pose == "none" else args.pose, device=str(device))
         source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options,
                                   config=config, sim_process=True)
     else:

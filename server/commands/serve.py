@@ -6,6 +6,7 @@ import argparse
 import asyncio
 
 from perception.argtypes import int_in
+from perception.device import add_device_arguments
 from server.busconn import BusOptions, add_bus_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
 from server.pool import workers_arg
@@ -42,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "this process, which reads and encodes each frame once; 'auto' = cores - 1 on a machine "
                              "with 4 or more cores, else 0; default 0: one process serves every viewer "
                              "(docs/bench/stream.md)")
+    add_device_arguments(parser)
     add_server_arguments(parser)
     add_bus_arguments(parser)
 
@@ -50,8 +52,14 @@ def run(args: argparse.Namespace) -> int:
     from perception.config import load_config
 
     config = load_config(args.config) if args.config else None
+    device = "cpu"
+    if args.perception or args.device != "cpu" or args.threads:
+        from perception.device import apply
+
+        device = str(apply(args, config.pose.threads if config is not None else None))
     source = make_source(args.source, players=args.players, seed=args.seed, backend=args.sim_backend,
-                         game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config)
+                         game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config,
+                         device=device)
     if args.game:
         source.info.game_id = args.game
     return asyncio.run(_serve(source, args))

@@ -1,0 +1,83 @@
+"""Where the models run and with how many threads: ``--device cpu|cuda|auto`` and ``--threads``.
+
+The command-line layer resolves both once (``apply``): the device becomes a ``torch.device`` passed down
+to the classes that own a network (``Pipeline`` -> detector, tracker's re-id encoder, pose models), and
+the thread count is set once with ``torch.set_num_threads``; library code sets no thread count of its own.
+``auto`` is ``cuda`` when ``torch.cuda.is_available()``, else ``cpu``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from perception.errors import ConfigError, CourtsideError
+
+__all__ = ["DeviceError", "DEVICES", "add_device_arguments", "resolve_device", "set_threads", "apply"]
+
+DEVICES = ("cpu", "cuda", "auto")
+
+
+class DeviceError(ConfigError):
+    """A ``--device`` that cannot be used here (one line: ``--device: why``)."""
+
+    def __init__(self, reason: str):
+        CourtsideError.__init__(self, f"--device: {reason}")
+        self.field, self.reason = "--device", reason
+
+
+def add_device_arguments(parser: argparse.ArgumentParser, *, threads_default: int | None = None) -> None:
+    """``--device`` and ``--threads`` (the command's run calls ``apply(args)``)."""
+    parser.add_argument("--device", default="cpu", choices=DEVICES,
+                        help="where the networks run: cpu, cuda, or auto (cuda when available) (default cpu)")
+    parser.add_argument("--threads", type=_threads, default=threads_default, metavar="N",
+                        help="torch CPU threads, set once for the whole run (default: "
+                             + (str(threads_default) if threads_default else "the config's pose.threads, 1") + ")")
+
+
+def _threads(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= n <= 1024:
+        raise argparse.ArgumentTypeError(f"{n} is outside [1, 1024]")
+    return n
+
+
+def resolve_device(name: str | None):
+    """The ``torch.device`` of ``name`` (cpu, cuda, cuda:N or auto).
+
+    Raises: DeviceError (a ConfigError) naming ``--device`` when CUDA is asked for and this torch has none, or the name is unknown.
+    """
+    import torch
+
+    name = (name or "cpu").strip().lower()
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cpu":
+        return torch.device("cpu")
+    if name == "cuda" or name.startswith("cuda:"):
+        if not torch.cuda.is_available():
+            raise DeviceError(f"'{name}' asked for, but this torch build sees no CUDA device "
+                              f"(torch {torch.__version__}; install the CUDA build, see README)")
+        try:
+            return torch.device(name)
+        except RuntimeError:
+            raise DeviceError(f"'{name}' is not a device name") from None
+    raise DeviceError(f"must be one of {', '.join(DEVICES)}, got '{name}'")
+
+
+def set_threads(n: int) -> None:
+    """Set torch's CPU thread count (once, from the command line layer)."""
+    import torch
+
+    torch.set_num_threads(max(1, int(n)))
+
+
+def apply(args: argparse.Namespace, config_threads: int | None = None):
+    """Resolve ``args.device`` and set the thread count (``args.threads``, else ``config_threads``, else 1);
+    returns the torch.device."""
+    device = resolve_device(getattr(args, "device", "cpu"))
+    threads = getattr(args, "threads", None) or config_threads or 1
+    set_threads(threads)
+    return device
