@@ -37,6 +37,82 @@ def _fold(xy: np.ndarray, hl: float, hw: float) -> np.ndarray:
 VIEWS = ("Players", "Speed", "Court", "Heatmaps", "Compare", "Periods")
 
 
+class _Feed:
+    """A StreamReader filled from a simulated walk, one slice of frames at a time."""
+
+    def __init__(self, players: int, frames: int, rate_hz: float):
+        from dashboard.stream_client import StreamReader
+        from perception.analytics.bench import simulated_walk
+        from perception.geometry.courts import basketball_court
+        from proto import courtside_pb2 as pb
+        from server import codec
+
+        self.court = court = basketball_court()
+        self.walk = simulated_walk(players, frames, rate_hz, seed=0)
+        self.url = "ws://bench.invalid/"
+        self.reader = reader = StreamReader(self.url)
+        hello = codec.make_hello(game_id="bench", court=court, rate_hz=rate_hz)
+        for pid in range(1, players + 1):
+            hello.roster.append(pb.PlayerProfile(player_id=pid, team=(pid - 1) % 2, number=pid))
+        reader.hello = hello
+        reader.history.reset((court.length, court.width))
+        self.t0_us = 1_800_000_000_000_000
+        self.pos = 0
+
+    def feed(self, n: int) -> None:
+        """Append the walk's next ``n`` frames to the reader's history."""
+        reader, court = self.reader, self.court
+        for tf in self.walk[self.pos:self.pos + n]:
+            xy = _fold(np.asarray(tf.xy), court.length / 2 - 0.2, court.width / 2 - 0.2)
+            reader.history.append(self.t0_us + int(round(tf.t * 1e6)), reader.frames, tf.ids, xy)
+            reader.frames += 1
+        self.pos += n
+        reader.connects, reader._connected, reader._last_frame = 1, True, time.monotonic()
+
+
+def _summary(ms: list[float]) -> dict:
+    ms = sorted(ms)
+    return {"median": round(statistics.median(ms), 1), "p95": round(ms[min(len(ms) - 1, int(0.95 * len(ms)))], 1),
+            "max": round(ms[-1], 1)}
+
+
+def _cold(at, progress, warm_frames: int, players: int) -> tuple[float, int]:
+    """The first run with the recomputed numbers (a replay of the whole history): seconds, table rows."""
+    at.run()  # no server totals here (no /stats.json): time the dashboard's own recomputation
+    at.sidebar.radio(key="numbers").set_value("Recomputed here with these settings")
+    t = time.perf_counter()
+    at.run()
+    cold = time.perf_counter() - t
+    if at.exception:
+        raise RuntimeError(f"the app failed: {at.exception[0].message}")
+    if progress:
+        progress(f"cold run (replay of {warm_frames} frames x {players} players): {cold * 1e3:.0f} ms")
+    tables = [d.value for d in at.dataframe if "pct_of_top" in d.value.columns]
+    return cold, len(tables[0]) if tables else 0
+
+
+def _time_views(at, feed: _Feed, views, refreshes: int, fps: int, progress) -> tuple[dict, dict]:
+    """Wall and CPU milliseconds of each view's refreshes, one second of frames before each."""
+    per_view: dict[str, list[float]] = {}
+    cpu_view: dict[str, list[float]] = {}  # process CPU time: less sensitive to other jobs on the machine
+    for view in views:
+        at.radio(key="view").set_value(view)
+        at.run()  # untimed: the switch itself
+        for _ in range(refreshes):
+            feed.feed(fps)
+            t, c = time.perf_counter(), time.process_time()
+            at.run()
+            per_view.setdefault(view, []).append((time.perf_counter() - t) * 1e3)
+            cpu_view.setdefault(view, []).append((time.process_time() - c) * 1e3)
+            if at.exception:
+                raise RuntimeError(f"the app failed in view {view}: {at.exception[0].message}")
+        if progress:
+            progress(f"view {view}: median {statistics.median(per_view[view]):.0f} ms wall "
+                     f"({statistics.median(cpu_view[view]):.0f} ms CPU), max {max(per_view[view]):.0f} ms "
+                     f"over {refreshes} refreshes")
+    return per_view, cpu_view
+
+
 def measure(players: int = 22, minutes: float = 10.0, refreshes: int = 10, rate_hz: float = 10.0,
             progress=None, views: tuple[str, ...] = VIEWS) -> dict:
     """Time the dashboard's refreshes.
@@ -55,86 +131,33 @@ def measure(players: int = 22, minutes: float = 10.0, refreshes: int = 10, rate_
     from streamlit.testing.v1 import AppTest
 
     from dashboard.stream_client import StreamReader
-    from perception.analytics.bench import simulated_walk
-    from perception.geometry.courts import basketball_court
-    from proto import courtside_pb2 as pb
-    from server import codec
 
-    court = basketball_court()
     fps = int(round(rate_hz))
     warm_frames = int(minutes * 60 * rate_hz)
-    walk = simulated_walk(players, warm_frames + (refreshes * len(views) + 1) * fps, rate_hz, seed=0)
-    url = "ws://bench.invalid/"
-    reader = StreamReader(url)
-    hello = codec.make_hello(game_id="bench", court=court, rate_hz=rate_hz)
-    for pid in range(1, players + 1):
-        hello.roster.append(pb.PlayerProfile(player_id=pid, team=(pid - 1) % 2, number=pid))
-    reader.hello = hello
-    reader.history.reset((court.length, court.width))
-    t0_us = 1_800_000_000_000_000
-
-    def feed(frames) -> None:
-        for tf in frames:
-            xy = _fold(np.asarray(tf.xy), court.length / 2 - 0.2, court.width / 2 - 0.2)
-            reader.history.append(t0_us + int(round(tf.t * 1e6)), reader.frames, tf.ids, xy)
-            reader.frames += 1
-        reader.connects, reader._connected, reader._last_frame = 1, True, time.monotonic()
-
-    feed(walk[:warm_frames])
-    StreamReader.registry[url] = reader
-    os.environ["COURTSIDE_STREAM_URL"] = url
+    feed = _Feed(players, warm_frames + (refreshes * len(views) + 1) * fps, rate_hz)
+    reader = feed.reader
+    feed.feed(warm_frames)
+    StreamReader.registry[feed.url] = reader
+    os.environ["COURTSIDE_STREAM_URL"] = feed.url
     st.cache_resource.clear()
     try:
         at = AppTest.from_file(str(APP), default_timeout=120)
-        at.run()  # no server totals here (no /stats.json): time the dashboard's own recomputation
-        at.sidebar.radio(key="numbers").set_value("Recomputed here with these settings")
-        t = time.perf_counter()
-        at.run()
-        cold = time.perf_counter() - t
-        if at.exception:
-            raise RuntimeError(f"the app failed: {at.exception[0].message}")
-        if progress:
-            progress(f"cold run (replay of {warm_frames} frames x {players} players): {cold * 1e3:.0f} ms")
-        tables = [d.value for d in at.dataframe if "pct_of_top" in d.value.columns]
-        rows = len(tables[0]) if tables else 0
+        cold, rows = _cold(at, progress, warm_frames, players)
         if len(reader.history) != warm_frames:
             raise RuntimeError(f"history holds {len(reader.history)} frames, expected {warm_frames}")
-        per_view: dict[str, list[float]] = {}
-        cpu_view: dict[str, list[float]] = {}  # process CPU time: less sensitive to other jobs on the machine
-        pos = warm_frames
-        for view in views:
-            at.radio(key="view").set_value(view)
-            at.run()  # untimed: the switch itself
-            for _ in range(refreshes):
-                feed(walk[pos:pos + fps])
-                pos += fps
-                t, c = time.perf_counter(), time.process_time()
-                at.run()
-                per_view.setdefault(view, []).append((time.perf_counter() - t) * 1e3)
-                cpu_view.setdefault(view, []).append((time.process_time() - c) * 1e3)
-                if at.exception:
-                    raise RuntimeError(f"the app failed in view {view}: {at.exception[0].message}")
-            if progress:
-                progress(f"view {view}: median {statistics.median(per_view[view]):.0f} ms wall "
-                         f"({statistics.median(cpu_view[view]):.0f} ms CPU), max {max(per_view[view]):.0f} ms "
-                         f"over {refreshes} refreshes")
+        per_view, cpu_view = _time_views(at, feed, views, refreshes, fps, progress)
         if len(reader.history) != warm_frames + refreshes * len(views) * fps:
             raise RuntimeError("the timed refreshes did not all get one second of new frames")
     finally:
-        StreamReader.registry.pop(url, None)
+        StreamReader.registry.pop(feed.url, None)
         st.cache_resource.clear()
-    def summary(ms: list[float]) -> dict:
-        ms = sorted(ms)
-        return {"median": round(statistics.median(ms), 1), "p95": round(ms[min(len(ms) - 1, int(0.95 * len(ms)))], 1),
-                "max": round(ms[-1], 1)}
-
     every = [x for v in per_view.values() for x in v]
     every_cpu = [x for v in cpu_view.values() for x in v]
     return {"players": players, "rate_hz": rate_hz, "history_frames": len(reader.history), "history_minutes": minutes,
             "refreshes_per_view": refreshes, "table_rows": rows, "cold_ms": round(cold * 1e3, 1),
-            "refresh_ms": summary(every), "refresh_cpu_ms": summary(every_cpu),
-            "per_view_ms": {v: summary(ms) for v, ms in per_view.items()},
-            "per_view_cpu_ms": {v: summary(ms) for v, ms in cpu_view.items()},
+            "refresh_ms": _summary(every), "refresh_cpu_ms": _summary(every_cpu),
+            "per_view_ms": {v: _summary(ms) for v, ms in per_view.items()},
+            "per_view_cpu_ms": {v: _summary(ms) for v, ms in cpu_view.items()},
             "goal_ms": 300, "what": "AppTest rerun of dashboard/app.py after 1 s of new frames (per view)"}
 
 

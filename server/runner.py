@@ -180,23 +180,10 @@ class SourceRunner:
         st = p.held
         p.held = None
         if st is None:
-            t_read = time.perf_counter()
-            try:
-                st = next(p.states)
-            except StopIteration:
-                if not self.source.info.is_replay or self.exit_at_end:
-                    raise
-                p.at_end = True  # a replay holds its last frame and waits for a Seek
-                log.info("end of the replay: paused at the last frame (Seek to go on)")
+            st = self._read(p)
+            if st is None:
                 return None
-            self.metrics.observe("source", time.perf_counter() - t_read)
-            self.metrics.set_counter("bad_inputs_total", self.source.errors)
-        if p.last_t is not None and st.t_capture_us < p.last_t:  # a loop or a Seek back: time restarts
-            p.t0_src = None
-            p.reset_stats = True
-            if not p.jump:  # a loop: the new pass starts one frame period after the last frame of the old
-                p.t0_src = st.t_capture_us
-                p.t0_wall = p.last_wall + 1.0 / (max(self.source.info.rate_hz, 1e-3) * self.speed)
+        self._rebase(p, st)
         if p.show_one:  # the frame a paused viewer seeked to: shown at once, then paused again
             p.show_one = False
             if p.paused:
@@ -205,6 +192,37 @@ class SourceRunner:
             return st
         if p.t0_src is None:
             p.t0_src, p.t0_wall = st.t_capture_us, time.time()
+        return self._pace(p, st)
+
+    def _read(self, p: _Playback):
+        """The source's next state; None at the end of a replay that holds its last frame.
+
+        Raises: StopIteration at the end of any other source.
+        """
+        t_read = time.perf_counter()
+        try:
+            st = next(p.states)
+        except StopIteration:
+            if not self.source.info.is_replay or self.exit_at_end:
+                raise
+            p.at_end = True  # a replay holds its last frame and waits for a Seek
+            log.info("end of the replay: paused at the last frame (Seek to go on)")
+            return None
+        self.metrics.observe("source", time.perf_counter() - t_read)
+        self.metrics.set_counter("bad_inputs_total", self.source.errors)
+        return st
+
+    def _rebase(self, p: _Playback, st) -> None:
+        """Time went backwards (a loop or a Seek back): restart the pacing origin and the stats."""
+        if p.last_t is not None and st.t_capture_us < p.last_t:
+            p.t0_src = None
+            p.reset_stats = True
+            if not p.jump:  # a loop: the new pass starts one frame period after the last frame of the old
+                p.t0_src = st.t_capture_us
+                p.t0_wall = p.last_wall + 1.0 / (max(self.source.info.rate_hz, 1e-3) * self.speed)
+
+    def _pace(self, p: _Playback, st):
+        """Wait until ``st`` is due, applying commands meanwhile; ``st``, or None when a command intervened."""
         seeks = p.seeks
         while True:
             due = p.t0_wall + (st.t_capture_us - p.t0_src) * 1e-6 / self.speed

@@ -215,10 +215,8 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     if runner is not None and runner.error is not None:
         log.error("the source stopped with an error: %s", runner.error)
     return ServeResult(url=server.url, game_id=hub.info.game_id, seconds=round(time.monotonic() - t0, 3),
-                       frames=hub.frames_published, clients_peak=peak,
-                       messages_sent=int(_sent_total(hub)),
-                       frames_dropped=int(_dropped_total(hub)),
-                       bad_inputs=int(metrics.counter("bad_inputs_total")),
+                       frames=hub.frames_published, clients_peak=peak, messages_sent=int(_sent_total(hub)),
+                       frames_dropped=int(_dropped_total(hub)), bad_inputs=int(metrics.counter("bad_inputs_total")),
                        bad_client_messages=_bad_client_total(hub), source=info.description)
 
 
