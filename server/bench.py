@@ -1,20 +1,24 @@
 """``courtside bench stream``: fan-out cost and latency for N viewers on loopback.
 
-For each viewer count and each writer mode the bench runs a real server in this process (a simulated
-game, source -> runner -> hub -> WebSocket server, so capture time is stamped where a sensor would
-stamp it) and opens the viewers in ``--procs`` separate load-generator processes (``server.loadgen``).
-It reports, over the measured window:
+For each viewer count, each ``--workers`` count and each writer mode the bench runs a real server (a
+simulated game, source -> runner -> hub -> WebSocket server, so capture time is stamped where a sensor
+would stamp it): in this process (``--workers 0``), or this process (source, encoding) feeding N
+``server.pool`` worker processes that share the port. It opens the viewers in ``--procs`` separate
+load-generator processes (``server.loadgen``) and reports, over the measured window:
 
 - ``added_ms`` p50 / p99: viewer receive time - the envelope's send time (the fan-out and the network),
 - ``sensor_to_client_ms`` p50 / p99: viewer receive time - capture time (also encode and hand-off),
-- ``server_cpu``: the server process's CPU time / wall time (1.0 = one core),
+- ``server_cpu``: CPU time of every server process (this one and each worker, user + system, from
+  ``os.times`` and /proc) / wall time (1.0 = one core), split into user / system / workers;
+  ``cpu_per_1000_viewers`` and ``viewers_per_core`` from it; ``loadgen_cpu``: the load generators' own,
 - ``bytes_per_frame`` and ``bytes_per_player``, delivered / expected messages and skipped sends.
 
 Modes: ``shared`` (the server's default: one pre-built frame written to every transport),
-``broadcast`` (``websockets.broadcast``) and ``naive`` (``await ws.send`` per viewer in turn).
-The load generators share the machine's cores with the server: on a 2-core machine their own
-scheduling delay is part of every latency figure. Keepalive pings are off during the bench (the sink
-viewers do not parse frames, so they could not answer them).
+``broadcast`` (``websockets.broadcast``) and ``naive`` (``await ws.send`` per viewer in turn); the
+workers always use ``shared``. The load generators share the machine's cores with the server: on a
+2-core machine their own scheduling delay is part of every latency figure, so their non-measuring
+viewers are read in one sweep every ``--poll`` seconds rather than woken per frame. Keepalive pings
+are off during the bench (the sink viewers do not parse frames, so they could not answer them).
 """
 
 from __future__ import annotations
