@@ -209,7 +209,7 @@ async def _window(srv: _Served, gens: list, rss_period: float | None) -> dict:
         await asyncio.sleep(1.2)  # the workers' next report (their counters arrive once a second)
     wall = max(wall1 - wall0, 1e-9)
     user, system, workers = ((b - a) / wall for a, b in zip(cpu0, cpu1, strict=True))
-    return {"outs": outs, "rss": rss, "cpu": user + system, "cpu_user": user, "cpu_system": system,
+    return {"outs": outs, "rss": rss, "cpu": user + system, "wall": wall, "cpu_user": user, "cpu_system": system,
             "worker_cpu": workers,
             "frames": frames1 - frames0, "dropped": int(srv.dropped() - drops0)}
 
@@ -236,6 +236,10 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
         "server_cpu": round(cpu, 3), "server_cpu_user": round(w["cpu_user"], 3),
         "server_cpu_system": round(w["cpu_system"], 3), "server_cpu_workers": round(w["worker_cpu"], 3),
         "cpu_per_1000_viewers": round(cpu * 1000 / max(viewers, 1), 4),
+        # the same normalised by the frames the source actually released (a loaded machine releases fewer):
+        # server CPU seconds per frame x 10 frames/s x 1000 / viewers = cores for 1,000 viewers at 10 Hz
+        "cores_per_1000_at_10hz": round(cpu * w["wall"] / w["frames"] * 10 * 1000 / max(viewers, 1), 4)
+        if w["frames"] else None,
         "loadgen_cpu": round(sum(o.get("cpu_s", 0.0) for o in outs) / seconds, 3),
         "viewers_per_core": round(viewers / cpu) if cpu > 0 else None,
         "fanout_ms_mean": srv.fanout_ms(),

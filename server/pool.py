@@ -33,6 +33,7 @@ import socket
 import struct
 import sys
 import time
+from pathlib import Path
 
 from server.hub import Hub, Published
 
@@ -213,7 +214,8 @@ class WorkerPool:
 
     async def _spawn(self, index: int, config: dict) -> None:
         ours, theirs = socket.socketpair()
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+        root = str(Path(__file__).resolve().parent.parent)  # this checkout's server package, first
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
         proc = await asyncio.create_subprocess_exec(sys.executable, "-m", "server.pool_worker", str(theirs.fileno()),
                                                     str(index), pass_fds=(theirs.fileno(),), env=env,
                                                     stdin=asyncio.subprocess.DEVNULL)
