@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from perception.device import set_threads
+
 __all__ = ["add_arguments", "run", "parse_seeds"]
 
 _PLAYERS = {"basketball-4": 10, "soccer-8": 22}
@@ -166,8 +168,6 @@ def run(args: argparse.Namespace) -> int:
     state = out.with_name(out.name + ".state")
     if not args.resume and state.exists():
         state.unlink()
-    from perception.device import set_threads
-
     set_threads(args.threads)
     net, stats = train_reid(data, epochs=args.epochs, p_ids=args.p_ids, k_crops=args.k_crops, lr=args.lr,
                             seed=args.train_seed, threads=args.threads, progress=_progress, val_mask=val_mask,
