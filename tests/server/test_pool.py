@@ -95,3 +95,47 @@ def test_two_workers_serve_the_stream_with_the_token_policy():
         assert all(link.proc.returncode is not None for link in pool.links)
 
     asyncio.run(asyncio.wait_for(main(), 120))
+
+
+def test_seek_through_a_worker_reaches_the_runner(tmp_path):
+    from server.client import StreamClient
+    from server.hub import Hub
+    from server.local import LocalStream
+    from server.recorder import Recorder
+    from server.replay import RecordingSource
+
+    path = tmp_path / "game.csrec"
+
+    async def record():
+        game = SimulatedSource(players=4, seconds=2.0, backend="walkers", rate_hz=50.0)
+        rec = Recorder(path, Hub(game.info).hello)
+        async with LocalStream(game, recorder=rec) as s:
+            while s.runner.alive:
+                await asyncio.sleep(0.05)
+        rec.close()
+
+    asyncio.run(record())
+
+    async def main():
+        src = RecordingSource(path)
+        t0 = src.reader.start_time_us
+        hub = PoolHub(src.info, Metrics())
+        runner = SourceRunner(src, hub, asyncio.get_running_loop())
+        pool = WorkerPool(hub, 2, "127.0.0.1", 0, {"control_token": "ctl"}, control=runner)
+        await pool.start()
+        runner.start()
+        try:
+            async with StreamClient(pool.url) as ctl:
+                assert ctl.state.hello.is_replay
+                await ctl.next_frame()
+                await ctl.send(pb.Seek(time_us=t0 + 1_500_000, token="ctl"))
+                while True:
+                    env = await ctl.recv(10)
+                    if env.WhichOneof("payload") == "snapshot":
+                        break
+                assert abs(env.capture_time_us - (t0 + 1_500_000)) <= 25_000
+        finally:
+            await asyncio.to_thread(runner.stop)
+            await pool.stop()
+
+    asyncio.run(asyncio.wait_for(main(), 120))
