@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+from perception.device import add_device_arguments, apply
+
 __all__ = ["add_arguments", "run", "paper_net_config"]
 
 
@@ -56,7 +58,7 @@ def _plausibility_row(model, cfg, s, pts, repeats: int) -> dict:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed frames per estimator (default 5)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1; 2 was slower on the shared CPU)")
+    add_device_arguments(parser, threads_default=1)  # 1: 2 threads were slower on the shared CPU
     parser.add_argument("--players", type=int, default=10, help="players in the frame (default 10)")
     parser.add_argument("--paper", action="store_true", help="also time the paper-size network (slow)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
@@ -108,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from perception.pose.model import PoseModel
     from perception.pose.nets import count_parameters
 
-    torch.set_num_threads(max(1, args.threads))
+    device = apply(args)
     cfg = PoseConfig()
     print("bench pose: simulating a frame ...", file=sys.stderr)
     s = _frame(args.players)
@@ -118,14 +120,14 @@ def run(args: argparse.Namespace) -> int:
     for variant in ("fast", "full", "points"):
         path = shipped_checkpoint(variant)
         if path is not None:
-            targets.append((variant, PoseModel.load(path)))
+            targets.append((variant, PoseModel.load(path, device)))
         else:
             from perception.pose.config import NetConfig
 
             nc = NetConfig(variant="full" if variant == "full" else "fast", resolution=24,
                            channels=(8, 16, 32, 48) if variant == "full" else (8, 8, 16, 24),
                            mode="points" if variant == "points" else "both", heat_skip=variant != "points")
-            targets.append((f"{variant} (random weights)", PoseModel(nc)))
+            targets.append((f"{variant} (random weights)", PoseModel(nc).to(device)))
     for name, model in targets:
         est = PoseEstimator(cfg, s.rig, model)
         est.estimate(pts, s.centres, s.pose2d, s.boxes)  # warm-up
@@ -145,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     rows.append(_plausibility_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     if args.paper:
         for res in (32, 64):
-            model = PoseModel(paper_net_config(res))
+            model = PoseModel(paper_net_config(res)).to(device)
             est = PoseEstimator(cfg, s.rig, model)
             t = time.perf_counter()
             est.estimate(pts[:1], s.centres[:1], s.pose2d[:1], s.boxes[:1])
@@ -156,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     import os
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    summary = {"threads": torch.get_num_threads(), "cpu_count": os.cpu_count(), "load_avg_1min": round(load, 2),
+    summary = {"threads": torch.get_num_threads(), "device": str(device), "cpu_count": os.cpu_count(), "load_avg_1min": round(load, 2),
                "rows": rows}
     print("bench pose: " + ", ".join(f"{r['estimator']} {r['ms_per_player']} ms" for r in rows)
           + f" per player (load {load:.1f})", file=sys.stderr)
