@@ -96,6 +96,13 @@ class PoseModel:
         self.meta = dict(meta or {})
         self.path: Path | None = None  # the checkpoint file when loaded from one
         self.calibration = None  # a perception.pose.calibration.ConfidenceCalibration, or None (raw)
+        self.device = torch.device("cpu")  # where the network runs (``to``)
+
+    def to(self, device) -> PoseModel:
+        """Move the network to ``device`` (``predict`` moves its inputs there and its outputs back)."""
+        self.device = torch.device(device)
+        self.net.to(self.device)
+        return self
 
     @property
     def parameters(self) -> int:
@@ -153,9 +160,11 @@ class PoseModel:
         for s in range(0, B, batch_size):
             e = min(B, s + batch_size)
             occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views)
-            j, h = self.forward_tta(occ, heat, torch.as_tensor(centres[s:e], dtype=torch.float32), tta)
-            joints[s:e] = j.numpy()
-            ent[s:e] = h.numpy()
+            dev = self.device
+            j, h = self.forward_tta(occ.to(dev), heat.to(dev), torch.as_tensor(centres[s:e], dtype=torch.float32,
+                                                                                device=dev), tta)
+            joints[s:e] = j.cpu().numpy()
+            ent[s:e] = h.cpu().numpy()
         return joints, ent
 
     def confidence(self, ent: np.ndarray) -> np.ndarray:
@@ -197,7 +206,7 @@ class PoseModel:
         return ck
 
     @classmethod
-    def load(cls, path: str | Path) -> PoseModel:
+    def load(cls, path: str | Path, device="cpu") -> PoseModel:
         """Load a checkpoint written by ``save``.
 
         Raises:
@@ -217,4 +226,4 @@ class PoseModel:
         from perception.pose.calibration import load_calibration
 
         model.calibration = load_calibration(path)
-        return model
+        return model.to(device)

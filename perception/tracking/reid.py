@@ -101,15 +101,16 @@ def _as_input(images: np.ndarray) -> np.ndarray:
 
 
 class CnnEncoder:
-    """Appearance features from the trained ReidNet (CPU, at most ``threads`` torch threads)."""
+    """Appearance features from the trained ReidNet on ``device`` (torch's thread count is the command line's)."""
 
-    def __init__(self, net, dim: int, threads: int = 1):
-        self.net = net.eval()
+    def __init__(self, net, dim: int, threads: int = 1, device="cpu"):
+        self.device = device
+        self.net = net.eval().to(device)
         self.dim = dim
-        self.threads = threads
+        self.threads = threads  # kept for callers; the thread count is set once by the command line
 
     @staticmethod
-    def load(path: str | Path | None = None, threads: int = 1) -> CnnEncoder:
+    def load(path: str | Path | None = None, threads: int = 1, device="cpu") -> CnnEncoder:
         """Load a checkpoint (None -> the shipped weights).
 
         Raises:
@@ -127,7 +128,7 @@ class CnnEncoder:
             net.load_state_dict(ckpt["state_dict"])
         except (KeyError, RuntimeError, ValueError, TypeError, AttributeError) as exc:
             raise SensorFileError(p, f"not a ReidNet checkpoint: {exc}") from None
-        return CnnEncoder(net, int(ckpt["dim"]), threads)
+        return CnnEncoder(net, int(ckpt["dim"]), threads, device)
 
     def encode(self, crops: list[np.ndarray]) -> np.ndarray:
         """(n, D) unit-length float32 features of BGR crops."""
@@ -135,13 +136,9 @@ class CnnEncoder:
 
         if not crops:
             return np.zeros((0, self.dim), dtype=np.float32)
-        prev = torch.get_num_threads()
-        torch.set_num_threads(self.threads)
-        try:
-            with torch.inference_mode():
-                return self.net(torch.from_numpy(_prepare(crops))).numpy().astype(np.float32)
-        finally:
-            torch.set_num_threads(prev)
+        with torch.inference_mode():
+            x = torch.from_numpy(_prepare(crops)).to(self.device)
+            return self.net(x).cpu().numpy().astype(np.float32)
 
 
 @dataclass

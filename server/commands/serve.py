@@ -6,8 +6,10 @@ import argparse
 import asyncio
 
 from perception.argtypes import int_in
+from perception.device import add_device_arguments
 from server.busconn import BusOptions, add_bus_arguments
 from server.commands.common import add_server_arguments, print_result, run_server
+from server.pool import workers_arg
 from server.source import SIM_BACKENDS, make_source
 
 __all__ = ["add_arguments", "run"]
@@ -39,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bus", default=None, metavar="URL",
                         help="publish to NATS (nats://HOST:4222) for `courtside edge` servers as well; local viewers "
                              "are served while NATS is down (it is retried with back-off)")
+    parser.add_argument("--stream-workers", type=workers_arg, default=0, metavar="N",
+                        help="fan the stream out from N worker processes sharing the port (SO_REUSEPORT), fed by "
+                             "this process, which reads and encodes each frame once; 'auto' = cores - 1 on a machine "
+                             "with 4 or more cores, else 0; default 0: one process serves every viewer "
+                             "(docs/bench/stream.md)")
+    add_device_arguments(parser)
     add_server_arguments(parser)
     add_bus_arguments(parser)
 
@@ -51,8 +59,14 @@ def run(args: argparse.Namespace) -> int:
         from perception.io.mcap_out import check_output_path
 
         check_output_path(args.mcap_out)
+    device = "cpu"
+    if args.perception or args.device != "cpu" or args.threads:
+        from perception.device import apply
+
+        device = str(apply(args, config.pose.threads if config is not None else None))
     source = make_source(args.source, players=args.players, seed=args.seed, backend=args.sim_backend,
-                         game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config)
+                         game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config,
+                         device=device)
     if args.game:
         source.info.game_id = args.game
     mcap = None
@@ -74,7 +88,12 @@ async def _serve(source, args) -> int:
 
     lograte.install()
 
-    hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
+    if args.stream_workers:
+        from server.pool import PoolHub
+
+        hub = PoolHub(source.info, Metrics(), max_buffer=args.max_buffer)
+    else:
+        hub = Hub(source.info, Metrics(), max_buffer=args.max_buffer)
     if hasattr(source, "attach_metrics"):  # live sensors: their health in /metrics
         source.attach_metrics(hub.metrics)
     recorder = None

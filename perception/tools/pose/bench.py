@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+from perception.device import add_device_arguments, apply
+
 __all__ = ["add_arguments", "run", "paper_net_config"]
 
 
@@ -56,7 +58,7 @@ def _plausibility_row(model, cfg, s, pts, repeats: int) -> dict:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed frames per estimator (default 5)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1; 2 was slower on the shared CPU)")
+    add_device_arguments(parser, threads_default=1)  # 1: 2 threads were slower on the shared CPU
     parser.add_argument("--players", type=int, default=10, help="players in the frame (default 10)")
     parser.add_argument("--paper", action="store_true", help="also time the paper-size network (slow)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
@@ -100,7 +102,7 @@ def _bone_fit_row(model, cfg, s, pts, repeats: int) -> dict:
             "ms_per_frame": round(ms, 3), "players": len(s), "repeats": repeats}
 
 
-def _targets() -> list[tuple[str, object]]:
+def _targets(device="cpu") -> list[tuple[str, object]]:
     """Triangulation and each shipped network (a random-weights stand-in where a checkpoint is missing)."""
     from perception.pose.config import NetConfig
     from perception.pose.estimator import shipped_checkpoint
@@ -110,12 +112,12 @@ def _targets() -> list[tuple[str, object]]:
     for variant in ("fast", "full", "points"):
         path = shipped_checkpoint(variant)
         if path is not None:
-            targets.append((variant, PoseModel.load(path)))
+            targets.append((variant, PoseModel.load(path, device)))
         else:
             nc = NetConfig(variant="full" if variant == "full" else "fast", resolution=24,
                            channels=(8, 16, 32, 48) if variant == "full" else (8, 8, 16, 24),
                            mode="points" if variant == "points" else "both", heat_skip=variant != "points")
-            targets.append((f"{variant} (random weights)", PoseModel(nc)))
+            targets.append((f"{variant} (random weights)", PoseModel(nc).to(device)))
     return targets
 
 
@@ -138,37 +140,46 @@ def _estimator_row(name: str, est, s, pts: list, repeats: int) -> dict:
     return row
 
 
+def _paper_rows(cfg, s, pts: list, device) -> list[dict]:
+    """One forward of the paper-size networks (R = 32, 64; random weights) for one player."""
+    from perception.pose.estimator import PoseEstimator
+    from perception.pose.model import PoseModel
+    from perception.pose.nets import count_parameters
+
+    rows = []
+    for res in (32, 64):
+        model = PoseModel(paper_net_config(res)).to(device)
+        est = PoseEstimator(cfg, s.rig, model)
+        t = time.perf_counter()
+        est.estimate(pts[:1], s.centres[:1], s.pose2d[:1], s.boxes[:1])
+        ms = 1000 * (time.perf_counter() - t)
+        rows.append({"estimator": f"paper-size R={res} (random weights, 1 forward)", "ms_per_player": round(ms, 1),
+                     "players": 1, "repeats": 1, "resolution": res, "parameters": count_parameters(model.net)})
+        print(f"bench pose: paper-size R={res}: {ms:.0f} ms per player", file=sys.stderr)
+    return rows
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
     from perception.pose.config import PoseConfig
     from perception.pose.estimator import PoseEstimator
-    from perception.pose.model import PoseModel
-    from perception.pose.nets import count_parameters
 
-    torch.set_num_threads(max(1, min(2, args.threads)))
+    device = apply(args)
     cfg = PoseConfig()
     print("bench pose: simulating a frame ...", file=sys.stderr)
     s = _frame(args.players)
     pts = [s.player_points(i) for i in range(len(s))]
-    targets = _targets()
+    targets = _targets(device)
     rows = [_estimator_row(name, PoseEstimator(cfg, s.rig, model), s, pts, args.repeats) for name, model in targets]
     rows.append(_bone_fit_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     rows.append(_plausibility_row(targets[1][1], cfg, s, pts, max(args.repeats, 20)))
     if args.paper:
-        for res in (32, 64):
-            model = PoseModel(paper_net_config(res))
-            est = PoseEstimator(cfg, s.rig, model)
-            t = time.perf_counter()
-            est.estimate(pts[:1], s.centres[:1], s.pose2d[:1], s.boxes[:1])
-            ms = 1000 * (time.perf_counter() - t)
-            rows.append({"estimator": f"paper-size R={res} (random weights, 1 forward)", "ms_per_player": round(ms, 1),
-                         "players": 1, "repeats": 1, "resolution": res, "parameters": count_parameters(model.net)})
-            print(f"bench pose: paper-size R={res}: {ms:.0f} ms per player", file=sys.stderr)
+        rows += _paper_rows(cfg, s, pts, device)
     import os
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    summary = {"threads": torch.get_num_threads(), "cpu_count": os.cpu_count(), "load_avg_1min": round(load, 2),
+    summary = {"threads": torch.get_num_threads(), "device": str(device), "cpu_count": os.cpu_count(), "load_avg_1min": round(load, 2),
                "rows": rows}
     print("bench pose: " + ", ".join(f"{r['estimator']} {r['ms_per_player']} ms" for r in rows)
           + f" per player (load {load:.1f})", file=sys.stderr)

@@ -285,8 +285,7 @@ def train_reid(data: CropSet, epochs: int = 8, p_ids: int = 8, k_crops: int = 4,
     """
     import torch
 
-    torch.manual_seed(seed)
-    torch.set_num_threads(threads)
+    torch.manual_seed(seed)  # the thread count (``threads``) is set by the caller's command line
     train_mask, val = _validation(data, val_mask, val_cap)
     by_seq = _identity_groups(data, train_mask)
     steps = steps_per_epoch or max(1, int(train_mask.sum()) // (p_ids * k_crops))
