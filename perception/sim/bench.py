@@ -51,11 +51,7 @@ def _pose2d_stats(preds: list, uvs: list, heights: list) -> dict | None:
 
 
 def bench_simulate(cfg, show_progress: bool = True) -> dict:
-    """Run the simulator over ``cfg`` and time it.
-
-    Returns:
-        The benchmark result (JSON-serialisable).
-    """
+    """Run the simulator over ``cfg`` and time it; returns the benchmark result (JSON-serialisable)."""
     from perception.sim.pose2d import person_heights_px
     from perception.sim.simulator import Simulator
 
