@@ -92,6 +92,7 @@ class Pipeline:
 
             self.pose = make_pose_estimator(self.config.pose, rig, checkpoint=self.options.pose_checkpoint,
                                             variant=self.options.pose, device=self.options.device)
+            self.pose.warm_up()
         self.pose2d_source = None  # a real 2D-pose estimator run on the track boxes (None: the frame's own)
         if self.pose is not None and self.config.pose.pose2d_source != "frame":
             from perception.pose.pose2d_source import make_pose2d_source

@@ -86,6 +86,9 @@ class GeometricDetector:
     name = "geometric"
 
     def __init__(self, rig: Rig, court: Court, config: GeometricConfig | None = None):
+        from perception.detection.kernels import warm_up
+
+        warm_up()  # compile the point transform now, not on the first frame
         self.rig = rig
         self.court = court
         self.cfg = config or GeometricConfig()

@@ -41,3 +41,9 @@ def to_court(pts: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> 
     out = np.empty_like(pts)
     transform_points(pts, rot, trans, out)
     return out
+
+
+def warm_up() -> None:
+    """Compile ``transform_points`` now (a fresh install compiles it on first use, seconds of stall)."""
+    if HAVE_NUMBA:
+        to_court(np.zeros((1, 4), np.float32), np.eye(3), np.zeros(3))

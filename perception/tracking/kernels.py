@@ -25,7 +25,7 @@ import numpy as np
 from perception.jit import HAVE_NUMBA
 from perception.jit import jit as _jit
 
-__all__ = ["HAVE_NUMBA", "diou_pairs", "diou_gated", "topk_affinity", "kalman_update"]
+__all__ = ["HAVE_NUMBA", "diou_pairs", "diou_gated", "topk_affinity", "kalman_update", "warm_up"]
 
 _SX = (-0.5, 0.5, 0.5, -0.5)  # footprint corner signs along l, counter-clockwise
 _SY = (-0.5, -0.5, 0.5, 0.5)  # ... along w
@@ -277,3 +277,16 @@ def kalman_update(x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray) ->
     _kalman_update(x, P, np.ascontiguousarray(z, dtype=np.float64), np.ascontiguousarray(R, dtype=np.float64),
                    x_out, P_out)
     return x_out, P_out
+
+
+def warm_up() -> None:
+    """Compile every kernel now, on stand-in inputs of the real types (a fresh install compiles them on
+    first use: seconds of stall on a live stream's first frames)."""
+    if not HAVE_NUMBA:
+        return
+    box = np.zeros((1, 7))
+    box[0, 3:6] = 1.0
+    diou_pairs(box, box)
+    diou_gated(box, box, np.ones(1))
+    topk_affinity(np.ones((1, 1, 1), np.float32), np.ones((1, 1), bool), np.ones((1, 1), bool), 1, 0.0)
+    kalman_update(np.zeros((1, 6)), np.eye(6)[None].copy(), np.zeros((1, 3)), np.eye(3))

@@ -42,7 +42,7 @@ import numpy as np
 
 from perception.errors import PipelineError
 from perception.geometry.courts import Court, get_court
-from perception.tracking import phases
+from perception.tracking import kernels, phases
 from perception.tracking.config import TrackingConfig
 from perception.tracking.kalman import KalmanModel
 from perception.tracking.lifecycle import Life, TrackRecord
@@ -72,6 +72,7 @@ class Tracker:
     """
 
     def __init__(self, config: TrackingConfig, rig: Rig | None, court: Court | str, device="cpu"):
+        kernels.warm_up()  # compiled now, not on the first frames of a stream
         self.config = config.validate()
         self.device = device  # torch device of the re-id CNN encoder
         self.rig = rig
