@@ -174,6 +174,7 @@ class Track:
     age: int = 0  # frames since birth
     time_since_update: int = 0  # frames since the last match
     detection_index: int = -1  # index into this frame's Detections, -1 when unmatched
+    identity_id: int = 0  # player identity (perception.identity) of this track; 0 = not identified
 
     @property
     def position(self) -> np.ndarray:
@@ -248,3 +249,4 @@ class PlayerStats:
     zone_time_s: dict[str, float] = field(default_factory=dict)
     zone_distance_m: dict[str, float] = field(default_factory=dict)
     heatmap: np.ndarray | None = None  # (nx, ny) seconds per bin
+    identity_id: int = 0  # = player_id when kept per player identity (perception.identity); 0 = per track id

@@ -13,6 +13,7 @@ class SchemaVersion(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     SCHEMA_VERSION_CURRENT: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_2: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_3: _ClassVar[SchemaVersion]
+    SCHEMA_VERSION_4: _ClassVar[SchemaVersion]
 
 class TrackStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -59,6 +60,7 @@ SCHEMA_VERSION_UNSPECIFIED: SchemaVersion
 SCHEMA_VERSION_CURRENT: SchemaVersion
 SCHEMA_VERSION_2: SchemaVersion
 SCHEMA_VERSION_3: SchemaVersion
+SCHEMA_VERSION_4: SchemaVersion
 TRACK_STATUS_TENTATIVE: TrackStatus
 TRACK_STATUS_CONFIRMED: TrackStatus
 TRACK_STATUS_LOST: TrackStatus
@@ -266,7 +268,7 @@ class Frame(_message.Message):
     def __init__(self, frame_id: _Optional[int] = ..., players: _Optional[_Iterable[_Union[PlayerState, _Mapping]]] = ...) -> None: ...
 
 class PlayerState(_message.Message):
-    __slots__ = ("player_id", "status", "position_mm", "velocity_mm_s", "yaw_mrad", "size_mm", "joints_mm", "joint_confidence", "score", "pose_state")
+    __slots__ = ("player_id", "status", "position_mm", "velocity_mm_s", "yaw_mrad", "size_mm", "joints_mm", "joint_confidence", "score", "pose_state", "identity_id")
     PLAYER_ID_FIELD_NUMBER: _ClassVar[int]
     STATUS_FIELD_NUMBER: _ClassVar[int]
     POSITION_MM_FIELD_NUMBER: _ClassVar[int]
@@ -277,6 +279,7 @@ class PlayerState(_message.Message):
     JOINT_CONFIDENCE_FIELD_NUMBER: _ClassVar[int]
     SCORE_FIELD_NUMBER: _ClassVar[int]
     POSE_STATE_FIELD_NUMBER: _ClassVar[int]
+    IDENTITY_ID_FIELD_NUMBER: _ClassVar[int]
     player_id: int
     status: TrackStatus
     position_mm: _containers.RepeatedScalarFieldContainer[int]
@@ -287,7 +290,8 @@ class PlayerState(_message.Message):
     joint_confidence: bytes
     score: float
     pose_state: PoseState
-    def __init__(self, player_id: _Optional[int] = ..., status: _Optional[_Union[TrackStatus, str]] = ..., position_mm: _Optional[_Iterable[int]] = ..., velocity_mm_s: _Optional[_Iterable[int]] = ..., yaw_mrad: _Optional[int] = ..., size_mm: _Optional[_Iterable[int]] = ..., joints_mm: _Optional[_Iterable[int]] = ..., joint_confidence: _Optional[bytes] = ..., score: _Optional[float] = ..., pose_state: _Optional[_Union[PoseState, str]] = ...) -> None: ...
+    identity_id: int
+    def __init__(self, player_id: _Optional[int] = ..., status: _Optional[_Union[TrackStatus, str]] = ..., position_mm: _Optional[_Iterable[int]] = ..., velocity_mm_s: _Optional[_Iterable[int]] = ..., yaw_mrad: _Optional[int] = ..., size_mm: _Optional[_Iterable[int]] = ..., joints_mm: _Optional[_Iterable[int]] = ..., joint_confidence: _Optional[bytes] = ..., score: _Optional[float] = ..., pose_state: _Optional[_Union[PoseState, str]] = ..., identity_id: _Optional[int] = ...) -> None: ...
 
 class Stats(_message.Message):
     __slots__ = ("frame_id", "players")
@@ -298,7 +302,7 @@ class Stats(_message.Message):
     def __init__(self, frame_id: _Optional[int] = ..., players: _Optional[_Iterable[_Union[PlayerStatsMsg, _Mapping]]] = ...) -> None: ...
 
 class PlayerStatsMsg(_message.Message):
-    __slots__ = ("player_id", "playing_time_s", "distance_m", "speed_mps", "mean_speed_mps", "top_speed_mps", "sprint_distance_m", "sprint_time_s", "sprint_count", "jog_time_s", "accelerations", "decelerations", "metres_per_minute", "mean_position", "zone_time_s", "zone_distance_m", "heatmap_nx", "heatmap_ny", "heatmap")
+    __slots__ = ("player_id", "playing_time_s", "distance_m", "speed_mps", "mean_speed_mps", "top_speed_mps", "sprint_distance_m", "sprint_time_s", "sprint_count", "jog_time_s", "accelerations", "decelerations", "metres_per_minute", "mean_position", "zone_time_s", "zone_distance_m", "heatmap_nx", "heatmap_ny", "heatmap", "identity_id")
     class ZoneTimeSEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -332,6 +336,7 @@ class PlayerStatsMsg(_message.Message):
     HEATMAP_NX_FIELD_NUMBER: _ClassVar[int]
     HEATMAP_NY_FIELD_NUMBER: _ClassVar[int]
     HEATMAP_FIELD_NUMBER: _ClassVar[int]
+    IDENTITY_ID_FIELD_NUMBER: _ClassVar[int]
     player_id: int
     playing_time_s: float
     distance_m: float
@@ -351,7 +356,8 @@ class PlayerStatsMsg(_message.Message):
     heatmap_nx: int
     heatmap_ny: int
     heatmap: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, player_id: _Optional[int] = ..., playing_time_s: _Optional[float] = ..., distance_m: _Optional[float] = ..., speed_mps: _Optional[float] = ..., mean_speed_mps: _Optional[float] = ..., top_speed_mps: _Optional[float] = ..., sprint_distance_m: _Optional[float] = ..., sprint_time_s: _Optional[float] = ..., sprint_count: _Optional[int] = ..., jog_time_s: _Optional[float] = ..., accelerations: _Optional[int] = ..., decelerations: _Optional[int] = ..., metres_per_minute: _Optional[float] = ..., mean_position: _Optional[_Iterable[float]] = ..., zone_time_s: _Optional[_Mapping[str, float]] = ..., zone_distance_m: _Optional[_Mapping[str, float]] = ..., heatmap_nx: _Optional[int] = ..., heatmap_ny: _Optional[int] = ..., heatmap: _Optional[_Iterable[float]] = ...) -> None: ...
+    identity_id: int
+    def __init__(self, player_id: _Optional[int] = ..., playing_time_s: _Optional[float] = ..., distance_m: _Optional[float] = ..., speed_mps: _Optional[float] = ..., mean_speed_mps: _Optional[float] = ..., top_speed_mps: _Optional[float] = ..., sprint_distance_m: _Optional[float] = ..., sprint_time_s: _Optional[float] = ..., sprint_count: _Optional[int] = ..., jog_time_s: _Optional[float] = ..., accelerations: _Optional[int] = ..., decelerations: _Optional[int] = ..., metres_per_minute: _Optional[float] = ..., mean_position: _Optional[_Iterable[float]] = ..., zone_time_s: _Optional[_Mapping[str, float]] = ..., zone_distance_m: _Optional[_Mapping[str, float]] = ..., heatmap_nx: _Optional[int] = ..., heatmap_ny: _Optional[int] = ..., heatmap: _Optional[_Iterable[float]] = ..., identity_id: _Optional[int] = ...) -> None: ...
 
 class Event(_message.Message):
     __slots__ = ("type", "player_id", "frame_id", "time_us", "position_mm", "detail")

@@ -24,8 +24,9 @@ import numpy as np
 from google.protobuf.message import DecodeError, Message
 
 from perception.errors import ProtocolError
+from perception.io.wire_stats import decode_stats, encode_stats
 from perception.skeleton import BONES, JOINT_NAMES, NUM_JOINTS
-from perception.types import PlayerStats, Pose, Poses, PoseState, Rig, Track, Tracks, TrackStatus
+from perception.types import Pose, Poses, PoseState, Rig, Track, Tracks, TrackStatus
 from proto import courtside_pb2 as pb
 
 __all__ = [
@@ -57,7 +58,7 @@ __all__ = [
     "TEAM_UNKNOWN",
 ]
 
-SCHEMA_VERSION = pb.SCHEMA_VERSION_3  # the highest SchemaVersion value (see courtside.proto)
+SCHEMA_VERSION = pb.SCHEMA_VERSION_4  # the highest SchemaVersion value (see courtside.proto)
 SERVER_VERSION = "courtside 0.1.0"
 # the names of the Envelope's oneof payload fields
 PAYLOADS = tuple(f.name for f in pb.Envelope.DESCRIPTOR.oneofs_by_name["payload"].fields)
@@ -179,6 +180,7 @@ class FrameArrays:
     has_pose: np.ndarray  # (P,) bool
     score: np.ndarray  # (P,) float64
     pose_state: np.ndarray  # (P,) int64 PoseState values (0 = writer older than schema v3)
+    identity: np.ndarray  # (P,) int64 player identity ids (0 = not identified, or a writer older than v4)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -216,6 +218,8 @@ def encode_frame(tracks: Tracks, poses: Poses | None = None, *, joints: bool = T
     for i, t in enumerate(tl):
         ps = players.add(player_id=int(t.track_id), status=int(t.status), position_mm=pos_l[i],
                          velocity_mm_s=vel_l[i], yaw_mrad=yaw_l[i], size_mm=size_l[i], score=float(t.score))
+        if t.identity_id:  # v4; 0 (not identified) is not written
+            ps.identity_id = int(t.identity_id)
         pose = pose_map.get(t.track_id)
         if pose is not None:
             if pose.state != PoseState.ESTIMATED:
@@ -258,7 +262,8 @@ def decode_frame(frame: pb.Frame) -> FrameArrays:
         frame_id=int(frame.frame_id), ids=np.zeros(n, np.int64), status=np.zeros(n, np.int64),
         position=np.zeros((n, 3)), velocity=np.zeros((n, 3)), yaw=np.zeros(n), size=np.zeros((n, 3)),
         joints=np.full((n, NUM_JOINTS, 3), np.nan), confidence=np.zeros((n, NUM_JOINTS)),
-        has_pose=np.zeros(n, bool), score=np.zeros(n), pose_state=np.zeros(n, np.int64))
+        has_pose=np.zeros(n, bool), score=np.zeros(n), pose_state=np.zeros(n, np.int64),
+        identity=np.zeros(n, np.int64))
     for i, ps in enumerate(frame.players):
         where = f"frame.players[{i}]"
         out.ids[i] = ps.player_id
@@ -270,6 +275,7 @@ def decode_frame(frame: pb.Frame) -> FrameArrays:
         out.yaw[i] = ps.yaw_mrad / _MM
         out.score[i] = ps.score
         out.pose_state[i] = ps.pose_state
+        out.identity[i] = ps.identity_id
         if ps.joints_mm:
             j = _fixed(ps.joints_mm, NUM_JOINTS * 3, where + ".joints_mm").reshape(NUM_JOINTS, 3)
             out.joints[i] = (j + pos) / _MM
@@ -291,7 +297,8 @@ def frame_to_tracks_poses(frame: pb.Frame, t_capture_us: int = 0) -> tuple[Track
     for i in range(len(a)):
         box = np.concatenate([a.position[i], a.size[i], [a.yaw[i]]])
         tid = int(a.ids[i])
-        tracks.append(Track(tid, box, a.velocity[i].copy(), TrackStatus(int(a.status[i])), float(a.score[i])))
+        tracks.append(Track(tid, box, a.velocity[i].copy(), TrackStatus(int(a.status[i])), float(a.score[i]),
+                            identity_id=int(a.identity[i])))
         state = int(a.pose_state[i])
         if a.has_pose[i]:
             poses[tid] = Pose(tid, a.joints[i].copy(), a.confidence[i].copy(),
@@ -313,70 +320,6 @@ def filter_frame(frame: pb.Frame, player_ids: Iterable[int] | None = None, *, jo
         if not joints:
             q.ClearField("joints_mm")
             q.ClearField("joint_confidence")
-    return out
-
-
-# ---------------------------------------------------------------------------------------------------
-# Stats
-# ---------------------------------------------------------------------------------------------------
-
-_STAT_FLOATS = ("playing_time_s", "distance_m", "speed_mps", "mean_speed_mps", "top_speed_mps",
-                "sprint_distance_m", "sprint_time_s", "jog_time_s", "metres_per_minute")
-_STAT_INTS = ("sprint_count", "accelerations", "decelerations")
-
-
-def encode_stats(stats: Mapping[int, PlayerStats] | Iterable[PlayerStats], frame_id: int = 0, *,
-                 heatmaps: bool = True) -> pb.Stats:
-    """Build the Stats message of every player's PlayerStats (a dict keyed by id or an iterable).
-
-    Args:
-        heatmaps: include each player's heatmap grid (the bulk of the message: 28 x 15 floats per player).
-    """
-    items = stats.values() if isinstance(stats, Mapping) else stats
-    msg = pb.Stats(frame_id=int(frame_id))
-    for s in items:
-        m = msg.players.add(player_id=int(s.player_id))
-        for name in _STAT_FLOATS:
-            setattr(m, name, float(getattr(s, name)))
-        for name in _STAT_INTS:
-            setattr(m, name, int(getattr(s, name)))
-        m.mean_position.extend(np.asarray(s.mean_position, dtype=np.float64).reshape(-1)[:2].tolist())
-        for k, v in s.zone_time_s.items():
-            m.zone_time_s[str(k)] = float(v)
-        for k, v in s.zone_distance_m.items():
-            m.zone_distance_m[str(k)] = float(v)
-        if heatmaps and s.heatmap is not None:
-            h = np.asarray(s.heatmap, dtype=np.float64)
-            if h.ndim != 2:
-                raise ProtocolError("stats.heatmap", f"player {s.player_id}: expected 2-D, got shape {h.shape}")
-            m.heatmap_nx, m.heatmap_ny = int(h.shape[0]), int(h.shape[1])
-            m.heatmap.extend(h.ravel().tolist())
-    return msg
-
-
-def decode_stats(msg: pb.Stats) -> dict[int, PlayerStats]:
-    """Turn a Stats message back into PlayerStats keyed by player id.
-
-    Raises:
-        ProtocolError: a heatmap's size does not match its nx * ny.
-    """
-    out: dict[int, PlayerStats] = {}
-    for i, m in enumerate(msg.players):
-        s = PlayerStats(player_id=int(m.player_id))
-        for name in _STAT_FLOATS:
-            setattr(s, name, float(getattr(m, name)))
-        for name in _STAT_INTS:
-            setattr(s, name, int(getattr(m, name)))
-        mp = list(m.mean_position)
-        s.mean_position = np.array(mp[:2] if len(mp) >= 2 else [0.0, 0.0])
-        s.zone_time_s = dict(m.zone_time_s)
-        s.zone_distance_m = dict(m.zone_distance_m)
-        if m.heatmap_nx or m.heatmap_ny or len(m.heatmap):
-            if len(m.heatmap) != m.heatmap_nx * m.heatmap_ny:
-                raise ProtocolError(f"stats.players[{i}].heatmap",
-                                    f"{len(m.heatmap)} values for a {m.heatmap_nx} x {m.heatmap_ny} grid")
-            s.heatmap = np.array(m.heatmap, dtype=np.float64).reshape(m.heatmap_nx, m.heatmap_ny)
-        out[s.player_id] = s
     return out
 
 

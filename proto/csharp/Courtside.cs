@@ -68,63 +68,64 @@ namespace Courtside.Wire {
             "DXJlY2VudF9ldmVudHMYAyADKAsyEy5jb3VydHNpZGUudjEuRXZlbnQSKwoG",
             "cm9zdGVyGAQgAygLMhsuY291cnRzaWRlLnYxLlBsYXllclByb2ZpbGUiRQoF",
             "RnJhbWUSEAoIZnJhbWVfaWQYASABKAQSKgoHcGxheWVycxgCIAMoCzIZLmNv",
-            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0ZSKTAgoLUGxheWVyU3RhdGUSEQoJcGxh",
+            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0ZSKoAgoLUGxheWVyU3RhdGUSEQoJcGxh",
             "eWVyX2lkGAEgASgNEikKBnN0YXR1cxgCIAEoDjIZLmNvdXJ0c2lkZS52MS5U",
             "cmFja1N0YXR1cxIXCgtwb3NpdGlvbl9tbRgDIAMoEUICEAESGQoNdmVsb2Np",
             "dHlfbW1fcxgEIAMoEUICEAESEAoIeWF3X21yYWQYBSABKBESEwoHc2l6ZV9t",
             "bRgGIAMoEUICEAESFQoJam9pbnRzX21tGAcgAygRQgIQARIYChBqb2ludF9j",
             "b25maWRlbmNlGAggASgMEg0KBXNjb3JlGAkgASgCEisKCnBvc2Vfc3RhdGUY",
-            "CiABKA4yFy5jb3VydHNpZGUudjEuUG9zZVN0YXRlIkgKBVN0YXRzEhAKCGZy",
-            "YW1lX2lkGAEgASgEEi0KB3BsYXllcnMYAiADKAsyHC5jb3VydHNpZGUudjEu",
-            "UGxheWVyU3RhdHNNc2ciggUKDlBsYXllclN0YXRzTXNnEhEKCXBsYXllcl9p",
-            "ZBgBIAEoDRIWCg5wbGF5aW5nX3RpbWVfcxgCIAEoAhISCgpkaXN0YW5jZV9t",
-            "GAMgASgCEhEKCXNwZWVkX21wcxgEIAEoAhIWCg5tZWFuX3NwZWVkX21wcxgF",
-            "IAEoAhIVCg10b3Bfc3BlZWRfbXBzGAYgASgCEhkKEXNwcmludF9kaXN0YW5j",
-            "ZV9tGAcgASgCEhUKDXNwcmludF90aW1lX3MYCCABKAISFAoMc3ByaW50X2Nv",
-            "dW50GAkgASgNEhIKCmpvZ190aW1lX3MYCiABKAISFQoNYWNjZWxlcmF0aW9u",
-            "cxgLIAEoDRIVCg1kZWNlbGVyYXRpb25zGAwgASgNEhkKEW1ldHJlc19wZXJf",
-            "bWludXRlGA0gASgCEhkKDW1lYW5fcG9zaXRpb24YDiADKAJCAhABEkAKC3pv",
-            "bmVfdGltZV9zGA8gAygLMisuY291cnRzaWRlLnYxLlBsYXllclN0YXRzTXNn",
-            "LlpvbmVUaW1lU0VudHJ5EkgKD3pvbmVfZGlzdGFuY2VfbRgQIAMoCzIvLmNv",
-            "dXJ0c2lkZS52MS5QbGF5ZXJTdGF0c01zZy5ab25lRGlzdGFuY2VNRW50cnkS",
-            "EgoKaGVhdG1hcF9ueBgRIAEoDRISCgpoZWF0bWFwX255GBIgASgNEhMKB2hl",
-            "YXRtYXAYEyADKAJCAhABGjAKDlpvbmVUaW1lU0VudHJ5EgsKA2tleRgBIAEo",
-            "CRINCgV2YWx1ZRgCIAEoAjoCOAEaNAoSWm9uZURpc3RhbmNlTUVudHJ5EgsK",
-            "A2tleRgBIAEoCRINCgV2YWx1ZRgCIAEoAjoCOAEijQEKBUV2ZW50EiUKBHR5",
-            "cGUYASABKA4yFy5jb3VydHNpZGUudjEuRXZlbnRUeXBlEhEKCXBsYXllcl9p",
-            "ZBgCIAEoDRIQCghmcmFtZV9pZBgDIAEoBBIPCgd0aW1lX3VzGAQgASgDEhcK",
-            "C3Bvc2l0aW9uX21tGAUgAygRQgIQARIOCgZkZXRhaWwYBiABKAkiXQoFRXJy",
-            "b3ISJQoEY29kZRgBIAEoDjIXLmNvdXJ0c2lkZS52MS5FcnJvckNvZGUSDwoH",
-            "bWVzc2FnZRgCIAEoCRINCgVmaWVsZBgDIAEoCRINCgVmYXRhbBgEIAEoCCJN",
-            "CgRQb25nEhYKDmNsaWVudF90aW1lX3VzGAEgASgDEh4KFnNlcnZlcl9yZWNl",
-            "aXZlX3RpbWVfdXMYAiABKAMSDQoFbm9uY2UYAyABKAQihAEKCVN1YnNjcmli",
-            "ZRInCghjaGFubmVscxgBIAMoDjIVLmNvdXJ0c2lkZS52MS5DaGFubmVsEhYK",
-            "CnBsYXllcl9pZHMYAiADKA1CAhABEhMKC21heF9yYXRlX2h6GAMgASgCEg0K",
-            "BXRva2VuGAQgASgJEhIKCmpvaW50c19vZmYYBSABKAgiLQoEUGluZxIWCg5j",
-            "bGllbnRfdGltZV91cxgBIAEoAxINCgVub25jZRgCIAEoBCJpCgRTZWVrEg8K",
-            "B3RpbWVfdXMYASABKAMSEwoLcmVsYXRpdmVfdXMYAiABKAMSDQoFc3BlZWQY",
-            "AyABKAISDQoFcGF1c2UYBCABKAgSDgoGcmVzdW1lGAUgASgIEg0KBXRva2Vu",
-            "GAYgASgJKncKDVNjaGVtYVZlcnNpb24SHgoaU0NIRU1BX1ZFUlNJT05fVU5T",
-            "UEVDSUZJRUQQABIaChZTQ0hFTUFfVkVSU0lPTl9DVVJSRU5UEAESFAoQU0NI",
-            "RU1BX1ZFUlNJT05fMhACEhQKEFNDSEVNQV9WRVJTSU9OXzMQAyqOAQoLVHJh",
-            "Y2tTdGF0dXMSGgoWVFJBQ0tfU1RBVFVTX1RFTlRBVElWRRAAEhoKFlRSQUNL",
-            "X1NUQVRVU19DT05GSVJNRUQQARIVChFUUkFDS19TVEFUVVNfTE9TVBACEhkK",
-            "FVRSQUNLX1NUQVRVU19SRUdBSU5FRBADEhUKEVRSQUNLX1NUQVRVU19MRUZU",
-            "EAQqswEKCVBvc2VTdGF0ZRIaChZQT1NFX1NUQVRFX1VOU1BFQ0lGSUVEEAAS",
-            "GAoUUE9TRV9TVEFURV9FU1RJTUFURUQQARIcChhQT1NFX1NUQVRFX05PVF9F",
-            "U1RJTUFURUQQAhIaChZQT1NFX1NUQVRFX1BPSU5UU19PTkxZEAMSGgoWUE9T",
-            "RV9TVEFURV9JTUFHRVNfT05MWRAEEhoKFlBPU0VfU1RBVEVfSU1QTEFVU0lC",
-            "TEUQBSqCAQoJRXZlbnRUeXBlEhoKFkVWRU5UX1RZUEVfVU5TUEVDSUZJRUQQ",
-            "ABITCg9FVkVOVF9UWVBFX0xPU1QQARIXChNFVkVOVF9UWVBFX1JFR0FJTkVE",
-            "EAISFgoSRVZFTlRfVFlQRV9FTlRFUkVEEAMSEwoPRVZFTlRfVFlQRV9MRUZU",
-            "EAQqygEKCUVycm9yQ29kZRIaChZFUlJPUl9DT0RFX1VOU1BFQ0lGSUVEEAAS",
-            "GAoURVJST1JfQ09ERV9NQUxGT1JNRUQQARIaChZFUlJPUl9DT0RFX1VOU1VQ",
-            "UE9SVEVEEAISGwoXRVJST1JfQ09ERV9VTkFVVEhPUklaRUQQAxIaChZFUlJP",
-            "Ul9DT0RFX0JBRF9SRVFVRVNUEAQSGQoVRVJST1JfQ09ERV9OT1RfUkVQTEFZ",
-            "EAUSFwoTRVJST1JfQ09ERV9JTlRFUk5BTBAGKl0KB0NoYW5uZWwSFwoTQ0hB",
-            "Tk5FTF9VTlNQRUNJRklFRBAAEhIKDkNIQU5ORUxfRlJBTUVTEAESEQoNQ0hB",
-            "Tk5FTF9TVEFUUxACEhIKDkNIQU5ORUxfRVZFTlRTEANCEaoCDkNvdXJ0c2lk",
-            "ZS5XaXJlYgZwcm90bzM="));
+            "CiABKA4yFy5jb3VydHNpZGUudjEuUG9zZVN0YXRlEhMKC2lkZW50aXR5X2lk",
+            "GAsgASgNIkgKBVN0YXRzEhAKCGZyYW1lX2lkGAEgASgEEi0KB3BsYXllcnMY",
+            "AiADKAsyHC5jb3VydHNpZGUudjEuUGxheWVyU3RhdHNNc2cilwUKDlBsYXll",
+            "clN0YXRzTXNnEhEKCXBsYXllcl9pZBgBIAEoDRIWCg5wbGF5aW5nX3RpbWVf",
+            "cxgCIAEoAhISCgpkaXN0YW5jZV9tGAMgASgCEhEKCXNwZWVkX21wcxgEIAEo",
+            "AhIWCg5tZWFuX3NwZWVkX21wcxgFIAEoAhIVCg10b3Bfc3BlZWRfbXBzGAYg",
+            "ASgCEhkKEXNwcmludF9kaXN0YW5jZV9tGAcgASgCEhUKDXNwcmludF90aW1l",
+            "X3MYCCABKAISFAoMc3ByaW50X2NvdW50GAkgASgNEhIKCmpvZ190aW1lX3MY",
+            "CiABKAISFQoNYWNjZWxlcmF0aW9ucxgLIAEoDRIVCg1kZWNlbGVyYXRpb25z",
+            "GAwgASgNEhkKEW1ldHJlc19wZXJfbWludXRlGA0gASgCEhkKDW1lYW5fcG9z",
+            "aXRpb24YDiADKAJCAhABEkAKC3pvbmVfdGltZV9zGA8gAygLMisuY291cnRz",
+            "aWRlLnYxLlBsYXllclN0YXRzTXNnLlpvbmVUaW1lU0VudHJ5EkgKD3pvbmVf",
+            "ZGlzdGFuY2VfbRgQIAMoCzIvLmNvdXJ0c2lkZS52MS5QbGF5ZXJTdGF0c01z",
+            "Zy5ab25lRGlzdGFuY2VNRW50cnkSEgoKaGVhdG1hcF9ueBgRIAEoDRISCgpo",
+            "ZWF0bWFwX255GBIgASgNEhMKB2hlYXRtYXAYEyADKAJCAhABEhMKC2lkZW50",
+            "aXR5X2lkGBQgASgNGjAKDlpvbmVUaW1lU0VudHJ5EgsKA2tleRgBIAEoCRIN",
+            "CgV2YWx1ZRgCIAEoAjoCOAEaNAoSWm9uZURpc3RhbmNlTUVudHJ5EgsKA2tl",
+            "eRgBIAEoCRINCgV2YWx1ZRgCIAEoAjoCOAEijQEKBUV2ZW50EiUKBHR5cGUY",
+            "ASABKA4yFy5jb3VydHNpZGUudjEuRXZlbnRUeXBlEhEKCXBsYXllcl9pZBgC",
+            "IAEoDRIQCghmcmFtZV9pZBgDIAEoBBIPCgd0aW1lX3VzGAQgASgDEhcKC3Bv",
+            "c2l0aW9uX21tGAUgAygRQgIQARIOCgZkZXRhaWwYBiABKAkiXQoFRXJyb3IS",
+            "JQoEY29kZRgBIAEoDjIXLmNvdXJ0c2lkZS52MS5FcnJvckNvZGUSDwoHbWVz",
+            "c2FnZRgCIAEoCRINCgVmaWVsZBgDIAEoCRINCgVmYXRhbBgEIAEoCCJNCgRQ",
+            "b25nEhYKDmNsaWVudF90aW1lX3VzGAEgASgDEh4KFnNlcnZlcl9yZWNlaXZl",
+            "X3RpbWVfdXMYAiABKAMSDQoFbm9uY2UYAyABKAQihAEKCVN1YnNjcmliZRIn",
+            "CghjaGFubmVscxgBIAMoDjIVLmNvdXJ0c2lkZS52MS5DaGFubmVsEhYKCnBs",
+            "YXllcl9pZHMYAiADKA1CAhABEhMKC21heF9yYXRlX2h6GAMgASgCEg0KBXRv",
+            "a2VuGAQgASgJEhIKCmpvaW50c19vZmYYBSABKAgiLQoEUGluZxIWCg5jbGll",
+            "bnRfdGltZV91cxgBIAEoAxINCgVub25jZRgCIAEoBCJpCgRTZWVrEg8KB3Rp",
+            "bWVfdXMYASABKAMSEwoLcmVsYXRpdmVfdXMYAiABKAMSDQoFc3BlZWQYAyAB",
+            "KAISDQoFcGF1c2UYBCABKAgSDgoGcmVzdW1lGAUgASgIEg0KBXRva2VuGAYg",
+            "ASgJKo0BCg1TY2hlbWFWZXJzaW9uEh4KGlNDSEVNQV9WRVJTSU9OX1VOU1BF",
+            "Q0lGSUVEEAASGgoWU0NIRU1BX1ZFUlNJT05fQ1VSUkVOVBABEhQKEFNDSEVN",
+            "QV9WRVJTSU9OXzIQAhIUChBTQ0hFTUFfVkVSU0lPTl8zEAMSFAoQU0NIRU1B",
+            "X1ZFUlNJT05fNBAEKo4BCgtUcmFja1N0YXR1cxIaChZUUkFDS19TVEFUVVNf",
+            "VEVOVEFUSVZFEAASGgoWVFJBQ0tfU1RBVFVTX0NPTkZJUk1FRBABEhUKEVRS",
+            "QUNLX1NUQVRVU19MT1NUEAISGQoVVFJBQ0tfU1RBVFVTX1JFR0FJTkVEEAMS",
+            "FQoRVFJBQ0tfU1RBVFVTX0xFRlQQBCqzAQoJUG9zZVN0YXRlEhoKFlBPU0Vf",
+            "U1RBVEVfVU5TUEVDSUZJRUQQABIYChRQT1NFX1NUQVRFX0VTVElNQVRFRBAB",
+            "EhwKGFBPU0VfU1RBVEVfTk9UX0VTVElNQVRFRBACEhoKFlBPU0VfU1RBVEVf",
+            "UE9JTlRTX09OTFkQAxIaChZQT1NFX1NUQVRFX0lNQUdFU19PTkxZEAQSGgoW",
+            "UE9TRV9TVEFURV9JTVBMQVVTSUJMRRAFKoIBCglFdmVudFR5cGUSGgoWRVZF",
+            "TlRfVFlQRV9VTlNQRUNJRklFRBAAEhMKD0VWRU5UX1RZUEVfTE9TVBABEhcK",
+            "E0VWRU5UX1RZUEVfUkVHQUlORUQQAhIWChJFVkVOVF9UWVBFX0VOVEVSRUQQ",
+            "AxITCg9FVkVOVF9UWVBFX0xFRlQQBCrKAQoJRXJyb3JDb2RlEhoKFkVSUk9S",
+            "X0NPREVfVU5TUEVDSUZJRUQQABIYChRFUlJPUl9DT0RFX01BTEZPUk1FRBAB",
+            "EhoKFkVSUk9SX0NPREVfVU5TVVBQT1JURUQQAhIbChdFUlJPUl9DT0RFX1VO",
+            "QVVUSE9SSVpFRBADEhoKFkVSUk9SX0NPREVfQkFEX1JFUVVFU1QQBBIZChVF",
+            "UlJPUl9DT0RFX05PVF9SRVBMQVkQBRIXChNFUlJPUl9DT0RFX0lOVEVSTkFM",
+            "EAYqXQoHQ2hhbm5lbBIXChNDSEFOTkVMX1VOU1BFQ0lGSUVEEAASEgoOQ0hB",
+            "Tk5FTF9GUkFNRVMQARIRCg1DSEFOTkVMX1NUQVRTEAISEgoOQ0hBTk5FTF9F",
+            "VkVOVFMQA0IRqgIOQ291cnRzaWRlLldpcmViBnByb3RvMw=="));
       descriptor = pbr::FileDescriptor.FromGeneratedCode(descriptorData,
           new pbr::FileDescriptor[] { },
           new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Courtside.Wire.SchemaVersion), typeof(global::Courtside.Wire.TrackStatus), typeof(global::Courtside.Wire.PoseState), typeof(global::Courtside.Wire.EventType), typeof(global::Courtside.Wire.ErrorCode), typeof(global::Courtside.Wire.Channel), }, null, new pbr::GeneratedClrTypeInfo[] {
@@ -139,9 +140,9 @@ namespace Courtside.Wire {
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Roster), global::Courtside.Wire.Roster.Parser, new[]{ "Players" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Snapshot), global::Courtside.Wire.Snapshot.Parser, new[]{ "Frame", "Stats", "RecentEvents", "Roster" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Frame), global::Courtside.Wire.Frame.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerState), global::Courtside.Wire.PlayerState.Parser, new[]{ "PlayerId", "Status", "PositionMm", "VelocityMmS", "YawMrad", "SizeMm", "JointsMm", "JointConfidence", "Score", "PoseState" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerState), global::Courtside.Wire.PlayerState.Parser, new[]{ "PlayerId", "Status", "PositionMm", "VelocityMmS", "YawMrad", "SizeMm", "JointsMm", "JointConfidence", "Score", "PoseState", "IdentityId" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Stats), global::Courtside.Wire.Stats.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerStatsMsg), global::Courtside.Wire.PlayerStatsMsg.Parser, new[]{ "PlayerId", "PlayingTimeS", "DistanceM", "SpeedMps", "MeanSpeedMps", "TopSpeedMps", "SprintDistanceM", "SprintTimeS", "SprintCount", "JogTimeS", "Accelerations", "Decelerations", "MetresPerMinute", "MeanPosition", "ZoneTimeS", "ZoneDistanceM", "HeatmapNx", "HeatmapNy", "Heatmap" }, null, null, null, new pbr::GeneratedClrTypeInfo[] { null, null, }),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerStatsMsg), global::Courtside.Wire.PlayerStatsMsg.Parser, new[]{ "PlayerId", "PlayingTimeS", "DistanceM", "SpeedMps", "MeanSpeedMps", "TopSpeedMps", "SprintDistanceM", "SprintTimeS", "SprintCount", "JogTimeS", "Accelerations", "Decelerations", "MetresPerMinute", "MeanPosition", "ZoneTimeS", "ZoneDistanceM", "HeatmapNx", "HeatmapNy", "Heatmap", "IdentityId" }, null, null, null, new pbr::GeneratedClrTypeInfo[] { null, null, }),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Event), global::Courtside.Wire.Event.Parser, new[]{ "Type", "PlayerId", "FrameId", "TimeUs", "PositionMm", "Detail" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Error), global::Courtside.Wire.Error.Parser, new[]{ "Code", "Message", "Field", "Fatal" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Pong), global::Courtside.Wire.Pong.Parser, new[]{ "ClientTimeUs", "ServerReceiveTimeUs", "Nonce" }, null, null, null, null),
@@ -171,6 +172,10 @@ namespace Courtside.Wire {
     /// adds PlayerState.pose_state (the "not estimated" pose state)
     /// </summary>
     [pbr::OriginalName("SCHEMA_VERSION_3")] _3 = 3,
+    /// <summary>
+    /// adds PlayerState.identity_id and PlayerStatsMsg.identity_id (player identities)
+    /// </summary>
+    [pbr::OriginalName("SCHEMA_VERSION_4")] _4 = 4,
   }
 
   /// <summary>
@@ -4787,6 +4792,7 @@ namespace Courtside.Wire {
       jointConfidence_ = other.jointConfidence_;
       score_ = other.score_;
       poseState_ = other.poseState_;
+      identityId_ = other.identityId_;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -4940,6 +4946,23 @@ namespace Courtside.Wire {
       }
     }
 
+    /// <summary>Field number for the "identity_id" field.</summary>
+    public const int IdentityIdFieldNumber = 11;
+    private uint identityId_;
+    /// <summary>
+    /// The player identity of this track (v4): the identity layer (perception.identity) keeps one identity per
+    /// person across track fragments. 0 = not identified (not written). Stats and Roster entries of an
+    /// identified stream are keyed by identity (their player_id = this value).
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint IdentityId {
+      get { return identityId_; }
+      set {
+        identityId_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -4965,6 +4988,7 @@ namespace Courtside.Wire {
       if (JointConfidence != other.JointConfidence) return false;
       if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(Score, other.Score)) return false;
       if (PoseState != other.PoseState) return false;
+      if (IdentityId != other.IdentityId) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -4982,6 +5006,7 @@ namespace Courtside.Wire {
       if (JointConfidence.Length != 0) hash ^= JointConfidence.GetHashCode();
       if (Score != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(Score);
       if (PoseState != global::Courtside.Wire.PoseState.Unspecified) hash ^= PoseState.GetHashCode();
+      if (IdentityId != 0) hash ^= IdentityId.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -5028,6 +5053,10 @@ namespace Courtside.Wire {
         output.WriteRawTag(80);
         output.WriteEnum((int) PoseState);
       }
+      if (IdentityId != 0) {
+        output.WriteRawTag(88);
+        output.WriteUInt32(IdentityId);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -5066,6 +5095,10 @@ namespace Courtside.Wire {
         output.WriteRawTag(80);
         output.WriteEnum((int) PoseState);
       }
+      if (IdentityId != 0) {
+        output.WriteRawTag(88);
+        output.WriteUInt32(IdentityId);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -5097,6 +5130,9 @@ namespace Courtside.Wire {
       }
       if (PoseState != global::Courtside.Wire.PoseState.Unspecified) {
         size += 1 + pb::CodedOutputStream.ComputeEnumSize((int) PoseState);
+      }
+      if (IdentityId != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeUInt32Size(IdentityId);
       }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
@@ -5131,6 +5167,9 @@ namespace Courtside.Wire {
       }
       if (other.PoseState != global::Courtside.Wire.PoseState.Unspecified) {
         PoseState = other.PoseState;
+      }
+      if (other.IdentityId != 0) {
+        IdentityId = other.IdentityId;
       }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
@@ -5195,6 +5234,10 @@ namespace Courtside.Wire {
             PoseState = (global::Courtside.Wire.PoseState) input.ReadEnum();
             break;
           }
+          case 88: {
+            IdentityId = input.ReadUInt32();
+            break;
+          }
         }
       }
     #endif
@@ -5256,6 +5299,10 @@ namespace Courtside.Wire {
           }
           case 80: {
             PoseState = (global::Courtside.Wire.PoseState) input.ReadEnum();
+            break;
+          }
+          case 88: {
+            IdentityId = input.ReadUInt32();
             break;
           }
         }
@@ -5549,6 +5596,7 @@ namespace Courtside.Wire {
       heatmapNx_ = other.heatmapNx_;
       heatmapNy_ = other.heatmapNy_;
       heatmap_ = other.heatmap_.Clone();
+      identityId_ = other.identityId_;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -5788,6 +5836,21 @@ namespace Courtside.Wire {
       get { return heatmap_; }
     }
 
+    /// <summary>Field number for the "identity_id" field.</summary>
+    public const int IdentityIdFieldNumber = 20;
+    private uint identityId_;
+    /// <summary>
+    /// v4: = player_id when the stats are kept per player identity (a track's
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint IdentityId {
+      get { return identityId_; }
+      set {
+        identityId_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -5822,6 +5885,7 @@ namespace Courtside.Wire {
       if (HeatmapNx != other.HeatmapNx) return false;
       if (HeatmapNy != other.HeatmapNy) return false;
       if(!heatmap_.Equals(other.heatmap_)) return false;
+      if (IdentityId != other.IdentityId) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -5848,6 +5912,7 @@ namespace Courtside.Wire {
       if (HeatmapNx != 0) hash ^= HeatmapNx.GetHashCode();
       if (HeatmapNy != 0) hash ^= HeatmapNy.GetHashCode();
       hash ^= heatmap_.GetHashCode();
+      if (IdentityId != 0) hash ^= IdentityId.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -5930,6 +5995,10 @@ namespace Courtside.Wire {
         output.WriteUInt32(HeatmapNy);
       }
       heatmap_.WriteTo(output, _repeated_heatmap_codec);
+      if (IdentityId != 0) {
+        output.WriteRawTag(160, 1);
+        output.WriteUInt32(IdentityId);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -6004,6 +6073,10 @@ namespace Courtside.Wire {
         output.WriteUInt32(HeatmapNy);
       }
       heatmap_.WriteTo(ref output, _repeated_heatmap_codec);
+      if (IdentityId != 0) {
+        output.WriteRawTag(160, 1);
+        output.WriteUInt32(IdentityId);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -6063,6 +6136,9 @@ namespace Courtside.Wire {
         size += 2 + pb::CodedOutputStream.ComputeUInt32Size(HeatmapNy);
       }
       size += heatmap_.CalculateSize(_repeated_heatmap_codec);
+      if (IdentityId != 0) {
+        size += 2 + pb::CodedOutputStream.ComputeUInt32Size(IdentityId);
+      }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
       }
@@ -6124,6 +6200,9 @@ namespace Courtside.Wire {
         HeatmapNy = other.HeatmapNy;
       }
       heatmap_.Add(other.heatmap_);
+      if (other.IdentityId != 0) {
+        IdentityId = other.IdentityId;
+      }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
 
@@ -6221,6 +6300,10 @@ namespace Courtside.Wire {
             heatmap_.AddEntriesFrom(input, _repeated_heatmap_codec);
             break;
           }
+          case 160: {
+            IdentityId = input.ReadUInt32();
+            break;
+          }
         }
       }
     #endif
@@ -6316,6 +6399,10 @@ namespace Courtside.Wire {
           case 154:
           case 157: {
             heatmap_.AddEntriesFrom(ref input, _repeated_heatmap_codec);
+            break;
+          }
+          case 160: {
+            IdentityId = input.ReadUInt32();
             break;
           }
         }

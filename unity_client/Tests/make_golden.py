@@ -132,7 +132,8 @@ def _poses_and_tracks():
         yaw = rng.uniform(-np.pi, np.pi)
         box = np.array([xy[0], xy[1], 0.9, 0.6, 0.5, 1.8, yaw])
         vel = np.array([rng.normal(0, 3), rng.normal(0, 3), 0.0])
-        tracks.append(Track(tid, box, vel, status, score=float(0.5 + 0.1 * k)))
+        # schema v4: the first two tracks carry a player identity (tracks 11 and 12 are not identified)
+        tracks.append(Track(tid, box, vel, status, score=float(0.5 + 0.1 * k), identity_id=(2, 5, 0, 0)[k]))
         if k == 2:  # the tentative track: no pose evidence this frame (schema v3: sent as pose_state only)
             poses[tid] = Pose(tid, np.full((15, 3), np.nan), np.zeros(15), PoseState.NOT_ESTIMATED)
         if k < 2:  # the left track travels without a pose
@@ -154,7 +155,7 @@ def messages() -> dict[str, tuple[object, int]]:
                     accelerations=4, decelerations=3, metres_per_minute=207.07, mean_position=np.array([1.5, -2.25]),
                     zone_time_s={"walk": 30.0, "sprint": 3.0}, zone_distance_m={"walk": 40.5, "sprint": 20.5},
                     heatmap=np.arange(6, dtype=float).reshape(3, 2) * 0.5),
-        PlayerStats(player_id=7, distance_m=5.0)], frame_id=120)
+        PlayerStats(player_id=5, distance_m=5.0, identity_id=5)], frame_id=120)  # kept per identity (v4)
     profiles = [_Profile(3, 0, 23, 1.98, 1.05, (40, 40, 200)), _Profile(7, 1, 6, 2.06, 0.95, (200, 120, 20)),
                 _Profile(99, 2, 0, 1.80, 1.0, (10, 10, 10))]
     hello = codec.make_hello(game_id="golden-game", court=basketball_court(), rig=_Rig(), profiles=profiles, rate_hz=10.0,

@@ -36,7 +36,7 @@ const MESSAGES = {
   PlayerState: [[1, "playerId", "uint32"], [2, "status", "enum"], [3, "positionMm", "sint32", true],
     [4, "velocityMmS", "sint32", true], [5, "yawMrad", "sint32"], [6, "sizeMm", "sint32", true],
     [7, "jointsMm", "sint32", true], [8, "jointConfidence", "bytes"], [9, "score", "float"],
-    [10, "poseState", "enum"]],
+    [10, "poseState", "enum"], [11, "identityId", "uint32"]],
   Stats: [[1, "frameId", "uint64"], [2, "players", "PlayerStatsMsg", true]],
   PlayerStatsMsg: [[1, "playerId", "uint32"], [2, "playingTimeS", "float"], [3, "distanceM", "float"],
     [4, "speedMps", "float"], [5, "meanSpeedMps", "float"], [6, "topSpeedMps", "float"],
@@ -44,7 +44,7 @@ const MESSAGES = {
     [10, "jogTimeS", "float"], [11, "accelerations", "uint32"], [12, "decelerations", "uint32"],
     [13, "metresPerMinute", "float"], [14, "meanPosition", "float", true], [15, "zoneTimeS", "map:float"],
     [16, "zoneDistanceM", "map:float"], [17, "heatmapNx", "uint32"], [18, "heatmapNy", "uint32"],
-    [19, "heatmap", "float", true]],
+    [19, "heatmap", "float", true], [20, "identityId", "uint32"]],
   Event: [[1, "type", "enum"], [2, "playerId", "uint32"], [3, "frameId", "uint64"], [4, "timeUs", "int64"],
     [5, "positionMm", "sint32", true], [6, "detail", "string"]],
   Error: [[1, "code", "enum"], [2, "message", "string"], [3, "field", "string"], [4, "fatal", "bool"]],
@@ -58,7 +58,7 @@ const MESSAGES = {
 const PAYLOADS = new Set(["hello", "snapshot", "frame", "stats", "event", "error", "pong", "roster",
   "subscribe", "ping", "seek"]);
 const VARINT = new Set(["uint32", "uint64", "int64", "sint32", "bool", "enum"]);
-export const SCHEMA_VERSION = 3;
+export const SCHEMA_VERSION = 4;
 export const PoseState = { UNSPECIFIED: 0, ESTIMATED: 1, NOT_ESTIMATED: 2, POINTS_ONLY: 3, IMAGES_ONLY: 4,
   IMPLAUSIBLE: 5 };
 export const TrackStatus = { TENTATIVE: 0, CONFIRMED: 1, LOST: 2, REGAINED: 3, LEFT: 4 };

@@ -273,6 +273,7 @@ namespace Courtside.Core
             o.Id = b.Id;
             o.HasVelocity = a.HasVelocity && b.HasVelocity;
             o.PoseState = u < 0.5f ? a.PoseState : b.PoseState;
+            o.IdentityId = b.IdentityId;
             Vec3 line = Vec3.Lerp(a.Position, b.Position, u);
             Vec3 pos = line;
             if (o.HasVelocity)

@@ -21,6 +21,9 @@ namespace Courtside.Core
         public float[] Confidence;
         /// <summary>What the pose rests on (schema v3; Unspecified: joints present = estimated, absent = no pose).</summary>
         public Wire.PoseState PoseState;
+        /// <summary>The player identity of this track (schema v4; 0 = not identified): stats and roster entries of an
+        /// identified stream are keyed by it.</summary>
+        public int IdentityId;
 
         // buffers kept across reuse: Joints / Confidence point at them (or are null)
         private Vec3[] _jointStore;
@@ -37,7 +40,7 @@ namespace Courtside.Core
         public void CopyFrom(PlayerState s)
         {
             Id = s.Id; Position = s.Position; Velocity = s.Velocity; HasVelocity = s.HasVelocity;
-            HeadingRad = s.HeadingRad; PoseState = s.PoseState;
+            HeadingRad = s.HeadingRad; PoseState = s.PoseState; IdentityId = s.IdentityId;
             if (s.Joints == null) Joints = null;
             else System.Array.Copy(s.Joints, PoseBuffer(s.Joints.Length), s.Joints.Length);
             if (s.Confidence == null) Confidence = null;
@@ -64,7 +67,7 @@ namespace Courtside.Core
         public void Reset()
         {
             Id = 0; Position = Vec3.Zero; Velocity = Vec3.Zero; HasVelocity = false; HeadingRad = 0f;
-            Joints = null; Confidence = null; PoseState = Wire.PoseState.Unspecified;
+            Joints = null; Confidence = null; PoseState = Wire.PoseState.Unspecified; IdentityId = 0;
         }
     }
 

@@ -12,7 +12,7 @@ namespace Courtside.Core.Wire
     public static partial class Codec
     {
         /// <summary>The schema version this reader was written for (SCHEMA_VERSION_CURRENT).</summary>
-        public const uint SchemaVersion = 3;
+        public const uint SchemaVersion = 4;
 
         /// <summary>Decode one WebSocket binary message.</summary>
         /// <exception cref="WireFormatException">malformed bytes or no payload</exception>
@@ -305,6 +305,7 @@ namespace Courtside.Core.Wire
                     case 8: m.ReadConfidence(ref r); break;
                     case 9: m.Score = r.ReadFloat(); break;
                     case 10: m.PoseState = (PoseState)r.ReadEnum(); break;
+                    case 11: m.IdentityId = r.ReadUInt32(); break;
                     default: r.SkipUnknown(); break;
                 }
             }
@@ -358,6 +359,7 @@ namespace Courtside.Core.Wire
                     case 17: m.HeatmapNx = r.ReadUInt32(); break;
                     case 18: m.HeatmapNy = r.ReadUInt32(); break;
                     case 19: r.ReadFloats(m.Heatmap); break;
+                    case 20: m.IdentityId = r.ReadUInt32(); break;
                     default: r.SkipUnknown(); break;
                 }
             }

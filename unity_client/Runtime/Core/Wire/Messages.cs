@@ -177,12 +177,14 @@ namespace Courtside.Core.Wire
         public byte[] JointConfidence;
         public float Score;
         public PoseState PoseState;
+        /// <summary>The player identity of this track (schema v4); 0 = not identified.</summary>
+        public uint IdentityId;
         private byte[] _confidenceStore;
 
         /// <summary>Every field back to its default (the lists and the confidence buffer are kept for reuse).</summary>
         public void Reset()
         {
-            PlayerId = 0; Status = TrackStatus.Tentative; YawMrad = 0; Score = 0f; PoseState = PoseState.Unspecified;
+            PlayerId = 0; Status = TrackStatus.Tentative; YawMrad = 0; Score = 0f; PoseState = PoseState.Unspecified; IdentityId = 0;
             PositionMm.Clear(); VelocityMmS.Clear(); SizeMm.Clear(); JointsMm.Clear();
             JointConfidence = null;
         }
@@ -213,6 +215,8 @@ namespace Courtside.Core.Wire
         public readonly Dictionary<string, float> ZoneDistanceM = new Dictionary<string, float>();
         public uint HeatmapNx, HeatmapNy;
         public readonly List<float> Heatmap = new List<float>();
+        /// <summary>Schema v4: = PlayerId when the stats are kept per player identity; 0 = per track id.</summary>
+        public uint IdentityId;
     }
 
     public sealed class Event

@@ -31,6 +31,7 @@ namespace Courtside.Core.Wire
                 s.Position = CourtFrame.ToUnity(px * unit, py * unit, pz * unit);
                 s.HeadingRad = p.YawMrad * 0.001f;
                 s.PoseState = p.PoseState;
+                s.IdentityId = (int)p.IdentityId;
                 if (p.VelocityMmS.Count == 3)
                 {
                     s.Velocity = CourtFrame.ToUnity(p.VelocityMmS[0] * unit, p.VelocityMmS[1] * unit, p.VelocityMmS[2] * unit);
