@@ -1,7 +1,7 @@
 """The perception loop: the only place that wires the stages together.
 
     SensorFrame -> detector.step -> Detections -> tracker.step -> Tracks -> pose.step -> Poses
-                -> stats.step -> {track_id: PlayerStats}
+                -> stats.step (identity layer: track id -> player identity) -> {identity: PlayerStats}
                 -> body profiles (height, bone lengths per track; refreshed once a second)
 
 Each stage is chosen by configuration (geometric vs BEV detector, triangulation vs PointVoxel pose) and timed
@@ -42,6 +42,9 @@ class PipelineOptions:
     pose_checkpoint: str | None = None
     appearance: bool = True  # use camera images for the tracker's appearance term
     stats: bool = True
+    # keep the stats per player identity (perception.identity: track fragments merged; roster size from
+    # ``tracking.roster_size``) and label each track with its ``identity_id``
+    identities: bool = True
     profiles: bool = True  # measure each track's body profile from its poses (needs a pose stage)
     profile_forget_s: float = 60.0  # drop a track's profile history after this long unseen
     # run the pose stage (and the profiles) in a child process, one frame behind detection + tracking
@@ -97,11 +100,16 @@ class Pipeline:
             from perception.pose.pose2d_source import make_pose2d_source
 
             self.pose2d_source = make_pose2d_source(self.config.pose.pose2d_source, rig=rig)
-        self.stats = None
+        self.stats = self.identities = None
         if self.options.stats:
             from perception.analytics import StatsEngine
 
-            self.stats = StatsEngine(self.config.analytics, court=court, rate_hz=rig.rate_hz)
+            if self.options.identities:
+                from perception.identity import IdentityConfig, IdentityLayer
+
+                self.identities = IdentityLayer(IdentityConfig(roster_size=self.config.tracking.roster_size))
+            self.stats = StatsEngine(self.config.analytics, court=court, rate_hz=rig.rate_hz,
+                                     identities=self.identities)
         self.profiles = None
         if self.options.profiles and self.pose is not None:
             from perception.pipeline_pose import ProfileStage
@@ -135,6 +143,10 @@ class Pipeline:
         if self.stats is not None:
             with self.timers.time("stats"):
                 stats = self.stats.step(tracks)
+            if self.identities is not None:
+                of_track = self.identities.holders()
+                for tr in tracks.tracks:
+                    tr.identity_id = of_track.get(tr.track_id, 0)
         return PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, None, stats), frame
 
     def _finish(self, out: PipelineOutput) -> PipelineOutput:

@@ -56,7 +56,8 @@ class _Lane:
         self.eng = eng
         w = eng.smoother.window
         self.stats = PlayerStats(int(player_id), zone_time_s=dict.fromkeys(eng.zone_names, 0.0),
-                                 zone_distance_m=dict.fromkeys(eng.zone_names, 0.0), heatmap=eng.grid.empty())
+                                 zone_distance_m=dict.fromkeys(eng.zone_names, 0.0), heatmap=eng.grid.empty(),
+                                 identity_id=int(player_id) if eng.identities is not None else 0)
         self.buf = np.zeros((2 * w, 2))
         self.ts = [0.0] * w
         self.fs = [True] * w
@@ -236,7 +237,8 @@ class _Lane:
                                     zone_distance_m=dict.fromkeys(names, 0.0), heatmap=None), 0.0, 0.0
         else:
             b, bx, by = self.base
-        out = PlayerStats(cur.player_id, heatmap=cur.heatmap - (0.0 if b.heatmap is None else b.heatmap))
+        out = PlayerStats(cur.player_id, heatmap=cur.heatmap - (0.0 if b.heatmap is None else b.heatmap),
+                          identity_id=cur.identity_id)
         for name in ("playing_time_s", "distance_m", "sprint_distance_m", "sprint_time_s", "sprint_count",
                      "jog_time_s", "accelerations", "decelerations"):
             setattr(out, name, getattr(cur, name) - getattr(b, name))
@@ -279,7 +281,8 @@ class StatsEngine:
         court: when given, a player is on the field while ``court.contains(xy)``.
         rate_hz: the input's sample rate (default ``config.rate_hz``); sets the window and the hold K.
         identities: an identity layer (``perception.identity.IdentityLayer``): statistics of ``Tracks`` input
-            are kept per player identity (its fragments' totals together), not per track id.
+            are kept per player identity (its fragments' totals together), not per track id; each
+            PlayerStats then has ``player_id`` = ``identity_id`` = the identity.
     """
 
     def __init__(self, config: AnalyticsConfig | None = None, *, provider: str | None = None,

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from perception.errors import DataSourceError
 
-__all__ = ["SheetEntry", "TeamSheet", "load_team_sheet", "OFFICIAL_TEAM"]
+__all__ = ["SheetEntry", "TeamSheet", "load_team_sheet", "OFFICIAL_TEAM", "RosterEntry", "roster_entries", "without_officials"]
 
 OFFICIAL_TEAM = 2
 
@@ -142,3 +142,39 @@ def load_team_sheet(path: str | Path) -> TeamSheet:
         raise DataSourceError(str(p), str(exc)) from None
     sheet.source = str(p)
     return sheet
+
+
+class RosterEntry:
+    """A roster entry (``perception.io.wire.encode_profiles`` input) of a bound sheet entry: the sheet's
+    team, number, name and kit colour over ``base`` (a declared profile of the same id, e.g. the
+    simulator's, whose height and colours are kept), or over nothing."""
+
+    def __init__(self, entry: SheetEntry, kit_bgr: tuple[int, int, int] | None, base=None):
+        self.player_id, self.team, self.number, self.name = entry.player_id, entry.team, entry.number, entry.name
+        self._base = base
+        if kit_bgr is not None:
+            self.kit_bgr = kit_bgr
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or self.__dict__.get("_base") is None:
+            raise AttributeError(name)
+        return getattr(self._base, name)
+
+
+def roster_entries(sheet: TeamSheet, declared=()) -> list:
+    """The roster of a stream with ``sheet``: ``declared`` profiles (objects with ``player_id``) with the
+    sheet's bound entries put over those of the same id, then the bound entries of the other ids."""
+    bound, kits = sheet.bound(), sheet.kits_bgr()
+    out, done = [], set()
+    for p in declared:
+        e = bound.get(int(p.player_id))
+        out.append(p if e is None else RosterEntry(e, kits.get(e.team), p))
+        done.add(int(p.player_id))
+    out += [RosterEntry(e, kits.get(e.team)) for pid, e in sorted(bound.items()) if pid not in done]
+    return out
+
+
+def without_officials(stats: dict, sheet: TeamSheet) -> dict:
+    """``stats`` (id -> PlayerStats) without the sheet's officials (they are in no player or team total)."""
+    officials = sheet.official_ids()
+    return {k: v for k, v in stats.items() if k not in officials} if officials else stats

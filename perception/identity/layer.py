@@ -85,6 +85,10 @@ class IdentityLayer:
         """Every track id seen -> its identity."""
         return dict(self._of_track)
 
+    def holders(self) -> dict[int, int]:
+        """Track id -> identity for the track each identity is on now (an older fragment is not listed)."""
+        return {p.track_id: p.identity for p in self._people.values()}
+
     def tracks_of(self, identity: int) -> list[int]:
         """The track ids an identity was given, in order."""
         return list(self._people[identity].tracks)

@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, metavar="FILE",
                         help="YAML config of the perception loop (sections detection, tracking, pose, analytics); "
                              "default: the built-in defaults")
+    parser.add_argument("--team-sheet", default=None, metavar="FILE",
+                        help="a team-sheet YAML (docs/FORMAT.md section 5): names, numbers, teams and kit colours "
+                             "into the roster, officials out of the stats, its head count as the roster size")
     parser.add_argument("--no-dashboard", action="store_true", help="do not start the Streamlit dashboard")
     parser.add_argument("--dashboard-port", type=port_number, default=8501, help="dashboard port (default 8501)")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
@@ -94,13 +97,16 @@ def run(args: argparse.Namespace) -> int:
             print(f"courtside demo: cannot listen on {args.host}:{port} ({name}): {why}; stop the other server "
                   f"or choose another {name}", file=sys.stderr)
             return 2
+    from server.teamsheet import load_sheet, with_roster_size, with_team_sheet
+
+    sheet = load_sheet(args.team_sheet)
     if not args.ground_truth:
         from perception.config import load_config
         from perception.device import apply
         from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
 
-        config = load_config(args.config) if args.config else None
+        config = with_roster_size(load_config(args.config) if args.config else None, sheet)
         device = apply(args, config.pose.threads if config is not None else None)
         options = PipelineOptions(pose=None if args.pose == "none" else args.pose, device=str(device))
         source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options,
@@ -108,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
                                  loop=True)
+    source = with_team_sheet(source, sheet)
     dash: list[subprocess.Popen] = []
 
     def ready(server) -> None:

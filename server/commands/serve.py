@@ -33,6 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None, metavar="FILE",
                         help="YAML config of the perception loop (sections detection, tracking, pose, analytics), "
                              "or a preset name; default: the built-in defaults")
+    parser.add_argument("--team-sheet", default=None, metavar="FILE",
+                        help="a team-sheet YAML (docs/FORMAT.md section 5): names, numbers, teams and kit colours of "
+                             "the ids it binds go into the roster; its officials are left out of the stats; its head "
+                             "count caps the tracker's and the identity layer's roster")
     parser.add_argument("--no-loop", action="store_true", help="stop when the source ends instead of looping")
     parser.add_argument("--record", default=None, metavar="FILE", help="also record the stream to FILE")
     parser.add_argument("--mcap-out", default=None, metavar="FILE",
@@ -53,8 +57,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from perception.config import load_config
+    from server.teamsheet import load_sheet, with_roster_size, with_team_sheet
 
     config = load_config(args.config) if args.config else None
+    sheet = load_sheet(args.team_sheet)
+    config = with_roster_size(config, sheet)
     if args.mcap_out:
         from perception.io.mcap_out import check_output_path
 
@@ -67,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     source = make_source(args.source, players=args.players, seed=args.seed, backend=args.sim_backend,
                          game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config,
                          device=device)
+    source = with_team_sheet(source, sheet)
     if args.game:
         source.info.game_id = args.game
     mcap = None
