@@ -65,6 +65,23 @@ def test_pose_states_from_the_codec_reach_the_viewer(tmp_path):
     assert got == [[1, 0, True], [2, int(PoseState.NOT_ESTIMATED), False], [3, int(PoseState.IMPLAUSIBLE), True]]
 
 
+def test_identities_from_the_codec_reach_the_viewer_and_its_stats_card(tmp_path):
+    tracks = Tracks(frame_id=3, t_capture_us=1_765_500_000_000_000, tracks=[
+        Track(track_id=i, box=np.array([i, 0, 0.9, 0.6, 0.5, 1.8, 0.0]), velocity=np.zeros(3),
+              status=TrackStatus.CONFIRMED, score=0.9, identity_id=ident) for i, ident in ((11, 4), (12, 0))])
+    (tmp_path / "f.bin").write_bytes(codec.pack(codec.encode_frame(tracks), capture_time_us=tracks.t_capture_us))
+    script = ("import fs from 'node:fs'; import {decode} from './server/static/js/wire.js';"
+              "import {frameFromWire} from './server/static/js/playback.js';"
+              "import {statsCard} from './server/static/js/hud.js';"
+              f"const f = frameFromWire(decode(fs.readFileSync('{tmp_path / 'f.bin'}')));"
+              "const p = f.players.get(11);"
+              "console.log(JSON.stringify([[...f.players.values()].map(q => [q.id, q.identityId]),"
+              " statsCard(11, {number: 7, name: 'A', team: 0}, {distanceM: 12}, p)]));")
+    ids, card = json.loads(_node("--input-type=module", "-e", script))
+    assert ids == [[11, 4], [12, 0]]
+    assert "identity 4 (track 11)" in card and "#7 A" in card
+
+
 def test_avatar_pose_states_bone_lengths_and_retarget():
     assert _node(str(HERE / "avatar_check.mjs")).startswith("ok ")
 

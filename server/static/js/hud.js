@@ -27,6 +27,7 @@ export function statsCard(id, prof, st, sample) {
     ["playing time", clock((st.playingTimeS || 0) * 1e6)], ["m / min", `${(st.metresPerMinute || 0).toFixed(0)}`]]
     : [["stats", "none yet (about 1 Hz)"]];
   if (sample) rows.push(["pose", sample.label || "estimated"]);
+  if (sample && sample.identityId) rows.unshift(["player", `identity ${sample.identityId} (track ${id})`]);
   return `<b>${name}</b> <span class="team">${team}</span><table>` +
     rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join("") + "</table>";
 }

@@ -62,7 +62,8 @@ function select(id) {
   view.selected = id;
   if (id === null) { hud.showCard(""); return; }
   const p = view.players.find((q) => q.id === id);
-  hud.showCard(statsCard(id, stream.roster.get(id), stream.stats.get(id), p));
+  const key = p && p.identityId ? p.identityId : id;  // an identified stream keys stats and roster by identity
+  hud.showCard(statsCard(id, stream.roster.get(key), stream.stats.get(key), p));
 }
 
 function build(hello) {

@@ -62,6 +62,7 @@ export function frameFromWire(env, unitUm = 1000) {
       confidence: c && c.length ? Array.from(c, (x) => x / 255) : null,
       poseState: p.poseState || (joints ? PoseState.UNSPECIFIED : PoseState.NOT_ESTIMATED),
       size: p.sizeMm ? p.sizeMm.map((x) => x * k) : null, score: p.score || 0,
+      identityId: p.identityId || 0,  // schema v4: the player identity (0 = not identified)
     });
   }
   const frame = env.frame || env.snapshot?.frame || {};
