@@ -18,8 +18,6 @@ from __future__ import annotations
 import logging
 import selectors
 import socket
-import struct
-import sys
 import threading
 import time
 from collections import deque
@@ -32,22 +30,17 @@ from perception.errors import ProtocolError
 from perception.io.livox import control as ctl
 from perception.io.livox.packets import decode_packets
 from perception.live.clock import ClockSync
+from perception.live.udp_batch import SLOT, SO_TIMESTAMPNS, DatagramArena
 
 __all__ = ["LivoxHost", "UnitHealth", "RateLimitedLog"]
 
 log = logging.getLogger(__name__)
 
 
-SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
-
-
-def _kernel_time(ancdata: list) -> int:
-    """The kernel's receive time of a datagram (SO_TIMESTAMPNS), else now (both Unix ns)."""
-    for level, kind, data in ancdata:
-        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
-            sec, nsec = struct.unpack_from("qq", data)
-            return sec * 1_000_000_000 + nsec
-    return time.time_ns()
+DEDUPE_FLUSHES = 8  # a duplicate is looked for among the datagrams of this many earlier flushes (0.4 s)
+# multipliers folding a datagram's bytes 10..42 (timestamp, first data bytes) and its unit into one key
+_KEY_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0x27D4EB2F165667C5], np.uint64)
+_KEY_OWNER = np.uint64(0xFF51AFD7ED558CCD)
 
 
 class RateLimitedLog:
@@ -106,9 +99,7 @@ class _Unit:
     last_hb: float = 0.0
     last_rx: float = 0.0
     last_stamp: int | None = None
-    seen: set = field(default_factory=set)
-    pending: list = field(default_factory=list)
-    stamps: list = field(default_factory=list)
+    index: int = 0  # position in the host's units (the arena's owner)
     gaps: deque = field(default_factory=lambda: deque(maxlen=64))
     period: float = 0.0
 
@@ -130,7 +121,10 @@ class LivoxHost:
                  timeout_s: float = 2.0, heartbeat_s: float = 1.0, packet_period_ns: int | None = None):
         self.sink, self.bind_ip, self.timeout_s, self.heartbeat_s = sink, bind_ip, timeout_s, heartbeat_s
         self.packet_period_ns = packet_period_ns
-        self.units = {s: _Unit(s, UnitHealth(s), ClockSync()) for s in serials}
+        self.units = {s: _Unit(s, UnitHealth(s), ClockSync(), index=k)
+                      for k, s in enumerate(dict.fromkeys(serials))}
+        self.arena = DatagramArena()
+        self._seen: list[np.ndarray] = []
         self.unknown_serials: dict[str, int] = {}
         self.bad_control = 0
         self.rlog = RateLimitedLog(log)
@@ -311,58 +305,53 @@ class LivoxHost:
 
     # -- point data -------------------------------------------------------------------------------
     def _drain(self, u: _Unit, max_batch: int = 4096) -> None:
-        """Read every waiting datagram of a unit (decoded at the next tick)."""
-        n0 = len(u.pending)
-        while u.data is not None and len(u.pending) - n0 < max_batch:
-            try:
-                g, anc, _flags, _addr = u.data.recvmsg(2048, 64)
-            except (BlockingIOError, OSError):
-                break
-            u.pending.append(g)
-            u.stamps.append(_kernel_time(anc))
-        if len(u.pending) > n0:
+        """Read every waiting datagram of a unit into the arena (decoded at the next flush)."""
+        got = self.arena.receive(u.data, u.index, max_batch) if u.data is not None else 0
+        if got:
             now = time.time()
             if u.state == "stale":
                 u.state, u.health.connected = "connected", True
                 u.health.connects += 1
                 log.info("livox unit %s: back", u.serial)
             u.health.last_seen_s = u.last_rx = now
-            u.health._rate.append((now, len(u.pending) - n0))
+            u.health._rate.append((now, got))
 
     def _flush(self) -> None:
-        """Decode the datagrams of every unit in one call, then hand each unit its points."""
-        grams, stamps, owner = [], [], []
-        for k, u in enumerate(self.units.values()):
-            if not u.pending:
-                continue
-            g, s = self._dedupe(u, u.pending, u.stamps)
-            u.pending, u.stamps = [], []
-            grams += g
-            stamps += s
-            owner += [k] * len(g)
-        if not grams:
+        """Decode the arena's datagrams of every unit in one call, then hand each unit its points."""
+        if not self.arena.n:
             return
-        lengths = np.fromiter((len(g) for g in grams), np.int64, len(grams))
-        offsets = np.zeros(len(grams), np.int64)
-        np.cumsum(lengths[:-1], out=offsets[1:])
-        dec = decode_packets(b"".join(grams), offsets, lengths, point_times=False)
-        owner_arr = np.asarray(owner, np.int64)
-        units = list(self.units.values())
+        try:
+            self._decode_arena()
+        finally:
+            self.arena.clear()
+
+    def _decode_arena(self) -> None:
+        a, units = self.arena, list(self.units.values())
+        idx = self._dedupe(units)
+        owner = a.owner[idx]
+        if len(idx) > 1 and np.any(owner[1:] < owner[:-1]):  # one slice per unit below
+            idx = idx[np.argsort(owner, kind="stable")]
+            owner = a.owner[idx]
+        if not len(idx):
+            return
+        rows = a.buf[: a.n] if len(idx) == a.n else a.buf[idx]
+        dec = decode_packets(rows.reshape(-1), np.arange(len(idx), dtype=np.int64) * SLOT, a.lengths[idx],
+                             point_times=False)
         if dec.errors or dec.imu:
-            self._count_bad(units, owner_arr, dec, len(grams))
+            self._count_bad(units, owner, dec, len(idx))
         if not len(dec.packets):
             return
-        # the datagrams were joined unit by unit, and the decoder keeps input order: each unit is one slice
-        p_owner = owner_arr[dec.packets[:, 0]]
+        # the decoder keeps input order and the rows are grouped by unit: each unit is one slice
+        p_owner = owner[dec.packets[:, 0]]
         per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
-        stamps_arr = np.asarray(stamps, np.int64)
+        stamps = a.stamps[idx]
         # no-return rows are (0, 0, 0): x*x + y*y + z*z > 0 in one pass over every unit's points
         nonzero = np.einsum("ij,ij->i", dec.xyz, dec.xyz) > 0
         p_cuts = np.r_[0, np.flatnonzero(np.diff(p_owner)) + 1, len(p_owner)]
         pt_cuts = np.r_[0, np.cumsum(per)][p_cuts]
-        for a, b, pa, pb in zip(p_cuts[:-1], p_cuts[1:], pt_cuts[:-1], pt_cuts[1:], strict=True):
-            self._deliver(units[int(p_owner[a])], dec.packets[a:b], dec.xyz[pa:pb], dec.reflectivity[pa:pb],
-                          per[a:b], stamps_arr, nonzero[pa:pb])
+        for pa_, pb_, pa, pb in zip(p_cuts[:-1], p_cuts[1:], pt_cuts[:-1], pt_cuts[1:], strict=True):
+            self._deliver(units[int(p_owner[pa_])], dec.packets[pa_:pb_], dec.xyz[pa:pb], dec.reflectivity[pa:pb],
+                          per[pa_:pb_], stamps, nonzero[pa:pb])
 
     def _count_bad(self, units: list, owner: np.ndarray, dec, n: int) -> None:
         """Per unit: IMU packets (skipped, not errors) and packets that did not decode."""
@@ -378,20 +367,30 @@ class LivoxHost:
             self.rlog.warning(f"bad_packet:{u.serial}", "livox unit %s: %d bad point packets skipped (%s)",
                               u.serial, count, dec.errors)
 
-    def _dedupe(self, u: _Unit, grams: list, stamps: list) -> tuple[list, list]:
-        """Drop datagrams already seen (a duplicate has the same bytes as one of the recent ones)."""
-        out_g, out_s = [], []
-        for g, s in zip(grams, stamps, strict=True):
-            key = hash(g[10:18] + g[18:42])
-            if key in u.seen:
-                u.health.duplicates += 1
-                continue
-            u.seen.add(key)
-            out_g.append(g)
-            out_s.append(s)
-        if len(u.seen) > 8192:
-            u.seen.clear()
-        return out_g, out_s
+    def _dedupe(self, units: list) -> np.ndarray:
+        """Indices of the arena's datagrams not seen before (a duplicate has the same unit, timestamp and
+        first 24 data bytes as one of this flush's or the last ``DEDUPE_FLUSHES`` flushes')."""
+        a = self.arena
+        n = a.n
+        cand = np.flatnonzero(a.lengths[:n] >= 42)  # shorter ones are bad packets, never duplicates
+        words = np.ascontiguousarray(a.buf[cand, 10:42]).view("<u8")
+        keys = (words * _KEY_MIX).sum(axis=1, dtype=np.uint64) ^ (a.owner[cand].astype(np.uint64) * _KEY_OWNER)
+        dup = np.isin(keys, np.concatenate(self._seen)) if self._seen else np.zeros(len(keys), bool)
+        first = np.unique(keys, return_index=True)[1]
+        again = np.ones(len(keys), bool)
+        again[first] = False
+        dup |= again
+        self._seen.append(keys[~dup])
+        if len(self._seen) > DEDUPE_FLUSHES:
+            self._seen.pop(0)
+        if not dup.any():
+            return np.arange(n)
+        counts = np.bincount(a.owner[cand[dup]], minlength=len(units))
+        for k in np.flatnonzero(counts).tolist():
+            units[k].health.duplicates += int(counts[k])
+        keep = np.ones(n, bool)
+        keep[cand[dup]] = False
+        return np.flatnonzero(keep)
 
     def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per: np.ndarray,
                  recv_ns: np.ndarray, nz: np.ndarray) -> None:

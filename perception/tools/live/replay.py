@@ -112,8 +112,7 @@ def _run(clouds, n: int, units: dict, devs: list, host: LivoxHost, assembler: Fr
         if (now_ns - t0_ns) % TICK_NS == 0:
             for d in devs:
                 u = host.units[d.code]
-                u.pending += [g for g, _t in d.data.out]
-                u.stamps += [t for _g, t in d.data.out]
+                host.arena.put([g for g, _t in d.data.out], [t for _g, t in d.data.out], u.index)
                 d.data.out = []
             c0 = time.thread_time()
             host._flush()  # decode, de-duplicate, clock, hand the points to the assembler
@@ -124,8 +123,8 @@ def _run(clouds, n: int, units: dict, devs: list, host: LivoxHost, assembler: Fr
 
 def receive_cpu_s(datagrams: list[bytes], repeat: int = 3) -> float:
     """CPU seconds (this thread, best of ``repeat``) the host's receive loop (``LivoxHost._drain``: kernel
-    receive times, one ``recvmsg`` per datagram) takes to read ``datagrams`` sent over loopback to one unit."""
-    from perception.live.livox_host import SO_TIMESTAMPNS
+    receive times, ``recvmmsg`` batches into the arena) takes to read ``datagrams`` sent over loopback to one unit."""
+    from perception.live.udp_batch import SO_TIMESTAMPNS
 
     host = LivoxHost(["RX"], lambda *a: None, discovery_port=0)
     u = host.units["RX"]
@@ -144,7 +143,7 @@ def receive_cpu_s(datagrams: list[bytes], repeat: int = 3) -> float:
             c0 = time.thread_time()
             host._drain(u, max_batch=len(datagrams) + 1)
             best = min(best, time.thread_time() - c0)
-            u.pending, u.stamps = [], []
+            host.arena.clear()
         return best
     finally:
         tx.close()

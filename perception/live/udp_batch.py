@@ -1,0 +1,134 @@
+"""Datagrams received in batches into one preallocated buffer, with the kernel's receive times.
+
+``DatagramArena`` holds ``capacity`` slots of ``SLOT`` bytes (one datagram each: a longer one is cut, as
+``recvmsg(SLOT)`` would), their lengths, kernel receive times (SO_TIMESTAMPNS, Unix ns) and an owner
+index. ``receive(sock, owner)`` fills the next free slots from a non-blocking socket until it would
+block: on Linux with one ``recvmmsg(2)`` call (through ``ctypes``) per up to ``capacity`` datagrams,
+the timestamps read from the control buffers with numpy; elsewhere one ``recvmsg_into`` per datagram.
+The host decodes the filled slots in one numpy call (they are evenly spaced in one buffer) and then
+``clear``s the arena.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import socket
+import struct
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["DatagramArena", "SLOT", "SO_TIMESTAMPNS", "kernel_time"]
+
+SLOT = 2048
+CTRL = 64  # control bytes per slot: one cmsghdr (16) + struct timespec (16), with room to spare
+MSG_DONTWAIT = 0x40
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
+
+# struct mmsghdr on LP64 Linux: struct msghdr (56 bytes) + unsigned int msg_len, padded to 64
+_MMSG = np.dtype([("name", "<u8"), ("namelen", "<u4"), ("pad0", "<u4"), ("iov", "<u8"), ("iovlen", "<u8"),
+                  ("control", "<u8"), ("controllen", "<u8"), ("flags", "<i4"), ("pad1", "<u4"),
+                  ("msg_len", "<u4"), ("pad2", "<u4")])
+_IOV = np.dtype([("base", "<u8"), ("len", "<u8")])
+_CMSG = np.dtype([("len", "<u8"), ("level", "<i4"), ("type", "<i4"), ("sec", "<i8"), ("nsec", "<i8")])
+
+
+def _recvmmsg():
+    """libc's ``recvmmsg`` (ctypes), or None where there is none (not Linux, not LP64)."""
+    if not sys.platform.startswith("linux") or ctypes.sizeof(ctypes.c_void_p) != 8 or SO_TIMESTAMPNS is None:
+        return None
+    try:
+        fn = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True).recvmmsg
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_uint, ctypes.c_int, ctypes.c_void_p]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+_RECVMMSG = _recvmmsg()
+
+
+def kernel_time(ancdata: list) -> int:
+    """The kernel's receive time of a datagram (SO_TIMESTAMPNS ancillary data), else now (both Unix ns)."""
+    for level, kind, data in ancdata:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
+            sec, nsec = struct.unpack_from("qq", data)
+            return sec * 1_000_000_000 + nsec
+    return time.time_ns()
+
+
+class DatagramArena:
+    """Slots for one tick's datagrams of every unit (state: ``n`` slots filled)."""
+
+    def __init__(self, capacity: int = 8192, batched: bool = True):
+        self.capacity = int(capacity)
+        self.buf = np.zeros((self.capacity, SLOT), np.uint8)
+        self.lengths = np.zeros(self.capacity, np.int64)
+        self.stamps = np.zeros(self.capacity, np.int64)
+        self.owner = np.zeros(self.capacity, np.int64)
+        self.n = 0
+        self.batched = batched and _RECVMMSG is not None
+        if self.batched:
+            self._ctrl = np.zeros((self.capacity, CTRL), np.uint8)
+            self._iov = np.zeros(self.capacity, _IOV)
+            self._iov["base"] = self.buf.ctypes.data + SLOT * np.arange(self.capacity, dtype=np.uint64)
+            self._iov["len"] = SLOT
+            self._hdr = np.zeros(self.capacity, _MMSG)
+            self._hdr["iov"] = self._iov.ctypes.data + _IOV.itemsize * np.arange(self.capacity, dtype=np.uint64)
+            self._hdr["iovlen"] = 1
+            self._hdr["control"] = self._ctrl.ctypes.data + CTRL * np.arange(self.capacity, dtype=np.uint64)
+
+    def clear(self) -> None:
+        self.n = 0
+
+    def receive(self, sock: socket.socket, owner: int, max_batch: int | None = None) -> int:
+        """Read the waiting datagrams of ``sock`` into the free slots (at most ``max_batch``); how many."""
+        room = self.capacity - self.n if max_batch is None else min(self.capacity - self.n, max_batch)
+        n0 = self.n
+        if self.batched:
+            self._receive_mmsg(sock, room)
+        else:
+            self._receive_each(sock, room)
+        self.owner[n0:self.n] = owner
+        return self.n - n0
+
+    def _receive_mmsg(self, sock: socket.socket, room: int) -> None:
+        fd = sock.fileno()
+        while room > 0 and fd >= 0:
+            a = self.n
+            self._hdr["controllen"][a:a + room] = CTRL
+            got = _RECVMMSG(fd, self._hdr.ctypes.data + a * _MMSG.itemsize, room, MSG_DONTWAIT, None)
+            if got <= 0:  # nothing waiting (EAGAIN), or the socket failed: the next tick tries again
+                return
+            b = a + got
+            self.lengths[a:b] = self._hdr["msg_len"][a:b]
+            cm = self._ctrl[a:b, :_CMSG.itemsize].copy().view(_CMSG)[:, 0]
+            ok = ((self._hdr["controllen"][a:b] >= _CMSG.itemsize) & (cm["level"] == socket.SOL_SOCKET)
+                  & (cm["type"] == SO_TIMESTAMPNS))
+            stamps = cm["sec"] * 1_000_000_000 + cm["nsec"]
+            self.stamps[a:b] = stamps if ok.all() else np.where(ok, stamps, time.time_ns())
+            self.n, room = b, room - got
+
+    def _receive_each(self, sock: socket.socket, room: int) -> None:
+        while room > 0:
+            try:
+                size, anc, _flags, _addr = sock.recvmsg_into([memoryview(self.buf[self.n])], CTRL)
+            except (BlockingIOError, OSError):
+                return
+            self.lengths[self.n] = size
+            self.stamps[self.n] = kernel_time(anc)
+            self.n += 1
+            room -= 1
+
+    def put(self, datagrams: list[bytes], stamps: list[int], owner: int) -> None:
+        """Copy datagrams into the free slots as a receive would (the offline replay's stand-in for a socket)."""
+        for g, s in zip(datagrams, stamps, strict=True):
+            if self.n >= self.capacity:
+                return
+            m = min(len(g), SLOT)
+            self.buf[self.n, :m] = np.frombuffer(g, np.uint8, m)
+            self.lengths[self.n], self.stamps[self.n], self.owner[self.n] = m, s, owner
+            self.n += 1
