@@ -88,47 +88,67 @@ class FrameAssembler:
     def add_points(self, serial: str, t_ns: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per_packet: np.ndarray,
                    keep: np.ndarray | None = None) -> None:
         """Packets of one unit: per-packet rig times (ns), their points (N, 3) and reflectivity, points per
-        packet; ``keep`` (N,) drops rows (e.g. the no-return zeros). The arrays are kept as they are (no
-        copy) until their window is released."""
+        packet; ``keep`` (N,) drops rows (e.g. the no-return zeros). See ``add_block``."""
+        self.add_block([serial], np.array([len(t_ns)]), t_ns, xyz, refl, per_packet, keep)
+
+    def add_block(self, serials: list[str], counts: np.ndarray, t_ns: np.ndarray, xyz: np.ndarray, refl: np.ndarray,
+                  per_packet: np.ndarray, keep: np.ndarray | None = None) -> None:
+        """Packets of several units in one block: ``counts[j]`` packets of ``serials[j]`` after those of the
+        units before it; per-packet rig times (ns), points (N, 3), reflectivity, points per packet, ``keep``.
+        Each (unit, window) run of packets is kept as views of the block (no copy) until its window is released."""
         c0 = time.thread_time()
-        um = self.units.get(serial)
-        if um is None:
-            self.unknown_units += 1
-            return
+        counts = np.asarray(counts, np.int64)
+        maps = [self.units.get(s) for s in serials]
         win = (np.asarray(t_ns, np.int64) // 1000) // self.period_us
+        seg = np.repeat(np.arange(len(serials)), counts)
         with self._lock:
             late = win <= self._released
-            if late.any():
-                self.late_packets += int(late.sum())
-            if len(win) and win[0] == win[-1] and not late[0] and (len(win) < 3 or np.all(win == win[0])):
-                self._points.setdefault(int(win[0]), {}).setdefault(um.node_id, []).append((um, xyz, refl, keep))
-            else:
-                rows = np.repeat(win, per_packet)
-                for w in np.unique(win[~late]).tolist():
-                    sel = rows == w
-                    part = (um, xyz[sel], refl[sel], None if keep is None else keep[sel])
-                    self._points.setdefault(w, {}).setdefault(um.node_id, []).append(part)
+            drop = late
+            unknown = [j for j, m in enumerate(maps) if m is None and counts[j]]
+            if unknown:  # counted once per unit and block, not as late
+                self.unknown_units += len(unknown)
+                unk = np.isin(seg, unknown)
+                late, drop = late & ~unk, late | unk
+            self.late_packets += int(np.count_nonzero(late))
+            key = seg * (1 << 40) + win
+            if drop.any() or np.any(key[1:] < key[:-1]):
+                order = np.flatnonzero(~drop)
+                order = order[np.argsort(key[order], kind="stable")]
+                xyz, refl, keep = _take_packets(order, per_packet, xyz, refl, keep)
+                key, seg, win, per_packet = key[order], seg[order], win[order], per_packet[order]
+            self._add_runs(maps, key, seg, win, per_packet, xyz, refl, keep)
         self.add_cpu_s += time.thread_time() - c0
+
+    def _add_runs(self, maps: list, key, seg, win, per_packet, xyz, refl, keep) -> None:
+        """One part per run of equal (unit, window) packets (the lock held)."""
+        if not len(key):
+            return
+        runs = np.r_[0, np.flatnonzero(key[1:] != key[:-1]) + 1]
+        bounds = np.r_[0, np.cumsum(per_packet)][np.r_[runs, len(key)]].tolist()
+        for r, (j, w) in enumerate(zip(seg[runs].tolist(), win[runs].tolist(), strict=True)):
+            um, a, b = maps[j], bounds[r], bounds[r + 1]
+            part = (um, xyz[a:b], refl[a:b], None if keep is None else keep[a:b])
+            self._points.setdefault(w, {}).setdefault(um.node_id, []).append(part)
 
     @staticmethod
     def _cloud(parts: list) -> np.ndarray:
-        """(N, 4) float32 node-frame x, y, z, reflectivity / 255 of one node's parts of a window."""
-        n = sum(len(p[1]) for p in parts)
-        out = np.empty((n, 4), np.float32)
-        keep = np.ones(n, bool)
+        """(N, 4) float32 node-frame x, y, z, reflectivity / 255 of one node's parts of a window (the rows a
+        part's ``keep`` drops left out as they are copied: one copy of each point)."""
+        kept = [None if kp is None or kp.all() else kp for _um, _xyz, _r, kp in parts]
+        sizes = [len(p[1]) if kp is None else int(np.count_nonzero(kp)) for p, kp in zip(parts, kept, strict=True)]
+        out = np.empty((sum(sizes), 4), np.float32)
         k = 0
-        for um, xyz, refl, kp in parts:
-            m = len(xyz)
+        for (um, xyz, refl, _kp), kp, m in zip(parts, kept, sizes, strict=True):
+            if kp is not None:
+                xyz, refl = xyz[kp], refl[kp]
             if um.identity:
                 out[k:k + m, :3] = xyz
             else:
                 out[k:k + m, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
             out[k:k + m, 3] = refl
-            if kp is not None:
-                keep[k:k + m] = kp
             k += m
         out[:, 3] *= np.float32(1.0 / 255.0)
-        return out if keep.all() else out[keep]
+        return out
 
     def add_image(self, camera_id: str, t_us: int, image: np.ndarray) -> None:
         """One image (decoded, or a ``camera.JpegImage``) with its rig time (µs); the first of a window is kept."""
@@ -174,3 +194,13 @@ class FrameAssembler:
         self.windows += 1
         return AssembledWindow(w, w * self.period_us, clouds, {c: im for c, (_t, im) in imgs.items()},
                                {c: t for c, (t, _im) in imgs.items()}, miss_n, miss_c)
+
+
+def _take_packets(order: np.ndarray, per_packet: np.ndarray, xyz: np.ndarray, refl: np.ndarray,
+                  keep: np.ndarray | None) -> tuple:
+    """The points of packets ``order`` (indices into the block), in that order."""
+    starts = np.r_[0, np.cumsum(per_packet)[:-1]]
+    n = per_packet[order]
+    new_starts = np.r_[0, np.cumsum(n)[:-1]]
+    rows = np.arange(int(n.sum())) + np.repeat(starts[order] - new_starts, n)
+    return xyz[rows], refl[rows], None if keep is None else keep[rows]

@@ -86,6 +86,16 @@ class ClockSync:
             self._offset = min(self._recent)  # old minima age out, so a drifting clock is followed
         return device_ns + self._offset
 
+    def batch_offset(self, lo: int, hi: int) -> int | None:
+        """The offset for a batch of samples (receive - device) spanning ``[lo, hi]`` when all of them are within
+        ``jump_ns`` of the estimate (the batch's minimum joins the running window), else None (nothing
+        changed: such a batch goes through ``map`` one by one)."""
+        if self._offset is None or self._high or lo < self._offset - self.jump_ns or hi > self._offset + self.jump_ns:
+            return None
+        self._recent.append(lo)
+        self._offset = min(self._recent)  # the window holds batch minima: old ones age out
+        return self._offset
+
     def map_many(self, device_ns: np.ndarray, recv_ns: np.ndarray) -> np.ndarray:
         """``map`` for many samples in order: (N,) rig times, -1 where a sample must be dropped.
 
@@ -94,12 +104,10 @@ class ClockSync:
         """
         d = np.asarray(device_ns, np.int64)
         samples = np.asarray(recv_ns, np.int64) - d
-        if self._offset is not None and len(samples) and self._high == 0:
-            lo, hi = int(samples.min()), int(samples.max())
-            if lo >= self._offset - self.jump_ns and hi <= self._offset + self.jump_ns:
-                self._recent.append(lo)
-                self._offset = min(self._recent)  # the window holds batch minima: old ones age out
-                return d + self._offset
+        if len(samples):
+            off = self.batch_offset(int(samples.min()), int(samples.max()))
+            if off is not None:
+                return d + off
         out = np.empty(len(d), np.int64)
         for i, (dv, rv) in enumerate(zip(d.tolist(), np.asarray(recv_ns, np.int64).tolist(), strict=True)):
             m = self.map(dv, rv)

@@ -4,9 +4,9 @@
 loopback). A broadcast from a broadcast code in the rig gets a handshake from a command socket of its
 own, naming a data socket of its own; on the acknowledgement the host asks the device to start sampling
 and sends a heartbeat every second. A device silent for ``timeout_s`` is marked lost (counted) and
-connected again when it next broadcasts. Point datagrams are drained in batches, decoded by
-``perception.io.livox.packets.decode_packets``, put on the rig clock (``ClockSync``) and handed to
-``sink(serial, t_ns, xyz, reflectivity)`` with per-packet rig times.
+connected again when it next broadcasts. Point datagrams are drained in batches (``recvmmsg`` into one
+``DatagramArena``), de-duplicated on arrays of keys, decoded by one ``decode_packets`` call for every
+unit, put on the rig clock (``ClockSync``) and handed to ``sink`` as one block with per-packet rig times.
 
 Everything runs in one thread (``start`` / ``stop``) over a ``selectors`` loop. Nothing a device or a
 stranger sends can raise out of it: bad datagrams are counted in ``UnitHealth`` and logged at most once a
@@ -109,8 +109,9 @@ class LivoxHost:
 
     Args:
         serials: broadcast codes to connect (others are counted in ``unknown_serials`` and ignored).
-        sink: called with (serial, per-packet rig times ns (P,), xyz (N, 3) float32, reflectivity (N,),
-            points per packet (P,)) from the host's thread.
+        sink: called once per flush from the host's thread with every unit's packets in one block: (serials
+            (S,), packets of each (S,), per-packet rig times ns (P,), xyz (N, 3) float32, reflectivity (N,),
+            points per packet (P,), keep (N,) bool: False for the no-return rows); ``FrameAssembler.add_block``.
         bind_ip: local address for every socket (loopback for the emulators).
         discovery_port: where broadcasts arrive (55000 on a real network).
         timeout_s: silence after which a unit is lost.
@@ -344,14 +345,11 @@ class LivoxHost:
         # the decoder keeps input order and the rows are grouped by unit: each unit is one slice
         p_owner = owner[dec.packets[:, 0]]
         per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
-        stamps = a.stamps[idx]
         # no-return rows are (0, 0, 0): x*x + y*y + z*z > 0 in one pass over every unit's points
         nonzero = np.einsum("ij,ij->i", dec.xyz, dec.xyz) > 0
-        p_cuts = np.r_[0, np.flatnonzero(np.diff(p_owner)) + 1, len(p_owner)]
-        pt_cuts = np.r_[0, np.cumsum(per)][p_cuts]
-        for pa_, pb_, pa, pb in zip(p_cuts[:-1], p_cuts[1:], pt_cuts[:-1], pt_cuts[1:], strict=True):
-            self._deliver(units[int(p_owner[pa_])], dec.packets[pa_:pb_], dec.xyz[pa:pb], dec.reflectivity[pa:pb],
-                          per[pa_:pb_], stamps, nonzero[pa:pb])
+        starts = np.r_[0, np.flatnonzero(p_owner[1:] != p_owner[:-1]) + 1]
+        self._deliver([units[k] for k in p_owner[starts].tolist()], starts, dec.packets,
+                      a.stamps[idx][dec.packets[:, 0]], dec.xyz, dec.reflectivity, per, nonzero)
 
     def _count_bad(self, units: list, owner: np.ndarray, dec, n: int) -> None:
         """Per unit: IMU packets (skipped, not errors) and packets that did not decode."""
@@ -392,38 +390,78 @@ class LivoxHost:
         keep[cand[dup]] = False
         return np.flatnonzero(keep)
 
-    def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per: np.ndarray,
-                 recv_ns: np.ndarray, nz: np.ndarray) -> None:
-        h = u.health
+    def _deliver(self, segs: list, starts: np.ndarray, packets: np.ndarray, recv_ns: np.ndarray, xyz: np.ndarray,
+                 refl: np.ndarray, per: np.ndarray, nz: np.ndarray) -> None:
+        """Every unit's packets (``segs[j]``'s from ``starts[j]`` on) on the rig clock, counted, to the sink."""
         first = packets[:, 4]
-        jumps0 = u.clock.jumps
-        rig = u.clock.map_many(first, recv_ns[packets[:, 0]])
+        counts = np.diff(np.r_[starts, len(first)])
+        samples = recv_ns - first
+        lo, hi = np.minimum.reduceat(samples, starts).tolist(), np.maximum.reduceat(samples, starts).tolist()
+        offs = np.zeros(len(segs), np.int64)
+        slow = []
+        for j, u in enumerate(segs):
+            off = u.clock.batch_offset(lo[j], hi[j])
+            if off is None:
+                slow.append(j)
+            else:
+                offs[j] = off
+        rig = first + np.repeat(offs, counts)
+        for j in slow:  # a jump (or the first samples) in this batch: one by one
+            u, a, b = segs[j], starts[j], starts[j] + counts[j]
+            jumps0 = u.clock.jumps
+            rig[a:b] = u.clock.map_many(first[a:b], recv_ns[a:b])
+            if u.clock.jumps > jumps0:
+                self.rlog.warning(f"jump:{u.serial}", "livox unit %s: clock jump detected; realigned", u.serial)
+        self._count_loss(segs, starts, counts, first)
         keep = rig >= 0
-        if u.clock.jumps > jumps0:
-            self.rlog.warning(f"jump:{u.serial}", "livox unit %s: clock jump detected; realigned", u.serial)
-        h.clock_jumps, h.clock_dropped, h.offset_ns = u.clock.jumps, u.clock.doubtful, u.clock.offset_ns
-        self._count_loss(u, first)
-        h.packets += int(keep.sum())
         if not keep.all():
             pmask = np.repeat(keep, per)
-            xyz, refl, rig, per, nz = xyz[pmask], refl[pmask], rig[keep], per[keep], nz[pmask]
-        h.points += int(np.count_nonzero(nz))
-        self.sink(u.serial, rig, xyz, refl, per, nz)
+            xyz, refl, nz = xyz[pmask], refl[pmask], nz[pmask]
+            counts = np.add.reduceat(keep, starts, dtype=np.int64)
+            rig, per = rig[keep], per[keep]
+        bounds = np.r_[0, np.cumsum(per)][np.r_[0, np.cumsum(counts)]]  # each unit's points: [bounds[j], bounds[j+1])
+        full = bounds[:-1] < bounds[1:]
+        pts = np.zeros(len(segs), np.int64)
+        if full.any():
+            pts[full] = np.add.reduceat(nz, bounds[:-1][full], dtype=np.int64)
+        for j, u in enumerate(segs):
+            h = u.health
+            h.clock_jumps, h.clock_dropped, h.offset_ns = u.clock.jumps, u.clock.doubtful, u.clock.offset_ns
+            h.packets += int(counts[j])
+            h.points += int(pts[j])
+        self.sink([u.serial for u in segs], counts, rig, xyz, refl, per, nz)
 
-    def _count_loss(self, u: _Unit, first: np.ndarray) -> None:
-        """Estimate lost packets from gaps in the packet times (period: the median of recent spacings)."""
-        t = np.sort(first)
-        if u.last_stamp is not None:
-            t = np.r_[u.last_stamp, t]
-        gaps = np.diff(t)
-        gaps = gaps[gaps > 0]
-        if len(gaps) >= 4 or not u.period:
-            u.gaps.extend(gaps.tolist())
-            if len(u.gaps) >= 16:
-                u.period = self.packet_period_ns or float(np.median(u.gaps))
-        if u.period:
-            big = gaps[(gaps > 1.5 * u.period) & (gaps < 200 * u.period)]
-            if len(big):
-                u.health.lost_packets += int(np.sum(np.round(big / u.period) - 1))
-        if len(t):
-            u.last_stamp = max(int(t[-1]), u.last_stamp or 0)
+    def _count_loss(self, segs: list, starts: np.ndarray, counts: np.ndarray, first: np.ndarray) -> None:
+        """Estimate lost packets from gaps in each unit's packet times (period: ``packet_period_ns``, else the
+        median spacing of a batch with 16 or more, else of the recent spacings)."""
+        seg = np.repeat(np.arange(len(segs)), counts)
+        t = first[np.lexsort((first, seg))]  # each unit's times sorted, the units' slices where they were
+        prev = np.array([t[a] if u.last_stamp is None else u.last_stamp for u, a in zip(segs, starts.tolist(),
+                                                                                        strict=True)], np.int64)
+        gaps = np.empty(len(t), np.int64)
+        gaps[1:] = np.diff(t)
+        gaps[starts] = t[starts] - prev
+        pos = gaps > 0
+        gp, sp = gaps[pos], seg[pos]
+        gs = gp[np.lexsort((gp, sp))]
+        n_pos = np.bincount(sp, minlength=len(segs))
+        c0 = np.r_[0, np.cumsum(n_pos)[:-1]]
+        med = np.where(n_pos > 0, (gs[np.minimum(c0 + (n_pos - 1) // 2, len(gs) - 1)] +
+                                   gs[np.minimum(c0 + n_pos // 2, len(gs) - 1)]) / 2 if len(gs) else 0, 0)
+        period = np.zeros(len(segs))
+        for j, u in enumerate(segs):
+            if n_pos[j] >= 16:
+                u.gaps.clear()
+                u.period = self.packet_period_ns or float(med[j])
+            elif n_pos[j] and (n_pos[j] >= 4 or not u.period):
+                u.gaps.extend(gp[sp == j].tolist())
+                if len(u.gaps) >= 16:
+                    u.period = self.packet_period_ns or float(np.median(u.gaps))
+            period[j] = u.period
+            u.last_stamp = max(int(t[starts[j] + counts[j] - 1]), u.last_stamp or 0)
+        p = period[seg]
+        big = pos & (gaps > 1.5 * p) & (gaps < 200 * p)
+        if big.any():
+            lost = np.bincount(seg[big], np.round(gaps[big] / p[big]) - 1, minlength=len(segs))
+            for j in np.flatnonzero(lost).tolist():
+                segs[j].health.lost_packets += int(lost[j])

@@ -36,7 +36,7 @@ class LiveRig:
         self.assembler = FrameAssembler(units, [n.node_id for n in rig.nodes],
                                         [c.camera_id for c in live.cameras], self.period_us,
                                         int(live.latency_ms * 1000))
-        self.host = LivoxHost(list(units), self.assembler.add_points, bind_ip=live.bind,
+        self.host = LivoxHost(list(units), self.assembler.add_block, bind_ip=live.bind,
                               discovery_port=live.discovery_port, timeout_s=live.timeout_s)
         self.cameras = [open_camera(c.camera_id, c.url, self.assembler.add_image) for c in live.cameras]
         self.frame_id = 0

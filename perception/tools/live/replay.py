@@ -78,7 +78,7 @@ def replay_windows(rig: Rig, clouds, frames: int, scenario: str, latency_ms: flo
     maps = {d.code: UnitMap(node) for node, ds in units.items() for d in ds}
     assembler = FrameAssembler(maps, [n.node_id for n in rig.nodes], [], period_ns // 1000,
                                int(latency_ms * 1000))
-    host = LivoxHost(list(maps), assembler.add_points, discovery_port=0)
+    host = LivoxHost(list(maps), assembler.add_block, discovery_port=0)
     try:
         assembler.start(t0_ns // 1000)
         windows = _run(iter(clouds), frames, units, devs, host, assembler, t0_ns, period_ns, latency_ms)

@@ -85,7 +85,7 @@ def _run(host, devs, asm, frames, points=2000, on_frame=None):
 def rig():
     units = {"U1": UnitMap("n0"), "U2": UnitMap("n0"), "U3": UnitMap("n1")}
     asm = FrameAssembler(units, ["n0", "n1"], [], latency_us=150_000)
-    host = LivoxHost(list(units), asm.add_points, discovery_port=0, timeout_s=0.5)
+    host = LivoxHost(list(units), asm.add_block, discovery_port=0, timeout_s=0.5)
     host.start()
     yield host, asm
     host.stop()
