@@ -125,7 +125,8 @@ class LivoxHost:
         self.units = {s: _Unit(s, UnitHealth(s), ClockSync(), index=k)
                       for k, s in enumerate(dict.fromkeys(serials))}
         self.arena = DatagramArena()
-        self._seen: list[np.ndarray] = []
+        self._seen: list[set] = []  # the keys of each of the last DEDUPE_FLUSHES flushes
+        self._seen_set: set = set()
         self.unknown_serials: dict[str, int] = {}
         self.bad_control = 0
         self.rlog = RateLimitedLog(log)
@@ -373,14 +374,19 @@ class LivoxHost:
         cand = np.flatnonzero(a.lengths[:n] >= 42)  # shorter ones are bad packets, never duplicates
         words = np.ascontiguousarray(a.buf[cand, 10:42]).view("<u8")
         keys = (words * _KEY_MIX).sum(axis=1, dtype=np.uint64) ^ (a.owner[cand].astype(np.uint64) * _KEY_OWNER)
-        dup = np.isin(keys, np.concatenate(self._seen)) if self._seen else np.zeros(len(keys), bool)
-        first = np.unique(keys, return_index=True)[1]
-        again = np.ones(len(keys), bool)
-        again[first] = False
-        dup |= again
-        self._seen.append(keys[~dup])
+        klist = keys.tolist()
+        hits = self._seen_set.intersection(klist)  # set operations run in C: no Python per datagram
+        fresh = set(klist)
+        dup = np.isin(keys, np.fromiter(hits, np.uint64, len(hits))) if hits else np.zeros(len(keys), bool)
+        if len(fresh) < len(klist):  # the same datagram twice in this flush: all but the first
+            again = np.ones(len(keys), bool)
+            again[np.unique(keys, return_index=True)[1]] = False
+            dup |= again
+        fresh.difference_update(hits)
+        self._seen.append(fresh)
+        self._seen_set.update(fresh)
         if len(self._seen) > DEDUPE_FLUSHES:
-            self._seen.pop(0)
+            self._seen_set.difference_update(self._seen.pop(0))
         if not dup.any():
             return np.arange(n)
         counts = np.bincount(a.owner[cand[dup]], minlength=len(units))

@@ -278,6 +278,9 @@ def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, poin
         hdr = rec["hdr"]
         info.append(np.stack([sel, hdr["slot"], hdr["id"], hdr["ts_type"], stamps], axis=1).astype(np.int64))
         errc.append(hdr["err_code"].astype(np.uint32))
+    if len(parts) == 1:  # one data type (the usual batch): no concatenation copies
+        out = DecodedPoints(xyz[0], refl[0], tag[0], t_ns[0], pkt[0], info[0], errc[0], errors, imu)
+        return out
     out = DecodedPoints(np.concatenate(xyz), np.concatenate(refl), np.concatenate(tag), np.concatenate(t_ns),
                         np.concatenate(pkt), np.concatenate(info), np.concatenate(errc), errors, imu)
     if len(parts) > 1:  # back into input order
