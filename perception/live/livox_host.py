@@ -346,8 +346,9 @@ class LivoxHost:
         # the decoder keeps input order and the rows are grouped by unit: each unit is one slice
         p_owner = owner[dec.packets[:, 0]]
         per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
-        # no-return rows are (0, 0, 0): x*x + y*y + z*z > 0 in one pass over every unit's points
-        nonzero = np.einsum("ij,ij->i", dec.xyz, dec.xyz) > 0
+        # no-return rows are (0, 0, 0), +0.0 or -0.0: the bits of x | y | z but the sign are 0
+        bits = dec.xyz.view(np.int32)
+        nonzero = ((bits[:, 0] | bits[:, 1] | bits[:, 2]) & 0x7FFFFFFF) != 0
         starts = np.r_[0, np.flatnonzero(p_owner[1:] != p_owner[:-1]) + 1]
         self._deliver([units[k] for k in p_owner[starts].tolist()], starts, dec.packets,
                       a.stamps[idx][dec.packets[:, 0]], dec.xyz, dec.reflectivity, per, nonzero)

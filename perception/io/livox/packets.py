@@ -183,8 +183,10 @@ def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
             xyz[..., k, 1] = d * st * sp
             xyz[..., k, 2] = d * ct
         else:
-            for c, axis in enumerate("xyz"):
-                xyz[..., k, c] = pts[f"{axis}{k}"] * np.float32(1e-3)
+            # x, y, z of a return are consecutive int32s: one (..., 3) view of them, one multiply
+            xk = pts[f"x{k}"]
+            ints = np.lib.stride_tricks.as_strided(xk, xk.shape + (3,), xk.strides + (4,), writeable=False)
+            np.multiply(ints, np.float32(1e-3), out=xyz[..., k, :], dtype=np.float32)
         refl[..., k] = pts[f"r{k}"]
         if f"t{k}" in names:
             tag[..., k] = pts[f"t{k}"]
