@@ -134,18 +134,15 @@ class FrameAssembler:
     def _cloud(parts: list) -> np.ndarray:
         """(N, 4) float32 node-frame x, y, z, reflectivity / 255 of one node's parts of a window (the rows a
         part's ``keep`` drops left out as they are copied: one copy of each point)."""
-        kept = [None if kp is None or kp.all() else kp for _um, _xyz, _r, kp in parts]
-        sizes = [len(p[1]) if kp is None else int(np.count_nonzero(kp)) for p, kp in zip(parts, kept, strict=True)]
+        dropped = [None if kp is None else np.flatnonzero(~kp) for _um, _xyz, _r, kp in parts]
+        sizes = [len(p[1]) - (0 if z is None else len(z)) for p, z in zip(parts, dropped, strict=True)]
         out = np.empty((sum(sizes), 4), np.float32)
         k = 0
-        for (um, xyz, refl, _kp), kp, m in zip(parts, kept, sizes, strict=True):
-            if kp is not None:
-                xyz, refl = xyz[kp], refl[kp]
-            if um.identity:
-                out[k:k + m, :3] = xyz
-            else:
-                out[k:k + m, :3] = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
-            out[k:k + m, 3] = refl
+        for (um, xyz, refl, kp), z, m in zip(parts, dropped, sizes, strict=True):
+            if not um.identity:
+                xyz = xyz @ um.rotation.T.astype(np.float32) + um.translation.astype(np.float32)
+            _copy_kept(out[k:k + m, :3], xyz, kp, z)
+            _copy_kept(out[k:k + m, 3], refl, kp, z)
             k += m
         out[:, 3] *= np.float32(1.0 / 255.0)
         return out
@@ -204,3 +201,20 @@ def _take_packets(order: np.ndarray, per_packet: np.ndarray, xyz: np.ndarray, re
     new_starts = np.r_[0, np.cumsum(n)[:-1]]
     rows = np.arange(int(n.sum())) + np.repeat(starts[order] - new_starts, n)
     return xyz[rows], refl[rows], None if keep is None else keep[rows]
+
+
+def _copy_kept(dst: np.ndarray, src: np.ndarray, keep: np.ndarray | None, dropped: np.ndarray | None) -> None:
+    """``dst[:] = src[keep]`` without the temporary: the runs between a few dropped rows (the no-return
+    padding of a packet) as slices, else ``np.compress``."""
+    if dropped is None or not len(dropped):
+        dst[...] = src
+    elif len(dropped) > 64:
+        dst[...] = np.compress(keep, src, axis=0)
+    else:
+        k = prev = 0
+        for i in dropped.tolist():
+            if i > prev:
+                dst[k:k + i - prev] = src[prev:i]
+                k += i - prev
+            prev = i + 1
+        dst[k:] = src[prev:]
