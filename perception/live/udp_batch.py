@@ -80,6 +80,7 @@ class DatagramArena:
             self._hdr["iov"] = self._iov.ctypes.data + _IOV.itemsize * np.arange(self.capacity, dtype=np.uint64)
             self._hdr["iovlen"] = 1
             self._hdr["control"] = self._ctrl.ctypes.data + CTRL * np.arange(self.capacity, dtype=np.uint64)
+            self._hdr["controllen"] = CTRL
 
     def clear(self) -> None:
         self.n = 0
@@ -99,17 +100,20 @@ class DatagramArena:
         fd = sock.fileno()
         while room > 0 and fd >= 0:
             a = self.n
-            self._hdr["controllen"][a:a + room] = CTRL
             got = _RECVMMSG(fd, self._hdr.ctypes.data + a * _MMSG.itemsize, room, MSG_DONTWAIT, None)
             if got <= 0:  # nothing waiting (EAGAIN), or the socket failed: the next tick tries again
                 return
             b = a + got
-            self.lengths[a:b] = self._hdr["msg_len"][a:b]
+            hdr = self._hdr[a:b]
+            self.lengths[a:b] = hdr["msg_len"]
             cm = self._ctrl[a:b, :_CMSG.itemsize].copy().view(_CMSG)[:, 0]
-            ok = ((self._hdr["controllen"][a:b] >= _CMSG.itemsize) & (cm["level"] == socket.SOL_SOCKET)
-                  & (cm["type"] == SO_TIMESTAMPNS))
+            ok = (hdr["controllen"] >= _CMSG.itemsize) & (cm["level"] == socket.SOL_SOCKET) & (cm["type"] == SO_TIMESTAMPNS)
             stamps = cm["sec"] * 1_000_000_000 + cm["nsec"]
             self.stamps[a:b] = stamps if ok.all() else np.where(ok, stamps, time.time_ns())
+            hdr["controllen"] = CTRL  # the kernel wrote the used length: every free slot has the full room again
+            if got < room:  # fewer than asked for: the queue was empty
+                self.n = b
+                return
             self.n, room = b, room - got
 
     def _receive_each(self, sock: socket.socket, room: int) -> None:
