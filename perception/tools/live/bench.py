@@ -147,6 +147,9 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
         data["live"]["latency_ms"] = latency_ms
         live_cfg = live_from_dict(data["live"], ds.rig)
         rig = LiveRig(ds.rig, live_cfg)
+        # at most 2 s before the first frame: a camera reader gives up on a silent stream after 3 s (and
+        # retries 1 s later), which cost the first 10 windows' images when the emulator came up early
+        time.sleep(max(0.0, t0 - 2.0 - time.time()))
         rig.start()
         try:
             run = _collect(rig, ds, t0, seconds, latency_ms, scenario, perception_frames, progress)
