@@ -76,7 +76,7 @@ class FrameAssembler:
         self.late_images = 0
         self.unknown_units = 0
         self.cpu_s = 0.0  # thread time spent assembling released windows (``pop_ready``, the consumer's thread)
-        self.add_cpu_s = 0.0  # thread time in ``add_points`` (the caller's thread: within the host's busy time)
+        self.add_cpu_s = 0.0  # thread time in ``add_block`` (the caller's thread: within the host's busy time)
 
     def start(self, now_us: int) -> None:
         """Release windows from ``now_us`` on even when no sensor sends anything (each then counted missing);
