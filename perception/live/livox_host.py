@@ -4,9 +4,9 @@
 loopback). A broadcast from a broadcast code in the rig gets a handshake from a command socket of its
 own, naming a data socket of its own; on the acknowledgement the host asks the device to start sampling
 and sends a heartbeat every second. A device silent for ``timeout_s`` is marked lost (counted) and
-connected again when it next broadcasts. Point datagrams are drained in batches, decoded by
-``perception.io.livox.packets.decode_packets``, put on the rig clock (``ClockSync``) and handed to
-``sink(serial, t_ns, xyz, reflectivity)`` with per-packet rig times.
+connected again when it next broadcasts. Point datagrams are drained in batches (``recvmmsg`` into one
+``DatagramArena``), de-duplicated on arrays of keys, decoded by one ``decode_packets`` call for every
+unit, put on the rig clock (``ClockSync``) and handed to ``sink`` as one block with per-packet rig times.
 
 Everything runs in one thread (``start`` / ``stop``) over a ``selectors`` loop. Nothing a device or a
 stranger sends can raise out of it: bad datagrams are counted in ``UnitHealth`` and logged at most once a
@@ -18,8 +18,6 @@ from __future__ import annotations
 import logging
 import selectors
 import socket
-import struct
-import sys
 import threading
 import time
 from collections import deque
@@ -32,22 +30,17 @@ from perception.errors import ProtocolError
 from perception.io.livox import control as ctl
 from perception.io.livox.packets import decode_packets
 from perception.live.clock import ClockSync
+from perception.live.udp_batch import SLOT, SO_TIMESTAMPNS, DatagramArena
 
 __all__ = ["LivoxHost", "UnitHealth", "RateLimitedLog"]
 
 log = logging.getLogger(__name__)
 
 
-SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
-
-
-def _kernel_time(ancdata: list) -> int:
-    """The kernel's receive time of a datagram (SO_TIMESTAMPNS), else now (both Unix ns)."""
-    for level, kind, data in ancdata:
-        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
-            sec, nsec = struct.unpack_from("qq", data)
-            return sec * 1_000_000_000 + nsec
-    return time.time_ns()
+DEDUPE_FLUSHES = 8  # a duplicate is looked for among the datagrams of this many earlier flushes (0.4 s)
+# multipliers folding a datagram's bytes 10..42 (timestamp, first data bytes) and its unit into one key
+_KEY_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0x27D4EB2F165667C5], np.uint64)
+_KEY_OWNER = np.uint64(0xFF51AFD7ED558CCD)
 
 
 class RateLimitedLog:
@@ -106,9 +99,7 @@ class _Unit:
     last_hb: float = 0.0
     last_rx: float = 0.0
     last_stamp: int | None = None
-    seen: set = field(default_factory=set)
-    pending: list = field(default_factory=list)
-    stamps: list = field(default_factory=list)
+    index: int = 0  # position in the host's units (the arena's owner)
     gaps: deque = field(default_factory=lambda: deque(maxlen=64))
     period: float = 0.0
 
@@ -118,8 +109,9 @@ class LivoxHost:
 
     Args:
         serials: broadcast codes to connect (others are counted in ``unknown_serials`` and ignored).
-        sink: called with (serial, per-packet rig times ns (P,), xyz (N, 3) float32, reflectivity (N,),
-            points per packet (P,)) from the host's thread.
+        sink: called once per flush from the host's thread with every unit's packets in one block: (serials
+            (S,), packets of each (S,), per-packet rig times ns (P,), xyz (N, 3) float32, reflectivity (N,),
+            points per packet (P,), keep (N,) bool: False for the no-return rows); ``FrameAssembler.add_block``.
         bind_ip: local address for every socket (loopback for the emulators).
         discovery_port: where broadcasts arrive (55000 on a real network).
         timeout_s: silence after which a unit is lost.
@@ -130,7 +122,11 @@ class LivoxHost:
                  timeout_s: float = 2.0, heartbeat_s: float = 1.0, packet_period_ns: int | None = None):
         self.sink, self.bind_ip, self.timeout_s, self.heartbeat_s = sink, bind_ip, timeout_s, heartbeat_s
         self.packet_period_ns = packet_period_ns
-        self.units = {s: _Unit(s, UnitHealth(s), ClockSync()) for s in serials}
+        self.units = {s: _Unit(s, UnitHealth(s), ClockSync(), index=k)
+                      for k, s in enumerate(dict.fromkeys(serials))}
+        self.arena = DatagramArena()
+        self._seen: list[set] = []  # the keys of each of the last DEDUPE_FLUSHES flushes
+        self._seen_set: set = set()
         self.unknown_serials: dict[str, int] = {}
         self.bad_control = 0
         self.rlog = RateLimitedLog(log)
@@ -311,58 +307,51 @@ class LivoxHost:
 
     # -- point data -------------------------------------------------------------------------------
     def _drain(self, u: _Unit, max_batch: int = 4096) -> None:
-        """Read every waiting datagram of a unit (decoded at the next tick)."""
-        n0 = len(u.pending)
-        while u.data is not None and len(u.pending) - n0 < max_batch:
-            try:
-                g, anc, _flags, _addr = u.data.recvmsg(2048, 64)
-            except (BlockingIOError, OSError):
-                break
-            u.pending.append(g)
-            u.stamps.append(_kernel_time(anc))
-        if len(u.pending) > n0:
+        """Read every waiting datagram of a unit into the arena (decoded at the next flush)."""
+        got = self.arena.receive(u.data, u.index, max_batch) if u.data is not None else 0
+        if got:
             now = time.time()
             if u.state == "stale":
                 u.state, u.health.connected = "connected", True
                 u.health.connects += 1
                 log.info("livox unit %s: back", u.serial)
             u.health.last_seen_s = u.last_rx = now
-            u.health._rate.append((now, len(u.pending) - n0))
+            u.health._rate.append((now, got))
 
     def _flush(self) -> None:
-        """Decode the datagrams of every unit in one call, then hand each unit its points."""
-        grams, stamps, owner = [], [], []
-        for k, u in enumerate(self.units.values()):
-            if not u.pending:
-                continue
-            g, s = self._dedupe(u, u.pending, u.stamps)
-            u.pending, u.stamps = [], []
-            grams += g
-            stamps += s
-            owner += [k] * len(g)
-        if not grams:
+        """Decode the arena's datagrams of every unit in one call, then hand each unit its points."""
+        if not self.arena.n:
             return
-        lengths = np.fromiter((len(g) for g in grams), np.int64, len(grams))
-        offsets = np.zeros(len(grams), np.int64)
-        np.cumsum(lengths[:-1], out=offsets[1:])
-        dec = decode_packets(b"".join(grams), offsets, lengths, point_times=False)
-        owner_arr = np.asarray(owner, np.int64)
-        units = list(self.units.values())
+        try:
+            self._decode_arena()
+        finally:
+            self.arena.clear()
+
+    def _decode_arena(self) -> None:
+        a, units = self.arena, list(self.units.values())
+        idx = self._dedupe(units)
+        owner = a.owner[idx]
+        if len(idx) > 1 and np.any(owner[1:] < owner[:-1]):  # one slice per unit below
+            idx = idx[np.argsort(owner, kind="stable")]
+            owner = a.owner[idx]
+        if not len(idx):
+            return
+        rows = a.buf[: a.n] if len(idx) == a.n else a.buf[idx]
+        dec = decode_packets(rows.reshape(-1), np.arange(len(idx), dtype=np.int64) * SLOT, a.lengths[idx],
+                             point_times=False)
         if dec.errors or dec.imu:
-            self._count_bad(units, owner_arr, dec, len(grams))
+            self._count_bad(units, owner, dec, len(idx))
         if not len(dec.packets):
             return
-        # the datagrams were joined unit by unit, and the decoder keeps input order: each unit is one slice
-        p_owner = owner_arr[dec.packets[:, 0]]
+        # the decoder keeps input order and the rows are grouped by unit: each unit is one slice
+        p_owner = owner[dec.packets[:, 0]]
         per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
-        stamps_arr = np.asarray(stamps, np.int64)
-        # no-return rows are (0, 0, 0): x*x + y*y + z*z > 0 in one pass over every unit's points
-        nonzero = np.einsum("ij,ij->i", dec.xyz, dec.xyz) > 0
-        p_cuts = np.r_[0, np.flatnonzero(np.diff(p_owner)) + 1, len(p_owner)]
-        pt_cuts = np.r_[0, np.cumsum(per)][p_cuts]
-        for a, b, pa, pb in zip(p_cuts[:-1], p_cuts[1:], pt_cuts[:-1], pt_cuts[1:], strict=True):
-            self._deliver(units[int(p_owner[a])], dec.packets[a:b], dec.xyz[pa:pb], dec.reflectivity[pa:pb],
-                          per[a:b], stamps_arr, nonzero[pa:pb])
+        # no-return rows are (0, 0, 0), +0.0 or -0.0: the bits of x | y | z but the sign are 0
+        bits = dec.xyz.view(np.int32)
+        nonzero = ((bits[:, 0] | bits[:, 1] | bits[:, 2]) & 0x7FFFFFFF) != 0
+        starts = np.r_[0, np.flatnonzero(p_owner[1:] != p_owner[:-1]) + 1]
+        self._deliver([units[k] for k in p_owner[starts].tolist()], starts, dec.packets,
+                      a.stamps[idx][dec.packets[:, 0]], dec.xyz, dec.reflectivity, per, nonzero)
 
     def _count_bad(self, units: list, owner: np.ndarray, dec, n: int) -> None:
         """Per unit: IMU packets (skipped, not errors) and packets that did not decode."""
@@ -378,53 +367,108 @@ class LivoxHost:
             self.rlog.warning(f"bad_packet:{u.serial}", "livox unit %s: %d bad point packets skipped (%s)",
                               u.serial, count, dec.errors)
 
-    def _dedupe(self, u: _Unit, grams: list, stamps: list) -> tuple[list, list]:
-        """Drop datagrams already seen (a duplicate has the same bytes as one of the recent ones)."""
-        out_g, out_s = [], []
-        for g, s in zip(grams, stamps, strict=True):
-            key = hash(g[10:18] + g[18:42])
-            if key in u.seen:
-                u.health.duplicates += 1
-                continue
-            u.seen.add(key)
-            out_g.append(g)
-            out_s.append(s)
-        if len(u.seen) > 8192:
-            u.seen.clear()
-        return out_g, out_s
+    def _dedupe(self, units: list) -> np.ndarray:
+        """Indices of the arena's datagrams not seen before (a duplicate has the same unit, timestamp and
+        first 24 data bytes as one of this flush's or the last ``DEDUPE_FLUSHES`` flushes')."""
+        a = self.arena
+        n = a.n
+        cand = np.flatnonzero(a.lengths[:n] >= 42)  # shorter ones are bad packets, never duplicates
+        words = np.ascontiguousarray(a.buf[cand, 10:42]).view("<u8")
+        keys = (words * _KEY_MIX).sum(axis=1, dtype=np.uint64) ^ (a.owner[cand].astype(np.uint64) * _KEY_OWNER)
+        klist = keys.tolist()
+        hits = self._seen_set.intersection(klist)  # set operations run in C: no Python per datagram
+        fresh = set(klist)
+        dup = np.isin(keys, np.fromiter(hits, np.uint64, len(hits))) if hits else np.zeros(len(keys), bool)
+        if len(fresh) < len(klist):  # the same datagram twice in this flush: all but the first
+            again = np.ones(len(keys), bool)
+            again[np.unique(keys, return_index=True)[1]] = False
+            dup |= again
+        fresh.difference_update(hits)
+        self._seen.append(fresh)
+        self._seen_set.update(fresh)
+        if len(self._seen) > DEDUPE_FLUSHES:
+            self._seen_set.difference_update(self._seen.pop(0))
+        if not dup.any():
+            return np.arange(n)
+        counts = np.bincount(a.owner[cand[dup]], minlength=len(units))
+        for k in np.flatnonzero(counts).tolist():
+            units[k].health.duplicates += int(counts[k])
+        keep = np.ones(n, bool)
+        keep[cand[dup]] = False
+        return np.flatnonzero(keep)
 
-    def _deliver(self, u: _Unit, packets: np.ndarray, xyz: np.ndarray, refl: np.ndarray, per: np.ndarray,
-                 recv_ns: np.ndarray, nz: np.ndarray) -> None:
-        h = u.health
+    def _deliver(self, segs: list, starts: np.ndarray, packets: np.ndarray, recv_ns: np.ndarray, xyz: np.ndarray,
+                 refl: np.ndarray, per: np.ndarray, nz: np.ndarray) -> None:
+        """Every unit's packets (``segs[j]``'s from ``starts[j]`` on) on the rig clock, counted, to the sink."""
         first = packets[:, 4]
-        jumps0 = u.clock.jumps
-        rig = u.clock.map_many(first, recv_ns[packets[:, 0]])
+        counts = np.diff(np.r_[starts, len(first)])
+        samples = recv_ns - first
+        lo, hi = np.minimum.reduceat(samples, starts).tolist(), np.maximum.reduceat(samples, starts).tolist()
+        offs = np.zeros(len(segs), np.int64)
+        slow = []
+        for j, u in enumerate(segs):
+            off = u.clock.batch_offset(lo[j], hi[j])
+            if off is None:
+                slow.append(j)
+            else:
+                offs[j] = off
+        rig = first + np.repeat(offs, counts)
+        for j in slow:  # a jump (or the first samples) in this batch: one by one
+            u, a, b = segs[j], starts[j], starts[j] + counts[j]
+            jumps0 = u.clock.jumps
+            rig[a:b] = u.clock.map_many(first[a:b], recv_ns[a:b])
+            if u.clock.jumps > jumps0:
+                self.rlog.warning(f"jump:{u.serial}", "livox unit %s: clock jump detected; realigned", u.serial)
+        self._count_loss(segs, starts, counts, first)
         keep = rig >= 0
-        if u.clock.jumps > jumps0:
-            self.rlog.warning(f"jump:{u.serial}", "livox unit %s: clock jump detected; realigned", u.serial)
-        h.clock_jumps, h.clock_dropped, h.offset_ns = u.clock.jumps, u.clock.doubtful, u.clock.offset_ns
-        self._count_loss(u, first)
-        h.packets += int(keep.sum())
         if not keep.all():
             pmask = np.repeat(keep, per)
-            xyz, refl, rig, per, nz = xyz[pmask], refl[pmask], rig[keep], per[keep], nz[pmask]
-        h.points += int(np.count_nonzero(nz))
-        self.sink(u.serial, rig, xyz, refl, per, nz)
+            xyz, refl, nz = xyz[pmask], refl[pmask], nz[pmask]
+            counts = np.add.reduceat(keep, starts, dtype=np.int64)
+            rig, per = rig[keep], per[keep]
+        bounds = np.r_[0, np.cumsum(per)][np.r_[0, np.cumsum(counts)]]  # each unit's points: [bounds[j], bounds[j+1])
+        full = bounds[:-1] < bounds[1:]
+        pts = np.zeros(len(segs), np.int64)
+        if full.any():
+            pts[full] = np.add.reduceat(nz, bounds[:-1][full], dtype=np.int64)
+        for j, u in enumerate(segs):
+            h = u.health
+            h.clock_jumps, h.clock_dropped, h.offset_ns = u.clock.jumps, u.clock.doubtful, u.clock.offset_ns
+            h.packets += int(counts[j])
+            h.points += int(pts[j])
+        self.sink([u.serial for u in segs], counts, rig, xyz, refl, per, nz)
 
-    def _count_loss(self, u: _Unit, first: np.ndarray) -> None:
-        """Estimate lost packets from gaps in the packet times (period: the median of recent spacings)."""
-        t = np.sort(first)
-        if u.last_stamp is not None:
-            t = np.r_[u.last_stamp, t]
-        gaps = np.diff(t)
-        gaps = gaps[gaps > 0]
-        if len(gaps) >= 4 or not u.period:
-            u.gaps.extend(gaps.tolist())
-            if len(u.gaps) >= 16:
-                u.period = self.packet_period_ns or float(np.median(u.gaps))
-        if u.period:
-            big = gaps[(gaps > 1.5 * u.period) & (gaps < 200 * u.period)]
-            if len(big):
-                u.health.lost_packets += int(np.sum(np.round(big / u.period) - 1))
-        if len(t):
-            u.last_stamp = max(int(t[-1]), u.last_stamp or 0)
+    def _count_loss(self, segs: list, starts: np.ndarray, counts: np.ndarray, first: np.ndarray) -> None:
+        """Estimate lost packets from gaps in each unit's packet times (period: ``packet_period_ns``, else the
+        median spacing of a batch with 16 or more, else of the recent spacings)."""
+        seg = np.repeat(np.arange(len(segs)), counts)
+        t = first[np.lexsort((first, seg))]  # each unit's times sorted, the units' slices where they were
+        prev = np.array([t[a] if u.last_stamp is None else u.last_stamp for u, a in zip(segs, starts.tolist(),
+                                                                                        strict=True)], np.int64)
+        gaps = np.empty(len(t), np.int64)
+        gaps[1:] = np.diff(t)
+        gaps[starts] = t[starts] - prev
+        pos = gaps > 0
+        gp, sp = gaps[pos], seg[pos]
+        gs = gp[np.lexsort((gp, sp))]
+        n_pos = np.bincount(sp, minlength=len(segs))
+        c0 = np.r_[0, np.cumsum(n_pos)[:-1]]
+        med = np.where(n_pos > 0, (gs[np.minimum(c0 + (n_pos - 1) // 2, len(gs) - 1)] +
+                                   gs[np.minimum(c0 + n_pos // 2, len(gs) - 1)]) / 2 if len(gs) else 0, 0)
+        period = np.zeros(len(segs))
+        for j, u in enumerate(segs):
+            if n_pos[j] >= 16:
+                u.gaps.clear()
+                u.period = self.packet_period_ns or float(med[j])
+            elif n_pos[j] and (n_pos[j] >= 4 or not u.period):
+                u.gaps.extend(gp[sp == j].tolist())
+                if len(u.gaps) >= 16:
+                    u.period = self.packet_period_ns or float(np.median(u.gaps))
+            period[j] = u.period
+            u.last_stamp = max(int(t[starts[j] + counts[j] - 1]), u.last_stamp or 0)
+        p = period[seg]
+        big = pos & (gaps > 1.5 * p) & (gaps < 200 * p)
+        if big.any():
+            lost = np.bincount(seg[big], np.round(gaps[big] / p[big]) - 1, minlength=len(segs))
+            for j in np.flatnonzero(lost).tolist():
+                segs[j].health.lost_packets += int(lost[j])

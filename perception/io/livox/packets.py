@@ -183,8 +183,10 @@ def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
             xyz[..., k, 1] = d * st * sp
             xyz[..., k, 2] = d * ct
         else:
-            for c, axis in enumerate("xyz"):
-                xyz[..., k, c] = pts[f"{axis}{k}"] * np.float32(1e-3)
+            # x, y, z of a return are consecutive int32s: one (..., 3) view of them, one multiply
+            xk = pts[f"x{k}"]
+            ints = np.lib.stride_tricks.as_strided(xk, xk.shape + (3,), xk.strides + (4,), writeable=False)
+            np.multiply(ints, np.float32(1e-3), out=xyz[..., k, :], dtype=np.float32)
         refl[..., k] = pts[f"r{k}"]
         if f"t{k}" in names:
             tag[..., k] = pts[f"t{k}"]
@@ -278,6 +280,9 @@ def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, poin
         hdr = rec["hdr"]
         info.append(np.stack([sel, hdr["slot"], hdr["id"], hdr["ts_type"], stamps], axis=1).astype(np.int64))
         errc.append(hdr["err_code"].astype(np.uint32))
+    if len(parts) == 1:  # one data type (the usual batch): no concatenation copies
+        out = DecodedPoints(xyz[0], refl[0], tag[0], t_ns[0], pkt[0], info[0], errc[0], errors, imu)
+        return out
     out = DecodedPoints(np.concatenate(xyz), np.concatenate(refl), np.concatenate(tag), np.concatenate(t_ns),
                         np.concatenate(pkt), np.concatenate(info), np.concatenate(errc), errors, imu)
     if len(parts) > 1:  # back into input order
