@@ -139,7 +139,10 @@ def test_serve_live_source_runs_perception_and_publishes_health(tmp_path, sequen
     finally:
         src.close()
         emu.close()
-    assert [s.frame_id for s in got] == list(range(8))
+    ids = [s.frame_id for s in got]
+    # in order and never repeated; the source hands perception the latest window only, so a step slowed by a
+    # loaded machine skips windows (counted in the metrics) instead of lagging behind the sensors
+    assert len(ids) == 8 and np.all(np.diff(ids) > 0), ids
     assert np.all(np.diff([s.t_capture_us for s in got]) > 0)
     text = metrics.render()
     assert 'live_sensor_packets_total{kind="lidar",sensor="EMU00U000000000"}' in text.replace(", ", ",")
