@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # the repository (tests.browser.helpers, perception) without PYTHONPATH
 sys.path.insert(0, str(REPO / "tests" / "browser"))
 CEILING = ("data:text/html,<body style='margin:0'><canvas id=c></canvas><script>c.width=innerWidth;"
            "c.height=innerHeight;const g=c.getContext('webgl2',{antialias:false,alpha:false});"
