@@ -16,6 +16,8 @@ import cv2
 import numpy as np
 
 from perception.geometry.boxes import _corners_batch
+from perception.jit import HAVE_NUMBA
+from perception.jit import jit as _jit
 from perception.types import Detections, Rig, SensorFrame
 
 __all__ = ["Encoder", "HistogramEncoder", "CombinedEncoder", "project_views", "crops_of", "detection_crops",
@@ -71,20 +73,55 @@ def project_views(boxes: np.ndarray, rig: Rig, max_overlap: float = 0.3,
 
 
 def crops_of(image: np.ndarray, boxes2d: np.ndarray) -> list[np.ndarray]:
-    """Crops (views into ``image``) of (n, 4) x0, y0, x1, y1 boxes, clipped to the image."""
+    """Crops (views into ``image``) of (n, 4) x0, y0, x1, y1 boxes, clipped to the image.
+
+    Raises:
+        ValueError: for a box that is not finite.
+    """
     h, w = image.shape[:2]
-    out = []
-    for x0, y0, x1, y1 in np.asarray(boxes2d, dtype=np.float64):
-        xa, ya = int(np.clip(np.floor(x0), 0, w - 1)), int(np.clip(np.floor(y0), 0, h - 1))
-        xb, yb = int(np.clip(np.ceil(x1), xa + 1, w)), int(np.clip(np.ceil(y1), ya + 1, h))
-        out.append(image[ya:yb, xa:xb])
-    return out
+    b = np.asarray(boxes2d, dtype=np.float64).reshape(-1, 4)
+    if not np.all(np.isfinite(b)):
+        raise ValueError(f"crops_of: boxes must be finite, got {b[~np.all(np.isfinite(b), axis=1)][:1]}")
+    xa = np.clip(np.floor(b[:, 0]), 0, w - 1).astype(np.int64)
+    ya = np.clip(np.floor(b[:, 1]), 0, h - 1).astype(np.int64)
+    xb = np.clip(np.ceil(b[:, 2]), xa + 1, w).astype(np.int64)
+    yb = np.clip(np.ceil(b[:, 3]), ya + 1, h).astype(np.int64)
+    return [image[y0:y1, x0:x1] for x0, y0, x1, y1 in zip(xa.tolist(), ya.tolist(), xb.tolist(), yb.tolist(),
+                                                            strict=True)]
+
+
+@_jit
+def _band_counts_kernel(pix, widths, heights, y0, y1, th, ts, tv, out):  # pragma: no cover - compiled
+    """``out[k, b]`` += the bin counts of band b of crop k; ``pix`` (P, 3) the HSV pixels of the crops
+    stacked row-major, ``th[h] + ts[s]`` a pixel's hue-saturation bin and ``tv[v]`` its value bin."""
+    off = 0
+    for k in range(widths.shape[0]):
+        w = widths[k]
+        for b in range(y0.shape[1]):
+            for p in range(off + y0[k, b] * w, off + y1[k, b] * w):
+                out[k, b, th[pix[p, 0]] + ts[pix[p, 1]]] += 1
+                out[k, b, tv[pix[p, 2]]] += 1
+        off += heights[k] * w
+
+
+def _bin_table(bins: int, hi: int) -> np.ndarray:
+    """The bin (0..bins-1) ``cv2.calcHist`` gives each 8-bit value under the uniform range [0, hi), read off
+    calcHist itself (values at or above ``hi`` get ``bins``: not counted)."""
+    counts = cv2.calcHist([np.arange(256, dtype=np.uint8)[None, :]], [0], None, [bins], [0, hi]).ravel()
+    table = np.full(256, bins, dtype=np.int64)
+    table[:hi] = np.repeat(np.arange(bins), counts.astype(np.int64))
+    return table
 
 
 class HistogramEncoder:
     """Colour-histogram appearance (no weights): for five horizontal bands of the crop (head, shoulders,
     torso, shorts, legs) an HSV hue x saturation histogram and a value histogram, square-rooted and
     L2-normalised (so a cosine is a Bhattacharyya coefficient).
+
+    The bins are ``cv2.calcHist``'s (hue over [0, 180), saturation and value over [0, 256)). All crops of a
+    call are counted in one pass over their pixels (a numba kernel; without numba, one ``np.bincount`` over
+    (crop row, bin) and a difference of cumulative row counts per band), so a call costs one colour
+    conversion per crop and no per-band work in Python.
 
     Args:
         hue_bins, sat_bins, val_bins: histogram sizes.
@@ -96,24 +133,65 @@ class HistogramEncoder:
         self.bins = (hue_bins, sat_bins, val_bins)
         self.bands = bands
         self.dim = (len(bands) - 1) * (hue_bins * sat_bins + val_bins)
+        self._tables: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
-    def encode(self, crops: list[np.ndarray]) -> np.ndarray:
-        hb, sb, vb = self.bins
+    def _pixel_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per 8-bit value, its offset in a band's histogram: hue (bin x sat_bins), saturation, value
+        (after the hue x saturation bins)."""
+        if self._tables is None:
+            hb, sb, vb = self.bins
+            self._tables = (_bin_table(hb, 180) * sb, _bin_table(sb, 256), hb * sb + _bin_table(vb, 256))
+        return self._tables
+
+    def _band_rows(self, heights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n, bands) first and end rows of each band of crops ``heights`` rows high (at least one row)."""
+        h = heights[:, None]
+        a, b = np.asarray(self.bands[:-1])[None, :], np.asarray(self.bands[1:])[None, :]
+        y0 = np.minimum(np.floor(a * h).astype(np.int64), h - 1)
+        return y0, np.maximum(np.floor(b * h).astype(np.int64), y0 + 1)
+
+    def _band_counts(self, hsv: list[np.ndarray], widths: np.ndarray, heights: np.ndarray, y0: np.ndarray,
+                     y1: np.ndarray, compiled: bool) -> np.ndarray:
+        """(n, bands, hs + v bins) int64 pixel counts of each band of each HSV crop."""
+        th, ts, tv = self._pixel_tables()
+        nb = self.dim // (len(self.bands) - 1)
+        pix = np.concatenate([c.reshape(-1, 3) for c in hsv])
+        if compiled:
+            out = np.zeros((len(hsv), y0.shape[1], nb), dtype=np.int64)
+            _band_counts_kernel(pix, widths, heights, y0, y1, th, ts, tv, out)
+            return out
+        rows = int(heights.sum())
+        row = np.repeat(np.arange(rows, dtype=np.int64) * nb, np.repeat(widths, heights))
+        keys = np.concatenate([row + th[pix[:, 0]] + ts[pix[:, 1]], row + tv[pix[:, 2]]])
+        cum = np.zeros((rows + 1, nb), dtype=np.int64)
+        np.cumsum(np.bincount(keys, minlength=rows * nb).reshape(rows, nb), axis=0, out=cum[1:])
+        start = np.concatenate([[0], np.cumsum(heights)[:-1]])[:, None]
+        return cum[start + y1] - cum[start + y0]
+
+    def encode(self, crops: list[np.ndarray], compiled: bool = HAVE_NUMBA) -> np.ndarray:
+        """(n, D) features of uint8 BGR crops (zeros for an empty crop); ``compiled``: count with the numba
+        kernel, else with numpy (the same counts).
+
+        Raises:
+            ValueError: for a crop that is not an (h, w, 3) uint8 image.
+        """
         out = np.zeros((len(crops), self.dim), dtype=np.float32)
-        for i, crop in enumerate(crops):
-            if crop.size == 0:
-                continue
-            hsv = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_BGR2HSV)
-            h = hsv.shape[0]
-            parts = []
-            for a, b in zip(self.bands[:-1], self.bands[1:], strict=True):
-                y0 = min(int(a * h), h - 1)
-                band = hsv[y0:max(int(b * h), y0 + 1)]
-                hs = cv2.calcHist([band], [0, 1], None, [hb, sb], [0, 180, 0, 256]).ravel()
-                v = cv2.calcHist([band], [2], None, [vb], [0, 256]).ravel()
-                parts += [hs / max(hs.sum(), 1.0), v / max(v.sum(), 1.0)]
-            f = np.sqrt(np.concatenate(parts))
-            out[i] = f / max(float(np.linalg.norm(f)), 1e-9)
+        keep = [i for i, c in enumerate(crops) if c.size]
+        for i in keep:
+            if crops[i].dtype != np.uint8 or crops[i].ndim != 3 or crops[i].shape[2] != 3:
+                raise ValueError(f"HistogramEncoder: crop {i} must be an (h, w, 3) uint8 BGR image, "
+                                 f"got {crops[i].dtype} {crops[i].shape}")
+        if not keep:
+            return out
+        hsv = [cv2.cvtColor(crops[i], cv2.COLOR_BGR2HSV) for i in keep]
+        heights = np.array([c.shape[0] for c in hsv], dtype=np.int64)
+        widths = np.array([c.shape[1] for c in hsv], dtype=np.int64)
+        y0, y1 = self._band_rows(heights)
+        hist = self._band_counts(hsv, widths, heights, y0, y1, compiled).astype(np.float32)
+        npix = ((y1 - y0) * widths[:, None]).astype(np.float32)[:, :, None]  # each band's pixels (exact)
+        f = np.sqrt(hist / npix).reshape(len(keep), -1)
+        norm = np.array([np.linalg.norm(x) for x in f], dtype=np.float32)  # per row: as a single crop's norm
+        out[keep] = f / np.maximum(norm, np.float32(1e-9))[:, None]
         return out
 
 
