@@ -72,6 +72,23 @@ def project_views(boxes: np.ndarray, rig: Rig, max_overlap: float = 0.3,
     return tuple(c.camera_id for c in cams), b2, valid
 
 
+def _crop_bounds(boxes2d: np.ndarray, w, h) -> np.ndarray:
+    """(n, 4) int x0, y0, x1, y1 of (n, 4) boxes rounded outwards and clipped to ``w`` x ``h`` images
+    (scalars or (n,) arrays), at least one pixel each.
+
+    Raises:
+        ValueError: for a box that is not finite.
+    """
+    b = np.asarray(boxes2d, dtype=np.float64).reshape(-1, 4)
+    if not np.all(np.isfinite(b)):
+        raise ValueError(f"crops_of: boxes must be finite, got {b[~np.all(np.isfinite(b), axis=1)][:1]}")
+    xa = np.minimum(np.maximum(np.floor(b[:, 0]), 0), np.subtract(w, 1))
+    ya = np.minimum(np.maximum(np.floor(b[:, 1]), 0), np.subtract(h, 1))
+    xb = np.minimum(np.maximum(np.ceil(b[:, 2]), xa + 1), w)
+    yb = np.minimum(np.maximum(np.ceil(b[:, 3]), ya + 1), h)
+    return np.stack([xa, ya, xb, yb], axis=1).astype(np.int64)
+
+
 def crops_of(image: np.ndarray, boxes2d: np.ndarray) -> list[np.ndarray]:
     """Crops (views into ``image``) of (n, 4) x0, y0, x1, y1 boxes, clipped to the image.
 
@@ -79,15 +96,7 @@ def crops_of(image: np.ndarray, boxes2d: np.ndarray) -> list[np.ndarray]:
         ValueError: for a box that is not finite.
     """
     h, w = image.shape[:2]
-    b = np.asarray(boxes2d, dtype=np.float64).reshape(-1, 4)
-    if not np.all(np.isfinite(b)):
-        raise ValueError(f"crops_of: boxes must be finite, got {b[~np.all(np.isfinite(b), axis=1)][:1]}")
-    xa = np.clip(np.floor(b[:, 0]), 0, w - 1).astype(np.int64)
-    ya = np.clip(np.floor(b[:, 1]), 0, h - 1).astype(np.int64)
-    xb = np.clip(np.ceil(b[:, 2]), xa + 1, w).astype(np.int64)
-    yb = np.clip(np.ceil(b[:, 3]), ya + 1, h).astype(np.int64)
-    return [image[y0:y1, x0:x1] for x0, y0, x1, y1 in zip(xa.tolist(), ya.tolist(), xb.tolist(), yb.tolist(),
-                                                            strict=True)]
+    return [image[y0:y1, x0:x1] for x0, y0, x1, y1 in _crop_bounds(boxes2d, w, h).tolist()]
 
 
 @_jit
@@ -150,14 +159,14 @@ class HistogramEncoder:
         y0 = np.minimum(np.floor(a * h).astype(np.int64), h - 1)
         return y0, np.maximum(np.floor(b * h).astype(np.int64), y0 + 1)
 
-    def _band_counts(self, hsv: list[np.ndarray], widths: np.ndarray, heights: np.ndarray, y0: np.ndarray,
+    def _band_counts(self, pix: np.ndarray, widths: np.ndarray, heights: np.ndarray, y0: np.ndarray,
                      y1: np.ndarray, compiled: bool) -> np.ndarray:
-        """(n, bands, hs + v bins) int64 pixel counts of each band of each HSV crop."""
+        """(n, bands, hs + v bins) int64 pixel counts of each band of each crop; ``pix`` (P, 3) the HSV
+        pixels of the crops side by side, row-major."""
         th, ts, tv = self._pixel_tables()
         nb = self.dim // (len(self.bands) - 1)
-        pix = np.concatenate([c.reshape(-1, 3) for c in hsv])
         if compiled:
-            out = np.zeros((len(hsv), y0.shape[1], nb), dtype=np.int64)
+            out = np.zeros((len(widths), y0.shape[1], nb), dtype=np.int64)
             _band_counts_kernel(pix, widths, heights, y0, y1, th, ts, tv, out)
             return out
         rows = int(heights.sum())
@@ -183,9 +192,13 @@ class HistogramEncoder:
                                  f"got {crops[i].dtype} {crops[i].shape}")
         if not keep:
             return out
-        hsv = [cv2.cvtColor(crops[i], cv2.COLOR_BGR2HSV) for i in keep]
-        heights = np.array([c.shape[0] for c in hsv], dtype=np.int64)
-        widths = np.array([c.shape[1] for c in hsv], dtype=np.int64)
+        heights = np.array([crops[i].shape[0] for i in keep], dtype=np.int64)
+        widths = np.array([crops[i].shape[1] for i in keep], dtype=np.int64)
+        ends = np.cumsum(heights * widths).tolist()
+        bgr = np.empty((1, ends[-1], 3), dtype=np.uint8)  # the crops' pixels side by side, row-major
+        for i, a, b in zip(keep, [0] + ends[:-1], ends, strict=True):
+            bgr[0, a:b].reshape(crops[i].shape)[...] = crops[i]
+        hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)[0]  # per pixel: one call converts them all
         y0, y1 = self._band_rows(heights)
         hist = self._band_counts(hsv, widths, heights, y0, y1, compiled).astype(np.float32)
         npix = ((y1 - y0) * widths[:, None]).astype(np.float32)[:, :, None]  # each band's pixels (exact)
@@ -238,15 +251,17 @@ def detection_crops(detections: Detections, frame: SensorFrame
         cam_ids, b2, valid = detections.camera_ids, detections.boxes2d, np.array(detections.valid2d, dtype=bool)
     else:
         cam_ids, b2, valid = project_views(detections.boxes, frame.rig)
-    crops: list[tuple[int, int, np.ndarray]] = []
-    for ci, cid in enumerate(cam_ids):
-        img = frame.images.get(cid)
+    images = [frame.images.get(cid) for cid in cam_ids]
+    for ci, img in enumerate(images):
         if img is None:
             valid[:, ci] = False
-            continue
-        rows = np.nonzero(valid[:, ci])[0]
-        for r, crop in zip(rows, crops_of(img, b2[rows, ci]), strict=True):
-            crops.append((int(r), ci, crop))
+    cols, rows = np.nonzero(valid.T)  # view by view, detections in order
+    if not len(rows):
+        return tuple(cam_ids), valid, []
+    size = np.array([img.shape[:2] if img is not None else (0, 0) for img in images], dtype=np.float64)
+    bounds = _crop_bounds(np.asarray(b2)[rows, cols], size[cols, 1], size[cols, 0]).tolist()
+    crops = [(r, ci, images[ci][y0:y1, x0:x1])
+             for r, ci, (x0, y0, x1, y1) in zip(rows.tolist(), cols.tolist(), bounds, strict=True)]
     return tuple(cam_ids), valid, crops
 
 

@@ -100,3 +100,30 @@ def test_crops_of_clips_like_per_box_rounding():
     assert crops_of(img, np.zeros((0, 4))) == []
     with pytest.raises(ValueError, match="finite"):
         crops_of(img, np.array([[0.0, 0.0, np.nan, 5.0]]))
+
+
+def test_detection_crops_view_by_view_and_missing_images():
+    from types import SimpleNamespace
+
+    from perception.tracking.appearance import detection_crops, detection_features
+    from perception.types import Detections
+
+    rng = np.random.default_rng(2)
+    images = {"a": rng.integers(0, 256, (40, 60, 3), dtype=np.uint8), "c": rng.integers(0, 256, (30, 50, 3),
+                                                                                          dtype=np.uint8)}
+    b2 = np.concatenate([rng.uniform(-10, 30, (4, 3, 2)), rng.uniform(20, 70, (4, 3, 2))], axis=2)
+    valid = rng.random((4, 3)) < 0.7
+    valid[0] = True
+    det = Detections(3, 0, np.zeros((4, 7)), np.ones(4), ("a", "b", "c"), b2, valid)
+    frame = SimpleNamespace(images=images, rig=None)
+    cams, v, crops = detection_crops(det, frame)
+    expect = [(r, ci) for ci, cid in enumerate(cams) if cid in images for r in range(4) if valid[r, ci]]
+    assert cams == ("a", "b", "c") and [(r, ci) for r, ci, _ in crops] == expect
+    assert not v[:, 1].any() and np.array_equal(v[:, [0, 2]], valid[:, [0, 2]]) and valid[0, 1]  # input kept
+    for r, ci, crop in crops:
+        assert [c.shape for c in crops_of(images[cams[ci]], b2[r:r + 1, ci])] == [crop.shape]
+    f, fv = detection_features(det, frame, HistogramEncoder())
+    assert f.shape == (4, 3, HistogramEncoder().dim) and np.array_equal(fv, v)
+    for r, ci, crop in crops:
+        assert np.abs(f[r, ci] - _oracle(crop)).max() < 1e-6
+    assert not f[~v].any()
