@@ -92,6 +92,92 @@ def _assign(xy: np.ndarray, point_comp: np.ndarray, pxy: np.ndarray, pcomp: np.n
     return person, centres
 
 
+def _peak_maps(count: np.ndarray, dens: np.ndarray, cell: float, cfg: GeometricConfig
+               ) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """Components (labels, count) of the closed occupied cells of a grid of point ``count``s, and the
+    smoothed upper-body density ``dens`` with its candidate peaks (bool)."""
+    occ = count > 0
+    if cfg.close_cells > 0:
+        occ = ndimage.binary_dilation(occ, structure=_disk(cfg.close_cells))
+    comp, n_comp = ndimage.label(occ)
+    smooth = ndimage.gaussian_filter(dens, sigma=cfg.peak_sigma_m / cell, mode="constant")
+    win = 2 * int(round(cfg.peak_min_sep_m / cell)) + 1
+    local_max = smooth == ndimage.maximum_filter(smooth, size=win, mode="constant")
+    near_win = 2 * int(round(0.25 / cell)) + 1
+    near = ndimage.uniform_filter(dens, size=near_win, mode="constant") * float(near_win * near_win)
+    return comp, n_comp, smooth, local_max & (smooth > 0) & (near >= cfg.peak_min_points - 0.5) & (comp > 0)
+
+
+def _reach_cells(cell: float, cfg: GeometricConfig) -> int:
+    """How far (cells) a point reaches into `_peak_maps`' outputs (Gaussian truncated at 4 sigma, then the
+    peak window), plus one."""
+    gauss = int(4.0 * cfg.peak_sigma_m / cell + 0.5)
+    return max(gauss + int(round(cfg.peak_min_sep_m / cell)), int(round(0.25 / cell)), cfg.close_cells) + 1
+
+
+def _tiles(ix: np.ndarray, iy: np.ndarray, grid: BevGrid, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Disjoint boxes (T, 4) x0, x1, y0, y1 of the grid, each holding a group of occupied cells and every
+    cell within ``k`` of them, and each cell's box (by coarse blocks of ``k`` cells, then merged)."""
+    bx, by = ix // k, iy // k
+    coarse = np.zeros((bx.max() + 1, by.max() + 1), bool)
+    coarse[bx, by] = True
+    eight = np.ones((3, 3), bool)
+    lab, n = ndimage.label(ndimage.binary_dilation(coarse, structure=eight), structure=eight)
+    group = lab[bx, by] - 1
+    boxes = [[max(ix[m].min() - k, 0), min(ix[m].max() + k + 1, grid.nx), max(iy[m].min() - k, 0),
+              min(iy[m].max() + k + 1, grid.ny)] for m in (group == g for g in range(n))]
+    owner = list(range(n))
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if a[0] < b[1] and b[0] < a[1] and a[2] < b[3] and b[2] < a[3]:
+                    boxes[i] = [min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])]
+                    del boxes[j]
+                    owner = [i if o == j else o - (o > j) for o in owner]
+                    merged = True
+                    break
+            if merged:
+                break
+    return np.array(boxes, dtype=np.int64), np.array(owner, dtype=np.int64)[group]
+
+
+def tiled_peak_maps(flat: np.ndarray, up: np.ndarray, grid: BevGrid, cfg: GeometricConfig
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """`_peak_maps` of the whole grid computed on tiles around the occupied cells only (the rest of the grid
+    is empty and far from every point, so it holds no component and no peak): each point's component
+    (1..n), the candidate peaks' flat cells (ascending), their smoothed density and component, and n.
+    Components are numbered as ``ndimage.label`` numbers them on the whole grid (by first cell in raster
+    order)."""
+    cells, inv = np.unique(flat, return_inverse=True)
+    ix, iy = np.divmod(cells, grid.ny)
+    boxes, cell_tile = _tiles(ix, iy, grid, _reach_cells(grid.cell, cfg))
+    point_tile = cell_tile[inv]
+    point_comp = np.zeros(len(flat), np.int64)
+    firsts, peaks = [], []
+    for t, (x0, x1, y0, y1) in enumerate(boxes.tolist()):
+        on = point_tile == t
+        w, h = x1 - x0, y1 - y0
+        loc = (flat[on] // grid.ny - x0) * h + (flat[on] % grid.ny - y0)
+        count = np.bincount(loc, minlength=w * h).reshape(w, h)
+        dens = np.bincount(loc[up[on]], minlength=w * h).reshape(w, h).astype(np.float32)
+        comp, n_t, smooth, cand = _peak_maps(count, dens, grid.cell, cfg)
+        _, first = np.unique(comp.ravel(), return_index=True)
+        firsts.append((first[1:] // h + x0) * grid.ny + first[1:] % h + y0)  # labels 1..n_t, global cells
+        point_comp[on] = comp.ravel()[loc] + sum(len(f) for f in firsts[:-1])
+        c = np.flatnonzero(cand.ravel())
+        peaks.append(((c // h + x0) * grid.ny + c % h + y0, smooth.ravel()[c],
+                      comp.ravel()[c] + sum(len(f) for f in firsts[:-1])))
+    order = np.argsort(np.concatenate(firsts), kind="stable")  # tile-major label -> raster rank
+    rank = np.zeros(len(order) + 1, np.int64)
+    rank[order + 1] = np.arange(1, len(order) + 1)
+    pk, val, pcomp = (np.concatenate([p[i] for p in peaks]) for i in range(3))
+    by_cell = np.argsort(pk, kind="stable")
+    return rank[point_comp], pk[by_cell], val[by_cell], rank[pcomp[by_cell]], len(order)
+
+
 def segment_people(xy: np.ndarray, height: np.ndarray, grid: BevGrid, cfg: GeometricConfig) -> Segmentation:
     """Cluster above-floor points into people.
 
@@ -108,27 +194,9 @@ def segment_people(xy: np.ndarray, height: np.ndarray, grid: BevGrid, cfg: Geome
     if n == 0:
         return Segmentation(np.full(0, -1, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), 0)
     flat = grid.flat_index(xy)
-    size = grid.nx * grid.ny
-    count = np.bincount(flat, minlength=size).reshape(grid.nx, grid.ny)
-    occ = count > 0
-    if cfg.close_cells > 0:
-        occ = ndimage.binary_dilation(occ, structure=_disk(cfg.close_cells))
-    comp, n_comp = ndimage.label(occ)
-    point_comp = comp.ravel()[flat]  # 1..n_comp
-
-    up = height >= cfg.upper_min_m
-    dens = np.bincount(flat[up], minlength=size).reshape(grid.nx, grid.ny).astype(np.float32)
-    smooth = ndimage.gaussian_filter(dens, sigma=cfg.peak_sigma_m / grid.cell, mode="constant")
-    win = 2 * int(round(cfg.peak_min_sep_m / grid.cell)) + 1
-    local_max = smooth == ndimage.maximum_filter(smooth, size=win, mode="constant")
-    near_win = 2 * int(round(0.25 / grid.cell)) + 1
-    near = ndimage.uniform_filter(dens, size=near_win, mode="constant") * float(near_win * near_win)
-    cand = local_max & (smooth > 0) & (near >= cfg.peak_min_points - 0.5) & (comp > 0)
-    pk = np.flatnonzero(cand.ravel())
+    point_comp, pk, val, pcomp, n_comp = tiled_peak_maps(flat, height >= cfg.upper_min_m, grid, cfg)
     if pk.size == 0:
         return Segmentation(np.full(n, -1, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), n_comp)
-    val = smooth.ravel()[pk]
-    pcomp = comp.ravel()[pk]
     # relative strength within each component
     best = np.zeros(n_comp + 1, np.float32)
     np.maximum.at(best, pcomp, val)
