@@ -8,6 +8,11 @@ peaks even when their arms, shoulders or legs touch. A peak must be the maximum 
 ``peak_min_sep_m``, at least ``peak_rel`` of its component's strongest peak and carry at least
 ``peak_min_points`` upper-body points nearby; every point of the component goes to its nearest peak
 (a Voronoi split in BEV), refined by a few k-means steps. No Python loop runs over points.
+
+The grid's filters (closing, labelling, smoothing, local maxima) run on tiles: boxes around groups of
+occupied cells, grown by the filters' reach, so that every cell outside them is empty with nothing within
+reach; the result, components numbered as over the whole grid included, is the whole grid's
+(``tiled_peak_maps``; a football pitch's grid is ~900k cells, its players' tiles a few percent of it).
 """
 
 from __future__ import annotations
@@ -164,8 +169,9 @@ def tiled_peak_maps(flat: np.ndarray, up: np.ndarray, grid: BevGrid, cfg: Geomet
         count = np.bincount(loc, minlength=w * h).reshape(w, h)
         dens = np.bincount(loc[up[on]], minlength=w * h).reshape(w, h).astype(np.float32)
         comp, n_t, smooth, cand = _peak_maps(count, dens, grid.cell, cfg)
-        _, first = np.unique(comp.ravel(), return_index=True)
-        firsts.append((first[1:] // h + x0) * grid.ny + first[1:] % h + y0)  # labels 1..n_t, global cells
+        labels, first = np.unique(comp.ravel(), return_index=True)
+        first = first[labels > 0]
+        firsts.append((first // h + x0) * grid.ny + first % h + y0)  # labels 1..n_t: their first global cells
         point_comp[on] = comp.ravel()[loc] + sum(len(f) for f in firsts[:-1])
         c = np.flatnonzero(cand.ravel())
         peaks.append(((c // h + x0) * grid.ny + c % h + y0, smooth.ravel()[c],

@@ -67,3 +67,15 @@ def test_tiles_reach_as_far_as_the_filters():
         got, ref = tiled_peak_maps(flat, np.ones(len(pts), bool), grid, cfg), _whole_grid(
             flat, np.ones(len(pts), bool), grid, cfg)
         assert got[4] == ref[4] and all(np.array_equal(g, r) for g, r in zip(got[:4], ref[:4], strict=True)), d
+
+
+def test_a_grid_full_of_points():
+    """Tiles clipped at the grid's edges with no empty cell in them."""
+    grid = BevGrid.around(0.0, 0.5, 0.0, 0.3, 0.1)
+    pts = np.stack(np.meshgrid(np.arange(5) * 0.1 + 0.05, np.arange(3) * 0.1 + 0.05), axis=-1).reshape(-1, 2)
+    pts = np.repeat(pts, 4, axis=0)
+    cfg = GeometricConfig(close_cells=0, peak_min_points=1)
+    flat = grid.flat_index(pts)
+    got, ref = tiled_peak_maps(flat, np.ones(len(pts), bool), grid, cfg), _whole_grid(
+        flat, np.ones(len(pts), bool), grid, cfg)
+    assert got[4] == ref[4] == 1 and all(np.array_equal(g, r) for g, r in zip(got[:4], ref[:4], strict=True))
