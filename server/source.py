@@ -8,8 +8,8 @@ worker thread at the sensor rate. Implementations:
   ``motion`` (``perception.sim.motion`` + ``perception.sim.bodies``: the simulator's own motion and
   bodies, without rendering sensors), ``simulator`` (``perception.sim.Simulator``, the ground truth of its
   full sensor frames; it renders LiDAR and cameras, well below 10 Hz on a small CPU, so "auto" picks it
-  only when the motion backend is missing), ``walkers`` (``server.walkers``, built in). Until the
-  perception loop is wired in, the stream carries the simulated ground truth.
+  only when the motion backend is missing), ``walkers`` (``server.walkers``, built in). It streams the
+  simulated ground truth; ``PerceptionSource`` runs a simulated game through perception instead.
 - ``DatasetSource``: a sequence directory (``perception.io.dataset.open_dataset``) with ground truth;
   a bad sensor file is logged, counted in ``errors`` (and ``/metrics``) and skipped.
 - ``server.replay.RecordingSource``: a recording written by ``server.recorder``.
