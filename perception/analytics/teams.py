@@ -1,18 +1,23 @@
 """Teams from the images: jersey colours of each track's camera crops clustered into two teams + officials.
 
 Each crop's torso (rows 15-55 %) is reduced to the median colour in CIE Lab of its pixels that differ from
-the crop's border (the floor or pitch around the person). A track's colour is the mean over its crops; the tracks'
-colours are clustered with k-means (k = 3 when a third group lies at least ``official_gap`` Lab units from
-both others, else k = 2); with three groups the one with the fewest tracks is the officials. Clusters are
-re-fitted every ``refit_frames`` frames and matched to the previous ones (Hungarian on centroid distance),
-so labels stay put. A track's team follows a vote: each frame's crop votes for its nearest centroid and the
-team changes only when another team's votes exceed the current one's by ``hysteresis`` times (and by at
-least ``min_votes``). A team sheet's kit colours (``kit_bgr``) name the clusters; without them the team
-first seen in the most tracks is 0.
+the crop's border (the floor or pitch around the person). Colours are compared with the lightness scaled by
+``lightness_weight`` (shading and a printed number change a kit's lightness far more than its hue). A
+track's colour is the median of its latest ``history`` crops (robust to the crops of a passing player and
+to an id swap); the tracks' colours are clustered with k-means (k = 3 when a third group lies at least
+``official_gap`` units from both others, else k = 2); with three groups the one with the fewest tracks is
+the officials. Clusters are re-fitted every ``refit_frames`` frames and matched to the previous ones
+(Hungarian on centroid distance), so labels stay put. A track's team follows a vote: each crop votes for
+its nearest centroid, older votes fade by ``decay`` a frame, and the team changes only when another team's
+votes exceed the current one's by ``hysteresis`` times (and by at least ``min_votes``): a few frames of a
+team-mate's or an opponent's kit never flip it, a swap to a player of the other team does within about a
+second. A team sheet's kit colours (``kit_bgr``) name the clusters; without them the team first seen in
+the most tracks is 0.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import cv2
@@ -27,12 +32,26 @@ TEAM_OFFICIAL = 2
 
 @dataclass(frozen=True)
 class TeamConfig:
-    official_gap: float = 25.0  # Lab distance of a third colour group from both teams to count as officials
+    official_gap: float = 15.0  # distance of a third colour group from both teams to count as officials
+    min_official_tracks: int = 2  # ... and the tracks it must hold (one odd track is noise, not a referee)
     refit_frames: int = 50  # re-cluster the tracks' colours this often
     min_frames: int = 3  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
-    min_votes: int = 5  # ... and by at least this many
+    min_votes: float = 5.0  # ... and by at least this many
+    decay: float = 0.9  # a track's votes fade by this factor each frame it is seen (1 = never)
+    lightness_weight: float = 0.5  # L's weight against a and b in colour distances
+    history: int = 200  # a track's latest crop colours whose median is its colour for clustering
     officials: bool | None = None  # None: decide from the colours; True / False: a team sheet says
+
+    def __post_init__(self) -> None:
+        from perception.errors import ConfigError
+
+        if not 0 < self.decay <= 1:
+            raise ConfigError("teams.decay", f"must be in (0, 1], got {self.decay!r}")
+        if not self.lightness_weight > 0:
+            raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
+        if self.history < 1 or self.refit_frames < 1:
+            raise ConfigError("teams.history" if self.history < 1 else "teams.refit_frames", "must be >= 1")
 
 
 def bgr_to_lab(bgr) -> np.ndarray:
@@ -63,9 +82,9 @@ def torso_colour(crop: np.ndarray, background_gap: float = 30.0) -> np.ndarray |
 
 @dataclass
 class _TrackColour:
-    total: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    recent: deque = field(default_factory=deque)  # the latest crop colours (weighted space)
     n: int = 0
-    votes: dict[int, int] = field(default_factory=dict)
+    votes: dict[int, float] = field(default_factory=dict)
     team: int = TEAM_UNKNOWN
 
 
@@ -81,37 +100,38 @@ class TeamClassifier:
 
     def __init__(self, config: TeamConfig | None = None, kit_bgr: dict[int, tuple[int, int, int]] | None = None):
         self.config = config or TeamConfig()
+        self._scale = np.array([self.config.lightness_weight, 1.0, 1.0])
         self._tracks: dict[int, _TrackColour] = {}
-        self._centres: dict[int, np.ndarray] = {}  # team -> Lab centre
-        self._kits = {int(t): bgr_to_lab(np.array(c, np.float64)) for t, c in (kit_bgr or {}).items()}
+        self._centres: dict[int, np.ndarray] = {}  # team -> centre (weighted Lab)
+        self._kits = {int(t): bgr_to_lab(np.array(c, np.float64)) * self._scale for t, c in (kit_bgr or {}).items()}
         self._frames = 0
 
     @property
     def kit_lab(self) -> dict[int, np.ndarray]:
         """team -> the Lab centre of its kit (measured)."""
-        return dict(self._centres)
+        return {t: c / self._scale for t, c in self._centres.items()}
 
     def kit_bgr(self) -> dict[int, tuple[int, int, int]]:
         """team -> its measured kit colour (B, G, R), for the roster."""
         out = {}
-        for team, lab in self._centres.items():
+        for team, lab in self.kit_lab.items():
             bgr = cv2.cvtColor(np.array(lab, np.float32).reshape(1, 1, 3), cv2.COLOR_LAB2BGR).ravel()
             out[team] = tuple(int(round(v)) for v in np.clip(bgr * 255.0, 0, 255))
         return out
 
     def observe(self, colours: dict[int, list[np.ndarray]]) -> dict[int, int]:
-        """One frame: track id -> its crops' torso colours. Returns every known track's team."""
-        for tid, cols in colours.items():
-            tc = self._tracks.setdefault(int(tid), _TrackColour())
-            for c in cols:
-                tc.total += c
-                tc.n += 1
+        """One frame: track id -> its crops' torso colours (Lab). Returns every known track's team."""
+        scaled = {int(t): [np.asarray(c, np.float64) * self._scale for c in cols] for t, cols in colours.items()}
+        for tid, cols in scaled.items():
+            tc = self._tracks.setdefault(tid, _TrackColour(deque(maxlen=self.config.history)))
+            tc.recent.extend(cols)
+            tc.n += len(cols)
         self._frames += 1
         if not self._centres or self._frames % self.config.refit_frames == 0:
             self._refit()
         if self._centres:
-            for tid, cols in colours.items():
-                self._vote(self._tracks[int(tid)], cols)
+            for tid, cols in scaled.items():
+                self._vote(self._tracks[tid], cols)
         return self.teams()
 
     def teams(self) -> dict[int, int]:
@@ -120,27 +140,30 @@ class TeamClassifier:
     def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
         if tc.n < self.config.min_frames or not cols:
             return
+        cfg = self.config
         teams = list(self._centres)
         cen = np.stack([self._centres[t] for t in teams])
+        for t in tc.votes:
+            tc.votes[t] *= cfg.decay
         for c in cols:
             team = teams[int(np.argmin(np.linalg.norm(cen - c, axis=1)))]
-            tc.votes[team] = tc.votes.get(team, 0) + 1
+            tc.votes[team] = tc.votes.get(team, 0.0) + 1.0
         best, n = max(tc.votes.items(), key=lambda kv: kv[1])
-        cur = tc.votes.get(tc.team, 0) if tc.team != TEAM_UNKNOWN else 0
-        if tc.team == TEAM_UNKNOWN or (best != tc.team and n >= self.config.hysteresis * cur
-                                       and n - cur >= self.config.min_votes):
+        cur = tc.votes.get(tc.team, 0.0) if tc.team != TEAM_UNKNOWN else 0.0
+        if tc.team == TEAM_UNKNOWN or (best != tc.team and n >= cfg.hysteresis * cur and n - cur >= cfg.min_votes):
             tc.team = best
 
     def _refit(self) -> None:
-        ready = [tc for tc in self._tracks.values() if tc.n >= self.config.min_frames]
+        ready = [tc for tc in self._tracks.values() if tc.n >= self.config.min_frames and tc.recent]
         if len(ready) < 2:
             return
-        x = np.stack([tc.total / tc.n for tc in ready])
+        x = np.stack([np.median(np.asarray(tc.recent), axis=0) for tc in ready])
         labels, centres = self._cluster(x)
         counts = np.bincount(labels, minlength=len(centres))
         self._centres = self._name(centres, counts)
 
     def _cluster(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(labels, centres) of the tracks' colours: two teams, or two teams and the officials."""
         want = self.config.officials
         if want is False or len(x) < 3:
             return _kmeans(x, 2)
@@ -150,8 +173,11 @@ class TeamClassifier:
             small = int(np.argmin(counts))
             others = [i for i in range(3) if i != small]
             gap = min(np.linalg.norm(centres[small] - centres[i]) for i in others)
-            if gap < self.config.official_gap or np.linalg.norm(centres[others[0]] - centres[others[1]]) < \
-                    self.config.official_gap:
+            if np.linalg.norm(centres[others[0]] - centres[others[1]]) < self.config.official_gap:
+                return _kmeans(x, 2)
+            if gap >= self.config.official_gap and counts[small] < self.config.min_official_tracks:
+                return _kmeans(x[labels != small], 2)  # an odd track or two: left out of the teams' fit
+            if gap < self.config.official_gap:
                 return _kmeans(x, 2)
         return labels, centres
 
