@@ -11,6 +11,13 @@ position jump that the stats engine breaks the trajectory on, never a split tota
 roster gets no identity (0) until one is free; below a full roster a new track out of every gate starts a
 new identity.
 
+**Id swaps.** When the kit-colour teams (``perception.analytics.teams``) put a track on the other team than
+its identity's (the team the identity was seen on most), the tracker has swapped it onto another player.
+Each frame the tracks in such a conflict are re-assigned jointly among their own identities and the lost
+ones within reach (Hungarian, never onto an identity of another team): two tracks of a swap between the
+teams exchange identities once both have flipped; a track that took over a lost player takes that
+player's identity and frees its own. A swap between team-mates is not seen (their kits are the same).
+
 Built on the tracker's public outputs only (``perception.types.Tracks``): the observed confirmed tracks
 of each frame and ``Tracks.merged`` (a regain that absorbed a young track).
 """
@@ -66,6 +73,8 @@ class _Person:
     t_s: float
     team: int = -1
     tracks: list[int] = field(default_factory=list)
+    team_frames: dict[int, int] = field(default_factory=dict)  # team -> frames this identity was seen on it
+    team_fixed: bool = False  # set by set_team (a team sheet): the kit votes do not change it
 
 
 class IdentityLayer:
@@ -87,7 +96,7 @@ class IdentityLayer:
 
     def holders(self) -> dict[int, int]:
         """Track id -> identity for the track each identity is on now (an older fragment is not listed)."""
-        return {p.track_id: p.identity for p in self._people.values()}
+        return {p.track_id: p.identity for p in self._people.values() if p.track_id >= 0}
 
     def tracks_of(self, identity: int) -> list[int]:
         """The track ids an identity was given, in order."""
@@ -99,6 +108,7 @@ class IdentityLayer:
     def set_team(self, identity: int, team: int) -> None:
         """Bind an identity to a team (team sheet, manual assignment, the kit classifier)."""
         self._people[identity].team = int(team)
+        self._people[identity].team_fixed = True
 
     def step_tracks(self, t_s: float, tracks: Tracks, teams: dict[int, int] | None = None) -> dict[int, int]:
         """``step`` on a tracker output: its observed confirmed tracks and its ``merged`` map."""
@@ -126,10 +136,48 @@ class IdentityLayer:
             if ident:  # 0: more tracks than the roster holds (a duplicate or a stranger): retried next frame
                 out[ob.track_id] = ident
                 claimed.add(ident)
+        self._unswap(t_s, [ob for ob in observed if ob.track_id in out], out, claimed)
         for ob in observed:
             if ob.track_id in out:
                 self._update(out[ob.track_id], ob, t_s)
         return out
+
+    def _clash(self, team: int, ident: int) -> bool:
+        p = self._people[ident]
+        return team >= 0 and p.team >= 0 and team != p.team
+
+    def _unswap(self, t_s: float, held: list[Observation], out: dict[int, int], claimed: set[int]) -> None:
+        """Re-assign the tracks whose team is not their identity's (see the module docstring)."""
+        rows = [ob for ob in held if self._clash(ob.team, out[ob.track_id])]
+        if not rows:
+            return
+        cfg = self.config
+        lost = [p.identity for p in self._people.values() if p.identity not in claimed
+                and t_s - p.t_s <= cfg.max_gap_s]
+        cols = [out[ob.track_id] for ob in rows] + lost
+        cost = np.full((len(rows), len(cols)), 1e12)
+        for i, ob in enumerate(rows):
+            for j, ident in enumerate(cols):
+                p = self._people[ident]
+                if ident == out[ob.track_id]:
+                    cost[i, j] = 1.0  # keep the identity: the fallback
+                elif self._clash(ob.team, ident) or p.team < 0:
+                    continue
+                elif j < len(rows):
+                    cost[i, j] = 0.0  # the identity of another track in a conflict: a swap between the two
+                else:
+                    d = float(np.hypot(*(ob.xy - p.xy)))
+                    reach = cfg.margin_m + cfg.max_speed_mps * max(t_s - p.t_s, 0.0)
+                    if d <= reach:
+                        cost[i, j] = 0.5 * d / reach
+        for r, c in zip(*linear_sum_assignment(cost), strict=True):
+            ident, ob = cols[c], rows[r]
+            if cost[r, c] < 1.0:
+                old = self._people[out[ob.track_id]]
+                if old.track_id == ob.track_id:
+                    old.track_id = -1  # no track holds it now (another may take it below)
+                out[ob.track_id] = ident
+                claimed.add(ident)
 
     def _recency(self, track_id: int) -> int:
         """Sort key: the track an identity holds now comes first (a reappearing old track yields to it)."""
@@ -175,5 +223,7 @@ class IdentityLayer:
                 p.tracks.append(ob.track_id)
         self._of_track[ob.track_id] = ident
         p.track_id, p.xy, p.t_s = ob.track_id, ob.xy.copy(), t_s
-        if p.team < 0 and ob.team >= 0:
-            p.team = ob.team
+        if ob.team >= 0 and not p.team_fixed:
+            p.team_frames[ob.team] = p.team_frames.get(ob.team, 0) + 1
+            if p.team < 0 or p.team_frames[ob.team] > p.team_frames.get(p.team, 0):
+                p.team = ob.team

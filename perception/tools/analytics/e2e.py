@@ -62,15 +62,22 @@ def hawkeye_sample_path() -> Path | None:
     return path if path.is_file() else None
 
 
-def identity_samples(tracks: list[Tracks], roster_size: int, rate_hz: float) -> tuple[pd.DataFrame, IdentityLayer]:
+def identity_samples(tracks: list[Tracks], roster_size: int, rate_hz: float,
+                     crops: list | None = None) -> tuple[pd.DataFrame, IdentityLayer]:
     """Per frame the observed confirmed tracks under their identity: a samples table (t, player_id = identity,
-    x, y, track_id) and the identity layer that made it."""
+    x, y, track_id) and the identity layer that made it. With ``crops`` (per frame the (detection, view,
+    crop) triples) the kit-colour teams gate the layer and let it undo id swaps between the teams."""
+    from perception.analytics.teams import TeamClassifier
+    from perception.analytics.teams_eval import frame_colours
+
     layer = IdentityLayer(IdentityConfig(roster_size=roster_size))
+    clf = TeamClassifier() if crops is not None else None
     rows: list[tuple[float, int, float, float, int]] = []
     index = {int(tr.frame_id): k for k, tr in enumerate(tracks)}
     for k, tr in enumerate(tracks):
         t_s = k / rate_hz
-        ids = layer.step_tracks(t_s, tr)
+        teams = clf.observe(frame_colours(tr, crops[k])) if clf is not None else None
+        ids = layer.step_tracks(t_s, tr, teams)
         for track in tr.tracks:
             ident = ids.get(int(track.track_id), 0)
             if ident:
@@ -183,7 +190,7 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
 
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
-            top_mps: float = 0.3, encoder: str = "histogram") -> E2EResult:
+            top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = True) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -192,7 +199,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     run = perceive(spec, cache_dir, progress, encoder=encoder)
     rate_hz = 10.0
     tracks = track(run)
-    samples, layer = identity_samples(tracks, run.roster_size(), rate_hz)
+    use_kits = kit_teams and any(run.crops)
+    samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
     ours = batch_stats(samples[["t", "player_id", "x", "y"]], config, rate_hz=rate_hz, field_size=field_size)
@@ -219,6 +227,8 @@ def add_arguments(parser) -> None:
                         help="keep the perception output (detections, appearance) in DIR to rerun quickly")
     parser.add_argument("--distance-pct", type=float, default=2.0, help="distance limit, %% (default 2)")
     parser.add_argument("--top-speed-mps", type=float, default=0.3, help="top-speed limit, m/s (default 0.3)")
+    parser.add_argument("--no-kit-teams", action="store_true",
+                        help="the identity layer without the kit-colour teams (no gate, no id-swap undoing)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -247,6 +257,6 @@ def run(args) -> int:
         print(msg, file=sys.stderr, flush=True)
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
-                  top_mps=args.top_speed_mps)
+                  top_mps=args.top_speed_mps, kit_teams=not args.no_kit_teams)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
