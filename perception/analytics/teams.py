@@ -121,7 +121,8 @@ class TeamClassifier:
 
     def observe(self, colours: dict[int, list[np.ndarray]]) -> dict[int, int]:
         """One frame: track id -> its crops' torso colours (Lab). Returns every known track's team."""
-        scaled = {int(t): [np.asarray(c, np.float64) * self._scale for c in cols] for t, cols in colours.items()}
+        scaled = {int(t): [np.asarray(c, np.float64) * self._scale for c in cols if c is not None]
+                  for t, cols in colours.items()}
         for tid, cols in scaled.items():
             tc = self._tracks.setdefault(tid, _TrackColour(deque(maxlen=self.config.history)))
             tc.recent.extend(cols)

@@ -87,3 +87,25 @@ def test_the_live_engine_keeps_a_fragmented_players_totals_under_one_identity():
     stats = eng.flush()
     assert list(stats) == [1]
     assert stats[1].distance_m == pytest.approx(0.3 * 99, rel=1e-6)
+
+
+def test_an_id_swap_between_the_teams_is_undone_once_both_tracks_flip():
+    layer = IdentityLayer(IdentityConfig(roster_size=2))
+    for k in range(10):
+        layer.step(0.1 * k, [_ob(1, 0.1 * k, 0, team=0), _ob(2, 5 - 0.1 * k, 0, team=1)])
+    out = layer.step(1.0, [_ob(1, 1.0, 0, team=1), _ob(2, 4.0, 0, team=1)])  # only track 1 flipped so far
+    assert out == {1: 1, 2: 2}
+    out = layer.step(1.1, [_ob(1, 1.1, 0, team=1), _ob(2, 3.9, 0, team=0)])  # both: the tracker swapped them
+    assert out == {1: 2, 2: 1} and layer.holders() == {1: 2, 2: 1}
+    assert layer.step(1.2, [_ob(1, 1.2, 0, team=1), _ob(2, 3.8, 0, team=0)]) == {1: 2, 2: 1}
+
+
+def test_a_track_that_took_over_a_lost_player_of_the_other_team_takes_their_identity():
+    layer = IdentityLayer()
+    for k in range(5):
+        layer.step(0.1 * k, [_ob(1, 0, 0, team=0), _ob(2, 3, 0, team=1)])
+    layer.step(0.5, [_ob(1, 0, 0, team=0)])  # track 2 lost at (3, 0)
+    out = layer.step(0.6, [_ob(1, 2.8, 0, team=1)])  # track 1 jumped onto that player
+    assert out == {1: 2} and 1 not in layer.holders().values()
+    layer.set_team(1, 0)
+    assert layer.team_of(1) == 0
