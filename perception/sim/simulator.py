@@ -274,8 +274,10 @@ class Simulator:
                 self.timings["pose2d"] += time.perf_counter() - tock
         return images, pose2d, pose2d_ids
 
-    def frames(self) -> Iterator[tuple[SensorFrame, GroundTruth]]:
-        """Yield (SensorFrame, GroundTruth) for every frame, in order (a fresh simulator repeats them)."""
+    def frames(self, start: int = 0) -> Iterator[tuple[SensorFrame, GroundTruth]]:
+        """Yield (SensorFrame, GroundTruth) for every frame from ``start`` on, in order (a fresh simulator
+        repeats them; the frames before ``start`` only step the body animation, so frame ``start`` is the
+        one a run from 0 yields: scans and images draw their noise per frame)."""
         cfg = self.config
         dt = 1.0 / cfg.rate_hz
         spec_caps, spec_ids, spec_joints = self._spectators
@@ -284,6 +286,8 @@ class Simulator:
             tick = time.perf_counter()
             state = self.source.state(t)
             joints = self._animator.step(state, dt if i else 0.0)
+            if i < start:
+                continue
             ids = np.array(sorted(joints), np.int64)
             row = {int(p): k for k, p in enumerate(np.asarray(state.ids))}
             sel = np.array([row[int(p)] for p in ids], np.int64)

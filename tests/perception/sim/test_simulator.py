@@ -138,3 +138,14 @@ def test_spectators_stand_outside_the_court(short_game):
     assert not sim.court.contains(xy, margin=1.9).any()
     ids = np.concatenate([f.pose2d_ids[c] for f, _, _ in frames for c in f.pose2d_ids])
     assert (ids == -1).any()  # the simulated detector sees them, without a player id
+
+
+def test_frames_from_a_start_are_those_of_a_run_from_zero():
+    cfg = SimConfig(rig="basketball-4", players=4, seconds=1.0, seed=3, image_scale=0.1, pose2d=False)
+    full = list(Simulator(cfg).frames())
+    late = list(Simulator(cfg).frames(start=6))
+    assert [f.frame_id for f, _ in late] == list(range(6, 10))
+    (fa, ga), (fb, gb) = full[7], late[1]
+    assert np.array_equal(ga.boxes, gb.boxes) and np.array_equal(ga.joints, gb.joints)
+    assert all(np.array_equal(fa.images[c], fb.images[c]) for c in fa.images)
+    assert all(np.array_equal(fa.clouds[k], fb.clouds[k]) for k in fa.clouds)
