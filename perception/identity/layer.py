@@ -16,7 +16,8 @@ its identity's (the team the identity was seen on most), the tracker has swapped
 Each frame the tracks in such a conflict are re-assigned jointly among their own identities and the lost
 ones within reach (Hungarian, never onto an identity of another team): two tracks of a swap between the
 teams exchange identities once both have flipped; a track that took over a lost player takes that
-player's identity and frees its own. A swap between team-mates is not seen (their kits are the same).
+player's identity and frees its own, which goes to the lost player's track when it comes back (it likely
+follows the freed identity's player; its kit team may still lag behind). A swap between team-mates is not seen (their kits are the same).
 
 Built on the tracker's public outputs only (``perception.types.Tracks``): the observed confirmed tracks
 of each frame and ``Tracks.merged`` (a regain that absorbed a young track).
@@ -84,6 +85,8 @@ class IdentityLayer:
         self.config = config or IdentityConfig()
         self._people: dict[int, _Person] = {}
         self._of_track: dict[int, int] = {}
+        self._heir: dict[int, int] = {}  # track -> the identity freed when another track took its player
+        self._inherited: dict[int, int] = {}  # track -> identity it inherited (its kit team may lag behind)
 
     @property
     def count(self) -> int:
@@ -128,8 +131,11 @@ class IdentityLayer:
         for ob in sorted(observed, key=lambda o: self._recency(o.track_id)):
             ident = self._of_track.get(ob.track_id)
             if ident is None or ident in claimed:
-                fresh.append(ob)
-                continue
+                heir = self._heir.pop(ob.track_id, 0)
+                if not heir or heir in claimed or self._people[heir].track_id >= 0:
+                    fresh.append(ob)
+                    continue
+                ident = self._inherited[ob.track_id] = heir
             claimed.add(ident)
             out[ob.track_id] = ident
         for ob, ident in zip(fresh, self._assign(t_s, fresh, claimed), strict=True):
@@ -148,7 +154,11 @@ class IdentityLayer:
 
     def _unswap(self, t_s: float, held: list[Observation], out: dict[int, int], claimed: set[int]) -> None:
         """Re-assign the tracks whose team is not their identity's (see the module docstring)."""
-        rows = [ob for ob in held if self._clash(ob.team, out[ob.track_id])]
+        for ob in held:
+            if self._inherited.get(ob.track_id) == out[ob.track_id] and not self._clash(ob.team, out[ob.track_id]):
+                del self._inherited[ob.track_id]  # its kit team has caught up
+        rows = [ob for ob in held if self._clash(ob.team, out[ob.track_id])
+                and self._inherited.get(ob.track_id) != out[ob.track_id]]
         if not rows:
             return
         cfg = self.config
@@ -170,12 +180,17 @@ class IdentityLayer:
                     reach = cfg.margin_m + cfg.max_speed_mps * max(t_s - p.t_s, 0.0)
                     if d <= reach:
                         cost[i, j] = 0.5 * d / reach
-        for r, c in zip(*linear_sum_assignment(cost), strict=True):
+        rows_c, cols_c = linear_sum_assignment(cost)
+        taken = {cols[c] for r, c in zip(rows_c, cols_c, strict=True) if cost[r, c] < 1.0}
+        for r, c in zip(rows_c, cols_c, strict=True):
             ident, ob = cols[c], rows[r]
             if cost[r, c] < 1.0:
                 old = self._people[out[ob.track_id]]
                 if old.track_id == ob.track_id:
                     old.track_id = -1  # no track holds it now (another may take it below)
+                lost_track = self._people[ident].track_id
+                if c >= len(rows) and old.identity not in taken and lost_track >= 0:
+                    self._heir[lost_track] = old.identity  # that track likely follows old's player now
                 out[ob.track_id] = ident
                 claimed.add(ident)
 
