@@ -112,10 +112,10 @@ def test_a_track_that_took_over_a_lost_player_of_the_other_team_takes_their_iden
 
 
 def test_the_identity_freed_by_a_swap_goes_to_the_lost_players_track_when_it_returns():
-    layer = IdentityLayer(IdentityConfig(roster_size=2))
+    layer = IdentityLayer(IdentityConfig(roster_size=3))
     for k in range(10):
-        layer.step(0.1 * k, [_ob(1, 0, 0, team=0), _ob(2, 1, 0, team=1)])
-    assert layer.step(1.0, [_ob(1, 1, 0, team=1)]) == {1: 2}  # track 2 missed, track 1 now on its player
+        layer.step(0.1 * k, [_ob(1, 0, 0, team=0), _ob(2, 1, 0, team=1), _ob(3, 0, 0.5, team=1)])
+    assert layer.step(1.0, [_ob(1, 1, 0, team=1)]) == {1: 2}  # 2 and 3 missed, track 1 now on 2's player
     out = layer.step(1.1, [_ob(1, 1, 0, team=1), _ob(2, 0, 0, team=1)])  # track 2 back, its kit team lagging
-    assert out == {1: 2, 2: 1}
+    assert out == {1: 2, 2: 1}  # not identity 3 (team 1, as near)
     assert layer.step(1.2, [_ob(1, 1, 0, team=1), _ob(2, 0, 0, team=1)]) == {1: 2, 2: 1}
