@@ -8,11 +8,11 @@ to an id swap); the tracks' colours are clustered with k-means (k = 3 when a thi
 ``official_gap`` units from both others, else k = 2); with three groups the one with the fewest tracks is
 the officials. Clusters are re-fitted every ``refit_frames`` frames and matched to the previous ones
 (Hungarian on centroid distance), so labels stay put. A track's team follows a vote: each crop votes for
-its nearest centroid, older votes fade by ``decay`` a frame, and the team changes only when another team's
-votes exceed the current one's by ``hysteresis`` times (and by at least ``min_votes``): a few frames of a
-team-mate's or an opponent's kit never flip it, a swap to a player of the other team does within about a
-second. A team sheet's kit colours (``kit_bgr``) name the clusters; without them the team first seen in
-the most tracks is 0.
+its nearest centroid (a crop about as near two kits, within ``vote_margin``, abstains), older votes fade
+by ``decay`` a frame, and the team changes only when another team's votes exceed the current one's by
+``hysteresis`` times (and by at least ``min_votes``): a few frames of a team-mate's or an opponent's kit
+never flip it, a swap to a player of the other team does within about two seconds. A team sheet's kit
+colours (``kit_bgr``) name the clusters; without them the team first seen in the most tracks is 0.
 """
 
 from __future__ import annotations
@@ -38,9 +38,10 @@ class TeamConfig:
     min_frames: int = 3  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
     min_votes: float = 5.0  # ... and by at least this many
-    decay: float = 0.9  # a track's votes fade by this factor each frame it is seen (1 = never)
+    decay: float = 0.95  # a track's votes fade by this factor each frame it is seen (1 = never)
     lightness_weight: float = 0.5  # L's weight against a and b in colour distances
     history: int = 200  # a track's latest crop colours whose median is its colour for clustering
+    vote_margin: float = 0.2  # a crop votes only when its nearest centre is this share nearer than the next
     officials: bool | None = None  # None: decide from the colours; True / False: a team sheet says
 
     def __post_init__(self) -> None:
@@ -147,8 +148,14 @@ class TeamClassifier:
         for t in tc.votes:
             tc.votes[t] *= cfg.decay
         for c in cols:
-            team = teams[int(np.argmin(np.linalg.norm(cen - c, axis=1)))]
+            d = np.linalg.norm(cen - c, axis=1)
+            order = np.argsort(d)
+            if d[order[0]] > (1.0 - cfg.vote_margin) * d[order[1]]:
+                continue  # between two kits: no vote
+            team = teams[int(order[0])]
             tc.votes[team] = tc.votes.get(team, 0.0) + 1.0
+        if not tc.votes:
+            return
         best, n = max(tc.votes.items(), key=lambda kv: kv[1])
         cur = tc.votes.get(tc.team, 0.0) if tc.team != TEAM_UNKNOWN else 0.0
         if tc.team == TEAM_UNKNOWN or (best != tc.team and n >= cfg.hysteresis * cur and n - cur >= cfg.min_votes):

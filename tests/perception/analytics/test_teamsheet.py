@@ -91,7 +91,7 @@ def test_kit_colours_cluster_into_two_teams_and_officials_with_hysteresis():
     assert np.linalg.norm(lab - bgr_to_lab(np.array(kits[people[1]], float))) < 15
 
 
-def test_an_id_swap_to_the_other_team_flips_within_a_second_and_one_odd_track_is_no_official():
+def test_an_id_swap_to_the_other_team_flips_within_two_seconds_and_one_odd_track_is_no_official():
     rng = np.random.default_rng(1)
     kits = {0: (200, 200, 200), 1: (40, 40, 200)}
     people = {tid: tid % 2 for tid in range(1, 11)}
@@ -99,12 +99,12 @@ def test_an_id_swap_to_the_other_team_flips_within_a_second_and_one_odd_track_is
     for _ in range(60):
         teams = clf.observe({tid: [torso_colour(_person(kits[k], rng))] for tid, k in people.items()}
                             | {99: [torso_colour(_person((30, 200, 240), rng))]})  # one track in yellow
-    assert set(teams.values()) <= {0, 1}  # the odd yellow track is not made an official
+    assert 2 not in teams.values() and {teams[t] for t in people} == {0, 1}  # the odd yellow track: no official
     before = teams[1]
     flipped_at = None
-    for k in range(20):  # track 1 now follows a player of the other team, seen by 3 cameras
+    for k in range(30):  # track 1 now follows a player of the other team, seen by 3 cameras
         teams = clf.observe({tid: [torso_colour(_person(kits[1 - kk if tid == 1 else kk], rng)) for _ in range(3)]
                              for tid, kk in people.items()})
         if flipped_at is None and teams[1] != before:
             flipped_at = k
-    assert flipped_at is not None and 3 <= flipped_at <= 10 and teams[1] == teams[2]
+    assert flipped_at is not None and 5 <= flipped_at <= 20 and teams[1] == teams[2]
