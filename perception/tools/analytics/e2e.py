@@ -190,7 +190,7 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
 
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
-            top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = True) -> E2EResult:
+            top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -227,8 +227,10 @@ def add_arguments(parser) -> None:
                         help="keep the perception output (detections, appearance) in DIR to rerun quickly")
     parser.add_argument("--distance-pct", type=float, default=2.0, help="distance limit, %% (default 2)")
     parser.add_argument("--top-speed-mps", type=float, default=0.3, help="top-speed limit, m/s (default 0.3)")
-    parser.add_argument("--no-kit-teams", action="store_true",
-                        help="the identity layer without the kit-colour teams (no gate, no id-swap undoing)")
+    parser.add_argument("--kit-teams", action="store_true",
+                        help="feed the kit-colour teams to the identity layer (a team gate and the undoing of id "
+                             "swaps between the teams; better on the tuning games, not on the held-out ones: "
+                             "docs/bench/history/analytics-e2e.md)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -257,6 +259,6 @@ def run(args) -> int:
         print(msg, file=sys.stderr, flush=True)
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
-                  top_mps=args.top_speed_mps, kit_teams=not args.no_kit_teams)
+                  top_mps=args.top_speed_mps, kit_teams=args.kit_teams)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
