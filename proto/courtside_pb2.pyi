@@ -14,6 +14,7 @@ class SchemaVersion(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     SCHEMA_VERSION_2: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_3: _ClassVar[SchemaVersion]
     SCHEMA_VERSION_4: _ClassVar[SchemaVersion]
+    SCHEMA_VERSION_5: _ClassVar[SchemaVersion]
 
 class TrackStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -61,6 +62,7 @@ SCHEMA_VERSION_CURRENT: SchemaVersion
 SCHEMA_VERSION_2: SchemaVersion
 SCHEMA_VERSION_3: SchemaVersion
 SCHEMA_VERSION_4: SchemaVersion
+SCHEMA_VERSION_5: SchemaVersion
 TRACK_STATUS_TENTATIVE: TrackStatus
 TRACK_STATUS_CONFIRMED: TrackStatus
 TRACK_STATUS_LOST: TrackStatus
@@ -294,12 +296,38 @@ class PlayerState(_message.Message):
     def __init__(self, player_id: _Optional[int] = ..., status: _Optional[_Union[TrackStatus, str]] = ..., position_mm: _Optional[_Iterable[int]] = ..., velocity_mm_s: _Optional[_Iterable[int]] = ..., yaw_mrad: _Optional[int] = ..., size_mm: _Optional[_Iterable[int]] = ..., joints_mm: _Optional[_Iterable[int]] = ..., joint_confidence: _Optional[bytes] = ..., score: _Optional[float] = ..., pose_state: _Optional[_Union[PoseState, str]] = ..., identity_id: _Optional[int] = ...) -> None: ...
 
 class Stats(_message.Message):
-    __slots__ = ("frame_id", "players")
+    __slots__ = ("frame_id", "players", "clock")
     FRAME_ID_FIELD_NUMBER: _ClassVar[int]
     PLAYERS_FIELD_NUMBER: _ClassVar[int]
+    CLOCK_FIELD_NUMBER: _ClassVar[int]
     frame_id: int
     players: _containers.RepeatedCompositeFieldContainer[PlayerStatsMsg]
-    def __init__(self, frame_id: _Optional[int] = ..., players: _Optional[_Iterable[_Union[PlayerStatsMsg, _Mapping]]] = ...) -> None: ...
+    clock: GameClock
+    def __init__(self, frame_id: _Optional[int] = ..., players: _Optional[_Iterable[_Union[PlayerStatsMsg, _Mapping]]] = ..., clock: _Optional[_Union[GameClock, _Mapping]] = ...) -> None: ...
+
+class GameClock(_message.Message):
+    __slots__ = ("period", "periods", "period_length_s", "elapsed_s", "running", "ended", "in_play", "counts_down", "offset_s", "sport")
+    PERIOD_FIELD_NUMBER: _ClassVar[int]
+    PERIODS_FIELD_NUMBER: _ClassVar[int]
+    PERIOD_LENGTH_S_FIELD_NUMBER: _ClassVar[int]
+    ELAPSED_S_FIELD_NUMBER: _ClassVar[int]
+    RUNNING_FIELD_NUMBER: _ClassVar[int]
+    ENDED_FIELD_NUMBER: _ClassVar[int]
+    IN_PLAY_FIELD_NUMBER: _ClassVar[int]
+    COUNTS_DOWN_FIELD_NUMBER: _ClassVar[int]
+    OFFSET_S_FIELD_NUMBER: _ClassVar[int]
+    SPORT_FIELD_NUMBER: _ClassVar[int]
+    period: int
+    periods: int
+    period_length_s: float
+    elapsed_s: float
+    running: bool
+    ended: bool
+    in_play: bool
+    counts_down: bool
+    offset_s: float
+    sport: str
+    def __init__(self, period: _Optional[int] = ..., periods: _Optional[int] = ..., period_length_s: _Optional[float] = ..., elapsed_s: _Optional[float] = ..., running: _Optional[bool] = ..., ended: _Optional[bool] = ..., in_play: _Optional[bool] = ..., counts_down: _Optional[bool] = ..., offset_s: _Optional[float] = ..., sport: _Optional[str] = ...) -> None: ...
 
 class PlayerStatsMsg(_message.Message):
     __slots__ = ("player_id", "playing_time_s", "distance_m", "speed_mps", "mean_speed_mps", "top_speed_mps", "sprint_distance_m", "sprint_time_s", "sprint_count", "jog_time_s", "accelerations", "decelerations", "metres_per_minute", "mean_position", "zone_time_s", "zone_distance_m", "heatmap_nx", "heatmap_ny", "heatmap", "identity_id")

@@ -24,7 +24,7 @@ import numpy as np
 from google.protobuf.message import DecodeError, Message
 
 from perception.errors import ProtocolError
-from perception.io.wire_stats import decode_stats, encode_stats
+from perception.io.wire_stats import decode_clock, decode_stats, encode_clock, encode_stats
 from perception.skeleton import BONES, JOINT_NAMES, NUM_JOINTS
 from perception.types import Pose, Poses, PoseState, Rig, Track, Tracks, TrackStatus
 from proto import courtside_pb2 as pb
@@ -46,6 +46,8 @@ __all__ = [
     "filter_frame",
     "encode_stats",
     "decode_stats",
+    "encode_clock",
+    "decode_clock",
     "encode_court",
     "encode_rig",
     "encode_skeleton",
@@ -58,7 +60,7 @@ __all__ = [
     "TEAM_UNKNOWN",
 ]
 
-SCHEMA_VERSION = pb.SCHEMA_VERSION_4  # the highest SchemaVersion value (see courtside.proto)
+SCHEMA_VERSION = pb.SCHEMA_VERSION_5  # the highest SchemaVersion value (see courtside.proto)
 SERVER_VERSION = "courtside 0.1.0"
 # the names of the Envelope's oneof payload fields
 PAYLOADS = tuple(f.name for f in pb.Envelope.DESCRIPTOR.oneofs_by_name["payload"].fields)

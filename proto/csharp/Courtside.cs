@@ -75,57 +75,63 @@ namespace Courtside.Wire {
             "bRgGIAMoEUICEAESFQoJam9pbnRzX21tGAcgAygRQgIQARIYChBqb2ludF9j",
             "b25maWRlbmNlGAggASgMEg0KBXNjb3JlGAkgASgCEisKCnBvc2Vfc3RhdGUY",
             "CiABKA4yFy5jb3VydHNpZGUudjEuUG9zZVN0YXRlEhMKC2lkZW50aXR5X2lk",
-            "GAsgASgNIkgKBVN0YXRzEhAKCGZyYW1lX2lkGAEgASgEEi0KB3BsYXllcnMY",
-            "AiADKAsyHC5jb3VydHNpZGUudjEuUGxheWVyU3RhdHNNc2cilwUKDlBsYXll",
-            "clN0YXRzTXNnEhEKCXBsYXllcl9pZBgBIAEoDRIWCg5wbGF5aW5nX3RpbWVf",
-            "cxgCIAEoAhISCgpkaXN0YW5jZV9tGAMgASgCEhEKCXNwZWVkX21wcxgEIAEo",
-            "AhIWCg5tZWFuX3NwZWVkX21wcxgFIAEoAhIVCg10b3Bfc3BlZWRfbXBzGAYg",
-            "ASgCEhkKEXNwcmludF9kaXN0YW5jZV9tGAcgASgCEhUKDXNwcmludF90aW1l",
-            "X3MYCCABKAISFAoMc3ByaW50X2NvdW50GAkgASgNEhIKCmpvZ190aW1lX3MY",
-            "CiABKAISFQoNYWNjZWxlcmF0aW9ucxgLIAEoDRIVCg1kZWNlbGVyYXRpb25z",
-            "GAwgASgNEhkKEW1ldHJlc19wZXJfbWludXRlGA0gASgCEhkKDW1lYW5fcG9z",
-            "aXRpb24YDiADKAJCAhABEkAKC3pvbmVfdGltZV9zGA8gAygLMisuY291cnRz",
-            "aWRlLnYxLlBsYXllclN0YXRzTXNnLlpvbmVUaW1lU0VudHJ5EkgKD3pvbmVf",
-            "ZGlzdGFuY2VfbRgQIAMoCzIvLmNvdXJ0c2lkZS52MS5QbGF5ZXJTdGF0c01z",
-            "Zy5ab25lRGlzdGFuY2VNRW50cnkSEgoKaGVhdG1hcF9ueBgRIAEoDRISCgpo",
-            "ZWF0bWFwX255GBIgASgNEhMKB2hlYXRtYXAYEyADKAJCAhABEhMKC2lkZW50",
-            "aXR5X2lkGBQgASgNGjAKDlpvbmVUaW1lU0VudHJ5EgsKA2tleRgBIAEoCRIN",
-            "CgV2YWx1ZRgCIAEoAjoCOAEaNAoSWm9uZURpc3RhbmNlTUVudHJ5EgsKA2tl",
-            "eRgBIAEoCRINCgV2YWx1ZRgCIAEoAjoCOAEijQEKBUV2ZW50EiUKBHR5cGUY",
-            "ASABKA4yFy5jb3VydHNpZGUudjEuRXZlbnRUeXBlEhEKCXBsYXllcl9pZBgC",
-            "IAEoDRIQCghmcmFtZV9pZBgDIAEoBBIPCgd0aW1lX3VzGAQgASgDEhcKC3Bv",
-            "c2l0aW9uX21tGAUgAygRQgIQARIOCgZkZXRhaWwYBiABKAkiXQoFRXJyb3IS",
-            "JQoEY29kZRgBIAEoDjIXLmNvdXJ0c2lkZS52MS5FcnJvckNvZGUSDwoHbWVz",
-            "c2FnZRgCIAEoCRINCgVmaWVsZBgDIAEoCRINCgVmYXRhbBgEIAEoCCJNCgRQ",
-            "b25nEhYKDmNsaWVudF90aW1lX3VzGAEgASgDEh4KFnNlcnZlcl9yZWNlaXZl",
-            "X3RpbWVfdXMYAiABKAMSDQoFbm9uY2UYAyABKAQihAEKCVN1YnNjcmliZRIn",
-            "CghjaGFubmVscxgBIAMoDjIVLmNvdXJ0c2lkZS52MS5DaGFubmVsEhYKCnBs",
-            "YXllcl9pZHMYAiADKA1CAhABEhMKC21heF9yYXRlX2h6GAMgASgCEg0KBXRv",
-            "a2VuGAQgASgJEhIKCmpvaW50c19vZmYYBSABKAgiLQoEUGluZxIWCg5jbGll",
-            "bnRfdGltZV91cxgBIAEoAxINCgVub25jZRgCIAEoBCJpCgRTZWVrEg8KB3Rp",
-            "bWVfdXMYASABKAMSEwoLcmVsYXRpdmVfdXMYAiABKAMSDQoFc3BlZWQYAyAB",
-            "KAISDQoFcGF1c2UYBCABKAgSDgoGcmVzdW1lGAUgASgIEg0KBXRva2VuGAYg",
-            "ASgJKo0BCg1TY2hlbWFWZXJzaW9uEh4KGlNDSEVNQV9WRVJTSU9OX1VOU1BF",
-            "Q0lGSUVEEAASGgoWU0NIRU1BX1ZFUlNJT05fQ1VSUkVOVBABEhQKEFNDSEVN",
-            "QV9WRVJTSU9OXzIQAhIUChBTQ0hFTUFfVkVSU0lPTl8zEAMSFAoQU0NIRU1B",
-            "X1ZFUlNJT05fNBAEKo4BCgtUcmFja1N0YXR1cxIaChZUUkFDS19TVEFUVVNf",
-            "VEVOVEFUSVZFEAASGgoWVFJBQ0tfU1RBVFVTX0NPTkZJUk1FRBABEhUKEVRS",
-            "QUNLX1NUQVRVU19MT1NUEAISGQoVVFJBQ0tfU1RBVFVTX1JFR0FJTkVEEAMS",
-            "FQoRVFJBQ0tfU1RBVFVTX0xFRlQQBCqzAQoJUG9zZVN0YXRlEhoKFlBPU0Vf",
-            "U1RBVEVfVU5TUEVDSUZJRUQQABIYChRQT1NFX1NUQVRFX0VTVElNQVRFRBAB",
-            "EhwKGFBPU0VfU1RBVEVfTk9UX0VTVElNQVRFRBACEhoKFlBPU0VfU1RBVEVf",
-            "UE9JTlRTX09OTFkQAxIaChZQT1NFX1NUQVRFX0lNQUdFU19PTkxZEAQSGgoW",
-            "UE9TRV9TVEFURV9JTVBMQVVTSUJMRRAFKoIBCglFdmVudFR5cGUSGgoWRVZF",
-            "TlRfVFlQRV9VTlNQRUNJRklFRBAAEhMKD0VWRU5UX1RZUEVfTE9TVBABEhcK",
-            "E0VWRU5UX1RZUEVfUkVHQUlORUQQAhIWChJFVkVOVF9UWVBFX0VOVEVSRUQQ",
-            "AxITCg9FVkVOVF9UWVBFX0xFRlQQBCrKAQoJRXJyb3JDb2RlEhoKFkVSUk9S",
-            "X0NPREVfVU5TUEVDSUZJRUQQABIYChRFUlJPUl9DT0RFX01BTEZPUk1FRBAB",
-            "EhoKFkVSUk9SX0NPREVfVU5TVVBQT1JURUQQAhIbChdFUlJPUl9DT0RFX1VO",
-            "QVVUSE9SSVpFRBADEhoKFkVSUk9SX0NPREVfQkFEX1JFUVVFU1QQBBIZChVF",
-            "UlJPUl9DT0RFX05PVF9SRVBMQVkQBRIXChNFUlJPUl9DT0RFX0lOVEVSTkFM",
-            "EAYqXQoHQ2hhbm5lbBIXChNDSEFOTkVMX1VOU1BFQ0lGSUVEEAASEgoOQ0hB",
-            "Tk5FTF9GUkFNRVMQARIRCg1DSEFOTkVMX1NUQVRTEAISEgoOQ0hBTk5FTF9F",
-            "VkVOVFMQA0IRqgIOQ291cnRzaWRlLldpcmViBnByb3RvMw=="));
+            "GAsgASgNInAKBVN0YXRzEhAKCGZyYW1lX2lkGAEgASgEEi0KB3BsYXllcnMY",
+            "AiADKAsyHC5jb3VydHNpZGUudjEuUGxheWVyU3RhdHNNc2cSJgoFY2xvY2sY",
+            "AyABKAsyFy5jb3VydHNpZGUudjEuR2FtZUNsb2NrIr8BCglHYW1lQ2xvY2sS",
+            "DgoGcGVyaW9kGAEgASgNEg8KB3BlcmlvZHMYAiABKA0SFwoPcGVyaW9kX2xl",
+            "bmd0aF9zGAMgASgCEhEKCWVsYXBzZWRfcxgEIAEoAhIPCgdydW5uaW5nGAUg",
+            "ASgIEg0KBWVuZGVkGAYgASgIEg8KB2luX3BsYXkYByABKAgSEwoLY291bnRz",
+            "X2Rvd24YCCABKAgSEAoIb2Zmc2V0X3MYCSABKAISDQoFc3BvcnQYCiABKAki",
+            "lwUKDlBsYXllclN0YXRzTXNnEhEKCXBsYXllcl9pZBgBIAEoDRIWCg5wbGF5",
+            "aW5nX3RpbWVfcxgCIAEoAhISCgpkaXN0YW5jZV9tGAMgASgCEhEKCXNwZWVk",
+            "X21wcxgEIAEoAhIWCg5tZWFuX3NwZWVkX21wcxgFIAEoAhIVCg10b3Bfc3Bl",
+            "ZWRfbXBzGAYgASgCEhkKEXNwcmludF9kaXN0YW5jZV9tGAcgASgCEhUKDXNw",
+            "cmludF90aW1lX3MYCCABKAISFAoMc3ByaW50X2NvdW50GAkgASgNEhIKCmpv",
+            "Z190aW1lX3MYCiABKAISFQoNYWNjZWxlcmF0aW9ucxgLIAEoDRIVCg1kZWNl",
+            "bGVyYXRpb25zGAwgASgNEhkKEW1ldHJlc19wZXJfbWludXRlGA0gASgCEhkK",
+            "DW1lYW5fcG9zaXRpb24YDiADKAJCAhABEkAKC3pvbmVfdGltZV9zGA8gAygL",
+            "MisuY291cnRzaWRlLnYxLlBsYXllclN0YXRzTXNnLlpvbmVUaW1lU0VudHJ5",
+            "EkgKD3pvbmVfZGlzdGFuY2VfbRgQIAMoCzIvLmNvdXJ0c2lkZS52MS5QbGF5",
+            "ZXJTdGF0c01zZy5ab25lRGlzdGFuY2VNRW50cnkSEgoKaGVhdG1hcF9ueBgR",
+            "IAEoDRISCgpoZWF0bWFwX255GBIgASgNEhMKB2hlYXRtYXAYEyADKAJCAhAB",
+            "EhMKC2lkZW50aXR5X2lkGBQgASgNGjAKDlpvbmVUaW1lU0VudHJ5EgsKA2tl",
+            "eRgBIAEoCRINCgV2YWx1ZRgCIAEoAjoCOAEaNAoSWm9uZURpc3RhbmNlTUVu",
+            "dHJ5EgsKA2tleRgBIAEoCRINCgV2YWx1ZRgCIAEoAjoCOAEijQEKBUV2ZW50",
+            "EiUKBHR5cGUYASABKA4yFy5jb3VydHNpZGUudjEuRXZlbnRUeXBlEhEKCXBs",
+            "YXllcl9pZBgCIAEoDRIQCghmcmFtZV9pZBgDIAEoBBIPCgd0aW1lX3VzGAQg",
+            "ASgDEhcKC3Bvc2l0aW9uX21tGAUgAygRQgIQARIOCgZkZXRhaWwYBiABKAki",
+            "XQoFRXJyb3ISJQoEY29kZRgBIAEoDjIXLmNvdXJ0c2lkZS52MS5FcnJvckNv",
+            "ZGUSDwoHbWVzc2FnZRgCIAEoCRINCgVmaWVsZBgDIAEoCRINCgVmYXRhbBgE",
+            "IAEoCCJNCgRQb25nEhYKDmNsaWVudF90aW1lX3VzGAEgASgDEh4KFnNlcnZl",
+            "cl9yZWNlaXZlX3RpbWVfdXMYAiABKAMSDQoFbm9uY2UYAyABKAQihAEKCVN1",
+            "YnNjcmliZRInCghjaGFubmVscxgBIAMoDjIVLmNvdXJ0c2lkZS52MS5DaGFu",
+            "bmVsEhYKCnBsYXllcl9pZHMYAiADKA1CAhABEhMKC21heF9yYXRlX2h6GAMg",
+            "ASgCEg0KBXRva2VuGAQgASgJEhIKCmpvaW50c19vZmYYBSABKAgiLQoEUGlu",
+            "ZxIWCg5jbGllbnRfdGltZV91cxgBIAEoAxINCgVub25jZRgCIAEoBCJpCgRT",
+            "ZWVrEg8KB3RpbWVfdXMYASABKAMSEwoLcmVsYXRpdmVfdXMYAiABKAMSDQoF",
+            "c3BlZWQYAyABKAISDQoFcGF1c2UYBCABKAgSDgoGcmVzdW1lGAUgASgIEg0K",
+            "BXRva2VuGAYgASgJKqMBCg1TY2hlbWFWZXJzaW9uEh4KGlNDSEVNQV9WRVJT",
+            "SU9OX1VOU1BFQ0lGSUVEEAASGgoWU0NIRU1BX1ZFUlNJT05fQ1VSUkVOVBAB",
+            "EhQKEFNDSEVNQV9WRVJTSU9OXzIQAhIUChBTQ0hFTUFfVkVSU0lPTl8zEAMS",
+            "FAoQU0NIRU1BX1ZFUlNJT05fNBAEEhQKEFNDSEVNQV9WRVJTSU9OXzUQBSqO",
+            "AQoLVHJhY2tTdGF0dXMSGgoWVFJBQ0tfU1RBVFVTX1RFTlRBVElWRRAAEhoK",
+            "FlRSQUNLX1NUQVRVU19DT05GSVJNRUQQARIVChFUUkFDS19TVEFUVVNfTE9T",
+            "VBACEhkKFVRSQUNLX1NUQVRVU19SRUdBSU5FRBADEhUKEVRSQUNLX1NUQVRV",
+            "U19MRUZUEAQqswEKCVBvc2VTdGF0ZRIaChZQT1NFX1NUQVRFX1VOU1BFQ0lG",
+            "SUVEEAASGAoUUE9TRV9TVEFURV9FU1RJTUFURUQQARIcChhQT1NFX1NUQVRF",
+            "X05PVF9FU1RJTUFURUQQAhIaChZQT1NFX1NUQVRFX1BPSU5UU19PTkxZEAMS",
+            "GgoWUE9TRV9TVEFURV9JTUFHRVNfT05MWRAEEhoKFlBPU0VfU1RBVEVfSU1Q",
+            "TEFVU0lCTEUQBSqCAQoJRXZlbnRUeXBlEhoKFkVWRU5UX1RZUEVfVU5TUEVD",
+            "SUZJRUQQABITCg9FVkVOVF9UWVBFX0xPU1QQARIXChNFVkVOVF9UWVBFX1JF",
+            "R0FJTkVEEAISFgoSRVZFTlRfVFlQRV9FTlRFUkVEEAMSEwoPRVZFTlRfVFlQ",
+            "RV9MRUZUEAQqygEKCUVycm9yQ29kZRIaChZFUlJPUl9DT0RFX1VOU1BFQ0lG",
+            "SUVEEAASGAoURVJST1JfQ09ERV9NQUxGT1JNRUQQARIaChZFUlJPUl9DT0RF",
+            "X1VOU1VQUE9SVEVEEAISGwoXRVJST1JfQ09ERV9VTkFVVEhPUklaRUQQAxIa",
+            "ChZFUlJPUl9DT0RFX0JBRF9SRVFVRVNUEAQSGQoVRVJST1JfQ09ERV9OT1Rf",
+            "UkVQTEFZEAUSFwoTRVJST1JfQ09ERV9JTlRFUk5BTBAGKl0KB0NoYW5uZWwS",
+            "FwoTQ0hBTk5FTF9VTlNQRUNJRklFRBAAEhIKDkNIQU5ORUxfRlJBTUVTEAES",
+            "EQoNQ0hBTk5FTF9TVEFUUxACEhIKDkNIQU5ORUxfRVZFTlRTEANCEaoCDkNv",
+            "dXJ0c2lkZS5XaXJlYgZwcm90bzM="));
       descriptor = pbr::FileDescriptor.FromGeneratedCode(descriptorData,
           new pbr::FileDescriptor[] { },
           new pbr::GeneratedClrTypeInfo(new[] {typeof(global::Courtside.Wire.SchemaVersion), typeof(global::Courtside.Wire.TrackStatus), typeof(global::Courtside.Wire.PoseState), typeof(global::Courtside.Wire.EventType), typeof(global::Courtside.Wire.ErrorCode), typeof(global::Courtside.Wire.Channel), }, null, new pbr::GeneratedClrTypeInfo[] {
@@ -141,7 +147,8 @@ namespace Courtside.Wire {
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Snapshot), global::Courtside.Wire.Snapshot.Parser, new[]{ "Frame", "Stats", "RecentEvents", "Roster" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Frame), global::Courtside.Wire.Frame.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerState), global::Courtside.Wire.PlayerState.Parser, new[]{ "PlayerId", "Status", "PositionMm", "VelocityMmS", "YawMrad", "SizeMm", "JointsMm", "JointConfidence", "Score", "PoseState", "IdentityId" }, null, null, null, null),
-            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Stats), global::Courtside.Wire.Stats.Parser, new[]{ "FrameId", "Players" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Stats), global::Courtside.Wire.Stats.Parser, new[]{ "FrameId", "Players", "Clock" }, null, null, null, null),
+            new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.GameClock), global::Courtside.Wire.GameClock.Parser, new[]{ "Period", "Periods", "PeriodLengthS", "ElapsedS", "Running", "Ended", "InPlay", "CountsDown", "OffsetS", "Sport" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.PlayerStatsMsg), global::Courtside.Wire.PlayerStatsMsg.Parser, new[]{ "PlayerId", "PlayingTimeS", "DistanceM", "SpeedMps", "MeanSpeedMps", "TopSpeedMps", "SprintDistanceM", "SprintTimeS", "SprintCount", "JogTimeS", "Accelerations", "Decelerations", "MetresPerMinute", "MeanPosition", "ZoneTimeS", "ZoneDistanceM", "HeatmapNx", "HeatmapNy", "Heatmap", "IdentityId" }, null, null, null, new pbr::GeneratedClrTypeInfo[] { null, null, }),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Event), global::Courtside.Wire.Event.Parser, new[]{ "Type", "PlayerId", "FrameId", "TimeUs", "PositionMm", "Detail" }, null, null, null, null),
             new pbr::GeneratedClrTypeInfo(typeof(global::Courtside.Wire.Error), global::Courtside.Wire.Error.Parser, new[]{ "Code", "Message", "Field", "Fatal" }, null, null, null, null),
@@ -176,6 +183,10 @@ namespace Courtside.Wire {
     /// adds PlayerState.identity_id and PlayerStatsMsg.identity_id (player identities)
     /// </summary>
     [pbr::OriginalName("SCHEMA_VERSION_4")] _4 = 4,
+    /// <summary>
+    /// adds Stats.clock (GameClock: period, game time, running, ended)
+    /// </summary>
+    [pbr::OriginalName("SCHEMA_VERSION_5")] _5 = 5,
   }
 
   /// <summary>
@@ -5352,6 +5363,7 @@ namespace Courtside.Wire {
     public Stats(Stats other) : this() {
       frameId_ = other.frameId_;
       players_ = other.players_.Clone();
+      clock_ = other.clock_ != null ? other.clock_.Clone() : null;
       _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
     }
 
@@ -5387,6 +5399,21 @@ namespace Courtside.Wire {
       get { return players_; }
     }
 
+    /// <summary>Field number for the "clock" field.</summary>
+    public const int ClockFieldNumber = 3;
+    private global::Courtside.Wire.GameClock clock_;
+    /// <summary>
+    /// v5: the game clock at the Envelope's capture time (absent: no clock)
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public global::Courtside.Wire.GameClock Clock {
+      get { return clock_; }
+      set {
+        clock_ = value;
+      }
+    }
+
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public override bool Equals(object other) {
@@ -5404,6 +5431,7 @@ namespace Courtside.Wire {
       }
       if (FrameId != other.FrameId) return false;
       if(!players_.Equals(other.players_)) return false;
+      if (!object.Equals(Clock, other.Clock)) return false;
       return Equals(_unknownFields, other._unknownFields);
     }
 
@@ -5413,6 +5441,7 @@ namespace Courtside.Wire {
       int hash = 1;
       if (FrameId != 0UL) hash ^= FrameId.GetHashCode();
       hash ^= players_.GetHashCode();
+      if (clock_ != null) hash ^= Clock.GetHashCode();
       if (_unknownFields != null) {
         hash ^= _unknownFields.GetHashCode();
       }
@@ -5436,6 +5465,10 @@ namespace Courtside.Wire {
         output.WriteUInt64(FrameId);
       }
       players_.WriteTo(output, _repeated_players_codec);
+      if (clock_ != null) {
+        output.WriteRawTag(26);
+        output.WriteMessage(Clock);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(output);
       }
@@ -5451,6 +5484,10 @@ namespace Courtside.Wire {
         output.WriteUInt64(FrameId);
       }
       players_.WriteTo(ref output, _repeated_players_codec);
+      if (clock_ != null) {
+        output.WriteRawTag(26);
+        output.WriteMessage(Clock);
+      }
       if (_unknownFields != null) {
         _unknownFields.WriteTo(ref output);
       }
@@ -5465,6 +5502,9 @@ namespace Courtside.Wire {
         size += 1 + pb::CodedOutputStream.ComputeUInt64Size(FrameId);
       }
       size += players_.CalculateSize(_repeated_players_codec);
+      if (clock_ != null) {
+        size += 1 + pb::CodedOutputStream.ComputeMessageSize(Clock);
+      }
       if (_unknownFields != null) {
         size += _unknownFields.CalculateSize();
       }
@@ -5481,6 +5521,12 @@ namespace Courtside.Wire {
         FrameId = other.FrameId;
       }
       players_.Add(other.players_);
+      if (other.clock_ != null) {
+        if (clock_ == null) {
+          Clock = new global::Courtside.Wire.GameClock();
+        }
+        Clock.MergeFrom(other.Clock);
+      }
       _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
     }
 
@@ -5506,6 +5552,13 @@ namespace Courtside.Wire {
           }
           case 18: {
             players_.AddEntriesFrom(input, _repeated_players_codec);
+            break;
+          }
+          case 26: {
+            if (clock_ == null) {
+              Clock = new global::Courtside.Wire.GameClock();
+            }
+            input.ReadMessage(Clock);
             break;
           }
         }
@@ -5535,6 +5588,581 @@ namespace Courtside.Wire {
             players_.AddEntriesFrom(ref input, _repeated_players_codec);
             break;
           }
+          case 26: {
+            if (clock_ == null) {
+              Clock = new global::Courtside.Wire.GameClock();
+            }
+            input.ReadMessage(Clock);
+            break;
+          }
+        }
+      }
+    }
+    #endif
+
+  }
+
+  /// <summary>
+  /// The game clock (v5), in every Stats message (about 1 Hz, and at once when it starts, stops, changes
+  /// period or the game ends). It runs on capture time: between two Stats a viewer shows
+  /// elapsed_s + (capture time now - this Envelope's capture_time_us) while running, capped at
+  /// period_length_s. The shown clock is period_length_s - elapsed_s when counts_down (basketball),
+  /// else offset_s + elapsed_s (football: the second half starts at 45:00).
+  /// </summary>
+  [global::System.Diagnostics.DebuggerDisplayAttribute("{ToString(),nq}")]
+  public sealed partial class GameClock : pb::IMessage<GameClock>
+  #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      , pb::IBufferMessage
+  #endif
+  {
+    private static readonly pb::MessageParser<GameClock> _parser = new pb::MessageParser<GameClock>(() => new GameClock());
+    private pb::UnknownFieldSet _unknownFields;
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public static pb::MessageParser<GameClock> Parser { get { return _parser; } }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public static pbr::MessageDescriptor Descriptor {
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[13]; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    pbr::MessageDescriptor pb::IMessage.Descriptor {
+      get { return Descriptor; }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public GameClock() {
+      OnConstruction();
+    }
+
+    partial void OnConstruction();
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public GameClock(GameClock other) : this() {
+      period_ = other.period_;
+      periods_ = other.periods_;
+      periodLengthS_ = other.periodLengthS_;
+      elapsedS_ = other.elapsedS_;
+      running_ = other.running_;
+      ended_ = other.ended_;
+      inPlay_ = other.inPlay_;
+      countsDown_ = other.countsDown_;
+      offsetS_ = other.offsetS_;
+      sport_ = other.sport_;
+      _unknownFields = pb::UnknownFieldSet.Clone(other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public GameClock Clone() {
+      return new GameClock(this);
+    }
+
+    /// <summary>Field number for the "period" field.</summary>
+    public const int PeriodFieldNumber = 1;
+    private uint period_;
+    /// <summary>
+    /// 1-based; the periods after `periods` are overtime / extra time
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint Period {
+      get { return period_; }
+      set {
+        period_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "periods" field.</summary>
+    public const int PeriodsFieldNumber = 2;
+    private uint periods_;
+    /// <summary>
+    /// regular periods of the game (4 quarters, 2 halves)
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public uint Periods {
+      get { return periods_; }
+      set {
+        periods_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "period_length_s" field.</summary>
+    public const int PeriodLengthSFieldNumber = 3;
+    private float periodLengthS_;
+    /// <summary>
+    /// length of this period
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public float PeriodLengthS {
+      get { return periodLengthS_; }
+      set {
+        periodLengthS_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "elapsed_s" field.</summary>
+    public const int ElapsedSFieldNumber = 4;
+    private float elapsedS_;
+    /// <summary>
+    /// game time played in this period
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public float ElapsedS {
+      get { return elapsedS_; }
+      set {
+        elapsedS_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "running" field.</summary>
+    public const int RunningFieldNumber = 5;
+    private bool running_;
+    /// <summary>
+    /// false: stopped (a stoppage, a break, before the start or after the end)
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool Running {
+      get { return running_; }
+      set {
+        running_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "ended" field.</summary>
+    public const int EndedFieldNumber = 6;
+    private bool ended_;
+    /// <summary>
+    /// the game is over: the numbers are final
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool Ended {
+      get { return ended_; }
+      set {
+        ended_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "in_play" field.</summary>
+    public const int InPlayFieldNumber = 7;
+    private bool inPlay_;
+    /// <summary>
+    /// the period has started and its time is not up (stoppages included)
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool InPlay {
+      get { return inPlay_; }
+      set {
+        inPlay_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "counts_down" field.</summary>
+    public const int CountsDownFieldNumber = 8;
+    private bool countsDown_;
+    /// <summary>
+    /// shown as the time left in the period
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool CountsDown {
+      get { return countsDown_; }
+      set {
+        countsDown_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "offset_s" field.</summary>
+    public const int OffsetSFieldNumber = 9;
+    private float offsetS_;
+    /// <summary>
+    /// game time before this period
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public float OffsetS {
+      get { return offsetS_; }
+      set {
+        offsetS_ = value;
+      }
+    }
+
+    /// <summary>Field number for the "sport" field.</summary>
+    public const int SportFieldNumber = 10;
+    private string sport_ = "";
+    /// <summary>
+    /// the preset ("basketball", "football")
+    /// </summary>
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public string Sport {
+      get { return sport_; }
+      set {
+        sport_ = pb::ProtoPreconditions.CheckNotNull(value, "value");
+      }
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override bool Equals(object other) {
+      return Equals(other as GameClock);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public bool Equals(GameClock other) {
+      if (ReferenceEquals(other, null)) {
+        return false;
+      }
+      if (ReferenceEquals(other, this)) {
+        return true;
+      }
+      if (Period != other.Period) return false;
+      if (Periods != other.Periods) return false;
+      if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(PeriodLengthS, other.PeriodLengthS)) return false;
+      if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(ElapsedS, other.ElapsedS)) return false;
+      if (Running != other.Running) return false;
+      if (Ended != other.Ended) return false;
+      if (InPlay != other.InPlay) return false;
+      if (CountsDown != other.CountsDown) return false;
+      if (!pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.Equals(OffsetS, other.OffsetS)) return false;
+      if (Sport != other.Sport) return false;
+      return Equals(_unknownFields, other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override int GetHashCode() {
+      int hash = 1;
+      if (Period != 0) hash ^= Period.GetHashCode();
+      if (Periods != 0) hash ^= Periods.GetHashCode();
+      if (PeriodLengthS != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(PeriodLengthS);
+      if (ElapsedS != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(ElapsedS);
+      if (Running != false) hash ^= Running.GetHashCode();
+      if (Ended != false) hash ^= Ended.GetHashCode();
+      if (InPlay != false) hash ^= InPlay.GetHashCode();
+      if (CountsDown != false) hash ^= CountsDown.GetHashCode();
+      if (OffsetS != 0F) hash ^= pbc::ProtobufEqualityComparers.BitwiseSingleEqualityComparer.GetHashCode(OffsetS);
+      if (Sport.Length != 0) hash ^= Sport.GetHashCode();
+      if (_unknownFields != null) {
+        hash ^= _unknownFields.GetHashCode();
+      }
+      return hash;
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public override string ToString() {
+      return pb::JsonFormatter.ToDiagnosticString(this);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void WriteTo(pb::CodedOutputStream output) {
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      output.WriteRawMessage(this);
+    #else
+      if (Period != 0) {
+        output.WriteRawTag(8);
+        output.WriteUInt32(Period);
+      }
+      if (Periods != 0) {
+        output.WriteRawTag(16);
+        output.WriteUInt32(Periods);
+      }
+      if (PeriodLengthS != 0F) {
+        output.WriteRawTag(29);
+        output.WriteFloat(PeriodLengthS);
+      }
+      if (ElapsedS != 0F) {
+        output.WriteRawTag(37);
+        output.WriteFloat(ElapsedS);
+      }
+      if (Running != false) {
+        output.WriteRawTag(40);
+        output.WriteBool(Running);
+      }
+      if (Ended != false) {
+        output.WriteRawTag(48);
+        output.WriteBool(Ended);
+      }
+      if (InPlay != false) {
+        output.WriteRawTag(56);
+        output.WriteBool(InPlay);
+      }
+      if (CountsDown != false) {
+        output.WriteRawTag(64);
+        output.WriteBool(CountsDown);
+      }
+      if (OffsetS != 0F) {
+        output.WriteRawTag(77);
+        output.WriteFloat(OffsetS);
+      }
+      if (Sport.Length != 0) {
+        output.WriteRawTag(82);
+        output.WriteString(Sport);
+      }
+      if (_unknownFields != null) {
+        _unknownFields.WriteTo(output);
+      }
+    #endif
+    }
+
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    void pb::IBufferMessage.InternalWriteTo(ref pb::WriteContext output) {
+      if (Period != 0) {
+        output.WriteRawTag(8);
+        output.WriteUInt32(Period);
+      }
+      if (Periods != 0) {
+        output.WriteRawTag(16);
+        output.WriteUInt32(Periods);
+      }
+      if (PeriodLengthS != 0F) {
+        output.WriteRawTag(29);
+        output.WriteFloat(PeriodLengthS);
+      }
+      if (ElapsedS != 0F) {
+        output.WriteRawTag(37);
+        output.WriteFloat(ElapsedS);
+      }
+      if (Running != false) {
+        output.WriteRawTag(40);
+        output.WriteBool(Running);
+      }
+      if (Ended != false) {
+        output.WriteRawTag(48);
+        output.WriteBool(Ended);
+      }
+      if (InPlay != false) {
+        output.WriteRawTag(56);
+        output.WriteBool(InPlay);
+      }
+      if (CountsDown != false) {
+        output.WriteRawTag(64);
+        output.WriteBool(CountsDown);
+      }
+      if (OffsetS != 0F) {
+        output.WriteRawTag(77);
+        output.WriteFloat(OffsetS);
+      }
+      if (Sport.Length != 0) {
+        output.WriteRawTag(82);
+        output.WriteString(Sport);
+      }
+      if (_unknownFields != null) {
+        _unknownFields.WriteTo(ref output);
+      }
+    }
+    #endif
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public int CalculateSize() {
+      int size = 0;
+      if (Period != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeUInt32Size(Period);
+      }
+      if (Periods != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeUInt32Size(Periods);
+      }
+      if (PeriodLengthS != 0F) {
+        size += 1 + 4;
+      }
+      if (ElapsedS != 0F) {
+        size += 1 + 4;
+      }
+      if (Running != false) {
+        size += 1 + 1;
+      }
+      if (Ended != false) {
+        size += 1 + 1;
+      }
+      if (InPlay != false) {
+        size += 1 + 1;
+      }
+      if (CountsDown != false) {
+        size += 1 + 1;
+      }
+      if (OffsetS != 0F) {
+        size += 1 + 4;
+      }
+      if (Sport.Length != 0) {
+        size += 1 + pb::CodedOutputStream.ComputeStringSize(Sport);
+      }
+      if (_unknownFields != null) {
+        size += _unknownFields.CalculateSize();
+      }
+      return size;
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void MergeFrom(GameClock other) {
+      if (other == null) {
+        return;
+      }
+      if (other.Period != 0) {
+        Period = other.Period;
+      }
+      if (other.Periods != 0) {
+        Periods = other.Periods;
+      }
+      if (other.PeriodLengthS != 0F) {
+        PeriodLengthS = other.PeriodLengthS;
+      }
+      if (other.ElapsedS != 0F) {
+        ElapsedS = other.ElapsedS;
+      }
+      if (other.Running != false) {
+        Running = other.Running;
+      }
+      if (other.Ended != false) {
+        Ended = other.Ended;
+      }
+      if (other.InPlay != false) {
+        InPlay = other.InPlay;
+      }
+      if (other.CountsDown != false) {
+        CountsDown = other.CountsDown;
+      }
+      if (other.OffsetS != 0F) {
+        OffsetS = other.OffsetS;
+      }
+      if (other.Sport.Length != 0) {
+        Sport = other.Sport;
+      }
+      _unknownFields = pb::UnknownFieldSet.MergeFrom(_unknownFields, other._unknownFields);
+    }
+
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    public void MergeFrom(pb::CodedInputStream input) {
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+      input.ReadRawMessage(this);
+    #else
+      uint tag;
+      while ((tag = input.ReadTag()) != 0) {
+      if ((tag & 7) == 4) {
+        // Abort on any end group tag.
+        return;
+      }
+      switch(tag) {
+          default:
+            _unknownFields = pb::UnknownFieldSet.MergeFieldFrom(_unknownFields, input);
+            break;
+          case 8: {
+            Period = input.ReadUInt32();
+            break;
+          }
+          case 16: {
+            Periods = input.ReadUInt32();
+            break;
+          }
+          case 29: {
+            PeriodLengthS = input.ReadFloat();
+            break;
+          }
+          case 37: {
+            ElapsedS = input.ReadFloat();
+            break;
+          }
+          case 40: {
+            Running = input.ReadBool();
+            break;
+          }
+          case 48: {
+            Ended = input.ReadBool();
+            break;
+          }
+          case 56: {
+            InPlay = input.ReadBool();
+            break;
+          }
+          case 64: {
+            CountsDown = input.ReadBool();
+            break;
+          }
+          case 77: {
+            OffsetS = input.ReadFloat();
+            break;
+          }
+          case 82: {
+            Sport = input.ReadString();
+            break;
+          }
+        }
+      }
+    #endif
+    }
+
+    #if !GOOGLE_PROTOBUF_REFSTRUCT_COMPATIBILITY_MODE
+    [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
+    [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
+    void pb::IBufferMessage.InternalMergeFrom(ref pb::ParseContext input) {
+      uint tag;
+      while ((tag = input.ReadTag()) != 0) {
+      if ((tag & 7) == 4) {
+        // Abort on any end group tag.
+        return;
+      }
+      switch(tag) {
+          default:
+            _unknownFields = pb::UnknownFieldSet.MergeFieldFrom(_unknownFields, ref input);
+            break;
+          case 8: {
+            Period = input.ReadUInt32();
+            break;
+          }
+          case 16: {
+            Periods = input.ReadUInt32();
+            break;
+          }
+          case 29: {
+            PeriodLengthS = input.ReadFloat();
+            break;
+          }
+          case 37: {
+            ElapsedS = input.ReadFloat();
+            break;
+          }
+          case 40: {
+            Running = input.ReadBool();
+            break;
+          }
+          case 48: {
+            Ended = input.ReadBool();
+            break;
+          }
+          case 56: {
+            InPlay = input.ReadBool();
+            break;
+          }
+          case 64: {
+            CountsDown = input.ReadBool();
+            break;
+          }
+          case 77: {
+            OffsetS = input.ReadFloat();
+            break;
+          }
+          case 82: {
+            Sport = input.ReadString();
+            break;
+          }
         }
       }
     }
@@ -5557,7 +6185,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[13]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[14]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -6427,7 +7055,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[14]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[15]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -6807,7 +7435,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[15]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[16]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -7122,7 +7750,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[16]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[17]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -7404,7 +8032,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[17]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[18]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -7747,7 +8375,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[18]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[19]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
@@ -7985,7 +8613,7 @@ namespace Courtside.Wire {
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]
     [global::System.CodeDom.Compiler.GeneratedCode("protoc", null)]
     public static pbr::MessageDescriptor Descriptor {
-      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[19]; }
+      get { return global::Courtside.Wire.CourtsideReflection.Descriptor.MessageTypes[20]; }
     }
 
     [global::System.Diagnostics.DebuggerNonUserCodeAttribute]

@@ -24,6 +24,7 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from perception.analytics.clock import ClockState  # noqa: E402
 from perception.geometry.courts import basketball_court  # noqa: E402
 from perception.types import PlayerStats, Pose, Poses, PoseState, Track, Tracks, TrackStatus  # noqa: E402
 from proto import courtside_pb2 as pb  # noqa: E402
@@ -155,13 +156,16 @@ def messages() -> dict[str, tuple[object, int]]:
                     accelerations=4, decelerations=3, metres_per_minute=207.07, mean_position=np.array([1.5, -2.25]),
                     zone_time_s={"walk": 30.0, "sprint": 3.0}, zone_distance_m={"walk": 40.5, "sprint": 20.5},
                     heatmap=np.arange(6, dtype=float).reshape(3, 2) * 0.5),
-        PlayerStats(player_id=5, distance_m=5.0, identity_id=5)], frame_id=120)  # kept per identity (v4)
+        PlayerStats(player_id=5, distance_m=5.0, identity_id=5)], frame_id=120,  # kept per identity (v4)
+        clock=ClockState(2, 4, 600.0, 123.5, True, False, True, True, 600.0, "basketball"))  # the game clock (v5)
     profiles = [_Profile(3, 0, 23, 1.98, 1.05, (40, 40, 200)), _Profile(7, 1, 6, 2.06, 0.95, (200, 120, 20)),
                 _Profile(99, 2, 0, 1.80, 1.0, (10, 10, 10))]
     hello = codec.make_hello(game_id="golden-game", court=basketball_court(), rig=_Rig(), profiles=profiles, rate_hz=10.0,
                              is_replay=True, start_time_us=T0 - 5_000_000, end_time_us=T0 + 60_000_000)
     event = codec.make_event(pb.EVENT_TYPE_REGAINED, 7, 120, T0, position_m=[1.25, -3.5, 0.0], detail="after 4 frames")
     snapshot = pb.Snapshot(frame=frame, stats=stats, recent_events=[event], roster=codec.encode_profiles(profiles[:1]))
+    snapshot.stats.clock.CopyFrom(codec.encode_clock(ClockState(4, 4, 600.0, 600.0, False, True, False, True, 1800.0,
+                                                                "basketball")))  # a game that has ended
     return {
         "hello": (hello, 0),
         "snapshot": (snapshot, T0),

@@ -37,7 +37,10 @@ const MESSAGES = {
     [4, "velocityMmS", "sint32", true], [5, "yawMrad", "sint32"], [6, "sizeMm", "sint32", true],
     [7, "jointsMm", "sint32", true], [8, "jointConfidence", "bytes"], [9, "score", "float"],
     [10, "poseState", "enum"], [11, "identityId", "uint32"]],
-  Stats: [[1, "frameId", "uint64"], [2, "players", "PlayerStatsMsg", true]],
+  Stats: [[1, "frameId", "uint64"], [2, "players", "PlayerStatsMsg", true], [3, "clock", "GameClock"]],
+  GameClock: [[1, "period", "uint32"], [2, "periods", "uint32"], [3, "periodLengthS", "float"],
+    [4, "elapsedS", "float"], [5, "running", "bool"], [6, "ended", "bool"], [7, "inPlay", "bool"],
+    [8, "countsDown", "bool"], [9, "offsetS", "float"], [10, "sport", "string"]],
   PlayerStatsMsg: [[1, "playerId", "uint32"], [2, "playingTimeS", "float"], [3, "distanceM", "float"],
     [4, "speedMps", "float"], [5, "meanSpeedMps", "float"], [6, "topSpeedMps", "float"],
     [7, "sprintDistanceM", "float"], [8, "sprintTimeS", "float"], [9, "sprintCount", "uint32"],
@@ -58,7 +61,7 @@ const MESSAGES = {
 const PAYLOADS = new Set(["hello", "snapshot", "frame", "stats", "event", "error", "pong", "roster",
   "subscribe", "ping", "seek"]);
 const VARINT = new Set(["uint32", "uint64", "int64", "sint32", "bool", "enum"]);
-export const SCHEMA_VERSION = 4;
+export const SCHEMA_VERSION = 5;
 export const PoseState = { UNSPECIFIED: 0, ESTIMATED: 1, NOT_ESTIMATED: 2, POINTS_ONLY: 3, IMAGES_ONLY: 4,
   IMPLAUSIBLE: 5 };
 export const TrackStatus = { TENTATIVE: 0, CONFIRMED: 1, LOST: 2, REGAINED: 3, LEFT: 4 };

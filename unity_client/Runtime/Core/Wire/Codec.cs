@@ -12,7 +12,7 @@ namespace Courtside.Core.Wire
     public static partial class Codec
     {
         /// <summary>The schema version this reader was written for (SCHEMA_VERSION_CURRENT).</summary>
-        public const uint SchemaVersion = 4;
+        public const uint SchemaVersion = 5;
 
         /// <summary>Decode one WebSocket binary message.</summary>
         /// <exception cref="WireFormatException">malformed bytes or no payload</exception>
@@ -327,6 +327,31 @@ namespace Courtside.Core.Wire
                 {
                     case 1: m.FrameId = r.ReadUInt64(); break;
                     case 2: m.Players.Add(ReadPlayerStats(r.ReadMessage(r.Path + ".players[" + m.Players.Count + "]"))); break;
+                    case 3: m.Clock = ReadGameClock(r.ReadMessage(r.Path + ".clock")); break;
+                    default: r.SkipUnknown(); break;
+                }
+            }
+            return m;
+        }
+
+        /// <summary>The game clock of a Stats message (schema v5).</summary>
+        public static GameClock ReadGameClock(WireReader r)
+        {
+            var m = new GameClock();
+            while (r.Next())
+            {
+                switch (r.FieldNumber)
+                {
+                    case 1: m.Period = r.ReadUInt32(); break;
+                    case 2: m.Periods = r.ReadUInt32(); break;
+                    case 3: m.PeriodLengthS = r.ReadFloat(); break;
+                    case 4: m.ElapsedS = r.ReadFloat(); break;
+                    case 5: m.Running = r.ReadBool(); break;
+                    case 6: m.Ended = r.ReadBool(); break;
+                    case 7: m.InPlay = r.ReadBool(); break;
+                    case 8: m.CountsDown = r.ReadBool(); break;
+                    case 9: m.OffsetS = r.ReadFloat(); break;
+                    case 10: m.Sport = r.ReadString(); break;
                     default: r.SkipUnknown(); break;
                 }
             }

@@ -200,6 +200,26 @@ namespace Courtside.Core.Wire
     {
         public ulong FrameId;
         public readonly List<PlayerStatsMsg> Players = new List<PlayerStatsMsg>();
+        /// <summary>Schema v5: the game clock at the Envelope's capture time; null when the server has none.</summary>
+        public GameClock Clock;
+    }
+
+    /// <summary>The game clock (schema v5). While Running, advance ElapsedS with capture time (capped at
+    /// PeriodLengthS); show PeriodLengthS - ElapsedS when CountsDown, else OffsetS + ElapsedS.</summary>
+    public sealed class GameClock
+    {
+        public uint Period, Periods;
+        public float PeriodLengthS, ElapsedS, OffsetS;
+        public bool Running, Ended, InPlay, CountsDown;
+        public string Sport;
+
+        /// <summary>The clock as shown, seconds, <paramref name="sinceS"/> seconds of capture time after this message.</summary>
+        public float ShownSeconds(float sinceS = 0f)
+        {
+            float e = ElapsedS + (Running && sinceS > 0f ? sinceS : 0f);
+            if (PeriodLengthS > 0f && e > PeriodLengthS) e = PeriodLengthS;
+            return CountsDown ? PeriodLengthS - e : OffsetS + e;
+        }
     }
 
     public sealed class PlayerStatsMsg
