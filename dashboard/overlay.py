@@ -4,9 +4,9 @@
   ``?player=ID`` a team-coloured lower third (live speed, distance, sprints), ``?team=N`` the team's,
   ``?view=leaders`` a top-speed leaderboard, ``?view=teams`` a team comparison; ``&units=kmh|mps``,
   ``&token=`` (passed on to ``/stats.json``). It fades out when the data is stale or the server is gone.
-- ``/stats.json``: the latest Stats of the stream as JSON with the game clock, team colours (roster
-  ``kit_rgb``), HSR distance and team totals (the overlay and the dashboard poll it; other graphics systems
-  may too).
+- ``/stats.json``: the latest Stats of the stream as JSON with the game clock (period, time, running, ended),
+  team colours (roster ``kit_rgb``), HSR distance, team totals and the per-period splits (the overlay and the
+  dashboard poll it; other graphics systems may too).
 
 Why JSON polling and not the WebSocket: the stats channel ticks at about 1 Hz, so a 1 s poll shows the
 same numbers as a socket would; the page needs no protobuf decoder (protobufjs is not bundled, and a
@@ -21,6 +21,7 @@ from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
 from dashboard.totals import FALLBACK_COLOURS, HSR_DEFAULT_MPS, TEAM_OFFICIALS, hsr_distance, team_colours
+from perception.analytics.clock import period_label
 from perception.analytics.tables import stats_json
 from server import codec
 
@@ -32,35 +33,56 @@ _OVERLAY_CHOICES = {"view": OVERLAY_VIEWS, "units": ("kmh", "mps")}
 
 
 def stats_document(hub) -> dict:
-    """The ``/stats.json`` body: game, frame id, clock, per-player stats (with team, number, name, kit
-    colour, HSR distance) and per-team totals and averages (officials, roster team 2, in none).
+    """The ``/stats.json`` body: game, frame id, stream clock, game clock, per-player stats (with team, number,
+    name, kit colour, HSR distance), per-team totals and averages (officials, roster team 2, in none) and the
+    per-period splits.
 
     Args:
-        hub: a `server.hub.Hub` (reads ``latest_stats``, its capture time, the first frame's capture time
-            and the Hello roster).
+        hub: a `server.hub.Hub` (reads ``latest_stats`` and its clock, ``latest_periods``, the capture times and
+            the Hello roster).
     Returns:
-        {"game_id", "frame_id", "clock": {"start_us", "latest_us", "elapsed_s"}, "hsr_mps", "players": [...],
-        "teams": [...]} (players empty before the first Stats; clock values None before the first frame).
+        {"game_id", "frame_id", "clock": {"start_us", "latest_us", "elapsed_s"}, "game_clock": {...} or None,
+        "hsr_mps", "players": [...], "teams": [...], "periods": [{"period", "label", "players", "teams"}] or None}
+        (players empty before the first Stats; clock values None before the first frame; ``periods`` None
+        when the server keeps no splits: no game clock, or a stream worker / edge).
     """
     msg = getattr(hub, "latest_stats", None)
     hello = getattr(hub, "hello", None)
     roster = {int(p.player_id): p for p in hello.roster} if hello is not None else {}
     colours = team_colours({pid: {"team": p.team, "kit_rgb": p.kit_rgb} for pid, p in roster.items()})
-    players = []
-    if msg is not None:
-        stats = codec.decode_stats(msg)
-        teams = {pid: int(p.team) for pid, p in roster.items()}
-        for row in stats_json(stats, teams):
-            p = roster.get(row["player_id"])
-            row["number"] = int(p.number) if p is not None else 0
-            row["name"] = p.name if p is not None else ""
-            row.setdefault("team", -1)
-            row["colour"] = colours.get(row["team"], FALLBACK_COLOURS[-1])  # the team's kit colour
-            row["hsr_distance_m"] = hsr_distance(row["zone_distance_m"], HSR_DEFAULT_MPS)
-            players.append(row)
+    players = _rows(codec.decode_stats(msg), roster, colours) if msg is not None else []
+    game_clock = codec.decode_clock(msg, getattr(hub, "latest_stats_us", 0) or 0) if msg is not None else None
     return {"game_id": hub.info.game_id if getattr(hub, "info", None) is not None else "",
             "frame_id": int(msg.frame_id) if msg is not None else None, "clock": _clock(hub),
-            "hsr_mps": HSR_DEFAULT_MPS, "players": players, "teams": team_rows(players, colours)}
+            "game_clock": game_clock.to_json() if game_clock is not None else None,
+            "hsr_mps": HSR_DEFAULT_MPS, "players": players, "teams": team_rows(players, colours),
+            "periods": _periods(getattr(hub, "latest_periods", None), roster, colours, game_clock)}
+
+
+def _rows(stats: dict, roster: dict, colours: dict) -> list[dict]:
+    """``/stats.json`` player rows of PlayerStats: team, number, name, kit colour and HSR distance added."""
+    rows = []
+    for row in stats_json(stats, {pid: int(p.team) for pid, p in roster.items()}):
+        p = roster.get(row["player_id"])
+        row["number"] = int(p.number) if p is not None else 0
+        row["name"] = p.name if p is not None else ""
+        row.setdefault("team", -1)
+        row["colour"] = colours.get(row["team"], FALLBACK_COLOURS[-1])  # the team's kit colour
+        row["hsr_distance_m"] = hsr_distance(row["zone_distance_m"], HSR_DEFAULT_MPS)
+        rows.append(row)
+    return rows
+
+
+def _periods(splits: dict | None, roster: dict, colours: dict, clock) -> list[dict] | None:
+    """The per-period splits ((player_id, period) -> PlayerStats) as rows and team rows, period by period."""
+    if splits is None:
+        return None
+    out = []
+    for period in sorted({per for _pid, per in splits}):
+        rows = _rows({pid: s for (pid, per), s in splits.items() if per == period}, roster, colours)
+        label = period_label(period, clock.periods, clock.sport) if clock is not None else str(period)
+        out.append({"period": period, "label": label, "players": rows, "teams": team_rows(rows, colours)})
+    return out
 
 
 def _clock(hub) -> dict:

@@ -3,7 +3,8 @@
 Pure functions over a request's method, path, headers and peer address (no I/O), so the same rules
 hold for the routes added later (static viewer pages, overlays):
 
-- Methods: GET and HEAD only; anything else is 405 (``Allow: GET, HEAD``).
+- Methods: GET and HEAD only, and POST on the control routes ``POST_PATHS`` (``/clock``: the route checks the
+  control token itself, in place of the stream token); anything else is 405 (``Allow: GET, HEAD``).
 - Host: the ``Host`` header (port stripped) must be in ``hosts`` when that list is set; a loopback
   server allows only loopback names by default (a DNS-rebinding page cannot reach it) -> 421.
 - Tokens: every route carries game data and needs the stream token (``Authorization: Bearer T`` or
@@ -27,7 +28,7 @@ import re
 from dataclasses import dataclass, field
 from urllib.parse import parse_qs, urlsplit
 
-__all__ = ["AccessPolicy", "Decision", "OPEN_PATHS", "OPEN_PREFIXES", "METRICS_PATHS", "LOOPBACK_HOSTS", "default_hosts",
+__all__ = ["AccessPolicy", "Decision", "OPEN_PATHS", "POST_PATHS", "OPEN_PREFIXES", "METRICS_PATHS", "LOOPBACK_HOSTS", "default_hosts",
            "client_address", "redact", "RedactTokens", "has_token", "install_redaction"]
 
 OPEN_PATHS = frozenset({"/healthz"})
@@ -35,6 +36,7 @@ OPEN_PREFIXES = ("/static/",)
 METRICS_PATHS = frozenset({"/metrics"})
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 METHODS = ("GET", "HEAD")
+POST_PATHS = frozenset({"/clock"})  # control routes that take POST; the route checks the control token
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,7 @@ class AccessPolicy:
 
     def check(self, method: str, path: str, headers) -> Decision | None:
         """The refusal for this request, or None when it may go on to its route."""
-        if method not in METHODS:
+        if method not in METHODS and not (method == "POST" and urlsplit(path).path in POST_PATHS):
             return Decision(405, f"method {method} not allowed (GET, HEAD)", "method",
                             (("Allow", "GET, HEAD"),))
         if self._hosts is not None:
@@ -77,8 +79,8 @@ class AccessPolicy:
             if host not in self._hosts:
                 return Decision(421, "this server does not answer for that Host", "host")
         route = urlsplit(path).path
-        if route in OPEN_PATHS or route.startswith(OPEN_PREFIXES):
-            return None
+        if route in OPEN_PATHS or route.startswith(OPEN_PREFIXES) or (method == "POST" and route in POST_PATHS):
+            return None  # a control POST: its route asks for the control token (which defaults to the stream token)
         need = self.metrics_token if route in METRICS_PATHS and self.metrics_token else self.token
         if need is not None and not has_token(path, headers, need):
             return Decision(401, "missing or wrong token", "token")

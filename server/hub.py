@@ -114,6 +114,7 @@ class Published:
     t_ready_us: int = 0  # when the worker finished preparing it (for the added-latency metric)
     jump: bool = False  # first frame after a Seek: viewers get a Snapshot holding it instead of a Frame
     roster: list[pb.PlayerProfile] = field(default_factory=list)  # changed roster entries (sent before the frame)
+    periods: dict | None = None  # with stats: (player_id, period) -> PlayerStats split (origin server only)
 
 
 def write_broadcast(conns: list, data: bytes) -> None:
@@ -221,6 +222,7 @@ class Hub:
         self.latest_stats: pb.Stats | None = None
         self.latest_stats_us: int | None = None  # capture time of latest_stats
         self.first_capture_us: int | None = None  # capture time of the first frame published
+        self.latest_periods: dict | None = None  # the per-period splits that came with latest_stats (or None)
         self.recent = collections.deque(maxlen=recent_events)
         self.roster: dict[int, pb.PlayerProfile] = {}  # entries changed since Hello (Snapshot.roster)
         self.frames_published = 0
@@ -311,6 +313,8 @@ class Hub:
             self.metrics.observe("handoff", max(0, t0 - item.t_ready_us) * 1e-6)
         if item.roster:
             self._send_roster(item.roster, item.t_capture_us)
+        if item.stats is not None:
+            self.latest_periods = item.periods
 
     def _group(self, item: Published) -> tuple[dict[tuple, list], int]:
         """The viewers due a frame, grouped by what their filter lets through; and how many skip it (full buffer).

@@ -31,11 +31,13 @@ class LocalStream:
         server_options: passed to StreamServer (token, origins, max_per_address, ...).
         recorder: passed to the runner.
         speed: passed to the runner.
+        clock: a game clock (``perception.analytics.clock.GameClock``) for the runner, with ``/clock`` mounted
+            (its control token: ``server_options``' control_token, else token).
     """
 
     def __init__(self, source: LiveSource | None, *, host: str = "127.0.0.1", port: int = 0, keep: bool = False,
                  hub_options: dict | None = None, server_options: dict | None = None, recorder=None,
-                 speed: float = 1.0, hub: Hub | None = None):
+                 speed: float = 1.0, hub: Hub | None = None, clock=None):
         self.source = source
         self.hub = hub or Hub(source.info, Metrics(), **(hub_options or {}))
         self.metrics = self.hub.metrics
@@ -50,7 +52,7 @@ class LocalStream:
             self.hub.publish = publish  # type: ignore[method-assign]
         self.host, self.port = host, port
         self.server_options = server_options or {}
-        self.recorder, self.speed = recorder, speed
+        self.recorder, self.speed, self.clock = recorder, speed, clock
         self.runner: SourceRunner | None = None
         self.server: StreamServer | None = None
 
@@ -65,12 +67,30 @@ class LocalStream:
     async def __aenter__(self) -> LocalStream:
         loop = asyncio.get_running_loop()
         if self.source is not None:
-            self.runner = SourceRunner(self.source, self.hub, loop, recorder=self.recorder, speed=self.speed)
-        self.server = StreamServer(self.hub, self.host, self.port, control=self.runner, **self.server_options)
+            self.runner = SourceRunner(self.source, self.hub, loop, recorder=self.recorder, speed=self.speed,
+                                       clock=self.clock)
+        self.server = StreamServer(self.hub, self.host, self.port, control=self.runner, **self._options())
         await self.server.start()
         if self.runner is not None:
             self.runner.start()
         return self
+
+    def _options(self) -> dict:
+        """The server options, with ``/clock`` added to the routes when there is a clock."""
+        opts = dict(self.server_options)
+        if self.clock is None:
+            return opts
+        from server.clockroute import clock_routes
+
+        extra = opts.pop("routes", None)
+        token = opts.get("control_token") or opts.get("token")
+
+        def routes(hub: Hub) -> dict:
+            base = (extra(hub) if callable(extra) else extra) or {}
+            return {**base, **clock_routes(self.clock, token, replay=bool(hub.info.is_replay))}
+
+        opts["routes"] = routes
+        return opts
 
     async def __aexit__(self, *exc) -> None:
         if self.runner is not None:

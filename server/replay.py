@@ -62,17 +62,19 @@ class RecordingSource(LiveSource):
 
     def _from(self, start: int) -> Iterator[LiveState]:
         while True:
-            stats = None
+            stats = clock = None
             roster: list = []
             for env in self.reader.envelopes(start):
                 kind = env.WhichOneof("payload")
                 if kind == "stats":
                     stats = codec.decode_stats(env.stats)
+                    clock = _recorded_clock(env, clock)
                 elif kind == "roster":
                     roster.extend(env.roster.players)
                 elif kind == "frame":
                     tracks, poses = codec.frame_to_tracks_poses(env.frame, env.capture_time_us)
-                    yield LiveState(tracks.frame_id, env.capture_time_us, tracks, poses, stats, roster or None)
+                    yield LiveState(tracks.frame_id, env.capture_time_us, tracks, poses, stats, roster or None,
+                                    _clock_at(clock, env.capture_time_us))
                     roster = []
             if not self.loop:
                 return
@@ -80,3 +82,24 @@ class RecordingSource(LiveSource):
 
     def close(self) -> None:
         self.reader.close()
+
+
+def _recorded_clock(env, last):
+    """The game clock of a recorded Stats envelope (v5; None before v5); a bad one is logged, the last kept."""
+    from perception.errors import ProtocolError
+
+    try:
+        return codec.decode_clock(env.stats, env.capture_time_us)
+    except ProtocolError as exc:
+        log.warning("recording: a Stats clock at %d us skipped: %s", env.capture_time_us, exc)
+        return last
+
+
+def _clock_at(clock, t_us: int):
+    """A recorded clock state carried forward to capture time ``t_us`` (running: its elapsed time advances)."""
+    if clock is None or not clock.running or t_us <= clock.t_us:
+        return clock
+    from dataclasses import replace
+
+    elapsed = min(clock.elapsed_s + (t_us - clock.t_us) / 1e6, clock.period_length_s)
+    return replace(clock, elapsed_s=elapsed, in_play=clock.in_play and elapsed < clock.period_length_s, t_us=t_us)

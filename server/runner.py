@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from perception.analytics.periods import PeriodSplits
 from perception.errors import CourtsideError
 from server import codec
 from server.events import EventDetector
@@ -79,11 +80,13 @@ class SourceRunner:
         exit_at_end: a replay ends at its last frame (default: it holds the last frame, paused, and waits
             for a Seek, so that no viewer's Seek can end the server).
         publish: where items go (default ``hub.publish`` on ``loop``); the NATS publisher passes its own.
+        clock: the game clock (``perception.analytics.clock.GameClock``) when the source brings none; None: no
+            clock on the stream.
     """
 
     def __init__(self, source: LiveSource, hub: Hub, loop: asyncio.AbstractEventLoop, *, speed: float = 1.0,
                  recorder=None, stats_period_s: float = 1.0, heatmap_period_s: float = 10.0, on_end: Callable[[], None] | None = None,
-                 publish: Callable[[Published], None] | None = None, exit_at_end: bool = False):
+                 publish: Callable[[Published], None] | None = None, exit_at_end: bool = False, clock=None):
         self.source, self.hub, self.loop = source, hub, loop
         self.speed = check_speed(speed)
         self.exit_at_end = exit_at_end
@@ -100,6 +103,8 @@ class SourceRunner:
         self.error: BaseException | None = None
         # made here, not in the worker: its imports (scipy) would hold the import lock in the thread
         self.stats_engine = make_stats_engine(source.info.court, source.info.rate_hz)
+        self._engine = self.stats_engine
+        self.clock = clock
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="courtside-source", daemon=True)
@@ -243,9 +248,9 @@ class SourceRunner:
 
     def _loop(self) -> None:
         p = _Playback(self.source.states(), EventDetector())
-        stats_engine = self.stats_engine
+        self._engine = self.stats_engine
         replay = self.source.info.is_replay
-        last_stats_us = last_heat_us = None
+        ticker = _StatsTicker(self.stats_period_us, self.heatmap_period_us)
         while not self._stop.is_set():
             try:
                 st = self._next_state(p)
@@ -254,11 +259,12 @@ class SourceRunner:
             if st is None:
                 continue
             if p.reset_stats:
-                p.reset_stats, last_stats_us, last_heat_us = False, None, None
-                stats_engine = make_stats_engine(self.source.info.court, self.source.info.rate_hz)
+                p.reset_stats, ticker = False, _StatsTicker(self.stats_period_us, self.heatmap_period_us)
+                self._engine = make_stats_engine(self.source.info.court, self.source.info.rate_hz)
                 p.events = EventDetector()
+                if self.clock is not None:
+                    self.clock.restart()
             p.last_t, p.last_wall = st.t_capture_us, time.time()  # the source's clock (pacing, loop detection)
-            events = p.events
             if self.source.realtime and not replay:
                 # a live capture: its own clock rebased onto the wall clock at the first frame,
                 # so a loop slower than real time delays frames but does not stretch the game's time
@@ -267,33 +273,61 @@ class SourceRunner:
             t_enc = time.perf_counter()
             frame = codec.encode_frame(st.tracks, st.poses)
             frame_bytes = frame.SerializeToString()
-            evs = events.step(st.tracks)
-            stats_msg = None
-            stats = st.stats
-            if stats is None:
-                try:
-                    stats = stats_engine.step(st.tracks)
-                except Exception as exc:  # noqa: BLE001 - a failing analytics engine must not stop the stream
-                    log.warning("stats engine failed (%s: %s); using BasicStats", type(exc).__name__, exc)
-                    stats_engine = BasicStats()
-                    stats = stats_engine.step(st.tracks)
-            if last_stats_us is None or st.t_capture_us - last_stats_us >= self.stats_period_us \
-                    or st.t_capture_us < last_stats_us:
-                heat = last_heat_us is None or st.t_capture_us - last_heat_us >= self.heatmap_period_us \
-                    or st.t_capture_us < last_heat_us
-                stats_msg = codec.encode_stats(stats, st.frame_id, heatmaps=heat)
-                last_stats_us = st.t_capture_us
-                if heat:
-                    last_heat_us = st.t_capture_us
+            evs = p.events.step(st.tracks)
+            clock = st.clock if st.clock is not None else (self.clock.update(st.t_capture_us) if self.clock else None)
+            stats_msg, periods = ticker.step(st, self._stats_of(st), clock)
             self.metrics.observe("encode", time.perf_counter() - t_enc)
             item = Published(st.frame_id, st.t_capture_us, frame, frame_bytes, stats_msg, evs, codec.now_us(), p.jump,
-                             list(st.roster or ()))
+                             list(st.roster or ()), periods)
             p.jump = False
-            if self.recorder is not None:
-                with self.metrics.stage("record"):
-                    self.recorder.write_published(item)
-            if self._publish is not None:
-                self._publish(item)
-            else:
-                self.loop.call_soon_threadsafe(self.hub.publish, item)
-            self.frames += 1
+            self._hand_off(item)
+
+    def _stats_of(self, st) -> dict:
+        """The frame's stats: the source's own, else the runner's engine (BasicStats if the engine fails)."""
+        if st.stats is not None:
+            return st.stats
+        try:
+            return self._engine.step(st.tracks)
+        except Exception as exc:  # noqa: BLE001 - a failing analytics engine must not stop the stream
+            log.warning("stats engine failed (%s: %s); using BasicStats", type(exc).__name__, exc)
+            self._engine = BasicStats()
+            return self._engine.step(st.tracks)
+
+    def _hand_off(self, item: Published) -> None:
+        if self.recorder is not None:
+            with self.metrics.stage("record"):
+                self.recorder.write_published(item)
+        if self._publish is not None:
+            self._publish(item)
+        else:
+            self.loop.call_soon_threadsafe(self.hub.publish, item)
+        self.frames += 1
+
+
+class _StatsTicker:
+    """When a frame carries a Stats message (every ``period_us`` of capture time, at once when the game clock
+    starts, stops, changes period or ends, and when time goes back), and the per-period splits it brings."""
+
+    def __init__(self, period_us: int, heatmap_period_us: int):
+        self.period_us, self.heatmap_period_us = period_us, heatmap_period_us
+        self.last_us: int | None = None
+        self.last_heat_us: int | None = None
+        self.clock_key: tuple | None = None
+        self.splits = PeriodSplits()
+
+    def step(self, st, stats: dict, clock) -> tuple:
+        """(the Stats message or None, the splits or None) of one frame."""
+        t = st.t_capture_us
+        self.splits.step(stats, clock)
+        key = None if clock is None else (clock.period, clock.running, clock.in_play, clock.ended)
+        due = self.last_us is None or t - self.last_us >= self.period_us or t < self.last_us or key != self.clock_key
+        self.clock_key = key
+        if not due:
+            return None, None
+        last_heat = self.last_heat_us
+        heat = last_heat is None or t - last_heat >= self.heatmap_period_us or t < last_heat
+        msg = codec.encode_stats(stats, st.frame_id, heatmaps=heat, clock=clock)
+        self.last_us = t
+        if heat:
+            self.last_heat_us = t
+        return msg, self.splits.splits() if clock is not None else None

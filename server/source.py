@@ -65,6 +65,7 @@ class LiveState:
     poses: Poses
     stats: dict[int, PlayerStats] | None = None  # when the source computes analytics
     roster: list | None = None  # changed roster entries (pb.PlayerProfile), e.g. measured body profiles
+    clock: object | None = None  # the game clock when the source has one (a replay's recorded clock): a ClockState
 
 
 class LiveSource(ABC):

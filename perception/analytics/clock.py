@@ -23,7 +23,7 @@ import math
 import threading
 from dataclasses import dataclass
 
-__all__ = ["ClockPreset", "ClockState", "GameClock", "PRESETS", "CLOCK_MODES", "CLOCK_COMMANDS", "preset_for",
+__all__ = ["ClockPreset", "ClockState", "GameClock", "PRESETS", "CLOCK_MODES", "CLOCK_COMMANDS", "preset_for", "period_label",
            "format_clock"]
 
 CLOCK_MODES = ("auto", "manual")
@@ -195,6 +195,12 @@ class GameClock:
         self.running, self.base_s = False, length
         if self.mode == "auto":
             self.ended = True
+
+    def restart(self) -> None:
+        """Back to the start, forgetting the last capture time (the stream's time went back)."""
+        with self._lock:
+            self._reset()
+            self.changes += 1
 
     def state(self) -> ClockState:
         """The clock at the last capture time it saw."""

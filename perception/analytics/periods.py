@@ -5,7 +5,8 @@
         splits.step(stats, clock_state)      # whole-game PlayerStats (any source) and the clock then
     splits.splits()                          # {(player_id, period): PlayerStats}
 
-A split holds what a player added while his period was in play (`ClockState.in_play`: from the period's
+A split holds what a player added while his period was in play (from the frame before play began to the
+frame where it stopped) (`ClockState.in_play`: from the period's
 start until its time is up, stoppages inside it included; never the breaks, the time before the game or
 after its end): the difference of the whole-game totals (time, distance, sprint / jog / zone figures,
 counts) between the moments play began and ended. Top speed in a split is the peak of the current
@@ -48,6 +49,7 @@ class PeriodSplits:
         self._top: dict[int, dict[int, float]] = {}  # period -> player -> peak current speed in play
         self._top0: dict[int, float] = {}  # whole-game top speed when play began
         self._last: dict[int, PlayerStats] = {}
+        self._before: dict[int, tuple[np.ndarray, float]] = {}  # totals of the last frame out of play
 
     def step(self, stats: dict[int, PlayerStats], clock: ClockState | None) -> None:
         """Feed one frame's whole-game stats (player_id -> PlayerStats) and the clock at that frame."""
@@ -66,18 +68,24 @@ class PeriodSplits:
                 v = float(s.speed_mps)
                 if v > tops.get(pid, 0.0):
                     tops[pid] = v
+        else:  # out of play: the totals as play would begin (the interval ending at its first frame is in play)
+            zones = self.zones or ()
+            self._before = {pid: (_vector(s, zones), float(s.top_speed_mps)) for pid, s in stats.items()}
         self._last = stats
 
     def _open(self, stats: dict[int, PlayerStats]) -> None:
-        zones = self.zones or ()
-        self._base = {pid: _vector(s, zones) for pid, s in stats.items()}
-        self._top0 = {pid: float(s.top_speed_mps) for pid, s in stats.items()}
+        """Play begins: the base is the totals of the frame before (players new since then start from 0)."""
+        self._base = {pid: vec for pid, (vec, _top) in self._before.items()}
+        self._top0 = {pid: top for pid, (_vec, top) in self._before.items()}
 
     def _close(self, stats: dict[int, PlayerStats]) -> None:
+        """Play stops at this frame (its interval is in the closing period; the next play starts from here)."""
         acc = self._acc.setdefault(self.active, {})
         for pid, add in self._added(stats).items():
             acc[pid] = acc.get(pid, 0.0) + add
         self._fold_top(stats, self.active)
+        zones = self.zones or ()
+        self._before = {pid: (_vector(s, zones), float(s.top_speed_mps)) for pid, s in stats.items()}
 
     def _added(self, stats: dict[int, PlayerStats]) -> dict[int, np.ndarray]:
         zones = self.zones or ()

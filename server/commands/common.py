@@ -17,6 +17,7 @@ from perception.errors import ConfigError, DataSourceError
 from perception.jsonout import dumps
 from server import lograte
 from server.app import StreamServer
+from server.clockroute import add_clock_arguments, clock_routes, make_clock
 from server.hub import Hub
 from server.metrics import Metrics
 from server.runner import SourceRunner
@@ -54,6 +55,7 @@ def add_server_arguments(parser: argparse.ArgumentParser, *, port: int = 8765) -
                    help="write-buffer bytes above which a viewer skips frames (default 65536)")
     g.add_argument("--seconds", type=nonnegative_float, default=0.0, help="stop after this many seconds (0 = run until ^C)")
     g.add_argument("--json", action="store_true", help="print a JSON summary on exit")
+    add_clock_arguments(parser)
 
 
 @dataclass
@@ -128,7 +130,7 @@ def _bad_client_total(hub: Hub) -> int:
     return int(sum(v for k, v in hub.metrics.counters.items() if k.startswith("bad_client_messages_total")))
 
 
-def _make_server(hub: Hub, args: argparse.Namespace, runner, health, health_info):
+def _make_server(hub: Hub, args: argparse.Namespace, runner, health, health_info, clock=None):
     """The StreamServer, or with ``args.stream_workers`` > 0 (a PoolHub) the WorkerPool that stands for it."""
     from server.pool import PoolHub, WorkerPool
 
@@ -140,9 +142,15 @@ def _make_server(hub: Hub, args: argparse.Namespace, runner, health, health_info
                    "tls_cert": args.tls_cert, "tls_key": args.tls_key, "routes": page_routes, **security}
         return WorkerPool(hub, args.stream_workers, args.host, args.port, options, control=runner, health=health,
                           health_info=health_info)
+    control = args.control_token if args.control_token is not None else args.token
+    replay = bool(hub.info.is_replay)
+
+    def routes(h: Hub) -> dict:
+        return {**page_routes(h), **clock_routes(clock, control, replay=replay)}
+
     return StreamServer(hub, args.host, args.port, token=args.token, control_token=args.control_token,
                         origins=args.origin, max_per_address=args.max_per_address, control=runner, health=health,
-                        health_info=health_info, routes=page_routes, **server_security(args))
+                        health_info=health_info, routes=routes, **server_security(args))
 
 
 def _signals(loop: asyncio.AbstractEventLoop, handler=None) -> None:
@@ -206,11 +214,12 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     info = source.info if source is not None else hub.info
     done = asyncio.Event()
     runner = None
+    clock = make_clock(args, info) if run_source else None
     if run_source:
         runner = SourceRunner(source, hub, loop, speed=speed, recorder=recorder, publish=publish,
-                              on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end)
+                              on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end, clock=clock)
     health = (lambda: runner.alive or runner.error is None) if runner else None
-    server = _make_server(hub, args, runner, health, health_info)
+    server = _make_server(hub, args, runner, health, health_info, clock)
     await _listen(server)
     web = server.url.replace("ws", "http", 1).rstrip("/")
     print(f"courtside: streaming {info.description or info.game_id} on {server.url} "

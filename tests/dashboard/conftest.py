@@ -16,14 +16,15 @@ class ThreadStream:
     """`server.local.LocalStream` running on an event loop in a daemon thread."""
 
     def __init__(self, players: int = 6, seconds: float = 3.0, rate_hz: float = 10.0, speed: float = 1.0,
-                 recorder=None, port: int = 0):
+                 recorder=None, port: int = 0, clock=None, server_options: dict | None = None):
         self.source = SimulatedSource(players=players, seconds=seconds, backend="walkers", rate_hz=rate_hz)
         self.ready = threading.Event()
         self.recorder = recorder(self.source.info) if recorder is not None else None
         self.local: LocalStream | None = None
         self._stop: asyncio.Event | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
-        self.port = port
+        self.port, self.clock = port, clock
+        self.server_options = {"routes": page_routes, **(server_options or {})}
         self._thread = threading.Thread(target=lambda: asyncio.run(self._main(speed)), daemon=True)
         self._thread.start()
         if not self.ready.wait(10):
@@ -33,7 +34,7 @@ class ThreadStream:
         self._loop = asyncio.get_running_loop()
         self._stop = asyncio.Event()
         async with LocalStream(self.source, keep=True, speed=speed, recorder=self.recorder, port=self.port,
-                               server_options={"routes": page_routes}) as s:
+                               server_options=self.server_options, clock=self.clock) as s:
             self.local = s
             self.ready.set()
             await self._stop.wait()

@@ -75,4 +75,5 @@ def test_stats_document_before_any_stats():
         info = None
 
     assert stats_document(Hub()) == {"game_id": "", "frame_id": None, "players": [], "teams": [], "hsr_mps": 5.5,
-                                     "clock": {"start_us": None, "latest_us": None, "elapsed_s": None}}
+                                     "clock": {"start_us": None, "latest_us": None, "elapsed_s": None},
+                                     "game_clock": None, "periods": None}

@@ -24,7 +24,7 @@ def test_identity_travels_only_when_set():
     assert a.identity.tolist() == [2, 0]
     back, _ = codec.frame_to_tracks_poses(frame)
     assert [t.identity_id for t in back.tracks] == [2, 0]
-    assert codec.SCHEMA_VERSION == 4 and codec.unpack(codec.pack(frame)).schema_version == 4
+    assert codec.SCHEMA_VERSION >= 4 and codec.unpack(codec.pack(frame)).schema_version == codec.SCHEMA_VERSION
 
 
 def test_stats_keyed_per_identity_round_trip():
