@@ -124,24 +124,31 @@ class Analysis:
     def stats(self) -> dict[int, PlayerStats]:
         return {} if self.engine is None else self.engine.stats()
 
+    def period_stats(self) -> dict[tuple[int, int], PlayerStats]:
+        """(player_id, period) -> the engine's split (period 0: out of play on a clocked stream)."""
+        return {} if self.engine is None else self.engine.period_stats()
+
     def periods(self, teams: dict[int, int] | None = None) -> pd.DataFrame:
         """Per-period splits, one row per (player, period)."""
         return periods_frame(self.engine.period_stats(), teams) if self.engine is not None else pd.DataFrame()
 
 
 def speed_series(history: PositionHistory, settings: Settings, players: list[int] | None = None,
-                 window_s: float | None = 120.0, upto: int | None = None, rate_hz: float = 10.0) -> pd.DataFrame:
-    """Smoothed speed over time per player (`batch_stats` samples over the last ``window_s``).
+                 window_s: float | None = 120.0, upto: int | None = None, rate_hz: float = 10.0,
+                 period: int | None = None) -> pd.DataFrame:
+    """Smoothed speed over time per player (`batch_stats` samples over the last ``window_s``; of the game
+    clock's ``period`` only when given).
 
     Returns:
         Columns t (seconds since the first record), player_id, speed (m/s), x, y; empty when no data.
     """
     frames = history.frames(upto)
-    if len(frames) < 2:
+    chosen = frames if period is None else [r for r in frames if r.period == period]
+    if len(chosen) < 2:
         return pd.DataFrame(columns=["t", "player_id", "speed", "x", "y"])
-    t_last = (frames[-1].t_us - frames[0].t_us) / 1e6
+    t_last = (chosen[-1].t_us - frames[0].t_us) / 1e6
     since = None if window_s is None else max(0.0, t_last - window_s)
-    cols = history.samples(upto=upto, since_s=since)
+    cols = history.samples(upto=upto, since_s=since, period=period)
     if players is not None:
         keep = np.isin(cols["player_id"], np.asarray(players, np.int64))
         cols = {k: v[keep] for k, v in cols.items()}

@@ -23,6 +23,7 @@ import streamlit as st
 
 from dashboard.analysis import Analysis, Settings, speed_series
 from dashboard.history import PositionHistory
+from dashboard.periods import clock_text, period_name, period_options, server_period_rows, split_rows
 from dashboard.recording import Recorded, load_recorded
 from dashboard.stream_client import StreamReader, court_of, roster_of
 from dashboard.tables import comparison_table, player_columns, player_table, stats_rows, team_table
@@ -137,6 +138,8 @@ class Shown:
     coverage: str = ""  # what the recomputed numbers cover
     hsr_mps: float = HSR_DEFAULT_MPS
     server_heatmaps: dict | None = None  # the server's whole-game heatmaps (server totals mode)
+    game_clock: dict | None = None  # the server's game clock (``/stats.json`` game_clock), None without one
+    server_periods: list | None = None  # the server's per-period splits (``/stats.json`` periods)
 
 
 def _table_height(rows: int) -> int:
@@ -162,32 +165,57 @@ def _players_view(rows: list[dict], show: Shown, hsr: float) -> None:
     st.caption("Team totals leave officials (team 2) out; 'per player' averages over the team's players.")
 
 
+def _engine_stats(show: Shown) -> dict:
+    """The engine's running stats over the history (a spinner when a settings change replays a long one)."""
+    history, settings, analysis, upto = show.history, show.settings, show.analysis, show.upto
+    if not len(history):
+        return {}
+    if analysis.needs_rebuild(history, settings, upto) and len(history) > 600:
+        with st.spinner(f"Recomputing {len(history)} frames with the new settings ..."):
+            return analysis.update(history, settings, upto)
+    return analysis.update(history, settings, upto)
+
+
+def _rows_for(show: Shown, view: str, period: int | None) -> tuple[list[dict], dict, bool, str]:
+    """(table rows, engine stats, whether the server's heatmaps are drawn, a note) of the chosen period."""
+    server = show.server_rows is not None
+    server_maps = bool(server and show.server_heatmaps) and period is None
+    rows = show.server_rows if period is None else server_period_rows(show.server_periods, period) if server else None
+    note = ""
+    if server and rows is None:
+        note = ("This server keeps no per-period splits (no game clock, a stream worker or an edge): the period's "
+                "numbers are recomputed from the frames this dashboard received.")
+    need = rows is None or view == "Periods" or (view == "Heatmaps" and not server_maps)
+    stats = _engine_stats(show) if need else {}
+    if period is not None and need:
+        stats = split_rows(show.analysis.period_stats(), period)
+    return (rows if rows is not None else stats_rows(stats, show.roster)), stats, server_maps, note
+
+
 def _views(show: Shown) -> None:
-    """Draw the chosen view (only that one is built per refresh)."""
-    history, settings, analysis, upto, units = show.history, show.settings, show.analysis, show.upto, show.units
-    view = st.radio("View", VIEWS, horizontal=True, key="view", label_visibility="collapsed")
-    server_maps = bool(show.server_rows is not None and show.server_heatmaps)
-    need_engine = show.server_rows is None or view == "Periods" or (view == "Heatmaps" and not server_maps)
-    stats = {}
-    if need_engine and len(history):
-        if analysis.needs_rebuild(history, settings, upto) and len(history) > 600:
-            with st.spinner(f"Recomputing {len(history)} frames with the new settings ..."):
-                stats = analysis.update(history, settings, upto)
-        else:
-            stats = analysis.update(history, settings, upto)
-    rows = show.server_rows if show.server_rows is not None else stats_rows(stats, show.roster)
-    if not rows and show.server_rows is not None and len(history):
+    """Draw the chosen view of the chosen period (only that one is built per refresh)."""
+    history, upto, units = show.history, show.upto, show.units
+    left, right = st.columns([1, 5])
+    period = left.selectbox("Period", period_options(history.periods(), show.server_periods), key="period",
+                            format_func=lambda p: period_name(p, show.game_clock))
+    view = right.radio("View", VIEWS, horizontal=True, key="view", label_visibility="collapsed")
+    rows, stats, server_maps, note = _rows_for(show, view, period)
+    if not rows and show.server_rows is not None and period is None and len(history):
         st.warning("No server totals yet (/stats.json: see the line above). *Numbers: Recomputed here* shows "
                    "the frames this dashboard received.")
         return
     if not rows:
-        st.info("No data yet: no player on court so far.")
+        st.info("No data yet: no player on court so far." if period is None else
+                f"No player on court in {period_name(period, show.game_clock)} so far.")
         return
     hsr = show.hsr_mps
     ids = [int(r["player_id"]) for r in rows]
+
     def name(pid: int) -> str:
         return player_label(pid, show.roster)
 
+    if note:
+        st.caption(note)
     if view == "Heatmaps" and server_maps:
         st.caption("The server's heatmaps: the whole game, updated every 10 s.")
     elif show.coverage and (show.server_rows is None or view in ("Speed", "Court", "Heatmaps", "Periods")):
@@ -195,9 +223,10 @@ def _views(show: Shown) -> None:
     if view == "Players":
         _players_view(rows, show, hsr)
     elif view == "Speed":
-        _speed_view(show, ids, name)
+        _speed_view(show, ids, name, period)
     elif view == "Court":
-        st.plotly_chart(court_figure(show.court, history.trails(5.0, upto), show.roster, "Positions, 5 s trails"),
+        title = "Positions, 5 s trails" + ("" if period is None else f" ({period_name(period, show.game_clock)})")
+        st.plotly_chart(court_figure(show.court, history.trails(5.0, upto, period), show.roster, title),
                         width="stretch", key="court_chart")
     elif view == "Heatmaps":
         if server_maps:
@@ -211,25 +240,33 @@ def _views(show: Shown) -> None:
         st.dataframe(comparison_table(rows, pick, {p: name(p) for p in pick}, units, hsr), width="stretch",
                      key="compare_table")
     else:
-        if settings.period_s <= 0:
-            st.caption("One period: set a period length in the sidebar to split the game.")
-        periods = analysis.periods({p: int(show.roster.get(p, {}).get("team", -1)) for p in ids})
-        speeds = [c for c in periods.columns if c.endswith("_mps")]
-        periods[speeds] = periods[speeds] * units.factor
-        st.dataframe(periods.rename(columns={c: f"{c[:-4]} {units.label}" for c in speeds}), hide_index=True,
-                     width="stretch", key="periods_table")
+        _periods_view(show, ids, period)
 
 
-def _speed_view(show: Shown, ids: list[int], name) -> None:
-    """Speed over the last 2 minutes for chosen players (the frames this dashboard received)."""
+def _periods_view(show: Shown, ids: list[int], period: int | None) -> None:
+    """Per-period splits (the game clock's periods; without a clock, the sidebar's fixed-length blocks)."""
+    units = show.units
+    if show.settings.period_s <= 0 and not show.history.periods():
+        st.caption("One period: this stream has no game clock; set a period length in the sidebar to split it.")
+    periods = show.analysis.periods({p: int(show.roster.get(p, {}).get("team", -1)) for p in ids})
+    if len(periods):
+        periods = periods[periods["period"] > 0] if period is None else periods[periods["period"] == period]
+    speeds = [c for c in periods.columns if c.endswith("_mps")]
+    periods[speeds] = periods[speeds] * units.factor
+    st.dataframe(periods.rename(columns={c: f"{c[:-4]} {units.label}" for c in speeds}), hide_index=True,
+                 width="stretch", key="periods_table")
+
+
+def _speed_view(show: Shown, ids: list[int], name, period: int | None = None) -> None:
+    """Speed over the last 2 minutes (of the chosen period) for chosen players (the frames this dashboard received)."""
     history, settings, upto, units, rate = show.history, show.settings, show.upto, show.units, show.analysis.rate_hz
     chosen = st.multiselect("Players", ids, default=ids[:3], key="speed_players", format_func=name)
-    series = speed_series(history, settings, chosen, window_s=120.0, upto=upto, rate_hz=rate)
+    series = speed_series(history, settings, chosen, window_s=120.0, upto=upto, rate_hz=rate, period=period)
     st.plotly_chart(speed_figure(series, settings.zone_edges_mps, show.roster, "Speed, last 2 minutes", units),
                     width="stretch", key="speed_chart")
     if chosen:
         def series_csv() -> bytes:  # built only when the button is pressed (the whole history)
-            df = speed_series(history, settings, chosen, window_s=None, upto=upto, rate_hz=rate)
+            df = speed_series(history, settings, chosen, window_s=None, upto=upto, rate_hz=rate, period=period)
             return _csv(df.assign(speed=df["speed"] * units.factor).rename(columns={"speed": f"speed {units.label}"}))
 
         st.download_button("Time series as CSV", series_csv, "courtside_speed.csv", "text/csv", key="csv_series")
@@ -269,7 +306,9 @@ def _indicators(status, meta: dict) -> None:
     age = status.seconds_since_frame
     colour = "green" if age is not None and age < 2 else "orange" if age is not None and age < 10 else "red"
     age_text = "no frame yet" if age is None else f"{age:.1f} s old"
-    parts = [f"Game clock **{_clock(meta.get('clock_s'))}**", f"newest data :{colour}[{age_text}]"]
+    game = clock_text(meta.get("game_clock"))
+    first = f"Game clock **{game}**" if game else f"Stream time **{_clock(meta.get('clock_s'))}** (no game clock)"
+    parts = [first, f"newest data :{colour}[{age_text}]"]
     if meta.get("frame_id") is not None:
         parts.append(f"server totals at frame {meta['frame_id']}")
     if meta.get("restarts"):
@@ -295,8 +334,11 @@ def _live(url: str, token: str | None, settings: Settings, refresh: float, units
                 st.caption(status.last_error)
             return
         rows, meta = reader.server_totals()
-        if status.state == "ended":
-            st.info(f"Game ended: game {status.game_id}, final numbers at game clock {_clock(meta.get('clock_s'))}.")
+        game = meta.get("game_clock") or {}
+        if game.get("ended"):
+            st.info(f"Game ended: game {status.game_id}, final numbers ({clock_text(game)}).")
+        elif status.state == "ended":
+            st.info(f"Game ended: game {status.game_id}, final numbers at stream time {_clock(meta.get('clock_s'))}.")
         elif status.state == "lost":
             st.warning(f"Stream lost - reconnecting to {url} ... ({status.last_error or 'no frames'})")
         else:
@@ -311,7 +353,8 @@ def _live(url: str, token: str | None, settings: Settings, refresh: float, units
         server = numbers.startswith("Server")
         _views(Shown(reader.history, roster_of(reader.hello), court_of(reader.hello), settings,
                      shared_analysis(url, repr(settings), reader.rate_hz), None, units,
-                     rows if server else None, coverage, hsr, reader.server_heatmaps() if server else None))
+                     rows if server else None, coverage, hsr, reader.server_heatmaps() if server else None,
+                     meta.get("game_clock"), meta.get("periods") if server else None))
 
     live_fragment()
 

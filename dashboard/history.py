@@ -31,6 +31,7 @@ class FrameRecord:
     ids: np.ndarray  # (P,) int64 player ids (confirmed / regained only)
     xy: np.ndarray  # (P, 2) float64 court frame, metres
     on_field: np.ndarray  # (P,) bool: inside the court rectangle
+    period: int = -1  # the game clock's period in play; 0 = out of play (before, breaks, after); -1 = no clock
 
 
 class PositionHistory:
@@ -61,13 +62,14 @@ class PositionHistory:
                 self.court_size = (float(court_size[0]), float(court_size[1]))
             self.generation += 1
 
-    def append(self, t_us: int, frame_id: int, ids, xy) -> bool:
+    def append(self, t_us: int, frame_id: int, ids, xy, period: int = -1) -> bool:
         """Add one frame.
 
         Args:
             t_us: capture time (microseconds); a time before the last one starts a new history.
             frame_id: the frame's id.
             ids: (P,) player ids; xy: (P, 2) positions in metres.
+            period: the game clock's period then (0: out of play; -1: the stream has no clock).
         Returns:
             True when stored, False when refused (the same capture time as the last frame).
         Raises:
@@ -81,7 +83,7 @@ class PositionHistory:
             raise ProtocolError("frame.players.position_mm", "non-finite position")
         hl, hw = self.court_size[0] / 2, self.court_size[1] / 2
         on = (np.abs(xy[:, 0]) <= hl) & (np.abs(xy[:, 1]) <= hw)
-        rec = FrameRecord(int(t_us), int(frame_id), ids, xy, on)
+        rec = FrameRecord(int(t_us), int(frame_id), ids, xy, on, int(period))
         with self._lock:
             if self._frames and rec.t_us <= self._frames[-1].t_us:
                 if rec.t_us == self._frames[-1].t_us:
@@ -97,10 +99,15 @@ class PositionHistory:
                 self.generation += 1  # the analytics must restart from the new first frame
         return True
 
-    def frames(self, upto: int | None = None) -> list[FrameRecord]:
-        """A copy of the records (the first ``upto`` when given)."""
+    def frames(self, upto: int | None = None, period: int | None = None) -> list[FrameRecord]:
+        """A copy of the records (the first ``upto`` when given; only those of clock ``period`` when given)."""
         with self._lock:
-            return list(self._frames if upto is None else self._frames[:upto])
+            out = list(self._frames if upto is None else self._frames[:upto])
+        return out if period is None else [r for r in out if r.period == period]
+
+    def periods(self) -> list[int]:
+        """The game clock's periods in play seen in the records, in order (empty: no clock)."""
+        return sorted({r.period for r in self.frames() if r.period > 0})
 
     @property
     def t0_us(self) -> int | None:
@@ -121,7 +128,8 @@ class PositionHistory:
         Args:
             upto: use only the first ``upto`` records (None: all).
             start: skip the first ``start`` records (incremental feeding).
-            period_s: > 0 splits the game into periods of this length (period 1, 2, ...).
+            period_s: > 0 splits a game without a clock into periods of this length (period 1, 2, ...); records
+                with the game clock's period keep it (0 for the time out of play).
         """
         frames = self.frames(upto)
         if not frames:
@@ -130,22 +138,23 @@ class PositionHistory:
         out = []
         for rec in frames[start:]:
             t = (rec.t_us - t0) / 1e6
-            per = int(t // period_s) + 1 if period_s > 0 else 1
+            per = rec.period if rec.period >= 0 else int(t // period_s) + 1 if period_s > 0 else 1
             out.append(TrackFrame(t=t, ids=rec.ids, xy=rec.xy, on_field=rec.on_field, period=per))
         return out
 
-    def samples(self, upto: int | None = None, since_s: float | None = None) -> dict[str, np.ndarray]:
+    def samples(self, upto: int | None = None, since_s: float | None = None,
+                period: int | None = None) -> dict[str, np.ndarray]:
         """Column arrays (t seconds, player_id, x, y, on_field) for `perception.analytics.batch_stats`.
 
         Args:
             upto: the first ``upto`` records only.
             since_s: only records at or after this time (seconds since the first record).
+            period: only the records of this clock period.
         """
         frames = self.frames(upto)
-        if not frames:
-            return {"t": np.zeros(0), "player_id": np.zeros(0, np.int64), "x": np.zeros(0), "y": np.zeros(0),
-                    "on_field": np.zeros(0, bool)}
-        t0 = frames[0].t_us
+        t0 = frames[0].t_us if frames else 0  # times stay relative to the game's first record
+        if period is not None:
+            frames = [r for r in frames if r.period == period]
         if since_s is not None:  # records are in time order: find the first one from the end
             cut = t0 + since_s * 1e6 - 1e-3
             i = len(frames)
@@ -161,9 +170,9 @@ class PositionHistory:
         return {"t": t, "player_id": np.concatenate([r.ids for r in frames]), "x": xy[:, 0], "y": xy[:, 1],
                 "on_field": np.concatenate([r.on_field for r in frames])}
 
-    def trails(self, seconds: float = 5.0, upto: int | None = None) -> dict[int, np.ndarray]:
-        """Each player's last ``seconds`` of positions: id -> (K, 2), oldest first."""
-        frames = self.frames(upto)
+    def trails(self, seconds: float = 5.0, upto: int | None = None, period: int | None = None) -> dict[int, np.ndarray]:
+        """Each player's last ``seconds`` of positions (of clock ``period`` when given): id -> (K, 2), oldest first."""
+        frames = self.frames(upto, period)
         if not frames:
             return {}
         t_end = frames[-1].t_us - int(seconds * 1e6)

@@ -38,9 +38,12 @@ def _from_recording(path: Path) -> Recorded:
     try:
         court = court_of(reader.hello)
         hist = PositionHistory((court["length"], court["width"]))
-        skipped = 0
+        skipped, period = 0, -1  # the game clock's period of the frames (v5 Stats; -1: no clock)
         for env in reader.envelopes():
-            if env.WhichOneof("payload") != "frame":
+            kind = env.WhichOneof("payload")
+            if kind == "stats":
+                period = _clock_period(codec, env, period)
+            if kind != "frame":
                 continue
             try:
                 a = codec.decode_frame(env.frame)
@@ -48,11 +51,22 @@ def _from_recording(path: Path) -> Recorded:
                 skipped += 1
                 continue
             keep = np.isin(a.status, ON_COURT_STATUSES)
-            hist.append(env.capture_time_us, a.frame_id, a.ids[keep], a.position[keep, :2])
+            hist.append(env.capture_time_us, a.frame_id, a.ids[keep], a.position[keep, :2], period)
         rate = float(reader.hello.rate_hz) or 10.0
         return Recorded(str(path), hist, roster_of(reader.hello), court, rate, skipped)
     finally:
         reader.close()
+
+
+def _clock_period(codec, env, last: int) -> int:
+    """The period in play of a recorded Stats' game clock (0: out of play); ``last`` when it has none or a bad one."""
+    try:
+        clock = codec.decode_clock(env.stats, env.capture_time_us)
+    except Exception:  # noqa: BLE001 - a bad clock keeps the last period
+        return last
+    if clock is None:
+        return last
+    return clock.period if clock.in_play else 0
 
 
 def _from_sequence(path: Path) -> Recorded:

@@ -109,6 +109,8 @@ class StreamReader:
         self.history = PositionHistory()
         self.hello: pb.Hello | None = None
         self.stats: pb.Stats | None = None  # the latest Stats message from the server
+        self.game_clock = None  # the game clock of the latest Stats (a ClockState), None without one
+        self._period = -1  # the clock period frames are stamped with (0: out of play, -1: no clock)
         self.frames = 0
         self.connects = 0
         self.errors = 0
@@ -161,11 +163,13 @@ class StreamReader:
                                 self.totals_error)
 
     def server_totals(self) -> tuple[list[dict], dict]:
-        """The server's whole-game player rows and {"frame_id", "clock_s", "restarts", "game_id"} (a copy)."""
+        """The server's whole-game player rows and {"frame_id", "clock_s", "restarts", "game_id", "game_clock",
+        "periods"} (a copy; ``game_clock`` and ``periods`` as in ``/stats.json``, None without)."""
         with self._lock:
             doc = self.totals.doc or {}
             return self.totals.players(), {"frame_id": doc.get("frame_id"), "clock_s": self.totals.elapsed_s,
-                                           "restarts": self.totals.restarts, "game_id": self.totals.game_id}
+                                           "restarts": self.totals.restarts, "game_id": self.totals.game_id,
+                                           "game_clock": doc.get("game_clock"), "periods": doc.get("periods")}
 
     # -- the thread ----------------------------------------------------------------------------
     def _main(self) -> None:
@@ -234,14 +238,16 @@ class StreamReader:
             if kind == "frame":
                 self._on_frame(env.frame, env.capture_time_us)
             elif kind == "stats":
-                self._on_stats(env.stats)
+                self._on_stats(env.stats, env.capture_time_us)
             elif kind == "hello":
                 raise CourtsideError("a second Hello on one connection")
 
-    def _on_stats(self, msg: pb.Stats) -> None:
-        """Keep the latest Stats and each player's latest heatmap (only some Stats carry them)."""
+    def _on_stats(self, msg: pb.Stats, t_us: int = 0) -> None:
+        """Keep the latest Stats, its game clock and each player's latest heatmap (only some Stats carry them)."""
+        clock = None
         try:
             grids = {pid: s.heatmap for pid, s in codec.decode_stats(msg).items() if s.heatmap is not None}
+            clock = codec.decode_clock(msg, t_us)
         except CourtsideError as exc:
             grids = {}
             with self._lock:
@@ -250,6 +256,9 @@ class StreamReader:
         with self._lock:
             self.stats = msg
             self.heatmaps.update(grids)
+            if clock is not None:
+                self.game_clock = clock
+                self._period = clock.period if clock.in_play else 0
 
     def server_heatmaps(self) -> dict[int, np.ndarray]:
         """player_id -> the server's latest whole-game heatmap (seconds per bin, (nx, ny)); a copy."""
@@ -260,7 +269,7 @@ class StreamReader:
         try:
             arr = codec.decode_frame(frame)
             keep = np.isin(arr.status, ON_COURT_STATUSES)
-            self.history.append(t_us, arr.frame_id, arr.ids[keep], arr.position[keep, :2])
+            self.history.append(t_us, arr.frame_id, arr.ids[keep], arr.position[keep, :2], self._period)
         except CourtsideError as exc:
             with self._lock:
                 self.errors += 1

@@ -127,10 +127,11 @@ def format_clock(seconds: float | None) -> str:
 
 
 def period_label(period: int, periods: int, sport: str = "") -> str:
-    """"Q3", "H2", "OT1" (a period after the regular ones)."""
+    """"Q3" (basketball quarters), "H2" (football halves), "OT1" (a period after the regular ones)."""
     if period > periods:
         return f"OT{period - periods}"
-    return f"{'H' if sport == 'football' or periods == 2 else 'Q' if periods == 4 else 'P'}{period}"
+    letter = {"basketball": "Q", "football": "H"}.get(sport) or {4: "Q", 2: "H"}.get(periods, "P")
+    return f"{letter}{period}"
 
 
 class GameClock:

@@ -148,7 +148,7 @@ def test_server_totals_equal_stats_json_and_show_clock_and_teams(stream, monkeyp
     _check_equal(df, {p["player_id"]: p for p in doc["players"]})
     assert df["hsr_m"].min() >= 0 and (df["pct_of_top"] <= 100.0 + 1e-9).all()
     text = " ".join(m.value for m in at.markdown)
-    assert "Game clock **00:0" in text and "server totals at frame" in text
+    assert "Stream time **00:0" in text and "(no game clock)" in text and "server totals at frame" in text
     teams = at.table[0].value
     assert teams["players"].sum() == len(df)
     at.sidebar.radio(key="units").set_value("mps")
@@ -189,3 +189,44 @@ def test_every_view_renders_in_the_chosen_unit(stream, monkeypatch):
     at.radio(key="view").set_value("Speed")
     at.run()
     assert "speed (km" in at.get("plotly_chart")[0].proto.spec  # the axis in the chosen unit
+
+
+def test_game_clock_periods_and_the_period_filter(stream_factory, monkeypatch):
+    """A clocked stream (auto, 1.5-s quarters of a 5-s game): the clock line, a "game ended" state, and the
+    period filter showing the server's split of that quarter in every view."""
+    from perception.analytics.clock import GameClock, preset_for
+
+    clock = GameClock(preset_for("basketball", periods=3, period_minutes=1.5 / 60), "auto")
+    stream = stream_factory(players=4, seconds=5.0, clock=clock)
+    try:
+        monkeypatch.setenv("COURTSIDE_STREAM_URL", stream.url)
+        at = AppTest.from_file(APP, default_timeout=30).run()
+        reader = StreamReader.registry[stream.url]
+        _wait_until_source_ends(reader, stream)
+        time.sleep(1.5)
+        at.run()
+        assert not at.exception
+        text = " ".join(m.value for m in at.markdown)
+        assert "Game clock **Q3 00:00 · game ended**" in text
+        assert any("Game ended" in i.value and "final numbers" in i.value for i in at.info)
+        doc = reader.totals.doc
+        assert [p["label"] for p in doc["periods"]] == ["Q1", "Q2", "Q3"]
+        box = at.selectbox(key="period")
+        assert box.options == ["Whole game", "Q1", "Q2", "Q3"]
+        box.set_value(2)
+        at.run()
+        assert not at.exception
+        q2 = {p["player_id"]: p for p in doc["periods"][1]["players"]}
+        df = _table(at)
+        assert sorted(df["player"]) == sorted(q2)
+        for _, row in df.iterrows():
+            assert row["distance_m"] == pytest.approx(q2[int(row["player"])]["distance_m"], abs=1e-6)
+            assert row["playing_time_s"] <= 1.5 + 0.11  # one quarter (plus the frame that began it)
+        for view in ("Speed", "Court", "Heatmaps", "Compare", "Periods"):
+            at.radio(key="view").set_value(view)
+            at.run()
+            assert not at.exception, view
+        periods = [d for d in at.dataframe if "period" in d.value.columns][0].value
+        assert set(periods["period"]) == {2}
+    finally:
+        stream.close()
