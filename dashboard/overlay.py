@@ -2,8 +2,10 @@
 
 - ``/overlay``: a transparent HTML page (``server/static/overlay.html``) for an OBS / vMix browser source:
   ``?player=ID`` a team-coloured lower third (live speed, distance, sprints), ``?team=N`` the team's,
-  ``?view=leaders`` a top-speed leaderboard, ``?view=teams`` a team comparison; ``&units=kmh|mps``,
-  ``&token=`` (passed on to ``/stats.json``). It fades out when the data is stale or the server is gone.
+  ``?view=leaders`` a top-speed leaderboard, ``?view=teams`` a team comparison, ``?view=clock`` the game clock
+  alone (every view shows the clock box, period and time, when the stream has a game clock; ``&clock=0`` hides
+  it); ``&units=kmh|mps``, ``&token=`` (passed on to ``/stats.json``). It fades out when the data is stale or
+  the server is gone.
 - ``/stats.json``: the latest Stats of the stream as JSON with the game clock (period, time, running, ended),
   team colours (roster ``kit_rgb``), HSR distance, team totals and the per-period splits (the overlay and the
   dashboard poll it; other graphics systems may too).
@@ -28,8 +30,9 @@ from server import codec
 __all__ = ["routes", "stats_document", "team_rows", "OVERLAY_PATH", "OVERLAY_VIEWS"]
 
 OVERLAY_PATH = Path(__file__).resolve().parents[1] / "server" / "static" / "overlay.html"
-OVERLAY_VIEWS = ("player", "team", "leaders", "teams")  # lower third, team lower third, leaderboard, comparison
-_OVERLAY_CHOICES = {"view": OVERLAY_VIEWS, "units": ("kmh", "mps")}
+OVERLAY_VIEWS = ("player", "team", "leaders", "teams", "clock")  # lower third, team lower third, leaderboard,
+#                                                                   team comparison, the game clock alone
+_OVERLAY_CHOICES = {"view": OVERLAY_VIEWS, "units": ("kmh", "mps"), "clock": ("0", "1")}
 
 
 def stats_document(hub) -> dict:

@@ -1,7 +1,8 @@
 """Headless Chromium (Selenium) against ``courtside demo`` / ``courtside serve``: the dashboard opened late
-shows the server's totals (``/stats.json``) for the whole game, team colours agree between the dashboard
-and the overlay, the overlay's views render and it fades out within 2 s of the server stopping (and back
-in); screenshots are taken and the browser console has no errors.
+shows the server's totals (``/stats.json``) for the whole game, team colours agree between the dashboard,
+the overlay and the viewers (3D and top view), the overlay's views render, show the running game clock, and
+it fades out within 2 s of the server stopping (and back in); screenshots are taken and the browser console
+has no errors.
 
 ``python -m pytest tests/browser -m slow`` runs the issue's 60-s case on a fresh demo.
 
@@ -231,6 +232,54 @@ def test_overlay_views_against_demo(demo, browser, tmp_path):
     rows = browser.find_elements(By.CSS_SELECTOR, "#lines .line")
     assert len(rows) == 4 and "km/h" in rows[-1].text
     assert _errors(browser) == []
+
+
+def test_overlay_shows_the_running_game_clock(demo, browser):
+    """The demo's game clock (auto: the first quarter counting down) on the overlay, ticking between polls."""
+    game = _get_json(demo["http"] + "/stats.json")["game_clock"]
+    assert game is not None and game["label"] == "Q1" and game["running"] and game["counts_down"]
+    browser.get(demo["http"] + "/overlay?view=clock")
+    wait = WebDriverWait(browser, 30, poll_frequency=0.2)
+    wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
+    assert browser.find_element(By.ID, "clock").is_displayed() and browser.find_element(By.ID, "per").text == "Q1"
+    first = browser.find_element(By.ID, "time").text
+    minutes, seconds = (int(v) for v in first.split(":"))
+    shown = 60 * minutes + seconds
+    want = _get_json(demo["http"] + "/stats.json")["game_clock"]["clock_s"]
+    assert abs(shown - want) <= 2.5, (first, want)  # the page's clock is the server's (polls 0.5 s, Stats 1 s)
+    wait.until(lambda d: d.find_element(By.ID, "time").text != first)  # counting down
+    assert browser.execute_script("return document.body.dataset.clock") == "running"
+    browser.get(demo["http"] + "/overlay?player=1&clock=0")
+    wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
+    assert not browser.find_element(By.ID, "clock").is_displayed()
+    assert _errors(browser) == []
+
+
+_VIEWER_COLOURS = """
+const c = window.courtside;
+if (!c || !c.ready || !c.view.avatars || !c.view.avatars.labels) return null;
+const out = {};
+for (const [id, text] of c.view.avatars.labels.texts.entries()) out[id] = parseInt(text.split("|")[1], 10);
+return out;
+"""
+
+
+def test_team_colours_match_across_viewers_overlay_and_dashboard(demo, browser):
+    """Each player's colour in the 3D viewer (its label's kit bar), the top view and /stats.json (the colour the
+    dashboard's team table and the overlay's lower thirds draw, asserted in the tests above) is one."""
+    doc = _get_json(demo["http"] + "/stats.json")
+    want = {p["player_id"]: int(p["colour"][1:], 16) for p in doc["players"]}
+    assert len(set(want.values())) >= 2, want  # two teams, two kits
+    browser.get(demo["http"] + "/")
+    got = WebDriverWait(browser, 90, poll_frequency=0.5).until(
+        lambda d: (c := d.execute_script(_VIEWER_COLOURS)) and len(c) >= len(want) and c)
+    assert {int(k): v for k, v in got.items() if int(k) in want} == want
+    browser.get(demo["http"] + "/top")
+    top = WebDriverWait(browser, 30, poll_frequency=0.3).until(lambda d: d.execute_script(
+        "return Object.keys(hello.roster).length ? Object.fromEntries(Object.entries(hello.roster)"
+        ".map(([k, p]) => [k, p.kit])) : null"))
+    assert {int(k): v for k, v in top.items() if int(k) in want} == want
+    assert [e for e in _errors(browser) if "favicon.ico" not in e["message"]] == []  # /top links no icon
 
 
 def _serve(port: int, log: Path) -> subprocess.Popen:
