@@ -366,10 +366,23 @@ def load_sequence(path: str | Path) -> Samples:
     return Samples(df, None, size, str(path), rate_hz=float(ds.rig.rate_hz))
 
 
+def _recorded_clock(codec, env, path):
+    """The game clock of a recorded Stats envelope (schema v5), None without one; a bad one is logged and skipped."""
+    from perception.errors import ProtocolError
+
+    try:
+        return codec.decode_clock(env.stats, env.capture_time_us)
+    except ProtocolError as exc:  # a bad clock: one line, the last period is kept
+        log.warning("%s: a recorded game clock at %d us skipped: %s", path, env.capture_time_us, exc)
+        return None
+
+
 def load_recording(path: str | Path) -> Samples:
     """The confirmed / regained tracks of a Courtside server recording (``perception.io.recording``).
 
-    A player is on the field while inside the recorded court's rectangle.
+    A player is on the field while inside the recorded court's rectangle. The period of each sample is the
+    recorded game clock's (v5 Stats: the period in play, 0 out of play: before the game, the breaks, after
+    its end); a recording without a clock is one period.
 
     Raises:
         SensorFileError: not a recording; DataSourceError: it holds no player frames.
@@ -382,10 +395,15 @@ def load_recording(path: str | Path) -> Samples:
         hello = reader.hello
         length, width = float(hello.court.length_m or 28.0), float(hello.court.width_m or 15.0)
         teams = {int(p.player_id): int(p.team) for p in hello.roster if hasattr(p, "team")}
-        cols = {k: [] for k in ("t", "player_id", "x", "y")}
-        t0_us = None
+        cols = {k: [] for k in ("t", "player_id", "x", "y", "period")}
+        t0_us, period, clocked = None, 1, False
         for env in reader.envelopes():
-            if env.WhichOneof("payload") != "frame":
+            kind = env.WhichOneof("payload")
+            if kind == "stats":
+                clock = _recorded_clock(codec, env, path)
+                if clock is not None:
+                    period, clocked = (clock.period if clock.in_play else 0), True
+            if kind != "frame":
                 continue
             tracks, _poses = codec.frame_to_tracks_poses(env.frame, env.capture_time_us)
             if t0_us is None:
@@ -396,12 +414,15 @@ def load_recording(path: str | Path) -> Samples:
                 cols["player_id"].append(int(tr.track_id))
                 cols["x"].append(float(tr.box[0]))
                 cols["y"].append(float(tr.box[1]))
+                cols["period"].append(period)
         rate = float(hello.rate_hz) or None
     finally:
         reader.close()
     if not cols["t"]:
         raise DataSourceError(str(path), "the recording holds no player frames")
     df = pd.DataFrame(cols)
+    if clocked:
+        log.info("%s: periods from the recorded game clock: %s", path, sorted(set(cols["period"])))
     df["on_field"] = (df["x"].abs() <= length / 2) & (df["y"].abs() <= width / 2)
     if teams:
         df["team"] = df["player_id"].map(teams).fillna(-1).astype(np.int64)

@@ -91,3 +91,54 @@ def test_clock_control_is_off_without_a_control_token(stream_factory):
         assert status == 200 and doc["clock"]["sport"] == "football" and not doc["clock"]["counts_down"]
     finally:
         s.close()
+
+
+@pytest.fixture(scope="module")
+def clocked_recording(tmp_path_factory, stream_factory):
+    """A 4-s game with 1-s quarters (auto clock: it ends after 3) recorded by the server."""
+    from server.hub import Hub
+    from server.recorder import Recorder
+
+    path = tmp_path_factory.mktemp("clockrec") / "game.csrec"
+    holder = {}
+
+    def make(info):
+        holder["rec"] = Recorder(path, Hub(info).hello, {"source": "test"})
+        return holder["rec"]
+
+    clock = GameClock(preset_for("basketball", periods=3, period_minutes=1 / 60), "auto")
+    s = stream_factory(players=4, seconds=4.0, recorder=make, clock=clock)
+    _wait(lambda: not s.local.runner._thread.is_alive(), 20)
+    s.close()
+    holder["rec"].close()
+    return path
+
+
+def test_a_recording_keeps_the_clock_for_stats_dashboard_and_replay(clocked_recording):
+    import subprocess
+    import sys
+
+    from dashboard.recording import load_recorded
+    from perception.analytics.sources import load_recording
+    from server.replay import RecordingSource
+
+    game = load_recorded(clocked_recording)
+    assert game.history.periods() == [1, 2, 3]
+    assert game.history.frames()[-1].period == 0  # after the end: out of play
+    samples = load_recording(clocked_recording)
+    assert set(samples.frame["period"]) == {0, 1, 2, 3}
+    src = RecordingSource(clocked_recording)
+    try:
+        clocks = [st.clock for st in src.states()]
+    finally:
+        src.close()
+    assert all(c is not None for c in clocks[1:]) and clocks[-1].ended
+    assert {c.period for c in clocks if c is not None and c.in_play} == {1, 2, 3}
+    out = subprocess.run([sys.executable, "-m", "perception.cli", "stats", str(clocked_recording), "--json",
+                          "--by-period"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert {r["period"] for r in rows} >= {1, 2, 3}
+    for period in (1, 2, 3):  # about 1 s of play per quarter and player
+        times = [r["playing_time_s"] for r in rows if r["period"] == period]
+        assert times and max(times) <= 1.0 + 1e-6

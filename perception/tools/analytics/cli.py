@@ -4,6 +4,7 @@
     courtside stats tracab_raw.dat --provider tracab --meta tracab_meta.xml --csv players.csv
     courtside stats path/to/sequence --parquet players.parquet --periods-csv splits.csv
     courtside stats game.csrec --json                     # a server recording
+    courtside stats game.csrec --json --by-period         # its splits by the recorded game clock's periods
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         ".csv or .parquet")
     parser.add_argument("--team-sheet", metavar="FILE", help="a team-sheet YAML (docs/FORMAT.md): names, numbers "
                         "and teams of the ids it binds; its officials are left out of the player and team tables")
+    parser.add_argument("--by-period", action="store_true", help="with --json: print the per-period splits (one row "
+                        "per player and period, with a 'period' key; a recording's periods are its game clock's, "
+                        "period 0 = out of play) instead of the whole-game rows")
     parser.add_argument("--json", action="store_true", help="print the per-player list as JSON")
 
 
@@ -78,7 +82,9 @@ def run(args: argparse.Namespace) -> int:
         export_frame(result.teams_frame(), args.teams_csv)
     if args.samples:
         export_frame(result.samples, args.samples)
-    if args.json:
+    if args.json and args.by_period:
+        print(json.dumps(_period_rows(result, teams), indent=2))
+    elif args.json:
         rows = stats_json(result.players, teams)
         bound = sheet.bound() if sheet else {}
         for r in rows:
@@ -98,6 +104,15 @@ def run(args: argparse.Namespace) -> int:
           f"(window {result.window} samples at {result.rate_hz:.3g} Hz), {time.perf_counter() - t0:.1f} s",
           file=sys.stderr)
     return 0
+
+
+def _period_rows(result, teams) -> list[dict]:
+    """The per-period splits as JSON rows (``stats_json`` rows with a ``period`` key), by period then player."""
+    out = []
+    for period in sorted({per for _pid, per in result.periods}):
+        split = {pid: s for (pid, per), s in result.periods.items() if per == period and pid in result.players}
+        out.extend({"period": int(period), **row} for row in stats_json(split, teams))
+    return out
 
 
 def _apply_sheet(result, samples, sheet) -> None:
