@@ -4,7 +4,7 @@
   ``?player=ID`` a team-coloured lower third (live speed, distance, sprints), ``?team=N`` the team's,
   ``?view=leaders`` a top-speed leaderboard, ``?view=teams`` a team comparison, ``?view=clock`` the game clock
   alone (every view shows the clock box, period and time, when the stream has a game clock; ``&clock=0`` hides
-  it); ``&units=kmh|mps``, ``&token=`` (passed on to ``/stats.json``). It fades out when the data is stale or
+  it); ``&units=kmh|mps`` (default: the server's ``--units``, as the dashboard), ``&token=`` (passed on to ``/stats.json``). It fades out when the data is stale or
   the server is gone.
 - ``/stats.json``: the latest Stats of the stream as JSON with the game clock (period, time, running, ended),
   team colours (roster ``kit_rgb``), HSR distance, team totals and the per-period splits (the overlay and the
@@ -45,7 +45,8 @@ def stats_document(hub) -> dict:
             the Hello roster).
     Returns:
         {"game_id", "frame_id", "clock": {"start_us", "latest_us", "elapsed_s"}, "game_clock": {...} or None,
-        "hsr_mps", "players": [...], "teams": [...], "periods": [{"period", "label", "players", "teams"}] or None}
+        "hsr_mps", "units" ("kmh" | "mps": the server's --units), "players": [...], "teams": [...],
+        "periods": [{"period", "label", "players", "teams"}] or None}
         (players empty before the first Stats; clock values None before the first frame; ``periods`` None
         when the server keeps no splits: no game clock, or a stream worker / edge).
     """
@@ -58,7 +59,8 @@ def stats_document(hub) -> dict:
     return {"game_id": hub.info.game_id if getattr(hub, "info", None) is not None else "",
             "frame_id": int(msg.frame_id) if msg is not None else None, "clock": _clock(hub),
             "game_clock": game_clock.to_json() if game_clock is not None else None,
-            "hsr_mps": HSR_DEFAULT_MPS, "players": players, "teams": team_rows(players, colours),
+            "hsr_mps": HSR_DEFAULT_MPS, "units": getattr(hub, "units", "kmh"),
+            "players": players, "teams": team_rows(players, colours),
             "periods": _periods(getattr(hub, "latest_periods", None), roster, colours, game_clock)}
 
 

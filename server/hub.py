@@ -223,6 +223,7 @@ class Hub:
         self.latest_stats_us: int | None = None  # capture time of latest_stats
         self.first_capture_us: int | None = None  # capture time of the first frame published
         self.latest_periods: dict | None = None  # the per-period splits that came with latest_stats (or None)
+        self.units = "kmh"  # the speed unit chosen for the viewers (serve --units; /stats.json "units")
         self.recent = collections.deque(maxlen=recent_events)
         self.roster: dict[int, pb.PlayerProfile] = {}  # entries changed since Hello (Snapshot.roster)
         self.frames_published = 0

@@ -55,7 +55,15 @@ def add_server_arguments(parser: argparse.ArgumentParser, *, port: int = 8765) -
                    help="write-buffer bytes above which a viewer skips frames (default 65536)")
     g.add_argument("--seconds", type=nonnegative_float, default=0.0, help="stop after this many seconds (0 = run until ^C)")
     g.add_argument("--json", action="store_true", help="print a JSON summary on exit")
+    g.add_argument("--units", choices=("kmh", "mps"), default=_units_default(),
+                   help="speed unit of every view (overlay, dashboard; /stats.json 'units'): km/h or m/s (env "
+                        "COURTSIDE_UNITS; default kmh)")
     add_clock_arguments(parser)
+
+
+def _units_default() -> str:
+    units = os.environ.get("COURTSIDE_UNITS", "kmh").strip().lower().replace("/", "")
+    return {"kmh": "kmh", "ms": "mps", "mps": "mps"}.get(units, "kmh")
 
 
 @dataclass
@@ -211,6 +219,7 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     loop = asyncio.get_running_loop()
     metrics = hub.metrics if hub is not None else Metrics()
     hub = hub or Hub(source.info, metrics, max_buffer=args.max_buffer)
+    hub.units = getattr(args, "units", "kmh")  # the speed unit the overlay and the dashboard show (/stats.json)
     info = source.info if source is not None else hub.info
     done = asyncio.Event()
     runner = None

@@ -71,8 +71,8 @@ def port_clash(host: str, port: int) -> str | None:
     return None
 
 
-def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | None = None
-                     ) -> subprocess.Popen | None:
+def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | None = None,
+                     units: str = "kmh") -> subprocess.Popen | None:
     if not DASHBOARD_APP.exists():
         print(f"courtside: no dashboard yet ({DASHBOARD_APP} is missing); streaming only", file=sys.stderr)
         return None
@@ -81,7 +81,7 @@ def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | 
     cmd += ["run", str(DASHBOARD_APP), "--server.address", host, "--server.port", str(port), "--server.headless",
             "true", "--browser.gatherUsageStats", "false", "--", "--stream", url]
     root = str(DASHBOARD_APP.parents[1])  # the app imports this checkout's packages, installed or not
-    env = dict(os.environ, COURTSIDE_STREAM_URL=url,
+    env = dict(os.environ, COURTSIDE_STREAM_URL=url, COURTSIDE_UNITS=units,  # one unit: overlay, dashboard
                PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p))
     if token:
         env["COURTSIDE_TOKEN"] = token  # the dashboard passes it on to the stream and /stats.json
@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         lines += [f"  {path[1:]:<10} {http}{path}" for path in sorted(server.routes)
                   if path not in ("/", "/3d", "/viewer", "/healthz", "/metrics") and not path.startswith("/static/")]
         if not args.no_dashboard:
-            proc = _start_dashboard(server.url, args.dashboard_port, server.host, args.token)
+            proc = _start_dashboard(server.url, args.dashboard_port, server.host, args.token, args.units)
             if proc is not None:
                 dash.append(proc)
                 lines.append(f"  dashboard  http://{server.host}:{args.dashboard_port}/")

@@ -285,7 +285,7 @@ def test_team_colours_match_across_viewers_overlay_and_dashboard(demo, browser):
 def _serve(port: int, log: Path) -> subprocess.Popen:
     with open(log, "ab") as out:
         proc = subprocess.Popen([sys.executable, "-m", "perception.cli", "serve", "--source", "sim", "--sim-backend",
-                                 "walkers", "--port", str(port)], stdout=out, stderr=subprocess.STDOUT)
+                                 "walkers", "--port", str(port), "--units", "mps"], stdout=out, stderr=subprocess.STDOUT)
     _wait_http(f"http://127.0.0.1:{port}/healthz", 60)
     return proc
 
@@ -297,6 +297,7 @@ def test_overlay_fades_out_within_2_s_of_the_server_stopping_and_back_in(browser
         browser.get(f"http://127.0.0.1:{port}/overlay?player=1")
         wait = WebDriverWait(browser, 30, poll_frequency=0.1)
         wait.until(lambda d: _overlay_state(d) == ["live", 1.0])
+        assert browser.find_element(By.CSS_SELECTOR, ".u").text == "m/s"  # the server's --units, no ?units=
         t0 = time.monotonic()
         proc.terminate()  # the server stops (SIGTERM: it closes its listener and connections, then exits)
         WebDriverWait(browser, 5, poll_frequency=0.05).until(lambda d: _overlay_state(d)[1] <= 0.01)

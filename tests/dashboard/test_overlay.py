@@ -75,5 +75,16 @@ def test_stats_document_before_any_stats():
         info = None
 
     assert stats_document(Hub()) == {"game_id": "", "frame_id": None, "players": [], "teams": [], "hsr_mps": 5.5,
+                                     "units": "kmh",
                                      "clock": {"start_us": None, "latest_us": None, "elapsed_s": None},
                                      "game_clock": None, "periods": None}
+
+
+def test_stats_document_carries_the_servers_unit():
+    class Hub:
+        latest_stats = None
+        hello = None
+        info = None
+        units = "mps"
+
+    assert stats_document(Hub())["units"] == "mps"
