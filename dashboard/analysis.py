@@ -63,6 +63,14 @@ class Settings:
             accel_min_s=b.accel_min_s, zone_edges_mps=tuple(float(v) for v in self.zone_edges_mps),
             heatmap_bin_m=float(self.heatmap_bin_m))
 
+    @classmethod
+    def from_config(cls, cfg: AnalyticsConfig) -> Settings:
+        """The settings of an `AnalyticsConfig`'s thresholds (a sport's preset)."""
+        lo, hi = cfg.jog_band_mps
+        return cls(sprint_mps=float(cfg.sprint_mps), jog_lo_mps=float(lo), jog_hi_mps=float(hi),
+                   dwell_s=float(cfg.sprint_min_s), zone_edges_mps=tuple(float(e) for e in cfg.zone_edges_mps),
+                   heatmap_bin_m=float(cfg.heatmap_bin_m))
+
     @staticmethod
     def parse_edges(text: str) -> tuple[float, ...]:
         """Zone edges from "0, 1, 2, 4, 5.5, 7".

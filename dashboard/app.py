@@ -30,6 +30,7 @@ from dashboard.tables import comparison_table, player_columns, player_table, sta
 from dashboard.totals import HSR_DEFAULT_MPS, hsr_choices, team_colours
 from dashboard.units import UNITS, Units, units_named
 from dashboard.views import court_figure, heatmap_figure, player_label, speed_figure
+from perception.analytics.config import sport_config
 from perception.errors import CourtsideError
 
 
@@ -69,18 +70,24 @@ def _units(default: str) -> Units:
     return UNITS[key]
 
 
-def _settings(units: Units) -> Settings:
-    """The recomputation settings, typed in ``units`` (one widget key per unit), kept in m/s."""
+def _settings(units: Units, sport: str | None = None) -> Settings:
+    """The recomputation settings, typed in ``units`` (one widget key per unit and sport), kept in m/s; the
+    defaults are the sport's thresholds (`perception.analytics.config.sport_config`)."""
     sb = st.sidebar
     sb.header("Settings")
-    u, k, f = units.label, units.key, units.factor
-    sprint = sb.number_input(f"Sprint threshold ({u})", 0.5 * f, 12.0 * f, 6.0 * f, 0.25 * f, key=f"sprint_{k}")
-    dwell = sb.number_input("Sprint dwell (s)", 0.0, 5.0, 1.0, 0.1, key="dwell_s")
-    jog_lo, jog_hi = sb.slider(f"Jog band ({u})", 0.0, 8.0 * f, (0.0, 1.0 * f), 0.1 * f, key=f"jog_band_{k}")
-    default_edges = ", ".join(f"{e * f:g}" for e in Settings().zone_edges_mps)
+    d = Settings.from_config(sport_config(sport))
+    u, f = units.label, units.factor
+    tail = "" if sport in (None, "basketball") else f"_{sport}"  # a new sport: new widgets with its defaults
+    k = units.key + tail
+    sprint = sb.number_input(f"Sprint threshold ({u})", 0.5 * f, 12.0 * f, d.sprint_mps * f, 0.25 * f, key=f"sprint_{k}")
+    dwell = sb.number_input("Sprint dwell (s)", 0.0, 5.0, d.dwell_s, 0.1, key="dwell_s" + tail)
+    jog_lo, jog_hi = sb.slider(f"Jog band ({u})", 0.0, 8.0 * f, (d.jog_lo_mps * f, d.jog_hi_mps * f), 0.1 * f,
+                               key=f"jog_band_{k}")
+    default_edges = ", ".join(f"{e * f:g}" for e in d.zone_edges_mps)
     edges = sb.text_input(f"Zone edges ({u})", default_edges, key=f"zone_edges_{k}")
     bin_m = sb.number_input("Heatmap bin (m)", 0.25, 5.0, 1.0, 0.25, key="heatmap_bin_m")
-    period_min = sb.number_input("Period length (min, 0 = one period)", 0.0, 60.0, 0.0, 1.0, key="period_min")
+    period_min = sb.number_input("Period length (min, 0 = one period)", 0.0, 60.0, 0.0, 1.0, key="period_min",
+                                 help="Splits a stream without a game clock into periods of this length.")
     try:
         lo, hi = round(units.to_mps(jog_lo), 6), round(units.to_mps(jog_hi), 6)
         s = Settings(sprint_mps=round(units.to_mps(sprint), 6), dwell_s=dwell, jog_lo_mps=lo, jog_hi_mps=max(hi, lo + 0.1),
@@ -90,7 +97,17 @@ def _settings(units: Units) -> Settings:
         return s
     except CourtsideError as exc:
         sb.error(f"Invalid setting ({exc}); using the defaults.")
-        return Settings()
+        return d
+
+
+def _sport(mode: str, url: str, token: str | None, path: str) -> str | None:
+    """The game's sport (its court's name) when already known: the live stream's Hello, or the recording's."""
+    try:
+        if mode == "Live":
+            return court_of(shared_reader(url, token).hello)["name"] if shared_reader(url, token).hello else None
+        return shared_recording(path).court["name"] if path else None
+    except (CourtsideError, OSError):
+        return None
 
 
 def _hsr(units: Units, settings: Settings) -> float:
@@ -388,7 +405,8 @@ def main() -> None:
         path = st.sidebar.text_input("Recording file or sequence directory", args.recording, key="recording_path")
     refresh = st.sidebar.number_input("Refresh (s)", 0.2, 10.0, args.refresh, 0.1, key="refresh_s")
     units = _units(args.units)
-    settings = _settings(units)
+    settings = _settings(units, _sport(mode, url if mode == "Live" else "", args.token,
+                                       path if mode != "Live" else ""))
     hsr = _hsr(units, settings)
     if mode == "Live":
         _live(url, args.token, settings, refresh, units, hsr)

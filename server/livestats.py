@@ -59,17 +59,21 @@ class BasicStats:
         return self.stats
 
 
-def make_stats_engine(court=None, rate_hz: float | None = None):
+def make_stats_engine(court=None, rate_hz: float | None = None, config=None):
     """The analytics engine of perception.analytics if importable, else BasicStats.
 
     Args:
-        court: the game's court (on-field time, heatmap grid).
+        court: the game's court (on-field time, heatmap grid; its sport picks the thresholds,
+            ``perception.analytics.config.sport_config``).
         rate_hz: the frame rate of the tracks.
+        config: an AnalyticsConfig instead of the sport's.
     """
     try:
+        from perception.analytics.config import sport_config
         from perception.analytics.engine import StatsEngine
 
-        return StatsEngine(court=court, rate_hz=rate_hz)
+        cfg = config if config is not None else sport_config(getattr(court, "name", None))
+        return StatsEngine(cfg, court=court, rate_hz=rate_hz)
     except Exception as exc:  # noqa: BLE001 - any failure of the optional engine falls back
         log.info("perception.analytics StatsEngine unavailable (%s); using BasicStats", exc)
     return BasicStats()

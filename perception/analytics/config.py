@@ -10,7 +10,9 @@ from dataclasses import dataclass
 
 from perception.errors import ConfigError
 
-__all__ = ["AnalyticsConfig", "SMOOTHERS", "PRESMOOTHED_PROVIDERS"]
+__all__ = ["AnalyticsConfig", "SMOOTHERS", "PRESMOOTHED_PROVIDERS", "sport_config", "SPORTS"]
+
+SPORTS = ("basketball", "football")  # sports with a thresholds preset (perception/presets/analytics-<sport>.yaml)
 
 SMOOTHERS = ("auto", "savgol", "butterworth", "kalman", "none")
 
@@ -83,3 +85,13 @@ class AnalyticsConfig:
         e = list(self.zone_edges_mps)
         fmt = [f"{v:g}" for v in e]
         return [f"{fmt[i]}-{fmt[i + 1]}" for i in range(len(e) - 1)] + [f"{fmt[-1]}+"]
+
+
+def sport_config(sport: str | None) -> AnalyticsConfig:
+    """The thresholds of ``sport`` (a court name): its preset ``perception/presets/analytics-<sport>.yaml``
+    (sprint, jog band, zones, accelerations); the defaults for another sport or None."""
+    if sport not in SPORTS:
+        return AnalyticsConfig()
+    from perception.config import load_config  # imported here: perception.config imports this module
+
+    return load_config(f"analytics-{sport}").analytics

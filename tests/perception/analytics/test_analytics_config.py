@@ -53,3 +53,18 @@ def test_config_import_stays_light():
             "print(any(m in sys.modules for m in ('perception.analytics.batch', 'perception.analytics.engine')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_thresholds_per_sport_presets_and_the_server_engine():
+    from perception.analytics.config import AnalyticsConfig, sport_config
+    from perception.config import load_config
+    from perception.geometry.courts import get_court
+    from server.livestats import make_stats_engine
+
+    football = sport_config("football")
+    assert football.sprint_mps == 7.0 and football.jog_band_mps == (2.0, 4.0)
+    assert football.zone_names() == ["0-2", "2-4", "4-5.5", "5.5-7", "7+"]
+    assert sport_config("basketball") == AnalyticsConfig() and sport_config("curling") == AnalyticsConfig()
+    assert load_config("analytics-football").analytics == football  # `courtside stats --config analytics-football`
+    assert make_stats_engine(get_court("football"), 10.0).config == football
+    assert make_stats_engine(get_court("basketball"), 10.0).sprint == 6.0
