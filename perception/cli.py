@@ -54,6 +54,7 @@ GROUPS: dict[str, dict[str, tuple[str, str]]] = {
         "detection": ("perception.tools.detection.bench", "detector milliseconds per frame (geometric, BEV network)"),
         "pose": ("perception.tools.pose.bench", "3D pose milliseconds per player (fast, full, paper-size, triangulation)"),
         "dashboard": ("dashboard.bench", "dashboard refresh milliseconds with N players at 10 Hz, per view"),
+        "clock": ("server.bench_clock", "game clock: bytes per Stats, per-period splits µs, command-to-viewer ms"),
     },
     "eval": {
         "tracking": ("perception.tools.tracking.cli_eval", "tracking HOTA/MOTA/IDF1 per ablation and peer"),

@@ -122,3 +122,12 @@ def test_clock_on_the_wire_round_trip_and_bad_values():
     msg.clock.period, msg.clock.elapsed_s = 1, float("nan")
     with pytest.raises(ProtocolError, match="stats.clock"):
         wire.decode_clock(msg)
+
+
+def test_bench_clock_measures_bytes_and_split_cost():
+    from server.bench_clock import measure_bytes, measure_splits
+
+    b = measure_bytes(4)
+    assert 10 < b["clock_bytes"] < 60 and b["stats_with_clock_bytes"] == b["stats_bytes"] + b["clock_bytes"]
+    s = measure_splits(4, 400)
+    assert s["periods"] == [1, 2, 3, 4] and s["split_step_us"] > 0
