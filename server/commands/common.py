@@ -222,11 +222,10 @@ async def run_server(source: LiveSource | None, args: argparse.Namespace, *, spe
     hub.units = getattr(args, "units", "kmh")  # the speed unit the overlay and the dashboard show (/stats.json)
     info = source.info if source is not None else hub.info
     done = asyncio.Event()
-    runner = None
     clock = make_clock(args, info) if run_source else None
-    if run_source:
-        runner = SourceRunner(source, hub, loop, speed=speed, recorder=recorder, publish=publish,
-                              on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end, clock=clock)
+    runner = SourceRunner(source, hub, loop, speed=speed, recorder=recorder, publish=publish, clock=clock,
+                          on_end=lambda: loop.call_soon_threadsafe(done.set), exit_at_end=exit_at_end) \
+        if run_source else None
     health = (lambda: runner.alive or runner.error is None) if runner else None
     server = _make_server(hub, args, runner, health, health_info, clock)
     await _listen(server)
