@@ -11,7 +11,7 @@ comparison). The statistics are defined in `perception.analytics.definitions`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -271,9 +271,25 @@ class StatsResult:
         return team_frame(self.players, self.teams)
 
 
+def _measured_rate(grid_t: np.ndarray, source: str) -> float:
+    """The sample rate of distinct times ``grid_t`` (their median step). Raises: DataSourceError with fewer than two."""
+    steps = np.diff(grid_t)
+    steps = steps[steps > 0]
+    if len(steps) == 0:
+        raise DataSourceError(source, "fewer than two distinct times: cannot measure the sample rate")
+    return float(1.0 / np.median(steps))
+
+
+def _player_config(config: AnalyticsConfig, own_max_mps: float | None) -> AnalyticsConfig:
+    """``config`` with the player's own sprint threshold (``sprint_pct_of_max`` of his maximum speed)."""
+    sprint = config.sprint_for(own_max_mps)
+    return config if sprint == config.sprint_mps else replace(config, sprint_mps=sprint)
+
+
 def batch_stats(data: pd.DataFrame | dict, config: AnalyticsConfig | None = None, *,
                 provider: str | None = None, field_size: tuple[float, float] = (28.0, 15.0),
-                rate_hz: float | None = None, source: str = "samples") -> StatsResult:
+                rate_hz: float | None = None, source: str = "samples",
+                player_max_mps: dict[int, float] | None = None) -> StatsResult:
     """Statistics of every player over a whole recording.
 
     Args:
@@ -283,6 +299,7 @@ def batch_stats(data: pd.DataFrame | dict, config: AnalyticsConfig | None = None
         field_size: (length, width) of the field in metres, for the heatmap grid.
         rate_hz: the sample rate; None measures it (median frame step).
         source: a name for error messages.
+        player_max_mps: player_id -> the player's own maximum speed (m/s), for ``config.sprint_pct_of_max``.
 
     Returns:
         A StatsResult.
@@ -293,12 +310,7 @@ def batch_stats(data: pd.DataFrame | dict, config: AnalyticsConfig | None = None
     config = config or AnalyticsConfig()
     df = _validate(data, source)
     grid_t = np.unique(df["t"].to_numpy())
-    if rate_hz is None:
-        steps = np.diff(grid_t)
-        steps = steps[steps > 0]
-        if len(steps) == 0:
-            raise DataSourceError(source, "fewer than two distinct times: cannot measure the sample rate")
-        rate_hz = float(1.0 / np.median(steps))
+    rate_hz = _measured_rate(grid_t, source) if rate_hz is None else rate_hz
     smoother = smoother_for(config, provider, rate_hz)
     grid = Grid(field_size[0], field_size[1], config.heatmap_bin_m)
     players: dict[int, PlayerStats] = {}
@@ -313,12 +325,13 @@ def batch_stats(data: pd.DataFrame | dict, config: AnalyticsConfig | None = None
         tr = _expand(grid_t, g["t"].to_numpy(), g[["x", "y"]].to_numpy(), g["on_field"].to_numpy(),
                      g["period"].to_numpy(), config.max_gap_s, config.jump_mps)
         s = _smooth(tr, smoother)
-        st, speed = player_stats_from_samples(int(pid), tr.t, s, tr.on_field, tr.segment, config, rate_hz, grid)
+        cfg = _player_config(config, (player_max_mps or {}).get(int(pid)))
+        st, speed = player_stats_from_samples(int(pid), tr.t, s, tr.on_field, tr.segment, cfg, rate_hz, grid)
         players[int(pid)] = st
         for per in np.unique(tr.period):
             m = tr.period == per
             periods[(int(pid), int(per))] = player_stats_from_samples(
-                int(pid), tr.t[m], s[m], tr.on_field[m], tr.segment[m], config, rate_hz, grid)[0]
+                int(pid), tr.t[m], s[m], tr.on_field[m], tr.segment[m], cfg, rate_hz, grid)[0]
         frame = pd.DataFrame({"t": tr.t, "player_id": int(pid), "period": tr.period, "x": s[:, 0],
                               "y": s[:, 1], "raw_x": tr.raw[:, 0], "raw_y": tr.raw[:, 1], "speed": speed,
                               "on_field": tr.on_field, "segment": tr.segment, "filled": tr.filled})

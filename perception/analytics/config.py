@@ -42,6 +42,8 @@ class AnalyticsConfig:
     # --- efforts ------------------------------------------------------------------------------
     sprint_mps: float = 6.0  # paper: sprint > 6 m/s
     sprint_min_s: float = 1.0  # minimum dwell above the threshold for a sprint to count
+    sprint_pct_of_max: float = 0.0  # > 0: a player's sprint threshold is this % of his own maximum speed where
+    #                                 it is known (team sheet max_speed); 0 = sprint_mps for everybody
     jog_band_mps: tuple[float, float] = (0.0, 1.0)  # paper's text: jogging < 1 m/s (lo <= v < hi)
     top_speed_hold_s: float = 1.0  # current and top speed are held over windows of this length
     top_speed_rule: str = "mean"  # "mean": mean speed over the window | "min": the speed held throughout
@@ -63,6 +65,8 @@ class AnalyticsConfig:
         for name in ("sprint_min_s", "top_speed_hold_s", "accel_min_s"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"analytics.{name}", f"must be >= 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.sprint_pct_of_max <= 100.0:
+            raise ConfigError("analytics.sprint_pct_of_max", f"a percentage in [0, 100], got {self.sprint_pct_of_max!r}")
         if self.top_speed_rule not in ("mean", "min"):
             raise ConfigError("analytics.top_speed_rule", f"'mean' or 'min', got {self.top_speed_rule!r}")
         if self.savgol_order < 0 or self.butter_order < 1:
@@ -73,6 +77,12 @@ class AnalyticsConfig:
         edges = tuple(self.zone_edges_mps)
         if not edges or edges[0] != 0.0 or any(b <= a for a, b in zip(edges, edges[1:], strict=False)):
             raise ConfigError("analytics.zone_edges_mps", f"must start at 0 and increase, got {edges!r}")
+
+    def sprint_for(self, own_max_mps: float | None) -> float:
+        """The sprint threshold (m/s) of a player whose own maximum speed is ``own_max_mps`` (None / 0: unknown)."""
+        if self.sprint_pct_of_max > 0 and own_max_mps:
+            return float(own_max_mps) * self.sprint_pct_of_max / 100.0
+        return float(self.sprint_mps)
 
     def resolved_smoothing(self, provider: str | None) -> str:
         """The smoother to use for data from ``provider`` ("auto" resolved)."""

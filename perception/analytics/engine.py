@@ -50,10 +50,11 @@ class _Lane:
 
     __slots__ = ("stats", "buf", "ts", "fs", "n", "last_t", "last_x", "last_y", "prev_t", "prev_x", "prev_y",
                  "prev_v", "sp_dur", "sp_dist", "sp_ok", "acc_dur", "acc_ok", "dec_dur", "dec_ok", "topwin",
-                 "sum_x", "sum_y", "eng", "period_top", "base", "seen")
+                 "sum_x", "sum_y", "eng", "period_top", "base", "seen", "sprint")
 
     def __init__(self, player_id: int, eng: StatsEngine):
         self.eng = eng
+        self.sprint = eng.config.sprint_for(eng.player_max.get(int(player_id)))  # this player's sprint threshold
         w = eng.smoother.window
         self.stats = PlayerStats(int(player_id), zone_time_s=dict.fromkeys(eng.zone_names, 0.0),
                                  zone_distance_m=dict.fromkeys(eng.zone_names, 0.0), heatmap=eng.grid.empty(),
@@ -194,7 +195,7 @@ class _Lane:
         st.heatmap[ix, iy] += dt
 
     def _sprint(self, st: PlayerStats, e: StatsEngine, dt: float, ds: float, v: float) -> None:
-        if v > e.sprint:
+        if v > self.sprint:
             self.sp_dur += dt
             self.sp_dist += ds
             if self.sp_ok:
@@ -283,12 +284,15 @@ class StatsEngine:
         identities: an identity layer (``perception.identity.IdentityLayer``): statistics of ``Tracks`` input
             are kept per player identity (its fragments' totals together), not per track id; each
             PlayerStats then has ``player_id`` = ``identity_id`` = the identity.
+        player_max_mps: player_id -> the player's own maximum speed (m/s; a team sheet's ``max_speed``), for
+            ``config.sprint_pct_of_max`` (per-player sprint thresholds).
     """
 
     def __init__(self, config: AnalyticsConfig | None = None, *, provider: str | None = None,
                  field_size: tuple[float, float] = (28.0, 15.0), court: Court | None = None,
-                 rate_hz: float | None = None, identities=None):
+                 rate_hz: float | None = None, identities=None, player_max_mps: dict[int, float] | None = None):
         self.config = cfg = config or AnalyticsConfig()
+        self.player_max = {int(k): float(v) for k, v in (player_max_mps or {}).items()}  # own maximum speeds
         self.identities = identities
         self.rate_hz = float(rate_hz or cfg.rate_hz)
         self.smoother: Smoother = smoother_for(cfg, provider, self.rate_hz)

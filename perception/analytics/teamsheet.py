@@ -7,7 +7,8 @@ Format (docs/FORMAT.md, "Team sheet")::
         name: Home
         kit: "#7a1f8a"              # shirt colour, hex RGB
         players:
-          - {number: 7, name: A. Player, id: 3}   # id: the player / identity id it binds to (manual assignment)
+          - {number: 7, name: A. Player, id: 3, max_speed: 9.1}   # id: the player / identity id it binds to
+            #   (manual assignment); max_speed: his own maximum, m/s (for analytics.sprint_pct_of_max)
       - team: 1
         name: Away
         kit: "#2e7d32"
@@ -41,6 +42,7 @@ class SheetEntry:
     number: int = 0
     name: str = ""
     player_id: int | None = None  # bound id (None: not yet bound)
+    max_speed_mps: float = 0.0  # the player's own maximum speed (a test's or a season's), 0 = not known
 
 
 @dataclass
@@ -59,6 +61,10 @@ class TeamSheet:
     def bound(self) -> dict[int, SheetEntry]:
         """player id -> its entry, for the bound entries."""
         return {e.player_id: e for e in self.entries if e.player_id is not None}
+
+    def max_speeds(self) -> dict[int, float]:
+        """Bound player id -> the player's own maximum speed (m/s), where the sheet gives one."""
+        return {e.player_id: e.max_speed_mps for e in self.entries if e.player_id is not None and e.max_speed_mps > 0}
 
     def official_ids(self) -> set[int]:
         return {e.player_id for e in self.entries if e.team == OFFICIAL_TEAM and e.player_id is not None}
@@ -81,7 +87,7 @@ def _colour(value, where: str) -> tuple[int, int, int]:
 def _entry(item, team: int, where: str) -> SheetEntry:
     if not isinstance(item, dict):
         raise ValueError(f"{where}: expected a mapping with number / name / id, got {type(item).__name__}")
-    unknown = set(item) - {"number", "name", "id"}
+    unknown = set(item) - {"number", "name", "id", "max_speed"}
     if unknown:
         raise ValueError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
     try:
@@ -91,7 +97,13 @@ def _entry(item, team: int, where: str) -> SheetEntry:
         raise ValueError(f"{where}: number and id must be integers") from None
     if pid is not None and pid < 1:
         raise ValueError(f"{where}.id: must be >= 1, got {pid}")
-    return SheetEntry(team, number, str(item.get("name", "")), pid)
+    try:
+        top = float(item.get("max_speed", 0.0) or 0.0)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}.max_speed: a speed in m/s, got {item.get('max_speed')!r}") from None
+    if not 0.0 <= top <= 13.0:
+        raise ValueError(f"{where}.max_speed: a speed in m/s from 0 to 13, got {top!r}")
+    return SheetEntry(team, number, str(item.get("name", "")), pid, top)
 
 
 def _parse(doc) -> TeamSheet:

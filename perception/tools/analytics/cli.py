@@ -60,14 +60,16 @@ def run(args: argparse.Namespace) -> int:
     samples = load_source(args.source, args.provider, args.meta, args.extra)
     print(f"stats: {len(samples.frame)} samples of {samples.frame['player_id'].nunique()} people "
           f"(provider {samples.provider or 'courtside'})", file=sys.stderr)
-    result = batch_stats(samples.frame, cfg, provider=samples.provider, field_size=samples.field_size,
-                         rate_hz=samples.rate_hz, source=samples.source)
-    teams = samples.teams
     sheet = None
     if args.team_sheet:
         from perception.analytics.teamsheet import load_team_sheet
 
         sheet = load_team_sheet(args.team_sheet)
+    result = batch_stats(samples.frame, cfg, provider=samples.provider, field_size=samples.field_size,
+                         rate_hz=samples.rate_hz, source=samples.source,
+                         player_max_mps=sheet.max_speeds() if sheet else None)
+    teams = samples.teams
+    if sheet is not None:
         _apply_sheet(result, samples, sheet)
         teams = result.teams
     players = result.players_frame()
@@ -82,9 +84,24 @@ def run(args: argparse.Namespace) -> int:
         export_frame(result.teams_frame(), args.teams_csv)
     if args.samples:
         export_frame(result.samples, args.samples)
-    if args.json and args.by_period:
+    if args.json:
+        _print_json(args, result, teams, samples, sheet)
+    else:
+        cols = ["player_id", "playing_time_s", "distance_m", "top_speed_mps", "sprint_distance_m",
+                "sprint_time_s", "sprint_count", "jog_time_s", "metres_per_minute"]
+        print(players[cols].to_string(index=False, float_format=lambda v: f"{v:.2f}"))
+    total = sum(s.distance_m for s in result.players.values())
+    print(f"stats: {len(result.players)} people, {total:.0f} m in all, smoothing {result.smoothing} "
+          f"(window {result.window} samples at {result.rate_hz:.3g} Hz), {time.perf_counter() - t0:.1f} s",
+          file=sys.stderr)
+    return 0
+
+
+def _print_json(args, result, teams, samples, sheet) -> None:
+    """``--json``: the whole-game rows (with key, role, the sheet's name and number), or ``--by-period`` the splits."""
+    if args.by_period:
         print(json.dumps(_period_rows(result, teams), indent=2))
-    elif args.json:
+    else:
         rows = stats_json(result.players, teams)
         bound = sheet.bound() if sheet else {}
         for r in rows:
@@ -95,15 +112,6 @@ def run(args: argparse.Namespace) -> int:
             if r["player_id"] in bound:
                 r["name"], r["number"] = bound[r["player_id"]].name, bound[r["player_id"]].number
         print(json.dumps(rows, indent=2))
-    else:
-        cols = ["player_id", "playing_time_s", "distance_m", "top_speed_mps", "sprint_distance_m",
-                "sprint_time_s", "sprint_count", "jog_time_s", "metres_per_minute"]
-        print(players[cols].to_string(index=False, float_format=lambda v: f"{v:.2f}"))
-    total = sum(s.distance_m for s in result.players.values())
-    print(f"stats: {len(result.players)} people, {total:.0f} m in all, smoothing {result.smoothing} "
-          f"(window {result.window} samples at {result.rate_hz:.3g} Hz), {time.perf_counter() - t0:.1f} s",
-          file=sys.stderr)
-    return 0
 
 
 def _period_rows(result, teams) -> list[dict]:

@@ -68,3 +68,40 @@ def test_thresholds_per_sport_presets_and_the_server_engine():
     assert load_config("analytics-football").analytics == football  # `courtside stats --config analytics-football`
     assert make_stats_engine(get_court("football"), 10.0).config == football
     assert make_stats_engine(get_court("basketball"), 10.0).sprint == 6.0
+
+
+def test_sprint_threshold_per_player_as_a_percentage_of_his_own_maximum(tmp_path):
+    import numpy as np
+    import pandas as pd
+    import pytest
+
+    from perception.analytics.batch import batch_stats
+    from perception.analytics.config import AnalyticsConfig
+    from perception.analytics.engine import StatsEngine, TrackFrame
+    from perception.analytics.teamsheet import load_team_sheet
+    from perception.errors import ConfigError
+
+    t = np.arange(0, 20, 0.1)
+    v = np.where((t > 5) & (t < 9), 5.5, 2.0)  # 4 s at 5.5 m/s: a sprint for a 6.5 m/s player at 80 %, not at 6 m/s
+    x = -12 + np.concatenate([[0.0], np.cumsum(v[1:] * 0.1)])
+    rows = [pd.DataFrame({"t": t, "player_id": pid, "x": x, "y": float(pid)}) for pid in (1, 2)]
+    df = pd.concat(rows, ignore_index=True)
+    cfg = AnalyticsConfig(sprint_pct_of_max=80.0, smoothing="none")
+    own = {1: 6.5}  # player 2's maximum is not known: the absolute 6 m/s
+    res = batch_stats(df, cfg, rate_hz=10.0, field_size=(40.0, 20.0), player_max_mps=own)
+    assert res.players[1].sprint_count == 1 and res.players[2].sprint_count == 0
+    assert res.players[1].sprint_time_s == pytest.approx(3.9, abs=0.11)
+    eng = StatsEngine(cfg, rate_hz=10.0, field_size=(40.0, 20.0), player_max_mps=own)
+    for k, tk in enumerate(t):
+        eng.step(TrackFrame(float(tk), np.array([1, 2]), np.array([[x[k], 1.0], [x[k], 2.0]])))
+    live = eng.flush()
+    assert live[1].sprint_count == 1 and live[2].sprint_count == 0
+    assert live[1].sprint_time_s == pytest.approx(res.players[1].sprint_time_s)
+    with pytest.raises(ConfigError, match="sprint_pct_of_max"):
+        AnalyticsConfig(sprint_pct_of_max=120.0)
+    sheet = tmp_path / "sheet.yaml"
+    sheet.write_text("teams:\n  - team: 0\n    players: [{number: 7, id: 1, max_speed: 6.5}]\n")
+    assert load_team_sheet(sheet).max_speeds() == {1: 6.5}
+    sheet.write_text("teams:\n  - team: 0\n    players: [{number: 7, id: 1, max_speed: fast}]\n")
+    with pytest.raises(Exception, match="max_speed"):
+        load_team_sheet(sheet)
