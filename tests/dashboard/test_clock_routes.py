@@ -114,12 +114,12 @@ def clocked_recording(tmp_path_factory, stream_factory):
     return path
 
 
-def test_a_recording_keeps_the_clock_for_stats_dashboard_and_replay(clocked_recording):
-    import subprocess
-    import sys
+def test_a_recording_keeps_the_clock_for_stats_dashboard_and_replay(clocked_recording, capsys):
+    import argparse
 
     from dashboard.recording import load_recorded
     from perception.analytics.sources import load_recording
+    from perception.tools.analytics import cli as stats_cli
     from server.replay import RecordingSource
 
     game = load_recorded(clocked_recording)
@@ -134,10 +134,10 @@ def test_a_recording_keeps_the_clock_for_stats_dashboard_and_replay(clocked_reco
         src.close()
     assert all(c is not None for c in clocks[1:]) and clocks[-1].ended
     assert {c.period for c in clocks if c is not None and c.in_play} == {1, 2, 3}
-    out = subprocess.run([sys.executable, "-m", "perception.cli", "stats", str(clocked_recording), "--json",
-                          "--by-period"], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    rows = json.loads(out.stdout)
+    parser = argparse.ArgumentParser()
+    stats_cli.add_arguments(parser)
+    assert stats_cli.run(parser.parse_args([str(clocked_recording), "--json", "--by-period"])) == 0
+    rows = json.loads(capsys.readouterr().out)
     assert {r["period"] for r in rows} >= {1, 2, 3}
     for period in (1, 2, 3):  # about 1 s of play per quarter and player
         times = [r["playing_time_s"] for r in rows if r["period"] == period]
