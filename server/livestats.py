@@ -14,7 +14,7 @@ import numpy as np
 
 from perception.types import PlayerStats, Tracks, TrackStatus
 
-__all__ = ["BasicStats", "make_stats_engine"]
+__all__ = ["BasicStats", "make_stats_engine", "engine_for"]
 
 log = logging.getLogger(__name__)
 _ON = (TrackStatus.CONFIRMED, TrackStatus.REGAINED)
@@ -59,7 +59,7 @@ class BasicStats:
         return self.stats
 
 
-def make_stats_engine(court=None, rate_hz: float | None = None, config=None):
+def make_stats_engine(court=None, rate_hz: float | None = None, config=None, player_max_mps=None):
     """The analytics engine of perception.analytics if importable, else BasicStats.
 
     Args:
@@ -67,13 +67,20 @@ def make_stats_engine(court=None, rate_hz: float | None = None, config=None):
             ``perception.analytics.config.sport_config``).
         rate_hz: the frame rate of the tracks.
         config: an AnalyticsConfig instead of the sport's.
+        player_max_mps: player_id -> own maximum speed (m/s), for ``config.sprint_pct_of_max``.
     """
     try:
         from perception.analytics.config import sport_config
         from perception.analytics.engine import StatsEngine
 
         cfg = config if config is not None else sport_config(getattr(court, "name", None))
-        return StatsEngine(cfg, court=court, rate_hz=rate_hz)
+        return StatsEngine(cfg, court=court, rate_hz=rate_hz, player_max_mps=player_max_mps)
     except Exception as exc:  # noqa: BLE001 - any failure of the optional engine falls back
         log.info("perception.analytics StatsEngine unavailable (%s); using BasicStats", exc)
     return BasicStats()
+
+
+def engine_for(info):
+    """The stats engine of a game (`server.source.GameInfo`): its court, rate, analytics and players' maxima."""
+    return make_stats_engine(info.court, info.rate_hz, getattr(info, "analytics", None),
+                             getattr(info, "player_max_mps", None))

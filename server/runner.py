@@ -25,7 +25,7 @@ from perception.errors import CourtsideError
 from server import codec
 from server.events import EventDetector
 from server.hub import Hub, Published
-from server.livestats import BasicStats, make_stats_engine
+from server.livestats import BasicStats, engine_for
 from server.source import LiveSource
 
 __all__ = ["SourceRunner", "MIN_SPEED", "MAX_SPEED", "check_speed"]
@@ -102,7 +102,7 @@ class SourceRunner:
         self.frames = 0
         self.error: BaseException | None = None
         # made here, not in the worker: its imports (scipy) would hold the import lock in the thread
-        self.stats_engine = make_stats_engine(source.info.court, source.info.rate_hz)
+        self.stats_engine = engine_for(source.info)
         self._engine = self.stats_engine
         self.clock = clock
 
@@ -260,7 +260,7 @@ class SourceRunner:
                 continue
             if p.reset_stats:
                 p.reset_stats, ticker = False, _StatsTicker(self.stats_period_us, self.heatmap_period_us)
-                self._engine = make_stats_engine(self.source.info.court, self.source.info.rate_hz)
+                self._engine = engine_for(self.source.info)
                 p.events = EventDetector()
                 if self.clock is not None:
                     self.clock.restart()

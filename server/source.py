@@ -53,6 +53,8 @@ class GameInfo:
     end_time_us: int = 0
     description: str = ""  # e.g. "simulated (walkers backend), ground truth"
     hello: object | None = None  # a ready pb.Hello to announce instead of building one (replays)
+    analytics: object | None = None  # the stream's own stats thresholds (an AnalyticsConfig; None: the court's sport)
+    player_max_mps: dict = field(default_factory=dict)  # player id -> own maximum speed (a team sheet's max_speed)
 
 
 @dataclass

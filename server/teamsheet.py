@@ -56,7 +56,8 @@ class TeamSheetSource(LiveSource):
         self.inner = inner
         self.sheet = sheet
         self.realtime = inner.realtime
-        self.info = dataclasses.replace(inner.info, profiles=roster_entries(sheet, inner.info.profiles))
+        self.info = dataclasses.replace(inner.info, profiles=roster_entries(sheet, inner.info.profiles),
+                                        player_max_mps={**inner.info.player_max_mps, **sheet.max_speeds()})
         if inner.info.hello is not None:  # a replay announces its recorded Hello: the sheet's roster goes over it
             self.info.hello = _hello_with_roster(inner.info.hello, sheet)
         self._engine = None
@@ -87,11 +88,11 @@ class TeamSheetSource(LiveSource):
             yield st
 
     def _stats(self, st: LiveState):
-        from server.livestats import make_stats_engine
+        from server.livestats import engine_for
 
         for _ in range(2):
             if self._engine is None:
-                self._engine = make_stats_engine(self.info.court, self.info.rate_hz)
+                self._engine = engine_for(self.info)
             try:
                 return self._engine.step(st.tracks)
             except CourtsideError as exc:  # a looped or sought source starts again: so do its stats

@@ -88,20 +88,14 @@ def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | 
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def run(args: argparse.Namespace) -> int:
-    clashes = [(name, port) for name, port in (("--port", args.port), ("--dashboard-port", args.dashboard_port))
-               if not (name == "--dashboard-port" and args.no_dashboard)]
-    for name, port in clashes:
-        why = port_clash(args.host, port)
-        if why is not None:
-            print(f"courtside demo: cannot listen on {args.host}:{port} ({name}): {why}; stop the other server "
-                  f"or choose another {name}", file=sys.stderr)
-            return 2
+def _demo_source(args: argparse.Namespace):
+    """The demo's game: the simulated sensors through perception (default) or the ground truth, with the team
+    sheet; ``--config``'s analytics section drives the stream's own stats engine too."""
+    from perception.config import load_config
     from server.teamsheet import load_sheet, with_roster_size, with_team_sheet
 
     sheet = load_sheet(args.team_sheet)
     if not args.ground_truth:
-        from perception.config import load_config
         from perception.device import apply
         from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
@@ -115,6 +109,21 @@ def run(args: argparse.Namespace) -> int:
         source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
                                  loop=True)
     source = with_team_sheet(source, sheet)
+    if args.config:
+        source.info.analytics = load_config(args.config).analytics
+    return source
+
+
+def run(args: argparse.Namespace) -> int:
+    clashes = [(name, port) for name, port in (("--port", args.port), ("--dashboard-port", args.dashboard_port))
+               if not (name == "--dashboard-port" and args.no_dashboard)]
+    for name, port in clashes:
+        why = port_clash(args.host, port)
+        if why is not None:
+            print(f"courtside demo: cannot listen on {args.host}:{port} ({name}): {why}; stop the other server "
+                  f"or choose another {name}", file=sys.stderr)
+            return 2
+    source = _demo_source(args)
     dash: list[subprocess.Popen] = []
 
     def ready(server) -> None:

@@ -75,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
                          game_id=args.game, loop=not args.no_loop, perception=args.perception, config=config,
                          device=device)
     source = with_team_sheet(source, sheet)
+    if config is not None and args.config:  # its analytics section drives the stream's own stats engine too
+        source.info.analytics = config.analytics
     if args.game:
         source.info.game_id = args.game
     mcap = None

@@ -105,3 +105,21 @@ def test_sprint_threshold_per_player_as_a_percentage_of_his_own_maximum(tmp_path
     sheet.write_text("teams:\n  - team: 0\n    players: [{number: 7, id: 1, max_speed: fast}]\n")
     with pytest.raises(Exception, match="max_speed"):
         load_team_sheet(sheet)
+
+
+def test_the_streams_engine_takes_the_config_and_the_sheets_maxima(tmp_path):
+    from perception.analytics.config import AnalyticsConfig
+    from perception.analytics.teamsheet import load_team_sheet
+    from perception.geometry.courts import get_court
+    from server.livestats import engine_for
+    from server.source import GameInfo, SimulatedSource
+    from server.teamsheet import with_team_sheet
+
+    sheet = tmp_path / "sheet.yaml"
+    sheet.write_text("teams:\n  - team: 0\n    players: [{number: 7, id: 1, max_speed: 6.5}]\n")
+    source = with_team_sheet(SimulatedSource(players=2, seconds=2.0, backend="walkers"), load_team_sheet(sheet))
+    assert source.info.player_max_mps == {1: 6.5}
+    source.info.analytics = AnalyticsConfig(sprint_pct_of_max=80.0)
+    eng = engine_for(source.info)
+    assert eng.config.sprint_pct_of_max == 80.0 and eng.player_max == {1: 6.5}
+    assert engine_for(GameInfo("g", get_court("football"))).config.sprint_mps == 7.0  # no config: the sport's
