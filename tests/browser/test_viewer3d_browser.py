@@ -14,6 +14,7 @@ import asyncio
 import json
 import math
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -224,6 +225,7 @@ def test_live_players_freshness_and_frame_rate(live, browser, tmp_path):
         time.sleep(0.1)
     assert max(errors) < 50, errors
     assert "live · newest frame" in _js(browser, "courtside.statusText")
+    assert re.match(r"Q1 \d\d:\d\d · ", _js(browser, "courtside.statusText"))  # the game clock (v5), auto
     r0, t0 = _js(browser, "[courtside.renders, performance.now()]")
     time.sleep(3)
     r1, t1 = _js(browser, "[courtside.renders, performance.now()]")

@@ -3,7 +3,7 @@
 //   node tests/node/playback_check.mjs   -> prints "ok N" or throws
 import assert from "node:assert/strict";
 import { ClockOffset, JitterBuffer, SampleKind, freshness } from "../../server/static/js/playback.js";
-import { freshnessText } from "../../server/static/js/hud.js";
+import { freshnessText, gameClockText } from "../../server/static/js/hud.js";
 
 const T0 = 1765500000000000;
 let checks = 0;
@@ -118,5 +118,18 @@ const joint = (s, j) => Array.from(s.joints.slice(3 * j, 3 * j + 3));
   assert.equal(freshnessText({ replayClock: true, ageMs: 10, playbackUs: T0 + 1e6, newestUs: T0 + 2e6 }, { startTimeUs: T0 }),
     "recorded clock 00:01.0 · newest frame sent 10 ms ago");
   checks += 4;
+}
+{ // the game clock (v5): advances on capture time while running, capped; counts down or up; stopped, final
+  const q = { period: 2, periods: 4, periodLengthS: 600, elapsedS: 100, running: true, countsDown: true, sport: "basketball" };
+  assert.equal(gameClockText({ clock: q, atUs: T0 }, T0 + 2.5e6), "Q2 08:17");
+  assert.equal(gameClockText({ clock: { ...q, running: false }, atUs: T0 }, T0 + 9e6), "Q2 08:20 stopped");
+  assert.equal(gameClockText({ clock: { ...q, elapsedS: 599 }, atUs: T0 }, T0 + 9e6), "Q2 00:00");
+  assert.equal(gameClockText({ clock: { ...q, period: 4, elapsedS: 600, running: false, ended: true }, atUs: T0 }, T0),
+    "Q4 00:00 final");
+  const h = { period: 2, periods: 2, periodLengthS: 2700, elapsedS: 12, offsetS: 2700, running: true, sport: "football" };
+  assert.equal(gameClockText({ clock: h, atUs: T0 }, T0), "H2 45:12");
+  assert.equal(gameClockText({ clock: { ...q, period: 5 }, atUs: T0 }, T0), "OT1 08:20");
+  assert.equal(gameClockText(null, T0), "");
+  checks += 7;
 }
 console.log(`ok ${checks}`);

@@ -19,6 +19,20 @@ export function freshnessText(fresh, hello) {
   return `${what} ${pos}${total} · ${age}`;
 }
 
+/** The game clock (schema v5, a Stats' `clock` decoded at capture time `atUs`) as shown at capture time `nowUs`:
+ * "Q2 07:32", "H2 63:12", "Q4 00:00 final", "Q1 09:58 stopped"; "" without a clock. */
+export function gameClockText(game, nowUs) {
+  if (!game || !game.clock || !game.clock.period) return "";
+  const c = game.clock, len = c.periodLengthS || 0;
+  let e = (c.elapsedS || 0) + (c.running && nowUs > game.atUs ? (nowUs - game.atUs) / 1e6 : 0);
+  if (len > 0) e = Math.min(e, len);
+  const v = Math.max(0, c.countsDown ? len - e : (c.offsetS || 0) + e), t = Math.floor(v + 1e-6);
+  const letter = c.sport === "football" ? "H" : c.sport === "basketball" ? "Q" : c.periods === 2 ? "H" : c.periods === 4 ? "Q" : "P";
+  const label = c.periods && c.period > c.periods ? `OT${c.period - c.periods}` : `${letter}${c.period}`;
+  const shown = `${String(Math.floor(t / 60)).padStart(2, "0")}:${String(t % 60).padStart(2, "0")}`;
+  return `${label} ${shown}${c.ended ? " final" : c.running ? "" : " stopped"}`;
+}
+
 export function statsCard(id, prof, st, sample) {
   const name = prof ? `#${prof.number || "?"} ${prof.name || ""}` : `track ${id}`;
   const team = prof ? ({ 0: "home", 1: "away", 2: "official", 3: "team not known" }[prof.team || 0] || "") : "";
@@ -77,7 +91,9 @@ export class Hud {
   update(stream, fresh, sample, fps) {
     const n = sample.length, c = stream.counts;
     const err = stream.lastError ? ` · <span class="err">${stream.lastError}</span>` : "";
-    this.status.innerHTML = `${stream.connected ? "" : "connecting ... · "}${n} players · ${freshnessText(fresh, stream.hello)}` +
+    const game = gameClockText(stream.game, fresh ? Math.min(fresh.playbackUs, fresh.newestUs) : 0);
+    this.status.innerHTML = `${stream.connected ? "" : "connecting ... · "}${game ? `<b>${game}</b> · ` : ""}` +
+      `${n} players · ${freshnessText(fresh, stream.hello)}` +
       ` · ${fps.toFixed(0)} fps${c.malformed ? ` · ${c.malformed} bad messages` : ""}${err}`;
     if (!this.replay.hidden && fresh && this.end > this.start && document.activeElement !== this.slider) {
       const on = Math.min(fresh.playbackUs, fresh.newestUs);

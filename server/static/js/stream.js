@@ -14,7 +14,7 @@ export class StreamState {
   constructor(url, { delayUs = 200000, seekToken = "", onError = () => {} } = {}) {
     this.url = url; this.seekToken = seekToken; this.onError = onError;
     this.buffer = new JitterBuffer({ delayUs });
-    this.hello = null; this.roster = new Map(); this.stats = new Map(); this.events = [];
+    this.hello = null; this.roster = new Map(); this.stats = new Map(); this.events = []; this.game = null;
     this.counts = { messages: 0, frames: 0, malformed: 0, unknown: 0, pongs: 0, errors: 0 };
     this.connected = false; this.lastError = ""; this.sequence = 0; this.nonce = 0; this.pings = new Map();
     this.ws = null; this.closed = false; this.pingTimer = null;
@@ -75,7 +75,7 @@ export class StreamState {
 
   on_snapshot(env, recvUs) {
     for (const p of env.snapshot.roster || []) this.roster.set(p.playerId || 0, p);
-    if (env.snapshot.stats) this.on_stats({ stats: env.snapshot.stats });
+    if (env.snapshot.stats) this.on_stats({ stats: env.snapshot.stats, captureTimeUs: env.captureTimeUs });
     if (env.snapshot.frame && env.captureTimeUs) {
       // a Snapshot starts the stream afresh (on connect, after a Seek): frames from before it, even a near
       // one still on its way, belong to the old position
@@ -89,7 +89,10 @@ export class StreamState {
     this.buffer.add(frameFromWire(env, this.unitUm), recvUs);
   }
 
-  on_stats(env) { for (const p of env.stats.players || []) this.stats.set(p.playerId || 0, p); }
+  on_stats(env) {
+    for (const p of env.stats.players || []) this.stats.set(p.playerId || 0, p);
+    if (env.stats.clock) this.game = { clock: env.stats.clock, atUs: env.captureTimeUs || 0 };  // v5 game clock
+  }
   on_roster(env) { for (const p of env.roster.players || []) this.roster.set(p.playerId || 0, p); }
   on_event(env) { this.events.push(env.event); if (this.events.length > 20) this.events.shift(); }
 
