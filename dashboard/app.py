@@ -214,7 +214,7 @@ def _views(show: Shown) -> None:
     history, upto, units = show.history, show.upto, show.units
     left, right = st.columns([1, 5])
     period = left.selectbox("Period", period_options(history.periods(), show.server_periods), key="period",
-                            format_func=lambda p: period_name(p, show.game_clock))
+                            format_func=lambda p: period_name(p, show.game_clock)) or None  # 0: the whole game
     view = right.radio("View", VIEWS, horizontal=True, key="view", label_visibility="collapsed")
     rows, stats, server_maps, note = _rows_for(show, view, period)
     if not rows and show.server_rows is not None and period is None and len(history):

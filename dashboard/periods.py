@@ -21,15 +21,15 @@ def clock_text(game_clock: dict | None) -> str:
     return f"{game_clock.get('label', '')} {format_clock(game_clock.get('clock_s'))} · {state}"
 
 
-def period_options(history_periods: list[int], server_periods: list[dict] | None) -> list[int | None]:
-    """None (the whole game) and every period seen in the frames or the server's splits, in order."""
+def period_options(history_periods: list[int], server_periods: list[dict] | None) -> list[int]:
+    """0 (the whole game) and every period seen in the frames or the server's splits, in order."""
     seen = set(history_periods) | {int(p["period"]) for p in server_periods or ()}
-    return [None, *sorted(seen)]
+    return [0, *sorted(seen - {0})]
 
 
 def period_name(period: int | None, game_clock: dict | None) -> str:
-    """"Whole game" or the period's label ("Q2", "H1", "OT1")."""
-    if period is None:
+    """"Whole game" (None or 0) or the period's label ("Q2", "H1", "OT1")."""
+    if not period:
         return "Whole game"
     if not game_clock:
         return f"Period {period}"
