@@ -53,6 +53,8 @@ class GameInfo:
     end_time_us: int = 0
     description: str = ""  # e.g. "simulated (walkers backend), ground truth"
     hello: object | None = None  # a ready pb.Hello to announce instead of building one (replays)
+    analytics: object | None = None  # the stream's own stats thresholds (an AnalyticsConfig; None: the court's sport)
+    player_max_mps: dict = field(default_factory=dict)  # player id -> own maximum speed (a team sheet's max_speed)
 
 
 @dataclass
@@ -65,6 +67,7 @@ class LiveState:
     poses: Poses
     stats: dict[int, PlayerStats] | None = None  # when the source computes analytics
     roster: list | None = None  # changed roster entries (pb.PlayerProfile), e.g. measured body profiles
+    clock: object | None = None  # the game clock when the source has one (a replay's recorded clock): a ClockState
 
 
 class LiveSource(ABC):

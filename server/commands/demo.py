@@ -71,8 +71,8 @@ def port_clash(host: str, port: int) -> str | None:
     return None
 
 
-def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | None = None
-                     ) -> subprocess.Popen | None:
+def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | None = None,
+                     units: str = "kmh") -> subprocess.Popen | None:
     if not DASHBOARD_APP.exists():
         print(f"courtside: no dashboard yet ({DASHBOARD_APP} is missing); streaming only", file=sys.stderr)
         return None
@@ -81,27 +81,21 @@ def _start_dashboard(url: str, port: int, host: str = "127.0.0.1", token: str | 
     cmd += ["run", str(DASHBOARD_APP), "--server.address", host, "--server.port", str(port), "--server.headless",
             "true", "--browser.gatherUsageStats", "false", "--", "--stream", url]
     root = str(DASHBOARD_APP.parents[1])  # the app imports this checkout's packages, installed or not
-    env = dict(os.environ, COURTSIDE_STREAM_URL=url,
+    env = dict(os.environ, COURTSIDE_STREAM_URL=url, COURTSIDE_UNITS=units,  # one unit: overlay, dashboard
                PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p))
     if token:
         env["COURTSIDE_TOKEN"] = token  # the dashboard passes it on to the stream and /stats.json
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def run(args: argparse.Namespace) -> int:
-    clashes = [(name, port) for name, port in (("--port", args.port), ("--dashboard-port", args.dashboard_port))
-               if not (name == "--dashboard-port" and args.no_dashboard)]
-    for name, port in clashes:
-        why = port_clash(args.host, port)
-        if why is not None:
-            print(f"courtside demo: cannot listen on {args.host}:{port} ({name}): {why}; stop the other server "
-                  f"or choose another {name}", file=sys.stderr)
-            return 2
+def _demo_source(args: argparse.Namespace):
+    """The demo's game: the simulated sensors through perception (default) or the ground truth, with the team
+    sheet; ``--config``'s analytics section drives the stream's own stats engine too."""
+    from perception.config import load_config
     from server.teamsheet import load_sheet, with_roster_size, with_team_sheet
 
     sheet = load_sheet(args.team_sheet)
     if not args.ground_truth:
-        from perception.config import load_config
         from perception.device import apply
         from perception.pipeline import PipelineOptions
         from server.source import PerceptionSource
@@ -115,6 +109,21 @@ def run(args: argparse.Namespace) -> int:
         source = SimulatedSource(players=args.players, seed=args.seed, backend=args.sim_backend, game_id="demo",
                                  loop=True)
     source = with_team_sheet(source, sheet)
+    if args.config:
+        source.info.analytics = load_config(args.config).analytics
+    return source
+
+
+def run(args: argparse.Namespace) -> int:
+    clashes = [(name, port) for name, port in (("--port", args.port), ("--dashboard-port", args.dashboard_port))
+               if not (name == "--dashboard-port" and args.no_dashboard)]
+    for name, port in clashes:
+        why = port_clash(args.host, port)
+        if why is not None:
+            print(f"courtside demo: cannot listen on {args.host}:{port} ({name}): {why}; stop the other server "
+                  f"or choose another {name}", file=sys.stderr)
+            return 2
+    source = _demo_source(args)
     dash: list[subprocess.Popen] = []
 
     def ready(server) -> None:
@@ -124,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         lines += [f"  {path[1:]:<10} {http}{path}" for path in sorted(server.routes)
                   if path not in ("/", "/3d", "/viewer", "/healthz", "/metrics") and not path.startswith("/static/")]
         if not args.no_dashboard:
-            proc = _start_dashboard(server.url, args.dashboard_port, server.host, args.token)
+            proc = _start_dashboard(server.url, args.dashboard_port, server.host, args.token, args.units)
             if proc is not None:
                 dash.append(proc)
                 lines.append(f"  dashboard  http://{server.host}:{args.dashboard_port}/")

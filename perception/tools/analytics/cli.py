@@ -4,6 +4,7 @@
     courtside stats tracab_raw.dat --provider tracab --meta tracab_meta.xml --csv players.csv
     courtside stats path/to/sequence --parquet players.parquet --periods-csv splits.csv
     courtside stats game.csrec --json                     # a server recording
+    courtside stats game.csrec --json --by-period         # its splits by the recorded game clock's periods
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         ".csv or .parquet")
     parser.add_argument("--team-sheet", metavar="FILE", help="a team-sheet YAML (docs/FORMAT.md): names, numbers "
                         "and teams of the ids it binds; its officials are left out of the player and team tables")
+    parser.add_argument("--by-period", action="store_true", help="with --json: print the per-period splits (one row "
+                        "per player and period, with a 'period' key; a recording's periods are its game clock's, "
+                        "period 0 = out of play) instead of the whole-game rows")
     parser.add_argument("--json", action="store_true", help="print the per-player list as JSON")
 
 
@@ -56,14 +60,16 @@ def run(args: argparse.Namespace) -> int:
     samples = load_source(args.source, args.provider, args.meta, args.extra)
     print(f"stats: {len(samples.frame)} samples of {samples.frame['player_id'].nunique()} people "
           f"(provider {samples.provider or 'courtside'})", file=sys.stderr)
-    result = batch_stats(samples.frame, cfg, provider=samples.provider, field_size=samples.field_size,
-                         rate_hz=samples.rate_hz, source=samples.source)
-    teams = samples.teams
     sheet = None
     if args.team_sheet:
         from perception.analytics.teamsheet import load_team_sheet
 
         sheet = load_team_sheet(args.team_sheet)
+    result = batch_stats(samples.frame, cfg, provider=samples.provider, field_size=samples.field_size,
+                         rate_hz=samples.rate_hz, source=samples.source,
+                         player_max_mps=sheet.max_speeds() if sheet else None)
+    teams = samples.teams
+    if sheet is not None:
         _apply_sheet(result, samples, sheet)
         teams = result.teams
     players = result.players_frame()
@@ -79,6 +85,23 @@ def run(args: argparse.Namespace) -> int:
     if args.samples:
         export_frame(result.samples, args.samples)
     if args.json:
+        _print_json(args, result, teams, samples, sheet)
+    else:
+        cols = ["player_id", "playing_time_s", "distance_m", "top_speed_mps", "sprint_distance_m",
+                "sprint_time_s", "sprint_count", "jog_time_s", "metres_per_minute"]
+        print(players[cols].to_string(index=False, float_format=lambda v: f"{v:.2f}"))
+    total = sum(s.distance_m for s in result.players.values())
+    print(f"stats: {len(result.players)} people, {total:.0f} m in all, smoothing {result.smoothing} "
+          f"(window {result.window} samples at {result.rate_hz:.3g} Hz), {time.perf_counter() - t0:.1f} s",
+          file=sys.stderr)
+    return 0
+
+
+def _print_json(args, result, teams, samples, sheet) -> None:
+    """``--json``: the whole-game rows (with key, role, the sheet's name and number), or ``--by-period`` the splits."""
+    if args.by_period:
+        print(json.dumps(_period_rows(result, teams), indent=2))
+    else:
         rows = stats_json(result.players, teams)
         bound = sheet.bound() if sheet else {}
         for r in rows:
@@ -89,15 +112,15 @@ def run(args: argparse.Namespace) -> int:
             if r["player_id"] in bound:
                 r["name"], r["number"] = bound[r["player_id"]].name, bound[r["player_id"]].number
         print(json.dumps(rows, indent=2))
-    else:
-        cols = ["player_id", "playing_time_s", "distance_m", "top_speed_mps", "sprint_distance_m",
-                "sprint_time_s", "sprint_count", "jog_time_s", "metres_per_minute"]
-        print(players[cols].to_string(index=False, float_format=lambda v: f"{v:.2f}"))
-    total = sum(s.distance_m for s in result.players.values())
-    print(f"stats: {len(result.players)} people, {total:.0f} m in all, smoothing {result.smoothing} "
-          f"(window {result.window} samples at {result.rate_hz:.3g} Hz), {time.perf_counter() - t0:.1f} s",
-          file=sys.stderr)
-    return 0
+
+
+def _period_rows(result, teams) -> list[dict]:
+    """The per-period splits as JSON rows (``stats_json`` rows with a ``period`` key), by period then player."""
+    out = []
+    for period in sorted({per for _pid, per in result.periods}):
+        split = {pid: s for (pid, per), s in result.periods.items() if per == period and pid in result.players}
+        out.extend({"period": int(period), **row} for row in stats_json(split, teams))
+    return out
 
 
 def _apply_sheet(result, samples, sheet) -> None:
