@@ -1,11 +1,11 @@
 """The fan-out hub: latest state, viewers, subscriptions and latest-frame-wins sending.
 
 Runs on the asyncio loop's thread only (the source worker hands it ``Published`` items through
-``loop.call_soon_threadsafe``). Sending never awaits: each frame is serialised once per subscription
-variant and written with ``websockets.broadcast`` to the viewers whose transport write buffer is below
-``max_buffer`` bytes; a viewer above it skips this frame (latest-frame-wins: frames are full state, so
-the next one makes it whole) and the drop is counted. ``naive=True`` instead awaits ``send`` per viewer
-in turn (the baseline of ``courtside bench stream``).
+``loop.call_soon_threadsafe``). Sending never awaits: each frame is serialised and framed once per
+subscription variant and written to the viewers whose transport write buffer holds at most ``max_buffer``
+bytes (``server.fanwrite.fan_out``: the same bytes for every viewer, straight to its socket); a viewer above
+it skips this frame (latest-frame-wins: frames are full state, so the next one makes it whole) and the drop
+is counted. ``naive=True`` instead awaits ``send`` per viewer in turn (the baseline of ``courtside bench stream``).
 
 Subscriptions: viewers are grouped by what their filter lets through this frame (the filter's ids
 present in the frame, and joints on / off), not by the filter itself, so 250 viewers with 250 different
@@ -22,7 +22,6 @@ import asyncio
 import collections
 import logging
 import math
-import socket
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -31,11 +30,13 @@ from websockets.protocol import State
 
 from proto import courtside_pb2 as pb
 from server import codec
+from server.fanwrite import binary_frame, fan_out, write_broadcast, write_now, write_shared
 from server.metrics import Metrics
 from server.source import GameInfo
 from server.splice import FrameSplicer, envelope_head, with_head
 
-__all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast", "write_now"]
+__all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_shared", "write_broadcast", "write_now",
+           "binary_frame"]
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +51,10 @@ class Subscription:
     players: frozenset[int] | None = None  # None = all
     max_rate_hz: float = 0.0  # 0 = sensor rate
     joints: bool = True
+    plain: bool = field(init=False, repr=False, compare=False)  # everything at the full rate (the fan-out's short path)
+
+    def __post_init__(self) -> None:
+        self.plain = self.frames and self.joints and self.players is None and not self.max_rate_hz
 
     @property
     def variant(self) -> tuple[frozenset[int] | None, bool]:
@@ -90,6 +95,7 @@ class Client:
     sent: int = 0
     dropped: int = 0
     effective: tuple | None = None  # (subscription, on-court ids, the ids its filter lets through) of the hub
+    link: tuple | None = field(default=None, repr=False)  # what the fan-out needs of conn (server.fanwrite.link_of)
 
     def buffered(self) -> int:
         """Bytes waiting in this connection's transport write buffer."""
@@ -114,77 +120,6 @@ class Published:
     t_ready_us: int = 0  # when the worker finished preparing it (for the added-latency metric)
     jump: bool = False  # first frame after a Seek: viewers get a Snapshot holding it instead of a Frame
     roster: list[pb.PlayerProfile] = field(default_factory=list)  # changed roster entries (sent before the frame)
-
-
-def write_broadcast(conns: list, data: bytes) -> None:
-    """Send ``data`` to ``conns`` with ``websockets.broadcast`` (one frame serialisation per viewer)."""
-    websockets.broadcast(conns, data)
-
-
-def write_shared(conns: list, data: bytes) -> None:
-    """Send ``data`` to ``conns`` as one pre-built WebSocket frame written to every transport.
-
-    Server frames are unmasked, so the bytes on the wire are the same for every viewer: the frame is
-    serialised once and each open connection (no extensions; compression is off) gets a plain write,
-    about a third of ``websockets.broadcast``'s per-viewer cost (see docs/bench/history/stream.md). The protocol
-    object sees no difference: it keeps no state about sent data frames besides continuation, which we
-    check. Connections with extensions fall back to ``websockets.broadcast``. The write itself is
-    ``write_now``.
-    """
-    raw = None
-    rest = []
-    for conn in conns:
-        p = conn.protocol
-        if p.state is not State.OPEN or p.expect_continuation_frame:
-            continue
-        transport = conn.transport
-        if transport.is_closing():
-            continue
-        if p.extensions:
-            rest.append(conn)
-            continue
-        if raw is None:
-            raw = binary_frame(data)
-        write_now(transport, raw)
-    if rest:
-        websockets.broadcast(rest, data)
-
-
-def write_now(transport, raw: bytes) -> None:
-    """Write ``raw`` to ``transport``: straight to its socket when nothing is queued before it.
-
-    An asyncio selector transport with an empty write buffer would itself call ``sock.send`` at once;
-    doing it here skips its per-call checks (a third of the per-viewer CPU at 1,000 viewers, see
-    docs/bench/stream.md). Whatever the socket does not take (a full kernel buffer, a partial send) goes
-    to ``transport.write``, so the bytes stay in order and the transport's buffer, flow control and
-    error handling work as before. Transports without a plain socket (TLS, other loops) get
-    ``transport.write``.
-    """
-    sock = getattr(transport, "_sock", None)
-    if sock is None or transport.get_write_buffer_size() or not isinstance(sock, socket.socket):
-        transport.write(raw)
-        return
-    try:
-        n = sock.send(raw)
-    except (BlockingIOError, InterruptedError):
-        n = 0
-    except OSError:
-        transport.write(raw)  # the transport reports the error its own way (connection_lost)
-        return
-    if n < len(raw):
-        transport.write(raw[n:])
-
-
-def binary_frame(data: bytes) -> bytes:
-    """An unmasked, final, uncompressed binary WebSocket frame of ``data`` (RFC 6455 section 5.2): the bytes
-    ``websockets.frames.Frame(Opcode.BINARY, data).serialize(mask=False, extensions=[])`` gives, without
-    building the object."""
-    n = len(data)
-    if n < 126:
-        return bytes((0x82, n)) + data
-    if n < 65536:
-        return b"\x82\x7e" + n.to_bytes(2, "big") + data
-    return b"\x82\x7f" + n.to_bytes(8, "big") + data
 
 
 WRITERS = {"shared": write_shared, "broadcast": write_broadcast}
@@ -293,10 +228,7 @@ class Hub:
             self.broadcast_snapshot()
             return
         self.sequence += 1
-        variants, dropped = self._group(item)
-        self._send_frames(item, variants)
-        if dropped:
-            self.metrics.inc("frames_dropped_total", dropped)
+        self._send_frames(item, self._group(item))
         self._send_side(item)
         self.metrics.observe("fanout", (codec.now_us() - t0) * 1e-6)
 
@@ -312,42 +244,27 @@ class Hub:
         if item.roster:
             self._send_roster(item.roster, item.t_capture_us)
 
-    def _group(self, item: Published) -> tuple[dict[tuple, list], int]:
-        """The viewers due a frame, grouped by what their filter lets through; and how many skip it (full buffer).
+    def _group(self, item: Published) -> dict[tuple, list]:
+        """The viewers due this frame, grouped by what their filter lets through (``(players, joints)``).
 
         Viewers with the default subscription take a short path (no rate or filter checks).
         """
         variants: dict[tuple, list] = {}
         plain: list = []
-        limit = self.max_buffer
-        t_us = item.t_capture_us
-        dropped = 0
         self._frame_present = None  # this frame's player ids, computed for the first filtered viewer
         for c in self.clients:
-            s = c.sub
-            if not (s.max_rate_hz or s.players is not None) and s.frames and s.joints:
-                transport = getattr(c.conn, "transport", None)
-                if transport is not None and transport.get_write_buffer_size() > limit:
-                    c.dropped += 1
-                    dropped += 1
-                    continue
-                c.last_frame_us = t_us
-                c.sent += 1
-                plain.append(c.conn)
+            if c.sub.plain:
+                plain.append(c)
                 continue
             key = self._variant(c, item)
-            if key is None:
-                continue
-            if key is False:
-                dropped += 1
-                continue
-            variants.setdefault(key, []).append(c.conn)
+            if key is not None:
+                variants.setdefault(key, []).append(c)
         if plain:
             variants.setdefault((None, True), []).extend(plain)
-        return variants, dropped
+        return variants
 
-    def _variant(self, c: Client, item: Published) -> tuple | None | bool:
-        """A filtered / decimated viewer's variant for this frame; None: not due one; False: skips it (buffer)."""
+    def _variant(self, c: Client, item: Published) -> tuple | None:
+        """A filtered / decimated viewer's variant for this frame; None: not due one."""
         s = c.sub
         if not s.frames:
             return None
@@ -358,11 +275,6 @@ class Hub:
                                                     - int(0.5e6 / max(self.info.rate_hz, 1)))
             if item.t_capture_us - c.last_frame_us < p:
                 return None
-        if c.buffered() > self.max_buffer:
-            c.dropped += 1
-            return False
-        c.last_frame_us = item.t_capture_us
-        c.sent += 1
         players = s.players
         if players is not None:
             present = self._frame_present
@@ -376,22 +288,41 @@ class Hub:
         return players, s.joints
 
     def _send_frames(self, item: Published, variants: dict[tuple, list]) -> None:
+        """One message per variant, written to its viewers; those over ``max_buffer`` skip it (counted)."""
         splicer = None
         head = envelope_head("frame", sequence=self.sequence, capture_time_us=item.t_capture_us)
-        sent = sent_bytes = 0
-        for (players, joints), conns in variants.items():
+        sent = sent_bytes = dropped = 0
+        for (players, joints), clients in variants.items():
             if players is None and joints:
                 payload = item.frame_bytes
             else:
                 splicer = splicer or FrameSplicer(item.frame)
                 payload = splicer.bytes(players, joints)
             data = with_head(head, payload)
-            self._write(conns, data)
-            sent += len(conns)
-            sent_bytes += len(data) * len(conns)
+            n, d = self._fan(clients, data, item.t_capture_us)
+            sent, dropped, sent_bytes = sent + n, dropped + d, sent_bytes + len(data) * n
         if sent:
             self.metrics.inc("messages_sent_total", sent)
             self.metrics.inc("bytes_sent_total", sent_bytes)
+        if dropped:
+            self.metrics.inc("frames_dropped_total", dropped)
+
+    def _fan(self, clients: list[Client], data: bytes, t_us: int) -> tuple[int, int]:
+        """Write one frame message to ``clients`` below the buffer limit: ``(sent, dropped)``."""
+        if self._write is write_shared:
+            return fan_out(clients, data, self.max_buffer, t_us)
+        due, dropped = [], 0
+        for c in clients:
+            if c.buffered() > self.max_buffer:
+                c.dropped += 1
+                dropped += 1
+                continue
+            c.last_frame_us = t_us
+            c.sent += 1
+            due.append(c.conn)
+        if due:
+            self._write(due, data)
+        return len(due), dropped
 
     def _send_side(self, item: Published) -> None:
         """The item's Stats (latest wins) and events (always sent)."""
