@@ -7,6 +7,8 @@ would stamp it): in this process (``--workers 0``), or this process (source, enc
 load-generator processes (``server.loadgen``) and reports, over the measured window:
 
 - ``added_ms`` p50 / p99: viewer receive time - the envelope's send time (the fan-out and the network),
+  and ``added_arrival_ms``: the same to the kernel's arrival time stamp of the bytes in the viewer's socket
+  (``SO_TIMESTAMPNS``), which leaves out the load generator's own wake-up and scheduling delay,
 - ``sensor_to_client_ms`` p50 / p99: viewer receive time - capture time (also encode and hand-off),
 - ``server_cpu``: CPU time of every server process (this one and each worker, user + system, from
   ``os.times`` and /proc) / wall time (1.0 = one core), split into user / system / workers;
@@ -219,6 +221,7 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
     outs, rss, hub = w["outs"], w["rss"], srv.hub
     lat = [x for o in outs for x in o["latencies_us"]]
     added = [x for o in outs for x in o["added_us"]]
+    arrival = [x for o in outs for x in o.get("arrival_us", ())]
     viewers = sum(o["viewers"] - o.get("stalled", 0) for o in outs)
     frame_bytes = len(hub.latest.frame_bytes) if hub.latest else 0
     players_now = len(hub.latest.frame.players) if hub.latest else 0
@@ -231,6 +234,9 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
         "failed": sum(o["failed"] for o in outs), "rate_hz": rate, "players": players_now, "seconds": seconds,
         "sink_poll_s": poll,
         "added_ms_p50": _pct(added, 50), "added_ms_p99": _pct(added, 99),
+        # the same to the kernel's arrival time stamp in the viewer's socket: without the load generator's own
+        # wake-up and scheduling delay (on a 2-core machine it shares the server's cores)
+        "added_arrival_ms_p50": _pct(arrival, 50), "added_arrival_ms_p99": _pct(arrival, 99),
         "sensor_to_client_ms_p50": _pct(lat, 50), "sensor_to_client_ms_p99": _pct(lat, 99),
         "latency_samples": len(lat),
         "server_cpu": round(cpu, 3), "server_cpu_user": round(w["cpu_user"], 3),

@@ -14,6 +14,7 @@ import asyncio
 import base64
 import json
 import os
+import socket
 import struct
 import sys
 import time
@@ -46,6 +47,45 @@ def _next_frame(buf: bytearray) -> tuple[int, bytes] | None:
     return op, payload
 
 
+_FRAME_TAG = (12 << 3) | 2  # Envelope.frame, length-delimited
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)  # Linux: SCM_TIMESTAMPNS has the same value
+_ANC = socket.CMSG_SPACE(16)  # one struct timespec
+
+
+def envelope_head(payload: bytes) -> tuple[int, int, int, bool] | None:
+    """``(sequence, capture_time_us, send_time_us, is_frame)`` of an Envelope from its leading varint fields
+    (1-4, protobuf wire format) without parsing the payload; None when the bytes are not laid out that way
+    (the caller then parses the whole message)."""
+    fields = [0, 0, 0, 0, 0]
+    i, n = 0, len(payload)
+    while i < n:
+        tag, i = _varint_at(payload, i)
+        if tag is None:
+            return None
+        num, wire = tag >> 3, tag & 7
+        if wire != 0 or not 1 <= num <= 4:
+            if tag != _FRAME_TAG and not 10 <= num <= 17:
+                return None
+            signed = [v - (1 << 64) if v >= 1 << 63 else v for v in fields]  # int64 varints
+            return signed[2], signed[3], signed[4], tag == _FRAME_TAG
+        fields[num], i = _varint_at(payload, i)
+        if fields[num] is None:
+            return None
+    return None
+
+
+def _varint_at(buf: bytes, i: int) -> tuple[int | None, int]:
+    value = shift = 0
+    while i < len(buf) and shift < 70:
+        b = buf[i]
+        i += 1
+        value |= (b & 0x7F) << shift
+        if not b & 0x80:
+            return value, i
+        shift += 7
+    return None, i
+
+
 class Viewer(asyncio.Protocol):
     """One raw WebSocket viewer."""
 
@@ -63,10 +103,12 @@ class Viewer(asyncio.Protocol):
         self.bytes = 0
         self.latencies_us: list[int] = []  # receive - capture time (sensor to client)
         self.added_us: list[int] = []  # receive - server send time (fan-out + network + client)
+        self.arrival_us: list[int] = []  # kernel arrival in this socket - server send time (fan-out + network)
         self.transport = None
         self.last_seq = 0
         self.gaps = 0
         self.fd = -1  # a polled sink's socket (see drain)
+        self.rsock: socket.socket | None = None  # a probe's own reading socket (a dup, see _read_stamped)
 
     def connection_made(self, transport) -> None:
         self.transport = transport
@@ -79,15 +121,62 @@ class Viewer(asyncio.Protocol):
         self.bytes += len(data)
         if self.open and not self.probe:
             return  # a sink only counts bytes (the bench turns keepalive pings off)
-        now = time.time_ns() // 1000
         self.buf += data
         if not self.open and not self._handshake():
             return
+        self._feed(time.time_ns() // 1000, None)
+
+    def _feed(self, now: int, arrival: int | None) -> None:
         while True:
             msg = _next_frame(self.buf)
             if msg is None:
                 return
-            self._on_frame(msg[0], msg[1], now)
+            self._on_frame(msg[0], msg[1], now, arrival)
+
+    def _stamped_reading(self) -> None:
+        """A probe reads its socket itself from now on, with ``recvmsg`` and the kernel's receive time stamps
+        (SO_TIMESTAMPNS): a dup of the transport's socket on the loop, the transport's own reading paused
+        (it still writes: Pong, Close)."""
+        sock = self.transport.get_extra_info("socket")
+        try:
+            self.rsock = socket.socket(fileno=os.dup(sock.fileno()))
+            self.rsock.setblocking(False)
+            self.rsock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+        except OSError:
+            self.rsock = None
+            return  # stays on data_received (no arrival times)
+        self.transport.pause_reading()
+        asyncio.get_running_loop().add_reader(self.rsock.fileno(), self._read_stamped)
+
+    def _read_stamped(self) -> None:
+        try:
+            data, anc, _, _ = self.rsock.recvmsg(1 << 16, _ANC)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            data, anc = b"", []
+        now = time.time_ns() // 1000
+        if not data:
+            self._stop_stamped()
+            self.transport.close()
+            return
+        arrival = None
+        for level, kind, d in anc:
+            if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(d) >= 16:
+                sec, ns = struct.unpack_from("qq", d)
+                arrival = sec * 1_000_000 + ns // 1000
+        self.bytes += len(data)
+        self.buf += data
+        self._feed(now, arrival)
+
+    def _stop_stamped(self) -> None:
+        if self.rsock is not None:
+            try:
+                asyncio.get_running_loop().remove_reader(self.rsock.fileno())
+            except RuntimeError:
+                pass  # the loop is closing
+            self.rsock.close()
+            self.rsock = None
 
     def _handshake(self) -> bool:
         """Consume the HTTP answer; True when frames may follow in ``buf`` (a probe past a good handshake)."""
@@ -113,28 +202,34 @@ class Viewer(asyncio.Protocol):
                 self.transport.pause_reading()
                 self.fd = self.transport.get_extra_info("socket").fileno()
             return False
+        self._stamped_reading()
         return True
 
-    def _on_frame(self, op: int, payload: bytes, now: int) -> None:
+    def _on_frame(self, op: int, payload: bytes, now: int, arrival: int | None = None) -> None:
         if op == 0x2:
             self.messages += 1
             if self.probe:
-                self._measure(payload, now)
+                self._measure(payload, now, arrival)
         elif op == 0x9:  # ping -> pong (masked)
             self._send(0xA, payload)
         elif op == 0x8:
             self._send(0x8, payload[:2])
             self.transport.close()
 
-    def _measure(self, payload: bytes, now: int) -> None:
-        env = pb.Envelope()
-        env.ParseFromString(payload)
-        if env.WhichOneof("payload") == "frame" and env.capture_time_us >= self.t_start_us[0] > 0:
-            self.latencies_us.append(now - env.capture_time_us)
-            self.added_us.append(now - env.send_time_us)
-            if self.last_seq and env.sequence > self.last_seq + 1:
+    def _measure(self, payload: bytes, now: int, arrival: int | None) -> None:
+        head = envelope_head(payload)
+        if head is None:
+            env = pb.Envelope.FromString(payload)
+            head = env.sequence, env.capture_time_us, env.send_time_us, env.WhichOneof("payload") == "frame"
+        seq, capture, send, is_frame = head
+        if is_frame and capture >= self.t_start_us[0] > 0:
+            self.latencies_us.append(now - capture)
+            self.added_us.append(now - send)
+            if arrival is not None:
+                self.arrival_us.append(arrival - send)
+            if self.last_seq and seq > self.last_seq + 1:
                 self.gaps += 1
-            self.last_seq = env.sequence
+            self.last_seq = seq
 
     def drain(self) -> None:
         """A polled sink: read what the kernel holds for it without the event loop (``run_viewers(poll_s=...)``)."""
@@ -159,6 +254,7 @@ class Viewer(asyncio.Protocol):
 
     def connection_lost(self, exc) -> None:
         self.open = False
+        self._stop_stamped()
         if not self.ready.done():
             self.ready.set_exception(ConnectionError("closed during the handshake"))
         if not self.closed.done():
@@ -234,7 +330,8 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     for v in viewers:
         v.close()
     return {"viewers": len(viewers), "stalled": sum(1 for v in viewers if v.stall), "failed": failed, "open_at_end": still_open, "messages": msgs,
-            "latencies_us": lat, "added_us": added, "window_bytes": sink_bytes,
+            "latencies_us": lat, "added_us": added, "arrival_us": [x for v in viewers for x in v.arrival_us],
+            "window_bytes": sink_bytes,
             "probes": sum(1 for v in viewers if v.probe), "bytes": sum(v.bytes for v in viewers),
             "gaps": sum(v.gaps for v in viewers),
             "cpu_s": round(cpu.user + cpu.system - cpu0.user - cpu0.system, 3)}  # this process's CPU in the window
