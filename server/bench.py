@@ -39,6 +39,7 @@ from perception.argtypes import int_in, nonnegative_float, positive_float, posit
 from server import codec
 from server.app import StreamServer
 from server.hub import Hub
+from server.loadgen import SCHEDULERS
 from server.metrics import Metrics
 from server.pool import PoolHub, WorkerPool, proc_cpu_seconds
 from server.runner import SourceRunner
@@ -86,6 +87,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the load generators read their non-measuring viewers in one sweep every S seconds "
                              "instead of on every frame, so they take less of the machine (default 0.5; 0 = read "
                              "every frame, the load generator before 2026-12-23)")
+    parser.add_argument("--loadgen-sched", choices=SCHEDULERS, default="batch",
+                        help="the load generators' CPU scheduling policy: batch (default: SCHED_BATCH, their wake-ups "
+                             "do not preempt the server, which shares their cores) or normal")
     parser.add_argument("--probes", type=int_in(0, 100_000), default=200,
                         help="viewers that measure latency (default 200)")
     parser.add_argument("--stalled", type=int_in(0, 100_000), default=0, metavar="K",
@@ -176,14 +180,15 @@ async def _serve(mode: str, *, rate: float, players: int, max_conns: int, worker
     return _Served(hub, metrics, runner, server, server if workers else None)
 
 
-async def _load(url: str, n: int, *, procs: int, probes: int, seconds: float, stalled: int, poll: float) -> list:
+async def _load(url: str, n: int, *, procs: int, probes: int, seconds: float, stalled: int, poll: float,
+                sched: str) -> list:
     """Start the load generators and wait until their viewers are connected."""
     gens = []
     for k in range(procs):
         count = n // procs + (1 if k < n % procs else 0)
         gens.append(await asyncio.create_subprocess_exec(
             sys.executable, "-m", "server.loadgen", url, str(count + (stalled if k == 0 else 0)),
-            str(probes // procs), str(seconds), str(stalled if k == 0 else 0), str(poll),
+            str(probes // procs), str(seconds), str(stalled if k == 0 else 0), str(poll), sched,
             stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, limit=1 << 28))
     for g in gens:
         line = await asyncio.wait_for(g.stdout.readline(), 300)
@@ -265,7 +270,7 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
 
 async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: float, procs: int,
                      probes: int, rss_period: float | None = None, stalled: int = 0, workers: int = 0,
-                     poll: float = 0.0) -> dict:
+                     poll: float = 0.0, sched: str = "normal") -> dict:
     """One run: ``n`` viewers, writer ``mode``, ``workers`` fan-out processes (0: one process); returns the
     figures (see the module docstring). With ``rss_period`` the server's RSS is sampled that often (soak).
     """
@@ -273,7 +278,7 @@ async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: f
     gens = []
     try:
         gens = await _load(srv.server.url, n, procs=procs, probes=probes, seconds=seconds, stalled=stalled,
-                           poll=poll)
+                           poll=poll, sched=sched)
         if workers:
             await asyncio.sleep(1.2)  # the workers' reports of their viewers
         print(f"bench stream: {mode}, {workers or 'no'} workers: {srv.viewers()} viewers connected, measuring "
@@ -287,7 +292,9 @@ async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: f
                 g.kill()
         await asyncio.to_thread(srv.runner.stop)
         await srv.server.stop()
-    return _figures(srv, w, n=n, mode=mode, workers=workers, rate=rate, seconds=seconds, stalled=stalled, poll=poll)
+    out = _figures(srv, w, n=n, mode=mode, workers=workers, rate=rate, seconds=seconds, stalled=stalled, poll=poll)
+    out["loadgen_sched"] = sched
+    return out
 
 
 def _run_fuzz(args: argparse.Namespace) -> dict:
@@ -318,7 +325,8 @@ def _run_floor(args: argparse.Namespace) -> dict:
 def _once(args: argparse.Namespace, n: int, mode: str = "shared", **kw) -> dict:
     kw.setdefault("workers", args.workers[0])
     return asyncio.run(bench_once(n, mode, rate=args.rate, players=args.players, seconds=args.seconds,
-                                  procs=args.procs, probes=min(args.probes, n), poll=args.poll, **kw))
+                                  procs=args.procs, probes=min(args.probes, n), poll=args.poll,
+                                  sched=args.loadgen_sched, **kw))
 
 
 def _run_soak(args: argparse.Namespace) -> dict:

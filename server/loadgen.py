@@ -1,10 +1,16 @@
 """Load generator for ``courtside bench stream``: many cheap WebSocket viewers in one process.
 
 Each viewer is a minimal RFC 6455 client on a raw asyncio Protocol (handshake, then reading) so
-thousands fit in one process. "Probe" viewers parse every frame and Envelope (answering Pings and
-Close) and record ``receive time - send time`` and ``receive time - capture time`` (same machine, same
-clock); the other viewers ("sinks") only count bytes, so the load generator spends its CPU on reading
-sockets, like real viewers, rather than on Python parsing. The bench turns keepalive pings off. Run as ``python -m server.loadgen URL N PROBES SECONDS`` (prints one JSON line
+thousands fit in one process. "Probe" viewers read every frame (answering Pings and Close) and record
+``receive time - send time`` and ``receive time - capture time`` (same machine, same clock; the
+Envelope's head fields are read without parsing the frame), and ``arrival time - send time`` with the
+kernel's receive time stamp of the bytes (``SO_TIMESTAMPNS``: when they reached the viewer's socket,
+before this process was scheduled to read them). The other viewers ("sinks") only count bytes, so the
+load generator spends its CPU on reading sockets, like real viewers, rather than on Python parsing. The
+bench turns keepalive pings off. With the ``batch`` scheduling policy (``SCHED_BATCH``) the process does
+not preempt others when it wakes: on a machine it shares with the server under test, its viewers' wake-ups
+then wait for the server's time slice instead of cutting into its fan-out. Run as
+``python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S [normal|batch]]]`` (prints one JSON line
 after "ready"); ``courtside bench stream`` starts these processes itself.
 """
 
@@ -22,7 +28,9 @@ from urllib.parse import urlsplit
 
 from proto import courtside_pb2 as pb
 
-__all__ = ["Viewer", "run_viewers", "main"]
+__all__ = ["Viewer", "run_viewers", "main", "envelope_head", "SCHEDULERS"]
+
+SCHEDULERS = ("normal", "batch")  # the load generator's CPU scheduling policy (see courtside bench stream --loadgen-sched)
 
 
 def _next_frame(buf: bytearray) -> tuple[int, bytes] | None:
@@ -339,12 +347,15 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) not in (4, 5, 6):
-        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S]]", file=sys.stderr)
+    if len(argv) not in (4, 5, 6, 7) or (len(argv) == 7 and argv[6] not in SCHEDULERS):
+        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S [normal|batch]]]",
+              file=sys.stderr)
         return 2
     url, n, probes, seconds = argv[0], int(argv[1]), int(argv[2]), float(argv[3])
     stalled = int(argv[4]) if len(argv) >= 5 else 0
-    poll = float(argv[5]) if len(argv) == 6 else 0.0
+    poll = float(argv[5]) if len(argv) >= 6 else 0.0
+    if len(argv) == 7 and argv[6] == "batch":
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))  # no wake-up preemption of the server
     result = asyncio.run(run_viewers(url, n, probes, seconds, wait_go=True, stalled=stalled, poll_s=poll))
     print(json.dumps(result), flush=True)
     return 0

@@ -1,0 +1,148 @@
+"""Side-by-side stream fan-out cost and latency of two source trees, with one and the same load generator.
+
+    python scripts/stream_ab.py --trees /tmp/O1-base,. --clients 1000 --seconds 8 --workers 0,2 --rounds 3 --json
+
+Each run is one ``server.bench.bench_once`` of a tree (its server, hub and fan-out workers: ``PYTHONPATH`` =
+the tree) in a child process of its own; the viewers always come from the load generator of the tree this
+script belongs to (``server.loadgen``: the same viewers, the same probes, kernel arrival time stamps, the
+same scheduling policy), so only the server differs. The trees alternate within each round (every
+``--workers`` count in turn) so a load change on a shared machine hits both alike; the 1-minute load average
+is recorded before and after every run. The summary gives, per round and worker count, the ratio of the
+second tree's server CPU per 1,000 viewers at 10 Hz to the first's, and each tree's added p99 latencies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent  # the tree whose load generator every run uses
+KEYS = ("server_cpu", "server_cpu_user", "server_cpu_system", "server_cpu_workers", "cores_per_1000_at_10hz",
+        "added_ms_p50", "added_ms_p99", "added_arrival_ms_p50", "added_arrival_ms_p99", "loadgen_cpu",
+        "delivered_ratio", "frames_published", "connected", "fanout_ms_mean")
+
+
+def _pct(values: list[int], q: float) -> float | None:
+    if not values:
+        return None
+    v = sorted(values)
+    return round(v[min(len(v) - 1, int(round(q / 100 * (len(v) - 1))))] / 1000.0, 3)
+
+
+def child(args: argparse.Namespace) -> None:
+    """Run one bench in this process (the tree's code on sys.path) and print its figures as JSON."""
+    import asyncio
+
+    from server import bench
+
+    outs: list = []
+    window = bench._window
+
+    async def keep(*a, **kw):
+        w = await window(*a, **kw)
+        outs.extend(w["outs"])
+        return w
+
+    spawn = asyncio.create_subprocess_exec
+
+    async def exec_(*cmd, **kw):  # the load generator of this script's tree, with the same policy for either tree
+        if "server.loadgen" in cmd and len(cmd) in (9, 10):  # without / with the policy argument
+            cmd = (*cmd[:9], args.loadgen_sched)
+            kw.update(cwd=str(HERE), env=dict(os.environ, PYTHONPATH=str(HERE)))  # -m puts the cwd first
+        return await spawn(*cmd, **kw)
+
+    bench._window, asyncio.create_subprocess_exec = keep, exec_
+    r = asyncio.run(bench.bench_once(args.clients, "shared", rate=10.0, players=10, seconds=args.seconds, procs=2,
+                                     probes=min(200, args.clients), workers=args.child_workers, poll=0.5))
+    arrival = [x for o in outs for x in o.get("arrival_us", ())]
+    r["added_arrival_ms_p50"], r["added_arrival_ms_p99"] = _pct(arrival, 50), _pct(arrival, 99)
+    print(json.dumps({k: r.get(k) for k in KEYS}))
+
+
+def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
+    """One child run of ``tree`` with ``workers`` fan-out processes."""
+    env = dict(os.environ, PYTHONPATH=tree)
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-workers", str(workers),
+           "--clients", str(args.clients), "--seconds", str(args.seconds), "--loadgen-sched", args.loadgen_sched]
+    load0 = os.getloadavg()[0]
+    p = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=600)
+    load1 = os.getloadavg()[0]
+    lines = [x for x in p.stdout.splitlines() if x.startswith("{")]
+    if p.returncode or not lines:
+        tail = p.stderr.strip().splitlines()[-1:] or ["no output"]
+        return {"tree": tree, "workers": workers, "error": f"exit {p.returncode}: {tail[0]}"}
+    return {"tree": tree, "workers": workers, "load_before": round(load0, 2), "load_after": round(load1, 2),
+            **json.loads(lines[-1])}
+
+
+def summary(runs: list[dict], trees: list[str]) -> list[dict]:
+    """Per round and worker count: the second tree's CPU per 1,000 viewers over the first's, and both p99s."""
+    out = []
+    for (rnd, w) in sorted({(r["round"], r["workers"]) for r in runs}):
+        pair = {r["tree"]: r for r in runs if r["round"] == rnd and r["workers"] == w and "error" not in r}
+        if len(pair) < 2:
+            continue
+        a, b = pair[trees[0]], pair[trees[1]]
+        row = {"round": rnd, "workers": w, "load": [a["load_before"], b["load_after"]],
+               "cpu_per_1000": [a["cores_per_1000_at_10hz"], b["cores_per_1000_at_10hz"]],
+               "added_p99": [a["added_ms_p99"], b["added_ms_p99"]],
+               "arrival_p99": [a["added_arrival_ms_p99"], b["added_arrival_ms_p99"]],
+               "loadgen_cpu": [a["loadgen_cpu"], b["loadgen_cpu"]]}
+        if a["cores_per_1000_at_10hz"] and b["cores_per_1000_at_10hz"]:
+            row["cpu_ratio"] = round(b["cores_per_1000_at_10hz"] / a["cores_per_1000_at_10hz"], 3)
+        out.append(row)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--trees", default=None, help="two comma-separated source trees: old,new")
+    ap.add_argument("--clients", type=int, default=1000, help="viewers per run (default 1000)")
+    ap.add_argument("--seconds", type=float, default=8.0, help="measured seconds per run (default 8)")
+    ap.add_argument("--workers", default="0,2", help="comma-separated fan-out worker counts (default 0,2)")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds (default 3)")
+    ap.add_argument("--loadgen-sched", choices=("normal", "batch"), default="batch",
+                    help="the load generators' scheduling policy (default batch)")
+    ap.add_argument("--out", default=None, metavar="FILE", help="also append each run's JSON to FILE as it ends")
+    ap.add_argument("--json", action="store_true", help="print all runs and the summary as JSON")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--child-workers", type=int, default=0, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        child(args)
+        return 0
+    trees = [str(Path(t).resolve()) for t in (args.trees or "").split(",") if t]
+    if len(trees) != 2 or not all(Path(t, "server", "bench.py").is_file() for t in trees):
+        print("stream_ab: --trees: give two source trees (each with server/bench.py), old,new", file=sys.stderr)
+        return 2
+    try:
+        workers = [int(w) for w in args.workers.split(",") if w.strip()]
+    except ValueError:
+        print(f"stream_ab: --workers: {args.workers!r} is not a list of integers", file=sys.stderr)
+        return 2
+    runs = []
+    for rnd in range(args.rounds):
+        for w in workers:
+            for t in trees:
+                r = {"round": rnd, **one(t, w, args)}
+                runs.append(r)
+                if args.out:
+                    with open(args.out, "a") as f:
+                        f.write(json.dumps(r) + "\n")
+                print(f"stream_ab: round {rnd} {Path(t).name} workers {w}: " + (r.get("error") or
+                      f"cpu/1000@10Hz {r['cores_per_1000_at_10hz']} p99 {r['added_ms_p99']} ms arrival p99 "
+                      f"{r['added_arrival_ms_p99']} ms loadgen {r['loadgen_cpu']} load {r['load_before']}"),
+                      file=sys.stderr)
+    out = {"bench": "stream-ab", "trees": trees, "clients": args.clients, "seconds": args.seconds,
+           "loadgen_sched": args.loadgen_sched, "runs": runs, "summary": summary(runs, trees)}
+    if args.json:
+        print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
