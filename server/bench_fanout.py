@@ -2,8 +2,8 @@
 
 Runs ``Hub.publish`` in-process for ``--viewers`` viewers on null connections (their transports count
 bytes and do nothing else, so the figure is the hub's own CPU cost without the kernel's, the strictest
-ratio) in four set-ups: default subscriptions; ``--viewers`` distinct ``--filter-size``-id filters that
-each hold every player on court (``filters``: distinct filters, one effective variant); distinct filters
+ratio; timed as this thread's CPU time, so a preemption on a shared machine does not count) in four
+set-ups: default subscriptions; ``--viewers`` distinct ``--filter-size``-id filters that each hold every player on court (``filters``: distinct filters, one effective variant); distinct filters
 that each hold a random subset of the players on court (``subsets``: up to one variant per viewer, the
 worst case); and the ``filters`` through the per-filter copy + serialise (``codec.filter_frame``) the
 hub used before grouping by effective variant, as the baseline.
@@ -80,15 +80,15 @@ def measure(viewers: int = 250, filter_size: int = 1000, frames: int = 200, play
         for s in subs:
             c = Client(_conn(), "0", sub=s)
             hub.clients.add(c)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for it in items:
             hub.publish(it)
-        out[f"{name}_ms"] = round((time.perf_counter() - t0) * 1e3 / len(items), 4)
-    t0 = time.perf_counter()
+        out[f"{name}_ms"] = round((time.thread_time() - t0) * 1e3 / len(items), 4)
+    t0 = time.thread_time()
     for it in items:  # the old per-filter path: a copy and a serialisation per distinct filter
         for f in filters:
             codec.pack_bytes("frame", codec.filter_frame(it.frame, f).SerializeToString())
-    out["per_filter_copy_ms"] = round((time.perf_counter() - t0) * 1e3 / len(items), 4)
+    out["per_filter_copy_ms"] = round((time.thread_time() - t0) * 1e3 / len(items), 4)
     out["filters_over_default"] = round(out["filters_ms"] / out["default_ms"], 2)
     out["subsets_over_default"] = round(out["subsets_ms"] / out["default_ms"], 2)
     out["per_filter_copy_over_default"] = round(out["per_filter_copy_ms"] / out["default_ms"], 2)

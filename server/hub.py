@@ -161,7 +161,6 @@ class Hub:
         self.frames_published = 0
         self._present: frozenset[int] = frozenset()
         self._periods: dict[float, int] = {}  # decimation period per max_rate_hz
-        self._frame_present: frozenset[int] | None = None
         self._naive_task: asyncio.Task | None = None
         self._naive_queue: asyncio.Queue | None = None
         self.set_info(info)
@@ -247,45 +246,44 @@ class Hub:
     def _group(self, item: Published) -> dict[tuple, list]:
         """The viewers due this frame, grouped by what their filter lets through (``(players, joints)``).
 
-        Viewers with the default subscription take a short path (no rate or filter checks).
+        Viewers with the default subscription take a short path (no rate or filter checks); a filtered
+        viewer's variant is cached while its subscription and the players on court do not change.
         """
         variants: dict[tuple, list] = {}
         plain: list = []
-        self._frame_present = None  # this frame's player ids, computed for the first filtered viewer
+        present = None  # this frame's player ids, computed for the first filtered viewer
+        t_us = item.t_capture_us
         for c in self.clients:
-            if c.sub.plain:
+            s = c.sub
+            if s.plain:
                 plain.append(c)
                 continue
-            key = self._variant(c, item)
-            if key is not None:
+            if not s.frames or (s.max_rate_hz > 0 and t_us - c.last_frame_us < self._period(s.max_rate_hz)):
+                continue
+            if s.players is None:
+                key = (None, s.joints)
+            else:
+                if present is None:
+                    present = self._present_ids(item.frame)
+                eff = c.effective
+                if eff is None or eff[0] is not s or eff[1] is not present:  # cached while both are unchanged
+                    shown = s.players & present
+                    eff = c.effective = (s, present, (None if shown == present else shown, s.joints))
+                key = eff[2]  # a filter that keeps everyone on court is no filter
+            if key[0] is None and key[1]:
+                plain.append(c)
+            else:
                 variants.setdefault(key, []).append(c)
         if plain:
-            variants.setdefault((None, True), []).extend(plain)
+            variants[(None, True)] = plain
         return variants
 
-    def _variant(self, c: Client, item: Published) -> tuple | None:
-        """A filtered / decimated viewer's variant for this frame; None: not due one."""
-        s = c.sub
-        if not s.frames:
-            return None
-        if s.max_rate_hz > 0:
-            p = self._periods.get(s.max_rate_hz)
-            if p is None:
-                p = self._periods[s.max_rate_hz] = (int(1e6 / s.max_rate_hz)
-                                                    - int(0.5e6 / max(self.info.rate_hz, 1)))
-            if item.t_capture_us - c.last_frame_us < p:
-                return None
-        players = s.players
-        if players is not None:
-            present = self._frame_present
-            if present is None:
-                present = self._frame_present = self._present_ids(item.frame)
-            eff = c.effective
-            if eff is None or eff[0] is not s or eff[1] is not present:  # cached while both are unchanged
-                shown = players & present
-                eff = c.effective = (s, present, None if shown == present else shown)
-            players = eff[2]  # a filter that keeps everyone on court is no filter
-        return players, s.joints
+    def _period(self, rate_hz: float) -> int:
+        """Decimation period (us) of a ``max_rate_hz``: half a source frame early, so 5 Hz of 10 Hz is every 2nd."""
+        p = self._periods.get(rate_hz)
+        if p is None:
+            p = self._periods[rate_hz] = int(1e6 / rate_hz) - int(0.5e6 / max(self.info.rate_hz, 1))
+        return p
 
     def _send_frames(self, item: Published, variants: dict[tuple, list]) -> None:
         """One message per variant, written to its viewers; those over ``max_buffer`` skip it (counted)."""

@@ -73,3 +73,56 @@ def test_distinct_filters_cost_about_the_default():
     assert r["per_filter_copy_over_default"] > r["filters_over_default"]
 
 
+
+
+class _SocketTransport:
+    """A transport over a real non-blocking socket: what the kernel does not take waits in ``buffer``."""
+
+    def __init__(self, sock):
+        self._sock = sock
+        self.buffer = bytearray()
+
+    def write(self, data):
+        self.buffer += data
+
+    def is_closing(self):
+        return False
+
+    def get_write_buffer_size(self):
+        return len(self.buffer)
+
+
+def test_fan_out_keeps_bytes_in_order_past_a_full_socket():
+    import socket
+
+    from websockets.protocol import State
+
+    from server.fanwrite import binary_frame, fan_out
+
+    a, b = socket.socketpair()
+    a.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+    a.setblocking(False)
+    try:
+        conn = _conn()
+        conn.transport = _SocketTransport(a)
+        viewer = Client(conn, "a")
+        closed = _conn()
+        closed.protocol.state = State.CLOSING
+        gone = Client(closed, "b")
+        msgs = [bytes([i]) * 3000 for i in range(40)]  # far more than the socket buffer holds
+        sent = [fan_out([viewer, gone], m, limit=1 << 30, t_us=i) for i, m in enumerate(msgs)]
+        assert sent == [(1, 0)] * len(msgs) and gone.sent == 0 and closed.transport.bytes == 0
+        assert conn.transport.buffer, "the socket should have filled up"
+        b.setblocking(False)
+        got = bytearray()
+        while True:
+            try:
+                chunk = b.recv(1 << 16)
+            except BlockingIOError:
+                break
+            got += chunk
+        assert bytes(got + conn.transport.buffer) == b"".join(binary_frame(m) for m in msgs)
+        assert fan_out([viewer], b"x", limit=0, t_us=99) == (0, 1) and viewer.dropped == 1  # over the limit: skipped
+    finally:
+        a.close()
+        b.close()
