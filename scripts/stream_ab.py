@@ -23,7 +23,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent  # the tree whose load generator every run uses
 KEYS = ("server_cpu", "server_cpu_user", "server_cpu_system", "server_cpu_workers", "cores_per_1000_at_10hz",
         "added_ms_p50", "added_ms_p99", "added_arrival_ms_p50", "added_arrival_ms_p99", "loadgen_cpu",
-        "delivered_ratio", "frames_published", "connected", "fanout_ms_mean")
+        "delivered_ratio", "frames_published", "skipped_sends", "connected", "fanout_ms_mean")
 
 
 def _pct(values: list[int], q: float) -> float | None:
