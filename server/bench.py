@@ -19,7 +19,8 @@ Modes: ``shared`` (the server's default: one pre-built frame written to every tr
 ``broadcast`` (``websockets.broadcast``) and ``naive`` (``await ws.send`` per viewer in turn); the
 workers always use ``shared``. The load generators share the machine's cores with the server: on a
 2-core machine their own scheduling delay is part of every latency figure, so their non-measuring
-viewers are read in one sweep every ``--poll`` seconds rather than woken per frame. Keepalive pings
+viewers are read in one sweep every ``--poll`` seconds rather than woken per frame, and they run as
+``SCHED_BATCH`` (``--loadgen-sched``) so their wake-ups do not preempt the server. Keepalive pings
 are off during the bench (the sink viewers do not parse frames, so they could not answer them).
 """
 
