@@ -7,6 +7,8 @@ would stamp it): in this process (``--workers 0``), or this process (source, enc
 load-generator processes (``server.loadgen``) and reports, over the measured window:
 
 - ``added_ms`` p50 / p99: viewer receive time - the envelope's send time (the fan-out and the network),
+  and ``added_arrival_ms``: the same to the kernel's arrival time stamp of the bytes in the viewer's socket
+  (``SO_TIMESTAMPNS``), which leaves out the load generator's own wake-up and scheduling delay,
 - ``sensor_to_client_ms`` p50 / p99: viewer receive time - capture time (also encode and hand-off),
 - ``server_cpu``: CPU time of every server process (this one and each worker, user + system, from
   ``os.times`` and /proc) / wall time (1.0 = one core), split into user / system / workers;
@@ -17,7 +19,8 @@ Modes: ``shared`` (the server's default: one pre-built frame written to every tr
 ``broadcast`` (``websockets.broadcast``) and ``naive`` (``await ws.send`` per viewer in turn); the
 workers always use ``shared``. The load generators share the machine's cores with the server: on a
 2-core machine their own scheduling delay is part of every latency figure, so their non-measuring
-viewers are read in one sweep every ``--poll`` seconds rather than woken per frame. Keepalive pings
+viewers are read in one sweep every ``--poll`` seconds rather than woken per frame, and they run as
+``SCHED_BATCH`` (``--loadgen-sched``) so their wake-ups do not preempt the server. Keepalive pings
 are off during the bench (the sink viewers do not parse frames, so they could not answer them).
 """
 
@@ -37,6 +40,7 @@ from perception.argtypes import int_in, nonnegative_float, positive_float, posit
 from server import codec
 from server.app import StreamServer
 from server.hub import Hub
+from server.loadgen import SCHEDULERS
 from server.metrics import Metrics
 from server.pool import PoolHub, WorkerPool, proc_cpu_seconds
 from server.runner import SourceRunner
@@ -84,6 +88,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the load generators read their non-measuring viewers in one sweep every S seconds "
                              "instead of on every frame, so they take less of the machine (default 0.5; 0 = read "
                              "every frame, the load generator before 2026-12-23)")
+    parser.add_argument("--loadgen-sched", choices=SCHEDULERS, default="batch",
+                        help="the load generators' CPU scheduling policy: batch (default: SCHED_BATCH, their wake-ups "
+                             "do not preempt the server, which shares their cores) or normal")
     parser.add_argument("--probes", type=int_in(0, 100_000), default=200,
                         help="viewers that measure latency (default 200)")
     parser.add_argument("--stalled", type=int_in(0, 100_000), default=0, metavar="K",
@@ -174,14 +181,15 @@ async def _serve(mode: str, *, rate: float, players: int, max_conns: int, worker
     return _Served(hub, metrics, runner, server, server if workers else None)
 
 
-async def _load(url: str, n: int, *, procs: int, probes: int, seconds: float, stalled: int, poll: float) -> list:
+async def _load(url: str, n: int, *, procs: int, probes: int, seconds: float, stalled: int, poll: float,
+                sched: str) -> list:
     """Start the load generators and wait until their viewers are connected."""
     gens = []
     for k in range(procs):
         count = n // procs + (1 if k < n % procs else 0)
         gens.append(await asyncio.create_subprocess_exec(
             sys.executable, "-m", "server.loadgen", url, str(count + (stalled if k == 0 else 0)),
-            str(probes // procs), str(seconds), str(stalled if k == 0 else 0), str(poll),
+            str(probes // procs), str(seconds), str(stalled if k == 0 else 0), str(poll), sched,
             stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, limit=1 << 28))
     for g in gens:
         line = await asyncio.wait_for(g.stdout.readline(), 300)
@@ -219,6 +227,7 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
     outs, rss, hub = w["outs"], w["rss"], srv.hub
     lat = [x for o in outs for x in o["latencies_us"]]
     added = [x for o in outs for x in o["added_us"]]
+    arrival = [x for o in outs for x in o.get("arrival_us", ())]
     viewers = sum(o["viewers"] - o.get("stalled", 0) for o in outs)
     frame_bytes = len(hub.latest.frame_bytes) if hub.latest else 0
     players_now = len(hub.latest.frame.players) if hub.latest else 0
@@ -231,6 +240,9 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
         "failed": sum(o["failed"] for o in outs), "rate_hz": rate, "players": players_now, "seconds": seconds,
         "sink_poll_s": poll,
         "added_ms_p50": _pct(added, 50), "added_ms_p99": _pct(added, 99),
+        # the same to the kernel's arrival time stamp in the viewer's socket: without the load generator's own
+        # wake-up and scheduling delay (on a 2-core machine it shares the server's cores)
+        "added_arrival_ms_p50": _pct(arrival, 50), "added_arrival_ms_p99": _pct(arrival, 99),
         "sensor_to_client_ms_p50": _pct(lat, 50), "sensor_to_client_ms_p99": _pct(lat, 99),
         "latency_samples": len(lat),
         "server_cpu": round(cpu, 3), "server_cpu_user": round(w["cpu_user"], 3),
@@ -259,7 +271,7 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
 
 async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: float, procs: int,
                      probes: int, rss_period: float | None = None, stalled: int = 0, workers: int = 0,
-                     poll: float = 0.0) -> dict:
+                     poll: float = 0.0, sched: str = "normal") -> dict:
     """One run: ``n`` viewers, writer ``mode``, ``workers`` fan-out processes (0: one process); returns the
     figures (see the module docstring). With ``rss_period`` the server's RSS is sampled that often (soak).
     """
@@ -267,7 +279,7 @@ async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: f
     gens = []
     try:
         gens = await _load(srv.server.url, n, procs=procs, probes=probes, seconds=seconds, stalled=stalled,
-                           poll=poll)
+                           poll=poll, sched=sched)
         if workers:
             await asyncio.sleep(1.2)  # the workers' reports of their viewers
         print(f"bench stream: {mode}, {workers or 'no'} workers: {srv.viewers()} viewers connected, measuring "
@@ -281,7 +293,9 @@ async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: f
                 g.kill()
         await asyncio.to_thread(srv.runner.stop)
         await srv.server.stop()
-    return _figures(srv, w, n=n, mode=mode, workers=workers, rate=rate, seconds=seconds, stalled=stalled, poll=poll)
+    out = _figures(srv, w, n=n, mode=mode, workers=workers, rate=rate, seconds=seconds, stalled=stalled, poll=poll)
+    out["loadgen_sched"] = sched
+    return out
 
 
 def _run_fuzz(args: argparse.Namespace) -> dict:
@@ -312,7 +326,8 @@ def _run_floor(args: argparse.Namespace) -> dict:
 def _once(args: argparse.Namespace, n: int, mode: str = "shared", **kw) -> dict:
     kw.setdefault("workers", args.workers[0])
     return asyncio.run(bench_once(n, mode, rate=args.rate, players=args.players, seconds=args.seconds,
-                                  procs=args.procs, probes=min(args.probes, n), poll=args.poll, **kw))
+                                  procs=args.procs, probes=min(args.probes, n), poll=args.poll,
+                                  sched=args.loadgen_sched, **kw))
 
 
 def _run_soak(args: argparse.Namespace) -> dict:
