@@ -15,7 +15,8 @@ start), else 2-5 s of the gait model. A player faster than 1.5 m/s always walks 
 model (mocap clips are played in place; their steps would slide).
 
 Specs (``--body-motion``): ``gait`` (default: the gait model alone), ``bvh:DIR`` (every ``*.bvh`` under
-DIR), ``poses`` or ``poses:KIND,KIND`` (`perception.sim.pose_generator`), joined by ``+``, with an
+DIR), ``cmu:train`` / ``cmu:test`` (the packaged CMU motion capture, ``perception/sim/motions``: training
+subjects, or the held-out test subjects; ``cmu:train`` refuses a file of a test subject), ``poses`` or ``poses:KIND,KIND`` (`perception.sim.pose_generator`), joined by ``+``, with an
 optional ``@SHARE`` (default 0.5): e.g. ``bvh:motions/train+poses@0.6``.
 """
 
@@ -31,12 +32,15 @@ from perception.sim.bodies import SEGMENTS, BodyAnimator, BodyProfile
 from perception.sim.motion import MotionState
 from perception.skeleton import BONES, NUM_JOINTS, J
 
-__all__ = ["Clip", "bone_lengths", "retarget", "clip_from_joints", "bvh_clip", "load_bvh_clips", "ClipBank",
-           "MixedAnimator", "parse_body_motion"]
+__all__ = ["Clip", "bone_lengths", "retarget", "clip_from_joints", "bvh_clip", "load_bvh_clips", "load_cmu",
+           "ClipBank", "MixedAnimator", "parse_body_motion", "CMU_DIR", "CMU_TRAIN_SUBJECTS", "CMU_TEST_SUBJECTS"]
 
 _PARENT = np.array([p for p, _ in BONES])
 _CHILD = np.array([c for _, c in BONES])
 _FAST_MPS = 1.5
+CMU_DIR = Path(__file__).resolve().parent / "motions"
+CMU_TRAIN_SUBJECTS = ("01", "03", "05", "07")
+CMU_TEST_SUBJECTS = ("02", "06")  # held out: never trained, calibrated or tuned on (motions/README.md)
 
 
 @dataclass
@@ -146,6 +150,21 @@ def load_bvh_clips(directory: str | Path, rate_hz: float = 30.0) -> list[Clip]:
     return [bvh_clip(f, rate_hz) for f in files]
 
 
+def load_cmu(split: str, directory: str | Path | None = None) -> list[Clip]:
+    """The packaged CMU clips of ``split`` ("train" or "test"). Raises ConfigError (unknown split) or
+    SensorFileError (a training directory holding a test subject's file: the split must not leak)."""
+    if split not in ("train", "test"):
+        raise ConfigError("body_motion", f"cmu:{split}: use cmu:train or cmu:test")
+    directory = Path(directory) if directory is not None else CMU_DIR / split
+    clips = load_bvh_clips(directory)
+    allowed = CMU_TRAIN_SUBJECTS if split == "train" else CMU_TEST_SUBJECTS
+    for c in clips:
+        if c.subject not in allowed:
+            raise SensorFileError(directory / c.name, f"subject {c.subject} is not a CMU {split} subject "
+                                  f"({', '.join(allowed)})")
+    return clips
+
+
 class ClipBank:
     """Clips to draw from (seeded by the caller's generator)."""
 
@@ -226,6 +245,8 @@ def parse_body_motion(spec: str, seed: int = 0) -> tuple[ClipBank | None, float]
             continue
         if kind == "bvh" and arg:
             clips += load_bvh_clips(arg)
+        elif kind == "cmu":
+            clips += load_cmu(arg)
         elif kind == "poses":
             kinds = [k for k in arg.split(",") if k] if arg else None
             bad = [k for k in kinds or [] if k not in POSE_KINDS]
@@ -233,5 +254,5 @@ def parse_body_motion(spec: str, seed: int = 0) -> tuple[ClipBank | None, float]
                 raise ConfigError("body_motion", f"unknown pose kind(s) {', '.join(bad)}; known: {', '.join(POSE_KINDS)}")
             clips += generate_clips(kinds, seed=seed)
         else:
-            raise ConfigError("body_motion", f"unknown part '{part}': use gait, bvh:DIR or poses[:KIND,...]")
+            raise ConfigError("body_motion", f"unknown part '{part}': use gait, bvh:DIR, cmu:train|test or poses[:KIND,...]")
     return (ClipBank(clips), share) if clips else (None, 0.0)

@@ -10,10 +10,11 @@ position relative to its parent at rest) and ``CHANNELS n <names>``, ``End Site`
 transform is its offset plus the position channels (root), rotated by the rotation channels applied in
 the order listed (intrinsic: R = R_c1 R_c2 R_c3, degrees); world = parent world ∘ local.
 
-Body-15 from a BVH skeleton (names matched without a ``prefix:`` and case-insensitively, CMU and Mixamo
-spellings): mid-hip = Hips; hips = LeftUpLeg / RightUpLeg; knees = LeftLeg / RightLeg; ankles =
-LeftFoot / RightFoot; shoulders = LeftArm / RightArm; elbows = LeftForeArm / RightForeArm; wrists =
-LeftHand / RightHand; neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
+Body-15 from a BVH skeleton (names matched without a ``prefix:``, ``_`` or a ``CC_Base_`` prefix and
+case-insensitively: CMU, Mixamo and Character Creator spellings): mid-hip = Hips (Hip); hips = LeftUpLeg /
+RightUpLeg (L_Thigh); knees = LeftLeg / RightLeg (L_Calf); ankles = LeftFoot / RightFoot (L_Foot);
+shoulders = LeftArm / RightArm (L_Upperarm); elbows = LeftForeArm / RightForeArm (L_Forearm); wrists =
+LeftHand / RightHand (L_Hand); neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
 to its end site and 40 % of the head length forward (the BVH has no nose). Axes: BVH y-up becomes the
 court's z-up by the cyclic permutation (x, y, z) -> (z, x, y), which keeps handedness.
 
@@ -35,12 +36,14 @@ __all__ = ["BvhMotion", "read_bvh", "parse_bvh", "bvh_body15", "write_bvh"]
 
 _ALIASES = {
     "mid_hip": ("hips", "hip", "pelvis"),
-    "l_hip": ("leftupleg", "leftthigh", "lhip"), "r_hip": ("rightupleg", "rightthigh", "rhip"),
-    "l_knee": ("leftleg", "leftshin", "lknee"), "r_knee": ("rightleg", "rightshin", "rknee"),
-    "l_ankle": ("leftfoot", "leftankle", "lankle"), "r_ankle": ("rightfoot", "rightankle", "rankle"),
-    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder"), "r_shoulder": ("rightarm", "rightupperarm", "rshoulder"),
-    "l_elbow": ("leftforearm", "leftlowerarm", "lelbow"), "r_elbow": ("rightforearm", "rightlowerarm", "relbow"),
-    "l_wrist": ("lefthand", "leftwrist", "lwrist"), "r_wrist": ("righthand", "rightwrist", "rwrist"),
+    "l_hip": ("leftupleg", "leftthigh", "lhip", "lthigh"), "r_hip": ("rightupleg", "rightthigh", "rhip", "rthigh"),
+    "l_knee": ("leftleg", "leftshin", "lknee", "lcalf"), "r_knee": ("rightleg", "rightshin", "rknee", "rcalf"),
+    "l_ankle": ("leftfoot", "leftankle", "lankle", "lfoot"), "r_ankle": ("rightfoot", "rightankle", "rankle", "rfoot"),
+    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder", "lupperarm"),
+    "r_shoulder": ("rightarm", "rightupperarm", "rshoulder", "rupperarm"),
+    "l_elbow": ("leftforearm", "leftlowerarm", "lelbow", "lforearm"),
+    "r_elbow": ("rightforearm", "rightlowerarm", "relbow", "rforearm"),
+    "l_wrist": ("lefthand", "leftwrist", "lwrist", "lhand"), "r_wrist": ("righthand", "rightwrist", "rwrist", "rhand"),
     "head": ("head",),
 }
 
@@ -189,7 +192,10 @@ def read_bvh(path: str | Path) -> BvhMotion:
 
 
 def _index(bvh: BvhMotion) -> dict[str, int]:
-    low = {n.split(":")[-1].lower().replace("_", ""): k for k, n in enumerate(bvh.names)}
+    low = {}
+    for k, n in enumerate(bvh.names):
+        key = n.split(":")[-1].lower().replace("_", "")
+        low.setdefault(key.removeprefix("ccbase"), k)
     out = {}
     for key, names in _ALIASES.items():
         k = next((low[n] for n in names if n in low), None)
@@ -223,9 +229,15 @@ def bvh_body15(bvh: BvhMotion, frames: np.ndarray | None = None) -> np.ndarray:
 
 
 def write_bvh(path: str | Path, names: list[str], parents: list[int], offsets: np.ndarray, motion: np.ndarray,
-              frame_time: float) -> None:
-    """Write a BVH whose root has 6 channels (Xposition Yposition Zposition Zrotation Yrotation Xrotation)
-    and every other joint 3 (Zrotation Yrotation Xrotation); leaves get an End Site of zero offset."""
+              frame_time: float, channels: list[list[str]] | None = None,
+              end_sites: dict[int, np.ndarray] | None = None, decimals: int = 4) -> None:
+    """Write a BVH. Without ``channels`` the root has 6 (Xposition Yposition Zposition Zrotation Yrotation
+    Xrotation) and every other joint 3 (Zrotation Yrotation Xrotation); a leaf gets its ``end_sites`` offset
+    (zero when not given). Values are written with ``decimals`` places (trailing zeros dropped)."""
+    if channels is None:
+        channels = [["Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation"] if p < 0 else
+                    ["Zrotation", "Yrotation", "Xrotation"] for p in parents]
+    ends = end_sites or {}
     children = {k: [c for c, p in enumerate(parents) if p == k] for k in range(len(names))}
     lines = ["HIERARCHY"]
 
@@ -234,16 +246,22 @@ def write_bvh(path: str | Path, names: list[str], parents: list[int], offsets: n
         lines.append(f"{pad}{'ROOT' if parents[k] < 0 else 'JOINT'} {names[k]}")
         lines.append(pad + "{")
         lines.append(f"{pad}  OFFSET {' '.join(f'{v:.5f}' for v in offsets[k])}")
-        ch = "6 Xposition Yposition Zposition Zrotation Yrotation Xrotation" if parents[k] < 0 else \
-            "3 Zrotation Yrotation Xrotation"
-        lines.append(f"{pad}  CHANNELS {ch}")
+        lines.append(f"{pad}  CHANNELS {len(channels[k])} {' '.join(channels[k])}")
         for c in children[k]:
             block(c, depth + 1)
         if not children[k]:
-            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET 0.0 0.0 0.0", pad + "  }"])
+            end = ends.get(k, np.zeros(3))
+            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET {' '.join(f'{v:.5f}' for v in end)}",
+                          pad + "  }"])
         lines.append(pad + "}")
 
     block(0, 0)
     lines += ["MOTION", f"Frames: {len(motion)}", f"Frame Time: {frame_time:.7f}"]
-    lines += [" ".join(f"{v:.4f}" for v in row) for row in np.asarray(motion)]
+    lines += [" ".join(_short(v, decimals) for v in row) for row in np.asarray(motion)]
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+def _short(v: float, decimals: int) -> str:
+    """``v`` with ``decimals`` places, trailing zeros (and a bare ``-0``) dropped."""
+    t = f"{v:.{decimals}f}".rstrip("0").rstrip(".")
+    return "0" if t in ("-0", "") else t
