@@ -1,0 +1,81 @@
+"""The packaged CMU motion capture (perception/sim/motions): a real clip parses and retargets, and the
+training motions never include a held-out test subject."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from perception.errors import SensorFileError
+from perception.sim.body_motion import (
+    CMU_DIR,
+    CMU_TEST_SUBJECTS,
+    CMU_TRAIN_SUBJECTS,
+    bone_lengths,
+    bvh_clip,
+    load_cmu,
+    parse_body_motion,
+    retarget,
+)
+from perception.sim.bvh import bvh_body15, read_bvh
+from perception.skeleton import BONES, J
+
+_CLIP = CMU_DIR / "test" / "06_14.bvh"  # subject 06, basketball: crossover dribble, shoot
+_P = [p for p, _ in BONES]
+_C = [c for _, c in BONES]
+
+
+def test_a_cmu_basketball_clip_parses_at_30_hz_with_human_bones():
+    bvh = read_bvh(_CLIP)
+    assert bvh.frames == 120 and bvh.frame_time == pytest.approx(1 / 30, abs=1e-4)
+    x = bvh_body15(bvh) / 100.0  # cm -> m
+    bones = np.linalg.norm(x[:, _C] - x[:, _P], axis=2)
+    assert bones.std(axis=0).max() < 0.01  # a rigid skeleton: bones keep their length
+    b = dict(zip(("spine", "head", "shoulder", "upper_arm", "forearm", "hip", "thigh", "shin"),
+                 np.median(bones, axis=0)[:8], strict=True))
+    assert 0.40 < b["thigh"] < 0.55 and 0.40 < b["shin"] < 0.55 and 0.22 < b["upper_arm"] < 0.35
+    assert 0.22 < b["forearm"] < 0.32 and 0.35 < b["spine"] < 0.55
+    assert (x[:, J["nose"], 2] > x[:, J["mid_hip"], 2] + 0.5).all()  # the file's y-up made z-up: head above hips
+
+
+def test_a_cmu_clip_retargets_onto_each_players_bones():
+    clip = bvh_clip(_CLIP)
+    assert clip.subject == "06" and clip.rate_hz == pytest.approx(30.0, abs=0.01) and len(clip.dirs) == 120
+    lengths = bone_lengths(1.95)
+    y = np.stack([retarget(d, float(lift), lengths, np.array([2.0, 1.0]), 0.3)
+                  for d, lift in zip(clip.dirs, clip.lift, strict=True)])
+    np.testing.assert_allclose(np.linalg.norm(y[:, _C] - y[:, _P], axis=2), np.broadcast_to(lengths, (120, 14)),
+                               atol=1e-9)
+    feet = y[:, [J["l_ankle"], J["r_ankle"]], 2].min(axis=1)
+    assert np.median(feet) == pytest.approx(0.076, abs=0.01)  # standing on the floor most of the time
+    assert (y[:, J["r_wrist"], 2] > y[:, J["nose"], 2]).any()  # the shot: a hand above the head
+    assert (y[:, J["nose"], 2] > 1.6).all()  # upright all through
+
+
+def test_training_motions_exclude_the_test_subjects():
+    assert not set(CMU_TRAIN_SUBJECTS) & set(CMU_TEST_SUBJECTS)
+    on_disk = {p.stem.split("_")[0] for p in (CMU_DIR / "train").glob("*.bvh")}
+    assert on_disk == set(CMU_TRAIN_SUBJECTS)
+    assert {p.stem.split("_")[0] for p in (CMU_DIR / "test").glob("*.bvh")} == set(CMU_TEST_SUBJECTS)
+    bank, _ = parse_body_motion("cmu:train+poses:crouch@0.7")
+    subjects = {c.subject for c in bank.clips}
+    assert subjects == set(CMU_TRAIN_SUBJECTS) | {"crouch"}
+
+
+def test_a_test_subject_in_the_training_folder_is_refused(tmp_path):
+    shutil.copy(CMU_DIR / "train" / "07_01.bvh", tmp_path / "07_01.bvh")
+    shutil.copy(_CLIP, tmp_path / "06_14.bvh")
+    with pytest.raises(SensorFileError, match=r"06_14\.bvh: subject 06 is not a CMU train subject"):
+        load_cmu("train", tmp_path)
+
+
+def test_a_truncated_cmu_file_names_the_file_in_one_line(tmp_path):
+    text = _CLIP.read_text()
+    bad = tmp_path / "06_99.bvh"
+    bad.write_text(text[: len(text) // 2])
+    with pytest.raises(SensorFileError) as exc:
+        parse_body_motion(f"bvh:{tmp_path}")
+    msg = str(exc.value)
+    assert "06_99.bvh" in msg and "expected 120 frames" in msg and "\n" not in msg
