@@ -75,8 +75,8 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
     parser.add_argument(
         "--body-motion",
         default="gait",
-        help="body motion: gait (default) | bvh:DIR (BVH mocap) | poses[:KIND,...] (the pose generator), joined "
-        "by '+', mixed with the gait model with an optional @SHARE (default 0.5), e.g. bvh:DIR+poses@0.6",
+        help="body motion: gait (default) | bvh:DIR (BVH mocap) | cmu:train or cmu:test (the packaged CMU mocap: "
+        "training or held-out subjects) | poses[:KIND,...] (the pose generator), joined by '+', mixed with the gait model with an optional @SHARE (default 0.5), e.g. bvh:DIR+poses@0.6",
     )
     parser.add_argument("--no-images", action="store_true", help="do not write camera images")
     parser.add_argument("--no-pose2d", action="store_true", help="do not run the simulated 2D-pose detector")
