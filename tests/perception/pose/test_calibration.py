@@ -104,7 +104,8 @@ def test_shipped_calibrations_are_valid():
         cal = load_calibration(ck)
         if cal is not None:
             assert isinstance(cal, ConfidenceCalibration) and cal.meta.get("fitted_on")
-            assert not {"src_test14", "kh_test51", "kh_testfail52"} & set(cal.meta["fitted_on"])
+            assert not {"src_test14", "kh_test51", "kh_testfail52", "cmu_slow83", "cmu_slowfail84", "cmu_test81",
+                        "cmu_testfail82"} & set(cal.meta["fitted_on"])
 
 
 def test_calibration_metrics_of_an_eval_row_use_the_reported_confidences():
