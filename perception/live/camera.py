@@ -6,9 +6,10 @@ reader maps it onto the rig clock with a ``ClockSync`` (offset = least receive -
 without that header (most IP cameras) is stamped with its receive time.
 
 Readers (``open_camera(url)``): ``http://`` / ``https://`` MJPEG (``MjpegReader``, our own multipart
-parser over ``http.client``, JPEGs decoded by OpenCV); anything else (``rtsp://`` H.264, a file, a V4L2
-device ``/dev/videoN`` or its index) through ``cv2.VideoCapture`` (``OpenCvReader``), whose stream
-position (``CAP_PROP_POS_MSEC``) is the camera time. A reader runs in its own thread and calls
+parser over ``http.client``, JPEGs decoded by OpenCV); a V4L2 device ``/dev/videoN`` or its index through
+``cv2.VideoCapture`` (``OpenCvReader``, camera time = ``CAP_PROP_POS_MSEC``); ``rtsp://`` H.264,
+``tcp://`` MPEG-TS, an ``http(s)`` video container and files through PyAV (``av_camera.AvReader``,
+camera time = the frame's PTS). A reader runs in its own thread and calls
 ``sink(camera_id, t_rig_us, image)``; an unreachable or broken stream is counted in ``errors``, logged at
 most once a minute, and retried every ``retry_s``.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import http.client
 import logging
+import os
 import socket
 import threading
 import time
@@ -278,7 +280,8 @@ class MjpegReader(_Reader):
 
 
 class OpenCvReader(_Reader):
-    """RTSP / a file / a V4L2 device through ``cv2.VideoCapture``; camera time = the stream position."""
+    """A USB / V4L2 camera (``/dev/videoN`` or a device index) through ``cv2.VideoCapture``; camera time = the
+    stream position where the backend gives one, else the receive time."""
 
     _cap = None
 
@@ -289,9 +292,12 @@ class OpenCvReader(_Reader):
 
     def _read_stream(self) -> None:
         src: str | int = int(self.url) if self.url.isdigit() else self.url
-        self._cap = cv2.VideoCapture(src)
+        if isinstance(src, str) and src.startswith("/dev/") and not os.path.exists(src):
+            raise OSError(f"no such video device {src} (is the camera plugged in?)")
+        self._cap = cv2.VideoCapture(src, cv2.CAP_V4L2) if isinstance(src, str) and src.startswith("/dev/") \
+            else cv2.VideoCapture(src)
         if not self._cap.isOpened():
-            raise OSError("cv2.VideoCapture cannot open it")
+            raise OSError("cv2.VideoCapture cannot open it (not a camera, or in use)")
         self.health.connected = True
         while not self._stop.is_set():
             ok, image = self._cap.read()
@@ -303,9 +309,18 @@ class OpenCvReader(_Reader):
 
 
 def open_camera(camera_id: str, url: str, sink: Callable, retry_s: float = 1.0) -> _Reader:
-    """The reader for ``url`` (not started)."""
-    scheme = urllib.parse.urlsplit(url).scheme
-    cls = MjpegReader if scheme in ("http", "https") else OpenCvReader
+    """The reader for ``url`` (not started): ``http(s)://`` MJPEG (``MjpegReader``) unless its path ends in a
+    video suffix; ``/dev/videoN`` or a device index through OpenCV (``OpenCvReader``); anything else
+    (``rtsp://``, ``tcp://`` MPEG-TS, ``http(s)://….ts``, a file) through PyAV (``av_camera.AvReader``)."""
+    from perception.live.av_camera import VIDEO_SUFFIXES, AvReader
+
+    u = urllib.parse.urlsplit(url)
+    if u.scheme in ("http", "https") and not u.path.lower().endswith(VIDEO_SUFFIXES):
+        cls: type[_Reader] = MjpegReader
+    elif url.isdigit() or url.startswith("/dev/"):
+        cls = OpenCvReader
+    else:
+        cls = AvReader
     return cls(camera_id, url, sink, retry_s=retry_s)
 
 

@@ -4,7 +4,7 @@ Frame ``i`` of the source is the rig's capture window ``[t0 + i * period, t0 + (
 node's cloud is shared among its emulated units (``EmulatedLivox``, one per Mid-40 unit, serial
 ``EMU<node><unit>``) and sent over that window as the packets' times come; each camera's image
 (the recorded JPEG, or the simulator's render encoded) is published by its ``VirtualCamera`` at the
-window's middle. ``t0`` is a whole multiple of the period (default: the next whole second + 1 s), so two
+window's middle (MJPEG over HTTP, or H.264 over RTSP / MPEG-TS over TCP: ``camera_protocol``). ``t0`` is a whole multiple of the period (default: the next whole second + 1 s), so two
 emulator processes given the same ``t0`` agree.
 
 ``live_section()`` is the rig file's ``live:`` section that connects to these emulators.
@@ -26,6 +26,7 @@ import cv2
 from perception.errors import ConfigError
 from perception.live.camera import VirtualCamera
 from perception.live.emulator import EmulatedLivox, Faults, reflectivity, split_units
+from perception.live.virtual_h264 import VirtualH264Camera
 from perception.types import Rig, SensorFrame
 
 __all__ = ["RigEmulator", "EmulatorStats", "unit_serial", "dataset_frames"]
@@ -104,12 +105,14 @@ class RigEmulator:
         camera_ports: first TCP port of the cameras (0 = free ports).
         t0_s: the first window's start (Unix seconds, rounded to the period).
         timestamp_type: the units' timestamp type (0 no sync, 1 PTP).
+        camera_protocol: ``mjpeg`` (MJPEG over HTTP), ``rtsp`` (H.264, RTP over RTSP) or ``tcp`` (H.264 in
+            MPEG-TS over TCP); see ``camera.VirtualCamera`` and ``virtual_h264.VirtualH264Camera``.
     """
 
     def __init__(self, rig: Rig, frames: Iterator, discovery: tuple[str, int] = ("127.0.0.1", 55000),
                  lidar: bool = True, cameras: bool = True, faults: dict[str, Faults] | None = None,
                  default_faults: Faults | None = None, camera_port: int = 0, t0_s: float | None = None,
-                 timestamp_type: int = 0, host_ip: str = "127.0.0.1"):
+                 timestamp_type: int = 0, host_ip: str = "127.0.0.1", camera_protocol: str = "mjpeg"):
         self.rig, self.frames = rig, frames
         self.period_ns = int(round(1e9 / rig.rate_hz))
         if t0_s is None:
@@ -127,12 +130,13 @@ class RigEmulator:
                     devs.append(EmulatedLivox(serial, discovery, host_ip=host_ip, faults=f,
                                               timestamp_type=timestamp_type, start_s=self.t0_ns * 1e-9))
                 self.units[node.node_id] = devs
-        self.cameras: dict[str, VirtualCamera] = {}
+        self.cameras: dict[str, VirtualCamera | VirtualH264Camera] = {}
         if cameras:
             for k, cam in enumerate(rig.cameras):
                 port = camera_port + k if camera_port else 0
                 try:
-                    self.cameras[cam.camera_id] = VirtualCamera(host_ip, port)
+                    self.cameras[cam.camera_id] = VirtualCamera(host_ip, port) if camera_protocol == "mjpeg" \
+                        else VirtualH264Camera(host_ip, port, camera_protocol, fps=rig.rate_hz)
                 except OSError as exc:
                     self.close()
                     raise ConfigError("--camera-port", f"cannot serve camera {cam.camera_id} on {host_ip}:{port}: "

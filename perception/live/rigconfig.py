@@ -14,7 +14,8 @@ Schema (beside the rig's ``nodes`` and ``cameras``, see ``perception.io.rigfile`
           translation: [0, 0, 0]                         # optional, metres
       cameras:                  # one stream per rig camera id
         - id: cam0
-          url: http://10.0.0.21/stream.mjpg   # http(s) MJPEG, rtsp://, a file, /dev/videoN or an index
+          url: rtsp://10.0.0.21/stream1   # rtsp:// H.264, http(s) MJPEG (or a .ts video), tcp:// MPEG-TS,
+                                          # a video file, /dev/videoN or a device index
 
 Every key is checked: an unknown key, a bad address or URL, a node or camera the rig does not have
 gives one ``ConfigError`` naming the field.
@@ -100,18 +101,19 @@ def _url(where: str, value: Any) -> str:
     if url.isdigit() or url.startswith("/dev/video"):
         return url
     u = urllib.parse.urlsplit(url)
-    if u.scheme in ("http", "https", "rtsp"):
+    if u.scheme in ("http", "https", "rtsp", "rtsps", "tcp"):
         try:
             port = u.port
         except ValueError:
             raise ConfigError(where, f"{url!r} has a bad port") from None
         if not u.hostname:
             raise ConfigError(where, f"{url!r} has no host")
-        del port
+        if u.scheme == "tcp" and port is None:
+            raise ConfigError(where, f"{url!r}: a tcp:// stream needs a port")
         return url
     if u.scheme in ("", "file") and Path(u.path).suffix:
         return url
-    raise ConfigError(where, f"{url!r} is not an http(s)/rtsp URL, a video file, /dev/videoN or a device index")
+    raise ConfigError(where, f"{url!r} is not an http(s)/rtsp/tcp URL, a video file, /dev/videoN or a device index")
 
 
 def _matrix(where: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:

@@ -16,6 +16,7 @@ import time
 from collections.abc import Iterator
 
 from perception.live.assembler import AssembledWindow, FrameAssembler
+from perception.live.av_camera import AvImage
 from perception.live.camera import JpegImage, open_camera
 from perception.live.livox_host import LivoxHost
 from perception.live.rigconfig import LiveConfig
@@ -82,12 +83,12 @@ class LiveRig:
             yield self.to_frame(w)
 
     def to_frame(self, w: AssembledWindow) -> SensorFrame:
-        """The window as a frame: its camera JPEGs decoded here (CPU in ``decode_cpu_s``); one that does not
+        """The window as a frame: its camera JPEGs (and video frames, to BGR) decoded here (CPU in ``decode_cpu_s``); one that does not
         decode is left out of the frame and counted in its camera's errors."""
         c0 = time.thread_time()
         images = {}
         for cid, img in w.images.items():
-            if isinstance(img, JpegImage):
+            if isinstance(img, (JpegImage, AvImage)):  # kept encoded / in the stream's pixel format
                 img = img.decode()
                 if img is None:
                     self._bad_image(cid)

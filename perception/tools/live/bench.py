@@ -129,7 +129,7 @@ def _perception(ds, pairs: list, rig) -> dict:
 
 
 def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int = 0, latency_ms: float = 300.0,
-               progress: bool = True) -> dict:
+               progress: bool = True, camera_protocol: str = "mjpeg") -> dict:
     """Run one scenario and return its figures (see the module docstring)."""
     ds = open_dataset(seq)
     port = _free_udp_port()
@@ -138,7 +138,7 @@ def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int =
     with tempfile.TemporaryDirectory() as tmp:
         rig_out = Path(tmp) / "live.yaml"
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        proc = _emulator(seq, port, rig_out, seconds, t0, SCENARIOS[scenario])
+        proc = _emulator(seq, port, rig_out, seconds, t0, [*SCENARIOS[scenario], "--camera-protocol", camera_protocol])
         for _ in range(200):
             if rig_out.is_file() and rig_out.stat().st_size:
                 break
@@ -292,6 +292,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also compare perception on this many live windows vs the recorded frames")
     parser.add_argument("--latency-ms", type=float, default=300.0,
                         help="how long a window waits for late data (default 300 on a shared 2-core machine)")
+    parser.add_argument("--camera-protocol", choices=("mjpeg", "rtsp", "tcp"), default="mjpeg",
+                        help="the virtual cameras' wire format (see `courtside emulate --help`; default mjpeg)")
     parser.add_argument("--offline", action="store_true",
                         help="replay through the emulated devices' packets and faults, the host's decoder, "
                              "de-duplication and clock and the assembler on simulated time, no sockets "
@@ -305,8 +307,13 @@ def run(args: argparse.Namespace) -> int:
         if args.offline and sc not in ("clean", "net"):
             print(f"courtside: error: --offline has scenarios clean and net, not '{sc}'", file=sys.stderr)
             return 2
-        bench = bench_offline if args.offline else bench_live
-        results["runs"].append(bench(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
+        if args.offline:
+            results["runs"].append(bench_offline(args.sequence, args.seconds, sc, args.perception_frames,
+                                                 args.latency_ms))
+        else:
+            results["runs"].append(bench_live(args.sequence, args.seconds, sc, args.perception_frames,
+                                              args.latency_ms, camera_protocol=args.camera_protocol))
+            results["runs"][-1]["camera_protocol"] = args.camera_protocol
     if args.perception_frames:
         os.nice(10)  # the perception comparison is offline work
     for r in results["runs"]:

@@ -9,7 +9,8 @@ import time
 import cv2
 import numpy as np
 
-from perception.live.camera import MjpegReader, OpenCvReader, VirtualCamera, free_port, open_camera
+from perception.live.av_camera import AvReader
+from perception.live.camera import MjpegReader, VirtualCamera, free_port, open_camera
 
 
 def _jpeg(v: int) -> bytes:
@@ -82,14 +83,14 @@ def test_unreachable_and_broken_streams_are_counted_and_retried(caplog):
     assert bad.health.frames == 0
 
 
-def test_opencv_reader_maps_stream_position(tmp_path):
+def test_a_video_file_is_read_through_pyav(tmp_path):
     from perception.io.images import write_video
 
     path = tmp_path / "clip.avi"
     write_video(path, [np.full((48, 64, 3), 30 * k, np.uint8) for k in range(5)], fps=10)
     got = []
     reader = open_camera("cam3", str(path), lambda c, t, im: got.append(t))
-    assert isinstance(reader, OpenCvReader)
+    assert isinstance(reader, AvReader)
     reader.start()
     assert _wait(lambda: len(got) >= 4)
     reader.stop()
