@@ -44,7 +44,9 @@ class ClockSync:
     doubtful: int = 0  # samples dropped while a jump was being confirmed
 
     def __post_init__(self) -> None:
-        self._recent: deque[int] = deque(maxlen=self.window)
+        # the minimum of the last ``window`` samples in O(1): (sample number, sample), increasing in both
+        self._mins: deque[tuple[int, int]] = deque()
+        self._pushed = 0
         self._offset: int | None = None
         self._high = 0
         self._count = 0
@@ -54,9 +56,20 @@ class ClockSync:
         """The current offset (receive - device), or None before the first sample."""
         return self._offset
 
+    def _push(self, sample: int) -> int:
+        """Add a sample to the running window; the window's minimum."""
+        m, i = self._mins, self._pushed
+        self._pushed = i + 1
+        while m and m[-1][1] >= sample:
+            m.pop()
+        m.append((i, sample))
+        if m[0][0] <= i - self.window:
+            m.popleft()
+        return m[0][1]
+
     def reset(self) -> None:
         """Forget the estimate (a device that reconnected may have rebooted its clock)."""
-        self._recent.clear()
+        self._mins.clear()
         self._offset = None
         self._high = 0
 
@@ -78,12 +91,12 @@ class ClockSync:
                 self.reset()
             else:
                 self._high = 0
-        self._recent.append(sample)
+        low = self._push(sample)
         self._count += 1
         if self._offset is None or sample < self._offset:
             self._offset = sample
         elif self._count % (self.window // 4 or 1) == 0:
-            self._offset = min(self._recent)  # old minima age out, so a drifting clock is followed
+            self._offset = low  # old minima age out, so a drifting clock is followed
         return device_ns + self._offset
 
     def batch_offset(self, lo: int, hi: int) -> int | None:
@@ -92,8 +105,7 @@ class ClockSync:
         changed: such a batch goes through ``map`` one by one)."""
         if self._offset is None or self._high or lo < self._offset - self.jump_ns or hi > self._offset + self.jump_ns:
             return None
-        self._recent.append(lo)
-        self._offset = min(self._recent)  # the window holds batch minima: old ones age out
+        self._offset = self._push(lo)  # the window holds batch minima: old ones age out
         return self._offset
 
     def map_many(self, device_ns: np.ndarray, recv_ns: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ import numpy as np
 
 from perception.errors import ProtocolError
 from perception.io.livox import control as ctl
-from perception.io.livox.packets import decode_packets
+from perception.io.livox.packets import decode_packets, warm_up
 from perception.live.clock import ClockSync
 from perception.live.udp_batch import SLOT, SO_TIMESTAMPNS, DatagramArena
 
@@ -41,6 +41,11 @@ DEDUPE_FLUSHES = 8  # a duplicate is looked for among the datagrams of this many
 # multipliers folding a datagram's bytes 10..42 (timestamp, first data bytes) and its unit into one key
 _KEY_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0x27D4EB2F165667C5], np.uint64)
 _KEY_OWNER = np.uint64(0xFF51AFD7ED558CCD)
+
+
+def _cat(a, b) -> np.ndarray:
+    """``np.r_[a, b]`` for a scalar and an array (or the other way round), without ``np.r_``'s parsing."""
+    return np.concatenate((np.atleast_1d(a), np.atleast_1d(b)))
 
 
 class RateLimitedLog:
@@ -125,6 +130,7 @@ class LivoxHost:
         self.units = {s: _Unit(s, UnitHealth(s), ClockSync(), index=k)
                       for k, s in enumerate(dict.fromkeys(serials))}
         self.arena = DatagramArena()
+        warm_up()  # the compiled decoder, before any packet waits for it
         self._seen: list[set] = []  # the keys of each of the last DEDUPE_FLUSHES flushes
         self._seen_set: set = set()
         self.unknown_serials: dict[str, int] = {}
@@ -144,6 +150,7 @@ class LivoxHost:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.busy_s = 0.0  # CPU (thread time) spent in this host's loop
+        self.receive_s = self.flush_s = 0.0  # of which: reading the data sockets; decoding and delivering
         self.tick_s = 0.05  # point datagrams are decoded in one batch per tick, all units together
         self._last_flush = 0.0
 
@@ -184,10 +191,15 @@ class LivoxHost:
             if now - self._last_flush >= self.tick_s:
                 self._last_flush = now
                 try:
+                    r0 = time.thread_time()
                     for u in self.units.values():
                         if u.data is not None:
                             self._drain(u)
+                    self.arena.finish()
+                    r1 = time.thread_time()
                     self._flush()
+                    self.receive_s += r1 - r0
+                    self.flush_s += time.thread_time() - r1
                 except Exception as exc:  # noqa: BLE001
                     self.rlog.warning("loop:data", "livox host: %s: %s", type(exc).__name__, exc)
                 self._timers(now)
@@ -345,11 +357,12 @@ class LivoxHost:
             return
         # the decoder keeps input order and the rows are grouped by unit: each unit is one slice
         p_owner = owner[dec.packets[:, 0]]
-        per = np.diff(np.r_[np.searchsorted(dec.packet, dec.packets[:, 0]), len(dec.packet)])
+        # points per packet: where each packet's rows begin (queries as int32, the rows' type: no cast of them)
+        per = np.diff(_cat(np.searchsorted(dec.packet, dec.packets[:, 0].astype(dec.packet.dtype)), len(dec.packet)))
         # no-return rows are (0, 0, 0), +0.0 or -0.0: the bits of x | y | z but the sign are 0
         bits = dec.xyz.view(np.int32)
         nonzero = ((bits[:, 0] | bits[:, 1] | bits[:, 2]) & 0x7FFFFFFF) != 0
-        starts = np.r_[0, np.flatnonzero(p_owner[1:] != p_owner[:-1]) + 1]
+        starts = _cat(0, np.flatnonzero(p_owner[1:] != p_owner[:-1]) + 1)
         self._deliver([units[k] for k in p_owner[starts].tolist()], starts, dec.packets,
                       a.stamps[idx][dec.packets[:, 0]], dec.xyz, dec.reflectivity, per, nonzero)
 
@@ -401,7 +414,7 @@ class LivoxHost:
                  refl: np.ndarray, per: np.ndarray, nz: np.ndarray) -> None:
         """Every unit's packets (``segs[j]``'s from ``starts[j]`` on) on the rig clock, counted, to the sink."""
         first = packets[:, 4]
-        counts = np.diff(np.r_[starts, len(first)])
+        counts = np.diff(_cat(starts, len(first)))
         samples = recv_ns - first
         lo, hi = np.minimum.reduceat(samples, starts).tolist(), np.maximum.reduceat(samples, starts).tolist()
         offs = np.zeros(len(segs), np.int64)
@@ -426,7 +439,7 @@ class LivoxHost:
             xyz, refl, nz = xyz[pmask], refl[pmask], nz[pmask]
             counts = np.add.reduceat(keep, starts, dtype=np.int64)
             rig, per = rig[keep], per[keep]
-        bounds = np.r_[0, np.cumsum(per)][np.r_[0, np.cumsum(counts)]]  # each unit's points: [bounds[j], bounds[j+1])
+        bounds = _cat(0, np.cumsum(per))[_cat(0, np.cumsum(counts))]  # each unit's points: [bounds[j], bounds[j+1])
         full = bounds[:-1] < bounds[1:]
         pts = np.zeros(len(segs), np.int64)
         if full.any():
@@ -452,7 +465,7 @@ class LivoxHost:
         gp, sp = gaps[pos], seg[pos]
         gs = gp[np.lexsort((gp, sp))]
         n_pos = np.bincount(sp, minlength=len(segs))
-        c0 = np.r_[0, np.cumsum(n_pos)[:-1]]
+        c0 = _cat(0, np.cumsum(n_pos)[:-1])
         med = np.where(n_pos > 0, (gs[np.minimum(c0 + (n_pos - 1) // 2, len(gs) - 1)] +
                                    gs[np.minimum(c0 + n_pos // 2, len(gs) - 1)]) / 2 if len(gs) else 0, 0)
         period = np.zeros(len(segs))

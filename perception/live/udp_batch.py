@@ -3,10 +3,10 @@
 ``DatagramArena`` holds ``capacity`` slots of ``SLOT`` bytes (one datagram each: a longer one is cut, as
 ``recvmsg(SLOT)`` would), their lengths, kernel receive times (SO_TIMESTAMPNS, Unix ns) and an owner
 index. ``receive(sock, owner)`` fills the next free slots from a non-blocking socket until it would
-block: on Linux with one ``recvmmsg(2)`` call (through ``ctypes``) per up to ``capacity`` datagrams,
-the timestamps read from the control buffers with numpy; elsewhere one ``recvmsg_into`` per datagram.
-The host decodes the filled slots in one numpy call (they are evenly spaced in one buffer) and then
-``clear``s the arena.
+block: on Linux with one ``recvmmsg(2)`` call (through ``ctypes``) per up to ``capacity`` datagrams;
+``finish()`` then reads every filled slot's length and timestamp from the message headers and control
+buffers in one numpy pass; elsewhere one ``recvmsg_into`` per datagram. The host decodes the filled
+slots in one numpy call (they are evenly spaced in one buffer) and then ``clear``s the arena.
 """
 
 from __future__ import annotations
@@ -66,10 +66,12 @@ class DatagramArena:
     def __init__(self, capacity: int = 8192, batched: bool = True):
         self.capacity = int(capacity)
         self.buf = np.zeros((self.capacity, SLOT), np.uint8)
-        self.lengths = np.zeros(self.capacity, np.int64)
-        self.stamps = np.zeros(self.capacity, np.int64)
+        self._lengths = np.zeros(self.capacity, np.int64)
+        self._stamps = np.zeros(self.capacity, np.int64)
         self.owner = np.zeros(self.capacity, np.int64)
         self.n = 0
+        self._mm_lo: int | None = None  # slots [_mm_lo, _mm_hi) filled by recvmmsg, not yet ``finish``ed
+        self._mm_hi = 0
         self.batched = batched and _RECVMMSG is not None
         if self.batched:
             self._ctrl = np.zeros((self.capacity, CTRL), np.uint8)
@@ -81,8 +83,22 @@ class DatagramArena:
             self._hdr["iovlen"] = 1
             self._hdr["control"] = self._ctrl.ctypes.data + CTRL * np.arange(self.capacity, dtype=np.uint64)
             self._hdr["controllen"] = CTRL
+            self._hdr_addr = self._hdr.ctypes.data
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """(capacity,) each slot's datagram size (valid for the ``n`` filled slots)."""
+        self.finish()
+        return self._lengths
+
+    @property
+    def stamps(self) -> np.ndarray:
+        """(capacity,) each slot's kernel receive time, Unix ns (valid for the ``n`` filled slots)."""
+        self.finish()
+        return self._stamps
 
     def clear(self) -> None:
+        self.finish()
         self.n = 0
 
     def receive(self, sock: socket.socket, owner: int, max_batch: int | None = None) -> int:
@@ -100,21 +116,30 @@ class DatagramArena:
         fd = sock.fileno()
         while room > 0 and fd >= 0:
             a = self.n
-            got = _RECVMMSG(fd, self._hdr.ctypes.data + a * _MMSG.itemsize, room, MSG_DONTWAIT, None)
+            got = _RECVMMSG(fd, self._hdr_addr + a * _MMSG.itemsize, room, MSG_DONTWAIT, None)
             if got <= 0:  # nothing waiting (EAGAIN), or the socket failed: the next tick tries again
                 return
-            b = a + got
-            hdr = self._hdr[a:b]
-            self.lengths[a:b] = hdr["msg_len"]
-            cm = self._ctrl[a:b, :_CMSG.itemsize].copy().view(_CMSG)[:, 0]
-            ok = (hdr["controllen"] >= _CMSG.itemsize) & (cm["level"] == socket.SOL_SOCKET) & (cm["type"] == SO_TIMESTAMPNS)
-            stamps = cm["sec"] * 1_000_000_000 + cm["nsec"]
-            self.stamps[a:b] = stamps if ok.all() else np.where(ok, stamps, time.time_ns())
-            hdr["controllen"] = CTRL  # the kernel wrote the used length: every free slot has the full room again
+            if self._mm_lo is None:
+                self._mm_lo = a
+            self.n = self._mm_hi = a + got
             if got < room:  # fewer than asked for: the queue was empty
-                self.n = b
                 return
-            self.n, room = b, room - got
+            room -= got
+
+    def finish(self) -> None:
+        """Lengths and kernel receive times of the slots ``recvmmsg`` filled since the last call, for all of
+        them in one numpy pass (a receive call itself does no per-slot work)."""
+        if self._mm_lo is None:
+            return
+        a, b = self._mm_lo, self._mm_hi
+        self._mm_lo = None
+        hdr = self._hdr[a:b]
+        self._lengths[a:b] = hdr["msg_len"]
+        cm = self._ctrl[a:b, :_CMSG.itemsize].copy().view(_CMSG)[:, 0]
+        ok = (hdr["controllen"] >= _CMSG.itemsize) & (cm["level"] == socket.SOL_SOCKET) & (cm["type"] == SO_TIMESTAMPNS)
+        stamps = cm["sec"] * 1_000_000_000 + cm["nsec"]
+        self._stamps[a:b] = stamps if ok.all() else np.where(ok, stamps, time.time_ns())
+        hdr["controllen"] = CTRL  # the kernel wrote the used length: every slot has the full room again
 
     def _receive_each(self, sock: socket.socket, room: int) -> None:
         while room > 0:
@@ -122,8 +147,8 @@ class DatagramArena:
                 size, anc, _flags, _addr = sock.recvmsg_into([memoryview(self.buf[self.n])], CTRL)
             except (BlockingIOError, OSError):
                 return
-            self.lengths[self.n] = size
-            self.stamps[self.n] = kernel_time(anc)
+            self._lengths[self.n] = size
+            self._stamps[self.n] = kernel_time(anc)
             self.n += 1
             room -= 1
 
@@ -134,5 +159,5 @@ class DatagramArena:
                 return
             m = min(len(g), SLOT)
             self.buf[self.n, :m] = np.frombuffer(g, np.uint8, m)
-            self.lengths[self.n], self.stamps[self.n], self.owner[self.n] = m, s, owner
+            self._lengths[self.n], self._stamps[self.n], self.owner[self.n] = m, s, owner
             self.n += 1

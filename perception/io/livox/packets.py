@@ -37,9 +37,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from perception.io.livox.kernels import CARTESIAN, HAVE_NUMBA
+
 __all__ = ["HEADER_SIZE", "POINT_LAYOUT", "DATA_TYPE_NAMES", "PACKET_VERSION", "DecodedPoints", "decode_packets",
            "decode_packet", "encode_packet", "encode_utc", "packet_records", "packet_dtype", "packet_size", "utc_stamp",
-           "DATA_TYPE_IMU"]
+           "DATA_TYPE_IMU", "warm_up"]
 
 HEADER_SIZE = 18
 PACKET_VERSION = 5
@@ -193,6 +195,26 @@ def _returns(dt: int, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return xyz, refl, tag
 
 
+def _compiled_returns(dt: int, raw: np.ndarray, offsets: np.ndarray) -> tuple | None:
+    """``_returns`` of Cartesian packets by the compiled loops (``kernels``), or None (no numba, spherical)."""
+    if not HAVE_NUMBA or dt not in CARTESIAN or not len(offsets):
+        return None
+    n, _s, n_ret, _sp = POINT_LAYOUT[dt]
+    size = packet_size(dt)
+    stride = int(offsets[1] - offsets[0]) if len(offsets) > 1 else size
+    a, end = int(offsets[0]), int(offsets[0]) + len(offsets) * stride
+    if stride >= size and end <= len(raw) and raw.flags.c_contiguous and \
+            (len(offsets) == 1 or np.all(np.diff(offsets) == stride)):
+        rows = raw[a:end].reshape(len(offsets), stride)  # evenly spaced (the arena, an .lvx frame): a view
+    else:
+        rows = np.ascontiguousarray(raw[offsets[:, None] + np.arange(size)])
+    total = len(offsets) * n * n_ret
+    xyz, refl, tag = np.empty((total, 3), np.float32), np.empty(total, np.uint8), np.empty(total, np.uint8)
+    CARTESIAN[dt](rows, xyz, refl, tag)
+    shape = (len(offsets), n, n_ret)
+    return xyz.reshape(shape + (3,)), refl.reshape(shape), tag.reshape(shape)
+
+
 def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets: np.ndarray, lengths: np.ndarray,
                    point_interval_ns: int = 10_000, point_times: bool = True) -> DecodedPoints:
     """Decode the packets found at ``offsets`` (each ``lengths`` bytes long) in ``buffer``.
@@ -241,7 +263,7 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
         if bad.any():
             errors["bad_timestamp_type"] = errors.get("bad_timestamp_type", 0) + int(bad.sum())
             rec, sel, stamps = rec[~bad], sel[~bad], stamps[~bad]
-        parts.append((dt, sel, rec, stamps))
+        parts.append((dt, sel, rec, stamps, _compiled_returns(dt, raw, offsets[sel])))
     out = _assemble(parts, point_interval_ns, errors, imu, point_times)
     if imu_idx:
         out.imu_index = np.sort(np.concatenate(imu_idx))
@@ -265,9 +287,9 @@ def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, poin
         out.errors, out.imu = errors, imu
         return out
     xyz, refl, tag, t_ns, pkt, info, errc = [], [], [], [], [], [], []
-    for dt, sel, rec, stamps in parts:
+    for dt, sel, rec, stamps, done in parts:
         n, _s, n_ret, _sp = POINT_LAYOUT[dt]
-        x, r, g = _returns(dt, rec["pts"])
+        x, r, g = done if done is not None else _returns(dt, rec["pts"])
         xyz.append(x.reshape(-1, 3))
         refl.append(r.reshape(-1))
         tag.append(g.reshape(-1))
@@ -294,6 +316,12 @@ def _assemble(parts: list, interval: int, errors: dict[str, int], imu: int, poin
         porder = np.argsort(out.packets[:, 0], kind="stable")
         out.packets, out.err_codes = out.packets[porder], out.err_codes[porder]
     return out
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the decoding loops now, so a live host's first batch does not
+    wait for them (about 2 s, once per process)."""
+    decode_packet(encode_packet(0, np.zeros((1, 4)), 0))
 
 
 def decode_packet(data: bytes, point_interval_ns: int = 10_000) -> DecodedPoints:

@@ -131,7 +131,10 @@ def _perception(ds, pairs: list, rig) -> dict:
 def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int = 0, latency_ms: float = 300.0,
                progress: bool = True, camera_protocol: str = "mjpeg") -> dict:
     """Run one scenario and return its figures (see the module docstring)."""
+    from perception.io.livox.packets import warm_up
+
     ds = open_dataset(seq)
+    warm_up()  # numba's start (seconds under load) before the clock of the run starts, not inside it
     port = _free_udp_port()
     lead = 3.0
     t0 = float(int(time.time() + lead + 1))
@@ -215,6 +218,8 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
             "lost_packets_estimated": sum(x.lost_packets for x in h),
             "live_cpu_ms_per_window": round(1e3 * run["cpu_s"] / n, 2),
             "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
+            "host_receive_cpu_ms_per_window": round(1e3 * rig.host.receive_s / n, 2),
+            "host_flush_cpu_ms_per_window": round(1e3 * rig.host.flush_s / n, 2),
             "host_cpu_us_per_packet": round(1e6 * rig.host.busy_s / max(sum(x.packets + x.duplicates for x in h), 1),
                                             2),
             "assembler_cpu_ms_per_window": round(1e3 * rig.assembler.cpu_s / n, 2),

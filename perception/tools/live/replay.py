@@ -142,6 +142,7 @@ def receive_cpu_s(datagrams: list[bytes], repeat: int = 3) -> float:
                 tx.sendto(g, u.data.getsockname())
             c0 = time.thread_time()
             host._drain(u, max_batch=len(datagrams) + 1)
+            host.arena.finish()
             best = min(best, time.thread_time() - c0)
             host.arena.clear()
         return best

@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 from perception.io.livox.packets import (
+    POINT_LAYOUT,
     decode_packet,
     decode_packets,
     encode_packet,
     encode_utc,
+    packet_records,
     packet_size,
 )
 from perception.io.lvx import LvxDevice, LvxFrame, read_lvx, write_lvx
@@ -165,3 +167,33 @@ def test_lvx_packets_decode_the_same_through_both_paths(tmp_path):
         np.testing.assert_array_equal(live.xyz, frame.points[0][:, :3])
         np.testing.assert_array_equal(live.reflectivity, frame.points[0][:, 3])
         pos = nxt
+
+
+@pytest.mark.parametrize("data_type", [0, 2, 4, 7])
+def test_compiled_cartesian_decoding_matches_numpy(data_type):
+    from perception.io.livox import packets as pk
+
+    if not pk.HAVE_NUMBA:
+        pytest.skip("numba is not installed: only the numpy path runs")
+    rng = np.random.default_rng(data_type)
+    n = POINT_LAYOUT[data_type][0]
+    grams = []
+    for k in range(5):
+        rec = np.zeros(n, packet_records(data_type))
+        for name in rec.dtype.names:  # every field random: negative mm, all reflectivity and tag bytes
+            info = np.iinfo(rec.dtype[name])
+            rec[name] = rng.integers(max(info.min, -2**31), min(info.max, 2**31 - 1), n, endpoint=True)
+        grams.append(encode_packet(data_type, rec, 1000 * k))
+    buf = b"".join(grams)
+    offsets = np.arange(len(grams), dtype=np.int64) * len(grams[0])
+    lengths = np.full(len(grams), len(grams[0]))
+    compiled = decode_packets(buf, offsets, lengths)
+    raw = np.frombuffer(buf, np.uint8)
+    rec = pk._records(raw, offsets, len(grams[0])).view(pk._PACKET[data_type]).reshape(len(grams))
+    xyz, refl, tag = pk._returns(data_type, rec["pts"])
+    np.testing.assert_array_equal(compiled.xyz, xyz.reshape(-1, 3))  # bit for bit
+    np.testing.assert_array_equal(compiled.reflectivity, refl.reshape(-1))
+    np.testing.assert_array_equal(compiled.tag, tag.reshape(-1))
+    gapped = b"".join(g + bytes(k) for k, g in enumerate(grams))  # unevenly spaced: the gathered rows
+    starts = np.r_[0, np.cumsum([len(g) + k for k, g in enumerate(grams)])[:-1]]
+    np.testing.assert_array_equal(decode_packets(gapped, starts, lengths).xyz, compiled.xyz)
