@@ -125,7 +125,7 @@ class VirtualH264Camera:
         self.clients = 0
         self.frames_sent = 0
         self._cond = threading.Condition()
-        self._frame: tuple[int, int, np.ndarray] | None = None  # (sequence, 90 kHz time, BGR)
+        self._frame: tuple[int, int, bytes | np.ndarray] | None = None  # (sequence, 90 kHz time, JPEG / BGR)
         self._seq = 0
         self._closed = False
         self._conns: set[socket.socket] = set()
@@ -144,13 +144,10 @@ class VirtualH264Camera:
         return (rig_ns - self.t0_ns) // 1000
 
     def publish(self, image: bytes | np.ndarray, rig_ns: int | None = None) -> None:
-        """Send one image (JPEG bytes or a BGR array) to every client, stamped with the camera time of ``rig_ns``."""
+        """Send one image (JPEG bytes or a BGR array) to every client, stamped with the camera time of ``rig_ns``
+        (a JPEG is decoded by each client's sender thread, not by the caller)."""
         if self.clients == 0:
             return
-        if isinstance(image, (bytes, bytearray)):
-            image = cv2.imdecode(np.frombuffer(image, np.uint8), cv2.IMREAD_COLOR)
-            if image is None:
-                return
         t90 = self.camera_time_us(time.time_ns() if rig_ns is None else rig_ns) * 9 // 100
         with self._cond:
             self._seq += 1
@@ -158,7 +155,8 @@ class VirtualH264Camera:
             self._cond.notify_all()
 
     def frames(self):
-        """Yield each newly published (90 kHz time, image) until the camera closes (one client's view)."""
+        """Yield each newly published (90 kHz time, BGR image) until the camera closes (one client's view);
+        a JPEG that does not decode is skipped."""
         last = self._seq
         while not self._closed:
             with self._cond:
@@ -166,6 +164,10 @@ class VirtualH264Camera:
                 if self._closed or self._frame is None or self._frame[0] == last:
                     continue
                 last, t90, image = self._frame
+            if isinstance(image, (bytes, bytearray)):
+                image = cv2.imdecode(np.frombuffer(image, np.uint8), cv2.IMREAD_COLOR)
+                if image is None:
+                    continue
             yield t90, image
 
     def _accept(self) -> None:

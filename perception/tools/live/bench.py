@@ -224,6 +224,9 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
                                             2),
             "assembler_cpu_ms_per_window": round(1e3 * rig.assembler.cpu_s / n, 2),
             "camera_read_cpu_ms_per_window": round(1e3 * sum(c.cpu_s for c in rig.cameras) / n, 2),
+            "camera_frames": {c.camera_id: c.health.frames for c in rig.cameras},
+            "camera_errors": {c.camera_id: c.health.errors for c in rig.cameras},
+            "late_images": rig.assembler.late_images,
             "jpeg_decode_cpu_ms_per_frame": round(1e3 * run["decode_cpu_s"] / max(run["frames_decoded"], 1), 2),
             "frames_decoded": run["frames_decoded"]}
 

@@ -106,6 +106,7 @@ def _rig_file(tmp_path, live: dict) -> str:
     ({"units": [{"serial": "A", "node": "node0"}, {"serial": "A", "node": "node1"}]}, "live.units[1].serial"),
     ({"cameras": [{"id": "cam0", "url": "http://:80/x"}]}, "live.cameras[0].url"),
     ({"cameras": [{"id": "cam0", "url": "ftp://host/x"}]}, "live.cameras[0].url"),
+    ({"cameras": [{"id": "cam0", "url": "tcp://10.0.0.5"}]}, "live.cameras[0].url"),
     ({"cameras": [{"id": "camX", "url": "http://h/x"}]}, "live.cameras[0].id"),
     ({"latency": 1}, "live.latency"),
 ])
