@@ -105,8 +105,8 @@ class RigEmulator:
         camera_ports: first TCP port of the cameras (0 = free ports).
         t0_s: the first window's start (Unix seconds, rounded to the period).
         timestamp_type: the units' timestamp type (0 no sync, 1 PTP).
-        camera_protocol: ``mjpeg`` (MJPEG over HTTP), ``rtsp`` (H.264, RTP over RTSP) or ``tcp`` (H.264 in
-            MPEG-TS over TCP); see ``camera.VirtualCamera`` and ``virtual_h264.VirtualH264Camera``.
+        camera_protocol: ``mjpeg`` (MJPEG over HTTP), ``rtsp`` (H.264, RTP over RTSP), ``tcp`` or ``http``
+            (H.264 in MPEG-TS over TCP / HTTP); see ``camera.VirtualCamera``, ``virtual_h264.VirtualH264Camera``.
     """
 
     def __init__(self, rig: Rig, frames: Iterator, discovery: tuple[str, int] = ("127.0.0.1", 55000),

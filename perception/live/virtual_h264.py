@@ -6,7 +6,8 @@ Two wire formats, each a real protocol a reader (FFmpeg, VLC, our ``AvReader``) 
   TEARDOWN) sending RTP over the RTSP connection (TCP-interleaved, channel 0), H.264 packetised per
   RFC 6184 (single NAL unit packets and FU-A fragments, the marker bit on an access unit's last packet).
   A client asking for RTP over UDP gets 461 Unsupported Transport.
-- ``tcp``: MPEG-TS over a raw TCP connection (``tcp://HOST:PORT``, FFmpeg's muxer).
+- ``tcp``: MPEG-TS over a raw TCP connection (``tcp://HOST:PORT``, FFmpeg's muxer);
+- ``http``: the same MPEG-TS as the body of an HTTP/1.0 response (``http://HOST:PORT/stream.ts``).
 
 Each client gets its own encoder (libx264, zero latency, so its stream starts with an IDR frame). A frame's
 timestamp is the camera clock at its capture (90 kHz, since the camera started), so a reader maps it onto
@@ -111,15 +112,16 @@ class _Encoder:
 
 
 class VirtualH264Camera:
-    """H.264 over RTSP (``protocol="rtsp"``) or MPEG-TS over TCP (``"tcp"``) on ``host:port`` (0 = free).
+    """H.264 over RTSP (``protocol="rtsp"``), MPEG-TS over TCP (``"tcp"``) or HTTP (``"http"``) on ``host:port``
+    (0 = a free port).
 
     ``publish(jpeg_or_bgr, rig_ns)`` hands every connected client the image, stamped with the camera time
     of ``rig_ns``; ``url`` is what a reader opens.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, protocol: str = "rtsp", fps: float = 10.0):
-        if protocol not in ("rtsp", "tcp"):
-            raise ValueError(f"protocol must be rtsp or tcp, got {protocol!r}")
+        if protocol not in ("rtsp", "tcp", "http"):
+            raise ValueError(f"protocol must be rtsp, tcp or http, got {protocol!r}")
         self.protocol, self.fps = protocol, fps
         self.t0_ns = time.time_ns()
         self.clients = 0
@@ -137,7 +139,8 @@ class VirtualH264Camera:
     @property
     def url(self) -> str:
         host, port = self._sock.getsockname()[:2]
-        return f"rtsp://{host}:{port}/stream" if self.protocol == "rtsp" else f"tcp://{host}:{port}"
+        return {"rtsp": f"rtsp://{host}:{port}/stream", "tcp": f"tcp://{host}:{port}",
+                "http": f"http://{host}:{port}/stream.ts"}[self.protocol]
 
     def camera_time_us(self, rig_ns: int) -> int:
         """The camera clock (µs since it started) at rig time ``rig_ns``."""
@@ -198,6 +201,11 @@ class VirtualH264Camera:
     def _serve_ts(self, conn: socket.socket) -> None:
         import av
 
+        if self.protocol == "http":  # one GET, then the stream as the response body
+            request = conn.makefile("rb").readline(4096)
+            if not request.startswith(b"GET "):
+                raise ValueError(f"not an HTTP GET: {request[:60]!r}")
+            conn.sendall(b"HTTP/1.0 200 OK\r\nContent-Type: video/mp2t\r\nCache-Control: no-cache\r\n\r\n")
         out = av.open(conn.makefile("wb", buffering=0), "w", format="mpegts",
                       options={"flush_packets": "1", "omit_video_pes_length": "0"})
         enc = _Encoder(self.fps, out)

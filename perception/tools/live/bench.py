@@ -300,7 +300,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also compare perception on this many live windows vs the recorded frames")
     parser.add_argument("--latency-ms", type=float, default=300.0,
                         help="how long a window waits for late data (default 300 on a shared 2-core machine)")
-    parser.add_argument("--camera-protocol", choices=("mjpeg", "rtsp", "tcp"), default="mjpeg",
+    parser.add_argument("--camera-protocol", choices=("mjpeg", "rtsp", "tcp", "http"), default="mjpeg",
                         help="the virtual cameras' wire format (see `courtside emulate --help`; default mjpeg)")
     parser.add_argument("--offline", action="store_true",
                         help="replay through the emulated devices' packets and faults, the host's decoder, "

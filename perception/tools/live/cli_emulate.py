@@ -4,7 +4,8 @@
     courtside serve --source live:/tmp/live.yaml --perception
 
 ``livox`` runs one emulated Livox SDK 1 device per unit (a Mid-100 node is three), ``camera`` one
-virtual camera per camera (``--camera-protocol``: MJPEG over HTTP, H.264 over RTSP or MPEG-TS over TCP), ``all`` both in one process (their windows agree). The rig
+virtual camera per camera (``--camera-protocol``: MJPEG over HTTP, H.264 over RTSP, MPEG-TS over TCP or
+HTTP), ``all`` both in one process (their windows agree). The rig
 file written by ``--rig-out`` is the source's rig plus the ``live:`` section that connects to them.
 Faults: ``--loss``, ``--reorder``, ``--duplicate`` (per packet, every unit); ``--clock-jump
 SERIAL:AT_S:JUMP_S``; ``--unplug SERIAL:AT_S:FOR_S`` (repeatable; SERIAL ``node1`` means every unit of that
@@ -80,9 +81,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where the units broadcast (the host's discovery port; default 127.0.0.1:55000)")
     parser.add_argument("--camera-port", type=int, default=8081,
                         help="first TCP port of the virtual cameras (one per camera; 0 = free ports; default 8081)")
-    parser.add_argument("--camera-protocol", choices=("mjpeg", "rtsp", "tcp"), default="mjpeg",
-                        help="mjpeg: MJPEG over HTTP; rtsp: H.264, RTP over RTSP (TCP-interleaved); tcp: H.264 in "
-                             "MPEG-TS over TCP (default mjpeg)")
+    parser.add_argument("--camera-protocol", choices=("mjpeg", "rtsp", "tcp", "http"), default="mjpeg",
+                        help="mjpeg: MJPEG over HTTP; rtsp: H.264, RTP over RTSP (TCP-interleaved); tcp / http: H.264 in "
+                             "MPEG-TS over TCP / HTTP (default mjpeg)")
     parser.add_argument("--rig-out", default=None, metavar="RIG.yaml",
                         help="write the rig file (with its live section) for `serve --source live:RIG.yaml`")
     parser.add_argument("--t0", type=float, default=None,

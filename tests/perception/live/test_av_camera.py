@@ -36,7 +36,7 @@ def _index(image: np.ndarray) -> int:
     return sum(int(image[b * h:(b + 1) * h].mean() > 125) << b for b in range(6))
 
 
-@pytest.mark.parametrize("protocol", ["rtsp", "tcp"])
+@pytest.mark.parametrize("protocol", ["rtsp", "http"])  # (tcp:// is the same MPEG-TS path as http)
 def test_h264_frames_keep_their_capture_time_on_the_rig_clock(protocol):
     cam = VirtualH264Camera(protocol=protocol, fps=10)
     got = []
