@@ -28,6 +28,7 @@ import numpy as np
 
 from perception.errors import ProtocolError
 from perception.io.livox import control as ctl
+from perception.io.livox.kernels import HAVE_NUMBA
 from perception.io.livox.packets import decode_packets, warm_up
 from perception.live.clock import ClockSync
 from perception.live.udp_batch import SLOT, SO_TIMESTAMPNS, DatagramArena
@@ -348,9 +349,12 @@ class LivoxHost:
             owner = a.owner[idx]
         if not len(idx):
             return
-        rows = a.buf[: a.n] if len(idx) == a.n else a.buf[idx]
-        dec = decode_packets(rows.reshape(-1), np.arange(len(idx), dtype=np.int64) * SLOT, a.lengths[idx],
-                             point_times=False)
+        if HAVE_NUMBA:  # the compiled decoder reads the kept slots where they are
+            dec = decode_packets(a.buf[: a.n].reshape(-1), idx * SLOT, a.lengths[idx], point_times=False)
+        else:  # numpy's: one evenly spaced block (a copy of the kept slots when some were left out)
+            rows = a.buf[: a.n] if len(idx) == a.n else a.buf[idx]
+            dec = decode_packets(rows.reshape(-1), np.arange(len(idx), dtype=np.int64) * SLOT, a.lengths[idx],
+                                 point_times=False)
         if dec.errors or dec.imu:
             self._count_bad(units, owner, dec, len(idx))
         if not len(dec.packets):

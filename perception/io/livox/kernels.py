@@ -3,7 +3,8 @@
 A Cartesian return's x, y, z are little-endian int32 millimetres at unaligned offsets (13- or 14-byte
 records), which numpy reads through its slow unaligned-cast path; these loops assemble each int32 from its
 four bytes. One loop per data type, its record layout in constants (what lets the compiler vectorise it);
-``rows`` is (P, stride) uint8, C-contiguous, one packet per row from its header on. Without numba (or
+``rows`` is (R, stride) uint8, C-contiguous, a packet per row from its header on, and ``sel`` the rows to
+decode, in order. Without numba (or
 with ``COURTSIDE_NO_NUMBA=1``) ``HAVE_NUMBA`` is false and ``packets`` uses its numpy path; tests check
 that both agree bit for bit.
 """
@@ -31,27 +32,27 @@ def _ret(rows, p, o, k, xyz, refl, tag, has_tag):
 
 
 @jit
-def _type0(rows, xyz, refl, tag):  # 100 records of 13 bytes: x, y, z, reflectivity
+def _type0(rows, sel, xyz, refl, tag):  # 100 records of 13 bytes: x, y, z, reflectivity
     k = 0
-    for p in range(rows.shape[0]):
+    for p in sel:
         for i in range(100):
             _ret(rows, p, _H + i * 13, k, xyz, refl, tag, False)
             k += 1
 
 
 @jit
-def _type2(rows, xyz, refl, tag):  # 96 records of 14 bytes: x, y, z, reflectivity, tag
+def _type2(rows, sel, xyz, refl, tag):  # 96 records of 14 bytes: x, y, z, reflectivity, tag
     k = 0
-    for p in range(rows.shape[0]):
+    for p in sel:
         for i in range(96):
             _ret(rows, p, _H + i * 14, k, xyz, refl, tag, True)
             k += 1
 
 
 @jit
-def _type4(rows, xyz, refl, tag):  # 48 records of two 14-byte returns
+def _type4(rows, sel, xyz, refl, tag):  # 48 records of two 14-byte returns
     k = 0
-    for p in range(rows.shape[0]):
+    for p in sel:
         for i in range(48):
             for r in range(2):
                 _ret(rows, p, _H + i * 28 + r * 14, k, xyz, refl, tag, True)
@@ -59,13 +60,13 @@ def _type4(rows, xyz, refl, tag):  # 48 records of two 14-byte returns
 
 
 @jit
-def _type7(rows, xyz, refl, tag):  # 30 records of three 14-byte returns
+def _type7(rows, sel, xyz, refl, tag):  # 30 records of three 14-byte returns
     k = 0
-    for p in range(rows.shape[0]):
+    for p in sel:
         for i in range(30):
             for r in range(3):
                 _ret(rows, p, _H + i * 42 + r * 14, k, xyz, refl, tag, True)
                 k += 1
 
 
-CARTESIAN = {0: _type0, 2: _type2, 4: _type4, 7: _type7}  # data type -> loop(rows, xyz, refl, tag)
+CARTESIAN = {0: _type0, 2: _type2, 4: _type4, 7: _type7}  # data type -> loop(rows, sel, xyz, refl, tag)

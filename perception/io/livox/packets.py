@@ -83,6 +83,7 @@ _RECORD = {
     8: np.dtype([("th", "<u2"), ("ph", "<u2")] + _sph(0) + _sph(1) + _sph(2)),
 }
 _PACKET = {dt: np.dtype([("hdr", _HDR), ("pts", _RECORD[dt], (n,))]) for dt, (n, _s, _r, _sp) in POINT_LAYOUT.items()}
+_HEADER_ONLY = np.dtype([("hdr", _HDR)])
 for _dt, (_n, _s, _r, _sp) in POINT_LAYOUT.items():
     assert _RECORD[_dt].itemsize == _s and _PACKET[_dt].itemsize == HEADER_SIZE + _n * _s
 
@@ -201,18 +202,26 @@ def _compiled_returns(dt: int, raw: np.ndarray, offsets: np.ndarray) -> tuple | 
         return None
     n, _s, n_ret, _sp = POINT_LAYOUT[dt]
     size = packet_size(dt)
-    stride = int(offsets[1] - offsets[0]) if len(offsets) > 1 else size
-    a, end = int(offsets[0]), int(offsets[0]) + len(offsets) * stride
-    if stride >= size and end <= len(raw) and raw.flags.c_contiguous and \
-            (len(offsets) == 1 or np.all(np.diff(offsets) == stride)):
-        rows = raw[a:end].reshape(len(offsets), stride)  # evenly spaced (the arena, an .lvx frame): a view
-    else:
-        rows = np.ascontiguousarray(raw[offsets[:, None] + np.arange(size)])
+    rows, sel = _rows(raw, offsets, size)
     total = len(offsets) * n * n_ret
     xyz, refl, tag = np.empty((total, 3), np.float32), np.empty(total, np.uint8), np.empty(total, np.uint8)
-    CARTESIAN[dt](rows, xyz, refl, tag)
+    CARTESIAN[dt](rows, sel, xyz, refl, tag)
     shape = (len(offsets), n, n_ret)
     return xyz.reshape(shape + (3,)), refl.reshape(shape), tag.reshape(shape)
+
+
+def _rows(raw: np.ndarray, offsets: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, sel): the packets as rows of one (R, stride) view of ``raw`` when their offsets are whole multiples
+    of a stride apart (a batch of datagrams, an arena's slots with some left out, an .lvx frame), else a
+    gathered copy; ``sel`` = each packet's row, in the packets' order."""
+    o0 = int(offsets.min())
+    stride = int(np.gcd.reduce(offsets - o0)) if len(offsets) > 1 else size
+    if stride >= size and raw.flags.c_contiguous:
+        sel = (offsets - o0) // stride
+        count = (len(raw) - o0) // stride  # whole rows inside the buffer
+        if int(sel.max()) < count:
+            return raw[o0:o0 + count * stride].reshape(count, stride), sel.astype(np.int64)
+    return np.ascontiguousarray(raw[offsets[:, None] + np.arange(size)]), np.arange(len(offsets), dtype=np.int64)
 
 
 def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets: np.ndarray, lengths: np.ndarray,
@@ -257,13 +266,15 @@ def decode_packets(buffer: bytes | bytearray | memoryview | np.ndarray, offsets:
             continue
         if not len(sel):
             continue
-        rec = _records(raw, offsets[sel], size).view(_PACKET[dt]).reshape(len(sel))
+        compiled = HAVE_NUMBA and dt in CARTESIAN  # then only the headers are read here
+        rec = _records(raw, offsets[sel], HEADER_SIZE if compiled else size) \
+            .view(_HEADER_ONLY if compiled else _PACKET[dt]).reshape(len(sel))
         stamps = _stamps(rec["hdr"])
         bad = stamps < 0
         if bad.any():
             errors["bad_timestamp_type"] = errors.get("bad_timestamp_type", 0) + int(bad.sum())
             rec, sel, stamps = rec[~bad], sel[~bad], stamps[~bad]
-        parts.append((dt, sel, rec, stamps, _compiled_returns(dt, raw, offsets[sel])))
+        parts.append((dt, sel, rec, stamps, _compiled_returns(dt, raw, offsets[sel]) if compiled else None))
     out = _assemble(parts, point_interval_ns, errors, imu, point_times)
     if imu_idx:
         out.imu_index = np.sort(np.concatenate(imu_idx))
