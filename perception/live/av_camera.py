@@ -103,6 +103,7 @@ class AvReader(_Reader):
         stream.thread_type = "SLICE"  # frame threading would hold frames back
         tb = stream.time_base
         self.health.connected = True
+        self.clock.reset()  # a new session's PTS have their own origin (RTSP starts them anew)
         log.info("camera %s connected (%s, %s)", self.camera_id, self.url, stream.codec_context.name)
         start = None  # (wall ns, pts ns) of the first frame of a paced file
         warm_until = 0 if paced else time.time_ns() + int(self.warmup_s * 1e9)

@@ -39,6 +39,9 @@ class LiveRig:
                                         int(live.latency_ms * 1000))
         self.host = LivoxHost(list(units), self.assembler.add_block, bind_ip=live.bind,
                               discovery_port=live.discovery_port, timeout_s=live.timeout_s)
+        # decode once per tick: a third of the window latency (50..100 ms), so a packet waits in its socket
+        # at most a third of the time its window waits, and a long latency pays the per-batch costs less often
+        self.host.tick_s = min(0.1, max(0.05, live.latency_ms / 3000.0))
         self.cameras = [open_camera(c.camera_id, c.url, self.assembler.add_image) for c in live.cameras]
         self.frame_id = 0
         self.decode_cpu_s = 0.0  # thread time decoding camera JPEGs in ``to_frame``
