@@ -16,6 +16,7 @@ import time
 from collections.abc import Iterator
 
 from perception.live.assembler import AssembledWindow, FrameAssembler
+from perception.live.av_camera import AvImage
 from perception.live.camera import JpegImage, open_camera
 from perception.live.livox_host import LivoxHost
 from perception.live.rigconfig import LiveConfig
@@ -38,6 +39,9 @@ class LiveRig:
                                         int(live.latency_ms * 1000))
         self.host = LivoxHost(list(units), self.assembler.add_block, bind_ip=live.bind,
                               discovery_port=live.discovery_port, timeout_s=live.timeout_s)
+        # decode once per tick: a third of the window latency (50..100 ms), so a packet waits in its socket
+        # at most a third of the time its window waits, and a long latency pays the per-batch costs less often
+        self.host.tick_s = min(0.1, max(0.05, live.latency_ms / 3000.0))
         self.cameras = [open_camera(c.camera_id, c.url, self.assembler.add_image) for c in live.cameras]
         self.frame_id = 0
         self.decode_cpu_s = 0.0  # thread time decoding camera JPEGs in ``to_frame``
@@ -82,12 +86,12 @@ class LiveRig:
             yield self.to_frame(w)
 
     def to_frame(self, w: AssembledWindow) -> SensorFrame:
-        """The window as a frame: its camera JPEGs decoded here (CPU in ``decode_cpu_s``); one that does not
+        """The window as a frame: its camera JPEGs (and video frames, to BGR) decoded here (CPU in ``decode_cpu_s``); one that does not
         decode is left out of the frame and counted in its camera's errors."""
         c0 = time.thread_time()
         images = {}
         for cid, img in w.images.items():
-            if isinstance(img, JpegImage):
+            if isinstance(img, (JpegImage, AvImage)):  # kept encoded / in the stream's pixel format
                 img = img.decode()
                 if img is None:
                     self._bad_image(cid)

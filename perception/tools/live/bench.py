@@ -129,16 +129,19 @@ def _perception(ds, pairs: list, rig) -> dict:
 
 
 def bench_live(seq: str, seconds: float, scenario: str, perception_frames: int = 0, latency_ms: float = 300.0,
-               progress: bool = True) -> dict:
+               progress: bool = True, camera_protocol: str = "mjpeg") -> dict:
     """Run one scenario and return its figures (see the module docstring)."""
+    from perception.io.livox.packets import warm_up
+
     ds = open_dataset(seq)
+    warm_up()  # numba's start (seconds under load) before the clock of the run starts, not inside it
     port = _free_udp_port()
     lead = 3.0
     t0 = float(int(time.time() + lead + 1))
     with tempfile.TemporaryDirectory() as tmp:
         rig_out = Path(tmp) / "live.yaml"
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        proc = _emulator(seq, port, rig_out, seconds, t0, SCENARIOS[scenario])
+        proc = _emulator(seq, port, rig_out, seconds, t0, [*SCENARIOS[scenario], "--camera-protocol", camera_protocol])
         for _ in range(200):
             if rig_out.is_file() and rig_out.stat().st_size:
                 break
@@ -215,10 +218,15 @@ def _result(rig, run: dict, scenario: str, seconds: float, latency_ms: float, em
             "lost_packets_estimated": sum(x.lost_packets for x in h),
             "live_cpu_ms_per_window": round(1e3 * run["cpu_s"] / n, 2),
             "host_cpu_ms_per_window": round(1e3 * rig.host.busy_s / n, 2),
+            "host_receive_cpu_ms_per_window": round(1e3 * rig.host.receive_s / n, 2),
+            "host_flush_cpu_ms_per_window": round(1e3 * rig.host.flush_s / n, 2),
             "host_cpu_us_per_packet": round(1e6 * rig.host.busy_s / max(sum(x.packets + x.duplicates for x in h), 1),
                                             2),
             "assembler_cpu_ms_per_window": round(1e3 * rig.assembler.cpu_s / n, 2),
             "camera_read_cpu_ms_per_window": round(1e3 * sum(c.cpu_s for c in rig.cameras) / n, 2),
+            "camera_frames": {c.camera_id: c.health.frames for c in rig.cameras},
+            "camera_errors": {c.camera_id: c.health.errors for c in rig.cameras},
+            "late_images": rig.assembler.late_images,
             "jpeg_decode_cpu_ms_per_frame": round(1e3 * run["decode_cpu_s"] / max(run["frames_decoded"], 1), 2),
             "frames_decoded": run["frames_decoded"]}
 
@@ -292,6 +300,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also compare perception on this many live windows vs the recorded frames")
     parser.add_argument("--latency-ms", type=float, default=300.0,
                         help="how long a window waits for late data (default 300 on a shared 2-core machine)")
+    parser.add_argument("--camera-protocol", choices=("mjpeg", "rtsp", "tcp", "http"), default="mjpeg",
+                        help="the virtual cameras' wire format (see `courtside emulate --help`; default mjpeg)")
     parser.add_argument("--offline", action="store_true",
                         help="replay through the emulated devices' packets and faults, the host's decoder, "
                              "de-duplication and clock and the assembler on simulated time, no sockets "
@@ -305,8 +315,13 @@ def run(args: argparse.Namespace) -> int:
         if args.offline and sc not in ("clean", "net"):
             print(f"courtside: error: --offline has scenarios clean and net, not '{sc}'", file=sys.stderr)
             return 2
-        bench = bench_offline if args.offline else bench_live
-        results["runs"].append(bench(args.sequence, args.seconds, sc, args.perception_frames, args.latency_ms))
+        if args.offline:
+            results["runs"].append(bench_offline(args.sequence, args.seconds, sc, args.perception_frames,
+                                                 args.latency_ms))
+        else:
+            results["runs"].append(bench_live(args.sequence, args.seconds, sc, args.perception_frames,
+                                              args.latency_ms, camera_protocol=args.camera_protocol))
+            results["runs"][-1]["camera_protocol"] = args.camera_protocol
     if args.perception_frames:
         os.nice(10)  # the perception comparison is offline work
     for r in results["runs"]:
