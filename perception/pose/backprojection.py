@@ -228,20 +228,21 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
 
 def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) -> torch.Tensor:
     """(B, 15, N) mean heatmap samples by the compiled kernel (`perception.pose.kernels.backproject`)."""
-    from perception.pose.kernels import backproject
+    from perception.pose.kernels import LANES, backproject
 
     B, V = pose2d.shape[:2]
     pb, pv = torch.nonzero(views, as_tuple=True)
     seen = (pose2d[pb, pv, :, 2] != 0).any(dim=-1)
     win = window[pb, pv]
     gx, gy = heatmap_factors(pose2d[pb, pv], win, sigma_px[pb, pv], crop_px)
-    N = rg.shape[2]
-    vol = torch.zeros((B, NUM_JOINTS, N))  # torch's own (aligned) memory, filled in place by the kernel
-    count = np.zeros((B, N), np.float32)
-    backproject(rg.numpy(), offset.contiguous().numpy(), cams.K.numpy(), cams.dist.numpy(), cams.size.numpy(),
-                pb.numpy(), pv.numpy(), seen.numpy(), win.contiguous().numpy(),
-                F.pad(gx, (1, 2)).contiguous().numpy(), F.pad(gy, (1, 2)).contiguous().numpy(), vol.numpy(), count)
-    return vol.div_(torch.from_numpy(count).clamp_(min=1.0)[:, None, :])
+    lanes = (0, LANES - NUM_JOINTS)  # (M, S + 3, LANES): one zero before and two after each factor
+    gx = F.pad(F.pad(gx, (1, 2)).transpose(1, 2), lanes).contiguous()
+    gy = F.pad(F.pad(gy, (1, 2)).transpose(1, 2), lanes).contiguous()
+    vol = torch.zeros((B, NUM_JOINTS, rg.shape[2]))  # players with no pair stay 0
+    backproject(rg.numpy(), offset.contiguous().numpy(), cams.K.numpy(), cams.dist.numpy(),
+                cams.size.numpy(), pb.numpy(), pv.numpy(), seen.numpy(), win.contiguous().numpy(), gx.numpy(),
+                gy.numpy(), vol.numpy())
+    return vol
 
 
 def _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) -> torch.Tensor:

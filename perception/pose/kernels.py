@@ -1,11 +1,13 @@
 """Compiled back-projection of 2D-pose heatmaps (numba), the maths of ``backprojection.backproject_heatmaps``.
 
-``backproject`` projects every voxel of a (player, view) pair into the view (pinhole + k1, k2, p1, p2, k3),
-counts the views it lands inside, and adds the bilinearly sampled heatmap of each joint. The heatmaps are
-Gaussian, so each is the outer product of a row factor ``gy`` and a column factor ``gx``
-(`backprojection.heatmap_factors`); bilinear sampling of an outer product with zero padding is the product of
-the 1D linear samples of the two factors, so no S x S heatmap is rendered and the 15 joints share one
-projection and one set of weights per voxel.
+``backproject`` projects every voxel of a (player, view) pair into the view (pinhole + k1, k2, p1, p2, k3, in
+float32 as the torch path), counts the views it lands inside, and adds the bilinearly sampled heatmap of each
+joint. The heatmaps are Gaussian, so each is the outer product of a row factor ``gy`` and a column factor
+``gx`` (`backprojection.heatmap_factors`); bilinear sampling of an outer product with zero padding is the
+product of the 1D linear samples of the two factors, so no S x S heatmap is rendered and the 15 joints
+share one projection and one set of weights per voxel. The factors are stored with the joints innermost
+(one voxel's 15 joints are one contiguous run: vector loads, no gathers), and the voxels are taken a block
+at a time, every view of the player in turn, so the block's sums stay in the L1 cache.
 
 Without numba (or with ``COURTSIDE_NO_NUMBA=1``) ``HAVE_NUMBA`` is false and the caller uses its torch path;
 a test checks that both agree.
@@ -13,14 +15,11 @@ a test checks that both agree.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from perception.jit import HAVE_NUMBA
-from perception.jit import jit as _jit
 
-if HAVE_NUMBA:  # the accumulation loop may reorder float operations (fastmath) to vectorise
+if HAVE_NUMBA:  # float operations may be reordered and contracted (fastmath) to vectorise
     import numba
 
     _fast = numba.njit(cache=True, nogil=True, fastmath=True)
@@ -28,104 +27,118 @@ else:  # pragma: no cover
     def _fast(f):
         return f
 
-__all__ = ["HAVE_NUMBA", "backproject"]
+__all__ = ["HAVE_NUMBA", "LANES", "backproject"]
+
+LANES = 16  # joint lanes of the factors (15 joints + one zero lane: two 8-float AVX vectors)
+_BLOCK = 256  # voxels per block
 
 
-@_jit
-def _project_pair(rg, off, K, dist, size, b, v, win, s1, col, frac_x, row, frac_y, ok):
-    """Crop pixel of every voxel of one (player, view) pair: column / row index (+1 for the padding),
-    fractions, and whether it lands inside the image (``ok``); returns the number inside."""
+@_fast
+def _project_block(rg, off, K, dist, size, b, v, win, s1, n0, col, frac_x, row, frac_y, ok) -> int:
+    """Crop pixel of the voxels ``n0 .. n0 + len(col)`` (clipped at N) of one (player, view) pair, in
+    float32: column / row index (+1 for the padding), fractions, and whether the voxel lands inside the image
+    (``ok``); no branches on the data, so that it vectorises. Returns the number inside."""
+    f32 = np.float32
+    one, two, zero = f32(1.0), f32(2.0), f32(0.0)
     k1, k2, p1, p2, k3 = dist[v, 0], dist[v, 1], dist[v, 2], dist[v, 3], dist[v, 4]
     fx, sk, cx, fy, cy = K[v, 0, 0], K[v, 0, 1], K[v, 0, 2], K[v, 1, 1], K[v, 1, 2]
     w, h = size[v, 0], size[v, 1]
     ox, oy, oz = off[b, v, 0], off[b, v, 1], off[b, v, 2]
     x0, y0 = win[0], win[1]
-    sx = s1 / (win[2] - win[0])
-    sy = s1 / (win[3] - win[1])
+    sx, sy = f32(s1) / (win[2] - win[0]), f32(s1) / (win[3] - win[1])
+    lo, hi = f32(-1.0), f32(s1 + 1.0)
     inside = 0
-    for n in range(rg.shape[2]):
-        ok[n] = False
-        col[n] = 0
-        row[n] = 0
-        frac_x[n] = 0.0
-        frac_y[n] = 0.0
-        z = rg[2, v, n] + oz
-        if z <= 1e-3:
-            continue
-        x = (rg[0, v, n] + ox) / z
-        y = (rg[1, v, n] + oy) / z
+    for k in range(min(col.shape[0], rg.shape[2] - n0)):
+        z = rg[2, v, n0 + k] + oz
+        front = z > f32(1e-3)
+        inv = one / (z if front else one)
+        x = (rg[0, v, n0 + k] + ox) * inv
+        y = (rg[1, v, n0 + k] + oy) * inv
         r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + p1 * 2.0 * x * y + p2 * (r2 + 2.0 * x * x)
-        yd = y * radial + p1 * (r2 + 2.0 * y * y) + p2 * 2.0 * x * y
+        radial = one + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + p1 * two * x * y + p2 * (r2 + two * x * x)
+        yd = y * radial + p1 * (r2 + two * y * y) + p2 * two * x * y
         u = xd * fx + sk * yd + cx
         vv = yd * fy + cy
-        if u < 0.0 or vv < 0.0 or u >= w or vv >= h:
-            continue
-        ok[n] = True
-        inside += 1
-        # crop pixel, clipped to [-1, S]: both taps are then padding (0) or inside the padded factor
-        px = min(max((u - x0) * sx, -1.0), s1 + 1.0)
-        py = min(max((vv - y0) * sy, -1.0), s1 + 1.0)
-        i0 = int(math.floor(px))
-        j0 = int(math.floor(py))
-        col[n] = i0 + 1
-        row[n] = j0 + 1
-        frac_x[n] = px - i0
-        frac_y[n] = py - j0
+        good = front & (u >= zero) & (vv >= zero) & (u < w) & (vv < h)
+        ok[k] = good
+        inside += np.int32(good)
+        px = min(max((u - x0) * sx, lo), hi)  # clipped to [-1, S]: both taps in the padded factor
+        py = min(max((vv - y0) * sy, lo), hi)
+        fpx, fpy = np.floor(px), np.floor(py)
+        col[k] = np.int32(fpx) + 1
+        row[k] = np.int32(fpy) + 1
+        frac_x[k] = px - fpx
+        frac_y[k] = py - fpy
     return inside
 
 
-@_jit
-def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol, count):
-    """Accumulate heatmap samples into ``vol`` (B, J, N) and inside counts into ``count`` (B, N), in place.
+@_fast
+def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol):
+    """Mean heatmap samples of every player into ``vol`` (B, J, N): per voxel, the sum over the pairs whose
+    view it lands inside divided by their number (at least 1).
 
     Args:
         rg: (3, V, N) float32 rotated voxel offsets (``CameraTensors.rotated_grid``).
         off: (B, V, 3) float32 the cube centre in each camera frame.
         K, dist, size: (V, 3, 3), (V, 5), (V, 2) float32 intrinsics, distortion, image width / height.
-        pair_b, pair_v: (M,) int64 the player and view of each pair to project.
+        pair_b, pair_v: (M,) int64 the player and view of each pair; a player's pairs are consecutive.
         seen: (M,) bool whether the pair's view detected any joint (else it only counts).
         win: (M, 4) float32 crop windows x0, y0, x1, y1.
-        gx, gy: (M, J, S + 3) float32 column / row heatmap factors padded with one zero before and two
-            after (pixel i of the crop, at ``x0 + i (x1 - x0) / (S - 1)``, is entry i + 1).
-        vol: (B, J, N) float32 sums, zeroed by the caller.
-        count: (B, N) float32 inside counts, zeroed by the caller.
+        gx, gy: (M, S + 3, LANES) float32 column / row heatmap factors, joints innermost (lanes past the
+            joints 0), padded with one zero row before and two after (pixel i of the crop, at
+            ``x0 + i (x1 - x0) / (S - 1)``, is row i + 1).
+        vol: (B, J, N) float32 output; players without a pair are left as they are.
     """
     n_vox = rg.shape[2]
-    n_j = gx.shape[1]
-    s1 = float(gx.shape[2] - 4)
-    col = np.zeros(n_vox, np.int32)
-    row = np.zeros(n_vox, np.int32)
-    frac_x = np.zeros(n_vox, np.float32)
-    frac_y = np.zeros(n_vox, np.float32)
-    ok = np.zeros(n_vox, np.bool_)
-    for m in range(pair_b.shape[0]):
-        b, v = pair_b[m], pair_v[m]
-        if _project_pair(rg, off, K, dist, size, b, v, win[m], s1, col, frac_x, row, frac_y, ok) == 0:
-            continue
-        for n in range(n_vox):
-            if ok[n]:
-                count[b, n] += 1.0
-        if not seen[m]:
-            continue
-        for j in range(n_j):
-            fxj = gx[m, j]
-            fyj = gy[m, j]
-            if fxj.max() == 0.0:  # a joint this view did not detect
-                continue
-            _accumulate(vol[b, j], fxj, fyj, col, frac_x, row, frac_y)
+    n_j = vol.shape[1]
+    n_lanes = gx.shape[2]
+    s1 = float(gx.shape[1] - 4)
+    blk = _BLOCK
+    col = np.zeros(blk, np.int32)
+    row = np.zeros(blk, np.int32)
+    frac_x = np.zeros(blk, np.float32)
+    frac_y = np.zeros(blk, np.float32)
+    ok = np.zeros(blk, np.bool_)
+    acc = np.zeros((blk, n_lanes), np.float32)
+    cnt = np.zeros(blk, np.float32)
+    m0 = 0
+    while m0 < pair_b.shape[0]:
+        b = pair_b[m0]
+        m1 = m0
+        while m1 < pair_b.shape[0] and pair_b[m1] == b:
+            m1 += 1
+        for n0 in range(0, n_vox, blk):
+            nb = min(blk, n_vox - n0)
+            acc[:] = 0.0
+            cnt[:] = 0.0
+            for m in range(m0, m1):
+                if _project_block(rg, off, K, dist, size, b, pair_v[m], win[m], s1, n0, col, frac_x, row,
+                                  frac_y, ok) == 0:
+                    continue
+                for k in range(nb):
+                    cnt[k] += 1.0 if ok[k] else 0.0
+                if seen[m]:
+                    _accumulate_lanes(acc, nb, gx[m], gy[m], col, frac_x, row, frac_y, ok)
+            for j in range(n_j):
+                for k in range(nb):
+                    vol[b, j, n0 + k] = acc[k, j] / max(cnt[k], np.float32(1.0))
+        m0 = m1
 
 
 @_fast
-def _accumulate(out, fx, fy, col, frac_x, row, frac_y):
-    """``out[n] += lerp(fx, col[n] + frac_x[n]) * lerp(fy, row[n] + frac_y[n])`` (outside voxels index the
-    zero padding; a product below 1e-30 adds 0, as the torch path's heatmaps have no value below it), written
-    without branches on the data so that it vectorises."""
-    for n in range(out.shape[0]):
-        i = col[n]
-        r = row[n]
-        x0 = fx[i]
-        y0 = fy[r]
-        v = (x0 + frac_x[n] * (fx[i + 1] - x0)) * (y0 + frac_y[n] * (fy[r + 1] - y0))
-        out[n] += v if v >= 1e-30 else 0.0  # no float32 denormals downstream (they slow the CPU ~10x)
+def _accumulate_lanes(out, nb, fx, fy, col, frac_x, row, frac_y, ok):
+    """``out[k, j] += lerp(fx[:, j], col[k] + frac_x[k]) * lerp(fy[:, j], row[k] + frac_y[k])`` for the
+    first ``nb`` voxels of a block that are inside the image (a product below 1e-30 adds 0)."""
+    n_lanes = out.shape[1]
+    for k in range(nb):
+        if not ok[k]:
+            continue
+        i = col[k]
+        r = row[k]
+        ax = frac_x[k]
+        ay = frac_y[k]
+        x0, x1, y0, y1, o = fx[i], fx[i + 1], fy[r], fy[r + 1], out[k]
+        for j in range(n_lanes):
+            v = (x0[j] + ax * (x1[j] - x0[j])) * (y0[j] + ay * (y1[j] - y0[j]))
+            o[j] += v if v >= 1e-30 else 0.0

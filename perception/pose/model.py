@@ -115,6 +115,21 @@ class PoseModel:
         rel, ent = soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :].to(rel.dtype), ent
 
+    def forward_fused(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor
+                      ) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """``forward`` of a ``fast`` network on the CPU with its per-voxel passes compiled
+        (`perception.pose.fused`); None where that path does not apply (another network or device, no numba)."""
+        from perception.pose import fused
+        from perception.pose.nets import PlaneNet, uses_skip
+
+        if not (fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu"):
+            return None
+        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes)
+        skip = uses_skip(self.cfg)
+        rel, ent = fused.plane_soft_argmax(a, b, c, heat if skip else None,
+                                           float(self.net.skip_gain) if skip else 0.0, self.cfg.cube_m, self.cfg.beta)
+        return rel + centres[:, None, :], ent
+
     def forward_tta(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, tta: str = "none"
                     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``forward`` averaged over mirrored / turned copies of the input volumes (test-time augmentation).
@@ -161,8 +176,9 @@ class PoseModel:
             e = min(B, s + batch_size)
             occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views)
             dev = self.device
-            j, h = self.forward_tta(occ.to(dev), heat.to(dev), torch.as_tensor(centres[s:e], dtype=torch.float32,
-                                                                                device=dev), tta)
+            c = torch.as_tensor(centres[s:e], dtype=torch.float32, device=dev)
+            out = self.forward_fused(occ, heat, c) if tta == "none" else None
+            j, h = out if out is not None else self.forward_tta(occ.to(dev), heat.to(dev), c, tta)
             joints[s:e] = j.cpu().numpy()
             ent[s:e] = h.cpu().numpy()
         return joints, ent

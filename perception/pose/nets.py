@@ -27,7 +27,7 @@ from torch import nn
 from perception.pose.config import NetConfig
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet", "max_over"]
+__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet", "max_over", "uses_skip"]
 
 
 def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tuple[torch.Tensor, torch.Tensor]:
@@ -59,13 +59,14 @@ def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tup
     return torch.stack([x, y, z], dim=-1), entropy
 
 
-def _use_skip(cfg: NetConfig) -> bool:
+def uses_skip(cfg: NetConfig) -> bool:
+    """Whether the network adds the back-projected heatmaps to its logits (``heat_skip``)."""
     return cfg.heat_skip and cfg.mode in ("heatmaps", "both")
 
 
 def _init_skip(net: nn.Module, last: list[nn.Module]) -> None:
     """With the heatmap skip, start as ``logits = heatmaps``: zero the last layers, a learnable skip gain."""
-    if _use_skip(net.cfg):
+    if uses_skip(net.cfg):
         net.skip_gain = nn.Parameter(torch.ones(1))
         for layer in last:
             nn.init.zeros_(layer.weight)
@@ -73,7 +74,7 @@ def _init_skip(net: nn.Module, last: list[nn.Module]) -> None:
 
 
 def _heat_skip(net: nn.Module, out: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
-    return torch.addcmul(out, net.skip_gain, heatmaps) if _use_skip(net.cfg) else out
+    return torch.addcmul(out, net.skip_gain, heatmaps) if uses_skip(net.cfg) else out
 
 
 class Res3d(nn.Module):
@@ -218,16 +219,25 @@ class PlaneNet(nn.Module):
         self.planes = nn.ModuleList([UNet2d(cin, widths, NUM_JOINTS) for _ in range(3)])
         _init_skip(self, [p.out for p in self.planes])
 
-    def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
-        """occupancy (B, 1, R, R, R), heatmaps (B, 15, R, R, R) -> logits (B, 15, R, R, R)."""
+    def plane_maps(self, occupancy: torch.Tensor, heatmaps: torch.Tensor, project=None
+                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The three planes' maps (B, 15, X, Y), (B, 15, X, Z), (B, 15, Y, Z) (``project``: a function giving
+        a volume's xy, xz, yz max-projections at once, e.g. `perception.pose.fused.max_planes`)."""
         parts = []  # max-projected per modality, then concatenated (the same as projecting the concatenation)
         if self.cfg.mode in ("points", "both"):
             parts.append(occupancy)
         if self.cfg.mode in ("heatmaps", "both"):
             parts.append(heatmaps)
-        a = self.planes[0](torch.cat([max_over(t, 4) for t in parts], dim=1))  # (B, 15, X, Y)
-        b = self.planes[1](torch.cat([max_over(t, 3) for t in parts], dim=1))  # (B, 15, X, Z)
-        c = self.planes[2](torch.cat([max_over(t, 2) for t in parts], dim=1))  # (B, 15, Y, Z)
+        if project is None:
+            planes = [[max_over(t, 4), max_over(t, 3), max_over(t, 2)] for t in parts]
+        else:
+            planes = [project(t) for t in parts]
+        a, b, c = (net(torch.cat([p[k] for p in planes], dim=1)) for k, net in enumerate(self.planes))
+        return a, b, c
+
+    def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
+        """occupancy (B, 1, R, R, R), heatmaps (B, 15, R, R, R) -> logits (B, 15, R, R, R)."""
+        a, b, c = self.plane_maps(occupancy, heatmaps)  # (B, 15, X, Y), (B, 15, X, Z), (B, 15, Y, Z)
         out = (a[..., :, :, None] + b[..., :, None, :]).add_(c[..., None, :, :])
         return _heat_skip(self, out, heatmaps)
 
