@@ -206,7 +206,7 @@ class Pipeline:
         """``run`` with the pose stage in a child process for the length of the run."""
         from perception.pipeline_pose import PoseProcess
 
-        self.pose_worker = PoseProcess(self.rig, self.config, self.options)
+        self.pose_worker = PoseProcess(self.rig, self.config, self.options, crop=self.pose.player_points)
         try:
             yield from self._pipelined(frames)
         finally:

@@ -9,14 +9,18 @@ run on one core while pose of frame k - 1 runs on the other (`perception.pipelin
 The child is started with ``spawn`` (the parent runs threads: torch, a server's event loop), builds the same
 ``PoseEstimator`` and ``ProfileStage`` the in-process loop uses, and answers jobs in the order they came:
 one queue in, one queue out, so the per-frame order and the one-way flow are kept. A job carries only what
-the pose stage reads: the frame's 2D poses and its merged cloud above the floor (no images), the tracks and
-the detections. A frame the pose stage refuses comes back as its error, raised by ``collect``.
+the pose stage reads: the frame's 2D poses (no images, no clouds), the tracks, the detections and each
+active track's points, cropped by the parent (`PoseEstimator.player_points`: a few hundred kB a football
+frame where its merged cloud is ~2 MB). A frame the pose stage refuses comes back as its error, raised by
+``collect``. The child runs one torch thread and, through its environment, one BLAS / OpenMP thread: the
+parent and the child are two busy processes on two cores already.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import multiprocessing as mp
+import os
 import queue
 import time
 from typing import Any
@@ -26,7 +30,10 @@ import numpy as np
 from perception.errors import CourtsideError, DataSourceError, PipelineError
 from perception.types import Detections, Poses, PoseState, SensorFrame, Tracks
 
-__all__ = ["PoseProcess", "ProfileStage", "slim_frame", "steady_allocator"]
+__all__ = ["PoseProcess", "ProfileStage", "slim_frame", "steady_allocator", "ONE_THREAD_ENV"]
+
+# the child's thread pools, read by numpy's BLAS and OpenMP when they load (the child's environment)
+ONE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
 
 _STOP = "stop"
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc mallopt parameters
@@ -80,9 +87,13 @@ class ProfileStage:
         return self.tracker.estimates()
 
 
-def slim_frame(frame: SensorFrame, cloud: np.ndarray | None, floor_clear_m: float) -> SensorFrame:
+def slim_frame(frame: SensorFrame, cloud: np.ndarray | None, floor_clear_m: float, with_cloud: bool = True
+               ) -> SensorFrame:
     """The frame as the pose stage reads it: its 2D poses and one merged court-frame cloud of the points above
-    ``floor_clear_m`` (the floor is most of a cloud), no images."""
+    ``floor_clear_m`` (the floor is most of a cloud), no images; no cloud either without ``with_cloud`` (the
+    players' points then travel cropped)."""
+    if not with_cloud:
+        return dataclasses.replace(frame, clouds={}, images={}, clouds_in_court_frame=True)
     if cloud is None:
         cloud = frame.merged_cloud()
     above = np.ascontiguousarray(cloud[cloud[:, 2] > floor_clear_m]) if len(cloud) else cloud
@@ -109,10 +120,10 @@ def _serve(rig, config, options, jobs, results) -> None:
         job = jobs.get()
         if job == _STOP:
             return
-        frame, tracks, dets = job
+        frame, tracks, dets, points = job
         try:
             t0 = time.perf_counter()
-            poses = pose.step(frame, tracks, dets)
+            poses = pose.step(frame, tracks, dets, points=points)
             t1 = time.perf_counter()
             prof = profiles.step(poses, frame.t_capture_us) if profiles is not None else {}
             ms = {"pose": 1000 * (t1 - t0)}
@@ -138,15 +149,25 @@ class PoseProcess:
         DataSourceError: the child could not build the pose stage or did not start in time.
     """
 
-    def __init__(self, rig, config, options, timeout_s: float = 120.0):
+    def __init__(self, rig, config, options, timeout_s: float = 120.0, crop=None):
         ctx = mp.get_context("spawn")
+        self.crop = crop  # the parent's PoseEstimator.player_points (None: the cloud travels, the child crops)
         self.timeout_s = timeout_s
         self.floor_clear_m = config.pose.floor_clear_m
         self._jobs = ctx.Queue()
         self._results = ctx.Queue()
         self._proc = ctx.Process(target=_serve, args=(rig, config, options, self._jobs, self._results),
                                  name="courtside-pose", daemon=True)
-        self._proc.start()
+        saved = {k: os.environ.get(k) for k in ONE_THREAD_ENV}
+        os.environ.update(ONE_THREAD_ENV)  # inherited by the spawned child only: the parent's pools are loaded
+        try:
+            self._proc.start()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
         self.pending = 0
         self.child_cpu_s = 0.0  # the child's CPU time so far (seconds), as of its last answer
         kind, msg = self._get()
@@ -164,7 +185,12 @@ class PoseProcess:
     def submit(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None,
                cloud: np.ndarray | None = None) -> None:
         """Queue one frame's pose job (``cloud``: its merged court-frame cloud when the caller has it)."""
-        self._jobs.put((slim_frame(frame, cloud, self.floor_clear_m), tracks, detections))
+        if self.crop is None:
+            job = (slim_frame(frame, cloud, self.floor_clear_m), tracks, detections, None)
+        else:  # the players' points cropped here: a fraction of the cloud's bytes through the pipe
+            points = self.crop(frame, tracks, detections, cloud)
+            job = (slim_frame(frame, None, self.floor_clear_m, with_cloud=False), tracks, detections, points)
+        self._jobs.put(job)
         self.pending += 1
 
     def collect(self) -> tuple[Poses, dict, dict[str, float]]:

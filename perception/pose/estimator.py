@@ -138,6 +138,18 @@ class PoseEstimator:
         return crop_points(cloud, track.box, self.config.crop_margin_m, self.config.floor_clear_m,
                            self.config.max_points), cloud
 
+    def player_points(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None,
+                      cloud: np.ndarray | None = None) -> list[np.ndarray]:
+        """The points of each of ``active_tracks(tracks)``, in that order (what ``step`` crops; ``cloud``:
+        the frame's merged court-frame cloud when the caller has it)."""
+        if cloud is not None:
+            cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
+        points = []
+        for t in self.active_tracks(tracks):
+            pts, cloud = self._points(frame, t, detections, cloud)
+            points.append(pts)
+        return points
+
     def estimate(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
                  boxes: np.ndarray, model: PoseModel | None | str = "main") -> tuple[np.ndarray, np.ndarray]:
         """Joints (P, 15, 3) and confidences (P, 15) from prepared inputs (``model``: "main" = the
@@ -222,9 +234,10 @@ class PoseEstimator:
         return None if med is None else symmetric_lengths(med)
 
     def step(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None,
-             cloud: np.ndarray | None = None) -> Poses:
+             cloud: np.ndarray | None = None, points: list[np.ndarray] | None = None) -> Poses:
         """Poses of the tracks updated this frame, each with its ``state`` (``cloud``: the frame's merged
-        court-frame cloud when the caller has it, e.g. the detector's; else it is merged here when needed).
+        court-frame cloud when the caller has it, e.g. the detector's; else it is merged here when needed;
+        ``points``: each active track's points, ``player_points``, when the caller has cropped them).
 
         Raises:
             PipelineError: the frame has 2D poses of cameras the estimator's rig does not have.
@@ -241,12 +254,8 @@ class PoseEstimator:
         model = self.model
         warn_frame_inputs(None if model is None else model.cfg.mode, None if model is None else model.path,
                           bool(frame.clouds), bool(frame.pose2d), self._warned)
-        if cloud is not None:
-            cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
-        points = []
-        for t in active:
-            pts, cloud = self._points(frame, t, detections, cloud)
-            points.append(pts)
+        if points is None:
+            points = self.player_points(frame, tracks, detections, cloud)
         boxes = np.stack([t.box for t in active])
         centres = np.stack([cube_centre(p, b) for p, b in zip(points, boxes, strict=True)])
         pose2d = associate_pose2d(boxes, self.rig.cameras, frame.pose2d, self.config.assoc_min_affinity)
