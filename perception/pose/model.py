@@ -124,7 +124,7 @@ class PoseModel:
 
         if not (fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu"):
             return None
-        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes)
+        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True)
         skip = uses_skip(self.cfg)
         rel, ent = fused.plane_soft_argmax(a, b, c, heat if skip else None,
                                            float(self.net.skip_gain) if skip else 0.0, self.cfg.cube_m, self.cfg.beta)

@@ -219,10 +219,12 @@ class PlaneNet(nn.Module):
         self.planes = nn.ModuleList([UNet2d(cin, widths, NUM_JOINTS) for _ in range(3)])
         _init_skip(self, [p.out for p in self.planes])
 
-    def plane_maps(self, occupancy: torch.Tensor, heatmaps: torch.Tensor, project=None
+    def plane_maps(self, occupancy: torch.Tensor, heatmaps: torch.Tensor, project=None, channels_last: bool = False
                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The three planes' maps (B, 15, X, Y), (B, 15, X, Z), (B, 15, Y, Z) (``project``: a function giving
-        a volume's xy, xz, yz max-projections at once, e.g. `perception.pose.fused.max_planes`)."""
+        a volume's xy, xz, yz max-projections at once, e.g. `perception.pose.fused.max_planes`;
+        ``channels_last``: the U-Nets' inputs in that memory layout, which oneDNN's CPU convolutions run
+        faster on; the values are the same to float rounding)."""
         parts = []  # max-projected per modality, then concatenated (the same as projecting the concatenation)
         if self.cfg.mode in ("points", "both"):
             parts.append(occupancy)
@@ -232,7 +234,9 @@ class PlaneNet(nn.Module):
             planes = [[max_over(t, 4), max_over(t, 3), max_over(t, 2)] for t in parts]
         else:
             planes = [project(t) for t in parts]
-        a, b, c = (net(torch.cat([p[k] for p in planes], dim=1)) for k, net in enumerate(self.planes))
+        fmt = torch.channels_last if channels_last else torch.contiguous_format
+        a, b, c = (net(torch.cat([p[k] for p in planes], dim=1).contiguous(memory_format=fmt))
+                   for k, net in enumerate(self.planes))
         return a, b, c
 
     def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
