@@ -55,6 +55,8 @@ def main() -> int:
     _wrap(pipe.pose.model, "predict", "pose.predict", cpu)
     _wrap(pose_model, "backproject_heatmaps", "pose.backproject", cpu)
     _wrap(pipe.pose.model, "forward_tta", "pose.net", cpu)
+    if hasattr(pipe.pose.model, "forward_fused"):  # the compiled inference path of the fast network
+        _wrap(pipe.pose.model, "forward_fused", "pose.net", cpu)
     for frame, _gt in pairs[: args.warmup]:
         pipe.step(frame)
     cpu.clear()
