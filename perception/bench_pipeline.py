@@ -1,13 +1,15 @@
 """`courtside bench pipeline`: the whole perception loop's speed on simulated frames.
 
-The frames are simulated first (not timed), then detection + tracking + pose + stats run on them one by one;
-the result is per-stage milliseconds (mean, p50, p99) and end-to-end frames per second.
+The frames are simulated first (not timed), then detection + tracking + pose + stats run on them one by one
+(with ``--pose-process``: pose in a child process one frame behind, ``PipelineOptions.pose_process``); the
+result is per-stage milliseconds (mean, p50, p99) and end-to-end frames per second.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 from perception.progress import progress
@@ -25,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector", default="geometric", help="geometric | bev (default geometric)")
     p.add_argument("--pose", default="fast", help="none | triangulation | fast | full (default fast)")
     p.add_argument("--no-appearance", action="store_true", help="track on geometry only")
+    p.add_argument("--pose-process", action="store_true",
+                   help="run pose in a child process, one frame behind detection + tracking (uses a second core)")
     from perception.device import add_device_arguments
 
     add_device_arguments(p, threads_default=1)  # 1: on a 2-core CPU two threads contend with the other stages
@@ -48,18 +52,13 @@ def run(args: argparse.Namespace) -> int:
     pose = None if args.pose == "none" else args.pose
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
                                                                 appearance=not args.no_appearance,
-                                                                device=str(device)))
-    for f in frames[: args.warmup]:
-        pipe.step(f)
-    pipe.timers = type(pipe.timers)()
-    t0 = time.perf_counter()
-    for f in progress(frames[args.warmup:], desc="perception", unit="frame"):
-        pipe.step(f)
-    wall = time.perf_counter() - t0
+                                                                device=str(device), pose_process=args.pose_process))
+    wall = _timed_run(pipe, frames, args.warmup)
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
-        "device": str(device), "threads": args.threads,
+        "device": str(device), "threads": args.threads, "pose_process": args.pose_process,
+        "load_avg_1m": round(os.getloadavg()[0], 2),
         "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
         "stages_ms": pipe.timers.summary(),
     }
@@ -69,3 +68,16 @@ def run(args: argparse.Namespace) -> int:
         st = " ".join(f"{k}={v['mean_ms']:.1f}ms" for k, v in result["stages_ms"].items())
         print(f"pipeline: {result['frames_per_s']:.1f} frames/s ({st})")
     return 0
+
+
+def _timed_run(pipe, frames: list, warmup: int) -> float:
+    """Seconds the frames after the first ``warmup`` took (the pipeline's timers restarted after them)."""
+    bar = progress(total=len(frames), desc="perception", unit="frame")
+    t0 = time.perf_counter()
+    for k, _out in enumerate(pipe.run(frames)):  # with pose_process the child starts on the first frame
+        bar.update(1)
+        if k + 1 == warmup:
+            pipe.timers = type(pipe.timers)()
+            t0 = time.perf_counter()
+    bar.close()
+    return time.perf_counter() - t0

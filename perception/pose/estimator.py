@@ -53,7 +53,7 @@ from perception.pose.states import (
     warn_frame_inputs,
 )
 from perception.pose.triangulation import triangulate_pose
-from perception.pose.volume import crop_points, cube_centre
+from perception.pose.volume import CloudCrops, crop_points, cube_centre
 from perception.skeleton import NUM_JOINTS
 from perception.types import Detections, Pose, Poses, PoseState, Rig, SensorFrame, Track, Tracks, TrackStatus
 
@@ -118,6 +118,7 @@ class PoseEstimator:
             pose2d[0, v, :, :2] = cam.project(centre)[0]
             pose2d[0, v, :, 2] = 1.0
         points = [np.repeat(centre, 16, axis=0).astype(np.float32)]
+        CloudCrops(points[0], self.config.floor_clear_m).crop(np.array([0.0, 0.0, 1.0, 0.5, 0.5, 1.8, 0.0]))
         for m in models:
             m.predict(points, centre, pose2d, self.cams, 1, "none", self.config.max_views or None)
 
@@ -141,11 +142,21 @@ class PoseEstimator:
     def player_points(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None,
                       cloud: np.ndarray | None = None) -> list[np.ndarray]:
         """The points of each of ``active_tracks(tracks)``, in that order (what ``step`` crops; ``cloud``:
-        the frame's merged court-frame cloud when the caller has it)."""
+        the frame's merged court-frame cloud when the caller has it). With numba the crops come from one
+        binned cloud (`perception.pose.volume.CloudCrops`: the same points, a fraction of the passes)."""
+        from perception.pose.kernels import HAVE_NUMBA
+
+        active = self.active_tracks(tracks)
+        have = detections is not None and detections.points is not None
+        need = [t for t in active if not (have and 0 <= t.detection_index < len(detections.points))]
+        if HAVE_NUMBA and need:
+            crops = CloudCrops(frame.merged_cloud() if cloud is None else cloud, self.config.floor_clear_m)
+            cut = {id(t): crops.crop(t.box, self.config.crop_margin_m, self.config.max_points) for t in need}
+            return [cut[id(t)] if id(t) in cut else self._points(frame, t, detections, None)[0] for t in active]
         if cloud is not None:
             cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
         points = []
-        for t in self.active_tracks(tracks):
+        for t in active:
             pts, cloud = self._points(frame, t, detections, cloud)
             points.append(pts)
         return points

@@ -27,7 +27,7 @@ else:  # pragma: no cover
     def _fast(f):
         return f
 
-__all__ = ["HAVE_NUMBA", "LANES", "backproject"]
+__all__ = ["HAVE_NUMBA", "LANES", "backproject", "bin_points"]
 
 LANES = 16  # joint lanes of the factors (15 joints + one zero lane: two 8-float AVX vectors)
 _BLOCK = 256  # voxels per block
@@ -142,3 +142,33 @@ def _accumulate_lanes(out, nb, fx, fy, col, frac_x, row, frac_y, ok):
         for j in range(n_lanes):
             v = (x0[j] + ax * (x1[j] - x0[j])) * (y0[j] + ay * (y1[j] - y0[j]))
             o[j] += v if v >= 1e-30 else 0.0
+
+
+@_fast
+def bin_points(x, y, z, z_min, x0, y0, inv_cell, nx, ny, start, order):
+    """Counting sort of the points with ``z > z_min`` into an (nx, ny) grid of square cells from (x0, y0):
+    cell ``c``'s point indices, ascending, are ``order[start[c]:start[c + 1]]``; returns how many were binned.
+
+    ``start`` is (nx * ny + 1,) int64 zeros, ``order`` (N,) int64; a point outside the grid goes to its
+    nearest edge cell.
+    """
+    n = x.shape[0]
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        if z[i] > z_min:
+            cx = min(max(int(np.floor((x[i] - x0) * inv_cell)), 0), nx - 1)
+            cy = min(max(int(np.floor((y[i] - y0) * inv_cell)), 0), ny - 1)
+            c = cx * ny + cy
+            cell[i] = c
+            start[c + 1] += 1
+        else:
+            cell[i] = -1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    for i in range(n):
+        c = cell[i]
+        if c >= 0:
+            order[fill[c]] = i
+            fill[c] += 1
+    return start[nx * ny]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["crop_points", "cube_centre", "voxel_centres", "occupancy", "voxel_size"]
+__all__ = ["crop_points", "CloudCrops", "cube_centre", "voxel_centres", "occupancy", "voxel_size"]
 
 
 def voxel_size(cube_m: float, resolution: int) -> float:
@@ -52,6 +52,53 @@ def crop_points(cloud: np.ndarray, box: np.ndarray, margin_m: float = 0.2, floor
         rng = rng or np.random.default_rng(int(abs(cx * 1000) + abs(cy * 1000)))
         pts = pts[rng.choice(pts.shape[0], max_points, replace=False)]
     return pts
+
+
+class CloudCrops:
+    """Many ``crop_points`` of one cloud (a frame's players): its points above the floor binned once on a
+    coarse xy grid (a compiled counting sort, `perception.pose.kernels.bin_points`), so each crop tests only
+    the points of the cells around its box instead of the whole cloud. Each crop equals ``crop_points`` on
+    the whole cloud: the cells cover the crop's square with a margin, their points are put back in cloud
+    order, and ``crop_points`` itself does the exact tests.
+
+    Args:
+        cloud: (N, >=3) court-frame points.
+        floor_clear_m: the crops' floor height (points at or below it are not binned).
+        cell_m: the grid's cell side.
+    """
+
+    def __init__(self, cloud: np.ndarray, floor_clear_m: float, cell_m: float = 1.0):
+        from perception.pose.kernels import bin_points
+
+        self.cloud = np.asarray(cloud)
+        self.floor_clear_m = float(floor_clear_m)
+        self.cell_m = float(cell_m)
+        n = self.cloud.shape[0]
+        x, y, z = (self.cloud[:, k] for k in range(3)) if n else (np.zeros(0),) * 3
+        self.x0 = float(x.min()) if n else 0.0
+        self.y0 = float(y.min()) if n else 0.0
+        self.nx = max(1, int((float(x.max()) - self.x0) / cell_m) + 1) if n else 1
+        self.ny = max(1, int((float(y.max()) - self.y0) / cell_m) + 1) if n else 1
+        self.start = np.zeros(self.nx * self.ny + 1, np.int64)
+        self.order = np.zeros(n, np.int64)
+        if n:  # a hair below the floor: crop_points makes the exact test
+            bin_points(x, y, z, self.floor_clear_m - 1e-4, self.x0, self.y0, 1.0 / cell_m, self.nx, self.ny,
+                       self.start, self.order)
+
+    def _cells(self, lo: float, hi: float, origin: float, n: int) -> tuple[int, int]:
+        a = int(np.floor((lo - origin) / self.cell_m))
+        b = int(np.floor((hi - origin) / self.cell_m))
+        return min(max(a, 0), n - 1), min(max(b, 0), n - 1)
+
+    def crop(self, box: np.ndarray, margin_m: float = 0.2, max_points: int = 1024) -> np.ndarray:
+        """``crop_points(cloud, box, margin_m, floor_clear_m, max_points)``."""
+        cx, cy, ln, wd = float(box[0]), float(box[1]), float(box[3]), float(box[4])
+        r = 0.5 * float(np.hypot(ln + 2 * margin_m, wd + 2 * margin_m)) + 0.05  # crop_points' square + a margin
+        i0, i1 = self._cells(cx - r, cx + r, self.x0, self.nx)
+        j0, j1 = self._cells(cy - r, cy + r, self.y0, self.ny)
+        parts = [self.order[self.start[i * self.ny + j0]:self.start[i * self.ny + j1 + 1]] for i in range(i0, i1 + 1)]
+        idx = np.sort(np.concatenate(parts)) if parts else np.zeros(0, np.int64)
+        return crop_points(self.cloud[idx], box, margin_m, self.floor_clear_m, max_points)
 
 
 def cube_centre(points: np.ndarray, box: np.ndarray | None = None) -> np.ndarray:

@@ -37,3 +37,24 @@ def test_crop_prefilter_keeps_exactly_the_rotated_footprint_in_order():
                     & (cloud[:, 2] < 0.95 + 0.95 + 0.4)]
         got = crop_points(cloud, box, margin_m=0.2, floor_clear_m=0.08, max_points=100000)
         assert len(ref) > 100 and np.array_equal(got, ref)
+
+
+def test_cloud_crops_equal_crop_points_on_the_whole_cloud():
+    import pytest
+
+    from perception.pose import kernels
+    from perception.pose.volume import CloudCrops
+
+    if not kernels.HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(4)
+    cloud = np.c_[rng.uniform(-20, 20, (30000, 2)), rng.uniform(0, 2.5, 30000), rng.random(30000)].astype(np.float32)
+    cloud[:500, 2] = 0.08  # on the floor height exactly: left out by both
+    crops = CloudCrops(cloud, floor_clear_m=0.08, cell_m=1.0)
+    boxes = [np.r_[rng.uniform(-21, 21, 2), 0.9, rng.uniform(0.3, 1.2, 2), 1.8, rng.uniform(-3, 3)] for _ in range(40)]
+    boxes.append(np.array([3.0, -2.0, 0.9, 0.6, 0.5, 1.8, 0.3]))
+    for box in boxes:
+        for max_points in (1024, 20):
+            ref = crop_points(cloud, box, 0.2, 0.08, max_points)
+            np.testing.assert_array_equal(crops.crop(box, 0.2, max_points), ref)
+    assert CloudCrops(np.zeros((0, 3), np.float32), 0.08).crop(boxes[0]).shape == (0, 3)
