@@ -92,8 +92,10 @@ def slim_frame(frame: SensorFrame, cloud: np.ndarray | None, floor_clear_m: floa
     """The frame as the pose stage reads it: its 2D poses and one merged court-frame cloud of the points above
     ``floor_clear_m`` (the floor is most of a cloud), no images; no cloud either without ``with_cloud`` (the
     players' points then travel cropped)."""
-    if not with_cloud:
-        return dataclasses.replace(frame, clouds={}, images={}, clouds_in_court_frame=True)
+    if not with_cloud:  # an empty cloud, so that the frame still says it had LiDAR (the pose stage warns without)
+        cols = next(iter(frame.clouds.values())).shape[1] if frame.clouds else 3
+        clouds = {"merged": np.zeros((0, cols), np.float32)} if frame.clouds else {}
+        return dataclasses.replace(frame, clouds=clouds, images={}, clouds_in_court_frame=True)
     if cloud is None:
         cloud = frame.merged_cloud()
     above = np.ascontiguousarray(cloud[cloud[:, 2] > floor_clear_m]) if len(cloud) else cloud
