@@ -53,7 +53,7 @@ from perception.pose.states import (
     warn_frame_inputs,
 )
 from perception.pose.triangulation import triangulate_pose
-from perception.pose.volume import crop_points, cube_centre
+from perception.pose.volume import CloudCrops, crop_points, cube_centre
 from perception.skeleton import NUM_JOINTS
 from perception.types import Detections, Pose, Poses, PoseState, Rig, SensorFrame, Track, Tracks, TrackStatus
 
@@ -118,6 +118,7 @@ class PoseEstimator:
             pose2d[0, v, :, :2] = cam.project(centre)[0]
             pose2d[0, v, :, 2] = 1.0
         points = [np.repeat(centre, 16, axis=0).astype(np.float32)]
+        CloudCrops(points[0], self.config.floor_clear_m).crop(np.array([0.0, 0.0, 1.0, 0.5, 0.5, 1.8, 0.0]))
         for m in models:
             m.predict(points, centre, pose2d, self.cams, 1, "none", self.config.max_views or None)
 
@@ -137,6 +138,28 @@ class PoseEstimator:
             cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
         return crop_points(cloud, track.box, self.config.crop_margin_m, self.config.floor_clear_m,
                            self.config.max_points), cloud
+
+    def player_points(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None,
+                      cloud: np.ndarray | None = None) -> list[np.ndarray]:
+        """The points of each of ``active_tracks(tracks)``, in that order (what ``step`` crops; ``cloud``:
+        the frame's merged court-frame cloud when the caller has it). With numba the crops come from one
+        binned cloud (`perception.pose.volume.CloudCrops`: the same points, a fraction of the passes)."""
+        from perception.pose.kernels import HAVE_NUMBA
+
+        active = self.active_tracks(tracks)
+        have = detections is not None and detections.points is not None
+        need = [t for t in active if not (have and 0 <= t.detection_index < len(detections.points))]
+        if HAVE_NUMBA and need:
+            crops = CloudCrops(frame.merged_cloud() if cloud is None else cloud, self.config.floor_clear_m)
+            cut = {id(t): crops.crop(t.box, self.config.crop_margin_m, self.config.max_points) for t in need}
+            return [cut[id(t)] if id(t) in cut else self._points(frame, t, detections, None)[0] for t in active]
+        if cloud is not None:
+            cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
+        points = []
+        for t in active:
+            pts, cloud = self._points(frame, t, detections, cloud)
+            points.append(pts)
+        return points
 
     def estimate(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
                  boxes: np.ndarray, model: PoseModel | None | str = "main") -> tuple[np.ndarray, np.ndarray]:
@@ -222,9 +245,10 @@ class PoseEstimator:
         return None if med is None else symmetric_lengths(med)
 
     def step(self, frame: SensorFrame, tracks: Tracks, detections: Detections | None = None,
-             cloud: np.ndarray | None = None) -> Poses:
+             cloud: np.ndarray | None = None, points: list[np.ndarray] | None = None) -> Poses:
         """Poses of the tracks updated this frame, each with its ``state`` (``cloud``: the frame's merged
-        court-frame cloud when the caller has it, e.g. the detector's; else it is merged here when needed).
+        court-frame cloud when the caller has it, e.g. the detector's; else it is merged here when needed;
+        ``points``: each active track's points, ``player_points``, when the caller has cropped them).
 
         Raises:
             PipelineError: the frame has 2D poses of cameras the estimator's rig does not have.
@@ -241,12 +265,8 @@ class PoseEstimator:
         model = self.model
         warn_frame_inputs(None if model is None else model.cfg.mode, None if model is None else model.path,
                           bool(frame.clouds), bool(frame.pose2d), self._warned)
-        if cloud is not None:
-            cloud = cloud[cloud[:, 2] > self.config.floor_clear_m]
-        points = []
-        for t in active:
-            pts, cloud = self._points(frame, t, detections, cloud)
-            points.append(pts)
+        if points is None:
+            points = self.player_points(frame, tracks, detections, cloud)
         boxes = np.stack([t.box for t in active])
         centres = np.stack([cube_centre(p, b) for p, b in zip(points, boxes, strict=True)])
         pose2d = associate_pose2d(boxes, self.rig.cameras, frame.pose2d, self.config.assoc_min_affinity)
