@@ -3,7 +3,9 @@
 - ``isect``: one ray against one capsule (the formula in ``perception.sim.scene``);
 - ``static_cast``: rays against walls, floor, boards and furniture capsules (``scene.cast_static``);
 - ``body_cast``: rays against body capsules, culled per person by bounding cone (``lidar.MidScanner``);
-- ``render_bodies``: the per-capsule rectangle z-buffer of ``render.CameraRenderer``.
+- ``render_bodies``: the per-capsule rectangle z-buffer of ``render.CameraRenderer``;
+- ``rosette_rotated``: one Mid-40's rosette ray directions turned into the node frame (``lidar.MidScanner``),
+  bit-identical to ``lidar._rotate(lidar.rosette_directions(...), R)``.
 
 Without numba, or with the environment variable ``COURTSIDE_NO_NUMBA=1``, ``HAVE_NUMBA`` is false and the
 callers use their numpy paths; tests check that both agree. Compiled code is cached in ``__pycache__``.
@@ -18,7 +20,7 @@ import numpy as np
 from perception.jit import HAVE_NUMBA
 from perception.jit import jit as _jit
 
-__all__ = ["HAVE_NUMBA", "isect", "static_cast", "body_cast", "render_bodies"]
+__all__ = ["HAVE_NUMBA", "isect", "static_cast", "body_cast", "render_bodies", "rosette_rotated"]
 
 _INF = np.inf
 
@@ -286,3 +288,19 @@ def render_bodies(
                     image[y, x, c] = min(max(color[k, c] * shade, 0.0), 255.0)
                 ids[y, x] = owner[k]
                 visible[p] += 1
+
+
+@_jit
+def rosette_rotated(n0, count, theta0, half_fov, k_rose, dtheta, R, out):
+    """Rays ``n0 .. n0 + count - 1`` of one rosette (out: (count, 3)), each ``R @ d``, in the numpy code's order
+    of operations (so the floats are the same)."""
+    for i in range(count):
+        theta = theta0 + dtheta * float(n0 + i)
+        r = half_fov * math.cos(k_rose * theta)
+        sr = math.sin(r)
+        x = math.cos(r)
+        y = sr * math.cos(theta)
+        z = sr * math.sin(theta)
+        out[i, 0] = x * R[0, 0] + y * R[0, 1] + z * R[0, 2]
+        out[i, 1] = x * R[1, 0] + y * R[1, 1] + z * R[1, 2]
+        out[i, 2] = x * R[2, 0] + y * R[2, 1] + z * R[2, 2]

@@ -21,7 +21,7 @@ labels: player id, ``POINT_LABEL_FLOOR``, ``POINT_LABEL_FURNITURE`` or ``POINT_L
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -70,6 +70,7 @@ class BodyVolumes:
     owner: np.ndarray  # (K,) int64
     color_bgr: np.ndarray  # (K, 3) uint8
     part: np.ndarray | None = None  # (K,) int
+    _spheres: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @staticmethod
     def from_capsules(caps) -> BodyVolumes:
@@ -89,7 +90,13 @@ class BodyVolumes:
         return 0.04 + 0.45 * self.color_bgr.astype(np.float64).mean(axis=1) / 255.0
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
-        """Per owner a bounding sphere: (ids (P,), centres (P, 3), radii (P,), capsule indices per owner)."""
+        """Per owner a bounding sphere: (ids (P,), centres (P, 3), radii (P,), capsule indices per owner);
+        computed once per frame's volumes (every node's scan asks for them; the arrays are read only)."""
+        if self._spheres is None:
+            self._spheres = self._bounding_spheres()
+        return self._spheres
+
+    def _bounding_spheres(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
         ids = np.unique(self.owner)
         centres, radii, members = [], [], []
         for pid in ids:
@@ -174,13 +181,7 @@ class MidScanner:
         rng = np.random.default_rng([self.seed, 0x5CA7, frame_index])
         clouds, labels = {}, {}
         for node in self.nodes:
-            dirs = []
-            for u in range(node.units):
-                d = rosette_directions(
-                    frame_index * self.per_frame, self.per_frame, self.theta0[node.node_id][u]
-                )
-                dirs.append(_rotate(d, self._unit_rot[node.node_id][u]))
-            d = np.concatenate(dirs)
+            d = self._directions(node, frame_index)
             pts, lab, kept = self._cast(node.translation, d, bodies, rng)
             self.unit_counts[node.node_id] = [int(k.sum()) for k in np.split(kept, node.units)]
             p_sensor = _rotate(pts[:, :3] - node.translation, node.rotation.T)
@@ -190,6 +191,18 @@ class MidScanner:
             clouds[node.node_id] = out
             labels[node.node_id] = lab
         return clouds, labels
+
+    def _directions(self, node: LidarNode, frame_index: int) -> np.ndarray:
+        """This frame's ray directions of every unit of a node, in the node frame ((units * per_frame, 3))."""
+        n0, count = frame_index * self.per_frame, self.per_frame
+        rots, theta0 = self._unit_rot[node.node_id], self.theta0[node.node_id]
+        if kernels.HAVE_NUMBA:
+            d = np.empty((node.units * count, 3))
+            for u in range(node.units):
+                kernels.rosette_rotated(n0, count, float(theta0[u]), np.radians(MID40_FOV_DEG / 2), _K_ROSE,
+                                        _DTHETA, np.ascontiguousarray(rots[u]), d[u * count:(u + 1) * count])
+            return d
+        return np.concatenate([_rotate(rosette_directions(n0, count, theta0[u]), rots[u]) for u in range(node.units)])
 
     # -- ray casting ----------------------------------------------------------------------------
     @staticmethod

@@ -61,3 +61,14 @@ def test_render_agrees(make_crowd, monkeypatch):
     np.testing.assert_array_equal(fast.boxes2d, slow.boxes2d)
     assert np.abs(fast.image.astype(int) - slow.image.astype(int)).max() <= 1
     assert (fast.ids > 0).sum() > 100
+
+
+def test_rosette_directions_compiled_are_the_numpy_floats(monkeypatch):
+    rig = preset_rig("basketball-4")
+    scanner = MidScanner(rig.nodes, get_court("basketball"), ScanConfig(), seed=3)
+    node = rig.nodes[1]
+    compiled = scanner._directions(node, 4321)
+    monkeypatch.setattr(kernels, "HAVE_NUMBA", False)
+    reference = scanner._directions(node, 4321)
+    assert compiled.shape == (node.units * scanner.per_frame, 3)
+    np.testing.assert_array_equal(compiled, reference)
