@@ -195,10 +195,14 @@ def test_auth_user_password_and_token():
     n = Nats("--user", "edge", "--pass", "s3cret")
     n.start()
 
+    # nats-server answers bad credentials with -ERR 'Authorization Violation' and closes the socket; when the
+    # close overtakes the error line the client sees the reset instead (a refusal all the same)
+    refused = "refused|Authorization|reset by peer"
+
     async def main():
-        with pytest.raises(DataSourceError, match="refused|Authorization"):
+        with pytest.raises(DataSourceError, match=refused):
             await BusEdge(n.url, "g", timeout=2).start()
-        with pytest.raises(DataSourceError, match="refused|Authorization"):
+        with pytest.raises(DataSourceError, match=refused):
             await BusEdge(n.url, "g", timeout=2, options=BusOptions(user="edge", password="wrong")).start()
         async with LocalStream(_source()) as origin:
             bus = BusPublisher(n.url, origin.hub, BusOptions(user="edge", password="s3cret"), private=True)
