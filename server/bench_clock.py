@@ -20,6 +20,7 @@ import urllib.request
 
 from perception.analytics.clock import GameClock, preset_for
 from perception.analytics.periods import PeriodSplits
+from perception.argtypes import positive_int
 from perception.tools.analytics.bench import simulated_walk
 from server import codec
 
@@ -27,9 +28,9 @@ __all__ = ["add_arguments", "run", "measure_bytes", "measure_splits", "measure_c
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--players", type=int, default=22, help="players on the field (default 22)")
-    parser.add_argument("--frames", type=int, default=6000, help="frames for the splits timing (default 6000)")
-    parser.add_argument("--commands", type=int, default=20, help="clock commands timed end to end (default 20)")
+    parser.add_argument("--players", type=positive_int, default=22, help="players on the field (default 22)")
+    parser.add_argument("--frames", type=positive_int, default=6000, help="frames for the splits timing (default 6000)")
+    parser.add_argument("--commands", type=positive_int, default=20, help="clock commands timed end to end (default 20)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
