@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from perception.live.clock import ClockSync
+from perception.live.latest import LatestSlot
 from perception.live.livox_host import RateLimitedLog
 
 __all__ = ["VirtualCamera", "MjpegReader", "OpenCvReader", "CameraHealth", "open_camera", "BOUNDARY"]
@@ -48,10 +49,7 @@ class VirtualCamera:
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0):
-        self._cond = threading.Condition()
-        self._frame: tuple[int, int, bytes] | None = None  # (sequence, camera time us, jpeg)
-        self._seq = 0
-        self._closed = False
+        self._latest = LatestSlot()  # (camera time us, jpeg)
         self.t0_ns = time.time_ns()
         self.clients = 0
         cam = self
@@ -95,28 +93,17 @@ class VirtualCamera:
     def publish(self, jpeg: bytes, rig_ns: int | None = None) -> None:
         """Send one JPEG to every client, stamped with the camera time of ``rig_ns`` (default now)."""
         t = self.camera_time_us(time.time_ns() if rig_ns is None else rig_ns)
-        with self._cond:
-            self._seq += 1
-            self._frame = (self._seq, t, jpeg)
-            self._cond.notify_all()
+        self._latest.put((t, jpeg))
 
     def _stream(self, out) -> None:
-        last = self._seq
-        while not self._closed:
-            with self._cond:
-                self._cond.wait_for(lambda last=last: self._seq != last or self._closed, timeout=1.0)
-                if self._closed or self._frame is None or self._frame[0] == last:
-                    continue
-                last, t_us, jpeg = self._frame
+        for t_us, jpeg in self._latest.follow():
             head = (f"--{BOUNDARY}\r\nContent-Type: image/jpeg\r\nContent-Length: {len(jpeg)}\r\n"
                     f"X-Timestamp-Us: {t_us}\r\n\r\n").encode()
             out.write(head + jpeg + b"\r\n")
             out.flush()
 
     def close(self) -> None:
-        self._closed = True
-        with self._cond:
-            self._cond.notify_all()
+        self._latest.close()
         self.server.shutdown()
         self.server.server_close()
 

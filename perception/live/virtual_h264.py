@@ -26,6 +26,8 @@ from fractions import Fraction
 import cv2
 import numpy as np
 
+from perception.live.latest import LatestSlot
+
 __all__ = ["VirtualH264Camera", "nal_units", "rtp_packets"]
 
 log = logging.getLogger(__name__)
@@ -126,10 +128,7 @@ class VirtualH264Camera:
         self.t0_ns = time.time_ns()
         self.clients = 0
         self.frames_sent = 0
-        self._cond = threading.Condition()
-        self._frame: tuple[int, int, bytes | np.ndarray] | None = None  # (sequence, 90 kHz time, JPEG / BGR)
-        self._seq = 0
-        self._closed = False
+        self._latest = LatestSlot()  # (90 kHz time, JPEG / BGR)
         self._conns: set[socket.socket] = set()
         self._sock = socket.create_server((host, port))
         self._sock.settimeout(0.5)
@@ -152,21 +151,16 @@ class VirtualH264Camera:
         if self.clients == 0:
             return
         t90 = self.camera_time_us(time.time_ns() if rig_ns is None else rig_ns) * 9 // 100
-        with self._cond:
-            self._seq += 1
-            self._frame = (self._seq, t90, image)
-            self._cond.notify_all()
+        self._latest.put((t90, image))
+
+    @property
+    def closed(self) -> bool:
+        return self._latest.closed
 
     def frames(self):
         """Yield each newly published (90 kHz time, BGR image) until the camera closes (one client's view);
         a JPEG that does not decode is skipped."""
-        last = self._seq
-        while not self._closed:
-            with self._cond:
-                self._cond.wait_for(lambda last=last: self._seq != last or self._closed, timeout=1.0)
-                if self._closed or self._frame is None or self._frame[0] == last:
-                    continue
-                last, t90, image = self._frame
+        for t90, image in self._latest.follow():
             if isinstance(image, (bytes, bytearray)):
                 image = cv2.imdecode(np.frombuffer(image, np.uint8), cv2.IMREAD_COLOR)
                 if image is None:
@@ -174,7 +168,7 @@ class VirtualH264Camera:
             yield t90, image
 
     def _accept(self) -> None:
-        while not self._closed:
+        while not self._latest.closed:
             try:
                 conn, _ = self._sock.accept()
             except TimeoutError:
@@ -223,9 +217,7 @@ class VirtualH264Camera:
         RtspSession(self, conn).run()
 
     def close(self) -> None:
-        self._closed = True
-        with self._cond:
-            self._cond.notify_all()
+        self._latest.close()
         self._sock.close()
         for conn in list(self._conns):  # wakes the clients' threads blocked reading
             try:

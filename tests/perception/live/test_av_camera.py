@@ -47,7 +47,7 @@ def test_h264_frames_keep_their_capture_time_on_the_rig_clock(protocol):
 
     def send():
         for k in range(60):
-            if len(got) >= 15 or cam._closed:
+            if len(got) >= 15 or cam.closed:
                 return
             t = time.time_ns() - 20_000_000  # captured 20 ms before it is sent
             stamps.append(t // 1000)
