@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from perception.jit import HAVE_NUMBA
+from perception.jit import inline_jit as _inline_jit
 from perception.jit import jit as _jit
 
 __all__ = ["HAVE_NUMBA", "isect", "static_cast", "body_cast", "render_bodies", "rosette_rotated"]
@@ -75,6 +76,44 @@ def _capsule_cos(px, py, pz, dx, dy, dz, ax, ay, az, bx, by, bz):
     return abs((nx * dx + ny * dy + nz * dz) / nn)
 
 
+@_inline_jit
+def room_hit(ox, oy, oz, dx, dy, dz, half_x, half_y, wall_h, ceiling, boards):
+    """The first hit of one ray on the room's fixed surfaces: (t, surface, cosine) with surface 0 nothing,
+    1 walls or ceiling (ceiling < 0: open sky), 2 floor, 3 boards (rows: x, centre y, half length, z0, z1)."""
+    tx = _INF
+    if dx > 0.0:
+        tx = (half_x - ox) / dx
+    elif dx < 0.0:
+        tx = (-half_x - ox) / dx
+    ty = _INF
+    if dy > 0.0:
+        ty = (half_y - oy) / dy
+    elif dy < 0.0:
+        ty = (-half_y - oy) / dy
+    t = min(tx if tx > 0.0 else _INF, ty if ty > 0.0 else _INF)
+    if t < _INF:
+        zw = oz + t * dz
+        if zw > wall_h or zw < 0.0:
+            t = _INF
+    if ceiling >= 0.0 and dz > 0.0:
+        t = min(t, (ceiling - oz) / dz)
+    surf = 1 if t < _INF else 0
+    cosi = 1.0
+    if dz < -1e-9:
+        tf = -oz / dz
+        if tf < t:
+            t, surf, cosi = tf, 2, -dz
+    for q in range(boards.shape[0]):
+        if dx == 0.0:
+            continue
+        tb = (boards[q, 0] - ox) / dx
+        if tb > 0.0 and tb < t:
+            py, pz = oy + tb * dy, oz + tb * dz
+            if abs(py - boards[q, 1]) <= boards[q, 2] and pz >= boards[q, 3] and pz <= boards[q, 4]:
+                t, surf, cosi = tb, 3, abs(dx)
+    return t, surf, cosi
+
+
 @_jit
 def static_cast(
     o,
@@ -101,40 +140,8 @@ def static_cast(
     ox, oy, oz = o[0], o[1], o[2]
     for i in range(d.shape[0]):
         dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
-        # walls and ceiling (surface 1), or nothing (0)
-        tx = _INF
-        if dx > 0.0:
-            tx = (half_x - ox) / dx
-        elif dx < 0.0:
-            tx = (-half_x - ox) / dx
-        ty = _INF
-        if dy > 0.0:
-            ty = (half_y - oy) / dy
-        elif dy < 0.0:
-            ty = (-half_y - oy) / dy
-        tw = min(tx if tx > 0.0 else _INF, ty if ty > 0.0 else _INF)
-        if tw < _INF:
-            zw = oz + tw * dz
-            if zw > wall_h or zw < 0.0:
-                tw = _INF
-        if ceiling >= 0.0 and dz > 0.0:
-            tw = min(tw, (ceiling - oz) / dz)
-        t = tw
-        surf = 1 if t < _INF else 0
+        t, surf, cosi = room_hit(ox, oy, oz, dx, dy, dz, half_x, half_y, wall_h, ceiling, boards)
         idx = -1
-        cosi = 1.0
-        if dz < -1e-9:
-            tf = -oz / dz
-            if tf < t:
-                t, surf, cosi = tf, 2, -dz
-        for q in range(boards.shape[0]):
-            if dx == 0.0:
-                continue
-            tb = (boards[q, 0] - ox) / dx
-            if tb > 0.0 and tb < t:
-                py, pz = oy + tb * dy, oz + tb * dz
-                if abs(py - boards[q, 1]) <= boards[q, 2] and pz >= boards[q, 3] and pz <= boards[q, 4]:
-                    t, surf, cosi = tb, 3, abs(dx)
         for c in range(cl_u.shape[0]):
             if dx * cl_u[c, 0] + dy * cl_u[c, 1] + dz * cl_u[c, 2] <= cl_cos[c]:
                 continue

@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from perception.jit import jit as _jit
-from perception.sim.kernels import _capsule_cos, isect
+from perception.sim.kernels import _capsule_cos, isect, room_hit
 
 __all__ = ["BLOCK", "TILE_SHIFT", "cast_rays", "write_returns", "cone_cosines", "range_limit", "line_tiles"]
 
@@ -129,40 +129,9 @@ def cast_rays(o, d, per_unit, static, bodies, floor, lines, tiles, consts, label
         npc = _block_candidates(ax, ay, az, cb, sb, everyone, p_u, p_cos, p_sin, p_cosa, pcand)
         for i in range(i0, i1):
             dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
-            # walls and ceiling, floor, boards, furniture: kernels.static_cast
-            tx = _INF
-            if dx > 0.0:
-                tx = (half_x - ox) / dx
-            elif dx < 0.0:
-                tx = (-half_x - ox) / dx
-            ty = _INF
-            if dy > 0.0:
-                ty = (half_y - oy) / dy
-            elif dy < 0.0:
-                ty = (-half_y - oy) / dy
-            tw = min(tx if tx > 0.0 else _INF, ty if ty > 0.0 else _INF)
-            if tw < _INF:
-                zw = oz + tw * dz
-                if zw > wall_h or zw < 0.0:
-                    tw = _INF
-            if ceiling >= 0.0 and dz > 0.0:
-                tw = min(tw, (ceiling - oz) / dz)
-            ti = tw
-            surf = 1 if ti < _INF else 0
+            # walls and ceiling, floor, boards (kernels.room_hit), furniture: kernels.static_cast
+            ti, surf, ci = room_hit(ox, oy, oz, dx, dy, dz, half_x, half_y, wall_h, ceiling, boards)
             idx = -1
-            ci = 1.0
-            if dz < -1e-9:
-                tf = -oz / dz
-                if tf < ti:
-                    ti, surf, ci = tf, 2, -dz
-            for q in range(boards.shape[0]):
-                if dx == 0.0:
-                    continue
-                tb = (boards[q, 0] - ox) / dx
-                if tb > 0.0 and tb < ti:
-                    py, pz = oy + tb * dy, oz + tb * dz
-                    if abs(py - boards[q, 1]) <= boards[q, 2] and pz >= boards[q, 3] and pz <= boards[q, 4]:
-                        ti, surf, ci = tb, 3, abs(dx)
             for q in range(nf):
                 k = fcand[q]
                 if dx * f_u[k, 0] + dy * f_u[k, 1] + dz * f_u[k, 2] <= f_cos[k]:
