@@ -166,6 +166,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "recorded-game setting of the preset pose-recorded; 1-3 mm better); see pose.tta")
     parser.add_argument("--no-bone-fit", action="store_true",
                         help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
+    parser.add_argument("--no-consistency", action="store_true",
+                        help="feed the 2D poses as they are, without the multi-view consistency check "
+                             "(pose.consistency, perception.pose.pose2d_consistency)")
     parser.add_argument("--profiles", action="store_true",
                         help="also score per-player body profiles (height, bone lengths) against ground truth")
     parser.add_argument("--calibration-threshold-mm", type=float, default=50.0,
@@ -203,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--threads", f"must be 1 or 2, got {args.threads}")
     torch.set_num_threads(args.threads)
     cfg = PoseConfig(tta=args.tta, bone_fit=not args.no_bone_fit)
+    cfg.consistency.enabled = not args.no_consistency
     data = concat_samples([load_samples(d, cfg) for d in args.data])
     if args.max_samples and len(data) > args.max_samples:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))

@@ -111,6 +111,23 @@ class TriangulationConfig:
     min_views: int = 2  # consistent views a joint needs (fewer: confidence 0)
 
 
+@dataclass
+class ConsistencyConfig:
+    """Multi-view consistency of the 2D joints before the network (perception.pose.pose2d_consistency)."""
+
+    enabled: bool = True
+    inlier: float = 0.08  # error (person heights) up to which a view's joint agrees with the other views
+    drop: float = 0.25  # error at which a joint's confidence is scaled by ``floor``
+    floor: float = 0.1  # confidence factor of the worst-disagreeing joints
+    swap: bool = True  # swap a view's left / right pair that fits the other views better swapped
+
+    def validate(self, where: str = "pose.consistency") -> None:
+        if not 0 < self.inlier < self.drop:
+            raise ConfigError(f"{where}.inlier", f"must be > 0 and below drop ({self.drop}), got {self.inlier}")
+        if not 0 <= self.floor <= 1:
+            raise ConfigError(f"{where}.floor", f"must be in [0, 1], got {self.floor}")
+
+
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
 
 
@@ -122,6 +139,7 @@ class PoseConfig:
     checkpoint: str = ""  # a PointVoxel checkpoint; empty -> the shipped one for the variant, else triangulation
     net: NetConfig = field(default_factory=NetConfig)
     triangulation: TriangulationConfig = field(default_factory=TriangulationConfig)
+    consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
     # per-player point crop around the track box (when the detector attached no points)
     crop_margin_m: float = 0.2  # grown around the box footprint
     floor_clear_m: float = 0.08  # points lower than this are floor

@@ -43,6 +43,7 @@ from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.config import TTA_CHOICES, PoseConfig
 from perception.pose.model import WEIGHTS_DIR, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
+from perception.pose.pose2d_consistency import make_consistent
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.states import (
     ROUTE_IMAGES,
@@ -106,6 +107,7 @@ class PoseEstimator:
         for m, want, key in ((points_model, "points", "points"), (images_model, "heatmaps", "heatmaps")):
             if m is not None and m.cfg.mode != want:
                 raise ConfigError(f"pose.{key}_checkpoint", f"{m.path} has input mode '{m.cfg.mode}', not '{want}'")
+        config.consistency.validate()
         self.config = config
         self.rig = rig
         self.model = model
@@ -182,6 +184,8 @@ class PoseEstimator:
         P = len(points)
         if P == 0:
             return np.zeros((0, NUM_JOINTS, 3)), np.zeros((0, NUM_JOINTS))
+        if model is None or model.cfg.mode != "points":
+            pose2d = self.consistent_pose2d(pose2d, boxes)
         if model is not None:
             joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
                                         self.config.tta, self.config.max_views or None)
@@ -192,6 +196,14 @@ class PoseEstimator:
             r = triangulate_pose(pose2d[i], self.rig.cameras, self.config.triangulation)
             joints[i], conf[i] = r.joints, r.confidence
         return joints, conf
+
+    def consistent_pose2d(self, pose2d: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """The players' 2D poses (P, V, 15, 3) after the multi-view consistency check
+        (`perception.pose.pose2d_consistency`, ``pose.consistency``; unchanged when it is off)."""
+        c = self.config.consistency
+        if not c.enabled or len(self.rig.cameras) < 3:
+            return pose2d
+        return make_consistent(pose2d, self.rig.cameras, boxes, c.inlier, c.drop, c.floor, c.swap).pose2d
 
     def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
                         boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,187 @@
+"""Multi-view consistency of the 2D joints before the network: a joint one view places where the other
+views cannot have seen it is swapped with its left / right partner or loses confidence.
+
+For every player and joint seen in at least three views, each pair of views is triangulated (DLT) and
+reprojected into every view; the pair whose reprojections agree with the most confidence (within
+``inlier`` person heights, the person height being the track box's at the view's depth) gives the
+consensus, refitted on its agreeing views. A view's error e is its joint's distance from the consensus
+reprojection, in person heights. A left / right joint pair of a view is swapped when the swapped labels
+lie within the inlier distance of both consensus points, at least one of the labels as given does not,
+and the sum of the pair's errors falls by at least half (a single-view estimator's limb swap; whole-body mirrors are undone before, `pose2d_flips`). Then
+each joint's confidence is multiplied by
+
+    g(e) = 1 for e <= inlier,  falling linearly to ``floor`` at e = ``drop``
+
+so a confident gross error (MediaPipe on a small or occluded player) stops pulling the network's heatmaps.
+A joint seen in fewer than three views, or whose views agree on nothing, is left as it is: two views
+cannot tell which one is wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from perception.geometry.camera import Camera
+from perception.skeleton import FLIP_PAIRS, NUM_JOINTS
+
+__all__ = ["ConsistencyResult", "consistency_scale", "make_consistent"]
+
+_PARTNER = np.arange(NUM_JOINTS)
+for _a, _b in FLIP_PAIRS:
+    _PARTNER[_a], _PARTNER[_b] = _b, _a
+
+
+@dataclass
+class ConsistencyResult:
+    """What ``make_consistent`` did to a batch of players' 2D poses."""
+
+    pose2d: np.ndarray  # (P, V, 15, 3) the poses, pairs swapped and confidences scaled
+    error: np.ndarray  # (P, V, 15) distance from the consensus, person heights (NaN: not checked)
+    agree: np.ndarray  # (P, 15) views within the inlier distance of the consensus (0: not checked)
+    swapped: int  # left / right pairs swapped, all views together
+    lowered: int  # joints whose confidence was scaled down
+
+
+def consistency_scale(error: np.ndarray, inlier: float, drop: float, floor: float) -> np.ndarray:
+    """The confidence factor g(e) of errors (person heights): 1 up to ``inlier``, linearly down to
+    ``floor`` at ``drop`` and beyond; NaN (not checked) -> 1."""
+    e = np.nan_to_num(np.asarray(error, np.float64), nan=0.0)
+    t = np.clip((e - inlier) / max(drop - inlier, 1e-9), 0.0, 1.0)
+    return 1.0 - (1.0 - floor) * t
+
+
+def _reproject(X: np.ndarray, P: np.ndarray, xy: np.ndarray, depth_per_h: np.ndarray) -> np.ndarray:
+    """Errors (..., V) in person heights of points X (..., 3) against xy (..., V, 2) in views P (V, 3, 4);
+    ``depth_per_h`` (..., V): each view's depth over the person height (normalised -> person heights)."""
+    cam = np.einsum("vij,...j->...vi", P[:, :, :3], X) + P[:, :, 3]
+    z = cam[..., 2]
+    proj = cam[..., :2] / np.where(np.abs(z) < 1e-6, 1e-6, z)[..., None]
+    err = np.linalg.norm(proj - xy, axis=-1) * depth_per_h
+    return np.where((z > 0) & np.isfinite(err), err, np.inf)
+
+
+def _in_box(X: np.ndarray, boxes: np.ndarray, margin: float = 0.5) -> np.ndarray:
+    """(N, K) whether points X (N, K, 3) lie in their boxes (N, 7) grown by ``margin`` (the top by the arm
+    reach, 0.9 m more, as `perception.pose.plausibility.outside_box`)."""
+    d = X - boxes[:, None, :3]
+    c, s = np.cos(boxes[:, 6:7]), np.sin(boxes[:, 6:7])
+    u = d[..., 0] * c + d[..., 1] * s
+    v = -d[..., 0] * s + d[..., 1] * c
+    hl, hw, hh = 0.5 * boxes[:, 3:4], 0.5 * boxes[:, 4:5], 0.5 * boxes[:, 5:6]
+    return ((np.abs(u) <= hl + margin) & (np.abs(v) <= hw + margin) & (d[..., 2] >= -hh - margin)
+            & (d[..., 2] <= hh + 0.9 + margin))
+
+
+def _normal_rows(xy: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """(..., V, 4, 4) each view's DLT normal matrix r1 r1^T + r2 r2^T of points xy (..., V, 2) in views
+    P (V, 3, 4) (r1 = x p3 - p1, r2 = y p3 - p2, as `perception.pose.triangulation.dlt`)."""
+    r1 = xy[..., 0:1] * P[:, 2, :] - P[:, 0, :]
+    r2 = xy[..., 1:2] * P[:, 2, :] - P[:, 1, :]
+    return r1[..., :, None] * r1[..., None, :] + r2[..., :, None] * r2[..., None, :]
+
+
+def _solve(M: np.ndarray) -> np.ndarray:
+    """(..., 3) the points of weighted DLT normal matrices M (..., 4, 4) (the least eigenvector; the same
+    solution as the SVD of the stacked rows, several times cheaper for many small systems)."""
+    _, vec = np.linalg.eigh(M)
+    X = vec[..., :, 0]
+    w = X[..., 3:4]
+    return X[..., :3] / np.where(np.abs(w) < 1e-12, 1e-12, w)
+
+
+def _consensus(xy: np.ndarray, w: np.ndarray, P: np.ndarray, dph: np.ndarray, boxes: np.ndarray,
+               inlier: float) -> tuple[np.ndarray, np.ndarray]:
+    """Consensus points (N, 3) and their agreeing views (N, V) of N joints seen in views P (V, 3, 4)
+    at xy (N, V, 2) with confidences w (N, V), each inside its player's box (N, 7) (RANSAC over view
+    pairs: the most agreeing views, then the least mean error; confidences weigh only the refit, so a
+    confident wrong view does not outvote two that agree)."""
+    N, V = w.shape
+    pairs = np.array(list(combinations(range(V), 2)))  # (K, 2)
+    Mv = _normal_rows(xy, P) * (w * w)[..., None, None]  # (N, V, 4, 4)
+    Xk = _solve(Mv[:, pairs[:, 0]] + Mv[:, pairs[:, 1]])  # (N, K, 3)
+    valid = (w[:, pairs[:, 0]] > 0) & (w[:, pairs[:, 1]] > 0) & _in_box(Xk, boxes)
+    err = _reproject(Xk, P, xy[:, None], dph[:, None])  # (N, K, V)
+    inl = (err < inlier) & (w[:, None, :] > 0) & valid[..., None]
+    count = inl.sum(-1)
+    mean = np.where(inl, err, 0.0).sum(-1) / np.maximum(count, 1)
+    best = np.lexsort((mean, -count), axis=-1)[:, 0] if N else np.zeros(0, int)
+    agree = inl[np.arange(N), best]
+    X = _solve((Mv * agree[..., None, None]).sum(1))
+    return X, agree
+
+
+def make_consistent(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.ndarray, inlier: float = 0.08,
+                    drop: float = 0.25, floor: float = 0.1, swap: bool = True) -> ConsistencyResult:
+    """Check every player's 2D joints against its other views (see the module docstring).
+
+    Args:
+        pose2d: (P, V, 15, 3) x, y (px), confidence per player, view and joint (0: missing).
+        cameras: the V cameras.
+        boxes: (P, 7) the players' track boxes (centre, size, yaw): the depth and height that turn
+            image distances into person heights.
+        inlier: error (person heights) up to which a view agrees with the consensus.
+        drop: error at which a joint's confidence reaches ``floor`` times its own.
+        floor: the factor of the worst errors.
+        swap: swap left / right pairs that fit the consensus better swapped.
+    """
+    out = np.array(pose2d, np.float64, copy=True)
+    P, V = out.shape[:2]
+    error = np.full((P, V, NUM_JOINTS), np.nan)
+    agree = np.zeros((P, NUM_JOINTS), np.int64)
+    if P == 0 or V < 3:
+        return ConsistencyResult(out, error, agree, 0, 0)
+    Pm = np.stack([c.extrinsic_matrix() for c in cameras])  # (V, 3, 4)
+    xy = np.zeros((P, V, NUM_JOINTS, 2))
+    for v in range(V):
+        seen = out[:, v, :, 2] > 0
+        if seen.any():
+            xy[:, v][seen] = cameras[v].undistort_normalized(out[:, v][seen][:, :2])
+    b = np.asarray(boxes, np.float64).reshape(P, 7)
+    depth = np.einsum("vj,pj->pv", Pm[:, 2, :3], b[:, :3]) + Pm[None, :, 2, 3]  # (P, V)
+    dph = np.maximum(depth, 0.1) / np.clip(b[:, 5:6], 1.2, 2.2)  # (P, V)
+    w = out[..., 2]  # (P, V, 15)
+    checked = (w > 0).sum(1) >= 3  # (P, 15)
+    pi, ji = np.nonzero(checked)
+    swapped = 0
+    if len(pi):
+        wj = w[pi, :, ji]  # (N, V)
+        dj = dph[pi]
+        X, ok = _consensus(xy[pi, :, ji], wj, Pm, dj, b[pi], inlier)
+        good = ok.sum(-1) >= 2  # a consensus of at least two views
+        e = _reproject(X, Pm, xy[pi, :, ji], dj)
+        e_sw = _reproject(X, Pm, xy[pi, :, _PARTNER[ji]], dj)
+        e = np.where(good[:, None] & (wj > 0), e, np.nan)
+        e_sw = np.where(good[:, None] & (w[pi, :, _PARTNER[ji]] > 0), e_sw, np.nan)
+        error[pi, :, ji], agree[pi, ji] = e, np.where(good, ok.sum(-1), 0)
+        if swap:
+            swapped = _swap_pairs(out, error, pi, ji, e_sw, inlier)
+    scale = consistency_scale(error, inlier, drop, floor)
+    lowered = int(((scale < 1.0) & (out[..., 2] > 0)).sum())
+    out[..., 2] *= scale
+    return ConsistencyResult(out, error, agree, swapped, lowered)
+
+
+def _swap_pairs(out: np.ndarray, error: np.ndarray, pi: np.ndarray, ji: np.ndarray, e_sw: np.ndarray,
+                inlier: float) -> int:
+    """Swap (in place, ``out`` and ``error``) each view's left / right pairs that fit better swapped."""
+    P, V = out.shape[:2]
+    sw = np.full((P, V, NUM_JOINTS), np.nan)
+    sw[pi, :, ji] = e_sw  # sw[p, v, j]: view v's partner-of-j label against the consensus of j
+    count = 0
+    for a, c in FLIP_PAIRS:
+        cur = error[:, :, a] + error[:, :, c]
+        alt = sw[:, :, a] + sw[:, :, c]
+        worst = np.fmax(error[:, :, a], error[:, :, c])
+        do = (np.isfinite(cur) & np.isfinite(alt) & (worst > inlier) & (sw[:, :, a] < inlier)
+              & (sw[:, :, c] < inlier) & (alt <= 0.5 * cur))
+        if not do.any():
+            continue
+        p, v = np.nonzero(do)
+        out[p, v, a], out[p, v, c] = out[p, v, c].copy(), out[p, v, a].copy()
+        error[p, v, a], error[p, v, c] = sw[p, v, a], sw[p, v, c]
+        count += len(p)
+    return count

@@ -1,0 +1,94 @@
+"""Multi-view consistency of the 2D joints: gross errors lose confidence, limb swaps are undone, clean
+views pass unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception.errors import ConfigError
+from perception.pose.config import ConsistencyConfig, PoseConfig
+from perception.pose.estimator import PoseEstimator
+from perception.pose.pose2d_consistency import consistency_scale, make_consistent
+from perception.skeleton import JOINT_NAMES
+
+J = {n: i for i, n in enumerate(JOINT_NAMES)}
+
+
+def _boxes(skeletons: np.ndarray) -> np.ndarray:
+    c = skeletons.mean(axis=1)
+    c[:, 2] = 0.9
+    return np.concatenate([c, np.tile([0.6, 0.5, 1.8, 0.0], (len(c), 1))], axis=1)
+
+
+def _noisy(rig, skeletons, project_all, seed=0):
+    rng = np.random.default_rng(seed)
+    pose2d = project_all(rig, skeletons).astype(np.float64)
+    pose2d[..., :2] += rng.normal(0, 0.5, pose2d[..., :2].shape)
+    return pose2d
+
+
+def test_scale_is_one_inside_the_inlier_distance_and_floor_beyond_drop():
+    g = consistency_scale(np.array([0.0, 0.08, 0.165, 0.25, 1.0, np.nan]), 0.08, 0.25, 0.1)
+    assert g.tolist() == pytest.approx([1.0, 1.0, 0.55, 0.1, 0.1, 1.0])
+
+
+def test_clean_views_pass_unchanged(rig, skeletons, project_all):
+    pose2d = _noisy(rig, skeletons, project_all)
+    r = make_consistent(pose2d, rig.cameras, _boxes(skeletons))
+    assert r.swapped == 0 and r.lowered == 0
+    assert np.array_equal(r.pose2d, pose2d)
+    assert np.nanmax(r.error) < 0.08 and (r.agree == len(rig.cameras)).all()
+
+
+def test_a_gross_error_loses_confidence_and_only_it(rig, skeletons, project_all):
+    pose2d = _noisy(rig, skeletons, project_all)
+    bad = pose2d.copy()
+    h = np.ptp(bad[1, 2, :, 1])  # the player's image height in view 2
+    bad[1, 2, J["l_wrist"], :2] += [0.4 * h, -0.3 * h]  # a confident wrist half a body away
+    r = make_consistent(bad, rig.cameras, _boxes(skeletons))
+    assert r.lowered == 1 and r.swapped == 0
+    assert r.pose2d[1, 2, J["l_wrist"], 2] == pytest.approx(0.1 * bad[1, 2, J["l_wrist"], 2])
+    keep = np.ones(bad.shape[:3], bool)
+    keep[1, 2, J["l_wrist"]] = False
+    assert np.array_equal(r.pose2d[..., 2][keep], bad[..., 2][keep])
+    assert r.agree[1, J["l_wrist"]] == len(rig.cameras) - 1
+
+
+def test_a_limb_swap_in_one_view_is_undone(rig, skeletons, project_all):
+    pose2d = _noisy(rig, skeletons, project_all)
+    bad = pose2d.copy()
+    for a, b in (("l_knee", "r_knee"), ("l_ankle", "r_ankle")):  # one view trades the legs
+        bad[0, 1, [J[a], J[b]]] = bad[0, 1, [J[b], J[a]]]
+    r = make_consistent(bad, rig.cameras, _boxes(skeletons))
+    assert r.swapped == 2 and r.lowered == 0
+    assert np.array_equal(r.pose2d, pose2d)
+    off = make_consistent(bad, rig.cameras, _boxes(skeletons), swap=False)
+    assert off.swapped == 0 and off.lowered >= 2  # without swapping, the traded joints lose confidence
+
+
+def test_two_views_cannot_tell_and_change_nothing(rig, skeletons, project_all):
+    pose2d = _noisy(rig, skeletons, project_all)
+    pose2d[:, 2:] = 0.0  # only views 0 and 1 see anyone
+    pose2d[0, 0, J["nose"], :2] += 200.0
+    r = make_consistent(pose2d, rig.cameras, _boxes(skeletons))
+    assert r.lowered == 0 and np.array_equal(r.pose2d, pose2d) and np.isnan(r.error).all()
+
+
+def test_estimator_applies_it_unless_disabled(rig, skeletons, project_all):
+    bad = _noisy(rig, skeletons, project_all)
+    bad[0, 3, J["nose"], :2] += 150.0
+    boxes = _boxes(skeletons)
+    on = PoseEstimator(PoseConfig(), rig).consistent_pose2d(bad, boxes)
+    assert on[0, 3, J["nose"], 2] < bad[0, 3, J["nose"], 2]
+    cfg = PoseConfig()
+    cfg.consistency.enabled = False
+    assert PoseEstimator(cfg, rig).consistent_pose2d(bad, boxes) is bad
+
+
+def test_bad_settings_name_the_key(rig):
+    cfg = PoseConfig(consistency=ConsistencyConfig(inlier=0.3, drop=0.2))
+    with pytest.raises(ConfigError, match="pose.consistency.inlier"):
+        PoseEstimator(cfg, rig)
+    with pytest.raises(ConfigError, match="pose.consistency.floor"):
+        PoseEstimator(PoseConfig(consistency=ConsistencyConfig(floor=2.0)), rig)
