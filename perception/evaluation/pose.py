@@ -143,14 +143,16 @@ def plausibility_metrics(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarra
             "confident_off_profile": int((confident & (off > max_dev)).sum())}
 
 
-def row_checks(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, data, args: argparse.Namespace) -> dict:
+def row_checks(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, data, args: argparse.Namespace,
+               conf_net: np.ndarray | None = None) -> dict:
     """A row's ``plausibility_metrics`` and its confidence calibration under ``calibration``
-    (`perception.pose.calibration.calibration_metrics`: ECE and reliability diagram)."""
+    (`perception.pose.calibration.calibration_metrics`: ECE and reliability diagram; ``conf_net``: the
+    confidences before the 2D-agreement stage, when it differs)."""
     from perception.pose.calibration import calibration_metrics
 
     return {**plausibility_metrics(est, raw, pred, conf, data.joints, data.boxes),
             "calibration": calibration_metrics(est, pred, conf, data.joints, data.boxes,
-                                               getattr(args, "calibration_threshold_mm", 50.0))}
+                                               getattr(args, "calibration_threshold_mm", 50.0), conf_net=conf_net)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -218,8 +220,10 @@ def run(args: argparse.Namespace) -> int:
         t = time.perf_counter()
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
+        conf_net = conf
+        conf = est.rescale_by_2d(pred, conf, data.pose2d, data.boxes)
         dt = time.perf_counter() - t
-        plaus = row_checks(est, raw, pred, conf, data, args)
+        plaus = row_checks(est, raw, pred, conf, data, args, conf_net)
         unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)
         pred = np.where(unplaced[..., None], np.asarray(data.boxes)[:, None, :3], pred)
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),

@@ -12,6 +12,12 @@ mobility is computed from the raw confidence, so calibrating never moves a joint
 training/validation sequences only and stored beside its checkpoint as ``<checkpoint>.calibration.json``;
 `perception.pose.model.PoseModel.load` reads it.
 
+An optional second stage (``AgreementCalibration``, the file's ``"agreement"`` entry) rescales the
+calibrated confidence c of each bone-fitted joint by how far it projects from the 2D joints that saw it
+(``perception.pose.pose2d_consistency.disagreement_2d``, d in person heights; a feature that does not
+depend on the motion the network was trained on): ``p = sigmoid(al_j logit(c) + be_j + ga_j log(d + 0.01)
++ de_j [no 2D])`` (``log(d + 0.01)`` counted as 0 where no view has the joint), one set per joint.
+
 Expected calibration error (ECE): confidences in ``bins`` equal-width bins over [0, 1];
 ``sum_b n_b / N * |accuracy_b - mean confidence_b|`` over every joint of every sample.
 
@@ -31,7 +37,7 @@ import numpy as np
 from perception.errors import SensorFileError
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["ConfidenceCalibration", "correct_joints", "reliability", "expected_calibration_error",
+__all__ = ["AgreementCalibration", "ConfidenceCalibration", "correct_joints", "reliability", "expected_calibration_error",
            "fit_platt", "calibration_path", "load_calibration", "add_arguments", "run"]
 
 _EPS = 1e-6
@@ -47,6 +53,42 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, np.float64)))
 
 
+def agreement_features(conf: np.ndarray, disagreement: np.ndarray) -> np.ndarray:
+    """(..., 15, 4) features of the second stage: logit(c), log(d + 0.01) (0 with no 2D), [no 2D], 1."""
+    c = np.asarray(conf, np.float64)
+    d = np.asarray(disagreement, np.float64)
+    none = ~np.isfinite(d)
+    logd = np.where(none, 0.0, np.log(np.where(none, 1.0, d) + 0.01))
+    return np.stack([_logit(c), logd, none.astype(np.float64), np.ones_like(c)], axis=-1)
+
+
+@dataclass
+class AgreementCalibration:
+    """The second stage: per-joint logistic map of (calibrated confidence, 2D disagreement)."""
+
+    w: np.ndarray  # (15, 4) weights of ``agreement_features``
+
+    def apply(self, conf: np.ndarray, disagreement: np.ndarray) -> np.ndarray:
+        """(..., 15) confidences of the fitted joints; a confidence of 0 (unplaced) stays 0."""
+        c = np.asarray(conf, np.float64)
+        out = _sigmoid((agreement_features(c, disagreement) * self.w).sum(-1))
+        return np.where(c <= 0.0, 0.0, out)
+
+    def to_json(self) -> dict:
+        return {"kind": "logistic-logit-log2d-per-joint", "w": [[round(float(x), 6) for x in r] for r in self.w]}
+
+    @classmethod
+    def from_json(cls, d: dict, path: Path | None = None) -> AgreementCalibration:
+        try:
+            w = np.asarray(d["w"], np.float64)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SensorFileError(path or "calibration", f"'agreement' needs a 'w' list ({exc})") from None
+        if w.shape != (NUM_JOINTS, 4) or not np.isfinite(w).all() or not (w[:, 0] > 0).all():
+            raise SensorFileError(path or "calibration", f"'agreement.w' must be {NUM_JOINTS} rows of 4 finite "
+                                  "numbers, the first > 0")
+        return cls(w)
+
+
 @dataclass
 class ConfidenceCalibration:
     """Per-joint Platt scaling of raw confidences (see the module docstring)."""
@@ -55,6 +97,7 @@ class ConfidenceCalibration:
     b: np.ndarray  # (15,) offsets
     threshold_mm: float = 50.0
     meta: dict = field(default_factory=dict)  # what it was fitted on
+    agreement: AgreementCalibration | None = None  # the optional second stage
 
     def apply(self, raw: np.ndarray) -> np.ndarray:
         """(..., 15) calibrated confidences of raw ones; a raw 0 stays 0 (an unplaced joint)."""
@@ -69,8 +112,11 @@ class ConfidenceCalibration:
         return np.where(p <= 0.0, 0.0, out)
 
     def to_json(self) -> dict:
-        return {"kind": "platt-logit-per-joint", "threshold_mm": self.threshold_mm,
-                "a": [round(float(v), 6) for v in self.a], "b": [round(float(v), 6) for v in self.b], **self.meta}
+        out = {"kind": "platt-logit-per-joint", "threshold_mm": self.threshold_mm,
+               "a": [round(float(v), 6) for v in self.a], "b": [round(float(v), 6) for v in self.b], **self.meta}
+        if self.agreement is not None:
+            out["agreement"] = self.agreement.to_json()
+        return out
 
     @classmethod
     def from_json(cls, d: dict, path: Path | None = None) -> ConfidenceCalibration:
@@ -82,8 +128,12 @@ class ConfidenceCalibration:
         if a.shape != (NUM_JOINTS,) or b.shape != (NUM_JOINTS,) or not (a > 0).all() or not np.isfinite(b).all():
             raise SensorFileError(path or "calibration",
                                   f"'a' and 'b' must be {NUM_JOINTS} finite numbers each, every 'a' > 0")
-        meta = {k: v for k, v in d.items() if k not in ("a", "b", "kind", "threshold_mm")}
-        return cls(a, b, float(d.get("threshold_mm", 50.0)), meta)
+        meta = {k: v for k, v in d.items() if k not in ("a", "b", "kind", "threshold_mm", "agreement")}
+        agree = d.get("agreement")
+        if agree is not None and not isinstance(agree, dict):
+            raise SensorFileError(path or "calibration", "'agreement' must be an object")
+        return cls(a, b, float(d.get("threshold_mm", 50.0)), meta,
+                   None if agree is None else AgreementCalibration.from_json(agree, path))
 
 
 def calibration_path(checkpoint: str | Path) -> Path:
@@ -140,19 +190,39 @@ def expected_calibration_error(conf: np.ndarray, correct: np.ndarray, bins: int 
     return float(sum(r["count"] / total * abs(r["accuracy"] - r["confidence"]) for r in rows if r["count"]))
 
 
-def _fit_one(x: np.ndarray, y: np.ndarray, iters: int = 50, l2: float = 1e-3) -> tuple[float, float]:
-    """Logistic regression y ~ sigmoid(a x + b) by Newton's method (a small ridge towards a=1, b=0)."""
-    w = np.array([1.0, 0.0])
-    X = np.stack([x, np.ones_like(x)], axis=1)
+def fit_logistic(X: np.ndarray, y: np.ndarray, prior: np.ndarray, iters: int = 100, l2: float = 1e-3,
+                 offset: np.ndarray | float = 0.0) -> np.ndarray:
+    """Logistic regression y ~ sigmoid(X w + offset) by Newton's method (steps capped at 1 per weight),
+    X (n, k), with a small ridge towards ``prior`` (k,)."""
+    w = np.array(prior, np.float64)
+    k = X.shape[1]
     for _ in range(iters):
-        p = _sigmoid(X @ w)
-        g = X.T @ (p - y) / len(x) + l2 * (w - [1.0, 0.0])
-        H = (X * (p * (1 - p))[:, None]).T @ X / len(x) + l2 * np.eye(2)
+        p = _sigmoid(X @ w + offset)
+        g = X.T @ (p - y) / len(y) + l2 * (w - prior)
+        H = (X * (p * (1 - p))[:, None]).T @ X / len(y) + l2 * np.eye(k)
         step = np.linalg.solve(H, g)
+        step *= min(1.0, 1.0 / max(float(np.abs(step).max()), 1e-12))  # damped: no overshoot on flat data
         w -= step
         if np.abs(step).max() < 1e-9:
             break
-    return max(float(w[0]), 1e-3), float(w[1])
+    return w
+
+
+def fit_agreement(conf: np.ndarray, disagreement: np.ndarray, correct: np.ndarray) -> AgreementCalibration:
+    """The second stage fitted per joint on (S, 15) calibrated confidences, 2D disagreements and
+    correctness (joints with confidence 0 left out; a joint with too few samples keeps the identity)."""
+    F = agreement_features(conf, disagreement)
+    prior = np.array([1.0, 0.0, 0.0, 0.0])
+    w = np.tile(prior, (NUM_JOINTS, 1))
+    for j in range(NUM_JOINTS):
+        m = np.asarray(conf)[:, j] > 0
+        y = np.asarray(correct, np.float64)[m, j]
+        if m.sum() >= 50 and 0 < y.mean() < 1:
+            w[j] = fit_logistic(F[m, j], y, prior)
+            if w[j, 0] < 1e-3:  # the order of confidences is kept: the slope on logit(c) stays positive
+                w[j, 0] = 1e-3
+                w[j, 1:] = fit_logistic(F[m, j, 1:], y, prior[1:], offset=1e-3 * F[m, j, 0])
+    return AgreementCalibration(w)
 
 
 def fit_platt(raw: np.ndarray, correct: np.ndarray, threshold_mm: float, meta: dict | None = None
@@ -165,7 +235,9 @@ def fit_platt(raw: np.ndarray, correct: np.ndarray, threshold_mm: float, meta: d
     for j in range(NUM_JOINTS):
         m = raw[:, j] > 0
         if m.sum() >= 20 and 0 < correct[m, j].mean() < 1:
-            a[j], b[j] = _fit_one(_logit(raw[m, j]), correct[m, j])
+            x = _logit(raw[m, j])
+            w = fit_logistic(np.stack([x, np.ones_like(x)], axis=1), correct[m, j], np.array([1.0, 0.0]))
+            a[j], b[j] = max(float(w[0]), 1e-3), float(w[1])
     return ConfidenceCalibration(a, b, threshold_mm, dict(meta or {}))
 
 
@@ -181,9 +253,10 @@ def reported_confidence(est, pred: np.ndarray, conf: np.ndarray, boxes: np.ndarr
 
 
 def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray, boxes: np.ndarray,
-                        threshold_mm: float = 50.0, bins: int = 10) -> dict:
+                        threshold_mm: float = 50.0, bins: int = 10, conf_net: np.ndarray | None = None) -> dict:
     """ECE and reliability diagram of the reported confidences of one ``eval pose`` row; for a model with
-    a calibration, also the ECE its raw (uncalibrated) confidences would have had."""
+    a calibration, also the ECE its raw (uncalibrated) confidences would have had, and with a 2D-agreement
+    stage the ECE of the first stage alone (``conf_net``: the confidences before that stage)."""
     correct = correct_joints(pred, gt, threshold_mm)
     rep = reported_confidence(est, pred, conf, boxes)
     out = {"threshold_mm": threshold_mm, "bins": bins, "accuracy": round(float(correct.mean()), 4) if correct.size else 0.0,
@@ -193,8 +266,12 @@ def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray,
     cal = getattr(est.model, "calibration", None) if est.model is not None else None
     out["calibrated"] = cal is not None
     if cal is not None:
-        raw = reported_confidence(est, pred, cal.invert(conf), boxes)
+        first = conf if conf_net is None else conf_net
+        raw = reported_confidence(est, pred, cal.invert(first), boxes)
         out["ece_uncalibrated"] = round(expected_calibration_error(raw, correct, bins), 4)
+        if cal.agreement is not None:
+            rep1 = reported_confidence(est, pred, first, boxes)
+            out["ece_first_stage"] = round(expected_calibration_error(rep1, correct, bins), 4)
     return out
 
 
@@ -205,6 +282,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="training/validation sequence directories with ground truth (never test sets)")
     parser.add_argument("--threshold-mm", type=float, default=50.0, help="a joint is correct within this error")
     parser.add_argument("--max-samples", type=int, default=0, help="a fixed random subset per run (0: all)")
+    parser.add_argument("--agreement", action="store_true",
+                        help="also fit the second stage on the fitted joints' 2D disagreement (AgreementCalibration)")
     parser.add_argument("--out", default=None, help="output JSON (default: beside the checkpoint, "
                         "<name>.calibration.json)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
@@ -243,10 +322,18 @@ def run(args: argparse.Namespace) -> int:
     cal = fit_platt(conf, correct, args.threshold_mm,
                     {"checkpoint": Path(args.model).name, "fitted_on": [Path(d).name for d in args.data],
                      "samples": int(len(data)), "max_samples": args.max_samples})
+    final = cal.apply(conf)
+    if args.agreement:
+        from perception.pose.pose2d_consistency import disagreement_2d
+
+        cal.agreement = fit_agreement(final, disagreement_2d(pred, data.pose2d, data.rig.cameras, data.boxes),
+                                      correct)
+        est.model.calibration = cal
+        final = est.rescale_by_2d(pred, final, data.pose2d, data.boxes)
     out = Path(args.out) if args.out else calibration_path(args.model)
     out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
     before = expected_calibration_error(reported_confidence(est, pred, conf, data.boxes), correct)
-    after = expected_calibration_error(reported_confidence(est, pred, cal.apply(conf), data.boxes), correct)
+    after = expected_calibration_error(reported_confidence(est, pred, final, data.boxes), correct)
     res = {"model": args.model, "out": str(out), "samples": int(len(data)), "threshold_mm": args.threshold_mm,
            "accuracy": round(float(correct.mean()), 4), "ece_fit_before": round(before, 4),
            "ece_fit_after": round(after, 4), **cal.to_json()}

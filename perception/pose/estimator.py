@@ -43,7 +43,7 @@ from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.config import TTA_CHOICES, PoseConfig
 from perception.pose.model import WEIGHTS_DIR, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
-from perception.pose.pose2d_consistency import make_consistent
+from perception.pose.pose2d_consistency import disagreement_2d, make_consistent
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.states import (
     ROUTE_IMAGES,
@@ -205,6 +205,22 @@ class PoseEstimator:
             return pose2d
         return make_consistent(pose2d, self.rig.cameras, boxes, c.inlier, c.drop, c.floor, c.swap).pose2d
 
+    def rescale_by_2d(self, joints: np.ndarray, conf: np.ndarray, pose2d: np.ndarray, boxes: np.ndarray,
+                      main: np.ndarray | None = None) -> np.ndarray:
+        """(P, 15) confidences of the (fitted) joints after the main checkpoint's second calibration stage,
+        their 2D disagreement (`perception.pose.calibration.AgreementCalibration`), for the players in
+        ``main`` (bool (P,); None: all); unchanged without one."""
+        cal = getattr(self.model, "calibration", None)
+        stage = getattr(cal, "agreement", None)
+        if stage is None or not self.rig.cameras or len(conf) == 0:
+            return conf
+        idx = np.arange(len(conf)) if main is None else np.flatnonzero(main)
+        out = np.array(conf, np.float64, copy=True)
+        if len(idx):
+            d = disagreement_2d(joints[idx], pose2d[idx], self.rig.cameras, boxes[idx])
+            out[idx] = stage.apply(out[idx], d)
+        return out
+
     def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
                         boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joints (P, 15, 3), confidences (P, 15) and states (P,) of each player from the evidence it has
@@ -323,6 +339,11 @@ class PoseEstimator:
         elif not self.config.bone_fit:
             for k in np.flatnonzero(feed):
                 self.profile_tracker.update(Pose(ids[k], joints[k], conf[k]))
+        if self.model is not None and len(u):
+            main = states == (int(PoseState.POINTS_ONLY) if self.model.cfg.mode == "points" else
+                              int(PoseState.IMAGES_ONLY) if self.model.cfg.mode == "heatmaps" else
+                              int(PoseState.ESTIMATED))
+            conf = self.rescale_by_2d(joints, conf, pose2d, boxes, main)
         self.flag_implausible(ids, joints, conf, states, boxes)
         for k, tid in enumerate(ids):
             poses[tid] = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))

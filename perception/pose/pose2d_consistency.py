@@ -28,7 +28,7 @@ import numpy as np
 from perception.geometry.camera import Camera
 from perception.skeleton import FLIP_PAIRS, NUM_JOINTS
 
-__all__ = ["ConsistencyResult", "consistency_scale", "make_consistent"]
+__all__ = ["ConsistencyResult", "consistency_scale", "make_consistent", "disagreement_2d"]
 
 _PARTNER = np.arange(NUM_JOINTS)
 for _a, _b in FLIP_PAIRS:
@@ -114,6 +114,39 @@ def _consensus(xy: np.ndarray, w: np.ndarray, P: np.ndarray, dph: np.ndarray, bo
     return X, agree
 
 
+def _normalised(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Undistorted normalised coordinates (P, V, 15, 2) of the seen joints (zeros elsewhere), the views'
+    [R | T] (V, 3, 4) and each view's depth over the person height at the box (P, V)."""
+    P, V = pose2d.shape[:2]
+    Pm = np.stack([c.extrinsic_matrix() for c in cameras])
+    xy = np.zeros((P, V, NUM_JOINTS, 2))
+    for v in range(V):
+        seen = pose2d[:, v, :, 2] > 0
+        if seen.any():
+            xy[:, v][seen] = cameras[v].undistort_normalized(pose2d[:, v][seen][:, :2])
+    b = np.asarray(boxes, np.float64).reshape(P, 7)
+    depth = np.einsum("vj,pj->pv", Pm[:, 2, :3], b[:, :3]) + Pm[None, :, 2, 3]
+    return xy, Pm, np.maximum(depth, 0.1) / np.clip(b[:, 5:6], 1.2, 2.2)
+
+
+def disagreement_2d(joints: np.ndarray, pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.ndarray,
+                    cap: float = 0.5) -> np.ndarray:
+    """(P, 15) how far each 3D joint (P, 15, 3) projects from the 2D joints (P, V, 15, 3) that saw it:
+    the confidence-weighted mean over views of the distance in person heights, each capped at ``cap``
+    (NaN: no view has the joint, or the joint is unplaced)."""
+    pose2d = np.asarray(pose2d, np.float64)
+    P = len(pose2d)
+    if P == 0:
+        return np.zeros((0, NUM_JOINTS))
+    xy, Pm, dph = _normalised(pose2d, cameras, boxes)
+    err = _reproject(np.asarray(joints, np.float64), Pm, xy.transpose(0, 2, 1, 3), dph[:, None, :])  # (P, 15, V)
+    w = pose2d[..., 2].transpose(0, 2, 1)
+    total = w.sum(-1)
+    f = np.where(w > 0, np.minimum(err, cap) * w, 0.0).sum(-1) / np.maximum(total, 1e-12)
+    return np.where((total > 0) & np.isfinite(joints).all(-1), f, np.nan)
+
+
 def make_consistent(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.ndarray, inlier: float = 0.08,
                     drop: float = 0.25, floor: float = 0.1, swap: bool = True) -> ConsistencyResult:
     """Check every player's 2D joints against its other views (see the module docstring).
@@ -134,15 +167,8 @@ def make_consistent(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.nda
     agree = np.zeros((P, NUM_JOINTS), np.int64)
     if P == 0 or V < 3:
         return ConsistencyResult(out, error, agree, 0, 0)
-    Pm = np.stack([c.extrinsic_matrix() for c in cameras])  # (V, 3, 4)
-    xy = np.zeros((P, V, NUM_JOINTS, 2))
-    for v in range(V):
-        seen = out[:, v, :, 2] > 0
-        if seen.any():
-            xy[:, v][seen] = cameras[v].undistort_normalized(out[:, v][seen][:, :2])
+    xy, Pm, dph = _normalised(out, cameras, boxes)
     b = np.asarray(boxes, np.float64).reshape(P, 7)
-    depth = np.einsum("vj,pj->pv", Pm[:, 2, :3], b[:, :3]) + Pm[None, :, 2, 3]  # (P, V)
-    dph = np.maximum(depth, 0.1) / np.clip(b[:, 5:6], 1.2, 2.2)  # (P, V)
     w = out[..., 2]  # (P, V, 15)
     checked = (w > 0).sum(1) >= 3  # (P, 15)
     pi, ji = np.nonzero(checked)

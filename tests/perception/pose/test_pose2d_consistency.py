@@ -1,15 +1,18 @@
 """Multi-view consistency of the 2D joints: gross errors lose confidence, limb swaps are undone, clean
-views pass unchanged."""
+views pass unchanged; the 3D joints' 2D disagreement and the calibration stage built on it."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
 
-from perception.errors import ConfigError
+from perception.errors import ConfigError, SensorFileError
+from perception.pose.calibration import ConfidenceCalibration, expected_calibration_error, fit_agreement
 from perception.pose.config import ConsistencyConfig, PoseConfig
 from perception.pose.estimator import PoseEstimator
-from perception.pose.pose2d_consistency import consistency_scale, make_consistent
+from perception.pose.pose2d_consistency import consistency_scale, disagreement_2d, make_consistent
 from perception.skeleton import JOINT_NAMES
 
 J = {n: i for i, n in enumerate(JOINT_NAMES)}
@@ -92,3 +95,39 @@ def test_bad_settings_name_the_key(rig):
         PoseEstimator(cfg, rig)
     with pytest.raises(ConfigError, match="pose.consistency.floor"):
         PoseEstimator(PoseConfig(consistency=ConsistencyConfig(floor=2.0)), rig)
+
+
+def test_disagreement_of_3d_joints_with_their_2d(rig, skeletons, project_all):
+    exact = project_all(rig, skeletons).astype(np.float64)
+    boxes = _boxes(skeletons)
+    d = disagreement_2d(skeletons, exact, rig.cameras, boxes)
+    assert d.shape == (3, 15) and np.nanmax(d) < 1e-6
+    moved = skeletons.copy()
+    moved[0, J["l_wrist"]] += [0.0, 0.0, 0.54]  # 0.3 of the box height
+    d = disagreement_2d(moved, exact, rig.cameras, boxes)
+    assert 0.2 < d[0, J["l_wrist"]] <= 0.5 and np.nanmax(np.delete(d.ravel(), J["l_wrist"])) < 1e-6
+    none = exact.copy()
+    none[1, :, J["nose"], 2] = 0.0
+    assert np.isnan(disagreement_2d(skeletons, none, rig.cameras, boxes)[1, J["nose"]])
+
+
+def test_agreement_stage_fits_round_trips_and_refuses_bad_files(tmp_path):
+    rng = np.random.default_rng(0)
+    S = 4000
+    conf = rng.uniform(0.5, 0.95, (S, 15))
+    d = rng.uniform(0.005, 0.4, (S, 15))
+    d[:100] = np.nan  # no 2D
+    p = 1.0 / (1.0 + np.exp(1.5 * np.log(np.nan_to_num(d, nan=0.1) + 0.01) + 3.5))  # correct less often far off
+    correct = rng.uniform(size=(S, 15)) < p
+    stage = fit_agreement(conf, d, correct)
+    assert (stage.w[:, 1] < 0).all()  # further from the 2D: less confident
+    out = stage.apply(conf, d)
+    assert expected_calibration_error(out, correct) < 0.03 < expected_calibration_error(conf, correct)
+    assert stage.apply(np.zeros((1, 15)), d[:1]).max() == 0.0
+    cal = ConfidenceCalibration(np.ones(15), np.zeros(15), agreement=stage)
+    again = ConfidenceCalibration.from_json(json.loads(json.dumps(cal.to_json())))
+    assert np.allclose(again.agreement.w, stage.w, atol=1e-5)
+    bad = cal.to_json()
+    bad["agreement"] = {"w": [[1.0, 0.0]] * 15}
+    with pytest.raises(SensorFileError, match="agreement.w"):
+        ConfidenceCalibration.from_json(bad, tmp_path / "x.calibration.json")
