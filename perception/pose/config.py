@@ -115,7 +115,7 @@ class TriangulationConfig:
 class ConsistencyConfig:
     """Multi-view consistency of the 2D joints before the network (perception.pose.pose2d_consistency)."""
 
-    enabled: bool = True
+    enabled: bool = True  # check each player's 2D joints against its other views before the network
     inlier: float = 0.08  # error (person heights) up to which a view's joint agrees with the other views
     drop: float = 0.25  # error at which a joint's confidence is scaled by ``floor``
     floor: float = 0.1  # confidence factor of the worst-disagreeing joints
