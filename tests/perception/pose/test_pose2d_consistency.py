@@ -131,3 +131,21 @@ def test_agreement_stage_fits_round_trips_and_refuses_bad_files(tmp_path):
     bad["agreement"] = {"w": [[1.0, 0.0]] * 15}
     with pytest.raises(SensorFileError, match="agreement.w"):
         ConfidenceCalibration.from_json(bad, tmp_path / "x.calibration.json")
+
+
+def test_estimator_rescales_by_2d_only_with_a_stage(rig, skeletons, project_all):
+    from types import SimpleNamespace
+
+    from perception.pose.calibration import AgreementCalibration
+
+    pose2d = project_all(rig, skeletons).astype(np.float64)
+    boxes = _boxes(skeletons)
+    moved = skeletons.copy()
+    moved[0, J["l_wrist"]] += [0.0, 0.0, 0.54]
+    conf = np.full((3, 15), 0.8)
+    est = PoseEstimator(PoseConfig(), rig)
+    assert est.rescale_by_2d(moved, conf, pose2d, boxes) is conf  # triangulation: no calibration stage
+    w = np.tile([1.0, -1.0, 0.0, -3.0], (15, 1))  # further from the 2D: less confident
+    est.model = SimpleNamespace(calibration=SimpleNamespace(agreement=AgreementCalibration(w)))
+    out = est.rescale_by_2d(moved, conf, pose2d, boxes, main=np.array([True, True, False]))
+    assert out[0, J["l_wrist"]] < 0.5 < 0.8 < out[0, J["r_wrist"]] and np.array_equal(out[2], conf[2])
