@@ -143,14 +143,16 @@ def plausibility_metrics(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarra
             "confident_off_profile": int((confident & (off > max_dev)).sum())}
 
 
-def row_checks(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, data, args: argparse.Namespace) -> dict:
+def row_checks(est, raw: np.ndarray, pred: np.ndarray, conf: np.ndarray, data, args: argparse.Namespace,
+               conf_net: np.ndarray | None = None) -> dict:
     """A row's ``plausibility_metrics`` and its confidence calibration under ``calibration``
-    (`perception.pose.calibration.calibration_metrics`: ECE and reliability diagram)."""
+    (`perception.pose.calibration.calibration_metrics`: ECE and reliability diagram; ``conf_net``: the
+    confidences before the 2D-agreement stage, when it differs)."""
     from perception.pose.calibration import calibration_metrics
 
     return {**plausibility_metrics(est, raw, pred, conf, data.joints, data.boxes),
             "calibration": calibration_metrics(est, pred, conf, data.joints, data.boxes,
-                                               getattr(args, "calibration_threshold_mm", 50.0))}
+                                               getattr(args, "calibration_threshold_mm", 50.0), conf_net=conf_net)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -166,6 +168,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "recorded-game setting of the preset pose-recorded; 1-3 mm better); see pose.tta")
     parser.add_argument("--no-bone-fit", action="store_true",
                         help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
+    parser.add_argument("--no-consistency", action="store_true",
+                        help="feed the 2D poses as they are, without the multi-view consistency check "
+                             "(pose.consistency, perception.pose.pose2d_consistency)")
     parser.add_argument("--profiles", action="store_true",
                         help="also score per-player body profiles (height, bone lengths) against ground truth")
     parser.add_argument("--calibration-threshold-mm", type=float, default=50.0,
@@ -203,6 +208,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--threads", f"must be 1 or 2, got {args.threads}")
     torch.set_num_threads(args.threads)
     cfg = PoseConfig(tta=args.tta, bone_fit=not args.no_bone_fit)
+    cfg.consistency.enabled = not args.no_consistency
     data = concat_samples([load_samples(d, cfg) for d in args.data])
     if args.max_samples and len(data) > args.max_samples:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))
@@ -214,8 +220,10 @@ def run(args: argparse.Namespace) -> int:
         t = time.perf_counter()
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
+        conf_net = conf
+        conf = est.rescale_by_2d(pred, conf, data.pose2d, data.boxes)
         dt = time.perf_counter() - t
-        plaus = row_checks(est, raw, pred, conf, data, args)
+        plaus = row_checks(est, raw, pred, conf, data, args, conf_net)
         unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)
         pred = np.where(unplaced[..., None], np.asarray(data.boxes)[:, None, :3], pred)
         row = {"row": name, "checkpoint": path, **pose_metrics(pred, data.joints),
