@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -29,10 +30,22 @@ development machine is a 2-core VM shared with other jobs, so wall-clock figures
 """
 
 
+def _digits(row: Headline, value: float) -> int:
+    """The row's digits, more where rounding would show a value just past its goal as on it (35.002 vs ≤ 35)."""
+    goal = re.match(r"[≤≥]\s*([0-9.]+)", row.goal.replace(",", ""))
+    digits = row.digits
+    if goal:
+        bound = float(goal.group(1))
+        missed = value > bound if row.goal.startswith("≤") else value < bound
+        while missed and digits < 4 and round(value, digits) == bound:
+            digits += 1
+    return digits
+
+
 def _value(row: Headline, rec: dict | None) -> str:
     if not rec or rec.get("value") is None:
         return "not measured" + (f" ({rec['error']})" if rec and rec.get("error") else "")
-    return f"{rec['value']:.{row.digits}f} {row.unit}".strip()
+    return f"{rec['value']:.{_digits(row, rec['value'])}f} {row.unit}".strip()
 
 
 def headline_table(results: dict) -> str:
