@@ -6,7 +6,8 @@ the crop's border (the floor or pitch around the person). Colours are compared w
 track's colour is the median of its latest ``history`` crops (robust to the crops of a passing player and
 to an id swap); the tracks' colours are clustered with k-means (k = 3 when a third group lies at least
 ``official_gap`` units from both others, else k = 2); with three groups the one with the fewest tracks is
-the officials. Clusters are re-fitted every ``refit_frames`` frames and matched to the previous ones
+the officials (a team sheet can say there are none: ``officials`` False, and a far third group is then left
+out of the teams' fit; or that there are: k = 3). Clusters are re-fitted every ``refit_frames`` frames and matched to the previous ones
 (Hungarian on centroid distance), so labels stay put. A track's team follows a vote: each crop votes for
 its nearest centroid (a crop about as near two kits, within ``vote_margin``, abstains), older votes fade
 by ``decay`` a frame, and the team changes only when another team's votes exceed the current one's by
@@ -35,14 +36,14 @@ class TeamConfig:
     official_gap: float = 15.0  # distance of a third colour group from both teams to count as officials
     min_official_tracks: int = 2  # ... and the tracks it must hold (one odd track is noise, not a referee)
     refit_frames: int = 50  # re-cluster the tracks' colours this often
-    min_frames: int = 3  # a track votes only after this many crops
+    min_frames: int = 1  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
     min_votes: float = 5.0  # ... and by at least this many
     decay: float = 0.95  # a track's votes fade by this factor each frame it is seen (1 = never)
     lightness_weight: float = 0.5  # L's weight against a and b in colour distances
     history: int = 200  # a track's latest crop colours whose median is its colour for clustering
     vote_margin: float = 0.2  # a crop votes only when its nearest centre is this share nearer than the next
-    officials: bool | None = None  # None: decide from the colours; True / False: a team sheet says
+    officials: bool | None = None  # None: decide from the colours; True / False: a team sheet (roster) says
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -171,22 +172,23 @@ class TeamClassifier:
         self._centres = self._name(centres, counts)
 
     def _cluster(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(labels, centres) of the tracks' colours: two teams, or two teams and the officials."""
+        """(labels, centres) of the tracks' colours: two teams, or two teams and the officials. With
+        ``officials`` False (a team sheet without them) a far third group is left out of the teams' fit."""
         want = self.config.officials
-        if want is False or len(x) < 3:
+        if len(x) < 3:
             return _kmeans(x, 2)
         labels, centres = _kmeans(x, 3)
-        if want is None:
-            counts = np.bincount(labels, minlength=3)
-            small = int(np.argmin(counts))
-            others = [i for i in range(3) if i != small]
-            gap = min(np.linalg.norm(centres[small] - centres[i]) for i in others)
-            if np.linalg.norm(centres[others[0]] - centres[others[1]]) < self.config.official_gap:
-                return _kmeans(x, 2)
-            if gap >= self.config.official_gap and counts[small] < self.config.min_official_tracks:
-                return _kmeans(x[labels != small], 2)  # an odd track or two: left out of the teams' fit
-            if gap < self.config.official_gap:
-                return _kmeans(x, 2)
+        if want is True:
+            return labels, centres
+        counts = np.bincount(labels, minlength=3)
+        small = int(np.argmin(counts))
+        others = [i for i in range(3) if i != small]
+        gap = min(np.linalg.norm(centres[small] - centres[i]) for i in others)
+        if np.linalg.norm(centres[others[0]] - centres[others[1]]) < self.config.official_gap \
+                or gap < self.config.official_gap:
+            return _kmeans(x, 2)
+        if want is False or counts[small] < self.config.min_official_tracks:
+            return _kmeans(x[labels != small], 2)  # odd tracks (or no officials): left out of the teams' fit
         return labels, centres
 
     def _name(self, centres: np.ndarray, counts: np.ndarray) -> dict[int, np.ndarray]:

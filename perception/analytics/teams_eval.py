@@ -14,7 +14,7 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
 from perception.types import TrackStatus
 
-__all__ = ["team_accuracy", "frame_colours"]
+__all__ = ["team_accuracy", "frame_colours", "roster_config"]
 
 _OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
@@ -28,6 +28,14 @@ def frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
             by_det.setdefault(int(det), []).append(c)
     return {int(t.track_id): by_det.get(int(t.detection_index), []) for t in tracks.tracks
             if t.status in _OBSERVED and t.time_since_update == 0}
+
+
+def roster_config(run) -> TeamConfig:
+    """The classifier's settings for a perceived sequence's team sheet: whether it has officials (the
+    simulator's roster, as the identity layer gets its size), so a basketball game with none never names a
+    third kit group officials."""
+    has = any(gt.teams is not None and bool(np.any(np.asarray(gt.teams) == TEAM_OFFICIAL)) for gt in run.gts)
+    return TeamConfig(officials=has)
 
 
 def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int, int]]:

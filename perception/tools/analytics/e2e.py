@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
 from perception.identity import IdentityConfig, IdentityLayer
+from perception.identity.retro import RetroConfig, retro_correct
 from perception.types import Tracks, TrackStatus
 
 __all__ = ["E2EResult", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
@@ -62,8 +63,8 @@ def hawkeye_sample_path() -> Path | None:
     return path if path.is_file() else None
 
 
-def identity_samples(tracks: list[Tracks], roster_size: int, rate_hz: float,
-                     crops: list | None = None) -> tuple[pd.DataFrame, IdentityLayer]:
+def identity_samples(tracks: list[Tracks], roster_size: int, rate_hz: float, crops: list | None = None,
+                     team_config=None) -> tuple[pd.DataFrame, IdentityLayer]:
     """Per frame the observed confirmed tracks under their identity: a samples table (t, player_id = identity,
     x, y, track_id) and the identity layer that made it. With ``crops`` (per frame the (detection, view,
     crop) triples) the kit-colour teams gate the layer and let it undo id swaps between the teams."""
@@ -71,7 +72,7 @@ def identity_samples(tracks: list[Tracks], roster_size: int, rate_hz: float,
     from perception.analytics.teams_eval import frame_colours
 
     layer = IdentityLayer(IdentityConfig(roster_size=roster_size))
-    clf = TeamClassifier() if crops is not None else None
+    clf = TeamClassifier(team_config) if crops is not None else None
     rows: list[tuple[float, int, float, float, int]] = []
     index = {int(tr.frame_id): k for k, tr in enumerate(tracks)}
     for k, tr in enumerate(tracks):
@@ -190,8 +191,10 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
 
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
-            top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False) -> E2EResult:
+            top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
+            retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
+    from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
     config = config or AnalyticsConfig()
@@ -200,10 +203,14 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     rate_hz = 10.0
     tracks = track(run)
     use_kits = kit_teams and any(run.crops)
-    samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None)
+    samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
+                                      roster_config(run))
+    if retro is not None:
+        samples = retro_correct(samples, rate_hz, retro)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
-    ours = batch_stats(samples[["t", "player_id", "x", "y"]], config, rate_hz=rate_hz, field_size=field_size)
+    mine = replace(config, max_gap_s=max(config.max_gap_s, gap_s))
+    ours = batch_stats(samples[["t", "player_id", "x", "y"]], mine, rate_hz=rate_hz, field_size=field_size)
     counts = associate(samples, run.gts, rate_hz)
     rows = compare(ours, ref, counts, teams, roles)
     res = E2EResult(spec if kind == "procedural" else f"hawkeye_1_1 on soccer-16, seed {seed}", rows,
@@ -213,7 +220,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
-        res.teams = team_accuracy(run, tracks)
+        res.teams = team_accuracy(run, tracks, roster_config(run))
     return res
 
 
@@ -231,6 +238,13 @@ def add_arguments(parser) -> None:
                         help="feed the kit-colour teams to the identity layer (a team gate and the undoing of id "
                              "swaps between the teams; better on the tuning games, not on the held-out ones: "
                              "docs/bench/history/analytics-e2e.md)")
+    parser.add_argument("--no-retro", action="store_true",
+                        help="do not carry an undone id swap back to the crossing where it began "
+                             "(perception.identity.retro; on by default: the recorded stats are corrected)")
+    parser.add_argument("--gap-s", type=float, default=5.0,
+                        help="gaps in an identity's samples up to this long are bridged linearly in our stats "
+                             "(the identity layer re-found the person within reach; default 5; the reference "
+                             "keeps analytics.max_gap_s)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -254,11 +268,15 @@ def run(args) -> int:
     if not args.seconds > 0:
         print("courtside eval stats-e2e: error: --seconds must be > 0", file=sys.stderr)
         return 2
+    if not args.gap_s >= 0:
+        print("courtside eval stats-e2e: error: --gap-s must be >= 0", file=sys.stderr)
+        return 2
 
     def progress(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
-                  top_mps=args.top_speed_mps, kit_teams=args.kit_teams)
+                  top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
+                  retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from perception.analytics.teams import TeamClassifier, bgr_to_lab, torso_colour
+from perception.analytics.teams import TeamClassifier, TeamConfig, bgr_to_lab, torso_colour
 from perception.analytics.teamsheet import load_team_sheet
 from perception.cli import main
 from perception.errors import DataSourceError
@@ -108,3 +108,24 @@ def test_an_id_swap_to_the_other_team_flips_within_two_seconds_and_one_odd_track
         if flipped_at is None and teams[1] != before:
             flipped_at = k
     assert flipped_at is not None and 5 <= flipped_at <= 20 and teams[1] == teams[2]
+
+
+def test_a_roster_without_officials_keeps_a_third_kit_group_out_of_the_officials():
+    rng = np.random.default_rng(2)
+    kits = {0: (140, 30, 120), 1: (40, 40, 200), 2: (20, 20, 20)}
+    people = {tid: tid % 3 if tid < 9 else tid % 2 for tid in range(1, 14)}  # three tracks in a far third colour
+
+    def frame():
+        return {tid: [torso_colour(_person(kits[k], rng))] for tid, k in people.items()}
+
+    free, none = TeamClassifier(), TeamClassifier(TeamConfig(officials=False))
+    first = none.observe(frame())
+    assert all(first[t] in (0, 1) for t in people)  # a team from the first crop on
+    for _ in range(60):
+        by_colour, by_sheet = free.observe(frame()), none.observe(frame())
+    third = [t for t, k in people.items() if k == 2]
+    assert {by_colour[t] for t in third} == {2}  # without a roster: officials
+    assert 2 not in by_sheet.values()  # the roster has none: the third group joins the nearest team
+    for k in (0, 1):
+        assert len({by_sheet[t] for t, kk in people.items() if kk == k}) == 1
+    assert by_sheet[1] != by_sheet[2]

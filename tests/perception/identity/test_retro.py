@@ -1,0 +1,71 @@
+"""The retro-correction of recorded identities (perception.identity.retro)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from perception.analytics.batch import batch_stats
+from perception.analytics.config import AnalyticsConfig
+from perception.errors import ConfigError
+from perception.identity.retro import RetroConfig, exchanges, retro_correct
+
+RATE = 10.0
+
+
+def _paths(n=200):
+    """Two players crossing at frame 80 (0.4 m apart there); b then slows to a walk."""
+    t = np.arange(n) / RATE
+    a = np.stack([-8.0 + 0.1 * np.arange(n), np.full(n, 0.2)], axis=1)
+    b = np.stack([8.0 - 0.1 * np.arange(n), np.full(n, -0.2)], axis=1)
+    b[81:] = b[80] + np.stack([-0.05 * np.arange(1, n - 80), np.zeros(n - 81)], axis=1)  # b slows to a walk
+    return t, a, b
+
+
+def _recorded(swap_at=80, undone_at=110, exchange=True):
+    """Track 1 follows a, track 2 follows b; the tracker swaps them at the crossing and the identity layer
+    gives each track the other's identity from ``undone_at`` (identities 1 and 2)."""
+    t, a, b = _paths()
+    rows = []
+    for k in range(len(t)):
+        swapped = swap_at < k
+        p1, p2 = (b[k], a[k]) if swapped else (a[k], b[k])  # the positions tracks 1 and 2 report
+        late = k >= undone_at if exchange else False
+        rows.append((t[k], 2 if (swapped and late) else 1, *p1, 1))
+        rows.append((t[k], 1 if (swapped and late) else 2, *p2, 2))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), a, b
+
+
+def _distance(df, ident):
+    st = batch_stats(df[["t", "player_id", "x", "y"]], AnalyticsConfig(smoothing="none"), rate_hz=RATE,
+                     field_size=(28.0, 15.0))
+    return st.players[ident].distance_m
+
+
+def test_an_undone_swap_is_carried_back_to_the_crossing():
+    df, a, b = _recorded()
+    assert exchanges(df, RATE) == [(110, 1, 2)]
+    fixed = retro_correct(df, RATE)
+    for ident, path in ((1, a), (2, b)):
+        mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
+        off = np.linalg.norm(mine - path, axis=1)
+        assert off.max() < 1.0 and (off > 1e-9).sum() <= 6  # on its own player but for the crossing's frames
+    truth = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
+    assert abs(_distance(fixed, 1) - truth) / truth < 0.01
+    assert abs(_distance(df, 1) - truth) / truth > 0.05  # uncorrected: b's walk credited to a for 3 s
+
+
+def test_an_exchange_without_a_crossing_in_the_window_is_left_alone():
+    df, _, _ = _recorded(swap_at=80, undone_at=190)  # 11 s after the crossing: beyond the 10-s window
+    fixed = retro_correct(df, RATE)
+    pd.testing.assert_frame_equal(fixed.reset_index(drop=True),
+                                  df.sort_values(["player_id", "t"], ignore_index=True))
+    df2, _, _ = _recorded(exchange=False)
+    assert exchanges(df2, RATE) == []
+    assert retro_correct(df2.iloc[:0], RATE).empty
+
+
+def test_bad_retro_settings_name_the_key():
+    with pytest.raises(ConfigError, match="retro.window_s"):
+        RetroConfig(window_s=0)
+    with pytest.raises(ConfigError, match="retro.contact_m"):
+        RetroConfig(contact_m=-1)
