@@ -31,11 +31,12 @@ def frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
 
 
 def roster_config(run) -> TeamConfig:
-    """The classifier's settings for a perceived sequence's team sheet: whether it has officials (the
-    simulator's roster, as the identity layer gets its size), so a basketball game with none never names a
-    third kit group officials."""
+    """The classifier's settings for a perceived sequence's roster: a game without officials (the
+    simulator's roster, as the identity layer gets its size) never names a third kit group officials; with
+    officials the colours decide (forcing three groups split a team when a kit is the officials' colour:
+    Hawk-Eye sim seed 4, docs/bench/history/analytics-e2e.md, session 14)."""
     has = any(gt.teams is not None and bool(np.any(np.asarray(gt.teams) == TEAM_OFFICIAL)) for gt in run.gts)
-    return TeamConfig(officials=has)
+    return TeamConfig() if has else TeamConfig(officials=False)
 
 
 def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int, int]]:
