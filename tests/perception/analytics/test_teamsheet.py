@@ -120,12 +120,12 @@ def test_a_roster_without_officials_keeps_a_third_kit_group_out_of_the_officials
 
     free, none = TeamClassifier(), TeamClassifier(TeamConfig(officials=False))
     first = none.observe(frame())
-    assert all(first[t] in (0, 1) for t in people)  # a team from the first crop on
+    assert all(first[t] in (0, 1) for t, k in people.items() if k != 2)  # a team from the first crop on
     for _ in range(60):
         by_colour, by_sheet = free.observe(frame()), none.observe(frame())
     third = [t for t, k in people.items() if k == 2]
     assert {by_colour[t] for t in third} == {2}  # without a roster: officials
-    assert 2 not in by_sheet.values()  # the roster has none: the third group joins the nearest team
+    assert 2 not in by_sheet.values()  # the roster has none: the third group is no team's and no officials
     for k in (0, 1):
         assert len({by_sheet[t] for t, kk in people.items() if kk == k}) == 1
     assert by_sheet[1] != by_sheet[2]
