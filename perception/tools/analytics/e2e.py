@@ -10,7 +10,9 @@ per-identity positions at 10 Hz, and the batch stats engine measures them. The r
 own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eval stats``) or, for the
 procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
-compared through the one that follows them most.
+compared through the one that follows them most. The recorded samples are corrected after the fact
+(``perception.identity.retro``: an undone id swap carried back to the tracks' crossing; ``--no-retro``) and
+an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
 
 from __future__ import annotations
