@@ -32,7 +32,7 @@ __all__ = ["PipelineOutput", "Pipeline", "PipelineOptions"]
 
 log = logging.getLogger(__name__)
 
-_STAGES = ("detection", "tracking", "pose2d", "pose_prep", "pose", "stats", "profiles")
+_STAGES = ("detection", "tracking", "pose2d", "pose_prep", "pose_heat", "pose", "stats", "profiles")
 
 
 @dataclass(frozen=True)
@@ -58,6 +58,9 @@ class PipelineOptions:
     # tracking (``Pipeline.run`` only): the compiled kernels, torch and OpenCV release the GIL, so the two
     # threads share two cores; the outputs are the same and in the same order
     overlap: bool = False
+    # with ``overlap``: the detection side also back-projects part of each frame's players' heatmaps, the share
+    # balancing the two sides' CPU time (`perception.pipeline_balance.HeatShare`); the outputs are the same
+    overlap_balance: bool = True
     device: str = "cpu"  # torch device of the networks (detector, re-id, pose); see perception.device
 
 
@@ -278,34 +281,63 @@ class Pipeline:
         tracked; outputs in frame order, each when its poses are done. The players' crops and 2D
         association (``PoseEstimator.prepare``, stage ``pose_prep``) run on the detection side, which has
         the shorter share of a frame's work."""
-        pending: deque[tuple[PipelineOutput, Future]] = deque()
+        from perception.pipeline_balance import HeatShare
+
+        share = HeatShare() if self.options.overlap_balance else None
+        pending: deque[tuple[PipelineOutput, Future, tuple]] = deque()
         with ThreadPoolExecutor(1, thread_name_prefix="courtside-pose", **_same_kernel_threads()) as pool:
             for frame in frames:
                 try:
+                    t0 = time.thread_time()
                     out, pose_frame = self._front(frame)
                     cloud = getattr(self.detector, "last_cloud", None)
-                    with self._timed(out.timings_ms, "pose_prep"):  # crops and 2D association on this side
-                        prep = self.pose.prepare(pose_frame, out.tracks, out.detections, cloud=cloud)
+                    prep, taken, heat_s = self._prepared(out, pose_frame, cloud, share)
                 except CourtsideError as exc:
                     self._skipped(frame, exc)
                     continue
-                pending.append((out, pool.submit(self._back, out, pose_frame, cloud, prep)))
+                job = pool.submit(self._back_cpu, out, pose_frame, cloud, prep)
+                pending.append((out, job, (len(prep.active), taken, heat_s, time.thread_time() - t0)))
                 while len(pending) > self.options.pose_depth:
-                    done = self._joined(*pending.popleft())
+                    done = self._joined(*pending.popleft(), share)
                     if done is not None:
                         yield done
             while pending:
-                done = self._joined(*pending.popleft())
+                done = self._joined(*pending.popleft(), share)
                 if done is not None:
                     yield done
 
-    def _joined(self, out: PipelineOutput, job: Future) -> PipelineOutput | None:
-        """The output once its pose job is done (None: the pose stage refused the frame)."""
+    def _prepared(self, out: PipelineOutput, frame: SensorFrame, cloud: np.ndarray | None, share
+                  ) -> tuple[object, int, float]:
+        """The overlapped loop's pose inputs of one frame on the detection side: the crops and 2D
+        association, and with ``share`` (a `HeatShare`) the heatmaps of its share of the players; also how
+        many players that was and its CPU seconds."""
+        with self._timed(out.timings_ms, "pose_prep"):
+            prep = self.pose.prepare(frame, out.tracks, out.detections, cloud=cloud)
+        taken = 0 if share is None else share.players(len(prep.active))
+        if taken == 0:
+            return prep, 0, 0.0
+        t0 = time.thread_time()
+        with self._timed(out.timings_ms, "pose_heat"):
+            prep = self.pose.prepare_heat(prep, taken)
+        return prep, taken, time.thread_time() - t0
+
+    def _back_cpu(self, out: PipelineOutput, frame: SensorFrame, cloud: np.ndarray | None, prep) -> float:
+        """``_back`` in the pose thread: that thread's CPU seconds for it."""
+        t0 = time.thread_time()
+        self._back(out, frame, cloud, prep)
+        return time.thread_time() - t0
+
+    def _joined(self, out: PipelineOutput, job: Future, front: tuple = (), share=None) -> PipelineOutput | None:
+        """The output once its pose job is done (None: the pose stage refused the frame); ``front``: the
+        frame's (players, players back-projected on the detection side, their CPU s, that side's CPU s),
+        which with the job's CPU seconds the ``share`` learns from."""
         try:
-            job.result()
+            back_s = job.result()
         except CourtsideError as exc:
             self._skipped(out, exc)
             return None
+        if share is not None and front:
+            share.update(front[0], front[1], front[2], front[3], back_s)
         return self._finish(out)
 
 

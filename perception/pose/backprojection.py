@@ -191,7 +191,8 @@ def _crop_geometry(cams: CameraTensors, centres: torch.Tensor, cube_m: float, si
 
 def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray | torch.Tensor, cams: CameraTensors,
                          cube_m: float, resolution: int, sigma_m: float = 0.06, crop_px: int = 48,
-                         max_views: int | None = None, compiled: bool | None = None) -> torch.Tensor:
+                         max_views: int | None = None, compiled: bool | None = None,
+                         out: torch.Tensor | None = None) -> torch.Tensor:
     """Back-project per-view 2D-pose heatmaps into each player's voxel cube.
 
     Args:
@@ -205,9 +206,10 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
         crop_px: crop side S the heatmaps are rendered at.
         max_views: back-project each player from at most this many views (`select_views`; None: all).
         compiled: the numba kernel (`perception.pose.kernels`) or the torch path (None: numba when installed).
+        out: a contiguous (B, 15, R, R, R) float32 tensor to write the volumes into (the compiled path).
 
     Returns:
-        (B, 15, R, R, R) float32 in [0, 1], axis order x, y, z.
+        (B, 15, R, R, R) float32 in [0, 1], axis order x, y, z (``out`` when given).
     """
     from perception.pose import kernels
 
@@ -216,18 +218,23 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
     B, V = pose2d.shape[:2]
     R = resolution
     if B == 0:
-        return torch.zeros((0, NUM_JOINTS, R, R, R))
+        return torch.zeros((0, NUM_JOINTS, R, R, R)) if out is None else out
     offset, window, sigma_px = _crop_geometry(cams, centres, cube_m, sigma_m)
     views = select_views(pose2d, offset, cams, max_views)
     rg = cams.rotated_grid(cube_m, R)  # (3, V, N): x, y, z rows
     use_numba = kernels.HAVE_NUMBA if compiled is None else compiled
-    fn = _sample_numba if use_numba else _sample_torch
-    vol = fn(pose2d, offset, window, sigma_px, views, rg, cams, crop_px)
+    if use_numba:
+        vol = _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out)
+    else:
+        vol = _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px)
+        if out is not None:
+            vol = out.view(vol.shape).copy_(vol)
     return vol.clamp_(0.0, 1.0).reshape(B, NUM_JOINTS, R, R, R)
 
 
-def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) -> torch.Tensor:
-    """(B, 15, N) mean heatmap samples by the compiled kernel (`perception.pose.kernels.backproject`)."""
+def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out=None) -> torch.Tensor:
+    """(B, 15, N) mean heatmap samples by the compiled kernel (`perception.pose.kernels.backproject`), in
+    ``out`` when given."""
     from perception.pose.kernels import LANES, backproject
 
     B, V = pose2d.shape[:2]
@@ -238,7 +245,8 @@ def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px) ->
     lanes = (0, LANES - NUM_JOINTS)  # (M, S + 3, LANES): one zero before and two after each factor
     gx = F.pad(F.pad(gx, (1, 2)).transpose(1, 2), lanes).contiguous()
     gy = F.pad(F.pad(gy, (1, 2)).transpose(1, 2), lanes).contiguous()
-    vol = torch.zeros((B, NUM_JOINTS, rg.shape[2]))  # players with no pair stay 0
+    shape = (B, NUM_JOINTS, rg.shape[2])
+    vol = torch.zeros(shape) if out is None else out.view(shape).zero_()  # players with no pair stay 0
     backproject(rg.numpy(), offset.contiguous().numpy(), cams.K.numpy(), cams.dist.numpy(),
                 cams.size.numpy(), pb.numpy(), pv.numpy(), seen.numpy(), win.contiguous().numpy(), gx.numpy(),
                 gy.numpy(), vol.numpy())

@@ -31,7 +31,7 @@ pose more than ``pose.profile_max_deviation`` (100 %) off does not feed the body
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +41,7 @@ from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
 from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.config import TTA_CHOICES, PoseConfig
-from perception.pose.model import WEIGHTS_DIR, PoseModel
+from perception.pose.model import WEIGHTS_DIR, HeatPart, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.states import (
@@ -70,6 +70,8 @@ class PosePrep:
     boxes: np.ndarray  # (P, 7) their boxes
     centres: np.ndarray  # (P, 3) cube centres
     pose2d: np.ndarray | None  # (P, V, 15, 3) associated 2D poses (None when no track is active)
+    # the main-route players' heatmap volumes, the first made already (``PoseEstimator.prepare_heat``), or None
+    heat: HeatPart | None = None
 
 
 def shipped_checkpoint(variant: str) -> Path | None:
@@ -174,17 +176,18 @@ class PoseEstimator:
         return points
 
     def estimate(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
-                 boxes: np.ndarray, model: PoseModel | None | str = "main") -> tuple[np.ndarray, np.ndarray]:
+                 boxes: np.ndarray, model: PoseModel | None | str = "main", heat=None
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """Joints (P, 15, 3) and confidences (P, 15) from prepared inputs (``model``: "main" = the
-        estimator's own, None = triangulation, or a model). Triangulation leaves a joint it cannot place
-        NaN with confidence 0."""
+        estimator's own, None = triangulation, or a model; ``heat``: the first players' heatmap volumes,
+        a `PoseModel.heat_part`). Triangulation leaves a joint it cannot place NaN with confidence 0."""
         model = self.model if isinstance(model, str) else model
         P = len(points)
         if P == 0:
             return np.zeros((0, NUM_JOINTS, 3)), np.zeros((0, NUM_JOINTS))
         if model is not None:
             joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
-                                        self.config.tta, self.config.max_views or None)
+                                        self.config.tta, self.config.max_views or None, heat)
             return joints, model.confidence(ent)
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
@@ -193,16 +196,35 @@ class PoseEstimator:
             joints[i], conf[i] = r.joints, r.confidence
         return joints, conf
 
-    def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
-                        boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joints (P, 15, 3), confidences (P, 15) and states (P,) of each player from the evidence it has
-        (`perception.pose.states.route_players`); NOT_ESTIMATED players have NaN joints, confidence 0."""
+    def routes(self, points: list[np.ndarray], pose2d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each player's route and state (`perception.pose.states.route_players`) from the evidence it has."""
         P = len(points)
         seen2d = (np.asarray(pose2d)[..., 2] > 0).reshape(P, -1).sum(1) >= self.config.min_2d_joints
         has_pts = np.array([len(p) >= self.config.min_points for p in points], bool)
         mode = None if self.model is None else self.model.cfg.mode
-        routes, states = route_players(mode, seen2d, has_pts, self.points_model is not None,
-                                       self.images_model is not None)
+        return route_players(mode, seen2d, has_pts, self.points_model is not None, self.images_model is not None)
+
+    def prepare_heat(self, prep: PosePrep, players: int) -> PosePrep:
+        """``prep`` with the heatmap volumes of its first ``players`` main-route players made (``step`` then
+        back-projects only the others: the same values, part of the work moved to the caller's thread)."""
+        if players <= 0 or not prep.active or self.model is None:
+            return prep
+        routes, _ = self.routes(prep.points, prep.pose2d)
+        main = np.flatnonzero(routes == ROUTE_MAIN)
+        idx = main[:players]
+        if len(idx) == 0:
+            return prep
+        heat = self.model.heat_part(len(main), prep.centres[idx], prep.pose2d[idx], self.cams,
+                                    self.config.max_views or None)
+        return prep if heat is None else replace(prep, heat=heat)
+
+    def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
+                        boxes: np.ndarray, heat=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joints (P, 15, 3), confidences (P, 15) and states (P,) of each player from the evidence it has
+        (`perception.pose.states.route_players`); NOT_ESTIMATED players have NaN joints, confidence 0
+        (``heat``: the first main-route players' heatmap volumes, ``prepare_heat``)."""
+        P = len(points)
+        routes, states = self.routes(points, pose2d)
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
         for route, model in ((ROUTE_MAIN, "main"), (ROUTE_POINTS, self.points_model), (ROUTE_TRIANGULATE, None),
@@ -210,7 +232,8 @@ class PoseEstimator:
             idx = np.flatnonzero(routes == route)
             if len(idx) == 0:
                 continue
-            j, c = self.estimate([points[i] for i in idx], centres[idx], pose2d[idx], boxes[idx], model)
+            j, c = self.estimate([points[i] for i in idx], centres[idx], pose2d[idx], boxes[idx], model,
+                                 heat if route == ROUTE_MAIN else None)
             joints[idx], conf[idx] = j, c
             if route == ROUTE_TRIANGULATE:
                 few = np.isfinite(j).all(-1).sum(1) < self.config.min_placed_joints
@@ -299,7 +322,7 @@ class PoseEstimator:
         warn_frame_inputs(None if model is None else model.cfg.mode, None if model is None else model.path,
                           bool(frame.clouds), bool(frame.pose2d), self._warned)
         active, points, boxes, centres, pose2d = prep.active, prep.points, prep.boxes, prep.centres, prep.pose2d
-        joints, conf, states = self.estimate_routed(points, centres, pose2d, boxes)
+        joints, conf, states = self.estimate_routed(points, centres, pose2d, boxes, prep.heat)
         ids = [int(t.track_id) for t in active]
         usable = states != int(PoseState.NOT_ESTIMATED)
         feed = usable & (self.deviation(ids, joints, boxes) <= self.config.profile_max_deviation)

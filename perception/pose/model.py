@@ -23,7 +23,7 @@ from perception.pose.nets import build_net, count_parameters, soft_argmax
 from perception.pose.volume import occupancy
 from perception.skeleton import FLIP_PAIRS, NUM_JOINTS
 
-__all__ = ["PoseModel", "build_inputs", "WEIGHTS_DIR", "tta_transforms"]
+__all__ = ["HeatPart", "PoseModel", "build_inputs", "WEIGHTS_DIR", "tta_transforms"]
 
 # joint channel order after a left/right mirror
 _FLIP_PERM = list(range(NUM_JOINTS))
@@ -58,8 +58,18 @@ def _from_view(v: torch.Tensor, k: int, mirror: bool) -> torch.Tensor:
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 
 
+@dataclasses.dataclass(frozen=True)
+class HeatPart:
+    """Heatmap volumes of a set of players made in part: ``volume`` (B, 15, R, R, R), of which the first
+    ``done`` are filled (`PoseModel.heat_part`); ``build_inputs`` fills the rest in place."""
+
+    volume: torch.Tensor
+    done: int
+
+
 def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                 cfg: NetConfig, max_views: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+                 cfg: NetConfig, max_views: int | None = None, heat: HeatPart | None = None
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Network inputs of B players.
 
     Args:
@@ -69,6 +79,8 @@ def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.n
         cams: the V cameras.
         cfg: the network shape (mode, R, cube, sigma, crop).
         max_views: heatmaps from at most this many views per player (`backprojection.select_views`; None: all).
+        heat: a `HeatPart` of these players: their heatmap volumes go into its buffer, whose first ``done``
+            are back-projected already (each player's volume is computed on its own: the same values).
 
     Returns:
         occupancy (B, 1, R, R, R) and heatmaps (B, 15, R, R, R); an unused modality is an empty (B, 0, ...) tensor.
@@ -79,11 +91,14 @@ def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.n
                                if B else np.zeros((0, R, R, R), np.float32))[:, None]
     else:
         occ = torch.zeros((B, 0, R, R, R))
-    if cfg.mode in ("heatmaps", "both"):
-        heat = backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views)
-    else:
-        heat = torch.zeros((B, 0, R, R, R))
-    return occ, heat
+    if cfg.mode not in ("heatmaps", "both"):
+        return occ, torch.zeros((B, 0, R, R, R))
+    if heat is None:
+        return occ, backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views)
+    if heat.done < B:
+        backproject_heatmaps(pose2d[heat.done:], centres[heat.done:], cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px,
+                             max_views, out=heat.volume[heat.done:B])
+    return occ, heat.volume[:B]
 
 
 class PoseModel:
@@ -161,12 +176,26 @@ class PoseModel:
             logits = logits[:, _FLIP_PERM]
         return soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
 
+    def heat_part(self, players: int, centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
+                  max_views: int | None = None) -> HeatPart | None:
+        """A `HeatPart` for ``players`` players with the heatmap volumes of the first ``len(centres)`` made
+        as ``build_inputs`` makes them (None: the network reads no heatmaps), to hand to ``predict``."""
+        cfg = self.cfg
+        if cfg.mode not in ("heatmaps", "both"):
+            return None
+        R, done = cfg.resolution, len(centres)
+        vol = torch.empty((players, NUM_JOINTS, R, R, R))
+        backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views,
+                             out=vol[:done])
+        return HeatPart(vol, done)
+
     @torch.inference_mode()
     def predict(self, points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                batch_size: int = 16, tta: str = "none", max_views: int | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
+                batch_size: int = 16, tta: str = "none", max_views: int | None = None,
+                heat: HeatPart | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched; ``tta``: see
-        ``forward_tta``; ``max_views``: see ``build_inputs``)."""
+        ``forward_tta``; ``max_views``: see ``build_inputs``; ``heat``: a `HeatPart` of these B players,
+        ``heat_part``, its first volumes made already, e.g. in another thread)."""
         if self.net.training:  # eval() walks every module: only when needed
             self.net.eval()
         B = len(points)
@@ -174,11 +203,12 @@ class PoseModel:
         ent = np.zeros((B, NUM_JOINTS))
         for s in range(0, B, batch_size):
             e = min(B, s + batch_size)
-            occ, heat = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views)
+            part = None if heat is None else HeatPart(heat.volume[s:e], max(0, min(e, heat.done) - s))
+            occ, hm = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views, part)
             dev = self.device
             c = torch.as_tensor(centres[s:e], dtype=torch.float32, device=dev)
-            out = self.forward_fused(occ, heat, c) if tta == "none" else None
-            j, h = out if out is not None else self.forward_tta(occ.to(dev), heat.to(dev), c, tta)
+            out = self.forward_fused(occ, hm, c) if tta == "none" else None
+            j, h = out if out is not None else self.forward_tta(occ.to(dev), hm.to(dev), c, tta)
             joints[s:e] = j.cpu().numpy()
             ent[s:e] = h.cpu().numpy()
         return joints, ent

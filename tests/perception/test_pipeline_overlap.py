@@ -1,6 +1,8 @@
 """The overlapped loop (pose of frame k in a worker thread while frame k + 1 is detected and tracked,
 ``PipelineOptions.overlap``) gives the one-thread loop's outputs exactly, in order, with each frame's own stage
-timings, skips a frame the pose stage refuses, and runs its pose thread at the caller's numba thread count."""
+timings, skips a frame the pose stage refuses, and runs its pose thread at the caller's numba thread count;
+the heatmaps the detection side back-projects for part of the players (``PoseEstimator.prepare_heat``) are
+the ones the pose stage would make, however many players it takes."""
 
 import dataclasses
 import subprocess
@@ -50,7 +52,8 @@ def test_overlap_gives_the_one_thread_outputs_in_order_and_skips_a_refused_frame
             np.testing.assert_array_equal(pose.joints, b.poses.poses[tid].joints)
             np.testing.assert_array_equal(pose.confidence, b.poses.poses[tid].confidence)
             assert pose.state == b.poses.poses[tid].state
-        assert [k for k in a.timings_ms if k != "pose_prep"] == list(b.timings_ms)  # stage order, then the total
+        side = ("pose_prep", "pose_heat")  # the detection side's share of the pose inputs
+        assert [k for k in a.timings_ms if k not in side] == list(b.timings_ms)  # stage order, then the total
         assert a.timings_ms["total"] == sum(v for k, v in a.timings_ms.items() if k != "total")
 
 
@@ -63,3 +66,46 @@ def test_threads_set_torch_and_the_compiled_kernels_once():
             "print(numba.get_num_threads())")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert res.stdout.split() == ["1"]
+
+
+def test_heatmaps_made_in_part_on_the_detection_side_give_the_same_poses():
+    sim, frames = _frames(4)
+    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", stats=False))
+    est = pipe.pose
+    out, frame = pipe._front(frames[3])
+    prep = est.prepare(frame, out.tracks, out.detections, cloud=pipe.detector.last_cloud)
+    n = len(prep.active)
+    assert n >= 3
+    ref = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes)
+    whole = est.model.heat_inputs(prep.centres, prep.pose2d, est.cams) if hasattr(est.model, "heat_inputs") else None
+    assert whole is None  # one way in: heat_part
+    for k in (1, n - 1, n, n + 5):
+        part = est.prepare_heat(prep, k)
+        assert part.heat is not None and part.heat.done == min(k, n) and len(part.heat.volume) == n
+        got = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes, part.heat)
+        for a, b in zip(got, ref, strict=True):
+            np.testing.assert_array_equal(a, b)
+    est.config = dataclasses.replace(est.config, batch_size=2)  # a part that ends inside a later batch
+    ref2 = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes)
+    got2 = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes, est.prepare_heat(prep, 3).heat)
+    for a, b in zip(got2, ref2, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert est.prepare_heat(prep, 0) is prep
+
+
+def test_heat_share_moves_toward_equal_sides_and_stays_in_range():
+    from perception.pipeline_balance import HeatShare
+
+    share = HeatShare(start=0.25)
+    p, n = 0.002, 20  # 2 ms a player
+    for _ in range(200):
+        k = share.players(n)
+        front, back = 0.040 + k * p, 0.060 + (n - k) * p
+        share.update(n, k, k * p, front, back)
+    assert abs(share.players(n) - 15) <= 1  # 40 + 2 k = 60 + 2 (20 - k) ms at k = 15
+    lopsided = HeatShare(start=0.5)
+    for _ in range(200):
+        k = lopsided.players(n)
+        lopsided.update(n, k, k * p, 0.200 + k * p, 0.010 + (n - k) * p)  # the detection side is the longer
+    assert lopsided.players(n) == 0 and lopsided.fraction == 0.0
+    assert HeatShare().players(0) == 0
