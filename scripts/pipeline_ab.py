@@ -9,7 +9,9 @@ per-stage milliseconds, tracking HOTA (`perception.evaluation.hota`, BEV-distanc
 (mm, every finite joint of a pose whose track box is within 0.5 m of a ground-truth player). The summary is
 the per-round ratio of the second tree's frames/s to the first's and of the first's CPU time per frame (all
 processes of the run) to the second's, and the medians of the ratios (CPU time is what a loaded machine
-distorts least).
+distorts least). With ``--overlap`` each run also reports the CPU time of its two threads (the caller's and
+the pose thread's) and each round the old / new ratio of the longer one: how long a frame takes once each
+thread has a core of its own.
 """
 
 from __future__ import annotations
@@ -89,6 +91,7 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
     pipe = Pipeline(data["rig"], data["court"], options=PipelineOptions(**opts))
     outs = []
     t0 = c0 = child0 = child = 0.0
+    sides0: dict = {}
     for out in pipe.run(f for f, _g in pairs):  # timed from the last warm-up frame's output to the last one
         outs.append(out)
         worker = getattr(pipe, "pose_worker", None)
@@ -96,8 +99,10 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
         if len(outs) == args.warmup:
             pipe.timers = type(pipe.timers)()
             t0, c0, child0 = time.perf_counter(), time.process_time(), child
+            sides0 = _side_cpu()
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0 + child - child0
+    sides = {k: v - sides0[k] for k, v in _side_cpu().items() if k in sides0}
     close = getattr(pipe, "close", None)
     if close:
         close()
@@ -109,7 +114,21 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
     timed = len(pairs) - args.warmup
     return {"frames_per_s": timed / wall, "cpu_ms_per_frame": 1000 * cpu / timed, "stages_ms": {k: round(v["mean_ms"], 1) for k, v in pipe.timers.summary().items()},
             "hota": float(hota["HOTA"]), "mpjpe_mm": 1000 * float(np.mean(errs)) if errs else None,
-            "joints": len(errs)}
+            "joints": len(errs),
+            # CPU ms a frame of the calling thread and of the overlapped loop's pose thread (when there is one):
+            # with two free cores a frame takes about as long as the larger
+            "side_cpu_ms": {k: round(1000 * v / timed, 1) for k, v in sides.items()}}
+
+
+def _side_cpu() -> dict[str, float]:
+    """CPU seconds so far of this (the calling) thread and of the overlapped loop's pose thread."""
+    import threading
+
+    out = {"caller": time.thread_time()}
+    for t in threading.enumerate():
+        if t.name.startswith("courtside-pose") and t.ident is not None:
+            out["pose_thread"] = time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+    return out
 
 
 def _child(args: argparse.Namespace, tree: str, path: Path) -> dict:
@@ -160,9 +179,13 @@ def main() -> int:
             row[name] = _child(args, tree, path)
             print(f"round {r + 1} {name}: {row[name]['frames_per_s']:.2f} frames/s "
                   f"{row[name]['cpu_ms_per_frame']:.0f} CPU ms/frame {row[name]['stages_ms']} "
-                  f"HOTA {row[name]['hota']:.2f} MPJPE {row[name]['mpjpe_mm']}", file=sys.stderr)
+                  f"HOTA {row[name]['hota']:.2f} MPJPE {row[name]['mpjpe_mm']} sides {row[name]['side_cpu_ms']}",
+                  file=sys.stderr)
         row["ratio"] = row["new"]["frames_per_s"] / row["old"]["frames_per_s"]
         row["cpu_ratio"] = row["old"]["cpu_ms_per_frame"] / row["new"]["cpu_ms_per_frame"]
+        longer = [max(row[n]["side_cpu_ms"].values(), default=0.0) for n in ("old", "new")]
+        if args.overlap and min(longer) > 0:  # the longer side's CPU: a frame's time with two free cores
+            row["longer_side_cpu_ratio"] = longer[0] / longer[1]
         rounds.append(row)
     summary = {"rig": args.rig, "players": args.players, "frames": args.frames, "trees": trees, "rounds": rounds,
                "median_ratio": statistics.median(r["ratio"] for r in rounds),
