@@ -32,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run pose in a child process, one frame behind detection + tracking (uses a second core)")
     p.add_argument("--overlap", action="store_true",
                    help="run pose in a worker thread, one frame behind detection + tracking (uses a second core)")
+    p.add_argument("--no-balance", action="store_true",
+                   help="with --overlap: the pose thread back-projects every player's heatmaps (by default the "
+                        "detection thread takes a share that evens out the two threads' CPU)")
     from perception.device import add_device_arguments
 
     add_device_arguments(p, threads_default=1)  # 1: on a 2-core CPU two threads contend with the other stages
@@ -56,15 +59,18 @@ def run(args: argparse.Namespace) -> int:
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
                                                                 appearance=not args.no_appearance,
                                                                 device=str(device), pose_process=args.pose_process,
-                                                                overlap=args.overlap))
-    wall = _timed_run(pipe, frames, args.warmup)
+                                                                overlap=args.overlap,
+                                                                overlap_balance=not args.no_balance))
+    wall, threads_cpu = _timed_run(pipe, frames, args.warmup)
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
         "device": str(device), "threads": args.threads, "pose_process": args.pose_process,
-        "overlap": args.overlap,
+        "overlap": args.overlap, "overlap_balance": args.overlap and not args.no_balance,
         "load_avg_1m": round(os.getloadavg()[0], 2),
         "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
+        # CPU ms a timed frame of the calling thread and (with --overlap) of the pose thread
+        "thread_cpu_ms": {k: round(1000 * v / max(1, len(frames) - args.warmup), 1) for k, v in threads_cpu.items()},
         "stages_ms": pipe.timers.summary(),
     }
     if args.json:
@@ -75,14 +81,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _timed_run(pipe, frames: list, warmup: int) -> float:
-    """Seconds the frames after the first ``warmup`` took (the pipeline's timers restarted after them)."""
+def _timed_run(pipe, frames: list, warmup: int) -> tuple[float, dict[str, float]]:
+    """Seconds the frames after the first ``warmup`` took (the pipeline's timers restarted after them), and
+    the CPU seconds of the calling thread and the overlapped loop's pose thread in that time."""
     bar = progress(total=len(frames), desc="perception", unit="frame")
     t0 = time.perf_counter()
+    cpu0 = cpu1 = _thread_cpu()
     for k, _out in enumerate(pipe.run(frames)):  # with pose_process the child starts on the first frame
         bar.update(1)
         if k + 1 == warmup:
             pipe.timers = type(pipe.timers)()
             t0 = time.perf_counter()
+            cpu0 = _thread_cpu()
+        cpu1 = _thread_cpu()  # while the pose thread is alive (it ends with the run)
     bar.close()
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    return wall, {k: v - cpu0[k] for k, v in cpu1.items() if k in cpu0}
+
+
+def _thread_cpu() -> dict[str, float]:
+    """CPU seconds so far of this thread and of the overlapped loop's pose thread (when it runs)."""
+    import threading
+
+    out = {"caller": time.thread_time()}
+    for t in threading.enumerate():
+        if t.name.startswith("courtside-pose") and t.ident is not None:
+            out["pose_thread"] = time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+    return out

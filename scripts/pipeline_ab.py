@@ -100,9 +100,10 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
             pipe.timers = type(pipe.timers)()
             t0, c0, child0 = time.perf_counter(), time.process_time(), child
             sides0 = _side_cpu()
+        sides1 = _side_cpu()  # while the pose thread is alive (it ends with the run)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0 + child - child0
-    sides = {k: v - sides0[k] for k, v in _side_cpu().items() if k in sides0}
+    sides = {k: v - sides0[k] for k, v in sides1.items() if k in sides0}
     close = getattr(pipe, "close", None)
     if close:
         close()

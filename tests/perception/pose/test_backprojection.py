@@ -44,3 +44,21 @@ def test_views_that_do_not_see_a_player_do_not_dilute_the_average(rig):
     vol = backproject_heatmaps(pose2d, centre[None], CameraTensors(rig.cameras), L, R)
     # the other views are inside the image but report nothing there: the mean is over views inside
     assert 0.1 < float(vol[0, 0, 3, 3, 3]) <= 1.0 / len(rig.cameras) + 1e-6
+
+
+def test_volumes_written_into_a_given_buffer_equal_the_returned_ones(rig):
+    rng = np.random.default_rng(4)
+    centres = np.array([[1.0, -2.0, 1.0], [-3.0, 1.5, 0.9], [0.5, 0.5, 1.1]])
+    pose2d = np.zeros((3, len(rig.cameras), 15, 3), np.float32)
+    for b, c in enumerate(centres):
+        for v, cam in enumerate(rig.cameras):
+            pose2d[b, v, :, :2] = cam.project(c + rng.normal(0, 0.3, (15, 3)))
+            pose2d[b, v, :, 2] = rng.uniform(0.2, 1.0, 15)
+    cams = CameraTensors(rig.cameras)
+    for compiled in (True, False):
+        ref = backproject_heatmaps(pose2d, centres, cams, 2.0, 8, compiled=compiled)
+        buf = torch.full((3, 15, 8, 8, 8), 7.0)  # stale values are overwritten
+        backproject_heatmaps(pose2d[:2], centres[:2], cams, 2.0, 8, compiled=compiled, out=buf[:2])
+        got = backproject_heatmaps(pose2d[2:], centres[2:], cams, 2.0, 8, compiled=compiled, out=buf[2:])
+        assert got.data_ptr() == buf[2:].data_ptr()
+        assert torch.equal(buf, ref)  # each player's volume is its own: split or not, the same values
