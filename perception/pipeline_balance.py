@@ -21,7 +21,7 @@ __all__ = ["HeatShare"]
 class HeatShare:
     """The fraction of a frame's main-route players whose heatmaps the detection side back-projects."""
 
-    def __init__(self, start: float = 0.25, smooth: float = 0.3):
+    def __init__(self, start: float = 0.5, smooth: float = 0.3):
         self.fraction = float(start)  # of the frame's players, in [0, 1]
         self.smooth = float(smooth)  # weight of the newest frame in the averages
         self.per_player_s: float | None = None  # back-projection CPU seconds per player (average)

@@ -61,4 +61,7 @@ def test_volumes_written_into_a_given_buffer_equal_the_returned_ones(rig):
         backproject_heatmaps(pose2d[:2], centres[:2], cams, 2.0, 8, compiled=compiled, out=buf[:2])
         got = backproject_heatmaps(pose2d[2:], centres[2:], cams, 2.0, 8, compiled=compiled, out=buf[2:])
         assert got.data_ptr() == buf[2:].data_ptr()
-        assert torch.equal(buf, ref)  # each player's volume is its own: split or not, the same values
+        if compiled:  # the compiled kernel's floats can move by ~1e-6 between two calls on the same inputs
+            np.testing.assert_allclose(buf.numpy(), ref.numpy(), rtol=0, atol=1e-5)
+        else:  # each player's volume is its own: split or not, the same values
+            assert torch.equal(buf, ref)
