@@ -134,7 +134,11 @@ def _side_cpu() -> dict[str, float]:
 
 def _child(args: argparse.Namespace, tree: str, path: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
-    if args.threads > 1:  # as the command line sets it (perception.cli): idle OpenMP threads sleep
+    # as the command line sets them (perception.cli): BLAS / OpenMP pools of --threads (a 2-thread BLAS pool
+    # spinning on a loaded machine made the identity layer's small products cost 100+ ms a frame), numba's pool
+    env.setdefault("OMP_NUM_THREADS", str(args.threads))
+    env.setdefault("NUMBA_NUM_THREADS", str(args.threads))
+    if args.threads > 1:  # idle OpenMP threads sleep
         env.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(path), "--warmup", str(args.warmup),
            "--pose", args.pose] + (["--no-appearance"] if args.no_appearance else []) + (
