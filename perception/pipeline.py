@@ -279,8 +279,9 @@ class Pipeline:
     def _run_overlapped(self, frames: Iterable[SensorFrame]) -> Iterator[PipelineOutput]:
         """``run`` with the pose stage of frame k in a worker thread while frame k + 1 is detected and
         tracked; outputs in frame order, each when its poses are done. The players' crops and 2D
-        association (``PoseEstimator.prepare``, stage ``pose_prep``) run on the detection side, which has
-        the shorter share of a frame's work."""
+        association (``PoseEstimator.prepare``, stage ``pose_prep``) run on the detection side, and with
+        ``options.overlap_balance`` the heatmaps of a share of the players (``prepare_heat``, stage
+        ``pose_heat``), the share evening out the two threads' CPU (`perception.pipeline_balance`)."""
         from perception.pipeline_balance import HeatShare
 
         share = HeatShare() if self.options.overlap_balance else None
