@@ -33,6 +33,10 @@ class NetConfig:
     sigma_m: float = 0.06  # 2D Gaussian heatmap sigma, metres at the player's depth
     crop_px: int = 48  # per-view heatmap crop (pixels a side) that back-projection samples
     heat_skip: bool = True  # add the back-projected heatmaps to the output logits (the net learns a residual)
+    # what the ``fast`` net's planes see of the points: "occupancy" (its max-projection, a silhouette) | "depth"
+    # (the silhouette plus, per plane, the nearest and farthest occupied voxel along the projected axis and
+    # the fraction occupied along it: six orthogonal depth maps and a thickness map)
+    point_features: str = "occupancy"
 
     def validate(self, where: str = "pose.net") -> None:
         """Raises ConfigError naming the first bad field."""
@@ -48,6 +52,10 @@ class NetConfig:
             raise ConfigError(f"{where}.stem_stride", f"must be 1 or 2, got {self.stem_stride}")
         if not self.cube_m > 0:
             raise ConfigError(f"{where}.cube_m", f"must be > 0, got {self.cube_m}")
+        if self.point_features not in ("occupancy", "depth"):
+            raise ConfigError(f"{where}.point_features", f"must be occupancy or depth, got '{self.point_features}'")
+        if self.point_features == "depth" and self.variant != "fast":
+            raise ConfigError(f"{where}.point_features", "depth features need the fast variant")
 
 
 @dataclass

@@ -8,7 +8,10 @@ gives 15 joint heatmaps at R^3 (a transposed conv back to R when the stem stride
 
 ``fast`` (Faster-VoxelPose style): the input volume (occupancy and/or the back-projected heatmaps as
 channels) is max-projected onto the xy, xz and yz planes; one small 2D U-Net per plane gives 15 maps;
-the 3D heatmap is their broadcast sum ``V_j(x, y, z) = A_j(x, y) + B_j(x, z) + C_j(y, z)``.
+the 3D heatmap is their broadcast sum ``V_j(x, y, z) = A_j(x, y) + B_j(x, z) + C_j(y, z)``. With
+``point_features="depth"`` each plane sees more of the points than their silhouette (``depth_planes``): the
+nearest and farthest occupied voxel along the projected axis (two depth maps a plane, six in all, so an arm
+in front of the chest shows) and the occupied fraction along it.
 
 With ``heat_skip`` (default) the back-projected heatmaps are added to the output logits with a learnable
 gain and the last layers start at zero, so an untrained net already gives the heatmaps' own soft-argmax
@@ -27,7 +30,8 @@ from torch import nn
 from perception.pose.config import NetConfig
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet", "max_over", "uses_skip"]
+__all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet", "max_over", "uses_skip",
+           "depth_planes", "point_channels", "with_point_features"]
 
 
 def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tuple[torch.Tensor, torch.Tensor]:
@@ -208,13 +212,38 @@ def max_over(x: torch.Tensor, dim: int) -> torch.Tensor:
     return x.squeeze(dim)
 
 
+def point_channels(cfg: NetConfig) -> int:
+    """Channels a plane's U-Net gets from the points (0 without the point modality)."""
+    if cfg.mode not in ("points", "both"):
+        return 0
+    return 4 if cfg.point_features == "depth" else 1
+
+
+def depth_planes(occ: torch.Tensor, silhouettes: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Per plane (xy, xz, yz) of an occupancy volume (B, 1, X, Y, Z): its silhouette (the given max-projection),
+    the nearest and the farthest occupied voxel along the projected axis (``(R - k) / R`` of the first occupied
+    index k, ``(k + 1) / R`` of the last; 0 where the ray is empty) and the occupied fraction along it:
+    (B, 4, ., .) each."""
+    R = occ.shape[-1]
+    ramp = torch.arange(1, R + 1, dtype=occ.dtype, device=occ.device) / R
+    out = []
+    for sil, dim in zip(silhouettes, (4, 3, 2), strict=True):
+        shape = [1, 1, 1, 1, 1]
+        shape[dim] = R
+        w = ramp.reshape(shape)
+        far = max_over(occ * w, dim)
+        near = max_over(occ * w.flip(dim), dim)
+        out.append(torch.cat([sil, near, far, occ.mean(dim)], dim=1))
+    return out
+
+
 class PlaneNet(nn.Module):
     """The ``fast`` variant: max-projections on the xy, xz, yz planes, one 2D U-Net each, broadcast sum."""
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
         self.cfg = cfg
-        cin = (1 if cfg.mode in ("points", "both") else 0) + (NUM_JOINTS if cfg.mode in ("heatmaps", "both") else 0)
+        cin = point_channels(cfg) + (NUM_JOINTS if cfg.mode in ("heatmaps", "both") else 0)
         widths = tuple(cfg.channels[1:4])
         self.planes = nn.ModuleList([UNet2d(cin, widths, NUM_JOINTS) for _ in range(3)])
         _init_skip(self, [p.out for p in self.planes])
@@ -233,7 +262,9 @@ class PlaneNet(nn.Module):
         if project is None:
             planes = [[max_over(t, 4), max_over(t, 3), max_over(t, 2)] for t in parts]
         else:
-            planes = [project(t) for t in parts]
+            planes = [list(project(t)) for t in parts]
+        if self.cfg.mode in ("points", "both") and self.cfg.point_features == "depth":
+            planes[0] = depth_planes(occupancy, planes[0])
         fmt = torch.channels_last if channels_last else torch.contiguous_format
         a, b, c = (net(torch.cat([p[k] for p in planes], dim=1).contiguous(memory_format=fmt))
                    for k, net in enumerate(self.planes))
@@ -250,6 +281,29 @@ def build_net(cfg: NetConfig) -> nn.Module:
     """The network of a ``NetConfig`` (``full`` -> PointVoxelNet, ``fast`` -> PlaneNet)."""
     cfg.validate()
     return PointVoxelNet(cfg) if cfg.variant == "full" else PlaneNet(cfg)
+
+
+def with_point_features(net: nn.Module, cfg: NetConfig) -> nn.Module:
+    """A ``fast`` net of shape ``cfg`` started from ``net`` (the same shape but its point features): every
+    weight copied, the first convolutions' new point channels zero, so it computes what ``net`` did."""
+    new = build_net(cfg)
+    old_state, state = net.state_dict(), new.state_dict()
+    n_old = point_channels(net.cfg)
+    for key, value in old_state.items():
+        if key not in state:
+            raise ValueError(f"with_point_features: {key} has no counterpart in the new net")
+        if state[key].shape == value.shape:
+            state[key] = value.clone()
+        elif key.endswith("e0.0.weight") and n_old == 1 and state[key].shape[0] == value.shape[0]:
+            # (out, points + heatmaps, 3, 3): the silhouette's and the heatmaps' weights kept, new ones zero
+            w = torch.zeros_like(state[key])
+            w[:, 0] = value[:, 0]
+            w[:, point_channels(cfg):] = value[:, 1:]
+            state[key] = w
+        else:
+            raise ValueError(f"with_point_features: {key} is {tuple(value.shape)}, not {tuple(state[key].shape)}")
+    new.load_state_dict(state)
+    return new
 
 
 def count_parameters(net: nn.Module) -> int:

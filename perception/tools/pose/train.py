@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import json
 import math
 import sys
@@ -43,7 +44,7 @@ from perception.pose.bonefit import fit_sequence
 from perception.pose.config import PRIOR_PRESETS, NetConfig, PoseConfig, PriorConfig, UnsupConfig
 from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
-from perception.pose.nets import soft_argmax
+from perception.pose.nets import soft_argmax, with_point_features
 from perception.pose.samples import SampleSet, group_by_rig, load_samples
 from perception.progress import progress
 from perception.tools.pose.train_args import add_arguments
@@ -66,6 +67,8 @@ def _net_config(args: argparse.Namespace) -> NetConfig:
         base.beta = args.beta
     if args.sigma is not None:
         base.sigma_m = args.sigma
+    if args.point_features is not None:
+        base.point_features = args.point_features
     base.validate("--")
     return base
 
@@ -228,8 +231,7 @@ def train(args: argparse.Namespace) -> dict:
     groups = _training_groups(args, pcfg, rng)
     val_sets = [load_samples(d, pcfg) for d in args.val]
     if args.init:
-        model = PoseModel.load(args.init)
-        model.net.train()
+        model = _init_model(args)
     else:
         model = PoseModel(_net_config(args))
     ucfg, prior = _unsup_config(args)
@@ -241,6 +243,21 @@ def train(args: argparse.Namespace) -> dict:
     job.resume()
     model.meta.update(_train_meta(args, ucfg))
     return job.run()
+
+
+def _init_model(args: argparse.Namespace) -> PoseModel:
+    """The ``--init`` checkpoint in training mode, given ``--point-features`` where it asks for other ones."""
+    model = PoseModel.load(args.init)
+    if args.point_features is not None and args.point_features != model.cfg.point_features:
+        cfg = dataclasses.replace(model.cfg, point_features=args.point_features)
+        cfg.validate("--")
+        try:
+            net = with_point_features(model.net, cfg)
+        except ValueError as exc:
+            raise ConfigError("--point-features", f"cannot start from {args.init}: {exc}") from None
+        model = PoseModel(cfg, net, meta=model.meta)
+    model.net.train()
+    return model
 
 
 def _training_groups(args: argparse.Namespace, pcfg: PoseConfig, rng: np.random.Generator) -> list[SampleSet]:

@@ -35,6 +35,9 @@ def _model_arguments(parser: argparse.ArgumentParser) -> None:
                         help="soft-argmax sharpness of a new net (default 100, the paper's; see docs/pose.md)")
     parser.add_argument("--sigma", type=float, default=None,
                         help="2D heatmap sigma of a new net, metres at the player (default 0.06)")
+    parser.add_argument("--point-features", default=None, choices=["occupancy", "depth"],
+                        help="what a fast net's planes see of the points (default occupancy; with --init of an "
+                             "occupancy net, depth starts from its weights, the new channels at zero)")
 
 
 def _schedule_arguments(parser: argparse.ArgumentParser) -> None:
