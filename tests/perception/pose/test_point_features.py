@@ -109,3 +109,21 @@ def test_depth_model_fused_path_matches_torch_and_survives_a_checkpoint(tmp_path
     assert back.cfg.point_features == "depth"
     with torch.inference_mode():
         torch.testing.assert_close(back.forward(occ, heat, c)[0], ref)
+
+
+def test_train_init_with_point_features_converts_an_occupancy_checkpoint(tmp_path):
+    import argparse
+
+    from perception.tools.pose.train import _init_model
+
+    torch.manual_seed(2)
+    old = PoseModel(_cfg())
+    old.save(tmp_path / "occ.pt")
+    model = _init_model(argparse.Namespace(init=str(tmp_path / "occ.pt"), point_features="depth"))
+    assert model.cfg.point_features == "depth" and model.net.training
+    same = _init_model(argparse.Namespace(init=str(tmp_path / "occ.pt"), point_features=None))
+    assert same.cfg.point_features == "occupancy"
+    full = PoseModel(NetConfig(variant="full", mode="points", resolution=8, channels=(4, 4, 8, 8), fusion_channels=4))
+    full.save(tmp_path / "full.pt")
+    with pytest.raises(ConfigError, match="point_features"):
+        _init_model(argparse.Namespace(init=str(tmp_path / "full.pt"), point_features="depth"))
