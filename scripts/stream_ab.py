@@ -9,6 +9,12 @@ same scheduling policy), so only the server differs. The trees alternate within 
 ``--workers`` count in turn) so a load change on a shared machine hits both alike; the 1-minute load average
 is recorded before and after every run. The summary gives, per round and worker count, the ratio of the
 second tree's server CPU per 1,000 viewers at 10 Hz to the first's, and each tree's added p99 latencies.
+
+``--perf`` records every run with ``perf record -g`` and adds where the server's processes spent their
+samples in the measured window (``scripts/perf_split.py``: the loopback receiver's TCP path, the rest of
+``send``, other kernel work, the interpreter, other user space) and ``cores_per_1000_less_loopback_rx``, the
+server's CPU less the receiver's share that loopback charges to the sender: an extra column, never the
+headline figure.
 """
 
 from __future__ import annotations
@@ -18,6 +24,8 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent.parent  # the tree whose load generator every run uses
@@ -42,8 +50,12 @@ def child(args: argparse.Namespace) -> None:
     outs: list = []
     window = bench._window
 
+    span: dict = {}
+
     async def keep(*a, **kw):
+        span["since"], span["pids"] = time.monotonic(), _server_pids()
         w = await window(*a, **kw)
+        span["until"] = time.monotonic()
         outs.extend(w["outs"])
         return w
 
@@ -60,7 +72,39 @@ def child(args: argparse.Namespace) -> None:
                                      probes=min(200, args.clients), workers=args.child_workers, poll=0.5))
     arrival = [x for o in outs for x in o.get("arrival_us", ())]
     r["added_arrival_ms_p50"], r["added_arrival_ms_p99"] = _pct(arrival, 50), _pct(arrival, 99)
-    print(json.dumps({k: r.get(k) for k in KEYS}))
+    print(json.dumps({**{k: r.get(k) for k in KEYS}, "window": span}))
+
+
+def _server_pids() -> list[int]:
+    """This process and its children other than the load generators (the fan-out workers)."""
+    pids = [os.getpid()]
+    for task in Path("/proc/self/task").iterdir():
+        for pid in (task / "children").read_text().split():
+            try:
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"server.loadgen" not in cmd:
+                pids.append(int(pid))
+    return pids
+
+
+def _perf_columns(r: dict, data: Path) -> None:
+    """Add the perf split of the server's processes in the window (``scripts/perf_split.py``) to run ``r``."""
+    import perf_split
+
+    w = r.pop("window", None) or {}
+    try:
+        sp = perf_split.split(str(data), set(w.get("pids") or ()), w.get("since"), w.get("until"))
+    except (OSError, subprocess.CalledProcessError) as exc:
+        r["perf_error"] = f"perf script: {exc}"
+        return
+    finally:
+        data.unlink(missing_ok=True)
+    r["perf"] = sp
+    cores = r.get("cores_per_1000_at_10hz")
+    if cores and sp.get("loopback_rx") is not None:
+        r["cores_per_1000_less_loopback_rx"] = round(cores * (1 - sp["loopback_rx"]), 4)
 
 
 def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
@@ -68,6 +112,11 @@ def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
     env = dict(os.environ, PYTHONPATH=tree)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-workers", str(workers),
            "--clients", str(args.clients), "--seconds", str(args.seconds), "--loadgen-sched", args.loadgen_sched]
+    data = None
+    if args.perf:  # the child and everything it starts; the split keeps the server's processes in the window
+        data = Path(tempfile.mkdtemp(prefix="stream_ab_")) / "perf.data"
+        cmd = ["perf", "record", "-q", "-k", "CLOCK_MONOTONIC", "-F", str(args.perf_hz), "-g", "-o", str(data),
+               "--", *cmd]
     load0 = os.getloadavg()[0]
     p = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=600)
     load1 = os.getloadavg()[0]
@@ -75,8 +124,14 @@ def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
     if p.returncode or not lines:
         tail = p.stderr.strip().splitlines()[-1:] or ["no output"]
         return {"tree": tree, "workers": workers, "error": f"exit {p.returncode}: {tail[0]}"}
-    return {"tree": tree, "workers": workers, "load_before": round(load0, 2), "load_after": round(load1, 2),
-            **json.loads(lines[-1])}
+    r = {"tree": tree, "workers": workers, "load_before": round(load0, 2), "load_after": round(load1, 2),
+         **json.loads(lines[-1])}
+    if data is not None:
+        _perf_columns(r, data)
+        data.parent.rmdir()
+    else:
+        r.pop("window", None)
+    return r
 
 
 def summary(runs: list[dict], trees: list[str]) -> list[dict]:
@@ -94,6 +149,9 @@ def summary(runs: list[dict], trees: list[str]) -> list[dict]:
                "loadgen_cpu": [a["loadgen_cpu"], b["loadgen_cpu"]]}
         if a["cores_per_1000_at_10hz"] and b["cores_per_1000_at_10hz"]:
             row["cpu_ratio"] = round(b["cores_per_1000_at_10hz"] / a["cores_per_1000_at_10hz"], 3)
+        if "perf" in a and "perf" in b:
+            row["less_loopback_rx"] = [a.get("cores_per_1000_less_loopback_rx"), b.get("cores_per_1000_less_loopback_rx")]
+            row["loopback_rx_share"] = [a["perf"]["loopback_rx"], b["perf"]["loopback_rx"]]
         out.append(row)
     return out
 
@@ -107,6 +165,11 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3, help="rounds (default 3)")
     ap.add_argument("--loadgen-sched", choices=("normal", "batch"), default="batch",
                     help="the load generators' scheduling policy (default batch)")
+    ap.add_argument("--perf", action="store_true",
+                    help="record every run with perf (-g) and add where the server's CPU went (scripts/perf_split.py) "
+                         "and its CPU less the loopback receiver's share (an extra column; perf's own sampling "
+                         "adds a little CPU to these runs)")
+    ap.add_argument("--perf-hz", type=int, default=499, help="perf sampling rate with --perf (default 499)")
     ap.add_argument("--out", default=None, metavar="FILE", help="also append each run's JSON to FILE as it ends")
     ap.add_argument("--json", action="store_true", help="print all runs and the summary as JSON")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)

@@ -7,10 +7,10 @@ keeps no state about sent data frames besides continuation, which is checked. Th
 the handshake, reading, Ping / Pong and Close; connections with extensions fall back to
 ``websockets.broadcast``.
 
-``fan_out`` is the hot loop (one pass per frame over the viewers, see docs/bench/history/stream-workers.md):
-each viewer's protocol, transport and socket are looked up once per connection (``Client.link``), the
-write-buffer check and the send happen in the same pass, and the frame goes straight to the socket when
-the transport has nothing queued; otherwise (a partial send, a TLS or non-selector transport) it goes to
+``fan_out`` is the hot loop (see docs/bench/history/stream-workers.md): each viewer's protocol, transport
+and socket are looked up once per connection (``Client.link``); one Python pass checks the viewers (open,
+write buffer), then the frame goes straight to every socket whose transport has nothing queued in one
+compiled loop (``server.sendloop``); otherwise (a partial send, a TLS or non-selector transport) it goes to
 ``transport.write``, so bytes stay in order and the transport's buffer and error handling work as before.
 """
 
@@ -18,8 +18,11 @@ from __future__ import annotations
 
 import socket
 
+import numpy as np
 import websockets
 from websockets.protocol import State
+
+from server.sendloop import HAVE_COMPILED, send_all
 
 __all__ = ["binary_frame", "link_of", "fan_out", "write_now", "write_shared", "write_broadcast"]
 
@@ -39,32 +42,39 @@ def binary_frame(data: bytes) -> bytes:
 
 
 def link_of(conn) -> tuple:
-    """``(protocol, transport, socket or None, plain)`` of a connection: what ``fan_out`` needs of it.
+    """``(protocol, transport, socket or None, plain, fd)`` of a connection: what ``fan_out`` needs of it.
 
     ``socket`` is the transport's own socket when it is a plain selector-loop socket (else None: TLS or
-    another loop, written through the transport); ``plain`` is False when the connection negotiated
-    extensions (the shared frame would be wrong for it).
+    another loop, written through the transport) and ``fd`` its descriptor (-1 without one); ``plain`` is
+    False when the connection negotiated extensions (the shared frame would be wrong for it).
     """
     p, t = conn.protocol, conn.transport
     sock = getattr(t, "_sock", None)
-    return p, t, sock if isinstance(sock, socket.socket) else None, not p.extensions
+    if not isinstance(sock, socket.socket):
+        sock = None
+    return p, t, sock, not p.extensions, sock.fileno() if sock is not None else -1
 
 
 def fan_out(clients, data: bytes, limit: int, t_us: int) -> tuple[int, int]:
     """Send the binary message ``data`` to every open viewer in ``clients`` whose transport holds at most
     ``limit`` unsent bytes; the others skip it (latest-frame-wins) and count it in ``Client.dropped``.
 
+    Two passes: the viewers are checked in Python, then the frame goes to every socket with nothing queued in
+    one compiled loop (``server.sendloop``); what the kernel did not take goes to that viewer's transport. No
+    socket can close in between: both passes run in one step of the event loop's thread, and only viewers
+    whose transport is not closing are sent to. Without numba, each socket is sent to in the first pass.
+
     Returns ``(sent, dropped)``. Sets ``last_frame_us = t_us`` and counts ``sent`` on each viewer written to.
     """
     raw = binary_frame(data)
-    size = len(raw)
+    direct: list | None = [] if HAVE_COMPILED else None
     sent = dropped = 0
     rest = None
     for c in clients:
         link = c.link
         if link is None:
             link = c.link = link_of(c.conn)
-        p, t, sock, plain = link
+        p, t, sock, plain, _ = link
         if p.state is not _OPEN or p.expect_continuation_frame or t.is_closing():
             continue
         queued = t.get_write_buffer_size()
@@ -80,19 +90,37 @@ def fan_out(clients, data: bytes, limit: int, t_us: int) -> tuple[int, int]:
             rest.append(c.conn)
         elif sock is None or queued:
             t.write(raw)
+        elif direct is not None:
+            direct.append(link)
         else:
-            try:
-                n = sock.send(raw)
-            except (BlockingIOError, InterruptedError):
-                n = 0
-            except OSError:
-                t.write(raw)  # the transport reports the error its own way (connection_lost)
-                continue
-            if n < size:
-                t.write(raw[n:])
+            _send_one(sock, t, raw)
+    if direct:
+        _send_direct(direct, raw)
     if rest:
         websockets.broadcast(rest, data)
     return sent, dropped
+
+
+def _send_direct(links: list, raw: bytes) -> None:
+    """``raw`` to each link's socket in one compiled loop; the rest of a short or failed send to its transport
+    (which buffers it, or reports the error as ``connection_lost``)."""
+    res = send_all(np.fromiter((link[4] for link in links), dtype=np.int32, count=len(links)), raw)
+    for i in np.flatnonzero(res != len(raw)).tolist():
+        n = int(res[i])
+        links[i][1].write(raw[n:] if n > 0 else raw)
+
+
+def _send_one(sock, t, raw: bytes) -> None:
+    """``raw`` straight to ``sock``; what it did not take (or an error) through its transport ``t``."""
+    try:
+        n = sock.send(raw)
+    except (BlockingIOError, InterruptedError):
+        n = 0
+    except OSError:
+        t.write(raw)  # the transport reports the error its own way (connection_lost)
+        return
+    if n < len(raw):
+        t.write(raw[n:])
 
 
 def write_now(transport, raw: bytes) -> None:

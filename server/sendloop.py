@@ -1,0 +1,55 @@
+"""One compiled loop that sends the same bytes to many sockets: the fan-out's kernel pass.
+
+``send_all(fds, raw)`` calls libc's ``send(fd, raw, len, MSG_DONTWAIT | MSG_NOSIGNAL)`` once per file
+descriptor from a numba-compiled loop (no Python object, no argument parsing and no GIL hand-off per viewer)
+and returns what each call returned: the bytes the kernel took, or -1 (would block, or an error: the caller
+hands those viewers to their transports, which retry and report errors their own way). Without numba (or with
+``COURTSIDE_NO_NUMBA`` set) ``HAVE_COMPILED`` is false and the caller sends per socket from Python.
+
+The caller must own every descriptor for the whole call (the hub runs it on the event loop's thread, after
+checking in the same step that each connection is open and its transport not closing, so none can be closed
+or reused meanwhile).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+
+import numpy as np
+
+__all__ = ["HAVE_COMPILED", "send_all"]
+
+_FLAGS = socket.MSG_DONTWAIT | socket.MSG_NOSIGNAL
+
+try:  # pragma: no cover - exercised by whichever path is installed
+    if os.environ.get("COURTSIDE_NO_NUMBA"):
+        raise ImportError("COURTSIDE_NO_NUMBA is set")
+    import numba
+    from numba import types
+
+    # ssize_t send(int fd, const void *buf, size_t len, int flags); the pointer passed as an integer
+    _c_send = types.ExternalFunction("send", types.intp(types.int32, types.uintp, types.uintp, types.int32))
+
+    @numba.njit(cache=True, nogil=True)
+    def _send_loop(fds, buf, out):  # pragma: no cover - compiled
+        ptr = buf.ctypes.data
+        size = buf.shape[0]
+        for i in range(fds.shape[0]):
+            out[i] = _c_send(fds[i], ptr, size, _FLAGS)
+
+    HAVE_COMPILED = True
+except ImportError:  # pragma: no cover
+    HAVE_COMPILED = False
+    _send_loop = None
+
+
+def send_all(fds: np.ndarray, raw: bytes) -> np.ndarray:
+    """Send ``raw`` to each socket in ``fds`` (int32) without blocking: the per-descriptor return values."""
+    out = np.empty(len(fds), dtype=np.intp)
+    if not len(fds):
+        return out
+    if _send_loop is None:
+        raise RuntimeError("server.sendloop: numba is not available (the caller sends per socket instead)")
+    _send_loop(fds, np.frombuffer(raw, dtype=np.uint8), out)
+    return out
