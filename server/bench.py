@@ -319,7 +319,8 @@ def _run_floor(args: argparse.Namespace) -> dict:
         r = send_floor(n, rate_hz=args.rate)
         out.append(r)
         print(f"bench stream: send floor {n} sockets: one send loop p50 {r['loop_ms_p50']} ms "
-              f"({r['us_per_send_p50']} us per send), p99 {r['loop_ms_p99']} ms", file=sys.stderr)
+              f"({r['us_per_send_p50']} us per send), p99 {r['loop_ms_p99']} ms; CPU per send {r['cpu_us_per_send_p50']} us, "
+              f"compiled loop {r['compiled_cpu_us_per_send_p50']} us", file=sys.stderr)
     return {"bench": "stream-floor", "results": out}
 
 

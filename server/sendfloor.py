@@ -4,7 +4,9 @@
 reads everything, as viewers do), then, at the stream's rate, one frame-sized ``send`` per socket in a
 plain loop on non-blocking sockets: no asyncio, no WebSocket framing, no protobuf. Whatever a server
 does per viewer, a single thread cannot fan a frame out faster than this loop, so its time for N
-sockets is the lower bound of the last viewer's added latency on this machine.
+sockets is the lower bound of the last viewer's added latency on this machine. With numba the same sockets
+also get the frame from the fan-out's compiled loop (``server.sendloop``), in alternate rounds, so the two
+loops' CPU per send compare under the same load.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import socket
 import time
 
 import numpy as np
+
+from server.sendloop import HAVE_COMPILED, send_all
 
 __all__ = ["send_floor"]
 
@@ -40,7 +44,8 @@ def send_floor(n: int, size: int = 1200, rounds: int = 50, rate_hz: float = 10.0
     """Time ``rounds`` loops of one ``size``-byte send to each of ``n`` loopback sockets.
 
     Returns:
-        ``{"clients", "bytes", "rounds", "loop_ms_p50", "loop_ms_p99", "us_per_send_p50", "cpu_ms_p50"}``.
+        ``{"clients", "bytes", "rounds", "loop_ms_p50", "loop_ms_p99", "us_per_send_p50", "cpu_ms_p50",
+        "cpu_us_per_send_p50", "compiled_cpu_us_per_send_p50"}`` (the last None without numba).
 
     Raises:
         RuntimeError: the reader process could not open the connections in 120 s.
@@ -62,20 +67,7 @@ def send_floor(n: int, size: int = 1200, rounds: int = 50, rate_hz: float = 10.0
             conns.append(c)
         if not ready.wait(120):
             raise RuntimeError(f"send floor: the reader did not open {n} connections in 120 s")
-        data = b"\x82" * size
-        walls, cpus = [], []
-        period = 1.0 / rate_hz
-        for _ in range(rounds + 2):
-            t0, c0 = time.perf_counter(), time.process_time()
-            for c in conns:
-                try:
-                    c.send(data)
-                except BlockingIOError:
-                    pass
-            walls.append(time.perf_counter() - t0)
-            cpus.append(time.process_time() - c0)
-            time.sleep(max(0.0, period - walls[-1]))
-        walls, cpus = np.asarray(walls[2:]) * 1e3, np.asarray(cpus[2:]) * 1e3
+        walls, cpus, cpus_c = _time_rounds(conns, b"\x82" * size, rounds, 1.0 / rate_hz)
     finally:
         stop.set()
         for c in conns:
@@ -88,4 +80,29 @@ def send_floor(n: int, size: int = 1200, rounds: int = 50, rate_hz: float = 10.0
             "loop_ms_p50": round(float(np.percentile(walls, 50)), 3),
             "loop_ms_p99": round(float(np.percentile(walls, 99)), 3),
             "us_per_send_p50": round(float(np.percentile(walls, 50)) * 1e3 / n, 2),
-            "cpu_ms_p50": round(float(np.percentile(cpus, 50)), 3)}
+            "cpu_ms_p50": round(float(np.percentile(cpus, 50)), 3),
+            "cpu_us_per_send_p50": round(float(np.percentile(cpus, 50)) * 1e3 / n, 2),
+            "compiled_cpu_us_per_send_p50": round(float(np.percentile(cpus_c, 50)) * 1e3 / n, 2) if cpus_c else None}
+
+
+def _time_rounds(conns: list, data: bytes, rounds: int, period: float) -> tuple:
+    """Wall and CPU ms of each Python-loop round, and CPU ms of the compiled-loop rounds between them."""
+    fds = np.array([c.fileno() for c in conns], dtype=np.int32)
+    walls, cpus, cpus_c = [], [], []
+    for k in range(rounds + 2):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for c in conns:
+            try:
+                c.send(data)
+            except BlockingIOError:
+                pass
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.thread_time() - c0)
+        time.sleep(max(0.0, period - walls[-1]))
+        if HAVE_COMPILED:
+            c0 = time.thread_time()
+            send_all(fds, data)
+            if k >= 2:
+                cpus_c.append((time.thread_time() - c0) * 1e3)
+            time.sleep(period)
+    return np.asarray(walls[2:]) * 1e3, np.asarray(cpus[2:]) * 1e3, cpus_c
