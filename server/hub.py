@@ -41,7 +41,7 @@ __all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_share
 log = logging.getLogger(__name__)
 
 
-@dataclass
+@dataclass(slots=True)
 class Subscription:
     """What one viewer wants (Subscribe message); the default is everything at the full rate."""
 
@@ -83,7 +83,7 @@ class Subscription:
                    max_rate_hz=rate, joints=not msg.joints_off)
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Client:
     """One viewer connection as the hub sees it."""
 
@@ -254,14 +254,15 @@ class Hub:
         Viewers with the default subscription take a short path (no rate or filter checks); a filtered
         viewer's variant is cached while its subscription and the players on court do not change.
         """
+        plain = [c for c in self.clients if c.sub.plain]
+        if len(plain) == len(self.clients):
+            return {(None, True): plain} if plain else {}
         variants: dict[tuple, list] = {}
-        plain: list = []
         present = None  # this frame's player ids, computed for the first filtered viewer
         t_us = item.t_capture_us
         for c in self.clients:
             s = c.sub
             if s.plain:
-                plain.append(c)
                 continue
             if not s.frames or (s.max_rate_hz > 0 and t_us - c.last_frame_us < self._period(s.max_rate_hz)):
                 continue
