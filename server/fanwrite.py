@@ -22,9 +22,9 @@ import numpy as np
 import websockets
 from websockets.protocol import State
 
-from server.sendloop import HAVE_COMPILED, send_all
+from server.sendloop import HAVE_COMPILED, send_all, warm
 
-__all__ = ["binary_frame", "link_of", "fan_out", "write_now", "write_shared", "write_broadcast"]
+__all__ = ["binary_frame", "link_of", "fan_out", "write_now", "write_shared", "write_broadcast", "warm"]
 
 _OPEN = State.OPEN
 

@@ -30,7 +30,7 @@ from websockets.protocol import State
 
 from proto import courtside_pb2 as pb
 from server import codec
-from server.fanwrite import binary_frame, fan_out, write_broadcast, write_now, write_shared
+from server.fanwrite import binary_frame, fan_out, warm, write_broadcast, write_now, write_shared
 from server.metrics import Metrics
 from server.source import GameInfo
 from server.splice import FrameSplicer, envelope_head, with_head
@@ -151,6 +151,8 @@ class Hub:
         self.max_buffer = max_buffer
         self.naive = naive
         self._write = WRITERS[write] if isinstance(write, str) else write
+        if self._write is write_shared:
+            warm()  # the compiled send loop loaded before the first frame, not during it
         self.clients: set[Client] = set()
         self.sequence = 0
         self.latest: Published | None = None

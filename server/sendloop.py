@@ -18,7 +18,7 @@ import socket
 
 import numpy as np
 
-__all__ = ["HAVE_COMPILED", "send_all"]
+__all__ = ["HAVE_COMPILED", "send_all", "warm"]
 
 _FLAGS = socket.MSG_DONTWAIT | socket.MSG_NOSIGNAL
 
@@ -42,6 +42,18 @@ try:  # pragma: no cover - exercised by whichever path is installed
 except ImportError:  # pragma: no cover
     HAVE_COMPILED = False
     _send_loop = None
+
+
+_warm = False
+
+
+def warm() -> None:
+    """Load (or compile) the loop now, once per process: its first call otherwise takes ~1 s, which would
+    stall the first frame a server or fan-out worker sends."""
+    global _warm
+    if _send_loop is not None and not _warm:
+        _send_loop(np.empty(0, np.int32), np.frombuffer(b"\0", dtype=np.uint8), np.empty(0, np.intp))  # as send_all calls it
+        _warm = True
 
 
 def send_all(fds: np.ndarray, raw: bytes) -> np.ndarray:

@@ -83,3 +83,18 @@ def test_fan_out_sends_every_viewer_the_same_bytes(monkeypatch, compiled):
         for a, b in pairs:
             a.close()
             b.close()
+
+
+@needs_numba
+def test_warm_loads_the_loop_send_all_calls():
+    from server import sendloop
+
+    sendloop.warm()
+    loaded = len(sendloop._send_loop.signatures)
+    a, b = socket.socketpair()
+    try:
+        assert send_all(np.array([a.fileno()], np.int32), b"frame").tolist() == [5]
+        assert len(sendloop._send_loop.signatures) == loaded  # no new compile at the first frame
+    finally:
+        a.close()
+        b.close()
