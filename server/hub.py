@@ -30,7 +30,7 @@ from websockets.protocol import State
 
 from proto import courtside_pb2 as pb
 from server import codec
-from server.fanwrite import binary_frame, fan_out, write_broadcast, write_now, write_shared
+from server.fanwrite import binary_frame, fan_out, warm, write_broadcast, write_now, write_shared
 from server.metrics import Metrics
 from server.source import GameInfo
 from server.splice import FrameSplicer, envelope_head, with_head
@@ -41,7 +41,7 @@ __all__ = ["Subscription", "Client", "Published", "Hub", "WRITERS", "write_share
 log = logging.getLogger(__name__)
 
 
-@dataclass
+@dataclass(slots=True)
 class Subscription:
     """What one viewer wants (Subscribe message); the default is everything at the full rate."""
 
@@ -83,7 +83,7 @@ class Subscription:
                    max_rate_hz=rate, joints=not msg.joints_off)
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Client:
     """One viewer connection as the hub sees it."""
 
@@ -151,6 +151,8 @@ class Hub:
         self.max_buffer = max_buffer
         self.naive = naive
         self._write = WRITERS[write] if isinstance(write, str) else write
+        if self._write is write_shared:
+            warm()  # the compiled send loop loaded before the first frame, not during it
         self.clients: set[Client] = set()
         self.sequence = 0
         self.latest: Published | None = None
@@ -254,14 +256,15 @@ class Hub:
         Viewers with the default subscription take a short path (no rate or filter checks); a filtered
         viewer's variant is cached while its subscription and the players on court do not change.
         """
+        plain = [c for c in self.clients if c.sub.plain]
+        if len(plain) == len(self.clients):
+            return {(None, True): plain} if plain else {}
         variants: dict[tuple, list] = {}
-        plain: list = []
         present = None  # this frame's player ids, computed for the first filtered viewer
         t_us = item.t_capture_us
         for c in self.clients:
             s = c.sub
             if s.plain:
-                plain.append(c)
                 continue
             if not s.frames or (s.max_rate_hz > 0 and t_us - c.last_frame_us < self._period(s.max_rate_hz)):
                 continue
