@@ -43,11 +43,13 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from perception.identity.appearance import AppearanceParams, Galleries
+from perception.identity.crossings import Crossings
 from perception.types import Tracks, TrackStatus
 
 __all__ = ["IdentityConfig", "IdentityLayer", "Observation"]
 
 _FAR = 1e6  # cost of a match outside the gate (allowed only when the roster is full)
+_NEVER = 1e9  # cost of an identity change the crossing gate forbids (keeping one's own is always cheaper)
 _OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
@@ -70,6 +72,9 @@ class IdentityConfig:
     gallery_margin: float = 0.1  # a warm gallery learns from a track most like it by this much
     gallery_hold_s: float = 3.0  # ... that has held its identity this long
     gallery_isolation_m: float = 1.0  # ... with no other track this near
+    # --- the crossing gate (perception.identity.crossings) ----------------------------------------------
+    crossing_m: float = 1.5  # two tracks change identities only where they came this near (0: no gate)
+    found_s: float = 0.0  # ... or within this long of either track being found again after missing frames
 
     def params(self) -> AppearanceParams:
         return AppearanceParams(self.track_rate, self.gallery_rate, self.gallery_warm, self.gallery_margin,
@@ -81,7 +86,7 @@ class IdentityConfig:
         if self.roster_size < 0:
             raise ConfigError("identity.roster_size", f"must be >= 0, got {self.roster_size}")
         for name in ("appearance_weight", "switch_cost", "team_cost", "gallery_margin", "gallery_hold_s",
-                     "gallery_isolation_m", "gallery_warm"):
+                     "gallery_isolation_m", "gallery_warm", "crossing_m", "found_s"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"identity.{name}", f"must be >= 0, got {getattr(self, name)!r}")
         for name in ("track_rate", "gallery_rate"):
@@ -125,6 +130,7 @@ class IdentityLayer:
         self._inherited: dict[int, int] = {}  # track -> identity it inherited (its kit team may lag behind)
         self._galleries = Galleries(self.config.params())
         self._held_since: dict[int, float] = {}  # identity -> when its present track took it
+        self._crossings = Crossings(self.config.crossing_m, self.config.found_s)
 
     @property
     def count(self) -> int:
@@ -165,6 +171,7 @@ class IdentityLayer:
         for young, old in (merged or {}).items():
             if young in self._of_track and old not in self._of_track:
                 self._of_track[old] = self._of_track[young]
+        self._crossings.observe(t_s, {ob.track_id: ob.xy for ob in observed})
         if self.config.appearance:
             self._galleries.observe(t_s, {ob.track_id: ob.feature for ob in observed if ob.feature is not None})
             if self._galleries.active:
@@ -232,6 +239,7 @@ class IdentityLayer:
         appearance similarity; plus the team cost on a kit-team clash."""
         cfg = self.config
         now = {ob.track_id for ob in observed}
+        held = {p.track_id: p.identity for p in self._people.values() if p.track_id in now}
         sim = self._galleries.similarity([ob.track_id for ob in observed], idents)
         cost = -cfg.appearance_weight * sim
         for j, ident in enumerate(idents):
@@ -239,6 +247,8 @@ class IdentityLayer:
             for i, ob in enumerate(observed):
                 if p.track_id == ob.track_id:
                     cost[i, j] -= cfg.switch_cost
+                elif p.track_id in now and not self._may_change(t_s, ob.track_id, held, p):
+                    cost[i, j] += _NEVER  # two holders that never met since: no tracker swap between them
                 elif p.track_id not in now:  # lost (or its track missed this frame): within reach only
                     gap = max(t_s - p.t_s, 0.0)
                     d = float(np.hypot(*(ob.xy - p.xy)))
@@ -247,6 +257,14 @@ class IdentityLayer:
                 if self._clash(ob.team, ident):
                     cost[i, j] += cfg.team_cost
         return cost
+
+    def _may_change(self, t_s: float, track_id: int, held: dict[int, int], holder: _Person) -> bool:
+        """May ``track_id`` take the identity ``holder`` holds on another observed track (the crossing gate)?"""
+        mine = held.get(track_id)
+        if mine is None:
+            return True  # a track with no identity: a re-identification, not an exchange
+        since = max(self._held_since.get(mine, -np.inf), self._held_since.get(holder.identity, -np.inf))
+        return self._crossings.allowed(t_s, track_id, holder.track_id, since)
 
     def _clash(self, team: int, ident: int) -> bool:
         p = self._people[ident]

@@ -6,6 +6,7 @@ import pytest
 from perception.errors import ConfigError
 from perception.identity import IdentityConfig, IdentityLayer, Observation
 from perception.identity.appearance import AppearanceParams, Galleries
+from perception.identity.crossings import Crossings
 
 _DIM = 8
 _SAME = np.ones(_DIM, np.float32) / np.sqrt(_DIM)  # everybody looks alike: position decides
@@ -68,9 +69,35 @@ def test_a_tracker_swap_between_team_mates_is_undone_by_appearance():
     # persons 0 and 1 walk side by side 3 m apart; their kits are the same (no team information)
     _walk(layer, 0, 20, lambda t: [(1, 0, 0.1 * t, 0.0), (2, 1, 0.1 * t, 3.0)], rng)
     assert layer.holders() == {1: 1, 2: 2}
-    # the tracker swaps them (track 1 now follows person 1, track 2 person 0)
-    out = _walk(layer, 20, 23, lambda t: [(1, 1, 0.1 * t, 3.0), (2, 0, 0.1 * t, 0.0)], rng)
+    # they cross (0.4 m apart) and the tracker swaps them: track 1 now follows person 1, track 2 person 0
+    _walk(layer, 20, 20.5, lambda t: [(1, 0, 0.1 * t, 1.3), (2, 1, 0.1 * t, 1.7)], rng)
+    out = _walk(layer, 20.5, 23.5, lambda t: [(1, 1, 0.1 * t, 3.0), (2, 0, 0.1 * t, 0.0)], rng)
     assert out == {1: 2, 2: 1}  # each identity back on its person
+
+
+def test_two_tracks_that_never_met_keep_their_identities_whatever_they_look_like():
+    rng = np.random.default_rng(0)
+    layer = IdentityLayer(IdentityConfig(roster_size=2))
+    _walk(layer, 0, 20, lambda t: [(1, 0, 0.1 * t, 0.0), (2, 1, 0.1 * t, 3.0)], rng)
+    # each track now shows the other's player, but they stayed 3 m apart: no tracker swap is possible
+    out = _walk(layer, 20, 23, lambda t: [(1, 1, 0.1 * t, 3.0), (2, 0, 0.1 * t, 0.0)], rng)
+    assert out == {1: 1, 2: 2}
+    ungated = IdentityLayer(IdentityConfig(roster_size=2, crossing_m=0.0))
+    _walk(ungated, 0, 20, lambda t: [(1, 0, 0.1 * t, 0.0), (2, 1, 0.1 * t, 3.0)], rng)
+    assert _walk(ungated, 20, 23, lambda t: [(1, 1, 0.1 * t, 3.0), (2, 0, 0.1 * t, 0.0)], rng) == {1: 2, 2: 1}
+
+
+def test_a_track_found_again_after_missing_frames_may_change_identity_without_a_crossing():
+    crossings = Crossings(contact_m=1.5, found_s=0.0)
+    crossings.observe(0.0, {1: np.zeros(2), 2: np.array([3.0, 0.0])})
+    crossings.observe(0.1, {2: np.array([3.0, 0.0])})  # track 1 missed a frame
+    assert not crossings.allowed(0.1, 1, 2, since=0.0)
+    crossings.observe(0.2, {1: np.zeros(2), 2: np.array([3.0, 0.0])})  # ... and is found again
+    assert crossings.allowed(0.2, 1, 2, since=0.0)
+    crossings.observe(0.3, {1: np.zeros(2), 2: np.array([3.0, 0.0])})
+    assert not crossings.allowed(0.3, 1, 2, since=0.0)
+    crossings.observe(0.4, {1: np.zeros(2), 2: np.array([1.0, 0.0])})  # they meet
+    assert crossings.allowed(0.5, 1, 2, since=0.0) and not crossings.allowed(0.5, 1, 2, since=0.45)
 
 
 def test_no_swap_is_made_on_appearance_noise():
@@ -122,7 +149,7 @@ def test_an_ungated_gallery_would_learn_the_other_player():
     assert not sims[0] > sims[1] + 0.5  # the gate is what kept it (the test above can fail)
 
 
-@pytest.mark.parametrize("field,value", [("switch_cost", -1.0), ("track_rate", 0.0), ("gallery_rate", 1.5),
+@pytest.mark.parametrize("field,value", [("switch_cost", -1.0), ("crossing_m", -1.0), ("found_s", -0.1), ("track_rate", 0.0), ("gallery_rate", 1.5),
                                          ("gallery_warm", -1)])
 def test_bad_appearance_settings_are_refused_by_name(field, value):
     with pytest.raises(ConfigError) as err:
