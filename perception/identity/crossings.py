@@ -26,10 +26,11 @@ class Crossings:
         self._found_at: dict[int, float] = {}  # track -> when it was last observed after missing frames
         self._frame = 0
 
-    def observe(self, t_s: float, xy: dict[int, np.ndarray]) -> None:
-        """This frame's observed tracks (track id -> court xy)."""
+    def observe(self, t_s: float, observed: dict[int, np.ndarray], xy: dict[int, np.ndarray] | None = None) -> None:
+        """This frame's observed tracks and every track's position, predicted ones too (track id -> court xy)."""
         self._frame += 1
-        for tid in xy:
+        xy = observed if xy is None else xy
+        for tid in observed:
             if tid in self._last_frame and self._last_frame[tid] != self._frame - 1:
                 self._found_at[tid] = t_s  # seen before, missed since: lost and found
             self._last_frame[tid] = self._frame

@@ -73,7 +73,8 @@ class IdentityConfig:
     gallery_hold_s: float = 3.0  # ... that has held its identity this long
     gallery_isolation_m: float = 1.0  # ... with no other track this near
     # --- the crossing gate (perception.identity.crossings) ----------------------------------------------
-    crossing_m: float = 1.5  # two tracks change identities only where they came this near (0: no gate)
+    crossing_m: float = 2.5  # two tracks change identities only where they came this near (0: no gate)
+    crossing_window_s: float = 10.0  # ... within this long before the change
     found_s: float = 0.0  # ... or within this long of either track being found again after missing frames
 
     def params(self) -> AppearanceParams:
@@ -86,7 +87,7 @@ class IdentityConfig:
         if self.roster_size < 0:
             raise ConfigError("identity.roster_size", f"must be >= 0, got {self.roster_size}")
         for name in ("appearance_weight", "switch_cost", "team_cost", "gallery_margin", "gallery_hold_s",
-                     "gallery_isolation_m", "gallery_warm", "crossing_m", "found_s"):
+                     "gallery_isolation_m", "gallery_warm", "crossing_m", "crossing_window_s", "found_s"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"identity.{name}", f"must be >= 0, got {getattr(self, name)!r}")
         for name in ("track_rate", "gallery_rate"):
@@ -163,15 +164,19 @@ class IdentityLayer:
         obs = [Observation(int(tr.track_id), np.asarray(tr.box[:2], np.float64), (teams or {}).get(tr.track_id, -1),
                            feats.get(tr.track_id))
                for tr in tracks.tracks if tr.status in _OBSERVED and tr.time_since_update == 0]
-        return self.step(t_s, obs, tracks.merged)
+        near = {int(tr.track_id): np.asarray(tr.box[:2], np.float64) for tr in tracks.tracks if tr.status in _OBSERVED}
+        return self.step(t_s, obs, tracks.merged, near)
 
-    def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None) -> dict[int, int]:
+    def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None,
+             near: dict[int, np.ndarray] | None = None) -> dict[int, int]:
         """Assign identities to this frame's observed tracks; returns track id -> identity for those that have
-        one (a track beyond a full roster has none this frame)."""
+        one (a track beyond a full roster has none this frame). ``near``: every track's position this frame,
+        predicted ones too (where the crossing gate sees tracks meet; default the observed ones)."""
         for young, old in (merged or {}).items():
             if young in self._of_track and old not in self._of_track:
                 self._of_track[old] = self._of_track[young]
-        self._crossings.observe(t_s, {ob.track_id: ob.xy for ob in observed})
+        seen = {ob.track_id: ob.xy for ob in observed}
+        self._crossings.observe(t_s, seen, seen if near is None else {**near, **seen})
         if self.config.appearance:
             self._galleries.observe(t_s, {ob.track_id: ob.feature for ob in observed if ob.feature is not None})
             if self._galleries.active:
@@ -263,7 +268,8 @@ class IdentityLayer:
         mine = held.get(track_id)
         if mine is None:
             return True  # a track with no identity: a re-identification, not an exchange
-        since = max(self._held_since.get(mine, -np.inf), self._held_since.get(holder.identity, -np.inf))
+        since = max(self._held_since.get(mine, -np.inf), self._held_since.get(holder.identity, -np.inf),
+                    t_s - self.config.crossing_window_s)
         return self._crossings.allowed(t_s, track_id, holder.track_id, since)
 
     def _clash(self, team: int, ident: int) -> bool:
