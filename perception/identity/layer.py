@@ -31,6 +31,12 @@ each track's descriptor resembles the other's identity by more than the switch c
 re-identified to the roster by how it looks as well as where it is. Below a full roster a track that no
 identity within reach takes starts a new one.
 
+**Crossing gate.** Two tracks change identities with each other (an exchange, or one taking the identity the
+other holds) only where their paths came within ``crossing_m`` of each other in the last ``crossing_window_s``
+since both took their identities — predicted positions of tracks missing a frame count — or at the frame
+either track is found again after missing frames (``perception.identity.crossings``): a tracker swap needs a
+crossing, so two tracks that stayed apart keep their identities however alike they look.
+
 Built on the tracker's public outputs only (``perception.types.Tracks``): the observed confirmed tracks
 of each frame, ``Tracks.merged`` (a regain that absorbed a young track) and ``Tracks.features``.
 """
