@@ -31,6 +31,12 @@ each track's descriptor resembles the other's identity by more than the switch c
 re-identified to the roster by how it looks as well as where it is. Below a full roster a track that no
 identity within reach takes starts a new one.
 
+**Crossing gate.** Two tracks change identities with each other (an exchange, or one taking the identity the
+other holds) only where their paths came within ``crossing_m`` of each other in the last ``crossing_window_s``
+since both took their identities — predicted positions of tracks missing a frame count — or at the frame
+either track is found again after missing frames (``perception.identity.crossings``): a tracker swap needs a
+crossing, so two tracks that stayed apart keep their identities however alike they look.
+
 Built on the tracker's public outputs only (``perception.types.Tracks``): the observed confirmed tracks
 of each frame, ``Tracks.merged`` (a regain that absorbed a young track) and ``Tracks.features``.
 """
@@ -43,11 +49,13 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from perception.identity.appearance import AppearanceParams, Galleries
+from perception.identity.crossings import Crossings
 from perception.types import Tracks, TrackStatus
 
 __all__ = ["IdentityConfig", "IdentityLayer", "Observation"]
 
 _FAR = 1e6  # cost of a match outside the gate (allowed only when the roster is full)
+_NEVER = 1e9  # cost of an identity change the crossing gate forbids (keeping one's own is always cheaper)
 _OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
@@ -70,6 +78,10 @@ class IdentityConfig:
     gallery_margin: float = 0.1  # a warm gallery learns from a track most like it by this much
     gallery_hold_s: float = 3.0  # ... that has held its identity this long
     gallery_isolation_m: float = 1.0  # ... with no other track this near
+    # --- the crossing gate (perception.identity.crossings) ----------------------------------------------
+    crossing_m: float = 2.5  # two tracks change identities only where they came this near (0: no gate)
+    crossing_window_s: float = 10.0  # ... within this long before the change
+    found_s: float = 0.0  # ... or within this long of either track being found again after missing frames
 
     def params(self) -> AppearanceParams:
         return AppearanceParams(self.track_rate, self.gallery_rate, self.gallery_warm, self.gallery_margin,
@@ -81,7 +93,7 @@ class IdentityConfig:
         if self.roster_size < 0:
             raise ConfigError("identity.roster_size", f"must be >= 0, got {self.roster_size}")
         for name in ("appearance_weight", "switch_cost", "team_cost", "gallery_margin", "gallery_hold_s",
-                     "gallery_isolation_m", "gallery_warm"):
+                     "gallery_isolation_m", "gallery_warm", "crossing_m", "crossing_window_s", "found_s"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"identity.{name}", f"must be >= 0, got {getattr(self, name)!r}")
         for name in ("track_rate", "gallery_rate"):
@@ -125,6 +137,7 @@ class IdentityLayer:
         self._inherited: dict[int, int] = {}  # track -> identity it inherited (its kit team may lag behind)
         self._galleries = Galleries(self.config.params())
         self._held_since: dict[int, float] = {}  # identity -> when its present track took it
+        self._crossings = Crossings(self.config.crossing_m, self.config.found_s)
 
     @property
     def count(self) -> int:
@@ -157,14 +170,19 @@ class IdentityLayer:
         obs = [Observation(int(tr.track_id), np.asarray(tr.box[:2], np.float64), (teams or {}).get(tr.track_id, -1),
                            feats.get(tr.track_id))
                for tr in tracks.tracks if tr.status in _OBSERVED and tr.time_since_update == 0]
-        return self.step(t_s, obs, tracks.merged)
+        near = {int(tr.track_id): np.asarray(tr.box[:2], np.float64) for tr in tracks.tracks if tr.status in _OBSERVED}
+        return self.step(t_s, obs, tracks.merged, near)
 
-    def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None) -> dict[int, int]:
+    def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None,
+             near: dict[int, np.ndarray] | None = None) -> dict[int, int]:
         """Assign identities to this frame's observed tracks; returns track id -> identity for those that have
-        one (a track beyond a full roster has none this frame)."""
+        one (a track beyond a full roster has none this frame). ``near``: every track's position this frame,
+        predicted ones too (where the crossing gate sees tracks meet; default the observed ones)."""
         for young, old in (merged or {}).items():
             if young in self._of_track and old not in self._of_track:
                 self._of_track[old] = self._of_track[young]
+        seen = {ob.track_id: ob.xy for ob in observed}
+        self._crossings.observe(t_s, seen, seen if near is None else {**near, **seen})
         if self.config.appearance:
             self._galleries.observe(t_s, {ob.track_id: ob.feature for ob in observed if ob.feature is not None})
             if self._galleries.active:
@@ -232,6 +250,7 @@ class IdentityLayer:
         appearance similarity; plus the team cost on a kit-team clash."""
         cfg = self.config
         now = {ob.track_id for ob in observed}
+        held = {p.track_id: p.identity for p in self._people.values() if p.track_id in now}
         sim = self._galleries.similarity([ob.track_id for ob in observed], idents)
         cost = -cfg.appearance_weight * sim
         for j, ident in enumerate(idents):
@@ -239,6 +258,8 @@ class IdentityLayer:
             for i, ob in enumerate(observed):
                 if p.track_id == ob.track_id:
                     cost[i, j] -= cfg.switch_cost
+                elif p.track_id in now and not self._may_change(t_s, ob.track_id, held, p):
+                    cost[i, j] += _NEVER  # two holders that never met since: no tracker swap between them
                 elif p.track_id not in now:  # lost (or its track missed this frame): within reach only
                     gap = max(t_s - p.t_s, 0.0)
                     d = float(np.hypot(*(ob.xy - p.xy)))
@@ -247,6 +268,15 @@ class IdentityLayer:
                 if self._clash(ob.team, ident):
                     cost[i, j] += cfg.team_cost
         return cost
+
+    def _may_change(self, t_s: float, track_id: int, held: dict[int, int], holder: _Person) -> bool:
+        """May ``track_id`` take the identity ``holder`` holds on another observed track (the crossing gate)?"""
+        mine = held.get(track_id)
+        if mine is None:
+            return True  # a track with no identity: a re-identification, not an exchange
+        since = max(self._held_since.get(mine, -np.inf), self._held_since.get(holder.identity, -np.inf),
+                    t_s - self.config.crossing_window_s)
+        return self._crossings.allowed(t_s, track_id, holder.track_id, since)
 
     def _clash(self, team: int, ident: int) -> bool:
         p = self._people[ident]
