@@ -31,7 +31,7 @@ each track's descriptor resembles the other's identity by more than the switch c
 re-identified to the roster by how it looks as well as where it is. Below a full roster a track that no
 identity within reach takes starts a new one.
 
-**Crossing gate.** Two tracks change identities with each other (an exchange, or one taking the identity the
+**Crossing gate** (off unless ``crossing_m`` > 0). Two tracks change identities with each other (an exchange, or one taking the identity the
 other holds) only where their paths came within ``crossing_m`` of each other in the last ``crossing_window_s``
 since both took their identities — predicted positions of tracks missing a frame count — or at the frame
 either track is found again after missing frames (``perception.identity.crossings``): a tracker swap needs a
@@ -79,7 +79,9 @@ class IdentityConfig:
     gallery_hold_s: float = 3.0  # ... that has held its identity this long
     gallery_isolation_m: float = 1.0  # ... with no other track this near
     # --- the crossing gate (perception.identity.crossings) ----------------------------------------------
-    crossing_m: float = 2.5  # two tracks change identities only where they came this near (0: no gate)
+    # two tracks change identities only where they came this near (0: no gate, the default: 2.5 m fixed one
+    # tuning game but cost the 10-minute game's purity and a held-out game's player, docs/bench/issues.md)
+    crossing_m: float = 0.0
     crossing_window_s: float = 10.0  # ... within this long before the change
     found_s: float = 0.0  # ... or within this long of either track being found again after missing frames
 

@@ -75,14 +75,14 @@ def test_a_tracker_swap_between_team_mates_is_undone_by_appearance():
     assert out == {1: 2, 2: 1}  # each identity back on its person
 
 
-def test_two_tracks_that_never_met_keep_their_identities_whatever_they_look_like():
+def test_with_the_crossing_gate_two_tracks_that_never_met_keep_their_identities_whatever_they_look_like():
     rng = np.random.default_rng(0)
-    layer = IdentityLayer(IdentityConfig(roster_size=2))
+    layer = IdentityLayer(IdentityConfig(roster_size=2, crossing_m=2.5))
     _walk(layer, 0, 20, lambda t: [(1, 0, 0.1 * t, 0.0), (2, 1, 0.1 * t, 3.0)], rng)
     # each track now shows the other's player, but they stayed 3 m apart: no tracker swap is possible
     out = _walk(layer, 20, 23, lambda t: [(1, 1, 0.1 * t, 3.0), (2, 0, 0.1 * t, 0.0)], rng)
     assert out == {1: 1, 2: 2}
-    ungated = IdentityLayer(IdentityConfig(roster_size=2, crossing_m=0.0))
+    ungated = IdentityLayer(IdentityConfig(roster_size=2))  # the default: no gate
     _walk(ungated, 0, 20, lambda t: [(1, 0, 0.1 * t, 0.0), (2, 1, 0.1 * t, 3.0)], rng)
     assert _walk(ungated, 20, 23, lambda t: [(1, 1, 0.1 * t, 3.0), (2, 0, 0.1 * t, 0.0)], rng) == {1: 2, 2: 1}
 
