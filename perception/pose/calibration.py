@@ -140,17 +140,29 @@ def expected_calibration_error(conf: np.ndarray, correct: np.ndarray, bins: int 
     return float(sum(r["count"] / total * abs(r["accuracy"] - r["confidence"]) for r in rows if r["count"]))
 
 
+def _nll(X: np.ndarray, y: np.ndarray, w: np.ndarray, l2: float) -> float:
+    z = X @ w
+    loss = np.logaddexp(0.0, z) - y * z
+    return float(loss.mean() + 0.5 * l2 * np.sum((w - [1.0, 0.0]) ** 2))
+
+
 def _fit_one(x: np.ndarray, y: np.ndarray, iters: int = 50, l2: float = 1e-3) -> tuple[float, float]:
-    """Logistic regression y ~ sigmoid(a x + b) by Newton's method (a small ridge towards a=1, b=0)."""
+    """Logistic regression y ~ sigmoid(a x + b) by damped Newton (step halved until the penalised
+    log-loss falls; a small ridge towards a=1, b=0)."""
     w = np.array([1.0, 0.0])
     X = np.stack([x, np.ones_like(x)], axis=1)
+    loss = _nll(X, y, w, l2)
     for _ in range(iters):
         p = _sigmoid(X @ w)
         g = X.T @ (p - y) / len(x) + l2 * (w - [1.0, 0.0])
         H = (X * (p * (1 - p))[:, None]).T @ X / len(x) + l2 * np.eye(2)
         step = np.linalg.solve(H, g)
-        w -= step
-        if np.abs(step).max() < 1e-9:
+        t = 1.0
+        while t > 1e-6 and _nll(X, y, w - t * step, l2) > loss:
+            t *= 0.5
+        w = w - t * step
+        loss = _nll(X, y, w, l2)
+        if np.abs(t * step).max() < 1e-9:
             break
     return max(float(w[0]), 1e-3), float(w[1])
 

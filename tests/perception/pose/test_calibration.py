@@ -56,6 +56,19 @@ def test_platt_fit_calibrates_held_out_samples_and_inverts_exactly():
     assert cal.apply(np.zeros((1, NUM_JOINTS))).max() == 0.0
 
 
+def test_platt_fit_converges_far_from_its_start():
+    # raw confidences all high (0.65-0.99) but right only a quarter of the time, unrelated to the raw value:
+    # undamped Newton from a=1, b=0 runs off here; the fit must give about the base rate everywhere
+    rng = np.random.default_rng(5)
+    raw = rng.uniform(0.65, 0.99, (1500, NUM_JOINTS))
+    y = rng.random((1500, NUM_JOINTS)) < 0.24
+    cal = fit_platt(raw, y, 50.0)
+    p = cal.apply(raw)
+    assert (cal.a < 5).all()
+    np.testing.assert_allclose(p.mean(axis=0), y.mean(axis=0), atol=0.05)  # a < 0 fits are clamped to a > 0
+    assert p.max() < 0.5
+
+
 def test_correct_joints_counts_unplaced_as_wrong():
     gt = np.zeros((1, NUM_JOINTS, 3))
     pred = gt.copy()
