@@ -190,20 +190,31 @@ def expected_calibration_error(conf: np.ndarray, correct: np.ndarray, bins: int 
     return float(sum(r["count"] / total * abs(r["accuracy"] - r["confidence"]) for r in rows if r["count"]))
 
 
+def _nll(X: np.ndarray, y: np.ndarray, w: np.ndarray, prior: np.ndarray, l2: float,
+         offset: np.ndarray | float) -> float:
+    """The penalised log-loss of ``fit_logistic``."""
+    z = X @ w + offset
+    return float((np.logaddexp(0.0, z) - y * z).mean() + 0.5 * l2 * np.sum((w - prior) ** 2))
+
+
 def fit_logistic(X: np.ndarray, y: np.ndarray, prior: np.ndarray, iters: int = 100, l2: float = 1e-3,
                  offset: np.ndarray | float = 0.0) -> np.ndarray:
-    """Logistic regression y ~ sigmoid(X w + offset) by Newton's method (steps capped at 1 per weight),
-    X (n, k), with a small ridge towards ``prior`` (k,)."""
+    """Logistic regression y ~ sigmoid(X w + offset) by damped Newton (each step halved until the penalised
+    log-loss falls, so a fit far from its start cannot run away), X (n, k), a small ridge towards ``prior``."""
     w = np.array(prior, np.float64)
     k = X.shape[1]
+    loss = _nll(X, y, w, prior, l2, offset)
     for _ in range(iters):
         p = _sigmoid(X @ w + offset)
         g = X.T @ (p - y) / len(y) + l2 * (w - prior)
         H = (X * (p * (1 - p))[:, None]).T @ X / len(y) + l2 * np.eye(k)
         step = np.linalg.solve(H, g)
-        step *= min(1.0, 1.0 / max(float(np.abs(step).max()), 1e-12))  # damped: no overshoot on flat data
-        w -= step
-        if np.abs(step).max() < 1e-9:
+        t = 1.0
+        while t > 1e-6 and _nll(X, y, w - t * step, prior, l2, offset) > loss:
+            t *= 0.5
+        w = w - t * step
+        loss = _nll(X, y, w, prior, l2, offset)
+        if np.abs(t * step).max() < 1e-9:
             break
     return w
 
