@@ -101,13 +101,18 @@ def _consensus(xy: np.ndarray, w: np.ndarray, P: np.ndarray, dph: np.ndarray, bo
     confident wrong view does not outvote two that agree)."""
     N, V = w.shape
     pairs = np.array(list(combinations(range(V), 2)))  # (K, 2)
+    K = len(pairs)
     Mv = _normal_rows(xy, P) * (w * w)[..., None, None]  # (N, V, 4, 4)
-    Xk = _solve(Mv[:, pairs[:, 0]] + Mv[:, pairs[:, 1]])  # (N, K, 3)
-    valid = (w[:, pairs[:, 0]] > 0) & (w[:, pairs[:, 1]] > 0) & _in_box(Xk, boxes)
-    err = _reproject(Xk, P, xy[:, None], dph[:, None])  # (N, K, V)
-    inl = (err < inlier) & (w[:, None, :] > 0) & valid[..., None]
+    # only the pairs of views that both saw the joint are solved (a big rig sees each player in a few views)
+    n_i, k_i = np.nonzero((w[:, pairs[:, 0]] > 0) & (w[:, pairs[:, 1]] > 0))
+    Xs = _solve(Mv[n_i, pairs[k_i, 0]] + Mv[n_i, pairs[k_i, 1]])  # (m, 3)
+    err = _reproject(Xs, P, xy[n_i], dph[n_i])  # (m, V)
+    inl_m = (err < inlier) & (w[n_i] > 0) & _in_box(Xs[:, None], boxes[n_i])
+    inl = np.zeros((N, K, V), bool)
+    inl[n_i, k_i] = inl_m
     count = inl.sum(-1)
-    mean = np.where(inl, err, 0.0).sum(-1) / np.maximum(count, 1)
+    mean = np.zeros((N, K))
+    mean[n_i, k_i] = np.where(inl_m, err, 0.0).sum(-1) / np.maximum(inl_m.sum(-1), 1)
     best = np.lexsort((mean, -count), axis=-1)[:, 0] if N else np.zeros(0, int)
     agree = inl[np.arange(N), best]
     X = _solve((Mv * agree[..., None, None]).sum(1))
