@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import socket
+
 from proto import courtside_pb2 as pb
 from server import codec
 from server.bench_fanout import _conn, measure
@@ -9,6 +11,19 @@ from server.hub import Client, Hub, Published, Subscription
 from server.source import SimulatedSource
 from server.splice import FrameSplicer
 
+
+def _drain(s: socket.socket) -> bytes:
+    """What the socket holds now (non-blocking reads until it would block or the peer closed)."""
+    s.setblocking(False)
+    got = bytearray()
+    while True:
+        try:
+            chunk = s.recv(1 << 16)
+        except BlockingIOError:
+            return bytes(got)
+        if not chunk:
+            return bytes(got)
+        got += chunk
 
 def _frames(n: int = 5):
     src = SimulatedSource(players=6, seconds=2, backend="walkers")
@@ -113,15 +128,7 @@ def test_fan_out_keeps_bytes_in_order_past_a_full_socket():
         sent = [fan_out([viewer, gone], m, limit=1 << 30, t_us=i) for i, m in enumerate(msgs)]
         assert sent == [(1, 0)] * len(msgs) and gone.sent == 0 and closed.transport.bytes == 0
         assert conn.transport.buffer, "the socket should have filled up"
-        b.setblocking(False)
-        got = bytearray()
-        while True:
-            try:
-                chunk = b.recv(1 << 16)
-            except BlockingIOError:
-                break
-            got += chunk
-        assert bytes(got + conn.transport.buffer) == b"".join(binary_frame(m) for m in msgs)
+        assert _drain(b) + bytes(conn.transport.buffer) == b"".join(binary_frame(m) for m in msgs)
         assert fan_out([viewer], b"x", limit=0, t_us=99) == (0, 1) and viewer.dropped == 1  # over the limit: skipped
     finally:
         a.close()

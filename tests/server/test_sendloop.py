@@ -11,22 +11,9 @@ from server import fanwrite
 from server.fanwrite import binary_frame, fan_out
 from server.hub import Client
 from server.sendloop import HAVE_COMPILED, send_all
-from tests.server.test_fanout import _conn, _SocketTransport
+from tests.server.test_fanout import _conn, _drain, _SocketTransport
 
 needs_numba = pytest.mark.skipif(not HAVE_COMPILED, reason="numba is not installed")
-
-
-def _drain(s: socket.socket) -> bytes:
-    s.setblocking(False)
-    got = bytearray()
-    while True:
-        try:
-            chunk = s.recv(1 << 16)
-        except BlockingIOError:
-            return bytes(got)
-        if not chunk:
-            return bytes(got)
-        got += chunk
 
 
 @needs_numba
