@@ -72,7 +72,7 @@ HEADLINES: tuple[Headline, ...] = (
              "≤ 35 mm", POSE_KINDS, "rows[row=fast]/mpjpe_mm", "mm", 1, SETUP_KINDS),
     Headline("pose_mpjpe_heatmaps", "camera-only pose (heatmaps.pt), held-out motion kinds, seed 51", "≤ 50 mm",
              POSE_KINDS, "rows[row=heatmaps]/mpjpe_mm", "mm", 1, SETUP_KINDS),
-    Headline("pose_mpjpe_points", "LiDAR-only pose (points.pt), gait motion, seed 14", "≤ 70 mm", POSE_ID,
+    Headline("pose_mpjpe_points", "LiDAR-only pose (points.pt), gait motion, seed 14 (not trained on)", "≤ 70 mm", POSE_ID,
              "rows[row=points]/mpjpe_mm", "mm", 1, SETUP_ID),
     Headline("pose_ms", "fast pose network, one core", "≤ 10 ms per player",
              "courtside bench pose --json", "rows[estimator=fast]/ms_per_player", "ms/player", 2),
