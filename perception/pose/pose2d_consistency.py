@@ -26,6 +26,7 @@ from itertools import combinations
 import numpy as np
 
 from perception.geometry.camera import Camera
+from perception.pose.consistency_kernels import HAVE_NUMBA, consensus, undistort_views
 from perception.skeleton import FLIP_PAIRS, NUM_JOINTS
 
 __all__ = ["ConsistencyResult", "consistency_scale", "make_consistent", "disagreement_2d"]
@@ -64,7 +65,10 @@ def _reproject(X: np.ndarray, P: np.ndarray, xy: np.ndarray, depth_per_h: np.nda
     return np.where((z > 0) & np.isfinite(err), err, np.inf)
 
 
-def _in_box(X: np.ndarray, boxes: np.ndarray, margin: float = 0.5) -> np.ndarray:
+_BOX_MARGIN = 0.5  # m a consensus point may lie outside its player's box
+
+
+def _in_box(X: np.ndarray, boxes: np.ndarray, margin: float = _BOX_MARGIN) -> np.ndarray:
     """(N, K) whether points X (N, K, 3) lie in their boxes (N, 7) grown by ``margin`` (the top by the arm
     reach, 0.9 m more, as `perception.pose.plausibility.outside_box`)."""
     d = X - boxes[:, None, :3]
@@ -125,11 +129,15 @@ def _normalised(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.ndarray
     [R | T] (V, 3, 4) and each view's depth over the person height at the box (P, V)."""
     P, V = pose2d.shape[:2]
     Pm = np.stack([c.extrinsic_matrix() for c in cameras])
-    xy = np.zeros((P, V, NUM_JOINTS, 2))
-    for v in range(V):
-        seen = pose2d[:, v, :, 2] > 0
-        if seen.any():
-            xy[:, v][seen] = cameras[v].undistort_normalized(pose2d[:, v][seen][:, :2])
+    if HAVE_NUMBA:
+        xy = undistort_views(np.ascontiguousarray(pose2d, np.float64), np.stack([c.K for c in cameras]),
+                             np.stack([c.dist for c in cameras]), 20)
+    else:
+        xy = np.zeros((P, V, NUM_JOINTS, 2))
+        for v in range(V):
+            seen = pose2d[:, v, :, 2] > 0
+            if seen.any():
+                xy[:, v][seen] = cameras[v].undistort_normalized(pose2d[:, v][seen][:, :2])
     b = np.asarray(boxes, np.float64).reshape(P, 7)
     depth = np.einsum("vj,pj->pv", Pm[:, 2, :3], b[:, :3]) + Pm[None, :, 2, 3]
     return xy, Pm, np.maximum(depth, 0.1) / np.clip(b[:, 5:6], 1.2, 2.2)
@@ -179,14 +187,8 @@ def make_consistent(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.nda
     pi, ji = np.nonzero(checked)
     swapped = 0
     if len(pi):
-        wj = w[pi, :, ji]  # (N, V)
-        dj = dph[pi]
-        X, ok = _consensus(xy[pi, :, ji], wj, Pm, dj, b[pi], inlier)
+        ok, e, e_sw = _checked_errors(xy, w, Pm, dph, b, pi, ji, inlier)
         good = ok.sum(-1) >= 2  # a consensus of at least two views
-        e = _reproject(X, Pm, xy[pi, :, ji], dj)
-        e_sw = _reproject(X, Pm, xy[pi, :, _PARTNER[ji]], dj)
-        e = np.where(good[:, None] & (wj > 0), e, np.nan)
-        e_sw = np.where(good[:, None] & (w[pi, :, _PARTNER[ji]] > 0), e_sw, np.nan)
         error[pi, :, ji], agree[pi, ji] = e, np.where(good, ok.sum(-1), 0)
         if swap:
             swapped = _swap_pairs(out, error, pi, ji, e_sw, inlier)
@@ -194,6 +196,24 @@ def make_consistent(pose2d: np.ndarray, cameras: Sequence[Camera], boxes: np.nda
     lowered = int(((scale < 1.0) & (out[..., 2] > 0)).sum())
     out[..., 2] *= scale
     return ConsistencyResult(out, error, agree, swapped, lowered)
+
+
+def _checked_errors(xy: np.ndarray, w: np.ndarray, Pm: np.ndarray, dph: np.ndarray, b: np.ndarray,
+                    pi: np.ndarray, ji: np.ndarray, inlier: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The agreeing views (N, V) of the checked joints (players ``pi``, joints ``ji``), each view's error
+    against the consensus (N, V) and its partner label's (NaN: not seen, or fewer than two views agree);
+    compiled (`perception.pose.consistency_kernels`) with numba, else in numpy."""
+    wj, dj = w[pi, :, ji], dph[pi]  # (N, V)
+    xy_j, xy_sw, w_sw = xy[pi, :, ji], xy[pi, :, _PARTNER[ji]], w[pi, :, _PARTNER[ji]]
+    if HAVE_NUMBA:
+        return consensus(np.ascontiguousarray(xy_j), np.ascontiguousarray(wj), np.ascontiguousarray(xy_sw),
+                         np.ascontiguousarray(w_sw), np.ascontiguousarray(Pm), np.ascontiguousarray(dj),
+                         np.ascontiguousarray(b[pi]), float(inlier), _BOX_MARGIN)
+    X, ok = _consensus(xy_j, wj, Pm, dj, b[pi], inlier)
+    good = (ok.sum(-1) >= 2)[:, None]
+    e = np.where(good & (wj > 0), _reproject(X, Pm, xy_j, dj), np.nan)
+    e_sw = np.where(good & (w_sw > 0), _reproject(X, Pm, xy_sw, dj), np.nan)
+    return ok, e, e_sw
 
 
 def _swap_pairs(out: np.ndarray, error: np.ndarray, pi: np.ndarray, ji: np.ndarray, e_sw: np.ndarray,
