@@ -73,6 +73,10 @@ class PosePrep:
     pose2d: np.ndarray | None  # (P, V, 15, 3) associated 2D poses (None when no track is active)
     # the main-route players' heatmap volumes, the first made already (``PoseEstimator.prepare_heat``), or None
     heat: HeatPart | None = None
+    # with ``heat``: every player's route and state (``PoseEstimator.routes``) and the consistency-checked 2D
+    # poses (k, V, 15, 3) of the first k main-route players, the ones ``heat`` was made from
+    routes: tuple[np.ndarray, np.ndarray] | None = None
+    checked: np.ndarray | None = None
 
 
 def shipped_checkpoint(variant: str) -> Path | None:
@@ -178,17 +182,18 @@ class PoseEstimator:
         return points
 
     def estimate(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
-                 boxes: np.ndarray, model: PoseModel | None | str = "main", heat=None
-                 ) -> tuple[np.ndarray, np.ndarray]:
+                 boxes: np.ndarray, model: PoseModel | None | str = "main", heat=None,
+                 checked: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Joints (P, 15, 3) and confidences (P, 15) from prepared inputs (``model``: "main" = the
         estimator's own, None = triangulation, or a model; ``heat``: the first players' heatmap volumes,
-        a `PoseModel.heat_part`). Triangulation leaves a joint it cannot place NaN with confidence 0."""
+        a `PoseModel.heat_part`; ``checked``: the first players' 2D poses after ``consistent_pose2d``,
+        made already). Triangulation leaves a joint it cannot place NaN with confidence 0."""
         model = self.model if isinstance(model, str) else model
         P = len(points)
         if P == 0:
             return np.zeros((0, NUM_JOINTS, 3)), np.zeros((0, NUM_JOINTS))
         if model is None or model.cfg.mode != "points":
-            pose2d = self.consistent_pose2d(pose2d, boxes)
+            pose2d = self._checked(pose2d, boxes, checked)
         if model is not None:
             joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
                                         self.config.tta, self.config.max_views or None, heat)
@@ -207,6 +212,16 @@ class PoseEstimator:
         if not c.enabled or len(self.rig.cameras) < 3:
             return pose2d
         return make_consistent(pose2d, self.rig.cameras, boxes, c.inlier, c.drop, c.floor, c.swap).pose2d
+
+    def _checked(self, pose2d: np.ndarray, boxes: np.ndarray, checked: np.ndarray | None) -> np.ndarray:
+        """``consistent_pose2d`` of the players, the first ``len(checked)`` taken from ``checked`` (each
+        player's check is its own: the same values as checking them all at once)."""
+        k = 0 if checked is None else min(len(checked), len(pose2d))
+        if k == 0:
+            return self.consistent_pose2d(pose2d, boxes)
+        if k == len(pose2d):
+            return checked[:k]
+        return np.concatenate([checked[:k], self.consistent_pose2d(pose2d[k:], boxes[k:])])
 
     def rescale_by_2d(self, joints: np.ndarray, conf: np.ndarray, pose2d: np.ndarray, boxes: np.ndarray,
                       main: np.ndarray | None = None) -> np.ndarray:
@@ -237,22 +252,24 @@ class PoseEstimator:
         back-projects only the others: the same values, part of the work moved to the caller's thread)."""
         if players <= 0 or not prep.active or self.model is None:
             return prep
-        routes, _ = self.routes(prep.points, prep.pose2d)
-        main = np.flatnonzero(routes == ROUTE_MAIN)
+        routes = self.routes(prep.points, prep.pose2d)
+        main = np.flatnonzero(routes[0] == ROUTE_MAIN)
         idx = main[:players]
         if len(idx) == 0:
             return prep
         pose2d = self.consistent_pose2d(prep.pose2d[idx], prep.boxes[idx])  # as ``estimate`` sees them
         heat = self.model.heat_part(len(main), prep.centres[idx], pose2d, self.cams, self.config.max_views or None)
-        return prep if heat is None else replace(prep, heat=heat)
+        return prep if heat is None else replace(prep, heat=heat, routes=routes, checked=pose2d)
 
     def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,
-                        boxes: np.ndarray, heat=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                        boxes: np.ndarray, heat=None, routes: tuple[np.ndarray, np.ndarray] | None = None,
+                        checked: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joints (P, 15, 3), confidences (P, 15) and states (P,) of each player from the evidence it has
         (`perception.pose.states.route_players`); NOT_ESTIMATED players have NaN joints, confidence 0
-        (``heat``: the first main-route players' heatmap volumes, ``prepare_heat``)."""
+        (``heat``, ``routes``, ``checked``: what ``prepare_heat`` made, the first main-route players'
+        heatmap volumes and checked 2D poses and everyone's routes)."""
         P = len(points)
-        routes, states = self.routes(points, pose2d)
+        routes, states = self.routes(points, pose2d) if routes is None else (routes[0], routes[1].copy())
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
         for route, model in ((ROUTE_MAIN, "main"), (ROUTE_POINTS, self.points_model), (ROUTE_TRIANGULATE, None),
@@ -260,8 +277,9 @@ class PoseEstimator:
             idx = np.flatnonzero(routes == route)
             if len(idx) == 0:
                 continue
+            main = route == ROUTE_MAIN
             j, c = self.estimate([points[i] for i in idx], centres[idx], pose2d[idx], boxes[idx], model,
-                                 heat if route == ROUTE_MAIN else None)
+                                 heat if main else None, checked if main else None)
             joints[idx], conf[idx] = j, c
             if route == ROUTE_TRIANGULATE:
                 few = np.isfinite(j).all(-1).sum(1) < self.config.min_placed_joints
@@ -350,7 +368,8 @@ class PoseEstimator:
         warn_frame_inputs(None if model is None else model.cfg.mode, None if model is None else model.path,
                           bool(frame.clouds), bool(frame.pose2d), self._warned)
         active, points, boxes, centres, pose2d = prep.active, prep.points, prep.boxes, prep.centres, prep.pose2d
-        joints, conf, states = self.estimate_routed(points, centres, pose2d, boxes, prep.heat)
+        joints, conf, states = self.estimate_routed(points, centres, pose2d, boxes, prep.heat, prep.routes,
+                                                    prep.checked)
         ids = [int(t.track_id) for t in active]
         usable = states != int(PoseState.NOT_ESTIMATED)
         feed = usable & (self.deviation(ids, joints, boxes) <= self.config.profile_max_deviation)

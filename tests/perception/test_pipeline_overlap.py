@@ -89,6 +89,36 @@ def test_heatmaps_made_in_part_on_the_detection_side_give_the_same_poses():
     assert est.prepare_heat(prep, 0) is prep
 
 
+def test_the_detection_side_checks_its_players_2d_once(monkeypatch):
+    import perception.pose.estimator as estimator
+
+    sim, frames = _frames(4)
+    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", stats=False))
+    est = pipe.pose
+    out, frame = pipe._front(frames[3])
+    prep = est.prepare(frame, out.tracks, out.detections, cloud=pipe.detector.last_cloud)
+    n = len(prep.active)
+    ref = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes)
+    checked_players = []
+    real = estimator.make_consistent
+
+    def counted(pose2d, *a, **k):
+        checked_players.append(len(pose2d))
+        return real(pose2d, *a, **k)
+
+    monkeypatch.setattr(estimator, "make_consistent", counted)
+    for k in (1, n - 1, n):
+        checked_players.clear()
+        part = est.prepare_heat(prep, k)
+        assert len(part.checked) == k and part.routes is not None
+        states = part.routes[1].copy()
+        got = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes, part.heat, part.routes,
+                                  part.checked)
+        _same(got, ref)
+        assert sum(checked_players) == n  # each main-route player once, on one side or the other
+        np.testing.assert_array_equal(part.routes[1], states)  # the carried states are not written to
+
+
 def _same(got, ref):
     """Joints, confidences and states equal (the compiled back-projection's floats can move by ~1e-6 between
     two calls on the same inputs, so joints and confidences to 1e-5)."""
