@@ -71,7 +71,8 @@ def _add_normal(M: np.ndarray, x: float, y: float, ww: float, Pv: np.ndarray) ->
 
 @inline_jit
 def _cholesky(M: np.ndarray, L: np.ndarray) -> bool:
-    """L[:4] (lower) with L L^T = M + s I, s = 1e-12 trace M; False when that is not definite."""
+    """L[:4] (lower) with L L^T = M + s I, s = 1e-12 trace M, its diagonal stored as the reciprocals;
+    False when that is not definite."""
     s = 1e-12 * (M[0, 0] + M[1, 1] + M[2, 2] + M[3, 3])
     for i in range(4):
         for k in range(i + 1):
@@ -81,9 +82,9 @@ def _cholesky(M: np.ndarray, L: np.ndarray) -> bool:
             if i == k:
                 if not acc > 0.0:
                     return False
-                L[i, i] = np.sqrt(acc)
+                L[i, i] = 1.0 / np.sqrt(acc)
             else:
-                L[i, k] = acc / L[k, k]
+                L[i, k] = acc * L[k, k]
     return True
 
 
@@ -137,18 +138,18 @@ def _inverse_steps(work: np.ndarray) -> bool:
             acc = work[4, i]
             for m in range(i):
                 acc -= work[i, m] * work[5, m]
-            work[5, i] = acc / work[i, i]
+            work[5, i] = acc * work[i, i]
         for i in range(3, -1, -1):
             acc = work[5, i]
             for m in range(i + 1, 4):
                 acc -= work[m, i] * work[5, m]
-            work[5, i] = acc / work[i, i]
+            work[5, i] = acc * work[i, i]
         norm = np.sqrt(work[5, 0] ** 2 + work[5, 1] ** 2 + work[5, 2] ** 2 + work[5, 3] ** 2)
         dot = work[5, 0] * work[4, 0] + work[5, 1] * work[4, 1] + work[5, 2] * work[4, 2] + work[5, 3] * work[4, 3]
-        sign = 1.0 if dot >= 0.0 else -1.0
+        scale = (1.0 if dot >= 0.0 else -1.0) / norm
         change = 0.0
         for i in range(4):
-            zi = sign * work[5, i] / norm
+            zi = work[5, i] * scale
             change = max(change, abs(zi - work[4, i]))
             work[4, i] = zi
         if change < 1e-14:
@@ -174,8 +175,8 @@ def _view_error(X: np.ndarray, Pv: np.ndarray, x: float, y: float, dph: float) -
     cx = Pv[0, 0] * X[0] + Pv[0, 1] * X[1] + Pv[0, 2] * X[2] + Pv[0, 3]
     cy = Pv[1, 0] * X[0] + Pv[1, 1] * X[1] + Pv[1, 2] * X[2] + Pv[1, 3]
     z = Pv[2, 0] * X[0] + Pv[2, 1] * X[1] + Pv[2, 2] * X[2] + Pv[2, 3]
-    zs = 1e-6 if abs(z) < 1e-6 else z
-    dx, dy = cx / zs - x, cy / zs - y
+    iz = 1.0 / (1e-6 if abs(z) < 1e-6 else z)
+    dx, dy = cx * iz - x, cy * iz - y
     e = np.sqrt(dx * dx + dy * dy) * dph
     return e if (z > 0 and np.isfinite(e)) else np.inf
 
