@@ -9,9 +9,7 @@ shift, the exponential, the entropy's product, the marginals). Here:
 2. ``shifted_logits``: per joint, ``d = max(beta V - max(beta V), -87)`` in two passes over one joint's
    volume (it stays in the cache), written once;
 3. ``torch.exp`` of ``d`` (vectorised);
-4. ``moments``: per joint the sum of ``e``, of ``e d`` and the three marginals in one pass (float64 sums);
-
-steps 2-4 a few players at a time, so that their volumes stay in the cache from one step to the next.
+4. ``moments``: per joint the sum of ``e``, of ``e d`` and the three marginals in one pass (float64 sums).
 
 The joint is the marginals' expectation and the entropy ``H = log s - sum(e d) / s``, as ``soft_argmax``
 computes them (its clamp at -87 included); the result agrees with the torch path to float rounding (tested).
@@ -27,8 +25,6 @@ from perception.jit import HAVE_NUMBA, prange
 from perception.jit import fast_parallel_jit as _fast  # parallel loops over (player, channel)
 
 __all__ = ["HAVE_NUMBA", "max_planes", "plane_soft_argmax"]
-
-_CHUNK_BYTES = 2 << 20  # the logit volumes of the players in one pass of ``plane_soft_argmax``
 
 
 @_fast
@@ -119,34 +115,22 @@ def _moments(e, d, sums, mx, my, mz):
         sums[p, j, 1] = sd
 
 
-def _chunk(joints: int, resolution: int) -> int:
-    """Players per pass of ``plane_soft_argmax``: their logit and exponential volumes stay in the L2 cache
-    between its three passes (about 1 MB each; one player of 15 joints at R 24 is 0.8 MB)."""
-    return max(1, _CHUNK_BYTES // (4 * joints * resolution ** 3))
-
-
 def plane_soft_argmax(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor, heat: torch.Tensor | None,
                       gain: float, cube_m: float, beta: float) -> tuple[torch.Tensor, torch.Tensor]:
     """``soft_argmax(beta, A + B + C + gain H)`` of the plane maps a (B, J, X, Y), b (B, J, X, Z),
     c (B, J, Y, Z) and the heatmaps (B, J, X, Y, Z) or None: joints (B, J, 3) relative to the cube centre
-    and entropies (B, J), float32. The players go a few at a time through the three passes (each player's
-    values are its own: the same floats as all at once)."""
+    and entropies (B, J), float32."""
     n_b, n_j, R = a.shape[0], a.shape[1], a.shape[2]
     has_heat = heat is not None
     h = heat.contiguous().numpy() if has_heat else np.zeros((1, 1, 1, 1, 1), np.float32)
-    an, bn, cn = a.contiguous().numpy(), b.contiguous().numpy(), c.contiguous().numpy()
-    k = max(1, min(n_b, _chunk(n_j, R)))
-    d, e = torch.empty((k, n_j, R, R, R)), torch.empty((k, n_j, R, R, R))
+    d = torch.empty((n_b, n_j, R, R, R))
     top = np.zeros((n_b, n_j), np.float32)
+    _shifted_logits(a.contiguous().numpy(), b.contiguous().numpy(), c.contiguous().numpy(), h, np.float32(gain),
+                    np.float32(beta), has_heat, d.numpy(), top)
+    e = torch.exp(d)
     sums = np.zeros((n_b, n_j, 2))
     marg = np.zeros((3, n_b, n_j, R))
-    for s in range(0, n_b, k):
-        t = min(n_b, s + k)
-        dt, et = d[: t - s], e[: t - s]
-        _shifted_logits(an[s:t], bn[s:t], cn[s:t], h[s:t] if has_heat else h, np.float32(gain), np.float32(beta),
-                        has_heat, dt.numpy(), top[s:t])
-        torch.exp(dt, out=et)
-        _moments(et.numpy(), dt.numpy(), sums[s:t], marg[0, s:t], marg[1, s:t], marg[2, s:t])
+    _moments(e.numpy(), d.numpy(), sums, marg[0], marg[1], marg[2])
     axis = torch.linspace(-cube_m / 2, cube_m / 2, R, dtype=torch.float32).double().numpy()
     s = sums[..., 0]
     joints = (marg @ axis) / s[None]  # (3, B, J)

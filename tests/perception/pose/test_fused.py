@@ -35,23 +35,6 @@ def test_plane_soft_argmax_matches_the_broadcast_sum_and_soft_argmax():
         np.testing.assert_allclose(ent.numpy(), ref_h.numpy(), atol=2e-4)
 
 
-def test_plane_soft_argmax_a_few_players_at_a_time_gives_the_same_floats(monkeypatch):
-    g = torch.Generator().manual_seed(4)
-    B, J, R = 5, 15, 12
-    a, b, c = (torch.randn(B, J, R, R, generator=g) * 0.3 for _ in range(3))
-    heat = torch.rand(B, J, R, R, R, generator=g)
-    for h in (heat, None):
-        monkeypatch.setattr(fused, "_CHUNK_BYTES", 1 << 40)  # every player in one pass
-        whole = fused.plane_soft_argmax(a, b, c, h, 1.3, 2.0, 30.0)
-        for players in (1, 2, 3):
-            monkeypatch.setattr(fused, "_CHUNK_BYTES", players * 4 * J * R ** 3)
-            assert fused._chunk(J, R) == players
-            part = fused.plane_soft_argmax(a, b, c, h, 1.3, 2.0, 30.0)
-            assert torch.equal(part[0], whole[0]) and torch.equal(part[1], whole[1])
-    empty = fused.plane_soft_argmax(a[:0], b[:0], c[:0], heat[:0], 1.3, 2.0, 30.0)
-    assert empty[0].shape == (0, J, 3) and empty[1].shape == (0, J)
-
-
 @pytest.mark.parametrize("mode", ["both", "points", "heatmaps"])
 def test_the_fused_forward_matches_the_networks_forward(mode):
     torch.manual_seed(2)
