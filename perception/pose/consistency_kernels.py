@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.jit import HAVE_NUMBA, inline_jit, jit
+from perception.jit import HAVE_NUMBA, jit
 
 __all__ = ["HAVE_NUMBA", "consensus", "undistort_views"]
 
@@ -60,7 +60,7 @@ def undistort_views(pose2d: np.ndarray, K: np.ndarray, dist: np.ndarray, iterati
     return out
 
 
-@inline_jit
+@jit
 def _add_normal(M: np.ndarray, x: float, y: float, ww: float, Pv: np.ndarray) -> None:
     """M += ww (r1 r1^T + r2 r2^T), r1 = x p3 - p1, r2 = y p3 - p2 of the view's [R | T] Pv (3, 4)."""
     for i in range(4):
@@ -69,7 +69,7 @@ def _add_normal(M: np.ndarray, x: float, y: float, ww: float, Pv: np.ndarray) ->
             M[i, k] += ww * (r1i * (x * Pv[2, k] - Pv[0, k]) + r2i * (y * Pv[2, k] - Pv[1, k]))
 
 
-@inline_jit
+@jit
 def _cholesky(M: np.ndarray, L: np.ndarray) -> bool:
     """L[:4] (lower) with L L^T = M + s I, s = 1e-12 trace M, its diagonal stored as the reciprocals;
     False when that is not definite."""
@@ -88,7 +88,7 @@ def _cholesky(M: np.ndarray, L: np.ndarray) -> bool:
     return True
 
 
-@inline_jit
+@jit
 def _jacobi_least(M: np.ndarray, work: np.ndarray) -> None:
     """work[4] = the unit eigenvector of the symmetric 4 x 4 M's least eigenvalue (cyclic Jacobi rotations;
     for the rare matrices whose two least eigenvalues are too close for inverse iteration)."""
@@ -126,7 +126,7 @@ def _jacobi_least(M: np.ndarray, work: np.ndarray) -> None:
         work[4, k] = E[k, j]
 
 
-@inline_jit
+@jit
 def _inverse_steps(work: np.ndarray) -> bool:
     """Inverse iteration with the Cholesky factor in work[:4] from work[4] = (0, 0, 0, 1) (work[5] the
     scratch); True when a step moved the unit vector by less than 1e-14 within ``_ITERS`` steps."""
@@ -169,7 +169,7 @@ def least_vector(M: np.ndarray, X: np.ndarray, work: np.ndarray) -> None:
         X[i] = work[4, i] / w
 
 
-@inline_jit
+@jit
 def _view_error(X: np.ndarray, Pv: np.ndarray, x: float, y: float, dph: float) -> float:
     """The distance in person heights of X's projection in view Pv (3, 4) from (x, y) (inf: behind it)."""
     cx = Pv[0, 0] * X[0] + Pv[0, 1] * X[1] + Pv[0, 2] * X[2] + Pv[0, 3]
@@ -181,7 +181,7 @@ def _view_error(X: np.ndarray, Pv: np.ndarray, x: float, y: float, dph: float) -
     return e if (z > 0 and np.isfinite(e)) else np.inf
 
 
-@inline_jit
+@jit
 def _in_box(X: np.ndarray, box: np.ndarray, c: float, s: float, margin: float) -> bool:
     """Whether X lies in the box (7,) of yaw cosine c and sine s grown by ``margin`` (the top by 0.9 m
     more), as the numpy path."""

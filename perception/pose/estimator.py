@@ -125,20 +125,25 @@ class PoseEstimator:
         self._warned: set[str] = set()
 
     def warm_up(self) -> None:
-        """Compile the networks' numba kernels now, on one stand-in player, so that the first frame with a
-        player does not stall a live stream for seconds (the first run of a fresh install compiles them)."""
+        """Compile the networks' and the 2D consistency step's numba kernels now, on one stand-in player, so
+        that the first frame with a player does not stall a live stream for seconds (the first run of a fresh
+        install compiles them; later runs load them from numba's cache, about a second)."""
         from perception.pose.kernels import HAVE_NUMBA
 
         models = [m for m in (self.model, self.images_model) if m is not None and m.cfg.mode != "points"]
-        if not HAVE_NUMBA or self.cams is None or not models:
+        if not HAVE_NUMBA or self.cams is None:
             return
         centre = np.array([[0.0, 0.0, 1.0]])
+        box = np.array([[0.0, 0.0, 1.0, 0.5, 0.5, 1.8, 0.0]])
         pose2d = np.zeros((1, len(self.rig.cameras), NUM_JOINTS, 3), np.float32)
         for v, cam in enumerate(self.rig.cameras):
             pose2d[0, v, :, :2] = cam.project(centre)[0]
             pose2d[0, v, :, 2] = 1.0
+        self.consistent_pose2d(pose2d, box)
+        if not models:
+            return
         points = [np.repeat(centre, 16, axis=0).astype(np.float32)]
-        CloudCrops(points[0], self.config.floor_clear_m).crop(np.array([0.0, 0.0, 1.0, 0.5, 0.5, 1.8, 0.0]))
+        CloudCrops(points[0], self.config.floor_clear_m).crop(box[0])
         for m in models:
             m.predict(points, centre, pose2d, self.cams, 1, "none", self.config.max_views or None)
 
