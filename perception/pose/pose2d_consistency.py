@@ -15,6 +15,9 @@ each joint's confidence is multiplied by
 so a confident gross error (MediaPipe on a small or occluded player) stops pulling the network's heatmaps.
 A joint seen in fewer than three views, or whose views agree on nothing, is left as it is: two views
 cannot tell which one is wrong.
+
+With numba the consensus, the errors and the undistortion run compiled (`perception.pose.consistency_kernels`,
+the same decisions and values to rounding); without it, in numpy here.
 """
 
 from __future__ import annotations
