@@ -19,11 +19,13 @@ colours (``kit_bgr``) name the clusters; without them the team first seen in the
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+
+from perception.analytics.team_officials import LineEvidence, colour_scores, official_centre, on_line, pick_officials
 
 __all__ = ["TEAM_UNKNOWN", "TEAM_OFFICIAL", "TeamConfig", "TeamClassifier", "torso_colour", "bgr_to_lab"]
 
@@ -44,6 +46,9 @@ class TeamConfig:
     history: int = 200  # a track's latest crop colours whose median is its colour for clustering
     vote_margin: float = 0.2  # a crop votes only when its nearest centre is this share nearer than the next
     officials: bool | None = None  # None: decide from the colours; True / False: a team sheet (roster) says
+    line_margin_m: float = 0.6  # a track this near the boundary lines, or outside them, is "on the line"
+    live_frames: int = 50  # a track seen within this many frames competes for the sheet's official places
+    official_score: float = 0.5  # the least official-like score (0..1) of a track taken for an official
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -88,6 +93,20 @@ class _TrackColour:
     n: int = 0
     votes: dict[int, float] = field(default_factory=dict)
     team: int = TEAM_UNKNOWN
+    side: int = TEAM_UNKNOWN  # the team vote between the two teams alone (with a sheet's official count)
+    side_votes: dict[int, float] = field(default_factory=dict)
+    lines: LineEvidence = field(default_factory=LineEvidence)
+
+
+def _nearest(cen: np.ndarray, teams: list[int], c: np.ndarray, margin: float) -> int | None:
+    """The team of the centre nearest ``c``; None when the next is within ``margin`` (a share) as near."""
+    d = np.linalg.norm(cen - c, axis=1)
+    if len(d) < 2:
+        return teams[0]
+    order = np.argsort(d)
+    if d[order[0]] > (1.0 - margin) * d[order[1]]:
+        return None
+    return teams[int(order[0])]
 
 
 def _kmeans(x: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -100,13 +119,28 @@ def _kmeans(x: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarra
 class TeamClassifier:
     """Online kit-colour teams per track id (``observe`` crops colours each frame, ``teams`` to read)."""
 
-    def __init__(self, config: TeamConfig | None = None, kit_bgr: dict[int, tuple[int, int, int]] | None = None):
+    def __init__(self, config: TeamConfig | None = None, kit_bgr: dict[int, tuple[int, int, int]] | None = None,
+                 officials: int | None = None, court=None):
         self.config = config or TeamConfig()
         self._scale = np.array([self.config.lightness_weight, 1.0, 1.0])
         self._tracks: dict[int, _TrackColour] = {}
         self._centres: dict[int, np.ndarray] = {}  # team -> centre (weighted Lab)
         self._kits = {int(t): bgr_to_lab(np.array(c, np.float64)) * self._scale for t, c in (kit_bgr or {}).items()}
         self._frames = 0
+        self._officials = officials  # a team sheet's head count of officials (None: not known)
+        self._court = court  # the playing area, for the on-the-line evidence (None: colour only)
+
+    @classmethod
+    def from_sheet(cls, sheet, config: TeamConfig | None = None, court=None) -> TeamClassifier:
+        """A classifier for a ``perception.analytics.teamsheet.TeamSheet``: its kits (the officials' too) name
+        the colour clusters; its officials (or their absence) bound who can be an official."""
+        config = config or TeamConfig()
+        if not sheet.entries:
+            return cls(config, sheet.kits_bgr(), court=court)
+        count = sum(e.team == TEAM_OFFICIAL for e in sheet.entries)
+        if not count and config.officials is None:
+            config = replace(config, officials=False)  # a sheet without officials: no kit group is named so
+        return cls(config, sheet.kits_bgr(), officials=count or None, court=court)
 
     @property
     def kit_lab(self) -> dict[int, np.ndarray]:
@@ -121,8 +155,10 @@ class TeamClassifier:
             out[team] = tuple(int(round(v)) for v in np.clip(bgr * 255.0, 0, 255))
         return out
 
-    def observe(self, colours: dict[int, list[np.ndarray]]) -> dict[int, int]:
-        """One frame: track id -> its crops' torso colours (Lab). Returns every known track's team."""
+    def observe(self, colours: dict[int, list[np.ndarray]], xy: dict[int, tuple[float, float]] | None = None
+                ) -> dict[int, int]:
+        """One frame: track id -> its crops' torso colours (Lab), and optionally track id -> its court position
+        (for a sheet's officials: the on-the-line evidence). Returns every known track's team."""
         scaled = {int(t): [np.asarray(c, np.float64) * self._scale for c in cols if c is not None]
                   for t, cols in colours.items()}
         for tid, cols in scaled.items():
@@ -135,7 +171,32 @@ class TeamClassifier:
         if self._centres:
             for tid, cols in scaled.items():
                 self._vote(self._tracks[tid], cols)
+        if self._officials:
+            self._place_officials(scaled, xy or {})
         return self.teams()
+
+    def _place_officials(self, scaled: dict[int, list[np.ndarray]], xy: dict[int, tuple[float, float]]) -> None:
+        """A sheet's officials (``perception.analytics.team_officials``): the most official-like live tracks."""
+        cfg = self.config
+        for tid in scaled:
+            ev = self._tracks[tid].lines
+            ev.last = self._frames
+            if tid in xy and self._court is not None:
+                ev.line = ev.line * cfg.decay + on_line(self._court, xy[tid], cfg.line_margin_m)
+                ev.frames = ev.frames * cfg.decay + 1.0
+        live = {t: tc for t, tc in self._tracks.items() if self._frames - tc.lines.last <= cfg.live_frames}
+        lines = {t: tc.lines.share() for t, tc in live.items()}
+        scores = dict(lines)
+        if 0 in self._centres and 1 in self._centres:
+            colours = {t: np.median(np.asarray(tc.recent), axis=0) for t, tc in live.items() if tc.recent}
+            fallback = self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL))
+            centre = official_centre(colours, lines, fallback)
+            teams = np.stack([self._centres[0], self._centres[1]])
+            for t, s in colour_scores(colours, teams, centre).items():
+                scores[t] = max(scores.get(t, 0.0), s)
+        chosen = pick_officials(scores, self._officials, cfg.official_score)
+        for tid, tc in self._tracks.items():
+            tc.team = TEAM_OFFICIAL if tid in chosen else tc.side
 
     def teams(self) -> dict[int, int]:
         return {tid: tc.team for tid, tc in self._tracks.items()}
@@ -143,24 +204,33 @@ class TeamClassifier:
     def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
         if tc.n < self.config.min_frames or not cols:
             return
-        cfg = self.config
         teams = list(self._centres)
         cen = np.stack([self._centres[t] for t in teams])
-        for t in tc.votes:
-            tc.votes[t] *= cfg.decay
-        for c in cols:
-            d = np.linalg.norm(cen - c, axis=1)
-            order = np.argsort(d)
-            if d[order[0]] > (1.0 - cfg.vote_margin) * d[order[1]]:
-                continue  # between two kits: no vote
-            team = teams[int(order[0])]
-            tc.votes[team] = tc.votes.get(team, 0.0) + 1.0
-        if not tc.votes:
+        if not self._officials:
+            tc.team = self._decide(tc.votes, tc.team, [_nearest(cen, teams, c, self.config.vote_margin) for c in cols])
             return
-        best, n = max(tc.votes.items(), key=lambda kv: kv[1])
-        cur = tc.votes.get(tc.team, 0.0) if tc.team != TEAM_UNKNOWN else 0.0
-        if tc.team == TEAM_UNKNOWN or (best != tc.team and n >= cfg.hysteresis * cur and n - cur >= cfg.min_votes):
-            tc.team = best
+        sides = [t for t in teams if t != TEAM_OFFICIAL]
+        if len(sides) == 2:
+            scen = np.stack([self._centres[t] for t in sides])
+            tc.side = self._decide(tc.side_votes, tc.side,
+                                   [_nearest(scen, sides, c, self.config.vote_margin) for c in cols])
+
+    def _decide(self, votes: dict[int, float], team: int, ballots: list[int | None]) -> int:
+        """Fade ``votes``, add this frame's ``ballots`` (None: abstained) and return the team they now give
+        (``team`` changes only past the hysteresis)."""
+        cfg = self.config
+        for t in votes:
+            votes[t] *= cfg.decay
+        for b in ballots:
+            if b is not None:
+                votes[b] = votes.get(b, 0.0) + 1.0
+        if not votes:
+            return team
+        best, n = max(votes.items(), key=lambda kv: kv[1])
+        cur = votes.get(team, 0.0) if team != TEAM_UNKNOWN else 0.0
+        if team == TEAM_UNKNOWN or (best != team and n >= cfg.hysteresis * cur and n - cur >= cfg.min_votes):
+            return best
+        return team
 
     def _refit(self) -> None:
         ready = [tc for tc in self._tracks.values() if tc.n >= self.config.min_frames and tc.recent]
@@ -192,14 +262,20 @@ class TeamClassifier:
         return labels, centres
 
     def _name(self, centres: np.ndarray, counts: np.ndarray) -> dict[int, np.ndarray]:
-        """Cluster -> team: by the team sheet's kits, else by the previous fit, else by size."""
+        """Cluster -> team: by the team sheet's kits, else by the previous fit, else by size. Two clusters
+        are only ever named 0 and 1; a third cluster that the reference does not name is the officials."""
         ref = self._kits or self._centres
-        if ref:
+        if len(centres) == 2:
+            ref = {t: c for t, c in ref.items() if t != TEAM_OFFICIAL}
+        if len(ref) >= 2:
             teams = list(ref)
             cost = np.linalg.norm(centres[:, None, :] - np.stack([ref[t] for t in teams])[None], axis=2)
             rows, cols = linear_sum_assignment(cost)
             named = {teams[c]: centres[r] for r, c in zip(rows, cols, strict=True)}
-            if len(named) == len(centres):
+            left = [r for r in range(len(centres)) if r not in set(rows)]
+            if left and TEAM_OFFICIAL not in named:
+                named[TEAM_OFFICIAL] = centres[left[0]]
+            if len(named) == len(centres) and {0, 1} <= set(named):
                 return named
         order = np.argsort(-counts, kind="stable")
         named = {}

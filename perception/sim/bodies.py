@@ -43,6 +43,7 @@ __all__ = [
     "BodyProfile",
     "HEIGHTS",
     "make_profiles",
+    "team_kits",
     "BodyAnimator",
     "Capsules",
     "body_capsules",
@@ -121,6 +122,20 @@ class BodyProfile:
 HEIGHTS = {"basketball": (1.92, 0.08, 1.75, 2.10), "football": (1.81, 0.065, 1.65, 1.98)}
 
 
+_PROFILE_STREAM = 0x0B0D1E5
+
+
+def _draw_kits(rng: np.random.Generator) -> dict[int, tuple[tuple[int, int, int], tuple[int, int, int]]]:
+    kit_order = rng.permutation(len(_KITS))
+    return {0: _KITS[kit_order[0]], 1: _KITS[kit_order[1]], TEAM_OFFICIAL: _OFFICIAL_KIT}
+
+
+def team_kits(seed: int) -> dict[int, tuple[int, int, int]]:
+    """team (0, 1; 2 = officials) -> the shirt colour (B, G, R) that ``make_profiles`` gives it for ``seed``:
+    what a simulated game's team sheet says about the kits."""
+    return {team: shirt for team, (shirt, _shorts) in _draw_kits(np.random.default_rng([int(seed), _PROFILE_STREAM])).items()}
+
+
 def make_profiles(players: Sequence[PlayerInfo], seed: int, court: str | None = None) -> dict[int, BodyProfile]:
     """Individual bodies for a roster.
 
@@ -135,9 +150,8 @@ def make_profiles(players: Sequence[PlayerInfo], seed: int, court: str | None = 
         Kit and shorts colours are those of the team; the two teams' kits differ.
     """
     mean_h, sd_h, min_h, max_h = HEIGHTS.get(court or "basketball", HEIGHTS["basketball"])
-    rng = np.random.default_rng([int(seed), 0x0B0D1E5])
-    kit_order = rng.permutation(len(_KITS))
-    kits = {0: _KITS[kit_order[0]], 1: _KITS[kit_order[1]], TEAM_OFFICIAL: _OFFICIAL_KIT}
+    rng = np.random.default_rng([int(seed), _PROFILE_STREAM])
+    kits = _draw_kits(rng)
     out: dict[int, BodyProfile] = {}
     for info in players:
         official = info.team == TEAM_OFFICIAL
