@@ -8,7 +8,9 @@ out of the officials. A team sheet that lists ``count`` officials bounds them: e
   players rarely stand on them), and
 - where their colour lies between the two teams' kits and the officials' — ``d_team / (d_team + d_off)``
   of the median of their latest crops, 0.5 halfway — with the officials' kit measured on the tracks that
-  stay on the lines (the assistant referees), else the colour cluster named officials, else the sheet's;
+  stay on the lines (the assistant referees), else the colour cluster named officials, else the sheet's
+  (not used when the sheet's officials' kit is within ``official_gap`` of a team's: the sheet says that
+  team dresses like them);
 
 and the ``count`` highest-scored tracks scoring at least ``min_score`` are the officials; every other track
 keeps its team vote between the two teams and is never an official.

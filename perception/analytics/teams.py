@@ -128,6 +128,10 @@ class TeamClassifier:
         self._kits = {int(t): bgr_to_lab(np.array(c, np.float64)) * self._scale for t, c in (kit_bgr or {}).items()}
         self._frames = 0
         self._officials = officials  # a team sheet's head count of officials (None: not known)
+        # a sheet that dresses a team like its officials: their colour is no evidence of being one
+        off = self._kits.get(TEAM_OFFICIAL)
+        self._colour_tells = off is None or all(np.linalg.norm(off - self._kits[t]) >= self.config.official_gap
+                                                for t in (0, 1) if t in self._kits)
         self._court = court  # the playing area, for the on-the-line evidence (None: colour only)
 
     @classmethod
@@ -187,7 +191,7 @@ class TeamClassifier:
         live = {t: tc for t, tc in self._tracks.items() if self._frames - tc.lines.last <= cfg.live_frames}
         lines = {t: tc.lines.share() for t, tc in live.items()}
         scores = dict(lines)
-        if 0 in self._centres and 1 in self._centres:
+        if self._colour_tells and 0 in self._centres and 1 in self._centres:
             colours = {t: np.median(np.asarray(tc.recent), axis=0) for t, tc in live.items() if tc.recent}
             fallback = self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL))
             centre = official_centre(colours, lines, fallback)

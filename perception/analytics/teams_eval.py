@@ -1,9 +1,10 @@
 """How often the kit-colour teams (``perception.analytics.teams``) are right, against a simulated truth.
 
 Per frame each observed track is matched to a true person (within ``match_m``, Hungarian) and its team at
-that frame (the online classifier's, with no team sheet) is compared with the person's. The classifier's
-team labels are arbitrary without a team sheet: the two player teams are mapped to the truth's by the
-permutation that agrees most (officials keep their label).
+that frame (the online classifier's) is compared with the person's. The classifier runs on the roster rule
+alone (``roster_config``) or with a team sheet: the one a user would write for the simulated game
+(``sim_team_sheet``: everybody's team, the kits' colours, the officials) or a sheet file. The two player
+teams are mapped to the truth's by the permutation that agrees most (officials keep their label).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
 from perception.types import TrackStatus
 
-__all__ = ["team_accuracy", "frame_colours", "roster_config"]
+__all__ = ["team_accuracy", "frame_colours", "frame_positions", "roster_config", "sim_team_sheet"]
 
 _OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
@@ -28,6 +29,28 @@ def frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
             by_det.setdefault(int(det), []).append(c)
     return {int(t.track_id): by_det.get(int(t.detection_index), []) for t in tracks.tracks
             if t.status in _OBSERVED and t.time_since_update == 0}
+
+
+def frame_positions(tracks) -> dict[int, tuple[float, float]]:
+    """Observed track id -> its court position (x, y)."""
+    return {int(t.track_id): (float(t.box[0]), float(t.box[1])) for t in tracks.tracks
+            if t.status in _OBSERVED and t.time_since_update == 0}
+
+
+def sim_team_sheet(run, seed: int):
+    """The team sheet of a simulated game as its user would write it: every person of the ground truth with
+    their team (no ids bound), the kits' colours the simulator dresses the teams in (and the officials, when
+    there are some). ``seed``: the simulator's seed."""
+    from perception.analytics.teamsheet import SheetEntry, TeamSheet
+    from perception.sim.bodies import team_kits
+
+    people: dict[int, int] = {}
+    for gt in run.gts:
+        if gt.teams is not None:
+            people.update({int(p): int(t) for p, t in zip(gt.player_ids, gt.teams, strict=True)})
+    has = TEAM_OFFICIAL in people.values()
+    kits = {t: (c[2], c[1], c[0]) for t, c in team_kits(seed).items() if t != TEAM_OFFICIAL or has}
+    return TeamSheet([SheetEntry(t) for _p, t in sorted(people.items())], kits_rgb=kits, source="simulated")
 
 
 def roster_config(run) -> TeamConfig:
@@ -52,13 +75,16 @@ def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int,
     return out
 
 
-def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: float = 1.0) -> dict:
+def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: float = 1.0, sheet=None) -> dict:
     """Player-frames on the right team and officials' frames put in a team, over a perceived sequence
-    (``run``: a ``perception.tools.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's outputs)."""
-    clf = TeamClassifier(config)
+    (``run``: a ``perception.tools.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's
+    outputs; ``sheet``: a ``TeamSheet`` for ``TeamClassifier.from_sheet``, None: ``config`` alone)."""
+    from perception.geometry.courts import get_court
+
+    clf = TeamClassifier(config) if sheet is None else TeamClassifier.from_sheet(sheet, court=get_court(run.court))
     pairs: list[tuple[int, int]] = []
     for tr, crops, gt in zip(tracks, run.crops, run.gts, strict=True):
-        teams = clf.observe(frame_colours(tr, crops))
+        teams = clf.observe(frame_colours(tr, crops), frame_positions(tr))
         pairs.extend(_pairs(tr, gt, teams, match_m))
     arr = np.array(pairs, np.int64).reshape(-1, 2)
     pred, true = arr[:, 0], arr[:, 1]
@@ -75,4 +101,5 @@ def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: 
             "officials_in_a_team": int(np.isin(pred[officials], (0, 1)).sum()),
             "officials_recognised": round(float((pred[officials] == TEAM_OFFICIAL).mean()), 4)
             if officials.any() else None,
-            "kit_bgr": {str(k): list(v) for k, v in sorted(clf.kit_bgr().items())}}
+            "kit_bgr": {str(k): list(v) for k, v in sorted(clf.kit_bgr().items())},
+            "team_sheet": None if sheet is None else (sheet.source or "given")}

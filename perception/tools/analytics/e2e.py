@@ -194,8 +194,10 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
-            retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0) -> E2EResult:
-    """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
+            retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0, team_sheet: str | None = "sim") -> E2EResult:
+    """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
+    ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
+    (the kit colours and the roster rule alone) for the team figures."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -222,8 +224,21 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
-        res.teams = team_accuracy(run, tracks, roster_config(run))
+        res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed))
     return res
+
+
+def _team_sheet(which: str | None, run, seed: int):
+    """The team sheet of ``run_e2e``'s ``team_sheet`` argument (None: none)."""
+    if which is None:
+        return None
+    if which == "sim":
+        from perception.analytics.teams_eval import sim_team_sheet
+
+        return sim_team_sheet(run, seed)
+    from perception.analytics.teamsheet import load_team_sheet
+
+    return load_team_sheet(which)
 
 
 def add_arguments(parser) -> None:
@@ -247,6 +262,12 @@ def add_arguments(parser) -> None:
                         help="gaps in an identity's samples up to this long are bridged linearly in our stats "
                              "(the identity layer re-found the person within reach; default 5; the reference "
                              "keeps analytics.max_gap_s)")
+    sheet = parser.add_mutually_exclusive_group()
+    sheet.add_argument("--team-sheet", default="sim", metavar="FILE",
+                       help="the team sheet the team figures use (docs/FORMAT.md section 5; default: the simulated "
+                            "game's own, as its user would write it: everybody's team, the kit colours, the officials)")
+    sheet.add_argument("--no-team-sheet", action="store_true",
+                       help="team figures from the kit colours alone (and whether the roster has officials)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -273,12 +294,22 @@ def run(args) -> int:
     if not args.gap_s >= 0:
         print("courtside eval stats-e2e: error: --gap-s must be >= 0", file=sys.stderr)
         return 2
+    if not args.no_team_sheet and args.team_sheet != "sim":
+        from perception.analytics.teamsheet import load_team_sheet
+        from perception.errors import DataSourceError
+
+        try:
+            load_team_sheet(args.team_sheet)
+        except DataSourceError as exc:
+            print(f"courtside eval stats-e2e: error: --team-sheet: {exc}", file=sys.stderr)
+            return 2
 
     def progress(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
-                  retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s)
+                  retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s,
+                  team_sheet=None if args.no_team_sheet else args.team_sheet)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
