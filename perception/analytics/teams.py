@@ -25,7 +25,13 @@ import cv2
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from perception.analytics.team_officials import LineEvidence, colour_scores, official_centre, on_line, pick_officials
+from perception.analytics.team_officials import (
+    LineEvidence,
+    colour_scores,
+    official_centre,
+    on_line,
+    pick_officials,
+)
 
 __all__ = ["TEAM_UNKNOWN", "TEAM_OFFICIAL", "TeamConfig", "TeamClassifier", "torso_colour", "bgr_to_lab"]
 
