@@ -1,0 +1,113 @@
+"""Teams with a team sheet: its kits (the officials' too) and its head count of officials bound who is one."""
+
+import numpy as np
+
+from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
+from perception.analytics.teamsheet import SheetEntry, TeamSheet
+from perception.geometry.courts import get_court
+
+
+def _crop(kit_bgr, rng, h=40, w=16):
+    crop = np.empty((h, w, 3), np.uint8)
+    crop[:] = (60, 140, 60)  # pitch
+    crop[int(0.1 * h):int(0.9 * h), 4:w - 4] = np.clip(np.array(kit_bgr) + rng.normal(0, 6, 3), 0, 255)
+    return crop
+
+
+def _sheet(kits_bgr: dict[int, tuple[int, int, int]], people: dict[int, int]) -> TeamSheet:
+    return TeamSheet([SheetEntry(t) for t in people.values()],
+                     kits_rgb={t: (c[2], c[1], c[0]) for t, c in kits_bgr.items()})
+
+
+def _run(clf, people, shirts, xy, frames, rng, start=0):
+    teams = {}
+    for k in range(start, start + frames):
+        teams = clf.observe({t: [torso_colour(_crop(shirts[t], rng)) for _ in range(2)] for t in people},
+                            {t: xy(t, k) for t in people})
+    return teams
+
+
+def test_a_third_colour_group_keeps_the_teams_labels():
+    rng = np.random.default_rng(3)
+    kits = {0: (40, 40, 200), 1: (200, 200, 200), 2: (20, 20, 20)}
+    people = {t: int(t > 6) for t in range(1, 11)}  # 6 + 4 players in view
+    clf = TeamClassifier()
+    for _ in range(40):
+        before = clf.observe({t: [torso_colour(_crop(kits[k], rng))] for t, k in people.items()})
+    # the officials and more players of the smaller team come into view after the first fits
+    later = {20: 2, 21: 2, 22: 2} | {t: 1 for t in range(11, 15)}
+    for _ in range(80):
+        after = clf.observe({t: [torso_colour(_crop(kits[k], rng))] for t, k in (people | later).items()})
+    assert {after[t] for t in (20, 21, 22)} == {TEAM_OFFICIAL}
+    assert all(after[t] == before[t] for t in people)  # no relabelling of the teams when k goes 2 -> 3
+
+
+def test_a_sheet_bounds_the_officials_by_count_colour_and_the_touchlines():
+    rng = np.random.default_rng(4)
+    kits = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}
+    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}  # 10 + 10 players, a referee, 2 assistants
+    shirts = {t: kits[k] for t, k in people.items()} | {5: (45, 45, 70)}  # player 5's kit reads dark
+    court = get_court("football")
+
+    def xy(t, k):
+        if t in (31, 32):  # the assistant referees run the touchlines
+            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
+        return (float(t) - 10.0, 0.5 * np.sin(0.1 * k + t))
+
+    free = TeamClassifier()
+    sheet = TeamClassifier.from_sheet(_sheet(kits, people), court=court)
+    assert sheet._officials == 3
+    for k in range(100):
+        frame = {t: [torso_colour(_crop(shirts[t], rng)) for _ in range(2)] for t in people}
+        by_colour = free.observe(frame)
+        by_sheet = sheet.observe(frame, {t: xy(t, k) for t in people})
+    assert sum(v == TEAM_OFFICIAL for v in by_sheet.values()) == 3
+    assert {by_sheet[t] for t in (30, 31, 32)} == {TEAM_OFFICIAL}
+    assert by_sheet[5] == by_sheet[1] != by_sheet[2]  # the dark-reading player stays in his team
+    assert by_colour[5] == TEAM_OFFICIAL  # colours alone take him for one
+
+
+def test_a_team_dressed_like_the_officials_the_assistants_still_found_by_the_lines():
+    rng = np.random.default_rng(5)
+    kits = {0: (25, 25, 25), 1: (40, 40, 200), 2: (20, 20, 20)}  # team 0 plays in the officials' black
+    people = {t: t % 2 for t in range(1, 21)} | {31: 2, 32: 2}
+    shirts = {t: kits[k] for t, k in people.items()}
+    sheet = TeamClassifier.from_sheet(_sheet(kits, people), court=get_court("football"))
+
+    def xy(t, k):
+        return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3) if t in (31, 32) else (float(t) - 10.0, 1.0)
+
+    teams = _run(sheet, people, shirts, xy, 80, rng)
+    assert {teams[t] for t in (31, 32)} == {TEAM_OFFICIAL}
+    assert {teams[t] for t in people if people[t] == 0} == {teams[2]} and teams[2] in (0, 1)  # no player taken
+
+
+def test_a_sheet_without_officials_names_no_kit_group_officials():
+    kits = {0: (30, 200, 240), 1: (40, 40, 200)}
+    clf = TeamClassifier.from_sheet(_sheet(kits, {1: 0, 2: 1}))
+    assert clf.config.officials is False and clf._officials is None
+    assert TeamClassifier.from_sheet(TeamSheet()).config == TeamConfig()  # an empty sheet: colours decide
+
+
+def test_the_simulated_games_sheet_has_its_kits_and_officials():
+    from types import SimpleNamespace
+
+    from perception.analytics.teams_eval import sim_team_sheet
+    from perception.sim.bodies import team_kits
+
+    gts = [SimpleNamespace(player_ids=np.array([1, 2, 3]), teams=np.array([0, 1, 2]))]
+    sheet = sim_team_sheet(SimpleNamespace(gts=gts), 5)
+    assert [e.team for e in sheet.entries] == [0, 1, 2]
+    assert sheet.kits_bgr() == team_kits(5)
+    gts = [SimpleNamespace(player_ids=np.array([1, 2]), teams=np.array([0, 1]))]
+    assert TEAM_OFFICIAL not in sim_team_sheet(SimpleNamespace(gts=gts), 5).kits_rgb
+
+
+def test_stats_e2e_names_a_bad_team_sheet(tmp_path, capsys):
+    from perception.cli import main
+
+    bad = tmp_path / "sheet.yaml"
+    bad.write_text("teams: [{team: 3}]\n")
+    assert main(["eval", "stats-e2e", "--team-sheet", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--team-sheet" in err[0] and "teams[0].team" in err[0]
