@@ -7,9 +7,9 @@ track's colour is the median of its latest ``history`` crops (robust to the crop
 to an id swap); the tracks' colours are clustered with k-means (k = 3 when a third group lies at least
 ``official_gap`` units from both others, else k = 2); with three groups the one with the fewest tracks is
 the officials (a team sheet can say there are none: ``officials`` False, and a far third group is then left
-out of the teams' fit; ``officials`` True forces k = 3). Clusters are re-fitted every ``refit_frames`` frames and matched to the previous ones
-(Hungarian on centroid distance, whatever the number of clusters: a third group that appears is the
-officials, the teams keep their labels), so labels stay put. A track's team follows a vote: each crop votes for
+out of the teams' fit; ``officials`` True forces k = 3). Clusters are re-fitted every ``refit_frames``
+frames and matched to the previous ones (Hungarian on centroid distance, whatever the number of clusters: a
+third group that appears is the officials, the teams keep their labels), so labels stay put. A track's team follows a vote: each crop votes for
 its nearest centroid (a crop about as near two kits, within ``vote_margin``, abstains), older votes fade
 by ``decay`` a frame, and the team changes only when another team's votes exceed the current one's by
 ``hysteresis`` times (and by at least ``min_votes``): a few frames of a team-mate's or an opponent's kit
