@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import sys
 import time
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -61,6 +62,11 @@ class PipelineOptions:
     # with ``overlap``: the detection side also back-projects part of each frame's players' heatmaps, the share
     # balancing the two sides' CPU time (`perception.pipeline_balance.HeatShare`); the outputs are the same
     overlap_balance: bool = True
+    # with ``overlap``: the interpreter's thread switch interval for the run (``sys.setswitchinterval``, ms;
+    # 0: leave it). A thread returning from GIL-free work (a torch operator, a compiled kernel) while the other
+    # runs Python waits for the GIL up to this long; CPython's default (5 ms) made the pose thread wait a
+    # fifth of its time on the caller's Python. Restored when the run ends.
+    overlap_switch_ms: float = 0.5
     device: str = "cpu"  # torch device of the networks (detector, re-id, pose); see perception.device
 
 
@@ -286,7 +292,8 @@ class Pipeline:
 
         share = HeatShare() if self.options.overlap_balance else None
         pending: deque[tuple[PipelineOutput, Future, tuple]] = deque()
-        with ThreadPoolExecutor(1, thread_name_prefix="courtside-pose", **_same_kernel_threads()) as pool:
+        with _switch_interval(self.options.overlap_switch_ms), ThreadPoolExecutor(
+                1, thread_name_prefix="courtside-pose", **_same_kernel_threads()) as pool:
             for frame in frames:
                 try:
                     t0 = time.thread_time()
@@ -342,11 +349,23 @@ class Pipeline:
         return self._finish(out)
 
 
+@contextmanager
+def _switch_interval(ms: float):
+    """The interpreter's thread switch interval at ``ms`` milliseconds while the block runs (0: unchanged)."""
+    if ms <= 0:
+        yield
+        return
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(ms / 1000.0)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(old)
+
+
 def _same_kernel_threads() -> dict:
     """A worker thread's initializer giving it the calling thread's numba thread count (numba keeps the count
     per thread; a new thread would start at the pool's size)."""
-    import sys
-
     numba = sys.modules.get("numba")
     if numba is None:
         return {}

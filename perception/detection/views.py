@@ -76,21 +76,38 @@ def project_boxes(boxes: np.ndarray, cameras: tuple[Camera, ...], occlusion_iou:
     if n == 0 or c == 0:
         return out, valid
     corners = _corners(boxes).reshape(-1, 3)
+    clipped = np.zeros((c, n, 4))
+    front = np.zeros((c, n), bool)
     for k, cam in enumerate(cameras):
         uv, depth = cam.project(corners, return_depth=True)
         uv = uv.reshape(n, 8, 2)
-        depth = depth.reshape(n, 8)
-        front = np.all(depth > 0.1, axis=1)
-        raw = np.concatenate([uv.min(axis=1), uv.max(axis=1)], axis=1)
-        clipped = raw.copy()
-        clipped[:, [0, 2]] = np.clip(raw[:, [0, 2]], 0, cam.width)
-        clipped[:, [1, 3]] = np.clip(raw[:, [1, 3]], 0, cam.height)
-        area = (clipped[:, 2] - clipped[:, 0]) * (clipped[:, 3] - clipped[:, 1])
-        inside = front & (area > 1.0)
-        dist = np.linalg.norm(boxes[:, :3] - cam.center[None, :], axis=1)
-        iou = iou2d_matrix(clipped, clipped) if measure == "iou" else cover_matrix(clipped, clipped)
-        nearer = dist[None, :] < dist[:, None]  # [i, j]: j is nearer than i
-        hidden = np.any((iou > occlusion_iou) & nearer & inside[None, :], axis=1)
-        out[:, k] = np.where(front[:, None], clipped, 0.0)
-        valid[:, k] = inside & ~hidden
-    return out, valid
+        front[k] = np.all(depth.reshape(n, 8) > 0.1, axis=1)
+        clipped[k, :, :2] = uv.min(axis=1)
+        clipped[k, :, 2:] = uv.max(axis=1)
+    size = np.array([[cam.width, cam.height, cam.width, cam.height] for cam in cameras], np.float64)
+    clipped = np.clip(clipped, 0, size[:, None, :])  # every camera's boxes at once, as one camera's
+    area = (clipped[..., 2] - clipped[..., 0]) * (clipped[..., 3] - clipped[..., 1])
+    inside = front & (area > 1.0)
+    centres = np.stack([cam.center for cam in cameras])
+    dist = np.linalg.norm(boxes[None, :, :3] - centres[:, None, :], axis=2)
+    overlap = _pair_overlap(clipped, measure == "iou")
+    nearer = dist[:, None, :] < dist[:, :, None]  # [k, i, j]: in camera k, j is nearer than i
+    hidden = np.any((overlap > occlusion_iou) & nearer & inside[:, None, :], axis=2)
+    out = np.where(front[..., None], clipped, 0.0).transpose(1, 0, 2)
+    return np.ascontiguousarray(out), np.ascontiguousarray((inside & ~hidden).T)
+
+
+def _pair_overlap(b: np.ndarray, iou: bool) -> np.ndarray:
+    """(C, N, N) `iou2d_matrix` (``iou``) or `cover_matrix` of each camera's (N, 4) boxes with themselves,
+    for (C, N, 4) boxes: the same operations, all cameras in one pass."""
+    ix = np.clip(np.minimum(b[:, :, None, 2], b[:, None, :, 2]) - np.maximum(b[:, :, None, 0], b[:, None, :, 0]),
+                 0, None)
+    iy = np.clip(np.minimum(b[:, :, None, 3], b[:, None, :, 3]) - np.maximum(b[:, :, None, 1], b[:, None, :, 1]),
+                 0, None)
+    area = np.clip(b[..., 2] - b[..., 0], 0, None) * np.clip(b[..., 3] - b[..., 1], 0, None)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if not iou:
+            return np.where(area[:, :, None] > 0, ix * iy / area[:, :, None], 0.0)
+        inter = ix * iy
+        union = area[:, :, None] + area[:, None, :] - inter
+        return np.where(union > 0, inter / union, 0.0)

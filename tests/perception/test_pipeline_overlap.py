@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from perception.pipeline import Pipeline, PipelineOptions
 from perception.sim import SimConfig, Simulator
@@ -28,21 +29,25 @@ def test_overlap_gives_the_one_thread_outputs_in_order_and_skips_a_refused_frame
     frames[3] = dataclasses.replace(frames[3], pose2d={**frames[3].pose2d, "no-such-camera": frames[3].pose2d[cam]})
     ref = list(Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast")).run(frames))
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", overlap=True))
-    seen_threads = []
+    seen_threads, seen_switch = [], []
     step = pipe.pose.step
 
     def recorded(*a, **k):
         seen_threads.append(numba.get_num_threads())
+        seen_switch.append(sys.getswitchinterval())
         return step(*a, **k)
 
     pipe.pose.step = recorded
-    before = numba.get_num_threads()
+    before, switch = numba.get_num_threads(), sys.getswitchinterval()
     numba.set_num_threads(1)
     try:
         got = list(pipe.run(frames))
     finally:
         numba.set_num_threads(before)
     assert seen_threads == [1] * (len(frames) - 1)  # the caller's count (the refused frame stops in prepare)
+    # the run's short switch interval (the pose thread gets the GIL back sooner), restored after it
+    assert seen_switch == [pytest.approx(PipelineOptions().overlap_switch_ms / 1000)] * len(seen_threads)
+    assert sys.getswitchinterval() == switch
     assert [o.frame_id for o in got] == [o.frame_id for o in ref] == [f.frame_id for i, f in enumerate(frames) if i != 3]
     assert pipe.errors == {"PipelineError": 1}
     for a, b in zip(got, ref, strict=True):
