@@ -26,6 +26,7 @@ from perception.detection.clusters import BevGrid, segment_people
 from perception.detection.config import GeometricConfig
 from perception.detection.floor import FloorPlane, fit_floor
 from perception.detection.kernels import HAVE_NUMBA, roi_heights
+from perception.detection.quick_stats import cov_rows, percentiles
 from perception.detection.views import project_boxes
 from perception.errors import PipelineError
 from perception.geometry.courts import Court
@@ -345,7 +346,7 @@ class GeometricDetector:
                 low = m[h[m] < cfg.upper_min_m]
                 if low.size < 10:
                     continue
-                lo, hi = np.percentile(xy[low] @ axis, [3.0, 97.0])
+                lo, hi = percentiles(xy[low] @ axis, (3.0, 97.0))
                 if hi - lo > cfg.arms_legs_m:
                     continue
                 t = xy[m] @ axis
@@ -376,7 +377,7 @@ class GeometricDetector:
             return None
         pxy = xy[m]
         mean = pxy.mean(axis=0)
-        cov = np.cov((pxy - mean).T) if m.size > 2 else np.eye(2)
+        cov = cov_rows((pxy - mean).T) if m.size > 2 else np.eye(2)
         _, evecs = np.linalg.eigh(cov)
         major = evecs[:, 1]
         yaw = float(np.arctan2(major[1], major[0]))
@@ -402,9 +403,9 @@ class GeometricDetector:
         up = hp >= cfg.upper_min_m
         q = pxy[up]
         qm = q.mean(axis=0)
-        _, qv = np.linalg.eigh(np.cov((q - qm).T))
+        _, qv = np.linalg.eigh(cov_rows((q - qm).T))
         t = (pxy - qm) @ qv[:, 1]
-        lo, hi = np.percentile(t[up], [3.0, 97.0])
+        lo, hi = percentiles(t[up], (3.0, 97.0))
         return np.array([cxy[0], cxy[1], 0.0, length, width, 0.0, yaw]), t, float(hi - lo), up
 
 
@@ -437,7 +438,7 @@ def _lower_extent(xy: np.ndarray, h: np.ndarray, m: np.ndarray, box: np.ndarray,
     if low.size < 3:
         return float(box[3])
     u = xy[low] @ np.array([np.cos(box[6]), np.sin(box[6])])
-    lo, hi = np.percentile(u, [2.0, 98.0])
+    lo, hi = percentiles(u, (2.0, 98.0))
     return float(hi - lo)
 
 
