@@ -35,6 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-balance", action="store_true",
                    help="with --overlap: the pose thread back-projects every player's heatmaps (by default the "
                         "detection thread takes a share that evens out the two threads' CPU)")
+    p.add_argument("--switch-ms", type=float, default=None,
+                   help="with --overlap: the interpreter's thread switch interval during the run, ms (default "
+                        "PipelineOptions.overlap_switch_ms, 0.5; 0: Python's own, 5)")
     from perception.device import add_device_arguments
 
     add_device_arguments(p, threads_default=1)  # 1: on a 2-core CPU two threads contend with the other stages
@@ -47,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
     from perception.sim import SimConfig, Simulator
 
     device = apply(args)
+    if args.switch_ms is not None and not args.switch_ms >= 0:
+        raise SystemExit(f"bench pipeline: --switch-ms must be >= 0, got {args.switch_ms}")
     n = args.frames + args.warmup
     sim = Simulator(SimConfig(rig=args.rig, players=args.players, seconds=n / 10.0 + 0.05, seed=args.seed,
                               image_scale=args.image_scale, render_images=True, pose2d=True))
@@ -56,17 +61,19 @@ def run(args: argparse.Namespace) -> int:
         if len(frames) >= n:
             break
     pose = None if args.pose == "none" else args.pose
+    switch = {} if args.switch_ms is None else {"overlap_switch_ms": args.switch_ms}
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
                                                                 appearance=not args.no_appearance,
                                                                 device=str(device), pose_process=args.pose_process,
                                                                 overlap=args.overlap,
-                                                                overlap_balance=not args.no_balance))
+                                                                overlap_balance=not args.no_balance, **switch))
     wall, threads_cpu = _timed_run(pipe, frames, args.warmup)
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
         "device": str(device), "threads": args.threads, "pose_process": args.pose_process,
         "overlap": args.overlap, "overlap_balance": args.overlap and not args.no_balance,
+        "switch_ms": pipe.options.overlap_switch_ms if args.overlap else None,
         "load_avg_1m": round(os.getloadavg()[0], 2),
         "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
         # CPU ms a timed frame of the calling thread and (with --overlap) of the pose thread

@@ -88,6 +88,8 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
         opts["pose_process"] = not args.in_process
     if args.overlap and "overlap" in {f.name for f in dataclasses.fields(PipelineOptions)}:  # the pose thread
         opts["overlap"] = True
+    if args.switch_ms is not None and "overlap_switch_ms" in {f.name for f in dataclasses.fields(PipelineOptions)}:
+        opts["overlap_switch_ms"] = args.switch_ms
     pipe = Pipeline(data["rig"], data["court"], options=PipelineOptions(**opts))
     outs = []
     t0 = c0 = child0 = child = 0.0
@@ -143,7 +145,7 @@ def _child(args: argparse.Namespace, tree: str, path: Path) -> dict:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(path), "--warmup", str(args.warmup),
            "--pose", args.pose] + (["--no-appearance"] if args.no_appearance else []) + (
                ["--in-process"] if args.in_process else []) + (["--overlap"] if args.overlap else []) + [
-               "--threads", str(args.threads)]
+               "--threads", str(args.threads)] + ([] if args.switch_ms is None else ["--switch-ms", str(args.switch_ms)])
     res = subprocess.run(cmd, env=env, cwd=str(Path(tree).resolve()), capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise SystemExit(f"tree {tree}: child failed: {res.stderr.strip().splitlines()[-1:]}")
@@ -163,6 +165,8 @@ def main() -> int:
     p.add_argument("--in-process", action="store_true", help="the new tree's pose stage in-process too")
     p.add_argument("--overlap", action="store_true",
                    help="pose in a worker thread, one frame behind (PipelineOptions.overlap; trees without it run as before)")
+    p.add_argument("--switch-ms", type=float, default=None,
+                   help="with --overlap: PipelineOptions.overlap_switch_ms of trees that have it (default theirs)")
     p.add_argument("--threads", type=int, default=1, help="torch and numba threads of each run (default 1)")
     p.add_argument("--trees", default="/work/wt/O1-base,.", help="two source trees, old first")
     p.add_argument("--rounds", type=int, default=3)

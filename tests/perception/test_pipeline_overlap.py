@@ -53,9 +53,9 @@ def test_overlap_gives_the_one_thread_outputs_in_order_and_skips_a_refused_frame
     for a, b in zip(got, ref, strict=True):
         assert [t.track_id for t in a.tracks.tracks] == [t.track_id for t in b.tracks.tracks]
         assert sorted(a.poses.poses) == sorted(b.poses.poses) and a.poses.poses
-        for tid, pose in a.poses.poses.items():
-            np.testing.assert_array_equal(pose.joints, b.poses.poses[tid].joints)
-            np.testing.assert_array_equal(pose.confidence, b.poses.poses[tid].confidence)
+        for tid, pose in a.poses.poses.items():  # the compiled back-projection is reproducible to ~1 float32 ulp
+            np.testing.assert_allclose(pose.joints, b.poses.poses[tid].joints, rtol=0, atol=1e-5)
+            np.testing.assert_allclose(pose.confidence, b.poses.poses[tid].confidence, rtol=0, atol=1e-5)
             assert pose.state == b.poses.poses[tid].state
         side = ("pose_prep", "pose_heat")  # the detection side's share of the pose inputs
         assert [k for k in a.timings_ms if k not in side] == list(b.timings_ms)  # stage order, then the total
