@@ -155,33 +155,40 @@ def tiled_peak_maps(flat: np.ndarray, up: np.ndarray, grid: BevGrid, cfg: Geomet
     is empty and far from every point, so it holds no component and no peak): each point's component
     (1..n), the candidate peaks' flat cells (ascending), their smoothed density and component, and n.
     Components are numbered as ``ndimage.label`` numbers them on the whole grid (by first cell in raster
-    order)."""
+    order).
+
+    The tiles are laid side by side along x in one mosaic (one empty column between two), so that each
+    filter runs once a frame: a tile's occupied cells are further than every filter's reach from its edges,
+    so no filter carries anything from one tile into another, and the mosaic numbers components tile by
+    tile, in each tile in its raster order, as the tiles one at a time would."""
     cells, inv = np.unique(flat, return_inverse=True)
     ix, iy = np.divmod(cells, grid.ny)
     boxes, cell_tile = _tiles(ix, iy, grid, _reach_cells(grid.cell, cfg))
-    point_tile = cell_tile[inv]
-    point_comp = np.zeros(len(flat), np.int64)
-    firsts, peaks = [], []
-    for t, (x0, x1, y0, y1) in enumerate(boxes.tolist()):
-        on = point_tile == t
-        w, h = x1 - x0, y1 - y0
-        loc = (flat[on] // grid.ny - x0) * h + (flat[on] % grid.ny - y0)
-        count = np.bincount(loc, minlength=w * h).reshape(w, h)
-        dens = np.bincount(loc[up[on]], minlength=w * h).reshape(w, h).astype(np.float32)
-        comp, n_t, smooth, cand = _peak_maps(count, dens, grid.cell, cfg)
-        labels, first = np.unique(comp.ravel(), return_index=True)
-        first = first[labels > 0]
-        firsts.append((first // h + x0) * grid.ny + first % h + y0)  # labels 1..n_t: their first global cells
-        point_comp[on] = comp.ravel()[loc] + sum(len(f) for f in firsts[:-1])
-        c = np.flatnonzero(cand.ravel())
-        peaks.append(((c // h + x0) * grid.ny + c % h + y0, smooth.ravel()[c],
-                      comp.ravel()[c] + sum(len(f) for f in firsts[:-1])))
-    order = np.argsort(np.concatenate(firsts), kind="stable")  # tile-major label -> raster rank
-    rank = np.zeros(len(order) + 1, np.int64)
-    rank[order + 1] = np.arange(1, len(order) + 1)
-    pk, val, pcomp = (np.concatenate([p[i] for p in peaks]) for i in range(3))
+    width, height = boxes[:, 1] - boxes[:, 0], boxes[:, 3] - boxes[:, 2]
+    xo = np.r_[0, np.cumsum(width + 1)[:-1]]  # each tile's first mosaic column
+    H = int(height.max())
+    t = cell_tile[inv]
+    loc = (flat // grid.ny - boxes[t, 0] + xo[t]) * H + (flat % grid.ny - boxes[t, 2])
+    size = int(xo[-1] + width[-1]) * H
+    count = np.bincount(loc, minlength=size).reshape(-1, H)
+    dens = np.bincount(loc[up], minlength=size).reshape(-1, H).astype(np.float32)
+    comp, n_comp, smooth, cand = _peak_maps(count, dens, grid.cell, cfg)
+    comp, smooth = comp.ravel(), smooth.ravel()
+    labels, first = np.unique(comp, return_index=True)
+    order = np.argsort(_global_cells(first[labels > 0], xo, boxes, H, grid.ny), kind="stable")
+    rank = np.zeros(n_comp + 1, np.int64)  # mosaic label -> raster rank on the whole grid
+    rank[order + 1] = np.arange(1, n_comp + 1)
+    c = np.flatnonzero(cand.ravel())
+    pk, val, pcomp = _global_cells(c, xo, boxes, H, grid.ny), smooth[c], comp[c]
     by_cell = np.argsort(pk, kind="stable")
-    return rank[point_comp], pk[by_cell], val[by_cell], rank[pcomp[by_cell]], len(order)
+    return rank[comp[loc]], pk[by_cell], val[by_cell], rank[pcomp[by_cell]], n_comp
+
+
+def _global_cells(f: np.ndarray, xo: np.ndarray, boxes: np.ndarray, H: int, ny: int) -> np.ndarray:
+    """Flat cells of the whole grid of flat cells ``f`` of `tiled_peak_maps`' mosaic."""
+    mx, my = np.divmod(f, H)
+    t = np.searchsorted(xo, mx, side="right") - 1
+    return (mx - xo[t] + boxes[t, 0]) * ny + my + boxes[t, 2]
 
 
 def segment_people(xy: np.ndarray, height: np.ndarray, grid: BevGrid, cfg: GeometricConfig) -> Segmentation:
