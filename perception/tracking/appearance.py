@@ -203,7 +203,7 @@ class HistogramEncoder:
         hist = self._band_counts(hsv, widths, heights, y0, y1, compiled).astype(np.float32)
         npix = ((y1 - y0) * widths[:, None]).astype(np.float32)[:, :, None]  # each band's pixels (exact)
         f = np.sqrt(hist / npix).reshape(len(keep), -1)
-        norm = np.array([np.linalg.norm(x) for x in f], dtype=np.float32)  # per row: as a single crop's norm
+        norm = np.array([np.sqrt(x.dot(x)) for x in f], dtype=np.float32)  # per row: np.linalg.norm's own operations
         out[keep] = f / np.maximum(norm, np.float32(1e-9))[:, None]
         return out
 

@@ -166,7 +166,7 @@ def _absorb(t: TrackRecord, x: np.ndarray, P: np.ndarray, size: np.ndarray, box:
             t.bank = FeatureBank(c.bank_size, feats.shape[1], c.bank_frames)
         t.bank.add(feats, fid)
         mean = feats.astype(np.float64).mean(axis=0)
-        norm = float(np.linalg.norm(mean))
+        norm = float(np.sqrt(mean.dot(mean)))  # np.linalg.norm's operations on a vector
         if norm > 1e-9:
             t.feature, t.feature_frame = (mean / norm).astype(np.float32), fid
 
