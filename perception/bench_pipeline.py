@@ -36,8 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --overlap: the pose thread back-projects every player's heatmaps (by default the "
                         "detection thread takes a share that evens out the two threads' CPU)")
     p.add_argument("--switch-ms", type=float, default=None,
-                   help="with --overlap: the interpreter's thread switch interval during the run, ms (default "
-                        "PipelineOptions.overlap_switch_ms, 0.5; 0: Python's own, 5)")
+                   help="with --overlap: the interpreter's thread switch interval during the run, ms, e.g. 0.5 "
+                        "(default PipelineOptions.overlap_switch_ms, 0: Python's own, 5)")
     from perception.device import add_device_arguments
 
     add_device_arguments(p, threads_default=1)  # 1: on a 2-core CPU two threads contend with the other stages

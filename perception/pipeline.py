@@ -63,10 +63,10 @@ class PipelineOptions:
     # balancing the two sides' CPU time (`perception.pipeline_balance.HeatShare`); the outputs are the same
     overlap_balance: bool = True
     # with ``overlap``: the interpreter's thread switch interval for the run (``sys.setswitchinterval``, ms;
-    # 0: leave it). A thread returning from GIL-free work (a torch operator, a compiled kernel) while the other
-    # runs Python waits for the GIL up to this long; CPython's default (5 ms) made the pose thread wait a
-    # fifth of its time on the caller's Python. Restored when the run ends.
-    overlap_switch_ms: float = 0.5
+    # 0: leave Python's, 5 ms), restored when the run ends. A thread returning from GIL-free work (a torch
+    # operator, a compiled kernel) while the other runs Python waits for the GIL up to this long (the pose
+    # thread waited a fifth of its time with 5 ms); 0.5 showed no wall-clock gain on the loaded 2-core VM
+    overlap_switch_ms: float = 0.0
     device: str = "cpu"  # torch device of the networks (detector, re-id, pose); see perception.device
 
 

@@ -28,7 +28,7 @@ def test_overlap_gives_the_one_thread_outputs_in_order_and_skips_a_refused_frame
     cam = next(iter(frames[3].pose2d))
     frames[3] = dataclasses.replace(frames[3], pose2d={**frames[3].pose2d, "no-such-camera": frames[3].pose2d[cam]})
     ref = list(Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast")).run(frames))
-    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", overlap=True))
+    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", overlap=True, overlap_switch_ms=0.5))
     seen_threads, seen_switch = [], []
     step = pipe.pose.step
 
@@ -46,7 +46,7 @@ def test_overlap_gives_the_one_thread_outputs_in_order_and_skips_a_refused_frame
         numba.set_num_threads(before)
     assert seen_threads == [1] * (len(frames) - 1)  # the caller's count (the refused frame stops in prepare)
     # the run's short switch interval (the pose thread gets the GIL back sooner), restored after it
-    assert seen_switch == [pytest.approx(PipelineOptions().overlap_switch_ms / 1000)] * len(seen_threads)
+    assert seen_switch == [pytest.approx(0.0005)] * len(seen_threads)
     assert sys.getswitchinterval() == switch
     assert [o.frame_id for o in got] == [o.frame_id for o in ref] == [f.frame_id for i, f in enumerate(frames) if i != 3]
     assert pipe.errors == {"PipelineError": 1}
