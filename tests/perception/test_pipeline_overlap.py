@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from perception.pipeline import Pipeline, PipelineOptions
 from perception.sim import SimConfig, Simulator
@@ -27,30 +28,34 @@ def test_overlap_gives_the_one_thread_outputs_in_order_and_skips_a_refused_frame
     cam = next(iter(frames[3].pose2d))
     frames[3] = dataclasses.replace(frames[3], pose2d={**frames[3].pose2d, "no-such-camera": frames[3].pose2d[cam]})
     ref = list(Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast")).run(frames))
-    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", overlap=True))
-    seen_threads = []
+    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", overlap=True, overlap_switch_ms=0.5))
+    seen_threads, seen_switch = [], []
     step = pipe.pose.step
 
     def recorded(*a, **k):
         seen_threads.append(numba.get_num_threads())
+        seen_switch.append(sys.getswitchinterval())
         return step(*a, **k)
 
     pipe.pose.step = recorded
-    before = numba.get_num_threads()
+    before, switch = numba.get_num_threads(), sys.getswitchinterval()
     numba.set_num_threads(1)
     try:
         got = list(pipe.run(frames))
     finally:
         numba.set_num_threads(before)
     assert seen_threads == [1] * (len(frames) - 1)  # the caller's count (the refused frame stops in prepare)
+    # the run's short switch interval (the pose thread gets the GIL back sooner), restored after it
+    assert seen_switch == [pytest.approx(0.0005)] * len(seen_threads)
+    assert sys.getswitchinterval() == switch
     assert [o.frame_id for o in got] == [o.frame_id for o in ref] == [f.frame_id for i, f in enumerate(frames) if i != 3]
     assert pipe.errors == {"PipelineError": 1}
     for a, b in zip(got, ref, strict=True):
         assert [t.track_id for t in a.tracks.tracks] == [t.track_id for t in b.tracks.tracks]
         assert sorted(a.poses.poses) == sorted(b.poses.poses) and a.poses.poses
-        for tid, pose in a.poses.poses.items():
-            np.testing.assert_array_equal(pose.joints, b.poses.poses[tid].joints)
-            np.testing.assert_array_equal(pose.confidence, b.poses.poses[tid].confidence)
+        for tid, pose in a.poses.poses.items():  # the compiled back-projection is reproducible to ~1 float32 ulp
+            np.testing.assert_allclose(pose.joints, b.poses.poses[tid].joints, rtol=0, atol=1e-5)
+            np.testing.assert_allclose(pose.confidence, b.poses.poses[tid].confidence, rtol=0, atol=1e-5)
             assert pose.state == b.poses.poses[tid].state
         side = ("pose_prep", "pose_heat")  # the detection side's share of the pose inputs
         assert [k for k in a.timings_ms if k not in side] == list(b.timings_ms)  # stage order, then the total
