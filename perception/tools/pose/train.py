@@ -15,7 +15,9 @@ Training stops after ``--epochs`` or ``--minutes``, whichever comes first. Learn
 to 2 % of it along a half cosine; the run's progress is the larger of its time and epoch fractions. Every ``--save-every`` steps (and at the end) it writes CKPT
 (weights + config, small) and ``CKPT.resume`` (optimiser state, pseudo labels); running the same command
 again resumes from ``CKPT.resume`` (``--fresh`` starts over). Validation (``--val``, with ground truth) is
-reported per epoch, never used to pick weights.
+reported per epoch, never used to pick weights. ``--consistency`` passes the training and validation
+samples' 2D poses through the pose stage's multi-view consistency check (``pose.consistency``,
+`perception.pose.pose2d_consistency`) once after loading, so the net trains on the 2D it is given at run time.
 
 Supervised training may mix sequences of different rig layouts (e.g. ``courtside simulate --rig random:SEED``
 next to ``basketball-4``): the samples are grouped by camera layout and every batch is drawn from one layout
@@ -45,6 +47,7 @@ from perception.pose.config import PRIOR_PRESETS, NetConfig, PoseConfig, PriorCo
 from perception.pose.losses import l1_loss, prior_loss, reprojection_loss
 from perception.pose.model import PoseModel, build_inputs
 from perception.pose.nets import soft_argmax, with_point_features
+from perception.pose.pose2d_consistency import make_consistent
 from perception.pose.samples import SampleSet, group_by_rig, load_samples
 from perception.progress import progress
 from perception.tools.pose.train_args import add_arguments
@@ -228,8 +231,8 @@ def train(args: argparse.Namespace) -> dict:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     pcfg = PoseConfig()
-    groups = _training_groups(args, pcfg, rng)
-    val_sets = [load_samples(d, pcfg) for d in args.val]
+    groups = [_checked(g, args.consistency, pcfg) for g in _training_groups(args, pcfg, rng)]
+    val_sets = [_checked(load_samples(d, pcfg), args.consistency, pcfg) for d in args.val]
     if args.init:
         model = _init_model(args)
     else:
@@ -243,6 +246,16 @@ def train(args: argparse.Namespace) -> dict:
     job.resume()
     model.meta.update(_train_meta(args, ucfg))
     return job.run()
+
+
+def _checked(samples: SampleSet, on: bool, pcfg: PoseConfig) -> SampleSet:
+    """``samples`` with their 2D poses after the multi-view consistency check (unchanged when ``on`` is false)."""
+    if not on or not len(samples):
+        return samples
+    c = pcfg.consistency
+    pose2d = make_consistent(samples.pose2d, samples.rig.cameras, samples.boxes, c.inlier, c.drop, c.floor,
+                             c.swap).pose2d
+    return dataclasses.replace(samples, pose2d=pose2d.astype(np.float32))
 
 
 def _init_model(args: argparse.Namespace) -> PoseModel:
@@ -303,7 +316,7 @@ def _train_meta(args: argparse.Namespace, ucfg: UnsupConfig) -> dict:
             "point_noise_m": args.point_noise,
             "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust,
             "l2d_delta": args.l2d_delta, "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
-            "label_bone_fit": args.label_bone_fit,
+            "label_bone_fit": args.label_bone_fit, "consistency": args.consistency,
             "ema_decay": args.ema_decay if args.teacher == "ema" else None,
             "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
             "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])

@@ -96,6 +96,9 @@ def _unsup_loss_arguments(parser: argparse.ArgumentParser) -> None:
                              "model's prediction averaged over 8 mirrored / turned copies of the input")
     parser.add_argument("--label-bone-fit", action="store_true",
                         help="unsup, --teacher tta: fit the labels to each player's median bone lengths (pose.bone_fit)")
+    parser.add_argument("--consistency", action="store_true",
+                        help="check the 2D poses of training and validation samples with the pose stage's "
+                             "multi-view consistency step (pose.consistency) before training, as at run time")
     parser.add_argument("--ema-decay", type=float, default=0.99, help="unsup: EMA teacher decay per step")
     parser.add_argument("--adabn", action="store_true",
                         help="unsup: first re-estimate the BatchNorm statistics on the target data (AdaBN; no labels)")
