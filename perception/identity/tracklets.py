@@ -30,7 +30,7 @@ class TrackletConfig:
     contact_m: float = 1.0  # another track this near: a contact (cut at the closest approach)
     gap_s: float = 0.5  # observations missing longer than this: a cut (a regain may have found someone else)
     jump_mps: float = 9.0  # a step faster than this between two samples: a cut (the track jumped people)
-    settle_s: float = 2.0  # the identity a tracklet ends with, held this long: its settled identity
+    settle_s: float = 3.0  # the identity a tracklet ends with, held this long: its settled identity
     back_s: float = 10.0  # carried back at most this far before the settled identity was taken
     clash_frac: float = 0.5  # a relabel giving an identity held by another track in more of its frames: left out
 

@@ -11,8 +11,9 @@ own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eva
 procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
 compared through the one that follows them most. The recorded samples are corrected after the fact
-(``perception.identity.retro``: an undone id swap carried back to the tracks' crossing; ``--no-retro``) and
-an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
+(``perception.identity.retro``: an undone id swap carried back to the tracks' crossing; ``--no-retro``), each
+tracklet then given the identity the layer settled on at its end (``perception.identity.tracklets``, contacts
+judged by the appearance: ``--no-tracklets``) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
 from perception.identity import IdentityConfig, IdentityLayer
 from perception.identity.retro import RetroConfig, retro_correct
+from perception.identity.tracklets import TrackletConfig, relabel_tracklets
 from perception.types import Tracks, TrackStatus
 
 __all__ = ["E2EResult", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
@@ -179,6 +181,15 @@ def _reference(source: str, path: Path | None, gts: list, seconds: float, rate_h
     return ref, teams, {}
 
 
+def _relabel(samples: pd.DataFrame, tracks: list[Tracks], rate_hz: float, config: TrackletConfig) -> pd.DataFrame:
+    """``perception.identity.tracklets`` on the recorded samples, contacts judged by the tracks' appearance."""
+    from perception.identity.contact_swaps import ContactAppearance
+
+    feats = {(k, int(tid)): f for k, tr in enumerate(tracks) for tid, f in (getattr(tr, "features", None) or {}).items()}
+    look = ContactAppearance(feats, rate_hz)
+    return relabel_tracklets(samples, rate_hz, config, same=look.same)
+
+
 def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None]:
     """(kind, simulator spec, Hawk-Eye path) of a ``--source``."""
     if source == "hawkeye":
@@ -194,7 +205,8 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
-            retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0) -> E2EResult:
+            retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0,
+            tracklets: TrackletConfig | None = TrackletConfig()) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
@@ -209,6 +221,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                                       roster_config(run))
     if retro is not None:
         samples = retro_correct(samples, rate_hz, retro)
+    if tracklets is not None:
+        samples = _relabel(samples, tracks, rate_hz, tracklets)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
     mine = replace(config, max_gap_s=max(config.max_gap_s, gap_s))
@@ -243,6 +257,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-retro", action="store_true",
                         help="do not carry an undone id swap back to the crossing where it began "
                              "(perception.identity.retro; on by default: the recorded stats are corrected)")
+    parser.add_argument("--no-tracklets", action="store_true",
+                        help="do not give each tracklet (a track between contacts its appearance does not show "
+                             "were the same people, gaps and jumps) the identity the layer settled on at its end "
+                             "(perception.identity.tracklets; on by default, after the retro-correction)")
     parser.add_argument("--gap-s", type=float, default=5.0,
                         help="gaps in an identity's samples up to this long are bridged linearly in our stats "
                              "(the identity layer re-found the person within reach; default 5; the reference "
@@ -279,6 +297,7 @@ def run(args) -> int:
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
-                  retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s)
+                  retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s,
+                  tracklets=None if args.no_tracklets else TrackletConfig())
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
