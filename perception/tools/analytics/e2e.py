@@ -12,8 +12,8 @@ procedural game, the simulator's ground-truth boxes. Each identity is mapped to 
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
 compared through the one that follows them most. The recorded samples are corrected after the fact
 (``perception.identity.retro``: an undone id swap carried back to the tracks' crossing; ``--no-retro``), each
-tracklet then given the identity the layer settled on at its end (``perception.identity.tracklets``, contacts
-judged by the appearance: ``--no-tracklets``) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
+tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
+contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
 
 from __future__ import annotations
@@ -206,7 +206,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
             retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0,
-            tracklets: TrackletConfig | None = TrackletConfig()) -> E2EResult:
+            tracklets: TrackletConfig | None = None) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
@@ -257,10 +257,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-retro", action="store_true",
                         help="do not carry an undone id swap back to the crossing where it began "
                              "(perception.identity.retro; on by default: the recorded stats are corrected)")
-    parser.add_argument("--no-tracklets", action="store_true",
-                        help="do not give each tracklet (a track between contacts its appearance does not show "
-                             "were the same people, gaps and jumps) the identity the layer settled on at its end "
-                             "(perception.identity.tracklets; on by default, after the retro-correction)")
+    parser.add_argument("--tracklets", action="store_true",
+                        help="give each tracklet (a track between contacts its appearance does not show were the "
+                             "same people, gaps and jumps) the identity the layer settled on at its end, after the "
+                             "retro-correction (perception.identity.tracklets; off by default: better on the tuning "
+                             "games, worse on the held-out ones, docs/bench/history/analytics-e2e.md)")
     parser.add_argument("--gap-s", type=float, default=5.0,
                         help="gaps in an identity's samples up to this long are bridged linearly in our stats "
                              "(the identity layer re-found the person within reach; default 5; the reference "
@@ -298,6 +299,6 @@ def run(args) -> int:
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
                   retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s,
-                  tracklets=None if args.no_tracklets else TrackletConfig())
+                  tracklets=TrackletConfig() if args.tracklets else None)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
