@@ -2,7 +2,8 @@
 
 The frames are simulated first (not timed), then detection + tracking + pose + stats run on them one by one
 (with ``--pose-process``: pose in a child process one frame behind, ``PipelineOptions.pose_process``; with
-``--overlap``: in a worker thread, ``PipelineOptions.overlap``); the result is per-stage milliseconds (mean,
+``--overlap``: in a worker thread, ``PipelineOptions.overlap`` — by default (``auto``) whenever the process may
+use two or more cores); the result is per-stage milliseconds (mean,
 p50, p99) and end-to-end frames per second.
 """
 
@@ -30,8 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-appearance", action="store_true", help="track on geometry only")
     p.add_argument("--pose-process", action="store_true",
                    help="run pose in a child process, one frame behind detection + tracking (uses a second core)")
-    p.add_argument("--overlap", action="store_true",
-                   help="run pose in a worker thread, one frame behind detection + tracking (uses a second core)")
+    p.add_argument("--overlap", nargs="?", const="on", default="auto", choices=("auto", "on", "off"),
+                   help="run pose in a worker thread, one frame behind detection + tracking (uses a second core): "
+                        "on, off, or auto (default: on when this process may use two or more cores and pose "
+                        "runs in-process; a bare --overlap means on)")
     p.add_argument("--no-balance", action="store_true",
                    help="with --overlap: the pose thread back-projects every player's heatmaps (by default the "
                         "detection thread takes a share that evens out the two threads' CPU)")
@@ -61,19 +64,20 @@ def run(args: argparse.Namespace) -> int:
         if len(frames) >= n:
             break
     pose = None if args.pose == "none" else args.pose
+    overlap = resolve_overlap(args.overlap, pose, args.pose_process)
     switch = {} if args.switch_ms is None else {"overlap_switch_ms": args.switch_ms}
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(detector=args.detector, pose=pose,
                                                                 appearance=not args.no_appearance,
                                                                 device=str(device), pose_process=args.pose_process,
-                                                                overlap=args.overlap,
+                                                                overlap=overlap,
                                                                 overlap_balance=not args.no_balance, **switch))
     wall, threads_cpu = _timed_run(pipe, frames, args.warmup)
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
         "device": str(device), "threads": args.threads, "pose_process": args.pose_process,
-        "overlap": args.overlap, "overlap_balance": args.overlap and not args.no_balance,
-        "switch_ms": pipe.options.overlap_switch_ms if args.overlap else None,
+        "overlap": overlap, "overlap_mode": args.overlap, "overlap_balance": overlap and not args.no_balance,
+        "switch_ms": pipe.options.overlap_switch_ms if overlap else None,
         "load_avg_1m": round(os.getloadavg()[0], 2),
         "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
         # CPU ms a timed frame of the calling thread and (with --overlap) of the pose thread
@@ -86,6 +90,23 @@ def run(args: argparse.Namespace) -> int:
         st = " ".join(f"{k}={v['mean_ms']:.1f}ms" for k, v in result["stages_ms"].items())
         print(f"pipeline: {result['frames_per_s']:.1f} frames/s ({st})")
     return 0
+
+
+def resolve_overlap(mode: str, pose: str | None, pose_process: bool) -> bool:
+    """Whether the overlapped loop runs: ``on`` / ``off`` as asked; ``auto`` when there is a pose stage in this
+    process and the process may use two or more cores (measured faster on the 2-core VM when quiet:
+    docs/bench/issues.md, "the lead's quiet-machine figures, session 15")."""
+    if mode != "auto":
+        return mode == "on"
+    return pose is not None and not pose_process and usable_cores() >= 2
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS reports it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def _timed_run(pipe, frames: list, warmup: int) -> tuple[float, dict[str, float]]:

@@ -55,9 +55,9 @@ STATS = "courtside eval stats --json"
 STREAM = "courtside bench stream --clients 1000 --json"
 
 HEADLINES: tuple[Headline, ...] = (
-    Headline("pipeline_bb4", "perception loop, basketball-4, 10 players (geometric detector, appearance, fast pose)",
+    Headline("pipeline_bb4", "perception loop, basketball-4, 10 players (geometric detector, appearance, fast pose; both cores)",
              "≥ 20 frames/s", "courtside bench pipeline --json", "frames_per_s", "frames/s"),
-    Headline("pipeline_soccer16", "perception loop, soccer-16, 22 players + 3 officials",
+    Headline("pipeline_soccer16", "perception loop, soccer-16, 22 players + 3 officials (both cores)",
              "≥ 10 frames/s", "courtside bench pipeline --rig soccer-16 --players 22 --frames 20 --json",
              "frames_per_s", "frames/s"),
     Headline("detection_recall", "detection recall at 0.5 m, unseen simulator seeds 31-33 with spectators",
