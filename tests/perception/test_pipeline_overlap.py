@@ -73,12 +73,17 @@ def test_threads_set_torch_and_the_compiled_kernels_once():
     assert res.stdout.split() == ["1"]
 
 
-def test_heatmaps_made_in_part_on_the_detection_side_give_the_same_poses():
+def _prepared():
+    """The fast pose stage and its detection-side inputs of the fourth simulated frame."""
     sim, frames = _frames(4)
     pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", stats=False))
     est = pipe.pose
     out, frame = pipe._front(frames[3])
-    prep = est.prepare(frame, out.tracks, out.detections, cloud=pipe.detector.last_cloud)
+    return est, est.prepare(frame, out.tracks, out.detections, cloud=pipe.detector.last_cloud)
+
+
+def test_heatmaps_made_in_part_on_the_detection_side_give_the_same_poses():
+    est, prep = _prepared()
     n = len(prep.active)
     assert n >= 3
     ref = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes)
@@ -97,11 +102,7 @@ def test_heatmaps_made_in_part_on_the_detection_side_give_the_same_poses():
 def test_the_detection_side_checks_its_players_2d_once(monkeypatch):
     import perception.pose.estimator as estimator
 
-    sim, frames = _frames(4)
-    pipe = Pipeline(sim.rig, sim.court, options=PipelineOptions(pose="fast", stats=False))
-    est = pipe.pose
-    out, frame = pipe._front(frames[3])
-    prep = est.prepare(frame, out.tracks, out.detections, cloud=pipe.detector.last_cloud)
+    est, prep = _prepared()
     n = len(prep.active)
     ref = est.estimate_routed(prep.points, prep.centres, prep.pose2d, prep.boxes)
     checked_players = []
