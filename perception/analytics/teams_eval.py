@@ -15,7 +15,7 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
 from perception.types import TrackStatus
 
-__all__ = ["team_accuracy", "frame_colours", "frame_positions", "roster_config", "sim_team_sheet"]
+__all__ = ["team_accuracy", "frame_colours", "frame_positions", "roster_config"]
 
 _OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
@@ -35,22 +35,6 @@ def frame_positions(tracks) -> dict[int, tuple[float, float]]:
     """Observed track id -> its court position (x, y)."""
     return {int(t.track_id): (float(t.box[0]), float(t.box[1])) for t in tracks.tracks
             if t.status in _OBSERVED and t.time_since_update == 0}
-
-
-def sim_team_sheet(run, seed: int):
-    """The team sheet of a simulated game as its user would write it: every person of the ground truth with
-    their team (no ids bound), the kits' colours the simulator dresses the teams in (and the officials, when
-    there are some). ``seed``: the simulator's seed."""
-    from perception.analytics.teamsheet import SheetEntry, TeamSheet
-    from perception.sim.bodies import team_kits
-
-    people: dict[int, int] = {}
-    for gt in run.gts:
-        if gt.teams is not None:
-            people.update({int(p): int(t) for p, t in zip(gt.player_ids, gt.teams, strict=True)})
-    has = TEAM_OFFICIAL in people.values()
-    kits = {t: (c[2], c[1], c[0]) for t, c in team_kits(seed).items() if t != TEAM_OFFICIAL or has}
-    return TeamSheet([SheetEntry(t) for _p, t in sorted(people.items())], kits_rgb=kits, source="simulated")
 
 
 def roster_config(run) -> TeamConfig:

@@ -242,13 +242,28 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     return res
 
 
+def sim_team_sheet(run, seed: int):
+    """The team sheet of a simulated game as its user would write it: every person of the ground truth with
+    their team (no ids bound), the kits' colours the simulator dresses the teams in (and the officials, when
+    there are some). ``seed``: the simulator's seed."""
+    from perception.analytics.teams import TEAM_OFFICIAL
+    from perception.analytics.teamsheet import SheetEntry, TeamSheet
+    from perception.sim.bodies import team_kits
+
+    people: dict[int, int] = {}
+    for gt in run.gts:
+        if gt.teams is not None:
+            people.update({int(p): int(t) for p, t in zip(gt.player_ids, gt.teams, strict=True)})
+    has = TEAM_OFFICIAL in people.values()
+    kits = {t: (c[2], c[1], c[0]) for t, c in team_kits(seed).items() if t != TEAM_OFFICIAL or has}
+    return TeamSheet([SheetEntry(t) for _p, t in sorted(people.items())], kits_rgb=kits, source="simulated")
+
+
 def _team_sheet(which: str | None, run, seed: int):
     """The team sheet of ``run_e2e``'s ``team_sheet`` argument (None: none)."""
     if which is None:
         return None
     if which == "sim":
-        from perception.analytics.teams_eval import sim_team_sheet
-
         return sim_team_sheet(run, seed)
     from perception.analytics.teamsheet import load_team_sheet
 

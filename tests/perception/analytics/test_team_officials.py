@@ -92,8 +92,8 @@ def test_a_sheet_without_officials_names_no_kit_group_officials():
 def test_the_simulated_games_sheet_has_its_kits_and_officials():
     from types import SimpleNamespace
 
-    from perception.analytics.teams_eval import sim_team_sheet
     from perception.sim.bodies import team_kits
+    from perception.tools.analytics.e2e import sim_team_sheet
 
     gts = [SimpleNamespace(player_ids=np.array([1, 2, 3]), teams=np.array([0, 1, 2]))]
     sheet = sim_team_sheet(SimpleNamespace(gts=gts), 5)
