@@ -31,29 +31,37 @@ def _corners(boxes: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=2)
 
 
+def _boxes(a: np.ndarray) -> np.ndarray:
+    """Boxes as float64 (..., N, 4); a flat array is read as (N, 4)."""
+    a = np.asarray(a, dtype=np.float64)
+    return a.reshape(-1, 4) if a.ndim < 2 else a
+
+
+def _intersections(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairwise intersection areas (..., N, M) of boxes (..., N, 4) x (..., M, 4), and the boxes' areas."""
+    ix = np.clip(np.minimum(a[..., :, None, 2], b[..., None, :, 2]) - np.maximum(a[..., :, None, 0], b[..., None, :, 0]),
+                 0, None)
+    iy = np.clip(np.minimum(a[..., :, None, 3], b[..., None, :, 3]) - np.maximum(a[..., :, None, 1], b[..., None, :, 1]),
+                 0, None)
+    area_a = np.clip(a[..., 2] - a[..., 0], 0, None) * np.clip(a[..., 3] - a[..., 1], 0, None)
+    area_b = np.clip(b[..., 2] - b[..., 0], 0, None) * np.clip(b[..., 3] - b[..., 1], 0, None)
+    return ix * iy, area_a, area_b
+
+
 def iou2d_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pairwise IoU of axis-aligned boxes (N, 4) x (M, 4) given as x0, y0, x1, y1 -> (N, M)."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    ix = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
-    iy = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
-    inter = ix * iy
-    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
-    area_b = np.clip(b[:, 2] - b[:, 0], 0, None) * np.clip(b[:, 3] - b[:, 1], 0, None)
-    union = area_a[:, None] + area_b[None, :] - inter
+    """Pairwise IoU of axis-aligned boxes (..., N, 4) x (..., M, 4) given as x0, y0, x1, y1 -> (..., N, M)
+    (leading axes, e.g. cameras, broadcast)."""
+    inter, area_a, area_b = _intersections(_boxes(a), _boxes(b))
+    union = area_a[..., :, None] + area_b[..., None, :] - inter
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(union > 0, inter / union, 0.0)
 
 
 def cover_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Fraction of each box of ``a`` (N, 4) covered by each box of ``b`` (M, 4) -> (N, M)."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    ix = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
-    iy = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
-    area_a = np.clip(a[:, 2] - a[:, 0], 0, None) * np.clip(a[:, 3] - a[:, 1], 0, None)
+    """Fraction of each box of ``a`` (..., N, 4) covered by each box of ``b`` (..., M, 4) -> (..., N, M)."""
+    inter, area_a, _ = _intersections(_boxes(a), _boxes(b))
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(area_a[:, None] > 0, ix * iy / area_a[:, None], 0.0)
+        return np.where(area_a[..., :, None] > 0, inter / area_a[..., :, None], 0.0)
 
 
 def project_boxes(boxes: np.ndarray, cameras: tuple[Camera, ...], occlusion_iou: float = 0.3,
@@ -90,24 +98,8 @@ def project_boxes(boxes: np.ndarray, cameras: tuple[Camera, ...], occlusion_iou:
     inside = front & (area > 1.0)
     centres = np.stack([cam.center for cam in cameras])
     dist = np.linalg.norm(boxes[None, :, :3] - centres[:, None, :], axis=2)
-    overlap = _pair_overlap(clipped, measure == "iou")
+    overlap = iou2d_matrix(clipped, clipped) if measure == "iou" else cover_matrix(clipped, clipped)
     nearer = dist[:, None, :] < dist[:, :, None]  # [k, i, j]: in camera k, j is nearer than i
     hidden = np.any((overlap > occlusion_iou) & nearer & inside[:, None, :], axis=2)
     out = np.where(front[..., None], clipped, 0.0).transpose(1, 0, 2)
     return np.ascontiguousarray(out), np.ascontiguousarray((inside & ~hidden).T)
-
-
-def _pair_overlap(b: np.ndarray, iou: bool) -> np.ndarray:
-    """(C, N, N) `iou2d_matrix` (``iou``) or `cover_matrix` of each camera's (N, 4) boxes with themselves,
-    for (C, N, 4) boxes: the same operations, all cameras in one pass."""
-    ix = np.clip(np.minimum(b[:, :, None, 2], b[:, None, :, 2]) - np.maximum(b[:, :, None, 0], b[:, None, :, 0]),
-                 0, None)
-    iy = np.clip(np.minimum(b[:, :, None, 3], b[:, None, :, 3]) - np.maximum(b[:, :, None, 1], b[:, None, :, 1]),
-                 0, None)
-    area = np.clip(b[..., 2] - b[..., 0], 0, None) * np.clip(b[..., 3] - b[..., 1], 0, None)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if not iou:
-            return np.where(area[:, :, None] > 0, ix * iy / area[:, :, None], 0.0)
-        inter = ix * iy
-        union = area[:, :, None] + area[:, None, :] - inter
-        return np.where(union > 0, inter / union, 0.0)
