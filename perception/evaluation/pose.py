@@ -28,6 +28,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -168,6 +169,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "recorded-game setting of the preset pose-recorded; 1-3 mm better); see pose.tta")
     parser.add_argument("--no-bone-fit", action="store_true",
                         help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
+    parser.add_argument("--no-mirror-check", action="store_true",
+                        help="keep the skeletons' left / right labels as estimated (pose.mirror_check, "
+                             "perception.pose.pose_mirror)")
     parser.add_argument("--no-consistency", action="store_true",
                         help="feed the 2D poses as they are, without the multi-view consistency check "
                              "(pose.consistency, perception.pose.pose2d_consistency)")
@@ -177,6 +181,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="per-joint confidence calibration: a joint is correct within this error (each row's "
                              "'calibration': ECE and reliability diagram, perception.pose.calibration)")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
+
+
+def sequence_rates(dirs: list[str]) -> np.ndarray:
+    """(len(dirs),) each sequence's frame rate from its meta.json's ``rate_hz`` (10 Hz when it has none)."""
+    rates = []
+    for d in dirs:
+        try:
+            rates.append(float(json.loads((Path(d) / "meta.json").read_text()).get("rate_hz", 10.0)))
+        except (OSError, ValueError, TypeError, AttributeError):
+            rates.append(10.0)
+    return np.array(rates)
 
 
 def _model_specs(args: argparse.Namespace) -> list[tuple[str, str | None]]:
@@ -209,6 +224,7 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     cfg = PoseConfig(tta=args.tta, bone_fit=not args.no_bone_fit)
     cfg.consistency.enabled = not args.no_consistency
+    cfg.mirror_check = not args.no_mirror_check
     data = concat_samples([load_samples(d, cfg) for d in args.data])
     if args.max_samples and len(data) > args.max_samples:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))
@@ -219,6 +235,9 @@ def run(args: argparse.Namespace) -> int:
         est = PoseEstimator(cfg, data.rig, model)
         t = time.perf_counter()
         raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
+        if model is None or model.cfg.mode != "points":
+            raw, conf = est.unmirror_samples(raw, conf, data.player_keys(), data.frame_ids, data.boxes[:, :3],
+                                             sequence_rates(args.data)[data.sequence])
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         conf_net = conf
         conf = est.rescale_by_2d(pred, conf, data.pose2d, data.boxes)

@@ -167,6 +167,9 @@ class PoseConfig:
     bone_fit: bool = True
     bone_fit_min_frames: int = 5  # poses of a track before its lengths are imposed
     bone_fit_iters: int = 3  # projection sweeps over the 14 bones (3 and 5 measure the same)
+    # relabel a skeleton left / right when its facing disagrees with its track's recent facings, travel, knees,
+    # elbows and nose (a whole-body mirror of the 2D in every view; perception.pose.pose_mirror)
+    mirror_check: bool = True
     # where 2D poses come from: "frame" (the frame's own: simulated detector or files) | "mediapipe" (a real
     # estimator on player crops, perception.pose.pose2d_source; needs .venv-mediapipe, see docs/pose2d.md)
     pose2d_source: str = "frame"

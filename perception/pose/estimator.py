@@ -44,6 +44,7 @@ from perception.pose.config import TTA_CHOICES, PoseConfig
 from perception.pose.model import WEIGHTS_DIR, HeatPart, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.pose2d_consistency import disagreement_2d, make_consistent
+from perception.pose.pose_mirror import MirrorCheck, unmirror_samples
 from perception.pose.profile import BodyProfileEstimate, BodyProfileTracker
 from perception.pose.states import (
     ROUTE_IMAGES,
@@ -121,6 +122,7 @@ class PoseEstimator:
         self.images_model = images_model if rig.cameras else None
         self.cams = CameraTensors(rig.cameras) if rig.cameras else None
         self.profile_tracker = BodyProfileTracker(config.profile_min_frames)
+        self.mirror = MirrorCheck()
         self.name = "triangulation" if model is None else f"pointvoxel-{model.cfg.variant}"
         self._warned: set[str] = set()
 
@@ -300,6 +302,16 @@ class PoseEstimator:
             return self.model.mobility(conf)
         return 1.0 / np.maximum(np.asarray(conf, np.float64), 1e-4)
 
+    def unmirror_samples(self, joints: np.ndarray, conf: np.ndarray, player_ids: np.ndarray,
+                         frame_ids: np.ndarray, centres: np.ndarray, rate_hz: float | np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """``step``'s mirror check (``pose.mirror_check``) over samples in frame order, a fresh history per
+        player (`perception.pose.pose_mirror.unmirror_samples`); unchanged when it is off."""
+        if not self.config.mirror_check:
+            return joints, conf
+        j, c, _ = unmirror_samples(joints, conf, player_ids, frame_ids, centres, rate_hz)
+        return j, c
+
     def fit_samples(self, joints: np.ndarray, conf: np.ndarray, player_ids: np.ndarray,
                     frame_ids: np.ndarray) -> np.ndarray:
         """The bone fit over samples in frame order, a fresh profile per player (``player_ids``: one id per
@@ -377,6 +389,9 @@ class PoseEstimator:
                                                     prep.checked)
         ids = [int(t.track_id) for t in active]
         usable = states != int(PoseState.NOT_ESTIMATED)
+        if self.config.mirror_check:
+            joints, conf, _ = self.mirror.apply(ids, joints, conf, np.stack([t.velocity for t in active]),
+                                                usable & (states != int(PoseState.POINTS_ONLY)))
         feed = usable & (self.deviation(ids, joints, boxes) <= self.config.profile_max_deviation)
         u = np.flatnonzero(usable)
         if self.config.bone_fit and len(u):  # feeds the raw poses to the profiles, then fits them
