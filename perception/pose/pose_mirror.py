@@ -16,11 +16,13 @@ labels:
 - ``nose``: how far the nose sits in front of the neck (m).
 
 Every term changes sign when the labels are swapped, so the score ``EVIDENCE_WEIGHTS . terms`` does too; a
-negative score means the mirrored labelling is the likelier one, and the whole skeleton's left / right labels
-(joints and confidences) are swapped, which is exact when every view was mirrored. The weights are a
-logistic fit (no intercept) on MediaPipe 2D of *training* motions only (sets mp73 / mp74: the five training
-pose kinds and the CMU training subjects; `docs/bench/history/pose.md`, "Issue I, session 16 (MediaPipe)").
-The history is of the estimates as they came, not as decided, so one wrong decision does not carry on.
+score below ``-MARGIN`` means the mirrored labelling is the likelier one, and the whole skeleton's left / right
+labels (joints and confidences) are swapped, which is exact when every view was mirrored. The weights are a
+logistic fit (no intercept) on *training* motions only: MediaPipe 2D on renders (sets mp73 / mp74: the five
+training pose kinds and the CMU training subjects) and simulated-detector 2D (src_train11, kt_train41,
+cmu_train61), so that a player turning round (history and travel both lag) is not taken for a mirror; the
+margin was chosen on validation sets (`docs/bench/history/pose.md`, "Issue I, session 16 (MediaPipe)"). The
+history is of the estimates as they came, not as decided, so one wrong decision does not carry on.
 """
 
 from __future__ import annotations
@@ -32,11 +34,12 @@ import numpy as np
 from perception.pose.pose2d_flips import flip_left_right
 from perception.skeleton import JOINT_NAMES
 
-__all__ = ["EVIDENCE_WEIGHTS", "HISTORY", "facing", "evidence_terms", "MirrorCheck", "unmirror_samples"]
+__all__ = ["EVIDENCE_WEIGHTS", "MARGIN", "HISTORY", "facing", "evidence_terms", "MirrorCheck", "unmirror_samples"]
 
 HISTORY = 3  # past facings of a track that the history term averages
-# history, travel, knee, elbow, nose (fitted on mp73_mp + mp74_mp, training motions; see the module docstring)
-EVIDENCE_WEIGHTS = np.array([1.81, 0.63, 6.65, 0.31, 2.07])
+# history, travel, knee, elbow, nose (fitted on training sets; see the module docstring)
+EVIDENCE_WEIGHTS = np.array([2.21, 0.39, 8.04, 0.54, 6.56])
+MARGIN = 0.25  # a skeleton is relabelled when its score is below -MARGIN
 _FORGET_CALLS = 50  # a track unseen for this many calls loses its history
 
 _J = {n: i for i, n in enumerate(JOINT_NAMES)}
@@ -106,7 +109,7 @@ class MirrorCheck:
         arrays), and which were (P,) bool; only players with ``use`` take part or enter the history."""
         fwd = facing(joints)
         score = evidence_terms(joints, velocity, self.history_cosines(ids, fwd)) @ EVIDENCE_WEIGHTS
-        flip = np.asarray(use, bool) & (score < 0) & np.isfinite(np.asarray(joints)).all(axis=(1, 2))
+        flip = np.asarray(use, bool) & (score < -MARGIN) & np.isfinite(np.asarray(joints)).all(axis=(1, 2))
         self.remember(ids, fwd, np.asarray(use, bool))
         joints = np.array(joints, np.float64, copy=True)
         conf = np.array(conf, np.float64, copy=True)
