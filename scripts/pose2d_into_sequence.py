@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from perception.pose.samples import CACHE
+
 _NAME = re.compile(r"^(\d{6})_(\d+)\.json$")
 
 
@@ -38,7 +40,7 @@ def main(argv: list[str]) -> int:
         return 1
     out.mkdir(parents=True)
     for entry in seq.iterdir():
-        if entry.name != "pose2d":
+        if entry.name not in ("pose2d", CACHE):  # the samples cache holds SEQ's own 2D poses
             (out / entry.name).symlink_to(entry.resolve())
     frames: dict[int, dict[str, list]] = {}
     for cam_dir in sorted((src / "pose_2d_ped").iterdir()):

@@ -54,8 +54,26 @@ def _best_flips(xy: np.ndarray, w: np.ndarray, P: np.ndarray, scale: np.ndarray,
     return sel[b].astype(bool), X[b], per_view
 
 
+def _mirror_all(joints: np.ndarray, facing_check: str) -> bool:
+    """Whether the triangulated joints (15, 3) of the chosen flips face backwards by ``facing_check``:
+    "nose" (the nose behind the body, forward = (mid_hip - neck) x (l_shoulder - neck)), "body" (knees,
+    elbows and nose together, `perception.pose.pose_mirror.evidence_terms` without history or travel) or
+    "none" (never)."""
+    if facing_check == "none" or not np.all(np.isfinite(joints)):
+        return False
+    if facing_check == "body":
+        from perception.pose.pose_mirror import EVIDENCE_WEIGHTS, evidence_terms
+
+        t = evidence_terms(joints[None], np.zeros((1, 3)), np.zeros(1))[0]
+        return float(t @ EVIDENCE_WEIGHTS) < 0
+    neck, nose, mid_hip, l_sh = (joints[JOINT_NAMES.index(k)] for k in ("neck", "nose", "mid_hip", "l_shoulder"))
+    forward = np.cross(mid_hip - neck, l_sh - neck)
+    return float((nose - neck) @ forward) < 0
+
+
 def resolve_left_right(pose2d: np.ndarray, cameras: Sequence[Camera], min_joints: int = 5,
-                       cap: float = 0.5, outlier: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+                       cap: float = 0.5, outlier: float = 0.25, facing_check: str = "body"
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """Undo left / right swaps of one player's 2D poses across views.
 
     A single-view estimator on a small or back-facing player often labels the whole body mirrored. Every
@@ -64,10 +82,12 @@ def resolve_left_right(pose2d: np.ndarray, cameras: Sequence[Camera], min_joints
     the least reprojection error (pixels over the person's height in that view, capped at ``cap`` per joint,
     confidence-weighted) wins. A view whose mean error under the winner exceeds ``outlier`` (a wrong or
     upside-down pose) is left out, unflipped, and the rest are solved again (while at least two remain). The
-    whole body is then mirrored back if the triangulated nose lies behind it (forward = (mid_hip - neck) x
-    (l_shoulder - neck), as in the pose prior). A mirror made the same way in every view, nose included,
-    cannot be told from a player facing the other way and stays. (Scoring view pairs on their own instead
-    was tried on the development sequence and undid fewer swaps.)
+    whole body is then mirrored back if the triangulated joints face backwards (``facing_check``, default
+    "body": knees bent backwards, elbows forwards, the nose behind, weighed as in
+    `perception.pose.pose_mirror`; "nose": the nose alone). A mirror made the same way in every view that
+    also bends the knees and elbows the right way cannot be told from a player facing the other way and
+    stays (`perception.pose.pose_mirror` checks the estimate against the track's history and travel).
+    (Scoring view pairs on their own instead was tried on the development sequence and undid fewer swaps.)
 
     Args:
         pose2d: (V, 15, 3) x, y (px), confidence per view; zeros = no pose.
@@ -75,6 +95,7 @@ def resolve_left_right(pose2d: np.ndarray, cameras: Sequence[Camera], min_joints
         min_joints: a view takes part with at least this many joints of confidence > 0.
         cap: the most one joint's reprojection error counts (person heights).
         outlier: a view's mean error (person heights) above which it is left out.
+        facing_check: "body" | "nose" | "none": how the whole body's facing is checked (above).
 
     Returns:
         the poses with the chosen views flipped (V, 15, 3), and which views were flipped (V,).
@@ -101,10 +122,7 @@ def resolve_left_right(pose2d: np.ndarray, cameras: Sequence[Camera], min_joints
         if per_view[worst] <= outlier or len(views) <= 2:
             break
         views = views[:worst] + views[worst + 1:]
-    neck, nose, mid_hip, l_sh = (joints[JOINT_NAMES.index(k)]
-                                 for k in ("neck", "nose", "mid_hip", "l_shoulder"))
-    forward = np.cross(mid_hip - neck, l_sh - neck)
-    if np.all(np.isfinite(forward)) and np.all(np.isfinite(nose)) and float((nose - neck) @ forward) < 0:
+    if _mirror_all(joints, facing_check):
         flip = ~flip
     out = pose2d.copy()
     for k, v in enumerate(views):
@@ -115,13 +133,15 @@ def resolve_left_right(pose2d: np.ndarray, cameras: Sequence[Camera], min_joints
 
 
 def resolve_left_right_by_id(pose2d: dict[str, np.ndarray], row_ids: dict[str, np.ndarray],
-                             cameras: Sequence[Camera]) -> tuple[dict[str, np.ndarray], int]:
+                             cameras: Sequence[Camera], facing_check: str = "body"
+                             ) -> tuple[dict[str, np.ndarray], int]:
     """``resolve_left_right`` for every player of a frame.
 
     Args:
         pose2d: camera_id -> (P_c, 15, 3) poses.
         row_ids: camera_id -> (P_c,) the player (track) each row belongs to.
         cameras: the rig's cameras.
+        facing_check: as in ``resolve_left_right``.
 
     Returns:
         the poses with flips undone (new arrays), and how many views were flipped.
@@ -139,7 +159,7 @@ def resolve_left_right_by_id(pose2d: dict[str, np.ndarray], row_ids: dict[str, n
             if len(rows) and cam.camera_id in out:
                 stack[v] = out[cam.camera_id][rows[0]]
                 where.append((v, cam.camera_id, int(rows[0])))
-        fixed, flipped = resolve_left_right(stack, cameras)
+        fixed, flipped = resolve_left_right(stack, cameras, facing_check=facing_check)
         for v, cid, r in where:
             if flipped[v]:
                 out[cid][r] = fixed[v]

@@ -67,6 +67,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-flip-fix", action="store_true",
                         help="do not undo left/right swaps across views (perception.pose.pose2d_source."
                         "resolve_left_right)")
+    parser.add_argument("--facing-check", choices=["body", "nose", "none"], default="body",
+                        help="how the flip fix tells a whole-body mirror: the triangulated knees, elbows and "
+                        "nose (body) or the nose alone (nose)")
     parser.add_argument("--no-link", action="store_true", help="do not link DIR's other entries into OUT")
     parser.add_argument("--force", action="store_true", help="replace an existing OUT/pose_2d_ped")
     parser.add_argument("--repeat", type=int, default=1,
@@ -340,7 +343,7 @@ def _frames(t: _Tally, args, ds, n: int, est, detector, ped: Path, reference: st
         for _ in range(max(args.repeat, 1) - 1):
             est.detect(frame, rects)
         if not args.no_flip_fix:
-            poses, n_flip = resolve_left_right_by_id(poses, row_ids, ds.rig.cameras)
+            poses, n_flip = resolve_left_right_by_id(poses, row_ids, ds.rig.cameras, args.facing_check)
             t.flips += n_flip
         for cid, p in poses.items():
             _view(t, args, ds, frame, gt, cid, p, row_ids[cid], ped, reference, mode_used)
@@ -407,7 +410,8 @@ def run(args: argparse.Namespace) -> int:
     result = {"estimator": est.version or "mediapipe", "dataset": str(args.dir), "out": str(ped), "frames": n,
               "boxes": mode_used, "margin": args.margin, "crop_px": args.crop_px, "mask": not args.no_mask,
               "repeat": max(args.repeat, 1), "crops": t.crops, "found": t.found, "written": t.written,
-              "rejected_by_fit": est.rejected, "flip_fix": not args.no_flip_fix, "views_flipped": t.flips,
+              "rejected_by_fit": est.rejected, "flip_fix": not args.no_flip_fix,
+              "facing_check": args.facing_check, "views_flipped": t.flips,
               **_timings(est), "wall_s": round(time.perf_counter() - t_start, 2), "reference": reference,
               **_scores(t)}
     if args.json:
