@@ -92,3 +92,17 @@ def test_unmirror_samples_goes_frame_by_frame_per_player():
     j, c, fl = unmirror_samples(joints[order], np.ones((10, 15)), keys[order], frames[order], centres[order], 5.0)
     assert fl.sum() == 1 and order[np.flatnonzero(fl)[0]] == 7
     assert np.allclose(j, truth[order])
+
+
+def test_the_2d_flip_fix_tells_a_whole_body_mirror_by_the_knees(rig, project_all):
+    from perception.pose.pose2d_flips import resolve_left_right
+
+    body = walker(0.7, (1.0, 2.0))
+    c, s = np.cos(0.7), np.sin(0.7)
+    body[J["nose"]] = body[J["neck"]] + [-0.03 * c, -0.03 * s, 0.15]  # a back-facing head: the nose behind
+    clean = project_all(rig, body[None]).astype(np.float64)[0]
+    mirrored = flip_left_right(clean)  # the same mirror in every view
+    fixed, flipped = resolve_left_right(mirrored, rig.cameras)
+    assert flipped.all() and np.allclose(fixed, clean)
+    kept, none = resolve_left_right(mirrored, rig.cameras, facing_check="nose")
+    assert not none.any() and np.allclose(kept, mirrored)
