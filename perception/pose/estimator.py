@@ -80,8 +80,11 @@ class PosePrep:
     checked: np.ndarray | None = None
 
 
-def shipped_checkpoint(variant: str) -> Path | None:
-    """The checkpoint shipped for a variant (``weights/<variant>.pt``), or None."""
+def shipped_checkpoint(variant: str, pose2d_source: str = "frame") -> Path | None:
+    """The checkpoint shipped for a variant (``weights/<variant>.pt``; with 2D poses from MediaPipe,
+    ``weights/<variant>_mediapipe.pt`` when shipped: trained with MediaPipe's 2D), or None."""
+    if pose2d_source == "mediapipe" and (WEIGHTS_DIR / f"{variant}_mediapipe.pt").exists():
+        return WEIGHTS_DIR / f"{variant}_mediapipe.pt"
     p = WEIGHTS_DIR / f"{variant}.pt"
     return p if p.exists() else None
 
@@ -424,7 +427,8 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
         config: the pose section (None: defaults).
         rig: the rig.
         checkpoint: a PointVoxel checkpoint; None -> ``config.checkpoint``, then the shipped
-            ``weights/<variant>.pt``; when none exists (or ``variant == "triangulation"`` or
+            ``weights/<variant>.pt`` (``<variant>_mediapipe.pt`` when ``pose.pose2d_source`` is mediapipe
+            and it is shipped, `shipped_checkpoint`); when none exists (or ``variant == "triangulation"`` or
             ``config.estimator == "triangulation"``) the estimator triangulates.
         variant: "fast" | "full" | "triangulation" | None (None: "fast").
         device: torch device of the networks (the thread count is the command line's, perception.device).
@@ -445,7 +449,7 @@ def make_pose_estimator(config: PoseConfig | None, rig: Rig, checkpoint: str | P
     images_model = PoseModel.load(images_path, device) if images_path else None
     if variant == "triangulation" or config.estimator == "triangulation":
         return PoseEstimator(config, rig, None, points_model)
-    path = checkpoint or config.checkpoint or shipped_checkpoint(variant)
+    path = checkpoint or config.checkpoint or shipped_checkpoint(variant, config.pose2d_source)
     if not path:
         return PoseEstimator(config, rig, None, points_model)
     return PoseEstimator(config, rig, PoseModel.load(path, device), points_model, images_model)
