@@ -8,7 +8,8 @@ does (consistency check and bone fit on) and then with ground truth used as orac
 - ``mirror``: every output skeleton relabelled left / right where that is closer to the truth;
 - ``oracle2d``: every 2D joint more than ``--gross`` person heights from the projected truth zeroed;
 - ``both``: the two together;
-- ``check``: the pose stage's own 3D mirror check (`perception.pose.pose_mirror`), no ground truth.
+- ``check``: the pose stage's own 3D mirror check (`perception.pose.pose_mirror`), no ground truth
+  (``base`` and the oracles are without it).
 
 With ``--sim`` (the same frames with the simulated detector's 2D, in the same order) it also prints each
 source's per-joint 2D error (median, share > ``--gross``, mean confidence of those) and the share of gross
@@ -48,8 +49,10 @@ def joint_errors_2d(data) -> tuple[np.ndarray, np.ndarray]:
     return np.where(data.pose2d[..., 2] > 0, e, np.nan), tall
 
 
-def run_model(data, ckpt: str, pose2d: np.ndarray | None = None, mirror_check: bool = False) -> np.ndarray:
-    """Fitted joints (S, 15, 3) of ``eval pose``'s path (``pose2d``: replaces the set's 2D)."""
+def run_model(data, ckpt: str, pose2d: np.ndarray | None = None, mirror_check: bool = False,
+              rate_hz: float = 5.0) -> np.ndarray:
+    """Fitted joints (S, 15, 3) of ``eval pose``'s path (``pose2d``: replaces the set's 2D; the mirror
+    check only with ``mirror_check``)."""
     from perception.pose.config import PoseConfig
     from perception.pose.estimator import PoseEstimator
     from perception.pose.model import PoseModel
@@ -60,19 +63,19 @@ def run_model(data, ckpt: str, pose2d: np.ndarray | None = None, mirror_check: b
     p2 = data.pose2d if pose2d is None else pose2d
     points = [data.player_points(i) for i in range(len(data))]
     raw, conf = est.estimate(points, data.centres, p2, data.boxes)
-    if mirror_check:
-        raw, conf = est.mirror_fix(raw, conf, data.player_keys(), data.frame_ids, data.boxes)
+    raw, conf = est.unmirror_samples(raw, conf, data.player_keys(), data.frame_ids, data.boxes[:, :3], rate_hz)
     return est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
 
 
-def bounds(data, ckpt: str) -> dict:
-    """MPJPE (mm) of the model as is, with the mirror oracle, the 2D oracle, both, and the 3D check."""
+def bounds(data, ckpt: str, rate_hz: float) -> dict:
+    """MPJPE (mm) of the model without the mirror check, with the mirror oracle, the 2D oracle, both, and
+    with the check."""
     err2d, _ = joint_errors_2d(data)
     clean = np.array(data.pose2d, copy=True)
     clean[np.nan_to_num(err2d, nan=0.0) > GROSS] = 0.0
-    base = run_model(data, ckpt)
-    o2 = run_model(data, ckpt, clean)
-    chk = run_model(data, ckpt, mirror_check=True)
+    base = run_model(data, ckpt, rate_hz=rate_hz)
+    o2 = run_model(data, ckpt, clean, rate_hz=rate_hz)
+    chk = run_model(data, ckpt, mirror_check=True, rate_hz=rate_hz)
     e = {"base": per_player_mpjpe(base, data.joints), "oracle2d": per_player_mpjpe(o2, data.joints),
          "check": per_player_mpjpe(chk, data.joints)}
     e["mirror"] = np.minimum(e["base"], per_player_mpjpe(flip_left_right(base), data.joints))
@@ -81,8 +84,6 @@ def bounds(data, ckpt: str) -> dict:
     out = {k: round(float(np.nanmean(v)), 2) for k, v in e.items()}
     out["players"] = len(data)
     out["mirrored_players"] = int(mirrored.sum())
-    out["check_flips_right"] = int(((np.abs(e["check"] - e["base"]) > 1e-6) & mirrored).sum())
-    out["check_flips_wrong"] = int(((np.abs(e["check"] - e["base"]) > 1e-6) & ~mirrored).sum())
     worst = np.argsort(-e["base"])[: max(1, len(data) // 10)]
     out["worst10_base_mm"] = round(float(np.nanmean(e["base"][worst])), 1)
     out["worst10_mirrored"] = int(mirrored[worst].sum())
@@ -111,6 +112,7 @@ def joint_table(data) -> dict:
 
 
 def main(argv: list[str]) -> int:
+    from perception.evaluation.pose import sequence_rates
     from perception.pose.samples import load_samples
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -125,7 +127,7 @@ def main(argv: list[str]) -> int:
         data = load_samples(path)
         row = {"2d": joint_table(data)}
         if not a.no_bounds:
-            row["mpjpe_mm"] = bounds(data, a.model)
+            row["mpjpe_mm"] = bounds(data, a.model, float(sequence_rates([path])[0]))
         if k < len(a.sim):
             row["2d_sim"] = joint_table(load_samples(a.sim[k]))
         out[path] = row
