@@ -22,6 +22,7 @@ lists, the most official-like by colour and by time on the boundary lines; every
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass, field, replace
 
@@ -36,11 +37,13 @@ from perception.analytics.team_officials import (
     on_line,
     pick_officials,
 )
+from perception.analytics.team_segments import SegmentConfig, SideSegments, side_score
 
 __all__ = ["TEAM_UNKNOWN", "TEAM_OFFICIAL", "TeamConfig", "TeamClassifier", "torso_colour", "bgr_to_lab"]
 
 TEAM_UNKNOWN = -1
 TEAM_OFFICIAL = 2
+_AMBIGUOUS = -2
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,10 @@ class TeamConfig:
     line_margin_m: float = 0.6  # a track this near the boundary lines, or outside them, is "on the line"
     live_frames: int = 50  # a track seen within this many frames competes for the sheet's official places
     official_score: float = 0.5  # the least official-like score (0..1) of a track taken for an official
+    official_history: int = 30  # a track's latest crop colours whose median gives its official colour score
+    crowd_m: float = 0.0  # a track with another this near adds no side evidence (0: off)
+    ambiguous_score: float = 1.01  # a track scoring this (not taken for an official) has no team (> 1: off)
+    segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -101,11 +108,16 @@ def torso_colour(crop: np.ndarray, background_gap: float = 30.0) -> np.ndarray |
 class _TrackColour:
     recent: deque = field(default_factory=deque)  # the latest crop colours (weighted space)
     n: int = 0
-    votes: dict[int, float] = field(default_factory=dict)
-    team: int = TEAM_UNKNOWN
-    side: int = TEAM_UNKNOWN  # the team vote between the two teams alone (with a sheet's official count)
-    side_votes: dict[int, float] = field(default_factory=dict)
+    votes: dict[int, float] = field(default_factory=dict)  # the vote over every colour cluster ...
+    vote: int = TEAM_UNKNOWN  # ... and its result
+    team: int = TEAM_UNKNOWN  # the live label (_AMBIGUOUS: an official-like track not taken for one)
+    seg: SideSegments = field(default_factory=SideSegments)  # the side between the two teams alone
     lines: LineEvidence = field(default_factory=LineEvidence)
+    runs: list[tuple[int, int]] = field(default_factory=list)  # (frame, live label) at each label change
+
+    def label(self, frame: int, label: int) -> None:
+        if not self.runs or self.runs[-1][1] != label:
+            self.runs.append((frame, label))
 
 
 def _nearest(cen: np.ndarray, teams: list[int], c: np.ndarray, margin: float) -> int | None:
@@ -117,6 +129,17 @@ def _nearest(cen: np.ndarray, teams: list[int], c: np.ndarray, margin: float) ->
     if d[order[0]] > (1.0 - margin) * d[order[1]]:
         return None
     return teams[int(order[0])]
+
+
+def _crowded(xy: dict[int, tuple[float, float]], radius_m: float) -> set[int]:
+    """The track ids with another track within ``radius_m`` (their crops may show that person)."""
+    if len(xy) < 2 or radius_m <= 0:
+        return set()
+    ids = list(xy)
+    p = np.asarray([xy[t] for t in ids], np.float64)
+    d = np.linalg.norm(p[:, None] - p[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    return {ids[i] for i in np.flatnonzero(d.min(axis=1) < radius_m)}
 
 
 def _kmeans(x: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -183,10 +206,13 @@ class TeamClassifier:
         if not self._centres or self._frames % self.config.refit_frames == 0:
             self._refit()
         if self._centres:
+            crowded = _crowded(xy or {}, self.config.crowd_m)
             for tid, cols in scaled.items():
-                self._vote(self._tracks[tid], cols)
+                self._vote(self._tracks[tid], cols, tid in crowded)
         if self._officials:
             self._place_officials(scaled, xy or {})
+        for tid in scaled:
+            self._tracks[tid].label(self._frames, self._tracks[tid].team)
         return self.teams()
 
     def _place_officials(self, scaled: dict[int, list[np.ndarray]], xy: dict[int, tuple[float, float]]) -> None:
@@ -202,7 +228,8 @@ class TeamClassifier:
         lines = {t: tc.lines.share() for t, tc in live.items()}
         scores = dict(lines)
         if self._colour_tells and 0 in self._centres and 1 in self._centres:
-            colours = {t: np.median(np.asarray(tc.recent), axis=0) for t, tc in live.items() if tc.recent}
+            colours = {t: np.median(np.asarray(tc.recent)[-cfg.official_history:], axis=0)
+                       for t, tc in live.items() if tc.recent}
             fallback = self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL))
             centre = official_centre(colours, lines, fallback)
             teams = np.stack([self._centres[0], self._centres[1]])
@@ -210,24 +237,57 @@ class TeamClassifier:
                 scores[t] = max(scores.get(t, 0.0), s)
         chosen = pick_officials(scores, self._officials, cfg.official_score)
         for tid, tc in self._tracks.items():
-            tc.team = TEAM_OFFICIAL if tid in chosen else tc.side
+            if tid in chosen:
+                tc.team = TEAM_OFFICIAL
+            elif scores.get(tid, 0.0) >= cfg.ambiguous_score:
+                tc.team = _AMBIGUOUS  # looks like an official but is not one of the sheet's: no team yet
+            else:
+                tc.team = tc.seg.team
 
     def teams(self) -> dict[int, int]:
-        return {tid: tc.team for tid, tc in self._tracks.items()}
+        """track id -> its live team (TEAM_UNKNOWN until the evidence is sure)."""
+        return {tid: TEAM_UNKNOWN if tc.team == _AMBIGUOUS else tc.team for tid, tc in self._tracks.items()}
 
-    def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
+    @property
+    def frame(self) -> int:
+        """The number of frames observed (the last ``observe`` call's frame)."""
+        return self._frames
+
+    def recorded_team(self, track_id: int, frame: int) -> int:
+        """The team of ``track_id`` at ``frame`` (1-based, ``frame`` after that ``observe``) for a recorded
+        game: the live officials (and no-team frames of official-like tracks) as they were, the side between
+        the two teams relabelled backward from each change point and its first team back to its first frame."""
+        tc = self._tracks.get(int(track_id))
+        if tc is None or not tc.runs:
+            return TEAM_UNKNOWN
+        i = bisect_right([f for f, _ in tc.runs], frame) - 1
+        label = tc.runs[max(i, 0)][1]
+        if label == TEAM_OFFICIAL:
+            return TEAM_OFFICIAL
+        return TEAM_UNKNOWN if label == _AMBIGUOUS else tc.seg.team_at(frame, self.config.segments.min_segment)
+
+    def change_lags(self) -> list[int]:
+        """Frames from each side change point to its live detection, over every track."""
+        return [lag for tc in self._tracks.values() for lag in tc.seg.lags]
+
+    def _vote(self, tc: _TrackColour, cols: list[np.ndarray], crowded: bool = False) -> None:
+        """This frame's crops: the side between the two teams (change points; not from a ``crowded``
+        track's crops, which may show the person beside it), and without a sheet's officials the vote over
+        every colour cluster (a third cluster: the officials)."""
         if tc.n < self.config.min_frames or not cols:
             return
+        if 0 in self._centres and 1 in self._centres and not crowded:
+            tc.seg.update(self._frames, side_score(np.stack(cols), self._centres[0], self._centres[1]),
+                          self.config.segments)
+        if self._officials:
+            return  # a sheet's officials: placed by _place_officials
         teams = list(self._centres)
-        cen = np.stack([self._centres[t] for t in teams])
-        if not self._officials:
-            tc.team = self._decide(tc.votes, tc.team, [_nearest(cen, teams, c, self.config.vote_margin) for c in cols])
+        if TEAM_OFFICIAL not in teams:
+            tc.team = tc.seg.team
             return
-        sides = [t for t in teams if t != TEAM_OFFICIAL]
-        if len(sides) == 2:
-            scen = np.stack([self._centres[t] for t in sides])
-            tc.side = self._decide(tc.side_votes, tc.side,
-                                   [_nearest(scen, sides, c, self.config.vote_margin) for c in cols])
+        cen = np.stack([self._centres[t] for t in teams])
+        tc.vote = self._decide(tc.votes, tc.vote, [_nearest(cen, teams, c, self.config.vote_margin) for c in cols])
+        tc.team = TEAM_OFFICIAL if tc.vote == TEAM_OFFICIAL else tc.seg.team
 
     def _decide(self, votes: dict[int, float], team: int, ballots: list[int | None]) -> int:
         """Fade ``votes``, add this frame's ``ballots`` (None: abstained) and return the team they now give

@@ -1,7 +1,9 @@
 """How often the kit-colour teams (``perception.analytics.teams``) are right, against a simulated truth.
 
-Per frame each observed track is matched to a true person (within ``match_m``, Hungarian) and its team at
-that frame (the online classifier's) is compared with the person's. The classifier runs on the roster rule
+Per frame each observed track is matched to a true person (within ``match_m``, Hungarian) and its team is
+compared with the person's: live (the online classifier's team at that frame) and recorded (after the game:
+each track's side relabelled backward from its change points, ``TeamClassifier.recorded_team``). A frame
+with no team counts as wrong and is reported (``unknown``). The classifier runs on the roster rule
 alone (``roster_config``) or with a team sheet: the one a user would write for the simulated game
 (``sim_team_sheet``: everybody's team, the kits' colours, the officials) or a sheet file. The two player
 teams are mapped to the truth's by the permutation that agrees most (officials keep their label).
@@ -46,8 +48,8 @@ def roster_config(run) -> TeamConfig:
     return TeamConfig() if has else TeamConfig(officials=False)
 
 
-def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int, int]]:
-    """(predicted team, true team) of this frame's matched observed tracks."""
+def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int, int, int]]:
+    """(track id, predicted team, true team) of this frame's matched observed tracks."""
     obs = [t for t in tracks.tracks if t.status in _OBSERVED and t.time_since_update == 0]
     if not obs or len(gt.player_ids) == 0 or gt.teams is None:
         return []
@@ -55,23 +57,14 @@ def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int,
     out = []
     for r, c in zip(*linear_sum_assignment(np.where(d <= match_m, d, 1e6)), strict=True):
         if d[r, c] <= match_m:
-            out.append((teams.get(int(obs[r].track_id), -1), int(gt.teams[c])))
+            tid = int(obs[r].track_id)
+            out.append((tid, teams.get(tid, -1), int(gt.teams[c])))
     return out
 
 
-def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: float = 1.0, sheet=None) -> dict:
-    """Player-frames on the right team and officials' frames put in a team, over a perceived sequence
-    (``run``: a ``perception.tools.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's
-    outputs; ``sheet``: a ``TeamSheet`` for ``TeamClassifier.from_sheet``, None: ``config`` alone)."""
-    from perception.geometry.courts import get_court
-
-    clf = TeamClassifier(config) if sheet is None else TeamClassifier.from_sheet(sheet, court=get_court(run.court))
-    pairs: list[tuple[int, int]] = []
-    for tr, crops, gt in zip(tracks, run.crops, run.gts, strict=True):
-        teams = clf.observe(frame_colours(tr, crops), frame_positions(tr))
-        pairs.extend(_pairs(tr, gt, teams, match_m))
-    arr = np.array(pairs, np.int64).reshape(-1, 2)
-    pred, true = arr[:, 0], arr[:, 1]
+def _figures(pred: np.ndarray, true: np.ndarray) -> dict:
+    """Players on the right team (no-team frames count as wrong), no-team frames, officials in a team; the
+    two player teams mapped to the truth's by the permutation that agrees most."""
     swap = np.where(pred == 0, 1, np.where(pred == 1, 0, pred))
     players = np.isin(true, (0, 1))
     if (swap[players] == true[players]).sum() > (pred[players] == true[players]).sum():
@@ -84,6 +77,33 @@ def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: 
             "official_frames": int(officials.sum()),
             "officials_in_a_team": int(np.isin(pred[officials], (0, 1)).sum()),
             "officials_recognised": round(float((pred[officials] == TEAM_OFFICIAL).mean()), 4)
-            if officials.any() else None,
-            "kit_bgr": {str(k): list(v) for k, v in sorted(clf.kit_bgr().items())},
-            "team_sheet": None if sheet is None else (sheet.source or "given")}
+            if officials.any() else None}
+
+
+def team_accuracy(run, tracks: list, config: TeamConfig | None = None, match_m: float = 1.0, sheet=None,
+                  rate_hz: float = 10.0) -> dict:
+    """Player-frames on the right team and officials' frames put in a team, over a perceived sequence
+    (``run``: a ``perception.tools.tracking.benchmark.SequenceRun`` with crops; ``tracks``: our tracker's
+    outputs at ``rate_hz``; ``sheet``: a ``TeamSheet`` for ``TeamClassifier.from_sheet``, None: ``config`` alone). The top
+    level is the recorded game's (``TeamClassifier.recorded_team``: sides relabelled backward from their
+    change points); ``live`` is each frame's team as the classifier gave it then, with the change lag."""
+    from perception.geometry.courts import get_court
+
+    clf = TeamClassifier(config) if sheet is None else \
+        TeamClassifier.from_sheet(sheet, config, court=get_court(run.court))
+    rows: list[tuple[int, int, int, int]] = []
+    for tr, crops, gt in zip(tracks, run.crops, run.gts, strict=True):
+        teams = clf.observe(frame_colours(tr, crops), frame_positions(tr))
+        rows.extend((clf.frame, *p) for p in _pairs(tr, gt, teams, match_m))
+    arr = np.array(rows, np.int64).reshape(-1, 4)
+    recorded = np.array([clf.recorded_team(t, f) for f, t in arr[:, :2]], np.int64)
+    lags = np.asarray(clf.change_lags(), np.float64) / rate_hz
+    live = _figures(arr[:, 2], arr[:, 3]) | {
+        "side_changes": len(lags),
+        "change_lag_s": {"median": round(float(np.median(lags)), 2), "max": round(float(lags.max()), 2)}
+        if len(lags) else None}
+    return _figures(recorded, arr[:, 3]) | {
+        "figure": "recorded: each track's team relabelled backward from its change points",
+        "live": live,
+        "kit_bgr": {str(k): list(v) for k, v in sorted(clf.kit_bgr().items())},
+        "team_sheet": None if sheet is None else (sheet.source or "given")}

@@ -238,7 +238,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
-        res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed))
+        res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed),
+                                  rate_hz=rate_hz)
     return res
 
 
