@@ -30,7 +30,7 @@ class SegmentConfig:
     drift: float = 0.3  # evidence per frame towards the other team that is not yet a change
     threshold: float = 2.5  # the CUSUM's alarm: summed evidence (less drift) towards the other team
     clip: float = 1.5  # a frame's evidence is clipped to this (one odd frame weighs at most this)
-    min_segment: int = 0  # recorded: a segment this short between two of the other team is undone (frames)
+    min_segment: int = 40  # recorded: a segment this short between two of the other team is undone (frames)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError

@@ -9,11 +9,14 @@ to an id swap); the tracks' colours are clustered with k-means (k = 3 when a thi
 the officials (a team sheet can say there are none: ``officials`` False, and a far third group is then left
 out of the teams' fit; ``officials`` True forces k = 3). Clusters are re-fitted every ``refit_frames``
 frames and matched to the previous ones (Hungarian on centroid distance, whatever the number of clusters: a
-third group that appears is the officials, the teams keep their labels), so labels stay put. A track's team follows a vote: each crop votes for
-its nearest centroid (a crop about as near two kits, within ``vote_margin``, abstains), older votes fade
-by ``decay`` a frame, and the team changes only when another team's votes exceed the current one's by
-``hysteresis`` times (and by at least ``min_votes``): a few frames of a team-mate's or an opponent's kit
-never flip it, a swap to a player of the other team does within about two seconds. A team sheet's kit
+third group that appears is the officials, the teams keep their labels), so labels stay put. A track's
+side between the two teams is a run of segments split at change points (``perception.analytics.team_segments``:
+a CUSUM on where its crops lie between the two kits; no team until the evidence is sure; a tracker swap to a
+player of the other team is found within about half a second live, and a recorded game, ``recorded_team``,
+is relabelled backward from the change point). Without a sheet's officials a third colour group is the
+officials by a vote: each crop votes for its nearest centroid (a crop about as near two kits, within
+``vote_margin``, abstains), older votes fade by ``decay`` a frame, and the vote changes only when another
+group's votes exceed the current one's by ``hysteresis`` times (and by at least ``min_votes``). A team sheet's kit
 colours (``kit_bgr``) name the clusters; without them the team first seen in the most tracks is 0.
 ``TeamClassifier.from_sheet`` takes a whole team sheet: its kits (the officials' too) name the clusters and
 its officials bound who can be one (``perception.analytics.team_officials``: at most as many tracks as it
@@ -43,7 +46,6 @@ __all__ = ["TEAM_UNKNOWN", "TEAM_OFFICIAL", "TeamConfig", "TeamClassifier", "tor
 
 TEAM_UNKNOWN = -1
 TEAM_OFFICIAL = 2
-_AMBIGUOUS = -2
 
 
 @dataclass(frozen=True)
@@ -63,8 +65,6 @@ class TeamConfig:
     live_frames: int = 50  # a track seen within this many frames competes for the sheet's official places
     official_score: float = 0.5  # the least official-like score (0..1) of a track taken for an official
     official_history: int = 30  # a track's latest crop colours whose median gives its official colour score
-    crowd_m: float = 0.0  # a track with another this near adds no side evidence (0: off)
-    ambiguous_score: float = 1.01  # a track scoring this (not taken for an official) has no team (> 1: off)
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -110,7 +110,7 @@ class _TrackColour:
     n: int = 0
     votes: dict[int, float] = field(default_factory=dict)  # the vote over every colour cluster ...
     vote: int = TEAM_UNKNOWN  # ... and its result
-    team: int = TEAM_UNKNOWN  # the live label (_AMBIGUOUS: an official-like track not taken for one)
+    team: int = TEAM_UNKNOWN  # the live label
     seg: SideSegments = field(default_factory=SideSegments)  # the side between the two teams alone
     lines: LineEvidence = field(default_factory=LineEvidence)
     runs: list[tuple[int, int]] = field(default_factory=list)  # (frame, live label) at each label change
@@ -129,17 +129,6 @@ def _nearest(cen: np.ndarray, teams: list[int], c: np.ndarray, margin: float) ->
     if d[order[0]] > (1.0 - margin) * d[order[1]]:
         return None
     return teams[int(order[0])]
-
-
-def _crowded(xy: dict[int, tuple[float, float]], radius_m: float) -> set[int]:
-    """The track ids with another track within ``radius_m`` (their crops may show that person)."""
-    if len(xy) < 2 or radius_m <= 0:
-        return set()
-    ids = list(xy)
-    p = np.asarray([xy[t] for t in ids], np.float64)
-    d = np.linalg.norm(p[:, None] - p[None], axis=2)
-    np.fill_diagonal(d, np.inf)
-    return {ids[i] for i in np.flatnonzero(d.min(axis=1) < radius_m)}
 
 
 def _kmeans(x: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -206,9 +195,8 @@ class TeamClassifier:
         if not self._centres or self._frames % self.config.refit_frames == 0:
             self._refit()
         if self._centres:
-            crowded = _crowded(xy or {}, self.config.crowd_m)
             for tid, cols in scaled.items():
-                self._vote(self._tracks[tid], cols, tid in crowded)
+                self._vote(self._tracks[tid], cols)
         if self._officials:
             self._place_officials(scaled, xy or {})
         for tid in scaled:
@@ -237,16 +225,11 @@ class TeamClassifier:
                 scores[t] = max(scores.get(t, 0.0), s)
         chosen = pick_officials(scores, self._officials, cfg.official_score)
         for tid, tc in self._tracks.items():
-            if tid in chosen:
-                tc.team = TEAM_OFFICIAL
-            elif scores.get(tid, 0.0) >= cfg.ambiguous_score:
-                tc.team = _AMBIGUOUS  # looks like an official but is not one of the sheet's: no team yet
-            else:
-                tc.team = tc.seg.team
+            tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
 
     def teams(self) -> dict[int, int]:
         """track id -> its live team (TEAM_UNKNOWN until the evidence is sure)."""
-        return {tid: TEAM_UNKNOWN if tc.team == _AMBIGUOUS else tc.team for tid, tc in self._tracks.items()}
+        return {tid: tc.team for tid, tc in self._tracks.items()}
 
     @property
     def frame(self) -> int:
@@ -255,8 +238,9 @@ class TeamClassifier:
 
     def recorded_team(self, track_id: int, frame: int) -> int:
         """The team of ``track_id`` at ``frame`` (1-based, ``frame`` after that ``observe``) for a recorded
-        game: the live officials (and no-team frames of official-like tracks) as they were, the side between
-        the two teams relabelled backward from each change point and its first team back to its first frame."""
+        game: the live officials as they were, the side between
+        the two teams relabelled backward from each change point and its first team back to its first frame
+        (``perception.analytics.team_segments``)."""
         tc = self._tracks.get(int(track_id))
         if tc is None or not tc.runs:
             return TEAM_UNKNOWN
@@ -264,19 +248,18 @@ class TeamClassifier:
         label = tc.runs[max(i, 0)][1]
         if label == TEAM_OFFICIAL:
             return TEAM_OFFICIAL
-        return TEAM_UNKNOWN if label == _AMBIGUOUS else tc.seg.team_at(frame, self.config.segments.min_segment)
+        return tc.seg.team_at(frame, self.config.segments.min_segment)
 
     def change_lags(self) -> list[int]:
         """Frames from each side change point to its live detection, over every track."""
         return [lag for tc in self._tracks.values() for lag in tc.seg.lags]
 
-    def _vote(self, tc: _TrackColour, cols: list[np.ndarray], crowded: bool = False) -> None:
-        """This frame's crops: the side between the two teams (change points; not from a ``crowded``
-        track's crops, which may show the person beside it), and without a sheet's officials the vote over
-        every colour cluster (a third cluster: the officials)."""
+    def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
+        """This frame's crops: the side between the two teams (change points), and without a sheet's
+        officials the vote over every colour cluster (a third cluster: the officials)."""
         if tc.n < self.config.min_frames or not cols:
             return
-        if 0 in self._centres and 1 in self._centres and not crowded:
+        if 0 in self._centres and 1 in self._centres:
             tc.seg.update(self._frames, side_score(np.stack(cols), self._centres[0], self._centres[1]),
                           self.config.segments)
         if self._officials:
