@@ -64,7 +64,8 @@ class TeamConfig:
     line_margin_m: float = 0.6  # a track this near the boundary lines, or outside them, is "on the line"
     live_frames: int = 50  # a track seen within this many frames competes for the sheet's official places
     official_score: float = 0.5  # the least official-like score (0..1) of a track taken for an official
-    official_history: int = 30  # a track's latest crop colours whose median gives its official colour score
+    official_history: int = 60  # a track's latest crop colours whose median gives its official colour score
+    official_lag: int = 10  # recorded: no team in this many frames before a track is taken for an official
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -238,16 +239,19 @@ class TeamClassifier:
 
     def recorded_team(self, track_id: int, frame: int) -> int:
         """The team of ``track_id`` at ``frame`` (1-based, ``frame`` after that ``observe``) for a recorded
-        game: the live officials as they were, the side between
+        game: the live officials as they were (and no team in the ``official_lag`` frames before a track
+        was taken for one: the decision's lag), the side between
         the two teams relabelled backward from each change point and its first team back to its first frame
         (``perception.analytics.team_segments``)."""
         tc = self._tracks.get(int(track_id))
         if tc is None or not tc.runs:
             return TEAM_UNKNOWN
-        i = bisect_right([f for f, _ in tc.runs], frame) - 1
-        label = tc.runs[max(i, 0)][1]
-        if label == TEAM_OFFICIAL:
+        i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
+        if tc.runs[i][1] == TEAM_OFFICIAL:
             return TEAM_OFFICIAL
+        if i + 1 < len(tc.runs) and tc.runs[i + 1][1] == TEAM_OFFICIAL \
+                and tc.runs[i + 1][0] - frame <= self.config.official_lag:
+            return TEAM_UNKNOWN  # just before it was taken for an official: not sure which it was
         return tc.seg.team_at(frame, self.config.segments.min_segment)
 
     def change_lags(self) -> list[int]:

@@ -59,3 +59,24 @@ def test_no_team_until_the_evidence_is_sure_and_the_recorded_game_backfills():
     first = teams.index(1)
     assert first >= 10 and all(t == 1 for t in teams[first:])
     assert seg.team_at(10) == 1  # a recorded game gives the first team back to the first frame
+
+
+def test_a_recorded_segment_of_a_few_seconds_between_two_of_the_other_team_is_undone():
+    seg = SideSegments(team=0, starts=[0, 100, 120, 300], teams=[0, 1, 0, 1], lags=[3, 3, 3])
+    assert seg.team_at(110) == 1 and seg.team_at(110, min_segment=40) == 0  # 2 s of the other kit: undone
+    assert seg.team_at(310, min_segment=40) == 1  # the last change stays (nothing of the first team after)
+    assert seg.recorded(40) == ([0, 300], [0, 1])
+    short_start = SideSegments(team=1, starts=[5, 20, 200], teams=[0, 1, 0], lags=[2, 2])
+    assert short_start.recorded(40) == ([5, 200], [1, 0])  # a track's first 1.5 s on the wrong team: undone
+
+
+def test_a_recorded_game_gives_no_team_just_before_a_track_was_taken_for_an_official():
+    from perception.analytics.teams import TEAM_OFFICIAL, _TrackColour
+
+    clf = TeamClassifier(TeamConfig(official_lag=10))
+    tc = _TrackColour(seg=SideSegments(team=1, starts=[2], teams=[1]))
+    for frame, label in ((2, 1), (50, TEAM_OFFICIAL)):
+        tc.label(frame, label)
+    clf._tracks[7] = tc
+    assert [clf.recorded_team(7, f) for f in (30, 39, 40, 49, 50, 80)] == \
+        [1, 1, TEAM_UNKNOWN, TEAM_UNKNOWN, TEAM_OFFICIAL, TEAM_OFFICIAL]
