@@ -91,7 +91,7 @@ def test_kit_colours_cluster_into_two_teams_and_officials_with_hysteresis():
     assert np.linalg.norm(lab - bgr_to_lab(np.array(kits[people[1]], float))) < 15
 
 
-def test_an_id_swap_to_the_other_team_flips_within_two_seconds_and_one_odd_track_is_no_official():
+def test_an_id_swap_to_the_other_team_flips_within_half_a_second_and_one_odd_track_is_no_official():
     rng = np.random.default_rng(1)
     kits = {0: (200, 200, 200), 1: (40, 40, 200)}
     people = {tid: tid % 2 for tid in range(1, 11)}
@@ -107,7 +107,7 @@ def test_an_id_swap_to_the_other_team_flips_within_two_seconds_and_one_odd_track
                              for tid, kk in people.items()})
         if flipped_at is None and teams[1] != before:
             flipped_at = k
-    assert flipped_at is not None and 5 <= flipped_at <= 20 and teams[1] == teams[2]
+    assert flipped_at is not None and 1 <= flipped_at <= 5 and teams[1] == teams[2]
 
 
 def test_a_roster_without_officials_keeps_a_third_kit_group_out_of_the_officials():
@@ -119,8 +119,9 @@ def test_a_roster_without_officials_keeps_a_third_kit_group_out_of_the_officials
         return {tid: [torso_colour(_person(kits[k], rng))] for tid, k in people.items()}
 
     free, none = TeamClassifier(), TeamClassifier(TeamConfig(officials=False))
-    first = none.observe(frame())
-    assert all(first[t] in (0, 1) for t, k in people.items() if k != 2)  # a team from the first crop on
+    first = [none.observe(frame()) for _ in range(4)]
+    assert all(first[0][t] == -1 for t in people)  # no team until the evidence is sure ...
+    assert all(first[-1][t] in (0, 1) for t, k in people.items() if k != 2)  # ... within a few frames
     for _ in range(60):
         by_colour, by_sheet = free.observe(frame()), none.observe(frame())
     third = [t for t, k in people.items() if k == 2]
