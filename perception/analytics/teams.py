@@ -9,11 +9,14 @@ to an id swap); the tracks' colours are clustered with k-means (k = 3 when a thi
 the officials (a team sheet can say there are none: ``officials`` False, and a far third group is then left
 out of the teams' fit; ``officials`` True forces k = 3). Clusters are re-fitted every ``refit_frames``
 frames and matched to the previous ones (Hungarian on centroid distance, whatever the number of clusters: a
-third group that appears is the officials, the teams keep their labels), so labels stay put. A track's team follows a vote: each crop votes for
-its nearest centroid (a crop about as near two kits, within ``vote_margin``, abstains), older votes fade
-by ``decay`` a frame, and the team changes only when another team's votes exceed the current one's by
-``hysteresis`` times (and by at least ``min_votes``): a few frames of a team-mate's or an opponent's kit
-never flip it, a swap to a player of the other team does within about two seconds. A team sheet's kit
+third group that appears is the officials, the teams keep their labels), so labels stay put. A track's
+side between the two teams is a run of segments split at change points (``perception.analytics.team_segments``:
+a CUSUM on where its crops lie between the two kits; no team until the evidence is sure; a tracker swap to a
+player of the other team is found within about half a second live, and a recorded game, ``recorded_team``,
+is relabelled backward from the change point). Without a sheet's officials a third colour group is the
+officials by a vote: each crop votes for its nearest centroid (a crop about as near two kits, within
+``vote_margin``, abstains), older votes fade by ``decay`` a frame, and the vote changes only when another
+group's votes exceed the current one's by ``hysteresis`` times (and by at least ``min_votes``). A team sheet's kit
 colours (``kit_bgr``) name the clusters; without them the team first seen in the most tracks is 0.
 ``TeamClassifier.from_sheet`` takes a whole team sheet: its kits (the officials' too) name the clusters and
 its officials bound who can be one (``perception.analytics.team_officials``: at most as many tracks as it
@@ -22,6 +25,7 @@ lists, the most official-like by colour and by time on the boundary lines; every
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections import deque
 from dataclasses import dataclass, field, replace
 
@@ -36,6 +40,7 @@ from perception.analytics.team_officials import (
     on_line,
     pick_officials,
 )
+from perception.analytics.team_segments import SegmentConfig, SideSegments, side_score
 
 __all__ = ["TEAM_UNKNOWN", "TEAM_OFFICIAL", "TeamConfig", "TeamClassifier", "torso_colour", "bgr_to_lab"]
 
@@ -59,6 +64,9 @@ class TeamConfig:
     line_margin_m: float = 0.6  # a track this near the boundary lines, or outside them, is "on the line"
     live_frames: int = 50  # a track seen within this many frames competes for the sheet's official places
     official_score: float = 0.5  # the least official-like score (0..1) of a track taken for an official
+    official_history: int = 60  # a track's latest crop colours whose median gives its official colour score
+    official_lag: int = 10  # recorded: no team in this many frames before a track is taken for an official
+    segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -101,11 +109,16 @@ def torso_colour(crop: np.ndarray, background_gap: float = 30.0) -> np.ndarray |
 class _TrackColour:
     recent: deque = field(default_factory=deque)  # the latest crop colours (weighted space)
     n: int = 0
-    votes: dict[int, float] = field(default_factory=dict)
-    team: int = TEAM_UNKNOWN
-    side: int = TEAM_UNKNOWN  # the team vote between the two teams alone (with a sheet's official count)
-    side_votes: dict[int, float] = field(default_factory=dict)
+    votes: dict[int, float] = field(default_factory=dict)  # the vote over every colour cluster ...
+    vote: int = TEAM_UNKNOWN  # ... and its result
+    team: int = TEAM_UNKNOWN  # the live label
+    seg: SideSegments = field(default_factory=SideSegments)  # the side between the two teams alone
     lines: LineEvidence = field(default_factory=LineEvidence)
+    runs: list[tuple[int, int]] = field(default_factory=list)  # (frame, live label) at each label change
+
+    def label(self, frame: int, label: int) -> None:
+        if not self.runs or self.runs[-1][1] != label:
+            self.runs.append((frame, label))
 
 
 def _nearest(cen: np.ndarray, teams: list[int], c: np.ndarray, margin: float) -> int | None:
@@ -187,6 +200,8 @@ class TeamClassifier:
                 self._vote(self._tracks[tid], cols)
         if self._officials:
             self._place_officials(scaled, xy or {})
+        for tid in scaled:
+            self._tracks[tid].label(self._frames, self._tracks[tid].team)
         return self.teams()
 
     def _place_officials(self, scaled: dict[int, list[np.ndarray]], xy: dict[int, tuple[float, float]]) -> None:
@@ -202,7 +217,8 @@ class TeamClassifier:
         lines = {t: tc.lines.share() for t, tc in live.items()}
         scores = dict(lines)
         if self._colour_tells and 0 in self._centres and 1 in self._centres:
-            colours = {t: np.median(np.asarray(tc.recent), axis=0) for t, tc in live.items() if tc.recent}
+            colours = {t: np.median(np.asarray(tc.recent)[-cfg.official_history:], axis=0)
+                       for t, tc in live.items() if tc.recent}
             fallback = self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL))
             centre = official_centre(colours, lines, fallback)
             teams = np.stack([self._centres[0], self._centres[1]])
@@ -210,24 +226,55 @@ class TeamClassifier:
                 scores[t] = max(scores.get(t, 0.0), s)
         chosen = pick_officials(scores, self._officials, cfg.official_score)
         for tid, tc in self._tracks.items():
-            tc.team = TEAM_OFFICIAL if tid in chosen else tc.side
+            tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
 
     def teams(self) -> dict[int, int]:
+        """track id -> its live team (TEAM_UNKNOWN until the evidence is sure)."""
         return {tid: tc.team for tid, tc in self._tracks.items()}
 
+    @property
+    def frame(self) -> int:
+        """The number of frames observed (the last ``observe`` call's frame)."""
+        return self._frames
+
+    def recorded_team(self, track_id: int, frame: int) -> int:
+        """The team of ``track_id`` at ``frame`` (1-based, ``frame`` after that ``observe``) for a recorded
+        game: the live officials as they were (and no team in the ``official_lag`` frames before a track
+        was taken for one: the decision's lag), the side between
+        the two teams relabelled backward from each change point and its first team back to its first frame
+        (``perception.analytics.team_segments``)."""
+        tc = self._tracks.get(int(track_id))
+        if tc is None or not tc.runs:
+            return TEAM_UNKNOWN
+        i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
+        if tc.runs[i][1] == TEAM_OFFICIAL:
+            return TEAM_OFFICIAL
+        if i + 1 < len(tc.runs) and tc.runs[i + 1][1] == TEAM_OFFICIAL \
+                and tc.runs[i + 1][0] - frame <= self.config.official_lag:
+            return TEAM_UNKNOWN  # just before it was taken for an official: not sure which it was
+        return tc.seg.team_at(frame, self.config.segments.min_segment)
+
+    def change_lags(self) -> list[int]:
+        """Frames from each side change point to its live detection, over every track."""
+        return [lag for tc in self._tracks.values() for lag in tc.seg.lags]
+
     def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
+        """This frame's crops: the side between the two teams (change points), and without a sheet's
+        officials the vote over every colour cluster (a third cluster: the officials)."""
         if tc.n < self.config.min_frames or not cols:
             return
+        if 0 in self._centres and 1 in self._centres:
+            tc.seg.update(self._frames, side_score(np.stack(cols), self._centres[0], self._centres[1]),
+                          self.config.segments)
+        if self._officials:
+            return  # a sheet's officials: placed by _place_officials
         teams = list(self._centres)
-        cen = np.stack([self._centres[t] for t in teams])
-        if not self._officials:
-            tc.team = self._decide(tc.votes, tc.team, [_nearest(cen, teams, c, self.config.vote_margin) for c in cols])
+        if TEAM_OFFICIAL not in teams:
+            tc.team = tc.seg.team
             return
-        sides = [t for t in teams if t != TEAM_OFFICIAL]
-        if len(sides) == 2:
-            scen = np.stack([self._centres[t] for t in sides])
-            tc.side = self._decide(tc.side_votes, tc.side,
-                                   [_nearest(scen, sides, c, self.config.vote_margin) for c in cols])
+        cen = np.stack([self._centres[t] for t in teams])
+        tc.vote = self._decide(tc.votes, tc.vote, [_nearest(cen, teams, c, self.config.vote_margin) for c in cols])
+        tc.team = TEAM_OFFICIAL if tc.vote == TEAM_OFFICIAL else tc.seg.team
 
     def _decide(self, votes: dict[int, float], team: int, ballots: list[int | None]) -> int:
         """Fade ``votes``, add this frame's ``ballots`` (None: abstained) and return the team they now give
