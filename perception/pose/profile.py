@@ -18,10 +18,26 @@ import numpy as np
 from perception.skeleton import BONES, NUM_JOINTS, J
 from perception.types import Pose
 
-__all__ = ["BodyProfileEstimate", "BodyProfileTracker"]
+__all__ = ["BodyProfileEstimate", "BodyProfileTracker", "column_nanmedians"]
 
 _PARENT = np.array([p for p, _ in BONES])
 _CHILD = np.array([c for _, c in BONES])
+
+
+def column_nanmedians(x: np.ndarray) -> np.ndarray:
+    """``np.nanmedian(x, axis=0)`` of an (n, k) float64 array, the same floats (NaN where a column has no
+    finite value, without numpy's warning) from one sort: NaNs sort last, so a column with ``m`` finite
+    values has its median at rows ``(m - 1) // 2`` and ``m // 2`` (their mean, as numpy takes it).
+    ``np.nanmedian`` goes through masked arrays for small inputs: ~8x slower on a 300 x 14 history."""
+    x = np.asarray(x, np.float64)
+    out = np.full(x.shape[1], np.nan)
+    if len(x) == 0:
+        return out
+    s = np.sort(x, axis=0)
+    m = (~np.isnan(s)).sum(axis=0)
+    cols = np.flatnonzero(m)
+    out[cols] = (s[(m[cols] - 1) // 2, cols] + s[m[cols] // 2, cols]) / 2.0
+    return out
 
 
 @dataclass
@@ -91,13 +107,7 @@ class BodyProfileTracker:
 
     @staticmethod
     def _medians(bones: np.ndarray) -> np.ndarray:
-        finite = np.isfinite(bones)
-        if finite.all():  # the usual case; np.median is ~8x faster than np.nanmedian
-            return np.median(bones, axis=0)
-        seen = finite.any(axis=0)
-        out = np.full(len(BONES), np.nan)
-        out[seen] = np.nanmedian(bones[:, seen], axis=0)
-        return out
+        return column_nanmedians(bones)
 
     def estimate(self, track_id: int) -> BodyProfileEstimate | None:
         """The profile of one track, or None before ``min_frames`` height samples."""
