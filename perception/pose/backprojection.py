@@ -223,18 +223,18 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
     views = select_views(pose2d, offset, cams, max_views)
     rg = cams.rotated_grid(cube_m, R)  # (3, V, N): x, y, z rows
     use_numba = kernels.HAVE_NUMBA if compiled is None else compiled
-    if use_numba:
+    if use_numba:  # clamped by the kernel
         vol = _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out)
     else:
-        vol = _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px)
+        vol = _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px).clamp_(0.0, 1.0)
         if out is not None:
             vol = out.view(vol.shape).copy_(vol)
-    return vol.clamp_(0.0, 1.0).reshape(B, NUM_JOINTS, R, R, R)
+    return vol.reshape(B, NUM_JOINTS, R, R, R)
 
 
 def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out=None) -> torch.Tensor:
-    """(B, 15, N) mean heatmap samples by the compiled kernel (`perception.pose.kernels.backproject`), in
-    ``out`` when given."""
+    """(B, 15, N) mean heatmap samples, clamped to [0, 1], by the compiled kernel
+    (`perception.pose.kernels.backproject`), in ``out`` when given."""
     from perception.pose.kernels import LANES, backproject
 
     B, V = pose2d.shape[:2]
@@ -246,7 +246,10 @@ def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, ou
     gx = F.pad(F.pad(gx, (1, 2)).transpose(1, 2), lanes).contiguous()
     gy = F.pad(F.pad(gy, (1, 2)).transpose(1, 2), lanes).contiguous()
     shape = (B, NUM_JOINTS, rg.shape[2])
-    vol = torch.zeros(shape) if out is None else out.view(shape).zero_()  # players with no pair stay 0
+    vol = torch.empty(shape) if out is None else out.view(shape)  # the kernel writes every player with a pair
+    alone = np.setdiff1d(np.arange(B), pb.numpy())  # the others are 0
+    if len(alone):
+        vol[torch.from_numpy(alone)] = 0.0
     backproject(rg.numpy(), offset.contiguous().numpy(), cams.K.numpy(), cams.dist.numpy(),
                 cams.size.numpy(), pb.numpy(), pv.numpy(), seen.numpy(), win.contiguous().numpy(), gx.numpy(),
                 gy.numpy(), vol.numpy())

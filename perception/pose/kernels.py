@@ -89,7 +89,7 @@ def _player_runs(pair_b):
 @_parallel
 def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol):
     """Mean heatmap samples of every player into ``vol`` (B, J, N): per voxel, the sum over the pairs whose
-    view it lands inside divided by their number (at least 1).
+    view it lands inside divided by their number (at least 1), clamped to [0, 1].
 
     Args:
         rg: (3, V, N) float32 rotated voxel offsets (``CameraTensors.rotated_grid``).
@@ -101,7 +101,8 @@ def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol):
         gx, gy: (M, S + 3, LANES) float32 column / row heatmap factors, joints innermost (lanes past the
             joints 0), padded with one zero row before and two after (pixel i of the crop, at
             ``x0 + i (x1 - x0) / (S - 1)``, is row i + 1).
-        vol: (B, J, N) float32 output; players without a pair are left as they are.
+        vol: (B, J, N) float32 output; every voxel of a player with a pair is written, players without one
+            are left as they are.
 
     The (player, voxel block) units are shared out in ``_CHUNKS`` runs over numba's threads.
     """
@@ -147,9 +148,10 @@ def _backproject_units(rg, off, K, dist, size, pair_v, seen, win, gx, gy, vol, p
                 cnt[k] += 1.0 if ok[k] else 0.0
             if seen[m]:
                 _accumulate_lanes(acc, nb, gx[m], gy[m], col, frac_x, row, frac_y, ok)
+        one = np.float32(1.0)
         for j in range(n_j):
             for k in range(nb):
-                vol[b, j, n0 + k] = acc[k, j] / max(cnt[k], np.float32(1.0))
+                vol[b, j, n0 + k] = min(max(acc[k, j] / max(cnt[k], one), np.float32(0.0)), one)
 
 
 @_fast
