@@ -106,6 +106,8 @@ def backproject(rg, off, K, dist, size, pair_b, pair_v, seen, win, gx, gy, vol):
 
     The (player, voxel block) units are shared out in ``_CHUNKS`` runs over numba's threads.
     """
+    if gx.shape[2] != LANES or gy.shape[2] != LANES:
+        raise ValueError("backproject: the factors must have LANES (16) lanes")
     if pair_b.shape[0] == 0:
         return
     player, first, last = _player_runs(pair_b)
@@ -158,7 +160,10 @@ def _backproject_units(rg, off, K, dist, size, pair_v, seen, win, gx, gy, vol, p
 def _accumulate_lanes(out, nb, fx, fy, col, frac_x, row, frac_y, ok):
     """``out[k, j] += lerp(fx[:, j], col[k] + frac_x[k]) * lerp(fy[:, j], row[k] + frac_y[k])`` for the
     first ``nb`` voxels of a block that are inside the image (a product below 1e-30 adds 0)."""
-    n_lanes = out.shape[1]
+    # at most LANES (it is LANES): a bound LLVM sees, so it fits the vector loop to 16 floats (8 x 2) instead of
+    # the 32 a trip it picks for an unknown count, which 16 lanes never fill (they ran the scalar remainder)
+    n_lanes = min(out.shape[1], LANES)
+    tiny, zero = np.float32(1e-30), np.float32(0.0)  # float32: no conversions to double and back
     for k in range(nb):
         if not ok[k]:
             continue
@@ -169,7 +174,7 @@ def _accumulate_lanes(out, nb, fx, fy, col, frac_x, row, frac_y, ok):
         x0, x1, y0, y1, o = fx[i], fx[i + 1], fy[r], fy[r + 1], out[k]
         for j in range(n_lanes):
             v = (x0[j] + ax * (x1[j] - x0[j])) * (y0[j] + ay * (y1[j] - y0[j]))
-            o[j] += v if v >= 1e-30 else 0.0
+            o[j] += v if v >= tiny else zero
 
 
 @_fast
