@@ -25,9 +25,9 @@ _CHILD = np.array([c for _, c in BONES])
 
 
 def column_nanmedians(x: np.ndarray) -> np.ndarray:
-    """``np.nanmedian(x, axis=0)`` of an (n, k) float64 array, the same floats (NaN where a column has no
-    finite value, without numpy's warning) from one sort: NaNs sort last, so a column with ``m`` finite
-    values has its median at rows ``(m - 1) // 2`` and ``m // 2`` (their mean, as numpy takes it).
+    """``np.nanmedian(x, axis=0)`` of an (n, k) float64 array, the same floats (NaN where a column is all NaN,
+    without numpy's warning) from one sort: NaNs sort last, so a column with ``m`` values that are not NaN
+    has its median at rows ``(m - 1) // 2`` and ``m // 2`` (their mean, as numpy takes it).
     ``np.nanmedian`` goes through masked arrays for small inputs: ~8x slower on a 300 x 14 history."""
     x = np.asarray(x, np.float64)
     out = np.full(x.shape[1], np.nan)
