@@ -1,14 +1,18 @@
-"""Retro-correction of recorded identities: an undone id swap re-labelled back to the crossing where it began.
+"""Retro-correction of recorded identities: an identity change carried back to the crossing where it began.
 
 The identity layer undoes a tracker id swap only once each track's appearance resembles the other's
-identity (about a second after the crossing, often more). Until then each identity followed the other
-player, and the recorded samples credit each with the other's path, plus a jump when the swap is undone.
-When, at some frame, a track takes the identity that another track held the frame before, and that other
-track takes its identity (an exchange), the two tracks' samples are exchanged back to their crossing: the frame of
-closest approach in the latest stretch of frames the two tracks were within ``contact_m`` of each other,
-looking back at most ``window_s``: the
-recorded figures are corrected after the fact (the live ones are right from the exchange on). An
-exchange with no such crossing in the window is left as it is.
+identity (about a second after the crossing, often more; in a scrum, several seconds later and through a
+chain of changes). Until then each identity followed another player, and the recorded samples credit it with
+that player's path, plus a jump when the change comes. So, for every **change** — a track taking, between two
+of its samples at most ``gap_s`` apart, an identity that another track (its **holder**) held up to ``held_s``
+before, and keeping it at least ``settle_s`` — the track's samples under its old identity are given the new
+one back to the two tracks' crossing: the frame of closest approach in the latest stretch of frames the
+track and the holder were within ``contact_m`` of each other, looking back at most ``window_s``. A two-track
+exchange is two such changes with one crossing; a three-way change in a scrum is three, each carried back to
+the crossing with its own holder. Where a carried-back sample and the holder's own recorded sample name the
+same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else). A change
+with no crossing in the window, with no recent holder (an identity found again after it was lost) or that
+does not last ``settle_s`` is left as it is. Recorded figures only: the live ones are right from the change on.
 """
 
 from __future__ import annotations
@@ -18,37 +22,74 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-__all__ = ["RetroConfig", "retro_correct", "exchanges"]
+__all__ = ["Change", "RetroConfig", "changes", "retro_correct"]
 
 
 @dataclass(frozen=True)
 class RetroConfig:
-    window_s: float = 10.0  # how far back an exchange may be carried
+    window_s: float = 10.0  # how far back a change may be carried
     contact_m: float = 1.0  # the two tracks this near: the crossing where the swap is taken to begin
+    gap_s: float = 0.5  # a change between two samples of a track at most this far apart
+    held_s: float = 2.0  # ... to an identity another track held at most this long before
+    settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
 
-        if not self.window_s > 0:
-            raise ConfigError("retro.window_s", f"must be > 0, got {self.window_s!r}")
-        if not self.contact_m > 0:
-            raise ConfigError("retro.contact_m", f"must be > 0, got {self.contact_m!r}")
+        for name in ("window_s", "contact_m", "gap_s", "held_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"retro.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        if not self.settle_s >= 0:
+            raise ConfigError("retro.settle_s", f"must be >= 0, got {self.settle_s!r}")
 
 
-def exchanges(samples: pd.DataFrame, rate_hz: float) -> list[tuple[int, int, int]]:
-    """(frame, track a, track b) where tracks a and b exchanged their identities between frame - 1 and frame."""
+@dataclass(frozen=True)
+class Change:
+    """Track ``track`` took identity ``new`` (from ``old``) at ``frame``; ``holder``: the track that held
+    ``new`` last before, None when no other track held it within ``held_s``."""
+
+    frame: int
+    track: int
+    old: int
+    new: int
+    holder: int | None
+
+
+def _columns(samples: pd.DataFrame, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     frame = np.round(samples["t"].to_numpy() * rate_hz).astype(np.int64)
-    ident = dict(zip(zip(frame.tolist(), samples["track_id"].tolist(), strict=True),
-                     samples["player_id"].tolist(), strict=True))
-    holder = {(f, i): tr for (f, tr), i in ident.items()}
+    return frame, samples["track_id"].to_numpy().astype(np.int64), samples["player_id"].to_numpy().astype(np.int64)
+
+
+def _held_for(f: np.ndarray, tr: np.ndarray, ids: np.ndarray, k: int, gap: int) -> int:
+    """Frames the identity at sorted sample ``k`` stays on its track from there (steps of at most ``gap``)."""
+    q = k
+    while q + 1 < len(f) and tr[q + 1] == tr[k] and ids[q + 1] == ids[k] and f[q + 1] - f[q] <= gap:
+        q += 1
+    return int(f[q] - f[k])
+
+
+def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = None) -> list[Change]:
+    """Every lasting identity change of a track in ``samples`` (t, player_id, track_id), in track then time
+    order (see the module docstring)."""
+    cfg = config or RetroConfig()
+    frame, track, ids = _columns(samples, rate_hz)
+    gap, held = max(1, round(cfg.gap_s * rate_hz)), round(cfg.held_s * rate_hz)
+    settle = round(cfg.settle_s * rate_hz)
+    of_ident: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    by_time = np.lexsort((frame, ids))
+    for idx in np.split(by_time, np.flatnonzero(np.diff(ids[by_time])) + 1):
+        if len(idx):
+            of_ident[int(ids[idx[0]])] = (frame[idx], track[idx])
+    order = np.lexsort((frame, track))
+    f, tr, i = frame[order], track[order], ids[order]
     out = []
-    for (f, tr), i in sorted(ident.items()):
-        before = ident.get((f - 1, tr))
-        if before is None or before == i:
+    for k in np.flatnonzero((tr[1:] == tr[:-1]) & (i[1:] != i[:-1]) & (np.diff(f) <= gap)) + 1:
+        if _held_for(f, tr, i, int(k), gap) < settle:
             continue
-        other = holder.get((f - 1, i))  # the track that held my new identity a frame ago
-        if other is not None and other != tr and tr < other and ident.get((f, other)) == before:
-            out.append((f, int(tr), int(other)))
+        frames_j, tracks_j = of_ident[int(i[k])]
+        p = int(np.searchsorted(frames_j, f[k])) - 1
+        holder = int(tracks_j[p]) if p >= 0 and tracks_j[p] != tr[k] and frames_j[p] >= f[k] - held else None
+        out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder))
     return out
 
 
@@ -69,30 +110,25 @@ def _crossing(pos: dict[tuple[int, int], np.ndarray], f: int, a: int, b: int, ba
 
 
 def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = None) -> pd.DataFrame:
-    """``samples`` (t, player_id, x, y, track_id) with each undone exchange carried back to its crossing."""
+    """``samples`` (t, player_id, x, y, track_id) with each lasting identity change carried back to its
+    crossing."""
     cfg = config or RetroConfig()
     if samples.empty:
         return samples
     out = samples.copy()
-    frame = np.round(out["t"].to_numpy() * rate_hz).astype(np.int64)
-    track = out["track_id"].to_numpy()
+    frame, track, ids0 = _columns(out, rate_hz)
     pos = {(int(f), int(tr)): xy for f, tr, xy in zip(frame, track, out[["x", "y"]].to_numpy(), strict=True)}
     back = max(1, int(round(cfg.window_s * rate_hz)))
-    ids = out["player_id"].to_numpy().copy()
-    for f, a, b in exchanges(out, rate_hz):
-        start = _crossing(pos, f, a, b, back, cfg.contact_m)
+    ids = ids0.copy()
+    moved = np.zeros(len(out), bool)
+    for ch in changes(out, rate_hz, cfg):
+        start = None if ch.holder is None else _crossing(pos, ch.frame, ch.track, ch.holder, back, cfg.contact_m)
         if start is None:
             continue
-        held_a, held_b = _before(ids, frame, track, f, a), _before(ids, frame, track, f, b)
-        span = (frame > start) & (frame < f)
-        on_a = span & (track == a) & (ids == held_a)
-        on_b = span & (track == b) & (ids == held_b)
-        ids[on_a], ids[on_b] = held_b, held_a
+        sel = (frame > start) & (frame < ch.frame) & (track == ch.track) & (ids0 == ch.old)
+        ids[sel] = ch.new
+        moved |= sel
     out["player_id"] = ids
-    return out.drop_duplicates(["t", "player_id"], keep="first").sort_values(["player_id", "t"], ignore_index=True)
-
-
-def _before(ids: np.ndarray, frame: np.ndarray, track: np.ndarray, f: int, tr: int) -> int:
-    """The identity track ``tr`` held at frame ``f - 1``."""
-    sel = ids[(frame == f - 1) & (track == tr)]
-    return int(sel[0]) if len(sel) else -1
+    out["_kept"] = ~moved  # a carried-back sample first: it wins a frame it shares with the holder's own
+    out = out.sort_values(["t", "_kept"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
+    return out.drop(columns="_kept").sort_values(["player_id", "t"], ignore_index=True)

@@ -11,7 +11,8 @@ own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eva
 procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
 compared through the one that follows them most. The recorded samples are corrected after the fact
-(``perception.identity.retro``: an undone id swap carried back to the tracks' crossing; ``--no-retro``), each
+(``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
+three-way one in a scrum — carried back to the crossing with the identity's previous track; ``--no-retro``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
 contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
@@ -285,8 +286,9 @@ def add_arguments(parser) -> None:
                              "swaps between the teams; better on the tuning games, not on the held-out ones: "
                              "docs/bench/history/analytics-e2e.md)")
     parser.add_argument("--no-retro", action="store_true",
-                        help="do not carry an undone id swap back to the crossing where it began "
-                             "(perception.identity.retro; on by default: the recorded stats are corrected)")
+                        help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
+                             "crossing where it began (perception.identity.retro; on by default: the recorded "
+                             "stats are corrected)")
     parser.add_argument("--tracklets", action="store_true",
                         help="give each tracklet (a track between contacts its appearance does not show were the "
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "

@@ -7,7 +7,7 @@ import pytest
 from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
 from perception.errors import ConfigError
-from perception.identity.retro import RetroConfig, exchanges, retro_correct
+from perception.identity.retro import Change, RetroConfig, changes, retro_correct
 
 RATE = 10.0
 
@@ -43,7 +43,7 @@ def _distance(df, ident):
 
 def test_an_undone_swap_is_carried_back_to_the_crossing():
     df, a, b = _recorded()
-    assert exchanges(df, RATE) == [(110, 1, 2)]
+    assert changes(df, RATE) == [Change(110, 1, 1, 2, 2), Change(110, 2, 2, 1, 1)]
     fixed = retro_correct(df, RATE)
     for ident, path in ((1, a), (2, b)):
         mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
@@ -60,8 +60,48 @@ def test_an_exchange_without_a_crossing_in_the_window_is_left_alone():
     pd.testing.assert_frame_equal(fixed.reset_index(drop=True),
                                   df.sort_values(["player_id", "t"], ignore_index=True))
     df2, _, _ = _recorded(exchange=False)
-    assert exchanges(df2, RATE) == []
+    assert changes(df2, RATE) == []
     assert retro_correct(df2.iloc[:0], RATE).empty
+
+
+def _scrum(n=200, meet=80, rotated_at=110, back_at=None):
+    """Three players meeting at one point at frame ``meet``; the tracker rotates them there (track 1 -> b,
+    2 -> c, 3 -> a) and the layer rotates the identities at ``rotated_at`` (and back at ``back_at``)."""
+    k = np.arange(n)[:, None]
+    paths = {1: np.hstack([-8.0 + 0.1 * k, 0.0 * k]), 2: np.hstack([8.0 - 0.1 * k, 0.1 + 0.0 * k]),
+             3: np.hstack([0.0 * k, -8.0 + 0.1 * k])}
+    for p, v in ((2, 0.03), (3, 0.2)):  # after the meeting: b walks, c runs
+        paths[p][meet + 1:] = paths[p][meet] + v * np.arange(1, n - meet)[:, None] * np.array([[-1.0, 0.0]])
+    follows = {1: 2, 2: 3, 3: 1}  # the person each track follows after the meeting
+    rows = []
+    for f in range(n):
+        for tr in (1, 2, 3):
+            person = follows[tr] if f > meet else tr
+            rotated = f >= rotated_at and (back_at is None or f < back_at)
+            rows.append((f / RATE, follows[tr] if rotated else tr, *paths[person][f], tr))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), paths
+
+
+def test_a_three_way_change_in_a_scrum_is_carried_back_for_each_track():
+    df, paths = _scrum()
+    assert [(c.track, c.old, c.new, c.holder) for c in changes(df, RATE)] == [(1, 1, 2, 2), (2, 2, 3, 3), (3, 3, 1, 1)]
+    fixed = retro_correct(df, RATE)
+    for ident, path in paths.items():
+        truth = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        assert abs(_distance(fixed, ident) - truth) / truth < 0.01
+        mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == len(path) and np.linalg.norm(mine - path, axis=1)[85:].max() < 1e-9
+    assert max(abs(_distance(df, i) - float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()))
+               / float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for i, p in paths.items()) > 0.05
+
+
+def test_a_passing_change_is_not_carried_back():
+    df, _ = _scrum(rotated_at=110, back_at=125)  # held 1.5 s, under settle_s = 2
+    assert [(c.frame, c.track, c.new) for c in changes(df, RATE)] == [(125, 1, 1), (125, 2, 2), (125, 3, 3)]
+    never, _ = _scrum(rotated_at=10**6)  # the changes back (lasting) undo the passing ones: as if never made
+    pd.testing.assert_frame_equal(retro_correct(df, RATE).reset_index(drop=True),
+                                  never.sort_values(["player_id", "t"], ignore_index=True))
+    assert len(changes(df, RATE, RetroConfig(settle_s=1.0))) == 6
 
 
 def test_bad_retro_settings_name_the_key():
@@ -69,3 +109,5 @@ def test_bad_retro_settings_name_the_key():
         RetroConfig(window_s=0)
     with pytest.raises(ConfigError, match="retro.contact_m"):
         RetroConfig(contact_m=-1)
+    with pytest.raises(ConfigError, match="retro.settle_s"):
+        RetroConfig(settle_s=-1)
