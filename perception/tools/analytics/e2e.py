@@ -232,6 +232,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     ours = batch_stats(samples[["t", "player_id", "x", "y"]], mine, rate_hz=rate_hz, field_size=field_size)
     counts = associate(samples, run.gts, rate_hz)
     rows = compare(ours, ref, counts, teams, roles)
+    _add_gaps(rows, samples, run.gts, rate_hz, gap_s, counts)
     res = E2EResult(spec if kind == "procedural" else f"hawkeye_1_1 on soccer-16, seed {seed}", rows,
                     identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
                     frames=len(run.gts))
@@ -241,6 +242,20 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
 
         res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed))
     return res
+
+
+def _add_gaps(rows: list[dict], samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
+              counts: dict[int, dict[int, int]]) -> None:
+    """Each row's untracked time through its main identity (``perception.tools.analytics.e2e_gaps``): the
+    gaps bridged by a straight line, the line's and the truth's distance over them, and the longer gaps
+    the stats do not count."""
+    from perception.tools.analytics.e2e_gaps import gap_figures
+
+    person_of = {ident: max(per.items(), key=lambda kv: kv[1])[0] for ident, per in counts.items() if per}
+    figs = gap_figures(samples, gts, rate_hz, gap_s, person_of)
+    for r in rows:
+        if r["identities"] and r["identities"][0] in figs:
+            r["gaps"] = figs[r["identities"][0]]
 
 
 def sim_team_sheet(run, seed: int):

@@ -1,0 +1,61 @@
+"""What the stats do while a player is untracked: the gaps in an identity's samples, against the truth.
+
+An identity's samples have gaps where no track held it (the person missed by detection or tracking, or
+held by no track until the identity layer gave them back). The batch stats engine fills a gap up to its
+``max_gap_s`` with a straight line between the two ends (``bridged``) and ends the trajectory at a longer
+one (``dropped``: the distance run in it is not counted at all). ``gap_figures`` measures both per identity
+and, from the simulator's truth, the distance the person really covered in those gaps, so that a row shows
+how much of its distance is a straight line and what that line missed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["gap_figures"]
+
+
+def _truth_tracks(gts: list, rate_hz: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Person id -> (frames, (N, 2) positions) of the ground truth."""
+    per: dict[int, list[tuple[int, float, float]]] = {}
+    for k, gt in enumerate(gts):
+        for p, b in zip(gt.player_ids, gt.boxes, strict=True):
+            per.setdefault(int(p), []).append((k, float(b[0]), float(b[1])))
+    return {p: (np.array([r[0] for r in v]), np.array([r[1:] for r in v])) for p, v in per.items()}
+
+
+def _path_m(truth: tuple[np.ndarray, np.ndarray] | None, f0: int, f1: int) -> float:
+    """The distance the person covered between frames f0 and f1 (truth frames inside, both ends included)."""
+    if truth is None:
+        return 0.0
+    frames, xy = truth
+    sel = (frames >= f0) & (frames <= f1)
+    return float(np.linalg.norm(np.diff(xy[sel], axis=0), axis=1).sum()) if sel.sum() > 1 else 0.0
+
+
+def gap_figures(samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
+                person_of: dict[int, int]) -> dict[int, dict]:
+    """identity -> {bridged_s, bridged_line_m, bridged_truth_m, dropped_s, dropped_truth_m} over the
+    identity's gaps (more than one frame between two samples; ``gap_s``: the longest bridged), the truth
+    distances those of ``person_of[identity]``, the person the identity follows most."""
+    truth = _truth_tracks(gts, rate_hz)
+    out: dict[int, dict] = {}
+    for ident, g in samples.groupby("player_id"):
+        f = np.round(g["t"].to_numpy() * rate_hz).astype(np.int64)
+        order = np.argsort(f)
+        f, xy = f[order], g[["x", "y"]].to_numpy()[order]
+        fig = dict.fromkeys(("bridged_s", "bridged_line_m", "bridged_truth_m", "dropped_s", "dropped_truth_m"), 0.0)
+        person = truth.get(person_of.get(int(ident), -1))
+        for k in np.flatnonzero(np.diff(f) > 1):
+            span_s = (f[k + 1] - f[k]) / rate_hz
+            walked = _path_m(person, int(f[k]), int(f[k + 1]))
+            if span_s <= gap_s + 1e-9:
+                fig["bridged_s"] += span_s
+                fig["bridged_line_m"] += float(np.linalg.norm(xy[k + 1] - xy[k]))
+                fig["bridged_truth_m"] += walked
+            else:
+                fig["dropped_s"] += span_s
+                fig["dropped_truth_m"] += walked
+        out[int(ident)] = {k: round(v, 2) for k, v in fig.items()}
+    return out
