@@ -11,7 +11,8 @@ own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eva
 procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
 compared through the one that follows them most. The recorded samples are corrected after the fact
-(``perception.identity.retro``: an undone id swap carried back to the tracks' crossing; ``--no-retro``), each
+(``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
+three-way one in a scrum — carried back to the crossing with the identity's previous track; ``--no-retro``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
 contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
@@ -231,6 +232,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     ours = batch_stats(samples[["t", "player_id", "x", "y"]], mine, rate_hz=rate_hz, field_size=field_size)
     counts = associate(samples, run.gts, rate_hz)
     rows = compare(ours, ref, counts, teams, roles)
+    _add_gaps(rows, samples, run.gts, rate_hz, gap_s, counts)
     res = E2EResult(spec if kind == "procedural" else f"hawkeye_1_1 on soccer-16, seed {seed}", rows,
                     identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
                     frames=len(run.gts))
@@ -241,6 +243,20 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
         res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed),
                                   rate_hz=rate_hz)
     return res
+
+
+def _add_gaps(rows: list[dict], samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
+              counts: dict[int, dict[int, int]]) -> None:
+    """Each row's untracked time through its main identity (``perception.tools.analytics.e2e_gaps``): the
+    gaps bridged by a straight line, the line's and the truth's distance over them, and the longer gaps
+    the stats do not count."""
+    from perception.tools.analytics.e2e_gaps import gap_figures
+
+    person_of = {ident: max(per.items(), key=lambda kv: kv[1])[0] for ident, per in counts.items() if per}
+    figs = gap_figures(samples, gts, rate_hz, gap_s, person_of)
+    for r in rows:
+        if r["identities"] and r["identities"][0] in figs:
+            r["gaps"] = figs[r["identities"][0]]
 
 
 def sim_team_sheet(run, seed: int):
@@ -286,8 +302,9 @@ def add_arguments(parser) -> None:
                              "swaps between the teams; better on the tuning games, not on the held-out ones: "
                              "docs/bench/history/analytics-e2e.md)")
     parser.add_argument("--no-retro", action="store_true",
-                        help="do not carry an undone id swap back to the crossing where it began "
-                             "(perception.identity.retro; on by default: the recorded stats are corrected)")
+                        help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
+                             "crossing where it began (perception.identity.retro; on by default: the recorded "
+                             "stats are corrected)")
     parser.add_argument("--tracklets", action="store_true",
                         help="give each tracklet (a track between contacts its appearance does not show were the "
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "
