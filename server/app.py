@@ -48,6 +48,7 @@ from proto import courtside_pb2 as pb
 from server import codec
 from server.access import AccessPolicy, default_hosts, has_token, install_redaction
 from server.hub import Client, Hub, Subscription
+from server.ready import WatchedConnection
 from server.runner import check_speed
 
 __all__ = ["StreamServer", "WS_PATHS", "CLOSE_UNSUPPORTED", "CLOSE_INVALID", "CLOSE_POLICY", "CLOSE_TOO_BIG"]
@@ -148,6 +149,7 @@ class StreamServer:
                                    max_size=self.max_message, max_queue=4, ping_interval=self.ping_interval,
                                    ping_timeout=self.ping_timeout, origins=origins,
                                    process_request=self._process_request, server_header=codec.SERVER_VERSION,
+                                   create_connection=WatchedConnection,
                                    backlog=self.backlog, ssl=self.ssl_context,
                                    **({"reuse_port": True} if self.reuse_port else {}))
         self.port = self._server.sockets[0].getsockname()[1]
@@ -292,8 +294,7 @@ class StreamServer:
             return
         if msg.token and self.control_token and hmac.compare_digest(msg.token.encode(), self.control_token.encode()):
             client.control = True
-        client.sub = sub
-        client.last_frame_us = -(1 << 62)
+        self.hub.set_subscription(client, sub)
 
     async def _seek(self, client: Client, msg: pb.Seek) -> None:
         """Replay control. Policy: Seek needs the control token; a server without one refuses every Seek."""

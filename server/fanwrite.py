@@ -123,22 +123,24 @@ def _send_one(sock, t, raw: bytes) -> None:
         t.write(raw[n:])
 
 
-def write_now(transport, raw: bytes) -> None:
+def write_now(transport, raw: bytes) -> bool:
     """Write ``raw`` to ``transport``: straight to its socket when nothing is queued before it (else, and for
-    transports without a plain socket, ``transport.write``)."""
+    transports without a plain socket, ``transport.write``). Whether any of it went to the transport."""
     sock = getattr(transport, "_sock", None)
     if sock is None or transport.get_write_buffer_size() or not isinstance(sock, socket.socket):
         transport.write(raw)
-        return
+        return True
     try:
         n = sock.send(raw)
     except (BlockingIOError, InterruptedError):
         n = 0
     except OSError:
         transport.write(raw)
-        return
+        return True
     if n < len(raw):
         transport.write(raw[n:])
+        return True
+    return False
 
 
 def write_shared(conns: list, data: bytes) -> None:
@@ -158,7 +160,10 @@ def write_shared(conns: list, data: bytes) -> None:
             continue
         if raw is None:
             raw = binary_frame(data)
-        write_now(transport, raw)
+        if write_now(transport, raw):
+            changed = getattr(conn, "changed", None)  # a watched connection (server.ready) has bytes queued now
+            if changed is not None:
+                changed()
     if rest:
         websockets.broadcast(rest, data)
 

@@ -32,6 +32,8 @@ from proto import courtside_pb2 as pb
 from server import codec
 from server.fanwrite import binary_frame, fan_out, warm, write_broadcast, write_now, write_shared
 from server.metrics import Metrics
+from server.ready import ReadyViewers, WatchedConnection
+from server.sendloop import HAVE_COMPILED
 from server.source import GameInfo
 from server.splice import FrameSplicer, envelope_head, with_head
 
@@ -126,6 +128,19 @@ class Published:
 WRITERS = {"shared": write_shared, "broadcast": write_broadcast}
 
 
+def _clean_fd(c: Client) -> int:
+    """The socket descriptor of a viewer that may join the ready array now (a watched, open, plain
+    connection with the default subscription and nothing queued), else -1."""
+    link = c.link
+    if link is None or not c.sub.plain or not isinstance(c.conn, WatchedConnection):
+        return -1
+    p, t, sock, plain, fd = link
+    if (sock is None or not plain or p.state is not State.OPEN or p.expect_continuation_frame or t.is_closing()
+            or t.get_write_buffer_size()):
+        return -1
+    return fd
+
+
 class Hub:
     """Latest state and every viewer of one game.
 
@@ -154,6 +169,8 @@ class Hub:
         if self._write is write_shared:
             warm()  # the compiled send loop loaded before the first frame, not during it
         self.clients: set[Client] = set()
+        # viewers a frame goes to without a look (server.ready); the others are checked every frame
+        self._ready = ReadyViewers() if self._write is write_shared and HAVE_COMPILED and not naive else None
         self.sequence = 0
         self.latest: Published | None = None
         self.latest_stats: pb.Stats | None = None
@@ -210,7 +227,16 @@ class Hub:
 
     def remove(self, client: Client) -> None:
         self.clients.discard(client)
+        if self._ready is not None:
+            self._ready.drop(client)
         self.metrics.set("clients", len(self.clients))
+
+    def set_subscription(self, client: Client, sub: Subscription) -> None:
+        """Change a viewer's subscription (it is checked in Python again from the next frame)."""
+        client.sub = sub
+        client.last_frame_us = -(1 << 62)
+        if self._ready is not None:
+            self._ready.drop(client)
 
     def viewer_count(self) -> int:
         """Viewers connected (a PoolHub counts its workers' viewers)."""
@@ -232,6 +258,8 @@ class Hub:
             self.broadcast_snapshot()
             return
         self.sequence += 1
+        if self._ready is not None:
+            self._ready.settle()
         self._send_frames(item, self._group(item))
         self._send_side(item)
         self.metrics.observe("fanout", (codec.now_us() - t0) * 1e-6)
@@ -256,13 +284,15 @@ class Hub:
         Viewers with the default subscription take a short path (no rate or filter checks); a filtered
         viewer's variant is cached while its subscription and the players on court do not change.
         """
-        plain = [c for c in self.clients if c.sub.plain]
-        if len(plain) == len(self.clients):
-            return {(None, True): plain} if plain else {}
+        ready = self._ready
+        slow = self.clients - ready.members if ready else self.clients  # the viewers checked in Python
+        plain = [c for c in slow if c.sub.plain]
+        if len(plain) == len(slow):
+            return {(None, True): plain} if plain or ready else {}
         variants: dict[tuple, list] = {}
         present = None  # this frame's player ids, computed for the first filtered viewer
         t_us = item.t_capture_us
-        for c in self.clients:
+        for c in slow:
             s = c.sub
             if s.plain:
                 continue
@@ -282,7 +312,7 @@ class Hub:
                 plain.append(c)
             else:
                 variants.setdefault(key, []).append(c)
-        if plain:
+        if plain or ready:
             variants[(None, True)] = plain
         return variants
 
@@ -306,6 +336,8 @@ class Hub:
                 payload = splicer.bytes(players, joints)
             data = with_head(head, payload)
             n, d = self._fan(clients, data, item.t_capture_us)
+            if players is None and joints and self._ready is not None:
+                n += self._fan_ready(clients, data, item.t_capture_us)
             sent, dropped, sent_bytes = sent + n, dropped + d, sent_bytes + len(data) * n
         if sent:
             self.metrics.inc("messages_sent_total", sent)
@@ -329,6 +361,17 @@ class Hub:
         if due:
             self._write(due, data)
         return len(due), dropped
+
+    def _fan_ready(self, checked: list[Client], data: bytes, t_us: int) -> int:
+        """``data`` to the ready viewers, then admit those of ``checked`` (plain viewers just written to in
+        Python) that are clean now: how many ready viewers were sent to."""
+        ready = self._ready
+        n = ready.send(binary_frame(data), t_us)
+        for c in checked:
+            fd = _clean_fd(c)
+            if fd >= 0:
+                ready.admit(c, fd)
+        return n
 
     def _send_side(self, item: Published) -> None:
         """The item's Stats (latest wins) and events (always sent)."""
