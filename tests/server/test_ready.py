@@ -165,6 +165,34 @@ def test_a_reused_descriptor_gets_each_frame_once():
     asyncio.run(main())
 
 
+def test_connection_lost_reports_before_the_descriptor_is_reused():
+    """Between asyncio's ``connection_lost`` (then the socket's close) and the handler's own cleanup, a frame
+    must not reach whatever reuses the descriptor (here a socket pair made in that window)."""
+    async def main():
+        hub, server, items = await _served(4)
+        try:
+            a = await _raw_viewer(server.port)
+            await _settle(hub, 1)
+            hub.publish(items[0])
+            (old,) = hub._ready.clients
+            fd_a = old.link[4]
+            old.conn.transport.abort()
+            await asyncio.sleep(0)  # connection_lost runs and the socket closes; the handler has not run yet
+            assert old in hub.clients and old.conn.transport.get_extra_info("socket").fileno() == -1
+            pair = socket.socketpair()
+            mine = next(s for s in pair if s.fileno() == fd_a)  # the lowest free descriptor: the viewer's
+            other = pair[1] if mine is pair[0] else pair[0]
+            hub.publish(items[1])
+            other.setblocking(False)
+            with pytest.raises(BlockingIOError):
+                other.recv(1 << 16)  # nothing was sent to the descriptor's new owner
+            for x in (*pair, a):
+                x.close()
+        finally:
+            await server.stop()
+    asyncio.run(main())
+
+
 def test_a_subscribe_takes_effect_on_the_next_frame():
     """A viewer in the array that subscribes to two players gets only those from then on."""
     async def main():
