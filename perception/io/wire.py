@@ -208,39 +208,73 @@ def encode_frame(tracks: Tracks, poses: Poses | None = None, *, joints: bool = T
     tl = tracks.tracks
     if not tl:
         return frame
-    boxes = np.stack([np.asarray(t.box, dtype=np.float64) for t in tl])
-    vel = np.stack([np.asarray(t.velocity, dtype=np.float64).reshape(3) for t in tl])
+    n = len(tl)
+    boxes = np.array([t.box for t in tl], dtype=np.float64).reshape(n, 7)
+    vel = np.array([t.velocity for t in tl], dtype=np.float64).reshape(n, 3)
     pos_mm = _q(boxes[:, :3], _MM)
     pos_l = pos_mm.tolist()
     size_l = _q(boxes[:, 3:6], _MM).tolist()
     yaw_l = _q(_wrap(boxes[:, 6]), _MM).tolist()
     vel_l = _q(vel, _MM).tolist()
-    pose_map = poses.poses if (poses is not None and joints) else {}
+    marks, fields = _pose_fields(tl, poses.poses if (poses is not None and joints) else {}, boxes, pos_mm)
     players = frame.players
     for i, t in enumerate(tl):
         ps = players.add(player_id=int(t.track_id), status=int(t.status), position_mm=pos_l[i],
                          velocity_mm_s=vel_l[i], yaw_mrad=yaw_l[i], size_mm=size_l[i], score=float(t.score))
         if t.identity_id:  # v4; 0 (not identified) is not written
             ps.identity_id = int(t.identity_id)
-        pose = pose_map.get(t.track_id)
-        if pose is not None:
-            if pose.state != PoseState.ESTIMATED:
-                ps.pose_state = int(pose.state)
-            if pose.state == PoseState.NOT_ESTIMATED:
+        mark = marks[i]
+        if mark is None:
+            continue
+        if mark is not True:  # a pose state other than ESTIMATED
+            ps.pose_state = mark
+            if mark == PoseState.NOT_ESTIMATED:
                 continue
-            j = np.asarray(pose.joints, dtype=np.float64)
-            if j.shape != (NUM_JOINTS, 3):
-                raise ProtocolError("pose.joints", f"track {t.track_id}: expected (15, 3), got {j.shape}")
-            placed = np.isfinite(j).all(axis=-1)  # an unplaced (NaN) joint travels at the player, confidence 0
-            j = np.where(placed[:, None], j, boxes[i, :3])
-            ps.joints_mm.extend((_q(j, _MM) - pos_mm[i]).ravel().tolist())
-            c = np.asarray(pose.confidence, dtype=np.float64).reshape(-1)
-            if c.size != NUM_JOINTS:
-                raise ProtocolError("pose.confidence", f"track {t.track_id}: expected 15 values, got {c.size}")
-            c = np.where(placed, c, 0.0)
-            if not np.all(c >= 1.0):
-                ps.joint_confidence = np.clip(np.rint(c * _CONF), 0, 255).astype(np.uint8).tobytes()
+        rel, conf = fields[i]
+        ps.joints_mm.extend(rel)
+        if conf is not None:
+            ps.joint_confidence = conf
     return frame
+
+
+def _pose_fields(tl: list, pose_map: Mapping, boxes: np.ndarray, pos_mm: np.ndarray) -> tuple[list, list]:
+    """Per track: (None: no pose | the pose state when not ESTIMATED | True) and (joints relative to the
+    player in mm, joint_confidence bytes or None), every posed player's joints quantised in one pass.
+
+    Raises:
+        ProtocolError: a pose does not have 15 joints or 15 confidences (the first such track, in order).
+    """
+    marks: list = [None] * len(tl)
+    fields: list = [None] * len(tl)
+    rows, js, cs = [], [], []
+    for i, t in enumerate(tl):
+        pose = pose_map.get(t.track_id)
+        if pose is None:
+            continue
+        marks[i] = True if pose.state == PoseState.ESTIMATED else int(pose.state)
+        if pose.state == PoseState.NOT_ESTIMATED:
+            continue
+        j = np.asarray(pose.joints, dtype=np.float64)
+        if j.shape != (NUM_JOINTS, 3):
+            raise ProtocolError("pose.joints", f"track {t.track_id}: expected (15, 3), got {j.shape}")
+        c = np.asarray(pose.confidence, dtype=np.float64).reshape(-1)
+        if c.size != NUM_JOINTS:
+            raise ProtocolError("pose.confidence", f"track {t.track_id}: expected 15 values, got {c.size}")
+        rows.append(i)
+        js.append(j)
+        cs.append(c)
+    if rows:
+        idx = np.array(rows)
+        j, c = np.stack(js), np.stack(cs)
+        placed = np.isfinite(j).all(axis=-1)  # an unplaced (NaN) joint travels at the player, confidence 0
+        j = np.where(placed[..., None], j, boxes[idx, None, :3])
+        rel = (_q(j, _MM) - pos_mm[idx, None, :]).reshape(len(rows), -1).tolist()
+        c = np.where(placed, c, 0.0)
+        partial = (~np.all(c >= 1.0, axis=1)).tolist()
+        cb = np.clip(np.rint(c * _CONF), 0, 255).astype(np.uint8)
+        for k, i in enumerate(rows):
+            fields[i] = (rel[k], cb[k].tobytes() if partial[k] else None)
+    return marks, fields
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
