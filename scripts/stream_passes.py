@@ -6,6 +6,7 @@ Runs one ``server.bench.bench_once`` (shared writer, no fan-out workers) of the 
 the hub's passes wrapped in thread-CPU timers: ``Hub.publish`` (everything the loop thread does for a
 frame), ``Hub._group`` (gathering the viewers due), ``fan_out`` (checking them and sending) and, where the
 tree has it, ``_send_direct`` (the compiled send loop alone; ``fan_out`` less it is the Python check pass),
+``ReadyViewers.send`` (the ready array's one compiled send, ``server.ready``) and ``ReadyViewers.settle``,
 plus the interpreter's garbage collections. Only the measured window is counted. The figures are thread CPU
 (``time.thread_time_ns``), so a preemption on a loaded machine does not count in them.
 """
@@ -41,6 +42,13 @@ def _install(acc: collections.Counter) -> None:
     if hasattr(fanwrite, "_send_direct"):
         fanwrite._send_direct = timed("send_pass", fanwrite._send_direct)
     hubmod.fan_out = timed("fan_out", hubmod.fan_out)
+    try:
+        from server import ready
+    except ImportError:  # a tree without the ready array
+        ready = None
+    if ready is not None:
+        ready.ReadyViewers.send = timed("ready_send", ready.ReadyViewers.send)
+        ready.ReadyViewers.settle = timed("settle", ready.ReadyViewers.settle)
     hubmod.Hub._group = timed("group", hubmod.Hub._group)
     hubmod.Hub.publish = timed("publish", hubmod.Hub.publish)
     started: dict = {}
@@ -74,8 +82,8 @@ def measure(clients: int, seconds: float) -> dict:
                                      probes=min(200, clients), workers=0, poll=0.5))
     d = snap["b"] - snap["a"]
     n = max(1, d["publish_n"])
-    per = {f"{k}_ms_per_frame": round(d[k] / n / 1e6, 3) for k in ("publish", "group", "fan_out", "send_pass", "gc")
-           if k + "_n" in d}
+    per = {f"{k}_ms_per_frame": round(d[k] / n / 1e6, 3)
+           for k in ("publish", "group", "fan_out", "send_pass", "ready_send", "settle", "gc") if k + "_n" in d}
     if "send_pass_n" in d:
         per["check_pass_ms_per_frame"] = round((d["fan_out"] - d["send_pass"]) / n / 1e6, 3)
     return {**{k: r.get(k) for k in KEYS}, "frames_in_window": d["publish_n"], **per}
