@@ -7,7 +7,8 @@ the hub's passes wrapped in thread-CPU timers: ``Hub.publish`` (everything the l
 frame), ``Hub._group`` (gathering the viewers due), ``fan_out`` (checking them and sending) and, where the
 tree has it, ``_send_direct`` (the compiled send loop alone; ``fan_out`` less it is the Python check pass),
 ``ReadyViewers.send`` (the ready array's one compiled send, ``server.ready``) and ``ReadyViewers.settle``,
-plus the interpreter's garbage collections. Only the measured window is counted. The figures are thread CPU
+plus the interpreter's garbage collections and each thread's CPU (user + system, from /proc, by thread name).
+Only the measured window is counted. The figures are thread CPU
 (``time.thread_time_ns``), so a preemption on a loaded machine does not count in them.
 """
 
@@ -72,9 +73,9 @@ def measure(clients: int, seconds: float) -> dict:
     window, snap = bench._window, {}
 
     async def keep(*a, **kw):
-        snap["a"] = collections.Counter(acc)
+        snap["a"], snap["ta"] = collections.Counter(acc), _thread_cpu()
         w = await window(*a, **kw)
-        snap["b"] = collections.Counter(acc)
+        snap["b"], snap["tb"] = collections.Counter(acc), _thread_cpu()
         return w
 
     bench._window = keep
@@ -86,7 +87,27 @@ def measure(clients: int, seconds: float) -> dict:
            for k in ("publish", "group", "fan_out", "send_pass", "ready_send", "settle", "gc") if k + "_n" in d}
     if "send_pass_n" in d:
         per["check_pass_ms_per_frame"] = round((d["fan_out"] - d["send_pass"]) / n / 1e6, 3)
-    return {**{k: r.get(k) for k in KEYS}, "frames_in_window": d["publish_n"], **per}
+    threads = {name: round((cpu - snap["ta"].get(name, 0.0)) / n * 1e3, 3) for name, cpu in snap["tb"].items()}
+    return {**{k: r.get(k) for k in KEYS}, "frames_in_window": d["publish_n"], **per,
+            "thread_cpu_ms_per_frame": {k: v for k, v in threads.items() if v > 0}}
+
+
+def _thread_cpu() -> dict[str, float]:
+    """CPU seconds (user + system) of each of this process's threads, by thread name (/proc)."""
+    import os
+    import threading
+
+    names = {t.native_id: t.name for t in threading.enumerate()}
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, float] = collections.defaultdict(float)
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        out[names.get(int(tid), "other")] += (int(fields[11]) + int(fields[12])) / tick
+    return dict(out)
 
 
 def main() -> int:
