@@ -15,6 +15,12 @@ samples in the measured window (``scripts/perf_split.py``: the loopback receiver
 ``send``, other kernel work, the interpreter, other user space) and ``cores_per_1000_less_loopback_rx``, the
 server's CPU less the receiver's share that loopback charges to the sender: an extra column, never the
 headline figure.
+
+``cores_per_1000_at_10hz_steady`` (an extra column too) is the same figure over the load generators' window
+only: the bench's window ends when their results arrive, after every viewer has closed, so its figure also
+holds the server's share of 1,000 disconnections (Close frames, handler exits, socket teardown). The child
+samples the server's CPU and frame count every 50 ms and keeps the samples inside the load generators'
+window (``window_mono``, CLOCK_MONOTONIC, in their results).
 """
 
 from __future__ import annotations
@@ -31,7 +37,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent  # the tree whose load generator every run uses
 KEYS = ("server_cpu", "server_cpu_user", "server_cpu_system", "server_cpu_workers", "cores_per_1000_at_10hz",
         "added_ms_p50", "added_ms_p99", "added_arrival_ms_p50", "added_arrival_ms_p99", "loadgen_cpu",
-        "delivered_ratio", "frames_published", "skipped_sends", "connected", "fanout_ms_mean")
+        "delivered_ratio", "frames_published", "skipped_sends", "connected", "fanout_ms_mean",
+        "cores_per_1000_at_10hz_steady")
 
 
 def _pct(values: list[int], q: float) -> float | None:
@@ -52,11 +59,17 @@ def child(args: argparse.Namespace) -> None:
 
     span: dict = {}
 
-    async def keep(*a, **kw):
+    async def keep(srv, *a, **kw):
         span["since"], span["pids"] = time.monotonic(), _server_pids()
-        w = await window(*a, **kw)
+        samples: list = []
+        sampler = asyncio.get_running_loop().create_task(_sample(srv, samples))
+        try:
+            w = await window(srv, *a, **kw)
+        finally:
+            sampler.cancel()
         span["until"] = time.monotonic()
         outs.extend(w["outs"])
+        span["steady"] = _steady(samples, w["outs"])
         return w
 
     spawn = asyncio.create_subprocess_exec
@@ -72,7 +85,34 @@ def child(args: argparse.Namespace) -> None:
                                      probes=min(200, args.clients), workers=args.child_workers, poll=0.5))
     arrival = [x for o in outs for x in o.get("arrival_us", ())]
     r["added_arrival_ms_p50"], r["added_arrival_ms_p99"] = _pct(arrival, 50), _pct(arrival, 99)
+    steady = span.pop("steady", None)
+    if steady is not None and r.get("connected"):
+        cpu_s, frames = steady
+        r["cores_per_1000_at_10hz_steady"] = round(cpu_s / frames * 10 * 1000 / r["connected"], 4) if frames else None
     print(json.dumps({**{k: r.get(k) for k in KEYS}, "window": span}))
+
+
+async def _sample(srv, out: list, period: float = 0.05) -> None:
+    """(monotonic time, server CPU seconds of every server process, frames published) every ``period``."""
+    import asyncio
+
+    while True:
+        user, system, _ = srv.cpu_seconds()
+        out.append((time.monotonic(), user + system, srv.hub.frames_published))
+        await asyncio.sleep(period)
+
+
+def _steady(samples: list, outs: list) -> tuple[float, int] | None:
+    """(server CPU seconds, frames published) between the load generators' window start and the first window
+    end (``window_mono``; before any viewer closed), from the samples inside it; None without them."""
+    spans = [o.get("window_mono") for o in outs]
+    if not spans or None in spans:
+        return None
+    t0, t1 = max(s[0] for s in spans), min(s[1] for s in spans)
+    inside = [x for x in samples if t0 <= x[0] <= t1]
+    if len(inside) < 2:
+        return None
+    return inside[-1][1] - inside[0][1], inside[-1][2] - inside[0][2]
 
 
 def _server_pids() -> list[int]:
@@ -149,6 +189,9 @@ def summary(runs: list[dict], trees: list[str]) -> list[dict]:
                "loadgen_cpu": [a["loadgen_cpu"], b["loadgen_cpu"]]}
         if a["cores_per_1000_at_10hz"] and b["cores_per_1000_at_10hz"]:
             row["cpu_ratio"] = round(b["cores_per_1000_at_10hz"] / a["cores_per_1000_at_10hz"], 3)
+        if a.get("cores_per_1000_at_10hz_steady") and b.get("cores_per_1000_at_10hz_steady"):
+            row["steady"] = [a["cores_per_1000_at_10hz_steady"], b["cores_per_1000_at_10hz_steady"]]
+            row["steady_ratio"] = round(row["steady"][1] / row["steady"][0], 3)
         if "perf" in a and "perf" in b:
             row["less_loopback_rx"] = [a.get("cores_per_1000_less_loopback_rx"), b.get("cores_per_1000_less_loopback_rx")]
             row["loopback_rx_share"] = [a["perf"]["loopback_rx"], b["perf"]["loopback_rx"]]
@@ -197,7 +240,7 @@ def main() -> int:
                     with open(args.out, "a") as f:
                         f.write(json.dumps(r) + "\n")
                 print(f"stream_ab: round {rnd} {Path(t).name} workers {w}: " + (r.get("error") or
-                      f"cpu/1000@10Hz {r['cores_per_1000_at_10hz']} p99 {r['added_ms_p99']} ms arrival p99 "
+                      f"cpu/1000@10Hz {r['cores_per_1000_at_10hz']} steady {r.get('cores_per_1000_at_10hz_steady')} p99 {r['added_ms_p99']} ms arrival p99 "
                       f"{r['added_arrival_ms_p99']} ms loadgen {r['loadgen_cpu']} load {r['load_before']}"),
                       file=sys.stderr)
     out = {"bench": "stream-ab", "trees": trees, "clients": args.clients, "seconds": args.seconds,

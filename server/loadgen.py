@@ -319,11 +319,11 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     if wait_go:
         await loop.run_in_executor(None, sys.stdin.readline)
     await asyncio.sleep(warmup)
-    t_start[0] = time.time_ns() // 1000
-    cpu0 = os.times()
+    t_start[0], mono0, cpu0 = time.time_ns() // 1000, time.monotonic(), os.times()
     base = sum(v.messages for v in viewers if not v.stall)
     bytes0 = sum(v.bytes for v in viewers if not v.stall)
     await asyncio.sleep(seconds)
+    mono1 = time.monotonic()  # the window's end, before any viewer closes
     if sweeper is not None:
         sweeper.cancel()
         for v in viewers:
@@ -332,16 +332,15 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     msgs = sum(v.messages for v in viewers if not v.stall) - base  # probes only
     sink_bytes = sum(v.bytes for v in viewers if not v.stall) - bytes0
     cpu = os.times()
-    lat = [x for v in viewers for x in v.latencies_us]
-    added = [x for v in viewers for x in v.added_us]
+    lat, added = [x for v in viewers for x in v.latencies_us], [x for v in viewers for x in v.added_us]
     still_open = sum(1 for v in viewers if v.open and not v.stall)
     for v in viewers:
         v.close()
     return {"viewers": len(viewers), "stalled": sum(1 for v in viewers if v.stall), "failed": failed, "open_at_end": still_open, "messages": msgs,
             "latencies_us": lat, "added_us": added, "arrival_us": [x for v in viewers for x in v.arrival_us],
-            "window_bytes": sink_bytes,
-            "probes": sum(1 for v in viewers if v.probe), "bytes": sum(v.bytes for v in viewers),
+            "window_bytes": sink_bytes, "probes": sum(1 for v in viewers if v.probe), "bytes": sum(v.bytes for v in viewers),
             "gaps": sum(v.gaps for v in viewers),
+            "window_mono": [mono0, mono1],  # CLOCK_MONOTONIC (system-wide): the window, before any viewer closed
             "cpu_s": round(cpu.user + cpu.system - cpu0.user - cpu0.system, 3)}  # this process's CPU in the window
 
 
