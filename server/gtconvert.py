@@ -16,24 +16,39 @@ class GroundTruthConverter:
     """
 
     def __init__(self) -> None:
-        self._prev: dict[int, tuple[int, np.ndarray]] = {}
+        # the previous frame: (capture time, (P, 3) positions, player id -> row), or None
+        self._prev: tuple[int, np.ndarray, dict[int, int]] | None = None
 
     def convert(self, gt: GroundTruth) -> tuple[Tracks, Poses]:
         """Args: one frame's ground truth. Returns: (Tracks, Poses) with the same frame id and time."""
-        tracks, poses, seen = [], {}, {}
-        ids = np.asarray(gt.player_ids, dtype=np.int64)
-        for i, pid in enumerate(ids.tolist()):
-            box = np.asarray(gt.boxes[i], dtype=np.float64)
-            vel = np.zeros(3)
-            prev = self._prev.get(pid)
-            if prev is not None and gt.t_capture_us > prev[0]:
-                vel = (box[:3] - prev[1]) / ((gt.t_capture_us - prev[0]) * 1e-6)
-            seen[pid] = (gt.t_capture_us, box[:3].copy())
-            on = bool(gt.on_court[i]) if gt.on_court is not None and len(gt.on_court) > i else True
-            tracks.append(Track(pid, box, vel, TrackStatus.CONFIRMED if on else TrackStatus.LEFT, 1.0))
-            poses[pid] = Pose(pid, np.asarray(gt.joints[i], dtype=np.float64), np.ones(gt.joints.shape[1]))
-        self._prev = seen
-        return Tracks(gt.frame_id, gt.t_capture_us, tracks), Poses(gt.frame_id, gt.t_capture_us, poses)
+        ids = np.asarray(gt.player_ids, dtype=np.int64).tolist()
+        n, t = len(ids), gt.t_capture_us
+        boxes = np.asarray(gt.boxes, dtype=np.float64).reshape(n, 7)
+        joints = np.asarray(gt.joints, dtype=np.float64)
+        vel = self._velocities(ids, boxes[:, :3], t)
+        on = [True] * n
+        if gt.on_court is not None:
+            flags = np.asarray(gt.on_court)[:n].tolist()
+            on[:len(flags)] = [bool(f) for f in flags]
+        conf = np.ones((n, joints.shape[1] if joints.ndim > 1 else 0))
+        tracks, poses = [], {}
+        for i, pid in enumerate(ids):
+            tracks.append(Track(pid, boxes[i], vel[i], TrackStatus.CONFIRMED if on[i] else TrackStatus.LEFT, 1.0))
+            poses[pid] = Pose(pid, joints[i], conf[i])
+        self._prev = (t, boxes[:, :3].copy(), {pid: i for i, pid in enumerate(ids)})
+        return Tracks(gt.frame_id, t, tracks), Poses(gt.frame_id, t, poses)
+
+    def _velocities(self, ids: list[int], pos: np.ndarray, t: int) -> np.ndarray:
+        """(P, 3) finite-difference velocities against the previous frame (zero for a player new in it)."""
+        vel = np.zeros((len(ids), 3))
+        prev = self._prev
+        if prev is None or not t > prev[0]:
+            return vel
+        rows = [prev[2].get(pid, -1) for pid in ids]
+        here = [i for i, r in enumerate(rows) if r >= 0]
+        if here:
+            vel[here] = (pos[here] - prev[1][[rows[i] for i in here]]) / ((t - prev[0]) * 1e-6)
+        return vel
 
 
 def boxes_from_joints(xy: np.ndarray, joints: np.ndarray, heading: np.ndarray) -> np.ndarray:

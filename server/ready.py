@@ -9,9 +9,12 @@ viewers' descriptors in one array, so the fan-out sends to them in one compiled 
 and touches no viewer object; a viewer that reports a change leaves the array before the next send and is
 checked in Python (``server.fanwrite.fan_out``) until a frame finds it clean again.
 
-Why no descriptor in the array can be closed or reused when it is sent to: asyncio calls
-``connection_lost`` before it closes the socket, the report removes the viewer from ``pending`` processing,
-and the hub settles ``pending`` at the start of every publish, on the loop's thread, before the send.
+Why no descriptor in the array can be closed or reused when it is sent to: asyncio calls the protocol's
+``connection_lost`` before it closes the socket, that call reports, and the hub takes every reported viewer
+out (``settle``) at the start of each publish, on the loop's thread, before the send. Why no frame follows a
+Close: the library writes a Close frame (its own or the reply to the viewer's) only through ``send_data``,
+which reports first, and a Close from the viewer arrives through ``data_received``. A transport aborted
+without either (a read error) is already reset: what the send loop writes to it fails in the kernel.
 """
 
 from __future__ import annotations

@@ -195,8 +195,10 @@ class SimulatedSource(LiveSource):
             boxes = boxes_from_joints(xy, joints, walk.heading)
             gt = GroundTruth(k, int(round(k * dt * 1e6)), ids, boxes, joints, walk.court.contains(xy))
             tracks, poses = conv.convert(gt)
-            for t, vel in zip(tracks.tracks, v, strict=True):  # the walkers know their true velocity
-                t.velocity = np.array([vel[0], vel[1], 0.0])
+            v3 = np.zeros((len(v), 3))
+            v3[:, :2] = v
+            for t, vel in zip(tracks.tracks, v3, strict=True):  # the walkers know their true velocity
+                t.velocity = vel
             yield tracks, poses
 
     def states(self) -> Iterator[LiveState]:
