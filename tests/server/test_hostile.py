@@ -167,6 +167,7 @@ def test_a_seek_while_paused_shows_the_target_frame_and_stays_paused(tmp_path):
     async def main():
         async with serve(path) as s, StreamClient(s.url) as viewer, StreamClient(s.url) as ctl:
             await ctl.subscribe(channels=[pb.CHANNEL_EVENTS])
+            await viewer.next_frame()  # read up to now: a frame sent before the viewer joined or after is not queued
             await ctl.send(pb.Seek(pause=True, token="ctl"))
             await asyncio.sleep(0.3)
             assert await frames_in(viewer, 0.4) == 0
