@@ -18,7 +18,7 @@ import pytest
 from server import codec
 from server.app import StreamServer
 from server.client import StreamClient
-from server.hub import Hub, Published
+from server.hub import Hub, Published, Subscription
 from server.ready import ReadyViewers
 from server.sendloop import HAVE_COMPILED
 from server.source import SimulatedSource
@@ -215,6 +215,27 @@ def test_a_subscribe_takes_effect_on_the_next_frame():
                     env = await c.next_frame()
                     assert env.frame == codec.filter_frame(it.frame, frozenset(ids))
                 assert not hub._ready.clients
+        finally:
+            await server.stop()
+    asyncio.run(main())
+
+
+def test_a_subscription_set_between_report_and_handler_takes_effect():
+    """A subscription changed with no message in between (the handler may run after a publish has put the
+    viewer back in the array) still takes the viewer out."""
+    async def main():
+        hub, server, items = await _served(3)
+        try:
+            async with StreamClient(f"ws://127.0.0.1:{server.port}/") as c:
+                await _settle(hub, 1)
+                hub.publish(items[0])
+                await c.next_frame()
+                (client,) = hub._ready.clients
+                ids = frozenset([p.player_id for p in items[0].frame.players][:1])
+                hub.set_subscription(client, Subscription(players=ids))
+                hub.publish(items[1])
+                env = await c.next_frame()
+                assert env.frame == codec.filter_frame(items[1].frame, ids) and not hub._ready.clients
         finally:
             await server.stop()
     asyncio.run(main())
