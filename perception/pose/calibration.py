@@ -315,9 +315,28 @@ def _raw_predictions(model_path: str, data_dirs: list[str], max_samples: int):
     model.calibration = None  # fit on the raw confidences
     est = PoseEstimator(cfg, data.rig, model)
     points = [data.player_points(i) for i in range(len(data))]
-    raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
+    raw, conf = _estimate(est, points, data)
     pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
     return est, pred, conf, data
+
+
+def _estimate(est, points: list[np.ndarray], data) -> tuple[np.ndarray, np.ndarray]:
+    """``est.estimate`` of every player, in chunks of whole network batches (the same batches as one call,
+    so the same result) with progress on stderr."""
+    from perception.progress import progress
+
+    chunk = 16 * max(1, int(est.config.batch_size))
+    raws, confs = [], []
+    with progress(total=len(points), desc="train calibration: estimate", unit="player") as bar:
+        for s in range(0, len(points), chunk):
+            r, c = est.estimate(points[s:s + chunk], data.centres[s:s + chunk], data.pose2d[s:s + chunk],
+                                data.boxes[s:s + chunk])
+            raws.append(r)
+            confs.append(c)
+            bar.update(len(r))
+    if not raws:
+        return est.estimate(points, data.centres, data.pose2d, data.boxes)
+    return np.concatenate(raws), np.concatenate(confs)
 
 
 def run(args: argparse.Namespace) -> int:

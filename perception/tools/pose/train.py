@@ -427,9 +427,8 @@ class _TrainJob:
     def _progress(self, history: list[dict], prev_epoch: int) -> None:
         args = self.args
         self.bar.update(1)
-        if self.step % 10 == 0:
-            self.bar.set_postfix_str(f"epoch {self.epoch_f:.2f} loss {self.last_loss:.2f}"
-                                     + (f" pseudo {self.gated:.2f}" if args.mode == "unsup" else ""), refresh=False)
+        self.bar.set_postfix_str(f"epoch {self.epoch_f:.2f} loss {self.last_loss:.2f}"
+                                 + (f" pseudo {self.gated:.2f}" if args.mode == "unsup" else ""), refresh=False)
         if self.step % args.save_every == 0:
             self.save()
         if int(self.epoch_f) > prev_epoch:

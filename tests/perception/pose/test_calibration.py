@@ -117,6 +117,7 @@ def test_shipped_calibrations_are_valid():
         cal = load_calibration(ck)
         if cal is not None:
             assert isinstance(cal, ConfidenceCalibration) and cal.meta.get("fitted_on")
+            assert cal.meta.get("checkpoint") == ck.name  # the file it sits beside, not the training file
             assert not {"src_test14", "kh_test51", "kh_testfail52", "cmu_slow83", "cmu_slowfail84", "cmu_test81",
                         "cmu_testfail82"} & set(cal.meta["fitted_on"])
 
