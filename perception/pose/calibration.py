@@ -10,7 +10,8 @@ The map (``ConfidenceCalibration``) is Platt scaling on the logit of the network
 ``a_j > 0`` so the order of confidences is kept and the map can be inverted exactly (the bone fit's
 mobility is computed from the raw confidence, so calibrating never moves a joint). It is fitted on
 training/validation sequences only and stored beside its checkpoint as ``<checkpoint>.calibration.json``;
-`perception.pose.model.PoseModel.load` reads it.
+`perception.pose.model.PoseModel.load` reads it (found by that file name; the file's ``checkpoint`` entry,
+the base name of the ``--model`` it was fitted on, is a record only and nothing matches on it).
 
 An optional second stage (``AgreementCalibration``, the file's ``"agreement"`` entry) rescales the
 calibrated confidence c of each bone-fitted joint by how far it projects from the 2D joints that saw it

@@ -178,6 +178,13 @@ def _resume(state: dict, net, opt, sched, tcfg, steps_per_epoch: int, total: int
     return sched, total, state["epoch"], state["history"], state["best_f1"], rng
 
 
+def _clock(seconds: float) -> str:
+    """``[h:]mm:ss`` of a duration."""
+    from tqdm import tqdm
+
+    return tqdm.format_interval(seconds)
+
+
 def _train_epoch(ctx: dict, epoch: int, rng: np.random.Generator, t_start: float, max_minutes) -> tuple[list, bool]:
     """One epoch of steps: the per-step [loss, cls, box, dir] and whether ``--max-minutes`` stopped it."""
     import torch
@@ -214,7 +221,8 @@ def _train_epoch(ctx: dict, epoch: int, rng: np.random.Generator, t_start: float
             m = np.mean(parts[-10:], axis=0)
             print(f"train detector: epoch {epoch + 1}/{tcfg.epochs} step {step + 1}/{steps} "
                   f"loss {m[0]:.3f} (cls {m[1]:.3f} box {m[2]:.3f} dir {m[3]:.3f}) "
-                  f"{(time.perf_counter() - t_ep) / (step + 1):.2f} s/step", file=sys.stderr, flush=True)
+                  f"{(time.perf_counter() - t_ep) / (step + 1):.2f} s/step, elapsed "
+                  f"{_clock(time.perf_counter() - t_start)}", file=sys.stderr, flush=True)
         if max_minutes is not None and time.perf_counter() - t_start > 60 * max_minutes:
             return parts, True
     return parts, False
