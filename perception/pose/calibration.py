@@ -321,12 +321,12 @@ def _raw_predictions(model_path: str, data_dirs: list[str], max_samples: int):
     return est, pred, conf, data
 
 
-def _estimate(est, points: list[np.ndarray], data) -> tuple[np.ndarray, np.ndarray]:
-    """``est.estimate`` of every player, in chunks of whole network batches (the same batches as one call,
-    so the same result) with progress on stderr."""
+def _estimate(est, points: list[np.ndarray], data, batches: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """``est.estimate`` of every player, in chunks of ``batches`` whole network batches (the same batches
+    as one call, so the same result) with progress on stderr."""
     from perception.progress import progress
 
-    chunk = 16 * max(1, int(est.config.batch_size))
+    chunk = max(1, batches) * max(1, int(est.config.batch_size))
     raws, confs = [], []
     with progress(total=len(points), desc="train calibration: estimate", unit="player") as bar:
         for s in range(0, len(points), chunk):

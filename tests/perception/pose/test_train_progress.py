@@ -58,3 +58,23 @@ def test_train_pose_and_calibration_write_progress_lines_to_a_log(seq_dir, tmp_p
     cal = _progress_lines(err, "train calibration: estimate")
     assert len(cal) == 1 and f"{res['samples']}/{res['samples']} player (100 %)" in cal[0] and "(done)" in cal[0]
     assert json.loads(Path(res["out"]).read_text())["checkpoint"] == "tiny.pt"
+
+
+def test_calibration_estimates_in_chunks_exactly_as_in_one_call(seq_dir):
+    import numpy as np
+
+    from perception.pose.calibration import _estimate
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+    from perception.pose.model import WEIGHTS_DIR, PoseModel
+    from perception.pose.samples import load_samples
+
+    cfg = PoseConfig()
+    cfg.batch_size = 2
+    data = load_samples(seq_dir, cfg, progress=False)
+    est = PoseEstimator(cfg, data.rig, PoseModel.load(WEIGHTS_DIR / "fast.pt"))
+    points = [data.player_points(i) for i in range(len(data))]
+    assert len(points) > 2  # several chunks of one batch
+    whole = est.estimate(points, data.centres, data.pose2d, data.boxes)
+    for a, b in zip(whole, _estimate(est, points, data, batches=1), strict=True):
+        np.testing.assert_array_equal(a, b)
