@@ -10,7 +10,8 @@ The map (``ConfidenceCalibration``) is Platt scaling on the logit of the network
 ``a_j > 0`` so the order of confidences is kept and the map can be inverted exactly (the bone fit's
 mobility is computed from the raw confidence, so calibrating never moves a joint). It is fitted on
 training/validation sequences only and stored beside its checkpoint as ``<checkpoint>.calibration.json``;
-`perception.pose.model.PoseModel.load` reads it.
+`perception.pose.model.PoseModel.load` reads it (found by that file name; the file's ``checkpoint`` entry,
+the base name of the ``--model`` it was fitted on, is a record only and nothing matches on it).
 
 An optional second stage (``AgreementCalibration``, the file's ``"agreement"`` entry) rescales the
 calibrated confidence c of each bone-fitted joint by how far it projects from the 2D joints that saw it
@@ -315,9 +316,28 @@ def _raw_predictions(model_path: str, data_dirs: list[str], max_samples: int):
     model.calibration = None  # fit on the raw confidences
     est = PoseEstimator(cfg, data.rig, model)
     points = [data.player_points(i) for i in range(len(data))]
-    raw, conf = est.estimate(points, data.centres, data.pose2d, data.boxes)
+    raw, conf = _estimate(est, points, data)
     pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
     return est, pred, conf, data
+
+
+def _estimate(est, points: list[np.ndarray], data, batches: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """``est.estimate`` of every player, in chunks of ``batches`` whole network batches (the same batches
+    as one call, so the same result) with progress on stderr."""
+    from perception.progress import progress
+
+    chunk = max(1, batches) * max(1, int(est.config.batch_size))
+    raws, confs = [], []
+    with progress(total=len(points), desc="train calibration: estimate", unit="player") as bar:
+        for s in range(0, len(points), chunk):
+            r, c = est.estimate(points[s:s + chunk], data.centres[s:s + chunk], data.pose2d[s:s + chunk],
+                                data.boxes[s:s + chunk])
+            raws.append(r)
+            confs.append(c)
+            bar.update(len(r))
+    if not raws:
+        return est.estimate(points, data.centres, data.pose2d, data.boxes)
+    return np.concatenate(raws), np.concatenate(confs)
 
 
 def run(args: argparse.Namespace) -> int:
