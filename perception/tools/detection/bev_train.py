@@ -16,7 +16,6 @@ trained network's weights (and its shape) instead of a random one, e.g. to fine-
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -24,6 +23,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+
+from perception import jsonout
 
 __all__ = ["add_arguments", "run", "validate", "close_count"]
 
@@ -330,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
               "minutes": (time.perf_counter() - t_start) / 60, "threads": tcfg.threads,
               "device": str(ctx["device"]), "stopped_early": stopped}
     if args.json:
-        print(json.dumps(result, indent=1, default=float))
+        print(jsonout.dumps(result, indent=1))
     last = history[-1] if history else {}
     print(f"train detector: {len(history)} epochs in {result['minutes']:.1f} min, best val F1 {best_f1:.3f}, "
           f"last val recall {last.get('val_recall', float('nan')):.3f} -> {ctx['out']}", file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 
 import numpy as np
 import pytest
@@ -154,7 +155,7 @@ def test_checkpoint_round_trip_and_bad_files(rig, court, scene, tmp_path):
         load_checkpoint(tmp_path / "missing.pt")
 
 
-def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monkeypatch):
+def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monkeypatch, capsys):
     from perception.io.sequence import SequenceWriter
     from perception.tools.detection import bev_train as train
 
@@ -180,8 +181,12 @@ def test_train_command_writes_a_resumable_checkpoint(rig, scene, tmp_path, monke
     assert train.run(argparse.Namespace(resume=False, **ns)) == 0
     ck = load_checkpoint(out)
     assert ck["epoch"] == 1 and ck["config"]["image_branch"] is False
-    ns["epochs"] = 2
+    ns.update(epochs=2, json=True)
+    capsys.readouterr()
     assert train.run(argparse.Namespace(resume=True, **ns)) == 0
+    result = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} in --json"))
+    assert result["epochs_done"] == 2
+    ns["json"] = False
     state = torch.load(str(out) + ".state", weights_only=False)
     assert state["epoch"] == 2 and len(state["history"]) == 2
     # --init: a new run starting from those weights
