@@ -92,12 +92,10 @@ class SideSegments:
 
     def recorded(self, min_segment: int = 0) -> tuple[list[int], list[int]]:
         """(starts, teams) of the recorded segments: an inner segment shorter than ``min_segment`` frames (a
-        few seconds of the other kit between two of the same team) is undone with the change after it, and a
-        first segment that short takes the next one's team."""
+        few seconds of the other kit between two of the same team) is undone with the change after it; the
+        first segment stays whatever its length."""
         starts, teams = self.starts[:1], self.teams[:1]
         i = 1
-        if len(self.starts) > 1 and self.starts[1] - self.starts[0] < min_segment:
-            teams, i = self.teams[1:2], 2  # a short first segment: the next team from the track's start
         while i < len(self.starts):
             if i + 1 < len(self.starts) and self.starts[i + 1] - self.starts[i] < min_segment:
                 i += 2  # the segment after it is the team before it again

@@ -1,7 +1,9 @@
 """Simulated articulated bodies: individual profiles, a gait/action animator and limb capsules.
 
 - ``make_profiles``: per person height, build (girth scale), skin, hair, shoes; kit and shorts are the
-  team's colours, so team-mates differ only in number, skin, hair, shoes, height and build.
+  team's colours, so team-mates differ only in number, skin, hair, shoes, height and build. The officials
+  wear black unless a team's shirt is within ``KIT_CLASH_DELTA_E`` (CIE76) of it; then the first kit of
+  their palette (fluorescent yellow, red, light blue, green) that is that far from both teams' shirts.
 - ``BodyAnimator``: positions, velocities, headings and action hints -> 15 joints per person (body-15
   order of ``perception.skeleton``), vectorised over people. Segment lengths are fractions of the
   height (Winter's anthropometric table) and never change; every pose is built by forward kinematics
@@ -44,6 +46,8 @@ __all__ = [
     "HEIGHTS",
     "make_profiles",
     "team_kits",
+    "kit_delta_e",
+    "KIT_CLASH_DELTA_E",
     "BodyAnimator",
     "Capsules",
     "body_capsules",
@@ -99,6 +103,10 @@ _KITS = [((235, 235, 235), (225, 225, 225)), ((40, 40, 190), (30, 30, 150)), ((1
          ((30, 160, 40), (20, 120, 30)), ((30, 200, 240), (20, 20, 20)), ((110, 30, 120), (90, 25, 100)),
          ((30, 30, 30), (30, 30, 30)), ((0, 120, 240), (230, 230, 230))]
 _OFFICIAL_KIT = ((25, 25, 25), (25, 25, 25))
+# the officials' palette, in order: black (``_OFFICIAL_KIT``), then fluorescent yellow, red, light blue, green
+_OFFICIAL_KITS = [_OFFICIAL_KIT, ((0, 255, 210), (20, 20, 20)), ((40, 40, 230), (20, 20, 20)),
+                  ((240, 200, 120), (20, 20, 20)), ((60, 200, 40), (20, 20, 20))]
+KIT_CLASH_DELTA_E = 30.0  # CIE76 Delta E (CIE Lab) between two shirts below which they cannot be told apart
 
 
 @dataclass(frozen=True)
@@ -125,9 +133,27 @@ HEIGHTS = {"basketball": (1.92, 0.08, 1.75, 2.10), "football": (1.81, 0.065, 1.6
 _PROFILE_STREAM = 0x0B0D1E5
 
 
+def kit_delta_e(a: tuple[int, int, int], b: tuple[int, int, int]) -> float:
+    """CIE76 colour difference (Euclidean distance in CIE Lab, D65) between two BGR colours."""
+    import cv2
+
+    lab = cv2.cvtColor(np.array([[a, b]], np.float32) / 255.0, cv2.COLOR_BGR2LAB)[0]
+    return float(np.linalg.norm(lab[0] - lab[1]))
+
+
+def _officials_kit(shirts: Sequence[tuple[int, int, int]]) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+    """The first kit of the officials' palette whose shirt is at least ``KIT_CLASH_DELTA_E`` from every team
+    shirt in ``shirts`` (the Laws: the officials' colours distinguish them from both teams)."""
+    for kit in _OFFICIAL_KITS:
+        if all(kit_delta_e(kit[0], shirt) >= KIT_CLASH_DELTA_E for shirt in shirts):
+            return kit
+    raise ValueError(f"no officials' kit is {KIT_CLASH_DELTA_E} Delta E from the team shirts {list(shirts)}")
+
+
 def _draw_kits(rng: np.random.Generator) -> dict[int, tuple[tuple[int, int, int], tuple[int, int, int]]]:
     kit_order = rng.permutation(len(_KITS))
-    return {0: _KITS[kit_order[0]], 1: _KITS[kit_order[1]], TEAM_OFFICIAL: _OFFICIAL_KIT}
+    home, away = _KITS[kit_order[0]], _KITS[kit_order[1]]
+    return {0: home, 1: away, TEAM_OFFICIAL: _officials_kit((home[0], away[0]))}
 
 
 def team_kits(seed: int) -> dict[int, tuple[int, int, int]]:
@@ -147,7 +173,8 @@ def make_profiles(players: Sequence[PlayerInfo], seed: int, court: str | None = 
     Returns:
         player id -> ``BodyProfile``. Basketball players: height ~N(1.92, 0.08) clipped to 1.75-2.10 m
         (football: N(1.81, 0.065) in 1.65-1.98 m); officials 1.70-1.90 m; build ~N(1, 0.08) in 0.85-1.2.
-        Kit and shorts colours are those of the team; the two teams' kits differ.
+        Kit and shorts colours are those of the team; the two teams' kits differ, and the officials' shirt is
+        at least ``KIT_CLASH_DELTA_E`` from both (``team_kits``).
     """
     mean_h, sd_h, min_h, max_h = HEIGHTS.get(court or "basketball", HEIGHTS["basketball"])
     rng = np.random.default_rng([int(seed), _PROFILE_STREAM])

@@ -66,8 +66,8 @@ def test_a_recorded_segment_of_a_few_seconds_between_two_of_the_other_team_is_un
     assert seg.team_at(110) == 1 and seg.team_at(110, min_segment=40) == 0  # 2 s of the other kit: undone
     assert seg.team_at(310, min_segment=40) == 1  # the last change stays (nothing of the first team after)
     assert seg.recorded(40) == ([0, 300], [0, 1])
-    short_start = SideSegments(team=1, starts=[5, 20, 200], teams=[0, 1, 0], lags=[2, 2])
-    assert short_start.recorded(40) == ([5, 200], [1, 0])  # a track's first 1.5 s on the wrong team: undone
+    short_start = SideSegments(team=0, starts=[5, 20, 200], teams=[0, 1, 0], lags=[2, 2])
+    assert short_start.recorded(40) == ([5, 20, 200], [0, 1, 0])  # a short first segment stays (a track's start)
 
 
 def test_a_recorded_game_gives_no_team_just_before_a_track_was_taken_for_an_official():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -224,3 +226,42 @@ def test_animator_deterministic(seed):
     for a, b in zip(outs[0], outs[1], strict=True):
         for pid in a:
             np.testing.assert_array_equal(a[pid], b[pid])
+
+
+def _draw_kits_black_officials(rng):
+    """The kit draw with the officials always in black: the draw ``_draw_kits`` must keep."""
+    from perception.sim import bodies
+
+    order = rng.permutation(len(bodies._KITS))
+    return {0: bodies._KITS[order[0]], 1: bodies._KITS[order[1]], TEAM_OFFICIAL: bodies._OFFICIAL_KIT}
+
+
+def test_officials_dressed_apart_from_both_teams_and_the_draw_kept(monkeypatch):
+    from perception.sim import bodies
+
+    new = {seed: make_profiles(ROSTER, seed) for seed in range(60)}
+    monkeypatch.setattr(bodies, "_draw_kits", _draw_kits_black_officials)
+    old = {seed: make_profiles(ROSTER, seed) for seed in range(60)}
+    clashes = 0
+    for seed, profiles in new.items():
+        team_shirts = {p.kit_bgr for p in profiles.values() if p.team != TEAM_OFFICIAL}
+        officials = [p for p in profiles.values() if p.team == TEAM_OFFICIAL]
+        assert all(bodies.kit_delta_e(o.kit_bgr, s) >= bodies.KIT_CLASH_DELTA_E for o in officials for s in team_shirts)
+        clash = any(bodies.kit_delta_e(bodies._OFFICIAL_KIT[0], s) < bodies.KIT_CLASH_DELTA_E for s in team_shirts)
+        clashes += clash
+        for pid, p in profiles.items():  # the same random stream: only a clashing game's officials' kit differs
+            if clash and p.team == TEAM_OFFICIAL:
+                assert p.kit_bgr == bodies._OFFICIAL_KITS[1][0] and p != old[seed][pid]
+                assert p == replace(old[seed][pid], kit_bgr=p.kit_bgr, shorts_bgr=p.shorts_bgr)
+            else:
+                assert p == old[seed][pid]
+    assert 0 < clashes < 30  # the black team kit is drawn in about a quarter of the games
+
+
+def test_team_kits_follow_the_officials_palette():
+    from perception.sim.bodies import _OFFICIAL_KIT, team_kits
+
+    assert team_kits(9)[1] == (30, 30, 30) and team_kits(9)[TEAM_OFFICIAL] == (0, 255, 210)  # black team: yellow
+    assert team_kits(11)[TEAM_OFFICIAL] == _OFFICIAL_KIT[0]  # no clash: black as ever
+    profiles = make_profiles(ROSTER, 9)
+    assert {p.kit_bgr for p in profiles.values() if p.team == TEAM_OFFICIAL} == {team_kits(9)[TEAM_OFFICIAL]}
