@@ -58,7 +58,7 @@ def run_model(data, ckpt: str, pose2d: np.ndarray | None = None, mirror_check: b
     from perception.pose.model import PoseModel
 
     cfg = PoseConfig()
-    cfg.mirror_check = mirror_check
+    cfg.mirror_check = "on" if mirror_check else "off"
     est = PoseEstimator(cfg, data.rig, PoseModel.load(ckpt))
     p2 = data.pose2d if pose2d is None else pose2d
     points = [data.player_points(i) for i in range(len(data))]

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.pose.config import TTA_CHOICES
+from perception.pose.config import MIRROR_CHECK_CHOICES, TTA_CHOICES
 from perception.skeleton import BONES
 
 __all__ = ["mpjpe", "pa_mpjpe", "pcp", "similarity_procrustes", "pose_metrics", "profile_metrics", "add_arguments", "run"]
@@ -169,9 +169,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "recorded-game setting of the preset pose-recorded; 1-3 mm better); see pose.tta")
     parser.add_argument("--no-bone-fit", action="store_true",
                         help="score the raw estimates, not fitted to each player's bone lengths (pose.bone_fit)")
-    parser.add_argument("--no-mirror-check", action="store_true",
-                        help="keep the skeletons' left / right labels as estimated (pose.mirror_check, "
-                             "perception.pose.pose_mirror)")
+    parser.add_argument("--mirror-check", choices=MIRROR_CHECK_CHOICES, default="auto",
+                        help="the 3D left / right mirror check (pose.mirror_check, perception.pose.pose_mirror): "
+                             "auto (off here: the data's own 2D) | on (2D from a real estimator, e.g. MediaPipe "
+                             "sets) | off")
+    parser.add_argument("--no-mirror-check", action="store_const", const="off", dest="mirror_check",
+                        help="the same as --mirror-check off")
     parser.add_argument("--no-consistency", action="store_true",
                         help="feed the 2D poses as they are, without the multi-view consistency check "
                              "(pose.consistency, perception.pose.pose2d_consistency)")
@@ -224,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     cfg = PoseConfig(tta=args.tta, bone_fit=not args.no_bone_fit)
     cfg.consistency.enabled = not args.no_consistency
-    cfg.mirror_check = not args.no_mirror_check
+    cfg.mirror_check = args.mirror_check
     data = concat_samples([load_samples(d, cfg) for d in args.data])
     if args.max_samples and len(data) > args.max_samples:
         data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), args.max_samples, replace=False)))

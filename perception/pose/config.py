@@ -137,6 +137,7 @@ class ConsistencyConfig:
 
 
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
+MIRROR_CHECK_CHOICES = ("auto", "on", "off")  # pose.mirror_check
 
 
 @dataclass
@@ -168,8 +169,9 @@ class PoseConfig:
     bone_fit_min_frames: int = 5  # poses of a track before its lengths are imposed
     bone_fit_iters: int = 3  # projection sweeps over the 14 bones (3 and 5 measure the same)
     # relabel a skeleton left / right when its facing disagrees with its track's recent facings, travel, knees,
-    # elbows and nose (a whole-body mirror of the 2D in every view; perception.pose.pose_mirror)
-    mirror_check: bool = True
+    # elbows and nose (a whole-body mirror of the 2D in every view; perception.pose.pose_mirror): "auto" (on
+    # when a real single-view estimator runs here, pose2d_source mediapipe; off for the frame's own 2D) | "on" | "off"
+    mirror_check: str = "auto"
     # where 2D poses come from: "frame" (the frame's own: simulated detector or files) | "mediapipe" (a real
     # estimator on player crops, perception.pose.pose2d_source; needs .venv-mediapipe, see docs/pose2d.md)
     pose2d_source: str = "frame"
@@ -184,3 +186,13 @@ class PoseConfig:
     plausible_max_deviation: float = 0.4  # largest relative bone deviation of a reported (fitted) pose
     profile_max_deviation: float = 1.0  # a raw pose further off than this does not feed the body profile
     implausible_confidence_scale: float = 0.25  # confidences of an IMPLAUSIBLE pose are multiplied by this
+
+
+def mirror_check_enabled(config: PoseConfig) -> bool:
+    """Whether ``pose.mirror_check`` runs: "on", or "auto" with a real single-view 2D estimator run here
+    (its whole-body mirrors are what the check undoes; on the simulated detector's 2D it only adds false
+    flips of unusual poses)."""
+    if config.mirror_check not in MIRROR_CHECK_CHOICES:
+        raise ConfigError("pose.mirror_check", f"must be one of {', '.join(MIRROR_CHECK_CHOICES)}, "
+                                               f"got '{config.mirror_check}'")
+    return config.mirror_check == "on" or (config.mirror_check == "auto" and config.pose2d_source != "frame")

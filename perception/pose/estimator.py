@@ -40,7 +40,7 @@ from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
 from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
-from perception.pose.config import TTA_CHOICES, PoseConfig
+from perception.pose.config import TTA_CHOICES, PoseConfig, mirror_check_enabled
 from perception.pose.model import WEIGHTS_DIR, HeatPart, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.pose2d_consistency import disagreement_2d, make_consistent
@@ -126,6 +126,7 @@ class PoseEstimator:
         self.cams = CameraTensors(rig.cameras) if rig.cameras else None
         self.profile_tracker = BodyProfileTracker(config.profile_min_frames)
         self.mirror = MirrorCheck()
+        self.mirror_on = mirror_check_enabled(config)
         self.name = "triangulation" if model is None else f"pointvoxel-{model.cfg.variant}"
         self._warned: set[str] = set()
 
@@ -310,7 +311,7 @@ class PoseEstimator:
                          ) -> tuple[np.ndarray, np.ndarray]:
         """``step``'s mirror check (``pose.mirror_check``) over samples in frame order, a fresh history per
         player (`perception.pose.pose_mirror.unmirror_samples`); unchanged when it is off."""
-        if not self.config.mirror_check:
+        if not self.mirror_on:
             return joints, conf
         j, c, _ = unmirror_samples(joints, conf, player_ids, frame_ids, centres, rate_hz)
         return j, c
@@ -392,7 +393,7 @@ class PoseEstimator:
                                                     prep.checked)
         ids = [int(t.track_id) for t in active]
         usable = states != int(PoseState.NOT_ESTIMATED)
-        if self.config.mirror_check:
+        if self.mirror_on:
             joints, conf, _ = self.mirror.apply(ids, joints, conf, np.stack([t.velocity for t in active]),
                                                 usable & (states != int(PoseState.POINTS_ONLY)))
         feed = usable & (self.deviation(ids, joints, boxes) <= self.config.profile_max_deviation)

@@ -106,3 +106,17 @@ def test_the_2d_flip_fix_tells_a_whole_body_mirror_by_the_knees(rig, project_all
     assert flipped.all() and np.allclose(fixed, clean)
     kept, none = resolve_left_right(mirrored, rig.cameras, facing_check="nose")
     assert not none.any() and np.allclose(kept, mirrored)
+
+
+def test_the_check_runs_by_default_only_where_a_real_estimator_makes_the_2d():
+    import pytest
+
+    from perception.errors import ConfigError
+    from perception.pose.config import PoseConfig, mirror_check_enabled
+
+    assert not mirror_check_enabled(PoseConfig())  # the frame's own 2D (the simulated detector, files)
+    assert mirror_check_enabled(PoseConfig(pose2d_source="mediapipe"))
+    assert mirror_check_enabled(PoseConfig(mirror_check="on"))
+    assert not mirror_check_enabled(PoseConfig(mirror_check="off", pose2d_source="mediapipe"))
+    with pytest.raises(ConfigError, match="pose.mirror_check"):
+        mirror_check_enabled(PoseConfig(mirror_check="yes"))
