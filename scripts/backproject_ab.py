@@ -16,10 +16,11 @@ import argparse
 import json
 import os
 import pickle
-import subprocess
 import sys
 import time
 from pathlib import Path
+
+from ab_common import frames_file, run_in_tree
 
 
 def record(frames_file: Path, out: Path, calls: int) -> None:
@@ -72,15 +73,6 @@ def replay(calls_file: Path, reps: int, volumes: Path) -> dict:
     return {"ms_per_call": round(1000 * total / max(len(calls), 1), 2), "calls": len(calls)}
 
 
-def _child(tree: str, *args: str) -> str:
-    env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()), OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
-    res = subprocess.run([sys.executable, str(Path(__file__).resolve()), *args], env=env, cwd=str(Path(tree).resolve()),
-                         capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        raise SystemExit(f"tree {tree}: child failed: {res.stderr.strip().splitlines()[-1:]}")
-    return res.stdout.strip().splitlines()[-1] if res.stdout.strip() else ""
-
-
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rig", default="basketball-4")
@@ -123,20 +115,18 @@ def main() -> int:
         print(f"backproject_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
               "--rounds, --calls and --reps at least 1", file=sys.stderr)
         return 2
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from pose_stage_ab import _frames_file
 
-    frames = _frames_file(args)
+    frames = frames_file(args)
     calls = Path(f"/tmp/backproject_ab_{frames.stem}.calls.pkl")
     print(f"recording {args.calls} kernel calls of {trees[0]} on {frames}", file=sys.stderr)
-    _child(trees[0], "--record", f"{frames},{calls}", "--calls", str(args.calls))
+    run_in_tree(__file__, trees[0], "--record", f"{frames},{calls}", "--calls", str(args.calls))
     rounds = []
     for r in range(args.rounds):
         row: dict = {"load_avg_1m": os.getloadavg()[0]}
         order = (("old", trees[0]), ("new", trees[1]))
         for name, tree in order if r % 2 == 0 else order[::-1]:
             vols = Path(f"/tmp/backproject_ab_{frames.stem}.{name}.npz")
-            row[name] = json.loads(_child(tree, "--replay", f"{calls},{vols}", "--reps", str(args.reps)))
+            row[name] = json.loads(run_in_tree(__file__, tree, "--replay", f"{calls},{vols}", "--reps", str(args.reps)))
             print(f"round {r + 1} {name}: {row[name]}", file=sys.stderr)
         row["cpu_ratio"] = row["old"]["ms_per_call"] / max(row["new"]["ms_per_call"], 1e-9)
         row["same_volumes"] = _equal(*(Path(f"/tmp/backproject_ab_{frames.stem}.{n}.npz") for n in ("old", "new")))

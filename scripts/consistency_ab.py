@@ -16,10 +16,11 @@ import argparse
 import json
 import os
 import pickle
-import subprocess
 import sys
 import time
 from pathlib import Path
+
+from ab_common import frames_file, run_in_tree
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -76,27 +77,6 @@ def replay(calls_file: Path, passes: int) -> dict:
             "swapped": sum(r.swapped for r in run), "lowered": sum(r.lowered for r in run)}
 
 
-def _child(tree: str, *args: str) -> str:
-    env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()), OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
-    res = subprocess.run([sys.executable, str(Path(__file__).resolve()), *args], env=env, cwd=str(Path(tree).resolve()),
-                         capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        raise SystemExit(f"tree {tree}: child failed: {res.stderr.strip().splitlines()[-1:]}")
-    return res.stdout.strip().splitlines()[-1] if res.stdout.strip() else ""
-
-
-def _frames_file(args: argparse.Namespace) -> Path:
-    """``pipeline_ab.py``'s pickle of these frames (simulated with it when missing)."""
-    path = Path(args.frames_file or f"/tmp/pipeline_ab_{args.rig}_{args.players}_{args.frames}_{args.seed}.pkl")
-    if not path.is_file():
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from pipeline_ab import simulate
-
-        simulate(argparse.Namespace(rig=args.rig, players=args.players, frames=args.frames, warmup=args.warmup,
-                                    seed=args.seed, image_scale=args.image_scale), path)
-    return path
-
-
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rig", default="basketball-4")
@@ -125,15 +105,15 @@ def main() -> int:
         print(f"consistency_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
               "--rounds and --passes at least 1", file=sys.stderr)
         return 2
-    frames = _frames_file(args)
+    frames = frames_file(args)
     calls = Path(f"/tmp/consistency_ab_{frames.stem}.calls.pkl")
     print(f"recording the calls of {trees[0]} on {frames}", file=sys.stderr)
-    _child(trees[0], "--record", f"{frames},{calls}")
+    run_in_tree(__file__, trees[0], "--record", f"{frames},{calls}")
     rounds = []
     for r in range(args.rounds):
         row = {"load_avg_1m": os.getloadavg()[0]}
         for name, tree in zip(("old", "new"), trees, strict=True):
-            row[name] = json.loads(_child(tree, "--replay", str(calls), "--passes", str(args.passes)))
+            row[name] = json.loads(run_in_tree(__file__, tree, "--replay", str(calls), "--passes", str(args.passes)))
             print(f"round {r + 1} {name}: {row[name]}", file=sys.stderr)
         row["ratio"] = row["old"]["ms_per_frame"] / max(row["new"]["ms_per_frame"], 1e-9)
         rounds.append(row)

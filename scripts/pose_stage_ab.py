@@ -18,10 +18,11 @@ import hashlib
 import json
 import os
 import pickle
-import subprocess
 import sys
 import time
 from pathlib import Path
+
+from ab_common import frames_file, run_in_tree
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -77,27 +78,6 @@ def replay(steps_file: Path, passes: int, warmup: int) -> dict:
     return {"cpu_ms_per_frame": round(1000 * best / timed, 2), "frames": timed, "poses_sha256": digest}
 
 
-def _child(tree: str, *args: str) -> str:
-    env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()), OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
-    res = subprocess.run([sys.executable, str(Path(__file__).resolve()), *args], env=env, cwd=str(Path(tree).resolve()),
-                         capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        raise SystemExit(f"tree {tree}: child failed: {res.stderr.strip().splitlines()[-1:]}")
-    return res.stdout.strip().splitlines()[-1] if res.stdout.strip() else ""
-
-
-def _frames_file(args: argparse.Namespace) -> Path:
-    """``pipeline_ab.py``'s pickle of these frames (simulated with it when missing)."""
-    path = Path(args.frames_file or f"/tmp/pipeline_ab_{args.rig}_{args.players}_{args.frames}_{args.seed}.pkl")
-    if not path.is_file():
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from pipeline_ab import simulate
-
-        simulate(argparse.Namespace(rig=args.rig, players=args.players, frames=args.frames, warmup=args.warmup,
-                                    seed=args.seed, image_scale=args.image_scale), path)
-    return path
-
-
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rig", default="basketball-4")
@@ -130,16 +110,16 @@ def main() -> int:
         print(f"pose_stage_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
               "--rounds and --passes at least 1, --warmup at least 0", file=sys.stderr)
         return 2
-    frames = _frames_file(args)
+    frames = frames_file(args)
     steps = Path(f"/tmp/pose_stage_ab_{frames.stem}.steps.pkl")
     print(f"recording the pose steps of {trees[0]} on {frames}", file=sys.stderr)
-    _child(trees[0], "--record", f"{frames},{steps}")
+    run_in_tree(__file__, trees[0], "--record", f"{frames},{steps}")
     rounds = []
     for r in range(args.rounds):
         row = {"load_avg_1m": os.getloadavg()[0]}
         order = (("old", trees[0]), ("new", trees[1]))
         for name, tree in order if r % 2 == 0 else order[::-1]:
-            row[name] = json.loads(_child(tree, "--replay", str(steps), "--passes", str(args.passes),
+            row[name] = json.loads(run_in_tree(__file__, tree, "--replay", str(steps), "--passes", str(args.passes),
                                           "--warmup", str(args.warmup)))
             print(f"round {r + 1} {name}: {row[name]}", file=sys.stderr)
         row["cpu_ratio"] = row["old"]["cpu_ms_per_frame"] / max(row["new"]["cpu_ms_per_frame"], 1e-9)
