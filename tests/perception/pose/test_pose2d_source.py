@@ -261,3 +261,24 @@ def test_worker_refuses_a_bad_request_and_lives_on():
         assert pose.shape == (1, 15, 3) and not found[0] and np.all(pose == 0)
         assert src.version == "mediapipe 0.10.21"
     assert src._proc is None
+
+
+def test_live_step_with_the_mirror_check_on_keeps_correct_poses(rig, skeletons, project_all):
+    """The pose stage's 3D mirror check (on where a real estimator makes the 2D) runs in the live step and
+    leaves poses whose 2D was right as they are, frame after frame."""
+    from perception.config import CourtsideConfig
+
+    cfg = PipelineOptions(pose="triangulation", appearance=False, stats=False, profiles=False)
+    pipe = Pipeline(rig, get_court("basketball"), CourtsideConfig(pose=PoseConfig(mirror_check="on")), cfg)
+    assert pipe.pose.mirror_on
+    p2d = project_all(rig, skeletons)
+    for k in range(4):
+        tracks = Tracks(k, k * 100_000, [Track(i + 1, np.array([s[:, 0].mean(), s[:, 1].mean(), 0.9, 0.6, 0.6, 1.8,
+                                                                  0.0]), np.zeros(3), TrackStatus.CONFIRMED)
+                                         for i, s in enumerate(skeletons)])
+        frame = SensorFrame(k, k * 100_000, {}, {}, rig,
+                            pose2d={c.camera_id: p2d[:, v] for v, c in enumerate(rig.cameras)})
+        poses = pipe.pose.step(frame, tracks)
+        got = np.stack([poses.poses[i + 1].joints for i in range(3)])
+        assert np.abs(got - skeletons).max() < 0.01
+    pipe.close()
