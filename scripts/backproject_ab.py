@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from ab_common import frames_file, run_in_tree
+from ab_common import frame_parser, frames_file, missing_trees, run_in_tree
 
 
 def record(frames_file: Path, out: Path, calls: int) -> None:
@@ -74,21 +74,9 @@ def replay(calls_file: Path, reps: int, volumes: Path) -> dict:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--rig", default="basketball-4")
-    p.add_argument("--players", type=int, default=10)
-    p.add_argument("--frames", type=int, default=40, help="frames after the warm-up (pipeline_ab's pickle)")
-    p.add_argument("--warmup", type=int, default=5)
-    p.add_argument("--seed", type=int, default=11)
-    p.add_argument("--image-scale", type=float, default=0.5)
-    p.add_argument("--frames-file", default=None, help="pipeline_ab.py's frames pickle (default: its name for these)")
-    p.add_argument("--trees", default="/tmp/OS16-base,.", help="two source trees, old first (the old one is recorded)")
-    p.add_argument("--rounds", type=int, default=2)
+    p = frame_parser(__doc__, "/tmp/OS16-base,.", 2)
     p.add_argument("--calls", type=int, default=6, help="kernel calls recorded (the run's last ones)")
     p.add_argument("--reps", type=int, default=12, help="runs of each call; the least CPU counts")
-    p.add_argument("--record", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--replay", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--json", action="store_true")
     return p
 
 
@@ -110,7 +98,7 @@ def main() -> int:
         print(json.dumps(replay(Path(calls), args.reps, Path(vols))))
         return 0
     trees = args.trees.split(",")
-    bad = [t for t in trees if not (Path(t) / "perception").is_dir()]
+    bad = missing_trees(trees)
     if len(trees) != 2 or bad or min(args.rounds, args.calls, args.reps) < 1:
         print(f"backproject_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
               "--rounds, --calls and --reps at least 1", file=sys.stderr)

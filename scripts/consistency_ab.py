@@ -12,7 +12,6 @@ lowered joints, agreeing views, checked joints).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pickle
@@ -20,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from ab_common import frames_file, run_in_tree
+from ab_common import frame_parser, frames_file, missing_trees, run_in_tree
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -78,20 +77,8 @@ def replay(calls_file: Path, passes: int) -> dict:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--rig", default="basketball-4")
-    p.add_argument("--players", type=int, default=10)
-    p.add_argument("--frames", type=int, default=40, help="frames after the warm-up (pipeline_ab's pickle)")
-    p.add_argument("--warmup", type=int, default=5)
-    p.add_argument("--seed", type=int, default=11)
-    p.add_argument("--image-scale", type=float, default=0.5)
-    p.add_argument("--frames-file", default=None, help="pipeline_ab.py's frames pickle (default: its name for these)")
-    p.add_argument("--trees", default="/tmp/OP-base,.", help="two source trees, old first (the old one is recorded)")
-    p.add_argument("--rounds", type=int, default=2)
+    p = frame_parser(__doc__, "/tmp/OP-base,.", 2)
     p.add_argument("--passes", type=int, default=3, help="replays of the calls per run; the least CPU counts")
-    p.add_argument("--record", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--replay", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--json", action="store_true")
     args = p.parse_args()
     if args.record:
         record(Path(args.record.split(",")[0]), Path(args.record.split(",")[1]))
@@ -100,7 +87,7 @@ def main() -> int:
         print(json.dumps(replay(Path(args.replay), args.passes)))
         return 0
     trees = args.trees.split(",")
-    bad = [t for t in trees if not (Path(t) / "perception").is_dir()]
+    bad = missing_trees(trees)
     if len(trees) != 2 or bad or args.rounds < 1 or args.passes < 1:
         print(f"consistency_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
               "--rounds and --passes at least 1", file=sys.stderr)

@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from ab_common import frames_file, run_in_tree
+from ab_common import frame_parser, frames_file, missing_trees, run_in_tree
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -79,20 +79,8 @@ def replay(steps_file: Path, passes: int, warmup: int) -> dict:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--rig", default="basketball-4")
-    p.add_argument("--players", type=int, default=10)
-    p.add_argument("--frames", type=int, default=40, help="frames after the warm-up (pipeline_ab's pickle)")
-    p.add_argument("--warmup", type=int, default=5, help="untimed frames at the start of each pass")
-    p.add_argument("--seed", type=int, default=11)
-    p.add_argument("--image-scale", type=float, default=0.5)
-    p.add_argument("--frames-file", default=None, help="pipeline_ab.py's frames pickle (default: its name for these)")
-    p.add_argument("--trees", default="/tmp/OS16-base,.", help="two source trees, old first (the old one is recorded)")
-    p.add_argument("--rounds", type=int, default=3)
+    p = frame_parser(__doc__, "/tmp/OS16-base,.", 3, warmup_help="untimed frames at the start of each pass")
     p.add_argument("--passes", type=int, default=2, help="replays of the frames per run; the least CPU counts")
-    p.add_argument("--record", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--replay", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--json", action="store_true")
     return p
 
 
@@ -105,7 +93,7 @@ def main() -> int:
         print(json.dumps(replay(Path(args.replay), args.passes, args.warmup)))
         return 0
     trees = args.trees.split(",")
-    bad = [t for t in trees if not (Path(t) / "perception").is_dir()]
+    bad = missing_trees(trees)
     if len(trees) != 2 or bad or args.rounds < 1 or args.passes < 1 or args.warmup < 0:
         print(f"pose_stage_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
               "--rounds and --passes at least 1, --warmup at least 0", file=sys.stderr)
