@@ -346,6 +346,9 @@ def run(args) -> int:
     if not args.gap_s >= 0:
         print("courtside eval stats-e2e: error: --gap-s must be >= 0", file=sys.stderr)
         return 2
+    if args.cache and Path(args.cache).exists() and not Path(args.cache).is_dir():
+        print(f"courtside eval stats-e2e: error: --cache {args.cache}: exists and is not a directory", file=sys.stderr)
+        return 2
     if not args.no_team_sheet and args.team_sheet != "sim":
         from perception.analytics.teamsheet import load_team_sheet
         from perception.errors import DataSourceError

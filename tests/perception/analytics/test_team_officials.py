@@ -111,3 +111,13 @@ def test_stats_e2e_names_a_bad_team_sheet(tmp_path, capsys):
     assert main(["eval", "stats-e2e", "--team-sheet", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--team-sheet" in err[0] and "teams[0].team" in err[0]
+
+
+def test_stats_e2e_names_a_cache_that_is_a_file_before_any_work(tmp_path, capsys):
+    from perception.cli import main
+
+    f = tmp_path / "cache"
+    f.write_text("not a directory\n")
+    assert main(["eval", "stats-e2e", "--cache", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--cache" in err[0] and "not a directory" in err[0]
