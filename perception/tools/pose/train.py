@@ -51,6 +51,7 @@ from perception.pose.pose2d_consistency import make_consistent
 from perception.pose.samples import SampleSet, group_by_rig, load_samples
 from perception.progress import progress
 from perception.tools.pose.train_args import add_arguments
+from perception.tools.pose.train_weights import check_weights, weighted
 
 __all__ = ["add_arguments", "run", "train", "evaluate_mpjpe", "learning_rate", "adapt_batchnorm", "resume_path"]
 
@@ -275,7 +276,8 @@ def _init_model(args: argparse.Namespace) -> PoseModel:
 
 def _training_groups(args: argparse.Namespace, pcfg: PoseConfig, rng: np.random.Generator) -> list[SampleSet]:
     """The training samples grouped by rig layout (at most ``--max-samples`` in all)."""
-    groups = group_by_rig([load_samples(d, pcfg) for d in args.data])
+    weights = check_weights(getattr(args, "data_weights", None), len(args.data))
+    groups = group_by_rig([weighted(load_samples(d, pcfg), w, rng) for d, w in zip(args.data, weights, strict=True)])
     if len(groups) > 1 and args.mode == "unsup":
         raise ConfigError("--data", f"unsupervised adaptation takes sequences of one rig layout, got {len(groups)}")
     total = sum(len(g) for g in groups)
@@ -317,6 +319,7 @@ def _train_meta(args: argparse.Namespace, ucfg: UnsupConfig) -> dict:
             "adabn": args.adabn, "w2d": ucfg.w2d if args.mode == "unsup" else None, "l2d_robust": args.l2d_robust,
             "l2d_delta": args.l2d_delta, "l2d_view_delta": args.l2d_view_delta, "teacher": args.teacher,
             "label_bone_fit": args.label_bone_fit, "consistency": args.consistency,
+            "data_weights": getattr(args, "data_weights", None),
             "ema_decay": args.ema_decay if args.teacher == "ema" else None,
             "entropy_lambda": ucfg.entropy_lambda if args.mode == "unsup" else None,
             "command": "courtside train pose " + " ".join(sys.argv[sys.argv.index("pose") + 1:])

@@ -22,6 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", nargs="+", required=True, help="training sequence directories (courtside simulate --out)")
+    parser.add_argument("--data-weights", type=float, nargs="+", default=None, metavar="W",
+                        help="one sampling weight per --data directory: its samples are drawn W times per epoch "
+                             "(e.g. 1.5: every sample once and a fixed random half once more; default 1 each)")
     parser.add_argument("--val", nargs="*", default=[], help="validation directories (reported only)")
     parser.add_argument("--out", required=True, help="checkpoint to write (CKPT.resume holds the resume state)")
     parser.add_argument("--mode", default="sup", choices=["sup", "unsup"], help="supervised or unsupervised (default sup)")
