@@ -296,6 +296,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-samples", type=int, default=0, help="a fixed random subset per run (0: all)")
     parser.add_argument("--agreement", action="store_true",
                         help="also fit the second stage on the fitted joints' 2D disagreement (AgreementCalibration)")
+    parser.add_argument("--objective", choices=["pooled", "minimax"], default="pooled",
+                        help="pooled: one fit on all --data together (default); minimax: that fit, then one global "
+                             "logit scale and shift chosen to minimise the worst --data set's ECE, each set cut to "
+                             "--max-samples like eval pose (perception.pose.calibration_minimax)")
     parser.add_argument("--out", default=None, help="output JSON (default: beside the checkpoint, "
                         "<name>.calibration.json)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
@@ -348,6 +352,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.threshold_mm < 1000:
         raise ConfigError("--threshold-mm", f"must be in (0, 1000), got {args.threshold_mm}")
     torch.set_num_threads(1)
+    if getattr(args, "objective", "pooled") == "minimax":
+        return _run_minimax(args)
     est, pred, conf, data = _raw_predictions(args.model, args.data, args.max_samples)
     correct = correct_joints(pred, data.joints, args.threshold_mm)
     cal = fit_platt(conf, correct, args.threshold_mm,
@@ -372,4 +378,22 @@ def run(args: argparse.Namespace) -> int:
           f"(correct = within {args.threshold_mm:g} mm: {correct.mean():.3f}) -> {out}", file=sys.stderr)
     if args.json:
         print(json.dumps(res))
+    return 0
+
+
+def _run_minimax(args: argparse.Namespace) -> int:
+    """``--objective minimax`` (`perception.pose.calibration_minimax.fit_minimax`)."""
+    from perception.pose.calibration_minimax import fit_minimax
+
+    meta = {"checkpoint": Path(args.model).name, "fitted_on": [Path(d).name for d in args.data],
+            "max_samples_per_set": args.max_samples}
+    cal, rep = fit_minimax(args.model, args.data, args.max_samples, args.threshold_mm, args.agreement, meta)
+    out = Path(args.out) if args.out else calibration_path(args.model)
+    out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
+    worst = ", ".join(f"{k} {v['ece']:.3f}" for k, v in rep["sets"].items())
+    print(f"train calibration: {rep['samples']} players, minimax over {len(rep['sets'])} sets; worst ECE pooled "
+          f"{rep['worst_ece_pooled']:.3f} -> {rep['worst_ece']:.3f} ({worst}) -> {out}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"model": args.model, "out": str(out), "threshold_mm": args.threshold_mm, **rep,
+                          **cal.to_json()}))
     return 0
