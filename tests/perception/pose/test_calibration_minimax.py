@@ -83,3 +83,32 @@ def test_the_plausibility_scale_is_part_of_the_reported_confidence():
     s = _set("halved", 1.0, 200, 5, factor=0.5)
     ident = ConfidenceCalibration(np.ones(NUM_JOINTS), np.zeros(NUM_JOINTS))
     assert np.allclose(set_confidence(ident, s), 0.5 * s.raw)
+
+
+def _sequence(out, seed: int):
+    from perception.io.sequence import SequenceWriter
+    from perception.sim import SimConfig, Simulator
+
+    sim = Simulator(SimConfig(players=3, seconds=0.4, rate_hz=5, seed=seed, image_scale=0.1, render_images=False))
+    with SequenceWriter(out, sim.rig) as w:
+        for frame, gt in sim.frames():
+            w.write(frame, gt)
+    return out
+
+
+def test_the_command_fits_each_set_and_writes_a_loadable_file(tmp_path, capsys):
+    import json
+
+    from perception.cli import main
+    from perception.pose.model import WEIGHTS_DIR
+
+    dirs = [_sequence(tmp_path / f"seq{s}", s) for s in (5, 6)]
+    out = tmp_path / "fast.calibration.json"
+    assert main(["train", "calibration", "--model", str(WEIGHTS_DIR / "fast.pt"), "--data", *map(str, dirs),
+                 "--objective", "minimax", "--max-samples", "4", "--out", str(out), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert sorted(res["sets"]) == ["seq5", "seq6"] and all(v["samples"] == 4 for v in res["sets"].values())
+    assert res["worst_ece"] <= res["worst_ece_pooled"] + 1e-4
+    cal = ConfidenceCalibration.from_json(json.loads(out.read_text()))
+    assert cal.meta["objective"] == "minimax" and cal.meta["fitted_on"] == ["seq5", "seq6"]
+    assert cal.meta["global_scale"] > 0 and (cal.a > 0).all()

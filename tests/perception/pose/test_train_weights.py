@@ -52,3 +52,26 @@ def test_the_option_defaults_to_none():
     a = p.parse_args(["--data", "x", "y", "--out", "o.pt"])
     assert a.data_weights is None
     assert p.parse_args(["--data", "x", "y", "--data-weights", "1", "2.5", "--out", "o.pt"]).data_weights == [1.0, 2.5]
+
+
+def test_train_pose_counts_the_weighted_samples(tmp_path, capsys):
+    import json
+
+    from perception.cli import main
+    from perception.io.sequence import SequenceWriter
+    from perception.sim import SimConfig, Simulator
+
+    seqs = []
+    for seed in (5, 6):
+        sim = Simulator(SimConfig(players=3, seconds=0.4, rate_hz=5, seed=seed, image_scale=0.1, render_images=False))
+        seqs.append(tmp_path / f"seq{seed}")
+        with SequenceWriter(seqs[-1], sim.rig) as w:
+            for frame, gt in sim.frames():
+                w.write(frame, gt)
+    args = ["train", "pose", "--data", *map(str, seqs), "--out", str(tmp_path / "w.pt"), "--variant", "fast",
+            "--resolution", "8", "--channels", "4", "4", "8", "8", "--epochs", "1", "--batch-size", "2", "--json"]
+    assert main(args) == 0
+    plain = json.loads(capsys.readouterr().out)["samples"]
+    assert main(args + ["--data-weights", "2", "0.5", "--fresh"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["samples"] == 2 * (plain // 2) + round(0.5 * (plain // 2))
