@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from perception.analytics.config import AnalyticsConfig
+from perception.analytics.teams_live_config import LiveTeamsConfig
 from perception.detection.config import DetectionConfig
 from perception.errors import ConfigError
 from perception.pose.config import PoseConfig
@@ -41,6 +42,7 @@ class CourtsideConfig:
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     pose: PoseConfig = field(default_factory=PoseConfig)
     analytics: AnalyticsConfig = field(default_factory=AnalyticsConfig)
+    teams: LiveTeamsConfig = field(default_factory=LiveTeamsConfig)
 
 
 def _coerce_sequence(tp: Any, origin: Any, value: Any, where: str) -> Any:

@@ -133,6 +133,7 @@ class Pipeline:
 
             self.profiles = ProfileStage(self.options.profile_forget_s)
         self.pose_worker = None  # perception.pipeline_pose.PoseProcess, started by run() with pose_process
+        self.live_teams = None  # perception.analytics.teams_live.LiveTeams: fed each frame's crops when set
 
     def step(self, frame: SensorFrame) -> PipelineOutput:
         """Run every stage on one frame (raises the stage's typed error on bad input)."""
@@ -180,6 +181,8 @@ class Pipeline:
                 of_track = self.identities.holders()
                 for tr in tracks.tracks:
                     tr.identity_id = of_track.get(tr.track_id, 0)
+        if self.live_teams is not None:  # the kit-colour teams: crops cut here, classified in their own thread
+            self.live_teams.submit(frame, tracks, dets)
         out = PipelineOutput(frame.frame_id, frame.t_capture_us, dets, tracks, None, stats, ms)
         return out, frame
 

@@ -375,7 +375,14 @@ def _start_sim_process(sim_config):
 def perceived_states(source: LiveSource, frames) -> Iterator[LiveState]:
     """Each sensor frame through ``source.pipeline.run`` (with ``pose_process``, pose in a child process one
     frame behind); a frame a stage refuses is logged by the pipeline, counted in ``source.errors`` and skipped
-    (the loop goes on)."""
+    (the loop goes on). The kit-colour teams (``perception.analytics.teams_live``, config ``teams.live``) put
+    each player's team and kit into the roster and leave the officials out of the Stats."""
+    from perception.analytics.teams_live import with_live_teams
+
+    yield from with_live_teams(source, _perceived(source, frames))
+
+
+def _perceived(source: LiveSource, frames) -> Iterator[LiveState]:
     pipe, base = source.pipeline, source.errors
     for out in pipe.run(frames):
         source.errors = base + sum(pipe.errors.values())
@@ -424,6 +431,11 @@ class DatasetPerceptionSource(LiveSource):
             raise DataSourceError("perception", f"cannot build the pipeline: {exc}") from exc
 
     def states(self) -> Iterator[LiveState]:
+        from perception.analytics.teams_live import with_live_teams
+
+        yield from with_live_teams(self, self._states())  # the kit-colour teams (config teams.live)
+
+    def _states(self) -> Iterator[LiveState]:
         frame_id, period_us = 0, int(1e6 / self.info.rate_hz)
         offset_us, last_us = 0, None  # a looped pass is shifted in time so capture times keep increasing
         while True:

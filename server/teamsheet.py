@@ -58,6 +58,7 @@ class TeamSheetSource(LiveSource):
     def __init__(self, inner: LiveSource, sheet: TeamSheet):
         self.inner = inner
         self.sheet = sheet
+        inner.team_sheet = sheet  # a perception source's live kit-colour teams: the sheet's kits, its bound ids win
         self.realtime = inner.realtime
         own = {**inner.info.player_profiles, **sheet.profiles()}
         self.info = dataclasses.replace(inner.info, profiles=roster_entries(sheet, inner.info.profiles),
