@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from perception.analytics.teams_live import live_teams
 from perception.errors import CourtsideError, DataSourceError
 from perception.geometry.courts import Court, get_court
 from perception.types import GroundTruth, PlayerStats, Poses, Rig, Tracks
@@ -372,17 +373,11 @@ def _start_sim_process(sim_config):
     return frames_in_process(sim_config)
 
 
+@live_teams  # the kit-colour teams (config teams.live): into the roster, the officials out of the Stats
 def perceived_states(source: LiveSource, frames) -> Iterator[LiveState]:
     """Each sensor frame through ``source.pipeline.run`` (with ``pose_process``, pose in a child process one
     frame behind); a frame a stage refuses is logged by the pipeline, counted in ``source.errors`` and skipped
-    (the loop goes on). The kit-colour teams (``perception.analytics.teams_live``, config ``teams.live``) put
-    each player's team and kit into the roster and leave the officials out of the Stats."""
-    from perception.analytics.teams_live import with_live_teams
-
-    yield from with_live_teams(source, _perceived(source, frames))
-
-
-def _perceived(source: LiveSource, frames) -> Iterator[LiveState]:
+    (the loop goes on)."""
     pipe, base = source.pipeline, source.errors
     for out in pipe.run(frames):
         source.errors = base + sum(pipe.errors.values())
@@ -395,8 +390,7 @@ def _perceived(source: LiveSource, frames) -> Iterator[LiveState]:
 class DatasetPerceptionSource(LiveSource):
     """A dataset's sensor frames (ours or the paper's BasketBall layout) through the perception loop.
 
-    A frame whose sensor files are bad, or that a stage cannot process, is logged, counted in ``errors``
-    and skipped; the stream goes on.
+    A bad frame (sensor files, or a stage refusing it) is logged, counted in ``errors`` and skipped.
 
     Args:
         path: the dataset directory.
@@ -430,12 +424,8 @@ class DatasetPerceptionSource(LiveSource):
         except (ImportError, CourtsideError) as exc:
             raise DataSourceError("perception", f"cannot build the pipeline: {exc}") from exc
 
+    @live_teams  # the kit-colour teams, as perceived_states
     def states(self) -> Iterator[LiveState]:
-        from perception.analytics.teams_live import with_live_teams
-
-        yield from with_live_teams(self, self._states())  # the kit-colour teams (config teams.live)
-
-    def _states(self) -> Iterator[LiveState]:
         frame_id, period_us = 0, int(1e6 / self.info.rate_hz)
         offset_us, last_us = 0, None  # a looped pass is shifted in time so capture times keep increasing
         while True:

@@ -10,12 +10,14 @@ boxes) and copies them; a worker thread reduces each crop to its torso colour
 (``perception.analytics.teams.torso_colour``) and feeds ``TeamClassifier.observe`` (every observed track's
 court position too, for a team sheet's officials). The queue holds ``queue_frames`` frames; a frame beyond it is
 dropped and counted, so the frame loop never waits for the classifier. Its decisions are the classifier's live
-ones: no team until the evidence is sure. ``perception.analytics.teams_stream.StreamTeams`` maps them onto the
+ones: no team until the evidence is sure, and none at all before the colours were clustered again on the first
+``refit_frames`` frames and each track sampled after that (5.3 s at 10 Hz: the first fit, on a few crops, can put the officials in a team). ``perception.analytics.teams_stream.StreamTeams`` maps them onto the
 stream's ids, roster and Stats.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import queue
 import threading
@@ -27,7 +29,7 @@ import numpy as np
 from perception.analytics.teams_live_config import LiveTeamsConfig
 from perception.types import TrackStatus
 
-__all__ = ["LiveTeams", "TeamSample", "attach_live_teams", "sim_has_officials", "with_live_teams"]
+__all__ = ["LiveTeams", "TeamSample", "attach_live_teams", "live_teams", "sim_has_officials", "with_live_teams"]
 
 log = logging.getLogger(__name__)
 
@@ -146,8 +148,9 @@ class LiveTeams:
         colours.update({tid: [] for tid in job.xy if tid not in colours})
         teams = self.classifier.observe(colours, job.xy)
         kits = self.classifier.kit_bgr()
+        settled = self.classifier.frame >= self.classifier.config.refit_frames + self.config.sample_every
         with self._lock:
-            self._teams, self._kits = dict(teams), kits
+            self._teams, self._kits = (dict(teams), kits) if settled else ({}, {})
             self.counts["frames"] += 1
             self.counts["samples"] += len(job.crops)
             self.counts["crops"] += sum(len(c) for c in job.crops.values())
@@ -167,7 +170,9 @@ class LiveTeams:
                 self._queue.task_done()
 
     def teams(self) -> dict[int, int]:
-        """track id -> its live team (0, 1; 2 = official; -1 = not known yet)."""
+        """track id -> its live team (0, 1; 2 = official; -1 = not known yet); empty until the colours were
+        clustered on ``TeamConfig.refit_frames`` frames and every track sampled since (a first fit on a few
+        crops can miss the officials)."""
         with self._lock:
             return dict(self._teams)
 
@@ -228,3 +233,13 @@ def with_live_teams(source, states):
     finally:
         teams.live.close()
         source.pipeline.live_teams = None
+
+
+def live_teams(states_of):
+    """Decorates a perception source's states generator ``states_of(source, ...)`` with ``with_live_teams``."""
+
+    @functools.wraps(states_of)
+    def wrapped(source, *args, **kwargs):
+        return with_live_teams(source, states_of(source, *args, **kwargs))
+
+    return wrapped
