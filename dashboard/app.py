@@ -25,7 +25,7 @@ from dashboard.analysis import Analysis, Settings, speed_series
 from dashboard.history import PositionHistory
 from dashboard.periods import clock_text, period_name, period_options, server_period_rows, split_rows
 from dashboard.recording import Recorded, load_recorded
-from dashboard.stream_client import StreamReader, court_of, roster_of
+from dashboard.stream_client import StreamReader, court_of
 from dashboard.tables import comparison_table, player_columns, player_table, stats_rows, team_table
 from dashboard.totals import HSR_DEFAULT_MPS, hsr_choices, team_colours
 from dashboard.units import UNITS, Units, units_named
@@ -368,7 +368,7 @@ def _live(url: str, token: str | None, settings: Settings, refresh: float, units
         span = (frames[-1].t_us - frames[0].t_us) / 1e6 if len(frames) > 1 else 0.0
         coverage = f"Drawn from the {span:.0f} s of frames this dashboard received."
         server = numbers.startswith("Server")
-        _views(Shown(reader.history, roster_of(reader.hello), court_of(reader.hello), settings,
+        _views(Shown(reader.history, reader.roster(), court_of(reader.hello), settings,
                      shared_analysis(url, repr(settings), reader.rate_hz), None, units,
                      rows if server else None, coverage, hsr, reader.server_heatmaps() if server else None,
                      meta.get("game_clock"), meta.get("periods") if server else None))

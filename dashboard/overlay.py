@@ -53,6 +53,7 @@ def stats_document(hub) -> dict:
     msg = getattr(hub, "latest_stats", None)
     hello = getattr(hub, "hello", None)
     roster = {int(p.player_id): p for p in hello.roster} if hello is not None else {}
+    roster.update(live_roster(hub))
     colours = team_colours({pid: {"team": p.team, "kit_rgb": p.kit_rgb} for pid, p in roster.items()})
     players = _rows(codec.decode_stats(msg), roster, colours) if msg is not None else []
     game_clock = codec.decode_clock(msg, getattr(hub, "latest_stats_us", 0) or 0) if msg is not None else None
@@ -62,6 +63,12 @@ def stats_document(hub) -> dict:
             "hsr_mps": HSR_DEFAULT_MPS, "units": getattr(hub, "units", "kmh"),
             "players": players, "teams": team_rows(players, colours),
             "periods": _periods(getattr(hub, "latest_periods", None), roster, colours, game_clock)}
+
+
+def live_roster(hub) -> dict:
+    """The roster entries announced since Hello (``Roster`` messages: e.g. the live kit-colour teams) that
+    name a team (0, 1, 2 officials): a measured body profile without one leaves the Hello's team standing."""
+    return {int(pid): p for pid, p in dict(getattr(hub, "roster", None) or {}).items() if int(p.team) in (0, 1, 2)}
 
 
 def _rows(stats: dict, roster: dict, colours: dict) -> list[dict]:

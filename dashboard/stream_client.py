@@ -108,6 +108,7 @@ class StreamReader:
         self._last_t_us: int | None = None  # capture time of the newest frame
         self.history = PositionHistory()
         self.hello: pb.Hello | None = None
+        self.announced: dict[int, pb.PlayerProfile] = {}  # roster entries since Hello that name a team
         self.stats: pb.Stats | None = None  # the latest Stats message from the server
         self.game_clock = None  # the game clock of the latest Stats (a ClockState), None without one
         self._period = -1  # the clock period frames are stamped with (0: out of play, -1: no clock)
@@ -223,8 +224,10 @@ class StreamReader:
             if not same:
                 self.heatmaps = {}
             self.hello = hello
+            self.announced = {}
             self.connects += 1
             self._connected = True
+        self._on_roster(client.state.roster.values())
         if client.state.stats is not None:
             self._on_stats(client.state.stats)
 
@@ -239,8 +242,25 @@ class StreamReader:
                 self._on_frame(env.frame, env.capture_time_us)
             elif kind == "stats":
                 self._on_stats(env.stats, env.capture_time_us)
+            elif kind == "roster":
+                self._on_roster(env.roster.players)
             elif kind == "hello":
                 raise CourtsideError("a second Hello on one connection")
+
+    def _on_roster(self, players) -> None:
+        """Keep the entries that name a team (0, 1, 2: e.g. the live kit-colour teams); a measured body
+        profile without one (team 3) leaves the team known before standing."""
+        with self._lock:
+            self.announced.update({int(p.player_id): p for p in players if int(p.team) in (0, 1, 2)})
+
+    def roster(self) -> dict[int, dict]:
+        """``roster_of`` the Hello with the teams and kits announced since over it."""
+        with self._lock:
+            out, announced = roster_of(self.hello), dict(self.announced)
+        for pid, p in announced.items():
+            entry = out.setdefault(pid, {"team": 3, "number": 0, "name": "", "kit_rgb": 0})
+            entry["team"], entry["kit_rgb"] = int(p.team), int(p.kit_rgb) or entry["kit_rgb"]
+        return out
 
     def _on_stats(self, msg: pb.Stats, t_us: int = 0) -> None:
         """Keep the latest Stats, its game clock and each player's latest heatmap (only some Stats carry them)."""
