@@ -74,6 +74,7 @@ class LiveTeams:
         rig: the rig (its cameras, for projecting boxes when the detector gives no 2D boxes).
         sheet: a team sheet (``TeamClassifier.from_sheet``: its kits name the clusters, its officials bound them).
         court: the playing area (a sheet's officials: the on-the-line evidence).
+        officials: ``TeamConfig.officials`` where ``config.officials`` is "auto" (None: the colours decide).
         threaded: classify in a worker thread (False: in ``submit``, for tests and measurements).
     """
 
@@ -212,7 +213,10 @@ def attach_live_teams(source):
     if config is None or not config.live or not getattr(pipe.rig, "cameras", None):
         return None
     sheet = getattr(source, "team_sheet", None)
-    live = LiveTeams(config, pipe.rig, sheet=sheet, court=pipe.court, officials=sim_has_officials(source))
+    # a simulated game without officials never names a third colour group officials; with them (or not known)
+    # the colours decide (forcing three groups splits a team dressed like the officials: Hawk-Eye sim seed 4)
+    officials = None if sim_has_officials(source) in (None, True) else False
+    live = LiveTeams(config, pipe.rig, sheet=sheet, court=pipe.court, officials=officials)
     pipe.live_teams = live
     bound = set(sheet.bound()) if sheet is not None else set()
     return StreamTeams(live, bound, config.kit_step)
