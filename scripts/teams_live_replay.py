@@ -69,7 +69,10 @@ def replay(run, tracks, mode: dict, sheet) -> dict:
             first = k / 10.0
         rows.extend((p[1], p[2]) for p in _pairs(tr, gt, teams, 1.0))
     arr = np.array(rows, np.int64).reshape(-1, 2)
-    return {**_figures(arr[:, 0], arr[:, 1]), "first_team_s": first,
+    fig = _figures(arr[:, 0], arr[:, 1])
+    known = fig["player_frames"] - fig["unknown"]
+    right_known = round(fig["right_team"] * fig["player_frames"] / known, 4) if fig["right_team"] is not None and known else None
+    return {**fig, "right_team_of_frames_with_a_team": right_known, "first_team_s": first,
             "crops_per_frame": round(live.counts["crops"] / max(len(tracks), 1), 2),
             "observe_ms_median": round(float(np.median(live.observe_ms)), 3)}
 
