@@ -129,7 +129,13 @@ class LiveTeams:
     def submit(self, frame, tracks, dets) -> None:
         """The frame thread: this frame's sample to the classifier (queued; dropped when the queue is full)."""
         t0 = time.perf_counter()
-        job = self.sample(frame, tracks, dets)
+        try:
+            job = self.sample(frame, tracks, dets)
+        except (ValueError, IndexError, TypeError) as exc:  # odd boxes or images: this frame's sample only
+            self.counts["dropped"] += 1
+            if self.counts["dropped"] <= 3:
+                log.warning("live teams: frame %s not sampled: %s", getattr(tracks, "frame_id", "?"), exc)
+            return
         self.submit_ms.append((time.perf_counter() - t0) * 1000.0)
         if self._queue is None:
             self.observe(job)

@@ -128,6 +128,16 @@ def test_a_slow_classifier_never_blocks_the_frame_thread(monkeypatch):
     live.close()
 
 
+def test_a_frame_it_cannot_sample_is_dropped_not_raised():
+    live = LiveTeams(LiveTeamsConfig(sample_every=1), SimpleNamespace(cameras=[]), threaded=False)
+    frame, tracks, dets = _scene(0, np.random.default_rng(4))
+    dets.boxes2d = dets.boxes2d[:3]  # fewer 2D boxes than detections
+    live.submit(frame, tracks, dets)
+    assert live.counts["dropped"] == 1 and live.counts["frames"] == 0
+    live.submit(*_scene(1, np.random.default_rng(4)))
+    assert live.counts["frames"] == 1
+
+
 def test_a_bound_team_sheet_wins_where_it_binds():
     sheet = TeamSheet([SheetEntry(team=1, number=9, name="Nine", player_id=1),
                        SheetEntry(team=2, name="Ref"), SheetEntry(team=2, name="Assistant")],
