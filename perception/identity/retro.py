@@ -13,6 +13,15 @@ the crossing with its own holder. Where a carried-back sample and the holder's o
 same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else). A change
 with no crossing in the window, with no recent holder (an identity found again after it was lost) or that
 does not last ``settle_s`` is left as it is. Recorded figures only: the live ones are right from the change on.
+
+A **passing change** (``undo_passing``) is one the layer takes back: a track's identity A gives way to
+another — or to several in turn — for at most ``settle_s`` and then A comes back to the same track (its
+samples never more than ``gap_s`` apart), A having held the track at least ``settle_s`` before and after
+(or from the recording's start / to its end: in a scrum, where identities pass through a track on their
+way elsewhere, the layer's changes are left to the carrying back below). The track is taken to have followed A's player throughout, and its samples in between are
+given A back, first, before the lasting changes are carried; such a sample wins a frame it shares with
+another track's sample of A (that track held A only while the layer was wrong). On the tuning games these
+were two tracks exchanging identities for 1-2 s and exchanging back, each track on its own player all along.
 """
 
 from __future__ import annotations
@@ -22,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-__all__ = ["Change", "RetroConfig", "changes", "retro_correct"]
+__all__ = ["Change", "RetroConfig", "changes", "passing", "retro_correct"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +41,7 @@ class RetroConfig:
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
+    undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -109,13 +119,54 @@ def _crossing(pos: dict[tuple[int, int], np.ndarray], f: int, a: int, b: int, ba
     return best
 
 
+def passing(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = None) -> np.ndarray:
+    """Per sample of ``samples`` (t, player_id, track_id) the identity with every passing change undone (see
+    the module docstring)."""
+    cfg = config or RetroConfig()
+    frame, track, ids = _columns(samples, rate_hz)
+    gap, settle = max(1, round(cfg.gap_s * rate_hz)), round(cfg.settle_s * rate_hz)
+    order = np.lexsort((frame, track))
+    f, tr, i = frame[order], track[order], ids[order]
+    cut = np.flatnonzero((tr[1:] != tr[:-1]) | (i[1:] != i[:-1]) | (np.diff(f) > gap)) + 1
+    starts, ends = np.r_[0, cut], np.r_[cut, len(f)] - 1  # runs of one identity on one track, no gap
+    first, last = int(f.min()), int(f.max())
+
+    def steady(r: int) -> bool:  # a run held settle_s, or up to the recording's start or end
+        return f[ends[r]] - f[starts[r]] >= settle or f[starts[r]] == first or f[ends[r]] == last
+
+    fixed = i.copy()
+    for r in range(len(starts)):
+        q = r + 1  # the runs after r on its track, joined without a gap, while they last under settle
+        while (q < len(starts) and tr[starts[q]] == tr[ends[r]] and f[starts[q]] - f[ends[q - 1]] <= gap
+               and f[starts[q]] - f[ends[r]] <= settle and i[starts[q]] != i[ends[r]]):
+            q += 1
+        back = q > r + 1 and q < len(starts) and tr[starts[q]] == tr[ends[r]] and i[starts[q]] == i[ends[r]]
+        if back and f[starts[q]] - f[ends[q - 1]] <= gap and f[starts[q]] - f[ends[r]] <= settle \
+                and steady(r) and steady(q):
+            fixed[ends[r] + 1:starts[q]] = i[ends[r]]
+    out = np.empty_like(ids)
+    out[order] = fixed
+    return out
+
+
+def _undo_passing(samples: pd.DataFrame, rate_hz: float, cfg: RetroConfig) -> pd.DataFrame:
+    """``samples`` with their passing changes undone; an undone sample wins the frame it shares with another
+    sample of its identity."""
+    out = samples.copy()
+    ids = passing(out, rate_hz, cfg)
+    out["_kept"] = ids == out["player_id"].to_numpy()
+    out["player_id"] = ids
+    out = out.sort_values(["t", "_kept"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
+    return out.drop(columns="_kept").reset_index(drop=True)
+
+
 def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = None) -> pd.DataFrame:
-    """``samples`` (t, player_id, x, y, track_id) with each lasting identity change carried back to its
-    crossing."""
+    """``samples`` (t, player_id, x, y, track_id) with each passing identity change undone (``undo_passing``)
+    and each lasting one carried back to its crossing."""
     cfg = config or RetroConfig()
     if samples.empty:
         return samples
-    out = samples.copy()
+    out = _undo_passing(samples, rate_hz, cfg) if cfg.undo_passing else samples.copy()
     frame, track, ids0 = _columns(out, rate_hz)
     pos = {(int(f), int(tr)): xy for f, tr, xy in zip(frame, track, out[["x", "y"]].to_numpy(), strict=True)}
     back = max(1, int(round(cfg.window_s * rate_hz)))

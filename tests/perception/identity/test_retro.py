@@ -7,7 +7,7 @@ import pytest
 from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
 from perception.errors import ConfigError
-from perception.identity.retro import Change, RetroConfig, changes, retro_correct
+from perception.identity.retro import Change, RetroConfig, changes, passing, retro_correct
 
 RATE = 10.0
 
@@ -111,3 +111,36 @@ def test_bad_retro_settings_name_the_key():
         RetroConfig(contact_m=-1)
     with pytest.raises(ConfigError, match="retro.settle_s"):
         RetroConfig(settle_s=-1)
+
+
+def _exchanged(at=110, back=125, before=0):
+    """Tracks 1 and 2 each on their own player throughout (a and b, never within 3 m: no crossing); the layer
+    exchanges their identities at ``at`` and back at ``back`` (track 1 holds identity 3 before ``before``)."""
+    t, a, b = _paths()
+    b = b + np.array([0.0, -3.0])
+    rows = []
+    for k in range(len(t)):
+        wrong = at <= k < back
+        rows.append((t[k], (2 if wrong else 1) if k >= before else 3, *a[k], 1))
+        rows.append((t[k], 1 if wrong else 2, *b[k], 2))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), a, b
+
+
+def test_a_passing_exchange_is_undone_in_the_recorded_samples():
+    df, a, b = _exchanged()
+    assert passing(df, RATE).tolist() == [1, 2] * 200
+    fixed = retro_correct(df, RATE)
+    for ident, path in ((1, a), (2, b)):
+        mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == 200 and np.linalg.norm(mine - path, axis=1).max() < 1e-9
+    kept = retro_correct(df, RATE, RetroConfig(undo_passing=False))
+    truth = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
+    assert abs(_distance(kept, 1) - truth) / truth > 0.03  # left as it was: b's walk for 1.5 s, jumps broken
+    assert abs(_distance(fixed, 1) - truth) / truth < 1e-6
+
+
+def test_a_change_longer_than_settle_or_from_a_short_hold_is_not_undone():
+    df, _, _ = _exchanged(at=110, back=131)  # 2.1 s: a lasting change (and a lasting one back)
+    assert (passing(df, RATE) == df["player_id"].to_numpy()).all()
+    df, _, _ = _exchanged(at=110, back=125, before=95)  # identity 1 held 1.5 s before: passing through
+    assert (passing(df, RATE) == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
