@@ -13,6 +13,8 @@ most (frames within ``match_m`` of them); a person followed by several identitie
 compared through the one that follows them most. The recorded samples are corrected after the fact
 (``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum — carried back to the crossing with the identity's previous track; ``--no-retro``), each
+tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
+identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
 contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
@@ -31,6 +33,7 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
 from perception.identity import IdentityConfig, IdentityLayer
+from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
 from perception.types import Tracks, TrackStatus
@@ -186,9 +189,13 @@ def _relabel(samples: pd.DataFrame, tracks: list[Tracks], rate_hz: float, config
     """``perception.identity.tracklets`` on the recorded samples, contacts judged by the tracks' appearance."""
     from perception.identity.contact_swaps import ContactAppearance
 
-    feats = {(k, int(tid)): f for k, tr in enumerate(tracks) for tid, f in (getattr(tr, "features", None) or {}).items()}
-    look = ContactAppearance(feats, rate_hz)
+    look = ContactAppearance(_features(tracks), rate_hz)
     return relabel_tracklets(samples, rate_hz, config, same=look.same)
+
+
+def _features(tracks: list[Tracks]) -> dict[tuple[int, int], np.ndarray]:
+    """(frame index, track id) -> the track's appearance feature of that frame."""
+    return {(k, int(tid)): f for k, tr in enumerate(tracks) for tid, f in (getattr(tr, "features", None) or {}).items()}
 
 
 def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None]:
@@ -207,7 +214,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
             retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0, team_sheet: str | None = "sim",
-            tracklets: TrackletConfig | None = None) -> E2EResult:
+            tracklets: TrackletConfig | None = None, cold: ColdStartConfig | None = ColdStartConfig()) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures."""
@@ -224,6 +231,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                                       roster_config(run))
     if retro is not None:
         samples = retro_correct(samples, rate_hz, retro)
+    if cold is not None:
+        samples = undo_cold_swaps(samples, _features(tracks), rate_hz, cold)
     if tracklets is not None:
         samples = _relabel(samples, tracks, rate_hz, tracklets)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
@@ -305,6 +314,9 @@ def add_arguments(parser) -> None:
                         help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
                              "crossing where it began (perception.identity.retro; on by default: the recorded "
                              "stats are corrected)")
+    parser.add_argument("--no-cold-start", action="store_true",
+                        help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
+                             "shows (perception.identity.cold_start; on by default, recorded stats only)")
     parser.add_argument("--tracklets", action="store_true",
                         help="give each tracklet (a track between contacts its appearance does not show were the "
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "
@@ -366,6 +378,7 @@ def run(args) -> int:
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
                   retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s,
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
-                  tracklets=TrackletConfig() if args.tracklets else None)
+                  tracklets=TrackletConfig() if args.tracklets else None,
+                  cold=None if args.no_cold_start else ColdStartConfig())
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
