@@ -27,7 +27,7 @@ class ColdStartConfig:
     cold_s: float = 15.0  # contacts before this are judged; the profiles are made from this on
     contact_m: float = 1.0  # two tracks this near: a contact
     window_s: float = 3.0  # each track's features this long before and after the contact
-    margin: float = 0.5  # the swapped reading beats the kept one by this much (sum of two cosines), both sides
+    margin: float = 0.3  # the swapped reading beats the kept one by this much (sum of two cosines), both sides
     min_features: int = 5  # features a window or a profile needs (fewer: no judgement)
 
     def __post_init__(self) -> None:
