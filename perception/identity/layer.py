@@ -249,26 +249,36 @@ class IdentityLayer:
     def _joint_cost(self, t_s: float, observed: list[Observation], idents: list[int], capped: bool) -> np.ndarray:
         """(T, I) cost of giving each observed track each identity: keeping the one it holds earns the switch
         cost; a lost identity out of reach costs about ``_FAR`` (taken only by a full roster); minus the weighted
-        appearance similarity; plus the team cost on a kit-team clash."""
+        appearance similarity; plus the team cost on a kit-team clash. Whole arrays, the same floats as one
+        pair at a time."""
         cfg = self.config
-        now = {ob.track_id for ob in observed}
-        held = {p.track_id: p.identity for p in self._people.values() if p.track_id in now}
-        sim = self._galleries.similarity([ob.track_id for ob in observed], idents)
-        cost = -cfg.appearance_weight * sim
-        for j, ident in enumerate(idents):
-            p = self._people[ident]
-            for i, ob in enumerate(observed):
-                if p.track_id == ob.track_id:
-                    cost[i, j] -= cfg.switch_cost
-                elif p.track_id in now and not self._may_change(t_s, ob.track_id, held, p):
+        people = [self._people[ident] for ident in idents]
+        tids = np.array([ob.track_id for ob in observed], np.int64)
+        ptids = np.array([p.track_id for p in people], np.int64)
+        cost = -cfg.appearance_weight * self._galleries.similarity(tids.tolist(), idents)
+        if not people:
+            return cost
+        keep = tids[:, None] == ptids[None, :]
+        holder = np.isin(ptids, tids)  # the identity's track is observed this frame
+        cost = np.where(keep, cost - cfg.switch_cost, cost)
+        if self._crossings.contact_m > 0:  # the crossing gate (always allowed without it)
+            now = set(tids.tolist())
+            held = {p.track_id: p.identity for p in people if p.track_id in now}
+            for i, j in zip(*np.nonzero(holder[None, :] & ~keep), strict=True):
+                if not self._may_change(t_s, observed[i].track_id, held, people[j]):
                     cost[i, j] += _NEVER  # two holders that never met since: no tracker swap between them
-                elif p.track_id not in now:  # lost (or its track missed this frame): within reach only
-                    gap = max(t_s - p.t_s, 0.0)
-                    d = float(np.hypot(*(ob.xy - p.xy)))
-                    if d > cfg.margin_m + cfg.max_speed_mps * gap or (not capped and gap > cfg.max_gap_s):
-                        cost[i, j] += _FAR + 1e-3 * d  # the nearest first, never at a holder's expense
-                if self._clash(ob.team, ident):
-                    cost[i, j] += cfg.team_cost
+        lost = ~holder  # lost (or its track missed this frame): within reach only
+        if lost.any():
+            gap = np.maximum(t_s - np.array([p.t_s for p in people], np.float64), 0.0)
+            dxy = (np.stack([np.asarray(ob.xy, np.float64) for ob in observed])[:, None, :]
+                   - np.stack([np.asarray(p.xy, np.float64) for p in people])[None, :, :])
+            d = np.hypot(dxy[..., 0], dxy[..., 1])
+            out = (d > cfg.margin_m + cfg.max_speed_mps * gap) | (not capped and gap > cfg.max_gap_s)
+            cost = np.where(out & lost, cost + (_FAR + 1e-3 * d), cost)  # the nearest first, never at a holder's expense
+        if cfg.team_cost:
+            teams = np.array([ob.team for ob in observed])[:, None]
+            pteams = np.array([p.team for p in people])[None, :]
+            cost = np.where((teams >= 0) & (pteams >= 0) & (teams != pteams), cost + cfg.team_cost, cost)
         return cost
 
     def _may_change(self, t_s: float, track_id: int, held: dict[int, int], holder: _Person) -> bool:
