@@ -76,7 +76,7 @@ def set_threads(n: int) -> None:
     import it is set in the environment, so worker threads (a server's source thread, the pipeline's pose
     thread) use it too; after it, the calling thread's count is set, at most the pool's size. The two counts
     are kept equal: numba's OpenMP launches set the calling thread's OpenMP thread count, which torch's CPU
-    operators then use.
+    operators then use. numpy's and scipy's BLAS get the same count (``_set_blas_threads``).
     """
     import os
     import sys
@@ -87,12 +87,28 @@ def set_threads(n: int) -> None:
     import torch
 
     torch.set_num_threads(n)
+    _set_blas_threads(n)
     if "numba" not in sys.modules:
         os.environ["NUMBA_NUM_THREADS"] = str(n)
         return
     import numba
 
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+
+
+def _set_blas_threads(n: int) -> None:
+    """numpy's and scipy's BLAS (OpenBLAS) threads: the libraries loaded now through threadpoolctl, those loaded
+    later through ``OPENBLAS_NUM_THREADS``. Left to itself OpenBLAS runs a thread per core whose workers spin
+    between calls: on a busy 2-core machine one 80 x 80 ``eigh`` then took 55 ms of CPU against 0.8 ms on one
+    thread, with the same floats."""
+    import os
+
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", str(n))
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # an install without it: the environment variable alone (libraries loaded later)
+        return
+    threadpool_limits(limits=n, user_api="blas")
 
 
 def apply(args: argparse.Namespace, config_threads: int | None = None):

@@ -68,19 +68,12 @@ def _mpjpe_errors(out, gt) -> list[float]:
 def run_tree(args: argparse.Namespace, path: Path) -> dict:
     """Run the current tree's pipeline on the pickled frames (this process's ``PYTHONPATH``)."""
     import numpy as np
-    import torch
 
     from perception.evaluation.hota import evaluate
     from perception.evaluation.tracking import outputs_from_tracks, tracking_sequence
     from perception.pipeline import Pipeline, PipelineOptions
 
-    torch.set_num_threads(args.threads)
-    try:  # the compiled kernels' threads (numba); its OpenMP launches set the thread's count torch reads
-        import numba
-
-        numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
-    except ImportError:
-        pass
+    _set_threads(args.threads)
     data = pickle.loads(path.read_bytes())
     pairs = data["pairs"]
     opts = {"pose": None if args.pose == "none" else args.pose, "appearance": not args.no_appearance}
@@ -121,6 +114,24 @@ def run_tree(args: argparse.Namespace, path: Path) -> dict:
             # CPU ms a frame of the calling thread and of the overlapped loop's pose thread (when there is one):
             # with two free cores a frame takes about as long as the larger
             "side_cpu_ms": {k: round(1000 * v / timed, 1) for k, v in sides.items()}}
+
+
+def _set_threads(n: int) -> None:
+    """The tree's own thread setting, as its command line makes it (torch, numba, and BLAS where it does)."""
+    import torch
+
+    try:
+        from perception.device import set_threads
+    except ImportError:  # an older tree
+        torch.set_num_threads(n)
+        try:  # the compiled kernels' threads (numba); its OpenMP launches set the thread's count torch reads
+            import numba
+
+            numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+        except ImportError:
+            pass
+        return
+    set_threads(n)
 
 
 def _side_cpu() -> dict[str, float]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -60,3 +61,24 @@ def test_tracker_hands_its_device_to_the_reid_encoder():
 
     t = Tracker(TrackingConfig(encoder="cnn"), None, "basketball", device="cpu")
     assert t.device == "cpu" and t._get_encoder().device == "cpu"
+
+
+def test_set_threads_sets_numpys_blas_threads_too(monkeypatch):
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from perception.device import set_threads
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    before = threadpoolctl.threadpool_info()  # numpy's BLAS is loaded (imported above)
+    torch_before = torch.get_num_threads()
+    numba = sys.modules.get("numba")
+    numba_before = numba.get_num_threads() if numba else None
+    try:
+        set_threads(1)
+        blas = [i for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]
+        assert blas and all(i["num_threads"] == 1 for i in blas)
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"  # a BLAS loaded later reads it
+    finally:
+        threadpoolctl.threadpool_limits(limits={i["prefix"]: i["num_threads"] for i in before})
+        torch.set_num_threads(torch_before)
+        if numba is not None:
+            numba.set_num_threads(numba_before)
