@@ -171,8 +171,11 @@ class Galleries:
             self._gal_cache.pop(ident, None)
 
     def _alone(self, tid: int, xy: dict[int, np.ndarray]) -> bool:
-        me = xy[tid]
-        return all(float(np.hypot(*(me - v))) >= self.p.gallery_isolation_m for o, v in xy.items() if o != tid)
+        others = [v for o, v in xy.items() if o != tid]
+        if not others:
+            return True
+        d = xy[tid] - np.stack(others)
+        return bool(np.all(np.hypot(d[:, 0], d[:, 1]) >= self.p.gallery_isolation_m))
 
     def _agrees(self, tid: int, ident: int, ids: list[int]) -> bool:
         """The track's descriptor is most like ``ident``'s gallery, by at least the margin."""

@@ -66,3 +66,16 @@ def test_joint_cost_equals_the_pairwise_cost_in_a_game_of_swaps_and_lost_tracks(
                for n in range(12) if seen[n]]
         layer.step(0.1 * k, obs)
     assert len(calls) > 100 and all(calls)
+
+
+def test_a_gallerys_isolation_gate_in_one_array_equals_the_pairwise_test():
+    from perception.identity.appearance import AppearanceParams, Galleries
+
+    gal = Galleries(AppearanceParams(gallery_isolation_m=1.0))
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 5, 25):
+        for _ in range(40):
+            xy = {int(t): rng.uniform(0, 4, 2) for t in rng.choice(100, n, replace=False)}
+            for tid, me in xy.items():
+                pairwise = all(float(np.hypot(*(me - v))) >= 1.0 for o, v in xy.items() if o != tid)
+                assert gal._alone(tid, xy) == pairwise
