@@ -16,6 +16,7 @@ import gc
 import importlib
 import json
 import pickle
+import sys
 import time
 from pathlib import Path
 
@@ -72,7 +73,8 @@ def main() -> int:
     p.add_argument("--json", action="store_true")
     args = p.parse_args()
     if not Path(args.frames).is_file() or args.threads < 1 or any(s.count(":") != 2 for s in args.watch):
-        print("pipeline_frames: FRAMES must be a pickle file, --threads at least 1, --watch module:Class:method")
+        print("pipeline_frames: FRAMES must be a pickle file, --threads at least 1, --watch module:Class:method",
+              file=sys.stderr)
         return 2
     from perception.device import set_threads
     from perception.pipeline import Pipeline, PipelineOptions
