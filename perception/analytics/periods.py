@@ -19,6 +19,8 @@ trail the newest frame by the engine's smoothing lag (0.6 s at the defaults).
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 
 from perception.analytics.clock import ClockState
@@ -29,13 +31,17 @@ __all__ = ["PeriodSplits", "ADDITIVE"]
 ADDITIVE = ("playing_time_s", "distance_m", "sprint_distance_m", "sprint_time_s", "sprint_count", "jog_time_s",
             "accelerations", "decelerations", "hsr_distance_m", "hsr_time_s")
 _INTS = ("sprint_count", "accelerations", "decelerations")
+_ADDITIVE = attrgetter(*ADDITIVE)
+
+
+def _raw(s: PlayerStats, zones: tuple[str, ...]) -> tuple:
+    """The additive totals of one player as they are (`_vector`'s values before the conversion to float)."""
+    zt, zd = s.zone_time_s, s.zone_distance_m
+    return (*_ADDITIVE(s), *[zt.get(z, 0.0) for z in zones], *[zd.get(z, 0.0) for z in zones])
 
 
 def _vector(s: PlayerStats, zones: tuple[str, ...]) -> np.ndarray:
-    vals = [float(getattr(s, k)) for k in ADDITIVE]
-    vals += [float(s.zone_time_s.get(z, 0.0)) for z in zones]
-    vals += [float(s.zone_distance_m.get(z, 0.0)) for z in zones]
-    return np.asarray(vals)
+    return np.array(_raw(s, zones), np.float64)
 
 
 class PeriodSplits:
@@ -49,7 +55,7 @@ class PeriodSplits:
         self._top: dict[int, dict[int, float]] = {}  # period -> player -> peak current speed in play
         self._top0: dict[int, float] = {}  # whole-game top speed when play began
         self._last: dict[int, PlayerStats] = {}
-        self._before: dict[int, tuple[np.ndarray, float]] = {}  # totals of the last frame out of play
+        self._before: dict[int, tuple[tuple, float]] = {}  # totals of the last frame out of play
 
     def step(self, stats: dict[int, PlayerStats], clock: ClockState | None) -> None:
         """Feed one frame's whole-game stats (player_id -> PlayerStats) and the clock at that frame."""
@@ -69,14 +75,14 @@ class PeriodSplits:
                 if v > tops.get(pid, 0.0):
                     tops[pid] = v
         else:  # out of play: the totals as play would begin (the interval ending at its first frame is in play)
-            zones = self.zones or ()
-            self._before = {pid: (_vector(s, zones), float(s.top_speed_mps)) for pid, s in stats.items()}
+            zones = self.zones or ()  # kept as they are, made floats only if play begins after this frame
+            self._before = {pid: (_raw(s, zones), s.top_speed_mps) for pid, s in stats.items()}
         self._last = stats
 
     def _open(self, stats: dict[int, PlayerStats]) -> None:
         """Play begins: the base is the totals of the frame before (players new since then start from 0)."""
-        self._base = {pid: vec for pid, (vec, _top) in self._before.items()}
-        self._top0 = {pid: top for pid, (_vec, top) in self._before.items()}
+        self._base = {pid: np.array(raw, np.float64) for pid, (raw, _top) in self._before.items()}
+        self._top0 = {pid: float(top) for pid, (_vals, top) in self._before.items()}
 
     def _close(self, stats: dict[int, PlayerStats]) -> None:
         """Play stops at this frame (its interval is in the closing period; the next play starts from here)."""
@@ -85,7 +91,7 @@ class PeriodSplits:
             acc[pid] = acc.get(pid, 0.0) + add
         self._fold_top(stats, self.active)
         zones = self.zones or ()
-        self._before = {pid: (_vector(s, zones), float(s.top_speed_mps)) for pid, s in stats.items()}
+        self._before = {pid: (_raw(s, zones), s.top_speed_mps) for pid, s in stats.items()}
 
     def _added(self, stats: dict[int, PlayerStats]) -> dict[int, np.ndarray]:
         zones = self.zones or ()
