@@ -76,7 +76,7 @@ def _digests() -> tuple[str, str]:
     _update(he, engine.period_stats())
     src = SimulatedSource(players=10, seconds=1e6, backend="walkers", rate_hz=10)  # the stream's Tracks path
     live = engine_for(src.info)
-    for _k, st in zip(range(300), src.states()):
+    for _k, st in zip(range(300), src.states(), strict=False):
         _update(he, live.step(st.tracks))
     return he.hexdigest(), hs.hexdigest()
 
