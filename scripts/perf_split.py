@@ -15,6 +15,10 @@ call chain:
 
 ``scripts/stream_ab.py --perf`` runs this on every run and adds ``cores_per_1000_less_loopback_rx`` (the
 server's CPU less its ``loopback_rx`` share) as an extra column beside the full figure.
+
+`wakeups` counts, from a ``perf record -e sched:sched_waking`` file, the wake-ups the given processes issued in
+the window, by whom they woke: a load generator (``viewer``: a loopback receiver woken by a send, which on
+a real network happens on the viewer's machine), the server's own processes (``own``) or anyone else.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import json
 import subprocess
 import sys
 
-__all__ = ["KINDS", "classify", "split"]
+__all__ = ["KINDS", "classify", "split", "wakeups"]
 
 KINDS = ("loopback_rx", "send_tx", "other_kernel", "python", "other_user")
 
@@ -72,6 +76,30 @@ def split(data: str, pids: set[int] | None = None, since: float | None = None, u
         counts[classify(frames)] += 1
     n = sum(counts.values())
     return {"samples": n, **{k: round(counts[k] / n, 4) if n else None for k in KINDS}}
+
+
+def wakeups(data: str, pids: set[int], own: set[int], viewers: set[int], since: float | None = None,
+            until: float | None = None) -> dict:
+    """Wake-ups issued by the processes ``pids`` in ``[since, until]``, from ``sched:sched_waking`` records,
+    counted by the thread woken: one of ``viewers`` (the load generators' threads), of ``own`` (the server's
+    threads) or another."""
+    out = subprocess.run(["perf", "script", "-i", data, "-F", "pid,tid,time,trace"], capture_output=True,
+                         text=True, check=True).stdout
+    counts: collections.Counter = collections.Counter()
+    for line in out.splitlines():
+        head, _, trace = line.partition(": ")
+        parts = head.split()
+        if len(parts) < 2 or "pid=" not in trace:
+            continue
+        try:
+            pid, t = int(parts[0].split("/")[0]), float(parts[-1].rstrip(":"))
+            target = int(trace.split(" pid=", 1)[1].split()[0])
+        except (ValueError, IndexError):
+            continue
+        if pid not in pids or (since is not None and t < since) or (until is not None and t > until):
+            continue
+        counts["viewer" if target in viewers else "own" if target in own else "other"] += 1
+    return {k: counts[k] for k in ("viewer", "own", "other")}
 
 
 def main() -> int:

@@ -61,6 +61,7 @@ def child(args: argparse.Namespace) -> None:
 
     async def keep(srv, *a, **kw):
         span["since"], span["pids"] = time.monotonic(), _server_pids()
+        span["own"], span["viewers"] = _tasks(span["pids"]), _tasks(_loadgen_pids())
         samples: list = []
         sampler = asyncio.get_running_loop().create_task(_sample(srv, samples))
         try:
@@ -76,7 +77,7 @@ def child(args: argparse.Namespace) -> None:
 
     async def exec_(*cmd, **kw):  # the load generator of this script's tree, with the same policy for either tree
         if "server.loadgen" in cmd and len(cmd) in (9, 10):  # without / with the policy argument
-            cmd = (*cmd[:9], args.loadgen_sched)
+            cmd = (*cmd[:9], args.loadgen_sched, *([str(args.probe_poll)] if args.probe_poll > 0 else []))
             kw.update(cwd=str(HERE), env=dict(os.environ, PYTHONPATH=str(HERE)))  # -m puts the cwd first
         return await spawn(*cmd, **kw)
 
@@ -129,6 +130,49 @@ def _server_pids() -> list[int]:
     return pids
 
 
+def _loadgen_pids() -> list[int]:
+    """This process's children that are load generators."""
+    out = []
+    for task in Path("/proc/self/task").iterdir():
+        for pid in (task / "children").read_text().split():
+            try:
+                if b"server.loadgen" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    out.append(int(pid))
+            except OSError:
+                continue
+    return out
+
+
+def _tasks(pids: list[int]) -> list[int]:
+    """Every thread id of the processes ``pids``."""
+    out = []
+    for pid in pids:
+        try:
+            out += [int(t.name) for t in Path(f"/proc/{pid}/task").iterdir()]
+        except OSError:
+            continue
+    return out
+
+
+def _wakeup_columns(r: dict, data: Path) -> None:
+    """Add the wake-ups the server's processes issued in the window (``perf_split.wakeups``) to run ``r``:
+    counts by target and the viewers' wake-ups per frame sent to a viewer."""
+    import perf_split
+
+    w = r.pop("window", None) or {}
+    try:
+        c = perf_split.wakeups(str(data), set(w.get("pids") or ()), set(w.get("own") or ()),
+                               set(w.get("viewers") or ()), w.get("since"), w.get("until"))
+    except (OSError, subprocess.CalledProcessError) as exc:
+        r["wakeups_error"] = f"perf script: {exc}"
+        return
+    finally:
+        data.unlink(missing_ok=True)
+    r["wakeups"] = c
+    sends = (r.get("frames_published") or 0) * (r.get("connected") or 0)
+    r["viewer_wakeups_per_send"] = round(c["viewer"] / sends, 4) if sends else None
+
+
 def _perf_columns(r: dict, data: Path) -> None:
     """Add the perf split of the server's processes in the window (``scripts/perf_split.py``) to run ``r``."""
     import perf_split
@@ -151,12 +195,13 @@ def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
     """One child run of ``tree`` with ``workers`` fan-out processes."""
     env = dict(os.environ, PYTHONPATH=tree)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-workers", str(workers),
-           "--clients", str(args.clients), "--seconds", str(args.seconds), "--loadgen-sched", args.loadgen_sched]
+           "--clients", str(args.clients), "--seconds", str(args.seconds), "--loadgen-sched", args.loadgen_sched,
+           "--probe-poll", str(args.probe_poll)]
     data = None
-    if args.perf:  # the child and everything it starts; the split keeps the server's processes in the window
+    if args.perf or args.wakeups:  # the child and all it starts; the split keeps the server's processes in the window
         data = Path(tempfile.mkdtemp(prefix="stream_ab_")) / "perf.data"
-        cmd = ["perf", "record", "-q", "-k", "CLOCK_MONOTONIC", "-F", str(args.perf_hz), "-g", "-o", str(data),
-               "--", *cmd]
+        what = ["-e", "sched:sched_waking"] if args.wakeups else ["-F", str(args.perf_hz), "-g"]
+        cmd = ["perf", "record", "-q", "-k", "CLOCK_MONOTONIC", *what, "-o", str(data), "--", *cmd]
     load0 = os.getloadavg()[0]
     p = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, timeout=600)
     load1 = os.getloadavg()[0]
@@ -167,7 +212,7 @@ def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
     r = {"tree": tree, "workers": workers, "load_before": round(load0, 2), "load_after": round(load1, 2),
          **json.loads(lines[-1])}
     if data is not None:
-        _perf_columns(r, data)
+        (_wakeup_columns if args.wakeups else _perf_columns)(r, data)
         data.parent.rmdir()
     else:
         r.pop("window", None)
@@ -195,11 +240,13 @@ def summary(runs: list[dict], trees: list[str]) -> list[dict]:
         if "perf" in a and "perf" in b:
             row["less_loopback_rx"] = [a.get("cores_per_1000_less_loopback_rx"), b.get("cores_per_1000_less_loopback_rx")]
             row["loopback_rx_share"] = [a["perf"]["loopback_rx"], b["perf"]["loopback_rx"]]
+        if "wakeups" in a and "wakeups" in b:
+            row["viewer_wakeups_per_send"] = [a["viewer_wakeups_per_send"], b["viewer_wakeups_per_send"]]
         out.append(row)
     return out
 
 
-def main() -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trees", default=None, help="two comma-separated source trees: old,new")
     ap.add_argument("--clients", type=int, default=1000, help="viewers per run (default 1000)")
@@ -208,16 +255,34 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3, help="rounds (default 3)")
     ap.add_argument("--loadgen-sched", choices=("normal", "batch"), default="batch",
                     help="the load generators' scheduling policy (default batch)")
+    ap.add_argument("--probe-poll", type=float, default=0.0, metavar="S",
+                    help="read the probes too in sweeps every S seconds (default 0: off, each probe on the load "
+                         "generator's event loop as in the bench): no send wakes a reader on loopback; their "
+                         "added latency then holds the sweep's wait, the arrival column stays exact")
     ap.add_argument("--perf", action="store_true",
                     help="record every run with perf (-g) and add where the server's CPU went (scripts/perf_split.py) "
                          "and its CPU less the loopback receiver's share (an extra column; perf's own sampling "
                          "adds a little CPU to these runs)")
+    ap.add_argument("--wakeups", action="store_true",
+                    help="record every run's sched:sched_waking events instead (perf) and add the wake-ups the "
+                         "server's processes issued in the window by target: the viewers' (loopback receivers "
+                         "woken by a send), the server's own threads', others'; not with --perf")
     ap.add_argument("--perf-hz", type=int, default=499, help="perf sampling rate with --perf (default 499)")
     ap.add_argument("--out", default=None, metavar="FILE", help="also append each run's JSON to FILE as it ends")
     ap.add_argument("--json", action="store_true", help="print all runs and the summary as JSON")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-workers", type=int, default=0, help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    return ap
+
+
+def main() -> int:
+    args = _parser().parse_args()
+    if args.perf and args.wakeups:
+        print("stream_ab: --perf and --wakeups: one at a time", file=sys.stderr)
+        return 2
+    if not 0 <= args.probe_poll <= 1:
+        print(f"stream_ab: --probe-poll: {args.probe_poll} is outside [0, 1] seconds", file=sys.stderr)
+        return 2
     if args.child:
         child(args)
         return 0
@@ -244,7 +309,7 @@ def main() -> int:
                       f"{r['added_arrival_ms_p99']} ms loadgen {r['loadgen_cpu']} load {r['load_before']}"),
                       file=sys.stderr)
     out = {"bench": "stream-ab", "trees": trees, "clients": args.clients, "seconds": args.seconds,
-           "loadgen_sched": args.loadgen_sched, "runs": runs, "summary": summary(runs, trees)}
+           "loadgen_sched": args.loadgen_sched, "probe_poll_s": args.probe_poll, "runs": runs, "summary": summary(runs, trees)}
     if args.json:
         print(json.dumps(out, indent=1))
     return 0

@@ -10,8 +10,11 @@ load generator spends its CPU on reading sockets, like real viewers, rather than
 bench turns keepalive pings off. With the ``batch`` scheduling policy (``SCHED_BATCH``) the process does
 not preempt others when it wakes: on a machine it shares with the server under test, its viewers' wake-ups
 then wait for the server's time slice instead of cutting into its fan-out. Run as
-``python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S [normal|batch]]]`` (prints one JSON line
-after "ready"); ``courtside bench stream`` starts these processes itself.
+``python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S [normal|batch [PROBE_POLL_S]]]]`` (prints one
+JSON line after "ready"); ``courtside bench stream`` starts these processes itself. With ``PROBE_POLL_S`` > 0
+(an option of ``scripts/stream_ab.py``, never the bench's default) the probes are read in sweeps too, every
+``PROBE_POLL_S`` seconds, so no send of the server wakes a reader on loopback (a viewer on another machine
+wakes on its own CPU); their arrival stamps stay exact, their receive times then include the sweep's wait.
 """
 
 from __future__ import annotations
@@ -98,8 +101,9 @@ class Viewer(asyncio.Protocol):
     """One raw WebSocket viewer."""
 
     def __init__(self, host: str, port: int, path: str, probe: bool, t_start_us: list[int], stall: bool = False,
-                 polled: bool = False):
+                 polled: bool = False, probe_polled: bool = False):
         self.host, self.port, self.path, self.probe = host, port, path, probe
+        self.probe_polled = probe_polled and probe and not stall  # read by drain_stamped() sweeps
         self.polled = polled and not probe and not stall  # a sink read by drain() sweeps, off the event loop
         self.stall = stall  # stops reading right after the handshake (a frozen viewer)
         self.t_start_us = t_start_us  # shared: latencies before t_start_us[0] are warm-up
@@ -154,20 +158,27 @@ class Viewer(asyncio.Protocol):
             self.rsock = None
             return  # stays on data_received (no arrival times)
         self.transport.pause_reading()
-        asyncio.get_running_loop().add_reader(self.rsock.fileno(), self._read_stamped)
+        if not self.probe_polled:
+            asyncio.get_running_loop().add_reader(self.rsock.fileno(), self._read_stamped)
 
-    def _read_stamped(self) -> None:
+    def drain_stamped(self) -> None:
+        """A polled probe: read everything its socket holds (``run_viewers(probe_poll_s=...)``)."""
+        while self.rsock is not None and self._read_stamped():
+            pass
+
+    def _read_stamped(self) -> bool:
+        """One ``recvmsg`` of a probe; True when it read data."""
         try:
             data, anc, _, _ = self.rsock.recvmsg(1 << 16, _ANC)
         except (BlockingIOError, InterruptedError):
-            return
+            return False
         except OSError:
             data, anc = b"", []
         now = time.time_ns() // 1000
         if not data:
             self._stop_stamped()
             self.transport.close()
-            return
+            return False
         arrival = None
         for level, kind, d in anc:
             if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(d) >= 16:
@@ -176,11 +187,13 @@ class Viewer(asyncio.Protocol):
         self.bytes += len(data)
         self.buf += data
         self._feed(now, arrival)
+        return True
 
     def _stop_stamped(self) -> None:
         if self.rsock is not None:
             try:
-                asyncio.get_running_loop().remove_reader(self.rsock.fileno())
+                if not self.probe_polled:
+                    asyncio.get_running_loop().remove_reader(self.rsock.fileno())
             except RuntimeError:
                 pass  # the loop is closing
             self.rsock.close()
@@ -274,24 +287,32 @@ class Viewer(asyncio.Protocol):
             self.transport.close()
 
 
-async def _sweep(viewers: list[Viewer], period: float) -> None:
-    """Drain every polled sink each ``period`` seconds."""
+async def _sweep(viewers: list[Viewer], period: float, probes: bool = False) -> None:
+    """Drain every polled sink (``probes``: every polled probe) each ``period`` seconds."""
     while True:
-        for v in viewers:
-            if v.fd >= 0 and v.open:
-                v.drain()
+        _drain_all(viewers, probes)
         await asyncio.sleep(period)
 
 
+def _drain_all(viewers: list[Viewer], probes: bool) -> None:
+    for v in viewers:
+        if probes and v.probe_polled:
+            v.drain_stamped()
+        elif not probes and v.fd >= 0 and v.open:
+            v.drain()
+
+
 async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: float = 1.0,
-                      ready_line: bool = True, wait_go: bool = False, stalled: int = 0, poll_s: float = 0.0) -> dict:
+                      ready_line: bool = True, wait_go: bool = False, stalled: int = 0, poll_s: float = 0.0,
+                      probe_poll_s: float = 0.0) -> dict:
     """Open ``n`` viewers (``probes`` of them measuring), read for ``seconds``, return the counts.
 
     With ``wait_go``, after printing "ready" wait for a line on stdin before the warm-up starts (the
     bench aligns its processes' windows this way). With ``poll_s`` > 0 the sinks are not on the event
     loop: one sweep every ``poll_s`` seconds reads each sink's socket (one read per sink per sweep instead
     of one wake-up per frame), so the load generator costs the server's cores far less; the kernel
-    buffers the frames in between (``poll_s`` x rate x frame size per sink).
+    buffers the frames in between (``poll_s`` x rate x frame size per sink). With ``probe_poll_s`` > 0 the
+    probes are swept too, every ``probe_poll_s`` seconds (no reader on the event loop at all).
     """
     parts = urlsplit(url)
     loop = asyncio.get_running_loop()
@@ -303,7 +324,7 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     async def open_one(i: int) -> None:
         nonlocal failed
         v = Viewer(parts.hostname, parts.port, parts.path or "/", i < probes, t_start, stall=i >= n - stalled,
-                   polled=poll_s > 0)
+                   polled=poll_s > 0, probe_polled=probe_poll_s > 0)
         async with gate:
             try:
                 await asyncio.wait_for(loop.create_connection(lambda: v, parts.hostname, parts.port), 30)
@@ -313,7 +334,8 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
                 failed += 1
 
     await asyncio.gather(*(open_one(i) for i in range(n)))
-    sweeper = loop.create_task(_sweep(viewers, poll_s)) if poll_s > 0 else None
+    sweepers = [loop.create_task(_sweep(viewers, period, probes)) for period, probes
+                in ((poll_s, False), (probe_poll_s, True)) if period > 0]
     if ready_line:
         print("ready", flush=True)
     if wait_go:
@@ -324,11 +346,15 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
     bytes0 = sum(v.bytes for v in viewers if not v.stall)
     await asyncio.sleep(seconds)
     mono1 = time.monotonic()  # the window's end, before any viewer closes
-    if sweeper is not None:
-        sweeper.cancel()
-        for v in viewers:
-            if v.fd >= 0 and v.open:
-                v.drain()
+    for task in sweepers:
+        task.cancel()
+    _drain_all(viewers, False)
+    _drain_all(viewers, True)
+    return _result(viewers, failed, base, bytes0, (mono0, mono1), cpu0)
+
+
+def _result(viewers: list[Viewer], failed: int, base: int, bytes0: int, window: tuple, cpu0) -> dict:
+    """`run_viewers`' counts at the window's end (``base`` / ``bytes0``: the counts at its start); closes them."""
     msgs = sum(v.messages for v in viewers if not v.stall) - base  # probes only
     sink_bytes = sum(v.bytes for v in viewers if not v.stall) - bytes0
     cpu = os.times()
@@ -340,22 +366,24 @@ async def run_viewers(url: str, n: int, probes: int, seconds: float, warmup: flo
             "latencies_us": lat, "added_us": added, "arrival_us": [x for v in viewers for x in v.arrival_us],
             "window_bytes": sink_bytes, "probes": sum(1 for v in viewers if v.probe), "bytes": sum(v.bytes for v in viewers),
             "gaps": sum(v.gaps for v in viewers),
-            "window_mono": [mono0, mono1],  # CLOCK_MONOTONIC (system-wide): the window, before any viewer closed
+            "window_mono": list(window),  # CLOCK_MONOTONIC (system-wide): the window, before any viewer closed
             "cpu_s": round(cpu.user + cpu.system - cpu0.user - cpu0.system, 3)}  # this process's CPU in the window
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) not in (4, 5, 6, 7) or (len(argv) == 7 and argv[6] not in SCHEDULERS):
-        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S [normal|batch]]]",
+    if len(argv) not in (4, 5, 6, 7, 8) or (len(argv) >= 7 and argv[6] not in SCHEDULERS):
+        print("usage: python -m server.loadgen URL N PROBES SECONDS [STALLED [POLL_S [normal|batch [PROBE_POLL_S]]]]",
               file=sys.stderr)
         return 2
     url, n, probes, seconds = argv[0], int(argv[1]), int(argv[2]), float(argv[3])
     stalled = int(argv[4]) if len(argv) >= 5 else 0
     poll = float(argv[5]) if len(argv) >= 6 else 0.0
-    if len(argv) == 7 and argv[6] == "batch":
+    probe_poll = float(argv[7]) if len(argv) == 8 else 0.0
+    if len(argv) >= 7 and argv[6] == "batch":
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))  # no wake-up preemption of the server
-    result = asyncio.run(run_viewers(url, n, probes, seconds, wait_go=True, stalled=stalled, poll_s=poll))
+    result = asyncio.run(run_viewers(url, n, probes, seconds, wait_go=True, stalled=stalled, poll_s=poll,
+                                     probe_poll_s=probe_poll))
     print(json.dumps(result), flush=True)
     return 0
 

@@ -24,3 +24,23 @@ def test_envelope_head_refuses_what_it_cannot_read():
     assert envelope_head(b"") is None
     assert envelope_head(b"\x08") is None  # a tag without its value
     assert envelope_head(b"\x0d\x00\x00\x00\x00") is None  # field 1 as fixed32: not an Envelope head
+
+
+def test_polled_probes_measure_every_frame_without_the_event_loop():
+    """``probe_poll_s``: probes read in sweeps get the frames, each with the kernel's arrival stamp."""
+    import asyncio
+
+    from server.loadgen import run_viewers
+    from server.local import LocalStream
+    from server.source import SimulatedSource
+
+    async def go():
+        async with LocalStream(SimulatedSource(players=4, seconds=1e6, backend="walkers", rate_hz=20)) as s:
+            return await asyncio.wait_for(run_viewers(s.url, 4, 2, 1.5, warmup=0.5, ready_line=False, poll_s=0.2,
+                                                      probe_poll_s=0.05), 30)
+
+    r = asyncio.run(go())
+    assert r["viewers"] == 4 and r["failed"] == 0
+    assert r["messages"] >= 2 * 20  # two probes, 1.5 s at 20 Hz (a loaded machine may release fewer)
+    assert len(r["arrival_us"]) == len(r["added_us"]) >= 40
+    assert all(a <= b for a, b in zip(r["arrival_us"], r["added_us"], strict=True))  # a sweep reads after arrival
