@@ -77,7 +77,8 @@ def child(args: argparse.Namespace) -> None:
 
     async def exec_(*cmd, **kw):  # the load generator of this script's tree, with the same policy for either tree
         if "server.loadgen" in cmd and len(cmd) in (9, 10):  # without / with the policy argument
-            cmd = (*cmd[:9], args.loadgen_sched, *([str(args.probe_poll)] if args.probe_poll > 0 else []))
+            poll = _polls(args.probe_poll)[0]
+            cmd = (*cmd[:9], args.loadgen_sched, *([str(poll)] if poll > 0 else []))
             kw.update(cwd=str(HERE), env=dict(os.environ, PYTHONPATH=str(HERE)))  # -m puts the cwd first
         return await spawn(*cmd, **kw)
 
@@ -191,12 +192,21 @@ def _perf_columns(r: dict, data: Path) -> None:
         r["cores_per_1000_less_loopback_rx"] = round(cores * (1 - sp["loopback_rx"]), 4)
 
 
-def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
-    """One child run of ``tree`` with ``workers`` fan-out processes."""
+def _polls(text: str) -> list[float] | None:
+    """``--probe-poll``'s seconds, or None when one is not a number within [0, 1]."""
+    try:
+        out = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        return None
+    return out if out and all(0 <= x <= 1 for x in out) else None
+
+
+def one(tree: str, workers: int, args: argparse.Namespace, poll: float = 0.0) -> dict:
+    """One child run of ``tree`` with ``workers`` fan-out processes (``poll``: the probes' sweep period)."""
     env = dict(os.environ, PYTHONPATH=tree)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-workers", str(workers),
            "--clients", str(args.clients), "--seconds", str(args.seconds), "--loadgen-sched", args.loadgen_sched,
-           "--probe-poll", str(args.probe_poll)]
+           "--probe-poll", str(poll)]
     data = None
     if args.perf or args.wakeups:  # the child and all it starts; the split keeps the server's processes in the window
         data = Path(tempfile.mkdtemp(prefix="stream_ab_")) / "perf.data"
@@ -209,7 +219,7 @@ def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
     if p.returncode or not lines:
         tail = p.stderr.strip().splitlines()[-1:] or ["no output"]
         return {"tree": tree, "workers": workers, "error": f"exit {p.returncode}: {tail[0]}"}
-    r = {"tree": tree, "workers": workers, "load_before": round(load0, 2), "load_after": round(load1, 2),
+    r = {"tree": tree, "workers": workers, "probe_poll_s": poll, "load_before": round(load0, 2), "load_after": round(load1, 2),
          **json.loads(lines[-1])}
     if data is not None:
         (_wakeup_columns if args.wakeups else _perf_columns)(r, data)
@@ -222,12 +232,13 @@ def one(tree: str, workers: int, args: argparse.Namespace) -> dict:
 def summary(runs: list[dict], trees: list[str]) -> list[dict]:
     """Per round and worker count: the second tree's CPU per 1,000 viewers over the first's, and both p99s."""
     out = []
-    for (rnd, w) in sorted({(r["round"], r["workers"]) for r in runs}):
-        pair = {r["tree"]: r for r in runs if r["round"] == rnd and r["workers"] == w and "error" not in r}
+    for (rnd, w, poll) in sorted({(r["round"], r["workers"], r.get("probe_poll_s", 0.0)) for r in runs}):
+        pair = {r["tree"]: r for r in runs if r["round"] == rnd and r["workers"] == w
+                and r.get("probe_poll_s", 0.0) == poll and "error" not in r}
         if len(pair) < 2:
             continue
         a, b = pair[trees[0]], pair[trees[1]]
-        row = {"round": rnd, "workers": w, "load": [a["load_before"], b["load_after"]],
+        row = {"round": rnd, "workers": w, "probe_poll_s": poll, "load": [a["load_before"], b["load_after"]],
                "cpu_per_1000": [a["cores_per_1000_at_10hz"], b["cores_per_1000_at_10hz"]],
                "added_p99": [a["added_ms_p99"], b["added_ms_p99"]],
                "arrival_p99": [a["added_arrival_ms_p99"], b["added_arrival_ms_p99"]],
@@ -255,10 +266,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--rounds", type=int, default=3, help="rounds (default 3)")
     ap.add_argument("--loadgen-sched", choices=("normal", "batch"), default="batch",
                     help="the load generators' scheduling policy (default batch)")
-    ap.add_argument("--probe-poll", type=float, default=0.0, metavar="S",
+    ap.add_argument("--probe-poll", default="0", metavar="S[,S...]",
                     help="read the probes too in sweeps every S seconds (default 0: off, each probe on the load "
                          "generator's event loop as in the bench): no send wakes a reader on loopback; their "
-                         "added latency then holds the sweep's wait, the arrival column stays exact")
+                         "added latency then holds the sweep's wait, the arrival column stays exact; several "
+                         "values alternate within each round (e.g. 0,0.02)")
     ap.add_argument("--perf", action="store_true",
                     help="record every run with perf (-g) and add where the server's CPU went (scripts/perf_split.py) "
                          "and its CPU less the loopback receiver's share (an extra column; perf's own sampling "
@@ -280,8 +292,9 @@ def main() -> int:
     if args.perf and args.wakeups:
         print("stream_ab: --perf and --wakeups: one at a time", file=sys.stderr)
         return 2
-    if not 0 <= args.probe_poll <= 1:
-        print(f"stream_ab: --probe-poll: {args.probe_poll} is outside [0, 1] seconds", file=sys.stderr)
+    polls = _polls(args.probe_poll)
+    if polls is None:
+        print(f"stream_ab: --probe-poll: {args.probe_poll!r} is not a list of seconds within [0, 1]", file=sys.stderr)
         return 2
     if args.child:
         child(args)
@@ -297,19 +310,18 @@ def main() -> int:
         return 2
     runs = []
     for rnd in range(args.rounds):
-        for w in workers:
-            for t in trees:
-                r = {"round": rnd, **one(t, w, args)}
-                runs.append(r)
-                if args.out:
-                    with open(args.out, "a") as f:
-                        f.write(json.dumps(r) + "\n")
-                print(f"stream_ab: round {rnd} {Path(t).name} workers {w}: " + (r.get("error") or
-                      f"cpu/1000@10Hz {r['cores_per_1000_at_10hz']} steady {r.get('cores_per_1000_at_10hz_steady')} p99 {r['added_ms_p99']} ms arrival p99 "
-                      f"{r['added_arrival_ms_p99']} ms loadgen {r['loadgen_cpu']} load {r['load_before']}"),
-                      file=sys.stderr)
+        for w, poll, t in ((w, poll, t) for w in workers for poll in polls for t in trees):
+            r = {"round": rnd, **one(t, w, args, poll)}
+            runs.append(r)
+            if args.out:
+                with open(args.out, "a") as f:
+                    f.write(json.dumps(r) + "\n")
+            print(f"stream_ab: round {rnd} {Path(t).name} workers {w} probe poll {poll}: " + (r.get("error") or
+                  f"cpu/1000@10Hz {r['cores_per_1000_at_10hz']} steady {r.get('cores_per_1000_at_10hz_steady')} p99 {r['added_ms_p99']} ms arrival p99 "
+                  f"{r['added_arrival_ms_p99']} ms loadgen {r['loadgen_cpu']} load {r['load_before']}"),
+                  file=sys.stderr)
     out = {"bench": "stream-ab", "trees": trees, "clients": args.clients, "seconds": args.seconds,
-           "loadgen_sched": args.loadgen_sched, "probe_poll_s": args.probe_poll, "runs": runs, "summary": summary(runs, trees)}
+           "loadgen_sched": args.loadgen_sched, "probe_poll_s": polls, "runs": runs, "summary": summary(runs, trees)}
     if args.json:
         print(json.dumps(out, indent=1))
     return 0
