@@ -173,7 +173,8 @@ class Hub:
         self._ready = ReadyViewers() if self._write is write_shared and HAVE_COMPILED and not naive else None
         self.sequence = 0
         self.latest: Published | None = None
-        self.latest_stats: pb.Stats | None = None
+        self._latest_stats: pb.Stats | None = None
+        self._heatmaps: dict[int, pb.PlayerStatsMsg] = {}  # the heatmaps of the latest Stats that carried them
         self.latest_stats_us: int | None = None  # capture time of latest_stats
         self.first_capture_us: int | None = None  # capture time of the first frame published
         self.latest_periods: dict | None = None  # the per-period splits that came with latest_stats (or None)
@@ -200,6 +201,30 @@ class Hub:
                                       start_time_us=info.start_time_us, end_time_us=info.end_time_us)
         self.hello_bytes = self.hello.SerializeToString()
 
+    @property
+    def latest_stats(self) -> pb.Stats | None:
+        """The latest Stats message (a late joiner's snapshot gets it, with each player's latest heatmap)."""
+        return self._latest_stats
+
+    @latest_stats.setter
+    def latest_stats(self, stats: pb.Stats | None) -> None:
+        self._latest_stats = stats
+        grids = {int(p.player_id): p for p in (stats.players if stats is not None else ()) if len(p.heatmap)}
+        if grids:  # a Stats that carries heatmaps carries every player's: it replaces the held ones
+            self._heatmaps = grids
+
+    def _stats_with_heatmaps(self) -> pb.Stats:
+        """latest_stats with the latest heatmap of each player whose entry carries none (Stats carry the
+        grids only every ``heatmap_period_s``: a viewer joining between two would have none until the next)."""
+        out = pb.Stats()
+        out.CopyFrom(self._latest_stats)
+        for p in out.players:
+            held = self._heatmaps.get(int(p.player_id))
+            if not len(p.heatmap) and held is not None:
+                p.heatmap_nx, p.heatmap_ny = held.heatmap_nx, held.heatmap_ny
+                p.heatmap.extend(held.heatmap)
+        return out
+
     def hello_message(self) -> bytes:
         return codec.pack_bytes("hello", self.hello_bytes, sequence=self.sequence)
 
@@ -213,8 +238,8 @@ class Hub:
                 snap.frame.ParseFromString(self.latest.frame_bytes)
             else:
                 snap.frame.CopyFrom(codec.filter_frame(self.latest.frame, sub.players, joints=sub.joints))
-        if self.latest_stats is not None:
-            snap.stats.CopyFrom(self.latest_stats)
+        if self._latest_stats is not None:
+            snap.stats.CopyFrom(self._stats_with_heatmaps())
         snap.recent_events.extend(self.recent)
         snap.roster.extend(self.roster.values())
         return codec.pack(snap, sequence=self.sequence, capture_time_us=t)
