@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LineEvidence", "colour_scores", "official_centre", "pick_officials", "on_line"]
+__all__ = ["LineEvidence", "colour_scores", "crop_share_scores", "official_centre", "official_crops", "official_onset",
+           "pick_officials", "on_line"]
 
 
 @dataclass
@@ -62,7 +63,57 @@ def colour_scores(colours: dict[int, np.ndarray], teams: np.ndarray, official: n
     return out
 
 
-def pick_officials(scores: dict[int, float], count: int, min_score: float) -> set[int]:
-    """The ``count`` best-scored track ids scoring at least ``min_score``."""
-    ranked = sorted((s, t) for t, s in scores.items() if s >= min_score)
-    return {t for _s, t in ranked[-count:]} if count > 0 else set()
+def crop_share_scores(recent: dict[int, np.ndarray], teams: np.ndarray, official: np.ndarray | None,
+                      share: float, prior: float = 5.0) -> tuple[dict[int, float], float]:
+    """(track -> how official its latest crops look, the share of crops that reads 0.5). The share of a
+    track's crops nearer the officials' kit than to either team's (``recent``: track -> (n, 3) crop
+    colours, shrunk towards 0 by ``prior`` crops) above the live tracks' median share (most tracks are
+    players: what shading and shorts make of a player's kit), scaled so that ``share`` of the way from that
+    median to 1 reads 0.5 (clipped to 0..1). An official's shading and dark shorts put the median of his
+    crops between the kits, but most of them still lie nearest his kit."""
+    if official is None or not recent:
+        return {}, 1.0
+    frac = {tid: official_crops(r, teams, official) / (len(r) + prior) for tid, r in recent.items()}
+    base = float(np.median(list(frac.values())))
+    if base >= 1.0:
+        return dict.fromkeys(frac, 0.0), 1.0
+    scores = {tid: float(np.clip(0.5 * (f - base) / (share * (1.0 - base)), 0.0, 1.0)) for tid, f in frac.items()}
+    return scores, base + share * (1.0 - base)
+
+
+def pick_officials(scores: dict[int, float], count: int, min_score: float, held: set[int] | None = None,
+                   keep_score: float | None = None) -> set[int]:
+    """The ``count`` best-scored track ids scoring at least ``min_score``; a track in ``held`` (the
+    officials of the frame before) needs only ``keep_score`` to stay in the running (hysteresis)."""
+    if count <= 0:
+        return set()
+    held, keep = held or set(), min_score if keep_score is None else keep_score
+    ranked = sorted((s, t) for t, s in scores.items() if s >= (keep if t in held else min_score))
+    return {t for _s, t in ranked[-count:]}
+
+
+def official_crops(cols, teams: np.ndarray, official: np.ndarray) -> int:
+    """How many of the crop colours ``cols`` lie nearer the officials' kit than to either team's."""
+    if len(cols) == 0:
+        return 0
+    cen = np.concatenate([np.asarray(teams, np.float64), np.asarray(official, np.float64)[None]])
+    d = np.linalg.norm(np.asarray(cols, np.float64)[:, None] - cen[None], axis=2)
+    return int((d.argmin(axis=1) == len(cen) - 1).sum())
+
+
+def official_onset(evidence: list[tuple[int, int, int, float]], end: int, floor: int) -> int:
+    """Recorded: the frame an official's run on a track really began, from the track's per-frame
+    ``(frame, official crops, crops, share)`` evidence before ``end`` (the frame it was taken for an
+    official), no earlier than ``floor``: the start of the latest stretch whose crops lean to the
+    officials' kit (the change point that maximises the summed ``official crops - share * crops`` from it
+    to ``end``); ``end`` when no stretch leans that way."""
+    best, gain, onset = 0.0, 0.0, end
+    for frame, off, n, share in reversed(evidence):
+        if frame >= end:
+            continue
+        if frame < floor:
+            break
+        gain += off - share * n
+        if gain > best:
+            best, onset = gain, frame
+    return onset

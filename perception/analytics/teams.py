@@ -36,7 +36,10 @@ from scipy.optimize import linear_sum_assignment
 from perception.analytics.team_officials import (
     LineEvidence,
     colour_scores,
+    crop_share_scores,
     official_centre,
+    official_crops,
+    official_onset,
     on_line,
     pick_officials,
 )
@@ -64,8 +67,11 @@ class TeamConfig:
     line_margin_m: float = 0.6  # a track this near the boundary lines, or outside them, is "on the line"
     live_frames: int = 50  # a track seen within this many frames competes for the sheet's official places
     official_score: float = 0.5  # the least official-like score (0..1) of a track taken for an official
-    official_history: int = 60  # a track's latest crop colours whose median gives its official colour score
+    official_history: int = 60  # a track's latest crop colours that give its official colour score
+    official_share: float = 0.25  # ... the share of them nearest the officials' kit that scores 0.5
+    official_keep: float = 0.4  # an official keeps the place while scoring at least this (hysteresis)
     official_lag: int = 10  # recorded: no team in this many frames before a track is taken for an official
+    official_run: int = 30  # recorded: an official run this long (frames) is backdated to its crops' onset
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -115,6 +121,7 @@ class _TrackColour:
     seg: SideSegments = field(default_factory=SideSegments)  # the side between the two teams alone
     lines: LineEvidence = field(default_factory=LineEvidence)
     runs: list[tuple[int, int]] = field(default_factory=list)  # (frame, live label) at each label change
+    offcrops: list[tuple[int, int, int]] = field(default_factory=list)  # (frame, crops like the officials', crops)
 
     def label(self, frame: int, label: int) -> None:
         if not self.runs or self.runs[-1][1] != label:
@@ -156,6 +163,7 @@ class TeamClassifier:
         self._colour_tells = off is None or all(np.linalg.norm(off - self._kits[t]) >= self.config.official_gap
                                                 for t in (0, 1) if t in self._kits)
         self._court = court  # the playing area, for the on-the-line evidence (None: colour only)
+        self._held: set[int] = set()  # the sheet's officials of the last frame
 
     @classmethod
     def from_sheet(cls, sheet, config: TeamConfig | None = None, court=None) -> TeamClassifier:
@@ -217,16 +225,32 @@ class TeamClassifier:
         lines = {t: tc.lines.share() for t, tc in live.items()}
         scores = dict(lines)
         if self._colour_tells and 0 in self._centres and 1 in self._centres:
-            colours = {t: np.median(np.asarray(tc.recent)[-cfg.official_history:], axis=0)
-                       for t, tc in live.items() if tc.recent}
-            fallback = self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL))
-            centre = official_centre(colours, lines, fallback)
-            teams = np.stack([self._centres[0], self._centres[1]])
-            for t, s in colour_scores(colours, teams, centre).items():
+            for t, s in self._colour_scores(live, lines, scaled).items():
                 scores[t] = max(scores.get(t, 0.0), s)
-        chosen = pick_officials(scores, self._officials, cfg.official_score)
+        chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep)
+        self._held = chosen
         for tid, tc in self._tracks.items():
             tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
+
+    def _colour_scores(self, live: dict[int, _TrackColour], lines: dict[int, float],
+                       scaled: dict[int, list[np.ndarray]]) -> dict[int, float]:
+        """Live track -> how official its kit looks: an official of the last frame by the share of its latest
+        crops nearest the officials' kit (``crop_share_scores``), any other track by the lesser of that and
+        where the median of those crops lies between the kits (``colour_scores``: entering takes both, so a
+        player's shaded crops alone do not make him one). Logs each track's crops like the officials'."""
+        cfg = self.config
+        recent = {t: np.asarray(tc.recent)[-cfg.official_history:] for t, tc in live.items() if tc.recent}
+        colours = {t: np.median(r, axis=0) for t, r in recent.items()}
+        centre = official_centre(colours, lines, self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL)))
+        if centre is None:
+            return {}
+        teams = np.stack([self._centres[0], self._centres[1]])
+        shares, rate = crop_share_scores(recent, teams, centre, cfg.official_share)
+        medians = colour_scores(colours, teams, centre)
+        for tid, cols in scaled.items():
+            if cols:
+                self._tracks[tid].offcrops.append((self._frames, official_crops(cols, teams, centre), len(cols), rate))
+        return {t: s if t in self._held else min(s, medians.get(t, 0.0)) for t, s in shares.items()}
 
     def teams(self) -> dict[int, int]:
         """track id -> its live team (TEAM_UNKNOWN until the evidence is sure)."""
@@ -239,20 +263,35 @@ class TeamClassifier:
 
     def recorded_team(self, track_id: int, frame: int) -> int:
         """The team of ``track_id`` at ``frame`` (1-based, ``frame`` after that ``observe``) for a recorded
-        game: the live officials as they were (and no team in the ``official_lag`` frames before a track
-        was taken for one: the decision's lag), the side between
-        the two teams relabelled backward from each change point and its first team back to its first frame
-        (``perception.analytics.team_segments``)."""
+        game: the live officials as they were, each official run of at least ``official_run`` frames
+        backdated to where the track's crops began to lean to the officials' kit (``official_onset``: no earlier than the side segment's start nor
+        ``official_history`` frames) and no team in the ``official_lag`` frames before that (unless it is the
+        segment's change point); the side between the two teams relabelled backward from each change point
+        and its first team back to its first frame (``perception.analytics.team_segments``)."""
         tc = self._tracks.get(int(track_id))
         if tc is None or not tc.runs:
             return TEAM_UNKNOWN
         i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
         if tc.runs[i][1] == TEAM_OFFICIAL:
             return TEAM_OFFICIAL
-        if i + 1 < len(tc.runs) and tc.runs[i + 1][1] == TEAM_OFFICIAL \
-                and tc.runs[i + 1][0] - frame <= self.config.official_lag:
-            return TEAM_UNKNOWN  # just before it was taken for an official: not sure which it was
+        if i + 1 < len(tc.runs) and tc.runs[i + 1][1] == TEAM_OFFICIAL:
+            end = tc.runs[i + 2][0] if i + 2 < len(tc.runs) else tc.lines.last + 1
+            onset, cut = self._official_onset(tc, tc.runs[i + 1][0]) \
+                if end - tc.runs[i + 1][0] >= self.config.official_run else (tc.runs[i + 1][0], False)
+            if frame >= onset:
+                return TEAM_OFFICIAL
+            if onset - frame <= self.config.official_lag and not cut:
+                return TEAM_UNKNOWN  # just before it looked like an official: not sure which it was
         return tc.seg.team_at(frame, self.config.segments.min_segment)
+
+    def _official_onset(self, tc: _TrackColour, end: int) -> tuple[int, bool]:
+        """(the frame an official run that the live decision began at ``end`` really began, whether that is a
+        side change point of the track)."""
+        starts, _teams = tc.seg.recorded(self.config.segments.min_segment)
+        seg = starts[bisect_right(starts, end) - 1] if starts and starts[0] <= end else -1
+        floor = max(seg, end - self.config.official_history)
+        onset = official_onset(tc.offcrops, end, floor)
+        return onset, onset == seg and seg > 0 and len(starts) > 1 and seg != starts[0]
 
     def change_lags(self) -> list[int]:
         """Frames from each side change point to its live detection, over every track."""
