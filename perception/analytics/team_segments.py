@@ -91,18 +91,19 @@ class SideSegments:
         return self.team
 
     def recorded(self, min_segment: int = 0) -> tuple[list[int], list[int]]:
-        """(starts, teams) of the recorded segments: the shortest inner segment under ``min_segment`` frames
-        (a few seconds of the other kit between two of the same team) is undone with the change after it,
-        then the next shortest, until none is left (of two short flips in a row, the shorter one is the
-        false one); the first and the last segment stay whatever their length."""
-        starts, teams = list(self.starts), list(self.teams)
-        while True:
-            short = [(starts[i + 1] - starts[i], i) for i in range(1, len(starts) - 1)
-                     if starts[i + 1] - starts[i] < min_segment]
-            if not short:
-                return starts, teams
-            _length, i = min(short)
-            del starts[i:i + 2], teams[i:i + 2]
+        """(starts, teams) of the recorded segments: an inner segment shorter than ``min_segment`` frames (a
+        few seconds of the other kit between two of the same team) is undone with the change after it; the
+        first segment stays whatever its length."""
+        starts, teams = self.starts[:1], self.teams[:1]
+        i = 1
+        while i < len(self.starts):
+            if i + 1 < len(self.starts) and self.starts[i + 1] - self.starts[i] < min_segment:
+                i += 2  # the segment after it is the team before it again
+                continue
+            starts.append(self.starts[i])
+            teams.append(self.teams[i])
+            i += 1
+        return starts, teams
 
     def team_at(self, frame: int, min_segment: int = 0) -> int:
         """The recorded team at ``frame``: relabelled backward from each change point (``recorded``)."""

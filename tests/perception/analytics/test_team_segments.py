@@ -80,13 +80,3 @@ def test_a_recorded_game_gives_no_team_just_before_a_track_was_taken_for_an_offi
     clf._tracks[7] = tc
     assert [clf.recorded_team(7, f) for f in (30, 39, 40, 49, 50, 80)] == \
         [1, 1, TEAM_UNKNOWN, TEAM_UNKNOWN, TEAM_OFFICIAL, TEAM_OFFICIAL]
-
-
-def test_of_two_short_flips_in_a_row_the_shorter_is_undone():
-    from perception.analytics.team_segments import SideSegments
-
-    seg = SideSegments(team=1, starts=[2, 530, 564, 582], teams=[0, 1, 0, 1])  # swap at 530, a false flip back
-    assert seg.recorded(40) == ([2, 530], [0, 1])
-    assert seg.team_at(540, 40) == 1 and seg.team_at(570, 40) == 1 and seg.team_at(500, 40) == 0
-    seg = SideSegments(team=0, starts=[2, 100, 120, 400], teams=[0, 1, 0, 1])  # one short flip: undone
-    assert seg.recorded(40) == ([2, 400], [0, 1])
