@@ -56,3 +56,46 @@ def frame_parser(doc: str, trees: str, rounds: int, warmup_help: str | None = No
 def missing_trees(trees: list[str]) -> list[str]:
     """The named trees that are not source trees (no ``perception`` package)."""
     return [t for t in trees if not (Path(t) / "perception").is_dir()]
+
+
+def replay_parser(doc: str, trees: str) -> argparse.ArgumentParser:
+    """``frame_parser`` with the record-and-replay scripts' ``--passes`` (3 rounds by default)."""
+    p = frame_parser(doc, trees, 3, warmup_help="untimed frames at the start of each pass")
+    p.add_argument("--passes", type=int, default=2, help="replays of the frames per run; the least CPU counts")
+    return p
+
+
+def replay_ab(script: str, args: argparse.Namespace, *, name: str, what: str, digest: str, same: str) -> int:
+    """The record-and-replay side by side: the first tree records ``what`` once on the shared frames, then each
+    tree replays it in a child of its own (the trees alternating, each round starting with the other); prints the
+    rounds, the median CPU ratio old / new and whether every round's ``digest`` matched (as ``same``)."""
+    import json
+
+    trees = args.trees.split(",")
+    bad = missing_trees(trees)
+    if len(trees) != 2 or bad or args.rounds < 1 or args.passes < 1 or args.warmup < 0:
+        print(f"{name}: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
+              "--rounds and --passes at least 1, --warmup at least 0", file=sys.stderr)
+        return 2
+    frames = frames_file(args)
+    steps = Path(f"/tmp/{name}_{frames.stem}.steps.pkl")
+    print(f"recording {what} of {trees[0]} on {frames}", file=sys.stderr)
+    run_in_tree(script, trees[0], "--record", f"{frames},{steps}")
+    rounds = []
+    for r in range(args.rounds):
+        row = {"load_avg_1m": os.getloadavg()[0]}
+        order = (("old", trees[0]), ("new", trees[1]))
+        for side, tree in order if r % 2 == 0 else order[::-1]:
+            row[side] = json.loads(run_in_tree(script, tree, "--replay", str(steps), "--passes", str(args.passes),
+                                               "--warmup", str(args.warmup)))
+            print(f"round {r + 1} {side}: {row[side]}", file=sys.stderr)
+        row["cpu_ratio"] = row["old"]["cpu_ms_per_frame"] / max(row["new"]["cpu_ms_per_frame"], 1e-9)
+        row[same] = row["old"][digest] == row["new"][digest]
+        rounds.append(row)
+    ratios = sorted(r["cpu_ratio"] for r in rounds)
+    summary = {"rig": args.rig, "players": args.players, "frames": args.frames, "trees": trees, "rounds": rounds,
+               "median_cpu_ratio": ratios[len(ratios) // 2], same: all(r[same] for r in rounds)}
+    stage = name.removesuffix("_ab").replace("_", " ")
+    print(json.dumps(summary, indent=2) if args.json else
+          f"{stage} old/new CPU a frame: median {summary['median_cpu_ratio']:.3f}, {same.replace('_', ' ')}: {summary[same]}")
+    return 0

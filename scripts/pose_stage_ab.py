@@ -13,16 +13,13 @@ least of ``--passes`` passes, process CPU, after ``--warmup`` untimed frames) an
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
-import os
 import pickle
-import sys
 import time
 from pathlib import Path
 
-from ab_common import frame_parser, frames_file, missing_trees, run_in_tree
+from ab_common import replay_ab, replay_parser
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -78,47 +75,15 @@ def replay(steps_file: Path, passes: int, warmup: int) -> dict:
     return {"cpu_ms_per_frame": round(1000 * best / timed, 2), "frames": timed, "poses_sha256": digest}
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = frame_parser(__doc__, "/tmp/OS16-base,.", 3, warmup_help="untimed frames at the start of each pass")
-    p.add_argument("--passes", type=int, default=2, help="replays of the frames per run; the least CPU counts")
-    return p
-
-
 def main() -> int:
-    args = _parser().parse_args()
+    args = replay_parser(__doc__, "/tmp/OS16-base,.").parse_args()
     if args.record:
         record(Path(args.record.split(",")[0]), Path(args.record.split(",")[1]))
         return 0
     if args.replay:
         print(json.dumps(replay(Path(args.replay), args.passes, args.warmup)))
         return 0
-    trees = args.trees.split(",")
-    bad = missing_trees(trees)
-    if len(trees) != 2 or bad or args.rounds < 1 or args.passes < 1 or args.warmup < 0:
-        print(f"pose_stage_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
-              "--rounds and --passes at least 1, --warmup at least 0", file=sys.stderr)
-        return 2
-    frames = frames_file(args)
-    steps = Path(f"/tmp/pose_stage_ab_{frames.stem}.steps.pkl")
-    print(f"recording the pose steps of {trees[0]} on {frames}", file=sys.stderr)
-    run_in_tree(__file__, trees[0], "--record", f"{frames},{steps}")
-    rounds = []
-    for r in range(args.rounds):
-        row = {"load_avg_1m": os.getloadavg()[0]}
-        order = (("old", trees[0]), ("new", trees[1]))
-        for name, tree in order if r % 2 == 0 else order[::-1]:
-            row[name] = json.loads(run_in_tree(__file__, tree, "--replay", str(steps), "--passes", str(args.passes),
-                                          "--warmup", str(args.warmup)))
-            print(f"round {r + 1} {name}: {row[name]}", file=sys.stderr)
-        row["cpu_ratio"] = row["old"]["cpu_ms_per_frame"] / max(row["new"]["cpu_ms_per_frame"], 1e-9)
-        row["same_poses"] = row["old"]["poses_sha256"] == row["new"]["poses_sha256"]
-        rounds.append(row)
-    ratios = sorted(r["cpu_ratio"] for r in rounds)
-    summary = {"rig": args.rig, "players": args.players, "frames": args.frames, "trees": trees, "rounds": rounds,
-               "median_cpu_ratio": ratios[len(ratios) // 2], "same_poses": all(r["same_poses"] for r in rounds)}
-    print(json.dumps(summary, indent=2) if args.json else
-          f"pose stage old/new CPU a frame: median {summary['median_cpu_ratio']:.3f}, same poses: {summary['same_poses']}")
-    return 0
+    return replay_ab(__file__, args, name="pose_stage_ab", what="the pose steps", digest="poses_sha256", same="same_poses")
 
 
 if __name__ == "__main__":

@@ -14,16 +14,13 @@ trees decide the same).
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
-import os
 import pickle
-import sys
 import time
 from pathlib import Path
 
-from ab_common import frame_parser, frames_file, missing_trees, run_in_tree
+from ab_common import replay_ab, replay_parser
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -76,47 +73,15 @@ def replay(steps_file: Path, passes: int, warmup: int) -> dict:
             "dearest_frame_ms": round(1000 * best[2], 1), "frames": timed, "sha256": digest}
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = frame_parser(__doc__, "/tmp/OS17-base,.", 3, warmup_help="untimed frames at the start of each pass")
-    p.add_argument("--passes", type=int, default=2, help="replays of the frames per run; the least CPU counts")
-    return p
-
-
 def main() -> int:
-    args = _parser().parse_args()
+    args = replay_parser(__doc__, "/tmp/OS17-base,.").parse_args()
     if args.record:
         record(Path(args.record.split(",")[0]), Path(args.record.split(",")[1]))
         return 0
     if args.replay:
         print(json.dumps(replay(Path(args.replay), args.passes, args.warmup)))
         return 0
-    trees = args.trees.split(",")
-    bad = missing_trees(trees)
-    if len(trees) != 2 or bad or args.rounds < 1 or args.passes < 1 or args.warmup < 0:
-        print(f"stats_stage_ab: --trees must name two source trees (not found: {', '.join(bad) or '-'}); "
-              "--rounds and --passes at least 1, --warmup at least 0", file=sys.stderr)
-        return 2
-    frames = frames_file(args)
-    steps = Path(f"/tmp/stats_stage_ab_{frames.stem}.steps.pkl")
-    print(f"recording the tracks of {trees[0]} on {frames}", file=sys.stderr)
-    run_in_tree(__file__, trees[0], "--record", f"{frames},{steps}")
-    rounds = []
-    for r in range(args.rounds):
-        row = {"load_avg_1m": os.getloadavg()[0]}
-        order = (("old", trees[0]), ("new", trees[1]))
-        for name, tree in order if r % 2 == 0 else order[::-1]:
-            row[name] = json.loads(run_in_tree(__file__, tree, "--replay", str(steps), "--passes", str(args.passes),
-                                          "--warmup", str(args.warmup)))
-            print(f"round {r + 1} {name}: {row[name]}", file=sys.stderr)
-        row["cpu_ratio"] = row["old"]["cpu_ms_per_frame"] / max(row["new"]["cpu_ms_per_frame"], 1e-9)
-        row["same_outputs"] = row["old"]["sha256"] == row["new"]["sha256"]
-        rounds.append(row)
-    ratios = sorted(r["cpu_ratio"] for r in rounds)
-    summary = {"rig": args.rig, "players": args.players, "frames": args.frames, "trees": trees, "rounds": rounds,
-               "median_cpu_ratio": ratios[len(ratios) // 2], "same_outputs": all(r["same_outputs"] for r in rounds)}
-    print(json.dumps(summary, indent=2) if args.json else
-          f"stats stage old/new CPU a frame: median {summary['median_cpu_ratio']:.3f}, same outputs: {summary['same_outputs']}")
-    return 0
+    return replay_ab(__file__, args, name="stats_stage_ab", what="the tracks", digest="sha256", same="same_outputs")
 
 
 if __name__ == "__main__":
