@@ -23,6 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from perception.argtypes import int_in  # noqa: E402
+from perception.errors import CourtsideError  # noqa: E402
 from perception.jsonout import dumps  # noqa: E402
 
 MODES = {"default": {}, "every": {"sample_every": 1}, "all": {"sample_every": 1, "views": 64}}
@@ -77,7 +79,7 @@ def _cost(frames: list, mode: dict, warmup: int) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--players", type=int, nargs="+", default=[10, 25], help="people per game (default 10 25)")
+    ap.add_argument("--players", type=int_in(1, 64), nargs="+", default=[10, 25], help="people per game (default 10 25)")
     ap.add_argument("--frames", type=int, default=60, help="frames per game (default 60)")
     ap.add_argument("--warmup", type=int, default=5, help="first frames left out of the figures (default 5)")
     ap.add_argument("--seed", type=int, default=2, help="simulation seed (default 2)")
@@ -89,7 +91,11 @@ def main(argv=None) -> int:
         return 2
     rows = []
     for players in args.players:
-        frames = _frames(args.rig, players, args.frames, args.seed)
+        try:
+            frames = _frames(args.rig, players, args.frames, args.seed)
+        except CourtsideError as exc:  # a bad --players or --rig: one line
+            print(f"teams_live_cost: {exc}", file=sys.stderr)
+            return 2
         for name, mode in MODES.items():
             rows.append({"players": players, "mode": name, **_cost(frames, mode, args.warmup)})
             print(f"{players} people, {name}: {rows[-1]}", file=sys.stderr, flush=True)
