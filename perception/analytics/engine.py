@@ -34,8 +34,6 @@ from perception.types import PlayerStats, Tracks
 
 __all__ = ["StatsEngine", "TrackFrame"]
 
-_dot = np.dot
-
 
 @dataclass
 class TrackFrame:
@@ -53,8 +51,7 @@ class _Lane:
 
     __slots__ = ("stats", "buf", "ts", "fs", "n", "last_t", "last_x", "last_y", "prev_t", "prev_x", "prev_y",
                  "prev_v", "sp_dur", "sp_dist", "sp_ok", "acc_dur", "acc_ok", "dec_dur", "dec_ok", "topwin",
-                 "sum_x", "sum_y", "eng", "period_top", "base", "seen", "sprint", "hsr", "accel", "flat", "wins",
-                 "views")
+                 "sum_x", "sum_y", "eng", "period_top", "base", "seen", "sprint", "hsr", "accel")
 
     def __init__(self, player_id: int, eng: StatsEngine):
         self.eng = eng
@@ -65,9 +62,6 @@ class _Lane:
                                  zone_distance_m=dict.fromkeys(eng.zone_names, 0.0), heatmap=eng.grid.empty(),
                                  identity_id=int(player_id) if eng.identities is not None else 0)
         self.buf = np.zeros((2 * w, 2))
-        self.flat = memoryview(self.buf.reshape(-1))  # the ring's items without numpy's scalar indexing
-        self.wins = [self.buf[k + 1:k + 1 + w] for k in range(w)]  # the smoothing window after each write
-        self.views: tuple = (None, None, None, None)  # (heatmap, its flat view, mean position, its view)
         self.ts = [0.0] * w
         self.fs = [True] * w
         self.n = 0
@@ -116,19 +110,19 @@ class _Lane:
             return
         n = self.n
         k = n % w
-        flat = self.flat
-        flat[2 * k] = flat[2 * (k + w)] = x
-        flat[2 * k + 1] = flat[2 * (k + w) + 1] = y
+        buf = self.buf
+        buf[k, 0] = buf[k + w, 0] = x
+        buf[k, 1] = buf[k + w, 1] = y
         self.ts[k] = t
         self.fs[k] = f
         n += 1
         self.n = n
         if n == w:
-            out = self.eng.head_centre @ self.buf[:w]
+            out = self.eng.head_centre @ buf[:w]
             for j, (sx, sy) in enumerate(out.tolist()):
                 self._emit(self.ts[j], sx, sy, self.fs[j])
         elif n > w:
-            sx, sy = _dot(sm.centre, self.wins[k]).tolist()  # numpy's dot: the same floats as ``@``
+            sx, sy = (sm.centre @ buf[k + 1:k + 1 + w]).tolist()
             j = (n - 1 - sm.lag) % w
             self._emit(self.ts[j], sx, sy, self.fs[j])
 
@@ -198,25 +192,12 @@ class _Lane:
         self.sum_x += dt * x
         self.sum_y += dt * y
         pt_s = st.playing_time_s
-        heat, hv, mp, mv = self.views
-        if heat is not st.heatmap or mp is not st.mean_position:
-            heat, mp = st.heatmap, st.mean_position
-            plain = all(a.dtype == np.float64 and a.flags.c_contiguous for a in (heat, mp))
-            hv, mv = (memoryview(heat.reshape(-1)), memoryview(mp.reshape(-1))) if plain else (heat, mp)
-            self.views = (heat, hv, mp, mv)
-        mv[0] = self.sum_x / pt_s
-        mv[1] = self.sum_y / pt_s
+        st.mean_position[0] = self.sum_x / pt_s
+        st.mean_position[1] = self.sum_y / pt_s
         st.mean_speed_mps = st.distance_m / pt_s
         st.metres_per_minute = 60.0 * st.mean_speed_mps
-        g = e.grid  # its bin of (x, y) (`Grid.index`), clipped into the grid
-        ix = math.floor((x + g.hl) / g.bin_m)
-        ix = 0 if ix < 0 else (g.nx - 1 if ix >= g.nx else ix)
-        iy = math.floor((y + g.hw) / g.bin_m)
-        iy = 0 if iy < 0 else (g.ny - 1 if iy >= g.ny else iy)
-        if hv is heat:
-            heat[ix, iy] += dt
-        else:
-            hv[ix * e.grid.ny + iy] += dt
+        ix, iy = e.grid.index(x, y)
+        st.heatmap[ix, iy] += dt
 
     def _sprint(self, st: PlayerStats, e: StatsEngine, dt: float, ds: float, v: float) -> None:
         if v > self.sprint:
