@@ -161,6 +161,10 @@ class TrackStatus(enum.IntEnum):
     LEFT = 4  # off the field: followed there (time_since_update 0) or kept for regain across its edge
 
 
+# the statuses of a track that follows someone (on the field or off it), not a tentative or lost one
+OBSERVED_STATUSES = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
+
+
 @dataclass
 class Track:
     """One player's track state after a frame."""

@@ -15,11 +15,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
-from perception.types import TrackStatus
+from perception.types import OBSERVED_STATUSES
 
 __all__ = ["team_accuracy", "frame_colours", "frame_positions", "roster_config"]
 
-_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
 def frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
@@ -30,13 +29,13 @@ def frame_colours(tracks, crops) -> dict[int, list[np.ndarray]]:
         if c is not None:
             by_det.setdefault(int(det), []).append(c)
     return {int(t.track_id): by_det.get(int(t.detection_index), []) for t in tracks.tracks
-            if t.status in _OBSERVED and t.time_since_update == 0}
+            if t.status in OBSERVED_STATUSES and t.time_since_update == 0}
 
 
 def frame_positions(tracks) -> dict[int, tuple[float, float]]:
     """Observed track id -> its court position (x, y)."""
     return {int(t.track_id): (float(t.box[0]), float(t.box[1])) for t in tracks.tracks
-            if t.status in _OBSERVED and t.time_since_update == 0}
+            if t.status in OBSERVED_STATUSES and t.time_since_update == 0}
 
 
 def roster_config(run) -> TeamConfig:
@@ -50,7 +49,7 @@ def roster_config(run) -> TeamConfig:
 
 def _pairs(tracks, gt, teams: dict[int, int], match_m: float) -> list[tuple[int, int, int]]:
     """(track id, predicted team, true team) of this frame's matched observed tracks."""
-    obs = [t for t in tracks.tracks if t.status in _OBSERVED and t.time_since_update == 0]
+    obs = [t for t in tracks.tracks if t.status in OBSERVED_STATUSES and t.time_since_update == 0]
     if not obs or len(gt.player_ids) == 0 or gt.teams is None:
         return []
     d = np.linalg.norm(np.array([t.box[:2] for t in obs])[:, None] - np.asarray(gt.boxes)[None, :, :2], axis=2)

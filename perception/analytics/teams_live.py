@@ -27,13 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from perception.analytics.teams_live_config import LiveTeamsConfig
-from perception.types import TrackStatus
+from perception.types import OBSERVED_STATUSES
 
 __all__ = ["LiveTeams", "TeamSample", "attach_live_teams", "live_teams", "sim_has_officials", "with_live_teams"]
 
 log = logging.getLogger(__name__)
 
-_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
 @dataclass
@@ -55,15 +54,13 @@ def _views(dets, frame, rig, rows: list[int]) -> tuple[tuple[str, ...], np.ndarr
 
 
 def _cut(image: np.ndarray, box: np.ndarray) -> np.ndarray | None:
-    """A copy of ``image`` inside ``box`` (x0, y0, x1, y1), clipped; None when empty or not finite."""
+    """A copy of ``image`` inside ``box`` (x0, y0, x1, y1), clipped; None when under 2 x 4 pixels or not finite."""
+    from perception.tracking.appearance import crops_of
+
     if not np.all(np.isfinite(box)):
         return None
-    h, w = image.shape[:2]
-    x0, y0 = int(max(np.floor(box[0]), 0)), int(max(np.floor(box[1]), 0))
-    x1, y1 = int(min(np.ceil(box[2]), w)), int(min(np.ceil(box[3]), h))
-    if x1 - x0 < 2 or y1 - y0 < 4:
-        return None
-    return image[y0:y1, x0:x1].copy()
+    crop = crops_of(image, np.asarray(box)[None])[0]
+    return crop.copy() if crop.shape[1] >= 2 and crop.shape[0] >= 4 else None
 
 
 class LiveTeams:
@@ -107,7 +104,7 @@ class LiveTeams:
         out = TeamSample()
         due: list = []
         for t in tracks.tracks:
-            if t.status not in _OBSERVED or t.time_since_update != 0:
+            if t.status not in OBSERVED_STATUSES or t.time_since_update != 0:
                 continue
             out.xy[int(t.track_id)] = (float(t.box[0]), float(t.box[1]))
             if 0 <= t.detection_index < len(dets.boxes) and (self._frame + t.track_id) % self.config.sample_every == 0:

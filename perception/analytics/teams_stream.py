@@ -16,13 +16,11 @@ Ids a team sheet binds are left alone: the sheet's team, number and kit win ther
 
 from __future__ import annotations
 
-from perception.types import TrackStatus
+from perception.types import OBSERVED_STATUSES
 
-__all__ = ["StreamTeams", "TEAM_NOT_KNOWN"]
+__all__ = ["StreamTeams"]
 
-TEAM_NOT_KNOWN = 3  # PlayerProfile.team of a player whose team is not known
 _OFFICIAL = 2
-_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
 class StreamTeams:
@@ -33,11 +31,9 @@ class StreamTeams:
         self.bound = set(int(b) for b in bound)
         self.kit_step = int(kit_step)
         self.team: dict[int, int] = {}  # key -> its known team (0, 1, 2)
-        self.first_s: dict[int, float] = {}  # key -> stream seconds at its first known team
         self._sent: dict[int, tuple[int, int]] = {}  # key -> (team, kit_rgb) announced
         self._kits_sent: dict[int, tuple[int, int, int]] = {}  # team -> kit (B, G, R) announced
         self._profiles: dict[int, object] = {}  # key -> its latest measured profile entry
-        self._t0_us: int | None = None
 
     def apply(self, tracks, stats: dict | None, roster: list | None) -> tuple[dict | None, list | None]:
         """This frame's Stats without the officials and its roster entries with the teams (None: none)."""
@@ -48,31 +44,25 @@ class StreamTeams:
 
     def _update(self, tracks) -> None:
         live = self.live.teams()
-        t_us = int(tracks.t_capture_us)
-        self._t0_us = t_us if self._t0_us is None else self._t0_us
         for t in tracks.tracks:
-            if t.status not in _OBSERVED:
+            if t.status not in OBSERVED_STATUSES:
                 continue
             team = live.get(int(t.track_id), -1)
             key = int(t.identity_id or t.track_id)
             if team >= 0 and key not in self.bound:
                 self.team[key] = team
-                self.first_s.setdefault(key, (t_us - self._t0_us) / 1e6)
 
-    def _kits_moved(self, kits: dict) -> set[int]:
-        """Teams whose kit colour is new or moved ``kit_step`` (those are announced again)."""
-        moved = set()
+    def _note_kits(self, kits: dict) -> None:
+        """Each team's kit colour to announce: a new one, or one that moved ``kit_step``."""
         for team, bgr in kits.items():
             old = self._kits_sent.get(team)
             if old is None or max(abs(a - b) for a, b in zip(old, bgr, strict=True)) >= max(self.kit_step, 1):
                 self._kits_sent[team] = bgr
-                moved.add(team)
-        return moved
 
     def _roster(self, incoming: list | None) -> list | None:
         from perception.io.wire import pb, rgb_from_bgr
 
-        self._kits_moved(self.live.kits())
+        self._note_kits(self.live.kits())
         rgb = {t: rgb_from_bgr(c) for t, c in self._kits_sent.items()}
         out: dict[int, object] = {}
         for entry in incoming or ():

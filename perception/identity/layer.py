@@ -50,13 +50,12 @@ from scipy.optimize import linear_sum_assignment
 
 from perception.identity.appearance import AppearanceParams, Galleries
 from perception.identity.crossings import Crossings
-from perception.types import Tracks, TrackStatus
+from perception.types import OBSERVED_STATUSES, Tracks
 
 __all__ = ["IdentityConfig", "IdentityLayer", "Observation"]
 
 _FAR = 1e6  # cost of a match outside the gate (allowed only when the roster is full)
 _NEVER = 1e9  # cost of an identity change the crossing gate forbids (keeping one's own is always cheaper)
-_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
 @dataclass(frozen=True)
@@ -171,8 +170,8 @@ class IdentityLayer:
         feats = getattr(tracks, "features", None) or {}
         obs = [Observation(int(tr.track_id), np.asarray(tr.box[:2], np.float64), (teams or {}).get(tr.track_id, -1),
                            feats.get(tr.track_id))
-               for tr in tracks.tracks if tr.status in _OBSERVED and tr.time_since_update == 0]
-        near = {int(tr.track_id): np.asarray(tr.box[:2], np.float64) for tr in tracks.tracks if tr.status in _OBSERVED}
+               for tr in tracks.tracks if tr.status in OBSERVED_STATUSES and tr.time_since_update == 0]
+        near = {int(tr.track_id): np.asarray(tr.box[:2], np.float64) for tr in tracks.tracks if tr.status in OBSERVED_STATUSES}
         return self.step(t_s, obs, tracks.merged, near)
 
     def step(self, t_s: float, observed: list[Observation], merged: dict[int, int] | None = None,

@@ -36,11 +36,10 @@ from perception.identity import IdentityConfig, IdentityLayer
 from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
-from perception.types import Tracks, TrackStatus
+from perception.types import Tracks
 
 __all__ = ["E2EResult", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
 
-_OBSERVED = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
 
 
 @dataclass

@@ -113,7 +113,7 @@ def measure_pieces(in_dir: str, every_s: float = 60.0, progress=None) -> list[di
     from perception.identity import IdentityConfig, IdentityLayer
     from perception.tracking.config import TrackingConfig
     from perception.tracking.tracker import Tracker
-    from perception.types import TrackStatus
+    from perception.types import OBSERVED_STATUSES
 
     pieces = _pieces(in_dir)
     players = pieces[0]["players"]
@@ -124,7 +124,7 @@ def measure_pieces(in_dir: str, every_s: float = 60.0, progress=None) -> list[di
     counts: dict[str, dict] = {k: {} for k in (*layers, "tracks")}
     window: dict[str, dict] = {k: {} for k in counts}  # the same since the last report
     teams, reports, t0, next_s, t_s = TeamClassifier(), [], time.perf_counter(), every_s, 0.0
-    observed = (TrackStatus.CONFIRMED, TrackStatus.REGAINED, TrackStatus.LEFT)
+    observed = OBSERVED_STATUSES
     for k, (det, colours, (ids, boxes, _teams)) in enumerate(f for p in pieces for f in p["frames"]):
         tracks = tracker.step(det, None)
         t_s = (k + 1) / _RATE_HZ
