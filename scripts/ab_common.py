@@ -65,12 +65,22 @@ def replay_parser(doc: str, trees: str) -> argparse.ArgumentParser:
     return p
 
 
-def replay_ab(script: str, args: argparse.Namespace, *, name: str, what: str, digest: str, same: str) -> int:
-    """The record-and-replay side by side: the first tree records ``what`` once on the shared frames, then each
-    tree replays it in a child of its own (the trees alternating, each round starting with the other); prints the
-    rounds, the median CPU ratio old / new and whether every round's ``digest`` matched (as ``same``)."""
+def replay_ab(script: str, doc: str, default_trees: str, record, replay, *, name: str, what: str, digest: str,
+              same: str) -> int:
+    """The record-and-replay side by side (a script's ``main``): ``--record FRAMES,OUT`` runs ``record``,
+    ``--replay STEPS`` prints ``replay``'s JSON; otherwise the first tree records ``what`` once on the shared
+    frames, then each tree replays it in a child of its own (the trees alternating, each round starting with the
+    other); prints the rounds, the median CPU ratio old / new and whether every round's ``digest`` matched (as
+    ``same``)."""
     import json
 
+    args = replay_parser(doc, default_trees).parse_args()
+    if args.record:
+        record(Path(args.record.split(",")[0]), Path(args.record.split(",")[1]))
+        return 0
+    if args.replay:
+        print(json.dumps(replay(Path(args.replay), args.passes, args.warmup)))
+        return 0
     trees = args.trees.split(",")
     bad = missing_trees(trees)
     if len(trees) != 2 or bad or args.rounds < 1 or args.passes < 1 or args.warmup < 0:

@@ -14,12 +14,11 @@ least of ``--passes`` passes, process CPU, after ``--warmup`` untimed frames) an
 from __future__ import annotations
 
 import hashlib
-import json
 import pickle
 import time
 from pathlib import Path
 
-from ab_common import replay_ab, replay_parser
+from ab_common import replay_ab
 
 
 def record(frames_file: Path, out: Path) -> None:
@@ -76,14 +75,8 @@ def replay(steps_file: Path, passes: int, warmup: int) -> dict:
 
 
 def main() -> int:
-    args = replay_parser(__doc__, "/tmp/OS16-base,.").parse_args()
-    if args.record:
-        record(Path(args.record.split(",")[0]), Path(args.record.split(",")[1]))
-        return 0
-    if args.replay:
-        print(json.dumps(replay(Path(args.replay), args.passes, args.warmup)))
-        return 0
-    return replay_ab(__file__, args, name="pose_stage_ab", what="the pose steps", digest="poses_sha256", same="same_poses")
+    return replay_ab(__file__, __doc__, "/tmp/OS16-base,.", record, replay, name="pose_stage_ab", what="the pose steps", digest="poses_sha256",
+                     same="same_poses")
 
 
 if __name__ == "__main__":
