@@ -22,7 +22,14 @@ import json
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
-from dashboard.totals import FALLBACK_COLOURS, HSR_DEFAULT_MPS, TEAM_OFFICIALS, hsr_distance, team_colours
+from dashboard.totals import (
+    FALLBACK_COLOURS,
+    HSR_DEFAULT_MPS,
+    TEAM_OFFICIALS,
+    hsr_distance,
+    team_colours,
+    team_entries,
+)
 from perception.analytics.clock import period_label
 from perception.analytics.tables import stats_json
 from server import codec
@@ -66,9 +73,8 @@ def stats_document(hub) -> dict:
 
 
 def live_roster(hub) -> dict:
-    """The roster entries announced since Hello (``Roster`` messages: e.g. the live kit-colour teams) that
-    name a team (0, 1, 2 officials): a measured body profile without one leaves the Hello's team standing."""
-    return {int(pid): p for pid, p in dict(getattr(hub, "roster", None) or {}).items() if int(p.team) in (0, 1, 2)}
+    """The roster entries announced since Hello (``Roster`` messages) that name a team (``team_entries``)."""
+    return team_entries(dict(getattr(hub, "roster", None) or {}).values())
 
 
 def _rows(stats: dict, roster: dict, colours: dict) -> list[dict]:

@@ -31,7 +31,7 @@ from urllib.parse import quote, urlsplit, urlunsplit
 import numpy as np
 
 from dashboard.history import ON_COURT_STATUSES, PositionHistory
-from dashboard.totals import ServerTotals
+from dashboard.totals import ServerTotals, team_entries
 from perception.errors import CourtsideError
 from proto import courtside_pb2 as pb
 from server import codec
@@ -248,10 +248,9 @@ class StreamReader:
                 raise CourtsideError("a second Hello on one connection")
 
     def _on_roster(self, players) -> None:
-        """Keep the entries that name a team (0, 1, 2: e.g. the live kit-colour teams); a measured body
-        profile without one (team 3) leaves the team known before standing."""
+        """Keep the entries that name a team (``team_entries``: e.g. the live kit-colour teams)."""
         with self._lock:
-            self.announced.update({int(p.player_id): p for p in players if int(p.team) in (0, 1, 2)})
+            self.announced.update(team_entries(players))
 
     def roster(self) -> dict[int, dict]:
         """``roster_of`` the Hello with the teams and kits announced since over it."""

@@ -18,13 +18,20 @@ from collections import Counter
 from collections.abc import Iterable
 
 __all__ = ["ServerTotals", "hsr_distance", "zone_lower_edge", "hsr_choices", "team_colours", "HSR_DEFAULT_MPS",
-           "FALLBACK_COLOURS", "TEAM_OFFICIALS", "combine_rows"]
+           "FALLBACK_COLOURS", "TEAM_OFFICIALS", "combine_rows", "team_entries"]
 
 HSR_DEFAULT_MPS = 5.5  # 19.8 km/h, the usual high-speed-running threshold in football
 TEAM_OFFICIALS = 2  # roster team of referees / officials (never in a team's totals)
 FALLBACK_COLOURS = {0: "#1f5fbf", 1: "#d62728", 2: "#555555", 3: "#2ca02c", -1: "#2ca02c"}
 _SUMS = ("playing_time_s", "distance_m", "sprint_distance_m", "sprint_time_s", "sprint_count", "jog_time_s",
          "accelerations", "decelerations")
+
+
+def team_entries(players) -> dict:
+    """player_id -> the roster entries (``PlayerProfile``) of ``players`` that name a team (0, 1, 2 officials):
+    those announced after Hello (e.g. the live kit-colour teams); a measured body profile without one (team 3)
+    leaves the team known before standing."""
+    return {int(p.player_id): p for p in players if int(p.team) in (0, 1, TEAM_OFFICIALS)}
 
 
 def zone_lower_edge(name: str) -> float:
