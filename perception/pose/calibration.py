@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import SensorFileError
+from perception.pose.calibration_evidence import EvidenceCalibration
 from perception.skeleton import NUM_JOINTS
 
 __all__ = ["AgreementCalibration", "ConfidenceCalibration", "correct_joints", "reliability", "expected_calibration_error",
@@ -99,6 +100,8 @@ class ConfidenceCalibration:
     threshold_mm: float = 50.0
     meta: dict = field(default_factory=dict)  # what it was fitted on
     agreement: AgreementCalibration | None = None  # the optional second stage
+    # the optional evidence stage (`perception.pose.calibration_evidence`; used instead of ``agreement``)
+    evidence: EvidenceCalibration | None = None
 
     def apply(self, raw: np.ndarray) -> np.ndarray:
         """(..., 15) calibrated confidences of raw ones; a raw 0 stays 0 (an unplaced joint)."""
@@ -117,6 +120,8 @@ class ConfidenceCalibration:
                "a": [round(float(v), 6) for v in self.a], "b": [round(float(v), 6) for v in self.b], **self.meta}
         if self.agreement is not None:
             out["agreement"] = self.agreement.to_json()
+        if self.evidence is not None:
+            out["evidence"] = self.evidence.to_json()
         return out
 
     @classmethod
@@ -129,12 +134,14 @@ class ConfidenceCalibration:
         if a.shape != (NUM_JOINTS,) or b.shape != (NUM_JOINTS,) or not (a > 0).all() or not np.isfinite(b).all():
             raise SensorFileError(path or "calibration",
                                   f"'a' and 'b' must be {NUM_JOINTS} finite numbers each, every 'a' > 0")
-        meta = {k: v for k, v in d.items() if k not in ("a", "b", "kind", "threshold_mm", "agreement")}
-        agree = d.get("agreement")
-        if agree is not None and not isinstance(agree, dict):
-            raise SensorFileError(path or "calibration", "'agreement' must be an object")
+        meta = {k: v for k, v in d.items() if k not in ("a", "b", "kind", "threshold_mm", "agreement", "evidence")}
+        agree, evid = d.get("agreement"), d.get("evidence")
+        for key, v in (("agreement", agree), ("evidence", evid)):
+            if v is not None and not isinstance(v, dict):
+                raise SensorFileError(path or "calibration", f"'{key}' must be an object")
         return cls(a, b, float(d.get("threshold_mm", 50.0)), meta,
-                   None if agree is None else AgreementCalibration.from_json(agree, path))
+                   None if agree is None else AgreementCalibration.from_json(agree, path),
+                   None if evid is None else EvidenceCalibration.from_json(evid, path))
 
 
 def calibration_path(checkpoint: str | Path) -> Path:
@@ -268,7 +275,7 @@ def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray,
                         threshold_mm: float = 50.0, bins: int = 10, conf_net: np.ndarray | None = None) -> dict:
     """ECE and reliability diagram of the reported confidences of one ``eval pose`` row; for a model with
     a calibration, also the ECE its raw (uncalibrated) confidences would have had, and with a 2D-agreement
-    stage the ECE of the first stage alone (``conf_net``: the confidences before that stage)."""
+    or evidence stage the ECE of the first stage alone (``conf_net``: the confidences before that stage)."""
     correct = correct_joints(pred, gt, threshold_mm)
     rep = reported_confidence(est, pred, conf, boxes)
     out = {"threshold_mm": threshold_mm, "bins": bins, "accuracy": round(float(correct.mean()), 4) if correct.size else 0.0,
@@ -281,7 +288,7 @@ def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray,
         first = conf if conf_net is None else conf_net
         raw = reported_confidence(est, pred, cal.invert(first), boxes)
         out["ece_uncalibrated"] = round(expected_calibration_error(raw, correct, bins), 4)
-        if cal.agreement is not None:
+        if cal.agreement is not None or cal.evidence is not None:
             rep1 = reported_confidence(est, pred, first, boxes)
             out["ece_first_stage"] = round(expected_calibration_error(rep1, correct, bins), 4)
     return out
@@ -296,10 +303,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-samples", type=int, default=0, help="a fixed random subset per run (0: all)")
     parser.add_argument("--agreement", action="store_true",
                         help="also fit the second stage on the fitted joints' 2D disagreement (AgreementCalibration)")
-    parser.add_argument("--objective", choices=["pooled", "minimax"], default="pooled",
+    parser.add_argument("--objective", choices=["pooled", "minimax", "evidence"], default="pooled",
                         help="pooled: one fit on all --data together (default); minimax: that fit, then one global "
                              "logit scale and shift chosen to minimise the worst --data set's ECE, each set cut to "
-                             "--max-samples like eval pose (perception.pose.calibration_minimax)")
+                             "--max-samples like eval pose (perception.pose.calibration_minimax); evidence: the "
+                             "pooled Platt fit, then a logistic stage over per-joint evidence (2D agreement, views, "
+                             "bone-fit shift, bone deviation, LiDAR points; perception.pose.calibration_evidence_fit), "
+                             "each set cut to --max-samples and weighted equally")
+    parser.add_argument("--features", nargs="+", default=None,
+                        help="--objective evidence: the features of the stage (default: "
+                             "perception.pose.calibration_evidence_fit.DEFAULT_FEATURES)")
+    parser.add_argument("--cache", default=None,
+                        help="--objective evidence: a directory for each set's extracted evidence (refits skip the "
+                             "network; keyed by checkpoint contents, set directory and --max-samples)")
     parser.add_argument("--out", default=None, help="output JSON (default: beside the checkpoint, "
                         "<name>.calibration.json)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
@@ -354,6 +370,10 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     if getattr(args, "objective", "pooled") == "minimax":
         return _run_minimax(args)
+    if getattr(args, "objective", "pooled") == "evidence":
+        from perception.pose.calibration_evidence_fit import run_evidence
+
+        return run_evidence(args)
     est, pred, conf, data = _raw_predictions(args.model, args.data, args.max_samples)
     correct = correct_joints(pred, data.joints, args.threshold_mm)
     cal = fit_platt(conf, correct, args.threshold_mm,

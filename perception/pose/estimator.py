@@ -235,17 +235,29 @@ class PoseEstimator:
         return np.concatenate([checked[:k], self.consistent_pose2d(pose2d[k:], boxes[k:])])
 
     def rescale_by_2d(self, joints: np.ndarray, conf: np.ndarray, pose2d: np.ndarray, boxes: np.ndarray,
-                      main: np.ndarray | None = None) -> np.ndarray:
-        """(P, 15) confidences of the (fitted) joints after the main checkpoint's second calibration stage,
-        their 2D disagreement (`perception.pose.calibration.AgreementCalibration`), for the players in
-        ``main`` (bool (P,); None: all); unchanged without one."""
+                      main: np.ndarray | None = None, raw: np.ndarray | None = None,
+                      points: list[np.ndarray] | None = None, dev: np.ndarray | None = None) -> np.ndarray:
+        """(P, 15) confidences of the (fitted) joints after the main checkpoint's later calibration stage, for
+        the players in ``main`` (bool (P,); None: all); unchanged without one. The evidence stage
+        (`perception.pose.calibration_evidence`; ``raw``: the joints before the bone fit, None: ``joints``;
+        ``points``: each player's points; ``dev``: the plausibility flag's deviations, ``deviation``, None: made
+        here without track ids, against the nominal body) when the file has one, else the 2D-agreement stage
+        (`perception.pose.calibration.AgreementCalibration`)."""
         cal = getattr(self.model, "calibration", None)
-        stage = getattr(cal, "agreement", None)
-        if stage is None or not self.rig.cameras or len(conf) == 0:
+        evidence, stage = getattr(cal, "evidence", None), getattr(cal, "agreement", None)
+        if (stage is None and evidence is None) or len(conf) == 0:
+            return conf
+        if evidence is None and not self.rig.cameras:
             return conf
         idx = np.arange(len(conf)) if main is None else np.flatnonzero(main)
         out = np.array(conf, np.float64, copy=True)
-        if len(idx):
+        if len(idx) and evidence is not None:
+            r = joints if raw is None else raw
+            dev = self.deviation(list(range(len(conf))), joints, boxes) if dev is None else dev
+            f = evidence.features(out[idx], np.asarray(r)[idx], joints[idx], pose2d[idx], self.rig.cameras,
+                                  boxes[idx], None if points is None else [points[i] for i in idx], dev[idx])
+            out[idx] = evidence.apply(out[idx], f)
+        elif len(idx):
             d = disagreement_2d(joints[idx], pose2d[idx], self.rig.cameras, boxes[idx])
             out[idx] = stage.apply(out[idx], d)
         return out
@@ -334,13 +346,18 @@ class PoseEstimator:
         return skeleton_deviation(joints, ref, boxes)
 
     def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
-                         boxes: np.ndarray) -> np.ndarray:
-        """(P,) deviations of the (fitted) poses from their tracks' body profiles; confidences are scaled by
-        `doubt_factor` (from 1 at a quarter of the limit down to 0.4 at it) and poses above
-        ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down further (in
-        place)."""
-        dev = self.deviation(ids, joints, boxes)
-        conf *= doubt_factor(dev, self.config.plausible_max_deviation)[:, None]
+                         boxes: np.ndarray, dev: np.ndarray | None = None, main: np.ndarray | None = None
+                         ) -> np.ndarray:
+        """(P,) deviations of the (fitted) poses from their tracks' body profiles (``dev``: made already);
+        confidences are scaled by `doubt_factor` (from 1 at a quarter of the limit down to 0.4 at it; not for
+        the players in ``main``, bool (P,), None: all, when the main checkpoint's calibration has an evidence
+        stage: it reads the deviation itself) and poses above ``pose.plausible_max_deviation`` become
+        IMPLAUSIBLE with their confidences scaled down further (in place)."""
+        dev = self.deviation(ids, joints, boxes) if dev is None else dev
+        doubt = doubt_factor(dev, self.config.plausible_max_deviation)
+        if getattr(getattr(self.model, "calibration", None), "evidence", None) is not None:
+            doubt = np.where(np.ones(len(dev), bool) if main is None else main, 1.0, doubt)
+        conf *= doubt[:, None]
         bad = (dev > self.config.plausible_max_deviation) & (states != int(PoseState.NOT_ESTIMATED))
         states[bad] = int(PoseState.IMPLAUSIBLE)
         conf[bad] *= self.config.implausible_confidence_scale
@@ -398,6 +415,7 @@ class PoseEstimator:
                                                 usable & (states != int(PoseState.POINTS_ONLY)))
         feed = usable & (self.deviation(ids, joints, boxes) <= self.config.profile_max_deviation)
         u = np.flatnonzero(usable)
+        raw = joints.copy()  # the evidence calibration stage reads how far the bone fit moved each joint
         if self.config.bone_fit and len(u):  # feeds the raw poses to the profiles, then fits them
             joints[u] = fit_frame(self.profile_tracker, [ids[k] for k in u], joints[u], conf[u],
                                   self.mobility(conf[u]), self.config.bone_fit_min_frames,
@@ -405,12 +423,14 @@ class PoseEstimator:
         elif not self.config.bone_fit:
             for k in np.flatnonzero(feed):
                 self.profile_tracker.update(Pose(ids[k], joints[k], conf[k]))
+        dev = self.deviation(ids, joints, boxes)
+        main = np.zeros(len(ids), bool)
         if self.model is not None and len(u):
             main = states == (int(PoseState.POINTS_ONLY) if self.model.cfg.mode == "points" else
                               int(PoseState.IMAGES_ONLY) if self.model.cfg.mode == "heatmaps" else
                               int(PoseState.ESTIMATED))
-            conf = self.rescale_by_2d(joints, conf, pose2d, boxes, main)
-        self.flag_implausible(ids, joints, conf, states, boxes)
+            conf = self.rescale_by_2d(joints, conf, pose2d, boxes, main, raw, points, dev)
+        self.flag_implausible(ids, joints, conf, states, boxes, dev, main)
         for k, tid in enumerate(ids):
             poses[tid] = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))
         return Poses(frame.frame_id, frame.t_capture_us, poses)

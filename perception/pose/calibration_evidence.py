@@ -1,0 +1,232 @@
+"""The evidence stage of the confidence calibration: per-joint confidence from what the pose stage knows.
+
+The network's confidence (after the per-joint Platt map, `perception.pose.calibration`) barely moves with how
+hard a set is, so no monotone map of it serves every set. This optional stage (the calibration file's
+``"evidence"`` entry, fitted by ``courtside train calibration --objective evidence``,
+`perception.pose.calibration_evidence_fit`) is a logistic model over per-joint evidence the stage already has
+after the bone fit:
+
+    p = sigmoid(sum_k w_k (f_k - mu_k) / sd_k + b_j)
+
+with one offset ``b_j`` per joint and the features ``f_k`` named in the file (``FEATURES``):
+
+- ``logit_conf``: logit of the first-stage confidence; ``mean_logit_conf``: its mean over the player's joints;
+- ``log_disagree``: log(d + 0.01), d how far the fitted joint projects from the 2D joints that saw it (person
+  heights, `perception.pose.pose2d_consistency.disagreement_2d`; 0 where no view has it), ``no_2d`` [no view],
+  ``player_log_disagree``: its median over the player's joints;
+- ``view_frac``: the share of views with a 2D keypoint of the joint; ``score_2d``: their mean 2D score;
+- ``log_shift``: log(|fitted - raw| + 0.005 m), how far the bone fit moved the joint;
+- ``bone_dev``: the mean relative deviation of the raw pose's bones at the joint from the fitted pose's (the
+  track's median lengths once it has them), ``player_bone_dev``: the largest over the player's bones — a body
+  unlike the one the network reads;
+- ``log_points``: log(1 + LiDAR points within 0.15 m of the fitted joint), from at most 256 of the player's points;
+- ``flag_dev``: the plausibility flag's deviation of the fitted skeleton (`perception.pose.plausibility`, capped at
+  1.5). With this stage the flag's `doubt_factor` is not applied to the stage's players (it would cap every
+  confidence of a slightly unusual body below 1); the IMPLAUSIBLE scaling still is.
+
+A joint with first-stage confidence 0 (unplaced) stays 0. The file names its features, so a fit may leave
+any out (e.g. ``log_points`` for a camera-only model).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.errors import SensorFileError
+from perception.skeleton import BONES, NUM_JOINTS
+
+__all__ = ["FEATURES", "EvidenceCalibration", "evidence_features"]
+
+FEATURES = (
+    "logit_conf",
+    "mean_logit_conf",
+    "log_disagree",
+    "no_2d",
+    "player_log_disagree",
+    "view_frac",
+    "score_2d",
+    "log_shift",
+    "bone_dev",
+    "player_bone_dev",
+    "log_points",
+    "flag_dev",
+)
+_EPS = 1e-6
+_NEAR_M = 0.15
+_MAX_NEAR_POINTS = 256
+_PARENT = np.array([p for p, _ in BONES])
+_CHILD = np.array([c for _, c in BONES])
+# (15, 14) which bones touch each joint, each row normalised to a mean
+_INCIDENT = np.zeros((NUM_JOINTS, len(BONES)))
+_INCIDENT[_PARENT, np.arange(len(BONES))] = 1.0
+_INCIDENT[_CHILD, np.arange(len(BONES))] = 1.0
+_INCIDENT /= np.maximum(_INCIDENT.sum(1, keepdims=True), 1.0)
+
+
+def _logit(c: np.ndarray) -> np.ndarray:
+    c = np.clip(np.asarray(c, np.float64), _EPS, 1.0 - _EPS)
+    return np.log(c) - np.log1p(-c)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, np.float64)))
+
+
+def _bone_lengths(x: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(x[:, _CHILD] - x[:, _PARENT], axis=-1)
+
+
+def _points_near(fitted: np.ndarray, points: Sequence[np.ndarray]) -> np.ndarray:
+    """(P, 15) log(1 + points within 0.15 m of each fitted joint), from an even stride of at most 256 points."""
+    out = np.zeros(fitted.shape[:2])
+    for i, pts in enumerate(points):
+        p = np.asarray(pts, np.float64)
+        if p.size == 0:
+            continue
+        p = p.reshape(-1, p.shape[-1])[:, :3]
+        step = max(1, -(-len(p) // _MAX_NEAR_POINTS))
+        p = p[::step]
+        d2 = ((fitted[i][:, None, :] - p[None, :, :]) ** 2).sum(-1)
+        out[i] = np.log1p((d2 <= _NEAR_M**2).sum(1) * float(step))
+    return np.where(np.isfinite(fitted).all(-1), out, 0.0)
+
+
+def evidence_features(
+    conf: np.ndarray,
+    raw: np.ndarray,
+    fitted: np.ndarray,
+    pose2d: np.ndarray,
+    cameras: Sequence,
+    boxes: np.ndarray,
+    points: Sequence[np.ndarray] | None = None,
+    dev: np.ndarray | None = None,
+    names: Sequence[str] = FEATURES,
+) -> np.ndarray:
+    """(P, 15, len(names)) features of ``names`` (module docstring) from first-stage confidences (P, 15), raw and
+    bone-fitted joints (P, 15, 3), associated 2D poses (P, V, 15, 3), the cameras and boxes (P, 7); ``points``:
+    each player's points (needed only for ``log_points``), ``dev``: (P,) the flag's deviations (``flag_dev``; None:
+    0). Never NaN."""
+    from perception.pose.pose2d_consistency import disagreement_2d
+
+    c = np.asarray(conf, np.float64)
+    P = len(c)
+    raw = np.asarray(raw, np.float64).reshape(P, NUM_JOINTS, 3)
+    fitted = np.asarray(fitted, np.float64).reshape(P, NUM_JOINTS, 3)
+    pose2d = np.asarray(pose2d, np.float64)
+    want = set(names)
+    f: dict[str, np.ndarray] = {}
+    lc = np.clip(_logit(c), -8.0, 8.0)
+    placed = c > 0
+    f["logit_conf"] = lc
+    f["mean_logit_conf"] = np.broadcast_to(
+        ((lc * placed).sum(1) / np.maximum(placed.sum(1), 1))[:, None], c.shape
+    )
+    if want & {"log_disagree", "no_2d", "player_log_disagree"}:
+        d = (
+            disagreement_2d(fitted, pose2d, cameras, boxes)
+            if len(cameras) and P
+            else np.full(c.shape, np.nan)
+        )
+        none = ~np.isfinite(d)
+        logd = np.where(none, 0.0, np.log(np.where(none, 1.0, d) + 0.01))
+        f["log_disagree"], f["no_2d"] = logd, none.astype(np.float64)
+        med = np.array([np.median(row[~n]) if (~n).any() else 0.0 for row, n in zip(logd, none, strict=True)])
+        f["player_log_disagree"] = np.broadcast_to(med[:, None], c.shape)
+    if want & {"view_frac", "score_2d"}:
+        s = pose2d[..., 2] if pose2d.ndim == 4 and pose2d.shape[1] else np.zeros((P, 1, NUM_JOINTS))
+        seen = s > 0
+        n = seen.sum(1)
+        f["view_frac"] = n / max(s.shape[1], 1)
+        f["score_2d"] = np.where(n > 0, (s * seen).sum(1) / np.maximum(n, 1), 0.0)
+    if "log_shift" in want:
+        shift = np.linalg.norm(fitted - raw, axis=-1)
+        f["log_shift"] = np.where(
+            np.isfinite(shift), np.log(np.where(np.isfinite(shift), shift, 0.0) + 0.005), 0.0
+        )
+    if want & {"bone_dev", "player_bone_dev"}:
+        lf, lr = _bone_lengths(fitted), _bone_lengths(raw)
+        bd = np.abs(lr - lf) / np.maximum(lf, 0.25)
+        bd = np.where(np.isfinite(bd), bd, 0.0)
+        f["bone_dev"] = bd @ _INCIDENT.T
+        f["player_bone_dev"] = np.broadcast_to(bd.max(1, initial=0.0)[:, None], c.shape)
+    if "log_points" in want:
+        f["log_points"] = _points_near(fitted, points) if points is not None else np.zeros(c.shape)
+    if "flag_dev" in want:
+        dv = (
+            np.zeros(P)
+            if dev is None
+            else np.clip(np.nan_to_num(np.asarray(dev, np.float64), nan=0.0), 0.0, 1.5)
+        )
+        f["flag_dev"] = np.broadcast_to(dv[:, None], c.shape)
+    return np.stack([np.asarray(f[k], np.float64) for k in names], axis=-1)
+
+
+@dataclass
+class EvidenceCalibration:
+    """The evidence stage: a logistic model over standardised ``evidence_features`` plus one offset per joint."""
+
+    names: tuple[str, ...]  # the features, in order
+    w: np.ndarray  # (F,) weights of the standardised features
+    bias: np.ndarray  # (15,) per-joint offsets
+    mu: np.ndarray  # (F,) feature means of the fitting data
+    sd: np.ndarray  # (F,) their standard deviations (> 0)
+
+    def logit(self, feats: np.ndarray) -> np.ndarray:
+        """(P, 15) the stage's output logit of (P, 15, F) features."""
+        return ((np.asarray(feats, np.float64) - self.mu) / self.sd) @ self.w + self.bias
+
+    def apply(self, conf: np.ndarray, feats: np.ndarray) -> np.ndarray:
+        """(P, 15) confidences; a first-stage confidence of 0 (an unplaced joint) stays 0."""
+        c = np.asarray(conf, np.float64)
+        return np.where(c <= 0.0, 0.0, _sigmoid(self.logit(feats)))
+
+    def features(self, conf, raw, fitted, pose2d, cameras, boxes, points=None, dev=None) -> np.ndarray:
+        """``evidence_features`` of this stage's names."""
+        return evidence_features(conf, raw, fitted, pose2d, cameras, boxes, points, dev, self.names)
+
+    def to_json(self) -> dict:
+        r = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
+        return {
+            "kind": "logistic-evidence",
+            "features": list(self.names),
+            "w": r(self.w),
+            "bias": r(self.bias),
+            "mu": r(self.mu),
+            "sd": r(self.sd),
+        }
+
+    @classmethod
+    def from_json(cls, d: dict, path=None) -> EvidenceCalibration:
+        where = path or "calibration"
+        try:
+            names = tuple(str(n) for n in d["features"])
+            w, bias, mu, sd = (np.asarray(d[k], np.float64) for k in ("w", "bias", "mu", "sd"))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SensorFileError(
+                where, f"'evidence' needs 'features', 'w', 'bias', 'mu', 'sd' ({exc})"
+            ) from None
+        unknown = [n for n in names if n not in FEATURES]
+        if unknown:
+            raise SensorFileError(
+                where,
+                f"'evidence.features' has unknown feature(s) {', '.join(unknown)}; known: "
+                f"{', '.join(FEATURES)}",
+            )
+        F = len(names)
+        if (
+            w.shape != (F,)
+            or mu.shape != (F,)
+            or sd.shape != (F,)
+            or bias.shape != (NUM_JOINTS,)
+            or not all(np.isfinite(a).all() for a in (w, bias, mu, sd))
+            or not (sd > 0).all()
+        ):
+            raise SensorFileError(
+                where,
+                f"'evidence': 'w', 'mu', 'sd' must be {F} finite numbers (one per feature, "
+                f"'sd' > 0) and 'bias' {NUM_JOINTS}",
+            )
+        return cls(names, w, bias, mu, sd)

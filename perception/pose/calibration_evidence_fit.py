@@ -1,0 +1,299 @@
+"""``courtside train calibration --objective evidence``: fit the evidence stage (`perception.pose.calibration_evidence`).
+
+Each ``--data`` directory is one set, cut to the fixed subset ``courtside eval pose DIR --max-samples N`` scores
+(``default_rng(0)``). Per set, once (cached under ``--cache DIR`` when given): the raw network confidences, the
+bone-fitted joints' correctness, the plausibility flag's scale of each player's confidences and every evidence
+feature. Then the per-joint Platt map on all sets together (as ``--objective pooled``), and the evidence stage:
+a weighted logistic regression (each set the same total weight, a small ridge) over the standardised features
+and one offset per joint, on the joints the Platt map leaves above 0. The report gives each set's ECE under the
+Platt map alone and with the stage, in sample and left out (the stage refitted without that set: how it does on
+a set it has not seen), and each set's reliability diagram.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from perception.pose.calibration import (
+    ConfidenceCalibration,
+    calibration_path,
+    correct_joints,
+    fit_platt,
+    reliability,
+    reported_confidence,
+)
+from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration, evidence_features
+from perception.skeleton import NUM_JOINTS
+
+__all__ = ["DEFAULT_FEATURES", "EvidenceSet", "fit_evidence", "extract_set", "run_evidence"]
+
+DEFAULT_FEATURES = FEATURES
+_CONF_FEATURES = ("logit_conf", "mean_logit_conf")
+_CACHE_VERSION = 2
+
+
+@dataclass
+class EvidenceSet:
+    """One set's fixed inputs of the fit (features of every name in ``FEATURES``, conf ones from the raw)."""
+
+    name: str
+    raw_conf: np.ndarray  # (S, 15) raw network confidences
+    correct: np.ndarray  # (S, 15) bool
+    factor: np.ndarray  # (S,) the plausibility flag's scale of the player's confidences (its doubt included)
+    feats: np.ndarray  # (S, 15, len(FEATURES))
+    implausible: np.ndarray  # (S,) the flag's scale without its doubt factor (what remains under the stage)
+
+
+def with_conf(feats: np.ndarray, conf: np.ndarray, names) -> np.ndarray:
+    """(S, 15, len(names)) the columns ``names`` of full ``FEATURES`` rows, the confidence ones recomputed
+    from ``conf`` (the first stage's output)."""
+    fresh = evidence_features(
+        conf,
+        np.zeros(conf.shape + (3,)),
+        np.zeros(conf.shape + (3,)),
+        np.zeros((len(conf), 0, NUM_JOINTS, 3)),
+        [],
+        np.zeros((len(conf), 7)),
+        None,
+        None,
+        _CONF_FEATURES,
+    )
+    cols = []
+    for n in names:
+        cols.append(
+            fresh[..., _CONF_FEATURES.index(n)] if n in _CONF_FEATURES else feats[..., FEATURES.index(n)]
+        )
+    return np.stack(cols, axis=-1)
+
+
+def _fit_weighted(
+    X: np.ndarray, y: np.ndarray, sw: np.ndarray, factor: np.ndarray, l2: np.ndarray
+) -> np.ndarray:
+    """Weights w of ``P(correct) = factor * sigmoid(X w)`` (the reported confidence: the stage's output times the
+    plausibility flag's scale) by weighted maximum likelihood with a ridge ``0.5 l2 w^2`` (L-BFGS; ``sw`` sums to
+    1)."""
+    from scipy.optimize import minimize
+
+    f = np.clip(np.asarray(factor, np.float64), 1e-3, 1.0)
+
+    def loss(w):
+        z = X @ w
+        ls = -np.logaddexp(0.0, -z)  # log sigmoid(z)
+        s = np.exp(ls)
+        q = np.clip(f * s, 1e-12, 1 - 1e-12)
+        nll = -(y * (np.log(f) + ls) + (1 - y) * np.log1p(-q))
+        dz = np.where(y > 0, -(1 - s), f * s * (1 - s) / (1 - q))
+        return float((sw * nll).sum() + 0.5 * (l2 * w * w).sum()), X.T @ (sw * dz) + l2 * w
+
+    res = minimize(
+        loss, np.zeros(X.shape[1]), jac=True, method="L-BFGS-B", options={"maxiter": 500, "gtol": 1e-9}
+    )
+    return res.x
+
+
+def fit_evidence(
+    feats: list[np.ndarray],
+    conf: list[np.ndarray],
+    correct: list[np.ndarray],
+    names,
+    factors: list[np.ndarray] | None = None,
+    l2: float = 1e-4,
+) -> EvidenceCalibration:
+    """The evidence stage fitted on sets of (S, 15, F) features, (S, 15) first-stage confidences, (S, 15)
+    correctness and (S,) plausibility scales (None: 1); each set weighted equally, joints with confidence 0 left
+    out, a ridge ``l2`` on the feature weights (not on the per-joint offsets)."""
+    factors = factors if factors is not None else [np.ones(len(c)) for c in conf]
+    Xs, ys, ws, js, fs = [], [], [], [], []
+    for f, c, y, fac in zip(feats, conf, correct, factors, strict=True):
+        m = np.asarray(c) > 0
+        if not m.any():
+            continue
+        Xs.append(f[m])
+        ys.append(np.asarray(y, np.float64)[m])
+        ws.append(np.full(int(m.sum()), 1.0 / m.sum()))
+        js.append(np.nonzero(m)[1])
+        fs.append(np.broadcast_to(np.asarray(fac, np.float64)[:, None], m.shape)[m])
+    X, y, sw, j = np.concatenate(Xs), np.concatenate(ys), np.concatenate(ws), np.concatenate(js)
+    sw = sw / sw.sum()
+    mu = (sw[:, None] * X).sum(0)
+    sd = np.sqrt((sw[:, None] * (X - mu) ** 2).sum(0))
+    sd = np.where(sd > 1e-9, sd, 1.0)
+    onehot = np.eye(NUM_JOINTS)[j]
+    pen = np.concatenate([np.full(len(names), l2), np.zeros(NUM_JOINTS)])
+    w = _fit_weighted(np.concatenate([(X - mu) / sd, onehot], axis=1), y, sw, np.concatenate(fs), pen)
+    return EvidenceCalibration(tuple(names), w[: len(names)], w[len(names) :], mu, sd)
+
+
+# -- extraction, cached ------------------------------------------------------------------------------
+def _cache_file(cache: Path, model_path: str, d: str, max_samples: int, threshold_mm: float) -> Path:
+    h = hashlib.sha1(Path(model_path).read_bytes()).hexdigest()[:12]
+    meta = Path(d) / "meta.json"
+    stamp = (
+        f"{Path(d).resolve()}|{meta.stat().st_mtime_ns if meta.exists() else 0}|{max_samples}|{threshold_mm}"
+    )
+    key = hashlib.sha1(f"{_CACHE_VERSION}|{stamp}|{','.join(FEATURES)}".encode()).hexdigest()[:12]
+    return cache / f"{Path(model_path).stem}-{h}-{Path(d).name}-{key}.npz"
+
+
+def extract_set(
+    model_path: str, d: str, max_samples: int, threshold_mm: float, cache: Path | None = None
+) -> EvidenceSet:
+    """One directory's ``EvidenceSet`` (from ``cache`` when it has it)."""
+    from perception.pose.calibration import _estimate
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+    from perception.pose.model import PoseModel
+    from perception.pose.samples import load_samples
+
+    f = _cache_file(cache, model_path, d, max_samples, threshold_mm) if cache is not None else None
+    if f is not None and f.exists():
+        z = np.load(f)
+        return EvidenceSet(
+            Path(d).name, z["raw_conf"], z["correct"], z["factor"], z["feats"], z["implausible"]
+        )
+    cfg = PoseConfig()
+    model = PoseModel.load(model_path)
+    model.calibration = None  # the raw confidences
+    data = load_samples(d, cfg)
+    if max_samples and len(data) > max_samples:
+        data = data.subset(np.sort(np.random.default_rng(0).choice(len(data), max_samples, replace=False)))
+    est = PoseEstimator(cfg, data.rig, model)
+    points = [data.player_points(i) for i in range(len(data))]
+    raw, conf = _estimate(est, points, data)
+    pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
+    factor = reported_confidence(est, pred, np.ones_like(conf), data.boxes)[:, 0]
+    dev = est.deviation(list(range(len(pred))), pred, data.boxes)
+    implausible = np.where(dev > cfg.plausible_max_deviation, cfg.implausible_confidence_scale, 1.0)
+    feats = evidence_features(conf, raw, pred, data.pose2d, data.rig.cameras, data.boxes, points, dev)
+    s = EvidenceSet(
+        Path(d).name, conf, correct_joints(pred, data.joints, threshold_mm), factor, feats, implausible
+    )
+    if f is not None:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(
+            f,
+            raw_conf=s.raw_conf,
+            correct=s.correct,
+            factor=s.factor,
+            feats=s.feats,
+            implausible=s.implausible,
+        )
+    return s
+
+
+# -- the fit and its report --------------------------------------------------------------------------
+def _ece(conf: np.ndarray, correct: np.ndarray) -> float:
+    from perception.pose.calibration_minimax import fast_ece
+
+    return fast_ece(conf, correct)
+
+
+def _stage_conf(cal: ConfidenceCalibration, s: EvidenceSet, stage: EvidenceCalibration | None) -> np.ndarray:
+    """(S, 15) the reported confidences of a set under the Platt map and the stage (None: Platt alone)."""
+    c1 = cal.apply(s.raw_conf)
+    if stage is None:
+        return c1 * s.factor[:, None]
+    return stage.apply(c1, with_conf(s.feats, c1, stage.names)) * s.implausible[:, None]
+
+
+def fit_all(
+    sets: list[EvidenceSet], names, threshold_mm: float, meta: dict, l2: float = 1e-4, leave_out: bool = True
+) -> tuple[ConfidenceCalibration, dict]:
+    """Platt on all sets, the evidence stage on top; the report (per-set ECE in sample and left out)."""
+    raw = np.concatenate([s.raw_conf for s in sets])
+    cal = fit_platt(raw, np.concatenate([s.correct for s in sets]), threshold_mm, meta)
+
+    def stage_of(use: list[EvidenceSet]) -> EvidenceCalibration:
+        c1 = [cal.apply(s.raw_conf) for s in use]
+        return fit_evidence(
+            [with_conf(s.feats, c, names) for s, c in zip(use, c1, strict=True)],
+            c1,
+            [s.correct for s in use],
+            names,
+            [s.implausible for s in use],
+            l2,
+        )
+
+    cal.evidence = stage_of(sets)
+    rows = {}
+    for k, s in enumerate(sets):
+        rep = _stage_conf(cal, s, cal.evidence)
+        row = {
+            "samples": len(s.raw_conf),
+            "accuracy": round(float(s.correct.mean()), 4),
+            "ece_platt": round(_ece(_stage_conf(cal, s, None), s.correct), 4),
+            "ece": round(_ece(rep, s.correct), 4),
+            "mean_confidence": round(float(rep.mean()), 4),
+        }
+        if leave_out and len(sets) > 1:
+            other = stage_of([t for i, t in enumerate(sets) if i != k])
+            row["ece_left_out"] = round(_ece(_stage_conf(cal, s, other), s.correct), 4)
+        row["reliability"] = reliability(rep, s.correct)
+        rows[s.name] = row
+    return cal, {
+        "sets": rows,
+        "worst_ece": max(r["ece"] for r in rows.values()),
+        "worst_ece_left_out": max((r.get("ece_left_out", 0.0) for r in rows.values()), default=0.0),
+        "worst_ece_platt": max(r["ece_platt"] for r in rows.values()),
+    }
+
+
+def run_evidence(args: argparse.Namespace) -> int:
+    """The command's ``--objective evidence`` (`perception.pose.calibration.run`)."""
+    from perception.errors import ConfigError
+    from perception.progress import progress
+
+    names = tuple(args.features) if getattr(args, "features", None) else DEFAULT_FEATURES
+    bad = [n for n in names if n not in FEATURES]
+    if bad:
+        raise ConfigError("--features", f"unknown feature(s) {', '.join(bad)}; known: {', '.join(FEATURES)}")
+    if getattr(args, "agreement", False):
+        raise ConfigError(
+            "--agreement", "the evidence stage has the 2D agreement among its features; leave it out"
+        )
+    for d in args.data:
+        if not Path(d).is_dir():
+            raise ConfigError("--data", f"{d} is not a directory")
+    cache = Path(args.cache) if getattr(args, "cache", None) else None
+    sets = []
+    with progress(total=len(args.data), desc="train calibration: sets", unit="set") as bar:
+        for d in args.data:
+            sets.append(extract_set(args.model, d, args.max_samples, args.threshold_mm, cache))
+            bar.update(1)
+    meta = {
+        "checkpoint": Path(args.model).name,
+        "fitted_on": [Path(d).name for d in args.data],
+        "max_samples_per_set": args.max_samples,
+        "objective": "evidence",
+    }
+    cal, rep = fit_all(sets, names, args.threshold_mm, meta)
+    out = Path(args.out) if args.out else calibration_path(args.model)
+    out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
+    per = ", ".join(
+        f"{k} {v['ece_platt']:.3f} -> {v['ece']:.3f} (left out {v.get('ece_left_out', v['ece']):.3f})"
+        for k, v in rep["sets"].items()
+    )
+    print(
+        f"train calibration: evidence stage on {len(sets)} sets; ECE Platt -> stage: {per} -> {out}",
+        file=sys.stderr,
+    )
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "model": args.model,
+                    "out": str(out),
+                    "threshold_mm": args.threshold_mm,
+                    **rep,
+                    **cal.to_json(),
+                }
+            )
+        )
+    return 0

@@ -1,0 +1,183 @@
+"""The evidence stage of the confidence calibration: features, the fit, the file, the estimator's use of it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from perception.errors import ConfigError, SensorFileError
+from perception.pose.calibration import ConfidenceCalibration, expected_calibration_error, load_calibration
+from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration, evidence_features
+from perception.pose.calibration_evidence_fit import (
+    EvidenceSet,
+    fit_all,
+    fit_evidence,
+    run_evidence,
+    with_conf,
+)
+from perception.pose.config import PoseConfig
+from perception.pose.estimator import PoseEstimator
+from perception.pose.model import WEIGHTS_DIR
+from perception.skeleton import JOINT_NAMES, NUM_JOINTS
+
+J = {n: i for i, n in enumerate(JOINT_NAMES)}
+
+
+def _boxes(skeletons: np.ndarray) -> np.ndarray:
+    c = skeletons.mean(axis=1)
+    c[:, 2] = 0.9
+    return np.concatenate([c, np.tile([0.6, 0.5, 1.8, 0.0], (len(c), 1))], axis=1)
+
+
+def _synthetic(n: int, seed: int, factor: float = 1.0):
+    """Two features and outcomes with P(correct) = factor * sigmoid(1.5 x0 - 2 x1 + 0.1 j)."""
+    rng = np.random.default_rng(seed)
+    X = rng.normal(0.0, 1.0, (n, NUM_JOINTS, 2))
+    z = 1.5 * X[..., 0] - 2.0 * X[..., 1] + 0.1 * np.arange(NUM_JOINTS)
+    p = factor / (1.0 + np.exp(-z))
+    return X, p, rng.uniform(size=p.shape) < p
+
+
+def test_fit_recovers_a_known_logistic_relation():
+    X, p, y = _synthetic(3000, 0)
+    conf = np.full(y.shape, 0.5)
+    stage = fit_evidence([X], [conf], [y], ("a", "b"))
+    np.testing.assert_allclose(stage.w / stage.sd, [1.5, -2.0], rtol=0.1)
+    np.testing.assert_allclose(
+        stage.bias - stage.mu @ (stage.w / stage.sd), 0.1 * np.arange(NUM_JOINTS), atol=0.15
+    )
+    Xt, pt, yt = _synthetic(3000, 1)  # other samples of the same process
+    out = stage.apply(conf, Xt)
+    assert np.abs(out - pt).mean() < 0.02
+    assert expected_calibration_error(out, yt) < 0.02 < expected_calibration_error(conf, yt)
+    assert stage.apply(np.zeros((1, NUM_JOINTS)), Xt[:1]).max() == 0.0  # an unplaced joint stays 0
+
+
+def test_fit_with_the_flags_scale_calibrates_the_reported_confidence():
+    X, p, y = _synthetic(3000, 2, factor=0.8)
+    conf = np.full(y.shape, 0.5)
+    plain = fit_evidence([X], [conf], [y], ("a", "b"))
+    scaled = fit_evidence([X], [conf], [y], ("a", "b"), [np.full(len(X), 0.8)])
+    np.testing.assert_allclose(scaled.w / scaled.sd, [1.5, -2.0], rtol=0.12)
+    assert np.abs(scaled.apply(conf, X) * 0.8 - p).mean() < np.abs(plain.apply(conf, X) * 0.8 - p).mean()
+
+
+def test_sets_weigh_equally():
+    # set A: 90 % correct (2,000 players), set B: 50 % (200 players); one offset serves both: near 70 %
+    rng = np.random.default_rng(3)
+    sets = [(rng.uniform(size=(n, NUM_JOINTS)) < a) for n, a in ((2000, 0.9), (200, 0.5))]
+    feats = [np.zeros(s.shape + (1,)) for s in sets]
+    stage = fit_evidence(feats, [np.full(s.shape, 0.5) for s in sets], sets, ("a",))
+    assert stage.apply(np.full((1, NUM_JOINTS), 0.5), np.zeros((1, NUM_JOINTS, 1))).mean() == pytest.approx(
+        0.7, abs=0.03
+    )
+
+
+def test_features_have_no_nan_and_say_what_they_measure(rig, skeletons, project_all):
+    pose2d = project_all(rig, skeletons).astype(np.float64)
+    boxes = _boxes(skeletons)
+    raw = skeletons.copy()
+    raw[0, J["l_wrist"]] += [0.0, 0.0, 0.3]  # the raw pose's forearm too long; the fit puts it back
+    raw[1, J["nose"]] = np.nan
+    conf = np.full((3, NUM_JOINTS), 0.8)
+    conf[1, J["nose"]] = 0.0
+    points = [np.repeat(s[J["mid_hip"]][None], 50, axis=0) for s in skeletons]
+    pose2d[2, :, J["r_ankle"], 2] = 0.0  # no view sees it
+    f = evidence_features(conf, raw, skeletons, pose2d, rig.cameras, boxes, points, np.array([0.0, 0.2, 0.5]))
+    assert f.shape == (3, NUM_JOINTS, len(FEATURES)) and np.isfinite(f).all()
+    col = {n: f[..., k] for k, n in enumerate(FEATURES)}
+    assert col["log_shift"][0, J["l_wrist"]] > col["log_shift"][0, J["r_wrist"]]
+    assert col["bone_dev"][0, J["l_wrist"]] > 0.5 > col["bone_dev"][0, J["r_wrist"]] + 0.4
+    assert col["no_2d"][2, J["r_ankle"]] == 1.0 and col["view_frac"][2, J["r_ankle"]] == 0.0
+    assert col["view_frac"][0, J["mid_hip"]] == 1.0
+    assert (
+        col["log_points"][0, J["mid_hip"]] == pytest.approx(np.log1p(50))
+        and col["log_points"][0, J["nose"]] == 0
+    )
+    assert col["flag_dev"][2, 0] == 0.5
+
+
+def test_round_trip_and_bad_files(tmp_path):
+    stage = EvidenceCalibration(
+        ("logit_conf", "log_disagree"), np.array([1.0, -0.5]), np.linspace(0, 1, 15), np.zeros(2), np.ones(2)
+    )
+    cal = ConfidenceCalibration(np.ones(15), np.zeros(15), evidence=stage)
+    again = ConfidenceCalibration.from_json(json.loads(json.dumps(cal.to_json())))
+    assert again.evidence.names == stage.names and np.allclose(again.evidence.bias, stage.bias)
+    bad = cal.to_json()
+    bad["evidence"]["features"] = ["logit_conf", "moon_phase"]
+    with pytest.raises(SensorFileError, match="moon_phase"):
+        ConfidenceCalibration.from_json(bad, tmp_path / "x.calibration.json")
+    bad = cal.to_json()
+    bad["evidence"]["sd"] = [1.0, 0.0]
+    with pytest.raises(SensorFileError, match="sd"):
+        ConfidenceCalibration.from_json(bad)
+
+
+def test_an_old_file_loads_and_gives_the_old_confidences(rig, skeletons, project_all):
+    cal = load_calibration(WEIGHTS_DIR / "fast.pt")  # a file with no evidence stage
+    assert cal is not None and cal.evidence is None
+    pose2d = project_all(rig, skeletons).astype(np.float64)
+    boxes = _boxes(skeletons)
+    conf = np.full((3, NUM_JOINTS), 0.8)
+    est = PoseEstimator(PoseConfig(), rig)
+    est.model = SimpleNamespace(calibration=cal)
+    assert est.rescale_by_2d(skeletons, conf, pose2d, boxes) is conf
+    tall = skeletons.copy()
+    tall[0, J["l_wrist"]] += [0.0, 0.0, 0.2]  # a forearm 20 cm long: the flag's doubt
+    c = conf.copy()
+    dev = est.flag_implausible([1, 2, 3], tall, c, np.zeros(3, int), boxes)
+    assert dev[0] > 0.1 and c[0, 0] < 0.8 and c[1, 0] == 0.8
+
+
+def test_estimator_applies_the_stage_and_leaves_the_doubt_to_it(rig, skeletons, project_all):
+    pose2d = project_all(rig, skeletons).astype(np.float64)
+    boxes = _boxes(skeletons)
+    moved = skeletons.copy()
+    moved[0, J["l_wrist"]] += [0.0, 0.0, 0.2]
+    conf = np.full((3, NUM_JOINTS), 0.8)
+    conf[2, J["nose"]] = 0.0
+    stage = EvidenceCalibration(
+        ("log_disagree",), np.array([-3.0]), np.full(15, 1.0), np.array([-4.0]), np.array([1.0])
+    )
+    est = PoseEstimator(PoseConfig(), rig)
+    est.model = SimpleNamespace(calibration=ConfidenceCalibration(np.ones(15), np.zeros(15), evidence=stage))
+    out = est.rescale_by_2d(moved, conf, pose2d, boxes, main=np.array([True, True, False]))
+    assert out[0, J["l_wrist"]] < 0.2 < 0.9 < out[0, J["r_wrist"]]  # far from its 2D: low
+    assert np.array_equal(out[2], conf[2])  # not a main-route player: unchanged
+    near = skeletons.copy()
+    near[0, J["l_wrist"]] += [0.0, 0.0, 0.07]  # doubtful, not implausible
+    c = out.copy()
+    dev = est.flag_implausible(
+        [1, 2, 3], near, c, np.zeros(3, int), boxes, main=np.array([True, True, False])
+    )
+    assert 0.1 < dev[0] < 0.4 and np.array_equal(c[0], out[0])  # no doubt factor for the stage's players
+
+
+def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path):
+    rng = np.random.default_rng(4)
+    sets = []
+    for k, hard in enumerate((0.0, 1.0)):
+        S = 400
+        feats = np.zeros((S, NUM_JOINTS, len(FEATURES)))
+        feats[..., FEATURES.index("log_disagree")] = rng.normal(-3.0 + hard, 0.5, (S, NUM_JOINTS))
+        p = 1.0 / (1.0 + np.exp(2.0 * (feats[..., FEATURES.index("log_disagree")] + 2.5)))
+        raw = np.full((S, NUM_JOINTS), 0.7)  # the net says the same on both sets
+        sets.append(EvidenceSet(f"s{k}", raw, rng.uniform(size=p.shape) < p, np.ones(S), feats, np.ones(S)))
+    cal, rep = fit_all(sets, ("logit_conf", "log_disagree"), 50.0, {})
+    for row in rep["sets"].values():
+        assert row["ece"] < 0.05 and row["ece"] < row["ece_platt"] and "ece_left_out" in row
+    assert with_conf(sets[0].feats, raw, ("logit_conf",)).shape == (400, NUM_JOINTS, 1)
+    args = argparse.Namespace(features=["nope"], agreement=False, data=[str(tmp_path)], cache=None)
+    with pytest.raises(ConfigError, match="--features"):
+        run_evidence(args)
+    args.features, args.agreement = None, True
+    with pytest.raises(ConfigError, match="--agreement"):
+        run_evidence(args)
+    args.agreement, args.data = False, [str(tmp_path / "missing")]
+    with pytest.raises(ConfigError, match="--data"):
+        run_evidence(args)
