@@ -21,8 +21,9 @@ with one offset ``b_j`` per joint and the features ``f_k`` named in the file (``
   unlike the one the network reads;
 - ``log_points``: log(1 + LiDAR points within 0.15 m of the fitted joint), from at most 256 of the player's points;
 - ``flag_dev``: the plausibility flag's deviation of the fitted skeleton (`perception.pose.plausibility`, capped at
-  1.5). With this stage the flag's `doubt_factor` is not applied to the stage's players (it would cap every
-  confidence of a slightly unusual body below 1); the IMPLAUSIBLE scaling still is.
+  1.5; the flag's scaling of the confidences still follows the stage, and the fit allows for it);
+- ``rel_height``, ``reach``: the fitted joint's height above and horizontal distance from the mid-hip, in box
+  heights; ``pose_spread``: the player's mean joint distance from the mid-hip (a pose unlike a standing one).
 
 A joint with first-stage confidence 0 (unplaced) stays 0. The file names its features, so a fit may leave
 any out (e.g. ``log_points`` for a camera-only model).
@@ -36,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.errors import SensorFileError
-from perception.skeleton import BONES, NUM_JOINTS
+from perception.skeleton import BONES, JOINT_NAMES, NUM_JOINTS
 
 __all__ = ["FEATURES", "EvidenceCalibration", "evidence_features"]
 
@@ -53,10 +54,14 @@ FEATURES = (
     "player_bone_dev",
     "log_points",
     "flag_dev",
+    "rel_height",
+    "reach",
+    "pose_spread",
 )
 _EPS = 1e-6
 _NEAR_M = 0.15
 _MAX_NEAR_POINTS = 256
+_MID_HIP = JOINT_NAMES.index("mid_hip")
 _PARENT = np.array([p for p, _ in BONES])
 _CHILD = np.array([c for _, c in BONES])
 # (15, 14) which bones touch each joint, each row normalised to a mean
@@ -154,6 +159,13 @@ def evidence_features(
         f["player_bone_dev"] = np.broadcast_to(bd.max(1, initial=0.0)[:, None], c.shape)
     if "log_points" in want:
         f["log_points"] = _points_near(fitted, points) if points is not None else np.zeros(c.shape)
+    if want & {"rel_height", "reach", "pose_spread"}:
+        h = np.maximum(np.asarray(boxes, np.float64).reshape(P, 7)[:, 5], 1.0)[:, None]
+        rel = fitted - fitted[:, _MID_HIP : _MID_HIP + 1]
+        rel = np.where(np.isfinite(rel), rel, 0.0)
+        f["rel_height"] = rel[..., 2] / h
+        f["reach"] = np.linalg.norm(rel[..., :2], axis=-1) / h
+        f["pose_spread"] = np.broadcast_to((np.linalg.norm(rel, axis=-1).mean(1) / h[:, 0])[:, None], c.shape)
     if "flag_dev" in want:
         dv = (
             np.zeros(P)

@@ -32,11 +32,37 @@ from perception.pose.calibration import (
 from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration, evidence_features
 from perception.skeleton import NUM_JOINTS
 
-__all__ = ["DEFAULT_FEATURES", "EvidenceSet", "fit_evidence", "extract_set", "run_evidence"]
+__all__ = [
+    "DEFAULT_FEATURES",
+    "default_features",
+    "EvidenceSet",
+    "fit_evidence",
+    "extract_set",
+    "run_evidence",
+]
 
-DEFAULT_FEATURES = FEATURES
+# chosen on the six validation sets by the left-out ECE (the lowest worst set, then mean; docs/bench/history/pose.md,
+# "Issue I, session 19 (calibration)"); a camera-only model leaves out log_points (`default_features`)
+DEFAULT_FEATURES = (
+    "logit_conf",
+    "mean_logit_conf",
+    "rel_height",
+    "reach",
+    "pose_spread",
+    "log_points",
+    "bone_dev",
+    "flag_dev",
+)
 _CONF_FEATURES = ("logit_conf", "mean_logit_conf")
-_CACHE_VERSION = 2
+_CACHE_VERSION = 3
+
+
+def default_features(model_path: str) -> tuple[str, ...]:
+    """``DEFAULT_FEATURES``, without ``log_points`` for a model that reads no points (input ``heatmaps``)."""
+    from perception.pose.model import PoseModel
+
+    mode = PoseModel.load(model_path).cfg.mode
+    return tuple(n for n in DEFAULT_FEATURES if mode != "heatmaps" or n != "log_points")
 
 
 @dataclass
@@ -46,9 +72,8 @@ class EvidenceSet:
     name: str
     raw_conf: np.ndarray  # (S, 15) raw network confidences
     correct: np.ndarray  # (S, 15) bool
-    factor: np.ndarray  # (S,) the plausibility flag's scale of the player's confidences (its doubt included)
+    factor: np.ndarray  # (S,) the plausibility flag's scale of the player's confidences
     feats: np.ndarray  # (S, 15, len(FEATURES))
-    implausible: np.ndarray  # (S,) the flag's scale without its doubt factor (what remains under the stage)
 
 
 def with_conf(feats: np.ndarray, conf: np.ndarray, names) -> np.ndarray:
@@ -105,10 +130,11 @@ def fit_evidence(
     names,
     factors: list[np.ndarray] | None = None,
     l2: float = 1e-4,
+    balance: bool = True,
 ) -> EvidenceCalibration:
     """The evidence stage fitted on sets of (S, 15, F) features, (S, 15) first-stage confidences, (S, 15)
-    correctness and (S,) plausibility scales (None: 1); each set weighted equally, joints with confidence 0 left
-    out, a ridge ``l2`` on the feature weights (not on the per-joint offsets)."""
+    correctness and (S,) plausibility scales (None: 1); each set weighted equally (``balance``; else each joint),
+    joints with confidence 0 left out, a ridge ``l2`` on the feature weights (not on the per-joint offsets)."""
     factors = factors if factors is not None else [np.ones(len(c)) for c in conf]
     Xs, ys, ws, js, fs = [], [], [], [], []
     for f, c, y, fac in zip(feats, conf, correct, factors, strict=True):
@@ -117,7 +143,7 @@ def fit_evidence(
             continue
         Xs.append(f[m])
         ys.append(np.asarray(y, np.float64)[m])
-        ws.append(np.full(int(m.sum()), 1.0 / m.sum()))
+        ws.append(np.full(int(m.sum()), 1.0 / m.sum() if balance else 1.0))
         js.append(np.nonzero(m)[1])
         fs.append(np.broadcast_to(np.asarray(fac, np.float64)[:, None], m.shape)[m])
     X, y, sw, j = np.concatenate(Xs), np.concatenate(ys), np.concatenate(ws), np.concatenate(js)
@@ -155,9 +181,7 @@ def extract_set(
     f = _cache_file(cache, model_path, d, max_samples, threshold_mm) if cache is not None else None
     if f is not None and f.exists():
         z = np.load(f)
-        return EvidenceSet(
-            Path(d).name, z["raw_conf"], z["correct"], z["factor"], z["feats"], z["implausible"]
-        )
+        return EvidenceSet(Path(d).name, z["raw_conf"], z["correct"], z["factor"], z["feats"])
     cfg = PoseConfig()
     model = PoseModel.load(model_path)
     model.calibration = None  # the raw confidences
@@ -170,21 +194,11 @@ def extract_set(
     pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
     factor = reported_confidence(est, pred, np.ones_like(conf), data.boxes)[:, 0]
     dev = est.deviation(list(range(len(pred))), pred, data.boxes)
-    implausible = np.where(dev > cfg.plausible_max_deviation, cfg.implausible_confidence_scale, 1.0)
     feats = evidence_features(conf, raw, pred, data.pose2d, data.rig.cameras, data.boxes, points, dev)
-    s = EvidenceSet(
-        Path(d).name, conf, correct_joints(pred, data.joints, threshold_mm), factor, feats, implausible
-    )
+    s = EvidenceSet(Path(d).name, conf, correct_joints(pred, data.joints, threshold_mm), factor, feats)
     if f is not None:
         f.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(
-            f,
-            raw_conf=s.raw_conf,
-            correct=s.correct,
-            factor=s.factor,
-            feats=s.feats,
-            implausible=s.implausible,
-        )
+        np.savez_compressed(f, raw_conf=s.raw_conf, correct=s.correct, factor=s.factor, feats=s.feats)
     return s
 
 
@@ -198,13 +212,19 @@ def _ece(conf: np.ndarray, correct: np.ndarray) -> float:
 def _stage_conf(cal: ConfidenceCalibration, s: EvidenceSet, stage: EvidenceCalibration | None) -> np.ndarray:
     """(S, 15) the reported confidences of a set under the Platt map and the stage (None: Platt alone)."""
     c1 = cal.apply(s.raw_conf)
-    if stage is None:
-        return c1 * s.factor[:, None]
-    return stage.apply(c1, with_conf(s.feats, c1, stage.names)) * s.implausible[:, None]
+    if stage is not None:
+        c1 = stage.apply(c1, with_conf(s.feats, c1, stage.names))
+    return c1 * s.factor[:, None]
 
 
 def fit_all(
-    sets: list[EvidenceSet], names, threshold_mm: float, meta: dict, l2: float = 1e-4, leave_out: bool = True
+    sets: list[EvidenceSet],
+    names,
+    threshold_mm: float,
+    meta: dict,
+    l2: float = 1e-4,
+    leave_out: bool = True,
+    balance: bool = True,
 ) -> tuple[ConfidenceCalibration, dict]:
     """Platt on all sets, the evidence stage on top; the report (per-set ECE in sample and left out)."""
     raw = np.concatenate([s.raw_conf for s in sets])
@@ -217,8 +237,9 @@ def fit_all(
             c1,
             [s.correct for s in use],
             names,
-            [s.implausible for s in use],
+            [s.factor for s in use],
             l2,
+            balance,
         )
 
     cal.evidence = stage_of(sets)
@@ -250,8 +271,8 @@ def run_evidence(args: argparse.Namespace) -> int:
     from perception.errors import ConfigError
     from perception.progress import progress
 
-    names = tuple(args.features) if getattr(args, "features", None) else DEFAULT_FEATURES
-    bad = [n for n in names if n not in FEATURES]
+    names = tuple(args.features) if getattr(args, "features", None) else None
+    bad = [n for n in names or () if n not in FEATURES]
     if bad:
         raise ConfigError("--features", f"unknown feature(s) {', '.join(bad)}; known: {', '.join(FEATURES)}")
     if getattr(args, "agreement", False):
@@ -261,6 +282,7 @@ def run_evidence(args: argparse.Namespace) -> int:
     for d in args.data:
         if not Path(d).is_dir():
             raise ConfigError("--data", f"{d} is not a directory")
+    names = names or default_features(args.model)
     cache = Path(args.cache) if getattr(args, "cache", None) else None
     sets = []
     with progress(total=len(args.data), desc="train calibration: sets", unit="set") as bar:

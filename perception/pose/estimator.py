@@ -346,18 +346,13 @@ class PoseEstimator:
         return skeleton_deviation(joints, ref, boxes)
 
     def flag_implausible(self, ids: list[int], joints: np.ndarray, conf: np.ndarray, states: np.ndarray,
-                         boxes: np.ndarray, dev: np.ndarray | None = None, main: np.ndarray | None = None
-                         ) -> np.ndarray:
+                         boxes: np.ndarray, dev: np.ndarray | None = None) -> np.ndarray:
         """(P,) deviations of the (fitted) poses from their tracks' body profiles (``dev``: made already);
-        confidences are scaled by `doubt_factor` (from 1 at a quarter of the limit down to 0.4 at it; not for
-        the players in ``main``, bool (P,), None: all, when the main checkpoint's calibration has an evidence
-        stage: it reads the deviation itself) and poses above ``pose.plausible_max_deviation`` become
-        IMPLAUSIBLE with their confidences scaled down further (in place)."""
+        confidences are scaled by `doubt_factor` (from 1 at a quarter of the limit down to 0.4 at it) and poses
+        above ``pose.plausible_max_deviation`` become IMPLAUSIBLE with their confidences scaled down further (in
+        place)."""
         dev = self.deviation(ids, joints, boxes) if dev is None else dev
-        doubt = doubt_factor(dev, self.config.plausible_max_deviation)
-        if getattr(getattr(self.model, "calibration", None), "evidence", None) is not None:
-            doubt = np.where(np.ones(len(dev), bool) if main is None else main, 1.0, doubt)
-        conf *= doubt[:, None]
+        conf *= doubt_factor(dev, self.config.plausible_max_deviation)[:, None]
         bad = (dev > self.config.plausible_max_deviation) & (states != int(PoseState.NOT_ESTIMATED))
         states[bad] = int(PoseState.IMPLAUSIBLE)
         conf[bad] *= self.config.implausible_confidence_scale
@@ -424,13 +419,12 @@ class PoseEstimator:
             for k in np.flatnonzero(feed):
                 self.profile_tracker.update(Pose(ids[k], joints[k], conf[k]))
         dev = self.deviation(ids, joints, boxes)
-        main = np.zeros(len(ids), bool)
         if self.model is not None and len(u):
             main = states == (int(PoseState.POINTS_ONLY) if self.model.cfg.mode == "points" else
                               int(PoseState.IMAGES_ONLY) if self.model.cfg.mode == "heatmaps" else
                               int(PoseState.ESTIMATED))
             conf = self.rescale_by_2d(joints, conf, pose2d, boxes, main, raw, points, dev)
-        self.flag_implausible(ids, joints, conf, states, boxes, dev, main)
+        self.flag_implausible(ids, joints, conf, states, boxes, dev)
         for k, tid in enumerate(ids):
             poses[tid] = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))
         return Poses(frame.frame_id, frame.t_capture_us, poses)

@@ -134,7 +134,7 @@ def test_an_old_file_loads_and_gives_the_old_confidences(rig, skeletons, project
     assert dev[0] > 0.1 and c[0, 0] < 0.8 and c[1, 0] == 0.8
 
 
-def test_estimator_applies_the_stage_and_leaves_the_doubt_to_it(rig, skeletons, project_all):
+def test_estimator_applies_the_stage_to_its_players_only(rig, skeletons, project_all):
     pose2d = project_all(rig, skeletons).astype(np.float64)
     boxes = _boxes(skeletons)
     moved = skeletons.copy()
@@ -150,12 +150,14 @@ def test_estimator_applies_the_stage_and_leaves_the_doubt_to_it(rig, skeletons, 
     assert out[0, J["l_wrist"]] < 0.2 < 0.9 < out[0, J["r_wrist"]]  # far from its 2D: low
     assert np.array_equal(out[2], conf[2])  # not a main-route player: unchanged
     near = skeletons.copy()
-    near[0, J["l_wrist"]] += [0.0, 0.0, 0.07]  # doubtful, not implausible
+    near[0, J["l_wrist"]] += [
+        0.0,
+        0.0,
+        0.07,
+    ]  # doubtful, not implausible: the flag's scaling follows the stage
     c = out.copy()
-    dev = est.flag_implausible(
-        [1, 2, 3], near, c, np.zeros(3, int), boxes, main=np.array([True, True, False])
-    )
-    assert 0.1 < dev[0] < 0.4 and np.array_equal(c[0], out[0])  # no doubt factor for the stage's players
+    dev = est.flag_implausible([1, 2, 3], near, c, np.zeros(3, int), boxes)
+    assert 0.1 < dev[0] < 0.4 and (c[0] < out[0]).all() and np.array_equal(c[1], out[1])
 
 
 def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path):
@@ -167,7 +169,7 @@ def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path
         feats[..., FEATURES.index("log_disagree")] = rng.normal(-3.0 + hard, 0.5, (S, NUM_JOINTS))
         p = 1.0 / (1.0 + np.exp(2.0 * (feats[..., FEATURES.index("log_disagree")] + 2.5)))
         raw = np.full((S, NUM_JOINTS), 0.7)  # the net says the same on both sets
-        sets.append(EvidenceSet(f"s{k}", raw, rng.uniform(size=p.shape) < p, np.ones(S), feats, np.ones(S)))
+        sets.append(EvidenceSet(f"s{k}", raw, rng.uniform(size=p.shape) < p, np.ones(S), feats))
     cal, rep = fit_all(sets, ("logit_conf", "log_disagree"), 50.0, {})
     for row in rep["sets"].values():
         assert row["ece"] < 0.05 and row["ece"] < row["ece_platt"] and "ece_left_out" in row
