@@ -85,17 +85,25 @@ def _bone_lengths(x: np.ndarray) -> np.ndarray:
 
 
 def _points_near(fitted: np.ndarray, points: Sequence[np.ndarray]) -> np.ndarray:
-    """(P, 15) log(1 + points within 0.15 m of each fitted joint), from an even stride of at most 256 points."""
-    out = np.zeros(fitted.shape[:2])
+    """(P, 15) log(1 + points within 0.15 m of each fitted joint), from an even stride of at most 256 points of
+    each player (the count scaled by the stride); all players at once."""
+    P = len(fitted)
+    pad = np.full((P, _MAX_NEAR_POINTS, 3), np.inf, np.float32)
+    scale = np.ones(P, np.float32)
     for i, pts in enumerate(points):
-        p = np.asarray(pts, np.float64)
+        p = np.asarray(pts)
         if p.size == 0:
             continue
-        p = p.reshape(-1, p.shape[-1])[:, :3]
+        p = p.reshape(-1, p.shape[-1])
         step = max(1, -(-len(p) // _MAX_NEAR_POINTS))
-        p = p[::step]
-        d2 = ((fitted[i][:, None, :] - p[None, :, :]) ** 2).sum(-1)
-        out[i] = np.log1p((d2 <= _NEAR_M**2).sum(1) * float(step))
+        q = p[::step, :3]
+        pad[i, : len(q)] = q
+        scale[i] = step
+    x = np.nan_to_num(fitted, nan=1e6).astype(np.float32)
+    d2 = np.zeros((P, NUM_JOINTS, _MAX_NEAR_POINTS), np.float32)
+    for k in range(3):
+        d2 += (x[:, :, None, k] - pad[:, None, :, k]) ** 2
+    out = np.log1p((d2 <= _NEAR_M**2).sum(-1) * scale[:, None])
     return np.where(np.isfinite(fitted).all(-1), out, 0.0)
 
 
