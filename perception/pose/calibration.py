@@ -19,6 +19,10 @@ calibrated confidence c of each bone-fitted joint by how far it projects from th
 depend on the motion the network was trained on): ``p = sigmoid(al_j logit(c) + be_j + ga_j log(d + 0.01)
 + de_j [no 2D])`` (``log(d + 0.01)`` counted as 0 where no view has the joint), one set per joint.
 
+Another optional stage (``EvidenceCalibration``, the file's ``"evidence"`` entry, used instead of the agreement
+stage; `perception.pose.calibration_evidence`) is a logistic model over per-joint evidence after the bone fit,
+fitted by ``--objective evidence`` (`perception.pose.calibration_evidence_fit`).
+
 Expected calibration error (ECE): confidences in ``bins`` equal-width bins over [0, 1];
 ``sum_b n_b / N * |accuracy_b - mean confidence_b|`` over every joint of every sample.
 
@@ -36,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import SensorFileError
-from perception.pose.calibration_evidence import EvidenceCalibration
+from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration
 from perception.skeleton import NUM_JOINTS
 
 __all__ = ["AgreementCalibration", "ConfidenceCalibration", "correct_joints", "reliability", "expected_calibration_error",
@@ -310,9 +314,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "pooled Platt fit, then a logistic stage over per-joint evidence (2D agreement, views, "
                              "bone-fit shift, bone deviation, LiDAR points; perception.pose.calibration_evidence_fit), "
                              "each set cut to --max-samples and weighted equally")
-    parser.add_argument("--features", nargs="+", default=None,
+    parser.add_argument("--features", nargs="+", default=None, choices=FEATURES, metavar="FEATURE",
                         help="--objective evidence: the features of the stage (default: "
-                             "perception.pose.calibration_evidence_fit.DEFAULT_FEATURES)")
+                             "perception.pose.calibration_evidence_fit.DEFAULT_FEATURES; one of "
+                             + ", ".join(FEATURES) + ")")
     parser.add_argument("--cache", default=None,
                         help="--objective evidence: a directory for each set's extracted evidence (refits skip the "
                              "network; keyed by checkpoint contents, set directory and --max-samples)")
