@@ -183,3 +183,31 @@ def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path
     args.agreement, args.data = False, [str(tmp_path / "missing")]
     with pytest.raises(ConfigError, match="--data"):
         run_evidence(args)
+
+
+def test_step_reports_the_stages_confidences(rig, skeletons, project_all, tmp_path):
+    from perception.pose import make_pose_estimator
+    from perception.pose.calibration import calibration_path
+    from perception.pose.config import NetConfig
+    from perception.pose.model import PoseModel
+    from tests.perception.pose.test_estimator import _scene
+
+    frame, tracks = _scene(rig, skeletons, project_all)
+    PoseModel(NetConfig(variant="fast", resolution=8, channels=(4, 4, 8, 8), sigma_m=0.15)).save(
+        tmp_path / "t.pt"
+    )
+    plain = make_pose_estimator(PoseConfig(), rig, checkpoint=tmp_path / "t.pt", variant="fast")
+    before = plain.step(frame, tracks, None)
+    names = ("logit_conf", "log_points", "bone_dev", "rel_height", "flag_dev")
+    stage = EvidenceCalibration(
+        names, np.array([0.0, 0.0, 0.0, 0.0, 0.0]), np.full(15, 2.0), np.zeros(5), np.ones(5)
+    )
+    cal = ConfidenceCalibration(np.ones(15), np.zeros(15), evidence=stage)
+    calibration_path(tmp_path / "t.pt").write_text(json.dumps(cal.to_json()))
+    est = make_pose_estimator(PoseConfig(), rig, checkpoint=tmp_path / "t.pt", variant="fast")
+    after = est.step(frame, tracks, None)
+    for tid, p in after.poses.items():
+        np.testing.assert_allclose(p.joints, before.poses[tid].joints)  # the stage never moves a joint
+        # sigmoid(2) = 0.881 for every placed joint, times the plausibility flag's scale of the player
+        scale = p.confidence / 0.8807970779778823
+        assert np.allclose(scale, scale[0]) and 0 < scale[0] <= 1
