@@ -243,7 +243,8 @@ def run(args: argparse.Namespace) -> int:
                                              sequence_rates(args.data)[data.sequence])
         pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids) if cfg.bone_fit else raw
         conf_net = conf
-        conf = est.rescale_by_2d(pred, conf, data.pose2d, data.boxes, raw=raw, points=points)
+        conf = est.rescale_by_2d(pred, conf, data.pose2d, data.boxes, raw=raw, points=points,
+                                 keys=data.player_keys(), frame_ids=data.frame_ids)
         dt = time.perf_counter() - t
         plaus = row_checks(est, raw, pred, conf, data, args, conf_net)
         unplaced = ~np.isfinite(pred).all(-1)  # scored as if at the box centre (the old fallback position)

@@ -23,7 +23,11 @@ with one offset ``b_j`` per joint and the features ``f_k`` named in the file (``
 - ``flag_dev``: the plausibility flag's deviation of the fitted skeleton (`perception.pose.plausibility`, capped at
   1.5; the flag's scaling of the confidences still follows the stage, and the fit allows for it);
 - ``rel_height``, ``reach``: the fitted joint's height above and horizontal distance from the mid-hip, in box
-  heights; ``pose_spread``: the player's mean joint distance from the mid-hip (a pose unlike a standing one).
+  heights; ``pose_spread``: the player's mean joint distance from the mid-hip (a pose unlike a standing one);
+- ``track_bone_dev``, ``track_log_shift``: the running mean over the track's frames so far (this one included) of
+  the player's mean ``bone_dev`` and ``log_shift`` (`frame_evidence`): a body that keeps disagreeing with the
+  network's bones. At run time per track (`TrackEvidence`, in `perception.pose.estimator.PoseEstimator`), over
+  samples in frame order per player in ``eval pose`` and the fit (`causal_means`).
 
 A joint with first-stage confidence 0 (unplaced) stays 0. The file names its features, so a fit may leave
 any out (e.g. ``log_points`` for a camera-only model).
@@ -39,7 +43,15 @@ import numpy as np
 from perception.errors import SensorFileError
 from perception.skeleton import BONES, JOINT_NAMES, NUM_JOINTS
 
-__all__ = ["FEATURES", "EvidenceCalibration", "evidence_features"]
+__all__ = [
+    "FEATURES",
+    "TRACK_FEATURES",
+    "EvidenceCalibration",
+    "TrackEvidence",
+    "evidence_features",
+    "frame_evidence",
+    "causal_means",
+]
 
 FEATURES = (
     "logit_conf",
@@ -57,7 +69,10 @@ FEATURES = (
     "rel_height",
     "reach",
     "pose_spread",
+    "track_bone_dev",
+    "track_log_shift",
 )
+TRACK_FEATURES = ("track_bone_dev", "track_log_shift")
 _EPS = 1e-6
 _NEAR_M = 0.15
 _MAX_NEAR_POINTS = 256
@@ -107,6 +122,55 @@ def _points_near(fitted: np.ndarray, points: Sequence[np.ndarray]) -> np.ndarray
     return np.where(np.isfinite(fitted).all(-1), out, 0.0)
 
 
+def frame_evidence(raw: np.ndarray, fitted: np.ndarray) -> np.ndarray:
+    """(P, 2) each player's mean over joints of ``bone_dev`` and ``log_shift`` this frame (the track features'
+    per-frame values)."""
+    f = evidence_features(
+        np.ones(np.asarray(raw).shape[:2]),
+        raw,
+        fitted,
+        np.zeros((len(raw), 0, NUM_JOINTS, 3)),
+        [],
+        np.zeros((len(raw), 7)),
+        None,
+        None,
+        None,
+        ("bone_dev", "log_shift"),
+    )
+    return f.mean(1)
+
+
+def causal_means(values: np.ndarray, keys: np.ndarray, frame_ids: np.ndarray) -> np.ndarray:
+    """(S, K) each sample's running mean of ``values`` (S, K) over its player's samples up to its frame (``keys``:
+    one id per player, ``frame_ids``: the samples' frames)."""
+    v = np.asarray(values, np.float64)
+    out = np.empty_like(v)
+    keys, frames = np.asarray(keys), np.asarray(frame_ids)
+    for k in np.unique(keys):
+        idx = np.flatnonzero(keys == k)
+        idx = idx[np.argsort(frames[idx], kind="stable")]
+        out[idx] = np.cumsum(v[idx], axis=0) / np.arange(1, len(idx) + 1)[:, None]
+    return out
+
+
+class TrackEvidence:
+    """Per-track running sums of `frame_evidence` (the live state of the track features)."""
+
+    def __init__(self):
+        self._sum: dict[int, np.ndarray] = {}
+        self._n: dict[int, int] = {}
+
+    def means(self, ids, values: np.ndarray) -> np.ndarray:
+        """(P, 2) each track's running mean with this frame's ``values`` (P, 2) added."""
+        out = np.empty((len(ids), 2))
+        for k, tid in enumerate(ids):
+            t = int(tid)
+            self._sum[t] = self._sum.get(t, np.zeros(2)) + values[k]
+            self._n[t] = self._n.get(t, 0) + 1
+            out[k] = self._sum[t] / self._n[t]
+        return out
+
+
 def evidence_features(
     conf: np.ndarray,
     raw: np.ndarray,
@@ -116,12 +180,13 @@ def evidence_features(
     boxes: np.ndarray,
     points: Sequence[np.ndarray] | None = None,
     dev: np.ndarray | None = None,
+    track: np.ndarray | None = None,
     names: Sequence[str] = FEATURES,
 ) -> np.ndarray:
     """(P, 15, len(names)) features of ``names`` (module docstring) from first-stage confidences (P, 15), raw and
     bone-fitted joints (P, 15, 3), associated 2D poses (P, V, 15, 3), the cameras and boxes (P, 7); ``points``:
     each player's points (needed only for ``log_points``), ``dev``: (P,) the flag's deviations (``flag_dev``; None:
-    0). Never NaN."""
+    0), ``track``: (P, 2) the track features (None: this frame's own, `frame_evidence`). Never NaN."""
     from perception.pose.pose2d_consistency import disagreement_2d
 
     c = np.asarray(conf, np.float64)
@@ -174,6 +239,10 @@ def evidence_features(
         f["rel_height"] = rel[..., 2] / h
         f["reach"] = np.linalg.norm(rel[..., :2], axis=-1) / h
         f["pose_spread"] = np.broadcast_to((np.linalg.norm(rel, axis=-1).mean(1) / h[:, 0])[:, None], c.shape)
+    if want & set(TRACK_FEATURES):
+        tr = frame_evidence(raw, fitted) if track is None else np.asarray(track, np.float64)
+        f["track_bone_dev"] = np.broadcast_to(tr[:, :1], c.shape)
+        f["track_log_shift"] = np.broadcast_to(tr[:, 1:2], c.shape)
     if "flag_dev" in want:
         dv = (
             np.zeros(P)
@@ -203,9 +272,16 @@ class EvidenceCalibration:
         c = np.asarray(conf, np.float64)
         return np.where(c <= 0.0, 0.0, _sigmoid(self.logit(feats)))
 
-    def features(self, conf, raw, fitted, pose2d, cameras, boxes, points=None, dev=None) -> np.ndarray:
+    def features(
+        self, conf, raw, fitted, pose2d, cameras, boxes, points=None, dev=None, track=None
+    ) -> np.ndarray:
         """``evidence_features`` of this stage's names."""
-        return evidence_features(conf, raw, fitted, pose2d, cameras, boxes, points, dev, self.names)
+        return evidence_features(conf, raw, fitted, pose2d, cameras, boxes, points, dev, track, self.names)
+
+    @property
+    def uses_track(self) -> bool:
+        """Whether a track feature is among the names."""
+        return any(n in TRACK_FEATURES for n in self.names)
 
     def to_json(self) -> dict:
         r = lambda a: [round(float(x), 6) for x in a]  # noqa: E731

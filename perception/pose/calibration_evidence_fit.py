@@ -29,7 +29,13 @@ from perception.pose.calibration import (
     reliability,
     reported_confidence,
 )
-from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration, evidence_features
+from perception.pose.calibration_evidence import (
+    FEATURES,
+    EvidenceCalibration,
+    causal_means,
+    evidence_features,
+    frame_evidence,
+)
 from perception.skeleton import NUM_JOINTS
 
 __all__ = [
@@ -54,7 +60,7 @@ DEFAULT_FEATURES = (
     "flag_dev",
 )
 _CONF_FEATURES = ("logit_conf", "mean_logit_conf")
-_CACHE_VERSION = 3
+_CACHE_VERSION = 4
 
 
 def default_features(model_path: str) -> tuple[str, ...]:
@@ -86,6 +92,7 @@ def with_conf(feats: np.ndarray, conf: np.ndarray, names) -> np.ndarray:
         np.zeros((len(conf), 0, NUM_JOINTS, 3)),
         [],
         np.zeros((len(conf), 7)),
+        None,
         None,
         None,
         _CONF_FEATURES,
@@ -194,7 +201,8 @@ def extract_set(
     pred = est.fit_samples(raw, conf, data.player_keys(), data.frame_ids)
     factor = reported_confidence(est, pred, np.ones_like(conf), data.boxes)[:, 0]
     dev = est.deviation(list(range(len(pred))), pred, data.boxes)
-    feats = evidence_features(conf, raw, pred, data.pose2d, data.rig.cameras, data.boxes, points, dev)
+    track = causal_means(frame_evidence(raw, pred), data.player_keys(), data.frame_ids)
+    feats = evidence_features(conf, raw, pred, data.pose2d, data.rig.cameras, data.boxes, points, dev, track)
     s = EvidenceSet(Path(d).name, conf, correct_joints(pred, data.joints, threshold_mm), factor, feats)
     if f is not None:
         f.parent.mkdir(parents=True, exist_ok=True)

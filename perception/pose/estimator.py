@@ -40,6 +40,7 @@ from perception.errors import ConfigError, PipelineError
 from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
 from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
+from perception.pose.calibration_evidence import TrackEvidence, causal_means, frame_evidence
 from perception.pose.config import TTA_CHOICES, PoseConfig, mirror_check_enabled
 from perception.pose.model import WEIGHTS_DIR, HeatPart, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
@@ -126,6 +127,7 @@ class PoseEstimator:
         self.cams = CameraTensors(rig.cameras) if rig.cameras else None
         self.profile_tracker = BodyProfileTracker(config.profile_min_frames)
         self.mirror = MirrorCheck()
+        self.track_evidence = TrackEvidence()  # the evidence calibration stage's per-track running means
         self.mirror_on = mirror_check_enabled(config)
         self.name = "triangulation" if model is None else f"pointvoxel-{model.cfg.variant}"
         self._warned: set[str] = set()
@@ -236,12 +238,16 @@ class PoseEstimator:
 
     def rescale_by_2d(self, joints: np.ndarray, conf: np.ndarray, pose2d: np.ndarray, boxes: np.ndarray,
                       main: np.ndarray | None = None, raw: np.ndarray | None = None,
-                      points: list[np.ndarray] | None = None, dev: np.ndarray | None = None) -> np.ndarray:
+                      points: list[np.ndarray] | None = None, dev: np.ndarray | None = None,
+                      ids: list[int] | None = None, keys: np.ndarray | None = None,
+                      frame_ids: np.ndarray | None = None) -> np.ndarray:
         """(P, 15) confidences of the (fitted) joints after the main checkpoint's later calibration stage, for
         the players in ``main`` (bool (P,); None: all); unchanged without one. The evidence stage
         (`perception.pose.calibration_evidence`; ``raw``: the joints before the bone fit, None: ``joints``;
         ``points``: each player's points; ``dev``: the plausibility flag's deviations, ``deviation``, None: made
-        here without track ids, against the nominal body) when the file has one, else the 2D-agreement stage
+        here without track ids, against the nominal body; the track features from ``ids``, the players' track ids,
+        through the estimator's running means, or with ``keys`` and ``frame_ids`` over samples in frame order per
+        player, else this frame's own) when the file has one, else the 2D-agreement stage
         (`perception.pose.calibration.AgreementCalibration`)."""
         cal = getattr(self.model, "calibration", None)
         evidence, stage = getattr(cal, "evidence", None), getattr(cal, "agreement", None)
@@ -254,8 +260,13 @@ class PoseEstimator:
         if len(idx) and evidence is not None:
             r = joints if raw is None else raw
             dev = self.deviation(list(range(len(conf))), joints, boxes) if dev is None else dev
+            track = None
+            if evidence.uses_track and (ids is not None or keys is not None):
+                vals = frame_evidence(np.asarray(r)[idx], joints[idx])
+                track = (causal_means(vals, np.asarray(keys)[idx], np.asarray(frame_ids)[idx]) if keys is not None
+                         else self.track_evidence.means([ids[i] for i in idx], vals))
             f = evidence.features(out[idx], np.asarray(r)[idx], joints[idx], pose2d[idx], self.rig.cameras,
-                                  boxes[idx], None if points is None else [points[i] for i in idx], dev[idx])
+                                  boxes[idx], None if points is None else [points[i] for i in idx], dev[idx], track)
             out[idx] = evidence.apply(out[idx], f)
         elif len(idx):
             d = disagreement_2d(joints[idx], pose2d[idx], self.rig.cameras, boxes[idx])
@@ -423,7 +434,7 @@ class PoseEstimator:
             main = states == (int(PoseState.POINTS_ONLY) if self.model.cfg.mode == "points" else
                               int(PoseState.IMAGES_ONLY) if self.model.cfg.mode == "heatmaps" else
                               int(PoseState.ESTIMATED))
-            conf = self.rescale_by_2d(joints, conf, pose2d, boxes, main, raw, points, dev)
+            conf = self.rescale_by_2d(joints, conf, pose2d, boxes, main, raw, points, dev, ids)
         self.flag_implausible(ids, joints, conf, states, boxes, dev)
         for k, tid in enumerate(ids):
             poses[tid] = Pose(tid, joints[k].astype(np.float64), conf[k].astype(np.float64), PoseState(int(states[k])))

@@ -211,3 +211,18 @@ def test_step_reports_the_stages_confidences(rig, skeletons, project_all, tmp_pa
         # sigmoid(2) = 0.881 for every placed joint, times the plausibility flag's scale of the player
         scale = p.confidence / 0.8807970779778823
         assert np.allclose(scale, scale[0]) and 0 < scale[0] <= 1
+
+
+def test_track_features_are_causal_running_means():
+    from perception.pose.calibration_evidence import TrackEvidence, causal_means
+
+    vals = np.array([[1.0, 0.0], [3.0, 2.0], [10.0, 10.0], [5.0, 4.0]])
+    keys, frames = np.array([7, 7, 8, 7]), np.array([2, 1, 1, 3])  # player 7's frames out of order
+    out = causal_means(vals, keys, frames)
+    np.testing.assert_allclose(out, [[2.0, 1.0], [3.0, 2.0], [10.0, 10.0], [3.0, 2.0]])
+    live = TrackEvidence()
+    np.testing.assert_allclose(live.means([7], vals[1:2]), [[3.0, 2.0]])  # frame 1
+    np.testing.assert_allclose(live.means([7, 8], vals[[0, 2]]), [[2.0, 1.0], [10.0, 10.0]])  # frame 2
+    np.testing.assert_allclose(
+        live.means([7], vals[3:4]), [[3.0, 2.0]]
+    )  # frame 3: the same as over the samples
