@@ -198,10 +198,8 @@ def test_step_reports_the_stages_confidences(rig, skeletons, project_all, tmp_pa
     )
     plain = make_pose_estimator(PoseConfig(), rig, checkpoint=tmp_path / "t.pt", variant="fast")
     before = plain.step(frame, tracks, None)
-    names = ("logit_conf", "log_points", "bone_dev", "rel_height", "flag_dev")
-    stage = EvidenceCalibration(
-        names, np.array([0.0, 0.0, 0.0, 0.0, 0.0]), np.full(15, 2.0), np.zeros(5), np.ones(5)
-    )
+    names = ("logit_conf", "log_points", "bone_dev", "rel_height", "flag_dev", "track_log_shift")
+    stage = EvidenceCalibration(names, np.zeros(6), np.full(15, 2.0), np.zeros(6), np.ones(6))
     cal = ConfidenceCalibration(np.ones(15), np.zeros(15), evidence=stage)
     calibration_path(tmp_path / "t.pt").write_text(json.dumps(cal.to_json()))
     est = make_pose_estimator(PoseConfig(), rig, checkpoint=tmp_path / "t.pt", variant="fast")
@@ -211,6 +209,7 @@ def test_step_reports_the_stages_confidences(rig, skeletons, project_all, tmp_pa
         # sigmoid(2) = 0.881 for every placed joint, times the plausibility flag's scale of the player
         scale = p.confidence / 0.8807970779778823
         assert np.allclose(scale, scale[0]) and 0 < scale[0] <= 1
+    assert sorted(est.track_evidence._n) == [10, 11, 12]  # one running mean per estimated track
 
 
 def test_track_features_are_causal_running_means():
