@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-__all__ = ["ColdStartConfig", "cold_swaps", "undo_cold_swaps"]
+__all__ = ["ColdStartConfig", "cold_swaps", "contacts", "undo_cold_swaps"]
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class _Look:
         return m / n if n > 0 else None
 
 
-def _contacts(frame: np.ndarray, track: np.ndarray, xy: np.ndarray, last: int, contact_m: float) -> list:
+def contacts(frame: np.ndarray, track: np.ndarray, xy: np.ndarray, last: int, contact_m: float) -> list:
     """(frame of closest approach, track a, track b) of every contact before frame ``last``, latest first."""
     near: dict[tuple[int, int], list[tuple[int, float]]] = {}
     early = frame < last
@@ -104,7 +104,7 @@ def cold_swaps(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray
     last, win = round(cfg.cold_s * rate_hz), max(1, round(cfg.window_s * rate_hz))
     later = frame >= last
     found = []
-    for c, a, b in _contacts(frame, track, samples[["x", "y"]].to_numpy(), last, cfg.contact_m):
+    for c, a, b in contacts(frame, track, samples[["x", "y"]].to_numpy(), last, cfg.contact_m):
         at_a, at_b = ids[(frame == c) & (track == a)], ids[(frame == c) & (track == b)]
         x, y = int(at_a[0]), int(at_b[0])
         if x == y or 0 in (x, y):

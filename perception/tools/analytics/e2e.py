@@ -14,7 +14,10 @@ compared through the one that follows them most. The recorded samples are correc
 (``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum — carried back to the crossing with the identity's previous track; ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
-identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each
+identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
+swap at any contact of the game is undone where the two identities' whole-game look tells it
+(``perception.identity.contact_judge``; ``--no-contact-judge``; the swaps it judged, and whether the truth
+says they were real, in the JSON's ``contact_swaps``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
 contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
@@ -34,6 +37,7 @@ from perception.analytics.batch import batch_stats
 from perception.analytics.config import AnalyticsConfig
 from perception.identity import IdentityConfig, IdentityLayer
 from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
+from perception.identity.contact_judge import ContactJudgeConfig, undo_contact_swaps
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
 from perception.types import Tracks
@@ -54,10 +58,12 @@ class E2EResult:
     frames: int = 0
     summary: dict = field(default_factory=dict)
     teams: dict = field(default_factory=dict)  # perception.analytics.teams_eval.team_accuracy (with images)
+    contact_swaps: list[dict] = field(default_factory=list)  # perception.tools.analytics.e2e_swaps.swap_truth
 
     def to_json(self) -> dict:
         return {"source": self.source, "frames": self.frames, "people": self.people, "track_ids": self.track_ids,
-                "identities": self.identities, "summary": self.summary, "teams": self.teams, "players": self.rows}
+                "identities": self.identities, "summary": self.summary, "teams": self.teams,
+                "contact_swaps": self.contact_swaps, "players": self.rows}
 
 
 def hawkeye_sample_path() -> Path | None:
@@ -213,7 +219,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
             retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0, team_sheet: str | None = "sim",
-            tracklets: TrackletConfig | None = None, cold: ColdStartConfig | None = ColdStartConfig()) -> E2EResult:
+            tracklets: TrackletConfig | None = None, cold: ColdStartConfig | None = ColdStartConfig(),
+            judge: ContactJudgeConfig | None = ContactJudgeConfig()) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures."""
@@ -232,6 +239,12 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
         samples = retro_correct(samples, rate_hz, retro)
     if cold is not None:
         samples = undo_cold_swaps(samples, _features(tracks), rate_hz, cold)
+    swaps = []
+    if judge is not None:
+        from perception.tools.analytics.e2e_swaps import swap_truth
+
+        samples, found = undo_contact_swaps(samples, _features(tracks), rate_hz, judge)
+        swaps = swap_truth(found, samples, run.gts, rate_hz, judge.window_s)
     if tracklets is not None:
         samples = _relabel(samples, tracks, rate_hz, tracklets)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
@@ -243,7 +256,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     _add_gaps(rows, samples, run.gts, rate_hz, gap_s, counts)
     res = E2EResult(spec if kind == "procedural" else f"hawkeye_1_1 on soccer-16, seed {seed}", rows,
                     identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
-                    frames=len(run.gts))
+                    frames=len(run.gts), contact_swaps=swaps)
     res.summary = _summary(rows, dist_pct, top_mps)
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
@@ -316,6 +329,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-cold-start", action="store_true",
                         help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
                              "shows (perception.identity.cold_start; on by default, recorded stats only)")
+    parser.add_argument("--no-contact-judge", action="store_true",
+                        help="do not undo the tracker swaps at any contact of the game that the two identities' "
+                             "whole-game look shows (perception.identity.contact_judge; on by default, recorded "
+                             "stats only)")
     parser.add_argument("--tracklets", action="store_true",
                         help="give each tracklet (a track between contacts its appearance does not show were the "
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "
@@ -378,6 +395,7 @@ def run(args) -> int:
                   retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s,
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
                   tracklets=TrackletConfig() if args.tracklets else None,
-                  cold=None if args.no_cold_start else ColdStartConfig())
+                  cold=None if args.no_cold_start else ColdStartConfig(),
+                  judge=None if args.no_contact_judge else ContactJudgeConfig())
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

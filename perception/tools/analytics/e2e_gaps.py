@@ -5,7 +5,10 @@ held by no track until the identity layer gave them back). The batch stats engin
 ``max_gap_s`` with a straight line between the two ends (``bridged``) and ends the trajectory at a longer
 one (``dropped``: the distance run in it is not counted at all). ``gap_figures`` measures both per identity
 and, from the simulator's truth, the distance the person really covered in those gaps, so that a row shows
-how much of its distance is a straight line and what that line missed.
+how much of its distance is a straight line and what that line missed. It also counts, over all the gaps,
+the seconds the truth had the person off the court (``off_court_s``: outside the playing area or not in the
+truth at all) and out of every sensor (``unseen_s``: no LiDAR point of theirs in any node and nothing of them
+visible in any camera): a miss there no identity fix can mend, only a longer or better bridge.
 """
 
 from __future__ import annotations
@@ -25,6 +28,32 @@ def _truth_tracks(gts: list, rate_hz: float) -> dict[int, tuple[np.ndarray, np.n
     return {p: (np.array([r[0] for r in v]), np.array([r[1:] for r in v])) for p, v in per.items()}
 
 
+def _unobserved(gts: list) -> dict[int, dict[int, tuple[bool, bool]]]:
+    """Person id -> frame -> (off the court, out of every sensor) by the truth (frames they are in it)."""
+    out: dict[int, dict[int, tuple[bool, bool]]] = {}
+    for k, gt in enumerate(gts):
+        pids = np.asarray(gt.player_ids, np.int64)
+        seen = np.zeros(len(pids), bool)
+        for labels in (gt.point_labels or {}).values():
+            seen |= np.isin(pids, np.asarray(labels))
+        for vis in (gt.visibility or {}).values():
+            seen |= np.asarray(vis, np.float64)[: len(pids)] > 0
+        on = np.asarray(gt.on_court, bool) if gt.on_court is not None else np.ones(len(pids), bool)
+        sensed = bool(gt.point_labels or gt.visibility)
+        for j, p in enumerate(pids.tolist()):
+            out.setdefault(p, {})[k] = (not bool(on[j]), sensed and not bool(seen[j]))
+    return out
+
+
+def _hidden_s(marks: dict[int, tuple[bool, bool]] | None, f0: int, f1: int, rate_hz: float) -> tuple[float, float]:
+    """(off the court, out of every sensor) seconds of the frames strictly between f0 and f1; a frame the
+    person is missing from the truth counts as off the court."""
+    if marks is None:
+        return 0.0, 0.0
+    got = [marks.get(g, (True, False)) for g in range(f0 + 1, f1)]
+    return sum(m[0] for m in got) / rate_hz, sum(m[1] for m in got) / rate_hz
+
+
 def _path_m(truth: tuple[np.ndarray, np.ndarray] | None, f0: int, f1: int) -> float:
     """The distance the person covered between frames f0 and f1 (truth frames inside, both ends included)."""
     if truth is None:
@@ -36,19 +65,25 @@ def _path_m(truth: tuple[np.ndarray, np.ndarray] | None, f0: int, f1: int) -> fl
 
 def gap_figures(samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
                 person_of: dict[int, int]) -> dict[int, dict]:
-    """identity -> {bridged_s, bridged_line_m, bridged_truth_m, dropped_s, dropped_truth_m} over the
-    identity's gaps (more than one frame between two samples; ``gap_s``: the longest bridged), the truth
-    distances those of ``person_of[identity]``, the person the identity follows most."""
+    """identity -> {bridged_s, bridged_line_m, bridged_truth_m, dropped_s, dropped_truth_m, off_court_s,
+    unseen_s} over the identity's gaps (more than one frame between two samples; ``gap_s``: the longest
+    bridged), the truth figures those of ``person_of[identity]``, the person the identity follows most."""
     truth = _truth_tracks(gts, rate_hz)
+    hidden = _unobserved(gts)
     out: dict[int, dict] = {}
     for ident, g in samples.groupby("player_id"):
         f = np.round(g["t"].to_numpy() * rate_hz).astype(np.int64)
         order = np.argsort(f)
         f, xy = f[order], g[["x", "y"]].to_numpy()[order]
-        fig = dict.fromkeys(("bridged_s", "bridged_line_m", "bridged_truth_m", "dropped_s", "dropped_truth_m"), 0.0)
+        fig = dict.fromkeys(("bridged_s", "bridged_line_m", "bridged_truth_m", "dropped_s", "dropped_truth_m",
+                             "off_court_s", "unseen_s"), 0.0)
         person = truth.get(person_of.get(int(ident), -1))
+        marks = hidden.get(person_of.get(int(ident), -1))
         for k in np.flatnonzero(np.diff(f) > 1):
             span_s = (f[k + 1] - f[k]) / rate_hz
+            off, unseen = _hidden_s(marks, int(f[k]), int(f[k + 1]), rate_hz)
+            fig["off_court_s"] += off
+            fig["unseen_s"] += unseen
             walked = _path_m(person, int(f[k]), int(f[k + 1]))
             if span_s <= gap_s + 1e-9:
                 fig["bridged_s"] += span_s

@@ -35,3 +35,22 @@ def test_bridged_and_dropped_gaps_are_measured_against_the_truth():
     assert abs(fig["dropped_truth_m"] - 7.1 * 1.5) < 0.05
     whole = gap_figures(samples.iloc[:0], gts, RATE, 5.0, {})
     assert whole == {}
+
+
+def test_a_gap_the_truth_had_off_the_court_or_unseen_is_counted_as_such():
+    xy, gts = _truth()
+    for i in range(100, 130):  # 3 s off the court, of which 1 s out of every sensor
+        gts[i].on_court[:] = False
+    for i in range(len(gts)):
+        seen = not 110 <= i < 120
+        gts[i].point_labels = {"n0": np.array([7, -1] if seen else [-1], np.int32)}
+        gts[i].visibility = {"c0": np.array([0.8 if seen else 0.0])}
+    keep = np.ones(len(xy), bool)
+    keep[95:135] = False
+    keep[200:210] = False  # a gap on the court, seen: neither
+    f = np.flatnonzero(keep)
+    samples = pd.DataFrame({"t": f / RATE, "player_id": 3, "x": xy[f, 0], "y": xy[f, 1], "track_id": 1})
+    fig = gap_figures(samples, gts, RATE, 5.0, {3: 7})[3]
+    assert fig["off_court_s"] == 3.0 and fig["unseen_s"] == 1.0
+    none = gap_figures(samples, gts, RATE, 5.0, {3: 99})[3]  # a person the truth never had
+    assert none["off_court_s"] == 0.0 and none["unseen_s"] == 0.0

@@ -1,0 +1,135 @@
+"""Tracker swaps at any contact of a recorded game, judged by the whole game's look of each identity.
+
+``perception.identity.cold_start`` judges the contacts of a game's first seconds by each identity's later
+look. A tracker id swap later in the game that the identity layer never undoes leaves the same mark: each
+identity follows its track onto the other player from the contact on (or, read from the other end, before it).
+Once the game is recorded, each identity's look over the whole game is known. So, at every contact of two
+tracks (the closest approach of a stretch of frames within ``contact_m``), in time order, each identity's
+**profile** is the mean of its standardised appearance features over the game with the ``exclude_s`` either
+side of the contact left out, and the two tracks' features in the ``window_s`` before and after it are
+compared with the two profiles (cosine). Where one side reads swapped (each track like the other's identity)
+and the other side reads kept, each by ``margin`` on the sum, the tracker swapped them there and the profiles
+tell which side is wrong: the two tracks' samples under their identities on the swapped side (back to each
+track's start, or on to its end) exchange their identities. Each undo updates the profiles of the contacts
+after it. Recorded figures only; the live layer and its identities are untouched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from perception.identity.cold_start import contacts
+
+__all__ = ["ContactJudgeConfig", "JudgedSwap", "judge_contacts", "undo_contact_swaps"]
+
+
+@dataclass(frozen=True)
+class ContactJudgeConfig:
+    contact_m: float = 1.0  # two tracks this near: a contact
+    window_s: float = 3.0  # each track's features this long before and after the contact
+    exclude_s: float = 5.0  # an identity's profile leaves out its samples this near the contact
+    margin: float = 0.3  # the swapped reading beats the kept one by this much (sum of two cosines), both sides
+    min_features: int = 5  # features a window or a profile needs (fewer: no judgement)
+
+    def __post_init__(self) -> None:
+        from perception.errors import ConfigError
+
+        for name in ("contact_m", "window_s", "margin"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"contact_judge.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        if not self.exclude_s >= 0:
+            raise ConfigError("contact_judge.exclude_s", f"must be >= 0, got {self.exclude_s!r}")
+        if self.min_features < 1:
+            raise ConfigError("contact_judge.min_features", f"must be >= 1, got {self.min_features!r}")
+
+
+@dataclass(frozen=True)
+class JudgedSwap:
+    """Tracks ``track_a`` and ``track_b`` swapped at ``frame``; their samples ``side`` ("before" / "after")
+    of it exchanged identities ``ident_a`` and ``ident_b``; ``score``: the smaller of the two sides' margins."""
+
+    frame: int
+    track_a: int
+    track_b: int
+    ident_a: int
+    ident_b: int
+    side: str
+    score: float
+
+
+def _standardised(samples: pd.DataFrame, features: dict, frame: np.ndarray, track: np.ndarray):
+    """Per sample its standardised feature (rows of zeros where none) and whether it has one."""
+    allf = np.asarray(list(features.values()), np.float64)
+    mean, scale = allf.mean(axis=0), allf.std(axis=0) + 1e-6
+    z = np.zeros((len(samples), allf.shape[1]))
+    has = np.zeros(len(samples), bool)
+    for k, key in enumerate(zip(frame.tolist(), track.tolist(), strict=True)):
+        f = features.get(key)
+        if f is not None:
+            z[k], has[k] = (np.asarray(f, np.float64).ravel() - mean) / scale, True
+    return z, has
+
+
+def _unit_mean(z: np.ndarray, sel: np.ndarray, min_features: int) -> np.ndarray | None:
+    if int(sel.sum()) < min_features:
+        return None
+    m = z[sel].mean(axis=0)
+    n = float(np.linalg.norm(m))
+    return m / n if n > 0 else None
+
+
+def _swapped_by(prof: list, va: np.ndarray, vb: np.ndarray) -> float:
+    """How much more tracks a, b read as identities y, x than as x, y (sum of two cosines)."""
+    return float(va @ prof[1] + vb @ prof[0] - va @ prof[0] - vb @ prof[1])
+
+
+def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
+                   config: ContactJudgeConfig | None = None) -> tuple[np.ndarray, list[JudgedSwap]]:
+    """Per sample of ``samples`` (t, player_id, x, y, track_id) the identity with the contact swaps undone, and
+    the swaps found; ``features``: (frame, track id) -> the track's appearance feature of that frame."""
+    cfg = config or ContactJudgeConfig()
+    frame = np.round(samples["t"].to_numpy() * rate_hz).astype(np.int64)
+    track = samples["track_id"].to_numpy().astype(np.int64)
+    ids = samples["player_id"].to_numpy().astype(np.int64).copy()
+    if not features or samples.empty:
+        return ids, []
+    z, has = _standardised(samples, features, frame, track)
+    win, ex = max(1, round(cfg.window_s * rate_hz)), round(cfg.exclude_s * rate_hz)
+    found: list[JudgedSwap] = []
+    xy = samples[["x", "y"]].to_numpy()
+    for c, a, b in sorted(contacts(frame, track, xy, int(frame.max()) + 1, cfg.contact_m)):
+        at_a, at_b = ids[(frame == c) & (track == a)], ids[(frame == c) & (track == b)]
+        x, y = int(at_a[0]), int(at_b[0])
+        if x == y or 0 in (x, y):
+            continue
+        away = has & (np.abs(frame - c) > ex)
+        prof = [_unit_mean(z, away & (ids == i), cfg.min_features) for i in (x, y)]
+        before, after = (frame >= c - win) & (frame < c), (frame > c) & (frame <= c + win)
+        sides = [[_unit_mean(z, has & rng & (track == t), cfg.min_features) for t in (a, b)]
+                 for rng in (before, after)]
+        if any(v is None for v in (*prof, *sides[0], *sides[1])):
+            continue
+        s0, s1 = _swapped_by(prof, *sides[0]), _swapped_by(prof, *sides[1])
+        if s0 >= cfg.margin and -s1 >= cfg.margin:
+            side, on, score = "before", frame < c, min(s0, -s1)
+        elif s1 >= cfg.margin and -s0 >= cfg.margin:
+            side, on, score = "after", frame > c, min(s1, -s0)
+        else:
+            continue
+        sel_a, sel_b = on & (track == a) & (ids == x), on & (track == b) & (ids == y)
+        ids[sel_a], ids[sel_b] = y, x
+        found.append(JudgedSwap(int(c), a, b, x, y, side, round(score, 3)))
+    return ids, found
+
+
+def undo_contact_swaps(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
+                       config: ContactJudgeConfig | None = None) -> tuple[pd.DataFrame, list[JudgedSwap]]:
+    """``samples`` with the contact swaps undone (see the module docstring), and the swaps."""
+    ids, found = judge_contacts(samples, features, rate_hz, config)
+    out = samples.copy()
+    out["player_id"] = ids
+    out = out.drop_duplicates(["t", "player_id"], keep="first")
+    return out.sort_values(["player_id", "t"], ignore_index=True), found
