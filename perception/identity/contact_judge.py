@@ -4,7 +4,8 @@
 look. A tracker id swap later in the game that the identity layer never undoes leaves the same mark: each
 identity follows its track onto the other player from the contact on (or, read from the other end, before it).
 Once the game is recorded, each identity's look over the whole game is known. So, at every contact of two
-tracks (the closest approach of a stretch of frames within ``contact_m``), in time order, each identity's
+tracks (the closest approach of a stretch of frames within ``contact_m``; of the same two tracks' contacts, the
+first of those within ``window_s`` of each other), in time order, each identity's
 **profile** is the mean of its standardised appearance features over the game with the ``exclude_s`` either
 side of the contact left out, and the two tracks' features in the ``window_s`` before and after it are
 compared with the two profiles (cosine). Where one side reads swapped (each track like the other's identity)
@@ -86,6 +87,18 @@ def _swapped_by(prof: list, va: np.ndarray, vb: np.ndarray) -> float:
     return float(va @ prof[1] + vb @ prof[0] - va @ prof[0] - vb @ prof[1])
 
 
+def _judged(every: list[tuple[int, int, int]], win: int) -> list[tuple[int, int, int]]:
+    """The contacts to judge, in time order: of the same two tracks' contacts, none within ``win`` frames of
+    the last one judged (their windows would overlap: one contact, broken by a missed frame)."""
+    out, last = [], {}
+    for c, a, b in every:
+        pair = (min(a, b), max(a, b))
+        if c - last.get(pair, -(10**12)) > win:
+            last[pair] = c
+            out.append((c, a, b))
+    return out
+
+
 def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
                    config: ContactJudgeConfig | None = None) -> tuple[np.ndarray, list[JudgedSwap]]:
     """Per sample of ``samples`` (t, player_id, x, y, track_id) the identity with the contact swaps undone, and
@@ -100,7 +113,8 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
     win, ex = max(1, round(cfg.window_s * rate_hz)), round(cfg.exclude_s * rate_hz)
     found: list[JudgedSwap] = []
     xy = samples[["x", "y"]].to_numpy()
-    for c, a, b in sorted(contacts(frame, track, xy, int(frame.max()) + 1, cfg.contact_m)):
+    every = sorted(contacts(frame, track, xy, int(frame.max()) + 1, cfg.contact_m))
+    for c, a, b in _judged(every, win):
         at_a, at_b = ids[(frame == c) & (track == a)], ids[(frame == c) & (track == b)]
         x, y = int(at_a[0]), int(at_b[0])
         if x == y or 0 in (x, y):

@@ -17,7 +17,9 @@ tracker swap at a contact of the game's first 15 s (while the layer's galleries 
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
 swap at any contact of the game is undone where the two identities' whole-game look tells it
 (``perception.identity.contact_judge``; ``--no-contact-judge``; the swaps it judged, and whether the truth
-says they were real, in the JSON's ``contact_swaps``), each
+says they were real, in the JSON's ``contact_swaps``), an identity's short detours onto other players' tracks
+(a jump no player runs into or out of them, a look unlike the identity's own) are taken from it
+(``perception.identity.detours``; ``--no-detours``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
 contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
 """
@@ -38,6 +40,7 @@ from perception.analytics.config import AnalyticsConfig
 from perception.identity import IdentityConfig, IdentityLayer
 from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
 from perception.identity.contact_judge import ContactJudgeConfig, undo_contact_swaps
+from perception.identity.detours import DetourConfig, remove_detours
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
 from perception.types import Tracks
@@ -220,7 +223,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
             retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0, team_sheet: str | None = "sim",
             tracklets: TrackletConfig | None = None, cold: ColdStartConfig | None = ColdStartConfig(),
-            judge: ContactJudgeConfig | None = ContactJudgeConfig()) -> E2EResult:
+            judge: ContactJudgeConfig | None = ContactJudgeConfig(),
+            detours: DetourConfig | None = DetourConfig()) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures."""
@@ -245,6 +249,9 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
 
         samples, found = undo_contact_swaps(samples, _features(tracks), rate_hz, judge)
         swaps = swap_truth(found, samples, run.gts, rate_hz, judge.window_s)
+    removed = 0
+    if detours is not None:
+        samples, removed = remove_detours(samples, _features(tracks), rate_hz, detours)
     if tracklets is not None:
         samples = _relabel(samples, tracks, rate_hz, tracklets)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
@@ -257,7 +264,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     res = E2EResult(spec if kind == "procedural" else f"hawkeye_1_1 on soccer-16, seed {seed}", rows,
                     identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
                     frames=len(run.gts), contact_swaps=swaps)
-    res.summary = _summary(rows, dist_pct, top_mps)
+    res.summary = {**_summary(rows, dist_pct, top_mps), "contact_swaps": len(swaps),
+                   "contact_swaps_real": sum(w["real"] is True for w in swaps), "detour_samples": removed}
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
@@ -333,6 +341,9 @@ def add_arguments(parser) -> None:
                         help="do not undo the tracker swaps at any contact of the game that the two identities' "
                              "whole-game look shows (perception.identity.contact_judge; on by default, recorded "
                              "stats only)")
+    parser.add_argument("--no-detours", action="store_true",
+                        help="keep an identity's short detours onto other players' tracks (perception.identity."
+                             "detours; on by default, recorded stats only)")
     parser.add_argument("--tracklets", action="store_true",
                         help="give each tracklet (a track between contacts its appearance does not show were the "
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "
@@ -396,6 +407,7 @@ def run(args) -> int:
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
                   tracklets=TrackletConfig() if args.tracklets else None,
                   cold=None if args.no_cold_start else ColdStartConfig(),
-                  judge=None if args.no_contact_judge else ContactJudgeConfig())
+                  judge=None if args.no_contact_judge else ContactJudgeConfig(),
+                  detours=None if args.no_detours else DetourConfig())
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

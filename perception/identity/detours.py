@@ -1,0 +1,120 @@
+"""Detours: an identity's short excursion onto other tracks that the identity layer took and took back.
+
+When the layer loses a player for a moment, their identity may go onto another player's short-lived
+tracks and come back to its own player a second or two later: its recorded samples then credit it with a
+path it never ran, and a jump at each end. Over a recorded game an identity's samples are split into
+**runs** (one track, samples at most ``gap_s`` apart); a run held at least ``anchor_s`` is an **anchor**.
+A **detour** is the runs between two anchors P and Q, together at most ``max_s`` long, where the step into
+or out of them is a jump no player runs (faster than ``jump_mps``) while P's end to Q's start is not, and
+whose look (the mean of their standardised appearance features) is farther from the identity's own (its
+anchors' mean) than ``look_max`` (cosine; too few features: no judgement). A detour's samples are taken
+from the identity; the stats then bridge the gap from P to Q. Recorded figures only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["DetourConfig", "detours", "remove_detours"]
+
+
+@dataclass(frozen=True)
+class DetourConfig:
+    gap_s: float = 0.5  # a run's samples at most this far apart
+    anchor_s: float = 2.0  # a run held this long is the identity's own player
+    max_s: float = 4.0  # a detour from P's end to Q's start is at most this long
+    jump_mps: float = 10.0  # a step faster than this is no player's
+    look_max: float = 0.5  # the detour's look is at most this like the identity's own (cosine)
+    min_features: int = 3  # features the detour and the anchors need
+
+    def __post_init__(self) -> None:
+        from perception.errors import ConfigError
+
+        for name in ("gap_s", "anchor_s", "max_s", "jump_mps"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"detours.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        if not -1.0 <= self.look_max <= 1.0:
+            raise ConfigError("detours.look_max", f"must be in [-1, 1], got {self.look_max!r}")
+        if self.min_features < 1:
+            raise ConfigError("detours.min_features", f"must be >= 1, got {self.min_features!r}")
+
+
+def _runs(f: np.ndarray, tr: np.ndarray, gap: int) -> list[tuple[int, int]]:
+    """(first, last) sample index of each run of one track, samples at most ``gap`` frames apart."""
+    cut = np.flatnonzero((tr[1:] != tr[:-1]) | (np.diff(f) > gap)) + 1
+    return list(zip(np.r_[0, cut].tolist(), (np.r_[cut, len(f)] - 1).tolist(), strict=True))
+
+
+def _speed(xy: np.ndarray, f: np.ndarray, i: int, j: int, rate_hz: float) -> float:
+    return float(np.linalg.norm(xy[j] - xy[i]) / max((f[j] - f[i]) / rate_hz, 1e-9))
+
+
+def _look(z: np.ndarray, has: np.ndarray, sel: np.ndarray, min_features: int) -> np.ndarray | None:
+    sel = sel & has
+    if int(sel.sum()) < min_features:
+        return None
+    m = z[sel].mean(axis=0)
+    n = float(np.linalg.norm(m))
+    return m / n if n > 0 else None
+
+
+def _identity_detours(f, tr, xy, z, has, rate_hz: float, cfg: DetourConfig) -> list[tuple[int, int]]:
+    """(first, last) sorted sample index of each detour of one identity's samples (sorted by frame)."""
+    runs = _runs(f, tr, max(1, round(cfg.gap_s * rate_hz)))
+    anchor = [(f[e] - f[s]) / rate_hz >= cfg.anchor_s for s, e in runs]
+    idx = [k for k, a in enumerate(anchor) if a]
+    own = np.zeros(len(f), bool)
+    for k in idx:
+        own[runs[k][0] : runs[k][1] + 1] = True
+    out = []
+    for p, q in zip(idx[:-1], idx[1:], strict=True):
+        if q == p + 1:
+            continue
+        pe, s0, s1, qs = runs[p][1], runs[p + 1][0], runs[q - 1][1], runs[q][0]
+        if (f[qs] - f[pe]) / rate_hz > cfg.max_s or _speed(xy, f, pe, qs, rate_hz) > cfg.jump_mps:
+            continue
+        if max(_speed(xy, f, pe, s0, rate_hz), _speed(xy, f, s1, qs, rate_hz)) <= cfg.jump_mps:
+            continue
+        span = np.zeros(len(f), bool)
+        span[s0 : s1 + 1] = True
+        mine, there = _look(z, has, own, cfg.min_features), _look(z, has, span, cfg.min_features)
+        if mine is not None and there is not None and float(mine @ there) <= cfg.look_max:
+            out.append((s0, s1))
+    return out
+
+
+def detours(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
+            config: DetourConfig | None = None) -> np.ndarray:
+    """Per sample of ``samples`` (t, player_id, x, y, track_id) whether it lies on a detour of its identity
+    (see the module docstring); ``features``: (frame, track id) -> the track's appearance feature."""
+    cfg = config or DetourConfig()
+    on = np.zeros(len(samples), bool)
+    if samples.empty or not features:
+        return on
+    frame = np.round(samples["t"].to_numpy() * rate_hz).astype(np.int64)
+    track = samples["track_id"].to_numpy().astype(np.int64)
+    ids = samples["player_id"].to_numpy().astype(np.int64)
+    allf = np.asarray(list(features.values()), np.float64)
+    mean, scale = allf.mean(axis=0), allf.std(axis=0) + 1e-6
+    xy = samples[["x", "y"]].to_numpy()
+    for ident in np.unique(ids):
+        rows = np.flatnonzero(ids == ident)
+        rows = rows[np.argsort(frame[rows], kind="stable")]
+        keys = zip(frame[rows].tolist(), track[rows].tolist(), strict=True)
+        got = [features.get(k) for k in keys]
+        has = np.array([g is not None for g in got])
+        z = np.array([(np.asarray(g, np.float64).ravel() - mean) / scale if g is not None else 0 * mean
+                      for g in got])
+        for s0, s1 in _identity_detours(frame[rows], track[rows], xy[rows], z, has, rate_hz, cfg):
+            on[rows[s0 : s1 + 1]] = True
+    return on
+
+
+def remove_detours(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
+                   config: DetourConfig | None = None) -> tuple[pd.DataFrame, int]:
+    """``samples`` without their identities' detours, and how many samples went."""
+    on = detours(samples, features, rate_hz, config)
+    return samples[~on].reset_index(drop=True), int(on.sum())
