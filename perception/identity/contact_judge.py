@@ -11,7 +11,8 @@ side of the contact left out, and the two tracks' features in the ``window_s`` b
 compared with the two profiles (cosine). Where one side reads swapped (each track like the other's identity)
 and the other side reads kept, each by ``margin`` on the sum, the tracker swapped them there and the profiles
 tell which side is wrong: the two tracks' samples under their identities on the swapped side (back to each
-track's start, or on to its end) exchange their identities. Each undo updates the profiles of the contacts
+track's start, or on to its end, but not past the two tracks' previous or next contact more than
+``rejoin_s`` away, where the tracker may have swapped them back) exchange their identities. Each undo updates the profiles of the contacts
 after it. Recorded figures only; the live layer and its identities are untouched.
 """
 
@@ -34,11 +35,12 @@ class ContactJudgeConfig:
     exclude_s: float = 5.0  # an identity's profile leaves out its samples this near the contact
     margin: float = 0.3  # the swapped reading beats the kept one by this much (sum of two cosines), both sides
     min_features: int = 5  # features a window or a profile needs (fewer: no judgement)
+    rejoin_s: float = 1.0  # the two tracks' next (previous) contact later (earlier) than this bounds the undo
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
 
-        for name in ("contact_m", "window_s", "margin"):
+        for name in ("contact_m", "window_s", "margin", "rejoin_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"contact_judge.{name}", f"must be > 0, got {getattr(self, name)!r}")
         if not self.exclude_s >= 0:
@@ -99,6 +101,15 @@ def _judged(every: list[tuple[int, int, int]], win: int) -> list[tuple[int, int,
     return out
 
 
+def _bounds(every: list[tuple[int, int, int]], c: int, a: int, b: int, rejoin: int) -> tuple[int, int]:
+    """The frames of tracks a and b's contacts before ``c - rejoin`` and after ``c + rejoin`` nearest to it
+    (where the tracker may have swapped them back; none: the recording's ends)."""
+    pair = {a, b}
+    same = [c2 for c2, a2, b2 in every if {a2, b2} == pair]
+    return (max((c2 for c2 in same if c2 < c - rejoin), default=-(10**12)),
+            min((c2 for c2 in same if c2 > c + rejoin), default=10**12))
+
+
 def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
                    config: ContactJudgeConfig | None = None) -> tuple[np.ndarray, list[JudgedSwap]]:
     """Per sample of ``samples`` (t, player_id, x, y, track_id) the identity with the contact swaps undone, and
@@ -111,6 +122,7 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
         return ids, []
     z, has = _standardised(samples, features, frame, track)
     win, ex = max(1, round(cfg.window_s * rate_hz)), round(cfg.exclude_s * rate_hz)
+    rejoin = round(cfg.rejoin_s * rate_hz)
     found: list[JudgedSwap] = []
     xy = samples[["x", "y"]].to_numpy()
     every = sorted(contacts(frame, track, xy, int(frame.max()) + 1, cfg.contact_m))
@@ -127,10 +139,11 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
         if any(v is None for v in (*prof, *sides[0], *sides[1])):
             continue
         s0, s1 = _swapped_by(prof, *sides[0]), _swapped_by(prof, *sides[1])
+        lo, hi = _bounds(every, c, a, b, rejoin)
         if s0 >= cfg.margin and -s1 >= cfg.margin:
-            side, on, score = "before", frame < c, min(s0, -s1)
+            side, on, score = "before", (frame < c) & (frame > lo), min(s0, -s1)
         elif s1 >= cfg.margin and -s0 >= cfg.margin:
-            side, on, score = "after", frame > c, min(s1, -s0)
+            side, on, score = "after", (frame > c) & (frame < hi), min(s1, -s0)
         else:
             continue
         sel_a, sel_b = on & (track == a) & (ids == x), on & (track == b) & (ids == y)
