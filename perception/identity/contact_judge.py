@@ -7,12 +7,13 @@ Once the game is recorded, each identity's look over the whole game is known. So
 tracks (the closest approach of a stretch of frames within ``contact_m``; of the same two tracks' contacts, the
 first of those within ``window_s`` of each other), in time order, each identity's
 **profile** is the mean of its standardised appearance features over the game with the ``exclude_s`` either
-side of the contact left out, and the two tracks' features in the ``window_s`` before and after it are
-compared with the two profiles (cosine). Where one side reads swapped (each track like the other's identity)
+side of the contact left out, and the two tracks' features in the ``window_s`` before and after it (their
+samples under the identity each holds at the contact) are compared with the two profiles (cosine). Where one side reads swapped (each track like the other's identity)
 and the other side reads kept, each by ``margin`` on the sum, the tracker swapped them there and the profiles
 tell which side is wrong: the two tracks' samples under their identities on the swapped side (back to each
 track's start, or on to its end, but not past the two tracks' previous or next contact more than
-``rejoin_s`` away, where the tracker may have swapped them back) exchange their identities. Each undo updates the profiles of the contacts
+``rejoin_s`` away, where the tracker may have swapped them back, nor past the first ``follow_s`` step, going
+away from the contact, whose look reads as the track's own identity) exchange their identities. Each undo updates the profiles of the contacts
 after it. Recorded figures only; the live layer and its identities are untouched.
 """
 
@@ -36,6 +37,7 @@ class ContactJudgeConfig:
     margin: float = 0.3  # the swapped reading beats the kept one by this much (sum of two cosines), both sides
     min_features: int = 5  # features a window or a profile needs (fewer: no judgement)
     rejoin_s: float = 1.0  # the two tracks' next (previous) contact later (earlier) than this bounds the undo
+    follow_s: float = 1.0  # the undo goes on in steps this long while the track reads swapped (0: to the bound)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -43,6 +45,8 @@ class ContactJudgeConfig:
         for name in ("contact_m", "window_s", "margin", "rejoin_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"contact_judge.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        if not self.follow_s >= 0:
+            raise ConfigError("contact_judge.follow_s", f"must be >= 0, got {self.follow_s!r}")
         if not self.exclude_s >= 0:
             raise ConfigError("contact_judge.exclude_s", f"must be >= 0, got {self.exclude_s!r}")
         if self.min_features < 1:
@@ -110,6 +114,23 @@ def _bounds(every: list[tuple[int, int, int]], c: int, a: int, b: int, rejoin: i
             min((c2 for c2 in same if c2 > c + rejoin), default=10**12))
 
 
+def _while_swapped(z: np.ndarray, has: np.ndarray, frame: np.ndarray, sel: np.ndarray, prof: list, c: int,
+                   side: str, step: int, min_features: int) -> np.ndarray:
+    """``sel`` (one track's samples under its identity on the swapped side of contact ``c``) cut where, going
+    away from the contact in steps of ``step`` frames, a step's look first reads as its own identity (``prof[0]``)
+    rather than the other (``prof[1]``); a step with too few features goes on."""
+    if not sel.any():
+        return sel
+    f = frame[sel]
+    far = int(f.max() - c) if side == "after" else int(c - f.min())
+    for k in range(0, far + 1, step):
+        lo, hi = (c + 1 + k, c + 1 + k + step) if side == "after" else (c - k - step, c - k)
+        v = _unit_mean(z, sel & (frame >= lo) & (frame < hi), min_features)
+        if v is not None and float(v @ prof[1]) <= float(v @ prof[0]):
+            return sel & ((frame < lo) if side == "after" else (frame >= hi))
+    return sel
+
+
 def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
                    config: ContactJudgeConfig | None = None) -> tuple[np.ndarray, list[JudgedSwap]]:
     """Per sample of ``samples`` (t, player_id, x, y, track_id) the identity with the contact swaps undone, and
@@ -122,7 +143,7 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
         return ids, []
     z, has = _standardised(samples, features, frame, track)
     win, ex = max(1, round(cfg.window_s * rate_hz)), round(cfg.exclude_s * rate_hz)
-    rejoin = round(cfg.rejoin_s * rate_hz)
+    rejoin, follow = round(cfg.rejoin_s * rate_hz), round(cfg.follow_s * rate_hz)
     found: list[JudgedSwap] = []
     xy = samples[["x", "y"]].to_numpy()
     every = sorted(contacts(frame, track, xy, int(frame.max()) + 1, cfg.contact_m))
@@ -134,7 +155,7 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
         away = has & (np.abs(frame - c) > ex)
         prof = [_unit_mean(z, away & (ids == i), cfg.min_features) for i in (x, y)]
         before, after = (frame >= c - win) & (frame < c), (frame > c) & (frame <= c + win)
-        sides = [[_unit_mean(z, has & rng & (track == t), cfg.min_features) for t in (a, b)]
+        sides = [[_unit_mean(z, has & rng & (track == t) & (ids == i), cfg.min_features) for t, i in ((a, x), (b, y))]
                  for rng in (before, after)]
         if any(v is None for v in (*prof, *sides[0], *sides[1])):
             continue
@@ -147,6 +168,9 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
         else:
             continue
         sel_a, sel_b = on & (track == a) & (ids == x), on & (track == b) & (ids == y)
+        if follow:
+            sel_a = _while_swapped(z, has, frame, sel_a, prof, c, side, follow, cfg.min_features)
+            sel_b = _while_swapped(z, has, frame, sel_b, prof[::-1], c, side, follow, cfg.min_features)
         ids[sel_a], ids[sel_b] = y, x
         found.append(JudgedSwap(int(c), a, b, x, y, side, round(score, 3)))
     return ids, found

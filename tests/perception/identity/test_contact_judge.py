@@ -65,3 +65,25 @@ def test_bad_contact_judge_settings_name_the_key():
         ContactJudgeConfig(exclude_s=-1)
     with pytest.raises(ConfigError, match="contact_judge.min_features"):
         ContactJudgeConfig(min_features=0)
+
+
+def test_a_swap_the_tracker_took_back_at_the_next_contact_is_undone_only_in_between():
+    """a and b meet at frames 150 and 200; the tracker swapped them at the first meeting and back at the
+    second: only the samples in between change identity."""
+    rng = np.random.default_rng(1)
+    n = 600
+    ax = np.interp(np.arange(n), [0, 150, 175, 200, 599], [-4.0, 0.0, 3.0, 0.0, -4.0])
+    path = {"a": np.stack([ax, np.full(n, 0.15)], axis=1), "b": np.stack([-ax, np.full(n, -0.15)], axis=1)}
+    look = {p: rng.normal(size=16) for p in path}
+    rows, feats = [], {}
+    for f in range(n):
+        crossed = 150 < f < 200
+        for tr, person in ((1, "b" if crossed else "a"), (2, "a" if crossed else "b")):
+            rows.append((f / RATE, tr, *path[person][f], tr))
+            feats[(f, tr)] = look[person] + 0.3 * rng.normal(size=16)
+    df = pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
+    fixed, found = undo_contact_swaps(df, feats, RATE)
+    assert [(s.side, abs(s.frame - 150) <= 1) for s in found] == [("after", True)]
+    for ident, person in ((1, "a"), (2, "b")):
+        mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == n and (np.linalg.norm(mine - path[person], axis=1) > 1e-9).sum() <= 4
