@@ -163,7 +163,16 @@ def _summary(rows: list[dict], dist_pct: float, top_mps: float) -> dict:
             "distance_err_pct_mean": round(float(np.mean(d)), 3) if d else None,
             "top_speed_err_mps_max": round(max(s), 3) if s else None,
             "top_speed_err_mps_mean": round(float(np.mean(s)), 3) if s else None,
-            "met": bool(players) and len(ok) == len(players)}
+            "met": bool(players) and len(ok) == len(players),
+            "misses_off_court": _off_court_misses(players, ok)}
+
+
+def _off_court_misses(players: list[dict], ok: list[dict], least_s: float = 1.0) -> list[int]:
+    """The players who miss with at least ``least_s`` of their gaps off the court or out of every sensor by
+    the truth (``e2e_gaps``): a miss no identity fix can mend."""
+    met = {r["player_id"] for r in ok}
+    return [r["player_id"] for r in players if r["player_id"] not in met and "gaps" in r
+            and r["gaps"]["hidden_s"] >= least_s]
 
 
 def _reference(source: str, path: Path | None, gts: list, seconds: float, rate_hz: float, config: AnalyticsConfig):

@@ -7,8 +7,8 @@ one (``dropped``: the distance run in it is not counted at all). ``gap_figures``
 and, from the simulator's truth, the distance the person really covered in those gaps, so that a row shows
 how much of its distance is a straight line and what that line missed. It also counts, over all the gaps,
 the seconds the truth had the person off the court (``off_court_s``: outside the playing area or not in the
-truth at all) and out of every sensor (``unseen_s``: no LiDAR point of theirs in any node and nothing of them
-visible in any camera): a miss there no identity fix can mend, only a longer or better bridge.
+truth at all), out of every sensor (``unseen_s``: no LiDAR point of theirs in any node and nothing of them
+visible in any camera) and either (``hidden_s``): a miss there no identity fix can mend, only a longer or better bridge.
 """
 
 from __future__ import annotations
@@ -45,13 +45,13 @@ def _unobserved(gts: list) -> dict[int, dict[int, tuple[bool, bool]]]:
     return out
 
 
-def _hidden_s(marks: dict[int, tuple[bool, bool]] | None, f0: int, f1: int, rate_hz: float) -> tuple[float, float]:
-    """(off the court, out of every sensor) seconds of the frames strictly between f0 and f1; a frame the
-    person is missing from the truth counts as off the court."""
+def _hidden_s(marks: dict[int, tuple[bool, bool]] | None, f0: int, f1: int, rate_hz: float) -> tuple[float, ...]:
+    """(off the court, out of every sensor, either) seconds of the frames strictly between f0 and f1; a frame
+    the person is missing from the truth counts as off the court."""
     if marks is None:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0.0
     got = [marks.get(g, (True, False)) for g in range(f0 + 1, f1)]
-    return sum(m[0] for m in got) / rate_hz, sum(m[1] for m in got) / rate_hz
+    return tuple(sum(v) / rate_hz for v in ([m[0] for m in got], [m[1] for m in got], [any(m) for m in got]))
 
 
 def _path_m(truth: tuple[np.ndarray, np.ndarray] | None, f0: int, f1: int) -> float:
@@ -66,7 +66,7 @@ def _path_m(truth: tuple[np.ndarray, np.ndarray] | None, f0: int, f1: int) -> fl
 def gap_figures(samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
                 person_of: dict[int, int]) -> dict[int, dict]:
     """identity -> {bridged_s, bridged_line_m, bridged_truth_m, dropped_s, dropped_truth_m, off_court_s,
-    unseen_s} over the identity's gaps (more than one frame between two samples; ``gap_s``: the longest
+    unseen_s, hidden_s (either)} over the identity's gaps (more than one frame between two samples; ``gap_s``: the longest
     bridged), the truth figures those of ``person_of[identity]``, the person the identity follows most."""
     truth = _truth_tracks(gts, rate_hz)
     hidden = _unobserved(gts)
@@ -76,14 +76,15 @@ def gap_figures(samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
         order = np.argsort(f)
         f, xy = f[order], g[["x", "y"]].to_numpy()[order]
         fig = dict.fromkeys(("bridged_s", "bridged_line_m", "bridged_truth_m", "dropped_s", "dropped_truth_m",
-                             "off_court_s", "unseen_s"), 0.0)
+                             "off_court_s", "unseen_s", "hidden_s"), 0.0)
         person = truth.get(person_of.get(int(ident), -1))
         marks = hidden.get(person_of.get(int(ident), -1))
         for k in np.flatnonzero(np.diff(f) > 1):
             span_s = (f[k + 1] - f[k]) / rate_hz
-            off, unseen = _hidden_s(marks, int(f[k]), int(f[k + 1]), rate_hz)
+            off, unseen, either = _hidden_s(marks, int(f[k]), int(f[k + 1]), rate_hz)
             fig["off_court_s"] += off
             fig["unseen_s"] += unseen
+            fig["hidden_s"] += either
             walked = _path_m(person, int(f[k]), int(f[k + 1]))
             if span_s <= gap_s + 1e-9:
                 fig["bridged_s"] += span_s

@@ -31,3 +31,14 @@ def test_a_10m_jump_in_one_frame_leaves_batch_top_speed_alone():
     st = batch_stats(df, AnalyticsConfig(), rate_hz=10.0).players[1]
     assert st.top_speed_mps == pytest.approx(base.top_speed_mps, abs=0.02)
     assert st.sprint_count == base.sprint_count == 0
+
+
+def test_a_miss_with_its_player_off_the_court_in_a_gap_is_named():
+    from perception.tools.analytics.e2e import _summary
+
+    def row(pid, err, hidden):
+        return {"player_id": pid, "team": 0, "role": "", "identities": [pid], "distance_err_pct": err,
+                "top_speed_err_mps": 0.1, "distance_m": 100.0, "gaps": {"hidden_s": hidden}}
+
+    s = _summary([row(1, 0.5, 6.0), row(2, -10.0, 6.6), row(3, 4.0, 0.2)], 2.0, 0.3)
+    assert s["within_goal"] == 1 and s["misses_off_court"] == [2]

@@ -51,6 +51,6 @@ def test_a_gap_the_truth_had_off_the_court_or_unseen_is_counted_as_such():
     f = np.flatnonzero(keep)
     samples = pd.DataFrame({"t": f / RATE, "player_id": 3, "x": xy[f, 0], "y": xy[f, 1], "track_id": 1})
     fig = gap_figures(samples, gts, RATE, 5.0, {3: 7})[3]
-    assert fig["off_court_s"] == 3.0 and fig["unseen_s"] == 1.0
+    assert fig["off_court_s"] == 3.0 and fig["unseen_s"] == 1.0 and fig["hidden_s"] == 3.0
     none = gap_figures(samples, gts, RATE, 5.0, {3: 99})[3]  # a person the truth never had
     assert none["off_court_s"] == 0.0 and none["unseen_s"] == 0.0
