@@ -25,6 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("server.commands.replay", "serve a recording with seek and --speed"),
     "edge": ("server.commands.edge", "an edge server: fan a game out from NATS to its own viewers"),
     "demo": ("server.commands.demo", "simulated game -> server -> dashboard in one command, printing the URLs"),
+    "warmup": ("server.commands.warmup", "compile every numba kernel now (a fresh install's first run would, "
+               "some on a live game's first frames); scripts/bootstrap.sh runs it once"),
     "stats": ("perception.tools.analytics.cli", "player statistics (distance, speeds, sprints, zones, heatmaps) of a "
               "recording, sequence or provider file"),
     "emulate": ("perception.tools.live.cli_emulate", "emulated Livox units and cameras of a recorded game on loopback "

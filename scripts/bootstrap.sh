@@ -20,6 +20,9 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     headless=$(python -m pip show opencv-python-headless | sed -n 's/^Version: //p')
     python -m pip install -q --force-reinstall --no-deps "opencv-python-headless==$headless"
   fi
+  # Compile every numba kernel now (numba's cache, beside each module), not in the first demo's live game.
+  python -m perception.cli warmup \
+    || echo "courtside: the kernel warm-up failed; the kernels compile on first use instead" >&2
   touch "$stamp"
 fi
 if [ "${1:-}" = "test" ] && [ -f scripts/system-deps.sh ]; then

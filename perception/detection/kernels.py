@@ -90,6 +90,14 @@ def to_court(pts: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> 
 
 
 def warm_up() -> None:
-    """Compile ``transform_points`` now (a fresh install compiles it on first use, seconds of stall)."""
-    if HAVE_NUMBA:
-        to_court(np.zeros((1, 4), np.float32), np.eye(3), np.zeros(3))
+    """Compile (or load from numba's cache) every kernel now, with the argument types the detector passes (a
+    fresh install compiles them on first use: seconds of stall on a live stream's first frames)."""
+    if not HAVE_NUMBA:
+        return
+    f32 = np.float32
+    pts, eye, zero = np.zeros((1, 4), f32), np.eye(3, dtype=f32), np.zeros(3, f32)
+    to_court(pts, np.eye(3), np.zeros(3))
+    court_points_into(pts, eye, zero, True, np.empty((1, 4), f32), 0)  # cloud.py's merged cloud
+    xyz = np.zeros((2, 4), f32)[:, :3]  # the detector's slice of the cloud: layout "A" (with one row it is "C")
+    roi_heights(xyz, f32(0), f32(0), f32(0), f32(0), f32(1), True, f32(1), f32(1), np.zeros((0, 3), f32),
+                np.empty(2, f32), np.empty(2, np.bool_))

@@ -177,6 +177,12 @@ class HistogramEncoder:
         start = np.concatenate([[0], np.cumsum(heights)[:-1]])[:, None]
         return cum[start + y1] - cum[start + y0]
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) the counting kernel now, on one stand-in crop (a fresh install
+        compiles it on first use: seconds of stall on a live stream's first frames)."""
+        if HAVE_NUMBA:
+            self.encode([np.zeros((2, 2, 3), np.uint8)])
+
     def encode(self, crops: list[np.ndarray], compiled: bool = HAVE_NUMBA) -> np.ndarray:
         """(n, D) features of uint8 BGR crops (zeros for an empty crop); ``compiled``: count with the numba
         kernel, else with numpy (the same counts).

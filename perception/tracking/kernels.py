@@ -288,5 +288,6 @@ def warm_up() -> None:
     box[0, 3:6] = 1.0
     diou_pairs(box, box)
     diou_gated(box, box, np.ones(1))
+    diou_gated(box, box, np.broadcast_to(np.ones(1), (1,)))  # the affinity's gate: read-only, its own variant
     topk_affinity(np.ones((1, 1, 1), np.float32), np.ones((1, 1), bool), np.ones((1, 1), bool), 1, 0.0)
     kalman_update(np.zeros((1, 6)), np.eye(6)[None].copy(), np.zeros((1, 3)), np.eye(3))

@@ -87,6 +87,8 @@ class Tracker:
         self.events: list[RegainEvent] = []
         self.regained_from: dict[int, int] = {}
         self.frames = 0
+        if self.config.affinity != "3d" and self.config.encoder == "histogram":
+            self._get_encoder().warm_up()  # its kernel too, not on the first frame with images
 
     def _model(self, dt: float) -> KalmanModel:
         key = int(round(dt * 1e4))
