@@ -103,6 +103,9 @@ def _demo_source(args: argparse.Namespace):
         config = with_roster_size(load_config(args.config) if args.config else None, sheet)
         device = apply(args, config.pose.threads if config is not None else None)
         options = PipelineOptions(pose=None if args.pose == "none" else args.pose, device=str(device))
+        print("courtside demo: building the simulator and the perception loop (with no numba cache yet its "
+              "kernels compile here, minutes on 2 cores; `courtside warmup` does it ahead) ...", file=sys.stderr,
+              flush=True)
         source = PerceptionSource(players=args.players, seed=args.seed, game_id="demo", pipeline_options=options,
                                   config=config, sim_process=True)
     else:
