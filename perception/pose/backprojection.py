@@ -43,16 +43,22 @@ class CameraTensors:
         self.skew = bool(self.K[:, 0, 1].any())
         self._grids: dict[tuple[float, int], torch.Tensor] = {}
 
-    def rotated_grid(self, cube_m: float, resolution: int) -> torch.Tensor:
-        """``R_v @ g`` for the R^3 voxel offsets ``g`` of a cube (3, V, R^3), cached per (cube, R).
+    def rotated_grid(self, cube_m: float, resolution: int, columns: int = 0) -> torch.Tensor:
+        """``R_v @ g`` for the R^3 voxel offsets ``g`` of a cube (3, V, R^3), cached per (cube, R, columns);
+        with ``columns`` C (0 < C < R) only the inner C x C vertical columns' voxels (3, V, C^2 R), x and y
+        from ``(R - C) // 2``, in the cube's order.
 
         A voxel centre ``c + g`` lands at ``R_v g + (R_v c + T_v)`` in camera v: the rotated grid is
         constant, only the offset changes per player.
         """
-        key = (float(cube_m), int(resolution))
+        R, C = int(resolution), inner_columns(resolution, columns)
+        key = (float(cube_m), R, C)
         if key not in self._grids:
             with torch.inference_mode(False):  # a normal tensor even when first built inside predict()
-                self._grids[key] = self._rotate_grid(cube_m, resolution)
+                grid = self._rotate_grid(cube_m, R) if C == R else self.rotated_grid(cube_m, R)
+                lo = (R - C) // 2
+                self._grids[key] = grid if C == R else grid.reshape(3, len(self), R, R, R)[
+                    :, :, lo:lo + C, lo:lo + C].reshape(3, len(self), -1).contiguous()
         return self._grids[key]
 
     def _rotate_grid(self, cube_m: float, resolution: int) -> torch.Tensor:
@@ -62,6 +68,11 @@ class CameraTensors:
 
     def __len__(self) -> int:
         return len(self.cameras)
+
+
+def inner_columns(resolution: int, columns: int) -> int:
+    """The side C of the inner C x C columns of an R-voxel cube that ``columns`` keeps (0 or >= R: R, all)."""
+    return int(resolution) if columns <= 0 or columns >= resolution else int(columns)
 
 
 def project_points(cams: CameraTensors, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -192,7 +203,7 @@ def _crop_geometry(cams: CameraTensors, centres: torch.Tensor, cube_m: float, si
 def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray | torch.Tensor, cams: CameraTensors,
                          cube_m: float, resolution: int, sigma_m: float = 0.06, crop_px: int = 48,
                          max_views: int | None = None, compiled: bool | None = None,
-                         out: torch.Tensor | None = None) -> torch.Tensor:
+                         out: torch.Tensor | None = None, columns: int = 0) -> torch.Tensor:
     """Back-project per-view 2D-pose heatmaps into each player's voxel cube.
 
     Args:
@@ -207,6 +218,8 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
         max_views: back-project each player from at most this many views (`select_views`; None: all).
         compiled: the numba kernel (`perception.pose.kernels`) or the torch path (None: numba when installed).
         out: a contiguous (B, 15, R, R, R) float32 tensor to write the volumes into (the compiled path).
+        columns: back-project only the inner C x C vertical columns of the cube (`inner_columns`; 0: all);
+            the voxels outside them are 0.
 
     Returns:
         (B, 15, R, R, R) float32 in [0, 1], axis order x, y, z (``out`` when given).
@@ -221,15 +234,31 @@ def backproject_heatmaps(pose2d: np.ndarray | torch.Tensor, centres: np.ndarray 
         return torch.zeros((0, NUM_JOINTS, R, R, R)) if out is None else out
     offset, window, sigma_px = _crop_geometry(cams, centres, cube_m, sigma_m)
     views = select_views(pose2d, offset, cams, max_views)
-    rg = cams.rotated_grid(cube_m, R)  # (3, V, N): x, y, z rows
+    C = inner_columns(R, columns)
+    rg = cams.rotated_grid(cube_m, R, C)  # (3, V, N): x, y, z rows
     use_numba = kernels.HAVE_NUMBA if compiled is None else compiled
     if use_numba:  # clamped by the kernel
-        vol = _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out)
+        vol = _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out if C == R else None)
     else:
         vol = _sample_torch(pose2d, offset, window, sigma_px, views, rg, cams, crop_px).clamp_(0.0, 1.0)
-        if out is not None:
+        if out is not None and C == R:
             vol = out.view(vol.shape).copy_(vol)
+    if C < R:
+        vol = _into_columns(vol.reshape(B, NUM_JOINTS, C, C, R), R, out)
     return vol.reshape(B, NUM_JOINTS, R, R, R)
+
+
+def _into_columns(inner: torch.Tensor, R: int, out: torch.Tensor | None) -> torch.Tensor:
+    """The (B, 15, R, R, R) volumes (in ``out`` when given) of the inner columns' (B, 15, C, C, R), 0 outside."""
+    B, J, C = inner.shape[:3]
+    lo, hi = (R - C) // 2, (R - C) // 2 + C
+    vol = torch.empty((B, J, R, R, R)) if out is None else out.view(B, J, R, R, R)
+    vol[:, :, :lo] = 0.0  # the outer band only: the inner columns are written once
+    vol[:, :, hi:] = 0.0
+    vol[:, :, lo:hi, :lo] = 0.0
+    vol[:, :, lo:hi, hi:] = 0.0
+    vol[:, :, lo:hi, lo:hi] = inner
+    return vol
 
 
 def _sample_numba(pose2d, offset, window, sigma_px, views, rg, cams, crop_px, out=None) -> torch.Tensor:

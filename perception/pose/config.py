@@ -159,6 +159,10 @@ class PoseConfig:
     # back-project each player's heatmaps from at most this many views: those with the most 2D evidence
     # times pixels per metre (perception.pose.backprojection.select_views; 0: every view)
     max_views: int = 6
+    # back-project the heatmaps into the inner C x C vertical columns of each player's voxel cube only, the
+    # outer ones 0 (perception.pose.backprojection.inner_columns; 0 or >= the resolution: the whole cube).
+    # A speed option at football scale, off by default (docs/bench/history/pipeline.md, "Session 19")
+    cube_columns: int = 0
     # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
     # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
     tta: str = "none"

@@ -101,7 +101,7 @@ class PoseEstimator:
         images_model: a heatmaps-only model for players with 2D poses but no points (None: triangulated).
 
     Raises:
-        ConfigError: a bad ``pose.tta`` or ``pose.max_views``, or a checkpoint the rig cannot feed
+        ConfigError: a bad ``pose.tta``, ``pose.max_views`` or ``pose.cube_columns``, or a checkpoint the rig cannot feed
             (`perception.pose.states`).
     """
 
@@ -111,6 +111,9 @@ class PoseEstimator:
             raise ConfigError("pose.tta", f"must be one of {', '.join(TTA_CHOICES)}, got '{config.tta}'")
         if not isinstance(config.max_views, int) or config.max_views < 0:
             raise ConfigError("pose.max_views", f"must be a whole number >= 0 (0: every view), got {config.max_views!r}")
+        if not isinstance(config.cube_columns, int) or isinstance(config.cube_columns, bool) or config.cube_columns < 0:
+            raise ConfigError("pose.cube_columns", "must be a whole number >= 0 (0: the whole cube), got "
+                              f"{config.cube_columns!r}")
         for m in (model, points_model, images_model):
             if m is not None:
                 check_inputs(m.cfg.mode, rig, m.path)
@@ -151,7 +154,8 @@ class PoseEstimator:
         points = [np.repeat(centre, 16, axis=0).astype(np.float32)]
         CloudCrops(points[0], self.config.floor_clear_m).crop(box[0])
         for m in models:
-            m.predict(points, centre, pose2d, self.cams, 1, "none", self.config.max_views or None)
+            m.predict(points, centre, pose2d, self.cams, 1, "none", self.config.max_views or None,
+                      columns=self.config.cube_columns)
 
     @staticmethod
     def active_tracks(tracks: Tracks) -> list[Track]:
@@ -207,7 +211,8 @@ class PoseEstimator:
             pose2d = self._checked(pose2d, boxes, checked)
         if model is not None:
             joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
-                                        self.config.tta, self.config.max_views or None, heat)
+                                        self.config.tta, self.config.max_views or None, heat,
+                                        self.config.cube_columns)
             return joints, model.confidence(ent)
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
@@ -269,7 +274,8 @@ class PoseEstimator:
         if len(idx) == 0:
             return prep
         pose2d = self.consistent_pose2d(prep.pose2d[idx], prep.boxes[idx])  # as ``estimate`` sees them
-        heat = self.model.heat_part(len(main), prep.centres[idx], pose2d, self.cams, self.config.max_views or None)
+        heat = self.model.heat_part(len(main), prep.centres[idx], pose2d, self.cams, self.config.max_views or None,
+                                    self.config.cube_columns)
         return prep if heat is None else replace(prep, heat=heat, routes=routes, checked=pose2d)
 
     def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,

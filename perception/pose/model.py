@@ -68,8 +68,8 @@ class HeatPart:
 
 
 def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                 cfg: NetConfig, max_views: int | None = None, heat: HeatPart | None = None
-                 ) -> tuple[torch.Tensor, torch.Tensor]:
+                 cfg: NetConfig, max_views: int | None = None, heat: HeatPart | None = None,
+                 columns: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
     """Network inputs of B players.
 
     Args:
@@ -81,6 +81,7 @@ def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.n
         max_views: heatmaps from at most this many views per player (`backprojection.select_views`; None: all).
         heat: a `HeatPart` of these players: their heatmap volumes go into its buffer, whose first ``done``
             are back-projected already (each player's volume is computed on its own: the same values).
+        columns: heatmaps in the inner C x C columns of the cube only (`backprojection.inner_columns`; 0: all).
 
     Returns:
         occupancy (B, 1, R, R, R) and heatmaps (B, 15, R, R, R); an unused modality is an empty (B, 0, ...) tensor.
@@ -94,10 +95,11 @@ def build_inputs(points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.n
     if cfg.mode not in ("heatmaps", "both"):
         return occ, torch.zeros((B, 0, R, R, R))
     if heat is None:
-        return occ, backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views)
+        return occ, backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views,
+                                         columns=columns)
     if heat.done < B:
         backproject_heatmaps(pose2d[heat.done:], centres[heat.done:], cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px,
-                             max_views, out=heat.volume[heat.done:B])
+                             max_views, out=heat.volume[heat.done:B], columns=columns)
     return occ, heat.volume[:B]
 
 
@@ -177,25 +179,26 @@ class PoseModel:
         return soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
 
     def heat_part(self, players: int, centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
-                  max_views: int | None = None) -> HeatPart | None:
+                  max_views: int | None = None, columns: int = 0) -> HeatPart | None:
         """A `HeatPart` for ``players`` players with the heatmap volumes of the first ``len(centres)`` made
-        as ``build_inputs`` makes them (None: the network reads no heatmaps), to hand to ``predict``."""
+        as ``build_inputs`` makes them with ``max_views`` and ``columns`` (None: the network reads no heatmaps),
+        to hand to ``predict``."""
         cfg = self.cfg
         if cfg.mode not in ("heatmaps", "both"):
             return None
         R, done = cfg.resolution, len(centres)
         vol = torch.empty((players, NUM_JOINTS, R, R, R))
         backproject_heatmaps(pose2d, centres, cams, cfg.cube_m, R, cfg.sigma_m, cfg.crop_px, max_views,
-                             out=vol[:done])
+                             out=vol[:done], columns=columns)
         return HeatPart(vol, done)
 
     @torch.inference_mode()
     def predict(self, points: Sequence[np.ndarray], centres: np.ndarray, pose2d: np.ndarray, cams: CameraTensors,
                 batch_size: int = 16, tta: str = "none", max_views: int | None = None,
-                heat: HeatPart | None = None) -> tuple[np.ndarray, np.ndarray]:
+                heat: HeatPart | None = None, columns: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Joints (B, 15, 3) float64 and entropies (B, 15) of B players (eval mode, batched; ``tta``: see
-        ``forward_tta``; ``max_views``: see ``build_inputs``; ``heat``: a `HeatPart` of these B players,
-        ``heat_part``, its first volumes made already, e.g. in another thread)."""
+        ``forward_tta``; ``max_views``, ``columns``: see ``build_inputs``; ``heat``: a `HeatPart` of these B
+        players, ``heat_part``, its first volumes made already, e.g. in another thread)."""
         if self.net.training:  # eval() walks every module: only when needed
             self.net.eval()
         B = len(points)
@@ -204,7 +207,7 @@ class PoseModel:
         for s in range(0, B, batch_size):
             e = min(B, s + batch_size)
             part = None if heat is None else HeatPart(heat.volume[s:e], max(0, min(e, heat.done) - s))
-            occ, hm = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views, part)
+            occ, hm = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views, part, columns)
             dev = self.device
             c = torch.as_tensor(centres[s:e], dtype=torch.float32, device=dev)
             out = self.forward_fused(occ, hm, c) if tta == "none" else None

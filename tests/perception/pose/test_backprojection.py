@@ -65,3 +65,31 @@ def test_volumes_written_into_a_given_buffer_equal_the_returned_ones(rig):
             np.testing.assert_allclose(buf.numpy(), ref.numpy(), rtol=0, atol=1e-5)
         else:  # each player's volume is its own: split or not, the same values
             assert torch.equal(buf, ref)
+
+
+def test_inner_columns_are_the_whole_cubes_values_and_zero_outside(rig):
+    from perception.pose.backprojection import inner_columns
+
+    rng = np.random.default_rng(5)
+    centres = np.array([[1.0, -2.0, 1.0], [-3.0, 1.5, 0.9]])
+    pose2d = np.zeros((2, len(rig.cameras), 15, 3), np.float32)
+    for b, c in enumerate(centres):
+        for v, cam in enumerate(rig.cameras):
+            pose2d[b, v, :, :2] = cam.project(c + rng.normal(0, 0.3, (15, 3)))
+            pose2d[b, v, :, 2] = rng.uniform(0.2, 1.0, 15)
+    cams, R, C = CameraTensors(rig.cameras), 12, 8
+    assert inner_columns(R, 0) == R and inner_columns(R, R) == R and inner_columns(R, 99) == R and inner_columns(R, C) == C
+    lo, hi = (R - C) // 2, (R - C) // 2 + C
+    for compiled in (True, False):
+        full = backproject_heatmaps(pose2d, centres, cams, 2.0, R, compiled=compiled)
+        buf = torch.full((2, 15, R, R, R), 7.0)  # stale values outside the columns are zeroed too
+        got = backproject_heatmaps(pose2d, centres, cams, 2.0, R, compiled=compiled, out=buf, columns=C)
+        assert got.data_ptr() == buf.data_ptr()
+        alone = backproject_heatmaps(pose2d, centres, cams, 2.0, R, compiled=compiled, columns=C)
+        assert torch.equal(alone, got)
+        want = torch.zeros_like(full)
+        want[:, :, lo:hi, lo:hi] = full[:, :, lo:hi, lo:hi]
+        assert float(want.abs().sum()) > 0  # the players' heat lies inside the columns
+        np.testing.assert_allclose(got.numpy(), want.numpy(), rtol=0, atol=1e-5 if compiled else 1e-6)
+        assert float(got[:, :, :lo].abs().max()) == 0.0 and float(got[:, :, lo:hi, hi:].abs().max()) == 0.0
+    assert backproject_heatmaps(pose2d, centres, cams, 2.0, R, columns=R).shape == full.shape

@@ -176,3 +176,16 @@ def test_a_negative_max_views_is_refused_in_one_line(rig):
 
     with pytest.raises(ConfigError, match="pose.max_views"):
         PoseEstimator(PoseConfig(max_views=-1), rig)
+
+
+def test_a_bad_cube_columns_is_refused_in_one_line(rig):
+    import pytest
+
+    from perception.errors import ConfigError
+    from perception.pose.config import PoseConfig
+    from perception.pose.estimator import PoseEstimator
+
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ConfigError, match="pose.cube_columns"):
+            PoseEstimator(PoseConfig(cube_columns=bad), rig)
+    PoseEstimator(PoseConfig(cube_columns=20), rig)  # accepted
