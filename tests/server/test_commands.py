@@ -18,7 +18,7 @@ CLI = [sys.executable, "-m", "perception.cli"]
 
 
 @pytest.mark.parametrize("cmd", [["serve"], ["replay"], ["edge"], ["demo"], ["bench", "stream"], ["bench", "fanout"],
-                                 ["recording", "check"]])
+                                 ["recording", "check"], ["warmup"]])
 def test_help(cmd):
     res = subprocess.run(CLI + cmd + ["--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "usage:" in res.stdout and "--json" in res.stdout
