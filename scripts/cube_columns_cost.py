@@ -54,7 +54,9 @@ def _cost(args: tuple, columns: int, reps: int) -> tuple[float, object]:
     best = float("inf")
     for _ in range(reps):
         t = time.thread_time()
-        backproject_heatmaps(pose2d, centres, cams, cube_m, R, sigma_m, crop_px, max_views, out=out, columns=columns)
+        backproject_heatmaps(
+            pose2d, centres, cams, cube_m, R, sigma_m, crop_px, max_views, out=out, columns=columns
+        )
         best = min(best, time.thread_time() - t)
     return best * 1e3, out.clone()
 
@@ -62,9 +64,13 @@ def _cost(args: tuple, columns: int, reps: int) -> tuple[float, object]:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("frames_file", type=Path, help="a pickle written by scripts/pipeline_ab.py")
-    p.add_argument("--columns", default="0,20", help="comma-separated pose.cube_columns values (0: whole cube)")
+    p.add_argument(
+        "--columns", default="0,20", help="comma-separated pose.cube_columns values (0: whole cube)"
+    )
     p.add_argument("--calls", type=int, default=6, help="replay the last N calls (default 6)")
-    p.add_argument("--reps", type=int, default=12, help="calls of each value per recorded call; the least counts")
+    p.add_argument(
+        "--reps", type=int, default=12, help="calls of each value per recorded call; the least counts"
+    )
     p.add_argument("--json", action="store_true")
     a = p.parse_args()
     try:
@@ -73,8 +79,10 @@ def main() -> int:
         print(f"cube_columns_cost: --columns must be whole numbers, got {a.columns!r}", file=sys.stderr)
         return 2
     if not a.frames_file.is_file():
-        print(f"cube_columns_cost: {a.frames_file}: no such frames pickle (scripts/pipeline_ab.py writes one)",
-              file=sys.stderr)
+        print(
+            f"cube_columns_cost: {a.frames_file}: no such frames pickle (scripts/pipeline_ab.py writes one)",
+            file=sys.stderr,
+        )
         return 2
     from perception.pose.backprojection import inner_columns
 
@@ -94,11 +102,18 @@ def main() -> int:
             lo, hi = (R - C) // 2, (R - C) // 2 + C
             d = (vols[v][:, :, lo:hi, lo:hi] - vols[values[0]][:, :, lo:hi, lo:hi]).abs().max()
             diff[v] = max(diff[v], float(d))
-        print(f"call {i + 1}/{len(calls)}: " + ", ".join(f"{v}: {ms[v][i]:.2f} ms" for v in values), file=sys.stderr)
-    out = {"frames_file": str(a.frames_file), "calls": len(calls), "players": [len(c[1]) for c in calls],
-           "ms_per_call": {str(v): [round(x, 3) for x in ms[v]] for v in values},
-           "sum_ms": {str(v): round(sum(ms[v]), 3) for v in values},
-           "max_abs_diff_inside": {str(v): diff[v] for v in values}}
+        print(
+            f"call {i + 1}/{len(calls)}: " + ", ".join(f"{v}: {ms[v][i]:.2f} ms" for v in values),
+            file=sys.stderr,
+        )
+    out = {
+        "frames_file": str(a.frames_file),
+        "calls": len(calls),
+        "players": [len(c[1]) for c in calls],
+        "ms_per_call": {str(v): [round(x, 3) for x in ms[v]] for v in values},
+        "sum_ms": {str(v): round(sum(ms[v]), 3) for v in values},
+        "max_abs_diff_inside": {str(v): diff[v] for v in values},
+    }
     print(json.dumps(out) if a.json else json.dumps(out, indent=1))
     return 0
 

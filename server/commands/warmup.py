@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from perception.jit import HAVE_NUMBA
-    from perception.tools.warmup import warm_up
+    from perception.tools.warmup import WarmupReport, warm_up
     from server.sendloop import warm as warm_send
 
     if not HAVE_NUMBA:
@@ -40,6 +40,9 @@ def run(args: argparse.Namespace) -> int:
             "compile",
             file=sys.stderr,
         )
+        if args.json:
+            print(dumps(asdict(WarmupReport(kernels=0, ready=0, seconds=0.0, frames=0))))
+        return 0
     say = lambda text: print(f"courtside warmup: {text} ...", file=sys.stderr, flush=True)  # noqa: E731
     say("the server's send loop")
     warm_send()

@@ -37,8 +37,9 @@ print(json.dumps({"frames": len(outs), "tracks": sum(len(o.tracks.tracks) for o 
 
 def _run(args: list[str], timeout: float = 280) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
-    return subprocess.run([sys.executable, *args], cwd=REPO, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        [sys.executable, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def test_a_games_frames_compile_no_kernel_after_the_pipeline_is_built():
