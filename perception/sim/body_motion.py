@@ -17,7 +17,9 @@ model (mocap clips are played in place; their steps would slide).
 Specs (``--body-motion``): ``gait`` (default: the gait model alone), ``bvh:DIR`` (every ``*.bvh`` under
 DIR), ``cmu:train`` / ``cmu:test`` (the packaged CMU motion capture, ``perception/sim/motions``: training
 subjects, or the held-out test subjects; ``cmu:train`` refuses a file of a test subject), ``poses`` or ``poses:KIND,KIND`` (`perception.sim.pose_generator`), joined by ``+``, with an
-optional ``@SHARE`` (default 0.5): e.g. ``bvh:motions/train+poses@0.6``.
+optional ``@SHARE`` (default 0.5): e.g. ``bvh:motions/train+poses@0.6``. A ``mirror`` part adds the left/right
+mirror of every clip named before it (``mirror_clip``; ``cmu:train+mirror`` plays each clip and its mirror),
+``mirror:only`` replaces them by their mirrors.
 """
 
 from __future__ import annotations
@@ -30,13 +32,25 @@ import numpy as np
 from perception.errors import ConfigError, SensorFileError
 from perception.sim.bodies import SEGMENTS, BodyAnimator, BodyProfile
 from perception.sim.motion import MotionState
-from perception.skeleton import BONES, NUM_JOINTS, J
+from perception.skeleton import BONES, FLIP_PAIRS, NUM_JOINTS, J
 
 __all__ = ["Clip", "bone_lengths", "retarget", "clip_from_joints", "bvh_clip", "load_bvh_clips", "load_cmu",
-           "ClipBank", "MixedAnimator", "parse_body_motion", "CMU_DIR", "CMU_TRAIN_SUBJECTS", "CMU_TEST_SUBJECTS"]
+           "ClipBank", "MixedAnimator", "mirror_clip", "parse_body_motion", "CMU_DIR", "CMU_TRAIN_SUBJECTS", "CMU_TEST_SUBJECTS"]
 
 _PARENT = np.array([p for p, _ in BONES])
 _CHILD = np.array([c for _, c in BONES])
+
+
+def _flip_bones() -> np.ndarray:
+    """(14,) for each bone its left/right twin's index (the spine and head: themselves)."""
+    flip = np.arange(NUM_JOINTS)
+    for left, right in FLIP_PAIRS:
+        flip[left], flip[right] = right, left
+    index = {b: k for k, b in enumerate(BONES)}
+    return np.array([index[(int(flip[p]), int(flip[c]))] for p, c in BONES])
+
+
+_FLIP_BONE = _flip_bones()
 _FAST_MPS = 1.5
 CMU_DIR = Path(__file__).resolve().parent / "motions"
 CMU_TRAIN_SUBJECTS = ("01", "03", "05", "07")
@@ -56,6 +70,13 @@ class Clip:
     @property
     def seconds(self) -> float:
         return len(self.dirs) / self.rate_hz
+
+
+def mirror_clip(clip: Clip) -> Clip:
+    """The left/right mirror of ``clip``: every frame reflected across the body's sagittal plane (body-frame
+    y negated) with the left and right bones swapped; same subject, rate and lift."""
+    dirs = np.asarray(clip.dirs, np.float64)[:, _FLIP_BONE] * np.array([1.0, -1.0, 1.0])
+    return Clip(f"mirror:{clip.name}", clip.subject, clip.rate_hz, dirs, np.array(clip.lift, np.float64))
 
 
 def bone_lengths(height_m: float) -> np.ndarray:
@@ -228,7 +249,7 @@ def parse_body_motion(spec: str, seed: int = 0) -> tuple[ClipBank | None, float]
         ConfigError: an unknown part, a bad share or pose kind.
         SensorFileError: a BVH directory without files or with a file that does not parse.
     """
-    from perception.sim.pose_generator import POSE_KINDS, generate_clips
+    from perception.sim.pose_generator import ALL_KINDS, expand_kinds, generate_clips
 
     spec = (spec or "gait").strip()
     body, _, share_s = spec.partition("@")
@@ -243,16 +264,27 @@ def parse_body_motion(spec: str, seed: int = 0) -> tuple[ClipBank | None, float]
         kind, _, arg = part.partition(":")
         if kind == "gait" and not arg:
             continue
+        if kind == "mirror":
+            if arg not in ("", "only"):
+                raise ConfigError("body_motion", f"'{part}': use mirror or mirror:only")
+            if not clips:
+                raise ConfigError("body_motion", f"'{part}' mirrors the clips named before it: none here "
+                                  "(e.g. cmu:train+mirror)")
+            mirrored = [mirror_clip(c) for c in clips]
+            clips = mirrored if arg == "only" else clips + mirrored
+            continue
         if kind == "bvh" and arg:
             clips += load_bvh_clips(arg)
         elif kind == "cmu":
             clips += load_cmu(arg)
         elif kind == "poses":
-            kinds = [k for k in arg.split(",") if k] if arg else None
-            bad = [k for k in kinds or [] if k not in POSE_KINDS]
+            kinds = expand_kinds([k for k in arg.split(",") if k]) if arg else None
+            bad = [k for k in kinds or [] if k not in ALL_KINDS]
             if bad:
-                raise ConfigError("body_motion", f"unknown pose kind(s) {', '.join(bad)}; known: {', '.join(POSE_KINDS)}")
+                raise ConfigError("body_motion", f"unknown pose kind(s) {', '.join(bad)}; known: "
+                                  f"{', '.join(ALL_KINDS)}, athletic")
             clips += generate_clips(kinds, seed=seed)
         else:
-            raise ConfigError("body_motion", f"unknown part '{part}': use gait, bvh:DIR, cmu:train|test or poses[:KIND,...]")
+            raise ConfigError("body_motion", f"unknown part '{part}': use gait, bvh:DIR, cmu:train|test, poses[:KIND,...] "
+                              "or mirror[:only]")
     return (ClipBank(clips), share) if clips else (None, 0.0)

@@ -76,7 +76,9 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
         "--body-motion",
         default="gait",
         help="body motion: gait (default) | bvh:DIR (BVH mocap) | cmu:train or cmu:test (the packaged CMU mocap: "
-        "training or held-out subjects) | poses[:KIND,...] (the pose generator), joined by '+', mixed with the gait model with an optional @SHARE (default 0.5), e.g. bvh:DIR+poses@0.6",
+        "training or held-out subjects) | poses[:KIND,...] (the pose generator; poses:athletic the extra athletic "
+        "kinds) | mirror[:only] (adds / plays only the left-right mirrors of the clips before it), joined by '+', "
+        "mixed with the gait model with an optional @SHARE (default 0.5), e.g. bvh:DIR+poses@0.6, cmu:train+mirror@0.7",
     )
     parser.add_argument("--no-images", action="store_true", help="do not write camera images")
     parser.add_argument("--no-pose2d", action="store_true", help="do not run the simulated 2D-pose detector")

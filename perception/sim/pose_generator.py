@@ -5,7 +5,11 @@ Nine kinds: ``arms_out`` (T-pose and arms spread, arm span up to the body's), ``
 (both arms up, airborne), ``fall`` (to the floor and lying), ``sitting`` (on a bench). Each kind is a
 range per joint angle; a sample draws every angle uniformly in its range (seeded), and a clip blends from
 a neutral stance into the sampled pose, holds it and blends back (smoothstep), with a flight arc for the
-airborne kinds. Joint limits (degrees) hold for every kind: shoulder elevation 0..180 (0 = arm hanging,
+airborne kinds. Six more *athletic* training kinds (``ATHLETIC_KINDS``), reached only by name (an explicit
+list, or ``athletic`` for all six; ``generate_clips()`` with no list keeps the nine): ``run_swing`` (sprint
+stride and arm swing), ``dribble`` (low, one hand at the ball), ``box_out`` (wide, arms out, elbows bent),
+``punch`` (one arm thrown forward, the other at the chest), ``scoop`` (a low reach to the floor), ``jump`` (a
+two-foot jump, arms swung forward below the head). Joint limits (degrees) hold for every kind: shoulder elevation 0..180 (0 = arm hanging,
 90 = horizontal, 180 = overhead), shoulder azimuth -30..100 (0 = out to the side, 90 = forward), elbow
 0..150, hip flexion -30..120 (forward), hip abduction 0..45, knee 0..150 (backwards only), trunk lean
 -20..90 (forward). The bones come out as unit directions in the body frame (x forward, y left, z up) and
@@ -18,7 +22,7 @@ import numpy as np
 
 from perception.sim.body_motion import Clip
 
-__all__ = ["POSE_KINDS", "LIMITS", "sample_angles", "pose_directions", "generate_clip", "generate_clips"]
+__all__ = ["POSE_KINDS", "ATHLETIC_KINDS", "ALL_KINDS", "expand_kinds", "LIMITS", "sample_angles", "pose_directions", "generate_clip", "generate_clips"]
 
 # angle ranges per kind: (lo, hi) degrees; arm/leg values are (left, right) when given as pairs of ranges
 _A = dict
@@ -43,6 +47,22 @@ POSE_KINDS: dict[str, dict] = {
     "sitting": _A(lean=(-10, 20), elev=((0, 30), (0, 30)), azim=((30, 90), (30, 90)), elbow=((30, 90), (30, 90)),
                   hip=((80, 95), (80, 95)), abd=((5, 20), (5, 20)), knee=((80, 100), (80, 100)), lift=(0, 0)),
 }
+# training kinds only (none copies the held-out lay-up, rebound, fall or sitting); reached by name (docstring)
+ATHLETIC_KINDS: dict[str, dict] = {
+    "run_swing": _A(lean=(5, 20), elev=((30, 60), (15, 45)), azim=((70, 100), (-30, -10)), elbow=((70, 110), (50, 100)),
+                    hip=((30, 60), (-25, -5)), abd=((0, 8), (0, 8)), knee=((40, 100), (30, 100)), lift=(0, 0.08)),
+    "dribble": _A(lean=(20, 40), elev=((30, 70), (20, 50)), azim=((0, 40), (30, 80)), elbow=((30, 80), (20, 70)),
+                  hip=((30, 55), (30, 55)), abd=((10, 25), (10, 25)), knee=((40, 75), (40, 75)), lift=(0, 0)),
+    "box_out": _A(lean=(5, 25), elev=((60, 95), (60, 95)), azim=((-20, 20), (-20, 20)), elbow=((60, 110), (60, 110)),
+                  hip=((30, 55), (30, 55)), abd=((20, 40), (20, 40)), knee=((40, 75), (40, 75)), lift=(0, 0)),
+    "punch": _A(lean=(0, 20), elev=((80, 100), (30, 60)), azim=((80, 100), (60, 100)), elbow=((0, 15), (100, 145)),
+                hip=((20, 45), (-15, 5)), abd=((0, 15), (0, 15)), knee=((30, 60), (5, 25)), lift=(0, 0)),
+    "scoop": _A(lean=(50, 85), elev=((30, 70), (30, 70)), azim=((70, 100), (70, 100)), elbow=((0, 30), (0, 30)),
+                hip=((60, 100), (60, 100)), abd=((5, 20), (5, 20)), knee=((30, 90), (30, 90)), lift=(0, 0)),
+    "jump": _A(lean=(-5, 15), elev=((20, 120), (20, 120)), azim=((40, 100), (40, 100)), elbow=((10, 60), (10, 60)),
+               hip=((5, 35), (5, 35)), abd=((0, 10), (0, 10)), knee=((10, 60), (10, 60)), lift=(0.15, 0.45)),
+}
+ALL_KINDS: dict[str, dict] = {**POSE_KINDS, **ATHLETIC_KINDS}
 LIMITS = {"lean": (-20, 90), "elev": (0, 180), "azim": (-30, 100), "elbow": (0, 150), "hip": (-30, 120),
           "abd": (0, 45), "knee": (0, 150), "lie": (0, 90)}
 _NEUTRAL = dict(lean=0.0, elev=(8.0, 8.0), azim=(0.0, 0.0), elbow=(10.0, 10.0), hip=(0.0, 0.0), abd=(3.0, 3.0),
@@ -51,7 +71,7 @@ _NEUTRAL = dict(lean=0.0, elev=(8.0, 8.0), azim=(0.0, 0.0), elbow=(10.0, 10.0), 
 
 def sample_angles(kind: str, rng: np.random.Generator) -> dict:
     """One pose of ``kind``: every angle uniform in its range (degrees), clipped to ``LIMITS``."""
-    spec = POSE_KINDS[kind]
+    spec = ALL_KINDS[kind]
     out: dict = {"lift": float(rng.uniform(*spec["lift"])), "lie": 0.0}
     for key, rngs in spec.items():
         if key == "lift":
@@ -133,8 +153,13 @@ def generate_clip(kind: str, rng: np.random.Generator, rate_hz: float = 30.0) ->
     return Clip(f"pose:{kind}", kind, rate_hz, dirs, lift)
 
 
+def expand_kinds(names: list[str]) -> list[str]:
+    """Kind names with ``athletic`` replaced by the six athletic kinds (order kept)."""
+    return [k for n in names for k in (list(ATHLETIC_KINDS) if n == "athletic" else [n])]
+
+
 def generate_clips(kinds: list[str] | None = None, per_kind: int = 6, seed: int = 0, rate_hz: float = 30.0
                    ) -> list[Clip]:
-    """``per_kind`` clips of every kind (default all nine), seeded."""
+    """``per_kind`` clips of every kind (default the nine ``POSE_KINDS``; any of ``ALL_KINDS`` by name), seeded."""
     rng = np.random.default_rng([int(seed), 0x9053])
     return [generate_clip(k, rng, rate_hz) for k in (kinds or list(POSE_KINDS)) for _ in range(per_kind)]
