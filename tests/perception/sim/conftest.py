@@ -65,3 +65,20 @@ def short_game():
 def make_crowd():
     """The ``capsule_crowd`` builder (test modules cannot import conftest under importlib mode)."""
     return capsule_crowd
+
+
+@pytest.fixture
+def mid_pose():
+    """The middle frame of a generated clip of a kind, on a 1.9-m body at the origin (one seeded generator)."""
+    from perception.sim.body_motion import bone_lengths, retarget
+    from perception.sim.pose_generator import generate_clip
+
+    rng = np.random.default_rng(1)
+    bones = bone_lengths(1.9)
+
+    def mid(kind: str) -> np.ndarray:
+        c = generate_clip(kind, rng)
+        f = len(c.dirs) // 2
+        return retarget(c.dirs[f], float(c.lift[f]), bones, np.zeros(2), 0.0)
+
+    return mid

@@ -115,15 +115,8 @@ def test_generated_poses_stay_within_joint_limits():
                     assert lo <= v <= hi, (kind, key, v)
 
 
-def test_generated_kinds_look_like_their_names():
-    rng = np.random.default_rng(1)
-    L = bone_lengths(1.9)
-
-    def mid(kind):
-        c = generate_clip(kind, rng)
-        f = len(c.dirs) // 2
-        return retarget(c.dirs[f], float(c.lift[f]), L, np.zeros(2), 0.0)
-
+def test_generated_kinds_look_like_their_names(mid_pose):
+    mid = mid_pose
     t = mid("arms_out")
     assert np.linalg.norm(t[J["l_wrist"]] - t[J["r_wrist"]]) > 1.4 and abs(t[J["l_wrist"], 2] - t[J["neck"], 2]) < 0.3
     r = mid("rebound")

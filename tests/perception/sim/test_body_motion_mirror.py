@@ -79,15 +79,8 @@ def test_athletic_kinds_by_name_and_within_joint_limits():
                 assert lo <= a <= b <= hi, (kind, key)
 
 
-def test_athletic_kinds_look_like_their_names():
-    rng = np.random.default_rng(1)
-    L = bone_lengths(1.9)
-
-    def mid(kind):
-        c = generate_clip(kind, rng)
-        f = len(c.dirs) // 2
-        return retarget(c.dirs[f], float(c.lift[f]), L, np.zeros(2), 0.0)
-
+def test_athletic_kinds_look_like_their_names(mid_pose):
+    mid = mid_pose
     s = mid("scoop")
     assert min(s[J["l_wrist"], 2], s[J["r_wrist"], 2]) < 0.5  # a hand near the floor
     p = mid("punch")
