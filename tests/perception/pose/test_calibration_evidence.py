@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 from perception.errors import ConfigError, SensorFileError
-from perception.pose.calibration import ConfidenceCalibration, expected_calibration_error, load_calibration
+from perception.pose.calibration import (
+    ConfidenceCalibration,
+    calibration_path,
+    expected_calibration_error,
+    load_calibration,
+)
 from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration, evidence_features
 from perception.pose.calibration_evidence_fit import (
     EvidenceSet,
@@ -118,8 +123,11 @@ def test_round_trip_and_bad_files(tmp_path):
         ConfidenceCalibration.from_json(bad)
 
 
-def test_an_old_file_loads_and_gives_the_old_confidences(rig, skeletons, project_all):
-    cal = load_calibration(WEIGHTS_DIR / "fast.pt")  # a file with no evidence stage
+def test_an_old_file_loads_and_gives_the_old_confidences(rig, skeletons, project_all, tmp_path):
+    shipped = json.loads(calibration_path(WEIGHTS_DIR / "fast.pt").read_text())
+    old = {k: shipped[k] for k in ("kind", "threshold_mm", "a", "b", "checkpoint")}  # the format before the stage
+    (tmp_path / "fast.calibration.json").write_text(json.dumps(old))
+    cal = load_calibration(tmp_path / "fast.pt")  # a file with no evidence stage
     assert cal is not None and cal.evidence is None
     pose2d = project_all(rig, skeletons).astype(np.float64)
     boxes = _boxes(skeletons)
