@@ -171,6 +171,44 @@ class TrackEvidence:
         return out
 
 
+def _disagreement_features(fitted, pose2d, cameras, boxes, shape) -> dict[str, np.ndarray]:
+    """``log_disagree``, ``no_2d`` and ``player_log_disagree`` (the 2D disagreement of the fitted joints)."""
+    from perception.pose.pose2d_consistency import disagreement_2d
+
+    d = disagreement_2d(fitted, pose2d, cameras, boxes) if len(cameras) and shape[0] else np.full(shape, np.nan)
+    none = ~np.isfinite(d)
+    logd = np.where(none, 0.0, np.log(np.where(none, 1.0, d) + 0.01))
+    med = np.array([np.median(row[~n]) if (~n).any() else 0.0 for row, n in zip(logd, none, strict=True)])
+    return {"log_disagree": logd, "no_2d": none.astype(np.float64),
+            "player_log_disagree": np.broadcast_to(med[:, None], shape)}
+
+
+def _view_features(pose2d: np.ndarray, P: int) -> dict[str, np.ndarray]:
+    """``view_frac`` (share of views with a keypoint) and ``score_2d`` (their mean 2D score)."""
+    s = pose2d[..., 2] if pose2d.ndim == 4 and pose2d.shape[1] else np.zeros((P, 1, NUM_JOINTS))
+    seen = s > 0
+    n = seen.sum(1)
+    return {"view_frac": n / max(s.shape[1], 1), "score_2d": np.where(n > 0, (s * seen).sum(1) / np.maximum(n, 1), 0.0)}
+
+
+def _bone_features(raw: np.ndarray, fitted: np.ndarray, shape) -> dict[str, np.ndarray]:
+    """``bone_dev`` (the raw pose's bone-length deviation at each joint) and ``player_bone_dev`` (its largest)."""
+    lf, lr = _bone_lengths(fitted), _bone_lengths(raw)
+    bd = np.abs(lr - lf) / np.maximum(lf, 0.25)
+    bd = np.where(np.isfinite(bd), bd, 0.0)
+    return {"bone_dev": bd @ _INCIDENT.T, "player_bone_dev": np.broadcast_to(bd.max(1, initial=0.0)[:, None], shape)}
+
+
+def _body_features(fitted: np.ndarray, boxes: np.ndarray, shape) -> dict[str, np.ndarray]:
+    """``rel_height``, ``reach`` and ``pose_spread``: the joints about the mid-hip in box heights."""
+    P = shape[0]
+    h = np.maximum(np.asarray(boxes, np.float64).reshape(P, 7)[:, 5], 1.0)[:, None]
+    rel = fitted - fitted[:, _MID_HIP : _MID_HIP + 1]
+    rel = np.where(np.isfinite(rel), rel, 0.0)
+    return {"rel_height": rel[..., 2] / h, "reach": np.linalg.norm(rel[..., :2], axis=-1) / h,
+            "pose_spread": np.broadcast_to((np.linalg.norm(rel, axis=-1).mean(1) / h[:, 0])[:, None], shape)}
+
+
 def evidence_features(
     conf: np.ndarray,
     raw: np.ndarray,
@@ -187,68 +225,37 @@ def evidence_features(
     bone-fitted joints (P, 15, 3), associated 2D poses (P, V, 15, 3), the cameras and boxes (P, 7); ``points``:
     each player's points (needed only for ``log_points``), ``dev``: (P,) the flag's deviations (``flag_dev``; None:
     0), ``track``: (P, 2) the track features (None: this frame's own, `frame_evidence`). Never NaN."""
-    from perception.pose.pose2d_consistency import disagreement_2d
-
     c = np.asarray(conf, np.float64)
     P = len(c)
     raw = np.asarray(raw, np.float64).reshape(P, NUM_JOINTS, 3)
     fitted = np.asarray(fitted, np.float64).reshape(P, NUM_JOINTS, 3)
     pose2d = np.asarray(pose2d, np.float64)
     want = set(names)
-    f: dict[str, np.ndarray] = {}
     lc = np.clip(_logit(c), -8.0, 8.0)
     placed = c > 0
-    f["logit_conf"] = lc
-    f["mean_logit_conf"] = np.broadcast_to(
-        ((lc * placed).sum(1) / np.maximum(placed.sum(1), 1))[:, None], c.shape
-    )
+    f: dict[str, np.ndarray] = {
+        "logit_conf": lc,
+        "mean_logit_conf": np.broadcast_to(((lc * placed).sum(1) / np.maximum(placed.sum(1), 1))[:, None], c.shape),
+    }
     if want & {"log_disagree", "no_2d", "player_log_disagree"}:
-        d = (
-            disagreement_2d(fitted, pose2d, cameras, boxes)
-            if len(cameras) and P
-            else np.full(c.shape, np.nan)
-        )
-        none = ~np.isfinite(d)
-        logd = np.where(none, 0.0, np.log(np.where(none, 1.0, d) + 0.01))
-        f["log_disagree"], f["no_2d"] = logd, none.astype(np.float64)
-        med = np.array([np.median(row[~n]) if (~n).any() else 0.0 for row, n in zip(logd, none, strict=True)])
-        f["player_log_disagree"] = np.broadcast_to(med[:, None], c.shape)
+        f.update(_disagreement_features(fitted, pose2d, cameras, boxes, c.shape))
     if want & {"view_frac", "score_2d"}:
-        s = pose2d[..., 2] if pose2d.ndim == 4 and pose2d.shape[1] else np.zeros((P, 1, NUM_JOINTS))
-        seen = s > 0
-        n = seen.sum(1)
-        f["view_frac"] = n / max(s.shape[1], 1)
-        f["score_2d"] = np.where(n > 0, (s * seen).sum(1) / np.maximum(n, 1), 0.0)
+        f.update(_view_features(pose2d, P))
     if "log_shift" in want:
         shift = np.linalg.norm(fitted - raw, axis=-1)
-        f["log_shift"] = np.where(
-            np.isfinite(shift), np.log(np.where(np.isfinite(shift), shift, 0.0) + 0.005), 0.0
-        )
+        f["log_shift"] = np.where(np.isfinite(shift), np.log(np.where(np.isfinite(shift), shift, 0.0) + 0.005), 0.0)
     if want & {"bone_dev", "player_bone_dev"}:
-        lf, lr = _bone_lengths(fitted), _bone_lengths(raw)
-        bd = np.abs(lr - lf) / np.maximum(lf, 0.25)
-        bd = np.where(np.isfinite(bd), bd, 0.0)
-        f["bone_dev"] = bd @ _INCIDENT.T
-        f["player_bone_dev"] = np.broadcast_to(bd.max(1, initial=0.0)[:, None], c.shape)
+        f.update(_bone_features(raw, fitted, c.shape))
     if "log_points" in want:
         f["log_points"] = _points_near(fitted, points) if points is not None else np.zeros(c.shape)
     if want & {"rel_height", "reach", "pose_spread"}:
-        h = np.maximum(np.asarray(boxes, np.float64).reshape(P, 7)[:, 5], 1.0)[:, None]
-        rel = fitted - fitted[:, _MID_HIP : _MID_HIP + 1]
-        rel = np.where(np.isfinite(rel), rel, 0.0)
-        f["rel_height"] = rel[..., 2] / h
-        f["reach"] = np.linalg.norm(rel[..., :2], axis=-1) / h
-        f["pose_spread"] = np.broadcast_to((np.linalg.norm(rel, axis=-1).mean(1) / h[:, 0])[:, None], c.shape)
+        f.update(_body_features(fitted, boxes, c.shape))
     if want & set(TRACK_FEATURES):
         tr = frame_evidence(raw, fitted) if track is None else np.asarray(track, np.float64)
         f["track_bone_dev"] = np.broadcast_to(tr[:, :1], c.shape)
         f["track_log_shift"] = np.broadcast_to(tr[:, 1:2], c.shape)
     if "flag_dev" in want:
-        dv = (
-            np.zeros(P)
-            if dev is None
-            else np.clip(np.nan_to_num(np.asarray(dev, np.float64), nan=0.0), 0.0, 1.5)
-        )
+        dv = np.zeros(P) if dev is None else np.clip(np.nan_to_num(np.asarray(dev, np.float64), nan=0.0), 0.0, 1.5)
         f["flag_dev"] = np.broadcast_to(dv[:, None], c.shape)
     return np.stack([np.asarray(f[k], np.float64) for k in names], axis=-1)
 
