@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from perception.identity.looks import swapped_by, with_identities
+
 __all__ = ["ColdStartConfig", "cold_swaps", "contacts", "undo_cold_swaps"]
 
 
@@ -83,10 +85,7 @@ def _swapped(prof: list, sides: list, margin: float) -> bool:
     if any(v is None for v in (*prof, *sides[0], *sides[1])):
         return False
 
-    def swapped_by(va: np.ndarray, vb: np.ndarray) -> float:  # the two windows read swapped rather than kept
-        return float(va @ prof[1] + vb @ prof[0] - va @ prof[0] - vb @ prof[1])
-
-    return swapped_by(*sides[0]) >= margin and -swapped_by(*sides[1]) >= margin
+    return swapped_by(prof, *sides[0]) >= margin and -swapped_by(prof, *sides[1]) >= margin
 
 
 def cold_swaps(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], rate_hz: float,
@@ -124,7 +123,4 @@ def undo_cold_swaps(samples: pd.DataFrame, features: dict[tuple[int, int], np.nd
                     config: ColdStartConfig | None = None) -> pd.DataFrame:
     """``samples`` (t, player_id, x, y, track_id) with the cold-start swaps undone (see the module docstring)."""
     ids, _ = cold_swaps(samples, features, rate_hz, config)
-    out = samples.copy()
-    out["player_id"] = ids
-    out = out.drop_duplicates(["t", "player_id"], keep="first")
-    return out.sort_values(["player_id", "t"], ignore_index=True)
+    return with_identities(samples, ids)

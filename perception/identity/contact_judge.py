@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from perception.identity.cold_start import contacts
+from perception.identity.looks import standardised, swapped_by, unit_mean, with_identities
 
 __all__ = ["ContactJudgeConfig", "JudgedSwap", "judge_contacts", "undo_contact_swaps"]
 
@@ -67,32 +68,6 @@ class JudgedSwap:
     score: float
 
 
-def _standardised(samples: pd.DataFrame, features: dict, frame: np.ndarray, track: np.ndarray):
-    """Per sample its standardised feature (rows of zeros where none) and whether it has one."""
-    allf = np.asarray(list(features.values()), np.float64)
-    mean, scale = allf.mean(axis=0), allf.std(axis=0) + 1e-6
-    z = np.zeros((len(samples), allf.shape[1]))
-    has = np.zeros(len(samples), bool)
-    for k, key in enumerate(zip(frame.tolist(), track.tolist(), strict=True)):
-        f = features.get(key)
-        if f is not None:
-            z[k], has[k] = (np.asarray(f, np.float64).ravel() - mean) / scale, True
-    return z, has
-
-
-def _unit_mean(z: np.ndarray, sel: np.ndarray, min_features: int) -> np.ndarray | None:
-    if int(sel.sum()) < min_features:
-        return None
-    m = z[sel].mean(axis=0)
-    n = float(np.linalg.norm(m))
-    return m / n if n > 0 else None
-
-
-def _swapped_by(prof: list, va: np.ndarray, vb: np.ndarray) -> float:
-    """How much more tracks a, b read as identities y, x than as x, y (sum of two cosines)."""
-    return float(va @ prof[1] + vb @ prof[0] - va @ prof[0] - vb @ prof[1])
-
-
 def _judged(every: list[tuple[int, int, int]], win: int) -> list[tuple[int, int, int]]:
     """The contacts to judge, in time order: of the same two tracks' contacts, none within ``win`` frames of
     the last one judged (their windows would overlap: one contact, broken by a missed frame)."""
@@ -125,7 +100,7 @@ def _while_swapped(z: np.ndarray, has: np.ndarray, frame: np.ndarray, sel: np.nd
     far = int(f.max() - c) if side == "after" else int(c - f.min())
     for k in range(0, far + 1, step):
         lo, hi = (c + 1 + k, c + 1 + k + step) if side == "after" else (c - k - step, c - k)
-        v = _unit_mean(z, sel & (frame >= lo) & (frame < hi), min_features)
+        v = unit_mean(z, sel & (frame >= lo) & (frame < hi), min_features)
         if v is not None and float(v @ prof[1]) <= float(v @ prof[0]):
             return sel & ((frame < lo) if side == "after" else (frame >= hi))
     return sel
@@ -141,7 +116,7 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
     ids = samples["player_id"].to_numpy().astype(np.int64).copy()
     if not features or samples.empty:
         return ids, []
-    z, has = _standardised(samples, features, frame, track)
+    z, has = standardised(features, frame, track)
     win, ex = max(1, round(cfg.window_s * rate_hz)), round(cfg.exclude_s * rate_hz)
     rejoin, follow = round(cfg.rejoin_s * rate_hz), round(cfg.follow_s * rate_hz)
     found: list[JudgedSwap] = []
@@ -153,13 +128,13 @@ def judge_contacts(samples: pd.DataFrame, features: dict[tuple[int, int], np.nda
         if x == y or 0 in (x, y):
             continue
         away = has & (np.abs(frame - c) > ex)
-        prof = [_unit_mean(z, away & (ids == i), cfg.min_features) for i in (x, y)]
+        prof = [unit_mean(z, away & (ids == i), cfg.min_features) for i in (x, y)]
         before, after = (frame >= c - win) & (frame < c), (frame > c) & (frame <= c + win)
-        sides = [[_unit_mean(z, has & rng & (track == t) & (ids == i), cfg.min_features) for t, i in ((a, x), (b, y))]
+        sides = [[unit_mean(z, has & rng & (track == t) & (ids == i), cfg.min_features) for t, i in ((a, x), (b, y))]
                  for rng in (before, after)]
         if any(v is None for v in (*prof, *sides[0], *sides[1])):
             continue
-        s0, s1 = _swapped_by(prof, *sides[0]), _swapped_by(prof, *sides[1])
+        s0, s1 = swapped_by(prof, *sides[0]), swapped_by(prof, *sides[1])
         lo, hi = _bounds(every, c, a, b, rejoin)
         if s0 >= cfg.margin and -s1 >= cfg.margin:
             side, on, score = "before", (frame < c) & (frame > lo), min(s0, -s1)
@@ -180,7 +155,4 @@ def undo_contact_swaps(samples: pd.DataFrame, features: dict[tuple[int, int], np
                        config: ContactJudgeConfig | None = None) -> tuple[pd.DataFrame, list[JudgedSwap]]:
     """``samples`` with the contact swaps undone (see the module docstring), and the swaps."""
     ids, found = judge_contacts(samples, features, rate_hz, config)
-    out = samples.copy()
-    out["player_id"] = ids
-    out = out.drop_duplicates(["t", "player_id"], keep="first")
-    return out.sort_values(["player_id", "t"], ignore_index=True), found
+    return with_identities(samples, ids), found

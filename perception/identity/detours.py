@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from perception.identity.looks import standardised, unit_mean
+
 __all__ = ["DetourConfig", "detours", "remove_detours"]
 
 
@@ -52,15 +54,6 @@ def _speed(xy: np.ndarray, f: np.ndarray, i: int, j: int, rate_hz: float) -> flo
     return float(np.linalg.norm(xy[j] - xy[i]) / max((f[j] - f[i]) / rate_hz, 1e-9))
 
 
-def _look(z: np.ndarray, has: np.ndarray, sel: np.ndarray, min_features: int) -> np.ndarray | None:
-    sel = sel & has
-    if int(sel.sum()) < min_features:
-        return None
-    m = z[sel].mean(axis=0)
-    n = float(np.linalg.norm(m))
-    return m / n if n > 0 else None
-
-
 def _identity_detours(f, tr, xy, z, has, rate_hz: float, cfg: DetourConfig) -> list[tuple[int, int]]:
     """(first, last) sorted sample index of each detour of one identity's samples (sorted by frame)."""
     runs = _runs(f, tr, max(1, round(cfg.gap_s * rate_hz)))
@@ -80,7 +73,7 @@ def _identity_detours(f, tr, xy, z, has, rate_hz: float, cfg: DetourConfig) -> l
             continue
         span = np.zeros(len(f), bool)
         span[s0 : s1 + 1] = True
-        mine, there = _look(z, has, own, cfg.min_features), _look(z, has, span, cfg.min_features)
+        mine, there = unit_mean(z, has & own, cfg.min_features), unit_mean(z, has & span, cfg.min_features)
         if mine is not None and there is not None and float(mine @ there) <= cfg.look_max:
             out.append((s0, s1))
     return out
@@ -97,18 +90,12 @@ def detours(samples: pd.DataFrame, features: dict[tuple[int, int], np.ndarray], 
     frame = np.round(samples["t"].to_numpy() * rate_hz).astype(np.int64)
     track = samples["track_id"].to_numpy().astype(np.int64)
     ids = samples["player_id"].to_numpy().astype(np.int64)
-    allf = np.asarray(list(features.values()), np.float64)
-    mean, scale = allf.mean(axis=0), allf.std(axis=0) + 1e-6
+    z, has = standardised(features, frame, track)
     xy = samples[["x", "y"]].to_numpy()
     for ident in np.unique(ids):
         rows = np.flatnonzero(ids == ident)
         rows = rows[np.argsort(frame[rows], kind="stable")]
-        keys = zip(frame[rows].tolist(), track[rows].tolist(), strict=True)
-        got = [features.get(k) for k in keys]
-        has = np.array([g is not None for g in got])
-        z = np.array([(np.asarray(g, np.float64).ravel() - mean) / scale if g is not None else 0 * mean
-                      for g in got])
-        for s0, s1 in _identity_detours(frame[rows], track[rows], xy[rows], z, has, rate_hz, cfg):
+        for s0, s1 in _identity_detours(frame[rows], track[rows], xy[rows], z[rows], has[rows], rate_hz, cfg):
             on[rows[s0 : s1 + 1]] = True
     return on
 

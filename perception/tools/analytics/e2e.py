@@ -250,17 +250,18 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                                       roster_config(run))
     if retro is not None:
         samples = retro_correct(samples, rate_hz, retro)
+    feats = _features(tracks)  # (frame, track id) -> appearance, for the recorded corrections below
     if cold is not None:
-        samples = undo_cold_swaps(samples, _features(tracks), rate_hz, cold)
+        samples = undo_cold_swaps(samples, feats, rate_hz, cold)
     swaps = []
     if judge is not None:
         from perception.tools.analytics.e2e_swaps import swap_truth
 
-        samples, found = undo_contact_swaps(samples, _features(tracks), rate_hz, judge)
+        samples, found = undo_contact_swaps(samples, feats, rate_hz, judge)
         swaps = swap_truth(found, samples, run.gts, rate_hz, judge.window_s)
     removed = 0
     if detours is not None:
-        samples, removed = remove_detours(samples, _features(tracks), rate_hz, detours)
+        samples, removed = remove_detours(samples, feats, rate_hz, detours)
     if tracklets is not None:
         samples = _relabel(samples, tracks, rate_hz, tracklets)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
