@@ -290,8 +290,10 @@ def run_evidence(args: argparse.Namespace) -> int:
     for d in args.data:
         if not Path(d).is_dir():
             raise ConfigError("--data", f"{d} is not a directory")
-    names = names or default_features(args.model)
     cache = Path(args.cache) if getattr(args, "cache", None) else None
+    if cache is not None and cache.exists() and not cache.is_dir():
+        raise ConfigError("--cache", f"{cache} exists and is not a directory")
+    names = names or default_features(args.model)
     sets = []
     with progress(total=len(args.data), desc="train calibration: sets", unit="set") as bar:
         for d in args.data:

@@ -191,6 +191,10 @@ def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path
     args.agreement, args.data = False, [str(tmp_path / "missing")]
     with pytest.raises(ConfigError, match="--data"):
         run_evidence(args)
+    (tmp_path / "a_file").write_text("x")
+    args.data, args.cache = [str(tmp_path)], str(tmp_path / "a_file")
+    with pytest.raises(ConfigError, match="--cache"):
+        run_evidence(args)
 
 
 def test_step_reports_the_stages_confidences(rig, skeletons, project_all, tmp_path):
