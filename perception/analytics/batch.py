@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from perception.analytics.config import AnalyticsConfig, PlayerProfile
-from perception.analytics.definitions import EPS_S, Grid, held_speeds, hold_intervals
+from perception.analytics.definitions import EPS_S, Grid, full_holds, held_speeds, hold_intervals
 from perception.analytics.smoothing import Smoother, make_smoother
 from perception.errors import DataSourceError
 from perception.types import PlayerStats
@@ -199,10 +199,12 @@ def player_stats_from_samples(player_id: int, t: np.ndarray, s: np.ndarray, on_f
     _totals(stats, config, names, grid, dt[counted], ds[counted], v[counted], s[1:][counted])
     _efforts(stats, config, counted, acc_ok, acc, dt, ds, v)
 
-    held = held_speeds(v, counted, hold_intervals(config.top_speed_hold_s, rate_hz), config.top_speed_rule)
+    k = hold_intervals(config.top_speed_hold_s, rate_hz)
+    held = held_speeds(v, counted, k, config.top_speed_rule)
     if counted.any():
         stats.speed_mps = float(held[counted][-1])
-        stats.top_speed_mps = float(np.nanmax(held))
+        top = held[full_holds(counted & np.isfinite(v), k)] if config.top_speed_full_hold else held
+        stats.top_speed_mps = float(np.nanmax(top)) if np.isfinite(top).any() else 0.0
     return stats, speed
 
 

@@ -64,6 +64,7 @@ class AnalyticsConfig:
     jog_band_mps: tuple[float, float] = (0.0, 1.0)  # paper's text: jogging < 1 m/s (lo <= v < hi)
     top_speed_hold_s: float = 1.0  # current and top speed are held over windows of this length
     top_speed_rule: str = "mean"  # "mean": mean speed over the window | "min": the speed held throughout
+    top_speed_full_hold: bool = False  # True: only a full hold (K intervals) sets the top speed, not a run's start
     hsr_mps: float = 5.5  # high-speed running: time and distance at or above this (sheet hsr_speed: his own)
     hsr_pct_of_max: float = 0.0  # > 0: a player's HSR threshold is this % of his own max speed (sheet max_speed)
     accel_mps2: float = 3.0  # acceleration / deceleration threshold (sheet accel_threshold: his own)

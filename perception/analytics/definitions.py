@@ -21,7 +21,9 @@ An interval *counts* when its end sample is on the field. Over counted intervals
   run, which a segment end or an uncounted interval begins anew) — rule "mean", the default: the 1-s
   average speed — or their min (rule "min": the speed held throughout).
 - top speed: the peak of the held speed, so it is never below a current speed that was shown; 0 when
-  no interval counted. (On Hawk-Eye data the 1-s "mean" tracked the provider's own top speed within
+  no interval counted. With ``top_speed_full_hold`` only a held speed over a full K intervals sets it (the
+  best 1-s mean in the strict sense: a run's first K - 1 intervals, a mean over less than the hold, do not;
+  0 when no run is K intervals long), so a few fast steps where a segment begins are not a top speed. (On Hawk-Eye data the 1-s "mean" tracked the provider's own top speed within
   0.12 m/s after 10 Hz + 5 cm noise; "min" over 0.5 s was off by up to 0.35 m/s.)
 - heatmap: dt added to the grid bin of s_i (bins of heatmap_bin_m from -L/2, -W/2; points outside
   the field go to the edge bin), so its mass equals the playing time; mean position: dt-weighted mean of s_i.
@@ -38,7 +40,7 @@ import math
 
 import numpy as np
 
-__all__ = ["EPS_S", "hold_intervals", "held_speeds", "Grid"]
+__all__ = ["EPS_S", "hold_intervals", "held_speeds", "full_holds", "Grid"]
 
 EPS_S = 1e-6  # tolerance on dwell comparisons (10 x 0.1 s sums to 0.9999999...)
 
@@ -70,6 +72,15 @@ def held_speeds(v: np.ndarray, counted: np.ndarray, k: int, rule: str = "mean") 
         acc = (c[idx + 1] - c[first]) / (idx - first + 1)
     out[counted] = acc[counted]
     return out
+
+
+def full_holds(counted: np.ndarray, k: int) -> np.ndarray:
+    """Per interval whether it ends a full hold: counted, with at least ``k`` consecutive counted intervals of
+    its run up to it (``held_speeds``' mean is then over ``k`` intervals)."""
+    counted = np.asarray(counted, bool)
+    idx = np.arange(len(counted))
+    starts = np.maximum.accumulate(np.where(counted & ~np.concatenate([[False], counted[:-1]]), idx, 0))
+    return counted & (idx - starts + 1 >= k)
 
 
 class Grid:

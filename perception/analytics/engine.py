@@ -173,6 +173,8 @@ class _Lane:
         win.append(v)
         m = min(win) if e.top_min else sum(win) / len(win)
         st.speed_mps = m
+        if e.full_hold and len(win) < e.hold_k:
+            return
         if m > st.top_speed_mps:
             st.top_speed_mps = m
         if m > self.period_top:
@@ -321,6 +323,7 @@ class StatsEngine:
         self.max_gap = float(cfg.max_gap_s)
         self.hold_k = hold_intervals(cfg.top_speed_hold_s, self.rate_hz)
         self.top_min = cfg.top_speed_rule == "min"
+        self.full_hold = cfg.top_speed_full_hold
         self._lanes: dict[int, _Lane] = {}
         self._open: dict[int, _Lane] = {}  # lanes with an open segment (the per-frame work is over these)
         self._splits: dict[tuple[int, int], PlayerStats] = {}  # (player_id, period) of finished periods

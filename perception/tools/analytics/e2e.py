@@ -22,6 +22,8 @@ says they were real, in the JSON's ``contact_swaps``), an identity's short detou
 (``perception.identity.detours``; ``--no-detours``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
 contacts judged by the appearance: ``--tracklets``, off by default) and an identity's gaps up to ``--gap-s`` (5 s) are bridged linearly in our stats.
+A top speed, ours and the reference's, is the best full 1-s hold (``analytics.top_speed_full_hold``;
+``--no-full-hold``): the few fast steps where a segment begins (after a jump at a handover) do not set it.
 """
 
 from __future__ import annotations
@@ -233,14 +235,15 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0, team_sheet: str | None = "sim",
             tracklets: TrackletConfig | None = None, cold: ColdStartConfig | None = ColdStartConfig(),
             judge: ContactJudgeConfig | None = ContactJudgeConfig(),
-            detours: DetourConfig | None = DetourConfig()) -> E2EResult:
+            detours: DetourConfig | None = DetourConfig(), full_hold: bool = True) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
-    (the kit colours and the roster rule alone) for the team figures."""
+    (the kit colours and the roster rule alone) for the team figures. ``full_hold``: the top speeds (ours and
+    the reference's) are set by full 1-s holds alone (``analytics.top_speed_full_hold``)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
-    config = config or AnalyticsConfig()
+    config = replace(config or AnalyticsConfig(), top_speed_full_hold=full_hold)
     kind, spec, path = _spec(source, seconds, seed)
     run = perceive(spec, cache_dir, progress, encoder=encoder)
     rate_hz = 10.0
@@ -359,6 +362,10 @@ def add_arguments(parser) -> None:
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "
                              "retro-correction (perception.identity.tracklets; off by default: better on the tuning "
                              "games, worse on the held-out ones, docs/bench/history/analytics-e2e.md)")
+    parser.add_argument("--no-full-hold", action="store_true",
+                        help="let a run's first second (a mean over less than the 1-s hold) set a top speed, ours and "
+                             "the reference's (analytics.top_speed_full_hold off, the live default; on by default "
+                             "here: a handover onto a track born on a merged detection no longer reads as a sprint)")
     parser.add_argument("--gap-s", type=float, default=5.0,
                         help="gaps in an identity's samples up to this long are bridged linearly in our stats "
                              "(the identity layer re-found the person within reach; default 5; the reference "
@@ -418,6 +425,6 @@ def run(args) -> int:
                   tracklets=TrackletConfig() if args.tracklets else None,
                   cold=None if args.no_cold_start else ColdStartConfig(),
                   judge=None if args.no_contact_judge else ContactJudgeConfig(),
-                  detours=None if args.no_detours else DetourConfig())
+                  detours=None if args.no_detours else DetourConfig(), full_hold=not args.no_full_hold)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

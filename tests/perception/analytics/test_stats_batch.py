@@ -71,6 +71,29 @@ def test_top_speed_is_the_peak_held_speed_and_zero_when_nothing_counted():
     assert st.top_speed_mps == 0.0 and st.speed_mps == 0.0
 
 
+def _jump_in(fast: int = 3) -> pd.DataFrame:
+    """2 m/s for 5 s, a 1-s hole (a new segment), then ``fast`` steps of 8 m/s (a new track converging onto
+    the player) and 2 m/s again for 3 s."""
+    t1 = np.round(np.arange(0, 5.0001, 0.1), 6)
+    t2 = np.round(np.arange(6.0, 9.0001, 0.1), 6)
+    steps = np.where(np.arange(len(t2) - 1) < fast, 0.8, 0.2)
+    x2 = 20.0 + np.concatenate([[0.0], np.cumsum(steps)])
+    return _run(np.concatenate([t1, t2]), np.concatenate([2.0 * t1, x2]))
+
+
+def test_a_fast_start_of_a_segment_sets_the_top_speed_only_without_the_full_hold():
+    st = batch_stats(_jump_in(), NOSMOOTH, rate_hz=10.0).players[1]
+    assert st.top_speed_mps == pytest.approx(8.0)  # the segment's first interval, "held" over 0.1 s
+    full = AnalyticsConfig(smoothing="none", top_speed_full_hold=True)
+    st = batch_stats(_jump_in(), full, rate_hz=10.0).players[1]
+    assert st.top_speed_mps == pytest.approx((3 * 8.0 + 7 * 2.0) / 10)  # the best full 1-s mean
+    assert st.distance_m == pytest.approx(batch_stats(_jump_in(), NOSMOOTH, rate_hz=10.0).players[1].distance_m)
+    # no run a full second long: no top speed (0), the current speed still shown
+    t = np.round(np.arange(0, 0.5001, 0.1), 6)
+    st = batch_stats(_run(t, 3.0 * t), full, rate_hz=10.0).players[1]
+    assert st.top_speed_mps == 0.0 and st.speed_mps == pytest.approx(3.0)
+
+
 def test_zones_and_jogging_use_the_configured_bands():
     t = np.arange(0, 20.0001, 0.1)
     v = np.where(t < 10, 0.5, 3.0)  # 10 s at 0.5 m/s then 10 s at 3 m/s

@@ -45,10 +45,12 @@ def _constant_run(speed: float, seconds: float, rate: float = 10.0) -> pd.DataFr
     return pd.DataFrame({"t": t, "player_id": 7, "x": -10.0 + speed * t, "y": 1.0})
 
 
-@pytest.mark.parametrize("smoothing, rule", [("savgol", "mean"), ("butterworth", "mean"), ("kalman", "mean"),
-                                             ("none", "mean"), ("savgol", "min")])
-def test_live_equals_batch(smoothing, rule):
-    cfg = AnalyticsConfig(smoothing=smoothing, top_speed_rule=rule)
+@pytest.mark.parametrize("smoothing, rule, full", [("savgol", "mean", False), ("butterworth", "mean", False),
+                                                   ("kalman", "mean", False), ("none", "mean", False),
+                                                   ("savgol", "min", False), ("savgol", "mean", True),
+                                                   ("none", "min", True)])
+def test_live_equals_batch(smoothing, rule, full):
+    cfg = AnalyticsConfig(smoothing=smoothing, top_speed_rule=rule, top_speed_full_hold=full)
     df = _walks()
     batch = batch_stats(df, cfg, rate_hz=10.0)
     engine = StatsEngine(cfg, rate_hz=10.0)
@@ -73,6 +75,19 @@ def test_live_equals_batch(smoothing, rule):
     if smoothing != "none":  # raw 5 cm noise never holds an acceleration for 0.5 s
         assert (a["accelerations"] + a["decelerations"]).sum() > 0
     assert (a["playing_time_s"] < 39.0).all()
+
+
+def test_live_full_hold_leaves_a_fast_segment_start_out_of_the_top_speed():
+    t1 = np.round(np.arange(0, 5.0001, 0.1), 6)
+    t2 = np.round(np.arange(6.0, 9.0001, 0.1), 6)
+    x2 = 20.0 + np.concatenate([[0.0], np.cumsum(np.where(np.arange(len(t2) - 1) < 3, 0.8, 0.2))])
+    df = pd.DataFrame({"t": np.concatenate([t1, t2]), "player_id": 1, "x": np.concatenate([2.0 * t1, x2]), "y": 0.0})
+    tops = {}
+    for full in (False, True):
+        cfg = AnalyticsConfig(smoothing="none", top_speed_full_hold=full)
+        tops[full] = _feed(StatsEngine(cfg, rate_hz=10.0), df)[1].top_speed_mps
+        assert tops[full] == pytest.approx(batch_stats(df, cfg, rate_hz=10.0).players[1].top_speed_mps)
+    assert tops[False] == pytest.approx(8.0) and tops[True] == pytest.approx(3.8)
 
 
 def test_live_trails_by_the_lag_then_catches_up():
