@@ -42,3 +42,15 @@ def test_a_miss_with_its_player_off_the_court_in_a_gap_is_named():
 
     s = _summary([row(1, 0.5, 6.0), row(2, -10.0, 6.6), row(3, 4.0, 0.2)], 2.0, 0.3)
     assert s["within_goal"] == 1 and s["misses_off_court"] == [2]
+
+
+def test_the_full_hold_is_on_by_default_and_off_with_its_flag():
+    import argparse
+
+    from perception.tools.analytics.e2e import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert parser.parse_args([]).no_full_hold is False
+    assert parser.parse_args(["--no-full-hold"]).no_full_hold is True
+    assert "--no-full-hold" in parser.format_help()
