@@ -21,10 +21,12 @@ An interval *counts* when its end sample is on the field. Over counted intervals
   run, which a segment end or an uncounted interval begins anew) — rule "mean", the default: the 1-s
   average speed — or their min (rule "min": the speed held throughout).
 - top speed: the peak of the held speed, so it is never below a current speed that was shown; 0 when
-  no interval counted. With ``top_speed_full_hold`` only a held speed over a full K intervals sets it (the
-  best 1-s mean in the strict sense: a run's first K - 1 intervals, a mean over less than the hold, do not;
-  0 when no run is K intervals long), so a few fast steps where a segment begins are not a top speed. (On Hawk-Eye data the 1-s "mean" tracked the provider's own top speed within
-  0.12 m/s after 10 Hz + 5 cm noise; "min" over 0.5 s was off by up to 0.35 m/s.)
+  no interval counted. (On Hawk-Eye data the 1-s "mean" tracked the provider's own top speed within
+  0.12 m/s after 10 Hz + 5 cm noise; "min" over 0.5 s was off by up to 0.35 m/s.) With
+  ``top_speed_full_hold`` (off by default) only a held speed over a full K intervals sets it — the best 1-s
+  mean in the strict sense: a run's first K - 1 intervals, a mean over less than the hold, do not, so a few
+  fast steps where a segment begins are no top speed (a current speed shown there may then exceed it; 0 when
+  no run is K intervals long).
 - heatmap: dt added to the grid bin of s_i (bins of heatmap_bin_m from -L/2, -W/2; points outside
   the field go to the edge bin), so its mass equals the playing time; mean position: dt-weighted mean of s_i.
 - current speed: the held speed of the last counted interval.
