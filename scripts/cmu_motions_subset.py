@@ -1,8 +1,9 @@
 """Make the committed CMU motion subset (perception/sim/motions/) from BVH files of the CMU Graphics Lab
 Motion Capture Database: keep only the joints body-15 needs (and their ancestors), resample to 30 Hz,
-round the channels, and split by subject into ``train/`` and ``test/``.
+round the channels, and split by subject into ``train/``, ``val/`` and ``test/``.
 
     python scripts/cmu_motions_subset.py SRC_DIR --out perception/sim/motions --train 1,3,5,7 --test 2,6
+    python scripts/cmu_motions_subset.py SRC131 --train "" --test "" --val 131   # the validation subject
 
 SRC_DIR holds ``SSS_TT.bvh`` files (any depth). A kept leaf keeps an End Site: the head's at the midpoint
 of the eyes, a foot's at its toe joint, a hand's at its middle finger's base (the first child otherwise).
@@ -95,12 +96,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("perception/sim/motions"))
     ap.add_argument("--train", default="1,3,5,7", help="training subjects (comma-separated numbers)")
     ap.add_argument("--test", default="2,6", help="held-out test subjects")
+    ap.add_argument("--val", default="", help="validation subjects (kept whole; none trained on)")
     ap.add_argument("--skip", default="01_08,01_14", help="trials left out (SS_TT, comma-separated)")
     ap.add_argument("--rate-hz", type=float, default=30.0)
     ap.add_argument("--decimals", type=int, default=1)
     ap.add_argument("--json", action="store_true", help="print only the summary as JSON")
     a = ap.parse_args(argv)
-    split = {int(s): "train" for s in a.train.split(",") if s} | {int(s): "test" for s in a.test.split(",") if s}
+    split = {int(s): part for part, arg in (("train", a.train), ("val", a.val), ("test", a.test))
+             for s in arg.split(",") if s}
     rows = []
     for f in sorted(a.src.rglob("*.bvh")):
         part = split.get(_subject(f))
@@ -116,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(row))
     summary = {p: {"files": sum(r["split"] == p for r in rows), "seconds": round(sum(r["frames"] / r["rate_hz"]
                for r in rows if r["split"] == p), 1), "bytes": sum(r["bytes"] for r in rows if r["split"] == p)}
-               for p in ("train", "test")}
+               for p in ("train", "val", "test")}
     print(json.dumps(summary))
     return 0
 

@@ -15,8 +15,9 @@ start), else 2-5 s of the gait model. A player faster than 1.5 m/s always walks 
 model (mocap clips are played in place; their steps would slide).
 
 Specs (``--body-motion``): ``gait`` (default: the gait model alone), ``bvh:DIR`` (every ``*.bvh`` under
-DIR), ``cmu:train`` / ``cmu:test`` (the packaged CMU motion capture, ``perception/sim/motions``: training
-subjects, or the held-out test subjects; ``cmu:train`` refuses a file of a test subject), ``poses`` or ``poses:KIND,KIND`` (`perception.sim.pose_generator`), joined by ``+``, with an
+DIR), ``cmu:train`` / ``cmu:val`` / ``cmu:test`` (the packaged CMU motion capture, ``perception/sim/motions``:
+training subjects, the validation subject, or the held-out test subjects; each refuses a file of another
+split's subject), ``poses`` or ``poses:KIND,KIND`` (`perception.sim.pose_generator`), joined by ``+``, with an
 optional ``@SHARE`` (default 0.5): e.g. ``bvh:motions/train+poses@0.6``. A ``mirror`` part adds the left/right
 mirror of every clip named before it (``mirror_clip``; ``cmu:train+mirror`` plays each clip and its mirror),
 ``mirror:only`` replaces them by their mirrors.
@@ -35,7 +36,8 @@ from perception.sim.motion import MotionState
 from perception.skeleton import BONES, FLIP_PAIRS, NUM_JOINTS, J
 
 __all__ = ["Clip", "bone_lengths", "retarget", "clip_from_joints", "bvh_clip", "load_bvh_clips", "load_cmu",
-           "ClipBank", "MixedAnimator", "mirror_clip", "parse_body_motion", "CMU_DIR", "CMU_TRAIN_SUBJECTS", "CMU_TEST_SUBJECTS"]
+           "ClipBank", "MixedAnimator", "mirror_clip", "parse_body_motion", "CMU_DIR", "CMU_TRAIN_SUBJECTS", "CMU_VAL_SUBJECTS",
+           "CMU_TEST_SUBJECTS"]
 
 _PARENT = np.array([p for p, _ in BONES])
 _CHILD = np.array([c for _, c in BONES])
@@ -54,7 +56,9 @@ _FLIP_BONE = _flip_bones()
 _FAST_MPS = 1.5
 CMU_DIR = Path(__file__).resolve().parent / "motions"
 CMU_TRAIN_SUBJECTS = ("01", "03", "05", "07")
+CMU_VAL_SUBJECTS = ("131",)  # validation: never trained on; choices and calibration only (motions/README.md)
 CMU_TEST_SUBJECTS = ("02", "06")  # held out: never trained, calibrated or tuned on (motions/README.md)
+_CMU_SPLITS = {"train": CMU_TRAIN_SUBJECTS, "val": CMU_VAL_SUBJECTS, "test": CMU_TEST_SUBJECTS}
 
 
 @dataclass
@@ -172,13 +176,14 @@ def load_bvh_clips(directory: str | Path, rate_hz: float = 30.0) -> list[Clip]:
 
 
 def load_cmu(split: str, directory: str | Path | None = None) -> list[Clip]:
-    """The packaged CMU clips of ``split`` ("train" or "test"). Raises ConfigError (unknown split) or
-    SensorFileError (a training directory holding a test subject's file: the split must not leak)."""
-    if split not in ("train", "test"):
-        raise ConfigError("body_motion", f"cmu:{split}: use cmu:train or cmu:test")
+    """The packaged CMU clips of ``split`` ("train", "val" or "test"). Raises ConfigError (unknown split) or
+    SensorFileError (a directory holding another split's subject, e.g. a test subject in training: the split
+    must not leak)."""
+    if split not in _CMU_SPLITS:
+        raise ConfigError("body_motion", f"cmu:{split}: use cmu:train, cmu:val or cmu:test")
     directory = Path(directory) if directory is not None else CMU_DIR / split
     clips = load_bvh_clips(directory)
-    allowed = CMU_TRAIN_SUBJECTS if split == "train" else CMU_TEST_SUBJECTS
+    allowed = _CMU_SPLITS[split]
     for c in clips:
         if c.subject not in allowed:
             raise SensorFileError(directory / c.name, f"subject {c.subject} is not a CMU {split} subject "
@@ -285,6 +290,6 @@ def parse_body_motion(spec: str, seed: int = 0) -> tuple[ClipBank | None, float]
                                   f"{', '.join(ALL_KINDS)}, athletic")
             clips += generate_clips(kinds, seed=seed)
         else:
-            raise ConfigError("body_motion", f"unknown part '{part}': use gait, bvh:DIR, cmu:train|test, poses[:KIND,...] "
+            raise ConfigError("body_motion", f"unknown part '{part}': use gait, bvh:DIR, cmu:train|val|test, poses[:KIND,...] "
                               "or mirror[:only]")
     return (ClipBank(clips), share) if clips else (None, 0.0)

@@ -12,9 +12,10 @@ the order listed (intrinsic: R = R_c1 R_c2 R_c3, degrees); world = parent world 
 
 Body-15 from a BVH skeleton (names matched without a ``prefix:``, ``_`` or a ``CC_Base_`` prefix and
 case-insensitively: CMU, Mixamo and Character Creator spellings): mid-hip = Hips (Hip); hips = LeftUpLeg /
-RightUpLeg (L_Thigh); knees = LeftLeg / RightLeg (L_Calf); ankles = LeftFoot / RightFoot (L_Foot);
-shoulders = LeftArm / RightArm (L_Upperarm); elbows = LeftForeArm / RightForeArm (L_Forearm); wrists =
-LeftHand / RightHand (L_Hand); neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
+RightUpLeg (L_Thigh, LeftHip); knees = LeftLeg / RightLeg (L_Calf, LeftKnee); ankles = LeftFoot / RightFoot
+(L_Foot, LeftAnkle); shoulders = LeftArm / RightArm (L_Upperarm; LeftShoulder only in a rig without LeftArm: CMU's
+3dsMax-friendly release); elbows = LeftForeArm / RightForeArm (L_Forearm, LeftElbow); wrists =
+LeftHand / RightHand (L_Hand, LeftWrist); neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
 to its end site and 40 % of the head length forward (the BVH has no nose). Axes: BVH y-up becomes the
 court's z-up by the cyclic permutation (x, y, z) -> (z, x, y), which keeps handedness.
 
@@ -36,13 +37,16 @@ __all__ = ["BvhMotion", "read_bvh", "parse_bvh", "bvh_body15", "write_bvh"]
 
 _ALIASES = {
     "mid_hip": ("hips", "hip", "pelvis"),
-    "l_hip": ("leftupleg", "leftthigh", "lhip", "lthigh"), "r_hip": ("rightupleg", "rightthigh", "rhip", "rthigh"),
-    "l_knee": ("leftleg", "leftshin", "lknee", "lcalf"), "r_knee": ("rightleg", "rightshin", "rknee", "rcalf"),
+    "l_hip": ("leftupleg", "leftthigh", "lhip", "lthigh", "lefthip"),
+    "r_hip": ("rightupleg", "rightthigh", "rhip", "rthigh", "righthip"),
+    "l_knee": ("leftleg", "leftshin", "lknee", "lcalf", "leftknee"),
+    "r_knee": ("rightleg", "rightshin", "rknee", "rcalf", "rightknee"),
     "l_ankle": ("leftfoot", "leftankle", "lankle", "lfoot"), "r_ankle": ("rightfoot", "rightankle", "rankle", "rfoot"),
-    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder", "lupperarm"),
-    "r_shoulder": ("rightarm", "rightupperarm", "rshoulder", "rupperarm"),
-    "l_elbow": ("leftforearm", "leftlowerarm", "lelbow", "lforearm"),
-    "r_elbow": ("rightforearm", "rightlowerarm", "relbow", "rforearm"),
+    # "leftshoulder" last: the clavicle in rigs that have a LeftArm, the upper arm in CMU's 3dsMax-friendly rig
+    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder", "lupperarm", "leftshoulder"),
+    "r_shoulder": ("rightarm", "rightupperarm", "rshoulder", "rupperarm", "rightshoulder"),
+    "l_elbow": ("leftforearm", "leftlowerarm", "lelbow", "lforearm", "leftelbow"),
+    "r_elbow": ("rightforearm", "rightlowerarm", "relbow", "rforearm", "rightelbow"),
     "l_wrist": ("lefthand", "leftwrist", "lwrist", "lhand"), "r_wrist": ("righthand", "rightwrist", "rwrist", "rhand"),
     "head": ("head",),
 }

@@ -75,8 +75,8 @@ def add_sim_arguments(parser: argparse.ArgumentParser, seconds: float = 60.0) ->
     parser.add_argument(
         "--body-motion",
         default="gait",
-        help="body motion: gait (default) | bvh:DIR (BVH mocap) | cmu:train or cmu:test (the packaged CMU mocap: "
-        "training or held-out subjects) | poses[:KIND,...] (the pose generator; poses:athletic the extra athletic "
+        help="body motion: gait (default) | bvh:DIR (BVH mocap) | cmu:train, cmu:val or cmu:test (the packaged "
+        "CMU mocap: training, validation or held-out subjects) | poses[:KIND,...] (the pose generator; poses:athletic the extra athletic "
         "kinds) | mirror[:only] (adds / plays only the left-right mirrors of the clips before it), joined by '+', "
         "mixed with the gait model with an optional @SHARE (default 0.5), e.g. bvh:DIR+poses@0.6, cmu:train+mirror@0.7",
     )

@@ -1,5 +1,5 @@
 """The packaged CMU motion capture (perception/sim/motions): a real clip parses and retargets, and the
-training motions never include a held-out test subject."""
+training motions never include a held-out test or the validation subject."""
 
 from __future__ import annotations
 
@@ -13,13 +13,14 @@ from perception.sim.body_motion import (
     CMU_DIR,
     CMU_TEST_SUBJECTS,
     CMU_TRAIN_SUBJECTS,
+    CMU_VAL_SUBJECTS,
     bone_lengths,
     bvh_clip,
     load_cmu,
     parse_body_motion,
     retarget,
 )
-from perception.sim.bvh import bvh_body15, read_bvh
+from perception.sim.bvh import _index, bvh_body15, read_bvh, write_bvh
 from perception.skeleton import BONES, J
 
 _CLIP = CMU_DIR / "test" / "06_14.bvh"  # subject 06, basketball: crossover dribble, shoot
@@ -79,3 +80,48 @@ def test_a_truncated_cmu_file_names_the_file_in_one_line(tmp_path):
         parse_body_motion(f"bvh:{tmp_path}")
     msg = str(exc.value)
     assert "06_99.bvh" in msg and "expected 120 frames" in msg and "\n" not in msg
+
+
+_VAL_CLIP = CMU_DIR / "val" / "131_03.bvh"  # subject 131 (3dsMax-friendly rig): start, hop, stop
+_CMU_UNIT_M = 2.54 / 100 / 0.45  # CMU's ASF length unit: (1 / 0.45) inch = 0.0564 m
+
+
+def test_the_validation_subject_is_kept_apart_from_train_and_test():
+    assert len({*CMU_TRAIN_SUBJECTS, *CMU_VAL_SUBJECTS, *CMU_TEST_SUBJECTS}) == 7
+    assert {p.stem.split("_")[0] for p in (CMU_DIR / "val").glob("*.bvh")} == set(CMU_VAL_SUBJECTS)
+    bank, _ = parse_body_motion("cmu:val@1.0")
+    assert {c.subject for c in bank.clips} == {"131"} and len(bank.clips) == 3
+
+
+@pytest.mark.parametrize(("split", "name"), [("train", "131_01.bvh"), ("val", "07_01.bvh"), ("val", "06_14.bvh")])
+def test_each_split_refuses_another_splits_subject(tmp_path, split, name):
+    src = {"131_01.bvh": CMU_DIR / "val", "07_01.bvh": CMU_DIR / "train", "06_14.bvh": CMU_DIR / "test"}[name]
+    shutil.copy(src / name, tmp_path / name)
+    with pytest.raises(SensorFileError, match=rf"{name[:-4]}\.bvh: subject \d+ is not a CMU {split} subject"):
+        load_cmu(split, tmp_path)
+
+
+def test_the_3dsmax_rig_of_the_validation_subject_gives_human_bones():
+    bvh = read_bvh(_VAL_CLIP)
+    names = {k: bvh.names[v] for k, v in _index(bvh).items()}
+    assert names["l_shoulder"] == "LeftShoulder" and names["l_hip"] == "LeftHip" and names["r_elbow"] == "RightElbow"
+    x = bvh_body15(bvh) * _CMU_UNIT_M
+    bones = np.linalg.norm(x[:, _C] - x[:, _P], axis=2)
+    assert bones.std(axis=0).max() < 0.01
+    b = dict(zip(("spine", "head", "shoulder", "upper_arm", "forearm", "hip", "thigh", "shin"),
+                 np.median(bones, axis=0)[:8], strict=True))
+    assert 0.35 < b["thigh"] < 0.55 and 0.35 < b["shin"] < 0.55 and 0.22 < b["upper_arm"] < 0.35
+    assert 0.15 < b["shoulder"] < 0.25  # half the shoulder width: the upper arm's root, not the collar bone's
+    hop = x[:, J["l_ankle"], 2].max() - np.median(x[:, J["l_ankle"], 2])
+    assert hop > 0.1  # the hop lifts the feet
+
+
+def test_a_rig_with_a_collar_bone_named_leftshoulder_keeps_leftarm(tmp_path):
+    names = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg", "RightFoot", "Spine", "Head",
+             "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm", "RightForeArm",
+             "RightHand"]
+    parents = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 7, 9, 10, 11, 7, 13, 14, 15]
+    offsets = np.ones((len(names), 3))
+    write_bvh(tmp_path / "a.bvh", names, parents, offsets, np.zeros((2, 6 + 3 * (len(names) - 1))), 1 / 30)
+    idx = _index(read_bvh(tmp_path / "a.bvh"))
+    assert idx["l_shoulder"] == names.index("LeftArm") and idx["r_shoulder"] == names.index("RightArm")
