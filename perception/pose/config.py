@@ -138,6 +138,9 @@ class ConsistencyConfig:
 
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
 MIRROR_CHECK_CHOICES = ("auto", "on", "off")  # pose.mirror_check
+# pose.cube_columns' default on a football pitch: 16 of the 24 columns, chosen on tuning seed 101 (MPJPE against the
+# whole cube: 20 -0.10, 16 +0.10, 14 +0.64 mm; docs/bench/history/pipeline.md, "Session 20 (ospeed)")
+FOOTBALL_CUBE_COLUMNS = 16
 
 
 @dataclass
@@ -161,8 +164,9 @@ class PoseConfig:
     max_views: int = 6
     # back-project the heatmaps into the inner C x C vertical columns of each player's voxel cube only, the
     # outer ones 0 (perception.pose.backprojection.inner_columns; 0 or >= the resolution: the whole cube).
-    # A speed option at football scale, off by default (docs/bench/history/pipeline.md, "Session 19")
-    cube_columns: int = 0
+    # None (default): by the rig's court, FOOTBALL_CUBE_COLUMNS on a football pitch (a player is small in every
+    # view there), the whole cube elsewhere (docs/bench/history/pipeline.md, "Session 19", "Session 20 (ospeed)")
+    cube_columns: int | None = None
     # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
     # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
     tta: str = "none"
@@ -190,6 +194,22 @@ class PoseConfig:
     plausible_max_deviation: float = 0.4  # largest relative bone deviation of a reported (fitted) pose
     profile_max_deviation: float = 1.0  # a raw pose further off than this does not feed the body profile
     implausible_confidence_scale: float = 0.25  # confidences of an IMPLAUSIBLE pose are multiplied by this
+
+
+def cube_columns_for(config: PoseConfig, court: str) -> int:
+    """The ``pose.cube_columns`` a rig on ``court`` runs with: the configured value, or when it is None (the
+    default) ``FOOTBALL_CUBE_COLUMNS`` on a football pitch and 0 (the whole cube) on any other court.
+
+    Raises:
+        ConfigError: a value that is not None or a whole number >= 0.
+    """
+    c = config.cube_columns
+    if c is None:
+        return FOOTBALL_CUBE_COLUMNS if court == "football" else 0
+    if not isinstance(c, int) or isinstance(c, bool) or c < 0:
+        raise ConfigError("pose.cube_columns", f"must be a whole number >= 0 (0: the whole cube) or null (by the "
+                                               f"court), got {c!r}")
+    return c
 
 
 def mirror_check_enabled(config: PoseConfig) -> bool:

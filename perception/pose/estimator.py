@@ -41,7 +41,7 @@ from perception.pose.association import associate_pose2d
 from perception.pose.backprojection import CameraTensors
 from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.calibration_evidence import TrackEvidence, causal_means, frame_evidence
-from perception.pose.config import TTA_CHOICES, PoseConfig, mirror_check_enabled
+from perception.pose.config import TTA_CHOICES, PoseConfig, cube_columns_for, mirror_check_enabled
 from perception.pose.model import WEIGHTS_DIR, HeatPart, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.pose2d_consistency import disagreement_2d, make_consistent
@@ -112,9 +112,7 @@ class PoseEstimator:
             raise ConfigError("pose.tta", f"must be one of {', '.join(TTA_CHOICES)}, got '{config.tta}'")
         if not isinstance(config.max_views, int) or config.max_views < 0:
             raise ConfigError("pose.max_views", f"must be a whole number >= 0 (0: every view), got {config.max_views!r}")
-        if not isinstance(config.cube_columns, int) or isinstance(config.cube_columns, bool) or config.cube_columns < 0:
-            raise ConfigError("pose.cube_columns", "must be a whole number >= 0 (0: the whole cube), got "
-                              f"{config.cube_columns!r}")
+        self.columns = cube_columns_for(config, rig.court)  # pose.cube_columns, resolved by the court
         for m in (model, points_model, images_model):
             if m is not None:
                 check_inputs(m.cfg.mode, rig, m.path)
@@ -157,7 +155,7 @@ class PoseEstimator:
         CloudCrops(points[0], self.config.floor_clear_m).crop(box[0])
         for m in models:
             m.predict(points, centre, pose2d, self.cams, 1, "none", self.config.max_views or None,
-                      columns=self.config.cube_columns)
+                      columns=self.columns)
 
     @staticmethod
     def active_tracks(tracks: Tracks) -> list[Track]:
@@ -214,7 +212,7 @@ class PoseEstimator:
         if model is not None:
             joints, ent = model.predict(points, centres, pose2d, self.cams, self.config.batch_size,
                                         self.config.tta, self.config.max_views or None, heat,
-                                        self.config.cube_columns)
+                                        self.columns)
             return joints, model.confidence(ent)
         joints = np.full((P, NUM_JOINTS, 3), np.nan)
         conf = np.zeros((P, NUM_JOINTS))
@@ -298,7 +296,7 @@ class PoseEstimator:
             return prep
         pose2d = self.consistent_pose2d(prep.pose2d[idx], prep.boxes[idx])  # as ``estimate`` sees them
         heat = self.model.heat_part(len(main), prep.centres[idx], pose2d, self.cams, self.config.max_views or None,
-                                    self.config.cube_columns)
+                                    self.columns)
         return prep if heat is None else replace(prep, heat=heat, routes=routes, checked=pose2d)
 
     def estimate_routed(self, points: list[np.ndarray], centres: np.ndarray, pose2d: np.ndarray,

@@ -189,3 +189,17 @@ def test_a_bad_cube_columns_is_refused_in_one_line(rig):
         with pytest.raises(ConfigError, match="pose.cube_columns"):
             PoseEstimator(PoseConfig(cube_columns=bad), rig)
     PoseEstimator(PoseConfig(cube_columns=20), rig)  # accepted
+
+
+def test_cube_columns_by_default_follow_the_court(rig):
+    import dataclasses
+
+    from perception.pose.config import FOOTBALL_CUBE_COLUMNS, PoseConfig
+    from perception.pose.estimator import PoseEstimator
+
+    assert rig.court != "football"
+    assert PoseEstimator(PoseConfig(), rig).columns == 0  # the whole cube on a basketball court
+    pitch = dataclasses.replace(rig, court="football")
+    assert PoseEstimator(PoseConfig(), pitch).columns == FOOTBALL_CUBE_COLUMNS
+    assert PoseEstimator(PoseConfig(cube_columns=0), pitch).columns == 0  # a value set is kept
+    assert PoseEstimator(PoseConfig(cube_columns=16), rig).columns == 16
