@@ -114,6 +114,7 @@ class PoseModel:
         self.path: Path | None = None  # the checkpoint file when loaded from one
         self.calibration = None  # a perception.pose.calibration.ConfidenceCalibration, or None (raw)
         self.device = torch.device("cpu")  # where the network runs (``to``)
+        self._folded = None  # (the weights' versions, the plane U-Nets with folded batch norms): forward_fused
 
     def to(self, device) -> PoseModel:
         """Move the network to ``device`` (``predict`` moves its inputs there and its outputs back)."""
@@ -141,11 +142,23 @@ class PoseModel:
 
         if not (fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu"):
             return None
-        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True)
+        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True,
+                                      nets=self._folded_planes())
         skip = uses_skip(self.cfg)
         rel, ent = fused.plane_soft_argmax(a, b, c, heat if skip else None,
                                            float(self.net.skip_gain) if skip else 0.0, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :], ent
+
+    def _folded_planes(self) -> list[torch.nn.Module]:
+        """The plane U-Nets with their batch norms folded into the convolutions (`nets.fold_batch_norms`), made
+        again whenever a weight or running statistic of the network changed since (a training step)."""
+        from perception.pose.nets import fold_batch_norms
+
+        key = tuple((id(t), t._version, t.device) for t in (*self.net.parameters(), *self.net.buffers()))
+        if self._folded is None or self._folded[0] != key:
+            with torch.inference_mode(False):  # normal tensors even when first made inside predict()
+                self._folded = (key, [fold_batch_norms(p) for p in self.net.planes])
+        return self._folded[1]
 
     def forward_tta(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, tta: str = "none"
                     ) -> tuple[torch.Tensor, torch.Tensor]:

@@ -24,6 +24,8 @@ its entropy ``H_j = -sum p log p`` is the uncertainty used by the unsupervised e
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import nn
 
@@ -31,7 +33,7 @@ from perception.pose.config import NetConfig
 from perception.skeleton import NUM_JOINTS
 
 __all__ = ["soft_argmax", "PointVoxelNet", "PlaneNet", "build_net", "count_parameters", "V2VNet", "max_over", "uses_skip",
-           "depth_planes", "point_channels", "with_point_features"]
+           "depth_planes", "point_channels", "with_point_features", "fold_batch_norms"]
 
 
 def soft_argmax(logits: torch.Tensor, cube_m: float, beta: float = 100.0) -> tuple[torch.Tensor, torch.Tensor]:
@@ -248,12 +250,13 @@ class PlaneNet(nn.Module):
         self.planes = nn.ModuleList([UNet2d(cin, widths, NUM_JOINTS) for _ in range(3)])
         _init_skip(self, [p.out for p in self.planes])
 
-    def plane_maps(self, occupancy: torch.Tensor, heatmaps: torch.Tensor, project=None, channels_last: bool = False
-                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def plane_maps(self, occupancy: torch.Tensor, heatmaps: torch.Tensor, project=None, channels_last: bool = False,
+                   nets=None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The three planes' maps (B, 15, X, Y), (B, 15, X, Z), (B, 15, Y, Z) (``project``: a function giving
         a volume's xy, xz, yz max-projections at once, e.g. `perception.pose.fused.max_planes`;
         ``channels_last``: the U-Nets' inputs in that memory layout, which oneDNN's CPU convolutions run
-        faster on; the values are the same to float rounding)."""
+        faster on; ``nets``: the three U-Nets to run instead of ``self.planes``, e.g. their
+        `fold_batch_norms` copies; the values are the same to float rounding)."""
         parts = []  # max-projected per modality, then concatenated (the same as projecting the concatenation)
         if self.cfg.mode in ("points", "both"):
             parts.append(occupancy)
@@ -267,7 +270,7 @@ class PlaneNet(nn.Module):
             planes[0] = depth_planes(occupancy, planes[0])
         fmt = torch.channels_last if channels_last else torch.contiguous_format
         a, b, c = (net(torch.cat([p[k] for p in planes], dim=1).contiguous(memory_format=fmt))
-                   for k, net in enumerate(self.planes))
+                   for k, net in enumerate(self.planes if nets is None else nets))
         return a, b, c
 
     def forward(self, occupancy: torch.Tensor, heatmaps: torch.Tensor) -> torch.Tensor:
@@ -275,6 +278,28 @@ class PlaneNet(nn.Module):
         a, b, c = self.plane_maps(occupancy, heatmaps)  # (B, 15, X, Y), (B, 15, X, Z), (B, 15, Y, Z)
         out = (a[..., :, :, None] + b[..., :, None, :]).add_(c[..., None, :, :])
         return _heat_skip(self, out, heatmaps)
+
+
+def fold_batch_norms(module: nn.Module) -> nn.Module:
+    """An inference copy of ``module`` (eval mode, no gradients) with every Conv2d followed by a BatchNorm2d in
+    one of its ``nn.Sequential`` blocks made one convolution, the batch norm's running statistics folded into
+    its weights and a bias (``torch.nn.utils.fusion.fuse_conv_bn_eval``): the eval-mode output to float
+    rounding, one pass over each activation fewer. ``module`` itself is not changed."""
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    out = copy.deepcopy(module).eval()
+    for seq in [m for m in out.modules() if isinstance(m, nn.Sequential)]:
+        layers, kept = list(seq), []
+        for layer in layers:
+            if isinstance(layer, nn.BatchNorm2d) and kept and isinstance(kept[-1], nn.Conv2d):
+                kept[-1] = fuse_conv_bn_eval(kept[-1], layer)
+            else:
+                kept.append(layer)
+        for key in list(seq._modules):
+            del seq._modules[key]
+        for k, layer in enumerate(kept):
+            seq.add_module(str(k), layer)
+    return out.requires_grad_(False)
 
 
 def build_net(cfg: NetConfig) -> nn.Module:

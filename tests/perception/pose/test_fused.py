@@ -50,3 +50,36 @@ def test_the_fused_forward_matches_the_networks_forward(mode):
         j, ent = model.forward_fused(occ, heat, centres)
     np.testing.assert_allclose(j.numpy(), ref_j.numpy(), atol=2e-5)
     np.testing.assert_allclose(ent.numpy(), ref_h.numpy(), atol=5e-4)
+
+
+def test_folded_batch_norms_give_the_planes_maps_and_follow_new_weights():
+    from perception.pose.nets import fold_batch_norms
+
+    torch.manual_seed(3)
+    model = PoseModel(NetConfig(variant="fast", mode="both", resolution=8, channels=(8, 8, 8, 8)))
+    for m in model.net.modules():  # batch norms with statistics of their own: the fold has work to do
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+            torch.nn.init.normal_(m.weight, 1.0, 0.2)
+            torch.nn.init.normal_(m.bias, 0.0, 0.2)
+    model.net.eval()
+    occ = (torch.rand(3, 1, 8, 8, 8) > 0.8).float()
+    heat = torch.rand(3, 15, 8, 8, 8) ** 4
+    folded = [fold_batch_norms(p) for p in model.net.planes]
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for f in folded for m in f.modules())
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in model.net.planes[0].modules())  # the original kept
+    with torch.inference_mode():
+        ref = model.net.plane_maps(occ, heat)
+        got = model.net.plane_maps(occ, heat, nets=folded)
+        for r, g in zip(ref, got, strict=True):
+            np.testing.assert_allclose(g.numpy(), r.numpy(), atol=1e-5)
+        first = model._folded_planes()
+        assert model._folded_planes() is first  # made once
+    with torch.no_grad():
+        model.net.planes[0].e0[0].weight.mul_(2.0)  # a training step changed a weight: folded again
+    with torch.inference_mode():
+        assert model._folded_planes() is not first
+        ref = model.net.plane_maps(occ, heat)
+        got = model.net.plane_maps(occ, heat, nets=model._folded_planes())
+    np.testing.assert_allclose(got[0].numpy(), ref[0].numpy(), atol=1e-5)
