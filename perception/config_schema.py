@@ -145,7 +145,8 @@ def render_markdown(rows: list[FieldDoc]) -> str:
             out += ["", f"## {section}", "", f"Read by {readers[section]}.", "",
                     "| key | type | default | owner | doc |", "|---|---|---|---|---|"]
         doc = r.doc.replace("|", "\\|")
-        out.append(f"| `{r.key}` | `{r.type}` | `{_cell(r.default)}` | {r.owner} | {doc} |")
+        kind = r.type.replace("|", "\\|")  # a union type's bar is not a column
+        out.append(f"| `{r.key}` | `{kind}` | `{_cell(r.default)}` | {r.owner} | {doc} |")
     return "\n".join(out) + "\n"
 
 

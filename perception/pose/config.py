@@ -164,8 +164,9 @@ class PoseConfig:
     max_views: int = 6
     # back-project the heatmaps into the inner C x C vertical columns of each player's voxel cube only, the
     # outer ones 0 (perception.pose.backprojection.inner_columns; 0 or >= the resolution: the whole cube).
-    # None (default): by the rig's court, FOOTBALL_CUBE_COLUMNS on a football pitch (a player is small in every
-    # view there), the whole cube elsewhere (docs/bench/history/pipeline.md, "Session 19", "Session 20 (ospeed)")
+    # None (default): by the rig's court, 16 (FOOTBALL_CUBE_COLUMNS) on a football pitch, where a player is small in
+    # every view, the whole cube on any other court; 0: the whole cube everywhere (docs/bench/history/pipeline.md,
+    # "Session 19 (ospeed)", "Session 20 (ospeed)")
     cube_columns: int | None = None
     # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
     # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
