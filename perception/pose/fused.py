@@ -28,36 +28,46 @@ __all__ = ["HAVE_NUMBA", "max_planes", "plane_soft_argmax"]
 
 
 @_fast
-def _max_planes(vol, xy, xz, yz):
-    """xy (B, C, X, Y), xz (B, C, X, Z), yz (B, C, Y, Z) maxima of vol (B, C, X, Y, Z), in place."""
+def _max_planes(vol, xy, xz, yz, lo, hx, hy):
+    """xy (B, C, X, Y), xz (B, C, X, Z), yz (B, C, Y, Z) maxima of vol (B, C, X, Y, Z), in place, read over the
+    columns x in [lo, hx), y in [lo, hy) only: the planes are 0 outside them (exact when vol is 0 there and >= 0
+    inside, as the heatmaps of inner columns are; lo = 0, hx = X, hy = Y: the whole volume)."""
     B, C, X, Y, Z = vol.shape
     for bc in prange(B * C):
         b, c = bc // C, bc % C
         v = vol[b, c]
-        pyz = yz[b, c]
-        pyz[:, :] = v[0]
-        for x in range(X):
-            for y in range(Y):
+        pxy, pxz, pyz = xy[b, c], xz[b, c], yz[b, c]
+        if lo > 0 or hx < X or hy < Y:
+            pxy[:, :] = 0.0
+            pxz[:, :] = 0.0
+            pyz[:, :] = 0.0
+        pyz[lo:hy, :] = v[lo, lo:hy]
+        for x in range(lo, hx):
+            for y in range(lo, hy):
                 row = v[x, y]
                 m = row[0]
                 for z in range(Z):
                     m = max(m, row[z])
                     pyz[y, z] = max(pyz[y, z], row[z])
-                xy[b, c, x, y] = m
-            pxz = xz[b, c, x]
-            pxz[:] = v[x, 0]
-            for y in range(1, Y):
+                pxy[x, y] = m
+            pxz[x, :] = v[x, lo]
+            for y in range(lo + 1, hy):
                 for z in range(Z):
-                    pxz[z] = max(pxz[z], v[x, y, z])
+                    pxz[x, z] = max(pxz[x, z], v[x, y, z])
 
 
-def max_planes(vol: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def max_planes(vol: torch.Tensor, columns: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The max-projections of a (B, C, X, Y, Z) float32 volume on the xy, xz and yz planes (``amax`` over
-    z, y and x), exactly."""
+    z, y and x), exactly (``columns``: read only the inner C x C columns, as `backprojection.inner_columns`
+    keeps them, for a volume that is 0 outside them and >= 0 inside: the heatmaps of ``pose.cube_columns``)."""
+    from perception.pose.backprojection import inner_columns
+
     B, C, X, Y, Z = vol.shape
     xy, xz, yz = torch.empty((B, C, X, Y)), torch.empty((B, C, X, Z)), torch.empty((B, C, Y, Z))
+    n = inner_columns(X, columns) if X == Y else X
+    lo = (X - n) // 2
     if vol.numel():
-        _max_planes(vol.contiguous().numpy(), xy.numpy(), xz.numpy(), yz.numpy())
+        _max_planes(vol.contiguous().numpy(), xy.numpy(), xz.numpy(), yz.numpy(), lo, lo + n, lo + n if n < X else Y)
     return xy, xz, yz
 
 

@@ -133,17 +133,18 @@ class PoseModel:
         rel, ent = soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :].to(rel.dtype), ent
 
-    def forward_fused(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor
+    def forward_fused(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, columns: int = 0
                       ) -> tuple[torch.Tensor, torch.Tensor] | None:
         """``forward`` of a ``fast`` network on the CPU with its per-voxel passes compiled
-        (`perception.pose.fused`); None where that path does not apply (another network or device, no numba)."""
+        (`perception.pose.fused`); None where that path does not apply (another network or device, no numba)
+        (``columns``: the heatmaps are those of ``build_inputs(..., columns)``, 0 outside the inner columns)."""
         from perception.pose import fused
         from perception.pose.nets import PlaneNet, uses_skip
 
         if not (fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu"):
             return None
         a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True,
-                                      nets=self._folded_planes())
+                                      nets=self._folded_planes(), heat_columns=columns)
         skip = uses_skip(self.cfg)
         rel, ent = fused.plane_soft_argmax(a, b, c, heat if skip else None,
                                            float(self.net.skip_gain) if skip else 0.0, self.cfg.cube_m, self.cfg.beta)
@@ -223,7 +224,7 @@ class PoseModel:
             occ, hm = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views, part, columns)
             dev = self.device
             c = torch.as_tensor(centres[s:e], dtype=torch.float32, device=dev)
-            out = self.forward_fused(occ, hm, c) if tta == "none" else None
+            out = self.forward_fused(occ, hm, c, columns) if tta == "none" else None
             j, h = out if out is not None else self.forward_tta(occ.to(dev), hm.to(dev), c, tta)
             joints[s:e] = j.cpu().numpy()
             ent[s:e] = h.cpu().numpy()

@@ -251,21 +251,22 @@ class PlaneNet(nn.Module):
         _init_skip(self, [p.out for p in self.planes])
 
     def plane_maps(self, occupancy: torch.Tensor, heatmaps: torch.Tensor, project=None, channels_last: bool = False,
-                   nets=None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                   nets=None, heat_columns: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The three planes' maps (B, 15, X, Y), (B, 15, X, Z), (B, 15, Y, Z) (``project``: a function giving
         a volume's xy, xz, yz max-projections at once, e.g. `perception.pose.fused.max_planes`;
         ``channels_last``: the U-Nets' inputs in that memory layout, which oneDNN's CPU convolutions run
         faster on; ``nets``: the three U-Nets to run instead of ``self.planes``, e.g. their
-        `fold_batch_norms` copies; the values are the same to float rounding)."""
+        `fold_batch_norms` copies; the values are the same to float rounding; ``heat_columns``: the heatmaps
+        are 0 outside their inner columns, ``project(heatmaps, heat_columns)`` reads only those)."""
         parts = []  # max-projected per modality, then concatenated (the same as projecting the concatenation)
         if self.cfg.mode in ("points", "both"):
-            parts.append(occupancy)
+            parts.append((occupancy, 0))
         if self.cfg.mode in ("heatmaps", "both"):
-            parts.append(heatmaps)
+            parts.append((heatmaps, heat_columns))
         if project is None:
-            planes = [[max_over(t, 4), max_over(t, 3), max_over(t, 2)] for t in parts]
+            planes = [[max_over(t, 4), max_over(t, 3), max_over(t, 2)] for t, _ in parts]
         else:
-            planes = [list(project(t)) for t in parts]
+            planes = [list(project(t, c) if c else project(t)) for t, c in parts]
         if self.cfg.mode in ("points", "both") and self.cfg.point_features == "depth":
             planes[0] = depth_planes(occupancy, planes[0])
         fmt = torch.channels_last if channels_last else torch.contiguous_format

@@ -83,3 +83,19 @@ def test_folded_batch_norms_give_the_planes_maps_and_follow_new_weights():
         ref = model.net.plane_maps(occ, heat)
         got = model.net.plane_maps(occ, heat, nets=model._folded_planes())
     np.testing.assert_allclose(got[0].numpy(), ref[0].numpy(), atol=1e-5)
+
+
+def test_max_planes_of_inner_columns_are_the_whole_volumes_exactly():
+    from perception.pose.backprojection import inner_columns
+
+    g = torch.Generator().manual_seed(5)
+    R = 12
+    for columns in (0, 8, 9, 12, 20):
+        n = inner_columns(R, columns)
+        lo = (R - n) // 2
+        vol = torch.zeros(3, 15, R, R, R)
+        vol[:, :, lo:lo + n, lo:lo + n] = torch.rand(3, 15, n, n, R, generator=g) ** 3  # heatmaps: >= 0 inside
+        vol[1, 4] = 0.0  # a joint no view saw
+        got = fused.max_planes(vol, columns)
+        want = (max_over(vol, 4), max_over(vol, 3), vol.amax(dim=2))
+        assert all(torch.equal(a, b) for a, b in zip(got, want, strict=True)), columns
