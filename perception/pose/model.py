@@ -114,12 +114,13 @@ class PoseModel:
         self.path: Path | None = None  # the checkpoint file when loaded from one
         self.calibration = None  # a perception.pose.calibration.ConfidenceCalibration, or None (raw)
         self.device = torch.device("cpu")  # where the network runs (``to``)
-        self._folded = None  # (the weights' versions, the plane U-Nets with folded batch norms): forward_fused
+        self._folded = None  # (net, its tensors, their versions, the folded plane U-Nets): forward_fused
 
     def to(self, device) -> PoseModel:
         """Move the network to ``device`` (``predict`` moves its inputs there and its outputs back)."""
         self.device = torch.device(device)
         self.net.to(self.device)
+        self._folded = None  # made again from the moved weights
         return self
 
     @property
@@ -152,14 +153,17 @@ class PoseModel:
 
     def _folded_planes(self) -> list[torch.nn.Module]:
         """The plane U-Nets with their batch norms folded into the convolutions (`nets.fold_batch_norms`), made
-        again whenever a weight or running statistic of the network changed since (a training step)."""
+        again whenever a weight or running statistic of the network changed in place since (a training step,
+        ``load_state_dict``; their version counters), another network was set, or the model moved (``to``)."""
         from perception.pose.nets import fold_batch_norms
 
-        key = tuple((id(t), t._version, t.device) for t in (*self.net.parameters(), *self.net.buffers()))
-        if self._folded is None or self._folded[0] != key:
+        f = self._folded
+        if f is None or f[0] is not self.net or [t._version for t in f[1]] != f[2]:
+            tensors = [*self.net.parameters(), *self.net.buffers()]
             with torch.inference_mode(False):  # normal tensors even when first made inside predict()
-                self._folded = (key, [fold_batch_norms(p) for p in self.net.planes])
-        return self._folded[1]
+                planes = [fold_batch_norms(p) for p in self.net.planes]
+            self._folded = f = (self.net, tensors, [t._version for t in tensors], planes)
+        return f[3]
 
     def forward_tta(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, tta: str = "none"
                     ) -> tuple[torch.Tensor, torch.Tensor]:
