@@ -114,11 +114,13 @@ class PoseModel:
         self.path: Path | None = None  # the checkpoint file when loaded from one
         self.calibration = None  # a perception.pose.calibration.ConfidenceCalibration, or None (raw)
         self.device = torch.device("cpu")  # where the network runs (``to``)
+        self._folded = None  # (net, its tensors, their versions, the folded plane U-Nets): forward_fused
 
     def to(self, device) -> PoseModel:
         """Move the network to ``device`` (``predict`` moves its inputs there and its outputs back)."""
         self.device = torch.device(device)
         self.net.to(self.device)
+        self._folded = None  # made again from the moved weights
         return self
 
     @property
@@ -132,20 +134,36 @@ class PoseModel:
         rel, ent = soft_argmax(logits, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :].to(rel.dtype), ent
 
-    def forward_fused(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor
+    def forward_fused(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, columns: int = 0
                       ) -> tuple[torch.Tensor, torch.Tensor] | None:
         """``forward`` of a ``fast`` network on the CPU with its per-voxel passes compiled
-        (`perception.pose.fused`); None where that path does not apply (another network or device, no numba)."""
+        (`perception.pose.fused`); None where that path does not apply (another network or device, no numba)
+        (``columns``: the heatmaps are those of ``build_inputs(..., columns)``, 0 outside the inner columns)."""
         from perception.pose import fused
         from perception.pose.nets import PlaneNet, uses_skip
 
         if not (fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu"):
             return None
-        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True)
+        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True,
+                                      nets=self._folded_planes(), heat_columns=columns)
         skip = uses_skip(self.cfg)
         rel, ent = fused.plane_soft_argmax(a, b, c, heat if skip else None,
                                            float(self.net.skip_gain) if skip else 0.0, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :], ent
+
+    def _folded_planes(self) -> list[torch.nn.Module]:
+        """The plane U-Nets with their batch norms folded into the convolutions (`nets.fold_batch_norms`), made
+        again whenever a weight or running statistic of the network changed in place since (a training step,
+        ``load_state_dict``; their version counters), another network was set, or the model moved (``to``)."""
+        from perception.pose.nets import fold_batch_norms
+
+        f = self._folded
+        if f is None or f[0] is not self.net or [t._version for t in f[1]] != f[2]:
+            tensors = [*self.net.parameters(), *self.net.buffers()]
+            with torch.inference_mode(False):  # normal tensors even when first made inside predict()
+                planes = [fold_batch_norms(p) for p in self.net.planes]
+            self._folded = f = (self.net, tensors, [t._version for t in tensors], planes)
+        return f[3]
 
     def forward_tta(self, occ: torch.Tensor, heat: torch.Tensor, centres: torch.Tensor, tta: str = "none"
                     ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -210,7 +228,7 @@ class PoseModel:
             occ, hm = build_inputs(points[s:e], centres[s:e], pose2d[s:e], cams, self.cfg, max_views, part, columns)
             dev = self.device
             c = torch.as_tensor(centres[s:e], dtype=torch.float32, device=dev)
-            out = self.forward_fused(occ, hm, c) if tta == "none" else None
+            out = self.forward_fused(occ, hm, c, columns) if tta == "none" else None
             j, h = out if out is not None else self.forward_tta(occ.to(dev), hm.to(dev), c, tta)
             joints[s:e] = j.cpu().numpy()
             ent[s:e] = h.cpu().numpy()
