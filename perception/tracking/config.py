@@ -91,6 +91,11 @@ class TrackingConfig:
     roster_near_m: float = 10.0
     follow_gate_m: float = 1.0  # an outer-band box this near a track's prediction (m) continues it off court
     follow_lost_s: float = 1.0  # ... and a followed track missing band boxes is still followed this long
+    # > 0: a track that left off the court at most this long ago (s) is followed again by an outer-band box no
+    # other track took, within follow_gate_m + refollow_mps * (seconds since its last match) of where it was last
+    # matched (a player the band lost for a while, in a corner the LiDAR sees sparsely); 0: never
+    refollow_s: float = 0.0
+    refollow_mps: float = 3.0  # ... the reach's growth per second since the last match
     count_radius_m: float = 0.0  # > 0: the player-count check counts within this (at most r(t)); 0: within r(t)
     interpolate_max_s: float = 1.5  # a regained in-field gap at most this long is filled by linear interpolation
     duplicate_radius_m: float = 0.8  # a young track this near (BEV) a track matched in the same frame ...
@@ -121,7 +126,7 @@ class TrackingConfig:
         for name in ("bank_size", "bank_frames", "top_k", "birth_hits", "duplicate_hits"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")
-        for name in ("follow_lost_s", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
+        for name in ("follow_lost_s", "refollow_s", "refollow_mps", "exit_radius_m", "exit_radius_growth_mps", "entry_margin_m", "edge_margin_m",
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
                      "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "entry_back_s", "roster_size",
                      "roster_near_m", "roster_regain_threshold", "count_radius_m", "duplicate_radius_m"):

@@ -219,14 +219,16 @@ def follow(trks: list[TrackRecord], band: np.ndarray, matched: set[int], frame: 
     cand = [k for k, t in enumerate(trks) if k not in matched and (
             (t.state is Life.FOLLOWED and t.misses * dt <= c.follow_lost_s) or (t.misses <= RECENT_MISSES and (
                 t.state in REPORTED or (t.state in AWAY and t.hits >= c.birth_hits))))]
-    if not cand:
-        return set()
-    xy = np.array([trks[k].x[:2] for k in cand])
-    d = np.hypot(xy[:, None, 0] - band[None, :, 0], xy[:, None, 1] - band[None, :, 1])
+    xy = np.array([trks[k].x[:2] for k in cand]).reshape(-1, 2)
     gate = np.array([c.follow_gate_m + c.gate_growth_mps * (trks[k].misses + 1) * dt for k in cand])
-    cost = np.where(d <= gate[:, None], d, 1e6)
-    rows, cols = linear_sum_assignment(cost)
-    pairs = [(cand[r], q) for r, q in zip(rows, cols, strict=True) if cost[r, q] < 1e5]
+    pairs = _gated_pairs(cand, xy, gate, band)
+    taken = {q for _, q in pairs}
+    if c.refollow_s > 0 and len(taken) < len(band):
+        again = _refollow_pairs(trks, band, matched | {k for k, _ in pairs}, taken, frame, c)
+        for k, q in again:  # a fresh filter at the box: the frozen state's velocity says nothing of the way here
+            x0, p0 = frame.model.initiate(band[q][None, :3])
+            trks[k].x, trks[k].P = x0[0], p0[0]
+        pairs += again
     if not pairs:
         return set()
     Xu, Pu = frame.model.update(np.array([trks[k].x for k, _ in pairs]), np.array([trks[k].P for k, _ in pairs]),
@@ -243,6 +245,32 @@ def follow(trks: list[TrackRecord], band: np.ndarray, matched: set[int], frame: 
         t.move(Life.FOLLOWED)
         t.exit_edge = int(court.nearest_edge(box[None, :2])[0])
     return {k for k, _ in pairs}
+
+
+def _gated_pairs(cand: list[int], xy: np.ndarray, gate: np.ndarray, band: np.ndarray,
+                 skip: set[int] | None = None) -> list[tuple[int, int]]:
+    """(track index, band row) pairs: Hungarian on the BEV distance from ``xy`` within each track's ``gate``
+    (the band rows in ``skip`` are not offered)."""
+    if not cand:
+        return []
+    d = np.hypot(xy[:, None, 0] - band[None, :, 0], xy[:, None, 1] - band[None, :, 1])
+    if skip:
+        d[:, sorted(skip)] = np.inf
+    cost = np.where(d <= gate[:, None], d, 1e6)
+    rows, cols = linear_sum_assignment(cost)
+    return [(cand[r], q) for r, q in zip(rows, cols, strict=True) if cost[r, q] < 1e5]
+
+
+def _refollow_pairs(trks: list[TrackRecord], band: np.ndarray, busy: set[int], taken: set[int],
+                    frame: FrameInput, c: TrackingConfig) -> list[tuple[int, int]]:
+    """The LEFT tracks (off the court at most ``refollow_s`` ago) each given a band box no other track took,
+    within ``follow_gate_m + refollow_mps * seconds since the last match`` of the last matched box."""
+    dt = frame.dt
+    cand = [k for k, t in enumerate(trks) if k not in busy and t.state is Life.LEFT and t.exit_edge >= 0
+            and t.hits >= c.birth_hits and (t.misses + 1) * dt <= c.refollow_s]
+    xy = np.array([trks[k].last_box[:2] for k in cand]).reshape(-1, 2)
+    gate = np.array([c.follow_gate_m + c.refollow_mps * (trks[k].misses + 1) * dt for k in cand])
+    return _gated_pairs(cand, xy, gate, band, taken)
 
 
 def _leaving(t: TrackRecord, court: Court, edge_margin_m: float) -> int:

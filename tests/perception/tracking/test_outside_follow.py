@@ -231,3 +231,63 @@ def test_malformed_band_boxes_raise():
         tracker.step(Detections(0, 0, np.zeros((0, 7)), np.zeros(0), outside_boxes=np.full((1, 7), np.nan)))
     with pytest.raises(PipelineError, match="outside boxes"):
         tracker.step(Detections(1, 100_000, np.zeros((0, 7)), np.zeros(0), outside_boxes=np.zeros((2, 3))))
+
+
+def _out_past_the_band():
+    """A leaves over the baseline, walks out past the outer band (no band box there: a corner the LiDAR sees
+    sparsely) for about 1.7 s, comes back into the band and walks 2 s along it before stepping back on."""
+    a = _path([(11.0, -5.0), (17.5, -5.0), (19.0, -5.0), (19.0, -8.0), (16.5, -8.0), (16.5, -2.0), (11.0, -2.0)],
+              3.0, 0.5)
+    return [{0: a(f / RATE), 1: (-4.0 + np.sin(f / RATE), 2.0)} for f in range(110)]
+
+
+def _followed_in_band_frames(frames, tracks, after_s):
+    """Frames after ``after_s`` with A in the band and a followed (LEFT, just updated) track on A."""
+    n = 0
+    for f, (fr, tr) in enumerate(zip(frames, tracks, strict=True)):
+        xy = np.asarray(fr[0])
+        if f / RATE < after_s or COURT.contains(xy[None], margin=MARGIN + 0.3)[0]:
+            continue
+        n += any(t.status == TrackStatus.LEFT and t.time_since_update == 0 and np.hypot(*(t.box[:2] - xy)) < 0.5
+                 for t in tr.tracks)
+    return n
+
+
+def test_a_player_back_in_the_band_after_a_blind_stretch_is_followed_again():
+    frames = _out_past_the_band()
+    feats = np.random.default_rng(3).normal(size=(2, 3, DIM))
+    _, old = _run(ablation_config("full"), frames, feats)
+    _, new = _run(ablation_config("full", TrackingConfig(refollow_s=3.0)), frames, feats)
+    back = 0.5 + (6.5 + 1.5 + 3.0 + 2.5) / 3.0  # A walks into the band again
+    assert _followed_in_band_frames(frames, old, back) == 0  # off by default: lost until A steps back on
+    assert _followed_in_band_frames(frames, new, back) >= 15
+    ids = {t.track_id for tr in new for t in tr.tracks}
+    assert ids == {1, 2}  # the same track followed A out and back in: no new id
+
+
+def test_refollow_reaches_no_further_than_its_bound():
+    frames = _out_past_the_band()
+    feats = np.random.default_rng(3).normal(size=(2, 3, DIM))
+    back = 0.5 + (6.5 + 1.5 + 3.0 + 2.5) / 3.0
+    short = ablation_config("full", TrackingConfig(refollow_s=1.2))  # A is out of the band longer than this
+    _, tracks = _run(short, frames, feats)
+    assert _followed_in_band_frames(frames, tracks, back) == 0
+    slow = ablation_config("full", TrackingConfig(refollow_s=3.0, refollow_mps=0.1))  # 3 m away: out of reach
+    _, tracks = _run(slow, frames, feats)
+    assert _followed_in_band_frames(frames, tracks, back) == 0
+
+
+def test_refollow_leaves_spectators_out_of_reach_alone():
+    rng = np.random.default_rng(4)
+    spec = [(rng.uniform(-16, 16), s * rng.uniform(9.6, 11.4)) for s in (-1, 1) for _ in range(4)]
+    spec += [(s * rng.uniform(16.0, 17.8), rng.uniform(-6, 6)) for s in (-1, 1) for _ in range(2)]
+    a = _path([(-10.0, 7.0), (10.0, 7.0)], 2.5, 0.0)
+    b = _path([(5.0, -4.0), (5.0, -9.0), (5.0, -3.0)], 2.0, 1.0)
+    frames = [{0: a(f / RATE), 1: b(f / RATE), 2: (0.0, 0.0)} for f in range(120)]
+    feats = np.random.default_rng(2).normal(size=(3, 3, DIM))
+    _, tracks = _run(ablation_config("full", TrackingConfig(refollow_s=3.0)), frames, feats, spectators=spec)
+    spec_xy = np.array(spec)
+    for tr in tracks:
+        for t in tr.tracks:
+            if t.time_since_update == 0:
+                assert np.hypot(*(spec_xy - t.box[:2]).T).min() > 0.8  # nobody followed onto a spectator
