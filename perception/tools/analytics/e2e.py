@@ -11,7 +11,9 @@ own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eva
 procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
 compared through the one that follows them most. The recorded samples are corrected after the fact
-(``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
+(first the layer's short swap-backs — an identity on another player's track for up to 2 s while its own
+track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then
+``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum — carried back to the crossing with the identity's previous track; ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
@@ -42,6 +44,7 @@ from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
 from perception.identity.contact_judge import ContactJudgeConfig, undo_contact_swaps
 from perception.identity.detours import DetourConfig, remove_detours
 from perception.identity.retro import RetroConfig, retro_correct
+from perception.identity.swap_back import SwapBackConfig, undo_swap_backs
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
 from perception.types import Tracks
 
@@ -233,10 +236,12 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             retro: RetroConfig | None = RetroConfig(), gap_s: float = 5.0, team_sheet: str | None = "sim",
             tracklets: TrackletConfig | None = None, cold: ColdStartConfig | None = ColdStartConfig(),
             judge: ContactJudgeConfig | None = ContactJudgeConfig(),
-            detours: DetourConfig | None = DetourConfig()) -> E2EResult:
+            detours: DetourConfig | None = DetourConfig(),
+            swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
-    (the kit colours and the roster rule alone) for the team figures."""
+    (the kit colours and the roster rule alone) for the team figures. ``refollow_s``: the tracker's
+    ``tracking.refollow_s`` (None: its default)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -244,10 +249,15 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     kind, spec, path = _spec(source, seconds, seed)
     run = perceive(spec, cache_dir, progress, encoder=encoder)
     rate_hz = 10.0
-    tracks = track(run)
+    from perception.tracking.config import TrackingConfig
+
+    tracks = track(run, TrackingConfig() if refollow_s is None else replace(TrackingConfig(), refollow_s=refollow_s))
     use_kits = kit_teams and any(run.crops)
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
                                       roster_config(run))
+    backs = 0
+    if swap_back is not None:
+        samples, backs = undo_swap_backs(samples, rate_hz, swap_back)
     if retro is not None:
         samples = retro_correct(samples, rate_hz, retro)
     feats = _features(tracks)  # (frame, track id) -> appearance, for the recorded corrections below
@@ -275,7 +285,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                     identities=layer.count, people=run.roster_size(), track_ids=len(layer.mapping()),
                     frames=len(run.gts), contact_swaps=swaps)
     res.summary = {**_summary(rows, dist_pct, top_mps), "contact_swaps": len(swaps),
-                   "contact_swaps_real": sum(w["real"] is True for w in swaps), "detour_samples": removed}
+                   "contact_swaps_real": sum(w["real"] is True for w in swaps), "detour_samples": removed,
+                   "swap_back_samples": backs}
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
@@ -354,6 +365,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-detours", action="store_true",
                         help="keep an identity's short detours onto other players' tracks (perception.identity."
                              "detours; on by default, recorded stats only)")
+    parser.add_argument("--no-swap-back", action="store_true",
+                        help="keep the identity layer's short swap-backs (an identity on another player's track for "
+                             "up to 2 s while its own track missed frames, given back; perception.identity.swap_back; "
+                             "on by default, recorded stats only, before the retro-correction)")
+    parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
+                        help="tracking.refollow_s for this run: a track that left off the court is followed again by "
+                             "an outer-band box within reach of its last match up to S s later (0: never; default: "
+                             "the tracking config's)")
     parser.add_argument("--tracklets", action="store_true",
                         help="give each tracklet (a track between contacts its appearance does not show were the "
                              "same people, gaps and jumps) the identity the layer settled on at its end, after the "
@@ -395,6 +414,9 @@ def run(args) -> int:
     if not args.gap_s >= 0:
         print("courtside eval stats-e2e: error: --gap-s must be >= 0", file=sys.stderr)
         return 2
+    if args.refollow_s is not None and not args.refollow_s >= 0:
+        print("courtside eval stats-e2e: error: --refollow-s must be >= 0", file=sys.stderr)
+        return 2
     if args.cache and Path(args.cache).exists() and not Path(args.cache).is_dir():
         print(f"courtside eval stats-e2e: error: --cache {args.cache}: exists and is not a directory", file=sys.stderr)
         return 2
@@ -418,6 +440,7 @@ def run(args) -> int:
                   tracklets=TrackletConfig() if args.tracklets else None,
                   cold=None if args.no_cold_start else ColdStartConfig(),
                   judge=None if args.no_contact_judge else ContactJudgeConfig(),
-                  detours=None if args.no_detours else DetourConfig())
+                  detours=None if args.no_detours else DetourConfig(),
+                  swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
