@@ -94,7 +94,7 @@ class TrackingConfig:
     # > 0: a track that left off the court at most this long ago (s) is followed again by an outer-band box no
     # other track took, within follow_gate_m + refollow_mps * (seconds since its last match) of where it was last
     # matched (a player the band lost for a while, in a corner the LiDAR sees sparsely); 0: never
-    refollow_s: float = 0.0
+    refollow_s: float = 3.0
     refollow_mps: float = 3.0  # ... the reach's growth per second since the last match
     count_radius_m: float = 0.0  # > 0: the player-count check counts within this (at most r(t)); 0: within r(t)
     interpolate_max_s: float = 1.5  # a regained in-field gap at most this long is filled by linear interpolation

@@ -20,6 +20,7 @@ def test_a_short_procedural_game_through_detection_tracking_and_identities():
     assert s["outfield_players"] == 10 and s["measured"] == 10 and s["split"] == 0
     assert s["top_speed_err_mps_max"] < 0.5  # 4 s: the tracks' first frames weigh; the 60 s figures are tighter
     assert s["distance_err_pct_mean"] < 10.0
+    assert s["swap_back_samples"] >= 0
 
 
 def test_a_10m_jump_in_one_frame_leaves_batch_top_speed_alone():
@@ -42,3 +43,11 @@ def test_a_miss_with_its_player_off_the_court_in_a_gap_is_named():
 
     s = _summary([row(1, 0.5, 6.0), row(2, -10.0, 6.6), row(3, 4.0, 0.2)], 2.0, 0.3)
     assert s["within_goal"] == 1 and s["misses_off_court"] == [2]
+
+
+def test_stats_e2e_names_a_negative_refollow_before_any_work(capsys):
+    from perception.cli import main
+
+    assert main(["eval", "stats-e2e", "--refollow-s", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--refollow-s" in err[0] and ">= 0" in err[0]

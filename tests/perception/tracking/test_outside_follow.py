@@ -256,10 +256,10 @@ def _followed_in_band_frames(frames, tracks, after_s):
 def test_a_player_back_in_the_band_after_a_blind_stretch_is_followed_again():
     frames = _out_past_the_band()
     feats = np.random.default_rng(3).normal(size=(2, 3, DIM))
-    _, old = _run(ablation_config("full"), frames, feats)
-    _, new = _run(ablation_config("full", TrackingConfig(refollow_s=3.0)), frames, feats)
+    _, old = _run(ablation_config("full", TrackingConfig(refollow_s=0.0)), frames, feats)
+    _, new = _run(ablation_config("full"), frames, feats)  # refollow_s 3 s by default
     back = 0.5 + (6.5 + 1.5 + 3.0 + 2.5) / 3.0  # A walks into the band again
-    assert _followed_in_band_frames(frames, old, back) == 0  # off by default: lost until A steps back on
+    assert _followed_in_band_frames(frames, old, back) == 0  # off: lost until A steps back on
     assert _followed_in_band_frames(frames, new, back) >= 15
     ids = {t.track_id for tr in new for t in tr.tracks}
     assert ids == {1, 2}  # the same track followed A out and back in: no new id
