@@ -39,8 +39,9 @@ def _runs(f: np.ndarray, tr: np.ndarray, gap: int) -> list[tuple[int, int]]:
     return list(zip(np.r_[0, cut].tolist(), (np.r_[cut, len(f)] - 1).tolist(), strict=True))
 
 
-def _holder(by_track: dict[int, tuple[np.ndarray, np.ndarray]], track: int, frame: int, gap: int,
-            after: bool) -> int:
+def _holder(
+    by_track: dict[int, tuple[np.ndarray, np.ndarray]], track: int, frame: int, gap: int, after: bool
+) -> int:
     """The identity of ``track``'s last sample before ``frame`` (first after, with ``after``) within
     ``gap`` frames, 0 when none."""
     f, ident = by_track[track]
@@ -87,13 +88,16 @@ def swap_backs(samples: pd.DataFrame, rate_hz: float, config: SwapBackConfig | N
     return out
 
 
-def undo_swap_backs(samples: pd.DataFrame, rate_hz: float,
-                    config: SwapBackConfig | None = None) -> tuple[pd.DataFrame, int]:
+def undo_swap_backs(
+    samples: pd.DataFrame, rate_hz: float, config: SwapBackConfig | None = None
+) -> tuple[pd.DataFrame, int]:
     """``samples`` with every swap-back's samples given back (see the module docstring), and how many."""
     back = swap_backs(samples, rate_hz, config)
     if not back.any():
         return samples, 0
     out = samples.copy()
     out.loc[back > 0, "player_id"] = back[back > 0]
-    out = out.drop_duplicates(["t", "player_id"], keep="first").sort_values(["player_id", "t"], ignore_index=True)
+    out = out.drop_duplicates(["t", "player_id"], keep="first").sort_values(
+        ["player_id", "t"], ignore_index=True
+    )
     return out, int((back > 0).sum())
