@@ -20,6 +20,7 @@ def test_a_short_procedural_game_through_detection_tracking_and_identities():
     assert s["outfield_players"] == 10 and s["measured"] == 10 and s["split"] == 0
     assert s["top_speed_err_mps_max"] < 0.5  # 4 s: the tracks' first frames weigh; the 60 s figures are tighter
     assert s["distance_err_pct_mean"] < 10.0
+    assert s["swap_back_samples"] >= 0
 
 
 def test_a_10m_jump_in_one_frame_leaves_batch_top_speed_alone():
@@ -54,3 +55,11 @@ def test_the_full_hold_is_on_by_default_and_off_with_its_flag():
     assert parser.parse_args([]).no_full_hold is False
     assert parser.parse_args(["--no-full-hold"]).no_full_hold is True
     assert "--no-full-hold" in parser.format_help()
+
+
+def test_stats_e2e_names_a_negative_refollow_before_any_work(capsys):
+    from perception.cli import main
+
+    assert main(["eval", "stats-e2e", "--refollow-s", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--refollow-s" in err[0] and ">= 0" in err[0]
