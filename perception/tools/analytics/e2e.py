@@ -259,25 +259,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     use_kits = kit_teams and any(run.crops)
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
                                       roster_config(run))
-    backs = 0
-    if swap_back is not None:
-        samples, backs = undo_swap_backs(samples, rate_hz, swap_back)
-    if retro is not None:
-        samples = retro_correct(samples, rate_hz, retro)
-    feats = _features(tracks)  # (frame, track id) -> appearance, for the recorded corrections below
-    if cold is not None:
-        samples = undo_cold_swaps(samples, feats, rate_hz, cold)
-    swaps = []
-    if judge is not None:
-        from perception.tools.analytics.e2e_swaps import swap_truth
-
-        samples, found = undo_contact_swaps(samples, feats, rate_hz, judge)
-        swaps = swap_truth(found, samples, run.gts, rate_hz, judge.window_s)
-    removed = 0
-    if detours is not None:
-        samples, removed = remove_detours(samples, feats, rate_hz, detours)
-    if tracklets is not None:
-        samples = _relabel(samples, tracks, rate_hz, tracklets)
+    samples, backs, swaps, removed = _recorded_corrections(samples, tracks, run, rate_hz, swap_back, retro, cold,
+                                                           judge, detours, tracklets)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
     mine = replace(config, max_gap_s=max(config.max_gap_s, gap_s))
@@ -297,6 +280,33 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
         res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed),
                                   rate_hz=rate_hz)
     return res
+
+
+def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, swap_back, retro, cold, judge,
+                          detours, tracklets) -> tuple[pd.DataFrame, int, list, int]:
+    """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, the
+    retro-correction, the cold-start and whole-game contact judges, detours, tracklets. Returns the samples,
+    the given-back samples, the judged swaps (with the truth's verdict) and the detour samples removed."""
+    backs = 0
+    if swap_back is not None:
+        samples, backs = undo_swap_backs(samples, rate_hz, swap_back)
+    if retro is not None:
+        samples = retro_correct(samples, rate_hz, retro)
+    feats = _features(tracks)  # (frame, track id) -> appearance, for the recorded corrections below
+    if cold is not None:
+        samples = undo_cold_swaps(samples, feats, rate_hz, cold)
+    swaps = []
+    if judge is not None:
+        from perception.tools.analytics.e2e_swaps import swap_truth
+
+        samples, found = undo_contact_swaps(samples, feats, rate_hz, judge)
+        swaps = swap_truth(found, samples, run.gts, rate_hz, judge.window_s)
+    removed = 0
+    if detours is not None:
+        samples, removed = remove_detours(samples, feats, rate_hz, detours)
+    if tracklets is not None:
+        samples = _relabel(samples, tracks, rate_hz, tracklets)
+    return samples, backs, swaps, removed
 
 
 def _add_gaps(rows: list[dict], samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
