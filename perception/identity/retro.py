@@ -42,6 +42,7 @@ class RetroConfig:
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
+    end_settles: bool = False  # a change kept to the recording's end counts as lasting, however short
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -70,12 +71,13 @@ def _columns(samples: pd.DataFrame, rate_hz: float) -> tuple[np.ndarray, np.ndar
     return frame, samples["track_id"].to_numpy().astype(np.int64), samples["player_id"].to_numpy().astype(np.int64)
 
 
-def _held_for(f: np.ndarray, tr: np.ndarray, ids: np.ndarray, k: int, gap: int) -> int:
-    """Frames the identity at sorted sample ``k`` stays on its track from there (steps of at most ``gap``)."""
+def _held_to(f: np.ndarray, tr: np.ndarray, ids: np.ndarray, k: int, gap: int) -> int:
+    """The last frame the identity at sorted sample ``k`` stays on its track from there (steps of at most
+    ``gap``)."""
     q = k
     while q + 1 < len(f) and tr[q + 1] == tr[k] and ids[q + 1] == ids[k] and f[q + 1] - f[q] <= gap:
         q += 1
-    return int(f[q] - f[k])
+    return int(f[q])
 
 
 def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = None) -> list[Change]:
@@ -92,9 +94,10 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
             of_ident[int(ids[idx[0]])] = (frame[idx], track[idx])
     order = np.lexsort((frame, track))
     f, tr, i = frame[order], track[order], ids[order]
-    out = []
+    out, last = [], int(frame.max()) if len(frame) else 0
     for k in np.flatnonzero((tr[1:] == tr[:-1]) & (i[1:] != i[:-1]) & (np.diff(f) <= gap)) + 1:
-        if _held_for(f, tr, i, int(k), gap) < settle:
+        held_to = _held_to(f, tr, i, int(k), gap)
+        if held_to - f[k] < settle and not (cfg.end_settles and held_to == last):
             continue
         frames_j, tracks_j = of_ident[int(i[k])]
         p = int(np.searchsorted(frames_j, f[k])) - 1

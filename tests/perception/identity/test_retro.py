@@ -144,3 +144,16 @@ def test_a_change_longer_than_settle_or_from_a_short_hold_is_not_undone():
     assert (passing(df, RATE) == df["player_id"].to_numpy()).all()
     df, _, _ = _exchanged(at=110, back=125, before=95)  # identity 1 held 1.5 s before: passing through
     assert (passing(df, RATE) == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
+
+
+def test_a_change_kept_to_the_recordings_end_settles_with_end_settles():
+    df, a, _ = _recorded()
+    cut = df[df.t < 11.35]  # the recording ends 0.4 s after the layer's exchange (under settle_s)
+    assert changes(cut, RATE) == []
+    cfg = RetroConfig(end_settles=True)
+    assert changes(cut, RATE, cfg) == [Change(110, 1, 1, 2, 2), Change(110, 2, 2, 1, 1)]
+    fixed = retro_correct(cut, RATE, cfg)
+    mine = fixed[fixed.player_id == 1].sort_values("t")[["x", "y"]].to_numpy()
+    assert np.linalg.norm(mine - a[:114], axis=1).max() < 1.0  # on a throughout, the crossing's frames aside
+    later = pd.DataFrame([(15.0, 3, 0.0, 5.0, 3)], columns=cut.columns)  # a track seen later: not the end
+    assert changes(pd.concat([cut, later], ignore_index=True), RATE, cfg) == []
