@@ -12,7 +12,10 @@ exchange is two such changes with one crossing; a three-way change in a scrum is
 the crossing with its own holder. Where a carried-back sample and the holder's own recorded sample name the
 same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else). A change
 with no crossing in the window, with no recent holder (an identity found again after it was lost) or that
-does not last ``settle_s`` is left as it is. Recorded figures only: the live ones are right from the change on.
+does not last ``settle_s`` is left as it is — unless it lasts to the recording's end (``end_settles``, on): the
+layer's last word, which nothing after it can take back (procedural 73: an exchange 0.5 s before the end, after
+1.4 s of two identities on each other's players). Recorded figures only: the live ones are right from the change
+on.
 
 A **passing change** (``undo_passing``) is one the layer takes back: a track's identity A gives way to
 another — or to several in turn — for at most ``settle_s`` and then A comes back to the same track (its
@@ -42,7 +45,7 @@ class RetroConfig:
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
-    end_settles: bool = False  # a change kept to the recording's end counts as lasting, however short
+    end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError

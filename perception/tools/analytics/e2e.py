@@ -14,7 +14,8 @@ compared through the one that follows them most. The recorded samples are correc
 (first the layer's short swap-backs — an identity on another player's track for up to 2 s while its own
 track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then
 ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
-three-way one in a scrum — carried back to the crossing with the identity's previous track; ``--no-retro``), each
+three-way one in a scrum, or one kept to the game's end however short — carried back to the crossing with the
+identity's previous track; ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
 swap at any contact of the game is undone where the two identities' whole-game look tells it

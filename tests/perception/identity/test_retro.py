@@ -146,11 +146,11 @@ def test_a_change_longer_than_settle_or_from_a_short_hold_is_not_undone():
     assert (passing(df, RATE) == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
 
 
-def test_a_change_kept_to_the_recordings_end_settles_with_end_settles():
+def test_a_change_kept_to_the_recordings_end_is_lasting():
     df, a, _ = _recorded()
     cut = df[df.t < 11.35]  # the recording ends 0.4 s after the layer's exchange (under settle_s)
-    assert changes(cut, RATE) == []
-    cfg = RetroConfig(end_settles=True)
+    assert changes(cut, RATE, RetroConfig(end_settles=False)) == []
+    cfg = RetroConfig()
     assert changes(cut, RATE, cfg) == [Change(110, 1, 1, 2, 2), Change(110, 2, 2, 1, 1)]
     fixed = retro_correct(cut, RATE, cfg)
     mine = fixed[fixed.player_id == 1].sort_values("t")[["x", "y"]].to_numpy()
