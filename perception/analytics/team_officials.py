@@ -12,8 +12,12 @@ out of the officials. A team sheet that lists ``count`` officials bounds them: e
   (not used when the sheet's officials' kit is within ``official_gap`` of a team's: the sheet says that
   team dresses like them);
 
-and the ``count`` highest-scored tracks scoring at least ``min_score`` are the officials; every other track
-keeps its team vote between the two teams and is never an official.
+and of the tracks scoring at least ``min_score`` (an official of the frame before: ``keep_score``, by the share
+of his crops alone) the ``count`` best ranked are the officials, ranked by the entry score (the lesser of the
+crop share and the median's place; ``TeamConfig.official_rank_entry``), so a player taken while the referee
+was out of view gives him the place when he comes (a held player's share saturates like the referee's:
+Hawk-Eye sim seed 18, docs/bench/history/analytics-e2e.md, session 20); every other track keeps its team
+vote between the two teams and is never an official.
 """
 
 from __future__ import annotations
@@ -82,14 +86,15 @@ def crop_share_scores(recent: dict[int, np.ndarray], teams: np.ndarray, official
 
 
 def pick_officials(scores: dict[int, float], count: int, min_score: float, held: set[int] | None = None,
-                   keep_score: float | None = None) -> set[int]:
-    """The ``count`` best-scored track ids scoring at least ``min_score``; a track in ``held`` (the
-    officials of the frame before) needs only ``keep_score`` to stay in the running (hysteresis)."""
+                   keep_score: float | None = None, rank: dict[int, float] | None = None) -> set[int]:
+    """The ``count`` best-ranked track ids scoring at least ``min_score``; a track in ``held`` (the
+    officials of the frame before) needs only ``keep_score`` to stay in the running (hysteresis). ``rank``:
+    track -> the score that orders the running tracks (None or a track not in it: its ``scores`` entry)."""
     if count <= 0:
         return set()
-    held, keep = held or set(), min_score if keep_score is None else keep_score
-    ranked = sorted((s, t) for t, s in scores.items() if s >= (keep if t in held else min_score))
-    return {t for _s, t in ranked[-count:]}
+    held, keep, rank = held or set(), min_score if keep_score is None else keep_score, rank or {}
+    ranked = sorted((rank.get(t, s), s, t) for t, s in scores.items() if s >= (keep if t in held else min_score))
+    return {t for *_s, t in ranked[-count:]}
 
 
 def official_crops(cols, teams: np.ndarray, official: np.ndarray) -> int:

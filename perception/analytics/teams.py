@@ -70,6 +70,7 @@ class TeamConfig:
     official_history: int = 60  # a track's latest crop colours that give its official colour score
     official_share: float = 0.25  # ... the share of them nearest the officials' kit that scores 0.5
     official_keep: float = 0.4  # an official keeps the place while scoring at least this (hysteresis)
+    official_rank_entry: bool = True  # the places go to the best entry scores (a held one's share alone: False)
     official_lag: int = 10  # recorded: no team in this many frames before a track is taken for an official
     official_run: int = 30  # recorded: an official run this long (frames) is backdated to its crops' onset
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
@@ -223,34 +224,39 @@ class TeamClassifier:
                 ev.frames = ev.frames * cfg.decay + 1.0
         live = {t: tc for t, tc in self._tracks.items() if self._frames - tc.lines.last <= cfg.live_frames}
         lines = {t: tc.lines.share() for t, tc in live.items()}
-        scores = dict(lines)
+        scores, rank = dict(lines), dict(lines)
         if self._colour_tells and 0 in self._centres and 1 in self._centres:
-            for t, s in self._colour_scores(live, lines, scaled).items():
+            colour, entry = self._colour_scores(live, lines, scaled)
+            for t, s in colour.items():
                 scores[t] = max(scores.get(t, 0.0), s)
-        chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep)
+                rank[t] = max(rank.get(t, 0.0), entry[t])
+        chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep,
+                                rank if cfg.official_rank_entry else None)
         self._held = chosen
         for tid, tc in self._tracks.items():
             tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
 
     def _colour_scores(self, live: dict[int, _TrackColour], lines: dict[int, float],
-                       scaled: dict[int, list[np.ndarray]]) -> dict[int, float]:
-        """Live track -> how official its kit looks: an official of the last frame by the share of its latest
-        crops nearest the officials' kit (``crop_share_scores``), any other track by the lesser of that and
-        where the median of those crops lies between the kits (``colour_scores``: entering takes both, so a
-        player's shaded crops alone do not make him one). Logs each track's crops like the officials'."""
+                       scaled: dict[int, list[np.ndarray]]) -> tuple[dict[int, float], dict[int, float]]:
+        """(live track -> how official its kit looks, live track -> its entry score). How official: an official
+        of the last frame by the share of its latest crops nearest the officials' kit (``crop_share_scores``),
+        any other track by its entry score, the lesser of that share and where the median of those crops lies
+        between the kits (``colour_scores``: entering takes both, so a player's shaded crops alone do not make
+        him one). Logs each track's crops like the officials'."""
         cfg = self.config
         recent = {t: np.asarray(tc.recent)[-cfg.official_history:] for t, tc in live.items() if tc.recent}
         colours = {t: np.median(r, axis=0) for t, r in recent.items()}
         centre = official_centre(colours, lines, self._centres.get(TEAM_OFFICIAL, self._kits.get(TEAM_OFFICIAL)))
         if centre is None:
-            return {}
+            return {}, {}
         teams = np.stack([self._centres[0], self._centres[1]])
         shares, rate = crop_share_scores(recent, teams, centre, cfg.official_share)
         medians = colour_scores(colours, teams, centre)
         for tid, cols in scaled.items():
             if cols:
                 self._tracks[tid].offcrops.append((self._frames, official_crops(cols, teams, centre), len(cols), rate))
-        return {t: s if t in self._held else min(s, medians.get(t, 0.0)) for t, s in shares.items()}
+        entry = {t: min(s, medians.get(t, 0.0)) for t, s in shares.items()}
+        return {t: s if t in self._held else entry[t] for t, s in shares.items()}, entry
 
     def teams(self) -> dict[int, int]:
         """track id -> its live team (TEAM_UNKNOWN until the evidence is sure)."""

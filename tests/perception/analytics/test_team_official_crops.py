@@ -9,7 +9,7 @@ from perception.analytics.team_officials import (
     official_onset,
     pick_officials,
 )
-from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, torso_colour
+from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
 from perception.analytics.teamsheet import SheetEntry, TeamSheet
 from perception.geometry.courts import get_court
 
@@ -98,3 +98,36 @@ def test_a_players_shaded_crops_do_not_take_the_absent_referees_place():
         teams = clf.observe(frame, {t: _xy(t, k) for t in frame})
         assert all(teams[t] != TEAM_OFFICIAL for t in range(1, 21)), k
     assert teams[30] == TEAM_OFFICIAL
+
+
+def test_pick_officials_orders_the_running_tracks_by_their_rank():
+    scores = {1: 1.0, 2: 0.95, 3: 0.6}  # 1 held by its crops' share alone (saturated)
+    assert pick_officials(scores, 2, 0.5, held={1, 3}, keep_score=0.4) == {1, 2}
+    rank = {1: 0.54, 2: 0.95, 3: 0.6}  # by the entry score (the median of 1's crops lies between the kits)
+    assert pick_officials(scores, 2, 0.5, held={1, 3}, keep_score=0.4, rank=rank) == {2, 3}
+
+
+def _dark_kit_game(rank_entry: bool) -> list[list[int]]:
+    """Each frame's players taken for officials: a game whose second team's kit reads dark brown on half its
+    players (a pitch-green kit dropped as background leaves the dark pixels: Hawk-Eye sim seed 18), the
+    referee out of view for the first 2 s while a dark player fills his place."""
+    rng = np.random.default_rng(9)
+    kits = {0: (0, 120, 240), 1: (81, 104, 134), 2: (20, 20, 20)}  # orange, tan; officials in black
+    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}
+    dark = {t for t in range(1, 21, 4)}
+    sheet = TeamSheet([SheetEntry(t) for t in people.values()],
+                      kits_rgb={t: (c[2], c[1], c[0]) for t, c in kits.items()})
+    clf = TeamClassifier.from_sheet(sheet, TeamConfig(official_rank_entry=rank_entry), court=get_court("football"))
+    taken = []
+    for k in range(120):
+        frame = {t: [torso_colour(_crop((30, 38, 52) if t in dark else kits[v], rng)) for _ in range(3)]
+                 for t, v in people.items() if t != 30 or k >= 20}
+        teams = clf.observe(frame, {t: _xy(t, k) for t in frame})
+        taken.append([t for t in range(1, 21) if teams[t] == TEAM_OFFICIAL] + [30] * (teams.get(30) == TEAM_OFFICIAL))
+    return taken
+
+
+def test_a_player_taken_before_the_referee_came_gives_him_the_place():
+    assert _dark_kit_game(rank_entry=False)[-1] == [13]  # held by his crops' share: the referee never gets in
+    taken = _dark_kit_game(rank_entry=True)
+    assert taken[10] != [] and all(t == [30] for t in taken[40:])  # the referee by his entry score
