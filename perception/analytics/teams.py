@@ -70,7 +70,7 @@ class TeamConfig:
     official_history: int = 60  # a track's latest crop colours that give its official colour score
     official_share: float = 0.25  # ... the share of them nearest the officials' kit that scores 0.5
     official_keep: float = 0.4  # an official keeps the place while scoring at least this (hysteresis)
-    official_rank_entry: bool = True  # the places go to the best entry scores (a held one's share alone: False)
+    official_rank_entry: bool = True  # places go to the best entry scores, a held one 0.1 ahead (False: share)
     official_lag: int = 10  # recorded: no team in this many frames before a track is taken for an official
     official_run: int = 30  # recorded: an official run this long (frames) is backdated to its crops' onset
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
@@ -227,9 +227,10 @@ class TeamClassifier:
         scores, rank = dict(lines), dict(lines)
         if self._colour_tells and 0 in self._centres and 1 in self._centres:
             colour, entry = self._colour_scores(live, lines, scaled)
+            lead = cfg.official_score - cfg.official_keep  # a held official's lead in the ranking (hysteresis)
             for t, s in colour.items():
                 scores[t] = max(scores.get(t, 0.0), s)
-                rank[t] = max(rank.get(t, 0.0), entry[t])
+                rank[t] = max(rank.get(t, 0.0), entry[t] + lead * (t in self._held))
         chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep,
                                 rank if cfg.official_rank_entry else None)
         self._held = chosen
