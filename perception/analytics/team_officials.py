@@ -14,10 +14,11 @@ out of the officials. A team sheet that lists ``count`` officials bounds them: e
 
 and of the tracks scoring at least ``min_score`` (an official of the frame before: ``keep_score``, by the share
 of his crops alone) the ``count`` best ranked are the officials, ranked by the entry score (the lesser of the
-crop share and the median's place; ``TeamConfig.official_rank_entry``), so a player taken while the referee
-was out of view gives him the place when he comes (a held player's share saturates like the referee's:
-Hawk-Eye sim seed 18, docs/bench/history/analytics-e2e.md, session 20); every other track keeps its team
-vote between the two teams and is never an official.
+crop share and the median's place, a held official's ``min_score - keep_score`` ahead;
+``TeamConfig.official_rank_entry``), so a player taken while the referee was out of view gives him the place
+when he comes (a held player's share saturates like the referee's: Hawk-Eye sim seed 18,
+docs/bench/history/analytics-e2e.md, session 20); every other track keeps its team vote between the two teams
+and is never an official.
 """
 
 from __future__ import annotations
