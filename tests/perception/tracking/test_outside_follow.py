@@ -137,15 +137,19 @@ def test_a_followed_player_is_left_not_playing():
     assert followed >= 15
 
 
-def test_spectators_in_the_band_never_get_an_id():
+def _spectator_scene():
+    """12 spectators standing 2-4 m outside; players walk along the edges and one leaves past them."""
     rng = np.random.default_rng(4)
-    # 12 spectators standing 2-4 m outside; players walk along the edges and one leaves past them
     spec = [(rng.uniform(-16, 16), s * rng.uniform(9.6, 11.4)) for s in (-1, 1) for _ in range(4)]
     spec += [(s * rng.uniform(16.0, 17.8), rng.uniform(-6, 6)) for s in (-1, 1) for _ in range(2)]
     a = _path([(-10.0, 7.0), (10.0, 7.0)], 2.5, 0.0)
     b = _path([(5.0, -4.0), (5.0, -9.0), (5.0, -3.0)], 2.0, 1.0)
     frames = [{0: a(f / RATE), 1: b(f / RATE), 2: (0.0, 0.0)} for f in range(120)]
-    feats = np.random.default_rng(2).normal(size=(3, 3, DIM))
+    return spec, frames, np.random.default_rng(2).normal(size=(3, 3, DIM))
+
+
+def test_spectators_in_the_band_never_get_an_id():
+    spec, frames, feats = _spectator_scene()
     ids, tracks = _run(ablation_config("full"), frames, feats, spectators=spec)
     spec_xy = np.array(spec)
     seen = set()
@@ -278,13 +282,7 @@ def test_refollow_reaches_no_further_than_its_bound():
 
 
 def test_refollow_leaves_spectators_out_of_reach_alone():
-    rng = np.random.default_rng(4)
-    spec = [(rng.uniform(-16, 16), s * rng.uniform(9.6, 11.4)) for s in (-1, 1) for _ in range(4)]
-    spec += [(s * rng.uniform(16.0, 17.8), rng.uniform(-6, 6)) for s in (-1, 1) for _ in range(2)]
-    a = _path([(-10.0, 7.0), (10.0, 7.0)], 2.5, 0.0)
-    b = _path([(5.0, -4.0), (5.0, -9.0), (5.0, -3.0)], 2.0, 1.0)
-    frames = [{0: a(f / RATE), 1: b(f / RATE), 2: (0.0, 0.0)} for f in range(120)]
-    feats = np.random.default_rng(2).normal(size=(3, 3, DIM))
+    spec, frames, feats = _spectator_scene()
     _, tracks = _run(ablation_config("full", TrackingConfig(refollow_s=3.0)), frames, feats, spectators=spec)
     spec_xy = np.array(spec)
     for tr in tracks:
