@@ -49,6 +49,7 @@ from perception.identity.detours import DetourConfig, remove_detours
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.swap_back import SwapBackConfig, undo_swap_backs
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
+from perception.tracking.config import TrackingConfig
 from perception.types import Tracks
 
 __all__ = ["E2EResult", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
@@ -254,9 +255,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     kind, spec, path = _spec(source, seconds, seed)
     run = perceive(spec, cache_dir, progress, encoder=encoder)
     rate_hz = 10.0
-    from perception.tracking.config import TrackingConfig
-
-    tracks = track(run, TrackingConfig() if refollow_s is None else replace(TrackingConfig(), refollow_s=refollow_s))
+    tracks = track(run, None if refollow_s is None else TrackingConfig(refollow_s=refollow_s))
     use_kits = kit_teams and any(run.crops)
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
                                       roster_config(run))
