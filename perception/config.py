@@ -166,11 +166,26 @@ def load_config(path: str | Path | None = None) -> CourtsideConfig:
     """Load a runtime YAML config (None -> defaults). A name without a suffix is looked up in the presets.
 
     Raises:
-        ConfigError: unreadable file, unknown key, wrong type, or a key the runtime config does not own
-            (``check_runtime_keys``).
+        ConfigError: unreadable file, unknown key, wrong type, a value its section's ``validate`` refuses, or a
+            key the runtime config does not own (``check_runtime_keys``).
     """
     if path is None:
         return CourtsideConfig()
     data = read_yaml(path)
     check_runtime_keys(data)
-    return from_dict(CourtsideConfig, data)
+    return validate_sections(from_dict(CourtsideConfig, data))
+
+
+def validate_sections(obj: Any) -> Any:
+    """Run every nested section's own ``validate()`` (ranges, choices), so a bad value is refused at load time.
+
+    The stages validate again where they are built; this only moves the one-line error to the moment the file is read.
+    """
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            validate_sections(value)
+    check = getattr(obj, "validate", None)
+    if callable(check):
+        check()
+    return obj

@@ -40,3 +40,13 @@ def test_a_retired_switch_in_a_config_file_is_refused_naming_the_key(tmp_path, k
     p.write_text(f"tracking:\n  {key}: 1\n")
     with pytest.raises(ConfigError, match=f"tracking.{key}'"):
         load_config(p)
+
+
+@pytest.mark.parametrize("text,field", [("tracking:\n  refollow_s: -1\n", "tracking.refollow_s"),
+                                        ("pose:\n  consistency:\n    inlier: -1\n", "pose.consistency.inlier")])
+def test_a_value_out_of_range_is_refused_when_the_file_is_read(tmp_path, text, field):
+    """`courtside config --config` and every command that loads a YAML refuse it there, naming the field."""
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=field):
+        load_config(p)
