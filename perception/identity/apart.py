@@ -1,0 +1,112 @@
+"""Identity changes between tracks that never met, undone in the recorded samples.
+
+The tracker moves a track onto another player only where the two players meet (a contact, a missed frame
+beside someone). The identity layer, though, may move identities between two tracks it sees at once however
+far apart they are: its joint assignment weighs the tracks' looks against the identities' galleries, and the
+crossing gate that would forbid such a change is off by default (``IdentityConfig.crossing_m``). So an
+identity's samples can jump from one track to another tens of metres away — in a three-way change, a
+goalkeeper's identity onto an outfield player's track and back — and each identity is credited with another
+player's path. An **apart change** is a change of a track T from identity O to N (``retro.changes``: between
+two of T's samples at most ``gap_s`` apart, N held by another track H up to ``held_s`` before) where T and H
+were never within ``apart_m`` of each other in the ``window_s`` before it (both seen): no tracker swap can have
+put N's player on T. It is undone — T's samples from the change go back to O until T holds O again, misses
+more than ``gap_s`` or takes an identity in a lasting change (``settle_s``) that is not apart; shorter changes in
+between are given back too — in time order, each undo before the next changes are read (so the second step of a chain through a
+third track reads as the change it is). The tracks then keep the identities they had, and a swap the layer
+was correcting late (a tracker swap at the tracks' last crossing, long before) is left to the look judges
+that run after (``perception.identity.cold_start``, ``contact_judge``), whose profiles no longer mix the two
+players. Recorded figures only; the live layer and its identities are untouched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from perception.identity.retro import RetroConfig, changes
+
+__all__ = ["ApartConfig", "apart_changes", "undo_apart_changes"]
+
+
+@dataclass(frozen=True)
+class ApartConfig:
+    apart_m: float = 5.0  # the two tracks never this near in the window: no tracker swap between them
+    window_s: float = 10.0  # how far back the two tracks' meeting is looked for
+    gap_s: float = 0.5  # a change between two samples of a track at most this far apart
+    held_s: float = 2.0  # ... to an identity another track held at most this long before
+    settle_s: float = 2.0  # a change that is not apart and lasts this long ends a give-back (shorter: given back too)
+
+    def __post_init__(self) -> None:
+        from perception.errors import ConfigError
+
+        for name in ("apart_m", "window_s", "gap_s", "held_s", "settle_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"apart.{name}", f"must be > 0, got {getattr(self, name)!r}")
+
+
+def _met(pos: dict[int, dict[int, np.ndarray]], a: int, b: int, f: int, back: int, apart_m: float) -> bool:
+    """Tracks a and b both seen within ``apart_m`` of each other in a frame of [f - back, f)?"""
+    pa, pb = pos.get(a, {}), pos.get(b, {})
+    common = [g for g in range(max(0, f - back), f) if g in pa and g in pb]
+    return any(float(np.hypot(*(pa[g] - pb[g]))) <= apart_m for g in common)
+
+
+def apart_changes(samples: pd.DataFrame, rate_hz: float, config: ApartConfig | None = None) -> tuple[np.ndarray, list]:
+    """Per sample of ``samples`` (t, player_id, x, y, track_id) the identity with every apart change undone, and
+    the undone changes (``retro.Change``), in time order (see the module docstring)."""
+    cfg = config or ApartConfig()
+    frame = np.round(samples["t"].to_numpy() * rate_hz).astype(np.int64)
+    track = samples["track_id"].to_numpy().astype(np.int64)
+    ids = samples["player_id"].to_numpy().astype(np.int64).copy()
+    xy = samples[["x", "y"]].to_numpy()
+    pos: dict[int, dict[int, np.ndarray]] = {}
+    for f, tr, p in zip(frame.tolist(), track.tolist(), xy, strict=True):
+        pos.setdefault(tr, {})[f] = p
+    find = RetroConfig(gap_s=cfg.gap_s, held_s=cfg.held_s, settle_s=0.0, end_settles=False)
+    lasting = RetroConfig(gap_s=cfg.gap_s, held_s=cfg.held_s, settle_s=cfg.settle_s)
+    back, gap = max(1, round(cfg.window_s * rate_hz)), max(1, round(cfg.gap_s * rate_hz))
+    undone, after = [], -1
+    while True:
+        work = samples.assign(player_id=ids)
+        todo = [ch for ch in changes(work, rate_hz, find) if ch.frame > after and _apart(pos, ch, back, cfg.apart_m)]
+        if not todo:
+            return ids, undone
+        first = min(ch.frame for ch in todo)
+        stops = {(ch.track, ch.frame) for ch in changes(work, rate_hz, lasting)
+                 if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m)}
+        for ch in (ch for ch in todo if ch.frame == first):
+            _give_back(frame, track, ids, ch, gap, stops)
+            undone.append(ch)
+        after = first
+
+
+def _apart(pos: dict[int, dict[int, np.ndarray]], ch, back: int, apart_m: float) -> bool:
+    """A change from a holder that never met the track in the window (see the module docstring)."""
+    return ch.holder is not None and not _met(pos, ch.track, ch.holder, ch.frame, back, apart_m)
+
+
+def _give_back(frame: np.ndarray, track: np.ndarray, ids: np.ndarray, ch, gap: int, stops: set) -> None:
+    """``ch.track``'s samples from ``ch.frame`` go back to ``ch.old`` (steps of at most ``gap``) until the track
+    holds ``ch.old`` again or takes an identity in a lasting change that is not apart (``stops``)."""
+    sel = np.flatnonzero((track == ch.track) & (frame >= ch.frame))
+    sel = sel[np.argsort(frame[sel], kind="stable")]
+    prev = ch.frame
+    for k in sel:
+        if ids[k] == ch.old or frame[k] - prev > gap or (ch.track, int(frame[k])) in stops:
+            break
+        ids[k], prev = ch.old, frame[k]
+
+
+def undo_apart_changes(samples: pd.DataFrame, rate_hz: float,
+                       config: ApartConfig | None = None) -> tuple[pd.DataFrame, int]:
+    """``samples`` with every apart change undone (see the module docstring), and the samples given back; where
+    a given-back sample and another track's sample name one identity in a frame, the other one is kept."""
+    if samples.empty:
+        return samples, 0
+    ids, _ = apart_changes(samples, rate_hz, config)
+    moved = ids != samples["player_id"].to_numpy()
+    out = samples.assign(player_id=ids, _moved=moved)
+    out = out.sort_values(["t", "_moved"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
+    return out.drop(columns="_moved").sort_values(["player_id", "t"], ignore_index=True), int(moved.sum())
