@@ -36,7 +36,9 @@ class ApartConfig:
     window_s: float = 10.0  # how far back the two tracks' meeting is looked for
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
-    settle_s: float = 2.0  # a change that is not apart and lasts this long ends a give-back (shorter: given back too)
+    settle_s: float = (
+        2.0  # a change that is not apart and lasts this long ends a give-back (shorter: given back too)
+    )
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -53,7 +55,9 @@ def _met(pos: dict[int, dict[int, np.ndarray]], a: int, b: int, f: int, back: in
     return any(float(np.hypot(*(pa[g] - pb[g]))) <= apart_m for g in common)
 
 
-def apart_changes(samples: pd.DataFrame, rate_hz: float, config: ApartConfig | None = None) -> tuple[np.ndarray, list]:
+def apart_changes(
+    samples: pd.DataFrame, rate_hz: float, config: ApartConfig | None = None
+) -> tuple[np.ndarray, list]:
     """Per sample of ``samples`` (t, player_id, x, y, track_id) the identity with every apart change undone, and
     the undone changes (``retro.Change``), in time order (see the module docstring)."""
     cfg = config or ApartConfig()
@@ -70,12 +74,19 @@ def apart_changes(samples: pd.DataFrame, rate_hz: float, config: ApartConfig | N
     undone, after = [], -1
     while True:
         work = samples.assign(player_id=ids)
-        todo = [ch for ch in changes(work, rate_hz, find) if ch.frame > after and _apart(pos, ch, back, cfg.apart_m)]
+        todo = [
+            ch
+            for ch in changes(work, rate_hz, find)
+            if ch.frame > after and _apart(pos, ch, back, cfg.apart_m)
+        ]
         if not todo:
             return ids, undone
         first = min(ch.frame for ch in todo)
-        stops = {(ch.track, ch.frame) for ch in changes(work, rate_hz, lasting)
-                 if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m)}
+        stops = {
+            (ch.track, ch.frame)
+            for ch in changes(work, rate_hz, lasting)
+            if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m)
+        }
         for ch in (ch for ch in todo if ch.frame == first):
             _give_back(frame, track, ids, ch, gap, stops)
             undone.append(ch)
@@ -99,8 +110,9 @@ def _give_back(frame: np.ndarray, track: np.ndarray, ids: np.ndarray, ch, gap: i
         ids[k], prev = ch.old, frame[k]
 
 
-def undo_apart_changes(samples: pd.DataFrame, rate_hz: float,
-                       config: ApartConfig | None = None) -> tuple[pd.DataFrame, int]:
+def undo_apart_changes(
+    samples: pd.DataFrame, rate_hz: float, config: ApartConfig | None = None
+) -> tuple[pd.DataFrame, int]:
     """``samples`` with every apart change undone (see the module docstring), and the samples given back; where
     a given-back sample and another track's sample name one identity in a frame, the other one is kept."""
     if samples.empty:

@@ -12,8 +12,9 @@ procedural game, the simulator's ground-truth boxes. Each identity is mapped to 
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
 compared through the one that follows them most. The recorded samples are corrected after the fact
 (first the layer's short swap-backs — an identity on another player's track for up to 2 s while its own
-track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then
-``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
+track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then the layer's identity changes between two tracks that
+never came within 5 m of each other in the 10 s before undone — no tracker swap can move a player between them —
+``perception.identity.apart``, ``--no-apart``; then ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum, or one kept to the game's end however short — carried back to the crossing with the
 identity's previous track; ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
@@ -243,12 +244,13 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             judge: ContactJudgeConfig | None = ContactJudgeConfig(),
             detours: DetourConfig | None = DetourConfig(),
             swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None,
-            full_hold: bool = True) -> E2EResult:
+            full_hold: bool = True, apart: ApartConfig | None = ApartConfig()) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures. ``refollow_s``: the tracker's
     ``tracking.refollow_s`` (None: its default). ``full_hold``: the top speeds (ours and the reference's) are
-    set by full 1-s holds alone (``analytics.top_speed_full_hold``)."""
+    set by full 1-s holds alone (``analytics.top_speed_full_hold``). ``apart``: the identity changes between
+    tracks that never met undone (``perception.identity.apart``; None: kept)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -261,7 +263,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
                                       roster_config(run))
     samples, backs, swaps, removed = _recorded_corrections(samples, tracks, run, rate_hz, swap_back, retro, cold,
-                                                           judge, detours, tracklets)
+                                                           judge, detours, tracklets, apart)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
     mine = replace(config, max_gap_s=max(config.max_gap_s, gap_s))
@@ -285,8 +287,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
 
 def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, swap_back, retro, cold, judge,
                           detours, tracklets, apart=None) -> tuple[pd.DataFrame, int, list, int]:
-    """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, the
-    retro-correction, the cold-start and whole-game contact judges, detours, tracklets. Returns the samples,
+    """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, apart changes
+    undone, the retro-correction, the cold-start and whole-game contact judges, detours, tracklets. Returns the samples,
     the given-back samples, the judged swaps (with the truth's verdict) and the detour samples removed."""
     backs = 0
     if swap_back is not None:
@@ -386,6 +388,10 @@ def add_arguments(parser) -> None:
                         help="keep the identity layer's short swap-backs (an identity on another player's track for "
                              "up to 2 s while its own track missed frames, given back; perception.identity.swap_back; "
                              "on by default, recorded stats only, before the retro-correction)")
+    parser.add_argument("--no-apart", action="store_true",
+                        help="keep the identity layer's changes between tracks that never came within 5 m of each other "
+                             "in the 10 s before (perception.identity.apart; on by default, recorded stats only: no "
+                             "tracker swap can move a player between such tracks, so each keeps its identity)")
     parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
                         help="tracking.refollow_s for this run: a track that left off the court is followed again by "
                              "an outer-band box within reach of its last match up to S s later (0: never; default: "
@@ -463,6 +469,6 @@ def run(args) -> int:
                   judge=None if args.no_contact_judge else ContactJudgeConfig(),
                   detours=None if args.no_detours else DetourConfig(),
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
-                  full_hold=not args.no_full_hold)
+                  full_hold=not args.no_full_hold, apart=None if args.no_apart else ApartConfig())
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
