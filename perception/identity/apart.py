@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from perception.identity.retro import RetroConfig, changes
+from perception.identity.retro import Change
 
 __all__ = ["ApartConfig", "apart_changes", "undo_apart_changes"]
 
@@ -68,29 +68,49 @@ def apart_changes(
     pos: dict[int, dict[int, np.ndarray]] = {}
     for f, tr, p in zip(frame.tolist(), track.tolist(), xy, strict=True):
         pos.setdefault(tr, {})[f] = p
-    find = RetroConfig(gap_s=cfg.gap_s, held_s=cfg.held_s, settle_s=0.0, end_settles=False)
-    lasting = RetroConfig(gap_s=cfg.gap_s, held_s=cfg.held_s, settle_s=cfg.settle_s)
     back, gap = max(1, round(cfg.window_s * rate_hz)), max(1, round(cfg.gap_s * rate_hz))
+    held, settle = round(cfg.held_s * rate_hz), round(cfg.settle_s * rate_hz)
     undone, after = [], -1
     while True:
-        work = samples.assign(player_id=ids)
-        todo = [
-            ch
-            for ch in changes(work, rate_hz, find)
-            if ch.frame > after and _apart(pos, ch, back, cfg.apart_m)
-        ]
+        found = [ch for ch in _changes(frame, track, ids, gap, held, settle) if ch.frame > after]
+        todo = [ch for ch in found if _apart(pos, ch, back, cfg.apart_m)]
         if not todo:
             return ids, undone
         first = min(ch.frame for ch in todo)
         stops = {
             (ch.track, ch.frame)
-            for ch in changes(work, rate_hz, lasting)
+            for ch in found
             if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m)
         }
         for ch in (ch for ch in todo if ch.frame == first):
             _give_back(frame, track, ids, ch, gap, stops)
             undone.append(ch)
         after = first
+
+
+def _changes(
+    frame: np.ndarray, track: np.ndarray, ids: np.ndarray, gap: int, held: int, settle: int
+) -> list[Change]:
+    """Each change of a track's identity from O to N between two samples at most ``gap`` frames apart after which
+    the track does not hold O again for ``settle`` frames; its holder: the other track N's last sample before it
+    was on, at most ``held`` frames before (None: none, or the same track)."""
+    by_ident: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    order = np.lexsort((frame, ids))
+    for idx in np.split(order, np.flatnonzero(np.diff(ids[order])) + 1):
+        if len(idx):
+            by_ident[int(ids[idx[0]])] = (frame[idx], track[idx])
+    order = np.lexsort((frame, track))
+    f, tr, i = frame[order], track[order], ids[order]
+    out = []
+    for k in np.flatnonzero((tr[1:] == tr[:-1]) & (i[1:] != i[:-1]) & (np.diff(f) <= gap)) + 1:
+        on = (tr == tr[k]) & (f > f[k]) & (f <= f[k] + settle) & (i == i[k - 1])
+        if on.any():
+            continue  # the track holds its old identity again within settle: a passing change
+        fj, tj = by_ident[int(i[k])]
+        p = int(np.searchsorted(fj, f[k])) - 1
+        holder = int(tj[p]) if p >= 0 and tj[p] != tr[k] and fj[p] >= f[k] - held else None
+        out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder))
+    return out
 
 
 def _apart(pos: dict[int, dict[int, np.ndarray]], ch, back: int, apart_m: float) -> bool:

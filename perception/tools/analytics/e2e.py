@@ -287,16 +287,16 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
 
 def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, swap_back, retro, cold, judge,
                           detours, tracklets, apart=None) -> tuple[pd.DataFrame, int, list, int]:
-    """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, apart changes
-    undone, the retro-correction, the cold-start and whole-game contact judges, detours, tracklets. Returns the samples,
+    """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, the
+    retro-correction, apart changes undone, the cold-start and whole-game contact judges, detours, tracklets. Returns the samples,
     the given-back samples, the judged swaps (with the truth's verdict) and the detour samples removed."""
     backs = 0
     if swap_back is not None:
         samples, backs = undo_swap_backs(samples, rate_hz, swap_back)
-    if apart is not None:
-        samples, _n = undo_apart_changes(samples, rate_hz, apart)
     if retro is not None:
         samples = retro_correct(samples, rate_hz, retro)
+    if apart is not None:
+        samples, _n = undo_apart_changes(samples, rate_hz, apart)
     feats = _features(tracks)  # (frame, track id) -> appearance, for the recorded corrections below
     if cold is not None:
         samples = undo_cold_swaps(samples, feats, rate_hz, cold)
