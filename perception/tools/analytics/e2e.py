@@ -262,8 +262,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     use_kits = kit_teams and any(run.crops)
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
                                       roster_config(run))
-    samples, backs, swaps, removed = _recorded_corrections(samples, tracks, run, rate_hz, swap_back, retro, cold,
-                                                           judge, detours, tracklets, apart)
+    samples, backs, swaps, removed, apart_n = _recorded_corrections(samples, tracks, run, rate_hz, swap_back, retro,
+                                                                    cold, judge, detours, tracklets, apart)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, config)
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
     mine = replace(config, max_gap_s=max(config.max_gap_s, gap_s))
@@ -276,7 +276,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                     frames=len(run.gts), contact_swaps=swaps)
     res.summary = {**_summary(rows, dist_pct, top_mps), "contact_swaps": len(swaps),
                    "contact_swaps_real": sum(w["real"] is True for w in swaps), "detour_samples": removed,
-                   "swap_back_samples": backs}
+                   "swap_back_samples": backs, "apart_samples": apart_n}
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
@@ -286,17 +286,19 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
 
 
 def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, swap_back, retro, cold, judge,
-                          detours, tracklets, apart=None) -> tuple[pd.DataFrame, int, list, int]:
+                          detours, tracklets, apart=None) -> tuple[pd.DataFrame, int, list, int, int]:
     """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, the
-    retro-correction, apart changes undone, the cold-start and whole-game contact judges, detours, tracklets. Returns the samples,
-    the given-back samples, the judged swaps (with the truth's verdict) and the detour samples removed."""
+    retro-correction, apart changes undone, the cold-start and whole-game contact judges, detours,
+    tracklets. Returns the samples, the given-back samples, the judged swaps (with the truth's verdict),
+    the detour samples removed and the samples whose apart change was undone."""
     backs = 0
     if swap_back is not None:
         samples, backs = undo_swap_backs(samples, rate_hz, swap_back)
     if retro is not None:
         samples = retro_correct(samples, rate_hz, retro)
+    apart_n = 0
     if apart is not None:
-        samples, _n = undo_apart_changes(samples, rate_hz, apart)
+        samples, apart_n = undo_apart_changes(samples, rate_hz, apart)
     feats = _features(tracks)  # (frame, track id) -> appearance, for the recorded corrections below
     if cold is not None:
         samples = undo_cold_swaps(samples, feats, rate_hz, cold)
@@ -311,7 +313,7 @@ def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, sw
         samples, removed = remove_detours(samples, feats, rate_hz, detours)
     if tracklets is not None:
         samples = _relabel(samples, tracks, rate_hz, tracklets)
-    return samples, backs, swaps, removed
+    return samples, backs, swaps, removed, apart_n
 
 
 def _add_gaps(rows: list[dict], samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,

@@ -20,7 +20,7 @@ def test_a_short_procedural_game_through_detection_tracking_and_identities():
     assert s["outfield_players"] == 10 and s["measured"] == 10 and s["split"] == 0
     assert s["top_speed_err_mps_max"] < 0.5  # 4 s: the tracks' first frames weigh; the 60 s figures are tighter
     assert s["distance_err_pct_mean"] < 10.0
-    assert s["swap_back_samples"] >= 0
+    assert s["swap_back_samples"] >= 0 and s["apart_samples"] >= 0
 
 
 def test_a_10m_jump_in_one_frame_leaves_batch_top_speed_alone():
@@ -63,3 +63,19 @@ def test_stats_e2e_names_a_negative_refollow_before_any_work(capsys):
     assert main(["eval", "stats-e2e", "--refollow-s", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--refollow-s" in err[0] and ">= 0" in err[0]
+
+
+def test_the_recorded_corrections_undo_apart_changes_unless_turned_off():
+    from perception.identity.apart import ApartConfig
+    from perception.identity.retro import RetroConfig
+    from perception.tools.analytics.e2e import _recorded_corrections
+
+    rows = []  # tracks 1, 2, 3 30 m apart; from 30 s the layer rotates their identities for good
+    for f in range(600):
+        who = {1: 1, 2: 2, 3: 3} if f < 300 else {1: 3, 2: 1, 3: 2}
+        rows += [(f / 10.0, who[tr], 0.05 * f, 30.0 * tr, tr) for tr in (1, 2, 3)]
+    df = pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
+    on = _recorded_corrections(df, [], None, 10.0, None, RetroConfig(), None, None, None, None, ApartConfig())
+    off = _recorded_corrections(df, [], None, 10.0, None, RetroConfig(), None, None, None, None, None)
+    assert on[4] == 900 and (on[0]["player_id"] == on[0]["track_id"]).all()
+    assert off[4] == 0 and (off[0]["player_id"] != off[0]["track_id"]).sum() == 900
