@@ -6,16 +6,17 @@ far apart they are: its joint assignment weighs the tracks' looks against the id
 crossing gate that would forbid such a change is off by default (``IdentityConfig.crossing_m``). So an
 identity's samples can jump from one track to another tens of metres away — in a three-way change, a
 goalkeeper's identity onto an outfield player's track and back — and each identity is credited with another
-player's path. An **apart change** is a change of a track T from identity O to N (``retro.changes``: between
-two of T's samples at most ``gap_s`` apart, N held by another track H up to ``held_s`` before) where T and H
-were never within ``apart_m`` of each other in the ``window_s`` before it (both seen): no tracker swap can have
-put N's player on T. It is undone — T's samples from the change go back to O until T holds O again, misses
-more than ``gap_s`` or takes an identity in a lasting change (``settle_s``) that is not apart; shorter changes in
-between are given back too — in time order, each undo before the next changes are read (so the second step of a chain through a
-third track reads as the change it is). The tracks then keep the identities they had, and a swap the layer
-was correcting late (a tracker swap at the tracks' last crossing, long before) is left to the look judges
-that run after (``perception.identity.cold_start``, ``contact_judge``), whose profiles no longer mix the two
-players. Recorded figures only; the live layer and its identities are untouched.
+player's path. An **apart change** is a change of a track T from identity O to N (between two of T's
+samples at most ``gap_s`` apart; T does not hold O again within ``settle_s``: a shorter one is a passing change,
+the retro-correction's) whose N was last seen, up to ``held_s`` before, on another track H that T was never
+within ``apart_m`` of in the ``window_s`` before (both seen): no tracker swap can have put N's player on T. It
+is undone: T's samples from the change go back to O until T holds O again, misses more than ``gap_s``, or takes
+an identity in a lasting change that is not apart (from a track it met, or from none); shorter changes in
+between are given back too. The changes are undone in time order and the rest read again after each (so the
+second step of a chain through a third track reads as the change it is). The tracks then keep the identities
+they had, and a swap the layer was correcting late (a tracker swap at the tracks' last crossing, long before)
+is left to the look judges that run after (``perception.identity.cold_start``, ``contact_judge``), whose
+profiles no longer mix the two players. Recorded figures only; the live layer and its identities are untouched.
 """
 
 from __future__ import annotations
@@ -36,9 +37,7 @@ class ApartConfig:
     window_s: float = 10.0  # how far back the two tracks' meeting is looked for
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
-    settle_s: float = (
-        2.0  # a change that is not apart and lasts this long ends a give-back (shorter: given back too)
-    )
+    settle_s: float = 2.0  # a change counts when the track does not hold its old identity again this long
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
