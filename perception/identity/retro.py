@@ -46,6 +46,7 @@ class RetroConfig:
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
+    earlier_holders: bool = False  # no crossing with the holder: try the identity's earlier tracks in window_s
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -67,6 +68,7 @@ class Change:
     old: int
     new: int
     holder: int | None
+    earlier: tuple[int, ...] = ()  # the other tracks that held ``new`` before the holder, latest first
 
 
 def _columns(samples: pd.DataFrame, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -89,7 +91,7 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
     cfg = config or RetroConfig()
     frame, track, ids = _columns(samples, rate_hz)
     gap, held = max(1, round(cfg.gap_s * rate_hz)), round(cfg.held_s * rate_hz)
-    settle = round(cfg.settle_s * rate_hz)
+    settle, back = round(cfg.settle_s * rate_hz), max(1, int(round(cfg.window_s * rate_hz)))
     of_ident: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     by_time = np.lexsort((frame, ids))
     for idx in np.split(by_time, np.flatnonzero(np.diff(ids[by_time])) + 1):
@@ -105,8 +107,24 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
         frames_j, tracks_j = of_ident[int(i[k])]
         p = int(np.searchsorted(frames_j, f[k])) - 1
         holder = int(tracks_j[p]) if p >= 0 and tracks_j[p] != tr[k] and frames_j[p] >= f[k] - held else None
-        out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder))
+        earlier = _earlier(frames_j, tracks_j, p, int(tr[k]), holder, int(f[k]) - back) \
+            if cfg.earlier_holders and holder is not None else ()
+        out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder, earlier))
     return out
+
+
+def _earlier(frames_j: np.ndarray, tracks_j: np.ndarray, p: int, track: int, holder: int, since: int
+             ) -> tuple[int, ...]:
+    """The tracks other than ``track`` and ``holder`` an identity held from its sample ``p`` back to frame
+    ``since``, latest first."""
+    out: list[int] = []
+    q = p
+    while q >= 0 and frames_j[q] >= since:
+        t = int(tracks_j[q])
+        if t not in (track, holder) and t not in out:
+            out.append(t)
+        q -= 1
+    return tuple(out)
 
 
 def _crossing(pos: dict[tuple[int, int], np.ndarray], f: int, a: int, b: int, back: int, contact_m: float) -> int | None:
@@ -179,7 +197,11 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
     ids = ids0.copy()
     moved = np.zeros(len(out), bool)
     for ch in changes(out, rate_hz, cfg):
-        start = None if ch.holder is None else _crossing(pos, ch.frame, ch.track, ch.holder, back, cfg.contact_m)
+        start = None
+        for holder in () if ch.holder is None else (ch.holder, *ch.earlier):
+            start = _crossing(pos, ch.frame, ch.track, holder, back, cfg.contact_m)
+            if start is not None:
+                break
         if start is None:
             continue
         sel = (frame > start) & (frame < ch.frame) & (track == ch.track) & (ids0 == ch.old)
