@@ -10,7 +10,15 @@ one back to the two tracks' crossing: the frame of closest approach in the lates
 track and the holder were within ``contact_m`` of each other, looking back at most ``window_s``. A two-track
 exchange is two such changes with one crossing; a three-way change in a scrum is three, each carried back to
 the crossing with its own holder. Where a carried-back sample and the holder's own recorded sample name the
-same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else). A change
+same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else).
+
+**Earlier holders** (``earlier_holders``, on): the tracks that held the new identity before its holder, within
+``window_s``, are holders too, latest first: where the holder never met the track (an identity lost, then
+briefly on a third player before the layer found its own again: procedural 79), the crossing is the track's
+latest contact with one of them. A holder that held the identity under ``brief_s`` (1 s) is tried after them:
+in a scrum the identity passes through a track for a few frames on its way back, and the latest contact with
+that track comes after the real swap (procedural 81: the track's contact with the brief holder is 1.6 s after
+its swap with the identity's own track). A change
 with no crossing in the window, with no recent holder (an identity found again after it was lost) or that
 does not last ``settle_s`` is left as it is — unless it lasts to the recording's end (``end_settles``, on): the
 layer's last word, which nothing after it can take back (procedural 73: an exchange 0.5 s before the end, after
@@ -46,7 +54,8 @@ class RetroConfig:
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
-    earlier_holders: bool = False  # no crossing with the holder: try the identity's earlier tracks in window_s
+    earlier_holders: bool = True  # the identity's earlier tracks in window_s are holders too (False: old rule)
+    brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -54,8 +63,9 @@ class RetroConfig:
         for name in ("window_s", "contact_m", "gap_s", "held_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"retro.{name}", f"must be > 0, got {getattr(self, name)!r}")
-        if not self.settle_s >= 0:
-            raise ConfigError("retro.settle_s", f"must be >= 0, got {self.settle_s!r}")
+        for name in ("settle_s", "brief_s"):
+            if not getattr(self, name) >= 0:
+                raise ConfigError(f"retro.{name}", f"must be >= 0, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -69,6 +79,7 @@ class Change:
     new: int
     holder: int | None
     earlier: tuple[int, ...] = ()  # the other tracks that held ``new`` before the holder, latest first
+    brief: bool = False  # the holder held ``new`` under ``brief_s``: the earlier tracks are tried first
 
 
 def _columns(samples: pd.DataFrame, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -107,14 +118,25 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
         frames_j, tracks_j = of_ident[int(i[k])]
         p = int(np.searchsorted(frames_j, f[k])) - 1
         holder = int(tracks_j[p]) if p >= 0 and tracks_j[p] != tr[k] and frames_j[p] >= f[k] - held else None
-        earlier = _earlier(frames_j, tracks_j, p, int(tr[k]), holder, int(f[k]) - back) \
-            if cfg.earlier_holders and holder is not None else ()
-        out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder, earlier))
+        earlier = ()
+        if cfg.earlier_holders and holder is not None:
+            earlier = _earlier(frames_j, tracks_j, p, int(tr[k]), holder, int(f[k]) - back)
+        brief = bool(earlier) and _run_frames(frames_j, tracks_j, p, gap) < cfg.brief_s * rate_hz
+        out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder, earlier, brief))
     return out
 
 
-def _earlier(frames_j: np.ndarray, tracks_j: np.ndarray, p: int, track: int, holder: int, since: int
-             ) -> tuple[int, ...]:
+def _run_frames(frames_j: np.ndarray, tracks_j: np.ndarray, p: int, gap: int) -> int:
+    """Frames an identity's run on one track lasted up to its sample ``p`` (steps of at most ``gap``)."""
+    q = p
+    while q > 0 and tracks_j[q - 1] == tracks_j[p] and frames_j[q] - frames_j[q - 1] <= gap:
+        q -= 1
+    return int(frames_j[p] - frames_j[q])
+
+
+def _earlier(
+    frames_j: np.ndarray, tracks_j: np.ndarray, p: int, track: int, holder: int, since: int
+) -> tuple[int, ...]:
     """The tracks other than ``track`` and ``holder`` an identity held from its sample ``p`` back to frame
     ``since``, latest first."""
     out: list[int] = []
@@ -198,7 +220,8 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
     moved = np.zeros(len(out), bool)
     for ch in changes(out, rate_hz, cfg):
         start = None
-        for holder in () if ch.holder is None else (ch.holder, *ch.earlier):
+        tried = (*ch.earlier, ch.holder) if ch.brief else (ch.holder, *ch.earlier)
+        for holder in () if ch.holder is None else tried:
             start = _crossing(pos, ch.frame, ch.track, holder, back, cfg.contact_m)
             if start is not None:
                 break

@@ -15,7 +15,8 @@ compared through the one that follows them most. The recorded samples are correc
 track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then
 ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum, or one kept to the game's end however short — carried back to the crossing with the
-identity's previous track; ``--no-retro``), each
+identity's previous track, or with one it held earlier in the window where that track never met it or held the
+identity under 1 s (``--no-earlier-holders``: the previous track alone); ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
 swap at any contact of the game is undone where the two identities' whole-game look tells it
@@ -369,6 +370,10 @@ def add_arguments(parser) -> None:
                         help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
                              "crossing where it began (perception.identity.retro; on by default: the recorded "
                              "stats are corrected)")
+    parser.add_argument("--no-earlier-holders", action="store_true",
+                        help="carry an identity change back only to a crossing with the track that held the identity "
+                             "last (the old rule; by default the tracks it held earlier in the window are tried too, "
+                             "first where the last held it under 1 s: retro.earlier_holders / brief_s)")
     parser.add_argument("--no-cold-start", action="store_true",
                         help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
                              "shows (perception.identity.cold_start; on by default, recorded stats only)")
@@ -453,7 +458,8 @@ def run(args) -> int:
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
-                  retro=None if args.no_retro else RetroConfig(), gap_s=args.gap_s,
+                  retro=None if args.no_retro else RetroConfig(earlier_holders=not args.no_earlier_holders),
+                  gap_s=args.gap_s,
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
                   tracklets=TrackletConfig() if args.tracklets else None,
                   cold=None if args.no_cold_start else ColdStartConfig(),

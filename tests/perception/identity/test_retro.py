@@ -109,6 +109,8 @@ def test_bad_retro_settings_name_the_key():
         RetroConfig(window_s=0)
     with pytest.raises(ConfigError, match="retro.contact_m"):
         RetroConfig(contact_m=-1)
+    with pytest.raises(ConfigError, match="retro.brief_s"):
+        RetroConfig(brief_s=-1.0)
     with pytest.raises(ConfigError, match="retro.settle_s"):
         RetroConfig(settle_s=-1)
 
@@ -157,3 +159,61 @@ def test_a_change_kept_to_the_recordings_end_is_lasting():
     assert np.linalg.norm(mine - a[:114], axis=1).max() < 1.0  # on a throughout, the crossing's frames aside
     later = pd.DataFrame([(15.0, 3, 0.0, 5.0, 3)], columns=cut.columns)  # a track seen later: not the end
     assert changes(pd.concat([cut, later], ignore_index=True), RATE, cfg) == []
+
+
+def _handed_on(n=200, brief=False):
+    """Players a and b cross at frame 80 (0.4 m apart) and the tracker swaps them: track 1 (identity 1, a's)
+    follows b (who then walks) from there, track 2 (identity 2, b's) follows a. Then identity 1 passes through a third track
+    before the layer gives it track 2 at frame 110 (``brief``: at 105). Without ``brief``, track 1 is lost at
+    95 and identity 1 goes to track 4, a new track on player d standing 5 m away, from 95 to 109 (track 4 never
+    meets track 2). With ``brief``, track 1 is lost at 100 and identity 1 goes for 0.4 s (100-104) to track 3,
+    a new track on player e, who passes 0.7 m from a just then; track 3 takes a new identity 5 at 105."""
+    k = np.arange(n)
+    a = np.stack([-8.0 + 0.1 * k, np.full(n, 0.2)], axis=1)
+    b = np.stack([8.0 - 0.1 * np.minimum(k, 80) - 0.02 * np.clip(k - 80, 0, None), np.full(n, -0.2)], axis=1)
+    d = np.stack([np.zeros(n), np.full(n, 5.0)], axis=1)  # b walks after the crossing, d stands
+    e = np.stack([2.0 + 0.1 * (k - 100), 0.9 + 0.2 * np.clip(k - 104, 0, None)], axis=1)
+    lost, change = (100, 105) if brief else (95, 110)
+    rows = []
+    for f in range(n):
+        if f < lost:
+            rows.append((f / RATE, 1, *(b[f] if f > 80 else a[f]), 1))
+        rows.append((f / RATE, 1 if f >= change else 2, *(a[f] if f > 80 else b[f]), 2))
+        if brief and f >= 100:
+            rows.append((f / RATE, 1 if f < change else 5, *e[f], 3))
+        if not brief and f >= 95:
+            rows.append((f / RATE, 1 if f < change else 4, *d[f], 4))
+    df = pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
+    return df.sort_values(["t", "track_id"], ignore_index=True), a
+
+
+def _track2_ids(fixed, f0, f1):
+    s = fixed[(fixed.track_id == 2) & (fixed.t > f0 / RATE - 1e-6) & (fixed.t < f1 / RATE - 1e-6)]
+    return set(s.player_id.tolist())
+
+
+def test_a_change_whose_holder_never_met_the_track_is_carried_back_through_an_earlier_holder():
+    df, a = _handed_on()
+    old = retro_correct(df, RATE, RetroConfig(earlier_holders=False))
+    assert _track2_ids(old, 81, 110) == {2}  # left as it was: identity 2 on a for 2.9 s
+    assert changes(df, RATE)[0] == Change(110, 2, 2, 1, 4, (1,), False)
+    fixed = retro_correct(df, RATE)
+    assert _track2_ids(fixed, 81, 110) == {1}  # carried back to the crossing with track 1
+    mine = fixed[fixed.player_id == 1].sort_values("t")
+    assert len(mine) == 200 and np.linalg.norm(mine[["x", "y"]].to_numpy() - a, axis=1).max() < 1.0
+    truth = float(np.linalg.norm(np.diff(a, axis=0), axis=1).sum())
+    assert abs(_distance(fixed, 1) - truth) / truth < 0.01
+    assert abs(_distance(old, 1) - truth) / truth > 0.05  # b's and d's paths and the jumps between
+
+
+def test_a_brief_holder_is_tried_after_the_identitys_own_earlier_track():
+    df, a = _handed_on(brief=True)
+    ch = changes(df, RATE)[0]
+    assert (ch.frame, ch.track, ch.old, ch.new, ch.holder, ch.earlier, ch.brief) == (105, 2, 2, 1, 3, (1,), True)
+    for cfg in (RetroConfig(earlier_holders=False), RetroConfig(brief_s=0.0)):  # the holder's contact at 104
+        assert _track2_ids(retro_correct(df, RATE, cfg), 81, 104) == {2}
+    fixed = retro_correct(df, RATE)
+    assert _track2_ids(fixed, 81, 105) == {1}  # back to the crossing with track 1 at frame 80
+    mine = fixed[fixed.player_id == 1].sort_values("t")
+    frames = np.round(mine.t.to_numpy() * RATE).astype(int)
+    assert np.linalg.norm(mine[["x", "y"]].to_numpy() - a[frames], axis=1).max() < 1.0
