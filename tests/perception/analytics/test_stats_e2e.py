@@ -63,3 +63,25 @@ def test_stats_e2e_names_a_negative_refollow_before_any_work(capsys):
     assert main(["eval", "stats-e2e", "--refollow-s", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--refollow-s" in err[0] and ">= 0" in err[0]
+
+
+def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
+    import argparse
+
+    from perception.identity.retro import RetroConfig
+    from perception.tools.analytics import e2e
+
+    seen = []
+
+    def fake(*_a, **kw):
+        seen.append(kw["retro"])
+        return e2e.E2EResult("fake", summary={"met": True})
+
+    monkeypatch.setattr(e2e, "run_e2e", fake)
+    parser = argparse.ArgumentParser()
+    e2e.add_arguments(parser)
+    assert "--no-earlier-holders" in parser.format_help()
+    for argv in ([], ["--no-earlier-holders"], ["--no-retro"]):
+        assert e2e.run(parser.parse_args(argv)) == 0
+    assert seen == [RetroConfig(), RetroConfig(earlier_holders=False), None]
+    assert RetroConfig().earlier_holders is True and RetroConfig().brief_s == 1.0
