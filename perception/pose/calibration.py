@@ -41,7 +41,7 @@ import numpy as np
 
 from perception.errors import SensorFileError
 from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration
-from perception.skeleton import NUM_JOINTS
+from perception.skeleton import JOINT_NAMES, NUM_JOINTS
 
 __all__ = ["AgreementCalibration", "ConfidenceCalibration", "correct_joints", "reliability", "expected_calibration_error",
            "fit_platt", "calibration_path", "load_calibration", "add_arguments", "run"]
@@ -202,6 +202,19 @@ def expected_calibration_error(conf: np.ndarray, correct: np.ndarray, bins: int 
     return float(sum(r["count"] / total * abs(r["accuracy"] - r["confidence"]) for r in rows if r["count"]))
 
 
+def per_joint_calibration(conf: np.ndarray, correct: np.ndarray, bins: int = 10) -> dict[str, dict]:
+    """Per joint name: accuracy, mean confidence and ECE of (S, 15) confidences against (S, 15) correctness (a
+    joint convention unlike the training labels shows as one joint's accuracy far below its confidence)."""
+    c, y = np.asarray(conf, np.float64), np.asarray(correct, bool)
+    out = {}
+    for j, name in enumerate(JOINT_NAMES):
+        n = c[:, j].size
+        out[name] = {"accuracy": round(float(y[:, j].mean()), 4) if n else 0.0,
+                     "mean_confidence": round(float(c[:, j].mean()), 4) if n else 0.0,
+                     "ece": round(expected_calibration_error(c[:, j], y[:, j], bins), 4)}
+    return out
+
+
 def _nll(X: np.ndarray, y: np.ndarray, w: np.ndarray, prior: np.ndarray, l2: float,
          offset: np.ndarray | float) -> float:
     """The penalised log-loss of ``fit_logistic``."""
@@ -277,7 +290,8 @@ def reported_confidence(est, pred: np.ndarray, conf: np.ndarray, boxes: np.ndarr
 
 def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray, boxes: np.ndarray,
                         threshold_mm: float = 50.0, bins: int = 10, conf_net: np.ndarray | None = None) -> dict:
-    """ECE and reliability diagram of the reported confidences of one ``eval pose`` row; for a model with
+    """ECE, reliability diagram and per-joint breakdown (`per_joint_calibration`) of the reported confidences
+    of one ``eval pose`` row; for a model with
     a calibration, also the ECE its raw (uncalibrated) confidences would have had, and with a 2D-agreement
     or evidence stage the ECE of the first stage alone (``conf_net``: the confidences before that stage)."""
     correct = correct_joints(pred, gt, threshold_mm)
@@ -285,7 +299,8 @@ def calibration_metrics(est, pred: np.ndarray, conf: np.ndarray, gt: np.ndarray,
     out = {"threshold_mm": threshold_mm, "bins": bins, "accuracy": round(float(correct.mean()), 4) if correct.size else 0.0,
            "mean_confidence": round(float(rep.mean()), 4) if rep.size else 0.0,
            "ece": round(expected_calibration_error(rep, correct, bins), 4),
-           "reliability": reliability(rep, correct, bins)}
+           "reliability": reliability(rep, correct, bins),
+           "per_joint": per_joint_calibration(rep, correct, bins)}
     cal = getattr(est.model, "calibration", None) if est.model is not None else None
     out["calibrated"] = cal is not None
     if cal is not None:

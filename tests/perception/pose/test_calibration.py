@@ -143,3 +143,18 @@ def test_calibration_metrics_of_an_eval_row_use_the_reported_confidences():
     assert m["accuracy"] == 0.5 and m["ece"] == pytest.approx(0.4, abs=1e-6)
     assert not m["calibrated"] and sum(r["count"] for r in m["reliability"]) == 6 * NUM_JOINTS
     assert calibration_metrics(est, gt, conf, gt, boxes)["ece"] == pytest.approx(0.1, abs=1e-6)
+
+
+def test_per_joint_calibration_shows_one_joint_labelled_elsewhere():
+    from perception.pose.calibration import per_joint_calibration
+    from perception.skeleton import JOINT_NAMES
+
+    conf = np.full((10, NUM_JOINTS), 0.9)
+    correct = np.ones((10, NUM_JOINTS), bool)
+    correct[:, JOINT_NAMES.index("l_hip")] = False  # every l_hip off (another rig's hip joint)
+    correct[:5, JOINT_NAMES.index("neck")] = False
+    r = per_joint_calibration(conf, correct)
+    assert list(r) == list(JOINT_NAMES)
+    assert r["l_hip"] == {"accuracy": 0.0, "mean_confidence": 0.9, "ece": pytest.approx(0.9)}
+    assert r["neck"]["accuracy"] == 0.5 and r["neck"]["ece"] == pytest.approx(0.4)
+    assert r["r_hip"]["ece"] == pytest.approx(0.1)
