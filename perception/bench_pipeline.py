@@ -5,6 +5,13 @@ The frames are simulated first (not timed), then detection + tracking + pose + s
 ``--overlap``: in a worker thread, ``PipelineOptions.overlap`` — by default (``auto``) whenever the process may
 use two or more cores); the result is per-stage milliseconds (mean,
 p50, p99) and end-to-end frames per second.
+
+Beside frames/s the JSON says what the run's wall clock was made of, so a slow run can be told from slow code:
+per thread the CPU ms a frame (``thread_cpu_ms``) and the ms a frame it was ready to run but waited for a core
+(``thread_wait_ms``: other processes had it; Linux's schedstat), the frame-to-frame intervals (``frame_ms``),
+and the machine's own speed just before and after the timed frames (``machine_ref_ms``: thread-CPU ms of a
+fixed pure-Python loop, `perception.timing.machine_ref_ms`; on the project's 2-core VM it reads ~17 in its fast
+phase and ~30 in its slow one, where the same code's frames cost ~1.5x the CPU).
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import os
 import time
 
 from perception.progress import progress
+from perception.timing import machine_ref_ms, thread_wait_s
 
 __all__ = ["add_arguments", "run"]
 
@@ -71,7 +79,10 @@ def run(args: argparse.Namespace) -> int:
                                                                 device=str(device), pose_process=args.pose_process,
                                                                 overlap=overlap,
                                                                 overlap_balance=not args.no_balance, **switch))
-    wall, threads_cpu = _timed_run(pipe, frames, args.warmup)
+    ref_before = machine_ref_ms()
+    wall, threads_cpu, threads_wait, intervals = _timed_run(pipe, frames, args.warmup)
+    ref_after = machine_ref_ms()
+    timed = max(1, len(frames) - args.warmup)
     result = {
         "rig": args.rig, "players": args.players, "frames": len(frames) - args.warmup,
         "detector": args.detector, "pose": args.pose, "appearance": not args.no_appearance,
@@ -81,7 +92,11 @@ def run(args: argparse.Namespace) -> int:
         "load_avg_1m": round(os.getloadavg()[0], 2),
         "frames_per_s": (len(frames) - args.warmup) / wall if wall > 0 else 0.0,
         # CPU ms a timed frame of the calling thread and (with --overlap) of the pose thread
-        "thread_cpu_ms": {k: round(1000 * v / max(1, len(frames) - args.warmup), 1) for k, v in threads_cpu.items()},
+        "thread_cpu_ms": {k: round(1000 * v / timed, 1) for k, v in threads_cpu.items()},
+        # ms a timed frame each thread was runnable but waited for a core (absent where the OS has no schedstat)
+        "thread_wait_ms": {k: round(1000 * v / timed, 1) for k, v in threads_wait.items()},
+        "frame_ms": _interval_summary(intervals),
+        "machine_ref_ms": {"before": round(ref_before, 2), "after": round(ref_after, 2)},
         "stages_ms": pipe.timers.summary(),
     }
     if args.json:
@@ -109,30 +124,67 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _timed_run(pipe, frames: list, warmup: int) -> tuple[float, dict[str, float]]:
-    """Seconds the frames after the first ``warmup`` took (the pipeline's timers restarted after them), and
-    the CPU seconds of the calling thread and the overlapped loop's pose thread in that time."""
+def _timed_run(pipe, frames: list, warmup: int) -> tuple[float, dict[str, float], dict[str, float], list[float]]:
+    """Seconds the frames after the first ``warmup`` took (the pipeline's timers restarted after them); the CPU
+    seconds and the run-queue wait seconds of the calling thread and the overlapped loop's pose thread in that
+    time; and the seconds between consecutive outputs of the timed frames."""
     bar = progress(total=len(frames), desc="perception", unit="frame")
     t0 = time.perf_counter()
     cpu0 = cpu1 = _thread_cpu()
+    wait0 = wait1 = _thread_wait()
+    stamps: list[float] = []
     for k, _out in enumerate(pipe.run(frames)):  # with pose_process the child starts on the first frame
         bar.update(1)
         if k + 1 == warmup:
             pipe.timers = type(pipe.timers)()
             t0 = time.perf_counter()
-            cpu0 = _thread_cpu()
-        cpu1 = _thread_cpu()  # while the pose thread is alive (it ends with the run)
+            cpu0, wait0 = _thread_cpu(), _thread_wait()
+        if k + 1 >= warmup:
+            stamps.append(time.perf_counter())
+        cpu1, wait1 = _thread_cpu(), _thread_wait()  # while the pose thread is alive (it ends with the run)
     bar.close()
     wall = time.perf_counter() - t0
-    return wall, {k: v - cpu0[k] for k, v in cpu1.items() if k in cpu0}
+    return (wall, {k: v - cpu0[k] for k, v in cpu1.items() if k in cpu0},
+            {k: v - wait0[k] for k, v in wait1.items() if k in wait0}, [b - a for a, b in zip(stamps, stamps[1:], strict=False)])
+
+
+def _interval_summary(intervals: list[float]) -> dict[str, float]:
+    """p50, p90 and max ms of the frame-to-frame intervals (empty: none timed)."""
+    if not intervals:
+        return {}
+    import numpy as np
+
+    ms = 1000 * np.asarray(intervals)
+    return {"p50": round(float(np.percentile(ms, 50)), 1), "p90": round(float(np.percentile(ms, 90)), 1),
+            "max": round(float(ms.max()), 1)}
+
+
+def _pose_thread():
+    """The overlapped loop's pose thread while it runs, else None."""
+    import threading
+
+    for t in threading.enumerate():
+        if t.name.startswith("courtside-pose") and t.ident is not None:
+            return t
+    return None
 
 
 def _thread_cpu() -> dict[str, float]:
     """CPU seconds so far of this thread and of the overlapped loop's pose thread (when it runs)."""
+    out = {"caller": time.thread_time()}
+    t = _pose_thread()
+    if t is not None:
+        out["pose_thread"] = time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+    return out
+
+
+def _thread_wait() -> dict[str, float]:
+    """Run-queue wait seconds so far of this thread and of the pose thread (those the OS reports)."""
     import threading
 
-    out = {"caller": time.thread_time()}
-    for t in threading.enumerate():
-        if t.name.startswith("courtside-pose") and t.ident is not None:
-            out["pose_thread"] = time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+    out = {}
+    for name, t in (("caller", threading.current_thread()), ("pose_thread", _pose_thread())):
+        s = thread_wait_s(t.native_id) if t is not None and t.native_id is not None else None
+        if s is not None:
+            out[name] = s
     return out

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["StageTimers"]
+__all__ = ["StageTimers", "machine_ref_ms", "thread_wait_s"]
 
 
 @dataclass
@@ -50,3 +50,28 @@ class StageTimers:
                           "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max()),
                           "frames": int(self.counts[stage])}
         return out
+
+
+def machine_ref_ms(repeats: int = 7, n: int = 300_000) -> float:
+    """The machine's speed now: the median thread-CPU ms of ``repeats`` runs of a fixed pure-Python loop (the
+    thread's own CPU clock, so the time other processes hold the core is not in it). On a shared VM the same
+    work's CPU time moves with what the host runs beside it; a run timed in a slow phase reads higher here."""
+    times = []
+    for _ in range(max(1, repeats)):
+        t0 = time.thread_time()
+        s = 0
+        for i in range(n):
+            s += i * i
+        times.append(1000.0 * (time.thread_time() - t0))
+    return float(np.median(times))
+
+
+def thread_wait_s(native_id: int) -> float | None:
+    """Seconds the thread (its OS id, ``threading.Thread.native_id``) has so far spent ready to run but waiting
+    for a core (Linux: the second field of ``/proc/self/task/ID/schedstat``); None where the OS has no such
+    file."""
+    try:
+        with open(f"/proc/self/task/{native_id}/schedstat") as f:
+            return int(f.read().split()[1]) / 1e9
+    except (OSError, ValueError, IndexError):
+        return None

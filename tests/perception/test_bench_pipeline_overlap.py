@@ -1,4 +1,4 @@
-"""`bench pipeline --overlap auto|on|off`: which loop runs."""
+"""`bench pipeline`: which loop runs (`--overlap auto|on|off`), and what its JSON says of the run's clock."""
 from __future__ import annotations
 
 import argparse
@@ -36,3 +36,28 @@ def test_a_bad_mode_is_one_argparse_line(capsys):
         _parse("--overlap", "sometimes")
     assert e.value.code == 2
     assert "--overlap" in capsys.readouterr().err
+
+
+def test_machine_ref_is_the_median_of_fixed_work():
+    from perception.timing import machine_ref_ms
+
+    one, three = machine_ref_ms(repeats=1, n=50_000), machine_ref_ms(repeats=3, n=200_000)
+    assert 0.0 < one < three  # four times the loop takes longer on any machine
+
+
+def test_thread_wait_reads_this_threads_schedstat_or_none():
+    import sys
+    import threading
+
+    from perception.timing import thread_wait_s
+
+    s = thread_wait_s(threading.current_thread().native_id)
+    if sys.platform.startswith("linux"):
+        assert s is not None and s >= 0.0
+    assert thread_wait_s(-1) is None  # no such thread: None, not an error
+
+
+def test_interval_summary():
+    assert bp._interval_summary([]) == {}
+    out = bp._interval_summary([0.1, 0.1, 0.1, 0.4])
+    assert out["p50"] == 100.0 and out["max"] == 400.0 and 100.0 < out["p90"] <= 400.0
