@@ -5,7 +5,7 @@ and ``soft_argmax`` reads them once scaled by beta. In torch that is about a doz
 (B, 15, R, R, R) volume, each allocating one (the broadcast sum, the skip, the scaling, the maximum, the
 shift, the exponential, the entropy's product, the marginals). Here:
 
-1. ``max_planes``: the xy, xz, yz max-projections of the input volumes in one pass;
+1. ``max_planes``: the xy, xz, yz max-projections of the input volumes in one pass (each voxel read once);
 2. ``shifted_logits``: per joint, ``d = max(beta V - max(beta V), -87)`` in two passes over one joint's
    volume (it stays in the cache), written once;
 3. ``torch.exp`` of ``d`` (vectorised);
@@ -31,29 +31,29 @@ __all__ = ["HAVE_NUMBA", "max_planes", "plane_soft_argmax"]
 def _max_planes(vol, xy, xz, yz, lo, hx, hy):
     """xy (B, C, X, Y), xz (B, C, X, Z), yz (B, C, Y, Z) maxima of vol (B, C, X, Y, Z), in place, read over the
     columns x in [lo, hx), y in [lo, hy) only: the planes are 0 outside them (exact when vol is 0 there and >= 0
-    inside, as the heatmaps of inner columns are; lo = 0, hx = X, hy = Y: the whole volume)."""
+    inside, as the heatmaps of inner columns are; lo = 0, hx = X, hy = Y: the whole volume). One pass: each
+    voxel is read once and goes into all three maxima (a maximum does not depend on the order it is taken in)."""
     B, C, X, Y, Z = vol.shape
     for bc in prange(B * C):
         b, c = bc // C, bc % C
-        v = vol[b, c]
-        pxy, pxz, pyz = xy[b, c], xz[b, c], yz[b, c]
         if lo > 0 or hx < X or hy < Y:
-            pxy[:, :] = 0.0
-            pxz[:, :] = 0.0
-            pyz[:, :] = 0.0
-        pyz[lo:hy, :] = v[lo, lo:hy]
+            xy[b, c] = 0.0
+            xz[b, c] = 0.0
+            yz[b, c] = 0.0
+        for y in range(lo, hy):
+            for z in range(Z):
+                yz[b, c, y, z] = vol[b, c, lo, y, z]
         for x in range(lo, hx):
+            for z in range(Z):
+                xz[b, c, x, z] = vol[b, c, x, lo, z]
             for y in range(lo, hy):
-                row = v[x, y]
-                m = row[0]
+                m = vol[b, c, x, y, 0]
                 for z in range(Z):
-                    m = max(m, row[z])
-                    pyz[y, z] = max(pyz[y, z], row[z])
-                pxy[x, y] = m
-            pxz[x, :] = v[x, lo]
-            for y in range(lo + 1, hy):
-                for z in range(Z):
-                    pxz[x, z] = max(pxz[x, z], v[x, y, z])
+                    w = vol[b, c, x, y, z]
+                    m = max(m, w)
+                    yz[b, c, y, z] = max(yz[b, c, y, z], w)
+                    xz[b, c, x, z] = max(xz[b, c, x, z], w)
+                xy[b, c, x, y] = m
 
 
 def max_planes(vol: torch.Tensor, columns: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
