@@ -373,6 +373,35 @@ def add_arguments(parser) -> None:
                         help="feed the kit-colour teams to the identity layer (a team gate and the undoing of id "
                              "swaps between the teams; better on the tuning games, not on the held-out ones: "
                              "docs/bench/history/analytics-e2e.md)")
+    _add_correction_switches(parser)
+    parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
+                        help="tracking.refollow_s for this run: a track that left off the court is followed again by "
+                             "an outer-band box within reach of its last match up to S s later (0: never; default: "
+                             "the tracking config's)")
+    parser.add_argument("--tracklets", action="store_true",
+                        help="give each tracklet (a track between contacts its appearance does not show were the "
+                             "same people, gaps and jumps) the identity the layer settled on at its end, after the "
+                             "retro-correction (perception.identity.tracklets; off by default: better on the tuning "
+                             "games, worse on the held-out ones, docs/bench/history/analytics-e2e.md)")
+    parser.add_argument("--no-full-hold", action="store_true",
+                        help="let a run's first second (a mean over less than the 1-s hold) set a top speed, ours and "
+                             "the reference's (analytics.top_speed_full_hold off, the live default; on by default "
+                             "here: a handover onto a track born on a merged detection no longer reads as a sprint)")
+    parser.add_argument("--gap-s", type=float, default=5.0,
+                        help="gaps in an identity's samples up to this long are bridged linearly in our stats "
+                             "(the identity layer re-found the person within reach; default 5; the reference "
+                             "keeps analytics.max_gap_s)")
+    sheet = parser.add_mutually_exclusive_group()
+    sheet.add_argument("--team-sheet", default="sim", metavar="FILE",
+                       help="the team sheet the team figures use (docs/FORMAT.md section 5; default: the simulated "
+                            "game's own, as its user would write it: everybody's team, the kit colours, the officials)")
+    sheet.add_argument("--no-team-sheet", action="store_true",
+                       help="team figures from the kit colours alone (and whether the roster has officials)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _add_correction_switches(parser) -> None:
+    """The recorded-stats corrections, each on by default, each with its --no-... switch."""
     parser.add_argument("--no-retro", action="store_true",
                         help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
                              "crossing where it began (perception.identity.retro; on by default: the recorded "
@@ -399,30 +428,6 @@ def add_arguments(parser) -> None:
                         help="keep the identity layer's changes between tracks that never came within 5 m of each other "
                              "in the 10 s before (perception.identity.apart; on by default, recorded stats only: no "
                              "tracker swap can move a player between such tracks, so each keeps its identity)")
-    parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
-                        help="tracking.refollow_s for this run: a track that left off the court is followed again by "
-                             "an outer-band box within reach of its last match up to S s later (0: never; default: "
-                             "the tracking config's)")
-    parser.add_argument("--tracklets", action="store_true",
-                        help="give each tracklet (a track between contacts its appearance does not show were the "
-                             "same people, gaps and jumps) the identity the layer settled on at its end, after the "
-                             "retro-correction (perception.identity.tracklets; off by default: better on the tuning "
-                             "games, worse on the held-out ones, docs/bench/history/analytics-e2e.md)")
-    parser.add_argument("--no-full-hold", action="store_true",
-                        help="let a run's first second (a mean over less than the 1-s hold) set a top speed, ours and "
-                             "the reference's (analytics.top_speed_full_hold off, the live default; on by default "
-                             "here: a handover onto a track born on a merged detection no longer reads as a sprint)")
-    parser.add_argument("--gap-s", type=float, default=5.0,
-                        help="gaps in an identity's samples up to this long are bridged linearly in our stats "
-                             "(the identity layer re-found the person within reach; default 5; the reference "
-                             "keeps analytics.max_gap_s)")
-    sheet = parser.add_mutually_exclusive_group()
-    sheet.add_argument("--team-sheet", default="sim", metavar="FILE",
-                       help="the team sheet the team figures use (docs/FORMAT.md section 5; default: the simulated "
-                            "game's own, as its user would write it: everybody's team, the kit colours, the officials)")
-    sheet.add_argument("--no-team-sheet", action="store_true",
-                       help="team figures from the kit colours alone (and whether the roster has officials)")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
 def _table(res: E2EResult) -> str:
