@@ -14,10 +14,10 @@ compared through the one that follows them most. The recorded samples are correc
 (first the layer's short swap-backs — an identity on another player's track for up to 2 s while its own
 track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then the layer's identity changes between two tracks that
 never came within 5 m of each other in the 10 s before undone — no tracker swap can move a player between them —
-``perception.identity.apart``, ``--no-apart``; then ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
+``perception.identity.apart``, with ``--apart`` (off by default: worse on session 21's held-out games); then ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum, or one kept to the game's end however short — carried back to the crossing with the
 identity's previous track, or with one it held earlier in the window where that track never met it or held the
-identity under 1 s (``--no-earlier-holders``: the previous track alone); ``--no-retro``), each
+identity under 1 s with ``--earlier-holders`` (off by default: worse on session 21's held-out games); ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
 swap at any contact of the game is undone where the two identities' whole-game look tells it
@@ -245,7 +245,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             judge: ContactJudgeConfig | None = ContactJudgeConfig(),
             detours: DetourConfig | None = DetourConfig(),
             swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None,
-            full_hold: bool = True, apart: ApartConfig | None = ApartConfig()) -> E2EResult:
+            full_hold: bool = True, apart: ApartConfig | None = None) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures. ``refollow_s``: the tracker's
@@ -406,10 +406,11 @@ def _add_correction_switches(parser) -> None:
                         help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
                              "crossing where it began (perception.identity.retro; on by default: the recorded "
                              "stats are corrected)")
-    parser.add_argument("--no-earlier-holders", action="store_true",
-                        help="carry an identity change back only to a crossing with the track that held the identity "
-                             "last (the old rule; by default the tracks it held earlier in the window are tried too, "
-                             "first where the last held it under 1 s: retro.earlier_holders / brief_s)")
+    parser.add_argument("--earlier-holders", action="store_true",
+                        help="where the track that held the identity last never met the track (or held it under 1 s), "
+                             "carry the change back to a crossing with a track it held earlier in the window "
+                             "(retro.earlier_holders / brief_s; off by default: better on the tuning games, worse on "
+                             "session 21's held-out ones, docs/bench/history/analytics-e2e.md)")
     parser.add_argument("--no-cold-start", action="store_true",
                         help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
                              "shows (perception.identity.cold_start; on by default, recorded stats only)")
@@ -424,10 +425,10 @@ def _add_correction_switches(parser) -> None:
                         help="keep the identity layer's short swap-backs (an identity on another player's track for "
                              "up to 2 s while its own track missed frames, given back; perception.identity.swap_back; "
                              "on by default, recorded stats only, before the retro-correction)")
-    parser.add_argument("--no-apart", action="store_true",
-                        help="keep the identity layer's changes between tracks that never came within 5 m of each other "
-                             "in the 10 s before (perception.identity.apart; on by default, recorded stats only: no "
-                             "tracker swap can move a player between such tracks, so each keeps its identity)")
+    parser.add_argument("--apart", action="store_true",
+                        help="undo the identity layer's changes between tracks that never came within 5 m of each other "
+                             "in the 10 s before (perception.identity.apart; recorded stats only; off by default: it "
+                             "mended Hawk-Eye 20 but cost procedural 89 a player at session 21's held-out check)")
 
 
 def _table(res: E2EResult) -> str:
@@ -474,7 +475,7 @@ def run(args) -> int:
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
-                  retro=None if args.no_retro else RetroConfig(earlier_holders=not args.no_earlier_holders),
+                  retro=None if args.no_retro else RetroConfig(earlier_holders=args.earlier_holders),
                   gap_s=args.gap_s,
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
                   tracklets=TrackletConfig() if args.tracklets else None,
@@ -482,6 +483,6 @@ def run(args) -> int:
                   judge=None if args.no_contact_judge else ContactJudgeConfig(),
                   detours=None if args.no_detours else DetourConfig(),
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
-                  full_hold=not args.no_full_hold, apart=None if args.no_apart else ApartConfig())
+                  full_hold=not args.no_full_hold, apart=ApartConfig() if args.apart else None)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

@@ -192,12 +192,15 @@ def _track2_ids(fixed, f0, f1):
     return set(s.player_id.tolist())
 
 
+ON = RetroConfig(earlier_holders=True)  # off by default (worse on session 21's held-out games)
+
+
 def test_a_change_whose_holder_never_met_the_track_is_carried_back_through_an_earlier_holder():
     df, a = _handed_on()
     old = retro_correct(df, RATE, RetroConfig(earlier_holders=False))
     assert _track2_ids(old, 81, 110) == {2}  # left as it was: identity 2 on a for 2.9 s
-    assert changes(df, RATE)[0] == Change(110, 2, 2, 1, 4, (1,), False)
-    fixed = retro_correct(df, RATE)
+    assert changes(df, RATE, ON)[0] == Change(110, 2, 2, 1, 4, (1,), False)
+    fixed = retro_correct(df, RATE, ON)
     assert _track2_ids(fixed, 81, 110) == {1}  # carried back to the crossing with track 1
     mine = fixed[fixed.player_id == 1].sort_values("t")
     assert len(mine) == 200 and np.linalg.norm(mine[["x", "y"]].to_numpy() - a, axis=1).max() < 1.0
@@ -208,11 +211,11 @@ def test_a_change_whose_holder_never_met_the_track_is_carried_back_through_an_ea
 
 def test_a_brief_holder_is_tried_after_the_identitys_own_earlier_track():
     df, a = _handed_on(brief=True)
-    ch = changes(df, RATE)[0]
+    ch = changes(df, RATE, ON)[0]
     assert (ch.frame, ch.track, ch.old, ch.new, ch.holder, ch.earlier, ch.brief) == (105, 2, 2, 1, 3, (1,), True)
-    for cfg in (RetroConfig(earlier_holders=False), RetroConfig(brief_s=0.0)):  # the holder's contact at 104
+    for cfg in (RetroConfig(earlier_holders=False), RetroConfig(earlier_holders=True, brief_s=0.0)):  # the holder's contact at 104
         assert _track2_ids(retro_correct(df, RATE, cfg), 81, 104) == {2}
-    fixed = retro_correct(df, RATE)
+    fixed = retro_correct(df, RATE, ON)
     assert _track2_ids(fixed, 81, 105) == {1}  # back to the crossing with track 1 at frame 80
     mine = fixed[fixed.player_id == 1].sort_values("t")
     frames = np.round(mine.t.to_numpy() * RATE).astype(int)
