@@ -5,8 +5,8 @@ round the channels, and split by subject into ``train/``, ``val/`` and ``test/``
     python scripts/cmu_motions_subset.py SRC_DIR --out perception/sim/motions --train 1,3,5,7 --test 2,6
     python scripts/cmu_motions_subset.py SRC131 --train "" --test "" --val 131   # the validation subject
 
-SRC_DIR holds ``SSS_TT.bvh`` files (any depth). A kept leaf keeps an End Site: the head's at the midpoint
-of the eyes, a foot's at its toe joint, a hand's at its middle finger's base (the first child otherwise).
+SRC_DIR holds ``SSS_TT.bvh`` files (any depth). ``--gzip`` writes ``SS_TT.bvh.gz`` (the reader takes both).
+A kept leaf keeps an End Site: the head's at the midpoint of the eyes, a foot's at its toe joint, a hand's at its middle finger's base (the first child otherwise).
 Prints one JSON line per file and a summary; ``--json`` prints the summary alone.
 """
 
@@ -21,7 +21,7 @@ import numpy as np
 
 from perception.sim.bvh import BvhMotion, _index, read_bvh, write_bvh
 
-_END_CHILD = {"foot": ("{side}toebase",), "hand": ("{side}mid1",), "head": ("leye", "reye")}
+_END_CHILD = {"foot": ("{side}toebase",), "hand": ("{side}mid1",), "head": ("leye", "reye", "lefteye", "righteye")}
 
 
 def _subject(path: Path) -> int:
@@ -100,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip", default="01_08,01_14", help="trials left out (SS_TT, comma-separated)")
     ap.add_argument("--rate-hz", type=float, default=30.0)
     ap.add_argument("--decimals", type=int, default=1)
+    ap.add_argument("--gzip", action="store_true", help="write SS_TT.bvh.gz (gzip-compressed) files")
     ap.add_argument("--json", action="store_true", help="print only the summary as JSON")
     a = ap.parse_args(argv)
     split = {int(s): part for part, arg in (("train", a.train), ("val", a.val), ("test", a.test))
@@ -110,9 +111,10 @@ def main(argv: list[str] | None = None) -> int:
         if part is None:
             continue
         (a.out / part).mkdir(parents=True, exist_ok=True)
-        name = f"{_subject(f):02d}_{f.stem.split('_')[1]}.bvh"
-        if name[:-4] in a.skip.split(","):
+        name = f"{_subject(f):02d}_{f.stem.split('_')[1]}"
+        if name in a.skip.split(","):
             continue
+        name += ".bvh.gz" if a.gzip else ".bvh"
         row = prune(read_bvh(f), a.out / part / name, a.rate_hz, a.decimals) | {"split": part}
         rows.append(row)
         if not a.json:

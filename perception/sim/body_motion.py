@@ -14,8 +14,8 @@ a segment is a clip drawn from the bank with probability ``share`` (played at it
 start), else 2-5 s of the gait model. A player faster than 1.5 m/s always walks or runs with the gait
 model (mocap clips are played in place; their steps would slide).
 
-Specs (``--body-motion``): ``gait`` (default: the gait model alone), ``bvh:DIR`` (every ``*.bvh`` under
-DIR), ``cmu:train`` / ``cmu:val`` / ``cmu:test`` (the packaged CMU motion capture, ``perception/sim/motions``:
+Specs (``--body-motion``): ``gait`` (default: the gait model alone), ``bvh:DIR`` (every ``*.bvh`` or
+``*.bvh.gz`` under DIR), ``cmu:train`` / ``cmu:val`` / ``cmu:test`` (the packaged CMU motion capture, ``perception/sim/motions``:
 training subjects, the validation subject, or the held-out test subjects; each refuses a file of another
 split's subject), ``poses`` or ``poses:KIND,KIND`` (`perception.sim.pose_generator`), joined by ``+``, with an
 optional ``@SHARE`` (default 0.5): e.g. ``bvh:motions/train+poses@0.6``. A ``mirror`` part adds the left/right
@@ -55,7 +55,7 @@ def _flip_bones() -> np.ndarray:
 _FLIP_BONE = _flip_bones()
 _FAST_MPS = 1.5
 CMU_DIR = Path(__file__).resolve().parent / "motions"
-CMU_TRAIN_SUBJECTS = ("01", "03", "05", "07")
+CMU_TRAIN_SUBJECTS = ("01", "03", "05", "07", "94", "135")
 CMU_VAL_SUBJECTS = ("131",)  # validation: never trained on; choices and calibration only (motions/README.md)
 CMU_TEST_SUBJECTS = ("02", "06")  # held out: never trained, calibrated or tuned on (motions/README.md)
 _CMU_SPLITS = {"train": CMU_TRAIN_SUBJECTS, "val": CMU_VAL_SUBJECTS, "test": CMU_TEST_SUBJECTS}
@@ -166,12 +166,12 @@ def bvh_clip(path: str | Path, rate_hz: float = 30.0) -> Clip:
 
 
 def load_bvh_clips(directory: str | Path, rate_hz: float = 30.0) -> list[Clip]:
-    """Every ``*.bvh`` under ``directory`` (sorted) as clips. Raises SensorFileError (no files, or one that
-    does not parse: names it)."""
+    """Every ``*.bvh`` and ``*.bvh.gz`` under ``directory`` (sorted) as clips. Raises SensorFileError (no files,
+    or one that does not parse: names it)."""
     directory = Path(directory)
-    files = sorted(directory.rglob("*.bvh")) if directory.is_dir() else []
+    files = sorted([*directory.rglob("*.bvh"), *directory.rglob("*.bvh.gz")]) if directory.is_dir() else []
     if not files:
-        raise SensorFileError(directory, "no .bvh files here")
+        raise SensorFileError(directory, "no .bvh or .bvh.gz files here")
     return [bvh_clip(f, rate_hz) for f in files]
 
 

@@ -12,18 +12,20 @@ the order listed (intrinsic: R = R_c1 R_c2 R_c3, degrees); world = parent world 
 
 Body-15 from a BVH skeleton (names matched without a ``prefix:``, ``_`` or a ``CC_Base_`` prefix and
 case-insensitively: CMU, Mixamo and Character Creator spellings): mid-hip = Hips (Hip); hips = LeftUpLeg /
-RightUpLeg (L_Thigh, LeftHip); knees = LeftLeg / RightLeg (L_Calf, LeftKnee); ankles = LeftFoot / RightFoot
-(L_Foot, LeftAnkle); shoulders = LeftArm / RightArm (L_Upperarm; LeftShoulder only in a rig without LeftArm: CMU's
-3dsMax-friendly release); elbows = LeftForeArm / RightForeArm (L_Forearm, LeftElbow); wrists =
+RightUpLeg (L_Thigh, LeftHip, lThigh); knees = LeftLeg / RightLeg (L_Calf, LeftKnee, lShin); ankles = LeftFoot /
+RightFoot (L_Foot, LeftAnkle); shoulders = LeftArm / RightArm (L_Upperarm, lShldr: CMU's DAZ-friendly release;
+LeftShoulder only in a rig without LeftArm: CMU's 3dsMax-friendly release); elbows = LeftForeArm / RightForeArm (L_Forearm, LeftElbow); wrists =
 LeftHand / RightHand (L_Hand, LeftWrist); neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
 to its end site and 40 % of the head length forward (the BVH has no nose). Axes: BVH y-up becomes the
 court's z-up by the cyclic permutation (x, y, z) -> (z, x, y), which keeps handedness.
 
-Raises ``SensorFileError`` (one line naming the file and the reason) on a file that does not parse.
+A file named ``*.gz`` is read gzip-compressed. Raises ``SensorFileError`` (one line naming the file and the
+reason) on a file that does not parse.
 """
 
 from __future__ import annotations
 
+import gzip
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,12 +41,12 @@ _ALIASES = {
     "mid_hip": ("hips", "hip", "pelvis"),
     "l_hip": ("leftupleg", "leftthigh", "lhip", "lthigh", "lefthip"),
     "r_hip": ("rightupleg", "rightthigh", "rhip", "rthigh", "righthip"),
-    "l_knee": ("leftleg", "leftshin", "lknee", "lcalf", "leftknee"),
-    "r_knee": ("rightleg", "rightshin", "rknee", "rcalf", "rightknee"),
+    "l_knee": ("leftleg", "leftshin", "lknee", "lcalf", "leftknee", "lshin"),
+    "r_knee": ("rightleg", "rightshin", "rknee", "rcalf", "rightknee", "rshin"),
     "l_ankle": ("leftfoot", "leftankle", "lankle", "lfoot"), "r_ankle": ("rightfoot", "rightankle", "rankle", "rfoot"),
     # "leftshoulder" last: the clavicle in rigs that have a LeftArm, the upper arm in CMU's 3dsMax-friendly rig
-    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder", "lupperarm", "leftshoulder"),
-    "r_shoulder": ("rightarm", "rightupperarm", "rshoulder", "rupperarm", "rightshoulder"),
+    "l_shoulder": ("leftarm", "leftupperarm", "lshoulder", "lupperarm", "lshldr", "leftshoulder"),
+    "r_shoulder": ("rightarm", "rightupperarm", "rshoulder", "rupperarm", "rshldr", "rightshoulder"),
     "l_elbow": ("leftforearm", "leftlowerarm", "lelbow", "lforearm", "leftelbow"),
     "r_elbow": ("rightforearm", "rightlowerarm", "relbow", "rforearm", "rightelbow"),
     "l_wrist": ("lefthand", "leftwrist", "lwrist", "lhand"), "r_wrist": ("righthand", "rightwrist", "rwrist", "rhand"),
@@ -186,11 +188,14 @@ def parse_bvh(text: str, path: str = "<bvh>") -> BvhMotion:
 
 
 def read_bvh(path: str | Path) -> BvhMotion:
-    """Read a BVH file. Raises SensorFileError (missing, unreadable or not parseable)."""
+    """Read a BVH file (``*.gz``: gzip-compressed). Raises SensorFileError (missing, unreadable or not parseable)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8", errors="strict")
-    except (OSError, UnicodeDecodeError) as exc:
+        if path.suffix.lower() == ".gz":
+            text = gzip.decompress(path.read_bytes()).decode("utf-8", errors="strict")
+        else:
+            text = path.read_text(encoding="utf-8", errors="strict")
+    except (OSError, UnicodeDecodeError, EOFError) as exc:
         raise SensorFileError(path, f"cannot read: {exc}") from None
     return parse_bvh(text, str(path))
 
@@ -237,7 +242,8 @@ def write_bvh(path: str | Path, names: list[str], parents: list[int], offsets: n
               end_sites: dict[int, np.ndarray] | None = None, decimals: int = 4) -> None:
     """Write a BVH. Without ``channels`` the root has 6 (Xposition Yposition Zposition Zrotation Yrotation
     Xrotation) and every other joint 3 (Zrotation Yrotation Xrotation); a leaf gets its ``end_sites`` offset
-    (zero when not given). Values are written with ``decimals`` places (trailing zeros dropped)."""
+    (zero when not given). Values are written with ``decimals`` places (trailing zeros dropped); a ``*.gz``
+    path is written gzip-compressed (no time stamp: the same motion gives the same bytes)."""
     if channels is None:
         channels = [["Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation"] if p < 0 else
                     ["Zrotation", "Yrotation", "Xrotation"] for p in parents]
@@ -262,7 +268,9 @@ def write_bvh(path: str | Path, names: list[str], parents: list[int], offsets: n
     block(0, 0)
     lines += ["MOTION", f"Frames: {len(motion)}", f"Frame Time: {frame_time:.7f}"]
     lines += [" ".join(_short(v, decimals) for v in row) for row in np.asarray(motion)]
-    Path(path).write_text("\n".join(lines) + "\n")
+    data = ("\n".join(lines) + "\n").encode("utf-8")
+    path = Path(path)
+    path.write_bytes(gzip.compress(data, 9, mtime=0) if path.suffix.lower() == ".gz" else data)
 
 
 def _short(v: float, decimals: int) -> str:

@@ -3,6 +3,8 @@ training motions never include a held-out test or the validation subject."""
 
 from __future__ import annotations
 
+import gzip
+import re
 import shutil
 
 import numpy as np
@@ -57,7 +59,7 @@ def test_a_cmu_clip_retargets_onto_each_players_bones():
 
 def test_training_motions_exclude_the_test_subjects():
     assert not set(CMU_TRAIN_SUBJECTS) & set(CMU_TEST_SUBJECTS)
-    on_disk = {p.stem.split("_")[0] for p in (CMU_DIR / "train").glob("*.bvh")}
+    on_disk = {p.stem.split("_")[0] for p in (CMU_DIR / "train").glob("*.bvh*")}
     assert on_disk == set(CMU_TRAIN_SUBJECTS)
     assert {p.stem.split("_")[0] for p in (CMU_DIR / "test").glob("*.bvh")} == set(CMU_TEST_SUBJECTS)
     bank, _ = parse_body_motion("cmu:train+poses:crouch@0.7")
@@ -66,7 +68,7 @@ def test_training_motions_exclude_the_test_subjects():
 
 
 def test_a_test_subject_in_the_training_folder_is_refused(tmp_path):
-    shutil.copy(CMU_DIR / "train" / "07_01.bvh", tmp_path / "07_01.bvh")
+    shutil.copy(CMU_DIR / "train" / "07_01.bvh.gz", tmp_path / "07_01.bvh.gz")
     shutil.copy(_CLIP, tmp_path / "06_14.bvh")
     with pytest.raises(SensorFileError, match=r"06_14\.bvh: subject 06 is not a CMU train subject"):
         load_cmu("train", tmp_path)
@@ -87,17 +89,18 @@ _CMU_UNIT_M = 2.54 / 100 / 0.45  # CMU's ASF length unit: (1 / 0.45) inch = 0.05
 
 
 def test_the_validation_subject_is_kept_apart_from_train_and_test():
-    assert len({*CMU_TRAIN_SUBJECTS, *CMU_VAL_SUBJECTS, *CMU_TEST_SUBJECTS}) == 7
+    assert len({*CMU_TRAIN_SUBJECTS, *CMU_VAL_SUBJECTS, *CMU_TEST_SUBJECTS}) == 9
     assert {p.stem.split("_")[0] for p in (CMU_DIR / "val").glob("*.bvh")} == set(CMU_VAL_SUBJECTS)
     bank, _ = parse_body_motion("cmu:val@1.0")
     assert {c.subject for c in bank.clips} == {"131"} and len(bank.clips) == 3
 
 
-@pytest.mark.parametrize(("split", "name"), [("train", "131_01.bvh"), ("val", "07_01.bvh"), ("val", "06_14.bvh")])
+@pytest.mark.parametrize(("split", "name"), [("train", "131_01.bvh"), ("val", "07_01.bvh.gz"), ("val", "06_14.bvh"),
+                                             ("val", "135_04.bvh.gz"), ("test", "94_13.bvh.gz")])
 def test_each_split_refuses_another_splits_subject(tmp_path, split, name):
-    src = {"131_01.bvh": CMU_DIR / "val", "07_01.bvh": CMU_DIR / "train", "06_14.bvh": CMU_DIR / "test"}[name]
+    src = CMU_DIR / {"131": "val", "06": "test"}.get(name.split("_")[0], "train")
     shutil.copy(src / name, tmp_path / name)
-    with pytest.raises(SensorFileError, match=rf"{name[:-4]}\.bvh: subject \d+ is not a CMU {split} subject"):
+    with pytest.raises(SensorFileError, match=rf"{re.escape(name)}: subject \d+ is not a CMU {split} subject"):
         load_cmu(split, tmp_path)
 
 
@@ -125,3 +128,43 @@ def test_a_rig_with_a_collar_bone_named_leftshoulder_keeps_leftarm(tmp_path):
     write_bvh(tmp_path / "a.bvh", names, parents, offsets, np.zeros((2, 6 + 3 * (len(names) - 1))), 1 / 30)
     idx = _index(read_bvh(tmp_path / "a.bvh"))
     assert idx["l_shoulder"] == names.index("LeftArm") and idx["r_shoulder"] == names.index("RightArm")
+
+
+_DAZ_CLIP = CMU_DIR / "train" / "135_07.bvh.gz"  # subject 135 (DAZ-friendly rig, gzip): karate side kicks
+
+
+def test_the_daz_rig_of_the_new_training_subjects_gives_human_bones_and_a_kick():
+    bvh = read_bvh(_DAZ_CLIP)
+    names = {k: bvh.names[v] for k, v in _index(bvh).items()}
+    assert names["l_shoulder"] == "lShldr" and names["l_knee"] == "lShin" and names["r_hip"] == "rThigh"
+    assert bvh.frame_time == pytest.approx(1 / 30, abs=1e-4) and bvh.frames == 369
+    x = bvh_body15(bvh) / 100.0  # cm -> m
+    bones = np.linalg.norm(x[:, _C] - x[:, _P], axis=2)
+    assert bones.std(axis=0).max() < 0.01
+    b = dict(zip(("spine", "head", "shoulder", "upper_arm", "forearm", "hip", "thigh", "shin"),
+                 np.median(bones, axis=0)[:8], strict=True))
+    assert 0.3 < b["thigh"] < 0.55 and 0.35 < b["shin"] < 0.55 and 0.22 < b["upper_arm"] < 0.35
+    assert 0.08 < b["shoulder"] < 0.25  # half the shoulder width at lShldr (the upper arm); lCollar is 0.03 m out
+    ankle = x[:, [J["l_ankle"], J["r_ankle"]], 2].max(axis=1)
+    assert (ankle > x[:, J["mid_hip"], 2] + 0.3).any()  # a side kick lifts a foot above the hips
+
+
+def test_the_new_training_subjects_play_in_cmu_train_only():
+    bank, _ = parse_body_motion("cmu:train@1.0")
+    assert {"94", "135"} <= {c.subject for c in bank.clips}
+    assert sum(c.subject in ("94", "135") for c in bank.clips) == 15
+
+
+def test_a_gzip_bvh_reads_like_the_plain_file_and_a_broken_one_names_itself(tmp_path):
+    plain = CMU_DIR / "train" / "07_01.bvh.gz"
+    (tmp_path / "07_01.bvh").write_bytes(gzip.decompress(plain.read_bytes()))
+    a, b = read_bvh(plain), read_bvh(tmp_path / "07_01.bvh")
+    assert a.names == b.names and np.array_equal(a.motion, b.motion)
+    m = a.motion[:3]
+    write_bvh(tmp_path / "w.bvh.gz", a.names, list(a.parents), a.offsets, m, a.frame_time, a.channels, a.end_sites)
+    assert (tmp_path / "w.bvh.gz").read_bytes()[:2] == b"\x1f\x8b"
+    np.testing.assert_allclose(read_bvh(tmp_path / "w.bvh.gz").motion, m, atol=1e-4)
+    (tmp_path / "bad.bvh.gz").write_bytes(b"\x1f\x8b not really gzip")
+    with pytest.raises(SensorFileError) as exc:
+        read_bvh(tmp_path / "bad.bvh.gz")
+    assert "bad.bvh.gz" in str(exc.value) and "cannot read" in str(exc.value) and "\n" not in str(exc.value)
