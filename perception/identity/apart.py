@@ -38,6 +38,7 @@ class ApartConfig:
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # a change counts when the track does not hold its old identity again this long
+    together_s: float = 0.0  # ... and the two tracks were both seen at least this long in the window (0: any)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -45,13 +46,24 @@ class ApartConfig:
         for name in ("apart_m", "window_s", "gap_s", "held_s", "settle_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"apart.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        if not self.together_s >= 0:
+            raise ConfigError("apart.together_s", f"must be >= 0, got {self.together_s!r}")
 
 
-def _met(pos: dict[int, dict[int, np.ndarray]], a: int, b: int, f: int, back: int, apart_m: float) -> bool:
-    """Tracks a and b both seen within ``apart_m`` of each other in a frame of [f - back, f)?"""
+def _met(
+    pos: dict[int, dict[int, np.ndarray]],
+    a: int,
+    b: int,
+    f: int,
+    back: int,
+    apart_m: float,
+    together: int = 0,
+) -> bool:
+    """Tracks a and b both seen within ``apart_m`` of each other in a frame of [f - back, f), or both seen in
+    fewer than ``together`` frames of it (too little seen together to say they never met)?"""
     pa, pb = pos.get(a, {}), pos.get(b, {})
     common = [g for g in range(max(0, f - back), f) if g in pa and g in pb]
-    return any(float(np.hypot(*(pa[g] - pb[g]))) <= apart_m for g in common)
+    return len(common) < together or any(float(np.hypot(*(pa[g] - pb[g]))) <= apart_m for g in common)
 
 
 def apart_changes(
@@ -69,17 +81,18 @@ def apart_changes(
         pos.setdefault(tr, {})[f] = p
     back, gap = max(1, round(cfg.window_s * rate_hz)), max(1, round(cfg.gap_s * rate_hz))
     held, settle = round(cfg.held_s * rate_hz), round(cfg.settle_s * rate_hz)
+    together = round(cfg.together_s * rate_hz)
     undone, after = [], -1
     while True:
         found = [ch for ch in _changes(frame, track, ids, gap, held, settle) if ch.frame > after]
-        todo = [ch for ch in found if _apart(pos, ch, back, cfg.apart_m)]
+        todo = [ch for ch in found if _apart(pos, ch, back, cfg.apart_m, together)]
         if not todo:
             return ids, undone
         first = min(ch.frame for ch in todo)
         stops = {
             (ch.track, ch.frame)
             for ch in found
-            if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m)
+            if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m, together)
         }
         for ch in (ch for ch in todo if ch.frame == first):
             _give_back(frame, track, ids, ch, gap, stops)
@@ -112,9 +125,9 @@ def _changes(
     return out
 
 
-def _apart(pos: dict[int, dict[int, np.ndarray]], ch, back: int, apart_m: float) -> bool:
+def _apart(pos: dict[int, dict[int, np.ndarray]], ch, back: int, apart_m: float, together: int = 0) -> bool:
     """A change from a holder that never met the track in the window (see the module docstring)."""
-    return ch.holder is not None and not _met(pos, ch.track, ch.holder, ch.frame, back, apart_m)
+    return ch.holder is not None and not _met(pos, ch.track, ch.holder, ch.frame, back, apart_m, together)
 
 
 def _give_back(frame: np.ndarray, track: np.ndarray, ids: np.ndarray, ch, gap: int, stops: set) -> None:

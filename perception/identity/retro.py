@@ -57,6 +57,7 @@ class RetroConfig:
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
     earlier_holders: bool = False  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them
+    earlier_at_end: bool = True  # ... also for a change lasting only by end_settles (False: holder alone)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -120,7 +121,7 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
         p = int(np.searchsorted(frames_j, f[k])) - 1
         holder = int(tracks_j[p]) if p >= 0 and tracks_j[p] != tr[k] and frames_j[p] >= f[k] - held else None
         earlier = ()
-        if cfg.earlier_holders and holder is not None:
+        if cfg.earlier_holders and holder is not None and (cfg.earlier_at_end or held_to - f[k] >= settle):
             earlier = _earlier(frames_j, tracks_j, p, int(tr[k]), holder, int(f[k]) - back)
         brief = bool(earlier) and _run_frames(frames_j, tracks_j, p, gap) < cfg.brief_s * rate_hz
         out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder, earlier, brief))

@@ -72,7 +72,35 @@ def test_nothing_to_undo_without_changes():
     assert n == 0 and empty.empty
 
 
+def _handover(n=400, lost=200, found=215):
+    """Track 1 follows its player under identity 1 until it is lost at frame ``lost``; track 2 starts on the same
+    player in the next frame, 30 m from track 3 (identity 3, always seen), under a wrong identity 7 until the layer
+    gives it identity 1 at ``found``. Tracks 1 and 2 are never seen together (a new track on the lost one's
+    player, as on procedural 89)."""
+    rows = []
+    for f in range(n):
+        x = 0.05 * f
+        rows.append((f / RATE, 3, x, 30.0, 3))
+        if f < lost:
+            rows.append((f / RATE, 1, x, 0.0, 1))
+        else:
+            rows.append((f / RATE, 7 if f < found else 1, x, 0.0, 2))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
+
+
+def test_a_new_track_on_a_lost_tracks_player_keeps_its_identity_with_together_s():
+    df = _handover()
+    _, undone = apart_changes(df, RATE)  # never seen together reads as never met: a right change undone
+    assert [(ch.frame, ch.track, ch.old, ch.new, ch.holder) for ch in undone] == [(215, 2, 7, 1, 1)]
+    out, n = undo_apart_changes(df, RATE, ApartConfig(together_s=1.0))
+    assert n == 0 and (out[(out.track_id == 2) & (out.t >= 21.5)]["player_id"] == 1).all()
+    far = _game()  # tracks seen together for the whole window, 30 m apart: still undone
+    assert apart_changes(far, RATE, ApartConfig(together_s=1.0))[1] == apart_changes(far, RATE)[1]
+
+
 @pytest.mark.parametrize("name", ["apart_m", "window_s", "gap_s", "held_s", "settle_s"])
 def test_bad_settings_name_the_key(name):
     with pytest.raises(ConfigError, match=f"apart.{name}"):
         ApartConfig(**{name: 0.0})
+    with pytest.raises(ConfigError, match="apart.together_s"):
+        ApartConfig(together_s=-1.0)
