@@ -9,7 +9,9 @@ goalkeeper's identity onto an outfield player's track and back — and each iden
 player's path. An **apart change** is a change of a track T from identity O to N (between two of T's
 samples at most ``gap_s`` apart; T does not hold O again within ``settle_s``: a shorter one is a passing change,
 the retro-correction's) whose N was last seen, up to ``held_s`` before, on another track H that T was never
-within ``apart_m`` of in the ``window_s`` before (both seen): no tracker swap can have put N's player on T. It
+within ``apart_m`` of in the ``window_s`` before (both seen, and together for at least ``together_s`` of it:
+a track that began only after H ended may be a new track on H's player, as on procedural 89): no tracker swap
+can have put N's player on T. It
 is undone: T's samples from the change go back to O until T holds O again, misses more than ``gap_s``, or takes
 an identity in a lasting change that is not apart (from a track it met, or from none); shorter changes in
 between are given back too. The changes are undone in time order and the rest read again after each (so the
@@ -38,7 +40,7 @@ class ApartConfig:
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # a change counts when the track does not hold its old identity again this long
-    together_s: float = 0.0  # ... and the two tracks were both seen at least this long in the window (0: any)
+    together_s: float = 1.0  # ... and the two tracks were both seen at least this long in the window (0: any)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError

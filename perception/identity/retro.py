@@ -19,7 +19,9 @@ briefly on a third player before the layer found its own again: procedural 79), 
 latest contact with one of them. A holder that held the identity under ``brief_s`` (1 s) is tried after them:
 in a scrum the identity passes through a track for a few frames on its way back, and the latest contact with
 that track comes after the real swap (procedural 81: the track's contact with the brief holder is 1.6 s after
-its swap with the identity's own track). A change
+its swap with the identity's own track). Neither applies to a change that lasts only because the recording ends
+(``earlier_at_end``, off: procedural 87's layer change in the last frame, carried through the identity's earlier
+track to a contact 4 s before, all 34 samples wrong). A change
 with no crossing in the window, with no recent holder (an identity found again after it was lost) or that
 does not last ``settle_s`` is left as it is — unless it lasts to the recording's end (``end_settles``, on): the
 layer's last word, which nothing after it can take back (procedural 73: an exchange 0.5 s before the end, after
@@ -57,7 +59,7 @@ class RetroConfig:
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
     earlier_holders: bool = False  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them
-    earlier_at_end: bool = True  # ... also for a change lasting only by end_settles (False: holder alone)
+    earlier_at_end: bool = False  # ... also for a change lasting only by end_settles (False: holder alone)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError

@@ -408,9 +408,9 @@ def _add_correction_switches(parser) -> None:
                              "stats are corrected)")
     parser.add_argument("--earlier-holders", action="store_true",
                         help="where the track that held the identity last never met the track (or held it under 1 s), "
-                             "carry the change back to a crossing with a track it held earlier in the window "
-                             "(retro.earlier_holders / brief_s; off by default: better on the tuning games, worse on "
-                             "session 21's held-out ones, docs/bench/history/analytics-e2e.md)")
+                             "carry the change back to a crossing with a track it held earlier in the window, unless "
+                             "the change lasts only because the recording ends (retro.earlier_holders / brief_s / "
+                             "earlier_at_end; off by default, docs/bench/history/analytics-e2e.md)")
     parser.add_argument("--no-cold-start", action="store_true",
                         help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
                              "shows (perception.identity.cold_start; on by default, recorded stats only)")
@@ -427,8 +427,9 @@ def _add_correction_switches(parser) -> None:
                              "on by default, recorded stats only, before the retro-correction)")
     parser.add_argument("--apart", action="store_true",
                         help="undo the identity layer's changes between tracks that never came within 5 m of each other "
-                             "in the 10 s before (perception.identity.apart; recorded stats only; off by default: it "
-                             "mended Hawk-Eye 20 but cost procedural 89 a player at session 21's held-out check)")
+                             "in the 10 s before, seen together at least 1 s of it (perception.identity.apart, "
+                             "apart.together_s; recorded stats only; off by default, docs/bench/history/"
+                             "analytics-e2e.md)")
 
 
 def _table(res: E2EResult) -> str:

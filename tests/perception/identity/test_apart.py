@@ -88,14 +88,15 @@ def _handover(n=400, lost=200, found=215):
     return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
 
 
-def test_a_new_track_on_a_lost_tracks_player_keeps_its_identity_with_together_s():
+def test_a_new_track_on_a_lost_tracks_player_keeps_its_identity():
     df = _handover()
-    _, undone = apart_changes(df, RATE)  # never seen together reads as never met: a right change undone
+    old = ApartConfig(together_s=0.0)  # never seen together reads as never met: a right change undone
+    _, undone = apart_changes(df, RATE, old)
     assert [(ch.frame, ch.track, ch.old, ch.new, ch.holder) for ch in undone] == [(215, 2, 7, 1, 1)]
-    out, n = undo_apart_changes(df, RATE, ApartConfig(together_s=1.0))
+    out, n = undo_apart_changes(df, RATE)  # together_s = 1 s
     assert n == 0 and (out[(out.track_id == 2) & (out.t >= 21.5)]["player_id"] == 1).all()
     far = _game()  # tracks seen together for the whole window, 30 m apart: still undone
-    assert apart_changes(far, RATE, ApartConfig(together_s=1.0))[1] == apart_changes(far, RATE)[1]
+    assert apart_changes(far, RATE)[1] == apart_changes(far, RATE, old)[1] != []
 
 
 @pytest.mark.parametrize("name", ["apart_m", "window_s", "gap_s", "held_s", "settle_s"])

@@ -225,8 +225,8 @@ def test_a_brief_holder_is_tried_after_the_identitys_own_earlier_track():
 def test_a_change_lasting_only_by_the_recordings_end_can_be_kept_to_its_holder():
     df, _ = _handed_on(brief=True)
     cut = df[df.t < 10.75]  # the recording ends 0.2 s after track 2 takes identity 1 (under settle_s)
-    assert _track2_ids(retro_correct(cut, RATE, ON), 81, 105) == {1}  # through the earlier track, as before
-    safe = RetroConfig(earlier_holders=True, earlier_at_end=False)
-    assert changes(cut, RATE, safe)[0].earlier == ()  # no earlier holders: only its own holder, track 3
-    assert _track2_ids(retro_correct(cut, RATE, safe), 81, 104) == {2}  # the holder's contact at 104 alone
-    assert changes(df, RATE, safe)[0].earlier == (1,)  # a change that lasts on its own keeps them
+    old = RetroConfig(earlier_holders=True, earlier_at_end=True)
+    assert _track2_ids(retro_correct(cut, RATE, old), 81, 105) == {1}  # through the earlier track
+    assert changes(cut, RATE, ON)[0].earlier == ()  # no earlier holders: only its own holder, track 3
+    assert _track2_ids(retro_correct(cut, RATE, ON), 81, 104) == {2}  # the holder's contact at 104 alone
+    assert changes(df, RATE, ON)[0].earlier == (1,)  # a change that lasts on its own keeps them
