@@ -9,7 +9,9 @@ goalkeeper's identity onto an outfield player's track and back — and each iden
 player's path. An **apart change** is a change of a track T from identity O to N (between two of T's
 samples at most ``gap_s`` apart; T does not hold O again within ``settle_s``: a shorter one is a passing change,
 the retro-correction's) whose N was last seen, up to ``held_s`` before, on another track H that T was never
-within ``apart_m`` of in the ``window_s`` before (both seen): no tracker swap can have put N's player on T. It
+within ``apart_m`` of in the ``window_s`` before (both seen, and together for at least ``together_s`` of it:
+a track that began only after H ended may be a new track on H's player, as on procedural 89): no tracker swap
+can have put N's player on T. It
 is undone: T's samples from the change go back to O until T holds O again, misses more than ``gap_s``, or takes
 an identity in a lasting change that is not apart (from a track it met, or from none); shorter changes in
 between are given back too. The changes are undone in time order and the rest read again after each (so the
@@ -38,6 +40,7 @@ class ApartConfig:
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # a change counts when the track does not hold its old identity again this long
+    together_s: float = 1.0  # ... and the two tracks were both seen at least this long in the window (0: any)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -45,13 +48,24 @@ class ApartConfig:
         for name in ("apart_m", "window_s", "gap_s", "held_s", "settle_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"apart.{name}", f"must be > 0, got {getattr(self, name)!r}")
+        if not self.together_s >= 0:
+            raise ConfigError("apart.together_s", f"must be >= 0, got {self.together_s!r}")
 
 
-def _met(pos: dict[int, dict[int, np.ndarray]], a: int, b: int, f: int, back: int, apart_m: float) -> bool:
-    """Tracks a and b both seen within ``apart_m`` of each other in a frame of [f - back, f)?"""
+def _met(
+    pos: dict[int, dict[int, np.ndarray]],
+    a: int,
+    b: int,
+    f: int,
+    back: int,
+    apart_m: float,
+    together: int = 0,
+) -> bool:
+    """Tracks a and b both seen within ``apart_m`` of each other in a frame of [f - back, f), or both seen in
+    fewer than ``together`` frames of it (too little seen together to say they never met)?"""
     pa, pb = pos.get(a, {}), pos.get(b, {})
     common = [g for g in range(max(0, f - back), f) if g in pa and g in pb]
-    return any(float(np.hypot(*(pa[g] - pb[g]))) <= apart_m for g in common)
+    return len(common) < together or any(float(np.hypot(*(pa[g] - pb[g]))) <= apart_m for g in common)
 
 
 def apart_changes(
@@ -69,17 +83,18 @@ def apart_changes(
         pos.setdefault(tr, {})[f] = p
     back, gap = max(1, round(cfg.window_s * rate_hz)), max(1, round(cfg.gap_s * rate_hz))
     held, settle = round(cfg.held_s * rate_hz), round(cfg.settle_s * rate_hz)
+    together = round(cfg.together_s * rate_hz)
     undone, after = [], -1
     while True:
         found = [ch for ch in _changes(frame, track, ids, gap, held, settle) if ch.frame > after]
-        todo = [ch for ch in found if _apart(pos, ch, back, cfg.apart_m)]
+        todo = [ch for ch in found if _apart(pos, ch, back, cfg.apart_m, together)]
         if not todo:
             return ids, undone
         first = min(ch.frame for ch in todo)
         stops = {
             (ch.track, ch.frame)
             for ch in found
-            if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m)
+            if ch.frame > first and not _apart(pos, ch, back, cfg.apart_m, together)
         }
         for ch in (ch for ch in todo if ch.frame == first):
             _give_back(frame, track, ids, ch, gap, stops)
@@ -112,9 +127,9 @@ def _changes(
     return out
 
 
-def _apart(pos: dict[int, dict[int, np.ndarray]], ch, back: int, apart_m: float) -> bool:
+def _apart(pos: dict[int, dict[int, np.ndarray]], ch, back: int, apart_m: float, together: int = 0) -> bool:
     """A change from a holder that never met the track in the window (see the module docstring)."""
-    return ch.holder is not None and not _met(pos, ch.track, ch.holder, ch.frame, back, apart_m)
+    return ch.holder is not None and not _met(pos, ch.track, ch.holder, ch.frame, back, apart_m, together)
 
 
 def _give_back(frame: np.ndarray, track: np.ndarray, ids: np.ndarray, ch, gap: int, stops: set) -> None:
