@@ -73,6 +73,11 @@ class TeamConfig:
     official_rank_entry: bool = True  # places go to the best entry scores, a held one 0.1 ahead (False: share)
     official_lag: int = 10  # recorded: no team in this many frames before a track is taken for an official
     official_run: int = 30  # recorded: an official run this long (frames) is backdated to its crops' onset
+    # > 0: live, a track this near (m) a sheet's official shows no team for official_contact_frames after
+    # (a tracker swap there can hand the official to the player's track, which keeps the player's team until
+    # its crops score an official: Hawk-Eye sim 22); the recorded teams are unchanged
+    official_contact_m: float = 0.0
+    official_contact_frames: int = 20
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -165,6 +170,7 @@ class TeamClassifier:
                                                 for t in (0, 1) if t in self._kits)
         self._court = court  # the playing area, for the on-the-line evidence (None: colour only)
         self._held: set[int] = set()  # the sheet's officials of the last frame
+        self._unsure: dict[int, int] = {}  # track -> the last frame its side is withheld (official contact)
 
     @classmethod
     def from_sheet(cls, sheet, config: TeamConfig | None = None, court=None) -> TeamClassifier:
@@ -234,6 +240,8 @@ class TeamClassifier:
         chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep,
                                 rank if cfg.official_rank_entry else None)
         self._held = chosen
+        if cfg.official_contact_m > 0:
+            self._mark_contacts(chosen, xy)
         for tid, tc in self._tracks.items():
             tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
 
@@ -259,9 +267,23 @@ class TeamClassifier:
         entry = {t: min(s, medians.get(t, 0.0)) for t, s in shares.items()}
         return {t: s if t in self._held else entry[t] for t, s in shares.items()}, entry
 
+    def _mark_contacts(self, officials: set[int], xy: dict[int, tuple[float, float]]) -> None:
+        """Withhold the live team of every other track within ``official_contact_m`` of an official."""
+        off = [xy[t] for t in officials if t in xy]
+        others = [t for t in xy if t not in officials]
+        if not off or not others:
+            return
+        d = np.linalg.norm(np.asarray([xy[t] for t in others])[:, None] - np.asarray(off)[None], axis=2)
+        until = self._frames + self.config.official_contact_frames
+        for t in np.asarray(others)[d.min(axis=1) <= self.config.official_contact_m].tolist():
+            self._unsure[int(t)] = until
+
     def teams(self) -> dict[int, int]:
-        """track id -> its live team (TEAM_UNKNOWN until the evidence is sure)."""
-        return {tid: tc.team for tid, tc in self._tracks.items()}
+        """track id -> its live team (TEAM_UNKNOWN until the evidence is sure, and a side withheld for a
+        while after the track met an official: ``official_contact_m``)."""
+        f = self._frames
+        return {tid: TEAM_UNKNOWN if tc.team in (0, 1) and self._unsure.get(tid, -1) >= f else tc.team
+                for tid, tc in self._tracks.items()}
 
     @property
     def frame(self) -> int:

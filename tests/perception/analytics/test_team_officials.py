@@ -121,3 +121,36 @@ def test_stats_e2e_names_a_cache_that_is_a_file_before_any_work(tmp_path, capsys
     assert main(["eval", "stats-e2e", "--cache", str(f)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--cache" in err[0] and "not a directory" in err[0]
+
+
+def test_a_track_that_met_an_official_shows_no_team_for_a_while_when_asked():
+    """A tracker swap at the referee (Hawk-Eye sim 22): the player's track takes the referee and keeps the
+    player's team until its crops score an official; ``official_contact_m`` withholds it live."""
+    kits = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}
+    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}
+    court = get_court("football")
+
+    def xy(t, k):
+        if t in (31, 32):
+            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
+        if t in (1, 30) and k >= 100:  # player 1 and the referee meet
+            return (0.3 if t == 1 else 0.0, 0.0)
+        return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
+
+    out = {}
+    for contact in (0.0, 1.5):
+        rng = np.random.default_rng(5)
+        config = TeamConfig(official_contact_m=contact)
+        clf = TeamClassifier.from_sheet(_sheet(kits, people), config, court=court)
+        shirts = {t: kits[k] for t, k in people.items()}
+        before = _run(clf, people, shirts, xy, 100, rng)
+        # the swap: track 1 on the referee, track 30 on player 1
+        shirts[1], shirts[30] = shirts[30], shirts[1]
+        after = _run(clf, people, shirts, xy, 3, rng, start=100)
+        out[contact] = (before, after, [clf.recorded_team(1, f) for f in range(1, 104)])
+    (before, after, rec), (c_before, c_after, c_rec) = out[0.0], out[1.5]
+    assert before[1] == 1 and before[30] == TEAM_OFFICIAL and c_before == before  # apart: the same teams
+    assert after[1] == 1  # the old rule: the track on the referee shows the player's team
+    assert c_after[1] == -1  # withheld after the contact
+    assert c_after[2] == after[2] != -1  # a track that met no official keeps its team
+    assert c_rec == rec  # the recorded teams are unchanged
