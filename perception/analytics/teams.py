@@ -87,6 +87,8 @@ class TeamConfig:
             raise ConfigError("teams.decay", f"must be in (0, 1], got {self.decay!r}")
         if not self.lightness_weight > 0:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
+        if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
+            raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
         if self.history < 1 or self.refit_frames < 1:
             raise ConfigError("teams.history" if self.history < 1 else "teams.refit_frames", "must be >= 1")
 

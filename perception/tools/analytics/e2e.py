@@ -245,13 +245,15 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             judge: ContactJudgeConfig | None = ContactJudgeConfig(),
             detours: DetourConfig | None = DetourConfig(),
             swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None,
-            full_hold: bool = True, apart: ApartConfig | None = None) -> E2EResult:
+            full_hold: bool = True, apart: ApartConfig | None = None,
+            official_contact_m: float = 0.0) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures. ``refollow_s``: the tracker's
     ``tracking.refollow_s`` (None: its default). ``full_hold``: the top speeds (ours and the reference's) are
     set by full 1-s holds alone (``analytics.top_speed_full_hold``). ``apart``: the identity changes between
-    tracks that never met undone (``perception.identity.apart``; None: kept)."""
+    tracks that never met undone (``perception.identity.apart``; None: kept). ``official_contact_m``: the live
+    teams' ``TeamConfig.official_contact_m`` (0: off)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -281,7 +283,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
-        res.teams = team_accuracy(run, tracks, roster_config(run), sheet=_team_sheet(team_sheet, run, seed),
+        team_config = replace(roster_config(run), official_contact_m=official_contact_m)
+        res.teams = team_accuracy(run, tracks, team_config, sheet=_team_sheet(team_sheet, run, seed),
                                   rate_hz=rate_hz)
     return res
 
@@ -373,6 +376,10 @@ def add_arguments(parser) -> None:
                         help="feed the kit-colour teams to the identity layer (a team gate and the undoing of id "
                              "swaps between the teams; better on the tuning games, not on the held-out ones: "
                              "docs/bench/history/analytics-e2e.md)")
+    parser.add_argument("--official-contact-m", type=float, default=0.0, metavar="M",
+                        help="live teams: a track within M of a sheet's official shows no side for 2 s (0: off, "
+                             "the default; 1.5 on the Hawk-Eye tuning games: 14 -> 0 official frames in a team, "
+                             "live right team 0.03-0.35 points lower: docs/bench/history/analytics-e2e.md)")
     _add_correction_switches(parser)
     parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
                         help="tracking.refollow_s for this run: a track that left off the court is followed again by "
@@ -454,6 +461,9 @@ def run(args) -> int:
     if not args.gap_s >= 0:
         print("courtside eval stats-e2e: error: --gap-s must be >= 0", file=sys.stderr)
         return 2
+    if not args.official_contact_m >= 0:
+        print("courtside eval stats-e2e: error: --official-contact-m must be >= 0", file=sys.stderr)
+        return 2
     if args.refollow_s is not None and not args.refollow_s >= 0:
         print("courtside eval stats-e2e: error: --refollow-s must be >= 0", file=sys.stderr)
         return 2
@@ -483,6 +493,7 @@ def run(args) -> int:
                   judge=None if args.no_contact_judge else ContactJudgeConfig(),
                   detours=None if args.no_detours else DetourConfig(),
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
-                  full_hold=not args.no_full_hold, apart=ApartConfig() if args.apart else None)
+                  full_hold=not args.no_full_hold, apart=ApartConfig() if args.apart else None,
+                  official_contact_m=args.official_contact_m)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

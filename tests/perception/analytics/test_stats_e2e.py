@@ -99,3 +99,17 @@ def test_earlier_holders_are_off_by_default_and_on_with_their_flag(monkeypatch):
         assert e2e.run(parser.parse_args(argv)) == 0
     assert seen == [RetroConfig(), RetroConfig(earlier_holders=True), None]
     assert RetroConfig().earlier_holders is False and RetroConfig().brief_s == 1.0
+
+
+def test_stats_e2e_official_contact_is_off_by_default_and_names_a_negative_one(capsys):
+    import argparse
+
+    from perception.cli import main
+    from perception.tools.analytics.e2e import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert parser.parse_args([]).official_contact_m == 0.0
+    assert main(["eval", "stats-e2e", "--official-contact-m", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--official-contact-m" in err[0] and ">= 0" in err[0]
