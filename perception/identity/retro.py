@@ -12,8 +12,8 @@ exchange is two such changes with one crossing; a three-way change in a scrum is
 the crossing with its own holder. Where a carried-back sample and the holder's own recorded sample name the
 same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else).
 
-**Earlier holders** (``earlier_holders``, off by default: better on the tuning games, worse on session 21's held-out
-procedural 83 and 87): the tracks that held the new identity before its holder, within
+**Earlier holders** (``earlier_holders``, on; its first form, without ``earlier_at_end``, cost session 21's held-out
+procedural 87 a player): the tracks that held the new identity before its holder, within
 ``window_s``, are holders too, latest first: where the holder never met the track (an identity lost, then
 briefly on a third player before the layer found its own again: procedural 79), the crossing is the track's
 latest contact with one of them. A holder that held the identity under ``brief_s`` (1 s) is tried after them:
@@ -57,7 +57,7 @@ class RetroConfig:
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
-    earlier_holders: bool = False  # the identity's earlier tracks in window_s are holders too (False: old rule)
+    earlier_holders: bool = True  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them
     earlier_at_end: bool = False  # ... also for a change lasting only by end_settles (False: holder alone)
 

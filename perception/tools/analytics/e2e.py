@@ -14,10 +14,11 @@ compared through the one that follows them most. The recorded samples are correc
 (first the layer's short swap-backs — an identity on another player's track for up to 2 s while its own
 track missed frames — given back, ``perception.identity.swap_back``, ``--no-swap-back``; then the layer's identity changes between two tracks that
 never came within 5 m of each other in the 10 s before undone — no tracker swap can move a player between them —
-``perception.identity.apart``, with ``--apart`` (off by default: worse on session 21's held-out games); then ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
+``perception.identity.apart`` (tracks seen together at least 1 s of the window), ``--no-apart``; then ``perception.identity.retro``: every lasting identity change — a two-track exchange, each change of a
 three-way one in a scrum, or one kept to the game's end however short — carried back to the crossing with the
 identity's previous track, or with one it held earlier in the window where that track never met it or held the
-identity under 1 s with ``--earlier-holders`` (off by default: worse on session 21's held-out games); ``--no-retro``), each
+identity under 1 s, unless the change lasts only because the recording ends (``--no-earlier-holders``: the previous
+track alone); ``--no-retro``), each
 tracker swap at a contact of the game's first 15 s (while the layer's galleries were cold) is undone where each
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
 swap at any contact of the game is undone where the two identities' whole-game look tells it
@@ -52,6 +53,7 @@ from perception.identity.detours import DetourConfig, remove_detours
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.swap_back import SwapBackConfig, undo_swap_backs
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
+from perception.tools.analytics.e2e_args import add_correction_switches
 from perception.tracking.config import TrackingConfig
 from perception.types import Tracks
 
@@ -245,7 +247,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             judge: ContactJudgeConfig | None = ContactJudgeConfig(),
             detours: DetourConfig | None = DetourConfig(),
             swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None,
-            full_hold: bool = True, apart: ApartConfig | None = None,
+            full_hold: bool = True, apart: ApartConfig | None = ApartConfig(),
             official_contact_m: float = 0.0) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
@@ -380,7 +382,7 @@ def add_arguments(parser) -> None:
                         help="live teams: a track within M of a sheet's official shows no side for 2 s (0: off, "
                              "the default; 1.5 on the Hawk-Eye tuning games: 14 -> 0 official frames in a team, "
                              "live right team 0.03-0.35 points lower: docs/bench/history/analytics-e2e.md)")
-    _add_correction_switches(parser)
+    add_correction_switches(parser)
     parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
                         help="tracking.refollow_s for this run: a track that left off the court is followed again by "
                              "an outer-band box within reach of its last match up to S s later (0: never; default: "
@@ -405,38 +407,6 @@ def add_arguments(parser) -> None:
     sheet.add_argument("--no-team-sheet", action="store_true",
                        help="team figures from the kit colours alone (and whether the roster has officials)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
-
-
-def _add_correction_switches(parser) -> None:
-    """The recorded-stats corrections, each on by default, each with its --no-... switch."""
-    parser.add_argument("--no-retro", action="store_true",
-                        help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
-                             "crossing where it began (perception.identity.retro; on by default: the recorded "
-                             "stats are corrected)")
-    parser.add_argument("--earlier-holders", action="store_true",
-                        help="where the track that held the identity last never met the track (or held it under 1 s), "
-                             "carry the change back to a crossing with a track it held earlier in the window, unless "
-                             "the change lasts only because the recording ends (retro.earlier_holders / brief_s / "
-                             "earlier_at_end; off by default, docs/bench/history/analytics-e2e.md)")
-    parser.add_argument("--no-cold-start", action="store_true",
-                        help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
-                             "shows (perception.identity.cold_start; on by default, recorded stats only)")
-    parser.add_argument("--no-contact-judge", action="store_true",
-                        help="do not undo the tracker swaps at any contact of the game that the two identities' "
-                             "whole-game look shows (perception.identity.contact_judge; on by default, recorded "
-                             "stats only)")
-    parser.add_argument("--no-detours", action="store_true",
-                        help="keep an identity's short detours onto other players' tracks (perception.identity."
-                             "detours; on by default, recorded stats only)")
-    parser.add_argument("--no-swap-back", action="store_true",
-                        help="keep the identity layer's short swap-backs (an identity on another player's track for "
-                             "up to 2 s while its own track missed frames, given back; perception.identity.swap_back; "
-                             "on by default, recorded stats only, before the retro-correction)")
-    parser.add_argument("--apart", action="store_true",
-                        help="undo the identity layer's changes between tracks that never came within 5 m of each other "
-                             "in the 10 s before, seen together at least 1 s of it (perception.identity.apart, "
-                             "apart.together_s; recorded stats only; off by default, docs/bench/history/"
-                             "analytics-e2e.md)")
 
 
 def _table(res: E2EResult) -> str:
@@ -486,7 +456,7 @@ def run(args) -> int:
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
-                  retro=None if args.no_retro else RetroConfig(earlier_holders=args.earlier_holders),
+                  retro=None if args.no_retro else RetroConfig(earlier_holders=not args.no_earlier_holders),
                   gap_s=args.gap_s,
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
                   tracklets=TrackletConfig() if args.tracklets else None,
@@ -494,7 +464,7 @@ def run(args) -> int:
                   judge=None if args.no_contact_judge else ContactJudgeConfig(),
                   detours=None if args.no_detours else DetourConfig(),
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
-                  full_hold=not args.no_full_hold, apart=ApartConfig() if args.apart else None,
+                  full_hold=not args.no_full_hold, apart=None if args.no_apart else ApartConfig(),
                   official_contact_m=args.official_contact_m)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

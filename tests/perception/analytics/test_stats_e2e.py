@@ -79,7 +79,7 @@ def test_the_recorded_corrections_undo_apart_changes_unless_turned_off():
     off = _recorded_corrections(df, [], None, 10.0, None, RetroConfig(), None, None, None, None, None)
     assert on[4] == 900 and (on[0]["player_id"] == on[0]["track_id"]).all()
     assert off[4] == 0 and (off[0]["player_id"] != off[0]["track_id"]).sum() == 900
-def test_earlier_holders_are_off_by_default_and_on_with_their_flag(monkeypatch):
+def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
     import argparse
 
     from perception.identity.retro import RetroConfig
@@ -94,11 +94,11 @@ def test_earlier_holders_are_off_by_default_and_on_with_their_flag(monkeypatch):
     monkeypatch.setattr(e2e, "run_e2e", fake)
     parser = argparse.ArgumentParser()
     e2e.add_arguments(parser)
-    assert "--earlier-holders" in parser.format_help()
-    for argv in ([], ["--earlier-holders"], ["--no-retro"]):
+    assert "--no-earlier-holders" in parser.format_help()
+    for argv in ([], ["--no-earlier-holders"], ["--no-retro"]):
         assert e2e.run(parser.parse_args(argv)) == 0
-    assert seen == [RetroConfig(), RetroConfig(earlier_holders=True), None]
-    assert RetroConfig().earlier_holders is False and RetroConfig().brief_s == 1.0
+    assert seen == [RetroConfig(), RetroConfig(earlier_holders=False), None]
+    assert RetroConfig().earlier_holders is True and RetroConfig().brief_s == 1.0
 
 
 def test_stats_e2e_official_contact_is_off_by_default_and_names_a_negative_one(capsys):

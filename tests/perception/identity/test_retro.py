@@ -192,7 +192,7 @@ def _track2_ids(fixed, f0, f1):
     return set(s.player_id.tolist())
 
 
-ON = RetroConfig(earlier_holders=True)  # off by default (worse on session 21's held-out games)
+ON = RetroConfig(earlier_holders=True)  # the default (stated, as the tests below compare it with the old rule)
 
 
 def test_a_change_whose_holder_never_met_the_track_is_carried_back_through_an_earlier_holder():
