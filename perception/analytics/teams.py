@@ -277,6 +277,7 @@ class TeamClassifier:
             return
         d = np.linalg.norm(np.asarray([xy[t] for t in others])[:, None] - np.asarray(off)[None], axis=2)
         until = self._frames + self.config.official_contact_frames
+        self._unsure = {t: u for t, u in self._unsure.items() if u >= self._frames}  # expired ones dropped
         for t in np.asarray(others)[d.min(axis=1) <= self.config.official_contact_m].tolist():
             self._unsure[int(t)] = until
 

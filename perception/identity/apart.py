@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from perception.identity.retro import Change
+from perception.identity.retro import Change, identity_index, last_holder
 
 __all__ = ["ApartConfig", "apart_changes", "undo_apart_changes"]
 
@@ -108,11 +108,7 @@ def _changes(
     """Each change of a track's identity from O to N between two samples at most ``gap`` frames apart after which
     the track does not hold O again for ``settle`` frames; its holder: the other track N's last sample before it
     was on, at most ``held`` frames before (None: none, or the same track)."""
-    by_ident: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    order = np.lexsort((frame, ids))
-    for idx in np.split(order, np.flatnonzero(np.diff(ids[order])) + 1):
-        if len(idx):
-            by_ident[int(ids[idx[0]])] = (frame[idx], track[idx])
+    by_ident = identity_index(frame, track, ids)
     order = np.lexsort((frame, track))
     f, tr, i = frame[order], track[order], ids[order]
     out = []
@@ -120,9 +116,7 @@ def _changes(
         on = (tr == tr[k]) & (f > f[k]) & (f <= f[k] + settle) & (i == i[k - 1])
         if on.any():
             continue  # the track holds its old identity again within settle: a passing change
-        fj, tj = by_ident[int(i[k])]
-        p = int(np.searchsorted(fj, f[k])) - 1
-        holder = int(tj[p]) if p >= 0 and tj[p] != tr[k] and fj[p] >= f[k] - held else None
+        holder, _ = last_holder(*by_ident[int(i[k])], int(f[k]), int(tr[k]), held)
         out.append(Change(int(f[k]), int(tr[k]), int(i[k - 1]), int(i[k]), holder))
     return out
 

@@ -100,6 +100,24 @@ def _held_to(f: np.ndarray, tr: np.ndarray, ids: np.ndarray, k: int, gap: int) -
     return int(f[q])
 
 
+def identity_index(frame: np.ndarray, track: np.ndarray, ids: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Identity -> (its samples' frames, their tracks), in time order."""
+    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    by_time = np.lexsort((frame, ids))
+    for idx in np.split(by_time, np.flatnonzero(np.diff(ids[by_time])) + 1):
+        if len(idx):
+            out[int(ids[idx[0]])] = (frame[idx], track[idx])
+    return out
+
+
+def last_holder(frames_j: np.ndarray, tracks_j: np.ndarray, f: int, track: int, held: int) -> tuple[int | None, int]:
+    """The other track an identity (its ``identity_index`` entry) was last on before frame ``f``, at most ``held``
+    frames before (None: none, or ``track`` itself), and the index of that last sample (-1: none)."""
+    p = int(np.searchsorted(frames_j, f)) - 1
+    holder = int(tracks_j[p]) if p >= 0 and tracks_j[p] != track and frames_j[p] >= f - held else None
+    return holder, p
+
+
 def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = None) -> list[Change]:
     """Every lasting identity change of a track in ``samples`` (t, player_id, track_id), in track then time
     order (see the module docstring)."""
@@ -107,11 +125,7 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
     frame, track, ids = _columns(samples, rate_hz)
     gap, held = max(1, round(cfg.gap_s * rate_hz)), round(cfg.held_s * rate_hz)
     settle, back = round(cfg.settle_s * rate_hz), max(1, int(round(cfg.window_s * rate_hz)))
-    of_ident: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    by_time = np.lexsort((frame, ids))
-    for idx in np.split(by_time, np.flatnonzero(np.diff(ids[by_time])) + 1):
-        if len(idx):
-            of_ident[int(ids[idx[0]])] = (frame[idx], track[idx])
+    of_ident = identity_index(frame, track, ids)
     order = np.lexsort((frame, track))
     f, tr, i = frame[order], track[order], ids[order]
     out, last = [], int(frame.max()) if len(frame) else 0
@@ -120,8 +134,7 @@ def changes(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
         if held_to - f[k] < settle and not (cfg.end_settles and held_to == last):
             continue
         frames_j, tracks_j = of_ident[int(i[k])]
-        p = int(np.searchsorted(frames_j, f[k])) - 1
-        holder = int(tracks_j[p]) if p >= 0 and tracks_j[p] != tr[k] and frames_j[p] >= f[k] - held else None
+        holder, p = last_holder(frames_j, tracks_j, int(f[k]), int(tr[k]), held)
         earlier = ()
         if cfg.earlier_holders and holder is not None and (cfg.earlier_at_end or held_to - f[k] >= settle):
             earlier = _earlier(frames_j, tracks_j, p, int(tr[k]), holder, int(f[k]) - back)

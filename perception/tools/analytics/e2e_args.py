@@ -1,33 +1,32 @@
 """The ``eval stats-e2e`` switches of the recorded-stats corrections (each on by default, each with its --no-...)."""
 
-
-def add_correction_switches(parser) -> None:
-    """The recorded-stats corrections, each on by default, each with its --no-... switch."""
-    parser.add_argument("--no-retro", action="store_true",
-                        help="do not carry an identity change (an undone id swap, two- or n-way) back to the "
-                             "crossing where it began (perception.identity.retro; on by default: the recorded "
-                             "stats are corrected)")
-    parser.add_argument("--no-earlier-holders", action="store_true",
-                        help="carry an identity change back only to a crossing with the track that held the identity "
+# (switch, help): each sets ``args.no_...``; the corrections run in the order docs/analytics.md gives
+CORRECTION_SWITCHES = (
+    ("--no-retro", "do not carry an identity change (an undone id swap, two- or n-way) back to the crossing where it "
+                   "began (perception.identity.retro; on by default: the recorded stats are corrected)"),
+    ("--no-earlier-holders", "carry an identity change back only to a crossing with the track that held the identity "
                              "last (by default, where that track never met the track or held it under 1 s, a track it "
                              "held earlier in the window is tried, unless the change lasts only because the recording "
-                             "ends: retro.earlier_holders / brief_s / earlier_at_end; docs/bench/history/analytics-e2e.md)")
-    parser.add_argument("--no-cold-start", action="store_true",
-                        help="do not undo the tracker swaps of the game's first 15 s that each identity's later look "
-                             "shows (perception.identity.cold_start; on by default, recorded stats only)")
-    parser.add_argument("--no-contact-judge", action="store_true",
-                        help="do not undo the tracker swaps at any contact of the game that the two identities' "
-                             "whole-game look shows (perception.identity.contact_judge; on by default, recorded "
-                             "stats only)")
-    parser.add_argument("--no-detours", action="store_true",
-                        help="keep an identity's short detours onto other players' tracks (perception.identity."
-                             "detours; on by default, recorded stats only)")
-    parser.add_argument("--no-swap-back", action="store_true",
-                        help="keep the identity layer's short swap-backs (an identity on another player's track for "
-                             "up to 2 s while its own track missed frames, given back; perception.identity.swap_back; "
-                             "on by default, recorded stats only, before the retro-correction)")
-    parser.add_argument("--no-apart", action="store_true",
-                        help="keep the identity layer's changes between tracks that never came within 5 m of each other "
-                             "in the 10 s before, seen together at least 1 s of it (perception.identity.apart, "
-                             "apart.together_s; on by default, recorded stats only: no tracker swap can move a player "
-                             "between such tracks; docs/bench/history/analytics-e2e.md)")
+                             "ends: retro.earlier_holders / brief_s / earlier_at_end; "
+                             "docs/bench/history/analytics-e2e.md)"),
+    ("--no-cold-start", "do not undo the tracker swaps of the game's first 15 s that each identity's later look shows "
+                        "(perception.identity.cold_start; on by default, recorded stats only)"),
+    ("--no-contact-judge", "do not undo the tracker swaps at any contact of the game that the two identities' "
+                           "whole-game look shows (perception.identity.contact_judge; on by default, recorded stats "
+                           "only)"),
+    ("--no-detours", "keep an identity's short detours onto other players' tracks (perception.identity.detours; on by "
+                     "default, recorded stats only)"),
+    ("--no-swap-back", "keep the identity layer's short swap-backs (an identity on another player's track for up to "
+                       "2 s while its own track missed frames, given back; perception.identity.swap_back; on by "
+                       "default, recorded stats only, before the retro-correction)"),
+    ("--no-apart", "keep the identity layer's changes between tracks that never came within 5 m of each other in the "
+                   "10 s before, seen together at least 1 s of it (perception.identity.apart, apart.together_s; on by "
+                   "default, recorded stats only: no tracker swap can move a player between such tracks; "
+                   "docs/bench/history/analytics-e2e.md)"),
+)
+
+
+def add_correction_switches(parser) -> None:
+    """The recorded-stats corrections' ``--no-...`` switches (``CORRECTION_SWITCHES``)."""
+    for flag, text in CORRECTION_SWITCHES:
+        parser.add_argument(flag, action="store_true", help=text)
