@@ -78,6 +78,12 @@ class TeamConfig:
     # its crops score an official: Hawk-Eye sim 22); the recorded teams are unchanged
     official_contact_m: float = 0.0
     official_contact_frames: int = 20
+    # live, a sheet's official place no track holds: the best-ranked other tracks for it (one per empty place)
+    # scoring at least official_doubt_score show no team rather than a team vote (an official taken over by a
+    # player's track, or one whose kit reads between the teams' for a while: Hawk-Eye sim 22, 26); the
+    # recorded teams are unchanged
+    official_doubt: bool = True
+    official_doubt_score: float = 0.1
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -147,6 +153,16 @@ def _nearest(cen: np.ndarray, teams: list[int], c: np.ndarray, margin: float) ->
     return teams[int(order[0])]
 
 
+def _next_in_line(scores: dict[int, float], rank: dict[int, float], held: set[int], empty: int,
+                  min_score: float) -> set[int]:
+    """The ``empty`` best-ranked tracks not in ``held`` scoring at least ``min_score`` (``rank``: the order,
+    as ``pick_officials``'s; a track not in it by its score): those next in line for an empty official place."""
+    if empty <= 0:
+        return set()
+    ranked = sorted((rank.get(t, s), t) for t, s in scores.items() if t not in held and s >= min_score)
+    return {t for _r, t in ranked[-empty:]}
+
+
 def _kmeans(x: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 0.01)
     cv2.setRNGSeed(seed)
@@ -173,6 +189,7 @@ class TeamClassifier:
         self._court = court  # the playing area, for the on-the-line evidence (None: colour only)
         self._held: set[int] = set()  # the sheet's officials of the last frame
         self._unsure: dict[int, int] = {}  # track -> the last frame its side is withheld (official contact)
+        self._doubt: set[int] = set()  # tracks next in line for an empty official place (no team shown live)
 
     @classmethod
     def from_sheet(cls, sheet, config: TeamConfig | None = None, court=None) -> TeamClassifier:
@@ -242,6 +259,8 @@ class TeamClassifier:
         chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep,
                                 rank if cfg.official_rank_entry else None)
         self._held = chosen
+        self._doubt = _next_in_line(scores, rank, chosen, self._officials - len(chosen), cfg.official_doubt_score) \
+            if cfg.official_doubt else set()
         if cfg.official_contact_m > 0:
             self._mark_contacts(chosen, xy)
         for tid, tc in self._tracks.items():
@@ -282,11 +301,17 @@ class TeamClassifier:
             self._unsure[int(t)] = until
 
     def teams(self) -> dict[int, int]:
-        """track id -> its live team (TEAM_UNKNOWN until the evidence is sure, and a side withheld for a
-        while after the track met an official: ``official_contact_m``)."""
+        """track id -> its live team (TEAM_UNKNOWN until the evidence is sure; a side withheld while the track
+        is next in line for an empty official place of a sheet, ``official_doubt``, and for a while after it
+        met an official, ``official_contact_m``)."""
         f = self._frames
-        return {tid: TEAM_UNKNOWN if tc.team in (0, 1) and self._unsure.get(tid, -1) >= f else tc.team
-                for tid, tc in self._tracks.items()}
+        return {tid: TEAM_UNKNOWN if tc.team in (0, 1) and (tid in self._doubt or self._unsure.get(tid, -1) >= f)
+                else tc.team for tid, tc in self._tracks.items()}
+
+    def withheld(self) -> set[int]:
+        """The tracks whose side ``teams`` withholds now (official doubt or contact): a team vote that the
+        official evidence says not to trust."""
+        return {tid for tid, team in self.teams().items() if team == TEAM_UNKNOWN and self._tracks[tid].team in (0, 1)}
 
     @property
     def frame(self) -> int:

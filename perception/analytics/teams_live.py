@@ -158,16 +158,24 @@ class LiveTeams:
         t0 = time.perf_counter()
         colours = {tid: [c for c in (torso_colour(crop) for crop in crops) if c is not None]
                    for tid, crops in job.crops.items()}
-        colours.update({tid: [] for tid in job.xy if tid not in colours})
-        teams = self.classifier.observe(colours, job.xy)
+        self.observe_colours(colours, job.xy, crops=sum(len(c) for c in job.crops.values()))
+        self.observe_ms.append((time.perf_counter() - t0) * 1000.0)
+
+    def observe_colours(self, colours: dict[int, list[np.ndarray]], xy: dict[int, tuple[float, float]],
+                        crops: int | None = None) -> None:
+        """One sample's torso colours (track id -> Lab colours of its due crops; ``xy``: every observed track's
+        court position) through the classifier, and the teams published (``crops``: the crops cut, counted)."""
+        colours = dict(colours)
+        samples = len(colours)
+        colours.update({tid: [] for tid in xy if tid not in colours})
+        teams = self.classifier.observe(colours, xy)
         kits = self.classifier.kit_bgr()
         settled = self.classifier.frame >= self.classifier.config.refit_frames + self.config.sample_every
         with self._lock:
             self._teams, self._kits = (dict(teams), kits) if settled else ({}, {})
             self.counts["frames"] += 1
-            self.counts["samples"] += len(job.crops)
-            self.counts["crops"] += sum(len(c) for c in job.crops.values())
-        self.observe_ms.append((time.perf_counter() - t0) * 1000.0)
+            self.counts["samples"] += samples
+            self.counts["crops"] += sum(len(c) for c in colours.values()) if crops is None else crops
 
     def _work(self) -> None:
         while True:
