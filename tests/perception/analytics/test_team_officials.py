@@ -154,3 +154,38 @@ def test_a_track_that_met_an_official_shows_no_team_for_a_while_when_asked():
     assert c_after[1] == -1  # withheld after the contact
     assert c_after[2] == after[2] != -1  # a track that met no official keeps its team
     assert c_rec == rec  # the recorded teams are unchanged
+
+
+def test_the_track_next_in_line_for_an_empty_official_place_shows_no_team():
+    """The referee's crops read like a team's for a while (Hawk-Eye sim 22, 26.8 s: his kit reads between the
+    teams'): he loses his place and, under the old rule, shows his track's side vote, a team, until he takes it
+    back; next in line for the empty place he now shows no team (``official_doubt``), players untouched."""
+    kits = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}
+    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}
+    court = get_court("football")
+
+    def xy(t, k):
+        if t in (31, 32):
+            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
+        if t == 30:  # the referee, inside the pitch
+            return (0.0, -10.0 + 0.5 * np.sin(0.1 * k))
+        return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
+
+    out = {}
+    for doubt in (False, True):
+        rng = np.random.default_rng(5)
+        clf = TeamClassifier.from_sheet(_sheet(kits, people), TeamConfig(official_doubt=doubt), court=court)
+        shirts = {t: kits[k] for t, k in people.items()}
+        _run(clf, people, shirts, xy, 100, rng)
+        shirts[30] = (40, 40, 160)  # shaded, his crops near team 1's kit
+        frames = []
+        for k in range(100, 180):
+            shirts[30] = kits[2] if k >= 126 else shirts[30]
+            frames.append(_run(clf, people, shirts, xy, 1, rng, start=k))
+        out[doubt] = (frames, [clf.recorded_team(30, f) for f in range(1, 181)])
+    (old, old_rec), (new, new_rec) = out[False], out[True]
+    assert sum(f[30] == 1 for f in old) >= 10  # the old rule: the referee in team 1 for a while
+    assert all(f[30] in (-1, TEAM_OFFICIAL) for f in new) and sum(f[30] == -1 for f in new) >= 10
+    assert old[-1][30] == new[-1][30] == TEAM_OFFICIAL  # his place back
+    assert all(f[t] == g[t] for f, g in zip(old, new, strict=True) for t in range(1, 21))  # players untouched
+    assert new_rec == old_rec  # the recorded teams are unchanged
