@@ -18,7 +18,9 @@ crop share and the median's place, a held official's ``min_score - keep_score`` 
 ``TeamConfig.official_rank_entry``), so a player taken while the referee was out of view gives him the place
 when he comes (a held player's share saturates like the referee's: Hawk-Eye sim seed 18,
 docs/bench/history/analytics-e2e.md, session 20); every other track keeps its team vote between the two teams
-and is never an official.
+and is never an official. While fewer tracks than ``count`` hold a place, the live teams show no team for the
+best-ranked others (one per empty place, ``TeamConfig.official_doubt``): an official whose kit reads between
+the teams' scores below ``min_score`` for a while, and his track's team vote is then no evidence.
 """
 
 from __future__ import annotations

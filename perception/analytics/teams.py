@@ -20,7 +20,8 @@ group's votes exceed the current one's by ``hysteresis`` times (and by at least 
 colours (``kit_bgr``) name the clusters; without them the team first seen in the most tracks is 0.
 ``TeamClassifier.from_sheet`` takes a whole team sheet: its kits (the officials' too) name the clusters and
 its officials bound who can be one (``perception.analytics.team_officials``: at most as many tracks as it
-lists, the most official-like by colour and by time on the boundary lines; every other track is in a team).
+lists, the most official-like by colour and by time on the boundary lines; every other track is in a team,
+except live while a place is empty: the tracks next in line for it show no team, ``official_doubt``).
 """
 
 from __future__ import annotations
