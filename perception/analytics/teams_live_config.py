@@ -27,6 +27,9 @@ class LiveTeamsConfig:
     # officials (three colour groups); "no": the game has none (a far third colour group is no one)
     officials: str = "auto"
     kit_step: int = 12  # a team's kit colour is announced again when a channel (0..255) moved this much
+    # a team sheet's officials: while fewer tracks hold their places than it lists, the tracks next in line for
+    # an empty place show no team rather than their team vote (an official whose kit reads between the teams')
+    official_doubt: bool = True
 
     def __post_init__(self) -> None:
         if self.sample_every < 1:

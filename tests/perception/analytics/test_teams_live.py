@@ -181,3 +181,9 @@ def test_config_section_loads(tmp_path):
     path.write_text("teams:\n  live: false\n  sample_every: 5\n")
     cfg = load_config(str(path))
     assert (cfg.teams.live, cfg.teams.sample_every) == (False, 5)
+
+
+def test_the_official_doubt_setting_reaches_the_live_classifier():
+    for on in (True, False):
+        live = LiveTeams(LiveTeamsConfig(official_doubt=on), SimpleNamespace(cameras=[]), threaded=False)
+        assert live.classifier.config.official_doubt is on
