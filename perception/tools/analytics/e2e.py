@@ -50,10 +50,12 @@ from perception.identity.apart import ApartConfig, undo_apart_changes
 from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
 from perception.identity.contact_judge import ContactJudgeConfig, undo_contact_swaps
 from perception.identity.detours import DetourConfig, remove_detours
+from perception.identity.kit_swaps import KitSwapConfig
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.swap_back import SwapBackConfig, undo_swap_backs
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
 from perception.tools.analytics.e2e_args import add_correction_switches
+from perception.tools.analytics.e2e_kits import kit_swap_step
 from perception.tracking.config import TrackingConfig
 from perception.types import Tracks
 
@@ -248,14 +250,15 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             detours: DetourConfig | None = DetourConfig(),
             swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None,
             full_hold: bool = True, apart: ApartConfig | None = ApartConfig(),
-            official_contact_m: float = 0.0) -> E2EResult:
+            official_contact_m: float = 0.0, kit_swaps: KitSwapConfig | None = None) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures. ``refollow_s``: the tracker's
     ``tracking.refollow_s`` (None: its default). ``full_hold``: the top speeds (ours and the reference's) are
     set by full 1-s holds alone (``analytics.top_speed_full_hold``). ``apart``: the identity changes between
     tracks that never met undone (``perception.identity.apart``; None: kept). ``official_contact_m``: the live
-    teams' ``TeamConfig.official_contact_m`` (0: off)."""
+    teams' ``TeamConfig.official_contact_m`` (0: off). ``kit_swaps``: the cross-team swaps the kit teams show
+    undone after the contact judge (``perception.identity.kit_swaps``; None: off)."""
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
@@ -267,8 +270,11 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     use_kits = kit_teams and any(run.crops)
     samples, layer = identity_samples(tracks, run.roster_size(), rate_hz, run.crops if use_kits else None,
                                       roster_config(run))
-    samples, backs, swaps, removed, apart_n = _recorded_corrections(samples, tracks, run, rate_hz, swap_back, retro,
-                                                                    cold, judge, detours, tracklets, apart)
+    kit_step = None if kit_swaps is None else kit_swap_step(kit_swaps, tracks, run, rate_hz, roster_config(run),
+                                                            _team_sheet(team_sheet, run, seed))
+    samples, backs, swaps, removed, apart_n, kits = _recorded_corrections(samples, tracks, run, rate_hz, swap_back,
+                                                                          retro, cold, judge, detours, tracklets,
+                                                                          apart, kit_step)
     ref, teams, roles = _reference(kind, path, run.gts, seconds, rate_hz, replace(config, still_mps=0.0))
     field_size = (105.0, 68.0) if kind == "hawkeye" else (28.0, 15.0)
     mine = replace(config, max_gap_s=max(config.max_gap_s, gap_s))
@@ -281,7 +287,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
                     frames=len(run.gts), contact_swaps=swaps)
     res.summary = {**_summary(rows, dist_pct, top_mps), "contact_swaps": len(swaps),
                    "contact_swaps_real": sum(w["real"] is True for w in swaps), "detour_samples": removed,
-                   "swap_back_samples": backs, "apart_samples": apart_n}
+                   "swap_back_samples": backs, "apart_samples": apart_n, "kit_swaps": kits}
     if any(run.crops):
         from perception.analytics.teams_eval import team_accuracy
 
@@ -292,11 +298,12 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
 
 
 def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, swap_back, retro, cold, judge,
-                          detours, tracklets, apart=None) -> tuple[pd.DataFrame, int, list, int, int]:
+                          detours, tracklets, apart=None, kit_step=None) -> tuple[pd.DataFrame, int, list, int, int, list]:
     """The recorded corrections after the layer, in order (each step None: skipped): swap-backs, the
-    retro-correction, apart changes undone, the cold-start and whole-game contact judges, detours,
-    tracklets. Returns the samples, the given-back samples, the judged swaps (with the truth's verdict),
-    the detour samples removed and the samples whose apart change was undone."""
+    retro-correction, apart changes undone, the cold-start and whole-game contact judges, the kit swaps
+    (``kit_step``: samples -> (samples, swaps)), detours, tracklets. Returns the samples, the given-back
+    samples, the judged swaps (with the truth's verdict), the detour samples removed, the samples whose apart
+    change was undone and the kit swaps undone."""
     backs = 0
     if swap_back is not None:
         samples, backs = undo_swap_backs(samples, rate_hz, swap_back)
@@ -314,12 +321,15 @@ def _recorded_corrections(samples: pd.DataFrame, tracks, run, rate_hz: float, sw
 
         samples, found = undo_contact_swaps(samples, feats, rate_hz, judge)
         swaps = swap_truth(found, samples, run.gts, rate_hz, judge.window_s)
+    kits: list = []
+    if kit_step is not None:
+        samples, kits = kit_step(samples)
     removed = 0
     if detours is not None:
         samples, removed = remove_detours(samples, feats, rate_hz, detours)
     if tracklets is not None:
         samples = _relabel(samples, tracks, rate_hz, tracklets)
-    return samples, backs, swaps, removed, apart_n
+    return samples, backs, swaps, removed, apart_n, kits
 
 
 def _add_gaps(rows: list[dict], samples: pd.DataFrame, gts: list, rate_hz: float, gap_s: float,
@@ -383,6 +393,10 @@ def add_arguments(parser) -> None:
                              "the default; 1.5 on the Hawk-Eye tuning games: 14 -> 0 official frames in a team, "
                              "live right team 0.03-0.35 points lower: docs/bench/history/analytics-e2e.md)")
     add_correction_switches(parser)
+    parser.add_argument("--kit-swaps", action="store_true",
+                        help="undo the id swaps between the teams that each identity's kit team shows (two "
+                             "identities' teams flip opposite ways where they met; perception.identity.kit_swaps, "
+                             "after the contact judge; off by default, recorded stats only)")
     parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
                         help="tracking.refollow_s for this run: a track that left off the court is followed again by "
                              "an outer-band box within reach of its last match up to S s later (0: never; default: "
@@ -471,6 +485,7 @@ def run(args) -> int:
                   detours=None if args.no_detours else DetourConfig(),
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
                   full_hold=not args.no_full_hold, apart=None if args.no_apart else ApartConfig(),
-                  official_contact_m=args.official_contact_m, config=AnalyticsConfig(still_mps=args.still_mps))
+                  official_contact_m=args.official_contact_m, config=AnalyticsConfig(still_mps=args.still_mps),
+                  kit_swaps=KitSwapConfig() if args.kit_swaps else None)
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1
