@@ -100,15 +100,19 @@ def _flips(frame: np.ndarray, ids: np.ndarray, kit: np.ndarray, hold: int) -> li
     return out
 
 
-def _contact(frame: np.ndarray, ids: np.ndarray, xy: np.ndarray, a: int, b: int, lo: int, hi: int,
-             contact_m: float) -> int | None:
+def _contact(
+    frame: np.ndarray, ids: np.ndarray, xy: np.ndarray, a: int, b: int, lo: int, hi: int, contact_m: float
+) -> int | None:
     """The frame in [lo, hi] where identities a and b, both seen, came nearest (the latest of equals), if
     within ``contact_m``; None: never that near."""
     sa = np.flatnonzero((ids == a) & (frame >= lo) & (frame <= hi))
     sb = np.flatnonzero((ids == b) & (frame >= lo) & (frame <= hi))
     pos_b = {int(frame[i]): xy[i] for i in sb}
-    near = [(round(float(np.hypot(*(xy[i] - pos_b[int(frame[i])]))), 3), int(frame[i])) for i in sa
-            if int(frame[i]) in pos_b]
+    near = [
+        (round(float(np.hypot(*(xy[i] - pos_b[int(frame[i])]))), 3), int(frame[i]))
+        for i in sa
+        if int(frame[i]) in pos_b
+    ]
     best = min(near, key=lambda dn: (dn[0], -dn[1]), default=None)
     return best[1] if best is not None and best[0] <= contact_m else None
 
@@ -118,7 +122,7 @@ def _best_pair(flips: list[_Flip], frame, ids, xy, cfg: KitSwapConfig, rate_hz: 
     pair, lead = round(cfg.pair_s * rate_hz), round(cfg.lead_s * rate_hz)
     best, best_gap = None, None
     for i, fa in enumerate(flips):
-        for fb in flips[i + 1:]:
+        for fb in flips[i + 1 :]:
             if fa.ident == fb.ident or (fa.old, fa.new) != (fb.new, fb.old):
                 continue
             gap = max(0, max(fa.end_old, fb.end_old) - min(fa.start_new, fb.start_new))
@@ -134,8 +138,9 @@ def _best_pair(flips: list[_Flip], frame, ids, xy, cfg: KitSwapConfig, rate_hz: 
     return best
 
 
-def kit_swaps(samples: pd.DataFrame, kit: np.ndarray, rate_hz: float,
-              config: KitSwapConfig | None = None) -> tuple[np.ndarray, list[KitSwap]]:
+def kit_swaps(
+    samples: pd.DataFrame, kit: np.ndarray, rate_hz: float, config: KitSwapConfig | None = None
+) -> tuple[np.ndarray, list[KitSwap]]:
     """Per sample of ``samples`` (t, player_id, x, y) the identity with the cross-team swaps undone, and the
     swaps; ``kit``: each sample's kit team (0 / 1; anything else: not known)."""
     cfg = config or KitSwapConfig()
@@ -158,8 +163,9 @@ def kit_swaps(samples: pd.DataFrame, kit: np.ndarray, rate_hz: float,
     return ids, found
 
 
-def undo_kit_swaps(samples: pd.DataFrame, kit: np.ndarray, rate_hz: float,
-                   config: KitSwapConfig | None = None) -> tuple[pd.DataFrame, list[KitSwap]]:
+def undo_kit_swaps(
+    samples: pd.DataFrame, kit: np.ndarray, rate_hz: float, config: KitSwapConfig | None = None
+) -> tuple[pd.DataFrame, list[KitSwap]]:
     """``samples`` with the cross-team swaps undone (see the module docstring), and the swaps."""
     ids, found = kit_swaps(samples, kit, rate_hz, config)
     return with_identities(samples, ids), found

@@ -15,7 +15,9 @@ from perception.identity.kit_swaps import KitSwapConfig, undo_kit_swaps
 __all__ = ["sample_kits", "kit_swap_step"]
 
 
-def sample_kits(samples: pd.DataFrame, tracks: list, run, rate_hz: float, team_config, sheet=None) -> np.ndarray:
+def sample_kits(
+    samples: pd.DataFrame, tracks: list, run, rate_hz: float, team_config, sheet=None
+) -> np.ndarray:
     """Per sample (t, track_id) the recorded kit team of its track at its frame (-1: none known)."""
     from perception.analytics.teams import TEAM_UNKNOWN, TeamClassifier
     from perception.analytics.teams_eval import frame_colours, frame_positions
@@ -23,13 +25,21 @@ def sample_kits(samples: pd.DataFrame, tracks: list, run, rate_hz: float, team_c
 
     if not any(run.crops):
         return np.full(len(samples), TEAM_UNKNOWN, np.int64)
-    clf = TeamClassifier(team_config) if sheet is None else \
-        TeamClassifier.from_sheet(sheet, team_config, court=get_court(run.court))
+    clf = (
+        TeamClassifier(team_config)
+        if sheet is None
+        else TeamClassifier.from_sheet(sheet, team_config, court=get_court(run.court))
+    )
     for tr, crops in zip(tracks, run.crops, strict=True):
         clf.observe(frame_colours(tr, crops), frame_positions(tr))
     frame = np.round(samples["t"].to_numpy() * rate_hz).astype(np.int64)
-    return np.array([clf.recorded_team(int(t), int(f) + 1)
-                     for t, f in zip(samples["track_id"].to_numpy(), frame, strict=True)], np.int64)
+    return np.array(
+        [
+            clf.recorded_team(int(t), int(f) + 1)
+            for t, f in zip(samples["track_id"].to_numpy(), frame, strict=True)
+        ],
+        np.int64,
+    )
 
 
 def kit_swap_step(config: KitSwapConfig, tracks: list, run, rate_hz: float, team_config, sheet=None):
@@ -38,7 +48,13 @@ def kit_swap_step(config: KitSwapConfig, tracks: list, run, rate_hz: float, team
     def step(samples: pd.DataFrame) -> tuple[pd.DataFrame, list[dict]]:
         kit = sample_kits(samples, tracks, run, rate_hz, team_config, sheet)
         out, found = undo_kit_swaps(samples, kit, rate_hz, config)
-        return out, [{"identities": [s.ident_a, s.ident_b], "from_s": round(s.first / rate_hz, 1),
-                      "to_s": round(s.last / rate_hz, 1)} for s in found]
+        return out, [
+            {
+                "identities": [s.ident_a, s.ident_b],
+                "from_s": round(s.first / rate_hz, 1),
+                "to_s": round(s.last / rate_hz, 1),
+            }
+            for s in found
+        ]
 
     return step

@@ -26,7 +26,11 @@ def _game(swap_at=300, meet=True, lag=20, n=600, back_at=None):
             team = player - 1
             kit.append(1 - team if late else team)
             truth.append(player)
-    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), np.array(kit), np.array(truth)
+    return (
+        pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]),
+        np.array(kit),
+        np.array(truth),
+    )
 
 
 def test_a_swap_between_the_teams_where_they_met_is_undone_from_the_contact():
