@@ -101,6 +101,41 @@ def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
     assert RetroConfig().earlier_holders is True and RetroConfig().brief_s == 1.0
 
 
+def test_kit_swaps_are_off_by_default_and_on_with_their_flag(monkeypatch):
+    import argparse
+
+    from perception.identity.kit_swaps import KitSwapConfig
+    from perception.tools.analytics import e2e
+
+    seen = []
+
+    def fake(*_a, **kw):
+        seen.append(kw["kit_swaps"])
+        return e2e.E2EResult("fake", summary={"met": True})
+
+    monkeypatch.setattr(e2e, "run_e2e", fake)
+    parser = argparse.ArgumentParser()
+    e2e.add_arguments(parser)
+    for argv in ([], ["--kit-swaps"]):
+        assert e2e.run(parser.parse_args(argv)) == 0
+    assert seen == [None, KitSwapConfig()]
+
+
+def test_the_recorded_corrections_run_the_kit_step_after_the_judges():
+    from perception.tools.analytics.e2e import _recorded_corrections
+
+    df = pd.DataFrame([(f / 10.0, 1, 0.0, 0.0, 1) for f in range(20)], columns=["t", "player_id", "x", "y", "track_id"])
+    calls = []
+
+    def step(samples):
+        calls.append(len(samples))
+        return samples.assign(player_id=7), [{"identities": [1, 7]}]
+
+    out = _recorded_corrections(df, [], None, 10.0, None, None, None, None, None, None, None, step)
+    assert calls == [20] and (out[0]["player_id"] == 7).all() and out[5] == [{"identities": [1, 7]}]
+    assert _recorded_corrections(df, [], None, 10.0, None, None, None, None, None, None, None)[5] == []
+
+
 def test_stats_e2e_official_contact_is_off_by_default_and_names_a_negative_one(capsys):
     import argparse
 

@@ -72,3 +72,14 @@ def test_bad_settings_and_lengths_are_refused():
     df, kit, _ = _game(n=50)
     with pytest.raises(ValueError, match="kit"):
         kit_swaps(df, kit[:-1], RATE)
+
+
+def test_samples_of_a_run_without_camera_crops_have_no_kit_team():
+    from types import SimpleNamespace
+
+    from perception.tools.analytics.e2e_kits import sample_kits
+
+    df, _kit, _ = _game(n=30)
+    kit = sample_kits(df, [], SimpleNamespace(crops=[[] for _ in range(30)]), RATE, None)
+    assert kit.shape == (len(df),) and (kit == -1).all()
+    assert kit_swaps(df, kit, RATE)[1] == []
