@@ -23,7 +23,9 @@ tracker swap at a contact of the game's first 15 s (while the layer's galleries 
 identity's later look tells it (``perception.identity.cold_start``; ``--no-cold-start``), each tracker
 swap at any contact of the game is undone where the two identities' whole-game look tells it
 (``perception.identity.contact_judge``; ``--no-contact-judge``; the swaps it judged, and whether the truth
-says they were real, in the JSON's ``contact_swaps``), an identity's short detours onto other players' tracks
+says they were real, in the JSON's ``contact_swaps``), each id swap between the teams that two identities' kit
+teams show (opposite flips where they met) is undone (``perception.identity.kit_swaps``; ``--no-kit-swaps``;
+``summary.kit_swaps``), an identity's short detours onto other players' tracks
 (a jump no player runs into or out of them, a look unlike the identity's own) are taken from it
 (``perception.identity.detours``; ``--no-detours``), each
 tracklet may then be given the identity the layer settled on at its end (``perception.identity.tracklets``,
@@ -250,7 +252,7 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
             detours: DetourConfig | None = DetourConfig(),
             swap_back: SwapBackConfig | None = SwapBackConfig(), refollow_s: float | None = None,
             full_hold: bool = True, apart: ApartConfig | None = ApartConfig(),
-            official_contact_m: float = 0.0, kit_swaps: KitSwapConfig | None = None) -> E2EResult:
+            official_contact_m: float = 0.0, kit_swaps: KitSwapConfig | None = KitSwapConfig()) -> E2EResult:
     """Simulate, perceive (cached), track, identify and compare one game (see the module docstring).
     ``team_sheet``: "sim" (the simulated game's sheet: teams, kit colours, officials), a sheet file, or None
     (the kit colours and the roster rule alone) for the team figures. ``refollow_s``: the tracker's
@@ -393,10 +395,6 @@ def add_arguments(parser) -> None:
                              "the default; 1.5 on the Hawk-Eye tuning games: 14 -> 0 official frames in a team, "
                              "live right team 0.03-0.35 points lower: docs/bench/history/analytics-e2e.md)")
     add_correction_switches(parser)
-    parser.add_argument("--kit-swaps", action="store_true",
-                        help="undo the id swaps between the teams that each identity's kit team shows (two "
-                             "identities' teams flip opposite ways where they met; perception.identity.kit_swaps, "
-                             "after the contact judge; off by default, recorded stats only)")
     parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
                         help="tracking.refollow_s for this run: a track that left off the court is followed again by "
                              "an outer-band box within reach of its last match up to S s later (0: never; default: "
@@ -486,6 +484,6 @@ def run(args) -> int:
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
                   full_hold=not args.no_full_hold, apart=None if args.no_apart else ApartConfig(),
                   official_contact_m=args.official_contact_m, config=AnalyticsConfig(still_mps=args.still_mps),
-                  kit_swaps=KitSwapConfig() if args.kit_swaps else None)
+                  kit_swaps=None if args.no_kit_swaps else KitSwapConfig())
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

@@ -14,6 +14,10 @@ CORRECTION_SWITCHES = (
     ("--no-contact-judge", "do not undo the tracker swaps at any contact of the game that the two identities' "
                            "whole-game look shows (perception.identity.contact_judge; on by default, recorded stats "
                            "only)"),
+    ("--no-kit-swaps", "keep the id swaps between the teams that the kit teams show (two identities' kit teams "
+                       "flipping opposite ways where they met, each held 8 s; perception.identity.kit_swaps, after "
+                       "the contact judge; on by default, recorded stats only: procedural 99, "
+                       "docs/bench/history/analytics-e2e.md, \"Session 23 (scrum)\")"),
     ("--no-detours", "keep an identity's short detours onto other players' tracks (perception.identity.detours; on by "
                      "default, recorded stats only)"),
     ("--no-swap-back", "keep the identity layer's short swap-backs (an identity on another player's track for up to "

@@ -1,4 +1,4 @@
-"""The kit team of each recorded sample, and the cross-team swaps it shows undone (``eval stats-e2e --kit-swaps``).
+"""The kit team of each recorded sample, and the cross-team swaps it shows undone (``eval stats-e2e``; ``--no-kit-swaps``).
 
 Each sample's kit team is its track's recorded team at its frame (``TeamClassifier.recorded_team``: the
 classifier the team figures use — the team sheet's kit colours when one is given, else the roster rule —

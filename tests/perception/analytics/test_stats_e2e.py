@@ -101,7 +101,7 @@ def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
     assert RetroConfig().earlier_holders is True and RetroConfig().brief_s == 1.0
 
 
-def test_kit_swaps_are_off_by_default_and_on_with_their_flag(monkeypatch):
+def test_kit_swaps_are_on_by_default_and_off_with_their_flag(monkeypatch):
     import argparse
 
     from perception.identity.kit_swaps import KitSwapConfig
@@ -116,9 +116,9 @@ def test_kit_swaps_are_off_by_default_and_on_with_their_flag(monkeypatch):
     monkeypatch.setattr(e2e, "run_e2e", fake)
     parser = argparse.ArgumentParser()
     e2e.add_arguments(parser)
-    for argv in ([], ["--kit-swaps"]):
+    for argv in ([], ["--no-kit-swaps"]):
         assert e2e.run(parser.parse_args(argv)) == 0
-    assert seen == [None, KitSwapConfig()]
+    assert seen == [KitSwapConfig(), None]
 
 
 def test_the_recorded_corrections_run_the_kit_step_after_the_judges():
