@@ -15,8 +15,11 @@ case-insensitively: CMU, Mixamo and Character Creator spellings): hips = LeftUpL
 RightUpLeg (L_Thigh, LeftHip, lThigh); knees = LeftLeg / RightLeg (L_Calf, LeftKnee, lShin); ankles = LeftFoot /
 RightFoot (L_Foot, LeftAnkle); shoulders = LeftArm / RightArm (L_Upperarm, lShldr: CMU's DAZ-friendly release;
 LeftShoulder only in a rig without LeftArm: CMU's 3dsMax-friendly release); elbows = LeftForeArm / RightForeArm (L_Forearm, LeftElbow); wrists =
-LeftHand / RightHand (L_Hand, LeftWrist); neck = the midpoint of the shoulders; nose = the Head joint moved 60 % of the way
-to its end site and 40 % of the head length forward (the BVH has no nose); mid-hip = the midpoint of the hips,
+LeftHand / RightHand (L_Hand, LeftWrist); neck = the midpoint of the shoulders; nose (the BVH has none) = the point fixed in the Head
+joint's frame that over the clip sits, in the median, where the body model puts it (0.085 H along the trunk, 0.055 H
+forward of the neck; H from the clip's legs): the rigs' Head joints and End Sites sit differently (the End Site
+straight up in CMU's own skeleton, up-forward in the iClone and DAZ rigs), and a rule on the End Site put 131's nose
+56 mm forward of the neck and 178 up (the model: 102, 157); mid-hip = the midpoint of the hips,
 as in the simulator's body model (not the root joint: ``Hips``/``hip`` sits 2 cm above the hip joints in the iClone
 rig, 3 cm below in the DAZ-friendly one and 9 cm above in CMU's own skeleton, the 3dsMax-friendly release; kept, the
 retargeted pelvis took that tilt and narrowed, to 11 cm for the latter). Axes: BVH y-up becomes the
@@ -36,6 +39,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from perception.errors import SensorFileError
+from perception.sim.bodies import SEGMENTS
 from perception.skeleton import NUM_JOINTS, J
 
 __all__ = ["BvhMotion", "read_bvh", "parse_bvh", "bvh_body15", "write_bvh"]
@@ -54,6 +58,7 @@ _ALIASES = {
     "l_wrist": ("lefthand", "leftwrist", "lwrist", "lhand"), "r_wrist": ("righthand", "rightwrist", "rwrist", "rhand"),
     "head": ("head",),
 }
+_LEG = (("l_hip", "l_knee"), ("l_knee", "l_ankle"), ("r_hip", "r_knee"), ("r_knee", "r_ankle"))  # both legs' bones
 
 
 @dataclass
@@ -76,6 +81,16 @@ class BvhMotion:
     def positions(self, frames: np.ndarray | None = None, end_sites: bool = False) -> np.ndarray:
         """(F, J, 3) world joint positions (file axes and units); with ``end_sites`` also (F, J, 3) of each
         joint's end site (NaN where it has none) stacked after: (F, 2J, 3)."""
+        pos, rot = self.kinematics(frames)
+        if not end_sites:
+            return pos
+        ends = np.full(pos.shape, np.nan)
+        for j, off in self.end_sites.items():
+            ends[:, j] = pos[:, j] + np.einsum("fab,b->fa", rot[:, j], off)
+        return np.concatenate([pos, ends], axis=1)
+
+    def kinematics(self, frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics: (F, J, 3) world joint positions and (F, J, 3, 3) world rotations (file axes)."""
         m = self.motion if frames is None else self.motion[np.asarray(frames)]
         F, nj = len(m), len(self.names)
         rot = np.zeros((F, nj, 3, 3))
@@ -102,12 +117,7 @@ class BvhMotion:
             else:
                 rot[:, j] = rot[:, p] @ local_r
                 pos[:, j] = pos[:, p] + np.einsum("fab,fb->fa", rot[:, p], local_t)
-        if not end_sites:
-            return pos
-        ends = np.full((F, nj, 3), np.nan)
-        for j, off in self.end_sites.items():
-            ends[:, j] = pos[:, j] + np.einsum("fab,b->fa", rot[:, j], off)
-        return np.concatenate([pos, ends], axis=1)
+        return pos, rot
 
 
 def _fail(path: str, reason: str):
@@ -219,8 +229,7 @@ def _index(bvh: BvhMotion) -> dict[str, int]:
 def bvh_body15(bvh: BvhMotion, frames: np.ndarray | None = None) -> np.ndarray:
     """(F, 15, 3) body-15 joints in z-up axes (file units) of a BVH motion (module docstring)."""
     idx = _index(bvh)
-    pos = bvh.positions(frames, end_sites=True)
-    nj = len(bvh.names)
+    pos, rot = bvh.kinematics(frames)
     pos = pos[..., [2, 0, 1]]  # y-up -> z-up
     out = np.zeros((len(pos), NUM_JOINTS, 3))
     for key, k in idx.items():
@@ -228,16 +237,26 @@ def bvh_body15(bvh: BvhMotion, frames: np.ndarray | None = None) -> np.ndarray:
             out[:, J[key]] = pos[:, k]
     out[:, J["mid_hip"]] = 0.5 * (out[:, J["l_hip"]] + out[:, J["r_hip"]])  # the body model's (module docstring)
     out[:, J["neck"]] = 0.5 * (out[:, J["l_shoulder"]] + out[:, J["r_shoulder"]])
-    head = pos[:, idx["head"]]
-    end = pos[:, nj + idx["head"]]
-    short = ~np.isfinite(end).all(1) | (np.linalg.norm(np.nan_to_num(end - head), axis=1) < 1e-9)
-    end = np.where(short[:, None], head + 0.5 * (head - out[:, J["neck"]]), end)  # no usable end site
-    left = out[:, J["l_hip"]] - out[:, J["r_hip"]]
-    fwd = np.cross(left, np.array([0.0, 0.0, 1.0]))
-    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
-    head_len = np.linalg.norm(end - head, axis=1, keepdims=True)
-    out[:, J["nose"]] = head + 0.6 * (end - head) + 0.4 * head_len * fwd
+    out[:, J["nose"]] = _nose(out, pos[:, idx["head"]], rot[:, idx["head"]][:, [2, 0, 1]])
     return out
+
+
+def _nose(out: np.ndarray, head: np.ndarray, head_rot: np.ndarray) -> np.ndarray:
+    """(F, 3) the nose: the point fixed in the Head joint's frame (``head_rot``: (F, 3, 3), rows in z-up axes)
+    that, on average over the clip, sits where the body model puts it: 0.085 H along the trunk (mid-hip -> neck)
+    and 0.055 H forward of the neck (``SEGMENTS`` head_up / head_fwd), H from the clip's leg length."""
+    neck = out[:, J["neck"]]
+    spine = _unit(neck - out[:, J["mid_hip"]])
+    chest = _unit(np.cross(out[:, J["l_shoulder"]] - out[:, J["r_shoulder"]], spine))
+    legs = [np.linalg.norm(out[:, J[a]] - out[:, J[b]], axis=1) for a, b in _LEG]
+    height = 0.5 * float(np.median(sum(legs))) / (SEGMENTS["thigh"] + SEGMENTS["shin"])
+    target = neck + height * (SEGMENTS["head_up"] * spine + SEGMENTS["head_fwd"] * chest)
+    local = np.einsum("fba,fb->fa", head_rot, target - head)  # R^T (target - head): the head's frame
+    return head + np.einsum("fab,b->fa", head_rot, np.median(local, axis=0))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
 
 
 def write_bvh(path: str | Path, names: list[str], parents: list[int], offsets: np.ndarray, motion: np.ndarray,

@@ -54,7 +54,7 @@ def test_a_cmu_clip_retargets_onto_each_players_bones():
     feet = y[:, [J["l_ankle"], J["r_ankle"]], 2].min(axis=1)
     assert np.median(feet) == pytest.approx(0.076, abs=0.01)  # standing on the floor most of the time
     assert (y[:, J["r_wrist"], 2] > y[:, J["nose"], 2]).any()  # the shot: a hand above the head
-    assert (y[:, J["nose"], 2] > 1.6).all()  # upright all through
+    assert (y[:, J["nose"], 2] > 1.55).all()  # upright all through (the dip before the shot: 1.59, the neck 1.46)
 
 
 def test_training_motions_exclude_the_test_subjects():
@@ -182,3 +182,40 @@ def test_every_rig_retargets_to_the_body_models_pelvis(path):
     off = np.linalg.norm(y[:, J["mid_hip"]] - 0.5 * (y[:, J["l_hip"]] + y[:, J["r_hip"]]), axis=1)
     assert np.abs(width - 2 * SEGMENTS["hip"] * 1.85).max() < 0.01  # 0.204 m; the root as mid-hip gave 0.114
     assert off.max() < 0.01  # the root as mid-hip: 0.023 (iClone), 0.031 (DAZ), 0.084 m (3dsMax) off the hips
+
+
+def _nose_in_trunk(y: np.ndarray) -> np.ndarray:
+    """(F, 2) nose - neck forward of the chest and along the trunk (mid-hip -> neck), metres."""
+    d = y[:, J["nose"]] - y[:, J["neck"]]
+    spine = y[:, J["neck"]] - y[:, J["mid_hip"]]
+    spine /= np.linalg.norm(spine, axis=1, keepdims=True)
+    chest = np.cross(y[:, J["l_shoulder"]] - y[:, J["r_shoulder"]], spine)
+    chest /= np.linalg.norm(chest, axis=1, keepdims=True)
+    return np.stack([np.einsum("fa,fa->f", d, chest), np.einsum("fa,fa->f", d, spine)], axis=1)
+
+
+@pytest.mark.parametrize("path", [CMU_DIR / "train" / "07_01.bvh.gz",  # iClone: head End Site 45 deg up-forward
+                                  CMU_DIR / "train" / "135_07.bvh.gz",  # DAZ-friendly: End Site up-forward
+                                  _VAL_CLIP])  # 3dsMax-friendly: End Site straight up
+def test_every_rig_retargets_to_the_body_models_nose(path):
+    from perception.sim.bodies import SEGMENTS
+
+    clip = bvh_clip(path)
+    y = np.stack([retarget(d, 0.0, bone_lengths(1.85), np.zeros(2), 0.0) for d in clip.dirs[::5]])
+    fwd, up = np.median(_nose_in_trunk(y), axis=0)
+    # the body model: 0.102 m forward, 0.157 m up; the End-Site rule gave 131_03 0.056 / 0.178 (07_01 0.087 / 0.161,
+    # 135_07 0.114 / 0.146); now 0.100 / 0.158, 0.101 / 0.157, 0.088 / 0.163 (karate: the head turns against the chest)
+    assert abs(fwd - SEGMENTS["head_fwd"] * 1.85) < 0.015 and abs(up - SEGMENTS["head_up"] * 1.85) < 0.015
+
+
+def test_the_nose_turns_with_the_head_joint():
+    bvh = read_bvh(CMU_DIR / "train" / "07_01.bvh.gz")
+    head = _index(bvh)["head"]
+    col = sum(len(c) for c in bvh.channels[:head])
+    yaw = col + next(k for k, c in enumerate(bvh.channels[head]) if c.lower() == "yrotation")  # about the head's bone
+    turned = read_bvh(CMU_DIR / "train" / "07_01.bvh.gz")
+    turned.motion[10, yaw] += 40.0
+    a, b = bvh_body15(bvh), bvh_body15(turned)
+    np.testing.assert_allclose(np.delete(a, J["nose"], 1), np.delete(b, J["nose"], 1))  # only the nose moves
+    moved = np.linalg.norm(a[:, J["nose"]] - b[:, J["nose"]], axis=1)
+    assert moved[10] > 2.0 and np.delete(moved, 10).max() < 0.5  # cm: one frame's head turned (median: barely)
