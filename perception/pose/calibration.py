@@ -333,6 +333,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--objective evidence: the features of the stage (default: "
                              "perception.pose.calibration_evidence_fit.DEFAULT_FEATURES; one of "
                              + ", ".join(FEATURES) + ")")
+    parser.add_argument("--set-weights", nargs="+", type=float, default=None, metavar="W",
+                        help="--objective evidence: one weight per --data set in the evidence stage's fit (default: "
+                             "1 each; every set then weighs the same)")
     parser.add_argument("--cache", default=None,
                         help="--objective evidence: a directory for each set's extracted evidence (refits skip the "
                              "network; keyed by checkpoint contents, set directory and --max-samples)")
@@ -388,6 +391,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.threshold_mm < 1000:
         raise ConfigError("--threshold-mm", f"must be in (0, 1000), got {args.threshold_mm}")
     torch.set_num_threads(1)
+    if getattr(args, "set_weights", None) is not None and getattr(args, "objective", "pooled") != "evidence":
+        raise ConfigError("--set-weights", "weights the evidence stage's sets: needs --objective evidence")
     if getattr(args, "objective", "pooled") == "minimax":
         return _run_minimax(args)
     if getattr(args, "objective", "pooled") == "evidence":

@@ -138,19 +138,22 @@ def fit_evidence(
     factors: list[np.ndarray] | None = None,
     l2: float = 1e-4,
     balance: bool = True,
+    set_weights: list[float] | None = None,
 ) -> EvidenceCalibration:
     """The evidence stage fitted on sets of (S, 15, F) features, (S, 15) first-stage confidences, (S, 15)
-    correctness and (S,) plausibility scales (None: 1); each set weighted equally (``balance``; else each joint),
-    joints with confidence 0 left out, a ridge ``l2`` on the feature weights (not on the per-joint offsets)."""
+    correctness and (S,) plausibility scales (None: 1); each set weighted equally (``balance``; else each joint;
+    ``set_weights``: each set's weight times that), joints with confidence 0 left out, a ridge ``l2`` on the
+    feature weights (not on the per-joint offsets)."""
     factors = factors if factors is not None else [np.ones(len(c)) for c in conf]
+    set_weights = set_weights if set_weights is not None else [1.0] * len(conf)
     Xs, ys, ws, js, fs = [], [], [], [], []
-    for f, c, y, fac in zip(feats, conf, correct, factors, strict=True):
+    for f, c, y, fac, sw_set in zip(feats, conf, correct, factors, set_weights, strict=True):
         m = np.asarray(c) > 0
         if not m.any():
             continue
         Xs.append(f[m])
         ys.append(np.asarray(y, np.float64)[m])
-        ws.append(np.full(int(m.sum()), 1.0 / m.sum() if balance else 1.0))
+        ws.append(np.full(int(m.sum()), float(sw_set) * (1.0 / m.sum() if balance else 1.0)))
         js.append(np.nonzero(m)[1])
         fs.append(np.broadcast_to(np.asarray(fac, np.float64)[:, None], m.shape)[m])
     X, y, sw, j = np.concatenate(Xs), np.concatenate(ys), np.concatenate(ws), np.concatenate(js)
@@ -225,6 +228,27 @@ def _stage_conf(cal: ConfidenceCalibration, s: EvidenceSet, stage: EvidenceCalib
     return c1 * s.factor[:, None]
 
 
+def _fit_stage(cal: ConfidenceCalibration, use: list[EvidenceSet], names, l2: float, balance: bool,
+               weights: list[float] | None) -> EvidenceCalibration:
+    """The evidence stage on ``use`` after the Platt map ``cal`` (``weights``: one per set of ``use``)."""
+    c1 = [cal.apply(s.raw_conf) for s in use]
+    return fit_evidence(
+        [with_conf(s.feats, c, names) for s, c in zip(use, c1, strict=True)],
+        c1,
+        [s.correct for s in use],
+        names,
+        [s.factor for s in use],
+        l2,
+        balance,
+        weights,
+    )
+
+
+def _platt_of(use: list[EvidenceSet], threshold_mm: float, meta: dict) -> ConfidenceCalibration:
+    raw = np.concatenate([s.raw_conf for s in use])
+    return fit_platt(raw, np.concatenate([s.correct for s in use]), threshold_mm, meta)
+
+
 def fit_all(
     sets: list[EvidenceSet],
     names,
@@ -233,24 +257,13 @@ def fit_all(
     l2: float = 1e-4,
     leave_out: bool = True,
     balance: bool = True,
+    set_weights: list[float] | None = None,
 ) -> tuple[ConfidenceCalibration, dict]:
-    """Platt on all sets, the evidence stage on top; the report (per-set ECE in sample and left out)."""
-    raw = np.concatenate([s.raw_conf for s in sets])
-    cal = fit_platt(raw, np.concatenate([s.correct for s in sets]), threshold_mm, meta)
-
-    def stage_of(use: list[EvidenceSet]) -> EvidenceCalibration:
-        c1 = [cal.apply(s.raw_conf) for s in use]
-        return fit_evidence(
-            [with_conf(s.feats, c, names) for s, c in zip(use, c1, strict=True)],
-            c1,
-            [s.correct for s in use],
-            names,
-            [s.factor for s in use],
-            l2,
-            balance,
-        )
-
-    cal.evidence = stage_of(sets)
+    """Platt on all sets, the evidence stage on top; the report (per-set ECE in sample, left out: the stage
+    refitted without the set, and leave-one-set-out: the Platt map and the stage both refitted without it)."""
+    w = list(set_weights) if set_weights is not None else [1.0] * len(sets)
+    cal = _platt_of(sets, threshold_mm, meta)
+    cal.evidence = _fit_stage(cal, sets, names, l2, balance, w)
     rows = {}
     for k, s in enumerate(sets):
         rep = _stage_conf(cal, s, cal.evidence)
@@ -262,14 +275,20 @@ def fit_all(
             "mean_confidence": round(float(rep.mean()), 4),
         }
         if leave_out and len(sets) > 1:
-            other = stage_of([t for i, t in enumerate(sets) if i != k])
-            row["ece_left_out"] = round(_ece(_stage_conf(cal, s, other), s.correct), 4)
+            others = [t for i, t in enumerate(sets) if i != k]
+            ow = [x for i, x in enumerate(w) if i != k]
+            row["ece_left_out"] = round(_ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)),
+                                             s.correct), 4)
+            loso = _platt_of(others, threshold_mm, {})
+            row["ece_loso"] = round(_ece(_stage_conf(loso, s, _fit_stage(loso, others, names, l2, balance, ow)),
+                                         s.correct), 4)
         row["reliability"] = reliability(rep, s.correct)
         rows[s.name] = row
     return cal, {
         "sets": rows,
         "worst_ece": max(r["ece"] for r in rows.values()),
         "worst_ece_left_out": max((r.get("ece_left_out", 0.0) for r in rows.values()), default=0.0),
+        "worst_ece_loso": max((r.get("ece_loso", 0.0) for r in rows.values()), default=0.0),
         "worst_ece_platt": max(r["ece_platt"] for r in rows.values()),
     }
 
@@ -290,6 +309,9 @@ def run_evidence(args: argparse.Namespace) -> int:
     for d in args.data:
         if not Path(d).is_dir():
             raise ConfigError("--data", f"{d} is not a directory")
+    weights = getattr(args, "set_weights", None)
+    if weights is not None and (len(weights) != len(args.data) or not all(w > 0 for w in weights)):
+        raise ConfigError("--set-weights", f"needs one weight > 0 per --data set ({len(args.data)}), got {weights}")
     cache = Path(args.cache) if getattr(args, "cache", None) else None
     if cache is not None and cache.exists() and not cache.is_dir():
         raise ConfigError("--cache", f"{cache} exists and is not a directory")
@@ -305,11 +327,14 @@ def run_evidence(args: argparse.Namespace) -> int:
         "max_samples_per_set": args.max_samples,
         "objective": "evidence",
     }
-    cal, rep = fit_all(sets, names, args.threshold_mm, meta)
+    if weights is not None:
+        meta["set_weights"] = list(weights)
+    cal, rep = fit_all(sets, names, args.threshold_mm, meta, set_weights=weights)
     out = Path(args.out) if args.out else calibration_path(args.model)
     out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
     per = ", ".join(
-        f"{k} {v['ece_platt']:.3f} -> {v['ece']:.3f} (left out {v.get('ece_left_out', v['ece']):.3f})"
+        f"{k} {v['ece_platt']:.3f} -> {v['ece']:.3f} (left out {v.get('ece_left_out', v['ece']):.3f}, "
+        f"leave-one-set-out {v.get('ece_loso', v['ece']):.3f})"
         for k, v in rep["sets"].items()
     )
     print(

@@ -19,6 +19,10 @@ from perception.pose.calibration import (
 from perception.pose.calibration_evidence import FEATURES, EvidenceCalibration, evidence_features
 from perception.pose.calibration_evidence_fit import (
     EvidenceSet,
+    _ece,
+    _fit_stage,
+    _platt_of,
+    _stage_conf,
     fit_all,
     fit_evidence,
     run_evidence,
@@ -194,6 +198,33 @@ def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path
     (tmp_path / "a_file").write_text("x")
     args.data, args.cache = [str(tmp_path)], str(tmp_path / "a_file")
     with pytest.raises(ConfigError, match="--cache"):
+        run_evidence(args)
+
+
+def test_leave_one_set_out_refits_the_platt_map_too_and_set_weights_tilt_the_stage(tmp_path):
+    rng = np.random.default_rng(5)
+
+    def one(name, acc, S=300):  # a set whose joints are right with probability ``acc``, the net says 0.7 on all
+        feats = np.zeros((S, NUM_JOINTS, len(FEATURES)))
+        return EvidenceSet(name, np.full((S, NUM_JOINTS), 0.7), rng.uniform(size=(S, NUM_JOINTS)) < acc,
+                           np.ones(S), feats)
+
+    sets = [one("a", 0.9), one("b", 0.9), one("odd", 0.3)]
+    cal, rep = fit_all(sets, ("logit_conf",), 50.0, {})
+    odd = rep["sets"]["odd"]
+    # in sample the fit has seen the odd set (each set one weight: about 0.7 said, 0.3 right); left out of both
+    # the Platt map and the stage, only the others speak: about 0.9 said, ECE about 0.6
+    assert odd["ece_loso"] > 0.5 and odd["ece"] < odd["ece_loso"] - 0.1
+    others = [s for s in sets if s.name != "odd"]
+    platt = _platt_of(others, 50.0, {})
+    by_hand = _ece(_stage_conf(platt, sets[2], _fit_stage(platt, others, ("logit_conf",), 1e-4, True, None)),
+                   sets[2].correct)
+    assert odd["ece_loso"] == pytest.approx(by_hand, abs=1e-4)
+    assert rep["worst_ece_loso"] == max(r["ece_loso"] for r in rep["sets"].values())
+    _, heavy = fit_all(sets, ("logit_conf",), 50.0, {}, set_weights=[1.0, 1.0, 5.0])
+    assert heavy["sets"]["odd"]["ece"] < odd["ece"]  # weighted up, the odd set pulls the stage its way
+    args = argparse.Namespace(features=None, agreement=False, data=[str(tmp_path)], cache=None, set_weights=[1, 2])
+    with pytest.raises(ConfigError, match="--set-weights"):
         run_evidence(args)
 
 
