@@ -228,8 +228,14 @@ def _stage_conf(cal: ConfidenceCalibration, s: EvidenceSet, stage: EvidenceCalib
     return c1 * s.factor[:, None]
 
 
-def _fit_stage(cal: ConfidenceCalibration, use: list[EvidenceSet], names, l2: float, balance: bool,
-               weights: list[float] | None) -> EvidenceCalibration:
+def _fit_stage(
+    cal: ConfidenceCalibration,
+    use: list[EvidenceSet],
+    names,
+    l2: float,
+    balance: bool,
+    weights: list[float] | None,
+) -> EvidenceCalibration:
     """The evidence stage on ``use`` after the Platt map ``cal`` (``weights``: one per set of ``use``)."""
     c1 = [cal.apply(s.raw_conf) for s in use]
     return fit_evidence(
@@ -277,11 +283,13 @@ def fit_all(
         if leave_out and len(sets) > 1:
             others = [t for i, t in enumerate(sets) if i != k]
             ow = [x for i, x in enumerate(w) if i != k]
-            row["ece_left_out"] = round(_ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)),
-                                             s.correct), 4)
+            row["ece_left_out"] = round(
+                _ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)), s.correct), 4
+            )
             loso = _platt_of(others, threshold_mm, {})
-            row["ece_loso"] = round(_ece(_stage_conf(loso, s, _fit_stage(loso, others, names, l2, balance, ow)),
-                                         s.correct), 4)
+            row["ece_loso"] = round(
+                _ece(_stage_conf(loso, s, _fit_stage(loso, others, names, l2, balance, ow)), s.correct), 4
+            )
         row["reliability"] = reliability(rep, s.correct)
         rows[s.name] = row
     return cal, {
@@ -291,6 +299,16 @@ def fit_all(
         "worst_ece_loso": max((r.get("ece_loso", 0.0) for r in rows.values()), default=0.0),
         "worst_ece_platt": max(r["ece_platt"] for r in rows.values()),
     }
+
+
+def _set_weights(args: argparse.Namespace) -> list[float] | None:
+    """``--set-weights``: None, or one weight > 0 per ``--data`` set (ConfigError otherwise)."""
+    from perception.errors import ConfigError
+
+    w = getattr(args, "set_weights", None)
+    if w is not None and (len(w) != len(args.data) or not all(x > 0 for x in w)):
+        raise ConfigError("--set-weights", f"needs one weight > 0 per --data set ({len(args.data)}), got {w}")
+    return None if w is None else [float(x) for x in w]
 
 
 def run_evidence(args: argparse.Namespace) -> int:
@@ -309,9 +327,7 @@ def run_evidence(args: argparse.Namespace) -> int:
     for d in args.data:
         if not Path(d).is_dir():
             raise ConfigError("--data", f"{d} is not a directory")
-    weights = getattr(args, "set_weights", None)
-    if weights is not None and (len(weights) != len(args.data) or not all(w > 0 for w in weights)):
-        raise ConfigError("--set-weights", f"needs one weight > 0 per --data set ({len(args.data)}), got {weights}")
+    weights = _set_weights(args)
     cache = Path(args.cache) if getattr(args, "cache", None) else None
     if cache is not None and cache.exists() and not cache.is_dir():
         raise ConfigError("--cache", f"{cache} exists and is not a directory")
