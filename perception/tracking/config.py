@@ -46,6 +46,10 @@ class TrackingConfig:
     motion: str = "cv"  # "cv" constant velocity | "ca" constant acceleration
     process_noise: float = 6.0  # white-noise acceleration (cv) / jerk (ca) spectral density, m^2/s^3
     measurement_noise_m: float = 0.08  # std of a detection centre
+    # the reported centre of a track matched this frame: filter state + w * (matched box centre - filter state).
+    # 0: the filter state alone (its steady-state gain peaks above 1 at 0.1-1 Hz: 1-s displacements read ~1 %
+    # long); 1: the matched box centre; unmatched frames report the filter state (docs/tracking.md)
+    report_detection_weight: float = 0.5
     # --- lifecycle ----------------------------------------------------------------------------
     birth_hits: int = 2  # matched frames before a track is confirmed
     lost_max_s: float = 60.0  # a lost (in-field) track is dropped after this long
@@ -128,6 +132,8 @@ class TrackingConfig:
             raise ConfigError("tracking.appearance_floor", f"{self.appearance_floor} is outside [-1, 1)")
         if not 0.0 <= self.alpha <= 1.0:
             raise ConfigError("tracking.alpha", f"{self.alpha} is outside [0, 1]")
+        if not 0.0 <= self.report_detection_weight <= 1.0:
+            raise ConfigError("tracking.report_detection_weight", f"{self.report_detection_weight} is outside [0, 1]")
         for name in ("bank_size", "bank_frames", "top_k", "birth_hits", "duplicate_hits"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"tracking.{name}", f"must be >= 1, got {getattr(self, name)}")

@@ -228,14 +228,22 @@ class Tracker:
         self.regained_from = {e.track_id: e.absorbed for e in events}
         self._tracks = phases.prune(trks, inp.dt, c)
         feats = {t.track_id: t.feature for t in self._tracks if t.feature_frame == inp.fid and t.feature is not None}
-        return Tracks(inp.fid, int(detections.t_capture_us), self._report(), gap_fills, merged, feats)
+        return Tracks(inp.fid, int(detections.t_capture_us), self._report(inp.fid), gap_fills, merged, feats)
 
-    def _report(self) -> list[Track]:
+    def _report(self, fid: int) -> list[Track]:
+        """The live tracks of frame ``fid`` (the centre: ``tracking.report_detection_weight``)."""
         alive = self._tracks
         if not alive:
             return []
         xs = np.array([t.x[:6] for t in alive])
-        bx = np.concatenate([xs[:, :3], np.array([t.size for t in alive])], axis=1)
+        centre = xs[:, :3].copy()
+        w = self.config.report_detection_weight
+        if w > 0:  # a track matched this frame reports its centre moved toward the matched box's
+            now = np.array([t.misses == 0 and t.last_frame == fid for t in alive])
+            if now.any():
+                seen = np.array([t.last_box[:3] for t in alive])
+                centre[now] += w * (seen[now] - centre[now])
+        bx = np.concatenate([centre, np.array([t.size for t in alive])], axis=1)
         return [Track(t.track_id, bx[i], xs[i, 3:6], t.state.status, t.score, t.hits, t.age, t.misses, t.det_index)
                 for i, t in enumerate(alive)]
 

@@ -44,7 +44,7 @@ import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
 from perception.analytics.batch import batch_stats
-from perception.analytics.config import AnalyticsConfig
+from perception.analytics.config import AnalyticsConfig, sport_config
 from perception.identity import IdentityConfig, IdentityLayer
 from perception.identity.apart import ApartConfig, undo_apart_changes
 from perception.identity.cold_start import ColdStartConfig, undo_cold_swaps
@@ -57,7 +57,7 @@ from perception.tools.analytics.e2e_args import add_correction_switches
 from perception.tracking.config import TrackingConfig
 from perception.types import Tracks
 
-__all__ = ["E2EResult", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
+__all__ = ["E2EResult", "e2e_sport", "identity_samples", "associate", "compare", "run_e2e", "hawkeye_sample_path"]
 
 
 
@@ -239,6 +239,11 @@ def _spec(source: str, seconds: float, seed: int) -> tuple[str, str, Path | None
     return "procedural", f"sim:basketball-4:10:procedural:{seconds:g}:{seed}", None
 
 
+def e2e_sport(source: str) -> str:
+    """The sport of a ``--source`` (its analytics preset: ``perception/presets/analytics-<sport>.yaml``)."""
+    return "football" if source == "hawkeye" else "basketball"
+
+
 def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache_dir: str | None = None,
             progress=None, config: AnalyticsConfig | None = None, dist_pct: float = 2.0,
             top_mps: float = 0.3, encoder: str = "histogram", kit_teams: bool = False,
@@ -259,8 +264,8 @@ def run_e2e(source: str = "hawkeye", seconds: float = 60.0, seed: int = 1, cache
     from perception.analytics.teams_eval import roster_config
     from perception.tools.analytics.e2e_perceive import perceive, track
 
-    config = replace(config or AnalyticsConfig(), top_speed_full_hold=full_hold)
     kind, spec, path = _spec(source, seconds, seed)
+    config = replace(config or sport_config(e2e_sport(source)), top_speed_full_hold=full_hold)
     run = perceive(spec, cache_dir, progress, encoder=encoder)
     rate_hz = 10.0
     tracks = track(run, None if refollow_s is None else TrackingConfig(refollow_s=refollow_s))
@@ -471,6 +476,6 @@ def run(args) -> int:
                   detours=None if args.no_detours else DetourConfig(),
                   swap_back=None if args.no_swap_back else SwapBackConfig(), refollow_s=args.refollow_s,
                   full_hold=not args.no_full_hold, apart=None if args.no_apart else ApartConfig(),
-                  official_contact_m=args.official_contact_m, config=AnalyticsConfig(still_mps=args.still_mps))
+                  official_contact_m=args.official_contact_m, config=replace(sport_config(e2e_sport(args.source)), still_mps=args.still_mps))
     print(json.dumps(res.to_json(), indent=1) if args.json else _table(res))
     return 0 if res.summary.get("met") else 1

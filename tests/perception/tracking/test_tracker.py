@@ -238,3 +238,34 @@ def test_crowded_detections_add_nothing_to_the_memory_bank(hold):
         assert counts[0] == 3 and counts[1] == 3
     else:
         assert counts[0] == 16 and counts[1] == 16
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.5, 1.0])
+def test_the_reported_centre_moves_toward_the_matched_box_by_the_report_weight(weight):
+    """A matched track reports filter state + weight * (matched box centre - filter state); a missed frame the
+    filter state (the filter itself, and so the association, is the same for every weight)."""
+    ident = _identities(2, seed=5)
+    frames = [{1: (6.0, -3.0)} | ({} if f == 15 else {0: (-5.0 + 0.3 * f, 1.0)}) for f in range(20)]
+    cfg = dataclasses.replace(TrackingConfig(), report_detection_weight=weight)
+    tracker = Tracker(cfg, None, "basketball")
+    rng = np.random.default_rng(1)
+    moved = []
+    for f, pos in enumerate(frames):
+        det, ps = _detections(f, pos, ident, rng)
+        tr = tracker.step(det)
+        state = {t.track_id: t.x[:3].copy() for t in tracker._tracks}
+        for out in tr.tracks:
+            x = state[out.track_id]
+            if out.detection_index < 0:  # player 0 missed in frame 15: the filter's prediction
+                assert f == 15
+                assert out.box[:3] == pytest.approx(x)
+                continue
+            want = x + weight * (np.asarray(det.boxes)[out.detection_index, :3] - x)
+            assert out.box[:3] == pytest.approx(want, abs=1e-9)
+            moved.append(float(np.abs(out.box[:3] - x).max()))
+    assert (max(moved) == 0.0) == (weight == 0.0)
+
+
+def test_a_report_weight_outside_0_1_is_refused():
+    with pytest.raises(ConfigError, match="report_detection_weight"):
+        TrackingConfig(report_detection_weight=1.5).validate()

@@ -17,7 +17,8 @@ commit f0ac905 (before the tracker was split into phases), not chosen:
 The "+band" cases move every detection beyond the court's edge into ``Detections.outside_boxes`` (the
 detector's outer band), so following off the court is exercised; the "exits:" scenes have six players leave
 and come back after 6 s (more regains); the football cases run with the edge rules
-on (edge_rules "auto").
+on (edge_rules "auto"). Every case reports the filter state as the centre (``report_detection_weight`` 0, as at
+f0ac905) but the "+report" cases (the session-23 default 0.5, measured at s23-nposition).
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ CASES: dict[str, tuple[str, str, bool, dict]] = {
     "fb-3d": ("scene:22:30:5:football", "3d", False, {}),
     "fb-full": ("scene:22:30:5:football", "full", False, {}),
     "fb-full+band+roster": ("scene:22:30:5:football", "full", True, {"roster_size": 22}),
+    "bb-full+report": ("scene:10:30:7", "full", False, {"report_detection_weight": 0.5}),
+    "fb-full+report": ("scene:22:30:5:football", "full", False, {"report_detection_weight": 0.5}),
 }
 SLOW_CASES: dict[str, tuple[str, str, bool, dict]] = {
     "bb60-full+band": ("scene:10:60:11", "full", True, {}),
@@ -146,7 +149,8 @@ def measure(case: tuple[str, str, bool, dict]) -> dict:
     """Run one case; the digest of its output and its figures."""
     source, ablation, band, overrides = case
     run = _run(source, band)
-    cfg = ablation_config(ablation, dataclasses.replace(TrackingConfig(), **overrides))
+    # the cases before session 23 report the filter state (report_detection_weight 0); "+report" the default
+    cfg = ablation_config(ablation, dataclasses.replace(TrackingConfig(report_detection_weight=0.0), **overrides))
     tracker = Tracker(cfg, run.rig, get_court(run.court))
     tracks = [tracker.step(det, None) for det in run.detections]
     outs = outputs_from_tracks(tracks)
