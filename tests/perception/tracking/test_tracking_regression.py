@@ -85,6 +85,9 @@ EXPECTED: dict[str, dict] = {  # measured at f0ac905 (see the module docstring)
     "fbx-full+band": {"digest": "ccc0f48a7d2d7d393227", "HOTA": 80.856, "DetA": 84.718, "AssA": 77.176, "IDSW": 9, "ids": 29, "regains": 2, "exits_kept": 0, "exits": 0},
     "fb-3d": {"digest": "d2e872d3434441176cf9", "HOTA": 78.774, "DetA": 84.802, "AssA": 73.177, "IDSW": 11, "ids": 33, "regains": 0, "exits_kept": 0, "exits": 1},
     "fb-full": {"digest": "24dc92a2ee58283aab59", "HOTA": 79.404, "DetA": 84.802, "AssA": 74.353, "IDSW": 9, "ids": 31, "regains": 2, "exits_kept": 0, "exits": 1},
+    # measured at s23-nposition (report_detection_weight 0.5): the same ids, switches and regains as without it
+    "bb-full+report": {"digest": "860642a93d31533da94e", "HOTA": 67.159, "DetA": 90.168, "AssA": 50.028, "IDSW": 23, "ids": 28, "regains": 1, "exits_kept": 1, "exits": 1},
+    "fb-full+report": {"digest": "d062e99e53b90aa2360a", "HOTA": 85.918, "DetA": 91.866, "AssA": 80.357, "IDSW": 9, "ids": 31, "regains": 2, "exits_kept": 0, "exits": 1},
     "fb-full+band+roster": {"digest": "5856811e0752acf5f51d", "HOTA": 79.404, "DetA": 84.802, "AssA": 74.353, "IDSW": 9, "ids": 31, "regains": 2, "exits_kept": 0, "exits": 1},
     "bb60-full+band": {"digest": "c98cb0949220dc23524b", "HOTA": 53.555, "DetA": 82.15, "AssA": 34.925, "IDSW": 46, "ids": 43, "regains": 0, "exits_kept": 0, "exits": 0},
     "fb60-full+band+roster": {"digest": "e8d145a0c4809053c69f", "HOTA": 81.637, "DetA": 84.475, "AssA": 78.894, "IDSW": 7, "ids": 27, "regains": 10, "exits_kept": 1, "exits": 1},
