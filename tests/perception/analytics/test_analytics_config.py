@@ -65,7 +65,9 @@ def test_thresholds_per_sport_presets_and_the_server_engine():
     football = sport_config("football")
     assert football.sprint_mps == 7.0 and football.jog_band_mps == (2.0, 4.0)
     assert football.zone_names() == ["0-2", "2-4", "4-5.5", "5.5-7", "7+"]
-    assert sport_config("basketball") == AnalyticsConfig() and sport_config("curling") == AnalyticsConfig()
+    # basketball: the built-in thresholds, the Savitzky-Golay fit of order 5 (its cuts carry content above 1 Hz)
+    assert sport_config("basketball") == AnalyticsConfig(savgol_order=5) and sport_config("curling") == AnalyticsConfig()
+    assert make_stats_engine(get_court("basketball"), 10.0).config.savgol_order == 5
     assert load_config("analytics-football").analytics == football  # `courtside stats --config analytics-football`
     assert make_stats_engine(get_court("football"), 10.0).config == football
     assert make_stats_engine(get_court("basketball"), 10.0).sprint == 6.0

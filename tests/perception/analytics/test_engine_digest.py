@@ -9,7 +9,7 @@ with the engine before its per-frame work was made cheaper; a change in any floa
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -75,7 +75,8 @@ def _digests() -> tuple[str, str]:
     _update(he, engine.flush())
     _update(he, engine.period_stats())
     src = SimulatedSource(players=10, seconds=1e6, backend="walkers", rate_hz=10)  # the stream's Tracks path
-    live = engine_for(src.info)
+    # the built-in config (the basketball preset's own smoothing, order 5 since session 23, is not what was pinned)
+    live = engine_for(replace(src.info, analytics=AnalyticsConfig()))
     for _k, st in zip(range(300), src.states(), strict=False):
         _update(he, live.step(st.tracks))
     return he.hexdigest(), hs.hexdigest()
