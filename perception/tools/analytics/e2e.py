@@ -6,7 +6,8 @@
 The motion (Hawk-Eye's recorded minute of kloppy's ``hawkeye_1_1`` on ``soccer-16``, or the procedural
 basketball game on ``basketball-4``) is rendered by the simulator into LiDAR clouds and camera images;
 the geometric detector, our tracker and the identity layer (``perception.identity``) turn them into
-per-identity positions at 10 Hz, and the batch stats engine measures them. The reference is the provider's
+per-identity positions at 10 Hz, and the batch stats engine measures them (with the analytics preset of the
+source's sport, ``analytics-basketball`` / ``analytics-football``, as ``serve`` uses for its court). The reference is the provider's
 own positions (Hawk-Eye, 50 Hz, its pre-smoothed positions as in ``courtside eval stats``) or, for the
 procedural game, the simulator's ground-truth boxes. Each identity is mapped to the person it follows
 most (frames within ``match_m`` of them); a person followed by several identities is a split and is
