@@ -17,7 +17,8 @@ commit f0ac905 (before the tracker was split into phases), not chosen:
 The "+band" cases move every detection beyond the court's edge into ``Detections.outside_boxes`` (the
 detector's outer band), so following off the court is exercised; the "exits:" scenes have six players leave
 and come back after 6 s (more regains); the football cases run with the edge rules
-on (edge_rules "auto").
+on (edge_rules "auto"). Every case reports the filter state as the centre (``report_detection_weight`` 0, as at
+f0ac905) but the "+report" cases (the session-23 default 0.5, measured at s23-nposition).
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ CASES: dict[str, tuple[str, str, bool, dict]] = {
     "fb-3d": ("scene:22:30:5:football", "3d", False, {}),
     "fb-full": ("scene:22:30:5:football", "full", False, {}),
     "fb-full+band+roster": ("scene:22:30:5:football", "full", True, {"roster_size": 22}),
+    "bb-full+report": ("scene:10:30:7", "full", False, {"report_detection_weight": 0.5}),
+    "fb-full+report": ("scene:22:30:5:football", "full", False, {"report_detection_weight": 0.5}),
 }
 SLOW_CASES: dict[str, tuple[str, str, bool, dict]] = {
     "bb60-full+band": ("scene:10:60:11", "full", True, {}),
@@ -82,6 +85,9 @@ EXPECTED: dict[str, dict] = {  # measured at f0ac905 (see the module docstring)
     "fbx-full+band": {"digest": "ccc0f48a7d2d7d393227", "HOTA": 80.856, "DetA": 84.718, "AssA": 77.176, "IDSW": 9, "ids": 29, "regains": 2, "exits_kept": 0, "exits": 0},
     "fb-3d": {"digest": "d2e872d3434441176cf9", "HOTA": 78.774, "DetA": 84.802, "AssA": 73.177, "IDSW": 11, "ids": 33, "regains": 0, "exits_kept": 0, "exits": 1},
     "fb-full": {"digest": "24dc92a2ee58283aab59", "HOTA": 79.404, "DetA": 84.802, "AssA": 74.353, "IDSW": 9, "ids": 31, "regains": 2, "exits_kept": 0, "exits": 1},
+    # measured at s23-nposition (report_detection_weight 0.5): the same ids, switches and regains as without it
+    "bb-full+report": {"digest": "860642a93d31533da94e", "HOTA": 67.159, "DetA": 90.168, "AssA": 50.028, "IDSW": 23, "ids": 28, "regains": 1, "exits_kept": 1, "exits": 1},
+    "fb-full+report": {"digest": "d062e99e53b90aa2360a", "HOTA": 85.918, "DetA": 91.866, "AssA": 80.357, "IDSW": 9, "ids": 31, "regains": 2, "exits_kept": 0, "exits": 1},
     "fb-full+band+roster": {"digest": "5856811e0752acf5f51d", "HOTA": 79.404, "DetA": 84.802, "AssA": 74.353, "IDSW": 9, "ids": 31, "regains": 2, "exits_kept": 0, "exits": 1},
     "bb60-full+band": {"digest": "c98cb0949220dc23524b", "HOTA": 53.555, "DetA": 82.15, "AssA": 34.925, "IDSW": 46, "ids": 43, "regains": 0, "exits_kept": 0, "exits": 0},
     "fb60-full+band+roster": {"digest": "e8d145a0c4809053c69f", "HOTA": 81.637, "DetA": 84.475, "AssA": 78.894, "IDSW": 7, "ids": 27, "regains": 10, "exits_kept": 1, "exits": 1},
@@ -146,7 +152,8 @@ def measure(case: tuple[str, str, bool, dict]) -> dict:
     """Run one case; the digest of its output and its figures."""
     source, ablation, band, overrides = case
     run = _run(source, band)
-    cfg = ablation_config(ablation, dataclasses.replace(TrackingConfig(), **overrides))
+    # the cases before session 23 report the filter state (report_detection_weight 0); "+report" the default
+    cfg = ablation_config(ablation, dataclasses.replace(TrackingConfig(report_detection_weight=0.0), **overrides))
     tracker = Tracker(cfg, run.rig, get_court(run.court))
     tracks = [tracker.step(det, None) for det in run.detections]
     outs = outputs_from_tracks(tracks)
