@@ -171,6 +171,10 @@ class PoseConfig:
     # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
     # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
     tta: str = "none"
+    # what runs the fast network's three plane U-Nets on the CPU: "torch" | "onnxruntime" (ONNX Runtime's CPU
+    # provider, torch when it is not installed; perception.pose.engine, docs/bench/history/pipeline.md,
+    # "Session 23 (engine)")
+    engine: str = "onnxruntime"
     threads: int = 1  # torch threads at run time (2 threads oversubscribe a shared 2-core CPU: 2.7x slower, measured)
     profile_min_frames: int = 5  # frames of history before a body profile is published
     # fit each pose to its track's median bone lengths so far (perception.pose.bonefit): uncertain joints move

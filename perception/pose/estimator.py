@@ -42,6 +42,7 @@ from perception.pose.backprojection import CameraTensors
 from perception.pose.bonefit import fit_frame, fit_sequence, symmetric_lengths
 from perception.pose.calibration_evidence import TrackEvidence, causal_means, frame_evidence
 from perception.pose.config import TTA_CHOICES, PoseConfig, cube_columns_for, mirror_check_enabled
+from perception.pose.engine import resolve_engine
 from perception.pose.model import WEIGHTS_DIR, HeatPart, PoseModel
 from perception.pose.plausibility import doubt_factor, reference_lengths, skeleton_deviation
 from perception.pose.pose2d_consistency import disagreement_2d, make_consistent
@@ -113,6 +114,7 @@ class PoseEstimator:
         if not isinstance(config.max_views, int) or config.max_views < 0:
             raise ConfigError("pose.max_views", f"must be a whole number >= 0 (0: every view), got {config.max_views!r}")
         self.columns = cube_columns_for(config, rig.court)  # pose.cube_columns, resolved by the court
+        engine = resolve_engine(config.engine)  # pose.engine (torch where onnxruntime is not installed)
         for m in (model, points_model, images_model):
             if m is not None:
                 check_inputs(m.cfg.mode, rig, m.path)
@@ -126,6 +128,8 @@ class PoseEstimator:
         self.points_model = points_model if rig.nodes else None
         self.images_model = images_model if rig.cameras else None
         self.cams = CameraTensors(rig.cameras) if rig.cameras else None
+        for m in {id(m): m for m in (self.model, self.points_model, self.images_model) if m is not None}.values():
+            m.set_engine(engine)
         self.profile_tracker = BodyProfileTracker(config.profile_min_frames)
         self.mirror = MirrorCheck()
         self.track_evidence = TrackEvidence()  # the evidence calibration stage's per-track running means

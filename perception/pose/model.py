@@ -115,12 +115,16 @@ class PoseModel:
         self.calibration = None  # a perception.pose.calibration.ConfidenceCalibration, or None (raw)
         self.device = torch.device("cpu")  # where the network runs (``to``)
         self._folded = None  # (net, its tensors, their versions, the folded plane U-Nets): forward_fused
+        # what runs the plane U-Nets in forward_fused: "torch" | "onnxruntime" (`perception.pose.engine`; the
+        # pose stage sets it from pose.engine, resolved: "torch" where onnxruntime is not installed)
+        self.engine = "torch"
+        self._engine_nets = None  # (the folded plane U-Nets, their ONNX Runtime sessions)
 
     def to(self, device) -> PoseModel:
         """Move the network to ``device`` (``predict`` moves its inputs there and its outputs back)."""
         self.device = torch.device(device)
         self.net.to(self.device)
-        self._folded = None  # made again from the moved weights
+        self._folded = self._engine_nets = None  # made again from the moved weights
         return self
 
     @property
@@ -144,12 +148,41 @@ class PoseModel:
 
         if not (fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu"):
             return None
-        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=True,
-                                      nets=self._folded_planes(), heat_columns=columns)
+        nets, channels_last = self._plane_runners()
+        a, b, c = self.net.plane_maps(occ, heat, project=fused.max_planes, channels_last=channels_last,
+                                      nets=nets, heat_columns=columns)
         skip = uses_skip(self.cfg)
         rel, ent = fused.plane_soft_argmax(a, b, c, heat if skip else None,
                                            float(self.net.skip_gain) if skip else 0.0, self.cfg.cube_m, self.cfg.beta)
         return rel + centres[:, None, :], ent
+
+    def set_engine(self, engine: str) -> None:
+        """Run the plane U-Nets of ``forward_fused`` on ``engine`` ("torch" | "onnxruntime", installed); the
+        ONNX Runtime sessions are made now (~0.4 s each), not in the first frame that needs them."""
+        self.engine = engine
+        from perception.pose import fused
+        from perception.pose.nets import PlaneNet
+
+        if fused.HAVE_NUMBA and isinstance(self.net, PlaneNet) and self.device.type == "cpu":
+            self._plane_runners()
+
+    def _plane_runners(self) -> tuple[list, bool]:
+        """What runs the three plane U-Nets under ``self.engine``, and whether it wants channels-last inputs: the
+        folded copies (torch), or ONNX Runtime sessions of them, made again with them (`engine.onnx_planes`)."""
+        planes = self._folded_planes()
+        if self.engine == "torch":
+            return planes, True
+        if self.engine != "onnxruntime":
+            from perception.errors import ConfigError
+            from perception.pose.engine import ENGINES
+
+            raise ConfigError("pose.engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")
+        c = self._engine_nets
+        if c is None or c[0] is not planes:
+            from perception.pose.engine import onnx_planes
+
+            self._engine_nets = c = (planes, onnx_planes(planes, self.cfg.resolution))
+        return c[1], False
 
     def _folded_planes(self) -> list[torch.nn.Module]:
         """The plane U-Nets with their batch norms folded into the convolutions (`nets.fold_batch_norms`), made
