@@ -15,6 +15,7 @@ Without the ``onnxruntime`` or ``onnx`` package, ``onnxruntime`` falls back to `
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import io
 import logging
@@ -79,12 +80,43 @@ def _export(net: torch.nn.Module, cin: int, size: int) -> bytes:
     buf = io.BytesIO()
     with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notice
-        torch.onnx.export(net, (torch.zeros((2, cin, size, size)),), buf, dynamo=False, input_names=["x"],
-                          output_names=["y"], dynamic_axes={"x": {0: "batch"}, "y": {0: "batch"}}, opset_version=17)
+        torch.onnx.export(
+            net,
+            (torch.zeros((2, cin, size, size)),),
+            buf,
+            dynamo=False,
+            input_names=["x"],
+            output_names=["y"],
+            dynamic_axes={"x": {0: "batch"}, "y": {0: "batch"}},
+            opset_version=17,
+        )
     return buf.getvalue()
 
 
 def onnx_planes(nets: list[torch.nn.Module], size: int) -> list[OrtPlane]:
     """ONNX Runtime sessions of the three plane U-Nets (`nets.UNet2d`, e.g. their folded copies) of a network
-    of ``size`` voxels a side."""
-    return [OrtPlane(net, net.e0[0].in_channels, size) for net in nets]
+    of ``size`` voxels a side; a U-Net with the same weights, input shape and thread count as one made before
+    in this process (the same checkpoint loaded again) gets the session made then."""
+    out = []
+    for net in nets:
+        cin, threads = net.e0[0].in_channels, torch.get_num_threads()
+        key = (_weights_key(net), cin, size, threads)
+        if key not in _SESSIONS:
+            if len(_SESSIONS) >= _MAX_SESSIONS:
+                _SESSIONS.pop(next(iter(_SESSIONS)))
+            _SESSIONS[key] = OrtPlane(net, cin, size, threads)
+        out.append(_SESSIONS[key])
+    return out
+
+
+_SESSIONS: dict[tuple, OrtPlane] = {}  # onnx_planes' sessions by (weights, input channels, size, threads)
+_MAX_SESSIONS = 24
+
+
+def _weights_key(net: torch.nn.Module) -> str:
+    """A digest of every tensor of ``net``'s state (names, shapes, values)."""
+    h = hashlib.sha256()
+    for name, t in net.state_dict().items():
+        h.update(f"{name}{tuple(t.shape)}{t.dtype}".encode())
+        h.update(t.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
