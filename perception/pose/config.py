@@ -138,6 +138,7 @@ class ConsistencyConfig:
 
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
 MIRROR_CHECK_CHOICES = ("auto", "on", "off")  # pose.mirror_check
+ENGINES = ("torch", "onnxruntime")  # pose.engine (perception.pose.engine)
 # pose.cube_columns' default on a football pitch: 16 of the 24 columns, chosen on tuning seed 101 (MPJPE against the
 # whole cube: 20 -0.10, 16 +0.10, 14 +0.64 mm; docs/bench/history/pipeline.md, "Session 20 (ospeed)")
 FOOTBALL_CUBE_COLUMNS = 16
@@ -199,6 +200,12 @@ class PoseConfig:
     plausible_max_deviation: float = 0.4  # largest relative bone deviation of a reported (fitted) pose
     profile_max_deviation: float = 1.0  # a raw pose further off than this does not feed the body profile
     implausible_confidence_scale: float = 0.25  # confidences of an IMPLAUSIBLE pose are multiplied by this
+
+    def validate(self, where: str = "pose") -> None:
+        """Raises ConfigError for a bad ``pose.engine`` when the file is read (the stage checks the rest where
+        it is built)."""
+        if self.engine not in ENGINES:
+            raise ConfigError(f"{where}.engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")
 
 
 def cube_columns_for(config: PoseConfig, court: str) -> int:

@@ -24,10 +24,10 @@ import warnings
 import torch
 
 from perception.errors import ConfigError
+from perception.pose.config import ENGINES
 
 __all__ = ["ENGINES", "have_onnxruntime", "resolve_engine", "OrtPlane", "onnx_planes"]
 
-ENGINES = ("torch", "onnxruntime")  # pose.engine
 log = logging.getLogger(__name__)
 _fallback_noted = False
 

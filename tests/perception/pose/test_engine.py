@@ -90,3 +90,14 @@ def test_the_estimator_runs_its_models_on_the_configured_engine(rig):
     assert model.engine == "torch"
     with pytest.raises(ConfigError, match="pose.engine"):
         PoseEstimator(PoseConfig(engine="gpu"), rig, model)
+
+
+def test_a_bad_engine_in_a_config_file_is_refused_when_read(tmp_path):
+    from perception.config import load_config
+
+    path = tmp_path / "bad.yaml"
+    path.write_text("pose:\n  engine: tensorrt\n")
+    with pytest.raises(ConfigError, match="pose.engine"):
+        load_config(str(path))
+    path.write_text("pose:\n  engine: torch\n")
+    assert load_config(str(path)).pose.engine == "torch"
