@@ -157,8 +157,9 @@ class PoseModel:
         return rel + centres[:, None, :], ent
 
     def set_engine(self, engine: str) -> None:
-        """Run the plane U-Nets of ``forward_fused`` on ``engine`` ("torch" | "onnxruntime", installed); the
-        ONNX Runtime sessions are made now (~0.4 s each), not in the first frame that needs them."""
+        """Run the plane U-Nets of ``forward_fused`` on ``engine`` ("torch" | "onnxruntime", installed); the ONNX
+        Runtime sessions are made now (a process's first export ~1.3 s of CPU, then ~0.1 s a U-Net), not in the
+        first frame that needs them."""
         self.engine = engine
         from perception.pose import fused
         from perception.pose.nets import PlaneNet
