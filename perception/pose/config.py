@@ -138,6 +138,7 @@ class ConsistencyConfig:
 
 TTA_CHOICES = ("none", "flip", "d4")  # pose.tta (perception.pose.model.tta_transforms)
 MIRROR_CHECK_CHOICES = ("auto", "on", "off")  # pose.mirror_check
+ENGINES = ("torch", "onnxruntime")  # pose.engine (perception.pose.engine)
 # pose.cube_columns' default on a football pitch: 16 of the 24 columns, chosen on tuning seed 101 (MPJPE against the
 # whole cube: 20 -0.10, 16 +0.10, 14 +0.64 mm; docs/bench/history/pipeline.md, "Session 20 (ospeed)")
 FOOTBALL_CUBE_COLUMNS = 16
@@ -171,6 +172,10 @@ class PoseConfig:
     # test-time augmentation of the network: "none" | "flip" (2 forwards: + the left/right mirror) | "d4"
     # (8: mirror x quarter turns); joints averaged by sharpness (perception.pose.model.PoseModel.forward_tta)
     tta: str = "none"
+    # what runs the fast network's three plane U-Nets on the CPU: "torch" | "onnxruntime" (ONNX Runtime's CPU
+    # provider, torch when it is not installed; perception.pose.engine, docs/bench/history/pipeline.md,
+    # "Session 23 (engine)")
+    engine: str = "onnxruntime"
     threads: int = 1  # torch threads at run time (2 threads oversubscribe a shared 2-core CPU: 2.7x slower, measured)
     profile_min_frames: int = 5  # frames of history before a body profile is published
     # fit each pose to its track's median bone lengths so far (perception.pose.bonefit): uncertain joints move
@@ -195,6 +200,12 @@ class PoseConfig:
     plausible_max_deviation: float = 0.4  # largest relative bone deviation of a reported (fitted) pose
     profile_max_deviation: float = 1.0  # a raw pose further off than this does not feed the body profile
     implausible_confidence_scale: float = 0.25  # confidences of an IMPLAUSIBLE pose are multiplied by this
+
+    def validate(self, where: str = "pose") -> None:
+        """Raises ConfigError for a bad ``pose.engine`` when the file is read (the stage checks the rest where
+        it is built)."""
+        if self.engine not in ENGINES:
+            raise ConfigError(f"{where}.engine", f"must be one of {', '.join(ENGINES)}, got {self.engine!r}")
 
 
 def cube_columns_for(config: PoseConfig, court: str) -> int:
