@@ -6,6 +6,8 @@ from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig
 from perception.analytics.teamsheet import SheetEntry, TeamSheet
 from perception.geometry.courts import get_court
 
+_KITS = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}  # two teams and the officials
+_PEOPLE = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}  # 10 + 10 players, a referee, 2 assistants
 
 def _crop(kit_bgr, rng, h=40, w=16):
     crop = np.empty((h, w, 3), np.uint8)
@@ -44,8 +46,7 @@ def test_a_third_colour_group_keeps_the_teams_labels():
 
 def test_a_sheet_bounds_the_officials_by_count_colour_and_the_touchlines():
     rng = np.random.default_rng(4)
-    kits = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}
-    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}  # 10 + 10 players, a referee, 2 assistants
+    kits, people = _KITS, _PEOPLE
     shirts = {t: kits[k] for t, k in people.items()} | {5: (45, 45, 70)}  # player 5's kit reads dark
     court = get_court("football")
 
@@ -126,8 +127,7 @@ def test_stats_e2e_names_a_cache_that_is_a_file_before_any_work(tmp_path, capsys
 def test_a_track_that_met_an_official_shows_no_team_for_a_while_when_asked():
     """A tracker swap at the referee (Hawk-Eye sim 22): the player's track takes the referee and keeps the
     player's team until its crops score an official; ``official_contact_m`` withholds it live."""
-    kits = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}
-    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}
+    kits, people = _KITS, _PEOPLE
     court = get_court("football")
 
     def xy(t, k):
@@ -160,8 +160,7 @@ def test_the_track_next_in_line_for_an_empty_official_place_shows_no_team():
     """The referee's crops read like a team's for a while (Hawk-Eye sim 22, 26.8 s: his kit reads between the
     teams'): he loses his place and, under the old rule, shows his track's side vote, a team, until he takes it
     back; next in line for the empty place he now shows no team (``official_doubt``), players untouched."""
-    kits = {0: (30, 200, 240), 1: (40, 40, 200), 2: (20, 20, 20)}
-    people = {t: t % 2 for t in range(1, 21)} | {30: 2, 31: 2, 32: 2}
+    kits, people = _KITS, _PEOPLE
     court = get_court("football")
 
     def xy(t, k):
