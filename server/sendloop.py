@@ -6,6 +6,10 @@ and returns what each call returned: the bytes the kernel took, or -1 (would blo
 hands those viewers to their transports, which retry and report errors their own way). Without numba (or with
 ``COURTSIDE_NO_NUMBA`` set) ``HAVE_COMPILED`` is false and the caller sends per socket from Python.
 
+With ``COURTSIDE_IO_URING=1`` the same sends go through one io_uring submission per call instead
+(``server.uringsend``: the same results, one system call for all the descriptors instead of one each);
+where the kernel refuses io_uring the loop above is used.
+
 The caller must own every descriptor for the whole call (the hub runs it on the event loop's thread, after
 checking in the same step that each connection is open and its transport not closing, so none can be closed
 or reused meanwhile).
@@ -21,6 +25,7 @@ import numpy as np
 __all__ = ["HAVE_COMPILED", "send_all", "warm"]
 
 _FLAGS = socket.MSG_DONTWAIT | socket.MSG_NOSIGNAL
+URING_ENV = "COURTSIDE_IO_URING"
 
 try:  # pragma: no cover - exercised by whichever path is installed
     if os.environ.get("COURTSIDE_NO_NUMBA"):
@@ -47,12 +52,30 @@ except ImportError:  # pragma: no cover
 _warm = False
 
 
+def uring_enabled() -> bool:
+    """Whether ``send_all`` is asked to use io_uring (``COURTSIDE_IO_URING``: 1 on, 0 off; default off)."""
+    return os.environ.get(URING_ENV, "0").strip() not in ("", "0")
+
+
+def _ring():
+    """This process's io_uring sender when it is asked for and the kernel allows it, else None."""
+    if _send_loop is None or not uring_enabled():
+        return None
+    from server.uringsend import sender
+
+    return sender()
+
+
 def warm() -> None:
     """Load (or compile) the loop now, once per process: its first call otherwise takes ~1 s, which would
-    stall the first frame a server or fan-out worker sends."""
+    stall the first frame a server or fan-out worker sends (with io_uring on: the ring and its loops too)."""
     global _warm
     if _send_loop is not None and not _warm:
-        _send_loop(np.empty(0, np.int32), np.frombuffer(b"\0", dtype=np.uint8), np.empty(0, np.intp))  # as send_all calls it
+        empty, one = np.empty(0, np.int32), np.frombuffer(b"\0", dtype=np.uint8)
+        _send_loop(empty, one, np.empty(0, np.intp))  # as send_all calls it
+        ring = _ring()
+        if ring is not None:
+            ring.send_all(np.array([-1], np.int32), b"\0", np.empty(1, np.intp))  # compiles its loops (EBADF)
         _warm = True
 
 
@@ -63,5 +86,9 @@ def send_all(fds: np.ndarray, raw: bytes) -> np.ndarray:
         return out
     if _send_loop is None:
         raise RuntimeError("server.sendloop: numba is not available (the caller sends per socket instead)")
-    _send_loop(fds, np.frombuffer(raw, dtype=np.uint8), out)
+    ring = _ring()
+    if ring is not None:
+        ring.send_all(fds, raw, out)
+    else:
+        _send_loop(fds, np.frombuffer(raw, dtype=np.uint8), out)
     return out
