@@ -98,17 +98,29 @@ class UringSender:
         self.sq_entries, self.cq_entries = int(p[0]), int(p[1])
         sq_off, cq_off = p[10:20], p[20:30]
         size = max(int(sq_off[6]) + self.sq_entries * 4, int(cq_off[5]) + self.cq_entries * 16)
-        self._ring = mmap.mmap(fd, size, mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0),
-                               mmap.PROT_READ | mmap.PROT_WRITE, offset=0)
-        self._sqes = mmap.mmap(fd, self.sq_entries * 64, mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0),
-                               mmap.PROT_READ | mmap.PROT_WRITE, offset=_OFF_SQES)
+        self._ring = mmap.mmap(
+            fd,
+            size,
+            mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0),
+            mmap.PROT_READ | mmap.PROT_WRITE,
+            offset=0,
+        )
+        self._sqes = mmap.mmap(
+            fd,
+            self.sq_entries * 64,
+            mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0),
+            mmap.PROT_READ | mmap.PROT_WRITE,
+            offset=_OFF_SQES,
+        )
         ring = np.frombuffer(self._ring, dtype=np.uint32)
-        self.sq_tail = ring[sq_off[1] // 4:][:1]
+        self.sq_tail = ring[sq_off[1] // 4 :][:1]
         self.sq_mask = int(ring[sq_off[2] // 4])
-        ring[sq_off[6] // 4:][: self.sq_entries] = np.arange(self.sq_entries, dtype=np.uint32)  # slot i -> entry i
-        self.cq_head, self.cq_tail = ring[cq_off[0] // 4:][:1], ring[cq_off[1] // 4:][:1]
+        ring[sq_off[6] // 4 :][: self.sq_entries] = np.arange(
+            self.sq_entries, dtype=np.uint32
+        )  # slot i -> entry i
+        self.cq_head, self.cq_tail = ring[cq_off[0] // 4 :][:1], ring[cq_off[1] // 4 :][:1]
         self.cq_mask = int(ring[cq_off[2] // 4])
-        cqes = np.frombuffer(self._ring, dtype=np.uint8)[int(cq_off[5]):][: self.cq_entries * 16]
+        cqes = np.frombuffer(self._ring, dtype=np.uint8)[int(cq_off[5]) :][: self.cq_entries * 16]
         self.cq64, self.cq32 = cqes.view(np.uint64), cqes.view(np.uint32)
         sq = np.frombuffer(self._sqes, dtype=np.uint8)
         sq[:] = 0
@@ -132,8 +144,15 @@ class UringSender:
         """Submit the ``count`` entries just written and wait until each has completed."""
         to_submit, done = count, 0
         while done < count:
-            ret = _libc.syscall(_ENTER, ctypes.c_long(self.fd), ctypes.c_long(to_submit), ctypes.c_long(count - done),
-                                _GETEVENTS, None, _ZERO)
+            ret = _libc.syscall(
+                _ENTER,
+                ctypes.c_long(self.fd),
+                ctypes.c_long(to_submit),
+                ctypes.c_long(count - done),
+                _GETEVENTS,
+                None,
+                _ZERO,
+            )
             if ret < 0:
                 e = ctypes.get_errno()
                 if e not in (errno.EINTR, errno.EAGAIN, errno.EBUSY):
