@@ -35,7 +35,7 @@ _ENTER_GETEVENTS = 1
 _FEAT_SINGLE_MMAP = 1
 _OFF_SQES = 0x10000000
 _FLAGS = socket.MSG_DONTWAIT | socket.MSG_NOSIGNAL
-_RING_ENTRIES = 4096  # sends per submission (larger fan-outs go in several)
+_RING_ENTRIES = 256  # sends per submission; more go in several, with a preemption point between
 
 try:  # pragma: no cover - exercised by whichever path is installed
     if os.environ.get("COURTSIDE_NO_NUMBA"):
