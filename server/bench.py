@@ -44,6 +44,7 @@ from server.loadgen import SCHEDULERS
 from server.metrics import Metrics
 from server.pool import PoolHub, WorkerPool, proc_cpu_seconds
 from server.runner import SourceRunner
+from server.sendloop import send_path
 from server.source import SimulatedSource
 
 __all__ = ["add_arguments", "run", "bench_once"]
@@ -295,6 +296,7 @@ async def bench_once(n: int, mode: str, *, rate: float, players: int, seconds: f
         await srv.server.stop()
     out = _figures(srv, w, n=n, mode=mode, workers=workers, rate=rate, seconds=seconds, stalled=stalled, poll=poll)
     out["loadgen_sched"] = sched
+    out["send_path"] = send_path()  # how the compiled fan-out reaches the kernel (server.sendloop)
     return out
 
 

@@ -6,9 +6,9 @@ and returns what each call returned: the bytes the kernel took, or -1 (would blo
 hands those viewers to their transports, which retry and report errors their own way). Without numba (or with
 ``COURTSIDE_NO_NUMBA`` set) ``HAVE_COMPILED`` is false and the caller sends per socket from Python.
 
-With ``COURTSIDE_IO_URING=1`` the same sends go through one io_uring submission per call instead
-(``server.uringsend``: the same results, one system call for all the descriptors instead of one each);
-where the kernel refuses io_uring the loop above is used.
+By default the same sends go through io_uring instead (``server.uringsend``: the same results, one system
+call per 256 descriptors instead of one each); ``COURTSIDE_IO_URING=0`` keeps the loop above, which is also
+used where the kernel refuses io_uring.
 
 The caller must own every descriptor for the whole call (the hub runs it on the event loop's thread, after
 checking in the same step that each connection is open and its transport not closing, so none can be closed
@@ -22,10 +22,11 @@ import socket
 
 import numpy as np
 
-__all__ = ["HAVE_COMPILED", "send_all", "warm"]
+__all__ = ["HAVE_COMPILED", "send_all", "send_path", "warm"]
 
 _FLAGS = socket.MSG_DONTWAIT | socket.MSG_NOSIGNAL
 URING_ENV = "COURTSIDE_IO_URING"
+URING_DEFAULT = "1"  # measured lower in every side-by-side round (docs/bench/history/stream-workers.md)
 
 try:  # pragma: no cover - exercised by whichever path is installed
     if os.environ.get("COURTSIDE_NO_NUMBA"):
@@ -53,8 +54,8 @@ _warm = False
 
 
 def uring_enabled() -> bool:
-    """Whether ``send_all`` is asked to use io_uring (``COURTSIDE_IO_URING``: 1 on, 0 off; default off)."""
-    return os.environ.get(URING_ENV, "0").strip() not in ("", "0")
+    """Whether ``send_all`` is asked to use io_uring (``COURTSIDE_IO_URING``: 1 on, the default; 0 off)."""
+    return os.environ.get(URING_ENV, URING_DEFAULT).strip() not in ("", "0")
 
 
 def _ring():
@@ -64,6 +65,13 @@ def _ring():
     from server.uringsend import sender
 
     return sender()
+
+
+def send_path() -> str:
+    """``io_uring``, ``send`` (the compiled per-socket loop) or ``python`` (no numba: per socket from Python)."""
+    if _send_loop is None:
+        return "python"
+    return "io_uring" if _ring() is not None else "send"
 
 
 def warm() -> None:
@@ -86,9 +94,14 @@ def send_all(fds: np.ndarray, raw: bytes) -> np.ndarray:
         return out
     if _send_loop is None:
         raise RuntimeError("server.sendloop: numba is not available (the caller sends per socket instead)")
+    buf = np.frombuffer(raw, dtype=np.uint8)
     ring = _ring()
-    if ring is not None:
-        ring.send_all(fds, raw, out)
-    else:
-        _send_loop(fds, np.frombuffer(raw, dtype=np.uint8), out)
+    if ring is None:
+        _send_loop(fds, buf, out)
+    elif not ring.send_all(fds, raw, out):  # refused by the kernel: the rest with send(2)
+        left = np.flatnonzero(out == -2)
+        if len(left):
+            res = np.empty(len(left), dtype=np.intp)
+            _send_loop(np.ascontiguousarray(fds[left]), buf, res)
+            out[left] = res
     return out

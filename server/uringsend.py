@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import logging
 import mmap
 import os
 import socket
@@ -27,7 +28,9 @@ import threading
 
 import numpy as np
 
-__all__ = ["UringSender", "available", "sender"]
+__all__ = ["PENDING", "UringSender", "available", "sender"]
+
+log = logging.getLogger(__name__)
 
 _SYS_SETUP, _SYS_ENTER = 425, 426  # x86-64 and arm64 alike (the io_uring numbers are shared)
 _OP_SEND = 26  # IORING_OP_SEND
@@ -35,6 +38,8 @@ _ENTER_GETEVENTS = 1
 _FEAT_SINGLE_MMAP = 1
 _OFF_SQES = 0x10000000
 _FLAGS = socket.MSG_DONTWAIT | socket.MSG_NOSIGNAL
+_RETRY = (errno.EINTR, errno.EAGAIN, errno.EBUSY)
+PENDING = -2  # in ``out``: not sent (the ring was refused before it)
 _RING_ENTRIES = 256  # sends per submission; more go in several, with a preemption point between
 
 try:  # pragma: no cover - exercised by whichever path is installed
@@ -127,44 +132,68 @@ class UringSender:
         self.sq32, self.sq64 = sq.view(np.uint32), sq.view(np.uint64)
         self.pid = os.getpid()
         self.lock = threading.Lock()
+        self.broken = False
 
-    def send_all(self, fds: np.ndarray, raw: bytes, out: np.ndarray) -> None:
+    def send_all(self, fds: np.ndarray, raw: bytes, out: np.ndarray) -> bool:
         """Send ``raw`` to each socket in ``fds`` (int32) without blocking; each call's result into ``out``
-        (intp): the bytes taken, or -1 (would block, or an error)."""
+        (intp): the bytes taken, or -1 (would block, or an error). False when the kernel refused a submission
+        (the ring is then closed for good): the descriptors not sent to have ``PENDING`` in ``out``."""
         buf = np.frombuffer(raw, dtype=np.uint8)
         ptr, n = buf.ctypes.data, len(fds)
         step = min(self.sq_entries, self.cq_entries)
+        out[:n] = PENDING
         with self.lock:
+            if self.broken:
+                return False
             for start in range(0, n, step):
                 count = min(step, n - start)
                 _fill(self.sq32, self.sq64, self.sq_tail, self.sq_mask, fds, start, count, ptr, len(buf))
-                self._submit_and_reap(count, out)
+                if not self._submit_and_reap(count, out):
+                    return False
+        return True
 
-    def _submit_and_reap(self, count: int, out: np.ndarray) -> None:
-        """Submit the ``count`` entries just written and wait until each has completed."""
-        to_submit, done = count, 0
-        while done < count:
-            ret = _libc.syscall(
-                _ENTER,
-                ctypes.c_long(self.fd),
-                ctypes.c_long(to_submit),
-                ctypes.c_long(count - done),
-                _GETEVENTS,
-                None,
-                _ZERO,
-            )
-            if ret < 0:
-                e = ctypes.get_errno()
-                if e not in (errno.EINTR, errno.EAGAIN, errno.EBUSY):
-                    raise OSError(e, f"io_uring_enter: {os.strerror(e)}")
-            else:
-                to_submit -= ret
+    def _enter(self, to_submit: int, wait: int) -> int:
+        """``io_uring_enter``: submit ``to_submit`` entries, then wait for ``wait`` completions; the number
+        submitted, or -errno."""
+        flags = _GETEVENTS if wait else _ZERO
+        ret = _libc.syscall(
+            _ENTER, ctypes.c_long(self.fd), ctypes.c_long(to_submit), ctypes.c_long(wait), flags, None, _ZERO
+        )
+        return ret if ret >= 0 else -ctypes.get_errno()
+
+    def _submit_and_reap(self, count: int, out: np.ndarray) -> bool:
+        """Submit the ``count`` entries just written, then wait until each has completed (sends that do not
+        wait complete inside the submitting call, so the wait is rarely needed). False, with the ring
+        closed, when the kernel refused to take entries: those were not sent."""
+        submitted = done = 0
+        while submitted < count:  # the kernel stops a submission at an entry it fails (a bad descriptor)
+            ret = self._enter(count - submitted, 0)
+            if ret < 0 and -ret not in _RETRY:
+                self.broken = True  # the entries left in the ring are never submitted
+                log.warning(
+                    "io_uring_enter refused a submission (%s); sending with send(2) from now on",
+                    os.strerror(-ret),
+                )
+                return False
+            submitted += max(ret, 0)
             done += _reap(self.cq64, self.cq32, self.cq_head, self.cq_tail, self.cq_mask, out)
+        while done < count:
+            ret = self._enter(0, count - done)
+            if ret < 0 and -ret not in _RETRY:
+                raise RuntimeError(
+                    f"io_uring_enter: waiting for sends already submitted: {os.strerror(-ret)}"
+                )
+            done += _reap(self.cq64, self.cq32, self.cq_head, self.cq_tail, self.cq_mask, out)
+        return True
 
     def close(self) -> None:
-        self._ring.close()
-        self._sqes.close()
-        os.close(self.fd)
+        """Unmap the ring and close it (the ring is not usable after)."""
+        with self.lock:
+            self.broken = True
+            self.sq_tail = self.cq_head = self.cq_tail = self.cq64 = self.cq32 = self.sq32 = self.sq64 = None
+            self._ring.close()  # no numpy view of it is left
+            self._sqes.close()
+            os.close(self.fd)
 
 
 _sender: UringSender | None = None
@@ -175,9 +204,12 @@ def sender() -> UringSender | None:
     """This process's ring (made on first use), or None where io_uring or numba is not available."""
     global _sender, _failed_pid
     pid = os.getpid()
-    if _sender is not None and _sender.pid == pid:
+    if _sender is not None and _sender.pid == pid and not _sender.broken:
         return _sender
     if not _COMPILED or _failed_pid == pid:
+        return None
+    if _sender is not None and _sender.pid == pid:  # refused a submission
+        _failed_pid = pid
         return None
     try:
         _sender = UringSender()

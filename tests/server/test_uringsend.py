@@ -1,0 +1,173 @@
+"""The fan-out's sends through one io_uring submission (``server.uringsend``): the same results as the
+per-socket loop, over real sockets."""
+
+from __future__ import annotations
+
+import socket
+
+import numpy as np
+import pytest
+
+from server import sendloop, uringsend
+from server.fanwrite import binary_frame, fan_out
+from server.sendloop import HAVE_COMPILED, send_all
+from tests.server.test_fanout import _drain
+from tests.server.test_sendloop import _viewers
+
+needs_uring = pytest.mark.skipif(
+    not (HAVE_COMPILED and uringsend.available()), reason="numba or io_uring is not available here"
+)
+
+
+def _full_socket(raw: bytes):
+    """A socket pair whose writing end takes nothing more."""
+    full, peer = socket.socketpair()
+    full.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+    full.setblocking(False)
+    try:
+        while True:
+            full.send(raw)
+    except BlockingIOError:
+        pass
+    return full, peer
+
+
+@needs_uring
+@pytest.mark.parametrize("entries", [4096, 2])  # one submission; several (more sockets than ring entries)
+def test_ring_reports_each_socket_as_the_loop_does(entries):
+    ring = uringsend.UringSender(entries)
+    raw = bytes(range(256)) * 40
+    ok, ok_peer = socket.socketpair()
+    full, full_peer = _full_socket(raw)
+    gone, gone_peer = socket.socketpair()
+    gone_peer.close()  # EPIPE: -1, and no SIGPIPE takes the process down
+    try:
+        fds = np.array([ok.fileno(), full.fileno(), gone.fileno(), 1 << 20, ok.fileno()], np.int32)
+        out = np.full(len(fds), 7, np.intp)
+        assert ring.send_all(fds, raw, out)
+        # sent; would block (not waited for); broken pipe; not a descriptor; sent
+        assert out.tolist() == [len(raw), -1, -1, -1, len(raw)]
+        assert _drain(ok_peer) == raw + raw
+    finally:
+        ring.close()
+        for s in (ok, ok_peer, full, full_peer, gone):
+            s.close()
+
+
+@needs_uring
+def test_ring_reports_a_partial_send():
+    ring = uringsend.UringSender(8)
+    a, b = socket.socketpair()
+    a.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+    a.setblocking(False)
+    raw = bytes(range(256)) * 4000  # more than the socket takes at once
+    try:
+        out = np.empty(1, np.intp)
+        ring.send_all(np.array([a.fileno()], np.int32), raw, out)
+        assert 0 < out[0] < len(raw)
+        assert _drain(b) == raw[: out[0]]
+    finally:
+        ring.close()
+        a.close()
+        b.close()
+
+
+@needs_uring
+def test_many_frames_arrive_whole_and_in_order(monkeypatch):
+    monkeypatch.setenv(sendloop.URING_ENV, "1")
+    pairs = [socket.socketpair() for _ in range(40)]
+    frames = [bytes([i]) * (300 + 7 * i) for i in range(30)]
+    try:
+        fds = np.array([a.fileno() for a, _ in pairs], np.int32)
+        for f in frames:
+            assert (send_all(fds, f) == len(f)).all()
+        for _, b in pairs:
+            assert _drain(b) == b"".join(frames)
+    finally:
+        for a, b in pairs:
+            a.close()
+            b.close()
+
+
+@needs_uring
+def test_fan_out_over_the_ring_sends_every_viewer_the_same_bytes(monkeypatch):
+    monkeypatch.setenv(sendloop.URING_ENV, "1")
+    assert sendloop._ring() is not None
+    pairs, clients = _viewers(6, broken=2)
+    msgs = [bytes([i]) * 900 for i in range(5)]
+    try:
+        for i, m in enumerate(msgs):
+            assert fan_out(clients, m, limit=1 << 30, t_us=i) == (6, 0)
+        want = b"".join(binary_frame(m) for m in msgs)
+        for k, (_a, b) in enumerate(pairs):
+            if k == 2:  # the failed sends went to its transport, which reports the error its own way
+                assert bytes(clients[k].conn.transport.buffer) == want
+                continue
+            assert _drain(b) == want and not clients[k].conn.transport.buffer
+    finally:
+        for a, b in pairs:
+            a.close()
+            b.close()
+
+
+@pytest.mark.skipif(not HAVE_COMPILED, reason="numba is not installed")
+def test_the_loop_is_used_when_off_or_refused(monkeypatch):
+    monkeypatch.setenv(sendloop.URING_ENV, "0")
+    assert not sendloop.uring_enabled() and sendloop._ring() is None
+    monkeypatch.setenv(sendloop.URING_ENV, "1")
+
+    def refuse(*_a, **_k):
+        raise OSError(1, "io_uring_setup: Operation not permitted")
+
+    monkeypatch.setattr(uringsend, "_sender", None)
+    monkeypatch.setattr(uringsend, "_failed_pid", -1)
+    monkeypatch.setattr(uringsend, "UringSender", refuse)
+    assert sendloop._ring() is None and not uringsend.available()
+    a, b = socket.socketpair()
+    try:
+        assert send_all(np.array([a.fileno()], np.int32), b"frame").tolist() == [5]  # the per-socket loop
+        assert b.recv(16) == b"frame"
+    finally:
+        a.close()
+        b.close()
+
+
+@needs_uring
+def test_warm_compiles_the_ring_loops(monkeypatch):
+    monkeypatch.setenv(sendloop.URING_ENV, "1")
+    monkeypatch.setattr(sendloop, "_warm", False)
+    sendloop.warm()
+    loaded = len(uringsend._fill.signatures), len(uringsend._reap.signatures)
+    assert loaded[0] >= 1 and loaded[1] >= 1
+    a, b = socket.socketpair()
+    try:
+        assert send_all(np.array([a.fileno()], np.int32), b"frame").tolist() == [5]
+        now = len(uringsend._fill.signatures), len(uringsend._reap.signatures)
+        assert now == loaded  # no compile at the first frame
+    finally:
+        a.close()
+        b.close()
+
+
+@needs_uring
+def test_a_refused_submission_falls_back_to_the_loop(monkeypatch):
+    monkeypatch.setenv(sendloop.URING_ENV, "1")
+    ring = uringsend.UringSender(8)
+    monkeypatch.setattr(uringsend, "_sender", ring)
+    monkeypatch.setattr(uringsend, "_failed_pid", -1)
+    monkeypatch.setattr(ring, "_enter", lambda to_submit, wait: -1)  # EPERM, as a seccomp filter answers
+    pairs = [socket.socketpair() for _ in range(3)]
+    try:
+        fds = np.array([a.fileno() for a, _ in pairs], np.int32)
+        assert send_all(fds, b"frame").tolist() == [5, 5, 5]  # sent once each, by the per-socket loop
+        assert ring.broken and uringsend.sender() is None and sendloop._ring() is None
+        for _, b in pairs:
+            assert b.recv(16) == b"frame"
+            b.setblocking(False)
+            with pytest.raises(BlockingIOError):
+                b.recv(16)  # nothing twice
+    finally:
+        ring.close()
+        for a, b in pairs:
+            a.close()
+            b.close()
