@@ -60,19 +60,19 @@ try:  # pragma: no cover - exercised by whichever path is installed
             sq32[w + 6] = size  # len
             sq32[w + 7] = _FLAGS  # msg_flags
             sq64[slot * 8 + 4] = start + k  # user_data: the descriptor's index
-        sq_tail[0] = tail + count
+        sq_tail[0] = (tail + count) & 0xFFFFFFFF  # the ring's indices are u32 and wrap
 
     @numba.njit(cache=True, nogil=True)
     def _reap(cq64, cq32, cq_head, cq_tail, mask, out):  # pragma: no cover - compiled
         """Results of the completions posted so far into ``out`` (by user_data); how many."""
-        head = cq_head[0]
-        tail = cq_tail[0]
+        head = np.int64(cq_head[0])
+        tail = np.int64(cq_tail[0])
         n = 0
         while head != tail:
             slot = head & mask
             res = np.int32(cq32[slot * 4 + 2])
             out[cq64[slot * 2]] = res if res >= 0 else -1
-            head += 1
+            head = (head + 1) & 0xFFFFFFFF  # u32, wraps with the kernel's tail
             n += 1
         cq_head[0] = head
         return n
@@ -162,9 +162,9 @@ class UringSender:
         return ret if ret >= 0 else -ctypes.get_errno()
 
     def _submit_and_reap(self, count: int, out: np.ndarray) -> bool:
-        """Submit the ``count`` entries just written, then wait until each has completed (sends that do not
-        wait complete inside the submitting call, so the wait is rarely needed). False, with the ring
-        closed, when the kernel refused to take entries: those were not sent."""
+        """Submit the ``count`` entries just written, then wait until each submitted one has completed (sends
+        that do not wait complete inside the submitting call, so the wait is rarely needed). False, with the
+        ring closed, when the kernel refused to take entries: those were not sent."""
         submitted = done = 0
         while submitted < count:  # the kernel stops a submission at an entry it fails (a bad descriptor)
             ret = self._enter(count - submitted, 0)
@@ -174,17 +174,17 @@ class UringSender:
                     "io_uring_enter refused a submission (%s); sending with send(2) from now on",
                     os.strerror(-ret),
                 )
-                return False
+                break
             submitted += max(ret, 0)
             done += _reap(self.cq64, self.cq32, self.cq_head, self.cq_tail, self.cq_mask, out)
-        while done < count:
-            ret = self._enter(0, count - done)
+        while done < submitted:
+            ret = self._enter(0, submitted - done)
             if ret < 0 and -ret not in _RETRY:
                 raise RuntimeError(
                     f"io_uring_enter: waiting for sends already submitted: {os.strerror(-ret)}"
                 )
             done += _reap(self.cq64, self.cq32, self.cq_head, self.cq_tail, self.cq_mask, out)
-        return True
+        return not self.broken
 
     def close(self) -> None:
         """Unmap the ring and close it (the ring is not usable after)."""

@@ -171,3 +171,23 @@ def test_a_refused_submission_falls_back_to_the_loop(monkeypatch):
         for a, b in pairs:
             a.close()
             b.close()
+
+
+@pytest.mark.skipif(not HAVE_COMPILED, reason="numba is not installed")
+def test_completions_are_read_across_the_u32_wrap():
+    cqes = np.zeros(4 * 16, np.uint8)
+    cq64, cq32 = cqes.view(np.uint64), cqes.view(np.uint32)
+    for slot, index, res in [(3, 5, 1187), (0, 2, -11), (1, 0, 9)]:  # (ring slot, viewer index, result)
+        cq64[slot * 2], cq32[slot * 4 + 2] = index, np.uint32(res & 0xFFFFFFFF)
+    head, tail = np.array([(1 << 32) - 1], np.uint32), np.array([2], np.uint32)  # 3 completions past the wrap
+    out = np.full(6, 7, np.intp)
+    assert uringsend._reap(cq64, cq32, head, tail, 3, out) == 3
+    assert head[0] == 2 and out.tolist() == [9, 7, -1, 7, 7, 1187]
+    sq = np.zeros(4 * 64, np.uint8)
+    sq_tail = np.array([(1 << 32) - 2], np.uint32)
+    uringsend._fill(
+        sq.view(np.uint32), sq.view(np.uint64), sq_tail, 3, np.arange(10, 13, dtype=np.int32), 0, 3, 4096, 100
+    )
+    assert sq_tail[0] == 1  # wrapped
+    assert [int(sq.view(np.uint32)[slot * 16 + 1]) for slot in (2, 3, 0)] == [10, 11, 12]  # fds in ring order
+    assert int(sq.view(np.uint64)[2 * 8 + 4]) == 0 and int(sq.view(np.uint64)[0 * 8 + 4]) == 2  # user_data
