@@ -82,8 +82,11 @@ def _ns(pid: str) -> float:
 
 
 def _counters(pid: int, ksoftirqd: list[str]) -> dict:
-    return {"process": time.process_time_ns() * 1e-9, "ksoftirqd": sum(_ns(p) for p in ksoftirqd),
-            "receiver": _ns(str(pid))}
+    return {
+        "process": time.process_time_ns() * 1e-9,
+        "ksoftirqd": sum(_ns(p) for p in ksoftirqd),
+        "receiver": _ns(str(pid)),
+    }
 
 
 def measure(n: int, frames: int, pause: float, entries: int, size: int) -> dict:
@@ -132,11 +135,18 @@ def measure(n: int, frames: int, pause: float, entries: int, size: int) -> dict:
             c.close()
     med = {k: round(float(np.median(v)) / n / 1000, 3) for k, v in thread.items()}
     per = {k: {q: round(v / frames / n * 1e6, 3) for q, v in d.items()} for k, d in between.items()}
-    return {"clients": n, "frames": frames, "pause_s": pause, "entries": entries, "bytes": size,
-            "thread_us_per_send": med, "thread_ratio": round(med["io_uring"] / med["send"], 3),
-            "between_frames_us_per_send": per,
-            "process_ratio": round(per["io_uring"]["process"] / per["send"]["process"], 3),
-            "load": [round(x, 2) for x in os.getloadavg()[:2]]}
+    return {
+        "clients": n,
+        "frames": frames,
+        "pause_s": pause,
+        "entries": entries,
+        "bytes": size,
+        "thread_us_per_send": med,
+        "thread_ratio": round(med["io_uring"] / med["send"], 3),
+        "between_frames_us_per_send": per,
+        "process_ratio": round(per["io_uring"]["process"] / per["send"]["process"], 3),
+        "load": [round(x, 2) for x in os.getloadavg()[:2]],
+    }
 
 
 def _comm(pid: str) -> str:
@@ -150,13 +160,19 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--clients", type=int, default=1000, help="sockets (default 1000)")
     ap.add_argument("--frames", type=int, default=100, help="frames measured per path (default 100)")
-    ap.add_argument("--pause", type=float, default=0.1, help="seconds between frames of one path (default 0.1)")
+    ap.add_argument(
+        "--pause", type=float, default=0.1, help="seconds between frames of one path (default 0.1)"
+    )
     ap.add_argument("--entries", type=int, default=256, help="io_uring sends per submission (default 256)")
     ap.add_argument("--bytes", type=int, default=1187, help="frame size (default 1187: bench stream's frame)")
     ap.add_argument("--json", action="store_true", help="print the figures as one line of JSON")
     args = ap.parse_args(argv)
-    for name, v, lo, hi in (("--clients", args.clients, 1, 20000), ("--frames", args.frames, 1, 100000),
-                            ("--entries", args.entries, 1, 32768), ("--bytes", args.bytes, 1, 65536)):
+    for name, v, lo, hi in (
+        ("--clients", args.clients, 1, 20000),
+        ("--frames", args.frames, 1, 100000),
+        ("--entries", args.entries, 1, 32768),
+        ("--bytes", args.bytes, 1, 65536),
+    ):
         if not lo <= v <= hi:
             print(f"stream_send_ab: {name} must be in {lo}..{hi}, got {v}", file=sys.stderr)
             return 2
@@ -173,8 +189,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(r))
     else:
-        print(f"{r['clients']} sockets, {r['frames']} frames: send {r['thread_us_per_send']['send']} us, io_uring "
-              f"{r['thread_us_per_send']['io_uring']} us a send (x{r['thread_ratio']}); process x{r['process_ratio']}")
+        print(
+            f"{r['clients']} sockets, {r['frames']} frames: send {r['thread_us_per_send']['send']} us, io_uring "
+            f"{r['thread_us_per_send']['io_uring']} us a send (x{r['thread_ratio']}); process x{r['process_ratio']}"
+        )
     return 0
 
 

@@ -99,7 +99,9 @@ def send_all(fds: np.ndarray, raw: bytes) -> np.ndarray:
     if ring is None:
         _send_loop(fds, buf, out)
     elif not ring.send_all(fds, raw, out):  # refused by the kernel: the rest with send(2)
-        left = np.flatnonzero(out == -2)
+        from server.uringsend import PENDING
+
+        left = np.flatnonzero(out == PENDING)
         if len(left):
             res = np.empty(len(left), dtype=np.intp)
             _send_loop(np.ascontiguousarray(fds[left]), buf, res)
