@@ -336,6 +336,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set-weights", nargs="+", type=float, default=None, metavar="W",
                         help="--objective evidence: one weight per --data set in the evidence stage's fit (default: "
                              "1 each; every set then weighs the same)")
+    parser.add_argument("--subjects", nargs="+", default=None, metavar="NAME",
+                        help="--objective evidence: one subject (or source) name per --data set; the report adds "
+                             "leave-one-subject-out ECE, per set and per joint (every set of a subject left out of "
+                             "both stages' fits together)")
     parser.add_argument("--cache", default=None,
                         help="--objective evidence: a directory for each set's extracted evidence (refits skip the "
                              "network; keyed by checkpoint contents, set directory and --max-samples)")
@@ -393,6 +397,8 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     if getattr(args, "set_weights", None) is not None and getattr(args, "objective", "pooled") != "evidence":
         raise ConfigError("--set-weights", "weights the evidence stage's sets: needs --objective evidence")
+    if getattr(args, "subjects", None) is not None and getattr(args, "objective", "pooled") != "evidence":
+        raise ConfigError("--subjects", "names the evidence stage's sets' subjects: needs --objective evidence")
     if getattr(args, "objective", "pooled") == "minimax":
         return _run_minimax(args)
     if getattr(args, "objective", "pooled") == "evidence":

@@ -7,7 +7,9 @@ feature. Then the per-joint Platt map on all sets together (as ``--objective poo
 a weighted logistic regression (each set the same total weight, a small ridge) over the standardised features
 and one offset per joint, on the joints the Platt map leaves above 0. The report gives each set's ECE under the
 Platt map alone and with the stage, in sample and left out (the stage refitted without that set: how it does on
-a set it has not seen), and each set's reliability diagram.
+a set it has not seen; leave-one-set-out: the Platt map refitted without it too), each set's reliability diagram,
+and with ``--subjects`` (one name per set) leave-one-subject-out: the Platt map and the stage refitted without every
+set of the set's subject (the honest estimate for a subject no set has shown), per set and per joint.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from perception.pose.calibration import (
     calibration_path,
     correct_joints,
     fit_platt,
+    per_joint_calibration,
     reliability,
     reported_confidence,
 )
@@ -255,6 +258,69 @@ def _platt_of(use: list[EvidenceSet], threshold_mm: float, meta: dict) -> Confid
     return fit_platt(raw, np.concatenate([s.correct for s in use]), threshold_mm, meta)
 
 
+def _loso_subject(
+    sets: list[EvidenceSet],
+    subjects: list[str],
+    names,
+    threshold_mm: float,
+    l2: float,
+    balance: bool,
+    w: list[float],
+) -> list[dict]:
+    """Per set (in order): its ECE and per-joint calibration with the Platt map and the stage both refitted
+    without every set of its subject (``subjects``: one name per set; a subject with all the sets: no entry)."""
+    out: list[dict] = [{} for _ in sets]
+    for g in dict.fromkeys(subjects):
+        keep = [i for i, name in enumerate(subjects) if name != g]
+        if not keep:
+            continue
+        others = [sets[i] for i in keep]
+        platt = _platt_of(others, threshold_mm, {})
+        stage = _fit_stage(platt, others, names, l2, balance, [w[i] for i in keep])
+        for i, name in enumerate(subjects):
+            if name == g:
+                rep = _stage_conf(platt, sets[i], stage)
+                out[i] = {
+                    "ece_loso_subject": round(_ece(rep, sets[i].correct), 4),
+                    "joints_loso_subject": per_joint_calibration(rep, sets[i].correct),
+                }
+    return out
+
+
+def _set_row(
+    cal: ConfidenceCalibration,
+    sets: list[EvidenceSet],
+    k: int,
+    names,
+    threshold_mm: float,
+    fit: tuple[float, bool, list[float]],
+    leave_out: bool,
+) -> dict:
+    """Set ``k``'s report row: in sample, left out of the stage, left out of both (``fit``: l2, balance, weights)."""
+    l2, balance, w = fit
+    s = sets[k]
+    rep = _stage_conf(cal, s, cal.evidence)
+    row = {
+        "samples": len(s.raw_conf),
+        "accuracy": round(float(s.correct.mean()), 4),
+        "ece_platt": round(_ece(_stage_conf(cal, s, None), s.correct), 4),
+        "ece": round(_ece(rep, s.correct), 4),
+        "mean_confidence": round(float(rep.mean()), 4),
+    }
+    if leave_out and len(sets) > 1:
+        others = [t for i, t in enumerate(sets) if i != k]
+        ow = [x for i, x in enumerate(w) if i != k]
+        row["ece_left_out"] = round(
+            _ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)), s.correct), 4
+        )
+        loso = _platt_of(others, threshold_mm, {})
+        row["ece_loso"] = round(
+            _ece(_stage_conf(loso, s, _fit_stage(loso, others, names, l2, balance, ow)), s.correct), 4
+        )
+    row["reliability"] = reliability(rep, s.correct)
+    return row
+
+
 def fit_all(
     sets: list[EvidenceSet],
     names,
@@ -264,41 +330,33 @@ def fit_all(
     leave_out: bool = True,
     balance: bool = True,
     set_weights: list[float] | None = None,
+    subjects: list[str] | None = None,
 ) -> tuple[ConfidenceCalibration, dict]:
     """Platt on all sets, the evidence stage on top; the report (per-set ECE in sample, left out: the stage
-    refitted without the set, and leave-one-set-out: the Platt map and the stage both refitted without it)."""
+    refitted without the set, leave-one-set-out: the Platt map and the stage both refitted without it, and with
+    ``subjects``, one name per set, leave-one-subject-out: both refitted without every set of its subject)."""
     w = list(set_weights) if set_weights is not None else [1.0] * len(sets)
     cal = _platt_of(sets, threshold_mm, meta)
     cal.evidence = _fit_stage(cal, sets, names, l2, balance, w)
-    rows = {}
-    for k, s in enumerate(sets):
-        rep = _stage_conf(cal, s, cal.evidence)
-        row = {
-            "samples": len(s.raw_conf),
-            "accuracy": round(float(s.correct.mean()), 4),
-            "ece_platt": round(_ece(_stage_conf(cal, s, None), s.correct), 4),
-            "ece": round(_ece(rep, s.correct), 4),
-            "mean_confidence": round(float(rep.mean()), 4),
-        }
-        if leave_out and len(sets) > 1:
-            others = [t for i, t in enumerate(sets) if i != k]
-            ow = [x for i, x in enumerate(w) if i != k]
-            row["ece_left_out"] = round(
-                _ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)), s.correct), 4
-            )
-            loso = _platt_of(others, threshold_mm, {})
-            row["ece_loso"] = round(
-                _ece(_stage_conf(loso, s, _fit_stage(loso, others, names, l2, balance, ow)), s.correct), 4
-            )
-        row["reliability"] = reliability(rep, s.correct)
-        rows[s.name] = row
-    return cal, {
+    rows = {
+        s.name: _set_row(cal, sets, k, names, threshold_mm, (l2, balance, w), leave_out)
+        for k, s in enumerate(sets)
+    }
+    out = {
         "sets": rows,
         "worst_ece": max(r["ece"] for r in rows.values()),
         "worst_ece_left_out": max((r.get("ece_left_out", 0.0) for r in rows.values()), default=0.0),
         "worst_ece_loso": max((r.get("ece_loso", 0.0) for r in rows.values()), default=0.0),
         "worst_ece_platt": max(r["ece_platt"] for r in rows.values()),
     }
+    if subjects is not None:
+        for s, extra in zip(
+            sets, _loso_subject(sets, subjects, names, threshold_mm, l2, balance, w), strict=True
+        ):
+            rows[s.name].update(extra)
+        out["subjects"] = {s.name: g for s, g in zip(sets, subjects, strict=True)}
+        out["worst_ece_loso_subject"] = max(r.get("ece_loso_subject", 0.0) for r in rows.values())
+    return cal, out
 
 
 def _set_weights(args: argparse.Namespace) -> list[float] | None:
@@ -309,6 +367,20 @@ def _set_weights(args: argparse.Namespace) -> list[float] | None:
     if w is not None and (len(w) != len(args.data) or not all(x > 0 for x in w)):
         raise ConfigError("--set-weights", f"needs one weight > 0 per --data set ({len(args.data)}), got {w}")
     return None if w is None else [float(x) for x in w]
+
+
+def _subjects(args: argparse.Namespace) -> list[str] | None:
+    """``--subjects``: None, or one name per ``--data`` set naming at least two subjects (ConfigError otherwise)."""
+    from perception.errors import ConfigError
+
+    g = getattr(args, "subjects", None)
+    if g is None:
+        return None
+    if len(g) != len(args.data):
+        raise ConfigError("--subjects", f"needs one name per --data set ({len(args.data)}), got {len(g)}")
+    if len(set(g)) < 2:
+        raise ConfigError("--subjects", "needs at least two subjects to leave one out")
+    return [str(x) for x in g]
 
 
 def run_evidence(args: argparse.Namespace) -> int:
@@ -328,6 +400,7 @@ def run_evidence(args: argparse.Namespace) -> int:
         if not Path(d).is_dir():
             raise ConfigError("--data", f"{d} is not a directory")
     weights = _set_weights(args)
+    subjects = _subjects(args)
     cache = Path(args.cache) if getattr(args, "cache", None) else None
     if cache is not None and cache.exists() and not cache.is_dir():
         raise ConfigError("--cache", f"{cache} exists and is not a directory")
@@ -345,12 +418,13 @@ def run_evidence(args: argparse.Namespace) -> int:
     }
     if weights is not None:
         meta["set_weights"] = list(weights)
-    cal, rep = fit_all(sets, names, args.threshold_mm, meta, set_weights=weights)
+    cal, rep = fit_all(sets, names, args.threshold_mm, meta, set_weights=weights, subjects=subjects)
     out = Path(args.out) if args.out else calibration_path(args.model)
     out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
     per = ", ".join(
         f"{k} {v['ece_platt']:.3f} -> {v['ece']:.3f} (left out {v.get('ece_left_out', v['ece']):.3f}, "
-        f"leave-one-set-out {v.get('ece_loso', v['ece']):.3f})"
+        f"leave-one-set-out {v.get('ece_loso', v['ece']):.3f}"
+        + (f", leave-one-subject-out {v['ece_loso_subject']:.3f})" if "ece_loso_subject" in v else ")")
         for k, v in rep["sets"].items()
     )
     print(

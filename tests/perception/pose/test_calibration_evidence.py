@@ -268,3 +268,40 @@ def test_track_features_are_causal_running_means():
     np.testing.assert_allclose(
         live.means([7], vals[3:4]), [[3.0, 2.0]]
     )  # frame 3: the same as over the samples
+
+
+def test_leave_one_subject_out_leaves_every_set_of_the_subject_out_together(tmp_path):
+    rng = np.random.default_rng(6)
+
+    def one(name, acc, S=300):  # a set whose joints are right with probability ``acc``, the net says 0.7 on all
+        feats = np.zeros((S, NUM_JOINTS, len(FEATURES)))
+        return EvidenceSet(name, np.full((S, NUM_JOINTS), 0.7), rng.uniform(size=(S, NUM_JOINTS)) < acc,
+                           np.ones(S), feats)
+
+    # subject "odd" has two sets: left out one set at a time its twin still speaks for it; left out together,
+    # only the subject "good" does (about 0.9 said, 0.3 right)
+    sets = [one("g1", 0.9), one("g2", 0.9), one("odd1", 0.3), one("odd2", 0.3)]
+    _, rep = fit_all(sets, ("logit_conf",), 50.0, {}, subjects=["good", "good", "odd", "odd"])
+    odd = rep["sets"]["odd1"]
+    assert odd["ece_loso_subject"] > 0.5 and odd["ece_loso"] < odd["ece_loso_subject"] - 0.1
+    others = sets[:2]
+    platt = _platt_of(others, 50.0, {})
+    conf = _stage_conf(platt, sets[2], _fit_stage(platt, others, ("logit_conf",), 1e-4, True, None))
+    assert odd["ece_loso_subject"] == pytest.approx(_ece(conf, sets[2].correct), abs=1e-4)
+    joints = odd["joints_loso_subject"]
+    assert set(joints) == set(JOINT_NAMES)
+    assert all(j["mean_confidence"] > j["accuracy"] + 0.4 for j in joints.values())  # over-confident, each joint
+    assert rep["worst_ece_loso_subject"] == max(r["ece_loso_subject"] for r in rep["sets"].values())
+    assert rep["subjects"] == {"g1": "good", "g2": "good", "odd1": "odd", "odd2": "odd"}
+    _, plain = fit_all(sets, ("logit_conf",), 50.0, {})
+    assert "worst_ece_loso_subject" not in plain and "ece_loso_subject" not in plain["sets"]["g1"]
+    base = dict(features=None, agreement=False, data=[str(tmp_path)] * 2, cache=None, set_weights=None)
+    for subjects, why in ((["a"], "one name per"), (["a", "a"], "at least two")):
+        with pytest.raises(ConfigError, match=why) as err:
+            run_evidence(argparse.Namespace(**base, subjects=subjects))
+        assert "--subjects" in str(err.value)
+    from perception.pose.calibration import run
+
+    pooled = argparse.Namespace(**base, subjects=["a", "b"], threshold_mm=50.0, objective="pooled")
+    with pytest.raises(ConfigError, match="needs --objective evidence"):
+        run(pooled)
