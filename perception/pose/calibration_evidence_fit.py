@@ -383,6 +383,17 @@ def _subjects(args: argparse.Namespace) -> list[str] | None:
     return [str(x) for x in g]
 
 
+def _summary(rep: dict) -> str:
+    """The report's per-set ECEs in one line."""
+    per = ", ".join(
+        f"{k} {v['ece_platt']:.3f} -> {v['ece']:.3f} (left out {v.get('ece_left_out', v['ece']):.3f}, "
+        f"leave-one-set-out {v.get('ece_loso', v['ece']):.3f}"
+        + (f", leave-one-subject-out {v['ece_loso_subject']:.3f})" if "ece_loso_subject" in v else ")")
+        for k, v in rep["sets"].items()
+    )
+    return f"ECE Platt -> stage: {per}"
+
+
 def run_evidence(args: argparse.Namespace) -> int:
     """The command's ``--objective evidence`` (`perception.pose.calibration.run`)."""
     from perception.errors import ConfigError
@@ -421,16 +432,7 @@ def run_evidence(args: argparse.Namespace) -> int:
     cal, rep = fit_all(sets, names, args.threshold_mm, meta, set_weights=weights, subjects=subjects)
     out = Path(args.out) if args.out else calibration_path(args.model)
     out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
-    per = ", ".join(
-        f"{k} {v['ece_platt']:.3f} -> {v['ece']:.3f} (left out {v.get('ece_left_out', v['ece']):.3f}, "
-        f"leave-one-set-out {v.get('ece_loso', v['ece']):.3f}"
-        + (f", leave-one-subject-out {v['ece_loso_subject']:.3f})" if "ece_loso_subject" in v else ")")
-        for k, v in rep["sets"].items()
-    )
-    print(
-        f"train calibration: evidence stage on {len(sets)} sets; ECE Platt -> stage: {per} -> {out}",
-        file=sys.stderr,
-    )
+    print(f"train calibration: evidence stage on {len(sets)} sets; {_summary(rep)} -> {out}", file=sys.stderr)
     if args.json:
         print(
             json.dumps(
