@@ -57,6 +57,10 @@ class TeamConfig:
     official_gap: float = 15.0  # distance of a third colour group from both teams to count as officials
     min_official_tracks: int = 2  # ... and the tracks it must hold (one odd track is noise, not a referee)
     refit_frames: int = 50  # re-cluster the tracks' colours this often
+    # each refit after the first refit_settle frames moves a team's centre only this share of the way to the new
+    # fit (1: all the way; a centre that jumps at a refit flips the side of a player whose kit lies between)
+    refit_step: float = 1.0
+    refit_settle: int = 100
     min_frames: int = 1  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
     min_votes: float = 5.0  # ... and by at least this many
@@ -96,6 +100,8 @@ class TeamConfig:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
         if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
             raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
+        if not 0 < self.refit_step <= 1:
+            raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if self.history < 1 or self.refit_frames < 1:
             raise ConfigError("teams.history" if self.history < 1 else "teams.refit_frames", "must be >= 1")
 
@@ -397,7 +403,10 @@ class TeamClassifier:
         x = np.stack([np.median(np.asarray(tc.recent), axis=0) for tc in ready])
         labels, centres = self._cluster(x)
         counts = np.bincount(labels, minlength=len(centres))
-        self._centres = self._name(centres, counts)
+        old, self._centres = self._centres, self._name(centres, counts)
+        step = self.config.refit_step
+        if step < 1.0 and self._frames > self.config.refit_settle:
+            self._centres = {t: old[t] + step * (c - old[t]) if t in old else c for t, c in self._centres.items()}
 
     def _cluster(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(labels, centres) of the tracks' colours: two teams, or two teams and the officials. With

@@ -80,3 +80,31 @@ def test_a_recorded_game_gives_no_team_just_before_a_track_was_taken_for_an_offi
     clf._tracks[7] = tc
     assert [clf.recorded_team(7, f) for f in (30, 39, 40, 49, 50, 80)] == \
         [1, 1, TEAM_UNKNOWN, TEAM_UNKNOWN, TEAM_OFFICIAL, TEAM_OFFICIAL]
+
+
+def test_mean_pooling_keeps_a_kit_read_two_ways_on_its_side_where_the_median_flips():
+    # each frame: 2 of 5 crops read the kit (-1), 3 read the other team's (+0.8, e.g. the arms' skin)
+    scores = np.array([-1.0, -1.0, 0.8, 0.8, 0.8])
+    med, mean = SideSegments(team=0, starts=[0], teams=[0]), SideSegments(team=0, starts=[0], teams=[0])
+    for k in range(1, 40):
+        med.update(k, scores, SegmentConfig())
+        mean.update(k, scores, SegmentConfig(pool="mean"))
+    assert med.team == 1 and mean.team == 0 and mean.starts == [0]
+
+
+def test_refit_step_moves_a_jumping_centre_a_bounded_share_of_the_way():
+    rng = np.random.default_rng(2)
+    people = {t: t % 2 for t in range(1, 11)}
+    moved = {}
+    for step in (1.0, 0.2):
+        clf = TeamClassifier(TeamConfig(officials=False, refit_step=step, refit_frames=50, refit_settle=100,
+                                        history=20))
+        for k, frame in enumerate(_frames(rng, people, 200)):
+            if k >= 150:  # from frame 150 on, team 1's kit reads 20 units lighter in every crop (lighting)
+                frame = {t: [c + np.array([20.0, 0, 0]) if people[t] == 1 else c for c in cols]
+                         for t, cols in frame.items()}
+            clf.observe(frame)
+        lab = min(clf.kit_lab.values(), key=lambda c: float(np.linalg.norm(c[1:] - KITS[1][1:])))
+        moved[step] = float(lab[0] - KITS[1][0])
+    assert moved[1.0] > 15.0  # the refit at frame 200 jumps to the new fit
+    assert 2.0 < moved[0.2] < 6.0  # one step of 20 % of the way
