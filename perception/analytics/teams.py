@@ -58,8 +58,9 @@ class TeamConfig:
     min_official_tracks: int = 2  # ... and the tracks it must hold (one odd track is noise, not a referee)
     refit_frames: int = 50  # re-cluster the tracks' colours this often
     # each refit after the first refit_settle frames moves a team's centre only this share of the way to the new
-    # fit (1: all the way; a centre that jumps at a refit flips the side of a player whose kit lies between)
-    refit_step: float = 1.0
+    # fit, a new group (the officials) taken whole (1: all the way; a centre that jumps at a refit flips the side
+    # of a player whose kit lies between: procedural 405's black kit, L 30 -> 49 -> 25)
+    refit_step: float = 0.2
     refit_settle: int = 100
     min_frames: int = 1  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
