@@ -9,7 +9,10 @@ to an id swap); the tracks' colours are clustered with k-means (k = 3 when a thi
 the officials (a team sheet can say there are none: ``officials`` False, and a far third group is then left
 out of the teams' fit; ``officials`` True forces k = 3). Clusters are re-fitted every ``refit_frames``
 frames and matched to the previous ones (Hungarian on centroid distance, whatever the number of clusters: a
-third group that appears is the officials, the teams keep their labels), so labels stay put. A track's
+third group that appears is the officials, the teams keep their labels), so labels stay put; after the first
+``refit_settle`` frames a refit moves each matched centre only ``refit_step`` of the way to the new fit (a
+centre that jumps at a refit flips every player whose kit reads between; the live product keeps whole refits,
+``LiveTeamsConfig.refit_step``). A track's
 side between the two teams is a run of segments split at change points (``perception.analytics.team_segments``:
 a CUSUM on where its crops lie between the two kits; no team until the evidence is sure; a tracker swap to a
 player of the other team is found within about half a second live, and a recorded game, ``recorded_team``,

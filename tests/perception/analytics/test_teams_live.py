@@ -168,7 +168,7 @@ def test_measured_profiles_keep_their_body_and_get_the_team():
 
 
 @pytest.mark.parametrize("key,value", [("sample_every", 0), ("views", 0), ("queue_frames", 0),
-                                       ("officials", "maybe"), ("kit_step", 300)])
+                                       ("officials", "maybe"), ("kit_step", 300), ("refit_step", 0.0)])
 def test_bad_config_names_its_key(key, value):
     with pytest.raises(ConfigError, match=f"teams.{key}"):
         LiveTeamsConfig(**{key: value})
@@ -187,3 +187,13 @@ def test_the_official_doubt_setting_reaches_the_live_classifier():
     for on in (True, False):
         live = LiveTeams(LiveTeamsConfig(official_doubt=on), SimpleNamespace(cameras=[]), threaded=False)
         assert live.classifier.config.official_doubt is on
+
+
+def test_the_live_refit_step_is_its_own_setting_and_whole_by_default():
+    from perception.analytics.teams import TeamConfig
+
+    assert TeamConfig().refit_step == 0.2  # the recorded teams' centres move a bounded step
+    for step in (1.0, 0.2):
+        live = LiveTeams(LiveTeamsConfig(refit_step=step), SimpleNamespace(cameras=[]), threaded=False)
+        assert live.classifier.config.refit_step == step
+    assert LiveTeamsConfig().refit_step == 1.0
