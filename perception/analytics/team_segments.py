@@ -31,15 +31,10 @@ class SegmentConfig:
     threshold: float = 2.5  # the CUSUM's alarm: summed evidence (less drift) towards the other team
     clip: float = 1.5  # a frame's evidence is clipped to this (one odd frame weighs at most this)
     min_segment: int = 40  # recorded: a segment this short between two of the other team is undone (frames)
-    # a frame's evidence from its crops: "median" of their scores, or "mean" of the scores each clipped first (a
-    # kit that reads two ways, e.g. its shirt in some views and the arms' skin in others, leans to its share)
-    pool: str = "median"
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
 
-        if self.pool not in ("median", "mean"):
-            raise ConfigError("teams.segments.pool", f"must be median or mean, got {self.pool!r}")
         if self.min_segment < 0:
             raise ConfigError("teams.segments.min_segment", f"must be >= 0, got {self.min_segment!r}")
         for name in ("start", "drift", "threshold", "clip"):
@@ -74,9 +69,7 @@ class SideSegments:
         """Add one frame's crop scores (``side_score``), its evidence scaled by ``weight``; returns the live team."""
         if len(scores) == 0:
             return self.team
-        e = float(np.clip(np.median(scores), -cfg.clip, cfg.clip)) if cfg.pool == "median" \
-            else float(np.mean(np.clip(scores, -cfg.clip, cfg.clip)))
-        e *= weight
+        e = float(np.clip(np.median(scores), -cfg.clip, cfg.clip)) * weight
         if self.first < 0:
             self.first = frame
         if self.team == _UNKNOWN:

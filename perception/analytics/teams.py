@@ -108,6 +108,8 @@ class TeamConfig:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
         if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
             raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
+        if not self.contact_m >= 0 or not 0 <= self.contact_weight <= 1:
+            raise ConfigError("teams.contact_m", "contact_m must be >= 0 and contact_weight in [0, 1]")
         if not 0 < self.refit_step <= 1:
             raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if self.history < 1 or self.refit_frames < 1:

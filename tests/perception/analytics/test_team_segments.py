@@ -82,16 +82,6 @@ def test_a_recorded_game_gives_no_team_just_before_a_track_was_taken_for_an_offi
         [1, 1, TEAM_UNKNOWN, TEAM_UNKNOWN, TEAM_OFFICIAL, TEAM_OFFICIAL]
 
 
-def test_mean_pooling_keeps_a_kit_read_two_ways_on_its_side_where_the_median_flips():
-    # each frame: 2 of 5 crops read the kit (-1), 3 read the other team's (+0.8, e.g. the arms' skin)
-    scores = np.array([-1.0, -1.0, 0.8, 0.8, 0.8])
-    med, mean = SideSegments(team=0, starts=[0], teams=[0]), SideSegments(team=0, starts=[0], teams=[0])
-    for k in range(1, 40):
-        med.update(k, scores, SegmentConfig())
-        mean.update(k, scores, SegmentConfig(pool="mean"))
-    assert med.team == 1 and mean.team == 0 and mean.starts == [0]
-
-
 def test_refit_step_moves_a_jumping_centre_a_bounded_share_of_the_way():
     rng = np.random.default_rng(2)
     people = {t: t % 2 for t in range(1, 11)}
