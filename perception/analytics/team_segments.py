@@ -65,11 +65,11 @@ class SideSegments:
     teams: list[int] = field(default_factory=list)  # ... and its team
     lags: list[int] = field(default_factory=list)  # frames from each change point to its detection
 
-    def update(self, frame: int, scores: np.ndarray, cfg: SegmentConfig, weight: float = 1.0) -> int:
-        """Add one frame's crop scores (``side_score``), its evidence scaled by ``weight``; returns the live team."""
+    def update(self, frame: int, scores: np.ndarray, cfg: SegmentConfig) -> int:
+        """Add one frame's crop scores (``side_score``); returns the live team."""
         if len(scores) == 0:
             return self.team
-        e = float(np.clip(np.median(scores), -cfg.clip, cfg.clip)) * weight
+        e = float(np.clip(np.median(scores), -cfg.clip, cfg.clip))
         if self.first < 0:
             self.first = frame
         if self.team == _UNKNOWN:

@@ -65,10 +65,6 @@ class TeamConfig:
     # of a player whose kit lies between: procedural 405's black kit, L 30 -> 49 -> 25)
     refit_step: float = 0.2
     refit_settle: int = 100
-    # > 0: a frame's side evidence of a track within contact_m (m) of another observed track weighs contact_weight
-    # (its crops may show the other player: procedural 99's grey kit read black in a knot); needs positions
-    contact_m: float = 0.0
-    contact_weight: float = 0.3
     min_frames: int = 1  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
     min_votes: float = 5.0  # ... and by at least this many
@@ -108,8 +104,6 @@ class TeamConfig:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
         if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
             raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
-        if not self.contact_m >= 0 or not 0 <= self.contact_weight <= 1:
-            raise ConfigError("teams.contact_m", "contact_m must be >= 0 and contact_weight in [0, 1]")
         if not 0 < self.refit_step <= 1:
             raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if self.history < 1 or self.refit_frames < 1:
@@ -247,9 +241,8 @@ class TeamClassifier:
         if not self._centres or self._frames % self.config.refit_frames == 0:
             self._refit()
         if self._centres:
-            near = self._in_contact(xy or {})
             for tid, cols in scaled.items():
-                self._vote(self._tracks[tid], cols, self.config.contact_weight if tid in near else 1.0)
+                self._vote(self._tracks[tid], cols)
         if self._officials:
             self._place_officials(scaled, xy or {})
         for tid in scaled:
@@ -372,23 +365,14 @@ class TeamClassifier:
         """Frames from each side change point to its live detection, over every track."""
         return [lag for tc in self._tracks.values() for lag in tc.seg.lags]
 
-    def _in_contact(self, xy: dict[int, tuple[float, float]]) -> set[int]:
-        """The tracks within ``contact_m`` of another observed track this frame (none when off or without positions)."""
-        if self.config.contact_m <= 0 or len(xy) < 2:
-            return set()
-        ids = list(xy)
-        p = np.asarray([xy[t] for t in ids], np.float64)
-        d = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(len(ids)) * 1e9
-        return {int(t) for t, m in zip(ids, d.min(axis=1), strict=True) if m <= self.config.contact_m}
-
-    def _vote(self, tc: _TrackColour, cols: list[np.ndarray], weight: float = 1.0) -> None:
+    def _vote(self, tc: _TrackColour, cols: list[np.ndarray]) -> None:
         """This frame's crops: the side between the two teams (change points), and without a sheet's
         officials the vote over every colour cluster (a third cluster: the officials)."""
         if tc.n < self.config.min_frames or not cols:
             return
         if 0 in self._centres and 1 in self._centres:
             tc.seg.update(self._frames, side_score(np.stack(cols), self._centres[0], self._centres[1]),
-                          self.config.segments, weight)
+                          self.config.segments)
         if self._officials:
             return  # a sheet's officials: placed by _place_officials
         teams = list(self._centres)

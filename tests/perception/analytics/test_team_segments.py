@@ -98,22 +98,3 @@ def test_refit_step_moves_a_jumping_centre_a_bounded_share_of_the_way():
         moved[step] = float(lab[0] - KITS[1][0])
     assert moved[1.0] > 15.0  # the refit at frame 200 jumps to the new fit
     assert 2.0 < moved[0.2] < 6.0  # one step of 20 % of the way
-
-
-def test_contact_weight_keeps_a_track_on_its_side_while_a_neighbour_covers_its_crops():
-    rng = np.random.default_rng(3)
-    people = {t: t % 2 for t in range(1, 11)}
-    xy = {t: (3.0 * t, 0.0) for t in people}
-    final = {}
-    for contact in (0.0, 1.0):
-        clf = TeamClassifier(TeamConfig(officials=False, contact_m=contact))
-        for k, frame in enumerate(_frames(rng, people, 111)):
-            pos = dict(xy)
-            if 80 <= k < 110:  # track 1 beside track 2 (0.5 m), its crops showing track 2's kit
-                pos[1] = (xy[2][0] - 0.5, 0.0)
-                frame[1] = [KITS[people[2]] + rng.normal(0, 3.0, 3) for _ in range(2)]
-            live = clf.observe(frame, pos)[1]
-            if k == 60:
-                before = live
-        final[contact] = live == before and clf.teams()[1] == before  # live, at frame 110 and the end
-    assert final == {0.0: False, 1.0: True}
