@@ -9,7 +9,10 @@ to an id swap); the tracks' colours are clustered with k-means (k = 3 when a thi
 the officials (a team sheet can say there are none: ``officials`` False, and a far third group is then left
 out of the teams' fit; ``officials`` True forces k = 3). Clusters are re-fitted every ``refit_frames``
 frames and matched to the previous ones (Hungarian on centroid distance, whatever the number of clusters: a
-third group that appears is the officials, the teams keep their labels), so labels stay put. A track's
+third group that appears is the officials, the teams keep their labels), so labels stay put; after the first
+``refit_settle`` frames a refit moves each matched centre only ``refit_step`` of the way to the new fit (a
+centre that jumps at a refit flips every player whose kit reads between; the live product keeps whole refits,
+``LiveTeamsConfig.refit_step``). A track's
 side between the two teams is a run of segments split at change points (``perception.analytics.team_segments``:
 a CUSUM on where its crops lie between the two kits; no team until the evidence is sure; a tracker swap to a
 player of the other team is found within about half a second live, and a recorded game, ``recorded_team``,
@@ -57,6 +60,11 @@ class TeamConfig:
     official_gap: float = 15.0  # distance of a third colour group from both teams to count as officials
     min_official_tracks: int = 2  # ... and the tracks it must hold (one odd track is noise, not a referee)
     refit_frames: int = 50  # re-cluster the tracks' colours this often
+    # each refit after the first refit_settle frames moves a team's centre only this share of the way to the new
+    # fit, a new group (the officials) taken whole (1: all the way; a centre that jumps at a refit flips the side
+    # of a player whose kit lies between: procedural 405's black kit, L 30 -> 49 -> 25)
+    refit_step: float = 0.2
+    refit_settle: int = 100
     min_frames: int = 1  # a track votes only after this many crops
     hysteresis: float = 1.5  # another team's votes must exceed the current team's this many times
     min_votes: float = 5.0  # ... and by at least this many
@@ -96,6 +104,8 @@ class TeamConfig:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
         if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
             raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
+        if not 0 < self.refit_step <= 1:
+            raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if self.history < 1 or self.refit_frames < 1:
             raise ConfigError("teams.history" if self.history < 1 else "teams.refit_frames", "must be >= 1")
 
@@ -397,7 +407,10 @@ class TeamClassifier:
         x = np.stack([np.median(np.asarray(tc.recent), axis=0) for tc in ready])
         labels, centres = self._cluster(x)
         counts = np.bincount(labels, minlength=len(centres))
-        self._centres = self._name(centres, counts)
+        old, self._centres = self._centres, self._name(centres, counts)
+        step = self.config.refit_step
+        if step < 1.0 and self._frames > self.config.refit_settle:
+            self._centres = {t: old[t] + step * (c - old[t]) if t in old else c for t, c in self._centres.items()}
 
     def _cluster(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(labels, centres) of the tracks' colours: two teams, or two teams and the officials. With
