@@ -56,7 +56,9 @@ class RetroConfig:
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
-    undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
+    undo_passing: bool = True  # a track's identity that leaves it for under passing_s and comes back: never left
+    # the passing change's limit (s): how long the identity may be away, and held before and after; None: settle_s
+    passing_s: float | None = None
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
     earlier_holders: bool = True  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them
@@ -71,9 +73,15 @@ class RetroConfig:
         for name in ("window_s", "contact_m", "gap_s", "held_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"retro.{name}", f"must be > 0, got {getattr(self, name)!r}")
-        for name in ("settle_s", "brief_s", "contact_slack_s"):
-            if not getattr(self, name) >= 0:
+        for name in ("settle_s", "brief_s", "contact_slack_s", "passing_s"):
+            if getattr(self, name) is not None and not getattr(self, name) >= 0:
                 raise ConfigError(f"retro.{name}", f"must be >= 0, got {getattr(self, name)!r}")
+
+
+    @property
+    def passing_limit_s(self) -> float:
+        """The passing change's limit: ``passing_s``, or ``settle_s`` where it is None."""
+        return self.settle_s if self.passing_s is None else self.passing_s
 
 
 @dataclass(frozen=True)
@@ -195,14 +203,14 @@ def passing(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
     the module docstring)."""
     cfg = config or RetroConfig()
     frame, track, ids = _columns(samples, rate_hz)
-    gap, settle = max(1, round(cfg.gap_s * rate_hz)), round(cfg.settle_s * rate_hz)
+    gap, settle = max(1, round(cfg.gap_s * rate_hz)), round(cfg.passing_limit_s * rate_hz)
     order = np.lexsort((frame, track))
     f, tr, i = frame[order], track[order], ids[order]
     cut = np.flatnonzero((tr[1:] != tr[:-1]) | (i[1:] != i[:-1]) | (np.diff(f) > gap)) + 1
     starts, ends = np.r_[0, cut], np.r_[cut, len(f)] - 1  # runs of one identity on one track, no gap
     first, last = int(f.min()), int(f.max())
 
-    def steady(r: int) -> bool:  # a run held settle_s, or up to the recording's start or end
+    def steady(r: int) -> bool:  # a run held the limit, or up to the recording's start or end
         return f[ends[r]] - f[starts[r]] >= settle or f[starts[r]] == first or f[ends[r]] == last
 
     fixed = i.copy()

@@ -57,7 +57,7 @@ from perception.identity.kit_swaps import KitSwapConfig
 from perception.identity.retro import RetroConfig, retro_correct
 from perception.identity.swap_back import SwapBackConfig, undo_swap_backs
 from perception.identity.tracklets import TrackletConfig, relabel_tracklets
-from perception.tools.analytics.e2e_args import add_correction_switches
+from perception.tools.analytics.e2e_args import add_correction_switches, add_retro_arguments, retro_config
 from perception.tools.analytics.e2e_kits import kit_swap_step
 from perception.tracking.config import TrackingConfig
 from perception.types import Tracks
@@ -401,6 +401,7 @@ def add_arguments(parser) -> None:
                              "the default; 1.5 on the Hawk-Eye tuning games: 14 -> 0 official frames in a team, "
                              "live right team 0.03-0.35 points lower: docs/bench/history/analytics-e2e.md)")
     add_correction_switches(parser)
+    add_retro_arguments(parser)
     parser.add_argument("--refollow-s", type=float, default=None, metavar="S",
                         help="tracking.refollow_s for this run: a track that left off the court is followed again by "
                              "an outer-band box within reach of its last match up to S s later (0: never; default: "
@@ -462,6 +463,9 @@ def run(args) -> int:
     if args.refollow_s is not None and not args.refollow_s >= 0:
         print("courtside eval stats-e2e: error: --refollow-s must be >= 0", file=sys.stderr)
         return 2
+    if args.passing_s is not None and not args.passing_s >= 0:
+        print("courtside eval stats-e2e: error: --passing-s must be >= 0", file=sys.stderr)
+        return 2
     if args.cache and Path(args.cache).exists() and not Path(args.cache).is_dir():
         print(f"courtside eval stats-e2e: error: --cache {args.cache}: exists and is not a directory", file=sys.stderr)
         return 2
@@ -480,7 +484,7 @@ def run(args) -> int:
 
     res = run_e2e(args.source, args.seconds, args.seed, args.cache, progress, dist_pct=args.distance_pct,
                   top_mps=args.top_speed_mps, kit_teams=args.kit_teams,
-                  retro=None if args.no_retro else RetroConfig(earlier_holders=not args.no_earlier_holders),
+                  retro=retro_config(args),
                   gap_s=args.gap_s,
                   team_sheet=None if args.no_team_sheet else args.team_sheet,
                   tracklets=TrackletConfig() if args.tracklets else None,

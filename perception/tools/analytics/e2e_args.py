@@ -34,3 +34,21 @@ def add_correction_switches(parser) -> None:
     """The recorded-stats corrections' ``--no-...`` switches (``CORRECTION_SWITCHES``)."""
     for flag, text in CORRECTION_SWITCHES:
         parser.add_argument(flag, action="store_true", help=text)
+
+
+def add_retro_arguments(parser) -> None:
+    """The retro-correction's settings that ``eval stats-e2e`` exposes (``retro.passing_s``)."""
+    parser.add_argument("--passing-s", type=float, default=None, metavar="S",
+                        help="retro.passing_s: an identity that leaves a track for at most S seconds and comes back, "
+                             "held at least S before and after, is taken never to have left (a passing change; "
+                             "default: retro.settle_s, 2 s; docs/bench/history/analytics-e2e.md, "
+                             "\"Session 24 (passing)\")")
+
+
+def retro_config(args):
+    """The ``RetroConfig`` of the parsed arguments (None: ``--no-retro``); a bad value raises ConfigError."""
+    from perception.identity.retro import RetroConfig
+
+    if args.no_retro:
+        return None
+    return RetroConfig(earlier_holders=not args.no_earlier_holders, passing_s=args.passing_s)
