@@ -255,3 +255,44 @@ def test_contact_slack_carries_a_change_through_a_short_drift_apart(slack_s, fir
     fixed = retro_correct(_side_by_side(), RATE, RetroConfig(contact_slack_s=slack_s))
     t1 = fixed[(fixed.track_id == 1) & (fixed.player_id == 2)]
     assert int(round(t1.t.min() * RATE)) == first
+
+
+def _crossed_then_exchanged(at=110, back=135):
+    """Players a and b cross at frame 80 (0.4 m apart; b then walks) and the tracker keeps each on its own track;
+    the layer exchanges identities 1 and 2 at ``at`` and takes it back at ``back`` (procedural 403: 2.4 s)."""
+    t, a, b = _paths()
+    rows = []
+    for k in range(len(t)):
+        wrong = at <= k < back
+        rows.append((t[k], 2 if wrong else 1, *a[k], 1))
+        rows.append((t[k], 1 if wrong else 2, *b[k], 2))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), a, b
+
+
+def test_passing_s_undoes_a_longer_exchange_the_layer_took_back():
+    df, a, b = _crossed_then_exchanged()  # 2.5 s wrong: over settle_s, under passing_s = 3
+    old = retro_correct(df, RATE)  # passing_s None: settle_s's 2 s, the exchange carried back to the crossing
+    fixed = retro_correct(df, RATE, RetroConfig(passing_s=3.0))
+    errs = {}
+    for ident, path in ((1, a), (2, b)):
+        mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == 200 and np.linalg.norm(mine - path, axis=1).max() < 1e-9
+        truth = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        errs[ident] = abs(_distance(old, ident) - truth) / truth
+    assert max(errs.values()) > 0.02  # the old limit: off by more than the 2 % goal
+    assert (retro_correct(df, RATE, RetroConfig(passing_s=2.0)).to_numpy() == old.to_numpy()).all()
+
+
+def test_passing_s_is_the_hold_needed_before_and_after_too():
+    df, _, _ = _exchanged(at=110, back=135, before=85)  # identity 1 held 2.5 s before the change: under 3
+    ids = passing(df, RATE, RetroConfig(passing_s=3.0))
+    assert (ids == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
+    df, _, _ = _exchanged(at=110, back=135)
+    assert (passing(df, RATE, RetroConfig(passing_s=3.0)) == passing(df, RATE, RetroConfig(settle_s=3.0))).all()
+    assert (passing(df, RATE, RetroConfig(passing_s=3.0)) != df["player_id"].to_numpy()).sum() == 50
+
+
+def test_a_bad_passing_s_names_the_key():
+    with pytest.raises(ConfigError, match="retro.passing_s"):
+        RetroConfig(passing_s=-0.5)
+    assert RetroConfig(settle_s=1.5).passing_limit_s == 1.5 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
