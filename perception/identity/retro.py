@@ -30,13 +30,16 @@ layer's last word, which nothing after it can take back (procedural 73: an excha
 on.
 
 A **passing change** (``undo_passing``) is one the layer takes back: a track's identity A gives way to
-another — or to several in turn — for at most ``settle_s`` and then A comes back to the same track (its
-samples never more than ``gap_s`` apart), A having held the track at least ``settle_s`` before and after
+another — or to several in turn — for at most ``passing_s`` (None: ``settle_s``) and then A comes back to the
+same track (its samples never more than ``gap_s`` apart), A having held the track at least ``passing_s`` before
+and after
 (or from the recording's start / to its end: in a scrum, where identities pass through a track on their
 way elsewhere, the layer's changes are left to the carrying back below). The track is taken to have followed A's player throughout, and its samples in between are
 given A back, first, before the lasting changes are carried; such a sample wins a frame it shares with
 another track's sample of A (that track held A only while the layer was wrong). On the tuning games these
-were two tracks exchanging identities for 1-2 s and exchanging back, each track on its own player all along.
+were two tracks exchanging identities for 1-2 s and exchanging back, each track on its own player all along;
+procedural 403's was 2.4 s, over ``settle_s``, and carried back 5 s to the tracks' earlier contact (a passing
+limit of its own: docs/bench/history/analytics-e2e.md, "Session 24 (passing)").
 """
 
 from __future__ import annotations

@@ -45,10 +45,11 @@ def add_retro_arguments(parser) -> None:
                              "\"Session 24 (passing)\")")
 
 
-def retro_config(args):
+def retro_config(args):  # -> RetroConfig | None
     """The ``RetroConfig`` of the parsed arguments (None: ``--no-retro``); a bad value raises ConfigError."""
     from perception.identity.retro import RetroConfig
 
     if args.no_retro:
         return None
-    return RetroConfig(earlier_holders=not args.no_earlier_holders, passing_s=args.passing_s)
+    given = {} if args.passing_s is None else {"passing_s": args.passing_s}  # not given: the default
+    return RetroConfig(earlier_holders=not args.no_earlier_holders, **given)

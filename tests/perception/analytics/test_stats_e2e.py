@@ -171,3 +171,25 @@ def test_stats_e2e_still_mps_reaches_our_stats_alone_and_names_a_negative_one(mo
     assert main(["eval", "stats-e2e", "--still-mps", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--still-mps" in err[0] and ">= 0" in err[0]
+
+
+def test_passing_s_is_passed_to_the_retro_correction_and_checked(monkeypatch, capsys):
+    import argparse
+
+    from perception.identity.retro import RetroConfig
+    from perception.tools.analytics import e2e
+
+    seen = []
+
+    def fake(*_a, **kw):
+        seen.append(kw["retro"])
+        return e2e.E2EResult("fake", summary={"met": True})
+
+    monkeypatch.setattr(e2e, "run_e2e", fake)
+    parser = argparse.ArgumentParser()
+    e2e.add_arguments(parser)
+    assert e2e.run(parser.parse_args(["--passing-s", "2.5"])) == 0
+    assert seen == [RetroConfig(passing_s=2.5)]
+    assert e2e.run(parser.parse_args(["--passing-s", "-1"])) == 2 and len(seen) == 1
+    err = capsys.readouterr().err
+    assert "--passing-s must be >= 0" in err and "Traceback" not in err
