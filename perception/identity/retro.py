@@ -61,7 +61,8 @@ class RetroConfig:
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under passing_s and comes back: never left
     # the passing change's limit (s): how long the identity may be away, and held before and after; None: settle_s
-    passing_s: float | None = None
+    # (the rule before session 24); 3: procedural 403's wrong 2.4-s exchange, taken back by the layer, is undone
+    passing_s: float | None = 3.0
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
     earlier_holders: bool = True  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them

@@ -41,7 +41,7 @@ def add_retro_arguments(parser) -> None:
     parser.add_argument("--passing-s", type=float, default=None, metavar="S",
                         help="retro.passing_s: an identity that leaves a track for at most S seconds and comes back, "
                              "held at least S before and after, is taken never to have left (a passing change; "
-                             "default: retro.settle_s, 2 s; docs/bench/history/analytics-e2e.md, "
+                             "default 3; procedural 403's 2.4-s wrong exchange; docs/bench/history/analytics-e2e.md, "
                              "\"Session 24 (passing)\")")
 
 

@@ -141,9 +141,12 @@ def test_a_passing_exchange_is_undone_in_the_recorded_samples():
     assert abs(_distance(fixed, 1) - truth) / truth < 1e-6
 
 
-def test_a_change_longer_than_settle_or_from_a_short_hold_is_not_undone():
-    df, _, _ = _exchanged(at=110, back=131)  # 2.1 s: a lasting change (and a lasting one back)
+def test_a_change_longer_than_the_limit_or_from_a_short_hold_is_not_undone():
+    df, _, _ = _exchanged(at=110, back=141)  # 3.1 s, over passing_s = 3: a lasting change (and a lasting one back)
     assert (passing(df, RATE) == df["player_id"].to_numpy()).all()
+    df, _, _ = _exchanged(at=110, back=131)  # 2.1 s: over the old limit (settle_s, 2 s)
+    assert (passing(df, RATE, RetroConfig(passing_s=None)) == df["player_id"].to_numpy()).all()
+    assert (passing(df, RATE) != df["player_id"].to_numpy()).sum() == 42
     df, _, _ = _exchanged(at=110, back=125, before=95)  # identity 1 held 1.5 s before: passing through
     assert (passing(df, RATE) == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
 
@@ -271,8 +274,8 @@ def _crossed_then_exchanged(at=110, back=135):
 
 def test_passing_s_undoes_a_longer_exchange_the_layer_took_back():
     df, a, b = _crossed_then_exchanged()  # 2.5 s wrong: over settle_s, under passing_s = 3
-    old = retro_correct(df, RATE)  # passing_s None: settle_s's 2 s, the exchange carried back to the crossing
-    fixed = retro_correct(df, RATE, RetroConfig(passing_s=3.0))
+    old = retro_correct(df, RATE, RetroConfig(passing_s=None))  # settle_s's 2 s: carried back to the crossing
+    fixed = retro_correct(df, RATE)  # the default: passing_s = 3
     errs = {}
     for ident, path in ((1, a), (2, b)):
         mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
@@ -295,4 +298,5 @@ def test_passing_s_is_the_hold_needed_before_and_after_too():
 def test_a_bad_passing_s_names_the_key():
     with pytest.raises(ConfigError, match="retro.passing_s"):
         RetroConfig(passing_s=-0.5)
-    assert RetroConfig(settle_s=1.5).passing_limit_s == 1.5 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
+    assert RetroConfig().passing_limit_s == 3.0 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
+    assert RetroConfig(settle_s=1.5, passing_s=None).passing_limit_s == 1.5
