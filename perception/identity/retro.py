@@ -70,6 +70,9 @@ class RetroConfig:
     # a contact goes on through up to this long (s) with both tracks seen farther than contact_m apart (two
     # players walking side by side drift past contact_m for a moment; procedural 93); 0: it ends at once
     contact_slack_s: float = 1.0
+    # a change's holder's samples under the new identity since the crossing take the track's old one, where that
+    # identity has no other sample in the frame (the exchange's other half when the layer never made it: procedural 97)
+    give_holder: bool = False
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -255,9 +258,9 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
     back = max(1, int(round(cfg.window_s * rate_hz)))
     slack = int(round(cfg.contact_slack_s * rate_hz))
     ids = ids0.copy()
-    moved = np.zeros(len(out), bool)
+    moved, given = np.zeros(len(out), bool), np.zeros(len(out), bool)
     for ch in changes(out, rate_hz, cfg):
-        start = None
+        start, holder = None, None
         tried = (*ch.earlier, ch.holder) if ch.brief else (ch.holder, *ch.earlier)
         for holder in () if ch.holder is None else tried:
             start = _crossing(pos, ch.frame, ch.track, holder, back, cfg.contact_m, slack)
@@ -265,10 +268,14 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
                 break
         if start is None:
             continue
-        sel = (frame > start) & (frame < ch.frame) & (track == ch.track) & (ids0 == ch.old)
-        ids[sel] = ch.new
-        moved |= sel
+        span = (frame > start) & (frame < ch.frame)
+        sel = span & (track == ch.track) & (ids0 == ch.old)
+        ids[sel], moved, given = ch.new, moved | sel, given & ~sel
+        if cfg.give_holder:  # the holder's samples of the new identity since the crossing: the old one's
+            mine = span & (track == holder) & (ids == ch.new) & ~moved
+            ids[mine], given = ch.old, given | mine
     out["player_id"] = ids
-    out["_kept"] = ~moved  # a carried-back sample first: it wins a frame it shares with the holder's own
-    out = out.sort_values(["t", "_kept"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
-    return out.drop(columns="_kept").sort_values(["player_id", "t"], ignore_index=True)
+    # a carried-back sample first (it wins a frame it shares with the holder's own), a given one last
+    out["_rank"] = np.where(moved, 0, np.where(given, 2, 1))
+    out = out.sort_values(["t", "_rank"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
+    return out.drop(columns="_rank").sort_values(["player_id", "t"], ignore_index=True)
