@@ -300,3 +300,39 @@ def test_a_bad_passing_s_names_the_key():
         RetroConfig(passing_s=-0.5)
     assert RetroConfig().passing_limit_s == 3.0 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
     assert RetroConfig(settle_s=1.5, passing_s=None).passing_limit_s == 1.5
+
+
+def _taken_over(n=200):
+    """Players a and b cross at frame 80 (0.4 m apart) and the tracker swaps them: track 1 (identity 1) follows b,
+    who turns away on a curve, until it ends at 109; track 2 (identity 2) follows a. The layer gives track 2
+    identity 1 at 110 and identity 2 to a new track 3 on b at 116 (procedural 97: no crossing with a new track)."""
+    k = np.arange(n)
+    a = np.stack([-8.0 + 0.1 * k, np.full(n, 0.2)], axis=1)
+    b = np.stack([8.0 - 0.1 * k, np.full(n, -0.2)], axis=1)
+    turn = np.clip(k - 80, 0, None) * 0.1
+    b[:, 1] -= 1.5 * np.sin(turn / 1.5) ** 2 * 4  # b curves away after the crossing
+    rows = []
+    for f in range(n):
+        if f < 110:
+            rows.append((f / RATE, 1, *(b[f] if f > 80 else a[f]), 1))
+        rows.append((f / RATE, 1 if f >= 110 else 2, *(a[f] if f > 80 else b[f]), 2))
+        if f >= 116:
+            rows.append((f / RATE, 2, *b[f], 3))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), a, b
+
+
+def test_give_holder_gives_the_holders_samples_the_tracks_old_identity():
+    df, a, b = _taken_over()
+    old = retro_correct(df, RATE)
+    new = retro_correct(df, RATE, RetroConfig(give_holder=True))
+    for fixed in (old, new):  # identity 1 carried back to the crossing either way
+        mine = fixed[fixed.player_id == 1].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == 200 and np.linalg.norm(mine - a, axis=1).max() < 1.0
+    kept = old[old.player_id == 2]
+    assert not ((kept.t > 8.05) & (kept.t < 11.55)).any()  # off: identity 2 has a hole 8.1-11.5 s
+    two = new[new.player_id == 2].sort_values("t")
+    at = np.round(two.t.to_numpy() * RATE).astype(int)
+    assert len(two) == 200 - 6 and np.linalg.norm(two[["x", "y"]].to_numpy() - b[at], axis=1).max() < 1e-9  # b's
+    # path throughout (track 1's samples 81-109 given identity 2), but the 6 frames 110-115 that no track saw
+    truth = float(np.linalg.norm(np.diff(b, axis=0), axis=1).sum())
+    assert abs(_distance(new, 2) - truth) / truth < abs(_distance(old, 2) - truth) / truth
