@@ -72,7 +72,7 @@ class RetroConfig:
     contact_slack_s: float = 1.0
     # a change's holder's samples under the new identity since the crossing take the track's old one, where that
     # identity has no other sample in the frame (the exchange's other half when the layer never made it: procedural 97)
-    give_holder: bool = False
+    give_holder: bool = True
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError

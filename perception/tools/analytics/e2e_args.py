@@ -43,10 +43,11 @@ def add_retro_arguments(parser) -> None:
                              "held at least S before and after, is taken never to have left (a passing change; "
                              "default 3; procedural 403's 2.4-s wrong exchange; docs/bench/history/analytics-e2e.md, "
                              "\"Session 24 (passing)\")")
-    parser.add_argument("--give-holder", action="store_true",
-                        help="retro.give_holder: a carried-back change's holder's samples of the new identity since "
-                             "the crossing take the track's old identity where it has none in the frame (off by "
-                             "default; docs/bench/history/analytics-e2e.md, \"Session 24 (passing)\")")
+    parser.add_argument("--no-give-holder", action="store_true",
+                        help="keep a carried-back change's holder's samples under the new identity (by default, "
+                             "retro.give_holder, those since the crossing take the track's old identity where it has "
+                             "none in the frame: procedural 97; docs/bench/history/analytics-e2e.md, "
+                             "\"Session 24 (passing)\")")
 
 
 def retro_config(args):  # -> RetroConfig | None
@@ -56,6 +57,6 @@ def retro_config(args):  # -> RetroConfig | None
     if args.no_retro:
         return None
     given = {} if args.passing_s is None else {"passing_s": args.passing_s}  # not given: the default
-    if getattr(args, "give_holder", False):
-        given["give_holder"] = True
+    if getattr(args, "no_give_holder", False):
+        given["give_holder"] = False
     return RetroConfig(earlier_holders=not args.no_earlier_holders, **given)

@@ -190,6 +190,8 @@ def test_passing_s_is_passed_to_the_retro_correction_and_checked(monkeypatch, ca
     e2e.add_arguments(parser)
     assert e2e.run(parser.parse_args(["--passing-s", "2.5"])) == 0
     assert seen == [RetroConfig(passing_s=2.5)]
-    assert e2e.run(parser.parse_args(["--passing-s", "-1"])) == 2 and len(seen) == 1
+    assert e2e.run(parser.parse_args(["--no-give-holder"])) == 0
+    assert seen[1] == RetroConfig(give_holder=False) and RetroConfig().give_holder is True
+    assert e2e.run(parser.parse_args(["--passing-s", "-1"])) == 2 and len(seen) == 2
     err = capsys.readouterr().err
     assert "--passing-s must be >= 0" in err and "Traceback" not in err

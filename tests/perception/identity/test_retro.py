@@ -323,8 +323,8 @@ def _taken_over(n=200):
 
 def test_give_holder_gives_the_holders_samples_the_tracks_old_identity():
     df, a, b = _taken_over()
-    old = retro_correct(df, RATE)
-    new = retro_correct(df, RATE, RetroConfig(give_holder=True))
+    old = retro_correct(df, RATE, RetroConfig(give_holder=False))
+    new = retro_correct(df, RATE)  # the default: give_holder on
     for fixed in (old, new):  # identity 1 carried back to the crossing either way
         mine = fixed[fixed.player_id == 1].sort_values("t")[["x", "y"]].to_numpy()
         assert len(mine) == 200 and np.linalg.norm(mine - a, axis=1).max() < 1.0
