@@ -76,6 +76,7 @@ class RetroConfig:
     # a change's holder's samples under the new identity since the crossing take the track's old one, where that
     # identity has no other sample in the frame (the exchange's other half when the layer never made it: procedural 97)
     give_holder: bool = True
+    give_earlier: bool = False  # ... also where the crossing is with an earlier holder (procedural 405: wrong)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -274,7 +275,7 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
         span = (frame > start) & (frame < ch.frame)
         sel = span & (track == ch.track) & (ids0 == ch.old)
         ids[sel], moved, given = ch.new, moved | sel, given & ~sel
-        if cfg.give_holder:  # the holder's samples of the new identity since the crossing: the old one's
+        if cfg.give_holder and (cfg.give_earlier or holder == ch.holder):  # the holder's samples of N: O's
             mine = span & (track == holder) & (ids == ch.new) & ~moved
             ids[mine], given = ch.old, given | mine
     out["player_id"] = ids
