@@ -336,3 +336,15 @@ def test_give_holder_gives_the_holders_samples_the_tracks_old_identity():
     # path throughout (track 1's samples 81-109 given identity 2), but the 6 frames 110-115 that no track saw
     truth = float(np.linalg.norm(np.diff(b, axis=0), axis=1).sum())
     assert abs(_distance(new, 2) - truth) / truth < abs(_distance(old, 2) - truth) / truth
+
+
+def test_give_holder_is_for_the_changes_own_holder_unless_give_earlier():
+    df, _ = _handed_on()  # the crossing is with identity 1's earlier track 1, not its holder (track 4)
+    early = (df.track_id == 1) & (df.t > 8.05)  # track 1's samples 81-94, on b after the crossing
+
+    def track1(fixed):
+        return set(fixed[(fixed.track_id == 1) & (fixed.t > 8.05)].player_id.tolist())
+
+    assert early.sum() == 14
+    assert track1(retro_correct(df, RATE)) == set()  # the default: dropped (identity 1 is track 2's there)
+    assert track1(retro_correct(df, RATE, RetroConfig(give_earlier=True))) == {2}
