@@ -13,7 +13,7 @@ exchange is two such changes with one crossing; a three-way change in a scrum is
 the crossing with its own holder. Where a carried-back sample and the holder's own recorded sample name the
 same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else). With
 ``give_holder`` (on) the holder's samples of the new identity since the crossing take the track's old identity
-instead, where that identity has no other sample in the frame: the exchange's other half, which the layer never
+instead (the change's own holder only; an earlier holder too with ``give_earlier``, off: procedural 405), where that identity has no other sample in the frame: the exchange's other half, which the layer never
 made when the holder ended and the old identity went to a new track later (procedural 97).
 
 **Earlier holders** (``earlier_holders``, on; its first form, without ``earlier_at_end``, cost session 21's held-out
