@@ -11,7 +11,10 @@ track and the holder were within ``contact_m`` of each other (up to ``contact_sl
 does not end the stretch), looking back at most ``window_s``. A two-track
 exchange is two such changes with one crossing; a three-way change in a scrum is three, each carried back to
 the crossing with its own holder. Where a carried-back sample and the holder's own recorded sample name the
-same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else).
+same identity in one frame, the carried-back one is kept (the holder was, by then, on someone else). With
+``give_holder`` (on) the holder's samples of the new identity since the crossing take the track's old identity
+instead (the change's own holder only; an earlier holder too with ``give_earlier``, off: procedural 405), where that identity has no other sample in the frame: the exchange's other half, which the layer never
+made when the holder ended and the old identity went to a new track later (procedural 97).
 
 **Earlier holders** (``earlier_holders``, on; its first form, without ``earlier_at_end``, cost session 21's held-out
 procedural 87 a player): the tracks that held the new identity before its holder, within
@@ -30,13 +33,16 @@ layer's last word, which nothing after it can take back (procedural 73: an excha
 on.
 
 A **passing change** (``undo_passing``) is one the layer takes back: a track's identity A gives way to
-another — or to several in turn — for at most ``settle_s`` and then A comes back to the same track (its
-samples never more than ``gap_s`` apart), A having held the track at least ``settle_s`` before and after
+another — or to several in turn — for at most ``passing_s`` (None: ``settle_s``) and then A comes back to the
+same track (its samples never more than ``gap_s`` apart), A having held the track at least ``passing_s`` before
+and after
 (or from the recording's start / to its end: in a scrum, where identities pass through a track on their
 way elsewhere, the layer's changes are left to the carrying back below). The track is taken to have followed A's player throughout, and its samples in between are
 given A back, first, before the lasting changes are carried; such a sample wins a frame it shares with
 another track's sample of A (that track held A only while the layer was wrong). On the tuning games these
-were two tracks exchanging identities for 1-2 s and exchanging back, each track on its own player all along.
+were two tracks exchanging identities for 1-2 s and exchanging back, each track on its own player all along;
+procedural 403's was 2.4 s, over ``settle_s``, and carried back 5 s to the tracks' earlier contact (a passing
+limit of its own: docs/bench/history/analytics-e2e.md, "Session 24 (passing)").
 """
 
 from __future__ import annotations
@@ -56,7 +62,10 @@ class RetroConfig:
     gap_s: float = 0.5  # a change between two samples of a track at most this far apart
     held_s: float = 2.0  # ... to an identity another track held at most this long before
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
-    undo_passing: bool = True  # a track's identity that leaves it for under settle_s and comes back: never left
+    undo_passing: bool = True  # a track's identity that leaves it for under passing_s and comes back: never left
+    # the passing change's limit (s): how long the identity may be away, and held before and after; None: settle_s
+    # (the rule before session 24); 3: procedural 403's wrong 2.4-s exchange, taken back by the layer, is undone
+    passing_s: float | None = 3.0
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
     earlier_holders: bool = True  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them
@@ -64,6 +73,10 @@ class RetroConfig:
     # a contact goes on through up to this long (s) with both tracks seen farther than contact_m apart (two
     # players walking side by side drift past contact_m for a moment; procedural 93); 0: it ends at once
     contact_slack_s: float = 1.0
+    # a change's holder's samples under the new identity since the crossing take the track's old one, where that
+    # identity has no other sample in the frame (the exchange's other half when the layer never made it: procedural 97)
+    give_holder: bool = True
+    give_earlier: bool = False  # ... also where the crossing is with an earlier holder (procedural 405: wrong)
 
     def __post_init__(self) -> None:
         from perception.errors import ConfigError
@@ -71,9 +84,15 @@ class RetroConfig:
         for name in ("window_s", "contact_m", "gap_s", "held_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"retro.{name}", f"must be > 0, got {getattr(self, name)!r}")
-        for name in ("settle_s", "brief_s", "contact_slack_s"):
-            if not getattr(self, name) >= 0:
+        for name in ("settle_s", "brief_s", "contact_slack_s", "passing_s"):
+            if getattr(self, name) is not None and not getattr(self, name) >= 0:
                 raise ConfigError(f"retro.{name}", f"must be >= 0, got {getattr(self, name)!r}")
+
+
+    @property
+    def passing_limit_s(self) -> float:
+        """The passing change's limit: ``passing_s``, or ``settle_s`` where it is None."""
+        return self.settle_s if self.passing_s is None else self.passing_s
 
 
 @dataclass(frozen=True)
@@ -195,14 +214,14 @@ def passing(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | None = 
     the module docstring)."""
     cfg = config or RetroConfig()
     frame, track, ids = _columns(samples, rate_hz)
-    gap, settle = max(1, round(cfg.gap_s * rate_hz)), round(cfg.settle_s * rate_hz)
+    gap, settle = max(1, round(cfg.gap_s * rate_hz)), round(cfg.passing_limit_s * rate_hz)
     order = np.lexsort((frame, track))
     f, tr, i = frame[order], track[order], ids[order]
     cut = np.flatnonzero((tr[1:] != tr[:-1]) | (i[1:] != i[:-1]) | (np.diff(f) > gap)) + 1
     starts, ends = np.r_[0, cut], np.r_[cut, len(f)] - 1  # runs of one identity on one track, no gap
     first, last = int(f.min()), int(f.max())
 
-    def steady(r: int) -> bool:  # a run held settle_s, or up to the recording's start or end
+    def steady(r: int) -> bool:  # a run held the limit, or up to the recording's start or end
         return f[ends[r]] - f[starts[r]] >= settle or f[starts[r]] == first or f[ends[r]] == last
 
     fixed = i.copy()
@@ -243,9 +262,9 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
     back = max(1, int(round(cfg.window_s * rate_hz)))
     slack = int(round(cfg.contact_slack_s * rate_hz))
     ids = ids0.copy()
-    moved = np.zeros(len(out), bool)
+    moved, given = np.zeros(len(out), bool), np.zeros(len(out), bool)
     for ch in changes(out, rate_hz, cfg):
-        start = None
+        start, holder = None, None
         tried = (*ch.earlier, ch.holder) if ch.brief else (ch.holder, *ch.earlier)
         for holder in () if ch.holder is None else tried:
             start = _crossing(pos, ch.frame, ch.track, holder, back, cfg.contact_m, slack)
@@ -253,10 +272,14 @@ def retro_correct(samples: pd.DataFrame, rate_hz: float, config: RetroConfig | N
                 break
         if start is None:
             continue
-        sel = (frame > start) & (frame < ch.frame) & (track == ch.track) & (ids0 == ch.old)
-        ids[sel] = ch.new
-        moved |= sel
+        span = (frame > start) & (frame < ch.frame)
+        sel = span & (track == ch.track) & (ids0 == ch.old)
+        ids[sel], moved, given = ch.new, moved | sel, given & ~sel
+        if cfg.give_holder and (cfg.give_earlier or holder == ch.holder):  # the holder's samples of N: O's
+            mine = span & (track == holder) & (ids == ch.new) & ~moved
+            ids[mine], given = ch.old, given | mine
     out["player_id"] = ids
-    out["_kept"] = ~moved  # a carried-back sample first: it wins a frame it shares with the holder's own
-    out = out.sort_values(["t", "_kept"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
-    return out.drop(columns="_kept").sort_values(["player_id", "t"], ignore_index=True)
+    # a carried-back sample first (it wins a frame it shares with the holder's own), a given one last
+    out["_rank"] = np.where(moved, 0, np.where(given, 2, 1))
+    out = out.sort_values(["t", "_rank"], kind="stable").drop_duplicates(["t", "player_id"], keep="first")
+    return out.drop(columns="_rank").sort_values(["player_id", "t"], ignore_index=True)

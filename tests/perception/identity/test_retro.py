@@ -141,9 +141,12 @@ def test_a_passing_exchange_is_undone_in_the_recorded_samples():
     assert abs(_distance(fixed, 1) - truth) / truth < 1e-6
 
 
-def test_a_change_longer_than_settle_or_from_a_short_hold_is_not_undone():
-    df, _, _ = _exchanged(at=110, back=131)  # 2.1 s: a lasting change (and a lasting one back)
+def test_a_change_longer_than_the_limit_or_from_a_short_hold_is_not_undone():
+    df, _, _ = _exchanged(at=110, back=141)  # 3.1 s, over passing_s = 3: a lasting change (and a lasting one back)
     assert (passing(df, RATE) == df["player_id"].to_numpy()).all()
+    df, _, _ = _exchanged(at=110, back=131)  # 2.1 s: over the old limit (settle_s, 2 s)
+    assert (passing(df, RATE, RetroConfig(passing_s=None)) == df["player_id"].to_numpy()).all()
+    assert (passing(df, RATE) != df["player_id"].to_numpy()).sum() == 42
     df, _, _ = _exchanged(at=110, back=125, before=95)  # identity 1 held 1.5 s before: passing through
     assert (passing(df, RATE) == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
 
@@ -255,3 +258,93 @@ def test_contact_slack_carries_a_change_through_a_short_drift_apart(slack_s, fir
     fixed = retro_correct(_side_by_side(), RATE, RetroConfig(contact_slack_s=slack_s))
     t1 = fixed[(fixed.track_id == 1) & (fixed.player_id == 2)]
     assert int(round(t1.t.min() * RATE)) == first
+
+
+def _crossed_then_exchanged(at=110, back=135):
+    """Players a and b cross at frame 80 (0.4 m apart; b then walks) and the tracker keeps each on its own track;
+    the layer exchanges identities 1 and 2 at ``at`` and takes it back at ``back`` (procedural 403: 2.4 s)."""
+    t, a, b = _paths()
+    rows = []
+    for k in range(len(t)):
+        wrong = at <= k < back
+        rows.append((t[k], 2 if wrong else 1, *a[k], 1))
+        rows.append((t[k], 1 if wrong else 2, *b[k], 2))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), a, b
+
+
+def test_passing_s_undoes_a_longer_exchange_the_layer_took_back():
+    df, a, b = _crossed_then_exchanged()  # 2.5 s wrong: over settle_s, under passing_s = 3
+    old = retro_correct(df, RATE, RetroConfig(passing_s=None))  # settle_s's 2 s: carried back to the crossing
+    fixed = retro_correct(df, RATE)  # the default: passing_s = 3
+    errs = {}
+    for ident, path in ((1, a), (2, b)):
+        mine = fixed[fixed.player_id == ident].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == 200 and np.linalg.norm(mine - path, axis=1).max() < 1e-9
+        truth = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        errs[ident] = abs(_distance(old, ident) - truth) / truth
+    assert max(errs.values()) > 0.02  # the old limit: off by more than the 2 % goal
+    assert (retro_correct(df, RATE, RetroConfig(passing_s=2.0)).to_numpy() == old.to_numpy()).all()
+
+
+def test_passing_s_is_the_hold_needed_before_and_after_too():
+    df, _, _ = _exchanged(at=110, back=135, before=85)  # identity 1 held 2.5 s before the change: under 3
+    ids = passing(df, RATE, RetroConfig(passing_s=3.0))
+    assert (ids == df["player_id"].to_numpy())[df.track_id.to_numpy() == 1].all()
+    df, _, _ = _exchanged(at=110, back=135)
+    assert (passing(df, RATE, RetroConfig(passing_s=3.0)) == passing(df, RATE, RetroConfig(settle_s=3.0))).all()
+    assert (passing(df, RATE, RetroConfig(passing_s=3.0)) != df["player_id"].to_numpy()).sum() == 50
+
+
+def test_a_bad_passing_s_names_the_key():
+    with pytest.raises(ConfigError, match="retro.passing_s"):
+        RetroConfig(passing_s=-0.5)
+    assert RetroConfig().passing_limit_s == 3.0 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
+    assert RetroConfig(settle_s=1.5, passing_s=None).passing_limit_s == 1.5
+
+
+def _taken_over(n=200):
+    """Players a and b cross at frame 80 (0.4 m apart) and the tracker swaps them: track 1 (identity 1) follows b,
+    who turns away on a curve, until it ends at 109; track 2 (identity 2) follows a. The layer gives track 2
+    identity 1 at 110 and identity 2 to a new track 3 on b at 116 (procedural 97: no crossing with a new track)."""
+    k = np.arange(n)
+    a = np.stack([-8.0 + 0.1 * k, np.full(n, 0.2)], axis=1)
+    b = np.stack([8.0 - 0.1 * k, np.full(n, -0.2)], axis=1)
+    turn = np.clip(k - 80, 0, None) * 0.1
+    b[:, 1] -= 1.5 * np.sin(turn / 1.5) ** 2 * 4  # b curves away after the crossing
+    rows = []
+    for f in range(n):
+        if f < 110:
+            rows.append((f / RATE, 1, *(b[f] if f > 80 else a[f]), 1))
+        rows.append((f / RATE, 1 if f >= 110 else 2, *(a[f] if f > 80 else b[f]), 2))
+        if f >= 116:
+            rows.append((f / RATE, 2, *b[f], 3))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"]), a, b
+
+
+def test_give_holder_gives_the_holders_samples_the_tracks_old_identity():
+    df, a, b = _taken_over()
+    old = retro_correct(df, RATE, RetroConfig(give_holder=False))
+    new = retro_correct(df, RATE)  # the default: give_holder on
+    for fixed in (old, new):  # identity 1 carried back to the crossing either way
+        mine = fixed[fixed.player_id == 1].sort_values("t")[["x", "y"]].to_numpy()
+        assert len(mine) == 200 and np.linalg.norm(mine - a, axis=1).max() < 1.0
+    kept = old[old.player_id == 2]
+    assert not ((kept.t > 8.05) & (kept.t < 11.55)).any()  # off: identity 2 has a hole 8.1-11.5 s
+    two = new[new.player_id == 2].sort_values("t")
+    at = np.round(two.t.to_numpy() * RATE).astype(int)
+    assert len(two) == 200 - 6 and np.linalg.norm(two[["x", "y"]].to_numpy() - b[at], axis=1).max() < 1e-9  # b's
+    # path throughout (track 1's samples 81-109 given identity 2), but the 6 frames 110-115 that no track saw
+    truth = float(np.linalg.norm(np.diff(b, axis=0), axis=1).sum())
+    assert abs(_distance(new, 2) - truth) / truth < abs(_distance(old, 2) - truth) / truth
+
+
+def test_give_holder_is_for_the_changes_own_holder_unless_give_earlier():
+    df, _ = _handed_on()  # the crossing is with identity 1's earlier track 1, not its holder (track 4)
+    early = (df.track_id == 1) & (df.t > 8.05)  # track 1's samples 81-94, on b after the crossing
+
+    def track1(fixed):
+        return set(fixed[(fixed.track_id == 1) & (fixed.t > 8.05)].player_id.tolist())
+
+    assert early.sum() == 14
+    assert track1(retro_correct(df, RATE)) == set()  # the default: dropped (identity 1 is track 2's there)
+    assert track1(retro_correct(df, RATE, RetroConfig(give_earlier=True))) == {2}
