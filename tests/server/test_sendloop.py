@@ -7,7 +7,7 @@ import socket
 import numpy as np
 import pytest
 
-from server import fanwrite
+from server import fanwrite, sendloop
 from server.fanwrite import binary_frame, fan_out
 from server.hub import Client
 from server.sendloop import HAVE_COMPILED, send_all
@@ -52,9 +52,15 @@ def _viewers(n: int, broken: int):
     return pairs, clients
 
 
-@pytest.mark.parametrize("compiled", [True, False] if HAVE_COMPILED else [False])
-def test_fan_out_sends_every_viewer_the_same_bytes(monkeypatch, compiled):
-    monkeypatch.setattr(fanwrite, "HAVE_COMPILED", compiled)
+@pytest.mark.parametrize("path", ["io_uring", "send", "python"])
+def test_fan_out_sends_every_viewer_the_same_bytes(monkeypatch, path):
+    """Each send path (the ring, the compiled per-socket loop, per socket from Python) gives the same bytes."""
+    if path != "python" and not HAVE_COMPILED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(fanwrite, "HAVE_COMPILED", path != "python")
+    monkeypatch.setenv(sendloop.URING_ENV, "1" if path == "io_uring" else "0")
+    if path == "io_uring" and sendloop.send_path() != "io_uring":
+        pytest.skip("io_uring is not available here")
     pairs, clients = _viewers(6, broken=2)
     msgs = [bytes([i]) * 900 for i in range(5)]
     try:

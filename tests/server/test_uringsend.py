@@ -9,10 +9,8 @@ import numpy as np
 import pytest
 
 from server import sendloop, uringsend
-from server.fanwrite import binary_frame, fan_out
 from server.sendloop import HAVE_COMPILED, send_all
 from tests.server.test_fanout import _drain
-from tests.server.test_sendloop import _viewers
 
 needs_uring = pytest.mark.skipif(
     not (HAVE_COMPILED and uringsend.available()), reason="numba or io_uring is not available here"
@@ -88,26 +86,6 @@ def test_many_frames_arrive_whole_and_in_order(monkeypatch):
             a.close()
             b.close()
 
-
-@needs_uring
-def test_fan_out_over_the_ring_sends_every_viewer_the_same_bytes(monkeypatch):
-    monkeypatch.setenv(sendloop.URING_ENV, "1")
-    assert sendloop._ring() is not None
-    pairs, clients = _viewers(6, broken=2)
-    msgs = [bytes([i]) * 900 for i in range(5)]
-    try:
-        for i, m in enumerate(msgs):
-            assert fan_out(clients, m, limit=1 << 30, t_us=i) == (6, 0)
-        want = b"".join(binary_frame(m) for m in msgs)
-        for k, (_a, b) in enumerate(pairs):
-            if k == 2:  # the failed sends went to its transport, which reports the error its own way
-                assert bytes(clients[k].conn.transport.buffer) == want
-                continue
-            assert _drain(b) == want and not clients[k].conn.transport.buffer
-    finally:
-        for a, b in pairs:
-            a.close()
-            b.close()
 
 
 @pytest.mark.skipif(not HAVE_COMPILED, reason="numba is not installed")
