@@ -79,10 +79,12 @@ def test_the_recorded_corrections_undo_apart_changes_unless_turned_off():
     off = _recorded_corrections(df, [], None, 10.0, None, RetroConfig(), None, None, None, None, None)
     assert on[4] == 900 and (on[0]["player_id"] == on[0]["track_id"]).all()
     assert off[4] == 0 and (off[0]["player_id"] != off[0]["track_id"]).sum() == 900
-def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
+
+
+def _retro_runs(monkeypatch):
+    """``eval stats-e2e``'s parser, its run with the e2e faked, and the retro configs the runs were given."""
     import argparse
 
-    from perception.identity.retro import RetroConfig
     from perception.tools.analytics import e2e
 
     seen = []
@@ -94,9 +96,16 @@ def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
     monkeypatch.setattr(e2e, "run_e2e", fake)
     parser = argparse.ArgumentParser()
     e2e.add_arguments(parser)
+    return parser, e2e.run, seen
+
+
+def test_earlier_holders_are_on_by_default_and_off_with_their_flag(monkeypatch):
+    from perception.identity.retro import RetroConfig
+
+    parser, run, seen = _retro_runs(monkeypatch)
     assert "--no-earlier-holders" in parser.format_help()
     for argv in ([], ["--no-earlier-holders"], ["--no-retro"]):
-        assert e2e.run(parser.parse_args(argv)) == 0
+        assert run(parser.parse_args(argv)) == 0
     assert seen == [RetroConfig(), RetroConfig(earlier_holders=False), None]
     assert RetroConfig().earlier_holders is True and RetroConfig().brief_s == 1.0
 
@@ -174,24 +183,13 @@ def test_stats_e2e_still_mps_reaches_our_stats_alone_and_names_a_negative_one(mo
 
 
 def test_passing_s_is_passed_to_the_retro_correction_and_checked(monkeypatch, capsys):
-    import argparse
-
     from perception.identity.retro import RetroConfig
-    from perception.tools.analytics import e2e
 
-    seen = []
-
-    def fake(*_a, **kw):
-        seen.append(kw["retro"])
-        return e2e.E2EResult("fake", summary={"met": True})
-
-    monkeypatch.setattr(e2e, "run_e2e", fake)
-    parser = argparse.ArgumentParser()
-    e2e.add_arguments(parser)
-    assert e2e.run(parser.parse_args(["--passing-s", "2.5"])) == 0
+    parser, run, seen = _retro_runs(monkeypatch)
+    assert run(parser.parse_args(["--passing-s", "2.5"])) == 0
     assert seen == [RetroConfig(passing_s=2.5)]
-    assert e2e.run(parser.parse_args(["--no-give-holder"])) == 0
+    assert run(parser.parse_args(["--no-give-holder"])) == 0
     assert seen[1] == RetroConfig(give_holder=False) and RetroConfig().give_holder is True
-    assert e2e.run(parser.parse_args(["--passing-s", "-1"])) == 2 and len(seen) == 2
+    assert run(parser.parse_args(["--passing-s", "-1"])) == 2 and len(seen) == 2
     err = capsys.readouterr().err
     assert "--passing-s must be >= 0" in err and "Traceback" not in err
