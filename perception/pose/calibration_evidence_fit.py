@@ -296,7 +296,8 @@ def _set_row(
     fit: tuple[float, bool, list[float]],
     leave_out: bool,
 ) -> dict:
-    """Set ``k``'s report row: in sample, left out of the stage, left out of both (``fit``: l2, balance, weights)."""
+    """Set ``k``'s report row: in sample and left out of the stage (``fit``: l2, balance, weights); left out of
+    both is ``fit_all``'s (``_loso_subject``, each set its own subject)."""
     l2, balance, w = fit
     s = sets[k]
     rep = _stage_conf(cal, s, cal.evidence)
@@ -312,10 +313,6 @@ def _set_row(
         ow = [x for i, x in enumerate(w) if i != k]
         row["ece_left_out"] = round(
             _ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)), s.correct), 4
-        )
-        loso = _platt_of(others, threshold_mm, {})
-        row["ece_loso"] = round(
-            _ece(_stage_conf(loso, s, _fit_stage(loso, others, names, l2, balance, ow)), s.correct), 4
         )
     row["reliability"] = reliability(rep, s.correct)
     return row
@@ -342,6 +339,10 @@ def fit_all(
         s.name: _set_row(cal, sets, k, names, threshold_mm, (l2, balance, w), leave_out)
         for k, s in enumerate(sets)
     }
+    if leave_out and len(sets) > 1:  # leave-one-set-out: each set its own subject
+        for s, extra in zip(sets, _loso_subject(sets, [s.name for s in sets], names, threshold_mm, l2, balance, w),
+                            strict=True):
+            rows[s.name]["ece_loso"] = extra["ece_loso_subject"]
     out = {
         "sets": rows,
         "worst_ece": max(r["ece"] for r in rows.values()),

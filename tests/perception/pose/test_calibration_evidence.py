@@ -201,13 +201,21 @@ def test_fit_all_reports_each_set_and_the_command_refuses_bad_arguments(tmp_path
         run_evidence(args)
 
 
-def test_leave_one_set_out_refits_the_platt_map_too_and_set_weights_tilt_the_stage(tmp_path):
-    rng = np.random.default_rng(5)
+def _flat_sets(rng):
+    """A maker of sets whose joints are right with probability ``acc`` while the net says 0.7 on all."""
 
-    def one(name, acc, S=300):  # a set whose joints are right with probability ``acc``, the net says 0.7 on all
+    def one(name, acc, S=300):
         feats = np.zeros((S, NUM_JOINTS, len(FEATURES)))
         return EvidenceSet(name, np.full((S, NUM_JOINTS), 0.7), rng.uniform(size=(S, NUM_JOINTS)) < acc,
                            np.ones(S), feats)
+
+    return one
+
+
+def test_leave_one_set_out_refits_the_platt_map_too_and_set_weights_tilt_the_stage(tmp_path):
+    rng = np.random.default_rng(5)
+
+    one = _flat_sets(rng)
 
     sets = [one("a", 0.9), one("b", 0.9), one("odd", 0.3)]
     cal, rep = fit_all(sets, ("logit_conf",), 50.0, {})
@@ -273,10 +281,7 @@ def test_track_features_are_causal_running_means():
 def test_leave_one_subject_out_leaves_every_set_of_the_subject_out_together(tmp_path):
     rng = np.random.default_rng(6)
 
-    def one(name, acc, S=300):  # a set whose joints are right with probability ``acc``, the net says 0.7 on all
-        feats = np.zeros((S, NUM_JOINTS, len(FEATURES)))
-        return EvidenceSet(name, np.full((S, NUM_JOINTS), 0.7), rng.uniform(size=(S, NUM_JOINTS)) < acc,
-                           np.ones(S), feats)
+    one = _flat_sets(rng)
 
     # subject "odd" has two sets: left out one set at a time its twin still speaks for it; left out together,
     # only the subject "good" does (about 0.9 said, 0.3 right)
