@@ -42,7 +42,8 @@ HERE = Path(__file__).resolve().parent.parent  # the tree whose load generator e
 KEYS = ("server_cpu", "server_cpu_user", "server_cpu_system", "server_cpu_workers", "cores_per_1000_at_10hz",
         "added_ms_p50", "added_ms_p99", "added_arrival_ms_p50", "added_arrival_ms_p99", "loadgen_cpu",
         "delivered_ratio", "frames_published", "skipped_sends", "connected", "fanout_ms_mean",
-        "cores_per_1000_at_10hz_steady", "send_path")  # send_path: None for a tree older than session 24
+        "cores_per_1000_at_10hz_steady", "send_path",  # send_path: None for a tree older than session 24
+        "gc_collections", "gc_full", "gc_cpu_ms")  # the window's garbage collections: None before session 25
 
 
 def _pct(values: list[int], q: float) -> float | None:

@@ -12,7 +12,9 @@ load-generator processes (``server.loadgen``) and reports, over the measured win
 - ``sensor_to_client_ms`` p50 / p99: viewer receive time - capture time (also encode and hand-off),
 - ``server_cpu``: CPU time of every server process (this one and each worker, user + system, from
   ``os.times`` and /proc) / wall time (1.0 = one core), split into user / system / workers;
-  ``cpu_per_1000_viewers`` and ``viewers_per_core`` from it; ``loadgen_cpu``: the load generators' own,
+  ``cpu_per_1000_viewers`` and ``viewers_per_core`` from it; ``loadgen_cpu``: the load generators' own;
+  ``gc_collections`` / ``gc_full`` / ``gc_cpu_ms``: this process's garbage collections in the window (part of
+  ``server_cpu``; a full one adds ~0.01 cores to a 10-s window, ``server.gctime``),
 - ``bytes_per_frame`` and ``bytes_per_player``, delivered / expected messages and skipped sends.
 
 Modes: ``shared`` (the server's default: one pre-built frame written to every transport),
@@ -39,6 +41,7 @@ import numpy as np
 from perception.argtypes import int_in, nonnegative_float, positive_float, positive_int
 from server import codec
 from server.app import StreamServer
+from server.gctime import GcTimer
 from server.hub import Hub
 from server.loadgen import SCHEDULERS
 from server.metrics import Metrics
@@ -205,12 +208,15 @@ async def _window(srv: _Served, gens: list, rss_period: float | None) -> dict:
         g.stdin.write(b"go\n")
         await g.stdin.drain()
     await asyncio.sleep(1.0)  # the load generators' warm-up
+    collector = GcTimer()
+    collector.start()
     cpu0, wall0 = srv.cpu_seconds(), time.monotonic()
     drops0, frames0 = srv.dropped(), srv.hub.frames_published
     rss: list = []
     sampler = asyncio.get_running_loop().create_task(_sample_rss(rss, rss_period)) if rss_period else None
     outs = [json.loads((await g.stdout.readline()).decode()) for g in gens]
     cpu1, wall1 = srv.cpu_seconds(), time.monotonic()
+    collected = collector.stop()
     if sampler is not None:
         sampler.cancel()
     frames1 = srv.hub.frames_published
@@ -220,7 +226,7 @@ async def _window(srv: _Served, gens: list, rss_period: float | None) -> dict:
     user, system, workers = ((b - a) / wall for a, b in zip(cpu0, cpu1, strict=True))
     return {"outs": outs, "rss": rss, "cpu": user + system, "wall": wall, "cpu_user": user, "cpu_system": system,
             "worker_cpu": workers,
-            "frames": frames1 - frames0, "dropped": int(srv.dropped() - drops0)}
+            "frames": frames1 - frames0, "dropped": int(srv.dropped() - drops0), "gc": collected}
 
 
 def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: float, seconds: float,
@@ -254,6 +260,7 @@ def _figures(srv: _Served, w: dict, *, n: int, mode: str, workers: int, rate: fl
         "cores_per_1000_at_10hz": round(cpu * w["wall"] / w["frames"] * 10 * 1000 / max(viewers, 1), 4)
         if w["frames"] else None,
         "loadgen_cpu": round(sum(o.get("cpu_s", 0.0) for o in outs) / seconds, 3),
+        **w["gc"],  # this process's garbage collections in the window (inside server_cpu; server.gctime)
         "viewers_per_core": round(viewers / cpu) if cpu > 0 else None,
         "fanout_ms_mean": srv.fanout_ms(),
         "bytes_per_frame": wire_bytes,  # the whole WebSocket message: frame, envelope and WebSocket headers

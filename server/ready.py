@@ -19,12 +19,19 @@ without either (a read error) is already reset: what the send loop writes to it 
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from websockets.asyncio.server import ServerConnection
+from websockets.protocol import State
 
 from server.sendloop import send_all
 
-__all__ = ["WatchedConnection", "ReadyViewers"]
+__all__ = ["WatchedConnection", "ReadyViewers", "PROMPT_CLOSE"]
+
+# Close the TCP connection as soon as the closing handshake is complete (see WatchedConnection); "0" keeps
+# websockets' own way: a half-close, then the socket closed when the viewer's end of stream arrives.
+PROMPT_CLOSE = os.environ.get("COURTSIDE_PROMPT_CLOSE", "1") != "0"
 
 
 class WatchedConnection(ServerConnection):
@@ -46,6 +53,25 @@ class WatchedConnection(ServerConnection):
     def data_received(self, data: bytes) -> None:
         self.changed()
         super().data_received(data)
+        if PROMPT_CLOSE and self.protocol.state is State.CLOSING and self.handshake_done():
+            self.transport.close()  # sends what is queued (the Close reply) first
+
+    def handshake_done(self) -> bool:
+        """Whether both Close frames have been exchanged and this end's stream is finished (RFC 6455 §7.1.1:
+        after both sending and receiving a Close, "the server MUST close the underlying TCP connection
+        immediately"). websockets half-closes there and waits for the viewer's end of stream before it
+        closes the socket: one more read event, ``recv`` and end-of-stream pass per viewer, for nothing the
+        server still needs."""
+        p = self.protocol
+        return p.close_rcvd is not None and p.close_sent is not None and p.eof_sent
+
+    async def close(self, code: int = 1000, reason: str = "") -> None:
+        """websockets' ``close``, returning at once on a connection already closed (the server's handler
+        ends with it; the library's own path enters a send context, a timeout and a shield to find that
+        out and raises and catches a ``ConnectionClosed``)."""
+        if self.protocol.state is State.CLOSED and self.connection_lost_waiter.done():
+            return
+        await super().close(code, reason)
 
     def eof_received(self) -> None:
         self.changed()

@@ -270,3 +270,77 @@ def test_ready_viewers_keep_descriptors_in_step():
     assert all(cs[i].sent == 3 and cs[i].last_frame_us == 77 and cs[i].conn.watcher is None for i in gone)
     assert all(cs[i].sent == 0 and cs[i].conn.watcher is not None for i in kept)
 
+
+@pytest.mark.parametrize("prompt", [True, False])
+def test_the_server_closes_tcp_once_both_close_frames_are_exchanged(prompt, monkeypatch):
+    """RFC 6455 §7.1.1: after the viewer's Close and the server's reply the server closes the TCP connection at
+    once (the viewer still holding its end open); with ``COURTSIDE_PROMPT_CLOSE=0`` websockets half-closes and
+    keeps the connection until the viewer's end of stream."""
+    monkeypatch.setattr("server.ready.PROMPT_CLOSE", prompt)
+
+    async def main():
+        hub, server, items = await _served(2)
+        try:
+            s = await _raw_viewer(server.port)
+            await _settle(hub, 1)
+            hub.publish(items[0])
+            s.sendall(_client_frame(8, struct.pack(">H", 1000) + b"bye"))  # the viewer's socket stays open
+            for _ in range(50):
+                if not hub.clients:
+                    break
+                await asyncio.sleep(0.01)
+            gone = not hub.clients
+            frames = _frames(await _read_all(s, 0.3))
+            assert frames[-1] == (8, struct.pack(">H", 1000) + b"bye")  # the Close echoed, last
+            assert gone is prompt  # without the prompt close the server waits for the viewer's end of stream
+            s.close()
+            for _ in range(100):
+                if not hub.clients:
+                    break
+                await asyncio.sleep(0.01)
+            assert not hub.clients and not server.per_address
+        finally:
+            await server.stop()
+    asyncio.run(main())
+
+
+def test_a_server_initiated_close_ends_with_the_viewers_reply():
+    """The server's own Close (a bad message): the viewer's reply completes the handshake and the server's
+    handler ends at once, with the code it sent, while the viewer's socket is still open."""
+    async def main():
+        hub, server, items = await _served(1)
+        try:
+            s = await _raw_viewer(server.port)
+            await _settle(hub, 1)
+            s.sendall(_client_frame(1, b"text"))  # 1003: text is not accepted
+            frames = _frames(await _read_all(s, 0.3))
+            assert frames[-1][0] == 8 and struct.unpack(">H", frames[-1][1][:2])[0] == 1003
+            assert hub.clients  # the server waits for the viewer's reply
+            s.sendall(_client_frame(8, frames[-1][1][:2]))
+            for _ in range(50):
+                if not hub.clients:
+                    break
+                await asyncio.sleep(0.01)
+            assert not hub.clients
+            s.close()
+        finally:
+            await server.stop()
+    asyncio.run(main())
+
+
+def test_close_of_a_closed_connection_returns_at_once():
+    """``close()`` on a connection already closed (the handler's last step) neither waits nor raises."""
+    async def main():
+        hub, server, items = await _served(1)
+        try:
+            s = await _raw_viewer(server.port)
+            await _settle(hub, 1)
+            (client,) = hub.clients
+            conn = client.conn
+            s.close()
+            await asyncio.wait_for(conn.wait_closed(), 5)
+            await asyncio.wait_for(conn.close(), 0.05)
+            assert conn.close_code == 1006  # no handshake: the viewer just went away
+        finally:
+            await server.stop()
+    asyncio.run(main())
