@@ -29,9 +29,11 @@ from server.sendloop import send_all
 
 __all__ = ["WatchedConnection", "ReadyViewers", "PROMPT_CLOSE"]
 
-# Close the TCP connection as soon as the closing handshake is complete (see WatchedConnection); "0" keeps
-# websockets' own way: a half-close, then the socket closed when the viewer's end of stream arrives.
-PROMPT_CLOSE = os.environ.get("COURTSIDE_PROMPT_CLOSE", "1") != "0"
+# COURTSIDE_PROMPT_CLOSE=1: close the TCP connection as soon as the closing handshake is complete, and return
+# from close() at once on a closed connection (see WatchedConnection). Off by default: ~7-11 % of a close's CPU,
+# ~1 % of `bench stream`'s figure, within its spread (docs/bench/history/stream-workers.md, "Session 25
+# (stream)"); off keeps websockets' own way: a half-close, the socket closed at the viewer's end of stream.
+PROMPT_CLOSE = os.environ.get("COURTSIDE_PROMPT_CLOSE", "0") == "1"
 
 
 class WatchedConnection(ServerConnection):
@@ -66,10 +68,10 @@ class WatchedConnection(ServerConnection):
         return p.close_rcvd is not None and p.close_sent is not None and p.eof_sent
 
     async def close(self, code: int = 1000, reason: str = "") -> None:
-        """websockets' ``close``, returning at once on a connection already closed (the server's handler
-        ends with it; the library's own path enters a send context, a timeout and a shield to find that
-        out and raises and catches a ``ConnectionClosed``)."""
-        if self.protocol.state is State.CLOSED and self.connection_lost_waiter.done():
+        """websockets' ``close``; with ``PROMPT_CLOSE`` it returns at once on a connection already closed
+        (the handler ends with it; the library's own path enters a send context, a timeout and a shield to
+        find that out and raises and catches a ``ConnectionClosed``)."""
+        if PROMPT_CLOSE and self.protocol.state is State.CLOSED and self.connection_lost_waiter.done():
             return
         await super().close(code, reason)
 

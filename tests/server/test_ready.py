@@ -274,8 +274,8 @@ def test_ready_viewers_keep_descriptors_in_step():
 @pytest.mark.parametrize("prompt", [True, False])
 def test_the_server_closes_tcp_once_both_close_frames_are_exchanged(prompt, monkeypatch):
     """RFC 6455 §7.1.1: after the viewer's Close and the server's reply the server closes the TCP connection at
-    once (the viewer still holding its end open); with ``COURTSIDE_PROMPT_CLOSE=0`` websockets half-closes and
-    keeps the connection until the viewer's end of stream."""
+    once (the viewer still holding its end open) with ``COURTSIDE_PROMPT_CLOSE=1``; else websockets half-closes and
+    keeps the connection until the viewer's end of stream (the default)."""
     monkeypatch.setattr("server.ready.PROMPT_CLOSE", prompt)
 
     async def main():
@@ -304,9 +304,10 @@ def test_the_server_closes_tcp_once_both_close_frames_are_exchanged(prompt, monk
     asyncio.run(main())
 
 
-def test_a_server_initiated_close_ends_with_the_viewers_reply():
-    """The server's own Close (a bad message): the viewer's reply completes the handshake and the server's
-    handler ends at once, with the code it sent, while the viewer's socket is still open."""
+def test_a_server_initiated_close_ends_with_the_viewers_reply(monkeypatch):
+    """The server's own Close (a bad message): with the prompt close the viewer's reply completes the
+    handshake and the server's handler ends at once, while the viewer's socket is still open."""
+    monkeypatch.setattr("server.ready.PROMPT_CLOSE", True)
     async def main():
         hub, server, items = await _served(1)
         try:
@@ -328,8 +329,10 @@ def test_a_server_initiated_close_ends_with_the_viewers_reply():
     asyncio.run(main())
 
 
-def test_close_of_a_closed_connection_returns_at_once():
+@pytest.mark.parametrize("prompt", [True, False])
+def test_close_of_a_closed_connection_returns_at_once(prompt, monkeypatch):
     """``close()`` on a connection already closed (the handler's last step) neither waits nor raises."""
+    monkeypatch.setattr("server.ready.PROMPT_CLOSE", prompt)
     async def main():
         hub, server, items = await _served(1)
         try:
