@@ -210,13 +210,15 @@ async def _window(srv: _Served, gens: list, rss_period: float | None) -> dict:
     await asyncio.sleep(1.0)  # the load generators' warm-up
     collector = GcTimer()
     collector.start()
-    cpu0, wall0 = srv.cpu_seconds(), time.monotonic()
-    drops0, frames0 = srv.dropped(), srv.hub.frames_published
-    rss: list = []
-    sampler = asyncio.get_running_loop().create_task(_sample_rss(rss, rss_period)) if rss_period else None
-    outs = [json.loads((await g.stdout.readline()).decode()) for g in gens]
-    cpu1, wall1 = srv.cpu_seconds(), time.monotonic()
-    collected = collector.stop()
+    try:
+        cpu0, wall0 = srv.cpu_seconds(), time.monotonic()
+        drops0, frames0 = srv.dropped(), srv.hub.frames_published
+        rss: list = []
+        sampler = asyncio.get_running_loop().create_task(_sample_rss(rss, rss_period)) if rss_period else None
+        outs = [json.loads((await g.stdout.readline()).decode()) for g in gens]
+        cpu1, wall1 = srv.cpu_seconds(), time.monotonic()
+    finally:
+        collected = collector.stop()
     if sampler is not None:
         sampler.cancel()
     frames1 = srv.hub.frames_published

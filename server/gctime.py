@@ -1,11 +1,11 @@
 """The cyclic garbage collector's share of a measured window: collections and their CPU, in this process.
 
 ``courtside bench stream`` reports it beside ``server_cpu`` (which already holds it): a full collection
-(generation 2) walks every tracked object of the server (~190,000 after start-up, ~245,000 with 1,000 viewers
-connected) and costs ~90–150 ms of CPU on the shared 2-core VM, ~0.01 cores over a 10-s window, so a
-window with one reads ~10 % higher than one without (docs/bench/history/stream-workers.md, "Session 25
-(stream)"). Collections run on whichever thread allocates when a threshold is crossed; each is timed with
-that thread's CPU clock (``time.thread_time``).
+(generation 2) walks every tracked object of the server (~191,500 after start-up, ~245,000 at the end of a
+1,000-viewer window) and took 85–150 ms of CPU on the shared 2-core VM at load ~10, which would add ~0.01
+cores to a 10-s window; the windows measured held none, only 3–7 ms of younger collections
+(docs/bench/history/stream-workers.md, "Session 25 (stream)"). Collections run on whichever thread allocates
+when a threshold is crossed; each is timed with that thread's CPU clock (``time.thread_time``).
 """
 
 from __future__ import annotations
