@@ -340,6 +340,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--objective evidence: one subject (or source) name per --data set; the report adds "
                              "leave-one-subject-out ECE, per set and per joint (every set of a subject left out of "
                              "both stages' fits together)")
+    parser.add_argument("--joint-map", choices=["temperature", "temperature-shift"], default=None,
+                        help="--objective evidence with --subjects: a per-joint temperature (and shift) of the stage's "
+                             "logit fitted on leave-one-subject-out logits (perception.pose.calibration_joint; "
+                             "default: none)")
+    parser.add_argument("--joint-objective", choices=["pooled", "worst-subject"], default="pooled",
+                        help="--joint-map: minimise the log-loss over all subjects' sets (pooled, default) or the "
+                             "worst subject's")
     parser.add_argument("--cache", default=None,
                         help="--objective evidence: a directory for each set's extracted evidence (refits skip the "
                              "network; keyed by checkpoint contents, set directory and --max-samples)")
@@ -395,6 +402,10 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.threshold_mm < 1000:
         raise ConfigError("--threshold-mm", f"must be in (0, 1000), got {args.threshold_mm}")
     torch.set_num_threads(1)
+    if getattr(args, "joint_map", None) is not None and (getattr(args, "objective", "pooled") != "evidence"
+                                                         or getattr(args, "subjects", None) is None):
+        raise ConfigError("--joint-map", "is fitted under leave-one-subject-out: needs --objective evidence and "
+                          "--subjects")
     if getattr(args, "set_weights", None) is not None and getattr(args, "objective", "pooled") != "evidence":
         raise ConfigError("--set-weights", "weights the evidence stage's sets: needs --objective evidence")
     if getattr(args, "subjects", None) is not None and getattr(args, "objective", "pooled") != "evidence":

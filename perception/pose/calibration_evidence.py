@@ -31,6 +31,10 @@ with one offset ``b_j`` per joint and the features ``f_k`` named in the file (``
 
 A joint with first-stage confidence 0 (unplaced) stays 0. The file names its features, so a fit may leave
 any out (e.g. ``log_points`` for a camera-only model).
+
+An optional per-joint map of the stage's logit (the entry's ``"joint_scale"`` and ``"joint_shift"``, fitted by
+``--joint-map`` under leave-one-subject-out, `perception.pose.calibration_joint`): ``z -> s_j z + t_j`` (``s_j > 0``,
+so each joint keeps the order of its confidences). A file without them maps nothing (``s_j = 1``, ``t_j = 0``).
 """
 
 from __future__ import annotations
@@ -269,10 +273,19 @@ class EvidenceCalibration:
     bias: np.ndarray  # (15,) per-joint offsets
     mu: np.ndarray  # (F,) feature means of the fitting data
     sd: np.ndarray  # (F,) their standard deviations (> 0)
+    joint_scale: np.ndarray | None = None  # (15,) the optional per-joint map's slopes (> 0; None: no map)
+    joint_shift: np.ndarray | None = None  # (15,) its offsets
+
+    def base_logit(self, feats: np.ndarray) -> np.ndarray:
+        """(P, 15) the logistic model's logit of (P, 15, F) features, before the per-joint map."""
+        return ((np.asarray(feats, np.float64) - self.mu) / self.sd) @ self.w + self.bias
 
     def logit(self, feats: np.ndarray) -> np.ndarray:
-        """(P, 15) the stage's output logit of (P, 15, F) features."""
-        return ((np.asarray(feats, np.float64) - self.mu) / self.sd) @ self.w + self.bias
+        """(P, 15) the stage's output logit of (P, 15, F) features (the per-joint map applied, when it has one)."""
+        z = self.base_logit(feats)
+        if self.joint_scale is None:
+            return z
+        return z * self.joint_scale + (0.0 if self.joint_shift is None else self.joint_shift)
 
     def apply(self, conf: np.ndarray, feats: np.ndarray) -> np.ndarray:
         """(P, 15) confidences; a first-stage confidence of 0 (an unplaced joint) stays 0."""
@@ -292,7 +305,7 @@ class EvidenceCalibration:
 
     def to_json(self) -> dict:
         r = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
-        return {
+        out = {
             "kind": "logistic-evidence",
             "features": list(self.names),
             "w": r(self.w),
@@ -300,6 +313,10 @@ class EvidenceCalibration:
             "mu": r(self.mu),
             "sd": r(self.sd),
         }
+        if self.joint_scale is not None:
+            out["joint_scale"] = r(self.joint_scale)
+            out["joint_shift"] = r(np.zeros(NUM_JOINTS) if self.joint_shift is None else self.joint_shift)
+        return out
 
     @classmethod
     def from_json(cls, d: dict, path=None) -> EvidenceCalibration:
@@ -332,4 +349,24 @@ class EvidenceCalibration:
                 f"'evidence': 'w', 'mu', 'sd' must be {F} finite numbers (one per feature, "
                 f"'sd' > 0) and 'bias' {NUM_JOINTS}",
             )
-        return cls(names, w, bias, mu, sd)
+        return cls(names, w, bias, mu, sd, *_joint_map_of(d, where))
+
+
+def _joint_map_of(d: dict, where) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The entry's optional ``joint_scale`` / ``joint_shift`` (both or neither; SensorFileError when bad)."""
+    if "joint_scale" not in d and "joint_shift" not in d:
+        return None, None
+    try:
+        scale, shift = (np.asarray(d[k], np.float64) for k in ("joint_scale", "joint_shift"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SensorFileError(where, f"'evidence' needs both 'joint_scale' and 'joint_shift' or neither ({exc})") from None
+    if (
+        scale.shape != (NUM_JOINTS,)
+        or shift.shape != (NUM_JOINTS,)
+        or not (np.isfinite(scale).all() and np.isfinite(shift).all())
+        or not (scale > 0).all()
+    ):
+        raise SensorFileError(
+            where, f"'evidence': 'joint_scale' and 'joint_shift' must be {NUM_JOINTS} finite numbers each, every scale > 0"
+        )
+    return scale, shift

@@ -258,26 +258,60 @@ def _platt_of(use: list[EvidenceSet], threshold_mm: float, meta: dict) -> Confid
     return fit_platt(raw, np.concatenate([s.correct for s in use]), threshold_mm, meta)
 
 
-def _loso_subject(
+def _fit_pair(
     sets: list[EvidenceSet],
-    subjects: list[str],
+    subjects: list[str] | None,
     names,
     threshold_mm: float,
-    l2: float,
-    balance: bool,
-    w: list[float],
+    fit: tuple[float, bool, list[float]],
+    joint: tuple[str, str] | None = None,
+    platt: ConfidenceCalibration | None = None,
+) -> tuple[ConfidenceCalibration, EvidenceCalibration]:
+    """The Platt map (``platt``: kept, else fitted on ``sets``) and the stage on ``sets`` (``fit``: l2, balance, one
+    weight per set); with ``joint`` (mode, objective) and two subjects or more, the stage's per-joint map fitted on
+    out-of-subject logits (`perception.pose.calibration_joint`)."""
+    l2, balance, w = fit
+    p = platt if platt is not None else _platt_of(sets, threshold_mm, {})
+    stage = _fit_stage(p, sets, names, l2, balance, w)
+    if joint is not None and subjects is not None and len(set(subjects)) > 1:
+        from perception.pose.calibration_joint import fit_joint_map, out_of_subject_logits
+
+        def fit_without(keep: list[int]):
+            pk, sk = _fit_pair([sets[i] for i in keep], None, names, threshold_mm, (l2, balance, [w[i] for i in keep]),
+                               None, platt)
+
+            def score(k: int) -> tuple[np.ndarray, np.ndarray]:
+                c1 = pk.apply(sets[k].raw_conf)
+                return sk.logit(with_conf(sets[k].feats, c1, names)), c1 > 0
+
+            return score
+
+        oos = out_of_subject_logits(subjects, fit_without, w, [s.correct for s in sets], [s.factor for s in sets])
+        stage.joint_scale, stage.joint_shift = fit_joint_map(oos, *joint)
+    return p, stage
+
+
+def _loso_subject(
+    sets: list[EvidenceSet],
+    groups: list[str],
+    names,
+    threshold_mm: float,
+    fit: tuple[float, bool, list[float]],
+    joint: tuple[str, str] | None = None,
+    subjects: list[str] | None = None,
 ) -> list[dict]:
-    """Per set (in order): its ECE and per-joint calibration with the Platt map and the stage both refitted
-    without every set of its subject (``subjects``: one name per set; a subject with all the sets: no entry)."""
+    """Per set (in order): its ECE and per-joint calibration with the Platt map and the stage (and its per-joint map,
+    ``joint``, on the others' ``subjects``) all refitted without every set of its group (``groups``: one name per
+    set; a group with all the sets: no entry)."""
     out: list[dict] = [{} for _ in sets]
-    for g in dict.fromkeys(subjects):
-        keep = [i for i, name in enumerate(subjects) if name != g]
+    for g in dict.fromkeys(groups):
+        keep = [i for i, name in enumerate(groups) if name != g]
         if not keep:
             continue
-        others = [sets[i] for i in keep]
-        platt = _platt_of(others, threshold_mm, {})
-        stage = _fit_stage(platt, others, names, l2, balance, [w[i] for i in keep])
-        for i, name in enumerate(subjects):
+        sub = None if subjects is None else [subjects[i] for i in keep]
+        platt, stage = _fit_pair([sets[i] for i in keep], sub, names, threshold_mm,
+                                 (fit[0], fit[1], [fit[2][i] for i in keep]), joint)
+        for i, name in enumerate(groups):
             if name == g:
                 rep = _stage_conf(platt, sets[i], stage)
                 out[i] = {
@@ -295,9 +329,11 @@ def _set_row(
     threshold_mm: float,
     fit: tuple[float, bool, list[float]],
     leave_out: bool,
+    joint: tuple[tuple[str, str], list[str]] | None = None,
 ) -> dict:
-    """Set ``k``'s report row: in sample and left out of the stage (``fit``: l2, balance, weights); left out of
-    both is ``fit_all``'s (``_loso_subject``, each set its own subject)."""
+    """Set ``k``'s report row: in sample and left out of the stage (``fit``: l2, balance, weights; ``joint``: the
+    per-joint map and every set's subject, the map refitted too); left out of both is ``fit_all``'s
+    (``_loso_subject``, each set its own subject)."""
     l2, balance, w = fit
     s = sets[k]
     rep = _stage_conf(cal, s, cal.evidence)
@@ -311,9 +347,9 @@ def _set_row(
     if leave_out and len(sets) > 1:
         others = [t for i, t in enumerate(sets) if i != k]
         ow = [x for i, x in enumerate(w) if i != k]
-        row["ece_left_out"] = round(
-            _ece(_stage_conf(cal, s, _fit_stage(cal, others, names, l2, balance, ow)), s.correct), 4
-        )
+        sub = None if joint is None else [g for i, g in enumerate(joint[1]) if i != k]
+        stage = _fit_pair(others, sub, names, threshold_mm, (l2, balance, ow), joint and joint[0], cal)[1]
+        row["ece_left_out"] = round(_ece(_stage_conf(cal, s, stage), s.correct), 4)
     row["reliability"] = reliability(rep, s.correct)
     return row
 
@@ -328,19 +364,21 @@ def fit_all(
     balance: bool = True,
     set_weights: list[float] | None = None,
     subjects: list[str] | None = None,
+    joint: tuple[str, str] | None = None,
 ) -> tuple[ConfidenceCalibration, dict]:
-    """Platt on all sets, the evidence stage on top; the report (per-set ECE in sample, left out: the stage
-    refitted without the set, leave-one-set-out: the Platt map and the stage both refitted without it, and with
-    ``subjects``, one name per set, leave-one-subject-out: both refitted without every set of its subject)."""
+    """Platt on all sets, the evidence stage on top (with ``joint``, (mode, objective), and ``subjects``: its
+    per-joint map, `perception.pose.calibration_joint`, refitted inside every fit below); the report (per-set ECE in
+    sample, left out: the stage refitted without the set, leave-one-set-out: the Platt map and the stage both
+    refitted without it, and with ``subjects``, one name per set, leave-one-subject-out: both refitted without
+    every set of its subject)."""
     w = list(set_weights) if set_weights is not None else [1.0] * len(sets)
+    fit = (l2, balance, w)
     cal = _platt_of(sets, threshold_mm, meta)
-    cal.evidence = _fit_stage(cal, sets, names, l2, balance, w)
-    rows = {
-        s.name: _set_row(cal, sets, k, names, threshold_mm, (l2, balance, w), leave_out)
-        for k, s in enumerate(sets)
-    }
+    cal.evidence = _fit_pair(sets, subjects, names, threshold_mm, fit, joint)[1]  # the same Platt map, refitted
+    jt = None if joint is None or subjects is None else (joint, subjects)
+    rows = {s.name: _set_row(cal, sets, k, names, threshold_mm, fit, leave_out, jt) for k, s in enumerate(sets)}
     if leave_out and len(sets) > 1:  # leave-one-set-out: each set its own subject
-        for s, extra in zip(sets, _loso_subject(sets, [s.name for s in sets], names, threshold_mm, l2, balance, w),
+        for s, extra in zip(sets, _loso_subject(sets, [s.name for s in sets], names, threshold_mm, fit, joint, subjects),
                             strict=True):
             rows[s.name]["ece_loso"] = extra["ece_loso_subject"]
     out = {
@@ -352,7 +390,7 @@ def fit_all(
     }
     if subjects is not None:
         for s, extra in zip(
-            sets, _loso_subject(sets, subjects, names, threshold_mm, l2, balance, w), strict=True
+            sets, _loso_subject(sets, subjects, names, threshold_mm, fit, joint, subjects), strict=True
         ):
             rows[s.name].update(extra)
         out["subjects"] = {s.name: g for s, g in zip(sets, subjects, strict=True)}
@@ -430,7 +468,11 @@ def run_evidence(args: argparse.Namespace) -> int:
     }
     if weights is not None:
         meta["set_weights"] = list(weights)
-    cal, rep = fit_all(sets, names, args.threshold_mm, meta, set_weights=weights, subjects=subjects)
+    joint = None
+    if getattr(args, "joint_map", None) is not None:
+        joint = (args.joint_map, getattr(args, "joint_objective", "pooled"))
+        meta.update({"subjects": list(subjects or []), "joint_map": joint[0], "joint_objective": joint[1]})
+    cal, rep = fit_all(sets, names, args.threshold_mm, meta, set_weights=weights, subjects=subjects, joint=joint)
     out = Path(args.out) if args.out else calibration_path(args.model)
     out.write_text(json.dumps(cal.to_json(), indent=1) + "\n")
     print(f"train calibration: evidence stage on {len(sets)} sets; {_summary(rep)} -> {out}", file=sys.stderr)
