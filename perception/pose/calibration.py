@@ -346,7 +346,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "default: none)")
     parser.add_argument("--joint-objective", choices=["pooled", "worst-subject"], default="pooled",
                         help="--joint-map: minimise the log-loss over all subjects' sets (pooled, default) or the "
-                             "worst subject's")
+                             "worst subject's ECE of the joint (worst-subject)")
     parser.add_argument("--cache", default=None,
                         help="--objective evidence: a directory for each set's extracted evidence (refits skip the "
                              "network; keyed by checkpoint contents, set directory and --max-samples)")
