@@ -42,7 +42,9 @@ given A back, first, before the lasting changes are carried; such a sample wins 
 another track's sample of A (that track held A only while the layer was wrong). On the tuning games these
 were two tracks exchanging identities for 1-2 s and exchanging back, each track on its own player all along;
 procedural 403's was 2.4 s, over ``settle_s``, and carried back 5 s to the tracks' earlier contact (a passing
-limit of its own: docs/bench/history/analytics-e2e.md, "Session 24 (passing)").
+limit of its own, 3 s: docs/bench/history/analytics-e2e.md, "Session 24 (passing)"); procedural 603's was a
+4.8-s rotation of three identities among three tracks 5-13 m apart, carried to wrong holders (5 s: "Session 25
+(passing)").
 """
 
 from __future__ import annotations
@@ -64,8 +66,9 @@ class RetroConfig:
     settle_s: float = 2.0  # ... and kept on the track at least this long (a passing change is not carried)
     undo_passing: bool = True  # a track's identity that leaves it for under passing_s and comes back: never left
     # the passing change's limit (s): how long the identity may be away, and held before and after; None: settle_s
-    # (the rule before session 24); 3: procedural 403's wrong 2.4-s exchange, taken back by the layer, is undone
-    passing_s: float | None = 3.0
+    # (the rule before session 24); 3 (session 24): procedural 403's wrong 2.4-s exchange, taken back by the layer,
+    # is undone; 5 (session 25): procedural 603's 4.8-s rotation of three identities among tracks that never met
+    passing_s: float | None = 5.0
     end_settles: bool = True  # a change kept to the recording's end counts as lasting, however short
     earlier_holders: bool = True  # the identity's earlier tracks in window_s are holders too (False: old rule)
     brief_s: float = 1.0  # ... and a holder that held the identity under this long is tried after them

@@ -41,8 +41,8 @@ def add_retro_arguments(parser) -> None:
     parser.add_argument("--passing-s", type=float, default=None, metavar="S",
                         help="retro.passing_s: an identity that leaves a track for at most S seconds and comes back, "
                              "held at least S before and after, is taken never to have left (a passing change; "
-                             "default 3; procedural 403's 2.4-s wrong exchange; docs/bench/history/analytics-e2e.md, "
-                             "\"Session 24 (passing)\")")
+                             "default 5; 3 before session 25; procedural 403's 2.4-s and 603's 4.8-s wrong changes; "
+                             "docs/bench/history/analytics-e2e.md, \"Session 25 (passing)\")")
     parser.add_argument("--no-give-holder", action="store_true",
                         help="keep a carried-back change's holder's samples under the new identity (by default, "
                              "retro.give_holder, those since the crossing take the track's old identity where it has "

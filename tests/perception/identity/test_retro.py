@@ -142,7 +142,7 @@ def test_a_passing_exchange_is_undone_in_the_recorded_samples():
 
 
 def test_a_change_longer_than_the_limit_or_from_a_short_hold_is_not_undone():
-    df, _, _ = _exchanged(at=110, back=141)  # 3.1 s, over passing_s = 3: a lasting change (and a lasting one back)
+    df, _, _ = _exchanged(at=110, back=161)  # 5.1 s, over passing_s = 5: a lasting change (and a lasting one back)
     assert (passing(df, RATE) == df["player_id"].to_numpy()).all()
     df, _, _ = _exchanged(at=110, back=131)  # 2.1 s: over the old limit (settle_s, 2 s)
     assert (passing(df, RATE, RetroConfig(passing_s=None)) == df["player_id"].to_numpy()).all()
@@ -286,6 +286,28 @@ def test_passing_s_undoes_a_longer_exchange_the_layer_took_back():
     assert (retro_correct(df, RATE, RetroConfig(passing_s=2.0)).to_numpy() == old.to_numpy()).all()
 
 
+def _rotated(back=158):
+    """Three tracks on their own players throughout, never within 5 m (no crossing); the layer rotates their
+    identities 1 -> 2 -> 3 at frame 110 and back at ``back`` (procedural 603: 4.8 s, tracks 5-13 m apart)."""
+    t, a, _ = _paths()
+    rows = []
+    for k in range(len(t)):
+        wrong = 110 <= k < back
+        for tr in (1, 2, 3):
+            rows.append((t[k], (tr % 3) + 1 if wrong else tr, a[k, 0], a[k, 1] + 6.0 * tr, tr))
+    return pd.DataFrame(rows, columns=["t", "player_id", "x", "y", "track_id"])
+
+
+def test_the_default_passing_s_undoes_a_4_8_s_rotation_among_tracks_that_never_met():
+    df = _rotated()
+    right = df["track_id"].to_numpy()  # each track's own identity
+    assert (passing(df, RATE) == right).all()  # the default, 5 s
+    assert (passing(df, RATE, RetroConfig(passing_s=3.0)) != right).sum() == 3 * 48  # session 24's limit: kept
+    fixed = retro_correct(df, RATE)
+    assert (fixed.player_id.to_numpy() == fixed.track_id.to_numpy()).all() and len(fixed) == len(df)
+    assert (passing(_rotated(back=161), RATE) != _rotated(back=161)["track_id"].to_numpy()).sum() == 3 * 51
+
+
 def test_passing_s_is_the_hold_needed_before_and_after_too():
     df, _, _ = _exchanged(at=110, back=135, before=85)  # identity 1 held 2.5 s before the change: under 3
     ids = passing(df, RATE, RetroConfig(passing_s=3.0))
@@ -298,7 +320,7 @@ def test_passing_s_is_the_hold_needed_before_and_after_too():
 def test_a_bad_passing_s_names_the_key():
     with pytest.raises(ConfigError, match="retro.passing_s"):
         RetroConfig(passing_s=-0.5)
-    assert RetroConfig().passing_limit_s == 3.0 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
+    assert RetroConfig().passing_limit_s == 5.0 and RetroConfig(passing_s=0.0).passing_limit_s == 0.0
     assert RetroConfig(settle_s=1.5, passing_s=None).passing_limit_s == 1.5
 
 
