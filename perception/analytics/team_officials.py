@@ -20,17 +20,21 @@ when he comes (a held player's share saturates like the referee's: Hawk-Eye sim 
 docs/bench/history/analytics-e2e.md, session 20); every other track keeps its team vote between the two teams
 and is never an official. While fewer tracks than ``count`` hold a place, the live teams show no team for the
 best-ranked others (one per empty place, ``TeamConfig.official_doubt``): an official whose kit reads between
-the teams' scores below ``min_score`` for a while, and his track's team vote is then no evidence.
+the teams' scores below ``min_score`` for a while, and his track's team vote is then no evidence. Recorded
+(``TeamConfig.official_doubt_recorded``), a frame so withheld is an official's when the same track holds an
+official place somewhere in the same side segment (``doubted_official``: the referee whose skin fills his
+crops drops out of the place and waits next in line for it: Hawk-Eye sim 171, session 25).
 """
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LineEvidence", "colour_scores", "crop_share_scores", "official_centre", "official_crops", "official_onset",
-           "pick_officials", "on_line"]
+__all__ = ["LineEvidence", "colour_scores", "crop_share_scores", "doubted_official", "mark_run", "official_centre",
+           "official_crops", "official_onset", "pick_officials", "on_line"]
 
 
 @dataclass
@@ -125,3 +129,29 @@ def official_onset(evidence: list[tuple[int, int, int, float]], end: int, floor:
         if gain > best:
             best, onset = gain, frame
     return onset
+
+
+def mark_run(runs: list[list[int]], frame: int) -> None:
+    """Add ``frame`` to ``runs`` ([first, last] frame runs, in order): the last run grows by a next frame."""
+    if runs and runs[-1][1] == frame - 1:
+        runs[-1][1] = frame
+    elif not runs or runs[-1][1] < frame:
+        runs.append([frame, frame])
+
+
+def doubted_official(frame: int, doubt: list[list[int]], labels: list[tuple[int, int]], last: int,
+                     starts: list[int], official: int) -> bool:
+    """Recorded: whether a track's ``frame`` withheld as next in line for an empty official place (``doubt``:
+    its [first, last] runs) is an official's: the track's live ``labels`` ((frame, label) at each change, the
+    last one lasting to ``last``) hold ``official`` somewhere in the side segment (``starts``: the recorded
+    segments' first frames) around ``frame``."""
+    i = bisect_right([a for a, _b in doubt], frame) - 1
+    if i < 0 or doubt[i][1] < frame or not starts:
+        return False
+    j = max(bisect_right(starts, frame) - 1, 0)
+    lo, hi = starts[j], starts[j + 1] if j + 1 < len(starts) else last + 1
+    for k, (begin, label) in enumerate(labels):
+        end = labels[k + 1][0] if k + 1 < len(labels) else last + 1
+        if label == official and begin < hi and end > lo:
+            return True
+    return False

@@ -41,6 +41,8 @@ from perception.analytics.team_officials import (
     LineEvidence,
     colour_scores,
     crop_share_scores,
+    doubted_official,
+    mark_run,
     official_centre,
     official_crops,
     official_onset,
@@ -93,6 +95,9 @@ class TeamConfig:
     # recorded teams are unchanged
     official_doubt: bool = True
     official_doubt_score: float = 0.1
+    # recorded: a frame so withheld is an official's when the track holds an official place somewhere in the
+    # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171)
+    official_doubt_recorded: bool = False
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -147,6 +152,7 @@ class _TrackColour:
     lines: LineEvidence = field(default_factory=LineEvidence)
     runs: list[tuple[int, int]] = field(default_factory=list)  # (frame, live label) at each label change
     offcrops: list[tuple[int, int, int]] = field(default_factory=list)  # (frame, crops like the officials', crops)
+    doubt: list[list[int]] = field(default_factory=list)  # [first, last] frame runs next in line for a place
 
     def label(self, frame: int, label: int) -> None:
         if not self.runs or self.runs[-1][1] != label:
@@ -272,6 +278,8 @@ class TeamClassifier:
         self._held = chosen
         self._doubt = _next_in_line(scores, rank, chosen, self._officials - len(chosen), cfg.official_doubt_score) \
             if cfg.official_doubt else set()
+        for tid in self._doubt:
+            mark_run(self._tracks[tid].doubt, self._frames)
         if cfg.official_contact_m > 0:
             self._mark_contacts(chosen, xy)
         for tid, tc in self._tracks.items():
@@ -334,11 +342,22 @@ class TeamClassifier:
         game: the live officials as they were, each official run of at least ``official_run`` frames
         backdated to where the track's crops began to lean to the officials' kit (``official_onset``: no earlier than the side segment's start nor
         ``official_history`` frames) and no team in the ``official_lag`` frames before that (unless it is the
-        segment's change point); the side between the two teams relabelled backward from each change point
-        and its first team back to its first frame (``perception.analytics.team_segments``)."""
+        segment's change point); with ``official_doubt_recorded`` a frame the track was next in line for an
+        empty official place is an official's when the track holds a place in the same side segment
+        (``team_officials.doubted_official``); the side between the two teams relabelled backward from each
+        change point and its first team back to its first frame (``perception.analytics.team_segments``)."""
         tc = self._tracks.get(int(track_id))
         if tc is None or not tc.runs:
             return TEAM_UNKNOWN
+        team = self._recorded(tc, frame)
+        if team != TEAM_OFFICIAL and self.config.official_doubt_recorded and doubted_official(
+                frame, tc.doubt, tc.runs, tc.lines.last, tc.seg.recorded(self.config.segments.min_segment)[0],
+                TEAM_OFFICIAL):
+            return TEAM_OFFICIAL
+        return team
+
+    def _recorded(self, tc: _TrackColour, frame: int) -> int:
+        """``recorded_team`` without the doubted frames (``official_doubt_recorded``)."""
         i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
         if tc.runs[i][1] == TEAM_OFFICIAL:
             return TEAM_OFFICIAL

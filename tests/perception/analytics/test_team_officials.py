@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from perception.analytics.team_officials import doubted_official, mark_run
 from perception.analytics.teams import TEAM_OFFICIAL, TeamClassifier, TeamConfig, torso_colour
 from perception.analytics.teamsheet import SheetEntry, TeamSheet
 from perception.geometry.courts import get_court
@@ -173,7 +174,8 @@ def test_the_track_next_in_line_for_an_empty_official_place_shows_no_team():
     out = {}
     for doubt in (False, True):
         rng = np.random.default_rng(5)
-        clf = TeamClassifier.from_sheet(_sheet(kits, people), TeamConfig(official_doubt=doubt), court=court)
+        config = TeamConfig(official_doubt=doubt, official_doubt_recorded=False)
+        clf = TeamClassifier.from_sheet(_sheet(kits, people), config, court=court)
         shirts = {t: kits[k] for t, k in people.items()}
         _run(clf, people, shirts, xy, 100, rng)
         shirts[30] = (40, 40, 160)  # shaded, his crops near team 1's kit
@@ -187,4 +189,57 @@ def test_the_track_next_in_line_for_an_empty_official_place_shows_no_team():
     assert all(f[30] in (-1, TEAM_OFFICIAL) for f in new) and sum(f[30] == -1 for f in new) >= 10
     assert old[-1][30] == new[-1][30] == TEAM_OFFICIAL  # his place back
     assert all(f[t] == g[t] for f, g in zip(old, new, strict=True) for t in range(1, 21))  # players untouched
-    assert new_rec == old_rec  # the recorded teams are unchanged
+    assert new_rec == old_rec  # the recorded teams are unchanged (without official_doubt_recorded)
+
+
+def _referee_out_of_place(recorded: bool, back: int = 200, end: int = 230):
+    """The referee's crops read like team 1's for a while: out of his place, next in line for it, then back
+    (Hawk-Eye sim 171: his dark skin fills his crops), longer than the official run's backdating reaches
+    (``official_history``). Returns the classifier after ``end`` frames and the frames
+    his team was withheld live."""
+    kits, people = _KITS, _PEOPLE
+    court = get_court("football")
+
+    def xy(t, k):
+        if t in (31, 32):
+            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
+        if t == 30:
+            return (0.0, -10.0 + 0.5 * np.sin(0.1 * k))
+        return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
+
+    rng = np.random.default_rng(5)
+    clf = TeamClassifier.from_sheet(_sheet(kits, people), TeamConfig(official_doubt_recorded=recorded), court=court)
+    shirts = {t: kits[k] for t, k in people.items()}
+    _run(clf, people, shirts, xy, 100, rng)
+    withheld = []
+    for k in range(100, end):
+        shirts[30] = kits[2] if k >= back else (30, 30, 110)  # between team 1 and the officials
+        _run(clf, people, shirts, xy, 1, rng, start=k)
+        withheld += [clf.frame] if 30 in clf.withheld() else []
+    return clf, withheld
+
+
+def test_a_recorded_official_next_in_line_for_his_own_place_is_an_official():
+    """Recorded, the frames the referee was withheld as next in line for the place he holds before and after
+    (in the same side segment) are an official's (``official_doubt_recorded``); the old relabel gave them his
+    track's side vote, a team. Players' recorded teams untouched."""
+    (old, old_held), (new, new_held) = _referee_out_of_place(False), _referee_out_of_place(True)
+    assert old_held == new_held and len(new_held) >= 10  # the live teams are the same
+    old_rec = {f: old.recorded_team(30, f) for f in new_held}
+    assert sum(t in (0, 1) for t in old_rec.values()) >= 0.5 * len(new_held)  # the old relabel: in a team
+    assert all(new.recorded_team(30, f) == TEAM_OFFICIAL for f in new_held)
+    assert all(old.recorded_team(t, f) == new.recorded_team(t, f) for t in range(1, 21) for f in range(1, 231))
+
+
+def test_doubted_official_needs_the_doubt_and_an_official_run_in_the_segment():
+    labels = [(1, 0), (50, TEAM_OFFICIAL), (80, 0)]  # an official 50-79, team 0 around it
+    doubt = [[90, 99]]
+    assert doubted_official(95, doubt, labels, 200, [1], TEAM_OFFICIAL)
+    assert not doubted_official(100, doubt, labels, 200, [1], TEAM_OFFICIAL)  # not withheld then
+    assert not doubted_official(95, doubt, labels, 200, [1, 85], TEAM_OFFICIAL)  # the run in an earlier segment
+    assert not doubted_official(95, doubt, [(1, 0)], 200, [1], TEAM_OFFICIAL)  # never an official: a player
+    assert not doubted_official(95, doubt, labels, 200, [], TEAM_OFFICIAL)  # no side yet
+    runs: list[list[int]] = []
+    for f in (3, 4, 5, 9, 9, 10):
+        mark_run(runs, f)
+    assert runs == [[3, 5], [9, 10]]
