@@ -98,6 +98,9 @@ class TeamConfig:
     # recorded: a frame so withheld is an official's when the track holds an official place somewhere in the
     # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171)
     official_doubt_recorded: bool = False
+    # > 0: live, a track that held an official place since its last side change point ranks this far ahead for
+    # the doubt (the referee out of his own place stays the one withheld rather than a player scoring near him)
+    official_doubt_lead: float = 0.0
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -109,6 +112,8 @@ class TeamConfig:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
         if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
             raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
+        if not self.official_doubt_lead >= 0:
+            raise ConfigError("teams.official_doubt_lead", f"must be >= 0, got {self.official_doubt_lead!r}")
         if not 0 < self.refit_step <= 1:
             raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if self.history < 1 or self.refit_frames < 1:
@@ -276,6 +281,8 @@ class TeamClassifier:
         chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep,
                                 rank if cfg.official_rank_entry else None)
         self._held = chosen
+        if cfg.official_doubt_lead > 0:
+            rank = {t: r + cfg.official_doubt_lead * self._former(t) for t, r in rank.items()}
         self._doubt = _next_in_line(scores, rank, chosen, self._officials - len(chosen), cfg.official_doubt_score) \
             if cfg.official_doubt else set()
         for tid in self._doubt:
@@ -284,6 +291,13 @@ class TeamClassifier:
             self._mark_contacts(chosen, xy)
         for tid, tc in self._tracks.items():
             tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
+
+    def _former(self, tid: int) -> bool:
+        """Whether track ``tid`` held an official place since its last side change point (live)."""
+        tc = self._tracks[tid]
+        since = tc.seg.starts[-1] if tc.seg.starts else 0
+        return any(label == TEAM_OFFICIAL and (k + 1 == len(tc.runs) or tc.runs[k + 1][0] > since)
+                   for k, (_f, label) in enumerate(tc.runs))
 
     def _colour_scores(self, live: dict[int, _TrackColour], lines: dict[int, float],
                        scaled: dict[int, list[np.ndarray]]) -> tuple[dict[int, float], dict[int, float]]:

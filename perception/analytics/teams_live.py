@@ -83,7 +83,8 @@ class LiveTeams:
         # a sheet's officials: the colour score over the same span of frames as when every frame is sampled
         team_config = TeamConfig(officials=officials if config.officials == "auto" else config.team_officials(),
                                  official_history=max(10, TeamConfig.official_history // config.sample_every),
-                                 official_doubt=config.official_doubt, refit_step=config.refit_step)
+                                 official_doubt=config.official_doubt, refit_step=config.refit_step,
+                                 official_doubt_lead=config.official_doubt_lead)
         self.classifier = TeamClassifier.from_sheet(sheet, team_config, court=court) if sheet is not None \
             else TeamClassifier(team_config, court=court)
         self.counts = {"frames": 0, "samples": 0, "crops": 0, "dropped": 0}

@@ -30,6 +30,9 @@ class LiveTeamsConfig:
     # a team sheet's officials: while fewer tracks hold their places than it lists, the tracks next in line for
     # an empty place show no team rather than their team vote (an official whose kit reads between the teams')
     official_doubt: bool = True
+    # > 0: a track that held an official place since its last side change point ranks this far ahead for that
+    # doubt (teams.official_doubt_lead of TeamConfig; 0: off, not measured better)
+    official_doubt_lead: float = 0.0
     # the live classifier's teams.refit_step (TeamConfig): 1 = each refit's centres taken whole (the recorded
     # teams move 0.2 of the way; live, 0.2 put one track on procedural 401 wrong for 3 s: not measured better)
     refit_step: float = 1.0
@@ -43,6 +46,8 @@ class LiveTeamsConfig:
             raise ConfigError("teams.queue_frames", f"must be >= 1, got {self.queue_frames!r}")
         if self.officials not in OFFICIALS_MODES:
             raise ConfigError("teams.officials", f"must be one of {', '.join(OFFICIALS_MODES)}, got {self.officials!r}")
+        if not self.official_doubt_lead >= 0:
+            raise ConfigError("teams.official_doubt_lead", f"must be >= 0, got {self.official_doubt_lead!r}")
         if not 0 < self.refit_step <= 1:
             raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if not 0 <= self.kit_step <= 255:

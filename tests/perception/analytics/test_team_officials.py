@@ -243,3 +243,34 @@ def test_doubted_official_needs_the_doubt_and_an_official_run_in_the_segment():
     for f in (3, 4, 5, 9, 9, 10):
         mark_run(runs, f)
     assert runs == [[3, 5], [9, 10]]
+
+
+def test_a_former_official_leads_the_doubt_over_a_player_scoring_near_him():
+    """Player 5's kit reads like the referee's while the referee is out of his place: without a lead the doubt
+    sometimes goes to the player and the referee shows his team vote; with ``official_doubt_lead`` the track
+    that held the place since its last side change is the one withheld."""
+    court = get_court("football")
+
+    def xy(t, k):
+        if t in (31, 32):
+            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
+        if t == 30:
+            return (0.0, -10.0 + 0.5 * np.sin(0.1 * k))
+        return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
+
+    out = {}
+    for lead in (0.0, 0.1):
+        rng = np.random.default_rng(5)
+        clf = TeamClassifier.from_sheet(_sheet(_KITS, _PEOPLE), TeamConfig(official_doubt_lead=lead), court=court)
+        shirts = {t: _KITS[k] for t, k in _PEOPLE.items()} | {5: (30, 30, 110)}
+        _run(clf, _PEOPLE, shirts, xy, 100, rng)
+        frames = []
+        for k in range(100, 230):
+            shirts[30] = _KITS[2] if k >= 200 else (30, 30, 110)
+            frames.append(_run(clf, _PEOPLE, shirts, xy, 1, rng, start=k))
+        out[lead] = frames
+    old, new = out[0.0], out[0.1]
+    in_team = [sum(f[30] in (0, 1) for f in fs) for fs in (old, new)]
+    five_withheld = [sum(f[5] == -1 for f in fs) for fs in (old, new)]
+    assert in_team[1] < in_team[0] and five_withheld[1] < five_withheld[0]
+    assert all(f[t] == g[t] for f, g in zip(old, new, strict=True) for t in range(1, 21) if t != 5)

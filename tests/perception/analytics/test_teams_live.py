@@ -189,6 +189,14 @@ def test_the_official_doubt_setting_reaches_the_live_classifier():
         assert live.classifier.config.official_doubt is on
 
 
+def test_the_official_doubt_lead_reaches_the_live_classifier_and_is_checked():
+    for lead in (0.0, 0.1):
+        live = LiveTeams(LiveTeamsConfig(official_doubt_lead=lead), SimpleNamespace(cameras=[]), threaded=False)
+        assert live.classifier.config.official_doubt_lead == lead
+    with pytest.raises(ConfigError, match="teams.official_doubt_lead"):
+        LiveTeamsConfig(official_doubt_lead=-0.1)
+
+
 def test_the_live_refit_step_is_its_own_setting_and_whole_by_default():
     from perception.analytics.teams import TeamConfig
 
