@@ -96,8 +96,9 @@ class TeamConfig:
     official_doubt: bool = True
     official_doubt_score: float = 0.1
     # recorded: a frame so withheld is an official's when the track holds an official place somewhere in the
-    # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171)
-    official_doubt_recorded: bool = False
+    # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171, 207 -> 4
+    # official frames in a team over the 31 tuning games, session 25)
+    official_doubt_recorded: bool = True
     # > 0: live, a track that held an official place since its last side change point ranks this far ahead for
     # the doubt (the referee out of his own place stays the one withheld rather than a player scoring near him)
     official_doubt_lead: float = 0.0
