@@ -41,6 +41,8 @@ from perception.analytics.team_officials import (
     LineEvidence,
     colour_scores,
     crop_share_scores,
+    doubted_official,
+    mark_run,
     official_centre,
     official_crops,
     official_onset,
@@ -93,6 +95,13 @@ class TeamConfig:
     # recorded teams are unchanged
     official_doubt: bool = True
     official_doubt_score: float = 0.1
+    # recorded: a frame so withheld is an official's when the track holds an official place somewhere in the
+    # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171, 207 -> 4
+    # official frames in a team over the 31 tuning games, session 25)
+    official_doubt_recorded: bool = True
+    # > 0: live, a track that held an official place since its last side change point ranks this far ahead for
+    # the doubt (the referee out of his own place stays the one withheld rather than a player scoring near him)
+    official_doubt_lead: float = 0.0
     segments: SegmentConfig = field(default_factory=SegmentConfig)  # the side between the two teams
 
     def __post_init__(self) -> None:
@@ -104,6 +113,8 @@ class TeamConfig:
             raise ConfigError("teams.lightness_weight", f"must be > 0, got {self.lightness_weight!r}")
         if not self.official_contact_m >= 0 or self.official_contact_frames < 0:
             raise ConfigError("teams.official_contact_m", "official_contact_m and official_contact_frames must be >= 0")
+        if not self.official_doubt_lead >= 0:
+            raise ConfigError("teams.official_doubt_lead", f"must be >= 0, got {self.official_doubt_lead!r}")
         if not 0 < self.refit_step <= 1:
             raise ConfigError("teams.refit_step", f"must be in (0, 1], got {self.refit_step!r}")
         if self.history < 1 or self.refit_frames < 1:
@@ -147,6 +158,7 @@ class _TrackColour:
     lines: LineEvidence = field(default_factory=LineEvidence)
     runs: list[tuple[int, int]] = field(default_factory=list)  # (frame, live label) at each label change
     offcrops: list[tuple[int, int, int]] = field(default_factory=list)  # (frame, crops like the officials', crops)
+    doubt: list[list[int]] = field(default_factory=list)  # [first, last] frame runs next in line for a place
 
     def label(self, frame: int, label: int) -> None:
         if not self.runs or self.runs[-1][1] != label:
@@ -270,12 +282,23 @@ class TeamClassifier:
         chosen = pick_officials(scores, self._officials, cfg.official_score, self._held, cfg.official_keep,
                                 rank if cfg.official_rank_entry else None)
         self._held = chosen
+        if cfg.official_doubt_lead > 0:
+            rank = {t: r + cfg.official_doubt_lead * self._former(t) for t, r in rank.items()}
         self._doubt = _next_in_line(scores, rank, chosen, self._officials - len(chosen), cfg.official_doubt_score) \
             if cfg.official_doubt else set()
+        for tid in self._doubt:
+            mark_run(self._tracks[tid].doubt, self._frames)
         if cfg.official_contact_m > 0:
             self._mark_contacts(chosen, xy)
         for tid, tc in self._tracks.items():
             tc.team = TEAM_OFFICIAL if tid in chosen else tc.seg.team
+
+    def _former(self, tid: int) -> bool:
+        """Whether track ``tid`` held an official place since its last side change point (live)."""
+        tc = self._tracks[tid]
+        since = tc.seg.starts[-1] if tc.seg.starts else 0
+        return any(label == TEAM_OFFICIAL and (k + 1 == len(tc.runs) or tc.runs[k + 1][0] > since)
+                   for k, (_f, label) in enumerate(tc.runs))
 
     def _colour_scores(self, live: dict[int, _TrackColour], lines: dict[int, float],
                        scaled: dict[int, list[np.ndarray]]) -> tuple[dict[int, float], dict[int, float]]:
@@ -334,11 +357,22 @@ class TeamClassifier:
         game: the live officials as they were, each official run of at least ``official_run`` frames
         backdated to where the track's crops began to lean to the officials' kit (``official_onset``: no earlier than the side segment's start nor
         ``official_history`` frames) and no team in the ``official_lag`` frames before that (unless it is the
-        segment's change point); the side between the two teams relabelled backward from each change point
-        and its first team back to its first frame (``perception.analytics.team_segments``)."""
+        segment's change point); with ``official_doubt_recorded`` a frame the track was next in line for an
+        empty official place is an official's when the track holds a place in the same side segment
+        (``team_officials.doubted_official``); the side between the two teams relabelled backward from each
+        change point and its first team back to its first frame (``perception.analytics.team_segments``)."""
         tc = self._tracks.get(int(track_id))
         if tc is None or not tc.runs:
             return TEAM_UNKNOWN
+        team = self._recorded(tc, frame)
+        if team != TEAM_OFFICIAL and self.config.official_doubt_recorded and doubted_official(
+                frame, tc.doubt, tc.runs, tc.lines.last, tc.seg.recorded(self.config.segments.min_segment)[0],
+                TEAM_OFFICIAL):
+            return TEAM_OFFICIAL
+        return team
+
+    def _recorded(self, tc: _TrackColour, frame: int) -> int:
+        """``recorded_team`` without the doubted frames (``official_doubt_recorded``)."""
         i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
         if tc.runs[i][1] == TEAM_OFFICIAL:
             return TEAM_OFFICIAL
