@@ -110,6 +110,10 @@ class TrackingConfig:
     duplicate_radius_m: float = 0.8  # a young track this near (BEV) a track matched in the same frame ...
     duplicate_hits: int = 2  # ... needs this many hits before it may take a lost id (a split detection of a
     # tracked player lasts a frame or two; 1 = no such wait)
+    # > 0: ... except for a lost track lost at most this long ago (s) whose last match is within duplicate_lost_m
+    # of the young track (a player hidden beside another one who shows for a frame where he was lost); 0: always
+    duplicate_lost_s: float = 0.0
+    duplicate_lost_m: float = 2.0  # ... the reach of that exception (m)
 
     def validate(self) -> TrackingConfig:
         """Check ranges and choices.
@@ -141,7 +145,7 @@ class TrackingConfig:
                      "bank_hold_m", "entry_far_m", "entry_inward_mps", "edge_regain_threshold", "edge_rank_per_m",
                      "wide_regain_threshold", "exit_horizon_s", "recent_exit_s", "entry_back_s", "roster_size",
                      "roster_near_m", "roster_regain_threshold", "count_radius_m", "duplicate_radius_m",
-                     "regain_reach_mps", "regain_reach_margin_m"):
+                     "regain_reach_mps", "regain_reach_margin_m", "duplicate_lost_s", "duplicate_lost_m"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"tracking.{name}", f"must be >= 0, got {getattr(self, name)}")
         for name in ("gate_m", "follow_gate_m", "measurement_noise_m", "process_noise", "regain_radius_m"):

@@ -169,8 +169,20 @@ def _costs(s: np.ndarray, young: list[TrackRecord], infos: list[LostInfo], activ
         # a young track next to a player tracked in this frame may be a split detection of him: it waits
         near = np.hypot(ybox[:, None, 0] - active_xy[None, :, 0],
                         ybox[:, None, 1] - active_xy[None, :, 1]).min(axis=1) < c.duplicate_radius_m
-        cost[near & (np.array([t.hits for t in young]) < c.duplicate_hits)] = 1e6
+        wait = (near & (np.array([t.hits for t in young]) < c.duplicate_hits))[:, None] & ~_hidden(ybox, infos, c)
+        cost[wait] = 1e6
     return cost
+
+
+def _hidden(ybox: np.ndarray, infos: list[LostInfo], c) -> np.ndarray:
+    """(Y, L) True where a young track's box is within ``duplicate_lost_m`` of a lost track's last match,
+    lost at most ``duplicate_lost_s`` ago: a player hidden beside another, not a split box (all False when off)."""
+    if c.duplicate_lost_s <= 0 or not infos:
+        return np.zeros((len(ybox), len(infos)), dtype=bool)
+    p = np.array([lt.box[:2] for lt in infos]).reshape(-1, 2)
+    recent = np.array([lt.lost_s for lt in infos]) <= c.duplicate_lost_s
+    d = np.hypot(ybox[:, None, 0] - p[None, :, 0], ybox[:, None, 1] - p[None, :, 1])
+    return (d <= c.duplicate_lost_m) & recent[None, :]
 
 
 def _out_of_reach(young: list[TrackRecord], lost: list[TrackRecord], ctx: RegainContext) -> np.ndarray:

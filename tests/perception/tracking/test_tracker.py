@@ -212,6 +212,28 @@ def test_a_young_track_next_to_a_tracked_player_waits_before_taking_a_lost_id(st
             assert (back[-1] == first) == (stay > 1)
 
 
+@pytest.mark.parametrize("lost_s", [0.0, 1.5])
+def test_a_player_hidden_beside_another_takes_his_id_back_on_his_first_own_box_with_duplicate_lost_s(lost_s):
+    """Player 1 walks 0.4 m beside player 0, is hidden (one box for both) for 0.5 s, then shows for one frame
+    where he was lost: with ``duplicate_lost_s`` that frame's young track takes his id back at once; without
+    it the split-box wait keeps it off (it dies with its one hit)."""
+    ident = _identities(2, seed=5)
+    frames = []
+    for f in range(28):
+        pos = {0: (-2.0 + 0.05 * f, 0.5)}
+        if f < 20 or f == 25:
+            pos[1] = (-2.0 + 0.05 * f, 0.9)
+        frames.append(pos)
+    cfg = dataclasses.replace(ablation_config("full"), duplicate_lost_s=lost_s)
+    out, tracker = _run(cfg, frames, ident, seed=1)
+    first = out[5][1]
+    assert out[19][1] == first and 1 not in out[22]
+    if lost_s > 0:
+        assert out[25].get(1) == first and any(e.frame_id == 25 and e.track_id == first for e in tracker.events)
+    else:
+        assert out[25].get(1) != first and not any(e.frame_id == 25 for e in tracker.events)
+
+
 def test_bad_input_and_config():
     with pytest.raises(ConfigError, match="tracking.affinity"):
         Tracker(dataclasses.replace(TrackingConfig(), affinity="4d"), None, "basketball")
