@@ -31,7 +31,7 @@ class LiveTeamsConfig:
     # an empty place show no team rather than their team vote (an official whose kit reads between the teams')
     official_doubt: bool = True
     # > 0: a track that held an official place since its last side change point ranks this far ahead for that
-    # doubt (teams.official_doubt_lead of TeamConfig; 0: off, not measured better)
+    # doubt (teams.official_doubt_lead of TeamConfig; 0: off; 0.2 measured on the tuning games, not kept)
     official_doubt_lead: float = 0.0
     # the live classifier's teams.refit_step (TeamConfig): 1 = each refit's centres taken whole (the recorded
     # teams move 0.2 of the way; live, 0.2 put one track on procedural 401 wrong for 3 s: not measured better)
