@@ -11,7 +11,8 @@ per thread the CPU ms a frame (``thread_cpu_ms``) and the ms a frame it was read
 (``thread_wait_ms``: other processes had it; Linux's schedstat), the frame-to-frame intervals (``frame_ms``),
 and the machine's own speed just before and after the timed frames (``machine_ref_ms``: thread-CPU ms of a
 fixed pure-Python loop, `perception.timing.machine_ref_ms`; on the project's 2-core VM it reads ~17 in its fast
-phase and ~30 in its slow one, where the same code's frames cost ~1.5x the CPU).
+phase and ~30 in its slow one, where the same code's frames cost ~1.5x the CPU), and the CPU ms a frame the
+hypervisor gave to other guests while ours were ready (``steal_ms``, `perception.timing.steal_s`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import os
 import time
 
 from perception.progress import progress
-from perception.timing import machine_ref_ms, thread_wait_s
+from perception.timing import machine_ref_ms, steal_s, thread_wait_s
 
 __all__ = ["add_arguments", "run"]
 
@@ -80,7 +81,9 @@ def run(args: argparse.Namespace) -> int:
                                                                 overlap=overlap,
                                                                 overlap_balance=not args.no_balance, **switch))
     ref_before = machine_ref_ms()
+    steal_before = steal_s()
     wall, threads_cpu, threads_wait, intervals = _timed_run(pipe, frames, args.warmup)
+    steal_after = steal_s()
     ref_after = machine_ref_ms()
     timed = max(1, len(frames) - args.warmup)
     result = {
@@ -97,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
         "thread_wait_ms": {k: round(1000 * v / timed, 1) for k, v in threads_wait.items()},
         "frame_ms": _interval_summary(intervals),
         "machine_ref_ms": {"before": round(ref_before, 2), "after": round(ref_after, 2)},
+        # CPU ms a timed frame the hypervisor gave to others while the VM's CPUs were ready (None: not Linux)
+        "steal_ms": _per_frame(steal_before, steal_after, timed),
         "stages_ms": pipe.timers.summary(),
     }
     if args.json:
@@ -105,6 +110,13 @@ def run(args: argparse.Namespace) -> int:
         st = " ".join(f"{k}={v['mean_ms']:.1f}ms" for k, v in result["stages_ms"].items())
         print(f"pipeline: {result['frames_per_s']:.1f} frames/s ({st})")
     return 0
+
+
+def _per_frame(before: float | None, after: float | None, frames: int) -> float | None:
+    """Ms a frame between two readings of a seconds counter (None when either is missing)."""
+    if before is None or after is None:
+        return None
+    return round(1000.0 * max(0.0, after - before) / max(1, frames), 1)
 
 
 def resolve_overlap(mode: str, pose: str | None, pose_process: bool) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections import defaultdict
 from contextlib import contextmanager
@@ -9,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["StageTimers", "machine_ref_ms", "thread_wait_s"]
+__all__ = ["StageTimers", "machine_ref_ms", "steal_s", "thread_wait_s"]
 
 
 @dataclass
@@ -73,5 +74,20 @@ def thread_wait_s(native_id: int) -> float | None:
     try:
         with open(f"/proc/self/task/{native_id}/schedstat") as f:
             return int(f.read().split()[1]) / 1e9
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def steal_s(path: str = "/proc/stat") -> float | None:
+    """CPU-seconds the hypervisor has so far run something else while this machine's virtual CPUs were ready
+    (all CPUs together; Linux: the ``steal`` column of ``/proc/stat``'s ``cpu`` line, in clock ticks); None
+    where the OS has no such file or column. On a shared VM a run that reads high here lost time no code of
+    ours spent."""
+    try:
+        with open(path) as f:
+            fields = f.readline().split()
+        if fields[0] != "cpu" or len(fields) < 9:
+            return None
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
     except (OSError, ValueError, IndexError):
         return None

@@ -61,3 +61,26 @@ def test_interval_summary():
     assert bp._interval_summary([]) == {}
     out = bp._interval_summary([0.1, 0.1, 0.1, 0.4])
     assert out["p50"] == 100.0 and out["max"] == 400.0 and 100.0 < out["p90"] <= 400.0
+
+
+def test_steal_reads_the_cpu_lines_steal_column_or_none(tmp_path):
+    import os
+    import sys
+
+    from perception.timing import steal_s
+
+    tick = os.sysconf("SC_CLK_TCK")
+    stat = tmp_path / "stat"
+    stat.write_text(f"cpu  10 0 5 100 0 0 0 {3 * tick} 0 0\ncpu0 5 0 2 50 0 0 0 0 0 0\n")
+    assert steal_s(str(stat)) == 3.0
+    stat.write_text("cpu  10 0 5 100\n")  # an old kernel without the column
+    assert steal_s(str(stat)) is None
+    assert steal_s(str(tmp_path / "missing")) is None
+    if sys.platform.startswith("linux"):
+        s = steal_s()
+        assert s is not None and s >= 0.0
+
+
+def test_per_frame_between_two_readings():
+    assert bp._per_frame(1.0, 1.5, 10) == 50.0
+    assert bp._per_frame(None, 1.5, 10) is None and bp._per_frame(2.0, 1.0, 10) == 0.0
