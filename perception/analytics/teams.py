@@ -99,6 +99,10 @@ class TeamConfig:
     # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171, 207 -> 4
     # official frames in a team over the 31 tuning games, session 25)
     official_doubt_recorded: bool = True
+    # recorded: a track's first frames with no live label yet follow the official run after its first label
+    # when that run's onset reaches them (the official on a new track, called a team for a moment: Hawk-Eye sim
+    # 182, 9 -> 0 official frames in a team; the other 15 Hawk-Eye tuning games unchanged, session 26)
+    official_lead_in: bool = True
     # > 0: live, a track that held an official place since its last side change point ranks this far ahead for
     # the doubt (the referee out of his own place stays the one withheld rather than a player scoring near him)
     official_doubt_lead: float = 0.0
@@ -359,7 +363,9 @@ class TeamClassifier:
         ``official_history`` frames) and no team in the ``official_lag`` frames before that (unless it is the
         segment's change point); with ``official_doubt_recorded`` a frame the track was next in line for an
         empty official place is an official's when the track holds a place in the same side segment
-        (``team_officials.doubted_official``); the side between the two teams relabelled backward from each
+        (``team_officials.doubted_official``); with ``official_lead_in`` a track's unlabelled first frames
+        follow the official run after its first label when that run's onset reaches them; the side between the
+        two teams relabelled backward from each
         change point and its first team back to its first frame (``perception.analytics.team_segments``)."""
         tc = self._tracks.get(int(track_id))
         if tc is None or not tc.runs:
@@ -376,15 +382,27 @@ class TeamClassifier:
         i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
         if tc.runs[i][1] == TEAM_OFFICIAL:
             return TEAM_OFFICIAL
-        if i + 1 < len(tc.runs) and tc.runs[i + 1][1] == TEAM_OFFICIAL:
-            end = tc.runs[i + 2][0] if i + 2 < len(tc.runs) else tc.lines.last + 1
-            onset, cut = self._official_onset(tc, tc.runs[i + 1][0]) \
-                if end - tc.runs[i + 1][0] >= self.config.official_run else (tc.runs[i + 1][0], False)
+        n = self._next_official(tc, i)
+        if n is not None:
+            end = tc.runs[n + 1][0] if n + 1 < len(tc.runs) else tc.lines.last + 1
+            onset, cut = self._official_onset(tc, tc.runs[n][0]) \
+                if end - tc.runs[n][0] >= self.config.official_run else (tc.runs[n][0], False)
             if frame >= onset:
                 return TEAM_OFFICIAL
             if onset - frame <= self.config.official_lag and not cut:
                 return TEAM_UNKNOWN  # just before it looked like an official: not sure which it was
         return tc.seg.team_at(frame, self.config.segments.min_segment)
+
+    def _next_official(self, tc: _TrackColour, i: int) -> int | None:
+        """The index of the official run that frames of run ``i`` may be backdated into: the next run, or with
+        ``official_lead_in`` the one after the first label when run ``i`` is the track's unlabelled start."""
+        runs = tc.runs
+        if i + 1 < len(runs) and runs[i + 1][1] == TEAM_OFFICIAL:
+            return i + 1
+        if self.config.official_lead_in and i == 0 and runs[0][1] == TEAM_UNKNOWN and len(runs) > 2 \
+                and runs[2][1] == TEAM_OFFICIAL:
+            return 2
+        return None
 
     def _official_onset(self, tc: _TrackColour, end: int) -> tuple[int, bool]:
         """(the frame an official run that the live decision began at ``end`` really began, whether that is a

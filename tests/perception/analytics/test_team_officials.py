@@ -274,3 +274,28 @@ def test_a_former_official_leads_the_doubt_over_a_player_scoring_near_him():
     five_withheld = [sum(f[5] == -1 for f in fs) for fs in (old, new)]
     assert in_team[1] < in_team[0] and five_withheld[1] < five_withheld[0]
     assert all(f[t] == g[t] for f, g in zip(old, new, strict=True) for t in range(1, 21) if t != 5)
+
+
+def _official_on_a_new_track(lead_in: bool, leans_from: int = 71):
+    """An official's new track as on Hawk-Eye sim 182: no live label for its first frames (71-83), a team
+    for a moment (84-111), then the official (112 on); its crops lean to the officials' kit from
+    ``leans_from``."""
+    from perception.analytics.teams import TEAM_UNKNOWN, _TrackColour
+
+    clf = TeamClassifier(TeamConfig(official_lead_in=lead_in))
+    tc = _TrackColour()
+    tc.runs = [(71, TEAM_UNKNOWN), (84, 1), (112, TEAM_OFFICIAL)]
+    tc.offcrops = [(f, 3 if f >= leans_from else 0, 3, 0.3) for f in range(71, 200)]
+    tc.seg.first, tc.seg.team, tc.seg.starts, tc.seg.teams = 71, 1, [71], [1]
+    tc.lines.last = 199
+    clf._tracks[61] = tc
+    return clf
+
+
+def test_an_officials_unlabelled_first_frames_follow_his_official_run_with_official_lead_in():
+    old, new = _official_on_a_new_track(False), _official_on_a_new_track(True)
+    assert [old.recorded_team(61, f) for f in range(71, 84)] == [1] * 13  # his track's side vote: a team
+    assert [new.recorded_team(61, f) for f in range(71, 84)] == [TEAM_OFFICIAL] * 13
+    assert all(old.recorded_team(61, f) == new.recorded_team(61, f) == TEAM_OFFICIAL for f in range(84, 200))
+    late = _official_on_a_new_track(True, leans_from=100)  # his crops lean to the officials only from 100
+    assert all(late.recorded_team(61, f) != TEAM_OFFICIAL for f in range(71, 84))
