@@ -94,6 +94,15 @@ async def _settle(hub: Hub, n: int) -> None:
     raise AssertionError("viewers did not connect")
 
 
+async def _gone(hub: Hub, tries: int) -> bool:
+    """Wait up to ``tries`` x 10 ms for every viewer to be gone; whether they are."""
+    for _ in range(tries):
+        if not hub.clients:
+            return True
+        await asyncio.sleep(0.01)
+    return not hub.clients
+
+
 async def _served(n_items: int):
     items, info = _items(n_items)
     hub = Hub(info)
@@ -144,10 +153,7 @@ def test_a_reused_descriptor_gets_each_frame_once():
             fd_a = old.link[4]
             a.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
             a.close()  # a reset: the server's socket is closed and its descriptor free
-            for _ in range(100):
-                if not hub.clients:
-                    break
-                await asyncio.sleep(0.01)
+            await _gone(hub, 100)
             b = await _raw_viewer(server.port)
             await _settle(hub, 1)
             for it in items[1:]:
@@ -285,19 +291,12 @@ def test_the_server_closes_tcp_once_both_close_frames_are_exchanged(prompt, monk
             await _settle(hub, 1)
             hub.publish(items[0])
             s.sendall(_client_frame(8, struct.pack(">H", 1000) + b"bye"))  # the viewer's socket stays open
-            for _ in range(50):
-                if not hub.clients:
-                    break
-                await asyncio.sleep(0.01)
-            gone = not hub.clients
+            gone = await _gone(hub, 50)
             frames = _frames(await _read_all(s, 0.3))
             assert frames[-1] == (8, struct.pack(">H", 1000) + b"bye")  # the Close echoed, last
             assert gone is prompt  # without the prompt close the server waits for the viewer's end of stream
             s.close()
-            for _ in range(100):
-                if not hub.clients:
-                    break
-                await asyncio.sleep(0.01)
+            await _gone(hub, 100)
             assert not hub.clients and not server.per_address
         finally:
             await server.stop()
@@ -318,10 +317,7 @@ def test_a_server_initiated_close_ends_with_the_viewers_reply(monkeypatch):
             assert frames[-1][0] == 8 and struct.unpack(">H", frames[-1][1][:2])[0] == 1003
             assert hub.clients  # the server waits for the viewer's reply
             s.sendall(_client_frame(8, frames[-1][1][:2]))
-            for _ in range(50):
-                if not hub.clients:
-                    break
-                await asyncio.sleep(0.01)
+            await _gone(hub, 50)
             assert not hub.clients
             s.close()
         finally:

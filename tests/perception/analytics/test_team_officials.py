@@ -192,6 +192,16 @@ def test_the_track_next_in_line_for_an_empty_official_place_shows_no_team():
     assert new_rec == old_rec  # the recorded teams are unchanged (without official_doubt_recorded)
 
 
+def _xy(t, k):
+    """The football test pitch: the two assistants on the touchlines (31, 32), the referee (30) in the middle,
+    the players in a row."""
+    if t in (31, 32):
+        return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
+    if t == 30:
+        return (0.0, -10.0 + 0.5 * np.sin(0.1 * k))
+    return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
+
+
 def _referee_out_of_place(recorded: bool, back: int = 200, end: int = 230):
     """The referee's crops read like team 1's for a while: out of his place, next in line for it, then back
     (Hawk-Eye sim 171: his dark skin fills his crops), longer than the official run's backdating reaches
@@ -200,21 +210,14 @@ def _referee_out_of_place(recorded: bool, back: int = 200, end: int = 230):
     kits, people = _KITS, _PEOPLE
     court = get_court("football")
 
-    def xy(t, k):
-        if t in (31, 32):
-            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
-        if t == 30:
-            return (0.0, -10.0 + 0.5 * np.sin(0.1 * k))
-        return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
-
     rng = np.random.default_rng(5)
     clf = TeamClassifier.from_sheet(_sheet(kits, people), TeamConfig(official_doubt_recorded=recorded), court=court)
     shirts = {t: kits[k] for t, k in people.items()}
-    _run(clf, people, shirts, xy, 100, rng)
+    _run(clf, people, shirts, _xy, 100, rng)
     withheld = []
     for k in range(100, end):
         shirts[30] = kits[2] if k >= back else (30, 30, 110)  # between team 1 and the officials
-        _run(clf, people, shirts, xy, 1, rng, start=k)
+        _run(clf, people, shirts, _xy, 1, rng, start=k)
         withheld += [clf.frame] if 30 in clf.withheld() else []
     return clf, withheld
 
@@ -251,23 +254,16 @@ def test_a_former_official_leads_the_doubt_over_a_player_scoring_near_him():
     that held the place since its last side change is the one withheld."""
     court = get_court("football")
 
-    def xy(t, k):
-        if t in (31, 32):
-            return (-20.0 + 0.1 * k, 34.2 if t == 31 else -34.3)
-        if t == 30:
-            return (0.0, -10.0 + 0.5 * np.sin(0.1 * k))
-        return (3.0 * t - 30.0, 5.0 + 0.5 * np.sin(0.1 * k + t))
-
     out = {}
     for lead in (0.0, 0.1):
         rng = np.random.default_rng(5)
         clf = TeamClassifier.from_sheet(_sheet(_KITS, _PEOPLE), TeamConfig(official_doubt_lead=lead), court=court)
         shirts = {t: _KITS[k] for t, k in _PEOPLE.items()} | {5: (30, 30, 110)}
-        _run(clf, _PEOPLE, shirts, xy, 100, rng)
+        _run(clf, _PEOPLE, shirts, _xy, 100, rng)
         frames = []
         for k in range(100, 230):
             shirts[30] = _KITS[2] if k >= 200 else (30, 30, 110)
-            frames.append(_run(clf, _PEOPLE, shirts, xy, 1, rng, start=k))
+            frames.append(_run(clf, _PEOPLE, shirts, _xy, 1, rng, start=k))
         out[lead] = frames
     old, new = out[0.0], out[0.1]
     in_team = [sum(f[30] in (0, 1) for f in fs) for fs in (old, new)]
