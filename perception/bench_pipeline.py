@@ -22,6 +22,7 @@ import json
 import os
 import time
 
+from perception.argtypes import int_in, positive_float, positive_int
 from perception.progress import progress
 from perception.timing import machine_ref_ms, steal_s, thread_wait_s
 
@@ -30,11 +31,11 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rig", default="basketball-4", help="rig preset or YAML file (default basketball-4)")
-    p.add_argument("--players", type=int, default=10, help="players on the court (default 10)")
-    p.add_argument("--frames", type=int, default=50, help="frames to time (default 50)")
-    p.add_argument("--warmup", type=int, default=5, help="untimed frames first (default 5)")
+    p.add_argument("--players", type=positive_int, default=10, help="players on the court (default 10)")
+    p.add_argument("--frames", type=positive_int, default=50, help="frames to time (default 50)")
+    p.add_argument("--warmup", type=int_in(0, 100_000), default=5, help="untimed frames first (default 5)")
     p.add_argument("--seed", type=int, default=11, help="simulator seed (default 11)")
-    p.add_argument("--image-scale", type=float, default=0.5, help="camera image scale (default 0.5)")
+    p.add_argument("--image-scale", type=positive_float, default=0.5, help="camera image scale (default 0.5)")
     p.add_argument("--detector", default="geometric", help="geometric | bev (default geometric)")
     p.add_argument("--pose", default="fast", help="none | triangulation | fast | full (default fast)")
     p.add_argument("--no-appearance", action="store_true", help="track on geometry only")

@@ -84,3 +84,12 @@ def test_steal_reads_the_cpu_lines_steal_column_or_none(tmp_path):
 def test_per_frame_between_two_readings():
     assert bp._per_frame(1.0, 1.5, 10) == 50.0
     assert bp._per_frame(None, 1.5, 10) is None and bp._per_frame(2.0, 1.0, 10) == 0.0
+
+
+@pytest.mark.parametrize("arg,value", [("--frames", "-3"), ("--frames", "0"), ("--players", "0"),
+                                       ("--warmup", "-1"), ("--image-scale", "nan"), ("--frames", "x")])
+def test_bad_numbers_are_refused_with_the_argument_named(arg, value, capsys):
+    with pytest.raises(SystemExit) as e:
+        _parse(arg, value)
+    assert e.value.code == 2
+    assert arg in capsys.readouterr().err
