@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LineEvidence", "colour_scores", "crop_share_scores", "doubted_official", "mark_run", "official_centre",
-           "official_crops", "official_onset", "pick_officials", "on_line"]
+__all__ = ["LineEvidence", "colour_scores", "crop_share_scores", "doubted_official", "mark_run", "next_official",
+           "official_centre", "official_crops", "official_onset", "pick_officials", "on_line"]
 
 
 @dataclass
@@ -155,3 +155,14 @@ def doubted_official(frame: int, doubt: list[list[int]], labels: list[tuple[int,
         if label == official and begin < hi and end > lo:
             return True
     return False
+
+
+def next_official(runs: list[tuple[int, int]], i: int, lead_in: bool, unknown: int, official: int) -> int | None:
+    """Recorded: the index of the official run in a track's ``(frame, live label)`` ``runs`` that frames of run
+    ``i`` may be backdated into — the next run, or with ``lead_in`` the one after the first label when run ``i``
+    is the track's unlabelled start (``TeamConfig.official_lead_in``); None when there is none."""
+    if i + 1 < len(runs) and runs[i + 1][1] == official:
+        return i + 1
+    if lead_in and i == 0 and runs[0][1] == unknown and len(runs) > 2 and runs[2][1] == official:
+        return 2
+    return None

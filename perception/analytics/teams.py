@@ -43,6 +43,7 @@ from perception.analytics.team_officials import (
     crop_share_scores,
     doubted_official,
     mark_run,
+    next_official,
     official_centre,
     official_crops,
     official_onset,
@@ -99,9 +100,8 @@ class TeamConfig:
     # same side segment (the referee out of his place while his skin fills his crops: Hawk-Eye sim 171, 207 -> 4
     # official frames in a team over the 31 tuning games, session 25)
     official_doubt_recorded: bool = True
-    # recorded: a track's first frames with no live label yet follow the official run after its first label
-    # when that run's onset reaches them (the official on a new track, called a team for a moment: Hawk-Eye sim
-    # 182, 9 -> 0 official frames in a team; the other 15 Hawk-Eye tuning games unchanged, session 26)
+    # recorded: a track's unlabelled first frames follow the official run after its first label when its onset
+    # reaches them (an official's new track called a team for a moment: Hawk-Eye sim 182 9 -> 0, session 26)
     official_lead_in: bool = True
     # > 0: live, a track that held an official place since its last side change point ranks this far ahead for
     # the doubt (the referee out of his own place stays the one withheld rather than a player scoring near him)
@@ -382,7 +382,7 @@ class TeamClassifier:
         i = max(bisect_right([f for f, _ in tc.runs], frame) - 1, 0)
         if tc.runs[i][1] == TEAM_OFFICIAL:
             return TEAM_OFFICIAL
-        n = self._next_official(tc, i)
+        n = next_official(tc.runs, i, self.config.official_lead_in, TEAM_UNKNOWN, TEAM_OFFICIAL)
         if n is not None:
             end = tc.runs[n + 1][0] if n + 1 < len(tc.runs) else tc.lines.last + 1
             onset, cut = self._official_onset(tc, tc.runs[n][0]) \
@@ -392,17 +392,6 @@ class TeamClassifier:
             if onset - frame <= self.config.official_lag and not cut:
                 return TEAM_UNKNOWN  # just before it looked like an official: not sure which it was
         return tc.seg.team_at(frame, self.config.segments.min_segment)
-
-    def _next_official(self, tc: _TrackColour, i: int) -> int | None:
-        """The index of the official run that frames of run ``i`` may be backdated into: the next run, or with
-        ``official_lead_in`` the one after the first label when run ``i`` is the track's unlabelled start."""
-        runs = tc.runs
-        if i + 1 < len(runs) and runs[i + 1][1] == TEAM_OFFICIAL:
-            return i + 1
-        if self.config.official_lead_in and i == 0 and runs[0][1] == TEAM_UNKNOWN and len(runs) > 2 \
-                and runs[2][1] == TEAM_OFFICIAL:
-            return 2
-        return None
 
     def _official_onset(self, tc: _TrackColour, end: int) -> tuple[int, bool]:
         """(the frame an official run that the live decision began at ``end`` really began, whether that is a
