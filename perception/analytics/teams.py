@@ -371,7 +371,7 @@ class TeamClassifier:
         if tc is None or not tc.runs:
             return TEAM_UNKNOWN
         team = self._recorded(tc, frame)
-        if team != TEAM_OFFICIAL and self.config.official_doubt_recorded and doubted_official(
+        if team != TEAM_OFFICIAL and self.config.official_doubt_recorded and tc.doubt and doubted_official(
                 frame, tc.doubt, tc.runs, tc.lines.last, tc.seg.recorded(self.config.segments.min_segment)[0],
                 TEAM_OFFICIAL):
             return TEAM_OFFICIAL
